@@ -1,0 +1,199 @@
+/* Step benchmark: ns per axis-step of hs_plant_step for each solver, for
+ * banks of 1, 16 and 1024 axes, against a bare hand-written loop of the
+ * same zoh arithmetic (the floor: no clamps, friction logic, fault checks
+ * or counters). Each figure is the median of 9 timed runs in this process.
+ *
+ * usage: bench_step [--threads T] [--steps-scale S]
+ *   --threads 2 also times the 1024 bank split in halves over 2 threads,
+ *   each stepping its own half (axes are independent).
+ */
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "hilsim/config.h"
+#include "hilsim/plant.h"
+#include "hilsim/solver.h"
+
+#define RUNS 9
+
+static double now_ns(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return 1e9 * (double)ts.tv_sec + (double)ts.tv_nsec;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+	return (x > y) - (x < y);
+}
+
+static double median(double *v, int n)
+{
+	qsort(v, (size_t)n, sizeof *v, cmp_double);
+	return v[n / 2];
+}
+
+static hs_plant *make_bank(size_t n, hs_solver s, const hs_motor_params *p)
+{
+	hs_plant *pl;
+	hs_err e;
+	if (hs_plant_new(n, &pl, &e)) {
+		fprintf(stderr, "%s\n", e.msg);
+		exit(1);
+	}
+	for (size_t k = 0; k < n; k++)
+		if (hs_plant_configure(pl, k, p, s, 1e-4, false, &e)) {
+			fprintf(stderr, "%s\n", e.msg);
+			exit(1);
+		}
+	return pl;
+}
+
+static volatile double sink;
+
+/* ns per axis-step of the library. */
+static double time_plant(size_t n, hs_solver s, const hs_motor_params *p, long steps)
+{
+	hs_plant *pl = make_bank(n, s, p);
+	double *duty = malloc(n * sizeof *duty), t[RUNS];
+	for (size_t k = 0; k < n; k++)
+		duty[k] = 0.3 + 0.6 * (double)k / (double)n;
+	for (long i = 0; i < steps / 4; i++) /* warm-up */
+		hs_plant_step(pl, duty, NULL, NULL);
+	for (int r = 0; r < RUNS; r++) {
+		double t0 = now_ns();
+		for (long i = 0; i < steps; i++)
+			hs_plant_step(pl, duty, NULL, NULL);
+		t[r] = (now_ns() - t0) / ((double)steps * (double)n);
+	}
+	sink = (double)hs_plant_count_raw(pl, 0);
+	hs_plant_free(pl);
+	free(duty);
+	return median(t, RUNS);
+}
+
+/* The bare loop: the same zoh update and floor, written out by hand on
+ * arrays, with the coefficients of the same discretisation. */
+static double time_bare(size_t n, const hs_motor_params *p, long steps)
+{
+	hs_discrete d;
+	hs_err e;
+	if (hs_discretize(p, HS_SOLVER_ZOH, 1e-4, false, &d, &e)) {
+		fprintf(stderr, "%s\n", e.msg);
+		exit(1);
+	}
+	double *i = calloc(n, sizeof *i), *w = calloc(n, sizeof *w), *th = calloc(n, sizeof *th);
+	double *V = malloc(n * sizeof *V);
+	long long *cnt = calloc(n, sizeof *cnt);
+	for (size_t k = 0; k < n; k++)
+		V[k] = (0.3 + 0.6 * (double)k / (double)n) * p->Vbat_V;
+	const double te = p->tau_coulomb_Nm, cpr = (double)p->cpr, t[RUNS] = {0};
+	double tt[RUNS];
+	(void)t;
+	for (int r = -1; r < RUNS; r++) {
+		double t0 = now_ns();
+		for (long s = 0; s < steps; s++)
+			for (size_t k = 0; k < n; k++) {
+				double i0 = i[k], w0 = w[k];
+				i[k] = d.a[0][0] * i0 + d.a[0][1] * w0 + d.b[0][0] * V[k] + d.b[0][1] * te;
+				w[k] = d.a[1][0] * i0 + d.a[1][1] * w0 + d.b[1][0] * V[k] + d.b[1][1] * te;
+				th[k] += d.a[2][0] * i0 + d.a[2][1] * w0 + d.b[2][0] * V[k] + d.b[2][1] * te;
+				cnt[k] = (long long)floor(th[k] * cpr);
+			}
+		if (r >= 0)
+			tt[r] = (now_ns() - t0) / ((double)steps * (double)n);
+	}
+	sink = (double)cnt[0];
+	free(i), free(w), free(th), free(V), free(cnt);
+	return median(tt, RUNS);
+}
+
+typedef struct half {
+	hs_plant *pl;
+	size_t first, count;
+	const double *duty;
+	long steps;
+} half;
+
+static void *run_half(void *arg)
+{
+	half *h = arg;
+	for (long i = 0; i < h->steps; i++)
+		hs_plant_step_range(h->pl, h->first, h->count, h->duty + h->first, NULL, NULL);
+	return NULL;
+}
+
+/* 1024 axes split over two threads, each stepping its half `steps` times. */
+static double time_two_threads(size_t n, const hs_motor_params *p, long steps)
+{
+	hs_plant *pl = make_bank(n, HS_SOLVER_ZOH, p);
+	double *duty = malloc(n * sizeof *duty), t[RUNS];
+	for (size_t k = 0; k < n; k++)
+		duty[k] = 0.3 + 0.6 * (double)k / (double)n;
+	for (int r = -1; r < RUNS; r++) {
+		half h[2] = {{pl, 0, n / 2, duty, steps}, {pl, n / 2, n - n / 2, duty, steps}};
+		pthread_t th;
+		double t0 = now_ns();
+		pthread_create(&th, NULL, run_half, &h[1]);
+		run_half(&h[0]);
+		pthread_join(th, NULL);
+		if (r >= 0)
+			t[r] = (now_ns() - t0) / ((double)steps * (double)n);
+	}
+	hs_plant_free(pl);
+	free(duty);
+	return median(t, RUNS);
+}
+
+int main(int argc, char **argv)
+{
+	int threads = 1;
+	double scale = 1.0;
+	for (int a = 1; a < argc; a++) {
+		if (strcmp(argv[a], "--threads") == 0 && a + 1 < argc)
+			threads = atoi(argv[++a]);
+		else if (strcmp(argv[a], "--steps-scale") == 0 && a + 1 < argc)
+			scale = atof(argv[++a]);
+		else {
+			fprintf(stderr, "usage: bench_step [--threads 1|2] [--steps-scale S]\n");
+			return 2;
+		}
+	}
+	hs_motor_params p;
+	hs_err e;
+	if (hs_motor_load("re30-48v", &p, &e)) {
+		fprintf(stderr, "%s\n", e.msg);
+		return 1;
+	}
+	const size_t sizes[] = {1, 16, 1024};
+	const long steps[] = {(long)(4e6 * scale), (long)(4e5 * scale), (long)(8e3 * scale)};
+	const hs_solver solvers[] = {HS_SOLVER_ZOH, HS_SOLVER_BACKWARD_EULER, HS_SOLVER_EULER};
+
+	printf("ns per axis-step, median of %d runs (re30-48v with L, dt 1e-4 s)\n", RUNS);
+	printf("%-16s %10s %10s %10s\n", "", "1 axis", "16 axes", "1024 axes");
+	double bare[3];
+	for (int z = 0; z < 3; z++)
+		bare[z] = time_bare(sizes[z], &p, steps[z]);
+	printf("%-16s %10.2f %10.2f %10.2f\n", "bare zoh loop", bare[0], bare[1], bare[2]);
+	double zoh[3];
+	for (int s = 0; s < 3; s++) {
+		double v[3];
+		for (int z = 0; z < 3; z++)
+			v[z] = time_plant(sizes[z], solvers[s], &p, steps[z]);
+		if (s == 0)
+			memcpy(zoh, v, sizeof zoh);
+		printf("%-16s %10.2f %10.2f %10.2f\n", hs_solver_name(solvers[s]), v[0], v[1], v[2]);
+	}
+	printf("%-16s %10.2f %10.2f %10.2f\n", "zoh / bare", zoh[0] / bare[0], zoh[1] / bare[1],
+	       zoh[2] / bare[2]);
+	if (threads >= 2)
+		printf("%-16s %10s %10s %10.2f\n", "zoh, 2 threads", "", "",
+		       time_two_threads(1024, &p, steps[2]));
+	return 0;
+}

@@ -1,0 +1,59 @@
+/* DC motor parameters, in SI units, and their validation.
+ *
+ * The plant simulates the motor shaft. J, b and tau_coulomb are referred to
+ * the motor shaft; gear_ratio only converts a load torque given at the
+ * output shaft (tau_motor = tau_load / gear_ratio). The encoder sits on the
+ * motor shaft, as on a motor with a rear-mounted encoder.
+ */
+#ifndef HILSIM_MOTOR_H
+#define HILSIM_MOTOR_H
+
+#include <stdint.h>
+
+#include "hilsim/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum hs_duty_mode {
+	HS_DUTY_UNIPOLAR = 0, /* duty 0..1: V = d * Vbat, one direction */
+	HS_DUTY_BIPOLAR = 1,  /* duty -1..1: H-bridge, sign gives direction */
+} hs_duty_mode;
+
+typedef struct hs_motor_params {
+	double R_ohm;          /* terminal resistance, > 0 */
+	double L_H;            /* terminal inductance, >= 0; 0 = quasi-static */
+	double Kt_Nm_per_A;    /* torque constant, > 0 */
+	double Ke_V_s_per_rad; /* back-EMF constant, > 0 */
+	double Vbat_V;         /* supply voltage at duty 1, > 0 */
+	double J_kg_m2;        /* rotor (+ reflected load) inertia, > 0 */
+	double b_Nm_s_per_rad; /* viscous friction, >= 0 */
+	double tau_coulomb_Nm; /* Coulomb (dry) friction, >= 0 */
+	double gear_ratio;     /* motor turns per output turn, > 0 */
+	uint32_t cpr;          /* encoder counts per motor rev after x4, multiple of 4 */
+	unsigned counter_bits; /* encoder counter width: 16, 32 or 64 */
+	hs_duty_mode duty_mode;
+} hs_motor_params;
+
+/* Defaults for the optional keys (b = 0, tau_coulomb = 0, gear 1, 32-bit
+ * counter, unipolar). Required fields are set to NaN/0 so that validation
+ * catches whatever the caller forgets. */
+void hs_motor_params_defaults(hs_motor_params *p);
+
+/* Checks every field; on error names the field and the bad value. Any thread. */
+hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err);
+
+/* Name of a duty mode ("unipolar"), and its inverse. */
+const char *hs_duty_mode_name(hs_duty_mode m);
+hs_status hs_duty_mode_from_name(const char *name, hs_duty_mode *out);
+
+/* Steady-state figures that follow from the parameters in closed form,
+ * used for reports and sanity checks. Units in the names. */
+double hs_motor_stall_current_A(const hs_motor_params *p);
+double hs_motor_mech_time_constant_s(const hs_motor_params *p);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

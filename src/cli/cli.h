@@ -1,0 +1,27 @@
+/* Shared pieces of the hilsim command-line programs. */
+#ifndef HS_CLI_H
+#define HS_CLI_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+/* Exit codes of every hilsim command. */
+enum { HS_EXIT_OK = 0, HS_EXIT_FAIL = 1, HS_EXIT_USAGE = 2 };
+
+/* Each sub-command: argv[0] is the command's name. Returns an exit code. */
+int hs_cmd_sim(int argc, char **argv);
+
+/* Option value parsers: on a bad value they print
+ * "hilsim CMD: --flag 'value': must be ..." to stderr and return false. */
+bool hs_opt_double(const char *cmd, const char *flag, const char *s, double lo, double hi,
+		   double *out);
+bool hs_opt_u64(const char *cmd, const char *flag, const char *s, uint64_t lo, uint64_t hi,
+		uint64_t *out);
+
+/* Prints "hilsim CMD: try 'hilsim CMD --help'" and returns HS_EXIT_USAGE. */
+int hs_usage_error(const char *cmd);
+
+/* Seconds on CLOCK_MONOTONIC, for progress displays. */
+double hs_now_s(void);
+
+#endif

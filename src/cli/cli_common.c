@@ -1,0 +1,58 @@
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "cli.h"
+
+bool hs_opt_double(const char *cmd, const char *flag, const char *s, double lo, double hi,
+		   double *out)
+{
+	char *end;
+	errno = 0;
+	double v = strtod(s, &end);
+	if (end == s || *end != '\0' || !isfinite(v) || errno == ERANGE) {
+		fprintf(stderr, "hilsim %s: %s '%s': not a finite number\n", cmd, flag, s);
+		return false;
+	}
+	if (v < lo || v > hi) {
+		fprintf(stderr, "hilsim %s: %s %s: must be within [%g, %g]\n", cmd, flag, s, lo, hi);
+		return false;
+	}
+	*out = v;
+	return true;
+}
+
+bool hs_opt_u64(const char *cmd, const char *flag, const char *s, uint64_t lo, uint64_t hi,
+		uint64_t *out)
+{
+	char *end;
+	errno = 0;
+	unsigned long long v = strtoull(s, &end, 10);
+	if (end == s || *end != '\0' || errno == ERANGE || *s == '-') {
+		fprintf(stderr, "hilsim %s: %s '%s': not a whole number\n", cmd, flag, s);
+		return false;
+	}
+	if (v < lo || v > hi) {
+		fprintf(stderr, "hilsim %s: %s %s: must be within [%" PRIu64 ", %" PRIu64 "]\n", cmd,
+			flag, s, lo, hi);
+		return false;
+	}
+	*out = v;
+	return true;
+}
+
+int hs_usage_error(const char *cmd)
+{
+	fprintf(stderr, "hilsim %s: try 'hilsim %s --help'\n", cmd, cmd);
+	return HS_EXIT_USAGE;
+}
+
+double hs_now_s(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}

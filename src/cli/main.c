@@ -1,0 +1,44 @@
+/* hilsim: the command dispatcher. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+
+typedef struct command {
+	const char *name;
+	int (*run)(int argc, char **argv);
+	const char *summary;
+} command;
+
+static const command commands[] = {
+	{"sim", hs_cmd_sim, "simulate the motor offline (MIL), faster than real time, to a CSV trace"},
+};
+
+static void usage(FILE *f)
+{
+	fprintf(f, "usage: hilsim COMMAND [OPTIONS]\n\n"
+		   "hilsim is a hardware-in-the-loop DC motor plant simulator.\n\ncommands:\n");
+	for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
+		fprintf(f, "  %-10s %s\n", commands[k].name, commands[k].summary);
+	fprintf(f, "\n'hilsim COMMAND --help' describes each command.\n"
+		   "Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error.\n");
+}
+
+int main(int argc, char **argv)
+{
+	if (argc < 2) {
+		usage(stderr);
+		return HS_EXIT_USAGE;
+	}
+	if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0 ||
+	    strcmp(argv[1], "help") == 0) {
+		usage(stdout);
+		return HS_EXIT_OK;
+	}
+	for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
+		if (strcmp(argv[1], commands[k].name) == 0)
+			return commands[k].run(argc - 1, argv + 1);
+	fprintf(stderr, "hilsim: unknown command '%s'\n\n", argv[1]);
+	usage(stderr);
+	return HS_EXIT_USAGE;
+}

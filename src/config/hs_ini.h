@@ -1,0 +1,29 @@
+/* A thin layer over libinih that adds what its handler lacks: the line
+ * number of every key, and one error message that names file and line. */
+#ifndef HS_INI_H
+#define HS_INI_H
+
+#include "hilsim/status.h"
+
+/* Called for each key, with the line of the key and of its [section]
+ * header (0 before any header). Return HS_OK, or fill err (without the
+ * "file:line: " prefix, which is added from *line; set *line to
+ * section_line to blame the header) and return an error to stop. */
+typedef hs_status (*hs_ini_handler)(void *user, const char *section, const char *key,
+				    const char *value, int *line, int section_line, hs_err *err);
+
+/* Parses text (named `name` in messages). On error, err->msg is
+ * "name:line: message". */
+hs_status hs_ini_parse_string(const char *text, const char *name, hs_ini_handler h, void *user,
+			      hs_err *err);
+hs_status hs_ini_parse_file(const char *path, hs_ini_handler h, void *user, hs_err *err);
+
+/* Strict number parsing for values: the whole string must be a finite
+ * number. */
+hs_status hs_parse_double(const char *s, double *out);
+hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out);
+
+/* Reads a whole file into a new NUL-terminated buffer (caller frees). */
+hs_status hs_read_file(const char *path, char **out, hs_err *err);
+
+#endif

@@ -1,0 +1,12 @@
+/* Number formatting for traces and config files. */
+#ifndef HS_FORMAT_H
+#define HS_FORMAT_H
+
+#include <stddef.h>
+
+/* Shortest decimal form of v that reads back to exactly v ("0.1", not
+ * "0.10000000000000001"); "nan"/"inf" for non-finite values. Returns buf.
+ * Any thread; not RT (snprintf). */
+char *hs_format_double(char *buf, size_t len, double v);
+
+#endif

@@ -1,0 +1,67 @@
+#!/bin/sh
+# hilsim sim from the command line: help, the exact CSV header, row count,
+# decimation, duty files, exit codes and error messages.
+# usage: test_cli_sim.sh HILSIM SOURCE_DIR
+set -u
+hs=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0
+fail=0
+check() { # check NAME COMMAND...: the command must succeed
+	name=$1
+	shift
+	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
+}
+
+check "hilsim --help exits 0" "$hs" --help >/dev/null
+check "hilsim sim --help exits 0" "$hs" sim --help >/dev/null
+"$hs" sim --help | grep -q -- "--duty-file"
+check "sim --help lists --duty-file" test $? = 0
+
+"$hs" sim -q --dt 1e-3 --duration 0.01 --out "$tmp/a.csv"
+check "sim exits 0" test $? = 0
+check "header is exact" test "$(head -1 "$tmp/a.csv")" = "t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts"
+check "11 rows for t = 0..0.01 at 1 ms" test "$(($(wc -l <"$tmp/a.csv") - 1))" = 11
+check "first row at t = 0" test "$(sed -n 2p "$tmp/a.csv" | cut -d, -f1)" = 0
+check "last row at t = 0.01" test "$(tail -1 "$tmp/a.csv" | cut -d, -f1)" = 0.01
+
+"$hs" sim -q --dt 1e-3 --duration 0.01 --every 5 --out - >"$tmp/b.csv"
+check "--every 5 keeps t = 0, 0.005, 0.01" test "$(cut -d, -f1 "$tmp/b.csv" | tr '\n' ' ')" = "t_s 0 0.005 0.01 "
+
+printf 't_s,duty\n0,0.5\n0.005,0\n' >"$tmp/duty.csv"
+"$hs" sim -q --dt 1e-3 --duration 0.01 --duty-file "$tmp/duty.csv" --out "$tmp/c.csv"
+check "duty file is held piecewise constant" test "$(cut -d, -f2 "$tmp/c.csv" | tr '\n' ' ')" = "duty 0.5 0.5 0.5 0.5 0.5 0 0 0 0 0 0 "
+
+printf 't_s,duty\n0,0.5\n0.005,x\n' >"$tmp/bad.csv"
+"$hs" sim -q --duty-file "$tmp/bad.csv" --out /dev/null 2>"$tmp/err"
+check "bad duty file exits 2" test $? = 2
+check "bad duty file names file and line" grep -q "bad.csv:3" "$tmp/err"
+
+printf '[motor]\nR_ohm = -2\n' >"$tmp/m.ini"
+"$hs" sim --motor "$tmp/m.ini" --out /dev/null 2>"$tmp/err"
+check "bad motor config exits 2" test $? = 2
+check "bad motor config names file:line, key and value" grep -q "m.ini:2: R_ohm = -2" "$tmp/err"
+
+"$hs" sim --solver euler --dt 0.01 --out /dev/null 2>"$tmp/err"
+check "unstable euler exits 2" test $? = 2
+check "unstable euler message gives the limit in seconds" grep -q "dt must be below .* s" "$tmp/err"
+sed 's/^tau_coulomb_Nm = .*/tau_coulomb_Nm = 0/' "$src/presets/re30-48v.ini" >"$tmp/nofric.ini"
+"$hs" sim -q --motor "$tmp/nofric.ini" --solver euler --dt 0.01 --duration 20 --force --ignore-inductance --out /dev/null 2>"$tmp/err"
+check "forced euler that blows up exits 1" test $? = 1
+check "and says the state went non-finite" grep -q "non-finite" "$tmp/err"
+
+"$hs" sim --dt banana 2>/dev/null
+check "bad number exits 2" test $? = 2
+"$hs" sim --bogus 2>/dev/null
+check "unknown option exits 2" test $? = 2
+"$hs" frobnicate 2>/dev/null
+check "unknown command exits 2" test $? = 2
+
+"$hs" sim -q --motor "$src/presets/re30-48v.ini" --duration 0.3 --out "$tmp/d.csv"
+rpm=$(tail -1 "$tmp/d.csv" | awk -F, '{printf "%d", $6 * 60 / 6.283185307}')
+check "preset file by path: no-load ~8490 rpm (got $rpm)" test "$rpm" -gt 8447 -a "$rpm" -lt 8533
+
+echo "$pass passed, $fail failed"
+test "$fail" = 0

@@ -1,0 +1,153 @@
+/* Motor config files: every error names the file, the line, the key and
+ * the value; a written config reads back exactly. */
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "hs_test.h"
+
+static const char *good =
+	"[motor]\n"              /* 1 */
+	"R_ohm = 2.45\n"         /* 2 */
+	"L_H = 0.513e-3\n"       /* 3 */
+	"Kt_Nm_per_A = 0.0538\n" /* 4 */
+	"Ke_V_s_per_rad = 0.05365\n"
+	"Vbat_V = 48\n"
+	"J_kg_m2 = 3.47e-6\n" /* 7 */
+	"[encoder]\n"
+	"cpr = 2000\n";
+
+/* Writes text to a temp file, loads it, returns the status; msg gets the
+ * error and path the file name. */
+static hs_status load_text(const char *text, char *msg, char *path)
+{
+	strcpy(path, "/tmp/hs_test_cfg_XXXXXX");
+	int fd = mkstemp(path);
+	assert_true(fd >= 0);
+	assert_int_equal(write(fd, text, strlen(text)), (ssize_t)strlen(text));
+	close(fd);
+	hs_motor_params p;
+	hs_err e = {{0}};
+	hs_status st = hs_motor_load_file(path, &p, &e);
+	strcpy(msg, e.msg);
+	unlink(path);
+	return st;
+}
+
+static char *replace_line(const char *text, int line, const char *with)
+{
+	static char out[2048];
+	out[0] = '\0';
+	int n = 1;
+	for (const char *s = text; *s;) {
+		const char *nl = strchr(s, '\n');
+		size_t len = (size_t)(nl - s) + 1;
+		if (n == line) {
+			strcat(out, with);
+			strcat(out, "\n");
+		} else {
+			strncat(out, s, len);
+		}
+		s += len;
+		n++;
+	}
+	return out;
+}
+
+static void expect_error(int line, const char *with, const char *const parts[])
+{
+	char msg[512], path[64], where[96];
+	hs_status st = load_text(replace_line(good, line, with), msg, path);
+	assert_int_not_equal(st, HS_OK);
+	snprintf(where, sizeof where, "%s:%d", path, line);
+	if (!strstr(msg, where))
+		fail_msg("'%s' does not name %s", msg, where);
+	for (int k = 0; parts[k]; k++)
+		if (!strstr(msg, parts[k]))
+			fail_msg("'%s' does not say '%s'", msg, parts[k]);
+}
+
+static void test_good_file_loads_with_defaults_for_optional_keys(void **state)
+{
+	(void)state;
+	char msg[512], path[64];
+	assert_int_equal(load_text(good, msg, path), HS_OK);
+}
+
+static void test_bad_values_name_file_line_key_and_value(void **state)
+{
+	(void)state;
+	expect_error(2, "R_ohm = abc", (const char *[]){"R_ohm", "abc", "not a finite number", NULL});
+	expect_error(2, "R_ohm = -1", (const char *[]){"R_ohm", "-1", "> 0", NULL});
+	expect_error(2, "R_ohm = 0", (const char *[]){"R_ohm", "0", "> 0", NULL});
+	expect_error(7, "J_kg_m2 = 0", (const char *[]){"J_kg_m2", "0", "> 0", NULL});
+	expect_error(7, "J_kg_m2 = nan", (const char *[]){"J_kg_m2", "nan", NULL});
+	expect_error(3, "L_H = -1e-3", (const char *[]){"L_H", "-1e-3", ">= 0", NULL});
+	expect_error(3, "L_H = 1e999", (const char *[]){"L_H", "1e999", NULL});
+	expect_error(9, "cpr = 1001", (const char *[]){"cpr", "1001", "multiple of 4", NULL});
+	expect_error(9, "cpr = -4", (const char *[]){"cpr", "-4", NULL});
+	expect_error(4, "Kt = 0.05", (const char *[]){"Kt", "unknown key", NULL});
+	expect_error(4, "R_ohm = 3", (const char *[]){"R_ohm", "twice", "line 2", NULL});
+	expect_error(4, "this is not ini", (const char *[]){"syntax error", NULL});
+	expect_error(8, "[encodr]", (const char *[]){"encodr", "unknown section", NULL});
+}
+
+static void test_missing_key_is_named_with_its_section_lines(void **state)
+{
+	(void)state;
+	char msg[512], path[64], where[96];
+	assert_int_not_equal(load_text(replace_line(good, 2, "; no R"), msg, path), HS_OK);
+	snprintf(where, sizeof where, "%s:1: [motor]", path); /* the section header */
+	assert_non_null(strstr(msg, where));
+	assert_non_null(strstr(msg, "missing key R_ohm"));
+	assert_int_not_equal(load_text("[motor]\nR_ohm = 1\n", msg, path), HS_OK);
+	assert_non_null(strstr(msg, "missing key L_H"));
+}
+
+static void test_unknown_preset_lists_the_presets(void **state)
+{
+	(void)state;
+	hs_motor_params p;
+	hs_err e;
+	assert_int_not_equal(hs_motor_load("re31-48v", &p, &e), HS_OK);
+	assert_non_null(strstr(e.msg, "re30-48v"));
+	assert_int_equal(hs_motor_load("re30-48v", &p, &e), HS_OK);
+	assert_close(p.R_ohm, 2.45, 0.0);
+}
+
+static void test_written_config_reads_back_exactly(void **state)
+{
+	(void)state;
+	hs_motor_params p = test_preset("re30-48v"), q;
+	p.R_ohm = 2.4512345678901234; /* needs all 17 digits */
+	p.b_Nm_s_per_rad = 1.0 / 3.0;
+	p.duty_mode = HS_DUTY_BIPOLAR;
+	p.counter_bits = 16;
+	char path[] = "/tmp/hs_test_cfg_XXXXXX";
+	int fd = mkstemp(path);
+	FILE *f = fdopen(fd, "w");
+	assert_int_equal(hs_motor_write(f, &p, "identified\nfrom a test"), HS_OK);
+	fclose(f);
+	hs_err e;
+	assert_int_equal(hs_motor_load_file(path, &q, &e), HS_OK);
+	unlink(path);
+	assert_true(p.R_ohm == q.R_ohm && p.L_H == q.L_H && p.Kt_Nm_per_A == q.Kt_Nm_per_A);
+	assert_true(p.Ke_V_s_per_rad == q.Ke_V_s_per_rad && p.Vbat_V == q.Vbat_V);
+	assert_true(p.J_kg_m2 == q.J_kg_m2 && p.b_Nm_s_per_rad == q.b_Nm_s_per_rad);
+	assert_true(p.tau_coulomb_Nm == q.tau_coulomb_Nm && p.gear_ratio == q.gear_ratio);
+	assert_int_equal(p.cpr, q.cpr);
+	assert_int_equal(p.counter_bits, q.counter_bits);
+	assert_int_equal(p.duty_mode, q.duty_mode);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_good_file_loads_with_defaults_for_optional_keys),
+		cmocka_unit_test(test_bad_values_name_file_line_key_and_value),
+		cmocka_unit_test(test_missing_key_is_named_with_its_section_lines),
+		cmocka_unit_test(test_unknown_preset_lists_the_presets),
+		cmocka_unit_test(test_written_config_reads_back_exactly),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
