@@ -72,3 +72,8 @@ if(HS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# The plant's step loop is written to be vectorised; -O3 lets gcc do it.
+# -fno-trapping-math lets it evaluate both sides of a select (the code never
+# reads the floating-point exception flags).
+set_source_files_properties(src/plant/hs_plant.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")

@@ -62,8 +62,10 @@ static void test_forced_unstable_euler_latches_a_fault_not_nan(void **state)
 static void test_bank_axes_are_independent_with_their_own_parameters(void **state)
 {
 	(void)state;
-	/* Axis k of a bank must equal a lone plant with axis k's parameters. */
-	enum { N = 5 };
+	/* Axis k of a bank must equal a lone plant with axis k's parameters,
+	 * bit for bit: 19 axes are two full SIMD blocks of 8 and 3 single
+	 * lanes, and a lone axis always takes the single-lane path. */
+	enum { N = 19 };
 	hs_plant *bank;
 	hs_err e;
 	assert_int_equal(hs_plant_new(N, &bank, &e), HS_OK);
@@ -77,7 +79,13 @@ static void test_bank_axes_are_independent_with_their_own_parameters(void **stat
 		assert_int_equal(hs_plant_configure(bank, (size_t)k, &ps[k], s, 1e-5, false, &e), HS_OK);
 		solo[k] = test_plant(&ps[k], s, 1e-5, false);
 	}
-	double duty[N] = {1.0, 0.5, 0.2, 0.9, 0.0}, load[N] = {0, 1e-3, 0, 2e-3, 0};
+	double duty[N], load[N];
+	for (int k = 0; k < N; k++) {
+		duty[k] = k % 4 == 3 ? 0.0 : 1.0 - 0.05 * k; /* some at rest: stick */
+		load[k] = k % 3 == 1 ? 1e-3 * k : 0.0;
+	}
+	duty[5] = NAN; /* bad duty in a SIMD lane */
+	duty[6] = 1.7;
 	for (int n = 0; n < 1000; n++) {
 		hs_plant_step(bank, duty, load, NULL);
 		for (int k = 0; k < N; k++)
@@ -88,10 +96,19 @@ static void test_bank_axes_are_independent_with_their_own_parameters(void **stat
 		hs_plant_sensor(bank, (size_t)k, &a);
 		hs_plant_sensor(solo[k], 0, &b);
 		assert_true(a.omega_rad_s == b.omega_rad_s);
+		assert_true(a.current_A == b.current_A);
 		assert_int_equal(a.count, b.count);
+		hs_axis_counters ca, cb;
+		hs_plant_counters(bank, (size_t)k, &ca);
+		hs_plant_counters(solo[k], 0, &cb);
+		assert_int_equal(ca.duty_nan, cb.duty_nan);
+		assert_int_equal(ca.duty_clamped, cb.duty_clamped);
 		hs_plant_free(solo[k]);
 	}
 	assert_int_equal(hs_plant_steps(bank), 1000);
+	hs_axis_counters c5;
+	hs_plant_counters(bank, 5, &c5);
+	assert_int_equal(c5.duty_nan, 1000);
 	hs_plant_free(bank);
 }
 

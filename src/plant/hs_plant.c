@@ -1,5 +1,11 @@
-/* The bank of motor axes. Structure of arrays, so that one step over many
- * axes is a straight loop of multiply-adds the compiler can vectorise. */
+/* The bank of motor axes.
+ *
+ * Axes live in blocks of HS_LANES, each field an array of HS_LANES doubles
+ * (array of structures of arrays). A full block is one fixed-length loop of
+ * selects and multiply-adds that the compiler turns into SIMD; the step
+ * function is cloned for AVX-512, AVX2 and plain x86-64 and the best one is
+ * picked at load time. Everything in the hot loop is a double, counters
+ * too (exact to 2^53 steps), so no lane ever converts to an integer. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -7,28 +13,40 @@
 #include "hilsim/encoder.h"
 #include "hilsim/plant.h"
 
-#define TWO_PI 6.283185307179586476925286766559
+#define TWO_PI   6.283185307179586476925286766559
+#define HS_LANES 8
 
-/* Per-axis double arrays: coefficients, parameters, then state. */
-#define HS_PLANT_DOUBLES(X)                                                                \
-	X(a00) X(a01) X(a10) X(a11) X(a20) X(a21) X(b00) X(b01) X(b10) X(b11) X(b20) X(b21) \
-	X(sa) X(sb) X(cis) X(civ) X(ciw) X(kt) X(tc) X(inv_gear) X(vbat) X(dmin) X(cprd)     \
-	X(i) X(w) X(frac) X(last_v) X(last_i) X(zero)
+#if defined(__x86_64__) && !defined(__clang__) && !defined(HS_NO_CLONES)
+#define HS_SIMD_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define HS_SIMD_CLONES
+#endif
 
-/* Per-axis 64-bit integer arrays. */
-#define HS_PLANT_INTS(X) X(rev) X(count) X(maxdelta) X(cpr) X(bits) X(flags) \
-	X(n_nan) X(n_clamp) X(n_sat) X(n_nonfinite)
+typedef struct block {
+	/* step coefficients (see solver.h) */
+	double a00[HS_LANES], a01[HS_LANES], a10[HS_LANES], a11[HS_LANES], a20[HS_LANES];
+	double a21[HS_LANES], b00[HS_LANES], b01[HS_LANES], b10[HS_LANES], b11[HS_LANES];
+	double b20[HS_LANES], b21[HS_LANES], sa[HS_LANES], sb[HS_LANES];
+	double cis[HS_LANES], civ[HS_LANES], ciw[HS_LANES];
+	/* parameters */
+	double kt[HS_LANES], tc[HS_LANES], stick_Nm[HS_LANES], inv_gear[HS_LANES];
+	double vbat[HS_LANES], dmin[HS_LANES];
+	double max_dth_rev[HS_LANES]; /* saturation: counter half-range / cpr */
+	/* state: current, speed, angle as whole turns + fraction in [0, 1) */
+	double i[HS_LANES], w[HS_LANES], rev[HS_LANES], frac[HS_LANES], last_v[HS_LANES];
+	/* counters and flags (0/1) */
+	double n_nan[HS_LANES], n_clamp[HS_LANES], n_sat[HS_LANES], n_bad[HS_LANES];
+	double bad[HS_LANES], sat[HS_LANES];
+} __attribute__((aligned(64))) block;
 
 struct hs_plant {
-	size_t n;
+	size_t n, n_blocks;
 	uint64_t steps;
 	double dt_s; /* shared by all axes; 0 until the first configure */
-#define DECL(f) double *f;
-	HS_PLANT_DOUBLES(DECL)
-#undef DECL
-#define DECL(f) int64_t *f;
-	HS_PLANT_INTS(DECL)
-#undef DECL
+	block *b;
+	uint32_t *cpr;  /* per axis, for reading counts */
+	unsigned *bits; /* per axis counter width */
+	double *zero;   /* n zeros: the load when the caller passes none */
 };
 
 hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
@@ -40,10 +58,15 @@ hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
 	if (!p)
 		goto nomem;
 	p->n = n_axes;
-#define ALLOC(f) if (!(p->f = calloc(n_axes, sizeof *p->f))) goto nomem;
-	HS_PLANT_DOUBLES(ALLOC)
-	HS_PLANT_INTS(ALLOC)
-#undef ALLOC
+	p->n_blocks = (n_axes + HS_LANES - 1) / HS_LANES;
+	p->b = aligned_alloc(64, p->n_blocks * sizeof *p->b);
+	p->cpr = calloc(n_axes, sizeof *p->cpr);
+	p->bits = calloc(n_axes, sizeof *p->bits);
+	p->zero = calloc(n_axes, sizeof *p->zero);
+	if (!p->b || !p->cpr || !p->bits || !p->zero)
+		goto nomem;
+	/* all-zero coefficients: an unconfigured lane stays at rest */
+	memset(p->b, 0, p->n_blocks * sizeof *p->b);
 	*out = p;
 	return HS_OK;
 nomem:
@@ -55,10 +78,10 @@ void hs_plant_free(hs_plant *p)
 {
 	if (!p)
 		return;
-#define FREE(f) free(p->f);
-	HS_PLANT_DOUBLES(FREE)
-	HS_PLANT_INTS(FREE)
-#undef FREE
+	free(p->b);
+	free(p->cpr);
+	free(p->bits);
+	free(p->zero);
 	free(p);
 }
 
@@ -66,6 +89,7 @@ size_t hs_plant_axes(const hs_plant *p)
 {
 	return p->n;
 }
+
 
 hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp, hs_solver s,
 			     double dt_s, bool force, hs_err *err)
@@ -79,26 +103,26 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	hs_status st = hs_discretize(mp, s, dt_s, force, &d, err);
 	if (st)
 		return st;
-	size_t k = axis;
+	block *b = &p->b[axis / HS_LANES];
+	size_t l = axis % HS_LANES;
 	p->dt_s = dt_s;
-	p->a00[k] = d.a[0][0], p->a01[k] = d.a[0][1], p->a10[k] = d.a[1][0];
-	p->a11[k] = d.a[1][1], p->a20[k] = d.a[2][0], p->a21[k] = d.a[2][1];
-	p->b00[k] = d.b[0][0], p->b01[k] = d.b[0][1], p->b10[k] = d.b[1][0];
-	p->b11[k] = d.b[1][1], p->b20[k] = d.b[2][0], p->b21[k] = d.b[2][1];
-	p->sa[k] = d.stuck_a, p->sb[k] = d.stuck_b;
-	p->cis[k] = d.i_state, p->civ[k] = d.i_V, p->ciw[k] = d.i_omega;
-	p->kt[k] = mp->Kt_Nm_per_A;
-	p->tc[k] = mp->tau_coulomb_Nm;
-	p->inv_gear[k] = 1.0 / mp->gear_ratio;
-	p->vbat[k] = mp->Vbat_V;
-	p->dmin[k] = mp->duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
-	p->cpr[k] = mp->cpr;
-	p->cprd[k] = (double)mp->cpr;
-	p->bits[k] = mp->counter_bits;
-	p->maxdelta[k] = hs_encoder_max_delta(mp->counter_bits);
-	p->i[k] = p->w[k] = p->frac[k] = p->last_v[k] = p->last_i[k] = 0.0;
-	p->rev[k] = p->count[k] = p->flags[k] = 0;
-	p->n_nan[k] = p->n_clamp[k] = p->n_sat[k] = p->n_nonfinite[k] = 0;
+	b->a00[l] = d.a[0][0], b->a01[l] = d.a[0][1], b->a10[l] = d.a[1][0];
+	b->a11[l] = d.a[1][1], b->a20[l] = d.a[2][0], b->a21[l] = d.a[2][1];
+	b->b00[l] = d.b[0][0], b->b01[l] = d.b[0][1], b->b10[l] = d.b[1][0];
+	b->b11[l] = d.b[1][1], b->b20[l] = d.b[2][0], b->b21[l] = d.b[2][1];
+	b->sa[l] = d.stuck_a, b->sb[l] = d.stuck_b;
+	b->cis[l] = d.i_state, b->civ[l] = d.i_V, b->ciw[l] = d.i_omega;
+	b->kt[l] = mp->Kt_Nm_per_A;
+	b->tc[l] = mp->tau_coulomb_Nm;
+	b->stick_Nm[l] = mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm : -1.0;
+	b->inv_gear[l] = 1.0 / mp->gear_ratio;
+	b->vbat[l] = mp->Vbat_V;
+	b->dmin[l] = mp->duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
+	b->max_dth_rev[l] = (double)hs_encoder_max_delta(mp->counter_bits) / (double)mp->cpr;
+	b->i[l] = b->w[l] = b->rev[l] = b->frac[l] = b->last_v[l] = 0.0;
+	b->n_nan[l] = b->n_clamp[l] = b->n_sat[l] = b->n_bad[l] = b->bad[l] = b->sat[l] = 0.0;
+	p->cpr[axis] = mp->cpr;
+	p->bits[axis] = mp->counter_bits;
 	p->steps = 0;
 	return HS_OK;
 }
@@ -106,7 +130,14 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 void hs_plant_set_vbat(hs_plant *p, size_t axis, double vbat_V)
 {
 	/* A non-finite or negative supply would poison the state: hold 0 V. */
-	p->vbat[axis] = isfinite(vbat_V) && vbat_V > 0.0 ? vbat_V : 0.0;
+	p->b[axis / HS_LANES].vbat[axis % HS_LANES] = isfinite(vbat_V) && vbat_V > 0.0 ? vbat_V : 0.0;
+}
+
+static int64_t lane_count(const hs_plant *p, size_t k)
+{
+	const block *b = &p->b[k / HS_LANES];
+	size_t l = k % HS_LANES;
+	return hs_encoder_count((int64_t)b->rev[l], b->frac[l], p->cpr[k]);
 }
 
 static inline double sign_or(double x, double if_zero)
@@ -114,103 +145,122 @@ static inline double sign_or(double x, double if_zero)
 	return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : if_zero);
 }
 
-/* One step of axes [first, first+count). want_pre is a compile-time
- * constant at each call site, so the sample stores vanish when unused. */
-static inline __attribute__((always_inline)) void
-step_kernel(hs_plant *p, size_t first, size_t count, const double *restrict duty,
-	    const double *restrict load, hs_axis_sample *restrict pre, const bool want_pre)
+/* One step of lane l of block b: the whole lap of the physics. Written
+ * with double-valued selects only (no bool temporaries, no branches) so
+ * that a loop over the lanes of a block becomes straight SIMD code. */
+static inline __attribute__((always_inline)) void lane_step(block *restrict b, size_t l, double d,
+							  double load)
 {
-	for (size_t j = 0; j < count; j++) {
-		const size_t k = first + j;
-		double d = duty[j];
-		const bool d_bad = !isfinite(d);
-		d = d_bad ? 0.0 : d;
-		const double lo = p->dmin[k];
-		const bool d_clamp = (d < lo) | (d > 1.0);
-		d = d < lo ? lo : (d > 1.0 ? 1.0 : d);
-		p->n_nan[k] += d_bad;
-		p->n_clamp[k] += d_clamp;
+	const double finite_d = fabs(d) <= 1e300 ? d : 0.0; /* NaN, inf -> 0 */
+	b->n_nan[l] += finite_d == d ? 0.0 : 1.0;
+	const double lo = b->dmin[l];
+	const double dc = finite_d < lo ? lo : (finite_d > 1.0 ? 1.0 : finite_d);
+	b->n_clamp[l] += dc == finite_d ? 0.0 : 1.0;
 
-		const double V = d * p->vbat[k];
-		const double tl = load[j] * p->inv_gear[k];
-		const double i0 = p->i[k], w0 = p->w[k], fr = p->tc[k];
+	const double V = dc * b->vbat[l];
+	const double tl = load * b->inv_gear[l];
+	const double i0 = b->i[l], w0 = b->w[l], fr = b->tc[l];
 
-		/* Net drive torque with the rotor still, at both ends of the step
-		 * (the current is first order then, so these are its extremes). */
-		const double ic0 = p->cis[k] * i0 + p->civ[k] * V;
-		const double is1 = p->sa[k] * i0 + p->sb[k] * V;
-		const double drive0 = p->kt[k] * ic0 - tl;
-		const double drive1 = p->kt[k] * (p->cis[k] * is1 + p->civ[k] * V) - tl;
-		const bool stuck = (w0 == 0.0) & (fr > 0.0) & (fabs(drive0) <= fr) & (fabs(drive1) <= fr);
-		const double breakaway = fabs(drive1) > fr ? drive1 : drive0;
-		const double sgn = sign_or(w0, sign_or(breakaway, 0.0));
-		const double te = tl + fr * sgn;
+	/* Net drive torque with the rotor still, at both ends of the step (the
+	 * current is first order then, so these are its extremes). The rotor
+	 * stays stuck while both are within the friction; stick_Nm is the
+	 * friction, or -1 without friction so that nothing ever sticks. */
+	const double ic0 = b->cis[l] * i0 + b->civ[l] * V;
+	const double is1 = b->sa[l] * i0 + b->sb[l] * V;
+	const double drive0 = b->kt[l] * ic0 - tl;
+	const double drive1 = b->kt[l] * (b->cis[l] * is1 + b->civ[l] * V) - tl;
+	const double held = fabs(drive0) <= b->stick_Nm[l] ? (fabs(drive1) <= b->stick_Nm[l] ? 1.0 : 0.0) : 0.0;
+	const double stuck = w0 == 0.0 ? held : 0.0;
+	const double breakaway = fabs(drive1) > fr ? drive1 : drive0;
+	const double sgn = sign_or(w0, sign_or(breakaway, 0.0));
+	const double te = tl + fr * sgn;
 
-		double i1 = p->a00[k] * i0 + p->a01[k] * w0 + p->b00[k] * V + p->b01[k] * te;
-		double w1 = p->a10[k] * i0 + p->a11[k] * w0 + p->b10[k] * V + p->b11[k] * te;
-		double dth = p->a20[k] * i0 + p->a21[k] * w0 + p->b20[k] * V + p->b21[k] * te;
-		i1 = stuck ? is1 : i1;
-		w1 = stuck ? 0.0 : w1;
-		dth = stuck ? 0.0 : dth;
-		/* Friction cannot reverse the motion: a speed that would cross
-		 * zero within the step stops at zero (and sticks next step), and
-		 * the angle does not step backwards either. */
-		w1 = (fr > 0.0) & (w1 * sgn < 0.0) ? 0.0 : w1;
-		dth = (fr > 0.0) & (dth * sgn < 0.0) ? 0.0 : dth;
+	double i1 = b->a00[l] * i0 + b->a01[l] * w0 + b->b00[l] * V + b->b01[l] * te;
+	double w1 = b->a10[l] * i0 + b->a11[l] * w0 + b->b10[l] * V + b->b11[l] * te;
+	double dth = b->a20[l] * i0 + b->a21[l] * w0 + b->b20[l] * V + b->b21[l] * te;
+	i1 = stuck != 0.0 ? is1 : i1;
+	w1 = stuck != 0.0 ? 0.0 : w1;
+	dth = stuck != 0.0 ? 0.0 : dth;
+	/* Friction cannot reverse the motion: a speed that would cross zero
+	 * within the step stops at zero (and sticks next step), and the angle
+	 * does not step backwards either. fr = 0 makes both products 0. */
+	w1 = w1 * sgn * fr < 0.0 ? 0.0 : w1;
+	dth = dth * sgn * fr < 0.0 ? 0.0 : dth;
 
-		/* Beyond these the numbers mean nothing (and an angle step past
-		 * 2^63 counts could not be held); fabs(NaN) < x is false. */
-		const bool finite = (fabs(i1) < 1e9) & (fabs(w1) < 1e9) & (fabs(dth) < 1e9);
-		p->n_nonfinite[k] += !finite;
-		p->flags[k] |= finite ? 0 : HS_AXIS_FAULT_NONFINITE;
-		i1 = finite ? i1 : i0;
-		w1 = finite ? w1 : w0;
-		dth = finite ? dth : 0.0;
+	/* Beyond 1e9 (A, rad/s, turns per step) the numbers mean nothing, and
+	 * a step past 2^63 counts could not be held. NaN fails the compare. */
+	const double good = fabs(i1) + fabs(w1) + fabs(dth) < 1e9 ? 1.0 : 0.0;
+	b->n_bad[l] += 1.0 - good;
+	b->bad[l] = good != 0.0 ? b->bad[l] : 1.0;
+	i1 = good != 0.0 ? i1 : i0;
+	w1 = good != 0.0 ? w1 : w0;
+	dth = good != 0.0 ? dth : 0.0;
 
-		if (want_pre) {
-			pre[j].duty = d;
-			pre[j].voltage_V = V;
-			pre[j].current_A = ic0 + p->ciw[k] * w0;
-			pre[j].torque_Nm = p->kt[k] * pre[j].current_A;
-			pre[j].omega_rad_s = w0;
-			pre[j].theta_rad = ((double)p->rev[k] + p->frac[k]) * TWO_PI;
-			pre[j].count = hs_encoder_wrap(p->count[k], (unsigned)p->bits[k]);
-		}
+	/* Whole turns apart from the fraction: full resolution at any angle.
+	 * f = -tiny can round to exactly 1.0 after the subtraction. */
+	const double f = b->frac[l] + dth;
+	const double fl = floor(f);
+	const double fr1 = f - fl;
+	b->frac[l] = fr1 >= 1.0 ? fr1 - 1.0 : fr1;
+	b->rev[l] += fr1 >= 1.0 ? fl + 1.0 : fl;
+	const double sat = fabs(dth) > b->max_dth_rev[l] ? 1.0 : 0.0;
+	b->n_sat[l] += sat;
+	b->sat[l] = sat;
 
-		/* Whole revolutions in an integer, the fraction in [0, 1): the
-		 * angle keeps full resolution however long the run. */
-		double f = p->frac[k] + dth;
-		double fl = floor(f);
-		int64_t rev = p->rev[k] + (int64_t)fl;
-		f -= fl;
-		const bool wrap = f >= 1.0; /* f = -tiny rounds to 1.0 */
-		f -= wrap ? 1.0 : 0.0;
-		rev += wrap;
-		const int64_t c = rev * p->cpr[k] + (int64_t)floor(f * p->cprd[k]);
-		const int64_t dc = c - p->count[k];
-		const bool sat = (dc > p->maxdelta[k]) | (dc < -p->maxdelta[k]);
-		p->n_sat[k] += sat;
-		p->flags[k] = (p->flags[k] & ~(int64_t)HS_AXIS_ENC_SATURATED) |
-			      (sat ? HS_AXIS_ENC_SATURATED : 0);
+	b->i[l] = i1;
+	b->w[l] = w1;
+	b->last_v[l] = V;
+}
 
-		p->i[k] = i1;
-		p->w[k] = w1;
-		p->frac[k] = f;
-		p->rev[k] = rev;
-		p->count[k] = c;
-		p->last_v[k] = V;
-		p->last_i[k] = p->cis[k] * i1 + p->civ[k] * V + p->ciw[k] * w1;
-	}
+/* Full blocks only, no samples: the SIMD path. */
+HS_SIMD_CLONES static void step_blocks(block *restrict b, size_t n_blocks,
+				       const double *restrict duty, const double *restrict load)
+{
+	for (size_t q = 0; q < n_blocks; q++, duty += HS_LANES, load += HS_LANES)
+		for (size_t l = 0; l < HS_LANES; l++)
+			lane_step(&b[q], l, duty[l], load[l]);
+}
+
+static void sample(const hs_plant *p, size_t k, hs_axis_sample *s)
+{
+	const block *b = &p->b[k / HS_LANES];
+	size_t l = k % HS_LANES;
+	s->voltage_V = b->last_v[l];
+	s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
+	s->omega_rad_s = b->w[l];
+	s->theta_rad = (b->rev[l] + b->frac[l]) * TWO_PI;
+	s->count = hs_encoder_wrap(lane_count(p, k), p->bits[k]);
 }
 
 void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *duty,
 			 const double *load_Nm, hs_axis_sample *pre)
 {
 	const double *load = load_Nm ? load_Nm : p->zero + first;
-	if (pre)
-		step_kernel(p, first, count, duty, load, pre, true);
-	else
-		step_kernel(p, first, count, duty, load, NULL, false);
+	size_t k = first, end = first + count;
+	while (k < end) {
+		if (!pre && k % HS_LANES == 0 && end - k >= HS_LANES) {
+			size_t nb = (end - k) / HS_LANES;
+			step_blocks(&p->b[k / HS_LANES], nb, duty + (k - first), load + (k - first));
+			k += nb * HS_LANES;
+			continue;
+		}
+		block *b = &p->b[k / HS_LANES];
+		size_t l = k % HS_LANES;
+		hs_axis_sample *s = pre ? &pre[k - first] : NULL;
+		if (s) {
+			/* the state at t[n], before the step */
+			sample(p, k, s);
+			const double i0 = b->i[l], w0 = b->w[l];
+			lane_step(b, l, duty[k - first], load[k - first]);
+			s->voltage_V = b->last_v[l];
+			s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
+			s->current_A = b->cis[l] * i0 + b->civ[l] * s->voltage_V + b->ciw[l] * w0;
+			s->torque_Nm = b->kt[l] * s->current_A;
+		} else {
+			lane_step(b, l, duty[k - first], load[k - first]);
+		}
+		k++;
+	}
 }
 
 void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_axis_sample *pre)
@@ -221,31 +271,38 @@ void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_ax
 
 void hs_plant_sensor(const hs_plant *p, size_t k, hs_axis_sensor *out)
 {
-	out->count = hs_encoder_wrap(p->count[k], (unsigned)p->bits[k]);
-	out->ab = hs_encoder_ab(p->count[k]);
-	out->index = hs_encoder_index(p->count[k], (uint32_t)p->cpr[k]);
-	out->omega_rad_s = p->w[k];
-	out->current_A = p->last_i[k];
-	out->voltage_V = p->last_v[k];
-	out->flags = (unsigned)p->flags[k];
+	const block *b = &p->b[k / HS_LANES];
+	size_t l = k % HS_LANES;
+	int64_t c = lane_count(p, k);
+	out->count = hs_encoder_wrap(c, p->bits[k]);
+	out->ab = hs_encoder_ab(c);
+	out->index = hs_encoder_index(c, p->cpr[k]);
+	out->omega_rad_s = b->w[l];
+	out->voltage_V = b->last_v[l];
+	out->current_A = b->cis[l] * b->i[l] + b->civ[l] * b->last_v[l] + b->ciw[l] * b->w[l];
+	out->flags = (b->bad[l] != 0.0 ? HS_AXIS_FAULT_NONFINITE : 0u) |
+		     (b->sat[l] != 0.0 ? HS_AXIS_ENC_SATURATED : 0u);
 }
 
 int64_t hs_plant_count_raw(const hs_plant *p, size_t axis)
 {
-	return p->count[axis];
+	return lane_count(p, axis);
 }
 
-double hs_plant_theta_rad(const hs_plant *p, size_t axis)
+double hs_plant_theta_rad(const hs_plant *p, size_t k)
 {
-	return ((double)p->rev[axis] + p->frac[axis]) * TWO_PI;
+	const block *b = &p->b[k / HS_LANES];
+	return (b->rev[k % HS_LANES] + b->frac[k % HS_LANES]) * TWO_PI;
 }
 
 void hs_plant_counters(const hs_plant *p, size_t k, hs_axis_counters *out)
 {
-	out->duty_nan = (uint64_t)p->n_nan[k];
-	out->duty_clamped = (uint64_t)p->n_clamp[k];
-	out->enc_saturated = (uint64_t)p->n_sat[k];
-	out->nonfinite_steps = (uint64_t)p->n_nonfinite[k];
+	const block *b = &p->b[k / HS_LANES];
+	size_t l = k % HS_LANES;
+	out->duty_nan = (uint64_t)b->n_nan[l];
+	out->duty_clamped = (uint64_t)b->n_clamp[l];
+	out->enc_saturated = (uint64_t)b->n_sat[l];
+	out->nonfinite_steps = (uint64_t)b->n_bad[l];
 }
 
 uint64_t hs_plant_steps(const hs_plant *p)

@@ -1,0 +1,7 @@
+#!/bin/sh
+# Runs the benchmarks in bench/ against a build folder (default: build).
+# Figures are medians measured in this run; see README.md for the last ones.
+set -eu
+build=${1:-build}
+echo "== bench_step: ns per axis-step (plant step vs a bare loop)"
+"$build/bench_step" --threads 2
