@@ -47,6 +47,10 @@ add_library(hilsim STATIC
   src/plant/hs_solver.c
   src/plant/hs_encoder.c
   src/plant/hs_plant.c
+  src/rt/hs_ring.c
+  src/rt/hs_stats.c
+  src/rt/hs_rt_setup.c
+  src/rt/hs_engine.c
   src/config/hs_ini.c
   src/config/hs_motor_config.c
   ${HS_PRESETS_C})
@@ -58,7 +62,9 @@ target_link_libraries(hilsim PUBLIC PkgConfig::INIH PkgConfig::LAPACKE ${CSV_LIB
 add_executable(hilsim_cli
   src/cli/main.c
   src/cli/cli_common.c
-  src/cli/cmd_sim.c)
+  src/cli/cli_rt.c
+  src/cli/cmd_sim.c
+  src/cli/cmd_latency.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 

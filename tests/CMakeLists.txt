@@ -13,7 +13,11 @@ hs_test(test_encoder)
 hs_test(test_friction)
 hs_test(test_duty)
 hs_test(test_config)
+hs_test(test_engine)
+hs_test(test_ring_stats)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
+add_test(NAME cli_rt COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_rt.sh
+         $<TARGET_FILE:hilsim_cli>)

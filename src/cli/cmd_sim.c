@@ -10,8 +10,10 @@
 #include "../util/hs_format.h"
 #include "../util/hs_profile.h"
 #include "cli.h"
+#include "cli_rt.h"
 #include "hilsim/config.h"
 #include "hilsim/plant.h"
+#include "hilsim/ring.h"
 
 #define RPM_PER_RAD_S (60.0 / 6.283185307179586)
 
@@ -38,7 +40,15 @@ static void sim_usage(FILE *f)
 		"  -o, --out FILE           trace file, '-' for stdout (default -)\n"
 		"      --every N            write every N-th step only (default 1)\n"
 		"  -q, --quiet              no summary or progress on stderr\n"
-		"  -h, --help               this text\n\n"
+		"      --realtime           pace the steps in real time with the engine: one\n"
+		"                           step per period, period = dt (>= 20 us); cycles\n"
+		"                           the engine skips are stepped late, so simulated\n"
+		"                           time stays locked to wall time\n"
+		"      --help               this text\n\n"
+		"with --realtime, also:\n"
+		"      --priority N, --affinity CPU, --mlockall, --require-rt, --wake MODE,\n"
+		"      --margin US, --overrun count|hold|stop, --catch-up, --grace N,\n"
+		"      --histogram US       as for 'hilsim latency' (see its --help)\n\n"
 		"presets: re30-48v (48 V graphite-brush motor; see docs/plant.md)\n"
 		"exit codes: 0 ok, 1 runtime failure (non-finite state, write error), 2 usage\n");
 }
@@ -47,13 +57,16 @@ typedef struct sim_opts {
 	const char *motor, *duty_file, *out;
 	double dt_s, duration_s, duty, load_Nm;
 	hs_solver solver;
-	bool ignore_L, force, quiet;
+	bool ignore_L, force, quiet, realtime;
 	uint64_t every;
+	hs_engine_cfg rt;
+	bool rt_given;
 } sim_opts;
 
 static int parse(int argc, char **argv, sim_opts *o)
 {
-	enum { O_DT = 256, O_DUTY, O_DUTY_FILE, O_LOAD, O_SOLVER, O_NO_L, O_FORCE, O_EVERY };
+	enum { O_DT = 256, O_DUTY, O_DUTY_FILE, O_LOAD, O_SOLVER, O_NO_L, O_FORCE, O_EVERY, O_RT,
+	       O_HELP };
 	static const struct option longs[] = {
 		{"motor", required_argument, 0, 'm'}, {"dt", required_argument, 0, O_DT},
 		{"duration", required_argument, 0, 'T'}, {"duty", required_argument, 0, O_DUTY},
@@ -62,13 +75,15 @@ static int parse(int argc, char **argv, sim_opts *o)
 		{"solver", required_argument, 0, O_SOLVER},
 		{"ignore-inductance", no_argument, 0, O_NO_L}, {"force", no_argument, 0, O_FORCE},
 		{"out", required_argument, 0, 'o'}, {"every", required_argument, 0, O_EVERY},
-		{"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+		{"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, O_HELP},
+		{"realtime", no_argument, 0, O_RT}, HS_RT_LONG_OPTIONS, {0, 0, 0, 0}};
 	*o = (sim_opts){.motor = "re30-48v", .out = "-", .dt_s = 1e-4, .duration_s = 0.1,
 			.duty = 1.0, .solver = HS_SOLVER_ZOH, .every = 1};
+	hs_engine_cfg_defaults(&o->rt);
 	bool duty_given = false;
 	int c;
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "m:T:o:qh", longs, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "m:T:o:q", longs, NULL)) != -1) {
 		switch (c) {
 		case 'm': o->motor = optarg; break;
 		case O_DT:
@@ -99,8 +114,14 @@ static int parse(int argc, char **argv, sim_opts *o)
 			if (!hs_opt_u64("sim", "--every", optarg, 1, UINT32_MAX, &o->every)) return -1;
 			break;
 		case 'q': o->quiet = true; break;
-		case 'h': sim_usage(stdout); return 1;
-		default: return -1;
+		case O_HELP: sim_usage(stdout); return 1;
+		case O_RT: o->realtime = true; break;
+		default: {
+			int r = hs_cli_rt_option("sim", c, optarg, &o->rt);
+			if (r != 1)
+				return -1;
+			o->rt_given = true;
+		}
 		}
 	}
 	if (optind < argc) {
@@ -110,6 +131,20 @@ static int parse(int argc, char **argv, sim_opts *o)
 	if (duty_given && o->duty_file) {
 		fprintf(stderr, "hilsim sim: give --duty or --duty-file, not both\n");
 		return -1;
+	}
+	if (o->rt_given && !o->realtime) {
+		fprintf(stderr, "hilsim sim: real-time options need --realtime\n");
+		return -1;
+	}
+	if (o->realtime) {
+		if (o->dt_s < 20e-6 || o->dt_s > 1.0) {
+			fprintf(stderr, "hilsim sim: --realtime: --dt %g s: the period must be 20 us .. 1 s\n",
+				o->dt_s);
+			return -1;
+		}
+		o->rt.period_ns = llround(o->dt_s * 1e9);
+		if (!hs_cli_rt_finish("sim", &o->rt))
+			return -1;
 	}
 	return 0;
 }
@@ -124,6 +159,107 @@ static void write_row(FILE *f, double t, const hs_axis_sample *s)
 		hs_format_double(b[3], 32, s->current_A), hs_format_double(b[4], 32, s->torque_Nm),
 		hs_format_double(b[5], 32, s->omega_rad_s), hs_format_double(b[6], 32, s->theta_rad),
 		s->count);
+}
+
+/* --realtime: the engine paces the plant; rows travel to this thread
+ * through an SPSC ring and are written here, never on the RT thread. */
+typedef struct trace_rec {
+	double t_s;
+	hs_axis_sample s;
+} trace_rec;
+
+typedef struct rt_sim {
+	const sim_opts *o;
+	hs_plant *plant;
+	const hs_profile *prof;
+	size_t cursor;
+	uint64_t done, n_steps; /* physics steps taken, and to take (n_steps + 1 rows) */
+	bool safe;
+	hs_ring trace;
+	FILE *out;
+	hs_axis_sample last;
+} rt_sim;
+
+static bool rt_step(void *user, const hs_cycle *c)
+{
+	rt_sim *r = user;
+	/* Step up to cycle n inclusive: more than one step when the engine
+	 * skipped cycles, so sim time t = n*dt stays on the wall clock. */
+	while (r->done <= c->n && r->done <= r->n_steps) {
+		double t = (double)r->done * r->o->dt_s;
+		double duty = r->safe ? 0.0
+			      : r->o->duty_file ? hs_profile_at(r->prof, &r->cursor, t)
+						: r->o->duty;
+		hs_plant_step(r->plant, &duty, &r->o->load_Nm, &r->last);
+		if (r->done % r->o->every == 0 || r->done == r->n_steps) {
+			trace_rec rec = {.t_s = t, .s = r->last};
+			hs_ring_push(&r->trace, &rec);
+		}
+		r->done++;
+	}
+	return r->done <= r->n_steps;
+}
+
+static void rt_safe(void *user)
+{
+	((rt_sim *)user)->safe = true;
+}
+
+static void rt_write(void *ctx)
+{
+	rt_sim *r = ctx;
+	trace_rec rec;
+	while (hs_ring_pop(&r->trace, &rec))
+		write_row(r->out, rec.t_s, &rec.s);
+}
+
+static int run_realtime(const sim_opts *o, hs_plant *plant, const hs_profile *prof, FILE *out,
+			uint64_t n_steps, hs_axis_sample *last)
+{
+	rt_sim r = {.o = o, .plant = plant, .prof = prof, .n_steps = n_steps, .out = out};
+	hs_err err;
+	if (hs_ring_init(&r.trace, 1 << 16, sizeof(trace_rec), &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		return HS_EXIT_FAIL;
+	}
+	hs_engine_ops ops = {.step = rt_step, .safe_state = rt_safe, .user = &r};
+	hs_engine *e;
+	int rc = HS_EXIT_USAGE;
+	if (hs_engine_new(&o->rt, &ops, &e, &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		goto done;
+	}
+	if (!o->quiet)
+		hs_cli_rt_report("sim", e, &o->rt);
+	if (hs_engine_start(e, &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		hs_engine_free(e);
+		goto done;
+	}
+	hs_monitor m = {.cmd = "sim", .quiet = o->quiet, .on_drain = rt_write, .ctx = &r};
+	hs_cli_monitor(e, &m);
+	hs_status st = hs_engine_join(e);
+	rt_write(&r);
+	if (!o->quiet)
+		hs_cli_summary(stderr, "hilsim sim --realtime", e, &o->rt);
+	rc = st == HS_OK ? HS_EXIT_OK : HS_EXIT_FAIL;
+	if (st != HS_OK)
+		fprintf(stderr, "hilsim sim: stopped on an overrun (--overrun stop): safe state, duty 0\n");
+	if (r.done <= n_steps && st == HS_OK) {
+		fprintf(stderr, "hilsim sim: interrupted at t = %g s of %g s\n",
+			(double)r.done * o->dt_s, (double)n_steps * o->dt_s);
+	}
+	if (hs_ring_dropped(&r.trace)) {
+		fprintf(stderr, "hilsim sim: %" PRIu64 " trace rows lost: the writer fell behind "
+				"(use --every or a faster disk)\n",
+			hs_ring_dropped(&r.trace));
+		rc = HS_EXIT_FAIL;
+	}
+	*last = r.last;
+	hs_engine_free(e);
+done:
+	hs_ring_deinit(&r.trace);
+	return rc;
 }
 
 int hs_cmd_sim(int argc, char **argv)
@@ -180,11 +316,16 @@ int hs_cmd_sim(int argc, char **argv)
 
 	/* Rows for t = 0 .. duration inclusive: n_steps + 1 samples. */
 	uint64_t n_steps = (uint64_t)llround(o.duration_s / o.dt_s);
-	bool progress = !o.quiet && isatty(STDERR_FILENO);
+	bool progress = !o.quiet && isatty(STDERR_FILENO) && !o.realtime;
 	double t_start = hs_now_s(), t_shown = t_start;
 	size_t cursor = 0;
-	hs_axis_sample s;
-	for (uint64_t n = 0; n <= n_steps; n++) {
+	hs_axis_sample s = {0};
+	if (o.realtime) {
+		exit_code = run_realtime(&o, plant, &prof, out, n_steps, &s);
+		if (exit_code == HS_EXIT_USAGE)
+			goto done;
+	}
+	for (uint64_t n = 0; n <= n_steps && !o.realtime; n++) {
 		double t = (double)n * o.dt_s; /* t0 + n*dt, never summed */
 		double duty = o.duty_file ? hs_profile_at(&prof, &cursor, t) : o.duty;
 		hs_plant_step(plant, &duty, &o.load_Nm, &s);
@@ -197,7 +338,8 @@ int hs_cmd_sim(int argc, char **argv)
 	}
 	if (progress)
 		fprintf(stderr, "\r\033[K");
-	exit_code = HS_EXIT_OK;
+	if (!o.realtime)
+		exit_code = HS_EXIT_OK;
 	if (fflush(out) != 0 || ferror(out)) {
 		fprintf(stderr, "hilsim sim: writing %s failed\n", o.out);
 		exit_code = HS_EXIT_FAIL;

@@ -11,7 +11,8 @@ typedef struct command {
 } command;
 
 static const command commands[] = {
-	{"sim", hs_cmd_sim, "simulate the motor offline (MIL), faster than real time, to a CSV trace"},
+	{"sim", hs_cmd_sim, "simulate the motor offline (MIL) or paced in real time, to a CSV trace"},
+	{"latency", hs_cmd_latency, "measure this machine's real-time floor (cyclictest-style flags)"},
 };
 
 static void usage(FILE *f)

@@ -1,0 +1,69 @@
+#!/bin/sh
+# hilsim latency and hilsim sim --realtime from the command line. Nothing
+# here asserts how fast the machine is: only what is reported, and that it
+# is consistent.
+# usage: test_cli_rt.sh HILSIM
+set -u
+hs=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0
+fail=0
+check() {
+	name=$1
+	shift
+	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
+}
+
+check "latency --help exits 0" "$hs" latency --help >/dev/null
+"$hs" latency --help | grep -q -- "--loops"
+check "latency --help documents cyclictest's -l" test $? = 0
+
+"$hs" latency -q -l 300 -i 500 --json "$tmp/l.json" >"$tmp/l.txt"
+check "latency -l 300 exits 0" test $? = 0
+for key in min_us avg_us p50_us p99_us p999_us max_us overruns cycles histogram; do
+	check "json has $key" grep -q "\"$key\"" "$tmp/l.json"
+done
+check "json counts 300 cycles" grep -q '"cycles": 300,' "$tmp/l.json"
+# the histogram counts (plus overflow) add up to the cycle count
+total=$(tr -d '\n' <"$tmp/l.json" | sed 's/.*"overflow": \([0-9]*\), "counts": \[\([0-9, ]*\)\].*/\1 \2/' | tr ', ' '\n\n' | awk '{s += $1} END {print s}')
+check "histogram + overflow = 300 (got $total)" test "$total" = 300
+check "summary shows overruns" grep -q "overruns" "$tmp/l.txt"
+
+"$hs" latency -q -l 100 -i 1000 --wake hybrid --margin 200 -h 50 >"$tmp/h.txt"
+check "hybrid with -h prints the histogram" grep -q "# histogram of wake latency" "$tmp/h.txt"
+
+"$hs" latency -i 5 -l 10 2>/dev/null
+check "interval below 20 us exits 2" test $? = 2
+"$hs" latency --wake nap -l 10 2>/dev/null
+check "unknown wake mode exits 2" test $? = 2
+"$hs" latency -p 100 -l 10 2>/dev/null
+check "priority 100 exits 2" test $? = 2
+"$hs" latency --require-rt -l 10 2>"$tmp/e"
+check "require-rt without -p exits 2" test $? = 2
+check "and says it needs -p" grep -q "needs a SCHED_FIFO priority" "$tmp/e"
+
+if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
+	setpriv --reuid=65534 --regid=65534 --clear-groups "$hs" latency -q -p 80 --require-rt -l 10 2>"$tmp/e"
+	check "require-rt as nobody exits 2" test $? = 2
+	check "and names SCHED_FIFO" grep -q "SCHED_FIFO priority 80: failed" "$tmp/e"
+	setpriv --reuid=65534 --regid=65534 --clear-groups "$hs" latency -q -p 80 -l 10 2>"$tmp/e" >/dev/null
+	check "without require-rt, nobody still runs (best effort)" test $? = 0
+	"$hs" latency -p 80 -l 10 -q 2>/dev/null >/dev/null
+	check "root with -p 80 runs" test $? = 0
+fi
+
+# Real-time pacing changes when rows are computed, never what they are.
+"$hs" sim -q --dt 1e-3 --duration 0.3 --duty 0.7 --out "$tmp/off.csv"
+"$hs" sim -q --realtime --dt 1e-3 --duration 0.3 --duty 0.7 --out "$tmp/rt.csv"
+check "sim --realtime exits 0" test $? = 0
+check "sim --realtime trace is byte-identical to offline" cmp -s "$tmp/off.csv" "$tmp/rt.csv"
+"$hs" sim --realtime --dt 1e-3 --duration 0.05 --out /dev/null 2>"$tmp/s"
+check "sim --realtime prints the timing summary" grep -q "wake latency" "$tmp/s"
+"$hs" sim --realtime --dt 1e-6 --out /dev/null 2>/dev/null
+check "sim --realtime with dt below 20 us exits 2" test $? = 2
+"$hs" sim --wake spin --out /dev/null 2>/dev/null
+check "rt options without --realtime exit 2" test $? = 2
+
+echo "$pass passed, $fail failed"
+test "$fail" = 0
