@@ -51,27 +51,43 @@ add_library(hilsim STATIC
   src/rt/hs_stats.c
   src/rt/hs_rt_setup.c
   src/rt/hs_engine.c
+  src/link/hs_proto.c
+  src/link/hs_cobs.c
+  src/link/hs_transport.c
+  src/link/hs_udp.c
+  src/link/hs_serial.c
+  src/link/hs_link.c
+  src/hil/hs_hil.c
+  src/scenario/hs_metrics.c
+  src/ecu/hs_ecu.c
   src/config/hs_ini.c
   src/config/hs_motor_config.c
   ${HS_PRESETS_C})
 target_include_directories(hilsim PUBLIC ${CMAKE_SOURCE_DIR}/include
                                   PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
-target_link_libraries(hilsim PUBLIC PkgConfig::INIH PkgConfig::LAPACKE ${CSV_LIB} ${M_LIB}
-                      Threads::Threads)
+find_package(ZLIB REQUIRED)
+target_link_libraries(hilsim PUBLIC PkgConfig::INIH PkgConfig::LAPACKE ZLIB::ZLIB ${CSV_LIB}
+                      ${M_LIB} Threads::Threads)
+
+add_executable(hilsim_ecu ecu/hilsim_ecu.c)
+set_target_properties(hilsim_ecu PROPERTIES OUTPUT_NAME hilsim-ecu)
+target_link_libraries(hilsim_ecu PRIVATE hilsim)
 
 add_executable(hilsim_cli
   src/cli/main.c
   src/cli/cli_common.c
   src/cli/cli_rt.c
   src/cli/cmd_sim.c
-  src/cli/cmd_latency.c)
+  src/cli/cmd_latency.c
+  src/cli/cmd_run.c
+  src/cli/cmd_demo.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 
 add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE hilsim)
 
-install(TARGETS hilsim hilsim_cli)
+install(TARGETS hilsim hilsim_cli hilsim_ecu)
 install(DIRECTORY include/hilsim DESTINATION include)
 
 if(HS_BUILD_TESTS)

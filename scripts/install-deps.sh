@@ -4,7 +4,7 @@
 # Usage: scripts/install-deps.sh [--bench]   (--bench adds rt-tests and stress-ng)
 set -eu
 
-pkgs="cmake make gcc clang pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev gnuplot-nox"
+pkgs="cmake make gcc clang pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev zlib1g-dev gnuplot-nox"
 if [ "${1:-}" = "--bench" ]; then
 	pkgs="$pkgs rt-tests stress-ng"
 fi

@@ -11,6 +11,8 @@ enum { HS_EXIT_OK = 0, HS_EXIT_FAIL = 1, HS_EXIT_USAGE = 2 };
 /* Each sub-command: argv[0] is the command's name. Returns an exit code. */
 int hs_cmd_sim(int argc, char **argv);
 int hs_cmd_latency(int argc, char **argv);
+int hs_cmd_run(int argc, char **argv);
+int hs_cmd_demo(int argc, char **argv);
 
 /* Option value parsers: on a bad value they print
  * "hilsim CMD: --flag 'value': must be ..." to stderr and return false. */

@@ -40,7 +40,7 @@ enum {
 	"real-time options:\n"                                                              \
 	"  -p, --priority N     SCHED_FIFO priority 1..99 (default: none, SCHED_OTHER)\n"   \
 	"  -a, --affinity CPU   pin the real-time thread to CPU\n"                          \
-	"  -m, --mlockall       lock all memory (mlockall) and prefault\n"                   \
+	"      --mlockall       lock all memory (mlockall) and prefault (latency: -m)\n"     \
 	"      --require-rt     refuse to start unless SCHED_FIFO, mlockall and\n"           \
 	"                       /dev/cpu_dma_latency all succeed (implies -m)\n"             \
 	"      --wake MODE      sleep | hybrid | spin (default sleep)\n"                     \

@@ -8,7 +8,7 @@
 #include <unistd.h>
 
 #include "../util/hs_format.h"
-#include "../util/hs_profile.h"
+#include "hilsim/profile.h"
 #include "cli.h"
 #include "cli_rt.h"
 #include "hilsim/config.h"

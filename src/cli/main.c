@@ -13,6 +13,8 @@ typedef struct command {
 static const command commands[] = {
 	{"sim", hs_cmd_sim, "simulate the motor offline (MIL) or paced in real time, to a CSV trace"},
 	{"latency", hs_cmd_latency, "measure this machine's real-time floor (cyclictest-style flags)"},
+	{"run", hs_cmd_run, "the HIL server: play the motor for an ECU over UDP or serial"},
+	{"demo", hs_cmd_demo, "closed-loop demo: hilsim run + hilsim-ecu over UDP, trace and plot"},
 };
 
 static void usage(FILE *f)

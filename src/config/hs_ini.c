@@ -126,7 +126,8 @@ hs_status hs_parse_double(const char *s, double *out)
 	char *end;
 	errno = 0;
 	double v = strtod(s, &end);
-	if (end == s || *end != '\0' || !isfinite(v) || errno == ERANGE)
+	/* ERANGE with a tiny result is underflow to a subnormal: a fine value */
+	if (end == s || *end != '\0' || !isfinite(v) || (errno == ERANGE && fabs(v) > 1.0))
 		return HS_ERR_PARSE;
 	*out = v;
 	return HS_OK;

@@ -1,0 +1,72 @@
+#!/bin/sh
+# Wake latency of cyclictest (rt-tests) and hilsim latency, back to back,
+# same interval, priority, loop count and load; idle, then under stress-ng.
+# Percentiles for both come from their 1 us histograms by nearest rank.
+#   usage: bench/latency.sh [BUILD]   env: LOOPS (10000) INTERVAL (1000 us) PRIO (80)
+set -eu
+build=${1:-build}
+hs=$build/hilsim
+loops=${LOOPS:-10000}
+interval=${INTERVAL:-1000}
+prio=${PRIO:-80}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"; [ -n "${stress_pid:-}" ] && kill "$stress_pid" 2>/dev/null; true' EXIT
+
+# stdin: "bin count" lines; prints p50 p99 p99.9 by nearest rank
+pcts() {
+	awk -v over="$1" '{ b[n] = $1; c[n] = $2; tot += $2; n++ }
+	END { tot += over; split("0.5 0.99 0.999", q, " ");
+	  for (j = 1; j <= 3; j++) { r = q[j] * tot; r = (r == int(r)) ? r : int(r) + 1; s = 0; v = "ovf";
+	    for (i = 0; i < n; i++) { s += c[i]; if (s >= r) { v = b[i] + 0; break } }
+	    printf "%s ", v } }'
+}
+
+# timed OUT CMD...: runs CMD with stdout to OUT; prints its CPU seconds
+# (user+sys) and CPU % of one core over its wall time, via /usr/bin/time
+timed() {
+	out=$1
+	shift
+	/usr/bin/time -f "%U %S %e" -o "$tmp/time" "$@" >"$out"
+	awk '{ printf "%.2f %.1f", $1 + $2, 100 * ($1 + $2) / $3 }' "$tmp/time"
+}
+
+run_cyclictest() {
+	cpu=$(timed "$tmp/ct.txt" cyclictest -q -m -p "$prio" -i "$interval" -l "$loops" -h 2000)
+	grep -E '^[0-9]+ [0-9]+$' "$tmp/ct.txt" >"$tmp/ct.hist"
+	over=$(sed -n 's/^# Histogram Overflows: *0*\([0-9]\)/\1/p' "$tmp/ct.txt")
+	max=$(sed -n 's/^# Max Latencies: *0*\([0-9]\)/\1/p' "$tmp/ct.txt")
+	echo "$(pcts "${over:-0}" <"$tmp/ct.hist")$max $cpu"
+}
+
+run_hilsim() {
+	cpu=$(timed /dev/null "$hs" latency -q -m -p "$prio" -i "$interval" -l "$loops" -h 2000 \
+		--wake "$1" --json "$tmp/hs.json")
+	j() { sed -n "s/^  \"$1\": \([0-9.]*\),*/\1/p" "$tmp/hs.json"; }
+	echo "$(j p50_us) $(j p99_us) $(j p999_us) $(j max_us) $cpu"
+}
+
+table() {
+	ct=$(run_cyclictest)
+	hsl=$(run_hilsim sleep)
+	hyb=$(run_hilsim hybrid)
+	echo "| tool | p50 us | p99 us | p99.9 us | max us | CPU s | CPU % |"
+	echo "|---|---:|---:|---:|---:|---:|---:|"
+	echo "$ct" | awk '{ printf "| cyclictest | %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $6 }'
+	echo "$hsl" | awk '{ printf "| hilsim latency --wake sleep | %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $6 }'
+	echo "$hyb" | awk '{ printf "| hilsim latency --wake hybrid | %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $6 }'
+	echo "$ct|$hsl|$hyb" | awk -F'|' '{ split($1, c, " "); split($2, s, " "); split($3, h, " ");
+	  printf "\nratios: sleep/cyclictest p99 %.2f; cyclictest/hybrid p99.9 %.2f\n",
+	    (c[2] > 0 ? s[2] / c[2] : 0), (h[3] > 0 ? c[3] / h[3] : 99) }'
+}
+
+echo "## idle: $loops loops of $interval us, SCHED_FIFO $prio, mlockall"
+table
+echo
+echo "## under stress-ng --cpu 2 --vm 1 --vm-bytes 128M"
+stress-ng --cpu 2 --vm 1 --vm-bytes 128M --timeout 600s >/dev/null 2>&1 &
+stress_pid=$!
+sleep 1
+table
+kill "$stress_pid" 2>/dev/null || true
+wait "$stress_pid" 2>/dev/null || true
+stress_pid=

@@ -1,0 +1,349 @@
+/* hilsim-ecu: the reference ECU. A PID speed controller of the kind motor
+ * firmware runs, talking to hilsim only over the wire:
+ *
+ *   speed   from the encoder count difference between two replies over
+ *           the sim-time difference (as firmware with a timestamped
+ *           capture does), wrap-aware for the counter width, then a
+ *           first-order low-pass filter
+ *   PID     on the filtered speed in rad/s, derivative on the measurement,
+ *           output clamped to the duty range, conditional integration as
+ *           anti-windup (the integrator stops while the output is
+ *           saturated in the direction of the error)
+ *   pacing  its own fixed period on CLOCK_MONOTONIC absolute deadlines, or
+ *           --lockstep: send, wait for the reply, repeat, as fast as
+ *           hilsim answers
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <inttypes.h>
+#include <math.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include "hilsim/ecu.h"
+#include "hilsim/profile.h"
+
+#define TWO_PI 6.283185307179586
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: hilsim-ecu [OPTIONS]\n\n"
+		"The reference ECU: a PID speed controller that drives hilsim over the wire.\n\n"
+		"options:\n"
+		"  -l, --link SPEC        udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
+		"                         (default udp:127.0.0.1:47800)\n"
+		"  -i, --period US        control period in us (default 1000)\n"
+		"  -s, --setpoint LIST    setpoint profile in rpm: T=RPM steps to RPM at T s,\n"
+		"                         T~RPM ramps to RPM, reaching it at T s; comma-separated\n"
+		"                         (default \"0=0,0.1=3000,0.9=6000,1.7=1500\")\n"
+		"      --setpoint-file F  the same as a CSV with columns t_s,rpm[,ramp]\n"
+		"  -T, --duration S       run this long (default: last setpoint + 0.8 s)\n"
+		"      --kp K             proportional gain, duty per rad/s (default 4.9e-4)\n"
+		"      --ki K             integral gain, duty per rad (default 0.168)\n"
+		"      --kd K             derivative gain, duty per rad/s^2 (default 0)\n"
+		"      --lpf-hz F         speed filter cut-off (default 150)\n"
+		"      --cpr N            encoder counts per revolution (default 2000)\n"
+		"      --counter-bits N   encoder counter width 16, 32, 64 (default 32)\n"
+		"      --bipolar          duty range -1..1 (default 0..1)\n"
+		"      --lockstep         no pacing: one command, one reply, repeat\n"
+		"      --timeout-ms N     lockstep: how long to wait for a reply (default 1000)\n"
+		"      --log FILE         CSV: t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n"
+		"                         (t_s: the ECU's time; sim_t_s: hilsim's sim time in\n"
+		"                         the newest reply, -1 before the first)\n"
+		"      --reply-log FILE   every reply frame in hex, one per line (byte-exact)\n"
+		"  -p, --priority N       run the control loop at SCHED_FIFO N\n"
+		"  -q, --quiet            no summary\n"
+		"      --help             this text\n\n"
+		"The defaults are tuned for the re30-48v preset: a PI loop with its zero on\n"
+		"the mechanical pole (Ki/Kp = 1/tau_m) and a 150 rad/s crossover.\n"
+		"exit codes: 0 ok, 1 link failure (no replies), 2 usage\n");
+}
+
+typedef struct ecu_opts {
+	const char *link, *setpoint, *setpoint_file, *log, *reply_log;
+	double period_s, duration_s, kp, ki, kd, lpf_hz;
+	unsigned cpr, bits;
+	bool bipolar, lockstep, quiet;
+	int timeout_ms, priority;
+} ecu_opts;
+
+static volatile sig_atomic_t stop;
+static void on_signal(int s)
+{
+	(void)s;
+	stop = 1;
+}
+
+static bool num(const char *flag, const char *s, double lo, double hi, double *out)
+{
+	char *end;
+	double v = strtod(s, &end);
+	if (end == s || *end || !isfinite(v) || v < lo || v > hi) {
+		fprintf(stderr, "hilsim-ecu: %s '%s': must be a number in [%g, %g]\n", flag, s, lo, hi);
+		return false;
+	}
+	*out = v;
+	return true;
+}
+
+static int parse(int argc, char **argv, ecu_opts *o)
+{
+	enum { O_SPF = 300, O_KP, O_KI, O_KD, O_LPF, O_CPR, O_BITS, O_BIP, O_LOCK, O_TMO, O_LOG, O_RLOG,
+	       O_HELP };
+	static const struct option longs[] = {
+		{"link", required_argument, 0, 'l'}, {"period", required_argument, 0, 'i'},
+		{"setpoint", required_argument, 0, 's'}, {"setpoint-file", required_argument, 0, O_SPF},
+		{"duration", required_argument, 0, 'T'}, {"kp", required_argument, 0, O_KP},
+		{"ki", required_argument, 0, O_KI}, {"kd", required_argument, 0, O_KD},
+		{"lpf-hz", required_argument, 0, O_LPF}, {"cpr", required_argument, 0, O_CPR},
+		{"counter-bits", required_argument, 0, O_BITS}, {"bipolar", no_argument, 0, O_BIP},
+		{"lockstep", no_argument, 0, O_LOCK}, {"timeout-ms", required_argument, 0, O_TMO},
+		{"log", required_argument, 0, O_LOG}, {"reply-log", required_argument, 0, O_RLOG},
+		{"priority", required_argument, 0, 'p'}, {"quiet", no_argument, 0, 'q'},
+		{"help", no_argument, 0, O_HELP}, {0, 0, 0, 0}};
+	*o = (ecu_opts){.link = "udp:127.0.0.1:47800", .setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
+			.period_s = 1e-3, .duration_s = -1, .kp = 4.9e-4, .ki = 0.168, .kd = 0.0,
+			.lpf_hz = 150, .cpr = 2000, .bits = 32, .timeout_ms = 1000};
+	double v;
+	int c;
+	while ((c = getopt_long(argc, argv, "l:i:s:T:p:q", longs, NULL)) != -1) {
+		switch (c) {
+		case 'l': o->link = optarg; break;
+		case 'i':
+			if (!num("--period", optarg, 20, 1e6, &v)) return -1;
+			o->period_s = v * 1e-6;
+			break;
+		case 's': o->setpoint = optarg; break;
+		case O_SPF: o->setpoint_file = optarg; break;
+		case 'T':
+			if (!num("--duration", optarg, 0, 1e7, &o->duration_s)) return -1;
+			break;
+		case O_KP: if (!num("--kp", optarg, 0, 1e6, &o->kp)) return -1; break;
+		case O_KI: if (!num("--ki", optarg, 0, 1e6, &o->ki)) return -1; break;
+		case O_KD: if (!num("--kd", optarg, 0, 1e6, &o->kd)) return -1; break;
+		case O_LPF: if (!num("--lpf-hz", optarg, 0.1, 1e6, &o->lpf_hz)) return -1; break;
+		case O_CPR:
+			if (!num("--cpr", optarg, 4, 4e9, &v)) return -1;
+			o->cpr = (unsigned)v;
+			break;
+		case O_BITS:
+			if (!num("--counter-bits", optarg, 16, 64, &v) || (v != 16 && v != 32 && v != 64)) {
+				fprintf(stderr, "hilsim-ecu: --counter-bits must be 16, 32 or 64\n");
+				return -1;
+			}
+			o->bits = (unsigned)v;
+			break;
+		case O_BIP: o->bipolar = true; break;
+		case O_LOCK: o->lockstep = true; break;
+		case O_TMO:
+			if (!num("--timeout-ms", optarg, 1, 1e7, &v)) return -1;
+			o->timeout_ms = (int)v;
+			break;
+		case O_LOG: o->log = optarg; break;
+		case O_RLOG: o->reply_log = optarg; break;
+		case 'p':
+			if (!num("--priority", optarg, 1, 99, &v)) return -1;
+			o->priority = (int)v;
+			break;
+		case 'q': o->quiet = true; break;
+		case O_HELP: usage(stdout); return 1;
+		default: return -1;
+		}
+	}
+	if (optind < argc) {
+		fprintf(stderr, "hilsim-ecu: unexpected argument '%s'\n", argv[optind]);
+		return -1;
+	}
+	return 0;
+}
+
+/* Count difference as the counter register shows it: wrap-aware. */
+static int64_t count_delta(int64_t now, int64_t before, unsigned bits)
+{
+	uint64_t d = (uint64_t)now - (uint64_t)before;
+	if (bits == 16)
+		return (int16_t)(uint16_t)d;
+	if (bits == 32)
+		return (int32_t)(uint32_t)d;
+	return (int64_t)d;
+}
+
+typedef struct pid {
+	double kp, ki, kd, lo, hi;
+	double integ, prev_meas;
+	bool started;
+} pid;
+
+static double pid_update(pid *c, double sp, double meas, double dt)
+{
+	double e = sp - meas;
+	double d = c->started ? -(meas - c->prev_meas) / dt : 0.0; /* on the measurement */
+	c->prev_meas = meas;
+	c->started = true;
+	double u_raw = c->kp * e + c->integ + c->kd * d;
+	double u = u_raw < c->lo ? c->lo : u_raw > c->hi ? c->hi : u_raw;
+	/* integrate unless saturated with the error pushing further out */
+	bool pushing_out = (u_raw > c->hi && e > 0) || (u_raw < c->lo && e < 0);
+	if (!pushing_out)
+		c->integ += c->ki * e * dt;
+	return u;
+}
+
+static void hex_line(FILE *f, const uint8_t *p, size_t n)
+{
+	for (size_t k = 0; k < n; k++)
+		fprintf(f, "%02x", p[k]);
+	fputc('\n', f);
+}
+
+int main(int argc, char **argv)
+{
+	ecu_opts o;
+	int rc = parse(argc, argv, &o);
+	if (rc)
+		return rc > 0 ? 0 : 2;
+	hs_profile sp;
+	hs_err err;
+	hs_status st = o.setpoint_file ? hs_profile_load_csv(o.setpoint_file, "t_s", "rpm", &sp, &err)
+				       : hs_profile_parse(o.setpoint, &sp, &err);
+	if (st) {
+		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		return 2;
+	}
+	if (o.duration_s < 0)
+		o.duration_s = hs_profile_end_s(&sp) + 0.8;
+
+	hs_ecu *ecu;
+	if (hs_ecu_open(o.link, &ecu, &err)) {
+		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		return 2;
+	}
+	FILE *log = o.log ? fopen(o.log, "w") : NULL, *rlog = o.reply_log ? fopen(o.reply_log, "w") : NULL;
+	if ((o.log && !log) || (o.reply_log && !rlog)) {
+		fprintf(stderr, "hilsim-ecu: cannot open %s for writing\n", !log && o.log ? o.log : o.reply_log);
+		return 2;
+	}
+	if (log)
+		fprintf(log, "t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n");
+
+	struct sigaction sa = {.sa_handler = on_signal};
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGTERM, &sa, NULL);
+	if (o.priority) {
+		struct sched_param p = {.sched_priority = o.priority};
+		if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
+			fprintf(stderr, "hilsim-ecu: SCHED_FIFO %d: %s (running SCHED_OTHER)\n", o.priority,
+				strerror(errno));
+		if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+			fprintf(stderr, "hilsim-ecu: mlockall: %s\n", strerror(errno));
+	}
+
+	pid c = {.kp = o.kp, .ki = o.ki, .kd = o.kd, .lo = o.bipolar ? -1.0 : 0.0, .hi = 1.0};
+	const double alpha = 1.0 - exp(-TWO_PI * o.lpf_hz * o.period_s);
+	const uint64_t n_cycles = (uint64_t)llround(o.duration_s / o.period_s);
+	double duty = 0.0, speed_f = 0.0;
+	bool have_prev = false;
+	int64_t prev_count = 0;
+	uint64_t prev_sim_ns = 0, got_replies = 0, missed_replies = 0;
+	uint8_t status = 0, status_seen = 0;
+	size_t sp_cursor = 0;
+	hs_reply r;
+	struct timespec next;
+	clock_gettime(CLOCK_MONOTONIC, &next);
+
+	for (uint64_t k = 0; k <= n_cycles && !stop; k++) {
+		double t = (double)k * o.period_s;
+		bool fresh = false;
+		if (o.lockstep) {
+			/* the command for this step went out last iteration (or now, k = 0) */
+			if (k == 0)
+				hs_ecu_send(ecu, &duty, 1, 1, NULL);
+			hs_status rs = hs_ecu_recv(ecu, &r, o.timeout_ms, &err);
+			if (rs == HS_ERR_PROTO) {
+				fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+				break;
+			}
+			fresh = rs == HS_OK;
+			if (!fresh) {
+				missed_replies++;
+				if (got_replies == 0) {
+					fprintf(stderr, "hilsim-ecu: no reply from %s within %d ms\n", o.link,
+						o.timeout_ms);
+					break;
+				}
+			}
+		} else {
+			next.tv_nsec += (long)llround(o.period_s * 1e9);
+			while (next.tv_nsec >= 1000000000) {
+				next.tv_nsec -= 1000000000;
+				next.tv_sec++;
+			}
+			while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR && !stop)
+				;
+			/* the newest reply that arrived during the period */
+			hs_reply tmp;
+			while (hs_ecu_recv(ecu, &tmp, 0, &err) == HS_OK) {
+				r = tmp;
+				fresh = true;
+			}
+			if (!fresh)
+				missed_replies++;
+		}
+		if (fresh) {
+			got_replies++;
+			status = r.status;
+			status_seen |= r.status;
+			if (rlog) {
+				size_t len;
+				const uint8_t *raw = hs_ecu_last_frame(ecu, &len);
+				hex_line(rlog, raw, len);
+			}
+			if (have_prev && r.sim_time_ns > prev_sim_ns) {
+				double dt = (double)(r.sim_time_ns - prev_sim_ns) * 1e-9;
+				double w = (double)count_delta(r.axis[0].count, prev_count, o.bits) * TWO_PI /
+					   ((double)o.cpr * dt);
+				speed_f += alpha * (w - speed_f);
+			}
+			prev_count = r.axis[0].count;
+			prev_sim_ns = r.sim_time_ns;
+			have_prev = true;
+		}
+		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
+		double sp_rad_s = sp_rpm * TWO_PI / 60.0;
+		duty = k == n_cycles ? 0.0 : pid_update(&c, sp_rad_s, speed_f, o.period_s);
+		hs_ecu_send(ecu, &duty, 1, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
+		if (log)
+			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,
+				have_prev ? (double)prev_sim_ns * 1e-9 : -1.0, sp_rpm, speed_f * 60.0 / TWO_PI,
+				duty, have_prev ? prev_count : 0, status);
+	}
+	if (o.lockstep) /* the answer to the final zero-duty command */
+		hs_ecu_recv(ecu, &r, o.timeout_ms, &err);
+
+	hs_ecu_counts ec;
+	hs_ecu_counts_get(ecu, &ec);
+	uint64_t bad = 0;
+	for (int k = 0; k < HS_REJ_COUNT; k++)
+		bad += ec.rejected[k];
+	if (!o.quiet)
+		fprintf(stderr,
+			"hilsim-ecu: %" PRIu64 " commands sent, %" PRIu64 " replies, %" PRIu64
+			" cycles without a fresh reply, %" PRIu64 " bad frames dropped (crc %" PRIu64
+			"); status bits seen 0x%02x\n",
+			ec.sent, ec.replies, missed_replies, bad, ec.rejected[HS_REJ_CRC], status_seen);
+	(void)status;
+	if (log)
+		fclose(log);
+	if (rlog)
+		fclose(rlog);
+	hs_ecu_close(ecu);
+	hs_profile_free(&sp);
+	return got_replies ? 0 : 1;
+}

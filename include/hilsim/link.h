@@ -1,0 +1,76 @@
+/* The server side of the ECU link: a transport plus the codec, the
+ * allow-list, the last valid peer and counters by reject reason.
+ *
+ * The receive path only decodes: hs_link_poll drains what is waiting and
+ * keeps the newest valid command; the engine's cycle consumes it. Nothing
+ * blocks: poll and send are RT-safe (non-blocking system calls only).
+ * Counters are atomics, readable from any thread.
+ */
+#ifndef HILSIM_LINK_H
+#define HILSIM_LINK_H
+
+#include <netinet/in.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "hilsim/proto.h"
+#include "hilsim/status.h"
+#include "hilsim/transport.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HS_LINK_MAX_ALLOW 16
+
+typedef struct hs_link_cfg {
+	unsigned n_axes;                          /* commands must carry exactly this many */
+	struct in_addr allow[HS_LINK_MAX_ALLOW]; /* udp peers accepted; none = any */
+	unsigned n_allow;
+} hs_link_cfg;
+
+typedef struct hs_link_counts {
+	uint64_t frames;                    /* frames received, valid or not */
+	uint64_t commands;                  /* valid commands */
+	uint64_t rejected[HS_REJ_COUNT];    /* by reason */
+	uint64_t rejected_total;
+	uint64_t replies, replies_dropped;  /* sent / could not be sent */
+	uint64_t errors_sent;               /* version-mismatch error frames */
+} hs_link_counts;
+
+typedef struct hs_link hs_link; /* opaque */
+
+/* Parses "a.b.c.d[,e.f.g.h...]" into cfg's allow-list. */
+hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err);
+
+/* Takes ownership of t. Init time. */
+hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs_err *err);
+void hs_link_free(hs_link *l);
+
+/* Drains every frame waiting now; the newest valid command goes to
+ * *latest. Returns how many valid commands arrived. RT-safe. */
+unsigned hs_link_poll(hs_link *l, hs_command *latest);
+
+/* Receives frames until one valid command is decoded (true) or nothing is
+ * waiting (false). For lockstep, where every command counts. RT-safe. */
+bool hs_link_recv_one(hs_link *l, hs_command *cmd);
+
+/* Waits up to timeout_ms for the transport to become readable (poll(2)).
+ * Not for the real-time thread; lockstep uses it. */
+bool hs_link_wait(hs_link *l, int timeout_ms);
+
+/* Encodes and sends a reply to the last valid peer. False if no peer has
+ * spoken yet or the send failed (counted). RT-safe. */
+bool hs_link_send_reply(hs_link *l, const hs_reply *r);
+
+/* True once a valid command has arrived (so a reply has somewhere to go). */
+bool hs_link_has_peer(const hs_link *l);
+
+void hs_link_counts_get(const hs_link *l, hs_link_counts *out);
+hs_transport *hs_link_transport(hs_link *l);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,151 @@
+/* The hilsim wire protocol: fixed-layout little-endian frames with a
+ * CRC-32 trailer. docs/protocol.md is the normative description, with byte
+ * offsets and an example frame of each type.
+ *
+ *   header, 16 bytes: magic u16 = 0x5348 ("HS"), version u8 = 1, type u8,
+ *                     seq u32, sender time u64 (ns)
+ *   command (ECU -> hilsim): n_axes u8 (1..16), flags u8, reserved u16,
+ *                     duty f32 x n_axes
+ *   reply (hilsim -> ECU): echo seq u32, n_axes u8, status u8, reply
+ *                     flags u8, reserved u8, sim time u64 (ns), then per
+ *                     axis: count i64, io u8 (A, B, index), axis flags u8,
+ *                     reserved u16, and with telemetry omega/current/voltage f32
+ *   error (hilsim -> ECU): echo seq u32, code u8, supported version u8,
+ *                     reserved u16
+ *   trailer: CRC-32 (ISO-HDLC, as zlib's crc32) of every byte before it
+ *
+ * Encoding and decoding are pure functions on caller buffers: RT-safe.
+ */
+#ifndef HILSIM_PROTO_H
+#define HILSIM_PROTO_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "hilsim/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HS_PROTO_MAGIC 0x5348u
+#define HS_PROTO_VERSION 1u
+#define HS_PROTO_MAX_AXES 16u
+#define HS_PROTO_HEADER_SIZE 16u
+#define HS_PROTO_CRC_SIZE 4u
+#define HS_PROTO_MAX_FRAME (32u + 24u * HS_PROTO_MAX_AXES + 4u)
+
+enum hs_msg_type {
+	HS_MSG_COMMAND = 0x01,
+	HS_MSG_REPLY = 0x02,
+	HS_MSG_ERROR = 0x03,
+};
+
+/* Reply status flags. */
+enum {
+	HS_ST_STALE = 1u << 0,       /* output repeats the last good one (overrun, hold) */
+	HS_ST_OVERRUN = 1u << 1,     /* the cycle that made this reply missed its deadline */
+	HS_ST_FAULT = 1u << 2,       /* a fault is active (plant fault or injected) */
+	HS_ST_ENC_SATURATED = 1u << 3, /* some axis's encoder saturated this step */
+	HS_ST_TIMEOUT = 1u << 4,     /* no valid command within the watchdog time */
+	HS_ST_SAFE = 1u << 5,        /* safe state: duty forced to 0 */
+};
+
+/* Reply flags. */
+enum { HS_REPLY_TELEMETRY = 1u << 0 };
+
+/* Per-axis io bits. */
+enum { HS_IO_A = 1u << 0, HS_IO_B = 1u << 1, HS_IO_INDEX = 1u << 2 };
+
+/* Error codes. */
+enum { HS_ERRCODE_VERSION = 1 };
+
+/* Why a frame was rejected; each reason is counted. */
+typedef enum hs_reject {
+	HS_REJ_NONE = 0,
+	HS_REJ_SHORT,       /* shorter than its header + trailer, or than its axes need */
+	HS_REJ_LONG,        /* longer than its axes need */
+	HS_REJ_MAGIC,       /* not 0x5348 */
+	HS_REJ_CRC,         /* trailer does not match */
+	HS_REJ_VERSION,     /* another protocol version (answered with an error frame) */
+	HS_REJ_TYPE,        /* not a type this side accepts */
+	HS_REJ_AXES,        /* n_axes 0, > 16, or not what the server runs */
+	HS_REJ_DUTY,        /* a duty is NaN or infinite */
+	HS_REJ_PEER,        /* sender not on the allow-list */
+	HS_REJ_FRAMING,     /* serial: COBS decoding failed or frame too long */
+	HS_REJ_COUNT
+} hs_reject;
+
+const char *hs_reject_name(hs_reject r); /* "short", "bad_crc", ... */
+
+typedef struct hs_msg_header {
+	uint8_t version;
+	uint8_t type;
+	uint32_t seq;
+	uint64_t time_ns;
+} hs_msg_header;
+
+typedef struct hs_command {
+	hs_msg_header h;
+	uint8_t n_axes;
+	uint8_t flags;
+	float duty[HS_PROTO_MAX_AXES];
+} hs_command;
+
+typedef struct hs_reply_axis {
+	int64_t count;
+	uint8_t io;    /* HS_IO_* */
+	uint8_t flags; /* HS_AXIS_* from plant.h */
+	float omega_rad_s, current_A, voltage_V; /* with HS_REPLY_TELEMETRY */
+} hs_reply_axis;
+
+typedef struct hs_reply {
+	hs_msg_header h;
+	uint32_t echo_seq;
+	uint8_t n_axes;
+	uint8_t status;      /* HS_ST_* */
+	uint8_t reply_flags; /* HS_REPLY_* */
+	uint64_t sim_time_ns;
+	hs_reply_axis axis[HS_PROTO_MAX_AXES];
+} hs_reply;
+
+typedef struct hs_error_msg {
+	hs_msg_header h;
+	uint32_t echo_seq;
+	uint8_t code;
+	uint8_t supported_version;
+} hs_error_msg;
+
+/* Frame sizes. */
+size_t hs_proto_command_size(unsigned n_axes);
+size_t hs_proto_reply_size(unsigned n_axes, bool telemetry);
+size_t hs_proto_error_size(void);
+
+/* CRC-32/ISO-HDLC of len bytes (zlib's crc32). */
+uint32_t hs_proto_crc32(const uint8_t *p, size_t len);
+
+/* Encoders write a whole frame (CRC included) into buf and return its
+ * size, or 0 if cap is too small or the message is out of range. */
+size_t hs_proto_encode_command(const hs_command *m, uint8_t *buf, size_t cap);
+size_t hs_proto_encode_reply(const hs_reply *m, uint8_t *buf, size_t cap);
+size_t hs_proto_encode_error(const hs_error_msg *m, uint8_t *buf, size_t cap);
+
+/* Reads the fixed header of any frame without checking the rest; what the
+ * decoders below do first. Returns the reject reason (HS_REJ_NONE if the
+ * frame is long enough, has the magic and a valid CRC). Checks in this
+ * order: short, magic, CRC, version. */
+hs_reject hs_proto_check(const uint8_t *buf, size_t len, hs_msg_header *h);
+
+/* Full decoders. A version other than HS_PROTO_VERSION gives
+ * HS_REJ_VERSION with out->h filled, so the caller can answer with an
+ * error frame. expect_axes: 0 accepts 1..16 axes, else exactly that many. */
+hs_reject hs_proto_decode_command(const uint8_t *buf, size_t len, unsigned expect_axes,
+				  hs_command *out);
+hs_reject hs_proto_decode_reply(const uint8_t *buf, size_t len, hs_reply *out);
+hs_reject hs_proto_decode_error(const uint8_t *buf, size_t len, hs_error_msg *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,81 @@
+/* Transports move whole frames; they know nothing of what is in them.
+ *
+ *   udp      one datagram per frame, non-blocking socket. Binds to
+ *            127.0.0.1 unless another address is given. Replies go to a
+ *            peer the caller names (the link uses the last valid sender).
+ *   serial   a tty in raw mode (termios) at a given baud, frames COBS-
+ *            encoded and delimited by 0x00, non-blocking.
+ *
+ * Link specs, as on the command line:
+ *   udp:PORT | udp:ADDR:PORT            (server: where to bind)
+ *   udp:ADDR:PORT                       (client: where the server is)
+ *   serial:/dev/ttyX[:BAUD]             (default baud 115200)
+ *
+ * hs_transport_recv and _send never block: they are the only system calls
+ * the real-time thread makes. Open and close are init time.
+ */
+#ifndef HILSIM_TRANSPORT_H
+#define HILSIM_TRANSPORT_H
+
+#include <netinet/in.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "hilsim/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum hs_transport_kind { HS_TRANSPORT_UDP = 1, HS_TRANSPORT_SERIAL = 2 } hs_transport_kind;
+
+/* A peer address (UDP); unused for serial. */
+typedef struct hs_peer {
+	struct sockaddr_in addr;
+	bool valid;
+} hs_peer;
+
+typedef struct hs_transport hs_transport; /* opaque */
+
+typedef struct hs_link_spec {
+	hs_transport_kind kind;
+	struct sockaddr_in addr; /* udp */
+	char path[256];          /* serial */
+	unsigned baud;           /* serial */
+} hs_link_spec;
+
+/* Parses a link spec (see above). server selects the default address
+ * (127.0.0.1) for "udp:PORT". Errors name the spec and what is wrong. */
+hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, hs_err *err);
+
+/* Server side: binds (udp) or opens the tty (serial). */
+hs_status hs_transport_open_server(const hs_link_spec *s, hs_transport **out, hs_err *err);
+/* Client side: an ephemeral udp socket aimed at the server, or the tty. */
+hs_status hs_transport_open_client(const hs_link_spec *s, hs_transport **out, hs_err *err);
+/* Serial on an already open tty fd (the master side of a pty pair, say);
+ * the transport takes ownership. */
+hs_status hs_transport_open_serial_fd(int fd, unsigned baud, bool raw, hs_transport **out,
+				      hs_err *err);
+void hs_transport_close(hs_transport *t);
+
+/* One frame into buf, or 0 when nothing is waiting; -1 on a hard error.
+ * *bad_framing is set (and the frame dropped, 0 returned) when a frame
+ * exceeds cap or fails COBS decoding (serial). from may be NULL. */
+ssize_t hs_transport_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from,
+			  bool *bad_framing);
+
+/* Sends one frame (to `to` for udp; NULL = the client's server). Returns
+ * false if it could not be sent now (full buffer): the frame is dropped. */
+bool hs_transport_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to);
+
+/* The descriptor, for poll(). */
+int hs_transport_fd(const hs_transport *t);
+hs_transport_kind hs_transport_kind_of(const hs_transport *t);
+/* The bound local port (udp), for "udp:0". */
+unsigned hs_transport_local_port(const hs_transport *t);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

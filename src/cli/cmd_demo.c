@@ -1,0 +1,333 @@
+/* hilsim demo: the main job. Starts `hilsim run` and `hilsim-ecu` as two
+ * processes over UDP loopback in real time, then reports the step
+ * response, the timing and the link, and plots the run with gnuplot. */
+#include <arpa/inet.h>
+#include <errno.h>
+#include <getopt.h>
+#include <libgen.h>
+#include <limits.h>
+#include <math.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "../util/hs_csv.h"
+#include "cli.h"
+#include "hilsim/metrics.h"
+#include "hilsim/profile.h"
+
+#define DEFAULT_SETPOINT "0=0,0.1=3000,0.9=6000,1.7=1500"
+#define RPM_PER_RAD_S (60.0 / 6.283185307179586)
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: hilsim demo [OPTIONS]\n\n"
+		"The closed-loop HIL demo: `hilsim run` plays the motor, `hilsim-ecu` (a PID\n"
+		"speed controller) drives it over UDP loopback, both in real time as separate\n"
+		"processes. Writes the trace, the ECU's log, a PNG plot, and prints the step\n"
+		"response, deadline misses, latency, command timeouts and rejected packets.\n\n"
+		"options:\n"
+		"  -o, --out DIR          output folder (default demo-out)\n"
+		"  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
+		"  -i, --period US        control period (default 1000)\n"
+		"  -s, --setpoint LIST    setpoint profile in rpm (default \"" DEFAULT_SETPOINT "\")\n"
+		"      --no-plot          skip the gnuplot PNG\n"
+		"      --help             this text\n\n"
+		"Run as root, both processes get SCHED_FIFO and locked memory.\n");
+}
+
+static bool exe_dir(char *dir, size_t len)
+{
+	char path[PATH_MAX];
+	ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
+	if (n <= 0)
+		return false;
+	path[n] = '\0';
+	snprintf(dir, len, "%s", dirname(path));
+	return true;
+}
+
+static unsigned free_udp_port(void)
+{
+	int fd = socket(AF_INET, SOCK_DGRAM, 0);
+	struct sockaddr_in a = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+	socklen_t len = sizeof a;
+	unsigned port = 0;
+	if (fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0 &&
+	    getsockname(fd, (struct sockaddr *)&a, &len) == 0)
+		port = ntohs(a.sin_port);
+	if (fd >= 0)
+		close(fd);
+	return port;
+}
+
+/* True once something holds 127.0.0.1:port (our server has bound). */
+static bool port_taken(unsigned port)
+{
+	int fd = socket(AF_INET, SOCK_DGRAM, 0);
+	struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port),
+				.sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+	bool taken = bind(fd, (struct sockaddr *)&a, sizeof a) != 0 && errno == EADDRINUSE;
+	close(fd);
+	return taken;
+}
+
+static pid_t spawn(char *const argv[])
+{
+	pid_t pid = fork();
+	if (pid == 0) {
+		execv(argv[0], argv);
+		fprintf(stderr, "hilsim demo: cannot run %s: %s\n", argv[0], strerror(errno));
+		_exit(127);
+	}
+	return pid;
+}
+
+static int wait_for(pid_t pid, double timeout_s)
+{
+	struct timespec nap = {0, 20 * 1000 * 1000};
+	double until = hs_now_s() + timeout_s;
+	int status;
+	while (waitpid(pid, &status, WNOHANG) == 0) {
+		if (hs_now_s() > until) {
+			kill(pid, SIGTERM);
+			waitpid(pid, &status, 0);
+			return -1;
+		}
+		nanosleep(&nap, NULL);
+	}
+	return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+/* A number from our own summary JSON ("key": value). */
+static double json_num(const char *text, const char *key)
+{
+	char pat[64];
+	snprintf(pat, sizeof pat, "\"%s\": ", key);
+	const char *at = text ? strstr(text, pat) : NULL;
+	return at ? strtod(at + strlen(pat), NULL) : NAN;
+}
+
+static char *slurp(const char *path)
+{
+	FILE *f = fopen(path, "r");
+	if (!f)
+		return NULL;
+	static char buf[8192];
+	size_t n = fread(buf, 1, sizeof buf - 1, f);
+	buf[n] = '\0';
+	fclose(f);
+	return buf;
+}
+
+static int cmp_d(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+	return (x > y) - (x < y);
+}
+
+/* The ECU counts time from its own start, the plant from the server's:
+ * the median of (reply sim time - ECU time) over the ECU's log maps one
+ * onto the other, to within a period. */
+static double ecu_to_sim_offset(const char *dir, double *ecu_end_s)
+{
+	char path[PATH_MAX];
+	snprintf(path, sizeof path, "%s/ecu.csv", dir);
+	hs_csv t;
+	hs_err err;
+	if (hs_csv_read(path, &t, &err)) {
+		fprintf(stderr, "hilsim demo: %s\n", err.msg);
+		return 0.0;
+	}
+	int ct = hs_csv_col(&t, "t_s"), cs = hs_csv_col(&t, "sim_t_s");
+	double *d = malloc((t.nrows + 1) * sizeof *d);
+	size_t n = 0;
+	for (size_t r = 0; ct >= 0 && cs >= 0 && r < t.nrows; r++)
+		if (hs_csv_at(&t, r, (size_t)cs) >= 0.0)
+			d[n++] = hs_csv_at(&t, r, (size_t)cs) - hs_csv_at(&t, r, (size_t)ct);
+	*ecu_end_s = t.nrows && ct >= 0 ? hs_csv_at(&t, t.nrows - 1, (size_t)ct) : 0.0;
+	qsort(d, n, sizeof *d, cmp_d);
+	double off = n ? d[n / 2] : 0.0;
+	free(d);
+	hs_csv_free(&t);
+	return off;
+}
+
+static int plot(const char *dir, double offset_s)
+{
+	char script[PATH_MAX], cmd[PATH_MAX + 32];
+	snprintf(script, sizeof script, "%s/plot.gp", dir);
+	FILE *f = fopen(script, "w");
+	if (!f)
+		return -1;
+	fprintf(f,
+		"set terminal pngcairo size 1100,900 font ',10'\n"
+		"set output '%s/demo.png'\n"
+		"set datafile separator ','\n"
+		"set key top right\n"
+		"set grid\n"
+		"set multiplot layout 3,1 title 'hilsim demo: re30-48v closed loop over UDP (hilsim run + hilsim-ecu)'\n"
+		"set ylabel 'speed (rpm)'\n"
+		"plot '%s/trace.csv' every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title 'motor speed', \\\n"
+		"     '%s/ecu.csv' every ::1 using ($1+%.6f):3 with lines dt 2 lw 1.5 title 'setpoint'\n"
+		"set ylabel 'duty'\n"
+		"plot '%s/trace.csv' every ::1 using 1:3 with lines title 'duty applied'\n"
+		"set ylabel 'current (A)'\n"
+		"set xlabel 'time (s)'\n"
+		"plot '%s/trace.csv' every ::1 using 1:5 with lines title 'winding current'\n"
+		"unset multiplot\n",
+		dir, dir, dir, offset_s, dir, dir);
+	fclose(f);
+	snprintf(cmd, sizeof cmd, "gnuplot '%s'", script);
+	return system(cmd);
+}
+
+static void step_table(const char *dir, const char *setpoint, double offset_s, double end_s)
+{
+	char path[PATH_MAX];
+	snprintf(path, sizeof path, "%s/trace.csv", dir);
+	hs_csv t;
+	hs_err err;
+	hs_profile sp;
+	if (hs_csv_read(path, &t, &err) || hs_profile_parse(setpoint, &sp, &err)) {
+		fprintf(stderr, "hilsim demo: %s\n", err.msg);
+		return;
+	}
+	int ct = hs_csv_col(&t, "t_s"), cw = hs_csv_col(&t, "omega_rad_s");
+	double *tt = malloc(t.nrows * sizeof *tt), *rpm = malloc(t.nrows * sizeof *rpm);
+	for (size_t r = 0; r < t.nrows; r++) {
+		tt[r] = hs_csv_at(&t, r, (size_t)ct);
+		rpm[r] = hs_csv_at(&t, r, (size_t)cw) * RPM_PER_RAD_S;
+	}
+	/* the last step ends where the ECU stopped, not where the trace does */
+	double t_last = end_s + offset_s;
+	for (size_t k = 0; k < sp.n; k++)
+		sp.t_s[k] += offset_s; /* into the plant's time */
+	printf("  %-14s %9s %9s %10s %9s %10s\n", "step (rpm)", "rise ms", "settle ms", "overshoot",
+	       "sse rpm", "sse %");
+	for (size_t k = 1; k < sp.n; k++) {
+		double from = sp.value[k - 1], to = sp.value[k];
+		double t_end = k + 1 < sp.n ? sp.t_s[k + 1] : t_last;
+		hs_step_metrics m;
+		if (from == to || hs_step_metrics_compute(tt, rpm, t.nrows, sp.t_s[k], t_end, from, to, 0.02, &m))
+			continue;
+		char label[32];
+		snprintf(label, sizeof label, "%.0f -> %.0f", from, to);
+		printf("  %-14s %9.1f %9.1f %9.1f%% %9.1f %9.2f%%\n", label, m.rise_time_s * 1e3,
+		       m.settling_time_s * 1e3, m.overshoot_pct, m.sse, m.sse_pct);
+	}
+	printf("  (rise 10-90 %%, settling into +-2 %% of the step, sse: mean error over the last\n"
+	       "   20 %% of each step; true motor speed from the plant, not the ECU's estimate)\n");
+	free(tt);
+	free(rpm);
+	hs_csv_free(&t);
+	hs_profile_free(&sp);
+}
+
+int hs_cmd_demo(int argc, char **argv)
+{
+	enum { O_NOPLOT = 300, O_HELP };
+	static const struct option longs[] = {
+		{"out", required_argument, 0, 'o'}, {"motor", required_argument, 0, 'm'},
+		{"period", required_argument, 0, 'i'}, {"setpoint", required_argument, 0, 's'},
+		{"no-plot", no_argument, 0, O_NOPLOT}, {"help", no_argument, 0, O_HELP}, {0, 0, 0, 0}};
+	const char *out = "demo-out", *motor = "re30-48v", *setpoint = DEFAULT_SETPOINT;
+	uint64_t period_us = 1000;
+	bool no_plot = false;
+	int c;
+	optind = 1;
+	while ((c = getopt_long(argc, argv, "o:m:i:s:", longs, NULL)) != -1) {
+		switch (c) {
+		case 'o': out = optarg; break;
+		case 'm': motor = optarg; break;
+		case 'i':
+			if (!hs_opt_u64("demo", "--period", optarg, 100, 100000, &period_us))
+				return hs_usage_error("demo");
+			break;
+		case 's': setpoint = optarg; break;
+		case O_NOPLOT: no_plot = true; break;
+		case O_HELP: usage(stdout); return HS_EXIT_OK;
+		default: return hs_usage_error("demo");
+		}
+	}
+	hs_profile sp;
+	hs_err err;
+	if (hs_profile_parse(setpoint, &sp, &err)) {
+		fprintf(stderr, "hilsim demo: --setpoint: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
+	hs_profile_free(&sp);
+	char dir[PATH_MAX], self[PATH_MAX + 16], ecu[PATH_MAX + 16];
+	if (!exe_dir(dir, sizeof dir)) {
+		fprintf(stderr, "hilsim demo: cannot find my own executable\n");
+		return HS_EXIT_FAIL;
+	}
+	snprintf(self, sizeof self, "%s/hilsim", dir);
+	snprintf(ecu, sizeof ecu, "%s/hilsim-ecu", dir);
+	if (access(ecu, X_OK) != 0) {
+		fprintf(stderr, "hilsim demo: %s not found: build it (make) next to hilsim\n", ecu);
+		return HS_EXIT_FAIL;
+	}
+	if (mkdir(out, 0755) != 0 && errno != EEXIST) {
+		fprintf(stderr, "hilsim demo: --out %s: %s\n", out, strerror(errno));
+		return HS_EXIT_FAIL;
+	}
+	unsigned port = free_udp_port();
+	char link[64], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
+	snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
+	snprintf(per, sizeof per, "%llu", (unsigned long long)period_us);
+	snprintf(trace, sizeof trace, "%s/trace.csv", out);
+	snprintf(json, sizeof json, "%s/run.json", out);
+	snprintf(elog, sizeof elog, "%s/ecu.csv", out);
+	bool root = geteuid() == 0;
+
+	printf("hilsim demo: %s at %s us over %s, setpoint %s rpm%s\n", motor, per, link, setpoint,
+	       root ? ", SCHED_FIFO" : " (not root: SCHED_OTHER, expect jitter)");
+	fflush(stdout);
+	char *run_argv[] = {self, "run", "--motor", (char *)motor, "--link", link, "--period", per,
+			    "--trace", trace, "--summary-json", json, "--exit-after-idle", "0.03",
+			    "--watchdog", "50", root ? "--priority" : NULL, "80", "--mlockall", NULL};
+	pid_t run_pid = spawn(run_argv);
+	for (int k = 0; k < 250 && !port_taken(port); k++) {
+		struct timespec nap = {0, 10 * 1000 * 1000};
+		nanosleep(&nap, NULL);
+	}
+	char *ecu_argv[] = {ecu, "--link", link, "--period", per, "--setpoint", (char *)setpoint,
+			    "--log", elog, root ? "--priority" : NULL, "70", NULL};
+	pid_t ecu_pid = spawn(ecu_argv);
+	int ecu_rc = wait_for(ecu_pid, 120);
+	int run_rc = wait_for(run_pid, 10);
+	if (ecu_rc != 0 || run_rc != 0) {
+		fprintf(stderr, "hilsim demo: hilsim-ecu exited %d, hilsim run exited %d\n", ecu_rc, run_rc);
+		return HS_EXIT_FAIL;
+	}
+
+	const char *js = slurp(json);
+	double ecu_end = 0.0, offset = ecu_to_sim_offset(out, &ecu_end);
+	printf("\nhilsim demo: step response (trace %s, ECU log %s;\n"
+	       "  plant time = ECU time %+.3f s)\n",
+	       trace, elog, offset);
+	step_table(out, setpoint, offset, ecu_end);
+	printf("\nhilsim demo: timing and link\n"
+	       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
+	       "  wake latency: p99 %.0f us, max %.1f us\n"
+	       "  command timeouts: %.0f; rejected packets: %.0f; commands %.0f, replies %.0f\n",
+	       json_num(js, "overruns"), json_num(js, "missed"), json_num(js, "cycles"),
+	       json_num(js, "p99_us"), json_num(js, "max_us"), json_num(js, "timeouts"),
+	       json_num(js, "rejected"), json_num(js, "commands"), json_num(js, "replies"));
+	if (!no_plot) {
+		if (plot(out, offset) == 0)
+			printf("\nhilsim demo: plot %s/demo.png\n", out);
+		else
+			fprintf(stderr, "hilsim demo: gnuplot failed; the trace is in %s\n", trace);
+	}
+	return HS_EXIT_OK;
+}

@@ -1,0 +1,352 @@
+/* hilsim run: the HIL server. */
+#include <inttypes.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cli.h"
+#include "cli_rt.h"
+#include "hilsim/config.h"
+#include "hilsim/hil.h"
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: hilsim run [OPTIONS]\n\n"
+		"The HIL server: plays the motor for an ECU on the wire. Each period it takes\n"
+		"the newest duty command, steps the plant and replies with encoder counts.\n\n"
+		"options:\n"
+		"  -m, --motor FILE|PRESET  motor config or preset (default re30-48v)\n"
+		"      --axes N             axes, each this motor (default 1, up to 16)\n"
+		"      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
+		"  -i, --period US          control period = plant step, in us (default 1000)\n"
+		"  -l, --link SPEC          udp:PORT, udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
+		"                           (default udp:127.0.0.1:47800; udp:PORT binds\n"
+		"                           127.0.0.1 only: another address must be explicit)\n"
+		"      --allow LIST         accept UDP commands only from these IPv4 addresses\n"
+		"      --mode MODE          free-run (HIL, paced by the engine) or lockstep\n"
+		"                           (SIL: one step and one reply per command)\n"
+		"      --reply WHEN         free-run: every-cycle (default) or on-command\n"
+		"      --watchdog N         periods without a valid command before the\n"
+		"                           timeout policy applies (default 50; 0 = off)\n"
+		"      --watchdog-policy P  zero (default) or hold the last duty\n"
+		"      --no-telemetry       replies without omega/current/voltage\n"
+		"      --load-torque NM     constant load at the output shaft (default 0)\n"
+		"      --trace FILE         CSV trace: " HS_TRACE_HEADER "\n"
+		"      --trace-every N      trace every N-th step (default 1)\n"
+		"  -T, --duration S         stop after S seconds (default: until SIGINT/SIGTERM)\n"
+		"      --exit-after-idle S  stop S seconds after the last command, once one came\n"
+		"      --summary-json FILE  the final counts as JSON\n"
+		"  -q, --quiet              no status line or summary\n"
+		"      --help               this text\n\n" HS_RT_HELP
+		"\nexit codes: 0 ok (also on SIGINT/SIGTERM), 1 runtime failure or --overrun\n"
+		"stop fired, 2 usage or configuration error\n");
+}
+
+typedef struct run_opts {
+	const char *motor, *link, *allow, *trace, *summary_json;
+	hs_hil_cfg hil;
+	hs_engine_cfg rt;
+	bool lockstep, quiet;
+	double duration_s, idle_s;
+	uint64_t trace_every;
+} run_opts;
+
+static int parse(int argc, char **argv, run_opts *o)
+{
+	enum { O_AXES = 300, O_SOLVER, O_ALLOW, O_MODE, O_REPLY, O_WD, O_WDP, O_NOTEL, O_LOAD, O_TRACE,
+	       O_TRACE_EVERY, O_IDLE, O_SUMMARY, O_HELP };
+	static const struct option longs[] = {
+		{"motor", required_argument, 0, 'm'}, {"axes", required_argument, 0, O_AXES},
+		{"solver", required_argument, 0, O_SOLVER}, {"period", required_argument, 0, 'i'},
+		{"link", required_argument, 0, 'l'}, {"allow", required_argument, 0, O_ALLOW},
+		{"mode", required_argument, 0, O_MODE}, {"reply", required_argument, 0, O_REPLY},
+		{"watchdog", required_argument, 0, O_WD},
+		{"watchdog-policy", required_argument, 0, O_WDP},
+		{"no-telemetry", no_argument, 0, O_NOTEL}, {"load-torque", required_argument, 0, O_LOAD},
+		{"trace", required_argument, 0, O_TRACE},
+		{"trace-every", required_argument, 0, O_TRACE_EVERY},
+		{"duration", required_argument, 0, 'T'}, {"exit-after-idle", required_argument, 0, O_IDLE},
+		{"summary-json", required_argument, 0, O_SUMMARY}, {"quiet", no_argument, 0, 'q'},
+		{"help", no_argument, 0, O_HELP}, HS_RT_LONG_OPTIONS, {0, 0, 0, 0}};
+	memset(o, 0, sizeof *o);
+	o->motor = "re30-48v";
+	o->link = "udp:127.0.0.1:47800";
+	o->trace_every = 1;
+	hs_hil_cfg_defaults(&o->hil);
+	o->hil.watchdog_periods = 50;
+	hs_engine_cfg_defaults(&o->rt);
+	uint64_t u;
+	int c;
+	optind = 1;
+	/* -m is the motor here, as in sim; mlockall is --mlockall */
+	while ((c = getopt_long(argc, argv, "m:i:l:T:qp:a:h:", longs, NULL)) != -1) {
+		switch (c) {
+		case 'm': o->motor = optarg; break;
+		case O_AXES:
+			if (!hs_opt_u64("run", "--axes", optarg, 1, HS_PROTO_MAX_AXES, &u)) return -1;
+			o->hil.n_axes = (unsigned)u;
+			break;
+		case O_SOLVER:
+			if (hs_solver_from_name(optarg, &o->hil.solver)) {
+				fprintf(stderr, "hilsim run: --solver '%s': must be zoh, backward-euler or euler\n",
+					optarg);
+				return -1;
+			}
+			break;
+		case 'i':
+			if (!hs_opt_u64("run", "--period", optarg, 20, 1000000, &u)) return -1;
+			o->rt.period_ns = (int64_t)u * 1000;
+			break;
+		case 'l': o->link = optarg; break;
+		case O_ALLOW: o->allow = optarg; break;
+		case O_MODE:
+			if (strcmp(optarg, "lockstep") == 0)
+				o->lockstep = true;
+			else if (strcmp(optarg, "free-run") != 0) {
+				fprintf(stderr, "hilsim run: --mode '%s': must be free-run or lockstep\n", optarg);
+				return -1;
+			}
+			break;
+		case O_REPLY:
+			if (strcmp(optarg, "on-command") == 0)
+				o->hil.reply_on_command = true;
+			else if (strcmp(optarg, "every-cycle") != 0) {
+				fprintf(stderr, "hilsim run: --reply '%s': must be every-cycle or on-command\n",
+					optarg);
+				return -1;
+			}
+			break;
+		case O_WD:
+			if (!hs_opt_u64("run", "--watchdog", optarg, 0, UINT32_MAX, &u)) return -1;
+			o->hil.watchdog_periods = (uint32_t)u;
+			break;
+		case O_WDP:
+			if (strcmp(optarg, "hold") == 0)
+				o->hil.watchdog_zero = false;
+			else if (strcmp(optarg, "zero") != 0) {
+				fprintf(stderr, "hilsim run: --watchdog-policy '%s': must be zero or hold\n", optarg);
+				return -1;
+			}
+			break;
+		case O_NOTEL: o->hil.telemetry = false; break;
+		case O_LOAD:
+			if (!hs_opt_double("run", "--load-torque", optarg, -1e6, 1e6, &o->hil.load_Nm)) return -1;
+			break;
+		case O_TRACE: o->trace = optarg; break;
+		case O_TRACE_EVERY:
+			if (!hs_opt_u64("run", "--trace-every", optarg, 1, UINT32_MAX, &o->trace_every)) return -1;
+			break;
+		case 'T':
+			if (!hs_opt_double("run", "--duration", optarg, 0, 1e9, &o->duration_s)) return -1;
+			break;
+		case O_IDLE:
+			if (!hs_opt_double("run", "--exit-after-idle", optarg, 0, 1e6, &o->idle_s)) return -1;
+			break;
+		case O_SUMMARY: o->summary_json = optarg; break;
+		case 'q': o->quiet = true; break;
+		case O_HELP: usage(stdout); return 1;
+		default:
+			if (hs_cli_rt_option("run", c, optarg, &o->rt) != 1)
+				return -1;
+		}
+	}
+	if (optind < argc) {
+		fprintf(stderr, "hilsim run: unexpected argument '%s'\n", argv[optind]);
+		return -1;
+	}
+	if (!hs_cli_rt_finish("run", &o->rt))
+		return -1;
+	o->hil.dt_s = (double)o->rt.period_ns * 1e-9;
+	o->hil.trace_every = o->trace ? o->trace_every : 0;
+	if (o->duration_s > 0)
+		o->rt.cycles = (uint64_t)llround(o->duration_s / o->hil.dt_s);
+	return 0;
+}
+
+typedef struct run_ctx {
+	const run_opts *o;
+	hs_hil *hil;
+	hs_engine *engine;
+	FILE *trace;
+	uint64_t last_commands;
+	double last_cmd_s;
+} run_ctx;
+
+static void on_drain(void *ctx)
+{
+	run_ctx *r = ctx;
+	hs_hil_trace_drain(r->hil, r->trace);
+	if (r->o->idle_s > 0 && r->engine) {
+		hs_link_counts lc;
+		hs_link_counts_get(hs_hil_link(r->hil), &lc);
+		double now = hs_now_s();
+		if (lc.commands != r->last_commands) {
+			r->last_commands = lc.commands;
+			r->last_cmd_s = now;
+		} else if (lc.commands > 0 && now - r->last_cmd_s > r->o->idle_s) {
+			hs_engine_stop(r->engine);
+		}
+	}
+}
+
+static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *hc)
+{
+	fprintf(f, "  link: %" PRIu64 " frames, %" PRIu64 " valid commands, %" PRIu64 " replies (%" PRIu64
+		   " could not be sent), %" PRIu64 " rejected",
+		lc->frames, lc->commands, lc->replies, lc->replies_dropped, lc->rejected_total);
+	for (int k = 1; k < HS_REJ_COUNT; k++)
+		if (lc->rejected[k])
+			fprintf(f, " %s:%" PRIu64, hs_reject_name((hs_reject)k), lc->rejected[k]);
+	fprintf(f, "\n  watchdog: %" PRIu64 " command timeouts%s; plant: %" PRIu64 " steps%s\n",
+		hc->timeouts, hc->timeout_active ? " (one still active)" : "", hc->steps,
+		hc->trace_dropped ? ", TRACE ROWS LOST" : "");
+}
+
+static int write_summary_json(const char *path, const run_opts *o, hs_engine *e, hs_hil *h)
+{
+	FILE *f = fopen(path, "w");
+	if (!f) {
+		fprintf(stderr, "hilsim run: --summary-json %s: cannot open\n", path);
+		return HS_EXIT_FAIL;
+	}
+	hs_link_counts lc;
+	hs_hil_counts hc;
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_hil_counts_get(h, &hc);
+	fprintf(f, "{\n  \"mode\": \"%s\",\n  \"steps\": %" PRIu64 ",\n  \"commands\": %" PRIu64
+		   ",\n  \"replies\": %" PRIu64 ",\n  \"rejected\": %" PRIu64 ",\n  \"timeouts\": %" PRIu64
+		   ",\n  \"trace_rows_lost\": %" PRIu64 ",\n",
+		o->lockstep ? "lockstep" : "free-run", hc.steps, lc.commands, lc.replies, lc.rejected_total,
+		hc.timeouts, hc.trace_dropped);
+	fprintf(f, "  \"rejected_by_reason\": {");
+	for (int k = 1; k < HS_REJ_COUNT; k++)
+		fprintf(f, "%s\"%s\": %" PRIu64, k > 1 ? ", " : "", hs_reject_name((hs_reject)k),
+			lc.rejected[k]);
+	fprintf(f, "}");
+	if (e) {
+		hs_engine_counts c;
+		hs_engine_counts_get(e, &c);
+		const hs_stats *w = &hs_engine_stats_get(e)->wake_latency;
+		fprintf(f, ",\n  \"cycles\": %" PRIu64 ",\n  \"overruns\": %" PRIu64 ",\n  \"missed\": %" PRIu64
+			   ",\n  \"p99_us\": %.0f,\n  \"max_us\": %.1f",
+			c.cycles, c.overruns, c.missed, (double)hs_stats_quantile_ns(w, 0.99) / 1e3,
+			w->n ? (double)w->max_ns / 1e3 : 0.0);
+	}
+	fprintf(f, "\n}\n");
+	return fclose(f) == 0 ? HS_EXIT_OK : HS_EXIT_FAIL;
+}
+
+static volatile int lockstep_stop;
+static void on_lockstep_signal(int s)
+{
+	(void)s;
+	lockstep_stop = 1;
+}
+
+int hs_cmd_run(int argc, char **argv)
+{
+	run_opts o;
+	int rc = parse(argc, argv, &o);
+	if (rc)
+		return rc > 0 ? HS_EXIT_OK : hs_usage_error("run");
+	hs_err err;
+	if (hs_motor_load(o.motor, &o.hil.motor, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
+	hs_link_spec spec;
+	hs_link_cfg lcfg = {.n_axes = o.hil.n_axes};
+	hs_transport *t = NULL;
+	hs_link *link = NULL;
+	if (hs_link_spec_parse(o.link, true, &spec, &err) ||
+	    (o.allow && hs_link_parse_allow(o.allow, &lcfg, &err)) ||
+	    hs_transport_open_server(&spec, &t, &err) || hs_link_new(t, &lcfg, &link, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		if (!link)
+			hs_transport_close(t);
+		return HS_EXIT_USAGE;
+	}
+	run_ctx ctx = {.o = &o};
+	if (hs_hil_new(&o.hil, link, &ctx.hil, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		hs_link_free(link);
+		return HS_EXIT_USAGE;
+	}
+	if (o.trace) {
+		ctx.trace = fopen(o.trace, "w");
+		if (!ctx.trace) {
+			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n", o.trace);
+			hs_hil_free(ctx.hil);
+			return HS_EXIT_USAGE;
+		}
+		fprintf(ctx.trace, "%s\n", HS_TRACE_HEADER);
+	}
+	if (!o.quiet)
+		fprintf(stderr, "hilsim run: %s on %s (port %u), %s, period %.0f us, %u axis%s, watchdog %u\n",
+			o.motor, o.link, hs_transport_local_port(hs_link_transport(link)),
+			o.lockstep ? "lockstep" : "free-run", o.hil.dt_s * 1e6, o.hil.n_axes,
+			o.hil.n_axes > 1 ? "es" : "", o.hil.watchdog_periods);
+
+	int exit_code = HS_EXIT_OK;
+	hs_engine *e = NULL;
+	if (o.lockstep) {
+		struct sigaction sa = {.sa_handler = on_lockstep_signal};
+		sigemptyset(&sa.sa_mask);
+		sigaction(SIGINT, &sa, NULL);
+		sigaction(SIGTERM, &sa, NULL);
+		uint64_t max_steps = o.duration_s > 0 ? (uint64_t)llround(o.duration_s / o.hil.dt_s) : 0;
+		hs_hil_lockstep(ctx.hil, &lockstep_stop, max_steps, (int)(o.idle_s * 1000), ctx.trace);
+	} else {
+		hs_engine_ops ops = hs_hil_engine_ops(ctx.hil);
+		if (hs_engine_new(&o.rt, &ops, &e, &err)) {
+			fprintf(stderr, "hilsim run: %s\n", err.msg);
+			exit_code = HS_EXIT_USAGE;
+			goto done;
+		}
+		if (!o.quiet)
+			hs_cli_rt_report("run", e, &o.rt);
+		ctx.engine = e;
+		if (hs_engine_start(e, &err)) {
+			fprintf(stderr, "hilsim run: %s\n", err.msg);
+			exit_code = HS_EXIT_USAGE;
+			goto done;
+		}
+		hs_monitor m = {.cmd = "run", .quiet = o.quiet, .on_drain = on_drain, .ctx = &ctx};
+		hs_cli_monitor(e, &m);
+		if (hs_engine_join(e) != HS_OK)
+			exit_code = HS_EXIT_FAIL;
+		on_drain(&ctx);
+	}
+	if (ctx.trace && (fflush(ctx.trace) != 0 || ferror(ctx.trace))) {
+		fprintf(stderr, "hilsim run: writing the trace failed\n");
+		exit_code = HS_EXIT_FAIL;
+	}
+	hs_link_counts lc;
+	hs_hil_counts hc;
+	hs_link_counts_get(link, &lc);
+	hs_hil_counts_get(ctx.hil, &hc);
+	if (!o.quiet) {
+		if (e)
+			hs_cli_summary(stderr, "hilsim run", e, &o.rt);
+		else
+			fprintf(stderr, "hilsim run: lockstep, %" PRIu64 " steps\n", hc.steps);
+		print_link(stderr, &lc, &hc);
+	}
+	if (hc.trace_dropped) {
+		fprintf(stderr, "hilsim run: %" PRIu64 " trace rows lost (writer too slow; use --trace-every)\n",
+			hc.trace_dropped);
+		exit_code = HS_EXIT_FAIL;
+	}
+	if (o.summary_json && write_summary_json(o.summary_json, &o, e, ctx.hil) != HS_EXIT_OK)
+		exit_code = HS_EXIT_FAIL;
+done:
+	hs_engine_free(e);
+	if (ctx.trace)
+		fclose(ctx.trace);
+	hs_hil_free(ctx.hil);
+	return exit_code;
+}

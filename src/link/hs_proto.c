@@ -1,0 +1,260 @@
+/* Wire codec: explicit little-endian byte packing, so the layout is the
+ * same on any host and no struct padding leaks onto the wire. */
+#include <math.h>
+#include <string.h>
+#include <zlib.h>
+
+#include "hilsim/proto.h"
+
+static void put16(uint8_t *p, uint16_t v)
+{
+	p[0] = (uint8_t)v;
+	p[1] = (uint8_t)(v >> 8);
+}
+
+static void put32(uint8_t *p, uint32_t v)
+{
+	for (int k = 0; k < 4; k++)
+		p[k] = (uint8_t)(v >> (8 * k));
+}
+
+static void put64(uint8_t *p, uint64_t v)
+{
+	for (int k = 0; k < 8; k++)
+		p[k] = (uint8_t)(v >> (8 * k));
+}
+
+static void putf32(uint8_t *p, float f)
+{
+	uint32_t v;
+	memcpy(&v, &f, 4);
+	put32(p, v);
+}
+
+static uint16_t get16(const uint8_t *p)
+{
+	return (uint16_t)(p[0] | (p[1] << 8));
+}
+
+static uint32_t get32(const uint8_t *p)
+{
+	return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+
+static uint64_t get64(const uint8_t *p)
+{
+	return (uint64_t)get32(p) | ((uint64_t)get32(p + 4) << 32);
+}
+
+static float getf32(const uint8_t *p)
+{
+	uint32_t v = get32(p);
+	float f;
+	memcpy(&f, &v, 4);
+	return f;
+}
+
+const char *hs_reject_name(hs_reject r)
+{
+	static const char *const names[HS_REJ_COUNT] = {
+		"none", "short", "long", "bad_magic", "bad_crc", "version", "unknown_type",
+		"bad_axes", "bad_duty", "peer", "framing"};
+	return r < HS_REJ_COUNT ? names[r] : "?";
+}
+
+size_t hs_proto_command_size(unsigned n)
+{
+	return HS_PROTO_HEADER_SIZE + 4 + 4 * (size_t)n + HS_PROTO_CRC_SIZE;
+}
+
+size_t hs_proto_reply_size(unsigned n, bool telemetry)
+{
+	return HS_PROTO_HEADER_SIZE + 16 + (telemetry ? 24u : 12u) * (size_t)n + HS_PROTO_CRC_SIZE;
+}
+
+size_t hs_proto_error_size(void)
+{
+	return HS_PROTO_HEADER_SIZE + 8 + HS_PROTO_CRC_SIZE;
+}
+
+uint32_t hs_proto_crc32(const uint8_t *p, size_t len)
+{
+	return (uint32_t)crc32(crc32(0L, Z_NULL, 0), p, (uInt)len);
+}
+
+static void put_header(uint8_t *p, const hs_msg_header *h, uint8_t type)
+{
+	put16(p, HS_PROTO_MAGIC);
+	p[2] = HS_PROTO_VERSION;
+	p[3] = type;
+	put32(p + 4, h->seq);
+	put64(p + 8, h->time_ns);
+}
+
+static size_t seal(uint8_t *buf, size_t size)
+{
+	put32(buf + size - 4, hs_proto_crc32(buf, size - 4));
+	return size;
+}
+
+size_t hs_proto_encode_command(const hs_command *m, uint8_t *buf, size_t cap)
+{
+	if (m->n_axes < 1 || m->n_axes > HS_PROTO_MAX_AXES)
+		return 0;
+	size_t size = hs_proto_command_size(m->n_axes);
+	if (cap < size)
+		return 0;
+	put_header(buf, &m->h, HS_MSG_COMMAND);
+	buf[16] = m->n_axes;
+	buf[17] = m->flags;
+	put16(buf + 18, 0);
+	for (unsigned k = 0; k < m->n_axes; k++)
+		putf32(buf + 20 + 4 * k, m->duty[k]);
+	return seal(buf, size);
+}
+
+size_t hs_proto_encode_reply(const hs_reply *m, uint8_t *buf, size_t cap)
+{
+	if (m->n_axes < 1 || m->n_axes > HS_PROTO_MAX_AXES)
+		return 0;
+	bool tel = m->reply_flags & HS_REPLY_TELEMETRY;
+	size_t size = hs_proto_reply_size(m->n_axes, tel);
+	if (cap < size)
+		return 0;
+	put_header(buf, &m->h, HS_MSG_REPLY);
+	put32(buf + 16, m->echo_seq);
+	buf[20] = m->n_axes;
+	buf[21] = m->status;
+	buf[22] = m->reply_flags;
+	buf[23] = 0;
+	put64(buf + 24, m->sim_time_ns);
+	uint8_t *p = buf + 32;
+	for (unsigned k = 0; k < m->n_axes; k++) {
+		const hs_reply_axis *a = &m->axis[k];
+		put64(p, (uint64_t)a->count);
+		p[8] = a->io;
+		p[9] = a->flags;
+		put16(p + 10, 0);
+		p += 12;
+		if (tel) {
+			putf32(p, a->omega_rad_s);
+			putf32(p + 4, a->current_A);
+			putf32(p + 8, a->voltage_V);
+			p += 12;
+		}
+	}
+	return seal(buf, size);
+}
+
+size_t hs_proto_encode_error(const hs_error_msg *m, uint8_t *buf, size_t cap)
+{
+	size_t size = hs_proto_error_size();
+	if (cap < size)
+		return 0;
+	put_header(buf, &m->h, HS_MSG_ERROR);
+	put32(buf + 16, m->echo_seq);
+	buf[20] = m->code;
+	buf[21] = m->supported_version;
+	put16(buf + 22, 0);
+	return seal(buf, size);
+}
+
+hs_reject hs_proto_check(const uint8_t *buf, size_t len, hs_msg_header *h)
+{
+	if (len < HS_PROTO_HEADER_SIZE + HS_PROTO_CRC_SIZE)
+		return HS_REJ_SHORT;
+	if (get16(buf) != HS_PROTO_MAGIC)
+		return HS_REJ_MAGIC;
+	if (get32(buf + len - 4) != hs_proto_crc32(buf, len - 4))
+		return HS_REJ_CRC;
+	h->version = buf[2];
+	h->type = buf[3];
+	h->seq = get32(buf + 4);
+	h->time_ns = get64(buf + 8);
+	if (h->version != HS_PROTO_VERSION)
+		return HS_REJ_VERSION;
+	return HS_REJ_NONE;
+}
+
+static hs_reject exact_size(size_t len, size_t want)
+{
+	return len < want ? HS_REJ_SHORT : len > want ? HS_REJ_LONG : HS_REJ_NONE;
+}
+
+hs_reject hs_proto_decode_command(const uint8_t *buf, size_t len, unsigned expect_axes,
+				  hs_command *out)
+{
+	hs_reject r = hs_proto_check(buf, len, &out->h);
+	if (r)
+		return r;
+	if (out->h.type != HS_MSG_COMMAND)
+		return HS_REJ_TYPE;
+	if (len < HS_PROTO_HEADER_SIZE + 4 + HS_PROTO_CRC_SIZE)
+		return HS_REJ_SHORT;
+	unsigned n = buf[16];
+	if (n < 1 || n > HS_PROTO_MAX_AXES || (expect_axes && n != expect_axes))
+		return HS_REJ_AXES;
+	if ((r = exact_size(len, hs_proto_command_size(n))))
+		return r;
+	out->n_axes = (uint8_t)n;
+	out->flags = buf[17];
+	for (unsigned k = 0; k < n; k++) {
+		out->duty[k] = getf32(buf + 20 + 4 * k);
+		if (!isfinite(out->duty[k]))
+			return HS_REJ_DUTY;
+	}
+	return HS_REJ_NONE;
+}
+
+hs_reject hs_proto_decode_reply(const uint8_t *buf, size_t len, hs_reply *out)
+{
+	hs_reject r = hs_proto_check(buf, len, &out->h);
+	if (r)
+		return r;
+	if (out->h.type != HS_MSG_REPLY)
+		return HS_REJ_TYPE;
+	if (len < HS_PROTO_HEADER_SIZE + 16 + HS_PROTO_CRC_SIZE)
+		return HS_REJ_SHORT;
+	unsigned n = buf[20];
+	if (n < 1 || n > HS_PROTO_MAX_AXES)
+		return HS_REJ_AXES;
+	bool tel = buf[22] & HS_REPLY_TELEMETRY;
+	if ((r = exact_size(len, hs_proto_reply_size(n, tel))))
+		return r;
+	out->echo_seq = get32(buf + 16);
+	out->n_axes = (uint8_t)n;
+	out->status = buf[21];
+	out->reply_flags = buf[22];
+	out->sim_time_ns = get64(buf + 24);
+	const uint8_t *p = buf + 32;
+	for (unsigned k = 0; k < n; k++) {
+		hs_reply_axis *a = &out->axis[k];
+		a->count = (int64_t)get64(p);
+		a->io = p[8];
+		a->flags = p[9];
+		p += 12;
+		a->omega_rad_s = a->current_A = a->voltage_V = 0.0f;
+		if (tel) {
+			a->omega_rad_s = getf32(p);
+			a->current_A = getf32(p + 4);
+			a->voltage_V = getf32(p + 8);
+			p += 12;
+		}
+	}
+	return HS_REJ_NONE;
+}
+
+hs_reject hs_proto_decode_error(const uint8_t *buf, size_t len, hs_error_msg *out)
+{
+	hs_reject r = hs_proto_check(buf, len, &out->h);
+	if (r && r != HS_REJ_VERSION)
+		return r;
+	if (out->h.type != HS_MSG_ERROR)
+		return HS_REJ_TYPE;
+	if ((r = exact_size(len, hs_proto_error_size())))
+		return r;
+	out->echo_seq = get32(buf + 16);
+	out->code = buf[20];
+	out->supported_version = buf[21];
+	return HS_REJ_NONE;
+}

@@ -1,0 +1,134 @@
+/* Serial transport: a raw tty, frames COBS-encoded and 0x00-delimited. */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <string.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include "hilsim/proto.h"
+#include "hs_cobs.h"
+#include "hs_transport_impl.h"
+
+static ssize_t serial_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from, bool *bad)
+{
+	(void)from;
+	for (;;) {
+		/* a complete frame already buffered? */
+		uint8_t *z = memchr(t->rx, 0, t->rx_len);
+		if (z) {
+			size_t flen = (size_t)(z - t->rx);
+			size_t n = 0;
+			bool overflow = t->rx_overflow;
+			if (flen > 0 && !overflow)
+				n = hs_cobs_decode(t->rx, flen, buf, cap);
+			memmove(t->rx, z + 1, t->rx_len - flen - 1);
+			t->rx_len -= flen + 1;
+			t->rx_overflow = false;
+			if (flen == 0)
+				continue; /* back-to-back delimiters: nothing between */
+			if (n == 0) {
+				*bad = true;
+				return 0;
+			}
+			return (ssize_t)n;
+		}
+		if (t->rx_len == sizeof t->rx) { /* no delimiter in a full buffer */
+			t->rx_len = 0;
+			t->rx_overflow = true;
+		}
+		ssize_t got = read(t->fd, t->rx + t->rx_len, sizeof t->rx - t->rx_len);
+		if (got <= 0)
+			return got == 0 || errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
+		t->rx_len += (size_t)got;
+	}
+}
+
+static bool serial_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to)
+{
+	(void)to;
+	uint8_t enc[HS_COBS_MAX(HS_PROTO_MAX_FRAME) + 1];
+	size_t n = hs_cobs_encode(buf, len, enc, sizeof enc - 1);
+	if (n == 0)
+		return false;
+	enc[n++] = 0;
+	ssize_t w = write(t->fd, enc, n);
+	return w == (ssize_t)n;
+}
+
+static void serial_close(hs_transport *t)
+{
+	close(t->fd);
+	free(t);
+}
+
+static const hs_transport_vt serial_vt = {serial_recv, serial_send, serial_close};
+
+static speed_t baud_constant(unsigned baud)
+{
+	switch (baud) {
+	case 9600: return B9600;
+	case 19200: return B19200;
+	case 38400: return B38400;
+	case 57600: return B57600;
+	case 115200: return B115200;
+	case 230400: return B230400;
+	case 460800: return B460800;
+	case 921600: return B921600;
+	case 1000000: return B1000000;
+	case 2000000: return B2000000;
+	case 4000000: return B4000000;
+	default: return 0;
+	}
+}
+
+hs_status hs_serial_wrap_fd(int fd, unsigned baud, bool raw, hs_transport **out, hs_err *err)
+{
+	*out = NULL;
+	speed_t sp = baud_constant(baud);
+	if (!sp)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "serial: baud %u: use 9600, 19200, 38400, 57600, 115200, 230400, 460800, "
+			       "921600, 1000000, 2000000 or 4000000",
+			       baud);
+	if (raw) {
+		struct termios tio;
+		if (tcgetattr(fd, &tio) != 0)
+			return hs_fail(err, HS_ERR_IO, "serial: not a tty: %s", strerror(errno));
+		cfmakeraw(&tio);
+		tio.c_cflag |= CLOCAL | CREAD;
+		tio.c_cc[VMIN] = 0;
+		tio.c_cc[VTIME] = 0;
+		cfsetispeed(&tio, sp);
+		cfsetospeed(&tio, sp);
+		if (tcsetattr(fd, TCSANOW, &tio) != 0)
+			return hs_fail(err, HS_ERR_IO, "serial: tcsetattr: %s", strerror(errno));
+	}
+	int fl = fcntl(fd, F_GETFL);
+	if (fl < 0 || fcntl(fd, F_SETFL, fl | O_NONBLOCK) != 0)
+		return hs_fail(err, HS_ERR_IO, "serial: O_NONBLOCK: %s", strerror(errno));
+	hs_transport *t = calloc(1, sizeof *t);
+	if (!t)
+		return hs_fail(err, HS_ERR_NOMEM, "serial: out of memory");
+	t->vt = &serial_vt;
+	t->kind = HS_TRANSPORT_SERIAL;
+	t->fd = fd;
+	*out = t;
+	return HS_OK;
+}
+
+hs_status hs_serial_open(const hs_link_spec *s, hs_transport **out, hs_err *err)
+{
+	int fd = open(s->path, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+	if (fd < 0)
+		return hs_fail(err, HS_ERR_IO, "serial: %s: %s", s->path, strerror(errno));
+	hs_status st = hs_serial_wrap_fd(fd, s->baud, true, out, err);
+	if (st) {
+		hs_err e2;
+		hs_fail(&e2, st, "%s: %s", s->path, err ? err->msg : "");
+		if (err)
+			*err = e2;
+		close(fd);
+	}
+	return st;
+}

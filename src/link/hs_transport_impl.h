@@ -1,0 +1,28 @@
+/* The small interface each transport implements (one .c per transport). */
+#ifndef HS_TRANSPORT_IMPL_H
+#define HS_TRANSPORT_IMPL_H
+
+#include "hilsim/transport.h"
+
+typedef struct hs_transport_vt {
+	ssize_t (*recv)(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from, bool *bad);
+	bool (*send)(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to);
+	void (*close)(hs_transport *t);
+} hs_transport_vt;
+
+struct hs_transport {
+	const hs_transport_vt *vt;
+	hs_transport_kind kind;
+	int fd;
+	struct sockaddr_in server; /* udp client: where to send */
+	/* serial: bytes received so far of the frame being assembled */
+	uint8_t rx[2048];
+	size_t rx_len;
+	bool rx_overflow;
+};
+
+hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs_err *err);
+hs_status hs_serial_open(const hs_link_spec *s, hs_transport **out, hs_err *err);
+hs_status hs_serial_wrap_fd(int fd, unsigned baud, bool raw, hs_transport **out, hs_err *err);
+
+#endif

@@ -1,0 +1,69 @@
+/* UDP transport: one datagram is one frame; non-blocking both ways. */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "hs_transport_impl.h"
+
+static ssize_t udp_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from, bool *bad)
+{
+	struct sockaddr_in a;
+	socklen_t alen = sizeof a;
+	/* MSG_TRUNC: the real length comes back even when it exceeds cap */
+	ssize_t n = recvfrom(t->fd, buf, cap, MSG_DONTWAIT | MSG_TRUNC, (struct sockaddr *)&a, &alen);
+	if (n < 0)
+		return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
+	if (from) {
+		from->addr = a;
+		from->valid = true;
+	}
+	if ((size_t)n > cap) {
+		*bad = true; /* longer than any valid frame */
+		return 0;
+	}
+	return n == 0 ? 0 : n;
+}
+
+static bool udp_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to)
+{
+	const struct sockaddr_in *a = to ? &to->addr : &t->server;
+	ssize_t n = sendto(t->fd, buf, len, MSG_DONTWAIT, (const struct sockaddr *)a, sizeof *a);
+	return n == (ssize_t)len;
+}
+
+static void udp_close(hs_transport *t)
+{
+	close(t->fd);
+	free(t);
+}
+
+static const hs_transport_vt udp_vt = {udp_recv, udp_send, udp_close};
+
+hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs_err *err)
+{
+	*out = NULL;
+	int fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+	if (fd < 0)
+		return hs_fail(err, HS_ERR_IO, "udp: socket: %s", strerror(errno));
+	if (server && bind(fd, (const struct sockaddr *)&s->addr, sizeof s->addr) != 0) {
+		int e = errno;
+		close(fd);
+		return hs_fail(err, HS_ERR_IO, "udp: bind to port %u: %s", ntohs(s->addr.sin_port),
+			       strerror(e));
+	}
+	hs_transport *t = calloc(1, sizeof *t);
+	if (!t) {
+		close(fd);
+		return hs_fail(err, HS_ERR_NOMEM, "udp: out of memory");
+	}
+	t->vt = &udp_vt;
+	t->kind = HS_TRANSPORT_UDP;
+	t->fd = fd;
+	if (!server)
+		t->server = s->addr;
+	*out = t;
+	return HS_OK;
+}
