@@ -14,6 +14,11 @@ set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g")
 
 add_compile_options(-Wall -Wextra -Werror -Wshadow -Wstrict-prototypes)
 add_compile_definitions(_GNU_SOURCE)
+option(HS_FUZZ "Build the libFuzzer target (clang); instruments everything for coverage" OFF)
+if(HS_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(HS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
@@ -84,6 +89,8 @@ add_executable(hilsim_cli
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 
+add_executable(bench_link bench/bench_link.c)
+target_link_libraries(bench_link PRIVATE hilsim)
 add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE hilsim)
 

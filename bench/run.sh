@@ -5,3 +5,9 @@ set -eu
 build=${1:-build}
 echo "== bench_step: ns per axis-step (plant step vs a bare loop)"
 "$build/bench_step" --threads 2
+echo
+echo "== bench/latency.sh: cyclictest vs hilsim latency"
+sh bench/latency.sh "$build"
+echo
+echo "== bench/link.sh: UDP round trip, hilsim vs a bare echo server"
+sh bench/link.sh "$build"

@@ -4,6 +4,7 @@ function(hs_test name)
   add_executable(${name} ${name}.c)
   target_link_libraries(${name} PRIVATE hilsim PkgConfig::CMOCKA)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE HS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
 
@@ -15,9 +16,27 @@ hs_test(test_duty)
 hs_test(test_config)
 hs_test(test_engine)
 hs_test(test_ring_stats)
+hs_test(test_proto)
+hs_test(test_link)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
 add_test(NAME cli_rt COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_rt.sh
          $<TARGET_FILE:hilsim_cli>)
+add_test(NAME cli_hil COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_hil.sh
+         $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu>)
+
+# Every input in the fuzz corpus, replayed in the normal suite.
+add_executable(fuzz_replay fuzz/replay.c fuzz/fuzz_proto.c)
+target_link_libraries(fuzz_replay PRIVATE hilsim)
+target_include_directories(fuzz_replay PRIVATE ${CMAKE_SOURCE_DIR}/src)
+add_test(NAME fuzz_corpus_replay COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus)
+
+# The fuzzer itself: cmake -DHS_FUZZ=ON -DCMAKE_C_COMPILER=clang
+if(HS_FUZZ)
+  add_executable(fuzz_proto fuzz/fuzz_proto.c)
+  target_link_options(fuzz_proto PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(fuzz_proto PRIVATE hilsim)
+  target_include_directories(fuzz_proto PRIVATE ${CMAKE_SOURCE_DIR}/src)
+endif()

@@ -16,8 +16,10 @@ size_t hs_cobs_encode(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
 		out[o++] = in[i];
 		if (++code == 0xff) { /* a full block of 254 non-zero bytes */
 			out[code_at] = code;
-			code_at = o++;
 			code = 1;
+			if (i + 1 == n)
+				return o; /* no block follows: no code byte for it */
+			code_at = o++;
 		}
 	}
 	out[code_at] = code;

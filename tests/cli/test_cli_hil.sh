@@ -1,0 +1,85 @@
+#!/bin/sh
+# hilsim run and hilsim-ecu as separate processes over real UDP loopback.
+# usage: test_cli_hil.sh HILSIM HILSIM_ECU
+set -u
+hs=$1
+ecu=$2
+tmp=$(mktemp -d)
+trap 'kill $srv 2>/dev/null; rm -rf "$tmp"' EXIT
+srv=
+pass=0
+fail=0
+check() {
+	name=$1
+	shift
+	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
+}
+
+# start_server LOG ARGS...: hilsim run on an ephemeral port; sets $port
+start_server() {
+	log=$1
+	shift
+	timeout 30 "$hs" run --link udp:127.0.0.1:0 "$@" 2>"$log" &
+	srv=$!
+	port=
+	for _ in $(seq 1 200); do
+		port=$(sed -n 's/.*(port \([0-9]*\)).*/\1/p' "$log" | head -1)
+		[ -n "$port" ] && break
+		sleep 0.02
+	done
+}
+
+check "run --help exits 0" "$hs" run --help >/dev/null
+check "hilsim-ecu --help exits 0" "$ecu" --help >/dev/null
+"$hs" run --link tcp:1 2>"$tmp/e"
+check "bad link spec exits 2" test $? = 2
+check "and says what a link looks like" grep -q "udp:PORT" "$tmp/e"
+
+# Closed loop in real time: the reference ECU brings re30-48v to 3000 rpm.
+# Bound: the PI zero cancels the mechanical pole, so the loop is first order
+# with crossover wc = Ki * Vbat/Ke = 0.168 * 894.7 = 150 rad/s (tau 6.7 ms).
+# Into 1 % takes ln(100)*tau = 31 ms, plus up to 2 periods of link delay and
+# the 150 Hz speed filter (1 ms): 35 ms. We allow 50 ms, then require every
+# sample within 1 % (2970..3030 rpm) until the ECU stops.
+start_server "$tmp/run.log" --period 1000 --trace "$tmp/trace.csv" --exit-after-idle 0.03
+check "server reported its port" test -n "$port"
+timeout 30 "$ecu" -q --link "udp:127.0.0.1:$port" --setpoint "0=3000" --duration 0.6 --log "$tmp/ecu.csv"
+check "hilsim-ecu exits 0" test $? = 0
+wait $srv
+check "hilsim run exits 0 when idle" test $? = 0
+srv=
+out=$(awk -F, 'NR > 1 && $3 > 0 && t0 == "" { t0 = $1 }
+	NR > 1 && t0 != "" { rpm = $7 * 60 / 6.283185307; t = $1 - t0
+	  if (t >= 0.05 && t <= 0.55) { n++; if (rpm < 2970 || rpm > 3030) bad++; if (rpm > max) max = rpm; if (min == "" || rpm < min) min = rpm }
+	  if (t10 == "" && rpm >= 2970) t10 = t }
+	END { printf "%d %d %.1f %.1f %.4f", n, bad, min, max, t10 }' "$tmp/trace.csv")
+set -- $out
+check "closed loop: 500 samples in the hold window (got $1)" test "$1" -ge 490
+check "closed loop: within 1 % of 3000 rpm from 50 ms on (min $3, max $4; $2 outside)" test "$2" = 0
+echo "closed loop: first within 1 % at $5 s after the first command"
+
+# Lockstep: the same command sequence gives the same reply bytes.
+for k in 1 2; do
+	start_server "$tmp/ls$k.log" --mode lockstep --exit-after-idle 0.3
+	timeout 30 "$ecu" -q --lockstep --link "udp:127.0.0.1:$port" --setpoint "0=0,0.05=2500,0.2~5000" \
+		--duration 0.4 --reply-log "$tmp/replies$k.hex"
+	check "lockstep ecu $k exits 0" test $? = 0
+	wait $srv
+	srv=
+done
+check "lockstep: 401 replies logged" test "$(wc -l <"$tmp/replies1.hex")" = 401
+check "lockstep: two runs, byte-identical replies" cmp -s "$tmp/replies1.hex" "$tmp/replies2.hex"
+
+# SIGTERM: clean stop, trace flushed, exit 0.
+start_server "$tmp/sig.log" --trace "$tmp/sig.csv"
+sleep 0.3
+kill -TERM $srv
+wait $srv
+check "SIGTERM: exit 0" test $? = 0
+srv=
+check "SIGTERM: summary printed" grep -q "wake latency" "$tmp/sig.log"
+check "SIGTERM: trace has its header" test "$(head -1 "$tmp/sig.csv" | cut -d, -f1-3)" = "t_s,axis,duty"
+check "SIGTERM: trace has rows" test "$(wc -l <"$tmp/sig.csv")" -gt 100
+
+echo "$pass passed, $fail failed"
+test "$fail" = 0

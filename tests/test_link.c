@@ -1,0 +1,338 @@
+/* The link over real transports: UDP loopback and a pty pair. Malformed
+ * input counted by reason with the server still answering, the allow-list,
+ * the watchdog, serial end to end, and byte-identical lockstep replies. */
+#include <arpa/inet.h>
+#include <pthread.h>
+#include <pty.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "hilsim/ecu.h"
+#include "hilsim/hil.h"
+#include "hs_test.h"
+
+static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, unsigned *port)
+{
+	hs_err e;
+	hs_link_spec s;
+	hs_link_cfg lc = {.n_axes = 1};
+	hs_transport *t;
+	hs_link *l;
+	if (hs_link_spec_parse(spec, true, &s, &e) || (allow && hs_link_parse_allow(allow, &lc, &e)) ||
+	    hs_transport_open_server(&s, &t, &e) || hs_link_new(t, &lc, &l, &e))
+		fail_msg("%s", e.msg);
+	if (port)
+		*port = hs_transport_local_port(t);
+	hs_hil_cfg c;
+	hs_hil_cfg_defaults(&c);
+	c.motor = test_preset("re30-48v");
+	c.watchdog_periods = watchdog;
+	c.trace_every = 0;
+	hs_hil *h;
+	if (hs_hil_new(&c, l, &h, &e))
+		fail_msg("%s", e.msg);
+	return h;
+}
+
+/* One free-run cycle, driven by hand. */
+static void cycle(hs_hil *h, uint64_t n)
+{
+	hs_engine_ops ops = hs_hil_engine_ops(h);
+	hs_cycle c = {.n = n, .period_ns = 1000000};
+	ops.step(ops.user, &c);
+	ops.publish(ops.user, &c, 0);
+}
+
+static int udp_client(const char *bind_ip)
+{
+	int fd = socket(AF_INET, SOCK_DGRAM, 0);
+	struct sockaddr_in a = {.sin_family = AF_INET};
+	inet_pton(AF_INET, bind_ip, &a.sin_addr);
+	assert_int_equal(bind(fd, (struct sockaddr *)&a, sizeof a), 0);
+	struct timeval tv = {.tv_sec = 0, .tv_usec = 200000};
+	setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+	return fd;
+}
+
+static void send_to(int fd, unsigned port, const uint8_t *b, size_t n)
+{
+	struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+	inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+	assert_int_equal(sendto(fd, b, n, 0, (struct sockaddr *)&a, sizeof a), (ssize_t)n);
+}
+
+static size_t command(uint8_t *b, uint32_t seq, unsigned n_axes, float duty)
+{
+	hs_command c = {.h = {.seq = seq}, .n_axes = (uint8_t)n_axes};
+	for (unsigned k = 0; k < n_axes; k++)
+		c.duty[k] = duty;
+	return hs_proto_encode_command(&c, b, 128);
+}
+
+static void reseal(uint8_t *b, size_t n)
+{
+	uint32_t crc = hs_proto_crc32(b, n - 4);
+	memcpy(b + n - 4, &crc, 4);
+}
+
+static void test_malformed_input_is_counted_by_reason_and_service_goes_on(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[600];
+	size_t n;
+
+	send_to(fd, port, (const uint8_t *)"hi", 2); /* short */
+	memset(b, 0x55, 500);
+	send_to(fd, port, b, 500); /* long: over any frame */
+	n = command(b, 1, 1, 0.5f);
+	b[1] = 'X';
+	send_to(fd, port, b, n); /* bad magic */
+	n = command(b, 2, 1, 0.5f);
+	b[20] ^= 1;
+	send_to(fd, port, b, n); /* bad crc */
+	n = command(b, 3, 1, 0.5f);
+	b[2] = 9;
+	reseal(b, n);
+	send_to(fd, port, b, n); /* version: answered */
+	n = command(b, 4, 1, 0.5f);
+	b[3] = 0x42;
+	reseal(b, n);
+	send_to(fd, port, b, n); /* unknown type */
+	n = command(b, 5, 2, 0.5f);
+	send_to(fd, port, b, n); /* 2 axes to a 1-axis server */
+	n = command(b, 6, 1, NAN);
+	send_to(fd, port, b, n); /* NaN duty */
+	n = command(b, 7, 1, 0.25f);
+	send_to(fd, port, b, n); /* and a good one */
+	usleep(20000);
+	cycle(h, 0);
+
+	hs_link_counts lc;
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	const hs_reject each[] = {HS_REJ_SHORT, HS_REJ_LONG, HS_REJ_MAGIC, HS_REJ_CRC, HS_REJ_VERSION,
+				  HS_REJ_TYPE, HS_REJ_AXES, HS_REJ_DUTY};
+	for (size_t k = 0; k < sizeof each / sizeof each[0]; k++)
+		if (lc.rejected[each[k]] != 1)
+			fail_msg("%s: counted %llu", hs_reject_name(each[k]),
+				 (unsigned long long)lc.rejected[each[k]]);
+	assert_int_equal(lc.rejected_total, 8);
+	assert_int_equal(lc.commands, 1);
+	assert_int_equal(lc.errors_sent, 1);
+
+	/* the version-mismatch error frame, then the reply to command 7 */
+	uint8_t r[600];
+	ssize_t got = recv(fd, r, sizeof r, 0);
+	hs_error_msg em;
+	assert_int_equal(hs_proto_decode_error(r, (size_t)got, &em), HS_REJ_NONE);
+	assert_int_equal(em.echo_seq, 3);
+	assert_int_equal(em.code, HS_ERRCODE_VERSION);
+	got = recv(fd, r, sizeof r, 0);
+	hs_reply rep;
+	assert_int_equal(hs_proto_decode_reply(r, (size_t)got, &rep), HS_REJ_NONE);
+	assert_int_equal(rep.echo_seq, 7);
+	assert_true(rep.axis[0].voltage_V == 12.0f); /* 0.25 * 48 V */
+
+	/* and it keeps answering */
+	n = command(b, 8, 1, 0.5f);
+	send_to(fd, port, b, n);
+	usleep(5000);
+	cycle(h, 1);
+	got = recv(fd, r, sizeof r, 0);
+	assert_int_equal(hs_proto_decode_reply(r, (size_t)got, &rep), HS_REJ_NONE);
+	assert_int_equal(rep.echo_seq, 8);
+	close(fd);
+	hs_hil_free(h);
+}
+
+static void test_allow_list_drops_other_peers(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", "127.0.0.1", 0, &port);
+	int other = udp_client("127.0.0.2"), good = udp_client("127.0.0.1");
+	uint8_t b[128], r[600];
+	size_t n = command(b, 1, 1, 0.5f);
+	send_to(other, port, b, n);
+	usleep(5000);
+	cycle(h, 0);
+	hs_link_counts lc;
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	assert_int_equal(lc.rejected[HS_REJ_PEER], 1);
+	assert_int_equal(lc.commands, 0);
+	assert_true(recv(other, r, sizeof r, 0) < 0); /* no reply to it */
+	send_to(good, port, b, n);
+	usleep(5000);
+	cycle(h, 1);
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	assert_int_equal(lc.commands, 1);
+	assert_true(recv(good, r, sizeof r, 0) > 0);
+	close(other);
+	close(good);
+	hs_hil_free(h);
+}
+
+static uint8_t last_status(int fd)
+{
+	uint8_t r[600];
+	hs_reply rep;
+	uint8_t st = 0xff;
+	ssize_t got;
+	while ((got = recv(fd, r, sizeof r, MSG_DONTWAIT)) > 0)
+		if (hs_proto_decode_reply(r, (size_t)got, &rep) == HS_REJ_NONE)
+			st = rep.status;
+	return st;
+}
+
+static void test_watchdog_fires_after_n_silent_periods_and_clears_on_resume(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 5, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128];
+	send_to(fd, port, b, command(b, 1, 1, 0.5f));
+	usleep(5000);
+	hs_hil_counts hc;
+	for (uint64_t n = 0; n < 5; n++) {
+		cycle(h, n);
+		usleep(1000);
+		assert_false(last_status(fd) & HS_ST_TIMEOUT); /* cycles 0..4: within 5 periods */
+	}
+	cycle(h, 5); /* 5 periods after the command at cycle 0 */
+	usleep(1000);
+	assert_true(last_status(fd) & HS_ST_TIMEOUT);
+	hs_axis_sensor s;
+	hs_plant_sensor(hs_hil_plant(h), 0, &s);
+	assert_true(s.voltage_V == 0.0); /* policy zero */
+	for (uint64_t n = 6; n < 10; n++)
+		cycle(h, n);
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.timeouts, 1); /* one gap, one timeout */
+	assert_true(hc.timeout_active);
+
+	send_to(fd, port, b, command(b, 2, 1, 0.5f));
+	usleep(5000);
+	cycle(h, 10);
+	usleep(1000);
+	assert_false(last_status(fd) & HS_ST_TIMEOUT);
+	hs_plant_sensor(hs_hil_plant(h), 0, &s);
+	assert_true(s.voltage_V == 24.0);
+	hs_hil_counts_get(h, &hc);
+	assert_false(hc.timeout_active);
+	for (uint64_t n = 11; n <= 15; n++)
+		cycle(h, n);
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.timeouts, 2);
+	close(fd);
+	hs_hil_free(h);
+}
+
+typedef struct lockstep_arg {
+	hs_hil *h;
+	uint64_t steps;
+	volatile int stop;
+} lockstep_arg;
+
+static void *lockstep_thread(void *p)
+{
+	lockstep_arg *a = p;
+	hs_hil_lockstep(a->h, &a->stop, a->steps, 0, NULL);
+	return NULL;
+}
+
+/* Drives n lockstep steps through ecu; fills frames with each reply. */
+static void drive(hs_ecu *ecu, int n, uint8_t (*frames)[HS_PROTO_MAX_FRAME], size_t *lens)
+{
+	hs_err e;
+	for (int k = 0; k < n; k++) {
+		double duty = 0.2 + 0.6 * (k % 37) / 37.0;
+		uint32_t seq;
+		assert_int_equal(hs_ecu_send(ecu, &duty, 1, (uint64_t)k + 1, &seq), HS_OK);
+		hs_reply r;
+		if (hs_ecu_recv(ecu, &r, 2000, &e) != HS_OK)
+			fail_msg("no reply to command %d", k);
+		assert_int_equal(r.echo_seq, seq);
+		assert_int_equal(r.sim_time_ns, (uint64_t)(k + 1) * 1000000u);
+		if (frames) {
+			const uint8_t *raw = hs_ecu_last_frame(ecu, &lens[k]);
+			memcpy(frames[k], raw, lens[k]);
+		}
+	}
+}
+
+static void test_serial_over_a_pty_pair_end_to_end(void **state)
+{
+	(void)state;
+	int master, slave;
+	char name[128];
+	assert_int_equal(openpty(&master, &slave, name, NULL, NULL), 0);
+	char spec[160];
+	snprintf(spec, sizeof spec, "serial:%s:115200", name);
+	lockstep_arg a = {.h = server(spec, NULL, 0, NULL), .steps = 200};
+	pthread_t th;
+	pthread_create(&th, NULL, lockstep_thread, &a);
+	hs_transport *t;
+	hs_ecu *ecu;
+	hs_err e;
+	assert_int_equal(hs_transport_open_serial_fd(master, 115200, true, &t, &e), HS_OK);
+	assert_int_equal(hs_ecu_open_transport(t, &ecu, &e), HS_OK);
+	drive(ecu, 200, NULL, NULL);
+	pthread_join(th, NULL);
+	hs_axis_sensor s;
+	hs_plant_sensor(hs_hil_plant(a.h), 0, &s);
+	assert_true(s.omega_rad_s > 100.0); /* it really turned */
+	hs_link_counts lc;
+	hs_link_counts_get(hs_hil_link(a.h), &lc);
+	assert_int_equal(lc.commands, 200);
+	assert_int_equal(lc.rejected_total, 0);
+	hs_ecu_close(ecu);
+	hs_hil_free(a.h);
+	close(slave);
+}
+
+static void run_lockstep_udp(uint8_t (*frames)[HS_PROTO_MAX_FRAME], size_t *lens, int n)
+{
+	unsigned port;
+	lockstep_arg a = {.h = server("udp:127.0.0.1:0", NULL, 0, &port), .steps = (uint64_t)n};
+	pthread_t th;
+	pthread_create(&th, NULL, lockstep_thread, &a);
+	char spec[64];
+	snprintf(spec, sizeof spec, "udp:127.0.0.1:%u", port);
+	hs_ecu *ecu;
+	hs_err e;
+	assert_int_equal(hs_ecu_open(spec, &ecu, &e), HS_OK);
+	drive(ecu, n, frames, lens);
+	pthread_join(th, NULL);
+	hs_ecu_close(ecu);
+	hs_hil_free(a.h);
+}
+
+static void test_lockstep_replies_are_identical_byte_for_byte(void **state)
+{
+	(void)state;
+	enum { N = 500 };
+	static uint8_t f1[N][HS_PROTO_MAX_FRAME], f2[N][HS_PROTO_MAX_FRAME];
+	size_t l1[N], l2[N];
+	run_lockstep_udp(f1, l1, N);
+	run_lockstep_udp(f2, l2, N);
+	for (int k = 0; k < N; k++) {
+		assert_int_equal(l1[k], l2[k]);
+		assert_memory_equal(f1[k], f2[k], l1[k]);
+	}
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_malformed_input_is_counted_by_reason_and_service_goes_on),
+		cmocka_unit_test(test_allow_list_drops_other_peers),
+		cmocka_unit_test(test_watchdog_fires_after_n_silent_periods_and_clears_on_resume),
+		cmocka_unit_test(test_serial_over_a_pty_pair_end_to_end),
+		cmocka_unit_test(test_lockstep_replies_are_identical_byte_for_byte),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}

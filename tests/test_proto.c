@@ -1,0 +1,245 @@
+/* The wire codec: the example frames of docs/protocol.md decode to the
+ * values the page gives, every frame round-trips, each malformed class is
+ * rejected for its reason, and COBS matches its published examples. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "hilsim/proto.h"
+#include "hs_test.h"
+#include "link/hs_cobs.h"
+
+#ifndef HS_SOURCE_DIR
+#error "HS_SOURCE_DIR must be defined"
+#endif
+
+/* The bytes of the ```hex block after "<!-- example: NAME -->". */
+static size_t doc_example(const char *name, uint8_t *out, size_t cap)
+{
+	FILE *f = fopen(HS_SOURCE_DIR "/docs/protocol.md", "r");
+	assert_non_null(f);
+	char line[256], marker[64];
+	snprintf(marker, sizeof marker, "<!-- example: %s -->", name);
+	bool found = false, in_block = false;
+	size_t n = 0;
+	while (fgets(line, sizeof line, f)) {
+		if (!found) {
+			found = strstr(line, marker) != NULL;
+			continue;
+		}
+		if (strncmp(line, "```", 3) == 0) {
+			if (in_block)
+				break;
+			in_block = true;
+			continue;
+		}
+		if (in_block)
+			for (char *p = line; *p;) {
+				char *end;
+				unsigned long v = strtoul(p, &end, 16);
+				if (end == p) {
+					p++;
+					continue;
+				}
+				assert_true(n < cap);
+				out[n++] = (uint8_t)v;
+				p = end;
+			}
+	}
+	fclose(f);
+	if (!found || n == 0)
+		fail_msg("docs/protocol.md has no example '%s'", name);
+	return n;
+}
+
+static void test_doc_examples_decode_to_the_documented_values(void **state)
+{
+	(void)state;
+	uint8_t b[HS_PROTO_MAX_FRAME];
+	size_t n = doc_example("command", b, sizeof b);
+	hs_command c;
+	assert_int_equal(n, 28);
+	assert_int_equal(hs_proto_decode_command(b, n, 0, &c), HS_REJ_NONE);
+	assert_int_equal(c.h.seq, 1);
+	assert_int_equal(c.h.time_ns, 1000000);
+	assert_int_equal(c.n_axes, 1);
+	assert_true(c.duty[0] == 0.5f);
+
+	n = doc_example("reply", b, sizeof b);
+	hs_reply r;
+	assert_int_equal(n, 60);
+	assert_int_equal(hs_proto_decode_reply(b, n, &r), HS_REJ_NONE);
+	assert_int_equal(r.h.seq, 7);
+	assert_int_equal(r.h.time_ns, 2000000);
+	assert_int_equal(r.echo_seq, 1);
+	assert_int_equal(r.n_axes, 1);
+	assert_int_equal(r.status, HS_ST_TIMEOUT);
+	assert_int_equal(r.reply_flags, HS_REPLY_TELEMETRY);
+	assert_int_equal(r.sim_time_ns, 2000000);
+	assert_int_equal(r.axis[0].count, -3);
+	assert_int_equal(r.axis[0].io, HS_IO_A | HS_IO_B);
+	assert_true(r.axis[0].omega_rad_s == 100.0f && r.axis[0].current_A == 1.5f &&
+		    r.axis[0].voltage_V == 24.0f);
+
+	n = doc_example("error", b, sizeof b);
+	hs_error_msg e;
+	assert_int_equal(n, 28);
+	assert_int_equal(hs_proto_decode_error(b, n, &e), HS_REJ_NONE);
+	assert_int_equal(e.h.seq, 9);
+	assert_int_equal(e.echo_seq, 5);
+	assert_int_equal(e.code, HS_ERRCODE_VERSION);
+	assert_int_equal(e.supported_version, 1);
+
+	/* the page's CRC check value */
+	assert_int_equal(hs_proto_crc32((const uint8_t *)"123456789", 9), 0xCBF43926u);
+}
+
+static void test_frames_round_trip(void **state)
+{
+	(void)state;
+	uint8_t b[HS_PROTO_MAX_FRAME];
+	for (unsigned n = 1; n <= HS_PROTO_MAX_AXES; n++) {
+		hs_command c = {.h = {.seq = 1000 + n, .time_ns = 0x1122334455667788ULL}, .n_axes = (uint8_t)n};
+		for (unsigned k = 0; k < n; k++)
+			c.duty[k] = (float)k / 16.0f - 0.5f;
+		size_t len = hs_proto_encode_command(&c, b, sizeof b);
+		assert_int_equal(len, 24 + 4 * n);
+		hs_command d;
+		assert_int_equal(hs_proto_decode_command(b, len, n, &d), HS_REJ_NONE);
+		assert_int_equal(d.h.seq, c.h.seq);
+		assert_int_equal(d.h.time_ns, c.h.time_ns);
+		assert_memory_equal(d.duty, c.duty, n * sizeof(float));
+
+		for (int tel = 0; tel < 2; tel++) {
+			hs_reply r = {.h = {.seq = 7}, .echo_seq = 99, .n_axes = (uint8_t)n, .status = 0x3f,
+				      .reply_flags = tel ? HS_REPLY_TELEMETRY : 0, .sim_time_ns = 123456789};
+			for (unsigned k = 0; k < n; k++)
+				r.axis[k] = (hs_reply_axis){.count = (int64_t)k * -1000000007LL, .io = (uint8_t)(k & 7),
+							    .flags = (uint8_t)(k & 3),
+							    .omega_rad_s = tel ? (float)k * 1.5f : 0.0f,
+							    .current_A = tel ? -0.25f * (float)k : 0.0f,
+							    .voltage_V = tel ? 48.0f : 0.0f};
+			len = hs_proto_encode_reply(&r, b, sizeof b);
+			assert_int_equal(len, 36 + (tel ? 24 : 12) * n);
+			hs_reply q;
+			assert_int_equal(hs_proto_decode_reply(b, len, &q), HS_REJ_NONE);
+			assert_int_equal(q.echo_seq, 99);
+			assert_int_equal(q.status, 0x3f);
+			assert_int_equal(q.sim_time_ns, 123456789);
+			for (unsigned k = 0; k < n; k++) {
+				assert_int_equal(q.axis[k].count, r.axis[k].count);
+				assert_int_equal(q.axis[k].io, r.axis[k].io);
+				assert_true(q.axis[k].omega_rad_s == r.axis[k].omega_rad_s);
+				assert_true(q.axis[k].voltage_V == r.axis[k].voltage_V);
+			}
+		}
+	}
+}
+
+static void test_each_malformed_class_is_rejected_for_its_reason(void **state)
+{
+	(void)state;
+	uint8_t good[64], b[128];
+	hs_command c = {.h = {.seq = 5}, .n_axes = 2, .duty = {0.1f, 0.2f}};
+	size_t n = hs_proto_encode_command(&c, good, sizeof good);
+	hs_command d;
+#define RESEAL(buf, len) \
+	do { uint32_t crc_ = hs_proto_crc32(buf, (len) - 4); memcpy((buf) + (len) - 4, &crc_, 4); } while (0)
+
+	assert_int_equal(hs_proto_decode_command(good, 10, 2, &d), HS_REJ_SHORT);
+	memcpy(b, good, n);
+	b[0] = 'X';
+	assert_int_equal(hs_proto_decode_command(b, n, 2, &d), HS_REJ_MAGIC);
+	memcpy(b, good, n);
+	b[21] ^= 0x40; /* a flipped bit in a duty */
+	assert_int_equal(hs_proto_decode_command(b, n, 2, &d), HS_REJ_CRC);
+	memcpy(b, good, n);
+	b[2] = 2;
+	RESEAL(b, n);
+	assert_int_equal(hs_proto_decode_command(b, n, 2, &d), HS_REJ_VERSION);
+	assert_int_equal(d.h.seq, 5); /* known, so the server can answer */
+	memcpy(b, good, n);
+	b[3] = HS_MSG_REPLY;
+	RESEAL(b, n);
+	assert_int_equal(hs_proto_decode_command(b, n, 2, &d), HS_REJ_TYPE);
+	memcpy(b, good, n);
+	b[16] = 17;
+	RESEAL(b, n);
+	assert_int_equal(hs_proto_decode_command(b, n, 0, &d), HS_REJ_AXES);
+	assert_int_equal(hs_proto_decode_command(good, n, 3, &d), HS_REJ_AXES); /* not the server's */
+	memcpy(b, good, n);
+	b[16] = 0;
+	RESEAL(b, n);
+	assert_int_equal(hs_proto_decode_command(b, n, 0, &d), HS_REJ_AXES);
+	/* one axis more than the length holds: short; one less: long */
+	memcpy(b, good, n);
+	b[16] = 3;
+	RESEAL(b, n);
+	assert_int_equal(hs_proto_decode_command(b, n, 0, &d), HS_REJ_SHORT);
+	memcpy(b, good, n);
+	b[16] = 1;
+	RESEAL(b, n);
+	assert_int_equal(hs_proto_decode_command(b, n, 0, &d), HS_REJ_LONG);
+	const float bad[] = {NAN, INFINITY, -INFINITY};
+	for (int k = 0; k < 3; k++) {
+		hs_command x = c;
+		x.duty[1] = bad[k];
+		size_t m = hs_proto_encode_command(&x, b, sizeof b);
+		assert_int_equal(hs_proto_decode_command(b, m, 2, &d), HS_REJ_DUTY);
+	}
+	assert_int_equal(hs_proto_decode_command(good, n, 2, &d), HS_REJ_NONE);
+}
+
+/* COBS examples from Cheshire & Baker's paper and its common test set. */
+static void test_cobs_matches_the_published_examples(void **state)
+{
+	(void)state;
+	struct {
+		uint8_t in[8], out[10];
+		size_t n_in, n_out;
+	} ex[] = {
+		{{0x00}, {0x01, 0x01}, 1, 2},
+		{{0x00, 0x00}, {0x01, 0x01, 0x01}, 2, 3},
+		{{0x11, 0x22, 0x00, 0x33}, {0x03, 0x11, 0x22, 0x02, 0x33}, 4, 5},
+		{{0x11, 0x22, 0x33, 0x44}, {0x05, 0x11, 0x22, 0x33, 0x44}, 4, 5},
+		{{0x11, 0x00, 0x00, 0x00}, {0x02, 0x11, 0x01, 0x01, 0x01}, 4, 5},
+	};
+	uint8_t enc[300], dec[300];
+	for (size_t k = 0; k < sizeof ex / sizeof ex[0]; k++) {
+		size_t n = hs_cobs_encode(ex[k].in, ex[k].n_in, enc, sizeof enc);
+		assert_int_equal(n, ex[k].n_out);
+		assert_memory_equal(enc, ex[k].out, n);
+		assert_int_equal(hs_cobs_decode(enc, n, dec, sizeof dec), ex[k].n_in);
+		assert_memory_equal(dec, ex[k].in, ex[k].n_in);
+	}
+	/* 254 non-zero bytes: one full block, FF then the bytes */
+	uint8_t in[255];
+	for (int k = 0; k < 255; k++)
+		in[k] = (uint8_t)(k + 1);
+	size_t n = hs_cobs_encode(in, 254, enc, sizeof enc);
+	assert_int_equal(n, 255);
+	assert_int_equal(enc[0], 0xff);
+	assert_int_equal(hs_cobs_decode(enc, n, dec, sizeof dec), 254);
+	assert_memory_equal(dec, in, 254);
+	/* 255 non-zero bytes: FF block, then 02 FF */
+	n = hs_cobs_encode(in, 255, enc, sizeof enc);
+	assert_int_equal(n, 257);
+	assert_int_equal(enc[255], 0x02);
+	assert_int_equal(enc[256], 0xff);
+	assert_int_equal(hs_cobs_decode(enc, n, dec, sizeof dec), 255);
+	/* invalid: a zero inside, a code past the end */
+	const uint8_t z[] = {0x03, 0x11, 0x00};
+	assert_int_equal(hs_cobs_decode(z, 3, dec, sizeof dec), 0);
+	const uint8_t past[] = {0x05, 0x11};
+	assert_int_equal(hs_cobs_decode(past, 2, dec, sizeof dec), 0);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_doc_examples_decode_to_the_documented_values),
+		cmocka_unit_test(test_frames_round_trip),
+		cmocka_unit_test(test_each_malformed_class_is_rejected_for_its_reason),
+		cmocka_unit_test(test_cobs_matches_the_published_examples),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
