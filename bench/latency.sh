@@ -2,11 +2,15 @@
 # Wake latency of cyclictest (rt-tests) and hilsim latency, back to back,
 # same interval, priority, loop count and load; idle, then under stress-ng.
 # Percentiles for both come from their 1 us histograms by nearest rank.
-#   usage: bench/latency.sh [BUILD]   env: LOOPS (10000) INTERVAL (1000 us) PRIO (80)
+# The three runs are interleaved REPEAT times (A B C A B C ...) and each
+# figure is the median over the repeats, so one VM hiccup moves one run.
+#   usage: bench/latency.sh [BUILD]
+#   env: LOOPS (4000 per run) REPEAT (5) INTERVAL (1000 us) PRIO (80)
 set -eu
 build=${1:-build}
 hs=$build/hilsim
-loops=${LOOPS:-10000}
+loops=${LOOPS:-4000}
+repeat=${REPEAT:-5}
 interval=${INTERVAL:-1000}
 prio=${PRIO:-80}
 tmp=$(mktemp -d)
@@ -45,10 +49,26 @@ run_hilsim() {
 	echo "$(j p50_us) $(j p99_us) $(j p999_us) $(j max_us) $cpu"
 }
 
+# median of each column over the lines on stdin
+medians() {
+	awk '{ for (i = 1; i <= NF; i++) v[i, NR] = $i; nf = NF }
+	END { for (i = 1; i <= nf; i++) { n = 0; for (r = 1; r <= NR; r++) a[++n] = v[i, r] + 0;
+	  for (x = 1; x <= n; x++) for (y = x + 1; y <= n; y++) if (a[y] < a[x]) { t = a[x]; a[x] = a[y]; a[y] = t }
+	  printf "%s%s", (i > 1 ? " " : ""), (n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2) } }'
+}
+
 table() {
-	ct=$(run_cyclictest)
-	hsl=$(run_hilsim sleep)
-	hyb=$(run_hilsim hybrid)
+	: >"$tmp/ct.all"
+	: >"$tmp/hs.all"
+	: >"$tmp/hy.all"
+	for _ in $(seq 1 "$repeat"); do
+		run_cyclictest | sed 's/ovf/99999/g' >>"$tmp/ct.all"
+		run_hilsim sleep >>"$tmp/hs.all"
+		run_hilsim hybrid >>"$tmp/hy.all"
+	done
+	ct=$(medians <"$tmp/ct.all")
+	hsl=$(medians <"$tmp/hs.all")
+	hyb=$(medians <"$tmp/hy.all")
 	echo "| tool | p50 us | p99 us | p99.9 us | max us | CPU s | CPU % |"
 	echo "|---|---:|---:|---:|---:|---:|---:|"
 	echo "$ct" | awk '{ printf "| cyclictest | %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $6 }'
@@ -59,7 +79,7 @@ table() {
 	    (c[2] > 0 ? s[2] / c[2] : 0), (h[3] > 0 ? c[3] / h[3] : 99) }'
 }
 
-echo "## idle: $loops loops of $interval us, SCHED_FIFO $prio, mlockall"
+echo "## idle: $repeat x $loops loops of $interval us each, SCHED_FIFO $prio, mlockall; medians over the repeats"
 table
 echo
 echo "## under stress-ng --cpu 2 --vm 1 --vm-bytes 128M"
