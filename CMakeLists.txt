@@ -63,7 +63,11 @@ add_library(hilsim STATIC
   src/link/hs_serial.c
   src/link/hs_link.c
   src/hil/hs_hil.c
+  src/hil/hs_record.c
   src/scenario/hs_metrics.c
+  src/scenario/hs_scenario.c
+  src/scenario/hs_faults.c
+  src/scenario/hs_assert.c
   src/ecu/hs_ecu.c
   src/config/hs_ini.c
   src/config/hs_motor_config.c
@@ -85,7 +89,9 @@ add_executable(hilsim_cli
   src/cli/cmd_sim.c
   src/cli/cmd_latency.c
   src/cli/cmd_run.c
-  src/cli/cmd_demo.c)
+  src/cli/cmd_demo.c
+  src/cli/cmd_replay.c
+  src/cli/cmd_test.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 

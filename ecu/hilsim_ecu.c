@@ -9,6 +9,10 @@
  *           output clamped to the duty range, conditional integration as
  *           anti-windup (the integrator stops while the output is
  *           saturated in the direction of the error)
+ *   safety  optional, as firmware has: stall detection (duty demanded but
+ *           the encoder does not move for --stall-ms: latch a fault, duty 0)
+ *           and a current limit folding the duty back (--current-limit, on
+ *           the reply's current telemetry, standing in for a shunt)
  *   pacing  its own fixed period on CLOCK_MONOTONIC absolute deadlines, or
  *           --lockstep: send, wait for the reply, repeat, as fast as
  *           hilsim answers
@@ -51,6 +55,11 @@ static void usage(FILE *f)
 		"      --cpr N            encoder counts per revolution (default 2000)\n"
 		"      --counter-bits N   encoder counter width 16, 32, 64 (default 32)\n"
 		"      --bipolar          duty range -1..1 (default 0..1)\n"
+		"      --stall-ms N       stall detection: |duty| > 0.1 and no encoder count\n"
+		"                         change for N ms latches a fault and cuts the duty\n"
+		"                         to 0 (default 0: off)\n"
+		"      --current-limit A  fold the duty back when |current| exceeds A\n"
+		"                         (reply telemetry; default 0: off)\n"
 		"      --lockstep         no pacing: one command, one reply, repeat\n"
 		"      --timeout-ms N     lockstep: how long to wait for a reply (default 1000)\n"
 		"      --log FILE         CSV: t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n"
@@ -67,7 +76,7 @@ static void usage(FILE *f)
 
 typedef struct ecu_opts {
 	const char *link, *setpoint, *setpoint_file, *log, *reply_log;
-	double period_s, duration_s, kp, ki, kd, lpf_hz;
+	double period_s, duration_s, kp, ki, kd, lpf_hz, stall_ms, current_limit_A;
 	unsigned cpr, bits;
 	bool bipolar, lockstep, quiet;
 	int timeout_ms, priority;
@@ -95,7 +104,7 @@ static bool num(const char *flag, const char *s, double lo, double hi, double *o
 static int parse(int argc, char **argv, ecu_opts *o)
 {
 	enum { O_SPF = 300, O_KP, O_KI, O_KD, O_LPF, O_CPR, O_BITS, O_BIP, O_LOCK, O_TMO, O_LOG, O_RLOG,
-	       O_HELP };
+	       O_STALL, O_ILIM, O_HELP };
 	static const struct option longs[] = {
 		{"link", required_argument, 0, 'l'}, {"period", required_argument, 0, 'i'},
 		{"setpoint", required_argument, 0, 's'}, {"setpoint-file", required_argument, 0, O_SPF},
@@ -105,6 +114,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		{"counter-bits", required_argument, 0, O_BITS}, {"bipolar", no_argument, 0, O_BIP},
 		{"lockstep", no_argument, 0, O_LOCK}, {"timeout-ms", required_argument, 0, O_TMO},
 		{"log", required_argument, 0, O_LOG}, {"reply-log", required_argument, 0, O_RLOG},
+		{"stall-ms", required_argument, 0, O_STALL}, {"current-limit", required_argument, 0, O_ILIM},
 		{"priority", required_argument, 0, 'p'}, {"quiet", no_argument, 0, 'q'},
 		{"help", no_argument, 0, O_HELP}, {0, 0, 0, 0}};
 	*o = (ecu_opts){.link = "udp:127.0.0.1:47800", .setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
@@ -140,6 +150,8 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			o->bits = (unsigned)v;
 			break;
 		case O_BIP: o->bipolar = true; break;
+		case O_STALL: if (!num("--stall-ms", optarg, 0, 1e7, &o->stall_ms)) return -1; break;
+		case O_ILIM: if (!num("--current-limit", optarg, 0, 1e6, &o->current_limit_A)) return -1; break;
 		case O_LOCK: o->lockstep = true; break;
 		case O_TMO:
 			if (!num("--timeout-ms", optarg, 1, 1e7, &v)) return -1;
@@ -254,6 +266,9 @@ int main(int argc, char **argv)
 	uint64_t prev_sim_ns = 0, got_replies = 0, missed_replies = 0;
 	uint8_t status = 0, status_seen = 0;
 	size_t sp_cursor = 0;
+	bool stall_fault = false;
+	double still_s = 0.0, current = 0.0;
+	int64_t still_count = 0;
 	hs_reply r;
 	struct timespec next;
 	clock_gettime(CLOCK_MONOTONIC, &next);
@@ -311,13 +326,30 @@ int main(int argc, char **argv)
 					   ((double)o.cpr * dt);
 				speed_f += alpha * (w - speed_f);
 			}
+			/* stall detection: how long the count has not moved */
+			if (r.axis[0].count != still_count || !have_prev) {
+				still_count = r.axis[0].count;
+				still_s = 0.0;
+			}
+			if (r.reply_flags & HS_REPLY_TELEMETRY)
+				current = r.axis[0].current_A;
 			prev_count = r.axis[0].count;
 			prev_sim_ns = r.sim_time_ns;
 			have_prev = true;
 		}
+		still_s += o.period_s;
+		if (o.stall_ms > 0 && fabs(duty) > 0.1 && still_s * 1e3 >= o.stall_ms && !stall_fault) {
+			stall_fault = true;
+			if (!o.quiet)
+				fprintf(stderr, "hilsim-ecu: t = %.3f s: encoder stalled for %.0f ms at duty %.2f: "
+						"fault latched, duty 0\n",
+					t, still_s * 1e3, duty);
+		}
 		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
 		double sp_rad_s = sp_rpm * TWO_PI / 60.0;
-		duty = k == n_cycles ? 0.0 : pid_update(&c, sp_rad_s, speed_f, o.period_s);
+		duty = k == n_cycles || stall_fault ? 0.0 : pid_update(&c, sp_rad_s, speed_f, o.period_s);
+		if (o.current_limit_A > 0 && fabs(current) > o.current_limit_A)
+			duty *= o.current_limit_A / fabs(current); /* fold back */
 		hs_ecu_send(ecu, &duty, 1, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
 		if (log)
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,

@@ -18,6 +18,7 @@ hs_test(test_engine)
 hs_test(test_ring_stats)
 hs_test(test_proto)
 hs_test(test_link)
+hs_test(test_scenario)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh
@@ -40,3 +41,5 @@ if(HS_FUZZ)
   target_link_libraries(fuzz_proto PRIVATE hilsim)
   target_include_directories(fuzz_proto PRIVATE ${CMAKE_SOURCE_DIR}/src)
 endif()
+add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_scenarios.sh
+         $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${CMAKE_SOURCE_DIR})

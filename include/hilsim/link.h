@@ -64,6 +64,10 @@ bool hs_link_wait(hs_link *l, int timeout_ms);
  * spoken yet or the send failed (counted). RT-safe. */
 bool hs_link_send_reply(hs_link *l, const hs_reply *r);
 
+/* Sends an already encoded frame to the last valid peer (fault injection
+ * passes replies through here). RT-safe. */
+bool hs_link_send_frame(hs_link *l, const uint8_t *frame, size_t len);
+
 /* True once a valid command has arrived (so a reply has somewhere to go). */
 bool hs_link_has_peer(const hs_link *l);
 

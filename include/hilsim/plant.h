@@ -82,6 +82,15 @@ size_t hs_plant_axes(const hs_plant *p);
 hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp, hs_solver s,
 			     double dt_s, bool force, hs_err *err);
 
+/* Installs coefficients d (from hs_discretize with the bank's dt) and the
+ * parameters of mp on one axis without touching its state: a fault that
+ * changes R or the friction mid-run swaps in a set computed before the
+ * loop. RT-safe (copies numbers). */
+void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *d, const hs_motor_params *mp);
+
+/* Holds the rotor still (locked-rotor fault) or releases it. RT-safe. */
+void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked);
+
 /* Supply voltage used from the next step on (battery events). RT-safe. */
 void hs_plant_set_vbat(hs_plant *p, size_t axis, double vbat_V);
 

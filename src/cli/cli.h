@@ -13,6 +13,8 @@ int hs_cmd_sim(int argc, char **argv);
 int hs_cmd_latency(int argc, char **argv);
 int hs_cmd_run(int argc, char **argv);
 int hs_cmd_demo(int argc, char **argv);
+int hs_cmd_replay(int argc, char **argv);
+int hs_cmd_test(int argc, char **argv);
 
 /* Option value parsers: on a bad value they print
  * "hilsim CMD: --flag 'value': must be ..." to stderr and return false. */
@@ -23,6 +25,15 @@ bool hs_opt_u64(const char *cmd, const char *flag, const char *s, uint64_t lo, u
 
 /* Prints "hilsim CMD: try 'hilsim CMD --help'" and returns HS_EXIT_USAGE. */
 int hs_usage_error(const char *cmd);
+
+/* hilsim-ecu counts time from its own start, the plant from the server's.
+ * From the ECU's --log (columns t_s, sim_t_s): the median of sim_t_s - t_s,
+ * which maps ECU time onto plant time to within a period; *end_s gets the
+ * ECU's last time. 0 if the log cannot be read (message printed). */
+double hs_cli_ecu_offset(const char *ecu_csv, double *end_s);
+
+/* The folder of the running executable (to find hilsim-ecu beside it). */
+bool hs_cli_exe_dir(char *dir, size_t len);
 
 /* Seconds on CLOCK_MONOTONIC, for progress displays. */
 double hs_now_s(void);

@@ -44,17 +44,6 @@ static void usage(FILE *f)
 		"Run as root, both processes get SCHED_FIFO and locked memory.\n");
 }
 
-static bool exe_dir(char *dir, size_t len)
-{
-	char path[PATH_MAX];
-	ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
-	if (n <= 0)
-		return false;
-	path[n] = '\0';
-	snprintf(dir, len, "%s", dirname(path));
-	return true;
-}
-
 static unsigned free_udp_port(void)
 {
 	int fd = socket(AF_INET, SOCK_DGRAM, 0);
@@ -126,39 +115,6 @@ static char *slurp(const char *path)
 	buf[n] = '\0';
 	fclose(f);
 	return buf;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-	return (x > y) - (x < y);
-}
-
-/* The ECU counts time from its own start, the plant from the server's:
- * the median of (reply sim time - ECU time) over the ECU's log maps one
- * onto the other, to within a period. */
-static double ecu_to_sim_offset(const char *dir, double *ecu_end_s)
-{
-	char path[PATH_MAX];
-	snprintf(path, sizeof path, "%s/ecu.csv", dir);
-	hs_csv t;
-	hs_err err;
-	if (hs_csv_read(path, &t, &err)) {
-		fprintf(stderr, "hilsim demo: %s\n", err.msg);
-		return 0.0;
-	}
-	int ct = hs_csv_col(&t, "t_s"), cs = hs_csv_col(&t, "sim_t_s");
-	double *d = malloc((t.nrows + 1) * sizeof *d);
-	size_t n = 0;
-	for (size_t r = 0; ct >= 0 && cs >= 0 && r < t.nrows; r++)
-		if (hs_csv_at(&t, r, (size_t)cs) >= 0.0)
-			d[n++] = hs_csv_at(&t, r, (size_t)cs) - hs_csv_at(&t, r, (size_t)ct);
-	*ecu_end_s = t.nrows && ct >= 0 ? hs_csv_at(&t, t.nrows - 1, (size_t)ct) : 0.0;
-	qsort(d, n, sizeof *d, cmp_d);
-	double off = n ? d[n / 2] : 0.0;
-	free(d);
-	hs_csv_free(&t);
-	return off;
 }
 
 static int plot(const char *dir, double offset_s)
@@ -266,7 +222,7 @@ int hs_cmd_demo(int argc, char **argv)
 	}
 	hs_profile_free(&sp);
 	char dir[PATH_MAX], self[PATH_MAX + 16], ecu[PATH_MAX + 16];
-	if (!exe_dir(dir, sizeof dir)) {
+	if (!hs_cli_exe_dir(dir, sizeof dir)) {
 		fprintf(stderr, "hilsim demo: cannot find my own executable\n");
 		return HS_EXIT_FAIL;
 	}
@@ -311,7 +267,9 @@ int hs_cmd_demo(int argc, char **argv)
 	}
 
 	const char *js = slurp(json);
-	double ecu_end = 0.0, offset = ecu_to_sim_offset(out, &ecu_end);
+	char ecu_csv[PATH_MAX + 16];
+	snprintf(ecu_csv, sizeof ecu_csv, "%s/ecu.csv", out);
+	double ecu_end = 0.0, offset = hs_cli_ecu_offset(ecu_csv, &ecu_end);
 	printf("\nhilsim demo: step response (trace %s, ECU log %s;\n"
 	       "  plant time = ECU time %+.3f s)\n",
 	       trace, elog, offset);

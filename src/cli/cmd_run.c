@@ -11,6 +11,7 @@
 #include "cli_rt.h"
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
+#include "hilsim/record.h"
 
 static void usage(FILE *f)
 {
@@ -40,6 +41,8 @@ static void usage(FILE *f)
 		"  -T, --duration S         stop after S seconds (default: until SIGINT/SIGTERM)\n"
 		"      --exit-after-idle S  stop S seconds after the last command, once one came\n"
 		"      --summary-json FILE  the final counts as JSON\n"
+		"      --record FILE        record every valid command, timestamped, for\n"
+		"                           'hilsim replay FILE' (bit-exact, offline)\n"
 		"  -q, --quiet              no status line or summary\n"
 		"      --help               this text\n\n" HS_RT_HELP
 		"\nexit codes: 0 ok (also on SIGINT/SIGTERM), 1 runtime failure or --overrun\n"
@@ -47,7 +50,7 @@ static void usage(FILE *f)
 }
 
 typedef struct run_opts {
-	const char *motor, *link, *allow, *trace, *summary_json;
+	const char *motor, *link, *allow, *trace, *summary_json, *record;
 	hs_hil_cfg hil;
 	hs_engine_cfg rt;
 	bool lockstep, quiet;
@@ -58,7 +61,7 @@ typedef struct run_opts {
 static int parse(int argc, char **argv, run_opts *o)
 {
 	enum { O_AXES = 300, O_SOLVER, O_ALLOW, O_MODE, O_REPLY, O_WD, O_WDP, O_NOTEL, O_LOAD, O_TRACE,
-	       O_TRACE_EVERY, O_IDLE, O_SUMMARY, O_HELP };
+	       O_TRACE_EVERY, O_IDLE, O_SUMMARY, O_RECORD, O_HELP };
 	static const struct option longs[] = {
 		{"motor", required_argument, 0, 'm'}, {"axes", required_argument, 0, O_AXES},
 		{"solver", required_argument, 0, O_SOLVER}, {"period", required_argument, 0, 'i'},
@@ -70,7 +73,8 @@ static int parse(int argc, char **argv, run_opts *o)
 		{"trace", required_argument, 0, O_TRACE},
 		{"trace-every", required_argument, 0, O_TRACE_EVERY},
 		{"duration", required_argument, 0, 'T'}, {"exit-after-idle", required_argument, 0, O_IDLE},
-		{"summary-json", required_argument, 0, O_SUMMARY}, {"quiet", no_argument, 0, 'q'},
+		{"summary-json", required_argument, 0, O_SUMMARY}, {"record", required_argument, 0, O_RECORD},
+		{"quiet", no_argument, 0, 'q'},
 		{"help", no_argument, 0, O_HELP}, HS_RT_LONG_OPTIONS, {0, 0, 0, 0}};
 	memset(o, 0, sizeof *o);
 	o->motor = "re30-48v";
@@ -147,6 +151,7 @@ static int parse(int argc, char **argv, run_opts *o)
 			if (!hs_opt_double("run", "--exit-after-idle", optarg, 0, 1e6, &o->idle_s)) return -1;
 			break;
 		case O_SUMMARY: o->summary_json = optarg; break;
+		case O_RECORD: o->record = optarg; break;
 		case 'q': o->quiet = true; break;
 		case O_HELP: usage(stdout); return 1;
 		default:
@@ -180,6 +185,7 @@ static void on_drain(void *ctx)
 {
 	run_ctx *r = ctx;
 	hs_hil_trace_drain(r->hil, r->trace);
+	hs_hil_record_drain(r->hil);
 	if (r->o->idle_s > 0 && r->engine) {
 		hs_link_counts lc;
 		hs_link_counts_get(hs_hil_link(r->hil), &lc);
@@ -271,6 +277,16 @@ int hs_cmd_run(int argc, char **argv)
 		return HS_EXIT_USAGE;
 	}
 	run_ctx ctx = {.o = &o};
+	FILE *rec = NULL;
+	if (o.record) {
+		rec = fopen(o.record, "w");
+		if (!rec || hs_record_write_header(rec, &o.hil)) {
+			fprintf(stderr, "hilsim run: --record %s: cannot write\n", o.record);
+			hs_link_free(link);
+			return HS_EXIT_USAGE;
+		}
+		o.hil.record = rec;
+	}
 	if (hs_hil_new(&o.hil, link, &ctx.hil, &err)) {
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		hs_link_free(link);
@@ -321,6 +337,13 @@ int hs_cmd_run(int argc, char **argv)
 			exit_code = HS_EXIT_FAIL;
 		on_drain(&ctx);
 	}
+	if (rec) {
+		hs_hil_record_finish(ctx.hil);
+		if (ferror(rec)) {
+			fprintf(stderr, "hilsim run: writing the record failed\n");
+			exit_code = HS_EXIT_FAIL;
+		}
+	}
 	if (ctx.trace && (fflush(ctx.trace) != 0 || ferror(ctx.trace))) {
 		fprintf(stderr, "hilsim run: writing the trace failed\n");
 		exit_code = HS_EXIT_FAIL;
@@ -336,6 +359,11 @@ int hs_cmd_run(int argc, char **argv)
 			fprintf(stderr, "hilsim run: lockstep, %" PRIu64 " steps\n", hc.steps);
 		print_link(stderr, &lc, &hc);
 	}
+	if (hc.record_dropped) {
+		fprintf(stderr, "hilsim run: %" PRIu64 " recorded commands lost: the record is incomplete\n",
+			hc.record_dropped);
+		exit_code = HS_EXIT_FAIL;
+	}
 	if (hc.trace_dropped) {
 		fprintf(stderr, "hilsim run: %" PRIu64 " trace rows lost (writer too slow; use --trace-every)\n",
 			hc.trace_dropped);
@@ -348,5 +376,7 @@ done:
 	if (ctx.trace)
 		fclose(ctx.trace);
 	hs_hil_free(ctx.hil);
+	if (rec)
+		fclose(rec);
 	return exit_code;
 }

@@ -10,11 +10,19 @@
 #include "hilsim/hil.h"
 #include "hilsim/ring.h"
 
+typedef struct hs_record_entry {
+	uint64_t cycle; /* the cycle that received it; for a skip, the first skipped */
+	uint64_t skip_to; /* cmd.n_axes == 0: cycles cycle..skip_to were skipped */
+	int64_t t_ns;
+	hs_command cmd;
+} hs_record_entry;
+
 struct hs_hil {
 	hs_hil_cfg cfg;
 	hs_link *link;
 	hs_plant *plant;
 	hs_ring trace;
+	hs_ring rec_ring;
 
 	/* RT-thread state */
 	double duty[HS_PROTO_MAX_AXES];   /* applied: the command in force, after the watchdog */
@@ -29,6 +37,8 @@ struct hs_hil {
 	bool have_good;
 	uint32_t reply_seq;
 
+	uint32_t faults_now;
+	uint64_t next_cycle; /* the cycle expected next; a larger one means skipped cycles */
 	_Atomic uint64_t steps, timeouts;
 	_Atomic bool timeout_active, safe_flag;
 };
@@ -62,6 +72,8 @@ hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err 
 		st = hs_plant_configure(h->plant, k, &cfg->motor, cfg->solver, cfg->dt_s, cfg->force, err);
 	if (!st && cfg->trace_every)
 		st = hs_ring_init(&h->trace, cfg->trace_capacity, sizeof(hs_trace_row), err);
+	if (!st && cfg->record)
+		st = hs_ring_init(&h->rec_ring, 1 << 15, sizeof(hs_record_entry), err);
 	if (st) {
 		hs_plant_free(h->plant);
 		free(h);
@@ -78,10 +90,13 @@ void hs_hil_free(hs_hil *h)
 {
 	if (!h)
 		return;
-	hs_link_free(h->link);
+	if (h->link)
+		hs_link_free(h->link);
 	hs_plant_free(h->plant);
 	if (h->cfg.trace_every)
 		hs_ring_deinit(&h->trace);
+	if (h->cfg.record)
+		hs_ring_deinit(&h->rec_ring);
 	free(h);
 }
 
@@ -145,14 +160,20 @@ static void plant_step(hs_hil *h)
 {
 	hs_axis_sample pre[HS_PROTO_MAX_AXES];
 	uint64_t n = hs_plant_steps(h->plant);
-	hs_plant_step(h->plant, h->duty, h->load, pre);
+	double duty[HS_PROTO_MAX_AXES], load[HS_PROTO_MAX_AXES];
+	memcpy(duty, h->duty, sizeof duty);
+	memcpy(load, h->load, sizeof load);
+	if (h->cfg.hooks.before_step)
+		h->faults_now = h->cfg.hooks.before_step(h->cfg.hooks.user, n, (double)n * h->cfg.dt_s,
+							  duty, load, h->plant);
+	hs_plant_step(h->plant, duty, load, pre);
 	atomic_store_explicit(&h->steps, n + 1, memory_order_relaxed);
 	if (!h->cfg.trace_every || n % h->cfg.trace_every != 0)
 		return;
 	uint8_t st = status_bits(h);
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_trace_row r = {.t_s = (double)n * h->cfg.dt_s, .cmd_seq = h->cmd_seq,
-				  .axis = (uint8_t)k, .status = st, .s = pre[k]};
+				  .axis = (uint8_t)k, .status = st, .faults = h->faults_now, .s = pre[k]};
 		hs_ring_push(&h->trace, &r);
 	}
 }
@@ -177,21 +198,70 @@ static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
 		r->axis[k].current_A = (float)s.current_A;
 		r->axis[k].voltage_V = (float)s.voltage_V;
 	}
+	if (h->faults_now)
+		r->status |= HS_ST_FAULT;
+	if (h->cfg.hooks.sensor)
+		h->cfg.hooks.sensor(h->cfg.hooks.user, hs_plant_steps(h->plant), r);
+}
+
+static void send_reply(hs_hil *h, const hs_reply *r)
+{
+	if (!h->cfg.hooks.send) {
+		hs_link_send_reply(h->link, r);
+		return;
+	}
+	uint8_t frame[HS_PROTO_MAX_FRAME];
+	size_t len = hs_proto_encode_reply(r, frame, sizeof frame);
+	if (len)
+		h->cfg.hooks.send(h->cfg.hooks.user, h->link, frame, len);
+}
+
+/* --record: every valid command, in arrival order, through a ring to the
+ * draining thread (the cycle never writes files). */
+static void record(hs_hil *h, const hs_command *c, uint64_t cycle)
+{
+	if (!h->cfg.record)
+		return;
+	hs_record_entry e = {.cycle = cycle, .t_ns = mono_ns(), .cmd = *c};
+	hs_ring_push(&h->rec_ring, &e);
+}
+
+/* The body of a free-run cycle once its command (if any) is known; the
+ * replay calls it with recorded commands. */
+static void cycle_core(hs_hil *h, uint64_t n, const hs_command *taken)
+{
+	h->fresh = false;
+	if (taken)
+		take_command(h, taken, n);
+	apply_policy(h, n);
+	/* through cycle n inclusive: late steps for cycles the engine skipped */
+	while (hs_plant_steps(h->plant) <= n)
+		plant_step(h);
+	h->next_cycle = n + 1;
 }
 
 static bool hil_step(void *user, const hs_cycle *c)
 {
 	hs_hil *h = user;
+	if (h->cfg.record && c->n > h->next_cycle) {
+		hs_record_entry e = {.cycle = h->next_cycle, .skip_to = c->n - 1};
+		hs_ring_push(&h->rec_ring, &e);
+	}
+	/* every valid command waiting is recorded; the newest one is taken */
 	hs_command cmd;
-	h->fresh = false;
-	if (hs_link_poll(h->link, &cmd))
-		take_command(h, &cmd, c->n);
-	apply_policy(h, c->n);
-	/* through cycle n inclusive: late steps for cycles the engine skipped */
-	while (hs_plant_steps(h->plant) <= c->n)
-		plant_step(h);
+	bool got = false;
+	while (hs_link_recv_one(h->link, &cmd)) {
+		record(h, &cmd, c->n);
+		got = true;
+	}
+	cycle_core(h, c->n, got ? &cmd : NULL);
 	build_reply(h, &h->pending, (uint64_t)mono_ns());
 	return true;
+}
+
+void hs_hil_replay_cycle(hs_hil *h, uint64_t cycle, const hs_command *taken)
+{
+	cycle_core(h, cycle, taken);
 }
 
 static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
@@ -213,7 +283,7 @@ static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
 		r->status |= HS_ST_OVERRUN;
 	if (pf & HS_PUB_SAFE)
 		r->status |= HS_ST_SAFE;
-	hs_link_send_reply(h->link, r);
+	send_reply(h, r);
 	if (!(pf & (HS_PUB_STALE | HS_PUB_OVERRUN))) {
 		h->last_good = h->pending;
 		h->have_good = true;
@@ -251,15 +321,19 @@ hs_status hs_hil_lockstep(hs_hil *h, volatile int *stop, uint64_t max_steps, int
 		last_ns = mono_ns();
 		uint64_t n = hs_plant_steps(h->plant);
 		take_command(h, &cmd, n);
+		record(h, &cmd, n);
 		apply_policy(h, n);
 		plant_step(h);
 		/* sim time as the timestamp: the same commands, the same bytes */
 		build_reply(h, &h->pending, (uint64_t)llround((double)(n + 1) * h->cfg.dt_s * 1e9));
-		hs_link_send_reply(h->link, &h->pending);
-		if ((n & 255) == 255)
+		send_reply(h, &h->pending);
+		if ((n & 255) == 255) {
 			hs_hil_trace_drain(h, trace);
+			hs_hil_record_drain(h);
+		}
 	}
 	hs_hil_trace_drain(h, trace);
+	hs_hil_record_drain(h);
 	return HS_OK;
 }
 
@@ -267,11 +341,11 @@ void hs_trace_write_row(FILE *f, const hs_trace_row *r)
 {
 	char b[7][32];
 	snprintf(b[0], 32, "%.15g", r->t_s);
-	fprintf(f, "%s,%u,%s,%s,%s,%s,%s,%s,%" PRId64 ",%" PRIu32 ",%u\n", b[0], r->axis,
+	fprintf(f, "%s,%u,%s,%s,%s,%s,%s,%s,%" PRId64 ",%" PRIu32 ",%u,%" PRIu32 "\n", b[0], r->axis,
 		hs_format_double(b[1], 32, r->s.duty), hs_format_double(b[2], 32, r->s.voltage_V),
 		hs_format_double(b[3], 32, r->s.current_A), hs_format_double(b[4], 32, r->s.torque_Nm),
 		hs_format_double(b[5], 32, r->s.omega_rad_s), hs_format_double(b[6], 32, r->s.theta_rad),
-		r->s.count, r->cmd_seq, r->status);
+		r->s.count, r->cmd_seq, r->status, r->faults);
 }
 
 size_t hs_hil_trace_drain(hs_hil *h, FILE *f)
@@ -288,6 +362,36 @@ size_t hs_hil_trace_drain(hs_hil *h, FILE *f)
 	return n;
 }
 
+size_t hs_hil_record_drain(hs_hil *h)
+{
+	if (!h->cfg.record)
+		return 0;
+	hs_record_entry e;
+	size_t n = 0;
+	while (hs_ring_pop(&h->rec_ring, &e)) {
+		if (e.cmd.n_axes == 0) {
+			fprintf(h->cfg.record, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle, e.skip_to);
+			continue;
+		}
+		fprintf(h->cfg.record, "%" PRIu64 ",%lld,%" PRIu32, e.cycle, (long long)e.t_ns, e.cmd.h.seq);
+		for (unsigned k = 0; k < e.cmd.n_axes; k++)
+			fprintf(h->cfg.record, ",%a", (double)e.cmd.duty[k]);
+		fputc('\n', h->cfg.record);
+		n++;
+	}
+	return n;
+}
+
+void hs_hil_record_finish(hs_hil *h)
+{
+	if (!h->cfg.record)
+		return;
+	hs_hil_record_drain(h);
+	fprintf(h->cfg.record, "end,%" PRIu64 ",%" PRIu64 "\n", hs_plant_steps(h->plant),
+		hs_ring_dropped(&h->rec_ring));
+	fflush(h->cfg.record);
+}
+
 void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 {
 	hs_hil *m = (hs_hil *)h;
@@ -295,6 +399,7 @@ void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 	out->timeouts = atomic_load_explicit(&m->timeouts, memory_order_relaxed);
 	out->timeout_active = atomic_load_explicit(&m->timeout_active, memory_order_relaxed);
 	out->trace_dropped = h->cfg.trace_every ? hs_ring_dropped(&m->trace) : 0;
+	out->record_dropped = h->cfg.record ? hs_ring_dropped(&m->rec_ring) : 0;
 	out->safe_state = atomic_load(&m->safe_flag);
 }
 

@@ -134,14 +134,19 @@ bool hs_link_wait(hs_link *l, int timeout_ms)
 	return poll(&p, 1, timeout_ms) > 0;
 }
 
-bool hs_link_send_reply(hs_link *l, const hs_reply *r)
+bool hs_link_send_frame(hs_link *l, const uint8_t *frame, size_t len)
 {
 	if (!atomic_load_explicit(&l->has_peer, memory_order_acquire))
 		return false;
-	size_t len = hs_proto_encode_reply(r, l->tx, sizeof l->tx);
-	bool ok = len && hs_transport_send(l->t, l->tx, len, l->peer.valid ? &l->peer : NULL);
+	bool ok = len && hs_transport_send(l->t, frame, len, l->peer.valid ? &l->peer : NULL);
 	INC(*(ok ? &l->replies : &l->replies_dropped));
 	return ok;
+}
+
+bool hs_link_send_reply(hs_link *l, const hs_reply *r)
+{
+	size_t len = hs_proto_encode_reply(r, l->tx, sizeof l->tx);
+	return hs_link_send_frame(l, l->tx, len);
 }
 
 bool hs_link_has_peer(const hs_link *l)

@@ -37,6 +37,7 @@ typedef struct block {
 	/* counters and flags (0/1) */
 	double n_nan[HS_LANES], n_clamp[HS_LANES], n_sat[HS_LANES], n_bad[HS_LANES];
 	double bad[HS_LANES], sat[HS_LANES];
+	double locked[HS_LANES]; /* 1: rotor held (fault injection) */
 } __attribute__((aligned(64))) block;
 
 struct hs_plant {
@@ -103,9 +104,25 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	hs_status st = hs_discretize(mp, s, dt_s, force, &d, err);
 	if (st)
 		return st;
+	p->dt_s = dt_s;
+	hs_plant_set_coeffs(p, axis, &d, mp);
 	block *b = &p->b[axis / HS_LANES];
 	size_t l = axis % HS_LANES;
-	p->dt_s = dt_s;
+	b->vbat[l] = mp->Vbat_V;
+	b->locked[l] = 0.0;
+	b->i[l] = b->w[l] = b->rev[l] = b->frac[l] = b->last_v[l] = 0.0;
+	b->n_nan[l] = b->n_clamp[l] = b->n_sat[l] = b->n_bad[l] = b->bad[l] = b->sat[l] = 0.0;
+	p->cpr[axis] = mp->cpr;
+	p->bits[axis] = mp->counter_bits;
+	p->steps = 0;
+	return HS_OK;
+}
+
+void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const hs_motor_params *mp)
+{
+	const hs_discrete d = *dp;
+	block *b = &p->b[axis / HS_LANES];
+	size_t l = axis % HS_LANES;
 	b->a00[l] = d.a[0][0], b->a01[l] = d.a[0][1], b->a10[l] = d.a[1][0];
 	b->a11[l] = d.a[1][1], b->a20[l] = d.a[2][0], b->a21[l] = d.a[2][1];
 	b->b00[l] = d.b[0][0], b->b01[l] = d.b[0][1], b->b10[l] = d.b[1][0];
@@ -114,17 +131,22 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	b->cis[l] = d.i_state, b->civ[l] = d.i_V, b->ciw[l] = d.i_omega;
 	b->kt[l] = mp->Kt_Nm_per_A;
 	b->tc[l] = mp->tau_coulomb_Nm;
-	b->stick_Nm[l] = mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm : -1.0;
+	b->stick_Nm[l] = b->locked[l] != 0.0 ? INFINITY
+			 : mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm : -1.0;
 	b->inv_gear[l] = 1.0 / mp->gear_ratio;
-	b->vbat[l] = mp->Vbat_V;
 	b->dmin[l] = mp->duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
 	b->max_dth_rev[l] = (double)hs_encoder_max_delta(mp->counter_bits) / (double)mp->cpr;
-	b->i[l] = b->w[l] = b->rev[l] = b->frac[l] = b->last_v[l] = 0.0;
-	b->n_nan[l] = b->n_clamp[l] = b->n_sat[l] = b->n_bad[l] = b->bad[l] = b->sat[l] = 0.0;
-	p->cpr[axis] = mp->cpr;
-	p->bits[axis] = mp->counter_bits;
-	p->steps = 0;
-	return HS_OK;
+}
+
+void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked)
+{
+	block *b = &p->b[axis / HS_LANES];
+	size_t l = axis % HS_LANES;
+	b->locked[l] = locked ? 1.0 : 0.0;
+	/* a held rotor is one that never breaks away; it stops at once */
+	b->stick_Nm[l] = locked ? INFINITY : b->tc[l] > 0.0 ? b->tc[l] : -1.0;
+	if (locked)
+		b->w[l] = 0.0;
 }
 
 void hs_plant_set_vbat(hs_plant *p, size_t axis, double vbat_V)

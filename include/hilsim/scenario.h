@@ -1,0 +1,157 @@
+/* Scenarios: a scripted HIL test. An INI file (parsed with libinih, errors
+ * name the file, line and key) names the motor, the timing, the ECU to run
+ * against, a seed, timed events and faults, and assertions:
+ *
+ *   [scenario]                      [ecu]
+ *   name = encoder-stuck            kind = reference | command | external
+ *   motor = re30-48v                setpoint = 0=0,0.1=3000   (rpm; T=V step, T~V ramp)
+ *   period_us = 1000                args = --kp 5e-4          (extra hilsim-ecu flags)
+ *   solver = zoh                    command = ./ecu {link}    (kind = command)
+ *   mode = lockstep | realtime      (realtime: overrun = count | hold | stop)
+ *   duration_s = 1.0                [fault f1]                [assert a1]
+ *   seed = 7                        type = encoder_stuck      type = safe_state
+ *   watchdog = 50                   at_s = 0.5                fault = f1
+ *                                   duration_s = 0.2          signal = duty
+ *   [event e1]                                                below = 0.05
+ *   type = load_step                                          within_ms = 50
+ *   at_s = 0.6
+ *   value_Nm = 0.02
+ *
+ * `hilsim test --list` prints every fault, event and assertion kind with
+ * its parameters. The same seed gives the same run.
+ */
+#ifndef HILSIM_SCENARIO_H
+#define HILSIM_SCENARIO_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "hilsim/hil.h"
+#include "hilsim/profile.h"
+#include "hilsim/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HS_SCN_MAX 32
+
+typedef enum hs_fault_kind {
+	HS_F_ENC_STUCK, HS_F_ENC_DROP, HS_F_ENC_NOISE, HS_F_ENC_GLITCH, HS_F_ENC_INVERT,
+	HS_F_INDEX_MISSING, HS_F_PWM_IGNORED, HS_F_DUTY_STUCK, HS_F_DUTY_SATURATE,
+	HS_F_OPEN_CIRCUIT, HS_F_R_SCALE, HS_F_BATTERY_SAG, HS_F_FRICTION_SCALE, HS_F_LOCKED_ROTOR,
+	HS_F_LOAD_IMPULSE, HS_F_REPLY_DROP, HS_F_REPLY_DELAY, HS_F_REPLY_CORRUPT,
+	HS_F_REPLY_DUPLICATE, HS_F_REPLY_REORDER, HS_F_COMPUTE_DELAY, HS_F_COUNT
+} hs_fault_kind;
+
+typedef enum hs_event_kind {
+	HS_E_LOAD_CONSTANT, HS_E_LOAD_STEP, HS_E_LOAD_SPEED, HS_E_LOAD_TABLE, HS_E_VBAT, HS_E_COUNT
+} hs_event_kind;
+
+typedef enum hs_assert_kind {
+	HS_A_RISE, HS_A_SETTLING, HS_A_OVERSHOOT, HS_A_SSE, HS_A_MAX_SPEED, HS_A_MAX_CURRENT,
+	HS_A_OVERRUNS, HS_A_SAFE_STATE, HS_A_TIMEOUTS, HS_A_COUNT
+} hs_assert_kind;
+
+typedef struct hs_fault {
+	hs_fault_kind kind;
+	char name[48];
+	int line;
+	double at_s, duration_s; /* duration INFINITY: until the end */
+	double p, value;         /* probability; the kind's value (counts, duty, factor, ohm, Nm, us, cycles) */
+} hs_fault;
+
+typedef struct hs_event {
+	hs_event_kind kind;
+	char name[48];
+	int line;
+	double at_s, value; /* Nm, V, or Nm per rad/s */
+	hs_profile table;   /* load_table */
+} hs_event;
+
+typedef struct hs_assertion {
+	hs_assert_kind kind;
+	char name[48];
+	int line;
+	double step_at_s, band_pct, max, min, from_s, to_s, within_ms, threshold;
+	bool below;            /* safe_state: signal below threshold (else above) */
+	char signal[16];       /* safe_state: duty | current_A | speed_rpm */
+	int fault;             /* safe_state: index of the fault */
+} hs_assertion;
+
+typedef enum hs_ecu_kind { HS_ECU_REFERENCE, HS_ECU_COMMAND, HS_ECU_EXTERNAL } hs_ecu_kind;
+
+typedef struct hs_scenario {
+	char path[512], dir[512], name[64];
+	char motor[512];
+	double period_s, duration_s;
+	hs_solver solver;
+	bool realtime;
+	uint64_t seed;
+	uint32_t watchdog;
+	int overrun; /* hs_overrun_policy for realtime runs */
+	char link[128];
+	hs_ecu_kind ecu;
+	char setpoint[512], ecu_args[512], ecu_command[1024];
+	hs_fault fault[HS_SCN_MAX];
+	int n_faults;
+	hs_event event[HS_SCN_MAX];
+	int n_events;
+	hs_assertion assertion[HS_SCN_MAX];
+	int n_asserts;
+} hs_scenario;
+
+/* Parses and validates a scenario file. Init time. */
+hs_status hs_scenario_load(const char *path, hs_scenario *out, hs_err *err);
+void hs_scenario_free(hs_scenario *s);
+
+/* Writes the catalogue of fault, event and assertion kinds (--list). */
+void hs_scenario_list(FILE *f);
+
+const char *hs_fault_kind_name(hs_fault_kind k);
+
+/* ---- at run time ---- */
+
+typedef struct hs_faults hs_faults; /* opaque: the run-time state of a scenario's faults */
+
+/* Builds the hooks for a session with motor mp at step dt_s: precomputes
+ * the coefficient sets the electrical and mechanical faults switch to,
+ * and seeds the random generator. Init time. */
+hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
+			double dt_s, hs_faults **out, hs_err *err);
+void hs_faults_free(hs_faults *f);
+hs_hil_hooks hs_faults_hooks(hs_faults *f);
+
+/* Counters of what the faults did (for the summary and the tests). */
+typedef struct hs_fault_stats {
+	uint64_t active_steps[HS_SCN_MAX];
+	uint64_t encoder_dropped, replies_dropped, replies_corrupted, replies_duplicated,
+		replies_reordered, replies_delayed;
+} hs_fault_stats;
+void hs_faults_stats(const hs_faults *f, hs_fault_stats *out);
+
+/* The result of one assertion. */
+typedef struct hs_assert_result {
+	bool pass;
+	double measured;  /* the figure the assertion judged (NAN if none) */
+	char detail[256]; /* why it passed or failed, with the numbers */
+} hs_assert_result;
+
+/* Counts the assertions may judge, beside the trace. */
+typedef struct hs_run_counts {
+	uint64_t overruns, missed, timeouts;
+} hs_run_counts;
+
+/* Evaluates assertion a on a trace (plant time t, axis 0). The setpoint
+ * profile is in the ECU's time, which is plant time - offset_s (0 in
+ * lockstep). Fault windows are in plant time. */
+void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t,
+		    const double *speed_rpm, const double *duty, const double *current_A, size_t n,
+		    const hs_profile *setpoint, double offset_s, const hs_run_counts *c,
+		    hs_assert_result *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,73 @@
+/* hilsim replay: a recorded session through the same plant, offline. */
+#include <getopt.h>
+#include <inttypes.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+#include "hilsim/record.h"
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: hilsim replay [OPTIONS] RECORD\n\n"
+		"Replays the commands that 'hilsim run --record RECORD' saw, cycle by cycle,\n"
+		"through the same plant (motor, solver, dt, watchdog, all taken from the\n"
+		"record), offline and deterministic. The trace is the recorded session's\n"
+		"plant trace exactly, so a failure seen on the bench becomes a regression\n"
+		"test: replay it in CI and compare.\n\n"
+		"options:\n"
+		"  -o, --trace FILE   write the trace here ('-' = stdout, the default)\n"
+		"  -q, --quiet        no summary\n"
+		"      --help         this text\n\n"
+		"trace columns: " HS_TRACE_HEADER "\n"
+		"exit codes: 0 ok, 1 replay failed, 2 usage or a bad record\n");
+}
+
+int hs_cmd_replay(int argc, char **argv)
+{
+	enum { O_HELP = 300 };
+	static const struct option longs[] = {{"trace", required_argument, 0, 'o'},
+					      {"quiet", no_argument, 0, 'q'},
+					      {"help", no_argument, 0, O_HELP},
+					      {0, 0, 0, 0}};
+	const char *out = "-";
+	bool quiet = false;
+	int c;
+	optind = 1;
+	while ((c = getopt_long(argc, argv, "o:q", longs, NULL)) != -1) {
+		switch (c) {
+		case 'o': out = optarg; break;
+		case 'q': quiet = true; break;
+		case O_HELP: usage(stdout); return HS_EXIT_OK;
+		default: return hs_usage_error("replay");
+		}
+	}
+	if (optind + 1 != argc) {
+		fprintf(stderr, "hilsim replay: give exactly one record file\n");
+		return hs_usage_error("replay");
+	}
+	hs_record r;
+	hs_err err;
+	if (hs_record_read(argv[optind], &r, &err)) {
+		fprintf(stderr, "hilsim replay: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
+	FILE *f = strcmp(out, "-") == 0 ? stdout : fopen(out, "w");
+	if (!f) {
+		fprintf(stderr, "hilsim replay: --trace %s: cannot open\n", out);
+		hs_record_free(&r);
+		return HS_EXIT_USAGE;
+	}
+	hs_status st = hs_record_replay(&r, f, &err);
+	int rc = st ? HS_EXIT_FAIL : HS_EXIT_OK;
+	if (st)
+		fprintf(stderr, "hilsim replay: %s\n", err.msg);
+	else if (!quiet)
+		fprintf(stderr, "hilsim replay: %zu commands, %zu skips, %" PRIu64 " steps of %g s replayed\n",
+			r.n_cmds, r.n_skips, r.steps, r.cfg.dt_s);
+	if (f != stdout && fclose(f) != 0)
+		rc = HS_EXIT_FAIL;
+	hs_record_free(&r);
+	return rc;
+}

@@ -1,0 +1,341 @@
+/* Fault injection at run time: the hooks of a HIL session. Everything a
+ * fault needs is computed before the loop (coefficient sets, the seeded
+ * generator, the delay queue), so each hook is RT-safe. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "hilsim/scenario.h"
+
+#define QMAX 65
+
+struct hs_faults {
+	hs_fault f[HS_SCN_MAX];
+	int n;
+	hs_event e[HS_SCN_MAX];
+	int ne;
+	double dt;
+	unsigned axes;
+	hs_motor_params mp;
+	hs_discrete base, set[HS_SCN_MAX]; /* coefficient sets of the parameter faults */
+	uint64_t rng;
+	double gauss_spare;
+	bool have_spare;
+
+	bool active[HS_SCN_MAX];
+	bool locked, param_swapped;
+	double held_duty[HS_PROTO_MAX_AXES];
+	int64_t stuck_count[HS_PROTO_MAX_AXES], shown_count[HS_PROTO_MAX_AXES];
+	bool shown_valid;
+	uint64_t glitch_step[HS_SCN_MAX];
+	double omega[HS_PROTO_MAX_AXES], current[HS_PROTO_MAX_AXES];
+	uint64_t step;
+
+	uint8_t q[QMAX][HS_PROTO_MAX_FRAME]; /* reply_delay */
+	size_t qlen[QMAX], qhead, qn;
+	uint8_t held[HS_PROTO_MAX_FRAME]; /* reply_reorder */
+	size_t held_len;
+
+	hs_fault_stats st;
+};
+
+/* splitmix64: small, fast, and the same sequence everywhere for a seed */
+static uint64_t next_u64(hs_faults *x)
+{
+	uint64_t z = (x->rng += 0x9e3779b97f4a7c15ULL);
+	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+	z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+	return z ^ (z >> 31);
+}
+
+static double uniform(hs_faults *x)
+{
+	return (double)(next_u64(x) >> 11) * 0x1.0p-53;
+}
+
+static double gauss(hs_faults *x)
+{
+	if (x->have_spare) {
+		x->have_spare = false;
+		return x->gauss_spare;
+	}
+	double u = uniform(x), v = uniform(x);
+	double r = sqrt(-2.0 * log(u > 0 ? u : 1e-300));
+	x->gauss_spare = r * sin(6.283185307179586 * v);
+	x->have_spare = true;
+	return r * cos(6.283185307179586 * v);
+}
+
+hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
+			double dt_s, hs_faults **out, hs_err *err)
+{
+	hs_faults *x = calloc(1, sizeof *x);
+	if (!x)
+		return hs_fail(err, HS_ERR_NOMEM, "faults: out of memory");
+	memcpy(x->f, s->fault, sizeof x->f);
+	x->n = s->n_faults;
+	memcpy(x->e, s->event, sizeof x->e);
+	x->ne = s->n_events;
+	x->dt = dt_s;
+	x->axes = 1;
+	x->mp = *mp;
+	x->rng = s->seed;
+	hs_status st = hs_discretize(mp, solver, dt_s, false, &x->base, err);
+	for (int k = 0; !st && k < x->n; k++) {
+		hs_motor_params m = *mp;
+		switch (x->f[k].kind) {
+		case HS_F_OPEN_CIRCUIT: /* a megohm winding: no current to speak of */
+			m.R_ohm *= 1e6;
+			break;
+		case HS_F_R_SCALE:
+			m.R_ohm *= x->f[k].value;
+			break;
+		case HS_F_FRICTION_SCALE:
+			m.tau_coulomb_Nm *= x->f[k].value;
+			m.b_Nm_s_per_rad *= x->f[k].value;
+			break;
+		default:
+			continue;
+		}
+		st = hs_discretize(&m, solver, dt_s, false, &x->set[k], err);
+	}
+	if (st) {
+		free(x);
+		return st;
+	}
+	*out = x;
+	return HS_OK;
+}
+
+void hs_faults_free(hs_faults *x)
+{
+	free(x);
+}
+
+static bool in_window(const hs_fault *f, double t)
+{
+	return t >= f->at_s - 1e-9 && t < f->at_s + f->duration_s - 1e-9;
+}
+
+static void busy_wait_us(double us)
+{
+	struct timespec a, b;
+	clock_gettime(CLOCK_MONOTONIC, &a);
+	do
+		clock_gettime(CLOCK_MONOTONIC, &b);
+	while ((double)(b.tv_sec - a.tv_sec) * 1e6 + (double)(b.tv_nsec - a.tv_nsec) * 1e-3 < us);
+}
+
+static uint32_t before_step(void *user, uint64_t step, double t, double *duty, double *load,
+			    hs_plant *plant)
+{
+	hs_faults *x = user;
+	x->step = step;
+	for (unsigned a = 0; a < x->axes; a++) {
+		hs_axis_sensor s;
+		hs_plant_sensor(plant, a, &s);
+		x->omega[a] = s.omega_rad_s;
+		x->current[a] = s.current_A;
+	}
+	/* events */
+	double vbat = x->mp.Vbat_V;
+	bool vbat_touched = false;
+	for (int k = 0; k < x->ne; k++) {
+		hs_event *e = &x->e[k];
+		if (t < e->at_s - 1e-9)
+			continue;
+		for (unsigned a = 0; a < x->axes; a++) {
+			switch (e->kind) {
+			case HS_E_LOAD_CONSTANT:
+			case HS_E_LOAD_STEP: load[a] += e->value; break;
+			case HS_E_LOAD_SPEED: load[a] += e->value * x->omega[a]; break;
+			case HS_E_LOAD_TABLE: {
+				size_t cur = 0; /* from the start: the table is short */
+				load[a] += hs_profile_at(&e->table, &cur, t);
+				break;
+			}
+			case HS_E_VBAT:
+				vbat = e->value;
+				vbat_touched = true;
+				break;
+			default: break;
+			}
+		}
+	}
+	/* faults */
+	uint32_t mask = 0;
+	int param_fault = -1;
+	bool lock = false;
+	for (int k = 0; k < x->n; k++) {
+		hs_fault *f = &x->f[k];
+		bool on = in_window(f, t), was = x->active[k];
+		x->active[k] = on;
+		if (!on)
+			continue;
+		mask |= 1u << k;
+		x->st.active_steps[k]++;
+		for (unsigned a = 0; a < x->axes; a++) {
+			switch (f->kind) {
+			case HS_F_PWM_IGNORED:
+				if (!was)
+					x->held_duty[a] = duty[a];
+				duty[a] = x->held_duty[a];
+				break;
+			case HS_F_DUTY_STUCK: duty[a] = f->value; break;
+			case HS_F_DUTY_SATURATE:
+				duty[a] = duty[a] > f->value ? f->value : duty[a] < -f->value ? -f->value : duty[a];
+				break;
+			case HS_F_LOAD_IMPULSE: load[a] += f->value; break;
+			case HS_F_BATTERY_SAG:
+				/* the battery current is about duty times the winding current */
+				vbat -= f->value * fabs(duty[a] * x->current[a]);
+				vbat_touched = true;
+				break;
+			case HS_F_ENC_GLITCH:
+				if (!was)
+					x->glitch_step[k] = step;
+				break;
+			default: break;
+			}
+		}
+		if (f->kind == HS_F_OPEN_CIRCUIT || f->kind == HS_F_R_SCALE || f->kind == HS_F_FRICTION_SCALE)
+			param_fault = k;
+		if (f->kind == HS_F_LOCKED_ROTOR)
+			lock = true;
+		if (f->kind == HS_F_COMPUTE_DELAY)
+			busy_wait_us(f->value);
+	}
+	for (unsigned a = 0; a < x->axes; a++) {
+		if (vbat_touched)
+			hs_plant_set_vbat(plant, a, vbat > 0 ? vbat : 0);
+		if (param_fault >= 0)
+			hs_plant_set_coeffs(plant, a, &x->set[param_fault], &x->mp);
+		else if (x->param_swapped)
+			hs_plant_set_coeffs(plant, a, &x->base, &x->mp);
+		if (lock != x->locked)
+			hs_plant_set_locked(plant, a, lock);
+	}
+	x->param_swapped = param_fault >= 0;
+	x->locked = lock;
+	return mask;
+}
+
+static void sensor(void *user, uint64_t step, hs_reply *r)
+{
+	hs_faults *x = user;
+	(void)step;
+	for (unsigned a = 0; a < r->n_axes && a < x->axes; a++) {
+		int64_t c = r->axis[a].count;
+		for (int k = 0; k < x->n; k++) {
+			if (!x->active[k])
+				continue;
+			hs_fault *f = &x->f[k];
+			switch (f->kind) {
+			case HS_F_ENC_STUCK:
+				c = x->shown_valid ? x->shown_count[a] : c;
+				break;
+			case HS_F_ENC_DROP:
+				if (uniform(x) < f->p && x->shown_valid) {
+					c = x->shown_count[a];
+					x->st.encoder_dropped++;
+				}
+				break;
+			case HS_F_ENC_NOISE: c += (int64_t)llround(gauss(x) * f->value); break;
+			case HS_F_ENC_GLITCH:
+				if (x->step == x->glitch_step[k])
+					c += (int64_t)f->value;
+				break;
+			case HS_F_ENC_INVERT: {
+				c = -c;
+				uint8_t io = r->axis[a].io; /* reversed direction: A and B swap */
+				r->axis[a].io = (uint8_t)((io & ~3u) | ((io & 1u) << 1) | ((io >> 1) & 1u));
+				break;
+			}
+			case HS_F_INDEX_MISSING: r->axis[a].io &= (uint8_t)~HS_IO_INDEX; break;
+			default: break;
+			}
+		}
+		r->axis[a].count = c;
+		x->shown_count[a] = c;
+	}
+	x->shown_valid = true;
+}
+
+static bool fault_on(const hs_faults *x, hs_fault_kind kind, double *p)
+{
+	for (int k = 0; k < x->n; k++)
+		if (x->active[k] && x->f[k].kind == kind) {
+			*p = x->f[k].kind == HS_F_REPLY_DELAY ? x->f[k].value : x->f[k].p;
+			return true;
+		}
+	return false;
+}
+
+static bool send_hook(void *user, hs_link *link, const uint8_t *frame, size_t len)
+{
+	hs_faults *x = user;
+	uint8_t buf[HS_PROTO_MAX_FRAME];
+	memcpy(buf, frame, len);
+	double p;
+	if (fault_on(x, HS_F_REPLY_DROP, &p) && uniform(x) < p) {
+		x->st.replies_dropped++;
+		return false;
+	}
+	if (fault_on(x, HS_F_REPLY_CORRUPT, &p) && uniform(x) < p) {
+		size_t at = (size_t)(next_u64(x) % len);
+		buf[at] ^= (uint8_t)(1u + next_u64(x) % 255u); /* never a no-op */
+		x->st.replies_corrupted++;
+	}
+	/* delay: a queue of k frames; each new one pushes out the oldest */
+	double k;
+	bool delaying = fault_on(x, HS_F_REPLY_DELAY, &k);
+	if (delaying || x->qn) {
+		size_t tail = (x->qhead + x->qn) % QMAX;
+		memcpy(x->q[tail], buf, len);
+		x->qlen[tail] = len;
+		x->qn++;
+		size_t keep = delaying ? (size_t)k : 0;
+		bool sent = false;
+		while (x->qn > keep) {
+			sent |= hs_link_send_frame(link, x->q[x->qhead], x->qlen[x->qhead]);
+			x->qhead = (x->qhead + 1) % QMAX;
+			x->qn--;
+		}
+		x->st.replies_delayed += delaying;
+		return sent;
+	}
+	if (fault_on(x, HS_F_REPLY_REORDER, &p)) {
+		if (x->held_len) { /* the held one goes after this one */
+			hs_link_send_frame(link, buf, len);
+			hs_link_send_frame(link, x->held, x->held_len);
+			x->held_len = 0;
+			return true;
+		}
+		if (uniform(x) < p) {
+			memcpy(x->held, buf, len);
+			x->held_len = len;
+			x->st.replies_reordered++;
+			return false;
+		}
+	} else if (x->held_len) {
+		hs_link_send_frame(link, x->held, x->held_len);
+		x->held_len = 0;
+	}
+	bool ok = hs_link_send_frame(link, buf, len);
+	if (fault_on(x, HS_F_REPLY_DUPLICATE, &p) && uniform(x) < p) {
+		hs_link_send_frame(link, buf, len);
+		x->st.replies_duplicated++;
+	}
+	return ok;
+}
+
+hs_hil_hooks hs_faults_hooks(hs_faults *x)
+{
+	return (hs_hil_hooks){.before_step = before_step, .sensor = sensor, .send = send_hook, .user = x};
+}
+
+void hs_faults_stats(const hs_faults *x, hs_fault_stats *out)
+{
+	*out = x->st;
+}

@@ -1,0 +1,80 @@
+#!/bin/sh
+# hilsim test on the shipped examples (each must pass against the reference
+# ECU), a scenario that must fail, a malformed one, seeds, and record/replay.
+# usage: test_cli_scenarios.sh HILSIM HILSIM_ECU SOURCE_DIR
+set -u
+hs=$1
+ecu=$2
+src=$3
+tmp=$(mktemp -d)
+trap 'kill $srv 2>/dev/null; rm -rf "$tmp"' EXIT
+srv=
+pass=0
+fail=0
+check() {
+	name=$1
+	shift
+	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
+}
+
+check "test --help" "$hs" test --help >/dev/null
+"$hs" test --list >"$tmp/list"
+for k in encoder_stuck encoder_drop encoder_noise encoder_glitch encoder_invert index_missing \
+	pwm_ignored duty_stuck duty_saturate open_circuit resistance_scale battery_sag \
+	friction_scale locked_rotor load_impulse reply_drop reply_delay reply_corrupt \
+	reply_duplicate reply_reorder compute_delay rise_time settling_time overshoot \
+	steady_state_error max_speed max_current overruns safe_state timeouts; do
+	check "--list names $k" grep -q "$k" "$tmp/list"
+done
+
+timeout 120 "$hs" test -q --no-plot -o "$tmp/ex" --junit "$tmp/ex.xml" "$src"/examples/scenarios/*.ini >"$tmp/ex.txt"
+check "every shipped example passes" test $? = 0
+for s in step-load encoder-stuck packet-loss battery-sag locked-rotor forced-overrun; do
+	check "example $s ran" grep -q "^PASS $s" "$tmp/ex.txt"
+	check "example $s wrote its trace and summary" test -s "$tmp/ex/$s/trace.csv" -a -s "$tmp/ex/$s/summary.txt"
+done
+check "junit: no failures" grep -q 'failures="0" errors="0"' "$tmp/ex.xml"
+
+timeout 60 "$hs" test -q -o "$tmp/f" --junit "$tmp/f.xml" "$src/tests/scenarios/fails-on-purpose.ini" >"$tmp/f.txt"
+check "a failing assertion exits 1" test $? = 1
+check "junit marks the failure" grep -q '<failure type="assertion" message="overshoot of the 0 -&gt; 3000 rpm step' "$tmp/f.xml"
+check "junit keeps the passing one" grep -q 'name="current"' "$tmp/f.xml"
+check "the plot is drawn" test -s "$tmp/f/fails-on-purpose/plot.png"
+
+"$hs" test -q -o "$tmp/m" "$src/tests/scenarios/malformed.ini" 2>"$tmp/m.err" >/dev/null
+check "a malformed scenario exits 2" test $? = 2
+check "and names file, line and key" grep -q "malformed.ini:7: \[fault f\] duration_s = -0.1" "$tmp/m.err"
+
+# seeds: packet-loss twice with its seed, once with another
+sed 's/^seed = .*/seed = 99/' "$src/examples/scenarios/packet-loss.ini" >"$tmp/pl99.ini"
+sed -i 's/^name = .*/name = packet-loss-99/' "$tmp/pl99.ini"
+"$hs" test -q --no-plot -o "$tmp/s1" "$src/examples/scenarios/packet-loss.ini" >/dev/null
+"$hs" test -q --no-plot -o "$tmp/s2" "$src/examples/scenarios/packet-loss.ini" >/dev/null
+"$hs" test -q --no-plot -o "$tmp/s3" "$tmp/pl99.ini" >/dev/null
+check "same seed, identical traces" cmp -s "$tmp/s1/packet-loss/trace.csv" "$tmp/s2/packet-loss/trace.csv"
+if cmp -s "$tmp/s1/packet-loss/trace.csv" "$tmp/s3/packet-loss-99/trace.csv"; then same=1; else same=0; fi
+check "another seed, another trace" test $same = 0
+
+# record in real time, replay offline: the same plant trace, byte for byte
+timeout 30 "$hs" run --link udp:127.0.0.1:0 --trace "$tmp/live.csv" --record "$tmp/rec.txt" --exit-after-idle 0.05 2>"$tmp/run.log" &
+srv=$!
+port=
+for _ in $(seq 1 200); do
+	port=$(sed -n 's/.*(port \([0-9]*\)).*/\1/p' "$tmp/run.log" | head -1)
+	[ -n "$port" ] && break
+	sleep 0.02
+done
+timeout 30 "$ecu" -q --link "udp:127.0.0.1:$port" --setpoint "0=0,0.05=2000,0.3~5000" --duration 0.5
+wait $srv
+check "run --record exits 0" test $? = 0
+srv=
+check "the record ends with its end line" grep -q "^end," "$tmp/rec.txt"
+"$hs" replay -q --trace "$tmp/replayed.csv" "$tmp/rec.txt"
+check "replay exits 0" test $? = 0
+check "replayed trace = recorded session's trace" cmp -s "$tmp/live.csv" "$tmp/replayed.csv"
+head -c 2000 "$tmp/rec.txt" | sed 's/^#! R_ohm=.*/#! R_ohm=banana/' >"$tmp/bad.txt"
+"$hs" replay "$tmp/bad.txt" 2>"$tmp/bad.err" >/dev/null
+check "a damaged record exits 2 naming the line" test $? = 2
+
+echo "$pass passed, $fail failed"
+test "$fail" = 0

@@ -1,0 +1,381 @@
+/* Scenarios: malformed files give line-numbered errors; each assertion
+ * kind against hand-computed values on synthetic traces; each fault model
+ * in isolation does what it says, with the seed deciding every draw. */
+#include <arpa/inet.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "hilsim/scenario.h"
+#include "hs_test.h"
+
+static const char *head =
+	"[scenario]\n"        /* 1 */
+	"duration_s = 1\n"    /* 2 */
+	"[ecu]\n"             /* 3 */
+	"setpoint = 0=0,0.1=1000\n"; /* 4 */
+
+static hs_status load(const char *body, hs_scenario *s, char *msg, char *path)
+{
+	strcpy(path, "/tmp/hs_scn_XXXXXX");
+	int fd = mkstemp(path);
+	FILE *f = fdopen(fd, "w");
+	fprintf(f, "%s%s", head, body);
+	fclose(f);
+	hs_err e = {{0}};
+	hs_status st = hs_scenario_load(path, s, &e);
+	strcpy(msg, e.msg);
+	unlink(path);
+	return st;
+}
+
+static void expect(const char *body, int line, const char *part)
+{
+	hs_scenario s;
+	char msg[512], path[64], where[96];
+	if (load(body, &s, msg, path) == HS_OK)
+		fail_msg("accepted: %s", body);
+	snprintf(where, sizeof where, "%s:%d:", path, line);
+	if (!strstr(msg, where) || !strstr(msg, part))
+		fail_msg("'%s' should name %s and say '%s'", msg, where, part);
+}
+
+static void test_malformed_scenarios_name_the_line(void **state)
+{
+	(void)state;
+	expect("[fault x]\ntype = encoder_melted\nat_s = 0.2\n", 6, "unknown fault");
+	expect("[fault x]\ntype = encoder_stuck\nat_s = 0.2\nduration_s = -1\n", 8, "must be a number > 0");
+	expect("[fault a]\ntype = duty_stuck\nat_s = 0.2\nduty = 0.5\n"
+	       "[fault b]\ntype = pwm_ignored\nat_s = 0.3\n", 9, "overlaps [fault a]");
+	expect("[fault a]\ntype = encoder_drop\nat_s = 0.2\np = 1.5\n", 8, "p = 1.5");
+	expect("[assert a]\ntype = safe_state\nfault = nope\nbelow = 1\nwithin_ms = 5\n", 7, "no [fault nope]");
+	expect("[event e]\ntype = load_step\nvalue_Nm = 1\n", 5, "missing key at_s");
+	expect("[fault x]\ntype = encoder_stuck\nat_s = 0.2\ncolour = red\n", 8, "unknown key");
+	expect("[faults x]\ntype = encoder_stuck\n", 5, "unknown section");
+	/* disjoint windows of one group are fine */
+	hs_scenario s;
+	char msg[512], path[64];
+	assert_int_equal(load("[fault a]\ntype = duty_stuck\nat_s = 0.2\nduration_s = 0.1\nduty = 0.5\n"
+			      "[fault b]\ntype = pwm_ignored\nat_s = 0.3\n", &s, msg, path), HS_OK);
+	assert_int_equal(s.n_faults, 2);
+	hs_scenario_free(&s);
+}
+
+/* Evaluates one assertion given as INI text on the arrays. */
+static hs_assert_result eval(const char *assert_ini, const double *t, const double *y, size_t n,
+			     const hs_run_counts *c)
+{
+	hs_scenario s;
+	char msg[512], path[64];
+	if (load(assert_ini, &s, msg, path) != HS_OK)
+		fail_msg("%s", msg);
+	hs_profile sp;
+	hs_err e;
+	assert_int_equal(hs_profile_parse(s.setpoint, &sp, &e), HS_OK);
+	hs_assert_result r;
+	hs_run_counts zero = {0};
+	hs_assert_eval(&s, &s.assertion[0], t, y, y, y, n, &sp, 0.0, c ? c : &zero, &r);
+	hs_profile_free(&sp);
+	hs_scenario_free(&s);
+	return r;
+}
+
+enum { N = 20001 };
+static double t[N], y[N];
+
+/* y(t) for a step 0 -> 1000 at 0.1 s */
+static void first_order(double tau)
+{
+	for (int k = 0; k < N; k++) {
+		t[k] = k * 5e-5;
+		y[k] = t[k] < 0.1 ? 0.0 : 1000.0 * -expm1(-(t[k] - 0.1) / tau);
+	}
+}
+
+static void second_order(double zeta, double wn)
+{
+	double wd = wn * sqrt(1 - zeta * zeta), phi = acos(zeta);
+	for (int k = 0; k < N; k++) {
+		t[k] = k * 5e-5;
+		double s = t[k] - 0.1;
+		y[k] = s < 0 ? 0.0 : 1000.0 * (1 - exp(-zeta * wn * s) * sin(wd * s + phi) / sqrt(1 - zeta * zeta));
+	}
+}
+
+static void test_step_assertions_match_hand_computed_values(void **state)
+{
+	(void)state;
+	const double tau = 0.01;
+	first_order(tau);
+	/* 10-90 % of 1 - e^{-t/tau}: tau ln 9; into 2 %: tau ln 50 */
+	hs_assert_result r = eval("[assert a]\ntype = rise_time\nstep_at_s = 0.1\nmax_ms = 100\n", t, y, N, NULL);
+	assert_close(r.measured, tau * log(9.0) * 1e3, 0.01);
+	assert_true(r.pass);
+	r = eval("[assert a]\ntype = rise_time\nstep_at_s = 0.1\nmax_ms = 20\n", t, y, N, NULL);
+	assert_false(r.pass); /* 21.97 ms > 20 */
+	r = eval("[assert a]\ntype = settling_time\nstep_at_s = 0.1\nmax_ms = 100\n", t, y, N, NULL);
+	assert_close(r.measured, tau * log(50.0) * 1e3, 0.06); /* to one sample (50 us) */
+	r = eval("[assert a]\ntype = overshoot\nstep_at_s = 0.1\nmax_pct = 1\n", t, y, N, NULL);
+	assert_close(r.measured, 0.0, 0.0);
+	assert_true(r.pass);
+
+	/* underdamped: overshoot exp(-zeta pi / sqrt(1 - zeta^2)) */
+	second_order(0.3, 300.0);
+	double want = 100.0 * exp(-0.3 * M_PI / sqrt(1 - 0.09));
+	r = eval("[assert a]\ntype = overshoot\nstep_at_s = 0.1\nmax_pct = 30\n", t, y, N, NULL);
+	assert_close(r.measured, want, 0.05);
+	assert_false(r.pass); /* 37.2 % > 30 % */
+
+	/* steady-state error: a constant 2 % offset */
+	for (int k = 0; k < N; k++)
+		y[k] = t[k] < 0.1 ? 0 : 1020.0;
+	r = eval("[assert a]\ntype = steady_state_error\nstep_at_s = 0.1\nmax_pct = 1\n", t, y, N, NULL);
+	assert_close(r.measured, 2.0, 1e-9);
+	assert_false(r.pass);
+}
+
+static void test_maxima_counts_and_safe_state(void **state)
+{
+	(void)state;
+	for (int k = 0; k < N; k++) {
+		t[k] = k * 5e-5;
+		y[k] = k == 5000 ? 4321.0 : 100.0 * sin(k * 0.01);
+	}
+	hs_assert_result r = eval("[assert a]\ntype = max_speed\nmax_rpm = 5000\n", t, y, N, NULL);
+	assert_close(r.measured, 4321.0, 0.0);
+	assert_true(r.pass);
+	r = eval("[assert a]\ntype = max_speed\nmax_rpm = 4000\n", t, y, N, NULL);
+	assert_false(r.pass);
+	r = eval("[assert a]\ntype = max_speed\nmax_rpm = 4000\nfrom_s = 0.3\n", t, y, N, NULL);
+	assert_true(r.pass); /* the spike at 0.25 s is outside the window */
+	hs_run_counts c = {.overruns = 3, .missed = 2, .timeouts = 1};
+	r = eval("[assert a]\ntype = overruns\nmax = 5\n", t, y, N, &c);
+	assert_true(r.pass && r.measured == 5.0);
+	r = eval("[assert a]\ntype = overruns\nmax = 4\n", t, y, N, &c);
+	assert_false(r.pass);
+	r = eval("[assert a]\ntype = timeouts\nmax = 0\n", t, y, N, &c);
+	assert_false(r.pass);
+
+	/* safe state: fault at 0.5 s, the signal drops below 0.05 at 0.53 s */
+	for (int k = 0; k < N; k++)
+		y[k] = t[k] < 0.53 ? 0.8 : 0.01;
+	const char *fault = "[fault f]\ntype = encoder_stuck\nat_s = 0.5\n";
+	char ini[512];
+	snprintf(ini, sizeof ini, "%s[assert a]\ntype = safe_state\nfault = f\nsignal = duty\nbelow = 0.05\nwithin_ms = 50\n", fault);
+	r = eval(ini, t, y, N, NULL);
+	assert_true(r.pass);
+	assert_close(r.measured, 30.0, 0.06);
+	snprintf(ini, sizeof ini, "%s[assert a]\ntype = safe_state\nfault = f\nsignal = duty\nbelow = 0.05\nwithin_ms = 20\n", fault);
+	r = eval(ini, t, y, N, NULL);
+	assert_false(r.pass);
+}
+
+/* ---- faults in isolation, through their hooks ---- */
+
+static hs_faults *faults_of(const char *body, uint64_t seed, hs_plant **pl)
+{
+	hs_scenario s;
+	char msg[512], path[64], ini[1024];
+	snprintf(ini, sizeof ini, "%s", body);
+	if (load(ini, &s, msg, path) != HS_OK)
+		fail_msg("%s", msg);
+	s.seed = seed;
+	hs_motor_params p = test_preset("re30-48v");
+	hs_faults *f;
+	hs_err e;
+	if (hs_faults_new(&s, &p, HS_SOLVER_ZOH, 1e-3, &f, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	*pl = test_plant(&p, HS_SOLVER_ZOH, 1e-3, false);
+	hs_scenario_free(&s);
+	return f;
+}
+
+static void test_encoder_drop_fraction_is_within_statistical_bounds(void **state)
+{
+	(void)state;
+	hs_plant *pl;
+	hs_faults *f = faults_of("[fault d]\ntype = encoder_drop\nat_s = 0\np = 0.1\n", 42, &pl);
+	hs_hil_hooks h = hs_faults_hooks(f);
+	const int n = 100000;
+	int dropped = 0;
+	int64_t shown_prev = -1;
+	for (int k = 0; k < n; k++) {
+		double duty = 0.5, load = 0;
+		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
+		hs_reply r = {.n_axes = 1};
+		r.axis[0].count = k; /* the true count moves every step */
+		h.sensor(h.user, (uint64_t)k, &r);
+		dropped += r.axis[0].count == shown_prev;
+		shown_prev = r.axis[0].count;
+	}
+	/* binomial(1e5, 0.1): sd = sqrt(n p (1-p)) = 94.9; allow 5 sd */
+	assert_true(abs(dropped - 10000) < 475);
+	hs_fault_stats st;
+	hs_faults_stats(f, &st);
+	assert_int_equal(st.encoder_dropped, (uint64_t)dropped);
+	hs_faults_free(f);
+	hs_plant_free(pl);
+}
+
+static void noise_run(uint64_t seed, int64_t *out, int n)
+{
+	hs_plant *pl;
+	hs_faults *f = faults_of("[fault z]\ntype = encoder_noise\nat_s = 0\nsigma_counts = 3\n", seed, &pl);
+	hs_hil_hooks h = hs_faults_hooks(f);
+	for (int k = 0; k < n; k++) {
+		double duty = 0, load = 0;
+		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
+		hs_reply r = {.n_axes = 1};
+		h.sensor(h.user, (uint64_t)k, &r);
+		out[k] = r.axis[0].count;
+	}
+	hs_faults_free(f);
+	hs_plant_free(pl);
+}
+
+static void test_same_seed_same_draws_other_seed_other_draws(void **state)
+{
+	(void)state;
+	enum { M = 5000 };
+	static int64_t a[M], b[M], c[M];
+	noise_run(7, a, M);
+	noise_run(7, b, M);
+	noise_run(8, c, M);
+	assert_memory_equal(a, b, sizeof a);
+	assert_memory_not_equal(a, c, sizeof a);
+	/* and the noise has the sigma it was given (3 counts, +-5 %) */
+	double s2 = 0;
+	for (int k = 0; k < M; k++)
+		s2 += (double)(a[k] * a[k]);
+	assert_close(sqrt(s2 / M), 3.0, 0.15);
+}
+
+static void test_actuator_and_plant_faults_do_what_they_say(void **state)
+{
+	(void)state;
+	hs_plant *pl;
+	hs_faults *f = faults_of("[fault hold]\ntype = pwm_ignored\nat_s = 0.1\nduration_s = 0.1\n"
+				 "[fault stuck]\ntype = duty_stuck\nat_s = 0.3\nduration_s = 0.1\nduty = 0.2\n"
+				 "[fault sat]\ntype = duty_saturate\nat_s = 0.5\nduration_s = 0.1\nlimit = 0.4\n"
+				 "[fault lock]\ntype = locked_rotor\nat_s = 0.7\nduration_s = 0.1\n"
+				 "[fault open]\ntype = open_circuit\nat_s = 0.9\nduration_s = 0.1\n",
+				 1, &pl);
+	hs_hil_hooks h = hs_faults_hooks(f);
+	for (int k = 0; k < 1100; k++) {
+		double t_s = k * 1e-3;
+		double cmd = 0.3 + 0.5 * (k % 2), duty = cmd, load = 0;
+		uint32_t mask = h.before_step(h.user, (uint64_t)k, t_s, &duty, &load, pl);
+		if (k == 100)
+			assert_true(duty == cmd); /* the duty at the start is the one held */
+		if (k > 100 && k < 200)
+			assert_true(duty == 0.3); /* held from k = 100 (cmd 0.3) */
+		if (k >= 300 && k < 400)
+			assert_true(duty == 0.2);
+		if (k >= 500 && k < 600)
+			assert_true(duty == (cmd > 0.4 ? 0.4 : cmd));
+		if (k < 100 || (k >= 200 && k < 300))
+			assert_true(duty == cmd && mask == 0);
+		hs_axis_sample s;
+		hs_plant_step(pl, &duty, &load, &s);
+		hs_axis_sensor sen;
+		hs_plant_sensor(pl, 0, &sen);
+		if (k >= 701 && k < 800)
+			assert_true(sen.omega_rad_s == 0.0); /* locked */
+		if (k >= 905 && k < 1000)
+			assert_true(fabs(sen.current_A) < 1e-3); /* open: no current */
+		if (k == 850)
+			assert_true(sen.omega_rad_s > 100.0); /* released: turning again */
+	}
+	hs_faults_free(f);
+	hs_plant_free(pl);
+}
+
+/* Message faults on a real UDP link: what the client receives. */
+static void test_message_faults_loss_delay_corruption_repetition_order(void **state)
+{
+	(void)state;
+	hs_err e;
+	hs_link_spec sp;
+	hs_link_cfg lc = {.n_axes = 1};
+	hs_transport *tr;
+	hs_link *l;
+	assert_int_equal(hs_link_spec_parse("udp:127.0.0.1:0", true, &sp, &e), HS_OK);
+	assert_int_equal(hs_transport_open_server(&sp, &tr, &e), HS_OK);
+	assert_int_equal(hs_link_new(tr, &lc, &l, &e), HS_OK);
+	unsigned port = hs_transport_local_port(tr);
+	int fd = socket(AF_INET, SOCK_DGRAM, 0);
+	struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+	inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+	uint8_t b[600];
+	hs_command c = {.n_axes = 1, .duty = {0.5f}};
+	size_t n = hs_proto_encode_command(&c, b, sizeof b);
+	sendto(fd, b, n, 0, (struct sockaddr *)&a, sizeof a);
+	usleep(5000);
+	hs_command got;
+	assert_int_equal(hs_link_poll(l, &got), 1); /* now the link knows its peer */
+
+	hs_plant *pl;
+	hs_faults *f = faults_of("[fault delay]\ntype = reply_delay\nat_s = 0\nduration_s = 0.0095\ncycles = 3\n"
+				 "[fault dup]\ntype = reply_duplicate\nat_s = 0.01\nduration_s = 0.005\np = 1\n"
+				 "[fault order]\ntype = reply_reorder\nat_s = 0.02\nduration_s = 0.0035\np = 1\n"
+				 "[fault crc]\ntype = reply_corrupt\nat_s = 0.03\nduration_s = 0.001\np = 1\n"
+				 "[fault loss]\ntype = reply_drop\nat_s = 0.04\nduration_s = 0.002\np = 1\n",
+				 1, &pl);
+	hs_hil_hooks h = hs_faults_hooks(f);
+	int seqs[64], n_seq = 0, bad_crc = 0;
+	for (int k = 0; k < 50; k++) {
+		double duty = 0, load = 0;
+		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
+		hs_reply r = {.h = {.seq = (uint32_t)k}, .n_axes = 1};
+		n = hs_proto_encode_reply(&r, b, sizeof b);
+		h.send(h.user, l, b, n);
+		usleep(300);
+		ssize_t m;
+		while ((m = recv(fd, b, sizeof b, MSG_DONTWAIT)) > 0) {
+			hs_reply q;
+			hs_reject rej = hs_proto_decode_reply(b, (size_t)m, &q);
+			if (rej == HS_REJ_NONE && n_seq < 64)
+				seqs[n_seq++] = (int)q.h.seq;
+			else
+				bad_crc += rej == HS_REJ_CRC || rej == HS_REJ_MAGIC || rej == HS_REJ_SHORT;
+		}
+	}
+	/* delay 3 for steps 0..9: nothing until step 3 brings frame 0, ...; the
+	 * queue empties when the delay ends at step 10 (frames 7..10; frame 10
+	 * leaves through the queue, so it is not also duplicated); steps 11..14
+	 * are duplicated */
+	int want[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 11, 12, 12, 13, 13, 14, 14, 15, 16, 17, 18, 19,
+		      /* reorder, steps 20..23: 20 held, 21 then 20, 22 held, 23 then 22 */
+		      21, 20, 23, 22, 24, 25, 26, 27, 28, 29,
+		      /* 30 corrupted; 40 and 41 lost */
+		      31, 32, 33, 34, 35, 36, 37, 38, 39, 42, 43, 44, 45, 46, 47, 48, 49};
+	int n_want = (int)(sizeof want / sizeof want[0]);
+	if (n_seq != n_want) {
+		for (int k = 0; k < n_seq; k++)
+			fprintf(stderr, "%d ", seqs[k]);
+		fail_msg("received %d replies, expected %d", n_seq, n_want);
+	}
+	for (int k = 0; k < n_want; k++)
+		if (seqs[k] != want[k])
+			fail_msg("reply %d: seq %d, expected %d", k, seqs[k], want[k]);
+	assert_int_equal(bad_crc, 1); /* the corrupted one is caught by its CRC */
+	close(fd);
+	hs_faults_free(f);
+	hs_plant_free(pl);
+	hs_link_free(l);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_malformed_scenarios_name_the_line),
+		cmocka_unit_test(test_step_assertions_match_hand_computed_values),
+		cmocka_unit_test(test_maxima_counts_and_safe_state),
+		cmocka_unit_test(test_encoder_drop_fraction_is_within_statistical_bounds),
+		cmocka_unit_test(test_same_seed_same_draws_other_seed_other_draws),
+		cmocka_unit_test(test_actuator_and_plant_faults_do_what_they_say),
+		cmocka_unit_test(test_message_faults_loss_delay_corruption_repetition_order),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
