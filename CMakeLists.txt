@@ -69,6 +69,8 @@ add_library(hilsim STATIC
   src/scenario/hs_faults.c
   src/scenario/hs_assert.c
   src/ecu/hs_ecu.c
+  src/ident/hs_ident.c
+  src/ident/hs_excite.c
   src/config/hs_ini.c
   src/config/hs_motor_config.c
   ${HS_PRESETS_C})
@@ -91,7 +93,9 @@ add_executable(hilsim_cli
   src/cli/cmd_run.c
   src/cli/cmd_demo.c
   src/cli/cmd_replay.c
-  src/cli/cmd_test.c)
+  src/cli/cmd_test.c
+  src/cli/cmd_identify.c
+  src/cli/cmd_excite.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 

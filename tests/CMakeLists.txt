@@ -19,6 +19,7 @@ hs_test(test_ring_stats)
 hs_test(test_proto)
 hs_test(test_link)
 hs_test(test_scenario)
+hs_test(test_ident)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh
@@ -43,3 +44,5 @@ if(HS_FUZZ)
 endif()
 add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_scenarios.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${CMAKE_SOURCE_DIR})
+add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_ident.sh
+         $<TARGET_FILE:hilsim_cli>)

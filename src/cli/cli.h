@@ -15,6 +15,8 @@ int hs_cmd_run(int argc, char **argv);
 int hs_cmd_demo(int argc, char **argv);
 int hs_cmd_replay(int argc, char **argv);
 int hs_cmd_test(int argc, char **argv);
+int hs_cmd_identify(int argc, char **argv);
+int hs_cmd_excite(int argc, char **argv);
 
 /* Option value parsers: on a bad value they print
  * "hilsim CMD: --flag 'value': must be ..." to stderr and return false. */

@@ -17,6 +17,8 @@ static const command commands[] = {
 	{"demo", hs_cmd_demo, "closed-loop demo: hilsim run + hilsim-ecu over UDP, trace and plot"},
 	{"test", hs_cmd_test, "run scenario files: faults, assertions, JUnit XML, plots"},
 	{"replay", hs_cmd_replay, "replay a recorded session (run --record) offline, bit-exact"},
+	{"excite", hs_cmd_excite, "write duty profiles for identification (PRBS, chirp, multisine, steps)"},
+	{"identify", hs_cmd_identify, "estimate motor parameters from a logged run; write a config"},
 };
 
 static void usage(FILE *f)

@@ -1,0 +1,494 @@
+/* Identification by linear least squares (LAPACK dgels, covariance from
+ * the Cholesky inverse of X'X) on the exact discretised model. */
+#include <lapacke.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../util/hs_csv.h"
+#include "hilsim/ident.h"
+#include "hilsim/plant.h"
+
+#define TWO_PI 6.283185307179586476925286766559
+
+void hs_log_free(hs_log *l)
+{
+	free(l->t_s);
+	free(l->voltage_V);
+	free(l->theta_rad);
+	free(l->current_A);
+	memset(l, 0, sizeof *l);
+}
+
+hs_status hs_log_read(const char *path, const hs_log_opts *o, hs_log *l, hs_err *err)
+{
+	memset(l, 0, sizeof *l);
+	hs_csv t;
+	hs_status st = hs_csv_read(path, &t, err); /* NaN and non-numbers: named by line and column */
+	if (st)
+		return st;
+	int ct = hs_csv_col(&t, "t_s"), cv = hs_csv_col(&t, "voltage_V"), cd = hs_csv_col(&t, "duty"),
+	    cth = hs_csv_col(&t, "theta_rad"), cc = hs_csv_col(&t, "counts"),
+	    ci = o->ignore_current ? -1 : hs_csv_col(&t, "current_A");
+	if (o->cpr && cc >= 0)
+		cth = -1; /* --cpr: the encoder's counts, as an ECU would log them */
+	if (ct < 0) {
+		st = hs_fail(err, HS_ERR_PARSE, "%s:1: missing column t_s", path);
+		goto out;
+	}
+	if (cv < 0 && (cd < 0 || o->vbat_V <= 0)) {
+		st = hs_fail(err, HS_ERR_PARSE, "%s:1: missing column voltage_V (or duty, with --vbat)", path);
+		goto out;
+	}
+	if (cth < 0 && (cc < 0 || o->cpr == 0)) {
+		st = hs_fail(err, HS_ERR_PARSE, "%s:1: missing column theta_rad (or counts, with --cpr)", path);
+		goto out;
+	}
+	if (t.nrows < 100) {
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "%s: too short: %zu rows; identification needs at least 100 (several "
+			     "mechanical time constants of varied input)",
+			     path, t.nrows);
+		goto out;
+	}
+	size_t n = t.nrows;
+	l->n = n;
+	l->t_s = malloc(n * sizeof *l->t_s);
+	l->voltage_V = malloc(n * sizeof *l->voltage_V);
+	l->theta_rad = malloc(n * sizeof *l->theta_rad);
+	l->current_A = ci >= 0 ? malloc(n * sizeof *l->current_A) : NULL;
+	l->from_counts = cth < 0;
+	for (size_t r = 0; r < n; r++) {
+		l->t_s[r] = hs_csv_at(&t, r, (size_t)ct);
+		l->voltage_V[r] = cv >= 0 ? hs_csv_at(&t, r, (size_t)cv) : hs_csv_at(&t, r, (size_t)cd) * o->vbat_V;
+		l->theta_rad[r] = cth >= 0 ? hs_csv_at(&t, r, (size_t)cth)
+					   : hs_csv_at(&t, r, (size_t)cc) * TWO_PI / (double)o->cpr;
+		if (l->current_A)
+			l->current_A[r] = hs_csv_at(&t, r, (size_t)ci);
+		if (r > 0 && !(l->t_s[r] > l->t_s[r - 1])) {
+			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: t_s = %g: time must increase (previous row %g)",
+				     path, t.line[r], l->t_s[r], l->t_s[r - 1]);
+			goto out;
+		}
+	}
+	l->dt_s = (l->t_s[n - 1] - l->t_s[0]) / (double)(n - 1);
+	for (size_t r = 1; r < n; r++)
+		if (fabs(l->t_s[r] - l->t_s[r - 1] - l->dt_s) > 1e-6 * l->dt_s + 1e-9) {
+			st = hs_fail(err, HS_ERR_PARSE,
+				     "%s:%d: t_s = %g: the sample time must be uniform (%g s; decimate with "
+				     "--every instead of dropping rows)",
+				     path, t.line[r], l->t_s[r], l->dt_s);
+			goto out;
+		}
+out:
+	hs_csv_free(&t);
+	if (st)
+		hs_log_free(l);
+	return st;
+}
+
+/* Least squares y ~ X beta (n rows, m <= 6 columns, row-major). Fills beta,
+ * the covariance sigma^2 (X'X)^-1 and the residual RMS. HS_ERR_INVALID if
+ * the columns are (nearly) collinear: the input does not excite them. */
+static hs_status lsq(const double *X, const double *y, size_t n, int m, double *beta,
+		     double cov[6][6], double *rms)
+{
+	double *A = malloc(n * (size_t)m * sizeof *A), *b = malloc(n * sizeof *b);
+	if (!A || !b) {
+		free(A);
+		free(b);
+		return HS_ERR_NOMEM;
+	}
+	memcpy(A, X, n * (size_t)m * sizeof *A);
+	memcpy(b, y, n * sizeof *b);
+	/* column scaling keeps X'X well conditioned whatever the units */
+	double scale[6];
+	for (int c = 0; c < m; c++) {
+		double s = 0;
+		for (size_t r = 0; r < n; r++)
+			s += A[r * (size_t)m + (size_t)c] * A[r * (size_t)m + (size_t)c];
+		scale[c] = s > 0 ? 1.0 / sqrt(s) : 1.0;
+		for (size_t r = 0; r < n; r++)
+			A[r * (size_t)m + (size_t)c] *= scale[c];
+	}
+	double xtx[36] = {0};
+	for (int i = 0; i < m; i++)
+		for (int j = 0; j < m; j++)
+			for (size_t r = 0; r < n; r++)
+				xtx[i * m + j] += A[r * (size_t)m + (size_t)i] * A[r * (size_t)m + (size_t)j];
+	double anorm = 0;
+	for (int j = 0; j < m; j++) {
+		double s = 0;
+		for (int i = 0; i < m; i++)
+			s += fabs(xtx[i * m + j]);
+		anorm = fmax(anorm, s);
+	}
+	hs_status st = HS_OK;
+	double rcond = 0;
+	if (LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'U', m, xtx, m) != 0 ||
+	    LAPACKE_dpocon(LAPACK_ROW_MAJOR, 'U', m, xtx, m, anorm, &rcond) != 0 || rcond < 1e-13 ||
+	    LAPACKE_dpotri(LAPACK_ROW_MAJOR, 'U', m, xtx, m) != 0) {
+		st = HS_ERR_INVALID;
+		goto done;
+	}
+	if (LAPACKE_dgels(LAPACK_ROW_MAJOR, 'N', (lapack_int)n, m, 1, A, m, b, 1) != 0) {
+		st = HS_ERR_INVALID;
+		goto done;
+	}
+	double rss = 0;
+	for (size_t r = m; r < n; r++)
+		rss += b[r] * b[r];
+	double s2 = n > (size_t)m ? rss / (double)(n - (size_t)m) : 0.0;
+	for (int i = 0; i < m; i++) {
+		beta[i] = b[i] * scale[i];
+		for (int j = 0; j < m; j++) {
+			double v = i <= j ? xtx[i * m + j] : xtx[j * m + i]; /* upper triangle */
+			cov[i][j] = s2 * v * scale[i] * scale[j];
+		}
+	}
+	*rms = sqrt(rss / (double)n);
+done:
+	free(A);
+	free(b);
+	return st;
+}
+
+static void note(hs_ident_result *r, const char *s)
+{
+	size_t l = strlen(r->notes);
+	snprintf(r->notes + l, sizeof r->notes - l, "%s%s", l ? "\n" : "", s);
+}
+
+/* Standard error of f(beta) by the delta method, with a numerical gradient. */
+typedef double (*fn)(const double *b, const void *ctx);
+static double delta_se(fn f, const double *b, int m, double cov[6][6], const void *ctx)
+{
+	double g[6], bb[6];
+	for (int i = 0; i < m; i++) {
+		memcpy(bb, b, (size_t)m * sizeof *b);
+		double h = 1e-6 * (fabs(b[i]) + 1e-12);
+		bb[i] = b[i] + h;
+		double fp = f(bb, ctx);
+		bb[i] = b[i] - h;
+		double fm = f(bb, ctx);
+		g[i] = (fp - fm) / (2 * h);
+	}
+	double v = 0;
+	for (int i = 0; i < m; i++)
+		for (int j = 0; j < m; j++)
+			v += g[i] * cov[i][j] * g[j];
+	return sqrt(fabs(v));
+}
+
+/* ARX parameters -> continuous: b = (a, bV1, bV0, bs), ctx = &dt */
+static double f_p(const double *b, const void *c)
+{
+	return -log(b[0]) / *(const double *)c;
+}
+static double f_g(const double *b, const void *c)
+{
+	return (b[1] + b[2]) * f_p(b, c) / (1 - b[0]);
+}
+static double f_f(const double *b, const void *c)
+{
+	return -b[3] * f_p(b, c) / (1 - b[0]);
+}
+
+/* Individual parameters from (R, Ke, g, p, f) with Kt = Ke; or from R fixed
+ * with b assumed. x = (R, Ke_or_nan, g, p, f, b_assumed) */
+static double kt_of(const double *x)
+{
+	if (!isnan(x[1]))
+		return x[1];
+	/* Kt^2 g - p Kt + b R g = 0, the larger root (b = 0: Kt = p/g) */
+	double disc = x[3] * x[3] - 4 * x[2] * x[2] * x[5] * x[0];
+	return (x[3] + sqrt(disc > 0 ? disc : 0)) / (2 * x[2]);
+}
+static double f_J(const double *x, const void *c)
+{
+	(void)c;
+	return kt_of(x) / (x[0] * x[2]);
+}
+static double f_b(const double *x, const void *c)
+{
+	double kt = kt_of(x);
+	return isnan(x[1]) ? x[5] : x[3] * f_J(x, c) - kt * kt / x[0];
+}
+static double f_tc(const double *x, const void *c)
+{
+	return x[4] * f_J(x, c);
+}
+static double f_kt(const double *x, const void *c)
+{
+	(void)c;
+	return kt_of(x);
+}
+
+static hs_estimate est(double v, double se, const char *how)
+{
+	return (hs_estimate){.value = v, .se = se, .determined = true, .how = how};
+}
+
+hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result *r, hs_err *err)
+{
+	memset(r, 0, sizeof *r);
+	size_t first = o->first, count = o->count ? o->count : log->n - o->first;
+	if (first + count > log->n || count < 50)
+		return hs_fail(err, HS_ERR_INVALID, "identify: %zu rows to fit: too short (at least 50)", count);
+	const double dt = log->dt_s;
+	const double *V = log->voltage_V + first, *th = log->theta_rad + first;
+	const size_t n = count;
+
+	/* excitation: the voltage must vary */
+	double vmin = INFINITY, vmax = -INFINITY;
+	for (size_t k = 0; k < n; k++) {
+		vmin = fmin(vmin, V[k]);
+		vmax = fmax(vmax, V[k]);
+	}
+	if (vmax - vmin < 1e-6 * fmax(fabs(vmax), 1.0))
+		return hs_fail(err, HS_ERR_INVALID,
+			       "no excitation: the voltage is constant (%g V) over the fitted rows, so only "
+			       "the steady state is seen and no time constant; drive it with a varied duty "
+			       "(hilsim excite makes PRBS, chirp, multisine and step profiles)",
+			       vmin);
+
+	/* speed: the count (angle) difference over one step, which is the exact
+	 * average speed of the step; the regression is written for it, so no
+	 * filter is applied (one would bias it) */
+	double *w = malloc(n * sizeof *w), wmax = 0;
+	for (size_t k = 0; k + 1 < n; k++) {
+		w[k] = (th[k + 1] - th[k]) / dt;
+		wmax = fmax(wmax, fabs(w[k]));
+	}
+	/* rows where the rotor turns: below this, dry friction holds it and
+	 * the linear model does not apply */
+	double w_min = fmax(0.02 * wmax, log->from_counts ? 3.0 * TWO_PI / 1024.0 / dt : 0.0);
+
+	/* ARX on step averages: w[k+1] = a w[k] + bV1 V[k+1] + bV0 V[k] + bs s */
+	double *X = malloc(4 * n * sizeof *X), *y = malloc(n * sizeof *y);
+	size_t m = 0;
+	for (size_t k = 0; k + 2 < n; k++) {
+		if (fabs(w[k]) < w_min || fabs(w[k + 1]) < w_min || (w[k] > 0) != (w[k + 1] > 0))
+			continue;
+		X[4 * m + 0] = w[k];
+		X[4 * m + 1] = V[k + 1];
+		X[4 * m + 2] = V[k];
+		X[4 * m + 3] = w[k] > 0 ? 1.0 : -1.0;
+		y[m++] = w[k + 1];
+	}
+	double beta[6], cov[6][6], rms;
+	hs_status st = HS_OK;
+	if (m < 30 || lsq(X, y, m, 4, beta, cov, &rms) != HS_OK || !(beta[0] > 0 && beta[0] < 1)) {
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "cannot identify the mechanical pole: %zu usable rows (the rotor must turn, and "
+			     "the voltage must move it up and down: steps, PRBS or a chirp well below the "
+			     "sample rate; hilsim excite makes these)",
+			     m);
+		goto out;
+	}
+	r->rows = m;
+	r->p = est(f_p(beta, &dt), delta_se(f_p, beta, 4, cov, &dt), "estimated");
+	r->g = est(f_g(beta, &dt), delta_se(f_g, beta, 4, cov, &dt), "estimated");
+	r->f = est(f_f(beta, &dt), delta_se(f_f, beta, 4, cov, &dt), "estimated");
+	r->fit_nrmse = rms / (wmax > 0 ? wmax : 1);
+
+	/* electrical: V = R i + Ke w + L di/dt, at the sample instants, on
+	 * rows away from voltage switches (where w's curvature and di/dt jump) */
+	double R = NAN, Ke = NAN, se_R = 0, se_Ke = 0;
+	if (log->current_A) {
+		const double *cur = log->current_A + first;
+		size_t e = 0;
+		double *Xe = malloc(3 * n * sizeof *Xe), *ye = malloc(n * sizeof *ye);
+		/* Integrated over the two steps around t_k, with the voltage held:
+		 *   L (i[k+1] - i[k-1]) = 2 dt V - R int(i) - Ke (theta[k+1] - theta[k-1])
+		 * The angle difference is exact, int(i) is Simpson's rule, so no
+		 * derivative is estimated. Divided by 2 dt:
+		 *   V = R (i[k-1] + 4 i[k] + i[k+1])/6 + Ke w2 + L (i[k+1] - i[k-1])/(2 dt) */
+		for (size_t k = 1; k + 2 < n; k++) {
+			if (V[k] != V[k - 1] || V[k + 1] != V[k] || fabs(w[k]) < w_min || fabs(w[k - 1]) < w_min)
+				continue;
+			Xe[3 * e + 0] = (cur[k - 1] + 4 * cur[k] + cur[k + 1]) / 6;
+			Xe[3 * e + 1] = (th[k + 1] - th[k - 1]) / (2 * dt);
+			Xe[3 * e + 2] = (cur[k + 1] - cur[k - 1]) / (2 * dt);
+			ye[e++] = V[k];
+		}
+		double be[6], ce[6][6], rmse;
+		bool with_L = e > 30 && lsq(Xe, ye, e, 3, be, ce, &rmse) == HS_OK;
+		/* resolved: significant, and an electrical time constant L/R of
+		 * at least half a sample (noise-free data makes any misfit
+		 * "significant", so significance alone is not enough) */
+		if (with_L && be[2] > 0 && be[2] > 3 * sqrt(ce[2][2]) && be[2] / be[0] >= 0.5 * dt) {
+			r->L = est(be[2], sqrt(ce[2][2]), "estimated");
+		} else {
+			char msg[256];
+			snprintf(msg, sizeof msg,
+				 "L: not resolvable from this log (estimate %.3g +- %.3g H): the electrical "
+				 "time constant is too short for a %.3g s sample time; the config gets L_H = 0",
+				 with_L ? be[2] : NAN, with_L ? sqrt(ce[2][2]) : NAN, dt);
+			note(r, msg);
+			/* refit without the L column */
+			for (size_t k = 0; k < e; k++) {
+				Xe[2 * k + 0] = Xe[3 * k + 0];
+				Xe[2 * k + 1] = Xe[3 * k + 1];
+			}
+			with_L = e > 30 && lsq(Xe, ye, e, 2, be, ce, &rmse) == HS_OK;
+			if (!with_L) {
+				note(r, "R, Ke: the current does not determine them (too few steady rows)");
+			}
+		}
+		free(Xe);
+		free(ye);
+		if (with_L || r->L.determined) {
+			R = be[0];
+			Ke = be[1];
+			se_R = sqrt(ce[0][0]);
+			se_Ke = sqrt(ce[1][1]);
+			r->used_current = true;
+			r->R = est(R, se_R, "estimated from the current");
+			r->Ke = est(Ke, se_Ke, "estimated from the current");
+			r->Kt = est(Ke, se_Ke, "= Ke (in SI units the two constants are one)");
+		}
+	} else {
+		note(r, "no current_A column: R, Kt, J and b cannot be told apart from voltage and speed; "
+			"only g = Kt/(R J), p = (Kt Ke/R + b)/J and f = tau_c/J are determined");
+	}
+	if (!r->used_current && o->fix_R_ohm > 0) {
+		R = o->fix_R_ohm;
+		r->R = est(R, 0, "fixed (measured)");
+		char msg[256];
+		snprintf(msg, sizeof msg,
+			 "R fixed at %g ohm; b assumed %g N m s/rad (viscous and electrical damping cannot "
+			 "be told apart without current); Kt = Ke assumed",
+			 R, o->assume_b);
+		note(r, msg);
+	}
+	if (r->used_current) {
+		/* Mechanics from the current, whatever L: averaged over two steps
+		 * with a triangular weight centred on t[k+1],
+		 *   J (w[k+1] - w[k]) / dt = Kt it - b wt - tau_c s,
+		 * it = (i[k] + 10 i[k+1] + i[k+2])/12 (the triangle-weighted
+		 * mean, exact for a quadratic i),
+		 * wt = (w[k] + w[k+1])/2. Rows away from voltage switches (an
+		 * L = 0 current jumps with the voltage). */
+		const double *cur = log->current_A + first;
+		size_t e = 0;
+		for (size_t k = 0; k + 3 < n; k++) {
+			if (V[k + 1] != V[k] || V[k + 2] != V[k] || fabs(w[k]) < w_min || fabs(w[k + 1]) < w_min ||
+			    (w[k] > 0) != (w[k + 1] > 0))
+				continue;
+			X[3 * e + 0] = (cur[k] + 10 * cur[k + 1] + cur[k + 2]) / 12;
+			X[3 * e + 1] = 0.5 * (w[k] + w[k + 1]);
+			X[3 * e + 2] = w[k] > 0 ? 1.0 : -1.0;
+			y[e++] = (w[k + 1] - w[k]) / dt;
+		}
+		double bm[6], cm[6][6], rmsm;
+		if (e < 30 || lsq(X, y, e, 3, bm, cm, &rmsm) != HS_OK || !(bm[0] > 0)) {
+			st = hs_fail(err, HS_ERR_INVALID,
+				     "cannot identify the mechanics from the current: %zu usable rows (the speed "
+				     "must change while the voltage is held)",
+				     e);
+			goto out;
+		}
+		/* Kt = Ke: J = Kt / (Kt/J), b = -(coef) J, tau_c = -(coef) J */
+		double kt = r->Kt.value, kj = bm[0];
+		double J = kt / kj;
+		double se_J = J * sqrt(pow(r->Kt.se / kt, 2) + cm[0][0] / (kj * kj));
+		r->J = est(J, se_J, "Kt over the fitted Kt/J");
+		r->b = est(-bm[1] * J, fabs(J) * sqrt(cm[1][1] + pow(bm[1] * se_J / J, 2)), "from the current");
+		r->tau_c = est(-bm[2] * J, fabs(J) * sqrt(cm[2][2] + pow(bm[2] * se_J / J, 2)), "from the current");
+		r->individual = J > 0 && kt > 0 && R > 0;
+		if (r->L.determined)
+			note(r, "L > 0: g, p and f above come from a first-order fit and are approximate; the "
+				"motor parameters come from the current and are not");
+		if (r->b.value < 0) {
+			char msg[160];
+			snprintf(msg, sizeof msg, "b came out %.3g +- %.3g: negative; the config gets 0", r->b.value,
+				 r->b.se);
+			note(r, msg);
+		}
+	} else if (!isnan(R)) {
+		/* x = (R, Ke, g, p, f, b_assumed); covariance: independent blocks */
+		double x[6] = {R, Ke, r->g.value, r->p.value, r->f.value, o->assume_b};
+		double cx[6][6] = {{0}};
+		cx[0][0] = se_R * se_R;
+		cx[1][1] = se_Ke * se_Ke;
+		cx[2][2] = r->g.se * r->g.se;
+		cx[3][3] = r->p.se * r->p.se;
+		cx[4][4] = r->f.se * r->f.se;
+		double xx[6];
+		memcpy(xx, x, sizeof xx);
+		if (isnan(Ke)) { /* R fixed: Kt from g and p */
+			r->Kt = est(f_kt(x, NULL), delta_se(f_kt, x, 5, cx, NULL), "from g and p with R fixed");
+			r->Ke = est(r->Kt.value, r->Kt.se, "= Kt");
+			r->b = est(o->assume_b, 0, "assumed");
+		}
+		r->J = est(f_J(x, NULL), delta_se(f_J, x, 5, cx, NULL), "from g and R");
+		if (!isnan(Ke))
+			r->b = est(f_b(x, NULL), delta_se(f_b, x, 5, cx, NULL), "from p, J, Kt and R");
+		r->tau_c = est(f_tc(x, NULL), delta_se(f_tc, x, 5, cx, NULL), "from f and J");
+		r->individual = r->J.value > 0 && r->Kt.value > 0 && R > 0;
+		if (r->b.value < 0) {
+			char msg[160];
+			snprintf(msg, sizeof msg, "b came out %.3g +- %.3g: negative; the config gets 0", r->b.value,
+				 r->b.se);
+			note(r, msg);
+		}
+	} else if (!log->current_A) {
+		note(r, "to write a motor config, log current_A or give --fix-R OHM");
+	}
+out:
+	free(w);
+	free(X);
+	free(y);
+	return st;
+}
+
+hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_motor_params *mp,
+			  hs_err *err)
+{
+	if (!r->individual)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "the individual parameters are not determined (%s)",
+			       r->used_current ? "the fit failed" : "log current_A, or give --fix-R OHM");
+	hs_motor_params_defaults(mp);
+	mp->R_ohm = r->R.value;
+	mp->L_H = r->L.determined ? r->L.value : 0.0;
+	mp->Kt_Nm_per_A = r->Kt.value;
+	mp->Ke_V_s_per_rad = r->Ke.value;
+	mp->Vbat_V = o->vbat_V > 0 ? o->vbat_V : 48.0;
+	mp->J_kg_m2 = r->J.value;
+	mp->b_Nm_s_per_rad = r->b.value > 0 ? r->b.value : 0.0;
+	mp->tau_coulomb_Nm = r->tau_c.value > 0 ? r->tau_c.value : 0.0;
+	mp->cpr = o->cpr ? o->cpr : 2000;
+	return hs_motor_params_validate(mp, err);
+}
+
+double hs_ident_validate(const hs_log *log, const hs_motor_params *mp, size_t first, size_t count)
+{
+	hs_plant *pl;
+	hs_err e;
+	if (hs_plant_new(1, &pl, &e) || hs_plant_configure(pl, 0, mp, HS_SOLVER_ZOH, log->dt_s, false, &e))
+		return NAN;
+	double *ws = malloc(log->n * sizeof *ws);
+	double th_prev = 0;
+	for (size_t k = 0; k < log->n; k++) {
+		double duty = log->voltage_V[k] / mp->Vbat_V;
+		hs_plant_step(pl, &duty, NULL, NULL);
+		double th = hs_plant_theta_rad(pl, 0);
+		ws[k] = (th - th_prev) / log->dt_s; /* the step's average speed */
+		th_prev = th;
+	}
+	double se = 0, lo = INFINITY, hi = -INFINITY;
+	size_t n = 0;
+	for (size_t k = first; k < first + count && k + 1 < log->n; k++) {
+		double wm = (log->theta_rad[k + 1] - log->theta_rad[k]) / log->dt_s;
+		se += (ws[k] - wm) * (ws[k] - wm);
+		lo = fmin(lo, wm);
+		hi = fmax(hi, wm);
+		n++;
+	}
+	free(ws);
+	hs_plant_free(pl);
+	return n && hi > lo ? sqrt(se / (double)n) / (hi - lo) : NAN;
+}

@@ -1,0 +1,64 @@
+#!/bin/sh
+# The identification round trip: excite -> sim -> identify -> sim, with the
+# NRMSE computed here (awk), not by the tool; and the commands' errors.
+# usage: test_cli_ident.sh HILSIM
+set -u
+hs=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0
+fail=0
+check() {
+	name=$1
+	shift
+	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
+}
+
+check "excite --help" "$hs" excite --help >/dev/null
+check "identify --help" "$hs" identify --help >/dev/null
+for kind in prbs chirp multisine steps; do
+	"$hs" excite --type $kind -T 1 --out "$tmp/$kind.csv"
+	check "excite --type $kind writes 1001 rows + header" test "$(wc -l <"$tmp/$kind.csv")" = 1002
+done
+"$hs" excite --seed 5 -T 1 --out "$tmp/a.csv"
+"$hs" excite --seed 5 -T 1 --out "$tmp/b.csv"
+"$hs" excite --seed 6 -T 1 --out "$tmp/c.csv"
+check "excite: same seed, same profile" cmp -s "$tmp/a.csv" "$tmp/b.csv"
+if cmp -s "$tmp/a.csv" "$tmp/c.csv"; then d=0; else d=1; fi
+check "excite: another seed, another profile" test $d = 1
+
+# the round trip, on the full re30-48v model (with L) and the encoder's counts
+"$hs" excite --type prbs -T 6 --out "$tmp/x.csv"
+"$hs" sim -q --motor re30-48v --dt 1e-3 --duration 6 --duty-file "$tmp/x.csv" --out "$tmp/orig.csv"
+"$hs" identify --cpr 2000 --out "$tmp/id.ini" "$tmp/orig.csv" >"$tmp/id.txt"
+check "identify exits 0" test $? = 0
+check "identify reports standard errors and intervals" grep -q "+- .*\[" "$tmp/id.txt"
+check "identify reports a validation NRMSE" grep -q "validation: .*NRMSE" "$tmp/id.txt"
+"$hs" sim -q --motor "$tmp/id.ini" --dt 1e-3 --duration 6 --duty-file "$tmp/x.csv" --out "$tmp/again.csv"
+check "sim accepts the identified config" test $? = 0
+# NRMSE of speed over the validation segment (the last 30 %, not fitted)
+nrmse=$(paste -d, "$tmp/orig.csv" "$tmp/again.csv" | awk -F, 'NR > 1 && $1 >= 4.2 {
+	e = $6 - $14; se += e * e; n++; if ($6 > hi || n == 1) hi = $6; if ($6 < lo || n == 1) lo = $6 }
+	END { printf "%.5f", sqrt(se / n) / (hi - lo) }')
+check "round trip: validation NRMSE $nrmse < 2 %" awk -v v="$nrmse" 'BEGIN { exit !(v < 0.02) }'
+
+# voltage and speed only: three combinations, and no config without R
+"$hs" identify --ignore-current --out "$tmp/no.ini" "$tmp/orig.csv" >"$tmp/no.txt" 2>"$tmp/no.err"
+check "without current, --out is refused (exit 1)" test $? = 1
+check "and says what to log or fix" grep -q "log current_A, or give --fix-R" "$tmp/no.err"
+check "the three combinations are still reported" grep -q "g = Kt/(R J) .*+-" "$tmp/no.txt"
+"$hs" identify --ignore-current --fix-R 2.45 --out "$tmp/r.ini" "$tmp/orig.csv" >/dev/null
+check "with --fix-R the config is written" test -s "$tmp/r.ini"
+
+# bad input
+printf 't_s,duty\n0,1\n' >"$tmp/bad.csv"
+"$hs" identify "$tmp/bad.csv" 2>"$tmp/e"
+check "a log without the columns exits 2" test $? = 2
+check "and names the missing column" grep -q "missing column" "$tmp/e"
+"$hs" sim -q --duty 0.5 --duration 1 --dt 1e-3 --out "$tmp/const.csv"
+"$hs" identify "$tmp/const.csv" 2>"$tmp/e"
+check "constant duty exits 2" test $? = 2
+check "and says there is no excitation" grep -q "no excitation" "$tmp/e"
+
+echo "$pass passed, $fail failed"
+test "$fail" = 0
