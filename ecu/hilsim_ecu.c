@@ -58,8 +58,9 @@ static void usage(FILE *f)
 		"      --stall-ms N       stall detection: |duty| > 0.1 and no encoder count\n"
 		"                         change for N ms latches a fault and cuts the duty\n"
 		"                         to 0 (default 0: off)\n"
-		"      --current-limit A  fold the duty back when |current| exceeds A\n"
-		"                         (reply telemetry; default 0: off)\n"
+		"      --current-limit A  when |current| exceeds A, lower the duty limit in\n"
+		"                         proportion (anti-windup holds the integrator);\n"
+		"                         reply telemetry stands in for a shunt (default 0: off)\n"
 		"      --lockstep         no pacing: one command, one reply, repeat\n"
 		"      --timeout-ms N     lockstep: how long to wait for a reply (default 1000)\n"
 		"      --log FILE         CSV: t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n"
@@ -347,9 +348,17 @@ int main(int argc, char **argv)
 		}
 		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
 		double sp_rad_s = sp_rpm * TWO_PI / 60.0;
+		/* current limit: over it, lower the controller's output limit in
+		 * proportion, so its anti-windup holds the integrator; under it,
+		 * let the limit recover by 1 % of the range a period */
+		if (o.current_limit_A > 0) {
+			double hi = fabs(current) > o.current_limit_A
+					    ? fabs(duty) * o.current_limit_A / fabs(current)
+					    : fmin(1.0, c.hi + 0.01);
+			c.hi = hi;
+			c.lo = o.bipolar ? -hi : 0.0;
+		}
 		duty = k == n_cycles || stall_fault ? 0.0 : pid_update(&c, sp_rad_s, speed_f, o.period_s);
-		if (o.current_limit_A > 0 && fabs(current) > o.current_limit_A)
-			duty *= o.current_limit_A / fabs(current); /* fold back */
 		hs_ecu_send(ecu, &duty, 1, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
 		if (log)
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "hilsim/scenario.h"
@@ -291,6 +292,95 @@ static void test_actuator_and_plant_faults_do_what_they_say(void **state)
 	hs_plant_free(pl);
 }
 
+/* Encoder faults on what the ECU sees, the true count moving +7 a step. */
+static void test_encoder_faults_change_the_reported_count_as_specified(void **state)
+{
+	(void)state;
+	hs_plant *pl;
+	hs_faults *f = faults_of("[fault stuck]\ntype = encoder_stuck\nat_s = 0.010\nduration_s = 0.005\n"
+				 "[fault glitch]\ntype = encoder_glitch\nat_s = 0.020\ncounts = 50\nduration_s = 0.005\n"
+				 "[fault inv]\ntype = encoder_invert\nat_s = 0.030\nduration_s = 0.005\n"
+				 "[fault idx]\ntype = index_missing\nat_s = 0.040\nduration_s = 0.005\n",
+				 1, &pl);
+	hs_hil_hooks h = hs_faults_hooks(f);
+	for (int k = 0; k < 50; k++) {
+		double duty = 0, load = 0;
+		uint32_t mask = h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
+		hs_reply r = {.n_axes = 1};
+		r.axis[0].count = 7 * k;
+		r.axis[0].io = HS_IO_A | HS_IO_INDEX; /* A high, B low, index high */
+		h.sensor(h.user, (uint64_t)k, &r);
+		int64_t want = 7 * k;
+		uint8_t io = HS_IO_A | HS_IO_INDEX;
+		if (k >= 10 && k < 15)
+			want = 7 * 9; /* frozen at the last value shown */
+		if (k == 20)
+			want += 50; /* one step only */
+		if (k >= 30 && k < 35) {
+			want = -7 * k;
+			io = HS_IO_B | HS_IO_INDEX; /* A and B swap */
+		}
+		if (k >= 40 && k < 45)
+			io = HS_IO_A;
+		assert_int_equal(r.axis[0].count, want);
+		assert_int_equal(r.axis[0].io, io);
+		assert_int_equal(mask != 0, (k >= 10 && k < 15) || (k >= 20 && k < 25) || (k >= 30 && k < 35) ||
+						    (k >= 40 && k < 45));
+	}
+	hs_faults_free(f);
+	hs_plant_free(pl);
+}
+
+/* Parameter faults against closed forms: the locked-rotor current V/(kR)
+ * with R scaled, the speed with friction scaled, a battery sagging by
+ * r_int times the battery current, a load impulse's extra torque, and a
+ * compute delay's busy wait. */
+static void test_parameter_and_load_faults_match_closed_forms(void **state)
+{
+	(void)state;
+	hs_motor_params p = test_preset("re30-48v");
+	hs_plant *pl;
+	hs_faults *f = faults_of("[fault hot]\ntype = resistance_scale\nat_s = 0.1\nduration_s = 0.1\nfactor = 1.5\n"
+				 "[fault lock]\ntype = locked_rotor\nat_s = 0.1\nduration_s = 0.1\n"
+				 "[fault sticky]\ntype = friction_scale\nat_s = 0.3\nduration_s = 0.2\nfactor = 3\n"
+				 "[fault sag]\ntype = battery_sag\nat_s = 0.6\nduration_s = 0.1\nr_int_ohm = 2\n"
+				 "[fault kick]\ntype = load_impulse\nat_s = 0.8\nvalue_Nm = 0.01\n"
+				 "[fault slow]\ntype = compute_delay\nat_s = 0.9\nduration_s = 0.001\ndelay_us = 2000\n",
+				 1, &pl);
+	hs_hil_hooks h = hs_faults_hooks(f);
+	const double tau = p.J_kg_m2 * p.R_ohm / (p.Kt_Nm_per_A * p.Ke_V_s_per_rad);
+	(void)tau;
+	for (int k = 0; k < 950; k++) {
+		double duty = 1.0, load = 0;
+		struct timespec a, b;
+		clock_gettime(CLOCK_MONOTONIC, &a);
+		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
+		clock_gettime(CLOCK_MONOTONIC, &b);
+		double us = (double)(b.tv_sec - a.tv_sec) * 1e6 + (double)(b.tv_nsec - a.tv_nsec) * 1e-3;
+		if (k == 900)
+			assert_true(us >= 2000.0); /* at least the delay asked for */
+		if (k >= 800 && k < 810)
+			assert_close(load, 0.01, 1e-15); /* 10 ms by default */
+		if (k == 810)
+			assert_close(load, 0.0, 0.0);
+		hs_plant_step(pl, &duty, &load, NULL);
+		hs_axis_sensor s;
+		hs_plant_sensor(pl, 0, &s);
+		if (k == 199) /* locked 0.1 s with R x 1.5: current -> V/(1.5 R) */
+			assert_close(s.current_A, 48.0 / (1.5 * p.R_ohm), 1e-6 * 13.0);
+		if (k == 499) { /* friction x 3: w = (V - R 3 tc/Kt)/Ke */
+			double w = (48.0 - p.R_ohm * 3 * p.tau_coulomb_Nm / p.Kt_Nm_per_A) / p.Ke_V_s_per_rad;
+			assert_close(s.omega_rad_s, w, 1e-6 * w);
+		}
+		if (k == 699) { /* sag: V = 48 - 2 * duty * i, at steady state */
+			double i = s.current_A;
+			assert_close(s.voltage_V, 48.0 - 2.0 * i, 0.01);
+		}
+	}
+	hs_faults_free(f);
+	hs_plant_free(pl);
+}
+
 /* Message faults on a real UDP link: what the client receives. */
 static void test_message_faults_loss_delay_corruption_repetition_order(void **state)
 {
@@ -375,6 +465,8 @@ int main(void)
 		cmocka_unit_test(test_encoder_drop_fraction_is_within_statistical_bounds),
 		cmocka_unit_test(test_same_seed_same_draws_other_seed_other_draws),
 		cmocka_unit_test(test_actuator_and_plant_faults_do_what_they_say),
+		cmocka_unit_test(test_encoder_faults_change_the_reported_count_as_specified),
+		cmocka_unit_test(test_parameter_and_load_faults_match_closed_forms),
 		cmocka_unit_test(test_message_faults_loss_delay_corruption_repetition_order),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);

@@ -262,27 +262,51 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	}
 	fprintf(f, "set multiplot layout 3,1 title '%s: speed, duty, current (faults shaded)'\n", s->name);
 	fprintf(f, "set ylabel 'speed (rpm)'\n");
-	for (int k = 0; k < s->n_asserts; k++) { /* limits as lines */
+	hs_profile sp;
+	hs_err perr;
+	bool have_sp = hs_profile_parse(s->setpoint, &sp, &perr) == HS_OK;
+	int arrow = 1;
+	for (int k = 0; k < s->n_asserts; k++) { /* limits and bands as lines */
 		const hs_assertion *a = &s->assertion[k];
-		if (a->kind == HS_A_MAX_SPEED)
-			fprintf(f, "set arrow %d from graph 0, first %g to graph 1, first %g nohead dt 3 lc rgb 'red'\n",
-				k + 1, a->max, a->max);
+		if (a->kind == HS_A_SETTLING && have_sp) {
+			for (size_t j = 1; j < sp.n; j++) {
+				if (fabs(sp.t_s[j] - a->step_at_s) > 1e-6)
+					continue;
+				double from = sp.value[j - 1], to = sp.value[j];
+				double band = a->band_pct / 100.0 * fabs(to - from);
+				double t0 = a->step_at_s + offset;
+				double t1 = (j + 1 < sp.n ? sp.t_s[j + 1] : s->duration_s) + offset;
+				if (a->to_s < t1 - offset)
+					t1 = a->to_s + offset;
+				for (int side = -1; side <= 1; side += 2)
+					fprintf(f, "set arrow %d from %g, first %g to %g, first %g nohead dt 2 lc rgb "
+						   "'#208020'\n",
+						arrow++, t0, to + side * band, t1, to + side * band);
+			}
+		}
 	}
+	if (have_sp)
+		hs_profile_free(&sp);
 	fprintf(f, "plot '%s/trace.csv' every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title 'speed', "
-		   "'%s/ecu.csv' every ::1 using ($1+%.6f):3 with lines dt 2 title 'setpoint'\n",
+		   "'%s/ecu.csv' every ::1 using ($1+%.6f):3 with lines dt 2 title 'setpoint'",
 		dir, dir, offset);
+	/* limits as constant lines, so that the autoscaled range shows them */
+	for (int k = 0; k < s->n_asserts; k++)
+		if (s->assertion[k].kind == HS_A_MAX_SPEED)
+			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit %s'", s->assertion[k].max,
+				s->assertion[k].name);
+	fprintf(f, "\n");
 	fprintf(f, "unset arrow\nunset label\nset ylabel 'duty'\nplot '%s/trace.csv' every ::1 using 1:3 with "
 		   "lines title 'duty applied'\n",
 		dir);
-	for (int k = 0; k < s->n_asserts; k++) {
-		const hs_assertion *a = &s->assertion[k];
-		if (a->kind == HS_A_MAX_CURRENT)
-			fprintf(f, "set arrow %d from graph 0, first %g to graph 1, first %g nohead dt 3 lc rgb 'red'\n",
-				k + 1, a->max, a->max);
-	}
 	fprintf(f, "set ylabel 'current (A)'\nset xlabel 'time (s)'\nplot '%s/trace.csv' every ::1 using "
-		   "1:5 with lines title 'current'\nunset multiplot\n",
+		   "1:5 with lines title 'current'",
 		dir);
+	for (int k = 0; k < s->n_asserts; k++)
+		if (s->assertion[k].kind == HS_A_MAX_CURRENT)
+			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit %s'", s->assertion[k].max,
+				s->assertion[k].name);
+	fprintf(f, "\nunset multiplot\n");
 	fclose(f);
 	snprintf(cmd, sizeof cmd, "gnuplot '%s' 2>/dev/null", script);
 	if (system(cmd) != 0)
@@ -363,11 +387,12 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 		while (hs_engine_running(e)) {
 			hs_engine_drain(e, NULL, NULL);
 			hs_hil_trace_drain(h, trace);
-			if (!quiet && isatty(STDERR_FILENO) && hs_now_s() - shown > 0.5) {
+			if (!quiet && hs_now_s() - shown > (isatty(STDERR_FILENO) ? 0.5 : 5.0)) {
 				shown = hs_now_s();
 				hs_engine_counts c;
 				hs_engine_counts_get(e, &c);
-				fprintf(stderr, "\r%s: %3.0f%%", s->name, 100.0 * (double)c.cycles / (double)ec.cycles);
+				fprintf(stderr, "%s%s: %3.0f%%%s", isatty(STDERR_FILENO) ? "\r" : "", s->name,
+					100.0 * (double)c.cycles / (double)ec.cycles, isatty(STDERR_FILENO) ? "" : "\n");
 			}
 			struct timespec nap = {0, 5 * 1000 * 1000};
 			nanosleep(&nap, NULL);
@@ -388,13 +413,13 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 			if (ecu > 0 && waitpid(ecu, NULL, WNOHANG) == ecu) {
 				ecu = -1; /* ended early: the loop times out on idle */
 			}
-			if (!quiet && isatty(STDERR_FILENO) && hs_now_s() - shown > 0.5) {
+			if (!quiet && hs_now_s() - shown > (isatty(STDERR_FILENO) ? 0.5 : 5.0)) {
 				shown = hs_now_s();
 				hs_hil_counts hc;
 				hs_hil_counts_get(h, &hc);
-				fprintf(stderr, "\r%s: %3.0f%% (t = %.2f of %.2f s)", s->name,
-					100.0 * (double)hc.steps / (double)steps, (double)hc.steps * s->period_s,
-					s->duration_s);
+				fprintf(stderr, "%s%s: %3.0f%% (t = %.2f of %.2f s)%s", isatty(STDERR_FILENO) ? "\r" : "",
+					s->name, 100.0 * (double)hc.steps / (double)steps, (double)hc.steps * s->period_s,
+					s->duration_s, isatty(STDERR_FILENO) ? "" : "\n");
 			}
 			struct timespec nap = {0, 5 * 1000 * 1000};
 			nanosleep(&nap, NULL);

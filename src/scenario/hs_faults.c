@@ -19,6 +19,7 @@ struct hs_faults {
 	unsigned axes;
 	hs_motor_params mp;
 	hs_discrete base, set[HS_SCN_MAX]; /* coefficient sets of the parameter faults */
+	hs_motor_params mset[HS_SCN_MAX];  /* and their parameters (friction lives here) */
 	uint64_t rng;
 	double gauss_spare;
 	bool have_spare;
@@ -98,6 +99,7 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 		default:
 			continue;
 		}
+		x->mset[k] = m;
 		st = hs_discretize(&m, solver, dt_s, false, &x->set[k], err);
 	}
 	if (st) {
@@ -210,7 +212,7 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		if (vbat_touched)
 			hs_plant_set_vbat(plant, a, vbat > 0 ? vbat : 0);
 		if (param_fault >= 0)
-			hs_plant_set_coeffs(plant, a, &x->set[param_fault], &x->mp);
+			hs_plant_set_coeffs(plant, a, &x->set[param_fault], &x->mset[param_fault]);
 		else if (x->param_swapped)
 			hs_plant_set_coeffs(plant, a, &x->base, &x->mp);
 		if (lock != x->locked)
