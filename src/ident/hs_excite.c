@@ -1,15 +1,8 @@
 /* Excitation profiles for identification, deterministic for a seed. */
 #include <math.h>
 
+#include "../util/hs_rng.h"
 #include "hilsim/ident.h"
-
-static uint64_t splitmix(uint64_t *s)
-{
-	uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-	z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-	return z ^ (z >> 31);
-}
 
 hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err)
 {
@@ -38,7 +31,7 @@ hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err
 			break;
 		case HS_EXC_STEPS:
 			if (hold != last_hold)
-				level = 2.0 * ((double)(splitmix(&rng) >> 11) * 0x1.0p-53) - 1.0;
+				level = 2.0 * hs_rng_uniform(&rng) - 1.0;
 			u = level;
 			break;
 		case HS_EXC_CHIRP: {

@@ -6,6 +6,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "../util/hs_rng.h"
 #include "hilsim/scenario.h"
 
 #define QMAX 65
@@ -41,18 +42,14 @@ struct hs_faults {
 	hs_fault_stats st;
 };
 
-/* splitmix64: small, fast, and the same sequence everywhere for a seed */
 static uint64_t next_u64(hs_faults *x)
 {
-	uint64_t z = (x->rng += 0x9e3779b97f4a7c15ULL);
-	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-	z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-	return z ^ (z >> 31);
+	return hs_rng_next(&x->rng);
 }
 
 static double uniform(hs_faults *x)
 {
-	return (double)(next_u64(x) >> 11) * 0x1.0p-53;
+	return hs_rng_uniform(&x->rng);
 }
 
 static double gauss(hs_faults *x)

@@ -4,16 +4,7 @@
 set -u
 hs=$1
 ecu=$2
-tmp=$(mktemp -d)
-trap 'kill $srv 2>/dev/null; rm -rf "$tmp"' EXIT
-srv=
-pass=0
-fail=0
-check() {
-	name=$1
-	shift
-	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
-}
+. "$(dirname "$0")/lib.sh"
 
 # start_server LOG ARGS...: hilsim run on an ephemeral port; sets $port
 start_server() {
@@ -81,5 +72,4 @@ check "SIGTERM: summary printed" grep -q "wake latency" "$tmp/sig.log"
 check "SIGTERM: trace has its header" test "$(head -1 "$tmp/sig.csv" | cut -d, -f1-3)" = "t_s,axis,duty"
 check "SIGTERM: trace has rows" test "$(wc -l <"$tmp/sig.csv")" -gt 100
 
-echo "$pass passed, $fail failed"
-test "$fail" = 0
+finish

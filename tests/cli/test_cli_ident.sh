@@ -4,15 +4,7 @@
 # usage: test_cli_ident.sh HILSIM
 set -u
 hs=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-pass=0
-fail=0
-check() {
-	name=$1
-	shift
-	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
-}
+. "$(dirname "$0")/lib.sh"
 
 check "excite --help" "$hs" excite --help >/dev/null
 check "identify --help" "$hs" identify --help >/dev/null
@@ -60,5 +52,4 @@ check "and names the missing column" grep -q "missing column" "$tmp/e"
 check "constant duty exits 2" test $? = 2
 check "and says there is no excitation" grep -q "no excitation" "$tmp/e"
 
-echo "$pass passed, $fail failed"
-test "$fail" = 0
+finish

@@ -5,15 +5,7 @@
 # usage: test_cli_rt.sh HILSIM
 set -u
 hs=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-pass=0
-fail=0
-check() {
-	name=$1
-	shift
-	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
-}
+. "$(dirname "$0")/lib.sh"
 
 check "latency --help exits 0" "$hs" latency --help >/dev/null
 "$hs" latency --help | grep -q -- "--loops"
@@ -65,5 +57,4 @@ check "sim --realtime with dt below 20 us exits 2" test $? = 2
 "$hs" sim --wake spin --out /dev/null 2>/dev/null
 check "rt options without --realtime exit 2" test $? = 2
 
-echo "$pass passed, $fail failed"
-test "$fail" = 0
+finish

@@ -6,16 +6,7 @@ set -u
 hs=$1
 ecu=$2
 src=$3
-tmp=$(mktemp -d)
-trap 'kill $srv 2>/dev/null; rm -rf "$tmp"' EXIT
-srv=
-pass=0
-fail=0
-check() {
-	name=$1
-	shift
-	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
-}
+. "$(dirname "$0")/lib.sh"
 
 check "test --help" "$hs" test --help >/dev/null
 "$hs" test --list >"$tmp/list"
@@ -76,5 +67,4 @@ head -c 2000 "$tmp/rec.txt" | sed 's/^#! R_ohm=.*/#! R_ohm=banana/' >"$tmp/bad.t
 "$hs" replay "$tmp/bad.txt" 2>"$tmp/bad.err" >/dev/null
 check "a damaged record exits 2 naming the line" test $? = 2
 
-echo "$pass passed, $fail failed"
-test "$fail" = 0
+finish

@@ -5,15 +5,7 @@
 set -u
 hs=$1
 src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-pass=0
-fail=0
-check() { # check NAME COMMAND...: the command must succeed
-	name=$1
-	shift
-	if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $name"; fi
-}
+. "$(dirname "$0")/lib.sh"
 
 check "hilsim --help exits 0" "$hs" --help >/dev/null
 check "hilsim sim --help exits 0" "$hs" sim --help >/dev/null
@@ -63,5 +55,4 @@ check "unknown command exits 2" test $? = 2
 rpm=$(tail -1 "$tmp/d.csv" | awk -F, '{printf "%d", $6 * 60 / 6.283185307}')
 check "preset file by path: no-load ~8490 rpm (got $rpm)" test "$rpm" -gt 8447 -a "$rpm" -lt 8533
 
-echo "$pass passed, $fail failed"
-test "$fail" = 0
+finish
