@@ -162,16 +162,38 @@ static int64_t lane_count(const hs_plant *p, size_t k)
 	return hs_encoder_count((int64_t)b->rev[l], b->frac[l], p->cpr[k]);
 }
 
-static inline double sign_or(double x, double if_zero)
+#define RARE(c) __builtin_expect(!!(c), 0)
+
+/* The rotor at rest: the net drive torque at both ends of the step (the
+ * current is first order then, so these are its extremes). It stays stuck
+ * while both are within the friction (stick_Nm is the friction, or -1
+ * without, so nothing ever sticks); otherwise it breaks away in the
+ * direction of the drive. Gives stuck (0/1), the friction sign and the
+ * current at the end of a stuck step. */
+static inline __attribute__((always_inline)) void
+at_rest(const block *restrict b, size_t l, double i0, double V, double tl, double *stuck,
+	double *sgn, double *is1)
 {
-	return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : if_zero);
+	const double ic0 = b->cis[l] * i0 + b->civ[l] * V;
+	*is1 = b->sa[l] * i0 + b->sb[l] * V;
+	const double drive0 = b->kt[l] * ic0 - tl;
+	const double drive1 = b->kt[l] * (b->cis[l] * *is1 + b->civ[l] * V) - tl;
+	const double lim = b->stick_Nm[l];
+	*stuck = fabs(drive0) <= lim ? (fabs(drive1) <= lim ? 1.0 : 0.0) : 0.0;
+	const double breakaway = fabs(drive1) > b->tc[l] ? drive1 : drive0;
+	*sgn = breakaway > 0.0 ? 1.0 : (breakaway < 0.0 ? -1.0 : 0.0);
 }
 
-/* One step of lane l of block b: the whole lap of the physics. Written
- * with double-valued selects only (no bool temporaries, no branches) so
- * that a loop over the lanes of a block becomes straight SIMD code. */
+/* One step of lane l of block b: the whole lap of the physics.
+ *
+ * scalar is a compile-time constant at each call. For a block's SIMD loop
+ * (false) every decision is a double-valued select, so the loop
+ * vectorises. For one lane alone (true) the rare cases (a rotor at rest,
+ * a zero crossing, a runaway state, the angle's fraction wrapping) are
+ * predicted branches instead, which keeps them off the loop-carried chain
+ * from one step's speed to the next: a lone axis is bound by that latency. */
 static inline __attribute__((always_inline)) void lane_step(block *restrict b, size_t l, double d,
-							  double load)
+							  double load, const bool scalar)
 {
 	const double finite_d = fabs(d) <= 1e300 ? d : 0.0; /* NaN, inf -> 0 */
 	b->n_nan[l] += finite_d == d ? 0.0 : 1.0;
@@ -183,48 +205,80 @@ static inline __attribute__((always_inline)) void lane_step(block *restrict b, s
 	const double tl = load * b->inv_gear[l];
 	const double i0 = b->i[l], w0 = b->w[l], fr = b->tc[l];
 
-	/* Net drive torque with the rotor still, at both ends of the step (the
-	 * current is first order then, so these are its extremes). The rotor
-	 * stays stuck while both are within the friction; stick_Nm is the
-	 * friction, or -1 without friction so that nothing ever sticks. */
-	const double ic0 = b->cis[l] * i0 + b->civ[l] * V;
-	const double is1 = b->sa[l] * i0 + b->sb[l] * V;
-	const double drive0 = b->kt[l] * ic0 - tl;
-	const double drive1 = b->kt[l] * (b->cis[l] * is1 + b->civ[l] * V) - tl;
-	const double held = fabs(drive0) <= b->stick_Nm[l] ? (fabs(drive1) <= b->stick_Nm[l] ? 1.0 : 0.0) : 0.0;
-	const double stuck = w0 == 0.0 ? held : 0.0;
-	const double breakaway = fabs(drive1) > fr ? drive1 : drive0;
-	const double sgn = sign_or(w0, sign_or(breakaway, 0.0));
+	double stuck = 0.0, sgn, is1 = 0.0;
+	if (scalar) {
+		if (RARE(w0 < 0.0)) /* a branch: predicted while the motion lasts */
+			sgn = -1.0;
+		else
+			sgn = 1.0;
+		if (RARE(w0 == 0.0))
+			at_rest(b, l, i0, V, tl, &stuck, &sgn, &is1);
+	} else {
+		double rs, rsgn;
+		at_rest(b, l, i0, V, tl, &rs, &rsgn, &is1);
+		stuck = w0 == 0.0 ? rs : 0.0;
+		sgn = w0 > 0.0 ? 1.0 : (w0 < 0.0 ? -1.0 : rsgn);
+	}
 	const double te = tl + fr * sgn;
 
 	double i1 = b->a00[l] * i0 + b->a01[l] * w0 + b->b00[l] * V + b->b01[l] * te;
 	double w1 = b->a10[l] * i0 + b->a11[l] * w0 + b->b10[l] * V + b->b11[l] * te;
 	double dth = b->a20[l] * i0 + b->a21[l] * w0 + b->b20[l] * V + b->b21[l] * te;
-	i1 = stuck != 0.0 ? is1 : i1;
-	w1 = stuck != 0.0 ? 0.0 : w1;
-	dth = stuck != 0.0 ? 0.0 : dth;
-	/* Friction cannot reverse the motion: a speed that would cross zero
-	 * within the step stops at zero (and sticks next step), and the angle
-	 * does not step backwards either. fr = 0 makes both products 0. */
-	w1 = w1 * sgn * fr < 0.0 ? 0.0 : w1;
-	dth = dth * sgn * fr < 0.0 ? 0.0 : dth;
-
-	/* Beyond 1e9 (A, rad/s, turns per step) the numbers mean nothing, and
-	 * a step past 2^63 counts could not be held. NaN fails the compare. */
-	const double good = fabs(i1) + fabs(w1) + fabs(dth) < 1e9 ? 1.0 : 0.0;
-	b->n_bad[l] += 1.0 - good;
-	b->bad[l] = good != 0.0 ? b->bad[l] : 1.0;
-	i1 = good != 0.0 ? i1 : i0;
-	w1 = good != 0.0 ? w1 : w0;
-	dth = good != 0.0 ? dth : 0.0;
-
-	/* Whole turns apart from the fraction: full resolution at any angle.
-	 * f = -tiny can round to exactly 1.0 after the subtraction. */
-	const double f = b->frac[l] + dth;
-	const double fl = floor(f);
-	const double fr1 = f - fl;
-	b->frac[l] = fr1 >= 1.0 ? fr1 - 1.0 : fr1;
-	b->rev[l] += fr1 >= 1.0 ? fl + 1.0 : fl;
+	double bad = 0.0, f = b->frac[l] + dth, turns = 0.0;
+	if (scalar) {
+		if (RARE(stuck != 0.0)) {
+			i1 = is1;
+			w1 = 0.0;
+			dth = 0.0;
+		}
+		/* friction cannot reverse the motion (see below) */
+		if (RARE(w1 * sgn * fr < 0.0))
+			w1 = 0.0;
+		if (RARE(dth * sgn * fr < 0.0))
+			dth = 0.0;
+		if (RARE(!(fabs(i1) + fabs(w1) + fabs(dth) < 1e9))) {
+			bad = 1.0;
+			i1 = i0;
+			w1 = w0;
+			dth = 0.0;
+		}
+		f = b->frac[l] + dth;
+		if (RARE(!(f >= 0.0 && f < 1.0))) { /* once per turn */
+			turns = floor(f);
+			f -= turns;
+			if (f >= 1.0) { /* f = -tiny rounds to 1.0 */
+				f -= 1.0;
+				turns += 1.0;
+			}
+		}
+	} else {
+		i1 = stuck != 0.0 ? is1 : i1;
+		w1 = stuck != 0.0 ? 0.0 : w1;
+		dth = stuck != 0.0 ? 0.0 : dth;
+		/* Friction cannot reverse the motion: a speed that would cross
+		 * zero within the step stops at zero (and sticks next step), and
+		 * the angle does not step backwards either. fr = 0 makes both
+		 * products 0. */
+		w1 = w1 * sgn * fr < 0.0 ? 0.0 : w1;
+		dth = dth * sgn * fr < 0.0 ? 0.0 : dth;
+		/* Beyond 1e9 (A, rad/s, turns per step) the numbers mean nothing,
+		 * and a step past 2^63 counts could not be held. NaN fails the
+		 * compare. */
+		bad = fabs(i1) + fabs(w1) + fabs(dth) < 1e9 ? 0.0 : 1.0;
+		i1 = bad == 0.0 ? i1 : i0;
+		w1 = bad == 0.0 ? w1 : w0;
+		dth = bad == 0.0 ? dth : 0.0;
+		/* Whole turns apart from the fraction: full resolution at any
+		 * angle. f = -tiny can round to exactly 1.0 after the subtraction. */
+		f = b->frac[l] + dth;
+		const double fl = floor(f), fr1 = f - fl;
+		f = fr1 >= 1.0 ? fr1 - 1.0 : fr1;
+		turns = fr1 >= 1.0 ? fl + 1.0 : fl;
+	}
+	b->n_bad[l] += bad;
+	b->bad[l] = bad != 0.0 ? 1.0 : b->bad[l];
+	b->frac[l] = f;
+	b->rev[l] += turns;
 	const double sat = fabs(dth) > b->max_dth_rev[l] ? 1.0 : 0.0;
 	b->n_sat[l] += sat;
 	b->sat[l] = sat;
@@ -240,7 +294,7 @@ HS_SIMD_CLONES static void step_blocks(block *restrict b, size_t n_blocks,
 {
 	for (size_t q = 0; q < n_blocks; q++, duty += HS_LANES, load += HS_LANES)
 		for (size_t l = 0; l < HS_LANES; l++)
-			lane_step(&b[q], l, duty[l], load[l]);
+			lane_step(&b[q], l, duty[l], load[l], false);
 }
 
 static void sample(const hs_plant *p, size_t k, hs_axis_sample *s)
@@ -273,13 +327,13 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 			/* the state at t[n], before the step */
 			sample(p, k, s);
 			const double i0 = b->i[l], w0 = b->w[l];
-			lane_step(b, l, duty[k - first], load[k - first]);
+			lane_step(b, l, duty[k - first], load[k - first], true);
 			s->voltage_V = b->last_v[l];
 			s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
 			s->current_A = b->cis[l] * i0 + b->civ[l] * s->voltage_V + b->ciw[l] * w0;
 			s->torque_Nm = b->kt[l] * s->current_A;
 		} else {
-			lane_step(b, l, duty[k - first], load[k - first]);
+			lane_step(b, l, duty[k - first], load[k - first], true);
 		}
 		k++;
 	}
