@@ -341,7 +341,10 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 
 void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_axis_sample *pre)
 {
-	hs_plant_step_range(p, 0, p->n, duty, load_Nm, pre);
+	if (p->n == 1 && !pre) /* a lone axis: straight to its lane */
+		lane_step(p->b, 0, duty[0], load_Nm ? load_Nm[0] : 0.0, true);
+	else
+		hs_plant_step_range(p, 0, p->n, duty, load_Nm, pre);
 	p->steps++;
 }
 
