@@ -283,19 +283,33 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	return HS_OK;
 }
 
+/* The common start of a [fault|event|assert NAME] section: room for one
+ * more, the header's line, and its type key, which is required. */
+static hs_status section_start(ctx *x, const char *sec, const char *what, int count, int *line,
+			       kv **type)
+{
+	*line = section_line(x, sec);
+	if (count == HS_SCN_MAX)
+		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: more than %d %ss", x->path, *line, HS_SCN_MAX,
+			       what);
+	*type = find(x, sec, "type");
+	if (!*type)
+		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: missing key type (see hilsim test --list)",
+			       x->path, *line, sec);
+	return HS_OK;
+}
+
 static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scenario *s)
 {
-	if (s->n_faults == HS_SCN_MAX)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: more than %d faults", x->path, section_line(x, sec),
-			       HS_SCN_MAX);
+	kv *t;
+	int line;
+	hs_status st = section_start(x, sec, "fault", s->n_faults, &line, &t);
+	if (st)
+		return st;
 	hs_fault *f = &s->fault[s->n_faults];
 	memset(f, 0, sizeof *f);
 	snprintf(f->name, sizeof f->name, "%s", name);
-	f->line = section_line(x, sec);
-	kv *t = find(x, sec, "type");
-	if (!t)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: missing key type (see hilsim test --list)",
-			       x->path, f->line, sec);
+	f->line = line;
 	int k = 0;
 	while (k < HS_F_COUNT && strcmp(faults[k].name, t->value))
 		k++;
@@ -303,7 +317,6 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown fault (hilsim test --list "
 						    "shows the kinds)", x->path, t->line, sec, t->value);
 	f->kind = (hs_fault_kind)k;
-	hs_status st;
 	if ((st = num(x, sec, "at_s", NAN, 0, 1e9, &f->at_s)))
 		return st;
 	kv *d = find(x, sec, "duration_s");
@@ -337,22 +350,22 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 
 static hs_status parse_event(ctx *x, const char *sec, const char *name, hs_scenario *s)
 {
-	if (s->n_events == HS_SCN_MAX)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: more than %d events", x->path, section_line(x, sec),
-			       HS_SCN_MAX);
+	kv *t;
+	int line;
+	hs_status st = section_start(x, sec, "event", s->n_events, &line, &t);
+	if (st)
+		return st;
 	hs_event *e = &s->event[s->n_events];
 	memset(e, 0, sizeof *e);
 	snprintf(e->name, sizeof e->name, "%s", name);
-	e->line = section_line(x, sec);
-	kv *t = find(x, sec, "type");
+	e->line = line;
 	int k = 0;
-	while (t && k < HS_E_COUNT && strcmp(events[k].name, t->value))
+	while (k < HS_E_COUNT && strcmp(events[k].name, t->value))
 		k++;
-	if (!t || k == HS_E_COUNT)
+	if (k == HS_E_COUNT)
 		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown event (hilsim test --list)",
-			       x->path, t ? t->line : e->line, sec, t ? t->value : "");
+			       x->path, t->line, sec, t->value);
 	e->kind = (hs_event_kind)k;
-	hs_status st;
 	if ((st = num(x, sec, "at_s", events[k].needs_at ? NAN : 0.0, 0, 1e9, &e->at_s)))
 		return st;
 	if (e->kind == HS_E_LOAD_TABLE) {
@@ -376,22 +389,22 @@ static hs_status parse_event(ctx *x, const char *sec, const char *name, hs_scena
 
 static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scenario *s)
 {
-	if (s->n_asserts == HS_SCN_MAX)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: more than %d assertions", x->path,
-			       section_line(x, sec), HS_SCN_MAX);
+	kv *t;
+	int line;
+	hs_status st = section_start(x, sec, "assertion", s->n_asserts, &line, &t);
+	if (st)
+		return st;
 	hs_assertion *a = &s->assertion[s->n_asserts];
 	memset(a, 0, sizeof *a);
 	snprintf(a->name, sizeof a->name, "%s", name);
-	a->line = section_line(x, sec);
-	kv *t = find(x, sec, "type");
+	a->line = line;
 	int k = 0;
-	while (t && k < HS_A_COUNT && strcmp(asserts[k].name, t->value))
+	while (k < HS_A_COUNT && strcmp(asserts[k].name, t->value))
 		k++;
-	if (!t || k == HS_A_COUNT)
+	if (k == HS_A_COUNT)
 		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown assertion (hilsim test "
-						    "--list)", x->path, t ? t->line : a->line, sec, t ? t->value : "");
+						    "--list)", x->path, t->line, sec, t->value);
 	a->kind = (hs_assert_kind)k;
-	hs_status st = HS_OK;
 	a->from_s = 0;
 	a->to_s = INFINITY;
 	switch (a->kind) {

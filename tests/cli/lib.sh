@@ -15,3 +15,18 @@ finish() {
 	echo "$pass passed, $fail failed"
 	test "$fail" = 0
 }
+
+# start_server LOG ARGS...: `$hs run` on an ephemeral UDP port in the
+# background (pid in $srv); waits for its "(port N)" line and sets $port.
+start_server() {
+	log=$1
+	shift
+	timeout 30 "$hs" run --link udp:127.0.0.1:0 "$@" 2>"$log" &
+	srv=$!
+	port=
+	for _ in $(seq 1 200); do
+		port=$(sed -n 's/.*(port \([0-9]*\)).*/\1/p' "$log" | head -1)
+		[ -n "$port" ] && break
+		sleep 0.02
+	done
+}

@@ -6,20 +6,6 @@ hs=$1
 ecu=$2
 . "$(dirname "$0")/lib.sh"
 
-# start_server LOG ARGS...: hilsim run on an ephemeral port; sets $port
-start_server() {
-	log=$1
-	shift
-	timeout 30 "$hs" run --link udp:127.0.0.1:0 "$@" 2>"$log" &
-	srv=$!
-	port=
-	for _ in $(seq 1 200); do
-		port=$(sed -n 's/.*(port \([0-9]*\)).*/\1/p' "$log" | head -1)
-		[ -n "$port" ] && break
-		sleep 0.02
-	done
-}
-
 check "run --help exits 0" "$hs" run --help >/dev/null
 check "hilsim-ecu --help exits 0" "$ecu" --help >/dev/null
 "$hs" run --link tcp:1 2>"$tmp/e"

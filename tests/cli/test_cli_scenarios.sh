@@ -47,14 +47,7 @@ if cmp -s "$tmp/s1/packet-loss/trace.csv" "$tmp/s3/packet-loss-99/trace.csv"; th
 check "another seed, another trace" test $same = 0
 
 # record in real time, replay offline: the same plant trace, byte for byte
-timeout 30 "$hs" run --link udp:127.0.0.1:0 --trace "$tmp/live.csv" --record "$tmp/rec.txt" --exit-after-idle 0.05 2>"$tmp/run.log" &
-srv=$!
-port=
-for _ in $(seq 1 200); do
-	port=$(sed -n 's/.*(port \([0-9]*\)).*/\1/p' "$tmp/run.log" | head -1)
-	[ -n "$port" ] && break
-	sleep 0.02
-done
+start_server "$tmp/run.log" --trace "$tmp/live.csv" --record "$tmp/rec.txt" --exit-after-idle 0.05
 timeout 30 "$ecu" -q --link "udp:127.0.0.1:$port" --setpoint "0=0,0.05=2000,0.3~5000" --duration 0.5
 wait $srv
 check "run --record exits 0" test $? = 0
