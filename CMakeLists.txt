@@ -63,11 +63,13 @@ add_library(hilsim STATIC
   src/link/hs_serial.c
   src/link/hs_link.c
   src/hil/hs_hil.c
+  src/hil/hs_trace.c
   src/hil/hs_record.c
   src/scenario/hs_metrics.c
   src/scenario/hs_scenario.c
   src/scenario/hs_faults.c
   src/scenario/hs_assert.c
+  src/scenario/hs_scenario_run.c
   src/ecu/hs_ecu.c
   src/ident/hs_ident.c
   src/ident/hs_excite.c

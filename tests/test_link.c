@@ -12,7 +12,8 @@
 #include "hilsim/hil.h"
 #include "hs_test.h"
 
-static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, unsigned *port)
+static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, uint64_t max_steps,
+		      unsigned *port)
 {
 	hs_err e;
 	hs_link_spec s;
@@ -29,6 +30,7 @@ static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, un
 	c.motor = test_preset("re30-48v");
 	c.watchdog_periods = watchdog;
 	c.trace_every = 0;
+	c.max_steps = max_steps;
 	hs_hil *h;
 	if (hs_hil_new(&c, l, &h, &e))
 		fail_msg("%s", e.msg);
@@ -80,7 +82,7 @@ static void test_malformed_input_is_counted_by_reason_and_service_goes_on(void *
 {
 	(void)state;
 	unsigned port;
-	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, &port);
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
 	int fd = udp_client("127.0.0.1");
 	uint8_t b[600];
 	size_t n;
@@ -109,7 +111,19 @@ static void test_malformed_input_is_counted_by_reason_and_service_goes_on(void *
 	n = command(b, 7, 1, 0.25f);
 	send_to(fd, port, b, n); /* and a good one */
 	usleep(20000);
+	/* nine frames wait: a cycle reads HS_HIL_MAX_FRAMES (8) of them and
+	 * leaves the good one for the next cycle, counted as deferred */
 	cycle(h, 0);
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.deferred, 1);
+	hs_link_counts lc0;
+	hs_link_counts_get(hs_hil_link(h), &lc0);
+	assert_int_equal(lc0.frames, HS_HIL_MAX_FRAMES);
+	assert_int_equal(lc0.commands, 0);
+	cycle(h, 1);
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.deferred, 1);
 
 	hs_link_counts lc;
 	hs_link_counts_get(hs_hil_link(h), &lc);
@@ -140,7 +154,7 @@ static void test_malformed_input_is_counted_by_reason_and_service_goes_on(void *
 	n = command(b, 8, 1, 0.5f);
 	send_to(fd, port, b, n);
 	usleep(5000);
-	cycle(h, 1);
+	cycle(h, 2);
 	got = recv(fd, r, sizeof r, 0);
 	assert_int_equal(hs_proto_decode_reply(r, (size_t)got, &rep), HS_REJ_NONE);
 	assert_int_equal(rep.echo_seq, 8);
@@ -152,7 +166,7 @@ static void test_allow_list_drops_other_peers(void **state)
 {
 	(void)state;
 	unsigned port;
-	hs_hil *h = server("udp:127.0.0.1:0", "127.0.0.1", 0, &port);
+	hs_hil *h = server("udp:127.0.0.1:0", "127.0.0.1", 0, 0, &port);
 	int other = udp_client("127.0.0.2"), good = udp_client("127.0.0.1");
 	uint8_t b[128], r[600];
 	size_t n = command(b, 1, 1, 0.5f);
@@ -191,7 +205,7 @@ static void test_watchdog_fires_after_n_silent_periods_and_clears_on_resume(void
 {
 	(void)state;
 	unsigned port;
-	hs_hil *h = server("udp:127.0.0.1:0", NULL, 5, &port);
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 5, 0, &port);
 	int fd = udp_client("127.0.0.1");
 	uint8_t b[128];
 	send_to(fd, port, b, command(b, 1, 1, 0.5f));
@@ -233,14 +247,12 @@ static void test_watchdog_fires_after_n_silent_periods_and_clears_on_resume(void
 
 typedef struct lockstep_arg {
 	hs_hil *h;
-	uint64_t steps;
-	volatile int stop;
 } lockstep_arg;
 
 static void *lockstep_thread(void *p)
 {
 	lockstep_arg *a = p;
-	hs_hil_lockstep(a->h, &a->stop, a->steps, 0, NULL);
+	hs_hil_lockstep(a->h, 0, 0);
 	return NULL;
 }
 
@@ -272,7 +284,7 @@ static void test_serial_over_a_pty_pair_end_to_end(void **state)
 	assert_int_equal(openpty(&master, &slave, name, NULL, NULL), 0);
 	char spec[160];
 	snprintf(spec, sizeof spec, "serial:%s:115200", name);
-	lockstep_arg a = {.h = server(spec, NULL, 0, NULL), .steps = 200};
+	lockstep_arg a = {.h = server(spec, NULL, 0, 200, NULL)};
 	pthread_t th;
 	pthread_create(&th, NULL, lockstep_thread, &a);
 	hs_transport *t;
@@ -297,7 +309,7 @@ static void test_serial_over_a_pty_pair_end_to_end(void **state)
 static void run_lockstep_udp(uint8_t (*frames)[HS_PROTO_MAX_FRAME], size_t *lens, int n)
 {
 	unsigned port;
-	lockstep_arg a = {.h = server("udp:127.0.0.1:0", NULL, 0, &port), .steps = (uint64_t)n};
+	lockstep_arg a = {.h = server("udp:127.0.0.1:0", NULL, 0, (uint64_t)n, &port)};
 	pthread_t th;
 	pthread_create(&th, NULL, lockstep_thread, &a);
 	char spec[64];

@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "hilsim/ring.h"
+#include "rt/hs_ring.h"
 #include "hilsim/stats.h"
 #include "hs_test.h"
 

@@ -403,7 +403,7 @@ static void test_message_faults_loss_delay_corruption_repetition_order(void **st
 	sendto(fd, b, n, 0, (struct sockaddr *)&a, sizeof a);
 	usleep(5000);
 	hs_command got;
-	assert_int_equal(hs_link_poll(l, &got), 1); /* now the link knows its peer */
+	assert_true(hs_link_recv_one(l, &got)); /* now the link knows its peer */
 
 	hs_plant *pl;
 	hs_faults *f = faults_of("[fault delay]\ntype = reply_delay\nat_s = 0\nduration_s = 0.0095\ncycles = 3\n"
@@ -413,13 +413,14 @@ static void test_message_faults_loss_delay_corruption_repetition_order(void **st
 				 "[fault loss]\ntype = reply_drop\nat_s = 0.04\nduration_s = 0.002\np = 1\n",
 				 1, &pl);
 	hs_hil_hooks h = hs_faults_hooks(f);
+	hs_reply_sink sink = hs_link_sink(l);
 	int seqs[64], n_seq = 0, bad_crc = 0;
 	for (int k = 0; k < 50; k++) {
 		double duty = 0, load = 0;
 		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
 		hs_reply r = {.h = {.seq = (uint32_t)k}, .n_axes = 1};
 		n = hs_proto_encode_reply(&r, b, sizeof b);
-		h.send(h.user, l, b, n);
+		h.send(h.user, &sink, b, n);
 		usleep(300);
 		ssize_t m;
 		while ((m = recv(fd, b, sizeof b, MSG_DONTWAIT)) > 0) {

@@ -19,7 +19,6 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "hilsim/ring.h"
 #include "hilsim/stats.h"
 #include "hilsim/status.h"
 
@@ -173,7 +172,11 @@ void hs_engine_counts_get(const hs_engine *e, hs_engine_counts *out);
 const hs_engine_stats *hs_engine_stats_get(const hs_engine *e);
 
 /* Page faults taken by the RT thread from the end of the grace period (or
- * the 100th cycle) to the end of the loop (getrusage RUSAGE_THREAD). */
+ * the 100th cycle) to the end of the loop. Neither read is in the loop:
+ * the thread reads getrusage(RUSAGE_THREAD) before and after it, and the
+ * draining thread reads the thread's /proc stat when the warm-up's last
+ * record comes through (so the start is a few cycles late). Call after
+ * hs_engine_join(). */
 void hs_engine_page_faults(const hs_engine *e, long *minor, long *major);
 
 const char *hs_wake_mode_name(hs_wake_mode m);

@@ -1,23 +1,42 @@
-/* A HIL session: the plant bank, the ECU link, the command watchdog and the
- * trace, put together for the two ways of running them.
+/* The HIL session: the one cycle every mode runs.
  *
- *   free-run (HIL)   the engine paces it: hs_hil_engine_ops() gives the
- *                    step/publish/safe-state callbacks. Each cycle takes
- *                    the newest command, holds it over the period, steps the
- *                    plant (late steps included, so sim time stays on the
- *                    wall clock) and replies every cycle or on each command.
- *   lockstep (SIL)   hs_hil_lockstep(): each valid command advances the
- *                    plant exactly one step and gets exactly one reply; the
- *                    reply's timestamp is sim time, so the same commands
- *                    give the same bytes.
+ *   command source ──▶ watchdog ──▶ faults ──▶ plant step(s) ──▶ sensors ──▶ reply sink
+ *                                                         └──▶ trace ring ──▶ one drainer
+ *
+ * A command source yields the duty in force: the ECU link (frames), a duty
+ * profile (offline sim), a recording (replay). A reply sink takes the
+ * sensor view: the link, or nothing (offline). Both are small ops tables
+ * (hs_cmd_source, hs_reply_sink), so a new transport or ECU kind plugs in
+ * without copying the cycle.
+ *
+ * Drivers of the cycle:
+ *   engine (free-run, HIL)  hs_hil_engine_ops(): the engine paces it. Each
+ *                           cycle takes the newest command, holds it over
+ *                           the period, steps the plant (late steps
+ *                           included, so sim time stays on the wall clock)
+ *                           and replies every cycle or on each command.
+ *   lockstep (SIL)          hs_hil_lockstep(): each valid command advances
+ *                           the plant exactly one step and gets exactly one
+ *                           reply, stamped with sim time.
+ *   offline (MIL, replay)   hs_hil_offline(): cycle after cycle as fast as
+ *                           the machine goes, no clock.
+ *
+ * Bounded work per cycle:
+ *   - at most HS_HIL_MAX_FRAMES frames (valid or not) are read; a cycle that
+ *     reaches the limit leaves the rest waiting for the next cycle and is
+ *     counted in hs_hil_counts.deferred;
+ *   - at most HS_HIL_MAX_CATCHUP late steps are made after a stall; the
+ *     steps beyond are not made, and counted in hs_hil_counts.slipped_steps
+ *     (sim time then lags wall time by that many steps, for good).
  *
  * Watchdog: once the first command has arrived, a gap of watchdog_periods
  * cycles with no valid command applies the policy (hold the last duty or
  * zero it) and sets HS_ST_TIMEOUT in every reply until commands resume;
  * each such gap counts one timeout.
  *
- * Trace rows (one per axis per step) go through an SPSC ring to whoever
- * calls hs_hil_trace_drain(); the cycle never writes files.
+ * Trace rows (one per axis per traced step) go through an SPSC ring to the
+ * one drainer (hs_hil_trace_drain()), which hands them to cfg.trace_sink;
+ * the cycle never writes files.
  */
 #ifndef HILSIM_HIL_H
 #define HILSIM_HIL_H
@@ -30,15 +49,72 @@
 #include "hilsim/link.h"
 #include "hilsim/motor.h"
 #include "hilsim/plant.h"
+#include "hilsim/profile.h"
 #include "hilsim/solver.h"
+#include "hilsim/trace.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+#define HS_HIL_MAX_FRAMES 8   /* frames read per cycle, at most */
+#define HS_HIL_MAX_CATCHUP 16 /* late steps made in one cycle, at most */
+
+/* One command as the cycle takes it: the ECU's duties, widened to double. */
+typedef struct hs_hil_cmd {
+	uint32_t seq;                       /* the sender's sequence number */
+	unsigned n_axes;                    /* duties given */
+	int64_t t_ns;                       /* CLOCK_MONOTONIC arrival time (0 if none) */
+	double duty[HS_PROTO_MAX_AXES];     /* duty per axis, -1..1 */
+} hs_hil_cmd;
+
+/* A command source. Give either next (a message source: the link, a
+ * recording) or duty_at (a time source: a profile). Called on the cycle's
+ * thread (the RT thread in free-run): every op must be RT-safe. */
+typedef struct hs_cmd_source {
+	/* The next command that arrived for `cycle`, reading at most
+	 * *frames_left frames (decrement it for each frame read, valid or
+	 * not). Returns false when none is waiting or the budget is spent. */
+	bool (*next)(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out);
+	/* The duty per axis for plant step `step` at t_s = step*dt. */
+	void (*duty_at)(void *ctx, uint64_t step, double t_s, double *duty);
+	/* Optional (offline driver): true for a cycle the recorded session's
+	 * engine skipped, so the cycle is not run. */
+	bool (*skipped)(void *ctx, uint64_t cycle);
+	/* Optional (lockstep driver): waits up to timeout_ms for input. Not
+	 * RT-safe; only the lockstep driver calls it. */
+	bool (*wait)(void *ctx, int timeout_ms);
+	void *ctx;
+} hs_cmd_source;
+
+/* A reply sink. send is required; send_frame (an already encoded v1
+ * reply, for the send fault hook) is optional. RT-safe. */
+typedef struct hs_reply_sink {
+	bool (*send)(void *ctx, const hs_reply *r);
+	bool (*send_frame)(void *ctx, const uint8_t *frame, size_t len);
+	void *ctx;
+} hs_reply_sink;
+
+/* The link as a command source and as a reply sink. Borrowed: l must
+ * outlive the session that uses them. */
+HS_API hs_cmd_source hs_link_source(hs_link *l);
+HS_API hs_reply_sink hs_link_sink(hs_link *l);
+
+/* A duty profile as a command source: every axis gets the profile's duty
+ * at t = step*dt (or `constant` when prof is NULL). Caller-allocated;
+ * prof is borrowed and must outlive the session. */
+typedef struct hs_profile_source {
+	const hs_profile *prof;
+	size_t cursor;
+	double constant;
+	unsigned n_axes;
+} hs_profile_source;
+HS_API void hs_profile_source_init(hs_profile_source *ps, const hs_profile *prof, double constant,
+				   unsigned n_axes);
+HS_API hs_cmd_source hs_profile_source_ops(hs_profile_source *ps);
+
 /* Hooks a scenario plugs in to inject faults and events. All are called
- * on the real-time thread (or the lockstep loop) and must be RT-safe.
- * Any may be NULL. */
+ * on the cycle's thread and must be RT-safe. Any may be NULL. */
 typedef struct hs_hil_hooks {
 	/* Before plant step `step` at sim time t_s: may change the duty and
 	 * the load per axis, and act on the plant (battery, lock, parameter
@@ -47,14 +123,15 @@ typedef struct hs_hil_hooks {
 				hs_plant *plant);
 	/* On the reply about to go out: may change what the sensors show. */
 	void (*sensor)(void *user, uint64_t step, hs_reply *r);
-	/* Sends (or drops, delays, repeats, corrupts) an encoded reply frame;
-	 * return false if nothing was sent now. */
-	bool (*send)(void *user, hs_link *link, const uint8_t *frame, size_t len);
+	/* Sends (or drops, delays, repeats, corrupts) an encoded reply frame
+	 * through sink->send_frame; returns false if nothing was sent now. */
+	bool (*send)(void *user, const hs_reply_sink *sink, const uint8_t *frame, size_t len);
 	void *user;
 } hs_hil_hooks;
 
 typedef struct hs_hil_cfg {
-	hs_motor_params motor;       /* every axis runs this motor */
+	hs_motor_params motor;       /* every axis runs this motor, unless axis_motor says otherwise */
+	const hs_motor_params *axis_motor; /* NULL, or n_axes motors (borrowed; init time only) */
 	unsigned n_axes;             /* 1..16 */
 	hs_solver solver;
 	double dt_s;                 /* the step; the engine's period in free-run */
@@ -64,70 +141,81 @@ typedef struct hs_hil_cfg {
 	bool watchdog_zero;          /* policy on timeout: zero duty (true) or hold (false) */
 	bool reply_on_command;       /* free-run: reply only to new commands (default: every cycle) */
 	bool telemetry;              /* replies carry omega, current, voltage */
+	uint64_t max_steps;          /* the session ends after this many plant steps (0 = never);
+					the last step is always traced */
 	uint64_t trace_every;        /* trace every N-th step (0 = no trace) */
 	size_t trace_capacity;       /* trace ring records (power of two) */
+	hs_trace_sink trace_sink;    /* where drained rows go (fn NULL: dropped after counting) */
 	hs_hil_hooks hooks;          /* fault injection; zeroed = none */
 	FILE *record;                /* hilsim run --record: every valid command, as it arrives */
 } hs_hil_cfg;
 
-void hs_hil_cfg_defaults(hs_hil_cfg *c);
-
-/* One trace row. */
-typedef struct hs_trace_row {
-	double t_s;
-	uint32_t cmd_seq; /* sequence number of the command in force */
-	uint8_t axis;
-	uint8_t status;   /* HS_ST_* of the reply for this step */
-	uint32_t faults;  /* bitmask of the scenario faults active in this step */
-	hs_axis_sample s;
-} hs_trace_row;
-
-#define HS_TRACE_HEADER \
-	"t_s,axis,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts,cmd_seq,status,faults"
+/* Defaults: one re30-48v-default motor axis, zoh, 1 ms, telemetry on,
+ * watchdog off, trace every step into a 128 Ki-row ring. Any thread. */
+HS_API void hs_hil_cfg_defaults(hs_hil_cfg *c);
 
 typedef struct hs_hil_counts {
 	uint64_t steps;
-	uint64_t timeouts;      /* watchdog gaps */
+	uint64_t timeouts;       /* watchdog gaps */
 	bool timeout_active;
-	uint64_t trace_dropped; /* rows lost to a full trace ring */
+	uint64_t deferred;       /* cycles that read HS_HIL_MAX_FRAMES frames and left the rest */
+	uint64_t slipped_steps;  /* late steps not made (over HS_HIL_MAX_CATCHUP in one cycle) */
+	uint64_t trace_dropped;  /* rows lost to a full trace ring */
 	uint64_t record_dropped; /* recorded commands lost to a full ring */
 	bool safe_state;
 } hs_hil_counts;
 
 typedef struct hs_hil hs_hil; /* opaque */
 
-/* Takes ownership of link (NULL for a replay, which needs none). Init time. */
-hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err *err);
-void hs_hil_free(hs_hil *h);
+/* A session on the ECU link. On HS_OK the session owns link and frees it
+ * in hs_hil_free(); on error the caller still owns it. link may be NULL
+ * for a session with no commands at all. Init time. */
+HS_API hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err *err);
 
-/* Callbacks for hs_engine_new (user = h). */
-hs_engine_ops hs_hil_engine_ops(hs_hil *h);
+/* A session on any source and sink (sink NULL: no replies). Both tables
+ * are copied; their ctx stays the caller's and must outlive the session.
+ * Init time. */
+HS_API hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src,
+			       const hs_reply_sink *sink, hs_hil **out, hs_err *err);
+HS_API void hs_hil_free(hs_hil *h);
 
-/* Lockstep: serves commands until *stop becomes true, max_steps steps are
- * done (0 = no limit), or idle_exit_ms passes with no command after the
- * first one (0 = wait forever). Trace rows go to trace (may be NULL) as it
- * runs. Not real-time: it blocks in poll(). */
-hs_status hs_hil_lockstep(hs_hil *h, volatile int *stop, uint64_t max_steps, int idle_exit_ms,
-			  FILE *trace);
+/* Callbacks for hs_engine_new (user = h): the free-run driver. The
+ * session's h must outlive the engine. */
+HS_API hs_engine_ops hs_hil_engine_ops(hs_hil *h);
 
-/* Replay: one free-run cycle with the command it took (NULL: none), as
- * the engine's cycle would run it, without a link. */
-void hs_hil_replay_cycle(hs_hil *h, uint64_t cycle, const hs_command *taken);
+/* Lockstep driver: serves commands until hs_hil_stop(), cfg.max_steps, or
+ * idle_exit_ms with no command after the first one (0 = wait forever).
+ * With start_timeout_ms > 0, returns HS_ERR_TIMEOUT if no first command
+ * came in that time. Trace rows are drained into cfg.trace_sink as it
+ * runs. Not real-time: it blocks in the source's wait. */
+HS_API hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms);
 
-/* Writes waiting trace rows as CSV to f (header first time if asked). */
-size_t hs_hil_trace_drain(hs_hil *h, FILE *f);
+/* Offline driver: runs at most max_cycles more cycles (skipping those the
+ * source says were skipped), draining the trace into cfg.trace_sink.
+ * Returns true once the session is over (cfg.max_steps reached, or
+ * hs_hil_stop()); call it again to go on (for progress displays). */
+HS_API bool hs_hil_offline(hs_hil *h, uint64_t max_cycles);
 
-/* --record: writes waiting command records to cfg.record (draining
+/* Asks any driver to stop after its current cycle. Any thread; safe from
+ * a signal handler (one atomic store). */
+HS_API void hs_hil_stop(hs_hil *h);
+
+/* Moves waiting trace rows to cfg.trace_sink; returns how many. The one
+ * drainer: call it from one thread (the monitor, in free-run). */
+HS_API size_t hs_hil_trace_drain(hs_hil *h);
+
+/* --record: writes waiting command records to cfg.record (the drainer's
  * thread), and at the end the closing line "end,STEPS,LOST". */
-size_t hs_hil_record_drain(hs_hil *h);
-void hs_hil_record_finish(hs_hil *h);
+HS_API size_t hs_hil_record_drain(hs_hil *h);
+HS_API void hs_hil_record_finish(hs_hil *h);
 
-void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out);
-hs_link *hs_hil_link(hs_hil *h);
-const hs_plant *hs_hil_plant(const hs_hil *h);
-
-/* One trace row as CSV (no newline handling beyond the row). */
-void hs_trace_write_row(FILE *f, const hs_trace_row *r);
+/* Any thread. */
+HS_API void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out);
+/* Borrowed: valid until hs_hil_free(); NULL for a session without a link. */
+HS_API hs_link *hs_hil_link(hs_hil *h);
+/* Borrowed: valid until hs_hil_free(). Read it from the cycle's thread,
+ * or once the driver has returned. */
+HS_API const hs_plant *hs_hil_plant(const hs_hil *h);
 
 #ifdef __cplusplus
 }

@@ -1,16 +1,16 @@
 /* The server side of the ECU link: a transport plus the codec, the
  * allow-list, the last valid peer and counters by reject reason.
  *
- * The receive path only decodes: hs_link_poll drains what is waiting and
- * keeps the newest valid command; the engine's cycle consumes it. Nothing
- * blocks: poll and send are RT-safe (non-blocking system calls only).
- * Counters are atomics, readable from any thread.
+ * The receive path only decodes: hs_link_recv reads frames, within a
+ * budget, until one valid command is decoded; the HIL cycle (through
+ * hs_link_source() in hil.h) takes the newest of those a cycle brings.
+ * Nothing blocks: receive and send are RT-safe (non-blocking system calls
+ * only). Counters are atomics inside the link, readable from any thread.
  */
 #ifndef HILSIM_LINK_H
 #define HILSIM_LINK_H
 
 #include <netinet/in.h>
-#include <stdatomic.h>
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -48,12 +48,14 @@ hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err);
 hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs_err *err);
 void hs_link_free(hs_link *l);
 
-/* Drains every frame waiting now; the newest valid command goes to
- * *latest. Returns how many valid commands arrived. RT-safe. */
-unsigned hs_link_poll(hs_link *l, hs_command *latest);
+/* Receives frames until one valid command is decoded (true), nothing is
+ * waiting, or *frames_left frames were read (false); each frame read,
+ * valid or not, takes one from *frames_left. RT-safe. */
+bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left);
 
-/* Receives frames until one valid command is decoded (true) or nothing is
- * waiting (false). For lockstep, where every command counts. RT-safe. */
+/* hs_link_recv without a budget: reads until a valid command or nothing
+ * waits. For tests and tools, not for the cycle (a flood would keep it
+ * reading). RT-safe otherwise. */
 bool hs_link_recv_one(hs_link *l, hs_command *cmd);
 
 /* Waits up to timeout_ms for the transport to become readable (poll(2)).

@@ -24,8 +24,8 @@ extern "C" {
 #endif
 
 typedef struct hs_record_cmd {
-	uint64_t cycle;
-	hs_command cmd;
+	uint64_t cycle; /* the cycle that took it */
+	hs_hil_cmd cmd;
 } hs_record_cmd;
 
 typedef struct hs_record_skip {
@@ -42,13 +42,27 @@ typedef struct hs_record {
 	uint64_t lost;
 } hs_record;
 
-hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *cfg);
-/* Errors name the file and line. */
-hs_status hs_record_read(const char *path, hs_record *out, hs_err *err);
-void hs_record_free(hs_record *r);
+/* Writes the "#! key=value" header of a session with cfg to f. */
+HS_API hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *cfg);
+/* Reads a whole record into out (which then owns its arrays: free with
+ * hs_record_free()). Errors name the file and line. */
+HS_API hs_status hs_record_read(const char *path, hs_record *out, hs_err *err);
+HS_API void hs_record_free(hs_record *r);
 
-/* Replays r through a new session into trace (CSV rows, header first). */
-hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err);
+/* A record as a command source: cycle n yields the commands recorded for
+ * cycle n, in arrival order, and the recorded skips are skipped. The
+ * frame budget does not apply (the live cycle already bounded what it
+ * took). Caller-allocated; r is borrowed and must outlive the session. */
+typedef struct hs_record_source {
+	const hs_record *r;
+	size_t next_cmd, next_skip;
+} hs_record_source;
+HS_API void hs_record_source_init(hs_record_source *rs, const hs_record *r);
+HS_API hs_cmd_source hs_record_source_ops(hs_record_source *rs);
+
+/* Replays r through a new session (the record source and the offline
+ * driver) into trace (CSV rows, header first; NULL: no trace). */
+HS_API hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err);
 
 #ifdef __cplusplus
 }

@@ -58,6 +58,7 @@ typedef struct hs_fault {
 	hs_fault_kind kind;
 	char name[48];
 	int line;
+	unsigned axis;           /* the axis it acts on (key axis, default 0) */
 	double at_s, duration_s; /* duration INFINITY: until the end */
 	double p, value;         /* probability; the kind's value (counts, duty, factor, ohm, Nm, us, cycles) */
 } hs_fault;
@@ -66,6 +67,7 @@ typedef struct hs_event {
 	hs_event_kind kind;
 	char name[48];
 	int line;
+	unsigned axis;      /* load events: the axis they load (default 0); vbat: every axis */
 	double at_s, value; /* Nm, V, or Nm per rad/s */
 	hs_profile table;   /* load_table */
 } hs_event;
@@ -74,6 +76,7 @@ typedef struct hs_assertion {
 	hs_assert_kind kind;
 	char name[48];
 	int line;
+	unsigned axis; /* the axis whose trace it judges (default 0) */
 	double step_at_s, band_pct, max, min, from_s, to_s, within_ms, threshold;
 	bool below;            /* safe_state: signal below threshold (else above) */
 	char signal[16];       /* safe_state: duty | current_A | speed_rpm */
@@ -84,7 +87,9 @@ typedef enum hs_ecu_kind { HS_ECU_REFERENCE, HS_ECU_COMMAND, HS_ECU_EXTERNAL } h
 
 typedef struct hs_scenario {
 	char path[512], dir[512], name[64];
-	char motor[512];
+	char motor[512];                       /* every axis's motor ... */
+	unsigned axes;                         /* [scenario] axes, 1..16 (default 1) */
+	char axis_motor[HS_PROTO_MAX_AXES][256]; /* ... unless motor_K = names another ("" = motor) */
 	double period_s, duration_s;
 	hs_solver solver;
 	bool realtime;
@@ -115,7 +120,7 @@ const char *hs_fault_kind_name(hs_fault_kind k);
 
 typedef struct hs_faults hs_faults; /* opaque: the run-time state of a scenario's faults */
 
-/* Builds the hooks for a session with motor mp at step dt_s: precomputes
+/* Builds the hooks for a session with motors mp[0..s->axes) at step dt_s: precomputes
  * the coefficient sets the electrical and mechanical faults switch to,
  * and seeds the random generator. Init time. */
 hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
@@ -150,6 +155,55 @@ void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t
 		    const double *speed_rpm, const double *duty, const double *current_A, size_t n,
 		    const hs_profile *setpoint, double offset_s, const hs_run_counts *c,
 		    hs_assert_result *out);
+
+/* ---- running a scenario ---- */
+
+/* How hs_scenario_run starts the ECU and where it puts its files. */
+typedef struct hs_scenario_opts {
+	const char *ecu_exe; /* hilsim-ecu for [ecu] kind = reference; NULL: the one beside
+				the running program (/proc/self/exe's folder) */
+	const char *out_dir; /* write trace.csv and the ECU's ecu.csv here (NULL: no files;
+				the folder must exist) */
+	/* Called now and then from the calling thread with the fraction done
+	 * (0..1); NULL: none. */
+	void (*progress)(void *ctx, const hs_scenario *s, double fraction);
+	void *progress_ctx;
+} hs_scenario_opts;
+
+/* What a run gave. The rows are owned: free with hs_scenario_result_free(). */
+typedef struct hs_scenario_result {
+	bool ran;                 /* false: the run broke before judging (error says why) */
+	char error[512];
+	int n_failed;             /* assertions that failed */
+	hs_assert_result assertion[HS_SCN_MAX]; /* one per s->assertion, in order */
+	hs_run_counts counts;
+	hs_fault_stats faults;
+	uint64_t steps;           /* plant steps made */
+	double offset_s;          /* plant time - ECU time (reference ECU in real time; else 0) */
+	double seconds;           /* wall time of the run */
+	int ecu_exit;             /* the ECU's exit status (0 for kind = external) */
+	hs_trace_row *rows;       /* every traced row, all axes, in step order */
+	size_t n_rows;
+} hs_scenario_result;
+
+/* Runs scenario s: loads its motors, wires its faults and events into a
+ * HIL session on its link, starts the ECU it names (reference, command or
+ * external), drives the session in lockstep or real time as it says, and
+ * judges its assertions on the rows recorded in memory. An ECU that exits,
+ * or never sends a first command within 10 s, ends the run with an error
+ * (out->ran false). HS_OK when it ran and was judged (out->n_failed says
+ * how it went); an error status for a configuration problem (a motor that
+ * does not load, a link that cannot open), with err saying which key.
+ * Not RT; blocks for the run's length. */
+HS_API hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
+				 hs_scenario_result *out, hs_err *err);
+HS_API void hs_scenario_result_free(hs_scenario_result *r);
+
+/* The ECU's clock against the plant's, from a hilsim-ecu --log (columns
+ * t_s, sim_t_s): the median of sim_t_s - t_s. *end_s gets the log's last
+ * ECU time. HS_OK, or an error naming the file. */
+HS_API hs_status hs_ecu_log_offset(const char *ecu_csv, double *offset_s, double *end_s,
+				   hs_err *err);
 
 #ifdef __cplusplus
 }

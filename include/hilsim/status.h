@@ -7,6 +7,16 @@
 #ifndef HILSIM_STATUS_H
 #define HILSIM_STATUS_H
 
+/* Marks the public API: the shared libraries export these symbols only
+ * (everything else is built with -fvisibility=hidden). */
+#ifndef HS_API
+#if defined(__GNUC__) || defined(__clang__)
+#define HS_API __attribute__((visibility("default")))
+#else
+#define HS_API
+#endif
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif

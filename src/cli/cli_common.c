@@ -9,7 +9,7 @@
 #include <limits.h>
 #include <unistd.h>
 
-#include "../util/hs_csv.h"
+#include "hilsim/scenario.h"
 #include "cli.h"
 
 bool hs_opt_double(const char *cmd, const char *flag, const char *s, double lo, double hi,
@@ -62,32 +62,14 @@ double hs_now_s(void)
 	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int cmp_d(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-	return (x > y) - (x < y);
-}
-
 double hs_cli_ecu_offset(const char *path, double *end_s)
 {
-	hs_csv t;
+	double off;
 	hs_err err;
-	*end_s = 0.0;
-	if (hs_csv_read(path, &t, &err)) {
+	if (hs_ecu_log_offset(path, &off, end_s, &err)) {
 		fprintf(stderr, "hilsim: %s\n", err.msg);
 		return 0.0;
 	}
-	int ct = hs_csv_col(&t, "t_s"), cs = hs_csv_col(&t, "sim_t_s");
-	double *d = malloc((t.nrows + 1) * sizeof *d);
-	size_t n = 0;
-	for (size_t r = 0; d && ct >= 0 && cs >= 0 && r < t.nrows; r++)
-		if (hs_csv_at(&t, r, (size_t)cs) >= 0.0)
-			d[n++] = hs_csv_at(&t, r, (size_t)cs) - hs_csv_at(&t, r, (size_t)ct);
-	*end_s = t.nrows && ct >= 0 ? hs_csv_at(&t, t.nrows - 1, (size_t)ct) : 0.0;
-	qsort(d, n, sizeof *d, cmp_d);
-	double off = n ? d[n / 2] : 0.0;
-	free(d);
-	hs_csv_free(&t);
 	return off;
 }
 

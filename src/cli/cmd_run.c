@@ -2,6 +2,7 @@
 #include <inttypes.h>
 #include <math.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -177,6 +178,7 @@ typedef struct run_ctx {
 	hs_hil *hil;
 	hs_engine *engine;
 	FILE *trace;
+	hs_trace_csv csv;
 	uint64_t last_commands;
 	double last_cmd_s;
 } run_ctx;
@@ -184,7 +186,7 @@ typedef struct run_ctx {
 static void on_drain(void *ctx)
 {
 	run_ctx *r = ctx;
-	hs_hil_trace_drain(r->hil, r->trace);
+	hs_hil_trace_drain(r->hil);
 	hs_hil_record_drain(r->hil);
 	if (r->o->idle_s > 0 && r->engine) {
 		hs_link_counts lc;
@@ -246,11 +248,13 @@ static int write_summary_json(const char *path, const run_opts *o, hs_engine *e,
 	return fclose(f) == 0 ? HS_EXIT_OK : HS_EXIT_FAIL;
 }
 
-static volatile int lockstep_stop;
+static _Atomic(hs_hil *) g_lockstep;
 static void on_lockstep_signal(int s)
 {
 	(void)s;
-	lockstep_stop = 1;
+	hs_hil *h = atomic_load(&g_lockstep);
+	if (h)
+		hs_hil_stop(h);
 }
 
 int hs_cmd_run(int argc, char **argv)
@@ -287,19 +291,24 @@ int hs_cmd_run(int argc, char **argv)
 		}
 		o.hil.record = rec;
 	}
-	if (hs_hil_new(&o.hil, link, &ctx.hil, &err)) {
-		fprintf(stderr, "hilsim run: %s\n", err.msg);
-		hs_link_free(link);
-		return HS_EXIT_USAGE;
-	}
 	if (o.trace) {
 		ctx.trace = fopen(o.trace, "w");
 		if (!ctx.trace) {
 			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n", o.trace);
-			hs_hil_free(ctx.hil);
+			hs_link_free(link);
 			return HS_EXIT_USAGE;
 		}
-		fprintf(ctx.trace, "%s\n", HS_TRACE_HEADER);
+		hs_trace_csv_init(&ctx.csv, ctx.trace, HS_TRACE_COLS_HIL);
+		o.hil.trace_sink = hs_trace_csv_sink(&ctx.csv);
+	}
+	if (o.lockstep && o.duration_s > 0)
+		o.hil.max_steps = (uint64_t)llround(o.duration_s / o.hil.dt_s);
+	if (hs_hil_new(&o.hil, link, &ctx.hil, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		hs_link_free(link);
+		if (ctx.trace)
+			fclose(ctx.trace);
+		return HS_EXIT_USAGE;
 	}
 	if (!o.quiet)
 		fprintf(stderr, "hilsim run: %s on %s (port %u), %s, period %.0f us, %u axis%s, watchdog %u\n",
@@ -314,8 +323,9 @@ int hs_cmd_run(int argc, char **argv)
 		sigemptyset(&sa.sa_mask);
 		sigaction(SIGINT, &sa, NULL);
 		sigaction(SIGTERM, &sa, NULL);
-		uint64_t max_steps = o.duration_s > 0 ? (uint64_t)llround(o.duration_s / o.hil.dt_s) : 0;
-		hs_hil_lockstep(ctx.hil, &lockstep_stop, max_steps, (int)(o.idle_s * 1000), ctx.trace);
+		atomic_store(&g_lockstep, ctx.hil);
+		hs_hil_lockstep(ctx.hil, (int)(o.idle_s * 1000), 0);
+		atomic_store(&g_lockstep, NULL);
 	} else {
 		hs_engine_ops ops = hs_hil_engine_ops(ctx.hil);
 		if (hs_engine_new(&o.rt, &ops, &e, &err)) {

@@ -1,5 +1,7 @@
 /* hilsim sim: the offline (MIL) simulation to a CSV trace. */
 #include <getopt.h>
+#include <signal.h>
+#include <stdatomic.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -7,15 +9,14 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "../util/hs_format.h"
 #include "hilsim/profile.h"
 #include "cli.h"
 #include "cli_rt.h"
 #include "hilsim/config.h"
+#include "hilsim/hil.h"
 #include "hilsim/plant.h"
-#include "hilsim/ring.h"
+#include "hilsim/units.h"
 
-#define RPM_PER_RAD_S (60.0 / 6.283185307179586)
 
 static void sim_usage(FILE *f)
 {
@@ -149,116 +150,62 @@ static int parse(int argc, char **argv, sim_opts *o)
 	return 0;
 }
 
-static void write_row(FILE *f, double t, const hs_axis_sample *s)
+/* The trace writer, keeping the last row for the summary. */
+typedef struct sim_trace {
+	hs_trace_csv csv;
+	hs_trace_row last;
+} sim_trace;
+
+static void sim_row(void *ctx, const hs_trace_row *r)
 {
-	char b[7][32];
-	/* t = n*dt is printed to 15 digits (0.009, not 0.009000000000000001). */
-	snprintf(b[0], 32, "%.15g", t);
-	fprintf(f, "%s,%s,%s,%s,%s,%s,%s,%" PRId64 "\n", b[0],
-		hs_format_double(b[1], 32, s->duty), hs_format_double(b[2], 32, s->voltage_V),
-		hs_format_double(b[3], 32, s->current_A), hs_format_double(b[4], 32, s->torque_Nm),
-		hs_format_double(b[5], 32, s->omega_rad_s), hs_format_double(b[6], 32, s->theta_rad),
-		s->count);
+	sim_trace *t = ctx;
+	hs_trace_csv_row(&t->csv, r);
+	t->last = *r;
 }
 
-/* --realtime: the engine paces the plant; rows travel to this thread
- * through an SPSC ring and are written here, never on the RT thread. */
-typedef struct trace_rec {
-	double t_s;
-	hs_axis_sample s;
-} trace_rec;
-
-typedef struct rt_sim {
-	const sim_opts *o;
-	hs_plant *plant;
-	const hs_profile *prof;
-	size_t cursor;
-	uint64_t done, n_steps; /* physics steps taken, and to take (n_steps + 1 rows) */
-	bool safe;
-	hs_ring trace;
-	FILE *out;
-	hs_axis_sample last;
-} rt_sim;
-
-static bool rt_step(void *user, const hs_cycle *c)
+static void drain(void *ctx)
 {
-	rt_sim *r = user;
-	/* Step up to cycle n inclusive: more than one step when the engine
-	 * skipped cycles, so sim time t = n*dt stays on the wall clock. */
-	while (r->done <= c->n && r->done <= r->n_steps) {
-		double t = (double)r->done * r->o->dt_s;
-		double duty = r->safe ? 0.0
-			      : r->o->duty_file ? hs_profile_at(r->prof, &r->cursor, t)
-						: r->o->duty;
-		hs_plant_step(r->plant, &duty, &r->o->load_Nm, &r->last);
-		if (r->done % r->o->every == 0 || r->done == r->n_steps) {
-			trace_rec rec = {.t_s = t, .s = r->last};
-			hs_ring_push(&r->trace, &rec);
-		}
-		r->done++;
-	}
-	return r->done <= r->n_steps;
+	hs_hil_trace_drain(ctx);
 }
 
-static void rt_safe(void *user)
+static _Atomic(hs_hil *) g_sim;
+
+static void on_signal(int sig)
 {
-	((rt_sim *)user)->safe = true;
+	(void)sig;
+	hs_hil *h = atomic_load(&g_sim);
+	if (h)
+		hs_hil_stop(h);
 }
 
-static void rt_write(void *ctx)
+/* --realtime: the engine drives the session's cycle; rows are written by
+ * the monitor thread, never on the RT thread. */
+static int run_realtime(const sim_opts *o, hs_hil *h)
 {
-	rt_sim *r = ctx;
-	trace_rec rec;
-	while (hs_ring_pop(&r->trace, &rec))
-		write_row(r->out, rec.t_s, &rec.s);
-}
-
-static int run_realtime(const sim_opts *o, hs_plant *plant, const hs_profile *prof, FILE *out,
-			uint64_t n_steps, hs_axis_sample *last)
-{
-	rt_sim r = {.o = o, .plant = plant, .prof = prof, .n_steps = n_steps, .out = out};
 	hs_err err;
-	if (hs_ring_init(&r.trace, 1 << 16, sizeof(trace_rec), &err)) {
-		fprintf(stderr, "hilsim sim: %s\n", err.msg);
-		return HS_EXIT_FAIL;
-	}
-	hs_engine_ops ops = {.step = rt_step, .safe_state = rt_safe, .user = &r};
+	hs_engine_ops ops = hs_hil_engine_ops(h);
 	hs_engine *e;
-	int rc = HS_EXIT_USAGE;
 	if (hs_engine_new(&o->rt, &ops, &e, &err)) {
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
-		goto done;
+		return HS_EXIT_USAGE;
 	}
 	if (!o->quiet)
 		hs_cli_rt_report("sim", e, &o->rt);
 	if (hs_engine_start(e, &err)) {
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
 		hs_engine_free(e);
-		goto done;
+		return HS_EXIT_USAGE;
 	}
-	hs_monitor m = {.cmd = "sim", .quiet = o->quiet, .on_drain = rt_write, .ctx = &r};
+	hs_monitor m = {.cmd = "sim", .quiet = o->quiet, .on_drain = drain, .ctx = h};
 	hs_cli_monitor(e, &m);
 	hs_status st = hs_engine_join(e);
-	rt_write(&r);
+	hs_hil_trace_drain(h);
 	if (!o->quiet)
 		hs_cli_summary(stderr, "hilsim sim --realtime", e, &o->rt);
-	rc = st == HS_OK ? HS_EXIT_OK : HS_EXIT_FAIL;
+	int rc = st == HS_OK ? HS_EXIT_OK : HS_EXIT_FAIL;
 	if (st != HS_OK)
 		fprintf(stderr, "hilsim sim: stopped on an overrun (--overrun stop): safe state, duty 0\n");
-	if (r.done <= n_steps && st == HS_OK) {
-		fprintf(stderr, "hilsim sim: interrupted at t = %g s of %g s\n",
-			(double)r.done * o->dt_s, (double)n_steps * o->dt_s);
-	}
-	if (hs_ring_dropped(&r.trace)) {
-		fprintf(stderr, "hilsim sim: %" PRIu64 " trace rows lost: the writer fell behind "
-				"(use --every or a faster disk)\n",
-			hs_ring_dropped(&r.trace));
-		rc = HS_EXIT_FAIL;
-	}
-	*last = r.last;
 	hs_engine_free(e);
-done:
-	hs_ring_deinit(&r.trace);
 	return rc;
 }
 
@@ -297,58 +244,96 @@ int hs_cmd_sim(int argc, char **argv)
 				o.duty_file, out_of_range, dmin);
 	}
 
-	hs_plant *plant = NULL;
-	FILE *out = NULL;
-	int exit_code = HS_EXIT_USAGE;
-	if (hs_plant_new(1, &plant, &err) ||
-	    hs_plant_configure(plant, 0, &mp, o.solver, o.dt_s, o.force, &err)) {
-		fprintf(stderr, "hilsim sim: %s\n", err.msg);
-		goto done;
-	}
-	out = strcmp(o.out, "-") == 0 ? stdout : fopen(o.out, "w");
+	FILE *out = strcmp(o.out, "-") == 0 ? stdout : fopen(o.out, "w");
 	if (!out) {
 		fprintf(stderr, "hilsim sim: --out %s: cannot open for writing\n", o.out);
-		goto done;
+		hs_profile_free(&prof);
+		return HS_EXIT_USAGE;
 	}
 	static char buf[1 << 16];
 	setvbuf(out, buf, _IOFBF, sizeof buf);
-	fputs("t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts\n", out);
 
-	/* Rows for t = 0 .. duration inclusive: n_steps + 1 samples. */
+	/* One axis of the motor, fed by the profile: the HIL session's cycle,
+	 * with no link. Rows for t = 0 .. duration inclusive: n_steps + 1. */
 	uint64_t n_steps = (uint64_t)llround(o.duration_s / o.dt_s);
-	bool progress = !o.quiet && isatty(STDERR_FILENO) && !o.realtime;
+	sim_trace tr = {0};
+	hs_trace_csv_init(&tr.csv, out, HS_TRACE_COLS_SIM);
+	hs_hil_cfg cfg;
+	hs_hil_cfg_defaults(&cfg);
+	cfg.motor = mp;
+	cfg.solver = o.solver;
+	cfg.dt_s = o.dt_s;
+	cfg.force = o.force;
+	cfg.load_Nm = o.load_Nm;
+	cfg.max_steps = n_steps + 1;
+	cfg.trace_every = o.every;
+	cfg.trace_sink = (hs_trace_sink){.fn = sim_row, .ctx = &tr};
+	hs_profile_source ps;
+	hs_profile_source_init(&ps, o.duty_file ? &prof : NULL, o.duty, 1);
+	hs_cmd_source src = hs_profile_source_ops(&ps);
+	hs_hil *h = NULL;
+	int exit_code = HS_EXIT_USAGE;
+	if (hs_hil_new_io(&cfg, &src, NULL, &h, &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		goto done;
+	}
+	atomic_store(&g_sim, h);
+	struct sigaction sa = {.sa_handler = on_signal};
+	sigemptyset(&sa.sa_mask);
+	if (!o.realtime) { /* the engine's monitor has its own handlers */
+		sigaction(SIGINT, &sa, NULL);
+		sigaction(SIGTERM, &sa, NULL);
+	}
+
+	bool tty = isatty(STDERR_FILENO);
 	double t_start = hs_now_s(), t_shown = t_start;
-	size_t cursor = 0;
-	hs_axis_sample s = {0};
 	if (o.realtime) {
-		exit_code = run_realtime(&o, plant, &prof, out, n_steps, &s);
+		exit_code = run_realtime(&o, h);
 		if (exit_code == HS_EXIT_USAGE)
 			goto done;
-	}
-	for (uint64_t n = 0; n <= n_steps && !o.realtime; n++) {
-		double t = (double)n * o.dt_s; /* t0 + n*dt, never summed */
-		double duty = o.duty_file ? hs_profile_at(&prof, &cursor, t) : o.duty;
-		hs_plant_step(plant, &duty, &o.load_Nm, &s);
-		if (n % o.every == 0 || n == n_steps)
-			write_row(out, t, &s);
-		if (progress && (n & 0xffff) == 0 && hs_now_s() - t_shown > 0.5) {
-			t_shown = hs_now_s();
-			fprintf(stderr, "\rsim: %5.1f%%  t = %.3f s", 100.0 * (double)n / (double)n_steps, t);
-		}
-	}
-	if (progress)
-		fprintf(stderr, "\r\033[K");
-	if (!o.realtime)
+	} else {
 		exit_code = HS_EXIT_OK;
+		/* progress on long runs: a line every 0.5 s on a terminal, 5 s otherwise */
+		while (!hs_hil_offline(h, 1u << 16)) {
+			double now = hs_now_s();
+			if (!o.quiet && now - t_shown > (tty ? 0.5 : 5.0)) {
+				t_shown = now;
+				uint64_t n = hs_plant_steps(hs_hil_plant(h));
+				fprintf(stderr, "%ssim: %5.1f%%  t = %.3f s%s", tty ? "\r" : "",
+					100.0 * (double)n / (double)(n_steps + 1), (double)n * o.dt_s,
+					tty ? "" : "\n");
+			}
+		}
+		if (!o.quiet && tty && t_shown > t_start)
+			fprintf(stderr, "\r\033[K");
+	}
+	atomic_store(&g_sim, NULL);
 	if (fflush(out) != 0 || ferror(out)) {
 		fprintf(stderr, "hilsim sim: writing %s failed\n", o.out);
 		exit_code = HS_EXIT_FAIL;
 	}
+	uint64_t done_steps = hs_plant_steps(hs_hil_plant(h));
+	if (done_steps < n_steps + 1 && exit_code == HS_EXIT_OK)
+		fprintf(stderr, "hilsim sim: interrupted at t = %g s of %g s; the trace holds the steps made\n",
+			(double)done_steps * o.dt_s, (double)n_steps * o.dt_s);
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	if (hc.trace_dropped) {
+		fprintf(stderr, "hilsim sim: %" PRIu64 " trace rows lost: the writer fell behind "
+				"(use --every or a faster disk)\n",
+			hc.trace_dropped);
+		exit_code = HS_EXIT_FAIL;
+	}
+	if (hc.slipped_steps)
+		fprintf(stderr, "hilsim sim: %" PRIu64 " late steps were made later than their cycle "
+				"(stalls over %d periods)\n",
+			hc.slipped_steps, HS_HIL_MAX_CATCHUP);
 
+	const hs_axis_sample *s = &tr.last.s;
 	hs_axis_counters ctr;
 	hs_axis_sensor sen;
-	hs_plant_counters(plant, 0, &ctr);
-	hs_plant_sensor(plant, 0, &sen);
+	hs_plant_counters(hs_hil_plant(h), 0, &ctr);
+	hs_plant_sensor(hs_hil_plant(h), 0, &sen);
 	if (!o.quiet) {
 		double wall = hs_now_s() - t_start;
 		fprintf(stderr,
@@ -357,8 +342,8 @@ int hs_cmd_sim(int argc, char **argv)
 			"sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64 ", encoder saturated %" PRIu64
 			", non-finite steps %" PRIu64 "\n",
 			n_steps, o.dt_s, hs_solver_name(o.solver), mp.L_H > 0 ? ", with L" : ", L = 0",
-			wall, wall > 0 ? o.duration_s / wall : 0.0, (double)n_steps * o.dt_s,
-			s.omega_rad_s, s.omega_rad_s * RPM_PER_RAD_S, s.current_A, s.count, ctr.duty_clamped,
+			wall, wall > 0 ? o.duration_s / wall : 0.0, tr.last.t_s, s->omega_rad_s,
+			s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
 			ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
 	}
 	if (sen.flags & HS_AXIS_FAULT_NONFINITE) {
@@ -368,9 +353,9 @@ int hs_cmd_sim(int argc, char **argv)
 		exit_code = HS_EXIT_FAIL;
 	}
 done:
-	if (out && out != stdout)
+	if (out != stdout)
 		fclose(out);
-	hs_plant_free(plant);
+	hs_hil_free(h);
 	hs_profile_free(&prof);
 	return exit_code;
 }

@@ -1,4 +1,5 @@
-/* The HIL session: link -> watchdog -> plant -> reply, per cycle. */
+/* The HIL session: source -> watchdog -> plant -> reply sink, per cycle,
+ * and the three drivers of that one cycle (engine, lockstep, offline). */
 #include <inttypes.h>
 #include <math.h>
 #include <stdatomic.h>
@@ -6,42 +7,118 @@
 #include <string.h>
 #include <time.h>
 
-#include "../util/hs_format.h"
+#include "../rt/hs_ring.h"
 #include "hilsim/hil.h"
-#include "hilsim/ring.h"
+#include "hilsim/profile.h"
 
 typedef struct hs_record_entry {
-	uint64_t cycle; /* the cycle that received it; for a skip, the first skipped */
+	uint64_t cycle;   /* the cycle that received it; for a skip, the first skipped */
 	uint64_t skip_to; /* cmd.n_axes == 0: cycles cycle..skip_to were skipped */
-	int64_t t_ns;
-	hs_command cmd;
+	hs_hil_cmd cmd;
 } hs_record_entry;
 
 struct hs_hil {
 	hs_hil_cfg cfg;
-	hs_link *link;
+	hs_link *link; /* owned, or NULL */
+	hs_cmd_source src;
+	hs_reply_sink sink;
+	bool has_sink;
 	hs_plant *plant;
 	hs_ring trace;
 	hs_ring rec_ring;
 
-	/* RT-thread state */
-	double duty[HS_PROTO_MAX_AXES];   /* applied: the command in force, after the watchdog */
+	/* cycle-thread state */
+	double duty[HS_PROTO_MAX_AXES]; /* applied: the command in force, after the watchdog */
 	double cmd_duty[HS_PROTO_MAX_AXES];
 	double load[HS_PROTO_MAX_AXES];
 	uint32_t cmd_seq;
-	bool armed;                       /* a first command has arrived */
+	bool armed; /* a first command has arrived */
 	uint64_t last_cmd_cycle;
-	bool fresh;                       /* a new command this cycle */
+	bool fresh; /* a new command this cycle */
 	bool safe;
+	bool timed_out;
 	hs_reply pending, last_good;
 	bool have_good;
 	uint32_t reply_seq;
-
 	uint32_t faults_now;
-	uint64_t next_cycle; /* the cycle expected next; a larger one means skipped cycles */
-	_Atomic uint64_t steps, timeouts;
+	uint64_t next_cycle;   /* the cycle expected next; a larger one means skipped cycles */
+	uint64_t slip;         /* steps given up to bounded catch-up, so far */
+	uint64_t offline_next; /* the offline driver's next cycle */
+
+	_Atomic bool stop;
+	_Atomic uint64_t steps, timeouts, deferred, slipped;
 	_Atomic bool timeout_active, safe_flag;
 };
+
+/* ---- sources and sinks ---- */
+
+static int64_t mono_ns(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static bool link_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
+{
+	(void)cycle;
+	hs_command c;
+	if (!hs_link_recv(ctx, &c, frames_left))
+		return false;
+	out->seq = c.h.seq;
+	out->n_axes = c.n_axes;
+	out->t_ns = mono_ns();
+	for (unsigned k = 0; k < c.n_axes; k++)
+		out->duty[k] = c.duty[k];
+	return true;
+}
+
+static bool link_wait(void *ctx, int timeout_ms)
+{
+	return hs_link_wait(ctx, timeout_ms);
+}
+
+hs_cmd_source hs_link_source(hs_link *l)
+{
+	return (hs_cmd_source){.next = link_next, .wait = link_wait, .ctx = l};
+}
+
+static bool link_send(void *ctx, const hs_reply *r)
+{
+	return hs_link_send_reply(ctx, r);
+}
+
+static bool link_send_frame(void *ctx, const uint8_t *frame, size_t len)
+{
+	return hs_link_send_frame(ctx, frame, len);
+}
+
+hs_reply_sink hs_link_sink(hs_link *l)
+{
+	return (hs_reply_sink){.send = link_send, .send_frame = link_send_frame, .ctx = l};
+}
+
+void hs_profile_source_init(hs_profile_source *ps, const hs_profile *prof, double constant,
+			    unsigned n_axes)
+{
+	*ps = (hs_profile_source){.prof = prof, .constant = constant, .n_axes = n_axes};
+}
+
+static void profile_duty_at(void *ctx, uint64_t step, double t_s, double *duty)
+{
+	(void)step;
+	hs_profile_source *ps = ctx;
+	double d = ps->prof ? hs_profile_at(ps->prof, &ps->cursor, t_s) : ps->constant;
+	for (unsigned k = 0; k < ps->n_axes; k++)
+		duty[k] = d;
+}
+
+hs_cmd_source hs_profile_source_ops(hs_profile_source *ps)
+{
+	return (hs_cmd_source){.duty_at = profile_duty_at, .ctx = ps};
+}
+
+/* ---- life cycle ---- */
 
 void hs_hil_cfg_defaults(hs_hil_cfg *c)
 {
@@ -57,33 +134,59 @@ void hs_hil_cfg_defaults(hs_hil_cfg *c)
 	c->trace_capacity = 1 << 17;
 }
 
-hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err *err)
+hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const hs_reply_sink *sink,
+			hs_hil **out, hs_err *err)
 {
 	*out = NULL;
 	if (cfg->n_axes < 1 || cfg->n_axes > HS_PROTO_MAX_AXES)
 		return hs_fail(err, HS_ERR_INVALID, "axes = %u: must be 1..%u", cfg->n_axes,
 			       HS_PROTO_MAX_AXES);
+	if (src && src->next && src->duty_at)
+		return hs_fail(err, HS_ERR_INVALID, "hil: a source gives next or duty_at, not both");
 	hs_hil *h = calloc(1, sizeof *h);
 	if (!h)
 		return hs_fail(err, HS_ERR_NOMEM, "hil: out of memory");
 	h->cfg = *cfg;
+	h->cfg.axis_motor = NULL; /* borrowed for configuration only */
+	if (src)
+		h->src = *src;
+	if (sink && sink->send) {
+		h->sink = *sink;
+		h->has_sink = true;
+	}
 	hs_status st = hs_plant_new(cfg->n_axes, &h->plant, err);
 	for (unsigned k = 0; !st && k < cfg->n_axes; k++)
-		st = hs_plant_configure(h->plant, k, &cfg->motor, cfg->solver, cfg->dt_s, cfg->force, err);
+		st = hs_plant_configure(h->plant, k, cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor,
+					cfg->solver, cfg->dt_s, cfg->force, err);
 	if (!st && cfg->trace_every)
 		st = hs_ring_init(&h->trace, cfg->trace_capacity, sizeof(hs_trace_row), err);
 	if (!st && cfg->record)
 		st = hs_ring_init(&h->rec_ring, 1 << 15, sizeof(hs_record_entry), err);
 	if (st) {
+		if (cfg->trace_every && h->trace.buf)
+			hs_ring_deinit(&h->trace);
 		hs_plant_free(h->plant);
 		free(h);
 		return st;
 	}
 	for (unsigned k = 0; k < cfg->n_axes; k++)
 		h->load[k] = cfg->load_Nm;
-	h->link = link;
 	*out = h;
 	return HS_OK;
+}
+
+hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err *err)
+{
+	hs_cmd_source src = {0};
+	hs_reply_sink sink = {0};
+	if (link) {
+		src = hs_link_source(link);
+		sink = hs_link_sink(link);
+	}
+	hs_status st = hs_hil_new_io(cfg, &src, &sink, out, err);
+	if (!st)
+		(*out)->link = link;
+	return st;
 }
 
 void hs_hil_free(hs_hil *h)
@@ -100,18 +203,13 @@ void hs_hil_free(hs_hil *h)
 	free(h);
 }
 
-static int64_t mono_ns(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
+/* ---- the cycle ---- */
 
-static void take_command(hs_hil *h, const hs_command *c, uint64_t cycle)
+static void take_command(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 {
 	for (unsigned k = 0; k < h->cfg.n_axes; k++)
 		h->cmd_duty[k] = c->duty[k];
-	h->cmd_seq = c->h.seq;
+	h->cmd_seq = c->seq;
 	h->armed = true;
 	h->last_cmd_cycle = cycle;
 	h->fresh = true;
@@ -121,9 +219,9 @@ static void take_command(hs_hil *h, const hs_command *c, uint64_t cycle)
 /* The watchdog and the safe state decide what duty is applied. */
 static void apply_policy(hs_hil *h, uint64_t cycle)
 {
-	bool timed_out = false;
+	h->timed_out = false;
 	if (h->armed && h->cfg.watchdog_periods && cycle - h->last_cmd_cycle >= h->cfg.watchdog_periods) {
-		timed_out = true;
+		h->timed_out = true;
 		if (!atomic_load_explicit(&h->timeout_active, memory_order_relaxed)) {
 			atomic_store_explicit(&h->timeout_active, true, memory_order_relaxed);
 			atomic_fetch_add_explicit(&h->timeouts, 1, memory_order_relaxed);
@@ -131,7 +229,7 @@ static void apply_policy(hs_hil *h, uint64_t cycle)
 	}
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		double d = h->cmd_duty[k];
-		if (h->safe || (timed_out && h->cfg.watchdog_zero))
+		if (h->safe || (h->timed_out && h->cfg.watchdog_zero))
 			d = 0.0;
 		h->duty[k] = d;
 	}
@@ -155,27 +253,39 @@ static uint8_t status_bits(const hs_hil *h)
 	return st;
 }
 
-/* One plant step with the applied duty; trace rows for it. */
-static void plant_step(hs_hil *h)
+/* One plant step with the applied duty (a time source gives its own duty
+ * per step); trace rows for it. */
+static void plant_step(hs_hil *h, uint64_t cycle)
 {
 	hs_axis_sample pre[HS_PROTO_MAX_AXES];
 	uint64_t n = hs_plant_steps(h->plant);
+	double t = (double)n * h->cfg.dt_s; /* t0 + n*dt, never summed */
+	if (h->src.duty_at) {
+		h->src.duty_at(h->src.ctx, n, t, h->cmd_duty);
+		apply_policy(h, cycle);
+	}
 	double duty[HS_PROTO_MAX_AXES], load[HS_PROTO_MAX_AXES];
 	memcpy(duty, h->duty, sizeof duty);
 	memcpy(load, h->load, sizeof load);
 	if (h->cfg.hooks.before_step)
-		h->faults_now = h->cfg.hooks.before_step(h->cfg.hooks.user, n, (double)n * h->cfg.dt_s,
-							  duty, load, h->plant);
+		h->faults_now = h->cfg.hooks.before_step(h->cfg.hooks.user, n, t, duty, load, h->plant);
 	hs_plant_step(h->plant, duty, load, pre);
 	atomic_store_explicit(&h->steps, n + 1, memory_order_relaxed);
-	if (!h->cfg.trace_every || n % h->cfg.trace_every != 0)
+	bool last = h->cfg.max_steps && n + 1 == h->cfg.max_steps;
+	if (!h->cfg.trace_every || (n % h->cfg.trace_every != 0 && !last))
 		return;
 	uint8_t st = status_bits(h);
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
-		hs_trace_row r = {.t_s = (double)n * h->cfg.dt_s, .cmd_seq = h->cmd_seq,
-				  .axis = (uint8_t)k, .status = st, .faults = h->faults_now, .s = pre[k]};
+		hs_trace_row r = {.t_s = t, .cmd_seq = h->cmd_seq, .axis = (uint8_t)k, .status = st,
+				  .faults = h->faults_now, .s = pre[k]};
 		hs_ring_push(&h->trace, &r);
 	}
+}
+
+static bool session_over(const hs_hil *h)
+{
+	return atomic_load_explicit(&h->stop, memory_order_relaxed) ||
+	       (h->cfg.max_steps && hs_plant_steps(h->plant) >= h->cfg.max_steps);
 }
 
 static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
@@ -206,39 +316,70 @@ static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
 
 static void send_reply(hs_hil *h, const hs_reply *r)
 {
-	if (!h->cfg.hooks.send) {
-		hs_link_send_reply(h->link, r);
+	if (!h->cfg.hooks.send || !h->sink.send_frame) {
+		h->sink.send(h->sink.ctx, r);
 		return;
 	}
 	uint8_t frame[HS_PROTO_MAX_FRAME];
 	size_t len = hs_proto_encode_reply(r, frame, sizeof frame);
 	if (len)
-		h->cfg.hooks.send(h->cfg.hooks.user, h->link, frame, len);
+		h->cfg.hooks.send(h->cfg.hooks.user, &h->sink, frame, len);
 }
 
 /* --record: every valid command, in arrival order, through a ring to the
  * draining thread (the cycle never writes files). */
-static void record(hs_hil *h, const hs_command *c, uint64_t cycle)
+static void record(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 {
 	if (!h->cfg.record)
 		return;
-	hs_record_entry e = {.cycle = cycle, .t_ns = mono_ns(), .cmd = *c};
+	hs_record_entry e = {.cycle = cycle, .cmd = *c};
 	hs_ring_push(&h->rec_ring, &e);
 }
 
-/* The body of a free-run cycle once its command (if any) is known; the
- * replay calls it with recorded commands. */
-static void cycle_core(hs_hil *h, uint64_t n, const hs_command *taken)
+/* Takes up to HS_HIL_MAX_FRAMES frames for cycle n; each valid command is
+ * recorded, the newest goes to *newest. Returns whether one came. */
+static bool take_frames(hs_hil *h, uint64_t n, hs_hil_cmd *newest)
+{
+	if (!h->src.next)
+		return false;
+	unsigned left = HS_HIL_MAX_FRAMES;
+	bool got = false;
+	hs_hil_cmd c;
+	while (left > 0 && h->src.next(h->src.ctx, n, &left, &c)) {
+		record(h, &c, n);
+		*newest = c;
+		got = true;
+	}
+	if (left == 0)
+		atomic_fetch_add_explicit(&h->deferred, 1, memory_order_relaxed);
+	return got;
+}
+
+/* The body of every cycle once its command (if any) is known: the policy,
+ * then the plant through cycle n, catching up at most HS_HIL_MAX_CATCHUP
+ * late steps (the rest are given up and counted, so a long stall cannot
+ * keep the cycle stepping). */
+static void cycle_core(hs_hil *h, uint64_t n, const hs_hil_cmd *taken)
 {
 	h->fresh = false;
 	if (taken)
 		take_command(h, taken, n);
 	apply_policy(h, n);
-	/* through cycle n inclusive: late steps for cycles the engine skipped */
-	while (hs_plant_steps(h->plant) <= n)
-		plant_step(h);
+	uint64_t steps = hs_plant_steps(h->plant);
+	uint64_t target = n + 1 - h->slip;
+	if (target > steps + 1 + HS_HIL_MAX_CATCHUP) {
+		uint64_t give_up = target - (steps + 1 + HS_HIL_MAX_CATCHUP);
+		h->slip += give_up;
+		target -= give_up;
+		atomic_fetch_add_explicit(&h->slipped, give_up, memory_order_relaxed);
+	}
+	while (hs_plant_steps(h->plant) < target && !(h->cfg.max_steps && hs_plant_steps(h->plant) >=
+								      h->cfg.max_steps))
+		plant_step(h, n);
 	h->next_cycle = n + 1;
 }
+
+/* ---- driver: the engine (free-run) ---- */
 
 static bool hil_step(void *user, const hs_cycle *c)
 {
@@ -247,27 +388,20 @@ static bool hil_step(void *user, const hs_cycle *c)
 		hs_record_entry e = {.cycle = h->next_cycle, .skip_to = c->n - 1};
 		hs_ring_push(&h->rec_ring, &e);
 	}
-	/* every valid command waiting is recorded; the newest one is taken */
-	hs_command cmd;
-	bool got = false;
-	while (hs_link_recv_one(h->link, &cmd)) {
-		record(h, &cmd, c->n);
-		got = true;
-	}
+	hs_hil_cmd cmd;
+	bool got = take_frames(h, c->n, &cmd);
 	cycle_core(h, c->n, got ? &cmd : NULL);
-	build_reply(h, &h->pending, (uint64_t)mono_ns());
-	return true;
-}
-
-void hs_hil_replay_cycle(hs_hil *h, uint64_t cycle, const hs_command *taken)
-{
-	cycle_core(h, cycle, taken);
+	if (h->has_sink)
+		build_reply(h, &h->pending, (uint64_t)mono_ns());
+	return !session_over(h);
 }
 
 static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
 {
 	(void)c;
 	hs_hil *h = user;
+	if (!h->has_sink)
+		return;
 	if (h->cfg.reply_on_command && !h->fresh && !(pf & HS_PUB_SAFE))
 		return;
 	hs_reply *r = &h->pending;
@@ -306,57 +440,87 @@ hs_engine_ops hs_hil_engine_ops(hs_hil *h)
 			       .user = h};
 }
 
-hs_status hs_hil_lockstep(hs_hil *h, volatile int *stop, uint64_t max_steps, int idle_exit_ms,
-			  FILE *trace)
+/* ---- driver: lockstep ---- */
+
+hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 {
-	int64_t last_ns = mono_ns();
-	while (!*stop && (!max_steps || hs_plant_steps(h->plant) < max_steps)) {
-		hs_command cmd;
-		if (!hs_link_recv_one(h->link, &cmd)) {
-			if (idle_exit_ms && h->armed && mono_ns() - last_ns > (int64_t)idle_exit_ms * 1000000)
+	const int64_t t0 = mono_ns();
+	int64_t last_ns = t0;
+	hs_status st = HS_OK;
+	while (!session_over(h)) {
+		hs_hil_cmd cmd;
+		unsigned left = HS_HIL_MAX_FRAMES;
+		if (!h->src.next || !h->src.next(h->src.ctx, hs_plant_steps(h->plant), &left, &cmd)) {
+			int64_t now = mono_ns();
+			if (!h->armed && start_timeout_ms > 0 &&
+			    now - t0 > (int64_t)start_timeout_ms * 1000000) {
+				st = HS_ERR_TIMEOUT;
 				break;
-			hs_link_wait(h->link, 50);
+			}
+			if (idle_exit_ms && h->armed && now - last_ns > (int64_t)idle_exit_ms * 1000000)
+				break;
+			if (left > 0 && h->src.wait) /* budget spent: frames wait, read on */
+				h->src.wait(h->src.ctx, 50);
 			continue;
 		}
 		last_ns = mono_ns();
 		uint64_t n = hs_plant_steps(h->plant);
-		take_command(h, &cmd, n);
 		record(h, &cmd, n);
-		apply_policy(h, n);
-		plant_step(h);
-		/* sim time as the timestamp: the same commands, the same bytes */
-		build_reply(h, &h->pending, (uint64_t)llround((double)(n + 1) * h->cfg.dt_s * 1e9));
-		send_reply(h, &h->pending);
+		cycle_core(h, n, &cmd);
+		if (h->has_sink) {
+			/* sim time as the timestamp: the same commands, the same bytes */
+			build_reply(h, &h->pending, (uint64_t)llround((double)(n + 1) * h->cfg.dt_s * 1e9));
+			send_reply(h, &h->pending);
+		}
 		if ((n & 255) == 255) {
-			hs_hil_trace_drain(h, trace);
+			hs_hil_trace_drain(h);
 			hs_hil_record_drain(h);
 		}
 	}
-	hs_hil_trace_drain(h, trace);
+	hs_hil_trace_drain(h);
 	hs_hil_record_drain(h);
-	return HS_OK;
+	return st;
 }
 
-void hs_trace_write_row(FILE *f, const hs_trace_row *r)
+/* ---- driver: offline ---- */
+
+bool hs_hil_offline(hs_hil *h, uint64_t max_cycles)
 {
-	char b[7][32];
-	snprintf(b[0], 32, "%.15g", r->t_s);
-	fprintf(f, "%s,%u,%s,%s,%s,%s,%s,%s,%" PRId64 ",%" PRIu32 ",%u,%" PRIu32 "\n", b[0], r->axis,
-		hs_format_double(b[1], 32, r->s.duty), hs_format_double(b[2], 32, r->s.voltage_V),
-		hs_format_double(b[3], 32, r->s.current_A), hs_format_double(b[4], 32, r->s.torque_Nm),
-		hs_format_double(b[5], 32, r->s.omega_rad_s), hs_format_double(b[6], 32, r->s.theta_rad),
-		r->s.count, r->cmd_seq, r->status, r->faults);
+	for (uint64_t k = 0; k < max_cycles && !session_over(h); k++) {
+		uint64_t n = h->offline_next++;
+		if (h->src.skipped && h->src.skipped(h->src.ctx, n))
+			continue;
+		hs_hil_cmd cmd;
+		bool got = take_frames(h, n, &cmd);
+		cycle_core(h, n, got ? &cmd : NULL);
+		if (h->has_sink) {
+			build_reply(h, &h->pending, (uint64_t)llround((double)hs_plant_steps(h->plant) *
+								       h->cfg.dt_s * 1e9));
+			send_reply(h, &h->pending);
+		}
+		if ((n & 255) == 255)
+			hs_hil_trace_drain(h);
+	}
+	hs_hil_trace_drain(h);
+	return session_over(h);
 }
 
-size_t hs_hil_trace_drain(hs_hil *h, FILE *f)
+void hs_hil_stop(hs_hil *h)
+{
+	atomic_store_explicit(&h->stop, true, memory_order_relaxed);
+}
+
+/* ---- the drainer ---- */
+
+size_t hs_hil_trace_drain(hs_hil *h)
 {
 	if (!h->cfg.trace_every)
 		return 0;
 	hs_trace_row r;
 	size_t n = 0;
 	while (hs_ring_pop(&h->trace, &r)) {
-		if (f)
-			hs_trace_write_row(f, &r);
+		if (h->cfg.trace_sink.fn)
+			h->cfg.trace_sink.fn(h->cfg.trace_sink.ctx, &r);
 		n++;
 	}
 	return n;
@@ -373,9 +537,10 @@ size_t hs_hil_record_drain(hs_hil *h)
 			fprintf(h->cfg.record, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle, e.skip_to);
 			continue;
 		}
-		fprintf(h->cfg.record, "%" PRIu64 ",%lld,%" PRIu32, e.cycle, (long long)e.t_ns, e.cmd.h.seq);
+		fprintf(h->cfg.record, "%" PRIu64 ",%lld,%" PRIu32, e.cycle, (long long)e.cmd.t_ns,
+			e.cmd.seq);
 		for (unsigned k = 0; k < e.cmd.n_axes; k++)
-			fprintf(h->cfg.record, ",%a", (double)e.cmd.duty[k]);
+			fprintf(h->cfg.record, ",%a", e.cmd.duty[k]);
 		fputc('\n', h->cfg.record);
 		n++;
 	}
@@ -398,6 +563,8 @@ void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 	out->steps = atomic_load_explicit(&m->steps, memory_order_relaxed);
 	out->timeouts = atomic_load_explicit(&m->timeouts, memory_order_relaxed);
 	out->timeout_active = atomic_load_explicit(&m->timeout_active, memory_order_relaxed);
+	out->deferred = atomic_load_explicit(&m->deferred, memory_order_relaxed);
+	out->slipped_steps = atomic_load_explicit(&m->slipped, memory_order_relaxed);
 	out->trace_dropped = h->cfg.trace_every ? hs_ring_dropped(&m->trace) : 0;
 	out->record_dropped = h->cfg.record ? hs_ring_dropped(&m->rec_ring) : 0;
 	out->safe_state = atomic_load(&m->safe_flag);

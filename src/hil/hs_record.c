@@ -125,14 +125,15 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 		memset(c, 0, sizeof *c);
 		long long t;
 		int used = 0;
-		if (sscanf(line, "%" SCNu64 ",%lld,%" SCNu32 "%n", &c->cycle, &t, &c->cmd.h.seq, &used) != 3) {
+		if (sscanf(line, "%" SCNu64 ",%lld,%" SCNu32 "%n", &c->cycle, &t, &c->cmd.seq, &used) != 3) {
 			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected CYCLE,T_NS,SEQ,DUTY...", path, ln);
 			break;
 		}
+		c->cmd.t_ns = t;
 		char *p = line + used;
 		while (*p == ',' && c->cmd.n_axes < HS_PROTO_MAX_AXES) {
 			char *end;
-			c->cmd.duty[c->cmd.n_axes++] = (float)strtod(p + 1, &end);
+			c->cmd.duty[c->cmd.n_axes++] = strtod(p + 1, &end);
 			p = end;
 		}
 		if (c->cmd.n_axes != r->cfg.n_axes) {
@@ -166,32 +167,57 @@ void hs_record_free(hs_record *r)
 	r->skips = NULL;
 }
 
+static bool rec_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
+{
+	(void)frames_left;
+	hs_record_source *rs = ctx;
+	if (rs->next_cmd >= rs->r->n_cmds || rs->r->cmds[rs->next_cmd].cycle > cycle)
+		return false;
+	*out = rs->r->cmds[rs->next_cmd++].cmd;
+	return true;
+}
+
+static bool rec_skipped(void *ctx, uint64_t cycle)
+{
+	hs_record_source *rs = ctx;
+	const hs_record *r = rs->r;
+	while (rs->next_skip < r->n_skips && r->skips[rs->next_skip].to < cycle)
+		rs->next_skip++;
+	return rs->next_skip < r->n_skips && cycle >= r->skips[rs->next_skip].from;
+}
+
+void hs_record_source_init(hs_record_source *rs, const hs_record *r)
+{
+	*rs = (hs_record_source){.r = r};
+}
+
+hs_cmd_source hs_record_source_ops(hs_record_source *rs)
+{
+	return (hs_cmd_source){.next = rec_next, .skipped = rec_skipped, .ctx = rs};
+}
+
 hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
 {
 	hs_hil_cfg cfg = r->cfg;
+	hs_trace_csv w;
 	cfg.trace_every = trace ? 1 : 0;
 	cfg.trace_capacity = 1 << 12;
 	cfg.record = NULL;
 	cfg.hooks = (hs_hil_hooks){0};
+	cfg.max_steps = r->steps;
+	if (trace) {
+		hs_trace_csv_init(&w, trace, HS_TRACE_COLS_HIL);
+		cfg.trace_sink = hs_trace_csv_sink(&w);
+	}
+	hs_record_source rs;
+	hs_record_source_init(&rs, r);
+	hs_cmd_source src = hs_record_source_ops(&rs);
 	hs_hil *h;
-	hs_status st = hs_hil_new(&cfg, NULL, &h, err);
+	hs_status st = hs_hil_new_io(&cfg, &src, NULL, &h, err);
 	if (st)
 		return st;
-	if (trace)
-		fprintf(trace, "%s\n", HS_TRACE_HEADER);
-	size_t ic = 0, is = 0;
-	for (uint64_t n = 0; n < r->steps; n++) {
-		while (is < r->n_skips && r->skips[is].to < n)
-			is++;
-		bool skipped = is < r->n_skips && n >= r->skips[is].from && n <= r->skips[is].to;
-		/* the newest command received in cycle n is the one applied */
-		const hs_command *taken = NULL;
-		while (ic < r->n_cmds && r->cmds[ic].cycle <= n)
-			taken = &r->cmds[ic++].cmd;
-		if (!skipped)
-			hs_hil_replay_cycle(h, n, taken);
-		hs_hil_trace_drain(h, trace);
-	}
+	while (r->steps && !hs_hil_offline(h, 1u << 16))
+		;
 	hs_hil_counts c;
 	hs_hil_counts_get(h, &c);
 	hs_hil_free(h);

@@ -1,6 +1,7 @@
 /* Server-side link: decode, filter, count; keep the newest command. */
 #include <arpa/inet.h>
 #include <poll.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -108,16 +109,17 @@ static int take_frame(hs_link *l, hs_command *cmd)
 	return 1;
 }
 
-unsigned hs_link_poll(hs_link *l, hs_command *latest)
+bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left)
 {
-	unsigned valid = 0;
-	hs_command c;
-	for (int r; (r = take_frame(l, &c)) >= 0;)
-		if (r == 1) {
-			*latest = c;
-			valid++;
-		}
-	return valid;
+	while (*frames_left > 0) {
+		int r = take_frame(l, cmd);
+		if (r < 0)
+			return false;
+		(*frames_left)--;
+		if (r == 1)
+			return true;
+	}
+	return false;
 }
 
 bool hs_link_recv_one(hs_link *l, hs_command *cmd)

@@ -8,10 +8,12 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
 #include "hilsim/engine.h"
+#include "hs_ring.h"
 #include "hs_rt_setup.h"
 
 struct hs_engine {
@@ -34,7 +36,22 @@ struct hs_engine {
 	_Atomic uint64_t cycles, overruns, grace_overruns, missed, stale;
 	_Atomic int64_t max_lat_ns;
 	long minflt0, majflt0, minflt, majflt;
+	_Atomic long rt_tid;  /* the RT thread's id, for /proc reads by the drainer */
+	bool warm_sampled;    /* drainer: minflt0/majflt0 re-read once the warm-up ended */
+	uint64_t warm_cycles; /* the warm-up length: grace, or 100 cycles */
 };
+
+/* CPU pause in a spin loop: lets the sibling hyperthread run, saves power. */
+static inline void cpu_relax(void)
+{
+#if defined(__x86_64__) || defined(__i386__)
+	__builtin_ia32_pause();
+#elif defined(__aarch64__) || defined(__arm__)
+	__asm__ __volatile__("yield");
+#else
+	__asm__ __volatile__("" ::: "memory");
+#endif
+}
 
 static int64_t mono_now(void *ctx)
 {
@@ -114,6 +131,7 @@ hs_status hs_engine_new(const hs_engine_cfg *cfg, const hs_engine_ops *ops, hs_e
 	if (!e)
 		return hs_fail(err, HS_ERR_NOMEM, "engine: out of memory");
 	e->cfg = *cfg;
+	e->warm_cycles = cfg->grace_cycles > 100 ? cfg->grace_cycles : 100;
 	e->ops = *ops;
 	e->dma_fd = -1;
 	if (!e->cfg.clock.now_ns)
@@ -191,7 +209,7 @@ static inline void wait_for(const hs_engine *e, int64_t deadline)
 		/* fall through: spin the rest */
 	case HS_WAKE_SPIN:
 		while (c->now_ns(c->ctx) < deadline)
-			__builtin_ia32_pause();
+			cpu_relax();
 		break;
 	}
 }
@@ -200,12 +218,9 @@ static void run_loop(hs_engine *e)
 {
 	const hs_clock *clk = &e->cfg.clock;
 	const int64_t P = e->cfg.period_ns;
-	const uint64_t warm = e->cfg.grace_cycles > 100 ? e->cfg.grace_cycles : 100;
 	/* First deadline one period out, so the first cycle is not late. */
 	const int64_t start = clk->now_ns(clk->ctx) + P;
 	uint64_t n = 0, run = 0;
-	bool faults_started = false;
-	thread_faults(&e->minflt0, &e->majflt0);
 
 	while (!atomic_load_explicit(&e->stop, memory_order_relaxed)) {
 		const int64_t deadline = start + (int64_t)n * P;
@@ -247,10 +262,6 @@ static void run_loop(hs_engine *e)
 		atomic_fetch_add_explicit(&e->cycles, 1, memory_order_relaxed);
 		run++;
 		n++;
-		if (!faults_started && run == warm) {
-			thread_faults(&e->minflt0, &e->majflt0);
-			faults_started = true;
-		}
 		if (!go_on || (pf & HS_PUB_SAFE) || (e->cfg.cycles && run >= e->cfg.cycles))
 			break;
 		/* Deadlines already past: skip them (default) or run them late. */
@@ -261,10 +272,23 @@ static void run_loop(hs_engine *e)
 			n = next_n;
 		}
 	}
-	/* since the warm-up ended, or since the loop began for short runs */
-	thread_faults(&e->minflt, &e->majflt);
-	e->minflt -= e->minflt0;
-	e->majflt -= e->majflt0;
+}
+
+/* Page faults of the RT thread from /proc (the drainer's thread: no
+ * system call is added to the loop). */
+static bool proc_thread_faults(long tid, long *minflt, long *majflt)
+{
+	char path[64], buf[1024];
+	snprintf(path, sizeof path, "/proc/self/task/%ld/stat", tid);
+	FILE *f = fopen(path, "r");
+	if (!f)
+		return false;
+	size_t n = fread(buf, 1, sizeof buf - 1, f);
+	fclose(f);
+	buf[n] = '\0';
+	const char *p = strrchr(buf, ')'); /* the name may hold spaces */
+	/* after ")": state ppid pgrp session tty tpgid flags minflt cminflt majflt */
+	return p && sscanf(p + 1, " %*c %*d %*d %*d %*d %*d %*u %ld %*u %ld", minflt, majflt) == 2;
 }
 
 static void *rt_thread(void *arg)
@@ -281,10 +305,15 @@ static void *rt_thread(void *arg)
 		add_line(r, line);
 	}
 	hs_rt_prefault_stack(128 * 1024);
+	atomic_store(&e->rt_tid, (long)syscall(SYS_gettid));
+	thread_faults(&e->minflt0, &e->majflt0);
 	sem_post(&e->ready);
 	sem_wait(&e->go);
 	if (!e->abort_start)
 		run_loop(e);
+	/* since the warm-up ended (sampled by the drainer), or since the loop
+	 * began for short runs; both reads are outside the loop */
+	thread_faults(&e->minflt, &e->majflt);
 	atomic_store(&e->running, false);
 	return NULL;
 }
@@ -338,6 +367,14 @@ size_t hs_engine_drain(hs_engine *e, void (*sink)(void *ctx, const hs_cycle_reco
 	hs_cycle_record rec;
 	size_t n = 0;
 	while (hs_ring_pop(&e->ring, &rec)) {
+		if (!e->warm_sampled && rec.n + 1 >= e->warm_cycles && atomic_load(&e->running)) {
+			long mi, ma;
+			if (proc_thread_faults(atomic_load(&e->rt_tid), &mi, &ma)) {
+				e->minflt0 = mi;
+				e->majflt0 = ma;
+			}
+			e->warm_sampled = true;
+		}
 		hs_stats_add(&e->stats.wake_latency, rec.wake_latency_ns);
 		hs_stats_add(&e->stats.compute, rec.compute_ns);
 		hs_stats_add(&e->stats.slack, rec.slack_ns);
@@ -379,8 +416,8 @@ const hs_engine_stats *hs_engine_stats_get(const hs_engine *e)
 
 void hs_engine_page_faults(const hs_engine *e, long *minor, long *major)
 {
-	*minor = e->minflt;
-	*major = e->majflt;
+	*minor = e->minflt - e->minflt0;
+	*major = e->majflt - e->majflt0;
 }
 
 const char *hs_wake_mode_name(hs_wake_mode m)

@@ -2,7 +2,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "hilsim/ring.h"
+#include "hs_ring.h"
 
 hs_status hs_ring_init(hs_ring *r, size_t capacity, size_t rec_size, hs_err *err)
 {

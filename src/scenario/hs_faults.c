@@ -18,15 +18,15 @@ struct hs_faults {
 	int ne;
 	double dt;
 	unsigned axes;
-	hs_motor_params mp;
-	hs_discrete base, set[HS_SCN_MAX]; /* coefficient sets of the parameter faults */
+	hs_motor_params mp[HS_PROTO_MAX_AXES];
+	hs_discrete base[HS_PROTO_MAX_AXES], set[HS_SCN_MAX]; /* coefficient sets of the parameter faults */
 	hs_motor_params mset[HS_SCN_MAX];  /* and their parameters (friction lives here) */
 	uint64_t rng;
 	double gauss_spare;
 	bool have_spare;
 
 	bool active[HS_SCN_MAX];
-	bool locked, param_swapped;
+	bool locked[HS_PROTO_MAX_AXES], param_swapped[HS_PROTO_MAX_AXES];
 	double held_duty[HS_PROTO_MAX_AXES];
 	int64_t stuck_count[HS_PROTO_MAX_AXES], shown_count[HS_PROTO_MAX_AXES];
 	bool shown_valid;
@@ -76,12 +76,15 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	memcpy(x->e, s->event, sizeof x->e);
 	x->ne = s->n_events;
 	x->dt = dt_s;
-	x->axes = 1;
-	x->mp = *mp;
+	x->axes = s->axes ? s->axes : 1;
 	x->rng = s->seed;
-	hs_status st = hs_discretize(mp, solver, dt_s, false, &x->base, err);
+	hs_status st = HS_OK;
+	for (unsigned a = 0; !st && a < x->axes; a++) {
+		x->mp[a] = mp[a];
+		st = hs_discretize(&mp[a], solver, dt_s, false, &x->base[a], err);
+	}
 	for (int k = 0; !st && k < x->n; k++) {
-		hs_motor_params m = *mp;
+		hs_motor_params m = mp[x->f[k].axis];
 		switch (x->f[k].kind) {
 		case HS_F_OPEN_CIRCUIT: /* a megohm winding: no current to speak of */
 			m.R_ohm *= 1e6;
@@ -137,35 +140,39 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		x->omega[a] = s.omega_rad_s;
 		x->current[a] = s.current_A;
 	}
-	/* events */
-	double vbat = x->mp.Vbat_V;
+	/* events: loads on their axis, the battery on every axis */
+	double vbat[HS_PROTO_MAX_AXES];
 	bool vbat_touched = false;
+	for (unsigned a = 0; a < x->axes; a++)
+		vbat[a] = x->mp[a].Vbat_V;
 	for (int k = 0; k < x->ne; k++) {
 		hs_event *e = &x->e[k];
 		if (t < e->at_s - 1e-9)
 			continue;
-		for (unsigned a = 0; a < x->axes; a++) {
-			switch (e->kind) {
-			case HS_E_LOAD_CONSTANT:
-			case HS_E_LOAD_STEP: load[a] += e->value; break;
-			case HS_E_LOAD_SPEED: load[a] += e->value * x->omega[a]; break;
-			case HS_E_LOAD_TABLE: {
-				size_t cur = 0; /* from the start: the table is short */
-				load[a] += hs_profile_at(&e->table, &cur, t);
-				break;
-			}
-			case HS_E_VBAT:
-				vbat = e->value;
-				vbat_touched = true;
-				break;
-			default: break;
-			}
+		unsigned a = e->axis;
+		switch (e->kind) {
+		case HS_E_LOAD_CONSTANT:
+		case HS_E_LOAD_STEP: load[a] += e->value; break;
+		case HS_E_LOAD_SPEED: load[a] += e->value * x->omega[a]; break;
+		case HS_E_LOAD_TABLE: {
+			size_t cur = 0; /* from the start: the table is short */
+			load[a] += hs_profile_at(&e->table, &cur, t);
+			break;
+		}
+		case HS_E_VBAT:
+			for (unsigned b = 0; b < x->axes; b++)
+				vbat[b] = e->value;
+			vbat_touched = true;
+			break;
+		default: break;
 		}
 	}
-	/* faults */
+	/* faults, each on its own axis */
 	uint32_t mask = 0;
-	int param_fault = -1;
-	bool lock = false;
+	int param_fault[HS_PROTO_MAX_AXES];
+	bool lock[HS_PROTO_MAX_AXES] = {false};
+	for (unsigned a = 0; a < x->axes; a++)
+		param_fault[a] = -1;
 	for (int k = 0; k < x->n; k++) {
 		hs_fault *f = &x->f[k];
 		bool on = in_window(f, t), was = x->active[k];
@@ -174,49 +181,47 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 			continue;
 		mask |= 1u << k;
 		x->st.active_steps[k]++;
-		for (unsigned a = 0; a < x->axes; a++) {
-			switch (f->kind) {
-			case HS_F_PWM_IGNORED:
-				if (!was)
-					x->held_duty[a] = duty[a];
-				duty[a] = x->held_duty[a];
-				break;
-			case HS_F_DUTY_STUCK: duty[a] = f->value; break;
-			case HS_F_DUTY_SATURATE:
-				duty[a] = duty[a] > f->value ? f->value : duty[a] < -f->value ? -f->value : duty[a];
-				break;
-			case HS_F_LOAD_IMPULSE: load[a] += f->value; break;
-			case HS_F_BATTERY_SAG:
-				/* the battery current is about duty times the winding current */
-				vbat -= f->value * fabs(duty[a] * x->current[a]);
-				vbat_touched = true;
-				break;
-			case HS_F_ENC_GLITCH:
-				if (!was)
-					x->glitch_step[k] = step;
-				break;
-			default: break;
-			}
+		unsigned a = f->axis;
+		switch (f->kind) {
+		case HS_F_PWM_IGNORED:
+			if (!was)
+				x->held_duty[a] = duty[a];
+			duty[a] = x->held_duty[a];
+			break;
+		case HS_F_DUTY_STUCK: duty[a] = f->value; break;
+		case HS_F_DUTY_SATURATE:
+			duty[a] = duty[a] > f->value ? f->value : duty[a] < -f->value ? -f->value : duty[a];
+			break;
+		case HS_F_LOAD_IMPULSE: load[a] += f->value; break;
+		case HS_F_BATTERY_SAG:
+			/* the battery current is about duty times the winding current */
+			vbat[a] -= f->value * fabs(duty[a] * x->current[a]);
+			vbat_touched = true;
+			break;
+		case HS_F_ENC_GLITCH:
+			if (!was)
+				x->glitch_step[k] = step;
+			break;
+		case HS_F_OPEN_CIRCUIT:
+		case HS_F_R_SCALE:
+		case HS_F_FRICTION_SCALE: param_fault[a] = k; break;
+		case HS_F_LOCKED_ROTOR: lock[a] = true; break;
+		case HS_F_COMPUTE_DELAY: busy_wait_us(f->value); break;
+		default: break;
 		}
-		if (f->kind == HS_F_OPEN_CIRCUIT || f->kind == HS_F_R_SCALE || f->kind == HS_F_FRICTION_SCALE)
-			param_fault = k;
-		if (f->kind == HS_F_LOCKED_ROTOR)
-			lock = true;
-		if (f->kind == HS_F_COMPUTE_DELAY)
-			busy_wait_us(f->value);
 	}
 	for (unsigned a = 0; a < x->axes; a++) {
 		if (vbat_touched)
-			hs_plant_set_vbat(plant, a, vbat > 0 ? vbat : 0);
-		if (param_fault >= 0)
-			hs_plant_set_coeffs(plant, a, &x->set[param_fault], &x->mset[param_fault]);
-		else if (x->param_swapped)
-			hs_plant_set_coeffs(plant, a, &x->base, &x->mp);
-		if (lock != x->locked)
-			hs_plant_set_locked(plant, a, lock);
+			hs_plant_set_vbat(plant, a, vbat[a] > 0 ? vbat[a] : 0);
+		if (param_fault[a] >= 0)
+			hs_plant_set_coeffs(plant, a, &x->set[param_fault[a]], &x->mset[param_fault[a]]);
+		else if (x->param_swapped[a])
+			hs_plant_set_coeffs(plant, a, &x->base[a], &x->mp[a]);
+		if (lock[a] != x->locked[a])
+			hs_plant_set_locked(plant, a, lock[a]);
+		x->param_swapped[a] = param_fault[a] >= 0;
+		x->locked[a] = lock[a];
 	}
-	x->param_swapped = param_fault >= 0;
-	x->locked = lock;
 	return mask;
 }
 
@@ -227,7 +232,7 @@ static void sensor(void *user, uint64_t step, hs_reply *r)
 	for (unsigned a = 0; a < r->n_axes && a < x->axes; a++) {
 		int64_t c = r->axis[a].count;
 		for (int k = 0; k < x->n; k++) {
-			if (!x->active[k])
+			if (!x->active[k] || x->f[k].axis != a)
 				continue;
 			hs_fault *f = &x->f[k];
 			switch (f->kind) {
@@ -271,7 +276,7 @@ static bool fault_on(const hs_faults *x, hs_fault_kind kind, double *p)
 	return false;
 }
 
-static bool send_hook(void *user, hs_link *link, const uint8_t *frame, size_t len)
+static bool send_hook(void *user, const hs_reply_sink *sink, const uint8_t *frame, size_t len)
 {
 	hs_faults *x = user;
 	uint8_t buf[HS_PROTO_MAX_FRAME];
@@ -297,7 +302,7 @@ static bool send_hook(void *user, hs_link *link, const uint8_t *frame, size_t le
 		size_t keep = delaying ? (size_t)k : 0;
 		bool sent = false;
 		while (x->qn > keep) {
-			sent |= hs_link_send_frame(link, x->q[x->qhead], x->qlen[x->qhead]);
+			sent |= sink->send_frame(sink->ctx, x->q[x->qhead], x->qlen[x->qhead]);
 			x->qhead = (x->qhead + 1) % QMAX;
 			x->qn--;
 		}
@@ -306,8 +311,8 @@ static bool send_hook(void *user, hs_link *link, const uint8_t *frame, size_t le
 	}
 	if (fault_on(x, HS_F_REPLY_REORDER, &p)) {
 		if (x->held_len) { /* the held one goes after this one */
-			hs_link_send_frame(link, buf, len);
-			hs_link_send_frame(link, x->held, x->held_len);
+			sink->send_frame(sink->ctx, buf, len);
+			sink->send_frame(sink->ctx, x->held, x->held_len);
 			x->held_len = 0;
 			return true;
 		}
@@ -318,12 +323,12 @@ static bool send_hook(void *user, hs_link *link, const uint8_t *frame, size_t le
 			return false;
 		}
 	} else if (x->held_len) {
-		hs_link_send_frame(link, x->held, x->held_len);
+		sink->send_frame(sink->ctx, x->held, x->held_len);
 		x->held_len = 0;
 	}
-	bool ok = hs_link_send_frame(link, buf, len);
+	bool ok = sink->send_frame(sink->ctx, buf, len);
 	if (fault_on(x, HS_F_REPLY_DUPLICATE, &p) && uniform(x) < p) {
-		hs_link_send_frame(link, buf, len);
+		sink->send_frame(sink->ctx, buf, len);
 		x->st.replies_duplicated++;
 	}
 	return ok;

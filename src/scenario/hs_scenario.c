@@ -187,6 +187,36 @@ static hs_status strkey(ctx *x, const char *sec, const char *key, const char *de
 	return HS_OK;
 }
 
+/* A motor path is relative to the scenario's folder; a preset name is kept. */
+static void resolve_motor(const hs_scenario *s, const char *motor, char *dst, size_t cap)
+{
+	size_t dl = strlen(s->dir), ml = strlen(motor);
+	if (strchr(motor, '/') && motor[0] != '/' && dl + ml + 2 <= cap) {
+		memcpy(dst, s->dir, dl);
+		dst[dl] = '/';
+		memcpy(dst + dl + 1, motor, ml + 1);
+	} else if (ml < cap) {
+		memcpy(dst, motor, ml + 1);
+	} else {
+		dst[0] = '\0';
+	}
+}
+
+/* The axis key of a fault, event or assertion: 0 .. axes-1, default 0. */
+static hs_status axis_key(ctx *x, const char *sec, const hs_scenario *s, unsigned *axis)
+{
+	double v;
+	hs_status st = num(x, sec, "axis", 0, 0, HS_PROTO_MAX_AXES - 1, &v);
+	if (st)
+		return st;
+	if (v != floor(v) || v >= s->axes)
+		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] axis = %g: must be a whole number 0..%u "
+						      "(the scenario has axes = %u)",
+			       x->path, find(x, sec, "axis")->line, sec, v, s->axes - 1, s->axes);
+	*axis = (unsigned)v;
+	return HS_OK;
+}
+
 static hs_status parse_main(ctx *x, hs_scenario *s)
 {
 	const char *S = "scenario";
@@ -205,14 +235,26 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	char motor[256];
 	if ((st = strkey(x, S, "motor", "re30-48v", motor, sizeof motor)))
 		return st;
-	/* a path is relative to the scenario's folder */
-	size_t dl = strlen(s->dir), ml = strlen(motor);
-	if (strchr(motor, '/') && motor[0] != '/' && dl + ml + 2 <= sizeof s->motor) {
-		memcpy(s->motor, s->dir, dl);
-		s->motor[dl] = '/';
-		memcpy(s->motor + dl + 1, motor, ml + 1);
-	} else {
-		memcpy(s->motor, motor, ml + 1);
+	resolve_motor(s, motor, s->motor, sizeof s->motor);
+	if ((st = num(x, S, "axes", 1, 1, HS_PROTO_MAX_AXES, &v)))
+		return st;
+	if (v != floor(v))
+		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [scenario] axes = %g: a whole number, 1..%u",
+			       x->path, find(x, S, "axes")->line, v, HS_PROTO_MAX_AXES);
+	s->axes = (unsigned)v;
+	/* motor_K = FILE|PRESET: axis K runs another motor */
+	for (unsigned k = 0; k < HS_PROTO_MAX_AXES; k++) {
+		char key[16];
+		snprintf(key, sizeof key, "motor_%u", k);
+		kv *mk = find(x, S, key);
+		if (!mk)
+			continue;
+		if (k >= s->axes)
+			return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [scenario] %s: axis %u, but axes = %u",
+				       x->path, mk->line, key, k, s->axes);
+		if ((st = strkey(x, S, key, "", motor, sizeof motor)))
+			return st;
+		resolve_motor(s, motor, s->axis_motor[k], sizeof s->axis_motor[k]);
 	}
 	if ((st = num(x, S, "period_us", 1000, 20, 1e6, &v)))
 		return st;
@@ -317,7 +359,7 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown fault (hilsim test --list "
 						    "shows the kinds)", x->path, t->line, sec, t->value);
 	f->kind = (hs_fault_kind)k;
-	if ((st = num(x, sec, "at_s", NAN, 0, 1e9, &f->at_s)))
+	if ((st = num(x, sec, "at_s", NAN, 0, 1e9, &f->at_s)) || (st = axis_key(x, sec, s, &f->axis)))
 		return st;
 	kv *d = find(x, sec, "duration_s");
 	f->duration_s = f->kind == HS_F_LOAD_IMPULSE ? 0.01 : INFINITY;
@@ -334,7 +376,7 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 	/* faults of one group drive the same thing: they may not overlap */
 	for (int j = 0; j < s->n_faults && faults[k].group; j++) {
 		hs_fault *o = &s->fault[j];
-		if (faults[o->kind].group != faults[k].group)
+		if (faults[o->kind].group != faults[k].group || o->axis != f->axis)
 			continue;
 		if (f->at_s < o->at_s + o->duration_s - 1e-9 && o->at_s < f->at_s + f->duration_s - 1e-9)
 			return hs_fail(x->err, HS_ERR_INVALID,
@@ -366,7 +408,8 @@ static hs_status parse_event(ctx *x, const char *sec, const char *name, hs_scena
 		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown event (hilsim test --list)",
 			       x->path, t->line, sec, t->value);
 	e->kind = (hs_event_kind)k;
-	if ((st = num(x, sec, "at_s", events[k].needs_at ? NAN : 0.0, 0, 1e9, &e->at_s)))
+	if ((st = num(x, sec, "at_s", events[k].needs_at ? NAN : 0.0, 0, 1e9, &e->at_s)) ||
+	    (st = axis_key(x, sec, s, &e->axis)))
 		return st;
 	if (e->kind == HS_E_LOAD_TABLE) {
 		kv *fk = find(x, sec, "file");
@@ -405,6 +448,8 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown assertion (hilsim test "
 						    "--list)", x->path, t->line, sec, t->value);
 	a->kind = (hs_assert_kind)k;
+	if ((st = axis_key(x, sec, s, &a->axis)))
+		return st;
 	a->from_s = 0;
 	a->to_s = INFINITY;
 	switch (a->kind) {

@@ -6,8 +6,8 @@
  * a popped record is always completely written. A push onto a full ring
  * never blocks: the record is dropped and counted.
  */
-#ifndef HILSIM_RING_H
-#define HILSIM_RING_H
+#ifndef HS_RING_H
+#define HS_RING_H
 
 #include <stdatomic.h>
 #include <stdbool.h>

@@ -1,0 +1,493 @@
+/* hs_scenario_run: one scenario, from its file's settings to judged
+ * assertions. The CLI (hilsim test) only parses, prints and plots. */
+#include <errno.h>
+#include <inttypes.h>
+#include <limits.h>
+#include <math.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "../util/hs_csv.h"
+#include "hilsim/config.h"
+#include "hilsim/scenario.h"
+#include "hilsim/units.h"
+
+#define START_TIMEOUT_MS 10000 /* no first command in this time: the ECU is not there */
+
+static double now_s(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* ---- the trace: to trace.csv and to memory, on the one drainer's thread ---- */
+
+typedef struct run_trace {
+	hs_trace_csv csv;
+	bool to_file;
+	hs_trace_row *rows;
+	size_t n, cap;
+	bool oom;
+} run_trace;
+
+static void on_row(void *ctx, const hs_trace_row *r)
+{
+	run_trace *t = ctx;
+	if (t->to_file)
+		hs_trace_csv_row(&t->csv, r);
+	if (t->n == t->cap && !t->oom) {
+		size_t cap = t->cap ? 2 * t->cap : 4096;
+		hs_trace_row *p = realloc(t->rows, cap * sizeof *p);
+		if (!p) {
+			t->oom = true;
+			return;
+		}
+		t->rows = p;
+		t->cap = cap;
+	}
+	if (!t->oom)
+		t->rows[t->n++] = *r;
+}
+
+/* ---- the ECU ---- */
+
+static bool exe_dir(char *dir, size_t len)
+{
+	char path[PATH_MAX];
+	ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
+	if (n <= 0)
+		return false;
+	path[n] = '\0';
+	char *slash = strrchr(path, '/');
+	if (!slash)
+		return false;
+	*slash = '\0';
+	snprintf(dir, len, "%s", path);
+	return true;
+}
+
+/* [ecu] command = ...: {link}, {port}, {period_us}, {duration_s} filled in.
+ * The command is the scenario author's own, run by /bin/sh like a make
+ * recipe; only hilsim's own values are substituted into it. */
+static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *link, unsigned port,
+			 const char *per, const char *dur)
+{
+	char portb[16];
+	snprintf(portb, sizeof portb, "%u", port);
+	static const char *const keys[] = {"{link}", "{port}", "{period_us}", "{duration_s}"};
+	const char *vals[] = {link, portb, per, dur};
+	size_t l = 0;
+	cmd[0] = '\0';
+	for (const char *p = tmpl; *p && l + 1 < cap;) {
+		int k = 0;
+		while (k < 4 && strncmp(p, keys[k], strlen(keys[k])))
+			k++;
+		if (k < 4) {
+			l += (size_t)snprintf(cmd + l, cap - l, "%s", vals[k]);
+			if (l >= cap)
+				l = cap - 1;
+			p += strlen(keys[k]);
+		} else {
+			cmd[l++] = *p++;
+			cmd[l] = '\0';
+		}
+	}
+}
+
+/* Starts the ECU; 0 for an external one, -1 if it cannot start. */
+static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned port,
+		       const char *ecu_log, char *why, size_t why_len)
+{
+	if (s->ecu == HS_ECU_EXTERNAL)
+		return 0;
+	char link[64], per[32], dur[32], exe[PATH_MAX + 16];
+	snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
+	snprintf(per, sizeof per, "%.0f", s->period_s * 1e6);
+	snprintf(dur, sizeof dur, "%.9g", s->duration_s);
+	char cmd[2048];
+	if (s->ecu == HS_ECU_COMMAND) {
+		fill_command(s->ecu_command, cmd, sizeof cmd, link, port, per, dur);
+	} else if (o && o->ecu_exe) {
+		snprintf(exe, sizeof exe, "%s", o->ecu_exe);
+	} else {
+		char dir[PATH_MAX];
+		if (!exe_dir(dir, sizeof dir)) {
+			snprintf(why, why_len, "cannot find the folder of the running program");
+			return -1;
+		}
+		snprintf(exe, sizeof exe, "%s/hilsim-ecu", dir);
+	}
+	char args[512];
+	char *argv[64];
+	int n = 0;
+	if (s->ecu == HS_ECU_REFERENCE) {
+		if (access(exe, X_OK) != 0) {
+			snprintf(why, why_len, "the reference ECU %.300s: %s", exe, strerror(errno));
+			return -1;
+		}
+		argv[n++] = exe;
+		argv[n++] = "-q";
+		argv[n++] = "--link";
+		argv[n++] = link;
+		argv[n++] = "--period";
+		argv[n++] = per;
+		argv[n++] = "--setpoint";
+		argv[n++] = (char *)s->setpoint;
+		argv[n++] = "--duration";
+		argv[n++] = dur;
+		if (ecu_log) {
+			argv[n++] = "--log";
+			argv[n++] = (char *)ecu_log;
+		}
+		if (!s->realtime) {
+			argv[n++] = "--lockstep";
+			argv[n++] = "--timeout-ms";
+			argv[n++] = "20";
+		}
+		snprintf(args, sizeof args, "%s", s->ecu_args);
+		for (char *save, *tok = strtok_r(args, " ", &save); tok && n < 62;
+		     tok = strtok_r(NULL, " ", &save))
+			argv[n++] = tok;
+		argv[n] = NULL;
+	}
+	pid_t pid = fork();
+	if (pid < 0) {
+		snprintf(why, why_len, "fork: %s", strerror(errno));
+		return -1;
+	}
+	if (pid > 0)
+		return pid;
+	if (s->ecu == HS_ECU_COMMAND) {
+		if (chdir(s->dir) != 0)
+			_exit(127);
+		execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+		_exit(127);
+	}
+	execv(exe, argv);
+	_exit(127);
+}
+
+static int wait_child(pid_t pid, double timeout_s)
+{
+	if (pid <= 0)
+		return 0;
+	double until = now_s() + timeout_s;
+	int status;
+	struct timespec nap = {0, 10 * 1000 * 1000};
+	while (waitpid(pid, &status, WNOHANG) == 0) {
+		if (now_s() > until) {
+			kill(pid, SIGKILL);
+			waitpid(pid, &status, 0);
+			return -1;
+		}
+		nanosleep(&nap, NULL);
+	}
+	return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/* ---- lockstep in a thread, so the caller's thread can watch the ECU ---- */
+
+typedef struct lockstep_job {
+	hs_hil *h;
+	hs_status st;
+	atomic_bool done;
+} lockstep_job;
+
+static void *lockstep_main(void *arg)
+{
+	lockstep_job *j = arg;
+	j->st = hs_hil_lockstep(j->h, 3000, START_TIMEOUT_MS);
+	atomic_store(&j->done, true);
+	return NULL;
+}
+
+/* ---- the ECU's clock ---- */
+
+static int cmp_d(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+	return (x > y) - (x < y);
+}
+
+hs_status hs_ecu_log_offset(const char *path, double *offset_s, double *end_s, hs_err *err)
+{
+	hs_csv t;
+	*offset_s = 0.0;
+	*end_s = 0.0;
+	hs_status st = hs_csv_read(path, &t, err);
+	if (st)
+		return st;
+	int ct = hs_csv_col(&t, "t_s"), cs = hs_csv_col(&t, "sim_t_s");
+	if (ct < 0 || cs < 0) {
+		hs_csv_free(&t);
+		return hs_fail(err, HS_ERR_PARSE, "%s: needs columns t_s and sim_t_s", path);
+	}
+	double *d = malloc((t.nrows + 1) * sizeof *d);
+	if (!d) {
+		hs_csv_free(&t);
+		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+	}
+	size_t n = 0;
+	for (size_t r = 0; r < t.nrows; r++)
+		if (hs_csv_at(&t, r, (size_t)cs) >= 0.0)
+			d[n++] = hs_csv_at(&t, r, (size_t)cs) - hs_csv_at(&t, r, (size_t)ct);
+	*end_s = t.nrows ? hs_csv_at(&t, t.nrows - 1, (size_t)ct) : 0.0;
+	qsort(d, n, sizeof *d, cmp_d);
+	*offset_s = n ? d[n / 2] : 0.0;
+	free(d);
+	hs_csv_free(&t);
+	return HS_OK;
+}
+
+/* ---- judging ---- */
+
+static void judge(const hs_scenario *s, hs_scenario_result *out)
+{
+	size_t n = out->n_rows;
+	double *buf = malloc(4 * (n + 1) * sizeof *buf);
+	hs_profile sp;
+	hs_err perr;
+	bool have_sp = hs_profile_parse(s->setpoint, &sp, &perr) == HS_OK;
+	for (int k = 0; k < s->n_asserts; k++) {
+		const hs_assertion *a = &s->assertion[k];
+		hs_assert_result *ar = &out->assertion[k];
+		if (!buf || !have_sp) {
+			*ar = (hs_assert_result){.pass = false, .measured = NAN};
+			snprintf(ar->detail, sizeof ar->detail, "%.200s", buf ? perr.msg : "out of memory");
+		} else {
+			double *t = buf, *rpm = buf + n, *du = buf + 2 * n, *cur = buf + 3 * n;
+			size_t m = 0;
+			for (size_t r = 0; r < n; r++) {
+				const hs_trace_row *row = &out->rows[r];
+				if (row->axis != a->axis)
+					continue;
+				t[m] = row->t_s;
+				rpm[m] = row->s.omega_rad_s * HS_RPM_PER_RAD_S;
+				du[m] = row->s.duty;
+				cur[m] = row->s.current_A;
+				m++;
+			}
+			hs_assert_eval(s, a, t, rpm, du, cur, m, &sp, out->offset_s, &out->counts, ar);
+		}
+		out->n_failed += !ar->pass;
+	}
+	if (have_sp)
+		hs_profile_free(&sp);
+	free(buf);
+}
+
+/* ---- the run ---- */
+
+static void progress(const hs_scenario_opts *o, const hs_scenario *s, double f)
+{
+	if (o && o->progress)
+		o->progress(o->progress_ctx, s, f > 1.0 ? 1.0 : f);
+}
+
+hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
+			  hs_scenario_result *out, hs_err *err)
+{
+	memset(out, 0, sizeof *out);
+	double t_start = now_s();
+	unsigned axes = s->axes ? s->axes : 1;
+	hs_motor_params mp[HS_PROTO_MAX_AXES];
+	hs_status st = HS_OK;
+	for (unsigned k = 0; !st && k < axes; k++) {
+		const char *name = s->axis_motor[k][0] ? s->axis_motor[k] : s->motor;
+		if ((st = hs_motor_load(name, &mp[k], err)))
+			return hs_fail(err, st, "%s: [scenario] motor%s: %s", s->path,
+				       s->axis_motor[k][0] ? " (an axis's motor_K)" : "", err->msg);
+	}
+	if (s->ecu == HS_ECU_REFERENCE && axes > 1)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s: [scenario] axes = %u with [ecu] kind = reference: the reference ECU "
+			       "drives one axis; use kind = command or external for more",
+			       s->path, axes);
+
+	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
+	const char *dir = opts ? opts->out_dir : NULL;
+	run_trace tr = {0};
+	FILE *tf = NULL;
+	if (dir) {
+		snprintf(trace_path, sizeof trace_path, "%s/trace.csv", dir);
+		snprintf(ecu_log, sizeof ecu_log, "%s/ecu.csv", dir);
+		unlink(ecu_log);
+		tf = fopen(trace_path, "w");
+		if (!tf)
+			return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", trace_path, strerror(errno));
+		hs_trace_csv_init(&tr.csv, tf, HS_TRACE_COLS_HIL);
+		tr.to_file = true;
+	}
+
+	hs_hil_cfg cfg;
+	hs_hil_cfg_defaults(&cfg);
+	cfg.motor = mp[0];
+	cfg.axis_motor = mp;
+	cfg.n_axes = axes;
+	cfg.solver = s->solver;
+	cfg.dt_s = s->period_s;
+	cfg.watchdog_periods = s->watchdog;
+	cfg.max_steps = (uint64_t)llround(s->duration_s / s->period_s) + 1;
+	cfg.trace_sink = (hs_trace_sink){.fn = on_row, .ctx = &tr};
+
+	hs_link_spec spec;
+	hs_link_cfg lcfg = {.n_axes = axes};
+	hs_transport *t = NULL;
+	hs_link *link = NULL;
+	hs_faults *faults = NULL;
+	hs_hil *h = NULL;
+	hs_engine *e = NULL;
+	pid_t ecu = -1;
+	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err)) ||
+	    (st = hs_link_spec_parse(s->link, true, &spec, err)) ||
+	    (st = hs_transport_open_server(&spec, &t, err)) ||
+	    (st = hs_link_new(t, &lcfg, &link, err))) {
+		hs_err e2 = *err;
+		hs_fail(err, st, "%s: %s", s->path, e2.msg);
+		if (!link)
+			hs_transport_close(t);
+		goto config_fail;
+	}
+	cfg.hooks = hs_faults_hooks(faults);
+	if ((st = hs_hil_new(&cfg, link, &h, err))) {
+		hs_link_free(link);
+		goto config_fail;
+	}
+	unsigned port = hs_transport_local_port(hs_link_transport(link));
+	uint64_t steps = cfg.max_steps;
+
+	if (s->realtime) {
+		hs_engine_cfg ec;
+		hs_engine_cfg_defaults(&ec);
+		ec.period_ns = llround(s->period_s * 1e9);
+		ec.policy = (hs_overrun_policy)s->overrun;
+		if (geteuid() == 0) {
+			ec.priority = 80;
+			ec.lock_memory = true;
+		}
+		hs_engine_ops ops = hs_hil_engine_ops(h);
+		if ((st = hs_engine_new(&ec, &ops, &e, err)) || (st = hs_engine_start(e, err)))
+			goto config_fail;
+		ecu = spawn_ecu(s, opts, port, dir ? ecu_log : NULL, out->error, sizeof out->error);
+		if (ecu < 0) {
+			hs_engine_stop(e);
+		}
+		double shown = now_s();
+		while (hs_engine_running(e)) {
+			hs_engine_drain(e, NULL, NULL);
+			hs_hil_trace_drain(h);
+			if (ecu > 0 && waitpid(ecu, &out->ecu_exit, WNOHANG) == ecu) {
+				out->ecu_exit = WIFEXITED(out->ecu_exit) ? WEXITSTATUS(out->ecu_exit) : -1;
+				ecu = -2; /* reaped: the run goes on to its end */
+			}
+			if (now_s() - shown > 0.25) {
+				shown = now_s();
+				hs_hil_counts hc;
+				hs_hil_counts_get(h, &hc);
+				progress(opts, s, (double)hc.steps / (double)steps);
+			}
+			struct timespec nap = {0, 5 * 1000 * 1000};
+			nanosleep(&nap, NULL);
+		}
+		hs_engine_join(e);
+		hs_hil_trace_drain(h);
+		hs_engine_counts c;
+		hs_engine_counts_get(e, &c);
+		out->counts.overruns = c.overruns;
+		out->counts.missed = c.missed;
+	} else {
+		ecu = spawn_ecu(s, opts, port, dir ? ecu_log : NULL, out->error, sizeof out->error);
+		lockstep_job job = {.h = h};
+		pthread_t th;
+		bool started = ecu >= 0 && pthread_create(&th, NULL, lockstep_main, &job) == 0;
+		double shown = now_s();
+		while (started && !atomic_load(&job.done)) {
+			int status;
+			if (ecu > 0 && waitpid(ecu, &status, WNOHANG) == ecu) {
+				out->ecu_exit = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+				ecu = -2;
+				hs_hil_counts hc;
+				hs_hil_counts_get(h, &hc);
+				if (hc.steps == 0) { /* it died before its first command */
+					snprintf(out->error, sizeof out->error,
+						 "the ECU exited with %d before sending a command", out->ecu_exit);
+					hs_hil_stop(h);
+				}
+			}
+			if (now_s() - shown > 0.25) {
+				shown = now_s();
+				hs_hil_counts hc;
+				hs_hil_counts_get(h, &hc);
+				progress(opts, s, (double)hc.steps / (double)steps);
+			}
+			struct timespec nap = {0, 5 * 1000 * 1000};
+			nanosleep(&nap, NULL);
+		}
+		if (started) {
+			pthread_join(th, NULL);
+			if (job.st == HS_ERR_TIMEOUT && !out->error[0])
+				snprintf(out->error, sizeof out->error,
+					 "no command from the ECU within %d s", START_TIMEOUT_MS / 1000);
+		}
+	}
+	if (ecu > 0)
+		out->ecu_exit = wait_child(ecu, 10.0);
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	out->steps = hc.steps;
+	out->counts.timeouts = hc.timeouts;
+	hs_faults_stats(faults, &out->faults);
+	if (tf) {
+		if (fclose(tf) != 0 && !out->error[0])
+			snprintf(out->error, sizeof out->error, "%.400s: write failed", trace_path);
+		tf = NULL;
+	}
+	out->rows = tr.rows;
+	out->n_rows = tr.n;
+	tr.rows = NULL;
+	if (!out->error[0] && tr.oom)
+		snprintf(out->error, sizeof out->error, "out of memory for the trace rows");
+	if (!out->error[0] && hc.trace_dropped)
+		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", hc.trace_dropped);
+	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
+		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
+	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir) {
+		double end;
+		hs_err oe;
+		if (hs_ecu_log_offset(ecu_log, &out->offset_s, &end, &oe))
+			snprintf(out->error, sizeof out->error, "%s", oe.msg);
+	}
+	out->ran = !out->error[0];
+	if (out->ran)
+		judge(s, out);
+	out->seconds = now_s() - t_start;
+	progress(opts, s, 1.0);
+	hs_engine_free(e);
+	hs_hil_free(h);
+	hs_faults_free(faults);
+	return HS_OK;
+
+config_fail:
+	if (tf)
+		fclose(tf);
+	free(tr.rows);
+	hs_engine_free(e);
+	hs_hil_free(h);
+	hs_faults_free(faults);
+	return st;
+}
+
+void hs_scenario_result_free(hs_scenario_result *r)
+{
+	free(r->rows);
+	r->rows = NULL;
+	r->n_rows = 0;
+}
