@@ -13,6 +13,10 @@ endif()
 set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g")
 
 add_compile_options(-Wall -Wextra -Werror -Wshadow -Wstrict-prototypes)
+# Bit-exactness (replay against the record, SIMD lanes against the scalar
+# path, sim --realtime against sim) needs a*b+c rounded twice, as written:
+# never fused into an FMA behind our back.
+add_compile_options(-ffp-contract=off)
 add_compile_definitions(_GNU_SOURCE)
 option(HS_FUZZ "Build the libFuzzer target (clang); instruments everything for coverage" OFF)
 if(HS_FUZZ)
@@ -42,9 +46,22 @@ add_custom_command(
   DEPENDS ${HS_PRESET_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_presets.cmake
   COMMENT "Embedding motor presets")
 
-add_library(hilsim STATIC
+# ---- the libraries ----
+# libhilsim-ecu: what an ECU links (the wire core, transports, the client);
+# no LAPACK, no INI parser, no CSV. libhilsim: everything else. Each is
+# built once as position-independent objects, then packed shared and
+# static. Symbols are hidden unless marked HS_API.
+set(HS_WIRE_SOURCES src/wire/hs_proto.c src/wire/hs_cobs.c src/wire/hs_crc32.c)
+set(HS_ECU_SOURCES
+  ${HS_WIRE_SOURCES}
   src/util/hs_status.c
+  src/link/hs_transport.c
+  src/link/hs_udp.c
+  src/link/hs_serial.c
+  src/ecu/hs_ecu.c)
+set(HS_LIB_SOURCES
   src/util/hs_format.c
+  src/util/hs_parse.c
   src/util/hs_csv.c
   src/util/hs_profile.c
   src/plant/hs_motor.c
@@ -56,11 +73,6 @@ add_library(hilsim STATIC
   src/rt/hs_stats.c
   src/rt/hs_rt_setup.c
   src/rt/hs_engine.c
-  src/link/hs_proto.c
-  src/link/hs_cobs.c
-  src/link/hs_transport.c
-  src/link/hs_udp.c
-  src/link/hs_serial.c
   src/link/hs_link.c
   src/hil/hs_hil.c
   src/hil/hs_trace.c
@@ -70,17 +82,61 @@ add_library(hilsim STATIC
   src/scenario/hs_faults.c
   src/scenario/hs_assert.c
   src/scenario/hs_scenario_run.c
-  src/ecu/hs_ecu.c
   src/ident/hs_ident.c
   src/ident/hs_excite.c
   src/config/hs_ini.c
   src/config/hs_motor_config.c
   ${HS_PRESETS_C})
-target_include_directories(hilsim PUBLIC ${CMAKE_SOURCE_DIR}/include
-                                  PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
+
 find_package(ZLIB REQUIRED)
-target_link_libraries(hilsim PUBLIC PkgConfig::INIH PkgConfig::LAPACKE ZLIB::ZLIB ${CSV_LIB}
-                      ${M_LIB} Threads::Threads)
+
+add_library(hilsim_ecu_obj OBJECT ${HS_ECU_SOURCES})
+target_include_directories(hilsim_ecu_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>)
+target_compile_definitions(hilsim_ecu_obj PRIVATE HS_WIRE_ZLIB)
+target_link_libraries(hilsim_ecu_obj PRIVATE ZLIB::ZLIB)
+
+add_library(hilsim_obj OBJECT ${HS_LIB_SOURCES})
+target_include_directories(hilsim_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                      PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
+target_link_libraries(hilsim_obj PRIVATE PkgConfig::INIH PkgConfig::LAPACKE)
+set_target_properties(hilsim_ecu_obj hilsim_obj PROPERTIES POSITION_INDEPENDENT_CODE ON
+                      C_VISIBILITY_PRESET hidden)
+
+# ABI version: SOVERSION 0 while the ABI is unstable (see README).
+set(HS_SOVERSION 0)
+foreach(kind shared static)
+  string(TOUPPER ${kind} KIND)
+  add_library(hilsim_ecu_${kind} ${KIND} $<TARGET_OBJECTS:hilsim_ecu_obj>)
+  add_library(hilsim_${kind} ${KIND} $<TARGET_OBJECTS:hilsim_obj>)
+  set_target_properties(hilsim_ecu_${kind} PROPERTIES OUTPUT_NAME hilsim-ecu
+                        EXPORT_NAME ecu$<$<STREQUAL:${kind},static>:_static>)
+  set_target_properties(hilsim_${kind} PROPERTIES OUTPUT_NAME hilsim)
+  foreach(t hilsim_ecu_${kind} hilsim_${kind})
+    target_include_directories(${t} PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                           $<INSTALL_INTERFACE:include>)
+  endforeach()
+endforeach()
+set_target_properties(hilsim_ecu_static PROPERTIES EXPORT_NAME ecu_static)
+set_target_properties(hilsim_ecu_shared PROPERTIES EXPORT_NAME ecu)
+set_target_properties(hilsim_static PROPERTIES EXPORT_NAME hilsim_static)
+set_target_properties(hilsim_shared PROPERTIES EXPORT_NAME hilsim)
+set_target_properties(hilsim_ecu_shared hilsim_shared PROPERTIES VERSION ${PROJECT_VERSION}
+                      SOVERSION ${HS_SOVERSION})
+# libhilsim.so finds libhilsim-ecu.so beside itself, wherever it is installed.
+set_target_properties(hilsim_shared PROPERTIES INSTALL_RPATH "$ORIGIN")
+if(NOT HS_SANITIZE AND NOT HS_FUZZ) # the sanitizer runtimes resolve at load time
+  target_link_options(hilsim_ecu_shared PRIVATE -Wl,--no-undefined)
+  target_link_options(hilsim_shared PRIVATE -Wl,--no-undefined)
+endif()
+target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB)
+target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB)
+target_link_libraries(hilsim_shared PUBLIC hilsim_ecu_shared
+                      PRIVATE PkgConfig::INIH PkgConfig::LAPACKE csv m Threads::Threads)
+target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE csv m
+                      Threads::Threads)
+# The tree's own programs and tests link the static libraries, which also
+# give them the internal (hidden) symbols the white-box tests call.
+add_library(hilsim ALIAS hilsim_static)
 
 add_executable(hilsim_ecu ecu/hilsim_ecu.c)
 set_target_properties(hilsim_ecu PROPERTIES OUTPUT_NAME hilsim-ecu)
@@ -106,8 +162,28 @@ target_link_libraries(bench_link PRIVATE hilsim)
 add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE hilsim)
 
-install(TARGETS hilsim hilsim_cli hilsim_ecu)
-install(DIRECTORY include/hilsim DESTINATION include)
+# ---- install: libraries, headers, pkg-config, a CMake package ----
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS hilsim_ecu_shared hilsim_ecu_static hilsim_shared hilsim_static EXPORT hilsim-targets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hilsim_cli hilsim_ecu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/hilsim DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT hilsim-targets NAMESPACE hilsim:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hilsim)
+configure_package_config_file(cmake/hilsim-config.cmake.in
+  ${CMAKE_BINARY_DIR}/hilsim-config.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hilsim)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/hilsim-config-version.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/hilsim-config.cmake ${CMAKE_BINARY_DIR}/hilsim-config-version.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hilsim)
+file(RELATIVE_PATH HS_PC_UP "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+string(REGEX REPLACE "/$" "" HS_PC_UP "${HS_PC_UP}")
+foreach(pc hilsim hilsim-ecu)
+  configure_file(cmake/${pc}.pc.in ${CMAKE_BINARY_DIR}/${pc}.pc @ONLY)
+  install(FILES ${CMAKE_BINARY_DIR}/${pc}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endforeach()
 
 if(HS_BUILD_TESTS)
   enable_testing()

@@ -1,15 +1,19 @@
 # Thin wrapper over CMake for the README's commands.
-#   make demo   install missing Debian packages, build, run the main job
-#   make test   install missing Debian packages, build, run the whole suite
-#               in the normal build and in an ASan+UBSan build
+#   make demo     install missing Debian packages, build, run the main job
+#   make test     install missing Debian packages, build, run the whole suite
+#                 (format check, then the normal and an ASan+UBSan build)
+#   make install  PREFIX=DIR (default /usr/local): libraries, headers,
+#                 pkg-config files, the CMake package, the programs
 BUILD ?= build
 ASAN_BUILD ?= build-asan
 JOBS ?= $(shell nproc)
+PREFIX ?= /usr/local
 
-.PHONY: all deps build build-asan demo test test-normal test-asan bench clean format
+.PHONY: all deps build build-asan demo test test-format test-normal test-asan bench clean format install
 
 all: build
 
+# The installer checks first, in one dpkg-query, and does nothing when all is there.
 deps:
 	@sh scripts/install-deps.sh
 
@@ -24,6 +28,12 @@ build-asan: deps
 demo: build
 	@sh scripts/demo.sh $(BUILD)
 
+install: build
+	cmake --install $(BUILD) --prefix $(PREFIX)
+
+test-format: deps
+	@clang-format --dry-run -Werror $$(git ls-files '*.c' '*.h' '*.cpp') && echo "clang-format: clean"
+
 test-normal: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
@@ -31,14 +41,14 @@ test-asan: build-asan
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 		ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS)
 
-test: test-normal test-asan
+test: test-format test-normal test-asan
 
 bench: build
 	@sh scripts/install-deps.sh --bench
 	@sh bench/run.sh $(BUILD)
 
 format:
-	clang-format -i $$(git ls-files '*.c' '*.h')
+	clang-format -i $$(git ls-files '*.c' '*.h' '*.cpp')
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD)

@@ -4,16 +4,24 @@
 # Usage: scripts/install-deps.sh [--bench]   (--bench adds rt-tests and stress-ng)
 set -eu
 
-pkgs="cmake make gcc clang pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev zlib1g-dev gnuplot-nox"
+# gcc-arm-none-eabi + libnewlib-arm-none-eabi: the wire core's Cortex-M build test;
+# g++: the C++17 header and consumer tests; clang-format: the format check.
+pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev
+zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils"
 if [ "${1:-}" = "--bench" ]; then
 	pkgs="$pkgs rt-tests stress-ng"
 fi
 
+# The cheap check first: one dpkg-query for every package.
+# shellcheck disable=SC2086
+installed=" $(dpkg-query -W -f='${db:Status-Abbrev}|${Package}\n' $pkgs 2>/dev/null |
+	awk -F'|' '$1 ~ /^ii/ { printf "%s ", $2 }') "
 missing=""
 for p in $pkgs; do
-	if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
-		missing="$missing $p"
-	fi
+	case "$installed" in
+	*" $p "*) ;;
+	*) missing="$missing $p" ;;
+	esac
 done
 
 if [ -z "$missing" ]; then

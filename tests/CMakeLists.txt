@@ -46,3 +46,20 @@ add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${CMAKE_SOURCE_DIR})
 add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_ident.sh
          $<TARGET_FILE:hilsim_cli>)
+
+# Every public header alone, as C11 and as C++17.
+add_test(NAME headers_compile_alone COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/headers/test_headers.sh
+         ${CMAKE_SOURCE_DIR})
+# The wire core, freestanding, for a Cortex-M4.
+add_test(NAME wire_core_cortex_m4 COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/wire/test_wire_freestanding.sh
+         ${CMAKE_SOURCE_DIR})
+# The installed libraries, as a consumer builds against them. Not in the
+# sanitizer build: its libraries need the sanitizer runtimes in every consumer.
+if(NOT HS_SANITIZE)
+  add_test(NAME install_and_consume COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install/test_install.sh
+           ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+endif()
+
+# Tests that run the real-time engine or a real-time closed loop share the
+# two CPUs badly with each other: ctest -j runs them one at a time.
+set_tests_properties(cli_rt cli_hil cli_scenarios PROPERTIES RESOURCE_LOCK realtime_cpu)

@@ -2,12 +2,15 @@
  * input counted by reason with the server still answering, the allow-list,
  * the watchdog, serial end to end, and byte-identical lockstep replies. */
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <pty.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <termios.h>
 #include <unistd.h>
 
+#include "hilsim/cobs.h"
 #include "hilsim/ecu.h"
 #include "hilsim/hil.h"
 #include "hs_test.h"
@@ -337,6 +340,188 @@ static void test_lockstep_replies_are_identical_byte_for_byte(void **state)
 	}
 }
 
+/* One free-run cycle published with the engine's flags pf. */
+static void cycle_flags(hs_hil *h, uint64_t n, unsigned pf)
+{
+	hs_engine_ops ops = hs_hil_engine_ops(h);
+	hs_cycle c = {.n = n, .period_ns = 1000000};
+	ops.step(ops.user, &c);
+	ops.publish(ops.user, &c, pf);
+}
+
+static bool recv_reply(int fd, hs_reply *rep)
+{
+	uint8_t r[600];
+	ssize_t got = recv(fd, r, sizeof r, 0);
+	return got > 0 && hs_proto_decode_reply(r, (size_t)got, rep) == HS_REJ_NONE;
+}
+
+/* --overrun hold: a late cycle's output is not trusted; the reply repeats
+ * the last good one (its counts and sim time, as received before), with
+ * HS_ST_STALE and HS_ST_OVERRUN set and a new sequence number. */
+static void test_hold_policy_repeats_the_last_good_reply_marked_stale(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128];
+	send_to(fd, port, b, command(b, 1, 1, 1.0f));
+	usleep(5000);
+	hs_reply good, held, fresh;
+	for (uint64_t n = 0; n < 20; n++) /* get it turning, so steps change the counts */
+		cycle_flags(h, n, 0);
+	while (recv_reply(fd, &good) && good.h.seq < 19)
+		;
+	assert_int_equal(good.h.seq, 19);
+	assert_int_equal(good.status & (HS_ST_STALE | HS_ST_OVERRUN), 0);
+	cycle_flags(h, 20, HS_PUB_OVERRUN | HS_PUB_STALE);
+	assert_true(recv_reply(fd, &held));
+	assert_int_equal(held.h.seq, 20);
+	assert_int_equal(held.status & (HS_ST_STALE | HS_ST_OVERRUN), HS_ST_STALE | HS_ST_OVERRUN);
+	assert_int_equal(held.sim_time_ns, good.sim_time_ns);
+	assert_int_equal(held.axis[0].count, good.axis[0].count);
+	assert_true(held.axis[0].omega_rad_s == good.axis[0].omega_rad_s);
+	/* the next good cycle shows the plant as it is, unflagged */
+	cycle_flags(h, 21, 0);
+	assert_true(recv_reply(fd, &fresh));
+	assert_int_equal(fresh.status & (HS_ST_STALE | HS_ST_OVERRUN), 0);
+	assert_int_equal(fresh.sim_time_ns, 22u * 1000000u);
+	assert_true(fresh.axis[0].count > good.axis[0].count);
+	close(fd);
+	hs_hil_free(h);
+}
+
+/* --overrun count: the late output goes out as it is, flagged overrun
+ * but not stale. */
+static void test_count_policy_flags_the_overrun_but_sends_the_new_output(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128];
+	send_to(fd, port, b, command(b, 1, 1, 1.0f));
+	usleep(5000);
+	hs_reply r;
+	cycle_flags(h, 0, 0);
+	assert_true(recv_reply(fd, &r));
+	cycle_flags(h, 1, HS_PUB_OVERRUN);
+	assert_true(recv_reply(fd, &r));
+	assert_int_equal(r.status & (HS_ST_STALE | HS_ST_OVERRUN), HS_ST_OVERRUN);
+	assert_int_equal(r.sim_time_ns, 2u * 1000000u);
+	close(fd);
+	hs_hil_free(h);
+}
+
+/* After a stall, a cycle makes its own step and at most HS_HIL_MAX_CATCHUP
+ * late ones; the rest are given up, counted, and never retried. */
+static void test_catch_up_after_a_stall_is_bounded_and_counted(void **state)
+{
+	(void)state;
+	hs_hil_cfg c;
+	hs_hil_cfg_defaults(&c);
+	c.motor = test_preset("re30-48v");
+	c.trace_every = 0;
+	hs_hil *h;
+	hs_err e;
+	assert_int_equal(hs_hil_new(&c, NULL, &h, &e), HS_OK);
+	hs_hil_counts hc;
+	cycle(h, 0);
+	cycle(h, 1);
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.steps, 2);
+	cycle(h, 5); /* 3 cycles skipped: all caught up */
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.steps, 6);
+	assert_int_equal(hc.slipped_steps, 0);
+	cycle(h, 100); /* 93 skipped: 1 + 16 steps, 77 given up */
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.steps, 6 + 1 + HS_HIL_MAX_CATCHUP);
+	assert_int_equal(hc.slipped_steps, 101 - (6 + 1 + HS_HIL_MAX_CATCHUP));
+	cycle(h, 101); /* on time again: one step, no new slip */
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.steps, 6 + 1 + HS_HIL_MAX_CATCHUP + 1);
+	assert_int_equal(hc.slipped_steps, 101 - (6 + 1 + HS_HIL_MAX_CATCHUP));
+	hs_hil_free(h);
+}
+
+/* A serial write that the tty takes only in part keeps the frame's tail
+ * and sends it first: the byte stream never holds a cut frame. The pty is
+ * not read until its buffer is full, then read out while sending more. */
+static void test_serial_short_writes_keep_the_frame_tail(void **state)
+{
+	(void)state;
+	int master, slave;
+	char name[128];
+	assert_int_equal(openpty(&master, &slave, name, NULL, NULL), 0);
+	struct termios tio;
+	tcgetattr(master, &tio);
+	cfmakeraw(&tio);
+	tcsetattr(master, TCSANOW, &tio);
+	fcntl(master, F_SETFL, fcntl(master, F_GETFL) | O_NONBLOCK);
+	hs_link_spec spec;
+	hs_transport *t;
+	hs_err e;
+	char s[160];
+	snprintf(s, sizeof s, "serial:%s:921600", name);
+	assert_int_equal(hs_link_spec_parse(s, true, &spec, &e), HS_OK);
+	assert_int_equal(hs_transport_open_server(&spec, &t, &e), HS_OK);
+	enum { N = 3000 };
+	static bool accepted[N];
+	uint8_t f[HS_PROTO_MAX_FRAME];
+	int refused = 0, sent = 0;
+	static uint8_t stream[1 << 20];
+	size_t got = 0;
+	for (int k = 0; k < N; k++) {
+		hs_reply r = {.h = {.seq = (uint32_t)k}, .n_axes = 16, .reply_flags = HS_REPLY_TELEMETRY};
+		for (int a = 0; a < 16; a++)
+			r.axis[a].count = (int64_t)k * 1000 + a; /* no zero bytes to speak of: long COBS runs */
+		size_t n = hs_proto_encode_reply(&r, f, sizeof f);
+		accepted[k] = hs_transport_send(t, f, n, NULL);
+		refused += !accepted[k];
+		sent += accepted[k];
+		if (k > N / 2) { /* the second half: the reader drains as it goes */
+			ssize_t m;
+			while ((m = read(master, stream + got, sizeof stream - got)) > 0)
+				got += (size_t)m;
+		}
+	}
+	assert_true(refused > 0); /* the buffer did fill: short writes happened */
+	for (int k = 0; k < 50; k++) { /* let the last tail out */
+		hs_peer p;
+		bool bad;
+		uint8_t rb[64];
+		hs_transport_recv(t, rb, sizeof rb, &p, &bad);
+		ssize_t m;
+		while ((m = read(master, stream + got, sizeof stream - got)) > 0)
+			got += (size_t)m;
+		usleep(1000);
+	}
+	/* every accepted frame arrives whole and in order; none other */
+	int next = 0, frames = 0;
+	size_t start = 0;
+	for (size_t i = 0; i < got; i++) {
+		if (stream[i] != 0)
+			continue;
+		uint8_t dec[HS_PROTO_MAX_FRAME];
+		size_t n = hs_cobs_decode(stream + start, i - start, dec, sizeof dec);
+		hs_reply q;
+		if (n == 0 || hs_proto_decode_reply(dec, n, &q) != HS_REJ_NONE)
+			fail_msg("frame %d in the stream (bytes %zu..%zu) is damaged", frames, start, i);
+		while (next < N && !accepted[next])
+			next++;
+		assert_int_equal(q.h.seq, (uint32_t)next);
+		next++;
+		frames++;
+		start = i + 1;
+	}
+	assert_int_equal(frames, sent);
+	hs_transport_close(t);
+	close(master);
+	close(slave);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -345,6 +530,10 @@ int main(void)
 		cmocka_unit_test(test_watchdog_fires_after_n_silent_periods_and_clears_on_resume),
 		cmocka_unit_test(test_serial_over_a_pty_pair_end_to_end),
 		cmocka_unit_test(test_lockstep_replies_are_identical_byte_for_byte),
+		cmocka_unit_test(test_hold_policy_repeats_the_last_good_reply_marked_stale),
+		cmocka_unit_test(test_count_policy_flags_the_overrun_but_sends_the_new_output),
+		cmocka_unit_test(test_catch_up_after_a_stall_is_bounded_and_counted),
+		cmocka_unit_test(test_serial_short_writes_keep_the_frame_tail),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -6,7 +6,10 @@
 
 #include "hilsim/proto.h"
 #include "hs_test.h"
-#include "link/hs_cobs.h"
+#include <zlib.h>
+
+#include "hilsim/cobs.h"
+#include "hilsim/crc32.h"
 
 #ifndef HS_SOURCE_DIR
 #error "HS_SOURCE_DIR must be defined"
@@ -233,6 +236,31 @@ static void test_cobs_matches_the_published_examples(void **state)
 	assert_int_equal(hs_cobs_decode(past, 2, dec, sizeof dec), 0);
 }
 
+/* The freestanding core's CRC against zlib's, an independent
+ * implementation: the check value, random frames of every length up to
+ * the largest, and a CRC continued over two pieces. */
+static void test_core_crc_agrees_with_zlib_on_random_inputs(void **state)
+{
+	(void)state;
+	assert_int_equal(hs_crc32_sw(0, (const uint8_t *)"123456789", 9), 0xCBF43926u);
+	assert_int_equal(hs_crc32_sw(0, NULL, 0), 0u);
+	uint64_t x = 0x9E3779B97F4A7C15u;
+	uint8_t b[2 * HS_PROTO_MAX_FRAME];
+	for (int trial = 0; trial < 2000; trial++) {
+		size_t len = (size_t)(trial % (int)sizeof b);
+		for (size_t k = 0; k < len; k++) {
+			x ^= x << 13, x ^= x >> 7, x ^= x << 17; /* xorshift64 */
+			b[k] = (uint8_t)x;
+		}
+		uint32_t z = (uint32_t)crc32(crc32(0L, Z_NULL, 0), b, (uInt)len);
+		if (hs_crc32_sw(0, b, len) != z)
+			fail_msg("length %zu: core %08x, zlib %08x", len, hs_crc32_sw(0, b, len), z);
+		size_t cut = len / 3;
+		assert_int_equal(hs_crc32_sw(hs_crc32_sw(0, b, cut), b + cut, len - cut), z);
+		assert_int_equal(hs_proto_crc32(b, len), z);
+	}
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -240,6 +268,7 @@ int main(void)
 		cmocka_unit_test(test_frames_round_trip),
 		cmocka_unit_test(test_each_malformed_class_is_rejected_for_its_reason),
 		cmocka_unit_test(test_cobs_matches_the_published_examples),
+		cmocka_unit_test(test_core_crc_agrees_with_zlib_on_random_inputs),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

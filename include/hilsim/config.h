@@ -30,25 +30,25 @@ extern "C" {
 #endif
 
 /* Reads a motor config file. */
-hs_status hs_motor_load_file(const char *path, hs_motor_params *out, hs_err *err);
+HS_API hs_status hs_motor_load_file(const char *path, hs_motor_params *out, hs_err *err);
 
 /* Reads a motor config from text; name is used in messages. */
-hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_params *out,
+HS_API hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_params *out,
 			       hs_err *err);
 
 /* A preset name (see hs_preset_name) or else a file path. */
-hs_status hs_motor_load(const char *file_or_preset, hs_motor_params *out, hs_err *err);
+HS_API hs_status hs_motor_load(const char *file_or_preset, hs_motor_params *out, hs_err *err);
 
 /* Built-in presets: count, i-th name, and the INI text of a name (NULL if
  * unknown). The strings are static. */
-size_t hs_preset_count(void);
-const char *hs_preset_name(size_t i);
-const char *hs_preset_text(const char *name);
+HS_API size_t hs_preset_count(void);
+HS_API const char *hs_preset_name(size_t i);
+HS_API const char *hs_preset_text(const char *name);
 
 /* Writes p as a config file that hs_motor_load_file() reads back exactly
  * (every double with round-trip precision). comment lines go first, each
  * prefixed with "; ". */
-hs_status hs_motor_write(FILE *f, const hs_motor_params *p, const char *comment);
+HS_API hs_status hs_motor_write(FILE *f, const hs_motor_params *p, const char *comment);
 
 #ifdef __cplusplus
 }

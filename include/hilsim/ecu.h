@@ -37,25 +37,25 @@ typedef struct hs_ecu_counts {
 } hs_ecu_counts;
 
 /* link: "udp:ADDR:PORT" (or "udp:PORT" for 127.0.0.1) or "serial:/dev/X[:BAUD]". */
-hs_status hs_ecu_open(const char *link, hs_ecu **out, hs_err *err);
+HS_API hs_status hs_ecu_open(const char *link, hs_ecu **out, hs_err *err);
 /* On an open transport (the ECU takes ownership), e.g. a pty master. */
-hs_status hs_ecu_open_transport(hs_transport *t, hs_ecu **out, hs_err *err);
-void hs_ecu_close(hs_ecu *e);
+HS_API hs_status hs_ecu_open_transport(hs_transport *t, hs_ecu **out, hs_err *err);
+HS_API void hs_ecu_close(hs_ecu *e);
 
 /* Sends duty[0..n_axes) with the next sequence number (returned in *seq
  * if non-NULL) and time_ns as the sender's time (0: CLOCK_MONOTONIC). */
-hs_status hs_ecu_send(hs_ecu *e, const double *duty, unsigned n_axes, uint64_t time_ns,
+HS_API hs_status hs_ecu_send(hs_ecu *e, const double *duty, unsigned n_axes, uint64_t time_ns,
 		      uint32_t *seq);
 
 /* Waits up to timeout_ms (0: do not wait) for one valid reply. HS_OK with
  * *out filled; HS_ERR_TIMEOUT if none came; HS_ERR_PROTO if hilsim
  * answered with an error frame (err says why). */
-hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err);
+HS_API hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err);
 
 /* The bytes of the last valid reply, for logs that must be byte-exact. */
-const uint8_t *hs_ecu_last_frame(const hs_ecu *e, size_t *len);
+HS_API const uint8_t *hs_ecu_last_frame(const hs_ecu *e, size_t *len);
 
-void hs_ecu_counts_get(const hs_ecu *e, hs_ecu_counts *out);
+HS_API void hs_ecu_counts_get(const hs_ecu *e, hs_ecu_counts *out);
 
 #ifdef __cplusplus
 }

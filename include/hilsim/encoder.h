@@ -8,6 +8,7 @@
 #ifndef HILSIM_ENCODER_H
 #define HILSIM_ENCODER_H
 
+#include "hilsim/status.h"
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -17,23 +18,23 @@ extern "C" {
 
 /* Count from a position of rev whole turns plus frac_rev in [0, 1).
  * floor, not truncation: counts go down through zero as -1, -2, ... */
-int64_t hs_encoder_count(int64_t rev, double frac_rev, uint32_t cpr);
+HS_API int64_t hs_encoder_count(int64_t rev, double frac_rev, uint32_t cpr);
 
 /* The counter register of `bits` (16, 32, 64) as hardware timers show it:
  * the count modulo 2^bits, read as a two's-complement signed value. */
-int64_t hs_encoder_wrap(int64_t count, unsigned bits);
+HS_API int64_t hs_encoder_wrap(int64_t count, unsigned bits);
 
 /* Largest count change per sample the counter can represent without
  * ambiguity: 2^(bits-1) - 1. A larger change sets the saturated flag. */
-int64_t hs_encoder_max_delta(unsigned bits);
+HS_API int64_t hs_encoder_max_delta(unsigned bits);
 
 /* Quadrature x4 state: count mod 4 -> (A,B) = 00, 10, 11, 01. Counting up,
  * A leads B. Bit 0 of the result is A, bit 1 is B. */
-unsigned hs_encoder_ab(int64_t count);
+HS_API unsigned hs_encoder_ab(int64_t count);
 
 /* Index pulse: high for the one count per revolution where count mod cpr
  * is 0. */
-bool hs_encoder_index(int64_t count, uint32_t cpr);
+HS_API bool hs_encoder_index(int64_t count, uint32_t cpr);
 
 #ifdef __cplusplus
 }

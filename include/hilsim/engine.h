@@ -54,7 +54,7 @@ typedef struct hs_clock {
 } hs_clock;
 
 /* CLOCK_MONOTONIC with clock_nanosleep(TIMER_ABSTIME). */
-hs_clock hs_clock_monotonic(void);
+HS_API hs_clock hs_clock_monotonic(void);
 
 /* What one cycle is. */
 typedef struct hs_cycle {
@@ -96,7 +96,7 @@ typedef struct hs_engine_cfg {
 
 /* Defaults: 1 ms period, sleep, count + skip, no RT set-up, 64 Ki ring,
  * 1000 bins, 100 us hybrid margin. */
-void hs_engine_cfg_defaults(hs_engine_cfg *c);
+HS_API void hs_engine_cfg_defaults(hs_engine_cfg *c);
 
 /* Exact counters, readable from any thread while running. */
 typedef struct hs_engine_counts {
@@ -140,36 +140,36 @@ typedef struct hs_engine hs_engine; /* opaque */
 /* Validates cfg (errors name the field and value), allocates the ring and
  * histograms, and does the process-wide RT set-up (mlockall, dma latency).
  * Init time. */
-hs_status hs_engine_new(const hs_engine_cfg *cfg, const hs_engine_ops *ops, hs_engine **out,
+HS_API hs_status hs_engine_new(const hs_engine_cfg *cfg, const hs_engine_ops *ops, hs_engine **out,
 			hs_err *err);
-void hs_engine_free(hs_engine *e);
+HS_API void hs_engine_free(hs_engine *e);
 
 /* Starts the real-time thread: it applies affinity and priority to itself,
  * reports, and (unless require_rt failed, which returns HS_ERR_PERM with
  * the failing step in err) runs the loop. */
-hs_status hs_engine_start(hs_engine *e, hs_err *err);
+HS_API hs_status hs_engine_start(hs_engine *e, hs_err *err);
 
 /* The RT set-up report, complete once hs_engine_start returned. */
-const hs_rt_report *hs_engine_rt_report(const hs_engine *e);
+HS_API const hs_rt_report *hs_engine_rt_report(const hs_engine *e);
 
 /* Asks the loop to stop after the current cycle. Any thread; also safe
  * from a signal handler (one atomic store). */
-void hs_engine_stop(hs_engine *e);
+HS_API void hs_engine_stop(hs_engine *e);
 
 /* Moves waiting timing records into the stats; returns how many. If sink
  * is non-NULL it also sees each record. Call from one ordinary thread. */
-size_t hs_engine_drain(hs_engine *e, void (*sink)(void *ctx, const hs_cycle_record *r),
+HS_API size_t hs_engine_drain(hs_engine *e, void (*sink)(void *ctx, const hs_cycle_record *r),
 		       void *ctx);
 
 /* True while the loop runs. */
-bool hs_engine_running(const hs_engine *e);
+HS_API bool hs_engine_running(const hs_engine *e);
 
 /* Waits for the loop's end, then drains what is left. HS_OK for a clean
  * stop; HS_ERR_TIMEOUT if the stop policy ended the run on an overrun. */
-hs_status hs_engine_join(hs_engine *e);
+HS_API hs_status hs_engine_join(hs_engine *e);
 
-void hs_engine_counts_get(const hs_engine *e, hs_engine_counts *out);
-const hs_engine_stats *hs_engine_stats_get(const hs_engine *e);
+HS_API void hs_engine_counts_get(const hs_engine *e, hs_engine_counts *out);
+HS_API const hs_engine_stats *hs_engine_stats_get(const hs_engine *e);
 
 /* Page faults taken by the RT thread from the end of the grace period (or
  * the 100th cycle) to the end of the loop. Neither read is in the loop:
@@ -177,12 +177,12 @@ const hs_engine_stats *hs_engine_stats_get(const hs_engine *e);
  * draining thread reads the thread's /proc stat when the warm-up's last
  * record comes through (so the start is a few cycles late). Call after
  * hs_engine_join(). */
-void hs_engine_page_faults(const hs_engine *e, long *minor, long *major);
+HS_API void hs_engine_page_faults(const hs_engine *e, long *minor, long *major);
 
-const char *hs_wake_mode_name(hs_wake_mode m);
-hs_status hs_wake_mode_from_name(const char *s, hs_wake_mode *out);
-const char *hs_overrun_policy_name(hs_overrun_policy p);
-hs_status hs_overrun_policy_from_name(const char *s, hs_overrun_policy *out);
+HS_API const char *hs_wake_mode_name(hs_wake_mode m);
+HS_API hs_status hs_wake_mode_from_name(const char *s, hs_wake_mode *out);
+HS_API const char *hs_overrun_policy_name(hs_overrun_policy p);
+HS_API hs_status hs_overrun_policy_from_name(const char *s, hs_overrun_policy *out);
 
 #ifdef __cplusplus
 }

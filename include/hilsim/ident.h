@@ -41,8 +41,8 @@ typedef struct hs_log_opts {
  * or voltage_V; counts or theta_rad; current_A if present is used. Errors
  * name the file, line and column: missing columns, NaN, non-monotonic or
  * non-uniform time, too short. */
-hs_status hs_log_read(const char *path, const hs_log_opts *o, hs_log *out, hs_err *err);
-void hs_log_free(hs_log *l);
+HS_API hs_status hs_log_read(const char *path, const hs_log_opts *o, hs_log *out, hs_err *err);
+HS_API void hs_log_free(hs_log *l);
 
 typedef struct hs_estimate {
 	double value, se; /* estimate and standard error */
@@ -70,17 +70,17 @@ typedef struct hs_ident_result {
 
 /* Fits the log. HS_ERR_INVALID with a message when the log cannot
  * identify anything (no excitation, too short). */
-hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result *out,
+HS_API hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result *out,
 		      hs_err *err);
 
 /* The motor config the result stands for (needs r->individual). */
-hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_motor_params *out,
+HS_API hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_motor_params *out,
 			  hs_err *err);
 
 /* Re-simulates mp on the log's voltage from rest and returns the NRMSE of
  * the step-average speed over rows [first, first + count): the RMS error
  * divided by the measured speed's range. */
-double hs_ident_validate(const hs_log *log, const hs_motor_params *mp, size_t first, size_t count);
+HS_API double hs_ident_validate(const hs_log *log, const hs_motor_params *mp, size_t first, size_t count);
 
 /* Excitation profiles (hilsim excite). */
 typedef enum hs_excite_kind { HS_EXC_PRBS, HS_EXC_CHIRP, HS_EXC_MULTISINE, HS_EXC_STEPS } hs_excite_kind;
@@ -93,7 +93,7 @@ typedef struct hs_excite_opts {
 } hs_excite_opts;
 
 /* Duty at sample k, for k = 0 .. duration/dt. Deterministic for a seed. */
-hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err);
+HS_API hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err);
 
 #ifdef __cplusplus
 }

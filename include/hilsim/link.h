@@ -42,39 +42,39 @@ typedef struct hs_link_counts {
 typedef struct hs_link hs_link; /* opaque */
 
 /* Parses "a.b.c.d[,e.f.g.h...]" into cfg's allow-list. */
-hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err);
+HS_API hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err);
 
 /* Takes ownership of t. Init time. */
-hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs_err *err);
-void hs_link_free(hs_link *l);
+HS_API hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs_err *err);
+HS_API void hs_link_free(hs_link *l);
 
 /* Receives frames until one valid command is decoded (true), nothing is
  * waiting, or *frames_left frames were read (false); each frame read,
  * valid or not, takes one from *frames_left. RT-safe. */
-bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left);
+HS_API bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left);
 
 /* hs_link_recv without a budget: reads until a valid command or nothing
  * waits. For tests and tools, not for the cycle (a flood would keep it
  * reading). RT-safe otherwise. */
-bool hs_link_recv_one(hs_link *l, hs_command *cmd);
+HS_API bool hs_link_recv_one(hs_link *l, hs_command *cmd);
 
 /* Waits up to timeout_ms for the transport to become readable (poll(2)).
  * Not for the real-time thread; lockstep uses it. */
-bool hs_link_wait(hs_link *l, int timeout_ms);
+HS_API bool hs_link_wait(hs_link *l, int timeout_ms);
 
 /* Encodes and sends a reply to the last valid peer. False if no peer has
  * spoken yet or the send failed (counted). RT-safe. */
-bool hs_link_send_reply(hs_link *l, const hs_reply *r);
+HS_API bool hs_link_send_reply(hs_link *l, const hs_reply *r);
 
 /* Sends an already encoded frame to the last valid peer (fault injection
  * passes replies through here). RT-safe. */
-bool hs_link_send_frame(hs_link *l, const uint8_t *frame, size_t len);
+HS_API bool hs_link_send_frame(hs_link *l, const uint8_t *frame, size_t len);
 
 /* True once a valid command has arrived (so a reply has somewhere to go). */
-bool hs_link_has_peer(const hs_link *l);
+HS_API bool hs_link_has_peer(const hs_link *l);
 
-void hs_link_counts_get(const hs_link *l, hs_link_counts *out);
-hs_transport *hs_link_transport(hs_link *l);
+HS_API void hs_link_counts_get(const hs_link *l, hs_link_counts *out);
+HS_API hs_transport *hs_link_transport(hs_link *l);
 
 #ifdef __cplusplus
 }

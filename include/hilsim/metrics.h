@@ -25,7 +25,7 @@ typedef struct hs_step_metrics {
 /* y sampled at t (n samples, t increasing); the window is [t_step, t_end).
  * band is a fraction (0.02 for a 2 % band). HS_ERR_INVALID if the window
  * holds fewer than 2 samples or from == to. */
-hs_status hs_step_metrics_compute(const double *t, const double *y, size_t n, double t_step,
+HS_API hs_status hs_step_metrics_compute(const double *t, const double *y, size_t n, double t_step,
 				  double t_end, double from, double to, double band,
 				  hs_step_metrics *out);
 

@@ -39,19 +39,19 @@ typedef struct hs_motor_params {
 /* Defaults for the optional keys (b = 0, tau_coulomb = 0, gear 1, 32-bit
  * counter, unipolar). Required fields are set to NaN/0 so that validation
  * catches whatever the caller forgets. */
-void hs_motor_params_defaults(hs_motor_params *p);
+HS_API void hs_motor_params_defaults(hs_motor_params *p);
 
 /* Checks every field; on error names the field and the bad value. Any thread. */
-hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err);
+HS_API hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err);
 
 /* Name of a duty mode ("unipolar"), and its inverse. */
-const char *hs_duty_mode_name(hs_duty_mode m);
-hs_status hs_duty_mode_from_name(const char *name, hs_duty_mode *out);
+HS_API const char *hs_duty_mode_name(hs_duty_mode m);
+HS_API hs_status hs_duty_mode_from_name(const char *name, hs_duty_mode *out);
 
 /* Steady-state figures that follow from the parameters in closed form,
  * used for reports and sanity checks. Units in the names. */
-double hs_motor_stall_current_A(const hs_motor_params *p);
-double hs_motor_mech_time_constant_s(const hs_motor_params *p);
+HS_API double hs_motor_stall_current_A(const hs_motor_params *p);
+HS_API double hs_motor_mech_time_constant_s(const hs_motor_params *p);
 
 #ifdef __cplusplus
 }

@@ -71,54 +71,54 @@ typedef struct hs_axis_counters {
 } hs_axis_counters;
 
 /* Allocates a bank of n_axes (>= 1) axes, all unconfigured. Init time. */
-hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err);
-void hs_plant_free(hs_plant *p);
-size_t hs_plant_axes(const hs_plant *p);
+HS_API hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err);
+HS_API void hs_plant_free(hs_plant *p);
+HS_API size_t hs_plant_axes(const hs_plant *p);
 
 /* Validates p, discretises it for solver s at dt_s (see hs_discretize) and
  * installs it on one axis, with the state reset to rest at angle 0. The
  * step size is shared: every axis of a bank must use the same dt_s.
  * The parameters are copied. Init time. */
-hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp, hs_solver s,
+HS_API hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp, hs_solver s,
 			     double dt_s, bool force, hs_err *err);
 
 /* Installs coefficients d (from hs_discretize with the bank's dt) and the
  * parameters of mp on one axis without touching its state: a fault that
  * changes R or the friction mid-run swaps in a set computed before the
  * loop. RT-safe (copies numbers). */
-void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *d, const hs_motor_params *mp);
+HS_API void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *d, const hs_motor_params *mp);
 
 /* Holds the rotor still (locked-rotor fault) or releases it. RT-safe. */
-void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked);
+HS_API void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked);
 
 /* Supply voltage used from the next step on (battery events). RT-safe. */
-void hs_plant_set_vbat(hs_plant *p, size_t axis, double vbat_V);
+HS_API void hs_plant_set_vbat(hs_plant *p, size_t axis, double vbat_V);
 
 /* Steps every axis once. duty[k] is axis k's duty; load_Nm may be NULL (no
  * load) or give the load torque at the output shaft. If pre is non-NULL,
  * pre[k] receives axis k's sample at the start of the step. The arrays hold
  * hs_plant_axes() entries and are only read/written during the call.
  * RT-safe: no allocation, no system call. */
-void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_axis_sample *pre);
+HS_API void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_axis_sample *pre);
 
 /* As hs_plant_step, for axes first..first+count-1 only, with the arrays
  * indexed from `first` as well. Ranges that do not overlap may be stepped
  * from different threads at once. */
-void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *duty,
+HS_API void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *duty,
 			 const double *load_Nm, hs_axis_sample *pre);
 
 /* Reads one axis's sensor view. RT-safe. */
-void hs_plant_sensor(const hs_plant *p, size_t axis, hs_axis_sensor *out);
+HS_API void hs_plant_sensor(const hs_plant *p, size_t axis, hs_axis_sensor *out);
 
 /* Raw 64-bit count and the angle in radians (revolutions kept exactly as an
  * integer plus a fraction; see docs/plant.md). RT-safe. */
-int64_t hs_plant_count_raw(const hs_plant *p, size_t axis);
-double hs_plant_theta_rad(const hs_plant *p, size_t axis);
+HS_API int64_t hs_plant_count_raw(const hs_plant *p, size_t axis);
+HS_API double hs_plant_theta_rad(const hs_plant *p, size_t axis);
 
-void hs_plant_counters(const hs_plant *p, size_t axis, hs_axis_counters *out);
+HS_API void hs_plant_counters(const hs_plant *p, size_t axis, hs_axis_counters *out);
 
 /* Number of steps taken since configuration; sim time is t0 + steps*dt. */
-uint64_t hs_plant_steps(const hs_plant *p);
+HS_API uint64_t hs_plant_steps(const hs_plant *p);
 
 #ifdef __cplusplus
 }

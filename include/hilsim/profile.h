@@ -23,22 +23,22 @@ typedef struct hs_profile {
 
 /* Parses "T=V,T~V,...": T=V steps to V at T seconds, T~V ramps to reach V
  * at T. Times >= 0 and strictly increasing. */
-hs_status hs_profile_parse(const char *list, hs_profile *out, hs_err *err);
+HS_API hs_status hs_profile_parse(const char *list, hs_profile *out, hs_err *err);
 
 /* Time of the last point (0 when empty). */
-double hs_profile_end_s(const hs_profile *p);
+HS_API double hs_profile_end_s(const hs_profile *p);
 
 /* Reads columns time_col and value_col of a CSV file, and an optional
  * column "ramp" (1 = ramp to this point). Times must be >= 0 and strictly
  * increasing; errors name file and line. */
-hs_status hs_profile_load_csv(const char *path, const char *time_col, const char *value_col,
+HS_API hs_status hs_profile_load_csv(const char *path, const char *time_col, const char *value_col,
 			      hs_profile *out, hs_err *err);
-void hs_profile_free(hs_profile *p);
+HS_API void hs_profile_free(hs_profile *p);
 
 /* Value at time t_s. *cursor starts at 0 and only moves forward, so t_s
  * must not decrease between calls with the same cursor. A point counts as
  * reached within 1e-9 s, so t = n*dt rounding does not delay a switch by a
  * step. */
-double hs_profile_at(const hs_profile *p, size_t *cursor, double t_s);
+HS_API double hs_profile_at(const hs_profile *p, size_t *cursor, double t_s);
 
 #endif

@@ -77,7 +77,7 @@ typedef enum hs_reject {
 	HS_REJ_COUNT
 } hs_reject;
 
-const char *hs_reject_name(hs_reject r); /* "short", "bad_crc", ... */
+HS_API const char *hs_reject_name(hs_reject r); /* "short", "bad_crc", ... */
 
 typedef struct hs_msg_header {
 	uint8_t version;
@@ -118,32 +118,32 @@ typedef struct hs_error_msg {
 } hs_error_msg;
 
 /* Frame sizes. */
-size_t hs_proto_command_size(unsigned n_axes);
-size_t hs_proto_reply_size(unsigned n_axes, bool telemetry);
-size_t hs_proto_error_size(void);
+HS_API size_t hs_proto_command_size(unsigned n_axes);
+HS_API size_t hs_proto_reply_size(unsigned n_axes, bool telemetry);
+HS_API size_t hs_proto_error_size(void);
 
 /* CRC-32/ISO-HDLC of len bytes (zlib's crc32). */
-uint32_t hs_proto_crc32(const uint8_t *p, size_t len);
+HS_API uint32_t hs_proto_crc32(const uint8_t *p, size_t len);
 
 /* Encoders write a whole frame (CRC included) into buf and return its
  * size, or 0 if cap is too small or the message is out of range. */
-size_t hs_proto_encode_command(const hs_command *m, uint8_t *buf, size_t cap);
-size_t hs_proto_encode_reply(const hs_reply *m, uint8_t *buf, size_t cap);
-size_t hs_proto_encode_error(const hs_error_msg *m, uint8_t *buf, size_t cap);
+HS_API size_t hs_proto_encode_command(const hs_command *m, uint8_t *buf, size_t cap);
+HS_API size_t hs_proto_encode_reply(const hs_reply *m, uint8_t *buf, size_t cap);
+HS_API size_t hs_proto_encode_error(const hs_error_msg *m, uint8_t *buf, size_t cap);
 
 /* Reads the fixed header of any frame without checking the rest; what the
  * decoders below do first. Returns the reject reason (HS_REJ_NONE if the
  * frame is long enough, has the magic and a valid CRC). Checks in this
  * order: short, magic, CRC, version. */
-hs_reject hs_proto_check(const uint8_t *buf, size_t len, hs_msg_header *h);
+HS_API hs_reject hs_proto_check(const uint8_t *buf, size_t len, hs_msg_header *h);
 
 /* Full decoders. A version other than HS_PROTO_VERSION gives
  * HS_REJ_VERSION with out->h filled, so the caller can answer with an
  * error frame. expect_axes: 0 accepts 1..16 axes, else exactly that many. */
-hs_reject hs_proto_decode_command(const uint8_t *buf, size_t len, unsigned expect_axes,
+HS_API hs_reject hs_proto_decode_command(const uint8_t *buf, size_t len, unsigned expect_axes,
 				  hs_command *out);
-hs_reject hs_proto_decode_reply(const uint8_t *buf, size_t len, hs_reply *out);
-hs_reject hs_proto_decode_error(const uint8_t *buf, size_t len, hs_error_msg *out);
+HS_API hs_reject hs_proto_decode_reply(const uint8_t *buf, size_t len, hs_reply *out);
+HS_API hs_reject hs_proto_decode_error(const uint8_t *buf, size_t len, hs_error_msg *out);
 
 #ifdef __cplusplus
 }

@@ -108,13 +108,13 @@ typedef struct hs_scenario {
 } hs_scenario;
 
 /* Parses and validates a scenario file. Init time. */
-hs_status hs_scenario_load(const char *path, hs_scenario *out, hs_err *err);
-void hs_scenario_free(hs_scenario *s);
+HS_API hs_status hs_scenario_load(const char *path, hs_scenario *out, hs_err *err);
+HS_API void hs_scenario_free(hs_scenario *s);
 
 /* Writes the catalogue of fault, event and assertion kinds (--list). */
-void hs_scenario_list(FILE *f);
+HS_API void hs_scenario_list(FILE *f);
 
-const char *hs_fault_kind_name(hs_fault_kind k);
+HS_API const char *hs_fault_kind_name(hs_fault_kind k);
 
 /* ---- at run time ---- */
 
@@ -123,10 +123,10 @@ typedef struct hs_faults hs_faults; /* opaque: the run-time state of a scenario'
 /* Builds the hooks for a session with motors mp[0..s->axes) at step dt_s: precomputes
  * the coefficient sets the electrical and mechanical faults switch to,
  * and seeds the random generator. Init time. */
-hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
+HS_API hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
 			double dt_s, hs_faults **out, hs_err *err);
-void hs_faults_free(hs_faults *f);
-hs_hil_hooks hs_faults_hooks(hs_faults *f);
+HS_API void hs_faults_free(hs_faults *f);
+HS_API hs_hil_hooks hs_faults_hooks(hs_faults *f);
 
 /* Counters of what the faults did (for the summary and the tests). */
 typedef struct hs_fault_stats {
@@ -134,7 +134,7 @@ typedef struct hs_fault_stats {
 	uint64_t encoder_dropped, replies_dropped, replies_corrupted, replies_duplicated,
 		replies_reordered, replies_delayed;
 } hs_fault_stats;
-void hs_faults_stats(const hs_faults *f, hs_fault_stats *out);
+HS_API void hs_faults_stats(const hs_faults *f, hs_fault_stats *out);
 
 /* The result of one assertion. */
 typedef struct hs_assert_result {
@@ -151,7 +151,7 @@ typedef struct hs_run_counts {
 /* Evaluates assertion a on a trace (plant time t, axis 0). The setpoint
  * profile is in the ECU's time, which is plant time - offset_s (0 in
  * lockstep). Fault windows are in plant time. */
-void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t,
+HS_API void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t,
 		    const double *speed_rpm, const double *duty, const double *current_A, size_t n,
 		    const hs_profile *setpoint, double offset_s, const hs_run_counts *c,
 		    hs_assert_result *out);

@@ -46,20 +46,20 @@ typedef struct hs_discrete {
 	double i_omega;
 } hs_discrete;
 
-const char *hs_solver_name(hs_solver s);
-hs_status hs_solver_from_name(const char *name, hs_solver *out);
+HS_API const char *hs_solver_name(hs_solver s);
+HS_API hs_status hs_solver_from_name(const char *name, hs_solver *out);
 
 /* Largest dt for which forward Euler is stable for these parameters, in
  * seconds: min over the eigenvalues lambda of the continuous model (with
  * the rotor moving, and held by friction) of -2 Re(lambda)/|lambda|^2,
  * which is 2/|lambda| for a real eigenvalue. Any thread. */
-double hs_euler_dt_limit_s(const hs_motor_params *p);
+HS_API double hs_euler_dt_limit_s(const hs_motor_params *p);
 
 /* Fills d for parameters p, solver s and step dt_s. Refuses forward Euler
  * at dt >= hs_euler_dt_limit_s() with HS_ERR_UNSTABLE and a message giving
  * the limit in seconds, unless force is true. Init time only (not RT-safe:
  * it may call LAPACK). */
-hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool force,
+HS_API hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool force,
 			hs_discrete *d, hs_err *err);
 
 #ifdef __cplusplus

@@ -6,6 +6,7 @@
 #ifndef HILSIM_STATS_H
 #define HILSIM_STATS_H
 
+#include "hilsim/status.h"
 #include <stddef.h>
 #include <stdint.h>
 
@@ -24,18 +25,18 @@ typedef struct hs_stats {
 } hs_stats;
 
 /* bins must hold n_bins entries and outlive s; they are zeroed here. */
-void hs_stats_init(hs_stats *s, uint64_t *bins, size_t n_bins);
-void hs_stats_add(hs_stats *s, int64_t v_ns);
+HS_API void hs_stats_init(hs_stats *s, uint64_t *bins, size_t n_bins);
+HS_API void hs_stats_add(hs_stats *s, int64_t v_ns);
 
 /* Mean in ns (0 when empty). */
-double hs_stats_avg_ns(const hs_stats *s);
+HS_API double hs_stats_avg_ns(const hs_stats *s);
 
 /* The q-quantile (0 < q <= 1) by nearest rank: the smallest value x with
  * at least ceil(q*n) samples <= x, to the histogram's resolution. Returns
  * the lower edge, in ns, of the 1 us bin that holds that sample, so it is
  * floor(x in us) * 1000; -1 if the sample is below 0, and the exact max
  * when it lies in the overflow. 0 when empty. */
-int64_t hs_stats_quantile_ns(const hs_stats *s, double q);
+HS_API int64_t hs_stats_quantile_ns(const hs_stats *s, double q);
 
 #ifdef __cplusplus
 }

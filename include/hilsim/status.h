@@ -40,10 +40,10 @@ typedef struct hs_err {
 } hs_err;
 
 /* Short fixed name of a status ("invalid argument"). Any thread. */
-const char *hs_status_str(hs_status s);
+HS_API const char *hs_status_str(hs_status s);
 
 /* printf-style helper that fills err (if non-NULL) and returns code. */
-hs_status hs_fail(hs_err *err, hs_status code, const char *fmt, ...)
+HS_API hs_status hs_fail(hs_err *err, hs_status code, const char *fmt, ...)
 	__attribute__((format(printf, 3, 4)));
 
 #ifdef __cplusplus

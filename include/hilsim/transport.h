@@ -47,33 +47,33 @@ typedef struct hs_link_spec {
 
 /* Parses a link spec (see above). server selects the default address
  * (127.0.0.1) for "udp:PORT". Errors name the spec and what is wrong. */
-hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, hs_err *err);
+HS_API hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, hs_err *err);
 
 /* Server side: binds (udp) or opens the tty (serial). */
-hs_status hs_transport_open_server(const hs_link_spec *s, hs_transport **out, hs_err *err);
+HS_API hs_status hs_transport_open_server(const hs_link_spec *s, hs_transport **out, hs_err *err);
 /* Client side: an ephemeral udp socket aimed at the server, or the tty. */
-hs_status hs_transport_open_client(const hs_link_spec *s, hs_transport **out, hs_err *err);
+HS_API hs_status hs_transport_open_client(const hs_link_spec *s, hs_transport **out, hs_err *err);
 /* Serial on an already open tty fd (the master side of a pty pair, say);
  * the transport takes ownership. */
-hs_status hs_transport_open_serial_fd(int fd, unsigned baud, bool raw, hs_transport **out,
+HS_API hs_status hs_transport_open_serial_fd(int fd, unsigned baud, bool raw, hs_transport **out,
 				      hs_err *err);
-void hs_transport_close(hs_transport *t);
+HS_API void hs_transport_close(hs_transport *t);
 
 /* One frame into buf, or 0 when nothing is waiting; -1 on a hard error.
  * *bad_framing is set (and the frame dropped, 0 returned) when a frame
  * exceeds cap or fails COBS decoding (serial). from may be NULL. */
-ssize_t hs_transport_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from,
+HS_API ssize_t hs_transport_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from,
 			  bool *bad_framing);
 
 /* Sends one frame (to `to` for udp; NULL = the client's server). Returns
  * false if it could not be sent now (full buffer): the frame is dropped. */
-bool hs_transport_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to);
+HS_API bool hs_transport_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to);
 
 /* The descriptor, for poll(). */
-int hs_transport_fd(const hs_transport *t);
-hs_transport_kind hs_transport_kind_of(const hs_transport *t);
+HS_API int hs_transport_fd(const hs_transport *t);
+HS_API hs_transport_kind hs_transport_kind_of(const hs_transport *t);
 /* The bound local port (udp), for "udp:0". */
-unsigned hs_transport_local_port(const hs_transport *t);
+HS_API unsigned hs_transport_local_port(const hs_transport *t);
 
 #ifdef __cplusplus
 }

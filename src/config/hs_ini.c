@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../util/hs_parse.h"
 #include "hs_ini.h"
 
 typedef struct reader {
@@ -76,40 +77,6 @@ hs_status hs_ini_parse_string(const char *text, const char *name, hs_ini_handler
 	return HS_OK;
 }
 
-hs_status hs_read_file(const char *path, char **out, hs_err *err)
-{
-	*out = NULL;
-	FILE *f = fopen(path, "rb");
-	if (!f)
-		return hs_fail(err, HS_ERR_IO, "%s: %s", path, strerror(errno));
-	size_t cap = 4096, len = 0;
-	char *buf = malloc(cap);
-	while (buf) {
-		len += fread(buf + len, 1, cap - len - 1, f);
-		if (len < cap - 1)
-			break;
-		char *bigger = realloc(buf, cap * 2);
-		if (!bigger) {
-			free(buf);
-			buf = NULL;
-			break;
-		}
-		buf = bigger;
-		cap *= 2;
-	}
-	int failed = ferror(f);
-	fclose(f);
-	if (!buf)
-		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
-	if (failed) {
-		free(buf);
-		return hs_fail(err, HS_ERR_IO, "%s: read error", path);
-	}
-	buf[len] = '\0';
-	*out = buf;
-	return HS_OK;
-}
-
 hs_status hs_ini_parse_file(const char *path, hs_ini_handler h, void *user, hs_err *err)
 {
 	char *text;
@@ -119,29 +86,4 @@ hs_status hs_ini_parse_file(const char *path, hs_ini_handler h, void *user, hs_e
 	st = hs_ini_parse_string(text, path, h, user, err);
 	free(text);
 	return st;
-}
-
-hs_status hs_parse_double(const char *s, double *out)
-{
-	char *end;
-	errno = 0;
-	double v = strtod(s, &end);
-	/* ERANGE with a tiny result is underflow to a subnormal: a fine value */
-	if (end == s || *end != '\0' || !isfinite(v) || (errno == ERANGE && fabs(v) > 1.0))
-		return HS_ERR_PARSE;
-	*out = v;
-	return HS_OK;
-}
-
-hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out)
-{
-	char *end;
-	errno = 0;
-	if (*s == '-' || *s == '+' || *s == '\0')
-		return HS_ERR_PARSE;
-	unsigned long v = strtoul(s, &end, 10);
-	if (*end != '\0' || errno == ERANGE || v > max)
-		return HS_ERR_PARSE;
-	*out = v;
-	return HS_OK;
 }

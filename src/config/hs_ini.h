@@ -3,6 +3,7 @@
 #ifndef HS_INI_H
 #define HS_INI_H
 
+#include "../util/hs_parse.h"
 #include "hilsim/status.h"
 
 /* Called for each key, with the line of the key and of its [section]
@@ -17,13 +18,5 @@ typedef hs_status (*hs_ini_handler)(void *user, const char *section, const char 
 hs_status hs_ini_parse_string(const char *text, const char *name, hs_ini_handler h, void *user,
 			      hs_err *err);
 hs_status hs_ini_parse_file(const char *path, hs_ini_handler h, void *user, hs_err *err);
-
-/* Strict number parsing for values: the whole string must be a finite
- * number. */
-hs_status hs_parse_double(const char *s, double *out);
-hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out);
-
-/* Reads a whole file into a new NUL-terminated buffer (caller frees). */
-hs_status hs_read_file(const char *path, char **out, hs_err *err);
 
 #endif

@@ -6,13 +6,26 @@
 #include <termios.h>
 #include <unistd.h>
 
-#include "hilsim/proto.h"
-#include "hs_cobs.h"
 #include "hs_transport_impl.h"
+
+/* Writes what is left of the pending frame; true when nothing is left. */
+static bool flush_tail(hs_transport *t)
+{
+	while (t->tx_off < t->tx_len) {
+		ssize_t w = write(t->fd, t->tx + t->tx_off, t->tx_len - t->tx_off);
+		if (w <= 0)
+			return false; /* full (EAGAIN) or gone: try again next time */
+		t->tx_off += (size_t)w;
+	}
+	t->tx_len = t->tx_off = 0;
+	return true;
+}
 
 static ssize_t serial_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from, bool *bad)
 {
 	(void)from;
+	if (t->tx_len)
+		flush_tail(t);
 	for (;;) {
 		/* a complete frame already buffered? */
 		uint8_t *z = memchr(t->rx, 0, t->rx_len);
@@ -44,16 +57,23 @@ static ssize_t serial_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *f
 	}
 }
 
+/* A frame is sent whole or not at all: a short write keeps the tail, which
+ * goes out first on the next send or receive. While a tail waits, a new
+ * frame is refused (false: dropped and counted by the caller), never
+ * interleaved. */
 static bool serial_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to)
 {
 	(void)to;
-	uint8_t enc[HS_COBS_MAX(HS_PROTO_MAX_FRAME) + 1];
-	size_t n = hs_cobs_encode(buf, len, enc, sizeof enc - 1);
+	if (!flush_tail(t))
+		return false;
+	size_t n = hs_cobs_encode(buf, len, t->tx, sizeof t->tx - 1);
 	if (n == 0)
 		return false;
-	enc[n++] = 0;
-	ssize_t w = write(t->fd, enc, n);
-	return w == (ssize_t)n;
+	t->tx[n++] = 0;
+	t->tx_len = n;
+	t->tx_off = 0;
+	flush_tail(t);
+	return true;
 }
 
 static void serial_close(hs_transport *t)

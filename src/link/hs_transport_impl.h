@@ -2,6 +2,8 @@
 #ifndef HS_TRANSPORT_IMPL_H
 #define HS_TRANSPORT_IMPL_H
 
+#include "hilsim/cobs.h"
+#include "hilsim/proto.h"
 #include "hilsim/transport.h"
 
 typedef struct hs_transport_vt {
@@ -19,6 +21,10 @@ struct hs_transport {
 	uint8_t rx[2048];
 	size_t rx_len;
 	bool rx_overflow;
+	/* serial: the unsent tail of a frame a short write left behind; it
+	 * goes out before anything else, so no frame is ever cut */
+	uint8_t tx[HS_COBS_MAX(HS_PROTO_MAX_FRAME) + 1];
+	size_t tx_len, tx_off;
 };
 
 hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs_err *err);

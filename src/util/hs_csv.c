@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../config/hs_ini.h"
+#include "hs_parse.h"
 #include "hs_csv.h"
 
 typedef struct ctx {

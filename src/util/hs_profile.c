@@ -2,7 +2,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../config/hs_ini.h"
+#include "hs_parse.h"
 
 #include "hs_csv.h"
 #include "hilsim/profile.h"

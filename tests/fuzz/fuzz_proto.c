@@ -7,7 +7,7 @@
 #include <string.h>
 
 #include "hilsim/proto.h"
-#include "link/hs_cobs.h"
+#include "hilsim/cobs.h"
 
 static void must(int cond)
 {

@@ -1,10 +1,26 @@
 /* Wire codec: explicit little-endian byte packing, so the layout is the
- * same on any host and no struct padding leaks onto the wire. */
-#include <math.h>
+ * same on any host and no struct padding leaks onto the wire.
+ *
+ * Freestanding: only <stdint.h>, <stddef.h>, <stdbool.h> and <string.h>,
+ * no allocation, no OS. The host build (HS_WIRE_ZLIB) takes the CRC from
+ * zlib, which is faster; firmware uses the core's own (hilsim/crc32.h). */
 #include <string.h>
-#include <zlib.h>
 
+#include "hilsim/crc32.h"
 #include "hilsim/proto.h"
+
+#ifdef HS_WIRE_ZLIB
+#include <zlib.h>
+#endif
+
+/* An IEEE-754 single is finite unless its exponent bits are all ones
+ * (inf, NaN); no <math.h> on a freestanding target. */
+static bool finite_f32(float f)
+{
+	uint32_t v;
+	memcpy(&v, &f, 4);
+	return (v & 0x7F800000u) != 0x7F800000u;
+}
 
 static void put16(uint8_t *p, uint16_t v)
 {
@@ -79,7 +95,11 @@ size_t hs_proto_error_size(void)
 
 uint32_t hs_proto_crc32(const uint8_t *p, size_t len)
 {
+#ifdef HS_WIRE_ZLIB
 	return (uint32_t)crc32(crc32(0L, Z_NULL, 0), p, (uInt)len);
+#else
+	return hs_crc32_sw(0, p, len);
+#endif
 }
 
 static void put_header(uint8_t *p, const hs_msg_header *h, uint8_t type)
@@ -200,7 +220,7 @@ hs_reject hs_proto_decode_command(const uint8_t *buf, size_t len, unsigned expec
 	out->flags = buf[17];
 	for (unsigned k = 0; k < n; k++) {
 		out->duty[k] = getf32(buf + 20 + 4 * k);
-		if (!isfinite(out->duty[k]))
+		if (!finite_f32(out->duty[k]))
 			return HS_REJ_DUTY;
 	}
 	return HS_REJ_NONE;

@@ -1,4 +1,4 @@
-#include "hs_cobs.h"
+#include "hilsim/cobs.h"
 
 size_t hs_cobs_encode(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
 {

@@ -1,0 +1,67 @@
+/* Strict number parsing and whole-file reads, for every file format. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hs_parse.h"
+
+hs_status hs_read_file(const char *path, char **out, hs_err *err)
+{
+	*out = NULL;
+	FILE *f = fopen(path, "rb");
+	if (!f)
+		return hs_fail(err, HS_ERR_IO, "%s: %s", path, strerror(errno));
+	size_t cap = 4096, len = 0;
+	char *buf = malloc(cap);
+	while (buf) {
+		len += fread(buf + len, 1, cap - len - 1, f);
+		if (len < cap - 1)
+			break;
+		char *bigger = realloc(buf, cap * 2);
+		if (!bigger) {
+			free(buf);
+			buf = NULL;
+			break;
+		}
+		buf = bigger;
+		cap *= 2;
+	}
+	int failed = ferror(f);
+	fclose(f);
+	if (!buf)
+		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+	if (failed) {
+		free(buf);
+		return hs_fail(err, HS_ERR_IO, "%s: read error", path);
+	}
+	buf[len] = '\0';
+	*out = buf;
+	return HS_OK;
+}
+
+hs_status hs_parse_double(const char *s, double *out)
+{
+	char *end;
+	errno = 0;
+	double v = strtod(s, &end);
+	/* ERANGE with a tiny result is underflow to a subnormal: a fine value */
+	if (end == s || *end != '\0' || !isfinite(v) || (errno == ERANGE && fabs(v) > 1.0))
+		return HS_ERR_PARSE;
+	*out = v;
+	return HS_OK;
+}
+
+hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out)
+{
+	char *end;
+	errno = 0;
+	if (*s == '-' || *s == '+' || *s == '\0')
+		return HS_ERR_PARSE;
+	unsigned long v = strtoul(s, &end, 10);
+	if (*end != '\0' || errno == ERANGE || v > max)
+		return HS_ERR_PARSE;
+	*out = v;
+	return HS_OK;
+}

@@ -1,0 +1,16 @@
+/* Number parsing and file reading shared by every reader (INI, CSV,
+ * profiles, records). Init time, any thread. */
+#ifndef HS_PARSE_H
+#define HS_PARSE_H
+
+#include "hilsim/status.h"
+
+/* Strict number parsing for values: the whole string must be a finite
+ * number. */
+hs_status hs_parse_double(const char *s, double *out);
+hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out);
+
+/* Reads a whole file into a new NUL-terminated buffer (caller frees). */
+hs_status hs_read_file(const char *path, char **out, hs_err *err);
+
+#endif
