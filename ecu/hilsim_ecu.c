@@ -31,8 +31,8 @@
 
 #include "hilsim/ecu.h"
 #include "hilsim/profile.h"
+#include "hilsim/units.h"
 
-#define TWO_PI 6.283185307179586
 
 static void usage(FILE *f)
 {
@@ -259,7 +259,7 @@ int main(int argc, char **argv)
 	}
 
 	pid c = {.kp = o.kp, .ki = o.ki, .kd = o.kd, .lo = o.bipolar ? -1.0 : 0.0, .hi = 1.0};
-	const double alpha = 1.0 - exp(-TWO_PI * o.lpf_hz * o.period_s);
+	const double alpha = 1.0 - exp(-HS_TWO_PI * o.lpf_hz * o.period_s);
 	const uint64_t n_cycles = (uint64_t)llround(o.duration_s / o.period_s);
 	double duty = 0.0, speed_f = 0.0;
 	bool have_prev = false;
@@ -323,7 +323,7 @@ int main(int argc, char **argv)
 			}
 			if (have_prev && r.sim_time_ns > prev_sim_ns) {
 				double dt = (double)(r.sim_time_ns - prev_sim_ns) * 1e-9;
-				double w = (double)count_delta(r.axis[0].count, prev_count, o.bits) * TWO_PI /
+				double w = (double)count_delta(r.axis[0].count, prev_count, o.bits) * HS_TWO_PI /
 					   ((double)o.cpr * dt);
 				speed_f += alpha * (w - speed_f);
 			}
@@ -347,7 +347,7 @@ int main(int argc, char **argv)
 					t, still_s * 1e3, duty);
 		}
 		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
-		double sp_rad_s = sp_rpm * TWO_PI / 60.0;
+		double sp_rad_s = sp_rpm * HS_TWO_PI / 60.0;
 		/* current limit: over it, lower the controller's output limit in
 		 * proportion, so its anti-windup holds the integrator; under it,
 		 * let the limit recover by 1 % of the range a period */
@@ -362,7 +362,7 @@ int main(int argc, char **argv)
 		hs_ecu_send(ecu, &duty, 1, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
 		if (log)
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,
-				have_prev ? (double)prev_sim_ns * 1e-9 : -1.0, sp_rpm, speed_f * 60.0 / TWO_PI,
+				have_prev ? (double)prev_sim_ns * 1e-9 : -1.0, sp_rpm, speed_f * 60.0 / HS_TWO_PI,
 				duty, have_prev ? prev_count : 0, status);
 	}
 	if (o.lockstep) /* the answer to the final zero-duty command */

@@ -12,8 +12,9 @@
 
 #include "hilsim/config.h"
 #include "hilsim/plant.h"
+#include "hilsim/units.h"
+#include "hilsim/units.h"
 
-#define TWO_PI 6.283185307179586476925286766559
 
 /* Fails the test with a message unless |got - want| <= tol. */
 #define assert_close(got, want, tol)                                                         \

@@ -3,7 +3,6 @@
  * inductance the two-pole response (poles about -369 and -4407 1/s). */
 #include "hs_test.h"
 
-#define RPM_PER_RAD_S (60.0 / TWO_PI)
 
 static double run_to(hs_plant *pl, double duty, double t_end, double dt)
 {
@@ -19,7 +18,7 @@ static void test_no_load_speed_within_half_percent_of_8490_rpm(void **state)
 	(void)state;
 	hs_motor_params p = test_preset("re30-48v");
 	hs_plant *pl = test_plant(&p, HS_SOLVER_ZOH, 1e-4, false);
-	double rpm = run_to(pl, 1.0, 0.3, 1e-4) * RPM_PER_RAD_S;
+	double rpm = run_to(pl, 1.0, 0.3, 1e-4) * HS_RPM_PER_RAD_S;
 	assert_close(rpm, 8490.0, 0.005 * 8490.0);
 	hs_plant_free(pl);
 }

@@ -23,7 +23,7 @@ static void test_counts_go_negative_below_zero_by_floor(void **state)
 	double duty = -0.2;
 	hs_plant_step(pl, &duty, NULL, NULL);
 	double th = hs_plant_theta_rad(pl, 0);
-	assert_true(th < 0.0 && th > -TWO_PI / 2000);
+	assert_true(th < 0.0 && th > -HS_TWO_PI / 2000);
 	hs_axis_sensor s;
 	hs_plant_sensor(pl, 0, &s);
 	assert_int_equal(s.count, -1);
@@ -181,7 +181,7 @@ static void test_angle_keeps_count_resolution_after_hours_at_speed(void **state)
 	long double tau = p.J_kg_m2 / den;
 	long double w_ss = ((long double)p.Kt_Nm_per_A * p.Vbat_V / p.R_ohm - p.tau_coulomb_Nm) / den;
 	long double theta = w_ss * (1.0L - tau * (1.0L - expl(-1.0L / tau))) + (N - 1) * w_ss;
-	long double want = floorl(theta * 2000.0L / (long double)TWO_PI);
+	long double want = floorl(theta * 2000.0L / (long double)HS_TWO_PI);
 	int64_t got = hs_plant_count_raw(pl, 0);
 	assert_true(want > 1e10L);
 	assert_true(fabsl((long double)got - want) <= 1.0L);

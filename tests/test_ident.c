@@ -34,7 +34,7 @@ static void make_log(const char *path, const hs_motor_params *p, double dt, doub
 		double u1 = ((double)(s >> 11) + 1) * 0x1.0p-53;
 		s = s * 6364136223846793005ULL + 1442695040888963407ULL;
 		double u2 = (double)(s >> 11) * 0x1.0p-53;
-		double noise = sqrt(-2 * log(u1)) * cos(TWO_PI * u2) * current_noise * fabs(smp.current_A);
+		double noise = sqrt(-2 * log(u1)) * cos(HS_TWO_PI * u2) * current_noise * fabs(smp.current_A);
 		fprintf(f, "%.17g,%.17g,%.17g,%lld,%.17g\n", (double)k * dt, smp.voltage_V, smp.theta_rad,
 			(long long)smp.count, smp.current_A + noise);
 	}

@@ -10,6 +10,7 @@
 
 #include "hilsim/scenario.h"
 #include "hs_test.h"
+#include "hilsim/units.h"
 
 static const char *head =
 	"[scenario]\n"        /* 1 */
@@ -123,7 +124,7 @@ static void test_step_assertions_match_hand_computed_values(void **state)
 
 	/* underdamped: overshoot exp(-zeta pi / sqrt(1 - zeta^2)) */
 	second_order(0.3, 300.0);
-	double want = 100.0 * exp(-0.3 * M_PI / sqrt(1 - 0.09));
+	double want = 100.0 * exp(-0.3 * HS_PI / sqrt(1 - 0.09));
 	r = eval("[assert a]\ntype = overshoot\nstep_at_s = 0.1\nmax_pct = 30\n", t, y, N, NULL);
 	assert_close(r.measured, want, 0.05);
 	assert_false(r.pass); /* 37.2 % > 30 % */

@@ -22,9 +22,9 @@
 #include "cli.h"
 #include "hilsim/metrics.h"
 #include "hilsim/profile.h"
+#include "hilsim/units.h"
 
 #define DEFAULT_SETPOINT "0=0,0.1=3000,0.9=6000,1.7=1500"
-#define RPM_PER_RAD_S (60.0 / 6.283185307179586)
 
 static void usage(FILE *f)
 {
@@ -161,7 +161,7 @@ static void step_table(const char *dir, const char *setpoint, double offset_s, d
 	double *tt = malloc(t.nrows * sizeof *tt), *rpm = malloc(t.nrows * sizeof *rpm);
 	for (size_t r = 0; r < t.nrows; r++) {
 		tt[r] = hs_csv_at(&t, r, (size_t)ct);
-		rpm[r] = hs_csv_at(&t, r, (size_t)cw) * RPM_PER_RAD_S;
+		rpm[r] = hs_csv_at(&t, r, (size_t)cw) * HS_RPM_PER_RAD_S;
 	}
 	/* the last step ends where the ECU stopped, not where the trace does */
 	double t_last = end_s + offset_s;

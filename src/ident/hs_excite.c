@@ -3,6 +3,7 @@
 
 #include "../util/hs_rng.h"
 #include "hilsim/ident.h"
+#include "hilsim/units.h"
 
 hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err)
 {
@@ -11,7 +12,7 @@ hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err
 	if (o->f1_hz <= o->f0_hz || o->f0_hz <= 0)
 		return hs_fail(err, HS_ERR_INVALID, "excite: need 0 < f0 < f1 (got %g, %g Hz)", o->f0_hz,
 			       o->f1_hz);
-	const double pi2 = 6.283185307179586;
+	const double pi2 = HS_TWO_PI;
 	uint64_t rng = o->seed ? o->seed : 1;
 	/* PRBS: a 15-bit maximum-length LFSR (x^15 + x^14 + 1), seeded state */
 	uint32_t lfsr = (uint32_t)(o->seed % 32767u) + 1u;
@@ -45,7 +46,7 @@ hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err
 			double s = 0;
 			for (int j = 0; j < m; j++) {
 				double f = o->f0_hz * pow(o->f1_hz / o->f0_hz, (double)j / (m - 1));
-				s += cos(pi2 * f * t - 3.141592653589793 * j * (j - 1) / m);
+				s += cos(pi2 * f * t - HS_PI * j * (j - 1) / m);
 			}
 			u = s / 4.0; /* about the peak of 10 Schroeder tones */
 			u = u > 1 ? 1 : u < -1 ? -1 : u;

@@ -9,8 +9,8 @@
 #include "../util/hs_csv.h"
 #include "hilsim/ident.h"
 #include "hilsim/plant.h"
+#include "hilsim/units.h"
 
-#define TWO_PI 6.283185307179586476925286766559
 
 void hs_log_free(hs_log *l)
 {
@@ -63,7 +63,7 @@ hs_status hs_log_read(const char *path, const hs_log_opts *o, hs_log *l, hs_err 
 		l->t_s[r] = hs_csv_at(&t, r, (size_t)ct);
 		l->voltage_V[r] = cv >= 0 ? hs_csv_at(&t, r, (size_t)cv) : hs_csv_at(&t, r, (size_t)cd) * o->vbat_V;
 		l->theta_rad[r] = cth >= 0 ? hs_csv_at(&t, r, (size_t)cth)
-					   : hs_csv_at(&t, r, (size_t)cc) * TWO_PI / (double)o->cpr;
+					   : hs_csv_at(&t, r, (size_t)cc) * HS_TWO_PI / (double)o->cpr;
 		if (l->current_A)
 			l->current_A[r] = hs_csv_at(&t, r, (size_t)ci);
 		if (r > 0 && !(l->t_s[r] > l->t_s[r - 1])) {
@@ -263,7 +263,7 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 	}
 	/* rows where the rotor turns: below this, dry friction holds it and
 	 * the linear model does not apply */
-	double w_min = fmax(0.02 * wmax, log->from_counts ? 3.0 * TWO_PI / 1024.0 / dt : 0.0);
+	double w_min = fmax(0.02 * wmax, log->from_counts ? 3.0 * HS_TWO_PI / 1024.0 / dt : 0.0);
 
 	/* ARX on step averages: w[k+1] = a w[k] + bV1 V[k+1] + bV0 V[k] + bs s */
 	double *X = malloc(4 * n * sizeof *X), *y = malloc(n * sizeof *y);

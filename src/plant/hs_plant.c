@@ -12,8 +12,8 @@
 
 #include "hilsim/encoder.h"
 #include "hilsim/plant.h"
+#include "hilsim/units.h"
 
-#define TWO_PI   6.283185307179586476925286766559
 #define HS_LANES 8
 
 #if defined(__x86_64__) && !defined(__clang__) && !defined(HS_NO_CLONES)
@@ -304,7 +304,7 @@ static void sample(const hs_plant *p, size_t k, hs_axis_sample *s)
 	s->voltage_V = b->last_v[l];
 	s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
 	s->omega_rad_s = b->w[l];
-	s->theta_rad = (b->rev[l] + b->frac[l]) * TWO_PI;
+	s->theta_rad = (b->rev[l] + b->frac[l]) * HS_TWO_PI;
 	s->count = hs_encoder_wrap(lane_count(p, k), p->bits[k]);
 }
 
@@ -371,7 +371,7 @@ int64_t hs_plant_count_raw(const hs_plant *p, size_t axis)
 double hs_plant_theta_rad(const hs_plant *p, size_t k)
 {
 	const block *b = &p->b[k / HS_LANES];
-	return (b->rev[k % HS_LANES] + b->frac[k % HS_LANES]) * TWO_PI;
+	return (b->rev[k % HS_LANES] + b->frac[k % HS_LANES]) * HS_TWO_PI;
 }
 
 void hs_plant_counters(const hs_plant *p, size_t k, hs_axis_counters *out)

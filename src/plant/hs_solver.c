@@ -6,8 +6,8 @@
 
 #include "hilsim/solver.h"
 #include "hs_expm.h"
+#include "hilsim/units.h"
 
-#define TWO_PI 6.283185307179586476925286766559
 
 const char *hs_solver_name(hs_solver s)
 {
@@ -48,7 +48,7 @@ static void continuous_model(const hs_motor_params *p, double A[3][3], double B[
 		B[1][0] = p->Kt_Nm_per_A / (p->R_ohm * J);
 	}
 	B[1][1] = -1.0 / J;
-	A[2][1] = 1.0 / TWO_PI;
+	A[2][1] = 1.0 / HS_TWO_PI;
 }
 
 /* Forward Euler on x' = lambda x is stable iff |1 + lambda dt| < 1, i.e.

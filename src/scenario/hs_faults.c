@@ -8,6 +8,7 @@
 
 #include "../util/hs_rng.h"
 #include "hilsim/scenario.h"
+#include "hilsim/units.h"
 
 #define QMAX 65
 
@@ -60,9 +61,9 @@ static double gauss(hs_faults *x)
 	}
 	double u = uniform(x), v = uniform(x);
 	double r = sqrt(-2.0 * log(u > 0 ? u : 1e-300));
-	x->gauss_spare = r * sin(6.283185307179586 * v);
+	x->gauss_spare = r * sin(HS_TWO_PI * v);
 	x->have_spare = true;
-	return r * cos(6.283185307179586 * v);
+	return r * cos(HS_TWO_PI * v);
 }
 
 hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
