@@ -37,7 +37,8 @@ static int cmp(const void *a, const void *b)
 static int echo(unsigned port)
 {
 	int fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
-	struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port),
+	struct sockaddr_in a = {.sin_family = AF_INET,
+				.sin_port = htons((uint16_t)port),
 				.sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
 	if (bind(fd, (struct sockaddr *)&a, sizeof a) != 0) {
 		perror("bind");
@@ -50,7 +51,8 @@ static int echo(unsigned port)
 		struct sockaddr_in from;
 		socklen_t fl = sizeof from;
 		ssize_t n;
-		while ((n = recvfrom(fd, buf, sizeof buf, MSG_DONTWAIT, (struct sockaddr *)&from, &fl)) > 0)
+		while ((n = recvfrom(fd, buf, sizeof buf, MSG_DONTWAIT, (struct sockaddr *)&from,
+				     &fl)) > 0)
 			sendto(fd, buf, (size_t)n, MSG_DONTWAIT, (struct sockaddr *)&from, fl);
 	}
 }
@@ -58,7 +60,8 @@ static int echo(unsigned port)
 static int client(unsigned port, long n)
 {
 	int fd = socket(AF_INET, SOCK_DGRAM, 0);
-	struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port),
+	struct sockaddr_in a = {.sin_family = AF_INET,
+				.sin_port = htons((uint16_t)port),
 				.sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
 	if (connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
 		perror("connect");
@@ -69,7 +72,8 @@ static int client(unsigned port, long n)
 	long lost = 0;
 	int64_t t_start = now_ns();
 	for (long k = 0; k < n; k++) {
-		hs_command c = {.h = {.seq = (uint32_t)k, .time_ns = (uint64_t)k}, .n_axes = 1,
+		hs_command c = {.h = {.seq = (uint32_t)k, .time_ns = (uint64_t)k},
+				.n_axes = 1,
 				.duty = {0.3f + 0.4f * (float)(k % 100) / 100.0f}};
 		size_t len = hs_proto_encode_command(&c, frame, sizeof frame);
 		int64_t t0 = now_ns();

@@ -101,9 +101,12 @@ static double time_bare(size_t n, const hs_motor_params *p, long steps)
 		for (long s = 0; s < steps; s++)
 			for (size_t k = 0; k < n; k++) {
 				double i0 = i[k], w0 = w[k];
-				i[k] = d.a[0][0] * i0 + d.a[0][1] * w0 + d.b[0][0] * V[k] + d.b[0][1] * te;
-				w[k] = d.a[1][0] * i0 + d.a[1][1] * w0 + d.b[1][0] * V[k] + d.b[1][1] * te;
-				th[k] += d.a[2][0] * i0 + d.a[2][1] * w0 + d.b[2][0] * V[k] + d.b[2][1] * te;
+				i[k] = d.a[0][0] * i0 + d.a[0][1] * w0 + d.b[0][0] * V[k] +
+				       d.b[0][1] * te;
+				w[k] = d.a[1][0] * i0 + d.a[1][1] * w0 + d.b[1][0] * V[k] +
+				       d.b[1][1] * te;
+				th[k] += d.a[2][0] * i0 + d.a[2][1] * w0 + d.b[2][0] * V[k] +
+					 d.b[2][1] * te;
 				cnt[k] = (long long)floor(th[k] * cpr);
 			}
 		if (r >= 0)
@@ -188,7 +191,8 @@ int main(int argc, char **argv)
 			v[z] = time_plant(sizes[z], solvers[s], &p, steps[z]);
 		if (s == 0)
 			memcpy(zoh, v, sizeof zoh);
-		printf("%-16s %10.2f %10.2f %10.2f\n", hs_solver_name(solvers[s]), v[0], v[1], v[2]);
+		printf("%-16s %10.2f %10.2f %10.2f\n", hs_solver_name(solvers[s]), v[0], v[1],
+		       v[2]);
 	}
 	printf("%-16s %10.2f %10.2f %10.2f\n", "zoh / bare", zoh[0] / bare[0], zoh[1] / bare[1],
 	       zoh[2] / bare[2]);

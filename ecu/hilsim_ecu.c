@@ -33,46 +33,46 @@
 #include "hilsim/profile.h"
 #include "hilsim/units.h"
 
-
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim-ecu [OPTIONS]\n\n"
-		"The reference ECU: a PID speed controller that drives hilsim over the wire.\n\n"
-		"options:\n"
-		"  -l, --link SPEC        udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
-		"                         (default udp:127.0.0.1:47800)\n"
-		"  -i, --period US        control period in us (default 1000)\n"
-		"  -s, --setpoint LIST    setpoint profile in rpm: T=RPM steps to RPM at T s,\n"
-		"                         T~RPM ramps to RPM, reaching it at T s; comma-separated\n"
-		"                         (default \"0=0,0.1=3000,0.9=6000,1.7=1500\")\n"
-		"      --setpoint-file F  the same as a CSV with columns t_s,rpm[,ramp]\n"
-		"  -T, --duration S       run this long (default: last setpoint + 0.8 s)\n"
-		"      --kp K             proportional gain, duty per rad/s (default 4.9e-4)\n"
-		"      --ki K             integral gain, duty per rad (default 0.168)\n"
-		"      --kd K             derivative gain, duty per rad/s^2 (default 0)\n"
-		"      --lpf-hz F         speed filter cut-off (default 150)\n"
-		"      --cpr N            encoder counts per revolution (default 2000)\n"
-		"      --counter-bits N   encoder counter width 16, 32, 64 (default 32)\n"
-		"      --bipolar          duty range -1..1 (default 0..1)\n"
-		"      --stall-ms N       stall detection: |duty| > 0.1 and no encoder count\n"
-		"                         change for N ms latches a fault and cuts the duty\n"
-		"                         to 0 (default 0: off)\n"
-		"      --current-limit A  when |current| exceeds A, lower the duty limit in\n"
-		"                         proportion (anti-windup holds the integrator);\n"
-		"                         reply telemetry stands in for a shunt (default 0: off)\n"
-		"      --lockstep         no pacing: one command, one reply, repeat\n"
-		"      --timeout-ms N     lockstep: how long to wait for a reply (default 1000)\n"
-		"      --log FILE         CSV: t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n"
-		"                         (t_s: the ECU's time; sim_t_s: hilsim's sim time in\n"
-		"                         the newest reply, -1 before the first)\n"
-		"      --reply-log FILE   every reply frame in hex, one per line (byte-exact)\n"
-		"  -p, --priority N       run the control loop at SCHED_FIFO N\n"
-		"  -q, --quiet            no summary\n"
-		"      --help             this text\n\n"
-		"The defaults are tuned for the re30-48v preset: a PI loop with its zero on\n"
-		"the mechanical pole (Ki/Kp = 1/tau_m) and a 150 rad/s crossover.\n"
-		"exit codes: 0 ok, 1 link failure (no replies), 2 usage\n");
+	fprintf(
+	    f,
+	    "usage: hilsim-ecu [OPTIONS]\n\n"
+	    "The reference ECU: a PID speed controller that drives hilsim over the wire.\n\n"
+	    "options:\n"
+	    "  -l, --link SPEC        udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
+	    "                         (default udp:127.0.0.1:47800)\n"
+	    "  -i, --period US        control period in us (default 1000)\n"
+	    "  -s, --setpoint LIST    setpoint profile in rpm: T=RPM steps to RPM at T s,\n"
+	    "                         T~RPM ramps to RPM, reaching it at T s; comma-separated\n"
+	    "                         (default \"0=0,0.1=3000,0.9=6000,1.7=1500\")\n"
+	    "      --setpoint-file F  the same as a CSV with columns t_s,rpm[,ramp]\n"
+	    "  -T, --duration S       run this long (default: last setpoint + 0.8 s)\n"
+	    "      --kp K             proportional gain, duty per rad/s (default 4.9e-4)\n"
+	    "      --ki K             integral gain, duty per rad (default 0.168)\n"
+	    "      --kd K             derivative gain, duty per rad/s^2 (default 0)\n"
+	    "      --lpf-hz F         speed filter cut-off (default 150)\n"
+	    "      --cpr N            encoder counts per revolution (default 2000)\n"
+	    "      --counter-bits N   encoder counter width 16, 32, 64 (default 32)\n"
+	    "      --bipolar          duty range -1..1 (default 0..1)\n"
+	    "      --stall-ms N       stall detection: |duty| > 0.1 and no encoder count\n"
+	    "                         change for N ms latches a fault and cuts the duty\n"
+	    "                         to 0 (default 0: off)\n"
+	    "      --current-limit A  when |current| exceeds A, lower the duty limit in\n"
+	    "                         proportion (anti-windup holds the integrator);\n"
+	    "                         reply telemetry stands in for a shunt (default 0: off)\n"
+	    "      --lockstep         no pacing: one command, one reply, repeat\n"
+	    "      --timeout-ms N     lockstep: how long to wait for a reply (default 1000)\n"
+	    "      --log FILE         CSV: t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n"
+	    "                         (t_s: the ECU's time; sim_t_s: hilsim's sim time in\n"
+	    "                         the newest reply, -1 before the first)\n"
+	    "      --reply-log FILE   every reply frame in hex, one per line (byte-exact)\n"
+	    "  -p, --priority N       run the control loop at SCHED_FIFO N\n"
+	    "  -q, --quiet            no summary\n"
+	    "      --help             this text\n\n"
+	    "The defaults are tuned for the re30-48v preset: a PI loop with its zero on\n"
+	    "the mechanical pole (Ki/Kp = 1/tau_m) and a 150 rad/s crossover.\n"
+	    "exit codes: 0 ok, 1 link failure (no replies), 2 usage\n");
 }
 
 typedef struct ecu_opts {
@@ -95,7 +95,8 @@ static bool num(const char *flag, const char *s, double lo, double hi, double *o
 	char *end;
 	double v = strtod(s, &end);
 	if (end == s || *end || !isfinite(v) || v < lo || v > hi) {
-		fprintf(stderr, "hilsim-ecu: %s '%s': must be a number in [%g, %g]\n", flag, s, lo, hi);
+		fprintf(stderr, "hilsim-ecu: %s '%s': must be a number in [%g, %g]\n", flag, s, lo,
+			hi);
 		return false;
 	}
 	*out = v;
@@ -104,64 +105,122 @@ static bool num(const char *flag, const char *s, double lo, double hi, double *o
 
 static int parse(int argc, char **argv, ecu_opts *o)
 {
-	enum { O_SPF = 300, O_KP, O_KI, O_KD, O_LPF, O_CPR, O_BITS, O_BIP, O_LOCK, O_TMO, O_LOG, O_RLOG,
-	       O_STALL, O_ILIM, O_HELP };
-	static const struct option longs[] = {
-		{"link", required_argument, 0, 'l'}, {"period", required_argument, 0, 'i'},
-		{"setpoint", required_argument, 0, 's'}, {"setpoint-file", required_argument, 0, O_SPF},
-		{"duration", required_argument, 0, 'T'}, {"kp", required_argument, 0, O_KP},
-		{"ki", required_argument, 0, O_KI}, {"kd", required_argument, 0, O_KD},
-		{"lpf-hz", required_argument, 0, O_LPF}, {"cpr", required_argument, 0, O_CPR},
-		{"counter-bits", required_argument, 0, O_BITS}, {"bipolar", no_argument, 0, O_BIP},
-		{"lockstep", no_argument, 0, O_LOCK}, {"timeout-ms", required_argument, 0, O_TMO},
-		{"log", required_argument, 0, O_LOG}, {"reply-log", required_argument, 0, O_RLOG},
-		{"stall-ms", required_argument, 0, O_STALL}, {"current-limit", required_argument, 0, O_ILIM},
-		{"priority", required_argument, 0, 'p'}, {"quiet", no_argument, 0, 'q'},
-		{"help", no_argument, 0, O_HELP}, {0, 0, 0, 0}};
-	*o = (ecu_opts){.link = "udp:127.0.0.1:47800", .setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
-			.period_s = 1e-3, .duration_s = -1, .kp = 4.9e-4, .ki = 0.168, .kd = 0.0,
-			.lpf_hz = 150, .cpr = 2000, .bits = 32, .timeout_ms = 1000};
+	enum {
+		O_SPF = 300,
+		O_KP,
+		O_KI,
+		O_KD,
+		O_LPF,
+		O_CPR,
+		O_BITS,
+		O_BIP,
+		O_LOCK,
+		O_TMO,
+		O_LOG,
+		O_RLOG,
+		O_STALL,
+		O_ILIM,
+		O_HELP
+	};
+	static const struct option longs[] = {{"link", required_argument, 0, 'l'},
+					      {"period", required_argument, 0, 'i'},
+					      {"setpoint", required_argument, 0, 's'},
+					      {"setpoint-file", required_argument, 0, O_SPF},
+					      {"duration", required_argument, 0, 'T'},
+					      {"kp", required_argument, 0, O_KP},
+					      {"ki", required_argument, 0, O_KI},
+					      {"kd", required_argument, 0, O_KD},
+					      {"lpf-hz", required_argument, 0, O_LPF},
+					      {"cpr", required_argument, 0, O_CPR},
+					      {"counter-bits", required_argument, 0, O_BITS},
+					      {"bipolar", no_argument, 0, O_BIP},
+					      {"lockstep", no_argument, 0, O_LOCK},
+					      {"timeout-ms", required_argument, 0, O_TMO},
+					      {"log", required_argument, 0, O_LOG},
+					      {"reply-log", required_argument, 0, O_RLOG},
+					      {"stall-ms", required_argument, 0, O_STALL},
+					      {"current-limit", required_argument, 0, O_ILIM},
+					      {"priority", required_argument, 0, 'p'},
+					      {"quiet", no_argument, 0, 'q'},
+					      {"help", no_argument, 0, O_HELP},
+					      {0, 0, 0, 0}};
+	*o = (ecu_opts){.link = "udp:127.0.0.1:47800",
+			.setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
+			.period_s = 1e-3,
+			.duration_s = -1,
+			.kp = 4.9e-4,
+			.ki = 0.168,
+			.kd = 0.0,
+			.lpf_hz = 150,
+			.cpr = 2000,
+			.bits = 32,
+			.timeout_ms = 1000};
 	double v;
 	int c;
 	while ((c = getopt_long(argc, argv, "l:i:s:T:p:q", longs, NULL)) != -1) {
 		switch (c) {
 		case 'l': o->link = optarg; break;
 		case 'i':
-			if (!num("--period", optarg, 20, 1e6, &v)) return -1;
+			if (!num("--period", optarg, 20, 1e6, &v))
+				return -1;
 			o->period_s = v * 1e-6;
 			break;
 		case 's': o->setpoint = optarg; break;
 		case O_SPF: o->setpoint_file = optarg; break;
 		case 'T':
-			if (!num("--duration", optarg, 0, 1e7, &o->duration_s)) return -1;
+			if (!num("--duration", optarg, 0, 1e7, &o->duration_s))
+				return -1;
 			break;
-		case O_KP: if (!num("--kp", optarg, 0, 1e6, &o->kp)) return -1; break;
-		case O_KI: if (!num("--ki", optarg, 0, 1e6, &o->ki)) return -1; break;
-		case O_KD: if (!num("--kd", optarg, 0, 1e6, &o->kd)) return -1; break;
-		case O_LPF: if (!num("--lpf-hz", optarg, 0.1, 1e6, &o->lpf_hz)) return -1; break;
+		case O_KP:
+			if (!num("--kp", optarg, 0, 1e6, &o->kp))
+				return -1;
+			break;
+		case O_KI:
+			if (!num("--ki", optarg, 0, 1e6, &o->ki))
+				return -1;
+			break;
+		case O_KD:
+			if (!num("--kd", optarg, 0, 1e6, &o->kd))
+				return -1;
+			break;
+		case O_LPF:
+			if (!num("--lpf-hz", optarg, 0.1, 1e6, &o->lpf_hz))
+				return -1;
+			break;
 		case O_CPR:
-			if (!num("--cpr", optarg, 4, 4e9, &v)) return -1;
+			if (!num("--cpr", optarg, 4, 4e9, &v))
+				return -1;
 			o->cpr = (unsigned)v;
 			break;
 		case O_BITS:
-			if (!num("--counter-bits", optarg, 16, 64, &v) || (v != 16 && v != 32 && v != 64)) {
-				fprintf(stderr, "hilsim-ecu: --counter-bits must be 16, 32 or 64\n");
+			if (!num("--counter-bits", optarg, 16, 64, &v) ||
+			    (v != 16 && v != 32 && v != 64)) {
+				fprintf(stderr,
+					"hilsim-ecu: --counter-bits must be 16, 32 or 64\n");
 				return -1;
 			}
 			o->bits = (unsigned)v;
 			break;
 		case O_BIP: o->bipolar = true; break;
-		case O_STALL: if (!num("--stall-ms", optarg, 0, 1e7, &o->stall_ms)) return -1; break;
-		case O_ILIM: if (!num("--current-limit", optarg, 0, 1e6, &o->current_limit_A)) return -1; break;
+		case O_STALL:
+			if (!num("--stall-ms", optarg, 0, 1e7, &o->stall_ms))
+				return -1;
+			break;
+		case O_ILIM:
+			if (!num("--current-limit", optarg, 0, 1e6, &o->current_limit_A))
+				return -1;
+			break;
 		case O_LOCK: o->lockstep = true; break;
 		case O_TMO:
-			if (!num("--timeout-ms", optarg, 1, 1e7, &v)) return -1;
+			if (!num("--timeout-ms", optarg, 1, 1e7, &v))
+				return -1;
 			o->timeout_ms = (int)v;
 			break;
 		case O_LOG: o->log = optarg; break;
 		case O_RLOG: o->reply_log = optarg; break;
 		case 'p':
-			if (!num("--priority", optarg, 1, 99, &v)) return -1;
+			if (!num("--priority", optarg, 1, 99, &v))
+				return -1;
 			o->priority = (int)v;
 			break;
 		case 'q': o->quiet = true; break;
@@ -223,8 +282,9 @@ int main(int argc, char **argv)
 		return rc > 0 ? 0 : 2;
 	hs_profile sp;
 	hs_err err;
-	hs_status st = o.setpoint_file ? hs_profile_load_csv(o.setpoint_file, "t_s", "rpm", &sp, &err)
-				       : hs_profile_parse(o.setpoint, &sp, &err);
+	hs_status st = o.setpoint_file
+			   ? hs_profile_load_csv(o.setpoint_file, "t_s", "rpm", &sp, &err)
+			   : hs_profile_parse(o.setpoint, &sp, &err);
 	if (st) {
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
 		return 2;
@@ -237,9 +297,11 @@ int main(int argc, char **argv)
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
 		return 2;
 	}
-	FILE *log = o.log ? fopen(o.log, "w") : NULL, *rlog = o.reply_log ? fopen(o.reply_log, "w") : NULL;
+	FILE *log = o.log ? fopen(o.log, "w") : NULL,
+	     *rlog = o.reply_log ? fopen(o.reply_log, "w") : NULL;
 	if ((o.log && !log) || (o.reply_log && !rlog)) {
-		fprintf(stderr, "hilsim-ecu: cannot open %s for writing\n", !log && o.log ? o.log : o.reply_log);
+		fprintf(stderr, "hilsim-ecu: cannot open %s for writing\n",
+			!log && o.log ? o.log : o.reply_log);
 		return 2;
 	}
 	if (log)
@@ -252,8 +314,8 @@ int main(int argc, char **argv)
 	if (o.priority) {
 		struct sched_param p = {.sched_priority = o.priority};
 		if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
-			fprintf(stderr, "hilsim-ecu: SCHED_FIFO %d: %s (running SCHED_OTHER)\n", o.priority,
-				strerror(errno));
+			fprintf(stderr, "hilsim-ecu: SCHED_FIFO %d: %s (running SCHED_OTHER)\n",
+				o.priority, strerror(errno));
 		if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
 			fprintf(stderr, "hilsim-ecu: mlockall: %s\n", strerror(errno));
 	}
@@ -290,8 +352,9 @@ int main(int argc, char **argv)
 			if (!fresh) {
 				missed_replies++;
 				if (got_replies == 0) {
-					fprintf(stderr, "hilsim-ecu: no reply from %s within %d ms\n", o.link,
-						o.timeout_ms);
+					fprintf(stderr,
+						"hilsim-ecu: no reply from %s within %d ms\n",
+						o.link, o.timeout_ms);
 					break;
 				}
 			}
@@ -301,7 +364,9 @@ int main(int argc, char **argv)
 				next.tv_nsec -= 1000000000;
 				next.tv_sec++;
 			}
-			while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR && !stop)
+			while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) ==
+				   EINTR &&
+			       !stop)
 				;
 			/* the newest reply that arrived during the period */
 			hs_reply tmp;
@@ -323,8 +388,9 @@ int main(int argc, char **argv)
 			}
 			if (have_prev && r.sim_time_ns > prev_sim_ns) {
 				double dt = (double)(r.sim_time_ns - prev_sim_ns) * 1e-9;
-				double w = (double)count_delta(r.axis[0].count, prev_count, o.bits) * HS_TWO_PI /
-					   ((double)o.cpr * dt);
+				double w =
+				    (double)count_delta(r.axis[0].count, prev_count, o.bits) *
+				    HS_TWO_PI / ((double)o.cpr * dt);
 				speed_f += alpha * (w - speed_f);
 			}
 			/* stall detection: how long the count has not moved */
@@ -339,11 +405,14 @@ int main(int argc, char **argv)
 			have_prev = true;
 		}
 		still_s += o.period_s;
-		if (o.stall_ms > 0 && fabs(duty) > 0.1 && still_s * 1e3 >= o.stall_ms && !stall_fault) {
+		if (o.stall_ms > 0 && fabs(duty) > 0.1 && still_s * 1e3 >= o.stall_ms &&
+		    !stall_fault) {
 			stall_fault = true;
 			if (!o.quiet)
-				fprintf(stderr, "hilsim-ecu: t = %.3f s: encoder stalled for %.0f ms at duty %.2f: "
-						"fault latched, duty 0\n",
+				fprintf(stderr,
+					"hilsim-ecu: t = %.3f s: encoder stalled for %.0f ms at "
+					"duty %.2f: "
+					"fault latched, duty 0\n",
 					t, still_s * 1e3, duty);
 		}
 		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
@@ -353,17 +422,19 @@ int main(int argc, char **argv)
 		 * let the limit recover by 1 % of the range a period */
 		if (o.current_limit_A > 0) {
 			double hi = fabs(current) > o.current_limit_A
-					    ? fabs(duty) * o.current_limit_A / fabs(current)
-					    : fmin(1.0, c.hi + 0.01);
+					? fabs(duty) * o.current_limit_A / fabs(current)
+					: fmin(1.0, c.hi + 0.01);
 			c.hi = hi;
 			c.lo = o.bipolar ? -hi : 0.0;
 		}
-		duty = k == n_cycles || stall_fault ? 0.0 : pid_update(&c, sp_rad_s, speed_f, o.period_s);
+		duty = k == n_cycles || stall_fault ? 0.0
+						    : pid_update(&c, sp_rad_s, speed_f, o.period_s);
 		hs_ecu_send(ecu, &duty, 1, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
 		if (log)
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,
-				have_prev ? (double)prev_sim_ns * 1e-9 : -1.0, sp_rpm, speed_f * 60.0 / HS_TWO_PI,
-				duty, have_prev ? prev_count : 0, status);
+				have_prev ? (double)prev_sim_ns * 1e-9 : -1.0, sp_rpm,
+				speed_f * 60.0 / HS_TWO_PI, duty, have_prev ? prev_count : 0,
+				status);
 	}
 	if (o.lockstep) /* the answer to the final zero-duty command */
 		hs_ecu_recv(ecu, &r, o.timeout_ms, &err);
@@ -376,9 +447,10 @@ int main(int argc, char **argv)
 	if (!o.quiet)
 		fprintf(stderr,
 			"hilsim-ecu: %" PRIu64 " commands sent, %" PRIu64 " replies, %" PRIu64
-			" cycles without a fresh reply, %" PRIu64 " bad frames dropped (crc %" PRIu64
-			"); status bits seen 0x%02x\n",
-			ec.sent, ec.replies, missed_replies, bad, ec.rejected[HS_REJ_CRC], status_seen);
+			" cycles without a fresh reply, %" PRIu64
+			" bad frames dropped (crc %" PRIu64 "); status bits seen 0x%02x\n",
+			ec.sent, ec.replies, missed_replies, bad, ec.rejected[HS_REJ_CRC],
+			status_seen);
 	(void)status;
 	if (log)
 		fclose(log);

@@ -8,20 +8,20 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+
+/* cmocka needs the headers above first */
 #include <cmocka.h>
 
 #include "hilsim/config.h"
 #include "hilsim/plant.h"
 #include "hilsim/units.h"
-#include "hilsim/units.h"
-
 
 /* Fails the test with a message unless |got - want| <= tol. */
-#define assert_close(got, want, tol)                                                         \
-	do {                                                                                 \
-		double g_ = (got), w_ = (want), t_ = (tol);                                  \
-		if (!(fabs(g_ - w_) <= t_))                                                  \
-			fail_msg("%s = %.17g, expected %.17g within %g", #got, g_, w_, t_); \
+#define assert_close(got, want, tol)                                                               \
+	do {                                                                                       \
+		double g_ = (got), w_ = (want), t_ = (tol);                                        \
+		if (!(fabs(g_ - w_) <= t_))                                                        \
+			fail_msg("%s = %.17g, expected %.17g within %g", #got, g_, w_, t_);        \
 	} while (0)
 
 static inline hs_motor_params test_preset(const char *name)
@@ -38,7 +38,8 @@ static inline hs_plant *test_plant(const hs_motor_params *p, hs_solver s, double
 {
 	hs_plant *pl;
 	hs_err e;
-	if (hs_plant_new(1, &pl, &e) != HS_OK || hs_plant_configure(pl, 0, p, s, dt, force, &e) != HS_OK)
+	if (hs_plant_new(1, &pl, &e) != HS_OK ||
+	    hs_plant_configure(pl, 0, p, s, dt, force, &e) != HS_OK)
 		fail_msg("plant: %s", e.msg);
 	return pl;
 }

@@ -6,16 +6,15 @@
 
 #include "hs_test.h"
 
-static const char *good =
-	"[motor]\n"              /* 1 */
-	"R_ohm = 2.45\n"         /* 2 */
-	"L_H = 0.513e-3\n"       /* 3 */
-	"Kt_Nm_per_A = 0.0538\n" /* 4 */
-	"Ke_V_s_per_rad = 0.05365\n"
-	"Vbat_V = 48\n"
-	"J_kg_m2 = 3.47e-6\n" /* 7 */
-	"[encoder]\n"
-	"cpr = 2000\n";
+static const char *good = "[motor]\n"              /* 1 */
+			  "R_ohm = 2.45\n"         /* 2 */
+			  "L_H = 0.513e-3\n"       /* 3 */
+			  "Kt_Nm_per_A = 0.0538\n" /* 4 */
+			  "Ke_V_s_per_rad = 0.05365\n"
+			  "Vbat_V = 48\n"
+			  "J_kg_m2 = 3.47e-6\n" /* 7 */
+			  "[encoder]\n"
+			  "cpr = 2000\n";
 
 /* Writes text to a temp file, loads it, returns the status; msg gets the
  * error and path the file name. */
@@ -77,7 +76,8 @@ static void test_good_file_loads_with_defaults_for_optional_keys(void **state)
 static void test_bad_values_name_file_line_key_and_value(void **state)
 {
 	(void)state;
-	expect_error(2, "R_ohm = abc", (const char *[]){"R_ohm", "abc", "not a finite number", NULL});
+	expect_error(2, "R_ohm = abc",
+		     (const char *[]){"R_ohm", "abc", "not a finite number", NULL});
 	expect_error(2, "R_ohm = -1", (const char *[]){"R_ohm", "-1", "> 0", NULL});
 	expect_error(2, "R_ohm = 0", (const char *[]){"R_ohm", "0", "> 0", NULL});
 	expect_error(7, "J_kg_m2 = 0", (const char *[]){"J_kg_m2", "0", "> 0", NULL});
@@ -143,11 +143,11 @@ static void test_written_config_reads_back_exactly(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_good_file_loads_with_defaults_for_optional_keys),
-		cmocka_unit_test(test_bad_values_name_file_line_key_and_value),
-		cmocka_unit_test(test_missing_key_is_named_with_its_section_lines),
-		cmocka_unit_test(test_unknown_preset_lists_the_presets),
-		cmocka_unit_test(test_written_config_reads_back_exactly),
+	    cmocka_unit_test(test_good_file_loads_with_defaults_for_optional_keys),
+	    cmocka_unit_test(test_bad_values_name_file_line_key_and_value),
+	    cmocka_unit_test(test_missing_key_is_named_with_its_section_lines),
+	    cmocka_unit_test(test_unknown_preset_lists_the_presets),
+	    cmocka_unit_test(test_written_config_reads_back_exactly),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -3,7 +3,6 @@
  * inductance the two-pole response (poles about -369 and -4407 1/s). */
 #include "hs_test.h"
 
-
 static double run_to(hs_plant *pl, double duty, double t_end, double dt)
 {
 	hs_axis_sensor s = {0};
@@ -104,10 +103,10 @@ static void test_with_inductance_response_is_the_two_pole_closed_form(void **sta
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_no_load_speed_within_half_percent_of_8490_rpm),
-		cmocka_unit_test(test_locked_rotor_current_within_one_percent_of_19_6_A),
-		cmocka_unit_test(test_rise_time_63_percent_within_3_percent_of_2_94_ms),
-		cmocka_unit_test(test_with_inductance_response_is_the_two_pole_closed_form),
+	    cmocka_unit_test(test_no_load_speed_within_half_percent_of_8490_rpm),
+	    cmocka_unit_test(test_locked_rotor_current_within_one_percent_of_19_6_A),
+	    cmocka_unit_test(test_rise_time_63_percent_within_3_percent_of_2_94_ms),
+	    cmocka_unit_test(test_with_inductance_response_is_the_two_pole_closed_form),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

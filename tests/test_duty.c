@@ -76,7 +76,8 @@ static void test_bank_axes_are_independent_with_their_own_parameters(void **stat
 		ps[k].J_kg_m2 *= 1.0 + k;
 		ps[k].L_H = k % 2 ? 0.0 : 0.513e-3;
 		hs_solver s = (hs_solver)(k % 3);
-		assert_int_equal(hs_plant_configure(bank, (size_t)k, &ps[k], s, 1e-5, false, &e), HS_OK);
+		assert_int_equal(hs_plant_configure(bank, (size_t)k, &ps[k], s, 1e-5, false, &e),
+				 HS_OK);
 		solo[k] = test_plant(&ps[k], s, 1e-5, false);
 	}
 	double duty[N], load[N];
@@ -115,9 +116,9 @@ static void test_bank_axes_are_independent_with_their_own_parameters(void **stat
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_nan_and_out_of_range_duty_are_clamped_and_counted),
-		cmocka_unit_test(test_forced_unstable_euler_latches_a_fault_not_nan),
-		cmocka_unit_test(test_bank_axes_are_independent_with_their_own_parameters),
+	    cmocka_unit_test(test_nan_and_out_of_range_duty_are_clamped_and_counted),
+	    cmocka_unit_test(test_forced_unstable_euler_latches_a_fault_not_nan),
+	    cmocka_unit_test(test_bank_axes_are_independent_with_their_own_parameters),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -37,8 +37,10 @@ static int decode(unsigned prev_ab, unsigned ab)
 	static const unsigned seq[4] = {0u, 1u, 3u, 2u}; /* bit0 = A, bit1 = B */
 	int a = -1, b = -1;
 	for (int k = 0; k < 4; k++) {
-		if (seq[k] == prev_ab) a = k;
-		if (seq[k] == ab) b = k;
+		if (seq[k] == prev_ab)
+			a = k;
+		if (seq[k] == ab)
+			b = k;
 	}
 	int d = ((b - a) % 4 + 4) % 4;
 	return d == 0 ? 0 : d == 1 ? 1 : d == 3 ? -1 : 99;
@@ -179,7 +181,8 @@ static void test_angle_keeps_count_resolution_after_hours_at_speed(void **state)
 		hs_plant_step(pl, &duty, NULL, NULL);
 	long double den = (long double)p.Kt_Nm_per_A * p.Ke_V_s_per_rad / p.R_ohm;
 	long double tau = p.J_kg_m2 / den;
-	long double w_ss = ((long double)p.Kt_Nm_per_A * p.Vbat_V / p.R_ohm - p.tau_coulomb_Nm) / den;
+	long double w_ss =
+	    ((long double)p.Kt_Nm_per_A * p.Vbat_V / p.R_ohm - p.tau_coulomb_Nm) / den;
 	long double theta = w_ss * (1.0L - tau * (1.0L - expl(-1.0L / tau))) + (N - 1) * w_ss;
 	long double want = floorl(theta * 2000.0L / (long double)HS_TWO_PI);
 	int64_t got = hs_plant_count_raw(pl, 0);
@@ -191,12 +194,12 @@ static void test_angle_keeps_count_resolution_after_hours_at_speed(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_counts_go_negative_below_zero_by_floor),
-		cmocka_unit_test(test_quadrature_decodes_to_the_count_in_both_directions),
-		cmocka_unit_test(test_index_pulses_once_per_revolution),
-		cmocka_unit_test(test_counter_wraps_at_16_and_32_bits),
-		cmocka_unit_test(test_saturation_flag_when_a_step_moves_more_than_the_counter_shows),
-		cmocka_unit_test(test_angle_keeps_count_resolution_after_hours_at_speed),
+	    cmocka_unit_test(test_counts_go_negative_below_zero_by_floor),
+	    cmocka_unit_test(test_quadrature_decodes_to_the_count_in_both_directions),
+	    cmocka_unit_test(test_index_pulses_once_per_revolution),
+	    cmocka_unit_test(test_counter_wraps_at_16_and_32_bits),
+	    cmocka_unit_test(test_saturation_flag_when_a_step_moves_more_than_the_counter_shows),
+	    cmocka_unit_test(test_angle_keeps_count_resolution_after_hours_at_speed),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -38,7 +38,7 @@ static void sim_sleep(void *ctx, int64_t t)
 
 typedef struct app {
 	sim_clock *clk;
-	uint64_t delay_cycle;  /* cycle whose step takes delay_ns */
+	uint64_t delay_cycle; /* cycle whose step takes delay_ns */
 	int64_t delay_ns;
 	int64_t deadline[4096];
 	uint64_t n_of_run[4096]; /* cycle index of each run */
@@ -74,8 +74,8 @@ static void safe_state(void *user)
 	((app *)user)->safe_calls++;
 }
 
-static hs_engine *make(sim_clock *clk, app *a, hs_overrun_policy pol, bool catch_up,
-		       uint64_t grace, uint64_t cycles)
+static hs_engine *make(sim_clock *clk, app *a, hs_overrun_policy pol, bool catch_up, uint64_t grace,
+		       uint64_t cycles)
 {
 	hs_engine_cfg cfg;
 	hs_engine_cfg_defaults(&cfg);
@@ -309,14 +309,14 @@ static void test_require_rt_refuses_without_cap_sys_nice(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_nth_deadline_is_exactly_start_plus_n_periods),
-		cmocka_unit_test(test_delay_of_3_periods_is_an_overrun_on_that_cycle),
-		cmocka_unit_test(test_catch_up_runs_missed_cycles_late),
-		cmocka_unit_test(test_hold_publishes_the_last_good_output_flagged_stale),
-		cmocka_unit_test(test_stop_enters_safe_state_and_ends_non_zero),
-		cmocka_unit_test(test_grace_period_counts_overruns_apart_and_does_not_act),
-		cmocka_unit_test(test_bad_config_is_refused_with_the_value),
-		cmocka_unit_test(test_require_rt_refuses_without_cap_sys_nice),
+	    cmocka_unit_test(test_nth_deadline_is_exactly_start_plus_n_periods),
+	    cmocka_unit_test(test_delay_of_3_periods_is_an_overrun_on_that_cycle),
+	    cmocka_unit_test(test_catch_up_runs_missed_cycles_late),
+	    cmocka_unit_test(test_hold_publishes_the_last_good_output_flagged_stale),
+	    cmocka_unit_test(test_stop_enters_safe_state_and_ends_non_zero),
+	    cmocka_unit_test(test_grace_period_counts_overruns_apart_and_does_not_act),
+	    cmocka_unit_test(test_bad_config_is_refused_with_the_value),
+	    cmocka_unit_test(test_require_rt_refuses_without_cap_sys_nice),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -15,7 +15,8 @@ static void test_rotor_stays_still_under_a_load_below_friction(void **state)
 	const double Ls[] = {0.0, 0.513e-3};
 	for (int k = 0; k < 2; k++) {
 		hs_motor_params p = motor(Ls[k]);
-		const hs_solver solvers[] = {HS_SOLVER_ZOH, HS_SOLVER_BACKWARD_EULER, HS_SOLVER_EULER};
+		const hs_solver solvers[] = {HS_SOLVER_ZOH, HS_SOLVER_BACKWARD_EULER,
+					     HS_SOLVER_EULER};
 		for (int s = 0; s < 3; s++) {
 			hs_plant *pl = test_plant(&p, solvers[s], 1e-4, false);
 			double duty = 0.0, load = 0.9 * p.tau_coulomb_Nm;
@@ -85,9 +86,9 @@ static void test_braking_current_is_negative_when_back_emf_exceeds_voltage(void 
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_rotor_stays_still_under_a_load_below_friction),
-		cmocka_unit_test(test_coasting_rotor_stops_and_never_changes_sign),
-		cmocka_unit_test(test_braking_current_is_negative_when_back_emf_exceeds_voltage),
+	    cmocka_unit_test(test_rotor_stays_still_under_a_load_below_friction),
+	    cmocka_unit_test(test_coasting_rotor_stops_and_never_changes_sign),
+	    cmocka_unit_test(test_braking_current_is_negative_when_back_emf_exceeds_voltage),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

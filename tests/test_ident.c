@@ -13,8 +13,15 @@
 static void make_log(const char *path, const hs_motor_params *p, double dt, double T, unsigned cpr,
 		     double current_noise, uint64_t seed)
 {
-	hs_excite_opts x = {.kind = HS_EXC_PRBS, .duration_s = T, .dt_s = dt, .offset = 0.5,
-			    .amplitude = 0.35, .hold_s = 0.02, .f0_hz = 1, .f1_hz = 10, .seed = 3};
+	hs_excite_opts x = {.kind = HS_EXC_PRBS,
+			    .duration_s = T,
+			    .dt_s = dt,
+			    .offset = 0.5,
+			    .amplitude = 0.35,
+			    .hold_s = 0.02,
+			    .f0_hz = 1,
+			    .f1_hz = 10,
+			    .seed = 3};
 	size_t n = (size_t)llround(T / dt) + 1;
 	double *duty = malloc(n * sizeof *duty);
 	hs_err e;
@@ -34,9 +41,10 @@ static void make_log(const char *path, const hs_motor_params *p, double dt, doub
 		double u1 = ((double)(s >> 11) + 1) * 0x1.0p-53;
 		s = s * 6364136223846793005ULL + 1442695040888963407ULL;
 		double u2 = (double)(s >> 11) * 0x1.0p-53;
-		double noise = sqrt(-2 * log(u1)) * cos(HS_TWO_PI * u2) * current_noise * fabs(smp.current_A);
-		fprintf(f, "%.17g,%.17g,%.17g,%lld,%.17g\n", (double)k * dt, smp.voltage_V, smp.theta_rad,
-			(long long)smp.count, smp.current_A + noise);
+		double noise =
+		    sqrt(-2 * log(u1)) * cos(HS_TWO_PI * u2) * current_noise * fabs(smp.current_A);
+		fprintf(f, "%.17g,%.17g,%.17g,%lld,%.17g\n", (double)k * dt, smp.voltage_V,
+			smp.theta_rad, (long long)smp.count, smp.current_A + noise);
 	}
 	fclose(f);
 	hs_plant_free(pl);
@@ -50,7 +58,8 @@ static hs_ident_result identify(const char *path, unsigned cpr, bool ignore_curr
 	hs_err e;
 	if (hs_log_read(path, &lo, &log, &e))
 		fail_msg("%s", e.msg);
-	hs_ident_opts io = {.fix_R_ohm = fix_R, .vbat_V = 48, .count = (size_t)(0.7 * (double)log.n)};
+	hs_ident_opts io = {
+	    .fix_R_ohm = fix_R, .vbat_V = 48, .count = (size_t)(0.7 * (double)log.n)};
 	hs_ident_result r;
 	if (hs_identify(&log, &io, &r, &e))
 		fail_msg("%s", e.msg);
@@ -58,7 +67,7 @@ static hs_ident_result identify(const char *path, unsigned cpr, bool ignore_curr
 	return r;
 }
 
-#define within(est, truth, frac) assert_close((est).value, (truth), (frac) * fabs(truth))
+#define within(est, truth, frac) assert_close((est).value, (truth), (frac)*fabs(truth))
 
 /* The motor: the preset, with Kt = Ke (as in SI they are one constant; the
  * datasheet's two differ by 0.3 %) and some viscous friction. */
@@ -74,7 +83,8 @@ static hs_motor_params motor(double L)
 static void check_all(const hs_ident_result *r, const hs_motor_params *p, double frac)
 {
 	double g = p->Kt_Nm_per_A / (p->R_ohm * p->J_kg_m2);
-	double pp = (p->Kt_Nm_per_A * p->Ke_V_s_per_rad / p->R_ohm + p->b_Nm_s_per_rad) / p->J_kg_m2;
+	double pp =
+	    (p->Kt_Nm_per_A * p->Ke_V_s_per_rad / p->R_ohm + p->b_Nm_s_per_rad) / p->J_kg_m2;
 	within(r->g, g, frac);
 	within(r->p, pp, frac);
 	within(r->f, p->tau_coulomb_Nm / p->J_kg_m2, frac);
@@ -209,7 +219,8 @@ static void test_bad_logs_are_refused_with_clear_messages(void **state)
 
 	strcpy(buf, "t_s,voltage_V,theta_rad\n");
 	for (int k = 0; k < 500; k++)
-		sprintf(buf + strlen(buf), "%g,%g,%g\n", k == 300 ? 0.1 : k * 1e-3, 24.0 * (k % 40 < 20), k * 0.4);
+		sprintf(buf + strlen(buf), "%g,%g,%g\n", k == 300 ? 0.1 : k * 1e-3,
+			24.0 * (k % 40 < 20), k * 0.4);
 	assert_int_not_equal(read_text(buf, &e, &r), HS_OK);
 	assert_non_null(strstr(e.msg, ":302: t_s = 0.1: time must increase"));
 
@@ -218,18 +229,19 @@ static void test_bad_logs_are_refused_with_clear_messages(void **state)
 	assert_int_not_equal(read_text("t_s,voltage_V\n0,1\n", &e, &r), HS_OK);
 	assert_non_null(strstr(e.msg, "missing column theta_rad"));
 
-	assert_int_not_equal(read_text("t_s,voltage_V,theta_rad\n0,1,2\n0.001,nan,3\n", &e, &r), HS_OK);
+	assert_int_not_equal(read_text("t_s,voltage_V,theta_rad\n0,1,2\n0.001,nan,3\n", &e, &r),
+			     HS_OK);
 	assert_non_null(strstr(e.msg, ":3: column voltage_V: 'nan' is not a finite number"));
 }
 
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_clean_data_gives_every_parameter_within_1_percent),
-		cmocka_unit_test(test_1024_cpr_and_1_percent_current_noise_within_5_percent),
-		cmocka_unit_test(test_inductance_at_10_kHz_is_resolved),
-		cmocka_unit_test(test_voltage_and_speed_alone_give_only_three_combinations),
-		cmocka_unit_test(test_bad_logs_are_refused_with_clear_messages),
+	    cmocka_unit_test(test_clean_data_gives_every_parameter_within_1_percent),
+	    cmocka_unit_test(test_1024_cpr_and_1_percent_current_noise_within_5_percent),
+	    cmocka_unit_test(test_inductance_at_10_kHz_is_resolved),
+	    cmocka_unit_test(test_voltage_and_speed_alone_give_only_three_combinations),
+	    cmocka_unit_test(test_bad_logs_are_refused_with_clear_messages),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -23,7 +23,8 @@ static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, ui
 	hs_link_cfg lc = {.n_axes = 1};
 	hs_transport *t;
 	hs_link *l;
-	if (hs_link_spec_parse(spec, true, &s, &e) || (allow && hs_link_parse_allow(allow, &lc, &e)) ||
+	if (hs_link_spec_parse(spec, true, &s, &e) ||
+	    (allow && hs_link_parse_allow(allow, &lc, &e)) ||
 	    hs_transport_open_server(&s, &t, &e) || hs_link_new(t, &lc, &l, &e))
 		fail_msg("%s", e.msg);
 	if (port)
@@ -130,8 +131,8 @@ static void test_malformed_input_is_counted_by_reason_and_service_goes_on(void *
 
 	hs_link_counts lc;
 	hs_link_counts_get(hs_hil_link(h), &lc);
-	const hs_reject each[] = {HS_REJ_SHORT, HS_REJ_LONG, HS_REJ_MAGIC, HS_REJ_CRC, HS_REJ_VERSION,
-				  HS_REJ_TYPE, HS_REJ_AXES, HS_REJ_DUTY};
+	const hs_reject each[] = {HS_REJ_SHORT,   HS_REJ_LONG, HS_REJ_MAGIC, HS_REJ_CRC,
+				  HS_REJ_VERSION, HS_REJ_TYPE, HS_REJ_AXES,  HS_REJ_DUTY};
 	for (size_t k = 0; k < sizeof each / sizeof each[0]; k++)
 		if (lc.rejected[each[k]] != 1)
 			fail_msg("%s: counted %llu", hs_reject_name(each[k]),
@@ -474,9 +475,11 @@ static void test_serial_short_writes_keep_the_frame_tail(void **state)
 	static uint8_t stream[1 << 20];
 	size_t got = 0;
 	for (int k = 0; k < N; k++) {
-		hs_reply r = {.h = {.seq = (uint32_t)k}, .n_axes = 16, .reply_flags = HS_REPLY_TELEMETRY};
+		hs_reply r = {
+		    .h = {.seq = (uint32_t)k}, .n_axes = 16, .reply_flags = HS_REPLY_TELEMETRY};
 		for (int a = 0; a < 16; a++)
-			r.axis[a].count = (int64_t)k * 1000 + a; /* no zero bytes to speak of: long COBS runs */
+			r.axis[a].count =
+			    (int64_t)k * 1000 + a; /* no zero bytes to speak of: long COBS runs */
 		size_t n = hs_proto_encode_reply(&r, f, sizeof f);
 		accepted[k] = hs_transport_send(t, f, n, NULL);
 		refused += !accepted[k];
@@ -487,7 +490,7 @@ static void test_serial_short_writes_keep_the_frame_tail(void **state)
 				got += (size_t)m;
 		}
 	}
-	assert_true(refused > 0); /* the buffer did fill: short writes happened */
+	assert_true(refused > 0);      /* the buffer did fill: short writes happened */
 	for (int k = 0; k < 50; k++) { /* let the last tail out */
 		hs_peer p;
 		bool bad;
@@ -508,7 +511,8 @@ static void test_serial_short_writes_keep_the_frame_tail(void **state)
 		size_t n = hs_cobs_decode(stream + start, i - start, dec, sizeof dec);
 		hs_reply q;
 		if (n == 0 || hs_proto_decode_reply(dec, n, &q) != HS_REJ_NONE)
-			fail_msg("frame %d in the stream (bytes %zu..%zu) is damaged", frames, start, i);
+			fail_msg("frame %d in the stream (bytes %zu..%zu) is damaged", frames,
+				 start, i);
 		while (next < N && !accepted[next])
 			next++;
 		assert_int_equal(q.h.seq, (uint32_t)next);
@@ -525,15 +529,15 @@ static void test_serial_short_writes_keep_the_frame_tail(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_malformed_input_is_counted_by_reason_and_service_goes_on),
-		cmocka_unit_test(test_allow_list_drops_other_peers),
-		cmocka_unit_test(test_watchdog_fires_after_n_silent_periods_and_clears_on_resume),
-		cmocka_unit_test(test_serial_over_a_pty_pair_end_to_end),
-		cmocka_unit_test(test_lockstep_replies_are_identical_byte_for_byte),
-		cmocka_unit_test(test_hold_policy_repeats_the_last_good_reply_marked_stale),
-		cmocka_unit_test(test_count_policy_flags_the_overrun_but_sends_the_new_output),
-		cmocka_unit_test(test_catch_up_after_a_stall_is_bounded_and_counted),
-		cmocka_unit_test(test_serial_short_writes_keep_the_frame_tail),
+	    cmocka_unit_test(test_malformed_input_is_counted_by_reason_and_service_goes_on),
+	    cmocka_unit_test(test_allow_list_drops_other_peers),
+	    cmocka_unit_test(test_watchdog_fires_after_n_silent_periods_and_clears_on_resume),
+	    cmocka_unit_test(test_serial_over_a_pty_pair_end_to_end),
+	    cmocka_unit_test(test_lockstep_replies_are_identical_byte_for_byte),
+	    cmocka_unit_test(test_hold_policy_repeats_the_last_good_reply_marked_stale),
+	    cmocka_unit_test(test_count_policy_flags_the_overrun_but_sends_the_new_output),
+	    cmocka_unit_test(test_catch_up_after_a_stall_is_bounded_and_counted),
+	    cmocka_unit_test(test_serial_short_writes_keep_the_frame_tail),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -101,7 +101,8 @@ static void test_frames_round_trip(void **state)
 	(void)state;
 	uint8_t b[HS_PROTO_MAX_FRAME];
 	for (unsigned n = 1; n <= HS_PROTO_MAX_AXES; n++) {
-		hs_command c = {.h = {.seq = 1000 + n, .time_ns = 0x1122334455667788ULL}, .n_axes = (uint8_t)n};
+		hs_command c = {.h = {.seq = 1000 + n, .time_ns = 0x1122334455667788ULL},
+				.n_axes = (uint8_t)n};
 		for (unsigned k = 0; k < n; k++)
 			c.duty[k] = (float)k / 16.0f - 0.5f;
 		size_t len = hs_proto_encode_command(&c, b, sizeof b);
@@ -113,14 +114,20 @@ static void test_frames_round_trip(void **state)
 		assert_memory_equal(d.duty, c.duty, n * sizeof(float));
 
 		for (int tel = 0; tel < 2; tel++) {
-			hs_reply r = {.h = {.seq = 7}, .echo_seq = 99, .n_axes = (uint8_t)n, .status = 0x3f,
-				      .reply_flags = tel ? HS_REPLY_TELEMETRY : 0, .sim_time_ns = 123456789};
+			hs_reply r = {.h = {.seq = 7},
+				      .echo_seq = 99,
+				      .n_axes = (uint8_t)n,
+				      .status = 0x3f,
+				      .reply_flags = tel ? HS_REPLY_TELEMETRY : 0,
+				      .sim_time_ns = 123456789};
 			for (unsigned k = 0; k < n; k++)
-				r.axis[k] = (hs_reply_axis){.count = (int64_t)k * -1000000007LL, .io = (uint8_t)(k & 7),
-							    .flags = (uint8_t)(k & 3),
-							    .omega_rad_s = tel ? (float)k * 1.5f : 0.0f,
-							    .current_A = tel ? -0.25f * (float)k : 0.0f,
-							    .voltage_V = tel ? 48.0f : 0.0f};
+				r.axis[k] =
+				    (hs_reply_axis){.count = (int64_t)k * -1000000007LL,
+						    .io = (uint8_t)(k & 7),
+						    .flags = (uint8_t)(k & 3),
+						    .omega_rad_s = tel ? (float)k * 1.5f : 0.0f,
+						    .current_A = tel ? -0.25f * (float)k : 0.0f,
+						    .voltage_V = tel ? 48.0f : 0.0f};
 			len = hs_proto_encode_reply(&r, b, sizeof b);
 			assert_int_equal(len, 36 + (tel ? 24 : 12) * n);
 			hs_reply q;
@@ -145,8 +152,11 @@ static void test_each_malformed_class_is_rejected_for_its_reason(void **state)
 	hs_command c = {.h = {.seq = 5}, .n_axes = 2, .duty = {0.1f, 0.2f}};
 	size_t n = hs_proto_encode_command(&c, good, sizeof good);
 	hs_command d;
-#define RESEAL(buf, len) \
-	do { uint32_t crc_ = hs_proto_crc32(buf, (len) - 4); memcpy((buf) + (len) - 4, &crc_, 4); } while (0)
+#define RESEAL(buf, len)                                                                           \
+	do {                                                                                       \
+		uint32_t crc_ = hs_proto_crc32(buf, (len)-4);                                      \
+		memcpy((buf) + (len)-4, &crc_, 4);                                                 \
+	} while (0)
 
 	assert_int_equal(hs_proto_decode_command(good, 10, 2, &d), HS_REJ_SHORT);
 	memcpy(b, good, n);
@@ -168,7 +178,8 @@ static void test_each_malformed_class_is_rejected_for_its_reason(void **state)
 	b[16] = 17;
 	RESEAL(b, n);
 	assert_int_equal(hs_proto_decode_command(b, n, 0, &d), HS_REJ_AXES);
-	assert_int_equal(hs_proto_decode_command(good, n, 3, &d), HS_REJ_AXES); /* not the server's */
+	assert_int_equal(hs_proto_decode_command(good, n, 3, &d),
+			 HS_REJ_AXES); /* not the server's */
 	memcpy(b, good, n);
 	b[16] = 0;
 	RESEAL(b, n);
@@ -200,11 +211,11 @@ static void test_cobs_matches_the_published_examples(void **state)
 		uint8_t in[8], out[10];
 		size_t n_in, n_out;
 	} ex[] = {
-		{{0x00}, {0x01, 0x01}, 1, 2},
-		{{0x00, 0x00}, {0x01, 0x01, 0x01}, 2, 3},
-		{{0x11, 0x22, 0x00, 0x33}, {0x03, 0x11, 0x22, 0x02, 0x33}, 4, 5},
-		{{0x11, 0x22, 0x33, 0x44}, {0x05, 0x11, 0x22, 0x33, 0x44}, 4, 5},
-		{{0x11, 0x00, 0x00, 0x00}, {0x02, 0x11, 0x01, 0x01, 0x01}, 4, 5},
+	    {{0x00}, {0x01, 0x01}, 1, 2},
+	    {{0x00, 0x00}, {0x01, 0x01, 0x01}, 2, 3},
+	    {{0x11, 0x22, 0x00, 0x33}, {0x03, 0x11, 0x22, 0x02, 0x33}, 4, 5},
+	    {{0x11, 0x22, 0x33, 0x44}, {0x05, 0x11, 0x22, 0x33, 0x44}, 4, 5},
+	    {{0x11, 0x00, 0x00, 0x00}, {0x02, 0x11, 0x01, 0x01, 0x01}, 4, 5},
 	};
 	uint8_t enc[300], dec[300];
 	for (size_t k = 0; k < sizeof ex / sizeof ex[0]; k++) {
@@ -254,7 +265,8 @@ static void test_core_crc_agrees_with_zlib_on_random_inputs(void **state)
 		}
 		uint32_t z = (uint32_t)crc32(crc32(0L, Z_NULL, 0), b, (uInt)len);
 		if (hs_crc32_sw(0, b, len) != z)
-			fail_msg("length %zu: core %08x, zlib %08x", len, hs_crc32_sw(0, b, len), z);
+			fail_msg("length %zu: core %08x, zlib %08x", len, hs_crc32_sw(0, b, len),
+				 z);
 		size_t cut = len / 3;
 		assert_int_equal(hs_crc32_sw(hs_crc32_sw(0, b, cut), b + cut, len - cut), z);
 		assert_int_equal(hs_proto_crc32(b, len), z);
@@ -264,11 +276,11 @@ static void test_core_crc_agrees_with_zlib_on_random_inputs(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_doc_examples_decode_to_the_documented_values),
-		cmocka_unit_test(test_frames_round_trip),
-		cmocka_unit_test(test_each_malformed_class_is_rejected_for_its_reason),
-		cmocka_unit_test(test_cobs_matches_the_published_examples),
-		cmocka_unit_test(test_core_crc_agrees_with_zlib_on_random_inputs),
+	    cmocka_unit_test(test_doc_examples_decode_to_the_documented_values),
+	    cmocka_unit_test(test_frames_round_trip),
+	    cmocka_unit_test(test_each_malformed_class_is_rejected_for_its_reason),
+	    cmocka_unit_test(test_cobs_matches_the_published_examples),
+	    cmocka_unit_test(test_core_crc_agrees_with_zlib_on_random_inputs),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

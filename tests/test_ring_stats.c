@@ -5,9 +5,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "rt/hs_ring.h"
 #include "hilsim/stats.h"
 #include "hs_test.h"
+#include "rt/hs_ring.h"
 
 typedef struct rec {
 	uint64_t seq;
@@ -134,8 +134,8 @@ static void test_percentiles_and_histogram_agree_with_sorted_arrays(void **state
 			int64_t want = x < 0 ? -1 : x >= 200000 ? v[n - 1] : (x / 1000) * 1000;
 			int64_t got = hs_stats_quantile_ns(&s, qs[j] / 1000.0);
 			if (got != want)
-				fail_msg("n=%zu q=%u: got %lld, sorted array says %lld (x=%lld)", n, qs[j],
-					 (long long)got, (long long)want, (long long)x);
+				fail_msg("n=%zu q=%u: got %lld, sorted array says %lld (x=%lld)", n,
+					 qs[j], (long long)got, (long long)want, (long long)x);
 		}
 		/* the bins hold exactly the samples in their 1 us ranges */
 		uint64_t in_range = 0, over = 0, below = 0;
@@ -160,9 +160,9 @@ static void test_percentiles_and_histogram_agree_with_sorted_arrays(void **state
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_ring_delivers_every_record_in_order_under_stress),
-		cmocka_unit_test(test_ring_drops_and_counts_exactly_when_full),
-		cmocka_unit_test(test_percentiles_and_histogram_agree_with_sorted_arrays),
+	    cmocka_unit_test(test_ring_delivers_every_record_in_order_under_stress),
+	    cmocka_unit_test(test_ring_drops_and_counts_exactly_when_full),
+	    cmocka_unit_test(test_percentiles_and_histogram_agree_with_sorted_arrays),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

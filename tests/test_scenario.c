@@ -9,14 +9,13 @@
 #include <unistd.h>
 
 #include "hilsim/scenario.h"
-#include "hs_test.h"
 #include "hilsim/units.h"
+#include "hs_test.h"
 
-static const char *head =
-	"[scenario]\n"        /* 1 */
-	"duration_s = 1\n"    /* 2 */
-	"[ecu]\n"             /* 3 */
-	"setpoint = 0=0,0.1=1000\n"; /* 4 */
+static const char *head = "[scenario]\n"               /* 1 */
+			  "duration_s = 1\n"           /* 2 */
+			  "[ecu]\n"                    /* 3 */
+			  "setpoint = 0=0,0.1=1000\n"; /* 4 */
 
 static hs_status load(const char *body, hs_scenario *s, char *msg, char *path)
 {
@@ -47,19 +46,25 @@ static void test_malformed_scenarios_name_the_line(void **state)
 {
 	(void)state;
 	expect("[fault x]\ntype = encoder_melted\nat_s = 0.2\n", 6, "unknown fault");
-	expect("[fault x]\ntype = encoder_stuck\nat_s = 0.2\nduration_s = -1\n", 8, "must be a number > 0");
+	expect("[fault x]\ntype = encoder_stuck\nat_s = 0.2\nduration_s = -1\n", 8,
+	       "must be a number > 0");
 	expect("[fault a]\ntype = duty_stuck\nat_s = 0.2\nduty = 0.5\n"
-	       "[fault b]\ntype = pwm_ignored\nat_s = 0.3\n", 9, "overlaps [fault a]");
+	       "[fault b]\ntype = pwm_ignored\nat_s = 0.3\n",
+	       9, "overlaps [fault a]");
 	expect("[fault a]\ntype = encoder_drop\nat_s = 0.2\np = 1.5\n", 8, "p = 1.5");
-	expect("[assert a]\ntype = safe_state\nfault = nope\nbelow = 1\nwithin_ms = 5\n", 7, "no [fault nope]");
+	expect("[assert a]\ntype = safe_state\nfault = nope\nbelow = 1\nwithin_ms = 5\n", 7,
+	       "no [fault nope]");
 	expect("[event e]\ntype = load_step\nvalue_Nm = 1\n", 5, "missing key at_s");
 	expect("[fault x]\ntype = encoder_stuck\nat_s = 0.2\ncolour = red\n", 8, "unknown key");
 	expect("[faults x]\ntype = encoder_stuck\n", 5, "unknown section");
 	/* disjoint windows of one group are fine */
 	hs_scenario s;
 	char msg[512], path[64];
-	assert_int_equal(load("[fault a]\ntype = duty_stuck\nat_s = 0.2\nduration_s = 0.1\nduty = 0.5\n"
-			      "[fault b]\ntype = pwm_ignored\nat_s = 0.3\n", &s, msg, path), HS_OK);
+	assert_int_equal(
+	    load("[fault a]\ntype = duty_stuck\nat_s = 0.2\nduration_s = 0.1\nduty = 0.5\n"
+		 "[fault b]\ntype = pwm_ignored\nat_s = 0.3\n",
+		 &s, msg, path),
+	    HS_OK);
 	assert_int_equal(s.n_faults, 2);
 	hs_scenario_free(&s);
 }
@@ -101,7 +106,9 @@ static void second_order(double zeta, double wn)
 	for (int k = 0; k < N; k++) {
 		t[k] = k * 5e-5;
 		double s = t[k] - 0.1;
-		y[k] = s < 0 ? 0.0 : 1000.0 * (1 - exp(-zeta * wn * s) * sin(wd * s + phi) / sqrt(1 - zeta * zeta));
+		y[k] = s < 0 ? 0.0
+			     : 1000.0 * (1 - exp(-zeta * wn * s) * sin(wd * s + phi) /
+						 sqrt(1 - zeta * zeta));
 	}
 }
 
@@ -111,12 +118,14 @@ static void test_step_assertions_match_hand_computed_values(void **state)
 	const double tau = 0.01;
 	first_order(tau);
 	/* 10-90 % of 1 - e^{-t/tau}: tau ln 9; into 2 %: tau ln 50 */
-	hs_assert_result r = eval("[assert a]\ntype = rise_time\nstep_at_s = 0.1\nmax_ms = 100\n", t, y, N, NULL);
+	hs_assert_result r =
+	    eval("[assert a]\ntype = rise_time\nstep_at_s = 0.1\nmax_ms = 100\n", t, y, N, NULL);
 	assert_close(r.measured, tau * log(9.0) * 1e3, 0.01);
 	assert_true(r.pass);
 	r = eval("[assert a]\ntype = rise_time\nstep_at_s = 0.1\nmax_ms = 20\n", t, y, N, NULL);
 	assert_false(r.pass); /* 21.97 ms > 20 */
-	r = eval("[assert a]\ntype = settling_time\nstep_at_s = 0.1\nmax_ms = 100\n", t, y, N, NULL);
+	r = eval("[assert a]\ntype = settling_time\nstep_at_s = 0.1\nmax_ms = 100\n", t, y, N,
+		 NULL);
 	assert_close(r.measured, tau * log(50.0) * 1e3, 0.06); /* to one sample (50 us) */
 	r = eval("[assert a]\ntype = overshoot\nstep_at_s = 0.1\nmax_pct = 1\n", t, y, N, NULL);
 	assert_close(r.measured, 0.0, 0.0);
@@ -132,7 +141,8 @@ static void test_step_assertions_match_hand_computed_values(void **state)
 	/* steady-state error: a constant 2 % offset */
 	for (int k = 0; k < N; k++)
 		y[k] = t[k] < 0.1 ? 0 : 1020.0;
-	r = eval("[assert a]\ntype = steady_state_error\nstep_at_s = 0.1\nmax_pct = 1\n", t, y, N, NULL);
+	r = eval("[assert a]\ntype = steady_state_error\nstep_at_s = 0.1\nmax_pct = 1\n", t, y, N,
+		 NULL);
 	assert_close(r.measured, 2.0, 1e-9);
 	assert_false(r.pass);
 }
@@ -164,11 +174,17 @@ static void test_maxima_counts_and_safe_state(void **state)
 		y[k] = t[k] < 0.53 ? 0.8 : 0.01;
 	const char *fault = "[fault f]\ntype = encoder_stuck\nat_s = 0.5\n";
 	char ini[512];
-	snprintf(ini, sizeof ini, "%s[assert a]\ntype = safe_state\nfault = f\nsignal = duty\nbelow = 0.05\nwithin_ms = 50\n", fault);
+	snprintf(ini, sizeof ini,
+		 "%s[assert a]\ntype = safe_state\nfault = f\nsignal = duty\nbelow = "
+		 "0.05\nwithin_ms = 50\n",
+		 fault);
 	r = eval(ini, t, y, N, NULL);
 	assert_true(r.pass);
 	assert_close(r.measured, 30.0, 0.06);
-	snprintf(ini, sizeof ini, "%s[assert a]\ntype = safe_state\nfault = f\nsignal = duty\nbelow = 0.05\nwithin_ms = 20\n", fault);
+	snprintf(ini, sizeof ini,
+		 "%s[assert a]\ntype = safe_state\nfault = f\nsignal = duty\nbelow = "
+		 "0.05\nwithin_ms = 20\n",
+		 fault);
 	r = eval(ini, t, y, N, NULL);
 	assert_false(r.pass);
 }
@@ -223,7 +239,8 @@ static void test_encoder_drop_fraction_is_within_statistical_bounds(void **state
 static void noise_run(uint64_t seed, int64_t *out, int n)
 {
 	hs_plant *pl;
-	hs_faults *f = faults_of("[fault z]\ntype = encoder_noise\nat_s = 0\nsigma_counts = 3\n", seed, &pl);
+	hs_faults *f =
+	    faults_of("[fault z]\ntype = encoder_noise\nat_s = 0\nsigma_counts = 3\n", seed, &pl);
 	hs_hil_hooks h = hs_faults_hooks(f);
 	for (int k = 0; k < n; k++) {
 		double duty = 0, load = 0;
@@ -257,12 +274,13 @@ static void test_actuator_and_plant_faults_do_what_they_say(void **state)
 {
 	(void)state;
 	hs_plant *pl;
-	hs_faults *f = faults_of("[fault hold]\ntype = pwm_ignored\nat_s = 0.1\nduration_s = 0.1\n"
-				 "[fault stuck]\ntype = duty_stuck\nat_s = 0.3\nduration_s = 0.1\nduty = 0.2\n"
-				 "[fault sat]\ntype = duty_saturate\nat_s = 0.5\nduration_s = 0.1\nlimit = 0.4\n"
-				 "[fault lock]\ntype = locked_rotor\nat_s = 0.7\nduration_s = 0.1\n"
-				 "[fault open]\ntype = open_circuit\nat_s = 0.9\nduration_s = 0.1\n",
-				 1, &pl);
+	hs_faults *f = faults_of(
+	    "[fault hold]\ntype = pwm_ignored\nat_s = 0.1\nduration_s = 0.1\n"
+	    "[fault stuck]\ntype = duty_stuck\nat_s = 0.3\nduration_s = 0.1\nduty = 0.2\n"
+	    "[fault sat]\ntype = duty_saturate\nat_s = 0.5\nduration_s = 0.1\nlimit = 0.4\n"
+	    "[fault lock]\ntype = locked_rotor\nat_s = 0.7\nduration_s = 0.1\n"
+	    "[fault open]\ntype = open_circuit\nat_s = 0.9\nduration_s = 0.1\n",
+	    1, &pl);
 	hs_hil_hooks h = hs_faults_hooks(f);
 	for (int k = 0; k < 1100; k++) {
 		double t_s = k * 1e-3;
@@ -298,11 +316,12 @@ static void test_encoder_faults_change_the_reported_count_as_specified(void **st
 {
 	(void)state;
 	hs_plant *pl;
-	hs_faults *f = faults_of("[fault stuck]\ntype = encoder_stuck\nat_s = 0.010\nduration_s = 0.005\n"
-				 "[fault glitch]\ntype = encoder_glitch\nat_s = 0.020\ncounts = 50\nduration_s = 0.005\n"
-				 "[fault inv]\ntype = encoder_invert\nat_s = 0.030\nduration_s = 0.005\n"
-				 "[fault idx]\ntype = index_missing\nat_s = 0.040\nduration_s = 0.005\n",
-				 1, &pl);
+	hs_faults *f = faults_of(
+	    "[fault stuck]\ntype = encoder_stuck\nat_s = 0.010\nduration_s = 0.005\n"
+	    "[fault glitch]\ntype = encoder_glitch\nat_s = 0.020\ncounts = 50\nduration_s = 0.005\n"
+	    "[fault inv]\ntype = encoder_invert\nat_s = 0.030\nduration_s = 0.005\n"
+	    "[fault idx]\ntype = index_missing\nat_s = 0.040\nduration_s = 0.005\n",
+	    1, &pl);
 	hs_hil_hooks h = hs_faults_hooks(f);
 	for (int k = 0; k < 50; k++) {
 		double duty = 0, load = 0;
@@ -325,8 +344,8 @@ static void test_encoder_faults_change_the_reported_count_as_specified(void **st
 			io = HS_IO_A;
 		assert_int_equal(r.axis[0].count, want);
 		assert_int_equal(r.axis[0].io, io);
-		assert_int_equal(mask != 0, (k >= 10 && k < 15) || (k >= 20 && k < 25) || (k >= 30 && k < 35) ||
-						    (k >= 40 && k < 45));
+		assert_int_equal(mask != 0, (k >= 10 && k < 15) || (k >= 20 && k < 25) ||
+						(k >= 30 && k < 35) || (k >= 40 && k < 45));
 	}
 	hs_faults_free(f);
 	hs_plant_free(pl);
@@ -341,13 +360,14 @@ static void test_parameter_and_load_faults_match_closed_forms(void **state)
 	(void)state;
 	hs_motor_params p = test_preset("re30-48v");
 	hs_plant *pl;
-	hs_faults *f = faults_of("[fault hot]\ntype = resistance_scale\nat_s = 0.1\nduration_s = 0.1\nfactor = 1.5\n"
-				 "[fault lock]\ntype = locked_rotor\nat_s = 0.1\nduration_s = 0.1\n"
-				 "[fault sticky]\ntype = friction_scale\nat_s = 0.3\nduration_s = 0.2\nfactor = 3\n"
-				 "[fault sag]\ntype = battery_sag\nat_s = 0.6\nduration_s = 0.1\nr_int_ohm = 2\n"
-				 "[fault kick]\ntype = load_impulse\nat_s = 0.8\nvalue_Nm = 0.01\n"
-				 "[fault slow]\ntype = compute_delay\nat_s = 0.9\nduration_s = 0.001\ndelay_us = 2000\n",
-				 1, &pl);
+	hs_faults *f = faults_of(
+	    "[fault hot]\ntype = resistance_scale\nat_s = 0.1\nduration_s = 0.1\nfactor = 1.5\n"
+	    "[fault lock]\ntype = locked_rotor\nat_s = 0.1\nduration_s = 0.1\n"
+	    "[fault sticky]\ntype = friction_scale\nat_s = 0.3\nduration_s = 0.2\nfactor = 3\n"
+	    "[fault sag]\ntype = battery_sag\nat_s = 0.6\nduration_s = 0.1\nr_int_ohm = 2\n"
+	    "[fault kick]\ntype = load_impulse\nat_s = 0.8\nvalue_Nm = 0.01\n"
+	    "[fault slow]\ntype = compute_delay\nat_s = 0.9\nduration_s = 0.001\ndelay_us = 2000\n",
+	    1, &pl);
 	hs_hil_hooks h = hs_faults_hooks(f);
 	const double tau = p.J_kg_m2 * p.R_ohm / (p.Kt_Nm_per_A * p.Ke_V_s_per_rad);
 	(void)tau;
@@ -357,7 +377,8 @@ static void test_parameter_and_load_faults_match_closed_forms(void **state)
 		clock_gettime(CLOCK_MONOTONIC, &a);
 		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
 		clock_gettime(CLOCK_MONOTONIC, &b);
-		double us = (double)(b.tv_sec - a.tv_sec) * 1e6 + (double)(b.tv_nsec - a.tv_nsec) * 1e-3;
+		double us =
+		    (double)(b.tv_sec - a.tv_sec) * 1e6 + (double)(b.tv_nsec - a.tv_nsec) * 1e-3;
 		if (k == 900)
 			assert_true(us >= 2000.0); /* at least the delay asked for */
 		if (k >= 800 && k < 810)
@@ -370,7 +391,8 @@ static void test_parameter_and_load_faults_match_closed_forms(void **state)
 		if (k == 199) /* locked 0.1 s with R x 1.5: current -> V/(1.5 R) */
 			assert_close(s.current_A, 48.0 / (1.5 * p.R_ohm), 1e-6 * 13.0);
 		if (k == 499) { /* friction x 3: w = (V - R 3 tc/Kt)/Ke */
-			double w = (48.0 - p.R_ohm * 3 * p.tau_coulomb_Nm / p.Kt_Nm_per_A) / p.Ke_V_s_per_rad;
+			double w = (48.0 - p.R_ohm * 3 * p.tau_coulomb_Nm / p.Kt_Nm_per_A) /
+				   p.Ke_V_s_per_rad;
 			assert_close(s.omega_rad_s, w, 1e-6 * w);
 		}
 		if (k == 699) { /* sag: V = 48 - 2 * duty * i, at steady state */
@@ -407,12 +429,13 @@ static void test_message_faults_loss_delay_corruption_repetition_order(void **st
 	assert_true(hs_link_recv_one(l, &got)); /* now the link knows its peer */
 
 	hs_plant *pl;
-	hs_faults *f = faults_of("[fault delay]\ntype = reply_delay\nat_s = 0\nduration_s = 0.0095\ncycles = 3\n"
-				 "[fault dup]\ntype = reply_duplicate\nat_s = 0.01\nduration_s = 0.005\np = 1\n"
-				 "[fault order]\ntype = reply_reorder\nat_s = 0.02\nduration_s = 0.0035\np = 1\n"
-				 "[fault crc]\ntype = reply_corrupt\nat_s = 0.03\nduration_s = 0.001\np = 1\n"
-				 "[fault loss]\ntype = reply_drop\nat_s = 0.04\nduration_s = 0.002\np = 1\n",
-				 1, &pl);
+	hs_faults *f = faults_of(
+	    "[fault delay]\ntype = reply_delay\nat_s = 0\nduration_s = 0.0095\ncycles = 3\n"
+	    "[fault dup]\ntype = reply_duplicate\nat_s = 0.01\nduration_s = 0.005\np = 1\n"
+	    "[fault order]\ntype = reply_reorder\nat_s = 0.02\nduration_s = 0.0035\np = 1\n"
+	    "[fault crc]\ntype = reply_corrupt\nat_s = 0.03\nduration_s = 0.001\np = 1\n"
+	    "[fault loss]\ntype = reply_drop\nat_s = 0.04\nduration_s = 0.002\np = 1\n",
+	    1, &pl);
 	hs_hil_hooks h = hs_faults_hooks(f);
 	hs_reply_sink sink = hs_link_sink(l);
 	int seqs[64], n_seq = 0, bad_crc = 0;
@@ -430,14 +453,16 @@ static void test_message_faults_loss_delay_corruption_repetition_order(void **st
 			if (rej == HS_REJ_NONE && n_seq < 64)
 				seqs[n_seq++] = (int)q.h.seq;
 			else
-				bad_crc += rej == HS_REJ_CRC || rej == HS_REJ_MAGIC || rej == HS_REJ_SHORT;
+				bad_crc +=
+				    rej == HS_REJ_CRC || rej == HS_REJ_MAGIC || rej == HS_REJ_SHORT;
 		}
 	}
 	/* delay 3 for steps 0..9: nothing until step 3 brings frame 0, ...; the
 	 * queue empties when the delay ends at step 10 (frames 7..10; frame 10
 	 * leaves through the queue, so it is not also duplicated); steps 11..14
 	 * are duplicated */
-	int want[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 11, 12, 12, 13, 13, 14, 14, 15, 16, 17, 18, 19,
+	int want[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 11, 12, 12, 13, 13, 14, 14, 15, 16, 17,
+		      18, 19,
 		      /* reorder, steps 20..23: 20 held, 21 then 20, 22 held, 23 then 22 */
 		      21, 20, 23, 22, 24, 25, 26, 27, 28, 29,
 		      /* 30 corrupted; 40 and 41 lost */
@@ -461,15 +486,15 @@ static void test_message_faults_loss_delay_corruption_repetition_order(void **st
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_malformed_scenarios_name_the_line),
-		cmocka_unit_test(test_step_assertions_match_hand_computed_values),
-		cmocka_unit_test(test_maxima_counts_and_safe_state),
-		cmocka_unit_test(test_encoder_drop_fraction_is_within_statistical_bounds),
-		cmocka_unit_test(test_same_seed_same_draws_other_seed_other_draws),
-		cmocka_unit_test(test_actuator_and_plant_faults_do_what_they_say),
-		cmocka_unit_test(test_encoder_faults_change_the_reported_count_as_specified),
-		cmocka_unit_test(test_parameter_and_load_faults_match_closed_forms),
-		cmocka_unit_test(test_message_faults_loss_delay_corruption_repetition_order),
+	    cmocka_unit_test(test_malformed_scenarios_name_the_line),
+	    cmocka_unit_test(test_step_assertions_match_hand_computed_values),
+	    cmocka_unit_test(test_maxima_counts_and_safe_state),
+	    cmocka_unit_test(test_encoder_drop_fraction_is_within_statistical_bounds),
+	    cmocka_unit_test(test_same_seed_same_draws_other_seed_other_draws),
+	    cmocka_unit_test(test_actuator_and_plant_faults_do_what_they_say),
+	    cmocka_unit_test(test_encoder_faults_change_the_reported_count_as_specified),
+	    cmocka_unit_test(test_parameter_and_load_faults_match_closed_forms),
+	    cmocka_unit_test(test_message_faults_loss_delay_corruption_repetition_order),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -59,7 +59,8 @@ static void test_zoh_first_order_matches_closed_form_at_any_dt(void **state)
 static void second_order(const hs_motor_params *p, double V, double t, double *i, double *w)
 {
 	double R = p->R_ohm, L = p->L_H, J = p->J_kg_m2;
-	double A[2][2] = {{-R / L, -p->Ke_V_s_per_rad / L}, {p->Kt_Nm_per_A / J, -p->b_Nm_s_per_rad / J}};
+	double A[2][2] = {{-R / L, -p->Ke_V_s_per_rad / L},
+			  {p->Kt_Nm_per_A / J, -p->b_Nm_s_per_rad / J}};
 	double Bu[2] = {V / L, -p->tau_coulomb_Nm / J};
 	double tr = A[0][0] + A[1][1], det = A[0][0] * A[1][1] - A[0][1] * A[1][0];
 	double r = sqrt(tr * tr / 4 - det), p1 = tr / 2 + r, p2 = tr / 2 - r;
@@ -67,9 +68,12 @@ static void second_order(const hs_motor_params *p, double V, double t, double *i
 	for (int a = 0; a < 2; a++)
 		for (int b = 0; b < 2; b++) {
 			double I = a == b ? 1.0 : 0.0;
-			E[a][b] = ((A[a][b] - p2 * I) * exp(p1 * t) - (A[a][b] - p1 * I) * exp(p2 * t)) / (p1 - p2);
+			E[a][b] =
+			    ((A[a][b] - p2 * I) * exp(p1 * t) - (A[a][b] - p1 * I) * exp(p2 * t)) /
+			    (p1 - p2);
 		}
-	double y[2] = {(E[0][0] - 1) * Bu[0] + E[0][1] * Bu[1], E[1][0] * Bu[0] + (E[1][1] - 1) * Bu[1]};
+	double y[2] = {(E[0][0] - 1) * Bu[0] + E[0][1] * Bu[1],
+		       E[1][0] * Bu[0] + (E[1][1] - 1) * Bu[1]};
 	/* A^-1 y */
 	*i = (A[1][1] * y[0] - A[0][1] * y[1]) / det;
 	*w = (-A[1][0] * y[0] + A[0][0] * y[1]) / det;
@@ -155,10 +159,12 @@ static void test_unstable_euler_is_refused_with_the_limit_in_seconds(void **stat
 	(void)state;
 	hs_motor_params p = motor(0.0, 0.0);
 	/* L = 0: single pole a = -(Kt Ke/R + b)/J, limit 2/|a|. */
-	double limit = 2.0 * p.J_kg_m2 / (p.Kt_Nm_per_A * p.Ke_V_s_per_rad / p.R_ohm + p.b_Nm_s_per_rad);
+	double limit =
+	    2.0 * p.J_kg_m2 / (p.Kt_Nm_per_A * p.Ke_V_s_per_rad / p.R_ohm + p.b_Nm_s_per_rad);
 	hs_discrete d;
 	hs_err e;
-	assert_int_equal(hs_discretize(&p, HS_SOLVER_EULER, limit * 1.01, false, &d, &e), HS_ERR_UNSTABLE);
+	assert_int_equal(hs_discretize(&p, HS_SOLVER_EULER, limit * 1.01, false, &d, &e),
+			 HS_ERR_UNSTABLE);
 	const char *at = strstr(e.msg, "below ");
 	assert_non_null(at);
 	double printed = strtod(at + 6, NULL);
@@ -170,7 +176,8 @@ static void test_unstable_euler_is_refused_with_the_limit_in_seconds(void **stat
 	/* L > 0: the fastest pole, from s^2 + (R/L + b/J) s + (R b + Kt Ke)/(L J). */
 	p.L_H = 0.513e-3;
 	double a1 = p.R_ohm / p.L_H + p.b_Nm_s_per_rad / p.J_kg_m2;
-	double a0 = (p.R_ohm * p.b_Nm_s_per_rad + p.Kt_Nm_per_A * p.Ke_V_s_per_rad) / (p.L_H * p.J_kg_m2);
+	double a0 =
+	    (p.R_ohm * p.b_Nm_s_per_rad + p.Kt_Nm_per_A * p.Ke_V_s_per_rad) / (p.L_H * p.J_kg_m2);
 	double fastest = (a1 + sqrt(a1 * a1 - 4 * a0)) / 2;
 	limit = fmin(2.0 / fastest, 2.0 * p.L_H / p.R_ohm); /* also the held-rotor pole R/L */
 	assert_int_equal(hs_discretize(&p, HS_SOLVER_EULER, limit, false, &d, &e), HS_ERR_UNSTABLE);
@@ -196,12 +203,12 @@ static void test_zoh_and_backward_euler_accept_any_dt_but_not_bad_dt(void **stat
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test(test_zoh_first_order_matches_closed_form_at_any_dt),
-		cmocka_unit_test(test_zoh_second_order_matches_matrix_exponential),
-		cmocka_unit_test(test_forward_euler_error_shrinks_linearly_with_dt),
-		cmocka_unit_test(test_backward_euler_stays_stable_at_large_dt),
-		cmocka_unit_test(test_unstable_euler_is_refused_with_the_limit_in_seconds),
-		cmocka_unit_test(test_zoh_and_backward_euler_accept_any_dt_but_not_bad_dt),
+	    cmocka_unit_test(test_zoh_first_order_matches_closed_form_at_any_dt),
+	    cmocka_unit_test(test_zoh_second_order_matches_matrix_exponential),
+	    cmocka_unit_test(test_forward_euler_error_shrinks_linearly_with_dt),
+	    cmocka_unit_test(test_backward_euler_stays_stable_at_large_dt),
+	    cmocka_unit_test(test_unstable_euler_is_refused_with_the_limit_in_seconds),
+	    cmocka_unit_test(test_zoh_and_backward_euler_accept_any_dt_but_not_bad_dt),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -34,7 +34,7 @@ HS_API hs_status hs_motor_load_file(const char *path, hs_motor_params *out, hs_e
 
 /* Reads a motor config from text; name is used in messages. */
 HS_API hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_params *out,
-			       hs_err *err);
+				      hs_err *err);
 
 /* A preset name (see hs_preset_name) or else a file path. */
 HS_API hs_status hs_motor_load(const char *file_or_preset, hs_motor_params *out, hs_err *err);

@@ -45,7 +45,7 @@ HS_API void hs_ecu_close(hs_ecu *e);
 /* Sends duty[0..n_axes) with the next sequence number (returned in *seq
  * if non-NULL) and time_ns as the sender's time (0: CLOCK_MONOTONIC). */
 HS_API hs_status hs_ecu_send(hs_ecu *e, const double *duty, unsigned n_axes, uint64_t time_ns,
-		      uint32_t *seq);
+			     uint32_t *seq);
 
 /* Waits up to timeout_ms (0: do not wait) for one valid reply. HS_OK with
  * *out filled; HS_ERR_TIMEOUT if none came; HS_ERR_PROTO if hilsim

@@ -77,21 +77,21 @@ typedef struct hs_engine_ops {
 } hs_engine_ops;
 
 typedef struct hs_engine_cfg {
-	int64_t period_ns;        /* 20 us .. 1 s */
+	int64_t period_ns; /* 20 us .. 1 s */
 	hs_wake_mode wake;
 	int64_t hybrid_margin_ns; /* hybrid: wake this early and spin (default 100 us) */
 	uint64_t cycles;          /* stop after this many cycles; 0 = until hs_engine_stop */
 	hs_overrun_policy policy;
-	bool catch_up;            /* count: run missed cycles late (true) or skip them (false) */
-	uint64_t grace_cycles;    /* first cycles whose overruns are counted apart, not acted on */
-	int priority;             /* SCHED_FIFO priority 1..99; 0 = leave SCHED_OTHER */
-	int cpu;                  /* pin to this CPU; -1 = any */
-	bool lock_memory;         /* mlockall(MCL_CURRENT|MCL_FUTURE) and prefault */
-	bool dma_latency;         /* hold /dev/cpu_dma_latency at 0 while running */
-	bool require_rt;          /* refuse to start unless every requested RT step worked */
-	size_t ring_capacity;     /* timing records (power of two; default 65536) */
-	size_t hist_bins;         /* histogram range in 1 us bins (default 1000) */
-	hs_clock clock;           /* default (zeroed): CLOCK_MONOTONIC */
+	bool catch_up;         /* count: run missed cycles late (true) or skip them (false) */
+	uint64_t grace_cycles; /* first cycles whose overruns are counted apart, not acted on */
+	int priority;          /* SCHED_FIFO priority 1..99; 0 = leave SCHED_OTHER */
+	int cpu;               /* pin to this CPU; -1 = any */
+	bool lock_memory;      /* mlockall(MCL_CURRENT|MCL_FUTURE) and prefault */
+	bool dma_latency;      /* hold /dev/cpu_dma_latency at 0 while running */
+	bool require_rt;       /* refuse to start unless every requested RT step worked */
+	size_t ring_capacity;  /* timing records (power of two; default 65536) */
+	size_t hist_bins;      /* histogram range in 1 us bins (default 1000) */
+	hs_clock clock;        /* default (zeroed): CLOCK_MONOTONIC */
 } hs_engine_cfg;
 
 /* Defaults: 1 ms period, sleep, count + skip, no RT set-up, 64 Ki ring,
@@ -100,14 +100,14 @@ HS_API void hs_engine_cfg_defaults(hs_engine_cfg *c);
 
 /* Exact counters, readable from any thread while running. */
 typedef struct hs_engine_counts {
-	uint64_t cycles;          /* cycles run */
-	uint64_t overruns;        /* cycles whose work finished after their deadline (after grace) */
-	uint64_t grace_overruns;  /* overruns inside the grace period */
-	uint64_t missed;          /* deadlines that passed with no cycle run (skipped) */
-	uint64_t stale;           /* outputs published as stale (hold policy) */
-	uint64_t ring_dropped;    /* timing records lost to a full ring */
+	uint64_t cycles;         /* cycles run */
+	uint64_t overruns;       /* cycles whose work finished after their deadline (after grace) */
+	uint64_t grace_overruns; /* overruns inside the grace period */
+	uint64_t missed;         /* deadlines that passed with no cycle run (skipped) */
+	uint64_t stale;          /* outputs published as stale (hold policy) */
+	uint64_t ring_dropped;   /* timing records lost to a full ring */
 	int64_t max_wake_latency_ns;
-	bool safe_state;          /* stop policy fired */
+	bool safe_state; /* stop policy fired */
 } hs_engine_counts;
 
 /* Aggregates built by the draining thread from the timing records. */
@@ -128,10 +128,10 @@ typedef struct hs_cycle_record {
 
 /* What the real-time set-up achieved: one line per requested step. */
 typedef struct hs_rt_report {
-	bool all_ok;             /* every requested step worked */
-	bool rt_throttling;      /* sched_rt_runtime_us < period: a spinning FIFO thread gets stopped */
+	bool all_ok;        /* every requested step worked */
+	bool rt_throttling; /* sched_rt_runtime_us < period: a spinning FIFO thread gets stopped */
 	int64_t rt_runtime_us, rt_period_us;
-	char lines[6][160];      /* "mlockall: ok", "SCHED_FIFO 80: not permitted (EPERM) ..." */
+	char lines[6][160]; /* "mlockall: ok", "SCHED_FIFO 80: not permitted (EPERM) ..." */
 	int n_lines;
 } hs_rt_report;
 
@@ -141,7 +141,7 @@ typedef struct hs_engine hs_engine; /* opaque */
  * histograms, and does the process-wide RT set-up (mlockall, dma latency).
  * Init time. */
 HS_API hs_status hs_engine_new(const hs_engine_cfg *cfg, const hs_engine_ops *ops, hs_engine **out,
-			hs_err *err);
+			       hs_err *err);
 HS_API void hs_engine_free(hs_engine *e);
 
 /* Starts the real-time thread: it applies affinity and priority to itself,
@@ -159,7 +159,7 @@ HS_API void hs_engine_stop(hs_engine *e);
 /* Moves waiting timing records into the stats; returns how many. If sink
  * is non-NULL it also sees each record. Call from one ordinary thread. */
 HS_API size_t hs_engine_drain(hs_engine *e, void (*sink)(void *ctx, const hs_cycle_record *r),
-		       void *ctx);
+			      void *ctx);
 
 /* True while the loop runs. */
 HS_API bool hs_engine_running(const hs_engine *e);

@@ -57,15 +57,15 @@
 extern "C" {
 #endif
 
-#define HS_HIL_MAX_FRAMES 8   /* frames read per cycle, at most */
+#define HS_HIL_MAX_FRAMES  8  /* frames read per cycle, at most */
 #define HS_HIL_MAX_CATCHUP 16 /* late steps made in one cycle, at most */
 
 /* One command as the cycle takes it: the ECU's duties, widened to double. */
 typedef struct hs_hil_cmd {
-	uint32_t seq;                       /* the sender's sequence number */
-	unsigned n_axes;                    /* duties given */
-	int64_t t_ns;                       /* CLOCK_MONOTONIC arrival time (0 if none) */
-	double duty[HS_PROTO_MAX_AXES];     /* duty per axis, -1..1 */
+	uint32_t seq;                   /* the sender's sequence number */
+	unsigned n_axes;                /* duties given */
+	int64_t t_ns;                   /* CLOCK_MONOTONIC arrival time (0 if none) */
+	double duty[HS_PROTO_MAX_AXES]; /* duty per axis, -1..1 */
 } hs_hil_cmd;
 
 /* A command source. Give either next (a message source: the link, a
@@ -119,8 +119,8 @@ typedef struct hs_hil_hooks {
 	/* Before plant step `step` at sim time t_s: may change the duty and
 	 * the load per axis, and act on the plant (battery, lock, parameter
 	 * sets). Returns the bitmask of faults active now (for the trace). */
-	uint32_t (*before_step)(void *user, uint64_t step, double t_s, double *duty, double *load_Nm,
-				hs_plant *plant);
+	uint32_t (*before_step)(void *user, uint64_t step, double t_s, double *duty,
+				double *load_Nm, hs_plant *plant);
 	/* On the reply about to go out: may change what the sensors show. */
 	void (*sensor)(void *user, uint64_t step, hs_reply *r);
 	/* Sends (or drops, delays, repeats, corrupts) an encoded reply frame
@@ -130,24 +130,24 @@ typedef struct hs_hil_hooks {
 } hs_hil_hooks;
 
 typedef struct hs_hil_cfg {
-	hs_motor_params motor;       /* every axis runs this motor, unless axis_motor says otherwise */
+	hs_motor_params motor; /* every axis runs this motor, unless axis_motor says otherwise */
 	const hs_motor_params *axis_motor; /* NULL, or n_axes motors (borrowed; init time only) */
-	unsigned n_axes;             /* 1..16 */
+	unsigned n_axes;                   /* 1..16 */
 	hs_solver solver;
-	double dt_s;                 /* the step; the engine's period in free-run */
-	bool force;                  /* allow an unstable solver/dt */
-	double load_Nm;              /* constant load torque at the output shaft */
-	uint32_t watchdog_periods;   /* 0 = off */
-	bool watchdog_zero;          /* policy on timeout: zero duty (true) or hold (false) */
-	bool reply_on_command;       /* free-run: reply only to new commands (default: every cycle) */
-	bool telemetry;              /* replies carry omega, current, voltage */
-	uint64_t max_steps;          /* the session ends after this many plant steps (0 = never);
-					the last step is always traced */
-	uint64_t trace_every;        /* trace every N-th step (0 = no trace) */
-	size_t trace_capacity;       /* trace ring records (power of two) */
-	hs_trace_sink trace_sink;    /* where drained rows go (fn NULL: dropped after counting) */
-	hs_hil_hooks hooks;          /* fault injection; zeroed = none */
-	FILE *record;                /* hilsim run --record: every valid command, as it arrives */
+	double dt_s;               /* the step; the engine's period in free-run */
+	bool force;                /* allow an unstable solver/dt */
+	double load_Nm;            /* constant load torque at the output shaft */
+	uint32_t watchdog_periods; /* 0 = off */
+	bool watchdog_zero;        /* policy on timeout: zero duty (true) or hold (false) */
+	bool reply_on_command;     /* free-run: reply only to new commands (default: every cycle) */
+	bool telemetry;            /* replies carry omega, current, voltage */
+	uint64_t max_steps;        /* the session ends after this many plant steps (0 = never);
+				      the last step is always traced */
+	uint64_t trace_every;      /* trace every N-th step (0 = no trace) */
+	size_t trace_capacity;     /* trace ring records (power of two) */
+	hs_trace_sink trace_sink;  /* where drained rows go (fn NULL: dropped after counting) */
+	hs_hil_hooks hooks;        /* fault injection; zeroed = none */
+	FILE *record;              /* hilsim run --record: every valid command, as it arrives */
 } hs_hil_cfg;
 
 /* Defaults: one re30-48v-default motor axis, zoh, 1 ms, telemetry on,
@@ -156,7 +156,7 @@ HS_API void hs_hil_cfg_defaults(hs_hil_cfg *c);
 
 typedef struct hs_hil_counts {
 	uint64_t steps;
-	uint64_t timeouts;       /* watchdog gaps */
+	uint64_t timeouts; /* watchdog gaps */
 	bool timeout_active;
 	uint64_t deferred;       /* cycles that read HS_HIL_MAX_FRAMES frames and left the rest */
 	uint64_t slipped_steps;  /* late steps not made (over HS_HIL_MAX_CATCHUP in one cycle) */

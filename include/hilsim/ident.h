@@ -24,16 +24,16 @@ extern "C" {
 typedef struct hs_log {
 	size_t n;
 	double *t_s;
-	double *voltage_V;   /* from voltage_V, or duty * vbat */
-	double *theta_rad;   /* from theta_rad, or counts * 2 pi / cpr */
-	double *current_A;   /* NULL if not logged */
+	double *voltage_V; /* from voltage_V, or duty * vbat */
+	double *theta_rad; /* from theta_rad, or counts * 2 pi / cpr */
+	double *current_A; /* NULL if not logged */
 	double dt_s;
 	bool from_counts;
 } hs_log;
 
 typedef struct hs_log_opts {
-	double vbat_V;  /* to turn a duty column into volts (0: the log must have voltage_V) */
-	unsigned cpr;   /* use the counts column, at this many counts per turn (0: theta_rad) */
+	double vbat_V; /* to turn a duty column into volts (0: the log must have voltage_V) */
+	unsigned cpr;  /* use the counts column, at this many counts per turn (0: theta_rad) */
 	bool ignore_current; /* identify from voltage and speed only */
 } hs_log_opts;
 
@@ -51,43 +51,49 @@ typedef struct hs_estimate {
 } hs_estimate;
 
 typedef struct hs_ident_opts {
-	double fix_R_ohm;        /* > 0: R measured (ohmmeter) */
-	double assume_b;         /* b assumed when it cannot be told apart (default 0) */
-	double vbat_V;           /* for the config written */
-	unsigned cpr;            /* for the config written */
-	size_t first, count;     /* the rows to fit (count 0: all) */
+	double fix_R_ohm;    /* > 0: R measured (ohmmeter) */
+	double assume_b;     /* b assumed when it cannot be told apart (default 0) */
+	double vbat_V;       /* for the config written */
+	unsigned cpr;        /* for the config written */
+	size_t first, count; /* the rows to fit (count 0: all) */
 } hs_ident_opts;
 
 typedef struct hs_ident_result {
-	hs_estimate g, p, f;           /* 1/(V s^2), 1/s, rad/s^2 */
+	hs_estimate g, p, f; /* 1/(V s^2), 1/s, rad/s^2 */
 	hs_estimate R, L, Kt, Ke, J, b, tau_c;
-	bool individual;               /* R, Kt, J, b, tau_c all determined */
+	bool individual; /* R, Kt, J, b, tau_c all determined */
 	bool used_current;
-	char notes[1024];              /* what was fixed, assumed, refused, and why */
-	double fit_nrmse;              /* of the one-step speed prediction on the fitted rows */
+	char notes[1024]; /* what was fixed, assumed, refused, and why */
+	double fit_nrmse; /* of the one-step speed prediction on the fitted rows */
 	size_t rows;
 } hs_ident_result;
 
 /* Fits the log. HS_ERR_INVALID with a message when the log cannot
  * identify anything (no excitation, too short). */
 HS_API hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result *out,
-		      hs_err *err);
+			     hs_err *err);
 
 /* The motor config the result stands for (needs r->individual). */
-HS_API hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_motor_params *out,
-			  hs_err *err);
+HS_API hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o,
+				 hs_motor_params *out, hs_err *err);
 
 /* Re-simulates mp on the log's voltage from rest and returns the NRMSE of
  * the step-average speed over rows [first, first + count): the RMS error
  * divided by the measured speed's range. */
-HS_API double hs_ident_validate(const hs_log *log, const hs_motor_params *mp, size_t first, size_t count);
+HS_API double hs_ident_validate(const hs_log *log, const hs_motor_params *mp, size_t first,
+				size_t count);
 
 /* Excitation profiles (hilsim excite). */
-typedef enum hs_excite_kind { HS_EXC_PRBS, HS_EXC_CHIRP, HS_EXC_MULTISINE, HS_EXC_STEPS } hs_excite_kind;
+typedef enum hs_excite_kind {
+	HS_EXC_PRBS,
+	HS_EXC_CHIRP,
+	HS_EXC_MULTISINE,
+	HS_EXC_STEPS
+} hs_excite_kind;
 typedef struct hs_excite_opts {
 	hs_excite_kind kind;
 	double duration_s, dt_s, offset, amplitude;
-	double hold_s;     /* prbs bit / step hold time */
+	double hold_s;       /* prbs bit / step hold time */
 	double f0_hz, f1_hz; /* chirp and multisine band */
 	unsigned long seed;
 } hs_excite_opts;

@@ -25,18 +25,18 @@ extern "C" {
 #define HS_LINK_MAX_ALLOW 16
 
 typedef struct hs_link_cfg {
-	unsigned n_axes;                          /* commands must carry exactly this many */
+	unsigned n_axes;                         /* commands must carry exactly this many */
 	struct in_addr allow[HS_LINK_MAX_ALLOW]; /* udp peers accepted; none = any */
 	unsigned n_allow;
 } hs_link_cfg;
 
 typedef struct hs_link_counts {
-	uint64_t frames;                    /* frames received, valid or not */
-	uint64_t commands;                  /* valid commands */
-	uint64_t rejected[HS_REJ_COUNT];    /* by reason */
+	uint64_t frames;                 /* frames received, valid or not */
+	uint64_t commands;               /* valid commands */
+	uint64_t rejected[HS_REJ_COUNT]; /* by reason */
 	uint64_t rejected_total;
-	uint64_t replies, replies_dropped;  /* sent / could not be sent */
-	uint64_t errors_sent;               /* version-mismatch error frames */
+	uint64_t replies, replies_dropped; /* sent / could not be sent */
+	uint64_t errors_sent;              /* version-mismatch error frames */
 } hs_link_counts;
 
 typedef struct hs_link hs_link; /* opaque */

@@ -16,7 +16,8 @@ typedef struct hs_step_metrics {
 	double t_step_s;        /* when the setpoint stepped */
 	double from, to;        /* setpoint before and after */
 	double rise_time_s;     /* 10 % to 90 % of the change, interpolated; NAN if not reached */
-	double settling_time_s; /* from the step until y stays within band*|to - from| of to; NAN if it never does */
+	double settling_time_s; /* from the step until y stays within band*|to - from| of to; NAN if
+				   it never does */
 	double overshoot_pct;   /* peak past `to`, in % of |to - from|; 0 if none */
 	double sse;             /* mean of y - to over the last 20 % of the window */
 	double sse_pct;         /* sse in % of |to| (of |to - from| when to = 0) */
@@ -26,8 +27,8 @@ typedef struct hs_step_metrics {
  * band is a fraction (0.02 for a 2 % band). HS_ERR_INVALID if the window
  * holds fewer than 2 samples or from == to. */
 HS_API hs_status hs_step_metrics_compute(const double *t, const double *y, size_t n, double t_step,
-				  double t_end, double from, double to, double band,
-				  hs_step_metrics *out);
+					 double t_end, double from, double to, double band,
+					 hs_step_metrics *out);
 
 #ifdef __cplusplus
 }

@@ -36,7 +36,7 @@ typedef struct hs_plant hs_plant; /* opaque */
 /* Axis flags (bit set). */
 enum {
 	HS_AXIS_FAULT_NONFINITE = 1u << 0, /* latched: state went non-finite or out of range */
-	HS_AXIS_ENC_SATURATED = 1u << 1,   /* last step moved more counts than the counter can show */
+	HS_AXIS_ENC_SATURATED = 1u << 1, /* last step moved more counts than the counter can show */
 };
 
 /* What one axis did over one step, sampled at the step's start t[n] with
@@ -79,14 +79,15 @@ HS_API size_t hs_plant_axes(const hs_plant *p);
  * installs it on one axis, with the state reset to rest at angle 0. The
  * step size is shared: every axis of a bank must use the same dt_s.
  * The parameters are copied. Init time. */
-HS_API hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp, hs_solver s,
-			     double dt_s, bool force, hs_err *err);
+HS_API hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp,
+				    hs_solver s, double dt_s, bool force, hs_err *err);
 
 /* Installs coefficients d (from hs_discretize with the bank's dt) and the
  * parameters of mp on one axis without touching its state: a fault that
  * changes R or the friction mid-run swaps in a set computed before the
  * loop. RT-safe (copies numbers). */
-HS_API void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *d, const hs_motor_params *mp);
+HS_API void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *d,
+				const hs_motor_params *mp);
 
 /* Holds the rotor still (locked-rotor fault) or releases it. RT-safe. */
 HS_API void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked);
@@ -99,13 +100,14 @@ HS_API void hs_plant_set_vbat(hs_plant *p, size_t axis, double vbat_V);
  * pre[k] receives axis k's sample at the start of the step. The arrays hold
  * hs_plant_axes() entries and are only read/written during the call.
  * RT-safe: no allocation, no system call. */
-HS_API void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_axis_sample *pre);
+HS_API void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm,
+			  hs_axis_sample *pre);
 
 /* As hs_plant_step, for axes first..first+count-1 only, with the arrays
  * indexed from `first` as well. Ranges that do not overlap may be stepped
  * from different threads at once. */
 HS_API void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *duty,
-			 const double *load_Nm, hs_axis_sample *pre);
+				const double *load_Nm, hs_axis_sample *pre);
 
 /* Reads one axis's sensor view. RT-safe. */
 HS_API void hs_plant_sensor(const hs_plant *p, size_t axis, hs_axis_sensor *out);

@@ -32,7 +32,7 @@ HS_API double hs_profile_end_s(const hs_profile *p);
  * column "ramp" (1 = ramp to this point). Times must be >= 0 and strictly
  * increasing; errors name file and line. */
 HS_API hs_status hs_profile_load_csv(const char *path, const char *time_col, const char *value_col,
-			      hs_profile *out, hs_err *err);
+				     hs_profile *out, hs_err *err);
 HS_API void hs_profile_free(hs_profile *p);
 
 /* Value at time t_s. *cursor starts at 0 and only moves forward, so t_s

@@ -29,12 +29,12 @@
 extern "C" {
 #endif
 
-#define HS_PROTO_MAGIC 0x5348u
-#define HS_PROTO_VERSION 1u
-#define HS_PROTO_MAX_AXES 16u
+#define HS_PROTO_MAGIC       0x5348u
+#define HS_PROTO_VERSION     1u
+#define HS_PROTO_MAX_AXES    16u
 #define HS_PROTO_HEADER_SIZE 16u
-#define HS_PROTO_CRC_SIZE 4u
-#define HS_PROTO_MAX_FRAME (32u + 24u * HS_PROTO_MAX_AXES + 4u)
+#define HS_PROTO_CRC_SIZE    4u
+#define HS_PROTO_MAX_FRAME   (32u + 24u * HS_PROTO_MAX_AXES + 4u)
 
 enum hs_msg_type {
 	HS_MSG_COMMAND = 0x01,
@@ -44,12 +44,12 @@ enum hs_msg_type {
 
 /* Reply status flags. */
 enum {
-	HS_ST_STALE = 1u << 0,       /* output repeats the last good one (overrun, hold) */
-	HS_ST_OVERRUN = 1u << 1,     /* the cycle that made this reply missed its deadline */
-	HS_ST_FAULT = 1u << 2,       /* a fault is active (plant fault or injected) */
+	HS_ST_STALE = 1u << 0,         /* output repeats the last good one (overrun, hold) */
+	HS_ST_OVERRUN = 1u << 1,       /* the cycle that made this reply missed its deadline */
+	HS_ST_FAULT = 1u << 2,         /* a fault is active (plant fault or injected) */
 	HS_ST_ENC_SATURATED = 1u << 3, /* some axis's encoder saturated this step */
-	HS_ST_TIMEOUT = 1u << 4,     /* no valid command within the watchdog time */
-	HS_ST_SAFE = 1u << 5,        /* safe state: duty forced to 0 */
+	HS_ST_TIMEOUT = 1u << 4,       /* no valid command within the watchdog time */
+	HS_ST_SAFE = 1u << 5,          /* safe state: duty forced to 0 */
 };
 
 /* Reply flags. */
@@ -64,16 +64,16 @@ enum { HS_ERRCODE_VERSION = 1 };
 /* Why a frame was rejected; each reason is counted. */
 typedef enum hs_reject {
 	HS_REJ_NONE = 0,
-	HS_REJ_SHORT,       /* shorter than its header + trailer, or than its axes need */
-	HS_REJ_LONG,        /* longer than its axes need */
-	HS_REJ_MAGIC,       /* not 0x5348 */
-	HS_REJ_CRC,         /* trailer does not match */
-	HS_REJ_VERSION,     /* another protocol version (answered with an error frame) */
-	HS_REJ_TYPE,        /* not a type this side accepts */
-	HS_REJ_AXES,        /* n_axes 0, > 16, or not what the server runs */
-	HS_REJ_DUTY,        /* a duty is NaN or infinite */
-	HS_REJ_PEER,        /* sender not on the allow-list */
-	HS_REJ_FRAMING,     /* serial: COBS decoding failed or frame too long */
+	HS_REJ_SHORT,   /* shorter than its header + trailer, or than its axes need */
+	HS_REJ_LONG,    /* longer than its axes need */
+	HS_REJ_MAGIC,   /* not 0x5348 */
+	HS_REJ_CRC,     /* trailer does not match */
+	HS_REJ_VERSION, /* another protocol version (answered with an error frame) */
+	HS_REJ_TYPE,    /* not a type this side accepts */
+	HS_REJ_AXES,    /* n_axes 0, > 16, or not what the server runs */
+	HS_REJ_DUTY,    /* a duty is NaN or infinite */
+	HS_REJ_PEER,    /* sender not on the allow-list */
+	HS_REJ_FRAMING, /* serial: COBS decoding failed or frame too long */
 	HS_REJ_COUNT
 } hs_reject;
 
@@ -95,8 +95,8 @@ typedef struct hs_command {
 
 typedef struct hs_reply_axis {
 	int64_t count;
-	uint8_t io;    /* HS_IO_* */
-	uint8_t flags; /* HS_AXIS_* from plant.h */
+	uint8_t io;                              /* HS_IO_* */
+	uint8_t flags;                           /* HS_AXIS_* from plant.h */
 	float omega_rad_s, current_A, voltage_V; /* with HS_REPLY_TELEMETRY */
 } hs_reply_axis;
 
@@ -141,7 +141,7 @@ HS_API hs_reject hs_proto_check(const uint8_t *buf, size_t len, hs_msg_header *h
  * HS_REJ_VERSION with out->h filled, so the caller can answer with an
  * error frame. expect_axes: 0 accepts 1..16 axes, else exactly that many. */
 HS_API hs_reject hs_proto_decode_command(const uint8_t *buf, size_t len, unsigned expect_axes,
-				  hs_command *out);
+					 hs_command *out);
 HS_API hs_reject hs_proto_decode_reply(const uint8_t *buf, size_t len, hs_reply *out);
 HS_API hs_reject hs_proto_decode_error(const uint8_t *buf, size_t len, hs_error_msg *out);
 

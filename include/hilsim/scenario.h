@@ -38,20 +38,50 @@ extern "C" {
 #define HS_SCN_MAX 32
 
 typedef enum hs_fault_kind {
-	HS_F_ENC_STUCK, HS_F_ENC_DROP, HS_F_ENC_NOISE, HS_F_ENC_GLITCH, HS_F_ENC_INVERT,
-	HS_F_INDEX_MISSING, HS_F_PWM_IGNORED, HS_F_DUTY_STUCK, HS_F_DUTY_SATURATE,
-	HS_F_OPEN_CIRCUIT, HS_F_R_SCALE, HS_F_BATTERY_SAG, HS_F_FRICTION_SCALE, HS_F_LOCKED_ROTOR,
-	HS_F_LOAD_IMPULSE, HS_F_REPLY_DROP, HS_F_REPLY_DELAY, HS_F_REPLY_CORRUPT,
-	HS_F_REPLY_DUPLICATE, HS_F_REPLY_REORDER, HS_F_COMPUTE_DELAY, HS_F_COUNT
+	HS_F_ENC_STUCK,
+	HS_F_ENC_DROP,
+	HS_F_ENC_NOISE,
+	HS_F_ENC_GLITCH,
+	HS_F_ENC_INVERT,
+	HS_F_INDEX_MISSING,
+	HS_F_PWM_IGNORED,
+	HS_F_DUTY_STUCK,
+	HS_F_DUTY_SATURATE,
+	HS_F_OPEN_CIRCUIT,
+	HS_F_R_SCALE,
+	HS_F_BATTERY_SAG,
+	HS_F_FRICTION_SCALE,
+	HS_F_LOCKED_ROTOR,
+	HS_F_LOAD_IMPULSE,
+	HS_F_REPLY_DROP,
+	HS_F_REPLY_DELAY,
+	HS_F_REPLY_CORRUPT,
+	HS_F_REPLY_DUPLICATE,
+	HS_F_REPLY_REORDER,
+	HS_F_COMPUTE_DELAY,
+	HS_F_COUNT
 } hs_fault_kind;
 
 typedef enum hs_event_kind {
-	HS_E_LOAD_CONSTANT, HS_E_LOAD_STEP, HS_E_LOAD_SPEED, HS_E_LOAD_TABLE, HS_E_VBAT, HS_E_COUNT
+	HS_E_LOAD_CONSTANT,
+	HS_E_LOAD_STEP,
+	HS_E_LOAD_SPEED,
+	HS_E_LOAD_TABLE,
+	HS_E_VBAT,
+	HS_E_COUNT
 } hs_event_kind;
 
 typedef enum hs_assert_kind {
-	HS_A_RISE, HS_A_SETTLING, HS_A_OVERSHOOT, HS_A_SSE, HS_A_MAX_SPEED, HS_A_MAX_CURRENT,
-	HS_A_OVERRUNS, HS_A_SAFE_STATE, HS_A_TIMEOUTS, HS_A_COUNT
+	HS_A_RISE,
+	HS_A_SETTLING,
+	HS_A_OVERSHOOT,
+	HS_A_SSE,
+	HS_A_MAX_SPEED,
+	HS_A_MAX_CURRENT,
+	HS_A_OVERRUNS,
+	HS_A_SAFE_STATE,
+	HS_A_TIMEOUTS,
+	HS_A_COUNT
 } hs_assert_kind;
 
 typedef struct hs_fault {
@@ -60,7 +90,8 @@ typedef struct hs_fault {
 	int line;
 	unsigned axis;           /* the axis it acts on (key axis, default 0) */
 	double at_s, duration_s; /* duration INFINITY: until the end */
-	double p, value;         /* probability; the kind's value (counts, duty, factor, ohm, Nm, us, cycles) */
+	double p,
+	    value; /* probability; the kind's value (counts, duty, factor, ohm, Nm, us, cycles) */
 } hs_fault;
 
 typedef struct hs_event {
@@ -78,18 +109,19 @@ typedef struct hs_assertion {
 	int line;
 	unsigned axis; /* the axis whose trace it judges (default 0) */
 	double step_at_s, band_pct, max, min, from_s, to_s, within_ms, threshold;
-	bool below;            /* safe_state: signal below threshold (else above) */
-	char signal[16];       /* safe_state: duty | current_A | speed_rpm */
-	int fault;             /* safe_state: index of the fault */
+	bool below;      /* safe_state: signal below threshold (else above) */
+	char signal[16]; /* safe_state: duty | current_A | speed_rpm */
+	int fault;       /* safe_state: index of the fault */
 } hs_assertion;
 
 typedef enum hs_ecu_kind { HS_ECU_REFERENCE, HS_ECU_COMMAND, HS_ECU_EXTERNAL } hs_ecu_kind;
 
 typedef struct hs_scenario {
 	char path[512], dir[512], name[64];
-	char motor[512];                       /* every axis's motor ... */
-	unsigned axes;                         /* [scenario] axes, 1..16 (default 1) */
-	char axis_motor[HS_PROTO_MAX_AXES][256]; /* ... unless motor_K = names another ("" = motor) */
+	char motor[512]; /* every axis's motor ... */
+	unsigned axes;   /* [scenario] axes, 1..16 (default 1) */
+	char axis_motor[HS_PROTO_MAX_AXES]
+		       [256]; /* ... unless motor_K = names another ("" = motor) */
 	double period_s, duration_s;
 	hs_solver solver;
 	bool realtime;
@@ -124,7 +156,7 @@ typedef struct hs_faults hs_faults; /* opaque: the run-time state of a scenario'
  * the coefficient sets the electrical and mechanical faults switch to,
  * and seeds the random generator. Init time. */
 HS_API hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
-			double dt_s, hs_faults **out, hs_err *err);
+			       double dt_s, hs_faults **out, hs_err *err);
 HS_API void hs_faults_free(hs_faults *f);
 HS_API hs_hil_hooks hs_faults_hooks(hs_faults *f);
 
@@ -132,7 +164,7 @@ HS_API hs_hil_hooks hs_faults_hooks(hs_faults *f);
 typedef struct hs_fault_stats {
 	uint64_t active_steps[HS_SCN_MAX];
 	uint64_t encoder_dropped, replies_dropped, replies_corrupted, replies_duplicated,
-		replies_reordered, replies_delayed;
+	    replies_reordered, replies_delayed;
 } hs_fault_stats;
 HS_API void hs_faults_stats(const hs_faults *f, hs_fault_stats *out);
 
@@ -152,9 +184,9 @@ typedef struct hs_run_counts {
  * profile is in the ECU's time, which is plant time - offset_s (0 in
  * lockstep). Fault windows are in plant time. */
 HS_API void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t,
-		    const double *speed_rpm, const double *duty, const double *current_A, size_t n,
-		    const hs_profile *setpoint, double offset_s, const hs_run_counts *c,
-		    hs_assert_result *out);
+			   const double *speed_rpm, const double *duty, const double *current_A,
+			   size_t n, const hs_profile *setpoint, double offset_s,
+			   const hs_run_counts *c, hs_assert_result *out);
 
 /* ---- running a scenario ---- */
 
@@ -172,17 +204,17 @@ typedef struct hs_scenario_opts {
 
 /* What a run gave. The rows are owned: free with hs_scenario_result_free(). */
 typedef struct hs_scenario_result {
-	bool ran;                 /* false: the run broke before judging (error says why) */
+	bool ran; /* false: the run broke before judging (error says why) */
 	char error[512];
-	int n_failed;             /* assertions that failed */
+	int n_failed;                           /* assertions that failed */
 	hs_assert_result assertion[HS_SCN_MAX]; /* one per s->assertion, in order */
 	hs_run_counts counts;
 	hs_fault_stats faults;
-	uint64_t steps;           /* plant steps made */
-	double offset_s;          /* plant time - ECU time (reference ECU in real time; else 0) */
-	double seconds;           /* wall time of the run */
-	int ecu_exit;             /* the ECU's exit status (0 for kind = external) */
-	hs_trace_row *rows;       /* every traced row, all axes, in step order */
+	uint64_t steps;     /* plant steps made */
+	double offset_s;    /* plant time - ECU time (reference ECU in real time; else 0) */
+	double seconds;     /* wall time of the run */
+	int ecu_exit;       /* the ECU's exit status (0 for kind = external) */
+	hs_trace_row *rows; /* every traced row, all axes, in step order */
 	size_t n_rows;
 } hs_scenario_result;
 

@@ -37,11 +37,11 @@ typedef enum hs_solver {
 /* Precomputed step coefficients of one axis. Plain data; any thread. */
 typedef struct hs_discrete {
 	double dt_s;
-	double a[3][2];     /* rows i, omega, dtheta_rev; columns i, omega */
-	double b[3][2];     /* rows as a; columns V, tau_ext_Nm */
-	double stuck_a;     /* rotor held still: i[n+1] = stuck_a*i + stuck_b*V */
+	double a[3][2]; /* rows i, omega, dtheta_rev; columns i, omega */
+	double b[3][2]; /* rows as a; columns V, tau_ext_Nm */
+	double stuck_a; /* rotor held still: i[n+1] = stuck_a*i + stuck_b*V */
 	double stuck_b;
-	double i_state;     /* current output: i = i_state*i + i_V*V + i_omega*omega */
+	double i_state; /* current output: i = i_state*i + i_V*V + i_omega*omega */
 	double i_V;
 	double i_omega;
 } hs_discrete;
@@ -60,7 +60,7 @@ HS_API double hs_euler_dt_limit_s(const hs_motor_params *p);
  * the limit in seconds, unless force is true. Init time only (not RT-safe:
  * it may call LAPACK). */
 HS_API hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool force,
-			hs_discrete *d, hs_err *err);
+			       hs_discrete *d, hs_err *err);
 
 #ifdef __cplusplus
 }

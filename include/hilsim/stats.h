@@ -18,9 +18,9 @@ typedef struct hs_stats {
 	uint64_t n;
 	int64_t min_ns, max_ns;
 	double sum_ns;
-	uint64_t *bins;   /* bins[k] counts samples in [k, k+1) us; caller-owned */
-	size_t n_bins;    /* histogram range is [0, n_bins) us */
-	uint64_t below;   /* samples < 0 (a negative slack, say) */
+	uint64_t *bins;    /* bins[k] counts samples in [k, k+1) us; caller-owned */
+	size_t n_bins;     /* histogram range is [0, n_bins) us */
+	uint64_t below;    /* samples < 0 (a negative slack, say) */
 	uint64_t overflow; /* samples >= n_bins us */
 } hs_stats;
 

@@ -44,7 +44,7 @@ HS_API const char *hs_status_str(hs_status s);
 
 /* printf-style helper that fills err (if non-NULL) and returns code. */
 HS_API hs_status hs_fail(hs_err *err, hs_status code, const char *fmt, ...)
-	__attribute__((format(printf, 3, 4)));
+    __attribute__((format(printf, 3, 4)));
 
 #ifdef __cplusplus
 }

@@ -48,8 +48,9 @@ typedef enum hs_trace_cols {
 	HS_TRACE_COLS_SIM = 1,
 } hs_trace_cols;
 
-#define HS_TRACE_HEADER \
-	"t_s,axis,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts,cmd_seq,status,faults"
+#define HS_TRACE_HEADER                                                                            \
+	"t_s,axis,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts,cmd_seq,status," \
+	"faults"
 #define HS_TRACE_HEADER_SIM "t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts"
 
 /* The header line (without newline) of a column set. Static storage. */

@@ -56,14 +56,14 @@ HS_API hs_status hs_transport_open_client(const hs_link_spec *s, hs_transport **
 /* Serial on an already open tty fd (the master side of a pty pair, say);
  * the transport takes ownership. */
 HS_API hs_status hs_transport_open_serial_fd(int fd, unsigned baud, bool raw, hs_transport **out,
-				      hs_err *err);
+					     hs_err *err);
 HS_API void hs_transport_close(hs_transport *t);
 
 /* One frame into buf, or 0 when nothing is waiting; -1 on a hard error.
  * *bad_framing is set (and the frame dropped, 0 returned) when a frame
  * exceeds cap or fails COBS decoding (serial). from may be NULL. */
 HS_API ssize_t hs_transport_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from,
-			  bool *bad_framing);
+				 bool *bad_framing);
 
 /* Sends one frame (to `to` for udp; NULL = the client's server). Returns
  * false if it could not be sent now (full buffer): the frame is dropped. */

@@ -9,8 +9,8 @@
 #include <limits.h>
 #include <unistd.h>
 
-#include "hilsim/scenario.h"
 #include "cli.h"
+#include "hilsim/scenario.h"
 
 bool hs_opt_double(const char *cmd, const char *flag, const char *s, double lo, double hi,
 		   double *out)
@@ -23,7 +23,8 @@ bool hs_opt_double(const char *cmd, const char *flag, const char *s, double lo, 
 		return false;
 	}
 	if (v < lo || v > hi) {
-		fprintf(stderr, "hilsim %s: %s %s: must be within [%g, %g]\n", cmd, flag, s, lo, hi);
+		fprintf(stderr, "hilsim %s: %s %s: must be within [%g, %g]\n", cmd, flag, s, lo,
+			hi);
 		return false;
 	}
 	*out = v;
@@ -41,8 +42,8 @@ bool hs_opt_u64(const char *cmd, const char *flag, const char *s, uint64_t lo, u
 		return false;
 	}
 	if (v < lo || v > hi) {
-		fprintf(stderr, "hilsim %s: %s %s: must be within [%" PRIu64 ", %" PRIu64 "]\n", cmd,
-			flag, s, lo, hi);
+		fprintf(stderr, "hilsim %s: %s %s: must be within [%" PRIu64 ", %" PRIu64 "]\n",
+			cmd, flag, s, lo, hi);
 		return false;
 	}
 	*out = v;

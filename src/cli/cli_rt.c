@@ -17,7 +17,8 @@ int hs_cli_rt_option(const char *cmd, int code, const char *arg, hs_engine_cfg *
 	switch (code) {
 	case HS_OPT_WAKE:
 		if (hs_wake_mode_from_name(arg, &cfg->wake)) {
-			fprintf(stderr, "hilsim %s: --wake '%s': must be sleep, hybrid or spin\n", cmd, arg);
+			fprintf(stderr, "hilsim %s: --wake '%s': must be sleep, hybrid or spin\n",
+				cmd, arg);
 			return -1;
 		}
 		return 1;
@@ -39,21 +40,16 @@ int hs_cli_rt_option(const char *cmd, int code, const char *arg, hs_engine_cfg *
 		cfg->cpu = (int)u;
 		return 1;
 	case 'm':
-	case HS_OPT_MLOCK:
-		cfg->lock_memory = true;
-		return 1;
-	case HS_OPT_REQUIRE_RT:
-		cfg->require_rt = true;
-		return 1;
+	case HS_OPT_MLOCK: cfg->lock_memory = true; return 1;
+	case HS_OPT_REQUIRE_RT: cfg->require_rt = true; return 1;
 	case HS_OPT_OVERRUN:
 		if (hs_overrun_policy_from_name(arg, &cfg->policy)) {
-			fprintf(stderr, "hilsim %s: --overrun '%s': must be count, hold or stop\n", cmd, arg);
+			fprintf(stderr, "hilsim %s: --overrun '%s': must be count, hold or stop\n",
+				cmd, arg);
 			return -1;
 		}
 		return 1;
-	case HS_OPT_CATCH_UP:
-		cfg->catch_up = true;
-		return 1;
+	case HS_OPT_CATCH_UP: cfg->catch_up = true; return 1;
 	case HS_OPT_GRACE:
 		if (!hs_opt_u64(cmd, "--grace", arg, 0, UINT32_MAX, &u))
 			return -1;
@@ -75,8 +71,10 @@ bool hs_cli_rt_finish(const char *cmd, hs_engine_cfg *cfg)
 		cfg->lock_memory = true;
 		cfg->dma_latency = true;
 		if (cfg->priority == 0) {
-			fprintf(stderr, "hilsim %s: --require-rt needs a SCHED_FIFO priority: add -p 1..99\n",
-				cmd);
+			fprintf(
+			    stderr,
+			    "hilsim %s: --require-rt needs a SCHED_FIFO priority: add -p 1..99\n",
+			    cmd);
 			return false;
 		}
 	}
@@ -93,12 +91,15 @@ void hs_cli_rt_report(const char *cmd, const hs_engine *e, const hs_engine_cfg *
 	for (int k = 0; k < r->n_lines; k++)
 		fprintf(stderr, "hilsim %s: rt: %s\n", cmd, r->lines[k]);
 	if (cfg->priority == 0)
-		fprintf(stderr, "hilsim %s: rt: SCHED_OTHER (no -p): expect millisecond wake-ups under load\n",
-			cmd);
+		fprintf(
+		    stderr,
+		    "hilsim %s: rt: SCHED_OTHER (no -p): expect millisecond wake-ups under load\n",
+		    cmd);
 	if (r->rt_throttling && cfg->wake != HS_WAKE_SLEEP && cfg->priority > 0)
 		fprintf(stderr,
-			"hilsim %s: warning: RT throttling is on (sched_rt_runtime_us %" PRId64 " of %" PRId64
-			"): a SCHED_FIFO thread that %s is stopped for %" PRId64 " ms of every %" PRId64
+			"hilsim %s: warning: RT throttling is on (sched_rt_runtime_us %" PRId64
+			" of %" PRId64 "): a SCHED_FIFO thread that %s is stopped for %" PRId64
+			" ms of every %" PRId64
 			" ms; set /proc/sys/kernel/sched_rt_runtime_us to -1 or use --wake sleep\n",
 			cmd, r->rt_runtime_us, r->rt_period_us,
 			cfg->wake == HS_WAKE_SPIN ? "spins all the time" : "spins",
@@ -121,8 +122,9 @@ static void status_line(const hs_monitor *m, hs_engine *e, bool tty)
 	hs_engine_counts_get(e, &c);
 	const hs_engine_stats *s = hs_engine_stats_get(e);
 	double p99 = (double)hs_stats_quantile_ns(&s->wake_latency, 0.99) / 1000.0;
-	fprintf(stderr, "%s%s: cycles %" PRIu64 "  overruns %" PRIu64 "  missed %" PRIu64
-			"  wake p99 %.0f us  max %.1f us%s",
+	fprintf(stderr,
+		"%s%s: cycles %" PRIu64 "  overruns %" PRIu64 "  missed %" PRIu64
+		"  wake p99 %.0f us  max %.1f us%s",
 		tty ? "\r" : "", m->cmd, c.cycles, c.overruns, c.missed, p99,
 		(double)c.max_wake_latency_ns / 1000.0, tty ? "\033[K" : "\n");
 	fflush(stderr);
@@ -166,8 +168,8 @@ static void row(FILE *f, const char *name, const hs_stats *s)
 	}
 	fprintf(f, "  %-13s %9.1f %9.1f %9.0f %9.0f %9.0f %9.1f\n", name, (double)s->min_ns / 1e3,
 		hs_stats_avg_ns(s) / 1e3, (double)hs_stats_quantile_ns(s, 0.5) / 1e3,
-		(double)hs_stats_quantile_ns(s, 0.99) / 1e3, (double)hs_stats_quantile_ns(s, 0.999) / 1e3,
-		(double)s->max_ns / 1e3);
+		(double)hs_stats_quantile_ns(s, 0.99) / 1e3,
+		(double)hs_stats_quantile_ns(s, 0.999) / 1e3, (double)s->max_ns / 1e3);
 }
 
 void hs_cli_summary(FILE *f, const char *cmd, hs_engine *e, const hs_engine_cfg *cfg)
@@ -184,19 +186,20 @@ void hs_cli_summary(FILE *f, const char *cmd, hs_engine *e, const hs_engine_cfg 
 		fprintf(f, " %d", cfg->priority);
 	if (cfg->cpu >= 0)
 		fprintf(f, ", CPU %d", cfg->cpu);
-	fprintf(f, "\n  %-13s %9s %9s %9s %9s %9s %9s   (us; percentiles to 1 us)\n", "", "min", "avg",
-		"p50", "p99", "p99.9", "max");
+	fprintf(f, "\n  %-13s %9s %9s %9s %9s %9s %9s   (us; percentiles to 1 us)\n", "", "min",
+		"avg", "p50", "p99", "p99.9", "max");
 	row(f, "wake latency", &s->wake_latency);
 	row(f, "compute", &s->compute);
 	row(f, "slack", &s->slack);
 	fprintf(f,
 		"  overruns %" PRIu64 " (policy %s; %" PRIu64 " more in the %" PRIu64
-		"-cycle grace), missed %" PRIu64 ", stale %" PRIu64 ", timing records dropped %" PRIu64
+		"-cycle grace), missed %" PRIu64 ", stale %" PRIu64
+		", timing records dropped %" PRIu64
 		"\n  page faults after warm-up: %ld minor, %ld major; latencies over the %zu us "
 		"histogram: %" PRIu64 "\n",
-		c.overruns, hs_overrun_policy_name(cfg->policy), c.grace_overruns, cfg->grace_cycles,
-		c.missed, c.stale, c.ring_dropped, minflt, majflt, cfg->hist_bins,
-		s->wake_latency.overflow);
+		c.overruns, hs_overrun_policy_name(cfg->policy), c.grace_overruns,
+		cfg->grace_cycles, c.missed, c.stale, c.ring_dropped, minflt, majflt,
+		cfg->hist_bins, s->wake_latency.overflow);
 	if (c.safe_state)
 		fprintf(f, "  STOPPED: an overrun entered the safe state (--overrun stop)\n");
 }

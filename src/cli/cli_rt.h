@@ -24,31 +24,33 @@ enum {
 	HS_OPT_HIST,
 };
 
-#define HS_RT_LONG_OPTIONS                                                         \
-	{"wake", required_argument, 0, HS_OPT_WAKE},                               \
-	{"margin", required_argument, 0, HS_OPT_MARGIN},                           \
-	{"priority", required_argument, 0, HS_OPT_PRIORITY},                       \
-	{"affinity", required_argument, 0, HS_OPT_AFFINITY},                       \
-	{"mlockall", no_argument, 0, HS_OPT_MLOCK},                                \
-	{"require-rt", no_argument, 0, HS_OPT_REQUIRE_RT},                         \
-	{"overrun", required_argument, 0, HS_OPT_OVERRUN},                         \
-	{"catch-up", no_argument, 0, HS_OPT_CATCH_UP},                             \
-	{"grace", required_argument, 0, HS_OPT_GRACE},                             \
-	{"histogram", required_argument, 0, HS_OPT_HIST}
+#define HS_RT_LONG_OPTIONS                                                                         \
+	{"wake", required_argument, 0, HS_OPT_WAKE},                                               \
+	    {"margin", required_argument, 0, HS_OPT_MARGIN},                                       \
+	    {"priority", required_argument, 0, HS_OPT_PRIORITY},                                   \
+	    {"affinity", required_argument, 0, HS_OPT_AFFINITY},                                   \
+	    {"mlockall", no_argument, 0, HS_OPT_MLOCK},                                            \
+	    {"require-rt", no_argument, 0, HS_OPT_REQUIRE_RT},                                     \
+	    {"overrun", required_argument, 0, HS_OPT_OVERRUN},                                     \
+	    {"catch-up", no_argument, 0, HS_OPT_CATCH_UP},                                         \
+	    {"grace", required_argument, 0, HS_OPT_GRACE},                                         \
+	{                                                                                          \
+		"histogram", required_argument, 0, HS_OPT_HIST                                     \
+	}
 
-#define HS_RT_HELP                                                                          \
-	"real-time options:\n"                                                              \
-	"  -p, --priority N     SCHED_FIFO priority 1..99 (default: none, SCHED_OTHER)\n"   \
-	"  -a, --affinity CPU   pin the real-time thread to CPU\n"                          \
-	"      --mlockall       lock all memory (mlockall) and prefault (latency: -m)\n"     \
-	"      --require-rt     refuse to start unless SCHED_FIFO, mlockall and\n"           \
-	"                       /dev/cpu_dma_latency all succeed (implies -m)\n"             \
-	"      --wake MODE      sleep | hybrid | spin (default sleep)\n"                     \
-	"      --margin US      hybrid: sleep until US before the deadline, then spin\n"     \
-	"                       (default 100)\n"                                             \
-	"      --overrun POLICY count | hold | stop (default count)\n"                       \
-	"      --catch-up       count: run missed cycles late instead of skipping them\n"    \
-	"      --grace N        first N cycles: overruns counted apart, not acted on\n"      \
+#define HS_RT_HELP                                                                                 \
+	"real-time options:\n"                                                                     \
+	"  -p, --priority N     SCHED_FIFO priority 1..99 (default: none, SCHED_OTHER)\n"          \
+	"  -a, --affinity CPU   pin the real-time thread to CPU\n"                                 \
+	"      --mlockall       lock all memory (mlockall) and prefault (latency: -m)\n"           \
+	"      --require-rt     refuse to start unless SCHED_FIFO, mlockall and\n"                 \
+	"                       /dev/cpu_dma_latency all succeed (implies -m)\n"                   \
+	"      --wake MODE      sleep | hybrid | spin (default sleep)\n"                           \
+	"      --margin US      hybrid: sleep until US before the deadline, then spin\n"           \
+	"                       (default 100)\n"                                                   \
+	"      --overrun POLICY count | hold | stop (default count)\n"                             \
+	"      --catch-up       count: run missed cycles late instead of skipping them\n"          \
+	"      --grace N        first N cycles: overruns counted apart, not acted on\n"            \
 	"  -h, --histogram US   histogram range in 1 us bins (default 1000)\n"
 
 /* Handles one shared option; returns 1 if handled, 0 if not ours, -1 on a

@@ -28,20 +28,20 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim demo [OPTIONS]\n\n"
-		"The closed-loop HIL demo: `hilsim run` plays the motor, `hilsim-ecu` (a PID\n"
-		"speed controller) drives it over UDP loopback, both in real time as separate\n"
-		"processes. Writes the trace, the ECU's log, a PNG plot, and prints the step\n"
-		"response, deadline misses, latency, command timeouts and rejected packets.\n\n"
-		"options:\n"
-		"  -o, --out DIR          output folder (default demo-out)\n"
-		"  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
-		"  -i, --period US        control period (default 1000)\n"
-		"  -s, --setpoint LIST    setpoint profile in rpm (default \"" DEFAULT_SETPOINT "\")\n"
-		"      --no-plot          skip the gnuplot PNG\n"
-		"      --help             this text\n\n"
-		"Run as root, both processes get SCHED_FIFO and locked memory.\n");
+	fprintf(f, "usage: hilsim demo [OPTIONS]\n\n"
+		   "The closed-loop HIL demo: `hilsim run` plays the motor, `hilsim-ecu` (a PID\n"
+		   "speed controller) drives it over UDP loopback, both in real time as separate\n"
+		   "processes. Writes the trace, the ECU's log, a PNG plot, and prints the step\n"
+		   "response, deadline misses, latency, command timeouts and rejected packets.\n\n"
+		   "options:\n"
+		   "  -o, --out DIR          output folder (default demo-out)\n"
+		   "  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
+		   "  -i, --period US        control period (default 1000)\n"
+		   "  -s, --setpoint LIST    setpoint profile in rpm (default \"" DEFAULT_SETPOINT
+		   "\")\n"
+		   "      --no-plot          skip the gnuplot PNG\n"
+		   "      --help             this text\n\n"
+		   "Run as root, both processes get SCHED_FIFO and locked memory.\n");
 }
 
 static unsigned free_udp_port(void)
@@ -62,7 +62,8 @@ static unsigned free_udp_port(void)
 static bool port_taken(unsigned port)
 {
 	int fd = socket(AF_INET, SOCK_DGRAM, 0);
-	struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port),
+	struct sockaddr_in a = {.sin_family = AF_INET,
+				.sin_port = htons((uint16_t)port),
 				.sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
 	bool taken = bind(fd, (struct sockaddr *)&a, sizeof a) != 0 && errno == EADDRINUSE;
 	close(fd);
@@ -130,10 +131,13 @@ static int plot(const char *dir, double offset_s)
 		"set datafile separator ','\n"
 		"set key top right\n"
 		"set grid\n"
-		"set multiplot layout 3,1 title 'hilsim demo: re30-48v closed loop over UDP (hilsim run + hilsim-ecu)'\n"
+		"set multiplot layout 3,1 title 'hilsim demo: re30-48v closed loop over UDP "
+		"(hilsim run + hilsim-ecu)'\n"
 		"set ylabel 'speed (rpm)'\n"
-		"plot '%s/trace.csv' every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title 'motor speed', \\\n"
-		"     '%s/ecu.csv' every ::1 using ($1+%.6f):3 with lines dt 2 lw 1.5 title 'setpoint'\n"
+		"plot '%s/trace.csv' every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title "
+		"'motor speed', \\\n"
+		"     '%s/ecu.csv' every ::1 using ($1+%.6f):3 with lines dt 2 lw 1.5 title "
+		"'setpoint'\n"
 		"set ylabel 'duty'\n"
 		"plot '%s/trace.csv' every ::1 using 1:3 with lines title 'duty applied'\n"
 		"set ylabel 'current (A)'\n"
@@ -173,7 +177,8 @@ static void step_table(const char *dir, const char *setpoint, double offset_s, d
 		double from = sp.value[k - 1], to = sp.value[k];
 		double t_end = k + 1 < sp.n ? sp.t_s[k + 1] : t_last;
 		hs_step_metrics m;
-		if (from == to || hs_step_metrics_compute(tt, rpm, t.nrows, sp.t_s[k], t_end, from, to, 0.02, &m))
+		if (from == to ||
+		    hs_step_metrics_compute(tt, rpm, t.nrows, sp.t_s[k], t_end, from, to, 0.02, &m))
 			continue;
 		char label[32];
 		snprintf(label, sizeof label, "%.0f -> %.0f", from, to);
@@ -191,10 +196,13 @@ static void step_table(const char *dir, const char *setpoint, double offset_s, d
 int hs_cmd_demo(int argc, char **argv)
 {
 	enum { O_NOPLOT = 300, O_HELP };
-	static const struct option longs[] = {
-		{"out", required_argument, 0, 'o'}, {"motor", required_argument, 0, 'm'},
-		{"period", required_argument, 0, 'i'}, {"setpoint", required_argument, 0, 's'},
-		{"no-plot", no_argument, 0, O_NOPLOT}, {"help", no_argument, 0, O_HELP}, {0, 0, 0, 0}};
+	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
+					      {"motor", required_argument, 0, 'm'},
+					      {"period", required_argument, 0, 'i'},
+					      {"setpoint", required_argument, 0, 's'},
+					      {"no-plot", no_argument, 0, O_NOPLOT},
+					      {"help", no_argument, 0, O_HELP},
+					      {0, 0, 0, 0}};
 	const char *out = "demo-out", *motor = "re30-48v", *setpoint = DEFAULT_SETPOINT;
 	uint64_t period_us = 1000;
 	bool no_plot = false;
@@ -248,21 +256,49 @@ int hs_cmd_demo(int argc, char **argv)
 	printf("hilsim demo: %s at %s us over %s, setpoint %s rpm%s\n", motor, per, link, setpoint,
 	       root ? ", SCHED_FIFO" : " (not root: SCHED_OTHER, expect jitter)");
 	fflush(stdout);
-	char *run_argv[] = {self, "run", "--motor", (char *)motor, "--link", link, "--period", per,
-			    "--trace", trace, "--summary-json", json, "--exit-after-idle", "0.03",
-			    "--watchdog", "50", root ? "--priority" : NULL, "80", "--mlockall", NULL};
+	char *run_argv[] = {self,
+			    "run",
+			    "--motor",
+			    (char *)motor,
+			    "--link",
+			    link,
+			    "--period",
+			    per,
+			    "--trace",
+			    trace,
+			    "--summary-json",
+			    json,
+			    "--exit-after-idle",
+			    "0.03",
+			    "--watchdog",
+			    "50",
+			    root ? "--priority" : NULL,
+			    "80",
+			    "--mlockall",
+			    NULL};
 	pid_t run_pid = spawn(run_argv);
 	for (int k = 0; k < 250 && !port_taken(port); k++) {
 		struct timespec nap = {0, 10 * 1000 * 1000};
 		nanosleep(&nap, NULL);
 	}
-	char *ecu_argv[] = {ecu, "--link", link, "--period", per, "--setpoint", (char *)setpoint,
-			    "--log", elog, root ? "--priority" : NULL, "70", NULL};
+	char *ecu_argv[] = {ecu,
+			    "--link",
+			    link,
+			    "--period",
+			    per,
+			    "--setpoint",
+			    (char *)setpoint,
+			    "--log",
+			    elog,
+			    root ? "--priority" : NULL,
+			    "70",
+			    NULL};
 	pid_t ecu_pid = spawn(ecu_argv);
 	int ecu_rc = wait_for(ecu_pid, 120);
 	int run_rc = wait_for(run_pid, 10);
 	if (ecu_rc != 0 || run_rc != 0) {
-		fprintf(stderr, "hilsim demo: hilsim-ecu exited %d, hilsim run exited %d\n", ecu_rc, run_rc);
+		fprintf(stderr, "hilsim demo: hilsim-ecu exited %d, hilsim run exited %d\n", ecu_rc,
+			run_rc);
 		return HS_EXIT_FAIL;
 	}
 

@@ -34,14 +34,21 @@ int hs_cmd_excite(int argc, char **argv)
 {
 	enum { O_TYPE = 300, O_DT, O_OFF, O_AMP, O_HOLD, O_F0, O_F1, O_SEED, O_HELP };
 	static const struct option longs[] = {
-		{"type", required_argument, 0, O_TYPE}, {"duration", required_argument, 0, 'T'},
-		{"dt", required_argument, 0, O_DT}, {"offset", required_argument, 0, O_OFF},
-		{"amplitude", required_argument, 0, O_AMP}, {"hold", required_argument, 0, O_HOLD},
-		{"f0", required_argument, 0, O_F0}, {"f1", required_argument, 0, O_F1},
-		{"seed", required_argument, 0, O_SEED}, {"out", required_argument, 0, 'o'},
-		{"help", no_argument, 0, O_HELP}, {0, 0, 0, 0}};
-	hs_excite_opts o = {.kind = HS_EXC_PRBS, .duration_s = 5, .dt_s = 1e-3, .offset = 0.5,
-			    .amplitude = 0.3, .hold_s = 0.02, .f0_hz = 0.5, .f1_hz = 50, .seed = 1};
+	    {"type", required_argument, 0, O_TYPE},     {"duration", required_argument, 0, 'T'},
+	    {"dt", required_argument, 0, O_DT},         {"offset", required_argument, 0, O_OFF},
+	    {"amplitude", required_argument, 0, O_AMP}, {"hold", required_argument, 0, O_HOLD},
+	    {"f0", required_argument, 0, O_F0},         {"f1", required_argument, 0, O_F1},
+	    {"seed", required_argument, 0, O_SEED},     {"out", required_argument, 0, 'o'},
+	    {"help", no_argument, 0, O_HELP},           {0, 0, 0, 0}};
+	hs_excite_opts o = {.kind = HS_EXC_PRBS,
+			    .duration_s = 5,
+			    .dt_s = 1e-3,
+			    .offset = 0.5,
+			    .amplitude = 0.3,
+			    .hold_s = 0.02,
+			    .f0_hz = 0.5,
+			    .f1_hz = 50,
+			    .seed = 1};
 	const char *out = "-";
 	uint64_t u;
 	int c;
@@ -49,30 +56,64 @@ int hs_cmd_excite(int argc, char **argv)
 	while ((c = getopt_long(argc, argv, "T:o:", longs, NULL)) != -1) {
 		switch (c) {
 		case O_TYPE:
-			if (!strcmp(optarg, "prbs")) o.kind = HS_EXC_PRBS;
-			else if (!strcmp(optarg, "chirp")) o.kind = HS_EXC_CHIRP;
-			else if (!strcmp(optarg, "multisine")) o.kind = HS_EXC_MULTISINE;
-			else if (!strcmp(optarg, "steps")) o.kind = HS_EXC_STEPS;
+			if (!strcmp(optarg, "prbs"))
+				o.kind = HS_EXC_PRBS;
+			else if (!strcmp(optarg, "chirp"))
+				o.kind = HS_EXC_CHIRP;
+			else if (!strcmp(optarg, "multisine"))
+				o.kind = HS_EXC_MULTISINE;
+			else if (!strcmp(optarg, "steps"))
+				o.kind = HS_EXC_STEPS;
 			else {
-				fprintf(stderr, "hilsim excite: --type '%s': prbs, chirp, multisine or steps\n", optarg);
+				fprintf(
+				    stderr,
+				    "hilsim excite: --type '%s': prbs, chirp, multisine or steps\n",
+				    optarg);
 				return hs_usage_error("excite");
 			}
 			break;
-		case 'T': if (!hs_opt_double("excite", "--duration", optarg, 1e-3, 1e6, &o.duration_s)) return hs_usage_error("excite"); break;
-		case O_DT: if (!hs_opt_double("excite", "--dt", optarg, 1e-7, 10, &o.dt_s)) return hs_usage_error("excite"); break;
-		case O_OFF: if (!hs_opt_double("excite", "--offset", optarg, -1, 1, &o.offset)) return hs_usage_error("excite"); break;
-		case O_AMP: if (!hs_opt_double("excite", "--amplitude", optarg, 0, 2, &o.amplitude)) return hs_usage_error("excite"); break;
-		case O_HOLD: if (!hs_opt_double("excite", "--hold", optarg, 1e-7, 1e3, &o.hold_s)) return hs_usage_error("excite"); break;
-		case O_F0: if (!hs_opt_double("excite", "--f0", optarg, 1e-6, 1e6, &o.f0_hz)) return hs_usage_error("excite"); break;
-		case O_F1: if (!hs_opt_double("excite", "--f1", optarg, 1e-6, 1e6, &o.f1_hz)) return hs_usage_error("excite"); break;
-		case O_SEED: if (!hs_opt_u64("excite", "--seed", optarg, 0, UINT64_MAX, &u)) return hs_usage_error("excite"); o.seed = (unsigned long)u; break;
+		case 'T':
+			if (!hs_opt_double("excite", "--duration", optarg, 1e-3, 1e6,
+					   &o.duration_s))
+				return hs_usage_error("excite");
+			break;
+		case O_DT:
+			if (!hs_opt_double("excite", "--dt", optarg, 1e-7, 10, &o.dt_s))
+				return hs_usage_error("excite");
+			break;
+		case O_OFF:
+			if (!hs_opt_double("excite", "--offset", optarg, -1, 1, &o.offset))
+				return hs_usage_error("excite");
+			break;
+		case O_AMP:
+			if (!hs_opt_double("excite", "--amplitude", optarg, 0, 2, &o.amplitude))
+				return hs_usage_error("excite");
+			break;
+		case O_HOLD:
+			if (!hs_opt_double("excite", "--hold", optarg, 1e-7, 1e3, &o.hold_s))
+				return hs_usage_error("excite");
+			break;
+		case O_F0:
+			if (!hs_opt_double("excite", "--f0", optarg, 1e-6, 1e6, &o.f0_hz))
+				return hs_usage_error("excite");
+			break;
+		case O_F1:
+			if (!hs_opt_double("excite", "--f1", optarg, 1e-6, 1e6, &o.f1_hz))
+				return hs_usage_error("excite");
+			break;
+		case O_SEED:
+			if (!hs_opt_u64("excite", "--seed", optarg, 0, UINT64_MAX, &u))
+				return hs_usage_error("excite");
+			o.seed = (unsigned long)u;
+			break;
 		case 'o': out = optarg; break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("excite");
 		}
 	}
 	if (o.offset - o.amplitude < -1 || o.offset + o.amplitude > 1) {
-		fprintf(stderr, "hilsim excite: offset %g +- amplitude %g leaves -1..1\n", o.offset, o.amplitude);
+		fprintf(stderr, "hilsim excite: offset %g +- amplitude %g leaves -1..1\n", o.offset,
+			o.amplitude);
 		return hs_usage_error("excite");
 	}
 	size_t n = (size_t)llround(o.duration_s / o.dt_s) + 1;

@@ -10,21 +10,20 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim latency [OPTIONS]\n\n"
-		"Runs the real-time engine with an empty step and reports wake latency\n"
-		"(actual wake - deadline), compute time and slack: the floor any plant run\n"
-		"on this machine stands on. Flags follow cyclictest's.\n\n"
-		"options:\n"
-		"  -i, --interval US    period in us, 20 .. 1000000 (default 1000)\n"
-		"  -l, --loops N        stop after N cycles (default: run until -D or Ctrl-C)\n"
-		"  -D, --duration T     stop after T: seconds, or with suffix s, m, h, d\n"
-		"  -q, --quiet          no status line; only the summary at the end\n"
-		"      --json FILE      write the results as JSON ('-' for stdout)\n"
-		"      --help           this text\n\n" HS_RT_HELP
-		"\nWith -h the histogram's non-empty bins are printed after the summary.\n"
-		"exit codes: 0 ok, 1 runtime failure (or --overrun stop fired), 2 usage or\n"
-		"real-time set-up refused (--require-rt)\n");
+	fprintf(f, "usage: hilsim latency [OPTIONS]\n\n"
+		   "Runs the real-time engine with an empty step and reports wake latency\n"
+		   "(actual wake - deadline), compute time and slack: the floor any plant run\n"
+		   "on this machine stands on. Flags follow cyclictest's.\n\n"
+		   "options:\n"
+		   "  -i, --interval US    period in us, 20 .. 1000000 (default 1000)\n"
+		   "  -l, --loops N        stop after N cycles (default: run until -D or Ctrl-C)\n"
+		   "  -D, --duration T     stop after T: seconds, or with suffix s, m, h, d\n"
+		   "  -q, --quiet          no status line; only the summary at the end\n"
+		   "      --json FILE      write the results as JSON ('-' for stdout)\n"
+		   "      --help           this text\n\n" HS_RT_HELP
+		   "\nWith -h the histogram's non-empty bins are printed after the summary.\n"
+		   "exit codes: 0 ok, 1 runtime failure (or --overrun stop fired), 2 usage or\n"
+		   "real-time set-up refused (--require-rt)\n");
 }
 
 static bool parse_duration(const char *s, double *out_s)
@@ -59,13 +58,14 @@ static bool empty_step(void *user, const hs_cycle *c)
 
 static void json_stats(FILE *f, const char *name, const hs_stats *s, bool last)
 {
-	fprintf(f,
-		"  \"%s\": {\"min_us\": %.3f, \"avg_us\": %.3f, \"p50_us\": %.0f, \"p99_us\": %.0f, "
-		"\"p999_us\": %.0f, \"max_us\": %.3f}%s\n",
-		name, s->n ? (double)s->min_ns / 1e3 : 0.0, hs_stats_avg_ns(s) / 1e3,
-		(double)hs_stats_quantile_ns(s, 0.5) / 1e3, (double)hs_stats_quantile_ns(s, 0.99) / 1e3,
-		(double)hs_stats_quantile_ns(s, 0.999) / 1e3, s->n ? (double)s->max_ns / 1e3 : 0.0,
-		last ? "" : ",");
+	fprintf(
+	    f,
+	    "  \"%s\": {\"min_us\": %.3f, \"avg_us\": %.3f, \"p50_us\": %.0f, \"p99_us\": %.0f, "
+	    "\"p999_us\": %.0f, \"max_us\": %.3f}%s\n",
+	    name, s->n ? (double)s->min_ns / 1e3 : 0.0, hs_stats_avg_ns(s) / 1e3,
+	    (double)hs_stats_quantile_ns(s, 0.5) / 1e3, (double)hs_stats_quantile_ns(s, 0.99) / 1e3,
+	    (double)hs_stats_quantile_ns(s, 0.999) / 1e3, s->n ? (double)s->max_ns / 1e3 : 0.0,
+	    last ? "" : ",");
 }
 
 static int write_json(const char *path, hs_engine *e, const hs_engine_cfg *cfg)
@@ -83,15 +83,18 @@ static int write_json(const char *path, hs_engine *e, const hs_engine_cfg *cfg)
 	hs_engine_page_faults(e, &minflt, &majflt);
 	fprintf(f, "{\n  \"interval_us\": %.3f,\n  \"wake\": \"%s\",\n  \"priority\": %d,\n",
 		(double)cfg->period_ns / 1e3, hs_wake_mode_name(cfg->wake), cfg->priority);
-	fprintf(f, "  \"cycles\": %" PRIu64 ",\n  \"overruns\": %" PRIu64 ",\n  \"missed\": %" PRIu64
-		   ",\n  \"records_dropped\": %" PRIu64 ",\n  \"minor_faults\": %ld,\n"
-		   "  \"major_faults\": %ld,\n",
+	fprintf(f,
+		"  \"cycles\": %" PRIu64 ",\n  \"overruns\": %" PRIu64 ",\n  \"missed\": %" PRIu64
+		",\n  \"records_dropped\": %" PRIu64 ",\n  \"minor_faults\": %ld,\n"
+		"  \"major_faults\": %ld,\n",
 		c.cycles, c.overruns, c.missed, c.ring_dropped, minflt, majflt);
-	fprintf(f, "  \"min_us\": %.3f,\n  \"avg_us\": %.3f,\n  \"p50_us\": %.0f,\n  \"p99_us\": %.0f,\n"
-		   "  \"p999_us\": %.0f,\n  \"max_us\": %.3f,\n",
-		w->n ? (double)w->min_ns / 1e3 : 0.0, hs_stats_avg_ns(w) / 1e3,
-		(double)hs_stats_quantile_ns(w, 0.5) / 1e3, (double)hs_stats_quantile_ns(w, 0.99) / 1e3,
-		(double)hs_stats_quantile_ns(w, 0.999) / 1e3, w->n ? (double)w->max_ns / 1e3 : 0.0);
+	fprintf(
+	    f,
+	    "  \"min_us\": %.3f,\n  \"avg_us\": %.3f,\n  \"p50_us\": %.0f,\n  \"p99_us\": %.0f,\n"
+	    "  \"p999_us\": %.0f,\n  \"max_us\": %.3f,\n",
+	    w->n ? (double)w->min_ns / 1e3 : 0.0, hs_stats_avg_ns(w) / 1e3,
+	    (double)hs_stats_quantile_ns(w, 0.5) / 1e3, (double)hs_stats_quantile_ns(w, 0.99) / 1e3,
+	    (double)hs_stats_quantile_ns(w, 0.999) / 1e3, w->n ? (double)w->max_ns / 1e3 : 0.0);
 	size_t last = 0;
 	for (size_t k = 0; k < w->n_bins; k++)
 		if (w->bins[k])
@@ -117,11 +120,14 @@ static int write_json(const char *path, hs_engine *e, const hs_engine_cfg *cfg)
 int hs_cmd_latency(int argc, char **argv)
 {
 	enum { O_JSON = 300, O_HELP };
-	static const struct option longs[] = {
-		{"interval", required_argument, 0, 'i'}, {"loops", required_argument, 0, 'l'},
-		{"duration", required_argument, 0, 'D'}, {"quiet", no_argument, 0, 'q'},
-		{"json", required_argument, 0, O_JSON}, {"help", no_argument, 0, O_HELP},
-		HS_RT_LONG_OPTIONS, {0, 0, 0, 0}};
+	static const struct option longs[] = {{"interval", required_argument, 0, 'i'},
+					      {"loops", required_argument, 0, 'l'},
+					      {"duration", required_argument, 0, 'D'},
+					      {"quiet", no_argument, 0, 'q'},
+					      {"json", required_argument, 0, O_JSON},
+					      {"help", no_argument, 0, O_HELP},
+					      HS_RT_LONG_OPTIONS,
+					      {0, 0, 0, 0}};
 	hs_engine_cfg cfg;
 	hs_engine_cfg_defaults(&cfg);
 	const char *json = NULL;
@@ -143,7 +149,9 @@ int hs_cmd_latency(int argc, char **argv)
 			break;
 		case 'D':
 			if (!parse_duration(optarg, &duration_s)) {
-				fprintf(stderr, "hilsim latency: --duration '%s': seconds, or N with s, m, h or d\n",
+				fprintf(stderr,
+					"hilsim latency: --duration '%s': seconds, or N with s, m, "
+					"h or d\n",
 					optarg);
 				return hs_usage_error("latency");
 			}

@@ -9,19 +9,18 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim replay [OPTIONS] RECORD\n\n"
-		"Replays the commands that 'hilsim run --record RECORD' saw, cycle by cycle,\n"
-		"through the same plant (motor, solver, dt, watchdog, all taken from the\n"
-		"record), offline and deterministic. The trace is the recorded session's\n"
-		"plant trace exactly, so a failure seen on the bench becomes a regression\n"
-		"test: replay it in CI and compare.\n\n"
-		"options:\n"
-		"  -o, --trace FILE   write the trace here ('-' = stdout, the default)\n"
-		"  -q, --quiet        no summary\n"
-		"      --help         this text\n\n"
-		"trace columns: " HS_TRACE_HEADER "\n"
-		"exit codes: 0 ok, 1 replay failed, 2 usage or a bad record\n");
+	fprintf(f, "usage: hilsim replay [OPTIONS] RECORD\n\n"
+		   "Replays the commands that 'hilsim run --record RECORD' saw, cycle by cycle,\n"
+		   "through the same plant (motor, solver, dt, watchdog, all taken from the\n"
+		   "record), offline and deterministic. The trace is the recorded session's\n"
+		   "plant trace exactly, so a failure seen on the bench becomes a regression\n"
+		   "test: replay it in CI and compare.\n\n"
+		   "options:\n"
+		   "  -o, --trace FILE   write the trace here ('-' = stdout, the default)\n"
+		   "  -q, --quiet        no summary\n"
+		   "      --help         this text\n\n"
+		   "trace columns: " HS_TRACE_HEADER "\n"
+		   "exit codes: 0 ok, 1 replay failed, 2 usage or a bad record\n");
 }
 
 int hs_cmd_replay(int argc, char **argv)
@@ -64,7 +63,9 @@ int hs_cmd_replay(int argc, char **argv)
 	if (st)
 		fprintf(stderr, "hilsim replay: %s\n", err.msg);
 	else if (!quiet)
-		fprintf(stderr, "hilsim replay: %zu commands, %zu skips, %" PRIu64 " steps of %g s replayed\n",
+		fprintf(stderr,
+			"hilsim replay: %zu commands, %zu skips, %" PRIu64
+			" steps of %g s replayed\n",
 			r.n_cmds, r.n_skips, r.steps, r.cfg.dt_s);
 	if (f != stdout && fclose(f) != 0)
 		rc = HS_EXIT_FAIL;

@@ -61,22 +61,45 @@ typedef struct run_opts {
 
 static int parse(int argc, char **argv, run_opts *o)
 {
-	enum { O_AXES = 300, O_SOLVER, O_ALLOW, O_MODE, O_REPLY, O_WD, O_WDP, O_NOTEL, O_LOAD, O_TRACE,
-	       O_TRACE_EVERY, O_IDLE, O_SUMMARY, O_RECORD, O_HELP };
-	static const struct option longs[] = {
-		{"motor", required_argument, 0, 'm'}, {"axes", required_argument, 0, O_AXES},
-		{"solver", required_argument, 0, O_SOLVER}, {"period", required_argument, 0, 'i'},
-		{"link", required_argument, 0, 'l'}, {"allow", required_argument, 0, O_ALLOW},
-		{"mode", required_argument, 0, O_MODE}, {"reply", required_argument, 0, O_REPLY},
-		{"watchdog", required_argument, 0, O_WD},
-		{"watchdog-policy", required_argument, 0, O_WDP},
-		{"no-telemetry", no_argument, 0, O_NOTEL}, {"load-torque", required_argument, 0, O_LOAD},
-		{"trace", required_argument, 0, O_TRACE},
-		{"trace-every", required_argument, 0, O_TRACE_EVERY},
-		{"duration", required_argument, 0, 'T'}, {"exit-after-idle", required_argument, 0, O_IDLE},
-		{"summary-json", required_argument, 0, O_SUMMARY}, {"record", required_argument, 0, O_RECORD},
-		{"quiet", no_argument, 0, 'q'},
-		{"help", no_argument, 0, O_HELP}, HS_RT_LONG_OPTIONS, {0, 0, 0, 0}};
+	enum {
+		O_AXES = 300,
+		O_SOLVER,
+		O_ALLOW,
+		O_MODE,
+		O_REPLY,
+		O_WD,
+		O_WDP,
+		O_NOTEL,
+		O_LOAD,
+		O_TRACE,
+		O_TRACE_EVERY,
+		O_IDLE,
+		O_SUMMARY,
+		O_RECORD,
+		O_HELP
+	};
+	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
+					      {"axes", required_argument, 0, O_AXES},
+					      {"solver", required_argument, 0, O_SOLVER},
+					      {"period", required_argument, 0, 'i'},
+					      {"link", required_argument, 0, 'l'},
+					      {"allow", required_argument, 0, O_ALLOW},
+					      {"mode", required_argument, 0, O_MODE},
+					      {"reply", required_argument, 0, O_REPLY},
+					      {"watchdog", required_argument, 0, O_WD},
+					      {"watchdog-policy", required_argument, 0, O_WDP},
+					      {"no-telemetry", no_argument, 0, O_NOTEL},
+					      {"load-torque", required_argument, 0, O_LOAD},
+					      {"trace", required_argument, 0, O_TRACE},
+					      {"trace-every", required_argument, 0, O_TRACE_EVERY},
+					      {"duration", required_argument, 0, 'T'},
+					      {"exit-after-idle", required_argument, 0, O_IDLE},
+					      {"summary-json", required_argument, 0, O_SUMMARY},
+					      {"record", required_argument, 0, O_RECORD},
+					      {"quiet", no_argument, 0, 'q'},
+					      {"help", no_argument, 0, O_HELP},
+					      HS_RT_LONG_OPTIONS,
+					      {0, 0, 0, 0}};
 	memset(o, 0, sizeof *o);
 	o->motor = "re30-48v";
 	o->link = "udp:127.0.0.1:47800";
@@ -92,18 +115,22 @@ static int parse(int argc, char **argv, run_opts *o)
 		switch (c) {
 		case 'm': o->motor = optarg; break;
 		case O_AXES:
-			if (!hs_opt_u64("run", "--axes", optarg, 1, HS_PROTO_MAX_AXES, &u)) return -1;
+			if (!hs_opt_u64("run", "--axes", optarg, 1, HS_PROTO_MAX_AXES, &u))
+				return -1;
 			o->hil.n_axes = (unsigned)u;
 			break;
 		case O_SOLVER:
 			if (hs_solver_from_name(optarg, &o->hil.solver)) {
-				fprintf(stderr, "hilsim run: --solver '%s': must be zoh, backward-euler or euler\n",
+				fprintf(stderr,
+					"hilsim run: --solver '%s': must be zoh, backward-euler or "
+					"euler\n",
 					optarg);
 				return -1;
 			}
 			break;
 		case 'i':
-			if (!hs_opt_u64("run", "--period", optarg, 20, 1000000, &u)) return -1;
+			if (!hs_opt_u64("run", "--period", optarg, 20, 1000000, &u))
+				return -1;
 			o->rt.period_ns = (int64_t)u * 1000;
 			break;
 		case 'l': o->link = optarg; break;
@@ -112,7 +139,9 @@ static int parse(int argc, char **argv, run_opts *o)
 			if (strcmp(optarg, "lockstep") == 0)
 				o->lockstep = true;
 			else if (strcmp(optarg, "free-run") != 0) {
-				fprintf(stderr, "hilsim run: --mode '%s': must be free-run or lockstep\n", optarg);
+				fprintf(stderr,
+					"hilsim run: --mode '%s': must be free-run or lockstep\n",
+					optarg);
 				return -1;
 			}
 			break;
@@ -120,36 +149,48 @@ static int parse(int argc, char **argv, run_opts *o)
 			if (strcmp(optarg, "on-command") == 0)
 				o->hil.reply_on_command = true;
 			else if (strcmp(optarg, "every-cycle") != 0) {
-				fprintf(stderr, "hilsim run: --reply '%s': must be every-cycle or on-command\n",
-					optarg);
+				fprintf(
+				    stderr,
+				    "hilsim run: --reply '%s': must be every-cycle or on-command\n",
+				    optarg);
 				return -1;
 			}
 			break;
 		case O_WD:
-			if (!hs_opt_u64("run", "--watchdog", optarg, 0, UINT32_MAX, &u)) return -1;
+			if (!hs_opt_u64("run", "--watchdog", optarg, 0, UINT32_MAX, &u))
+				return -1;
 			o->hil.watchdog_periods = (uint32_t)u;
 			break;
 		case O_WDP:
 			if (strcmp(optarg, "hold") == 0)
 				o->hil.watchdog_zero = false;
 			else if (strcmp(optarg, "zero") != 0) {
-				fprintf(stderr, "hilsim run: --watchdog-policy '%s': must be zero or hold\n", optarg);
+				fprintf(
+				    stderr,
+				    "hilsim run: --watchdog-policy '%s': must be zero or hold\n",
+				    optarg);
 				return -1;
 			}
 			break;
 		case O_NOTEL: o->hil.telemetry = false; break;
 		case O_LOAD:
-			if (!hs_opt_double("run", "--load-torque", optarg, -1e6, 1e6, &o->hil.load_Nm)) return -1;
+			if (!hs_opt_double("run", "--load-torque", optarg, -1e6, 1e6,
+					   &o->hil.load_Nm))
+				return -1;
 			break;
 		case O_TRACE: o->trace = optarg; break;
 		case O_TRACE_EVERY:
-			if (!hs_opt_u64("run", "--trace-every", optarg, 1, UINT32_MAX, &o->trace_every)) return -1;
+			if (!hs_opt_u64("run", "--trace-every", optarg, 1, UINT32_MAX,
+					&o->trace_every))
+				return -1;
 			break;
 		case 'T':
-			if (!hs_opt_double("run", "--duration", optarg, 0, 1e9, &o->duration_s)) return -1;
+			if (!hs_opt_double("run", "--duration", optarg, 0, 1e9, &o->duration_s))
+				return -1;
 			break;
 		case O_IDLE:
-			if (!hs_opt_double("run", "--exit-after-idle", optarg, 0, 1e6, &o->idle_s)) return -1;
+			if (!hs_opt_double("run", "--exit-after-idle", optarg, 0, 1e6, &o->idle_s))
+				return -1;
 			break;
 		case O_SUMMARY: o->summary_json = optarg; break;
 		case O_RECORD: o->record = optarg; break;
@@ -203,8 +244,9 @@ static void on_drain(void *ctx)
 
 static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *hc)
 {
-	fprintf(f, "  link: %" PRIu64 " frames, %" PRIu64 " valid commands, %" PRIu64 " replies (%" PRIu64
-		   " could not be sent), %" PRIu64 " rejected",
+	fprintf(f,
+		"  link: %" PRIu64 " frames, %" PRIu64 " valid commands, %" PRIu64
+		" replies (%" PRIu64 " could not be sent), %" PRIu64 " rejected",
 		lc->frames, lc->commands, lc->replies, lc->replies_dropped, lc->rejected_total);
 	for (int k = 1; k < HS_REJ_COUNT; k++)
 		if (lc->rejected[k])
@@ -225,11 +267,12 @@ static int write_summary_json(const char *path, const run_opts *o, hs_engine *e,
 	hs_hil_counts hc;
 	hs_link_counts_get(hs_hil_link(h), &lc);
 	hs_hil_counts_get(h, &hc);
-	fprintf(f, "{\n  \"mode\": \"%s\",\n  \"steps\": %" PRIu64 ",\n  \"commands\": %" PRIu64
-		   ",\n  \"replies\": %" PRIu64 ",\n  \"rejected\": %" PRIu64 ",\n  \"timeouts\": %" PRIu64
-		   ",\n  \"trace_rows_lost\": %" PRIu64 ",\n",
-		o->lockstep ? "lockstep" : "free-run", hc.steps, lc.commands, lc.replies, lc.rejected_total,
-		hc.timeouts, hc.trace_dropped);
+	fprintf(f,
+		"{\n  \"mode\": \"%s\",\n  \"steps\": %" PRIu64 ",\n  \"commands\": %" PRIu64
+		",\n  \"replies\": %" PRIu64 ",\n  \"rejected\": %" PRIu64
+		",\n  \"timeouts\": %" PRIu64 ",\n  \"trace_rows_lost\": %" PRIu64 ",\n",
+		o->lockstep ? "lockstep" : "free-run", hc.steps, lc.commands, lc.replies,
+		lc.rejected_total, hc.timeouts, hc.trace_dropped);
 	fprintf(f, "  \"rejected_by_reason\": {");
 	for (int k = 1; k < HS_REJ_COUNT; k++)
 		fprintf(f, "%s\"%s\": %" PRIu64, k > 1 ? ", " : "", hs_reject_name((hs_reject)k),
@@ -239,8 +282,9 @@ static int write_summary_json(const char *path, const run_opts *o, hs_engine *e,
 		hs_engine_counts c;
 		hs_engine_counts_get(e, &c);
 		const hs_stats *w = &hs_engine_stats_get(e)->wake_latency;
-		fprintf(f, ",\n  \"cycles\": %" PRIu64 ",\n  \"overruns\": %" PRIu64 ",\n  \"missed\": %" PRIu64
-			   ",\n  \"p99_us\": %.0f,\n  \"max_us\": %.1f",
+		fprintf(f,
+			",\n  \"cycles\": %" PRIu64 ",\n  \"overruns\": %" PRIu64
+			",\n  \"missed\": %" PRIu64 ",\n  \"p99_us\": %.0f,\n  \"max_us\": %.1f",
 			c.cycles, c.overruns, c.missed, (double)hs_stats_quantile_ns(w, 0.99) / 1e3,
 			w->n ? (double)w->max_ns / 1e3 : 0.0);
 	}
@@ -294,7 +338,8 @@ int hs_cmd_run(int argc, char **argv)
 	if (o.trace) {
 		ctx.trace = fopen(o.trace, "w");
 		if (!ctx.trace) {
-			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n", o.trace);
+			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n",
+				o.trace);
 			hs_link_free(link);
 			return HS_EXIT_USAGE;
 		}
@@ -311,10 +356,12 @@ int hs_cmd_run(int argc, char **argv)
 		return HS_EXIT_USAGE;
 	}
 	if (!o.quiet)
-		fprintf(stderr, "hilsim run: %s on %s (port %u), %s, period %.0f us, %u axis%s, watchdog %u\n",
-			o.motor, o.link, hs_transport_local_port(hs_link_transport(link)),
-			o.lockstep ? "lockstep" : "free-run", o.hil.dt_s * 1e6, o.hil.n_axes,
-			o.hil.n_axes > 1 ? "es" : "", o.hil.watchdog_periods);
+		fprintf(
+		    stderr,
+		    "hilsim run: %s on %s (port %u), %s, period %.0f us, %u axis%s, watchdog %u\n",
+		    o.motor, o.link, hs_transport_local_port(hs_link_transport(link)),
+		    o.lockstep ? "lockstep" : "free-run", o.hil.dt_s * 1e6, o.hil.n_axes,
+		    o.hil.n_axes > 1 ? "es" : "", o.hil.watchdog_periods);
 
 	int exit_code = HS_EXIT_OK;
 	hs_engine *e = NULL;
@@ -370,12 +417,16 @@ int hs_cmd_run(int argc, char **argv)
 		print_link(stderr, &lc, &hc);
 	}
 	if (hc.record_dropped) {
-		fprintf(stderr, "hilsim run: %" PRIu64 " recorded commands lost: the record is incomplete\n",
+		fprintf(stderr,
+			"hilsim run: %" PRIu64
+			" recorded commands lost: the record is incomplete\n",
 			hc.record_dropped);
 		exit_code = HS_EXIT_FAIL;
 	}
 	if (hc.trace_dropped) {
-		fprintf(stderr, "hilsim run: %" PRIu64 " trace rows lost (writer too slow; use --trace-every)\n",
+		fprintf(stderr,
+			"hilsim run: %" PRIu64
+			" trace rows lost (writer too slow; use --trace-every)\n",
 			hc.trace_dropped);
 		exit_code = HS_EXIT_FAIL;
 	}

@@ -1,57 +1,56 @@
 /* hilsim sim: the offline (MIL) simulation to a CSV trace. */
 #include <getopt.h>
-#include <signal.h>
-#include <stdatomic.h>
 #include <inttypes.h>
 #include <math.h>
+#include <signal.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
-#include "hilsim/profile.h"
 #include "cli.h"
 #include "cli_rt.h"
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
 #include "hilsim/plant.h"
+#include "hilsim/profile.h"
 #include "hilsim/units.h"
-
 
 static void sim_usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim sim [OPTIONS]\n\n"
-		"Simulates one motor axis offline, as fast as the machine goes, and writes a\n"
-		"CSV trace with the header\n"
-		"  t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts\n"
-		"one row per (decimated) step from t = 0 to t = duration inclusive. Each row is\n"
-		"the state at t with that row's duty applied from t to t + dt.\n\n"
-		"options:\n"
-		"  -m, --motor FILE|PRESET  motor config file or preset (default re30-48v)\n"
-		"      --dt SECONDS         fixed step (default 1e-4)\n"
-		"  -T, --duration SECONDS   simulated time (default 0.1)\n"
-		"      --duty D             constant duty, 0..1 (bipolar motors -1..1) (default 1)\n"
-		"      --duty-file CSV      duty profile with columns t_s,duty, held piecewise\n"
-		"                           constant (duty 0 before its first row)\n"
-		"      --load-torque NM     constant load torque at the output shaft (default 0)\n"
-		"      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
-		"      --ignore-inductance  quasi-static model: take L_H as 0\n"
-		"      --force              run forward Euler past its stability limit\n"
-		"  -o, --out FILE           trace file, '-' for stdout (default -)\n"
-		"      --every N            write every N-th step only (default 1)\n"
-		"  -q, --quiet              no summary or progress on stderr\n"
-		"      --realtime           pace the steps in real time with the engine: one\n"
-		"                           step per period, period = dt (>= 20 us); cycles\n"
-		"                           the engine skips are stepped late, so simulated\n"
-		"                           time stays locked to wall time\n"
-		"      --help               this text\n\n"
-		"with --realtime, also:\n"
-		"      --priority N, --affinity CPU, --mlockall, --require-rt, --wake MODE,\n"
-		"      --margin US, --overrun count|hold|stop, --catch-up, --grace N,\n"
-		"      --histogram US       as for 'hilsim latency' (see its --help)\n\n"
-		"presets: re30-48v (48 V graphite-brush motor; see docs/plant.md)\n"
-		"exit codes: 0 ok, 1 runtime failure (non-finite state, write error), 2 usage\n");
+	fprintf(
+	    f, "usage: hilsim sim [OPTIONS]\n\n"
+	       "Simulates one motor axis offline, as fast as the machine goes, and writes a\n"
+	       "CSV trace with the header\n"
+	       "  t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts\n"
+	       "one row per (decimated) step from t = 0 to t = duration inclusive. Each row is\n"
+	       "the state at t with that row's duty applied from t to t + dt.\n\n"
+	       "options:\n"
+	       "  -m, --motor FILE|PRESET  motor config file or preset (default re30-48v)\n"
+	       "      --dt SECONDS         fixed step (default 1e-4)\n"
+	       "  -T, --duration SECONDS   simulated time (default 0.1)\n"
+	       "      --duty D             constant duty, 0..1 (bipolar motors -1..1) (default 1)\n"
+	       "      --duty-file CSV      duty profile with columns t_s,duty, held piecewise\n"
+	       "                           constant (duty 0 before its first row)\n"
+	       "      --load-torque NM     constant load torque at the output shaft (default 0)\n"
+	       "      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
+	       "      --ignore-inductance  quasi-static model: take L_H as 0\n"
+	       "      --force              run forward Euler past its stability limit\n"
+	       "  -o, --out FILE           trace file, '-' for stdout (default -)\n"
+	       "      --every N            write every N-th step only (default 1)\n"
+	       "  -q, --quiet              no summary or progress on stderr\n"
+	       "      --realtime           pace the steps in real time with the engine: one\n"
+	       "                           step per period, period = dt (>= 20 us); cycles\n"
+	       "                           the engine skips are stepped late, so simulated\n"
+	       "                           time stays locked to wall time\n"
+	       "      --help               this text\n\n"
+	       "with --realtime, also:\n"
+	       "      --priority N, --affinity CPU, --mlockall, --require-rt, --wake MODE,\n"
+	       "      --margin US, --overrun count|hold|stop, --catch-up, --grace N,\n"
+	       "      --histogram US       as for 'hilsim latency' (see its --help)\n\n"
+	       "presets: re30-48v (48 V graphite-brush motor; see docs/plant.md)\n"
+	       "exit codes: 0 ok, 1 runtime failure (non-finite state, write error), 2 usage\n");
 }
 
 typedef struct sim_opts {
@@ -66,20 +65,41 @@ typedef struct sim_opts {
 
 static int parse(int argc, char **argv, sim_opts *o)
 {
-	enum { O_DT = 256, O_DUTY, O_DUTY_FILE, O_LOAD, O_SOLVER, O_NO_L, O_FORCE, O_EVERY, O_RT,
-	       O_HELP };
-	static const struct option longs[] = {
-		{"motor", required_argument, 0, 'm'}, {"dt", required_argument, 0, O_DT},
-		{"duration", required_argument, 0, 'T'}, {"duty", required_argument, 0, O_DUTY},
-		{"duty-file", required_argument, 0, O_DUTY_FILE},
-		{"load-torque", required_argument, 0, O_LOAD},
-		{"solver", required_argument, 0, O_SOLVER},
-		{"ignore-inductance", no_argument, 0, O_NO_L}, {"force", no_argument, 0, O_FORCE},
-		{"out", required_argument, 0, 'o'}, {"every", required_argument, 0, O_EVERY},
-		{"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, O_HELP},
-		{"realtime", no_argument, 0, O_RT}, HS_RT_LONG_OPTIONS, {0, 0, 0, 0}};
-	*o = (sim_opts){.motor = "re30-48v", .out = "-", .dt_s = 1e-4, .duration_s = 0.1,
-			.duty = 1.0, .solver = HS_SOLVER_ZOH, .every = 1};
+	enum {
+		O_DT = 256,
+		O_DUTY,
+		O_DUTY_FILE,
+		O_LOAD,
+		O_SOLVER,
+		O_NO_L,
+		O_FORCE,
+		O_EVERY,
+		O_RT,
+		O_HELP
+	};
+	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
+					      {"dt", required_argument, 0, O_DT},
+					      {"duration", required_argument, 0, 'T'},
+					      {"duty", required_argument, 0, O_DUTY},
+					      {"duty-file", required_argument, 0, O_DUTY_FILE},
+					      {"load-torque", required_argument, 0, O_LOAD},
+					      {"solver", required_argument, 0, O_SOLVER},
+					      {"ignore-inductance", no_argument, 0, O_NO_L},
+					      {"force", no_argument, 0, O_FORCE},
+					      {"out", required_argument, 0, 'o'},
+					      {"every", required_argument, 0, O_EVERY},
+					      {"quiet", no_argument, 0, 'q'},
+					      {"help", no_argument, 0, O_HELP},
+					      {"realtime", no_argument, 0, O_RT},
+					      HS_RT_LONG_OPTIONS,
+					      {0, 0, 0, 0}};
+	*o = (sim_opts){.motor = "re30-48v",
+			.out = "-",
+			.dt_s = 1e-4,
+			.duration_s = 0.1,
+			.duty = 1.0,
+			.solver = HS_SOLVER_ZOH,
+			.every = 1};
 	hs_engine_cfg_defaults(&o->rt);
 	bool duty_given = false;
 	int c;
@@ -88,22 +108,28 @@ static int parse(int argc, char **argv, sim_opts *o)
 		switch (c) {
 		case 'm': o->motor = optarg; break;
 		case O_DT:
-			if (!hs_opt_double("sim", "--dt", optarg, 1e-9, 10.0, &o->dt_s)) return -1;
+			if (!hs_opt_double("sim", "--dt", optarg, 1e-9, 10.0, &o->dt_s))
+				return -1;
 			break;
 		case 'T':
-			if (!hs_opt_double("sim", "--duration", optarg, 0.0, 1e7, &o->duration_s)) return -1;
+			if (!hs_opt_double("sim", "--duration", optarg, 0.0, 1e7, &o->duration_s))
+				return -1;
 			break;
 		case O_DUTY:
-			if (!hs_opt_double("sim", "--duty", optarg, -1.0, 1.0, &o->duty)) return -1;
+			if (!hs_opt_double("sim", "--duty", optarg, -1.0, 1.0, &o->duty))
+				return -1;
 			duty_given = true;
 			break;
 		case O_DUTY_FILE: o->duty_file = optarg; break;
 		case O_LOAD:
-			if (!hs_opt_double("sim", "--load-torque", optarg, -1e6, 1e6, &o->load_Nm)) return -1;
+			if (!hs_opt_double("sim", "--load-torque", optarg, -1e6, 1e6, &o->load_Nm))
+				return -1;
 			break;
 		case O_SOLVER:
 			if (hs_solver_from_name(optarg, &o->solver)) {
-				fprintf(stderr, "hilsim sim: --solver '%s': must be zoh, backward-euler or euler\n",
+				fprintf(stderr,
+					"hilsim sim: --solver '%s': must be zoh, backward-euler or "
+					"euler\n",
 					optarg);
 				return -1;
 			}
@@ -112,7 +138,8 @@ static int parse(int argc, char **argv, sim_opts *o)
 		case O_FORCE: o->force = true; break;
 		case 'o': o->out = optarg; break;
 		case O_EVERY:
-			if (!hs_opt_u64("sim", "--every", optarg, 1, UINT32_MAX, &o->every)) return -1;
+			if (!hs_opt_u64("sim", "--every", optarg, 1, UINT32_MAX, &o->every))
+				return -1;
 			break;
 		case 'q': o->quiet = true; break;
 		case O_HELP: sim_usage(stdout); return 1;
@@ -139,8 +166,10 @@ static int parse(int argc, char **argv, sim_opts *o)
 	}
 	if (o->realtime) {
 		if (o->dt_s < 20e-6 || o->dt_s > 1.0) {
-			fprintf(stderr, "hilsim sim: --realtime: --dt %g s: the period must be 20 us .. 1 s\n",
-				o->dt_s);
+			fprintf(
+			    stderr,
+			    "hilsim sim: --realtime: --dt %g s: the period must be 20 us .. 1 s\n",
+			    o->dt_s);
 			return -1;
 		}
 		o->rt.period_ns = llround(o->dt_s * 1e9);
@@ -204,7 +233,8 @@ static int run_realtime(const sim_opts *o, hs_hil *h)
 		hs_cli_summary(stderr, "hilsim sim --realtime", e, &o->rt);
 	int rc = st == HS_OK ? HS_EXIT_OK : HS_EXIT_FAIL;
 	if (st != HS_OK)
-		fprintf(stderr, "hilsim sim: stopped on an overrun (--overrun stop): safe state, duty 0\n");
+		fprintf(stderr,
+			"hilsim sim: stopped on an overrun (--overrun stop): safe state, duty 0\n");
 	hs_engine_free(e);
 	return rc;
 }
@@ -226,7 +256,9 @@ int hs_cmd_sim(int argc, char **argv)
 		mp.L_H = 0.0;
 	double dmin = mp.duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
 	if (!o.duty_file && o.duty < dmin) {
-		fprintf(stderr, "hilsim sim: --duty %g: this motor is unipolar, duty must be 0..1\n", o.duty);
+		fprintf(stderr,
+			"hilsim sim: --duty %g: this motor is unipolar, duty must be 0..1\n",
+			o.duty);
 		return HS_EXIT_USAGE;
 	}
 
@@ -240,7 +272,9 @@ int hs_cmd_sim(int argc, char **argv)
 		for (size_t k = 0; k < prof.n; k++)
 			out_of_range += prof.value[k] < dmin || prof.value[k] > 1.0;
 		if (out_of_range && !o.quiet)
-			fprintf(stderr, "hilsim sim: warning: %s: %zu duty values outside [%g, 1] will be clamped\n",
+			fprintf(stderr,
+				"hilsim sim: warning: %s: %zu duty values outside [%g, 1] will be "
+				"clamped\n",
 				o.duty_file, out_of_range, dmin);
 	}
 
@@ -300,8 +334,8 @@ int hs_cmd_sim(int argc, char **argv)
 				t_shown = now;
 				uint64_t n = hs_plant_steps(hs_hil_plant(h));
 				fprintf(stderr, "%ssim: %5.1f%%  t = %.3f s%s", tty ? "\r" : "",
-					100.0 * (double)n / (double)(n_steps + 1), (double)n * o.dt_s,
-					tty ? "" : "\n");
+					100.0 * (double)n / (double)(n_steps + 1),
+					(double)n * o.dt_s, tty ? "" : "\n");
 			}
 		}
 		if (!o.quiet && tty && t_shown > t_start)
@@ -314,19 +348,23 @@ int hs_cmd_sim(int argc, char **argv)
 	}
 	uint64_t done_steps = hs_plant_steps(hs_hil_plant(h));
 	if (done_steps < n_steps + 1 && exit_code == HS_EXIT_OK)
-		fprintf(stderr, "hilsim sim: interrupted at t = %g s of %g s; the trace holds the steps made\n",
-			(double)done_steps * o.dt_s, (double)n_steps * o.dt_s);
+		fprintf(
+		    stderr,
+		    "hilsim sim: interrupted at t = %g s of %g s; the trace holds the steps made\n",
+		    (double)done_steps * o.dt_s, (double)n_steps * o.dt_s);
 	hs_hil_counts hc;
 	hs_hil_counts_get(h, &hc);
 	if (hc.trace_dropped) {
-		fprintf(stderr, "hilsim sim: %" PRIu64 " trace rows lost: the writer fell behind "
-				"(use --every or a faster disk)\n",
+		fprintf(stderr,
+			"hilsim sim: %" PRIu64 " trace rows lost: the writer fell behind "
+			"(use --every or a faster disk)\n",
 			hc.trace_dropped);
 		exit_code = HS_EXIT_FAIL;
 	}
 	if (hc.slipped_steps)
-		fprintf(stderr, "hilsim sim: %" PRIu64 " late steps were made later than their cycle "
-				"(stalls over %d periods)\n",
+		fprintf(stderr,
+			"hilsim sim: %" PRIu64 " late steps were made later than their cycle "
+			"(stalls over %d periods)\n",
 			hc.slipped_steps, HS_HIL_MAX_CATCHUP);
 
 	const hs_axis_sample *s = &tr.last.s;
@@ -336,19 +374,22 @@ int hs_cmd_sim(int argc, char **argv)
 	hs_plant_sensor(hs_hil_plant(h), 0, &sen);
 	if (!o.quiet) {
 		double wall = hs_now_s() - t_start;
-		fprintf(stderr,
-			"sim: %" PRIu64 " steps of %g s (%s%s) in %.3f s wall, %.0fx real time\n"
-			"sim: at t = %g s: omega %.6g rad/s (%.6g rpm), current %.6g A, counts %" PRId64 "\n"
-			"sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64 ", encoder saturated %" PRIu64
-			", non-finite steps %" PRIu64 "\n",
-			n_steps, o.dt_s, hs_solver_name(o.solver), mp.L_H > 0 ? ", with L" : ", L = 0",
-			wall, wall > 0 ? o.duration_s / wall : 0.0, tr.last.t_s, s->omega_rad_s,
-			s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
-			ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
+		fprintf(
+		    stderr,
+		    "sim: %" PRIu64 " steps of %g s (%s%s) in %.3f s wall, %.0fx real time\n"
+		    "sim: at t = %g s: omega %.6g rad/s (%.6g rpm), current %.6g A, counts %" PRId64
+		    "\n"
+		    "sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64
+		    ", encoder saturated %" PRIu64 ", non-finite steps %" PRIu64 "\n",
+		    n_steps, o.dt_s, hs_solver_name(o.solver), mp.L_H > 0 ? ", with L" : ", L = 0",
+		    wall, wall > 0 ? o.duration_s / wall : 0.0, tr.last.t_s, s->omega_rad_s,
+		    s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
+		    ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
 	}
 	if (sen.flags & HS_AXIS_FAULT_NONFINITE) {
-		fprintf(stderr, "hilsim sim: the state went non-finite in %" PRIu64
-				" steps (solver %s at dt = %g s); results are not valid\n",
+		fprintf(stderr,
+			"hilsim sim: the state went non-finite in %" PRIu64
+			" steps (solver %s at dt = %g s); results are not valid\n",
 			ctr.nonfinite_steps, hs_solver_name(o.solver), o.dt_s);
 		exit_code = HS_EXIT_FAIL;
 	}

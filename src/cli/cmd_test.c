@@ -19,7 +19,6 @@
 #include "hilsim/engine.h"
 #include "hilsim/scenario.h"
 
-
 static void usage(FILE *f)
 {
 	fprintf(f,
@@ -100,9 +99,11 @@ static int write_junit(const char *path, const report *rep)
 		fails += !rep->r[k].pass && !rep->r[k].error;
 		errors += rep->r[k].error;
 	}
-	fprintf(f, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites name=\"hilsim\" tests=\"%zu\" "
-		   "failures=\"%zu\" errors=\"%zu\">\n",
-		rep->n, fails, errors);
+	fprintf(
+	    f,
+	    "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites name=\"hilsim\" tests=\"%zu\" "
+	    "failures=\"%zu\" errors=\"%zu\">\n",
+	    rep->n, fails, errors);
 	for (size_t k = 0; k < rep->n;) {
 		size_t j = k, sf = 0, se = 0;
 		while (j < rep->n && !strcmp(rep->r[j].scenario, rep->r[k].scenario)) {
@@ -121,7 +122,8 @@ static int write_junit(const char *path, const report *rep)
 			xml_escaped(f, r->name);
 			fprintf(f, "\" time=\"%.3f\">", r->seconds);
 			if (!r->pass) {
-				fprintf(f, "\n      <%s type=\"%s\" message=\"", r->error ? "error" : "failure", r->kind);
+				fprintf(f, "\n      <%s type=\"%s\" message=\"",
+					r->error ? "error" : "failure", r->kind);
 				xml_escaped(f, r->detail);
 				fprintf(f, "\">");
 				xml_escaped(f, r->detail);
@@ -150,8 +152,8 @@ static void safe_name(const char *name, char *out, size_t cap)
 	size_t k = 0;
 	for (const char *p = name; *p && k + 1 < cap; p++) {
 		unsigned char c = (unsigned char)*p;
-		bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-			  c == '-' || c == '_' || (c == '.' && k > 0);
+		bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+			  (c >= '0' && c <= '9') || c == '-' || c == '_' || (c == '.' && k > 0);
 		out[k++] = ok ? (char)c : '_';
 	}
 	out[k] = '\0';
@@ -215,9 +217,12 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	for (int k = 0; k < s->n_faults; k++) {
 		const hs_fault *fl = &s->fault[k];
 		double t1 = isinf(fl->duration_s) ? s->duration_s : fl->at_s + fl->duration_s;
-		fprintf(f, "set object %d rect from %g, graph 0 to %g, graph 1 fc rgb '#%06x' fs transparent "
-			   "solid 0.18 noborder behind\n",
-			k + 1, fl->at_s, t1, (unsigned)(0xd04040 + 0x102030 * (unsigned)k) & 0xffffff);
+		fprintf(f,
+			"set object %d rect from %g, graph 0 to %g, graph 1 fc rgb '#%06x' fs "
+			"transparent "
+			"solid 0.18 noborder behind\n",
+			k + 1, fl->at_s, t1,
+			(unsigned)(0xd04040 + 0x102030 * (unsigned)k) & 0xffffff);
 		fprintf(f, "set label %d '", k + 1);
 		gp_text(f, fl->name);
 		fprintf(f, "' at %g, graph 0.95 left font ',8'\n", fl->at_s);
@@ -242,9 +247,12 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 				if (a->to_s < t1 - offset)
 					t1 = a->to_s + offset;
 				for (int side = -1; side <= 1; side += 2)
-					fprintf(f, "set arrow %d from %g, first %g to %g, first %g nohead dt 2 lc rgb "
-						   "'#208020'\n",
-						arrow++, t0, to + side * band, t1, to + side * band);
+					fprintf(f,
+						"set arrow %d from %g, first %g to %g, first %g "
+						"nohead dt 2 lc rgb "
+						"'#208020'\n",
+						arrow++, t0, to + side * band, t1,
+						to + side * band);
 			}
 		}
 	}
@@ -258,7 +266,8 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	/* limits as constant lines, so that the autoscaled range shows them */
 	for (int k = 0; k < s->n_asserts; k++)
 		if (s->assertion[k].kind == HS_A_MAX_SPEED) {
-			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ", s->assertion[k].max);
+			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ",
+				s->assertion[k].max);
 			gp_text(f, s->assertion[k].name);
 			fputc('\'', f);
 		}
@@ -270,7 +279,8 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	fprintf(f, " every ::1 using 1:5 with lines title 'current'");
 	for (int k = 0; k < s->n_asserts; k++)
 		if (s->assertion[k].kind == HS_A_MAX_CURRENT) {
-			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ", s->assertion[k].max);
+			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ",
+				s->assertion[k].max);
 			gp_text(f, s->assertion[k].name);
 			fputc('\'', f);
 		}
@@ -285,11 +295,13 @@ static void show_progress(void *ctx, const hs_scenario *s, double fraction)
 	bool quiet = *(const bool *)ctx;
 	static double shown;
 	bool tty = isatty(STDERR_FILENO);
-	if (quiet || (!tty && fraction < 1.0 && hs_now_s() - shown < 5.0) || (!tty && fraction >= 1.0))
+	if (quiet || (!tty && fraction < 1.0 && hs_now_s() - shown < 5.0) ||
+	    (!tty && fraction >= 1.0))
 		return;
 	shown = hs_now_s();
 	if (tty)
-		fprintf(stderr, fraction >= 1.0 ? "\r\033[K" : "\r%s: %3.0f%%", s->name, 100.0 * fraction);
+		fprintf(stderr, fraction >= 1.0 ? "\r\033[K" : "\r%s: %3.0f%%", s->name,
+			100.0 * fraction);
 	else
 		fprintf(stderr, "%s: %3.0f%%\n", s->name, 100.0 * fraction);
 }
@@ -303,18 +315,21 @@ static void write_summary(const char *path, const hs_scenario *s, const hs_scena
 	fprintf(sum, "scenario %s (%s), %s, %" PRIu64 " steps of %g s, seed %" PRIu64 "\n", s->name,
 		s->path, s->realtime ? "real time" : "lockstep", r->steps, s->period_s, s->seed);
 	for (int k = 0; k < s->n_faults; k++)
-		fprintf(sum, "fault %s (%s) on axis %u at %g s for %g s: active %" PRIu64 " steps\n",
+		fprintf(sum,
+			"fault %s (%s) on axis %u at %g s for %g s: active %" PRIu64 " steps\n",
 			s->fault[k].name, hs_fault_kind_name(s->fault[k].kind), s->fault[k].axis,
 			s->fault[k].at_s, s->fault[k].duration_s, fs->active_steps[k]);
-	fprintf(sum, "replies dropped %" PRIu64 ", corrupted %" PRIu64 ", duplicated %" PRIu64
-		     ", reordered %" PRIu64 "; encoder updates dropped %" PRIu64 "\n",
-		fs->replies_dropped, fs->replies_corrupted, fs->replies_duplicated, fs->replies_reordered,
-		fs->encoder_dropped);
-	fprintf(sum, "overruns %" PRIu64 ", skipped cycles %" PRIu64 ", command timeouts %" PRIu64 "\n",
+	fprintf(sum,
+		"replies dropped %" PRIu64 ", corrupted %" PRIu64 ", duplicated %" PRIu64
+		", reordered %" PRIu64 "; encoder updates dropped %" PRIu64 "\n",
+		fs->replies_dropped, fs->replies_corrupted, fs->replies_duplicated,
+		fs->replies_reordered, fs->encoder_dropped);
+	fprintf(sum,
+		"overruns %" PRIu64 ", skipped cycles %" PRIu64 ", command timeouts %" PRIu64 "\n",
 		r->counts.overruns, r->counts.missed, r->counts.timeouts);
 	for (int k = 0; k < s->n_asserts && r->ran; k++)
-		fprintf(sum, "%s %s: %s\n", r->assertion[k].pass ? "PASS" : "FAIL", s->assertion[k].name,
-			r->assertion[k].detail);
+		fprintf(sum, "%s %s: %s\n", r->assertion[k].pass ? "PASS" : "FAIL",
+			s->assertion[k].name, r->assertion[k].detail);
 	if (!r->ran)
 		fprintf(sum, "ERROR: %s\n", r->error);
 	fclose(sum);
@@ -354,15 +369,15 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 		add(rep, s->name, s->assertion[k].name, "assertion", ar->pass, false, ar->detail,
 		    r.seconds / s->n_asserts);
 		if (!quiet || !ar->pass)
-			printf("  %s %s/%s: %s\n", ar->pass ? "PASS" : "FAIL", s->name, s->assertion[k].name,
-			       ar->detail);
+			printf("  %s %s/%s: %s\n", ar->pass ? "PASS" : "FAIL", s->name,
+			       s->assertion[k].name, ar->detail);
 	}
 	if (s->n_asserts == 0)
 		add(rep, s->name, "run", "run", true, false, "ran; no assertions", r.seconds);
 	if (!no_plot)
 		plot(dir, s, r.offset_s);
-	printf("%s %s (%.1f s, %d/%d assertions passed) -> %s/\n", r.n_failed ? "FAIL" : "PASS", s->name,
-	       r.seconds, s->n_asserts - r.n_failed, s->n_asserts, dir);
+	printf("%s %s (%.1f s, %d/%d assertions passed) -> %s/\n", r.n_failed ? "FAIL" : "PASS",
+	       s->name, r.seconds, s->n_asserts - r.n_failed, s->n_asserts, dir);
 	hs_scenario_result_free(&r);
 	return true;
 }
@@ -370,10 +385,13 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 int hs_cmd_test(int argc, char **argv)
 {
 	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP };
-	static const struct option longs[] = {
-		{"out", required_argument, 0, 'o'}, {"junit", required_argument, 0, O_JUNIT},
-		{"list", no_argument, 0, O_LIST}, {"no-plot", no_argument, 0, O_NOPLOT},
-		{"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, O_HELP}, {0, 0, 0, 0}};
+	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
+					      {"junit", required_argument, 0, O_JUNIT},
+					      {"list", no_argument, 0, O_LIST},
+					      {"no-plot", no_argument, 0, O_NOPLOT},
+					      {"quiet", no_argument, 0, 'q'},
+					      {"help", no_argument, 0, O_HELP},
+					      {0, 0, 0, 0}};
 	const char *out = NULL, *junit = NULL;
 	bool quiet = false, no_plot = false;
 	int c;
@@ -399,8 +417,8 @@ int hs_cmd_test(int argc, char **argv)
 		const char *td = getenv("TMPDIR");
 		snprintf(tmp_out, sizeof tmp_out, "%s/hilsim-test-XXXXXX", td && *td ? td : "/tmp");
 		if (!mkdtemp(tmp_out)) {
-			fprintf(stderr, "hilsim test: cannot make a folder in %s: %s\n", td && *td ? td : "/tmp",
-				strerror(errno));
+			fprintf(stderr, "hilsim test: cannot make a folder in %s: %s\n",
+				td && *td ? td : "/tmp", strerror(errno));
 			return HS_EXIT_FAIL;
 		}
 		out = tmp_out;
@@ -428,7 +446,8 @@ int hs_cmd_test(int argc, char **argv)
 	size_t failed = 0;
 	for (size_t k = 0; k < rep.n; k++)
 		failed += !rep.r[k].pass;
-	printf("hilsim test: %zu passed, %zu failed (results in %s/)\n", rep.n - failed, failed, out);
+	printf("hilsim test: %zu passed, %zu failed (results in %s/)\n", rep.n - failed, failed,
+	       out);
 	if (junit && write_junit(junit, &rep) != 0)
 		failed++;
 	free(rep.r);

@@ -11,14 +11,15 @@ typedef struct command {
 } command;
 
 static const command commands[] = {
-	{"sim", hs_cmd_sim, "simulate the motor offline (MIL) or paced in real time, to a CSV trace"},
-	{"latency", hs_cmd_latency, "measure this machine's real-time floor (cyclictest-style flags)"},
-	{"run", hs_cmd_run, "the HIL server: play the motor for an ECU over UDP or serial"},
-	{"demo", hs_cmd_demo, "closed-loop demo: hilsim run + hilsim-ecu over UDP, trace and plot"},
-	{"test", hs_cmd_test, "run scenario files: faults, assertions, JUnit XML, plots"},
-	{"replay", hs_cmd_replay, "replay a recorded session (run --record) offline, bit-exact"},
-	{"excite", hs_cmd_excite, "write duty profiles for identification (PRBS, chirp, multisine, steps)"},
-	{"identify", hs_cmd_identify, "estimate motor parameters from a logged run; write a config"},
+    {"sim", hs_cmd_sim, "simulate the motor offline (MIL) or paced in real time, to a CSV trace"},
+    {"latency", hs_cmd_latency, "measure this machine's real-time floor (cyclictest-style flags)"},
+    {"run", hs_cmd_run, "the HIL server: play the motor for an ECU over UDP or serial"},
+    {"demo", hs_cmd_demo, "closed-loop demo: hilsim run + hilsim-ecu over UDP, trace and plot"},
+    {"test", hs_cmd_test, "run scenario files: faults, assertions, JUnit XML, plots"},
+    {"replay", hs_cmd_replay, "replay a recorded session (run --record) offline, bit-exact"},
+    {"excite", hs_cmd_excite,
+     "write duty profiles for identification (PRBS, chirp, multisine, steps)"},
+    {"identify", hs_cmd_identify, "estimate motor parameters from a logged run; write a config"},
 };
 
 static void usage(FILE *f)

@@ -64,14 +64,21 @@ static int on_key(void *user, const char *section, const char *key, const char *
 hs_status hs_ini_parse_string(const char *text, const char *name, hs_ini_handler h, void *user,
 			      hs_err *err)
 {
-	reader r = {.pos = text, .next_line = 1, .line = 1, .name = name, .h = h, .user = user,
-		    .st = HS_OK, .err = err};
+	reader r = {.pos = text,
+		    .next_line = 1,
+		    .line = 1,
+		    .name = name,
+		    .h = h,
+		    .user = user,
+		    .st = HS_OK,
+		    .err = err};
 	int rc = ini_parse_stream(read_line, &r, on_key, &r);
 	if (r.st != HS_OK)
 		return r.st;
 	if (rc > 0)
 		return hs_fail(err, HS_ERR_PARSE,
-			       "%s:%d: syntax error: expected '[section]' or 'key = value'", name, rc);
+			       "%s:%d: syntax error: expected '[section]' or 'key = value'", name,
+			       rc);
 	if (rc < 0)
 		return hs_fail(err, HS_ERR_NOMEM, "%s: parser could not allocate", name);
 	return HS_OK;

@@ -2,8 +2,8 @@
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
-#include <stdlib.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -24,18 +24,18 @@ typedef struct key_def {
 
 #define OFF(f) offsetof(hs_motor_params, f)
 static const key_def keys[] = {
-	{"motor", "R_ohm", K_DOUBLE, OFF(R_ohm), true, "> 0"},
-	{"motor", "L_H", K_DOUBLE, OFF(L_H), true, ">= 0"},
-	{"motor", "Kt_Nm_per_A", K_DOUBLE, OFF(Kt_Nm_per_A), true, "> 0"},
-	{"motor", "Ke_V_s_per_rad", K_DOUBLE, OFF(Ke_V_s_per_rad), true, "> 0"},
-	{"motor", "Vbat_V", K_DOUBLE, OFF(Vbat_V), true, "> 0"},
-	{"motor", "J_kg_m2", K_DOUBLE, OFF(J_kg_m2), true, "> 0"},
-	{"motor", "b_Nm_s_per_rad", K_DOUBLE, OFF(b_Nm_s_per_rad), false, ">= 0"},
-	{"motor", "tau_coulomb_Nm", K_DOUBLE, OFF(tau_coulomb_Nm), false, ">= 0"},
-	{"motor", "gear_ratio", K_DOUBLE, OFF(gear_ratio), false, "> 0"},
-	{"motor", "duty_mode", K_MODE, OFF(duty_mode), false, "unipolar or bipolar"},
-	{"encoder", "cpr", K_CPR, OFF(cpr), true, "a positive multiple of 4"},
-	{"encoder", "counter_bits", K_BITS, OFF(counter_bits), false, "16, 32 or 64"},
+    {"motor", "R_ohm", K_DOUBLE, OFF(R_ohm), true, "> 0"},
+    {"motor", "L_H", K_DOUBLE, OFF(L_H), true, ">= 0"},
+    {"motor", "Kt_Nm_per_A", K_DOUBLE, OFF(Kt_Nm_per_A), true, "> 0"},
+    {"motor", "Ke_V_s_per_rad", K_DOUBLE, OFF(Ke_V_s_per_rad), true, "> 0"},
+    {"motor", "Vbat_V", K_DOUBLE, OFF(Vbat_V), true, "> 0"},
+    {"motor", "J_kg_m2", K_DOUBLE, OFF(J_kg_m2), true, "> 0"},
+    {"motor", "b_Nm_s_per_rad", K_DOUBLE, OFF(b_Nm_s_per_rad), false, ">= 0"},
+    {"motor", "tau_coulomb_Nm", K_DOUBLE, OFF(tau_coulomb_Nm), false, ">= 0"},
+    {"motor", "gear_ratio", K_DOUBLE, OFF(gear_ratio), false, "> 0"},
+    {"motor", "duty_mode", K_MODE, OFF(duty_mode), false, "unipolar or bipolar"},
+    {"encoder", "cpr", K_CPR, OFF(cpr), true, "a positive multiple of 4"},
+    {"encoder", "counter_bits", K_BITS, OFF(counter_bits), false, "16, 32 or 64"},
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
 
@@ -62,20 +62,21 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 	int si = section_index(section);
 	if (si < 0) {
 		*line = section_line ? section_line : *line;
-		return hs_fail(err, HS_ERR_PARSE, "[%s]: unknown section (expected [motor] or [encoder])",
-			       section);
+		return hs_fail(err, HS_ERR_PARSE,
+			       "[%s]: unknown section (expected [motor] or [encoder])", section);
 	}
 	c->header_line[si] = section_line ? section_line : *line;
 
 	size_t n = 0;
-	while (n < N_KEYS && !(strcmp(keys[n].section, section) == 0 && strcmp(keys[n].key, key) == 0))
+	while (n < N_KEYS &&
+	       !(strcmp(keys[n].section, section) == 0 && strcmp(keys[n].key, key) == 0))
 		n++;
 	if (n == N_KEYS)
 		return hs_fail(err, HS_ERR_PARSE, "[%s] %s = %s: unknown key", section, key, value);
 	const key_def *k = &keys[n];
 	if (c->seen_line[n])
-		return hs_fail(err, HS_ERR_PARSE, "%s = %s: key given twice (first on line %d)", key,
-			       value, c->seen_line[n]);
+		return hs_fail(err, HS_ERR_PARSE, "%s = %s: key given twice (first on line %d)",
+			       key, value, c->seen_line[n]);
 	c->seen_line[n] = *line;
 
 	char *field = (char *)c->p + k->offset;
@@ -84,24 +85,29 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 	switch (k->kind) {
 	case K_DOUBLE:
 		if (hs_parse_double(value, &v))
-			return hs_fail(err, HS_ERR_PARSE, "%s = '%s': not a finite number", key, value);
+			return hs_fail(err, HS_ERR_PARSE, "%s = '%s': not a finite number", key,
+				       value);
 		if (!in_range(k, v))
-			return hs_fail(err, HS_ERR_INVALID, "%s = %s: must be %s", key, value, k->rule);
+			return hs_fail(err, HS_ERR_INVALID, "%s = %s: must be %s", key, value,
+				       k->rule);
 		*(double *)field = v;
 		break;
 	case K_CPR:
 		if (hs_parse_uint(value, UINT32_MAX, &u) || u == 0 || u % 4 != 0)
-			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value, k->rule);
+			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value,
+				       k->rule);
 		*(uint32_t *)field = (uint32_t)u;
 		break;
 	case K_BITS:
 		if (hs_parse_uint(value, 64, &u) || (u != 16 && u != 32 && u != 64))
-			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value, k->rule);
+			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value,
+				       k->rule);
 		*(unsigned *)field = (unsigned)u;
 		break;
 	case K_MODE:
 		if (hs_duty_mode_from_name(value, (hs_duty_mode *)field))
-			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value, k->rule);
+			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value,
+				       k->rule);
 		break;
 	}
 	return HS_OK;
@@ -121,8 +127,8 @@ hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_para
 			continue;
 		int si = section_index(keys[n].section);
 		if (!c.header_line[si])
-			return hs_fail(err, HS_ERR_PARSE, "%s: missing section [%s] (needs key %s)", name,
-				       keys[n].section, keys[n].key);
+			return hs_fail(err, HS_ERR_PARSE, "%s: missing section [%s] (needs key %s)",
+				       name, keys[n].section, keys[n].key);
 		return hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s]: missing key %s (must be %s)", name,
 			       c.header_line[si], keys[n].section, keys[n].key, keys[n].rule);
 	}
@@ -180,8 +186,8 @@ hs_status hs_motor_load(const char *file_or_preset, hs_motor_params *out, hs_err
 	    !strstr(file_or_preset, ".ini")) {
 		char list[256] = "";
 		for (size_t i = 0; i < hs_preset_n; i++)
-			snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", i ? ", " : "",
-				 hs_preset_names[i]);
+			snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s",
+				 i ? ", " : "", hs_preset_names[i]);
 		return hs_fail(err, HS_ERR_INVALID,
 			       "'%s' is neither a motor config file nor a preset (presets: %s)",
 			       file_or_preset, list);
@@ -192,8 +198,9 @@ hs_status hs_motor_load(const char *file_or_preset, hs_motor_params *out, hs_err
 hs_status hs_motor_write(FILE *f, const hs_motor_params *p, const char *comment)
 {
 	char b[11][40];
-	const double v[] = {p->R_ohm, p->L_H, p->Kt_Nm_per_A, p->Ke_V_s_per_rad, p->Vbat_V,
-			    p->J_kg_m2, p->b_Nm_s_per_rad, p->tau_coulomb_Nm, p->gear_ratio};
+	const double v[] = {p->R_ohm,     p->L_H,     p->Kt_Nm_per_A,    p->Ke_V_s_per_rad,
+			    p->Vbat_V,    p->J_kg_m2, p->b_Nm_s_per_rad, p->tau_coulomb_Nm,
+			    p->gear_ratio};
 	for (size_t k = 0; k < sizeof v / sizeof v[0]; k++)
 		hs_format_double(b[k], sizeof b[k], v[k]);
 	if (comment) {
@@ -204,11 +211,12 @@ hs_status hs_motor_write(FILE *f, const hs_motor_params *p, const char *comment)
 			s += len + (nl ? 1 : 0);
 		}
 	}
-	fprintf(f,
-		"[motor]\nR_ohm = %s\nL_H = %s\nKt_Nm_per_A = %s\nKe_V_s_per_rad = %s\nVbat_V = %s\n"
-		"J_kg_m2 = %s\nb_Nm_s_per_rad = %s\ntau_coulomb_Nm = %s\ngear_ratio = %s\n"
-		"duty_mode = %s\n\n[encoder]\ncpr = %u\ncounter_bits = %u\n",
-		b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], hs_duty_mode_name(p->duty_mode),
-		(unsigned)p->cpr, p->counter_bits);
+	fprintf(
+	    f,
+	    "[motor]\nR_ohm = %s\nL_H = %s\nKt_Nm_per_A = %s\nKe_V_s_per_rad = %s\nVbat_V = %s\n"
+	    "J_kg_m2 = %s\nb_Nm_s_per_rad = %s\ntau_coulomb_Nm = %s\ngear_ratio = %s\n"
+	    "duty_mode = %s\n\n[encoder]\ncpr = %u\ncounter_bits = %u\n",
+	    b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], hs_duty_mode_name(p->duty_mode),
+	    (unsigned)p->cpr, p->counter_bits);
 	return ferror(f) ? HS_ERR_IO : HS_OK;
 }

@@ -95,12 +95,14 @@ hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err)
 				return HS_OK;
 			}
 			hs_error_msg em;
-			if (r == HS_REJ_TYPE && hs_proto_decode_error(e->rx, (size_t)n, &em) == HS_REJ_NONE) {
+			if (r == HS_REJ_TYPE &&
+			    hs_proto_decode_error(e->rx, (size_t)n, &em) == HS_REJ_NONE) {
 				e->c.error_frames++;
-				return hs_fail(err, HS_ERR_PROTO,
-					       "hilsim refused command %u: protocol version mismatch "
-					       "(it speaks version %u)",
-					       em.echo_seq, em.supported_version);
+				return hs_fail(
+				    err, HS_ERR_PROTO,
+				    "hilsim refused command %u: protocol version mismatch "
+				    "(it speaks version %u)",
+				    em.echo_seq, em.supported_version);
 			}
 			e->c.rejected[r]++;
 			continue;

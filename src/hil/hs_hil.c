@@ -142,7 +142,8 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 		return hs_fail(err, HS_ERR_INVALID, "axes = %u: must be 1..%u", cfg->n_axes,
 			       HS_PROTO_MAX_AXES);
 	if (src && src->next && src->duty_at)
-		return hs_fail(err, HS_ERR_INVALID, "hil: a source gives next or duty_at, not both");
+		return hs_fail(err, HS_ERR_INVALID,
+			       "hil: a source gives next or duty_at, not both");
 	hs_hil *h = calloc(1, sizeof *h);
 	if (!h)
 		return hs_fail(err, HS_ERR_NOMEM, "hil: out of memory");
@@ -156,7 +157,8 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 	}
 	hs_status st = hs_plant_new(cfg->n_axes, &h->plant, err);
 	for (unsigned k = 0; !st && k < cfg->n_axes; k++)
-		st = hs_plant_configure(h->plant, k, cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor,
+		st = hs_plant_configure(h->plant, k,
+					cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor,
 					cfg->solver, cfg->dt_s, cfg->force, err);
 	if (!st && cfg->trace_every)
 		st = hs_ring_init(&h->trace, cfg->trace_capacity, sizeof(hs_trace_row), err);
@@ -220,7 +222,8 @@ static void take_command(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 static void apply_policy(hs_hil *h, uint64_t cycle)
 {
 	h->timed_out = false;
-	if (h->armed && h->cfg.watchdog_periods && cycle - h->last_cmd_cycle >= h->cfg.watchdog_periods) {
+	if (h->armed && h->cfg.watchdog_periods &&
+	    cycle - h->last_cmd_cycle >= h->cfg.watchdog_periods) {
 		h->timed_out = true;
 		if (!atomic_load_explicit(&h->timeout_active, memory_order_relaxed)) {
 			atomic_store_explicit(&h->timeout_active, true, memory_order_relaxed);
@@ -268,7 +271,8 @@ static void plant_step(hs_hil *h, uint64_t cycle)
 	memcpy(duty, h->duty, sizeof duty);
 	memcpy(load, h->load, sizeof load);
 	if (h->cfg.hooks.before_step)
-		h->faults_now = h->cfg.hooks.before_step(h->cfg.hooks.user, n, t, duty, load, h->plant);
+		h->faults_now =
+		    h->cfg.hooks.before_step(h->cfg.hooks.user, n, t, duty, load, h->plant);
 	hs_plant_step(h->plant, duty, load, pre);
 	atomic_store_explicit(&h->steps, n + 1, memory_order_relaxed);
 	bool last = h->cfg.max_steps && n + 1 == h->cfg.max_steps;
@@ -276,8 +280,12 @@ static void plant_step(hs_hil *h, uint64_t cycle)
 		return;
 	uint8_t st = status_bits(h);
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
-		hs_trace_row r = {.t_s = t, .cmd_seq = h->cmd_seq, .axis = (uint8_t)k, .status = st,
-				  .faults = h->faults_now, .s = pre[k]};
+		hs_trace_row r = {.t_s = t,
+				  .cmd_seq = h->cmd_seq,
+				  .axis = (uint8_t)k,
+				  .status = st,
+				  .faults = h->faults_now,
+				  .s = pre[k]};
 		hs_ring_push(&h->trace, &r);
 	}
 }
@@ -373,8 +381,8 @@ static void cycle_core(hs_hil *h, uint64_t n, const hs_hil_cmd *taken)
 		target -= give_up;
 		atomic_fetch_add_explicit(&h->slipped, give_up, memory_order_relaxed);
 	}
-	while (hs_plant_steps(h->plant) < target && !(h->cfg.max_steps && hs_plant_steps(h->plant) >=
-								      h->cfg.max_steps))
+	while (hs_plant_steps(h->plant) < target &&
+	       !(h->cfg.max_steps && hs_plant_steps(h->plant) >= h->cfg.max_steps))
 		plant_step(h, n);
 	h->next_cycle = n + 1;
 }
@@ -436,8 +444,8 @@ static void hil_safe(void *user)
 
 hs_engine_ops hs_hil_engine_ops(hs_hil *h)
 {
-	return (hs_engine_ops){.step = hil_step, .publish = hil_publish, .safe_state = hil_safe,
-			       .user = h};
+	return (hs_engine_ops){
+	    .step = hil_step, .publish = hil_publish, .safe_state = hil_safe, .user = h};
 }
 
 /* ---- driver: lockstep ---- */
@@ -450,14 +458,16 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 	while (!session_over(h)) {
 		hs_hil_cmd cmd;
 		unsigned left = HS_HIL_MAX_FRAMES;
-		if (!h->src.next || !h->src.next(h->src.ctx, hs_plant_steps(h->plant), &left, &cmd)) {
+		if (!h->src.next ||
+		    !h->src.next(h->src.ctx, hs_plant_steps(h->plant), &left, &cmd)) {
 			int64_t now = mono_ns();
 			if (!h->armed && start_timeout_ms > 0 &&
 			    now - t0 > (int64_t)start_timeout_ms * 1000000) {
 				st = HS_ERR_TIMEOUT;
 				break;
 			}
-			if (idle_exit_ms && h->armed && now - last_ns > (int64_t)idle_exit_ms * 1000000)
+			if (idle_exit_ms && h->armed &&
+			    now - last_ns > (int64_t)idle_exit_ms * 1000000)
 				break;
 			if (left > 0 && h->src.wait) /* budget spent: frames wait, read on */
 				h->src.wait(h->src.ctx, 50);
@@ -469,7 +479,8 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 		cycle_core(h, n, &cmd);
 		if (h->has_sink) {
 			/* sim time as the timestamp: the same commands, the same bytes */
-			build_reply(h, &h->pending, (uint64_t)llround((double)(n + 1) * h->cfg.dt_s * 1e9));
+			build_reply(h, &h->pending,
+				    (uint64_t)llround((double)(n + 1) * h->cfg.dt_s * 1e9));
 			send_reply(h, &h->pending);
 		}
 		if ((n & 255) == 255) {
@@ -494,8 +505,9 @@ bool hs_hil_offline(hs_hil *h, uint64_t max_cycles)
 		bool got = take_frames(h, n, &cmd);
 		cycle_core(h, n, got ? &cmd : NULL);
 		if (h->has_sink) {
-			build_reply(h, &h->pending, (uint64_t)llround((double)hs_plant_steps(h->plant) *
-								       h->cfg.dt_s * 1e9));
+			build_reply(h, &h->pending,
+				    (uint64_t)llround((double)hs_plant_steps(h->plant) *
+						      h->cfg.dt_s * 1e9));
 			send_reply(h, &h->pending);
 		}
 		if ((n & 255) == 255)
@@ -534,7 +546,8 @@ size_t hs_hil_record_drain(hs_hil *h)
 	size_t n = 0;
 	while (hs_ring_pop(&h->rec_ring, &e)) {
 		if (e.cmd.n_axes == 0) {
-			fprintf(h->cfg.record, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle, e.skip_to);
+			fprintf(h->cfg.record, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle,
+				e.skip_to);
 			continue;
 		}
 		fprintf(h->cfg.record, "%" PRIu64 ",%lld,%" PRIu32, e.cycle, (long long)e.cmd.t_ns,

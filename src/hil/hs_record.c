@@ -5,16 +5,20 @@
 
 #include "hilsim/record.h"
 
-#define PARAMS(X)                                                                        \
-	X(R_ohm) X(L_H) X(Kt_Nm_per_A) X(Ke_V_s_per_rad) X(Vbat_V) X(J_kg_m2) X(b_Nm_s_per_rad) \
-	X(tau_coulomb_Nm) X(gear_ratio)
+/* one X per motor parameter, laid out by hand */
+/* clang-format off */
+#define PARAMS(X)                                                                                  \
+	X(R_ohm) X(L_H) X(Kt_Nm_per_A) X(Ke_V_s_per_rad) X(Vbat_V) X(J_kg_m2)                      \
+	X(b_Nm_s_per_rad) X(tau_coulomb_Nm) X(gear_ratio)
+/* clang-format on */
 
 hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c)
 {
-	fprintf(f, "#! version=1\n#! axes=%u\n#! solver=%s\n#! dt_s=%a\n#! watchdog_periods=%" PRIu32
-		   "\n#! watchdog_zero=%d\n#! load_Nm=%a\n",
-		c->n_axes, hs_solver_name(c->solver), c->dt_s, c->watchdog_periods, c->watchdog_zero ? 1 : 0,
-		c->load_Nm);
+	fprintf(f,
+		"#! version=1\n#! axes=%u\n#! solver=%s\n#! dt_s=%a\n#! watchdog_periods=%" PRIu32
+		"\n#! watchdog_zero=%d\n#! load_Nm=%a\n",
+		c->n_axes, hs_solver_name(c->solver), c->dt_s, c->watchdog_periods,
+		c->watchdog_zero ? 1 : 0, c->load_Nm);
 #define W(k) fprintf(f, "#! " #k "=%a\n", c->motor.k);
 	PARAMS(W)
 #undef W
@@ -26,10 +30,10 @@ hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c)
 static bool header_key(hs_hil_cfg *c, const char *k, const char *v)
 {
 	char *end;
-#define R(f)                                      \
-	if (strcmp(k, #f) == 0) {                 \
-		c->motor.f = strtod(v, &end);     \
-		return *end == '\0' || *end == '\n'; \
+#define R(f)                                                                                       \
+	if (strcmp(k, #f) == 0) {                                                                  \
+		c->motor.f = strtod(v, &end);                                                      \
+		return *end == '\0' || *end == '\n';                                               \
 	}
 	PARAMS(R)
 #undef R
@@ -84,12 +88,14 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 			while (*k == ' ')
 				k++;
 			if (!(eq = strchr(k, '='))) {
-				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected '#! key=value'", path, ln);
+				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected '#! key=value'",
+					     path, ln);
 				break;
 			}
 			*eq = '\0';
 			if (!header_key(&r->cfg, k, eq + 1)) {
-				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: bad header %s=%s", path, ln, k, eq + 1);
+				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: bad header %s=%s", path, ln,
+					     k, eq + 1);
 				break;
 			}
 			continue;
@@ -110,7 +116,8 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 				r->skips = realloc(r->skips, cap_s * sizeof *r->skips);
 			}
 			hs_record_skip *s = &r->skips[r->n_skips];
-			if (sscanf(line + 5, "%" SCNu64 ",%" SCNu64, &s->from, &s->to) != 2 || s->to < s->from) {
+			if (sscanf(line + 5, "%" SCNu64 ",%" SCNu64, &s->from, &s->to) != 2 ||
+			    s->to < s->from) {
 				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: bad skip line", path, ln);
 				break;
 			}
@@ -125,8 +132,10 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 		memset(c, 0, sizeof *c);
 		long long t;
 		int used = 0;
-		if (sscanf(line, "%" SCNu64 ",%lld,%" SCNu32 "%n", &c->cycle, &t, &c->cmd.seq, &used) != 3) {
-			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected CYCLE,T_NS,SEQ,DUTY...", path, ln);
+		if (sscanf(line, "%" SCNu64 ",%lld,%" SCNu32 "%n", &c->cycle, &t, &c->cmd.seq,
+			   &used) != 3) {
+			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected CYCLE,T_NS,SEQ,DUTY...",
+				     path, ln);
 			break;
 		}
 		c->cmd.t_ns = t;
@@ -137,18 +146,19 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 			p = end;
 		}
 		if (c->cmd.n_axes != r->cfg.n_axes) {
-			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %u duties, the session has %u axes", path, ln,
-				     c->cmd.n_axes, r->cfg.n_axes);
+			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %u duties, the session has %u axes",
+				     path, ln, c->cmd.n_axes, r->cfg.n_axes);
 			break;
 		}
 		r->n_cmds++;
 	}
 	fclose(f);
 	if (!st && !ended)
-		st = hs_fail(err, HS_ERR_PARSE, "%s: no end line: the recording was cut short", path);
+		st = hs_fail(err, HS_ERR_PARSE, "%s: no end line: the recording was cut short",
+			     path);
 	if (!st && r->lost)
-		st = hs_fail(err, HS_ERR_PARSE, "%s: %" PRIu64 " commands were lost while recording", path,
-			     r->lost);
+		st = hs_fail(err, HS_ERR_PARSE,
+			     "%s: %" PRIu64 " commands were lost while recording", path, r->lost);
 	if (!st) {
 		hs_err e;
 		if (hs_motor_params_validate(&r->cfg.motor, &e))
@@ -222,7 +232,8 @@ hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
 	hs_hil_counts_get(h, &c);
 	hs_hil_free(h);
 	if (c.steps != r->steps)
-		return hs_fail(err, HS_ERR_PARSE, "replay made %" PRIu64 " steps, the record says %" PRIu64,
-			       c.steps, r->steps);
+		return hs_fail(err, HS_ERR_PARSE,
+			       "replay made %" PRIu64 " steps, the record says %" PRIu64, c.steps,
+			       r->steps);
 	return HS_OK;
 }

@@ -31,12 +31,12 @@ void hs_trace_csv_row(void *ctx, const hs_trace_row *r)
 	hs_format_double(b[5], 32, r->s.omega_rad_s);
 	hs_format_double(b[6], 32, r->s.theta_rad);
 	if (w->cols == HS_TRACE_COLS_SIM)
-		fprintf(w->f, "%s,%s,%s,%s,%s,%s,%s,%" PRId64 "\n", b[0], b[1], b[2], b[3], b[4], b[5],
-			b[6], r->s.count);
+		fprintf(w->f, "%s,%s,%s,%s,%s,%s,%s,%" PRId64 "\n", b[0], b[1], b[2], b[3], b[4],
+			b[5], b[6], r->s.count);
 	else
-		fprintf(w->f, "%s,%u,%s,%s,%s,%s,%s,%s,%" PRId64 ",%" PRIu32 ",%u,%" PRIu32 "\n", b[0],
-			r->axis, b[1], b[2], b[3], b[4], b[5], b[6], r->s.count, r->cmd_seq, r->status,
-			r->faults);
+		fprintf(w->f, "%s,%u,%s,%s,%s,%s,%s,%s,%" PRId64 ",%" PRIu32 ",%u,%" PRIu32 "\n",
+			b[0], r->axis, b[1], b[2], b[3], b[4], b[5], b[6], r->s.count, r->cmd_seq,
+			r->status, r->faults);
 	w->rows++;
 }
 

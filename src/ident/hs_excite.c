@@ -10,8 +10,8 @@ hs_status hs_excite(const hs_excite_opts *o, double *duty, size_t n, hs_err *err
 	if (!(o->dt_s > 0) || !(o->duration_s > 0) || !(o->hold_s > 0))
 		return hs_fail(err, HS_ERR_INVALID, "excite: duration, dt and hold must be > 0");
 	if (o->f1_hz <= o->f0_hz || o->f0_hz <= 0)
-		return hs_fail(err, HS_ERR_INVALID, "excite: need 0 < f0 < f1 (got %g, %g Hz)", o->f0_hz,
-			       o->f1_hz);
+		return hs_fail(err, HS_ERR_INVALID, "excite: need 0 < f0 < f1 (got %g, %g Hz)",
+			       o->f0_hz, o->f1_hz);
 	const double pi2 = HS_TWO_PI;
 	uint64_t rng = o->seed ? o->seed : 1;
 	/* PRBS: a 15-bit maximum-length LFSR (x^15 + x^14 + 1), seeded state */

@@ -11,7 +11,6 @@
 #include "hilsim/plant.h"
 #include "hilsim/units.h"
 
-
 void hs_log_free(hs_log *l)
 {
 	free(l->t_s);
@@ -25,11 +24,13 @@ hs_status hs_log_read(const char *path, const hs_log_opts *o, hs_log *l, hs_err 
 {
 	memset(l, 0, sizeof *l);
 	hs_csv t;
-	hs_status st = hs_csv_read(path, &t, err); /* NaN and non-numbers: named by line and column */
+	hs_status st =
+	    hs_csv_read(path, &t, err); /* NaN and non-numbers: named by line and column */
 	if (st)
 		return st;
-	int ct = hs_csv_col(&t, "t_s"), cv = hs_csv_col(&t, "voltage_V"), cd = hs_csv_col(&t, "duty"),
-	    cth = hs_csv_col(&t, "theta_rad"), cc = hs_csv_col(&t, "counts"),
+	int ct = hs_csv_col(&t, "t_s"), cv = hs_csv_col(&t, "voltage_V"),
+	    cd = hs_csv_col(&t, "duty"), cth = hs_csv_col(&t, "theta_rad"),
+	    cc = hs_csv_col(&t, "counts"),
 	    ci = o->ignore_current ? -1 : hs_csv_col(&t, "current_A");
 	if (o->cpr && cc >= 0)
 		cth = -1; /* --cpr: the encoder's counts, as an ECU would log them */
@@ -38,11 +39,13 @@ hs_status hs_log_read(const char *path, const hs_log_opts *o, hs_log *l, hs_err 
 		goto out;
 	}
 	if (cv < 0 && (cd < 0 || o->vbat_V <= 0)) {
-		st = hs_fail(err, HS_ERR_PARSE, "%s:1: missing column voltage_V (or duty, with --vbat)", path);
+		st = hs_fail(err, HS_ERR_PARSE,
+			     "%s:1: missing column voltage_V (or duty, with --vbat)", path);
 		goto out;
 	}
 	if (cth < 0 && (cc < 0 || o->cpr == 0)) {
-		st = hs_fail(err, HS_ERR_PARSE, "%s:1: missing column theta_rad (or counts, with --cpr)", path);
+		st = hs_fail(err, HS_ERR_PARSE,
+			     "%s:1: missing column theta_rad (or counts, with --cpr)", path);
 		goto out;
 	}
 	if (t.nrows < 100) {
@@ -61,24 +64,28 @@ hs_status hs_log_read(const char *path, const hs_log_opts *o, hs_log *l, hs_err 
 	l->from_counts = cth < 0;
 	for (size_t r = 0; r < n; r++) {
 		l->t_s[r] = hs_csv_at(&t, r, (size_t)ct);
-		l->voltage_V[r] = cv >= 0 ? hs_csv_at(&t, r, (size_t)cv) : hs_csv_at(&t, r, (size_t)cd) * o->vbat_V;
-		l->theta_rad[r] = cth >= 0 ? hs_csv_at(&t, r, (size_t)cth)
-					   : hs_csv_at(&t, r, (size_t)cc) * HS_TWO_PI / (double)o->cpr;
+		l->voltage_V[r] = cv >= 0 ? hs_csv_at(&t, r, (size_t)cv)
+					  : hs_csv_at(&t, r, (size_t)cd) * o->vbat_V;
+		l->theta_rad[r] = cth >= 0
+				      ? hs_csv_at(&t, r, (size_t)cth)
+				      : hs_csv_at(&t, r, (size_t)cc) * HS_TWO_PI / (double)o->cpr;
 		if (l->current_A)
 			l->current_A[r] = hs_csv_at(&t, r, (size_t)ci);
 		if (r > 0 && !(l->t_s[r] > l->t_s[r - 1])) {
-			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: t_s = %g: time must increase (previous row %g)",
-				     path, t.line[r], l->t_s[r], l->t_s[r - 1]);
+			st = hs_fail(err, HS_ERR_PARSE,
+				     "%s:%d: t_s = %g: time must increase (previous row %g)", path,
+				     t.line[r], l->t_s[r], l->t_s[r - 1]);
 			goto out;
 		}
 	}
 	l->dt_s = (l->t_s[n - 1] - l->t_s[0]) / (double)(n - 1);
 	for (size_t r = 1; r < n; r++)
 		if (fabs(l->t_s[r] - l->t_s[r - 1] - l->dt_s) > 1e-6 * l->dt_s + 1e-9) {
-			st = hs_fail(err, HS_ERR_PARSE,
-				     "%s:%d: t_s = %g: the sample time must be uniform (%g s; decimate with "
-				     "--every instead of dropping rows)",
-				     path, t.line[r], l->t_s[r], l->dt_s);
+			st = hs_fail(
+			    err, HS_ERR_PARSE,
+			    "%s:%d: t_s = %g: the sample time must be uniform (%g s; decimate with "
+			    "--every instead of dropping rows)",
+			    path, t.line[r], l->t_s[r], l->dt_s);
 			goto out;
 		}
 out:
@@ -116,7 +123,8 @@ static hs_status lsq(const double *X, const double *y, size_t n, int m, double *
 	for (int i = 0; i < m; i++)
 		for (int j = 0; j < m; j++)
 			for (size_t r = 0; r < n; r++)
-				xtx[i * m + j] += A[r * (size_t)m + (size_t)i] * A[r * (size_t)m + (size_t)j];
+				xtx[i * m + j] +=
+				    A[r * (size_t)m + (size_t)i] * A[r * (size_t)m + (size_t)j];
 	double anorm = 0;
 	for (int j = 0; j < m; j++) {
 		double s = 0;
@@ -235,7 +243,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 	memset(r, 0, sizeof *r);
 	size_t first = o->first, count = o->count ? o->count : log->n - o->first;
 	if (first + count > log->n || count < 50)
-		return hs_fail(err, HS_ERR_INVALID, "identify: %zu rows to fit: too short (at least 50)", count);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "identify: %zu rows to fit: too short (at least 50)", count);
 	const double dt = log->dt_s;
 	const double *V = log->voltage_V + first, *th = log->theta_rad + first;
 	const size_t n = count;
@@ -247,11 +256,12 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		vmax = fmax(vmax, V[k]);
 	}
 	if (vmax - vmin < 1e-6 * fmax(fabs(vmax), 1.0))
-		return hs_fail(err, HS_ERR_INVALID,
-			       "no excitation: the voltage is constant (%g V) over the fitted rows, so only "
-			       "the steady state is seen and no time constant; drive it with a varied duty "
-			       "(hilsim excite makes PRBS, chirp, multisine and step profiles)",
-			       vmin);
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "no excitation: the voltage is constant (%g V) over the fitted rows, so only "
+		    "the steady state is seen and no time constant; drive it with a varied duty "
+		    "(hilsim excite makes PRBS, chirp, multisine and step profiles)",
+		    vmin);
 
 	/* speed: the count (angle) difference over one step, which is the exact
 	 * average speed of the step; the regression is written for it, so no
@@ -280,11 +290,13 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 	double beta[6], cov[6][6], rms;
 	hs_status st = HS_OK;
 	if (m < 30 || lsq(X, y, m, 4, beta, cov, &rms) != HS_OK || !(beta[0] > 0 && beta[0] < 1)) {
-		st = hs_fail(err, HS_ERR_INVALID,
-			     "cannot identify the mechanical pole: %zu usable rows (the rotor must turn, and "
-			     "the voltage must move it up and down: steps, PRBS or a chirp well below the "
-			     "sample rate; hilsim excite makes these)",
-			     m);
+		st = hs_fail(
+		    err, HS_ERR_INVALID,
+		    "cannot identify the mechanical pole: %zu usable rows (the rotor must turn, "
+		    "and "
+		    "the voltage must move it up and down: steps, PRBS or a chirp well below the "
+		    "sample rate; hilsim excite makes these)",
+		    m);
 		goto out;
 	}
 	r->rows = m;
@@ -306,7 +318,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		 * derivative is estimated. Divided by 2 dt:
 		 *   V = R (i[k-1] + 4 i[k] + i[k+1])/6 + Ke w2 + L (i[k+1] - i[k-1])/(2 dt) */
 		for (size_t k = 1; k + 2 < n; k++) {
-			if (V[k] != V[k - 1] || V[k + 1] != V[k] || fabs(w[k]) < w_min || fabs(w[k - 1]) < w_min)
+			if (V[k] != V[k - 1] || V[k + 1] != V[k] || fabs(w[k]) < w_min ||
+			    fabs(w[k - 1]) < w_min)
 				continue;
 			Xe[3 * e + 0] = (cur[k - 1] + 4 * cur[k] + cur[k + 1]) / 6;
 			Xe[3 * e + 1] = (th[k + 1] - th[k - 1]) / (2 * dt);
@@ -318,13 +331,16 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		/* resolved: significant, and an electrical time constant L/R of
 		 * at least half a sample (noise-free data makes any misfit
 		 * "significant", so significance alone is not enough) */
-		if (with_L && be[2] > 0 && be[2] > 3 * sqrt(ce[2][2]) && be[2] / be[0] >= 0.5 * dt) {
+		if (with_L && be[2] > 0 && be[2] > 3 * sqrt(ce[2][2]) &&
+		    be[2] / be[0] >= 0.5 * dt) {
 			r->L = est(be[2], sqrt(ce[2][2]), "estimated");
 		} else {
 			char msg[256];
 			snprintf(msg, sizeof msg,
-				 "L: not resolvable from this log (estimate %.3g +- %.3g H): the electrical "
-				 "time constant is too short for a %.3g s sample time; the config gets L_H = 0",
+				 "L: not resolvable from this log (estimate %.3g +- %.3g H): the "
+				 "electrical "
+				 "time constant is too short for a %.3g s sample time; the config "
+				 "gets L_H = 0",
 				 with_L ? be[2] : NAN, with_L ? sqrt(ce[2][2]) : NAN, dt);
 			note(r, msg);
 			/* refit without the L column */
@@ -334,7 +350,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 			}
 			with_L = e > 30 && lsq(Xe, ye, e, 2, be, ce, &rmse) == HS_OK;
 			if (!with_L) {
-				note(r, "R, Ke: the current does not determine them (too few steady rows)");
+				note(r, "R, Ke: the current does not determine them (too few "
+					"steady rows)");
 			}
 		}
 		free(Xe);
@@ -350,7 +367,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 			r->Kt = est(Ke, se_Ke, "= Ke (in SI units the two constants are one)");
 		}
 	} else {
-		note(r, "no current_A column: R, Kt, J and b cannot be told apart from voltage and speed; "
+		note(r, "no current_A column: R, Kt, J and b cannot be told apart from voltage and "
+			"speed; "
 			"only g = Kt/(R J), p = (Kt Ke/R + b)/J and f = tau_c/J are determined");
 	}
 	if (!r->used_current && o->fix_R_ohm > 0) {
@@ -358,7 +376,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		r->R = est(R, 0, "fixed (measured)");
 		char msg[256];
 		snprintf(msg, sizeof msg,
-			 "R fixed at %g ohm; b assumed %g N m s/rad (viscous and electrical damping cannot "
+			 "R fixed at %g ohm; b assumed %g N m s/rad (viscous and electrical "
+			 "damping cannot "
 			 "be told apart without current); Kt = Ke assumed",
 			 R, o->assume_b);
 		note(r, msg);
@@ -374,8 +393,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		const double *cur = log->current_A + first;
 		size_t e = 0;
 		for (size_t k = 0; k + 3 < n; k++) {
-			if (V[k + 1] != V[k] || V[k + 2] != V[k] || fabs(w[k]) < w_min || fabs(w[k + 1]) < w_min ||
-			    (w[k] > 0) != (w[k + 1] > 0))
+			if (V[k + 1] != V[k] || V[k + 2] != V[k] || fabs(w[k]) < w_min ||
+			    fabs(w[k + 1]) < w_min || (w[k] > 0) != (w[k + 1] > 0))
 				continue;
 			X[3 * e + 0] = (cur[k] + 10 * cur[k + 1] + cur[k + 2]) / 12;
 			X[3 * e + 1] = 0.5 * (w[k] + w[k + 1]);
@@ -385,7 +404,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		double bm[6], cm[6][6], rmsm;
 		if (e < 30 || lsq(X, y, e, 3, bm, cm, &rmsm) != HS_OK || !(bm[0] > 0)) {
 			st = hs_fail(err, HS_ERR_INVALID,
-				     "cannot identify the mechanics from the current: %zu usable rows (the speed "
+				     "cannot identify the mechanics from the current: %zu usable "
+				     "rows (the speed "
 				     "must change while the voltage is held)",
 				     e);
 			goto out;
@@ -395,15 +415,19 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		double J = kt / kj;
 		double se_J = J * sqrt(pow(r->Kt.se / kt, 2) + cm[0][0] / (kj * kj));
 		r->J = est(J, se_J, "Kt over the fitted Kt/J");
-		r->b = est(-bm[1] * J, fabs(J) * sqrt(cm[1][1] + pow(bm[1] * se_J / J, 2)), "from the current");
-		r->tau_c = est(-bm[2] * J, fabs(J) * sqrt(cm[2][2] + pow(bm[2] * se_J / J, 2)), "from the current");
+		r->b = est(-bm[1] * J, fabs(J) * sqrt(cm[1][1] + pow(bm[1] * se_J / J, 2)),
+			   "from the current");
+		r->tau_c = est(-bm[2] * J, fabs(J) * sqrt(cm[2][2] + pow(bm[2] * se_J / J, 2)),
+			       "from the current");
 		r->individual = J > 0 && kt > 0 && R > 0;
 		if (r->L.determined)
-			note(r, "L > 0: g, p and f above come from a first-order fit and are approximate; the "
+			note(r, "L > 0: g, p and f above come from a first-order fit and are "
+				"approximate; the "
 				"motor parameters come from the current and are not");
 		if (r->b.value < 0) {
 			char msg[160];
-			snprintf(msg, sizeof msg, "b came out %.3g +- %.3g: negative; the config gets 0", r->b.value,
+			snprintf(msg, sizeof msg,
+				 "b came out %.3g +- %.3g: negative; the config gets 0", r->b.value,
 				 r->b.se);
 			note(r, msg);
 		}
@@ -419,18 +443,21 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		double xx[6];
 		memcpy(xx, x, sizeof xx);
 		if (isnan(Ke)) { /* R fixed: Kt from g and p */
-			r->Kt = est(f_kt(x, NULL), delta_se(f_kt, x, 5, cx, NULL), "from g and p with R fixed");
+			r->Kt = est(f_kt(x, NULL), delta_se(f_kt, x, 5, cx, NULL),
+				    "from g and p with R fixed");
 			r->Ke = est(r->Kt.value, r->Kt.se, "= Kt");
 			r->b = est(o->assume_b, 0, "assumed");
 		}
 		r->J = est(f_J(x, NULL), delta_se(f_J, x, 5, cx, NULL), "from g and R");
 		if (!isnan(Ke))
-			r->b = est(f_b(x, NULL), delta_se(f_b, x, 5, cx, NULL), "from p, J, Kt and R");
+			r->b =
+			    est(f_b(x, NULL), delta_se(f_b, x, 5, cx, NULL), "from p, J, Kt and R");
 		r->tau_c = est(f_tc(x, NULL), delta_se(f_tc, x, 5, cx, NULL), "from f and J");
 		r->individual = r->J.value > 0 && r->Kt.value > 0 && R > 0;
 		if (r->b.value < 0) {
 			char msg[160];
-			snprintf(msg, sizeof msg, "b came out %.3g +- %.3g: negative; the config gets 0", r->b.value,
+			snprintf(msg, sizeof msg,
+				 "b came out %.3g +- %.3g: negative; the config gets 0", r->b.value,
 				 r->b.se);
 			note(r, msg);
 		}
@@ -448,9 +475,9 @@ hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_m
 			  hs_err *err)
 {
 	if (!r->individual)
-		return hs_fail(err, HS_ERR_INVALID,
-			       "the individual parameters are not determined (%s)",
-			       r->used_current ? "the fit failed" : "log current_A, or give --fix-R OHM");
+		return hs_fail(
+		    err, HS_ERR_INVALID, "the individual parameters are not determined (%s)",
+		    r->used_current ? "the fit failed" : "log current_A, or give --fix-R OHM");
 	hs_motor_params_defaults(mp);
 	mp->R_ohm = r->R.value;
 	mp->L_H = r->L.determined ? r->L.value : 0.0;
@@ -468,7 +495,8 @@ double hs_ident_validate(const hs_log *log, const hs_motor_params *mp, size_t fi
 {
 	hs_plant *pl;
 	hs_err e;
-	if (hs_plant_new(1, &pl, &e) || hs_plant_configure(pl, 0, mp, HS_SOLVER_ZOH, log->dt_s, false, &e))
+	if (hs_plant_new(1, &pl, &e) ||
+	    hs_plant_configure(pl, 0, mp, HS_SOLVER_ZOH, log->dt_s, false, &e))
 		return NAN;
 	double *ws = malloc(log->n * sizeof *ws);
 	double th_prev = 0;

@@ -14,7 +14,7 @@ struct hs_link {
 	hs_peer peer; /* last valid sender */
 	_Atomic bool has_peer;
 	_Atomic uint64_t frames, commands, rejected[HS_REJ_COUNT], replies, replies_dropped,
-		errors_sent;
+	    errors_sent;
 	uint8_t rx[HS_PROTO_MAX_FRAME];
 	uint8_t tx[HS_PROTO_MAX_FRAME];
 };
@@ -28,9 +28,11 @@ hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err)
 	cfg->n_allow = 0;
 	for (char *save, *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
 		if (cfg->n_allow == HS_LINK_MAX_ALLOW)
-			return hs_fail(err, HS_ERR_INVALID, "--allow: at most %d addresses", HS_LINK_MAX_ALLOW);
+			return hs_fail(err, HS_ERR_INVALID, "--allow: at most %d addresses",
+				       HS_LINK_MAX_ALLOW);
 		if (inet_pton(AF_INET, tok, &cfg->allow[cfg->n_allow]) != 1)
-			return hs_fail(err, HS_ERR_INVALID, "--allow '%s': not an IPv4 address", tok);
+			return hs_fail(err, HS_ERR_INVALID, "--allow '%s': not an IPv4 address",
+				       tok);
 		cfg->n_allow++;
 	}
 	if (cfg->n_allow == 0)
@@ -92,8 +94,10 @@ static int take_frame(hs_link *l, hs_command *cmd)
 	hs_reject r = hs_proto_decode_command(l->rx, (size_t)n, l->cfg.n_axes, cmd);
 	if (r == HS_REJ_VERSION) {
 		/* another version: say so, rather than stay silent */
-		hs_error_msg em = {.h = {.seq = cmd->h.seq}, .echo_seq = cmd->h.seq,
-				   .code = HS_ERRCODE_VERSION, .supported_version = HS_PROTO_VERSION};
+		hs_error_msg em = {.h = {.seq = cmd->h.seq},
+				   .echo_seq = cmd->h.seq,
+				   .code = HS_ERRCODE_VERSION,
+				   .supported_version = HS_PROTO_VERSION};
 		size_t len = hs_proto_encode_error(&em, l->tx, sizeof l->tx);
 		if (len && hs_transport_send(l->t, l->tx, len, from.valid ? &from : NULL))
 			INC(l->errors_sent);

@@ -52,7 +52,9 @@ static ssize_t serial_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *f
 		}
 		ssize_t got = read(t->fd, t->rx + t->rx_len, sizeof t->rx - t->rx_len);
 		if (got <= 0)
-			return got == 0 || errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
+			return got == 0 || errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR
+				   ? 0
+				   : -1;
 		t->rx_len += (size_t)got;
 	}
 }
@@ -107,10 +109,11 @@ hs_status hs_serial_wrap_fd(int fd, unsigned baud, bool raw, hs_transport **out,
 	*out = NULL;
 	speed_t sp = baud_constant(baud);
 	if (!sp)
-		return hs_fail(err, HS_ERR_INVALID,
-			       "serial: baud %u: use 9600, 19200, 38400, 57600, 115200, 230400, 460800, "
-			       "921600, 1000000, 2000000 or 4000000",
-			       baud);
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "serial: baud %u: use 9600, 19200, 38400, 57600, 115200, 230400, 460800, "
+		    "921600, 1000000, 2000000 or 4000000",
+		    baud);
 	if (raw) {
 		struct termios tio;
 		if (tcgetattr(fd, &tio) != 0)

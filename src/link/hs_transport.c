@@ -37,10 +37,11 @@ hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, h
 			/* a client may say udp:PORT for the local default too */
 		}
 		if (!parse_port(rest, &port))
-			return hs_fail(err, HS_ERR_INVALID, "link '%s': port '%s' is not 0..65535", spec, rest);
+			return hs_fail(err, HS_ERR_INVALID, "link '%s': port '%s' is not 0..65535",
+				       spec, rest);
 		if (inet_pton(AF_INET, host, &out->addr.sin_addr) != 1)
-			return hs_fail(err, HS_ERR_INVALID, "link '%s': '%s' is not an IPv4 address", spec,
-				       host);
+			return hs_fail(err, HS_ERR_INVALID,
+				       "link '%s': '%s' is not an IPv4 address", spec, host);
 		out->addr.sin_port = htons((uint16_t)port);
 		return HS_OK;
 	}
@@ -55,22 +56,26 @@ hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, h
 			unsigned long v = strtoul(colon + 1, &end, 10);
 			baud = (unsigned)v;
 			if (end == colon + 1 || *end != '\0')
-				return hs_fail(err, HS_ERR_INVALID, "link '%s': baud '%s' is not a number", spec,
+				return hs_fail(err, HS_ERR_INVALID,
+					       "link '%s': baud '%s' is not a number", spec,
 					       colon + 1);
 			out->baud = baud;
 			*colon = '\0';
 		}
 		if (out->path[0] != '/')
-			return hs_fail(err, HS_ERR_INVALID, "link '%s': serial needs a device path", spec);
+			return hs_fail(err, HS_ERR_INVALID, "link '%s': serial needs a device path",
+				       spec);
 		return HS_OK;
 	}
 	return hs_fail(err, HS_ERR_INVALID,
-		       "link '%s': expected udp:PORT, udp:ADDR:PORT or serial:/dev/TTY[:BAUD]", spec);
+		       "link '%s': expected udp:PORT, udp:ADDR:PORT or serial:/dev/TTY[:BAUD]",
+		       spec);
 }
 
 hs_status hs_transport_open_server(const hs_link_spec *s, hs_transport **out, hs_err *err)
 {
-	return s->kind == HS_TRANSPORT_UDP ? hs_udp_open(s, true, out, err) : hs_serial_open(s, out, err);
+	return s->kind == HS_TRANSPORT_UDP ? hs_udp_open(s, true, out, err)
+					   : hs_serial_open(s, out, err);
 }
 
 hs_status hs_transport_open_client(const hs_link_spec *s, hs_transport **out, hs_err *err)

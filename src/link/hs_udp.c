@@ -13,7 +13,8 @@ static ssize_t udp_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from
 	struct sockaddr_in a;
 	socklen_t alen = sizeof a;
 	/* MSG_TRUNC: the real length comes back even when it exceeds cap */
-	ssize_t n = recvfrom(t->fd, buf, cap, MSG_DONTWAIT | MSG_TRUNC, (struct sockaddr *)&a, &alen);
+	ssize_t n =
+	    recvfrom(t->fd, buf, cap, MSG_DONTWAIT | MSG_TRUNC, (struct sockaddr *)&a, &alen);
 	if (n < 0)
 		return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
 	if (from) {

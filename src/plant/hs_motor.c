@@ -24,14 +24,16 @@ void hs_motor_params_defaults(hs_motor_params *p)
 static hs_status need_positive(const char *name, double v, hs_err *err)
 {
 	if (!isfinite(v) || v <= 0.0)
-		return hs_fail(err, HS_ERR_INVALID, "%s = %g: must be a finite number > 0", name, v);
+		return hs_fail(err, HS_ERR_INVALID, "%s = %g: must be a finite number > 0", name,
+			       v);
 	return HS_OK;
 }
 
 static hs_status need_nonnegative(const char *name, double v, hs_err *err)
 {
 	if (!isfinite(v) || v < 0.0)
-		return hs_fail(err, HS_ERR_INVALID, "%s = %g: must be a finite number >= 0", name, v);
+		return hs_fail(err, HS_ERR_INVALID, "%s = %g: must be a finite number >= 0", name,
+			       v);
 	return HS_OK;
 }
 
@@ -49,9 +51,10 @@ hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err)
 	    (st = need_positive("gear_ratio", p->gear_ratio, err)))
 		return st;
 	if (p->cpr == 0 || p->cpr % 4 != 0)
-		return hs_fail(err, HS_ERR_INVALID,
-			       "cpr = %u: must be a positive multiple of 4 (counts after x4 decoding)",
-			       (unsigned)p->cpr);
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "cpr = %u: must be a positive multiple of 4 (counts after x4 decoding)",
+		    (unsigned)p->cpr);
 	if (p->counter_bits != 16 && p->counter_bits != 32 && p->counter_bits != 64)
 		return hs_fail(err, HS_ERR_INVALID, "counter_bits = %u: must be 16, 32 or 64",
 			       p->counter_bits);

@@ -91,15 +91,15 @@ size_t hs_plant_axes(const hs_plant *p)
 	return p->n;
 }
 
-
 hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp, hs_solver s,
 			     double dt_s, bool force, hs_err *err)
 {
 	if (axis >= p->n)
 		return hs_fail(err, HS_ERR_INVALID, "axis %zu: bank has %zu axes", axis, p->n);
 	if (p->dt_s != 0.0 && dt_s != p->dt_s)
-		return hs_fail(err, HS_ERR_INVALID, "axis %zu: dt = %g s differs from the bank's %g s",
-			       axis, dt_s, p->dt_s);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "axis %zu: dt = %g s differs from the bank's %g s", axis, dt_s,
+			       p->dt_s);
 	hs_discrete d;
 	hs_status st = hs_discretize(mp, s, dt_s, force, &d, err);
 	if (st)
@@ -131,8 +131,9 @@ void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const 
 	b->cis[l] = d.i_state, b->civ[l] = d.i_V, b->ciw[l] = d.i_omega;
 	b->kt[l] = mp->Kt_Nm_per_A;
 	b->tc[l] = mp->tau_coulomb_Nm;
-	b->stick_Nm[l] = b->locked[l] != 0.0 ? INFINITY
-			 : mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm : -1.0;
+	b->stick_Nm[l] = b->locked[l] != 0.0        ? INFINITY
+			 : mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm
+						    : -1.0;
 	b->inv_gear[l] = 1.0 / mp->gear_ratio;
 	b->dmin[l] = mp->duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
 	b->max_dth_rev[l] = (double)hs_encoder_max_delta(mp->counter_bits) / (double)mp->cpr;
@@ -152,7 +153,8 @@ void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked)
 void hs_plant_set_vbat(hs_plant *p, size_t axis, double vbat_V)
 {
 	/* A non-finite or negative supply would poison the state: hold 0 V. */
-	p->b[axis / HS_LANES].vbat[axis % HS_LANES] = isfinite(vbat_V) && vbat_V > 0.0 ? vbat_V : 0.0;
+	p->b[axis / HS_LANES].vbat[axis % HS_LANES] =
+	    isfinite(vbat_V) && vbat_V > 0.0 ? vbat_V : 0.0;
 }
 
 static int64_t lane_count(const hs_plant *p, size_t k)
@@ -170,9 +172,9 @@ static int64_t lane_count(const hs_plant *p, size_t k)
  * without, so nothing ever sticks); otherwise it breaks away in the
  * direction of the drive. Gives stuck (0/1), the friction sign and the
  * current at the end of a stuck step. */
-static inline __attribute__((always_inline)) void
-at_rest(const block *restrict b, size_t l, double i0, double V, double tl, double *stuck,
-	double *sgn, double *is1)
+static inline __attribute__((always_inline)) void at_rest(const block *restrict b, size_t l,
+							  double i0, double V, double tl,
+							  double *stuck, double *sgn, double *is1)
 {
 	const double ic0 = b->cis[l] * i0 + b->civ[l] * V;
 	*is1 = b->sa[l] * i0 + b->sb[l] * V;
@@ -193,7 +195,7 @@ at_rest(const block *restrict b, size_t l, double i0, double V, double tl, doubl
  * predicted branches instead, which keeps them off the loop-carried chain
  * from one step's speed to the next: a lone axis is bound by that latency. */
 static inline __attribute__((always_inline)) void lane_step(block *restrict b, size_t l, double d,
-							  double load, const bool scalar)
+							    double load, const bool scalar)
 {
 	const double finite_d = fabs(d) <= 1e300 ? d : 0.0; /* NaN, inf -> 0 */
 	b->n_nan[l] += finite_d == d ? 0.0 : 1.0;
@@ -316,7 +318,8 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 	while (k < end) {
 		if (!pre && k % HS_LANES == 0 && end - k >= HS_LANES) {
 			size_t nb = (end - k) / HS_LANES;
-			step_blocks(&p->b[k / HS_LANES], nb, duty + (k - first), load + (k - first));
+			step_blocks(&p->b[k / HS_LANES], nb, duty + (k - first),
+				    load + (k - first));
 			k += nb * HS_LANES;
 			continue;
 		}

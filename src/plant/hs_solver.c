@@ -5,9 +5,8 @@
 #include <string.h>
 
 #include "hilsim/solver.h"
-#include "hs_expm.h"
 #include "hilsim/units.h"
-
+#include "hs_expm.h"
 
 const char *hs_solver_name(hs_solver s)
 {
@@ -73,7 +72,8 @@ double hs_euler_dt_limit_s(const hs_motor_params *p)
 	double limit;
 	if (disc >= 0.0) {
 		double r = sqrt(disc);
-		limit = fmin(euler_limit_for_eig(tr / 2.0 + r, 0.0), euler_limit_for_eig(tr / 2.0 - r, 0.0));
+		limit = fmin(euler_limit_for_eig(tr / 2.0 + r, 0.0),
+			     euler_limit_for_eig(tr / 2.0 - r, 0.0));
 	} else {
 		limit = euler_limit_for_eig(tr / 2.0, sqrt(-disc));
 	}
@@ -116,8 +116,8 @@ static hs_status backward_euler(const double A[3][3], const double B[3][2], doub
 	}
 	lapack_int info = LAPACKE_dgesv(LAPACK_ROW_MAJOR, 3, 5, m, 3, ipiv, rhs, 5);
 	if (info != 0)
-		return hs_fail(err, HS_ERR_INVALID, "backward Euler: I - A*dt is singular (LAPACK info %d)",
-			       (int)info);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "backward Euler: I - A*dt is singular (LAPACK info %d)", (int)info);
 	for (int r = 0; r < 3; r++) {
 		for (int c = 0; c < 3; c++)
 			Ad[r][c] = rhs[r * 5 + c];
@@ -139,12 +139,13 @@ hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool
 	if (s == HS_SOLVER_EULER && !force) {
 		double limit = hs_euler_dt_limit_s(p);
 		if (dt_s >= limit)
-			return hs_fail(err, HS_ERR_UNSTABLE,
-				       "forward Euler is unstable for this motor at dt = %g s: "
-				       "dt must be below %.6g s (-2*Re(lambda)/|lambda|^2 over the model's "
-				       "eigenvalues); use --solver zoh or backward-euler, a smaller --dt, "
-				       "or --force",
-				       dt_s, limit);
+			return hs_fail(
+			    err, HS_ERR_UNSTABLE,
+			    "forward Euler is unstable for this motor at dt = %g s: "
+			    "dt must be below %.6g s (-2*Re(lambda)/|lambda|^2 over the model's "
+			    "eigenvalues); use --solver zoh or backward-euler, a smaller --dt, "
+			    "or --force",
+			    dt_s, limit);
 	}
 
 	double A[3][3], B[3][2], Ad[3][3], Bd[3][2];
@@ -181,8 +182,7 @@ hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool
 			d->stuck_b = dt_s / L;
 		}
 		break;
-	default:
-		return hs_fail(err, HS_ERR_INVALID, "unknown solver %d", (int)s);
+	default: return hs_fail(err, HS_ERR_INVALID, "unknown solver %d", (int)s);
 	}
 
 	/* theta does not feed back, and Ad[2][2] = 1 carries the old angle, so

@@ -105,22 +105,23 @@ hs_status hs_engine_new(const hs_engine_cfg *cfg, const hs_engine_ops *ops, hs_e
 			       (int)cfg->wake);
 	if (cfg->wake == HS_WAKE_HYBRID &&
 	    (cfg->hybrid_margin_ns <= 0 || cfg->hybrid_margin_ns >= cfg->period_ns))
-		return hs_fail(err, HS_ERR_INVALID,
-			       "hybrid margin = %lld ns: must be > 0 and below the period (%lld ns)",
-			       (long long)cfg->hybrid_margin_ns, (long long)cfg->period_ns);
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "hybrid margin = %lld ns: must be > 0 and below the period (%lld ns)",
+		    (long long)cfg->hybrid_margin_ns, (long long)cfg->period_ns);
 	if (cfg->priority < 0 || cfg->priority > 99)
-		return hs_fail(err, HS_ERR_INVALID, "priority = %d: must be 1..99 (0: no SCHED_FIFO)",
-			       cfg->priority);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "priority = %d: must be 1..99 (0: no SCHED_FIFO)", cfg->priority);
 	if (cfg->require_rt && cfg->priority == 0)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "require-rt needs a SCHED_FIFO priority (1..99); none was given");
 	long n_cpus = sysconf(_SC_NPROCESSORS_CONF);
 	if (cfg->cpu < -1 || cfg->cpu >= n_cpus)
-		return hs_fail(err, HS_ERR_INVALID, "cpu = %d: this machine has CPUs 0..%ld", cfg->cpu,
-			       n_cpus - 1);
+		return hs_fail(err, HS_ERR_INVALID, "cpu = %d: this machine has CPUs 0..%ld",
+			       cfg->cpu, n_cpus - 1);
 	if (cfg->policy > HS_OVERRUN_STOP)
-		return hs_fail(err, HS_ERR_INVALID, "overrun policy %d: must be count, hold or stop",
-			       (int)cfg->policy);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "overrun policy %d: must be count, hold or stop", (int)cfg->policy);
 	if (cfg->hist_bins == 0 || cfg->hist_bins > 10000000)
 		return hs_fail(err, HS_ERR_INVALID, "histogram = %zu us: must be 1 .. 10000000",
 			       cfg->hist_bins);
@@ -200,9 +201,7 @@ static inline void wait_for(const hs_engine *e, int64_t deadline)
 {
 	const hs_clock *c = &e->cfg.clock;
 	switch (e->cfg.wake) {
-	case HS_WAKE_SLEEP:
-		c->sleep_until_ns(c->ctx, deadline);
-		break;
+	case HS_WAKE_SLEEP: c->sleep_until_ns(c->ctx, deadline); break;
 	case HS_WAKE_HYBRID:
 		if (c->now_ns(c->ctx) < deadline - e->cfg.hybrid_margin_ns)
 			c->sleep_until_ns(c->ctx, deadline - e->cfg.hybrid_margin_ns);
@@ -226,7 +225,8 @@ static void run_loop(hs_engine *e)
 		const int64_t deadline = start + (int64_t)n * P;
 		wait_for(e, deadline);
 		const int64_t t_wake = clk->now_ns(clk->ctx);
-		const hs_cycle c = {.n = n, .deadline_ns = deadline, .wake_ns = t_wake, .period_ns = P};
+		const hs_cycle c = {
+		    .n = n, .deadline_ns = deadline, .wake_ns = t_wake, .period_ns = P};
 		const bool go_on = e->ops.step(e->ops.user, &c);
 		const int64_t t_done = clk->now_ns(clk->ctx);
 		const int64_t next = deadline + P;
@@ -234,13 +234,15 @@ static void run_loop(hs_engine *e)
 		unsigned pf = 0;
 		if (t_done > next) {
 			if (n < e->cfg.grace_cycles) {
-				atomic_fetch_add_explicit(&e->grace_overruns, 1, memory_order_relaxed);
+				atomic_fetch_add_explicit(&e->grace_overruns, 1,
+							  memory_order_relaxed);
 			} else {
 				pf |= HS_PUB_OVERRUN;
 				atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);
 				if (e->cfg.policy == HS_OVERRUN_HOLD) {
 					pf |= HS_PUB_STALE;
-					atomic_fetch_add_explicit(&e->stale, 1, memory_order_relaxed);
+					atomic_fetch_add_explicit(&e->stale, 1,
+								  memory_order_relaxed);
 				} else if (e->cfg.policy == HS_OVERRUN_STOP) {
 					pf |= HS_PUB_SAFE;
 					if (e->ops.safe_state)
@@ -253,12 +255,16 @@ static void run_loop(hs_engine *e)
 			e->ops.publish(e->ops.user, &c, pf);
 		const int64_t t_pub = clk->now_ns(clk->ctx);
 
-		const hs_cycle_record rec = {.n = n, .wake_latency_ns = t_wake - deadline,
-					     .compute_ns = t_done - t_wake, .slack_ns = next - t_pub,
+		const hs_cycle_record rec = {.n = n,
+					     .wake_latency_ns = t_wake - deadline,
+					     .compute_ns = t_done - t_wake,
+					     .slack_ns = next - t_pub,
 					     .pub_flags = pf};
 		hs_ring_push(&e->ring, &rec);
-		if (rec.wake_latency_ns > atomic_load_explicit(&e->max_lat_ns, memory_order_relaxed))
-			atomic_store_explicit(&e->max_lat_ns, rec.wake_latency_ns, memory_order_relaxed);
+		if (rec.wake_latency_ns >
+		    atomic_load_explicit(&e->max_lat_ns, memory_order_relaxed))
+			atomic_store_explicit(&e->max_lat_ns, rec.wake_latency_ns,
+					      memory_order_relaxed);
 		atomic_fetch_add_explicit(&e->cycles, 1, memory_order_relaxed);
 		run++;
 		n++;
@@ -337,11 +343,14 @@ hs_status hs_engine_start(hs_engine *e, hs_err *err)
 		e->joined = true;
 		char why[512] = "";
 		for (int k = 0; k < e->report.n_lines; k++)
-			if (strstr(e->report.lines[k], "failed") || strstr(e->report.lines[k], "cannot"))
+			if (strstr(e->report.lines[k], "failed") ||
+			    strstr(e->report.lines[k], "cannot"))
 				snprintf(why + strlen(why), sizeof why - strlen(why), "%s%s",
 					 why[0] ? "; " : "", e->report.lines[k]);
-		return hs_fail(err, HS_ERR_PERM, "real-time set-up incomplete, refusing to start "
-						 "(--require-rt): %s", why);
+		return hs_fail(err, HS_ERR_PERM,
+			       "real-time set-up incomplete, refusing to start "
+			       "(--require-rt): %s",
+			       why);
 	}
 	sem_post(&e->go);
 	return HS_OK;

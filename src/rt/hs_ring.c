@@ -8,8 +8,8 @@ hs_status hs_ring_init(hs_ring *r, size_t capacity, size_t rec_size, hs_err *err
 {
 	memset(r, 0, sizeof *r);
 	if (capacity < 2 || (capacity & (capacity - 1)) != 0)
-		return hs_fail(err, HS_ERR_INVALID, "ring capacity %zu: must be a power of two >= 2",
-			       capacity);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "ring capacity %zu: must be a power of two >= 2", capacity);
 	if (rec_size == 0 || capacity > SIZE_MAX / rec_size)
 		return hs_fail(err, HS_ERR_INVALID, "ring record size %zu: invalid", rec_size);
 	r->buf = aligned_alloc(64, ((capacity * rec_size + 63) / 64) * 64);

@@ -22,12 +22,12 @@ extern "C" {
 
 typedef struct hs_ring {
 	/* producer and consumer indices on their own cache lines */
-	_Alignas(64) _Atomic uint64_t head; /* next slot to write; producer only writes */
-	_Alignas(64) _Atomic uint64_t tail; /* next slot to read; consumer only writes */
+	_Alignas(64) _Atomic uint64_t head;    /* next slot to write; producer only writes */
+	_Alignas(64) _Atomic uint64_t tail;    /* next slot to read; consumer only writes */
 	_Alignas(64) _Atomic uint64_t dropped; /* pushes refused because full */
-	size_t mask;                        /* capacity - 1 */
-	size_t rec_size;                    /* bytes per record */
-	unsigned char *buf;                 /* capacity * rec_size, owned */
+	size_t mask;                           /* capacity - 1 */
+	size_t rec_size;                       /* bytes per record */
+	unsigned char *buf;                    /* capacity * rec_size, owned */
 } hs_ring;
 
 /* Allocates capacity records of rec_size bytes (capacity a power of two,

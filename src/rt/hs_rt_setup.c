@@ -30,7 +30,8 @@ bool hs_rt_lock_memory(char *line, size_t len)
 		return true;
 	}
 	int e = errno;
-	snprintf(line, len, "mlockall: failed, %s (%s): needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK",
+	snprintf(line, len,
+		 "mlockall: failed, %s (%s): needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK",
 		 strerror(e), errname(e));
 	return false;
 }
@@ -40,13 +41,15 @@ bool hs_rt_dma_latency(int *fd, char *line, size_t len)
 	*fd = open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
 	if (*fd < 0) {
 		int e = errno;
-		snprintf(line, len, "/dev/cpu_dma_latency: cannot open, %s (%s)", strerror(e), errname(e));
+		snprintf(line, len, "/dev/cpu_dma_latency: cannot open, %s (%s)", strerror(e),
+			 errname(e));
 		return false;
 	}
 	int32_t zero = 0;
 	if (write(*fd, &zero, sizeof zero) != (ssize_t)sizeof zero) {
 		int e = errno;
-		snprintf(line, len, "/dev/cpu_dma_latency: write failed, %s (%s)", strerror(e), errname(e));
+		snprintf(line, len, "/dev/cpu_dma_latency: write failed, %s (%s)", strerror(e),
+			 errname(e));
 		close(*fd);
 		*fd = -1;
 		return false;
@@ -63,9 +66,10 @@ bool hs_rt_fifo(int prio, char *line, size_t len)
 		snprintf(line, len, "SCHED_FIFO priority %d: ok", prio);
 		return true;
 	}
-	snprintf(line, len,
-		 "SCHED_FIFO priority %d: failed, %s (%s): needs root, CAP_SYS_NICE or an rtprio limit",
-		 prio, strerror(e), errname(e));
+	snprintf(
+	    line, len,
+	    "SCHED_FIFO priority %d: failed, %s (%s): needs root, CAP_SYS_NICE or an rtprio limit",
+	    prio, strerror(e), errname(e));
 	return false;
 }
 

@@ -34,29 +34,46 @@ static void step_metric(const hs_scenario *s, const hs_assertion *a, const doubl
 	if (!step_at(sp, a->step_at_s, s->duration_s < t_last ? s->duration_s : t_last, &from, &to,
 		     &t_end)) {
 		r->pass = false;
-		snprintf(r->detail, sizeof r->detail, "no setpoint step at %g s in the profile", a->step_at_s);
+		snprintf(r->detail, sizeof r->detail, "no setpoint step at %g s in the profile",
+			 a->step_at_s);
 		return;
 	}
 	double band = (a->kind == HS_A_SETTLING ? a->band_pct : 2.0) / 100.0;
 	if (a->to_s < t_end)
 		t_end = a->to_s; /* a window that ends before the next disturbance */
-	if (hs_step_metrics_compute(t, y, n, a->step_at_s + offset_s, t_end + offset_s, from, to, band,
-				    &m)) {
+	if (hs_step_metrics_compute(t, y, n, a->step_at_s + offset_s, t_end + offset_s, from, to,
+				    band, &m)) {
 		r->pass = false;
-		snprintf(r->detail, sizeof r->detail, "the trace holds no samples after %g s", a->step_at_s);
+		snprintf(r->detail, sizeof r->detail, "the trace holds no samples after %g s",
+			 a->step_at_s);
 		return;
 	}
 	const char *what = "";
 	const char *unit = "ms";
 	switch (a->kind) {
-	case HS_A_RISE: r->measured = m.rise_time_s * 1e3; what = "rise time"; break;
-	case HS_A_SETTLING: r->measured = m.settling_time_s * 1e3; what = "settling time"; break;
-	case HS_A_OVERSHOOT: r->measured = m.overshoot_pct; what = "overshoot"; unit = "%"; break;
-	default: r->measured = fabs(m.sse_pct); what = "steady-state error"; unit = "%"; break;
+	case HS_A_RISE:
+		r->measured = m.rise_time_s * 1e3;
+		what = "rise time";
+		break;
+	case HS_A_SETTLING:
+		r->measured = m.settling_time_s * 1e3;
+		what = "settling time";
+		break;
+	case HS_A_OVERSHOOT:
+		r->measured = m.overshoot_pct;
+		what = "overshoot";
+		unit = "%";
+		break;
+	default:
+		r->measured = fabs(m.sse_pct);
+		what = "steady-state error";
+		unit = "%";
+		break;
 	}
 	r->pass = !isnan(r->measured) && r->measured <= a->max;
-	snprintf(r->detail, sizeof r->detail, "%s of the %g -> %g rpm step at %g s: %.3g %s (limit %g %s)%s",
-		 what, from, to, a->step_at_s, r->measured, unit, a->max, unit,
+	snprintf(r->detail, sizeof r->detail,
+		 "%s of the %g -> %g rpm step at %g s: %.3g %s (limit %g %s)%s", what, from, to,
+		 a->step_at_s, r->measured, unit, a->max, unit,
 		 isnan(r->measured) ? ": never reached" : "");
 }
 
@@ -68,7 +85,8 @@ static double signal_at(const char *sig, size_t i, const double *speed, const do
 
 void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t,
 		    const double *speed, const double *duty, const double *cur, size_t n,
-		    const hs_profile *sp, double offset_s, const hs_run_counts *c, hs_assert_result *r)
+		    const hs_profile *sp, double offset_s, const hs_run_counts *c,
+		    hs_assert_result *r)
 {
 	memset(r, 0, sizeof *r);
 	r->measured = NAN;
@@ -76,9 +94,7 @@ void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t
 	case HS_A_RISE:
 	case HS_A_SETTLING:
 	case HS_A_OVERSHOOT:
-	case HS_A_SSE:
-		step_metric(s, a, t, speed, n, sp, offset_s, r);
-		return;
+	case HS_A_SSE: step_metric(s, a, t, speed, n, sp, offset_s, r); return;
 	case HS_A_MAX_SPEED:
 	case HS_A_MAX_CURRENT: {
 		const double *y = a->kind == HS_A_MAX_SPEED ? speed : cur;
@@ -101,7 +117,8 @@ void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t
 	}
 	case HS_A_OVERRUNS:
 	case HS_A_TIMEOUTS: {
-		double v = a->kind == HS_A_OVERRUNS ? (double)(c->overruns + c->missed) : (double)c->timeouts;
+		double v = a->kind == HS_A_OVERRUNS ? (double)(c->overruns + c->missed)
+						    : (double)c->timeouts;
 		r->measured = v;
 		r->pass = v <= a->max && v >= a->min;
 		snprintf(r->detail, sizeof r->detail, "%s: %.0f (allowed %g..%g)",
@@ -112,7 +129,8 @@ void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t
 	}
 	case HS_A_SAFE_STATE: {
 		const hs_fault *f = &s->fault[a->fault];
-		double t0 = f->at_s, t_limit = t0 + a->within_ms * 1e-3, t1 = f->at_s + f->duration_s;
+		double t0 = f->at_s, t_limit = t0 + a->within_ms * 1e-3,
+		       t1 = f->at_s + f->duration_s;
 		double reached = NAN;
 		for (size_t i = 0; i < n; i++) {
 			if (t[i] < t0 - 1e-9 || t[i] >= t1 - 1e-9)
@@ -128,15 +146,17 @@ void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t
 		r->pass = !isnan(reached) && reached <= t_limit + 1e-9;
 		if (isnan(reached))
 			snprintf(r->detail, sizeof r->detail,
-				 "after fault %s at %g s, %s never stayed %s %g while it lasted", f->name, t0,
-				 a->signal, a->below ? "below" : "above", a->threshold);
+				 "after fault %s at %g s, %s never stayed %s %g while it lasted",
+				 f->name, t0, a->signal, a->below ? "below" : "above",
+				 a->threshold);
 		else
-			snprintf(r->detail, sizeof r->detail,
-				 "after fault %s at %g s, %s stayed %s %g from %.4g ms on (limit %g ms)", f->name, t0,
-				 a->signal, a->below ? "below" : "above", a->threshold, r->measured, a->within_ms);
+			snprintf(
+			    r->detail, sizeof r->detail,
+			    "after fault %s at %g s, %s stayed %s %g from %.4g ms on (limit %g ms)",
+			    f->name, t0, a->signal, a->below ? "below" : "above", a->threshold,
+			    r->measured, a->within_ms);
 		return;
 	}
-	default:
-		snprintf(r->detail, sizeof r->detail, "unknown assertion");
+	default: snprintf(r->detail, sizeof r->detail, "unknown assertion");
 	}
 }

@@ -20,8 +20,9 @@ struct hs_faults {
 	double dt;
 	unsigned axes;
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
-	hs_discrete base[HS_PROTO_MAX_AXES], set[HS_SCN_MAX]; /* coefficient sets of the parameter faults */
-	hs_motor_params mset[HS_SCN_MAX];  /* and their parameters (friction lives here) */
+	hs_discrete base[HS_PROTO_MAX_AXES],
+	    set[HS_SCN_MAX];              /* coefficient sets of the parameter faults */
+	hs_motor_params mset[HS_SCN_MAX]; /* and their parameters (friction lives here) */
 	uint64_t rng;
 	double gauss_spare;
 	bool have_spare;
@@ -90,15 +91,12 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 		case HS_F_OPEN_CIRCUIT: /* a megohm winding: no current to speak of */
 			m.R_ohm *= 1e6;
 			break;
-		case HS_F_R_SCALE:
-			m.R_ohm *= x->f[k].value;
-			break;
+		case HS_F_R_SCALE: m.R_ohm *= x->f[k].value; break;
 		case HS_F_FRICTION_SCALE:
 			m.tau_coulomb_Nm *= x->f[k].value;
 			m.b_Nm_s_per_rad *= x->f[k].value;
 			break;
-		default:
-			continue;
+		default: continue;
 		}
 		x->mset[k] = m;
 		st = hs_discretize(&m, solver, dt_s, false, &x->set[k], err);
@@ -191,7 +189,9 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 			break;
 		case HS_F_DUTY_STUCK: duty[a] = f->value; break;
 		case HS_F_DUTY_SATURATE:
-			duty[a] = duty[a] > f->value ? f->value : duty[a] < -f->value ? -f->value : duty[a];
+			duty[a] = duty[a] > f->value    ? f->value
+				  : duty[a] < -f->value ? -f->value
+							: duty[a];
 			break;
 		case HS_F_LOAD_IMPULSE: load[a] += f->value; break;
 		case HS_F_BATTERY_SAG:
@@ -215,7 +215,8 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		if (vbat_touched)
 			hs_plant_set_vbat(plant, a, vbat[a] > 0 ? vbat[a] : 0);
 		if (param_fault[a] >= 0)
-			hs_plant_set_coeffs(plant, a, &x->set[param_fault[a]], &x->mset[param_fault[a]]);
+			hs_plant_set_coeffs(plant, a, &x->set[param_fault[a]],
+					    &x->mset[param_fault[a]]);
 		else if (x->param_swapped[a])
 			hs_plant_set_coeffs(plant, a, &x->base[a], &x->mp[a]);
 		if (lock[a] != x->locked[a])
@@ -237,9 +238,7 @@ static void sensor(void *user, uint64_t step, hs_reply *r)
 				continue;
 			hs_fault *f = &x->f[k];
 			switch (f->kind) {
-			case HS_F_ENC_STUCK:
-				c = x->shown_valid ? x->shown_count[a] : c;
-				break;
+			case HS_F_ENC_STUCK: c = x->shown_valid ? x->shown_count[a] : c; break;
 			case HS_F_ENC_DROP:
 				if (uniform(x) < f->p && x->shown_valid) {
 					c = x->shown_count[a];
@@ -254,7 +253,8 @@ static void sensor(void *user, uint64_t step, hs_reply *r)
 			case HS_F_ENC_INVERT: {
 				c = -c;
 				uint8_t io = r->axis[a].io; /* reversed direction: A and B swap */
-				r->axis[a].io = (uint8_t)((io & ~3u) | ((io & 1u) << 1) | ((io >> 1) & 1u));
+				r->axis[a].io =
+				    (uint8_t)((io & ~3u) | ((io & 1u) << 1) | ((io >> 1) & 1u));
 				break;
 			}
 			case HS_F_INDEX_MISSING: r->axis[a].io &= (uint8_t)~HS_IO_INDEX; break;
@@ -337,7 +337,8 @@ static bool send_hook(void *user, const hs_reply_sink *sink, const uint8_t *fram
 
 hs_hil_hooks hs_faults_hooks(hs_faults *x)
 {
-	return (hs_hil_hooks){.before_step = before_step, .sensor = sensor, .send = send_hook, .user = x};
+	return (hs_hil_hooks){
+	    .before_step = before_step, .sensor = sensor, .send = send_hook, .user = x};
 }
 
 void hs_faults_stats(const hs_faults *x, hs_fault_stats *out)

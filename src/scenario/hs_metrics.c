@@ -28,9 +28,13 @@ hs_status hs_step_metrics_compute(const double *t, const double *y, size_t n, do
 	for (size_t i = i0; i < i1; i++) {
 		double u = (y[i] - from) / delta;
 		if (isnan(rise10) && u >= 0.1)
-			rise10 = i == i0 ? t[i] : t[i - 1] + (0.1 - u_prev) / (u - u_prev) * (t[i] - t[i - 1]);
+			rise10 = i == i0
+				     ? t[i]
+				     : t[i - 1] + (0.1 - u_prev) / (u - u_prev) * (t[i] - t[i - 1]);
 		if (isnan(rise90) && u >= 0.9)
-			rise90 = i == i0 ? t[i] : t[i - 1] + (0.9 - u_prev) / (u - u_prev) * (t[i] - t[i - 1]);
+			rise90 = i == i0
+				     ? t[i]
+				     : t[i - 1] + (0.9 - u_prev) / (u - u_prev) * (t[i] - t[i - 1]);
 		if (u > peak)
 			peak = u;
 		if (fabs(y[i] - to) > band * fabs(delta))

@@ -16,58 +16,92 @@ typedef struct fault_def {
 	param param;
 	const char *value_key; /* P_VALUE */
 	double lo, hi;         /* range of the value */
-	int group; /* 1 actuator, 2 encoder count, 3 motor parameters: a group's faults may not overlap */
+	int group; /* 1 actuator, 2 encoder count, 3 motor parameters: a group's faults may not
+		      overlap */
 	const char *doc;
 } fault_def;
 
 static const fault_def faults[HS_F_COUNT] = {
-	[HS_F_ENC_STUCK] = {"encoder_stuck", P_NONE, 0, 0, 0, 2, "the count the ECU sees freezes"},
-	[HS_F_ENC_DROP] = {"encoder_drop", P_PROB, 0, 0, 0, 2, "each step's count update is lost with probability p"},
-	[HS_F_ENC_NOISE] = {"encoder_noise", P_VALUE, "sigma_counts", 0, 1e9, 0, "adds rounded Gaussian noise of sigma_counts"},
-	[HS_F_ENC_GLITCH] = {"encoder_glitch", P_VALUE, "counts", -1e9, 1e9, 0, "one step's count is off by `counts`, at at_s"},
-	[HS_F_ENC_INVERT] = {"encoder_invert", P_NONE, 0, 0, 0, 2, "the count runs backwards (direction inverted)"},
-	[HS_F_INDEX_MISSING] = {"index_missing", P_NONE, 0, 0, 0, 0, "the index pulse never shows"},
-	[HS_F_PWM_IGNORED] = {"pwm_ignored", P_NONE, 0, 0, 0, 1, "commands are ignored: the duty at the start is held"},
-	[HS_F_DUTY_STUCK] = {"duty_stuck", P_VALUE, "duty", -1, 1, 1, "the applied duty is stuck at `duty`"},
-	[HS_F_DUTY_SATURATE] = {"duty_saturate", P_VALUE, "limit", 0, 1, 1, "the applied |duty| is limited to `limit`"},
-	[HS_F_OPEN_CIRCUIT] = {"open_circuit", P_NONE, 0, 0, 0, 3, "the winding is open: no current, no torque"},
-	[HS_F_R_SCALE] = {"resistance_scale", P_VALUE, "factor", 1e-3, 1e3, 3, "winding resistance times `factor` (overheating)"},
-	[HS_F_BATTERY_SAG] = {"battery_sag", P_VALUE, "r_int_ohm", 0, 1e3, 0, "the supply sags: Vbat - r_int_ohm * battery current"},
-	[HS_F_FRICTION_SCALE] = {"friction_scale", P_VALUE, "factor", 0, 1e3, 3, "Coulomb and viscous friction times `factor`"},
-	[HS_F_LOCKED_ROTOR] = {"locked_rotor", P_NONE, 0, 0, 0, 0, "the rotor is held still"},
-	[HS_F_LOAD_IMPULSE] = {"load_impulse", P_VALUE, "value_Nm", -1e6, 1e6, 0, "an extra load torque for the fault's duration (default 10 ms)"},
-	[HS_F_REPLY_DROP] = {"reply_drop", P_PROB, 0, 0, 0, 0, "each reply is lost with probability p (loss)"},
-	[HS_F_REPLY_DELAY] = {"reply_delay", P_VALUE, "cycles", 1, 64, 0, "replies arrive `cycles` cycles late (delay)"},
-	[HS_F_REPLY_CORRUPT] = {"reply_corrupt", P_PROB, 0, 0, 0, 0, "with probability p a reply has one byte flipped (corruption; the ECU's CRC check must catch it)"},
-	[HS_F_REPLY_DUPLICATE] = {"reply_duplicate", P_PROB, 0, 0, 0, 0, "with probability p a reply is sent twice (repetition)"},
-	[HS_F_REPLY_REORDER] = {"reply_reorder", P_PROB, 0, 0, 0, 0, "with probability p a reply swaps places with the next (wrong sequence)"},
-	[HS_F_COMPUTE_DELAY] = {"compute_delay", P_VALUE, "delay_us", 0, 1e7, 0, "each step busy-waits delay_us: forces overruns in real time"},
+    [HS_F_ENC_STUCK] = {"encoder_stuck", P_NONE, 0, 0, 0, 2, "the count the ECU sees freezes"},
+    [HS_F_ENC_DROP] = {"encoder_drop", P_PROB, 0, 0, 0, 2,
+		       "each step's count update is lost with probability p"},
+    [HS_F_ENC_NOISE] = {"encoder_noise", P_VALUE, "sigma_counts", 0, 1e9, 0,
+			"adds rounded Gaussian noise of sigma_counts"},
+    [HS_F_ENC_GLITCH] = {"encoder_glitch", P_VALUE, "counts", -1e9, 1e9, 0,
+			 "one step's count is off by `counts`, at at_s"},
+    [HS_F_ENC_INVERT] = {"encoder_invert", P_NONE, 0, 0, 0, 2,
+			 "the count runs backwards (direction inverted)"},
+    [HS_F_INDEX_MISSING] = {"index_missing", P_NONE, 0, 0, 0, 0, "the index pulse never shows"},
+    [HS_F_PWM_IGNORED] = {"pwm_ignored", P_NONE, 0, 0, 0, 1,
+			  "commands are ignored: the duty at the start is held"},
+    [HS_F_DUTY_STUCK] = {"duty_stuck", P_VALUE, "duty", -1, 1, 1,
+			 "the applied duty is stuck at `duty`"},
+    [HS_F_DUTY_SATURATE] = {"duty_saturate", P_VALUE, "limit", 0, 1, 1,
+			    "the applied |duty| is limited to `limit`"},
+    [HS_F_OPEN_CIRCUIT] = {"open_circuit", P_NONE, 0, 0, 0, 3,
+			   "the winding is open: no current, no torque"},
+    [HS_F_R_SCALE] = {"resistance_scale", P_VALUE, "factor", 1e-3, 1e3, 3,
+		      "winding resistance times `factor` (overheating)"},
+    [HS_F_BATTERY_SAG] = {"battery_sag", P_VALUE, "r_int_ohm", 0, 1e3, 0,
+			  "the supply sags: Vbat - r_int_ohm * battery current"},
+    [HS_F_FRICTION_SCALE] = {"friction_scale", P_VALUE, "factor", 0, 1e3, 3,
+			     "Coulomb and viscous friction times `factor`"},
+    [HS_F_LOCKED_ROTOR] = {"locked_rotor", P_NONE, 0, 0, 0, 0, "the rotor is held still"},
+    [HS_F_LOAD_IMPULSE] = {"load_impulse", P_VALUE, "value_Nm", -1e6, 1e6, 0,
+			   "an extra load torque for the fault's duration (default 10 ms)"},
+    [HS_F_REPLY_DROP] = {"reply_drop", P_PROB, 0, 0, 0, 0,
+			 "each reply is lost with probability p (loss)"},
+    [HS_F_REPLY_DELAY] = {"reply_delay", P_VALUE, "cycles", 1, 64, 0,
+			  "replies arrive `cycles` cycles late (delay)"},
+    [HS_F_REPLY_CORRUPT] = {"reply_corrupt", P_PROB, 0, 0, 0, 0,
+			    "with probability p a reply has one byte flipped (corruption; the "
+			    "ECU's CRC check must catch it)"},
+    [HS_F_REPLY_DUPLICATE] = {"reply_duplicate", P_PROB, 0, 0, 0, 0,
+			      "with probability p a reply is sent twice (repetition)"},
+    [HS_F_REPLY_REORDER] =
+	{"reply_reorder", P_PROB, 0, 0, 0, 0,
+	 "with probability p a reply swaps places with the next (wrong sequence)"},
+    [HS_F_COMPUTE_DELAY] = {"compute_delay", P_VALUE, "delay_us", 0, 1e7, 0,
+			    "each step busy-waits delay_us: forces overruns in real time"},
 };
 
 static const struct {
 	const char *name, *value_key, *doc;
 	bool needs_at;
 } events[HS_E_COUNT] = {
-	[HS_E_LOAD_CONSTANT] = {"load_constant", "value_Nm", "a constant load torque (output shaft) from at_s (default 0)", false},
-	[HS_E_LOAD_STEP] = {"load_step", "value_Nm", "the load torque steps to value_Nm at at_s", true},
-	[HS_E_LOAD_SPEED] = {"load_speed", "k_Nm_s_per_rad", "a load proportional to speed, k * omega, from at_s (default 0)", false},
-	[HS_E_LOAD_TABLE] = {"load_table", "file", "load torque from a CSV t_s,load_Nm, held piecewise (ramp column optional)", false},
-	[HS_E_VBAT] = {"vbat", "value_V", "the supply voltage changes to value_V at at_s", true},
+    [HS_E_LOAD_CONSTANT] = {"load_constant", "value_Nm",
+			    "a constant load torque (output shaft) from at_s (default 0)", false},
+    [HS_E_LOAD_STEP] = {"load_step", "value_Nm", "the load torque steps to value_Nm at at_s", true},
+    [HS_E_LOAD_SPEED] = {"load_speed", "k_Nm_s_per_rad",
+			 "a load proportional to speed, k * omega, from at_s (default 0)", false},
+    [HS_E_LOAD_TABLE] =
+	{"load_table", "file",
+	 "load torque from a CSV t_s,load_Nm, held piecewise (ramp column optional)", false},
+    [HS_E_VBAT] = {"vbat", "value_V", "the supply voltage changes to value_V at at_s", true},
 };
 
 static const struct {
 	const char *name, *keys, *doc;
 } asserts[HS_A_COUNT] = {
-	[HS_A_RISE] = {"rise_time", "step_at_s, max_ms, to_s (window end)", "10-90 % rise of the speed after the setpoint step at step_at_s"},
-	[HS_A_SETTLING] = {"settling_time", "step_at_s, max_ms, band_pct (2), to_s", "time until the speed stays within band_pct of the step"},
-	[HS_A_OVERSHOOT] = {"overshoot", "step_at_s, max_pct, to_s", "peak past the new setpoint, in % of the step"},
-	[HS_A_SSE] = {"steady_state_error", "step_at_s, max_pct, to_s", "mean error over the last 20 % of the step, in % of the setpoint"},
-	[HS_A_MAX_SPEED] = {"max_speed", "max_rpm, from_s, to_s", "the speed never exceeds max_rpm (in the window)"},
-	[HS_A_MAX_CURRENT] = {"max_current", "max_A, from_s, to_s", "|current| never exceeds max_A (in the window)"},
-	[HS_A_OVERRUNS] = {"overruns", "max, min (0)", "deadline misses (overruns + skipped cycles) between min and max"},
-	[HS_A_SAFE_STATE] = {"safe_state", "fault, signal (duty | current_A | speed_rpm), below | above, within_ms",
-			     "after the fault starts, the signal gets below (above) the value within within_ms and stays there while the fault lasts"},
-	[HS_A_TIMEOUTS] = {"timeouts", "max", "command timeouts (watchdog) at most max"},
+    [HS_A_RISE] = {"rise_time", "step_at_s, max_ms, to_s (window end)",
+		   "10-90 % rise of the speed after the setpoint step at step_at_s"},
+    [HS_A_SETTLING] = {"settling_time", "step_at_s, max_ms, band_pct (2), to_s",
+		       "time until the speed stays within band_pct of the step"},
+    [HS_A_OVERSHOOT] = {"overshoot", "step_at_s, max_pct, to_s",
+			"peak past the new setpoint, in % of the step"},
+    [HS_A_SSE] = {"steady_state_error", "step_at_s, max_pct, to_s",
+		  "mean error over the last 20 % of the step, in % of the setpoint"},
+    [HS_A_MAX_SPEED] = {"max_speed", "max_rpm, from_s, to_s",
+			"the speed never exceeds max_rpm (in the window)"},
+    [HS_A_MAX_CURRENT] = {"max_current", "max_A, from_s, to_s",
+			  "|current| never exceeds max_A (in the window)"},
+    [HS_A_OVERRUNS] = {"overruns", "max, min (0)",
+		       "deadline misses (overruns + skipped cycles) between min and max"},
+    [HS_A_SAFE_STATE] = {"safe_state",
+			 "fault, signal (duty | current_A | speed_rpm), below | above, within_ms",
+			 "after the fault starts, the signal gets below (above) the value within "
+			 "within_ms and stays there while the fault lasts"},
+    [HS_A_TIMEOUTS] = {"timeouts", "max", "command timeouts (watchdog) at most max"},
 };
 
 const char *hs_fault_kind_name(hs_fault_kind k)
@@ -80,14 +114,18 @@ void hs_scenario_list(FILE *f)
 	fprintf(f, "fault kinds ([fault NAME]: type, at_s, duration_s (optional), and):\n");
 	for (int k = 0; k < HS_F_COUNT; k++)
 		fprintf(f, "  %-18s %-16s %s\n", faults[k].name,
-			faults[k].param == P_PROB ? "p" : faults[k].param == P_VALUE ? faults[k].value_key : "-",
+			faults[k].param == P_PROB    ? "p"
+			: faults[k].param == P_VALUE ? faults[k].value_key
+						     : "-",
 			faults[k].doc);
 	fprintf(f, "\nevent kinds ([event NAME]: type, at_s, and):\n");
 	for (int k = 0; k < HS_E_COUNT; k++)
-		fprintf(f, "  %-18s %-16s %s\n", events[k].name, events[k].value_key, events[k].doc);
+		fprintf(f, "  %-18s %-16s %s\n", events[k].name, events[k].value_key,
+			events[k].doc);
 	fprintf(f, "\nassertion kinds ([assert NAME]: type, and):\n");
 	for (int k = 0; k < HS_A_COUNT; k++)
-		fprintf(f, "  %-18s %s\n      %s\n", asserts[k].name, asserts[k].keys, asserts[k].doc);
+		fprintf(f, "  %-18s %s\n      %s\n", asserts[k].name, asserts[k].keys,
+			asserts[k].doc);
 }
 
 /* Every key of the file, as read. */
@@ -114,8 +152,8 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 	}
 	for (int k = 0; k < c->n; k++)
 		if (!strcmp(c->kv[k].section, section) && !strcmp(c->kv[k].key, key))
-			return hs_fail(err, HS_ERR_PARSE, "[%s] %s: given twice (first on line %d)", section,
-				       key, c->kv[k].line);
+			return hs_fail(err, HS_ERR_PARSE, "[%s] %s: given twice (first on line %d)",
+				       section, key, c->kv[k].line);
 	kv *e = &c->kv[c->n++];
 	snprintf(e->section, sizeof e->section, "%s", section);
 	snprintf(e->key, sizeof e->key, "%s", key);
@@ -164,11 +202,12 @@ static hs_status num(ctx *x, const char *sec, const char *key, double def, doubl
 	}
 	double v;
 	if (hs_parse_double(e->value, &v))
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] %s = '%s': not a finite number", x->path,
-			       e->line, sec, key, e->value);
+		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] %s = '%s': not a finite number",
+			       x->path, e->line, sec, key, e->value);
 	if (v < lo || v > hi)
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] %s = %s: must be within [%g, %g]", x->path,
-			       e->line, sec, key, e->value, lo, hi);
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] %s = %s: must be within [%g, %g]", x->path, e->line,
+			       sec, key, e->value, lo, hi);
 	*out = v;
 	return HS_OK;
 }
@@ -181,8 +220,8 @@ static hs_status strkey(ctx *x, const char *sec, const char *key, const char *de
 	const char *v = e ? e->value : def;
 	size_t n = strlen(v);
 	if (n >= cap)
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] %s: longer than %zu characters", x->path,
-			       e ? e->line : 0, sec, key, cap - 1);
+		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] %s: longer than %zu characters",
+			       x->path, e ? e->line : 0, sec, key, cap - 1);
 	memcpy(dst, v, n + 1);
 	return HS_OK;
 }
@@ -210,8 +249,9 @@ static hs_status axis_key(ctx *x, const char *sec, const hs_scenario *s, unsigne
 	if (st)
 		return st;
 	if (v != floor(v) || v >= s->axes)
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] axis = %g: must be a whole number 0..%u "
-						      "(the scenario has axes = %u)",
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] axis = %g: must be a whole number 0..%u "
+			       "(the scenario has axes = %u)",
 			       x->path, find(x, sec, "axis")->line, sec, v, s->axes - 1, s->axes);
 	*axis = (unsigned)v;
 	return HS_OK;
@@ -239,8 +279,9 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	if ((st = num(x, S, "axes", 1, 1, HS_PROTO_MAX_AXES, &v)))
 		return st;
 	if (v != floor(v))
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [scenario] axes = %g: a whole number, 1..%u",
-			       x->path, find(x, S, "axes")->line, v, HS_PROTO_MAX_AXES);
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [scenario] axes = %g: a whole number, 1..%u", x->path,
+			       find(x, S, "axes")->line, v, HS_PROTO_MAX_AXES);
 	s->axes = (unsigned)v;
 	/* motor_K = FILE|PRESET: axis K runs another motor */
 	for (unsigned k = 0; k < HS_PROTO_MAX_AXES; k++) {
@@ -250,8 +291,9 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		if (!mk)
 			continue;
 		if (k >= s->axes)
-			return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [scenario] %s: axis %u, but axes = %u",
-				       x->path, mk->line, key, k, s->axes);
+			return hs_fail(x->err, HS_ERR_INVALID,
+				       "%s:%d: [scenario] %s: axis %u, but axes = %u", x->path,
+				       mk->line, key, k, s->axes);
 		if ((st = strkey(x, S, key, "", motor, sizeof motor)))
 			return st;
 		resolve_motor(s, motor, s->axis_motor[k], sizeof s->axis_motor[k]);
@@ -270,12 +312,16 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	kv *e = find(x, S, "solver");
 	s->solver = HS_SOLVER_ZOH;
 	if (e && hs_solver_from_name(e->value, &s->solver))
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [scenario] solver = '%s': must be zoh, "
-						      "backward-euler or euler", x->path, e->line, e->value);
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [scenario] solver = '%s': must be zoh, "
+			       "backward-euler or euler",
+			       x->path, e->line, e->value);
 	e = find(x, S, "mode");
 	if (e && strcmp(e->value, "lockstep") && strcmp(e->value, "realtime"))
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [scenario] mode = '%s': must be lockstep or "
-						      "realtime", x->path, e->line, e->value);
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [scenario] mode = '%s': must be lockstep or "
+			       "realtime",
+			       x->path, e->line, e->value);
 	s->realtime = e && !strcmp(e->value, "realtime");
 	e = find(x, S, "overrun");
 	s->overrun = 0;
@@ -288,8 +334,10 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		else if (!strcmp(e->value, "stop"))
 			pol = HS_OVERRUN_STOP;
 		else
-			return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [scenario] overrun = '%s': must be count, "
-							      "hold or stop", x->path, e->line, e->value);
+			return hs_fail(x->err, HS_ERR_INVALID,
+				       "%s:%d: [scenario] overrun = '%s': must be count, "
+				       "hold or stop",
+				       x->path, e->line, e->value);
 		s->overrun = (int)pol;
 	}
 	if ((st = strkey(x, S, "link", "udp:127.0.0.1:0", s->link, sizeof s->link)))
@@ -305,21 +353,23 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	else if (!strcmp(kind, "external"))
 		s->ecu = HS_ECU_EXTERNAL;
 	else
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [ecu] kind = '%s': must be reference, command or "
-						      "external", x->path, e->line, kind);
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [ecu] kind = '%s': must be reference, command or "
+			       "external",
+			       x->path, e->line, kind);
 	if ((st = strkey(x, E, "setpoint", "0=0", s->setpoint, sizeof s->setpoint)) ||
 	    (st = strkey(x, E, "args", "", s->ecu_args, sizeof s->ecu_args)) ||
 	    (st = strkey(x, E, "command", "", s->ecu_command, sizeof s->ecu_command)))
 		return st;
 	if (s->ecu == HS_ECU_COMMAND && !s->ecu_command[0])
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [ecu] kind = command needs command = ...", x->path,
-			       e->line);
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [ecu] kind = command needs command = ...", x->path, e->line);
 	hs_profile p;
 	hs_err pe;
 	if (hs_profile_parse(s->setpoint, &p, &pe)) {
 		kv *sp = find(x, E, "setpoint");
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [ecu] setpoint: %s", x->path, sp ? sp->line : 0,
-			       pe.msg);
+		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [ecu] setpoint: %s", x->path,
+			       sp ? sp->line : 0, pe.msg);
 	}
 	hs_profile_free(&p);
 	return HS_OK;
@@ -332,12 +382,13 @@ static hs_status section_start(ctx *x, const char *sec, const char *what, int co
 {
 	*line = section_line(x, sec);
 	if (count == HS_SCN_MAX)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: more than %d %ss", x->path, *line, HS_SCN_MAX,
-			       what);
+		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: more than %d %ss", x->path, *line,
+			       HS_SCN_MAX, what);
 	*type = find(x, sec, "type");
 	if (!*type)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: missing key type (see hilsim test --list)",
-			       x->path, *line, sec);
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [%s]: missing key type (see hilsim test --list)", x->path,
+			       *line, sec);
 	return HS_OK;
 }
 
@@ -356,17 +407,21 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 	while (k < HS_F_COUNT && strcmp(faults[k].name, t->value))
 		k++;
 	if (k == HS_F_COUNT)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown fault (hilsim test --list "
-						    "shows the kinds)", x->path, t->line, sec, t->value);
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [%s] type = '%s': unknown fault (hilsim test --list "
+			       "shows the kinds)",
+			       x->path, t->line, sec, t->value);
 	f->kind = (hs_fault_kind)k;
-	if ((st = num(x, sec, "at_s", NAN, 0, 1e9, &f->at_s)) || (st = axis_key(x, sec, s, &f->axis)))
+	if ((st = num(x, sec, "at_s", NAN, 0, 1e9, &f->at_s)) ||
+	    (st = axis_key(x, sec, s, &f->axis)))
 		return st;
 	kv *d = find(x, sec, "duration_s");
 	f->duration_s = f->kind == HS_F_LOAD_IMPULSE ? 0.01 : INFINITY;
 	if (d) {
 		if (hs_parse_double(d->value, &f->duration_s) || f->duration_s <= 0)
-			return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] duration_s = %s: must be a number > 0",
-				       x->path, d->line, sec, d->value);
+			return hs_fail(x->err, HS_ERR_INVALID,
+				       "%s:%d: [%s] duration_s = %s: must be a number > 0", x->path,
+				       d->line, sec, d->value);
 	}
 	if (faults[k].param == P_PROB && (st = num(x, sec, "p", NAN, 0, 1, &f->p)))
 		return st;
@@ -378,13 +433,17 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 		hs_fault *o = &s->fault[j];
 		if (faults[o->kind].group != faults[k].group || o->axis != f->axis)
 			continue;
-		if (f->at_s < o->at_s + o->duration_s - 1e-9 && o->at_s < f->at_s + f->duration_s - 1e-9)
+		if (f->at_s < o->at_s + o->duration_s - 1e-9 &&
+		    o->at_s < f->at_s + f->duration_s - 1e-9)
 			return hs_fail(x->err, HS_ERR_INVALID,
-				       "%s:%d: [%s] (%s) overlaps [fault %s] (%s, line %d): both drive the %s; "
+				       "%s:%d: [%s] (%s) overlaps [fault %s] (%s, line %d): both "
+				       "drive the %s; "
 				       "give them disjoint windows",
-				       x->path, f->line, sec, faults[k].name, o->name, faults[o->kind].name, o->line,
-				       faults[k].group == 1 ? "actuator" : faults[k].group == 2 ? "encoder count"
-								      : "motor parameters");
+				       x->path, f->line, sec, faults[k].name, o->name,
+				       faults[o->kind].name, o->line,
+				       faults[k].group == 1   ? "actuator"
+				       : faults[k].group == 2 ? "encoder count"
+							      : "motor parameters");
 	}
 	s->n_faults++;
 	return HS_OK;
@@ -405,7 +464,8 @@ static hs_status parse_event(ctx *x, const char *sec, const char *name, hs_scena
 	while (k < HS_E_COUNT && strcmp(events[k].name, t->value))
 		k++;
 	if (k == HS_E_COUNT)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown event (hilsim test --list)",
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [%s] type = '%s': unknown event (hilsim test --list)",
 			       x->path, t->line, sec, t->value);
 	e->kind = (hs_event_kind)k;
 	if ((st = num(x, sec, "at_s", events[k].needs_at ? NAN : 0.0, 0, 1e9, &e->at_s)) ||
@@ -414,18 +474,21 @@ static hs_status parse_event(ctx *x, const char *sec, const char *name, hs_scena
 	if (e->kind == HS_E_LOAD_TABLE) {
 		kv *fk = find(x, sec, "file");
 		if (!fk)
-			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: missing key file", x->path, e->line, sec);
+			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: missing key file",
+				       x->path, e->line, sec);
 		char p[1024];
 		snprintf(p, sizeof p, "%s%s%s", fk->value[0] == '/' ? "" : s->dir,
 			 fk->value[0] == '/' ? "" : "/", fk->value);
 		hs_err pe;
 		if (hs_profile_load_csv(p, "t_s", "load_Nm", &e->table, &pe))
-			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] file: %s", x->path, fk->line, sec, pe.msg);
+			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] file: %s", x->path,
+				       fk->line, sec, pe.msg);
 	} else if ((st = num(x, sec, events[k].value_key, NAN, -1e6, 1e6, &e->value))) {
 		return st;
 	}
 	if (e->kind == HS_E_VBAT && e->value <= 0)
-		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] value_V: must be > 0", x->path, e->line, sec);
+		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] value_V: must be > 0", x->path,
+			       e->line, sec);
 	s->n_events++;
 	return HS_OK;
 }
@@ -445,8 +508,10 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 	while (k < HS_A_COUNT && strcmp(asserts[k].name, t->value))
 		k++;
 	if (k == HS_A_COUNT)
-		return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] type = '%s': unknown assertion (hilsim test "
-						    "--list)", x->path, t->line, sec, t->value);
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [%s] type = '%s': unknown assertion (hilsim test "
+			       "--list)",
+			       x->path, t->line, sec, t->value);
 	a->kind = (hs_assert_kind)k;
 	if ((st = axis_key(x, sec, s, &a->axis)))
 		return st;
@@ -470,35 +535,43 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 		break;
 	case HS_A_MAX_SPEED:
 	case HS_A_MAX_CURRENT:
-		if ((st = num(x, sec, a->kind == HS_A_MAX_SPEED ? "max_rpm" : "max_A", NAN, -1e9, 1e9, &a->max)) ||
+		if ((st = num(x, sec, a->kind == HS_A_MAX_SPEED ? "max_rpm" : "max_A", NAN, -1e9,
+			      1e9, &a->max)) ||
 		    (st = num(x, sec, "from_s", 0, 0, 1e9, &a->from_s)) ||
 		    (st = num(x, sec, "to_s", INFINITY, 0, INFINITY, &a->to_s)))
 			return st;
 		break;
 	case HS_A_OVERRUNS:
 	case HS_A_TIMEOUTS:
-		if ((st = num(x, sec, "max", NAN, 0, 1e18, &a->max)) || (st = num(x, sec, "min", 0, 0, 1e18, &a->min)))
+		if ((st = num(x, sec, "max", NAN, 0, 1e18, &a->max)) ||
+		    (st = num(x, sec, "min", 0, 0, 1e18, &a->min)))
 			return st;
 		break;
 	case HS_A_SAFE_STATE: {
 		kv *fk = find(x, sec, "fault");
 		if (!fk)
-			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: missing key fault", x->path, a->line, sec);
+			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: missing key fault",
+				       x->path, a->line, sec);
 		a->fault = -1;
 		for (int j = 0; j < s->n_faults; j++)
 			if (!strcmp(s->fault[j].name, fk->value))
 				a->fault = j;
 		if (a->fault < 0)
-			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s] fault = '%s': no [fault %s] in this file",
+			return hs_fail(x->err, HS_ERR_PARSE,
+				       "%s:%d: [%s] fault = '%s': no [fault %s] in this file",
 				       x->path, fk->line, sec, fk->value, fk->value);
 		if ((st = strkey(x, sec, "signal", "duty", a->signal, sizeof a->signal)))
 			return st;
-		if (strcmp(a->signal, "duty") && strcmp(a->signal, "current_A") && strcmp(a->signal, "speed_rpm"))
-			return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] signal = '%s': must be duty, current_A "
-							      "or speed_rpm", x->path, a->line, sec, a->signal);
+		if (strcmp(a->signal, "duty") && strcmp(a->signal, "current_A") &&
+		    strcmp(a->signal, "speed_rpm"))
+			return hs_fail(x->err, HS_ERR_INVALID,
+				       "%s:%d: [%s] signal = '%s': must be duty, current_A "
+				       "or speed_rpm",
+				       x->path, a->line, sec, a->signal);
 		kv *b = find(x, sec, "below"), *ab = find(x, sec, "above");
 		if (!!b == !!ab)
-			return hs_fail(x->err, HS_ERR_PARSE, "%s:%d: [%s]: give exactly one of below = or above =",
+			return hs_fail(x->err, HS_ERR_PARSE,
+				       "%s:%d: [%s]: give exactly one of below = or above =",
 				       x->path, a->line, sec);
 		a->below = b != NULL;
 		if ((st = num(x, sec, b ? "below" : "above", NAN, -1e9, 1e9, &a->threshold)) ||
@@ -506,8 +579,7 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 			return st;
 		break;
 	}
-	default:
-		break;
+	default: break;
 	}
 	s->n_asserts++;
 	return HS_OK;
@@ -548,22 +620,25 @@ hs_status hs_scenario_load(const char *path, hs_scenario *s, hs_err *err)
 			else if (pass == 2 && tl == 6 && !strncmp(sec, "assert", 6))
 				st = parse_assert(&x, sec, name, s);
 			else if (pass == 0 && strcmp(sec, "scenario") && strcmp(sec, "ecu") &&
-				 !(tl == 5 && !strncmp(sec, "fault", 5)) && !(tl == 5 && !strncmp(sec, "event", 5)) &&
+				 !(tl == 5 && !strncmp(sec, "fault", 5)) &&
+				 !(tl == 5 && !strncmp(sec, "event", 5)) &&
 				 !(tl == 6 && !strncmp(sec, "assert", 6)))
 				st = hs_fail(err, HS_ERR_PARSE,
-					     "%s:%d: [%s]: unknown section (expected [scenario], [ecu], [fault NAME], "
+					     "%s:%d: [%s]: unknown section (expected [scenario], "
+					     "[ecu], [fault NAME], "
 					     "[event NAME] or [assert NAME])",
 					     path, c.kv[k].section_line, sec);
 			if (!st && (tl == 5 || tl == 6) && !sp)
-				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s]: give it a name, as in [%s NAME]", path,
+				st = hs_fail(err, HS_ERR_PARSE,
+					     "%s:%d: [%s]: give it a name, as in [%s NAME]", path,
 					     c.kv[k].section_line, sec, sec);
 		}
 	}
 	/* nothing silently ignored: every key must have been read */
 	for (int k = 0; !st && k < c.n; k++)
 		if (!c.kv[k].used)
-			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s] %s = %s: unknown key", path, c.kv[k].line,
-				     c.kv[k].section, c.kv[k].key, c.kv[k].value);
+			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s] %s = %s: unknown key", path,
+				     c.kv[k].line, c.kv[k].section, c.kv[k].key, c.kv[k].value);
 	free(c.kv);
 	if (st)
 		hs_scenario_free(s);

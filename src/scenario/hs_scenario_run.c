@@ -130,7 +130,8 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 	int n = 0;
 	if (s->ecu == HS_ECU_REFERENCE) {
 		if (access(exe, X_OK) != 0) {
-			snprintf(why, why_len, "the reference ECU %.300s: %s", exe, strerror(errno));
+			snprintf(why, why_len, "the reference ECU %.300s: %s", exe,
+				 strerror(errno));
 			return -1;
 		}
 		argv[n++] = exe;
@@ -261,7 +262,8 @@ static void judge(const hs_scenario *s, hs_scenario_result *out)
 		hs_assert_result *ar = &out->assertion[k];
 		if (!buf || !have_sp) {
 			*ar = (hs_assert_result){.pass = false, .measured = NAN};
-			snprintf(ar->detail, sizeof ar->detail, "%.200s", buf ? perr.msg : "out of memory");
+			snprintf(ar->detail, sizeof ar->detail, "%.200s",
+				 buf ? perr.msg : "out of memory");
 		} else {
 			double *t = buf, *rpm = buf + n, *du = buf + 2 * n, *cur = buf + 3 * n;
 			size_t m = 0;
@@ -275,7 +277,8 @@ static void judge(const hs_scenario *s, hs_scenario_result *out)
 				cur[m] = row->s.current_A;
 				m++;
 			}
-			hs_assert_eval(s, a, t, rpm, du, cur, m, &sp, out->offset_s, &out->counts, ar);
+			hs_assert_eval(s, a, t, rpm, du, cur, m, &sp, out->offset_s, &out->counts,
+				       ar);
 		}
 		out->n_failed += !ar->pass;
 	}
@@ -307,10 +310,11 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 				       s->axis_motor[k][0] ? " (an axis's motor_K)" : "", err->msg);
 	}
 	if (s->ecu == HS_ECU_REFERENCE && axes > 1)
-		return hs_fail(err, HS_ERR_INVALID,
-			       "%s: [scenario] axes = %u with [ecu] kind = reference: the reference ECU "
-			       "drives one axis; use kind = command or external for more",
-			       s->path, axes);
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "%s: [scenario] axes = %u with [ecu] kind = reference: the reference ECU "
+		    "drives one axis; use kind = command or external for more",
+		    s->path, axes);
 
 	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
 	const char *dir = opts ? opts->out_dir : NULL;
@@ -322,7 +326,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		unlink(ecu_log);
 		tf = fopen(trace_path, "w");
 		if (!tf)
-			return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", trace_path, strerror(errno));
+			return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", trace_path,
+				       strerror(errno));
 		hs_trace_csv_init(&tr.csv, tf, HS_TRACE_COLS_HIL);
 		tr.to_file = true;
 	}
@@ -385,7 +390,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			hs_engine_drain(e, NULL, NULL);
 			hs_hil_trace_drain(h);
 			if (ecu > 0 && waitpid(ecu, &out->ecu_exit, WNOHANG) == ecu) {
-				out->ecu_exit = WIFEXITED(out->ecu_exit) ? WEXITSTATUS(out->ecu_exit) : -1;
+				out->ecu_exit =
+				    WIFEXITED(out->ecu_exit) ? WEXITSTATUS(out->ecu_exit) : -1;
 				ecu = -2; /* reaped: the run goes on to its end */
 			}
 			if (now_s() - shown > 0.25) {
@@ -418,7 +424,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 				hs_hil_counts_get(h, &hc);
 				if (hc.steps == 0) { /* it died before its first command */
 					snprintf(out->error, sizeof out->error,
-						 "the ECU exited with %d before sending a command", out->ecu_exit);
+						 "the ECU exited with %d before sending a command",
+						 out->ecu_exit);
 					hs_hil_stop(h);
 				}
 			}
@@ -435,7 +442,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			pthread_join(th, NULL);
 			if (job.st == HS_ERR_TIMEOUT && !out->error[0])
 				snprintf(out->error, sizeof out->error,
-					 "no command from the ECU within %d s", START_TIMEOUT_MS / 1000);
+					 "no command from the ECU within %d s",
+					 START_TIMEOUT_MS / 1000);
 		}
 	}
 	if (ecu > 0)
@@ -456,7 +464,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	if (!out->error[0] && tr.oom)
 		snprintf(out->error, sizeof out->error, "out of memory for the trace rows");
 	if (!out->error[0] && hc.trace_dropped)
-		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", hc.trace_dropped);
+		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost",
+			 hc.trace_dropped);
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
 	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir) {

@@ -7,8 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "hs_parse.h"
 #include "hs_csv.h"
+#include "hs_parse.h"
 
 typedef struct ctx {
 	const char *path;
@@ -61,7 +61,8 @@ static void on_field(void *s, size_t len, void *data)
 	}
 	double v;
 	if (hs_parse_double(cell, &v)) {
-		fail(c, HS_ERR_PARSE, "column %s: '%s' is not a finite number", t->names[c->field], cell);
+		fail(c, HS_ERR_PARSE, "column %s: '%s' is not a finite number", t->names[c->field],
+		     cell);
 		return;
 	}
 	t->v[t->nrows * t->ncols + c->field] = v;
@@ -129,12 +130,14 @@ hs_status hs_csv_read(const char *path, hs_csv *out, hs_err *err)
 	while (!c.st && (n = getline(&buf, &cap, f)) >= 0) {
 		c.line++;
 		size_t k = 0;
-		while (k < (size_t)n && (buf[k] == ' ' || buf[k] == '\t' || buf[k] == '\r' || buf[k] == '\n'))
+		while (k < (size_t)n &&
+		       (buf[k] == ' ' || buf[k] == '\t' || buf[k] == '\r' || buf[k] == '\n'))
 			k++;
 		if (k == (size_t)n || buf[k] == '#')
 			continue;
 		if (csv_parse(&p, buf, (size_t)n, on_field, on_row, &c) != (size_t)n && !c.st)
-			fail(&c, HS_ERR_PARSE, "malformed CSV: %s%s", csv_strerror(csv_error(&p)), "");
+			fail(&c, HS_ERR_PARSE, "malformed CSV: %s%s", csv_strerror(csv_error(&p)),
+			     "");
 	}
 	if (!c.st)
 		csv_fini(&p, on_field, on_row, &c);

@@ -4,8 +4,8 @@
 
 #include "hs_parse.h"
 
-#include "hs_csv.h"
 #include "hilsim/profile.h"
+#include "hs_csv.h"
 
 hs_status hs_profile_load_csv(const char *path, const char *time_col, const char *value_col,
 			      hs_profile *out, hs_err *err)
@@ -15,10 +15,11 @@ hs_status hs_profile_load_csv(const char *path, const char *time_col, const char
 	hs_status st = hs_csv_read(path, &t, err);
 	if (st)
 		return st;
-	int ct = hs_csv_col(&t, time_col), cv = hs_csv_col(&t, value_col), cr = hs_csv_col(&t, "ramp");
+	int ct = hs_csv_col(&t, time_col), cv = hs_csv_col(&t, value_col),
+	    cr = hs_csv_col(&t, "ramp");
 	if (ct < 0 || cv < 0) {
-		st = hs_fail(err, HS_ERR_PARSE, "%s:1: missing column '%s' (header needs %s,%s)", path,
-			     ct < 0 ? time_col : value_col, time_col, value_col);
+		st = hs_fail(err, HS_ERR_PARSE, "%s:1: missing column '%s' (header needs %s,%s)",
+			     path, ct < 0 ? time_col : value_col, time_col, value_col);
 		goto out;
 	}
 	if (t.nrows == 0) {
@@ -36,8 +37,8 @@ hs_status hs_profile_load_csv(const char *path, const char *time_col, const char
 		double tr = hs_csv_at(&t, r, (size_t)ct);
 		if (tr < 0.0 || (r > 0 && tr <= out->t_s[r - 1])) {
 			st = hs_fail(err, HS_ERR_PARSE,
-				     "%s:%d: %s = %g: times must be >= 0 and strictly increasing", path,
-				     t.line[r], time_col, tr);
+				     "%s:%d: %s = %g: times must be >= 0 and strictly increasing",
+				     path, t.line[r], time_col, tr);
 			goto out;
 		}
 		out->t_s[r] = tr;
@@ -72,7 +73,8 @@ hs_status hs_profile_parse(const char *list, hs_profile *out, hs_err *err)
 		char *sep = strpbrk(tok, "=~");
 		double tv, vv;
 		if (!sep) {
-			st = hs_fail(err, HS_ERR_PARSE, "profile point '%s': expected T=VALUE or T~VALUE", tok);
+			st = hs_fail(err, HS_ERR_PARSE,
+				     "profile point '%s': expected T=VALUE or T~VALUE", tok);
 			goto out;
 		}
 		bool ramp = *sep == '~';
@@ -80,13 +82,16 @@ hs_status hs_profile_parse(const char *list, hs_profile *out, hs_err *err)
 		while (*tok == ' ')
 			tok++;
 		if (hs_parse_double(tok, &tv) || hs_parse_double(sep + 1, &vv)) {
-			st = hs_fail(err, HS_ERR_PARSE, "profile point '%s%c%s': time and value must be numbers",
-				     tok, ramp ? '~' : '=', sep + 1);
+			st = hs_fail(err, HS_ERR_PARSE,
+				     "profile point '%s%c%s': time and value must be numbers", tok,
+				     ramp ? '~' : '=', sep + 1);
 			goto out;
 		}
 		if (tv < 0.0 || (out->n > 0 && tv <= out->t_s[out->n - 1])) {
-			st = hs_fail(err, HS_ERR_PARSE,
-				     "profile point at t = %g s: times must be >= 0 and strictly increasing", tv);
+			st = hs_fail(
+			    err, HS_ERR_PARSE,
+			    "profile point at t = %g s: times must be >= 0 and strictly increasing",
+			    tv);
 			goto out;
 		}
 		out->t_s[out->n] = tv;

@@ -54,7 +54,8 @@ static uint16_t get16(const uint8_t *p)
 
 static uint32_t get32(const uint8_t *p)
 {
-	return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+	return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
+	       ((uint32_t)p[3] << 24);
 }
 
 static uint64_t get64(const uint8_t *p)
@@ -73,8 +74,8 @@ static float getf32(const uint8_t *p)
 const char *hs_reject_name(hs_reject r)
 {
 	static const char *const names[HS_REJ_COUNT] = {
-		"none", "short", "long", "bad_magic", "bad_crc", "version", "unknown_type",
-		"bad_axes", "bad_duty", "peer", "framing"};
+	    "none",         "short",    "long",     "bad_magic", "bad_crc", "version",
+	    "unknown_type", "bad_axes", "bad_duty", "peer",      "framing"};
 	return r < HS_REJ_COUNT ? names[r] : "?";
 }
 

@@ -6,8 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "hilsim/proto.h"
 #include "hilsim/cobs.h"
+#include "hilsim/proto.h"
 
 static void must(int cond)
 {
