@@ -52,6 +52,8 @@ static void usage(FILE *f)
 	    "      --ki K             integral gain, duty per rad (default 0.168)\n"
 	    "      --kd K             derivative gain, duty per rad/s^2 (default 0)\n"
 	    "      --lpf-hz F         speed filter cut-off (default 150)\n"
+	    "      --axes N           drive N axes, one controller each, all on the same\n"
+	    "                         setpoint (default 1; --log shows axis 0)\n"
 	    "      --cpr N            encoder counts per revolution (default 2000)\n"
 	    "      --counter-bits N   encoder counter width 16, 32, 64 (default 32)\n"
 	    "      --bipolar          duty range -1..1 (default 0..1)\n"
@@ -78,7 +80,7 @@ static void usage(FILE *f)
 typedef struct ecu_opts {
 	const char *link, *setpoint, *setpoint_file, *log, *reply_log;
 	double period_s, duration_s, kp, ki, kd, lpf_hz, stall_ms, current_limit_A;
-	unsigned cpr, bits;
+	unsigned cpr, bits, axes;
 	bool bipolar, lockstep, quiet;
 	int timeout_ms, priority;
 } ecu_opts;
@@ -119,6 +121,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		O_LOG,
 		O_RLOG,
 		O_STALL,
+		O_AXES,
 		O_ILIM,
 		O_HELP
 	};
@@ -139,6 +142,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 					      {"log", required_argument, 0, O_LOG},
 					      {"reply-log", required_argument, 0, O_RLOG},
 					      {"stall-ms", required_argument, 0, O_STALL},
+					      {"axes", required_argument, 0, O_AXES},
 					      {"current-limit", required_argument, 0, O_ILIM},
 					      {"priority", required_argument, 0, 'p'},
 					      {"quiet", no_argument, 0, 'q'},
@@ -153,6 +157,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			.kd = 0.0,
 			.lpf_hz = 150,
 			.cpr = 2000,
+			.axes = 1,
 			.bits = 32,
 			.timeout_ms = 1000};
 	double v;
@@ -186,6 +191,14 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		case O_LPF:
 			if (!num("--lpf-hz", optarg, 0.1, 1e6, &o->lpf_hz))
 				return -1;
+			break;
+		case O_AXES:
+			if (!num("--axes", optarg, 1, HS_PROTO_MAX_AXES, &v) || v != floor(v)) {
+				fprintf(stderr, "hilsim-ecu: --axes '%s': a whole number 1..%u\n",
+					optarg, HS_PROTO_MAX_AXES);
+				return -1;
+			}
+			o->axes = (unsigned)v;
 			break;
 		case O_CPR:
 			if (!num("--cpr", optarg, 4, 4e9, &v))
@@ -267,6 +280,17 @@ static double pid_update(pid *c, double sp, double meas, double dt)
 	return u;
 }
 
+/* One axis's controller: speed estimate, PID, stall and current watch. */
+typedef struct axis_ctl {
+	pid c;
+	double speed_f;     /* filtered speed estimate, rad/s */
+	int64_t prev_count; /* count in the previous reply */
+	bool stall_fault;
+	double still_s; /* how long the count has not moved */
+	double current; /* telemetry current, A */
+	int64_t still_count;
+} axis_ctl;
+
 static void hex_line(FILE *f, const uint8_t *p, size_t n)
 {
 	for (size_t k = 0; k < n; k++)
@@ -320,18 +344,20 @@ int main(int argc, char **argv)
 			fprintf(stderr, "hilsim-ecu: mlockall: %s\n", strerror(errno));
 	}
 
-	pid c = {.kp = o.kp, .ki = o.ki, .kd = o.kd, .lo = o.bipolar ? -1.0 : 0.0, .hi = 1.0};
+	axis_ctl ax[HS_PROTO_MAX_AXES];
+	for (unsigned a = 0; a < o.axes; a++)
+		ax[a] = (axis_ctl){.c = {.kp = o.kp,
+					 .ki = o.ki,
+					 .kd = o.kd,
+					 .lo = o.bipolar ? -1.0 : 0.0,
+					 .hi = 1.0}};
 	const double alpha = 1.0 - exp(-HS_TWO_PI * o.lpf_hz * o.period_s);
 	const uint64_t n_cycles = (uint64_t)llround(o.duration_s / o.period_s);
-	double duty = 0.0, speed_f = 0.0;
+	double duty[HS_PROTO_MAX_AXES] = {0};
 	bool have_prev = false;
-	int64_t prev_count = 0;
 	uint64_t prev_sim_ns = 0, got_replies = 0, missed_replies = 0;
 	uint8_t status = 0, status_seen = 0;
 	size_t sp_cursor = 0;
-	bool stall_fault = false;
-	double still_s = 0.0, current = 0.0;
-	int64_t still_count = 0;
 	hs_reply r;
 	struct timespec next;
 	clock_gettime(CLOCK_MONOTONIC, &next);
@@ -342,7 +368,7 @@ int main(int argc, char **argv)
 		if (o.lockstep) {
 			/* the command for this step went out last iteration (or now, k = 0) */
 			if (k == 0)
-				hs_ecu_send(ecu, &duty, 1, 1, NULL);
+				hs_ecu_send(ecu, duty, o.axes, 1, NULL);
 			hs_status rs = hs_ecu_recv(ecu, &r, o.timeout_ms, &err);
 			if (rs == HS_ERR_PROTO) {
 				fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
@@ -386,55 +412,63 @@ int main(int argc, char **argv)
 				const uint8_t *raw = hs_ecu_last_frame(ecu, &len);
 				hex_line(rlog, raw, len);
 			}
-			if (have_prev && r.sim_time_ns > prev_sim_ns) {
-				double dt = (double)(r.sim_time_ns - prev_sim_ns) * 1e-9;
-				double w =
-				    (double)count_delta(r.axis[0].count, prev_count, o.bits) *
-				    HS_TWO_PI / ((double)o.cpr * dt);
-				speed_f += alpha * (w - speed_f);
+			for (unsigned a = 0; a < o.axes && a < r.n_axes; a++) {
+				axis_ctl *x = &ax[a];
+				if (have_prev && r.sim_time_ns > prev_sim_ns) {
+					double dt = (double)(r.sim_time_ns - prev_sim_ns) * 1e-9;
+					double w = (double)count_delta(r.axis[a].count,
+								       x->prev_count, o.bits) *
+						   HS_TWO_PI / ((double)o.cpr * dt);
+					x->speed_f += alpha * (w - x->speed_f);
+				}
+				/* stall detection: how long the count has not moved */
+				if (r.axis[a].count != x->still_count || !have_prev) {
+					x->still_count = r.axis[a].count;
+					x->still_s = 0.0;
+				}
+				if (r.reply_flags & HS_REPLY_TELEMETRY)
+					x->current = r.axis[a].current_A;
+				x->prev_count = r.axis[a].count;
 			}
-			/* stall detection: how long the count has not moved */
-			if (r.axis[0].count != still_count || !have_prev) {
-				still_count = r.axis[0].count;
-				still_s = 0.0;
-			}
-			if (r.reply_flags & HS_REPLY_TELEMETRY)
-				current = r.axis[0].current_A;
-			prev_count = r.axis[0].count;
 			prev_sim_ns = r.sim_time_ns;
 			have_prev = true;
 		}
-		still_s += o.period_s;
-		if (o.stall_ms > 0 && fabs(duty) > 0.1 && still_s * 1e3 >= o.stall_ms &&
-		    !stall_fault) {
-			stall_fault = true;
-			if (!o.quiet)
-				fprintf(stderr,
-					"hilsim-ecu: t = %.3f s: encoder stalled for %.0f ms at "
-					"duty %.2f: "
-					"fault latched, duty 0\n",
-					t, still_s * 1e3, duty);
-		}
 		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
 		double sp_rad_s = sp_rpm * HS_TWO_PI / 60.0;
-		/* current limit: over it, lower the controller's output limit in
-		 * proportion, so its anti-windup holds the integrator; under it,
-		 * let the limit recover by 1 % of the range a period */
-		if (o.current_limit_A > 0) {
-			double hi = fabs(current) > o.current_limit_A
-					? fabs(duty) * o.current_limit_A / fabs(current)
-					: fmin(1.0, c.hi + 0.01);
-			c.hi = hi;
-			c.lo = o.bipolar ? -hi : 0.0;
+		for (unsigned a = 0; a < o.axes; a++) {
+			axis_ctl *x = &ax[a];
+			x->still_s += o.period_s;
+			if (o.stall_ms > 0 && fabs(duty[a]) > 0.1 &&
+			    x->still_s * 1e3 >= o.stall_ms && !x->stall_fault) {
+				x->stall_fault = true;
+				if (!o.quiet)
+					fprintf(
+					    stderr,
+					    "hilsim-ecu: t = %.3f s: axis %u: encoder stalled for "
+					    "%.0f ms at duty %.2f: fault latched, duty 0\n",
+					    t, a, x->still_s * 1e3, duty[a]);
+			}
+			/* current limit: over it, lower the controller's output limit in
+			 * proportion, so its anti-windup holds the integrator; under it,
+			 * let the limit recover by 1 % of the range a period */
+			if (o.current_limit_A > 0) {
+				double hi =
+				    fabs(x->current) > o.current_limit_A
+					? fabs(duty[a]) * o.current_limit_A / fabs(x->current)
+					: fmin(1.0, x->c.hi + 0.01);
+				x->c.hi = hi;
+				x->c.lo = o.bipolar ? -hi : 0.0;
+			}
+			duty[a] = k == n_cycles || x->stall_fault
+				      ? 0.0
+				      : pid_update(&x->c, sp_rad_s, x->speed_f, o.period_s);
 		}
-		duty = k == n_cycles || stall_fault ? 0.0
-						    : pid_update(&c, sp_rad_s, speed_f, o.period_s);
-		hs_ecu_send(ecu, &duty, 1, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
+		hs_ecu_send(ecu, duty, o.axes, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
 		if (log)
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,
 				have_prev ? (double)prev_sim_ns * 1e-9 : -1.0, sp_rpm,
-				speed_f * 60.0 / HS_TWO_PI, duty, have_prev ? prev_count : 0,
-				status);
+				ax[0].speed_f * 60.0 / HS_TWO_PI, duty[0],
+				have_prev ? ax[0].prev_count : 0, status);
 	}
 	if (o.lockstep) /* the answer to the final zero-duty command */
 		hs_ecu_recv(ecu, &r, o.timeout_ms, &err);

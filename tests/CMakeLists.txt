@@ -19,6 +19,8 @@ hs_test(test_ring_stats)
 hs_test(test_proto)
 hs_test(test_link)
 hs_test(test_scenario)
+target_compile_definitions(test_scenario PRIVATE HS_ECU_EXE="$<TARGET_FILE:hilsim_ecu>")
+add_dependencies(test_scenario hilsim_ecu)
 hs_test(test_ident)
 
 # Command-line behaviour, run against the built binary.

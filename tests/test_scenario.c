@@ -483,6 +483,108 @@ static void test_message_faults_loss_delay_corruption_repetition_order(void **st
 	hs_link_free(l);
 }
 
+/* ---- hs_scenario_run: the library runs a scenario end to end ---- */
+
+static hs_scenario load_example(const char *rel)
+{
+	char path[1024];
+	snprintf(path, sizeof path, "%s/%s", HS_SOURCE_DIR, rel);
+	hs_scenario sc;
+	hs_err e;
+	if (hs_scenario_load(path, &sc, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	return sc;
+}
+
+/* step-load against the reference ECU, in lockstep, with no files: every
+ * assertion passes, and the rows in memory cover t = 0 .. duration, one
+ * per step. */
+static void test_scenario_run_judges_rows_in_memory(void **state)
+{
+	(void)state;
+	hs_scenario sc = load_example("examples/scenarios/step-load.ini");
+	hs_scenario_opts o = {.ecu_exe = HS_ECU_EXE};
+	hs_scenario_result r;
+	hs_err e;
+	if (hs_scenario_run(&sc, &o, &r, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	if (!r.ran)
+		fail_msg("%s", r.error);
+	assert_int_equal(r.n_failed, 0);
+	for (int k = 0; k < sc.n_asserts; k++)
+		assert_true(r.assertion[k].pass);
+	assert_int_equal(r.steps, 1001); /* duration 1 s at 1 ms, t = 0 .. 1 inclusive */
+	assert_int_equal(r.n_rows, 1001);
+	assert_true(r.rows[0].t_s == 0.0);
+	assert_close(r.rows[r.n_rows - 1].t_s, 1.0, 1e-12);
+	assert_int_equal(r.ecu_exit, 0);
+	hs_scenario_result_free(&r);
+	hs_scenario_free(&sc);
+}
+
+/* The scenario that must fail fails one assertion (the overshoot), and
+ * the other passes. */
+static void test_scenario_run_reports_a_failing_assertion(void **state)
+{
+	(void)state;
+	hs_scenario sc = load_example("tests/scenarios/fails-on-purpose.ini");
+	hs_scenario_opts o = {.ecu_exe = HS_ECU_EXE};
+	hs_scenario_result r;
+	hs_err e;
+	assert_int_equal(hs_scenario_run(&sc, &o, &r, &e), HS_OK);
+	assert_true(r.ran);
+	assert_int_equal(r.n_failed, 1);
+	assert_false(r.assertion[0].pass); /* overshoot */
+	assert_true(r.assertion[1].pass);  /* current */
+	hs_scenario_result_free(&r);
+	hs_scenario_free(&sc);
+}
+
+/* An ECU that dies at start ends the run at once with an error that says
+ * so; it never hangs waiting for a first command. */
+static void test_scenario_run_ends_when_the_ecu_dies_at_start(void **state)
+{
+	(void)state;
+	hs_scenario sc = load_example("examples/scenarios/step-load.ini");
+	snprintf(sc.ecu_args, sizeof sc.ecu_args, "--no-such-flag");
+	hs_scenario_opts o = {.ecu_exe = HS_ECU_EXE};
+	hs_scenario_result r;
+	hs_err e;
+	assert_int_equal(hs_scenario_run(&sc, &o, &r, &e), HS_OK);
+	assert_false(r.ran);
+	assert_non_null(strstr(r.error, "exited"));
+	assert_true(r.seconds < 5.0); /* not the 10 s start timeout: it saw the exit */
+	hs_scenario_result_free(&r);
+	hs_scenario_free(&sc);
+}
+
+/* Two axes: a fault on axis 1 leaves axis 0 alone. */
+static void test_faults_act_on_their_own_axis(void **state)
+{
+	(void)state;
+	hs_scenario sc = load_example("examples/scenarios/two-axes.ini");
+	assert_int_equal(sc.axes, 2);
+	assert_int_equal(sc.fault[0].axis, 1);
+	hs_scenario_opts o = {.ecu_exe = HS_ECU_EXE};
+	hs_scenario_result r;
+	hs_err e;
+	assert_int_equal(hs_scenario_run(&sc, &o, &r, &e), HS_OK);
+	assert_true(r.ran);
+	assert_int_equal(r.n_rows, 2 * 1001);
+	/* at the end: axis 0 near 3000 rpm, axis 1 locked at 0 */
+	double w0 = NAN, w1 = NAN;
+	for (size_t k = 0; k < r.n_rows; k++)
+		if (r.rows[k].axis == 0)
+			w0 = r.rows[k].s.omega_rad_s;
+		else
+			w1 = r.rows[k].s.omega_rad_s;
+	assert_close(w0 * HS_RPM_PER_RAD_S, 3000.0, 30.0);
+	assert_true(w1 == 0.0);
+	assert_int_equal(r.n_failed, 0);
+	hs_scenario_result_free(&r);
+	hs_scenario_free(&sc);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -495,6 +597,10 @@ int main(void)
 	    cmocka_unit_test(test_encoder_faults_change_the_reported_count_as_specified),
 	    cmocka_unit_test(test_parameter_and_load_faults_match_closed_forms),
 	    cmocka_unit_test(test_message_faults_loss_delay_corruption_repetition_order),
+	    cmocka_unit_test(test_scenario_run_judges_rows_in_memory),
+	    cmocka_unit_test(test_scenario_run_reports_a_failing_assertion),
+	    cmocka_unit_test(test_scenario_run_ends_when_the_ecu_dies_at_start),
+	    cmocka_unit_test(test_faults_act_on_their_own_axis),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

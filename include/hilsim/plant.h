@@ -105,7 +105,9 @@ HS_API void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm
 
 /* As hs_plant_step, for axes first..first+count-1 only, with the arrays
  * indexed from `first` as well. Ranges that do not overlap may be stepped
- * from different threads at once. */
+ * from different threads at once. It does not advance hs_plant_steps():
+ * the count is the bank's, and only hs_plant_step advances it (sim time
+ * t0 + steps*dt then stays the same for every axis). */
 HS_API void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *duty,
 				const double *load_Nm, hs_axis_sample *pre);
 

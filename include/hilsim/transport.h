@@ -4,7 +4,9 @@
  *            127.0.0.1 unless another address is given. Replies go to a
  *            peer the caller names (the link uses the last valid sender).
  *   serial   a tty in raw mode (termios) at a given baud, frames COBS-
- *            encoded and delimited by 0x00, non-blocking.
+ *            encoded and delimited by 0x00, non-blocking. A write the tty
+ *            takes only in part keeps the frame's tail, which goes out first
+ *            on the next send or receive: a frame is never cut.
  *
  * Link specs, as on the command line:
  *   udp:PORT | udp:ADDR:PORT            (server: where to bind)
@@ -45,8 +47,9 @@ typedef struct hs_link_spec {
 	unsigned baud;           /* serial */
 } hs_link_spec;
 
-/* Parses a link spec (see above). server selects the default address
- * (127.0.0.1) for "udp:PORT". Errors name the spec and what is wrong. */
+/* Parses a link spec (see above). "udp:PORT" means 127.0.0.1:PORT on
+ * either side; `server` does not change the parse (kept for the callers'
+ * clarity). Errors name the spec and what is wrong. */
 HS_API hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, hs_err *err);
 
 /* Server side: binds (udp) or opens the tty (serial). */

@@ -382,6 +382,25 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 	return true;
 }
 
+/* mkdir -p: every missing folder on the way. */
+static bool mkdir_p(const char *path)
+{
+	char p[PATH_MAX];
+	if (snprintf(p, sizeof p, "%s", path) >= (int)sizeof p) {
+		errno = ENAMETOOLONG;
+		return false;
+	}
+	for (char *c = p + 1; *c; c++) {
+		if (*c != '/')
+			continue;
+		*c = '\0';
+		if (mkdir(p, 0755) != 0 && errno != EEXIST)
+			return false;
+		*c = '/';
+	}
+	return mkdir(p, 0755) == 0 || errno == EEXIST;
+}
+
 int hs_cmd_test(int argc, char **argv)
 {
 	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP };
@@ -422,7 +441,7 @@ int hs_cmd_test(int argc, char **argv)
 			return HS_EXIT_FAIL;
 		}
 		out = tmp_out;
-	} else if (mkdir(out, 0755) != 0 && errno != EEXIST) {
+	} else if (!mkdir_p(out)) {
 		fprintf(stderr, "hilsim test: --out %s: %s\n", out, strerror(errno));
 		return HS_EXIT_USAGE;
 	}

@@ -19,6 +19,7 @@ static bool parse_port(const char *s, unsigned *port)
 
 hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, hs_err *err)
 {
+	(void)server; /* udp:PORT is 127.0.0.1:PORT on both sides */
 	memset(out, 0, sizeof *out);
 	if (strncmp(spec, "udp:", 4) == 0) {
 		out->kind = HS_TRANSPORT_UDP;
@@ -33,8 +34,6 @@ hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, h
 			memcpy(host, rest, hl);
 			host[hl] = '\0';
 			rest = colon + 1;
-		} else if (!server) {
-			/* a client may say udp:PORT for the local default too */
 		}
 		if (!parse_port(rest, &port))
 			return hs_fail(err, HS_ERR_INVALID, "link '%s': port '%s' is not 0..65535",

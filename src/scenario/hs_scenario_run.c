@@ -108,7 +108,8 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 {
 	if (s->ecu == HS_ECU_EXTERNAL)
 		return 0;
-	char link[64], per[32], dur[32], exe[PATH_MAX + 16];
+	char link[64], per[32], dur[32], axes[16], exe[PATH_MAX + 16];
+	snprintf(axes, sizeof axes, "%u", s->axes ? s->axes : 1);
 	snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
 	snprintf(per, sizeof per, "%.0f", s->period_s * 1e6);
 	snprintf(dur, sizeof dur, "%.9g", s->duration_s);
@@ -144,6 +145,8 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 		argv[n++] = (char *)s->setpoint;
 		argv[n++] = "--duration";
 		argv[n++] = dur;
+		argv[n++] = "--axes";
+		argv[n++] = axes;
 		if (ecu_log) {
 			argv[n++] = "--log";
 			argv[n++] = (char *)ecu_log;
@@ -309,12 +312,6 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			return hs_fail(err, st, "%s: [scenario] motor%s: %s", s->path,
 				       s->axis_motor[k][0] ? " (an axis's motor_K)" : "", err->msg);
 	}
-	if (s->ecu == HS_ECU_REFERENCE && axes > 1)
-		return hs_fail(
-		    err, HS_ERR_INVALID,
-		    "%s: [scenario] axes = %u with [ecu] kind = reference: the reference ECU "
-		    "drives one axis; use kind = command or external for more",
-		    s->path, axes);
 
 	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
 	const char *dir = opts ? opts->out_dir : NULL;

@@ -20,7 +20,7 @@ done
 
 timeout 120 "$hs" test -q --no-plot -o "$tmp/ex" --junit "$tmp/ex.xml" "$src"/examples/scenarios/*.ini >"$tmp/ex.txt"
 check "every shipped example passes" test $? = 0
-for s in step-load encoder-stuck packet-loss battery-sag locked-rotor forced-overrun; do
+for s in step-load encoder-stuck packet-loss battery-sag locked-rotor forced-overrun two-axes; do
 	check "example $s ran" grep -q "^PASS $s" "$tmp/ex.txt"
 	check "example $s wrote its trace and summary" test -s "$tmp/ex/$s/trace.csv" -a -s "$tmp/ex/$s/summary.txt"
 done
@@ -35,6 +35,23 @@ check "the plot is drawn" test -s "$tmp/f/fails-on-purpose/plot.png"
 "$hs" test -q -o "$tmp/m" "$src/tests/scenarios/malformed.ini" 2>"$tmp/m.err" >/dev/null
 check "a malformed scenario exits 2" test $? = 2
 check "and names file, line and key" grep -q "malformed.ini:7: \[fault f\] duration_s = -0.1" "$tmp/m.err"
+
+# names are data, never code: a quote in the name cannot reach a shell or
+# gnuplot, and ../ cannot leave --out
+mkdir -p "$tmp/cwd" "$tmp/o"
+sed "s/^name = .*/name = x'; touch PWNED; echo '/" "$src/tests/scenarios/fails-on-purpose.ini" >"$tmp/cwd/q.ini"
+(cd "$tmp/cwd" && "$hs" test -q -o "$tmp/o" q.ini >/dev/null 2>&1)
+check "a quote in the name runs nothing" test ! -e "$tmp/cwd/PWNED" -a ! -e "$tmp/o/PWNED" -a ! -e PWNED
+check "and the plot is still drawn" test -s "$tmp/o/x___touch_PWNED__echo__/plot.png"
+sed "s|^name = .*|name = ../../escape|" "$src/tests/scenarios/fails-on-purpose.ini" >"$tmp/cwd/t.ini"
+(cd "$tmp/cwd" && "$hs" test -q --no-plot -o "$tmp/o/deep" t.ini >/dev/null 2>&1)
+check "../ in the name stays inside --out" test -s "$tmp/o/deep/_._.._escape/trace.csv" -a ! -e "$tmp/escape"
+# without -o: a fresh folder in TMPDIR, said on stderr; nothing in the working directory
+(cd "$tmp/cwd" && TMPDIR="$tmp/td" && mkdir -p "$TMPDIR" && export TMPDIR &&
+	"$hs" test --no-plot "$src/examples/scenarios/step-load.ini" >"$tmp/def.out" 2>"$tmp/def.err")
+check "without -o nothing is written to the working directory" test ! -e "$tmp/cwd/test-out"
+check "and it says where it wrote" grep -q "writing to $tmp/td/hilsim-test-" "$tmp/def.err"
+check "and wrote there" sh -c "ls '$tmp'/td/hilsim-test-*/step-load/trace.csv >/dev/null"
 
 # seeds: packet-loss twice with its seed, once with another
 sed 's/^seed = .*/seed = 99/' "$src/examples/scenarios/packet-loss.ini" >"$tmp/pl99.ini"
