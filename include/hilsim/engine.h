@@ -129,6 +129,8 @@ typedef struct hs_cycle_record {
 /* What the real-time set-up achieved: one line per requested step. */
 typedef struct hs_rt_report {
 	bool all_ok;        /* every requested step worked */
+	bool fifo_ok;       /* SCHED_FIFO at cfg.priority is in force (false if not asked) */
+	bool affinity_ok;   /* pinned to cfg.cpu (false if not asked) */
 	bool rt_throttling; /* sched_rt_runtime_us < period: a spinning FIFO thread gets stopped */
 	int64_t rt_runtime_us, rt_period_us;
 	char lines[6][160]; /* "mlockall: ok", "SCHED_FIFO 80: not permitted (EPERM) ..." */

@@ -28,6 +28,7 @@ typedef struct hs_link_cfg {
 	unsigned n_axes;                         /* commands must carry exactly this many */
 	struct in_addr allow[HS_LINK_MAX_ALLOW]; /* udp peers accepted; none = any */
 	unsigned n_allow;
+	bool allow_any; /* --allow any: said on purpose */
 } hs_link_cfg;
 
 typedef struct hs_link_counts {
@@ -41,8 +42,17 @@ typedef struct hs_link_counts {
 
 typedef struct hs_link hs_link; /* opaque */
 
-/* Parses "a.b.c.d[,e.f.g.h...]" into cfg's allow-list. */
+/* Parses "a.b.c.d[,e.f.g.h...]" into cfg's allow-list, or "any" (every
+ * sender, on purpose) into cfg->allow_any. */
 HS_API hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err);
+
+/* A UDP server bound to anything but a loopback address can be reached
+ * from other machines. That needs an allow-list, or allow_any said on
+ * purpose: otherwise HS_ERR_INVALID, with err saying what to add. On
+ * HS_OK, *exposed tells whether the bind is reachable from outside (the
+ * caller warns). Init time. */
+HS_API hs_status hs_link_check_exposure(const hs_link_spec *spec, const hs_link_cfg *cfg,
+					bool *exposed, hs_err *err);
 
 /* Takes ownership of t. Init time. */
 HS_API hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs_err *err);

@@ -4,6 +4,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include <stdio.h>
 
 /* Exit codes of every hilsim command. */
 enum { HS_EXIT_OK = 0, HS_EXIT_FAIL = 1, HS_EXIT_USAGE = 2 };
@@ -36,6 +37,15 @@ double hs_cli_ecu_offset(const char *ecu_csv, double *end_s);
 
 /* The folder of the running executable (to find hilsim-ecu beside it). */
 bool hs_cli_exe_dir(char *dir, size_t len);
+
+/* Runs gnuplot on a script with an argument vector (no shell ever sees a
+ * path or a name); its stderr goes to /dev/null. True if it exited 0. */
+bool hs_cli_gnuplot(const char *script);
+/* Writes s for a gnuplot single-quoted string: a ' is doubled, so text
+ * cannot end the string and add commands. */
+void hs_cli_gp_text(FILE *f, const char *s);
+/* Writes 'DIR/FILE' as a gnuplot single-quoted string. */
+void hs_cli_gp_path(FILE *f, const char *dir, const char *file);
 
 /* Seconds on CLOCK_MONOTONIC, for progress displays. */
 double hs_now_s(void);

@@ -1,8 +1,11 @@
 #include <errno.h>
+#include <fcntl.h>
 #include <inttypes.h>
 #include <math.h>
+#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <sys/wait.h>
 #include <time.h>
 
 #include <libgen.h>
@@ -83,4 +86,37 @@ bool hs_cli_exe_dir(char *dir, size_t len)
 	path[n] = '\0';
 	snprintf(dir, len, "%s", dirname(path));
 	return true;
+}
+
+bool hs_cli_gnuplot(const char *script)
+{
+	pid_t pid;
+	char *argv[] = {"gnuplot", (char *)script, NULL};
+	posix_spawn_file_actions_t fa;
+	posix_spawn_file_actions_init(&fa);
+	posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+	int rc = posix_spawnp(&pid, "gnuplot", &fa, NULL, argv, environ);
+	posix_spawn_file_actions_destroy(&fa);
+	if (rc != 0)
+		return false;
+	int status;
+	if (waitpid(pid, &status, 0) != pid)
+		return false;
+	return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+void hs_cli_gp_text(FILE *f, const char *s)
+{
+	for (; *s; s++) {
+		if (*s == '\'')
+			fputc('\'', f);
+		fputc(*s, f);
+	}
+}
+
+void hs_cli_gp_path(FILE *f, const char *dir, const char *file)
+{
+	fputc('\'', f);
+	hs_cli_gp_text(f, dir);
+	fprintf(f, "/%s'", file);
 }

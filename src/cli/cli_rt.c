@@ -179,13 +179,19 @@ void hs_cli_summary(FILE *f, const char *cmd, hs_engine *e, const hs_engine_cfg 
 	const hs_engine_stats *s = hs_engine_stats_get(e);
 	long minflt, majflt;
 	hs_engine_page_faults(e, &minflt, &majflt);
-	fprintf(f, "%s: %" PRIu64 " cycles of %.0f us, wake %s, %s", cmd, c.cycles,
-		(double)cfg->period_ns / 1e3, hs_wake_mode_name(cfg->wake),
-		cfg->priority ? "SCHED_FIFO" : "SCHED_OTHER");
-	if (cfg->priority)
-		fprintf(f, " %d", cfg->priority);
+	/* what really happened, not what was asked for */
+	const hs_rt_report *r = hs_engine_rt_report(e);
+	fprintf(f, "%s: %" PRIu64 " cycles of %.0f us, wake %s, ", cmd, c.cycles,
+		(double)cfg->period_ns / 1e3, hs_wake_mode_name(cfg->wake));
+	if (cfg->priority && r->fifo_ok)
+		fprintf(f, "SCHED_FIFO %d", cfg->priority);
+	else if (cfg->priority)
+		fprintf(f, "SCHED_OTHER (SCHED_FIFO %d was refused)", cfg->priority);
+	else
+		fprintf(f, "SCHED_OTHER");
 	if (cfg->cpu >= 0)
-		fprintf(f, ", CPU %d", cfg->cpu);
+		fprintf(f, r->affinity_ok ? ", CPU %d" : ", any CPU (CPU %d was refused)",
+			cfg->cpu);
 	fprintf(f, "\n  %-13s %9s %9s %9s %9s %9s %9s   (us; percentiles to 1 us)\n", "", "min",
 		"avg", "p50", "p99", "p99.9", "max");
 	row(f, "wake latency", &s->wake_latency);

@@ -120,34 +120,37 @@ static char *slurp(const char *path)
 
 static int plot(const char *dir, double offset_s)
 {
-	char script[PATH_MAX], cmd[PATH_MAX + 32];
+	char script[PATH_MAX];
 	snprintf(script, sizeof script, "%s/plot.gp", dir);
 	FILE *f = fopen(script, "w");
 	if (!f)
 		return -1;
+	/* the folder once, quoted for gnuplot; gnuplot itself runs without a shell */
+	fprintf(f, "dir = '");
+	hs_cli_gp_text(f, dir);
 	fprintf(f,
+		"'\n"
 		"set terminal pngcairo size 1100,900 font ',10'\n"
-		"set output '%s/demo.png'\n"
+		"set output dir.'/demo.png'\n"
 		"set datafile separator ','\n"
 		"set key top right\n"
 		"set grid\n"
 		"set multiplot layout 3,1 title 'hilsim demo: re30-48v closed loop over UDP "
 		"(hilsim run + hilsim-ecu)'\n"
 		"set ylabel 'speed (rpm)'\n"
-		"plot '%s/trace.csv' every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title "
+		"plot dir.'/trace.csv' every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title "
 		"'motor speed', \\\n"
-		"     '%s/ecu.csv' every ::1 using ($1+%.6f):3 with lines dt 2 lw 1.5 title "
+		"     dir.'/ecu.csv' every ::1 using ($1+%.6f):3 with lines dt 2 lw 1.5 title "
 		"'setpoint'\n"
 		"set ylabel 'duty'\n"
-		"plot '%s/trace.csv' every ::1 using 1:3 with lines title 'duty applied'\n"
+		"plot dir.'/trace.csv' every ::1 using 1:3 with lines title 'duty applied'\n"
 		"set ylabel 'current (A)'\n"
 		"set xlabel 'time (s)'\n"
-		"plot '%s/trace.csv' every ::1 using 1:5 with lines title 'winding current'\n"
+		"plot dir.'/trace.csv' every ::1 using 1:5 with lines title 'winding current'\n"
 		"unset multiplot\n",
-		dir, dir, dir, offset_s, dir, dir);
+		offset_s);
 	fclose(f);
-	snprintf(cmd, sizeof cmd, "gnuplot '%s'", script);
-	return system(cmd);
+	return hs_cli_gnuplot(script) ? 0 : -1;
 }
 
 static void step_table(const char *dir, const char *setpoint, double offset_s, double end_s)

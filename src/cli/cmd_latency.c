@@ -81,8 +81,12 @@ static int write_json(const char *path, hs_engine *e, const hs_engine_cfg *cfg)
 	const hs_stats *w = &st->wake_latency;
 	long minflt, majflt;
 	hs_engine_page_faults(e, &minflt, &majflt);
-	fprintf(f, "{\n  \"interval_us\": %.3f,\n  \"wake\": \"%s\",\n  \"priority\": %d,\n",
-		(double)cfg->period_ns / 1e3, hs_wake_mode_name(cfg->wake), cfg->priority);
+	const hs_rt_report *rr = hs_engine_rt_report(e);
+	fprintf(f,
+		"{\n  \"interval_us\": %.3f,\n  \"wake\": \"%s\",\n  \"priority\": %d,\n"
+		"  \"priority_in_force\": %d,\n  \"policy_in_force\": \"%s\",\n",
+		(double)cfg->period_ns / 1e3, hs_wake_mode_name(cfg->wake), cfg->priority,
+		rr->fifo_ok ? cfg->priority : 0, rr->fifo_ok ? "SCHED_FIFO" : "SCHED_OTHER");
 	fprintf(f,
 		"  \"cycles\": %" PRIu64 ",\n  \"overruns\": %" PRIu64 ",\n  \"missed\": %" PRIu64
 		",\n  \"records_dropped\": %" PRIu64 ",\n  \"minor_faults\": %ld,\n"
@@ -188,9 +192,12 @@ int hs_cmd_latency(int argc, char **argv)
 		fprintf(stderr, "hilsim latency: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
+	/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
+	 * affinity) is known only once it has run */
+	hs_status start_st = hs_engine_start(e, &err);
 	if (!quiet)
 		hs_cli_rt_report("latency", e, &cfg);
-	if (hs_engine_start(e, &err)) {
+	if (start_st) {
 		fprintf(stderr, "hilsim latency: %s\n", err.msg);
 		hs_engine_free(e);
 		return HS_EXIT_USAGE;

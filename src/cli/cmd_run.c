@@ -28,7 +28,8 @@ static void usage(FILE *f)
 		"  -l, --link SPEC          udp:PORT, udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
 		"                           (default udp:127.0.0.1:47800; udp:PORT binds\n"
 		"                           127.0.0.1 only: another address must be explicit)\n"
-		"      --allow LIST         accept UDP commands only from these IPv4 addresses\n"
+		"      --allow LIST         accept UDP commands only from these IPv4 addresses,\n"
+		"                           or 'any'; required for a non-loopback --link\n"
 		"      --mode MODE          free-run (HIL, paced by the engine) or lockstep\n"
 		"                           (SIL: one step and one reply per command)\n"
 		"      --reply WHEN         free-run: every-cycle (default) or on-command\n"
@@ -316,14 +317,21 @@ int hs_cmd_run(int argc, char **argv)
 	hs_link_cfg lcfg = {.n_axes = o.hil.n_axes};
 	hs_transport *t = NULL;
 	hs_link *link = NULL;
+	bool exposed = false;
 	if (hs_link_spec_parse(o.link, true, &spec, &err) ||
 	    (o.allow && hs_link_parse_allow(o.allow, &lcfg, &err)) ||
+	    hs_link_check_exposure(&spec, &lcfg, &exposed, &err) ||
 	    hs_transport_open_server(&spec, &t, &err) || hs_link_new(t, &lcfg, &link, &err)) {
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		if (!link)
 			hs_transport_close(t);
 		return HS_EXIT_USAGE;
 	}
+	if (exposed)
+		fprintf(stderr, "hilsim run: warning: %s is reachable from other machines; %s\n",
+			o.link,
+			lcfg.allow_any ? "--allow any: every sender may command the motor"
+				       : "only --allow addresses may command the motor");
 	run_ctx ctx = {.o = &o};
 	FILE *rec = NULL;
 	if (o.record) {
@@ -380,10 +388,13 @@ int hs_cmd_run(int argc, char **argv)
 			exit_code = HS_EXIT_USAGE;
 			goto done;
 		}
+		ctx.engine = e;
+		/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
+		 * affinity) is known only once it has run */
+		hs_status start_st = hs_engine_start(e, &err);
 		if (!o.quiet)
 			hs_cli_rt_report("run", e, &o.rt);
-		ctx.engine = e;
-		if (hs_engine_start(e, &err)) {
+		if (start_st) {
 			fprintf(stderr, "hilsim run: %s\n", err.msg);
 			exit_code = HS_EXIT_USAGE;
 			goto done;

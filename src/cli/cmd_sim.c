@@ -218,9 +218,12 @@ static int run_realtime(const sim_opts *o, hs_hil *h)
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
+	/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
+	 * affinity) is known only once it has run */
+	hs_status start_st = hs_engine_start(e, &err);
 	if (!o->quiet)
 		hs_cli_rt_report("sim", e, &o->rt);
-	if (hs_engine_start(e, &err)) {
+	if (start_st) {
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
 		hs_engine_free(e);
 		return HS_EXIT_USAGE;

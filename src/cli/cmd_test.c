@@ -6,7 +6,6 @@
 #include <limits.h>
 #include <math.h>
 #include <signal.h>
-#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -161,48 +160,6 @@ static void safe_name(const char *name, char *out, size_t cap)
 		snprintf(out, cap, "scenario");
 }
 
-/* gnuplot on the script, with an argument vector: no shell ever sees a
- * name from the scenario. */
-static bool run_gnuplot(const char *script)
-{
-	pid_t pid;
-	char *argv[] = {"gnuplot", (char *)script, NULL};
-	posix_spawn_file_actions_t fa;
-	posix_spawn_file_actions_init(&fa);
-	posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
-	int rc = posix_spawnp(&pid, "gnuplot", &fa, NULL, argv, environ);
-	posix_spawn_file_actions_destroy(&fa);
-	if (rc != 0)
-		return false;
-	int status;
-	if (waitpid(pid, &status, 0) != pid)
-		return false;
-	return WIFEXITED(status) && WEXITSTATUS(status) == 0;
-}
-
-/* A file name inside a gnuplot single-quoted string: a ' is doubled. */
-static void gp_quoted(FILE *f, const char *dir, const char *file)
-{
-	fputc('\'', f);
-	for (const char *p = dir; *p; p++) {
-		if (*p == '\'')
-			fputc('\'', f);
-		fputc(*p, f);
-	}
-	fprintf(f, "/%s'", file);
-}
-
-/* Text inside a gnuplot single-quoted string: a ' is doubled, so a name
- * cannot end the string and add commands. */
-static void gp_text(FILE *f, const char *s)
-{
-	for (; *s; s++) {
-		if (*s == '\'')
-			fputc('\'', f);
-		fputc(*s, f);
-	}
-}
-
 static void plot(const char *dir, const hs_scenario *s, double offset)
 {
 	char script[PATH_MAX + 16];
@@ -211,7 +168,7 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	if (!f)
 		return;
 	fprintf(f, "set terminal pngcairo size 1100,900 font ',10'\nset output ");
-	gp_quoted(f, dir, "plot.png");
+	hs_cli_gp_path(f, dir, "plot.png");
 	fprintf(f, "\nset datafile separator ','\nset grid\nset key top right\n");
 	/* fault windows, shaded on every panel, labelled on the first */
 	for (int k = 0; k < s->n_faults; k++) {
@@ -224,11 +181,11 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 			k + 1, fl->at_s, t1,
 			(unsigned)(0xd04040 + 0x102030 * (unsigned)k) & 0xffffff);
 		fprintf(f, "set label %d '", k + 1);
-		gp_text(f, fl->name);
+		hs_cli_gp_text(f, fl->name);
 		fprintf(f, "' at %g, graph 0.95 left font ',8'\n", fl->at_s);
 	}
 	fprintf(f, "set multiplot layout 3,1 title '");
-	gp_text(f, s->name);
+	hs_cli_gp_text(f, s->name);
 	fprintf(f, ": speed, duty, current (faults shaded)'\nset ylabel 'speed (rpm)'\n");
 	hs_profile sp;
 	hs_err perr;
@@ -259,34 +216,34 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	if (have_sp)
 		hs_profile_free(&sp);
 	fprintf(f, "plot ");
-	gp_quoted(f, dir, "trace.csv");
+	hs_cli_gp_path(f, dir, "trace.csv");
 	fprintf(f, " every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title 'speed', ");
-	gp_quoted(f, dir, "ecu.csv");
+	hs_cli_gp_path(f, dir, "ecu.csv");
 	fprintf(f, " every ::1 using ($1+%.6f):3 with lines dt 2 title 'setpoint'", offset);
 	/* limits as constant lines, so that the autoscaled range shows them */
 	for (int k = 0; k < s->n_asserts; k++)
 		if (s->assertion[k].kind == HS_A_MAX_SPEED) {
 			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ",
 				s->assertion[k].max);
-			gp_text(f, s->assertion[k].name);
+			hs_cli_gp_text(f, s->assertion[k].name);
 			fputc('\'', f);
 		}
 	fprintf(f, "\nunset arrow\nunset label\nset ylabel 'duty'\nplot ");
-	gp_quoted(f, dir, "trace.csv");
+	hs_cli_gp_path(f, dir, "trace.csv");
 	fprintf(f, " every ::1 using 1:3 with lines title 'duty applied'\n");
 	fprintf(f, "set ylabel 'current (A)'\nset xlabel 'time (s)'\nplot ");
-	gp_quoted(f, dir, "trace.csv");
+	hs_cli_gp_path(f, dir, "trace.csv");
 	fprintf(f, " every ::1 using 1:5 with lines title 'current'");
 	for (int k = 0; k < s->n_asserts; k++)
 		if (s->assertion[k].kind == HS_A_MAX_CURRENT) {
 			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ",
 				s->assertion[k].max);
-			gp_text(f, s->assertion[k].name);
+			hs_cli_gp_text(f, s->assertion[k].name);
 			fputc('\'', f);
 		}
 	fprintf(f, "\nunset multiplot\n");
 	fclose(f);
-	if (!run_gnuplot(script))
+	if (!hs_cli_gnuplot(script))
 		fprintf(stderr, "hilsim test: gnuplot failed for %s\n", dir);
 }
 

@@ -26,6 +26,11 @@ hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err)
 	char buf[512];
 	snprintf(buf, sizeof buf, "%s", list);
 	cfg->n_allow = 0;
+	cfg->allow_any = false;
+	if (strcmp(list, "any") == 0) {
+		cfg->allow_any = true;
+		return HS_OK;
+	}
 	for (char *save, *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
 		if (cfg->n_allow == HS_LINK_MAX_ALLOW)
 			return hs_fail(err, HS_ERR_INVALID, "--allow: at most %d addresses",
@@ -37,6 +42,28 @@ hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err)
 	}
 	if (cfg->n_allow == 0)
 		return hs_fail(err, HS_ERR_INVALID, "--allow '%s': no address", list);
+	return HS_OK;
+}
+
+hs_status hs_link_check_exposure(const hs_link_spec *spec, const hs_link_cfg *cfg, bool *exposed,
+				 hs_err *err)
+{
+	*exposed = false;
+	if (spec->kind != HS_TRANSPORT_UDP)
+		return HS_OK;
+	uint32_t a = ntohl(spec->addr.sin_addr.s_addr);
+	if ((a >> 24) == 127) /* 127.0.0.0/8: this machine only */
+		return HS_OK;
+	*exposed = true;
+	if (cfg->n_allow == 0 && !cfg->allow_any) {
+		char ip[INET_ADDRSTRLEN];
+		inet_ntop(AF_INET, &spec->addr.sin_addr, ip, sizeof ip);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "link udp:%s:%u can be reached from other machines%s; say who may "
+			       "command the motor: --allow ADDR[,ADDR...], or --allow any",
+			       ip, ntohs(spec->addr.sin_port),
+			       a == 0 ? " (0.0.0.0: every interface)" : "");
+	}
 	return HS_OK;
 }
 

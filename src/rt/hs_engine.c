@@ -303,11 +303,13 @@ static void *rt_thread(void *arg)
 	hs_rt_report *r = &e->report;
 	char line[160];
 	if (e->cfg.cpu >= 0) {
-		r->all_ok &= hs_rt_affinity(e->cfg.cpu, line, sizeof line);
+		r->affinity_ok = hs_rt_affinity(e->cfg.cpu, line, sizeof line);
+		r->all_ok &= r->affinity_ok;
 		add_line(r, line);
 	}
 	if (e->cfg.priority > 0) {
-		r->all_ok &= hs_rt_fifo(e->cfg.priority, line, sizeof line);
+		r->fifo_ok = hs_rt_fifo(e->cfg.priority, line, sizeof line);
+		r->all_ok &= r->fifo_ok;
 		add_line(r, line);
 	}
 	hs_rt_prefault_stack(128 * 1024);

@@ -342,6 +342,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 
 	hs_link_spec spec;
 	hs_link_cfg lcfg = {.n_axes = axes};
+	bool exposed;
 	hs_transport *t = NULL;
 	hs_link *link = NULL;
 	hs_faults *faults = NULL;
@@ -350,6 +351,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	pid_t ecu = -1;
 	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err)) ||
 	    (st = hs_link_spec_parse(s->link, true, &spec, err)) ||
+	    (st = hs_link_check_exposure(&spec, &lcfg, &exposed, err)) ||
 	    (st = hs_transport_open_server(&spec, &t, err)) ||
 	    (st = hs_link_new(t, &lcfg, &link, err))) {
 		hs_err e2 = *err;

@@ -12,6 +12,14 @@ check "hilsim-ecu --help exits 0" "$ecu" --help >/dev/null
 check "bad link spec exits 2" test $? = 2
 check "and says what a link looks like" grep -q "udp:PORT" "$tmp/e"
 
+# A bind other machines can reach needs --allow (or --allow any, said on purpose).
+"$hs" run --link udp:0.0.0.0:0 -T 0.05 -q 2>"$tmp/e"
+check "udp:0.0.0.0 without --allow exits 2" test $? = 2
+check "and says to give --allow" grep -q -- "--allow ADDR" "$tmp/e"
+"$hs" run --link udp:0.0.0.0:0 --allow any -T 0.05 -q 2>"$tmp/e"
+check "with --allow any it runs" test $? = 0
+check "and warns of the exposure" grep -q "reachable from other machines; --allow any" "$tmp/e"
+
 # Closed loop in real time: the reference ECU brings re30-48v to 3000 rpm.
 # Bound: the PI zero cancels the mechanical pole, so the loop is first order
 # with crossover wc = Ki * Vbat/Ke = 0.168 * 894.7 = 150 rad/s (tau 6.7 ms).

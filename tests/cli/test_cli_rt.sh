@@ -41,8 +41,18 @@ if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
 	check "and names SCHED_FIFO" grep -q "SCHED_FIFO priority 80: failed" "$tmp/e"
 	setpriv --reuid=65534 --regid=65534 --clear-groups "$hs" latency -q -p 80 -l 10 2>"$tmp/e" >/dev/null
 	check "without require-rt, nobody still runs (best effort)" test $? = 0
-	"$hs" latency -p 80 -l 10 -q 2>/dev/null >/dev/null
+	chmod 755 "$tmp" && mkdir -m 777 "$tmp/pub"
+	setpriv --reuid=65534 --regid=65534 --clear-groups "$hs" latency -p 80 -l 10 \
+		--json "$tmp/pub/nobody.json" 2>"$tmp/e" >"$tmp/o"
+	check "the refusal is reported (before the summary)" grep -q "SCHED_FIFO priority 80: failed" "$tmp/e"
+	check "the summary says SCHED_OTHER, not SCHED_FIFO 80" grep -q "SCHED_OTHER (SCHED_FIFO 80 was refused)" "$tmp/o"
+	check "the JSON says what was in force" grep -q '"policy_in_force": "SCHED_OTHER"' "$tmp/pub/nobody.json"
+	setpriv --reuid=65534 --regid=65534 --clear-groups "$hs" sim --realtime --dt 1e-3 -T 0.02 --priority 80 \
+		--out /dev/null 2>"$tmp/e"
+	check "sim --realtime as nobody says SCHED_OTHER too" grep -q "SCHED_OTHER (SCHED_FIFO 80 was refused)" "$tmp/e"
+	"$hs" latency -p 80 -l 10 2>/dev/null >"$tmp/o"
 	check "root with -p 80 runs" test $? = 0
+	check "and its summary says SCHED_FIFO 80" grep -q "wake sleep, SCHED_FIFO 80$" "$tmp/o"
 fi
 
 # Real-time pacing changes when rows are computed, never what they are.
