@@ -1,13 +1,21 @@
 /* Recorded sessions: what `hilsim run --record` writes and `hilsim replay`
  * reads. A text file:
  *
- *   #! key=value            the session: axes, solver, dt, watchdog, load,
- *                           and every motor parameter, floats in C99 hex (%a)
+ *   #! key=value            the session: version (2), axes, solver, dt,
+ *                           watchdog, load, and every motor parameter (one
+ *                           motor for every axis), floats in C99 hex (%a)
  *   CYCLE,T_NS,SEQ,DUTY...  each valid command, in arrival order, with the
  *                           cycle that received it (the newest per cycle was
  *                           applied), duties in hex
  *   skip,FROM,TO            the engine skipped cycles FROM..TO
- *   end,STEPS,LOST          the session's plant steps; records lost (must be 0)
+ *   end,STEPS,LOST,CRC      the session's plant steps; records lost (must be
+ *                           0); the CRC-32 (8 hex digits, hilsim/crc32.h) of
+ *                           every byte before this line
+ *
+ * The reader parses every field to its end and range-checks it, refuses
+ * any line after the end line, and checks the CRC before a replay can
+ * start, so a changed byte is a clear error. Version 1 records (no CRC)
+ * are still read, as strictly otherwise.
  *
  * Replaying the commands through the same plant, cycle by cycle, gives the
  * recorded session's plant trace exactly. Init-time code; not RT.
@@ -22,6 +30,10 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+#define HS_RECORD_VERSION 2
+/* More steps than this (115 days at 1 kHz) are refused, not replayed. */
+#define HS_RECORD_MAX_STEPS 10000000000ull
 
 typedef struct hs_record_cmd {
 	uint64_t cycle; /* the cycle that took it */
@@ -40,10 +52,13 @@ typedef struct hs_record {
 	size_t n_skips;
 	uint64_t steps; /* from the end line */
 	uint64_t lost;
+	int version; /* 1 (no CRC) or 2 */
 } hs_record;
 
-/* Writes the "#! key=value" header of a session with cfg to f. */
-HS_API hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *cfg);
+/* Writes the "#! key=value" header of a session with cfg to f; *crc gets
+ * the CRC-32 of what it wrote. hs_hil_new() calls it when cfg->record is
+ * set, and the session carries the CRC on to the end line. */
+HS_API hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *cfg, uint32_t *crc);
 /* Reads a whole record into out (which then owns its arrays: free with
  * hs_record_free()). Errors name the file and line. */
 HS_API hs_status hs_record_read(const char *path, hs_record *out, hs_err *err);

@@ -336,7 +336,7 @@ int hs_cmd_run(int argc, char **argv)
 	FILE *rec = NULL;
 	if (o.record) {
 		rec = fopen(o.record, "w");
-		if (!rec || hs_record_write_header(rec, &o.hil)) {
+		if (!rec) {
 			fprintf(stderr, "hilsim run: --record %s: cannot write\n", o.record);
 			hs_link_free(link);
 			return HS_EXIT_USAGE;

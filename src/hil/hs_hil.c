@@ -8,8 +8,10 @@
 #include <time.h>
 
 #include "../rt/hs_ring.h"
+#include "hilsim/crc32.h"
 #include "hilsim/hil.h"
 #include "hilsim/profile.h"
+#include "hilsim/record.h"
 
 typedef struct hs_record_entry {
 	uint64_t cycle;   /* the cycle that received it; for a skip, the first skipped */
@@ -44,6 +46,7 @@ struct hs_hil {
 	uint64_t next_cycle;   /* the cycle expected next; a larger one means skipped cycles */
 	uint64_t slip;         /* steps given up to bounded catch-up, so far */
 	uint64_t offline_next; /* the offline driver's next cycle */
+	uint32_t rec_crc;      /* CRC-32 of the record so far (drainer's thread) */
 
 	_Atomic bool stop;
 	_Atomic uint64_t steps, timeouts, deferred, slipped;
@@ -164,9 +167,13 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 		st = hs_ring_init(&h->trace, cfg->trace_capacity, sizeof(hs_trace_row), err);
 	if (!st && cfg->record)
 		st = hs_ring_init(&h->rec_ring, 1 << 15, sizeof(hs_record_entry), err);
+	if (!st && cfg->record && hs_record_write_header(cfg->record, cfg, &h->rec_crc))
+		st = hs_fail(err, HS_ERR_IO, "--record: cannot write the header");
 	if (st) {
 		if (cfg->trace_every && h->trace.buf)
 			hs_ring_deinit(&h->trace);
+		if (cfg->record && h->rec_ring.buf)
+			hs_ring_deinit(&h->rec_ring);
 		hs_plant_free(h->plant);
 		free(h);
 		return st;
@@ -538,23 +545,35 @@ size_t hs_hil_trace_drain(hs_hil *h)
 	return n;
 }
 
+/* One record line into the file and the running CRC (the drainer's
+ * thread). A line is at most 20 + 20 + 10 + 16 duties of 26 bytes. */
+static void rec_put(hs_hil *h, const char *line, size_t n)
+{
+	h->rec_crc = hs_crc32_sw(h->rec_crc, (const uint8_t *)line, n);
+	fwrite(line, 1, n, h->cfg.record);
+}
+
 size_t hs_hil_record_drain(hs_hil *h)
 {
 	if (!h->cfg.record)
 		return 0;
 	hs_record_entry e;
 	size_t n = 0;
+	char line[640];
 	while (hs_ring_pop(&h->rec_ring, &e)) {
+		int l;
 		if (e.cmd.n_axes == 0) {
-			fprintf(h->cfg.record, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle,
-				e.skip_to);
+			l = snprintf(line, sizeof line, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle,
+				     e.skip_to);
+			rec_put(h, line, (size_t)l);
 			continue;
 		}
-		fprintf(h->cfg.record, "%" PRIu64 ",%lld,%" PRIu32, e.cycle, (long long)e.cmd.t_ns,
-			e.cmd.seq);
+		l = snprintf(line, sizeof line, "%" PRIu64 ",%lld,%" PRIu32, e.cycle,
+			     (long long)e.cmd.t_ns, e.cmd.seq);
 		for (unsigned k = 0; k < e.cmd.n_axes; k++)
-			fprintf(h->cfg.record, ",%a", e.cmd.duty[k]);
-		fputc('\n', h->cfg.record);
+			l += snprintf(line + l, sizeof line - (size_t)l, ",%a", e.cmd.duty[k]);
+		l += snprintf(line + l, sizeof line - (size_t)l, "\n");
+		rec_put(h, line, (size_t)l);
 		n++;
 	}
 	return n;
@@ -565,8 +584,8 @@ void hs_hil_record_finish(hs_hil *h)
 	if (!h->cfg.record)
 		return;
 	hs_hil_record_drain(h);
-	fprintf(h->cfg.record, "end,%" PRIu64 ",%" PRIu64 "\n", hs_plant_steps(h->plant),
-		hs_ring_dropped(&h->rec_ring));
+	fprintf(h->cfg.record, "end,%" PRIu64 ",%" PRIu64 ",%08" PRIx32 "\n",
+		hs_plant_steps(h->plant), hs_ring_dropped(&h->rec_ring), h->rec_crc);
 	fflush(h->cfg.record);
 }
 

@@ -1,8 +1,14 @@
 /* Session records: the header, the reader and the replay. */
+#include <ctype.h>
+#include <errno.h>
 #include <inttypes.h>
+#include <math.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../util/hs_parse.h"
+#include "hilsim/crc32.h"
 #include "hilsim/record.h"
 
 /* one X per motor parameter, laid out by hand */
@@ -12,60 +18,206 @@
 	X(b_Nm_s_per_rad) X(tau_coulomb_Nm) X(gear_ratio)
 /* clang-format on */
 
-hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c)
+/* The header, one line at a time, each into the running CRC. */
+static hs_status put_line(FILE *f, uint32_t *crc, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static hs_status put_line(FILE *f, uint32_t *crc, const char *fmt, ...)
 {
-	fprintf(f,
-		"#! version=1\n#! axes=%u\n#! solver=%s\n#! dt_s=%a\n#! watchdog_periods=%" PRIu32
-		"\n#! watchdog_zero=%d\n#! load_Nm=%a\n",
-		c->n_axes, hs_solver_name(c->solver), c->dt_s, c->watchdog_periods,
-		c->watchdog_zero ? 1 : 0, c->load_Nm);
-#define W(k) fprintf(f, "#! " #k "=%a\n", c->motor.k);
-	PARAMS(W)
-#undef W
-	fprintf(f, "#! cpr=%u\n#! counter_bits=%u\n#! duty_mode=%s\n", (unsigned)c->motor.cpr,
-		c->motor.counter_bits, hs_duty_mode_name(c->motor.duty_mode));
-	return ferror(f) ? HS_ERR_IO : HS_OK;
+	char line[256];
+	va_list ap;
+	va_start(ap, fmt);
+	int n = vsnprintf(line, sizeof line, fmt, ap);
+	va_end(ap);
+	if (n < 0 || (size_t)n >= sizeof line)
+		return HS_ERR_INVALID;
+	*crc = hs_crc32_sw(*crc, (const uint8_t *)line, (size_t)n);
+	return fputs(line, f) < 0 ? HS_ERR_IO : HS_OK;
 }
 
-static bool header_key(hs_hil_cfg *c, const char *k, const char *v)
+hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c, uint32_t *crc)
+{
+	hs_status st = HS_OK;
+	*crc = 0;
+	st |= put_line(f, crc, "#! version=%d\n", HS_RECORD_VERSION);
+	st |= put_line(f, crc, "#! axes=%u\n", c->n_axes);
+	st |= put_line(f, crc, "#! solver=%s\n", hs_solver_name(c->solver));
+	st |= put_line(f, crc, "#! dt_s=%a\n", c->dt_s);
+	st |= put_line(f, crc, "#! watchdog_periods=%" PRIu32 "\n", c->watchdog_periods);
+	st |= put_line(f, crc, "#! watchdog_zero=%d\n", c->watchdog_zero ? 1 : 0);
+	st |= put_line(f, crc, "#! load_Nm=%a\n", c->load_Nm);
+#define W(k) st |= put_line(f, crc, "#! " #k "=%a\n", c->motor.k);
+	PARAMS(W)
+#undef W
+	st |= put_line(f, crc, "#! cpr=%u\n", (unsigned)c->motor.cpr);
+	st |= put_line(f, crc, "#! counter_bits=%u\n", c->motor.counter_bits);
+	st |= put_line(f, crc, "#! duty_mode=%s\n", hs_duty_mode_name(c->motor.duty_mode));
+	return st || ferror(f) ? HS_ERR_IO : HS_OK;
+}
+
+/* ---- the reader: every field parsed to its end and range-checked ---- */
+
+/* A whole number with no sign, up to max, ending at a ',' or the end. */
+static bool field_u64(const char **p, uint64_t max, uint64_t *out)
+{
+	const char *s = *p;
+	if (*s < '0' || *s > '9')
+		return false;
+	uint64_t v = 0;
+	for (; *s >= '0' && *s <= '9'; s++) {
+		unsigned d = (unsigned)(*s - '0');
+		if (v > (max - d) / 10)
+			return false;
+		v = v * 10 + d;
+	}
+	if (*s != ',' && *s != '\0')
+		return false;
+	*out = v;
+	*p = s;
+	return true;
+}
+
+/* A finite number (C99 hex or decimal) ending at a ',' or the end. */
+static bool field_double(const char **p, double *out)
 {
 	char *end;
-#define R(f)                                                                                       \
-	if (strcmp(k, #f) == 0) {                                                                  \
-		c->motor.f = strtod(v, &end);                                                      \
-		return *end == '\0' || *end == '\n';                                               \
+	errno = 0;
+	double v = strtod(*p, &end);
+	if (end == *p || (*end != ',' && *end != '\0') || !isfinite(v) ||
+	    isspace((unsigned char)**p))
+		return false;
+	*out = v;
+	*p = end;
+	return true;
+}
+
+static bool comma(const char **p)
+{
+	if (**p != ',')
+		return false;
+	(*p)++;
+	return true;
+}
+
+enum {
+	K_VERSION,
+	K_AXES,
+	K_SOLVER,
+	K_DT,
+	K_WD,
+	K_WDZ,
+	K_LOAD,
+#define E(k) K_##k,
+	PARAMS(E)
+#undef E
+	    K_CPR,
+	K_BITS,
+	K_MODE,
+	K_COUNT
+};
+
+static const char *const key_names[K_COUNT] = {"version",
+					       "axes",
+					       "solver",
+					       "dt_s",
+					       "watchdog_periods",
+					       "watchdog_zero",
+					       "load_Nm",
+#define N(k) #k,
+					       PARAMS(N)
+#undef N
+						   "cpr",
+					       "counter_bits",
+					       "duty_mode"};
+
+/* One "#! key=value" line; returns the key's index or -1. */
+static hs_status header_key(hs_record *r, const char *k, const char *v, int *version, int *key,
+			    const char **why)
+{
+	hs_hil_cfg *c = &r->cfg;
+	int idx = 0;
+	while (idx < K_COUNT && strcmp(k, key_names[idx]))
+		idx++;
+	*key = idx;
+	*why = "unknown key";
+	if (idx == K_COUNT)
+		return HS_ERR_PARSE;
+	uint64_t u;
+	double d;
+	const char *p = v;
+	*why = "not a whole number in range";
+	switch (idx) {
+	case K_VERSION:
+		if (!field_u64(&p, 99, &u) || *p || (u != 1 && u != HS_RECORD_VERSION))
+			return *why = "must be 1 or 2", HS_ERR_PARSE;
+		*version = (int)u;
+		return HS_OK;
+	case K_AXES:
+		if (!field_u64(&p, HS_PROTO_MAX_AXES, &u) || *p || u < 1)
+			return *why = "must be 1..16", HS_ERR_PARSE;
+		c->n_axes = (unsigned)u;
+		return HS_OK;
+	case K_SOLVER:
+		*why = "not zoh, backward-euler or euler";
+		return hs_solver_from_name(v, &c->solver) ? HS_ERR_PARSE : HS_OK;
+	case K_WD:
+		if (!field_u64(&p, UINT32_MAX, &u) || *p)
+			return HS_ERR_PARSE;
+		c->watchdog_periods = (uint32_t)u;
+		return HS_OK;
+	case K_WDZ:
+		if (!field_u64(&p, 1, &u) || *p)
+			return *why = "must be 0 or 1", HS_ERR_PARSE;
+		c->watchdog_zero = u == 1;
+		return HS_OK;
+	case K_CPR:
+		if (!field_u64(&p, UINT32_MAX, &u) || *p || u == 0)
+			return HS_ERR_PARSE;
+		c->motor.cpr = (uint32_t)u;
+		return HS_OK;
+	case K_BITS:
+		if (!field_u64(&p, 64, &u) || *p)
+			return HS_ERR_PARSE;
+		c->motor.counter_bits = (unsigned)u;
+		return HS_OK;
+	case K_MODE:
+		*why = "not unipolar or bipolar";
+		return hs_duty_mode_from_name(v, &c->motor.duty_mode) ? HS_ERR_PARSE : HS_OK;
+	default: break;
 	}
-	PARAMS(R)
-#undef R
-	if (!strcmp(k, "version"))
-		return atoi(v) == 1;
-	if (!strcmp(k, "axes"))
-		return (c->n_axes = (unsigned)atoi(v)) >= 1;
-	if (!strcmp(k, "solver")) {
-		char s[32];
-		snprintf(s, sizeof s, "%s", v);
-		s[strcspn(s, "\n")] = '\0';
-		return hs_solver_from_name(s, &c->solver) == HS_OK;
+	*why = "not a finite number";
+	if (!field_double(&p, &d) || *p)
+		return HS_ERR_PARSE;
+	if (idx == K_DT) {
+		if (!(d >= 1e-9 && d <= 10.0))
+			return *why = "must be 1e-9 .. 10 s", HS_ERR_PARSE;
+		c->dt_s = d;
+		return HS_OK;
 	}
-	if (!strcmp(k, "dt_s"))
-		return (c->dt_s = strtod(v, NULL)) > 0;
-	if (!strcmp(k, "watchdog_periods"))
-		return (c->watchdog_periods = (uint32_t)strtoul(v, NULL, 10)), true;
-	if (!strcmp(k, "watchdog_zero"))
-		return (c->watchdog_zero = atoi(v) != 0), true;
-	if (!strcmp(k, "load_Nm"))
-		return (c->load_Nm = strtod(v, NULL)), true;
-	if (!strcmp(k, "cpr"))
-		return (c->motor.cpr = (uint32_t)strtoul(v, NULL, 10)) > 0;
-	if (!strcmp(k, "counter_bits"))
-		return (c->motor.counter_bits = (unsigned)atoi(v)) > 0;
-	if (!strcmp(k, "duty_mode")) {
-		char s[32];
-		snprintf(s, sizeof s, "%s", v);
-		s[strcspn(s, "\n")] = '\0';
-		return hs_duty_mode_from_name(s, &c->motor.duty_mode) == HS_OK;
+	if (idx == K_LOAD) {
+		c->load_Nm = d;
+		return HS_OK;
 	}
-	return false;
+#define S(k)                                                                                       \
+	if (idx == K_##k) {                                                                        \
+		c->motor.k = d;                                                                    \
+		return HS_OK;                                                                      \
+	}
+	PARAMS(S)
+#undef S
+	return HS_ERR_PARSE;
+}
+
+static bool grow(void **arr, size_t *cap, size_t n, size_t size)
+{
+	if (n < *cap)
+		return true;
+	size_t c = *cap ? 2 * *cap : 256;
+	void *p = realloc(*arr, c * size);
+	if (!p)
+		return false;
+	*arr = p;
+	*cap = c;
+	return true;
 }
 
 hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
@@ -73,86 +225,165 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 	memset(r, 0, sizeof *r);
 	hs_hil_cfg_defaults(&r->cfg);
 	r->cfg.trace_every = 1;
-	FILE *f = fopen(path, "r");
-	if (!f)
-		return hs_fail(err, HS_ERR_IO, "%s: cannot open", path);
-	char line[1024];
-	int ln = 0;
-	size_t cap_c = 0, cap_s = 0;
-	bool ended = false;
-	hs_status st = HS_OK;
-	while (fgets(line, sizeof line, f)) {
+	char *text;
+	hs_status st = hs_read_file(path, &text, err);
+	if (st)
+		return st;
+	size_t len = strlen(text), cap_c = 0, cap_s = 0;
+	int version = 0, ln = 0;
+	bool seen[K_COUNT] = {false}, ended = false;
+	uint64_t last_cycle = 0;
+	bool any_cycle = false;
+	const char *why = NULL;
+	uint32_t crc_so_far = 0;
+	char *line = text;
+	while (!st && line < text + len) {
 		ln++;
-		if (strncmp(line, "#!", 2) == 0) {
-			char *k = line + 2, *eq;
-			while (*k == ' ')
-				k++;
-			if (!(eq = strchr(k, '='))) {
-				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected '#! key=value'",
-					     path, ln);
-				break;
-			}
-			*eq = '\0';
-			if (!header_key(&r->cfg, k, eq + 1)) {
-				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: bad header %s=%s", path, ln,
-					     k, eq + 1);
-				break;
-			}
-			continue;
-		}
-		if (line[0] == '#' || line[0] == '\n')
-			continue;
-		if (strncmp(line, "end,", 4) == 0) {
-			if (sscanf(line + 4, "%" SCNu64 ",%" SCNu64, &r->steps, &r->lost) != 2) {
-				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: bad end line", path, ln);
-				break;
-			}
-			ended = true;
-			continue;
-		}
-		if (strncmp(line, "skip,", 5) == 0) {
-			if (r->n_skips == cap_s) {
-				cap_s = cap_s ? 2 * cap_s : 64;
-				r->skips = realloc(r->skips, cap_s * sizeof *r->skips);
-			}
-			hs_record_skip *s = &r->skips[r->n_skips];
-			if (sscanf(line + 5, "%" SCNu64 ",%" SCNu64, &s->from, &s->to) != 2 ||
-			    s->to < s->from) {
-				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: bad skip line", path, ln);
-				break;
-			}
-			r->n_skips++;
-			continue;
-		}
-		if (r->n_cmds == cap_c) {
-			cap_c = cap_c ? 2 * cap_c : 1024;
-			r->cmds = realloc(r->cmds, cap_c * sizeof *r->cmds);
-		}
-		hs_record_cmd *c = &r->cmds[r->n_cmds];
-		memset(c, 0, sizeof *c);
-		long long t;
-		int used = 0;
-		if (sscanf(line, "%" SCNu64 ",%lld,%" SCNu32 "%n", &c->cycle, &t, &c->cmd.seq,
-			   &used) != 3) {
-			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected CYCLE,T_NS,SEQ,DUTY...",
+		char *nl = strchr(line, '\n');
+		if (!nl) {
+			st = hs_fail(err, HS_ERR_PARSE,
+				     "%s:%d: the last line has no end: the record was "
+				     "cut short",
 				     path, ln);
 			break;
 		}
-		c->cmd.t_ns = t;
-		char *p = line + used;
-		while (*p == ',' && c->cmd.n_axes < HS_PROTO_MAX_AXES) {
-			char *end;
-			c->cmd.duty[c->cmd.n_axes++] = strtod(p + 1, &end);
-			p = end;
+		uint32_t crc_before = crc_so_far; /* of every byte before this line */
+		crc_so_far =
+		    hs_crc32_sw(crc_so_far, (const uint8_t *)line, (size_t)(nl - line) + 1);
+		*nl = '\0';
+		const char *p = line;
+		if (ended) {
+			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: a line after the end line", path,
+				     ln);
+		} else if (strncmp(p, "#!", 2) == 0) {
+			char *k = line + 2;
+			if (*k == ' ')
+				k++; /* "#! key=value" */
+			char *eq = strchr(k, '=');
+			int key;
+			if (any_cycle || r->n_skips) {
+				st = hs_fail(err, HS_ERR_PARSE,
+					     "%s:%d: a header line after the commands", path, ln);
+			} else if (!eq) {
+				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected '#! key=value'",
+					     path, ln);
+			} else {
+				*eq = '\0';
+				if (header_key(r, k, eq + 1, &version, &key, &why))
+					st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %s = '%s': %s",
+						     path, ln, k, eq + 1, why);
+				else if (seen[key])
+					st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %s given twice",
+						     path, ln, k);
+				else
+					seen[key] = true;
+			}
+		} else if (p[0] == '\0' || p[0] == '#') {
+			/* blank lines and comments are allowed */
+		} else {
+			for (int k = 0; !st && k < K_COUNT; k++)
+				if (!seen[k])
+					st =
+					    hs_fail(err, HS_ERR_PARSE, "%s:%d: the header lacks %s",
+						    path, ln, key_names[k]);
+			if (st)
+				break;
+			if (strncmp(p, "end,", 4) == 0) {
+				p += 4;
+				uint64_t crc = 0;
+				bool ok = field_u64(&p, HS_RECORD_MAX_STEPS, &r->steps) &&
+					  comma(&p) && field_u64(&p, UINT64_MAX, &r->lost);
+				if (ok && version >= 2) {
+					char *end;
+					ok = comma(&p) && strlen(p) == 8 &&
+					     strspn(p, "0123456789abcdef") == 8;
+					crc = ok ? strtoull(p, &end, 16) : 0;
+					p += ok ? 8 : 0;
+				}
+				if (!ok || *p)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: expected end,STEPS,LOST%s (STEPS at "
+						     "most %" PRIu64 ")",
+						     path, ln, version >= 2 ? ",CRC32" : "",
+						     (uint64_t)HS_RECORD_MAX_STEPS);
+				else if (version >= 2 && crc_before != crc)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: CRC-32 %08" PRIx64
+						     " does not match the record's "
+						     "bytes (%08" PRIx32
+						     "): the file was changed or damaged",
+						     path, ln, crc, crc_before);
+				else if (any_cycle && r->steps == 0)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: 0 steps, but commands", path, ln);
+				ended = true;
+			} else if (strncmp(p, "skip,", 5) == 0) {
+				p += 5;
+				hs_record_skip sk;
+				if (!field_u64(&p, HS_RECORD_MAX_STEPS, &sk.from) || !comma(&p) ||
+				    !field_u64(&p, HS_RECORD_MAX_STEPS, &sk.to) || *p ||
+				    sk.to < sk.from)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: expected skip,FROM,TO with FROM <= TO",
+						     path, ln);
+				else if (any_cycle && sk.from <= last_cycle)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: skip from cycle %" PRIu64
+						     " is not after cycle %" PRIu64,
+						     path, ln, sk.from, last_cycle);
+				else if (!grow((void **)&r->skips, &cap_s, r->n_skips,
+					       sizeof *r->skips))
+					st = hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+				else {
+					r->skips[r->n_skips++] = sk;
+					last_cycle = sk.to;
+					any_cycle = true;
+				}
+			} else {
+				hs_record_cmd c;
+				memset(&c, 0, sizeof c);
+				uint64_t t, seq;
+				bool ok = field_u64(&p, HS_RECORD_MAX_STEPS, &c.cycle) &&
+					  comma(&p) && field_u64(&p, INT64_MAX, &t) && comma(&p) &&
+					  field_u64(&p, UINT32_MAX, &seq);
+				while (ok && *p == ',' && c.cmd.n_axes < HS_PROTO_MAX_AXES) {
+					p++;
+					ok = field_double(&p, &c.cmd.duty[c.cmd.n_axes++]);
+				}
+				c.cmd.t_ns = (int64_t)t;
+				c.cmd.seq = (uint32_t)seq;
+				if (!ok || *p)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: expected CYCLE,T_NS,SEQ,DUTY... "
+						     "(whole numbers, "
+						     "finite duties)",
+						     path, ln);
+				else if (c.cmd.n_axes != r->cfg.n_axes)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: %u duties, the session has %u axes",
+						     path, ln, c.cmd.n_axes, r->cfg.n_axes);
+				else if (any_cycle && c.cycle < last_cycle)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: cycle %" PRIu64
+						     " comes after cycle %" PRIu64 ": out of order",
+						     path, ln, c.cycle, last_cycle);
+				else if (r->n_skips && c.cycle <= r->skips[r->n_skips - 1].to)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: a command in a skipped cycle", path,
+						     ln);
+				else if (!grow((void **)&r->cmds, &cap_c, r->n_cmds,
+					       sizeof *r->cmds))
+					st = hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+				else {
+					r->cmds[r->n_cmds++] = c;
+					last_cycle = c.cycle;
+					any_cycle = true;
+				}
+			}
 		}
-		if (c->cmd.n_axes != r->cfg.n_axes) {
-			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %u duties, the session has %u axes",
-				     path, ln, c->cmd.n_axes, r->cfg.n_axes);
-			break;
-		}
-		r->n_cmds++;
+		line = nl + 1;
 	}
-	fclose(f);
+	free(text);
 	if (!st && !ended)
 		st = hs_fail(err, HS_ERR_PARSE, "%s: no end line: the recording was cut short",
 			     path);
@@ -164,6 +395,7 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 		if (hs_motor_params_validate(&r->cfg.motor, &e))
 			st = hs_fail(err, HS_ERR_PARSE, "%s: motor: %s", path, e.msg);
 	}
+	r->version = version;
 	if (st)
 		hs_record_free(r);
 	return st;

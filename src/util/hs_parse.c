@@ -4,12 +4,16 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "hs_parse.h"
 
 hs_status hs_read_file(const char *path, char **out, hs_err *err)
 {
 	*out = NULL;
+	struct stat sb;
+	if (stat(path, &sb) == 0 && S_ISDIR(sb.st_mode))
+		return hs_fail(err, HS_ERR_IO, "%s: is a directory, not a file", path);
 	FILE *f = fopen(path, "rb");
 	if (!f)
 		return hs_fail(err, HS_ERR_IO, "%s: %s", path, strerror(errno));
@@ -35,6 +39,15 @@ hs_status hs_read_file(const char *path, char **out, hs_err *err)
 	if (failed) {
 		free(buf);
 		return hs_fail(err, HS_ERR_IO, "%s: read error", path);
+	}
+	/* a text file holds no NUL: everything after one would go unread */
+	const char *nul = memchr(buf, '\0', len);
+	if (nul) {
+		int line = 1;
+		for (const char *p = buf; p < nul; p++)
+			line += *p == '\n';
+		free(buf);
+		return hs_fail(err, HS_ERR_PARSE, "%s:%d: a NUL byte: not a text file", path, line);
 	}
 	buf[len] = '\0';
 	*out = buf;

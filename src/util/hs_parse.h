@@ -10,7 +10,9 @@
 hs_status hs_parse_double(const char *s, double *out);
 hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out);
 
-/* Reads a whole file into a new NUL-terminated buffer (caller frees). */
+/* Reads a whole text file into a new NUL-terminated buffer (caller frees).
+ * A directory ("is a directory") and a file with a NUL byte (naming its
+ * line) are refused. */
 hs_status hs_read_file(const char *path, char **out, hs_err *err);
 
 #endif

@@ -73,8 +73,41 @@ check "the record ends with its end line" grep -q "^end," "$tmp/rec.txt"
 "$hs" replay -q --trace "$tmp/replayed.csv" "$tmp/rec.txt"
 check "replay exits 0" test $? = 0
 check "replayed trace = recorded session's trace" cmp -s "$tmp/live.csv" "$tmp/replayed.csv"
-head -c 2000 "$tmp/rec.txt" | sed 's/^#! R_ohm=.*/#! R_ohm=banana/' >"$tmp/bad.txt"
+sed 's/^#! R_ohm=.*/#! R_ohm=banana/' "$tmp/rec.txt" >"$tmp/bad.txt"
 "$hs" replay "$tmp/bad.txt" 2>"$tmp/bad.err" >/dev/null
-check "a damaged record exits 2 naming the line" test $? = 2
+check "a damaged record exits 2" test $? = 2
+check "naming the line and key" grep -q "bad.txt:[0-9]*: R_ohm = 'banana': not a finite number" "$tmp/bad.err"
+check "the record ends with a CRC-32" grep -q '^end,[0-9]*,0,[0-9a-f]\{8\}$' "$tmp/rec.txt"
+# every single-byte change of the record is refused (exit 2), never replayed
+# into another trace: 150 bytes spread over the file, each xor-ed with 1..150
+size=$(wc -c <"$tmp/rec.txt")
+refused=0 other=0
+for k in $(seq 1 150); do
+	off=$(((k * 7919) % size))
+	cp "$tmp/rec.txt" "$tmp/flip.txt"
+	byte=$(od -An -tu1 -j $off -N1 "$tmp/rec.txt" | tr -d ' ')
+	printf "$(printf '\\%03o' $((byte ^ k)))" | dd of="$tmp/flip.txt" bs=1 seek=$off conv=notrunc 2>/dev/null
+	"$hs" replay -q --trace "$tmp/flip.csv" "$tmp/flip.txt" 2>/dev/null
+	rc=$?
+	if [ $rc = 2 ]; then refused=$((refused + 1));
+	elif [ $rc = 0 ] && cmp -s "$tmp/flip.csv" "$tmp/replayed.csv"; then refused=$((refused + 1));
+	else other=$((other + 1)); fi
+done
+check "150 single-byte changes: all refused (refused $refused, other $other)" test $other = 0
+# a version 1 record (no CRC) is still read, and replays the same
+sed 's/^#! version=2$/#! version=1/; s/^\(end,[0-9]*,[0-9]*\),[0-9a-f]*$/\1/' "$tmp/rec.txt" >"$tmp/v1.txt"
+"$hs" replay -q --trace "$tmp/v1.csv" "$tmp/v1.txt"
+check "a version 1 record still replays" test $? = 0
+check "to the same trace" cmp -s "$tmp/v1.csv" "$tmp/live.csv"
+for bad in 'end,-1,0' 'end,99999999999999,0' 'end,5,0x'; do
+	sed "s/^end,.*/$bad/" "$tmp/v1.txt" >"$tmp/e.txt"
+	timeout 10 "$hs" replay -q --trace /dev/null "$tmp/e.txt" 2>/dev/null
+	check "end line '$bad' exits 2 at once" test $? = 2
+done
+{ cat "$tmp/v1.txt"; echo "7,0,1,0x1p-1"; } >"$tmp/after.txt"
+"$hs" replay -q --trace /dev/null "$tmp/after.txt" 2>"$tmp/after.err"
+check "a command after the end line is refused" grep -q "after the end line" "$tmp/after.err"
+"$hs" replay -q --trace /dev/null "$tmp" 2>"$tmp/dir.err"
+check "a folder as the record says so" grep -q "is a directory" "$tmp/dir.err"
 
 finish
