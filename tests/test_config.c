@@ -88,8 +88,66 @@ static void test_bad_values_name_file_line_key_and_value(void **state)
 	expect_error(9, "cpr = -4", (const char *[]){"cpr", "-4", NULL});
 	expect_error(4, "Kt = 0.05", (const char *[]){"Kt", "unknown key", NULL});
 	expect_error(4, "R_ohm = 3", (const char *[]){"R_ohm", "twice", "line 2", NULL});
-	expect_error(4, "this is not ini", (const char *[]){"syntax error", NULL});
+	expect_error(4, "this is not ini", (const char *[]){"expected 'key = value'", NULL});
 	expect_error(8, "[encodr]", (const char *[]){"encodr", "unknown section", NULL});
+}
+
+/* What libinih would read loosely is refused, naming the line. */
+static void test_loose_syntax_is_refused_with_its_line(void **state)
+{
+	(void)state;
+	/* a comment over libinih's 200-byte chunk: its tail would have set the friction */
+	char longc[400];
+	memset(longc, 'x', sizeof longc);
+	longc[0] = ';';
+	strcpy(longc + 200, "tau_coulomb_Nm = 0.02");
+	expect_error(4, longc, (const char *[]){"221 characters long", "at most 199", NULL});
+	char longv[300] = "R_ohm = 2.4";
+	memset(longv + 11, '5', 220);
+	longv[231] = '\0';
+	expect_error(2, longv, (const char *[]){"231 characters long", NULL});
+	expect_error(3, "L_H : 0.5e-3", (const char *[]){"'key : value' is not accepted", NULL});
+	expect_error(8, "[encoder] cpr = 12",
+		     (const char *[]){"text after the section header", NULL});
+	expect_error(4, "  L_H = 0.513e-3", (const char *[]){"indented line", NULL});
+	expect_error(8, "[extra]\n[encoder]", (const char *[]){"extra", "unknown section", NULL});
+	expect_error(8, "[]", (const char *[]){"expected '[name]'", NULL});
+}
+
+/* Physical values outside a sane range pass the sign checks but break
+ * the discretisation (or UBSan, for L = 4.9e-324): refused at load. */
+static void test_extreme_values_are_refused_with_the_range(void **state)
+{
+	(void)state;
+	expect_error(7, "J_kg_m2 = 1e-300",
+		     (const char *[]){"J_kg_m2", "within [1e-10, 1000]", NULL});
+	expect_error(6, "Vbat_V = 1e308", (const char *[]){"Vbat_V", "within [0.1, 1000]", NULL});
+	expect_error(3, "L_H = 4.9e-324", (const char *[]){"L_H", "0 or within [1e-09, 10]", NULL});
+	expect_error(2, "R_ohm = 1e9", (const char *[]){"R_ohm", "within [0.0001, 10000]", NULL});
+	/* and 0 stays a valid inductance: the quasi-static model */
+	char msg[512], path[64];
+	assert_int_equal(load_text(replace_line(good, 3, "L_H = 0"), msg, path), HS_OK);
+}
+
+/* A NUL byte would hide everything after it; a folder is not a file. */
+static void test_nul_bytes_and_folders_are_refused_by_name(void **state)
+{
+	(void)state;
+	char path[64] = "/tmp/hs_test_nul_XXXXXX";
+	int fd = mkstemp(path);
+	const char text[] = "[motor]\nR_ohm = 2.45\n\0[encoder]\ncpr = 4\n";
+	assert_int_equal(write(fd, text, sizeof text - 1), (ssize_t)(sizeof text - 1));
+	close(fd);
+	hs_motor_params p;
+	hs_err e;
+	assert_int_not_equal(hs_motor_load_file(path, &p, &e), HS_OK);
+	char where[96];
+	snprintf(where, sizeof where, "%s:3: a NUL byte", path);
+	if (!strstr(e.msg, where))
+		fail_msg("'%s' does not say '%s'", e.msg, where);
+	unlink(path);
+	assert_int_not_equal(hs_motor_load_file("/tmp", &p, &e), HS_OK);
+	assert_non_null(strstr(e.msg, "/tmp: is a directory"));
 }
 
 static void test_missing_key_is_named_with_its_section_lines(void **state)
@@ -146,6 +204,9 @@ int main(void)
 	    cmocka_unit_test(test_good_file_loads_with_defaults_for_optional_keys),
 	    cmocka_unit_test(test_bad_values_name_file_line_key_and_value),
 	    cmocka_unit_test(test_missing_key_is_named_with_its_section_lines),
+	    cmocka_unit_test(test_loose_syntax_is_refused_with_its_line),
+	    cmocka_unit_test(test_extreme_values_are_refused_with_the_range),
+	    cmocka_unit_test(test_nul_bytes_and_folders_are_refused_by_name),
 	    cmocka_unit_test(test_unknown_preset_lists_the_presets),
 	    cmocka_unit_test(test_written_config_reads_back_exactly),
 	};

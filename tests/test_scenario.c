@@ -57,6 +57,21 @@ static void test_malformed_scenarios_name_the_line(void **state)
 	expect("[event e]\ntype = load_step\nvalue_Nm = 1\n", 5, "missing key at_s");
 	expect("[fault x]\ntype = encoder_stuck\nat_s = 0.2\ncolour = red\n", 8, "unknown key");
 	expect("[faults x]\ntype = encoder_stuck\n", 5, "unknown section");
+	/* empty sections are seen, not skipped */
+	expect("[fault x]\n", 5, "missing key type");
+	expect("[extra]\n", 5, "unknown section");
+	/* whole numbers stay whole: 0.5 would have turned the watchdog off */
+	expect("[fault x]\ntype = reply_delay\nat_s = 0.2\ncycles = 2.5\n", 8, "whole number");
+	/* assertions and faults that could never judge or act */
+	expect("[assert a]\ntype = max_speed\nmax_rpm = 10\nfrom_s = 0.5\nto_s = 0.2\n", 5,
+	       "an empty window");
+	expect("[assert a]\ntype = overruns\nmin = 5\nmax = 2\n", 5, "no count can pass");
+	expect("[assert a]\ntype = rise_time\nstep_at_s = 0.1\nmax_ms = 5\nto_s = 0.05\n", 5,
+	       "an empty window");
+	expect("[fault x]\ntype = encoder_stuck\nat_s = 2\n", 5, "past the scenario's end");
+	expect("[event e]\ntype = load_step\nat_s = 3\nvalue_Nm = 1\n", 5,
+	       "past the scenario's end");
+	expect("[fault x]\ntype = encoder_stuck\naxis = 1\nat_s = 0.2\n", 7, "axis = 1");
 	/* disjoint windows of one group are fine */
 	hs_scenario s;
 	char msg[512], path[64];

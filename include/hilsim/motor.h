@@ -42,6 +42,14 @@ typedef struct hs_motor_params {
 HS_API void hs_motor_params_defaults(hs_motor_params *p);
 
 /* Checks every field; on error names the field and the bad value. Any thread. */
+/* Checks one physical key's value against its range (docs/plant.md):
+ * HS_OK, or HS_ERR_INVALID with "KEY = V: must be within [LO, HI]". */
+HS_API hs_status hs_motor_param_check(const char *key, double v, hs_err *err);
+/* Every physical key of p in its range, then hs_motor_params_validate():
+ * what a motor given by a user (config, record) must pass. Fault models
+ * may go outside the ranges on purpose (an open winding). */
+HS_API hs_status hs_motor_params_check_ranges(const hs_motor_params *p, hs_err *err);
+
 HS_API hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err);
 
 /* Name of a duty mode ("unipolar"), and its inverse. */

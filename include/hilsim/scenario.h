@@ -120,8 +120,10 @@ typedef struct hs_scenario {
 	char path[512], dir[512], name[64];
 	char motor[512]; /* every axis's motor ... */
 	unsigned axes;   /* [scenario] axes, 1..16 (default 1) */
-	char axis_motor[HS_PROTO_MAX_AXES]
-		       [256]; /* ... unless motor_K = names another ("" = motor) */
+	/* ... unless motor_K = names another for axis K ("" = motor) */
+	char axis_motor[HS_PROTO_MAX_AXES][256];
+	int motor_line, link_line; /* where they were given (for errors) */
+	int axis_motor_line[HS_PROTO_MAX_AXES];
 	double period_s, duration_s;
 	hs_solver solver;
 	bool realtime;

@@ -22,6 +22,60 @@ typedef struct reader {
 	hs_err *err;
 } reader;
 
+/* The syntax gate: before libinih sees the text, every line must be
+ * blank, a comment, "[name]" (a comment may follow) or "key = value" at
+ * the start of the line. Refused, with the line: lines over
+ * HS_INI_MAX_LINE (libinih would cut them into pieces), an indented line
+ * (libinih would glue it onto the previous value), "key : value", text
+ * after a section header, and a line with no "=". */
+static hs_status check_syntax(const char *text, const char *name, hs_err *err)
+{
+	int ln = 0;
+	for (const char *p = text; *p;) {
+		ln++;
+		const char *nl = strchr(p, '\n');
+		size_t n = nl ? (size_t)(nl - p) : strlen(p);
+		size_t len = n > 0 && p[n - 1] == '\r' ? n - 1 : n;
+		if (len > HS_INI_MAX_LINE)
+			return hs_fail(err, HS_ERR_PARSE,
+				       "%s:%d: the line is %zu characters long: at most %d", name,
+				       ln, len, HS_INI_MAX_LINE);
+		size_t i = 0;
+		while (i < len && (p[i] == ' ' || p[i] == '\t'))
+			i++;
+		if (i == len || p[i] == ';' || p[i] == '#') {
+			/* blank or a comment */
+		} else if (i > 0) {
+			return hs_fail(err, HS_ERR_PARSE,
+				       "%s:%d: an indented line: continuation lines are not "
+				       "supported; write 'key = value' at the start of a line",
+				       name, ln);
+		} else if (p[0] == '[') {
+			const char *close = memchr(p, ']', len);
+			if (!close || close == p + 1)
+				return hs_fail(err, HS_ERR_PARSE, "%s:%d: expected '[name]'", name,
+					       ln);
+			const char *q = close + 1;
+			while (q < p + len && (*q == ' ' || *q == '\t'))
+				q++;
+			if (q < p + len && *q != ';' && *q != '#')
+				return hs_fail(err, HS_ERR_PARSE,
+					       "%s:%d: text after the section header: '%.*s'", name,
+					       ln, (int)(p + len - q), q);
+		} else {
+			const char *eq = memchr(p, '=', len), *colon = memchr(p, ':', len);
+			if (!eq || (colon && colon < eq))
+				return hs_fail(err, HS_ERR_PARSE, "%s:%d: expected 'key = value'%s",
+					       name, ln,
+					       colon && (!eq || colon < eq)
+						   ? " ('key : value' is not accepted)"
+						   : "");
+		}
+		p = nl ? nl + 1 : p + n;
+	}
+	return HS_OK;
+}
+
 static char *read_line(char *str, int num, void *stream)
 {
 	reader *r = stream;
@@ -38,11 +92,23 @@ static char *read_line(char *str, int num, void *stream)
 	}
 	str[n] = '\0';
 	r->pos += n;
-	const char *c = str;
-	while (*c == ' ' || *c == '\t')
-		c++;
-	if (*c == '[')
+	if (str[0] == '[') { /* tell the handler of every section, keys or not */
 		r->section_line = r->line;
+		char sec[HS_INI_MAX_LINE + 1];
+		const char *close = strchr(str, ']');
+		size_t l = close ? (size_t)(close - str - 1) : 0;
+		memcpy(sec, str + 1, l);
+		sec[l] = '\0';
+		int line = r->line;
+		hs_err e;
+		if (r->st == HS_OK) {
+			hs_status st = r->h(r->user, sec, NULL, NULL, &line, r->line, &e);
+			if (st != HS_OK) {
+				r->st = st;
+				hs_fail(r->err, st, "%s:%d: %s", r->name, line, e.msg);
+			}
+		}
+	}
 	return str;
 }
 
@@ -64,6 +130,9 @@ static int on_key(void *user, const char *section, const char *key, const char *
 hs_status hs_ini_parse_string(const char *text, const char *name, hs_ini_handler h, void *user,
 			      hs_err *err)
 {
+	hs_status gate = check_syntax(text, name, err);
+	if (gate)
+		return gate;
 	reader r = {.pos = text,
 		    .next_line = 1,
 		    .line = 1,

@@ -6,10 +6,16 @@
 #include "../util/hs_parse.h"
 #include "hilsim/status.h"
 
+/* The longest line accepted: libinih reads lines in chunks of its
+ * INI_MAX_LINE (200 bytes with the NUL); a longer line is refused, named. */
+#define HS_INI_MAX_LINE 199
+
 /* Called for each key, with the line of the key and of its [section]
  * header (0 before any header). Return HS_OK, or fill err (without the
  * "file:line: " prefix, which is added from *line; set *line to
- * section_line to blame the header) and return an error to stop. */
+ * section_line to blame the header) and return an error to stop. It is
+ * also called once per section header with key and value NULL, so a
+ * section with no keys is seen too. */
 typedef hs_status (*hs_ini_handler)(void *user, const char *section, const char *key,
 				    const char *value, int *line, int section_line, hs_err *err);
 

@@ -66,6 +66,8 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 			       "[%s]: unknown section (expected [motor] or [encoder])", section);
 	}
 	c->header_line[si] = section_line ? section_line : *line;
+	if (!key) /* the header itself */
+		return HS_OK;
 
 	size_t n = 0;
 	while (n < N_KEYS &&
@@ -80,6 +82,7 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 	c->seen_line[n] = *line;
 
 	char *field = (char *)c->p + k->offset;
+	hs_err e2;
 	unsigned long u;
 	double v;
 	switch (k->kind) {
@@ -90,6 +93,8 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 		if (!in_range(k, v))
 			return hs_fail(err, HS_ERR_INVALID, "%s = %s: must be %s", key, value,
 				       k->rule);
+		if (hs_motor_param_check(key, v, &e2))
+			return hs_fail(err, HS_ERR_INVALID, "%s", e2.msg);
 		*(double *)field = v;
 		break;
 	case K_CPR:

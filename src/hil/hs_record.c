@@ -392,7 +392,7 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 			     "%s: %" PRIu64 " commands were lost while recording", path, r->lost);
 	if (!st) {
 		hs_err e;
-		if (hs_motor_params_validate(&r->cfg.motor, &e))
+		if (hs_motor_params_check_ranges(&r->cfg.motor, &e))
 			st = hs_fail(err, HS_ERR_PARSE, "%s: motor: %s", path, e.msg);
 	}
 	r->version = version;

@@ -15,7 +15,7 @@ static void matmul(int n, const double *a, const double *b, double *out)
 		}
 }
 
-void hs_expm(int n, const double *m, double *out)
+hs_status hs_expm(int n, const double *m, double *out)
 {
 	double norm = 0.0;
 	for (int c = 0; c < n; c++) {
@@ -24,6 +24,9 @@ void hs_expm(int n, const double *m, double *out)
 			col += fabs(m[r * n + c]);
 		norm = fmax(norm, col);
 	}
+	/* a norm over 2^1000 cannot be scaled down in a sane number of squarings */
+	if (!isfinite(norm) || norm > 0x1p1000)
+		return HS_ERR_INVALID;
 	int squarings = 0;
 	if (norm > 0.25)
 		squarings = (int)ceil(log2(norm / 0.25));
@@ -50,4 +53,8 @@ void hs_expm(int n, const double *m, double *out)
 		matmul(n, out, out, tmp);
 		memcpy(out, tmp, sizeof(double) * (size_t)(n * n));
 	}
+	for (int k = 0; k < n * n; k++)
+		if (!isfinite(out[k]))
+			return HS_ERR_INVALID;
+	return HS_OK;
 }

@@ -1,5 +1,7 @@
 /* Motor parameter defaults and validation. */
 #include <math.h>
+#include <stdbool.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "hilsim/motor.h"
@@ -21,6 +23,38 @@ void hs_motor_params_defaults(hs_motor_params *p)
 	p->duty_mode = HS_DUTY_UNIPOLAR;
 }
 
+/* The range every physical key must lie in: wide enough for any real
+ * motor from a watch to a traction drive, narrow enough that the
+ * discretisation stays finite (docs/plant.md, "Ranges"). */
+typedef struct param_range {
+	const char *key;
+	double lo, hi;
+	bool zero_ok; /* 0 is allowed besides [lo, hi] */
+} param_range;
+
+static const param_range ranges[] = {
+    {"R_ohm", 1e-4, 1e4, false},         {"L_H", 1e-9, 10.0, true},
+    {"Kt_Nm_per_A", 1e-5, 100.0, false}, {"Ke_V_s_per_rad", 1e-5, 100.0, false},
+    {"Vbat_V", 0.1, 1000.0, false},      {"J_kg_m2", 1e-10, 1e3, false},
+    {"b_Nm_s_per_rad", 0.0, 1e3, false}, {"tau_coulomb_Nm", 0.0, 1e4, false},
+    {"gear_ratio", 1e-3, 1e5, false},
+};
+
+hs_status hs_motor_param_check(const char *key, double v, hs_err *err)
+{
+	for (size_t k = 0; k < sizeof ranges / sizeof ranges[0]; k++) {
+		const param_range *r = &ranges[k];
+		if (strcmp(r->key, key) != 0)
+			continue;
+		if (isfinite(v) && ((v >= r->lo && v <= r->hi) || (r->zero_ok && v == 0.0)))
+			return HS_OK;
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s = %g: must be %swithin [%g, %g] (see docs/plant.md)", key, v,
+			       r->zero_ok ? "0 or " : "", r->lo, r->hi);
+	}
+	return hs_fail(err, HS_ERR_INVALID, "%s: not a motor parameter", key);
+}
+
 static hs_status need_positive(const char *name, double v, hs_err *err)
 {
 	if (!isfinite(v) || v <= 0.0)
@@ -35,6 +69,22 @@ static hs_status need_nonnegative(const char *name, double v, hs_err *err)
 		return hs_fail(err, HS_ERR_INVALID, "%s = %g: must be a finite number >= 0", name,
 			       v);
 	return HS_OK;
+}
+
+hs_status hs_motor_params_check_ranges(const hs_motor_params *p, hs_err *err)
+{
+	hs_status st;
+	if ((st = hs_motor_param_check("R_ohm", p->R_ohm, err)) ||
+	    (st = hs_motor_param_check("L_H", p->L_H, err)) ||
+	    (st = hs_motor_param_check("Kt_Nm_per_A", p->Kt_Nm_per_A, err)) ||
+	    (st = hs_motor_param_check("Ke_V_s_per_rad", p->Ke_V_s_per_rad, err)) ||
+	    (st = hs_motor_param_check("Vbat_V", p->Vbat_V, err)) ||
+	    (st = hs_motor_param_check("J_kg_m2", p->J_kg_m2, err)) ||
+	    (st = hs_motor_param_check("b_Nm_s_per_rad", p->b_Nm_s_per_rad, err)) ||
+	    (st = hs_motor_param_check("tau_coulomb_Nm", p->tau_coulomb_Nm, err)) ||
+	    (st = hs_motor_param_check("gear_ratio", p->gear_ratio, err)))
+		return st;
+	return hs_motor_params_validate(p, err);
 }
 
 hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err)

@@ -81,8 +81,8 @@ double hs_euler_dt_limit_s(const hs_motor_params *p)
 	return fmin(limit, euler_limit_for_eig(A[0][0], 0.0));
 }
 
-static void zoh(const double A[3][3], const double B[3][2], double dt, double Ad[3][3],
-		double Bd[3][2])
+static hs_status zoh(const double A[3][3], const double B[3][2], double dt, double Ad[3][3],
+		     double Bd[3][2])
 {
 	/* Van Loan: exp([A B; 0 0] dt) = [Ad Bd; 0 I]. */
 	double m[25] = {0}, e[25];
@@ -92,13 +92,15 @@ static void zoh(const double A[3][3], const double B[3][2], double dt, double Ad
 		for (int c = 0; c < 2; c++)
 			m[r * 5 + 3 + c] = B[r][c] * dt;
 	}
-	hs_expm(5, m, e);
+	if (hs_expm(5, m, e))
+		return HS_ERR_INVALID;
 	for (int r = 0; r < 3; r++) {
 		for (int c = 0; c < 3; c++)
 			Ad[r][c] = e[r * 5 + c];
 		for (int c = 0; c < 2; c++)
 			Bd[r][c] = e[r * 5 + 3 + c];
 	}
+	return HS_OK;
 }
 
 static hs_status backward_euler(const double A[3][3], const double B[3][2], double dt,
@@ -156,7 +158,12 @@ hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool
 	double R = p->R_ohm, L = p->L_H;
 	switch (s) {
 	case HS_SOLVER_ZOH:
-		zoh(A, B, dt_s, Ad, Bd);
+		if (zoh(A, B, dt_s, Ad, Bd))
+			return hs_fail(
+			    err, HS_ERR_INVALID,
+			    "the exact discretisation is not finite for this motor at dt = "
+			    "%g s (its time constants are far outside any real motor's)",
+			    dt_s);
 		if (L > 0.0) {
 			d->stuck_a = exp(-R * dt_s / L);
 			d->stuck_b = -expm1(-R * dt_s / L) / R;

@@ -144,23 +144,35 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 			int *line, int section_line, hs_err *err)
 {
 	collect *c = user;
+	if (!key) { /* a section header: kept as a key-less entry, so an empty section is seen */
+		key = "";
+		value = "";
+	}
 	if (c->n == c->cap) {
-		c->cap = c->cap ? 2 * c->cap : 64;
-		c->kv = realloc(c->kv, (size_t)c->cap * sizeof *c->kv);
-		if (!c->kv)
+		int cap = c->cap ? 2 * c->cap : 64;
+		kv *p = realloc(c->kv, (size_t)cap * sizeof *p);
+		if (!p)
 			return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+		c->kv = p;
+		c->cap = cap;
 	}
 	for (int k = 0; k < c->n; k++)
-		if (!strcmp(c->kv[k].section, section) && !strcmp(c->kv[k].key, key))
-			return hs_fail(err, HS_ERR_PARSE, "[%s] %s: given twice (first on line %d)",
-				       section, key, c->kv[k].line);
+		if (!strcmp(c->kv[k].section, section) && !strcmp(c->kv[k].key, key)) {
+			if (key[0])
+				return hs_fail(err, HS_ERR_PARSE,
+					       "[%s] %s: given twice (first on line %d)", section,
+					       key, c->kv[k].line);
+			return hs_fail(err, HS_ERR_PARSE,
+				       "[%s]: section given twice (first on line %d)", section,
+				       c->kv[k].line);
+		}
 	kv *e = &c->kv[c->n++];
 	snprintf(e->section, sizeof e->section, "%s", section);
 	snprintf(e->key, sizeof e->key, "%s", key);
 	snprintf(e->value, sizeof e->value, "%s", value);
 	e->line = *line;
 	e->section_line = section_line;
-	e->used = false;
+	e->used = key[0] == '\0'; /* the header entry needs no reader */
 	return HS_OK;
 }
 
@@ -209,6 +221,22 @@ static hs_status num(ctx *x, const char *sec, const char *key, double def, doubl
 			       "%s:%d: [%s] %s = %s: must be within [%g, %g]", x->path, e->line,
 			       sec, key, e->value, lo, hi);
 	*out = v;
+	return HS_OK;
+}
+
+/* A whole-number key: a number key that must also be an integer (a
+ * fraction would be cut silently: watchdog = 0.5 would turn it off). */
+static hs_status intkey(ctx *x, const char *sec, const char *key, double def, double lo, double hi,
+			double *out)
+{
+	hs_status st = num(x, sec, key, def, lo, hi, out);
+	if (st)
+		return st;
+	kv *e = find(x, sec, key);
+	if (e && *out != floor(*out))
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] %s = %s: must be a whole number", x->path, e->line, sec,
+			       key, e->value);
 	return HS_OK;
 }
 
@@ -276,6 +304,8 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	if ((st = strkey(x, S, "motor", "re30-48v", motor, sizeof motor)))
 		return st;
 	resolve_motor(s, motor, s->motor, sizeof s->motor);
+	kv *mk0 = find(x, S, "motor");
+	s->motor_line = mk0 ? mk0->line : section_line(x, S);
 	if ((st = num(x, S, "axes", 1, 1, HS_PROTO_MAX_AXES, &v)))
 		return st;
 	if (v != floor(v))
@@ -297,16 +327,17 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		if ((st = strkey(x, S, key, "", motor, sizeof motor)))
 			return st;
 		resolve_motor(s, motor, s->axis_motor[k], sizeof s->axis_motor[k]);
+		s->axis_motor_line[k] = mk->line;
 	}
 	if ((st = num(x, S, "period_us", 1000, 20, 1e6, &v)))
 		return st;
 	s->period_s = v * 1e-6;
 	if ((st = num(x, S, "duration_s", NAN, 1e-3, 1e6, &s->duration_s)))
 		return st;
-	if ((st = num(x, S, "seed", 1, 0, 1e18, &v)))
+	if ((st = intkey(x, S, "seed", 1, 0, 1e18, &v)))
 		return st;
 	s->seed = (uint64_t)v;
-	if ((st = num(x, S, "watchdog", 50, 0, 1e9, &v)))
+	if ((st = intkey(x, S, "watchdog", 50, 0, 1e9, &v)))
 		return st;
 	s->watchdog = (uint32_t)v;
 	kv *e = find(x, S, "solver");
@@ -342,6 +373,8 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	}
 	if ((st = strkey(x, S, "link", "udp:127.0.0.1:0", s->link, sizeof s->link)))
 		return st;
+	kv *lk = find(x, S, "link");
+	s->link_line = lk ? lk->line : section_line(x, S);
 
 	const char *E = "ecu";
 	e = find(x, E, "kind");
@@ -426,7 +459,8 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 	if (faults[k].param == P_PROB && (st = num(x, sec, "p", NAN, 0, 1, &f->p)))
 		return st;
 	if (faults[k].param == P_VALUE &&
-	    (st = num(x, sec, faults[k].value_key, NAN, faults[k].lo, faults[k].hi, &f->value)))
+	    (st = (strcmp(faults[k].value_key, "cycles") ? num : intkey)(
+		 x, sec, faults[k].value_key, NAN, faults[k].lo, faults[k].hi, &f->value)))
 		return st;
 	/* faults of one group drive the same thing: they may not overlap */
 	for (int j = 0; j < s->n_faults && faults[k].group; j++) {
@@ -445,6 +479,12 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 				       : faults[k].group == 2 ? "encoder count"
 							      : "motor parameters");
 	}
+	if (f->at_s >= s->duration_s)
+		return hs_fail(
+		    x->err, HS_ERR_INVALID,
+		    "%s:%d: [%s] at_s = %g: past the scenario's end (duration_s = %g): it "
+		    "would never act",
+		    x->path, f->line, sec, f->at_s, s->duration_s);
 	s->n_faults++;
 	return HS_OK;
 }
@@ -489,6 +529,12 @@ static hs_status parse_event(ctx *x, const char *sec, const char *name, hs_scena
 	if (e->kind == HS_E_VBAT && e->value <= 0)
 		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [%s] value_V: must be > 0", x->path,
 			       e->line, sec);
+	if (e->at_s > s->duration_s)
+		return hs_fail(
+		    x->err, HS_ERR_INVALID,
+		    "%s:%d: [%s] at_s = %g: past the scenario's end (duration_s = %g): it "
+		    "would never act",
+		    x->path, e->line, sec, e->at_s, s->duration_s);
 	s->n_events++;
 	return HS_OK;
 }
@@ -581,6 +627,28 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 	}
 	default: break;
 	}
+	/* an assertion that can never judge anything is refused, not passed */
+	bool step_kind = a->kind == HS_A_RISE || a->kind == HS_A_SETTLING ||
+			 a->kind == HS_A_OVERSHOOT || a->kind == HS_A_SSE;
+	if (step_kind && a->step_at_s >= s->duration_s)
+		return hs_fail(
+		    x->err, HS_ERR_INVALID,
+		    "%s:%d: [%s] step_at_s = %g: past the scenario's end (duration_s = %g)",
+		    x->path, a->line, sec, a->step_at_s, s->duration_s);
+	if (step_kind && a->to_s <= a->step_at_s)
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] to_s = %g: not after step_at_s = %g: an empty window",
+			       x->path, a->line, sec, a->to_s, a->step_at_s);
+	if ((a->kind == HS_A_MAX_SPEED || a->kind == HS_A_MAX_CURRENT) &&
+	    (a->to_s <= a->from_s || a->from_s >= s->duration_s))
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] from_s = %g, to_s = %g: an empty window (the scenario "
+			       "runs to %g s)",
+			       x->path, a->line, sec, a->from_s, a->to_s, s->duration_s);
+	if ((a->kind == HS_A_OVERRUNS || a->kind == HS_A_TIMEOUTS) && a->min > a->max)
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] min = %g > max = %g: no count can pass", x->path,
+			       a->line, sec, a->min, a->max);
 	s->n_asserts++;
 	return HS_OK;
 }

@@ -308,9 +308,14 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	hs_status st = HS_OK;
 	for (unsigned k = 0; !st && k < axes; k++) {
 		const char *name = s->axis_motor[k][0] ? s->axis_motor[k] : s->motor;
-		if ((st = hs_motor_load(name, &mp[k], err)))
-			return hs_fail(err, st, "%s: [scenario] motor%s: %s", s->path,
-				       s->axis_motor[k][0] ? " (an axis's motor_K)" : "", err->msg);
+		if ((st = hs_motor_load(name, &mp[k], err))) {
+			hs_err e2 = *err;
+			if (s->axis_motor[k][0])
+				return hs_fail(err, st, "%s:%d: [scenario] motor_%u = %s: %s",
+					       s->path, s->axis_motor_line[k], k, name, e2.msg);
+			return hs_fail(err, st, "%s:%d: [scenario] motor = %s: %s", s->path,
+				       s->motor_line, name, e2.msg);
+		}
 	}
 
 	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
@@ -349,13 +354,18 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	hs_hil *h = NULL;
 	hs_engine *e = NULL;
 	pid_t ecu = -1;
-	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err)) ||
-	    (st = hs_link_spec_parse(s->link, true, &spec, err)) ||
+	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err))) {
+		hs_err e2 = *err;
+		hs_fail(err, st, "%s: %s", s->path, e2.msg);
+		goto config_fail;
+	}
+	if ((st = hs_link_spec_parse(s->link, true, &spec, err)) ||
 	    (st = hs_link_check_exposure(&spec, &lcfg, &exposed, err)) ||
 	    (st = hs_transport_open_server(&spec, &t, err)) ||
 	    (st = hs_link_new(t, &lcfg, &link, err))) {
 		hs_err e2 = *err;
-		hs_fail(err, st, "%s: %s", s->path, e2.msg);
+		hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line, s->link,
+			e2.msg);
 		if (!link)
 			hs_transport_close(t);
 		goto config_fail;

@@ -53,6 +53,16 @@ check "without -o nothing is written to the working directory" test ! -e "$tmp/c
 check "and it says where it wrote" grep -q "writing to $tmp/td/hilsim-test-" "$tmp/def.err"
 check "and wrote there" sh -c "ls '$tmp'/td/hilsim-test-*/step-load/trace.csv >/dev/null"
 
+# a motor or link that cannot be had is a configuration error: exit 2, with the line
+sed 's|^motor = .*|motor = ./no-such-motor.ini|' "$src/tests/scenarios/fails-on-purpose.ini" >"$tmp/cwd/m.ini"
+"$hs" test -q --no-plot -o "$tmp/o" "$tmp/cwd/m.ini" >/dev/null 2>"$tmp/m2.err"
+check "a scenario with a missing motor exits 2" test $? = 2
+check "naming file, line and key" grep -q "m.ini:5: \[scenario\] motor = " "$tmp/m2.err"
+sed 's|^period_us = .*|period_us = 1000\nlink = udp:10.0.0.1:1|' "$src/tests/scenarios/fails-on-purpose.ini" >"$tmp/cwd/l.ini"
+"$hs" test -q --no-plot -o "$tmp/o" "$tmp/cwd/l.ini" >/dev/null 2>"$tmp/l.err"
+check "a scenario whose link cannot open exits 2" test $? = 2
+check "naming file, line and key" grep -q "l.ini:7: \[scenario\] link = udp:10.0.0.1:1" "$tmp/l.err"
+
 # seeds: packet-loss twice with its seed, once with another
 sed 's/^seed = .*/seed = 99/' "$src/examples/scenarios/packet-loss.ini" >"$tmp/pl99.ini"
 sed -i 's/^name = .*/name = packet-loss-99/' "$tmp/pl99.ini"
