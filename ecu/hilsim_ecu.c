@@ -319,6 +319,7 @@ int main(int argc, char **argv)
 	hs_ecu *ecu;
 	if (hs_ecu_open(o.link, &ecu, &err)) {
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		hs_profile_free(&sp);
 		return 2;
 	}
 	FILE *log = o.log ? fopen(o.log, "w") : NULL,
@@ -326,6 +327,12 @@ int main(int argc, char **argv)
 	if ((o.log && !log) || (o.reply_log && !rlog)) {
 		fprintf(stderr, "hilsim-ecu: cannot open %s for writing\n",
 			!log && o.log ? o.log : o.reply_log);
+		if (log)
+			fclose(log);
+		if (rlog)
+			fclose(rlog);
+		hs_ecu_close(ecu);
+		hs_profile_free(&sp);
 		return 2;
 	}
 	if (log)

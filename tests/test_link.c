@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <pthread.h>
 #include <pty.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
 #include <termios.h>
@@ -13,6 +14,7 @@
 #include "hilsim/cobs.h"
 #include "hilsim/ecu.h"
 #include "hilsim/hil.h"
+#include "hilsim/record.h"
 #include "hs_test.h"
 
 static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, uint64_t max_steps,
@@ -526,6 +528,84 @@ static void test_serial_short_writes_keep_the_frame_tail(void **state)
 	close(slave);
 }
 
+/* A trace row carries what its cycle's reply carried: an overrun cycle's
+ * rows have HS_ST_OVERRUN, a held one's HS_ST_STALE. A record keeps these
+ * outcomes, so its replay writes the same trace, byte for byte. */
+static void test_trace_rows_carry_the_overrun_bits_and_replay_keeps_them(void **state)
+{
+	(void)state;
+	char live_path[] = "/tmp/hs_live_XXXXXX", rec_path[] = "/tmp/hs_rec_XXXXXX",
+	     rep_path[] = "/tmp/hs_rep_XXXXXX";
+	FILE *live = fdopen(mkstemp(live_path), "w+"), *rec = fdopen(mkstemp(rec_path), "w"),
+	     *rep = fdopen(mkstemp(rep_path), "w+");
+	hs_err e;
+	hs_link_spec sp;
+	hs_link_cfg lc = {.n_axes = 1};
+	hs_transport *t;
+	hs_link *l;
+	assert_int_equal(hs_link_spec_parse("udp:127.0.0.1:0", true, &sp, &e), HS_OK);
+	assert_int_equal(hs_transport_open_server(&sp, &t, &e), HS_OK);
+	assert_int_equal(hs_link_new(t, &lc, &l, &e), HS_OK);
+	unsigned port = hs_transport_local_port(t);
+	hs_hil_cfg c;
+	hs_hil_cfg_defaults(&c);
+	c.motor = test_preset("re30-48v");
+	c.record = rec;
+	hs_trace_csv w;
+	hs_trace_csv_init(&w, live, HS_TRACE_COLS_HIL);
+	c.trace_sink = hs_trace_csv_sink(&w);
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, l, &h, &e), HS_OK);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128];
+	send_to(fd, port, b, command(b, 1, 1, 0.6f));
+	usleep(5000);
+	const unsigned pf[6] = {0, HS_PUB_OVERRUN, 0, HS_PUB_OVERRUN | HS_PUB_STALE, 0, 0};
+	for (uint64_t n = 0; n < 6; n++)
+		cycle_flags(h, n, pf[n]);
+	hs_hil_trace_drain(h);
+	hs_hil_record_finish(h);
+	hs_hil_free(h);
+	fclose(rec);
+	fflush(live);
+	/* the live trace: rows 1 and 3 flagged */
+	rewind(live);
+	char line[512];
+	assert_non_null(fgets(line, sizeof line, live)); /* header */
+	for (int n = 0; n < 6; n++) {
+		assert_non_null(fgets(line, sizeof line, live));
+		unsigned st = 0;
+		int field = 0;
+		for (char *tok = strtok(line, ","); tok; tok = strtok(NULL, ","), field++)
+			if (field == 10)
+				st = (unsigned)atoi(tok);
+		unsigned want = (pf[n] & HS_PUB_OVERRUN ? HS_ST_OVERRUN : 0) |
+				(pf[n] & HS_PUB_STALE ? HS_ST_STALE : 0);
+		assert_int_equal(st & (HS_ST_OVERRUN | HS_ST_STALE), want);
+	}
+	/* the replay writes the same file */
+	hs_record r;
+	assert_int_equal(hs_record_read(rec_path, &r, &e), HS_OK);
+	assert_int_equal(r.n_flags, 2);
+	assert_int_equal(hs_record_replay(&r, rep, &e), HS_OK);
+	hs_record_free(&r);
+	fflush(rep);
+	rewind(live);
+	rewind(rep);
+	int a, bb;
+	do {
+		a = fgetc(live);
+		bb = fgetc(rep);
+		assert_int_equal(a, bb);
+	} while (a != EOF);
+	fclose(live);
+	fclose(rep);
+	close(fd);
+	unlink(live_path);
+	unlink(rec_path);
+	unlink(rep_path);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -538,6 +618,7 @@ int main(void)
 	    cmocka_unit_test(test_count_policy_flags_the_overrun_but_sends_the_new_output),
 	    cmocka_unit_test(test_catch_up_after_a_stall_is_bounded_and_counted),
 	    cmocka_unit_test(test_serial_short_writes_keep_the_frame_tail),
+	    cmocka_unit_test(test_trace_rows_carry_the_overrun_bits_and_replay_keeps_them),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

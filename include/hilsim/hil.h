@@ -36,7 +36,8 @@
  *
  * Trace rows (one per axis per traced step) go through an SPSC ring to the
  * one drainer (hs_hil_trace_drain()), which hands them to cfg.trace_sink;
- * the cycle never writes files.
+ * the cycle never writes files. A row's status is what the reply of its
+ * cycle carried, overrun, stale and safe bits included.
  */
 #ifndef HILSIM_HIL_H
 #define HILSIM_HIL_H
@@ -81,6 +82,9 @@ typedef struct hs_cmd_source {
 	/* Optional (offline driver): true for a cycle the recorded session's
 	 * engine skipped, so the cycle is not run. */
 	bool (*skipped)(void *ctx, uint64_t cycle);
+	/* Optional (offline driver): the engine's HS_PUB_* outcome the recorded
+	 * session had in `cycle` (overrun, stale, safe), applied as then. */
+	unsigned (*pub_flags)(void *ctx, uint64_t cycle);
 	/* Optional (lockstep driver): waits up to timeout_ms for input. Not
 	 * RT-safe; only the lockstep driver calls it. */
 	bool (*wait)(void *ctx, int timeout_ms);

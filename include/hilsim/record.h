@@ -8,6 +8,9 @@
  *                           cycle that received it (the newest per cycle was
  *                           applied), duties in hex
  *   skip,FROM,TO            the engine skipped cycles FROM..TO
+ *   flags,CYCLE,PUB         the engine's outcome for that cycle (HS_PUB_*:
+ *                           1 overrun, 2 stale, 4 safe state), so the replayed
+ *                           trace shows the same status bits (version 2)
  *   end,STEPS,LOST,CRC      the session's plant steps; records lost (must be
  *                           0); the CRC-32 (8 hex digits, hilsim/crc32.h) of
  *                           every byte before this line
@@ -44,12 +47,19 @@ typedef struct hs_record_skip {
 	uint64_t from, to;
 } hs_record_skip;
 
+typedef struct hs_record_flags {
+	uint64_t cycle;
+	unsigned flags; /* HS_PUB_*: the cycle overran, was published stale, or stopped */
+} hs_record_flags;
+
 typedef struct hs_record {
 	hs_hil_cfg cfg;
 	hs_record_cmd *cmds;
 	size_t n_cmds;
 	hs_record_skip *skips;
 	size_t n_skips;
+	hs_record_flags *flags;
+	size_t n_flags;
 	uint64_t steps; /* from the end line */
 	uint64_t lost;
 	int version; /* 1 (no CRC) or 2 */
@@ -70,7 +80,7 @@ HS_API void hs_record_free(hs_record *r);
  * took). Caller-allocated; r is borrowed and must outlive the session. */
 typedef struct hs_record_source {
 	const hs_record *r;
-	size_t next_cmd, next_skip;
+	size_t next_cmd, next_skip, next_flags;
 } hs_record_source;
 HS_API void hs_record_source_init(hs_record_source *rs, const hs_record *r);
 HS_API hs_cmd_source hs_record_source_ops(hs_record_source *rs);

@@ -212,11 +212,13 @@ typedef struct hs_scenario_result {
 	hs_assert_result assertion[HS_SCN_MAX]; /* one per s->assertion, in order */
 	hs_run_counts counts;
 	hs_fault_stats faults;
-	uint64_t steps;     /* plant steps made */
-	double offset_s;    /* plant time - ECU time (reference ECU in real time; else 0) */
-	double seconds;     /* wall time of the run */
-	int ecu_exit;       /* the ECU's exit status (0 for kind = external) */
-	hs_trace_row *rows; /* every traced row, all axes, in step order */
+	uint64_t steps;         /* plant steps made */
+	uint64_t slipped_steps; /* late steps given up (over HS_HIL_MAX_CATCHUP in a cycle) */
+	uint64_t deferred;      /* cycles that left frames for the next (HS_HIL_MAX_FRAMES) */
+	double offset_s;        /* plant time - ECU time (reference ECU in real time; else 0) */
+	double seconds;         /* wall time of the run */
+	int ecu_exit;           /* the ECU's exit status (0 for kind = external) */
+	hs_trace_row *rows;     /* every traced row, all axes, in step order */
 	size_t n_rows;
 } hs_scenario_result;
 

@@ -16,6 +16,7 @@
 #ifndef HILSIM_TRACE_H
 #define HILSIM_TRACE_H
 
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 
@@ -60,12 +61,18 @@ HS_API const char *hs_trace_header(hs_trace_cols cols);
 typedef struct hs_trace_csv {
 	FILE *f;
 	hs_trace_cols cols;
-	uint64_t rows; /* rows written */
+	uint64_t rows;      /* rows handed to stdio */
+	bool failed;        /* a write failed (disk full, /dev/full, ...) */
+	int error;          /* its errno */
+	uint64_t failed_at; /* rows handed over when it failed: the file holds fewer, the
+			       last one maybe cut */
 } hs_trace_csv;
 
 /* Writes the header line and makes w ready. */
 HS_API void hs_trace_csv_init(hs_trace_csv *w, FILE *f, hs_trace_cols cols);
-/* One row (the hs_trace_sink fn; ctx is an hs_trace_csv). */
+/* One row (the hs_trace_sink fn; ctx is an hs_trace_csv). After a failed
+ * write the rows still count, and `failed` stays set: the caller reports
+ * it once, when it happens, and in its summary. */
 HS_API void hs_trace_csv_row(void *ctx, const hs_trace_row *row);
 /* The sink that writes into w. */
 HS_API hs_trace_sink hs_trace_csv_sink(hs_trace_csv *w);

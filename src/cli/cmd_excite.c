@@ -8,6 +8,8 @@
 #include "cli.h"
 #include "hilsim/ident.h"
 
+#define HS_EXCITE_MAX_SAMPLES 20000000.0 /* 160 MB of doubles */
+
 static void usage(FILE *f)
 {
 	fprintf(f,
@@ -17,7 +19,7 @@ static void usage(FILE *f)
 		"options:\n"
 		"      --type KIND     prbs (default), chirp, multisine or steps\n"
 		"  -T, --duration S    length (default 5)\n"
-		"      --dt S          sample time (default 1e-3)\n"
+		"      --dt S          sample time (default 1e-3); at most 2e7 samples (160 MB)\n"
 		"      --offset D      mean duty (default 0.5)\n"
 		"      --amplitude A   swing around the offset (default 0.3)\n"
 		"      --hold S        prbs bit time / step hold (default 0.02: several tau_m)\n"
@@ -116,7 +118,22 @@ int hs_cmd_excite(int argc, char **argv)
 			o.amplitude);
 		return hs_usage_error("excite");
 	}
-	size_t n = (size_t)llround(o.duration_s / o.dt_s) + 1;
+	if (optind < argc) {
+		fprintf(stderr, "hilsim excite: unexpected argument '%s'\n", argv[optind]);
+		return hs_usage_error("excite");
+	}
+	/* the profile is built in memory: 8 bytes a sample, at most HS_EXCITE_MAX_SAMPLES */
+	double n_d = floor(o.duration_s / o.dt_s + 0.5) + 1.0;
+	if (n_d > HS_EXCITE_MAX_SAMPLES) {
+		fprintf(
+		    stderr,
+		    "hilsim excite: -T %g s at --dt %g s is %.0f samples (%.0f MB): at most %.0f "
+		    "(%.0f MB); use a larger --dt or a shorter -T\n",
+		    o.duration_s, o.dt_s, n_d, n_d * 8 / 1e6, (double)HS_EXCITE_MAX_SAMPLES,
+		    HS_EXCITE_MAX_SAMPLES * 8 / 1e6);
+		return HS_EXIT_USAGE;
+	}
+	size_t n = (size_t)n_d;
 	double *d = malloc(n * sizeof *d);
 	hs_err err;
 	if (!d || hs_excite(&o, d, n, &err)) {

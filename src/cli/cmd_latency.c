@@ -1,6 +1,7 @@
 /* hilsim latency: the machine's real-time floor, measured by the engine
  * with an empty step. Flags follow cyclictest so the two can be swapped. */
 #include <inttypes.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -44,6 +45,9 @@ static bool parse_duration(const char *s, double *out_s)
 	else
 		return false;
 	if (*end && end[1] != '\0')
+		return false;
+	/* finite and at most 1e9 s (about 31 years): the cycle count must fit */
+	if (!isfinite(v * mul) || v * mul > 1e9)
 		return false;
 	*out_s = v * mul;
 	return true;
@@ -154,7 +158,8 @@ int hs_cmd_latency(int argc, char **argv)
 		case 'D':
 			if (!parse_duration(optarg, &duration_s)) {
 				fprintf(stderr,
-					"hilsim latency: --duration '%s': seconds, or N with s, m, "
+					"hilsim latency: --duration '%s': seconds up to 1e9, or N "
+					"with s, m, "
 					"h or d\n",
 					optarg);
 				return hs_usage_error("latency");

@@ -1,4 +1,5 @@
 /* hilsim run: the HIL server. */
+#include <errno.h>
 #include <inttypes.h>
 #include <math.h>
 #include <signal.h>
@@ -221,6 +222,7 @@ typedef struct run_ctx {
 	hs_engine *engine;
 	FILE *trace;
 	hs_trace_csv csv;
+	bool trace_error_shown;
 	uint64_t last_commands;
 	double last_cmd_s;
 } run_ctx;
@@ -229,6 +231,14 @@ static void on_drain(void *ctx)
 {
 	run_ctx *r = ctx;
 	hs_hil_trace_drain(r->hil);
+	if (r->trace && r->csv.failed && !r->trace_error_shown) {
+		/* once, when it happens; the loop goes on, its rows are lost */
+		r->trace_error_shown = true;
+		fprintf(stderr,
+			"\nhilsim run: writing the trace failed at row %" PRIu64
+			" (%s): the rest of the trace is lost; the session goes on\n",
+			r->csv.failed_at, strerror(r->csv.error));
+	}
 	hs_hil_record_drain(r->hil);
 	if (r->o->idle_s > 0 && r->engine) {
 		hs_link_counts lc;
@@ -413,7 +423,13 @@ int hs_cmd_run(int argc, char **argv)
 		}
 	}
 	if (ctx.trace && (fflush(ctx.trace) != 0 || ferror(ctx.trace))) {
-		fprintf(stderr, "hilsim run: writing the trace failed\n");
+		int werr = ctx.csv.failed ? ctx.csv.error : errno;
+		fprintf(
+		    stderr,
+		    "hilsim run: the trace %s is incomplete: %" PRIu64 " rows made, writing failed "
+		    "%s%" PRIu64 " (%s); its last row may be cut\n",
+		    o.trace, ctx.csv.rows, ctx.csv.failed ? "at row " : "at the end, after row ",
+		    ctx.csv.failed ? ctx.csv.failed_at : ctx.csv.rows, strerror(werr));
 		exit_code = HS_EXIT_FAIL;
 	}
 	hs_link_counts lc;

@@ -282,8 +282,10 @@ static void write_summary(const char *path, const hs_scenario *s, const hs_scena
 		fs->replies_dropped, fs->replies_corrupted, fs->replies_duplicated,
 		fs->replies_reordered, fs->encoder_dropped);
 	fprintf(sum,
-		"overruns %" PRIu64 ", skipped cycles %" PRIu64 ", command timeouts %" PRIu64 "\n",
-		r->counts.overruns, r->counts.missed, r->counts.timeouts);
+		"overruns %" PRIu64 ", skipped cycles %" PRIu64 ", command timeouts %" PRIu64
+		", late steps given up %" PRIu64 ", cycles that deferred frames %" PRIu64 "\n",
+		r->counts.overruns, r->counts.missed, r->counts.timeouts, r->slipped_steps,
+		r->deferred);
 	for (int k = 0; k < s->n_asserts && r->ran; k++)
 		fprintf(sum, "%s %s: %s\n", r->assertion[k].pass ? "PASS" : "FAIL",
 			s->assertion[k].name, r->assertion[k].detail);

@@ -13,11 +13,19 @@
 #include "hilsim/profile.h"
 #include "hilsim/record.h"
 
+enum { REC_CMD, REC_SKIP, REC_FLAGS };
+
 typedef struct hs_record_entry {
+	uint8_t kind;     /* REC_* */
 	uint64_t cycle;   /* the cycle that received it; for a skip, the first skipped */
-	uint64_t skip_to; /* cmd.n_axes == 0: cycles cycle..skip_to were skipped */
+	uint64_t skip_to; /* REC_SKIP: cycles cycle..skip_to were skipped */
+	unsigned flags;   /* REC_FLAGS: the engine's HS_PUB_* for that cycle */
 	hs_hil_cmd cmd;
 } hs_record_entry;
+
+/* A cycle's trace rows wait here until the cycle's outcome (overrun, stale,
+ * safe) is known, then go into the ring with the status the reply had. */
+#define STAGE_ROWS ((1 + HS_HIL_MAX_CATCHUP) * HS_PROTO_MAX_AXES)
 
 struct hs_hil {
 	hs_hil_cfg cfg;
@@ -47,6 +55,8 @@ struct hs_hil {
 	uint64_t slip;         /* steps given up to bounded catch-up, so far */
 	uint64_t offline_next; /* the offline driver's next cycle */
 	uint32_t rec_crc;      /* CRC-32 of the record so far (drainer's thread) */
+	hs_trace_row stage[STAGE_ROWS];
+	size_t n_stage;
 
 	_Atomic bool stop;
 	_Atomic uint64_t steps, timeouts, deferred, slipped;
@@ -293,7 +303,8 @@ static void plant_step(hs_hil *h, uint64_t cycle)
 				  .status = st,
 				  .faults = h->faults_now,
 				  .s = pre[k]};
-		hs_ring_push(&h->trace, &r);
+		if (h->n_stage < STAGE_ROWS)
+			h->stage[h->n_stage++] = r;
 	}
 }
 
@@ -347,7 +358,7 @@ static void record(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 {
 	if (!h->cfg.record)
 		return;
-	hs_record_entry e = {.cycle = cycle, .cmd = *c};
+	hs_record_entry e = {.kind = REC_CMD, .cycle = cycle, .cmd = *c};
 	hs_ring_push(&h->rec_ring, &e);
 }
 
@@ -394,13 +405,31 @@ static void cycle_core(hs_hil *h, uint64_t n, const hs_hil_cmd *taken)
 	h->next_cycle = n + 1;
 }
 
+/* The cycle's staged rows into the ring, each with the status bits the
+ * cycle's outcome added (what the reply carried). */
+static void flush_rows(hs_hil *h, uint8_t extra_status)
+{
+	for (size_t k = 0; k < h->n_stage; k++) {
+		h->stage[k].status |= extra_status;
+		hs_ring_push(&h->trace, &h->stage[k]);
+	}
+	h->n_stage = 0;
+}
+
+static uint8_t pub_status(unsigned pf)
+{
+	return (uint8_t)(((pf & HS_PUB_OVERRUN) ? HS_ST_OVERRUN : 0) |
+			 ((pf & HS_PUB_STALE) ? HS_ST_STALE : 0) |
+			 ((pf & HS_PUB_SAFE) ? HS_ST_SAFE : 0));
+}
+
 /* ---- driver: the engine (free-run) ---- */
 
 static bool hil_step(void *user, const hs_cycle *c)
 {
 	hs_hil *h = user;
 	if (h->cfg.record && c->n > h->next_cycle) {
-		hs_record_entry e = {.cycle = h->next_cycle, .skip_to = c->n - 1};
+		hs_record_entry e = {.kind = REC_SKIP, .cycle = h->next_cycle, .skip_to = c->n - 1};
 		hs_ring_push(&h->rec_ring, &e);
 	}
 	hs_hil_cmd cmd;
@@ -413,12 +442,15 @@ static bool hil_step(void *user, const hs_cycle *c)
 
 static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
 {
-	(void)c;
 	hs_hil *h = user;
-	if (!h->has_sink)
+	if (pf && h->cfg.record) { /* so that a replay shows the same status bits */
+		hs_record_entry e = {.kind = REC_FLAGS, .cycle = c->n, .flags = pf};
+		hs_ring_push(&h->rec_ring, &e);
+	}
+	if (!h->has_sink || (h->cfg.reply_on_command && !h->fresh && !(pf & HS_PUB_SAFE))) {
+		flush_rows(h, pub_status(pf));
 		return;
-	if (h->cfg.reply_on_command && !h->fresh && !(pf & HS_PUB_SAFE))
-		return;
+	}
 	hs_reply *r = &h->pending;
 	if ((pf & HS_PUB_STALE) && h->have_good) {
 		/* the late result is not trusted: repeat the last good one */
@@ -433,6 +465,7 @@ static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
 	if (pf & HS_PUB_SAFE)
 		r->status |= HS_ST_SAFE;
 	send_reply(h, r);
+	flush_rows(h, pub_status(pf));
 	if (!(pf & (HS_PUB_STALE | HS_PUB_OVERRUN))) {
 		h->last_good = h->pending;
 		h->have_good = true;
@@ -490,6 +523,7 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 				    (uint64_t)llround((double)(n + 1) * h->cfg.dt_s * 1e9));
 			send_reply(h, &h->pending);
 		}
+		flush_rows(h, 0);
 		if ((n & 255) == 255) {
 			hs_hil_trace_drain(h);
 			hs_hil_record_drain(h);
@@ -511,12 +545,19 @@ bool hs_hil_offline(hs_hil *h, uint64_t max_cycles)
 		hs_hil_cmd cmd;
 		bool got = take_frames(h, n, &cmd);
 		cycle_core(h, n, got ? &cmd : NULL);
+		/* a recording's engine outcome for this cycle, as the engine applied it */
+		unsigned pf = h->src.pub_flags ? h->src.pub_flags(h->src.ctx, n) : 0;
+		if (pf & HS_PUB_SAFE)
+			hil_safe(h);
 		if (h->has_sink) {
 			build_reply(h, &h->pending,
 				    (uint64_t)llround((double)hs_plant_steps(h->plant) *
 						      h->cfg.dt_s * 1e9));
 			send_reply(h, &h->pending);
 		}
+		flush_rows(h, pub_status(pf));
+		if (pf & HS_PUB_SAFE)
+			hs_hil_stop(h); /* the engine stopped there */
 		if ((n & 255) == 255)
 			hs_hil_trace_drain(h);
 	}
@@ -562,9 +603,12 @@ size_t hs_hil_record_drain(hs_hil *h)
 	char line[640];
 	while (hs_ring_pop(&h->rec_ring, &e)) {
 		int l;
-		if (e.cmd.n_axes == 0) {
-			l = snprintf(line, sizeof line, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle,
-				     e.skip_to);
+		if (e.kind == REC_SKIP || e.kind == REC_FLAGS) {
+			l = e.kind == REC_SKIP
+				? snprintf(line, sizeof line, "skip,%" PRIu64 ",%" PRIu64 "\n",
+					   e.cycle, e.skip_to)
+				: snprintf(line, sizeof line, "flags,%" PRIu64 ",%u\n", e.cycle,
+					   e.flags);
 			rec_put(h, line, (size_t)l);
 			continue;
 		}

@@ -229,7 +229,7 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 	hs_status st = hs_read_file(path, &text, err);
 	if (st)
 		return st;
-	size_t len = strlen(text), cap_c = 0, cap_s = 0;
+	size_t len = strlen(text), cap_c = 0, cap_s = 0, cap_f = 0;
 	int version = 0, ln = 0;
 	bool seen[K_COUNT] = {false}, ended = false;
 	uint64_t last_cycle = 0;
@@ -317,6 +317,34 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 					st = hs_fail(err, HS_ERR_PARSE,
 						     "%s:%d: 0 steps, but commands", path, ln);
 				ended = true;
+			} else if (strncmp(p, "flags,", 6) == 0) {
+				p += 6;
+				hs_record_flags fl;
+				uint64_t bits;
+				if (!field_u64(&p, HS_RECORD_MAX_STEPS, &fl.cycle) || !comma(&p) ||
+				    !field_u64(&p, 7, &bits) || *p || bits == 0)
+					st = hs_fail(
+					    err, HS_ERR_PARSE,
+					    "%s:%d: expected flags,CYCLE,BITS with BITS 1..7", path,
+					    ln);
+				else if (any_cycle && fl.cycle < last_cycle)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: flags for cycle %" PRIu64
+						     " after cycle %" PRIu64 ": out of order",
+						     path, ln, fl.cycle, last_cycle);
+				else if (r->n_flags && r->flags[r->n_flags - 1].cycle == fl.cycle)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: flags for cycle %" PRIu64 " twice",
+						     path, ln, fl.cycle);
+				else if (!grow((void **)&r->flags, &cap_f, r->n_flags,
+					       sizeof *r->flags))
+					st = hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+				else {
+					fl.flags = (unsigned)bits;
+					r->flags[r->n_flags++] = fl;
+					last_cycle = fl.cycle;
+					any_cycle = true;
+				}
 			} else if (strncmp(p, "skip,", 5) == 0) {
 				p += 5;
 				hs_record_skip sk;
@@ -405,8 +433,10 @@ void hs_record_free(hs_record *r)
 {
 	free(r->cmds);
 	free(r->skips);
+	free(r->flags);
 	r->cmds = NULL;
 	r->skips = NULL;
+	r->flags = NULL;
 }
 
 static bool rec_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
@@ -428,6 +458,17 @@ static bool rec_skipped(void *ctx, uint64_t cycle)
 	return rs->next_skip < r->n_skips && cycle >= r->skips[rs->next_skip].from;
 }
 
+static unsigned rec_pub_flags(void *ctx, uint64_t cycle)
+{
+	hs_record_source *rs = ctx;
+	const hs_record *r = rs->r;
+	while (rs->next_flags < r->n_flags && r->flags[rs->next_flags].cycle < cycle)
+		rs->next_flags++;
+	return rs->next_flags < r->n_flags && r->flags[rs->next_flags].cycle == cycle
+		   ? r->flags[rs->next_flags].flags
+		   : 0;
+}
+
 void hs_record_source_init(hs_record_source *rs, const hs_record *r)
 {
 	*rs = (hs_record_source){.r = r};
@@ -435,7 +476,8 @@ void hs_record_source_init(hs_record_source *rs, const hs_record *r)
 
 hs_cmd_source hs_record_source_ops(hs_record_source *rs)
 {
-	return (hs_cmd_source){.next = rec_next, .skipped = rec_skipped, .ctx = rs};
+	return (hs_cmd_source){
+	    .next = rec_next, .skipped = rec_skipped, .pub_flags = rec_pub_flags, .ctx = rs};
 }
 
 hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)

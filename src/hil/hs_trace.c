@@ -1,4 +1,5 @@
 /* The one trace writer: a column set per mode. */
+#include <errno.h>
 #include <inttypes.h>
 #include <stdio.h>
 
@@ -12,9 +13,7 @@ const char *hs_trace_header(hs_trace_cols cols)
 
 void hs_trace_csv_init(hs_trace_csv *w, FILE *f, hs_trace_cols cols)
 {
-	w->f = f;
-	w->cols = cols;
-	w->rows = 0;
+	*w = (hs_trace_csv){.f = f, .cols = cols};
 	fprintf(f, "%s\n", hs_trace_header(cols));
 }
 
@@ -38,6 +37,11 @@ void hs_trace_csv_row(void *ctx, const hs_trace_row *r)
 			b[0], r->axis, b[1], b[2], b[3], b[4], b[5], b[6], r->s.count, r->cmd_seq,
 			r->status, r->faults);
 	w->rows++;
+	if (!w->failed && ferror(w->f)) {
+		w->failed = true;
+		w->error = errno;
+		w->failed_at = w->rows;
+	}
 }
 
 hs_trace_sink hs_trace_csv_sink(hs_trace_csv *w)

@@ -460,6 +460,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	hs_hil_counts hc;
 	hs_hil_counts_get(h, &hc);
 	out->steps = hc.steps;
+	out->slipped_steps = hc.slipped_steps;
+	out->deferred = hc.deferred;
 	out->counts.timeouts = hc.timeouts;
 	hs_faults_stats(faults, &out->faults);
 	if (tf) {

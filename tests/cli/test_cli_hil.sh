@@ -20,6 +20,19 @@ check "and says to give --allow" grep -q -- "--allow ADDR" "$tmp/e"
 check "with --allow any it runs" test $? = 0
 check "and warns of the exposure" grep -q "reachable from other machines; --allow any" "$tmp/e"
 
+# A full disk: said once, when it happens; the session runs to its end; exit 1.
+"$hs" run --trace /dev/full -T 0.3 --summary-json "$tmp/full.json" 2>"$tmp/full.err"
+check "trace on a full disk exits 1" test $? = 1
+check "the failure is said once, as it happens" test "$(grep -c 'writing the trace failed at row' "$tmp/full.err")" = 1
+check "the summary says the trace is incomplete" grep -q "the trace /dev/full is incomplete" "$tmp/full.err"
+check "the real-time loop ran all its cycles" grep -q '"cycles": 300,' "$tmp/full.json"
+
+# hilsim-ecu's error exits are clean (the sanitizer build checks for leaks)
+"$ecu" --link udp:127.0.0.1:9 --log /nonexistent/dir/x.csv 2>/dev/null
+check "hilsim-ecu with an unwritable --log exits 2" test $? = 2
+"$ecu" --link tcp:1 2>/dev/null
+check "hilsim-ecu with a bad link exits 2" test $? = 2
+
 # Closed loop in real time: the reference ECU brings re30-48v to 3000 rpm.
 # Bound: the PI zero cancels the mechanical pole, so the loop is first order
 # with crossover wc = Ki * Vbat/Ke = 0.168 * 894.7 = 150 rad/s (tau 6.7 ms).

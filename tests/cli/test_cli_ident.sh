@@ -52,4 +52,10 @@ check "and names the missing column" grep -q "missing column" "$tmp/e"
 check "constant duty exits 2" test $? = 2
 check "and says there is no excitation" grep -q "no excitation" "$tmp/e"
 
+"$hs" excite -T 1e5 --dt 1e-3 -o /dev/null 2>"$tmp/big.err"
+check "excite refuses 1e8 samples (exit 2)" test $? = 2
+check "and says the limit" grep -q "at most 20000000" "$tmp/big.err"
+"$hs" excite extra 2>/dev/null
+check "excite with an extra argument exits 2" test $? = 2
+
 finish

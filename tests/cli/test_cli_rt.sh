@@ -25,6 +25,10 @@ check "summary shows overruns" grep -q "overruns" "$tmp/l.txt"
 "$hs" latency -q -l 100 -i 1000 --wake hybrid --margin 200 -h 50 >"$tmp/h.txt"
 check "hybrid with -h prints the histogram" grep -q "# histogram of wake latency" "$tmp/h.txt"
 
+for d in 1e30 inf nan -1; do
+	"$hs" latency -D "$d" 2>/dev/null
+	check "latency -D $d exits 2 (not one cycle and 0)" test $? = 2
+done
 "$hs" latency -i 5 -l 10 2>/dev/null
 check "interval below 20 us exits 2" test $? = 2
 "$hs" latency --wake nap -l 10 2>/dev/null
@@ -54,6 +58,17 @@ if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
 	check "root with -p 80 runs" test $? = 0
 	check "and its summary says SCHED_FIFO 80" grep -q "wake sleep, SCHED_FIFO 80$" "$tmp/o"
 fi
+
+# A long offline sim stopped by SIGINT: a summary, and a complete trace of the steps made.
+"$hs" sim --dt 1e-6 -T 100 --every 1000 --out "$tmp/int.csv" 2>"$tmp/int.err" &
+simpid=$!
+sleep 1
+kill -INT $simpid
+wait $simpid
+check "SIGINT on sim exits 0" test $? = 0
+check "and says where it stopped" grep -q "interrupted at t = " "$tmp/int.err"
+check "and prints the summary" grep -q "^sim: .* steps of 1e-06 s" "$tmp/int.err"
+check "the trace ends on a whole row" test "$(tail -c 1 "$tmp/int.csv" | od -An -c | tr -d ' ')" = '\n'
 
 # Real-time pacing changes when rows are computed, never what they are.
 "$hs" sim -q --dt 1e-3 --duration 0.3 --duty 0.7 --out "$tmp/off.csv"

@@ -63,6 +63,11 @@ sed 's|^period_us = .*|period_us = 1000\nlink = udp:10.0.0.1:1|' "$src/tests/sce
 check "a scenario whose link cannot open exits 2" test $? = 2
 check "naming file, line and key" grep -q "l.ini:7: \[scenario\] link = udp:10.0.0.1:1" "$tmp/l.err"
 
+# a compute delay longer than the period ends (bounded catch-up), and says what slipped
+timeout 60 "$hs" test -q --no-plot -o "$tmp/cd" "$src/tests/scenarios/compute-delay-over-period.ini" >/dev/null
+check "a compute delay over the period still ends" test $? = 0
+check "and the summary counts the steps given up" grep -q "late steps given up [1-9]" "$tmp/cd/compute-delay-over-period/summary.txt"
+
 # seeds: packet-loss twice with its seed, once with another
 sed 's/^seed = .*/seed = 99/' "$src/examples/scenarios/packet-loss.ini" >"$tmp/pl99.ini"
 sed -i 's/^name = .*/name = packet-loss-99/' "$tmp/pl99.ini"
