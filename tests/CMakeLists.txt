@@ -31,19 +31,27 @@ add_test(NAME cli_rt COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_rt.sh
 add_test(NAME cli_hil COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_hil.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu>)
 
-# Every input in the fuzz corpus, replayed in the normal suite.
-add_executable(fuzz_replay fuzz/replay.c fuzz/fuzz_proto.c)
-target_link_libraries(fuzz_replay PRIVATE hilsim)
-target_include_directories(fuzz_replay PRIVATE ${CMAKE_SOURCE_DIR}/src)
-add_test(NAME fuzz_corpus_replay COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus)
-
-# The fuzzer itself: cmake -DHS_FUZZ=ON -DCMAKE_C_COMPILER=clang
-if(HS_FUZZ)
-  add_executable(fuzz_proto fuzz/fuzz_proto.c)
-  target_link_options(fuzz_proto PRIVATE -fsanitize=fuzzer)
-  target_link_libraries(fuzz_proto PRIVATE hilsim)
-  target_include_directories(fuzz_proto PRIVATE ${CMAKE_SOURCE_DIR}/src)
-endif()
+# The fuzz targets. Every input in each corpus is replayed in the normal
+# suite (and under ASan+UBSan in CI); the fuzzers themselves build with
+# cmake -DHS_FUZZ=ON -DCMAKE_C_COMPILER=clang.
+function(hs_fuzz target corpus)
+  add_executable(${target}_replay fuzz/replay.c fuzz/${target}.c)
+  target_link_libraries(${target}_replay PRIVATE hilsim)
+  target_include_directories(${target}_replay PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  add_test(NAME ${target}_corpus_replay
+           COMMAND ${target}_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/${corpus})
+  if(HS_FUZZ)
+    add_executable(${target} fuzz/${target}.c)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(${target} PRIVATE hilsim)
+    target_include_directories(${target} PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  endif()
+endfunction()
+hs_fuzz(fuzz_proto corpus)
+hs_fuzz(fuzz_config corpus-config)
+hs_fuzz(fuzz_scenario corpus-scenario)
+hs_fuzz(fuzz_record corpus-record)
+hs_fuzz(fuzz_link corpus-link)
 add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_scenarios.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${CMAKE_SOURCE_DIR})
 add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_ident.sh

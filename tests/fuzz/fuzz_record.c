@@ -1,0 +1,46 @@
+/* libFuzzer target: the record reader on arbitrary files, and the replay
+ * of what it accepts (short ones: a record may rightly ask for 1e10
+ * steps). An accepted record must be self-consistent: its commands carry
+ * the session's axes, in cycle order.
+ *   run: fuzz_record tests/fuzz/corpus-record */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE
+#endif
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include "hilsim/record.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+	if (size > 1 << 18)
+		return 0;
+	int fd = memfd_create("record", 0);
+	if (fd < 0 || write(fd, data, size) != (ssize_t)size) {
+		if (fd >= 0)
+			close(fd);
+		return 0;
+	}
+	char path[64];
+	snprintf(path, sizeof path, "/proc/self/fd/%d", fd);
+	hs_record r;
+	hs_err err;
+	if (hs_record_read(path, &r, &err) == HS_OK) {
+		for (size_t k = 0; k < r.n_cmds; k++) {
+			if (r.cmds[k].cmd.n_axes != r.cfg.n_axes)
+				abort();
+			if (k > 0 && r.cmds[k].cycle < r.cmds[k - 1].cycle)
+				abort();
+		}
+		if (r.steps <= 20000)
+			hs_record_replay(&r, NULL, &err);
+		hs_record_free(&r);
+	}
+	close(fd);
+	return 0;
+}
