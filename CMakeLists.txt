@@ -99,6 +99,9 @@ add_library(hilsim_obj OBJECT ${HS_LIB_SOURCES})
 target_include_directories(hilsim_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
                                       PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
 target_link_libraries(hilsim_obj PRIVATE PkgConfig::INIH PkgConfig::LAPACKE)
+# INFO's build id: the version as major << 16 | minor << 8 | patch
+math(EXPR HS_BUILD_ID "(${PROJECT_VERSION_MAJOR} << 16) | (${PROJECT_VERSION_MINOR} << 8) | ${PROJECT_VERSION_PATCH}")
+target_compile_definitions(hilsim_obj PRIVATE HS_BUILD_ID=${HS_BUILD_ID}u)
 set_target_properties(hilsim_ecu_obj hilsim_obj PROPERTIES POSITION_INDEPENDENT_CODE ON
                       C_VISIBILITY_PRESET hidden)
 

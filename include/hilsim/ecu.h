@@ -33,7 +33,8 @@ typedef struct hs_ecu_counts {
 	uint64_t sent, send_failed;
 	uint64_t replies;                /* valid replies received */
 	uint64_t rejected[HS_REJ_COUNT]; /* bad frames dropped, by reason */
-	uint64_t error_frames;           /* error frames (version mismatch) received */
+	uint64_t error_frames;           /* error frames received (version, reset, owner) */
+	uint64_t other_frames;           /* INFO or STATS that came while waiting for a reply */
 } hs_ecu_counts;
 
 /* link: "udp:ADDR:PORT" (or "udp:PORT" for 127.0.0.1) or "serial:/dev/X[:BAUD]". */
@@ -51,6 +52,18 @@ HS_API hs_status hs_ecu_send(hs_ecu *e, const double *duty, unsigned n_axes, uin
  * *out filled; HS_ERR_TIMEOUT if none came; HS_ERR_PROTO if hilsim
  * answered with an error frame (err says why). */
 HS_API hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err);
+
+/* Session frames (docs/protocol.md). Each sends one frame and waits up to
+ * timeout_ms for the answer; replies that arrive meanwhile are skipped.
+ * HELLO claims the session and returns its INFO (axes, dt, per-axis cpr,
+ * counter width, duty mode). RESET puts the plant back to rest at t = 0
+ * and returns the new INFO, or HS_ERR_PERM if hilsim refuses it (free-run
+ * without --allow-reset). STATS returns every counter (hs_stat order).
+ * BYE releases the session for another ECU. */
+HS_API hs_status hs_ecu_hello(hs_ecu *e, hs_info *out, int timeout_ms, hs_err *err);
+HS_API hs_status hs_ecu_reset(hs_ecu *e, hs_info *out, int timeout_ms, hs_err *err);
+HS_API hs_status hs_ecu_stats(hs_ecu *e, hs_stats_msg *out, int timeout_ms, hs_err *err);
+HS_API hs_status hs_ecu_bye(hs_ecu *e);
 
 /* The bytes of the last valid reply, for logs that must be byte-exact. */
 HS_API const uint8_t *hs_ecu_last_frame(const hs_ecu *e, size_t *len);

@@ -31,8 +31,15 @@
  *
  * Watchdog: once the first command has arrived, a gap of watchdog_periods
  * cycles with no valid command applies the policy (hold the last duty or
- * zero it) and sets HS_ST_TIMEOUT in every reply until commands resume;
- * each such gap counts one timeout.
+ * zero it: then HS_ST_SAFE too) and sets HS_ST_TIMEOUT in every reply until
+ * commands resume, and in the first reply after (so an ECU served
+ * --reply on-command learns of it); each gap counts one timeout. In
+ * lockstep the watchdog is off: time moves only with commands.
+ *
+ * Session (on a link): INFO says the session's set-up; RESET puts the
+ * plant, the faults and the counters back to their start (lockstep
+ * always; free-run only with allow_reset); a silent owner loses the
+ * session owner_holdoff_periods after its watchdog timeout.
  *
  * Trace rows (one per axis per traced step) go through an SPSC ring to the
  * one drainer (hs_hil_trace_drain()), which hands them to cfg.trace_sink;
@@ -130,6 +137,9 @@ typedef struct hs_hil_hooks {
 	/* Sends (or drops, delays, repeats, corrupts) an encoded reply frame
 	 * through sink->send_frame; returns false if nothing was sent now. */
 	bool (*send)(void *user, const hs_reply_sink *sink, const uint8_t *frame, size_t len);
+	/* RESET: back to the state right after init (generators reseeded,
+	 * every fault inactive, parameter sets and locks undone on plant). */
+	void (*reset)(void *user, hs_plant *plant);
 	void *user;
 } hs_hil_hooks;
 
@@ -144,14 +154,17 @@ typedef struct hs_hil_cfg {
 	uint32_t watchdog_periods; /* 0 = off */
 	bool watchdog_zero;        /* policy on timeout: zero duty (true) or hold (false) */
 	bool reply_on_command;     /* free-run: reply only to new commands (default: every cycle) */
-	bool telemetry;            /* replies carry omega, current, voltage */
-	uint64_t max_steps;        /* the session ends after this many plant steps (0 = never);
-				      the last step is always traced */
-	uint64_t trace_every;      /* trace every N-th step (0 = no trace) */
-	size_t trace_capacity;     /* trace ring records (power of two) */
-	hs_trace_sink trace_sink;  /* where drained rows go (fn NULL: dropped after counting) */
-	hs_hil_hooks hooks;        /* fault injection; zeroed = none */
-	FILE *record;              /* hilsim run --record: every valid command, as it arrives */
+	bool allow_reset;          /* free-run: accept RESET (lockstep always does) */
+	uint32_t owner_holdoff_periods; /* a silent owner loses the session this long after its
+					 * watchdog timeout (default 500; needs the watchdog) */
+	bool telemetry;                 /* replies carry omega, current, voltage */
+	uint64_t max_steps;             /* the session ends after this many plant steps (0 = never);
+					   the last step is always traced */
+	uint64_t trace_every;           /* trace every N-th step (0 = no trace) */
+	size_t trace_capacity;          /* trace ring records (power of two) */
+	hs_trace_sink trace_sink; /* where drained rows go (fn NULL: dropped after counting) */
+	hs_hil_hooks hooks;       /* fault injection; zeroed = none */
+	FILE *record;             /* hilsim run --record: every valid command, as it arrives */
 } hs_hil_cfg;
 
 /* Defaults: one re30-48v-default motor axis, zoh, 1 ms, telemetry on,
@@ -164,6 +177,8 @@ typedef struct hs_hil_counts {
 	bool timeout_active;
 	uint64_t deferred;       /* cycles that read HS_HIL_MAX_FRAMES frames and left the rest */
 	uint64_t slipped_steps;  /* late steps not made (over HS_HIL_MAX_CATCHUP in one cycle) */
+	uint64_t overruns;       /* cycles published late (the engine's overruns) */
+	uint64_t resets;         /* RESETs done */
 	uint64_t trace_dropped;  /* rows lost to a full trace ring */
 	uint64_t record_dropped; /* recorded commands lost to a full ring */
 	bool safe_state;

@@ -27,6 +27,7 @@ extern "C" {
 typedef struct hs_link_cfg {
 	unsigned n_axes;                         /* commands must carry exactly this many */
 	struct in_addr allow[HS_LINK_MAX_ALLOW]; /* udp peers accepted; none = any */
+	uint16_t allow_port[HS_LINK_MAX_ALLOW];  /* and their port (host order); 0 = any */
 	unsigned n_allow;
 	bool allow_any; /* --allow any: said on purpose */
 } hs_link_cfg;
@@ -37,13 +38,23 @@ typedef struct hs_link_counts {
 	uint64_t rejected[HS_REJ_COUNT]; /* by reason */
 	uint64_t rejected_total;
 	uint64_t replies, replies_dropped; /* sent / could not be sent */
-	uint64_t errors_sent;              /* version-mismatch error frames */
+	uint64_t errors_sent;              /* error frames sent (version, reset, not owner) */
+	uint64_t infos_sent, stats_sent;   /* answers to HELLO/RESET and STATS requests */
+	uint64_t kernel_drops;             /* datagrams the kernel dropped (SO_RXQ_OVFL) */
+	uint64_t owner_changes;            /* sessions claimed */
+	bool owned;                        /* a peer owns the session now */
 } hs_link_counts;
+
+/* Counters the link does not keep itself, filled in for STATS by whoever
+ * runs the cycle (hs_hil): values[HS_STAT_*] for clamps, deferred,
+ * timeouts, overruns, slipped steps, steps. Called on the cycle's thread:
+ * must be RT-safe (atomic loads). */
+typedef void (*hs_link_stats_fn)(void *ctx, uint64_t values[HS_STAT_COUNT]);
 
 typedef struct hs_link hs_link; /* opaque */
 
-/* Parses "a.b.c.d[,e.f.g.h...]" into cfg's allow-list, or "any" (every
- * sender, on purpose) into cfg->allow_any. */
+/* Parses "IP[:PORT][,IP[:PORT]...]" into cfg's allow-list, or "any"
+ * (every sender, on purpose) into cfg->allow_any. */
 HS_API hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err);
 
 /* A UDP server bound to anything but a loopback address can be reached
@@ -57,6 +68,28 @@ HS_API hs_status hs_link_check_exposure(const hs_link_spec *spec, const hs_link_
 /* Takes ownership of t. Init time. */
 HS_API hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs_err *err);
 HS_API void hs_link_free(hs_link *l);
+
+/* Session frames. The first valid peer owns the session: its commands are
+ * applied, anyone else's are refused (HS_REJ_OWNER, with an error frame at
+ * most every 100 ms) until it says BYE or hs_link_release() is called (the
+ * session does, when the watchdog and a hold-off have passed). A command
+ * whose seq is not newer than the newest accepted one (32-bit wrap
+ * handled) is stale: counted, never applied. HELLO claims the session and
+ * is answered with INFO; STATS with the counters; RESET is handed to the
+ * session (hs_link_take_reset). Init time: hs_link_set_info and
+ * hs_link_set_stats; the rest on the cycle's thread. */
+HS_API void hs_link_set_info(hs_link *l, const hs_info *info);
+HS_API void hs_link_set_session_id(hs_link *l, uint32_t id);
+HS_API void hs_link_set_policy(hs_link *l, uint8_t policy); /* HS_POLICY_* */
+HS_API void hs_link_set_stats(hs_link *l, hs_link_stats_fn fn, void *ctx);
+/* True once per RESET the owner (or, unowned, anyone allowed) sent. */
+HS_API bool hs_link_take_reset(hs_link *l);
+/* Answers the pending RESET: INFO (accepted) or an error frame (refused). */
+HS_API void hs_link_answer_reset(hs_link *l, bool accepted);
+/* The session is free again; the next valid peer claims it. */
+HS_API void hs_link_release(hs_link *l);
+/* Counters back to 0 and the seq check restarted (RESET). */
+HS_API void hs_link_counts_reset(hs_link *l);
 
 /* Receives frames until one valid command is decoded (true), nothing is
  * waiting, or *frames_left frames were read (false); each frame read,

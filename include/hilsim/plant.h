@@ -37,6 +37,8 @@ typedef struct hs_plant hs_plant; /* opaque */
 enum {
 	HS_AXIS_FAULT_NONFINITE = 1u << 0, /* latched: state went non-finite or out of range */
 	HS_AXIS_ENC_SATURATED = 1u << 1, /* last step moved more counts than the counter can show */
+	HS_AXIS_DUTY_CLAMPED = 1u << 2,  /* reply only: a duty was clamped to the mode's range
+					    since the previous reply */
 };
 
 /* What one axis did over one step, sampled at the step's start t[n] with
@@ -88,6 +90,12 @@ HS_API hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_par
  * loop. RT-safe (copies numbers). */
 HS_API void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *d,
 				const hs_motor_params *mp);
+
+/* Every axis back to rest at angle 0, its counters zeroed, its rotor
+ * released and its supply at the configured voltage; the step count back
+ * to 0. The coefficients stay (a fault that swapped them restores its own).
+ * RT-safe: it writes numbers only. */
+HS_API void hs_plant_reset(hs_plant *p);
 
 /* Holds the rotor still (locked-rotor fault) or releases it. RT-safe. */
 HS_API void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked);

@@ -62,7 +62,9 @@ HS_API hs_status hs_transport_open_serial_fd(int fd, unsigned baud, bool raw, hs
 					     hs_err *err);
 HS_API void hs_transport_close(hs_transport *t);
 
-/* One frame into buf, or 0 when nothing is waiting; -1 on a hard error.
+/* One frame into buf, or 0 when nothing is waiting; -1 on a hard error;
+ * -2 for an empty frame (a zero-length datagram, back-to-back serial
+ * delimiters), which the caller counts.
  * *bad_framing is set (and the frame dropped, 0 returned) when a frame
  * exceeds cap or fails COBS decoding (serial). from may be NULL. */
 HS_API ssize_t hs_transport_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from,
@@ -71,6 +73,10 @@ HS_API ssize_t hs_transport_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_p
 /* Sends one frame (to `to` for udp; NULL = the client's server). Returns
  * false if it could not be sent now (full buffer): the frame is dropped. */
 HS_API bool hs_transport_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to);
+
+/* Datagrams the kernel dropped at the socket for want of room (UDP,
+ * SO_RXQ_OVFL; 0 where unknown). As of the last receive. */
+HS_API uint64_t hs_transport_kernel_drops(const hs_transport *t);
 
 /* The descriptor, for poll(). */
 HS_API int hs_transport_fd(const hs_transport *t);

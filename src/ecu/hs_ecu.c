@@ -76,33 +76,67 @@ hs_status hs_ecu_send(hs_ecu *e, const double *duty, unsigned n_axes, uint64_t t
 	return HS_OK;
 }
 
-hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err)
+static hs_status refused(hs_ecu *e, const hs_error_msg *em, hs_err *err)
+{
+	e->c.error_frames++;
+	switch (em->code) {
+	case HS_ERRCODE_VERSION:
+		return hs_fail(
+		    err, HS_ERR_PROTO,
+		    "hilsim refused frame %u: protocol version mismatch (it speaks version %u)",
+		    em->echo_seq, em->supported_version);
+	case HS_ERRCODE_RESET:
+		return hs_fail(
+		    err, HS_ERR_PERM,
+		    "hilsim refused RESET: free-run real time (start it with --allow-reset)");
+	case HS_ERRCODE_NOT_OWNER:
+		return hs_fail(err, HS_ERR_PERM,
+			       "hilsim refused frame %u: another ECU owns the session",
+			       em->echo_seq);
+	default:
+		return hs_fail(err, HS_ERR_PROTO, "hilsim refused frame %u with error code %u",
+			       em->echo_seq, em->code);
+	}
+}
+
+/* Waits for one frame of type want (a reply, INFO or STATS), decoded into
+ * out by the matching decoder; frames of other types are skipped. */
+static hs_status recv_type(hs_ecu *e, uint8_t want, void *out, int timeout_ms, hs_err *err)
 {
 	uint64_t until = mono_ns() + (uint64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000000u;
 	for (;;) {
 		bool bad = false;
 		ssize_t n = hs_transport_recv(e->t, e->rx, sizeof e->rx, NULL, &bad);
-		if (bad) {
-			e->c.rejected[HS_REJ_FRAMING]++;
+		if (bad || n == -2) {
+			e->c.rejected[bad ? HS_REJ_FRAMING : HS_REJ_SHORT]++;
 			continue;
 		}
 		if (n > 0) {
-			hs_reject r = hs_proto_decode_reply(e->rx, (size_t)n, out);
-			if (r == HS_REJ_NONE) {
-				e->c.replies++;
-				memcpy(e->last, e->rx, (size_t)n);
-				e->last_len = (size_t)n;
-				return HS_OK;
+			hs_msg_header h;
+			hs_reject r = hs_proto_check(e->rx, (size_t)n, &h);
+			if (r == HS_REJ_NONE && h.type == HS_MSG_ERROR) {
+				hs_error_msg em;
+				if (hs_proto_decode_error(e->rx, (size_t)n, &em) == HS_REJ_NONE)
+					return refused(e, &em, err);
 			}
-			hs_error_msg em;
-			if (r == HS_REJ_TYPE &&
-			    hs_proto_decode_error(e->rx, (size_t)n, &em) == HS_REJ_NONE) {
-				e->c.error_frames++;
-				return hs_fail(
-				    err, HS_ERR_PROTO,
-				    "hilsim refused command %u: protocol version mismatch "
-				    "(it speaks version %u)",
-				    em.echo_seq, em.supported_version);
+			if (r == HS_REJ_NONE && h.type != want) {
+				e->c.other_frames++; /* an INFO or STATS while waiting for a reply
+						      */
+				continue;
+			}
+			if (r == HS_REJ_NONE)
+				r = want == HS_MSG_REPLY
+					? hs_proto_decode_reply(e->rx, (size_t)n, out)
+				    : want == HS_MSG_INFO
+					? hs_proto_decode_info(e->rx, (size_t)n, out)
+					: hs_proto_decode_stats(e->rx, (size_t)n, out);
+			if (r == HS_REJ_NONE) {
+				if (want == HS_MSG_REPLY) {
+					e->c.replies++;
+					memcpy(e->last, e->rx, (size_t)n);
+					e->last_len = (size_t)n;
+				}
+				return HS_OK;
 			}
 			e->c.rejected[r]++;
 			continue;
@@ -114,6 +148,59 @@ hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err)
 		int wait_ms = (int)((until - now + 999999) / 1000000);
 		poll(&p, 1, wait_ms);
 	}
+}
+
+hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err)
+{
+	return recv_type(e, HS_MSG_REPLY, out, timeout_ms, err);
+}
+
+static hs_status send_control(hs_ecu *e, uint8_t type)
+{
+	hs_msg_header h = {.seq = e->seq++, .time_ns = mono_ns()};
+	size_t len = hs_proto_encode_control(&h, type, e->tx, sizeof e->tx);
+	if (!len || !hs_transport_send(e->t, e->tx, len, NULL)) {
+		e->c.send_failed++;
+		return HS_ERR_IO;
+	}
+	e->c.sent++;
+	return HS_OK;
+}
+
+hs_status hs_ecu_hello(hs_ecu *e, hs_info *out, int timeout_ms, hs_err *err)
+{
+	if (send_control(e, HS_MSG_HELLO))
+		return hs_fail(err, HS_ERR_IO, "HELLO: cannot send");
+	hs_status st = recv_type(e, HS_MSG_INFO, out, timeout_ms, err);
+	if (st == HS_ERR_TIMEOUT)
+		return hs_fail(err, st, "no INFO within %d ms (is hilsim running, and new enough?)",
+			       timeout_ms);
+	return st;
+}
+
+hs_status hs_ecu_reset(hs_ecu *e, hs_info *out, int timeout_ms, hs_err *err)
+{
+	if (send_control(e, HS_MSG_RESET))
+		return hs_fail(err, HS_ERR_IO, "RESET: cannot send");
+	hs_status st = recv_type(e, HS_MSG_INFO, out, timeout_ms, err);
+	if (st == HS_ERR_TIMEOUT)
+		return hs_fail(err, st, "no answer to RESET within %d ms", timeout_ms);
+	return st;
+}
+
+hs_status hs_ecu_stats(hs_ecu *e, hs_stats_msg *out, int timeout_ms, hs_err *err)
+{
+	if (send_control(e, HS_MSG_STATS_REQ))
+		return hs_fail(err, HS_ERR_IO, "STATS: cannot send");
+	hs_status st = recv_type(e, HS_MSG_STATS, out, timeout_ms, err);
+	if (st == HS_ERR_TIMEOUT)
+		return hs_fail(err, st, "no STATS within %d ms", timeout_ms);
+	return st;
+}
+
+hs_status hs_ecu_bye(hs_ecu *e)
+{
+	return send_control(e, HS_MSG_BYE);
 }
 
 const uint8_t *hs_ecu_last_frame(const hs_ecu *e, size_t *len)

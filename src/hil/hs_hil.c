@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "../rt/hs_ring.h"
 #include "hilsim/crc32.h"
@@ -58,8 +59,13 @@ struct hs_hil {
 	hs_trace_row stage[STAGE_ROWS];
 	size_t n_stage;
 
+	bool timeout_unseen;                     /* a timeout not yet shown in a reply */
+	uint64_t clamps_seen[HS_PROTO_MAX_AXES]; /* duty clamps up to the last reply */
+	hs_plant *plant_for_stats;
+	bool lockstep;
+
 	_Atomic bool stop;
-	_Atomic uint64_t steps, timeouts, deferred, slipped;
+	_Atomic uint64_t steps, timeouts, deferred, slipped, overruns, resets;
 	_Atomic bool timeout_active, safe_flag;
 };
 
@@ -145,6 +151,7 @@ void hs_hil_cfg_defaults(hs_hil_cfg *c)
 	c->telemetry = true;
 	c->trace_every = 1;
 	c->trace_capacity = 1 << 17;
+	c->owner_holdoff_periods = 500;
 }
 
 hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const hs_reply_sink *sink,
@@ -194,6 +201,36 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 	return HS_OK;
 }
 
+/* A session id: new at every start and RESET, never 0. */
+static uint32_t new_session_id(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_REALTIME, &ts);
+	uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)ts.tv_sec << 20) ^ (uint64_t)getpid() << 40;
+	x ^= x >> 33; /* splitmix64's finaliser */
+	x *= 0xff51afd7ed558ccdull;
+	x ^= x >> 33;
+	return (uint32_t)x ? (uint32_t)x : 1u;
+}
+
+/* STATS: the counters the session keeps (the cycle's thread). */
+static void fill_stats(void *ctx, uint64_t v[HS_STAT_COUNT])
+{
+	hs_hil *h = ctx;
+	uint64_t clamps = 0;
+	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
+		hs_axis_counters c;
+		hs_plant_counters(h->plant, k, &c);
+		clamps += c.duty_clamped;
+	}
+	v[HS_STAT_CLAMPS] = clamps;
+	v[HS_STAT_DEFERRED] = atomic_load_explicit(&h->deferred, memory_order_relaxed);
+	v[HS_STAT_TIMEOUTS] = atomic_load_explicit(&h->timeouts, memory_order_relaxed);
+	v[HS_STAT_OVERRUNS] = atomic_load_explicit(&h->overruns, memory_order_relaxed);
+	v[HS_STAT_SLIPPED_STEPS] = atomic_load_explicit(&h->slipped, memory_order_relaxed);
+	v[HS_STAT_STEPS] = atomic_load_explicit(&h->steps, memory_order_relaxed);
+}
+
 hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err *err)
 {
 	hs_cmd_source src = {0};
@@ -203,9 +240,34 @@ hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err 
 		sink = hs_link_sink(link);
 	}
 	hs_status st = hs_hil_new_io(cfg, &src, &sink, out, err);
-	if (!st)
-		(*out)->link = link;
-	return st;
+	if (st)
+		return st;
+	hs_hil *h = *out;
+	h->link = link;
+	if (link) {
+		hs_info info = {.protocol = HS_PROTO_VERSION,
+				.n_axes = (uint8_t)cfg->n_axes,
+				.policy = cfg->reply_on_command ? HS_POLICY_ON_COMMAND
+								: HS_POLICY_EVERY_CYCLE,
+				.flags = (uint8_t)((cfg->telemetry ? HS_INFO_TELEMETRY : 0) |
+						   (cfg->allow_reset ? HS_INFO_RESET_ALLOWED : 0)),
+				.session_id = new_session_id(),
+				.build_id = HS_BUILD_ID,
+				.dt_ns = (uint64_t)llround(cfg->dt_s * 1e9),
+				.watchdog_periods = cfg->watchdog_periods};
+		for (unsigned k = 0; k < cfg->n_axes; k++) {
+			const hs_motor_params *m =
+			    cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor;
+			info.axis[k] = (hs_info_axis){.cpr = m->cpr,
+						      .counter_bits = (uint8_t)m->counter_bits,
+						      .duty_mode = m->duty_mode == HS_DUTY_BIPOLAR,
+						      .quadrature = 1,
+						      .gear_ratio = (float)m->gear_ratio};
+		}
+		hs_link_set_info(link, &info);
+		hs_link_set_stats(link, fill_stats, h);
+	}
+	return HS_OK;
 }
 
 void hs_hil_free(hs_hil *h)
@@ -245,7 +307,12 @@ static void apply_policy(hs_hil *h, uint64_t cycle)
 		if (!atomic_load_explicit(&h->timeout_active, memory_order_relaxed)) {
 			atomic_store_explicit(&h->timeout_active, true, memory_order_relaxed);
 			atomic_fetch_add_explicit(&h->timeouts, 1, memory_order_relaxed);
+			h->timeout_unseen = true;
 		}
+		/* a silent owner gives the session up after the hold-off */
+		if (h->link && cycle - h->last_cmd_cycle ==
+				   (uint64_t)h->cfg.watchdog_periods + h->cfg.owner_holdoff_periods)
+			hs_link_release(h->link);
 	}
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		double d = h->cmd_duty[k];
@@ -260,8 +327,8 @@ static uint8_t status_bits(const hs_hil *h)
 	uint8_t st = 0;
 	if (atomic_load_explicit(&h->timeout_active, memory_order_relaxed))
 		st |= HS_ST_TIMEOUT;
-	if (h->safe)
-		st |= HS_ST_SAFE;
+	if (h->safe || (h->timed_out && h->cfg.watchdog_zero))
+		st |= HS_ST_SAFE; /* the duty is held at 0, whoever asked for more */
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_axis_sensor s;
 		hs_plant_sensor(h->plant, k, &s);
@@ -336,6 +403,18 @@ static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
 	}
 	if (h->faults_now)
 		r->status |= HS_ST_FAULT;
+	if (h->timeout_unseen) { /* shown once at least, even after commands resumed */
+		r->status |= HS_ST_TIMEOUT;
+		h->timeout_unseen = false;
+	}
+	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
+		hs_axis_counters c;
+		hs_plant_counters(h->plant, k, &c);
+		if (c.duty_clamped != h->clamps_seen[k]) {
+			r->axis[k].flags |= HS_AXIS_DUTY_CLAMPED;
+			h->clamps_seen[k] = c.duty_clamped;
+		}
+	}
 	if (h->cfg.hooks.sensor)
 		h->cfg.hooks.sensor(h->cfg.hooks.user, hs_plant_steps(h->plant), r);
 }
@@ -364,6 +443,47 @@ static void record(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 
 /* Takes up to HS_HIL_MAX_FRAMES frames for cycle n; each valid command is
  * recorded, the newest goes to *newest. Returns whether one came. */
+/* RESET: the session as right after init, at cycle n (the free-run engine's
+ * cycles go on counting: the slip makes cycle n the new step 0). */
+static void session_reset(hs_hil *h, uint64_t n)
+{
+	hs_plant_reset(h->plant);
+	if (h->cfg.hooks.reset)
+		h->cfg.hooks.reset(h->cfg.hooks.user, h->plant);
+	memset(h->duty, 0, sizeof h->duty);
+	memset(h->cmd_duty, 0, sizeof h->cmd_duty);
+	memset(h->clamps_seen, 0, sizeof h->clamps_seen);
+	for (unsigned k = 0; k < h->cfg.n_axes; k++)
+		h->load[k] = h->cfg.load_Nm;
+	h->cmd_seq = 0;
+	h->armed = h->fresh = h->safe = h->timed_out = h->have_good = h->timeout_unseen = false;
+	h->last_cmd_cycle = 0;
+	h->reply_seq = 0;
+	h->faults_now = 0;
+	h->slip = n;
+	atomic_store(&h->steps, 0);
+	atomic_store(&h->timeouts, 0);
+	atomic_store(&h->deferred, 0);
+	atomic_store(&h->slipped, 0);
+	atomic_store(&h->overruns, 0);
+	atomic_store(&h->timeout_active, false);
+	atomic_fetch_add(&h->resets, 1);
+	hs_link_counts_reset(h->link);
+	hs_link_set_session_id(h->link, new_session_id());
+}
+
+/* A RESET the link took: done (lockstep, or allowed) and answered with
+ * INFO, or refused with an error frame. */
+static void handle_reset(hs_hil *h, uint64_t n)
+{
+	if (!h->link || !hs_link_take_reset(h->link))
+		return;
+	bool ok = h->lockstep || h->cfg.allow_reset;
+	if (ok)
+		session_reset(h, n);
+	hs_link_answer_reset(h->link, ok);
+}
+
 static bool take_frames(hs_hil *h, uint64_t n, hs_hil_cmd *newest)
 {
 	if (!h->src.next)
@@ -378,6 +498,7 @@ static bool take_frames(hs_hil *h, uint64_t n, hs_hil_cmd *newest)
 	}
 	if (left == 0)
 		atomic_fetch_add_explicit(&h->deferred, 1, memory_order_relaxed);
+	handle_reset(h, n);
 	return got;
 }
 
@@ -443,6 +564,8 @@ static bool hil_step(void *user, const hs_cycle *c)
 static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
 {
 	hs_hil *h = user;
+	if (pf & HS_PUB_OVERRUN)
+		atomic_fetch_add_explicit(&h->overruns, 1, memory_order_relaxed);
 	if (pf && h->cfg.record) { /* so that a replay shows the same status bits */
 		hs_record_entry e = {.kind = REC_FLAGS, .cycle = c->n, .flags = pf};
 		hs_ring_push(&h->rec_ring, &e);
@@ -492,6 +615,9 @@ hs_engine_ops hs_hil_engine_ops(hs_hil *h)
 
 hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 {
+	h->lockstep = true;
+	if (h->link)
+		hs_link_set_policy(h->link, HS_POLICY_LOCKSTEP);
 	const int64_t t0 = mono_ns();
 	int64_t last_ns = t0;
 	hs_status st = HS_OK;
@@ -641,6 +767,8 @@ void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 	out->timeout_active = atomic_load_explicit(&m->timeout_active, memory_order_relaxed);
 	out->deferred = atomic_load_explicit(&m->deferred, memory_order_relaxed);
 	out->slipped_steps = atomic_load_explicit(&m->slipped, memory_order_relaxed);
+	out->overruns = atomic_load_explicit(&m->overruns, memory_order_relaxed);
+	out->resets = atomic_load_explicit(&m->resets, memory_order_relaxed);
 	out->trace_dropped = h->cfg.trace_every ? hs_ring_dropped(&m->trace) : 0;
 	out->record_dropped = h->cfg.record ? hs_ring_dropped(&m->rec_ring) : 0;
 	out->safe_state = atomic_load(&m->safe_flag);

@@ -5,16 +5,28 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "hilsim/link.h"
 
 struct hs_link {
 	hs_transport *t;
 	hs_link_cfg cfg;
-	hs_peer peer; /* last valid sender */
+	hs_peer peer; /* the owner: replies go here */
 	_Atomic bool has_peer;
+	_Atomic bool owned;
+	bool have_seq;     /* a command of this owner was accepted */
+	uint32_t last_seq; /* the newest accepted seq */
+	int64_t last_refusal_ns;
+	hs_info info;
+	hs_peer reset_from;
+	bool reset_pending;
+	uint32_t reset_seq;
+	hs_link_stats_fn stats_fn;
+	void *stats_ctx;
 	_Atomic uint64_t frames, commands, rejected[HS_REJ_COUNT], replies, replies_dropped,
-	    errors_sent;
+	    errors_sent, infos_sent, stats_sent, owner_changes;
+	uint64_t tx_seq; /* seq of the link's own frames (INFO, STATS, errors) */
 	uint8_t rx[HS_PROTO_MAX_FRAME];
 	uint8_t tx[HS_PROTO_MAX_FRAME];
 };
@@ -35,9 +47,20 @@ hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err)
 		if (cfg->n_allow == HS_LINK_MAX_ALLOW)
 			return hs_fail(err, HS_ERR_INVALID, "--allow: at most %d addresses",
 				       HS_LINK_MAX_ALLOW);
+		char *colon = strchr(tok, ':');
+		cfg->allow_port[cfg->n_allow] = 0;
+		if (colon) {
+			char *end;
+			unsigned long port = strtoul(colon + 1, &end, 10);
+			if (end == colon + 1 || *end || port == 0 || port > 65535)
+				return hs_fail(err, HS_ERR_INVALID,
+					       "--allow '%s': port must be 1..65535", tok);
+			cfg->allow_port[cfg->n_allow] = (uint16_t)port;
+			*colon = '\0';
+		}
 		if (inet_pton(AF_INET, tok, &cfg->allow[cfg->n_allow]) != 1)
-			return hs_fail(err, HS_ERR_INVALID, "--allow '%s': not an IPv4 address",
-				       tok);
+			return hs_fail(err, HS_ERR_INVALID,
+				       "--allow '%s': not an IPv4 address (IP or IP:PORT)", tok);
 		cfg->n_allow++;
 	}
 	if (cfg->n_allow == 0)
@@ -95,17 +118,110 @@ static bool allowed(const hs_link *l, const hs_peer *from)
 	if (l->cfg.n_allow == 0 || hs_transport_kind_of(l->t) != HS_TRANSPORT_UDP)
 		return true;
 	for (unsigned k = 0; k < l->cfg.n_allow; k++)
-		if (l->cfg.allow[k].s_addr == from->addr.sin_addr.s_addr)
+		if (l->cfg.allow[k].s_addr == from->addr.sin_addr.s_addr &&
+		    (!l->cfg.allow_port[k] || l->cfg.allow_port[k] == ntohs(from->addr.sin_port)))
 			return true;
 	return false;
 }
 
-/* One frame: NULL result if nothing waits; otherwise decoded or rejected. */
+static int64_t mono_ns(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static bool same_peer(const hs_peer *a, const hs_peer *b)
+{
+	if (!a->valid || !b->valid) /* serial: one line, one peer */
+		return true;
+	return a->addr.sin_addr.s_addr == b->addr.sin_addr.s_addr &&
+	       a->addr.sin_port == b->addr.sin_port;
+}
+
+static void send_to(hs_link *l, const hs_peer *to, size_t len)
+{
+	if (len)
+		hs_transport_send(l->t, l->tx, len, to->valid ? to : NULL);
+}
+
+static void send_error(hs_link *l, const hs_peer *to, uint32_t echo, uint8_t code)
+{
+	/* the header carries the refused frame's seq, and time 0 */
+	hs_error_msg em = {.h = {.seq = echo},
+			   .echo_seq = echo,
+			   .code = code,
+			   .supported_version = HS_PROTO_VERSION};
+	size_t len = hs_proto_encode_error(&em, l->tx, sizeof l->tx);
+	if (len && hs_transport_send(l->t, l->tx, len, to->valid ? to : NULL))
+		INC(l->errors_sent);
+}
+
+static void send_info(hs_link *l, const hs_peer *to)
+{
+	l->info.h.seq = (uint32_t)l->tx_seq++;
+	l->info.h.time_ns = (uint64_t)mono_ns();
+	size_t len = hs_proto_encode_info(&l->info, l->tx, sizeof l->tx);
+	send_to(l, to, len);
+	if (len)
+		INC(l->infos_sent);
+}
+
+static void fill_stats(hs_link *l, uint64_t v[HS_STAT_COUNT])
+{
+	memset(v, 0, sizeof(uint64_t) * HS_STAT_COUNT);
+	if (l->stats_fn)
+		l->stats_fn(l->stats_ctx, v);
+	v[HS_STAT_FRAMES] = atomic_load_explicit(&l->frames, memory_order_relaxed);
+	v[HS_STAT_COMMANDS] = atomic_load_explicit(&l->commands, memory_order_relaxed);
+	v[HS_STAT_REPLIES] = atomic_load_explicit(&l->replies, memory_order_relaxed);
+	v[HS_STAT_REPLIES_DROPPED] =
+	    atomic_load_explicit(&l->replies_dropped, memory_order_relaxed);
+	for (int k = HS_REJ_SHORT; k < HS_REJ_COUNT; k++)
+		v[HS_STAT_REJ_SHORT + (k - HS_REJ_SHORT)] =
+		    atomic_load_explicit(&l->rejected[k], memory_order_relaxed);
+	v[HS_STAT_KERNEL_DROPS] = hs_transport_kernel_drops(l->t);
+}
+
+static void send_stats(hs_link *l, const hs_peer *to)
+{
+	hs_stats_msg m = {.h = {.seq = (uint32_t)l->tx_seq++, .time_ns = (uint64_t)mono_ns()},
+			  .n = HS_STAT_COUNT};
+	fill_stats(l, m.value);
+	size_t len = hs_proto_encode_stats(&m, l->tx, sizeof l->tx);
+	send_to(l, to, len);
+	if (len)
+		INC(l->stats_sent);
+}
+
+static void claim(hs_link *l, const hs_peer *from)
+{
+	if (!atomic_load_explicit(&l->owned, memory_order_relaxed)) {
+		atomic_store_explicit(&l->owned, true, memory_order_relaxed);
+		INC(l->owner_changes);
+		l->have_seq = false;
+	}
+	if (from->valid)
+		l->peer = *from;
+	atomic_store_explicit(&l->has_peer, true, memory_order_release);
+}
+
+/* One frame: -1 if nothing waits; 0 if it was taken (rejected, or a
+ * session frame answered); 1 for a valid command in *cmd.
+ *
+ * Which reason wins, first to last: framing / long (the transport: never
+ * parsed), peer (the allow-list, before any byte is read), short, magic,
+ * CRC, version, type, owner, axes, size, duty, stale seq. */
 static int take_frame(hs_link *l, hs_command *cmd)
 {
 	hs_peer from = {0};
 	bool bad = false;
 	ssize_t n = hs_transport_recv(l->t, l->rx, sizeof l->rx, &from, &bad);
+	if (n == -2) { /* an empty frame */
+		INC(l->frames);
+		INC(l->rejected[allowed(l, &from) ? HS_REJ_SHORT : HS_REJ_PEER]);
+		return 0;
+	}
 	if (n <= 0 && !bad)
 		return -1; /* nothing waiting (or a hard error: nothing to read either) */
 	INC(l->frames);
@@ -118,26 +234,125 @@ static int take_frame(hs_link *l, hs_command *cmd)
 		INC(l->rejected[HS_REJ_PEER]);
 		return 0;
 	}
-	hs_reject r = hs_proto_decode_command(l->rx, (size_t)n, l->cfg.n_axes, cmd);
-	if (r == HS_REJ_VERSION) {
-		/* another version: say so, rather than stay silent */
-		hs_error_msg em = {.h = {.seq = cmd->h.seq},
-				   .echo_seq = cmd->h.seq,
-				   .code = HS_ERRCODE_VERSION,
-				   .supported_version = HS_PROTO_VERSION};
-		size_t len = hs_proto_encode_error(&em, l->tx, sizeof l->tx);
-		if (len && hs_transport_send(l->t, l->tx, len, from.valid ? &from : NULL))
-			INC(l->errors_sent);
-	}
+	hs_msg_header h;
+	hs_reject r = hs_proto_check(l->rx, (size_t)n, &h);
+	if (r == HS_REJ_VERSION) /* another version: say so, rather than stay silent */
+		send_error(l, &from, h.seq, HS_ERRCODE_VERSION);
 	if (r != HS_REJ_NONE) {
 		INC(l->rejected[r]);
 		return 0;
 	}
-	if (from.valid)
-		l->peer = from;
-	atomic_store_explicit(&l->has_peer, true, memory_order_release);
+	bool is_owner =
+	    !atomic_load_explicit(&l->owned, memory_order_relaxed) || same_peer(&l->peer, &from);
+	switch (h.type) {
+	case HS_MSG_COMMAND:
+	case HS_MSG_HELLO:
+	case HS_MSG_RESET:
+	case HS_MSG_BYE:
+		if (!is_owner) {
+			INC(l->rejected[HS_REJ_OWNER]);
+			int64_t now = mono_ns();
+			if (now - l->last_refusal_ns >= 100000000) { /* rate-limited: 10/s */
+				l->last_refusal_ns = now;
+				send_error(l, &from, h.seq, HS_ERRCODE_NOT_OWNER);
+			}
+			return 0;
+		}
+		break;
+	case HS_MSG_STATS_REQ: break;
+	default: INC(l->rejected[HS_REJ_TYPE]); return 0;
+	}
+	if (h.type != HS_MSG_COMMAND) {
+		r = hs_proto_decode_control(l->rx, (size_t)n, &h);
+		if (r != HS_REJ_NONE) {
+			INC(l->rejected[r]);
+			return 0;
+		}
+		switch (h.type) {
+		case HS_MSG_HELLO:
+			claim(l, &from);
+			send_info(l, &from);
+			break;
+		case HS_MSG_BYE: hs_link_release(l); break;
+		case HS_MSG_STATS_REQ: send_stats(l, &from); break;
+		case HS_MSG_RESET:
+			claim(l, &from);
+			l->reset_from = from;
+			l->reset_seq = h.seq;
+			l->reset_pending = true;
+			break;
+		}
+		return 0;
+	}
+	r = hs_proto_decode_command(l->rx, (size_t)n, l->cfg.n_axes, cmd);
+	if (r != HS_REJ_NONE) {
+		INC(l->rejected[r]);
+		return 0;
+	}
+	bool owned = atomic_load_explicit(&l->owned, memory_order_relaxed);
+	/* replay protection: newer than the newest accepted, modulo 2^32 */
+	if (owned && l->have_seq && (int32_t)(cmd->h.seq - l->last_seq) <= 0) {
+		INC(l->rejected[HS_REJ_STALE]);
+		return 0;
+	}
+	claim(l, &from);
+	l->have_seq = true;
+	l->last_seq = cmd->h.seq;
 	INC(l->commands);
 	return 1;
+}
+
+void hs_link_set_info(hs_link *l, const hs_info *info)
+{
+	l->info = *info;
+}
+
+void hs_link_set_policy(hs_link *l, uint8_t policy)
+{
+	l->info.policy = policy;
+}
+
+void hs_link_set_session_id(hs_link *l, uint32_t id)
+{
+	l->info.session_id = id;
+}
+
+void hs_link_set_stats(hs_link *l, hs_link_stats_fn fn, void *ctx)
+{
+	l->stats_fn = fn;
+	l->stats_ctx = ctx;
+}
+
+bool hs_link_take_reset(hs_link *l)
+{
+	bool r = l->reset_pending;
+	l->reset_pending = false;
+	return r;
+}
+
+void hs_link_answer_reset(hs_link *l, bool accepted)
+{
+	if (accepted)
+		send_info(l, &l->reset_from);
+	else
+		send_error(l, &l->reset_from, l->reset_seq, HS_ERRCODE_RESET);
+}
+
+void hs_link_release(hs_link *l)
+{
+	atomic_store_explicit(&l->owned, false, memory_order_relaxed);
+	l->have_seq = false;
+}
+
+void hs_link_counts_reset(hs_link *l)
+{
+	atomic_store(&l->frames, 0);
+	atomic_store(&l->commands, 0);
+	for (int k = 0; k < HS_REJ_COUNT; k++)
+		atomic_store(&l->rejected[k], 0);
+	atomic_store(&l->replies, 0);
+	atomic_store(&l->replies_dropped, 0);
+	l->have_seq = false;
 }
 
 bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left)
@@ -200,6 +415,11 @@ void hs_link_counts_get(const hs_link *l, hs_link_counts *out)
 	out->replies = atomic_load(&m->replies);
 	out->replies_dropped = atomic_load(&m->replies_dropped);
 	out->errors_sent = atomic_load(&m->errors_sent);
+	out->infos_sent = atomic_load(&m->infos_sent);
+	out->stats_sent = atomic_load(&m->stats_sent);
+	out->owner_changes = atomic_load(&m->owner_changes);
+	out->owned = atomic_load(&m->owned);
+	out->kernel_drops = hs_transport_kernel_drops(m->t);
 }
 
 hs_transport *hs_link_transport(hs_link *l)

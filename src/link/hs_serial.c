@@ -39,7 +39,7 @@ static ssize_t serial_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *f
 			t->rx_len -= flen + 1;
 			t->rx_overflow = false;
 			if (flen == 0)
-				continue; /* back-to-back delimiters: nothing between */
+				return -2; /* back-to-back delimiters: an empty frame, counted */
 			if (n == 0) {
 				*bad = true;
 				return 0;

@@ -124,3 +124,8 @@ unsigned hs_transport_local_port(const hs_transport *t)
 		return 0;
 	return ntohs(a.sin_port);
 }
+
+uint64_t hs_transport_kernel_drops(const hs_transport *t)
+{
+	return t->kernel_drops;
+}

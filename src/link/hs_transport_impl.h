@@ -25,6 +25,7 @@ struct hs_transport {
 	 * goes out before anything else, so no frame is ever cut */
 	uint8_t tx[HS_COBS_MAX(HS_PROTO_MAX_FRAME) + 1];
 	size_t tx_len, tx_off;
+	uint32_t kernel_drops; /* udp: SO_RXQ_OVFL, cumulative */
 };
 
 hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs_err *err);

@@ -11,12 +11,28 @@
 static ssize_t udp_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from, bool *bad)
 {
 	struct sockaddr_in a;
-	socklen_t alen = sizeof a;
+	struct iovec iov = {.iov_base = buf, .iov_len = cap};
+	union {
+		char b[CMSG_SPACE(sizeof(uint32_t))];
+		struct cmsghdr align;
+	} ctl;
+	struct msghdr m = {.msg_name = &a,
+			   .msg_namelen = sizeof a,
+			   .msg_iov = &iov,
+			   .msg_iovlen = 1,
+			   .msg_control = ctl.b,
+			   .msg_controllen = sizeof ctl.b};
 	/* MSG_TRUNC: the real length comes back even when it exceeds cap */
-	ssize_t n =
-	    recvfrom(t->fd, buf, cap, MSG_DONTWAIT | MSG_TRUNC, (struct sockaddr *)&a, &alen);
+	ssize_t n = recvmsg(t->fd, &m, MSG_DONTWAIT | MSG_TRUNC);
 	if (n < 0)
 		return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
+	/* SO_RXQ_OVFL: the datagrams the kernel dropped at this socket so far */
+	for (struct cmsghdr *c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c))
+		if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+			uint32_t drops;
+			memcpy(&drops, CMSG_DATA(c), sizeof drops);
+			t->kernel_drops = drops;
+		}
 	if (from) {
 		from->addr = a;
 		from->valid = true;
@@ -25,7 +41,7 @@ static ssize_t udp_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from
 		*bad = true; /* longer than any valid frame */
 		return 0;
 	}
-	return n == 0 ? 0 : n;
+	return n == 0 ? -2 : n; /* an empty datagram is a frame too: counted, never silent */
 }
 
 static bool udp_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to)
@@ -49,6 +65,9 @@ hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs
 	int fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
 	if (fd < 0)
 		return hs_fail(err, HS_ERR_IO, "udp: socket: %s", strerror(errno));
+	int one = 1;
+	if (server) /* best effort: older kernels lack it, then drops read 0 */
+		setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
 	if (server && bind(fd, (const struct sockaddr *)&s->addr, sizeof s->addr) != 0) {
 		int e = errno;
 		close(fd);

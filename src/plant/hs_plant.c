@@ -48,6 +48,7 @@ struct hs_plant {
 	uint32_t *cpr;  /* per axis, for reading counts */
 	unsigned *bits; /* per axis counter width */
 	double *zero;   /* n zeros: the load when the caller passes none */
+	double *vbat0;  /* per axis, the configured supply (hs_plant_reset) */
 };
 
 hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
@@ -64,7 +65,8 @@ hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
 	p->cpr = calloc(n_axes, sizeof *p->cpr);
 	p->bits = calloc(n_axes, sizeof *p->bits);
 	p->zero = calloc(n_axes, sizeof *p->zero);
-	if (!p->b || !p->cpr || !p->bits || !p->zero)
+	p->vbat0 = calloc(n_axes, sizeof *p->vbat0);
+	if (!p->b || !p->cpr || !p->bits || !p->zero || !p->vbat0)
 		goto nomem;
 	/* all-zero coefficients: an unconfigured lane stays at rest */
 	memset(p->b, 0, p->n_blocks * sizeof *p->b);
@@ -83,6 +85,7 @@ void hs_plant_free(hs_plant *p)
 	free(p->cpr);
 	free(p->bits);
 	free(p->zero);
+	free(p->vbat0);
 	free(p);
 }
 
@@ -109,6 +112,7 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	block *b = &p->b[axis / HS_LANES];
 	size_t l = axis % HS_LANES;
 	b->vbat[l] = mp->Vbat_V;
+	p->vbat0[axis] = mp->Vbat_V;
 	b->locked[l] = 0.0;
 	b->i[l] = b->w[l] = b->rev[l] = b->frac[l] = b->last_v[l] = 0.0;
 	b->n_nan[l] = b->n_clamp[l] = b->n_sat[l] = b->n_bad[l] = b->bad[l] = b->sat[l] = 0.0;
@@ -116,6 +120,20 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	p->bits[axis] = mp->counter_bits;
 	p->steps = 0;
 	return HS_OK;
+}
+
+void hs_plant_reset(hs_plant *p)
+{
+	for (size_t axis = 0; axis < p->n; axis++) {
+		block *b = &p->b[axis / HS_LANES];
+		size_t l = axis % HS_LANES;
+		b->vbat[l] = p->vbat0[axis];
+		b->locked[l] = 0.0;
+		b->i[l] = b->w[l] = b->rev[l] = b->frac[l] = b->last_v[l] = 0.0;
+		b->n_nan[l] = b->n_clamp[l] = b->n_sat[l] = b->n_bad[l] = b->bad[l] = b->sat[l] =
+		    0.0;
+	}
+	p->steps = 0;
 }
 
 void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const hs_motor_params *mp)

@@ -42,6 +42,7 @@ struct hs_faults {
 	size_t held_len;
 
 	hs_fault_stats st;
+	struct hs_faults *pristine; /* the state right after init, for RESET */
 };
 
 static uint64_t next_u64(hs_faults *x)
@@ -101,17 +102,38 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 		x->mset[k] = m;
 		st = hs_discretize(&m, solver, dt_s, false, &x->set[k], err);
 	}
+	if (!st && !(x->pristine = malloc(sizeof *x)))
+		st = hs_fail(err, HS_ERR_NOMEM, "faults: out of memory");
 	if (st) {
 		free(x);
 		return st;
 	}
+	*x->pristine = *x;
 	*out = x;
 	return HS_OK;
 }
 
 void hs_faults_free(hs_faults *x)
 {
+	if (x)
+		free(x->pristine);
 	free(x);
+}
+
+/* RESET: undo on the plant what the faults did to it, then every field
+ * back as init left it (a copy: RT-safe). */
+static void reset_hook(void *user, hs_plant *plant)
+{
+	hs_faults *x = user;
+	for (unsigned a = 0; a < x->axes; a++) {
+		if (x->param_swapped[a])
+			hs_plant_set_coeffs(plant, a, &x->base[a], &x->mp[a]);
+		if (x->locked[a])
+			hs_plant_set_locked(plant, a, false);
+	}
+	hs_faults *keep = x->pristine;
+	*x = *keep;
+	x->pristine = keep;
 }
 
 static bool in_window(const hs_fault *f, double t)
@@ -337,8 +359,11 @@ static bool send_hook(void *user, const hs_reply_sink *sink, const uint8_t *fram
 
 hs_hil_hooks hs_faults_hooks(hs_faults *x)
 {
-	return (hs_hil_hooks){
-	    .before_step = before_step, .sensor = sensor, .send = send_hook, .user = x};
+	return (hs_hil_hooks){.before_step = before_step,
+			      .sensor = sensor,
+			      .send = send_hook,
+			      .reset = reset_hook,
+			      .user = x};
 }
 
 void hs_faults_stats(const hs_faults *x, hs_fault_stats *out)

@@ -94,6 +94,21 @@ size_t hs_proto_error_size(void)
 	return HS_PROTO_HEADER_SIZE + 8 + HS_PROTO_CRC_SIZE;
 }
 
+size_t hs_proto_control_size(void)
+{
+	return HS_PROTO_HEADER_SIZE + HS_PROTO_CRC_SIZE;
+}
+
+size_t hs_proto_info_size(unsigned n)
+{
+	return HS_PROTO_HEADER_SIZE + 24 + 12 * (size_t)n + HS_PROTO_CRC_SIZE;
+}
+
+size_t hs_proto_stats_size(unsigned n)
+{
+	return HS_PROTO_HEADER_SIZE + 4 + 8 * (size_t)n + HS_PROTO_CRC_SIZE;
+}
+
 uint32_t hs_proto_crc32(const uint8_t *p, size_t len)
 {
 #ifdef HS_WIRE_ZLIB
@@ -277,5 +292,122 @@ hs_reject hs_proto_decode_error(const uint8_t *buf, size_t len, hs_error_msg *ou
 	out->echo_seq = get32(buf + 16);
 	out->code = buf[20];
 	out->supported_version = buf[21];
+	return HS_REJ_NONE;
+}
+
+size_t hs_proto_encode_control(const hs_msg_header *h, uint8_t type, uint8_t *buf, size_t cap)
+{
+	size_t size = hs_proto_control_size();
+	if (cap < size || !(type == HS_MSG_HELLO || type == HS_MSG_RESET || type == HS_MSG_BYE ||
+			    type == HS_MSG_STATS_REQ))
+		return 0;
+	put_header(buf, h, type);
+	return seal(buf, size);
+}
+
+size_t hs_proto_encode_info(const hs_info *m, uint8_t *buf, size_t cap)
+{
+	if (m->n_axes < 1 || m->n_axes > HS_PROTO_MAX_AXES)
+		return 0;
+	size_t size = hs_proto_info_size(m->n_axes);
+	if (cap < size)
+		return 0;
+	put_header(buf, &m->h, HS_MSG_INFO);
+	buf[16] = m->protocol;
+	buf[17] = m->n_axes;
+	buf[18] = m->policy;
+	buf[19] = m->flags;
+	put32(buf + 20, m->session_id);
+	put32(buf + 24, m->build_id);
+	put64(buf + 28, m->dt_ns);
+	put32(buf + 36, m->watchdog_periods);
+	uint8_t *p = buf + 40;
+	for (unsigned k = 0; k < m->n_axes; k++, p += 12) {
+		put32(p, m->axis[k].cpr);
+		p[4] = m->axis[k].counter_bits;
+		p[5] = m->axis[k].duty_mode;
+		p[6] = m->axis[k].quadrature;
+		p[7] = 0;
+		putf32(p + 8, m->axis[k].gear_ratio);
+	}
+	return seal(buf, size);
+}
+
+size_t hs_proto_encode_stats(const hs_stats_msg *m, uint8_t *buf, size_t cap)
+{
+	if (m->n > HS_STATS_MAX)
+		return 0;
+	size_t size = hs_proto_stats_size(m->n);
+	if (cap < size)
+		return 0;
+	put_header(buf, &m->h, HS_MSG_STATS);
+	buf[16] = m->n;
+	buf[17] = buf[18] = buf[19] = 0;
+	for (unsigned k = 0; k < m->n; k++)
+		put64(buf + 20 + 8 * k, m->value[k]);
+	return seal(buf, size);
+}
+
+hs_reject hs_proto_decode_control(const uint8_t *buf, size_t len, hs_msg_header *out)
+{
+	hs_reject r = hs_proto_check(buf, len, out);
+	if (r)
+		return r;
+	if (!(out->type == HS_MSG_HELLO || out->type == HS_MSG_RESET || out->type == HS_MSG_BYE ||
+	      out->type == HS_MSG_STATS_REQ))
+		return HS_REJ_TYPE;
+	return exact_size(len, hs_proto_control_size());
+}
+
+hs_reject hs_proto_decode_info(const uint8_t *buf, size_t len, hs_info *out)
+{
+	hs_reject r = hs_proto_check(buf, len, &out->h);
+	if (r)
+		return r;
+	if (out->h.type != HS_MSG_INFO)
+		return HS_REJ_TYPE;
+	if (len < hs_proto_info_size(0))
+		return HS_REJ_SHORT;
+	unsigned n = buf[17];
+	if (n < 1 || n > HS_PROTO_MAX_AXES)
+		return HS_REJ_AXES;
+	if ((r = exact_size(len, hs_proto_info_size(n))))
+		return r;
+	out->protocol = buf[16];
+	out->n_axes = (uint8_t)n;
+	out->policy = buf[18];
+	out->flags = buf[19];
+	out->session_id = get32(buf + 20);
+	out->build_id = get32(buf + 24);
+	out->dt_ns = get64(buf + 28);
+	out->watchdog_periods = get32(buf + 36);
+	const uint8_t *p = buf + 40;
+	for (unsigned k = 0; k < n; k++, p += 12) {
+		out->axis[k].cpr = get32(p);
+		out->axis[k].counter_bits = p[4];
+		out->axis[k].duty_mode = p[5];
+		out->axis[k].quadrature = p[6];
+		out->axis[k].gear_ratio = getf32(p + 8);
+	}
+	return HS_REJ_NONE;
+}
+
+hs_reject hs_proto_decode_stats(const uint8_t *buf, size_t len, hs_stats_msg *out)
+{
+	hs_reject r = hs_proto_check(buf, len, &out->h);
+	if (r)
+		return r;
+	if (out->h.type != HS_MSG_STATS)
+		return HS_REJ_TYPE;
+	if (len < hs_proto_stats_size(0))
+		return HS_REJ_SHORT;
+	unsigned n = buf[16];
+	if (n > HS_STATS_MAX)
+		return HS_REJ_LONG;
+	if ((r = exact_size(len, hs_proto_stats_size(n))))
+		return r;
+	out->n = (uint8_t)n;
+	for (unsigned k = 0; k < n; k++)
+		out->value[k] = get64(buf + 20 + 8 * k);
 	return HS_REJ_NONE;
 }
