@@ -262,6 +262,22 @@ static void *lockstep_thread(void *p)
 	return NULL;
 }
 
+/* As drive, after a RESET: the sim time starts again at 0. */
+static void drive_from(hs_ecu *ecu, int n, uint8_t (*frames)[HS_PROTO_MAX_FRAME], size_t *lens)
+{
+	hs_err e;
+	for (int k = 0; k < n; k++) {
+		double duty = 0.2 + 0.6 * (k % 37) / 37.0;
+		assert_int_equal(hs_ecu_send(ecu, &duty, 1, (uint64_t)k + 1, NULL), HS_OK);
+		hs_reply r;
+		if (hs_ecu_recv(ecu, &r, 2000, &e) != HS_OK)
+			fail_msg("no reply to command %d after RESET", k);
+		assert_int_equal(r.sim_time_ns, (uint64_t)(k + 1) * 1000000u);
+		const uint8_t *raw = hs_ecu_last_frame(ecu, &lens[k]);
+		memcpy(frames[k], raw, lens[k]);
+	}
+}
+
 /* Drives n lockstep steps through ecu; fills frames with each reply. */
 static void drive(hs_ecu *ecu, int n, uint8_t (*frames)[HS_PROTO_MAX_FRAME], size_t *lens)
 {
@@ -606,6 +622,340 @@ static void test_trace_rows_carry_the_overrun_bits_and_replay_keeps_them(void **
 	unlink(rep_path);
 }
 
+/* ---- link sessions ---- */
+
+static size_t control(uint8_t *b, uint8_t type, uint32_t seq)
+{
+	hs_msg_header h = {.seq = seq};
+	return hs_proto_encode_control(&h, type, b, 64);
+}
+
+/* Waits for one frame of a type on fd (skipping others); its length. */
+static ssize_t recv_type(int fd, uint8_t type, uint8_t *r, size_t cap)
+{
+	for (int k = 0; k < 50; k++) {
+		ssize_t n = recv(fd, r, cap, 0);
+		if (n < 0)
+			return -1;
+		if (n >= 4 && r[3] == type)
+			return n;
+	}
+	return -1;
+}
+
+static int udp_client_port(unsigned *port)
+{
+	int fd = udp_client("127.0.0.1");
+	struct sockaddr_in a;
+	socklen_t len = sizeof a;
+	getsockname(fd, (struct sockaddr *)&a, &len);
+	*port = ntohs(a.sin_port);
+	return fd;
+}
+
+/* HELLO gets INFO: the axes, dt, watchdog, and per axis what the motor
+ * config says (re30-48v: 2000 counts, 32-bit counter, unipolar). */
+static void test_hello_is_answered_with_the_sessions_info(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 50, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[64], r[600];
+	send_to(fd, port, b, control(b, HS_MSG_HELLO, 1));
+	usleep(5000);
+	cycle(h, 0);
+	ssize_t n = recv_type(fd, HS_MSG_INFO, r, sizeof r);
+	assert_true(n > 0);
+	hs_info info;
+	assert_int_equal(hs_proto_decode_info(r, (size_t)n, &info), HS_REJ_NONE);
+	assert_int_equal(info.protocol, 1);
+	assert_int_equal(info.n_axes, 1);
+	assert_int_equal(info.dt_ns, 1000000);
+	assert_int_equal(info.watchdog_periods, 50);
+	assert_int_equal(info.policy, HS_POLICY_EVERY_CYCLE);
+	assert_int_equal(info.axis[0].cpr, 2000);
+	assert_int_equal(info.axis[0].counter_bits, 32);
+	assert_int_equal(info.axis[0].duty_mode, 0);
+	assert_int_equal(info.axis[0].quadrature, 1);
+	assert_true(info.axis[0].gear_ratio == 1.0f);
+	assert_true(info.session_id != 0);
+	assert_int_equal(info.build_id, 0x000100); /* 0.1.0 */
+	close(fd);
+	hs_hil_free(h);
+}
+
+/* The first peer owns the session; a second one on the same address is
+ * refused (counted, answered with a not-owner error) until BYE. */
+static void test_a_second_peer_cannot_take_over_until_bye(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	int a = udp_client("127.0.0.1"), bsock = udp_client("127.0.0.1");
+	uint8_t b[128], r[600];
+	send_to(a, port, b, command(b, 1, 1, 0.5f));
+	usleep(5000);
+	cycle(h, 0);
+	send_to(bsock, port, b, command(b, 1, 1, 0.9f));
+	usleep(5000);
+	cycle(h, 1);
+	hs_link_counts lc;
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	assert_int_equal(lc.commands, 1);
+	assert_int_equal(lc.rejected[HS_REJ_OWNER], 1);
+	ssize_t n = recv_type(bsock, HS_MSG_ERROR, r, sizeof r);
+	hs_error_msg em;
+	assert_true(n > 0);
+	assert_int_equal(hs_proto_decode_error(r, (size_t)n, &em), HS_REJ_NONE);
+	assert_int_equal(em.code, HS_ERRCODE_NOT_OWNER);
+	hs_reply rep;
+	assert_true(recv_reply(a, &rep)); /* the owner is still served */
+	/* BYE: the session is free, the other peer claims it */
+	send_to(a, port, b, control(b, HS_MSG_BYE, 2));
+	usleep(5000);
+	cycle(h, 2);
+	send_to(bsock, port, b, command(b, 2, 1, 0.9f));
+	usleep(5000);
+	cycle(h, 3);
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	assert_int_equal(lc.commands, 2);
+	assert_true(recv_type(bsock, HS_MSG_REPLY, r, sizeof r) > 0);
+	close(a);
+	close(bsock);
+	hs_hil_free(h);
+}
+
+/* --allow IP:PORT admits that port only. */
+static void test_allow_with_a_port_admits_that_port_only(void **state)
+{
+	(void)state;
+	unsigned good_port;
+	int good = udp_client_port(&good_port), other = udp_client("127.0.0.1");
+	char allow[32];
+	snprintf(allow, sizeof allow, "127.0.0.1:%u", good_port);
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", allow, 0, 0, &port);
+	uint8_t b[128];
+	send_to(other, port, b, command(b, 1, 1, 0.5f));
+	send_to(good, port, b, command(b, 1, 1, 0.5f));
+	usleep(5000);
+	cycle(h, 0);
+	hs_link_counts lc;
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	assert_int_equal(lc.rejected[HS_REJ_PEER], 1);
+	assert_int_equal(lc.commands, 1);
+	hs_link_cfg cfg;
+	hs_err e;
+	assert_int_not_equal(hs_link_parse_allow("127.0.0.1:0", &cfg, &e), HS_OK);
+	assert_int_not_equal(hs_link_parse_allow("127.0.0.1:99999", &cfg, &e), HS_OK);
+	close(good);
+	close(other);
+	hs_hil_free(h);
+}
+
+/* Replay protection: a seq not newer than the newest accepted is stale,
+ * counted and never applied; 32-bit wrap counts as newer. */
+static void test_stale_and_wrapped_sequence_numbers(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128];
+	/* newer means (int32_t)(seq - newest) > 0: 6 + 2^31 is half the circle away, older */
+	const uint32_t seqs[] = {5, 5, 4, 0xFFFFFFFFu, 0, 6, 0x80000006u, 7};
+	const bool applied[] = {1, 0, 0, 0, 0, 1, 0, 1};
+	hs_link_counts lc;
+	uint64_t before = 0;
+	for (size_t k = 0; k < sizeof seqs / sizeof seqs[0]; k++) {
+		send_to(fd, port, b, command(b, seqs[k], 1, 0.1f * (float)k));
+		usleep(3000);
+		cycle(h, k);
+		hs_link_counts_get(hs_hil_link(h), &lc);
+		if (lc.commands - before != (uint64_t)applied[k])
+			fail_msg("seq %u: applied %d, expected %d", seqs[k],
+				 (int)(lc.commands - before), applied[k]);
+		before = lc.commands;
+	}
+	assert_int_equal(lc.rejected[HS_REJ_STALE], 5);
+	/* across the wrap */
+	hs_hil_free(h);
+	h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	const uint32_t wrap[] = {0xFFFFFFFEu, 0xFFFFFFFFu, 0, 1};
+	for (size_t k = 0; k < 4; k++) {
+		send_to(fd, port, b, command(b, wrap[k], 1, 0.5f));
+		usleep(3000);
+		cycle(h, k);
+	}
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	assert_int_equal(lc.commands, 4);
+	assert_int_equal(lc.rejected[HS_REJ_STALE], 0);
+	close(fd);
+	hs_hil_free(h);
+}
+
+/* Lockstep RESET: the plant back at rest at t = 0; the replies after it
+ * are byte for byte a fresh session's. */
+static void test_reset_in_lockstep_replays_a_fresh_session_byte_for_byte(void **state)
+{
+	(void)state;
+	enum { N = 60 };
+	static uint8_t fresh[N][HS_PROTO_MAX_FRAME], again[N][HS_PROTO_MAX_FRAME];
+	static size_t lf[N], la[N];
+	run_lockstep_udp(fresh, lf, N);
+
+	unsigned port;
+	lockstep_arg a = {.h = server("udp:127.0.0.1:0", NULL, 0, 3 * N, &port)};
+	pthread_t th;
+	pthread_create(&th, NULL, lockstep_thread, &a);
+	char spec[64];
+	snprintf(spec, sizeof spec, "udp:127.0.0.1:%u", port);
+	hs_ecu *ecu;
+	hs_err e;
+	assert_int_equal(hs_ecu_open(spec, &ecu, &e), HS_OK);
+	drive(ecu, 25, NULL, NULL); /* somewhere else first */
+	hs_info info;
+	if (hs_ecu_reset(ecu, &info, 2000, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	assert_int_equal(info.policy, HS_POLICY_LOCKSTEP);
+	drive_from(ecu, N, again, la);
+	hs_hil_stop(a.h);
+	pthread_join(th, NULL);
+	for (int k = 0; k < N; k++) {
+		assert_int_equal(la[k], lf[k]);
+		if (memcmp(again[k], fresh[k], lf[k]) != 0)
+			fail_msg("reply %d after RESET differs from a fresh session's", k);
+	}
+	hs_hil_counts hc;
+	hs_hil_counts_get(a.h, &hc);
+	assert_int_equal(hc.resets, 1);
+	assert_int_equal(hc.steps, N);
+	hs_ecu_close(ecu);
+	hs_hil_free(a.h);
+}
+
+/* Free-run: RESET is refused with an error frame, unless allowed. */
+static void test_reset_in_free_run_is_refused_unless_allowed(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128], r[600];
+	send_to(fd, port, b, command(b, 1, 1, 0.5f));
+	usleep(3000);
+	for (uint64_t n = 0; n < 5; n++)
+		cycle(h, n);
+	send_to(fd, port, b, control(b, HS_MSG_RESET, 2));
+	usleep(3000);
+	cycle(h, 5);
+	ssize_t n = recv_type(fd, HS_MSG_ERROR, r, sizeof r);
+	hs_error_msg em;
+	assert_true(n > 0);
+	assert_int_equal(hs_proto_decode_error(r, (size_t)n, &em), HS_REJ_NONE);
+	assert_int_equal(em.code, HS_ERRCODE_RESET);
+	assert_int_equal(em.echo_seq, 2);
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.resets, 0);
+	assert_int_equal(hc.steps, 6);
+	close(fd);
+	hs_hil_free(h);
+}
+
+/* STATS: every counter, the same the library reports. */
+static void test_stats_returns_the_live_counters(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128], r[600];
+	send_to(fd, port, b, command(b, 1, 1, 1.5f)); /* clamped to 1 */
+	usleep(3000);
+	cycle(h, 0);
+	send_to(fd, port, (const uint8_t *)"xx", 2); /* short */
+	send_to(fd, port, b, 0);                     /* empty: counted, read on */
+	send_to(fd, port, b, command(b, 2, 1, 0.5f));
+	usleep(5000);
+	cycle(h, 1);
+	send_to(fd, port, b, control(b, HS_MSG_STATS_REQ, 3));
+	usleep(3000);
+	cycle(h, 2);
+	ssize_t n = recv_type(fd, HS_MSG_STATS, r, sizeof r);
+	hs_stats_msg m;
+	assert_true(n > 0);
+	assert_int_equal(hs_proto_decode_stats(r, (size_t)n, &m), HS_REJ_NONE);
+	assert_int_equal(m.n, HS_STAT_COUNT);
+	assert_int_equal(m.value[HS_STAT_COMMANDS], 2);
+	assert_int_equal(m.value[HS_STAT_REJ_SHORT], 2); /* "xx" and the empty one */
+	assert_int_equal(m.value[HS_STAT_FRAMES], 5);    /* 4 + the STATS request */
+	assert_int_equal(m.value[HS_STAT_CLAMPS], 1);
+	assert_int_equal(m.value[HS_STAT_STEPS], 2);
+	close(fd);
+	hs_hil_free(h);
+}
+
+/* The reply says what the session did: a clamped duty (axis flag), the
+ * watchdog holding the duty at 0 (safe bit), and with --reply on-command
+ * the timeout in the next reply after it. */
+static void test_replies_show_clamps_safe_state_and_timeouts(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_err e;
+	hs_link_spec sp;
+	hs_link_cfg lc = {.n_axes = 1};
+	hs_transport *t;
+	hs_link *l;
+	assert_int_equal(hs_link_spec_parse("udp:127.0.0.1:0", true, &sp, &e), HS_OK);
+	assert_int_equal(hs_transport_open_server(&sp, &t, &e), HS_OK);
+	assert_int_equal(hs_link_new(t, &lc, &l, &e), HS_OK);
+	port = hs_transport_local_port(t);
+	hs_hil_cfg c;
+	hs_hil_cfg_defaults(&c);
+	c.motor = test_preset("re30-48v");
+	c.trace_every = 0;
+	c.watchdog_periods = 3;
+	c.reply_on_command = true;
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, l, &h, &e), HS_OK);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128];
+	hs_reply rep;
+	send_to(fd, port, b, command(b, 1, 1, 1.5f));
+	usleep(3000);
+	cycle(h, 0);
+	assert_true(recv_reply(fd, &rep));
+	assert_true(rep.axis[0].flags & HS_AXIS_DUTY_CLAMPED);
+	send_to(fd, port, b, command(b, 2, 1, 0.5f));
+	usleep(3000);
+	cycle(h, 1);
+	assert_true(recv_reply(fd, &rep));
+	assert_false(rep.axis[0].flags & HS_AXIS_DUTY_CLAMPED);
+	for (uint64_t n = 2; n < 8; n++) /* silence: the watchdog fires at cycle 4 */
+		cycle(h, n);
+	send_to(fd, port, b, command(b, 3, 1, 0.5f));
+	usleep(3000);
+	cycle(h, 8);
+	assert_true(recv_reply(fd, &rep)); /* on-command: the first reply after the gap */
+	assert_true(rep.status & HS_ST_TIMEOUT);
+	assert_false(rep.status & HS_ST_SAFE); /* commands resumed: the duty is the ECU's again */
+	hs_hil_free(h);
+	/* every cycle: while the watchdog holds the duty at 0, the safe bit is on */
+	h = server("udp:127.0.0.1:0", NULL, 3, 0, &port);
+	send_to(fd, port, b, command(b, 1, 1, 0.5f));
+	usleep(3000);
+	for (uint64_t n = 0; n < 6; n++)
+		cycle(h, n);
+	uint8_t st = last_status(fd);
+	assert_true(st & HS_ST_TIMEOUT);
+	assert_true(st & HS_ST_SAFE);
+	close(fd);
+	hs_hil_free(h);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -619,6 +969,14 @@ int main(void)
 	    cmocka_unit_test(test_catch_up_after_a_stall_is_bounded_and_counted),
 	    cmocka_unit_test(test_serial_short_writes_keep_the_frame_tail),
 	    cmocka_unit_test(test_trace_rows_carry_the_overrun_bits_and_replay_keeps_them),
+	    cmocka_unit_test(test_hello_is_answered_with_the_sessions_info),
+	    cmocka_unit_test(test_a_second_peer_cannot_take_over_until_bye),
+	    cmocka_unit_test(test_allow_with_a_port_admits_that_port_only),
+	    cmocka_unit_test(test_stale_and_wrapped_sequence_numbers),
+	    cmocka_unit_test(test_reset_in_lockstep_replays_a_fresh_session_byte_for_byte),
+	    cmocka_unit_test(test_reset_in_free_run_is_refused_unless_allowed),
+	    cmocka_unit_test(test_stats_returns_the_live_counters),
+	    cmocka_unit_test(test_replies_show_clamps_safe_state_and_timeouts),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

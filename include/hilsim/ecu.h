@@ -57,7 +57,8 @@ HS_API hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *e
  * timeout_ms for the answer; replies that arrive meanwhile are skipped.
  * HELLO claims the session and returns its INFO (axes, dt, per-axis cpr,
  * counter width, duty mode). RESET puts the plant back to rest at t = 0
- * and returns the new INFO, or HS_ERR_PERM if hilsim refuses it (free-run
+ * and returns the new INFO (the client numbers its frames from 0 again,
+ * as a fresh ECU would), or HS_ERR_PERM if hilsim refuses it (free-run
  * without --allow-reset). STATS returns every counter (hs_stat order).
  * BYE releases the session for another ECU. */
 HS_API hs_status hs_ecu_hello(hs_ecu *e, hs_info *out, int timeout_ms, hs_err *err);

@@ -185,6 +185,8 @@ hs_status hs_ecu_reset(hs_ecu *e, hs_info *out, int timeout_ms, hs_err *err)
 	hs_status st = recv_type(e, HS_MSG_INFO, out, timeout_ms, err);
 	if (st == HS_ERR_TIMEOUT)
 		return hs_fail(err, st, "no answer to RESET within %d ms", timeout_ms);
+	if (st == HS_OK)
+		e->seq = 0; /* a new session: numbered from 0, as a fresh ECU would */
 	return st;
 }
 

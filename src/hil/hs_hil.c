@@ -403,10 +403,8 @@ static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
 	}
 	if (h->faults_now)
 		r->status |= HS_ST_FAULT;
-	if (h->timeout_unseen) { /* shown once at least, even after commands resumed */
+	if (h->timeout_unseen) /* shown once at least, even after commands resumed */
 		r->status |= HS_ST_TIMEOUT;
-		h->timeout_unseen = false;
-	}
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_axis_counters c;
 		hs_plant_counters(h->plant, k, &c);
@@ -421,6 +419,8 @@ static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
 
 static void send_reply(hs_hil *h, const hs_reply *r)
 {
+	if (r->status & HS_ST_TIMEOUT)
+		h->timeout_unseen = false; /* the ECU has seen it now */
 	if (!h->cfg.hooks.send || !h->sink.send_frame) {
 		h->sink.send(h->sink.ctx, r);
 		return;
@@ -624,8 +624,16 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 	while (!session_over(h)) {
 		hs_hil_cmd cmd;
 		unsigned left = HS_HIL_MAX_FRAMES;
-		if (!h->src.next ||
-		    !h->src.next(h->src.ctx, hs_plant_steps(h->plant), &left, &cmd)) {
+		bool got =
+		    h->src.next && h->src.next(h->src.ctx, hs_plant_steps(h->plant), &left, &cmd);
+		if (h->link && hs_link_take_reset(h->link)) {
+			/* lockstep: the plant back at t = 0, as a fresh process; a
+			 * command read with the RESET is for the new session */
+			session_reset(h, 0);
+			hs_link_answer_reset(h->link, true);
+			last_ns = mono_ns();
+		}
+		if (!got) {
 			int64_t now = mono_ns();
 			if (!h->armed && start_timeout_ms > 0 &&
 			    now - t0 > (int64_t)start_timeout_ms * 1000000) {
