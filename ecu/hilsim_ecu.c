@@ -53,10 +53,14 @@ static void usage(FILE *f)
 	    "      --kd K             derivative gain, duty per rad/s^2 (default 0)\n"
 	    "      --lpf-hz F         speed filter cut-off (default 150)\n"
 	    "      --axes N           drive N axes, one controller each, all on the same\n"
-	    "                         setpoint (default 1; --log shows axis 0)\n"
-	    "      --cpr N            encoder counts per revolution (default 2000)\n"
-	    "      --counter-bits N   encoder counter width 16, 32, 64 (default 32)\n"
-	    "      --bipolar          duty range -1..1 (default 0..1)\n"
+	    "                         setpoint (default: from hilsim's INFO, else 1; --log\n"
+	    "                         shows axis 0)\n"
+	    "      --cpr N            encoder counts per revolution (default: from INFO,\n"
+	    "                         else 2000)\n"
+	    "      --counter-bits N   encoder counter width 16, 32, 64 (default: from INFO,\n"
+	    "                         else 32)\n"
+	    "      --bipolar          duty range -1..1 (default: from INFO, else 0..1)\n"
+	    "      --no-hello         do not ask hilsim for its INFO at start (HELLO)\n"
 	    "      --stall-ms N       stall detection: |duty| > 0.1 and no encoder count\n"
 	    "                         change for N ms latches a fault and cuts the duty\n"
 	    "                         to 0 (default 0: off)\n"
@@ -81,6 +85,7 @@ typedef struct ecu_opts {
 	const char *link, *setpoint, *setpoint_file, *log, *reply_log;
 	double period_s, duration_s, kp, ki, kd, lpf_hz, stall_ms, current_limit_A;
 	unsigned cpr, bits, axes;
+	bool cpr_given, bits_given, axes_given, bipolar_given, no_hello;
 	bool bipolar, lockstep, quiet;
 	int timeout_ms, priority;
 } ecu_opts;
@@ -122,6 +127,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		O_RLOG,
 		O_STALL,
 		O_AXES,
+		O_NOHELLO,
 		O_ILIM,
 		O_HELP
 	};
@@ -143,6 +149,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 					      {"reply-log", required_argument, 0, O_RLOG},
 					      {"stall-ms", required_argument, 0, O_STALL},
 					      {"axes", required_argument, 0, O_AXES},
+					      {"no-hello", no_argument, 0, O_NOHELLO},
 					      {"current-limit", required_argument, 0, O_ILIM},
 					      {"priority", required_argument, 0, 'p'},
 					      {"quiet", no_argument, 0, 'q'},
@@ -199,11 +206,13 @@ static int parse(int argc, char **argv, ecu_opts *o)
 				return -1;
 			}
 			o->axes = (unsigned)v;
+			o->axes_given = true;
 			break;
 		case O_CPR:
 			if (!num("--cpr", optarg, 4, 4e9, &v))
 				return -1;
 			o->cpr = (unsigned)v;
+			o->cpr_given = true;
 			break;
 		case O_BITS:
 			if (!num("--counter-bits", optarg, 16, 64, &v) ||
@@ -213,8 +222,13 @@ static int parse(int argc, char **argv, ecu_opts *o)
 				return -1;
 			}
 			o->bits = (unsigned)v;
+			o->bits_given = true;
 			break;
-		case O_BIP: o->bipolar = true; break;
+		case O_BIP:
+			o->bipolar = true;
+			o->bipolar_given = true;
+			break;
+		case O_NOHELLO: o->no_hello = true; break;
 		case O_STALL:
 			if (!num("--stall-ms", optarg, 0, 1e7, &o->stall_ms))
 				return -1;
@@ -291,6 +305,44 @@ typedef struct axis_ctl {
 	int64_t still_count;
 } axis_ctl;
 
+/* HELLO at start: the encoder and the axes from hilsim's INFO, unless
+ * given on the command line; a disagreement is said. */
+static void take_info(ecu_opts *o, hs_ecu *ecu)
+{
+	hs_info info;
+	hs_err err;
+	if (hs_ecu_hello(ecu, &info, 1000, &err) != HS_OK) {
+		fprintf(stderr,
+			"hilsim-ecu: warning: %s; going on with --cpr %u, --counter-bits %u, %u axis%s\n",
+			err.msg, o->cpr, o->bits, o->axes, o->axes > 1 ? "es" : "");
+		return;
+	}
+	const hs_info_axis *a = &info.axis[0];
+#define TAKE(given, field, from, name)                                                             \
+	do {                                                                                       \
+		if (!(given))                                                                      \
+			field = from;                                                              \
+		else if (field != (from))                                                          \
+			fprintf(stderr,                                                            \
+				"hilsim-ecu: warning: " name " %u given, hilsim says %u: using %u\n",      \
+				(unsigned)field, (unsigned)(from), (unsigned)field);               \
+	} while (0)
+	TAKE(o->cpr_given, o->cpr, a->cpr, "--cpr");
+	TAKE(o->bits_given, o->bits, a->counter_bits, "--counter-bits");
+	TAKE(o->axes_given, o->axes, info.n_axes, "--axes");
+	TAKE(o->bipolar_given, o->bipolar, a->duty_mode == 1, "--bipolar");
+#undef TAKE
+	for (unsigned k = 1; k < info.n_axes; k++)
+		if (info.axis[k].cpr != a->cpr && !o->cpr_given)
+			fprintf(stderr, "hilsim-ecu: warning: axis %u has %u counts, axis 0 %u: all "
+					"are read at %u\n",
+				k, info.axis[k].cpr, a->cpr, o->cpr);
+	if (!o->quiet)
+		fprintf(stderr, "hilsim-ecu: session %08x: %u axis%s, dt %.0f us, %u counts, %u-bit counter, %s\n",
+			info.session_id, o->axes, o->axes > 1 ? "es" : "", (double)info.dt_ns / 1e3,
+			o->cpr, o->bits, o->bipolar ? "bipolar" : "unipolar");
+}
+
 static void hex_line(FILE *f, const uint8_t *p, size_t n)
 {
 	for (size_t k = 0; k < n; k++)
@@ -322,6 +374,8 @@ int main(int argc, char **argv)
 		hs_profile_free(&sp);
 		return 2;
 	}
+	if (!o.no_hello)
+		take_info(&o, ecu);
 	FILE *log = o.log ? fopen(o.log, "w") : NULL,
 	     *rlog = o.reply_log ? fopen(o.reply_log, "w") : NULL;
 	if ((o.log && !log) || (o.reply_log && !rlog)) {

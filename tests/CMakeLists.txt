@@ -73,3 +73,6 @@ endif()
 # Tests that run the real-time engine or a real-time closed loop share the
 # two CPUs badly with each other: ctest -j runs them one at a time.
 set_tests_properties(cli_rt cli_hil cli_scenarios PROPERTIES RESOURCE_LOCK realtime_cpu)
+add_test(NAME cli_demo COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_demo.sh
+         $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli_demo PROPERTIES RESOURCE_LOCK realtime_cpu)

@@ -41,7 +41,9 @@ static void usage(FILE *f)
 		   "\")\n"
 		   "      --no-plot          skip the gnuplot PNG\n"
 		   "      --help             this text\n\n"
-		   "Run as root, both processes get SCHED_FIFO and locked memory.\n");
+		   "Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
+		   "the motor's encoder and axes from hilsim's INFO. Exit 0 when every setpoint\n"
+		   "step meets the bounds the table prints, 1 when one does not.\n");
 }
 
 static unsigned free_udp_port(void)
@@ -153,7 +155,17 @@ static int plot(const char *dir, double offset_s)
 	return hs_cli_gnuplot(script) ? 0 : -1;
 }
 
-static void step_table(const char *dir, const char *setpoint, double offset_s, double end_s)
+/* What every step of the demo must meet. The PI zero cancels the
+ * mechanical pole, so the loop is first order with a 150 rad/s crossover
+ * (tau 6.7 ms): 10-90 % rise in 15 ms, 2 % settling in 26 ms, plus two
+ * periods of link delay and the speed filter; no overshoot to speak of. */
+#define BOUND_RISE_MS 20.0
+#define BOUND_SETTLE_MS 50.0
+#define BOUND_OVERSHOOT_PCT 5.0
+#define BOUND_SSE_PCT 1.0
+
+/* Prints the table; returns how many steps missed a bound (-1: no data). */
+static int step_table(const char *dir, const char *setpoint, double offset_s, double end_s)
 {
 	char path[PATH_MAX];
 	snprintf(path, sizeof path, "%s/trace.csv", dir);
@@ -162,8 +174,9 @@ static void step_table(const char *dir, const char *setpoint, double offset_s, d
 	hs_profile sp;
 	if (hs_csv_read(path, &t, &err) || hs_profile_parse(setpoint, &sp, &err)) {
 		fprintf(stderr, "hilsim demo: %s\n", err.msg);
-		return;
+		return -1;
 	}
+	int missed = 0, judged = 0;
 	int ct = hs_csv_col(&t, "t_s"), cw = hs_csv_col(&t, "omega_rad_s");
 	double *tt = malloc(t.nrows * sizeof *tt), *rpm = malloc(t.nrows * sizeof *rpm);
 	for (size_t r = 0; r < t.nrows; r++) {
@@ -176,6 +189,8 @@ static void step_table(const char *dir, const char *setpoint, double offset_s, d
 		sp.t_s[k] += offset_s; /* into the plant's time */
 	printf("  %-14s %9s %9s %10s %9s %10s\n", "step (rpm)", "rise ms", "settle ms", "overshoot",
 	       "sse rpm", "sse %");
+	printf("  %-14s %9.0f %9.0f %9.0f%% %9s %9.0f%%\n", "bounds (<=)", BOUND_RISE_MS,
+	       BOUND_SETTLE_MS, BOUND_OVERSHOOT_PCT, "", BOUND_SSE_PCT);
 	for (size_t k = 1; k < sp.n; k++) {
 		double from = sp.value[k - 1], to = sp.value[k];
 		double t_end = k + 1 < sp.n ? sp.t_s[k + 1] : t_last;
@@ -185,8 +200,14 @@ static void step_table(const char *dir, const char *setpoint, double offset_s, d
 			continue;
 		char label[32];
 		snprintf(label, sizeof label, "%.0f -> %.0f", from, to);
-		printf("  %-14s %9.1f %9.1f %9.1f%% %9.1f %9.2f%%\n", label, m.rise_time_s * 1e3,
-		       m.settling_time_s * 1e3, m.overshoot_pct, m.sse, m.sse_pct);
+		bool ok = m.rise_time_s * 1e3 <= BOUND_RISE_MS &&
+			  m.settling_time_s * 1e3 <= BOUND_SETTLE_MS &&
+			  m.overshoot_pct <= BOUND_OVERSHOOT_PCT && fabs(m.sse_pct) <= BOUND_SSE_PCT;
+		printf("  %-14s %9.1f %9.1f %9.1f%% %9.1f %9.2f%%  %s\n", label, m.rise_time_s * 1e3,
+		       m.settling_time_s * 1e3, m.overshoot_pct, m.sse, m.sse_pct,
+		       ok ? "ok" : "MISSED");
+		missed += !ok;
+		judged++;
 	}
 	printf("  (rise 10-90 %%, settling into +-2 %% of the step, sse: mean error over the last\n"
 	       "   20 %% of each step; true motor speed from the plant, not the ECU's estimate)\n");
@@ -194,6 +215,7 @@ static void step_table(const char *dir, const char *setpoint, double offset_s, d
 	free(rpm);
 	hs_csv_free(&t);
 	hs_profile_free(&sp);
+	return judged ? missed : -1;
 }
 
 int hs_cmd_demo(int argc, char **argv)
@@ -312,7 +334,7 @@ int hs_cmd_demo(int argc, char **argv)
 	printf("\nhilsim demo: step response (trace %s, ECU log %s;\n"
 	       "  plant time = ECU time %+.3f s)\n",
 	       trace, elog, offset);
-	step_table(out, setpoint, offset, ecu_end);
+	int missed = step_table(out, setpoint, offset, ecu_end);
 	printf("\nhilsim demo: timing and link\n"
 	       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
 	       "  wake latency: p99 %.0f us, max %.1f us\n"
@@ -326,5 +348,13 @@ int hs_cmd_demo(int argc, char **argv)
 		else
 			fprintf(stderr, "hilsim demo: gnuplot failed; the trace is in %s\n", trace);
 	}
+	if (missed != 0) {
+		fprintf(stderr,
+			missed < 0 ? "hilsim demo: FAILED: no setpoint step could be judged\n"
+				   : "hilsim demo: FAILED: %d step%s missed the bounds above\n",
+			missed, missed == 1 ? "" : "s");
+		return HS_EXIT_FAIL;
+	}
+	printf("hilsim demo: every step within its bounds\n");
 	return HS_EXIT_OK;
 }
