@@ -2,58 +2,70 @@
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "cli.h"
 #include "cli_rt.h"
+#include "hilsim/cobs.h"
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
 #include "hilsim/record.h"
 
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim run [OPTIONS]\n\n"
-		"The HIL server: plays the motor for an ECU on the wire. Each period it takes\n"
-		"the newest duty command, steps the plant and replies with encoder counts.\n\n"
-		"options:\n"
-		"  -m, --motor FILE|PRESET  motor config or preset (default re30-48v)\n"
-		"      --axes N             axes, each this motor (default 1, up to 16)\n"
-		"      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
-		"  -i, --period US          control period = plant step, in us (default 1000)\n"
-		"  -l, --link SPEC          udp:PORT, udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
-		"                           (default udp:127.0.0.1:47800; udp:PORT binds\n"
-		"                           127.0.0.1 only: another address must be explicit)\n"
-		"      --allow LIST         accept UDP commands only from these IPv4 addresses,\n"
-		"                           or 'any'; required for a non-loopback --link\n"
-		"      --mode MODE          free-run (HIL, paced by the engine) or lockstep\n"
-		"                           (SIL: one step and one reply per command)\n"
-		"      --reply WHEN         free-run: every-cycle (default) or on-command\n"
-		"      --watchdog N         periods without a valid command before the\n"
-		"                           timeout policy applies (default 50; 0 = off)\n"
-		"      --watchdog-policy P  zero (default) or hold the last duty\n"
-		"      --no-telemetry       replies without omega/current/voltage\n"
-		"      --load-torque NM     constant load at the output shaft (default 0)\n"
-		"      --trace FILE         CSV trace: " HS_TRACE_HEADER "\n"
-		"      --trace-every N      trace every N-th step (default 1)\n"
-		"  -T, --duration S         stop after S seconds (default: until SIGINT/SIGTERM)\n"
-		"      --exit-after-idle S  stop S seconds after the last command, once one came\n"
-		"      --summary-json FILE  the final counts as JSON\n"
-		"      --record FILE        record every valid command, timestamped, for\n"
-		"                           'hilsim replay FILE' (bit-exact, offline)\n"
-		"  -q, --quiet              no status line or summary\n"
-		"      --help               this text\n\n" HS_RT_HELP
-		"\nexit codes: 0 ok (also on SIGINT/SIGTERM), 1 runtime failure or --overrun\n"
-		"stop fired, 2 usage or configuration error\n");
+	fprintf(
+	    f,
+	    "usage: hilsim run [OPTIONS]\n\n"
+	    "The HIL server: plays the motor for an ECU on the wire. Each period it takes\n"
+	    "the newest duty command, steps the plant and replies with encoder counts.\n\n"
+	    "options:\n"
+	    "  -m, --motor FILE|PRESET  motor config or preset (default re30-48v)\n"
+	    "      --axes N             axes, each this motor (default 1, up to 16)\n"
+	    "      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
+	    "  -i, --period US          control period = plant step, in us (default 1000)\n"
+	    "  -l, --link SPEC          udp:PORT, udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
+	    "                           (default udp:127.0.0.1:47800; udp:PORT binds\n"
+	    "                           127.0.0.1 only: another address must be explicit)\n"
+	    "      --allow LIST         accept UDP commands only from these IPv4 addresses,\n"
+	    "                           or 'any'; required for a non-loopback --link\n"
+	    "      --mode MODE          free-run (HIL, paced by the engine) or lockstep\n"
+	    "                           (SIL: one step and one reply per command)\n"
+	    "      --reply WHEN         free-run: every-cycle (default) or on-command\n"
+	    "      --watchdog N         periods without a valid command before the\n"
+	    "                           timeout policy applies (default 50; 0 = off)\n"
+	    "      --watchdog-policy P  zero (default) or hold the last duty\n"
+	    "      --no-telemetry       replies without omega/current/voltage\n"
+	    "      --load-torque NM     constant load at the output shaft (default 0)\n"
+	    "      --trace FILE         CSV trace: " HS_TRACE_HEADER "\n"
+	    "      --trace-every N      trace every N-th step (default 1)\n"
+	    "  -T, --duration S         stop after S seconds (default: until SIGINT/SIGTERM)\n"
+	    "      --exit-after-idle S  stop S seconds after the last command, once one came\n"
+	    "      --summary-json FILE  the final counts as JSON\n"
+	    "      --status-json FILE   every second, the live counters as JSON (written\n"
+	    "                           beside, then renamed: never half a file)\n"
+	    "      --allow-reset        free-run: accept RESET from the ECU (lockstep always "
+	    "does)\n"
+	    "      --owner-holdoff N    a silent owner loses the session N periods after its\n"
+	    "                           watchdog timeout (default 500)\n"
+	    "      --force              run a serial link whose baud is too low for the replies\n"
+	    "      --record FILE        record every valid command, timestamped, for\n"
+	    "                           'hilsim replay FILE' (bit-exact, offline)\n"
+	    "  -q, --quiet              no status line or summary\n"
+	    "      --help               this text\n\n" HS_RT_HELP
+	    "\nexit codes: 0 ok (also on SIGINT/SIGTERM), 1 runtime failure or --overrun\n"
+	    "stop fired, 2 usage or configuration error\n");
 }
 
 typedef struct run_opts {
-	const char *motor, *link, *allow, *trace, *summary_json, *record;
+	const char *motor, *link, *allow, *trace, *summary_json, *record, *status_json;
+	bool force;
 	hs_hil_cfg hil;
 	hs_engine_cfg rt;
 	bool lockstep, quiet;
@@ -78,6 +90,10 @@ static int parse(int argc, char **argv, run_opts *o)
 		O_IDLE,
 		O_SUMMARY,
 		O_RECORD,
+		O_STATUS,
+		O_ALLOW_RESET,
+		O_HOLDOFF,
+		O_FORCE,
 		O_HELP
 	};
 	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
@@ -98,6 +114,10 @@ static int parse(int argc, char **argv, run_opts *o)
 					      {"exit-after-idle", required_argument, 0, O_IDLE},
 					      {"summary-json", required_argument, 0, O_SUMMARY},
 					      {"record", required_argument, 0, O_RECORD},
+					      {"status-json", required_argument, 0, O_STATUS},
+					      {"allow-reset", no_argument, 0, O_ALLOW_RESET},
+					      {"owner-holdoff", required_argument, 0, O_HOLDOFF},
+					      {"force", no_argument, 0, O_FORCE},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
 					      HS_RT_LONG_OPTIONS,
@@ -196,6 +216,14 @@ static int parse(int argc, char **argv, run_opts *o)
 			break;
 		case O_SUMMARY: o->summary_json = optarg; break;
 		case O_RECORD: o->record = optarg; break;
+		case O_STATUS: o->status_json = optarg; break;
+		case O_ALLOW_RESET: o->hil.allow_reset = true; break;
+		case O_HOLDOFF:
+			if (!hs_opt_u64("run", "--owner-holdoff", optarg, 0, UINT32_MAX, &u))
+				return -1;
+			o->hil.owner_holdoff_periods = (uint32_t)u;
+			break;
+		case O_FORCE: o->force = true; break;
 		case 'q': o->quiet = true; break;
 		case O_HELP: usage(stdout); return 1;
 		default:
@@ -225,7 +253,21 @@ typedef struct run_ctx {
 	bool trace_error_shown;
 	uint64_t last_commands;
 	double last_cmd_s;
+	double status_shown;
+	atomic_bool lockstep_done;
 } run_ctx;
+
+static int write_json(const char *path, bool replace, const run_opts *o, hs_engine *e, hs_hil *h);
+
+/* --status-json: once a second, from whichever thread is not the RT one. */
+static void status_tick(run_ctx *r)
+{
+	double now = hs_now_s();
+	if (!r->o->status_json || now - r->status_shown < 1.0)
+		return;
+	r->status_shown = now;
+	write_json(r->o->status_json, true, r->o, r->engine, r->hil);
+}
 
 static void on_drain(void *ctx)
 {
@@ -240,6 +282,7 @@ static void on_drain(void *ctx)
 			r->csv.failed_at, strerror(r->csv.error));
 	}
 	hs_hil_record_drain(r->hil);
+	status_tick(r);
 	if (r->o->idle_s > 0 && r->engine) {
 		hs_link_counts lc;
 		hs_link_counts_get(hs_hil_link(r->hil), &lc);
@@ -267,11 +310,17 @@ static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *h
 		hc->trace_dropped ? ", TRACE ROWS LOST" : "");
 }
 
-static int write_summary_json(const char *path, const run_opts *o, hs_engine *e, hs_hil *h)
+/* The counts as JSON into path; with replace, through path.tmp and a
+ * rename, so a reader never sees half a file (--status-json). Any thread
+ * but the real-time one: every count is an atomic. */
+static int write_json(const char *path, bool replace, const run_opts *o, hs_engine *e, hs_hil *h)
 {
-	FILE *f = fopen(path, "w");
+	char tmp[4096];
+	if (replace && (size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp)
+		return HS_EXIT_FAIL;
+	FILE *f = fopen(replace ? tmp : path, "w");
 	if (!f) {
-		fprintf(stderr, "hilsim run: --summary-json %s: cannot open\n", path);
+		fprintf(stderr, "hilsim run: %s: cannot open for writing\n", replace ? tmp : path);
 		return HS_EXIT_FAIL;
 	}
 	hs_link_counts lc;
@@ -284,6 +333,13 @@ static int write_summary_json(const char *path, const run_opts *o, hs_engine *e,
 		",\n  \"timeouts\": %" PRIu64 ",\n  \"trace_rows_lost\": %" PRIu64 ",\n",
 		o->lockstep ? "lockstep" : "free-run", hc.steps, lc.commands, lc.replies,
 		lc.rejected_total, hc.timeouts, hc.trace_dropped);
+	fprintf(f,
+		"  \"deferred\": %" PRIu64 ",\n  \"slipped_steps\": %" PRIu64
+		",\n  \"kernel_drops\": %" PRIu64
+		",\n  \"owned\": %s,\n  \"owner_changes\": %" PRIu64 ",\n  \"resets\": %" PRIu64
+		",\n  \"frames\": %" PRIu64 ",\n",
+		hc.deferred, hc.slipped_steps, lc.kernel_drops, lc.owned ? "true" : "false",
+		lc.owner_changes, hc.resets, lc.frames);
 	fprintf(f, "  \"rejected_by_reason\": {");
 	for (int k = 1; k < HS_REJ_COUNT; k++)
 		fprintf(f, "%s\"%s\": %" PRIu64, k > 1 ? ", " : "", hs_reject_name((hs_reject)k),
@@ -300,7 +356,27 @@ static int write_summary_json(const char *path, const run_opts *o, hs_engine *e,
 			w->n ? (double)w->max_ns / 1e3 : 0.0);
 	}
 	fprintf(f, "\n}\n");
-	return fclose(f) == 0 ? HS_EXIT_OK : HS_EXIT_FAIL;
+	if (fclose(f) != 0)
+		return HS_EXIT_FAIL;
+	if (replace && rename(tmp, path) != 0) {
+		fprintf(stderr, "hilsim run: --status-json %s: rename: %s\n", path,
+			strerror(errno));
+		return HS_EXIT_FAIL;
+	}
+	return HS_EXIT_OK;
+}
+
+/* Lockstep runs on the main thread; --status-json comes from this one
+ * (it reads atomics only; the trace stays with the lockstep loop). */
+static void *lockstep_status(void *arg)
+{
+	run_ctx *r = arg;
+	while (!atomic_load(&r->lockstep_done)) {
+		struct timespec nap = {0, 50 * 1000 * 1000};
+		nanosleep(&nap, NULL);
+		status_tick(r);
+	}
+	return NULL;
 }
 
 static _Atomic(hs_hil *) g_lockstep;
@@ -336,6 +412,29 @@ int hs_cmd_run(int argc, char **argv)
 		if (!link)
 			hs_transport_close(t);
 		return HS_EXIT_USAGE;
+	}
+	if (spec.kind == HS_TRANSPORT_SERIAL && !o.lockstep) {
+		/* every period one reply: COBS adds a byte per 254 and the
+		 * delimiter; 8N1 puts 10 bits on the line per byte */
+		size_t frame = hs_proto_reply_size(o.hil.n_axes, o.hil.telemetry);
+		double bytes = (double)(HS_COBS_MAX(frame) + 1);
+		double need = bytes * 10.0 / o.hil.dt_s;
+		if ((double)spec.baud < need) {
+			fprintf(stderr,
+				"hilsim %s: --link %s: %u baud is too slow: a %zu-byte reply every "
+				"%.0f "
+				"us needs at least %.0f baud (8N1, COBS)%s\n",
+				o.force ? "run: warning" : "run", o.link, spec.baud, frame,
+				o.hil.dt_s * 1e6, ceil(need),
+				o.force
+				    ? "; --force: running anyway, replies will queue and drop"
+				    : "; use a faster baud, a longer --period, --no-telemetry, or "
+				      "--force");
+			if (!o.force) {
+				hs_link_free(link);
+				return HS_EXIT_USAGE;
+			}
+		}
 	}
 	if (exposed)
 		fprintf(stderr, "hilsim run: warning: %s is reachable from other machines; %s\n",
@@ -389,7 +488,13 @@ int hs_cmd_run(int argc, char **argv)
 		sigaction(SIGINT, &sa, NULL);
 		sigaction(SIGTERM, &sa, NULL);
 		atomic_store(&g_lockstep, ctx.hil);
+		pthread_t st_th;
+		bool st_started =
+		    o.status_json && pthread_create(&st_th, NULL, lockstep_status, &ctx) == 0;
 		hs_hil_lockstep(ctx.hil, (int)(o.idle_s * 1000), 0);
+		atomic_store(&ctx.lockstep_done, true);
+		if (st_started)
+			pthread_join(st_th, NULL);
 		atomic_store(&g_lockstep, NULL);
 	} else {
 		hs_engine_ops ops = hs_hil_engine_ops(ctx.hil);
@@ -457,7 +562,9 @@ int hs_cmd_run(int argc, char **argv)
 			hc.trace_dropped);
 		exit_code = HS_EXIT_FAIL;
 	}
-	if (o.summary_json && write_summary_json(o.summary_json, &o, e, ctx.hil) != HS_EXIT_OK)
+	if (o.status_json)
+		write_json(o.status_json, true, &o, e, ctx.hil); /* the final state */
+	if (o.summary_json && write_json(o.summary_json, false, &o, e, ctx.hil) != HS_EXIT_OK)
 		exit_code = HS_EXIT_FAIL;
 done:
 	hs_engine_free(e);

@@ -33,6 +33,34 @@ check "hilsim-ecu with an unwritable --log exits 2" test $? = 2
 "$ecu" --link tcp:1 2>/dev/null
 check "hilsim-ecu with a bad link exits 2" test $? = 2
 
+# A serial link too slow for the replies is refused, saying the minimum; --force runs it.
+/usr/bin/python3 - "$hs" >"$tmp/baud.txt" 2>&1 <<'PY'
+import os, pty, subprocess, sys
+m, s = pty.openpty(); name = os.ttyname(s)
+for baud, extra in ((115200, []), (115200, ['--force']), (921600, [])):
+    r = subprocess.run([sys.argv[1], 'run', '--link', 'serial:%s:%d' % (name, baud), '-T', '0.05', '-q'] + extra,
+                       capture_output=True, text=True)
+    print(baud, ' '.join(extra) or '-', r.returncode, r.stderr.replace('\n', ' '))
+PY
+check "serial at 115200 baud for 1 kHz replies exits 2" grep -q "^115200 - 2 " "$tmp/baud.txt"
+check "and gives the minimum baud" grep -q "needs at least 620000 baud" "$tmp/baud.txt"
+check "--force runs it anyway" grep -q "^115200 --force 0 " "$tmp/baud.txt"
+check "921600 baud is enough" grep -q "^921600 - 0 " "$tmp/baud.txt"
+
+# --status-json: rewritten while it runs (whole files only), final at the end
+start_server "$tmp/st.log" --status-json "$tmp/status.json" -T 2.5
+sleep 1.6
+check "--status-json exists while running" test -s "$tmp/status.json"
+check "and is whole JSON" /usr/bin/python3 -c "import json,sys; json.load(open(sys.argv[1]))" "$tmp/status.json"
+c1=$(sed -n 's/.*"cycles": \([0-9]*\).*/\1/p' "$tmp/status.json")
+sleep 0.6
+c2=$(sed -n 's/.*"cycles": \([0-9]*\).*/\1/p' "$tmp/status.json")
+check "and rewritten each second (cycles $c1 -> $c2)" test "${c2:-0}" -gt "${c1:-0}"
+wait $srv
+srv=
+check "with the final counts at the end" grep -q '"cycles": 2500,' "$tmp/status.json"
+check "and no temporary file left" test ! -e "$tmp/status.json.tmp"
+
 # Closed loop in real time: the reference ECU brings re30-48v to 3000 rpm.
 # Bound: the PI zero cancels the mechanical pole, so the loop is first order
 # with crossover wc = Ki * Vbat/Ke = 0.168 * 894.7 = 150 rad/s (tau 6.7 ms).
