@@ -956,6 +956,118 @@ static void test_replies_show_clamps_safe_state_and_timeouts(void **state)
 	hs_hil_free(h);
 }
 
+/* Which reason wins when a frame is wrong in two ways: docs/protocol.md's
+ * precedence table, each step against the next. */
+static hs_reject counted_as(hs_hil *h, int fd, unsigned port, const uint8_t *b, size_t n,
+			    uint64_t cycle)
+{
+	hs_link_counts before, after;
+	hs_link_counts_get(hs_hil_link(h), &before);
+	send_to(fd, port, b, n);
+	usleep(3000);
+	cycle_flags(h, cycle, 0);
+	hs_link_counts_get(hs_hil_link(h), &after);
+	for (int k = 1; k < HS_REJ_COUNT; k++)
+		if (after.rejected[k] != before.rejected[k])
+			return (hs_reject)k;
+	return HS_REJ_NONE;
+}
+
+static void test_rejection_precedence_follows_the_documented_order(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", "127.0.0.1", 0, 0, &port);
+	int fd = udp_client("127.0.0.1"), stranger = udp_client("127.0.0.2");
+	uint8_t b[600];
+	uint64_t cyc = 0;
+	/* peer before short */
+	assert_int_equal(counted_as(h, stranger, port, (const uint8_t *)"hi", 2, cyc++),
+			 HS_REJ_PEER);
+	/* short before magic */
+	memset(b, 0x55, 10);
+	assert_int_equal(counted_as(h, fd, port, b, 10, cyc++), HS_REJ_SHORT);
+	/* magic before CRC */
+	size_t n = command(b, 1, 1, 0.5f);
+	b[0] = 'X';
+	b[n - 1] ^= 1;
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_MAGIC);
+	/* CRC before version; a truncated command reads its last 4 bytes as a CRC */
+	n = command(b, 1, 1, 0.5f);
+	b[2] = 9;
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_CRC);
+	n = command(b, 1, 1, 0.5f);
+	assert_int_equal(counted_as(h, fd, port, b, 24, cyc++), HS_REJ_CRC);
+	/* version before type */
+	n = command(b, 1, 1, 0.5f);
+	b[2] = 9;
+	b[3] = 0x42;
+	reseal(b, n);
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_VERSION);
+	/* the session's owner, then: type before owner, owner before axes */
+	n = command(b, 10, 1, 0.5f);
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_NONE);
+	int other = udp_client("127.0.0.1");
+	n = command(b, 1, 1, 0.5f);
+	b[3] = 0x42;
+	reseal(b, n);
+	assert_int_equal(counted_as(h, other, port, b, n, cyc++), HS_REJ_TYPE);
+	n = command(b, 11, 2, 0.5f);
+	assert_int_equal(counted_as(h, other, port, b, n, cyc++), HS_REJ_OWNER);
+	/* axes before size: 2 axes to a 1-axis server; 1 axis in a 2-axis frame */
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_AXES);
+	n = command(b, 11, 2, 0.5f);
+	b[16] = 1;
+	reseal(b, n);
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_LONG);
+	/* duty before stale seq */
+	n = command(b, 3, 1, NAN);
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_DUTY);
+	n = command(b, 3, 1, 0.5f);
+	assert_int_equal(counted_as(h, fd, port, b, n, cyc++), HS_REJ_STALE);
+	close(fd);
+	close(stranger);
+	close(other);
+	hs_hil_free(h);
+}
+
+/* A flood the socket cannot hold: the kernel drops datagrams, and every
+ * one of them is counted (SO_RXQ_OVFL): frames read + kernel drops = sent. */
+static void test_kernel_socket_drops_are_counted(void **state)
+{
+	(void)state;
+	unsigned port;
+	hs_hil *h = server("udp:127.0.0.1:0", NULL, 0, 0, &port);
+	int fd = udp_client("127.0.0.1");
+	uint8_t b[128];
+	enum { SENT = 20000 };
+	for (uint32_t k = 1; k <= SENT; k++)
+		send_to(fd, port, b, command(b, k, 1, 0.5f));
+	usleep(20000);
+	hs_link_counts lc;
+	uint64_t n = 0;
+	do {
+		hs_link_counts_get(hs_hil_link(h), &lc);
+		uint64_t before = lc.frames;
+		cycle_flags(h, n++, 0);
+		hs_link_counts_get(hs_hil_link(h), &lc);
+		if (lc.frames == before)
+			break;
+	} while (n < SENT);
+	/* a datagram carries the drop count as of its own arrival: one more
+	 * after the flood shows every drop before it */
+	send_to(fd, port, b, command(b, SENT + 1, 1, 0.5f));
+	usleep(3000);
+	cycle_flags(h, n, 0);
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	if (lc.kernel_drops == 0)
+		fail_msg("frames %llu, kernel drops %llu", (unsigned long long)lc.frames,
+			 (unsigned long long)lc.kernel_drops);
+	assert_int_equal(lc.frames + lc.kernel_drops, SENT + 1);
+	close(fd);
+	hs_hil_free(h);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -977,6 +1089,8 @@ int main(void)
 	    cmocka_unit_test(test_reset_in_free_run_is_refused_unless_allowed),
 	    cmocka_unit_test(test_stats_returns_the_live_counters),
 	    cmocka_unit_test(test_replies_show_clamps_safe_state_and_timeouts),
+	    cmocka_unit_test(test_rejection_precedence_follows_the_documented_order),
+	    cmocka_unit_test(test_kernel_socket_drops_are_counted),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

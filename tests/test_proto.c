@@ -10,6 +10,7 @@
 
 #include "hilsim/cobs.h"
 #include "hilsim/crc32.h"
+#include "hilsim/encoder.h"
 
 #ifndef HS_SOURCE_DIR
 #error "HS_SOURCE_DIR must be defined"
@@ -79,7 +80,8 @@ static void test_doc_examples_decode_to_the_documented_values(void **state)
 	assert_int_equal(r.reply_flags, HS_REPLY_TELEMETRY);
 	assert_int_equal(r.sim_time_ns, 2000000);
 	assert_int_equal(r.axis[0].count, -3);
-	assert_int_equal(r.axis[0].io, HS_IO_A | HS_IO_B);
+	assert_int_equal(r.axis[0].io, HS_IO_A);
+	assert_int_equal(r.axis[0].io, hs_encoder_ab(-3)); /* what the encoder model gives */
 	assert_true(r.axis[0].omega_rad_s == 100.0f && r.axis[0].current_A == 1.5f &&
 		    r.axis[0].voltage_V == 24.0f);
 
@@ -87,10 +89,64 @@ static void test_doc_examples_decode_to_the_documented_values(void **state)
 	hs_error_msg e;
 	assert_int_equal(n, 28);
 	assert_int_equal(hs_proto_decode_error(b, n, &e), HS_REJ_NONE);
-	assert_int_equal(e.h.seq, 9);
+	assert_int_equal(e.h.seq, 5); /* the refused frame's seq, and time 0 */
+	assert_int_equal(e.h.time_ns, 0);
 	assert_int_equal(e.echo_seq, 5);
 	assert_int_equal(e.code, HS_ERRCODE_VERSION);
 	assert_int_equal(e.supported_version, 1);
+	n = doc_example("error-not-owner", b, sizeof b);
+	assert_int_equal(hs_proto_decode_error(b, n, &e), HS_REJ_NONE);
+	assert_int_equal(e.echo_seq, 12);
+	assert_int_equal(e.code, HS_ERRCODE_NOT_OWNER);
+
+	/* the session frames */
+	const struct {
+		const char *name;
+		uint8_t type;
+		uint32_t seq;
+	} ctl[] = {{"hello", HS_MSG_HELLO, 1},
+		   {"reset", HS_MSG_RESET, 2},
+		   {"bye", HS_MSG_BYE, 3},
+		   {"stats-request", HS_MSG_STATS_REQ, 4}};
+	for (size_t k = 0; k < sizeof ctl / sizeof ctl[0]; k++) {
+		hs_msg_header h;
+		n = doc_example(ctl[k].name, b, sizeof b);
+		assert_int_equal(n, 20);
+		assert_int_equal(hs_proto_decode_control(b, n, &h), HS_REJ_NONE);
+		assert_int_equal(h.type, ctl[k].type);
+		assert_int_equal(h.seq, ctl[k].seq);
+		assert_int_equal(h.time_ns, (uint64_t)ctl[k].seq * 1000000u);
+		uint8_t again[64];
+		assert_int_equal(hs_proto_encode_control(&h, ctl[k].type, again, sizeof again), 20);
+		assert_memory_equal(again, b, 20);
+	}
+	n = doc_example("info", b, sizeof b);
+	hs_info info;
+	assert_int_equal(n, 56);
+	assert_int_equal(hs_proto_decode_info(b, n, &info), HS_REJ_NONE);
+	assert_int_equal(info.h.time_ns, 5000000);
+	assert_int_equal(info.protocol, 1);
+	assert_int_equal(info.n_axes, 1);
+	assert_int_equal(info.policy, HS_POLICY_EVERY_CYCLE);
+	assert_int_equal(info.flags, HS_INFO_TELEMETRY);
+	assert_int_equal(info.session_id, 0x12345678);
+	assert_int_equal(info.build_id, 0x000100);
+	assert_int_equal(info.dt_ns, 1000000);
+	assert_int_equal(info.watchdog_periods, 50);
+	assert_int_equal(info.axis[0].cpr, 2000);
+	assert_int_equal(info.axis[0].counter_bits, 32);
+	assert_int_equal(info.axis[0].duty_mode, 0);
+	assert_int_equal(info.axis[0].quadrature, 1);
+	assert_true(info.axis[0].gear_ratio == 1.0f);
+	n = doc_example("stats", b, sizeof b);
+	hs_stats_msg st;
+	assert_int_equal(n, 56);
+	assert_int_equal(hs_proto_decode_stats(b, n, &st), HS_REJ_NONE);
+	assert_int_equal(st.n, 4);
+	assert_int_equal(st.value[HS_STAT_FRAMES], 10);
+	assert_int_equal(st.value[HS_STAT_COMMANDS], 8);
+	assert_int_equal(st.value[HS_STAT_REPLIES], 8);
+	assert_int_equal(st.value[HS_STAT_REPLIES_DROPPED], 0);
 
 	/* the page's CRC check value */
 	assert_int_equal(hs_proto_crc32((const uint8_t *)"123456789", 9), 0xCBF43926u);
