@@ -305,9 +305,15 @@ static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *h
 	for (int k = 1; k < HS_REJ_COUNT; k++)
 		if (lc->rejected[k])
 			fprintf(f, " %s:%" PRIu64, hs_reject_name((hs_reject)k), lc->rejected[k]);
-	fprintf(f, "\n  watchdog: %" PRIu64 " command timeouts%s; plant: %" PRIu64 " steps%s\n",
+	fprintf(f,
+		"\n  kernel socket drops %" PRIu64 ", cycles that deferred frames %" PRIu64
+		", sessions claimed %" PRIu64 ", resets %" PRIu64 "\n",
+		lc->kernel_drops, hc->deferred, lc->owner_changes, hc->resets);
+	fprintf(f,
+		"  watchdog: %" PRIu64 " command timeouts%s; plant: %" PRIu64 " steps, %" PRIu64
+		" late steps given up%s\n",
 		hc->timeouts, hc->timeout_active ? " (one still active)" : "", hc->steps,
-		hc->trace_dropped ? ", TRACE ROWS LOST" : "");
+		hc->slipped_steps, hc->trace_dropped ? ", TRACE ROWS LOST" : "");
 }
 
 /* The counts as JSON into path; with replace, through path.tmp and a
