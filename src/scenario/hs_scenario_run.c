@@ -292,6 +292,36 @@ static void judge(const hs_scenario *s, hs_scenario_result *out)
 
 /* ---- the run ---- */
 
+static void progress(const hs_scenario_opts *o, const hs_scenario *s, double f);
+
+/* One look at a running session from the caller's thread: reap an ECU
+ * that ended (one that ended before its first command ends the run with
+ * an error), show progress, nap 5 ms. */
+static void watch(hs_hil *h, const hs_scenario *s, const hs_scenario_opts *opts, uint64_t steps,
+		  pid_t *ecu, hs_scenario_result *out, double *shown)
+{
+	int status;
+	if (*ecu > 0 && waitpid(*ecu, &status, WNOHANG) == *ecu) {
+		out->ecu_exit = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+		*ecu = -2; /* reaped */
+		hs_link_counts lc;
+		hs_link_counts_get(hs_hil_link(h), &lc);
+		if (lc.commands == 0) {
+			snprintf(out->error, sizeof out->error,
+				 "the ECU exited with %d before sending a command", out->ecu_exit);
+			hs_hil_stop(h);
+		}
+	}
+	if (now_s() - *shown > 0.25) {
+		*shown = now_s();
+		hs_hil_counts hc;
+		hs_hil_counts_get(h, &hc);
+		progress(opts, s, (double)hc.steps / (double)steps);
+	}
+	struct timespec nap = {0, 5 * 1000 * 1000};
+	nanosleep(&nap, NULL);
+}
+
 static void progress(const hs_scenario_opts *o, const hs_scenario *s, double f)
 {
 	if (o && o->progress)
@@ -398,19 +428,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		while (hs_engine_running(e)) {
 			hs_engine_drain(e, NULL, NULL);
 			hs_hil_trace_drain(h);
-			if (ecu > 0 && waitpid(ecu, &out->ecu_exit, WNOHANG) == ecu) {
-				out->ecu_exit =
-				    WIFEXITED(out->ecu_exit) ? WEXITSTATUS(out->ecu_exit) : -1;
-				ecu = -2; /* reaped: the run goes on to its end */
-			}
-			if (now_s() - shown > 0.25) {
-				shown = now_s();
-				hs_hil_counts hc;
-				hs_hil_counts_get(h, &hc);
-				progress(opts, s, (double)hc.steps / (double)steps);
-			}
-			struct timespec nap = {0, 5 * 1000 * 1000};
-			nanosleep(&nap, NULL);
+			watch(h, s, opts, steps, &ecu, out, &shown);
 		}
 		hs_engine_join(e);
 		hs_hil_trace_drain(h);
@@ -425,27 +443,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		bool started = ecu >= 0 && pthread_create(&th, NULL, lockstep_main, &job) == 0;
 		double shown = now_s();
 		while (started && !atomic_load(&job.done)) {
-			int status;
-			if (ecu > 0 && waitpid(ecu, &status, WNOHANG) == ecu) {
-				out->ecu_exit = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-				ecu = -2;
-				hs_hil_counts hc;
-				hs_hil_counts_get(h, &hc);
-				if (hc.steps == 0) { /* it died before its first command */
-					snprintf(out->error, sizeof out->error,
-						 "the ECU exited with %d before sending a command",
-						 out->ecu_exit);
-					hs_hil_stop(h);
-				}
-			}
-			if (now_s() - shown > 0.25) {
-				shown = now_s();
-				hs_hil_counts hc;
-				hs_hil_counts_get(h, &hc);
-				progress(opts, s, (double)hc.steps / (double)steps);
-			}
-			struct timespec nap = {0, 5 * 1000 * 1000};
-			nanosleep(&nap, NULL);
+			watch(h, s, opts, steps, &ecu, out, &shown);
 		}
 		if (started) {
 			pthread_join(th, NULL);

@@ -3,15 +3,11 @@
  * steps). An accepted record must be self-consistent: its commands carry
  * the session's axes, in cycle order.
  *   run: fuzz_record tests/fuzz/corpus-record */
-#ifndef _GNU_SOURCE
-#define _GNU_SOURCE
-#endif
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <sys/mman.h>
-#include <unistd.h>
 
+#include "fuzz_file.h"
 #include "hilsim/record.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -20,14 +16,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	if (size > 1 << 18)
 		return 0;
-	int fd = memfd_create("record", 0);
-	if (fd < 0 || write(fd, data, size) != (ssize_t)size) {
-		if (fd >= 0)
-			close(fd);
-		return 0;
-	}
 	char path[64];
-	snprintf(path, sizeof path, "/proc/self/fd/%d", fd);
+	int fd = fuzz_file(data, size, path, sizeof path);
+	if (fd < 0)
+		return 0;
 	hs_record r;
 	hs_err err;
 	if (hs_record_read(path, &r, &err) == HS_OK) {

@@ -3,15 +3,11 @@
  * event and assertion on an existing axis and inside the run, every
  * safe_state assertion naming an existing fault.
  *   run: fuzz_scenario tests/fuzz/corpus-scenario */
-#ifndef _GNU_SOURCE
-#define _GNU_SOURCE
-#endif
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <sys/mman.h>
-#include <unistd.h>
 
+#include "fuzz_file.h"
 #include "hilsim/scenario.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -26,14 +22,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	if (size > 1 << 16)
 		return 0;
-	int fd = memfd_create("scenario", 0);
-	if (fd < 0 || write(fd, data, size) != (ssize_t)size) {
-		if (fd >= 0)
-			close(fd);
-		return 0;
-	}
 	char path[64];
-	snprintf(path, sizeof path, "/proc/self/fd/%d", fd);
+	int fd = fuzz_file(data, size, path, sizeof path);
+	if (fd < 0)
+		return 0;
 	hs_scenario s;
 	hs_err err;
 	if (hs_scenario_load(path, &s, &err) == HS_OK) {
