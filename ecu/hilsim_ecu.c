@@ -313,7 +313,8 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 	hs_err err;
 	if (hs_ecu_hello(ecu, &info, 1000, &err) != HS_OK) {
 		fprintf(stderr,
-			"hilsim-ecu: warning: %s; going on with --cpr %u, --counter-bits %u, %u axis%s\n",
+			"hilsim-ecu: warning: %s; going on with --cpr %u, --counter-bits %u, %u "
+			"axis%s\n",
 			err.msg, o->cpr, o->bits, o->axes, o->axes > 1 ? "es" : "");
 		return;
 	}
@@ -324,7 +325,8 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 			field = from;                                                              \
 		else if (field != (from))                                                          \
 			fprintf(stderr,                                                            \
-				"hilsim-ecu: warning: " name " %u given, hilsim says %u: using %u\n",      \
+				"hilsim-ecu: warning: " name                                       \
+				" %u given, hilsim says %u: using %u\n",                           \
 				(unsigned)field, (unsigned)(from), (unsigned)field);               \
 	} while (0)
 	TAKE(o->cpr_given, o->cpr, a->cpr, "--cpr");
@@ -334,11 +336,14 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 #undef TAKE
 	for (unsigned k = 1; k < info.n_axes; k++)
 		if (info.axis[k].cpr != a->cpr && !o->cpr_given)
-			fprintf(stderr, "hilsim-ecu: warning: axis %u has %u counts, axis 0 %u: all "
-					"are read at %u\n",
+			fprintf(stderr,
+				"hilsim-ecu: warning: axis %u has %u counts, axis 0 %u: all "
+				"are read at %u\n",
 				k, info.axis[k].cpr, a->cpr, o->cpr);
 	if (!o->quiet)
-		fprintf(stderr, "hilsim-ecu: session %08x: %u axis%s, dt %.0f us, %u counts, %u-bit counter, %s\n",
+		fprintf(stderr,
+			"hilsim-ecu: session %08x: %u axis%s, dt %.0f us, %u counts, %u-bit "
+			"counter, %s\n",
 			info.session_id, o->axes, o->axes > 1 ? "es" : "", (double)info.dt_ns / 1e3,
 			o->cpr, o->bits, o->bipolar ? "bipolar" : "unipolar");
 }

@@ -159,10 +159,10 @@ static int plot(const char *dir, double offset_s)
  * mechanical pole, so the loop is first order with a 150 rad/s crossover
  * (tau 6.7 ms): 10-90 % rise in 15 ms, 2 % settling in 26 ms, plus two
  * periods of link delay and the speed filter; no overshoot to speak of. */
-#define BOUND_RISE_MS 20.0
-#define BOUND_SETTLE_MS 50.0
+#define BOUND_RISE_MS       20.0
+#define BOUND_SETTLE_MS     50.0
 #define BOUND_OVERSHOOT_PCT 5.0
-#define BOUND_SSE_PCT 1.0
+#define BOUND_SSE_PCT       1.0
 
 /* Prints the table; returns how many steps missed a bound (-1: no data). */
 static int step_table(const char *dir, const char *setpoint, double offset_s, double end_s)
@@ -202,10 +202,11 @@ static int step_table(const char *dir, const char *setpoint, double offset_s, do
 		snprintf(label, sizeof label, "%.0f -> %.0f", from, to);
 		bool ok = m.rise_time_s * 1e3 <= BOUND_RISE_MS &&
 			  m.settling_time_s * 1e3 <= BOUND_SETTLE_MS &&
-			  m.overshoot_pct <= BOUND_OVERSHOOT_PCT && fabs(m.sse_pct) <= BOUND_SSE_PCT;
-		printf("  %-14s %9.1f %9.1f %9.1f%% %9.1f %9.2f%%  %s\n", label, m.rise_time_s * 1e3,
-		       m.settling_time_s * 1e3, m.overshoot_pct, m.sse, m.sse_pct,
-		       ok ? "ok" : "MISSED");
+			  m.overshoot_pct <= BOUND_OVERSHOOT_PCT &&
+			  fabs(m.sse_pct) <= BOUND_SSE_PCT;
+		printf("  %-14s %9.1f %9.1f %9.1f%% %9.1f %9.2f%%  %s\n", label,
+		       m.rise_time_s * 1e3, m.settling_time_s * 1e3, m.overshoot_pct, m.sse,
+		       m.sse_pct, ok ? "ok" : "MISSED");
 		missed += !ok;
 		judged++;
 	}
