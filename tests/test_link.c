@@ -1068,6 +1068,39 @@ static void test_kernel_socket_drops_are_counted(void **state)
 	hs_hil_free(h);
 }
 
+/* An empty serial frame (back-to-back delimiters) is counted, as an empty
+ * datagram is, and the frame after it is still read. */
+static void test_empty_serial_frames_are_counted(void **state)
+{
+	(void)state;
+	int master, slave;
+	char name[128];
+	assert_int_equal(openpty(&master, &slave, name, NULL, NULL), 0);
+	struct termios tio;
+	tcgetattr(master, &tio);
+	cfmakeraw(&tio);
+	tcsetattr(master, TCSANOW, &tio);
+	char spec[160];
+	snprintf(spec, sizeof spec, "serial:%s:921600", name);
+	hs_hil *h = server(spec, NULL, 0, 0, NULL);
+	uint8_t f[128], enc[160];
+	size_t n = command(f, 1, 1, 0.5f);
+	size_t m = hs_cobs_encode(f, n, enc + 2, sizeof enc - 3);
+	enc[0] = enc[1] = 0; /* a delimiter, then an empty frame */
+	enc[m + 2] = 0;
+	assert_int_equal(write(master, enc, m + 3), (ssize_t)(m + 3));
+	usleep(5000);
+	cycle(h, 0);
+	hs_link_counts lc;
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	assert_int_equal(lc.commands, 1);
+	assert_int_equal(lc.rejected[HS_REJ_SHORT], 2);
+	assert_int_equal(lc.frames, 3);
+	hs_hil_free(h);
+	close(master);
+	close(slave);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -1091,6 +1124,7 @@ int main(void)
 	    cmocka_unit_test(test_replies_show_clamps_safe_state_and_timeouts),
 	    cmocka_unit_test(test_rejection_precedence_follows_the_documented_order),
 	    cmocka_unit_test(test_kernel_socket_drops_are_counted),
+	    cmocka_unit_test(test_empty_serial_frames_are_counted),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
