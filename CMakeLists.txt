@@ -58,7 +58,8 @@ set(HS_ECU_SOURCES
   src/link/hs_transport.c
   src/link/hs_udp.c
   src/link/hs_serial.c
-  src/ecu/hs_ecu.c)
+  src/ecu/hs_ecu.c
+  src/ecu/hs_ctl.c)
 set(HS_LIB_SOURCES
   src/util/hs_format.c
   src/util/hs_parse.c
@@ -131,8 +132,8 @@ if(NOT HS_SANITIZE AND NOT HS_FUZZ) # the sanitizer runtimes resolve at load tim
   target_link_options(hilsim_ecu_shared PRIVATE -Wl,--no-undefined)
   target_link_options(hilsim_shared PRIVATE -Wl,--no-undefined)
 endif()
-target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB)
-target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB)
+target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB m)
+target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB m)
 target_link_libraries(hilsim_shared PUBLIC hilsim_ecu_shared
                       PRIVATE PkgConfig::INIH PkgConfig::LAPACKE csv m Threads::Threads)
 target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE csv m

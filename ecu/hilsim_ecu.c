@@ -29,6 +29,7 @@
 #include <sys/mman.h>
 #include <time.h>
 
+#include "hilsim/ctl.h"
 #include "hilsim/ecu.h"
 #include "hilsim/profile.h"
 #include "hilsim/units.h"
@@ -262,49 +263,6 @@ static int parse(int argc, char **argv, ecu_opts *o)
 	return 0;
 }
 
-/* Count difference as the counter register shows it: wrap-aware. */
-static int64_t count_delta(int64_t now, int64_t before, unsigned bits)
-{
-	uint64_t d = (uint64_t)now - (uint64_t)before;
-	if (bits == 16)
-		return (int16_t)(uint16_t)d;
-	if (bits == 32)
-		return (int32_t)(uint32_t)d;
-	return (int64_t)d;
-}
-
-typedef struct pid {
-	double kp, ki, kd, lo, hi;
-	double integ, prev_meas;
-	bool started;
-} pid;
-
-static double pid_update(pid *c, double sp, double meas, double dt)
-{
-	double e = sp - meas;
-	double d = c->started ? -(meas - c->prev_meas) / dt : 0.0; /* on the measurement */
-	c->prev_meas = meas;
-	c->started = true;
-	double u_raw = c->kp * e + c->integ + c->kd * d;
-	double u = u_raw < c->lo ? c->lo : u_raw > c->hi ? c->hi : u_raw;
-	/* integrate unless saturated with the error pushing further out */
-	bool pushing_out = (u_raw > c->hi && e > 0) || (u_raw < c->lo && e < 0);
-	if (!pushing_out)
-		c->integ += c->ki * e * dt;
-	return u;
-}
-
-/* One axis's controller: speed estimate, PID, stall and current watch. */
-typedef struct axis_ctl {
-	pid c;
-	double speed_f;     /* filtered speed estimate, rad/s */
-	int64_t prev_count; /* count in the previous reply */
-	bool stall_fault;
-	double still_s; /* how long the count has not moved */
-	double current; /* telemetry current, A */
-	int64_t still_count;
-} axis_ctl;
-
 /* HELLO at start: the encoder and the axes from hilsim's INFO, unless
  * given on the command line; a disagreement is said. */
 static void take_info(ecu_opts *o, hs_ecu *ecu)
@@ -410,18 +368,25 @@ int main(int argc, char **argv)
 			fprintf(stderr, "hilsim-ecu: mlockall: %s\n", strerror(errno));
 	}
 
-	axis_ctl ax[HS_PROTO_MAX_AXES];
-	for (unsigned a = 0; a < o.axes; a++)
-		ax[a] = (axis_ctl){.c = {.kp = o.kp,
-					 .ki = o.ki,
-					 .kd = o.kd,
-					 .lo = o.bipolar ? -1.0 : 0.0,
-					 .hi = 1.0}};
-	const double alpha = 1.0 - exp(-HS_TWO_PI * o.lpf_hz * o.period_s);
+	hs_ctl ctl;
+	hs_ctl_cfg cc = {.kp = o.kp,
+			 .ki = o.ki,
+			 .kd = o.kd,
+			 .lpf_hz = o.lpf_hz,
+			 .period_s = o.period_s,
+			 .stall_ms = o.stall_ms,
+			 .current_limit_A = o.current_limit_A,
+			 .cpr = o.cpr,
+			 .counter_bits = o.bits,
+			 .axes = o.axes,
+			 .bipolar = o.bipolar};
+	if (hs_ctl_init(&ctl, &cc, &err)) {
+		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		return 2;
+	}
 	const uint64_t n_cycles = (uint64_t)llround(o.duration_s / o.period_s);
 	double duty[HS_PROTO_MAX_AXES] = {0};
-	bool have_prev = false;
-	uint64_t prev_sim_ns = 0, got_replies = 0, missed_replies = 0;
+	uint64_t got_replies = 0, missed_replies = 0;
 	uint8_t status = 0, status_seen = 0;
 	size_t sp_cursor = 0;
 	hs_reply r;
@@ -478,63 +443,24 @@ int main(int argc, char **argv)
 				const uint8_t *raw = hs_ecu_last_frame(ecu, &len);
 				hex_line(rlog, raw, len);
 			}
-			for (unsigned a = 0; a < o.axes && a < r.n_axes; a++) {
-				axis_ctl *x = &ax[a];
-				if (have_prev && r.sim_time_ns > prev_sim_ns) {
-					double dt = (double)(r.sim_time_ns - prev_sim_ns) * 1e-9;
-					double w = (double)count_delta(r.axis[a].count,
-								       x->prev_count, o.bits) *
-						   HS_TWO_PI / ((double)o.cpr * dt);
-					x->speed_f += alpha * (w - x->speed_f);
-				}
-				/* stall detection: how long the count has not moved */
-				if (r.axis[a].count != x->still_count || !have_prev) {
-					x->still_count = r.axis[a].count;
-					x->still_s = 0.0;
-				}
-				if (r.reply_flags & HS_REPLY_TELEMETRY)
-					x->current = r.axis[a].current_A;
-				x->prev_count = r.axis[a].count;
-			}
-			prev_sim_ns = r.sim_time_ns;
-			have_prev = true;
+			hs_ctl_take_reply(&ctl, &r);
 		}
 		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
 		double sp_rad_s = sp_rpm * HS_TWO_PI / 60.0;
-		for (unsigned a = 0; a < o.axes; a++) {
-			axis_ctl *x = &ax[a];
-			x->still_s += o.period_s;
-			if (o.stall_ms > 0 && fabs(duty[a]) > 0.1 &&
-			    x->still_s * 1e3 >= o.stall_ms && !x->stall_fault) {
-				x->stall_fault = true;
-				if (!o.quiet)
-					fprintf(
-					    stderr,
-					    "hilsim-ecu: t = %.3f s: axis %u: encoder stalled for "
-					    "%.0f ms at duty %.2f: fault latched, duty 0\n",
-					    t, a, x->still_s * 1e3, duty[a]);
-			}
-			/* current limit: over it, lower the controller's output limit in
-			 * proportion, so its anti-windup holds the integrator; under it,
-			 * let the limit recover by 1 % of the range a period */
-			if (o.current_limit_A > 0) {
-				double hi =
-				    fabs(x->current) > o.current_limit_A
-					? fabs(duty[a]) * o.current_limit_A / fabs(x->current)
-					: fmin(1.0, x->c.hi + 0.01);
-				x->c.hi = hi;
-				x->c.lo = o.bipolar ? -hi : 0.0;
-			}
-			duty[a] = k == n_cycles || x->stall_fault
-				      ? 0.0
-				      : pid_update(&x->c, sp_rad_s, x->speed_f, o.period_s);
-		}
+		uint32_t latched = hs_ctl_compute(&ctl, sp_rad_s, k == n_cycles, duty);
+		for (unsigned a = 0; a < o.axes && !o.quiet; a++)
+			if (latched & (1u << a))
+				fprintf(
+				    stderr,
+				    "hilsim-ecu: t = %.3f s: axis %u: encoder stalled for %.0f ms: "
+				    "fault latched, duty 0\n",
+				    t, a, ctl.ax[a].still_s * 1e3);
 		hs_ecu_send(ecu, duty, o.axes, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
 		if (log)
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,
-				have_prev ? (double)prev_sim_ns * 1e-9 : -1.0, sp_rpm,
-				ax[0].speed_f * 60.0 / HS_TWO_PI, duty[0],
-				have_prev ? ax[0].prev_count : 0, status);
+				ctl.have_prev ? (double)ctl.prev_sim_ns * 1e-9 : -1.0, sp_rpm,
+				ctl.ax[0].speed_f * 60.0 / HS_TWO_PI, duty[0],
+				ctl.have_prev ? ctl.ax[0].prev_count : 0, status);
 	}
 	if (o.lockstep) /* the answer to the final zero-duty command */
 		hs_ecu_recv(ecu, &r, o.timeout_ms, &err);
