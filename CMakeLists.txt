@@ -78,6 +78,7 @@ set(HS_LIB_SOURCES
   src/hil/hs_hil.c
   src/hil/hs_trace.c
   src/hil/hs_record.c
+  src/hil/hs_refecu.c
   src/scenario/hs_metrics.c
   src/scenario/hs_scenario.c
   src/scenario/hs_faults.c

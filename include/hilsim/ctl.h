@@ -60,6 +60,18 @@ typedef struct hs_ctl {
 	hs_ctl_axis ax[HS_PROTO_MAX_AXES];
 } hs_ctl;
 
+/* The reference tuning for the re30-48v preset: a PI loop with its zero on
+ * the mechanical pole (Ki/Kp = 1/tau_m) and a 150 rad/s crossover; 1 ms,
+ * 2000 counts, 32-bit counter, one unipolar axis; no stall detection, no
+ * current limit. */
+HS_API void hs_ctl_cfg_defaults(hs_ctl_cfg *cfg);
+
+/* Reads hilsim-ecu's controller flags from a space-separated string (a
+ * scenario's [ecu] args): --kp, --ki, --kd, --lpf-hz, --stall-ms,
+ * --current-limit, --cpr, --counter-bits, --bipolar. Anything else is
+ * HS_ERR_INVALID naming the word. Not RT (init time). */
+HS_API hs_status hs_ctl_parse_args(const char *args, hs_ctl_cfg *cfg, hs_err *err);
+
 /* Checks cfg and makes c ready. HS_ERR_INVALID names the bad field. */
 HS_API hs_status hs_ctl_init(hs_ctl *c, const hs_ctl_cfg *cfg, hs_err *err);
 

@@ -114,7 +114,12 @@ typedef struct hs_assertion {
 	int fault;       /* safe_state: index of the fault */
 } hs_assertion;
 
-typedef enum hs_ecu_kind { HS_ECU_REFERENCE, HS_ECU_COMMAND, HS_ECU_EXTERNAL } hs_ecu_kind;
+typedef enum hs_ecu_kind {
+	HS_ECU_REFERENCE, /* hilsim-ecu, a process, over the scenario's link */
+	HS_ECU_COMMAND,   /* a command of the author's, over the link */
+	HS_ECU_EXTERNAL,  /* an ECU already on the wire */
+	HS_ECU_BUILTIN,   /* the reference control law in process: no sockets (lockstep only) */
+} hs_ecu_kind;
 
 typedef struct hs_scenario {
 	char path[512], dir[512], name[64];

@@ -1,9 +1,66 @@
 /* The reference control law (see hilsim/ctl.h). */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "hilsim/ctl.h"
 #include "hilsim/units.h"
+
+void hs_ctl_cfg_defaults(hs_ctl_cfg *cfg)
+{
+	*cfg = (hs_ctl_cfg){.kp = 4.9e-4,
+			    .ki = 0.168,
+			    .kd = 0.0,
+			    .lpf_hz = 150.0,
+			    .period_s = 1e-3,
+			    .cpr = 2000,
+			    .counter_bits = 32,
+			    .axes = 1};
+}
+
+hs_status hs_ctl_parse_args(const char *args, hs_ctl_cfg *cfg, hs_err *err)
+{
+	char buf[512];
+	size_t n = strlen(args);
+	if (n >= sizeof buf)
+		return hs_fail(err, HS_ERR_INVALID, "ECU args: longer than %zu characters",
+			       sizeof buf - 1);
+	memcpy(buf, args, n + 1);
+	for (char *save, *w = strtok_r(buf, " ", &save); w; w = strtok_r(NULL, " ", &save)) {
+		if (strcmp(w, "--bipolar") == 0) {
+			cfg->bipolar = true;
+			continue;
+		}
+		static const char *const names[] = {"--kp",     "--ki",          "--kd",
+						    "--lpf-hz", "--stall-ms",    "--current-limit",
+						    "--cpr",    "--counter-bits"};
+		size_t k = 0;
+		while (k < sizeof names / sizeof names[0] && strcmp(w, names[k]))
+			k++;
+		if (k == sizeof names / sizeof names[0])
+			return hs_fail(
+			    err, HS_ERR_INVALID,
+			    "ECU args: '%s' is not a controller flag (--kp, --ki, --kd, "
+			    "--lpf-hz, --stall-ms, --current-limit, --cpr, --counter-bits, "
+			    "--bipolar)",
+			    w);
+		char *v = strtok_r(NULL, " ", &save), *end;
+		double x = v ? strtod(v, &end) : 0.0;
+		if (!v || end == v || *end || !isfinite(x) || x < 0)
+			return hs_fail(err, HS_ERR_INVALID, "ECU args: %s needs a number >= 0", w);
+		switch (k) {
+		case 0: cfg->kp = x; break;
+		case 1: cfg->ki = x; break;
+		case 2: cfg->kd = x; break;
+		case 3: cfg->lpf_hz = x; break;
+		case 4: cfg->stall_ms = x; break;
+		case 5: cfg->current_limit_A = x; break;
+		case 6: cfg->cpr = (unsigned)x; break;
+		case 7: cfg->counter_bits = (unsigned)x; break;
+		}
+	}
+	return HS_OK;
+}
 
 hs_status hs_ctl_init(hs_ctl *c, const hs_ctl_cfg *cfg, hs_err *err)
 {

@@ -385,11 +385,19 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		s->ecu = HS_ECU_COMMAND;
 	else if (!strcmp(kind, "external"))
 		s->ecu = HS_ECU_EXTERNAL;
+	else if (!strcmp(kind, "builtin"))
+		s->ecu = HS_ECU_BUILTIN;
 	else
 		return hs_fail(x->err, HS_ERR_INVALID,
-			       "%s:%d: [ecu] kind = '%s': must be reference, command or "
+			       "%s:%d: [ecu] kind = '%s': must be reference, builtin, command or "
 			       "external",
 			       x->path, e->line, kind);
+	if (s->ecu == HS_ECU_BUILTIN && s->realtime)
+		return hs_fail(
+		    x->err, HS_ERR_INVALID,
+		    "%s:%d: [ecu] kind = builtin runs in lockstep only (in process, nothing "
+		    "paces it): set mode = lockstep, or kind = reference",
+		    x->path, e->line);
 	if ((st = strkey(x, E, "setpoint", "0=0", s->setpoint, sizeof s->setpoint)) ||
 	    (st = strkey(x, E, "args", "", s->ecu_args, sizeof s->ecu_args)) ||
 	    (st = strkey(x, E, "command", "", s->ecu_command, sizeof s->ecu_command)))

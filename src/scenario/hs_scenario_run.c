@@ -16,6 +16,7 @@
 
 #include "../util/hs_csv.h"
 #include "hilsim/config.h"
+#include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
 #include "hilsim/units.h"
 
@@ -328,6 +329,60 @@ static void progress(const hs_scenario_opts *o, const hs_scenario *s, double f)
 		o->progress(o->progress_ctx, s, f > 1.0 ? 1.0 : f);
 }
 
+/* The counts of a finished session into out; returns the trace rows lost. */
+static uint64_t collect(hs_hil *h, const hs_faults *faults, hs_scenario_result *out)
+{
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	out->steps = hc.steps;
+	out->slipped_steps = hc.slipped_steps;
+	out->deferred = hc.deferred;
+	out->counts.timeouts = hc.timeouts;
+	hs_faults_stats(faults, &out->faults);
+	return hc.trace_dropped;
+}
+
+/* [ecu] kind = builtin: the reference ECU and the plant in one loop, no
+ * sockets (the offline driver), the same bytes as over lockstep UDP. */
+static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const hs_faults *faults,
+			     const char *ecu_log, hs_scenario_result *out, uint64_t *rows_lost,
+			     hs_err *err)
+{
+	hs_refecu_cfg rc = {.duration_s = s->duration_s};
+	hs_ctl_cfg_defaults(&rc.ctl);
+	rc.ctl.period_s = s->period_s;
+	rc.ctl.axes = cfg->n_axes;
+	rc.ctl.cpr = cfg->motor.cpr; /* what INFO would have said */
+	rc.ctl.counter_bits = cfg->motor.counter_bits;
+	rc.ctl.bipolar = cfg->motor.duty_mode == HS_DUTY_BIPOLAR;
+	hs_status st = hs_ctl_parse_args(s->ecu_args, &rc.ctl, err);
+	if (st)
+		return hs_fail(err, st, "%s: [ecu] args: %s", s->path, err->msg);
+	hs_profile sp;
+	if ((st = hs_profile_parse(s->setpoint, &sp, err)))
+		return st;
+	rc.setpoint = &sp;
+	rc.log = ecu_log ? fopen(ecu_log, "w") : NULL;
+	hs_refecu *ecu = NULL;
+	hs_hil *h = NULL;
+	if ((st = hs_refecu_new(&rc, &ecu, err)))
+		goto done;
+	hs_cmd_source src = hs_refecu_source(ecu);
+	hs_reply_sink sink = hs_refecu_sink(ecu);
+	if ((st = hs_hil_new_io(cfg, &src, &sink, &h, err)))
+		goto done;
+	while (!hs_hil_offline(h, 1u << 14))
+		;
+	*rows_lost = collect(h, faults, out);
+done:
+	hs_hil_free(h);
+	hs_refecu_free(ecu);
+	if (rc.log)
+		fclose(rc.log);
+	hs_profile_free(&sp);
+	return st;
+}
+
 hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			  hs_scenario_result *out, hs_err *err)
 {
@@ -384,10 +439,18 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	hs_hil *h = NULL;
 	hs_engine *e = NULL;
 	pid_t ecu = -1;
+	uint64_t rows_lost = 0;
 	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err))) {
 		hs_err e2 = *err;
 		hs_fail(err, st, "%s: %s", s->path, e2.msg);
 		goto config_fail;
+	}
+	cfg.hooks = hs_faults_hooks(faults);
+	if (s->ecu == HS_ECU_BUILTIN) {
+		st = run_builtin(s, &cfg, faults, dir ? ecu_log : NULL, out, &rows_lost, err);
+		if (st)
+			goto config_fail;
+		goto judge_it;
 	}
 	if ((st = hs_link_spec_parse(s->link, true, &spec, err)) ||
 	    (st = hs_link_check_exposure(&spec, &lcfg, &exposed, err)) ||
@@ -455,13 +518,12 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	}
 	if (ecu > 0)
 		out->ecu_exit = wait_child(ecu, 10.0);
-	hs_hil_counts hc;
-	hs_hil_counts_get(h, &hc);
-	out->steps = hc.steps;
-	out->slipped_steps = hc.slipped_steps;
-	out->deferred = hc.deferred;
-	out->counts.timeouts = hc.timeouts;
-	hs_faults_stats(faults, &out->faults);
+	rows_lost = collect(h, faults, out);
+	hs_engine_free(e);
+	e = NULL;
+	hs_hil_free(h);
+	h = NULL;
+judge_it:
 	if (tf) {
 		if (fclose(tf) != 0 && !out->error[0])
 			snprintf(out->error, sizeof out->error, "%.400s: write failed", trace_path);
@@ -472,9 +534,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	tr.rows = NULL;
 	if (!out->error[0] && tr.oom)
 		snprintf(out->error, sizeof out->error, "out of memory for the trace rows");
-	if (!out->error[0] && hc.trace_dropped)
-		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost",
-			 hc.trace_dropped);
+	if (!out->error[0] && rows_lost)
+		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", rows_lost);
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
 	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir) {

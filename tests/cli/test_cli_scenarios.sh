@@ -68,6 +68,22 @@ timeout 60 "$hs" test -q --no-plot -o "$tmp/cd" "$src/tests/scenarios/compute-de
 check "a compute delay over the period still ends" test $? = 0
 check "and the summary counts the steps given up" grep -q "late steps given up [1-9]" "$tmp/cd/compute-delay-over-period/summary.txt"
 
+# [ecu] kind = builtin: the reference ECU in process, no sockets: every lockstep example
+# gives the same trace, byte for byte, as hilsim-ecu over lockstep UDP
+mkdir -p "$tmp/bi"
+for s in step-load encoder-stuck packet-loss battery-sag locked-rotor two-axes; do
+	sed 's/^kind = reference/kind = builtin/' "$src/examples/scenarios/$s.ini" >"$tmp/bi/$s.ini"
+done
+"$hs" test -q --no-plot -o "$tmp/bio" "$tmp"/bi/*.ini >"$tmp/bi.txt"
+check "every example passes with kind = builtin" test $? = 0
+for s in step-load encoder-stuck packet-loss battery-sag locked-rotor two-axes; do
+	check "builtin $s: the same trace as over lockstep UDP" cmp -s "$tmp/ex/$s/trace.csv" "$tmp/bio/$s/trace.csv"
+done
+sed 's/^kind = reference/kind = builtin/' "$src/examples/scenarios/forced-overrun.ini" >"$tmp/bi-rt.ini"
+"$hs" test -q --no-plot -o "$tmp/bio" "$tmp/bi-rt.ini" >/dev/null 2>"$tmp/bi-rt.err"
+check "kind = builtin in real time is refused (exit 2)" test $? = 2
+check "saying why" grep -q "builtin runs in lockstep only" "$tmp/bi-rt.err"
+
 # seeds: packet-loss twice with its seed, once with another
 sed 's/^seed = .*/seed = 99/' "$src/examples/scenarios/packet-loss.ini" >"$tmp/pl99.ini"
 sed -i 's/^name = .*/name = packet-loss-99/' "$tmp/pl99.ini"

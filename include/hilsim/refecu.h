@@ -1,0 +1,43 @@
+/* The reference ECU in process: the control law of hilsim/ctl.h, the
+ * setpoint profile and hilsim-ecu's lockstep sequence, as a command source
+ * and a reply sink for the HIL session. A scenario with [ecu] kind =
+ * builtin runs plant and ECU in one loop, no sockets, and gives the same
+ * bytes as hilsim-ecu over lockstep UDP: command 0 is duty 0, command
+ * j >= 1 is the law's answer at t = (j-1) dt to the reply to command j-1
+ * (none if that reply was dropped), numbered from 1 as hilsim-ecu numbers
+ * them after its HELLO; the last period's duty is 0.
+ */
+#ifndef HILSIM_REFECU_H
+#define HILSIM_REFECU_H
+
+#include <stdio.h>
+
+#include "hilsim/ctl.h"
+#include "hilsim/hil.h"
+#include "hilsim/profile.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs_refecu_cfg {
+	hs_ctl_cfg ctl;
+	const hs_profile *setpoint; /* rpm over ECU time; borrowed, outlives the ECU */
+	double duration_s;          /* as hilsim-ecu --duration */
+	FILE *log;                  /* hilsim-ecu's --log rows, or NULL; borrowed */
+} hs_refecu_cfg;
+
+typedef struct hs_refecu hs_refecu; /* opaque */
+
+/* Init time. The source and sink borrow e: it must outlive the session. */
+HS_API hs_status hs_refecu_new(const hs_refecu_cfg *cfg, hs_refecu **out, hs_err *err);
+HS_API void hs_refecu_free(hs_refecu *e);
+HS_API hs_cmd_source hs_refecu_source(hs_refecu *e);
+HS_API hs_reply_sink hs_refecu_sink(hs_refecu *e);
+/* Replies taken and periods with none (dropped or corrupted on the way). */
+HS_API void hs_refecu_counts(const hs_refecu *e, uint64_t *replies, uint64_t *missed);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
