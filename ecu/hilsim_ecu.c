@@ -156,17 +156,19 @@ static int parse(int argc, char **argv, ecu_opts *o)
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
 					      {0, 0, 0, 0}};
+	hs_ctl_cfg d; /* the law's own defaults: one set for every ECU that runs it */
+	hs_ctl_cfg_defaults(&d);
 	*o = (ecu_opts){.link = "udp:127.0.0.1:47800",
 			.setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
-			.period_s = 1e-3,
+			.period_s = d.period_s,
 			.duration_s = -1,
-			.kp = 4.9e-4,
-			.ki = 0.168,
-			.kd = 0.0,
-			.lpf_hz = 150,
-			.cpr = 2000,
-			.axes = 1,
-			.bits = 32,
+			.kp = d.kp,
+			.ki = d.ki,
+			.kd = d.kd,
+			.lpf_hz = d.lpf_hz,
+			.cpr = d.cpr,
+			.axes = d.axes,
+			.bits = d.counter_bits,
 			.timeout_ms = 1000};
 	double v;
 	int c;
