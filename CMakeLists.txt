@@ -79,6 +79,7 @@ set(HS_LIB_SOURCES
   src/hil/hs_trace.c
   src/hil/hs_record.c
   src/hil/hs_refecu.c
+  src/hil/hs_plugin_ecu.c
   src/scenario/hs_metrics.c
   src/scenario/hs_scenario.c
   src/scenario/hs_faults.c
@@ -136,9 +137,9 @@ endif()
 target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB m)
 target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB m)
 target_link_libraries(hilsim_shared PUBLIC hilsim_ecu_shared
-                      PRIVATE PkgConfig::INIH PkgConfig::LAPACKE csv m Threads::Threads)
+                      PRIVATE PkgConfig::INIH PkgConfig::LAPACKE csv m Threads::Threads ${CMAKE_DL_LIBS})
 target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE csv m
-                      Threads::Threads)
+                      Threads::Threads ${CMAKE_DL_LIBS})
 # The tree's own programs and tests link the static libraries, which also
 # give them the internal (hidden) symbols the white-box tests call.
 add_library(hilsim ALIAS hilsim_static)

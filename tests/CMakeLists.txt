@@ -76,3 +76,14 @@ set_tests_properties(cli_rt cli_hil cli_scenarios PROPERTIES RESOURCE_LOCK realt
 add_test(NAME cli_demo COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_demo.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli_demo PROPERTIES RESOURCE_LOCK realtime_cpu)
+
+# ECU plugins for the plugin-ABI tests (built as shared objects, dlopen-ed).
+foreach(p ecu_p ecu_bad_abi ecu_no_symbol ecu_nan)
+  add_library(${p} MODULE plugins/${p}.c)
+  target_include_directories(${p} PRIVATE ${CMAKE_SOURCE_DIR}/include)
+  set_target_properties(${p} PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden)
+  add_dependencies(test_scenario ${p})
+endforeach()
+target_compile_definitions(test_scenario PRIVATE
+  HS_PLUGIN_P="$<TARGET_FILE:ecu_p>" HS_PLUGIN_BAD_ABI="$<TARGET_FILE:ecu_bad_abi>"
+  HS_PLUGIN_NO_SYMBOL="$<TARGET_FILE:ecu_no_symbol>" HS_PLUGIN_NAN="$<TARGET_FILE:ecu_nan>")

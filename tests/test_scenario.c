@@ -600,6 +600,78 @@ static void test_faults_act_on_their_own_axis(void **state)
 	hs_scenario_free(&sc);
 }
 
+/* ---- the ECU plugin ABI ---- */
+
+static hs_scenario plugin_scenario(const char *so)
+{
+	hs_scenario sc = load_example("examples/scenarios/step-load.ini");
+	sc.ecu = HS_ECU_PLUGIN;
+	snprintf(sc.ecu_plugin, sizeof sc.ecu_plugin, "%s", so);
+	snprintf(sc.ecu_args, sizeof sc.ecu_args, "--rpm 3000");
+	sc.n_asserts = 0;
+	return sc;
+}
+
+/* A plugin ECU runs in process: its P loop reaches the speed it was given. */
+static void test_a_plugin_ecu_runs_in_process(void **state)
+{
+	(void)state;
+	hs_scenario sc = plugin_scenario(HS_PLUGIN_P);
+	hs_scenario_result r;
+	hs_err e;
+	if (hs_scenario_run(&sc, NULL, &r, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	if (!r.ran)
+		fail_msg("%s", r.error);
+	assert_int_equal(r.steps, 1001);
+	assert_int_equal(r.ecu_bad_duties, 0);
+	/* before the load step at 0.5 s it has settled near 3000 rpm */
+	double w = NAN;
+	for (size_t k = 0; k < r.n_rows; k++)
+		if (r.rows[k].t_s <= 0.45)
+			w = r.rows[k].s.omega_rad_s;
+	assert_close(w * HS_RPM_PER_RAD_S, 3000.0, 30.0);
+	hs_scenario_result_free(&r);
+	hs_scenario_free(&sc);
+}
+
+/* A wrong ABI version and a missing symbol are refused, saying which. */
+static void test_plugins_of_another_abi_or_without_the_symbol_are_refused(void **state)
+{
+	(void)state;
+	hs_scenario_result r;
+	hs_err e;
+	hs_scenario sc = plugin_scenario(HS_PLUGIN_BAD_ABI);
+	assert_int_not_equal(hs_scenario_run(&sc, NULL, &r, &e), HS_OK);
+	if (!strstr(e.msg, "built for ECU plugin ABI 2, this hilsim speaks 1"))
+		fail_msg("%s", e.msg);
+	sc = plugin_scenario(HS_PLUGIN_NO_SYMBOL);
+	assert_int_not_equal(hs_scenario_run(&sc, NULL, &r, &e), HS_OK);
+	if (!strstr(e.msg, "no symbol hs_ecu_plugin_v1"))
+		fail_msg("%s", e.msg);
+	sc = plugin_scenario("/nonexistent/ecu.so");
+	assert_int_not_equal(hs_scenario_run(&sc, NULL, &r, &e), HS_OK);
+	if (!strstr(e.msg, "cannot load"))
+		fail_msg("%s", e.msg);
+}
+
+/* Duties that are not finite are counted and applied as 0. */
+static void test_a_plugins_nan_duties_are_counted_and_zeroed(void **state)
+{
+	(void)state;
+	hs_scenario sc = plugin_scenario(HS_PLUGIN_NAN);
+	hs_scenario_result r;
+	hs_err e;
+	assert_int_equal(hs_scenario_run(&sc, NULL, &r, &e), HS_OK);
+	assert_true(r.ran);
+	assert_int_equal(r.ecu_bad_duties, 500); /* commands 1, 3, ... 999 of 1001 */
+	for (size_t k = 0; k < r.n_rows; k++)
+		if (!(r.rows[k].s.duty == 0.0 || fabs(r.rows[k].s.duty - 0.3) < 1e-7))
+			fail_msg("row %zu: duty %g", k, r.rows[k].s.duty);
+	hs_scenario_result_free(&r);
+	hs_scenario_free(&sc);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -616,6 +688,9 @@ int main(void)
 	    cmocka_unit_test(test_scenario_run_reports_a_failing_assertion),
 	    cmocka_unit_test(test_scenario_run_ends_when_the_ecu_dies_at_start),
 	    cmocka_unit_test(test_faults_act_on_their_own_axis),
+	    cmocka_unit_test(test_a_plugin_ecu_runs_in_process),
+	    cmocka_unit_test(test_plugins_of_another_abi_or_without_the_symbol_are_refused),
+	    cmocka_unit_test(test_a_plugins_nan_duties_are_counted_and_zeroed),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -171,6 +171,10 @@ typedef struct hs_hil_cfg {
  * watchdog off, trace every step into a 128 Ki-row ring. Any thread. */
 HS_API void hs_hil_cfg_defaults(hs_hil_cfg *c);
 
+/* The INFO a session with cfg gives (the policy every-cycle or
+ * on-command; the session id 0). Any thread. */
+HS_API void hs_hil_cfg_info(const hs_hil_cfg *cfg, hs_info *out);
+
 typedef struct hs_hil_counts {
 	uint64_t steps;
 	uint64_t timeouts; /* watchdog gaps */

@@ -119,6 +119,7 @@ typedef enum hs_ecu_kind {
 	HS_ECU_COMMAND,   /* a command of the author's, over the link */
 	HS_ECU_EXTERNAL,  /* an ECU already on the wire */
 	HS_ECU_BUILTIN,   /* the reference control law in process: no sockets (lockstep only) */
+	HS_ECU_PLUGIN,    /* your ECU as a shared object (hilsim/ecu_plugin.h), in process */
 } hs_ecu_kind;
 
 typedef struct hs_scenario {
@@ -138,6 +139,7 @@ typedef struct hs_scenario {
 	char link[128];
 	hs_ecu_kind ecu;
 	char setpoint[512], ecu_args[512], ecu_command[1024];
+	char ecu_plugin[512]; /* kind = plugin: the shared object, relative to the file's folder */
 	hs_fault fault[HS_SCN_MAX];
 	int n_faults;
 	hs_event event[HS_SCN_MAX];
@@ -217,13 +219,14 @@ typedef struct hs_scenario_result {
 	hs_assert_result assertion[HS_SCN_MAX]; /* one per s->assertion, in order */
 	hs_run_counts counts;
 	hs_fault_stats faults;
-	uint64_t steps;         /* plant steps made */
-	uint64_t slipped_steps; /* late steps given up (over HS_HIL_MAX_CATCHUP in a cycle) */
-	uint64_t deferred;      /* cycles that left frames for the next (HS_HIL_MAX_FRAMES) */
-	double offset_s;        /* plant time - ECU time (reference ECU in real time; else 0) */
-	double seconds;         /* wall time of the run */
-	int ecu_exit;           /* the ECU's exit status (0 for kind = external) */
-	hs_trace_row *rows;     /* every traced row, all axes, in step order */
+	uint64_t steps;          /* plant steps made */
+	uint64_t slipped_steps;  /* late steps given up (over HS_HIL_MAX_CATCHUP in a cycle) */
+	uint64_t deferred;       /* cycles that left frames for the next (HS_HIL_MAX_FRAMES) */
+	double offset_s;         /* plant time - ECU time (reference ECU in real time; else 0) */
+	double seconds;          /* wall time of the run */
+	int ecu_exit;            /* the ECU's exit status (0 for kind = external) */
+	uint64_t ecu_bad_duties; /* kind = plugin: duties that were not finite (sent as 0) */
+	hs_trace_row *rows;      /* every traced row, all axes, in step order */
 	size_t n_rows;
 } hs_scenario_result;
 

@@ -213,6 +213,27 @@ static uint32_t new_session_id(void)
 	return (uint32_t)x ? (uint32_t)x : 1u;
 }
 
+void hs_hil_cfg_info(const hs_hil_cfg *cfg, hs_info *out)
+{
+	*out = (hs_info){.protocol = HS_PROTO_VERSION,
+			 .n_axes = (uint8_t)cfg->n_axes,
+			 .policy =
+			     cfg->reply_on_command ? HS_POLICY_ON_COMMAND : HS_POLICY_EVERY_CYCLE,
+			 .flags = (uint8_t)((cfg->telemetry ? HS_INFO_TELEMETRY : 0) |
+					    (cfg->allow_reset ? HS_INFO_RESET_ALLOWED : 0)),
+			 .build_id = HS_BUILD_ID,
+			 .dt_ns = (uint64_t)llround(cfg->dt_s * 1e9),
+			 .watchdog_periods = cfg->watchdog_periods};
+	for (unsigned k = 0; k < cfg->n_axes; k++) {
+		const hs_motor_params *m = cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor;
+		out->axis[k] = (hs_info_axis){.cpr = m->cpr,
+					      .counter_bits = (uint8_t)m->counter_bits,
+					      .duty_mode = m->duty_mode == HS_DUTY_BIPOLAR,
+					      .quadrature = 1,
+					      .gear_ratio = (float)m->gear_ratio};
+	}
+}
+
 /* STATS: the counters the session keeps (the cycle's thread). */
 static void fill_stats(void *ctx, uint64_t v[HS_STAT_COUNT])
 {
@@ -245,25 +266,9 @@ hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err 
 	hs_hil *h = *out;
 	h->link = link;
 	if (link) {
-		hs_info info = {.protocol = HS_PROTO_VERSION,
-				.n_axes = (uint8_t)cfg->n_axes,
-				.policy = cfg->reply_on_command ? HS_POLICY_ON_COMMAND
-								: HS_POLICY_EVERY_CYCLE,
-				.flags = (uint8_t)((cfg->telemetry ? HS_INFO_TELEMETRY : 0) |
-						   (cfg->allow_reset ? HS_INFO_RESET_ALLOWED : 0)),
-				.session_id = new_session_id(),
-				.build_id = HS_BUILD_ID,
-				.dt_ns = (uint64_t)llround(cfg->dt_s * 1e9),
-				.watchdog_periods = cfg->watchdog_periods};
-		for (unsigned k = 0; k < cfg->n_axes; k++) {
-			const hs_motor_params *m =
-			    cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor;
-			info.axis[k] = (hs_info_axis){.cpr = m->cpr,
-						      .counter_bits = (uint8_t)m->counter_bits,
-						      .duty_mode = m->duty_mode == HS_DUTY_BIPOLAR,
-						      .quadrature = 1,
-						      .gear_ratio = (float)m->gear_ratio};
-		}
+		hs_info info;
+		hs_hil_cfg_info(cfg, &info);
+		info.session_id = new_session_id();
 		hs_link_set_info(link, &info);
 		hs_link_set_stats(link, fill_stats, h);
 	}

@@ -387,12 +387,28 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		s->ecu = HS_ECU_EXTERNAL;
 	else if (!strcmp(kind, "builtin"))
 		s->ecu = HS_ECU_BUILTIN;
+	else if (!strcmp(kind, "plugin"))
+		s->ecu = HS_ECU_PLUGIN;
 	else
-		return hs_fail(x->err, HS_ERR_INVALID,
-			       "%s:%d: [ecu] kind = '%s': must be reference, builtin, command or "
-			       "external",
-			       x->path, e->line, kind);
-	if (s->ecu == HS_ECU_BUILTIN && s->realtime)
+		return hs_fail(
+		    x->err, HS_ERR_INVALID,
+		    "%s:%d: [ecu] kind = '%s': must be reference, builtin, plugin, command or "
+		    "external",
+		    x->path, e->line, kind);
+	char plugin[256];
+	if ((st = strkey(x, E, "plugin", "", plugin, sizeof plugin)))
+		return st;
+	if (s->ecu == HS_ECU_PLUGIN && !plugin[0])
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [ecu] kind = plugin needs plugin = FILE.so", x->path,
+			       e->line);
+	if (plugin[0]) {
+		char with_dir[300];
+		snprintf(with_dir, sizeof with_dir, "%s%s", strchr(plugin, '/') ? "" : "./",
+			 plugin);
+		resolve_motor(s, with_dir, s->ecu_plugin, sizeof s->ecu_plugin);
+	}
+	if ((s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN) && s->realtime)
 		return hs_fail(
 		    x->err, HS_ERR_INVALID,
 		    "%s:%d: [ecu] kind = builtin runs in lockstep only (in process, nothing "

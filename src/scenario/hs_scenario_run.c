@@ -16,6 +16,7 @@
 
 #include "../util/hs_csv.h"
 #include "hilsim/config.h"
+#include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
 #include "hilsim/units.h"
@@ -356,8 +357,10 @@ static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const 
 	rc.ctl.counter_bits = cfg->motor.counter_bits;
 	rc.ctl.bipolar = cfg->motor.duty_mode == HS_DUTY_BIPOLAR;
 	hs_status st = hs_ctl_parse_args(s->ecu_args, &rc.ctl, err);
-	if (st)
-		return hs_fail(err, st, "%s: [ecu] args: %s", s->path, err->msg);
+	if (st) {
+		hs_err e2 = *err;
+		return hs_fail(err, st, "%s: [ecu] args: %s", s->path, e2.msg);
+	}
 	hs_profile sp;
 	if ((st = hs_profile_parse(s->setpoint, &sp, err)))
 		return st;
@@ -380,6 +383,40 @@ done:
 	if (rc.log)
 		fclose(rc.log);
 	hs_profile_free(&sp);
+	return st;
+}
+
+/* [ecu] kind = plugin: your ECU, dlopen-ed, stepped with the plant in
+ * one loop. */
+static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const hs_faults *faults,
+			    hs_scenario_result *out, uint64_t *rows_lost, hs_err *err)
+{
+	hs_info info;
+	hs_hil_cfg_info(cfg, &info);
+	info.policy = HS_POLICY_LOCKSTEP;
+	hs_plugin_ecu *p;
+	hs_status st = hs_plugin_ecu_open(s->ecu_plugin, &info, s->ecu_args, s->period_s,
+					  cfg->max_steps, &p, err);
+	if (st) {
+		hs_err e2 = *err; /* the message is rewritten from a copy */
+		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
+	}
+	hs_cmd_source src = hs_plugin_ecu_source(p);
+	hs_reply_sink sink = hs_plugin_ecu_sink(p);
+	hs_hil *h = NULL;
+	if (!(st = hs_hil_new_io(cfg, &src, &sink, &h, err))) {
+		while (!hs_hil_offline(h, 1u << 10))
+			if (hs_plugin_ecu_error(p))
+				hs_hil_stop(h);
+		*rows_lost = collect(h, faults, out);
+	}
+	out->ecu_bad_duties = hs_plugin_ecu_bad_duties(p);
+	if (hs_plugin_ecu_error(p))
+		snprintf(out->error, sizeof out->error,
+			 "the plugin's step returned %d at step %" PRIu64, hs_plugin_ecu_error(p),
+			 out->steps);
+	hs_hil_free(h);
+	hs_plugin_ecu_close(p);
 	return st;
 }
 
@@ -446,8 +483,10 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		goto config_fail;
 	}
 	cfg.hooks = hs_faults_hooks(faults);
-	if (s->ecu == HS_ECU_BUILTIN) {
-		st = run_builtin(s, &cfg, faults, dir ? ecu_log : NULL, out, &rows_lost, err);
+	if (s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN) {
+		st = s->ecu == HS_ECU_BUILTIN
+			 ? run_builtin(s, &cfg, faults, dir ? ecu_log : NULL, out, &rows_lost, err)
+			 : run_plugin(s, &cfg, faults, out, &rows_lost, err);
 		if (st)
 			goto config_fail;
 		goto judge_it;

@@ -1,0 +1,35 @@
+/* A plugin ECU (hilsim/ecu_plugin.h) as a command source and reply sink
+ * for the HIL session's offline driver. Init time: hs_plugin_ecu_open
+ * loads the shared object with dlopen, checks its ABI version and calls
+ * its init. */
+#ifndef HILSIM_PLUGIN_ECU_H
+#define HILSIM_PLUGIN_ECU_H
+
+#include "hilsim/ecu_plugin.h"
+#include "hilsim/hil.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs_plugin_ecu hs_plugin_ecu; /* opaque */
+
+/* Loads path; errors name the file and what is wrong (cannot load, no
+ * HS_ECU_PLUGIN_SYMBOL, another ABI version, init refused). info and args
+ * are handed to the plugin's init. period_s and n_steps: the commands it
+ * will be asked for (t = k * period_s, k = 0 .. n_steps - 1). */
+HS_API hs_status hs_plugin_ecu_open(const char *path, const hs_info *info, const char *args,
+				    double period_s, uint64_t n_steps, hs_plugin_ecu **out,
+				    hs_err *err);
+HS_API void hs_plugin_ecu_close(hs_plugin_ecu *p);
+HS_API hs_cmd_source hs_plugin_ecu_source(hs_plugin_ecu *p);
+HS_API hs_reply_sink hs_plugin_ecu_sink(hs_plugin_ecu *p);
+/* Duties that were not finite (replaced by 0); a step that returned an
+ * error (the run then stops), with its code. */
+HS_API uint64_t hs_plugin_ecu_bad_duties(const hs_plugin_ecu *p);
+HS_API int hs_plugin_ecu_error(const hs_plugin_ecu *p);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
