@@ -1101,6 +1101,54 @@ static void test_empty_serial_frames_are_counted(void **state)
 	close(slave);
 }
 
+/* A silent owner loses the session once its watchdog and the hold-off
+ * have passed; then another peer may claim it. */
+static void test_a_silent_owner_is_released_after_watchdog_and_holdoff(void **state)
+{
+	(void)state;
+	hs_err e;
+	hs_link_spec sp;
+	hs_link_cfg lc = {.n_axes = 1};
+	hs_transport *t;
+	hs_link *l;
+	assert_int_equal(hs_link_spec_parse("udp:127.0.0.1:0", true, &sp, &e), HS_OK);
+	assert_int_equal(hs_transport_open_server(&sp, &t, &e), HS_OK);
+	assert_int_equal(hs_link_new(t, &lc, &l, &e), HS_OK);
+	unsigned port = hs_transport_local_port(t);
+	hs_hil_cfg c;
+	hs_hil_cfg_defaults(&c);
+	c.motor = test_preset("re30-48v");
+	c.trace_every = 0;
+	c.watchdog_periods = 3;
+	c.owner_holdoff_periods = 2;
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, l, &h, &e), HS_OK);
+	int a = udp_client("127.0.0.1"), bsock = udp_client("127.0.0.1");
+	uint8_t b[128];
+	send_to(a, port, b, command(b, 1, 1, 0.5f));
+	usleep(3000);
+	cycle(h, 0);
+	cycle(h, 1);
+	send_to(bsock, port, b, command(b, 1, 1, 0.5f)); /* at cycle 2: the owner is only quiet */
+	usleep(3000);
+	cycle(h, 2);
+	hs_link_counts lcnt;
+	hs_link_counts_get(l, &lcnt);
+	assert_int_equal(lcnt.rejected[HS_REJ_OWNER], 1);
+	for (uint64_t n = 3; n < 9; n++) /* timeout at 3, released at 3 + 2 = 5; cycles skipped */
+		if (n != 5)
+			cycle(h, n);
+	send_to(bsock, port, b, command(b, 2, 1, 0.5f));
+	usleep(3000);
+	cycle(h, 9);
+	hs_link_counts_get(l, &lcnt);
+	assert_int_equal(lcnt.commands, 2);
+	assert_int_equal(lcnt.owner_changes, 2);
+	close(a);
+	close(bsock);
+	hs_hil_free(h);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -1125,6 +1173,7 @@ int main(void)
 	    cmocka_unit_test(test_rejection_precedence_follows_the_documented_order),
 	    cmocka_unit_test(test_kernel_socket_drops_are_counted),
 	    cmocka_unit_test(test_empty_serial_frames_are_counted),
+	    cmocka_unit_test(test_a_silent_owner_is_released_after_watchdog_and_holdoff),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -60,6 +60,7 @@ struct hs_hil {
 	size_t n_stage;
 
 	bool timeout_unseen;                     /* a timeout not yet shown in a reply */
+	bool released;                           /* the silent owner lost the session in this gap */
 	uint64_t clamps_seen[HS_PROTO_MAX_AXES]; /* duty clamps up to the last reply */
 	hs_plant *plant_for_stats;
 	bool lockstep;
@@ -299,6 +300,7 @@ static void take_command(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 	h->armed = true;
 	h->last_cmd_cycle = cycle;
 	h->fresh = true;
+	h->released = false;
 	atomic_store_explicit(&h->timeout_active, false, memory_order_relaxed);
 }
 
@@ -315,9 +317,12 @@ static void apply_policy(hs_hil *h, uint64_t cycle)
 			h->timeout_unseen = true;
 		}
 		/* a silent owner gives the session up after the hold-off */
-		if (h->link && cycle - h->last_cmd_cycle ==
-				   (uint64_t)h->cfg.watchdog_periods + h->cfg.owner_holdoff_periods)
-			hs_link_release(h->link);
+		if (h->link && !h->released &&
+		    cycle - h->last_cmd_cycle >=
+			(uint64_t)h->cfg.watchdog_periods + h->cfg.owner_holdoff_periods) {
+			hs_link_release(h->link); /* once per gap, even if cycles were skipped */
+			h->released = true;
+		}
 	}
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		double d = h->cmd_duty[k];
