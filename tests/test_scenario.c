@@ -672,6 +672,28 @@ static void test_a_plugins_nan_duties_are_counted_and_zeroed(void **state)
 	hs_scenario_free(&sc);
 }
 
+/* load_step steps *to* its value: two in a row leave the second, not the
+ * sum; load_add adds, as load_step used to. */
+static void test_two_load_steps_in_a_row_leave_the_second(void **state)
+{
+	(void)state;
+	hs_plant *pl;
+	hs_faults *f = faults_of("[event a]\ntype = load_step\nat_s = 0.3\nvalue_Nm = 0.02\n"
+				 "[event b]\ntype = load_step\nat_s = 0.6\nvalue_Nm = 0.05\n"
+				 "[event c]\ntype = load_add\nat_s = 0.8\nvalue_Nm = 0.01\n",
+				 1, &pl);
+	hs_hil_hooks h = hs_faults_hooks(f);
+	const double at[] = {0.1, 0.3, 0.5, 0.6, 0.7, 0.8, 0.9};
+	const double want[] = {0.0, 0.02, 0.02, 0.05, 0.05, 0.06, 0.06};
+	for (size_t k = 0; k < sizeof at / sizeof at[0]; k++) {
+		double duty = 0.0, load = 0.0;
+		h.before_step(h.user, (uint64_t)k, at[k], &duty, &load, pl);
+		assert_close(load, want[k], 1e-15);
+	}
+	hs_faults_free(f);
+	hs_plant_free(pl);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -688,6 +710,7 @@ int main(void)
 	    cmocka_unit_test(test_scenario_run_reports_a_failing_assertion),
 	    cmocka_unit_test(test_scenario_run_ends_when_the_ecu_dies_at_start),
 	    cmocka_unit_test(test_faults_act_on_their_own_axis),
+	    cmocka_unit_test(test_two_load_steps_in_a_row_leave_the_second),
 	    cmocka_unit_test(test_a_plugin_ecu_runs_in_process),
 	    cmocka_unit_test(test_plugins_of_another_abi_or_without_the_symbol_are_refused),
 	    cmocka_unit_test(test_a_plugins_nan_duties_are_counted_and_zeroed),

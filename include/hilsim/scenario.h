@@ -68,6 +68,7 @@ typedef enum hs_event_kind {
 	HS_E_LOAD_SPEED,
 	HS_E_LOAD_TABLE,
 	HS_E_VBAT,
+	HS_E_LOAD_ADD,
 	HS_E_COUNT
 } hs_event_kind;
 

@@ -161,9 +161,13 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		x->omega[a] = s.omega_rad_s;
 		x->current[a] = s.current_A;
 	}
-	/* events: loads on their axis, the battery on every axis */
-	double vbat[HS_PROTO_MAX_AXES];
+	/* events: loads on their axis, the battery on every axis; a load_step
+	 * sets the step load (the latest one in force wins), the rest add */
+	double vbat[HS_PROTO_MAX_AXES], step_load[HS_PROTO_MAX_AXES] = {0};
+	double step_at[HS_PROTO_MAX_AXES];
 	bool vbat_touched = false;
+	for (unsigned a = 0; a < x->axes; a++)
+		step_at[a] = -1.0;
 	for (unsigned a = 0; a < x->axes; a++)
 		vbat[a] = x->mp[a].Vbat_V;
 	for (int k = 0; k < x->ne; k++) {
@@ -173,7 +177,13 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		unsigned a = e->axis;
 		switch (e->kind) {
 		case HS_E_LOAD_CONSTANT:
-		case HS_E_LOAD_STEP: load[a] += e->value; break;
+		case HS_E_LOAD_ADD: load[a] += e->value; break;
+		case HS_E_LOAD_STEP:
+			if (e->at_s >= step_at[a]) {
+				step_at[a] = e->at_s;
+				step_load[a] = e->value;
+			}
+			break;
 		case HS_E_LOAD_SPEED: load[a] += e->value * x->omega[a]; break;
 		case HS_E_LOAD_TABLE: {
 			size_t cur = 0; /* from the start: the table is short */
@@ -188,6 +198,8 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		default: break;
 		}
 	}
+	for (unsigned a = 0; a < x->axes; a++)
+		load[a] += step_load[a];
 	/* faults, each on its own axis */
 	uint32_t mask = 0;
 	int param_fault[HS_PROTO_MAX_AXES];

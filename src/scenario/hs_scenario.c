@@ -71,7 +71,10 @@ static const struct {
 } events[HS_E_COUNT] = {
     [HS_E_LOAD_CONSTANT] = {"load_constant", "value_Nm",
 			    "a constant load torque (output shaft) from at_s (default 0)", false},
-    [HS_E_LOAD_STEP] = {"load_step", "value_Nm", "the load torque steps to value_Nm at at_s", true},
+    [HS_E_LOAD_STEP] = {"load_step", "value_Nm",
+			"the step load becomes value_Nm at at_s (a later load_step replaces it)",
+			true},
+    [HS_E_LOAD_ADD] = {"load_add", "value_Nm", "adds value_Nm to the load from at_s on", true},
     [HS_E_LOAD_SPEED] = {"load_speed", "k_Nm_s_per_rad",
 			 "a load proportional to speed, k * omega, from at_s (default 0)", false},
     [HS_E_LOAD_TABLE] =
