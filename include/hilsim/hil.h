@@ -148,13 +148,15 @@ typedef struct hs_hil_cfg {
 	const hs_motor_params *axis_motor; /* NULL, or n_axes motors (borrowed; init time only) */
 	unsigned n_axes;                   /* 1..16 */
 	hs_solver solver;
-	double dt_s;               /* the step; the engine's period in free-run */
-	bool force;                /* allow an unstable solver/dt */
-	double load_Nm;            /* constant load torque at the output shaft */
-	uint32_t watchdog_periods; /* 0 = off */
-	bool watchdog_zero;        /* policy on timeout: zero duty (true) or hold (false) */
-	bool reply_on_command;     /* free-run: reply only to new commands (default: every cycle) */
-	bool allow_reset;          /* free-run: accept RESET (lockstep always does) */
+	double dt_s;                    /* the step; the engine's period in free-run */
+	bool force;                     /* allow an unstable solver/dt */
+	double load_Nm;                 /* constant load torque at the output shaft */
+	const hs_profile *load_profile; /* NULL, or a load torque over sim time added to load_Nm
+					 * (borrowed; must outlive the session) */
+	uint32_t watchdog_periods;      /* 0 = off */
+	bool watchdog_zero;             /* policy on timeout: zero duty (true) or hold (false) */
+	bool reply_on_command; /* free-run: reply only to new commands (default: every cycle) */
+	bool allow_reset;      /* free-run: accept RESET (lockstep always does) */
 	uint32_t owner_holdoff_periods; /* a silent owner loses the session this long after its
 					 * watchdog timeout (default 500; needs the watchdog) */
 	bool telemetry;                 /* replies carry omega, current, voltage */

@@ -54,7 +54,7 @@ static void sim_usage(FILE *f)
 }
 
 typedef struct sim_opts {
-	const char *motor, *duty_file, *out;
+	const char *motor, *duty_file, *out, *load_file;
 	double dt_s, duration_s, duty, load_Nm;
 	hs_solver solver;
 	bool ignore_L, force, quiet, realtime;
@@ -69,6 +69,7 @@ static int parse(int argc, char **argv, sim_opts *o)
 		O_DT = 256,
 		O_DUTY,
 		O_DUTY_FILE,
+		O_LOAD_FILE,
 		O_LOAD,
 		O_SOLVER,
 		O_NO_L,
@@ -83,6 +84,7 @@ static int parse(int argc, char **argv, sim_opts *o)
 					      {"duty", required_argument, 0, O_DUTY},
 					      {"duty-file", required_argument, 0, O_DUTY_FILE},
 					      {"load-torque", required_argument, 0, O_LOAD},
+					      {"load-file", required_argument, 0, O_LOAD_FILE},
 					      {"solver", required_argument, 0, O_SOLVER},
 					      {"ignore-inductance", no_argument, 0, O_NO_L},
 					      {"force", no_argument, 0, O_FORCE},
@@ -121,6 +123,7 @@ static int parse(int argc, char **argv, sim_opts *o)
 			duty_given = true;
 			break;
 		case O_DUTY_FILE: o->duty_file = optarg; break;
+		case O_LOAD_FILE: o->load_file = optarg; break;
 		case O_LOAD:
 			if (!hs_opt_double("sim", "--load-torque", optarg, -1e6, 1e6, &o->load_Nm))
 				return -1;
@@ -265,10 +268,15 @@ int hs_cmd_sim(int argc, char **argv)
 		return HS_EXIT_USAGE;
 	}
 
-	hs_profile prof = {0};
+	hs_profile prof = {0}, load_prof = {0};
+	if (o.load_file && hs_profile_load_csv(o.load_file, "t_s", "load_Nm", &load_prof, &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
 	if (o.duty_file) {
 		if (hs_profile_load_csv(o.duty_file, "t_s", "duty", &prof, &err)) {
 			fprintf(stderr, "hilsim sim: %s\n", err.msg);
+			hs_profile_free(&load_prof);
 			return HS_EXIT_USAGE;
 		}
 		size_t out_of_range = 0;
@@ -285,6 +293,7 @@ int hs_cmd_sim(int argc, char **argv)
 	if (!out) {
 		fprintf(stderr, "hilsim sim: --out %s: cannot open for writing\n", o.out);
 		hs_profile_free(&prof);
+		hs_profile_free(&load_prof);
 		return HS_EXIT_USAGE;
 	}
 	static char buf[1 << 16];
@@ -302,6 +311,7 @@ int hs_cmd_sim(int argc, char **argv)
 	cfg.dt_s = o.dt_s;
 	cfg.force = o.force;
 	cfg.load_Nm = o.load_Nm;
+	cfg.load_profile = o.load_file ? &load_prof : NULL;
 	cfg.max_steps = n_steps + 1;
 	cfg.trace_every = o.every;
 	cfg.trace_sink = (hs_trace_sink){.fn = sim_row, .ctx = &tr};
@@ -401,5 +411,6 @@ done:
 		fclose(out);
 	hs_hil_free(h);
 	hs_profile_free(&prof);
+	hs_profile_free(&load_prof);
 	return exit_code;
 }

@@ -56,6 +56,7 @@ struct hs_hil {
 	uint64_t slip;         /* steps given up to bounded catch-up, so far */
 	uint64_t offline_next; /* the offline driver's next cycle */
 	uint32_t rec_crc;      /* CRC-32 of the record so far (drainer's thread) */
+	size_t load_cursor;    /* in cfg.load_profile */
 	hs_trace_row stage[STAGE_ROWS];
 	size_t n_stage;
 
@@ -364,6 +365,11 @@ static void plant_step(hs_hil *h, uint64_t cycle)
 	double duty[HS_PROTO_MAX_AXES], load[HS_PROTO_MAX_AXES];
 	memcpy(duty, h->duty, sizeof duty);
 	memcpy(load, h->load, sizeof load);
+	if (h->cfg.load_profile) {
+		double extra = hs_profile_at(h->cfg.load_profile, &h->load_cursor, t);
+		for (unsigned k = 0; k < h->cfg.n_axes; k++)
+			load[k] += extra;
+	}
 	if (h->cfg.hooks.before_step)
 		h->faults_now =
 		    h->cfg.hooks.before_step(h->cfg.hooks.user, n, t, duty, load, h->plant);

@@ -55,4 +55,20 @@ check "unknown command exits 2" test $? = 2
 rpm=$(tail -1 "$tmp/d.csv" | awk -F, '{printf "%d", $6 * 60 / 6.283185307}')
 check "preset file by path: no-load ~8490 rpm (got $rpm)" test "$rpm" -gt 8447 -a "$rpm" -lt 8533
 
+# a load table over time: a constant one is --load-torque; a step acts from its time
+printf 't_s,load_Nm\n0,0.02\n' >"$tmp/l1.csv"
+"$hs" sim -q -T 0.2 --load-torque 0.02 --out "$tmp/lt.csv"
+"$hs" sim -q -T 0.2 --load-file "$tmp/l1.csv" --out "$tmp/lf.csv"
+check "--load-file with a constant load = --load-torque" cmp -s "$tmp/lt.csv" "$tmp/lf.csv"
+printf 't_s,load_Nm\n0.1,0.05\n' >"$tmp/l2.csv"
+"$hs" sim -q -T 0.2 --load-file "$tmp/l2.csv" --out "$tmp/ls.csv"
+"$hs" sim -q -T 0.2 --out "$tmp/l0.csv"
+check "--load-file: the same rows up to its step" cmp -s "$(head -1002 "$tmp/ls.csv" >"$tmp/a"; echo "$tmp/a")" "$(head -1002 "$tmp/l0.csv" >"$tmp/b"; echo "$tmp/b")"
+i=$(tail -1 "$tmp/ls.csv" | cut -d, -f4)
+check "and at the end the current carries the 0.05 Nm load: (0.05 + friction)/Kt (got $i A)" \
+	awk -v i="$i" 'BEGIN { want = (0.05 + 0.0042) / 0.0538; exit !(i > want * 0.99 && i < want * 1.01) }'
+printf 't_s,load_Nm\n0,x\n' >"$tmp/lbad.csv"
+"$hs" sim -q --load-file "$tmp/lbad.csv" --out /dev/null 2>"$tmp/err"
+check "a bad load file exits 2 naming file and line" grep -q "lbad.csv:2" "$tmp/err"
+
 finish
