@@ -203,12 +203,19 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 	return HS_OK;
 }
 
-/* A session id: new at every start and RESET, never 0. */
+/* A session id: new at every start and RESET, never 0. The process id is
+ * read once, at init (a RESET runs on the cycle's thread: no getpid there). */
+static _Atomic uint64_t g_pid_bits;
+
 static uint32_t new_session_id(void)
 {
+	if (!atomic_load_explicit(&g_pid_bits, memory_order_relaxed))
+		atomic_store_explicit(&g_pid_bits, (uint64_t)getpid() << 40 | 1,
+				      memory_order_relaxed);
 	struct timespec ts;
-	clock_gettime(CLOCK_REALTIME, &ts);
-	uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)ts.tv_sec << 20) ^ (uint64_t)getpid() << 40;
+	clock_gettime(CLOCK_REALTIME, &ts); /* vDSO: no system call */
+	uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)ts.tv_sec << 20) ^
+		     atomic_load_explicit(&g_pid_bits, memory_order_relaxed);
 	x ^= x >> 33; /* splitmix64's finaliser */
 	x *= 0xff51afd7ed558ccdull;
 	x ^= x >> 33;
