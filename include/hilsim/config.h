@@ -36,6 +36,12 @@ HS_API hs_status hs_motor_load_file(const char *path, hs_motor_params *out, hs_e
 HS_API hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_params *out,
 				      hs_err *err);
 
+/* Sets one key of p by its config name ("R_ohm", "cpr", ...) from text,
+ * with the loader's rules and ranges: a scenario's or a campaign's
+ * override. HS_ERR_* with err naming "motor.KEY". */
+HS_API hs_status hs_motor_set_key(hs_motor_params *p, const char *key, const char *value,
+				  hs_err *err);
+
 /* A preset name (see hs_preset_name) or else a file path. */
 HS_API hs_status hs_motor_load(const char *file_or_preset, hs_motor_params *out, hs_err *err);
 

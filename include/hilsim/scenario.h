@@ -35,7 +35,8 @@
 extern "C" {
 #endif
 
-#define HS_SCN_MAX 32
+#define HS_SCN_MAX            32
+#define HS_SCN_MAX_MOTOR_SETS 16 /* motor.* overrides in one scenario */
 
 typedef enum hs_fault_kind {
 	HS_F_ENC_STUCK,
@@ -141,6 +142,9 @@ typedef struct hs_scenario {
 	hs_ecu_kind ecu;
 	char setpoint[512], ecu_args[512], ecu_command[1024];
 	char ecu_plugin[512]; /* kind = plugin: the shared object, relative to the file's folder */
+	char motor_set[HS_SCN_MAX_MOTOR_SETS][2]
+		      [64]; /* motor.KEY=VALUE overrides, applied at run */
+	int n_motor_sets;
 	hs_fault fault[HS_SCN_MAX];
 	int n_faults;
 	hs_event event[HS_SCN_MAX];
@@ -148,6 +152,20 @@ typedef struct hs_scenario {
 	hs_assertion assertion[HS_SCN_MAX];
 	int n_asserts;
 } hs_scenario;
+
+/* Overrides of a scenario, by dotted name, as `hilsim test --set`:
+ *   scenario.KEY, ecu.KEY            a key of [scenario] or [ecu]
+ *   fault.NAME.KEY, event.NAME.KEY,  a key of [fault NAME], [event NAME],
+ *   assert.NAME.KEY                  [assert NAME]
+ *   motor.KEY                        a motor config key, on every axis
+ * Each replaces the file's value (or adds the key) before validation, so
+ * it is checked as strictly as the file. */
+
+/* Parses and validates a scenario file with n_sets overrides "NAME=VALUE"
+ * (NULL, 0: none). Errors in an override name it ("--set NAME=VALUE").
+ * Init time. */
+HS_API hs_status hs_scenario_load_set(const char *path, const char *const *sets, int n_sets,
+				      hs_scenario *out, hs_err *err);
 
 /* Parses and validates a scenario file. Init time. */
 HS_API hs_status hs_scenario_load(const char *path, hs_scenario *out, hs_err *err);

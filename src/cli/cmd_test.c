@@ -20,23 +20,27 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim test [OPTIONS] SCENARIO.ini...\n\n"
-		"Runs each scenario: starts hilsim's plant with the scenario's faults and\n"
-		"events, the ECU it names, in lockstep or real time as it says, then judges\n"
-		"its assertions on the recorded trace. Per scenario, OUT/NAME/ holds\n"
-		"trace.csv, ecu.csv, plot.png (fault windows shaded, limits drawn) and\n"
-		"summary.txt.\n\n"
-		"options:\n"
-		"  -o, --out DIR      output folder (default: a new folder in $TMPDIR or /tmp,\n"
-		"                     printed at the start and the end)\n"
-		"      --junit FILE   JUnit XML for all scenarios (one testcase per assertion)\n"
-		"      --list         the fault, event and assertion kinds with their parameters\n"
-		"      --no-plot      skip the PNG plots\n"
-		"  -q, --quiet        only the verdicts\n"
-		"      --help         this text\n\n"
-		"exit codes: 0 every assertion passed, 1 an assertion failed or a run broke,\n"
-		"2 usage or a malformed scenario (the message names file, line and key)\n");
+	fprintf(
+	    f, "usage: hilsim test [OPTIONS] SCENARIO.ini...\n\n"
+	       "Runs each scenario: starts hilsim's plant with the scenario's faults and\n"
+	       "events, the ECU it names, in lockstep or real time as it says, then judges\n"
+	       "its assertions on the recorded trace. Per scenario, OUT/NAME/ holds\n"
+	       "trace.csv, ecu.csv, plot.png (fault windows shaded, limits drawn) and\n"
+	       "summary.txt.\n\n"
+	       "options:\n"
+	       "  -o, --out DIR      output folder (default: a new folder in $TMPDIR or /tmp,\n"
+	       "                     printed at the start and the end)\n"
+	       "      --junit FILE   JUnit XML for all scenarios (one testcase per assertion)\n"
+	       "      --list         the fault, event and assertion kinds with their parameters\n"
+	       "      --no-plot      skip the PNG plots\n"
+	       "      --set NAME=VALUE  override a key by its dotted name, checked as the file\n"
+	       "                     is: scenario.KEY, ecu.KEY, motor.KEY (every axis),\n"
+	       "                     fault.NAME.KEY, event.NAME.KEY, assert.NAME.KEY (repeatable)\n"
+	       "      --seed N       the same as --set scenario.seed=N\n"
+	       "  -q, --quiet        only the verdicts\n"
+	       "      --help         this text\n\n"
+	       "exit codes: 0 every assertion passed, 1 an assertion failed or a run broke,\n"
+	       "2 usage or a malformed scenario (the message names file, line and key)\n");
 }
 
 typedef struct result {
@@ -362,15 +366,21 @@ static bool mkdir_p(const char *path)
 
 int hs_cmd_test(int argc, char **argv)
 {
-	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP };
+	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP, O_SET, O_SEED };
 	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
 					      {"junit", required_argument, 0, O_JUNIT},
 					      {"list", no_argument, 0, O_LIST},
 					      {"no-plot", no_argument, 0, O_NOPLOT},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
+					      {"set", required_argument, 0, O_SET},
+					      {"seed", required_argument, 0, O_SEED},
 					      {0, 0, 0, 0}};
 	const char *out = NULL, *junit = NULL;
+	const char *sets[32];
+	char seed_set[64];
+	int n_sets = 0;
+	uint64_t u;
 	bool quiet = false, no_plot = false;
 	int c;
 	optind = 1;
@@ -380,6 +390,22 @@ int hs_cmd_test(int argc, char **argv)
 		case O_JUNIT: junit = optarg; break;
 		case O_LIST: hs_scenario_list(stdout); return HS_EXIT_OK;
 		case O_NOPLOT: no_plot = true; break;
+		case O_SET:
+		case O_SEED:
+			if (n_sets == (int)(sizeof sets / sizeof sets[0])) {
+				fprintf(stderr, "hilsim test: at most %zu --set/--seed\n",
+					sizeof sets / sizeof sets[0]);
+				return HS_EXIT_USAGE;
+			}
+			if (c == O_SEED) {
+				if (!hs_opt_u64("test", "--seed", optarg, 0, (uint64_t)1e18, &u))
+					return hs_usage_error("test");
+				snprintf(seed_set, sizeof seed_set, "scenario.seed=%" PRIu64, u);
+				sets[n_sets++] = seed_set;
+			} else {
+				sets[n_sets++] = optarg;
+			}
+			break;
 		case 'q': quiet = true; break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("test");
@@ -411,7 +437,7 @@ int hs_cmd_test(int argc, char **argv)
 	for (int k = optind; k < argc; k++) {
 		hs_scenario s;
 		hs_err err;
-		if (hs_scenario_load(argv[k], &s, &err)) {
+		if (hs_scenario_load_set(argv[k], sets, n_sets, &s, &err)) {
 			fprintf(stderr, "hilsim test: %s\n", err.msg);
 			add(&rep, argv[k], "load", "scenario", false, true, err.msg, 0.0);
 			config_error = true;

@@ -118,6 +118,25 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 	return HS_OK;
 }
 
+hs_status hs_motor_set_key(hs_motor_params *p, const char *key, const char *value, hs_err *err)
+{
+	/* the loader's own rules, as if "[section] key = value" were in a file */
+	size_t n = 0;
+	while (n < N_KEYS && strcmp(keys[n].key, key) != 0)
+		n++;
+	if (n == N_KEYS)
+		return hs_fail(err, HS_ERR_PARSE, "motor.%s: not a motor config key", key);
+	load_ctx c = {.p = p};
+	int line = 0;
+	hs_err e;
+	hs_status st = on_key(&c, keys[n].section, key, value, &line, 0, &e);
+	if (st)
+		return hs_fail(err, st, "motor.%s: %s", key, e.msg);
+	if ((st = hs_motor_params_validate(p, &e)))
+		return hs_fail(err, st, "motor.%s = %s: %s", key, value, e.msg);
+	return HS_OK;
+}
+
 hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_params *out,
 			       hs_err *err)
 {

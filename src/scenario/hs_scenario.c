@@ -680,7 +680,94 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 	return HS_OK;
 }
 
+/* The overrides into the collected keys: replace a key's value, or add
+ * it (line 0: named "--set" in messages by the caller's wording). */
+static hs_status apply_sets(collect *c, hs_scenario *s, const char *const *sets, int n_sets,
+			    const char *path, hs_err *err)
+{
+	for (int k = 0; k < n_sets; k++) {
+		char buf[600];
+		snprintf(buf, sizeof buf, "%s", sets[k]);
+		char *eq = strchr(buf, '=');
+		if (!eq || eq == buf)
+			return hs_fail(err, HS_ERR_PARSE, "%s: --set %s: expected NAME=VALUE", path,
+				       sets[k]);
+		*eq = '\0';
+		const char *value = eq + 1;
+		char *dot = strchr(buf, '.');
+		if (strlen(buf) > 100 || strlen(value) > 500)
+			return hs_fail(err, HS_ERR_PARSE, "%s: --set %s: too long", path, sets[k]);
+		if (!dot)
+			return hs_fail(err, HS_ERR_PARSE,
+				       "%s: --set %s: NAME is scenario.KEY, ecu.KEY, motor.KEY, "
+				       "fault.NAME.KEY, event.NAME.KEY or assert.NAME.KEY",
+				       path, sets[k]);
+		*dot = '\0';
+		char section[64], key[48];
+		const char *rest = dot + 1;
+		if (!strcmp(buf, "motor")) {
+			if (s->n_motor_sets == HS_SCN_MAX_MOTOR_SETS)
+				return hs_fail(err, HS_ERR_PARSE,
+					       "%s: more than %d motor.* overrides", path,
+					       HS_SCN_MAX_MOTOR_SETS);
+			snprintf(s->motor_set[s->n_motor_sets][0], 64, "%s", rest);
+			snprintf(s->motor_set[s->n_motor_sets][1], 64, "%s", value);
+			s->n_motor_sets++;
+			continue;
+		}
+		if (!strcmp(buf, "scenario") || !strcmp(buf, "ecu")) {
+			snprintf(section, sizeof section, "%.16s", buf);
+			snprintf(key, sizeof key, "%.47s", rest);
+		} else if (!strcmp(buf, "fault") || !strcmp(buf, "event") ||
+			   !strcmp(buf, "assert")) {
+			const char *d2 = strrchr(rest, '.');
+			if (!d2 || d2 == rest)
+				return hs_fail(err, HS_ERR_PARSE,
+					       "%s: --set %s: expected %s.NAME.KEY", path, sets[k],
+					       buf);
+			int nl = (int)(d2 - rest) > 48 ? 48 : (int)(d2 - rest);
+			snprintf(section, sizeof section, "%.8s %.*s", buf, nl, rest);
+			snprintf(key, sizeof key, "%.47s", d2 + 1);
+			bool found = false;
+			for (int j = 0; j < c->n; j++)
+				found |= !strcmp(c->kv[j].section, section);
+			if (!found)
+				return hs_fail(err, HS_ERR_PARSE,
+					       "%s: --set %s: no [%s] in this file", path, sets[k],
+					       section);
+		} else {
+			return hs_fail(err, HS_ERR_PARSE,
+				       "%s: --set %s: '%s' is not scenario, ecu, motor, "
+				       "fault, event or assert",
+				       path, sets[k], buf);
+		}
+		int j = 0;
+		while (j < c->n &&
+		       !(!strcmp(c->kv[j].section, section) && !strcmp(c->kv[j].key, key)))
+			j++;
+		if (j < c->n) {
+			snprintf(c->kv[j].value, sizeof c->kv[j].value, "%s", value);
+			continue;
+		}
+		int line = 0, sl = 0;
+		for (int i = 0; i < c->n; i++)
+			if (!strcmp(c->kv[i].section, section))
+				sl = c->kv[i].section_line;
+		hs_err e;
+		hs_status st = on_key(c, section, key, value, &line, sl, &e);
+		if (st)
+			return hs_fail(err, st, "%s: --set %s: %s", path, sets[k], e.msg);
+	}
+	return HS_OK;
+}
+
 hs_status hs_scenario_load(const char *path, hs_scenario *s, hs_err *err)
+{
+	return hs_scenario_load_set(path, NULL, 0, s, err);
+}
+
+hs_status hs_scenario_load_set(const char *path, const char *const *sets, int n_sets,
+			       hs_scenario *s, hs_err *err)
 {
 	memset(s, 0, sizeof *s);
 	snprintf(s->path, sizeof s->path, "%s", path);
@@ -689,6 +776,8 @@ hs_status hs_scenario_load(const char *path, hs_scenario *s, hs_err *err)
 	snprintf(s->dir, sizeof s->dir, "%s", dirname(tmp));
 	collect c = {0};
 	hs_status st = hs_ini_parse_file(path, on_key, &c, err);
+	if (!st && n_sets)
+		st = apply_sets(&c, s, sets, n_sets, path, err);
 	ctx x = {.path = path, .c = &c, .err = err};
 	if (!st && !section_line(&x, "scenario"))
 		st = hs_fail(err, HS_ERR_PARSE, "%s: missing section [scenario]", path);
@@ -731,7 +820,10 @@ hs_status hs_scenario_load(const char *path, hs_scenario *s, hs_err *err)
 	}
 	/* nothing silently ignored: every key must have been read */
 	for (int k = 0; !st && k < c.n; k++)
-		if (!c.kv[k].used)
+		if (!c.kv[k].used && c.kv[k].line == 0) /* added by an override */
+			st = hs_fail(err, HS_ERR_PARSE, "%s: --set: [%s] %s = %s: unknown key",
+				     path, c.kv[k].section, c.kv[k].key, c.kv[k].value);
+		else if (!c.kv[k].used)
 			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s] %s = %s: unknown key", path,
 				     c.kv[k].line, c.kv[k].section, c.kv[k].key, c.kv[k].value);
 	free(c.kv);

@@ -430,7 +430,14 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	hs_status st = HS_OK;
 	for (unsigned k = 0; !st && k < axes; k++) {
 		const char *name = s->axis_motor[k][0] ? s->axis_motor[k] : s->motor;
-		if ((st = hs_motor_load(name, &mp[k], err))) {
+		if (!(st = hs_motor_load(name, &mp[k], err)))
+			for (int j = 0; !st && j < s->n_motor_sets; j++)
+				if ((st = hs_motor_set_key(&mp[k], s->motor_set[j][0],
+							   s->motor_set[j][1], err))) {
+					hs_err e2 = *err;
+					return hs_fail(err, st, "%s: --set %s", s->path, e2.msg);
+				}
+		if (st) {
 			hs_err e2 = *err;
 			if (s->axis_motor[k][0])
 				return hs_fail(err, st, "%s:%d: [scenario] motor_%u = %s: %s",

@@ -84,6 +84,21 @@ sed 's/^kind = reference/kind = builtin/' "$src/examples/scenarios/forced-overru
 check "kind = builtin in real time is refused (exit 2)" test $? = 2
 check "saying why" grep -q "builtin runs in lockstep only" "$tmp/bi-rt.err"
 
+# --set NAME=VALUE and --seed: overrides by dotted name, checked as strictly as the file
+"$hs" test -q --no-plot -o "$tmp/set" --set fault.stuck.at_s=0.6 "$src/examples/scenarios/encoder-stuck.ini" >/dev/null
+check "--set fault.stuck.at_s=0.6 passes" test $? = 0
+check "and moved the fault" grep -q "fault stuck (encoder_stuck) on axis 0 at 0.6 s" "$tmp/set/encoder-stuck/summary.txt"
+"$hs" test -q --no-plot -o "$tmp/set" --set scenario.bogus=1 "$src/examples/scenarios/encoder-stuck.ini" >/dev/null 2>"$tmp/set.err"
+check "--set of an unknown key exits 2" test $? = 2
+check "naming it" grep -q -- "--set: \[scenario\] bogus = 1: unknown key" "$tmp/set.err"
+"$hs" test -q --no-plot -o "$tmp/set" --set motor.R_ohm=-1 "$src/examples/scenarios/encoder-stuck.ini" >/dev/null 2>"$tmp/set.err"
+check "--set motor.R_ohm=-1 exits 2 naming the override" grep -q -- "--set motor.R_ohm: R_ohm = -1" "$tmp/set.err"
+"$hs" test -q --no-plot -o "$tmp/set" --set motor.R_ohm=2.7 "$src/examples/scenarios/step-load.ini" >/dev/null
+check "a motor tolerance (--set motor.R_ohm=2.7) runs" test $? = 0
+check "and changes the run" sh -c "! cmp -s '$tmp/set/step-load/trace.csv' '$tmp/ex/step-load/trace.csv'"
+"$hs" test -q --no-plot -o "$tmp/seed" --seed 99 "$src/examples/scenarios/packet-loss.ini" >/dev/null
+check "--seed 99 is scenario.seed = 99" grep -q "seed 99$" "$tmp/seed/packet-loss/summary.txt"
+
 # seeds: packet-loss twice with its seed, once with another
 sed 's/^seed = .*/seed = 99/' "$src/examples/scenarios/packet-loss.ini" >"$tmp/pl99.ini"
 sed -i 's/^name = .*/name = packet-loss-99/' "$tmp/pl99.ini"
