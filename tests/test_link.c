@@ -17,12 +17,12 @@
 #include "hilsim/record.h"
 #include "hs_test.h"
 
-static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, uint64_t max_steps,
-		      unsigned *port)
+/* A session on spec with cfg c (the link made here). */
+static hs_hil *server_with(const char *spec, const char *allow, const hs_hil_cfg *c, unsigned *port)
 {
 	hs_err e;
 	hs_link_spec s;
-	hs_link_cfg lc = {.n_axes = 1};
+	hs_link_cfg lc = {.n_axes = c->n_axes};
 	hs_transport *t;
 	hs_link *l;
 	if (hs_link_spec_parse(spec, true, &s, &e) ||
@@ -31,16 +31,40 @@ static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, ui
 		fail_msg("%s", e.msg);
 	if (port)
 		*port = hs_transport_local_port(t);
+	hs_hil *h;
+	if (hs_hil_new(c, l, &h, &e))
+		fail_msg("%s", e.msg);
+	return h;
+}
+
+/* The re30-48v session most tests use. */
+static hs_hil_cfg test_cfg(uint32_t watchdog, uint64_t max_steps)
+{
 	hs_hil_cfg c;
 	hs_hil_cfg_defaults(&c);
 	c.motor = test_preset("re30-48v");
 	c.watchdog_periods = watchdog;
 	c.trace_every = 0;
 	c.max_steps = max_steps;
-	hs_hil *h;
-	if (hs_hil_new(&c, l, &h, &e))
-		fail_msg("%s", e.msg);
-	return h;
+	return c;
+}
+
+static hs_hil *server(const char *spec, const char *allow, uint32_t watchdog, uint64_t max_steps,
+		      unsigned *port)
+{
+	hs_hil_cfg c = test_cfg(watchdog, max_steps);
+	return server_with(spec, allow, &c, port);
+}
+
+/* A pty pair, the master side raw and non-blocking. */
+static void raw_pty(int *master, int *slave, char *name)
+{
+	assert_int_equal(openpty(master, slave, name, NULL, NULL), 0);
+	struct termios tio;
+	tcgetattr(*master, &tio);
+	cfmakeraw(&tio);
+	tcsetattr(*master, TCSANOW, &tio);
+	fcntl(*master, F_SETFL, fcntl(*master, F_GETFL) | O_NONBLOCK);
 }
 
 /* One free-run cycle, driven by hand. */
@@ -473,12 +497,7 @@ static void test_serial_short_writes_keep_the_frame_tail(void **state)
 	(void)state;
 	int master, slave;
 	char name[128];
-	assert_int_equal(openpty(&master, &slave, name, NULL, NULL), 0);
-	struct termios tio;
-	tcgetattr(master, &tio);
-	cfmakeraw(&tio);
-	tcsetattr(master, TCSANOW, &tio);
-	fcntl(master, F_SETFL, fcntl(master, F_GETFL) | O_NONBLOCK);
+	raw_pty(&master, &slave, name);
 	hs_link_spec spec;
 	hs_transport *t;
 	hs_err e;
@@ -904,23 +923,9 @@ static void test_replies_show_clamps_safe_state_and_timeouts(void **state)
 {
 	(void)state;
 	unsigned port;
-	hs_err e;
-	hs_link_spec sp;
-	hs_link_cfg lc = {.n_axes = 1};
-	hs_transport *t;
-	hs_link *l;
-	assert_int_equal(hs_link_spec_parse("udp:127.0.0.1:0", true, &sp, &e), HS_OK);
-	assert_int_equal(hs_transport_open_server(&sp, &t, &e), HS_OK);
-	assert_int_equal(hs_link_new(t, &lc, &l, &e), HS_OK);
-	port = hs_transport_local_port(t);
-	hs_hil_cfg c;
-	hs_hil_cfg_defaults(&c);
-	c.motor = test_preset("re30-48v");
-	c.trace_every = 0;
-	c.watchdog_periods = 3;
+	hs_hil_cfg c = test_cfg(3, 0);
 	c.reply_on_command = true;
-	hs_hil *h;
-	assert_int_equal(hs_hil_new(&c, l, &h, &e), HS_OK);
+	hs_hil *h = server_with("udp:127.0.0.1:0", NULL, &c, &port);
 	int fd = udp_client("127.0.0.1");
 	uint8_t b[128];
 	hs_reply rep;
@@ -1075,11 +1080,7 @@ static void test_empty_serial_frames_are_counted(void **state)
 	(void)state;
 	int master, slave;
 	char name[128];
-	assert_int_equal(openpty(&master, &slave, name, NULL, NULL), 0);
-	struct termios tio;
-	tcgetattr(master, &tio);
-	cfmakeraw(&tio);
-	tcsetattr(master, TCSANOW, &tio);
+	raw_pty(&master, &slave, name);
 	char spec[160];
 	snprintf(spec, sizeof spec, "serial:%s:921600", name);
 	hs_hil *h = server(spec, NULL, 0, 0, NULL);
@@ -1106,23 +1107,11 @@ static void test_empty_serial_frames_are_counted(void **state)
 static void test_a_silent_owner_is_released_after_watchdog_and_holdoff(void **state)
 {
 	(void)state;
-	hs_err e;
-	hs_link_spec sp;
-	hs_link_cfg lc = {.n_axes = 1};
-	hs_transport *t;
-	hs_link *l;
-	assert_int_equal(hs_link_spec_parse("udp:127.0.0.1:0", true, &sp, &e), HS_OK);
-	assert_int_equal(hs_transport_open_server(&sp, &t, &e), HS_OK);
-	assert_int_equal(hs_link_new(t, &lc, &l, &e), HS_OK);
-	unsigned port = hs_transport_local_port(t);
-	hs_hil_cfg c;
-	hs_hil_cfg_defaults(&c);
-	c.motor = test_preset("re30-48v");
-	c.trace_every = 0;
-	c.watchdog_periods = 3;
+	unsigned port;
+	hs_hil_cfg c = test_cfg(3, 0);
 	c.owner_holdoff_periods = 2;
-	hs_hil *h;
-	assert_int_equal(hs_hil_new(&c, l, &h, &e), HS_OK);
+	hs_hil *h = server_with("udp:127.0.0.1:0", NULL, &c, &port);
+	hs_link *l = hs_hil_link(h);
 	int a = udp_client("127.0.0.1"), bsock = udp_client("127.0.0.1");
 	uint8_t b[128];
 	send_to(a, port, b, command(b, 1, 1, 0.5f));
