@@ -441,7 +441,8 @@ static void test_message_faults_loss_delay_corruption_repetition_order(void **st
 	sendto(fd, b, n, 0, (struct sockaddr *)&a, sizeof a);
 	usleep(5000);
 	hs_command got;
-	assert_true(hs_link_recv_one(l, &got)); /* now the link knows its peer */
+	unsigned budget = 8;
+	assert_true(hs_link_recv(l, &got, &budget)); /* now the link knows its peer */
 
 	hs_plant *pl;
 	hs_faults *f = faults_of(

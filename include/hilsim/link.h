@@ -96,10 +96,6 @@ HS_API void hs_link_counts_reset(hs_link *l);
  * valid or not, takes one from *frames_left. RT-safe. */
 HS_API bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left);
 
-/* hs_link_recv without a budget: reads until a valid command or nothing
- * waits. For tests and tools, not for the cycle (a flood would keep it
- * reading). RT-safe otherwise. */
-HS_API bool hs_link_recv_one(hs_link *l, hs_command *cmd);
 
 /* Waits up to timeout_ms for the transport to become readable (poll(2)).
  * Not for the real-time thread; lockstep uses it. */

@@ -368,13 +368,6 @@ bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left)
 	return false;
 }
 
-bool hs_link_recv_one(hs_link *l, hs_command *cmd)
-{
-	for (int r; (r = take_frame(l, cmd)) >= 0;)
-		if (r == 1)
-			return true;
-	return false;
-}
 
 bool hs_link_wait(hs_link *l, int timeout_ms)
 {
