@@ -96,7 +96,6 @@ HS_API void hs_link_counts_reset(hs_link *l);
  * valid or not, takes one from *frames_left. RT-safe. */
 HS_API bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left);
 
-
 /* Waits up to timeout_ms for the transport to become readable (poll(2)).
  * Not for the real-time thread; lockstep uses it. */
 HS_API bool hs_link_wait(hs_link *l, int timeout_ms);

@@ -368,7 +368,6 @@ bool hs_link_recv(hs_link *l, hs_command *cmd, unsigned *frames_left)
 	return false;
 }
 
-
 bool hs_link_wait(hs_link *l, int timeout_ms)
 {
 	struct pollfd p = {.fd = hs_transport_fd(l->t), .events = POLLIN};
