@@ -84,10 +84,10 @@ static void usage(FILE *f)
 
 typedef struct ecu_opts {
 	const char *link, *setpoint, *setpoint_file, *log, *reply_log;
-	double period_s, duration_s, kp, ki, kd, lpf_hz, stall_ms, current_limit_A;
-	unsigned cpr, bits, axes;
+	double period_s, duration_s;
+	hs_ctl_cfg ctl; /* the controller flags (hs_ctl_set_flag), period_s set after parsing */
 	bool cpr_given, bits_given, axes_given, bipolar_given, no_hello;
-	bool bipolar, lockstep, quiet;
+	bool lockstep, quiet;
 	int timeout_ms, priority;
 } ecu_opts;
 
@@ -162,17 +162,13 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			.setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
 			.period_s = d.period_s,
 			.duration_s = -1,
-			.kp = d.kp,
-			.ki = d.ki,
-			.kd = d.kd,
-			.lpf_hz = d.lpf_hz,
-			.cpr = d.cpr,
-			.axes = d.axes,
-			.bits = d.counter_bits,
+			.ctl = d,
 			.timeout_ms = 1000};
+	hs_err err;
 	double v;
 	int c;
-	while ((c = getopt_long(argc, argv, "l:i:s:T:p:q", longs, NULL)) != -1) {
+	int li = -1;
+	while ((c = getopt_long(argc, argv, "l:i:s:T:p:q", longs, &li)) != -1) {
 		switch (c) {
 		case 'l': o->link = optarg; break;
 		case 'i':
@@ -186,60 +182,36 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			if (!num("--duration", optarg, 0, 1e7, &o->duration_s))
 				return -1;
 			break;
-		case O_KP:
-			if (!num("--kp", optarg, 0, 1e6, &o->kp))
-				return -1;
-			break;
-		case O_KI:
-			if (!num("--ki", optarg, 0, 1e6, &o->ki))
-				return -1;
-			break;
-		case O_KD:
-			if (!num("--kd", optarg, 0, 1e6, &o->kd))
-				return -1;
-			break;
-		case O_LPF:
-			if (!num("--lpf-hz", optarg, 0.1, 1e6, &o->lpf_hz))
-				return -1;
-			break;
 		case O_AXES:
 			if (!num("--axes", optarg, 1, HS_PROTO_MAX_AXES, &v) || v != floor(v)) {
 				fprintf(stderr, "hilsim-ecu: --axes '%s': a whole number 1..%u\n",
 					optarg, HS_PROTO_MAX_AXES);
 				return -1;
 			}
-			o->axes = (unsigned)v;
+			o->ctl.axes = (unsigned)v;
 			o->axes_given = true;
 			break;
+		case O_KP:
+		case O_KI:
+		case O_KD:
+		case O_LPF:
+		case O_STALL:
+		case O_ILIM:
 		case O_CPR:
-			if (!num("--cpr", optarg, 4, 4e9, &v))
-				return -1;
-			o->cpr = (unsigned)v;
-			o->cpr_given = true;
-			break;
 		case O_BITS:
-			if (!num("--counter-bits", optarg, 16, 64, &v) ||
-			    (v != 16 && v != 32 && v != 64)) {
-				fprintf(stderr,
-					"hilsim-ecu: --counter-bits must be 16, 32 or 64\n");
+		case O_BIP: {
+			char flag[32];
+			snprintf(flag, sizeof flag, "--%s", longs[li].name);
+			if (hs_ctl_set_flag(&o->ctl, flag, c == O_BIP ? NULL : optarg, &err)) {
+				fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
 				return -1;
 			}
-			o->bits = (unsigned)v;
-			o->bits_given = true;
+			o->cpr_given |= c == O_CPR;
+			o->bits_given |= c == O_BITS;
+			o->bipolar_given |= c == O_BIP;
 			break;
-		case O_BIP:
-			o->bipolar = true;
-			o->bipolar_given = true;
-			break;
+		}
 		case O_NOHELLO: o->no_hello = true; break;
-		case O_STALL:
-			if (!num("--stall-ms", optarg, 0, 1e7, &o->stall_ms))
-				return -1;
-			break;
-		case O_ILIM:
-			if (!num("--current-limit", optarg, 0, 1e6, &o->current_limit_A))
-				return -1;
-			break;
 		case O_LOCK: o->lockstep = true; break;
 		case O_TMO:
 			if (!num("--timeout-ms", optarg, 1, 1e7, &v))
@@ -275,7 +247,8 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 		fprintf(stderr,
 			"hilsim-ecu: warning: %s; going on with --cpr %u, --counter-bits %u, %u "
 			"axis%s\n",
-			err.msg, o->cpr, o->bits, o->axes, o->axes > 1 ? "es" : "");
+			err.msg, o->ctl.cpr, o->ctl.counter_bits, o->ctl.axes,
+			o->ctl.axes > 1 ? "es" : "");
 		return;
 	}
 	const hs_info_axis *a = &info.axis[0];
@@ -289,23 +262,25 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 				" %u given, hilsim says %u: using %u\n",                           \
 				(unsigned)field, (unsigned)(from), (unsigned)field);               \
 	} while (0)
-	TAKE(o->cpr_given, o->cpr, a->cpr, "--cpr");
-	TAKE(o->bits_given, o->bits, a->counter_bits, "--counter-bits");
-	TAKE(o->axes_given, o->axes, info.n_axes, "--axes");
-	TAKE(o->bipolar_given, o->bipolar, a->duty_mode == 1, "--bipolar");
+	hs_ctl_cfg *cc = &o->ctl;
+	TAKE(o->cpr_given, cc->cpr, a->cpr, "--cpr");
+	TAKE(o->bits_given, cc->counter_bits, a->counter_bits, "--counter-bits");
+	TAKE(o->axes_given, cc->axes, info.n_axes, "--axes");
+	TAKE(o->bipolar_given, cc->bipolar, a->duty_mode == 1, "--bipolar");
 #undef TAKE
 	for (unsigned k = 1; k < info.n_axes; k++)
 		if (info.axis[k].cpr != a->cpr && !o->cpr_given)
 			fprintf(stderr,
 				"hilsim-ecu: warning: axis %u has %u counts, axis 0 %u: all "
 				"are read at %u\n",
-				k, info.axis[k].cpr, a->cpr, o->cpr);
+				k, info.axis[k].cpr, a->cpr, o->ctl.cpr);
 	if (!o->quiet)
 		fprintf(stderr,
 			"hilsim-ecu: session %08x: %u axis%s, dt %.0f us, %u counts, %u-bit "
 			"counter, %s\n",
-			info.session_id, o->axes, o->axes > 1 ? "es" : "", (double)info.dt_ns / 1e3,
-			o->cpr, o->bits, o->bipolar ? "bipolar" : "unipolar");
+			info.session_id, o->ctl.axes, o->ctl.axes > 1 ? "es" : "",
+			(double)info.dt_ns / 1e3, o->ctl.cpr, o->ctl.counter_bits,
+			o->ctl.bipolar ? "bipolar" : "unipolar");
 }
 
 static void hex_line(FILE *f, const uint8_t *p, size_t n)
@@ -371,18 +346,8 @@ int main(int argc, char **argv)
 	}
 
 	hs_ctl ctl;
-	hs_ctl_cfg cc = {.kp = o.kp,
-			 .ki = o.ki,
-			 .kd = o.kd,
-			 .lpf_hz = o.lpf_hz,
-			 .period_s = o.period_s,
-			 .stall_ms = o.stall_ms,
-			 .current_limit_A = o.current_limit_A,
-			 .cpr = o.cpr,
-			 .counter_bits = o.bits,
-			 .axes = o.axes,
-			 .bipolar = o.bipolar};
-	if (hs_ctl_init(&ctl, &cc, &err)) {
+	o.ctl.period_s = o.period_s;
+	if (hs_ctl_init(&ctl, &o.ctl, &err)) {
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
 		return 2;
 	}
@@ -401,7 +366,7 @@ int main(int argc, char **argv)
 		if (o.lockstep) {
 			/* the command for this step went out last iteration (or now, k = 0) */
 			if (k == 0)
-				hs_ecu_send(ecu, duty, o.axes, 1, NULL);
+				hs_ecu_send(ecu, duty, o.ctl.axes, 1, NULL);
 			hs_status rs = hs_ecu_recv(ecu, &r, o.timeout_ms, &err);
 			if (rs == HS_ERR_PROTO) {
 				fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
@@ -450,14 +415,14 @@ int main(int argc, char **argv)
 		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
 		double sp_rad_s = sp_rpm * HS_TWO_PI / 60.0;
 		uint32_t latched = hs_ctl_compute(&ctl, sp_rad_s, k == n_cycles, duty);
-		for (unsigned a = 0; a < o.axes && !o.quiet; a++)
+		for (unsigned a = 0; a < o.ctl.axes && !o.quiet; a++)
 			if (latched & (1u << a))
 				fprintf(
 				    stderr,
 				    "hilsim-ecu: t = %.3f s: axis %u: encoder stalled for %.0f ms: "
 				    "fault latched, duty 0\n",
 				    t, a, ctl.ax[a].still_s * 1e3);
-		hs_ecu_send(ecu, duty, o.axes, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
+		hs_ecu_send(ecu, duty, o.ctl.axes, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
 		if (log)
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,
 				ctl.have_prev ? (double)ctl.prev_sim_ns * 1e-9 : -1.0, sp_rpm,

@@ -66,10 +66,15 @@ typedef struct hs_ctl {
  * current limit. */
 HS_API void hs_ctl_cfg_defaults(hs_ctl_cfg *cfg);
 
-/* Reads hilsim-ecu's controller flags from a space-separated string (a
- * scenario's [ecu] args): --kp, --ki, --kd, --lpf-hz, --stall-ms,
- * --current-limit, --cpr, --counter-bits, --bipolar. Anything else is
- * HS_ERR_INVALID naming the word. Not RT (init time). */
+/* One controller flag, as hilsim-ecu takes it: --kp, --ki, --kd (0..1e6),
+ * --lpf-hz (0.1..1e6), --stall-ms (0..1e7), --current-limit (0..1e6),
+ * --cpr (a whole number 4..4e9), --counter-bits (16, 32 or 64), --bipolar
+ * (value NULL). HS_ERR_PARSE if flag is none of these, HS_ERR_INVALID for
+ * a bad value; err names the flag and the value. Not RT (init time). */
+HS_API hs_status hs_ctl_set_flag(hs_ctl_cfg *cfg, const char *flag, const char *value, hs_err *err);
+
+/* The same flags from a space-separated string (a scenario's [ecu] args);
+ * anything else is HS_ERR_INVALID naming the word. */
 HS_API hs_status hs_ctl_parse_args(const char *args, hs_ctl_cfg *cfg, hs_err *err);
 
 /* Checks cfg and makes c ready. HS_ERR_INVALID names the bad field. */

@@ -65,6 +65,11 @@ HS_API hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err 
 HS_API hs_status hs_link_check_exposure(const hs_link_spec *spec, const hs_link_cfg *cfg,
 					bool *exposed, hs_err *err);
 
+/* The lowest serial baud that carries one reply every period_s: the
+ * reply's bytes, COBS's overhead and the delimiter, at 10 bits a byte
+ * (8N1). Any thread. */
+HS_API double hs_link_min_baud(unsigned n_axes, bool telemetry, double period_s);
+
 /* Takes ownership of t. Init time. */
 HS_API hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs_err *err);
 HS_API void hs_link_free(hs_link *l);

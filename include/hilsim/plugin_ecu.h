@@ -21,6 +21,13 @@ typedef struct hs_plugin_ecu hs_plugin_ecu; /* opaque */
 HS_API hs_status hs_plugin_ecu_open(const char *path, const hs_info *info, const char *args,
 				    double period_s, uint64_t n_steps, hs_plugin_ecu **out,
 				    hs_err *err);
+/* An ECU already in this program, with the same ABI: api's step and fini
+ * run on state (ready, owned by the caller; init is not called; fini, if
+ * set, is at close). The sequencing, the f32 duties and the count of bad
+ * ones are the same as for a loaded plugin. */
+HS_API hs_status hs_plugin_ecu_from(const hs_ecu_plugin *api, void *state, unsigned n_axes,
+				    double period_s, uint64_t n_steps, hs_plugin_ecu **out,
+				    hs_err *err);
 HS_API void hs_plugin_ecu_close(hs_plugin_ecu *p);
 HS_API hs_cmd_source hs_plugin_ecu_source(hs_plugin_ecu *p);
 HS_API hs_reply_sink hs_plugin_ecu_sink(hs_plugin_ecu *p);

@@ -1,6 +1,7 @@
 /* The reference ECU in process: the control law of hilsim/ctl.h, the
- * setpoint profile and hilsim-ecu's lockstep sequence, as a command source
- * and a reply sink for the HIL session. A scenario with [ecu] kind =
+ * setpoint profile and hilsim-ecu's lockstep sequence, as an ECU of the
+ * plugin ABI (hilsim/ecu_plugin.h) that runs through hs_plugin_ecu_from(),
+ * the same mechanism as a loaded plugin. A scenario with [ecu] kind =
  * builtin runs plant and ECU in one loop, no sockets, and gives the same
  * bytes as hilsim-ecu over lockstep UDP: command 0 is duty 0, command
  * j >= 1 is the law's answer at t = (j-1) dt to the reply to command j-1
@@ -13,6 +14,7 @@
 #include <stdio.h>
 
 #include "hilsim/ctl.h"
+#include "hilsim/ecu_plugin.h"
 #include "hilsim/hil.h"
 #include "hilsim/profile.h"
 
@@ -29,13 +31,12 @@ typedef struct hs_refecu_cfg {
 
 typedef struct hs_refecu hs_refecu; /* opaque */
 
-/* Init time. The source and sink borrow e: it must outlive the session. */
+/* Init time. e is the state of hs_refecu_plugin(): hand both to
+ * hs_plugin_ecu_from(), which borrows e (it must outlive that). */
 HS_API hs_status hs_refecu_new(const hs_refecu_cfg *cfg, hs_refecu **out, hs_err *err);
 HS_API void hs_refecu_free(hs_refecu *e);
-HS_API hs_cmd_source hs_refecu_source(hs_refecu *e);
-HS_API hs_reply_sink hs_refecu_sink(hs_refecu *e);
-/* Replies taken and periods with none (dropped or corrupted on the way). */
-HS_API void hs_refecu_counts(const hs_refecu *e, uint64_t *replies, uint64_t *missed);
+/* The reference ECU's step, as an ECU plugin table (static storage). */
+HS_API const hs_ecu_plugin *hs_refecu_plugin(void);
 
 #ifdef __cplusplus
 }

@@ -12,6 +12,7 @@
 #include <limits.h>
 #include <unistd.h>
 
+#include "../util/hs_clock.h"
 #include "cli.h"
 #include "hilsim/scenario.h"
 
@@ -61,9 +62,7 @@ int hs_usage_error(const char *cmd)
 
 double hs_now_s(void)
 {
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+	return hs_mono_s();
 }
 
 double hs_cli_ecu_offset(const char *path, double *end_s)

@@ -13,7 +13,6 @@
 
 #include "cli.h"
 #include "cli_rt.h"
-#include "hilsim/cobs.h"
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
 #include "hilsim/record.h"
@@ -420,11 +419,8 @@ int hs_cmd_run(int argc, char **argv)
 		return HS_EXIT_USAGE;
 	}
 	if (spec.kind == HS_TRANSPORT_SERIAL && !o.lockstep) {
-		/* every period one reply: COBS adds a byte per 254 and the
-		 * delimiter; 8N1 puts 10 bits on the line per byte */
 		size_t frame = hs_proto_reply_size(o.hil.n_axes, o.hil.telemetry);
-		double bytes = (double)(HS_COBS_MAX(frame) + 1);
-		double need = bytes * 10.0 / o.hil.dt_s;
+		double need = hs_link_min_baud(o.hil.n_axes, o.hil.telemetry, o.hil.dt_s);
 		if ((double)spec.baud < need) {
 			fprintf(stderr,
 				"hilsim %s: --link %s: %u baud is too slow: a %zu-byte reply every "

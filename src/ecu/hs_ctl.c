@@ -18,6 +18,49 @@ void hs_ctl_cfg_defaults(hs_ctl_cfg *cfg)
 			    .axes = 1};
 }
 
+hs_status hs_ctl_set_flag(hs_ctl_cfg *cfg, const char *flag, const char *value, hs_err *err)
+{
+	if (strcmp(flag, "--bipolar") == 0) {
+		cfg->bipolar = true;
+		return HS_OK;
+	}
+	static const struct {
+		const char *name;
+		double lo, hi;
+		bool whole;
+	} flags[] = {{"--kp", 0, 1e6, false},       {"--ki", 0, 1e6, false},
+		     {"--kd", 0, 1e6, false},       {"--lpf-hz", 0.1, 1e6, false},
+		     {"--stall-ms", 0, 1e7, false}, {"--current-limit", 0, 1e6, false},
+		     {"--cpr", 4, 4e9, true},       {"--counter-bits", 16, 64, true}};
+	size_t k = 0;
+	while (k < sizeof flags / sizeof flags[0] && strcmp(flag, flags[k].name))
+		k++;
+	if (k == sizeof flags / sizeof flags[0])
+		return hs_fail(err, HS_ERR_PARSE,
+			       "'%s' is not a controller flag (--kp, --ki, --kd, --lpf-hz, "
+			       "--stall-ms, --current-limit, --cpr, --counter-bits, --bipolar)",
+			       flag);
+	char *end;
+	double x = value ? strtod(value, &end) : 0.0;
+	if (!value || end == value || *end || !isfinite(x) || x < flags[k].lo || x > flags[k].hi ||
+	    (flags[k].whole && x != floor(x)) || (k == 7 && x != 16 && x != 32 && x != 64))
+		return k == 7 ? hs_fail(err, HS_ERR_INVALID, "%s '%s': must be 16, 32 or 64", flag,
+					value ? value : "")
+			      : hs_fail(err, HS_ERR_INVALID, "%s '%s': must be %s in [%g, %g]",
+					flag, value ? value : "",
+					flags[k].whole ? "a whole number" : "a number", flags[k].lo,
+					flags[k].hi);
+	double *d[] = {&cfg->kp,     &cfg->ki,       &cfg->kd,
+		       &cfg->lpf_hz, &cfg->stall_ms, &cfg->current_limit_A};
+	if (k < 6)
+		*d[k] = x;
+	else if (k == 6)
+		cfg->cpr = (unsigned)x;
+	else
+		cfg->counter_bits = (unsigned)x;
+	return HS_OK;
+}
+
 hs_status hs_ctl_parse_args(const char *args, hs_ctl_cfg *cfg, hs_err *err)
 {
 	char buf[512];
@@ -27,37 +70,10 @@ hs_status hs_ctl_parse_args(const char *args, hs_ctl_cfg *cfg, hs_err *err)
 			       sizeof buf - 1);
 	memcpy(buf, args, n + 1);
 	for (char *save, *w = strtok_r(buf, " ", &save); w; w = strtok_r(NULL, " ", &save)) {
-		if (strcmp(w, "--bipolar") == 0) {
-			cfg->bipolar = true;
-			continue;
-		}
-		static const char *const names[] = {"--kp",     "--ki",          "--kd",
-						    "--lpf-hz", "--stall-ms",    "--current-limit",
-						    "--cpr",    "--counter-bits"};
-		size_t k = 0;
-		while (k < sizeof names / sizeof names[0] && strcmp(w, names[k]))
-			k++;
-		if (k == sizeof names / sizeof names[0])
-			return hs_fail(
-			    err, HS_ERR_INVALID,
-			    "ECU args: '%s' is not a controller flag (--kp, --ki, --kd, "
-			    "--lpf-hz, --stall-ms, --current-limit, --cpr, --counter-bits, "
-			    "--bipolar)",
-			    w);
-		char *v = strtok_r(NULL, " ", &save), *end;
-		double x = v ? strtod(v, &end) : 0.0;
-		if (!v || end == v || *end || !isfinite(x) || x < 0)
-			return hs_fail(err, HS_ERR_INVALID, "ECU args: %s needs a number >= 0", w);
-		switch (k) {
-		case 0: cfg->kp = x; break;
-		case 1: cfg->ki = x; break;
-		case 2: cfg->kd = x; break;
-		case 3: cfg->lpf_hz = x; break;
-		case 4: cfg->stall_ms = x; break;
-		case 5: cfg->current_limit_A = x; break;
-		case 6: cfg->cpr = (unsigned)x; break;
-		case 7: cfg->counter_bits = (unsigned)x; break;
-		}
+		const char *v = strcmp(w, "--bipolar") ? strtok_r(NULL, " ", &save) : NULL;
+		hs_err e;
+		if (hs_ctl_set_flag(cfg, w, v, &e))
+			return hs_fail(err, HS_ERR_INVALID, "ECU args: %s", e.msg);
 	}
 	return HS_OK;
 }

@@ -4,6 +4,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "../util/hs_clock.h"
 #include "hilsim/ecu.h"
 
 struct hs_ecu {
@@ -48,19 +49,12 @@ void hs_ecu_close(hs_ecu *e)
 	free(e);
 }
 
-static uint64_t mono_ns(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-}
-
 hs_status hs_ecu_send(hs_ecu *e, const double *duty, unsigned n_axes, uint64_t time_ns,
 		      uint32_t *seq)
 {
 	if (n_axes < 1 || n_axes > HS_PROTO_MAX_AXES)
 		return HS_ERR_INVALID;
-	hs_command m = {.h = {.seq = e->seq, .time_ns = time_ns ? time_ns : mono_ns()},
+	hs_command m = {.h = {.seq = e->seq, .time_ns = time_ns ? time_ns : (uint64_t)hs_mono_ns()},
 			.n_axes = (uint8_t)n_axes};
 	for (unsigned k = 0; k < n_axes; k++)
 		m.duty[k] = (float)duty[k];
@@ -103,7 +97,8 @@ static hs_status refused(hs_ecu *e, const hs_error_msg *em, hs_err *err)
  * out by the matching decoder; frames of other types are skipped. */
 static hs_status recv_type(hs_ecu *e, uint8_t want, void *out, int timeout_ms, hs_err *err)
 {
-	uint64_t until = mono_ns() + (uint64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000000u;
+	uint64_t until =
+	    (uint64_t)hs_mono_ns() + (uint64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000000u;
 	for (;;) {
 		bool bad = false;
 		ssize_t n = hs_transport_recv(e->t, e->rx, sizeof e->rx, NULL, &bad);
@@ -141,7 +136,7 @@ static hs_status recv_type(hs_ecu *e, uint8_t want, void *out, int timeout_ms, h
 			e->c.rejected[r]++;
 			continue;
 		}
-		uint64_t now = mono_ns();
+		uint64_t now = (uint64_t)hs_mono_ns();
 		if (now >= until)
 			return HS_ERR_TIMEOUT;
 		struct pollfd p = {.fd = hs_transport_fd(e->t), .events = POLLIN};
@@ -157,7 +152,7 @@ hs_status hs_ecu_recv(hs_ecu *e, hs_reply *out, int timeout_ms, hs_err *err)
 
 static hs_status send_control(hs_ecu *e, uint8_t type)
 {
-	hs_msg_header h = {.seq = e->seq++, .time_ns = mono_ns()};
+	hs_msg_header h = {.seq = e->seq++, .time_ns = (uint64_t)hs_mono_ns()};
 	size_t len = hs_proto_encode_control(&h, type, e->tx, sizeof e->tx);
 	if (!len || !hs_transport_send(e->t, e->tx, len, NULL)) {
 		e->c.send_failed++;

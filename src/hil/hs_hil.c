@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "../rt/hs_ring.h"
+#include "../util/hs_clock.h"
 #include "hilsim/crc32.h"
 #include "hilsim/hil.h"
 #include "hilsim/profile.h"
@@ -73,13 +74,6 @@ struct hs_hil {
 
 /* ---- sources and sinks ---- */
 
-static int64_t mono_ns(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
 static bool link_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
 {
 	(void)cycle;
@@ -88,7 +82,7 @@ static bool link_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_c
 		return false;
 	out->seq = c.h.seq;
 	out->n_axes = c.n_axes;
-	out->t_ns = mono_ns();
+	out->t_ns = hs_mono_ns();
 	for (unsigned k = 0; k < c.n_axes; k++)
 		out->duty[k] = c.duty[k];
 	return true;
@@ -580,7 +574,7 @@ static bool hil_step(void *user, const hs_cycle *c)
 	bool got = take_frames(h, c->n, &cmd);
 	cycle_core(h, c->n, got ? &cmd : NULL);
 	if (h->has_sink)
-		build_reply(h, &h->pending, (uint64_t)mono_ns());
+		build_reply(h, &h->pending, (uint64_t)hs_mono_ns());
 	return !session_over(h);
 }
 
@@ -641,7 +635,7 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 	h->lockstep = true;
 	if (h->link)
 		hs_link_set_policy(h->link, HS_POLICY_LOCKSTEP);
-	const int64_t t0 = mono_ns();
+	const int64_t t0 = hs_mono_ns();
 	int64_t last_ns = t0;
 	hs_status st = HS_OK;
 	while (!session_over(h)) {
@@ -654,10 +648,10 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 			 * command read with the RESET is for the new session */
 			session_reset(h, 0);
 			hs_link_answer_reset(h->link, true);
-			last_ns = mono_ns();
+			last_ns = hs_mono_ns();
 		}
 		if (!got) {
-			int64_t now = mono_ns();
+			int64_t now = hs_mono_ns();
 			if (!h->armed && start_timeout_ms > 0 &&
 			    now - t0 > (int64_t)start_timeout_ms * 1000000) {
 				st = HS_ERR_TIMEOUT;
@@ -670,7 +664,7 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 				h->src.wait(h->src.ctx, 50);
 			continue;
 		}
-		last_ns = mono_ns();
+		last_ns = hs_mono_ns();
 		uint64_t n = hs_plant_steps(h->plant);
 		record(h, &cmd, n);
 		cycle_core(h, n, &cmd);

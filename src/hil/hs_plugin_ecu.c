@@ -41,23 +41,38 @@ hs_status hs_plugin_ecu_open(const char *path, const hs_info *info, const char *
 		    path, api->abi_version, HS_ECU_PLUGIN_ABI);
 	else if (!api->init || !api->step)
 		st = hs_fail(err, HS_ERR_INVALID, "plugin %s: init and step are required", path);
-	hs_plugin_ecu *p = NULL;
-	if (!st && !(p = calloc(1, sizeof *p)))
-		st = hs_fail(err, HS_ERR_NOMEM, "plugin: out of memory");
+	void *state = NULL;
 	if (!st) {
-		int rc = api->init(info, args ? args : "", &p->state);
+		int rc = api->init(info, args ? args : "", &state);
 		if (rc != 0)
 			st = hs_fail(err, HS_ERR_INVALID, "plugin %s (%s): init refused with %d",
 				     path, api->name ? api->name : "?", rc);
 	}
+	if (!st &&
+	    (st = hs_plugin_ecu_from(api, state, info->n_axes, period_s, n_steps, out, err)) &&
+	    api->fini)
+		api->fini(state);
 	if (st) {
-		free(p);
 		dlclose(dl);
 		return st;
 	}
-	p->dl = dl;
+	(*out)->dl = dl;
+	return HS_OK;
+}
+
+hs_status hs_plugin_ecu_from(const hs_ecu_plugin *api, void *state, unsigned n_axes,
+			     double period_s, uint64_t n_steps, hs_plugin_ecu **out, hs_err *err)
+{
+	*out = NULL;
+	if (!api->step || n_axes < 1 || n_axes > HS_PROTO_MAX_AXES)
+		return hs_fail(err, HS_ERR_INVALID, "ECU %s: needs a step and 1..%u axes",
+			       api->name ? api->name : "?", HS_PROTO_MAX_AXES);
+	hs_plugin_ecu *p = calloc(1, sizeof *p);
+	if (!p)
+		return hs_fail(err, HS_ERR_NOMEM, "plugin: out of memory");
 	p->api = api;
-	p->n_axes = info->n_axes;
+	p->state = state;
+	p->n_axes = n_axes;
 	p->period_s = period_s;
 	p->n_steps = n_steps;
 	*out = p;
@@ -70,7 +85,8 @@ void hs_plugin_ecu_close(hs_plugin_ecu *p)
 		return;
 	if (p->api->fini)
 		p->api->fini(p->state);
-	dlclose(p->dl);
+	if (p->dl)
+		dlclose(p->dl);
 	free(p);
 }
 

@@ -7,6 +7,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "../util/hs_clock.h"
+#include "hilsim/cobs.h"
 #include "hilsim/link.h"
 
 struct hs_link {
@@ -68,6 +70,12 @@ hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err)
 	return HS_OK;
 }
 
+double hs_link_min_baud(unsigned n_axes, bool telemetry, double period_s)
+{
+	size_t frame = hs_proto_reply_size(n_axes, telemetry);
+	return (double)(HS_COBS_MAX(frame) + 1) * 10.0 / period_s;
+}
+
 hs_status hs_link_check_exposure(const hs_link_spec *spec, const hs_link_cfg *cfg, bool *exposed,
 				 hs_err *err)
 {
@@ -124,13 +132,6 @@ static bool allowed(const hs_link *l, const hs_peer *from)
 	return false;
 }
 
-static int64_t mono_ns(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
 static bool same_peer(const hs_peer *a, const hs_peer *b)
 {
 	if (!a->valid || !b->valid) /* serial: one line, one peer */
@@ -139,10 +140,11 @@ static bool same_peer(const hs_peer *a, const hs_peer *b)
 	       a->addr.sin_port == b->addr.sin_port;
 }
 
-static void send_to(hs_link *l, const hs_peer *to, size_t len)
+/* Sends the len bytes in l->tx to a peer (a session frame's answer); true
+ * if it went out. */
+static bool send_to(hs_link *l, const hs_peer *to, size_t len)
 {
-	if (len)
-		hs_transport_send(l->t, l->tx, len, to->valid ? to : NULL);
+	return len && hs_transport_send(l->t, l->tx, len, to->valid ? to : NULL);
 }
 
 static void send_error(hs_link *l, const hs_peer *to, uint32_t echo, uint8_t code)
@@ -152,18 +154,15 @@ static void send_error(hs_link *l, const hs_peer *to, uint32_t echo, uint8_t cod
 			   .echo_seq = echo,
 			   .code = code,
 			   .supported_version = HS_PROTO_VERSION};
-	size_t len = hs_proto_encode_error(&em, l->tx, sizeof l->tx);
-	if (len && hs_transport_send(l->t, l->tx, len, to->valid ? to : NULL))
+	if (send_to(l, to, hs_proto_encode_error(&em, l->tx, sizeof l->tx)))
 		INC(l->errors_sent);
 }
 
 static void send_info(hs_link *l, const hs_peer *to)
 {
 	l->info.h.seq = (uint32_t)l->tx_seq++;
-	l->info.h.time_ns = (uint64_t)mono_ns();
-	size_t len = hs_proto_encode_info(&l->info, l->tx, sizeof l->tx);
-	send_to(l, to, len);
-	if (len)
+	l->info.h.time_ns = (uint64_t)hs_mono_ns();
+	if (send_to(l, to, hs_proto_encode_info(&l->info, l->tx, sizeof l->tx)))
 		INC(l->infos_sent);
 }
 
@@ -185,12 +184,10 @@ static void fill_stats(hs_link *l, uint64_t v[HS_STAT_COUNT])
 
 static void send_stats(hs_link *l, const hs_peer *to)
 {
-	hs_stats_msg m = {.h = {.seq = (uint32_t)l->tx_seq++, .time_ns = (uint64_t)mono_ns()},
+	hs_stats_msg m = {.h = {.seq = (uint32_t)l->tx_seq++, .time_ns = (uint64_t)hs_mono_ns()},
 			  .n = HS_STAT_COUNT};
 	fill_stats(l, m.value);
-	size_t len = hs_proto_encode_stats(&m, l->tx, sizeof l->tx);
-	send_to(l, to, len);
-	if (len)
+	if (send_to(l, to, hs_proto_encode_stats(&m, l->tx, sizeof l->tx)))
 		INC(l->stats_sent);
 }
 
@@ -251,7 +248,7 @@ static int take_frame(hs_link *l, hs_command *cmd)
 	case HS_MSG_BYE:
 		if (!is_owner) {
 			INC(l->rejected[HS_REJ_OWNER]);
-			int64_t now = mono_ns();
+			int64_t now = hs_mono_ns();
 			if (now - l->last_refusal_ns >= 100000000) { /* rate-limited: 10/s */
 				l->last_refusal_ns = now;
 				send_error(l, &from, h.seq, HS_ERRCODE_NOT_OWNER);

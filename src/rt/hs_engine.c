@@ -12,6 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../util/hs_clock.h"
 #include "hilsim/engine.h"
 #include "hs_ring.h"
 #include "hs_rt_setup.h"
@@ -56,9 +57,7 @@ static inline void cpu_relax(void)
 static int64_t mono_now(void *ctx)
 {
 	(void)ctx;
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+	return hs_mono_ns();
 }
 
 static void mono_sleep_until(void *ctx, int64_t t_ns)

@@ -14,6 +14,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../util/hs_clock.h"
 #include "../util/hs_csv.h"
 #include "hilsim/config.h"
 #include "hilsim/plugin_ecu.h"
@@ -22,13 +23,6 @@
 #include "hilsim/units.h"
 
 #define START_TIMEOUT_MS 10000 /* no first command in this time: the ECU is not there */
-
-static double now_s(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* ---- the trace: to trace.csv and to memory, on the one drainer's thread ---- */
 
@@ -185,11 +179,11 @@ static int wait_child(pid_t pid, double timeout_s)
 {
 	if (pid <= 0)
 		return 0;
-	double until = now_s() + timeout_s;
+	double until = hs_mono_s() + timeout_s;
 	int status;
 	struct timespec nap = {0, 10 * 1000 * 1000};
 	while (waitpid(pid, &status, WNOHANG) == 0) {
-		if (now_s() > until) {
+		if (hs_mono_s() > until) {
 			kill(pid, SIGKILL);
 			waitpid(pid, &status, 0);
 			return -1;
@@ -314,8 +308,8 @@ static void watch(hs_hil *h, const hs_scenario *s, const hs_scenario_opts *opts,
 			hs_hil_stop(h);
 		}
 	}
-	if (now_s() - *shown > 0.25) {
-		*shown = now_s();
+	if (hs_mono_s() - *shown > 0.25) {
+		*shown = hs_mono_s();
 		hs_hil_counts hc;
 		hs_hil_counts_get(h, &hc);
 		progress(opts, s, (double)hc.steps / (double)steps);
@@ -343,6 +337,30 @@ static uint64_t collect(hs_hil *h, const hs_faults *faults, hs_scenario_result *
 	return hc.trace_dropped;
 }
 
+/* An in-process ECU (loaded, or the built-in one) and the plant in one
+ * loop: the offline driver, the ECU as command source and reply sink. */
+static hs_status run_in_process(hs_plugin_ecu *p, const hs_hil_cfg *cfg, const hs_faults *faults,
+				hs_scenario_result *out, uint64_t *rows_lost, hs_err *err)
+{
+	hs_cmd_source src = hs_plugin_ecu_source(p);
+	hs_reply_sink sink = hs_plugin_ecu_sink(p);
+	hs_hil *h = NULL;
+	hs_status st = hs_hil_new_io(cfg, &src, &sink, &h, err);
+	if (!st) {
+		while (!hs_hil_offline(h, 1u << 10))
+			if (hs_plugin_ecu_error(p))
+				hs_hil_stop(h);
+		*rows_lost = collect(h, faults, out);
+	}
+	out->ecu_bad_duties = hs_plugin_ecu_bad_duties(p);
+	if (hs_plugin_ecu_error(p))
+		snprintf(out->error, sizeof out->error,
+			 "the ECU's step returned %d at step %" PRIu64, hs_plugin_ecu_error(p),
+			 out->steps);
+	hs_hil_free(h);
+	return st;
+}
+
 /* [ecu] kind = builtin: the reference ECU and the plant in one loop, no
  * sockets (the offline driver), the same bytes as over lockstep UDP. */
 static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const hs_faults *faults,
@@ -367,18 +385,12 @@ static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const 
 	rc.setpoint = &sp;
 	rc.log = ecu_log ? fopen(ecu_log, "w") : NULL;
 	hs_refecu *ecu = NULL;
-	hs_hil *h = NULL;
-	if ((st = hs_refecu_new(&rc, &ecu, err)))
-		goto done;
-	hs_cmd_source src = hs_refecu_source(ecu);
-	hs_reply_sink sink = hs_refecu_sink(ecu);
-	if ((st = hs_hil_new_io(cfg, &src, &sink, &h, err)))
-		goto done;
-	while (!hs_hil_offline(h, 1u << 14))
-		;
-	*rows_lost = collect(h, faults, out);
-done:
-	hs_hil_free(h);
+	hs_plugin_ecu *p = NULL;
+	if (!(st = hs_refecu_new(&rc, &ecu, err)) &&
+	    !(st = hs_plugin_ecu_from(hs_refecu_plugin(), ecu, cfg->n_axes, s->period_s,
+				      cfg->max_steps, &p, err)))
+		st = run_in_process(p, cfg, faults, out, rows_lost, err);
+	hs_plugin_ecu_close(p);
 	hs_refecu_free(ecu);
 	if (rc.log)
 		fclose(rc.log);
@@ -401,21 +413,7 @@ static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const h
 		hs_err e2 = *err; /* the message is rewritten from a copy */
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 	}
-	hs_cmd_source src = hs_plugin_ecu_source(p);
-	hs_reply_sink sink = hs_plugin_ecu_sink(p);
-	hs_hil *h = NULL;
-	if (!(st = hs_hil_new_io(cfg, &src, &sink, &h, err))) {
-		while (!hs_hil_offline(h, 1u << 10))
-			if (hs_plugin_ecu_error(p))
-				hs_hil_stop(h);
-		*rows_lost = collect(h, faults, out);
-	}
-	out->ecu_bad_duties = hs_plugin_ecu_bad_duties(p);
-	if (hs_plugin_ecu_error(p))
-		snprintf(out->error, sizeof out->error,
-			 "the plugin's step returned %d at step %" PRIu64, hs_plugin_ecu_error(p),
-			 out->steps);
-	hs_hil_free(h);
+	st = run_in_process(p, cfg, faults, out, rows_lost, err);
 	hs_plugin_ecu_close(p);
 	return st;
 }
@@ -424,7 +422,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			  hs_scenario_result *out, hs_err *err)
 {
 	memset(out, 0, sizeof *out);
-	double t_start = now_s();
+	double t_start = hs_mono_s();
 	unsigned axes = s->axes ? s->axes : 1;
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
 	hs_status st = HS_OK;
@@ -533,7 +531,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		if (ecu < 0) {
 			hs_engine_stop(e);
 		}
-		double shown = now_s();
+		double shown = hs_mono_s();
 		while (hs_engine_running(e)) {
 			hs_engine_drain(e, NULL, NULL);
 			hs_hil_trace_drain(h);
@@ -550,7 +548,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		lockstep_job job = {.h = h};
 		pthread_t th;
 		bool started = ecu >= 0 && pthread_create(&th, NULL, lockstep_main, &job) == 0;
-		double shown = now_s();
+		double shown = hs_mono_s();
 		while (started && !atomic_load(&job.done)) {
 			watch(h, s, opts, steps, &ecu, out, &shown);
 		}
@@ -593,7 +591,7 @@ judge_it:
 	out->ran = !out->error[0];
 	if (out->ran)
 		judge(s, out);
-	out->seconds = now_s() - t_start;
+	out->seconds = hs_mono_s() - t_start;
 	progress(opts, s, 1.0);
 	hs_engine_free(e);
 	hs_hil_free(h);
