@@ -59,7 +59,9 @@ set(HS_ECU_SOURCES
   src/link/hs_udp.c
   src/link/hs_serial.c
   src/ecu/hs_ecu.c
-  src/ecu/hs_ctl.c)
+  src/ecu/hs_ctl.c
+  src/ctl/hs_ctl_law.c
+  src/ctl/hs_ctl_law_f.c)
 set(HS_LIB_SOURCES
   src/util/hs_format.c
   src/util/hs_parse.c

@@ -68,6 +68,8 @@ static void usage(FILE *f)
 	    "      --current-limit A  when |current| exceeds A, lower the duty limit in\n"
 	    "                         proportion (anti-windup holds the integrator);\n"
 	    "                         reply telemetry stands in for a shunt (default 0: off)\n"
+	    "      --float            run the control law in single-precision float, as\n"
+	    "                         the PIL firmware does (default: double)\n"
 	    "      --lockstep         no pacing: one command, one reply, repeat\n"
 	    "      --timeout-ms N     lockstep: how long to wait for a reply (default 1000)\n"
 	    "      --log FILE         CSV: t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n"
@@ -87,7 +89,7 @@ typedef struct ecu_opts {
 	double period_s, duration_s;
 	hs_ctl_cfg ctl; /* the controller flags (hs_ctl_set_flag), period_s set after parsing */
 	bool cpr_given, bits_given, axes_given, bipolar_given, no_hello;
-	bool lockstep, quiet;
+	bool lockstep, quiet, single;
 	int timeout_ms, priority;
 } ecu_opts;
 
@@ -130,6 +132,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		O_AXES,
 		O_NOHELLO,
 		O_ILIM,
+		O_FLOAT,
 		O_HELP
 	};
 	static const struct option longs[] = {{"link", required_argument, 0, 'l'},
@@ -145,6 +148,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 					      {"counter-bits", required_argument, 0, O_BITS},
 					      {"bipolar", no_argument, 0, O_BIP},
 					      {"lockstep", no_argument, 0, O_LOCK},
+					      {"float", no_argument, 0, O_FLOAT},
 					      {"timeout-ms", required_argument, 0, O_TMO},
 					      {"log", required_argument, 0, O_LOG},
 					      {"reply-log", required_argument, 0, O_RLOG},
@@ -213,6 +217,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		}
 		case O_NOHELLO: o->no_hello = true; break;
 		case O_LOCK: o->lockstep = true; break;
+		case O_FLOAT: o->single = true; break;
 		case O_TMO:
 			if (!num("--timeout-ms", optarg, 1, 1e7, &v))
 				return -1;
@@ -283,6 +288,76 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 			o->ctl.bipolar ? "bipolar" : "unipolar");
 }
 
+/* The law in the arithmetic asked for: double, or float as on the target. */
+typedef struct law {
+	bool single;
+	hs_ctl d;
+	hs_ctlf f;
+	float *sp_t, *sp_v; /* the setpoint profile in float */
+	size_t sp_cursor;
+} law;
+
+static hs_status law_init(law *w, const hs_ctl_cfg *cfg, const hs_profile *sp, bool single,
+			  hs_err *err)
+{
+	*w = (law){.single = single};
+	if (!single)
+		return hs_ctl_init(&w->d, cfg, err);
+	w->sp_t = malloc((sp->n + 1) * sizeof *w->sp_t);
+	w->sp_v = malloc((sp->n + 1) * sizeof *w->sp_v);
+	if (!w->sp_t || !w->sp_v)
+		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	for (size_t k = 0; k < sp->n; k++) {
+		w->sp_t[k] = (float)sp->t_s[k];
+		w->sp_v[k] = (float)sp->value[k];
+	}
+	return hs_ctlf_init(&w->f, cfg, err);
+}
+
+static void law_free(law *w)
+{
+	free(w->sp_t);
+	free(w->sp_v);
+}
+
+static double law_setpoint_rpm(law *w, const hs_profile *sp, double t)
+{
+	return w->single ? (double)hs_ctlf_setpoint_at(w->sp_t, w->sp_v, sp->ramp, sp->n,
+						       (float)sp->before, &w->sp_cursor, (float)t)
+			 : hs_profile_at(sp, &w->sp_cursor, t);
+}
+
+static void law_take(law *w, const hs_reply *r)
+{
+	if (w->single)
+		hs_ctlf_take_reply(&w->f, r);
+	else
+		hs_ctl_take_reply(&w->d, r);
+}
+
+static uint32_t law_compute(law *w, double sp_rad_s, bool last, double *duty)
+{
+	if (!w->single)
+		return hs_ctl_compute(&w->d, sp_rad_s, last, duty);
+	float df[HS_PROTO_MAX_AXES];
+	uint32_t latched = hs_ctlf_compute(&w->f, (float)sp_rad_s, last, df);
+	for (unsigned a = 0; a < w->f.cfg.axes; a++)
+		duty[a] = df[a];
+	return latched;
+}
+
+/* What the log shows of axis 0. */
+static void law_axis0(const law *w, double *sim_t_s, double *speed_rad_s, int64_t *count,
+		      double *still_s, unsigned a)
+{
+	bool have = w->single ? w->f.have_prev : w->d.have_prev;
+	uint64_t ns = w->single ? w->f.prev_sim_ns : w->d.prev_sim_ns;
+	*sim_t_s = have ? (double)ns * 1e-9 : -1.0;
+	*speed_rad_s = w->single ? (double)w->f.ax[0].speed_f : w->d.ax[0].speed_f;
+	*count = !have ? 0 : w->single ? w->f.ax[0].prev_count : w->d.ax[0].prev_count;
+	*still_s = w->single ? (double)w->f.ax[a].still_s : w->d.ax[a].still_s;
+}
+
 static void hex_line(FILE *f, const uint8_t *p, size_t n)
 {
 	for (size_t k = 0; k < n; k++)
@@ -345,17 +420,17 @@ int main(int argc, char **argv)
 			fprintf(stderr, "hilsim-ecu: mlockall: %s\n", strerror(errno));
 	}
 
-	hs_ctl ctl;
+	law ctl;
 	o.ctl.period_s = o.period_s;
-	if (hs_ctl_init(&ctl, &o.ctl, &err)) {
+	if (law_init(&ctl, &o.ctl, &sp, o.single, &err)) {
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		law_free(&ctl);
 		return 2;
 	}
 	const uint64_t n_cycles = (uint64_t)llround(o.duration_s / o.period_s);
 	double duty[HS_PROTO_MAX_AXES] = {0};
 	uint64_t got_replies = 0, missed_replies = 0;
 	uint8_t status = 0, status_seen = 0;
-	size_t sp_cursor = 0;
 	hs_reply r;
 	struct timespec next;
 	clock_gettime(CLOCK_MONOTONIC, &next);
@@ -410,24 +485,28 @@ int main(int argc, char **argv)
 				const uint8_t *raw = hs_ecu_last_frame(ecu, &len);
 				hex_line(rlog, raw, len);
 			}
-			hs_ctl_take_reply(&ctl, &r);
+			law_take(&ctl, &r);
 		}
-		double sp_rpm = hs_profile_at(&sp, &sp_cursor, t);
+		double sp_rpm = law_setpoint_rpm(&ctl, &sp, t);
 		double sp_rad_s = sp_rpm * HS_TWO_PI / 60.0;
-		uint32_t latched = hs_ctl_compute(&ctl, sp_rad_s, k == n_cycles, duty);
+		uint32_t latched = law_compute(&ctl, sp_rad_s, k == n_cycles, duty);
+		double sim_t, speed, still;
+		int64_t count;
 		for (unsigned a = 0; a < o.ctl.axes && !o.quiet; a++)
-			if (latched & (1u << a))
+			if (latched & (1u << a)) {
+				law_axis0(&ctl, &sim_t, &speed, &count, &still, a);
 				fprintf(
 				    stderr,
 				    "hilsim-ecu: t = %.3f s: axis %u: encoder stalled for %.0f ms: "
 				    "fault latched, duty 0\n",
-				    t, a, ctl.ax[a].still_s * 1e3);
+				    t, a, still * 1e3);
+			}
 		hs_ecu_send(ecu, duty, o.ctl.axes, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
-		if (log)
-			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t,
-				ctl.have_prev ? (double)ctl.prev_sim_ns * 1e-9 : -1.0, sp_rpm,
-				ctl.ax[0].speed_f * 60.0 / HS_TWO_PI, duty[0],
-				ctl.have_prev ? ctl.ax[0].prev_count : 0, status);
+		if (log) {
+			law_axis0(&ctl, &sim_t, &speed, &count, &still, 0);
+			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t, sim_t, sp_rpm,
+				speed * 60.0 / HS_TWO_PI, duty[0], count, status);
+		}
 	}
 	if (o.lockstep) /* the answer to the final zero-duty command */
 		hs_ecu_recv(ecu, &r, o.timeout_ms, &err);
@@ -450,6 +529,7 @@ int main(int argc, char **argv)
 	if (rlog)
 		fclose(rlog);
 	hs_ecu_close(ecu);
+	law_free(&ctl);
 	hs_profile_free(&sp);
 	return got_replies ? 0 : 1;
 }

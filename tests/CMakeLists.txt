@@ -22,6 +22,7 @@ hs_test(test_scenario)
 target_compile_definitions(test_scenario PRIVATE HS_ECU_EXE="$<TARGET_FILE:hilsim_ecu>")
 add_dependencies(test_scenario hilsim_ecu)
 hs_test(test_ident)
+hs_test(test_ctl)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh

@@ -1,10 +1,10 @@
-/* The reference control law (see hilsim/ctl.h). */
+/* The reference control law's host side: defaults, flags, init with an
+ * error text (see hilsim/ctl.h; the law itself is src/ctl/hs_ctl_law.c). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "hilsim/ctl.h"
-#include "hilsim/units.h"
 
 void hs_ctl_cfg_defaults(hs_ctl_cfg *cfg)
 {
@@ -78,98 +78,38 @@ hs_status hs_ctl_parse_args(const char *args, hs_ctl_cfg *cfg, hs_err *err)
 	return HS_OK;
 }
 
+static hs_status init_fail(const char *why, const hs_ctl_cfg *cfg, hs_err *err)
+{
+	return hs_fail(err, HS_ERR_INVALID,
+		       "ctl: %s (axes %u, period %g s, cpr %u, %u-bit counter)", why, cfg->axes,
+		       cfg->period_s, cfg->cpr, cfg->counter_bits);
+}
+
 hs_status hs_ctl_init(hs_ctl *c, const hs_ctl_cfg *cfg, hs_err *err)
 {
-	if (cfg->axes < 1 || cfg->axes > HS_PROTO_MAX_AXES)
-		return hs_fail(err, HS_ERR_INVALID, "ctl: axes = %u: must be 1..%u", cfg->axes,
-			       HS_PROTO_MAX_AXES);
-	if (!(cfg->period_s > 0) || cfg->cpr == 0)
-		return hs_fail(err, HS_ERR_INVALID, "ctl: period %g s and cpr %u must be > 0",
-			       cfg->period_s, cfg->cpr);
-	memset(c, 0, sizeof *c);
-	c->cfg = *cfg;
-	c->alpha = 1.0 - exp(-HS_TWO_PI * cfg->lpf_hz * cfg->period_s);
-	for (unsigned a = 0; a < cfg->axes; a++) {
-		c->ax[a].lo = cfg->bipolar ? -1.0 : 0.0;
-		c->ax[a].hi = 1.0;
-	}
-	return HS_OK;
+	const char *why = hs_ctl_reset(c, cfg);
+	return why ? init_fail(why, cfg, err) : HS_OK;
 }
 
-/* Count difference as the counter register shows it: wrap-aware. */
-static int64_t count_delta(int64_t now, int64_t before, unsigned bits)
+void hs_ctlf_cfg_from(hs_ctlf_cfg *out, const hs_ctl_cfg *in)
 {
-	uint64_t d = (uint64_t)now - (uint64_t)before;
-	if (bits == 16)
-		return (int16_t)(uint16_t)d;
-	if (bits == 32)
-		return (int32_t)(uint32_t)d;
-	return (int64_t)d;
+	*out = (hs_ctlf_cfg){.kp = (float)in->kp,
+			     .ki = (float)in->ki,
+			     .kd = (float)in->kd,
+			     .lpf_hz = (float)in->lpf_hz,
+			     .period_s = (float)in->period_s,
+			     .stall_ms = (float)in->stall_ms,
+			     .current_limit_A = (float)in->current_limit_A,
+			     .cpr = in->cpr,
+			     .counter_bits = in->counter_bits,
+			     .axes = in->axes,
+			     .bipolar = in->bipolar};
 }
 
-void hs_ctl_take_reply(hs_ctl *c, const hs_reply *r)
+hs_status hs_ctlf_init(hs_ctlf *c, const hs_ctl_cfg *cfg, hs_err *err)
 {
-	for (unsigned a = 0; a < c->cfg.axes && a < r->n_axes; a++) {
-		hs_ctl_axis *x = &c->ax[a];
-		if (c->have_prev && r->sim_time_ns > c->prev_sim_ns) {
-			/* over the reply's own sim-time delta: robust to replies in pairs */
-			double dt = (double)(r->sim_time_ns - c->prev_sim_ns) * 1e-9;
-			double w = (double)count_delta(r->axis[a].count, x->prev_count,
-						       c->cfg.counter_bits) *
-				   HS_TWO_PI / ((double)c->cfg.cpr * dt);
-			x->speed_f += c->alpha * (w - x->speed_f);
-		}
-		if (r->axis[a].count != x->still_count || !c->have_prev) {
-			x->still_count = r->axis[a].count;
-			x->still_s = 0.0;
-		}
-		if (r->reply_flags & HS_REPLY_TELEMETRY)
-			x->current_A = r->axis[a].current_A;
-		x->prev_count = r->axis[a].count;
-	}
-	c->prev_sim_ns = r->sim_time_ns;
-	c->have_prev = true;
-}
-
-static double pid_update(hs_ctl_axis *x, const hs_ctl_cfg *cfg, double sp, double meas)
-{
-	double e = sp - meas;
-	double d = x->pid_started ? -(meas - x->prev_meas) / cfg->period_s : 0.0; /* on the meas. */
-	x->prev_meas = meas;
-	x->pid_started = true;
-	double u_raw = cfg->kp * e + x->integ + cfg->kd * d;
-	double u = u_raw < x->lo ? x->lo : u_raw > x->hi ? x->hi : u_raw;
-	/* integrate unless saturated with the error pushing further out */
-	bool pushing_out = (u_raw > x->hi && e > 0) || (u_raw < x->lo && e < 0);
-	if (!pushing_out)
-		x->integ += cfg->ki * e * cfg->period_s;
-	return u;
-}
-
-uint32_t hs_ctl_compute(hs_ctl *c, double sp_rad_s, bool last, double *duty)
-{
-	const hs_ctl_cfg *cfg = &c->cfg;
-	uint32_t latched = 0;
-	for (unsigned a = 0; a < cfg->axes; a++) {
-		hs_ctl_axis *x = &c->ax[a];
-		x->still_s += cfg->period_s;
-		if (cfg->stall_ms > 0 && fabs(x->duty) > 0.1 && x->still_s * 1e3 >= cfg->stall_ms &&
-		    !x->stall_fault) {
-			x->stall_fault = true;
-			latched |= 1u << a;
-		}
-		/* current limit: over it, lower the output limit in proportion, so
-		 * the anti-windup holds the integrator; under it, let the limit
-		 * recover by 1 % of the range a period */
-		if (cfg->current_limit_A > 0) {
-			double hi = fabs(x->current_A) > cfg->current_limit_A
-					? fabs(x->duty) * cfg->current_limit_A / fabs(x->current_A)
-					: fmin(1.0, x->hi + 0.01);
-			x->hi = hi;
-			x->lo = cfg->bipolar ? -hi : 0.0;
-		}
-		x->duty = last || x->stall_fault ? 0.0 : pid_update(x, cfg, sp_rad_s, x->speed_f);
-		duty[a] = x->duty;
-	}
-	return latched;
+	hs_ctlf_cfg f;
+	hs_ctlf_cfg_from(&f, cfg);
+	const char *why = hs_ctlf_reset(c, &f);
+	return why ? init_fail(why, cfg, err) : HS_OK;
 }

@@ -4,6 +4,7 @@
 
 #include "hs_parse.h"
 
+#include "hilsim/ctl.h" /* the freestanding lookup the firmware runs too */
 #include "hilsim/profile.h"
 #include "hs_csv.h"
 
@@ -123,15 +124,6 @@ void hs_profile_free(hs_profile *p)
 
 double hs_profile_at(const hs_profile *p, size_t *cursor, double t_s)
 {
-	size_t c = *cursor;
-	while (c < p->n && p->t_s[c] <= t_s + 1e-9)
-		c++;
-	*cursor = c;
-	if (c == 0)
-		return p->before;
-	if (c < p->n && p->ramp && p->ramp[c]) { /* on the way to point c */
-		double f = (t_s - p->t_s[c - 1]) / (p->t_s[c] - p->t_s[c - 1]);
-		return p->value[c - 1] + f * (p->value[c] - p->value[c - 1]);
-	}
-	return p->value[c - 1];
+	/* the ECU's setpoint and the plant's signals: one lookup */
+	return hs_ctl_setpoint_at(p->t_s, p->value, p->ramp, p->n, p->before, cursor, t_s);
 }
