@@ -51,7 +51,8 @@ add_custom_command(
 # no LAPACK, no INI parser, no CSV. libhilsim: everything else. Each is
 # built once as position-independent objects, then packed shared and
 # static. Symbols are hidden unless marked HS_API.
-set(HS_WIRE_SOURCES src/wire/hs_proto.c src/wire/hs_cobs.c src/wire/hs_crc32.c)
+set(HS_WIRE_SOURCES src/wire/hs_proto.c src/wire/hs_cobs.c src/wire/hs_crc32.c
+  src/wire/hs_ecu_params.c)
 set(HS_ECU_SOURCES
   ${HS_WIRE_SOURCES}
   src/util/hs_status.c

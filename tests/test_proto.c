@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hilsim/ecu_params.h"
 #include "hilsim/proto.h"
 #include "hs_test.h"
 #include <zlib.h>
@@ -329,6 +330,64 @@ static void test_core_crc_agrees_with_zlib_on_random_inputs(void **state)
 	}
 }
 
+/* Every reason has the name docs/protocol.md gives it (the STATS and JSON
+ * keys): the list there is the oracle. */
+static void test_reject_names_are_the_documented_ones(void **state)
+{
+	(void)state;
+	static const char *const doc[HS_REJ_COUNT] = {
+	    "none",     "short",    "long", "bad_magic", "bad_crc",   "version",  "unknown_type",
+	    "bad_axes", "bad_duty", "peer", "framing",   "not_owner", "stale_seq"};
+	for (int k = 0; k < HS_REJ_COUNT; k++) {
+		assert_non_null(hs_reject_name((hs_reject)k));
+		assert_string_equal(hs_reject_name((hs_reject)k), doc[k]);
+	}
+	assert_string_equal(hs_reject_name(HS_REJ_COUNT), "?");
+}
+
+/* The ECU parameter block: a round trip, the CRC guarding every byte, and
+ * the documented offsets (docs/pil.md) read back by hand. */
+static void test_ecu_params_round_trip_and_layout(void **state)
+{
+	(void)state;
+	hs_ecu_params p = {.kp = 4.9e-4f,
+			   .ki = 0.168f,
+			   .lpf_hz = 150.0f,
+			   .stall_ms = 20.0f,
+			   .duration_ms = 2500,
+			   .n_points = 3,
+			   .t_s = {0.0f, 0.1f, 0.9f},
+			   .rpm = {0.0f, 3000.0f, 6000.0f},
+			   .ramp = {false, false, true}};
+	uint8_t b[HS_ECU_PARAMS_SIZE], c[HS_ECU_PARAMS_SIZE];
+	assert_int_equal(hs_ecu_params_encode(&p, b, sizeof b - 1), 0);
+	assert_int_equal(hs_ecu_params_encode(&p, b, sizeof b), HS_ECU_PARAMS_SIZE);
+	hs_ecu_params q;
+	assert_null(hs_ecu_params_decode(b, sizeof b, &q));
+	assert_memory_equal(&p.t_s, &q.t_s, sizeof p.t_s);
+	assert_int_equal(q.duration_ms, 2500);
+	assert_true(q.ramp[2] && !q.ramp[1]);
+	/* magic "HSP1", size 512, version 1, duration at 32, n at 40, rpm[1] at 176 */
+	assert_memory_equal(b, "HSP1\x00\x02\x01\x00", 8);
+	assert_int_equal(b[32] | b[33] << 8, 2500);
+	assert_int_equal(b[40], 3);
+	float rpm1;
+	memcpy(&rpm1, b + 176, 4);
+	assert_true(rpm1 == 3000.0f);
+	assert_int_equal((uint32_t)crc32(0, b, 508),
+			 (uint32_t)(b[508] | b[509] << 8 | b[510] << 16 | (uint32_t)b[511] << 24));
+	for (size_t k = 0; k < sizeof b; k += 37) {
+		memcpy(c, b, sizeof b);
+		c[k] ^= 0x10;
+		assert_non_null(hs_ecu_params_decode(c, sizeof c, &q));
+	}
+	memset(c, 0, sizeof c);
+	assert_string_equal(hs_ecu_params_decode(c, sizeof c, &q), "no block");
+	p.t_s[2] = 0.05f; /* not increasing */
+	hs_ecu_params_encode(&p, b, sizeof b);
+	assert_non_null(strstr(hs_ecu_params_decode(b, sizeof b, &q), "increasing"));
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -337,6 +396,8 @@ int main(void)
 	    cmocka_unit_test(test_each_malformed_class_is_rejected_for_its_reason),
 	    cmocka_unit_test(test_cobs_matches_the_published_examples),
 	    cmocka_unit_test(test_core_crc_agrees_with_zlib_on_random_inputs),
+	    cmocka_unit_test(test_reject_names_are_the_documented_ones),
+	    cmocka_unit_test(test_ecu_params_round_trip_and_layout),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

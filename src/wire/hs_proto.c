@@ -8,74 +8,17 @@
 
 #include "hilsim/crc32.h"
 #include "hilsim/proto.h"
+#include "hs_bytes.h"
 
 #ifdef HS_WIRE_ZLIB
 #include <zlib.h>
 #endif
 
-/* An IEEE-754 single is finite unless its exponent bits are all ones
- * (inf, NaN); no <math.h> on a freestanding target. */
-static bool finite_f32(float f)
-{
-	uint32_t v;
-	memcpy(&v, &f, 4);
-	return (v & 0x7F800000u) != 0x7F800000u;
-}
-
-static void put16(uint8_t *p, uint16_t v)
-{
-	p[0] = (uint8_t)v;
-	p[1] = (uint8_t)(v >> 8);
-}
-
-static void put32(uint8_t *p, uint32_t v)
-{
-	for (int k = 0; k < 4; k++)
-		p[k] = (uint8_t)(v >> (8 * k));
-}
-
-static void put64(uint8_t *p, uint64_t v)
-{
-	for (int k = 0; k < 8; k++)
-		p[k] = (uint8_t)(v >> (8 * k));
-}
-
-static void putf32(uint8_t *p, float f)
-{
-	uint32_t v;
-	memcpy(&v, &f, 4);
-	put32(p, v);
-}
-
-static uint16_t get16(const uint8_t *p)
-{
-	return (uint16_t)(p[0] | (p[1] << 8));
-}
-
-static uint32_t get32(const uint8_t *p)
-{
-	return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
-	       ((uint32_t)p[3] << 24);
-}
-
-static uint64_t get64(const uint8_t *p)
-{
-	return (uint64_t)get32(p) | ((uint64_t)get32(p + 4) << 32);
-}
-
-static float getf32(const uint8_t *p)
-{
-	uint32_t v = get32(p);
-	float f;
-	memcpy(&f, &v, 4);
-	return f;
-}
-
 const char *hs_reject_name(hs_reject r)
 {
 	static const char *const names[HS_REJ_COUNT] = {
-	    "none",         "short",    "long",     "bad_magic", "bad_crc", "version",
-	    "unknown_type", "bad_axes", "bad_duty", "peer",      "framing"};
+	    "none",     "short",    "long", "bad_magic", "bad_crc",   "version",  "unknown_type",
+	    "bad_axes", "bad_duty", "peer", "framing",   "not_owner", "stale_seq"};
 	return r < HS_REJ_COUNT ? names[r] : "?";
 }
 

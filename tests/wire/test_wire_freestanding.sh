@@ -12,7 +12,7 @@ if ! command -v $cc >/dev/null 2>&1; then
 	echo "FAIL: $cc not found: run scripts/install-deps.sh (gcc-arm-none-eabi, libnewlib-arm-none-eabi)"
 	exit 1
 fi
-flags="-std=c11 -mcpu=cortex-m4 -mthumb -ffreestanding -Os -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wcast-align"
+flags="-std=c11 -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ffreestanding -Os -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wcast-align"
 objs=
 for f in "$src"/src/wire/*.c; do
 	o=$tmp/$(basename "$f" .c).o
