@@ -83,6 +83,7 @@ set(HS_LIB_SOURCES
   src/hil/hs_record.c
   src/hil/hs_refecu.c
   src/hil/hs_plugin_ecu.c
+  src/pil/hs_pil.c
   src/scenario/hs_metrics.c
   src/scenario/hs_scenario.c
   src/scenario/hs_faults.c
@@ -155,6 +156,8 @@ add_executable(hilsim_cli
   src/cli/main.c
   src/cli/cli_common.c
   src/cli/cli_rt.c
+  src/cli/cli_loop.c
+  src/cli/cmd_pil.c
   src/cli/cmd_sim.c
   src/cli/cmd_latency.c
   src/cli/cmd_run.c
@@ -170,6 +173,26 @@ add_executable(bench_link bench/bench_link.c)
 target_link_libraries(bench_link PRIVATE hilsim)
 add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE hilsim)
+
+# ---- the PIL firmware (firmware/, its own CMake project for the target) ----
+# Built with Debian's arm-none-eabi toolchain into build/firmware/hilsim-fw.elf,
+# where `hilsim pil` finds it; the sanitizer flags of this build never reach it.
+option(HS_FIRMWARE "Build the STM32F405 firmware for PIL (needs gcc-arm-none-eabi)" ON)
+if(HS_FIRMWARE)
+  find_program(HS_ARM_GCC arm-none-eabi-gcc REQUIRED)
+  include(ExternalProject)
+  include(GNUInstallDirs)
+  ExternalProject_Add(firmware
+    SOURCE_DIR ${CMAKE_SOURCE_DIR}/firmware
+    BINARY_DIR ${CMAKE_BINARY_DIR}/firmware
+    CMAKE_ARGS -DCMAKE_TOOLCHAIN_FILE=${CMAKE_SOURCE_DIR}/firmware/cmake/arm-none-eabi.cmake
+               -DCMAKE_BUILD_TYPE=Release
+    INSTALL_COMMAND ""
+    BUILD_ALWAYS ON
+    USES_TERMINAL_BUILD ON)
+  add_dependencies(hilsim_cli firmware)
+  install(FILES ${CMAKE_BINARY_DIR}/firmware/hilsim-fw.elf DESTINATION ${CMAKE_INSTALL_DATADIR}/hilsim)
+endif()
 
 # ---- install: libraries, headers, pkg-config, a CMake package ----
 include(GNUInstallDirs)

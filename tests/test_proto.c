@@ -355,6 +355,7 @@ static void test_ecu_params_round_trip_and_layout(void **state)
 			   .lpf_hz = 150.0f,
 			   .stall_ms = 20.0f,
 			   .duration_ms = 2500,
+			   .time_scale = 8,
 			   .n_points = 3,
 			   .t_s = {0.0f, 0.1f, 0.9f},
 			   .rpm = {0.0f, 3000.0f, 6000.0f},
@@ -366,6 +367,8 @@ static void test_ecu_params_round_trip_and_layout(void **state)
 	assert_null(hs_ecu_params_decode(b, sizeof b, &q));
 	assert_memory_equal(&p.t_s, &q.t_s, sizeof p.t_s);
 	assert_int_equal(q.duration_ms, 2500);
+	assert_int_equal(q.time_scale, 8);
+	assert_int_equal(b[36], 8);
 	assert_true(q.ramp[2] && !q.ramp[1]);
 	/* magic "HSP1", size 512, version 1, duration at 32, n at 40, rpm[1] at 176 */
 	assert_memory_equal(b, "HSP1\x00\x02\x01\x00", 8);

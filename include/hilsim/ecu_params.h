@@ -7,7 +7,7 @@
  * 512 bytes, little-endian (docs/pil.md has the table):
  *   0 magic u32 = 0x31505348 ("HSP1")  4 size u16 = 512  6 version u16 = 1
  *   8 kp, ki, kd, lpf_hz, stall_ms, current_limit_A  f32 x 6
- *  32 duration_ms u32   36 flags u32 (0)   40 n_points u8, 3 reserved
+ *  32 duration_ms u32   36 time_scale u32 (1..64)   40 n_points u8, 3 reserved
  *  44 t_s f32 x 32     172 rpm f32 x 32   300 ramp u8 x 32   332 zeros
  * 508 CRC-32 (ISO-HDLC) of bytes 0..507
  *
@@ -29,6 +29,7 @@ extern "C" {
 #define HS_ECU_PARAMS_SIZE       512u
 #define HS_ECU_PARAMS_VERSION    1u
 #define HS_ECU_PARAMS_MAX_POINTS 32u
+#define HS_ECU_PARAMS_MAX_SCALE  64u
 /* Where the PIL firmware looks: the last 1 KiB of the STM32F405's 128 KiB
  * main SRAM (its linker script keeps it out of .data and .bss). */
 #define HS_ECU_PARAMS_ADDR 0x2001FC00u
@@ -36,7 +37,8 @@ extern "C" {
 typedef struct hs_ecu_params {
 	float kp, ki, kd, lpf_hz, stall_ms, current_limit_A; /* as hilsim-ecu's flags */
 	uint32_t duration_ms;                                /* then duty 0, BYE, idle */
-	uint8_t n_points;                                    /* setpoint profile, rpm */
+	uint32_t time_scale; /* 1..64: each 1 ms period lasts this many ms of wall time */
+	uint8_t n_points;    /* setpoint profile, rpm */
 	float t_s[HS_ECU_PARAMS_MAX_POINTS];
 	float rpm[HS_ECU_PARAMS_MAX_POINTS];
 	bool ramp[HS_ECU_PARAMS_MAX_POINTS];

@@ -15,6 +15,7 @@
 #include <stdint.h>
 
 #include "hilsim/proto.h"
+#include "hilsim/stats.h"
 #include "hilsim/status.h"
 #include "hilsim/transport.h"
 
@@ -42,6 +43,7 @@ typedef struct hs_link_counts {
 	uint64_t infos_sent, stats_sent;   /* answers to HELLO/RESET and STATS requests */
 	uint64_t kernel_drops;             /* datagrams the kernel dropped (SO_RXQ_OVFL) */
 	uint64_t owner_changes;            /* sessions claimed */
+	uint64_t ecu_overruns;             /* commands flagged HS_CMD_ECU_OVERRUN */
 	bool owned;                        /* a peer owns the session now */
 } hs_link_counts;
 
@@ -52,6 +54,20 @@ typedef struct hs_link_counts {
 typedef void (*hs_link_stats_fn)(void *ctx, uint64_t values[HS_STAT_COUNT]);
 
 typedef struct hs_link hs_link; /* opaque */
+
+/* When valid commands arrived, by hilsim's monotonic clock: the gaps
+ * between them (1 us bins to HS_LINK_ARRIVAL_BINS us, the exact max
+ * beyond), the first and the last with their seq. An ECU that numbers its
+ * commands by its own period (as the PIL firmware does) lets a caller
+ * work out its clock against hilsim's: (last_ns - first_ns) over
+ * (last_seq - first_seq) periods. */
+#define HS_LINK_ARRIVAL_BINS 20000
+typedef struct hs_link_arrivals {
+	hs_stats gaps;
+	uint64_t n; /* commands timed */
+	int64_t first_ns, last_ns;
+	uint32_t first_seq, last_seq;
+} hs_link_arrivals;
 
 /* Parses "IP[:PORT][,IP[:PORT]...]" into cfg's allow-list, or "any"
  * (every sender, on purpose) into cfg->allow_any. */
@@ -117,6 +133,9 @@ HS_API bool hs_link_send_frame(hs_link *l, const uint8_t *frame, size_t len);
 HS_API bool hs_link_has_peer(const hs_link *l);
 
 HS_API void hs_link_counts_get(const hs_link *l, hs_link_counts *out);
+/* Written by the cycle's thread without locks: read it once the cycle has
+ * stopped (not from a status thread). */
+HS_API const hs_link_arrivals *hs_link_arrivals_get(const hs_link *l);
 HS_API hs_transport *hs_link_transport(hs_link *l);
 
 #ifdef __cplusplus

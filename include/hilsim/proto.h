@@ -62,6 +62,11 @@ enum {
 /* Reply flags. */
 enum { HS_REPLY_TELEMETRY = 1u << 0 };
 
+/* Command flags. */
+enum {
+	HS_CMD_ECU_OVERRUN = 1u << 0, /* the ECU missed its own deadline since its last command */
+};
+
 /* Per-axis io bits. */
 enum { HS_IO_A = 1u << 0, HS_IO_B = 1u << 1, HS_IO_INDEX = 1u << 2 };
 

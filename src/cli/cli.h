@@ -14,6 +14,7 @@ int hs_cmd_sim(int argc, char **argv);
 int hs_cmd_latency(int argc, char **argv);
 int hs_cmd_run(int argc, char **argv);
 int hs_cmd_demo(int argc, char **argv);
+int hs_cmd_pil(int argc, char **argv);
 int hs_cmd_replay(int argc, char **argv);
 int hs_cmd_test(int argc, char **argv);
 int hs_cmd_identify(int argc, char **argv);

@@ -20,6 +20,7 @@
 
 #include "../util/hs_csv.h"
 #include "cli.h"
+#include "cli_loop.h"
 #include "hilsim/metrics.h"
 #include "hilsim/profile.h"
 #include "hilsim/units.h"
@@ -72,54 +73,6 @@ static bool port_taken(unsigned port)
 	return taken;
 }
 
-static pid_t spawn(char *const argv[])
-{
-	pid_t pid = fork();
-	if (pid == 0) {
-		execv(argv[0], argv);
-		fprintf(stderr, "hilsim demo: cannot run %s: %s\n", argv[0], strerror(errno));
-		_exit(127);
-	}
-	return pid;
-}
-
-static int wait_for(pid_t pid, double timeout_s)
-{
-	struct timespec nap = {0, 20 * 1000 * 1000};
-	double until = hs_now_s() + timeout_s;
-	int status;
-	while (waitpid(pid, &status, WNOHANG) == 0) {
-		if (hs_now_s() > until) {
-			kill(pid, SIGTERM);
-			waitpid(pid, &status, 0);
-			return -1;
-		}
-		nanosleep(&nap, NULL);
-	}
-	return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-/* A number from our own summary JSON ("key": value). */
-static double json_num(const char *text, const char *key)
-{
-	char pat[64];
-	snprintf(pat, sizeof pat, "\"%s\": ", key);
-	const char *at = text ? strstr(text, pat) : NULL;
-	return at ? strtod(at + strlen(pat), NULL) : NAN;
-}
-
-static char *slurp(const char *path)
-{
-	FILE *f = fopen(path, "r");
-	if (!f)
-		return NULL;
-	static char buf[8192];
-	size_t n = fread(buf, 1, sizeof buf - 1, f);
-	buf[n] = '\0';
-	fclose(f);
-	return buf;
-}
-
 static int plot(const char *dir, double offset_s)
 {
 	char script[PATH_MAX];
@@ -155,68 +108,29 @@ static int plot(const char *dir, double offset_s)
 	return hs_cli_gnuplot(script) ? 0 : -1;
 }
 
-/* What every step of the demo must meet. The PI zero cancels the
- * mechanical pole, so the loop is first order with a 150 rad/s crossover
- * (tau 6.7 ms): 10-90 % rise in 15 ms, 2 % settling in 26 ms, plus two
- * periods of link delay and the speed filter; no overshoot to speak of. */
-#define BOUND_RISE_MS       20.0
-#define BOUND_SETTLE_MS     50.0
-#define BOUND_OVERSHOOT_PCT 5.0
-#define BOUND_SSE_PCT       1.0
-
 /* Prints the table; returns how many steps missed a bound (-1: no data). */
 static int step_table(const char *dir, const char *setpoint, double offset_s, double end_s)
 {
 	char path[PATH_MAX];
 	snprintf(path, sizeof path, "%s/trace.csv", dir);
-	hs_csv t;
-	hs_err err;
-	hs_profile sp;
-	if (hs_csv_read(path, &t, &err) || hs_profile_parse(setpoint, &sp, &err)) {
-		fprintf(stderr, "hilsim demo: %s\n", err.msg);
-		return -1;
-	}
-	int missed = 0, judged = 0;
-	int ct = hs_csv_col(&t, "t_s"), cw = hs_csv_col(&t, "omega_rad_s");
-	double *tt = malloc(t.nrows * sizeof *tt), *rpm = malloc(t.nrows * sizeof *rpm);
-	for (size_t r = 0; r < t.nrows; r++) {
-		tt[r] = hs_csv_at(&t, r, (size_t)ct);
-		rpm[r] = hs_csv_at(&t, r, (size_t)cw) * HS_RPM_PER_RAD_S;
-	}
-	/* the last step ends where the ECU stopped, not where the trace does */
-	double t_last = end_s + offset_s;
-	for (size_t k = 0; k < sp.n; k++)
-		sp.t_s[k] += offset_s; /* into the plant's time */
+	hs_cli_step st[64];
+	int n = hs_cli_steps(path, setpoint, offset_s, end_s, st, 64), missed = 0;
 	printf("  %-14s %9s %9s %10s %9s %10s\n", "step (rpm)", "rise ms", "settle ms", "overshoot",
 	       "sse rpm", "sse %");
-	printf("  %-14s %9.0f %9.0f %9.0f%% %9s %9.0f%%\n", "bounds (<=)", BOUND_RISE_MS,
-	       BOUND_SETTLE_MS, BOUND_OVERSHOOT_PCT, "", BOUND_SSE_PCT);
-	for (size_t k = 1; k < sp.n; k++) {
-		double from = sp.value[k - 1], to = sp.value[k];
-		double t_end = k + 1 < sp.n ? sp.t_s[k + 1] : t_last;
-		hs_step_metrics m;
-		if (from == to ||
-		    hs_step_metrics_compute(tt, rpm, t.nrows, sp.t_s[k], t_end, from, to, 0.02, &m))
-			continue;
+	printf("  %-14s %9.0f %9.0f %9.0f%% %9s %9.0f%%\n", "bounds (<=)", HS_BOUND_RISE_MS,
+	       HS_BOUND_SETTLE_MS, HS_BOUND_OVERSHOOT_PCT, "", HS_BOUND_SSE_PCT);
+	for (int k = 0; k < n; k++) {
 		char label[32];
-		snprintf(label, sizeof label, "%.0f -> %.0f", from, to);
-		bool ok = m.rise_time_s * 1e3 <= BOUND_RISE_MS &&
-			  m.settling_time_s * 1e3 <= BOUND_SETTLE_MS &&
-			  m.overshoot_pct <= BOUND_OVERSHOOT_PCT &&
-			  fabs(m.sse_pct) <= BOUND_SSE_PCT;
+		snprintf(label, sizeof label, "%.0f -> %.0f", st[k].from_rpm, st[k].to_rpm);
 		printf("  %-14s %9.1f %9.1f %9.1f%% %9.1f %9.2f%%  %s\n", label,
-		       m.rise_time_s * 1e3, m.settling_time_s * 1e3, m.overshoot_pct, m.sse,
-		       m.sse_pct, ok ? "ok" : "MISSED");
-		missed += !ok;
-		judged++;
+		       st[k].m.rise_time_s * 1e3, st[k].m.settling_time_s * 1e3,
+		       st[k].m.overshoot_pct, st[k].m.sse, st[k].m.sse_pct,
+		       st[k].ok ? "ok" : "MISSED");
+		missed += !st[k].ok;
 	}
 	printf("  (rise 10-90 %%, settling into +-2 %% of the step, sse: mean error over the last\n"
 	       "   20 %% of each step; true motor speed from the plant, not the ECU's estimate)\n");
-	free(tt);
-	free(rpm);
-	hs_csv_free(&t);
-	hs_profile_free(&sp);
-	return judged ? missed : -1;
+	return n > 0 ? missed : -1;
 }
 
 int hs_cmd_demo(int argc, char **argv)
@@ -302,7 +216,7 @@ int hs_cmd_demo(int argc, char **argv)
 			    "80",
 			    "--mlockall",
 			    NULL};
-	pid_t run_pid = spawn(run_argv);
+	pid_t run_pid = hs_cli_spawn(run_argv);
 	for (int k = 0; k < 250 && !port_taken(port); k++) {
 		struct timespec nap = {0, 10 * 1000 * 1000};
 		nanosleep(&nap, NULL);
@@ -319,16 +233,15 @@ int hs_cmd_demo(int argc, char **argv)
 			    root ? "--priority" : NULL,
 			    "70",
 			    NULL};
-	pid_t ecu_pid = spawn(ecu_argv);
-	int ecu_rc = wait_for(ecu_pid, 120);
-	int run_rc = wait_for(run_pid, 10);
+	pid_t ecu_pid = hs_cli_spawn(ecu_argv);
+	int ecu_rc = hs_cli_wait(ecu_pid, 120);
+	int run_rc = hs_cli_wait(run_pid, 10);
 	if (ecu_rc != 0 || run_rc != 0) {
 		fprintf(stderr, "hilsim demo: hilsim-ecu exited %d, hilsim run exited %d\n", ecu_rc,
 			run_rc);
 		return HS_EXIT_FAIL;
 	}
 
-	const char *js = slurp(json);
 	char ecu_csv[PATH_MAX + 16];
 	snprintf(ecu_csv, sizeof ecu_csv, "%s/ecu.csv", out);
 	double ecu_end = 0.0, offset = hs_cli_ecu_offset(ecu_csv, &ecu_end);
@@ -340,9 +253,11 @@ int hs_cmd_demo(int argc, char **argv)
 	       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
 	       "  wake latency: p99 %.0f us, max %.1f us\n"
 	       "  command timeouts: %.0f; rejected packets: %.0f; commands %.0f, replies %.0f\n",
-	       json_num(js, "overruns"), json_num(js, "missed"), json_num(js, "cycles"),
-	       json_num(js, "p99_us"), json_num(js, "max_us"), json_num(js, "timeouts"),
-	       json_num(js, "rejected"), json_num(js, "commands"), json_num(js, "replies"));
+	       hs_cli_json_file_num(json, "overruns"), hs_cli_json_file_num(json, "missed"),
+	       hs_cli_json_file_num(json, "cycles"), hs_cli_json_file_num(json, "p99_us"),
+	       hs_cli_json_file_num(json, "max_us"), hs_cli_json_file_num(json, "timeouts"),
+	       hs_cli_json_file_num(json, "rejected"), hs_cli_json_file_num(json, "commands"),
+	       hs_cli_json_file_num(json, "replies"));
 	if (!no_plot) {
 		if (plot(out, offset) == 0)
 			printf("\nhilsim demo: plot %s/demo.png\n", out);

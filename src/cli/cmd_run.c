@@ -54,6 +54,11 @@ static void usage(FILE *f)
 	    "      --owner-holdoff N    a silent owner loses the session N periods after its\n"
 	    "                           watchdog timeout (default 500)\n"
 	    "      --force              run a serial link whose baud is too low for the replies\n"
+	    "      --time-scale K       free-run K times slower than real time: each plant\n"
+	    "                           step of --period lasts K periods of wall time (1..64;\n"
+	    "                           default 1). For an ECU whose link cannot keep up at\n"
+	    "                           full speed, as PIL through QEMU's UART (docs/pil.md)\n"
+
 	    "      --record FILE        record every valid command, timestamped, for\n"
 	    "                           'hilsim replay FILE' (bit-exact, offline)\n"
 	    "  -q, --quiet              no status line or summary\n"
@@ -70,6 +75,7 @@ typedef struct run_opts {
 	bool lockstep, quiet;
 	double duration_s, idle_s;
 	uint64_t trace_every;
+	uint64_t time_scale; /* wall period = plant step * time_scale */
 } run_opts;
 
 static int parse(int argc, char **argv, run_opts *o)
@@ -93,6 +99,7 @@ static int parse(int argc, char **argv, run_opts *o)
 		O_ALLOW_RESET,
 		O_HOLDOFF,
 		O_FORCE,
+		O_SCALE,
 		O_HELP
 	};
 	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
@@ -117,6 +124,7 @@ static int parse(int argc, char **argv, run_opts *o)
 					      {"allow-reset", no_argument, 0, O_ALLOW_RESET},
 					      {"owner-holdoff", required_argument, 0, O_HOLDOFF},
 					      {"force", no_argument, 0, O_FORCE},
+					      {"time-scale", required_argument, 0, O_SCALE},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
 					      HS_RT_LONG_OPTIONS,
@@ -127,6 +135,7 @@ static int parse(int argc, char **argv, run_opts *o)
 	o->trace_every = 1;
 	hs_hil_cfg_defaults(&o->hil);
 	o->hil.watchdog_periods = 50;
+	o->time_scale = 1;
 	hs_engine_cfg_defaults(&o->rt);
 	uint64_t u;
 	int c;
@@ -223,6 +232,10 @@ static int parse(int argc, char **argv, run_opts *o)
 			o->hil.owner_holdoff_periods = (uint32_t)u;
 			break;
 		case O_FORCE: o->force = true; break;
+		case O_SCALE:
+			if (!hs_opt_u64("run", "--time-scale", optarg, 1, 64, &o->time_scale))
+				return -1;
+			break;
 		case 'q': o->quiet = true; break;
 		case O_HELP: usage(stdout); return 1;
 		default:
@@ -237,6 +250,12 @@ static int parse(int argc, char **argv, run_opts *o)
 	if (!hs_cli_rt_finish("run", &o->rt))
 		return -1;
 	o->hil.dt_s = (double)o->rt.period_ns * 1e-9;
+	if (o->time_scale > 1 && o->lockstep) {
+		fprintf(stderr,
+			"hilsim run: --time-scale: free-run only (lockstep has no clock)\n");
+		return -1;
+	}
+	o->rt.period_ns *= (int64_t)o->time_scale; /* the engine's wall-clock period */
 	o->hil.trace_every = o->trace ? o->trace_every : 0;
 	if (o->duration_s > 0)
 		o->rt.cycles = (uint64_t)llround(o->duration_s / o->hil.dt_s);
@@ -315,6 +334,26 @@ static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *h
 		hc->slipped_steps, hc->trace_dropped ? ", TRACE ROWS LOST" : "");
 }
 
+/* The ECU's clock against hilsim's, from the first and the last command's
+ * seq (an ECU that numbers its commands by its period, as the PIL firmware
+ * does). The link stamps a command when the cycle takes it, so single
+ * gaps are only as fine as the cycle; over a whole run that is noise of a
+ * period. bench/pil.sh measures the gaps themselves. */
+static void arrivals_json(FILE *f, const hs_link_arrivals *a, const run_opts *o)
+{
+	double period_us = o->hil.dt_s * 1e6 * (double)o->time_scale, drift_ppm = 0.0;
+	uint32_t periods = a->last_seq - a->first_seq;
+	if (a->n > 1 && periods > 0)
+		drift_ppm =
+		    ((double)(a->last_ns - a->first_ns) / 1e3 / ((double)periods * period_us) -
+		     1.0) *
+		    1e6;
+	fprintf(f,
+		",\n  \"arrival_n\": %" PRIu64 ",\n  \"arrival_span_s\": %.6f"
+		",\n  \"arrival_periods\": %" PRIu32 ",\n  \"ecu_clock_drift_ppm\": %.1f",
+		a->n, (double)(a->last_ns - a->first_ns) * 1e-9, periods, drift_ppm);
+}
+
 /* The counts as JSON into path; with replace, through path.tmp and a
  * rename, so a reader never sees half a file (--status-json). Any thread
  * but the real-time one: every count is an atomic. */
@@ -349,7 +388,12 @@ static int write_json(const char *path, bool replace, const run_opts *o, hs_engi
 	for (int k = 1; k < HS_REJ_COUNT; k++)
 		fprintf(f, "%s\"%s\": %" PRIu64, k > 1 ? ", " : "", hs_reject_name((hs_reject)k),
 			lc.rejected[k]);
-	fprintf(f, "}");
+	fprintf(f,
+		"},\n  \"infos_sent\": %" PRIu64 ",\n  \"ecu_overruns\": %" PRIu64
+		",\n  \"time_scale\": %llu",
+		lc.infos_sent, lc.ecu_overruns, (unsigned long long)o->time_scale);
+	if (!replace) /* the final summary: the cycle has stopped */
+		arrivals_json(f, hs_link_arrivals_get(hs_hil_link(h)), o);
 	if (e) {
 		hs_engine_counts c;
 		hs_engine_counts_get(e, &c);
@@ -420,14 +464,15 @@ int hs_cmd_run(int argc, char **argv)
 	}
 	if (spec.kind == HS_TRANSPORT_SERIAL && !o.lockstep) {
 		size_t frame = hs_proto_reply_size(o.hil.n_axes, o.hil.telemetry);
-		double need = hs_link_min_baud(o.hil.n_axes, o.hil.telemetry, o.hil.dt_s);
+		double wall_s = o.hil.dt_s * (double)o.time_scale;
+		double need = hs_link_min_baud(o.hil.n_axes, o.hil.telemetry, wall_s);
 		if ((double)spec.baud < need) {
 			fprintf(stderr,
 				"hilsim %s: --link %s: %u baud is too slow: a %zu-byte reply every "
 				"%.0f "
 				"us needs at least %.0f baud (8N1, COBS)%s\n",
 				o.force ? "run: warning" : "run", o.link, spec.baud, frame,
-				o.hil.dt_s * 1e6, ceil(need),
+				wall_s * 1e6, ceil(need),
 				o.force
 				    ? "; --force: running anyway, replies will queue and drop"
 				    : "; use a faster baud, a longer --period, --no-telemetry, or "
@@ -474,13 +519,17 @@ int hs_cmd_run(int argc, char **argv)
 			fclose(ctx.trace);
 		return HS_EXIT_USAGE;
 	}
+	char scale_note[64] = "";
+	if (o.time_scale > 1)
+		snprintf(scale_note, sizeof scale_note, " (time scale %llu: each lasts %.0f us)",
+			 (unsigned long long)o.time_scale, o.hil.dt_s * 1e6 * (double)o.time_scale);
 	if (!o.quiet)
-		fprintf(
-		    stderr,
-		    "hilsim run: %s on %s (port %u), %s, period %.0f us, %u axis%s, watchdog %u\n",
-		    o.motor, o.link, hs_transport_local_port(hs_link_transport(link)),
-		    o.lockstep ? "lockstep" : "free-run", o.hil.dt_s * 1e6, o.hil.n_axes,
-		    o.hil.n_axes > 1 ? "es" : "", o.hil.watchdog_periods);
+		fprintf(stderr,
+			"hilsim run: %s on %s (port %u), %s, period %.0f us%s, %u axis%s, watchdog "
+			"%u\n",
+			o.motor, o.link, hs_transport_local_port(hs_link_transport(link)),
+			o.lockstep ? "lockstep" : "free-run", o.hil.dt_s * 1e6, scale_note,
+			o.hil.n_axes, o.hil.n_axes > 1 ? "es" : "", o.hil.watchdog_periods);
 
 	int exit_code = HS_EXIT_OK;
 	hs_engine *e = NULL;
@@ -568,6 +617,7 @@ int hs_cmd_run(int argc, char **argv)
 		write_json(o.status_json, true, &o, e, ctx.hil); /* the final state */
 	if (o.summary_json && write_json(o.summary_json, false, &o, e, ctx.hil) != HS_EXIT_OK)
 		exit_code = HS_EXIT_FAIL;
+
 done:
 	hs_engine_free(e);
 	if (ctx.trace)

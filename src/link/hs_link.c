@@ -27,7 +27,9 @@ struct hs_link {
 	hs_link_stats_fn stats_fn;
 	void *stats_ctx;
 	_Atomic uint64_t frames, commands, rejected[HS_REJ_COUNT], replies, replies_dropped,
-	    errors_sent, infos_sent, stats_sent, owner_changes;
+	    errors_sent, infos_sent, stats_sent, owner_changes, ecu_overruns;
+	hs_link_arrivals arr; /* command inter-arrival times, on the cycle's thread */
+	uint64_t arr_bins[HS_LINK_ARRIVAL_BINS];
 	uint64_t tx_seq; /* seq of the link's own frames (INFO, STATS, errors) */
 	uint8_t rx[HS_PROTO_MAX_FRAME];
 	uint8_t tx[HS_PROTO_MAX_FRAME];
@@ -109,6 +111,7 @@ hs_status hs_link_new(hs_transport *t, const hs_link_cfg *cfg, hs_link **out, hs
 		return hs_fail(err, HS_ERR_NOMEM, "link: out of memory");
 	l->t = t;
 	l->cfg = *cfg;
+	hs_stats_init(&l->arr.gaps, l->arr_bins, HS_LINK_ARRIVAL_BINS);
 	*out = l;
 	return HS_OK;
 }
@@ -119,6 +122,27 @@ void hs_link_free(hs_link *l)
 		return;
 	hs_transport_close(l->t);
 	free(l);
+}
+
+/* A valid command arrived now: its gap to the one before. */
+static void arrival(hs_link *l, uint32_t seq)
+{
+	int64_t now = hs_mono_ns();
+	hs_link_arrivals *a = &l->arr;
+	if (a->n == 0) {
+		a->first_ns = now;
+		a->first_seq = seq;
+	} else {
+		hs_stats_add(&a->gaps, now - a->last_ns);
+	}
+	a->last_ns = now;
+	a->last_seq = seq;
+	a->n++;
+}
+
+const hs_link_arrivals *hs_link_arrivals_get(const hs_link *l)
+{
+	return &l->arr;
 }
 
 static bool allowed(const hs_link *l, const hs_peer *from)
@@ -296,6 +320,9 @@ static int take_frame(hs_link *l, hs_command *cmd)
 	l->have_seq = true;
 	l->last_seq = cmd->h.seq;
 	INC(l->commands);
+	if (cmd->flags & HS_CMD_ECU_OVERRUN)
+		INC(l->ecu_overruns);
+	arrival(l, cmd->h.seq);
 	return 1;
 }
 
@@ -373,7 +400,10 @@ bool hs_link_wait(hs_link *l, int timeout_ms)
 
 bool hs_link_send_frame(hs_link *l, const uint8_t *frame, size_t len)
 {
-	if (!atomic_load_explicit(&l->has_peer, memory_order_acquire))
+	/* replies answer commands: none before the session's first one, so a
+	 * HELLO gets its INFO alone, and a slow line (an emulated UART that
+	 * reads the INFO late) has no stale replies queued behind it */
+	if (!atomic_load_explicit(&l->has_peer, memory_order_acquire) || !l->have_seq)
 		return false;
 	bool ok = len && hs_transport_send(l->t, frame, len, l->peer.valid ? &l->peer : NULL);
 	INC(*(ok ? &l->replies : &l->replies_dropped));
@@ -407,6 +437,7 @@ void hs_link_counts_get(const hs_link *l, hs_link_counts *out)
 	out->infos_sent = atomic_load(&m->infos_sent);
 	out->stats_sent = atomic_load(&m->stats_sent);
 	out->owner_changes = atomic_load(&m->owner_changes);
+	out->ecu_overruns = atomic_load(&m->ecu_overruns);
 	out->owned = atomic_load(&m->owned);
 	out->kernel_drops = hs_transport_kernel_drops(m->t);
 }

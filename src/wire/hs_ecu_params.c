@@ -5,14 +5,15 @@
 #include "hilsim/proto.h"
 #include "hs_bytes.h"
 
-enum { OFF_GAINS = 8, OFF_DUR = 32, OFF_FLAGS = 36, OFF_N = 40, OFF_T = 44 };
+enum { OFF_GAINS = 8, OFF_DUR = 32, OFF_SCALE = 36, OFF_N = 40, OFF_T = 44 };
 #define OFF_RPM  (OFF_T + 4 * HS_ECU_PARAMS_MAX_POINTS)
 #define OFF_RAMP (OFF_RPM + 4 * HS_ECU_PARAMS_MAX_POINTS)
 #define OFF_CRC  (HS_ECU_PARAMS_SIZE - 4)
 
 size_t hs_ecu_params_encode(const hs_ecu_params *p, uint8_t *buf, size_t cap)
 {
-	if (cap < HS_ECU_PARAMS_SIZE || p->n_points > HS_ECU_PARAMS_MAX_POINTS)
+	if (cap < HS_ECU_PARAMS_SIZE || p->n_points > HS_ECU_PARAMS_MAX_POINTS ||
+	    p->time_scale < 1 || p->time_scale > HS_ECU_PARAMS_MAX_SCALE)
 		return 0;
 	memset(buf, 0, HS_ECU_PARAMS_SIZE);
 	put32(buf, HS_ECU_PARAMS_MAGIC);
@@ -22,6 +23,7 @@ size_t hs_ecu_params_encode(const hs_ecu_params *p, uint8_t *buf, size_t cap)
 	for (int k = 0; k < 6; k++)
 		putf32(buf + OFF_GAINS + 4 * k, g[k]);
 	put32(buf + OFF_DUR, p->duration_ms);
+	put32(buf + OFF_SCALE, p->time_scale);
 	buf[OFF_N] = p->n_points;
 	for (unsigned k = 0; k < p->n_points; k++) {
 		putf32(buf + OFF_T + 4 * k, p->t_s[k]);
@@ -50,8 +52,9 @@ const char *hs_ecu_params_decode(const uint8_t *buf, size_t len, hs_ecu_params *
 	if (!(p.lpf_hz > 0.0f))
 		return "lpf_hz must be > 0";
 	p.duration_ms = get32(buf + OFF_DUR);
-	if (get32(buf + OFF_FLAGS) != 0)
-		return "unknown flags";
+	p.time_scale = get32(buf + OFF_SCALE);
+	if (p.time_scale < 1 || p.time_scale > HS_ECU_PARAMS_MAX_SCALE)
+		return "time_scale must be 1..64";
 	p.n_points = buf[OFF_N];
 	if (p.n_points > HS_ECU_PARAMS_MAX_POINTS)
 		return "more than 32 setpoint points";

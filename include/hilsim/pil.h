@@ -1,0 +1,64 @@
+/* Processor-in-the-loop: ECU firmware for an STM32F405 (firmware/) in
+ * QEMU's netduinoplus2, its link UART (USART1) on a host pty that hilsim
+ * opens as a serial link, its console UART (USART2) in a file, and the
+ * run's parameters (hilsim/ecu_params.h) loaded into its RAM before it
+ * boots. docs/pil.md says why these options.
+ *
+ * Init and tear-down only (fork, files, waiting): not for the RT path.
+ */
+#ifndef HILSIM_PIL_H
+#define HILSIM_PIL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "hilsim/ecu_params.h"
+#include "hilsim/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* QEMU's STM32 USART takes one byte per round trip through its main loop:
+ * about 12 kB/s measured here (docs/pil.md), a quarter of what a reply
+ * every 1 ms needs. PIL therefore runs time-scaled by default: every 1 ms
+ * period lasts this many ms of wall time, on both sides. */
+#define HS_PIL_DEFAULT_TIME_SCALE 8u
+
+typedef struct hs_pil_cfg {
+	const char *firmware;   /* the ELF */
+	const char *dir;        /* folder for console.log, qemu.log, params.bin */
+	hs_ecu_params params;   /* what the firmware runs (time_scale included) */
+	bool icount;            /* QEMU -icount shift=auto,sleep=on */
+	double start_timeout_s; /* for QEMU to say where its pty is (default 5) */
+} hs_pil_cfg;
+
+typedef struct hs_pil hs_pil; /* opaque */
+
+/* Writes the parameter block, starts QEMU and waits for its pty. Errors
+ * name the firmware, and QEMU's own words when it would not start. */
+HS_API hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err);
+/* The host side of the firmware's link UART ("/dev/pts/N"). */
+HS_API const char *hs_pil_pty(const hs_pil *p);
+/* The firmware's console file. */
+HS_API const char *hs_pil_console(const hs_pil *p);
+/* False once QEMU has exited; *status then says how (exit code, or
+ * 128 + signal). */
+HS_API bool hs_pil_alive(hs_pil *p, int *status);
+/* SIGTERM (QEMU shuts down cleanly on it), SIGKILL after 3 s; frees p.
+ * Returns QEMU's exit status as hs_pil_alive gives it, -1 if it had to
+ * be killed. NULL is a no-op. */
+HS_API int hs_pil_stop(hs_pil *p);
+/* The console's (QEMU's own output's) last `lines` lines into buf ("" if
+ * none). */
+HS_API void hs_pil_console_tail(const hs_pil *p, int lines, char *buf, size_t cap);
+HS_API void hs_pil_log_tail(const hs_pil *p, int lines, char *buf, size_t cap);
+/* The parameter block for a setpoint profile (hs_profile's syntax, rpm, at
+ * most 32 points), controller flags (hs_ctl_parse_args) and a duration. */
+HS_API hs_status hs_pil_params(const char *setpoint, const char *ecu_args, double duration_s,
+			       unsigned time_scale, hs_ecu_params *out, hs_err *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
