@@ -212,12 +212,56 @@ static void test_bad_cfg(void **state)
 	assert_non_null(strstr(err.msg, "axes"));
 }
 
+/* Stall detection: the clock runs only while a duty over 0.1 is demanded.
+ * A motor at rest for 50 periods, then a step whose first count change
+ * reaches the controller 3 periods late (a slow link), is no stall; an
+ * encoder that never moves under the duty is one, latched after stall_ms
+ * to the period. */
+static void run_stall(double count_delay_periods, int *latched_at)
+{
+	hs_ctl_cfg cfg = cfg_for(32);
+	cfg.stall_ms = 20.0;
+	hs_ctl d;
+	hs_err err;
+	assert_int_equal(hs_ctl_init(&d, &cfg, &err), HS_OK);
+	*latched_at = -1;
+	int first_duty = -1;
+	for (int k = 0; k < 200; k++) {
+		hs_reply r = {.n_axes = 1, .sim_time_ns = (uint64_t)k * 1000000u};
+		bool moving = first_duty >= 0 && k >= first_duty + count_delay_periods;
+		r.axis[0].count = moving ? k - first_duty : 0;
+		hs_ctl_take_reply(&d, &r);
+		double u;
+		uint32_t l = hs_ctl_compute(&d, k < 50 ? 0.0 : SP, false, &u);
+		if (u > 0.1 && first_duty < 0)
+			first_duty = k;
+		if (l && *latched_at < 0)
+			*latched_at = k;
+	}
+	(void)first_duty;
+}
+
+static void test_stall_clock_runs_only_under_duty(void **state)
+{
+	(void)state;
+	int at;
+	run_stall(3, &at);
+	assert_int_equal(at, -1); /* moved 3 periods after the first duty: no stall */
+	run_stall(1e9, &at);      /* never moves */
+	/* duty from k = 50; the clock reaches 20 ms on the 20th period under it */
+	assert_int_equal(at, 50 + 20);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-	    cmocka_unit_test(test_double_closed_form),  cmocka_unit_test(test_float_closed_form),
-	    cmocka_unit_test(test_float_tracks_double), cmocka_unit_test(test_counter_wrap),
-	    cmocka_unit_test(test_setpoint_profile),    cmocka_unit_test(test_bad_cfg),
+	    cmocka_unit_test(test_double_closed_form),
+	    cmocka_unit_test(test_float_closed_form),
+	    cmocka_unit_test(test_float_tracks_double),
+	    cmocka_unit_test(test_counter_wrap),
+	    cmocka_unit_test(test_setpoint_profile),
+	    cmocka_unit_test(test_bad_cfg),
+	    cmocka_unit_test(test_stall_clock_runs_only_under_duty),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

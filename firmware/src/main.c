@@ -2,7 +2,7 @@
  *
  *   start   clocks and pins, the console, the parameter block (setpoint
  *           profile, gains, duration; built-in defaults without one)
- *   session HELLO on the link UART every 100 ms until hilsim's INFO
+ *   session HELLO on the link UART every 100 periods until hilsim's INFO
  *           arrives; the encoder and the axes come from INFO
  *   loop    on each 1 ms SysTick (time-scaled: docs/pil.md): take the newest reply, run the shared
  *           control law (src/ctl, in float32), send the command. Command
@@ -30,8 +30,7 @@
 #include "uart.h"
 
 #define LINK_BAUD  921600u
-#define RTT_BIN_US 10u
-#define RTT_BINS   1000u /* 0..10 ms */
+#define RTT_BINS   1000u /* of 10 us times the time scale: 0..10 periods */
 #define SENT_SLOTS 64u
 
 extern volatile uint8_t hs_param_block[HS_ECU_PARAMS_SIZE]; /* the linker script places it */
@@ -46,7 +45,8 @@ static struct {
 	hs_info info;
 	hs_reply reply; /* the newest */
 	uint32_t sent_seq[SENT_SLOTS], sent_us[SENT_SLOTS];
-	uint16_t rtt_hist[RTT_BINS + 1];
+	uint32_t rtt_hist[RTT_BINS + 1];
+	uint32_t rtt_bin_us;
 	uint32_t rtt_n, rtt_max_us;
 	uint32_t replies, bad_frames, refused, overruns, ticks_missed, step_max_us;
 } fw;
@@ -88,7 +88,8 @@ static void rtt_take(uint32_t echo_seq, uint32_t now_us)
 		return; /* a repeat (free-run replies every cycle), or too old */
 	fw.sent_seq[slot] = 0;
 	uint32_t rtt = now_us - fw.sent_us[slot];
-	fw.rtt_hist[rtt / RTT_BIN_US < RTT_BINS ? rtt / RTT_BIN_US : RTT_BINS]++;
+	uint32_t bin = rtt / fw.rtt_bin_us;
+	fw.rtt_hist[bin < RTT_BINS ? bin : RTT_BINS]++;
 	fw.rtt_n++;
 	if (rtt > fw.rtt_max_us)
 		fw.rtt_max_us = rtt;
@@ -158,8 +159,8 @@ static void hello(void)
 			send_control(HS_MSG_HELLO);
 		if ((t - since) % 1000u == 0) {
 			con_str("hilsim-fw: no INFO from hilsim yet (");
-			con_u32((t - since) / 1000u);
-			con_str(" s); sending HELLO every 100 ms\n");
+			con_u32(t - since);
+			con_str(" periods); HELLO again every 100 periods\n");
 		}
 	}
 	const hs_info *i = &fw.info;
@@ -252,7 +253,7 @@ static uint32_t rtt_quantile_us(uint32_t permille)
 	uint32_t want = (fw.rtt_n * permille + 999u) / 1000u, seen = 0;
 	for (uint32_t b = 0; b <= RTT_BINS; b++)
 		if ((seen += fw.rtt_hist[b]) >= want && want > 0)
-			return b < RTT_BINS ? (b + 1u) * RTT_BIN_US : fw.rtt_max_us;
+			return b < RTT_BINS ? (b + 1u) * fw.rtt_bin_us : fw.rtt_max_us;
 	return 0;
 }
 
@@ -273,7 +274,7 @@ static void summary(uint32_t periods)
 	con_str(" bytes lost; step max ");
 	con_u32(fw.step_max_us);
 	con_str(" us\nhilsim-fw: reply round trip (this CPU's clock, ");
-	con_u32(RTT_BIN_US);
+	con_u32(fw.rtt_bin_us);
 	con_str(" us bins): n ");
 	con_u32(fw.rtt_n);
 	con_str(" p50 ");
@@ -315,6 +316,7 @@ int main(void)
 	}
 	uart_init(USART1_BASE, HS_FW_APB2_HZ, LINK_BAUD, (int)IRQ_USART1);
 	tick_init(fw.prm.time_scale);
+	fw.rtt_bin_us = 10u * fw.prm.time_scale;
 	hello();
 	if (!control_init())
 		return 1;

@@ -5,7 +5,7 @@
  * low-pass, a PID with anti-windup (integrate unless saturated and pushing
  * further out) and the derivative on the measurement, the output clamped
  * to the duty range, stall detection (|duty| > 0.1 and no count change for
- * stall_ms latches a fault: duty 0), a current limit that lowers the output
+ * stall_ms while it is latches a fault: duty 0), a current limit that lowers the output
  * limit in proportion, and the setpoint profile (steps and ramps).
  *
  * The law is one freestanding C file (src/ctl/hs_ctl_law.c) built twice:

@@ -122,6 +122,7 @@ typedef enum hs_ecu_kind {
 	HS_ECU_EXTERNAL,  /* an ECU already on the wire */
 	HS_ECU_BUILTIN,   /* the reference control law in process: no sockets (lockstep only) */
 	HS_ECU_PLUGIN,    /* your ECU as a shared object (hilsim/ecu_plugin.h), in process */
+	HS_ECU_PIL, /* the firmware in QEMU on its UART (hilsim/pil.h), time-scaled free-run */
 } hs_ecu_kind;
 
 typedef struct hs_scenario {
@@ -142,6 +143,8 @@ typedef struct hs_scenario {
 	hs_ecu_kind ecu;
 	char setpoint[512], ecu_args[512], ecu_command[1024];
 	char ecu_plugin[512]; /* kind = plugin: the shared object, relative to the file's folder */
+	char ecu_firmware[512]; /* kind = pil: the ELF ("": the one the build made) */
+	unsigned time_scale;    /* kind = pil: wall ms per 1 ms period (default 8 per axis) */
 	char motor_set[HS_SCN_MAX_MOTOR_SETS][2]
 		      [64]; /* motor.KEY=VALUE overrides, applied at run */
 	int n_motor_sets;
@@ -185,6 +188,9 @@ typedef struct hs_faults hs_faults; /* opaque: the run-time state of a scenario'
  * and seeds the random generator. Init time. */
 HS_API hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
 			       double dt_s, hs_faults **out, hs_err *err);
+/* A time-scaled run (kind = pil): a compute delay, given in plant time,
+ * busy-waits scale times as long. Init time. */
+HS_API void hs_faults_set_time_scale(hs_faults *f, double scale);
 HS_API void hs_faults_free(hs_faults *f);
 HS_API hs_hil_hooks hs_faults_hooks(hs_faults *f);
 
@@ -220,10 +226,12 @@ HS_API void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const do
 
 /* How hs_scenario_run starts the ECU and where it puts its files. */
 typedef struct hs_scenario_opts {
-	const char *ecu_exe; /* hilsim-ecu for [ecu] kind = reference; NULL: the one beside
-				the running program (/proc/self/exe's folder) */
-	const char *out_dir; /* write trace.csv and the ECU's ecu.csv here (NULL: no files;
-				the folder must exist) */
+	const char *ecu_exe;  /* hilsim-ecu for [ecu] kind = reference; NULL: the one beside
+				 the running program (/proc/self/exe's folder) */
+	const char *firmware; /* kind = pil without firmware = : this ELF; NULL: the one
+				 beside the running program (firmware/hilsim-fw.elf) */
+	const char *out_dir;  /* write trace.csv and the ECU's ecu.csv here (NULL: no files;
+				 the folder must exist) */
 	/* Called now and then from the calling thread with the fraction done
 	 * (0..1); NULL: none. */
 	void (*progress)(void *ctx, const hs_scenario *s, double fraction);
@@ -245,6 +253,7 @@ typedef struct hs_scenario_result {
 	double seconds;          /* wall time of the run */
 	int ecu_exit;            /* the ECU's exit status (0 for kind = external) */
 	uint64_t ecu_bad_duties; /* kind = plugin: duties that were not finite (sent as 0) */
+	char note[256];          /* how the run differed from the file's words, or "" */
 	hs_trace_row *rows;      /* every traced row, all axes, in step order */
 	size_t n_rows;
 } hs_scenario_result;
@@ -265,6 +274,14 @@ HS_API void hs_scenario_result_free(hs_scenario_result *r);
 /* The ECU's clock against the plant's, from a hilsim-ecu --log (columns
  * t_s, sim_t_s): the median of sim_t_s - t_s. *end_s gets the log's last
  * ECU time. HS_OK, or an error naming the file. */
+/* For an ECU that numbers command k as k + 1 by its own period dt (the PIL
+ * firmware): the median over n trace rows of t_s[r] - (seq[r] - 1) dt,
+ * rows with seq 0 (no command yet) left out, maps ECU time onto plant
+ * time; *end_s gets the last command's ECU time. False if no row has a
+ * command. */
+HS_API bool hs_seq_offset(const double *t_s, const double *seq, size_t n, double dt_s,
+			  double *offset_s, double *end_s);
+
 HS_API hs_status hs_ecu_log_offset(const char *ecu_csv, double *offset_s, double *end_s,
 				   hs_err *err);
 

@@ -13,6 +13,7 @@
 #include "cli.h"
 #include "cli_loop.h"
 #include "hilsim/profile.h"
+#include "hilsim/scenario.h"
 #include "hilsim/units.h"
 
 pid_t hs_cli_spawn(char *const argv[])
@@ -111,12 +112,6 @@ int hs_cli_steps(const char *trace, const char *setpoint, double offset_s, doubl
 	return judged;
 }
 
-static int cmp_d(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-	return (x > y) - (x < y);
-}
-
 bool hs_cli_seq_offset(const char *trace, double dt_s, double *offset_s, double *end_s)
 {
 	hs_csv t;
@@ -127,24 +122,19 @@ bool hs_cli_seq_offset(const char *trace, double dt_s, double *offset_s, double 
 		return false;
 	}
 	int ct = hs_csv_col(&t, "t_s"), cs = hs_csv_col(&t, "cmd_seq");
-	double *d = ct >= 0 && cs >= 0 ? malloc((t.nrows + 1) * sizeof *d) : NULL;
-	size_t n = 0;
-	double last_seq = 0.0;
-	for (size_t r = 0; d && r < t.nrows; r++) {
-		double seq = hs_csv_at(&t, r, (size_t)cs);
-		if (seq > 0) {
-			d[n++] = hs_csv_at(&t, r, (size_t)ct) - (seq - 1.0) * dt_s;
-			last_seq = fmax(last_seq, seq);
+	double *tt = malloc((t.nrows + 1) * sizeof *tt), *seq = malloc((t.nrows + 1) * sizeof *seq);
+	bool ok = false;
+	if (ct >= 0 && cs >= 0 && tt && seq) {
+		for (size_t r = 0; r < t.nrows; r++) {
+			tt[r] = hs_csv_at(&t, r, (size_t)ct);
+			seq[r] = hs_csv_at(&t, r, (size_t)cs);
 		}
+		ok = hs_seq_offset(tt, seq, t.nrows, dt_s, offset_s, end_s);
 	}
-	if (n) {
-		qsort(d, n, sizeof *d, cmp_d);
-		*offset_s = d[n / 2];
-		*end_s = (last_seq - 1.0) * dt_s;
-	} else {
+	if (!ok)
 		fprintf(stderr, "hilsim: %s: no command in the trace (column cmd_seq)\n", trace);
-	}
-	free(d);
+	free(tt);
+	free(seq);
 	hs_csv_free(&t);
-	return n > 0;
+	return ok;
 }

@@ -319,6 +319,8 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 		printf("ERROR %s: %s\n", s->name, err.msg);
 		return false;
 	}
+	if (r.note[0])
+		printf("  note %s: %s\n", s->name, r.note);
 	snprintf(sum_path, sizeof sum_path, "%s/summary.txt", dir);
 	write_summary(sum_path, s, &r);
 	if (!r.ran) {

@@ -108,7 +108,11 @@ uint32_t FN(compute)(ctl_t *c, real sp_rad_s, bool last, real *duty)
 	uint32_t latched = 0;
 	for (unsigned a = 0; a < cfg->axes; a++) {
 		axis_t *x = &c->ax[a];
-		x->still_s += cfg->period_s;
+		/* the stall clock runs only while a duty is demanded: a motor at
+		 * rest with duty 0 has not stalled, and its first move must not be
+		 * judged against the time it stood (a link that answers a few
+		 * periods late showed this; PIL) */
+		x->still_s = FABS(x->duty) > R(0.1) ? x->still_s + cfg->period_s : R(0.0);
 		if (cfg->stall_ms > 0 && FABS(x->duty) > R(0.1) &&
 		    x->still_s * R(1e3) >= cfg->stall_ms && !x->stall_fault) {
 			x->stall_fault = true;

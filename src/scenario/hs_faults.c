@@ -18,6 +18,7 @@ struct hs_faults {
 	hs_event e[HS_SCN_MAX];
 	int ne;
 	double dt;
+	double time_scale; /* a compute delay is plant time: it lasts this much longer */
 	unsigned axes;
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
 	hs_discrete base[HS_PROTO_MAX_AXES],
@@ -79,6 +80,7 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	memcpy(x->e, s->event, sizeof x->e);
 	x->ne = s->n_events;
 	x->dt = dt_s;
+	x->time_scale = 1.0;
 	x->axes = s->axes ? s->axes : 1;
 	x->rng = s->seed;
 	hs_status st = HS_OK;
@@ -111,6 +113,11 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	*x->pristine = *x;
 	*out = x;
 	return HS_OK;
+}
+
+void hs_faults_set_time_scale(hs_faults *f, double scale)
+{
+	f->time_scale = scale;
 }
 
 void hs_faults_free(hs_faults *x)
@@ -241,7 +248,7 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		case HS_F_R_SCALE:
 		case HS_F_FRICTION_SCALE: param_fault[a] = k; break;
 		case HS_F_LOCKED_ROTOR: lock[a] = true; break;
-		case HS_F_COMPUTE_DELAY: busy_wait_us(f->value); break;
+		case HS_F_COMPUTE_DELAY: busy_wait_us(f->value * x->time_scale); break;
 		default: break;
 		}
 	}

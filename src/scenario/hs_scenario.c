@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "../config/hs_ini.h"
+#include "hilsim/pil.h"
 #include "hilsim/scenario.h"
 
 typedef enum { P_NONE, P_PROB, P_VALUE } param;
@@ -392,11 +393,13 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		s->ecu = HS_ECU_BUILTIN;
 	else if (!strcmp(kind, "plugin"))
 		s->ecu = HS_ECU_PLUGIN;
+	else if (!strcmp(kind, "pil"))
+		s->ecu = HS_ECU_PIL;
 	else
 		return hs_fail(
 		    x->err, HS_ERR_INVALID,
-		    "%s:%d: [ecu] kind = '%s': must be reference, builtin, plugin, command or "
-		    "external",
+		    "%s:%d: [ecu] kind = '%s': must be reference, builtin, plugin, pil, command "
+		    "or external",
 		    x->path, e->line, kind);
 	char plugin[256];
 	if ((st = strkey(x, E, "plugin", "", plugin, sizeof plugin)))
@@ -411,6 +414,35 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 			 plugin);
 		resolve_motor(s, with_dir, s->ecu_plugin, sizeof s->ecu_plugin);
 	}
+	char firmware[256];
+	if ((st = strkey(x, E, "firmware", "", firmware, sizeof firmware)))
+		return st;
+	if (firmware[0]) {
+		char with_dir[300];
+		snprintf(with_dir, sizeof with_dir, "%s%s", strchr(firmware, '/') ? "" : "./",
+			 firmware);
+		resolve_motor(s, with_dir, s->ecu_firmware, sizeof s->ecu_firmware);
+	}
+	kv *ts = find(x, E, "time_scale");
+	/* 8 per axis: the reply grows 12 bytes an axis, QEMU's UART does not */
+	unsigned axes = s->axes ? s->axes : 1;
+	s->time_scale = HS_PIL_DEFAULT_TIME_SCALE * axes < HS_ECU_PARAMS_MAX_SCALE
+			    ? HS_PIL_DEFAULT_TIME_SCALE * axes
+			    : HS_ECU_PARAMS_MAX_SCALE;
+	if (ts) {
+		char *end;
+		unsigned long sc = strtoul(ts->value, &end, 10);
+		if (end == ts->value || *end || sc < 1 || sc > HS_ECU_PARAMS_MAX_SCALE)
+			return hs_fail(
+			    x->err, HS_ERR_INVALID,
+			    "%s:%d: [ecu] time_scale = '%s': must be a whole number 1..%u", x->path,
+			    ts->line, ts->value, HS_ECU_PARAMS_MAX_SCALE);
+		s->time_scale = (unsigned)sc;
+	}
+	if (s->ecu != HS_ECU_PIL && (firmware[0] || ts))
+		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [ecu] %s: only for kind = pil",
+			       x->path, ts ? ts->line : section_line(x, E),
+			       firmware[0] ? "firmware" : "time_scale");
 	if ((s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN) && s->realtime)
 		return hs_fail(
 		    x->err, HS_ERR_INVALID,

@@ -17,6 +17,7 @@
 #include "../util/hs_clock.h"
 #include "../util/hs_csv.h"
 #include "hilsim/config.h"
+#include "hilsim/pil.h"
 #include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
@@ -102,7 +103,7 @@ static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *li
 static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned port,
 		       const char *ecu_log, char *why, size_t why_len)
 {
-	if (s->ecu == HS_ECU_EXTERNAL)
+	if (s->ecu == HS_ECU_EXTERNAL || s->ecu == HS_ECU_PIL)
 		return 0;
 	char link[64], per[32], dur[32], axes[16], exe[PATH_MAX + 16];
 	snprintf(axes, sizeof axes, "%u", s->axes ? s->axes : 1);
@@ -209,12 +210,146 @@ static void *lockstep_main(void *arg)
 	return NULL;
 }
 
+/* ---- kind = pil: the firmware in QEMU ---- */
+
+/* The firmware the file names, the caller's, or the one the build made. */
+static bool pil_firmware(const hs_scenario *s, const hs_scenario_opts *o, char *fw, size_t cap)
+{
+	if (s->ecu_firmware[0]) {
+		snprintf(fw, cap, "%s", s->ecu_firmware);
+		return true;
+	}
+	if (o && o->firmware) {
+		snprintf(fw, cap, "%s", o->firmware);
+		return true;
+	}
+	char dir[PATH_MAX - 64];
+	if (!exe_dir(dir, sizeof dir))
+		return false;
+	snprintf(fw, cap, "%s/firmware/hilsim-fw.elf", dir);
+	if (access(fw, R_OK) == 0)
+		return true;
+	snprintf(fw, cap, "%s/../share/hilsim/hilsim-fw.elf", dir);
+	return access(fw, R_OK) == 0;
+}
+
+/* Starts QEMU with the scenario's setpoint, gains and duration; *link gets
+ * the serial link on its pty. */
+static hs_status pil_start(const hs_scenario *s, const hs_scenario_opts *o, const char *dir,
+			   hs_pil **pil, char *link, size_t cap, hs_scenario_result *out,
+			   hs_err *err)
+{
+	char fw[PATH_MAX + 64];
+	if (!pil_firmware(s, o, fw, sizeof fw))
+		return hs_fail(err, HS_ERR_IO,
+			       "%s: [ecu] kind = pil: no firmware = given and none built beside "
+			       "the running program (firmware/hilsim-fw.elf)",
+			       s->path);
+	hs_pil_cfg pc = {.firmware = fw, .dir = dir};
+	hs_status st =
+	    hs_pil_params(s->setpoint, s->ecu_args, s->duration_s, s->time_scale, &pc.params, err);
+	if (!st)
+		st = hs_pil_start(&pc, pil, err);
+	if (st) {
+		hs_err e2 = *err;
+		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
+	}
+	snprintf(link, cap, "serial:%s:921600", hs_pil_pty(*pil));
+	snprintf(out->note, sizeof out->note,
+		 "kind = pil: free-run, time scale %u (each %.0f us period lasts %.0f us)%s",
+		 s->time_scale, s->period_s * 1e6, s->period_s * 1e6 * s->time_scale,
+		 s->realtime ? "" : "; mode = lockstep does not apply: the firmware paces itself");
+	return HS_OK;
+}
+
+/* QEMU down; its files gone if they were in a folder of our own. */
+static void pil_cleanup(hs_pil *pil, const char *tmp)
+{
+	hs_pil_stop(pil);
+	if (!tmp)
+		return;
+	static const char *const files[] = {"console.log", "qemu.log", "params.bin"};
+	char path[PATH_MAX];
+	for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
+		snprintf(path, sizeof path, "%s/%s", tmp, files[k]);
+		unlink(path);
+	}
+	rmdir(tmp);
+}
+
+/* One look at the firmware: QEMU gone, or no HELLO in time, ends the run
+ * with the console's last lines. */
+static bool pil_watch(hs_pil *pil, hs_hil *h, double t_start, hs_scenario_result *out)
+{
+	int status;
+	hs_link_counts lc;
+	hs_link_counts_get(hs_hil_link(h), &lc);
+	const char *why = !hs_pil_alive(pil, &status) ? "QEMU exited"
+			  : lc.infos_sent == 0 && hs_mono_s() - t_start > 10.0
+			      ? "no HELLO within 10 s"
+			      : NULL;
+	if (!why || out->error[0])
+		return !why;
+	char tail[384];
+	hs_pil_console_tail(pil, 3, tail, sizeof tail);
+	for (char *c = tail; *c; c++)
+		if (*c == '\n')
+			*c = '|';
+	snprintf(out->error, sizeof out->error, "the firmware: %s (status %d); its console: %s",
+		 why, status, tail[0] ? tail : "(nothing)");
+	return false;
+}
+
+/* The firmware boots and says HELLO; the link answers with INFO here, on
+ * this thread, before the engine starts: so the plant starts with the
+ * firmware's loop, and the scenario's times (plant) and the assertions'
+ * (firmware) agree to a period. False: it never did (out->error says). */
+static bool pil_await_hello(hs_pil *pil, hs_hil *h, hs_scenario_result *out)
+{
+	hs_link *l = hs_hil_link(h);
+	double t0 = hs_mono_s();
+	hs_link_counts lc = {0};
+	while (lc.infos_sent == 0 && pil_watch(pil, h, t0, out)) {
+		hs_command cmd;
+		unsigned budget = HS_HIL_MAX_FRAMES;
+		if (hs_link_wait(l, 20))
+			hs_link_recv(l, &cmd, &budget);
+		hs_link_counts_get(l, &lc);
+	}
+	/* QEMU may read the INFO late (its pty backend polls for the host side
+	 * once a second): the firmware's first command, left for the cycle,
+	 * says its loop has begun */
+	while (lc.infos_sent > 0 && !hs_link_wait(l, 20) && pil_watch(pil, h, t0, out))
+		;
+	return lc.infos_sent > 0 && !out->error[0];
+}
+
 /* ---- the ECU's clock ---- */
 
 static int cmp_d(const void *a, const void *b)
 {
 	double x = *(const double *)a, y = *(const double *)b;
 	return (x > y) - (x < y);
+}
+
+bool hs_seq_offset(const double *t_s, const double *seq, size_t n, double dt_s, double *offset_s,
+		   double *end_s)
+{
+	*offset_s = *end_s = 0.0;
+	double *d = malloc((n + 1) * sizeof *d), last = 0.0;
+	size_t m = 0;
+	for (size_t r = 0; d && r < n; r++)
+		if (seq[r] > 0) {
+			d[m++] = t_s[r] - (seq[r] - 1.0) * dt_s;
+			last = fmax(last, seq[r]);
+		}
+	if (m) {
+		qsort(d, m, sizeof *d, cmp_d);
+		*offset_s = d[m / 2];
+		*end_s = (last - 1.0) * dt_s;
+	}
+	free(d);
+	return m > 0;
 }
 
 hs_status hs_ecu_log_offset(const char *path, double *offset_s, double *end_s, hs_err *err)
@@ -481,6 +616,11 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	hs_hil *h = NULL;
 	hs_engine *e = NULL;
 	pid_t ecu = -1;
+	hs_pil *pil = NULL;
+	const bool is_pil = s->ecu == HS_ECU_PIL;
+	const char *link_spec = s->link;
+	char pil_link[128], pil_tmp[] = "/tmp/hilsim-pil-XXXXXX";
+	bool pil_tmp_made = false;
 	uint64_t rows_lost = 0;
 	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err))) {
 		hs_err e2 = *err;
@@ -488,6 +628,21 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		goto config_fail;
 	}
 	cfg.hooks = hs_faults_hooks(faults);
+	if (is_pil) {
+		hs_faults_set_time_scale(faults, s->time_scale);
+		/* room for QEMU's boot and the HELLO (5 s of wall time); the run
+		 * ends once the firmware has stopped commanding */
+		cfg.max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
+		if (!dir && !(pil_tmp_made = mkdtemp(pil_tmp) != NULL)) {
+			st = hs_fail(err, HS_ERR_IO, "%s: a folder for QEMU: %s", s->path,
+				     strerror(errno));
+			goto config_fail;
+		}
+		if ((st = pil_start(s, opts, dir ? dir : pil_tmp, &pil, pil_link, sizeof pil_link,
+				    out, err)))
+			goto config_fail;
+		link_spec = pil_link;
+	}
 	if (s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN) {
 		st = s->ecu == HS_ECU_BUILTIN
 			 ? run_builtin(s, &cfg, faults, dir ? ecu_log : NULL, out, &rows_lost, err)
@@ -496,7 +651,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			goto config_fail;
 		goto judge_it;
 	}
-	if ((st = hs_link_spec_parse(s->link, true, &spec, err)) ||
+	if ((st = hs_link_spec_parse(link_spec, true, &spec, err)) ||
 	    (st = hs_link_check_exposure(&spec, &lcfg, &exposed, err)) ||
 	    (st = hs_transport_open_server(&spec, &t, err)) ||
 	    (st = hs_link_new(t, &lcfg, &link, err))) {
@@ -515,27 +670,43 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	unsigned port = hs_transport_local_port(hs_link_transport(link));
 	uint64_t steps = cfg.max_steps;
 
-	if (s->realtime) {
+	if (s->realtime || is_pil) {
 		hs_engine_cfg ec;
 		hs_engine_cfg_defaults(&ec);
-		ec.period_ns = llround(s->period_s * 1e9);
+		ec.period_ns = llround(s->period_s * 1e9) * (is_pil ? (int64_t)s->time_scale : 1);
 		ec.policy = (hs_overrun_policy)s->overrun;
 		if (geteuid() == 0) {
 			ec.priority = 80;
 			ec.lock_memory = true;
 		}
 		hs_engine_ops ops = hs_hil_engine_ops(h);
+		if (is_pil && !pil_await_hello(pil, h, out)) /* plant t = 0 at its first tick */
+			goto judge_it;
 		if ((st = hs_engine_new(&ec, &ops, &e, err)) || (st = hs_engine_start(e, err)))
 			goto config_fail;
 		ecu = spawn_ecu(s, opts, port, dir ? ecu_log : NULL, out->error, sizeof out->error);
 		if (ecu < 0) {
 			hs_engine_stop(e);
 		}
-		double shown = hs_mono_s();
+		double shown = hs_mono_s(), pil_t0 = shown, last_cmd_s = shown;
+		uint64_t last_cmds = 0;
 		while (hs_engine_running(e)) {
 			hs_engine_drain(e, NULL, NULL);
 			hs_hil_trace_drain(h);
 			watch(h, s, opts, steps, &ecu, out, &shown);
+			if (is_pil) {
+				hs_link_counts lc;
+				hs_link_counts_get(link, &lc);
+				if (lc.commands != last_cmds) {
+					last_cmds = lc.commands;
+					last_cmd_s = hs_mono_s();
+				}
+				/* the firmware has finished (or gone): 100 periods of quiet */
+				bool quiet =
+				    last_cmds > 0 && hs_mono_s() - last_cmd_s > 0.1 * s->time_scale;
+				if (!pil_watch(pil, h, pil_t0, out) || quiet)
+					hs_engine_stop(e);
+			}
 		}
 		hs_engine_join(e);
 		hs_hil_trace_drain(h);
@@ -582,6 +753,20 @@ judge_it:
 		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", rows_lost);
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
+	if (!out->error[0] && is_pil) {
+		double *ts = malloc((tr.n + 1) * sizeof *ts),
+		       *seq = malloc((tr.n + 1) * sizeof *seq), end;
+		size_t m = 0;
+		for (size_t r = 0; ts && seq && r < tr.n; r++)
+			if (out->rows[r].axis == 0) {
+				ts[m] = out->rows[r].t_s;
+				seq[m++] = out->rows[r].cmd_seq;
+			}
+		if (!ts || !seq || !hs_seq_offset(ts, seq, m, s->period_s, &out->offset_s, &end))
+			snprintf(out->error, sizeof out->error, "the firmware sent no command");
+		free(ts);
+		free(seq);
+	}
 	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir) {
 		double end;
 		hs_err oe;
@@ -596,9 +781,11 @@ judge_it:
 	hs_engine_free(e);
 	hs_hil_free(h);
 	hs_faults_free(faults);
+	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
 	return HS_OK;
 
 config_fail:
+	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
 	if (tf)
 		fclose(tf);
 	free(tr.rows);
