@@ -2,6 +2,7 @@
 #   make demo     install missing Debian packages, build, run the main job
 #   make test     install missing Debian packages, build, run the whole suite
 #                 (format check, then the normal and an ASan+UBSan build)
+#   make pil      build, then PIL: the firmware in QEMU against `hilsim run`
 #   make install  PREFIX=DIR (default /usr/local): libraries, headers,
 #                 pkg-config files, the CMake package, the programs
 BUILD ?= build
@@ -9,7 +10,7 @@ ASAN_BUILD ?= build-asan
 JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 
-.PHONY: all deps build build-asan demo test test-format test-normal test-asan bench clean format install
+.PHONY: all deps build build-asan demo pil test test-format test-normal test-asan bench clean format install
 
 all: build
 
@@ -27,6 +28,9 @@ build-asan: deps
 
 demo: build
 	@sh scripts/demo.sh $(BUILD)
+
+pil: build
+	@$(BUILD)/hilsim pil -o pil-out
 
 install: build
 	cmake --install $(BUILD) --prefix $(PREFIX)

@@ -21,6 +21,7 @@
 #include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
+#include <poll.h>
 #include <sched.h>
 #include <signal.h>
 #include <stdio.h>
@@ -32,6 +33,7 @@
 #include "hilsim/ctl.h"
 #include "hilsim/ecu.h"
 #include "hilsim/profile.h"
+#include "hilsim/stats.h"
 #include "hilsim/units.h"
 
 static void usage(FILE *f)
@@ -358,6 +360,33 @@ static void law_axis0(const law *w, double *sim_t_s, double *speed_rad_s, int64_
 	*still_s = w->single ? (double)w->f.ax[a].still_s : w->d.ax[a].still_s;
 }
 
+/* The reply round trip by the ECU's own clock: a command's send time
+ * against the first reply that echoes its seq (free-run replies repeat). */
+#define RTT_SLOTS 64
+#define RTT_BINS  20000
+typedef struct rtt_log {
+	uint32_t seq[RTT_SLOTS];
+	int64_t sent_ns[RTT_SLOTS];
+	hs_stats s;
+	uint64_t bins[RTT_BINS];
+} rtt_log;
+
+static int64_t mono_ns(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static void rtt_take(rtt_log *l, uint32_t echo)
+{
+	uint32_t k = echo % RTT_SLOTS;
+	if (l->seq[k] != echo || echo == 0)
+		return;
+	l->seq[k] = 0;
+	hs_stats_add(&l->s, mono_ns() - l->sent_ns[k]);
+}
+
 static void hex_line(FILE *f, const uint8_t *p, size_t n)
 {
 	for (size_t k = 0; k < n; k++)
@@ -430,6 +459,8 @@ int main(int argc, char **argv)
 	const uint64_t n_cycles = (uint64_t)llround(o.duration_s / o.period_s);
 	double duty[HS_PROTO_MAX_AXES] = {0};
 	uint64_t got_replies = 0, missed_replies = 0;
+	static rtt_log rtt;
+	hs_stats_init(&rtt.s, rtt.bins, RTT_BINS);
 	uint8_t status = 0, status_seen = 0;
 	hs_reply r;
 	struct timespec next;
@@ -463,20 +494,27 @@ int main(int argc, char **argv)
 				next.tv_nsec -= 1000000000;
 				next.tv_sec++;
 			}
-			while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) ==
-				   EINTR &&
-			       !stop)
-				;
-			/* the newest reply that arrived during the period */
+			/* until the deadline, take replies as they come (the newest
+			 * counts; each is timed on arrival for the round trip) */
 			hs_reply tmp;
-			while (hs_ecu_recv(ecu, &tmp, 0, &err) == HS_OK) {
-				r = tmp;
-				fresh = true;
+			struct pollfd pfd = {.fd = hs_ecu_fd(ecu), .events = POLLIN};
+			int64_t deadline = (int64_t)next.tv_sec * 1000000000 + next.tv_nsec, left;
+			while ((left = deadline - mono_ns()) > 0 && !stop) {
+				struct timespec w = {left / 1000000000, left % 1000000000};
+				if (ppoll(&pfd, 1, &w, NULL) <= 0)
+					continue;
+				while (hs_ecu_recv(ecu, &tmp, 0, &err) == HS_OK) {
+					rtt_take(&rtt, tmp.echo_seq);
+					r = tmp;
+					fresh = true;
+				}
 			}
 			if (!fresh)
 				missed_replies++;
 		}
 		if (fresh) {
+			if (o.lockstep)
+				rtt_take(&rtt, r.echo_seq);
 			got_replies++;
 			status = r.status;
 			status_seen |= r.status;
@@ -501,7 +539,12 @@ int main(int argc, char **argv)
 				    "fault latched, duty 0\n",
 				    t, a, still * 1e3);
 			}
-		hs_ecu_send(ecu, duty, o.ctl.axes, o.lockstep ? (uint64_t)(k + 1) : 0, NULL);
+		uint32_t seq;
+		if (hs_ecu_send(ecu, duty, o.ctl.axes, o.lockstep ? (uint64_t)(k + 1) : 0, &seq) ==
+		    HS_OK) {
+			rtt.seq[seq % RTT_SLOTS] = seq;
+			rtt.sent_ns[seq % RTT_SLOTS] = mono_ns();
+		}
 		if (log) {
 			law_axis0(&ctl, &sim_t, &speed, &count, &still, 0);
 			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t, sim_t, sp_rpm,
@@ -524,6 +567,13 @@ int main(int argc, char **argv)
 			ec.sent, ec.replies, missed_replies, bad, ec.rejected[HS_REJ_CRC],
 			status_seen);
 	(void)status;
+	if (!o.quiet && rtt.s.n)
+		fprintf(stderr,
+			"hilsim-ecu: reply round trip (own clock, 1 us bins): n %" PRIu64
+			" p50 %.0f p99 %.0f max %.1f us\n",
+			rtt.s.n, (double)hs_stats_quantile_ns(&rtt.s, 0.5) / 1e3,
+			(double)hs_stats_quantile_ns(&rtt.s, 0.99) / 1e3,
+			(double)rtt.s.max_ns / 1e3);
 	if (log)
 		fclose(log);
 	if (rlog)

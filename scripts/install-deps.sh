@@ -4,10 +4,11 @@
 # Usage: scripts/install-deps.sh [--bench]   (--bench adds rt-tests and stress-ng)
 set -eu
 
-# gcc-arm-none-eabi + libnewlib-arm-none-eabi: the wire core's Cortex-M build test;
+# gcc-arm-none-eabi + libnewlib-arm-none-eabi: the PIL firmware and the wire core's
+# Cortex-M build test; qemu-system-arm: runs the firmware (PIL);
 # g++: the C++17 header and consumer tests; clang-format: the format check.
 pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev
-zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils"
+zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils qemu-system-arm"
 if [ "${1:-}" = "--bench" ]; then
 	pkgs="$pkgs rt-tests stress-ng"
 fi

@@ -88,3 +88,8 @@ endforeach()
 target_compile_definitions(test_scenario PRIVATE
   HS_PLUGIN_P="$<TARGET_FILE:ecu_p>" HS_PLUGIN_BAD_ABI="$<TARGET_FILE:ecu_bad_abi>"
   HS_PLUGIN_NO_SYMBOL="$<TARGET_FILE:ecu_no_symbol>" HS_PLUGIN_NAN="$<TARGET_FILE:ecu_nan>")
+
+# PIL: the firmware in QEMU (tests/pil), one QEMU at a time, on the real-time CPU
+add_test(NAME pil COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/pil/test_pil.sh
+         $<TARGET_FILE:hilsim_cli> ${CMAKE_BINARY_DIR}/firmware ${CMAKE_SOURCE_DIR})
+set_tests_properties(pil PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)

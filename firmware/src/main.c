@@ -153,7 +153,7 @@ static void hello(void)
 	uint32_t t = tick_count(), since = t;
 	send_control(HS_MSG_HELLO);
 	while (!fw.have_info) {
-		t = tick_wait(t);
+		t = tick_wait(t, poll_link);
 		poll_link();
 		if ((t - since) % 100u == 0)
 			send_control(HS_MSG_HELLO);
@@ -211,7 +211,7 @@ static uint32_t run(void)
 	bool overran = false;
 	uint32_t t0 = tick_count(), last = t0;
 	for (uint32_t k = 0; k <= n_cycles;) {
-		uint32_t t = tick_wait(last);
+		uint32_t t = tick_wait(last, poll_link); /* replies taken as they come */
 		if (t - last > 1u) { /* ticks swallowed by an overrun: skip them */
 			fw.ticks_missed += t - last - 1u;
 			k += t - last - 1u;
@@ -277,6 +277,9 @@ static void summary(uint32_t periods)
 	con_u32(fw.rtt_bin_us);
 	con_str(" us bins): n ");
 	con_u32(fw.rtt_n);
+	con_str(" (");
+	con_u32(fw.rtt_hist[RTT_BINS]);
+	con_str(" beyond 10 periods)");
 	con_str(" p50 ");
 	con_u32(rtt_quantile_us(500));
 	con_str(" p99 ");
@@ -292,6 +295,10 @@ int main(void)
 	con_init();
 	con_str("\nhilsim-fw " HS_FW_VERSION ": STM32F405 (" HS_FW_TARGET_NAME
 		"), 168 MHz, control law in float32\n");
+#ifdef HS_FW_TEST_FAULT
+	con_str("hilsim-fw: test build: jumping to an address with no code\n");
+	((void (*)(void))0xFFFFFFF0u)();
+#endif
 	if (!clocks) {
 		con_str("hilsim-fw: the HSE crystal or the PLL did not start: halted\n");
 		return 1;

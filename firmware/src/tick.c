@@ -43,10 +43,13 @@ uint32_t tick_us(void)
 	return t * us_per_tick + (reload - v) / CYCLES_PER_US;
 }
 
-uint32_t tick_wait(uint32_t after)
+uint32_t tick_wait(uint32_t after, void (*idle)(void))
 {
 	uint32_t t;
-	while ((t = ticks) == after)
+	while ((t = ticks) == after) {
 		__asm__ volatile("wfi");
+		if (idle)
+			idle();
+	}
 	return t;
 }

@@ -13,7 +13,8 @@ void tick_init(uint32_t scale);
 uint32_t tick_count(void);
 /* Wall microseconds since tick_init; wraps after 71 minutes (take differences). */
 uint32_t tick_us(void);
-/* Sleeps (WFI) until the tick counter passes `after`; returns it. */
-uint32_t tick_wait(uint32_t after);
+/* Sleeps (WFI) until the tick counter passes `after`, calling idle() at
+ * every wake-up in between (each interrupt); returns the counter. */
+uint32_t tick_wait(uint32_t after, void (*idle)(void));
 
 #endif

@@ -70,6 +70,8 @@ HS_API hs_status hs_ecu_bye(hs_ecu *e);
 HS_API const uint8_t *hs_ecu_last_frame(const hs_ecu *e, size_t *len);
 
 HS_API void hs_ecu_counts_get(const hs_ecu *e, hs_ecu_counts *out);
+/* The link's file descriptor, to wait on it with poll (readable: a frame). */
+HS_API int hs_ecu_fd(const hs_ecu *e);
 
 #ifdef __cplusplus
 }

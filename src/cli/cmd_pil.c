@@ -48,13 +48,19 @@ static void usage(FILE *f)
 	    "      --time-scale K     each 1 ms period lasts K ms of wall time, on both sides\n"
 	    "                         (default %u: QEMU's UART model cannot carry a reply\n"
 	    "                         every 1 ms; 1 shows what that does)\n"
+	    "  -T, --duration S       the firmware's run, in its time (default: the last\n"
+	    "                         setpoint + 0.8 s)\n"
 	    "      --icount           QEMU with -icount shift=auto,sleep=on\n"
+	    "      --lockstep         hilsim steps the plant once per firmware command and\n"
+	    "                         replies at once (hilsim run --mode lockstep): the\n"
+	    "                         link's own timing, no cycle phase (bench/pil.sh)\n"
 	    "      --hello-timeout S  no HELLO from the firmware within S s: exit 1 and show\n"
 	    "                         its console (default 10)\n"
 	    "      --no-compare       skip the host runs in float and double\n"
 	    "      --no-plot          skip the gnuplot PNG\n"
 	    "      --help             this text\n\n"
-	    "Writes trace.csv, run.json, console.log (the firmware's UART2), qemu.log,\n"
+	    "Writes trace.csv, run.json, arrivals.csv, console.log (the firmware's UART2), "
+	    "qemu.log,\n"
 	    "params.bin, host-float/ and host-double/, and pil.png. Exit 0 when every\n"
 	    "setpoint step of the firmware's loop meets the demo's bounds, hilsim saw no\n"
 	    "framing or CRC error, and the firmware finished; 1 otherwise.\n",
@@ -64,19 +70,21 @@ static void usage(FILE *f)
 typedef struct pil_opts {
 	const char *out, *motor, *setpoint, *args, *firmware;
 	uint64_t time_scale;
-	double hello_timeout_s;
-	bool icount, compare, plot;
+	double hello_timeout_s, duration_s;
+	bool icount, compare, plot, lockstep;
 } pil_opts;
 
 static int parse(int argc, char **argv, pil_opts *o)
 {
-	enum { O_ARGS = 300, O_SCALE, O_ICOUNT, O_HELLO, O_NOCMP, O_NOPLOT, O_HELP };
+	enum { O_ARGS = 300, O_SCALE, O_ICOUNT, O_HELLO, O_NOCMP, O_NOPLOT, O_LOCK, O_HELP };
 	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
 					      {"motor", required_argument, 0, 'm'},
 					      {"setpoint", required_argument, 0, 's'},
 					      {"args", required_argument, 0, O_ARGS},
 					      {"time-scale", required_argument, 0, O_SCALE},
 					      {"icount", no_argument, 0, O_ICOUNT},
+					      {"lockstep", no_argument, 0, O_LOCK},
+					      {"duration", required_argument, 0, 'T'},
 					      {"hello-timeout", required_argument, 0, O_HELLO},
 					      {"no-compare", no_argument, 0, O_NOCMP},
 					      {"no-plot", no_argument, 0, O_NOPLOT},
@@ -88,11 +96,12 @@ static int parse(int argc, char **argv, pil_opts *o)
 			.args = "",
 			.time_scale = HS_PIL_DEFAULT_TIME_SCALE,
 			.hello_timeout_s = 10.0,
+			.duration_s = -1.0,
 			.compare = true,
 			.plot = true};
 	int c;
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "o:m:s:", longs, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "o:m:s:T:", longs, NULL)) != -1) {
 		switch (c) {
 		case 'o': o->out = optarg; break;
 		case 'm': o->motor = optarg; break;
@@ -104,6 +113,11 @@ static int parse(int argc, char **argv, pil_opts *o)
 				return -1;
 			break;
 		case O_ICOUNT: o->icount = true; break;
+		case O_LOCK: o->lockstep = true; break;
+		case 'T':
+			if (!hs_opt_double("pil", "--duration", optarg, 0.01, 3600, &o->duration_s))
+				return -1;
+			break;
 		case O_HELLO:
 			if (!hs_opt_double("pil", "--hello-timeout", optarg, 0.5, 3600,
 					   &o->hello_timeout_s))
@@ -263,12 +277,13 @@ static bool console_line(const char *path, const char *prefix, char *line, size_
 static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double duration_s,
 		   bool *qemu_died)
 {
-	char link[128], trace[PATH_MAX + 16], json[PATH_MAX + 16], status[PATH_MAX + 16], scale[16],
-	    idle[32];
+	char link[128], trace[PATH_MAX + 16], json[PATH_MAX + 16], status[PATH_MAX + 16],
+	    arrivals[PATH_MAX + 16], scale[16], idle[32];
 	snprintf(link, sizeof link, "serial:%s:921600", hs_pil_pty(pil));
 	snprintf(trace, sizeof trace, "%s/trace.csv", o->out);
 	snprintf(json, sizeof json, "%s/run.json", o->out);
 	snprintf(status, sizeof status, "%s/status.json", o->out);
+	snprintf(arrivals, sizeof arrivals, "%s/arrivals.csv", o->out);
 	snprintf(scale, sizeof scale, "%llu", (unsigned long long)o->time_scale);
 	snprintf(idle, sizeof idle, "%.3f", 0.1 * (double)o->time_scale);
 	unlink(status);
@@ -281,12 +296,14 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 			    link,
 			    "--period",
 			    "1000",
-			    "--time-scale",
-			    scale,
+			    o->lockstep ? "--mode" : "--time-scale",
+			    o->lockstep ? "lockstep" : scale,
 			    "--trace",
 			    trace,
 			    "--summary-json",
 			    json,
+			    "--arrivals",
+			    arrivals,
 			    "--status-json",
 			    status,
 			    "--exit-after-idle",
@@ -374,7 +391,8 @@ int hs_cmd_pil(int argc, char **argv)
 		fprintf(stderr, "hilsim pil: --setpoint: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
-	double duration = hs_profile_end_s(&sp) + 0.8; /* as hilsim-ecu's default */
+	/* as hilsim-ecu's default */
+	double duration = o.duration_s > 0 ? o.duration_s : hs_profile_end_s(&sp) + 0.8;
 	hs_profile_free(&sp);
 	hs_pil_cfg pc = {.firmware = fw, .dir = o.out, .icount = o.icount};
 	if (hs_pil_params(o.setpoint, o.args, duration, (unsigned)o.time_scale, &pc.params, &err)) {
@@ -450,6 +468,11 @@ int hs_cmd_pil(int argc, char **argv)
 		missed += !pil_st[k].ok;
 	}
 	double framing = hs_cli_json_file_num(json, "rejected");
+	/* the firmware's clock against hilsim's: its command numbers count its
+	 * periods of 1 ms times the time scale */
+	double span_s = hs_cli_json_file_num(json, "arrival_span_s"),
+	       periods = hs_cli_json_file_num(json, "arrival_periods"),
+	       drift_ppm = (span_s / (periods * 1e-3 * (double)o.time_scale) - 1.0) * 1e6;
 	printf("\nhilsim pil: timing and link (hilsim's side)\n"
 	       "  %.0f steps, %.0f commands, %.0f replies; %.0f rejected frames; %.0f command "
 	       "timeouts\n"
@@ -459,8 +482,7 @@ int hs_cmd_pil(int argc, char **argv)
 	       hs_cli_json_file_num(json, "steps"), hs_cli_json_file_num(json, "commands"),
 	       hs_cli_json_file_num(json, "replies"), framing,
 	       hs_cli_json_file_num(json, "timeouts"), hs_cli_json_file_num(json, "ecu_overruns"),
-	       hs_cli_json_file_num(json, "ecu_clock_drift_ppm"),
-	       hs_cli_json_file_num(json, "arrival_span_s"), console, done, rtt);
+	       drift_ppm, hs_cli_json_file_num(json, "arrival_span_s"), console, done, rtt);
 	if (o.plot) {
 		if (plot(&o, offset, o.compare && n_fl > 0 && n_db > 0) == 0)
 			printf("\nhilsim pil: plot %s/pil.png\n", o.out);

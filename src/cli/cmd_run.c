@@ -59,6 +59,10 @@ static void usage(FILE *f)
 	    "                           default 1). For an ECU whose link cannot keep up at\n"
 	    "                           full speed, as PIL through QEMU's UART (docs/pil.md)\n"
 
+	    "      --arrivals FILE      at the end, the histogram of command inter-arrival\n"
+	    "                           times as CSV (gap_us,count): to the microsecond in\n"
+	    "                           lockstep, which takes each command as it comes; in\n"
+	    "                           free-run as the cycle took them\n"
 	    "      --record FILE        record every valid command, timestamped, for\n"
 	    "                           'hilsim replay FILE' (bit-exact, offline)\n"
 	    "  -q, --quiet              no status line or summary\n"
@@ -68,7 +72,7 @@ static void usage(FILE *f)
 }
 
 typedef struct run_opts {
-	const char *motor, *link, *allow, *trace, *summary_json, *record, *status_json;
+	const char *motor, *link, *allow, *trace, *summary_json, *record, *status_json, *arrivals;
 	bool force;
 	hs_hil_cfg hil;
 	hs_engine_cfg rt;
@@ -100,6 +104,7 @@ static int parse(int argc, char **argv, run_opts *o)
 		O_HOLDOFF,
 		O_FORCE,
 		O_SCALE,
+		O_ARRIVALS,
 		O_HELP
 	};
 	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
@@ -125,6 +130,7 @@ static int parse(int argc, char **argv, run_opts *o)
 					      {"owner-holdoff", required_argument, 0, O_HOLDOFF},
 					      {"force", no_argument, 0, O_FORCE},
 					      {"time-scale", required_argument, 0, O_SCALE},
+					      {"arrivals", required_argument, 0, O_ARRIVALS},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
 					      HS_RT_LONG_OPTIONS,
@@ -232,6 +238,7 @@ static int parse(int argc, char **argv, run_opts *o)
 			o->hil.owner_holdoff_periods = (uint32_t)u;
 			break;
 		case O_FORCE: o->force = true; break;
+		case O_ARRIVALS: o->arrivals = optarg; break;
 		case O_SCALE:
 			if (!hs_opt_u64("run", "--time-scale", optarg, 1, 64, &o->time_scale))
 				return -1;
@@ -336,9 +343,9 @@ static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *h
 
 /* The ECU's clock against hilsim's, from the first and the last command's
  * seq (an ECU that numbers its commands by its period, as the PIL firmware
- * does). The link stamps a command when the cycle takes it, so single
- * gaps are only as fine as the cycle; over a whole run that is noise of a
- * period. bench/pil.sh measures the gaps themselves. */
+ * does). In free-run the link stamps a command when the cycle takes it, so
+ * single gaps are only as fine as the cycle (over a whole run that is
+ * noise of a period); lockstep adds the gaps themselves. */
 static void arrivals_json(FILE *f, const hs_link_arrivals *a, const run_opts *o)
 {
 	double period_us = o->hil.dt_s * 1e6 * (double)o->time_scale, drift_ppm = 0.0;
@@ -352,6 +359,34 @@ static void arrivals_json(FILE *f, const hs_link_arrivals *a, const run_opts *o)
 		",\n  \"arrival_n\": %" PRIu64 ",\n  \"arrival_span_s\": %.6f"
 		",\n  \"arrival_periods\": %" PRIu32 ",\n  \"ecu_clock_drift_ppm\": %.1f",
 		a->n, (double)(a->last_ns - a->first_ns) * 1e-9, periods, drift_ppm);
+	if (!o->lockstep)
+		return;
+	/* lockstep waits on the link and takes each command as it comes: the
+	 * gaps themselves, to the microsecond */
+	const hs_stats *g = &a->gaps;
+	fprintf(f,
+		",\n  \"arrival_mean_us\": %.3f,\n  \"arrival_p50_us\": %.0f,\n  "
+		"\"arrival_p99_us\": %.0f,\n  \"arrival_max_us\": %.1f",
+		hs_stats_avg_ns(g) / 1e3, (double)hs_stats_quantile_ns(g, 0.5) / 1e3,
+		(double)hs_stats_quantile_ns(g, 0.99) / 1e3, g->n ? (double)g->max_ns / 1e3 : 0.0);
+}
+
+/* The histogram of command inter-arrival times: gap_us,count (1 us bins;
+ * the last row counts the gaps beyond the range). */
+static int write_arrivals(const char *path, const hs_link_arrivals *a)
+{
+	FILE *f = fopen(path, "w");
+	if (!f) {
+		fprintf(stderr, "hilsim run: --arrivals %s: cannot open for writing\n", path);
+		return HS_EXIT_FAIL;
+	}
+	fprintf(f, "gap_us,count\n");
+	for (size_t k = 0; k < a->gaps.n_bins; k++)
+		if (a->gaps.bins[k])
+			fprintf(f, "%zu,%" PRIu64 "\n", k, a->gaps.bins[k]);
+	if (a->gaps.overflow)
+		fprintf(f, "%zu,%" PRIu64 "\n", a->gaps.n_bins, a->gaps.overflow);
+	return fclose(f) == 0 ? HS_EXIT_OK : HS_EXIT_FAIL;
 }
 
 /* The counts as JSON into path; with replace, through path.tmp and a
@@ -616,6 +651,9 @@ int hs_cmd_run(int argc, char **argv)
 	if (o.status_json)
 		write_json(o.status_json, true, &o, e, ctx.hil); /* the final state */
 	if (o.summary_json && write_json(o.summary_json, false, &o, e, ctx.hil) != HS_EXIT_OK)
+		exit_code = HS_EXIT_FAIL;
+	if (o.arrivals &&
+	    write_arrivals(o.arrivals, hs_link_arrivals_get(hs_hil_link(ctx.hil))) != HS_EXIT_OK)
 		exit_code = HS_EXIT_FAIL;
 
 done:

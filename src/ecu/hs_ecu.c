@@ -210,3 +210,8 @@ void hs_ecu_counts_get(const hs_ecu *e, hs_ecu_counts *out)
 {
 	*out = e->c;
 }
+
+int hs_ecu_fd(const hs_ecu *e)
+{
+	return hs_transport_fd(e->t);
+}

@@ -1,0 +1,75 @@
+#!/bin/sh
+# PIL against the real counterpart: the STM32F405 firmware (build/firmware)
+# in QEMU's netduinoplus2 on a host pty. Without qemu-system-arm or the
+# firmware this fails; it never skips (scripts/install-deps.sh installs QEMU).
+# usage: test_pil.sh HILSIM FIRMWARE_DIR SOURCE_DIR
+set -u
+hs=$1
+fwdir=$2
+. "$3/tests/cli/lib.sh"
+
+if ! command -v qemu-system-arm >/dev/null 2>&1; then
+	echo "FAIL: qemu-system-arm not found: run scripts/install-deps.sh"
+	exit 1
+fi
+check "the firmware was built ($fwdir/hilsim-fw.elf)" test -r "$fwdir/hilsim-fw.elf"
+
+# --- a 1.5 s closed loop: 0.7 s of steps, then the firmware's 0.8 s tail ---
+out=$tmp/loop
+"$hs" pil -o "$out" -s "0=0,0.1=3000,0.7=6000" --no-plot >"$tmp/loop.out" 2>"$tmp/loop.err"
+rc=$?
+check "pil exits 0 when every step meets the demo's bounds (got $rc: $(tail -3 "$tmp/loop.err"))" test $rc = 0
+check "pil prints the side-by-side table" grep -q "PIL (float32)" "$tmp/loop.out"
+check "and the host float and double rows" grep -q "host double" "$tmp/loop.out"
+check "the firmware finished and said so on its console" grep -q "^hilsim-fw: done:" "$out/console.log"
+check "its console reports its reply round trip" grep -q "^hilsim-fw: reply round trip" "$out/console.log"
+# hilsim saw no framing or CRC error: read from the run's own JSON
+for reason in framing bad_crc short long bad_magic; do
+	check "no $reason frames" grep -q "\"$reason\": 0[,}]" "$out/run.json"
+done
+check "1.5 s of firmware time: 1501 commands" grep -q '"commands": 1501,' "$out/run.json"
+# The speed reached each setpoint, read from the trace independently of
+# hilsim's metrics: the true motor speed's mean over the last 0.1 s before
+# each next step (plant time, shifted by the first command) within 1 %.
+t0=$(awk -F, 'NR > 1 && $10 == 1 { print $1; exit }' "$out/trace.csv")
+for step in "0.6 3000" "1.4 6000"; do
+	set -- $step
+	mean=$(awk -F, -v a="$1" -v t0="$t0" 'NR > 1 && $1 >= t0 + a - 0.1 && $1 < t0 + a { s += $7; n++ }
+		END { printf "%.1f", s / n * 60 / (2 * 3.14159265358979) }' "$out/trace.csv")
+	check "speed before firmware t = $1 s is $2 rpm within 1 % (mean $mean)" \
+		awk -v m="$mean" -v w="$2" 'BEGIN { exit !(m > 0.99 * w && m < 1.01 * w) }'
+done
+
+# --- QEMU killed mid-run: the watchdog fires, a clear error, exit 1 ---
+out=$tmp/kill
+"$hs" pil -o "$out" -s "0=0,0.1=3000,9=3000" --no-plot --no-compare >"$tmp/kill.out" 2>"$tmp/kill.err" &
+pil=$!
+for _ in $(seq 1 300); do
+	grep -q '"commands": [1-9]' "$out/status.json" 2>/dev/null && break
+	sleep 0.05
+done
+sleep 3
+pkill -KILL -f "qemu-system-arm.*$out/params.bin"
+wait $pil
+rc=$?
+check "pil exits 1 when QEMU dies mid-run (got $rc)" test $rc = 1
+check "and says so" grep -q "QEMU exited" "$tmp/kill.err"
+check "the watchdog fired: a command timeout in the run's JSON" grep -q '"timeouts": [1-9]' "$out/run.json"
+# the trace is complete up to the end: one row per step, no step missing,
+# and the last rows carry the timeout status bit (16) with duty 0
+check "the trace has one row per step" awk -F, 'NR > 1 { if (NR > 2 && $1 - prev > 0.0015) exit 1; prev = $1 }' "$out/trace.csv"
+check "it ends in the watchdog's safe state" sh -c "tail -1 '$out/trace.csv' | awk -F, '{ exit !(\$3 == 0 && int(\$11 / 16) % 2 == 1) }'"
+
+# --- a firmware that faults at start: no HELLO, exit 1, its console shown ---
+"$hs" pil --hello-timeout 3 -o "$tmp/fault" --no-plot "$fwdir/hilsim-fw-fault.elf" >/dev/null 2>"$tmp/fault.err"
+rc=$?
+check "a faulting firmware: exit 1 (got $rc)" test $rc = 1
+check "no HELLO, said" grep -q "no HELLO from the firmware within 3.0 s" "$tmp/fault.err"
+check "with the console's last lines" grep -q "hilsim-fw: FAULT" "$tmp/fault.err"
+
+# --- usage ---
+"$hs" pil --time-scale 0 >/dev/null 2>"$tmp/u.err"
+check "--time-scale 0 is a usage error" test $? = 2
+"$hs" pil -o "$tmp/nofw" /no/such.elf >/dev/null 2>"$tmp/nofw.err"
+check "a missing firmware names it" grep -q "/no/such.elf" "$tmp/nofw.err"
+finish
