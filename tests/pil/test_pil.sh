@@ -13,6 +13,14 @@ if ! command -v qemu-system-arm >/dev/null 2>&1; then
 	exit 1
 fi
 check "the firmware was built ($fwdir/hilsim-fw.elf)" test -r "$fwdir/hilsim-fw.elf"
+# the law runs in float32 on the target: no double-precision helper linked
+check "no double-precision arithmetic in the firmware ($(arm-none-eabi-nm "$fwdir/hilsim-fw.elf" | grep -c __aeabi_d) helpers)" \
+	sh -c "! arm-none-eabi-nm '$fwdir/hilsim-fw.elf' | grep -q __aeabi_d"
+# the board build (HSE and PLL, for a real STM32F4) compiles too
+cmake -S "$3/firmware" -B "$tmp/fw-board" -DHS_FW_TARGET=board \
+	-DCMAKE_TOOLCHAIN_FILE="$3/firmware/cmake/arm-none-eabi.cmake" >/dev/null 2>&1 &&
+	cmake --build "$tmp/fw-board" >"$tmp/board.log" 2>&1
+check "the board build compiles ($(grep -m1 -i error "$tmp/board.log"))" test -r "$tmp/fw-board/hilsim-fw.elf"
 
 # --- a 1.5 s closed loop: 0.7 s of steps, then the firmware's 0.8 s tail ---
 out=$tmp/loop
