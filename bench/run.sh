@@ -11,3 +11,6 @@ sh bench/latency.sh "$build"
 echo
 echo "== bench/link.sh: UDP round trip, hilsim vs a bare echo server"
 sh bench/link.sh "$build"
+echo
+echo "== bench/pil.sh: PIL timing (firmware in QEMU) against hilsim-ecu over UDP"
+sh bench/pil.sh "$build"

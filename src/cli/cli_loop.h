@@ -18,6 +18,8 @@
 #define HS_BOUND_OVERSHOOT_PCT 5.0
 #define HS_BOUND_SSE_PCT       1.0
 
+/* A UDP port free on 127.0.0.1 just now (0 if none). */
+unsigned hs_cli_free_udp_port(void);
 /* Starts argv[0] (a path) with argv; -1 if fork fails. */
 pid_t hs_cli_spawn(char *const argv[]);
 /* Waits up to timeout_s; then SIGTERM. Exit code, 128 + signal, or -1 on

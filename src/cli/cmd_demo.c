@@ -29,36 +29,25 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f, "usage: hilsim demo [OPTIONS]\n\n"
-		   "The closed-loop HIL demo: `hilsim run` plays the motor, `hilsim-ecu` (a PID\n"
-		   "speed controller) drives it over UDP loopback, both in real time as separate\n"
-		   "processes. Writes the trace, the ECU's log, a PNG plot, and prints the step\n"
-		   "response, deadline misses, latency, command timeouts and rejected packets.\n\n"
-		   "options:\n"
-		   "  -o, --out DIR          output folder (default demo-out)\n"
-		   "  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
-		   "  -i, --period US        control period (default 1000)\n"
-		   "  -s, --setpoint LIST    setpoint profile in rpm (default \"" DEFAULT_SETPOINT
-		   "\")\n"
-		   "      --no-plot          skip the gnuplot PNG\n"
-		   "      --help             this text\n\n"
-		   "Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
-		   "the motor's encoder and axes from hilsim's INFO. Exit 0 when every setpoint\n"
-		   "step meets the bounds the table prints, 1 when one does not.\n");
-}
-
-static unsigned free_udp_port(void)
-{
-	int fd = socket(AF_INET, SOCK_DGRAM, 0);
-	struct sockaddr_in a = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
-	socklen_t len = sizeof a;
-	unsigned port = 0;
-	if (fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0 &&
-	    getsockname(fd, (struct sockaddr *)&a, &len) == 0)
-		port = ntohs(a.sin_port);
-	if (fd >= 0)
-		close(fd);
-	return port;
+	fprintf(f,
+		"usage: hilsim demo [OPTIONS]\n\n"
+		"The closed-loop HIL demo: `hilsim run` plays the motor, `hilsim-ecu` (a PID\n"
+		"speed controller) drives it over UDP loopback, both in real time as separate\n"
+		"processes. Writes the trace, the ECU's log, a PNG plot, and prints the step\n"
+		"response, deadline misses, latency, command timeouts and rejected packets.\n\n"
+		"options:\n"
+		"  -o, --out DIR          output folder (default demo-out)\n"
+		"  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
+		"  -i, --period US        control period (default 1000)\n"
+		"  -s, --setpoint LIST    setpoint profile in rpm (default \"" DEFAULT_SETPOINT
+		"\")\n"
+		"      --ecu host|pil     host: hilsim-ecu (default); pil: the reference ECU as\n"
+		"                         STM32F405 firmware in QEMU (hilsim pil)\n"
+		"      --no-plot          skip the gnuplot PNG\n"
+		"      --help             this text\n\n"
+		"Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
+		"the motor's encoder and axes from hilsim's INFO. Exit 0 when every setpoint\n"
+		"step meets the bounds the table prints, 1 when one does not.\n");
 }
 
 /* True once something holds 127.0.0.1:port (our server has bound). */
@@ -135,17 +124,15 @@ static int step_table(const char *dir, const char *setpoint, double offset_s, do
 
 int hs_cmd_demo(int argc, char **argv)
 {
-	enum { O_NOPLOT = 300, O_HELP };
-	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
-					      {"motor", required_argument, 0, 'm'},
-					      {"period", required_argument, 0, 'i'},
-					      {"setpoint", required_argument, 0, 's'},
-					      {"no-plot", no_argument, 0, O_NOPLOT},
-					      {"help", no_argument, 0, O_HELP},
-					      {0, 0, 0, 0}};
+	enum { O_NOPLOT = 300, O_ECU, O_HELP };
+	static const struct option longs[] = {
+	    {"out", required_argument, 0, 'o'},    {"motor", required_argument, 0, 'm'},
+	    {"period", required_argument, 0, 'i'}, {"setpoint", required_argument, 0, 's'},
+	    {"no-plot", no_argument, 0, O_NOPLOT}, {"ecu", required_argument, 0, O_ECU},
+	    {"help", no_argument, 0, O_HELP},      {0, 0, 0, 0}};
 	const char *out = "demo-out", *motor = "re30-48v", *setpoint = DEFAULT_SETPOINT;
 	uint64_t period_us = 1000;
-	bool no_plot = false;
+	bool no_plot = false, pil = false;
 	int c;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:m:i:s:", longs, NULL)) != -1) {
@@ -158,9 +145,29 @@ int hs_cmd_demo(int argc, char **argv)
 			break;
 		case 's': setpoint = optarg; break;
 		case O_NOPLOT: no_plot = true; break;
+		case O_ECU:
+			if (strcmp(optarg, "host") && strcmp(optarg, "pil")) {
+				fprintf(stderr, "hilsim demo: --ecu '%s': must be host or pil\n",
+					optarg);
+				return HS_EXIT_USAGE;
+			}
+			pil = strcmp(optarg, "pil") == 0;
+			break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("demo");
 		}
+	}
+	if (pil) { /* the same demo with the firmware in QEMU as the ECU */
+		if (period_us != 1000) {
+			fprintf(stderr,
+				"hilsim demo: --ecu pil: the firmware's period is 1000 us\n");
+			return HS_EXIT_USAGE;
+		}
+		char *pil_argv[] = {
+		    "pil",         "-o", (char *)out,      "-m",
+		    (char *)motor, "-s", (char *)setpoint, no_plot ? "--no-plot" : NULL,
+		    NULL};
+		return hs_cmd_pil(no_plot ? 8 : 7, pil_argv);
 	}
 	hs_profile sp;
 	hs_err err;
@@ -184,7 +191,7 @@ int hs_cmd_demo(int argc, char **argv)
 		fprintf(stderr, "hilsim demo: --out %s: %s\n", out, strerror(errno));
 		return HS_EXIT_FAIL;
 	}
-	unsigned port = free_udp_port();
+	unsigned port = hs_cli_free_udp_port();
 	char link[64], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
 	snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
 	snprintf(per, sizeof per, "%llu", (unsigned long long)period_us);

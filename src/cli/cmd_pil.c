@@ -3,17 +3,14 @@
  * firmware's UART, free-run in real time (time-scaled: hilsim/pil.h).
  * Then the same setpoint through hilsim-ecu on the host, in float and in
  * double (lockstep over UDP: the numerics alone), side by side. */
-#include <arpa/inet.h>
 #include <errno.h>
 #include <getopt.h>
 #include <limits.h>
 #include <math.h>
-#include <netinet/in.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -147,20 +144,6 @@ static bool default_firmware(const char *dir, char *path, size_t cap)
 	return access(path, R_OK) == 0;
 }
 
-static unsigned free_udp_port(void)
-{
-	int fd = socket(AF_INET, SOCK_DGRAM, 0);
-	struct sockaddr_in a = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
-	socklen_t len = sizeof a;
-	unsigned port = 0;
-	if (fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0 &&
-	    getsockname(fd, (struct sockaddr *)&a, &len) == 0)
-		port = ntohs(a.sin_port);
-	if (fd >= 0)
-		close(fd);
-	return port;
-}
-
 /* hilsim-ecu on the host against the same plant, lockstep over UDP:
  * deterministic, the arithmetic alone. Returns its steps judged, or -1. */
 static int host_run(const pil_opts *o, const char *self, const char *ecu, bool single,
@@ -172,7 +155,7 @@ static int host_run(const pil_opts *o, const char *self, const char *ecu, bool s
 		return -1;
 	snprintf(trace, sizeof trace, "%s/trace.csv", dir);
 	snprintf(log, sizeof log, "%s/ecu.csv", dir);
-	snprintf(link, sizeof link, "udp:127.0.0.1:%u", free_udp_port());
+	snprintf(link, sizeof link, "udp:127.0.0.1:%u", hs_cli_free_udp_port());
 	snprintf(dur, sizeof dur, "%.6f", duration_s);
 	char *run_argv[] = {
 	    (char *)self, "run",     "--motor", (char *)o->motor,    "--link", link, "--mode",

@@ -78,6 +78,8 @@ check "with the console's last lines" grep -q "hilsim-fw: FAULT" "$tmp/fault.err
 # --- usage ---
 "$hs" pil --time-scale 0 >/dev/null 2>"$tmp/u.err"
 check "--time-scale 0 is a usage error" test $? = 2
+"$hs" demo --ecu xyz >/dev/null 2>"$tmp/u.err"
+check "demo --ecu takes host or pil only" grep -q "must be host or pil" "$tmp/u.err"
 "$hs" pil -o "$tmp/nofw" /no/such.elf >/dev/null 2>"$tmp/nofw.err"
 check "a missing firmware names it" grep -q "/no/such.elf" "$tmp/nofw.err"
 finish
