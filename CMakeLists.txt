@@ -89,6 +89,7 @@ set(HS_LIB_SOURCES
   src/scenario/hs_faults.c
   src/scenario/hs_assert.c
   src/scenario/hs_scenario_run.c
+  src/campaign/hs_campaign.c
   src/ident/hs_ident.c
   src/ident/hs_excite.c
   src/config/hs_ini.c
@@ -157,6 +158,9 @@ add_executable(hilsim_cli
   src/cli/cli_common.c
   src/cli/cli_rt.c
   src/cli/cli_loop.c
+  src/cli/cli_junit.c
+  src/cli/cmd_campaign.c
+  src/cli/cli_campaign_report.c
   src/cli/cmd_pil.c
   src/cli/cmd_sim.c
   src/cli/cmd_latency.c

@@ -15,6 +15,9 @@ int hs_cmd_latency(int argc, char **argv);
 int hs_cmd_run(int argc, char **argv);
 int hs_cmd_demo(int argc, char **argv);
 int hs_cmd_pil(int argc, char **argv);
+int hs_cmd_campaign(int argc, char **argv);
+/* hilsim campaign report OUT (cli_campaign_report.c): 0 all passed, 1 not. */
+int campaign_report(const char *out);
 int hs_cmd_replay(int argc, char **argv);
 int hs_cmd_test(int argc, char **argv);
 int hs_cmd_identify(int argc, char **argv);

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "cli_junit.h"
 #include "hilsim/config.h"
 #include "hilsim/engine.h"
 #include "hilsim/scenario.h"
@@ -41,108 +42,6 @@ static void usage(FILE *f)
 	       "      --help         this text\n\n"
 	       "exit codes: 0 every assertion passed, 1 an assertion failed or a run broke,\n"
 	       "2 usage or a malformed scenario (the message names file, line and key)\n");
-}
-
-typedef struct result {
-	char scenario[64], name[64], kind[32], detail[256];
-	bool pass, error;
-	double seconds;
-} result;
-
-typedef struct report {
-	result *r;
-	size_t n, cap;
-} report;
-
-static void add(report *rep, const char *scn, const char *name, const char *kind, bool pass,
-		bool error, const char *detail, double secs)
-{
-	if (rep->n == rep->cap) {
-		size_t cap = rep->cap ? 2 * rep->cap : 32;
-		result *p = realloc(rep->r, cap * sizeof *p);
-		if (!p) {
-			fprintf(stderr, "hilsim test: out of memory for the report\n");
-			exit(HS_EXIT_FAIL);
-		}
-		rep->r = p;
-		rep->cap = cap;
-	}
-	result *r = &rep->r[rep->n++];
-	snprintf(r->scenario, sizeof r->scenario, "%s", scn);
-	snprintf(r->name, sizeof r->name, "%s", name);
-	snprintf(r->kind, sizeof r->kind, "%s", kind);
-	snprintf(r->detail, sizeof r->detail, "%s", detail);
-	r->pass = pass;
-	r->error = error;
-	r->seconds = secs;
-}
-
-static void xml_escaped(FILE *f, const char *s)
-{
-	for (; *s; s++) {
-		switch (*s) {
-		case '<': fputs("&lt;", f); break;
-		case '>': fputs("&gt;", f); break;
-		case '&': fputs("&amp;", f); break;
-		case '"': fputs("&quot;", f); break;
-		default: fputc(*s, f);
-		}
-	}
-}
-
-static int write_junit(const char *path, const report *rep)
-{
-	FILE *f = fopen(path, "w");
-	if (!f) {
-		fprintf(stderr, "hilsim test: --junit %s: cannot open\n", path);
-		return -1;
-	}
-	size_t fails = 0, errors = 0;
-	for (size_t k = 0; k < rep->n; k++) {
-		fails += !rep->r[k].pass && !rep->r[k].error;
-		errors += rep->r[k].error;
-	}
-	fprintf(
-	    f,
-	    "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites name=\"hilsim\" tests=\"%zu\" "
-	    "failures=\"%zu\" errors=\"%zu\">\n",
-	    rep->n, fails, errors);
-	for (size_t k = 0; k < rep->n;) {
-		size_t j = k, sf = 0, se = 0;
-		while (j < rep->n && !strcmp(rep->r[j].scenario, rep->r[k].scenario)) {
-			sf += !rep->r[j].pass && !rep->r[j].error;
-			se += rep->r[j].error;
-			j++;
-		}
-		fprintf(f, "  <testsuite name=\"");
-		xml_escaped(f, rep->r[k].scenario);
-		fprintf(f, "\" tests=\"%zu\" failures=\"%zu\" errors=\"%zu\">\n", j - k, sf, se);
-		for (size_t i = k; i < j; i++) {
-			const result *r = &rep->r[i];
-			fprintf(f, "    <testcase classname=\"");
-			xml_escaped(f, r->scenario);
-			fprintf(f, "\" name=\"");
-			xml_escaped(f, r->name);
-			fprintf(f, "\" time=\"%.3f\">", r->seconds);
-			if (!r->pass) {
-				fprintf(f, "\n      <%s type=\"%s\" message=\"",
-					r->error ? "error" : "failure", r->kind);
-				xml_escaped(f, r->detail);
-				fprintf(f, "\">");
-				xml_escaped(f, r->detail);
-				fprintf(f, "</%s>\n    ", r->error ? "error" : "failure");
-			} else {
-				fprintf(f, "\n      <system-out>");
-				xml_escaped(f, r->detail);
-				fprintf(f, "</system-out>\n    ");
-			}
-			fprintf(f, "</testcase>\n");
-		}
-		fprintf(f, "  </testsuite>\n");
-		k = j;
-	}
-	fprintf(f, "</testsuites>\n");
-	return fclose(f);
 }
 
 /* ---- one run ---- */
@@ -301,7 +200,7 @@ static void write_summary(const char *path, const hs_scenario *s, const hs_scena
 /* Runs scenario s; appends its results. Returns false on a configuration
  * error (exit 2). */
 static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool no_plot,
-		    report *rep)
+		    hs_junit *rep)
 {
 	char name[64], dir[PATH_MAX], sum_path[PATH_MAX + 16];
 	safe_name(s->name, name, sizeof name);
@@ -315,7 +214,7 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 	hs_err err;
 	if (hs_scenario_run(s, &opts, &r, &err)) {
 		fprintf(stderr, "hilsim test: %s\n", err.msg);
-		add(rep, s->name, "run", "run", false, true, err.msg, 0.0);
+		hs_junit_add(rep, s->name, "run", "run", false, true, err.msg, 0.0);
 		printf("ERROR %s: %s\n", s->name, err.msg);
 		return false;
 	}
@@ -324,21 +223,22 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 	snprintf(sum_path, sizeof sum_path, "%s/summary.txt", dir);
 	write_summary(sum_path, s, &r);
 	if (!r.ran) {
-		add(rep, s->name, "run", "run", false, true, r.error, r.seconds);
+		hs_junit_add(rep, s->name, "run", "run", false, true, r.error, r.seconds);
 		printf("ERROR %s: %s\n", s->name, r.error);
 		hs_scenario_result_free(&r);
 		return true;
 	}
 	for (int k = 0; k < s->n_asserts; k++) {
 		const hs_assert_result *ar = &r.assertion[k];
-		add(rep, s->name, s->assertion[k].name, "assertion", ar->pass, false, ar->detail,
-		    r.seconds / s->n_asserts);
+		hs_junit_add(rep, s->name, s->assertion[k].name, "assertion", ar->pass, false,
+			     ar->detail, r.seconds / s->n_asserts);
 		if (!quiet || !ar->pass)
 			printf("  %s %s/%s: %s\n", ar->pass ? "PASS" : "FAIL", s->name,
 			       s->assertion[k].name, ar->detail);
 	}
 	if (s->n_asserts == 0)
-		add(rep, s->name, "run", "run", true, false, "ran; no assertions", r.seconds);
+		hs_junit_add(rep, s->name, "run", "run", true, false, "ran; no assertions",
+			     r.seconds);
 	if (!no_plot)
 		plot(dir, s, r.offset_s);
 	printf("%s %s (%.1f s, %d/%d assertions passed) -> %s/\n", r.n_failed ? "FAIL" : "PASS",
@@ -434,14 +334,14 @@ int hs_cmd_test(int argc, char **argv)
 	}
 	if (!quiet)
 		fprintf(stderr, "hilsim test: writing to %s/\n", out);
-	report rep = {0};
+	hs_junit rep = {0};
 	bool config_error = false;
 	for (int k = optind; k < argc; k++) {
 		hs_scenario s;
 		hs_err err;
 		if (hs_scenario_load_set(argv[k], sets, n_sets, &s, &err)) {
 			fprintf(stderr, "hilsim test: %s\n", err.msg);
-			add(&rep, argv[k], "load", "scenario", false, true, err.msg, 0.0);
+			hs_junit_add(&rep, argv[k], "load", "scenario", false, true, err.msg, 0.0);
 			config_error = true;
 			continue;
 		}
@@ -454,7 +354,7 @@ int hs_cmd_test(int argc, char **argv)
 		failed += !rep.r[k].pass;
 	printf("hilsim test: %zu passed, %zu failed (results in %s/)\n", rep.n - failed, failed,
 	       out);
-	if (junit && write_junit(junit, &rep) != 0)
+	if (junit && hs_junit_write(junit, &rep) != 0)
 		failed++;
 	free(rep.r);
 	return config_error ? HS_EXIT_USAGE : failed ? HS_EXIT_FAIL : HS_EXIT_OK;

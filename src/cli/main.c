@@ -15,6 +15,8 @@ static const command commands[] = {
     {"latency", hs_cmd_latency, "measure this machine's real-time floor (cyclictest-style flags)"},
     {"run", hs_cmd_run, "the HIL server: play the motor for an ECU over UDP or serial"},
     {"demo", hs_cmd_demo, "closed-loop demo: hilsim run + hilsim-ecu over UDP, trace and plot"},
+    {"campaign", hs_cmd_campaign,
+     "campaigns: scenarios x grids x seeded draws, on a pool, GNU parallel or Slurm"},
     {"pil", hs_cmd_pil, "processor-in-the-loop: the reference ECU as STM32F405 firmware in QEMU"},
     {"test", hs_cmd_test, "run scenario files: faults, assertions, JUnit XML, plots"},
     {"replay", hs_cmd_replay, "replay a recorded session (run --record) offline, bit-exact"},

@@ -126,6 +126,18 @@ hs_status hs_motor_set_key(hs_motor_params *p, const char *key, const char *valu
 		n++;
 	if (n == N_KEYS)
 		return hs_fail(err, HS_ERR_PARSE, "motor.%s: not a motor config key", key);
+	/* "*F": the motor's own value times F (a campaign's draws around the
+	 * nominal value) */
+	char scaled[64];
+	if (value[0] == '*') {
+		double f, *v = (double *)(void *)((char *)p + keys[n].offset);
+		if (keys[n].kind != K_DOUBLE || hs_parse_double(value + 1, &f) || !isfinite(f))
+			return hs_fail(err, HS_ERR_INVALID,
+				       "motor.%s = %s: *F scales a number key by a finite F", key,
+				       value);
+		snprintf(scaled, sizeof scaled, "%.17g", *v * f);
+		value = scaled;
+	}
 	load_ctx c = {.p = p};
 	int line = 0;
 	hs_err e;

@@ -1,0 +1,399 @@
+/* hilsim campaign report: OUT's runs.tsv and every OUT/ID/result.json into
+ * OUT/report/: junit.xml (each run a case, named by its id and overrides),
+ * summary.md (pass rates with Wilson 95 % intervals per scenario, fault
+ * kind and parameter; the failing runs with the command that re-runs
+ * each), and plots of the pass rate against each swept parameter (a heat
+ * map for a two-dimensional grid). */
+#include <errno.h>
+#include <inttypes.h>
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "cli.h"
+#include "cli_junit.h"
+#include "hilsim/campaign.h"
+
+#define Z95 1.959963984540054 /* the normal 97.5 % quantile */
+
+typedef struct row {
+	hs_run_line line;
+	bool found;
+	char name[64], status[16], faults[256], error[512], command[2048], why[512];
+	double seconds;
+} row;
+
+/* A JSON string value of ours, unescaped, from `"key": "..."` on one line. */
+static bool json_value(const char *line, const char *key, char *out, size_t cap)
+{
+	char pat[64];
+	snprintf(pat, sizeof pat, "\"%s\": \"", key);
+	const char *p = strstr(line, pat);
+	if (!p)
+		return false;
+	p += strlen(pat);
+	size_t n = 0;
+	for (; *p && *p != '"' && n + 1 < cap; p++) {
+		if (*p == '\\' && p[1]) {
+			p++;
+			if (*p == 'u' && p[1] && p[2] && p[3] && p[4]) {
+				out[n++] =
+				    (char)strtol((char[]){p[1], p[2], p[3], p[4], 0}, NULL, 16);
+				p += 4;
+				continue;
+			}
+		}
+		out[n++] = *p;
+	}
+	out[n] = '\0';
+	return true;
+}
+
+static void read_result(const char *out, row *r)
+{
+	char path[PATH_MAX], line[8192];
+	snprintf(path, sizeof path, "%s/%" PRIu64 "/result.json", out, r->line.id);
+	FILE *f = fopen(path, "r");
+	if (!f)
+		return;
+	r->found = true;
+	while (fgets(line, sizeof line, f)) {
+		if (strncmp(line, "    ", 4)) /* the run's own keys; assertions are indented */
+			json_value(line, "name", r->name, sizeof r->name);
+		json_value(line, "status", r->status, sizeof r->status);
+		json_value(line, "faults", r->faults, sizeof r->faults);
+		json_value(line, "error", r->error, sizeof r->error);
+		json_value(line, "command", r->command, sizeof r->command);
+		const char *s = strstr(line, "\"seconds\": ");
+		if (s)
+			r->seconds = strtod(s + 11, NULL);
+		if (strstr(line, "\"pass\": false") && !r->why[0]) /* the first failed assertion */
+			json_value(line, "detail", r->why, sizeof r->why);
+	}
+	fclose(f);
+	if (!r->why[0])
+		snprintf(r->why, sizeof r->why, "%s", r->error);
+}
+
+static bool passed(const row *r)
+{
+	return r->found && !strcmp(r->status, "pass");
+}
+
+/* One table line: label, passed/n, rate, interval. */
+static void rate_line(FILE *f, const char *label, uint64_t pass, uint64_t n)
+{
+	double lo, hi;
+	hs_wilson(pass, n, Z95, &lo, &hi);
+	fprintf(f, "| %s | %" PRIu64 " / %" PRIu64 " | %.1f %% | %.1f to %.1f %% |\n", label, pass,
+		n, n ? 100.0 * (double)pass / (double)n : 0.0, 100.0 * lo, 100.0 * hi);
+}
+
+static void table_head(FILE *f, const char *what)
+{
+	fprintf(f, "\n| %s | passed | rate | Wilson 95 %% |\n|---|---:|---:|---|\n", what);
+}
+
+/* The value of override `key` in r ("" if none). */
+static const char *set_value(const row *r, const char *key)
+{
+	size_t n = strlen(key);
+	for (int k = 0; k < r->line.n_sets; k++)
+		if (!strncmp(r->line.set[k], key, n) && r->line.set[k][n] == '=')
+			return r->line.set[k] + n + 1;
+	return "";
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+	double x, y;
+	char *ea, *eb;
+	x = strtod(*(char *const *)a + (**(char *const *)a == '*'), &ea);
+	y = strtod(*(char *const *)b + (**(char *const *)b == '*'), &eb);
+	if (!*ea && !*eb)
+		return (x > y) - (x < y);
+	return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+/* Distinct values of key over the rows, sorted (numbers by value). */
+static size_t distinct(const row *rows, size_t n, const char *key, const char **vals, size_t cap)
+{
+	size_t m = 0;
+	for (size_t k = 0; k < n; k++) {
+		const char *v = set_value(&rows[k], key);
+		size_t j = 0;
+		while (j < m && strcmp(vals[j], v))
+			j++;
+		if (j == m && m < cap)
+			vals[m++] = v;
+	}
+	qsort(vals, m, sizeof *vals, cmp_str);
+	return m;
+}
+
+static double num(const char *v)
+{
+	return strtod(v + (*v == '*'), NULL);
+}
+
+/* Per value of a key (at most 12 distinct), else in 5 equal bins of its
+ * numeric range (random draws); with a plot of the pass rate. */
+static void by_parameter(FILE *md, const char *out, const row *rows, size_t n, const char *key)
+{
+	const char *vals[4096];
+	size_t m = distinct(rows, n, key, vals, 4096);
+	table_head(md, key);
+	char dat[PATH_MAX], gp[PATH_MAX + 8], safe[128];
+	size_t k = 0;
+	for (const char *c = key; *c && k + 1 < sizeof safe; c++)
+		safe[k++] = (*c == '/' || *c == ' ') ? '_' : *c;
+	safe[k] = '\0';
+	snprintf(dat, sizeof dat, "%s/report/pass-%s.dat", out, safe);
+	FILE *d = fopen(dat, "w");
+	bool numeric = true;
+	for (size_t j = 0; j < m; j++) {
+		char *end;
+		strtod(vals[j] + (*vals[j] == '*'), &end);
+		numeric &= *end == '\0' && *vals[j];
+	}
+	size_t bins = m <= 12 ? m : 5;
+	double lo_v = m ? num(vals[0]) : 0, hi_v = m ? num(vals[m - 1]) : 0;
+	for (size_t b = 0; b < bins; b++) {
+		uint64_t pass = 0, cnt = 0;
+		double b0 = lo_v + (hi_v - lo_v) * (double)b / (double)bins,
+		       b1 = lo_v + (hi_v - lo_v) * (double)(b + 1) / (double)bins;
+		for (size_t r = 0; r < n; r++) {
+			const char *v = set_value(&rows[r], key);
+			bool in = m <= 12
+				      ? !strcmp(v, vals[b])
+				      : numeric && num(v) >= b0 && (num(v) < b1 || b + 1 == bins);
+			cnt += in;
+			pass += in && passed(&rows[r]);
+		}
+		char label[96];
+		if (m <= 12)
+			snprintf(label, sizeof label, "%s", vals[b][0] ? vals[b] : "(unset)");
+		else
+			snprintf(label, sizeof label, "%s%.4g to %.4g", *vals[0] == '*' ? "*" : "",
+				 b0, b1);
+		rate_line(md, label, pass, cnt);
+		double wl, wh;
+		hs_wilson(pass, cnt, Z95, &wl, &wh);
+		if (d && numeric && cnt)
+			fprintf(d, "%.10g %.6f %.6f %.6f\n",
+				m <= 12 ? num(vals[b]) : 0.5 * (b0 + b1),
+				100.0 * (double)pass / (double)cnt, 100.0 * wl, 100.0 * wh);
+	}
+	if (d)
+		fclose(d);
+	if (!numeric || m < 2)
+		return;
+	snprintf(gp, sizeof gp, "%s.gp", dat);
+	FILE *g = fopen(gp, "w");
+	if (!g)
+		return;
+	fprintf(g, "set terminal pngcairo size 800,500 font ',10'\nset output '");
+	hs_cli_gp_text(g, dat);
+	fprintf(g, ".png'\nset xlabel '");
+	hs_cli_gp_text(g, key);
+	fprintf(g, "'\nset ylabel 'pass rate (%%)'\nset yrange [0:105]\nset grid\n"
+		   "plot '");
+	hs_cli_gp_text(g, dat);
+	fprintf(g, "' using 1:2:3:4 with yerrorlines title 'pass rate, Wilson 95 %% interval'\n");
+	fclose(g);
+	if (hs_cli_gnuplot(gp))
+		fprintf(md, "\n![pass rate against %s](pass-%s.dat.png)\n", key, safe);
+}
+
+/* Two keys with a few numeric values each: the pass rate on their grid. */
+static void heat_map(FILE *md, const char *out, const row *rows, size_t n, const char *kx,
+		     const char *ky)
+{
+	const char *xs[16], *ys[16];
+	size_t mx = distinct(rows, n, kx, xs, 16), my = distinct(rows, n, ky, ys, 16);
+	if (mx < 2 || my < 2 || mx > 12 || my > 12)
+		return;
+	char dat[PATH_MAX], gp[PATH_MAX + 8];
+	snprintf(dat, sizeof dat, "%s/report/heat.dat", out);
+	FILE *d = fopen(dat, "w");
+	if (!d)
+		return;
+	for (size_t i = 0; i < mx; i++)
+		for (size_t j = 0; j < my; j++) {
+			uint64_t pass = 0, cnt = 0;
+			for (size_t r = 0; r < n; r++)
+				if (!strcmp(set_value(&rows[r], kx), xs[i]) &&
+				    !strcmp(set_value(&rows[r], ky), ys[j])) {
+					cnt++;
+					pass += passed(&rows[r]);
+				}
+			if (cnt)
+				fprintf(d, "%.10g %.10g %.3f\n", num(xs[i]), num(ys[j]),
+					100.0 * (double)pass / (double)cnt);
+		}
+	fclose(d);
+	snprintf(gp, sizeof gp, "%s.gp", dat);
+	FILE *g = fopen(gp, "w");
+	if (!g)
+		return;
+	fprintf(g, "set terminal pngcairo size 800,600 font ',10'\nset output '");
+	hs_cli_gp_text(g, dat);
+	fprintf(g, ".png'\nset xlabel '");
+	hs_cli_gp_text(g, kx);
+	fprintf(g, "'\nset ylabel '");
+	hs_cli_gp_text(g, ky);
+	fprintf(g, "'\nset cblabel 'pass rate (%%)'\nset cbrange [0:100]\nset view map\n"
+		   "set palette defined (0 'red', 50 'yellow', 100 'green')\nsplot '");
+	hs_cli_gp_text(g, dat);
+	fprintf(g, "' using 1:2:3 with points pt 5 ps 5 palette notitle\n");
+	fclose(g);
+	if (hs_cli_gnuplot(gp))
+		fprintf(md, "\n![pass rate on the %s x %s grid](heat.dat.png)\n", kx, ky);
+}
+
+int campaign_report(const char *out)
+{
+	char path[PATH_MAX + 32], line[4096];
+	snprintf(path, sizeof path, "%s/runs.tsv", out);
+	FILE *f = fopen(path, "r");
+	if (!f) {
+		fprintf(stderr, "hilsim campaign report: %s: %s\n", path, strerror(errno));
+		return HS_EXIT_USAGE;
+	}
+	row *rows = NULL;
+	size_t n = 0, cap = 0;
+	int lineno = 0;
+	while (fgets(line, sizeof line, f)) {
+		lineno++;
+		if (n == cap) {
+			cap = cap ? 2 * cap : 256;
+			row *p = realloc(rows, cap * sizeof *p);
+			if (!p)
+				break;
+			rows = p;
+		}
+		memset(&rows[n], 0, sizeof rows[n]);
+		hs_err e;
+		if (hs_run_line_parse(line, &rows[n].line, &e)) {
+			fprintf(stderr, "hilsim campaign report: %s:%d: %s\n", path, lineno, e.msg);
+			fclose(f);
+			free(rows);
+			return HS_EXIT_USAGE;
+		}
+		read_result(out, &rows[n]);
+		n++;
+	}
+	fclose(f);
+	snprintf(path, sizeof path, "%s/report", out);
+	mkdir(path, 0755);
+
+	/* the merged JUnit: each run a case */
+	hs_junit j = {0};
+	uint64_t pass = 0, missing = 0, broke = 0;
+	for (size_t k = 0; k < n; k++) {
+		row *r = &rows[k];
+		char name[256];
+		int w = snprintf(name, sizeof name, "%" PRIu64, r->line.id);
+		for (int s = 0; s < r->line.n_sets && w > 0 && (size_t)w < sizeof name; s++)
+			w += snprintf(name + w, sizeof name - (size_t)w, " %s", r->line.set[s]);
+		bool err = !r->found || (strcmp(r->status, "pass") && strcmp(r->status, "fail"));
+		hs_junit_add(&j, r->found ? r->name : "?", name, r->found ? r->status : "missing",
+			     passed(r), err && !passed(r),
+			     r->found ? (passed(r) ? r->command : r->why) : "no result.json",
+			     r->seconds);
+		pass += passed(r);
+		missing += !r->found;
+		broke += r->found && err;
+	}
+	snprintf(path, sizeof path, "%s/report/junit.xml", out);
+	int rc = hs_junit_write(path, &j) == 0 ? HS_EXIT_OK : HS_EXIT_FAIL;
+	free(j.r);
+
+	snprintf(path, sizeof path, "%s/report/summary.md", out);
+	FILE *md = fopen(path, "w");
+	if (!md) {
+		free(rows);
+		return HS_EXIT_FAIL;
+	}
+	fprintf(md,
+		"# Campaign %s\n\n%zu runs: %" PRIu64 " passed, %" PRIu64 " failed, %" PRIu64
+		" broke (error, timeout or crash), %" PRIu64 " without a result.\n",
+		out, n, pass, (uint64_t)n - pass - broke - missing, broke, missing);
+	table_head(md, "all runs");
+	rate_line(md, "all", pass, n);
+	/* per scenario, per fault kind */
+	table_head(md, "scenario");
+	for (size_t k = 0; k < n; k++) {
+		bool seen = false;
+		for (size_t i = 0; i < k && !seen; i++)
+			seen = !strcmp(rows[i].name, rows[k].name);
+		if (seen)
+			continue;
+		uint64_t p = 0, c = 0;
+		for (size_t i = 0; i < n; i++)
+			if (!strcmp(rows[i].name, rows[k].name)) {
+				c++;
+				p += passed(&rows[i]);
+			}
+		rate_line(md, rows[k].name[0] ? rows[k].name : "?", p, c);
+	}
+	table_head(md, "fault kind");
+	for (size_t k = 0; k < n; k++) {
+		char kinds[256];
+		snprintf(kinds, sizeof kinds, "%s", rows[k].faults);
+		for (char *save, *kind = strtok_r(kinds, ",", &save); kind;
+		     kind = strtok_r(NULL, ",", &save)) {
+			bool seen = false;
+			for (size_t i = 0; i < k && !seen; i++)
+				seen = strstr(rows[i].faults, kind) != NULL;
+			if (seen)
+				continue;
+			uint64_t p = 0, c = 0;
+			for (size_t i = 0; i < n; i++)
+				if (strstr(rows[i].faults, kind)) {
+					c++;
+					p += passed(&rows[i]);
+				}
+			rate_line(md, kind, p, c);
+		}
+	}
+	/* per parameter: the override keys of the first run */
+	if (n) {
+		const hs_run_line *l0 = &rows[0].line;
+		for (int s = 0; s < l0->n_sets; s++) {
+			char key[128];
+			snprintf(key, sizeof key, "%.*s", (int)strcspn(l0->set[s], "="),
+				 l0->set[s]);
+			by_parameter(md, out, rows, n, key);
+		}
+		if (l0->n_sets >= 2) {
+			char kx[128], ky[128];
+			snprintf(kx, sizeof kx, "%.*s", (int)strcspn(l0->set[0], "="), l0->set[0]);
+			snprintf(ky, sizeof ky, "%.*s", (int)strcspn(l0->set[1], "="), l0->set[1]);
+			heat_map(md, out, rows, n, kx, ky);
+		}
+	}
+	fprintf(md, "\n## Failing runs\n\n");
+	uint64_t shown = 0;
+	for (size_t k = 0; k < n; k++) {
+		if (passed(&rows[k]))
+			continue;
+		shown++;
+		fprintf(md, "- run %" PRIu64 " (%s, %s): %s\n  `%s`\n", rows[k].line.id,
+			rows[k].name[0] ? rows[k].name : "?",
+			rows[k].found ? rows[k].status : "missing",
+			rows[k].why[0] ? rows[k].why : "-",
+			rows[k].command[0] ? rows[k].command : "(no result.json)");
+	}
+	if (!shown)
+		fprintf(md, "none\n");
+	fclose(md);
+	printf("hilsim campaign: %zu runs: %" PRIu64 " passed, %" PRIu64 " failed, %" PRIu64
+	       " broke, %" PRIu64 " without a result; %s/report/summary.md, junit.xml\n",
+	       n, pass, (uint64_t)n - pass - broke - missing, broke, missing, out);
+	free(rows);
+	return rc != HS_EXIT_OK ? rc : pass == n ? HS_EXIT_OK : HS_EXIT_FAIL;
+}

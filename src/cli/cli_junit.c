@@ -1,0 +1,97 @@
+/* JUnit XML (see cli_junit.h). */
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "cli_junit.h"
+
+void hs_junit_add(hs_junit *rep, const char *scn, const char *name, const char *kind, bool pass,
+		  bool error, const char *detail, double secs)
+{
+	if (rep->n == rep->cap) {
+		size_t cap = rep->cap ? 2 * rep->cap : 32;
+		hs_junit_case *p = realloc(rep->r, cap * sizeof *p);
+		if (!p) {
+			fprintf(stderr, "hilsim: out of memory for the report\n");
+			exit(HS_EXIT_FAIL);
+		}
+		rep->r = p;
+		rep->cap = cap;
+	}
+	hs_junit_case *r = &rep->r[rep->n++];
+	snprintf(r->scenario, sizeof r->scenario, "%s", scn);
+	snprintf(r->name, sizeof r->name, "%s", name);
+	snprintf(r->kind, sizeof r->kind, "%s", kind);
+	snprintf(r->detail, sizeof r->detail, "%s", detail);
+	r->pass = pass;
+	r->error = error;
+	r->seconds = secs;
+}
+
+void hs_xml_text(FILE *f, const char *s)
+{
+	for (; *s; s++) {
+		switch (*s) {
+		case '<': fputs("&lt;", f); break;
+		case '>': fputs("&gt;", f); break;
+		case '&': fputs("&amp;", f); break;
+		case '"': fputs("&quot;", f); break;
+		default: fputc(*s, f);
+		}
+	}
+}
+
+int hs_junit_write(const char *path, const hs_junit *rep)
+{
+	FILE *f = fopen(path, "w");
+	if (!f) {
+		fprintf(stderr, "hilsim: JUnit %s: cannot open\n", path);
+		return -1;
+	}
+	size_t fails = 0, errors = 0;
+	for (size_t k = 0; k < rep->n; k++) {
+		fails += !rep->r[k].pass && !rep->r[k].error;
+		errors += rep->r[k].error;
+	}
+	fprintf(
+	    f,
+	    "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites name=\"hilsim\" tests=\"%zu\" "
+	    "failures=\"%zu\" errors=\"%zu\">\n",
+	    rep->n, fails, errors);
+	for (size_t k = 0; k < rep->n;) {
+		size_t j = k, sf = 0, se = 0;
+		while (j < rep->n && !strcmp(rep->r[j].scenario, rep->r[k].scenario)) {
+			sf += !rep->r[j].pass && !rep->r[j].error;
+			se += rep->r[j].error;
+			j++;
+		}
+		fprintf(f, "  <testsuite name=\"");
+		hs_xml_text(f, rep->r[k].scenario);
+		fprintf(f, "\" tests=\"%zu\" failures=\"%zu\" errors=\"%zu\">\n", j - k, sf, se);
+		for (size_t i = k; i < j; i++) {
+			const hs_junit_case *r = &rep->r[i];
+			fprintf(f, "    <testcase classname=\"");
+			hs_xml_text(f, r->scenario);
+			fprintf(f, "\" name=\"");
+			hs_xml_text(f, r->name);
+			fprintf(f, "\" time=\"%.3f\">", r->seconds);
+			if (!r->pass) {
+				fprintf(f, "\n      <%s type=\"%s\" message=\"",
+					r->error ? "error" : "failure", r->kind);
+				hs_xml_text(f, r->detail);
+				fprintf(f, "\">");
+				hs_xml_text(f, r->detail);
+				fprintf(f, "</%s>\n    ", r->error ? "error" : "failure");
+			} else {
+				fprintf(f, "\n      <system-out>");
+				hs_xml_text(f, r->detail);
+				fprintf(f, "</system-out>\n    ");
+			}
+			fprintf(f, "</testcase>\n");
+		}
+		fprintf(f, "  </testsuite>\n");
+		k = j;
+	}
+	fprintf(f, "</testsuites>\n");
+	return fclose(f);
+}
