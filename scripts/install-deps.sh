@@ -5,10 +5,12 @@
 set -eu
 
 # gcc-arm-none-eabi + libnewlib-arm-none-eabi: the PIL firmware and the wire core's
-# Cortex-M build test; qemu-system-arm: runs the firmware (PIL);
+# Cortex-M build test; qemu-system-arm: runs the firmware (PIL); parallel, slurm-wlm,
+# munge: campaign engines (tests/campaign); python3-junitparser: reads the merged JUnit;
 # g++: the C++17 header and consumer tests; clang-format: the format check.
 pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev
-zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils qemu-system-arm"
+zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils qemu-system-arm
+parallel slurm-wlm munge python3-junitparser"
 if [ "${1:-}" = "--bench" ]; then
 	pkgs="$pkgs rt-tests stress-ng"
 fi

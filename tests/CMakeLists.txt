@@ -23,6 +23,7 @@ target_compile_definitions(test_scenario PRIVATE HS_ECU_EXE="$<TARGET_FILE:hilsi
 add_dependencies(test_scenario hilsim_ecu)
 hs_test(test_ident)
 hs_test(test_ctl)
+hs_test(test_campaign)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh
@@ -79,7 +80,7 @@ add_test(NAME cli_demo COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_demo.
 set_tests_properties(cli_demo PROPERTIES RESOURCE_LOCK realtime_cpu)
 
 # ECU plugins for the plugin-ABI tests (built as shared objects, dlopen-ed).
-foreach(p ecu_p ecu_bad_abi ecu_no_symbol ecu_nan)
+foreach(p ecu_p ecu_bad_abi ecu_no_symbol ecu_nan ecu_misbehave)
   add_library(${p} MODULE plugins/${p}.c)
   target_include_directories(${p} PRIVATE ${CMAKE_SOURCE_DIR}/include)
   set_target_properties(${p} PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden)
@@ -103,3 +104,8 @@ if(NOT HS_SANITIZE)
                    --set ecu.kind=pil ${HS_EXAMPLE_SCENARIOS})
   set_tests_properties(pil_scenarios PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 400)
 endif()
+
+# Campaigns through all three engines (GNU parallel, a one-node Slurm)
+add_test(NAME campaign COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/campaign/test_campaign.sh
+         $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:ecu_misbehave> ${CMAKE_SOURCE_DIR})
+set_tests_properties(campaign PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)

@@ -34,7 +34,7 @@ extern "C" {
 
 typedef struct hs_plan_grid {
 	char key[96];
-	char value[HS_PLAN_MAX_VALUES][32];
+	char value[HS_PLAN_MAX_VALUES][160];
 	int n;
 } hs_plan_grid;
 
@@ -66,7 +66,7 @@ typedef struct hs_run_line {
 	char scenario[512];
 	uint64_t seed;
 	int n_sets;
-	char set[HS_RUN_MAX_SETS][128]; /* NAME=VALUE, as hilsim test --set */
+	char set[HS_RUN_MAX_SETS][256]; /* NAME=VALUE, as hilsim test --set */
 } hs_run_line;
 
 /* Reads a plan; errors name the file, line, key and value. */

@@ -49,7 +49,7 @@ static void usage(FILE *f)
 	    "                       else 120)\n"
 	    "      --slurm-chunk N  runs per Slurm array task (default 25)\n"
 	    "      --trace          keep each run's trace.csv (default: results only)\n"
-	    "  -q, --quiet          no progress line\n"
+	    "  -q, --quiet          no progress line (the opening line stays)\n"
 	    "      --help           this text\n\n"
 	    "exit codes: 0 every run passed, 1 a run failed or broke, 2 usage or a bad plan\n");
 }
@@ -511,7 +511,7 @@ static int engine_slurm(const char *self, const char *out, const char *runs, con
 	 * not want thousands of tiny jobs */
 	fprintf(f, "#!/bin/sh\n# written by hilsim campaign run --engine slurm\nset -eu\n");
 	fprintf(f, "first=$(( (SLURM_ARRAY_TASK_ID - 1) * %u + 1 ))\n", chunk);
-	fprintf(f, "ids=$(sed -n \"${first},$((first + %u - 1))p\" ", chunk - 1);
+	fprintf(f, "ids=$(sed -n \"${first},$((first + %u - 1))p\" ", chunk);
 	sh_word(f, pending);
 	fprintf(f, ")\nexec ");
 	sh_word(f, self);
@@ -680,11 +680,10 @@ static int cmd_run(int argc, char **argv)
 	for (size_t k = 0; todo && k < m.n; k++)
 		if (!run_done(o.out, m.run[k].id))
 			todo[n++] = &m.run[k];
-	if (!o.quiet)
-		fprintf(stderr,
-			"hilsim campaign: %zu runs, %zu done before, %zu to run, engine %s, "
-			"-j %u, %.0f s a run at most\n",
-			m.n, m.n - n, n, o.engine, o.jobs, o.timeout_s);
+	fprintf(stderr,
+		"hilsim campaign: %zu runs, %zu done before, %zu to run, engine %s, "
+		"-j %u, %.0f s a run at most\n",
+		m.n, m.n - n, n, o.engine, o.jobs, o.timeout_s);
 	bool complete = true;
 	if (n && strcmp(o.engine, "local")) {
 		if (!hs_cli_exe_dir(dir, sizeof dir) ||

@@ -1,0 +1,113 @@
+#!/bin/sh
+# hilsim campaign against its real engines: the local pool, GNU parallel and
+# a one-node Slurm cluster (scripts/slurm-local.sh). Without parallel or
+# Slurm this fails; it never skips (scripts/install-deps.sh installs them).
+# usage: test_campaign.sh HILSIM MISBEHAVE_PLUGIN SOURCE_DIR
+set -u
+hs=$1
+plugin=$2
+src=$3
+. "$src/tests/cli/lib.sh"
+scn=$src/examples/scenarios
+py=/usr/bin/python3
+strip() { grep -v '"seconds"' "$1"; } # a result without its wall time
+
+# --- expand ---
+plan=$src/examples/campaigns/stuck-timing.ini
+"$hs" campaign expand "$plan" >"$tmp/a.tsv"
+"$hs" campaign expand "$plan" >"$tmp/b.tsv"
+check "expand: 7 fault times x 4 draws = 28 runs" test "$(wc -l <"$tmp/a.tsv")" = 28
+check "expand is deterministic" cmp -s "$tmp/a.tsv" "$tmp/b.tsv"
+check "the grid's values, 0.2 to 0.8 inclusive" sh -c "cut -f5 '$tmp/a.tsv' | sort -u | tr '\n' ' ' | grep -qx 'fault.stuck.at_s=0.2 fault.stuck.at_s=0.3 fault.stuck.at_s=0.4 fault.stuck.at_s=0.5 fault.stuck.at_s=0.6 fault.stuck.at_s=0.7 fault.stuck.at_s=0.8 '"
+check "four distinct R factors per fault time" test "$(awk -F'\t' '$5 == "fault.stuck.at_s=0.5" { print $6 }' "$tmp/a.tsv" | sort -u | wc -l)" = 4
+"$hs" campaign expand /no/plan.ini >/dev/null 2>"$tmp/e.err"
+check "a missing plan is a usage error naming it" grep -q "/no/plan.ini" "$tmp/e.err"
+
+# --- run, local, and the same runs reordered ---
+"$hs" campaign run -q -j 2 -o "$tmp/local" "$plan" >"$tmp/local.out"
+check "run: all 28 pass, exit 0" test $? = 0
+check "each run has its result and JUnit" test -s "$tmp/local/28/result.json" -a -s "$tmp/local/28/junit.xml"
+sort -r "$tmp/a.tsv" >"$tmp/reversed.tsv"
+"$hs" campaign run -q -j 2 -o "$tmp/rev" "$tmp/reversed.tsv" >/dev/null
+same=0
+for id in 1 9 17 28; do strip "$tmp/local/$id/result.json" >"$tmp/x"; strip "$tmp/rev/$id/result.json" >"$tmp/y"; cmp -s "$tmp/x" "$tmp/y" && same=$((same + 1)); done
+check "a reordered manifest gives each run the same seed and result" test $same = 4
+# the merged JUnit through an independent reader
+check "the merged JUnit reads with junitparser: 28 cases, none failed" $py -c "
+import junitparser, sys
+x = junitparser.JUnitXml.fromfile('$tmp/local/report/junit.xml')
+cases = [c for s in x for c in s]
+sys.exit(not (len(cases) == 28 and all(c.is_passed for c in cases)))"
+check "the report has Wilson intervals per fault time" grep -q "| 0.5 | 4 / 4 | 100.0 % | 51.0 to 100.0 % |" "$tmp/local/report/summary.md"
+
+# --- resume after SIGTERM: none done twice, none lost ---
+slow=$tmp/slow.ini
+sed 's/^ecu.kind = builtin$/ecu.kind = reference/' "$plan" >"$slow"
+sed -i "s|^scenarios = .*|scenarios = $scn/encoder-stuck.ini|" "$slow"
+"$hs" campaign run -q -j 2 -o "$tmp/resume" "$slow" >/dev/null 2>"$tmp/resume1.err" &
+pid=$!
+for _ in $(seq 1 200); do [ "$(ls "$tmp"/resume/*/result.json 2>/dev/null | wc -l)" -ge 4 ] && break; sleep 0.05; done
+kill -TERM $pid
+wait $pid
+rc=$?
+before=$(ls "$tmp"/resume/*/result.json | wc -l)
+check "SIGTERM mid-campaign: exit 1, some runs done ($before)" test $rc = 1 -a "$before" -gt 0 -a "$before" -lt 28
+ls -l --time-style=+%s.%N "$tmp"/resume/*/result.json | awk '{ print $6, $7 }' | sort >"$tmp/mtimes1"
+"$hs" campaign run -q -j 2 -o "$tmp/resume" "$slow" >/dev/null 2>"$tmp/resume2.err"
+check "the second run completes the campaign" test $? = 0 -a "$(ls "$tmp"/resume/*/result.json | wc -l)" = 28
+ls -l --time-style=+%s.%N "$tmp"/resume/*/result.json | awk '{ print $6, $7 }' | sort >"$tmp/mtimes2"
+check "no run done twice: the first $before results untouched" sh -c "comm -23 '$tmp/mtimes1' '$tmp/mtimes2' | grep -q . && exit 1 || exit 0"
+check "it said how many were done before" grep -q "$before done before" "$tmp/resume2.err"
+
+# --- a failing run, a crash and a timeout ---
+bad=$tmp/bad.ini
+cat >"$bad" <<PLAN
+[campaign]
+seed = 1
+scenarios = $scn/step-load.ini
+[grid]
+ecu.kind = plugin
+ecu.plugin = $plugin
+ecu.args = --crash-at 100, --hang-at 100, --rpm 1
+PLAN
+"$hs" campaign run -q -j 2 --timeout 3 -o "$tmp/bad" "$bad" >"$tmp/bad.out" 2>&1
+check "runs that fail: exit 1" test $? = 1
+check "the crash is a result: signal 11" grep -q '"status": "crash"' "$tmp/bad/1/result.json"
+check "with the signal named" grep -q 'signal 11' "$tmp/bad/1/result.json"
+check "the hang is a timeout" grep -q '"status": "timeout"' "$tmp/bad/2/result.json"
+check "the plugin's duty 0.3 fails the assertions" grep -q '"status": "fail"' "$tmp/bad/3/result.json"
+check "the report lists each failing run with its command" test "$(grep -c '^  `hilsim test --seed' "$tmp/bad/report/summary.md")" = 3
+check "the merged JUnit: 2 errors, 1 failure" $py -c "
+import junitparser, sys
+x = junitparser.JUnitXml.fromfile('$tmp/bad/report/junit.xml')
+r = [type(c.result[0]).__name__ for s in x for c in s]
+sys.exit(not (sorted(r) == ['Error', 'Error', 'Failure']))"
+
+# --- the three engines give the same results and the same report ---
+grid40=$tmp/grid40.ini
+sed 's/^fault.stuck.at_s = .*/fault.stuck.at_s = 0.2:0.05:0.65/' "$plan" >"$grid40"
+sed -i "s|^scenarios = .*|scenarios = $scn/encoder-stuck.ini|" "$grid40"
+"$hs" campaign run -q -j 2 -o "$tmp/e-local" "$grid40" >/dev/null
+check "40 runs, local" test "$(ls "$tmp"/e-local/*/result.json | wc -l)" = 40
+"$hs" campaign run -q -j 2 --engine parallel -o "$tmp/e-parallel" "$grid40" >/dev/null
+check "GNU parallel ran them (its joblog)" test -s "$tmp/e-parallel/parallel.joblog"
+sh "$src/scripts/slurm-local.sh" start >"$tmp/slurm.out" 2>&1
+check "a one-node Slurm cluster ($(tail -1 "$tmp/slurm.out"))" test $? = 0
+SLURM_CONF=$(sh "$src/scripts/slurm-local.sh" conf)
+[ -e "$SLURM_CONF" ] && export SLURM_CONF
+"$hs" campaign run -q -j 2 --engine slurm --slurm-chunk 8 -o "$tmp/e-slurm" "$grid40" >/dev/null
+check "Slurm ran them: 5 array tasks of 8" test "$(ls "$tmp"/e-slurm/slurm/*.out | wc -l)" = 5
+sh "$src/scripts/slurm-local.sh" stop
+for e in parallel slurm; do
+	diff=0
+	for id in $(seq 1 40); do
+		strip "$tmp/e-local/$id/result.json" >"$tmp/x"
+		strip "$tmp/e-$e/$id/result.json" >"$tmp/y" 2>/dev/null
+		cmp -s "$tmp/x" "$tmp/y" || diff=$((diff + 1))
+	done
+	check "$e: the 40 results as the local engine's ($diff differ)" test $diff = 0
+	tail -n +2 "$tmp/e-local/report/summary.md" >"$tmp/x"
+	tail -n +2 "$tmp/e-$e/report/summary.md" >"$tmp/y"
+	check "$e: the same report" cmp -s "$tmp/x" "$tmp/y"
+done
+finish
