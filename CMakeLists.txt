@@ -175,6 +175,8 @@ target_link_libraries(hilsim_cli PRIVATE hilsim)
 
 add_executable(bench_link bench/bench_link.c)
 target_link_libraries(bench_link PRIVATE hilsim)
+add_executable(bench_inproc bench/bench_inproc.c)
+target_link_libraries(bench_inproc PRIVATE hilsim)
 add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE hilsim)
 

@@ -7,6 +7,7 @@
 #include <inttypes.h>
 #include <limits.h>
 #include <math.h>
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <stdio.h>
@@ -269,8 +270,9 @@ static void run_child(const hs_run_line *r, const char *dir, bool trace)
 /* ---- the supervisor: every engine's unit ---- */
 
 typedef struct slot {
-	pid_t pid;
-	const hs_run_line *run;
+	pid_t pid;              /* the worker, 0: none */
+	int to, from;           /* pipes: run indices in, "done" out */
+	const hs_run_line *run; /* the run it has, NULL: idle */
 	double started;
 } slot;
 
@@ -346,67 +348,138 @@ static bool run_failed(const char *out, uint64_t id)
 	return failed;
 }
 
-/* Runs `ids` (runs not done yet), `jobs` at a time. Returns false when
- * stopped by a signal (what is done stays done; run again to resume). */
+/* A worker: runs what the supervisor names (an index into todo) and says
+ * when each is done, until its pipe closes. Runs in process: one fork per
+ * worker, not per run. */
+static void worker(int rd, int wr, const char *out, const hs_run_line *const *todo, bool trace)
+{
+	uint32_t k;
+	while (read(rd, &k, sizeof k) == (ssize_t)sizeof k) {
+		char dir[PATH_MAX];
+		run_dir(out, todo[k]->id, dir, sizeof dir);
+		mkdir(dir, 0755);
+		run_child(todo[k], dir, trace);
+		char done = 1;
+		if (write(wr, &done, 1) != 1)
+			break;
+	}
+	_exit(0);
+}
+
+static bool start_worker(slot *sl, const char *out, const hs_run_line *const *todo, bool trace)
+{
+	int to[2], from[2];
+	if (pipe(to) != 0)
+		return false;
+	if (pipe(from) != 0) {
+		close(to[0]);
+		close(to[1]);
+		return false;
+	}
+	pid_t pid = fork();
+	if (pid == 0) {
+		signal(SIGINT, SIG_DFL);
+		signal(SIGTERM, SIG_DFL);
+		close(to[1]);
+		close(from[0]);
+		worker(to[0], from[1], out, todo, trace);
+	}
+	close(to[0]);
+	close(from[1]);
+	if (pid < 0) {
+		close(to[1]);
+		close(from[0]);
+		return false;
+	}
+	*sl = (slot){.pid = pid, .to = to[1], .from = from[0]};
+	return true;
+}
+
+static void stop_worker(slot *sl)
+{
+	kill(sl->pid, SIGKILL);
+	close(sl->to);
+	close(sl->from);
+	int st;
+	waitpid(sl->pid, &st, 0);
+	sl->pid = 0;
+}
+
+/* Runs todo[0..n) (runs not done yet) on `jobs` workers. A run that
+ * outlives timeout_s is killed with its worker, a worker that dies takes
+ * its run with it as a crash; either way the run gets its result and a
+ * new worker takes over. Returns false when stopped by a signal (what is
+ * done stays done; run again to resume). */
 static bool supervise(const char *out, const hs_run_line *const *todo, size_t n, unsigned jobs,
 		      double timeout_s, bool trace, bool quiet)
 {
 	slot *sl = calloc(jobs, sizeof *sl);
-	if (!sl)
+	struct pollfd *pf = calloc(jobs, sizeof *pf);
+	if (!sl || !pf) {
+		free(sl);
+		free(pf);
 		return false;
+	}
 	struct sigaction sa = {.sa_handler = on_stop};
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
+	signal(SIGPIPE, SIG_IGN);
 	size_t next = 0, done = 0, failed = 0, active = 0;
 	double t0 = hs_now_s();
-	struct timespec nap = {0, 2 * 1000 * 1000};
 	while ((next < n && !stopping) || active) {
 		for (unsigned k = 0; k < jobs && next < n && !stopping; k++) {
-			if (sl[k].pid)
+			if (sl[k].run)
 				continue;
-			char dir[PATH_MAX];
-			run_dir(out, todo[next]->id, dir, sizeof dir);
-			mkdir(dir, 0755);
-			pid_t pid = fork();
-			if (pid == 0) {
-				signal(SIGINT, SIG_DFL);
-				signal(SIGTERM, SIG_DFL);
-				run_child(todo[next], dir, trace);
-				_exit(0);
-			}
-			if (pid < 0)
+			if (!sl[k].pid && !start_worker(&sl[k], out, todo, trace))
 				break;
-			sl[k] = (slot){.pid = pid, .run = todo[next++], .started = hs_now_s()};
+			uint32_t idx = (uint32_t)next;
+			if (write(sl[k].to, &idx, sizeof idx) != (ssize_t)sizeof idx) {
+				stop_worker(&sl[k]);
+				continue;
+			}
+			sl[k].run = todo[next++];
+			sl[k].started = hs_now_s();
 			active++;
 		}
-		bool reaped = false;
+		for (unsigned k = 0; k < jobs; k++)
+			pf[k] =
+			    (struct pollfd){.fd = sl[k].run ? sl[k].from : -1, .events = POLLIN};
+		poll(pf, jobs, 20);
 		for (unsigned k = 0; k < jobs; k++) {
-			if (!sl[k].pid)
+			if (!sl[k].run)
+				continue;
+			char b;
+			bool over = hs_now_s() - sl[k].started > timeout_s;
+			bool finished = (pf[k].revents & POLLIN) && read(sl[k].from, &b, 1) == 1;
+			if (!finished && !over && !stopping &&
+			    !(pf[k].revents & (POLLHUP | POLLERR)))
 				continue;
 			int status = 0;
-			bool over = hs_now_s() - sl[k].started > timeout_s;
-			if (over || stopping)
+			if (!finished) { /* timed out, died, or we are stopping */
 				kill(sl[k].pid, SIGKILL);
-			if (waitpid(sl[k].pid, &status, (over || stopping) ? 0 : WNOHANG) !=
-			    sl[k].pid)
-				continue;
-			if (!stopping || over)
-				finish_slot(out, &sl[k], status, over, timeout_s);
+				waitpid(sl[k].pid, &status, 0);
+				close(sl[k].to);
+				close(sl[k].from);
+				sl[k].pid = 0;
+				if (!stopping || over)
+					finish_slot(out, &sl[k], status, over, timeout_s);
+			}
 			if (run_done(out, sl[k].run->id)) {
 				done++;
 				failed += run_failed(out, sl[k].run->id);
 			}
-			sl[k].pid = 0;
+			sl[k].run = NULL;
 			active--;
-			reaped = true;
 		}
 		progress(done, failed, n, t0, quiet, false);
-		if (!reaped)
-			nanosleep(&nap, NULL);
 	}
+	for (unsigned k = 0; k < jobs; k++)
+		if (sl[k].pid)
+			stop_worker(&sl[k]);
 	progress(done, failed, n, t0, quiet, true);
 	free(sl);
+	free(pf);
 	return !stopping;
 }
 

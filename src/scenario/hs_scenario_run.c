@@ -480,7 +480,14 @@ static hs_status run_in_process(hs_plugin_ecu *p, const hs_hil_cfg *cfg, const h
 	hs_cmd_source src = hs_plugin_ecu_source(p);
 	hs_reply_sink sink = hs_plugin_ecu_sink(p);
 	hs_hil *h = NULL;
-	hs_status st = hs_hil_new_io(cfg, &src, &sink, &h, err);
+	/* the offline driver drains the trace every 256 cycles, on this
+	 * thread: a ring of 512 cycles of rows will do, and a campaign of
+	 * short runs does not prefault 13 MB for each */
+	hs_hil_cfg c = *cfg;
+	c.trace_capacity = (size_t)1 << 13;
+	while (c.trace_capacity < 512u * c.n_axes)
+		c.trace_capacity <<= 1;
+	hs_status st = hs_hil_new_io(&c, &src, &sink, &h, err);
 	if (!st) {
 		while (!hs_hil_offline(h, 1u << 10))
 			if (hs_plugin_ecu_error(p))
