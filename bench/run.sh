@@ -14,3 +14,6 @@ sh bench/link.sh "$build"
 echo
 echo "== bench/pil.sh: PIL timing (firmware in QEMU) against hilsim-ecu over UDP"
 sh bench/pil.sh "$build"
+echo
+echo "== bench/campaign.sh: a 1000-run campaign three ways, engine overheads, in-process steps/s"
+sh bench/campaign.sh "$build"
