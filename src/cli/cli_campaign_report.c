@@ -134,6 +134,17 @@ static size_t distinct(const row *rows, size_t n, const char *key, const char **
 	return m;
 }
 
+static bool all_numeric(const char **vals, size_t m)
+{
+	for (size_t j = 0; j < m; j++) {
+		char *end;
+		strtod(vals[j] + (*vals[j] == '*'), &end);
+		if (*end || !*vals[j])
+			return false;
+	}
+	return true;
+}
+
 static double num(const char *v)
 {
 	return strtod(v + (*v == '*'), NULL);
@@ -153,12 +164,7 @@ static void by_parameter(FILE *md, const char *out, const row *rows, size_t n, c
 	safe[k] = '\0';
 	snprintf(dat, sizeof dat, "%s/report/pass-%s.dat", out, safe);
 	FILE *d = fopen(dat, "w");
-	bool numeric = true;
-	for (size_t j = 0; j < m; j++) {
-		char *end;
-		strtod(vals[j] + (*vals[j] == '*'), &end);
-		numeric &= *end == '\0' && *vals[j];
-	}
+	bool numeric = all_numeric(vals, m);
 	size_t bins = m <= 12 ? m : 5;
 	double lo_v = m ? num(vals[0]) : 0, hi_v = m ? num(vals[m - 1]) : 0;
 	for (size_t b = 0; b < bins; b++) {
@@ -369,12 +375,19 @@ int campaign_report(const char *out)
 				 l0->set[s]);
 			by_parameter(md, out, rows, n, key);
 		}
-		if (l0->n_sets >= 2) {
-			char kx[128], ky[128];
-			snprintf(kx, sizeof kx, "%.*s", (int)strcspn(l0->set[0], "="), l0->set[0]);
-			snprintf(ky, sizeof ky, "%.*s", (int)strcspn(l0->set[1], "="), l0->set[1]);
-			heat_map(md, out, rows, n, kx, ky);
+		/* the heat map: the first two keys that vary (a one-value grid
+		 * key is a fixed override, not an axis) */
+		char keys[2][128];
+		int nk = 0;
+		for (int s2 = 0; s2 < l0->n_sets && nk < 2; s2++) {
+			snprintf(keys[nk], sizeof keys[0], "%.*s", (int)strcspn(l0->set[s2], "="),
+				 l0->set[s2]);
+			const char *vals[16];
+			size_t m = distinct(rows, n, keys[nk], vals, 16);
+			nk += m >= 2 && all_numeric(vals, m);
 		}
+		if (nk == 2)
+			heat_map(md, out, rows, n, keys[0], keys[1]);
 	}
 	fprintf(md, "\n## Failing runs\n\n");
 	uint64_t shown = 0;

@@ -72,8 +72,9 @@ ecu.args = --crash-at 100, --hang-at 100, --rpm 1
 PLAN
 "$hs" campaign run -q -j 2 --timeout 3 -o "$tmp/bad" "$bad" >"$tmp/bad.out" 2>&1
 check "runs that fail: exit 1" test $? = 1
-check "the crash is a result: signal 11" grep -q '"status": "crash"' "$tmp/bad/1/result.json"
-check "with the signal named" grep -q 'signal 11' "$tmp/bad/1/result.json"
+check "the crash is a result" grep -q '"status": "crash"' "$tmp/bad/1/result.json"
+# SIGSEGV; under ASan (abort_on_error) its handler turns it into SIGABRT
+check "with the signal named" grep -q "crashed: signal [0-9]* (" "$tmp/bad/1/result.json"
 check "the hang is a timeout" grep -q '"status": "timeout"' "$tmp/bad/2/result.json"
 check "the plugin's duty 0.3 fails the assertions" grep -q '"status": "fail"' "$tmp/bad/3/result.json"
 check "the report lists each failing run with its command" test "$(grep -c '^  `hilsim test --seed' "$tmp/bad/report/summary.md")" = 3
