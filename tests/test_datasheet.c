@@ -1,6 +1,8 @@
 /* The re30-48v preset against its datasheet: no-load speed 8490 rpm,
  * stall current 19.6 A, mechanical time constant 2.94 ms, and with the
  * inductance the two-pole response (poles about -369 and -4407 1/s). */
+#include <string.h>
+
 #include "hs_test.h"
 
 static double run_to(hs_plant *pl, double duty, double t_end, double dt)
@@ -100,10 +102,26 @@ static void test_with_inductance_response_is_the_two_pole_closed_form(void **sta
 	hs_plant_free(pl);
 }
 
+/* Kt and Ke are one constant in SI units: the preset takes them equal
+ * (docs/plant.md), and a config that does not is loaded with a warning
+ * naming the difference. */
+static void test_kt_equals_ke_or_a_warning(void **state)
+{
+	(void)state;
+	hs_motor_params p = test_preset("re30-48v");
+	char note[256];
+	assert_false(hs_motor_energy_note(&p, note, sizeof note));
+	assert_true(p.Kt_Nm_per_A == p.Ke_V_s_per_rad);
+	p.Ke_V_s_per_rad = 60.0 / (HS_TWO_PI * 178.0); /* the sheet's speed constant */
+	assert_true(hs_motor_energy_note(&p, note, sizeof note));
+	assert_non_null(strstr(note, "differ by +0.284 %"));
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_no_load_speed_within_half_percent_of_8490_rpm),
+	    cmocka_unit_test(test_kt_equals_ke_or_a_warning),
 	    cmocka_unit_test(test_locked_rotor_current_within_one_percent_of_19_6_A),
 	    cmocka_unit_test(test_rise_time_63_percent_within_3_percent_of_2_94_ms),
 	    cmocka_unit_test(test_with_inductance_response_is_the_two_pole_closed_form),

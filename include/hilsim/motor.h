@@ -8,6 +8,8 @@
 #ifndef HILSIM_MOTOR_H
 #define HILSIM_MOTOR_H
 
+#include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #include "hilsim/status.h"
@@ -60,6 +62,12 @@ HS_API hs_status hs_duty_mode_from_name(const char *name, hs_duty_mode *out);
  * used for reports and sanity checks. Units in the names. */
 HS_API double hs_motor_stall_current_A(const hs_motor_params *p);
 HS_API double hs_motor_mech_time_constant_s(const hs_motor_params *p);
+
+/* Kt [Nm/A] and Ke [V s/rad] are one constant in SI units; a motor whose
+ * two differ makes or loses that fraction of energy. When they differ by
+ * more than 1 ppm, writes a one-line warning into buf (naming both values
+ * and the difference) and returns true. Init time. */
+HS_API bool hs_motor_energy_note(const hs_motor_params *p, char *buf, size_t cap);
 
 #ifdef __cplusplus
 }

@@ -847,6 +847,11 @@ int hs_cmd_campaign(int argc, char **argv)
 		usage(argc < 2 ? stderr : stdout);
 		return argc < 2 ? HS_EXIT_USAGE : HS_EXIT_OK;
 	}
+	for (int k = 2; k < argc; k++)
+		if (!strcmp(argv[k], "--help") || !strcmp(argv[k], "-h")) {
+			usage(stdout);
+			return HS_EXIT_OK;
+		}
 	if (!strcmp(argv[1], "expand"))
 		return cmd_expand(argc - 1, argv + 1);
 	if (!strcmp(argv[1], "run"))

@@ -483,6 +483,9 @@ int hs_cmd_run(int argc, char **argv)
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
+	char note[256];
+	if (hs_motor_energy_note(&o.hil.motor, note, sizeof note))
+		fprintf(stderr, "hilsim run: warning: %s\n", note);
 	hs_link_spec spec;
 	hs_link_cfg lcfg = {.n_axes = o.hil.n_axes};
 	hs_transport *t = NULL;

@@ -258,6 +258,9 @@ int hs_cmd_sim(int argc, char **argv)
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
+	char note[256];
+	if (hs_motor_energy_note(&mp, note, sizeof note))
+		fprintf(stderr, "hilsim sim: warning: %s\n", note);
 	if (o.ignore_L)
 		mp.L_H = 0.0;
 	double dmin = mp.duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;

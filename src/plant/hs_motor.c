@@ -2,6 +2,7 @@
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "hilsim/motor.h"
@@ -139,4 +140,19 @@ double hs_motor_mech_time_constant_s(const hs_motor_params *p)
 {
 	/* tau_m = J / (Kt*Ke/R + b): the L = 0 pole. */
 	return p->J_kg_m2 / (p->Kt_Nm_per_A * p->Ke_V_s_per_rad / p->R_ohm + p->b_Nm_s_per_rad);
+}
+
+bool hs_motor_energy_note(const hs_motor_params *p, char *buf, size_t cap)
+{
+	double kt = p->Kt_Nm_per_A, ke = p->Ke_V_s_per_rad;
+	double rel = (kt - ke) / ke;
+	if (!(fabs(rel) > 1e-6))
+		return false;
+	snprintf(
+	    buf, cap,
+	    "Kt_Nm_per_A = %.9g and Ke_V_s_per_rad = %.9g differ by %+.3g %%: in SI units they "
+	    "are one constant, so this motor %s %.3g %% of the electrical power it converts "
+	    "(docs/plant.md)",
+	    kt, ke, 100.0 * rel, rel > 0 ? "makes" : "loses", 100.0 * fabs(rel));
+	return true;
 }
