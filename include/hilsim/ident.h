@@ -73,7 +73,8 @@ typedef struct hs_ident_result {
 HS_API hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result *out,
 			     hs_err *err);
 
-/* The motor config the result stands for (needs r->individual). */
+/* The motor config the result stands for (needs r->individual, and
+ * o->vbat_V and o->cpr: never a silent default). */
 HS_API hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o,
 				 hs_motor_params *out, hs_err *err);
 

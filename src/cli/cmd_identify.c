@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../util/hs_csv.h"
 #include "cli.h"
 #include "hilsim/config.h"
 #include "hilsim/ident.h"
@@ -12,28 +13,88 @@
 static void usage(FILE *f)
 {
 	fprintf(
-	    f, "usage: hilsim identify [OPTIONS] LOG.csv\n\n"
-	       "Estimates the motor's parameters from a logged run by least squares on the\n"
-	       "exact discretised model, with standard errors and 95 %% intervals, and\n"
-	       "re-simulates the result on data it did not fit. See docs/identification.md.\n\n"
-	       "The log needs t_s (uniform), voltage_V (or duty with --vbat), theta_rad (or\n"
-	       "counts with --cpr); current_A is used when present. hilsim sim and hilsim run\n"
-	       "traces qualify.\n\n"
-	       "options:\n"
-	       "      --vbat V          supply voltage: turns a duty column into volts, and goes\n"
-	       "                        into the config written (default 48)\n"
-	       "      --cpr N           use the counts column at N counts per revolution\n"
-	       "      --ignore-current  identify from voltage and speed only\n"
-	       "      --fix-R OHM       R as measured (ohmmeter): lets voltage and speed alone\n"
-	       "                        give Kt, J and tau_c (b is then assumed, see --assume-b)\n"
-	       "      --assume-b B      viscous friction to assume with --fix-R (default 0)\n"
-	       "      --split F         fit the first fraction F of the log, validate on the rest\n"
-	       "                        (default 0.7)\n"
-	       "      --validate LOG2   fit all of LOG, validate on LOG2 instead\n"
-	       "  -o, --out FILE        write a motor config (sim, run and test read it)\n"
-	       "      --help            this text\n\n"
-	       "exit codes: 0 ok, 1 the fit failed, 2 usage or a log that cannot identify (too\n"
-	       "short, no excitation, missing columns, NaN, time not increasing)\n");
+	    f,
+	    "usage: hilsim identify [OPTIONS] LOG.csv\n\n"
+	    "Estimates the motor's parameters from a logged run by least squares on the\n"
+	    "exact discretised model, with standard errors and 95 %% intervals, and\n"
+	    "re-simulates the result on data it did not fit. See docs/identification.md.\n\n"
+	    "The log needs t_s (uniform), voltage_V (or duty with --vbat), theta_rad (or\n"
+	    "counts with --cpr); current_A is used when present. hilsim sim and hilsim run\n"
+	    "traces qualify.\n\n"
+	    "options:\n"
+	    "      --vbat V          supply voltage: turns a duty column into volts, and goes\n"
+	    "                        into the config written (default: voltage_V / duty when\n"
+	    "                        the log has both; else required for duty or --out)\n"
+	    "      --cpr N           use the counts column at N counts per revolution (required\n"
+	    "                        for --out: the config's encoder)\n"
+	    "      --max-nrmse PCT   refuse the result (exit 1, no config) when the validation\n"
+	    "                        NRMSE is over PCT %% (default 5)\n"
+	    "      --ignore-current  identify from voltage and speed only\n"
+	    "      --fix-R OHM       R as measured (ohmmeter): lets voltage and speed alone\n"
+	    "                        give Kt, J and tau_c (b is then assumed, see --assume-b)\n"
+	    "      --assume-b B      viscous friction to assume with --fix-R (default 0)\n"
+	    "      --split F         fit the first fraction F of the log, validate on the rest\n"
+	    "                        (default 0.7)\n"
+	    "      --validate LOG2   fit all of LOG, validate on LOG2 instead\n"
+	    "  -o, --out FILE        write a motor config (sim, run and test read it)\n"
+	    "      --help            this text\n\n"
+	    "exit codes: 0 ok, 1 the fit failed or the result is refused (validation NRMSE\n"
+	    "over --max-nrmse, a parameter significantly negative), 2 usage or a log that\n"
+	    "cannot identify (too short, no excitation, missing columns, NaN, time not\n"
+	    "increasing, no Vbat or cpr for --out)\n");
+}
+
+/* voltage_V / duty over the rows that drive (|duty| > 0.05): the supply
+ * the log was made at; 0 when the log lacks either column. */
+static double log_vbat(const char *path)
+{
+	hs_csv t;
+	hs_err err;
+	if (hs_csv_read(path, &t, &err))
+		return 0.0;
+	int cv = hs_csv_col(&t, "voltage_V"), cd = hs_csv_col(&t, "duty");
+	double *q = cv >= 0 && cd >= 0 ? malloc((t.nrows + 1) * sizeof *q) : NULL;
+	size_t n = 0;
+	for (size_t r = 0; q && r < t.nrows; r++) {
+		double d = hs_csv_at(&t, r, (size_t)cd), v = hs_csv_at(&t, r, (size_t)cv);
+		if (fabs(d) > 0.05 && isfinite(v))
+			q[n++] = v / d;
+	}
+	double med = 0.0;
+	if (n) { /* the median: a clamped row or two cannot move it */
+		for (size_t i = 1; i < n; i++)
+			for (size_t j = i; j > 0 && q[j - 1] > q[j]; j--) {
+				double x = q[j];
+				q[j] = q[j - 1];
+				q[j - 1] = x;
+			}
+		med = q[n / 2];
+	}
+	free(q);
+	hs_csv_free(&t);
+	return med;
+}
+
+/* Why a result must not stand: a validation NRMSE over the limit, or a
+ * parameter significantly below zero (beyond two standard errors). */
+static void refusal(const hs_ident_result *r, double nrmse, double max_pct, char *why, size_t cap)
+{
+	size_t n = 0;
+	if (!(nrmse * 100.0 <= max_pct))
+		n += (size_t)snprintf(why + n, cap - n,
+				      "the validation NRMSE %.3g %% is over the %g %% limit "
+				      "(--max-nrmse)",
+				      100.0 * nrmse, max_pct);
+	const struct {
+		const char *name;
+		const hs_estimate *e;
+	} p[] = {{"b_Nm_s_per_rad", &r->b}, {"tau_coulomb_Nm", &r->tau_c}, {"L_H", &r->L}};
+	for (size_t k = 0; k < sizeof p / sizeof p[0] && n < cap; k++)
+		if (p[k].e->determined && p[k].e->value < -2.0 * p[k].e->se)
+			n += (size_t)snprintf(why + n, cap - n,
+					      "%s%s came out %.3g +- %.3g: significantly negative, "
+					      "not physical",
+					      n ? "; " : "", p[k].name, p[k].e->value, p[k].e->se);
 }
 
 static void row(const char *name, const char *unit, const hs_estimate *e)
@@ -51,16 +112,21 @@ static void row(const char *name, const char *unit, const hs_estimate *e)
 
 int hs_cmd_identify(int argc, char **argv)
 {
-	enum { O_VBAT = 300, O_CPR, O_NOI, O_FIXR, O_B, O_SPLIT, O_VAL, O_HELP };
-	static const struct option longs[] = {
-	    {"vbat", required_argument, 0, O_VBAT},    {"cpr", required_argument, 0, O_CPR},
-	    {"ignore-current", no_argument, 0, O_NOI}, {"fix-R", required_argument, 0, O_FIXR},
-	    {"assume-b", required_argument, 0, O_B},   {"split", required_argument, 0, O_SPLIT},
-	    {"validate", required_argument, 0, O_VAL}, {"out", required_argument, 0, 'o'},
-	    {"help", no_argument, 0, O_HELP},          {0, 0, 0, 0}};
-	hs_log_opts lo = {.vbat_V = 48.0};
-	hs_ident_opts io = {.vbat_V = 48.0};
-	double split = 0.7;
+	enum { O_VBAT = 300, O_CPR, O_NOI, O_FIXR, O_B, O_SPLIT, O_VAL, O_MAXN, O_HELP };
+	static const struct option longs[] = {{"vbat", required_argument, 0, O_VBAT},
+					      {"cpr", required_argument, 0, O_CPR},
+					      {"ignore-current", no_argument, 0, O_NOI},
+					      {"fix-R", required_argument, 0, O_FIXR},
+					      {"assume-b", required_argument, 0, O_B},
+					      {"split", required_argument, 0, O_SPLIT},
+					      {"validate", required_argument, 0, O_VAL},
+					      {"max-nrmse", required_argument, 0, O_MAXN},
+					      {"out", required_argument, 0, 'o'},
+					      {"help", no_argument, 0, O_HELP},
+					      {0, 0, 0, 0}};
+	hs_log_opts lo = {0};
+	hs_ident_opts io = {0};
+	double split = 0.7, max_nrmse_pct = 5.0;
 	const char *out = NULL, *val = NULL;
 	uint64_t u;
 	int c;
@@ -91,6 +157,11 @@ int hs_cmd_identify(int argc, char **argv)
 				return hs_usage_error("identify");
 			break;
 		case O_VAL: val = optarg; break;
+		case O_MAXN:
+			if (!hs_opt_double("identify", "--max-nrmse", optarg, 0.001, 1000,
+					   &max_nrmse_pct))
+				return hs_usage_error("identify");
+			break;
 		case 'o': out = optarg; break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("identify");
@@ -102,6 +173,24 @@ int hs_cmd_identify(int argc, char **argv)
 	}
 	hs_log log, vlog = {0};
 	hs_err err;
+	/* Vbat from the log itself when it has voltage_V beside duty */
+	double vlog_V = log_vbat(argv[optind]);
+	if (!(lo.vbat_V > 0) && vlog_V > 0) {
+		lo.vbat_V = io.vbat_V = vlog_V;
+		printf("hilsim identify: Vbat %.6g V, from the log's voltage_V / duty\n", vlog_V);
+	} else if (lo.vbat_V > 0 && vlog_V > 0 && fabs(vlog_V / lo.vbat_V - 1.0) > 0.01) {
+		fprintf(stderr,
+			"hilsim identify: warning: --vbat %g, but the log's voltage_V / duty says "
+			"%.6g V\n",
+			lo.vbat_V, vlog_V);
+	}
+	if (out && (!(io.vbat_V > 0) || io.cpr == 0)) {
+		fprintf(stderr, "hilsim identify: --out %s: the config needs %s: %s\n", out,
+			!(io.vbat_V > 0) ? "Vbat_V" : "the encoder's cpr",
+			!(io.vbat_V > 0) ? "the log has no duty beside voltage_V; give --vbat V"
+					 : "give --cpr N (the counts per revolution after x4)");
+		return HS_EXIT_USAGE;
+	}
 	if (hs_log_read(argv[optind], &lo, &log, &err)) {
 		fprintf(stderr, "hilsim identify: %s\n", err.msg);
 		return HS_EXIT_USAGE;
@@ -155,6 +244,14 @@ int hs_cmd_identify(int argc, char **argv)
 		printf("validation: the identified model re-simulated from rest on %s: speed NRMSE "
 		       "%.3g %%\n",
 		       val ? val : "the rows it did not fit", 100 * nrmse);
+		char why[512] = "";
+		refusal(&r, nrmse, max_nrmse_pct, why, sizeof why);
+		if (why[0]) {
+			fprintf(stderr, "hilsim identify: REFUSED: %s%s\n", why,
+				out ? "; no config written" : "");
+			rc = HS_EXIT_FAIL;
+			goto done;
+		}
 		if (out) {
 			FILE *f = fopen(out, "w");
 			char comment[1400];

@@ -474,6 +474,12 @@ out:
 hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_motor_params *mp,
 			  hs_err *err)
 {
+	if (!(o->vbat_V > 0) || o->cpr == 0)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "the config needs %s, which the log does not give: %s",
+			       !(o->vbat_V > 0) ? "Vbat_V" : "the encoder's cpr",
+			       !(o->vbat_V > 0) ? "give --vbat V (or log duty beside voltage_V)"
+						: "give --cpr N");
 	if (!r->individual)
 		return hs_fail(
 		    err, HS_ERR_INVALID, "the individual parameters are not determined (%s)",
@@ -483,11 +489,11 @@ hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_m
 	mp->L_H = r->L.determined ? r->L.value : 0.0;
 	mp->Kt_Nm_per_A = r->Kt.value;
 	mp->Ke_V_s_per_rad = r->Ke.value;
-	mp->Vbat_V = o->vbat_V > 0 ? o->vbat_V : 48.0;
+	mp->Vbat_V = o->vbat_V;
 	mp->J_kg_m2 = r->J.value;
 	mp->b_Nm_s_per_rad = r->b.value > 0 ? r->b.value : 0.0;
 	mp->tau_coulomb_Nm = r->tau_c.value > 0 ? r->tau_c.value : 0.0;
-	mp->cpr = o->cpr ? o->cpr : 2000;
+	mp->cpr = o->cpr;
 	return hs_motor_params_validate(mp, err);
 }
 

@@ -35,12 +35,30 @@ nrmse=$(paste -d, "$tmp/orig.csv" "$tmp/again.csv" | awk -F, 'NR > 1 && $1 >= 4.
 check "round trip: validation NRMSE $nrmse < 2 %" awk -v v="$nrmse" 'BEGIN { exit !(v < 0.02) }'
 
 # voltage and speed only: three combinations, and no config without R
-"$hs" identify --ignore-current --out "$tmp/no.ini" "$tmp/orig.csv" >"$tmp/no.txt" 2>"$tmp/no.err"
+"$hs" identify --ignore-current --cpr 2000 --out "$tmp/no.ini" "$tmp/orig.csv" >"$tmp/no.txt" 2>"$tmp/no.err"
 check "without current, --out is refused (exit 1)" test $? = 1
 check "and says what to log or fix" grep -q "log current_A, or give --fix-R" "$tmp/no.err"
 check "the three combinations are still reported" grep -q "g = Kt/(R J) .*+-" "$tmp/no.txt"
-"$hs" identify --ignore-current --fix-R 2.45 --out "$tmp/r.ini" "$tmp/orig.csv" >/dev/null
+"$hs" identify --ignore-current --fix-R 2.45 --out "$tmp/r.ini" "$tmp/orig.csv" >/dev/null 2>"$tmp/r.err"
+check "a config without the encoder's cpr is refused (exit 2)" test $? = 2
+check "and says to give --cpr" grep -q "give --cpr N" "$tmp/r.err"
+"$hs" identify --ignore-current --fix-R 2.45 --cpr 2000 --out "$tmp/r.ini" "$tmp/orig.csv" >/dev/null
 check "with --fix-R the config is written" test -s "$tmp/r.ini"
+
+# a motor that is not the preset: 12 V, 512 counts. Vbat comes from the
+# log's voltage_V / duty, never a default; a barely excited log is refused
+printf '[motor]\nR_ohm = 8\nL_H = 0.6e-3\nKt_Nm_per_A = 0.0125\nKe_V_s_per_rad = 0.0125\nVbat_V = 12\nJ_kg_m2 = 1.2e-6\ntau_coulomb_Nm = 2e-4\n[encoder]\ncpr = 512\n' >"$tmp/small.ini"
+"$hs" sim -q --motor "$tmp/small.ini" --dt 1e-3 --duration 6 --duty-file "$tmp/x.csv" --out "$tmp/s.csv"
+"$hs" identify --cpr 512 --out "$tmp/sid.ini" "$tmp/s.csv" >"$tmp/s.txt"
+check "a 12 V log: exit 0" test $? = 0
+check "Vbat read from the log" grep -q "Vbat 12 V, from the log" "$tmp/s.txt"
+check "and written: Vbat_V = 12, cpr = 512" sh -c "grep -qx 'Vbat_V = 12' '$tmp/sid.ini' && grep -qx 'cpr = 512' '$tmp/sid.ini'"
+"$hs" excite --type prbs -T 6 --amplitude 0.0005 --out "$tmp/weak.csv"
+"$hs" sim -q --motor "$tmp/small.ini" --dt 1e-3 --duration 6 --duty-file "$tmp/weak.csv" --out "$tmp/w.csv"
+"$hs" identify --cpr 512 --out "$tmp/wid.ini" "$tmp/w.csv" >/dev/null 2>"$tmp/w.err"
+check "a barely excited log is refused (exit 1)" test $? = 1
+check "with the reason" grep -q "REFUSED: the validation NRMSE .* is over the 5 % limit" "$tmp/w.err"
+check "and no config" test ! -e "$tmp/wid.ini"
 
 # bad input
 printf 't_s,duty\n0,1\n' >"$tmp/bad.csv"
