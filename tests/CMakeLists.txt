@@ -93,7 +93,8 @@ target_compile_definitions(test_scenario PRIVATE
 # PIL: the firmware in QEMU (tests/pil), one QEMU at a time, on the real-time CPU
 add_test(NAME pil COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/pil/test_pil.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_BINARY_DIR}/firmware ${CMAKE_SOURCE_DIR})
-set_tests_properties(pil PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)
+# alone: QEMU's emulated UART slows down when other tests take the CPU
+set_tests_properties(pil PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 file(GLOB HS_EXAMPLE_SCENARIOS ${CMAKE_SOURCE_DIR}/examples/scenarios/*.ini)
 # Every shipped scenario against the firmware (about 70 s: time-scaled). In
 # the normal build only: the ASan build runs tests/pil/test_pil.sh, the same
@@ -102,7 +103,7 @@ if(NOT HS_SANITIZE)
   add_test(NAME pil_scenarios
            COMMAND $<TARGET_FILE:hilsim_cli> test -q --no-plot -o ${CMAKE_BINARY_DIR}/pil-scenarios
                    --set ecu.kind=pil ${HS_EXAMPLE_SCENARIOS})
-  set_tests_properties(pil_scenarios PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 400)
+  set_tests_properties(pil_scenarios PROPERTIES RUN_SERIAL TRUE TIMEOUT 400)
 endif()
 
 # Campaigns through all three engines (GNU parallel, a one-node Slurm)

@@ -637,6 +637,9 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	cfg.hooks = hs_faults_hooks(faults);
 	if (is_pil) {
 		hs_faults_set_time_scale(faults, s->time_scale);
+		/* the emulated UART is the bottleneck: replies without telemetry
+		 * (12 bytes an axis less) unless the law's current limit reads it */
+		cfg.telemetry = strstr(s->ecu_args, "--current-limit") != NULL;
 		/* room for QEMU's boot and the HELLO (5 s of wall time); the run
 		 * ends once the firmware has stopped commanding */
 		cfg.max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
