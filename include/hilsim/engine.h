@@ -92,6 +92,9 @@ typedef struct hs_engine_cfg {
 	size_t ring_capacity;  /* timing records (power of two; default 65536) */
 	size_t hist_bins;      /* histogram range in 1 us bins (default 1000) */
 	hs_clock clock;        /* default (zeroed): CLOCK_MONOTONIC */
+	int64_t align_ns;      /* != 0: cycles at align_ns + k * period on the clock (the first
+				  at least a period after the start), so they keep a phase to
+				  something outside (an ECU's commands); 0: a period after start */
 } hs_engine_cfg;
 
 /* Defaults: 1 ms period, sleep, count + skip, no RT set-up, 64 Ki ring,

@@ -238,6 +238,15 @@ HS_API void hs_hil_record_finish(hs_hil *h);
 HS_API void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out);
 /* Borrowed: valid until hs_hil_free(); NULL for a session without a link. */
 HS_API hs_link *hs_hil_link(hs_hil *h);
+
+/* Before a free-run start, for an ECU with a clock of its own: answers the
+ * link's session frames on the caller's thread (a HELLO gets its INFO)
+ * until, after an INFO, the ECU's first command is waiting (it is left
+ * for the cycle). Returns 1 then, with *arrived_ns when it was seen
+ * (CLOCK_MONOTONIC), 0 after timeout_ms, -1 for a session without a link.
+ * With the engine's align_ns = *arrived_ns + phase x period, every cycle
+ * falls that far after the ECU's commands arrive. Not RT. */
+HS_API int hs_hil_await_command(hs_hil *h, int timeout_ms, int64_t *arrived_ns);
 /* Borrowed: valid until hs_hil_free(). Read it from the cycle's thread,
  * or once the driver has returned. */
 HS_API const hs_plant *hs_hil_plant(const hs_hil *h);

@@ -271,15 +271,21 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	snprintf(idle, sizeof idle, "%.3f", 0.1 * (double)o->time_scale);
 	unlink(status);
 	bool root = geteuid() == 0;
-	char *run_argv[] = {(char *)self, "run", "--motor", (char *)o->motor, "--link", link,
-			    "--period", "1000", o->lockstep ? "--mode" : "--time-scale",
-			    o->lockstep ? "lockstep" : scale, "--trace", trace, "--summary-json",
-			    json, "--arrivals", arrivals, "--status-json", status,
-			    "--exit-after-idle", idle, "--watchdog", "50",
-			    /* the emulated UART is the bottleneck: replies without
-			     * telemetry (12 bytes less) unless the current limit reads it */
-			    strstr(o->args, "--current-limit") ? "--mlockall" : "--no-telemetry",
-			    root ? "--priority" : NULL, "80", "--mlockall", NULL};
+	char *run_argv[] = {
+	    (char *)self, "run", "--motor", (char *)o->motor, "--link", link, "--period", "1000",
+	    o->lockstep ? "--mode" : "--time-scale", o->lockstep ? "lockstep" : scale, "--trace",
+	    trace, "--summary-json", json, "--arrivals", arrivals, "--status-json", status,
+	    "--exit-after-idle", idle, "--watchdog", "50",
+	    /* free-run: the plant starts with the firmware's loop, its
+	     * cycles a tenth of a period after the commands arrive, so
+	     * a reply (0.6 of a period on the UART at x8) reaches the
+	     * firmware before its next tick (lockstep: the watchdog
+	     * again, a no-op there) */
+	    o->lockstep ? "--watchdog" : "--start-on-command", o->lockstep ? "50" : "0.1",
+	    /* the emulated UART is the bottleneck: replies without
+	     * telemetry (12 bytes less) unless the current limit reads it */
+	    strstr(o->args, "--current-limit") ? "--mlockall" : "--no-telemetry",
+	    root ? "--priority" : NULL, "80", "--mlockall", NULL};
 	pid_t run = hs_cli_spawn(run_argv);
 	double t0 = hs_now_s(), limit = duration_s * (double)o->time_scale + 30.0;
 	struct timespec nap = {0, 50 * 1000 * 1000};

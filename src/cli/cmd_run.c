@@ -54,6 +54,10 @@ static void usage(FILE *f)
 	    "      --owner-holdoff N    a silent owner loses the session N periods after its\n"
 	    "                           watchdog timeout (default 500)\n"
 	    "      --force              run a serial link whose baud is too low for the replies\n"
+	    "      --start-on-command F free-run: hold the plant until the ECU's first command\n"
+	    "                           (answering its HELLO), then run the cycles F periods\n"
+	    "                           after its commands arrive (0..0.95): for an ECU with a\n"
+	    "                           clock of its own on a slow link (hilsim pil uses 0.1)\n"
 	    "      --time-scale K       free-run K times slower than real time: each plant\n"
 	    "                           step of --period lasts K periods of wall time (1..64;\n"
 	    "                           default 1). For an ECU whose link cannot keep up at\n"
@@ -80,6 +84,7 @@ typedef struct run_opts {
 	double duration_s, idle_s;
 	uint64_t trace_every;
 	uint64_t time_scale; /* wall period = plant step * time_scale */
+	double start_phase;  /* >= 0: start at the ECU's first command, this far after it */
 } run_opts;
 
 static int parse(int argc, char **argv, run_opts *o)
@@ -104,6 +109,7 @@ static int parse(int argc, char **argv, run_opts *o)
 		O_HOLDOFF,
 		O_FORCE,
 		O_SCALE,
+		O_START,
 		O_ARRIVALS,
 		O_HELP
 	};
@@ -130,6 +136,7 @@ static int parse(int argc, char **argv, run_opts *o)
 					      {"owner-holdoff", required_argument, 0, O_HOLDOFF},
 					      {"force", no_argument, 0, O_FORCE},
 					      {"time-scale", required_argument, 0, O_SCALE},
+					      {"start-on-command", required_argument, 0, O_START},
 					      {"arrivals", required_argument, 0, O_ARRIVALS},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
@@ -142,6 +149,7 @@ static int parse(int argc, char **argv, run_opts *o)
 	hs_hil_cfg_defaults(&o->hil);
 	o->hil.watchdog_periods = 50;
 	o->time_scale = 1;
+	o->start_phase = -1.0;
 	hs_engine_cfg_defaults(&o->rt);
 	uint64_t u;
 	int c;
@@ -239,6 +247,11 @@ static int parse(int argc, char **argv, run_opts *o)
 			break;
 		case O_FORCE: o->force = true; break;
 		case O_ARRIVALS: o->arrivals = optarg; break;
+		case O_START:
+			if (!hs_opt_double("run", "--start-on-command", optarg, 0, 0.95,
+					   &o->start_phase))
+				return -1;
+			break;
 		case O_SCALE:
 			if (!hs_opt_u64("run", "--time-scale", optarg, 1, 64, &o->time_scale))
 				return -1;
@@ -339,6 +352,38 @@ static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *h
 		" late steps given up%s\n",
 		hc->timeouts, hc->timeout_active ? " (one still active)" : "", hc->steps,
 		hc->slipped_steps, hc->trace_dropped ? ", TRACE ROWS LOST" : "");
+}
+
+static volatile sig_atomic_t awaiting_stop;
+static void on_await_signal(int s)
+{
+	(void)s;
+	awaiting_stop = 1;
+}
+
+/* --start-on-command: the session's frames answered here until the ECU's
+ * first command waits; the engine's cycles then keep that phase, a
+ * fraction of a period after the commands arrive. False on SIGINT/SIGTERM
+ * before it came. */
+static bool await_first_command(run_opts *o, hs_hil *h)
+{
+	struct sigaction sa = {.sa_handler = on_await_signal}, old_int, old_term;
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGINT, &sa, &old_int);
+	sigaction(SIGTERM, &sa, &old_term);
+	if (!o->quiet)
+		fprintf(stderr,
+			"hilsim run: waiting for the ECU's first command (--start-on-command)\n");
+	int got = 0;
+	int64_t at = 0;
+	while (got == 0 && !awaiting_stop)
+		got = hs_hil_await_command(h, 200, &at);
+	sigaction(SIGINT, &old_int, NULL);
+	sigaction(SIGTERM, &old_term, NULL);
+	if (got != 1)
+		return false;
+	o->rt.align_ns = at + (int64_t)(o->start_phase * (double)o->rt.period_ns);
+	return true;
 }
 
 /* The ECU's clock against hilsim's, from the first and the last command's
@@ -586,6 +631,10 @@ int hs_cmd_run(int argc, char **argv)
 			pthread_join(st_th, NULL);
 		atomic_store(&g_lockstep, NULL);
 	} else {
+		if (o.start_phase >= 0 && !await_first_command(&o, ctx.hil)) {
+			exit_code = HS_EXIT_FAIL;
+			goto done;
+		}
 		hs_engine_ops ops = hs_hil_engine_ops(ctx.hil);
 		if (hs_engine_new(&o.rt, &ops, &e, &err)) {
 			fprintf(stderr, "hilsim run: %s\n", err.msg);

@@ -808,3 +808,30 @@ const hs_plant *hs_hil_plant(const hs_hil *h)
 {
 	return h->plant;
 }
+
+int hs_hil_await_command(hs_hil *h, int timeout_ms, int64_t *arrived_ns)
+{
+	hs_link *l = hs_hil_link(h);
+	if (!l)
+		return -1;
+	int64_t until = hs_mono_ns() + (int64_t)timeout_ms * 1000000;
+	hs_link_counts lc;
+	hs_link_counts_get(l, &lc);
+	while (lc.infos_sent == 0) {
+		int64_t left_ms = (until - hs_mono_ns()) / 1000000;
+		if (left_ms <= 0)
+			return 0;
+		hs_command cmd;
+		unsigned budget = HS_HIL_MAX_FRAMES;
+		if (hs_link_wait(l, left_ms > 20 ? 20 : (int)left_ms))
+			hs_link_recv(l, &cmd, &budget);
+		hs_link_counts_get(l, &lc);
+	}
+	/* the ECU reads its INFO, possibly late (an emulated UART), then
+	 * commands: the first one waiting says its loop has begun */
+	int64_t left_ms = (until - hs_mono_ns()) / 1000000;
+	if (left_ms <= 0 || !hs_link_wait(l, (int)left_ms))
+		return 0;
+	*arrived_ns = hs_mono_ns();
+	return 1;
+}

@@ -216,8 +216,13 @@ static void run_loop(hs_engine *e)
 {
 	const hs_clock *clk = &e->cfg.clock;
 	const int64_t P = e->cfg.period_ns;
-	/* First deadline one period out, so the first cycle is not late. */
-	const int64_t start = clk->now_ns(clk->ctx) + P;
+	/* First deadline one period out, so the first cycle is not late; with
+	 * align_ns, the first deadline of its phase at least that far out */
+	int64_t start = clk->now_ns(clk->ctx) + P;
+	if (e->cfg.align_ns && e->cfg.align_ns >= start)
+		start = e->cfg.align_ns;
+	else if (e->cfg.align_ns)
+		start = e->cfg.align_ns + (start - e->cfg.align_ns + P - 1) / P * P;
 	uint64_t n = 0, run = 0;
 
 	while (!atomic_load_explicit(&e->stop, memory_order_relaxed)) {

@@ -304,24 +304,21 @@ static bool pil_watch(hs_pil *pil, hs_hil *h, double t_start, hs_scenario_result
  * this thread, before the engine starts: so the plant starts with the
  * firmware's loop, and the scenario's times (plant) and the assertions'
  * (firmware) agree to a period. False: it never did (out->error says). */
-static bool pil_await_hello(hs_pil *pil, hs_hil *h, hs_scenario_result *out)
+static bool pil_await_hello(hs_pil *pil, hs_hil *h, hs_engine_cfg *ec, hs_scenario_result *out)
 {
-	hs_link *l = hs_hil_link(h);
 	double t0 = hs_mono_s();
-	hs_link_counts lc = {0};
-	while (lc.infos_sent == 0 && pil_watch(pil, h, t0, out)) {
-		hs_command cmd;
-		unsigned budget = HS_HIL_MAX_FRAMES;
-		if (hs_link_wait(l, 20))
-			hs_link_recv(l, &cmd, &budget);
-		hs_link_counts_get(l, &lc);
-	}
-	/* QEMU may read the INFO late (its pty backend polls for the host side
-	 * once a second): the firmware's first command, left for the cycle,
-	 * says its loop has begun */
-	while (lc.infos_sent > 0 && !hs_link_wait(l, 20) && pil_watch(pil, h, t0, out))
-		;
-	return lc.infos_sent > 0 && !out->error[0];
+	int got = 0;
+	int64_t at = 0;
+	while (got == 0 && pil_watch(pil, h, t0, out))
+		got = hs_hil_await_command(h, 100, &at);
+	if (got != 1 || out->error[0])
+		return false;
+	/* cycles a tenth of a period after the commands arrive: late enough
+	 * that their jitter does not push one into the next cycle, early
+	 * enough that the reply (0.6 of a period on QEMU's UART at x8) reaches
+	 * the firmware before its next tick */
+	ec->align_ns = at + ec->period_ns / 10;
+	return true;
 }
 
 /* ---- the ECU's clock ---- */
@@ -690,7 +687,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			ec.lock_memory = true;
 		}
 		hs_engine_ops ops = hs_hil_engine_ops(h);
-		if (is_pil && !pil_await_hello(pil, h, out)) /* plant t = 0 at its first tick */
+		if (is_pil && !pil_await_hello(pil, h, &ec, out))
 			goto judge_it;
 		if ((st = hs_engine_new(&ec, &ops, &e, err)) || (st = hs_engine_start(e, err)))
 			goto config_fail;
