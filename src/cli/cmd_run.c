@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -631,6 +632,11 @@ int hs_cmd_run(int argc, char **argv)
 			pthread_join(st_th, NULL);
 		atomic_store(&g_lockstep, NULL);
 	} else {
+		/* locking memory can take seconds (a large or sanitized process):
+		 * done before the ECU's loop starts, not between its first command
+		 * and the first cycle (the engine's own mlockall is then quick) */
+		if (o.start_phase >= 0 && o.rt.lock_memory)
+			(void)mlockall(MCL_CURRENT | MCL_FUTURE);
 		if (o.start_phase >= 0 && !await_first_command(&o, ctx.hil)) {
 			exit_code = HS_EXIT_FAIL;
 			goto done;

@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -687,6 +688,10 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			ec.lock_memory = true;
 		}
 		hs_engine_ops ops = hs_hil_engine_ops(h);
+		/* locking memory can take seconds: before the firmware's loop
+		 * starts, not between its first command and the first cycle */
+		if (is_pil && ec.lock_memory)
+			(void)mlockall(MCL_CURRENT | MCL_FUTURE);
 		if (is_pil && !pil_await_hello(pil, h, &ec, out))
 			goto judge_it;
 		if ((st = hs_engine_new(&ec, &ops, &e, err)) || (st = hs_engine_start(e, err)))

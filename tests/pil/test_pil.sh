@@ -27,6 +27,7 @@ out=$tmp/loop
 "$hs" pil -o "$out" -s "0=0,0.1=3000,0.7=6000" --no-plot >"$tmp/loop.out" 2>"$tmp/loop.err"
 rc=$?
 check "pil exits 0 when every step meets the demo's bounds (got $rc: $(tail -3 "$tmp/loop.err"))" test $rc = 0
+[ $rc = 0 ] || sed -n '/step response/,$p' "$tmp/loop.out" # which step, and the timing
 check "pil prints the side-by-side table" grep -q "PIL (float32)" "$tmp/loop.out"
 check "and the host float and double rows" grep -q "host double" "$tmp/loop.out"
 check "the firmware finished and said so on its console" grep -q "^hilsim-fw: done:" "$out/console.log"
