@@ -12,7 +12,7 @@
  *           counted, and flagged in the next command (HS_CMD_ECU_OVERRUN)
  *           so hilsim counts it too; the ticks it swallowed are skipped
  *   end     after the duration: duty 0, BYE, a summary on the console
- *           (periods, overruns, reply round trip p50/p99/max as this
+ *           (periods, overruns, stale replies, reply round trip p50/p99/max as this
  *           CPU's own clock measured it), then idle
  */
 #include <stdbool.h>
@@ -32,6 +32,9 @@
 #define LINK_BAUD  921600u
 #define RTT_BINS   1000u /* of 10 us times the time scale: 0..10 periods */
 #define SENT_SLOTS 64u
+/* a reply whose plant time lags this loop by more periods than the least
+ * lag seen is stale: replies queued behind each other on a slow line */
+#define STALE_PERIODS 5
 
 extern volatile uint8_t hs_param_block[HS_ECU_PARAMS_SIZE]; /* the linker script places it */
 
@@ -49,6 +52,11 @@ static struct {
 	uint32_t rtt_bin_us;
 	uint32_t rtt_n, rtt_max_us;
 	uint32_t replies, bad_frames, refused, overruns, ticks_missed, step_max_us;
+	/* staleness: the reply's plant time against this loop's own period */
+	bool running, have_lag;
+	uint32_t k_now;
+	int32_t lag_min;
+	uint32_t stale;
 } fw;
 
 /* The demo's profile and hilsim-ecu's tuning, when no block was loaded. */
@@ -111,6 +119,13 @@ static void take_frame(const uint8_t *enc, size_t n)
 			return;
 		}
 		rtt_take(r.echo_seq, tick_us());
+		if (fw.running) { /* a backlog on the line shows as a growing lag */
+			int32_t lag = (int32_t)(fw.k_now - (uint32_t)(r.sim_time_ns / 1000000u));
+			if (!fw.have_lag || lag < fw.lag_min)
+				fw.lag_min = lag;
+			fw.have_lag = true;
+			fw.stale += lag - fw.lag_min > STALE_PERIODS;
+		}
 		fw.reply = r;
 		fw.have_reply = true;
 		fw.replies++;
@@ -210,7 +225,9 @@ static uint32_t run(void)
 	size_t cursor = 0;
 	bool overran = false;
 	uint32_t t0 = tick_count(), last = t0;
+	fw.running = true;
 	for (uint32_t k = 0; k <= n_cycles;) {
+		fw.k_now = k;
 		uint32_t t = tick_wait(last, poll_link); /* replies taken as they come */
 		if (t - last > 1u) { /* ticks swallowed by an overrun: skip them */
 			fw.ticks_missed += t - last - 1u;
@@ -271,7 +288,9 @@ static void summary(uint32_t periods)
 	con_u32(fw.bad_frames);
 	con_str(" bad frames, ");
 	con_u32(uart_link_lost());
-	con_str(" bytes lost; step max ");
+	con_str(" bytes lost, ");
+	con_u32(fw.stale);
+	con_str(" stale replies; step max ");
 	con_u32(fw.step_max_us);
 	con_str(" us\nhilsim-fw: reply round trip (this CPU's clock, ");
 	con_u32(fw.rtt_bin_us);

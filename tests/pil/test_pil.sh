@@ -32,6 +32,7 @@ check "pil prints the side-by-side table" grep -q "PIL (float32)" "$tmp/loop.out
 check "and the host float and double rows" grep -q "host double" "$tmp/loop.out"
 check "the firmware finished and said so on its console" grep -q "^hilsim-fw: done:" "$out/console.log"
 check "its console reports its reply round trip" grep -q "^hilsim-fw: reply round trip" "$out/console.log"
+check "no reply reached it stale (no backlog on the UART)" grep -q " 0 stale replies" "$out/console.log"
 # hilsim saw no framing or CRC error: read from the run's own JSON
 for reason in framing bad_crc short long bad_magic; do
 	check "no $reason frames" grep -q "\"$reason\": 0[,}]" "$out/run.json"
