@@ -18,6 +18,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_junit.h"
 #include "hilsim/campaign.h"
@@ -498,11 +499,17 @@ static int spawn_wait(char *const argv[])
 	return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+/* An executable named prog in a $PATH folder (no shell asked). */
 static bool on_path(const char *prog)
 {
-	char cmd[256];
-	snprintf(cmd, sizeof cmd, "command -v %s >/dev/null 2>&1", prog);
-	return system(cmd) == 0;
+	const char *path = getenv("PATH");
+	char dirs[4096], file[PATH_MAX];
+	snprintf(dirs, sizeof dirs, "%s", path && *path ? path : "/usr/bin:/bin");
+	for (char *save, *d = strtok_r(dirs, ":", &save); d; d = strtok_r(NULL, ":", &save))
+		if ((size_t)snprintf(file, sizeof file, "%s/%s", d, prog) < sizeof file &&
+		    access(file, X_OK) == 0)
+			return true;
+	return false;
 }
 
 /* The ids of the runs not yet done, one a line, into OUT/pending.txt. */
@@ -708,9 +715,12 @@ static bool keep_manifest(const char *out, const manifest *m, char *path, size_t
 	if (fclose(f) != 0)
 		return false;
 	if (access(path, R_OK) == 0) {
-		char cmd[3 * PATH_MAX];
-		snprintf(cmd, sizeof cmd, "cmp -s '%s' '%s'", tmp, path);
-		bool same = system(cmd) == 0;
+		char *a = NULL, *b = NULL;
+		hs_err err;
+		bool same =
+		    !hs_read_file(tmp, &a, &err) && !hs_read_file(path, &b, &err) && !strcmp(a, b);
+		free(a);
+		free(b);
 		unlink(tmp);
 		if (!same)
 			fprintf(

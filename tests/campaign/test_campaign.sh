@@ -27,6 +27,10 @@ check "a missing plan is a usage error naming it" grep -q "/no/plan.ini" "$tmp/e
 "$hs" campaign run -q -j 2 -o "$tmp/local" "$plan" >"$tmp/local.out"
 check "run: all 28 pass, exit 0" test $? = 0
 check "each run has its result and JUnit" test -s "$tmp/local/28/result.json" -a -s "$tmp/local/28/junit.xml"
+head -3 "$tmp/a.tsv" >"$tmp/other.tsv"
+"$hs" campaign run -q -o "$tmp/local" "$tmp/other.tsv" >/dev/null 2>"$tmp/other.err"
+check "another campaign into the same folder is refused (exit 2)" test $? = 2
+check "and says so" grep -q "holds another campaign's runs.tsv" "$tmp/other.err"
 sort -r "$tmp/a.tsv" >"$tmp/reversed.tsv"
 "$hs" campaign run -q -j 2 -o "$tmp/rev" "$tmp/reversed.tsv" >/dev/null
 same=0
