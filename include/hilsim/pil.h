@@ -53,6 +53,16 @@ HS_API int hs_pil_stop(hs_pil *p);
  * none). */
 HS_API void hs_pil_console_tail(const hs_pil *p, int lines, char *buf, size_t cap);
 HS_API void hs_pil_log_tail(const hs_pil *p, int lines, char *buf, size_t cap);
+/* The firmware the build made for a program in folder exe_dir: beside it
+ * (build/firmware/hilsim-fw.elf) or installed (../share/hilsim/). False if
+ * neither is there. */
+HS_API bool hs_pil_default_firmware(const char *exe_dir, char *path, size_t cap);
+
+/* Whether the firmware's replies need telemetry: only its current limit
+ * reads the current, and on QEMU's slow UART every byte counts. args: the
+ * controller flags (hs_ctl_parse_args). */
+HS_API bool hs_pil_needs_telemetry(const char *args);
+
 /* The parameter block for a setpoint profile (hs_profile's syntax, rpm, at
  * most 32 points), controller flags (hs_ctl_parse_args) and a duration. */
 HS_API hs_status hs_pil_params(const char *setpoint, const char *ecu_args, double duration_s,

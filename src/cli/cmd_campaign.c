@@ -733,24 +733,36 @@ static bool keep_manifest(const char *out, const manifest *m, char *path, size_t
 	return rename(tmp, path) == 0;
 }
 
-static int cmd_run(int argc, char **argv)
+/* run and run1: the options, then the manifest named first, with
+ * min_args..max_args words after the options. Returns -1 (go on), or the
+ * exit code (help, usage). The timeout: --timeout, the plan's, 120 s. */
+static int run_setup(int argc, char **argv, const char *cmd, int min_args, int max_args,
+		     const char *what, run_opts *o, manifest *m)
 {
-	run_opts o;
-	int rc = parse_run(argc, argv, &o, "campaign run");
+	int rc = parse_run(argc, argv, o, cmd);
 	if (rc)
 		return rc > 0 ? HS_EXIT_OK : HS_EXIT_USAGE;
-	if (optind + 1 != argc) {
-		fprintf(stderr, "hilsim campaign run: one PLAN.ini or RUNS.tsv\n");
+	if (argc - optind < min_args || argc - optind > max_args) {
+		fprintf(stderr, "hilsim %s: %s\n", cmd, what);
 		return HS_EXIT_USAGE;
 	}
-	manifest m;
 	hs_err err;
-	if (!manifest_load(argv[optind], &m, &err)) {
+	if (!manifest_load(argv[optind], m, &err)) {
 		fprintf(stderr, "hilsim campaign: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
-	if (o.timeout_s <= 0)
-		o.timeout_s = m.timeout_s > 0 ? m.timeout_s : 120.0;
+	if (o->timeout_s <= 0)
+		o->timeout_s = m->timeout_s > 0 ? m->timeout_s : 120.0;
+	return -1;
+}
+
+static int cmd_run(int argc, char **argv)
+{
+	run_opts o;
+	manifest m;
+	int rc = run_setup(argc, argv, "campaign run", 1, 1, "one PLAN.ini or RUNS.tsv", &o, &m);
+	if (rc >= 0)
+		return rc;
 	char runs[PATH_MAX + 16], pending[PATH_MAX + 16], self[PATH_MAX + 8], dir[PATH_MAX];
 	if ((mkdir(o.out, 0755) != 0 && errno != EEXIST) ||
 	    !keep_manifest(o.out, &m, runs, sizeof runs)) {
@@ -814,21 +826,11 @@ static int cmd_run(int argc, char **argv)
 static int cmd_run1(int argc, char **argv)
 {
 	run_opts o;
-	int rc = parse_run(argc, argv, &o, "campaign run1");
-	if (rc)
-		return rc > 0 ? HS_EXIT_OK : HS_EXIT_USAGE;
-	if (optind + 1 >= argc) {
-		fprintf(stderr, "hilsim campaign run1: RUNS.tsv and at least one ID\n");
-		return HS_EXIT_USAGE;
-	}
 	manifest m;
-	hs_err err;
-	if (!manifest_load(argv[optind], &m, &err)) {
-		fprintf(stderr, "hilsim campaign: %s\n", err.msg);
-		return HS_EXIT_USAGE;
-	}
-	if (o.timeout_s <= 0)
-		o.timeout_s = 120.0;
+	int rc =
+	    run_setup(argc, argv, "campaign run1", 2, argc, "RUNS.tsv and at least one ID", &o, &m);
+	if (rc >= 0)
+		return rc;
 	const hs_run_line **todo = calloc((size_t)argc, sizeof *todo);
 	size_t n = 0;
 	for (int k = optind + 1; todo && k < argc; k++) {

@@ -134,16 +134,6 @@ static int parse(int argc, char **argv, pil_opts *o)
 	return 0;
 }
 
-/* The firmware the build made, beside hilsim or installed. */
-static bool default_firmware(const char *dir, char *path, size_t cap)
-{
-	snprintf(path, cap, "%s/firmware/hilsim-fw.elf", dir);
-	if (access(path, R_OK) == 0)
-		return true;
-	snprintf(path, cap, "%s/../share/hilsim/hilsim-fw.elf", dir);
-	return access(path, R_OK) == 0;
-}
-
 /* hilsim-ecu on the host against the same plant, lockstep over UDP:
  * deterministic, the arithmetic alone. Returns its steps judged, or -1. */
 static int host_run(const pil_opts *o, const char *self, const char *ecu, bool single,
@@ -284,7 +274,7 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	    o->lockstep ? "--watchdog" : "--start-on-command", o->lockstep ? "50" : "0.1",
 	    /* the emulated UART is the bottleneck: replies without
 	     * telemetry (12 bytes less) unless the current limit reads it */
-	    strstr(o->args, "--current-limit") ? "--mlockall" : "--no-telemetry",
+	    hs_pil_needs_telemetry(o->args) ? "--mlockall" : "--no-telemetry",
 	    root ? "--priority" : NULL, "80", "--mlockall", NULL};
 	pid_t run = hs_cli_spawn(run_argv);
 	double t0 = hs_now_s(), limit = duration_s * (double)o->time_scale + 30.0;
@@ -350,7 +340,7 @@ int hs_cmd_pil(int argc, char **argv)
 	snprintf(ecu, sizeof ecu, "%s/hilsim-ecu", dir);
 	if (o.firmware)
 		snprintf(fw, sizeof fw, "%s", o.firmware);
-	else if (!default_firmware(dir, fw, sizeof fw)) {
+	else if (!hs_pil_default_firmware(dir, fw, sizeof fw)) {
 		fprintf(stderr,
 			"hilsim pil: no firmware given, and none built beside %s "
 			"(make builds build/firmware/hilsim-fw.elf)\n",

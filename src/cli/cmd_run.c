@@ -8,10 +8,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "../rt/hs_rt_setup.h"
 #include "cli.h"
 #include "cli_rt.h"
 #include "hilsim/config.h"
@@ -635,8 +635,10 @@ int hs_cmd_run(int argc, char **argv)
 		/* locking memory can take seconds (a large or sanitized process):
 		 * done before the ECU's loop starts, not between its first command
 		 * and the first cycle (the engine's own mlockall is then quick) */
+		char rt_line[128];
 		if (o.start_phase >= 0 && o.rt.lock_memory)
-			(void)mlockall(MCL_CURRENT | MCL_FUTURE);
+			(void)hs_rt_lock_memory(rt_line,
+						sizeof rt_line); /* the engine reports it */
 		if (o.start_phase >= 0 && !await_first_command(&o, ctx.hil)) {
 			exit_code = HS_EXIT_FAIL;
 			goto done;

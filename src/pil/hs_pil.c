@@ -260,3 +260,19 @@ void hs_pil_log_tail(const hs_pil *p, int lines, char *buf, size_t cap)
 {
 	file_tail(p->log, lines, buf, cap);
 }
+
+bool hs_pil_default_firmware(const char *exe_dir, char *path, size_t cap)
+{
+	static const char *const where[] = {"firmware/hilsim-fw.elf",
+					    "../share/hilsim/hilsim-fw.elf"};
+	for (size_t k = 0; k < sizeof where / sizeof where[0]; k++)
+		if ((size_t)snprintf(path, cap, "%s/%s", exe_dir, where[k]) < cap &&
+		    access(path, R_OK) == 0)
+			return true;
+	return false;
+}
+
+bool hs_pil_needs_telemetry(const char *args)
+{
+	return args && strstr(args, "--current-limit") != NULL;
+}

@@ -10,11 +10,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "../rt/hs_rt_setup.h"
 #include "../util/hs_clock.h"
 #include "../util/hs_csv.h"
 #include "hilsim/config.h"
@@ -224,14 +224,8 @@ static bool pil_firmware(const hs_scenario *s, const hs_scenario_opts *o, char *
 		snprintf(fw, cap, "%s", o->firmware);
 		return true;
 	}
-	char dir[PATH_MAX - 64];
-	if (!exe_dir(dir, sizeof dir))
-		return false;
-	snprintf(fw, cap, "%s/firmware/hilsim-fw.elf", dir);
-	if (access(fw, R_OK) == 0)
-		return true;
-	snprintf(fw, cap, "%s/../share/hilsim/hilsim-fw.elf", dir);
-	return access(fw, R_OK) == 0;
+	char dir[PATH_MAX];
+	return exe_dir(dir, sizeof dir) && hs_pil_default_firmware(dir, fw, cap);
 }
 
 /* Starts QEMU with the scenario's setpoint, gains and duration; *link gets
@@ -637,7 +631,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		hs_faults_set_time_scale(faults, s->time_scale);
 		/* the emulated UART is the bottleneck: replies without telemetry
 		 * (12 bytes an axis less) unless the law's current limit reads it */
-		cfg.telemetry = strstr(s->ecu_args, "--current-limit") != NULL;
+		cfg.telemetry = hs_pil_needs_telemetry(s->ecu_args);
 		/* room for QEMU's boot and the HELLO (5 s of wall time); the run
 		 * ends once the firmware has stopped commanding */
 		cfg.max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
@@ -690,8 +684,10 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		hs_engine_ops ops = hs_hil_engine_ops(h);
 		/* locking memory can take seconds: before the firmware's loop
 		 * starts, not between its first command and the first cycle */
+		char rt_line[128];
 		if (is_pil && ec.lock_memory)
-			(void)mlockall(MCL_CURRENT | MCL_FUTURE);
+			(void)hs_rt_lock_memory(rt_line,
+						sizeof rt_line); /* the engine reports it */
 		if (is_pil && !pil_await_hello(pil, h, &ec, out))
 			goto judge_it;
 		if ((st = hs_engine_new(&ec, &ops, &e, err)) || (st = hs_engine_start(e, err)))
