@@ -90,6 +90,7 @@ set(HS_LIB_SOURCES
   src/scenario/hs_assert.c
   src/scenario/hs_scenario_run.c
   src/campaign/hs_campaign.c
+  src/session/hs_session.c
   src/ident/hs_ident.c
   src/ident/hs_excite.c
   src/config/hs_ini.c

@@ -1,16 +1,19 @@
 # Thin wrapper over CMake for the README's commands.
 #   make demo     install missing Debian packages, build, run the main job
 #   make test     install missing Debian packages, build, run the whole suite
-#                 (format check, then the normal and an ASan+UBSan build)
+#                 (format check, then the normal and an ASan+UBSan build, then
+#                 the Python package's tests against each)
 #   make pil      build, then PIL: the firmware in QEMU against `hilsim run`
 #   make install  PREFIX=DIR (default /usr/local): libraries, headers,
-#                 pkg-config files, the CMake package, the programs
+#                 pkg-config files, the CMake package, the programs, the
+#                 Python package
 BUILD ?= build
 ASAN_BUILD ?= build-asan
 JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 
-.PHONY: all deps build build-asan demo pil test test-format test-normal test-asan bench clean format install
+.PHONY: all deps build build-asan demo pil test test-format test-normal test-asan test-python \
+	test-python-asan bench clean format install
 
 all: build
 
@@ -34,6 +37,7 @@ pil: build
 
 install: build
 	cmake --install $(BUILD) --prefix $(PREFIX)
+	@sh scripts/install-python.sh $(PREFIX)
 
 test-format: deps
 	@clang-format --dry-run -Werror $$(git ls-files '*.c' '*.h' '*.cpp') && echo "clang-format: clean"
@@ -45,7 +49,14 @@ test-asan: build-asan
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 		ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS)
 
-test: test-format test-normal test-asan
+# The Python package's tests, after the C suite, in both builds.
+test-python: build
+	@sh scripts/test-python.sh $(BUILD)
+
+test-python-asan: build-asan
+	@sh scripts/test-python.sh $(ASAN_BUILD) asan
+
+test: test-format test-normal test-asan test-python test-python-asan
 
 bench: build
 	@sh scripts/install-deps.sh --bench

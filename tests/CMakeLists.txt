@@ -24,6 +24,7 @@ add_dependencies(test_scenario hilsim_ecu)
 hs_test(test_ident)
 hs_test(test_ctl)
 hs_test(test_campaign)
+hs_test(test_session)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh

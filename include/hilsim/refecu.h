@@ -35,6 +35,11 @@ typedef struct hs_refecu hs_refecu; /* opaque */
  * hs_plugin_ecu_from(), which borrows e (it must outlive that). */
 HS_API hs_status hs_refecu_new(const hs_refecu_cfg *cfg, hs_refecu **out, hs_err *err);
 HS_API void hs_refecu_free(hs_refecu *e);
+/* The setpoint from now on, in rpm, in place of the profile (NaN: the
+ * profile again). Any thread: one atomic store, taken at the next step. */
+HS_API void hs_refecu_set_setpoint(hs_refecu *e, double rpm);
+/* The setpoint in force at ECU time t_s, in rpm. Any thread. */
+HS_API double hs_refecu_setpoint(hs_refecu *e, double t_s);
 /* The reference ECU's step, as an ECU plugin table (static storage). */
 HS_API const hs_ecu_plugin *hs_refecu_plugin(void);
 

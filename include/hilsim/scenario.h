@@ -194,6 +194,31 @@ HS_API void hs_faults_set_time_scale(hs_faults *f, double scale);
 HS_API void hs_faults_free(hs_faults *f);
 HS_API hs_hil_hooks hs_faults_hooks(hs_faults *f);
 
+/* Live faults: switched on and off while the session runs (the Python
+ * Session's inject and clear, the web view's buttons).
+ *
+ * hs_fault_parse builds a fault from its kind's name and "KEY=VALUE"
+ * pairs (axis, p, factor, ...: the keys of a [fault] section, at_s and
+ * duration_s excepted) with the scenario file's rules and ranges; errors
+ * read "inject NAME:1: [fault NAME] factor = 0: must be within ...".
+ *
+ * hs_faults_inject queues it on (the coefficient set of a parameter fault
+ * computed here, off the cycle's thread); hs_faults_clear queues it off.
+ * The queue is a lock-free single-producer ring to the cycle, which
+ * applies what waits at the start of its next step: the window is then
+ * [t_on, t_off) in plant time, in the trace's fault bits like a scenario's
+ * fault (bit k for slot k: the scenario's faults first, then live ones in
+ * the order first injected). Injecting a name again reuses its slot.
+ * Both are for one controlling thread; the cycle may run meanwhile. RESET
+ * drops live faults. */
+HS_API hs_status hs_fault_parse(const char *name, const char *type, const char *const *pairs, int n,
+				unsigned axes, hs_fault *out, hs_err *err);
+HS_API hs_status hs_faults_inject(hs_faults *f, const hs_fault *spec, hs_err *err);
+HS_API hs_status hs_faults_clear(hs_faults *f, const char *name, hs_err *err);
+/* The fault slots the cycle knows, and slot k (window in plant time).
+ * Read them from the cycle's thread, or while it is stopped. */
+HS_API int hs_faults_count(const hs_faults *f);
+HS_API const hs_fault *hs_faults_get(const hs_faults *f, int k);
 /* Counters of what the faults did (for the summary and the tests). */
 typedef struct hs_fault_stats {
 	uint64_t active_steps[HS_SCN_MAX];

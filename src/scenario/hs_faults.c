@@ -6,11 +6,33 @@
 #include <string.h>
 #include <time.h>
 
+#include "../rt/hs_ring.h"
 #include "../util/hs_rng.h"
 #include "hilsim/scenario.h"
 #include "hilsim/units.h"
 
-#define QMAX 65
+#define QMAX       65
+#define LIVE_QUEUE 64 /* live switches waiting for the cycle, at most */
+
+/* A live switch, from the controlling thread to the cycle: fault slot
+ * `slot` on (with its spec and the coefficient set computed beforehand)
+ * or off. */
+typedef struct live_msg {
+	int slot;
+	bool on;
+	hs_fault f;
+	hs_discrete set;
+	hs_motor_params mset;
+} live_msg;
+
+/* The controlling thread's side of live faults, outside struct hs_faults
+ * so that RESET (a copy of the pristine state) leaves it alone. */
+typedef struct live_ctl {
+	hs_ring q;                 /* live_msg, controller -> cycle */
+	char name[HS_SCN_MAX][48]; /* the slots' names ("": not a live slot) */
+	int n_slots;               /* slots in use: the scenario's, then live ones */
+	int first_live;            /* the scenario's fault count */
+} live_ctl;
 
 struct hs_faults {
 	hs_fault f[HS_SCN_MAX];
@@ -18,6 +40,7 @@ struct hs_faults {
 	hs_event e[HS_SCN_MAX];
 	int ne;
 	double dt;
+	hs_solver solver;
 	double time_scale; /* a compute delay is plant time: it lasts this much longer */
 	unsigned axes;
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
@@ -43,6 +66,7 @@ struct hs_faults {
 	size_t held_len;
 
 	hs_fault_stats st;
+	live_ctl *live;             /* shared with the controlling thread; RESET keeps it */
 	struct hs_faults *pristine; /* the state right after init, for RESET */
 };
 
@@ -80,6 +104,7 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	memcpy(x->e, s->event, sizeof x->e);
 	x->ne = s->n_events;
 	x->dt = dt_s;
+	x->solver = solver;
 	x->time_scale = 1.0;
 	x->axes = s->axes ? s->axes : 1;
 	x->rng = s->seed;
@@ -106,10 +131,21 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	}
 	if (!st && !(x->pristine = malloc(sizeof *x)))
 		st = hs_fail(err, HS_ERR_NOMEM, "faults: out of memory");
+	if (!st && !(x->live = calloc(1, sizeof *x->live)))
+		st = hs_fail(err, HS_ERR_NOMEM, "faults: out of memory");
+	if (!st)
+		st = hs_ring_init(&x->live->q, LIVE_QUEUE, sizeof(live_msg), err);
 	if (st) {
+		if (x->live)
+			hs_ring_deinit(&x->live->q);
+		free(x->live);
+		free(x->pristine);
 		free(x);
 		return st;
 	}
+	for (int k = 0; k < x->n; k++)
+		snprintf(x->live->name[k], sizeof x->live->name[k], "%s", x->f[k].name);
+	x->live->n_slots = x->live->first_live = x->n;
 	*x->pristine = *x;
 	*out = x;
 	return HS_OK;
@@ -122,9 +158,117 @@ void hs_faults_set_time_scale(hs_faults *f, double scale)
 
 void hs_faults_free(hs_faults *x)
 {
-	if (x)
+	if (x) {
+		hs_ring_deinit(&x->live->q);
+		free(x->live);
 		free(x->pristine);
+	}
 	free(x);
+}
+
+/* ---- live faults: the controlling thread ---- */
+
+static int live_slot(const live_ctl *l, const char *name)
+{
+	for (int k = 0; k < l->n_slots; k++)
+		if (!strcmp(l->name[k], name))
+			return k;
+	return -1;
+}
+
+hs_status hs_faults_inject(hs_faults *x, const hs_fault *spec, hs_err *err)
+{
+	live_ctl *l = x->live;
+	if (spec->axis >= x->axes)
+		return hs_fail(err, HS_ERR_INVALID, "inject %s: axis = %u: the session has %u",
+			       spec->name, spec->axis, x->axes);
+	int slot = live_slot(l, spec->name);
+	if (slot >= 0 && slot < l->first_live)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "inject %s: a fault of the scenario has that name; give another",
+			       spec->name);
+	if (slot < 0 && l->n_slots == HS_SCN_MAX)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "inject %s: all %d fault slots are taken (a cleared name can be "
+			       "injected again)",
+			       spec->name, HS_SCN_MAX);
+	live_msg m = {.slot = slot >= 0 ? slot : l->n_slots, .on = true, .f = *spec};
+	hs_motor_params mp = x->mp[spec->axis];
+	bool param = true;
+	switch (spec->kind) { /* the coefficient set, here, off the cycle's thread */
+	case HS_F_OPEN_CIRCUIT: mp.R_ohm *= 1e6; break;
+	case HS_F_R_SCALE: mp.R_ohm *= spec->value; break;
+	case HS_F_FRICTION_SCALE:
+		mp.tau_coulomb_Nm *= spec->value;
+		mp.b_Nm_s_per_rad *= spec->value;
+		break;
+	default: param = false; break;
+	}
+	if (param) {
+		hs_status st = hs_discretize(&mp, x->solver, x->dt, false, &m.set, err);
+		if (st)
+			return st;
+		m.mset = mp;
+	}
+	if (!hs_ring_push(&l->q, &m))
+		return hs_fail(err, HS_ERR_INVALID,
+			       "inject %s: %d switches already wait for the cycle: run the "
+			       "session, then switch again",
+			       spec->name, LIVE_QUEUE);
+	if (slot < 0) {
+		snprintf(l->name[l->n_slots], sizeof l->name[0], "%s", spec->name);
+		l->n_slots++;
+	}
+	return HS_OK;
+}
+
+hs_status hs_faults_clear(hs_faults *x, const char *name, hs_err *err)
+{
+	live_ctl *l = x->live;
+	int slot = live_slot(l, name);
+	if (slot < 0 || slot < l->first_live)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "clear %s: no live fault of that name (injected: %d)", name,
+			       l->n_slots - l->first_live);
+	live_msg m = {.slot = slot, .on = false};
+	if (!hs_ring_push(&l->q, &m))
+		return hs_fail(err, HS_ERR_INVALID,
+			       "clear %s: %d switches already wait for the cycle", name,
+			       LIVE_QUEUE);
+	return HS_OK;
+}
+
+int hs_faults_count(const hs_faults *x)
+{
+	return x->n;
+}
+
+const hs_fault *hs_faults_get(const hs_faults *x, int k)
+{
+	return k >= 0 && k < x->n ? &x->f[k] : NULL;
+}
+
+/* The cycle's side: switches that wait are applied at the step's start
+ * time t, so a window is [t_on, t_off) in plant time like a scenario's.
+ * RT-safe: copies. */
+static void live_apply(hs_faults *x, double t)
+{
+	live_msg m;
+	while (hs_ring_pop(&x->live->q, &m)) {
+		hs_fault *f = &x->f[m.slot];
+		if (m.on) {
+			*f = m.f;
+			f->at_s = t;
+			f->duration_s = INFINITY;
+			x->set[m.slot] = m.set;
+			x->mset[m.slot] = m.mset;
+			x->active[m.slot] = false;
+			if (m.slot >= x->n)
+				x->n = m.slot + 1;
+		} else if (m.slot < x->n && f->at_s + f->duration_s > t) {
+			f->duration_s = t - f->at_s;
+		}
+	}
 }
 
 /* RESET: undo on the plant what the faults did to it, then every field
@@ -139,7 +283,7 @@ static void reset_hook(void *user, hs_plant *plant)
 			hs_plant_set_locked(plant, a, false);
 	}
 	hs_faults *keep = x->pristine;
-	*x = *keep;
+	*x = *keep; /* live faults go too; x->live is the same pointer */
 	x->pristine = keep;
 }
 
@@ -162,6 +306,7 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 {
 	hs_faults *x = user;
 	x->step = step;
+	live_apply(x, t);
 	for (unsigned a = 0; a < x->axes; a++) {
 		hs_axis_sensor s;
 		hs_plant_sensor(plant, a, &s);

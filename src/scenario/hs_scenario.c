@@ -712,6 +712,57 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 	return HS_OK;
 }
 
+hs_status hs_fault_parse(const char *name, const char *type, const char *const *pairs, int n,
+			 unsigned axes, hs_fault *out, hs_err *err)
+{
+	char sec[64], where[96];
+	snprintf(sec, sizeof sec, "fault %s", name);
+	snprintf(where, sizeof where, "inject %s", name);
+	if (!name[0] || strlen(name) >= sizeof out->name)
+		return hs_fail(err, HS_ERR_INVALID, "%s: a name of 1..%zu characters", where,
+			       sizeof out->name - 1);
+	collect c = {0};
+	int line = 1;
+	hs_status st = on_key(&c, sec, NULL, NULL, &line, 1, err);
+	if (!st)
+		st = on_key(&c, sec, "type", type, &line, 1, err);
+	for (int k = 0; !st && k < n; k++) {
+		const char *eq = strchr(pairs[k], '=');
+		char key[48];
+		if (!eq || eq == pairs[k] || (size_t)(eq - pairs[k]) >= sizeof key) {
+			st = hs_fail(err, HS_ERR_INVALID, "%s: '%s': expected KEY=VALUE", where,
+				     pairs[k]);
+			break;
+		}
+		snprintf(key, sizeof key, "%.*s", (int)(eq - pairs[k]), pairs[k]);
+		if (!strcmp(key, "at_s") || !strcmp(key, "duration_s"))
+			st = hs_fail(err, HS_ERR_INVALID,
+				     "%s: %s: a live fault acts from inject to clear", where, key);
+		else
+			st = on_key(&c, sec, key, eq + 1, &line, 1, err);
+	}
+	if (!st)
+		st = on_key(&c, sec, "at_s", "0", &line, 1, err);
+	hs_scenario *s = st ? NULL : calloc(1, sizeof *s);
+	if (!st && !s)
+		st = hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	if (!st) {
+		s->axes = axes ? axes : 1;
+		s->duration_s = INFINITY;
+		ctx x = {.path = where, .c = &c, .err = err};
+		st = parse_fault(&x, sec, name, s);
+		for (int k = 0; !st && k < c.n; k++)
+			if (!c.kv[k].used)
+				st = hs_fail(err, HS_ERR_PARSE, "%s: %s = %s: not a key of %s",
+					     where, c.kv[k].key, c.kv[k].value, type);
+		if (!st)
+			*out = s->fault[0];
+	}
+	free(s);
+	free(c.kv);
+	return st;
+}
+
 /* The overrides into the collected keys: replace a key's value, or add
  * it (line 0: named "--set" in messages by the caller's wording). */
 static hs_status apply_sets(collect *c, hs_scenario *s, const char *const *sets, int n_sets,

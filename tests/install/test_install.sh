@@ -67,4 +67,17 @@ done
 check "app_static carries no libhilsim .so" sh -c "! ldd '$tmp/cxx/app_static' | grep -q libhilsim"
 check "app_shared uses libhilsim.so.0" sh -c "ldd '$tmp/cxx/app_shared' | grep -q 'libhilsim.so.0'"
 
+# The Python package, as make install puts it beside the libraries: it
+# finds the prefix's libhilsim by itself (no HILSIM_LIB), and the pytest
+# plugin is registered.
+sh "$src/scripts/install-python.sh" "$prefix" >"$tmp/py.log" 2>&1
+check "install-python.sh into the prefix $(cat "$tmp/py.log")" test $? = 0
+pydir=$(ls -d "$prefix"/lib/python3*/dist-packages)
+got=$(cd "$tmp" && env -u HILSIM_LIB PYTHONPATH="$pydir" /usr/bin/python3 -c \
+	'import hilsim; print(hilsim.LIB_PATH); print(hilsim.Motor.load("re30-48v").R_ohm)' 2>&1)
+check "import hilsim finds the prefix's libhilsim ($got)" sh -c "echo '$got' | grep -q '^$libdir/libhilsim.so'"
+check "and loads a preset through it" sh -c "echo '$got' | grep -qx 2.45"
+check "the pytest11 entry point is installed" \
+	sh -c "cd '$tmp' && PYTHONPATH='$pydir' /usr/bin/python3 -c 'from importlib.metadata import entry_points as e; assert [x for x in e(group=\"pytest11\") if x.name == \"hilsim\"]'"
+
 finish

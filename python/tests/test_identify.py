@@ -1,0 +1,45 @@
+"""identify against the motor that made the data (the oracle: its
+parameters, set by hand, not computed by the fit)."""
+
+import numpy as np
+import pytest
+
+import hilsim
+from hilsim import HilsimError, Motor, identify, simulate
+
+
+def prbs_trace(m: Motor, seconds=2.0, dt=1e-4, seed=3):
+    rng = np.random.default_rng(seed)
+    n = int(round(seconds / dt)) + 1
+    bits = np.repeat(rng.integers(0, 2, n // 100 + 1), 100)[:n]
+    return simulate(m, 0.2 + 0.6 * bits.astype(float), dt, (n - 1) * dt)
+
+
+def test_recovers_the_motor_from_counts_and_current():
+    m = Motor.load("re30-48v")
+    r = identify(prbs_trace(m), vbat=48, cpr=2000)
+    assert r.individual and r.used_current
+    assert r["R"].value == pytest.approx(m.R_ohm, rel=5e-3)
+    assert r["Kt"].value == pytest.approx(m.Kt_Nm_per_A, rel=5e-3)
+    assert r["J"].value == pytest.approx(m.J_kg_m2, rel=3e-2)
+    assert r["L"].value == pytest.approx(m.L_H, rel=2e-2)
+    assert all(r[k].se > 0 for k in ("R", "Kt", "J"))
+    fitted = r.motor()
+    assert (fitted.cpr, fitted.Vbat_V) == (2000, 48.0)
+
+
+def test_without_current_only_the_lumped_figures():
+    m = Motor.load("re30-48v").set(L_H=0.0, tau_coulomb_Nm=0.0)
+    r = identify(prbs_trace(m), ignore_current=True)
+    assert not r.individual and not r["R"].determined
+    K, R, J = m.Kt_Nm_per_A, m.R_ohm, m.J_kg_m2
+    assert r["g"].value == pytest.approx(K / (R * J), rel=1e-6)  # g = Kt/(R J)
+    assert r["p"].value == pytest.approx(K * K / (R * J), rel=1e-6)  # p = Kt Ke/(R J)
+
+
+def test_no_excitation_is_refused():
+    with pytest.raises(HilsimError):
+        identify(simulate("re30-48v", 0.0, 1e-4, 0.1), vbat=48)
+    tr = simulate("re30-48v", 0.5, 1e-4, 0.1)
+    with pytest.raises(HilsimError, match="too short"):
+        identify(hilsim.Trace(tr.rows[:2]))

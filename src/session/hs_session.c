@@ -1,0 +1,409 @@
+/* A bench in one process (see hilsim/session.h): the HIL session on an
+ * in-process ECU (the reference law or the caller's duties), the faults'
+ * hooks with live switching, and the trace kept in memory. */
+#include <errno.h>
+#include <math.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hilsim/ident.h"
+#include "hilsim/plugin_ecu.h"
+#include "hilsim/refecu.h"
+#include "hilsim/session.h"
+
+struct hs_session {
+	hs_session_cfg cfg;
+	char ecu_args[512];
+	hs_scenario *scn; /* empty: the live faults' table */
+	hs_faults *faults;
+	hs_hil_hooks fh; /* the faults' hooks, wrapped by ours */
+	hs_refecu *ref;  /* reference ECU, or NULL */
+	hs_plugin_ecu *ecu;
+	hs_hil *hil;
+	hs_engine *engine;
+	FILE *record;
+	/* live controls: double bits, written by the controller, read by the cycle */
+	_Atomic uint64_t duty[HS_PROTO_MAX_AXES], load[HS_PROTO_MAX_AXES], vbat;
+	hs_trace_row *rows; /* the drainer's */
+	size_t n_rows, cap_rows;
+	bool rows_failed;
+};
+
+static uint64_t bits(double v)
+{
+	uint64_t b;
+	memcpy(&b, &v, sizeof b);
+	return b;
+}
+
+static double num(const _Atomic uint64_t *a)
+{
+	uint64_t b = atomic_load_explicit(a, memory_order_relaxed);
+	double v;
+	memcpy(&v, &b, sizeof v);
+	return v;
+}
+
+void hs_session_cfg_defaults(hs_session_cfg *c)
+{
+	memset(c, 0, sizeof *c);
+	hs_hil_cfg h;
+	hs_hil_cfg_defaults(&h);
+	c->motor = h.motor;
+	c->n_axes = 1;
+	c->period_s = 1e-3;
+	c->solver = HS_SOLVER_ZOH;
+	c->seed = 1;
+	c->ecu = HS_SESSION_ECU_REFERENCE;
+}
+
+/* ---- the cycle's side ---- */
+
+static uint32_t before_step(void *user, uint64_t step, double t_s, double *duty, double *load_Nm,
+			    hs_plant *plant)
+{
+	hs_session *s = user;
+	for (unsigned a = 0; a < s->cfg.n_axes; a++)
+		load_Nm[a] += num(&s->load[a]);
+	double v = num(&s->vbat);
+	if (!isnan(v))
+		for (unsigned a = 0; a < s->cfg.n_axes; a++)
+			hs_plant_set_vbat(plant, a, v);
+	return s->fh.before_step(s->fh.user, step, t_s, duty, load_Nm, plant);
+}
+
+static void sensor(void *user, uint64_t step, hs_reply *r)
+{
+	hs_session *s = user;
+	s->fh.sensor(s->fh.user, step, r);
+}
+
+static bool send_hook(void *user, const hs_reply_sink *sink, const uint8_t *frame, size_t len)
+{
+	hs_session *s = user;
+	return s->fh.send(s->fh.user, sink, frame, len);
+}
+
+static void reset(void *user, hs_plant *plant)
+{
+	hs_session *s = user;
+	s->fh.reset(s->fh.user, plant);
+}
+
+/* The manual ECU: the plugin ABI's step, giving the caller's duties. */
+static int manual_step(void *state, const hs_reply *r, double t_s, double *duty)
+{
+	(void)r;
+	(void)t_s;
+	hs_session *s = state;
+	for (unsigned a = 0; a < s->cfg.n_axes; a++)
+		duty[a] = num(&s->duty[a]);
+	return 0;
+}
+
+static const hs_ecu_plugin manual_api = {HS_ECU_PLUGIN_ABI, "caller's duties", NULL, manual_step,
+					 NULL};
+
+/* ---- the drainer's side ---- */
+
+static void on_row(void *ctx, const hs_trace_row *r)
+{
+	hs_session *s = ctx;
+	if (s->n_rows == s->cap_rows) {
+		size_t cap = s->cap_rows ? 2 * s->cap_rows : 4096;
+		hs_trace_row *p = realloc(s->rows, cap * sizeof *p);
+		if (!p) {
+			s->rows_failed = true;
+			return;
+		}
+		s->rows = p;
+		s->cap_rows = cap;
+	}
+	s->rows[s->n_rows++] = *r;
+}
+
+/* ---- set-up ---- */
+
+static hs_status make_ecu(hs_session *s, hs_err *err)
+{
+	double forever_s = 1e9;
+	uint64_t n_steps = (uint64_t)llround(forever_s / s->cfg.period_s);
+	if (s->cfg.ecu == HS_SESSION_ECU_MANUAL)
+		return hs_plugin_ecu_from(&manual_api, s, s->cfg.n_axes, s->cfg.period_s, n_steps,
+					  &s->ecu, err);
+	hs_refecu_cfg rc = {.duration_s = forever_s};
+	hs_ctl_cfg_defaults(&rc.ctl);
+	rc.ctl.period_s = s->cfg.period_s;
+	rc.ctl.axes = s->cfg.n_axes;
+	rc.ctl.cpr = s->cfg.motor.cpr;
+	rc.ctl.counter_bits = s->cfg.motor.counter_bits;
+	rc.ctl.bipolar = s->cfg.motor.duty_mode == HS_DUTY_BIPOLAR;
+	hs_status st = hs_ctl_parse_args(s->ecu_args, &rc.ctl, err);
+	if (!st)
+		st = hs_refecu_new(&rc, &s->ref, err);
+	if (!st)
+		st = hs_plugin_ecu_from(hs_refecu_plugin(), s->ref, s->cfg.n_axes, s->cfg.period_s,
+					n_steps, &s->ecu, err);
+	return st;
+}
+
+hs_status hs_session_new(const hs_session_cfg *cfg, hs_session **out, hs_err *err)
+{
+	*out = NULL;
+	if (cfg->n_axes < 1 || cfg->n_axes > HS_PROTO_MAX_AXES)
+		return hs_fail(err, HS_ERR_INVALID, "session: axes = %u: must be 1..%u",
+			       cfg->n_axes, HS_PROTO_MAX_AXES);
+	if (!(cfg->period_s >= 1e-6 && cfg->period_s <= 1.0))
+		return hs_fail(err, HS_ERR_INVALID, "session: period_s = %g: must be 1e-6..1",
+			       cfg->period_s);
+	hs_status st = hs_motor_params_check_ranges(&cfg->motor, err);
+	if (st)
+		return st;
+	hs_session *s = calloc(1, sizeof *s);
+	if (!s)
+		return hs_fail(err, HS_ERR_NOMEM, "session: out of memory");
+	s->cfg = *cfg;
+	if (cfg->ecu_args && strlen(cfg->ecu_args) >= sizeof s->ecu_args) {
+		free(s);
+		return hs_fail(err, HS_ERR_INVALID, "session: ecu_args longer than %zu",
+			       sizeof s->ecu_args - 1);
+	}
+	snprintf(s->ecu_args, sizeof s->ecu_args, "%s", cfg->ecu_args ? cfg->ecu_args : "");
+	s->cfg.ecu_args = s->ecu_args;
+	for (unsigned a = 0; a < HS_PROTO_MAX_AXES; a++) {
+		atomic_init(&s->duty[a], bits(0.0));
+		atomic_init(&s->load[a], bits(0.0));
+	}
+	atomic_init(&s->vbat, bits(NAN));
+
+	hs_motor_params mp[HS_PROTO_MAX_AXES];
+	for (unsigned a = 0; a < cfg->n_axes; a++)
+		mp[a] = cfg->motor;
+	if (!(s->scn = calloc(1, sizeof *s->scn)))
+		st = hs_fail(err, HS_ERR_NOMEM, "session: out of memory");
+	if (!st) {
+		s->scn->axes = cfg->n_axes;
+		s->scn->seed = cfg->seed;
+		s->scn->period_s = cfg->period_s;
+		s->scn->duration_s = INFINITY;
+		st = hs_faults_new(s->scn, mp, cfg->solver, cfg->period_s, &s->faults, err);
+	}
+	if (!st)
+		st = make_ecu(s, err);
+	if (!st && cfg->record && !(s->record = fopen(cfg->record, "w")))
+		st = hs_fail(err, HS_ERR_IO, "session: record %s: cannot create: %s", cfg->record,
+			     strerror(errno));
+	s->cfg.record = NULL;
+	if (!st) {
+		s->fh = hs_faults_hooks(s->faults);
+		hs_hil_cfg hc;
+		hs_hil_cfg_defaults(&hc);
+		hc.motor = cfg->motor;
+		hc.n_axes = cfg->n_axes;
+		hc.solver = cfg->solver;
+		hc.dt_s = cfg->period_s;
+		hc.telemetry = true;
+		hc.trace_every = 1;
+		/* lockstep drains every 256 cycles; free-run at each poll */
+		hc.trace_capacity = cfg->realtime ? (size_t)1 << 17 : (size_t)1 << 13;
+		while (hc.trace_capacity < 512u * cfg->n_axes)
+			hc.trace_capacity <<= 1;
+		hc.trace_sink = (hs_trace_sink){on_row, s};
+		hc.hooks = (hs_hil_hooks){before_step, sensor, send_hook, reset, s};
+		hc.record = s->record;
+		hs_cmd_source src = hs_plugin_ecu_source(s->ecu);
+		hs_reply_sink sink = hs_plugin_ecu_sink(s->ecu);
+		st = hs_hil_new_io(&hc, &src, &sink, &s->hil, err);
+	}
+	if (st) {
+		hs_session_free(s);
+		return st;
+	}
+	*out = s;
+	return HS_OK;
+}
+
+void hs_session_free(hs_session *s)
+{
+	if (!s)
+		return;
+	hs_session_stop(s);
+	if (s->record && s->hil) {
+		hs_hil_record_drain(s->hil);
+		hs_hil_record_finish(s->hil);
+	}
+	hs_hil_free(s->hil);
+	if (s->record)
+		fclose(s->record);
+	hs_plugin_ecu_close(s->ecu);
+	hs_refecu_free(s->ref);
+	hs_faults_free(s->faults);
+	free(s->scn);
+	free(s->rows);
+	free(s);
+}
+
+/* ---- driving ---- */
+
+static hs_status rows_ok(const hs_session *s, hs_err *err)
+{
+	if (s->rows_failed)
+		return hs_fail(err, HS_ERR_NOMEM, "session: out of memory for the trace (%zu rows)",
+			       s->n_rows);
+	return HS_OK;
+}
+
+hs_status hs_session_run(hs_session *s, uint64_t n, hs_err *err)
+{
+	if (s->cfg.realtime)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "session: free-run: start it, it runs on the wall clock");
+	hs_hil_offline(s->hil, n);
+	if (s->record)
+		hs_hil_record_drain(s->hil);
+	int rc = hs_plugin_ecu_error(s->ecu);
+	if (rc)
+		return hs_fail(err, HS_ERR_INVALID, "session: the ECU's step returned %d", rc);
+	return rows_ok(s, err);
+}
+
+hs_status hs_session_start(hs_session *s, hs_err *err)
+{
+	if (!s->cfg.realtime)
+		return hs_fail(err, HS_ERR_INVALID, "session: lockstep: run it step by step");
+	if (s->engine)
+		return hs_fail(err, HS_ERR_INVALID, "session: already running");
+	hs_engine_cfg ec;
+	hs_engine_cfg_defaults(&ec);
+	ec.period_ns = (int64_t)llround(s->cfg.period_s * 1e9);
+	ec.priority = s->cfg.priority;
+	hs_engine_ops ops = hs_hil_engine_ops(s->hil);
+	hs_status st = hs_engine_new(&ec, &ops, &s->engine, err);
+	if (!st && (st = hs_engine_start(s->engine, err))) {
+		hs_engine_free(s->engine);
+		s->engine = NULL;
+	}
+	return st;
+}
+
+void hs_session_stop(hs_session *s)
+{
+	if (!s->engine)
+		return;
+	hs_engine_stop(s->engine);
+	hs_engine_join(s->engine);
+	hs_engine_free(s->engine);
+	s->engine = NULL;
+	hs_session_poll(s);
+}
+
+size_t hs_session_poll(hs_session *s)
+{
+	if (s->record)
+		hs_hil_record_drain(s->hil);
+	return hs_hil_trace_drain(s->hil);
+}
+
+void hs_session_set_setpoint(hs_session *s, double rpm)
+{
+	if (s->ref)
+		hs_refecu_set_setpoint(s->ref, rpm);
+}
+
+void hs_session_set_duty(hs_session *s, unsigned axis, double duty)
+{
+	if (axis < s->cfg.n_axes)
+		atomic_store_explicit(&s->duty[axis], bits(duty), memory_order_relaxed);
+}
+
+void hs_session_set_load(hs_session *s, unsigned axis, double load_Nm)
+{
+	if (axis < s->cfg.n_axes)
+		atomic_store_explicit(&s->load[axis], bits(load_Nm), memory_order_relaxed);
+}
+
+void hs_session_set_vbat(hs_session *s, double vbat_V)
+{
+	atomic_store_explicit(&s->vbat, bits(vbat_V), memory_order_relaxed);
+}
+
+hs_status hs_session_inject(hs_session *s, const char *name, const char *type,
+			    const char *const *pairs, int n, hs_err *err)
+{
+	hs_fault f;
+	hs_status st = hs_fault_parse(name, type, pairs, n, s->cfg.n_axes, &f, err);
+	return st ? st : hs_faults_inject(s->faults, &f, err);
+}
+
+hs_status hs_session_clear(hs_session *s, const char *name, hs_err *err)
+{
+	return hs_faults_clear(s->faults, name, err);
+}
+
+/* ---- reading ---- */
+
+const hs_trace_row *hs_session_rows(const hs_session *s, size_t *n)
+{
+	*n = s->n_rows;
+	return s->rows;
+}
+
+double hs_session_time_s(const hs_session *s)
+{
+	return (double)hs_plant_steps(hs_hil_plant(s->hil)) * s->cfg.period_s;
+}
+
+double hs_session_setpoint(const hs_session *s)
+{
+	return s->ref ? hs_refecu_setpoint(s->ref, hs_session_time_s(s)) : 0.0;
+}
+
+void hs_session_counts(const hs_session *s, hs_hil_counts *out)
+{
+	hs_hil_counts_get(s->hil, out);
+}
+
+void hs_session_fault_stats(const hs_session *s, hs_fault_stats *out)
+{
+	hs_faults_stats(s->faults, out);
+}
+
+int hs_session_fault_count(const hs_session *s)
+{
+	return hs_faults_count(s->faults);
+}
+
+const hs_fault *hs_session_fault(const hs_session *s, int k)
+{
+	return hs_faults_get(s->faults, k);
+}
+
+size_t hs_struct_size(const char *name)
+{
+#define HS_SIZE(T)                                                                                 \
+	if (!strcmp(name, #T))                                                                     \
+	return sizeof(T)
+	HS_SIZE(hs_motor_params);
+	HS_SIZE(hs_axis_sample);
+	HS_SIZE(hs_axis_sensor);
+	HS_SIZE(hs_axis_counters);
+	HS_SIZE(hs_trace_row);
+	HS_SIZE(hs_err);
+	HS_SIZE(hs_fault);
+	HS_SIZE(hs_fault_stats);
+	HS_SIZE(hs_hil_counts);
+	HS_SIZE(hs_assert_result);
+	HS_SIZE(hs_run_counts);
+	HS_SIZE(hs_scenario);
+	HS_SIZE(hs_scenario_opts);
+	HS_SIZE(hs_scenario_result);
+	HS_SIZE(hs_session_cfg);
+	HS_SIZE(hs_log);
+	HS_SIZE(hs_log_opts);
+	HS_SIZE(hs_estimate);
+	HS_SIZE(hs_ident_opts);
+	HS_SIZE(hs_ident_result);
+#undef HS_SIZE
+	return 0;
+}
