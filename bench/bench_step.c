@@ -3,12 +3,15 @@
  * same zoh arithmetic (the floor: no clamps, friction logic, fault checks
  * or counters). Each figure is the median of 9 timed runs in this process.
  *
- * usage: bench_step [--threads T] [--steps-scale S]
+ * usage: bench_step [--threads T] [--steps-scale S] [--samples-only]
  *   --threads 2 also times the 1024 bank split in halves over 2 threads,
- *   each stepping its own half (axes are independent).
+ *   each stepping its own half (axes are independent). --samples-only
+ *   times the "zoh + samples" row alone (bench/bench_python.py pairs it
+ *   with Python's Plant.step run by run).
  */
 #include <math.h>
 #include <pthread.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -57,24 +60,27 @@ static hs_plant *make_bank(size_t n, hs_solver s, const hs_motor_params *p)
 
 static volatile double sink;
 
-/* ns per axis-step of the library. */
-static double time_plant(size_t n, hs_solver s, const hs_motor_params *p, long steps)
+/* ns per axis-step of the library; with samples, each step also writes
+ * every axis's sample (as the trace and the Python Plant.step do). */
+static double time_plant(size_t n, hs_solver s, const hs_motor_params *p, long steps, bool samples)
 {
 	hs_plant *pl = make_bank(n, s, p);
 	double *duty = malloc(n * sizeof *duty), t[RUNS];
+	hs_axis_sample *pre = samples ? calloc(n, sizeof *pre) : NULL;
 	for (size_t k = 0; k < n; k++)
 		duty[k] = 0.3 + 0.6 * (double)k / (double)n;
 	for (long i = 0; i < steps / 4; i++) /* warm-up */
-		hs_plant_step(pl, duty, NULL, NULL);
+		hs_plant_step(pl, duty, NULL, pre);
 	for (int r = 0; r < RUNS; r++) {
 		double t0 = now_ns();
 		for (long i = 0; i < steps; i++)
-			hs_plant_step(pl, duty, NULL, NULL);
+			hs_plant_step(pl, duty, NULL, pre);
 		t[r] = (now_ns() - t0) / ((double)steps * (double)n);
 	}
 	sink = (double)hs_plant_count_raw(pl, 0);
 	hs_plant_free(pl);
 	free(duty);
+	free(pre);
 	return median(t, RUNS);
 }
 
@@ -158,13 +164,17 @@ int main(int argc, char **argv)
 {
 	int threads = 1;
 	double scale = 1.0;
+	bool samples_only = false;
 	for (int a = 1; a < argc; a++) {
 		if (strcmp(argv[a], "--threads") == 0 && a + 1 < argc)
 			threads = atoi(argv[++a]);
 		else if (strcmp(argv[a], "--steps-scale") == 0 && a + 1 < argc)
 			scale = atof(argv[++a]);
+		else if (strcmp(argv[a], "--samples-only") == 0)
+			samples_only = true;
 		else {
-			fprintf(stderr, "usage: bench_step [--threads 1|2] [--steps-scale S]\n");
+			fprintf(stderr, "usage: bench_step [--threads 1|2] [--steps-scale S] "
+					"[--samples-only]\n");
 			return 2;
 		}
 	}
@@ -180,6 +190,13 @@ int main(int argc, char **argv)
 
 	printf("ns per axis-step, median of %d runs (re30-48v with L, dt 1e-4 s)\n", RUNS);
 	printf("%-16s %10s %10s %10s\n", "", "1 axis", "16 axes", "1024 axes");
+	double smp[3];
+	if (samples_only) {
+		for (int z = 0; z < 3; z++)
+			smp[z] = time_plant(sizes[z], HS_SOLVER_ZOH, &p, steps[z], true);
+		printf("%-16s %10.2f %10.2f %10.2f\n", "zoh + samples", smp[0], smp[1], smp[2]);
+		return 0;
+	}
 	double bare[3];
 	for (int z = 0; z < 3; z++)
 		bare[z] = time_bare(sizes[z], &p, steps[z]);
@@ -188,7 +205,7 @@ int main(int argc, char **argv)
 	for (int s = 0; s < 3; s++) {
 		double v[3];
 		for (int z = 0; z < 3; z++)
-			v[z] = time_plant(sizes[z], solvers[s], &p, steps[z]);
+			v[z] = time_plant(sizes[z], solvers[s], &p, steps[z], false);
 		if (s == 0)
 			memcpy(zoh, v, sizeof zoh);
 		printf("%-16s %10.2f %10.2f %10.2f\n", hs_solver_name(solvers[s]), v[0], v[1],
@@ -196,6 +213,9 @@ int main(int argc, char **argv)
 	}
 	printf("%-16s %10.2f %10.2f %10.2f\n", "zoh / bare", zoh[0] / bare[0], zoh[1] / bare[1],
 	       zoh[2] / bare[2]);
+	for (int z = 0; z < 3; z++)
+		smp[z] = time_plant(sizes[z], HS_SOLVER_ZOH, &p, steps[z], true);
+	printf("%-16s %10.2f %10.2f %10.2f\n", "zoh + samples", smp[0], smp[1], smp[2]);
 	if (threads >= 2)
 		printf("%-16s %10s %10s %10.2f\n", "zoh, 2 threads", "", "",
 		       time_two_threads(1024, &p, steps[2]));

@@ -17,3 +17,6 @@ sh bench/pil.sh "$build"
 echo
 echo "== bench/campaign.sh: a 1000-run campaign three ways, engine overheads, in-process steps/s"
 sh bench/campaign.sh "$build"
+echo
+echo "== bench/python.sh: Plant.step from Python against the C step; simulate wall time"
+sh bench/python.sh "$build"

@@ -92,7 +92,11 @@ class Plant:
         for a, m in enumerate(self.motors):
             self.configure(a, m)
         self._samples = np.zeros(self.n_axes, dtype=SAMPLE_DTYPE)
+        self._samples_ptr = self._samples.ctypes.data
         self._zero_load = np.zeros(self.n_axes)
+        self._zero_ptr = self._zero_load.ctypes.data
+        self._cache = [(None, 0), (None, 0), (None, 0)]  # duty, load, out
+        self._step = lib.hs_plant_step
 
     def configure(self, axis: int, motor: Union[Motor, str]) -> None:
         """Installs a motor on one axis, its state back to rest."""
@@ -116,18 +120,39 @@ class Plant:
             raise ValueError(f"Plant.step: {name} has shape {a.shape}, the bank has {self.n_axes} axes")
         return a
 
+    def _ptr(self, slot: int, x, name: str) -> int:
+        """The data pointer of an input array. The array last seen in this
+        slot is kept (so its memory stays put) and its pointer reused: a
+        loop that steps with the same arrays pays the lookup once."""
+        c = self._cache[slot]
+        if x is c[0]:
+            return c[1]
+        a = self._arr(x, name)
+        ptr = a.ctypes.data
+        self._cache[slot] = (x if a is x else a, ptr)
+        return ptr
+
     def step(self, duty, load_Nm=None, out: Optional[np.ndarray] = None) -> np.ndarray:
         """Steps every axis once with ``duty`` (an array of n_axes, or one
         number for all) and returns each axis's sample at the step's start
         (fields duty, voltage_V, current_A, torque_Nm, omega_rad_s,
         theta_rad, count). ``out`` may be given to receive them (an array of
-        ``SAMPLE_DTYPE``); otherwise one array is reused for every call."""
-        d = self._arr(duty, "duty")
-        ld = self._zero_load if load_Nm is None else self._arr(load_Nm, "load_Nm")
-        o = self._samples if out is None else out
-        if o.dtype != SAMPLE_DTYPE or o.shape != (self.n_axes,) or not o.flags.c_contiguous:
-            raise ValueError("Plant.step: out must be a contiguous array of SAMPLE_DTYPE, one per axis")
-        lib.hs_plant_step(self._p, d.ctypes.data, ld.ctypes.data, o.ctypes.data)
+        ``SAMPLE_DTYPE``); otherwise one array is reused for every call.
+        Stepping with the same arrays again skips their checks (see _ptr):
+        change their values in place, not their shape."""
+        dp = self._ptr(0, duty, "duty")
+        lp = self._zero_ptr if load_Nm is None else self._ptr(1, load_Nm, "load_Nm")
+        if out is None:
+            o, op = self._samples, self._samples_ptr
+        elif out is self._cache[2][0]:
+            o, op = out, self._cache[2][1]
+        else:
+            o = out
+            if o.dtype != SAMPLE_DTYPE or o.shape != (self.n_axes,) or not o.flags.c_contiguous:
+                raise ValueError("Plant.step: out must be a contiguous array of SAMPLE_DTYPE, one per axis")
+            op = o.ctypes.data
+            self._cache[2] = (o, op)
+        self._step(self._p, dp, lp, op)
         return o
 
     def reset(self) -> None:
