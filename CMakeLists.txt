@@ -91,6 +91,10 @@ set(HS_LIB_SOURCES
   src/scenario/hs_scenario_run.c
   src/campaign/hs_campaign.c
   src/session/hs_session.c
+  src/can/hs_dbc.c
+  src/can/hs_canmap.c
+  src/can/hs_socketcan.c
+  src/can/hs_canlink.c
   src/ident/hs_ident.c
   src/ident/hs_excite.c
   src/config/hs_ini.c

@@ -25,6 +25,7 @@ hs_test(test_ident)
 hs_test(test_ctl)
 hs_test(test_campaign)
 hs_test(test_session)
+hs_test(test_dbc)
 
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh
@@ -53,6 +54,7 @@ endfunction()
 hs_fuzz(fuzz_proto corpus)
 hs_fuzz(fuzz_config corpus-config)
 hs_fuzz(fuzz_scenario corpus-scenario)
+hs_fuzz(fuzz_dbc corpus-dbc)
 hs_fuzz(fuzz_record corpus-record)
 hs_fuzz(fuzz_link corpus-link)
 add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_scenarios.sh

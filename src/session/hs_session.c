@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hilsim/dbc.h"
 #include "hilsim/ident.h"
 #include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
@@ -404,6 +405,7 @@ size_t hs_struct_size(const char *name)
 	HS_SIZE(hs_estimate);
 	HS_SIZE(hs_ident_opts);
 	HS_SIZE(hs_ident_result);
+	HS_SIZE(hs_dbc);
 #undef HS_SIZE
 	return 0;
 }

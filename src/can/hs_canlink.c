@@ -1,0 +1,242 @@
+/* CAN as the session's command source and reply sink (hilsim/canlink.h). */
+#include <math.h>
+#include <poll.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "hilsim/canlink.h"
+#include "hilsim/units.h"
+
+struct hs_can_link {
+	hs_can_bus *bus;
+	const hs_can_map *map;
+	double dt_s;
+	uint64_t period_steps[HS_CAN_MAX_TX];
+	hs_can_tx_state tx[HS_CAN_MAX_TX];
+	hs_can_rx_state rx; /* the command's E2E */
+	uint32_t seq;
+	/* counters: written by the cycle, read by any thread */
+	_Atomic uint64_t commands, unknown_id, bad_dlc, rtr, fd_mismatch, e2e_crc, e2e_repeated,
+	    e2e_lost, frames_sent, saturated;
+};
+
+static void bump(_Atomic uint64_t *c, uint64_t v)
+{
+	atomic_store_explicit(c, v, memory_order_relaxed);
+}
+
+static void inc(_Atomic uint64_t *c)
+{
+	atomic_fetch_add_explicit(c, 1, memory_order_relaxed);
+}
+
+hs_status hs_can_link_new(hs_can_bus *bus, const hs_can_map *map, double dt_s, hs_can_link **out,
+			  hs_err *err)
+{
+	*out = NULL;
+	hs_can_link *l = calloc(1, sizeof *l);
+	if (!l)
+		return hs_fail(err, HS_ERR_NOMEM, "can: out of memory");
+	l->bus = bus;
+	l->map = map;
+	l->dt_s = dt_s;
+	for (int k = 0; k < map->n_tx; k++) {
+		double n = map->tx[k].period_s / dt_s;
+		l->period_steps[k] = n < 1.0 ? 1 : (uint64_t)llround(n);
+		if (fabs((double)l->period_steps[k] * dt_s - map->tx[k].period_s) >
+		    1e-9 + 1e-6 * map->tx[k].period_s) {
+			free(l);
+			return hs_fail(err, HS_ERR_INVALID,
+				       "%s:%d: [frame %s]: period %g ms is not a whole number of "
+				       "the %g ms step",
+				       map->path, map->tx[k].line, map->tx[k].msg->name,
+				       map->tx[k].period_s * 1e3, dt_s * 1e3);
+		}
+	}
+	*out = l;
+	return HS_OK;
+}
+
+void hs_can_link_free(hs_can_link *l)
+{
+	if (!l)
+		return;
+	hs_can_bus_close(l->bus);
+	free(l);
+}
+
+/* ---- the command source ---- */
+
+static bool can_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
+{
+	(void)cycle;
+	hs_can_link *l = ctx;
+	const hs_can_map *m = l->map;
+	bool got = false;
+	while (*frames_left > 0) {
+		hs_can_frame f;
+		if (hs_can_bus_recv(l->bus, &f) != 1)
+			break;
+		(*frames_left)--;
+		if (f.id != m->cmd->id || f.extended != m->cmd->extended) {
+			inc(&l->unknown_id);
+			continue;
+		}
+		if (f.rtr) {
+			inc(&l->rtr);
+			continue;
+		}
+		if (f.len != m->cmd->dlc) {
+			inc(&l->bad_dlc);
+			continue;
+		}
+		if (f.fd != (m->cmd->dlc > 8)) {
+			inc(&l->fd_mismatch);
+			continue;
+		}
+		bool ok = hs_can_e2e_check(&m->cmd_e2e, f.data, f.len, &l->rx);
+		bump(&l->e2e_crc, l->rx.crc_errors);
+		bump(&l->e2e_repeated, l->rx.repeated);
+		bump(&l->e2e_lost, l->rx.lost);
+		if (!ok)
+			continue;
+		inc(&l->commands);
+		out->seq = ++l->seq;
+		out->n_axes = m->n_axes;
+		struct timespec now; /* the session's clock; f.t_ns is the kernel's realtime */
+		clock_gettime(CLOCK_MONOTONIC, &now);
+		out->t_ns = (int64_t)now.tv_sec * 1000000000 + now.tv_nsec;
+		for (unsigned a = 0; a < m->n_axes; a++)
+			out->duty[a] = hs_dbc_decode(f.data, m->duty[a]);
+		got = true;
+		break; /* one command per call: the cycle asks again for the newest */
+	}
+	return got;
+}
+
+static bool can_wait(void *ctx, int timeout_ms)
+{
+	hs_can_link *l = ctx;
+	struct pollfd p = {.fd = hs_can_bus_fd(l->bus), .events = POLLIN};
+	return poll(&p, 1, timeout_ms) > 0;
+}
+
+hs_cmd_source hs_can_link_source(hs_can_link *l)
+{
+	return (hs_cmd_source){.next = can_next, .wait = can_wait, .ctx = l};
+}
+
+/* ---- the reply sink: the frames due at this step ---- */
+
+static bool can_send(void *ctx, const hs_reply *r)
+{
+	hs_can_link *l = ctx;
+	const hs_can_map *m = l->map;
+	uint64_t step = (uint64_t)llround((double)r->sim_time_ns * 1e-9 / l->dt_s);
+	bool all = true;
+	for (int k = 0; k < m->n_tx; k++) {
+		if (step % l->period_steps[k] != 0)
+			continue;
+		hs_can_frame f = {.id = m->tx[k].msg->id,
+				  .extended = m->tx[k].msg->extended,
+				  .fd = m->tx[k].msg->dlc > 8,
+				  .len = (uint8_t)m->tx[k].msg->dlc};
+		hs_can_tx_fill(m, k, r, &l->tx[k], f.data);
+		if (hs_can_bus_send(l->bus, &f))
+			inc(&l->frames_sent);
+		else
+			all = false;
+	}
+	uint64_t sat = 0;
+	for (int k = 0; k < m->n_tx; k++)
+		sat += l->tx[k].saturated;
+	bump(&l->saturated, sat);
+	return all;
+}
+
+hs_reply_sink hs_can_link_sink(hs_can_link *l)
+{
+	return (hs_reply_sink){.send = can_send, .ctx = l};
+}
+
+void hs_can_link_counts_get(const hs_can_link *l, hs_can_link_counts *o)
+{
+	hs_can_link *x = (hs_can_link *)l;
+	o->commands = atomic_load(&x->commands);
+	o->unknown_id = atomic_load(&x->unknown_id);
+	o->bad_dlc = atomic_load(&x->bad_dlc);
+	o->rtr = atomic_load(&x->rtr);
+	o->fd_mismatch = atomic_load(&x->fd_mismatch);
+	o->e2e_crc = atomic_load(&x->e2e_crc);
+	o->e2e_repeated = atomic_load(&x->e2e_repeated);
+	o->e2e_lost = atomic_load(&x->e2e_lost);
+	o->frames_sent = atomic_load(&x->frames_sent);
+	o->saturated = atomic_load(&x->saturated);
+	hs_can_bus_counts_get(x->bus, &o->bus);
+}
+
+/* ---- the ECU's side ---- */
+
+void hs_can_ecu_command(const hs_can_map *m, const double *duty, hs_can_tx_state *st,
+			hs_can_frame *out)
+{
+	memset(out, 0, sizeof *out);
+	out->id = m->cmd->id;
+	out->extended = m->cmd->extended;
+	out->fd = m->cmd->dlc > 8;
+	out->len = (uint8_t)m->cmd->dlc;
+	for (unsigned a = 0; a < m->n_axes; a++)
+		if (!hs_dbc_encode(out->data, m->duty[a], duty[a]))
+			st->saturated++;
+	hs_can_e2e_seal(&m->cmd_e2e, out->data, out->len, st);
+}
+
+int hs_can_ecu_take(const hs_can_map *m, const hs_can_frame *f, hs_can_rx_state *rx, hs_reply *r)
+{
+	for (int k = 0; k < m->n_tx; k++) {
+		const hs_can_tx *t = &m->tx[k];
+		if (t->msg->id != f->id || t->msg->extended != f->extended)
+			continue;
+		if (f->len != t->msg->dlc || f->rtr ||
+		    !hs_can_e2e_check(&t->e2e, f->data, f->len, &rx[k]))
+			return -1;
+		for (int i = 0; i < t->n_fields; i++) {
+			const hs_can_field *fd = &t->field[i];
+			if (fd->axis >= HS_PROTO_MAX_AXES)
+				continue;
+			hs_reply_axis *ax = &r->axis[fd->axis];
+			if (fd->axis + 1u > r->n_axes)
+				r->n_axes = (uint8_t)(fd->axis + 1u);
+			switch (fd->q) {
+			case HS_CQ_COUNTS:
+				ax->count =
+				    hs_dbc_raw_to_int(fd->sig, hs_dbc_get_raw(f->data, fd->sig));
+				break;
+			case HS_CQ_SPEED_RAD_S:
+				ax->omega_rad_s = (float)hs_dbc_decode(f->data, fd->sig);
+				r->reply_flags |= HS_REPLY_TELEMETRY;
+				break;
+			case HS_CQ_SPEED_RPM:
+				ax->omega_rad_s =
+				    (float)(hs_dbc_decode(f->data, fd->sig) * HS_TWO_PI / 60.0);
+				r->reply_flags |= HS_REPLY_TELEMETRY;
+				break;
+			case HS_CQ_CURRENT_A:
+				ax->current_A = (float)hs_dbc_decode(f->data, fd->sig);
+				r->reply_flags |= HS_REPLY_TELEMETRY;
+				break;
+			case HS_CQ_VOLTAGE_V:
+				ax->voltage_V = (float)hs_dbc_decode(f->data, fd->sig);
+				break;
+			case HS_CQ_STATUS:
+				r->status = (uint8_t)hs_dbc_get_raw(f->data, fd->sig);
+				break;
+			default: break;
+			}
+		}
+		return k;
+	}
+	return -1;
+}

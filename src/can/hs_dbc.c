@@ -1,0 +1,758 @@
+/* DBC files: a small tokenizer with line numbers, one reader per statement
+ * of the subset, and the signal packing (see hilsim/dbc.h). */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hilsim/dbc.h"
+
+/* ---- tokens ---- */
+
+typedef enum { T_END, T_IDENT, T_NUM, T_STR, T_PUNCT } tkind;
+
+typedef struct tok {
+	tkind kind;
+	int line;
+	const char *p; /* into the text */
+	size_t len;
+	double num;
+	char punct;
+} tok;
+
+typedef struct lexer {
+	const char *name, *s;
+	int line;
+	tok cur;
+	hs_err *err;
+} lexer;
+
+static bool is_ident(char c)
+{
+	return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+	       c == '_';
+}
+
+static bool is_digit(char c)
+{
+	return c >= '0' && c <= '9';
+}
+
+/* Reads the next token into x->cur; false with err set on a bad one. */
+static bool advance(lexer *x)
+{
+	const char *s = x->s;
+	for (;;) {
+		while (*s == ' ' || *s == '\t' || *s == '\r' || *s == '\n') {
+			if (*s == '\n')
+				x->line++;
+			s++;
+		}
+		if (s[0] == '/' && s[1] == '/') { /* a comment line */
+			while (*s && *s != '\n')
+				s++;
+			continue;
+		}
+		break;
+	}
+	tok *t = &x->cur;
+	memset(t, 0, sizeof *t);
+	t->line = x->line;
+	t->p = s;
+	if (!*s) {
+		t->kind = T_END;
+	} else if (*s == '"') {
+		const char *e = s + 1;
+		while (*e && *e != '"') {
+			if (*e == '\n')
+				x->line++;
+			e++;
+		}
+		if (!*e) {
+			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: a string that never ends", x->name,
+				t->line);
+			return false;
+		}
+		t->kind = T_STR;
+		t->p = s + 1;
+		t->len = (size_t)(e - s - 1);
+		s = e + 1;
+	} else if (is_digit(*s) || ((*s == '-' || *s == '+' || *s == '.') &&
+				    (is_digit(s[1]) || (s[1] == '.' && is_digit(s[2]))))) {
+		char *end;
+		errno = 0;
+		t->num = strtod(s, &end);
+		if (end == s || errno == ERANGE || !isfinite(t->num)) {
+			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: '%.20s': not a number", x->name,
+				t->line, s);
+			return false;
+		}
+		t->kind = T_NUM;
+		t->len = (size_t)(end - s);
+		s = end;
+	} else if (is_ident(*s)) {
+		const char *e = s;
+		while (is_ident(*e))
+			e++;
+		t->kind = T_IDENT;
+		t->len = (size_t)(e - s);
+		s = e;
+	} else {
+		t->kind = T_PUNCT;
+		t->punct = *s;
+		t->len = 1;
+		s++;
+	}
+	x->s = s;
+	return true;
+}
+
+static bool tok_is(const tok *t, const char *word)
+{
+	return t->kind == T_IDENT && t->len == strlen(word) && !memcmp(t->p, word, t->len);
+}
+
+static bool expect_punct(lexer *x, char c, const char *what)
+{
+	if (x->cur.kind != T_PUNCT || x->cur.punct != c) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: expected '%c', found '%.*s'", x->name,
+			x->cur.line, what, c, (int)(x->cur.len ? x->cur.len : 3),
+			x->cur.kind == T_END ? "end" : x->cur.p);
+		return false;
+	}
+	return advance(x);
+}
+
+static bool expect_num(lexer *x, const char *what, double *out)
+{
+	if (x->cur.kind != T_NUM) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: expected a number, found '%.*s'", x->name,
+			x->cur.line, what, (int)(x->cur.len ? x->cur.len : 3),
+			x->cur.kind == T_END ? "end" : x->cur.p);
+		return false;
+	}
+	*out = x->cur.num;
+	return advance(x);
+}
+
+static bool expect_uint(lexer *x, const char *what, double hi, uint64_t *out)
+{
+	int line = x->cur.line;
+	double v;
+	if (!expect_num(x, what, &v))
+		return false;
+	if (v < 0 || v > hi || v != floor(v)) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s = %g: must be a whole number 0..%.0f",
+			x->name, line, what, v, hi);
+		return false;
+	}
+	*out = (uint64_t)v;
+	return true;
+}
+
+static bool expect_ident(lexer *x, const char *what, char *dst, size_t cap)
+{
+	if (x->cur.kind != T_IDENT) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: expected a name, found '%.*s'", x->name,
+			x->cur.line, what, (int)(x->cur.len ? x->cur.len : 3),
+			x->cur.kind == T_END ? "end" : x->cur.p);
+		return false;
+	}
+	if (x->cur.len >= cap) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s '%.*s': longer than %zu characters",
+			x->name, x->cur.line, what, (int)x->cur.len, x->cur.p, cap - 1);
+		return false;
+	}
+	memcpy(dst, x->cur.p, x->cur.len);
+	dst[x->cur.len] = '\0';
+	return advance(x);
+}
+
+static char *dup_tok(const tok *t)
+{
+	char *s = malloc(t->len + 1);
+	if (s) {
+		memcpy(s, t->p, t->len);
+		s[t->len] = '\0';
+	}
+	return s;
+}
+
+/* ---- the database ---- */
+
+static hs_dbc_message *msg_by_id(hs_dbc *d, uint64_t raw_id)
+{
+	bool ext = (raw_id & 0x80000000u) != 0;
+	uint32_t id = (uint32_t)(raw_id & 0x1FFFFFFFu);
+	for (size_t k = 0; k < d->n_msgs; k++)
+		if (d->msg[k].id == id && d->msg[k].extended == ext)
+			return &d->msg[k];
+	return NULL;
+}
+
+static hs_dbc_signal *sig_by_name(hs_dbc_message *m, const char *name)
+{
+	for (size_t k = 0; k < m->n_signals; k++)
+		if (!strcmp(m->signal[k].name, name))
+			return &m->signal[k];
+	return NULL;
+}
+
+/* The bit positions (DBC numbering: byte*8 + bit) of a signal, LSB first. */
+static bool signal_bits(const hs_dbc_signal *s, unsigned dlc, unsigned *pos)
+{
+	unsigned p = s->start_bit;
+	if (s->intel) {
+		for (unsigned i = 0; i < s->length; i++)
+			pos[i] = p + i;
+	} else { /* Motorola: start is the MSB; walk down, then on to the next byte's bit 7 */
+		for (unsigned i = 0; i < s->length; i++) {
+			pos[s->length - 1 - i] = p;
+			if (i + 1 < s->length)
+				p = (p % 8 == 0) ? p + 15 : p - 1;
+		}
+	}
+	for (unsigned i = 0; i < s->length; i++)
+		if (pos[i] >= 8 * dlc)
+			return false;
+	return true;
+}
+
+static bool parse_signal(lexer *x, hs_dbc_message *m)
+{
+	int line = x->cur.line;
+	hs_dbc_signal s = {.line = line};
+	if (!advance(x) || !expect_ident(x, "SG_", s.name, sizeof s.name))
+		return false;
+	if (x->cur.kind == T_IDENT) { /* M or mN: a multiplexor or multiplexed signal */
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: SG_ %s %.*s: multiplexed signals are not supported", x->name, line,
+			s.name, (int)x->cur.len, x->cur.p);
+		return false;
+	}
+	uint64_t start, len, order;
+	if (!expect_punct(x, ':', "SG_") || !expect_uint(x, "start bit", 511, &start) ||
+	    !expect_punct(x, '|', "SG_") || !expect_uint(x, "length", 64, &len) ||
+	    !expect_punct(x, '@', "SG_"))
+		return false;
+	/* "@1+" may come as the number 1 then '+', or as "1" then "-" */
+	if (x->cur.kind != T_NUM || (x->cur.num != 0 && x->cur.num != 1)) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ %s: byte order must be @0 or @1", x->name,
+			line, s.name);
+		return false;
+	}
+	order = (uint64_t)x->cur.num;
+	if (!advance(x))
+		return false;
+	if (x->cur.kind != T_PUNCT || (x->cur.punct != '+' && x->cur.punct != '-')) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ %s: expected + or - after @%u", x->name,
+			line, s.name, (unsigned)order);
+		return false;
+	}
+	s.is_signed = x->cur.punct == '-';
+	if (!advance(x) || !expect_punct(x, '(', "SG_ factor") ||
+	    !expect_num(x, "factor", &s.factor) || !expect_punct(x, ',', "SG_ factor") ||
+	    !expect_num(x, "offset", &s.offset) || !expect_punct(x, ')', "SG_ offset") ||
+	    !expect_punct(x, '[', "SG_ range") || !expect_num(x, "min", &s.min) ||
+	    !expect_punct(x, '|', "SG_ range") || !expect_num(x, "max", &s.max) ||
+	    !expect_punct(x, ']', "SG_ range"))
+		return false;
+	if (x->cur.kind != T_STR) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ %s: expected the unit as \"...\"",
+			x->name, line, s.name);
+		return false;
+	}
+	snprintf(s.unit, sizeof s.unit, "%.*s", (int)x->cur.len, x->cur.p);
+	if (!advance(x))
+		return false;
+	/* receivers: names separated by commas, to the end of the line */
+	while (x->cur.kind != T_END && x->cur.line == line &&
+	       (x->cur.kind == T_IDENT || (x->cur.kind == T_PUNCT && x->cur.punct == ',')))
+		if (!advance(x))
+			return false;
+	s.start_bit = (unsigned)start;
+	s.length = (unsigned)len;
+	s.intel = order == 1;
+	if (s.length == 0 || s.factor == 0) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ %s: %s", x->name, line, s.name,
+			s.length == 0 ? "length 0" : "factor 0");
+		return false;
+	}
+	unsigned pos[64];
+	if (!signal_bits(&s, m->dlc, pos)) {
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: SG_ %s: %u|%u@%u does not fit the %u-byte frame %s", x->name, line,
+			s.name, s.start_bit, s.length, (unsigned)order, m->dlc, m->name);
+		return false;
+	}
+	for (size_t k = 0; k < m->n_signals; k++) {
+		if (!strcmp(m->signal[k].name, s.name)) {
+			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ %s: given twice in %s (line %d)",
+				x->name, line, s.name, m->name, m->signal[k].line);
+			return false;
+		}
+		unsigned op[64];
+		signal_bits(&m->signal[k], m->dlc, op);
+		for (unsigned i = 0; i < s.length; i++)
+			for (unsigned j = 0; j < m->signal[k].length; j++)
+				if (pos[i] == op[j]) {
+					hs_fail(x->err, HS_ERR_PARSE,
+						"%s:%d: SG_ %s overlaps SG_ %s (line %d) at bit %u",
+						x->name, line, s.name, m->signal[k].name,
+						m->signal[k].line, pos[i]);
+					return false;
+				}
+	}
+	hs_dbc_signal *ns = realloc(m->signal, (m->n_signals + 1) * sizeof *ns);
+	if (!ns) {
+		hs_fail(x->err, HS_ERR_NOMEM, "out of memory");
+		return false;
+	}
+	m->signal = ns;
+	m->signal[m->n_signals++] = s;
+	return true;
+}
+
+static bool parse_message(lexer *x, hs_dbc *d)
+{
+	int line = x->cur.line;
+	hs_dbc_message m = {.line = line};
+	uint64_t id, dlc;
+	if (!advance(x) || !expect_uint(x, "BO_ id", 4294967295.0, &id) ||
+	    !expect_ident(x, "BO_ name", m.name, sizeof m.name) || !expect_punct(x, ':', "BO_") ||
+	    !expect_uint(x, "BO_ DLC", 64, &dlc) ||
+	    !expect_ident(x, "BO_ sender", m.sender, sizeof m.sender))
+		return false;
+	m.extended = (id & 0x80000000u) != 0;
+	m.id = (uint32_t)(id & 0x1FFFFFFFu);
+	m.dlc = (unsigned)dlc;
+	if (!m.extended && m.id > 0x7FF) {
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: BO_ %s: id 0x%X does not fit 11 bits (a 29-bit id has bit 31 set)",
+			x->name, line, m.name, (unsigned)m.id);
+		return false;
+	}
+	if ((id & 0x60000000u) && m.extended) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BO_ %s: id %llu: not a CAN id (%s)", x->name,
+			line, m.name, (unsigned long long)id,
+			id == 0xC0000000u ? "VECTOR__INDEPENDENT_SIG_MSG is not supported"
+					  : "bits 29-30 set");
+		return false;
+	}
+	static const unsigned fd_sizes[] = {12, 16, 20, 24, 32, 48, 64};
+	bool ok = m.dlc <= 8;
+	for (size_t k = 0; k < sizeof fd_sizes / sizeof fd_sizes[0]; k++)
+		ok |= m.dlc == fd_sizes[k];
+	if (!ok) {
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: BO_ %s: %u bytes: CAN FD frames hold 12, 16, 20, 24, 32, 48 or 64",
+			x->name, line, m.name, m.dlc);
+		return false;
+	}
+	for (size_t k = 0; k < d->n_msgs; k++)
+		if ((d->msg[k].id == m.id && d->msg[k].extended == m.extended) ||
+		    !strcmp(d->msg[k].name, m.name)) {
+			hs_fail(x->err, HS_ERR_PARSE,
+				"%s:%d: BO_ %s: id or name already used on line %d", x->name, line,
+				m.name, d->msg[k].line);
+			return false;
+		}
+	while (tok_is(&x->cur, "SG_"))
+		if (!parse_signal(x, &m)) {
+			free(m.signal);
+			return false;
+		}
+	hs_dbc_message *nm = realloc(d->msg, (d->n_msgs + 1) * sizeof *nm);
+	if (!nm) {
+		free(m.signal);
+		hs_fail(x->err, HS_ERR_NOMEM, "out of memory");
+		return false;
+	}
+	d->msg = nm;
+	d->msg[d->n_msgs++] = m;
+	return true;
+}
+
+/* The frame and signal a CM_/VAL_/BA_ names: BO_ ID [SIG]. */
+static bool find_target(lexer *x, hs_dbc *d, const char *what, bool want_signal, hs_dbc_message **m,
+			hs_dbc_signal **s)
+{
+	int line = x->cur.line;
+	uint64_t id;
+	if (!expect_uint(x, what, 4294967295.0, &id))
+		return false;
+	*m = msg_by_id(d, id);
+	if (!*m) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: no BO_ %llu above", x->name, line, what,
+			(unsigned long long)id);
+		return false;
+	}
+	if (!want_signal)
+		return true;
+	char name[64];
+	if (!expect_ident(x, what, name, sizeof name))
+		return false;
+	*s = sig_by_name(*m, name);
+	if (!*s) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: no signal %s in BO_ %s", x->name, line,
+			what, name, (*m)->name);
+		return false;
+	}
+	return true;
+}
+
+static bool parse_comment(lexer *x, hs_dbc *d)
+{
+	if (!advance(x))
+		return false;
+	char **dst = NULL, *scratch = NULL;
+	hs_dbc_message *m;
+	hs_dbc_signal *s;
+	if (tok_is(&x->cur, "BO_")) {
+		if (!advance(x) || !find_target(x, d, "CM_ BO_", false, &m, &s))
+			return false;
+		dst = &m->comment;
+	} else if (tok_is(&x->cur, "SG_")) {
+		if (!advance(x) || !find_target(x, d, "CM_ SG_", true, &m, &s))
+			return false;
+		dst = &s->comment;
+	} else if (tok_is(&x->cur, "BU_") || tok_is(&x->cur, "EV_")) {
+		if (!advance(x) || !advance(x)) /* the node's or variable's name */
+			return false;
+		dst = &scratch; /* a node's comment: read, not kept */
+	} else {
+		dst = &scratch; /* the network's */
+	}
+	if (x->cur.kind != T_STR) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: CM_: expected the text as \"...\"", x->name,
+			x->cur.line);
+		return false;
+	}
+	free(*dst);
+	*dst = dup_tok(&x->cur);
+	free(scratch);
+	return advance(x) && expect_punct(x, ';', "CM_");
+}
+
+static bool parse_values(lexer *x, hs_dbc *d)
+{
+	int line = x->cur.line;
+	hs_dbc_message *m;
+	hs_dbc_signal *s;
+	if (!advance(x) || !find_target(x, d, "VAL_", true, &m, &s))
+		return false;
+	while (x->cur.kind == T_NUM) {
+		double v = x->cur.num;
+		if (!advance(x))
+			return false;
+		if (x->cur.kind != T_STR) {
+			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: VAL_ %s: expected a description",
+				x->name, x->cur.line, s->name);
+			return false;
+		}
+		hs_dbc_value *nv = realloc(s->values, (s->n_values + 1) * sizeof *nv);
+		if (!nv) {
+			hs_fail(x->err, HS_ERR_NOMEM, "out of memory");
+			return false;
+		}
+		s->values = nv;
+		nv[s->n_values].raw = (int64_t)v;
+		nv[s->n_values].text = dup_tok(&x->cur);
+		s->n_values++;
+		if (!advance(x))
+			return false;
+	}
+	(void)line;
+	return expect_punct(x, ';', "VAL_");
+}
+
+/* BA_DEF_, BA_DEF_DEF_: definitions, read to their ';'. */
+static bool skip_statement(lexer *x, const char *what)
+{
+	int line = x->cur.line;
+	while (x->cur.kind != T_END && !(x->cur.kind == T_PUNCT && x->cur.punct == ';'))
+		if (!advance(x))
+			return false;
+	if (x->cur.kind == T_END) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: no ';' before the end", x->name, line,
+			what);
+		return false;
+	}
+	return advance(x);
+}
+
+static bool parse_attribute(lexer *x, hs_dbc *d)
+{
+	int line = x->cur.line;
+	if (!advance(x))
+		return false;
+	if (x->cur.kind != T_STR) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BA_: expected the attribute's name", x->name,
+			line);
+		return false;
+	}
+	tok name = x->cur;
+	if (name.len != 15 || memcmp(name.p, "GenMsgCycleTime", 15)) {
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: BA_ \"%.*s\": not supported (hilsim reads BA_ \"GenMsgCycleTime\" "
+			"only; remove the others from the copy you give it)",
+			x->name, line, (int)name.len, name.p);
+		return false;
+	}
+	if (!advance(x))
+		return false;
+	if (!tok_is(&x->cur, "BO_")) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BA_ \"GenMsgCycleTime\": expected BO_ ID",
+			x->name, line);
+		return false;
+	}
+	hs_dbc_message *m;
+	hs_dbc_signal *s;
+	double v;
+	if (!advance(x) || !find_target(x, d, "BA_ \"GenMsgCycleTime\"", false, &m, &s) ||
+	    !expect_num(x, "GenMsgCycleTime", &v))
+		return false;
+	if (v < 0 || v > 1e6) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: GenMsgCycleTime %g ms: out of range", x->name,
+			line, v);
+		return false;
+	}
+	m->cycle_ms = v;
+	return expect_punct(x, ';', "BA_");
+}
+
+static bool parse_all(lexer *x, hs_dbc *d)
+{
+	if (!advance(x))
+		return false;
+	while (x->cur.kind != T_END) {
+		tok *t = &x->cur;
+		if (tok_is(t, "VERSION")) {
+			if (!advance(x))
+				return false;
+			if (x->cur.kind == T_STR && !advance(x))
+				return false;
+		} else if (tok_is(t, "NS_")) { /* the keyword list, up to BS_ */
+			if (!advance(x) || !expect_punct(x, ':', "NS_"))
+				return false;
+			while (x->cur.kind == T_IDENT && !tok_is(&x->cur, "BS_"))
+				if (!advance(x))
+					return false;
+		} else if (tok_is(t, "BS_") || tok_is(t, "BU_")) { /* to the end of its line */
+			int line = t->line;
+			if (!advance(x))
+				return false;
+			while (x->cur.kind != T_END && x->cur.line == line)
+				if (!advance(x))
+					return false;
+		} else if (tok_is(t, "BO_")) {
+			if (!parse_message(x, d))
+				return false;
+		} else if (tok_is(t, "CM_")) {
+			if (!parse_comment(x, d))
+				return false;
+		} else if (tok_is(t, "VAL_")) {
+			if (!parse_values(x, d))
+				return false;
+		} else if (tok_is(t, "BA_DEF_") || tok_is(t, "BA_DEF_DEF_")) {
+			if (!skip_statement(x, tok_is(t, "BA_DEF_") ? "BA_DEF_" : "BA_DEF_DEF_"))
+				return false;
+		} else if (tok_is(t, "BA_")) {
+			if (!parse_attribute(x, d))
+				return false;
+		} else if (tok_is(t, "SG_")) {
+			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ outside a BO_", x->name, t->line);
+			return false;
+		} else {
+			hs_fail(x->err, HS_ERR_PARSE,
+				"%s:%d: %.*s: not supported (hilsim reads VERSION, NS_, BS_, BU_, "
+				"BO_, SG_, CM_, VAL_, BA_DEF_, BA_DEF_DEF_ and BA_ "
+				"\"GenMsgCycleTime\")",
+				x->name, t->line, (int)(t->len < 40 ? t->len : 40), t->p);
+			return false;
+		}
+	}
+	return true;
+}
+
+hs_status hs_dbc_load_string(const char *text, const char *name, hs_dbc *out, hs_err *err)
+{
+	memset(out, 0, sizeof *out);
+	snprintf(out->path, sizeof out->path, "%s", name);
+	hs_err local;
+	lexer x = {.name = name, .s = text, .line = 1, .err = err ? err : &local};
+	if (!parse_all(&x, out)) {
+		hs_dbc_free(out);
+		return HS_ERR_PARSE;
+	}
+	return HS_OK;
+}
+
+hs_status hs_dbc_load_file(const char *path, hs_dbc *out, hs_err *err)
+{
+	memset(out, 0, sizeof *out);
+	FILE *f = fopen(path, "rb");
+	if (!f)
+		return hs_fail(err, HS_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+	size_t cap = 1 << 16, n = 0;
+	char *buf = malloc(cap);
+	for (size_t got; buf && (got = fread(buf + n, 1, cap - n - 1, f)) > 0;) {
+		n += got;
+		if (n + 1 == cap) {
+			if (cap >= (size_t)64 << 20) {
+				free(buf);
+				fclose(f);
+				return hs_fail(err, HS_ERR_INVALID, "%s: larger than 64 MiB", path);
+			}
+			char *nb = realloc(buf, cap *= 2);
+			if (!nb)
+				free(buf);
+			buf = nb;
+		}
+	}
+	fclose(f);
+	if (!buf)
+		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+	buf[n] = '\0';
+	if (strlen(buf) != n) {
+		free(buf);
+		return hs_fail(err, HS_ERR_PARSE, "%s: holds a NUL byte: not a DBC text", path);
+	}
+	hs_status st = hs_dbc_load_string(buf, path, out, err);
+	free(buf);
+	return st;
+}
+
+void hs_dbc_free(hs_dbc *d)
+{
+	for (size_t k = 0; k < d->n_msgs; k++) {
+		hs_dbc_message *m = &d->msg[k];
+		for (size_t j = 0; j < m->n_signals; j++) {
+			for (size_t v = 0; v < m->signal[j].n_values; v++)
+				free(m->signal[j].values[v].text);
+			free(m->signal[j].values);
+			free(m->signal[j].comment);
+		}
+		free(m->signal);
+		free(m->comment);
+	}
+	free(d->msg);
+	d->msg = NULL;
+	d->n_msgs = 0;
+}
+
+const hs_dbc_message *hs_dbc_message_by_name(const hs_dbc *d, const char *name)
+{
+	for (size_t k = 0; k < d->n_msgs; k++)
+		if (!strcmp(d->msg[k].name, name))
+			return &d->msg[k];
+	return NULL;
+}
+
+const hs_dbc_message *hs_dbc_message_by_id(const hs_dbc *d, uint32_t id, bool extended)
+{
+	for (size_t k = 0; k < d->n_msgs; k++)
+		if (d->msg[k].id == id && d->msg[k].extended == extended)
+			return &d->msg[k];
+	return NULL;
+}
+
+const hs_dbc_signal *hs_dbc_signal_by_name(const hs_dbc_message *m, const char *name)
+{
+	for (size_t k = 0; k < m->n_signals; k++)
+		if (!strcmp(m->signal[k].name, name))
+			return &m->signal[k];
+	return NULL;
+}
+
+/* ---- packing ---- */
+
+/* Walks the signal's bits LSB first: Intel up from the start bit;
+ * Motorola from the LSB, which lies length-1 steps down the sawtooth from
+ * the start (MSB). */
+uint64_t hs_dbc_get_raw(const uint8_t *data, const hs_dbc_signal *s)
+{
+	unsigned pos[64];
+	signal_bits(s, HS_CAN_MAX_DATA, pos);
+	uint64_t v = 0;
+	for (unsigned i = 0; i < s->length; i++)
+		v |= (uint64_t)((data[pos[i] / 8] >> (pos[i] % 8)) & 1u) << i;
+	return v;
+}
+
+void hs_dbc_set_raw(uint8_t *data, const hs_dbc_signal *s, uint64_t raw)
+{
+	unsigned pos[64];
+	signal_bits(s, HS_CAN_MAX_DATA, pos);
+	for (unsigned i = 0; i < s->length; i++) {
+		uint8_t bit = (uint8_t)(1u << (pos[i] % 8));
+		if ((raw >> i) & 1u)
+			data[pos[i] / 8] |= bit;
+		else
+			data[pos[i] / 8] &= (uint8_t)~bit;
+	}
+}
+
+int64_t hs_dbc_raw_to_int(const hs_dbc_signal *s, uint64_t raw)
+{
+	if (!s->is_signed || s->length == 64)
+		return (int64_t)raw;
+	uint64_t sign = 1ull << (s->length - 1);
+	return (int64_t)((raw ^ sign) - sign);
+}
+
+double hs_dbc_decode(const uint8_t *data, const hs_dbc_signal *s)
+{
+	uint64_t raw = hs_dbc_get_raw(data, s);
+	double r = s->is_signed ? (double)hs_dbc_raw_to_int(s, raw) : (double)raw;
+	return r * s->factor + s->offset;
+}
+
+static void raw_range(const hs_dbc_signal *s, double *lo, double *hi)
+{
+	if (s->is_signed) {
+		*lo = -ldexp(1.0, (int)s->length - 1);
+		*hi = ldexp(1.0, (int)s->length - 1) - 1;
+	} else {
+		*lo = 0;
+		*hi = ldexp(1.0, (int)s->length) - 1;
+	}
+}
+
+bool hs_dbc_encode(uint8_t *data, const hs_dbc_signal *s, double v)
+{
+	bool ok = !isnan(v);
+	if (!ok)
+		v = 0.0;
+	if (s->min < s->max) {
+		if (v < s->min || v > s->max)
+			ok = false;
+		v = v < s->min ? s->min : v > s->max ? s->max : v;
+	}
+	double r = nearbyint((v - s->offset) / s->factor), lo, hi;
+	raw_range(s, &lo, &hi);
+	if (r < lo || r > hi) {
+		ok = false;
+		r = r < lo ? lo : hi;
+	}
+	uint64_t raw;
+	if (s->is_signed) {
+		int64_t i = r >= 9.2233720368547758e18 ? INT64_MAX : (int64_t)r;
+		raw = (uint64_t)i;
+	} else {
+		raw = r >= 1.8446744073709552e19 ? UINT64_MAX : (uint64_t)r;
+	}
+	if (s->length < 64)
+		raw &= (1ull << s->length) - 1;
+	hs_dbc_set_raw(data, s, raw);
+	return ok;
+}
+
+void hs_dbc_encode_wrapped(uint8_t *data, const hs_dbc_signal *s, int64_t raw)
+{
+	uint64_t r = (uint64_t)raw;
+	if (s->length < 64)
+		r &= (1ull << s->length) - 1;
+	hs_dbc_set_raw(data, s, r);
+}

@@ -1,0 +1,241 @@
+/* The DBC reader and the CAN map: every construct of the subset, every
+ * refusal with its file and line, E2E against the CRC's published check
+ * value, bus-load arithmetic against the frame-length formula by hand.
+ * (The bit packing is checked against python3-canmatrix in
+ * python/tests/test_dbc.py.) */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hilsim/canmap.h"
+#include "hilsim/dbc.h"
+#include "hs_test.h"
+
+#define HEAD "VERSION \"1\"\n\nNS_ :\n\tNS_DESC_\n\tCM_\n\tSG_MUL_VAL_\n\nBS_:\n\nBU_: ECU HIL\n"
+
+static void test_every_construct_of_the_subset(void **state)
+{
+	(void)state;
+	const char *text = HEAD "BO_ 256 Cmd: 8 ECU\n"
+				" SG_ Duty : 0|16@1- (0.0001,0) [-1|1] \"\" HIL\n"
+				" SG_ Mode : 16|2@1+ (1,0) [0|3] \"\" HIL,ECU\n"
+				"BO_ 2147483905 Ext: 64 HIL\n"
+				" SG_ Big : 7|16@0- (0.5,-10) [-100|100] \"rpm\" ECU\n"
+				"BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\n"
+				"BA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n"
+				"BA_ \"GenMsgCycleTime\" BO_ 256 5;\n"
+				"VAL_ 256 Mode 0 \"off\" 1 \"run\" ;\n"
+				"CM_ \"the network\";\n"
+				"CM_ BU_ ECU \"a node\";\n"
+				"CM_ BO_ 256 \"two\nlines\";\n"
+				"CM_ SG_ 256 Duty \"duty\";\n"
+				"// a comment line\n";
+	hs_dbc d;
+	hs_err e;
+	if (hs_dbc_load_string(text, "t.dbc", &d, &e))
+		fail_msg("%s", e.msg);
+	assert_int_equal(d.n_msgs, 2);
+	const hs_dbc_message *c = hs_dbc_message_by_name(&d, "Cmd");
+	assert_non_null(c);
+	assert_true(c->id == 256 && !c->extended && c->dlc == 8 && c->cycle_ms == 5.0);
+	assert_string_equal(c->sender, "ECU");
+	assert_string_equal(c->comment, "two\nlines");
+	const hs_dbc_signal *duty = hs_dbc_signal_by_name(c, "Duty");
+	assert_true(duty->intel && duty->is_signed && duty->length == 16 && duty->factor == 1e-4);
+	assert_string_equal(duty->comment, "duty");
+	const hs_dbc_signal *mode = hs_dbc_signal_by_name(c, "Mode");
+	assert_int_equal(mode->n_values, 2);
+	assert_string_equal(mode->values[1].text, "run");
+	const hs_dbc_message *x = hs_dbc_message_by_id(&d, 257, true);
+	assert_non_null(x);
+	assert_true(x->dlc == 64 && x->cycle_ms == 0);
+	const hs_dbc_signal *big = hs_dbc_signal_by_name(x, "Big");
+	assert_true(!big->intel && big->offset == -10 && big->min == -100);
+	assert_string_equal(big->unit, "rpm");
+
+	/* physical values: scaled, rounded, saturated and counted */
+	uint8_t buf[64] = {0};
+	assert_true(hs_dbc_encode(buf, duty, -0.25));
+	assert_int_equal(hs_dbc_raw_to_int(duty, hs_dbc_get_raw(buf, duty)), -2500);
+	assert_close(hs_dbc_decode(buf, duty), -0.25, 1e-12);
+	assert_false(hs_dbc_encode(buf, duty, 1.5)); /* over max: saturates at 1 */
+	assert_close(hs_dbc_decode(buf, duty), 1.0, 1e-12);
+	assert_false(hs_dbc_encode(buf, big, 1e9));
+	assert_close(hs_dbc_decode(buf, big), 100.0, 1e-12);
+	hs_dbc_encode_wrapped(buf, mode, 6); /* 6 mod 4 */
+	assert_int_equal(hs_dbc_get_raw(buf, mode), 2);
+	hs_dbc_free(&d);
+}
+
+static void refused(const char *body, const char *want)
+{
+	char text[2048];
+	snprintf(text, sizeof text, HEAD "%s", body);
+	hs_dbc d;
+	hs_err e;
+	if (hs_dbc_load_string(text, "bad.dbc", &d, &e) == HS_OK)
+		fail_msg("accepted: %s", body);
+	if (!strstr(e.msg, want))
+		fail_msg("for %s: message '%s' lacks '%s'", body, e.msg, want);
+}
+
+static void test_every_refusal_names_file_line_and_construct(void **state)
+{
+	(void)state;
+	/* HEAD is 10 lines: the body starts on line 11 */
+	refused("BO_ 1 A: 8 E\n SG_ Mux M : 0|8@1+ (1,0) [0|0] \"\" H\n",
+		"bad.dbc:12: SG_ Mux M: multiplexed signals are not supported");
+	refused("BO_ 1 A: 8 E\n SG_ S m3 : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:12: SG_ S m3");
+	refused("BO_ 1 A: 8 E\nBA_ \"GenMsgSendType\" BO_ 1 0;\n",
+		"bad.dbc:12: BA_ \"GenMsgSendType\": not supported");
+	refused("SIG_VALTYPE_ 1 S : 1;\n", "bad.dbc:11: SIG_VALTYPE_: not supported");
+	refused("VAL_TABLE_ T 0 \"a\" ;\n", "bad.dbc:11: VAL_TABLE_: not supported");
+	refused("BO_ 1 A: 8 E\n SG_ S : 60|8@1+ (1,0) [0|0] \"\" H\n",
+		"bad.dbc:12: SG_ S: 60|8@1 does not fit the 8-byte frame A");
+	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n SG_ T : 4|8@1+ (1,0) "
+		"[0|0] \"\" H\n",
+		"bad.dbc:13: SG_ T overlaps SG_ S (line 12) at bit 4");
+	refused("BO_ 1 A: 8 E\nBO_ 1 B: 8 E\n",
+		"bad.dbc:12: BO_ B: id or name already used on line 11");
+	refused("BO_ 4096 A: 8 E\n", "id 0x1000 does not fit 11 bits");
+	refused("BO_ 3221225472 VECTOR__INDEPENDENT_SIG_MSG: 0 V\n",
+		"VECTOR__INDEPENDENT_SIG_MSG is not supported");
+	refused("BO_ 1 A: 9 E\n", "bad.dbc:11: BO_ A: 9 bytes");
+	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@2+ (1,0) [0|0] \"\" H\n",
+		"byte order must be @0 or @1");
+	refused("CM_ SG_ 1 S \"x\";\n", "bad.dbc:11: CM_ SG_: no BO_ 1 above");
+	refused("BO_ 1 A: 8 E\nVAL_ 1 Nope 0 \"a\" ;\n",
+		"bad.dbc:12: VAL_: no signal Nope in BO_ A");
+	refused("CM_ \"never ends;\n", "bad.dbc:11: a string that never ends");
+	refused(" SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:11: SG_ outside a BO_");
+	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0 [0|0] \"\" H\n", "bad.dbc:12: SG_ offset");
+}
+
+static void test_crc8_check_value_and_e2e(void **state)
+{
+	(void)state;
+	/* CRC-8/SAE-J1850: check value 0x4B over "123456789" (the CRC catalogue) */
+	const uint8_t check[] = "123456789";
+	assert_int_equal(hs_crc8_j1850(0xFF, check, 9) ^ 0xFF, 0x4B);
+
+	hs_dbc d;
+	hs_err e;
+	if (hs_dbc_load_file(HS_SOURCE_DIR "/examples/can/motor.dbc", &d, &e))
+		fail_msg("%s", e.msg);
+	const hs_dbc_message *m = hs_dbc_message_by_name(&d, "MotorCmd");
+	hs_can_e2e e2e = {hs_dbc_signal_by_name(m, "CmdAlive"), hs_dbc_signal_by_name(m, "CmdCrc"),
+			  0x100};
+	hs_can_tx_state tx = {0};
+	hs_can_rx_state rx = {0};
+	uint8_t f[8] = {1, 2, 3, 4, 5, 6, 7, 8};
+	for (int k = 0; k < 20; k++) { /* the counter wraps at 16 */
+		hs_can_e2e_seal(&e2e, f, 8, &tx);
+		assert_int_equal(hs_dbc_get_raw(f, e2e.alive), (uint64_t)(k % 16));
+		assert_true(hs_can_e2e_check(&e2e, f, 8, &rx));
+	}
+	assert_false(hs_can_e2e_check(&e2e, f, 8, &rx)); /* the same frame again */
+	assert_int_equal(rx.repeated, 1);
+	f[0] ^= 0x40;
+	assert_false(hs_can_e2e_check(&e2e, f, 8, &rx));
+	assert_int_equal(rx.crc_errors, 1);
+	f[0] ^= 0x40;
+	hs_can_e2e_seal(&e2e, f, 8, &tx); /* one skipped: a gap of 2 */
+	hs_can_e2e_seal(&e2e, f, 8, &tx);
+	assert_true(hs_can_e2e_check(&e2e, f, 8, &rx));
+	assert_int_equal(rx.lost, 1);
+	hs_dbc_free(&d);
+}
+
+static void test_map_and_bus_load(void **state)
+{
+	(void)state;
+	hs_can_map m;
+	hs_err e;
+	if (hs_can_map_load(HS_SOURCE_DIR "/examples/can/motor-map.ini",
+			    HS_SOURCE_DIR "/examples/can/motor.dbc", &m, &e))
+		fail_msg("%s", e.msg);
+	assert_int_equal(m.n_axes, 1);
+	assert_int_equal(m.n_tx, 2);
+	assert_close(m.tx[0].period_s, 1e-3, 1e-15); /* from GenMsgCycleTime */
+	assert_close(m.tx[1].period_s, 10e-3, 1e-15);
+	assert_non_null(m.tx[0].e2e.crc);
+	assert_null(m.tx[1].e2e.crc);
+	/* worst-case bits of a classic 11-bit frame of 8 bytes: 47 + 64 + (34 + 64 - 1) / 4 */
+	assert_int_equal(hs_can_frame_bits(false, 8), 135);
+	assert_int_equal(hs_can_frame_bits(true, 8), 67 + 64 + (54 + 64 - 1) / 4);
+	double fps;
+	double pct = hs_can_bus_load_pct(&m, 1e-3, 500e3, &fps);
+	assert_close(fps, 1000 + 1000 + 100, 1e-9);
+	assert_close(pct, 100.0 * (135.0 * 2100) / 500e3, 1e-9);
+
+	/* a reply into the counts frame: the count wraps, E2E sealed */
+	hs_reply r = {.n_axes = 1, .status = 0x10};
+	r.axis[0].count = -5;
+	r.axis[0].omega_rad_s = 100.0f;
+	hs_can_tx_state tx = {0};
+	uint8_t f[8];
+	hs_can_tx_fill(&m, 0, &r, &tx, f);
+	const hs_dbc_signal *c0 = hs_dbc_signal_by_name(m.tx[0].msg, "Counts0");
+	assert_int_equal(hs_dbc_raw_to_int(c0, hs_dbc_get_raw(f, c0)), -5);
+	hs_can_rx_state rx = {0};
+	assert_true(hs_can_e2e_check(&m.tx[0].e2e, f, 8, &rx));
+	hs_can_tx_fill(&m, 1, &r, &tx, f);
+	const hs_dbc_signal *sp = hs_dbc_signal_by_name(m.tx[1].msg, "Speed0");
+	assert_close(hs_dbc_decode(f, sp), 955.0,
+		     1e-9); /* 100 rad/s = 954.93 rpm: 955 in steps of 0.25 */
+	assert_int_equal(tx.saturated, 0);
+	hs_can_map_free(&m);
+}
+
+static void map_refused(const char *text, const char *want)
+{
+	char path[] = "/tmp/hs-map-XXXXXX";
+	int fd = mkstemp(path);
+	FILE *f = fdopen(fd, "w");
+	fputs(text, f);
+	fclose(f);
+	hs_can_map m;
+	hs_err e;
+	hs_status st = hs_can_map_load(path, HS_SOURCE_DIR "/examples/can/motor.dbc", &m, &e);
+	remove(path);
+	if (st == HS_OK)
+		fail_msg("accepted: %s", text);
+	if (!strstr(e.msg, want))
+		fail_msg("message '%s' lacks '%s'", e.msg, want);
+}
+
+static void test_map_refusals(void **state)
+{
+	(void)state;
+	map_refused("[command]\nframe = Nope\n", ":2: [command] frame = Nope: no such frame");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Nope\n",
+		    ":3: [command] duty_0 = Nope: no signal Nope");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\nalive = CmdAlive\n",
+		    "E2E needs both alive = and crc =");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\n[frame MotorCounts]\n"
+		    "Counts0 = counts\n",
+		    "signal Counts1 is not mapped");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\n[frame MotorTelemetry]\n"
+		    "Speed0 = speed\nCurrent0 = zero\nVoltage0 = zero\nStatus = zero\n",
+		    ":5: [frame MotorTelemetry] Speed0 = speed: unknown quantity");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\n[frame MotorTelemetry]\n"
+		    "Speed0 = speed_rpm:3\nCurrent0 = zero\nVoltage0 = zero\nStatus = zero\n",
+		    "axis must be 0..0");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\nfoo = 1\n"
+		    "[frame MotorTelemetry]\nSpeed0 = zero\nCurrent0 = zero\nVoltage0 = zero\n"
+		    "Status = zero\n",
+		    ":4: [command] foo = 1: unknown key");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\n", "no [frame NAME]");
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+	    cmocka_unit_test(test_every_construct_of_the_subset),
+	    cmocka_unit_test(test_every_refusal_names_file_line_and_construct),
+	    cmocka_unit_test(test_crc8_check_value_and_e2e),
+	    cmocka_unit_test(test_map_and_bus_load),
+	    cmocka_unit_test(test_map_refusals),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
