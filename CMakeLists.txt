@@ -170,12 +170,16 @@ add_executable(hilsim_cli
   src/cli/cmd_sim.c
   src/cli/cmd_latency.c
   src/cli/cmd_run.c
+  src/cli/cmd_run_can.c
   src/cli/cmd_demo.c
   src/cli/cmd_replay.c
   src/cli/cmd_test.c
   src/cli/cmd_identify.c
   src/cli/cmd_excite.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
+# hilsim demo --link can: finds the example matrix in the source tree, or installed
+target_compile_definitions(hilsim_cli PRIVATE HS_SOURCE_EXAMPLES="${CMAKE_SOURCE_DIR}/examples")
+install(FILES examples/can/motor.dbc examples/can/motor-map.ini DESTINATION share/hilsim/can)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 
 add_executable(bench_link bench/bench_link.c)

@@ -30,6 +30,7 @@
 #include <sys/mman.h>
 #include <time.h>
 
+#include "hilsim/canlink.h"
 #include "hilsim/ctl.h"
 #include "hilsim/ecu.h"
 #include "hilsim/profile.h"
@@ -43,8 +44,15 @@ static void usage(FILE *f)
 	    "usage: hilsim-ecu [OPTIONS]\n\n"
 	    "The reference ECU: a PID speed controller that drives hilsim over the wire.\n\n"
 	    "options:\n"
-	    "  -l, --link SPEC        udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
+	    "  -l, --link SPEC        udp:ADDR:PORT, serial:/dev/TTY[:BAUD] or can:IFACE\n"
 	    "                         (default udp:127.0.0.1:47800)\n"
+	    "      --dbc FILE         can: the CAN matrix (DBC)\n"
+	    "      --map FILE         can: which signals carry the duties and the counts\n"
+	    "                         (docs/can.md); give --cpr, --counter-bits, --axes\n"
+	    "                         and --bipolar as the motor has them (no INFO on CAN)\n"
+	    "      --e2e-limit N      can: after N frames that fail E2E (CRC or a stuck\n"
+	    "                         counter) go to the safe state: duty 0, latched\n"
+	    "                         (default 10)\n"
 	    "  -i, --period US        control period in us (default 1000)\n"
 	    "  -s, --setpoint LIST    setpoint profile in rpm: T=RPM steps to RPM at T s,\n"
 	    "                         T~RPM ramps to RPM, reaching it at T s; comma-separated\n"
@@ -87,7 +95,8 @@ static void usage(FILE *f)
 }
 
 typedef struct ecu_opts {
-	const char *link, *setpoint, *setpoint_file, *log, *reply_log;
+	const char *link, *setpoint, *setpoint_file, *log, *reply_log, *dbc, *map;
+	unsigned e2e_limit;
 	double period_s, duration_s;
 	hs_ctl_cfg ctl; /* the controller flags (hs_ctl_set_flag), period_s set after parsing */
 	bool cpr_given, bits_given, axes_given, bipolar_given, no_hello;
@@ -135,6 +144,9 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		O_NOHELLO,
 		O_ILIM,
 		O_FLOAT,
+		O_DBC,
+		O_MAP,
+		O_E2E,
 		O_HELP
 	};
 	static const struct option longs[] = {{"link", required_argument, 0, 'l'},
@@ -158,6 +170,9 @@ static int parse(int argc, char **argv, ecu_opts *o)
 					      {"axes", required_argument, 0, O_AXES},
 					      {"no-hello", no_argument, 0, O_NOHELLO},
 					      {"current-limit", required_argument, 0, O_ILIM},
+					      {"dbc", required_argument, 0, O_DBC},
+					      {"map", required_argument, 0, O_MAP},
+					      {"e2e-limit", required_argument, 0, O_E2E},
 					      {"priority", required_argument, 0, 'p'},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
@@ -169,6 +184,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			.period_s = d.period_s,
 			.duration_s = -1,
 			.ctl = d,
+			.e2e_limit = 10,
 			.timeout_ms = 1000};
 	hs_err err;
 	double v;
@@ -226,6 +242,13 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			o->timeout_ms = (int)v;
 			break;
 		case O_LOG: o->log = optarg; break;
+		case O_DBC: o->dbc = optarg; break;
+		case O_MAP: o->map = optarg; break;
+		case O_E2E:
+			if (!num("--e2e-limit", optarg, 1, 1e9, &v) || v != floor(v))
+				return -1;
+			o->e2e_limit = (unsigned)v;
+			break;
 		case O_RLOG: o->reply_log = optarg; break;
 		case 'p':
 			if (!num("--priority", optarg, 1, 99, &v))
@@ -239,6 +262,19 @@ static int parse(int argc, char **argv, ecu_opts *o)
 	}
 	if (optind < argc) {
 		fprintf(stderr, "hilsim-ecu: unexpected argument '%s'\n", argv[optind]);
+		return -1;
+	}
+	bool can = strncmp(o->link, "can:", 4) == 0;
+	if (can && (!o->dbc || !o->map)) {
+		fprintf(stderr, "hilsim-ecu: --link %s needs --dbc FILE and --map FILE\n", o->link);
+		return -1;
+	}
+	if (!can && (o->dbc || o->map)) {
+		fprintf(stderr, "hilsim-ecu: --dbc and --map are for --link can:IFACE\n");
+		return -1;
+	}
+	if (can && o->lockstep) {
+		fprintf(stderr, "hilsim-ecu: --lockstep: not on CAN (hilsim paces a CAN bench)\n");
 		return -1;
 	}
 	return 0;
@@ -394,6 +430,163 @@ static void hex_line(FILE *f, const uint8_t *p, size_t n)
 	fputc('\n', f);
 }
 
+/* The reference ECU on CAN, through the map's signals: every period, the
+ * newest counts frame hilsim sent feeds the law, timed by its alive
+ * counter (the frame comes every GenMsgCycleTime of plant time: counter
+ * steps times that period, as firmware reading a periodic sensor frame
+ * does), or, with no counter, by the kernel's receive stamp; and the command frame goes out, E2E
+ * sealed. Frames that fail E2E are counted; after --e2e-limit of them the ECU goes to its safe
+ * state (duty 0, latched), as firmware with E2E supervision does. */
+static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
+{
+	hs_can_map map;
+	hs_err err;
+	if (hs_can_map_load(o->map, o->dbc, &map, &err)) {
+		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		return 2;
+	}
+	if (map.n_axes < o->ctl.axes) {
+		fprintf(stderr, "hilsim-ecu: %s: duties for %u axes, --axes %u\n", o->map,
+			map.n_axes, o->ctl.axes);
+		hs_can_map_free(&map);
+		return 2;
+	}
+	hs_can_bus *bus;
+	if (hs_can_bus_open(o->link + 4, map.fd, &bus, &err)) {
+		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		hs_can_map_free(&map);
+		return 2;
+	}
+	int counts_frame = -1; /* the frame with axis 0's counts: a "reply" */
+	for (int k = 0; k < map.n_tx && counts_frame < 0; k++)
+		for (int f = 0; f < map.tx[k].n_fields; f++)
+			if (map.tx[k].field[f].q == HS_CQ_COUNTS && map.tx[k].field[f].axis == 0)
+				counts_frame = k;
+	if (counts_frame < 0) {
+		fprintf(stderr, "hilsim-ecu: %s: no frame carries axis 0's counts\n", o->map);
+		hs_can_bus_close(bus);
+		hs_can_map_free(&map);
+		return 2;
+	}
+	hs_can_rx_state rx[HS_CAN_MAX_TX] = {0};
+	hs_can_tx_state tx = {0};
+	hs_reply r = {.n_axes = (uint8_t)o->ctl.axes};
+	double duty[HS_PROTO_MAX_AXES] = {0};
+	const uint64_t n_cycles = (uint64_t)llround(o->duration_s / o->period_s);
+	uint64_t replies = 0, missed = 0, e2e_errors = 0, sent = 0;
+	bool safe = false;
+	uint64_t sample_ns = 0; /* the counts frame's time: its alive counter x its period */
+	int64_t last_rx_ns = 0;
+	struct timespec next;
+	clock_gettime(CLOCK_MONOTONIC, &next);
+	for (uint64_t k = 0; k <= n_cycles && !stop; k++) {
+		double t = (double)k * o->period_s;
+		next.tv_nsec += (long)llround(o->period_s * 1e9);
+		while (next.tv_nsec >= 1000000000) {
+			next.tv_nsec -= 1000000000;
+			next.tv_sec++;
+		}
+		bool fresh = false;
+		struct pollfd pfd = {.fd = hs_can_bus_fd(bus), .events = POLLIN};
+		int64_t deadline = (int64_t)next.tv_sec * 1000000000 + next.tv_nsec, left;
+		/* read what waits even when the deadline has passed (a late cycle
+		 * still takes the newest frames), then wait for more until it */
+		for (bool first = true; !stop; first = false) {
+			left = deadline - mono_ns();
+			if (!first && left <= 0)
+				break;
+			if (left > 0) {
+				struct timespec w = {left / 1000000000, left % 1000000000};
+				if (ppoll(&pfd, 1, &w, NULL) <= 0)
+					continue;
+			}
+			hs_can_frame f;
+			while (hs_can_bus_recv(bus, &f) == 1) {
+				uint64_t before = 0, after = 0;
+				hs_can_rx_state was = rx[counts_frame];
+				for (int i = 0; i < map.n_tx; i++)
+					before += rx[i].crc_errors + rx[i].repeated;
+				int which = hs_can_ecu_take(&map, &f, rx, &r);
+				for (int i = 0; i < map.n_tx; i++)
+					after += rx[i].crc_errors + rx[i].repeated;
+				e2e_errors += after - before;
+				if (which != counts_frame)
+					continue;
+				fresh = true;
+				const hs_dbc_signal *al = map.tx[counts_frame].e2e.alive;
+				int64_t rx_ns = f.t_ns ? f.t_ns : mono_ns();
+				if (al && was.have_alive) {
+					/* the frame is sampled every period of plant time: its
+					 * counter gives the periods between two, exactly, up to
+					 * its wrap (16 for 4 bits); the receive times say which
+					 * wrap, so a long gap does not alias */
+					double per_ns = map.tx[counts_frame].period_s * 1e9;
+					uint64_t mod = al->length >= 63 ? 0 : 1ull << al->length;
+					uint64_t d =
+					    (rx[counts_frame].last_alive - was.last_alive) &
+					    (mod ? mod - 1 : UINT64_MAX);
+					if (mod && last_rx_ns) {
+						double est = (double)(rx_ns - last_rx_ns) / per_ns;
+						double wraps =
+						    nearbyint((est - (double)d) / (double)mod);
+						if (wraps > 0)
+							d += (uint64_t)wraps * mod;
+					}
+					sample_ns += d * (uint64_t)llround(per_ns);
+				} else if (!al) {
+					sample_ns = (uint64_t)rx_ns;
+				}
+				last_rx_ns = rx_ns;
+				r.sim_time_ns = sample_ns;
+			}
+		}
+		if (fresh) {
+			replies++;
+			law_take(ctl, &r);
+		} else {
+			missed++;
+		}
+		if (!safe && e2e_errors >= o->e2e_limit) {
+			safe = true;
+			if (!o->quiet)
+				fprintf(stderr,
+					"hilsim-ecu: t = %.3f s: %" PRIu64
+					" frames failed E2E: safe state, duty 0\n",
+					t, e2e_errors);
+		}
+		double sp_rpm = law_setpoint_rpm(ctl, sp, t);
+		law_compute(ctl, sp_rpm * HS_TWO_PI / 60.0, k == n_cycles, duty);
+		if (safe)
+			for (unsigned a = 0; a < HS_PROTO_MAX_AXES; a++)
+				duty[a] = 0.0;
+		hs_can_frame cmd;
+		hs_can_ecu_command(&map, duty, &tx, &cmd);
+		sent += hs_can_bus_send(bus, &cmd);
+		if (log) {
+			double sim_t, speed, still;
+			int64_t count;
+			law_axis0(ctl, &sim_t, &speed, &count, &still, 0);
+			fprintf(log, "%.6f,%.6f,%.3f,%.3f,%.6f,%" PRId64 ",%u\n", t, sim_t, sp_rpm,
+				speed * 60.0 / HS_TWO_PI, duty[0], count, r.status);
+		}
+	}
+	hs_can_bus_counts bc;
+	hs_can_bus_counts_get(bus, &bc);
+	uint64_t lost = 0;
+	for (int i = 0; i < map.n_tx; i++)
+		lost += rx[i].lost;
+	if (!o->quiet)
+		fprintf(stderr,
+			"hilsim-ecu: can: %" PRIu64 " commands sent (%" PRIu64 " dropped), %" PRIu64
+			" counts frames, %" PRIu64 " cycles without one; E2E: %" PRIu64
+			" failed, %" PRIu64 " lost; %" PRIu64 " error frames%s\n",
+			sent, bc.tx_dropped, replies, missed, e2e_errors, lost, bc.error_frames,
+			safe ? "; ended in the safe state" : "");
+	hs_can_bus_close(bus);
+	hs_can_map_free(&map);
+	return replies ? 0 : 1;
+}
+
 int main(int argc, char **argv)
 {
 	ecu_opts o;
@@ -412,6 +605,32 @@ int main(int argc, char **argv)
 	if (o.duration_s < 0)
 		o.duration_s = hs_profile_end_s(&sp) + 0.8;
 
+	if (!strncmp(o.link, "can:", 4)) {
+		law cl;
+		o.ctl.period_s = o.period_s;
+		FILE *clog = o.log ? fopen(o.log, "w") : NULL;
+		if (o.log && !clog) {
+			fprintf(stderr, "hilsim-ecu: cannot open %s for writing\n", o.log);
+			hs_profile_free(&sp);
+			return 2;
+		}
+		if (clog)
+			fprintf(clog, "t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n");
+		struct sigaction csa = {.sa_handler = on_signal};
+		sigemptyset(&csa.sa_mask);
+		sigaction(SIGINT, &csa, NULL);
+		sigaction(SIGTERM, &csa, NULL);
+		int crc = 2;
+		if (law_init(&cl, &o.ctl, &sp, o.single, &err))
+			fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+		else
+			crc = run_can(&o, &cl, &sp, clog);
+		law_free(&cl);
+		if (clog)
+			fclose(clog);
+		hs_profile_free(&sp);
+		return crc;
+	}
 	hs_ecu *ecu;
 	if (hs_ecu_open(o.link, &ecu, &err)) {
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);

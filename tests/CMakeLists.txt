@@ -113,3 +113,15 @@ endif()
 add_test(NAME campaign COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/campaign/test_campaign.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:ecu_misbehave> ${CMAKE_SOURCE_DIR})
 set_tests_properties(campaign PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)
+
+# CAN on a real kernel CAN stack: User-Mode Linux, booted once, runs
+# tests/can/test_can.sh on vcan0 (closed loops, frame timing, an
+# independent peer). Fails with UML's message when UML cannot start. In the
+# normal build only: the ASan build's programs are the same code, and the
+# codec and DBC tests (test_dbc, fuzz_dbc, python/tests/test_dbc.py) run
+# under the sanitizers on the host.
+if(NOT HS_SANITIZE)
+  add_test(NAME can_uml COMMAND sh ${CMAKE_SOURCE_DIR}/scripts/uml-can.sh
+           sh ${CMAKE_CURRENT_SOURCE_DIR}/can/test_can.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(can_uml PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+endif()

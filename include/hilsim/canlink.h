@@ -5,9 +5,12 @@
  * How the cycle meets CAN: commands are taken as they arrive (each cycle
  * reads what waits, at most its frame budget, and applies the newest
  * valid command); the frames hilsim sends go out at their own periods, in
- * plant time: frame k is sent in the cycles whose step index is a multiple
- * of round(period_k / dt). In lockstep, each command gives one step and the
- * frames due at it.
+ * plant time: frame k is sent in each cycle that reached a new multiple of
+ * round(period_k / dt) steps (late steps made in one cycle skip no frame;
+ * the first reply sends every frame; the periods a late cycle passed
+ * advance the frame's alive counter as well, so the receiver counts them
+ * as lost and counter steps x period is plant time). In lockstep, each command gives one
+ * step and the frames due at it.
  *
  * Received frames that are not the command frame (unknown id), have
  * another length than the DBC's, are remote requests or fail E2E are

@@ -16,6 +16,8 @@ struct hs_can_link {
 	uint64_t period_steps[HS_CAN_MAX_TX];
 	hs_can_tx_state tx[HS_CAN_MAX_TX];
 	hs_can_rx_state rx; /* the command's E2E */
+	uint64_t last_step; /* of the previous send */
+	bool sent_any;
 	uint32_t seq;
 	/* counters: written by the cycle, read by any thread */
 	_Atomic uint64_t commands, unknown_id, bad_dlc, rtr, fd_mismatch, e2e_crc, e2e_repeated,
@@ -137,8 +139,16 @@ static bool can_send(void *ctx, const hs_reply *r)
 	uint64_t step = (uint64_t)llround((double)r->sim_time_ns * 1e-9 / l->dt_s);
 	bool all = true;
 	for (int k = 0; k < m->n_tx; k++) {
-		if (step % l->period_steps[k] != 0)
+		/* due when a multiple of its period was reached since the last
+		 * send: late steps made in one cycle skip none */
+		uint64_t p = l->period_steps[k];
+		if (l->sent_any && step / p == l->last_step / p)
 			continue;
+		/* periods that passed unsent (late steps made in one cycle) advance
+		 * the alive counter too: the receiver sees them as lost frames, and
+		 * counter x period stays the plant time between two it got */
+		if (l->sent_any)
+			l->tx[k].alive += step / p - l->last_step / p - 1;
 		hs_can_frame f = {.id = m->tx[k].msg->id,
 				  .extended = m->tx[k].msg->extended,
 				  .fd = m->tx[k].msg->dlc > 8,
@@ -149,6 +159,8 @@ static bool can_send(void *ctx, const hs_reply *r)
 		else
 			all = false;
 	}
+	l->last_step = step;
+	l->sent_any = true;
 	uint64_t sat = 0;
 	for (int k = 0; k < m->n_tx; k++)
 		sat += l->tx[k].saturated;

@@ -8,6 +8,7 @@
 #include <limits.h>
 #include <math.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -23,6 +24,7 @@
 #include "cli_loop.h"
 #include "hilsim/metrics.h"
 #include "hilsim/profile.h"
+#include "hilsim/socketcan.h"
 #include "hilsim/units.h"
 
 #define DEFAULT_SETPOINT "0=0,0.1=3000,0.9=6000,1.7=1500"
@@ -43,6 +45,10 @@ static void usage(FILE *f)
 		"\")\n"
 		"      --ecu host|pil     host: hilsim-ecu (default); pil: the reference ECU as\n"
 		"                         STM32F405 firmware in QEMU (hilsim pil)\n"
+		"      --link can:IFACE   the same loop over SocketCAN (an interface that is up,\n"
+		"                         as vcan0; docs/can.md), through --dbc and --map\n"
+		"      --dbc F, --map F   can: the matrix and its map (default: the shipped\n"
+		"                         examples/can/motor.dbc and motor-map.ini)\n"
 		"      --no-plot          skip the gnuplot PNG\n"
 		"      --help             this text\n\n"
 		"Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
@@ -51,6 +57,37 @@ static void usage(FILE *f)
 }
 
 /* True once something holds 127.0.0.1:port (our server has bound). */
+/* The shipped example matrix: installed (PREFIX/share/hilsim/can) or in
+ * the source tree the build came from. */
+static bool can_examples(const char *exe_dir, char *dbc, char *map, size_t cap)
+{
+	const char *dirs[] = {"%s/../share/hilsim/can", HS_SOURCE_EXAMPLES "/can"};
+	for (size_t k = 0; k < 2; k++) {
+		char d[PATH_MAX];
+		snprintf(d, sizeof d, dirs[k], exe_dir);
+		snprintf(dbc, cap, "%s/motor.dbc", d);
+		snprintf(map, cap, "%s/motor-map.ini", d);
+		if (access(dbc, R_OK) == 0 && access(map, R_OK) == 0)
+			return true;
+	}
+	return false;
+}
+
+/* Waits until a frame shows on the CAN interface (b: opened on it), then
+ * closes b. */
+static bool can_wait_frame(hs_can_bus *b, int timeout_ms)
+{
+	struct pollfd p = {.fd = hs_can_bus_fd(b), .events = POLLIN};
+	hs_can_frame f;
+	bool got = false;
+	for (int waited = 0; !got && waited < timeout_ms; waited += 10) {
+		poll(&p, 1, 10);
+		got = hs_can_bus_recv(b, &f) == 1;
+	}
+	hs_can_bus_close(b);
+	return got;
+}
+
 static bool port_taken(unsigned port)
 {
 	int fd = socket(AF_INET, SOCK_DGRAM, 0);
@@ -124,13 +161,20 @@ static int step_table(const char *dir, const char *setpoint, double offset_s, do
 
 int hs_cmd_demo(int argc, char **argv)
 {
-	enum { O_NOPLOT = 300, O_ECU, O_HELP };
-	static const struct option longs[] = {
-	    {"out", required_argument, 0, 'o'},    {"motor", required_argument, 0, 'm'},
-	    {"period", required_argument, 0, 'i'}, {"setpoint", required_argument, 0, 's'},
-	    {"no-plot", no_argument, 0, O_NOPLOT}, {"ecu", required_argument, 0, O_ECU},
-	    {"help", no_argument, 0, O_HELP},      {0, 0, 0, 0}};
+	enum { O_NOPLOT = 300, O_ECU, O_LINK, O_DBC, O_MAP, O_HELP };
+	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
+					      {"motor", required_argument, 0, 'm'},
+					      {"period", required_argument, 0, 'i'},
+					      {"setpoint", required_argument, 0, 's'},
+					      {"no-plot", no_argument, 0, O_NOPLOT},
+					      {"ecu", required_argument, 0, O_ECU},
+					      {"link", required_argument, 0, O_LINK},
+					      {"dbc", required_argument, 0, O_DBC},
+					      {"map", required_argument, 0, O_MAP},
+					      {"help", no_argument, 0, O_HELP},
+					      {0, 0, 0, 0}};
 	const char *out = "demo-out", *motor = "re30-48v", *setpoint = DEFAULT_SETPOINT;
+	const char *can_link = NULL, *dbc = NULL, *map = NULL;
 	uint64_t period_us = 1000;
 	bool no_plot = false, pil = false;
 	int c;
@@ -145,6 +189,19 @@ int hs_cmd_demo(int argc, char **argv)
 			break;
 		case 's': setpoint = optarg; break;
 		case O_NOPLOT: no_plot = true; break;
+		case O_LINK:
+			if (strncmp(optarg, "can:", 4)) {
+				fprintf(
+				    stderr,
+				    "hilsim demo: --link '%s': can:IFACE (the demo's own link is "
+				    "UDP)\n",
+				    optarg);
+				return HS_EXIT_USAGE;
+			}
+			can_link = optarg;
+			break;
+		case O_DBC: dbc = optarg; break;
+		case O_MAP: map = optarg; break;
 		case O_ECU:
 			if (strcmp(optarg, "host") && strcmp(optarg, "pil")) {
 				fprintf(stderr, "hilsim demo: --ecu '%s': must be host or pil\n",
@@ -156,6 +213,14 @@ int hs_cmd_demo(int argc, char **argv)
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("demo");
 		}
+	}
+	if ((dbc || map) && !can_link) {
+		fprintf(stderr, "hilsim demo: --dbc and --map are for --link can:IFACE\n");
+		return HS_EXIT_USAGE;
+	}
+	if (pil && can_link) {
+		fprintf(stderr, "hilsim demo: --ecu pil runs on the firmware's UART, not CAN\n");
+		return HS_EXIT_USAGE;
 	}
 	if (pil) { /* the same demo with the firmware in QEMU as the ECU */
 		if (period_us != 1000) {
@@ -191,9 +256,21 @@ int hs_cmd_demo(int argc, char **argv)
 		fprintf(stderr, "hilsim demo: --out %s: %s\n", out, strerror(errno));
 		return HS_EXIT_FAIL;
 	}
+	char dbc_def[PATH_MAX + 64], map_def[PATH_MAX + 64];
+	if (can_link && !(dbc && map) && !can_examples(dir, dbc_def, map_def, sizeof dbc_def)) {
+		fprintf(stderr, "hilsim demo: the example CAN matrix (can/motor.dbc) is not "
+				"installed: give --dbc and --map\n");
+		return HS_EXIT_USAGE;
+	}
+	if (can_link) {
+		dbc = dbc ? dbc : dbc_def;
+		map = map ? map : map_def;
+	}
 	unsigned port = hs_cli_free_udp_port();
 	char link[64], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
-	snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
+	snprintf(link, sizeof link, "%s", can_link ? can_link : "");
+	if (!can_link)
+		snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
 	snprintf(per, sizeof per, "%llu", (unsigned long long)period_us);
 	snprintf(trace, sizeof trace, "%s/trace.csv", out);
 	snprintf(json, sizeof json, "%s/run.json", out);
@@ -203,43 +280,64 @@ int hs_cmd_demo(int argc, char **argv)
 	printf("hilsim demo: %s at %s us over %s, setpoint %s rpm%s\n", motor, per, link, setpoint,
 	       root ? ", SCHED_FIFO" : " (not root: SCHED_OTHER, expect jitter)");
 	fflush(stdout);
-	char *run_argv[] = {self,
-			    "run",
-			    "--motor",
-			    (char *)motor,
-			    "--link",
-			    link,
-			    "--period",
-			    per,
-			    "--trace",
-			    trace,
-			    "--summary-json",
-			    json,
-			    "--exit-after-idle",
-			    "0.03",
-			    "--watchdog",
-			    "50",
-			    root ? "--priority" : NULL,
-			    "80",
-			    "--mlockall",
-			    NULL};
+	char *run_argv[32];
+	int na = 0;
+	char *run_base[] = {self,         "run", "--motor",           (char *)motor,
+			    "--link",     link,  "--period",          per,
+			    "--trace",    trace, "--exit-after-idle", "0.03",
+			    "--watchdog", "50",  "--mlockall"};
+	for (size_t k = 0; k < sizeof run_base / sizeof run_base[0]; k++)
+		run_argv[na++] = run_base[k];
+	if (can_link) {
+		run_argv[na++] = "--dbc";
+		run_argv[na++] = (char *)dbc;
+		run_argv[na++] = "--map";
+		run_argv[na++] = (char *)map;
+	} else {
+		run_argv[na++] = "--summary-json";
+		run_argv[na++] = json;
+	}
+	if (root) {
+		run_argv[na++] = "--priority";
+		run_argv[na++] = "80";
+	}
+	run_argv[na] = NULL;
+	hs_can_bus *probe = NULL; /* opened first: a missing interface is said once, here */
+	if (can_link && hs_can_bus_open(can_link + 4, false, &probe, &err)) {
+		fprintf(stderr, "hilsim demo: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
 	pid_t run_pid = hs_cli_spawn(run_argv);
-	for (int k = 0; k < 250 && !port_taken(port); k++) {
+	if (can_link) {
+		/* up once its first frame is on the bus (it sends every cycle) */
+		if (!can_wait_frame(probe, 5000)) {
+			fprintf(stderr, "hilsim demo: no frame from hilsim run on %s within 5 s\n",
+				can_link);
+			hs_cli_wait(run_pid, 10);
+			return HS_EXIT_FAIL;
+		}
+	}
+	for (int k = 0; !can_link && k < 250 && !port_taken(port); k++) {
 		struct timespec nap = {0, 10 * 1000 * 1000};
 		nanosleep(&nap, NULL);
 	}
-	char *ecu_argv[] = {ecu,
-			    "--link",
-			    link,
-			    "--period",
-			    per,
-			    "--setpoint",
-			    (char *)setpoint,
-			    "--log",
-			    elog,
-			    root ? "--priority" : NULL,
-			    "70",
-			    NULL};
+	char *ecu_argv[24];
+	int ne = 0;
+	char *ecu_base[] = {ecu,          "--link",         link,    "--period", per,
+			    "--setpoint", (char *)setpoint, "--log", elog};
+	for (size_t k = 0; k < sizeof ecu_base / sizeof ecu_base[0]; k++)
+		ecu_argv[ne++] = ecu_base[k];
+	if (can_link) {
+		ecu_argv[ne++] = "--dbc";
+		ecu_argv[ne++] = (char *)dbc;
+		ecu_argv[ne++] = "--map";
+		ecu_argv[ne++] = (char *)map;
+	}
+	if (root) {
+		ecu_argv[ne++] = "--priority";
+		ecu_argv[ne++] = "70";
+	}
+	ecu_argv[ne] = NULL;
 	pid_t ecu_pid = hs_cli_spawn(ecu_argv);
 	int ecu_rc = hs_cli_wait(ecu_pid, 120);
 	int run_rc = hs_cli_wait(run_pid, 10);
@@ -252,19 +350,28 @@ int hs_cmd_demo(int argc, char **argv)
 	char ecu_csv[PATH_MAX + 16];
 	snprintf(ecu_csv, sizeof ecu_csv, "%s/ecu.csv", out);
 	double ecu_end = 0.0, offset = hs_cli_ecu_offset(ecu_csv, &ecu_end);
+	if (can_link && !hs_cli_seq_offset(trace, (double)period_us * 1e-6, &offset, &ecu_end)) {
+		fprintf(stderr, "hilsim demo: the trace %s holds no command\n", trace);
+		return HS_EXIT_FAIL;
+	}
 	printf("\nhilsim demo: step response (trace %s, ECU log %s;\n"
 	       "  plant time = ECU time %+.3f s)\n",
 	       trace, elog, offset);
 	int missed = step_table(out, setpoint, offset, ecu_end);
-	printf("\nhilsim demo: timing and link\n"
-	       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
-	       "  wake latency: p99 %.0f us, max %.1f us\n"
-	       "  command timeouts: %.0f; rejected packets: %.0f; commands %.0f, replies %.0f\n",
-	       hs_cli_json_file_num(json, "overruns"), hs_cli_json_file_num(json, "missed"),
-	       hs_cli_json_file_num(json, "cycles"), hs_cli_json_file_num(json, "p99_us"),
-	       hs_cli_json_file_num(json, "max_us"), hs_cli_json_file_num(json, "timeouts"),
-	       hs_cli_json_file_num(json, "rejected"), hs_cli_json_file_num(json, "commands"),
-	       hs_cli_json_file_num(json, "replies"));
+	if (can_link)
+		printf("\nhilsim demo: timing and the CAN counters: hilsim run's summary above\n");
+	else
+		printf("\nhilsim demo: timing and link\n"
+		       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
+		       "  wake latency: p99 %.0f us, max %.1f us\n"
+		       "  command timeouts: %.0f; rejected packets: %.0f; commands %.0f, replies "
+		       "%.0f\n",
+		       hs_cli_json_file_num(json, "overruns"), hs_cli_json_file_num(json, "missed"),
+		       hs_cli_json_file_num(json, "cycles"), hs_cli_json_file_num(json, "p99_us"),
+		       hs_cli_json_file_num(json, "max_us"), hs_cli_json_file_num(json, "timeouts"),
+		       hs_cli_json_file_num(json, "rejected"),
+		       hs_cli_json_file_num(json, "commands"),
+		       hs_cli_json_file_num(json, "replies"));
 	if (!no_plot) {
 		if (plot(out, offset) == 0)
 			printf("\nhilsim demo: plot %s/demo.png\n", out);

@@ -14,6 +14,7 @@
 #include "../rt/hs_rt_setup.h"
 #include "cli.h"
 #include "cli_rt.h"
+#include "cmd_run.h"
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
 #include "hilsim/record.h"
@@ -30,9 +31,13 @@ static void usage(FILE *f)
 	    "      --axes N             axes, each this motor (default 1, up to 16)\n"
 	    "      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
 	    "  -i, --period US          control period = plant step, in us (default 1000)\n"
-	    "  -l, --link SPEC          udp:PORT, udp:ADDR:PORT or serial:/dev/TTY[:BAUD]\n"
+	    "  -l, --link SPEC          udp:PORT, udp:ADDR:PORT, serial:/dev/TTY[:BAUD] or\n"
+	    "                           can:IFACE (SocketCAN, with --dbc and --map)\n"
 	    "                           (default udp:127.0.0.1:47800; udp:PORT binds\n"
 	    "                           127.0.0.1 only: another address must be explicit)\n"
+	    "      --dbc FILE           can: the CAN matrix (DBC: docs/can.md)\n"
+	    "      --map FILE           can: which signal is each duty, which frames hilsim\n"
+	    "                           sends, which quantity fills each signal\n"
 	    "      --allow LIST         accept UDP commands only from these IPv4 addresses,\n"
 	    "                           or 'any'; required for a non-loopback --link\n"
 	    "      --mode MODE          free-run (HIL, paced by the engine) or lockstep\n"
@@ -76,18 +81,6 @@ static void usage(FILE *f)
 	    "stop fired, 2 usage or configuration error\n");
 }
 
-typedef struct run_opts {
-	const char *motor, *link, *allow, *trace, *summary_json, *record, *status_json, *arrivals;
-	bool force;
-	hs_hil_cfg hil;
-	hs_engine_cfg rt;
-	bool lockstep, quiet;
-	double duration_s, idle_s;
-	uint64_t trace_every;
-	uint64_t time_scale; /* wall period = plant step * time_scale */
-	double start_phase;  /* >= 0: start at the ECU's first command, this far after it */
-} run_opts;
-
 static int parse(int argc, char **argv, run_opts *o)
 {
 	enum {
@@ -112,6 +105,8 @@ static int parse(int argc, char **argv, run_opts *o)
 		O_SCALE,
 		O_START,
 		O_ARRIVALS,
+		O_DBC,
+		O_MAP,
 		O_HELP
 	};
 	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
@@ -139,6 +134,8 @@ static int parse(int argc, char **argv, run_opts *o)
 					      {"time-scale", required_argument, 0, O_SCALE},
 					      {"start-on-command", required_argument, 0, O_START},
 					      {"arrivals", required_argument, 0, O_ARRIVALS},
+					      {"dbc", required_argument, 0, O_DBC},
+					      {"map", required_argument, 0, O_MAP},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
 					      HS_RT_LONG_OPTIONS,
@@ -248,6 +245,8 @@ static int parse(int argc, char **argv, run_opts *o)
 			break;
 		case O_FORCE: o->force = true; break;
 		case O_ARRIVALS: o->arrivals = optarg; break;
+		case O_DBC: o->dbc = optarg; break;
+		case O_MAP: o->map = optarg; break;
 		case O_START:
 			if (!hs_opt_double("run", "--start-on-command", optarg, 0, 0.95,
 					   &o->start_phase))
@@ -532,6 +531,12 @@ int hs_cmd_run(int argc, char **argv)
 	char note[256];
 	if (hs_motor_energy_note(&o.hil.motor, note, sizeof note))
 		fprintf(stderr, "hilsim run: warning: %s\n", note);
+	if (!strncmp(o.link, "can:", 4))
+		return hs_run_can(&o);
+	if (o.dbc || o.map) {
+		fprintf(stderr, "hilsim run: --dbc and --map are for --link can:IFACE\n");
+		return HS_EXIT_USAGE;
+	}
 	hs_link_spec spec;
 	hs_link_cfg lcfg = {.n_axes = o.hil.n_axes};
 	hs_transport *t = NULL;

@@ -1,0 +1,94 @@
+#!/bin/sh
+# CAN on a real kernel CAN stack: runs inside User-Mode Linux
+# (scripts/uml-can.sh boots it once for all of these), on vcan0.
+#   1. closed loop, lockstep: hilsim run + hilsim-ecu over CAN at a 1 ms
+#      command period; the step response within the demo's bounds
+#   2. closed loop, free-run: the same, paced by the engine; figures and
+#      candump's frame timing reported, asserted loosely (UML is no
+#      real-time kernel: its round trips take about a millisecond)
+#   3. an independent peer (Python's AF_CAN, python3-canmatrix, its own
+#      CRC-8) checks hilsim's frames byte for byte and sends malformed
+#      frames that must be counted
+#   4. hilsim demo --link can:vcan0
+# usage (host): scripts/uml-can.sh sh tests/can/test_can.sh BUILD
+set -u
+build=$1
+src=$(cd "$(dirname "$0")/../.." && pwd)
+. "$src/tests/cli/lib.sh"
+hs=$build/hilsim
+ecu=$build/hilsim-ecu
+py=/usr/bin/python3
+D="--dbc $src/examples/can/motor.dbc --map $src/examples/can/motor-map.ini"
+metrics="$py $src/tests/can/step_metrics.py"
+field() { $py -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
+
+# 1. lockstep: plant time moves with the commands
+$hs run --mode lockstep -q --link can:vcan0 $D --exit-after-idle 0.5 --trace "$tmp/ls.csv" \
+	2>"$tmp/ls.err" &
+srv=$!
+sleep 1
+$ecu -q --link can:vcan0 $D --setpoint 0=0,0.2=3000 --duration 0.8 2>"$tmp/ls-ecu.err"
+check "hilsim-ecu over CAN (lockstep) exits 0 $(cat "$tmp/ls-ecu.err")" test $? = 0
+wait $srv
+check "hilsim run --link can:vcan0 --mode lockstep exits 0 $(tail -3 "$tmp/ls.err")" test $? = 0
+m=$($metrics "$tmp/ls.csv" 0.2 0.75 3000)
+echo "can lockstep step 0 -> 3000 rpm: $m"
+# the demo's bounds: rise 20 ms, settle 50 ms, overshoot 5 %, end within 1 %
+check "lockstep: rise $(field "$m" rise_ms) ms <= 20" $py -c "import sys; sys.exit(not $(field "$m" rise_ms) <= 20)"
+check "lockstep: settling $(field "$m" settle_ms) ms <= 50" $py -c "import sys; sys.exit(not $(field "$m" settle_ms) <= 50)"
+check "lockstep: overshoot $(field "$m" overshoot_pct) % <= 5" $py -c "import sys; sys.exit(not $(field "$m" overshoot_pct) <= 5)"
+check "lockstep: final error $(field "$m" final_err_pct) % <= 1" $py -c "import sys; sys.exit(not $(field "$m" final_err_pct) <= 1)"
+
+# 2. free-run: hilsim paces; candump timestamps its frames
+$hs run -q --link can:vcan0 $D -T 1.6 --watchdog 0 --trace "$tmp/fr.csv" 2>"$tmp/fr.err" &
+srv=$!
+timeout 10 candump -n 1 vcan0 >/dev/null # hilsim is up once its first frame is on the bus
+candump -L vcan0,110:7FF >"$tmp/candump.log" 2>/dev/null &
+dump=$!
+$ecu -q --link can:vcan0 $D --setpoint 0=0,0.2=3000 --duration 0.8 2>"$tmp/fr-ecu.err"
+check "hilsim-ecu over CAN (free-run) exits 0 $(cat "$tmp/fr-ecu.err")" test $? = 0
+kill $dump 2>/dev/null
+wait $srv
+check "hilsim run --link can:vcan0 (free-run) exits 0 $(tail -3 "$tmp/fr.err")" test $? = 0
+m=$($metrics "$tmp/fr.csv" 0.2 0.75 3000)
+echo "can free-run step 0 -> 3000 rpm: $m"
+check "free-run: reaches 3000 rpm (final error $(field "$m" final_err_pct) % <= 2)" \
+	$py -c "import sys; sys.exit(not $(field "$m" final_err_pct) <= 2)"
+timing=$($py -c '
+import statistics, sys
+t = [float(l.split()[0].strip("()")) for l in open(sys.argv[1]) if l.strip()]
+d = sorted(b - a for a, b in zip(t, t[1:]))
+if len(d) < 100: sys.exit("only %d frames" % len(t))
+print("MotorCounts period: median %.3f ms, p99 jitter %.3f ms over %d frames" % (
+    1e3 * statistics.median(d), 1e3 * (d[int(0.99 * len(d))] - statistics.median(d)), len(t)))
+' "$tmp/candump.log")
+check "candump saw hilsim's periodic frames: $timing" test -n "$timing"
+echo "can free-run frame timing (candump): $timing"
+
+# 3. the independent peer
+$hs run --mode lockstep --link can:vcan0 $D --exit-after-idle 0.5 --trace "$tmp/peer.csv" \
+	2>"$tmp/peer-run.err" &
+srv=$!
+sleep 1
+$py "$src/tests/can/can_peer.py" "$src/examples/can/motor.dbc" >"$tmp/peer.json" 2>"$tmp/peer.err"
+check "can_peer.py played the ECU $(tail -3 "$tmp/peer.err")" test $? = 0
+wait $srv
+out=$(cd "$src/tests/can" && $py check_peer.py "$tmp/peer.json" "$tmp/peer.csv" "$src/examples/can/motor.dbc" 2>&1)
+check "hilsim's frames byte for byte against the DBC and the trace: $out" test $? = 0
+echo "$out"
+summary=$(cat "$tmp/peer-run.err")
+for want in "unknown id 1," "wrong length 1," "remote 1," "E2E: crc 1, repeated 1,"; do
+	check "malformed input counted: '$want' in: $(grep rejected "$tmp/peer-run.err")" \
+		sh -c "echo '$summary' | grep -q '$want'"
+done
+check "61 commands taken (60, then the one good one among the malformed)" \
+	sh -c "echo '$summary' | grep -q 'can: 61 commands'"
+# 4. the demo over CAN: runs the closed loop and judges it (the verdict is
+# reported; UML's stalls may push a step out of the bounds now and then)
+$hs demo --link can:vcan0 --no-plot -o "$tmp/demo" >"$tmp/demo.out" 2>"$tmp/demo.err"
+rc=$?
+check "hilsim demo --link can:vcan0 ran the loop (exit $rc: 0 within bounds, 1 a step out) $(tail -3 "$tmp/demo.err")" \
+	test $rc -le 1
+check "and printed its step table" grep -q "3000 -> 6000" "$tmp/demo.out"
+grep -A5 "step (rpm)" "$tmp/demo.out"
+finish
