@@ -53,6 +53,8 @@ static void usage(FILE *f)
 	    "      --e2e-limit N      can: after N frames that fail E2E (CRC or a stuck\n"
 	    "                         counter) go to the safe state: duty 0, latched\n"
 	    "                         (default 10)\n"
+	    "      --rx-timeout-ms N  can: no counts frame for N ms (once one came): the\n"
+	    "                         safe state too (default 50)\n"
 	    "  -i, --period US        control period in us (default 1000)\n"
 	    "  -s, --setpoint LIST    setpoint profile in rpm: T=RPM steps to RPM at T s,\n"
 	    "                         T~RPM ramps to RPM, reaching it at T s; comma-separated\n"
@@ -96,7 +98,7 @@ static void usage(FILE *f)
 
 typedef struct ecu_opts {
 	const char *link, *setpoint, *setpoint_file, *log, *reply_log, *dbc, *map;
-	unsigned e2e_limit;
+	unsigned e2e_limit, rx_timeout_ms;
 	double period_s, duration_s;
 	hs_ctl_cfg ctl; /* the controller flags (hs_ctl_set_flag), period_s set after parsing */
 	bool cpr_given, bits_given, axes_given, bipolar_given, no_hello;
@@ -147,6 +149,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		O_DBC,
 		O_MAP,
 		O_E2E,
+		O_RXTMO,
 		O_HELP
 	};
 	static const struct option longs[] = {{"link", required_argument, 0, 'l'},
@@ -173,6 +176,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 					      {"dbc", required_argument, 0, O_DBC},
 					      {"map", required_argument, 0, O_MAP},
 					      {"e2e-limit", required_argument, 0, O_E2E},
+					      {"rx-timeout-ms", required_argument, 0, O_RXTMO},
 					      {"priority", required_argument, 0, 'p'},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
@@ -185,6 +189,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			.duration_s = -1,
 			.ctl = d,
 			.e2e_limit = 10,
+			.rx_timeout_ms = 50,
 			.timeout_ms = 1000};
 	hs_err err;
 	double v;
@@ -248,6 +253,11 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			if (!num("--e2e-limit", optarg, 1, 1e9, &v) || v != floor(v))
 				return -1;
 			o->e2e_limit = (unsigned)v;
+			break;
+		case O_RXTMO:
+			if (!num("--rx-timeout-ms", optarg, 1, 1e7, &v) || v != floor(v))
+				return -1;
+			o->rx_timeout_ms = (unsigned)v;
 			break;
 		case O_RLOG: o->reply_log = optarg; break;
 		case 'p':
@@ -473,7 +483,7 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 	hs_reply r = {.n_axes = (uint8_t)o->ctl.axes};
 	double duty[HS_PROTO_MAX_AXES] = {0};
 	const uint64_t n_cycles = (uint64_t)llround(o->duration_s / o->period_s);
-	uint64_t replies = 0, missed = 0, e2e_errors = 0, sent = 0;
+	uint64_t replies = 0, missed = 0, e2e_errors = 0, sent = 0, last_fresh = 0;
 	bool safe = false;
 	uint64_t sample_ns = 0; /* the counts frame's time: its alive counter x its period */
 	int64_t last_rx_ns = 0;
@@ -542,6 +552,7 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 		}
 		if (fresh) {
 			replies++;
+			last_fresh = k;
 			law_take(ctl, &r);
 		} else {
 			missed++;
@@ -553,6 +564,15 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 					"hilsim-ecu: t = %.3f s: %" PRIu64
 					" frames failed E2E: safe state, duty 0\n",
 					t, e2e_errors);
+		}
+		if (!safe && replies &&
+		    (double)(k - last_fresh) * o->period_s * 1e3 > o->rx_timeout_ms) {
+			safe = true;
+			if (!o->quiet)
+				fprintf(stderr,
+					"hilsim-ecu: t = %.3f s: no counts frame for %u ms: safe "
+					"state, duty 0\n",
+					t, o->rx_timeout_ms);
 		}
 		double sp_rpm = law_setpoint_rpm(ctl, sp, t);
 		law_compute(ctl, sp_rpm * HS_TWO_PI / 60.0, k == n_cycles, duty);

@@ -22,6 +22,7 @@
 
 #include "hilsim/canmap.h"
 #include "hilsim/hil.h"
+#include "hilsim/scenario.h"
 #include "hilsim/socketcan.h"
 
 #ifdef __cplusplus
@@ -34,6 +35,8 @@ typedef struct hs_can_link_counts {
 	uint64_t bad_dlc, rtr, fd_mismatch;
 	uint64_t e2e_crc, e2e_repeated, e2e_lost; /* as hs_can_rx_state */
 	uint64_t frames_sent, saturated;
+	/* what the CAN faults did (hs_can_link_set_faults) */
+	uint64_t fault_dropped, fault_delayed, fault_corrupted, fault_stuck, bus_off_suppressed;
 	hs_can_bus_counts bus;
 } hs_can_link_counts;
 
@@ -49,6 +52,11 @@ HS_API hs_cmd_source hs_can_link_source(hs_can_link *l);
 HS_API hs_reply_sink hs_can_link_sink(hs_can_link *l);
 /* Any thread. */
 HS_API void hs_can_link_counts_get(const hs_can_link *l, hs_can_link_counts *out);
+/* The scenario's CAN faults act on the frames hilsim sends: can_frame_drop,
+ * can_frame_delay, e2e_counter_stuck, e2e_crc_corrupt, can_bus_off (see
+ * hilsim test --list). f is borrowed (the session's hooks own it). Init
+ * time. */
+HS_API void hs_can_link_set_faults(hs_can_link *l, hs_faults *f);
 
 /* ---- the ECU's side of the same map ---- */
 

@@ -60,6 +60,11 @@ typedef enum hs_fault_kind {
 	HS_F_REPLY_DUPLICATE,
 	HS_F_REPLY_REORDER,
 	HS_F_COMPUTE_DELAY,
+	HS_F_CAN_FRAME_DROP,    /* link = can: each frame hilsim sends is lost with p */
+	HS_F_CAN_FRAME_DELAY,   /* ... goes out `cycles` cycles late */
+	HS_F_E2E_COUNTER_STUCK, /* ... its alive counter stops */
+	HS_F_E2E_CRC_CORRUPT,   /* ... its CRC is wrong, with p */
+	HS_F_CAN_BUS_OFF,       /* hilsim sends nothing: its controller is bus-off */
 	HS_F_COUNT
 } hs_fault_kind;
 
@@ -154,6 +159,7 @@ typedef struct hs_scenario {
 	int n_events;
 	hs_assertion assertion[HS_SCN_MAX];
 	int n_asserts;
+	char can_dbc[512], can_map[512]; /* link = can:IFACE: [scenario] dbc, map */
 } hs_scenario;
 
 /* Overrides of a scenario, by dotted name, as `hilsim test --set`:
@@ -219,6 +225,12 @@ HS_API hs_status hs_faults_clear(hs_faults *f, const char *name, hs_err *err);
  * Read them from the cycle's thread, or while it is stopped. */
 HS_API int hs_faults_count(const hs_faults *f);
 HS_API const hs_fault *hs_faults_get(const hs_faults *f, int k);
+/* For a link that applies faults of its own (CAN): whether a fault of kind
+ * is active in the current step, with its p (probability kinds) or value
+ * in *param; and a draw from the faults' seeded generator, 0..1. On the
+ * cycle's thread (RT-safe). */
+HS_API bool hs_faults_active(const hs_faults *f, hs_fault_kind kind, double *param);
+HS_API double hs_faults_draw(hs_faults *f);
 /* Counters of what the faults did (for the summary and the tests). */
 typedef struct hs_fault_stats {
 	uint64_t active_steps[HS_SCN_MAX];

@@ -182,6 +182,8 @@ class ScenarioStruct(ctypes.Structure):
         ("n_events", c_int),
         ("assertion", Assertion * HS_SCN_MAX),
         ("n_asserts", c_int),
+        ("can_dbc", ctypes.c_char * 512),
+        ("can_map", ctypes.c_char * 512),
     ]
 
 

@@ -9,6 +9,8 @@
 #include "hilsim/canlink.h"
 #include "hilsim/units.h"
 
+#define DELAY_MAX 128
+
 struct hs_can_link {
 	hs_can_bus *bus;
 	const hs_can_map *map;
@@ -18,10 +20,18 @@ struct hs_can_link {
 	hs_can_rx_state rx; /* the command's E2E */
 	uint64_t last_step; /* of the previous send */
 	bool sent_any;
+	hs_faults *faults; /* NULL: none */
+	/* can_frame_delay: frames held until their step */
+	struct {
+		hs_can_frame f;
+		uint64_t at_step;
+	} delay[DELAY_MAX];
+	size_t d_head, d_n;
 	uint32_t seq;
 	/* counters: written by the cycle, read by any thread */
 	_Atomic uint64_t commands, unknown_id, bad_dlc, rtr, fd_mismatch, e2e_crc, e2e_repeated,
-	    e2e_lost, frames_sent, saturated;
+	    e2e_lost, frames_sent, saturated, fault_dropped, fault_delayed, fault_corrupted,
+	    fault_stuck, bus_off_suppressed;
 };
 
 static void bump(_Atomic uint64_t *c, uint64_t v)
@@ -130,6 +140,61 @@ hs_cmd_source hs_can_link_source(hs_can_link *l)
 	return (hs_cmd_source){.next = can_next, .wait = can_wait, .ctx = l};
 }
 
+void hs_can_link_set_faults(hs_can_link *l, hs_faults *f)
+{
+	l->faults = f;
+}
+
+/* Sends frames the delay fault held whose step has come. */
+static void release_delayed(hs_can_link *l, uint64_t step)
+{
+	while (l->d_n && l->delay[l->d_head].at_step <= step) {
+		if (hs_can_bus_send(l->bus, &l->delay[l->d_head].f))
+			inc(&l->frames_sent);
+		l->d_head = (l->d_head + 1) % DELAY_MAX;
+		l->d_n--;
+	}
+}
+
+/* The faults that act on one frame about to go out; false: not sent now. */
+static bool fault_frame(hs_can_link *l, int k, hs_can_frame *f, uint64_t alive_before,
+			uint64_t step)
+{
+	hs_faults *x = l->faults;
+	const hs_can_tx *t = &l->map->tx[k];
+	double p;
+	if (t->e2e.alive && hs_faults_active(x, HS_F_E2E_COUNTER_STUCK, NULL)) {
+		/* the counter stays: the frame carries the value before, and so
+		 * does the next one; the CRC is computed again for it */
+		hs_dbc_set_raw(f->data, t->e2e.alive, alive_before);
+		hs_dbc_set_raw(f->data, t->e2e.crc, hs_can_e2e_crc(&t->e2e, f->data, f->len));
+		l->tx[k].alive = alive_before;
+		inc(&l->fault_stuck);
+	}
+	if (t->e2e.crc && hs_faults_active(x, HS_F_E2E_CRC_CORRUPT, &p) && hs_faults_draw(x) < p) {
+		hs_dbc_set_raw(f->data, t->e2e.crc, hs_dbc_get_raw(f->data, t->e2e.crc) ^ 0x5Au);
+		inc(&l->fault_corrupted);
+	}
+	if (hs_faults_active(x, HS_F_CAN_FRAME_DROP, &p) && hs_faults_draw(x) < p) {
+		inc(&l->fault_dropped);
+		return false;
+	}
+	double cycles;
+	if (hs_faults_active(x, HS_F_CAN_FRAME_DELAY, &cycles)) {
+		if (l->d_n == DELAY_MAX) {
+			inc(&l->fault_dropped);
+			return false;
+		}
+		size_t at = (l->d_head + l->d_n) % DELAY_MAX;
+		l->delay[at].f = *f;
+		l->delay[at].at_step = step + (uint64_t)cycles;
+		l->d_n++;
+		inc(&l->fault_delayed);
+		return false;
+	}
+	return true;
+}
+
 /* ---- the reply sink: the frames due at this step ---- */
 
 static bool can_send(void *ctx, const hs_reply *r)
@@ -138,6 +203,9 @@ static bool can_send(void *ctx, const hs_reply *r)
 	const hs_can_map *m = l->map;
 	uint64_t step = (uint64_t)llround((double)r->sim_time_ns * 1e-9 / l->dt_s);
 	bool all = true;
+	bool bus_off = l->faults && hs_faults_active(l->faults, HS_F_CAN_BUS_OFF, NULL);
+	if (!bus_off)
+		release_delayed(l, step);
 	for (int k = 0; k < m->n_tx; k++) {
 		/* due when a multiple of its period was reached since the last
 		 * send: late steps made in one cycle skip none */
@@ -153,7 +221,14 @@ static bool can_send(void *ctx, const hs_reply *r)
 				  .extended = m->tx[k].msg->extended,
 				  .fd = m->tx[k].msg->dlc > 8,
 				  .len = (uint8_t)m->tx[k].msg->dlc};
+		uint64_t alive_before = l->tx[k].alive;
 		hs_can_tx_fill(m, k, r, &l->tx[k], f.data);
+		if (bus_off) {
+			inc(&l->bus_off_suppressed);
+			continue;
+		}
+		if (l->faults && !fault_frame(l, k, &f, alive_before, step))
+			continue;
 		if (hs_can_bus_send(l->bus, &f))
 			inc(&l->frames_sent);
 		else
@@ -186,6 +261,11 @@ void hs_can_link_counts_get(const hs_can_link *l, hs_can_link_counts *o)
 	o->e2e_lost = atomic_load(&x->e2e_lost);
 	o->frames_sent = atomic_load(&x->frames_sent);
 	o->saturated = atomic_load(&x->saturated);
+	o->fault_dropped = atomic_load(&x->fault_dropped);
+	o->fault_delayed = atomic_load(&x->fault_delayed);
+	o->fault_corrupted = atomic_load(&x->fault_corrupted);
+	o->fault_stuck = atomic_load(&x->fault_stuck);
+	o->bus_off_suppressed = atomic_load(&x->bus_off_suppressed);
 	hs_can_bus_counts_get(x->bus, &o->bus);
 }
 

@@ -62,12 +62,15 @@ static void print_can(FILE *f, const hs_can_link_counts *lc, const hs_hil_counts
 		", repeated %" PRIu64 ", lost %" PRIu64 "\n"
 		"hilsim run: can: error frames %" PRIu64 " (bus-off %" PRIu64
 		", error-passive %" PRIu64 ", lost arbitration %" PRIu64 ", controller %" PRIu64
-		"), kernel drops %" PRIu64 "; watchdog timeouts %" PRIu64 "\n",
+		"), kernel drops %" PRIu64 "; watchdog timeouts %" PRIu64 "\n"
+		"hilsim run: can: faults: dropped %" PRIu64 ", delayed %" PRIu64
+		", CRC corrupted %" PRIu64 ", counter stuck %" PRIu64 ", bus-off %" PRIu64 "\n",
 		lc->commands, lc->frames_sent, lc->bus.tx_dropped, lc->bus.tx_failed, lc->saturated,
 		lc->unknown_id, lc->bad_dlc, lc->rtr, lc->fd_mismatch, lc->e2e_crc,
 		lc->e2e_repeated, lc->e2e_lost, lc->bus.error_frames, lc->bus.bus_off,
 		lc->bus.error_passive, lc->bus.lost_arbitration, lc->bus.controller,
-		lc->bus.rx_overflow, hc->timeouts);
+		lc->bus.rx_overflow, hc->timeouts, lc->fault_dropped, lc->fault_delayed,
+		lc->fault_corrupted, lc->fault_stuck, lc->bus_off_suppressed);
 }
 
 /* Options that belong to the wire protocol's links, refused here by name. */

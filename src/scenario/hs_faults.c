@@ -238,6 +238,22 @@ hs_status hs_faults_clear(hs_faults *x, const char *name, hs_err *err)
 	return HS_OK;
 }
 
+bool hs_faults_active(const hs_faults *x, hs_fault_kind kind, double *param)
+{
+	for (int k = 0; k < x->n; k++)
+		if (x->active[k] && x->f[k].kind == kind) {
+			if (param)
+				*param = x->f[k].p > 0 ? x->f[k].p : x->f[k].value;
+			return true;
+		}
+	return false;
+}
+
+double hs_faults_draw(hs_faults *x)
+{
+	return uniform(x);
+}
+
 int hs_faults_count(const hs_faults *x)
 {
 	return x->n;

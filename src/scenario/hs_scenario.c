@@ -64,6 +64,16 @@ static const fault_def faults[HS_F_COUNT] = {
 	 "with probability p a reply swaps places with the next (wrong sequence)"},
     [HS_F_COMPUTE_DELAY] = {"compute_delay", P_VALUE, "delay_us", 0, 1e7, 0,
 			    "each step busy-waits delay_us: forces overruns in real time"},
+    [HS_F_CAN_FRAME_DROP] = {"can_frame_drop", P_PROB, 0, 0, 0, 0,
+			     "link = can: each frame hilsim sends is lost with probability p"},
+    [HS_F_CAN_FRAME_DELAY] = {"can_frame_delay", P_VALUE, "cycles", 1, 64, 0,
+			      "link = can: the frames hilsim sends go out `cycles` cycles late"},
+    [HS_F_E2E_COUNTER_STUCK] = {"e2e_counter_stuck", P_NONE, 0, 0, 0, 0,
+				"link = can: the alive counter of hilsim's frames stops"},
+    [HS_F_E2E_CRC_CORRUPT] = {"e2e_crc_corrupt", P_PROB, 0, 0, 0, 0,
+			      "link = can: with probability p a frame's E2E CRC is wrong"},
+    [HS_F_CAN_BUS_OFF] = {"can_bus_off", P_NONE, 0, 0, 0, 0,
+			  "link = can: hilsim sends nothing (its controller is bus-off)"},
 };
 
 static const struct {
@@ -379,6 +389,26 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		return st;
 	kv *lk = find(x, S, "link");
 	s->link_line = lk ? lk->line : section_line(x, S);
+	char dbc[256], map[256];
+	if ((st = strkey(x, S, "dbc", "", dbc, sizeof dbc)) ||
+	    (st = strkey(x, S, "map", "", map, sizeof map)))
+		return st;
+	bool can = !strncmp(s->link, "can:", 4);
+	if (can && (!dbc[0] || !map[0]))
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [scenario] link = %s needs dbc = FILE and map = FILE",
+			       x->path, s->link_line, s->link);
+	if (!can && (dbc[0] || map[0]))
+		return hs_fail(x->err, HS_ERR_PARSE,
+			       "%s:%d: [scenario] dbc, map: only with link = can:IFACE", x->path,
+			       find(x, S, dbc[0] ? "dbc" : "map")->line);
+	if (can) {
+		char with_dir[300];
+		snprintf(with_dir, sizeof with_dir, "%s%s", dbc[0] == '/' ? "" : "./", dbc);
+		resolve_motor(s, with_dir, s->can_dbc, sizeof s->can_dbc);
+		snprintf(with_dir, sizeof with_dir, "%s%s", map[0] == '/' ? "" : "./", map);
+		resolve_motor(s, with_dir, s->can_map, sizeof s->can_map);
+	}
 
 	const char *E = "ecu";
 	e = find(x, E, "kind");
@@ -443,6 +473,12 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [ecu] %s: only for kind = pil",
 			       x->path, ts ? ts->line : section_line(x, E),
 			       firmware[0] ? "firmware" : "time_scale");
+	if (!strncmp(s->link, "can:", 4) &&
+	    (s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN || s->ecu == HS_ECU_PIL))
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [ecu] kind = %s with link = %s: the ECU must be on the bus "
+			       "(kind = reference, command or external)",
+			       x->path, e ? e->line : section_line(x, E), kind, s->link);
 	if ((s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN) && s->realtime)
 		return hs_fail(
 		    x->err, HS_ERR_INVALID,
@@ -504,6 +540,10 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 			       "shows the kinds)",
 			       x->path, t->line, sec, t->value);
 	f->kind = (hs_fault_kind)k;
+	if (k >= HS_F_CAN_FRAME_DROP && k <= HS_F_CAN_BUS_OFF && strncmp(s->link, "can:", 4))
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] type = %s: needs link = can:IFACE in [scenario]",
+			       x->path, t->line, sec, t->value);
 	if ((st = num(x, sec, "at_s", NAN, 0, 1e9, &f->at_s)) ||
 	    (st = axis_key(x, sec, s, &f->axis)))
 		return st;

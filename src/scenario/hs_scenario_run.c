@@ -17,6 +17,7 @@
 #include "../rt/hs_rt_setup.h"
 #include "../util/hs_clock.h"
 #include "../util/hs_csv.h"
+#include "hilsim/canlink.h"
 #include "hilsim/config.h"
 #include "hilsim/pil.h"
 #include "hilsim/plugin_ecu.h"
@@ -102,13 +103,19 @@ static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *li
 
 /* Starts the ECU; 0 for an external one, -1 if it cannot start. */
 static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned port,
-		       const char *ecu_log, char *why, size_t why_len)
+		       const hs_motor_params *mp, const char *ecu_log, char *why, size_t why_len)
 {
+	const bool can = !strncmp(s->link, "can:", 4);
+	char cpr[16], bits[16];
+	snprintf(cpr, sizeof cpr, "%u", mp->cpr);
+	snprintf(bits, sizeof bits, "%u", mp->counter_bits);
 	if (s->ecu == HS_ECU_EXTERNAL || s->ecu == HS_ECU_PIL)
 		return 0;
-	char link[64], per[32], dur[32], axes[16], exe[PATH_MAX + 16];
+	char link[160], per[32], dur[32], axes[16], exe[PATH_MAX + 16];
 	snprintf(axes, sizeof axes, "%u", s->axes ? s->axes : 1);
 	snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
+	if (can)
+		snprintf(link, sizeof link, "%s", s->link);
 	snprintf(per, sizeof per, "%.0f", s->period_s * 1e6);
 	snprintf(dur, sizeof dur, "%.9g", s->duration_s);
 	char cmd[2048];
@@ -149,7 +156,18 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 			argv[n++] = "--log";
 			argv[n++] = (char *)ecu_log;
 		}
-		if (!s->realtime) {
+		if (can) { /* no INFO on CAN: the encoder from the motor, the rest from the map */
+			argv[n++] = "--dbc";
+			argv[n++] = (char *)s->can_dbc;
+			argv[n++] = "--map";
+			argv[n++] = (char *)s->can_map;
+			argv[n++] = "--cpr";
+			argv[n++] = cpr;
+			argv[n++] = "--counter-bits";
+			argv[n++] = bits;
+			if (mp->duty_mode == HS_DUTY_BIPOLAR)
+				argv[n++] = "--bipolar";
+		} else if (!s->realtime) {
 			argv[n++] = "--lockstep";
 			argv[n++] = "--timeout-ms";
 			argv[n++] = "20";
@@ -175,6 +193,49 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 	}
 	execv(exe, argv);
 	_exit(127);
+}
+
+static bool is_can_run(const hs_scenario *s)
+{
+	return !strncmp(s->link, "can:", 4) && s->ecu != HS_ECU_PIL && s->ecu != HS_ECU_BUILTIN &&
+	       s->ecu != HS_ECU_PLUGIN;
+}
+
+/* link = can:IFACE: the map, the bus, CAN as the session's source and
+ * sink, its faults wired in. */
+static hs_status can_open(const hs_scenario *s, const hs_hil_cfg *cfg, hs_faults *faults,
+			  hs_can_map **map, hs_can_link **link, hs_hil **h, hs_err *err)
+{
+	hs_can_bus *bus = NULL;
+	hs_err e2;
+	hs_status st = HS_OK;
+	if (!(*map = calloc(1, sizeof **map)))
+		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", s->path);
+	if ((st = hs_can_map_load(s->can_map, s->can_dbc, *map, &e2)) ||
+	    (st = hs_can_bus_open(s->link + 4, (*map)->fd, &bus, &e2)) ||
+	    (st = hs_can_link_new(bus, *map, s->period_s, link, &e2))) {
+		hs_can_bus_close(bus);
+		return hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line,
+			       s->link, e2.msg);
+	}
+	if ((*map)->n_axes != cfg->n_axes)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s: %s: duties for %u axes, the scenario has %u", s->path,
+			       s->can_map, (*map)->n_axes, cfg->n_axes);
+	hs_can_link_set_faults(*link, faults);
+	hs_cmd_source src = hs_can_link_source(*link);
+	hs_reply_sink sink = hs_can_link_sink(*link);
+	return hs_hil_new_io(cfg, &src, &sink, h, err);
+}
+
+static void can_close(hs_can_map **map, hs_can_link **link)
+{
+	hs_can_link_free(*link);
+	*link = NULL;
+	if (*map)
+		hs_can_map_free(*map);
+	free(*map);
+	*map = NULL;
 }
 
 static int wait_child(pid_t pid, double timeout_s)
@@ -427,9 +488,17 @@ static void watch(hs_hil *h, const hs_scenario *s, const hs_scenario_opts *opts,
 	if (*ecu > 0 && waitpid(*ecu, &status, WNOHANG) == *ecu) {
 		out->ecu_exit = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 		*ecu = -2; /* reaped */
-		hs_link_counts lc;
-		hs_link_counts_get(hs_hil_link(h), &lc);
-		if (lc.commands == 0) {
+		uint64_t commands = 0;
+		if (hs_hil_link(h)) {
+			hs_link_counts lc;
+			hs_link_counts_get(hs_hil_link(h), &lc);
+			commands = lc.commands;
+		} else { /* CAN: a step is a command taken */
+			hs_hil_counts hc;
+			hs_hil_counts_get(h, &hc);
+			commands = hc.steps;
+		}
+		if (commands == 0) {
 			snprintf(out->error, sizeof out->error,
 				 "the ECU exited with %d before sending a command", out->ecu_exit);
 			hs_hil_stop(h);
@@ -616,6 +685,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	hs_engine *e = NULL;
 	pid_t ecu = -1;
 	hs_pil *pil = NULL;
+	hs_can_map *cmap = NULL;
+	hs_can_link *clink = NULL;
 	const bool is_pil = s->ecu == HS_ECU_PIL;
 	const char *link_spec = s->link;
 	char pil_link[128], pil_tmp[] = "/tmp/hilsim-pil-XXXXXX";
@@ -653,6 +724,12 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			goto config_fail;
 		goto judge_it;
 	}
+	const bool is_can = !strncmp(link_spec, "can:", 4);
+	if (is_can) {
+		if ((st = can_open(s, &cfg, faults, &cmap, &clink, &h, err)))
+			goto config_fail;
+		goto linked;
+	}
 	if ((st = hs_link_spec_parse(link_spec, true, &spec, err)) ||
 	    (st = hs_link_check_exposure(&spec, &lcfg, &exposed, err)) ||
 	    (st = hs_transport_open_server(&spec, &t, err)) ||
@@ -669,7 +746,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		hs_link_free(link);
 		goto config_fail;
 	}
-	unsigned port = hs_transport_local_port(hs_link_transport(link));
+linked:;
+	unsigned port = link ? hs_transport_local_port(hs_link_transport(link)) : 0;
 	uint64_t steps = cfg.max_steps;
 
 	if (s->realtime || is_pil) {
@@ -692,7 +770,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			goto judge_it;
 		if ((st = hs_engine_new(&ec, &ops, &e, err)) || (st = hs_engine_start(e, err)))
 			goto config_fail;
-		ecu = spawn_ecu(s, opts, port, dir ? ecu_log : NULL, out->error, sizeof out->error);
+		ecu = spawn_ecu(s, opts, port, &mp[0], dir ? ecu_log : NULL, out->error,
+				sizeof out->error);
 		if (ecu < 0) {
 			hs_engine_stop(e);
 		}
@@ -723,7 +802,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		out->counts.overruns = c.overruns;
 		out->counts.missed = c.missed;
 	} else {
-		ecu = spawn_ecu(s, opts, port, dir ? ecu_log : NULL, out->error, sizeof out->error);
+		ecu = spawn_ecu(s, opts, port, &mp[0], dir ? ecu_log : NULL, out->error,
+				sizeof out->error);
 		lockstep_job job = {.h = h};
 		pthread_t th;
 		bool started = ecu >= 0 && pthread_create(&th, NULL, lockstep_main, &job) == 0;
@@ -746,6 +826,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	e = NULL;
 	hs_hil_free(h);
 	h = NULL;
+	can_close(&cmap, &clink);
 judge_it:
 	if (tf) {
 		if (fclose(tf) != 0 && !out->error[0])
@@ -761,7 +842,7 @@ judge_it:
 		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", rows_lost);
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
-	if (!out->error[0] && is_pil) {
+	if (!out->error[0] && (is_pil || (is_can_run(s) && s->realtime))) {
 		double *ts = malloc((tr.n + 1) * sizeof *ts),
 		       *seq = malloc((tr.n + 1) * sizeof *seq), end;
 		size_t m = 0;
@@ -775,7 +856,7 @@ judge_it:
 		free(ts);
 		free(seq);
 	}
-	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir) {
+	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir && !is_can_run(s)) {
 		double end;
 		hs_err oe;
 		if (hs_ecu_log_offset(ecu_log, &out->offset_s, &end, &oe))
@@ -794,6 +875,9 @@ judge_it:
 
 config_fail:
 	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
+	hs_hil_free(h);
+	h = NULL;
+	can_close(&cmap, &clink);
 	if (tf)
 		fclose(tf);
 	free(tr.rows);

@@ -9,7 +9,8 @@
 #   3. an independent peer (Python's AF_CAN, python3-canmatrix, its own
 #      CRC-8) checks hilsim's frames byte for byte and sends malformed
 #      frames that must be counted
-#   4. hilsim demo --link can:vcan0
+#   4. the CAN scenarios (examples/can/scenarios): every E2E and CAN fault
+#   5. hilsim demo --link can:vcan0
 # usage (host): scripts/uml-can.sh sh tests/can/test_can.sh BUILD
 set -u
 build=$1
@@ -83,7 +84,14 @@ for want in "unknown id 1," "wrong length 1," "remote 1," "E2E: crc 1, repeated 
 done
 check "61 commands taken (60, then the one good one among the malformed)" \
 	sh -c "echo '$summary' | grep -q 'can: 61 commands'"
-# 4. the demo over CAN: runs the closed loop and judges it (the verdict is
+# 4. the CAN scenarios: each E2E and CAN fault, and the reference ECU
+# detecting it (its E2E supervision and receive timeout: the safe state)
+$hs test --no-plot -o "$tmp/scn" "$src"/examples/can/scenarios/*.ini >"$tmp/scn.out" 2>&1
+check "hilsim test examples/can/scenarios/*.ini: all pass $(grep -E 'FAIL|ERROR' "$tmp/scn.out")" \
+	test $? = 0
+grep -E "^(PASS|FAIL|ERROR)" "$tmp/scn.out"
+
+# 5. the demo over CAN: runs the closed loop and judges it (the verdict is
 # reported; UML's stalls may push a step out of the bounds now and then)
 $hs demo --link can:vcan0 --no-plot -o "$tmp/demo" >"$tmp/demo.out" 2>"$tmp/demo.err"
 rc=$?
