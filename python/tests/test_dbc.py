@@ -26,7 +26,7 @@ for name, res, args in [
     getattr(lib, name).restype = res
     getattr(lib, name).argtypes = args
 
-FILES = [ROOT / "tests" / "can" / "packing.dbc", ROOT / "examples" / "can" / "motor.dbc"]
+FILES = [ROOT / "tests" / "can" / n for n in ("packing.dbc", "fd.dbc")] + [ROOT / "examples" / "can" / "motor.dbc"]
 
 
 class HsDbc:

@@ -86,6 +86,11 @@ def main() -> None:
     bad = bytearray(command(n, 0.5, n % 16))
     bad[0] ^= 0x01
     send(cmd.arbitration_id.id, bytes(bad))  # E2E: CRC wrong
+    # error frames, one of each class hilsim counts (linux/can/error.h):
+    # bus-off, controller error-passive (RX), lost arbitration, a controller
+    # problem (RX overflow)
+    for can_id, d1 in [(0x20000040, 0), (0x20000004, 0x10), (0x20000002, 0), (0x20000004, 0x01)]:
+        s.send(FRAME.pack(can_id, 8, bytes([0, d1, 0, 0, 0, 0, 0, 0])))
     good = command(n, 0.5, n % 16)
     send(cmd.arbitration_id.id, good)  # taken (one more step) ...
     send(cmd.arbitration_id.id, good)  # ... E2E: the counter did not move

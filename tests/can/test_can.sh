@@ -3,6 +3,7 @@
 # (scripts/uml-can.sh boots it once for all of these), on vcan0.
 #   1. closed loop, lockstep: hilsim run + hilsim-ecu over CAN at a 1 ms
 #      command period; the step response within the demo's bounds
+#      and the same over CAN FD (29-bit ids, 64-byte frames)
 #   2. closed loop, free-run: the same, paced by the engine; figures and
 #      candump's frame timing reported, asserted loosely (UML is no
 #      real-time kernel: its round trips take about a millisecond)
@@ -39,6 +40,21 @@ check "lockstep: rise $(field "$m" rise_ms) ms <= 20" $py -c "import sys; sys.ex
 check "lockstep: settling $(field "$m" settle_ms) ms <= 50" $py -c "import sys; sys.exit(not $(field "$m" settle_ms) <= 50)"
 check "lockstep: overshoot $(field "$m" overshoot_pct) % <= 5" $py -c "import sys; sys.exit(not $(field "$m" overshoot_pct) <= 5)"
 check "lockstep: final error $(field "$m" final_err_pct) % <= 1" $py -c "import sys; sys.exit(not $(field "$m" final_err_pct) <= 1)"
+
+# 1b. the same over CAN FD: 29-bit ids, 64-byte frames, a 64-bit Motorola counter
+F="--dbc $src/tests/can/fd.dbc --map $src/tests/can/fd-map.ini"
+$hs run --mode lockstep -q --link can:vcan0 $F --exit-after-idle 0.5 --trace "$tmp/fd.csv" \
+	2>"$tmp/fd.err" &
+srv=$!
+sleep 1
+$ecu -q --link can:vcan0 $F --setpoint 0=0,0.1=3000 --duration 0.4 2>"$tmp/fd-ecu.err"
+check "hilsim-ecu over CAN FD exits 0 $(cat "$tmp/fd-ecu.err")" test $? = 0
+wait $srv
+check "hilsim run over CAN FD exits 0 $(tail -3 "$tmp/fd.err")" test $? = 0
+m=$($metrics "$tmp/fd.csv" 0.1 0.38 3000)
+echo "can FD lockstep step 0 -> 3000 rpm: $m"
+check "CAN FD: settling $(field "$m" settle_ms) ms <= 50, final error $(field "$m" final_err_pct) % <= 1" \
+	$py -c "import sys; sys.exit(not ($(field "$m" settle_ms) <= 50 and $(field "$m" final_err_pct) <= 1))"
 
 # 2. free-run: hilsim paces; candump timestamps its frames
 $hs run -q --link can:vcan0 $D -T 1.6 --watchdog 0 --trace "$tmp/fr.csv" 2>"$tmp/fr.err" &
@@ -78,7 +94,8 @@ out=$(cd "$src/tests/can" && $py check_peer.py "$tmp/peer.json" "$tmp/peer.csv" 
 check "hilsim's frames byte for byte against the DBC and the trace: $out" test $? = 0
 echo "$out"
 summary=$(cat "$tmp/peer-run.err")
-for want in "unknown id 1," "wrong length 1," "remote 1," "E2E: crc 1, repeated 1,"; do
+for want in "unknown id 1," "wrong length 1," "remote 1," "E2E: crc 1, repeated 1," \
+	"error frames 4 (bus-off 1, error-passive 1, lost arbitration 1, controller 1)"; do
 	check "malformed input counted: '$want' in: $(grep rejected "$tmp/peer-run.err")" \
 		sh -c "echo '$summary' | grep -q '$want'"
 done
