@@ -136,60 +136,12 @@ double hs_can_bus_load_pct(const hs_can_map *m, double cmd_period_s, double bitr
 
 /* ---- the mapping file ---- */
 
-typedef struct kv {
-	char section[64], key[64], value[128];
-	int line;
-	bool used;
-} kv;
-
-typedef struct keys {
-	kv *kv;
-	int n, cap;
-} keys;
-
-static hs_status on_key(void *user, const char *section, const char *key, const char *value,
-			int *line, int section_line, hs_err *err)
-{
-	(void)section_line;
-	keys *c = user;
-	if (!key)
-		key = "", value = "";
-	for (int k = 0; k < c->n; k++)
-		if (!strcmp(c->kv[k].section, section) && !strcmp(c->kv[k].key, key))
-			return key[0] ? hs_fail(err, HS_ERR_PARSE,
-						"[%s] %s: given twice (first on line %d)", section,
-						key, c->kv[k].line)
-				      : hs_fail(err, HS_ERR_PARSE,
-						"[%s]: section given twice (first on line %d)",
-						section, c->kv[k].line);
-	if (strlen(section) >= sizeof c->kv[0].section || strlen(key) >= sizeof c->kv[0].key ||
-	    strlen(value) >= sizeof c->kv[0].value)
-		return hs_fail(err, HS_ERR_PARSE, "[%s] %s: too long", section, key);
-	if (c->n == c->cap) {
-		int cap = c->cap ? 2 * c->cap : 32;
-		kv *p = realloc(c->kv, (size_t)cap * sizeof *p);
-		if (!p)
-			return hs_fail(err, HS_ERR_NOMEM, "out of memory");
-		c->kv = p;
-		c->cap = cap;
-	}
-	kv *e = &c->kv[c->n++];
-	snprintf(e->section, sizeof e->section, "%s", section);
-	snprintf(e->key, sizeof e->key, "%s", key);
-	snprintf(e->value, sizeof e->value, "%s", value);
-	e->line = *line;
-	e->used = !key[0];
-	return HS_OK;
-}
+typedef hs_ini_kv kv;
+typedef hs_ini_table keys;
 
 static kv *find(keys *c, const char *sec, const char *key)
 {
-	for (int k = 0; k < c->n; k++)
-		if (!strcmp(c->kv[k].section, sec) && !strcmp(c->kv[k].key, key)) {
-			c->kv[k].used = true;
-			return &c->kv[k];
-		}
-	return NULL;
+	return hs_ini_table_find(c, sec, key);
 }
 
 static const hs_dbc_signal *signal_of(const hs_can_map *m, const hs_dbc_message *msg, const kv *e,
@@ -355,7 +307,7 @@ hs_status hs_can_map_load(const char *map_path, const char *dbc_path, hs_can_map
 	if (st)
 		return st;
 	keys c = {0};
-	st = hs_ini_parse_file(map_path, on_key, &c, err);
+	st = hs_ini_parse_file(map_path, hs_ini_table_add, &c, err);
 	if (!st)
 		st = parse_command(out, &c, err);
 	for (int k = 0; !st && k < c.n; k++) {
@@ -379,7 +331,7 @@ hs_status hs_can_map_load(const char *map_path, const char *dbc_path, hs_can_map
 			    hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s] %s = %s: unknown key", map_path,
 				    c.kv[k].line, c.kv[k].section, c.kv[k].key, c.kv[k].value);
 	out->fd |= out->cmd && out->cmd->dlc > 8;
-	free(c.kv);
+	hs_ini_table_free(&c);
 	if (st)
 		hs_can_map_free(out);
 	return st;

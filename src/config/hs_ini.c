@@ -163,3 +163,73 @@ hs_status hs_ini_parse_file(const char *path, hs_ini_handler h, void *user, hs_e
 	free(text);
 	return st;
 }
+
+/* ---- the key table ---- */
+
+hs_status hs_ini_table_add(void *user, const char *section, const char *key, const char *value,
+			   int *line, int section_line, hs_err *err)
+{
+	hs_ini_table *t = user;
+	if (!key) {
+		key = "";
+		value = "";
+	}
+	if (strlen(section) >= sizeof t->kv[0].section || strlen(key) >= sizeof t->kv[0].key)
+		return hs_fail(err, HS_ERR_PARSE,
+			       "[%.40s] %.40s: a name longer than %zu characters", section, key,
+			       strlen(section) >= sizeof t->kv[0].section
+				   ? sizeof t->kv[0].section - 1
+				   : sizeof t->kv[0].key - 1);
+	if (strlen(value) >= sizeof t->kv[0].value)
+		return hs_fail(err, HS_ERR_PARSE, "[%s] %s: a value longer than %zu characters",
+			       section, key, sizeof t->kv[0].value - 1);
+	for (int k = 0; k < t->n; k++)
+		if (!strcmp(t->kv[k].section, section) && !strcmp(t->kv[k].key, key))
+			return key[0] ? hs_fail(err, HS_ERR_PARSE,
+						"[%s] %s: given twice (first on line %d)", section,
+						key, t->kv[k].line)
+				      : hs_fail(err, HS_ERR_PARSE,
+						"[%s]: section given twice (first on line %d)",
+						section, t->kv[k].line);
+	if (t->n == t->cap) {
+		int cap = t->cap ? 2 * t->cap : 64;
+		hs_ini_kv *p = realloc(t->kv, (size_t)cap * sizeof *p);
+		if (!p)
+			return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+		t->kv = p;
+		t->cap = cap;
+	}
+	hs_ini_kv *e = &t->kv[t->n++];
+	snprintf(e->section, sizeof e->section, "%s", section);
+	snprintf(e->key, sizeof e->key, "%s", key);
+	snprintf(e->value, sizeof e->value, "%s", value);
+	e->line = *line;
+	e->section_line = section_line;
+	e->used = key[0] == '\0'; /* the header entry needs no reader */
+	return HS_OK;
+}
+
+hs_ini_kv *hs_ini_table_find(hs_ini_table *t, const char *section, const char *key)
+{
+	for (int k = 0; k < t->n; k++)
+		if (!strcmp(t->kv[k].section, section) && !strcmp(t->kv[k].key, key)) {
+			t->kv[k].used = true;
+			return &t->kv[k];
+		}
+	return NULL;
+}
+
+int hs_ini_table_section_line(const hs_ini_table *t, const char *section)
+{
+	for (int k = 0; k < t->n; k++)
+		if (!strcmp(t->kv[k].section, section))
+			return t->kv[k].section_line;
+	return 0;
+}
+
+void hs_ini_table_free(hs_ini_table *t)
+{
+	free(t->kv);
+	t->kv = NULL;
+	t->n = t->cap = 0;
+}

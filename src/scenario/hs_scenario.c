@@ -142,53 +142,9 @@ void hs_scenario_list(FILE *f)
 			asserts[k].doc);
 }
 
-/* Every key of the file, as read. */
-typedef struct kv {
-	char section[64], key[48], value[512];
-	int line, section_line;
-	bool used;
-} kv;
-
-typedef struct collect {
-	kv *kv;
-	int n, cap;
-} collect;
-
-static hs_status on_key(void *user, const char *section, const char *key, const char *value,
-			int *line, int section_line, hs_err *err)
-{
-	collect *c = user;
-	if (!key) { /* a section header: kept as a key-less entry, so an empty section is seen */
-		key = "";
-		value = "";
-	}
-	if (c->n == c->cap) {
-		int cap = c->cap ? 2 * c->cap : 64;
-		kv *p = realloc(c->kv, (size_t)cap * sizeof *p);
-		if (!p)
-			return hs_fail(err, HS_ERR_NOMEM, "out of memory");
-		c->kv = p;
-		c->cap = cap;
-	}
-	for (int k = 0; k < c->n; k++)
-		if (!strcmp(c->kv[k].section, section) && !strcmp(c->kv[k].key, key)) {
-			if (key[0])
-				return hs_fail(err, HS_ERR_PARSE,
-					       "[%s] %s: given twice (first on line %d)", section,
-					       key, c->kv[k].line);
-			return hs_fail(err, HS_ERR_PARSE,
-				       "[%s]: section given twice (first on line %d)", section,
-				       c->kv[k].line);
-		}
-	kv *e = &c->kv[c->n++];
-	snprintf(e->section, sizeof e->section, "%s", section);
-	snprintf(e->key, sizeof e->key, "%s", key);
-	snprintf(e->value, sizeof e->value, "%s", value);
-	e->line = *line;
-	e->section_line = section_line;
-	e->used = key[0] == '\0'; /* the header entry needs no reader */
-	return HS_OK;
-}
+/* Every key of the file, as read (the shared key table of hs_ini). */
+typedef hs_ini_kv kv;
+typedef hs_ini_table collect;
 
 typedef struct ctx {
 	const char *path;
@@ -198,20 +154,12 @@ typedef struct ctx {
 
 static kv *find(ctx *x, const char *section, const char *key)
 {
-	for (int k = 0; k < x->c->n; k++)
-		if (!strcmp(x->c->kv[k].section, section) && !strcmp(x->c->kv[k].key, key)) {
-			x->c->kv[k].used = true;
-			return &x->c->kv[k];
-		}
-	return NULL;
+	return hs_ini_table_find(x->c, section, key);
 }
 
 static int section_line(ctx *x, const char *section)
 {
-	for (int k = 0; k < x->c->n; k++)
-		if (!strcmp(x->c->kv[k].section, section))
-			return x->c->kv[k].section_line;
-	return 0;
+	return hs_ini_table_section_line(x->c, section);
 }
 
 /* A number key; required unless def is given (not NAN). */
@@ -763,9 +711,9 @@ hs_status hs_fault_parse(const char *name, const char *type, const char *const *
 			       sizeof out->name - 1);
 	collect c = {0};
 	int line = 1;
-	hs_status st = on_key(&c, sec, NULL, NULL, &line, 1, err);
+	hs_status st = hs_ini_table_add(&c, sec, NULL, NULL, &line, 1, err);
 	if (!st)
-		st = on_key(&c, sec, "type", type, &line, 1, err);
+		st = hs_ini_table_add(&c, sec, "type", type, &line, 1, err);
 	for (int k = 0; !st && k < n; k++) {
 		const char *eq = strchr(pairs[k], '=');
 		char key[48];
@@ -779,10 +727,10 @@ hs_status hs_fault_parse(const char *name, const char *type, const char *const *
 			st = hs_fail(err, HS_ERR_INVALID,
 				     "%s: %s: a live fault acts from inject to clear", where, key);
 		else
-			st = on_key(&c, sec, key, eq + 1, &line, 1, err);
+			st = hs_ini_table_add(&c, sec, key, eq + 1, &line, 1, err);
 	}
 	if (!st)
-		st = on_key(&c, sec, "at_s", "0", &line, 1, err);
+		st = hs_ini_table_add(&c, sec, "at_s", "0", &line, 1, err);
 	hs_scenario *s = st ? NULL : calloc(1, sizeof *s);
 	if (!st && !s)
 		st = hs_fail(err, HS_ERR_NOMEM, "out of memory");
@@ -799,7 +747,7 @@ hs_status hs_fault_parse(const char *name, const char *type, const char *const *
 			*out = s->fault[0];
 	}
 	free(s);
-	free(c.kv);
+	hs_ini_table_free(&c);
 	return st;
 }
 
@@ -877,7 +825,7 @@ static hs_status apply_sets(collect *c, hs_scenario *s, const char *const *sets,
 			if (!strcmp(c->kv[i].section, section))
 				sl = c->kv[i].section_line;
 		hs_err e;
-		hs_status st = on_key(c, section, key, value, &line, sl, &e);
+		hs_status st = hs_ini_table_add(c, section, key, value, &line, sl, &e);
 		if (st)
 			return hs_fail(err, st, "%s: --set %s: %s", path, sets[k], e.msg);
 	}
@@ -898,7 +846,7 @@ hs_status hs_scenario_load_set(const char *path, const char *const *sets, int n_
 	snprintf(tmp, sizeof tmp, "%s", path);
 	snprintf(s->dir, sizeof s->dir, "%s", dirname(tmp));
 	collect c = {0};
-	hs_status st = hs_ini_parse_file(path, on_key, &c, err);
+	hs_status st = hs_ini_parse_file(path, hs_ini_table_add, &c, err);
 	if (!st && n_sets)
 		st = apply_sets(&c, s, sets, n_sets, path, err);
 	ctx x = {.path = path, .c = &c, .err = err};
@@ -949,7 +897,7 @@ hs_status hs_scenario_load_set(const char *path, const char *const *sets, int n_
 		else if (!c.kv[k].used)
 			st = hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s] %s = %s: unknown key", path,
 				     c.kv[k].line, c.kv[k].section, c.kv[k].key, c.kv[k].value);
-	free(c.kv);
+	hs_ini_table_free(&c);
 	if (st)
 		hs_scenario_free(s);
 	return st;

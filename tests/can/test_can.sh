@@ -24,6 +24,15 @@ D="--dbc $src/examples/can/motor.dbc --map $src/examples/can/motor-map.ini"
 metrics="$py $src/tests/can/step_metrics.py"
 field() { $py -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
 
+# 0. the interface must exist and be up; hilsim says what to run
+ip link set vcan1 down
+$hs run --link can:vcan1 $D -T 0.1 2>"$tmp/down.err"
+check "a down interface: exit 2 $(cat "$tmp/down.err")" test $? = 2
+check "and the message says: ip link set vcan1 up" grep -q "ip link set vcan1 up" "$tmp/down.err"
+$hs run --link can:nocan0 $D -T 0.1 2>"$tmp/none.err"
+check "no such interface: exit 2, how to make one" grep -q "ip link add dev nocan0 type vcan" "$tmp/none.err"
+ip link set vcan1 up
+
 # 1. lockstep: plant time moves with the commands
 $hs run --mode lockstep -q --link can:vcan0 $D --exit-after-idle 0.5 --trace "$tmp/ls.csv" \
 	2>"$tmp/ls.err" &
