@@ -82,7 +82,8 @@ static void usage(FILE *f)
 	    "                         reply telemetry stands in for a shunt (default 0: off)\n"
 	    "      --float            run the control law in single-precision float, as\n"
 	    "                         the PIL firmware does (default: double)\n"
-	    "      --lockstep         no pacing: one command, one reply, repeat\n"
+	    "      --lockstep         no pacing: one command, one reply, repeat (on CAN: the\n"
+	    "                         reply is the frame with axis 0's counts)\n"
 	    "      --timeout-ms N     lockstep: how long to wait for a reply (default 1000)\n"
 	    "      --log FILE         CSV: t_s,sim_t_s,setpoint_rpm,speed_rpm,duty,count,status\n"
 	    "                         (t_s: the ECU's time; sim_t_s: hilsim's sim time in\n"
@@ -281,10 +282,6 @@ static int parse(int argc, char **argv, ecu_opts *o)
 	}
 	if (!can && (o->dbc || o->map)) {
 		fprintf(stderr, "hilsim-ecu: --dbc and --map are for --link can:IFACE\n");
-		return -1;
-	}
-	if (can && o->lockstep) {
-		fprintf(stderr, "hilsim-ecu: --lockstep: not on CAN (hilsim paces a CAN bench)\n");
 		return -1;
 	}
 	return 0;
@@ -489,6 +486,11 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 	int64_t last_rx_ns = 0;
 	struct timespec next;
 	clock_gettime(CLOCK_MONOTONIC, &next);
+	if (o->lockstep) { /* the first command goes out before any counts frame */
+		hs_can_frame cmd;
+		hs_can_ecu_command(&map, duty, &tx, &cmd);
+		sent += hs_can_bus_send(bus, &cmd);
+	}
 	for (uint64_t k = 0; k <= n_cycles && !stop; k++) {
 		double t = (double)k * o->period_s;
 		next.tv_nsec += (long)llround(o->period_s * 1e9);
@@ -499,9 +501,11 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 		bool fresh = false;
 		struct pollfd pfd = {.fd = hs_can_bus_fd(bus), .events = POLLIN};
 		int64_t deadline = (int64_t)next.tv_sec * 1000000000 + next.tv_nsec, left;
+		if (o->lockstep) /* no clock of its own: until the counts frame, or the timeout */
+			deadline = mono_ns() + (int64_t)o->timeout_ms * 1000000;
 		/* read what waits even when the deadline has passed (a late cycle
 		 * still takes the newest frames), then wait for more until it */
-		for (bool first = true; !stop; first = false) {
+		for (bool first = true; !stop && !(o->lockstep && fresh); first = false) {
 			left = deadline - mono_ns();
 			if (!first && left <= 0)
 				break;
@@ -535,7 +539,8 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 					uint64_t d =
 					    (rx[counts_frame].last_alive - was.last_alive) &
 					    (mod ? mod - 1 : UINT64_MAX);
-					if (mod && last_rx_ns) {
+					if (mod && last_rx_ns &&
+					    !o->lockstep) { /* wall time = plant time */
 						double est = (double)(rx_ns - last_rx_ns) / per_ns;
 						double wraps =
 						    nearbyint((est - (double)d) / (double)mod);

@@ -117,9 +117,15 @@ static bool can_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cm
 		inc(&l->commands);
 		out->seq = ++l->seq;
 		out->n_axes = m->n_axes;
-		struct timespec now; /* the session's clock; f.t_ns is the kernel's realtime */
-		clock_gettime(CLOCK_MONOTONIC, &now);
-		out->t_ns = (int64_t)now.tv_sec * 1000000000 + now.tv_nsec;
+		/* the kernel's receive stamp (CLOCK_REALTIME) on the session's
+		 * clock (CLOCK_MONOTONIC): now, less the time since the stamp */
+		struct timespec mono, real;
+		clock_gettime(CLOCK_MONOTONIC, &mono);
+		clock_gettime(CLOCK_REALTIME, &real);
+		int64_t mono_ns = (int64_t)mono.tv_sec * 1000000000 + mono.tv_nsec;
+		int64_t real_ns = (int64_t)real.tv_sec * 1000000000 + real.tv_nsec;
+		int64_t age = f.t_ns ? real_ns - f.t_ns : 0;
+		out->t_ns = mono_ns - (age > 0 ? age : 0);
 		for (unsigned a = 0; a < m->n_axes; a++)
 			out->duty[a] = hs_dbc_decode(f.data, m->duty[a]);
 		got = true;

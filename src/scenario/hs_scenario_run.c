@@ -167,7 +167,8 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 			argv[n++] = bits;
 			if (mp->duty_mode == HS_DUTY_BIPOLAR)
 				argv[n++] = "--bipolar";
-		} else if (!s->realtime) {
+		}
+		if (!s->realtime) {
 			argv[n++] = "--lockstep";
 			argv[n++] = "--timeout-ms";
 			argv[n++] = "20";

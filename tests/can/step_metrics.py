@@ -4,8 +4,11 @@ computed here, independently of the code under test: rise time (10 % to
 error over the last 50 ms before the step's end.
 
 usage: step_metrics.py TRACE.csv STEP_AT_S END_S SETPOINT_RPM  -> one JSON line
-The times are the ECU's: from the trace's first row with a command
-(cmd_seq > 0), since the ECU's clock starts there.
+The times are the ECU's: the row's command in force, numbered from 1 by
+hilsim as they arrive, was sent at (cmd_seq - 1) x 1 ms of the ECU's clock.
+(Plant time would do in lockstep; in free-run on a stalling kernel hilsim
+gives up late steps beyond its catch-up limit, and plant time falls behind
+the ECU's.) Rows before the first command are left out.
 """
 
 import csv
@@ -19,11 +22,12 @@ def main() -> None:
     t, rpm = [], []
     with open(path) as f:
         rows = [r for r in csv.DictReader(f) if int(r.get("axis", 0)) == 0]
-    start = next((float(r["t_s"]) for r in rows if int(r["cmd_seq"]) > 0), None)
-    if start is None:
+    if not any(int(r["cmd_seq"]) > 0 for r in rows):
         sys.exit(f"step_metrics: {path}: no command ever arrived")
     for row in rows:
-        x = float(row["t_s"]) - start
+        if int(row["cmd_seq"]) == 0:
+            continue
+        x = (int(row["cmd_seq"]) - 1) * 1e-3
         if t0 <= x <= t1:
                 t.append(x - t0)
                 rpm.append(float(row["omega_rad_s"]) * 60 / (2 * math.pi))

@@ -1,8 +1,8 @@
 #!/bin/sh
 # CAN on a real kernel CAN stack: runs inside User-Mode Linux
 # (scripts/uml-can.sh boots it once for all of these), on vcan0.
-#   1. closed loop, lockstep: hilsim run + hilsim-ecu over CAN at a 1 ms
-#      command period; the step response within the demo's bounds
+#   1. closed loop, lockstep: hilsim run + hilsim-ecu --lockstep over CAN,
+#      one command per 1 ms step; the step response within the demo's bounds
 #      and the same over CAN FD (29-bit ids, 64-byte frames)
 #   2. closed loop, free-run: the same, paced by the engine; figures and
 #      candump's frame timing reported, asserted loosely (UML is no
@@ -38,7 +38,8 @@ $hs run --mode lockstep -q --link can:vcan0 $D --exit-after-idle 0.5 --trace "$t
 	2>"$tmp/ls.err" &
 srv=$!
 sleep 1
-$ecu -q --link can:vcan0 $D --setpoint 0=0,0.2=3000 --duration 0.8 2>"$tmp/ls-ecu.err"
+$ecu -q --link can:vcan0 $D --lockstep --setpoint 0=0,0.2=3000 --duration 0.8 \
+	2>"$tmp/ls-ecu.err"
 check "hilsim-ecu over CAN (lockstep) exits 0 $(cat "$tmp/ls-ecu.err")" test $? = 0
 wait $srv
 check "hilsim run --link can:vcan0 --mode lockstep exits 0 $(tail -3 "$tmp/ls.err")" test $? = 0
@@ -56,7 +57,8 @@ $hs run --mode lockstep -q --link can:vcan0 $F --exit-after-idle 0.5 --trace "$t
 	2>"$tmp/fd.err" &
 srv=$!
 sleep 1
-$ecu -q --link can:vcan0 $F --setpoint 0=0,0.1=3000 --duration 0.4 2>"$tmp/fd-ecu.err"
+$ecu -q --link can:vcan0 $F --lockstep --setpoint 0=0,0.1=3000 --duration 0.4 \
+	2>"$tmp/fd-ecu.err"
 check "hilsim-ecu over CAN FD exits 0 $(cat "$tmp/fd-ecu.err")" test $? = 0
 wait $srv
 check "hilsim run over CAN FD exits 0 $(tail -3 "$tmp/fd.err")" test $? = 0
@@ -78,8 +80,9 @@ wait $srv
 check "hilsim run --link can:vcan0 (free-run) exits 0 $(tail -3 "$tmp/fr.err")" test $? = 0
 m=$($metrics "$tmp/fr.csv" 0.2 0.75 3000)
 echo "can free-run step 0 -> 3000 rpm: $m"
-check "free-run: reaches 3000 rpm (final error $(field "$m" final_err_pct) % <= 2)" \
-	$py -c "import sys; sys.exit(not $(field "$m" final_err_pct) <= 2)"
+# loose: UML stalls reach the plant in free-run (docs/can.md)
+check "free-run: reaches 3000 rpm (final error $(field "$m" final_err_pct) % <= 5)" \
+	$py -c "import sys; sys.exit(not $(field "$m" final_err_pct) <= 5)"
 timing=$($py -c '
 import statistics, sys
 t = [float(l.split()[0].strip("()")) for l in open(sys.argv[1]) if l.strip()]
