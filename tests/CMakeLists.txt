@@ -117,9 +117,10 @@ set_tests_properties(campaign PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)
 # CAN on a real kernel CAN stack: User-Mode Linux, booted once, runs
 # tests/can/test_can.sh on vcan0 (closed loops, frame timing, an
 # independent peer). Fails with UML's message when UML cannot start. In the
-# normal build only: the ASan build's programs are the same code, and the
-# codec and DBC tests (test_dbc, fuzz_dbc, python/tests/test_dbc.py) run
-# under the sanitizers on the host.
+# normal build only: ASan cannot run inside UML (its guest address space
+# ends at 0x7fc0000000, with no room for ASan's shadow: the sanitized
+# hilsim exits at start there, tried); the codec and DBC tests (test_dbc,
+# fuzz_dbc, python/tests/test_dbc.py) run under the sanitizers on the host.
 if(NOT HS_SANITIZE)
   add_test(NAME can_uml COMMAND sh ${CMAKE_SOURCE_DIR}/scripts/uml-can.sh
            sh ${CMAKE_CURRENT_SOURCE_DIR}/can/test_can.sh ${CMAKE_BINARY_DIR})
