@@ -13,6 +13,7 @@
 
 #include "../rt/hs_rt_setup.h"
 #include "cli.h"
+#include "cli_loop.h"
 #include "cli_rt.h"
 #include "cmd_run.h"
 #include "hilsim/config.h"
@@ -508,15 +509,6 @@ static void *lockstep_status(void *arg)
 	return NULL;
 }
 
-static _Atomic(hs_hil *) g_lockstep;
-static void on_lockstep_signal(int s)
-{
-	(void)s;
-	hs_hil *h = atomic_load(&g_lockstep);
-	if (h)
-		hs_hil_stop(h);
-}
-
 int hs_cmd_run(int argc, char **argv)
 {
 	run_opts o;
@@ -623,19 +615,13 @@ int hs_cmd_run(int argc, char **argv)
 	int exit_code = HS_EXIT_OK;
 	hs_engine *e = NULL;
 	if (o.lockstep) {
-		struct sigaction sa = {.sa_handler = on_lockstep_signal};
-		sigemptyset(&sa.sa_mask);
-		sigaction(SIGINT, &sa, NULL);
-		sigaction(SIGTERM, &sa, NULL);
-		atomic_store(&g_lockstep, ctx.hil);
 		pthread_t st_th;
 		bool st_started =
 		    o.status_json && pthread_create(&st_th, NULL, lockstep_status, &ctx) == 0;
-		hs_hil_lockstep(ctx.hil, (int)(o.idle_s * 1000), 0);
+		hs_cli_lockstep(ctx.hil, (int)(o.idle_s * 1000));
 		atomic_store(&ctx.lockstep_done, true);
 		if (st_started)
 			pthread_join(st_th, NULL);
-		atomic_store(&g_lockstep, NULL);
 	} else {
 		/* locking memory can take seconds (a large or sanitized process):
 		 * done before the ECU's loop starts, not between its first command

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "cli_loop.h"
 #include "cli_rt.h"
 #include "cmd_run.h"
 #include "hilsim/canlink.h"
@@ -41,15 +42,6 @@ static void on_drain(void *ctx)
 			hs_engine_stop(c->engine);
 		}
 	}
-}
-
-static _Atomic(hs_hil *) g_lockstep;
-static void on_lockstep_signal(int s)
-{
-	(void)s;
-	hs_hil *h = atomic_load(&g_lockstep);
-	if (h)
-		hs_hil_stop(h);
 }
 
 static void print_can(FILE *f, const hs_can_link_counts *lc, const hs_hil_counts *hc)
@@ -167,13 +159,7 @@ int hs_run_can(run_opts *o)
 		exit_code = HS_EXIT_OK;
 		hs_engine *e = NULL;
 		if (o->lockstep) {
-			struct sigaction sa = {.sa_handler = on_lockstep_signal};
-			sigemptyset(&sa.sa_mask);
-			sigaction(SIGINT, &sa, NULL);
-			sigaction(SIGTERM, &sa, NULL);
-			atomic_store(&g_lockstep, c.hil);
-			hs_hil_lockstep(c.hil, (int)(o->idle_s * 1000), 0);
-			atomic_store(&g_lockstep, NULL);
+			hs_cli_lockstep(c.hil, (int)(o->idle_s * 1000));
 		} else {
 			hs_engine_ops ops = hs_hil_engine_ops(c.hil);
 			if (hs_engine_new(&o->rt, &ops, &e, &err) || hs_engine_start(e, &err)) {
