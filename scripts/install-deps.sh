@@ -9,14 +9,14 @@ set -eu
 # munge: campaign engines (tests/campaign); python3-junitparser: reads the merged JUnit;
 # g++: the C++17 header and consumer tests; clang-format: the format check.
 # python3-*: the Python package (numpy), its build offline (pip, setuptools, wheel,
-# venv) and its tests (pytest, pytest-xdist for two workers). user-mode-linux, kmod,
+# venv), Trace.plot (matplotlib) and its tests (pytest, pytest-xdist for two workers). user-mode-linux, kmod,
 # iproute2, can-utils: a kernel with SocketCAN for the CAN tests (scripts/uml-can.sh);
 # python3-canmatrix: the independent DBC packing the tests compare against.
 pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev
 zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils qemu-system-arm
 parallel slurm-wlm munge python3-junitparser
 python3-numpy python3-pytest python3-pytest-xdist python3-pip python3-setuptools python3-wheel
-python3-venv
+python3-venv python3-matplotlib
 user-mode-linux kmod iproute2 can-utils python3-canmatrix"
 if [ "${1:-}" = "--bench" ]; then
 	pkgs="$pkgs rt-tests stress-ng"

@@ -83,3 +83,16 @@ def test_trace_columns():
         tr.nope
     with pytest.raises(hilsim.HilsimError, match="solver"):
         simulate("re30-48v", 1.0, 1e-4, 0.01, solver="rk4")
+
+
+def test_plot_draws_the_trace(tmp_path):
+    import numpy as np
+
+    tr = simulate("re30-48v", "0=1,0.02=0.5", 1e-4, 0.05)
+    png = tmp_path / "sim.png"
+    fig = tr.plot(png, title="a step")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    speed, duty, current = (ax.lines[0] for ax in fig.axes)
+    assert np.array_equal(speed.get_ydata(), tr.speed_rpm)
+    assert np.array_equal(duty.get_ydata(), tr.duty)
+    assert np.array_equal(current.get_xdata(), tr.t_s)
