@@ -184,6 +184,11 @@ static void test_map_and_bus_load(void **state)
 	assert_close(hs_dbc_decode(f, sp), 955.0,
 		     1e-9); /* 100 rad/s = 954.93 rpm: 955 in steps of 0.25 */
 	assert_int_equal(tx.saturated, 0);
+	/* 2000 rad/s is 19099 rpm: over Speed0's 8191.75, so it saturates and counts */
+	r.axis[0].omega_rad_s = 2000.0f;
+	hs_can_tx_fill(&m, 1, &r, &tx, f);
+	assert_close(hs_dbc_decode(f, sp), 8191.75, 1e-9);
+	assert_int_equal(tx.saturated, 1);
 	hs_can_map_free(&m);
 }
 
