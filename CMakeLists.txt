@@ -91,6 +91,7 @@ set(HS_LIB_SOURCES
   src/scenario/hs_scenario_run.c
   src/campaign/hs_campaign.c
   src/session/hs_session.c
+  src/session/hs_abi.c
   src/can/hs_dbc.c
   src/can/hs_canmap.c
   src/can/hs_socketcan.c

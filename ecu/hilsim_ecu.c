@@ -516,15 +516,8 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 			}
 			hs_can_frame f;
 			while (hs_can_bus_recv(bus, &f) == 1) {
-				uint64_t before = 0, after = 0;
 				hs_can_rx_state was = rx[counts_frame];
-				for (int i = 0; i < map.n_tx; i++)
-					before += rx[i].crc_errors + rx[i].repeated;
-				int which = hs_can_ecu_take(&map, &f, rx, &r);
-				for (int i = 0; i < map.n_tx; i++)
-					after += rx[i].crc_errors + rx[i].repeated;
-				e2e_errors += after - before;
-				if (which != counts_frame)
+				if (hs_can_ecu_take(&map, &f, rx, &r) != counts_frame)
 					continue;
 				fresh = true;
 				const hs_dbc_signal *al = map.tx[counts_frame].e2e.alive;
@@ -562,6 +555,9 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 		} else {
 			missed++;
 		}
+		e2e_errors = 0; /* frames dropped for a wrong CRC or a stuck counter */
+		for (int i = 0; i < map.n_tx; i++)
+			e2e_errors += rx[i].crc_errors + rx[i].repeated;
 		if (!safe && e2e_errors >= o->e2e_limit) {
 			safe = true;
 			if (!o->quiet)

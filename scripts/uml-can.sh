@@ -49,7 +49,7 @@ halt -f
 INIT
 chmod +x "$tmp/init"
 out="$tmp/out"
-${UML_WRAP:-} "$uml" mem="${UML_MEM:-512M}" rootfstype=hostfs rootflags=/ ro init="$tmp/init" quiet loglevel=0 \
+"$uml" mem="${UML_MEM:-512M}" rootfstype=hostfs rootflags=/ ro init="$tmp/init" quiet loglevel=0 \
 	con=null con0=fd:0,fd:1 </dev/null >"$out" 2>&1 || true
 tr -d '\r' <"$out" >"$out.txt"
 if grep -q UML-CAN-SETUP-FAILED "$out.txt" || ! grep -q UML-CAN-START "$out.txt"; then

@@ -4,6 +4,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "hilsim/abi.h"
 #include "hilsim/session.h"
 #include "hs_test.h"
 

@@ -225,11 +225,10 @@ HS_API hs_status hs_faults_clear(hs_faults *f, const char *name, hs_err *err);
  * Read them from the cycle's thread, or while it is stopped. */
 HS_API int hs_faults_count(const hs_faults *f);
 HS_API const hs_fault *hs_faults_get(const hs_faults *f, int k);
-/* For a link that applies faults of its own (CAN): whether a fault of kind
- * is active in the current step, with its p (probability kinds) or value
- * in *param; and a draw from the faults' seeded generator, 0..1. On the
- * cycle's thread (RT-safe). */
-HS_API bool hs_faults_active(const hs_faults *f, hs_fault_kind kind, double *param);
+/* For a link that applies faults of its own (CAN): the active fault of
+ * kind in the current step (its p or value), or NULL; and a draw from the
+ * faults' seeded generator, 0..1. On the cycle's thread (RT-safe). */
+HS_API const hs_fault *hs_faults_active(const hs_faults *f, hs_fault_kind kind);
 HS_API double hs_faults_draw(hs_faults *f);
 /* Counters of what the faults did (for the summary and the tests). */
 typedef struct hs_fault_stats {

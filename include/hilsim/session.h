@@ -93,10 +93,6 @@ HS_API void hs_session_fault_stats(const hs_session *s, hs_fault_stats *out);
 HS_API int hs_session_fault_count(const hs_session *s);
 HS_API const hs_fault *hs_session_fault(const hs_session *s, int k);
 
-/* sizeof the public struct named (for bindings that mirror the layout:
- * "hs_motor_params", "hs_trace_row", ...), 0 if unknown. Any thread. */
-HS_API size_t hs_struct_size(const char *name);
-
 #ifdef __cplusplus
 }
 #endif

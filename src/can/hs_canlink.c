@@ -34,7 +34,7 @@ struct hs_can_link {
 	    fault_stuck, bus_off_suppressed;
 };
 
-static void bump(_Atomic uint64_t *c, uint64_t v)
+static void store(_Atomic uint64_t *c, uint64_t v)
 {
 	atomic_store_explicit(c, v, memory_order_relaxed);
 }
@@ -109,9 +109,9 @@ static bool can_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cm
 			continue;
 		}
 		bool ok = hs_can_e2e_check(&m->cmd_e2e, f.data, f.len, &l->rx);
-		bump(&l->e2e_crc, l->rx.crc_errors);
-		bump(&l->e2e_repeated, l->rx.repeated);
-		bump(&l->e2e_lost, l->rx.lost);
+		store(&l->e2e_crc, l->rx.crc_errors);
+		store(&l->e2e_repeated, l->rx.repeated);
+		store(&l->e2e_lost, l->rx.lost);
 		if (!ok)
 			continue;
 		inc(&l->commands);
@@ -168,8 +168,8 @@ static bool fault_frame(hs_can_link *l, int k, hs_can_frame *f, uint64_t alive_b
 {
 	hs_faults *x = l->faults;
 	const hs_can_tx *t = &l->map->tx[k];
-	double p;
-	if (t->e2e.alive && hs_faults_active(x, HS_F_E2E_COUNTER_STUCK, NULL)) {
+	const hs_fault *ft;
+	if (t->e2e.alive && hs_faults_active(x, HS_F_E2E_COUNTER_STUCK)) {
 		/* the counter stays: the frame carries the value before, and so
 		 * does the next one; the CRC is computed again for it */
 		hs_dbc_set_raw(f->data, t->e2e.alive, alive_before);
@@ -177,23 +177,23 @@ static bool fault_frame(hs_can_link *l, int k, hs_can_frame *f, uint64_t alive_b
 		l->tx[k].alive = alive_before;
 		inc(&l->fault_stuck);
 	}
-	if (t->e2e.crc && hs_faults_active(x, HS_F_E2E_CRC_CORRUPT, &p) && hs_faults_draw(x) < p) {
+	if (t->e2e.crc && (ft = hs_faults_active(x, HS_F_E2E_CRC_CORRUPT)) &&
+	    hs_faults_draw(x) < ft->p) {
 		hs_dbc_set_raw(f->data, t->e2e.crc, hs_dbc_get_raw(f->data, t->e2e.crc) ^ 0x5Au);
 		inc(&l->fault_corrupted);
 	}
-	if (hs_faults_active(x, HS_F_CAN_FRAME_DROP, &p) && hs_faults_draw(x) < p) {
+	if ((ft = hs_faults_active(x, HS_F_CAN_FRAME_DROP)) && hs_faults_draw(x) < ft->p) {
 		inc(&l->fault_dropped);
 		return false;
 	}
-	double cycles;
-	if (hs_faults_active(x, HS_F_CAN_FRAME_DELAY, &cycles)) {
+	if ((ft = hs_faults_active(x, HS_F_CAN_FRAME_DELAY))) {
 		if (l->d_n == DELAY_MAX) {
 			inc(&l->fault_dropped);
 			return false;
 		}
 		size_t at = (l->d_head + l->d_n) % DELAY_MAX;
 		l->delay[at].f = *f;
-		l->delay[at].at_step = step + (uint64_t)cycles;
+		l->delay[at].at_step = step + (uint64_t)ft->value;
 		l->d_n++;
 		inc(&l->fault_delayed);
 		return false;
@@ -209,7 +209,7 @@ static bool can_send(void *ctx, const hs_reply *r)
 	const hs_can_map *m = l->map;
 	uint64_t step = (uint64_t)llround((double)r->sim_time_ns * 1e-9 / l->dt_s);
 	bool all = true;
-	bool bus_off = l->faults && hs_faults_active(l->faults, HS_F_CAN_BUS_OFF, NULL);
+	bool bus_off = l->faults && hs_faults_active(l->faults, HS_F_CAN_BUS_OFF);
 	if (!bus_off)
 		release_delayed(l, step);
 	for (int k = 0; k < m->n_tx; k++) {
@@ -245,7 +245,7 @@ static bool can_send(void *ctx, const hs_reply *r)
 	uint64_t sat = 0;
 	for (int k = 0; k < m->n_tx; k++)
 		sat += l->tx[k].saturated;
-	bump(&l->saturated, sat);
+	store(&l->saturated, sat);
 	return all;
 }
 

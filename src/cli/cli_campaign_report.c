@@ -150,6 +150,23 @@ static double num(const char *v)
 	return strtod(v + (*v == '*'), NULL);
 }
 
+/* The gnuplot script DAT.gp (name into gp) that draws DAT.png at size:
+ * opened, the terminal and output written, x label xlabel; NULL if it
+ * cannot be written. */
+static FILE *gp_begin(const char *dat, const char *size, const char *xlabel, char *gp, size_t cap)
+{
+	snprintf(gp, cap, "%s.gp", dat);
+	FILE *g = fopen(gp, "w");
+	if (!g)
+		return NULL;
+	fprintf(g, "set terminal pngcairo size %s font ',10'\nset output '", size);
+	hs_cli_gp_text(g, dat);
+	fprintf(g, ".png'\nset xlabel '");
+	hs_cli_gp_text(g, xlabel);
+	fprintf(g, "'\n");
+	return g;
+}
+
 /* Per value of a key (at most 12 distinct), else in 5 equal bins of its
  * numeric range (random draws); with a plot of the pass rate. */
 static void by_parameter(FILE *md, const char *out, const row *rows, size_t n, const char *key)
@@ -197,16 +214,10 @@ static void by_parameter(FILE *md, const char *out, const row *rows, size_t n, c
 		fclose(d);
 	if (!numeric || m < 2)
 		return;
-	snprintf(gp, sizeof gp, "%s.gp", dat);
-	FILE *g = fopen(gp, "w");
+	FILE *g = gp_begin(dat, "800,500", key, gp, sizeof gp);
 	if (!g)
 		return;
-	fprintf(g, "set terminal pngcairo size 800,500 font ',10'\nset output '");
-	hs_cli_gp_text(g, dat);
-	fprintf(g, ".png'\nset xlabel '");
-	hs_cli_gp_text(g, key);
-	fprintf(g, "'\nset ylabel 'pass rate (%%)'\nset yrange [0:105]\nset grid\n"
-		   "plot '");
+	fprintf(g, "set ylabel 'pass rate (%%)'\nset yrange [0:105]\nset grid\nplot '");
 	hs_cli_gp_text(g, dat);
 	fprintf(g, "' using 1:2:3:4 with yerrorlines title 'pass rate, Wilson 95 %% interval'\n");
 	fclose(g);
@@ -241,15 +252,10 @@ static void heat_map(FILE *md, const char *out, const row *rows, size_t n, const
 					100.0 * (double)pass / (double)cnt);
 		}
 	fclose(d);
-	snprintf(gp, sizeof gp, "%s.gp", dat);
-	FILE *g = fopen(gp, "w");
+	FILE *g = gp_begin(dat, "800,600", kx, gp, sizeof gp);
 	if (!g)
 		return;
-	fprintf(g, "set terminal pngcairo size 800,600 font ',10'\nset output '");
-	hs_cli_gp_text(g, dat);
-	fprintf(g, ".png'\nset xlabel '");
-	hs_cli_gp_text(g, kx);
-	fprintf(g, "'\nset ylabel '");
+	fprintf(g, "set ylabel '");
 	hs_cli_gp_text(g, ky);
 	fprintf(g, "'\nset cblabel 'pass rate (%%)'\nset cbrange [0:100]\nset view map\n"
 		   "set palette defined (0 'red', 50 'yellow', 100 'green')\nsplot '");

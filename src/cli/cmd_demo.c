@@ -267,9 +267,10 @@ int hs_cmd_demo(int argc, char **argv)
 		map = map ? map : map_def;
 	}
 	unsigned port = hs_cli_free_udp_port();
-	char link[64], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
-	snprintf(link, sizeof link, "%s", can_link ? can_link : "");
-	if (!can_link)
+	char link[128], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
+	if (can_link)
+		snprintf(link, sizeof link, "%s", can_link);
+	else
 		snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
 	snprintf(per, sizeof per, "%llu", (unsigned long long)period_us);
 	snprintf(trace, sizeof trace, "%s/trace.csv", out);

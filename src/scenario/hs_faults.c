@@ -93,6 +93,21 @@ static double gauss(hs_faults *x)
 	return r * cos(HS_TWO_PI * v);
 }
 
+/* The motor a parameter fault switches to (the open winding, the scaled
+ * resistance or friction); false for a fault that is not one. */
+static bool fault_motor(const hs_fault *f, hs_motor_params *m)
+{
+	switch (f->kind) {
+	case HS_F_OPEN_CIRCUIT: m->R_ohm *= 1e6; return true; /* a megohm: no current */
+	case HS_F_R_SCALE: m->R_ohm *= f->value; return true;
+	case HS_F_FRICTION_SCALE:
+		m->tau_coulomb_Nm *= f->value;
+		m->b_Nm_s_per_rad *= f->value;
+		return true;
+	default: return false;
+	}
+}
+
 hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
 			double dt_s, hs_faults **out, hs_err *err)
 {
@@ -115,17 +130,8 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	}
 	for (int k = 0; !st && k < x->n; k++) {
 		hs_motor_params m = mp[x->f[k].axis];
-		switch (x->f[k].kind) {
-		case HS_F_OPEN_CIRCUIT: /* a megohm winding: no current to speak of */
-			m.R_ohm *= 1e6;
-			break;
-		case HS_F_R_SCALE: m.R_ohm *= x->f[k].value; break;
-		case HS_F_FRICTION_SCALE:
-			m.tau_coulomb_Nm *= x->f[k].value;
-			m.b_Nm_s_per_rad *= x->f[k].value;
-			break;
-		default: continue;
-		}
+		if (!fault_motor(&x->f[k], &m))
+			continue;
 		x->mset[k] = m;
 		st = hs_discretize(&m, solver, dt_s, false, &x->set[k], err);
 	}
@@ -194,17 +200,7 @@ hs_status hs_faults_inject(hs_faults *x, const hs_fault *spec, hs_err *err)
 			       spec->name, HS_SCN_MAX);
 	live_msg m = {.slot = slot >= 0 ? slot : l->n_slots, .on = true, .f = *spec};
 	hs_motor_params mp = x->mp[spec->axis];
-	bool param = true;
-	switch (spec->kind) { /* the coefficient set, here, off the cycle's thread */
-	case HS_F_OPEN_CIRCUIT: mp.R_ohm *= 1e6; break;
-	case HS_F_R_SCALE: mp.R_ohm *= spec->value; break;
-	case HS_F_FRICTION_SCALE:
-		mp.tau_coulomb_Nm *= spec->value;
-		mp.b_Nm_s_per_rad *= spec->value;
-		break;
-	default: param = false; break;
-	}
-	if (param) {
+	if (fault_motor(spec, &mp)) { /* the coefficient set, here, off the cycle's thread */
 		hs_status st = hs_discretize(&mp, x->solver, x->dt, false, &m.set, err);
 		if (st)
 			return st;
@@ -238,15 +234,12 @@ hs_status hs_faults_clear(hs_faults *x, const char *name, hs_err *err)
 	return HS_OK;
 }
 
-bool hs_faults_active(const hs_faults *x, hs_fault_kind kind, double *param)
+const hs_fault *hs_faults_active(const hs_faults *x, hs_fault_kind kind)
 {
 	for (int k = 0; k < x->n; k++)
-		if (x->active[k] && x->f[k].kind == kind) {
-			if (param)
-				*param = x->f[k].p > 0 ? x->f[k].p : x->f[k].value;
-			return true;
-		}
-	return false;
+		if (x->active[k] && x->f[k].kind == kind)
+			return &x->f[k];
+	return NULL;
 }
 
 double hs_faults_draw(hs_faults *x)
@@ -469,14 +462,13 @@ static void sensor(void *user, uint64_t step, hs_reply *r)
 	x->shown_valid = true;
 }
 
+/* An active fault of kind, with its p (its value for reply_delay). */
 static bool fault_on(const hs_faults *x, hs_fault_kind kind, double *p)
 {
-	for (int k = 0; k < x->n; k++)
-		if (x->active[k] && x->f[k].kind == kind) {
-			*p = x->f[k].kind == HS_F_REPLY_DELAY ? x->f[k].value : x->f[k].p;
-			return true;
-		}
-	return false;
+	const hs_fault *f = hs_faults_active(x, kind);
+	if (f)
+		*p = kind == HS_F_REPLY_DELAY ? f->value : f->p;
+	return f != NULL;
 }
 
 static bool send_hook(void *user, const hs_reply_sink *sink, const uint8_t *frame, size_t len)

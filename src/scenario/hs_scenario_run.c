@@ -102,10 +102,16 @@ static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *li
 }
 
 /* Starts the ECU; 0 for an external one, -1 if it cannot start. */
+/* link = can:IFACE (the loader allows it with ECUs on the bus only) */
+static bool is_can(const hs_scenario *s)
+{
+	return !strncmp(s->link, "can:", 4);
+}
+
 static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned port,
 		       const hs_motor_params *mp, const char *ecu_log, char *why, size_t why_len)
 {
-	const bool can = !strncmp(s->link, "can:", 4);
+	const bool can = is_can(s);
 	char cpr[16], bits[16];
 	snprintf(cpr, sizeof cpr, "%u", mp->cpr);
 	snprintf(bits, sizeof bits, "%u", mp->counter_bits);
@@ -194,12 +200,6 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 	}
 	execv(exe, argv);
 	_exit(127);
-}
-
-static bool is_can_run(const hs_scenario *s)
-{
-	return !strncmp(s->link, "can:", 4) && s->ecu != HS_ECU_PIL && s->ecu != HS_ECU_BUILTIN &&
-	       s->ecu != HS_ECU_PLUGIN;
 }
 
 /* link = can:IFACE: the map, the bus, CAN as the session's source and
@@ -725,8 +725,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			goto config_fail;
 		goto judge_it;
 	}
-	const bool is_can = !strncmp(link_spec, "can:", 4);
-	if (is_can) {
+	if (is_can(s)) {
 		if ((st = can_open(s, &cfg, faults, &cmap, &clink, &h, err)))
 			goto config_fail;
 		goto linked;
@@ -843,7 +842,7 @@ judge_it:
 		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", rows_lost);
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
-	if (!out->error[0] && (is_pil || (is_can_run(s) && s->realtime))) {
+	if (!out->error[0] && (is_pil || (is_can(s) && s->realtime))) {
 		double *ts = malloc((tr.n + 1) * sizeof *ts),
 		       *seq = malloc((tr.n + 1) * sizeof *seq), end;
 		size_t m = 0;
@@ -857,7 +856,7 @@ judge_it:
 		free(ts);
 		free(seq);
 	}
-	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir && !is_can_run(s)) {
+	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir && !is_can(s)) {
 		double end;
 		hs_err oe;
 		if (hs_ecu_log_offset(ecu_log, &out->offset_s, &end, &oe))

@@ -1,0 +1,22 @@
+/* For bindings that mirror hilsim's public structs (the Python package's
+ * ctypes layer): the size the library was built with, so a mirror that
+ * drifted from the headers is caught at load time, not read wrong. */
+#ifndef HILSIM_ABI_H
+#define HILSIM_ABI_H
+
+#include <stddef.h>
+
+#include "hilsim/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* sizeof the public struct named ("hs_motor_params", "hs_trace_row",
+ * "hs_scenario", "hs_dbc", ...), 0 if unknown. Any thread. */
+HS_API size_t hs_struct_size(const char *name);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
