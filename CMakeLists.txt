@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.16)
 project(hilsim VERSION 0.1.0 LANGUAGES C)
+include(GNUInstallDirs)
 
 option(HS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HS_BUILD_TESTS "Build the test suite" ON)
@@ -31,6 +32,8 @@ endif()
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
 find_library(CSV_LIB csv REQUIRED)
 find_library(M_LIB m REQUIRED)
 find_package(Threads REQUIRED)
@@ -100,6 +103,11 @@ set(HS_LIB_SOURCES
   src/ident/hs_excite.c
   src/config/hs_ini.c
   src/config/hs_motor_config.c
+  src/config/hs_motor_keys.c
+  src/fmi/hs_fmu_vars.c
+  src/fmi/hs_fmu_export.c
+  src/fmi/hs_fmu_import.c
+  src/fmi/hs_fmu_plant.c
   ${HS_PRESETS_C})
 
 find_package(ZLIB REQUIRED)
@@ -112,7 +120,8 @@ target_link_libraries(hilsim_ecu_obj PRIVATE ZLIB::ZLIB)
 add_library(hilsim_obj OBJECT ${HS_LIB_SOURCES})
 target_include_directories(hilsim_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
                                       PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
-target_link_libraries(hilsim_obj PRIVATE PkgConfig::INIH PkgConfig::LAPACKE)
+target_link_libraries(hilsim_obj PRIVATE PkgConfig::INIH PkgConfig::LAPACKE PkgConfig::LIBZIP
+                      PkgConfig::LIBXML2)
 # INFO's build id: the version as major << 16 | minor << 8 | patch
 math(EXPR HS_BUILD_ID "(${PROJECT_VERSION_MAJOR} << 16) | (${PROJECT_VERSION_MINOR} << 8) | ${PROJECT_VERSION_PATCH}")
 target_compile_definitions(hilsim_obj PRIVATE HS_BUILD_ID=${HS_BUILD_ID}u)
@@ -148,9 +157,30 @@ endif()
 target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB m)
 target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB m)
 target_link_libraries(hilsim_shared PUBLIC hilsim_ecu_shared
-                      PRIVATE PkgConfig::INIH PkgConfig::LAPACKE csv m Threads::Threads ${CMAKE_DL_LIBS})
-target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE csv m
-                      Threads::Threads ${CMAKE_DL_LIBS})
+                      PRIVATE PkgConfig::INIH PkgConfig::LAPACKE PkgConfig::LIBZIP PkgConfig::LIBXML2
+                      csv m Threads::Threads ${CMAKE_DL_LIBS})
+target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE
+                      PkgConfig::LIBZIP PkgConfig::LIBXML2 csv m Threads::Threads ${CMAKE_DL_LIBS})
+
+# The motor FMU's binary (hilsim fmu packs it): the plant and the FMI 3 and
+# 2 entry points, nothing else. No LAPACK (so no backward Euler), no INI
+# parser; only the FMI symbols are exported.
+add_library(hilsim_motor_fmu SHARED
+  src/fmi/fmu/hs_fmu_model.c src/fmi/fmu/hs_fmu3.c src/fmi/fmu/hs_fmu2.c
+  src/fmi/hs_fmu_vars.c src/config/hs_motor_keys.c
+  src/plant/hs_motor.c src/plant/hs_expm.c src/plant/hs_solver.c src/plant/hs_encoder.c
+  src/plant/hs_plant.c src/util/hs_status.c)
+target_include_directories(hilsim_motor_fmu PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src/util)
+target_compile_definitions(hilsim_motor_fmu PRIVATE HS_SOLVER_NO_LAPACK)
+set_target_properties(hilsim_motor_fmu PROPERTIES OUTPUT_NAME hilsim_motor PREFIX ""
+                      LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fmu)
+target_link_options(hilsim_motor_fmu PRIVATE
+                    -Wl,--version-script=${CMAKE_SOURCE_DIR}/src/fmi/fmu/exports.map)
+if(NOT HS_SANITIZE AND NOT HS_FUZZ)
+  target_link_options(hilsim_motor_fmu PRIVATE -Wl,--no-undefined)
+endif()
+target_link_libraries(hilsim_motor_fmu PRIVATE m)
+install(TARGETS hilsim_motor_fmu LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hilsim)
 # The tree's own programs and tests link the static libraries, which also
 # give them the internal (hidden) symbols the white-box tests call.
 add_library(hilsim ALIAS hilsim_static)
@@ -176,10 +206,13 @@ add_executable(hilsim_cli
   src/cli/cmd_replay.c
   src/cli/cmd_test.c
   src/cli/cmd_identify.c
-  src/cli/cmd_excite.c)
+  src/cli/cmd_excite.c
+  src/cli/cmd_fmu.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 # hilsim demo --link can: finds the example matrix in the source tree, or installed
 target_compile_definitions(hilsim_cli PRIVATE HS_SOURCE_EXAMPLES="${CMAKE_SOURCE_DIR}/examples")
+target_compile_definitions(hilsim_cli PRIVATE HS_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
+add_dependencies(hilsim_cli hilsim_motor_fmu)
 install(FILES examples/can/motor.dbc examples/can/motor-map.ini DESTINATION share/hilsim/can)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 

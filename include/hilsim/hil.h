@@ -57,6 +57,7 @@
 #include "hilsim/link.h"
 #include "hilsim/motor.h"
 #include "hilsim/plant.h"
+#include "hilsim/plant_model.h"
 #include "hilsim/profile.h"
 #include "hilsim/solver.h"
 #include "hilsim/trace.h"
@@ -166,6 +167,8 @@ typedef struct hs_hil_cfg {
 	size_t trace_capacity;          /* trace ring records (power of two) */
 	hs_trace_sink trace_sink; /* where drained rows go (fn NULL: dropped after counting) */
 	hs_hil_hooks hooks;       /* fault injection; zeroed = none */
+	hs_plant_model plant_model; /* zeroed: the motor bank from motor/axis_motor; else this
+				     * plant (an FMU), owned by the session from hs_hil_new on */
 	FILE *record;             /* hilsim run --record: every valid command, as it arrives */
 } hs_hil_cfg;
 
@@ -250,6 +253,14 @@ HS_API int hs_hil_await_command(hs_hil *h, int timeout_ms, int64_t *arrived_ns);
 /* Borrowed: valid until hs_hil_free(). Read it from the cycle's thread,
  * or once the driver has returned. */
 HS_API const hs_plant *hs_hil_plant(const hs_hil *h);
+/* The session's plant, whatever it is: steps taken, one axis's sensor
+ * view, its counters. Any thread once the session has stopped. */
+HS_API uint64_t hs_hil_steps(const hs_hil *h);
+HS_API void hs_hil_sensor(const hs_hil *h, size_t axis, hs_axis_sensor *out);
+HS_API void hs_hil_plant_counters(const hs_hil *h, size_t axis, hs_axis_counters *out);
+
+/* The motor bank p as a plant model (p borrowed; ops free is NULL). */
+HS_API hs_plant_model hs_plant_bank_model(hs_plant *p);
 
 #ifdef __cplusplus
 }

@@ -129,6 +129,21 @@ HS_API double hs_plant_theta_rad(const hs_plant *p, size_t axis);
 
 HS_API void hs_plant_counters(const hs_plant *p, size_t axis, hs_axis_counters *out);
 
+/* The sample hs_plant_step would give for axis with duty applied now (the
+ * state at the step's start, the duty clamped and its voltage, the current
+ * as the step starts), without stepping: an FMU's outputs read between
+ * setting its inputs and its next step. RT-safe. */
+HS_API void hs_plant_preview(const hs_plant *p, size_t axis, double duty, hs_axis_sample *out);
+
+/* The whole bank's state (every axis's state, coefficients, supply, lock
+ * and counters, and the step count) as bytes: hs_plant_state_bytes() of
+ * them. hs_plant_restore() of a saved state puts the bank back exactly
+ * (an FMU's get/set and serialized state). The bytes are only meaningful
+ * to a bank of the same axis count in the same build. RT-safe (copies). */
+HS_API size_t hs_plant_state_bytes(const hs_plant *p);
+HS_API void hs_plant_save(const hs_plant *p, void *buf);
+HS_API void hs_plant_restore(hs_plant *p, const void *buf);
+
 /* Number of steps taken since configuration; sim time is t0 + steps*dt. */
 HS_API uint64_t hs_plant_steps(const hs_plant *p);
 

@@ -22,6 +22,7 @@ int hs_cmd_replay(int argc, char **argv);
 int hs_cmd_test(int argc, char **argv);
 int hs_cmd_identify(int argc, char **argv);
 int hs_cmd_excite(int argc, char **argv);
+int hs_cmd_fmu(int argc, char **argv);
 
 /* Option value parsers: on a bad value they print
  * "hilsim CMD: --flag 'value': must be ..." to stderr and return false. */

@@ -348,7 +348,7 @@ int hs_cmd_sim(int argc, char **argv)
 			double now = hs_now_s();
 			if (!o.quiet && now - t_shown > (tty ? 0.5 : 5.0)) {
 				t_shown = now;
-				uint64_t n = hs_plant_steps(hs_hil_plant(h));
+				uint64_t n = hs_hil_steps(h);
 				fprintf(stderr, "%ssim: %5.1f%%  t = %.3f s%s", tty ? "\r" : "",
 					100.0 * (double)n / (double)(n_steps + 1),
 					(double)n * o.dt_s, tty ? "" : "\n");
@@ -362,7 +362,7 @@ int hs_cmd_sim(int argc, char **argv)
 		fprintf(stderr, "hilsim sim: writing %s failed\n", o.out);
 		exit_code = HS_EXIT_FAIL;
 	}
-	uint64_t done_steps = hs_plant_steps(hs_hil_plant(h));
+	uint64_t done_steps = hs_hil_steps(h);
 	if (done_steps < n_steps + 1 && exit_code == HS_EXIT_OK)
 		fprintf(
 		    stderr,
@@ -386,8 +386,8 @@ int hs_cmd_sim(int argc, char **argv)
 	const hs_axis_sample *s = &tr.last.s;
 	hs_axis_counters ctr;
 	hs_axis_sensor sen;
-	hs_plant_counters(hs_hil_plant(h), 0, &ctr);
-	hs_plant_sensor(hs_hil_plant(h), 0, &sen);
+	hs_hil_plant_counters(h, 0, &ctr);
+	hs_hil_sensor(h, 0, &sen);
 	if (!o.quiet) {
 		double wall = hs_now_s() - t_start;
 		fprintf(

@@ -23,6 +23,7 @@ static const command commands[] = {
     {"excite", hs_cmd_excite,
      "write duty profiles for identification (PRBS, chirp, multisine, steps)"},
     {"identify", hs_cmd_identify, "estimate motor parameters from a logged run; write a config"},
+    {"fmu", hs_cmd_fmu, "export the motor as an FMI 3.0 / 2.0 Co-Simulation FMU"},
 };
 
 static void usage(FILE *f)

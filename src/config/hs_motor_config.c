@@ -10,38 +10,12 @@
 #include "hilsim/config.h"
 #include "hs_format.h"
 #include "hs_ini.h"
+#include "hs_motor_keys.h"
 
-typedef enum { K_DOUBLE, K_CPR, K_BITS, K_MODE } key_kind;
-
-typedef struct key_def {
-	const char *section;
-	const char *key;
-	key_kind kind;
-	size_t offset;
-	bool required;
-	const char *rule; /* for messages: what the value must be */
-} key_def;
-
-#define OFF(f) offsetof(hs_motor_params, f)
-static const key_def keys[] = {
-    {"motor", "R_ohm", K_DOUBLE, OFF(R_ohm), true, "> 0"},
-    {"motor", "L_H", K_DOUBLE, OFF(L_H), true, ">= 0"},
-    {"motor", "Kt_Nm_per_A", K_DOUBLE, OFF(Kt_Nm_per_A), true, "> 0"},
-    {"motor", "Ke_V_s_per_rad", K_DOUBLE, OFF(Ke_V_s_per_rad), true, "> 0"},
-    {"motor", "Vbat_V", K_DOUBLE, OFF(Vbat_V), true, "> 0"},
-    {"motor", "J_kg_m2", K_DOUBLE, OFF(J_kg_m2), true, "> 0"},
-    {"motor", "b_Nm_s_per_rad", K_DOUBLE, OFF(b_Nm_s_per_rad), false, ">= 0"},
-    {"motor", "tau_coulomb_Nm", K_DOUBLE, OFF(tau_coulomb_Nm), false, ">= 0"},
-    {"motor", "gear_ratio", K_DOUBLE, OFF(gear_ratio), false, "> 0"},
-    {"motor", "duty_mode", K_MODE, OFF(duty_mode), false, "unipolar or bipolar"},
-    {"encoder", "cpr", K_CPR, OFF(cpr), true, "a positive multiple of 4"},
-    {"encoder", "counter_bits", K_BITS, OFF(counter_bits), false, "16, 32 or 64"},
-};
-#define N_KEYS (sizeof keys / sizeof keys[0])
 
 typedef struct load_ctx {
 	hs_motor_params *p;
-	int seen_line[N_KEYS];
+	int seen_line[16]; /* >= hs_motor_n_keys */
 	int header_line[2]; /* per section: motor, encoder; 0 = not seen */
 } load_ctx;
 
@@ -50,7 +24,7 @@ static int section_index(const char *s)
 	return strcmp(s, "motor") == 0 ? 0 : strcmp(s, "encoder") == 0 ? 1 : -1;
 }
 
-static bool in_range(const key_def *k, double v)
+static bool in_range(const hs_motor_key *k, double v)
 {
 	return strcmp(k->rule, "> 0") == 0 ? v > 0.0 : v >= 0.0;
 }
@@ -70,12 +44,12 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 		return HS_OK;
 
 	size_t n = 0;
-	while (n < N_KEYS &&
-	       !(strcmp(keys[n].section, section) == 0 && strcmp(keys[n].key, key) == 0))
+	while (n < hs_motor_n_keys &&
+	       !(strcmp(hs_motor_keys[n].section, section) == 0 && strcmp(hs_motor_keys[n].key, key) == 0))
 		n++;
-	if (n == N_KEYS)
+	if (n == hs_motor_n_keys)
 		return hs_fail(err, HS_ERR_PARSE, "[%s] %s = %s: unknown key", section, key, value);
-	const key_def *k = &keys[n];
+	const hs_motor_key *k = &hs_motor_keys[n];
 	if (c->seen_line[n])
 		return hs_fail(err, HS_ERR_PARSE, "%s = %s: key given twice (first on line %d)",
 			       key, value, c->seen_line[n]);
@@ -86,7 +60,7 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 	unsigned long u;
 	double v;
 	switch (k->kind) {
-	case K_DOUBLE:
+	case HS_KEY_DOUBLE:
 		if (hs_parse_double(value, &v))
 			return hs_fail(err, HS_ERR_PARSE, "%s = '%s': not a finite number", key,
 				       value);
@@ -97,19 +71,19 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 			return hs_fail(err, HS_ERR_INVALID, "%s", e2.msg);
 		*(double *)field = v;
 		break;
-	case K_CPR:
+	case HS_KEY_CPR:
 		if (hs_parse_uint(value, UINT32_MAX, &u) || u == 0 || u % 4 != 0)
 			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value,
 				       k->rule);
 		*(uint32_t *)field = (uint32_t)u;
 		break;
-	case K_BITS:
+	case HS_KEY_BITS:
 		if (hs_parse_uint(value, 64, &u) || (u != 16 && u != 32 && u != 64))
 			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value,
 				       k->rule);
 		*(unsigned *)field = (unsigned)u;
 		break;
-	case K_MODE:
+	case HS_KEY_MODE:
 		if (hs_duty_mode_from_name(value, (hs_duty_mode *)field))
 			return hs_fail(err, HS_ERR_INVALID, "%s = '%s': must be %s", key, value,
 				       k->rule);
@@ -122,16 +96,16 @@ hs_status hs_motor_set_key(hs_motor_params *p, const char *key, const char *valu
 {
 	/* the loader's own rules, as if "[section] key = value" were in a file */
 	size_t n = 0;
-	while (n < N_KEYS && strcmp(keys[n].key, key) != 0)
+	while (n < hs_motor_n_keys && strcmp(hs_motor_keys[n].key, key) != 0)
 		n++;
-	if (n == N_KEYS)
+	if (n == hs_motor_n_keys)
 		return hs_fail(err, HS_ERR_PARSE, "motor.%s: not a motor config key", key);
 	/* "*F": the motor's own value times F (a campaign's draws around the
 	 * nominal value) */
 	char scaled[64];
 	if (value[0] == '*') {
-		double f, *v = (double *)(void *)((char *)p + keys[n].offset);
-		if (keys[n].kind != K_DOUBLE || hs_parse_double(value + 1, &f) || !isfinite(f))
+		double f, *v = (double *)(void *)((char *)p + hs_motor_keys[n].offset);
+		if (hs_motor_keys[n].kind != HS_KEY_DOUBLE || hs_parse_double(value + 1, &f) || !isfinite(f))
 			return hs_fail(err, HS_ERR_INVALID,
 				       "motor.%s = %s: *F scales a number key by a finite F", key,
 				       value);
@@ -141,7 +115,7 @@ hs_status hs_motor_set_key(hs_motor_params *p, const char *key, const char *valu
 	load_ctx c = {.p = p};
 	int line = 0;
 	hs_err e;
-	hs_status st = on_key(&c, keys[n].section, key, value, &line, 0, &e);
+	hs_status st = on_key(&c, hs_motor_keys[n].section, key, value, &line, 0, &e);
 	if (st)
 		return hs_fail(err, st, "motor.%s: %s", key, e.msg);
 	if ((st = hs_motor_params_validate(p, &e)))
@@ -158,15 +132,15 @@ hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_para
 	hs_status st = hs_ini_parse_string(text, name, on_key, &c, err);
 	if (st)
 		return st;
-	for (size_t n = 0; n < N_KEYS; n++) {
-		if (!keys[n].required || c.seen_line[n])
+	for (size_t n = 0; n < hs_motor_n_keys; n++) {
+		if (!hs_motor_keys[n].required || c.seen_line[n])
 			continue;
-		int si = section_index(keys[n].section);
+		int si = section_index(hs_motor_keys[n].section);
 		if (!c.header_line[si])
 			return hs_fail(err, HS_ERR_PARSE, "%s: missing section [%s] (needs key %s)",
-				       name, keys[n].section, keys[n].key);
+				       name, hs_motor_keys[n].section, hs_motor_keys[n].key);
 		return hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s]: missing key %s (must be %s)", name,
-			       c.header_line[si], keys[n].section, keys[n].key, keys[n].rule);
+			       c.header_line[si], hs_motor_keys[n].section, hs_motor_keys[n].key, hs_motor_keys[n].rule);
 	}
 	hs_err e;
 	if ((st = hs_motor_params_validate(&p, &e)))

@@ -35,7 +35,8 @@ struct hs_hil {
 	hs_cmd_source src;
 	hs_reply_sink sink;
 	bool has_sink;
-	hs_plant *plant;
+	hs_plant *plant;   /* the motor bank, or NULL (an FMU) */
+	hs_plant_model pm; /* the plant the cycle steps */
 	hs_ring trace;
 	hs_ring rec_ring;
 
@@ -133,6 +134,57 @@ hs_cmd_source hs_profile_source_ops(hs_profile_source *ps)
 	return (hs_cmd_source){.duty_at = profile_duty_at, .ctx = ps};
 }
 
+/* ---- the motor bank as a plant model ---- */
+
+static void bank_step(void *ctx, const double *duty, const double *load, hs_axis_sample *pre)
+{
+	hs_plant_step(ctx, duty, load, pre);
+}
+
+static void bank_sensor(const void *ctx, size_t axis, hs_axis_sensor *out)
+{
+	hs_plant_sensor(ctx, axis, out);
+}
+
+static void bank_counters(const void *ctx, size_t axis, hs_axis_counters *out)
+{
+	hs_plant_counters(ctx, axis, out);
+}
+
+static uint64_t bank_steps(const void *ctx)
+{
+	return hs_plant_steps(ctx);
+}
+
+static void bank_reset(void *ctx)
+{
+	hs_plant_reset(ctx);
+}
+
+static void bank_free(void *ctx)
+{
+	hs_plant_free(ctx);
+}
+
+hs_plant_model hs_plant_bank_model(hs_plant *p)
+{
+	return (hs_plant_model){.step = bank_step,
+				.sensor = bank_sensor,
+				.counters = bank_counters,
+				.steps = bank_steps,
+				.reset = bank_reset,
+				.ctx = p,
+				.bank = p};
+}
+
+static void pm_counters(const hs_hil *h, size_t axis, hs_axis_counters *out)
+{
+	if (h->pm.counters)
+		h->pm.counters(h->pm.ctx, axis, out);
+	else
+		memset(out, 0, sizeof *out);
+}
+
 /* ---- life cycle ---- */
 
 void hs_hil_cfg_defaults(hs_hil_cfg *c)
@@ -171,11 +223,19 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 		h->sink = *sink;
 		h->has_sink = true;
 	}
-	hs_status st = hs_plant_new(cfg->n_axes, &h->plant, err);
-	for (unsigned k = 0; !st && k < cfg->n_axes; k++)
-		st = hs_plant_configure(h->plant, k,
-					cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor,
-					cfg->solver, cfg->dt_s, cfg->force, err);
+	hs_status st = HS_OK;
+	if (cfg->plant_model.step) {
+		h->pm = cfg->plant_model;
+		h->plant = h->pm.bank;
+	} else {
+		st = hs_plant_new(cfg->n_axes, &h->plant, err);
+		for (unsigned k = 0; !st && k < cfg->n_axes; k++)
+			st = hs_plant_configure(h->plant, k,
+						cfg->axis_motor ? &cfg->axis_motor[k] : &cfg->motor,
+						cfg->solver, cfg->dt_s, cfg->force, err);
+		h->pm = hs_plant_bank_model(h->plant);
+		h->pm.free = bank_free;
+	}
 	if (!st && cfg->trace_every)
 		st = hs_ring_init(&h->trace, cfg->trace_capacity, sizeof(hs_trace_row), err);
 	if (!st && cfg->record)
@@ -187,7 +247,10 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 			hs_ring_deinit(&h->trace);
 		if (cfg->record && h->rec_ring.buf)
 			hs_ring_deinit(&h->rec_ring);
-		hs_plant_free(h->plant);
+		if (h->pm.free)
+			h->pm.free(h->pm.ctx);
+		else if (!cfg->plant_model.step)
+			hs_plant_free(h->plant);
 		free(h);
 		return st;
 	}
@@ -244,7 +307,7 @@ static void fill_stats(void *ctx, uint64_t v[HS_STAT_COUNT])
 	uint64_t clamps = 0;
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_axis_counters c;
-		hs_plant_counters(h->plant, k, &c);
+		pm_counters(h, k, &c);
 		clamps += c.duty_clamped;
 	}
 	v[HS_STAT_CLAMPS] = clamps;
@@ -284,7 +347,8 @@ void hs_hil_free(hs_hil *h)
 		return;
 	if (h->link)
 		hs_link_free(h->link);
-	hs_plant_free(h->plant);
+	if (h->pm.free)
+		h->pm.free(h->pm.ctx);
 	if (h->cfg.trace_every)
 		hs_ring_deinit(&h->trace);
 	if (h->cfg.record)
@@ -343,7 +407,7 @@ static uint8_t status_bits(const hs_hil *h)
 		st |= HS_ST_SAFE; /* the duty is held at 0, whoever asked for more */
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_axis_sensor s;
-		hs_plant_sensor(h->plant, k, &s);
+		h->pm.sensor(h->pm.ctx, k, &s);
 		if (s.flags & HS_AXIS_ENC_SATURATED)
 			st |= HS_ST_ENC_SATURATED;
 		if (s.flags & HS_AXIS_FAULT_NONFINITE)
@@ -357,7 +421,7 @@ static uint8_t status_bits(const hs_hil *h)
 static void plant_step(hs_hil *h, uint64_t cycle)
 {
 	hs_axis_sample pre[HS_PROTO_MAX_AXES];
-	uint64_t n = hs_plant_steps(h->plant);
+	uint64_t n = h->pm.steps(h->pm.ctx);
 	double t = (double)n * h->cfg.dt_s; /* t0 + n*dt, never summed */
 	if (h->src.duty_at) {
 		h->src.duty_at(h->src.ctx, n, t, h->cmd_duty);
@@ -374,7 +438,7 @@ static void plant_step(hs_hil *h, uint64_t cycle)
 	if (h->cfg.hooks.before_step)
 		h->faults_now =
 		    h->cfg.hooks.before_step(h->cfg.hooks.user, n, t, duty, load, h->plant);
-	hs_plant_step(h->plant, duty, load, pre);
+	h->pm.step(h->pm.ctx, duty, load, pre);
 	atomic_store_explicit(&h->steps, n + 1, memory_order_relaxed);
 	bool last = h->cfg.max_steps && n + 1 == h->cfg.max_steps;
 	if (!h->cfg.trace_every || (n % h->cfg.trace_every != 0 && !last))
@@ -395,7 +459,8 @@ static void plant_step(hs_hil *h, uint64_t cycle)
 static bool session_over(const hs_hil *h)
 {
 	return atomic_load_explicit(&h->stop, memory_order_relaxed) ||
-	       (h->cfg.max_steps && hs_plant_steps(h->plant) >= h->cfg.max_steps);
+	       (h->pm.failed && h->pm.failed(h->pm.ctx)) ||
+	       (h->cfg.max_steps && h->pm.steps(h->pm.ctx) >= h->cfg.max_steps);
 }
 
 static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
@@ -406,11 +471,11 @@ static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
 	r->echo_seq = h->cmd_seq;
 	r->n_axes = (uint8_t)h->cfg.n_axes;
 	r->reply_flags = h->cfg.telemetry ? HS_REPLY_TELEMETRY : 0;
-	r->sim_time_ns = (uint64_t)llround((double)hs_plant_steps(h->plant) * h->cfg.dt_s * 1e9);
+	r->sim_time_ns = (uint64_t)llround((double)h->pm.steps(h->pm.ctx) * h->cfg.dt_s * 1e9);
 	r->status = status_bits(h);
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_axis_sensor s;
-		hs_plant_sensor(h->plant, k, &s);
+		h->pm.sensor(h->pm.ctx, k, &s);
 		r->axis[k].count = s.count;
 		r->axis[k].io = (uint8_t)((s.ab & 3u) | (s.index ? HS_IO_INDEX : 0u));
 		r->axis[k].flags = (uint8_t)s.flags;
@@ -424,14 +489,14 @@ static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
 		r->status |= HS_ST_TIMEOUT;
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_axis_counters c;
-		hs_plant_counters(h->plant, k, &c);
+		pm_counters(h, k, &c);
 		if (c.duty_clamped != h->clamps_seen[k]) {
 			r->axis[k].flags |= HS_AXIS_DUTY_CLAMPED;
 			h->clamps_seen[k] = c.duty_clamped;
 		}
 	}
 	if (h->cfg.hooks.sensor)
-		h->cfg.hooks.sensor(h->cfg.hooks.user, hs_plant_steps(h->plant), r);
+		h->cfg.hooks.sensor(h->cfg.hooks.user, h->pm.steps(h->pm.ctx), r);
 }
 
 static void send_reply(hs_hil *h, const hs_reply *r)
@@ -464,7 +529,7 @@ static void record(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
  * cycles go on counting: the slip makes cycle n the new step 0). */
 static void session_reset(hs_hil *h, uint64_t n)
 {
-	hs_plant_reset(h->plant);
+	h->pm.reset(h->pm.ctx);
 	if (h->cfg.hooks.reset)
 		h->cfg.hooks.reset(h->cfg.hooks.user, h->plant);
 	memset(h->duty, 0, sizeof h->duty);
@@ -529,7 +594,7 @@ static void cycle_core(hs_hil *h, uint64_t n, const hs_hil_cmd *taken)
 	if (taken)
 		take_command(h, taken, n);
 	apply_policy(h, n);
-	uint64_t steps = hs_plant_steps(h->plant);
+	uint64_t steps = h->pm.steps(h->pm.ctx);
 	uint64_t target = n + 1 - h->slip;
 	if (target > steps + 1 + HS_HIL_MAX_CATCHUP) {
 		uint64_t give_up = target - (steps + 1 + HS_HIL_MAX_CATCHUP);
@@ -537,8 +602,8 @@ static void cycle_core(hs_hil *h, uint64_t n, const hs_hil_cmd *taken)
 		target -= give_up;
 		atomic_fetch_add_explicit(&h->slipped, give_up, memory_order_relaxed);
 	}
-	while (hs_plant_steps(h->plant) < target &&
-	       !(h->cfg.max_steps && hs_plant_steps(h->plant) >= h->cfg.max_steps))
+	while (h->pm.steps(h->pm.ctx) < target &&
+	       !(h->cfg.max_steps && h->pm.steps(h->pm.ctx) >= h->cfg.max_steps))
 		plant_step(h, n);
 	h->next_cycle = n + 1;
 }
@@ -642,7 +707,7 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 		hs_hil_cmd cmd;
 		unsigned left = HS_HIL_MAX_FRAMES;
 		bool got =
-		    h->src.next && h->src.next(h->src.ctx, hs_plant_steps(h->plant), &left, &cmd);
+		    h->src.next && h->src.next(h->src.ctx, h->pm.steps(h->pm.ctx), &left, &cmd);
 		if (h->link && hs_link_take_reset(h->link)) {
 			/* lockstep: the plant back at t = 0, as a fresh process; a
 			 * command read with the RESET is for the new session */
@@ -665,7 +730,7 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 			continue;
 		}
 		last_ns = hs_mono_ns();
-		uint64_t n = hs_plant_steps(h->plant);
+		uint64_t n = h->pm.steps(h->pm.ctx);
 		record(h, &cmd, n);
 		cycle_core(h, n, &cmd);
 		if (h->has_sink) {
@@ -702,7 +767,7 @@ bool hs_hil_offline(hs_hil *h, uint64_t max_cycles)
 			hil_safe(h);
 		if (h->has_sink) {
 			build_reply(h, &h->pending,
-				    (uint64_t)llround((double)hs_plant_steps(h->plant) *
+				    (uint64_t)llround((double)h->pm.steps(h->pm.ctx) *
 						      h->cfg.dt_s * 1e9));
 			send_reply(h, &h->pending);
 		}
@@ -780,7 +845,7 @@ void hs_hil_record_finish(hs_hil *h)
 		return;
 	hs_hil_record_drain(h);
 	fprintf(h->cfg.record, "end,%" PRIu64 ",%" PRIu64 ",%08" PRIx32 "\n",
-		hs_plant_steps(h->plant), hs_ring_dropped(&h->rec_ring), h->rec_crc);
+		h->pm.steps(h->pm.ctx), hs_ring_dropped(&h->rec_ring), h->rec_crc);
 	fflush(h->cfg.record);
 }
 
@@ -802,6 +867,21 @@ void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 hs_link *hs_hil_link(hs_hil *h)
 {
 	return h->link;
+}
+
+uint64_t hs_hil_steps(const hs_hil *h)
+{
+	return h->pm.steps(h->pm.ctx);
+}
+
+void hs_hil_sensor(const hs_hil *h, size_t axis, hs_axis_sensor *out)
+{
+	h->pm.sensor(h->pm.ctx, axis, out);
+}
+
+void hs_hil_plant_counters(const hs_hil *h, size_t axis, hs_axis_counters *out)
+{
+	pm_counters(h, axis, out);
 }
 
 const hs_plant *hs_hil_plant(const hs_hil *h)

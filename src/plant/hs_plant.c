@@ -369,6 +369,38 @@ void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_ax
 	p->steps++;
 }
 
+void hs_plant_preview(const hs_plant *p, size_t k, double d, hs_axis_sample *s)
+{
+	const block *b = &p->b[k / HS_LANES];
+	size_t l = k % HS_LANES;
+	sample(p, k, s);
+	/* lane_step's clamp and voltage, and the sample's current, as there */
+	const double finite_d = fabs(d) <= 1e300 ? d : 0.0;
+	const double lo = b->dmin[l];
+	const double dc = finite_d < lo ? lo : (finite_d > 1.0 ? 1.0 : finite_d);
+	s->voltage_V = dc * b->vbat[l];
+	s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
+	s->current_A = b->cis[l] * b->i[l] + b->civ[l] * s->voltage_V + b->ciw[l] * b->w[l];
+	s->torque_Nm = b->kt[l] * s->current_A;
+}
+
+size_t hs_plant_state_bytes(const hs_plant *p)
+{
+	return sizeof p->steps + p->n_blocks * sizeof *p->b;
+}
+
+void hs_plant_save(const hs_plant *p, void *buf)
+{
+	memcpy(buf, &p->steps, sizeof p->steps);
+	memcpy((char *)buf + sizeof p->steps, p->b, p->n_blocks * sizeof *p->b);
+}
+
+void hs_plant_restore(hs_plant *p, const void *buf)
+{
+	memcpy(&p->steps, buf, sizeof p->steps);
+	memcpy(p->b, (const char *)buf + sizeof p->steps, p->n_blocks * sizeof *p->b);
+}
+
 void hs_plant_sensor(const hs_plant *p, size_t k, hs_axis_sensor *out)
 {
 	const block *b = &p->b[k / HS_LANES];

@@ -1,6 +1,8 @@
 /* Discretisation of the DC motor model: every solver becomes the same
  * precomputed linear update (see solver.h). */
+#ifndef HS_SOLVER_NO_LAPACK
 #include <lapacke.h>
+#endif
 #include <math.h>
 #include <string.h>
 
@@ -106,6 +108,13 @@ static hs_status zoh(const double A[3][3], const double B[3][2], double dt, doub
 static hs_status backward_euler(const double A[3][3], const double B[3][2], double dt,
 				double Ad[3][3], double Bd[3][2], hs_err *err)
 {
+#ifdef HS_SOLVER_NO_LAPACK
+	/* a build without LAPACK (the motor FMU): no backward Euler there */
+	(void)A, (void)B, (void)dt, (void)Ad, (void)Bd;
+	return hs_fail(err, HS_ERR_INVALID,
+		       "backward-euler needs LAPACK, which this build does not carry; use zoh "
+		       "(exact) or euler");
+#else
 	/* (I - A dt) x[n+1] = x[n] + B dt u  =>  solve for [Ad | Bd] at once. */
 	double m[9], rhs[15] = {0};
 	lapack_int ipiv[3];
@@ -127,6 +136,7 @@ static hs_status backward_euler(const double A[3][3], const double B[3][2], doub
 			Bd[r][c] = rhs[r * 5 + 3 + c];
 	}
 	return HS_OK;
+#endif
 }
 
 hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool force,

@@ -285,7 +285,7 @@ static void live_apply(hs_faults *x, double t)
 static void reset_hook(void *user, hs_plant *plant)
 {
 	hs_faults *x = user;
-	for (unsigned a = 0; a < x->axes; a++) {
+	for (unsigned a = 0; plant && a < x->axes; a++) {
 		if (x->param_swapped[a])
 			hs_plant_set_coeffs(plant, a, &x->base[a], &x->mp[a]);
 		if (x->locked[a])
@@ -316,7 +316,9 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 	hs_faults *x = user;
 	x->step = step;
 	live_apply(x, t);
-	for (unsigned a = 0; a < x->axes; a++) {
+	/* plant is NULL for a plant that is not the motor bank (an FMU): the
+	 * faults that act on the bank are refused for it before the run */
+	for (unsigned a = 0; plant && a < x->axes; a++) {
 		hs_axis_sensor s;
 		hs_plant_sensor(plant, a, &s);
 		x->omega[a] = s.omega_rad_s;
@@ -406,7 +408,7 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		default: break;
 		}
 	}
-	for (unsigned a = 0; a < x->axes; a++) {
+	for (unsigned a = 0; plant && a < x->axes; a++) {
 		if (vbat_touched)
 			hs_plant_set_vbat(plant, a, vbat[a] > 0 ? vbat[a] : 0);
 		if (param_fault[a] >= 0)

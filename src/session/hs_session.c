@@ -350,7 +350,7 @@ const hs_trace_row *hs_session_rows(const hs_session *s, size_t *n)
 
 double hs_session_time_s(const hs_session *s)
 {
-	return (double)hs_plant_steps(hs_hil_plant(s->hil)) * s->cfg.period_s;
+	return (double)hs_hil_steps(s->hil) * s->cfg.period_s;
 }
 
 double hs_session_setpoint(const hs_session *s)

@@ -1,0 +1,88 @@
+/* The motor config key table (see hs_motor_keys.h). */
+#include "hs_motor_keys.h"
+
+#include <math.h>
+#include <string.h>
+
+#define OFF(f) offsetof(hs_motor_params, f)
+const hs_motor_key hs_motor_keys[] = {
+    {"motor", "R_ohm", HS_KEY_DOUBLE, OFF(R_ohm), true, "> 0", "Ohm", "terminal resistance"},
+    {"motor", "L_H", HS_KEY_DOUBLE, OFF(L_H), true, ">= 0", "H",
+     "terminal inductance (0: quasi-static current)"},
+    {"motor", "Kt_Nm_per_A", HS_KEY_DOUBLE, OFF(Kt_Nm_per_A), true, "> 0", "N.m/A",
+     "torque constant"},
+    {"motor", "Ke_V_s_per_rad", HS_KEY_DOUBLE, OFF(Ke_V_s_per_rad), true, "> 0", "V.s/rad",
+     "back-EMF constant"},
+    {"motor", "Vbat_V", HS_KEY_DOUBLE, OFF(Vbat_V), true, "> 0", "V", "supply voltage at duty 1"},
+    {"motor", "J_kg_m2", HS_KEY_DOUBLE, OFF(J_kg_m2), true, "> 0", "kg.m2",
+     "rotor inertia, load reflected"},
+    {"motor", "b_Nm_s_per_rad", HS_KEY_DOUBLE, OFF(b_Nm_s_per_rad), false, ">= 0", "N.m.s/rad",
+     "viscous friction"},
+    {"motor", "tau_coulomb_Nm", HS_KEY_DOUBLE, OFF(tau_coulomb_Nm), false, ">= 0", "N.m",
+     "Coulomb friction"},
+    {"motor", "gear_ratio", HS_KEY_DOUBLE, OFF(gear_ratio), false, "> 0", NULL,
+     "motor turns per output turn"},
+    {"motor", "duty_mode", HS_KEY_MODE, OFF(duty_mode), false, "unipolar or bipolar", NULL,
+     "0 unipolar (duty 0..1), 1 bipolar (duty -1..1)"},
+    {"encoder", "cpr", HS_KEY_CPR, OFF(cpr), true, "a positive multiple of 4", NULL,
+     "encoder counts per motor turn after x4"},
+    {"encoder", "counter_bits", HS_KEY_BITS, OFF(counter_bits), false, "16, 32 or 64", NULL,
+     "encoder counter width"},
+};
+const size_t hs_motor_n_keys = sizeof hs_motor_keys / sizeof hs_motor_keys[0];
+
+size_t hs_motor_key_find(const char *key)
+{
+	size_t n = 0;
+	while (n < hs_motor_n_keys && strcmp(hs_motor_keys[n].key, key) != 0)
+		n++;
+	return n;
+}
+
+double hs_motor_key_get(const hs_motor_params *p, size_t k)
+{
+	const char *f = (const char *)p + hs_motor_keys[k].offset;
+	switch (hs_motor_keys[k].kind) {
+	case HS_KEY_DOUBLE: return *(const double *)(const void *)f;
+	case HS_KEY_CPR: return (double)*(const uint32_t *)(const void *)f;
+	case HS_KEY_BITS: return (double)*(const unsigned *)(const void *)f;
+	case HS_KEY_MODE: return (double)*(const hs_duty_mode *)(const void *)f;
+	}
+	return NAN;
+}
+
+hs_status hs_motor_key_set(hs_motor_params *p, size_t k, double v, hs_err *err)
+{
+	const hs_motor_key *d = &hs_motor_keys[k];
+	char *f = (char *)p + d->offset;
+	bool whole = isfinite(v) && v == floor(v);
+	switch (d->kind) {
+	case HS_KEY_DOUBLE: {
+		bool ok = isfinite(v) && (strcmp(d->rule, "> 0") == 0 ? v > 0.0 : v >= 0.0);
+		if (!ok)
+			return hs_fail(err, HS_ERR_INVALID, "%s = %.17g: must be %s", d->key, v,
+				       d->rule);
+		hs_err e;
+		if (hs_motor_param_check(d->key, v, &e))
+			return hs_fail(err, HS_ERR_INVALID, "%s", e.msg);
+		*(double *)(void *)f = v;
+		return HS_OK;
+	}
+	case HS_KEY_CPR:
+		if (!whole || v <= 0 || v > UINT32_MAX || fmod(v, 4.0) != 0.0)
+			break;
+		*(uint32_t *)(void *)f = (uint32_t)v;
+		return HS_OK;
+	case HS_KEY_BITS:
+		if (!(v == 16 || v == 32 || v == 64))
+			break;
+		*(unsigned *)(void *)f = (unsigned)v;
+		return HS_OK;
+	case HS_KEY_MODE:
+		if (!(v == 0 || v == 1))
+			break;
+		*(hs_duty_mode *)(void *)f = v == 0 ? HS_DUTY_UNIPOLAR : HS_DUTY_BIPOLAR;
+		return HS_OK;
+	}
+	return hs_fail(err, HS_ERR_INVALID, "%s = %.17g: must be %s", d->key, v, d->rule);
+}

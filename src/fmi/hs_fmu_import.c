@@ -1,0 +1,720 @@
+/* Any Co-Simulation FMU (FMI 3.0 or 2.0) loaded for hilsim: unzip
+ * (libzip), read the modelDescription (libxml2), dlopen the platform
+ * binary, one instance. */
+#include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <ftw.h>
+#include <limits.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <libxml/parser.h>
+#include <libxml/tree.h>
+#include <zip.h>
+
+#include "api/fmi2.h"
+#include "api/fmi3.h"
+#include "hilsim/fmu.h"
+
+#define F3(name) name##TYPE name
+#define F2(name) name##TYPE name
+
+struct hs_fmu {
+	char path[PATH_MAX], dir[1024]; /* dir: short, so dir + an entry fits PATH_MAX */
+	int version;
+	char *model_name, *model_id, *token;
+	double fixed_step_s;
+	hs_fmu_variable *vars;
+	size_t n_vars;
+	void *dl;
+	void *inst;
+	/* the log: written by the FMU's calls, on any thread, no allocation */
+	char last_log[512];
+	uint64_t n_log;
+	struct {
+		F3(fmi3InstantiateCoSimulation);
+		F3(fmi3FreeInstance);
+		F3(fmi3EnterInitializationMode);
+		F3(fmi3ExitInitializationMode);
+		F3(fmi3Reset);
+		F3(fmi3DoStep);
+		F3(fmi3GetFloat64);
+		F3(fmi3SetFloat64);
+		F3(fmi3GetFloat32);
+		F3(fmi3SetFloat32);
+		F3(fmi3GetInt32);
+		F3(fmi3SetInt32);
+		F3(fmi3GetInt64);
+		F3(fmi3SetInt64);
+		F3(fmi3GetUInt32);
+		F3(fmi3SetUInt32);
+		F3(fmi3GetBoolean);
+		F3(fmi3SetBoolean);
+	} f3;
+	struct {
+		F2(fmi2Instantiate);
+		F2(fmi2FreeInstance);
+		F2(fmi2SetupExperiment);
+		F2(fmi2EnterInitializationMode);
+		F2(fmi2ExitInitializationMode);
+		F2(fmi2Reset);
+		F2(fmi2DoStep);
+		F2(fmi2GetReal);
+		F2(fmi2SetReal);
+		F2(fmi2GetInteger);
+		F2(fmi2SetInteger);
+		F2(fmi2GetBoolean);
+		F2(fmi2SetBoolean);
+	} f2;
+	fmi2CallbackFunctions cb2;
+};
+
+/* ---- a crash inside the FMU during set-up: named, never a hang ---- */
+
+static char crash_msg[PATH_MAX + 160];
+static size_t crash_len;
+static const int crash_sigs[] = {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT};
+static struct sigaction crash_old[5];
+
+static void on_crash(int sig)
+{
+	(void)sig;
+	ssize_t w = write(STDERR_FILENO, crash_msg, crash_len);
+	(void)w;
+	_exit(2);
+}
+
+static void guard_on(const hs_fmu *f, const char *call)
+{
+	crash_len = (size_t)snprintf(crash_msg, sizeof crash_msg,
+				     "hilsim: FMU %s: crashed in %s (a signal inside the FMU's "
+				     "code); exit 2\n",
+				     f->path, call);
+	if (crash_len >= sizeof crash_msg)
+		crash_len = sizeof crash_msg - 1;
+	struct sigaction sa = {.sa_handler = on_crash};
+	sigemptyset(&sa.sa_mask);
+	for (int k = 0; k < 5; k++)
+		sigaction(crash_sigs[k], &sa, &crash_old[k]);
+}
+
+static void guard_off(void)
+{
+	for (int k = 0; k < 5; k++)
+		sigaction(crash_sigs[k], &crash_old[k], NULL);
+}
+
+/* ---- the log callbacks ---- */
+
+static void keep_log(hs_fmu *f, const char *cat, const char *msg)
+{
+	snprintf(f->last_log, sizeof f->last_log, "[%s] %s", cat ? cat : "", msg ? msg : "");
+	f->n_log++;
+}
+
+static void log_fmi3(fmi3InstanceEnvironment env, fmi3Status st, fmi3String cat, fmi3String msg)
+{
+	(void)st;
+	keep_log(env, cat, msg);
+}
+
+static void log_fmi2(fmi2ComponentEnvironment env, fmi2String name, fmi2Status st, fmi2String cat,
+		 fmi2String fmt, ...)
+{
+	(void)name, (void)st;
+	char msg[400];
+	va_list ap;
+	va_start(ap, fmt);
+	vsnprintf(msg, sizeof msg, fmt ? fmt : "", ap);
+	va_end(ap);
+	keep_log(env, cat, msg);
+}
+
+uint64_t hs_fmu_log_count(const hs_fmu *f)
+{
+	return f->n_log;
+}
+
+const char *hs_fmu_last_log(const hs_fmu *f)
+{
+	return f->last_log;
+}
+
+/* ---- unzip ---- */
+
+static int rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
+{
+	(void)sb, (void)flag, (void)ftw;
+	return remove(p);
+}
+
+static hs_status mkdirs(const char *path, hs_err *err)
+{
+	char tmp[PATH_MAX];
+	snprintf(tmp, sizeof tmp, "%s", path);
+	for (char *p = tmp + 1; *p; p++) {
+		if (*p != '/')
+			continue;
+		*p = '\0';
+		if (mkdir(tmp, 0700) && errno != EEXIST)
+			return hs_fail(err, HS_ERR_IO, "%s: %s", tmp, strerror(errno));
+		*p = '/';
+	}
+	return HS_OK;
+}
+
+static hs_status unzip(hs_fmu *f, hs_err *err)
+{
+	int zerr;
+	zip_t *z = zip_open(f->path, ZIP_RDONLY, &zerr);
+	if (!z) {
+		zip_error_t ze;
+		zip_error_init_with_code(&ze, zerr);
+		hs_status st = hs_fail(err, HS_ERR_INVALID, "FMU %s: not a readable zip (%s)",
+				       f->path, zip_error_strerror(&ze));
+		zip_error_fini(&ze);
+		return st;
+	}
+	hs_status st = HS_OK;
+	zip_int64_t n = zip_get_num_entries(z, 0);
+	for (zip_int64_t k = 0; !st && k < n; k++) {
+		const char *name = zip_get_name(z, (zip_uint64_t)k, 0);
+		if (!name)
+			continue;
+		/* no entry may land outside the folder */
+		if (name[0] == '/' || strstr(name, "..")) {
+			st = hs_fail(err, HS_ERR_INVALID, "FMU %s: entry '%s' leaves the archive",
+				     f->path, name);
+			break;
+		}
+		char out[PATH_MAX];
+		if (snprintf(out, sizeof out, "%s/%s", f->dir, name) >= (int)sizeof out) {
+			st = hs_fail(err, HS_ERR_INVALID, "FMU %s: entry name too long", f->path);
+			break;
+		}
+		if ((st = mkdirs(out, err)))
+			break;
+		size_t len = strlen(name);
+		if (len && name[len - 1] == '/')
+			continue;
+		zip_file_t *zf = zip_fopen_index(z, (zip_uint64_t)k, 0);
+		int fd = zf ? open(out, O_WRONLY | O_CREAT | O_TRUNC, 0700) : -1;
+		if (!zf || fd < 0) {
+			st = hs_fail(err, HS_ERR_IO, "FMU %s: %s: %s", f->path, name,
+				     zf ? strerror(errno) : zip_strerror(z));
+		} else {
+			char buf[65536];
+			zip_int64_t r;
+			while ((r = zip_fread(zf, buf, sizeof buf)) > 0)
+				if (write(fd, buf, (size_t)r) != r) {
+					r = -1;
+					break;
+				}
+			if (r < 0)
+				st = hs_fail(err, HS_ERR_IO, "FMU %s: %s: cannot extract", f->path,
+					     name);
+		}
+		if (fd >= 0)
+			close(fd);
+		if (zf)
+			zip_fclose(zf);
+	}
+	zip_discard(z);
+	return st;
+}
+
+/* ---- modelDescription.xml ---- */
+
+static char *attr(xmlNode *n, const char *name)
+{
+	xmlChar *v = xmlGetProp(n, (const xmlChar *)name);
+	if (!v)
+		return NULL;
+	char *s = strdup((const char *)v);
+	xmlFree(v);
+	return s;
+}
+
+static xmlNode *child(xmlNode *n, const char *name)
+{
+	for (xmlNode *c = n ? n->children : NULL; c; c = c->next)
+		if (c->type == XML_ELEMENT_NODE && strcmp((const char *)c->name, name) == 0)
+			return c;
+	return NULL;
+}
+
+static hs_fmu_vtype vtype(const char *t)
+{
+	static const struct {
+		const char *name;
+		hs_fmu_vtype t;
+	} map[] = {{"Float64", HS_FMU_FLOAT64}, {"Real", HS_FMU_FLOAT64}, {"Float32", HS_FMU_FLOAT32},
+		   {"Int32", HS_FMU_INT32},     {"Integer", HS_FMU_INT32}, {"Int64", HS_FMU_INT64},
+		   {"UInt32", HS_FMU_UINT32},   {"Boolean", HS_FMU_BOOLEAN}};
+	for (size_t k = 0; k < sizeof map / sizeof map[0]; k++)
+		if (strcmp(t, map[k].name) == 0)
+			return map[k].t;
+	return HS_FMU_OTHER;
+}
+
+static hs_status add_var(hs_fmu *f, xmlNode *n, xmlNode *typed, hs_err *err)
+{
+	hs_fmu_variable *v = realloc(f->vars, (f->n_vars + 1) * sizeof *v);
+	if (!v)
+		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	f->vars = v;
+	v = &f->vars[f->n_vars];
+	memset(v, 0, sizeof *v);
+	v->name = attr(n, "name");
+	char *vr = attr(n, "valueReference");
+	char *cau = attr(n, "causality"), *var = attr(n, "variability");
+	char *start = attr(typed, "start");
+	snprintf(v->type_name, sizeof v->type_name, "%s", (const char *)typed->name);
+	v->type = vtype(v->type_name);
+	snprintf(v->causality, sizeof v->causality, "%s", cau ? cau : "local");
+	snprintf(v->variability, sizeof v->variability, "%s", var ? var : "continuous");
+	char *end = NULL;
+	unsigned long r = vr ? strtoul(vr, &end, 10) : 0;
+	bool ok = v->name && vr && end && !*end && r <= UINT32_MAX;
+	v->vr = (uint32_t)r;
+	if (start) {
+		v->has_start = true;
+		v->start = strcmp(start, "true") == 0 ? 1.0 : strtod(start, NULL);
+	}
+	free(vr), free(cau), free(var), free(start);
+	f->n_vars++;
+	if (!ok)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "FMU %s: modelDescription.xml line %d: a variable without a name or "
+			       "a valid valueReference",
+			       f->path, (int)xmlGetLineNo(n));
+	return HS_OK;
+}
+
+static hs_status read_xml(hs_fmu *f, hs_err *err)
+{
+	char md[PATH_MAX];
+	snprintf(md, sizeof md, "%s/modelDescription.xml", f->dir);
+	if (access(md, R_OK) != 0)
+		return hs_fail(err, HS_ERR_INVALID, "FMU %s: no modelDescription.xml in the archive",
+			       f->path);
+	xmlDoc *doc = xmlReadFile(md, NULL, XML_PARSE_NONET | XML_PARSE_NOERROR |
+						XML_PARSE_NOWARNING);
+	if (!doc) {
+		const xmlError *e = xmlGetLastError();
+		return hs_fail(err, HS_ERR_INVALID,
+			       "FMU %s: modelDescription.xml line %d: not well-formed XML (%s)",
+			       f->path, e ? e->line : 0, e && e->message ? e->message : "?");
+	}
+	hs_status st = HS_OK;
+	xmlNode *root = xmlDocGetRootElement(doc);
+	char *ver = root ? attr(root, "fmiVersion") : NULL;
+	if (!root || strcmp((const char *)root->name, "fmiModelDescription") != 0 || !ver) {
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "FMU %s: modelDescription.xml has no fmiModelDescription with an "
+			     "fmiVersion",
+			     f->path);
+		goto out;
+	}
+	f->version = strncmp(ver, "3.", 2) == 0 ? 3 : strncmp(ver, "2.", 2) == 0 ? 2 : 0;
+	if (!f->version) {
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "FMU %s: fmiVersion %s: hilsim imports FMI 3.0 and 2.0", f->path, ver);
+		goto out;
+	}
+	f->model_name = attr(root, "modelName");
+	f->token = attr(root, f->version == 3 ? "instantiationToken" : "guid");
+	xmlNode *cs = child(root, "CoSimulation");
+	if (!cs) {
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "FMU %s: no CoSimulation interface%s; hilsim steps Co-Simulation FMUs "
+			     "only",
+			     f->path, child(root, "ModelExchange") ? " (it is Model Exchange)" : "");
+		goto out;
+	}
+	f->model_id = attr(cs, "modelIdentifier");
+	char *fs = attr(cs, "fixedInternalStepSize");
+	f->fixed_step_s = fs ? strtod(fs, NULL) : 0.0;
+	free(fs);
+	if (!f->model_id || !f->token) {
+		st = hs_fail(err, HS_ERR_INVALID, "FMU %s: no modelIdentifier or %s", f->path,
+			     f->version == 3 ? "instantiationToken" : "guid");
+		goto out;
+	}
+	xmlNode *mv = child(root, "ModelVariables");
+	for (xmlNode *n = mv ? mv->children : NULL; !st && n; n = n->next) {
+		if (n->type != XML_ELEMENT_NODE)
+			continue;
+		xmlNode *typed = n;
+		if (f->version == 2) {
+			typed = NULL;
+			for (xmlNode *c = n->children; c && !typed; c = c->next)
+				if (c->type == XML_ELEMENT_NODE)
+					typed = c;
+			if (!typed)
+				continue;
+		}
+		st = add_var(f, n, typed, err);
+	}
+out:
+	free(ver);
+	xmlFreeDoc(doc);
+	return st;
+}
+
+/* ---- the binary ---- */
+
+static hs_status load_binary(hs_fmu *f, hs_err *err)
+{
+	const char *plat = f->version == 3 ? "x86_64-linux" : "linux64";
+	char so[PATH_MAX];
+	snprintf(so, sizeof so, "%s/binaries/%s/%s.so", f->dir, plat, f->model_id);
+	if (access(so, R_OK) != 0) {
+		char have[256] = "", d[1100];
+		snprintf(d, sizeof d, "%s/binaries", f->dir);
+		/* name the platforms it has */
+		const char *cands[] = {"x86_64-linux", "linux64",	 "aarch64-linux", "win64",
+				       "x86_64-windows", "darwin64", "aarch64-darwin", "x86_64-darwin"};
+		for (size_t k = 0; k < sizeof cands / sizeof cands[0]; k++) {
+			char p[PATH_MAX];
+			snprintf(p, sizeof p, "%s/%s", d, cands[k]);
+			if (access(p, F_OK) == 0)
+				snprintf(have + strlen(have), sizeof have - strlen(have), "%s%s",
+					 have[0] ? ", " : "", cands[k]);
+		}
+		return hs_fail(err, HS_ERR_INVALID,
+			       "FMU %s: no binary for this platform (binaries/%s/%s.so); it has: %s",
+			       f->path, plat, f->model_id, have[0] ? have : "none");
+	}
+	f->dl = dlopen(so, RTLD_NOW | RTLD_LOCAL);
+	if (!f->dl)
+		return hs_fail(err, HS_ERR_INVALID, "FMU %s: dlopen: %s", f->path, dlerror());
+#define SYM(tab, name)                                                                        \
+	do {                                                                                  \
+		*(void **)(&f->tab.name) = dlsym(f->dl, #name);                               \
+		if (!f->tab.name)                                                             \
+			return hs_fail(err, HS_ERR_INVALID,                                   \
+				       "FMU %s: the binary has no symbol %s", f->path, #name);  \
+	} while (0)
+	if (f->version == 3) {
+		SYM(f3, fmi3InstantiateCoSimulation);
+		SYM(f3, fmi3FreeInstance);
+		SYM(f3, fmi3EnterInitializationMode);
+		SYM(f3, fmi3ExitInitializationMode);
+		SYM(f3, fmi3Reset);
+		SYM(f3, fmi3DoStep);
+		SYM(f3, fmi3GetFloat64);
+		SYM(f3, fmi3SetFloat64);
+		SYM(f3, fmi3GetFloat32);
+		SYM(f3, fmi3SetFloat32);
+		SYM(f3, fmi3GetInt32);
+		SYM(f3, fmi3SetInt32);
+		SYM(f3, fmi3GetInt64);
+		SYM(f3, fmi3SetInt64);
+		SYM(f3, fmi3GetUInt32);
+		SYM(f3, fmi3SetUInt32);
+		SYM(f3, fmi3GetBoolean);
+		SYM(f3, fmi3SetBoolean);
+	} else {
+		SYM(f2, fmi2Instantiate);
+		SYM(f2, fmi2FreeInstance);
+		SYM(f2, fmi2SetupExperiment);
+		SYM(f2, fmi2EnterInitializationMode);
+		SYM(f2, fmi2ExitInitializationMode);
+		SYM(f2, fmi2Reset);
+		SYM(f2, fmi2DoStep);
+		SYM(f2, fmi2GetReal);
+		SYM(f2, fmi2SetReal);
+		SYM(f2, fmi2GetInteger);
+		SYM(f2, fmi2SetInteger);
+		SYM(f2, fmi2GetBoolean);
+		SYM(f2, fmi2SetBoolean);
+	}
+#undef SYM
+	return HS_OK;
+}
+
+static hs_status instantiate(hs_fmu *f, hs_err *err)
+{
+	char res[PATH_MAX + 16];
+	if (f->version == 3) {
+		snprintf(res, sizeof res, "%s/resources/", f->dir);
+		guard_on(f, "fmi3InstantiateCoSimulation");
+		f->inst = f->f3.fmi3InstantiateCoSimulation("hilsim", f->token, res, false, false,
+							    false, false, NULL, 0, f, log_fmi3, NULL);
+	} else {
+		snprintf(res, sizeof res, "file://%s/resources", f->dir);
+		fmi2CallbackFunctions cb = {.logger = log_fmi2,
+					    .allocateMemory = calloc,
+					    .freeMemory = free,
+					    .componentEnvironment = f};
+		memcpy(&f->cb2, &cb, sizeof cb);
+		guard_on(f, "fmi2Instantiate");
+		f->inst = f->f2.fmi2Instantiate("hilsim", fmi2CoSimulation, f->token, res, &f->cb2,
+						fmi2False, fmi2False);
+	}
+	guard_off();
+	if (!f->inst)
+		return hs_fail(err, HS_ERR_INVALID, "FMU %s: %s returned NULL%s%s", f->path,
+			       f->version == 3 ? "fmi3InstantiateCoSimulation" : "fmi2Instantiate",
+			       f->last_log[0] ? ": " : "", f->last_log);
+	return HS_OK;
+}
+
+hs_status hs_fmu_open(const char *path, hs_fmu **out, hs_err *err)
+{
+	*out = NULL;
+	hs_fmu *f = calloc(1, sizeof *f);
+	if (!f)
+		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	snprintf(f->path, sizeof f->path, "%s", path);
+	hs_status st;
+	if (access(path, R_OK) != 0) {
+		st = hs_fail(err, HS_ERR_IO, "FMU %s: %s", path, strerror(errno));
+		goto fail;
+	}
+	const char *tmp = getenv("TMPDIR");
+	snprintf(f->dir, sizeof f->dir, "%s/hilsim-fmu-XXXXXX", tmp && *tmp ? tmp : "/tmp");
+	if (!mkdtemp(f->dir)) {
+		st = hs_fail(err, HS_ERR_IO, "%s: %s", f->dir, strerror(errno));
+		f->dir[0] = '\0';
+		goto fail;
+	}
+	if ((st = unzip(f, err)) || (st = read_xml(f, err)) || (st = load_binary(f, err)) ||
+	    (st = instantiate(f, err)))
+		goto fail;
+	*out = f;
+	return HS_OK;
+fail:
+	hs_fmu_close(f);
+	return st;
+}
+
+void hs_fmu_close(hs_fmu *f)
+{
+	if (!f)
+		return;
+	if (f->inst) {
+		if (f->version == 3)
+			f->f3.fmi3FreeInstance(f->inst);
+		else
+			f->f2.fmi2FreeInstance(f->inst);
+	}
+	if (f->dl)
+		dlclose(f->dl);
+	if (f->dir[0])
+		nftw(f->dir, rm_entry, 16, FTW_DEPTH | FTW_PHYS);
+	for (size_t k = 0; k < f->n_vars; k++)
+		free(f->vars[k].name);
+	free(f->vars);
+	free(f->model_name);
+	free(f->model_id);
+	free(f->token);
+	free(f);
+}
+
+int hs_fmu_version(const hs_fmu *f)
+{
+	return f->version;
+}
+
+const char *hs_fmu_path(const hs_fmu *f)
+{
+	return f->path;
+}
+
+const char *hs_fmu_model_name(const hs_fmu *f)
+{
+	return f->model_name ? f->model_name : f->model_id;
+}
+
+size_t hs_fmu_variable_count(const hs_fmu *f)
+{
+	return f->n_vars;
+}
+
+const hs_fmu_variable *hs_fmu_variable_at(const hs_fmu *f, size_t i)
+{
+	return i < f->n_vars ? &f->vars[i] : NULL;
+}
+
+const hs_fmu_variable *hs_fmu_find(const hs_fmu *f, const char *name)
+{
+	for (size_t k = 0; k < f->n_vars; k++)
+		if (f->vars[k].name && strcmp(f->vars[k].name, name) == 0)
+			return &f->vars[k];
+	return NULL;
+}
+
+double hs_fmu_fixed_step_s(const hs_fmu *f)
+{
+	return f->fixed_step_s;
+}
+
+/* ---- calls ---- */
+
+static const char *status_name(int s)
+{
+	static const char *names[] = {"OK", "Warning", "Discard", "Error", "Fatal", "Pending"};
+	return s >= 0 && s < 6 ? names[s] : "?";
+}
+
+/* Warning passes; Discard and worse fail, naming the call. */
+static hs_status check(hs_fmu *f, int s, const char *call, const char *what, hs_err *err)
+{
+	if (s == 0 || s == 1)
+		return HS_OK;
+	return hs_fail(err, HS_ERR_INVALID, "FMU %s: fmi%d%s%s%s returned fmi%d%s%s%s", f->path,
+		       f->version, call, what ? " of " : "", what ? what : "", f->version,
+		       status_name(s), f->last_log[0] ? ": " : "", f->last_log);
+}
+
+hs_status hs_fmu_enter_init(hs_fmu *f, double t0, hs_err *err)
+{
+	int s;
+	guard_on(f, "EnterInitializationMode");
+	if (f->version == 3) {
+		s = f->f3.fmi3EnterInitializationMode(f->inst, false, 0.0, t0, false, 0.0);
+	} else {
+		s = f->f2.fmi2SetupExperiment(f->inst, fmi2False, 0.0, t0, fmi2False, 0.0);
+		if (s <= 1)
+			s = f->f2.fmi2EnterInitializationMode(f->inst);
+	}
+	guard_off();
+	return check(f, s, "EnterInitializationMode", NULL, err);
+}
+
+hs_status hs_fmu_exit_init(hs_fmu *f, hs_err *err)
+{
+	guard_on(f, "ExitInitializationMode");
+	int s = f->version == 3 ? (int)f->f3.fmi3ExitInitializationMode(f->inst)
+				: (int)f->f2.fmi2ExitInitializationMode(f->inst);
+	guard_off();
+	return check(f, s, "ExitInitializationMode", NULL, err);
+}
+
+hs_status hs_fmu_reset(hs_fmu *f, hs_err *err)
+{
+	int s = f->version == 3 ? (int)f->f3.fmi3Reset(f->inst) : (int)f->f2.fmi2Reset(f->inst);
+	return check(f, s, "Reset", NULL, err);
+}
+
+hs_status hs_fmu_do_step(hs_fmu *f, double t, double h, hs_err *err)
+{
+	int s;
+	if (f->version == 3) {
+		bool ev, term, early;
+		double last;
+		s = f->f3.fmi3DoStep(f->inst, t, h, true, &ev, &term, &early, &last);
+	} else {
+		s = f->f2.fmi2DoStep(f->inst, t, h, fmi2True);
+	}
+	return check(f, s, "DoStep", NULL, err);
+}
+
+hs_status hs_fmu_set(hs_fmu *f, const hs_fmu_variable *v, double x, hs_err *err)
+{
+	const fmi3ValueReference vr = v->vr;
+	int s = 3;
+	if (f->version == 2) {
+		const fmi2ValueReference r2 = v->vr;
+		fmi2Integer i = (fmi2Integer)x;
+		fmi2Boolean b = x != 0.0 ? fmi2True : fmi2False;
+		s = v->type == HS_FMU_FLOAT64	? f->f2.fmi2SetReal(f->inst, &r2, 1, &x)
+		    : v->type == HS_FMU_INT32	? f->f2.fmi2SetInteger(f->inst, &r2, 1, &i)
+		    : v->type == HS_FMU_BOOLEAN ? f->f2.fmi2SetBoolean(f->inst, &r2, 1, &b)
+						: 3;
+	} else {
+		switch (v->type) {
+		case HS_FMU_FLOAT64: s = f->f3.fmi3SetFloat64(f->inst, &vr, 1, &x, 1); break;
+		case HS_FMU_FLOAT32: {
+			float y = (float)x;
+			s = f->f3.fmi3SetFloat32(f->inst, &vr, 1, &y, 1);
+			break;
+		}
+		case HS_FMU_INT32: {
+			int32_t y = (int32_t)x;
+			s = f->f3.fmi3SetInt32(f->inst, &vr, 1, &y, 1);
+			break;
+		}
+		case HS_FMU_INT64: {
+			int64_t y = (int64_t)x;
+			s = f->f3.fmi3SetInt64(f->inst, &vr, 1, &y, 1);
+			break;
+		}
+		case HS_FMU_UINT32: {
+			uint32_t y = (uint32_t)x;
+			s = f->f3.fmi3SetUInt32(f->inst, &vr, 1, &y, 1);
+			break;
+		}
+		case HS_FMU_BOOLEAN: {
+			bool y = x != 0.0;
+			s = f->f3.fmi3SetBoolean(f->inst, &vr, 1, &y, 1);
+			break;
+		}
+		default: break;
+		}
+	}
+	return check(f, s, "Set", v->name, err);
+}
+
+hs_status hs_fmu_get_i64(hs_fmu *f, const hs_fmu_variable *v, int64_t *x, hs_err *err)
+{
+	const fmi3ValueReference vr = v->vr;
+	int s = 3;
+	if (f->version == 2) {
+		const fmi2ValueReference r2 = v->vr;
+		fmi2Integer i = 0;
+		fmi2Boolean b = 0;
+		if (v->type == HS_FMU_INT32)
+			s = f->f2.fmi2GetInteger(f->inst, &r2, 1, &i), *x = i;
+		else if (v->type == HS_FMU_BOOLEAN)
+			s = f->f2.fmi2GetBoolean(f->inst, &r2, 1, &b), *x = b != 0;
+	} else if (v->type == HS_FMU_INT64) {
+		s = f->f3.fmi3GetInt64(f->inst, &vr, 1, x, 1);
+	} else if (v->type == HS_FMU_INT32) {
+		int32_t y = 0;
+		s = f->f3.fmi3GetInt32(f->inst, &vr, 1, &y, 1);
+		*x = y;
+	} else if (v->type == HS_FMU_UINT32) {
+		uint32_t y = 0;
+		s = f->f3.fmi3GetUInt32(f->inst, &vr, 1, &y, 1);
+		*x = y;
+	} else if (v->type == HS_FMU_BOOLEAN) {
+		bool y = false;
+		s = f->f3.fmi3GetBoolean(f->inst, &vr, 1, &y, 1);
+		*x = y;
+	}
+	return check(f, s, "Get", v->name, err);
+}
+
+hs_status hs_fmu_get(hs_fmu *f, const hs_fmu_variable *v, double *x, hs_err *err)
+{
+	const fmi3ValueReference vr = v->vr;
+	if (v->type == HS_FMU_FLOAT64) {
+		int s;
+		if (f->version == 2) {
+			const fmi2ValueReference r2 = v->vr;
+			s = f->f2.fmi2GetReal(f->inst, &r2, 1, x);
+		} else {
+			s = f->f3.fmi3GetFloat64(f->inst, &vr, 1, x, 1);
+		}
+		return check(f, s, "Get", v->name, err);
+	}
+	if (v->type == HS_FMU_FLOAT32 && f->version == 3) {
+		float y = 0;
+		int s = f->f3.fmi3GetFloat32(f->inst, &vr, 1, &y, 1);
+		*x = y;
+		return check(f, s, "Get", v->name, err);
+	}
+	int64_t i = 0;
+	hs_status st = hs_fmu_get_i64(f, v, &i, err);
+	*x = (double)i;
+	return st;
+}
