@@ -207,7 +207,8 @@ add_executable(hilsim_cli
   src/cli/cmd_test.c
   src/cli/cmd_identify.c
   src/cli/cmd_excite.c
-  src/cli/cmd_fmu.c)
+  src/cli/cmd_fmu.c
+  src/cli/cli_plant.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 # hilsim demo --link can: finds the example matrix in the source tree, or installed
 target_compile_definitions(hilsim_cli PRIVATE HS_SOURCE_EXAMPLES="${CMAKE_SOURCE_DIR}/examples")

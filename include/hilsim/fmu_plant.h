@@ -11,6 +11,7 @@
  *   load = axis1.load_torque       ; optional: the input the load torque drives
  *   counts = axis1.counts          ; the reply's counts: an integer output, or
  *   angle = shaft.angle            ; an angle output (rad) through hilsim's encoder
+ *                                  ; (both: counts from counts, angle for the trace)
  *   cpr = 2000                     ; required: counts per turn (INFO, index pulse)
  *   counter_bits = 32              ; optional: 16, 32 or 64
  *   duty_mode = unipolar           ; optional: the duty range, as a motor's

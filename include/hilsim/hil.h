@@ -165,11 +165,11 @@ typedef struct hs_hil_cfg {
 					   the last step is always traced */
 	uint64_t trace_every;           /* trace every N-th step (0 = no trace) */
 	size_t trace_capacity;          /* trace ring records (power of two) */
-	hs_trace_sink trace_sink; /* where drained rows go (fn NULL: dropped after counting) */
-	hs_hil_hooks hooks;       /* fault injection; zeroed = none */
+	hs_trace_sink trace_sink;   /* where drained rows go (fn NULL: dropped after counting) */
+	hs_hil_hooks hooks;         /* fault injection; zeroed = none */
 	hs_plant_model plant_model; /* zeroed: the motor bank from motor/axis_motor; else this
 				     * plant (an FMU), owned by the session from hs_hil_new on */
-	FILE *record;             /* hilsim run --record: every valid command, as it arrives */
+	FILE *record;               /* hilsim run --record: every valid command, as it arrives */
 } hs_hil_cfg;
 
 /* Defaults: one re30-48v-default motor axis, zoh, 1 ms, telemetry on,

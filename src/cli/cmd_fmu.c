@@ -47,8 +47,8 @@ static bool find_binary(char *out, size_t cap)
 	char dir[PATH_MAX - 64];
 	if (!hs_cli_exe_dir(dir, sizeof dir))
 		return false;
-	const char *cands[] = {"%s/fmu/hilsim_motor.so", "%s/../" HS_INSTALL_LIBDIR
-							 "/hilsim/hilsim_motor.so"};
+	const char *cands[] = {"%s/fmu/hilsim_motor.so",
+			       "%s/../" HS_INSTALL_LIBDIR "/hilsim/hilsim_motor.so"};
 	for (size_t k = 0; k < 2; k++) {
 		if (snprintf(out, cap, cands[k], dir) >= (int)cap)
 			continue;
@@ -71,7 +71,8 @@ int hs_cmd_fmu(int argc, char **argv)
 					      {"help", no_argument, 0, O_HELP},
 					      {0, 0, 0, 0}};
 	const char *motor = "re30-48v", *out = NULL;
-	hs_fmu_export_opts o = {.n_axes = 1, .solver = HS_SOLVER_ZOH, .dt_s = 1e-4, .fmi_version = 3};
+	hs_fmu_export_opts o = {
+	    .n_axes = 1, .solver = HS_SOLVER_ZOH, .dt_s = 1e-4, .fmi_version = 3};
 	bool no_l = false;
 	uint64_t u;
 	int c;
@@ -91,7 +92,8 @@ int hs_cmd_fmu(int argc, char **argv)
 			break;
 		case O_SOLVER:
 			if (hs_solver_from_name(optarg, &o.solver)) {
-				fprintf(stderr, "hilsim fmu: --solver '%s': zoh or euler\n", optarg);
+				fprintf(stderr, "hilsim fmu: --solver '%s': zoh or euler\n",
+					optarg);
 				return hs_usage_error("fmu");
 			}
 			break;

@@ -38,7 +38,16 @@ static void usage(FILE *f)
 	    "                           127.0.0.1 only: another address must be explicit)\n"
 	    "      --dbc FILE           can: the CAN matrix (DBC: docs/can.md)\n"
 	    "      --map FILE           can: which signal is each duty, which frames hilsim\n"
-	    "                           sends, which quantity fills each signal\n"
+	    "                           sends, which quantity fills each signal; with\n"
+	    "                           --plant on a wire link: the FMU's map (on CAN that\n"
+	    "                           is --plant-map)\n"
+	    "      --plant FMU          an FMI 3.0 / 2.0 Co-Simulation FMU as the plant (each\n"
+	    "                           period one doStep of the period; docs/fmi.md)\n"
+	    "      --plant-map FILE     the FMU's map: the duty input, the counts or angle\n"
+	    "                           output, speed and current\n"
+	    "      --set NAME=VALUE     an FMU parameter (repeatable)\n"
+	    "      --force-timing       start even when the FMU's warm-up doStep p99 is over\n"
+	    "                           the map's share of the period\n"
 	    "      --allow LIST         accept UDP commands only from these IPv4 addresses,\n"
 	    "                           or 'any'; required for a non-loopback --link\n"
 	    "      --mode MODE          free-run (HIL, paced by the engine) or lockstep\n"
@@ -140,6 +149,7 @@ static int parse(int argc, char **argv, run_opts *o)
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
 					      HS_RT_LONG_OPTIONS,
+					      HS_PLANT_LONG_OPTIONS,
 					      {0, 0, 0, 0}};
 	memset(o, 0, sizeof *o);
 	o->motor = "re30-48v";
@@ -156,8 +166,12 @@ static int parse(int argc, char **argv, run_opts *o)
 	/* -m is the motor here, as in sim; mlockall is --mlockall */
 	while ((c = getopt_long(argc, argv, "m:i:l:T:qp:a:h:", longs, NULL)) != -1) {
 		switch (c) {
-		case 'm': o->motor = optarg; break;
+		case 'm':
+			o->motor = optarg;
+			o->plant.bank_opt = "--motor";
+			break;
 		case O_AXES:
+			o->plant.bank_opt = "--axes";
 			if (!hs_opt_u64("run", "--axes", optarg, 1, HS_PROTO_MAX_AXES, &u))
 				return -1;
 			o->hil.n_axes = (unsigned)u;
@@ -170,6 +184,7 @@ static int parse(int argc, char **argv, run_opts *o)
 					optarg);
 				return -1;
 			}
+			o->plant.bank_opt = "--solver";
 			break;
 		case 'i':
 			if (!hs_opt_u64("run", "--period", optarg, 20, 1000000, &u))
@@ -259,11 +274,22 @@ static int parse(int argc, char **argv, run_opts *o)
 			break;
 		case 'q': o->quiet = true; break;
 		case O_HELP: usage(stdout); return 1;
-		default:
-			if (hs_cli_rt_option("run", c, optarg, &o->rt) != 1)
+		default: {
+			int p = hs_cli_plant_option("run", c, optarg, &o->plant);
+			if (p < 0)
+				return -1;
+			if (!p && hs_cli_rt_option("run", c, optarg, &o->rt) != 1)
 				return -1;
 		}
+		}
 	}
+	/* on a wire link, --map is the plant's */
+	if (o->plant.fmu && strncmp(o->link, "can:", 4) != 0 && o->map && !o->plant.map) {
+		o->plant.map = o->map;
+		o->map = NULL;
+	}
+	if (!hs_cli_plant_check("run", &o->plant))
+		return -1;
 	if (optind < argc) {
 		fprintf(stderr, "hilsim run: unexpected argument '%s'\n", argv[optind]);
 		return -1;
@@ -509,6 +535,8 @@ static void *lockstep_status(void *arg)
 	return NULL;
 }
 
+static int run_wire(run_opts o);
+
 int hs_cmd_run(int argc, char **argv)
 {
 	run_opts o;
@@ -516,15 +544,30 @@ int hs_cmd_run(int argc, char **argv)
 	if (rc)
 		return rc > 0 ? HS_EXIT_OK : hs_usage_error("run");
 	hs_err err;
-	if (hs_motor_load(o.motor, &o.hil.motor, &err)) {
+	if (o.plant.fmu) {
+		if ((rc = hs_cli_plant_setup("run", &o.plant, o.hil.dt_s, !o.lockstep, &o.hil))) {
+			hs_cli_plant_free(&o.plant);
+			return rc;
+		}
+	} else if (hs_motor_load(o.motor, &o.hil.motor, &err)) {
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		return HS_EXIT_USAGE;
+	} else {
+		char note[256];
+		if (hs_motor_energy_note(&o.hil.motor, note, sizeof note))
+			fprintf(stderr, "hilsim run: warning: %s\n", note);
 	}
-	char note[256];
-	if (hs_motor_energy_note(&o.hil.motor, note, sizeof note))
-		fprintf(stderr, "hilsim run: warning: %s\n", note);
-	if (!strncmp(o.link, "can:", 4))
-		return hs_run_can(&o);
+	rc = strncmp(o.link, "can:", 4) ? run_wire(o) : hs_run_can(&o);
+	if (hs_cli_plant_failed("run", &o.plant) && rc == HS_EXIT_OK)
+		rc = HS_EXIT_FAIL;
+	hs_cli_plant_free(&o.plant);
+	return rc;
+}
+
+/* The session on a wire link (UDP, serial). */
+static int run_wire(run_opts o)
+{
+	hs_err err;
 	if (o.dbc || o.map) {
 		fprintf(stderr, "hilsim run: --dbc and --map are for --link can:IFACE\n");
 		return HS_EXIT_USAGE;

@@ -6,6 +6,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "cli_plant.h"
 #include "hilsim/engine.h"
 #include "hilsim/hil.h"
 
@@ -20,6 +21,7 @@ typedef struct run_opts {
 	uint64_t trace_every;
 	uint64_t time_scale; /* wall period = plant step * time_scale */
 	double start_phase;  /* >= 0: start at the ECU's first command, this far after it */
+	hs_cli_plant plant;  /* --plant: an FMU instead of the motor bank */
 } run_opts;
 
 /* hilsim run --link can:IFACE: the session on CAN through --dbc and --map. */

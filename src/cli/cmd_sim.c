@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "cli_plant.h"
 #include "cli_rt.h"
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
@@ -20,37 +21,38 @@
 static void sim_usage(FILE *f)
 {
 	fprintf(
-	    f, "usage: hilsim sim [OPTIONS]\n\n"
-	       "Simulates one motor axis offline, as fast as the machine goes, and writes a\n"
-	       "CSV trace with the header\n"
-	       "  t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts\n"
-	       "one row per (decimated) step from t = 0 to t = duration inclusive. Each row is\n"
-	       "the state at t with that row's duty applied from t to t + dt.\n\n"
-	       "options:\n"
-	       "  -m, --motor FILE|PRESET  motor config file or preset (default re30-48v)\n"
-	       "      --dt SECONDS         fixed step (default 1e-4)\n"
-	       "  -T, --duration SECONDS   simulated time (default 0.1)\n"
-	       "      --duty D             constant duty, 0..1 (bipolar motors -1..1) (default 1)\n"
-	       "      --duty-file CSV      duty profile with columns t_s,duty, held piecewise\n"
-	       "                           constant (duty 0 before its first row)\n"
-	       "      --load-torque NM     constant load torque at the output shaft (default 0)\n"
-	       "      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
-	       "      --ignore-inductance  quasi-static model: take L_H as 0\n"
-	       "      --force              run forward Euler past its stability limit\n"
-	       "  -o, --out FILE           trace file, '-' for stdout (default -)\n"
-	       "      --every N            write every N-th step only (default 1)\n"
-	       "  -q, --quiet              no summary or progress on stderr\n"
-	       "      --realtime           pace the steps in real time with the engine: one\n"
-	       "                           step per period, period = dt (>= 20 us); cycles\n"
-	       "                           the engine skips are stepped late, so simulated\n"
-	       "                           time stays locked to wall time\n"
-	       "      --help               this text\n\n"
-	       "with --realtime, also:\n"
-	       "      --priority N, --affinity CPU, --mlockall, --require-rt, --wake MODE,\n"
-	       "      --margin US, --overrun count|hold|stop, --catch-up, --grace N,\n"
-	       "      --histogram US       as for 'hilsim latency' (see its --help)\n\n"
-	       "presets: re30-48v (48 V graphite-brush motor; see docs/plant.md)\n"
-	       "exit codes: 0 ok, 1 runtime failure (non-finite state, write error), 2 usage\n");
+	    f,
+	    "usage: hilsim sim [OPTIONS]\n\n"
+	    "Simulates one motor axis offline, as fast as the machine goes, and writes a\n"
+	    "CSV trace with the header\n"
+	    "  t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts\n"
+	    "one row per (decimated) step from t = 0 to t = duration inclusive. Each row is\n"
+	    "the state at t with that row's duty applied from t to t + dt.\n\n"
+	    "options:\n"
+	    "  -m, --motor FILE|PRESET  motor config file or preset (default re30-48v)\n"
+	    "      --dt SECONDS         fixed step (default 1e-4)\n"
+	    "  -T, --duration SECONDS   simulated time (default 0.1)\n"
+	    "      --duty D             constant duty, 0..1 (bipolar motors -1..1) (default 1)\n"
+	    "      --duty-file CSV      duty profile with columns t_s,duty, held piecewise\n"
+	    "                           constant (duty 0 before its first row)\n"
+	    "      --load-torque NM     constant load torque at the output shaft (default 0)\n"
+	    "      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
+	    "      --ignore-inductance  quasi-static model: take L_H as 0\n"
+	    "      --force              run forward Euler past its stability limit\n" HS_PLANT_HELP
+	    "  -o, --out FILE           trace file, '-' for stdout (default -)\n"
+	    "      --every N            write every N-th step only (default 1)\n"
+	    "  -q, --quiet              no summary or progress on stderr\n"
+	    "      --realtime           pace the steps in real time with the engine: one\n"
+	    "                           step per period, period = dt (>= 20 us); cycles\n"
+	    "                           the engine skips are stepped late, so simulated\n"
+	    "                           time stays locked to wall time\n"
+	    "      --help               this text\n\n"
+	    "with --realtime, also:\n"
+	    "      --priority N, --affinity CPU, --mlockall, --require-rt, --wake MODE,\n"
+	    "      --margin US, --overrun count|hold|stop, --catch-up, --grace N,\n"
+	    "      --histogram US       as for 'hilsim latency' (see its --help)\n\n"
+	    "presets: re30-48v (48 V graphite-brush motor; see docs/plant.md)\n"
+	    "exit codes: 0 ok, 1 runtime failure (non-finite state, write error), 2 usage\n");
 }
 
 typedef struct sim_opts {
@@ -61,6 +63,7 @@ typedef struct sim_opts {
 	uint64_t every;
 	hs_engine_cfg rt;
 	bool rt_given;
+	hs_cli_plant plant;
 } sim_opts;
 
 static int parse(int argc, char **argv, sim_opts *o)
@@ -94,6 +97,8 @@ static int parse(int argc, char **argv, sim_opts *o)
 					      {"help", no_argument, 0, O_HELP},
 					      {"realtime", no_argument, 0, O_RT},
 					      HS_RT_LONG_OPTIONS,
+					      HS_PLANT_LONG_OPTIONS,
+					      HS_PLANT_MAP_OPTION,
 					      {0, 0, 0, 0}};
 	*o = (sim_opts){.motor = "re30-48v",
 			.out = "-",
@@ -108,7 +113,10 @@ static int parse(int argc, char **argv, sim_opts *o)
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "m:T:o:q", longs, NULL)) != -1) {
 		switch (c) {
-		case 'm': o->motor = optarg; break;
+		case 'm':
+			o->motor = optarg;
+			o->plant.bank_opt = "--motor";
+			break;
 		case O_DT:
 			if (!hs_opt_double("sim", "--dt", optarg, 1e-9, 10.0, &o->dt_s))
 				return -1;
@@ -136,9 +144,16 @@ static int parse(int argc, char **argv, sim_opts *o)
 					optarg);
 				return -1;
 			}
+			o->plant.bank_opt = "--solver";
 			break;
-		case O_NO_L: o->ignore_L = true; break;
-		case O_FORCE: o->force = true; break;
+		case O_NO_L:
+			o->ignore_L = true;
+			o->plant.bank_opt = "--ignore-inductance";
+			break;
+		case O_FORCE:
+			o->force = true;
+			o->plant.bank_opt = "--force";
+			break;
 		case 'o': o->out = optarg; break;
 		case O_EVERY:
 			if (!hs_opt_u64("sim", "--every", optarg, 1, UINT32_MAX, &o->every))
@@ -148,6 +163,11 @@ static int parse(int argc, char **argv, sim_opts *o)
 		case O_HELP: sim_usage(stdout); return 1;
 		case O_RT: o->realtime = true; break;
 		default: {
+			int p = hs_cli_plant_option("sim", c, optarg, &o->plant);
+			if (p < 0)
+				return -1;
+			if (p)
+				break;
 			int r = hs_cli_rt_option("sim", c, optarg, &o->rt);
 			if (r != 1)
 				return -1;
@@ -163,6 +183,8 @@ static int parse(int argc, char **argv, sim_opts *o)
 		fprintf(stderr, "hilsim sim: give --duty or --duty-file, not both\n");
 		return -1;
 	}
+	if (!hs_cli_plant_check("sim", &o->plant))
+		return -1;
 	if (o->rt_given && !o->realtime) {
 		fprintf(stderr, "hilsim sim: real-time options need --realtime\n");
 		return -1;
@@ -254,12 +276,20 @@ int hs_cmd_sim(int argc, char **argv)
 
 	hs_err err;
 	hs_motor_params mp;
-	if (hs_motor_load(o.motor, &mp, &err)) {
+	hs_hil_cfg cfg;
+	hs_hil_cfg_defaults(&cfg);
+	if (o.plant.fmu) { /* an FMU: the map gives the duty range and the encoder */
+		if ((rc = hs_cli_plant_setup("sim", &o.plant, o.dt_s, o.realtime, &cfg))) {
+			hs_cli_plant_free(&o.plant);
+			return rc;
+		}
+		mp = cfg.motor;
+	} else if (hs_motor_load(o.motor, &mp, &err)) {
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
 	char note[256];
-	if (hs_motor_energy_note(&mp, note, sizeof note))
+	if (!o.plant.fmu && hs_motor_energy_note(&mp, note, sizeof note))
 		fprintf(stderr, "hilsim sim: warning: %s\n", note);
 	if (o.ignore_L)
 		mp.L_H = 0.0;
@@ -268,18 +298,21 @@ int hs_cmd_sim(int argc, char **argv)
 		fprintf(stderr,
 			"hilsim sim: --duty %g: this motor is unipolar, duty must be 0..1\n",
 			o.duty);
+		hs_cli_plant_free(&o.plant);
 		return HS_EXIT_USAGE;
 	}
 
 	hs_profile prof = {0}, load_prof = {0};
 	if (o.load_file && hs_profile_load_csv(o.load_file, "t_s", "load_Nm", &load_prof, &err)) {
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		hs_cli_plant_free(&o.plant);
 		return HS_EXIT_USAGE;
 	}
 	if (o.duty_file) {
 		if (hs_profile_load_csv(o.duty_file, "t_s", "duty", &prof, &err)) {
 			fprintf(stderr, "hilsim sim: %s\n", err.msg);
 			hs_profile_free(&load_prof);
+			hs_cli_plant_free(&o.plant);
 			return HS_EXIT_USAGE;
 		}
 		size_t out_of_range = 0;
@@ -297,6 +330,7 @@ int hs_cmd_sim(int argc, char **argv)
 		fprintf(stderr, "hilsim sim: --out %s: cannot open for writing\n", o.out);
 		hs_profile_free(&prof);
 		hs_profile_free(&load_prof);
+		hs_cli_plant_free(&o.plant);
 		return HS_EXIT_USAGE;
 	}
 	static char buf[1 << 16];
@@ -307,8 +341,6 @@ int hs_cmd_sim(int argc, char **argv)
 	uint64_t n_steps = (uint64_t)llround(o.duration_s / o.dt_s);
 	sim_trace tr = {0};
 	hs_trace_csv_init(&tr.csv, out, HS_TRACE_COLS_SIM);
-	hs_hil_cfg cfg;
-	hs_hil_cfg_defaults(&cfg);
 	cfg.motor = mp;
 	cfg.solver = o.solver;
 	cfg.dt_s = o.dt_s;
@@ -413,6 +445,9 @@ done:
 	if (out != stdout)
 		fclose(out);
 	hs_hil_free(h);
+	if (hs_cli_plant_failed("sim", &o.plant))
+		exit_code = HS_EXIT_FAIL;
+	hs_cli_plant_free(&o.plant);
 	hs_profile_free(&prof);
 	hs_profile_free(&load_prof);
 	return exit_code;

@@ -12,10 +12,9 @@
 #include "hs_ini.h"
 #include "hs_motor_keys.h"
 
-
 typedef struct load_ctx {
 	hs_motor_params *p;
-	int seen_line[16]; /* >= hs_motor_n_keys */
+	int seen_line[16];  /* >= hs_motor_n_keys */
 	int header_line[2]; /* per section: motor, encoder; 0 = not seen */
 } load_ctx;
 
@@ -44,8 +43,8 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 		return HS_OK;
 
 	size_t n = 0;
-	while (n < hs_motor_n_keys &&
-	       !(strcmp(hs_motor_keys[n].section, section) == 0 && strcmp(hs_motor_keys[n].key, key) == 0))
+	while (n < hs_motor_n_keys && !(strcmp(hs_motor_keys[n].section, section) == 0 &&
+					strcmp(hs_motor_keys[n].key, key) == 0))
 		n++;
 	if (n == hs_motor_n_keys)
 		return hs_fail(err, HS_ERR_PARSE, "[%s] %s = %s: unknown key", section, key, value);
@@ -105,7 +104,8 @@ hs_status hs_motor_set_key(hs_motor_params *p, const char *key, const char *valu
 	char scaled[64];
 	if (value[0] == '*') {
 		double f, *v = (double *)(void *)((char *)p + hs_motor_keys[n].offset);
-		if (hs_motor_keys[n].kind != HS_KEY_DOUBLE || hs_parse_double(value + 1, &f) || !isfinite(f))
+		if (hs_motor_keys[n].kind != HS_KEY_DOUBLE || hs_parse_double(value + 1, &f) ||
+		    !isfinite(f))
 			return hs_fail(err, HS_ERR_INVALID,
 				       "motor.%s = %s: *F scales a number key by a finite F", key,
 				       value);
@@ -140,7 +140,8 @@ hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_para
 			return hs_fail(err, HS_ERR_PARSE, "%s: missing section [%s] (needs key %s)",
 				       name, hs_motor_keys[n].section, hs_motor_keys[n].key);
 		return hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s]: missing key %s (must be %s)", name,
-			       c.header_line[si], hs_motor_keys[n].section, hs_motor_keys[n].key, hs_motor_keys[n].rule);
+			       c.header_line[si], hs_motor_keys[n].section, hs_motor_keys[n].key,
+			       hs_motor_keys[n].rule);
 	}
 	hs_err e;
 	if ((st = hs_motor_params_validate(&p, &e)))

@@ -19,10 +19,10 @@ static const struct unit_def {
 	const char *name;
 	int kg, m, s, A, rad;
 } units[] = {
-    {"s", 0, 0, 1, 0, 0},         {"Ohm", 1, 2, -3, -2, 0},      {"H", 1, 2, -2, -2, 0},
-    {"N.m/A", 1, 2, -2, -1, 0},   {"V.s/rad", 1, 2, -2, -1, -1}, {"V", 1, 2, -3, -1, 0},
-    {"kg.m2", 1, 2, 0, 0, 0},     {"N.m.s/rad", 1, 2, -1, 0, -1}, {"N.m", 1, 2, -2, 0, 0},
-    {"rad/s", 0, 0, -1, 0, 1},    {"rad", 0, 0, 0, 0, 1},        {"A", 0, 0, 0, 1, 0},
+    {"s", 0, 0, 1, 0, 0},       {"Ohm", 1, 2, -3, -2, 0},       {"H", 1, 2, -2, -2, 0},
+    {"N.m/A", 1, 2, -2, -1, 0}, {"V.s/rad", 1, 2, -2, -1, -1},  {"V", 1, 2, -3, -1, 0},
+    {"kg.m2", 1, 2, 0, 0, 0},   {"N.m.s/rad", 1, 2, -1, 0, -1}, {"N.m", 1, 2, -2, 0, 0},
+    {"rad/s", 0, 0, -1, 0, 1},  {"rad", 0, 0, 0, 0, 1},         {"A", 0, 0, 0, 1, 0},
 };
 
 static void xml_text(FILE *f, const char *s)
@@ -142,27 +142,31 @@ hs_status hs_fmu_write_model_description(FILE *f, const hs_fmu_export_opts *o, c
 	if (ver != 2 && ver != 3)
 		return hs_fail(err, HS_ERR_INVALID, "--fmi %d: must be 2 or 3", ver);
 	size_t nv = hs_fmu_var_count(o->n_axes);
-	fprintf(f, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription fmiVersion=\"%s\""
-		   " modelName=\"" HS_FMU_MODEL_ID "\"",
+	fprintf(f,
+		"<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription fmiVersion=\"%s\""
+		" modelName=\"" HS_FMU_MODEL_ID "\"",
 		ver == 3 ? "3.0" : "2.0");
 	fprintf(f, " %s=\"%s\"", ver == 3 ? "instantiationToken" : "guid", token);
 	fputs(" description=\"hilsim DC motor bank (", f);
 	xml_text(f, o->motor_name ? o->motor_name : "motor");
-	fprintf(f, ", %u axes, %s, dt %.17g s)\" generationTool=\"hilsim\""
-		   " variableNamingConvention=\"structured\"%s>\n",
+	fprintf(f,
+		", %u axes, %s, dt %.17g s)\" generationTool=\"hilsim\""
+		" variableNamingConvention=\"structured\"%s>\n",
 		o->n_axes, hs_solver_name(o->solver), o->dt_s,
 		ver == 2 ? " numberOfEventIndicators=\"0\"" : "");
 	if (ver == 3)
-		fprintf(f, "  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_ID "\""
-			   " canHandleVariableCommunicationStepSize=\"true\""
-			   " fixedInternalStepSize=\"%.17g\" canGetAndSetFMUState=\"true\""
-			   " canSerializeFMUState=\"true\" hasEventMode=\"false\"/>\n",
+		fprintf(f,
+			"  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_ID "\""
+			" canHandleVariableCommunicationStepSize=\"true\""
+			" fixedInternalStepSize=\"%.17g\" canGetAndSetFMUState=\"true\""
+			" canSerializeFMUState=\"true\" hasEventMode=\"false\"/>\n",
 			o->dt_s);
 	else
-		fputs("  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_ID "\""
-		      " canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\""
-		      " canSerializeFMUstate=\"true\"/>\n",
-		      f);
+		fputs(
+		    "  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_ID "\""
+		    " canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\""
+		    " canSerializeFMUstate=\"true\"/>\n",
+		    f);
 	write_units(f);
 	fputs("  <LogCategories>\n    <Category name=\"logEvents\"/>\n"
 	      "    <Category name=\"logStatusError\"/>\n  </LogCategories>\n",
@@ -177,16 +181,18 @@ hs_status hs_fmu_write_model_description(FILE *f, const hs_fmu_export_opts *o, c
 		bool has_start = start_of(o, &v, start, sizeof start);
 		const char *cau = causality(v.causality, ver);
 		if (ver == 3) {
-			fprintf(f, "    <%s name=\"%s\" valueReference=\"%u\" causality=\"%s\""
-				   " variability=\"%s\"",
+			fprintf(f,
+				"    <%s name=\"%s\" valueReference=\"%u\" causality=\"%s\""
+				" variability=\"%s\"",
 				type3(v.type), v.name, vr, cau, variability(&v));
 			if (has_start)
 				fprintf(f, " start=\"%s\"", start);
 			if (v.unit)
 				fprintf(f, " unit=\"%s\"", v.unit);
 		} else {
-			fprintf(f, "    <ScalarVariable name=\"%s\" valueReference=\"%u\""
-				   " causality=\"%s\" variability=\"%s\"",
+			fprintf(f,
+				"    <ScalarVariable name=\"%s\" valueReference=\"%u\""
+				" causality=\"%s\" variability=\"%s\"",
 				v.name, vr, cau, variability(&v));
 			if (v.causality == HS_FV_PARAMETER || v.causality == HS_FV_STRUCTURAL)
 				fputs(" initial=\"exact\"", f);
@@ -237,8 +243,8 @@ hs_status hs_fmu_write_model_description(FILE *f, const hs_fmu_export_opts *o, c
 /* The start file the FMU reads at instantiation (hs_fmu_model.c). */
 static void write_start(FILE *f, const hs_fmu_export_opts *o, const char *token)
 {
-	fprintf(f, "hilsim-fmu 1\ntoken %s\naxes %u\ndt %a\nset 1 %d\n", token, o->n_axes,
-		o->dt_s, (int)o->solver);
+	fprintf(f, "hilsim-fmu 1\ntoken %s\naxes %u\ndt %a\nset 1 %d\n", token, o->n_axes, o->dt_s,
+		(int)o->solver);
 	for (size_t k = 0; k < hs_motor_n_keys; k++) {
 		double x = hs_motor_key_get(o->motor, k);
 		if (hs_motor_keys[k].kind == HS_KEY_DOUBLE)
@@ -290,9 +296,10 @@ hs_status hs_fmu_export(const hs_fmu_export_opts *o, const char *out_path, hs_er
 	if (o->fmi_version != 2 && o->fmi_version != 3)
 		return hs_fail(err, HS_ERR_INVALID, "--fmi %d: must be 2 or 3", o->fmi_version);
 	if (o->solver == HS_SOLVER_BACKWARD_EULER)
-		return hs_fail(err, HS_ERR_INVALID,
-			       "--solver backward-euler: the FMU carries no LAPACK; use zoh (exact) "
-			       "or euler");
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "--solver backward-euler: the FMU carries no LAPACK; use zoh (exact) "
+		    "or euler");
 	if (!(o->dt_s > 0.0) || !isfinite(o->dt_s))
 		return hs_fail(err, HS_ERR_INVALID, "--dt %g: must be > 0", o->dt_s);
 	hs_discrete d;
@@ -332,9 +339,9 @@ hs_status hs_fmu_export(const hs_fmu_export_opts *o, const char *out_path, hs_er
 			: hs_fail(err, HS_ERR_NOMEM, "out of memory");
 	}
 	if (!st) {
-		const char *name = o->fmi_version == 3
-				       ? "binaries/x86_64-linux/" HS_FMU_MODEL_ID ".so"
-				       : "binaries/linux64/" HS_FMU_MODEL_ID ".so";
+		const char *name = o->fmi_version == 3 ? "binaries/x86_64-linux/" HS_FMU_MODEL_ID
+							 ".so"
+						       : "binaries/linux64/" HS_FMU_MODEL_ID ".so";
 		zip_source_t *s = zip_source_file(z, o->so_path, 0, -1);
 		if (!s || zip_file_add(z, name, s, ZIP_FL_OVERWRITE) < 0) {
 			if (s)

@@ -125,7 +125,7 @@ static void log_fmi3(fmi3InstanceEnvironment env, fmi3Status st, fmi3String cat,
 }
 
 static void log_fmi2(fmi2ComponentEnvironment env, fmi2String name, fmi2Status st, fmi2String cat,
-		 fmi2String fmt, ...)
+		     fmi2String fmt, ...)
 {
 	(void)name, (void)st;
 	char msg[400];
@@ -254,8 +254,9 @@ static hs_fmu_vtype vtype(const char *t)
 	static const struct {
 		const char *name;
 		hs_fmu_vtype t;
-	} map[] = {{"Float64", HS_FMU_FLOAT64}, {"Real", HS_FMU_FLOAT64}, {"Float32", HS_FMU_FLOAT32},
-		   {"Int32", HS_FMU_INT32},     {"Integer", HS_FMU_INT32}, {"Int64", HS_FMU_INT64},
+	} map[] = {{"Float64", HS_FMU_FLOAT64}, {"Real", HS_FMU_FLOAT64},
+		   {"Float32", HS_FMU_FLOAT32}, {"Int32", HS_FMU_INT32},
+		   {"Integer", HS_FMU_INT32},   {"Int64", HS_FMU_INT64},
 		   {"UInt32", HS_FMU_UINT32},   {"Boolean", HS_FMU_BOOLEAN}};
 	for (size_t k = 0; k < sizeof map / sizeof map[0]; k++)
 		if (strcmp(t, map[k].name) == 0)
@@ -302,10 +303,10 @@ static hs_status read_xml(hs_fmu *f, hs_err *err)
 	char md[PATH_MAX];
 	snprintf(md, sizeof md, "%s/modelDescription.xml", f->dir);
 	if (access(md, R_OK) != 0)
-		return hs_fail(err, HS_ERR_INVALID, "FMU %s: no modelDescription.xml in the archive",
-			       f->path);
-	xmlDoc *doc = xmlReadFile(md, NULL, XML_PARSE_NONET | XML_PARSE_NOERROR |
-						XML_PARSE_NOWARNING);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "FMU %s: no modelDescription.xml in the archive", f->path);
+	xmlDoc *doc =
+	    xmlReadFile(md, NULL, XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING);
 	if (!doc) {
 		const xmlError *e = xmlGetLastError();
 		return hs_fail(err, HS_ERR_INVALID,
@@ -332,10 +333,11 @@ static hs_status read_xml(hs_fmu *f, hs_err *err)
 	f->token = attr(root, f->version == 3 ? "instantiationToken" : "guid");
 	xmlNode *cs = child(root, "CoSimulation");
 	if (!cs) {
-		st = hs_fail(err, HS_ERR_INVALID,
-			     "FMU %s: no CoSimulation interface%s; hilsim steps Co-Simulation FMUs "
-			     "only",
-			     f->path, child(root, "ModelExchange") ? " (it is Model Exchange)" : "");
+		st =
+		    hs_fail(err, HS_ERR_INVALID,
+			    "FMU %s: no CoSimulation interface%s; hilsim steps Co-Simulation FMUs "
+			    "only",
+			    f->path, child(root, "ModelExchange") ? " (it is Model Exchange)" : "");
 		goto out;
 	}
 	f->model_id = attr(cs, "modelIdentifier");
@@ -379,8 +381,9 @@ static hs_status load_binary(hs_fmu *f, hs_err *err)
 		char have[256] = "", d[1100];
 		snprintf(d, sizeof d, "%s/binaries", f->dir);
 		/* name the platforms it has */
-		const char *cands[] = {"x86_64-linux", "linux64",	 "aarch64-linux", "win64",
-				       "x86_64-windows", "darwin64", "aarch64-darwin", "x86_64-darwin"};
+		const char *cands[] = {"x86_64-linux",   "linux64",        "aarch64-linux",
+				       "win64",          "x86_64-windows", "darwin64",
+				       "aarch64-darwin", "x86_64-darwin"};
 		for (size_t k = 0; k < sizeof cands / sizeof cands[0]; k++) {
 			char p[PATH_MAX];
 			snprintf(p, sizeof p, "%s/%s", d, cands[k]);
@@ -388,19 +391,20 @@ static hs_status load_binary(hs_fmu *f, hs_err *err)
 				snprintf(have + strlen(have), sizeof have - strlen(have), "%s%s",
 					 have[0] ? ", " : "", cands[k]);
 		}
-		return hs_fail(err, HS_ERR_INVALID,
-			       "FMU %s: no binary for this platform (binaries/%s/%s.so); it has: %s",
-			       f->path, plat, f->model_id, have[0] ? have : "none");
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "FMU %s: no binary for this platform (binaries/%s/%s.so); it has: %s", f->path,
+		    plat, f->model_id, have[0] ? have : "none");
 	}
 	f->dl = dlopen(so, RTLD_NOW | RTLD_LOCAL);
 	if (!f->dl)
 		return hs_fail(err, HS_ERR_INVALID, "FMU %s: dlopen: %s", f->path, dlerror());
-#define SYM(tab, name)                                                                        \
-	do {                                                                                  \
-		*(void **)(&f->tab.name) = dlsym(f->dl, #name);                               \
-		if (!f->tab.name)                                                             \
-			return hs_fail(err, HS_ERR_INVALID,                                   \
-				       "FMU %s: the binary has no symbol %s", f->path, #name);  \
+#define SYM(tab, name)                                                                             \
+	do {                                                                                       \
+		*(void **)(&f->tab.name) = dlsym(f->dl, #name);                                    \
+		if (!f->tab.name)                                                                  \
+			return hs_fail(err, HS_ERR_INVALID, "FMU %s: the binary has no symbol %s", \
+				       f->path, #name);                                            \
 	} while (0)
 	if (f->version == 3) {
 		SYM(f3, fmi3InstantiateCoSimulation);
@@ -446,8 +450,9 @@ static hs_status instantiate(hs_fmu *f, hs_err *err)
 	if (f->version == 3) {
 		snprintf(res, sizeof res, "%s/resources/", f->dir);
 		guard_on(f, "fmi3InstantiateCoSimulation");
-		f->inst = f->f3.fmi3InstantiateCoSimulation("hilsim", f->token, res, false, false,
-							    false, false, NULL, 0, f, log_fmi3, NULL);
+		f->inst =
+		    f->f3.fmi3InstantiateCoSimulation("hilsim", f->token, res, false, false, false,
+						      false, NULL, 0, f, log_fmi3, NULL);
 	} else {
 		snprintf(res, sizeof res, "file://%s/resources", f->dir);
 		fmi2CallbackFunctions cb = {.logger = log_fmi2,
@@ -626,8 +631,8 @@ hs_status hs_fmu_set(hs_fmu *f, const hs_fmu_variable *v, double x, hs_err *err)
 		const fmi2ValueReference r2 = v->vr;
 		fmi2Integer i = (fmi2Integer)x;
 		fmi2Boolean b = x != 0.0 ? fmi2True : fmi2False;
-		s = v->type == HS_FMU_FLOAT64	? f->f2.fmi2SetReal(f->inst, &r2, 1, &x)
-		    : v->type == HS_FMU_INT32	? f->f2.fmi2SetInteger(f->inst, &r2, 1, &i)
+		s = v->type == HS_FMU_FLOAT64   ? f->f2.fmi2SetReal(f->inst, &r2, 1, &x)
+		    : v->type == HS_FMU_INT32   ? f->f2.fmi2SetInteger(f->inst, &r2, 1, &i)
 		    : v->type == HS_FMU_BOOLEAN ? f->f2.fmi2SetBoolean(f->inst, &r2, 1, &b)
 						: 3;
 	} else {

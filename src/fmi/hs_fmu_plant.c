@@ -59,23 +59,25 @@ static hs_status bind(hs_fmu_plant *p, hs_ini_table *t, const char *map, const c
 	if (!kv) {
 		if (!required)
 			return HS_OK;
-		return hs_fail(err, HS_ERR_PARSE, "%s:%d: [%s]: missing key %s (the FMU %s it binds)",
-			       map, hs_ini_table_section_line(t, sec), sec, key,
-			       input ? "input" : "output");
+		return hs_fail(
+		    err, HS_ERR_PARSE, "%s:%d: [%s]: missing key %s (the FMU %s it binds)", map,
+		    hs_ini_table_section_line(t, sec), sec, key, input ? "input" : "output");
 	}
 	const hs_fmu_variable *v = hs_fmu_find(p->fmu, kv->value);
 	if (!v)
-		return hs_fail(err, HS_ERR_INVALID, "%s:%d: [%s] %s = %s: the FMU has no variable %s",
-			       map, kv->line, sec, key, kv->value, kv->value);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s:%d: [%s] %s = %s: the FMU has no variable %s", map, kv->line,
+			       sec, key, kv->value, kv->value);
 	const char *want = input ? "input" : "output";
 	if (strcmp(v->causality, want) != 0)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "%s:%d: [%s] %s = %s: its causality is %s, not %s", map, kv->line,
 			       sec, key, kv->value, v->causality, want);
 	if (v->type == HS_FMU_OTHER)
-		return hs_fail(err, HS_ERR_INVALID, "%s:%d: [%s] %s = %s: type %s is not one hilsim "
-						    "binds (Float64, Float32, Int32, Int64, UInt32, "
-						    "Boolean)",
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s:%d: [%s] %s = %s: type %s is not one hilsim "
+			       "binds (Float64, Float32, Int32, Int64, UInt32, "
+			       "Boolean)",
 			       map, kv->line, sec, key, kv->value, v->type_name);
 	*out = v;
 	return HS_OK;
@@ -89,27 +91,30 @@ static hs_status number(hs_ini_table *t, const char *map, const char *sec, const
 		return HS_OK;
 	double v;
 	if (hs_parse_double(kv->value, &v) || !(v >= lo && v <= hi))
-		return hs_fail(err, HS_ERR_INVALID, "%s:%d: [%s] %s = %s: must be a number in [%g, %g]",
-			       map, kv->line, sec, key, kv->value, lo, hi);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s:%d: [%s] %s = %s: must be a number in [%g, %g]", map, kv->line,
+			       sec, key, kv->value, lo, hi);
 	*out = v;
 	return HS_OK;
 }
 
-static hs_status add_param(hs_fmu_plant *p, const char *name, const char *value,
-			   const char *where, hs_err *err)
+static hs_status add_param(hs_fmu_plant *p, const char *name, const char *value, const char *where,
+			   hs_err *err)
 {
 	const hs_fmu_variable *v = hs_fmu_find(p->fmu, name);
 	if (!v)
 		return hs_fail(err, HS_ERR_INVALID, "%s %s = %s: the FMU has no variable %s", where,
 			       name, value, name);
 	if (strcmp(v->causality, "parameter") != 0 && strcmp(v->causality, "structuralParameter"))
-		return hs_fail(err, HS_ERR_INVALID, "%s %s = %s: its causality is %s, not parameter",
-			       where, name, value, v->causality);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s %s = %s: its causality is %s, not parameter", where, name, value,
+			       v->causality);
 	double x;
 	if (strcmp(value, "true") == 0 || strcmp(value, "false") == 0)
 		x = value[0] == 't';
 	else if (hs_parse_double(value, &x))
-		return hs_fail(err, HS_ERR_INVALID, "%s %s = '%s': not a number", where, name, value);
+		return hs_fail(err, HS_ERR_INVALID, "%s %s = '%s': not a number", where, name,
+			       value);
 	param_set *ps = realloc(p->params, (p->n_params + 1) * sizeof *ps);
 	if (!ps)
 		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
@@ -150,25 +155,28 @@ static hs_status read_map(hs_fmu_plant *p, const char *map, hs_err *err)
 		    (st = number(&t, map, sec, "counter_bits", 16, 64, &bits, err)))
 			break;
 		int line = hs_ini_table_section_line(&t, sec);
-		if (!m->counts == !m->angle) {
-			st = hs_fail(err, HS_ERR_PARSE,
-				     "%s:%d: [%s]: give counts (an integer output) or angle (an angle "
-				     "output in rad), one of them",
-				     map, line, sec);
+		if (!m->counts && !m->angle) {
+			st = hs_fail(
+			    err, HS_ERR_PARSE,
+			    "%s:%d: [%s]: give counts (an integer output) or angle (an angle "
+			    "output in rad)",
+			    map, line, sec);
 			break;
 		}
-		if (m->counts && m->counts->type != HS_FMU_INT32 && m->counts->type != HS_FMU_INT64 &&
-		    m->counts->type != HS_FMU_UINT32) {
-			st = hs_fail(err, HS_ERR_INVALID, "%s:%d: [%s] counts = %s: a %s, not an integer",
-				     map, line, sec, m->counts->name, m->counts->type_name);
-			break;
-		}
-		if (!cpr || fmod(cpr, 4.0) != 0 || cpr != floor(cpr) || (bits != 16 && bits != 32 &&
-									  bits != 64)) {
+		if (m->counts && m->counts->type != HS_FMU_INT32 &&
+		    m->counts->type != HS_FMU_INT64 && m->counts->type != HS_FMU_UINT32) {
 			st = hs_fail(err, HS_ERR_INVALID,
-				     "%s:%d: [%s]: cpr must be given, a positive multiple of 4, and "
-				     "counter_bits 16, 32 or 64",
-				     map, line, sec);
+				     "%s:%d: [%s] counts = %s: a %s, not an integer", map, line,
+				     sec, m->counts->name, m->counts->type_name);
+			break;
+		}
+		if (!cpr || fmod(cpr, 4.0) != 0 || cpr != floor(cpr) ||
+		    (bits != 16 && bits != 32 && bits != 64)) {
+			st =
+			    hs_fail(err, HS_ERR_INVALID,
+				    "%s:%d: [%s]: cpr must be given, a positive multiple of 4, and "
+				    "counter_bits 16, 32 or 64",
+				    map, line, sec);
 			break;
 		}
 		m->cpr = (uint32_t)cpr;
@@ -181,8 +189,9 @@ static hs_status read_map(hs_fmu_plant *p, const char *map, hs_err *err)
 				     kv->line, sec, kv->value);
 	}
 	if (!st && !p->n_axes)
-		st = hs_fail(err, HS_ERR_PARSE, "%s: no [axis1] section (the duty and counts of the "
-						"first axis)",
+		st = hs_fail(err, HS_ERR_PARSE,
+			     "%s: no [axis1] section (the duty and counts of the "
+			     "first axis)",
 			     map);
 	for (int k = 0; !st && k < t.n; k++) {
 		hs_ini_kv *kv = &t.kv[k];
@@ -296,15 +305,15 @@ static void fp_step(void *ctx, const double *duty, const double *load, hs_axis_s
 			read_outputs(p, a, &o);
 			hs_axis_sample *s = &pre[a];
 			double v = p->ax[a].voltage ? o.voltage : p->applied_duty[a] * p->vbat_V;
-			*s = (hs_axis_sample){
-			    .duty = p->ax[a].voltage && p->vbat_V > 0 ? v / p->vbat_V
-								      : p->applied_duty[a],
-			    .voltage_V = v,
-			    .current_A = o.current,
-			    .torque_Nm = o.torque,
-			    .omega_rad_s = o.omega,
-			    .theta_rad = o.theta,
-			    .count = hs_encoder_wrap(o.raw, p->ax[a].bits)};
+			*s = (hs_axis_sample){.duty = p->ax[a].voltage && p->vbat_V > 0
+							  ? v / p->vbat_V
+							  : p->applied_duty[a],
+					      .voltage_V = v,
+					      .current_A = o.current,
+					      .torque_Nm = o.torque,
+					      .omega_rad_s = o.omega,
+					      .theta_rad = o.theta,
+					      .count = hs_encoder_wrap(o.raw, p->ax[a].bits)};
 		}
 	}
 	double t = (double)p->steps * p->dt_s; /* n*dt, never summed */
@@ -322,14 +331,14 @@ static void fp_sensor(const void *ctx, size_t a, hs_axis_sensor *out)
 	const hs_fmu_plant *p = ctx;
 	const outputs *o = &p->post[a];
 	const axis_map *m = &p->ax[a];
-	*out = (hs_axis_sensor){
-	    .count = hs_encoder_wrap(o->raw, m->bits),
-	    .ab = hs_encoder_ab(o->raw),
-	    .index = hs_encoder_index(o->raw, m->cpr),
-	    .omega_rad_s = o->omega,
-	    .current_A = o->current,
-	    .voltage_V = m->voltage ? o->voltage : p->applied_duty[a] * p->vbat_V,
-	    .flags = p->failed ? HS_AXIS_FAULT_NONFINITE : 0u};
+	*out =
+	    (hs_axis_sensor){.count = hs_encoder_wrap(o->raw, m->bits),
+			     .ab = hs_encoder_ab(o->raw),
+			     .index = hs_encoder_index(o->raw, m->cpr),
+			     .omega_rad_s = o->omega,
+			     .current_A = o->current,
+			     .voltage_V = m->voltage ? o->voltage : p->applied_duty[a] * p->vbat_V,
+			     .flags = p->failed ? HS_AXIS_FAULT_NONFINITE : 0u};
 }
 
 static void fp_counters(const void *ctx, size_t a, hs_axis_counters *out)
@@ -480,7 +489,8 @@ hs_status hs_fmu_plant_warmup(hs_fmu_plant *p, hs_fmu_timing *out, hs_err *err)
 		clock_gettime(CLOCK_MONOTONIC, &a);
 		fp_step(p, zero, zero, NULL);
 		clock_gettime(CLOCK_MONOTONIC, &b);
-		us[k] = (double)(b.tv_sec - a.tv_sec) * 1e6 + (double)(b.tv_nsec - a.tv_nsec) * 1e-3;
+		us[k] =
+		    (double)(b.tv_sec - a.tv_sec) * 1e6 + (double)(b.tv_nsec - a.tv_nsec) * 1e-3;
 	}
 	hs_status st = HS_OK;
 	if (p->failed) {

@@ -766,9 +766,9 @@ bool hs_hil_offline(hs_hil *h, uint64_t max_cycles)
 		if (pf & HS_PUB_SAFE)
 			hil_safe(h);
 		if (h->has_sink) {
-			build_reply(h, &h->pending,
-				    (uint64_t)llround((double)h->pm.steps(h->pm.ctx) *
-						      h->cfg.dt_s * 1e9));
+			build_reply(
+			    h, &h->pending,
+			    (uint64_t)llround((double)h->pm.steps(h->pm.ctx) * h->cfg.dt_s * 1e9));
 			send_reply(h, &h->pending);
 		}
 		flush_rows(h, pub_status(pf));

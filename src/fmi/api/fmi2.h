@@ -35,8 +35,7 @@ typedef enum {
 } fmi2StatusKind;
 
 typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment env, fmi2String instanceName,
-				   fmi2Status status, fmi2String category, fmi2String message,
-				   ...);
+				   fmi2Status status, fmi2String category, fmi2String message, ...);
 typedef void *(*fmi2CallbackAllocateMemory)(size_t nobj, size_t size);
 typedef void (*fmi2CallbackFreeMemory)(void *obj);
 typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment env, fmi2Status status);
@@ -49,8 +48,8 @@ typedef struct {
 	const fmi2ComponentEnvironment componentEnvironment;
 } fmi2CallbackFunctions;
 
-#define HS_FMI2_FN(ret, name, args)                                                           \
-	typedef ret(*name##TYPE) args;                                                        \
+#define HS_FMI2_FN(ret, name, args)                                                                \
+	typedef ret(*name##TYPE) args;                                                             \
 	ret name args
 
 HS_FMI2_FN(const char *, fmi2GetTypesPlatform, (void));
@@ -71,13 +70,12 @@ HS_FMI2_FN(fmi2Status, fmi2ExitInitializationMode, (fmi2Component));
 HS_FMI2_FN(fmi2Status, fmi2Terminate, (fmi2Component));
 HS_FMI2_FN(fmi2Status, fmi2Reset, (fmi2Component));
 
-#define HS_FMI2_GETSET(T)                                                                     \
-	HS_FMI2_FN(fmi2Status, fmi2Get##T,                                                    \
-		   (fmi2Component, const fmi2ValueReference vr[], size_t nvr,                    \
-		    fmi2##T value[]));                                                        \
-	HS_FMI2_FN(fmi2Status, fmi2Set##T,                                                    \
-		   (fmi2Component, const fmi2ValueReference vr[], size_t nvr,                    \
-		    const fmi2##T value[]))
+#define HS_FMI2_GETSET(T)                                                                          \
+	HS_FMI2_FN(fmi2Status, fmi2Get##T,                                                         \
+		   (fmi2Component, const fmi2ValueReference vr[], size_t nvr, fmi2##T value[]));   \
+	HS_FMI2_FN(                                                                                \
+	    fmi2Status, fmi2Set##T,                                                                \
+	    (fmi2Component, const fmi2ValueReference vr[], size_t nvr, const fmi2##T value[]))
 HS_FMI2_GETSET(Real);
 HS_FMI2_GETSET(Integer);
 HS_FMI2_GETSET(Boolean);
@@ -108,10 +106,8 @@ HS_FMI2_FN(fmi2Status, fmi2DoStep,
 	   (fmi2Component, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
 	    fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint));
 HS_FMI2_FN(fmi2Status, fmi2CancelStep, (fmi2Component));
-HS_FMI2_FN(fmi2Status, fmi2GetStatus,
-	   (fmi2Component, const fmi2StatusKind s, fmi2Status *value));
-HS_FMI2_FN(fmi2Status, fmi2GetRealStatus,
-	   (fmi2Component, const fmi2StatusKind s, fmi2Real *value));
+HS_FMI2_FN(fmi2Status, fmi2GetStatus, (fmi2Component, const fmi2StatusKind s, fmi2Status *value));
+HS_FMI2_FN(fmi2Status, fmi2GetRealStatus, (fmi2Component, const fmi2StatusKind s, fmi2Real *value));
 HS_FMI2_FN(fmi2Status, fmi2GetIntegerStatus,
 	   (fmi2Component, const fmi2StatusKind s, fmi2Integer *value));
 HS_FMI2_FN(fmi2Status, fmi2GetBooleanStatus,

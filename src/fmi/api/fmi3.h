@@ -65,8 +65,8 @@ typedef void (*fmi3UnlockPreemptionCallback)(void);
 
 /* Declares NAME as the type NAME##TYPE (for an importer's dlsym table) and
  * as a function (for an exporter). */
-#define HS_FMI3_FN(ret, name, args)                                                           \
-	typedef ret(*name##TYPE) args;                                                        \
+#define HS_FMI3_FN(ret, name, args)                                                                \
+	typedef ret(*name##TYPE) args;                                                             \
 	ret name args
 
 HS_FMI3_FN(const char *, fmi3GetVersion, (void));
@@ -80,7 +80,8 @@ HS_FMI3_FN(fmi3Instance, fmi3InstantiateModelExchange,
 HS_FMI3_FN(fmi3Instance, fmi3InstantiateCoSimulation,
 	   (fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
 	    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-	    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
+	    fmi3Boolean earlyReturnAllowed,
+	    const fmi3ValueReference requiredIntermediateVariables[],
 	    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment env,
 	    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate));
 HS_FMI3_FN(fmi3Instance, fmi3InstantiateScheduledExecution,
@@ -98,12 +99,12 @@ HS_FMI3_FN(fmi3Status, fmi3EnterEventMode, (fmi3Instance));
 HS_FMI3_FN(fmi3Status, fmi3Terminate, (fmi3Instance));
 HS_FMI3_FN(fmi3Status, fmi3Reset, (fmi3Instance));
 
-#define HS_FMI3_GETSET(T)                                                                     \
-	HS_FMI3_FN(fmi3Status, fmi3Get##T,                                                    \
-		   (fmi3Instance, const fmi3ValueReference vr[], size_t nvr, fmi3##T values[],   \
-		    size_t nValues));                                                         \
-	HS_FMI3_FN(fmi3Status, fmi3Set##T,                                                    \
-		   (fmi3Instance, const fmi3ValueReference vr[], size_t nvr,                     \
+#define HS_FMI3_GETSET(T)                                                                          \
+	HS_FMI3_FN(fmi3Status, fmi3Get##T,                                                         \
+		   (fmi3Instance, const fmi3ValueReference vr[], size_t nvr, fmi3##T values[],     \
+		    size_t nValues));                                                              \
+	HS_FMI3_FN(fmi3Status, fmi3Set##T,                                                         \
+		   (fmi3Instance, const fmi3ValueReference vr[], size_t nvr,                       \
 		    const fmi3##T values[], size_t nValues))
 HS_FMI3_GETSET(Float32);
 HS_FMI3_GETSET(Float64);
@@ -188,8 +189,8 @@ HS_FMI3_FN(fmi3Status, fmi3UpdateDiscreteStates,
 /* Model Exchange */
 HS_FMI3_FN(fmi3Status, fmi3EnterContinuousTimeMode, (fmi3Instance));
 HS_FMI3_FN(fmi3Status, fmi3CompletedIntegratorStep,
-	   (fmi3Instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-	    fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation));
+	   (fmi3Instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *enterEventMode,
+	    fmi3Boolean *terminateSimulation));
 HS_FMI3_FN(fmi3Status, fmi3SetTime, (fmi3Instance, fmi3Float64 time));
 HS_FMI3_FN(fmi3Status, fmi3SetContinuousStates,
 	   (fmi3Instance, const fmi3Float64 continuousStates[], size_t nContinuousStates));
@@ -202,8 +203,7 @@ HS_FMI3_FN(fmi3Status, fmi3GetContinuousStates,
 HS_FMI3_FN(fmi3Status, fmi3GetNominalsOfContinuousStates,
 	   (fmi3Instance, fmi3Float64 nominals[], size_t nContinuousStates));
 HS_FMI3_FN(fmi3Status, fmi3GetNumberOfEventIndicators, (fmi3Instance, size_t *nEventIndicators));
-HS_FMI3_FN(fmi3Status, fmi3GetNumberOfContinuousStates,
-	   (fmi3Instance, size_t *nContinuousStates));
+HS_FMI3_FN(fmi3Status, fmi3GetNumberOfContinuousStates, (fmi3Instance, size_t *nContinuousStates));
 
 /* Co-Simulation */
 HS_FMI3_FN(fmi3Status, fmi3EnterStepMode, (fmi3Instance));
@@ -211,10 +211,10 @@ HS_FMI3_FN(fmi3Status, fmi3GetOutputDerivatives,
 	   (fmi3Instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 orders[],
 	    fmi3Float64 values[], size_t nValues));
 HS_FMI3_FN(fmi3Status, fmi3DoStep,
-	   (fmi3Instance, fmi3Float64 currentCommunicationPoint,
-	    fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-	    fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
-	    fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime));
+	   (fmi3Instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
+	    fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
+	    fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn,
+	    fmi3Float64 *lastSuccessfulTime));
 
 /* Scheduled Execution */
 HS_FMI3_FN(fmi3Status, fmi3ActivateModelPartition,

@@ -82,9 +82,9 @@ static int uri_to_path(const char *uri, char *out, size_t cap)
 	return *p ? -1 : 0;
 }
 
-fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
-			      fmi2String location, const fmi2CallbackFunctions *fn,
-			      fmi2Boolean visible, fmi2Boolean logging)
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
+			      const fmi2CallbackFunctions *fn, fmi2Boolean visible,
+			      fmi2Boolean logging)
 {
 	(void)visible;
 	inst2 *x = calloc(1, sizeof *x);
@@ -114,8 +114,8 @@ void fmi2FreeInstance(fmi2Component c)
 	free(c);
 }
 
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol,
-			       fmi2Real t0, fmi2Boolean stopDefined, fmi2Real stop)
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real t0,
+			       fmi2Boolean stopDefined, fmi2Real stop)
 {
 	(void)tolDefined, (void)tol, (void)stopDefined, (void)stop;
 	((inst2 *)c)->t0 = t0;
@@ -148,14 +148,12 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 	return st(hs_fmu_model_get_f64(M(c), vr, n, v));
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-		       const fmi2Real v[])
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
 {
 	return st(hs_fmu_model_set_f64(M(c), vr, n, v));
 }
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-			  fmi2Integer v[])
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[])
 {
 	for (size_t k = 0; k < n; k++) {
 		int64_t x;
@@ -177,8 +175,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 	return fmi2OK;
 }
 
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-			  fmi2Boolean v[])
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[])
 {
 	for (size_t k = 0; k < n; k++) {
 		bool x;
@@ -200,8 +197,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 	return fmi2OK;
 }
 
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-			 fmi2String v[])
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[])
 {
 	(void)vr, (void)v;
 	return n ? unsupported(c, "fmi2GetString (no String variables)") : fmi2OK;
@@ -297,8 +293,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 	return unsupported(c, "fmi2SetRealInputDerivatives (canInterpolateInputs is false)");
 }
 
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-					size_t n, const fmi2Integer o[], fmi2Real v[])
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+					const fmi2Integer o[], fmi2Real v[])
 {
 	(void)vr, (void)n, (void)o, (void)v;
 	return unsupported(c, "fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder is 0)");

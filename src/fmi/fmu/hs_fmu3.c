@@ -96,19 +96,17 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
 	return x;
 }
 
-fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String res,
-					       fmi3Boolean visible, fmi3Boolean logging,
-					       fmi3InstanceEnvironment env,
-					       fmi3LogMessageCallback log,
-					       fmi3ClockUpdateCallback clock,
-					       fmi3LockPreemptionCallback lock,
-					       fmi3UnlockPreemptionCallback unlock)
+fmi3Instance fmi3InstantiateScheduledExecution(
+    fmi3String name, fmi3String token, fmi3String res, fmi3Boolean visible, fmi3Boolean logging,
+    fmi3InstanceEnvironment env, fmi3LogMessageCallback log, fmi3ClockUpdateCallback clock,
+    fmi3LockPreemptionCallback lock, fmi3UnlockPreemptionCallback unlock)
 {
-	(void)name, (void)token, (void)res, (void)visible, (void)logging, (void)clock,
-	    (void)lock, (void)unlock;
+	(void)name, (void)token, (void)res, (void)visible, (void)logging, (void)clock, (void)lock,
+	    (void)unlock;
 	if (log)
 		log(env, fmi3Error, "logStatusError",
-		    "hilsim's motor FMU is Co-Simulation only; Scheduled Execution is not provided");
+		    "hilsim's motor FMU is Co-Simulation only; Scheduled Execution is not "
+		    "provided");
 	return NULL;
 }
 
@@ -165,31 +163,31 @@ fmi3Status fmi3SetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
 	return st(hs_fmu_model_set_f64(M(i), vr, nvr, v));
 }
 
-#define INT_GETSET(T, C)                                                                      \
-	fmi3Status fmi3Get##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,      \
-			      fmi3##T v[], size_t nv)                                         \
-	{                                                                                     \
-		if (nv != nvr)                                                                \
-			return unsupported(i, "fmi3Get" #T " of arrays");                     \
-		for (size_t k = 0; k < nvr; k++) {                                            \
-			int64_t x;                                                            \
-			if (hs_fmu_model_get_int(M(i), &vr[k], 1, &x))                        \
-				return fmi3Error;                                             \
-			v[k] = (C)x;                                                          \
-		}                                                                             \
-		return fmi3OK;                                                                \
-	}                                                                                     \
-	fmi3Status fmi3Set##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,      \
-			      const fmi3##T v[], size_t nv)                                   \
-	{                                                                                     \
-		if (nv != nvr)                                                                \
-			return unsupported(i, "fmi3Set" #T " of arrays");                     \
-		for (size_t k = 0; k < nvr; k++) {                                            \
-			int64_t x = (int64_t)v[k];                                            \
-			if (hs_fmu_model_set_int(M(i), &vr[k], 1, &x))                        \
-				return fmi3Error;                                             \
-		}                                                                             \
-		return fmi3OK;                                                                \
+#define INT_GETSET(T, C)                                                                           \
+	fmi3Status fmi3Get##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,           \
+			      fmi3##T v[], size_t nv)                                              \
+	{                                                                                          \
+		if (nv != nvr)                                                                     \
+			return unsupported(i, "fmi3Get" #T " of arrays");                          \
+		for (size_t k = 0; k < nvr; k++) {                                                 \
+			int64_t x;                                                                 \
+			if (hs_fmu_model_get_int(M(i), &vr[k], 1, &x))                             \
+				return fmi3Error;                                                  \
+			v[k] = (C)x;                                                               \
+		}                                                                                  \
+		return fmi3OK;                                                                     \
+	}                                                                                          \
+	fmi3Status fmi3Set##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,           \
+			      const fmi3##T v[], size_t nv)                                        \
+	{                                                                                          \
+		if (nv != nvr)                                                                     \
+			return unsupported(i, "fmi3Set" #T " of arrays");                          \
+		for (size_t k = 0; k < nvr; k++) {                                                 \
+			int64_t x = (int64_t)v[k];                                                 \
+			if (hs_fmu_model_set_int(M(i), &vr[k], 1, &x))                             \
+				return fmi3Error;                                                  \
+		}                                                                                  \
+		return fmi3OK;                                                                     \
 	}
 INT_GETSET(Int32, int32_t)
 INT_GETSET(Int64, int64_t)
@@ -211,20 +209,18 @@ fmi3Status fmi3SetBoolean(fmi3Instance i, const fmi3ValueReference vr[], size_t 
 }
 
 /* Types the FMU has no variable of: any call names a wrong reference. */
-#define NO_TYPE(T)                                                                            \
-	fmi3Status fmi3Get##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,      \
-			      fmi3##T v[], size_t nv)                                         \
-	{                                                                                     \
-		(void)vr, (void)v, (void)nv;                                                  \
-		return nvr ? unsupported(i, "fmi3Get" #T " (no variable has this type)")      \
-			   : fmi3OK;                                                          \
-	}                                                                                     \
-	fmi3Status fmi3Set##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,      \
-			      const fmi3##T v[], size_t nv)                                   \
-	{                                                                                     \
-		(void)vr, (void)v, (void)nv;                                                  \
-		return nvr ? unsupported(i, "fmi3Set" #T " (no variable has this type)")      \
-			   : fmi3OK;                                                          \
+#define NO_TYPE(T)                                                                                 \
+	fmi3Status fmi3Get##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,           \
+			      fmi3##T v[], size_t nv)                                              \
+	{                                                                                          \
+		(void)vr, (void)v, (void)nv;                                                       \
+		return nvr ? unsupported(i, "fmi3Get" #T " (no variable has this type)") : fmi3OK; \
+	}                                                                                          \
+	fmi3Status fmi3Set##T(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,           \
+			      const fmi3##T v[], size_t nv)                                        \
+	{                                                                                          \
+		(void)vr, (void)v, (void)nv;                                                       \
+		return nvr ? unsupported(i, "fmi3Set" #T " (no variable has this type)") : fmi3OK; \
 	}
 NO_TYPE(Float32)
 NO_TYPE(Int8)
@@ -235,8 +231,8 @@ NO_TYPE(UInt32)
 NO_TYPE(UInt64)
 NO_TYPE(String)
 
-fmi3Status fmi3GetBinary(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,
-			 size_t sizes[], fmi3Binary v[], size_t nv)
+fmi3Status fmi3GetBinary(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr, size_t sizes[],
+			 fmi3Binary v[], size_t nv)
 {
 	(void)vr, (void)sizes, (void)v, (void)nv;
 	return nvr ? unsupported(i, "fmi3GetBinary (no variable has this type)") : fmi3OK;
@@ -249,8 +245,7 @@ fmi3Status fmi3SetBinary(fmi3Instance i, const fmi3ValueReference vr[], size_t n
 	return nvr ? unsupported(i, "fmi3SetBinary (no variable has this type)") : fmi3OK;
 }
 
-fmi3Status fmi3GetClock(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,
-			fmi3Clock v[])
+fmi3Status fmi3GetClock(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr, fmi3Clock v[])
 {
 	(void)vr, (void)v;
 	return nvr ? unsupported(i, "fmi3GetClock (no clocks)") : fmi3OK;
@@ -438,9 +433,8 @@ fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance i)
 	return unsupported(i, "fmi3EvaluateDiscreteStates");
 }
 
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance i, fmi3Boolean *a, fmi3Boolean *b,
-				    fmi3Boolean *c, fmi3Boolean *d, fmi3Boolean *e,
-				    fmi3Float64 *f)
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance i, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c,
+				    fmi3Boolean *d, fmi3Boolean *e, fmi3Float64 *f)
 {
 	(void)a, (void)b, (void)c, (void)d, (void)e, (void)f;
 	return unsupported(i, "fmi3UpdateDiscreteStates (no event mode)");

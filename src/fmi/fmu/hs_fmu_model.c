@@ -183,9 +183,10 @@ static int set_number(hs_fmu_model *m, const hs_fmu_var *var, double x)
 	hs_err e;
 	switch (var->what) {
 	case HS_FV_SOLVER:
-		if (!(x == HS_SOLVER_ZOH || x == HS_SOLVER_BACKWARD_EULER || x == HS_SOLVER_EULER)) {
-			logf_(m, true, "solver = %g: must be 0 (zoh), 1 (backward-euler) or 2 (euler)",
-			      x);
+		if (!(x == HS_SOLVER_ZOH || x == HS_SOLVER_BACKWARD_EULER ||
+		      x == HS_SOLVER_EULER)) {
+			logf_(m, true,
+			      "solver = %g: must be 0 (zoh), 1 (backward-euler) or 2 (euler)", x);
 			return -1;
 		}
 		v->solver = (int32_t)x;
@@ -223,7 +224,8 @@ static int set_flag(hs_fmu_model *m, const hs_fmu_var *var, bool x)
 	case HS_FV_F_OPEN: v->open[a] = x; break;
 	case HS_FV_F_ENC_STUCK:
 		if (x && !v->enc_stuck[a])
-			v->stuck_raw[a] = v->mode >= HS_FMU_INIT ? hs_plant_count_raw(m->plant, a) : 0;
+			v->stuck_raw[a] =
+			    v->mode >= HS_FMU_INIT ? hs_plant_count_raw(m->plant, a) : 0;
 		v->enc_stuck[a] = x;
 		return 0;
 	default: logf_(m, true, "set %s: not a Boolean input", var->name); return -1;
@@ -301,7 +303,7 @@ int hs_fmu_model_get_f64(hs_fmu_model *m, const uint32_t *vr, size_t n, double *
 			if (need_plant(m, &var))
 				return -1;
 			hs_plant_preview(m->plant, a, m->v.duty[a], &s);
-			x[k] = var.what == HS_FV_SPEED	   ? s.omega_rad_s
+			x[k] = var.what == HS_FV_SPEED     ? s.omega_rad_s
 			       : var.what == HS_FV_ANGLE   ? s.theta_rad
 			       : var.what == HS_FV_CURRENT ? s.current_A
 			       : var.what == HS_FV_TORQUE  ? s.torque_Nm
@@ -345,7 +347,7 @@ int hs_fmu_model_get_bool(hs_fmu_model *m, const uint32_t *vr, size_t n, bool *x
 				return -1;
 			int64_t c = shown_raw(m, a);
 			unsigned ab = hs_encoder_ab(c);
-			x[k] = var.what == HS_FV_ENC_A	 ? (ab & 1u) != 0
+			x[k] = var.what == HS_FV_ENC_A   ? (ab & 1u) != 0
 			       : var.what == HS_FV_ENC_B ? (ab & 2u) != 0
 							 : hs_encoder_index(c, m->v.motor.cpr);
 		}
@@ -411,8 +413,9 @@ int hs_fmu_model_do_step(hs_fmu_model *m, double t, double h)
 		hs_axis_sensor s;
 		hs_plant_sensor(m->plant, a, &s);
 		if (s.flags & HS_AXIS_FAULT_NONFINITE) {
-			logf_(m, true, "doStep: axis%u's state went non-finite (forward Euler past its "
-				       "limit?)",
+			logf_(m, true,
+			      "doStep: axis%u's state went non-finite (forward Euler past its "
+			      "limit?)",
 			      a + 1);
 			return -1;
 		}

@@ -1,0 +1,70 @@
+/* --plant FMU --map MAP [--set NAME=VALUE]... [--force-timing]: an FMU as
+ * the session's plant, for sim, run, test and pil alike. */
+#ifndef HS_CLI_PLANT_H
+#define HS_CLI_PLANT_H
+
+#include <getopt.h>
+#include <stdbool.h>
+
+#include "hilsim/fmu_plant.h"
+#include "hilsim/hil.h"
+
+enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING };
+
+/* --plant-map is the plant's map everywhere; --map is too where the
+ * command has no other map (all but run, whose --map is a CAN map unless
+ * the link is not CAN and --plant is given). */
+#define HS_PLANT_LONG_OPTIONS                                                                      \
+	{"plant", required_argument, 0, HS_OPT_PLANT},                                             \
+	    {"plant-map", required_argument, 0, HS_OPT_MAP},                                       \
+	    {"set", required_argument, 0, HS_OPT_SET},                                             \
+	{                                                                                          \
+		"force-timing", no_argument, 0, HS_OPT_FORCE_TIMING                                \
+	}
+#define HS_PLANT_MAP_OPTION                                                                        \
+	{                                                                                          \
+		"map", required_argument, 0, HS_OPT_MAP                                            \
+	}
+
+#define HS_PLANT_HELP                                                                              \
+	"      --plant FMU          an FMI 3.0 / 2.0 Co-Simulation FMU as the plant instead\n"     \
+	"                           of the motor bank (docs/fmi.md)\n"                             \
+	"      --map FILE           with --plant (also --plant-map): which FMU variables\n"        \
+	"                           are the duty, the counts (or an angle), speed and\n"           \
+	"                           current\n"                                                     \
+	"      --set NAME=VALUE     with --plant: an FMU parameter (repeatable)\n"                 \
+	"      --force-timing       with --plant: start even when the FMU's warm-up doStep\n"      \
+	"                           p99 exceeds the map's share of the period\n"
+
+#define HS_PLANT_MAX_SETS 64
+
+typedef struct hs_cli_plant {
+	const char *fmu, *map;
+	const char *sets[HS_PLANT_MAX_SETS];
+	size_t n_sets;
+	bool force_timing;
+	const char *bank_opt; /* a motor-bank option given (--motor, --axes, --solver...) */
+	hs_fmu_plant *fp;
+} hs_cli_plant;
+
+/* Takes one of the options above: 1 taken, 0 not one of them, -1 bad
+ * (printed). */
+int hs_cli_plant_option(const char *cmd, int c, const char *arg, hs_cli_plant *p);
+
+/* Checks the options go together: false (printed) if not. */
+bool hs_cli_plant_check(const char *cmd, const hs_cli_plant *p);
+
+/* With --plant: opens the FMU for steps of dt_s, times its doStep in a
+ * warm-up and prints that beside the period; refuses (exit 2) when
+ * realtime and the p99 is over the map's share of the period, unless
+ * --force-timing. Then cfg gets the plant model, its axes and the INFO
+ * motor. HS_EXIT_OK or HS_EXIT_USAGE (printed). Without --plant: nothing. */
+int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realtime,
+		       hs_hil_cfg *cfg);
+
+/* After the run: true (and the call printed) if the FMU failed. */
+bool hs_cli_plant_failed(const char *cmd, const hs_cli_plant *p);
+
+void hs_cli_plant_free(hs_cli_plant *p);
+
+#endif
