@@ -160,6 +160,10 @@ typedef struct hs_scenario {
 	hs_assertion assertion[HS_SCN_MAX];
 	int n_asserts;
 	char can_dbc[512], can_map[512]; /* link = can:IFACE: [scenario] dbc, map */
+	/* [scenario] plant = FILE.fmu, plant_map = FILE.ini: an FMU instead of the
+	 * motor bank (hilsim/fmu_plant.h); "" = the bank */
+	char plant[512], plant_map[512];
+	int plant_line;
 } hs_scenario;
 
 /* Overrides of a scenario, by dotted name, as `hilsim test --set`:
@@ -272,6 +276,9 @@ typedef struct hs_scenario_opts {
 	 * (0..1); NULL: none. */
 	void (*progress)(void *ctx, const hs_scenario *s, double fraction);
 	void *progress_ctx;
+	/* plant = FMU in real time: start even when the warm-up doStep p99 is
+	 * over the map's share of the period */
+	bool force_timing;
 } hs_scenario_opts;
 
 /* What a run gave. The rows are owned: free with hs_scenario_result_free(). */

@@ -38,6 +38,10 @@ static void usage(FILE *f)
 	    "options:\n"
 	    "  -o, --out DIR          output folder (default pil-out)\n"
 	    "  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
+	    "      --plant FMU        an FMU as the plant instead (hilsim run --plant;\n"
+	    "                         docs/fmi.md), with --map FILE, its map\n"
+	    "      --force-timing     with --plant: start even when the FMU's doStep p99 is\n"
+	    "                         over the map's share of the period\n"
 	    "  -s, --setpoint LIST    setpoint profile in rpm, at most 32 points\n"
 	    "                         (default \"" DEFAULT_SETPOINT "\")\n"
 	    "      --args FLAGS       the controller's flags, as hilsim-ecu takes them\n"
@@ -66,6 +70,8 @@ static void usage(FILE *f)
 
 typedef struct pil_opts {
 	const char *out, *motor, *setpoint, *args, *firmware;
+	const char *plant, *plant_map; /* --plant, --map: an FMU plant */
+	bool force_timing;
 	uint64_t time_scale;
 	double hello_timeout_s, duration_s;
 	bool icount, compare, plot, lockstep;
@@ -73,7 +79,19 @@ typedef struct pil_opts {
 
 static int parse(int argc, char **argv, pil_opts *o)
 {
-	enum { O_ARGS = 300, O_SCALE, O_ICOUNT, O_HELLO, O_NOCMP, O_NOPLOT, O_LOCK, O_HELP };
+	enum {
+		O_ARGS = 300,
+		O_SCALE,
+		O_ICOUNT,
+		O_HELLO,
+		O_NOCMP,
+		O_NOPLOT,
+		O_LOCK,
+		O_PLANT,
+		O_MAP,
+		O_FT,
+		O_HELP
+	};
 	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
 					      {"motor", required_argument, 0, 'm'},
 					      {"setpoint", required_argument, 0, 's'},
@@ -85,6 +103,9 @@ static int parse(int argc, char **argv, pil_opts *o)
 					      {"hello-timeout", required_argument, 0, O_HELLO},
 					      {"no-compare", no_argument, 0, O_NOCMP},
 					      {"no-plot", no_argument, 0, O_NOPLOT},
+					      {"plant", required_argument, 0, O_PLANT},
+					      {"map", required_argument, 0, O_MAP},
+					      {"force-timing", no_argument, 0, O_FT},
 					      {"help", no_argument, 0, O_HELP},
 					      {0, 0, 0, 0}};
 	*o = (pil_opts){.out = "pil-out",
@@ -102,6 +123,9 @@ static int parse(int argc, char **argv, pil_opts *o)
 		switch (c) {
 		case 'o': o->out = optarg; break;
 		case 'm': o->motor = optarg; break;
+		case O_PLANT: o->plant = optarg; break;
+		case O_MAP: o->plant_map = optarg; break;
+		case O_FT: o->force_timing = true; break;
 		case 's': o->setpoint = optarg; break;
 		case O_ARGS: o->args = optarg; break;
 		case O_SCALE:
@@ -131,7 +155,31 @@ static int parse(int argc, char **argv, pil_opts *o)
 		return -1;
 	}
 	o->firmware = optind < argc ? argv[optind] : NULL;
+	if (!o->plant != !o->plant_map || (o->force_timing && !o->plant)) {
+		fprintf(stderr, "hilsim pil: --plant and --map go together (and --force-timing "
+				"with them)\n");
+		return -1;
+	}
 	return 0;
+}
+
+/* The plant's words for the hilsim run it spawns: --motor M, or --plant F
+ * --map M [--force-timing]. Returns how many it wrote into v (<= 5). */
+static int plant_argv(const pil_opts *o, char **v)
+{
+	int n = 0;
+	if (!o->plant) {
+		v[n++] = "--motor";
+		v[n++] = (char *)o->motor;
+		return n;
+	}
+	v[n++] = "--plant";
+	v[n++] = (char *)o->plant;
+	v[n++] = "--map";
+	v[n++] = (char *)o->plant_map;
+	if (o->force_timing)
+		v[n++] = "--force-timing";
+	return n;
 }
 
 /* hilsim-ecu on the host against the same plant, lockstep over UDP:
@@ -147,9 +195,11 @@ static int host_run(const pil_opts *o, const char *self, const char *ecu, bool s
 	snprintf(log, sizeof log, "%s/ecu.csv", dir);
 	snprintf(link, sizeof link, "udp:127.0.0.1:%u", hs_cli_free_udp_port());
 	snprintf(dur, sizeof dur, "%.6f", duration_s);
-	char *run_argv[] = {
-	    (char *)self, "run",     "--motor", (char *)o->motor,    "--link", link, "--mode",
-	    "lockstep",   "--trace", trace,     "--exit-after-idle", "0.5",    "-q", NULL};
+	char *run_argv[24] = {(char *)self, "run"};
+	int rn = 2 + plant_argv(o, run_argv + 2);
+	char *tail[] = {"--link", link, "--mode", "lockstep", "--trace", trace, "--exit-after-idle",
+			"0.5",    "-q", NULL};
+	memcpy(run_argv + rn, tail, sizeof tail);
 	pid_t run = hs_cli_spawn(run_argv);
 	struct timespec nap = {0, 100 * 1000 * 1000};
 	nanosleep(&nap, NULL); /* the server binds before the ECU's HELLO */
@@ -261,11 +311,13 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	snprintf(idle, sizeof idle, "%.3f", 0.1 * (double)o->time_scale);
 	unlink(status);
 	bool root = geteuid() == 0;
-	char *run_argv[] = {
-	    (char *)self, "run", "--motor", (char *)o->motor, "--link", link, "--period", "1000",
-	    o->lockstep ? "--mode" : "--time-scale", o->lockstep ? "lockstep" : scale, "--trace",
-	    trace, "--summary-json", json, "--arrivals", arrivals, "--status-json", status,
-	    "--exit-after-idle", idle, "--watchdog", "50",
+	char *run_argv[48] = {(char *)self, "run"};
+	int rn = 2 + plant_argv(o, run_argv + 2);
+	char *run_tail[] = {
+	    "--link", link, "--period", "1000", o->lockstep ? "--mode" : "--time-scale",
+	    o->lockstep ? "lockstep" : scale, "--trace", trace, "--summary-json", json,
+	    "--arrivals", arrivals, "--status-json", status, "--exit-after-idle", idle,
+	    "--watchdog", "50",
 	    /* free-run: the plant starts with the firmware's loop, its
 	     * cycles a tenth of a period after the commands arrive, so
 	     * a reply (0.6 of a period on the UART at x8) reaches the
@@ -276,6 +328,7 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	     * telemetry (12 bytes less) unless the current limit reads it */
 	    hs_pil_needs_telemetry(o->args) ? "--mlockall" : "--no-telemetry",
 	    root ? "--priority" : NULL, "80", "--mlockall", NULL};
+	memcpy(run_argv + rn, run_tail, sizeof run_tail);
 	pid_t run = hs_cli_spawn(run_argv);
 	double t0 = hs_now_s(), limit = duration_s * (double)o->time_scale + 30.0;
 	struct timespec nap = {0, 50 * 1000 * 1000};
@@ -372,8 +425,8 @@ int hs_cmd_pil(int argc, char **argv)
 	}
 	printf("hilsim pil: %s in QEMU netduinoplus2%s, its UART on %s; %s, setpoint %s rpm,\n"
 	       "  %.1f s of plant time at time scale %llu (%.0f s of wall time)\n",
-	       fw, o.icount ? " (-icount shift=auto,sleep=on)" : "", hs_pil_pty(pil), o.motor,
-	       o.setpoint, duration, (unsigned long long)o.time_scale,
+	       fw, o.icount ? " (-icount shift=auto,sleep=on)" : "", hs_pil_pty(pil),
+	       o.plant ? o.plant : o.motor, o.setpoint, duration, (unsigned long long)o.time_scale,
 	       duration * (double)o.time_scale);
 	fflush(stdout);
 	bool qemu_died;

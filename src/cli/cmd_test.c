@@ -38,6 +38,10 @@ static void usage(FILE *f)
 	       "                     is: scenario.KEY, ecu.KEY, motor.KEY (every axis),\n"
 	       "                     fault.NAME.KEY, event.NAME.KEY, assert.NAME.KEY (repeatable)\n"
 	       "      --seed N       the same as --set scenario.seed=N\n"
+	       "      --plant FMU    every scenario on this FMU plant: --set scenario.plant=FMU\n"
+	       "      --map FILE     with --plant: its map (--set scenario.plant_map=FILE)\n"
+	       "      --force-timing with an FMU plant in real time: start even when its\n"
+	       "                     warm-up doStep p99 is over the map's share of the period\n"
 	       "  -q, --quiet        only the verdicts\n"
 	       "      --help         this text\n\n"
 	       "exit codes: 0 every assertion passed, 1 an assertion failed or a run broke,\n"
@@ -200,7 +204,7 @@ static void write_summary(const char *path, const hs_scenario *s, const hs_scena
 /* Runs scenario s; appends its results. Returns false on a configuration
  * error (exit 2). */
 static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool no_plot,
-		    hs_junit *rep)
+		    bool force_timing, hs_junit *rep)
 {
 	char name[64], dir[PATH_MAX], sum_path[PATH_MAX + 16];
 	safe_name(s->name, name, sizeof name);
@@ -209,7 +213,10 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 		return false;
 	}
 	mkdir(dir, 0755);
-	hs_scenario_opts opts = {.out_dir = dir, .progress = show_progress, .progress_ctx = &quiet};
+	hs_scenario_opts opts = {.out_dir = dir,
+				 .progress = show_progress,
+				 .progress_ctx = &quiet,
+				 .force_timing = force_timing};
 	hs_scenario_result r;
 	hs_err err;
 	if (hs_scenario_run(s, &opts, &r, &err)) {
@@ -268,22 +275,21 @@ static bool mkdir_p(const char *path)
 
 int hs_cmd_test(int argc, char **argv)
 {
-	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP, O_SET, O_SEED };
-	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
-					      {"junit", required_argument, 0, O_JUNIT},
-					      {"list", no_argument, 0, O_LIST},
-					      {"no-plot", no_argument, 0, O_NOPLOT},
-					      {"quiet", no_argument, 0, 'q'},
-					      {"help", no_argument, 0, O_HELP},
-					      {"set", required_argument, 0, O_SET},
-					      {"seed", required_argument, 0, O_SEED},
-					      {0, 0, 0, 0}};
+	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP, O_SET, O_SEED, O_PLANT, O_MAP, O_FT };
+	static const struct option longs[] = {
+	    {"out", required_argument, 0, 'o'},       {"junit", required_argument, 0, O_JUNIT},
+	    {"list", no_argument, 0, O_LIST},         {"no-plot", no_argument, 0, O_NOPLOT},
+	    {"quiet", no_argument, 0, 'q'},           {"help", no_argument, 0, O_HELP},
+	    {"set", required_argument, 0, O_SET},     {"seed", required_argument, 0, O_SEED},
+	    {"plant", required_argument, 0, O_PLANT}, {"map", required_argument, 0, O_MAP},
+	    {"force-timing", no_argument, 0, O_FT},   {0, 0, 0, 0}};
 	const char *out = NULL, *junit = NULL;
 	const char *sets[32];
-	char seed_set[64];
+	char seed_set[64], plant_set[2][PATH_MAX + 32];
 	int n_sets = 0;
 	uint64_t u;
-	bool quiet = false, no_plot = false;
+	bool quiet = false, no_plot = false, force_timing = false, plant_given = false,
+	     map_given = false;
 	int c;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:q", longs, NULL)) != -1) {
@@ -292,6 +298,9 @@ int hs_cmd_test(int argc, char **argv)
 		case O_JUNIT: junit = optarg; break;
 		case O_LIST: hs_scenario_list(stdout); return HS_EXIT_OK;
 		case O_NOPLOT: no_plot = true; break;
+		case O_FT: force_timing = true; break;
+		case O_PLANT:
+		case O_MAP:
 		case O_SET:
 		case O_SEED:
 			if (n_sets == (int)(sizeof sets / sizeof sets[0])) {
@@ -304,6 +313,15 @@ int hs_cmd_test(int argc, char **argv)
 					return hs_usage_error("test");
 				snprintf(seed_set, sizeof seed_set, "scenario.seed=%" PRIu64, u);
 				sets[n_sets++] = seed_set;
+			} else if (c == O_PLANT || c == O_MAP) {
+				/* a path from here, not from the scenario's folder */
+				char abs[PATH_MAX];
+				const char *p = realpath(optarg, abs) ? abs : optarg;
+				int i = c == O_MAP;
+				snprintf(plant_set[i], sizeof plant_set[i], "scenario.%s=%s",
+					 i ? "plant_map" : "plant", p);
+				sets[n_sets++] = plant_set[i];
+				*(i ? &map_given : &plant_given) = true;
 			} else {
 				sets[n_sets++] = optarg;
 			}
@@ -312,6 +330,10 @@ int hs_cmd_test(int argc, char **argv)
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("test");
 		}
+	}
+	if (plant_given != map_given) {
+		fprintf(stderr, "hilsim test: --plant and --map go together\n");
+		return hs_usage_error("test");
 	}
 	if (optind >= argc) {
 		fprintf(stderr, "hilsim test: no scenario given\n");
@@ -345,7 +367,7 @@ int hs_cmd_test(int argc, char **argv)
 			config_error = true;
 			continue;
 		}
-		if (!run_one(&s, out, quiet, no_plot, &rep))
+		if (!run_one(&s, out, quiet, no_plot, force_timing, &rep))
 			config_error = true;
 		hs_scenario_free(&s);
 	}

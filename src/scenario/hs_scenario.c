@@ -350,6 +350,31 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		return hs_fail(x->err, HS_ERR_PARSE,
 			       "%s:%d: [scenario] dbc, map: only with link = can:IFACE", x->path,
 			       find(x, S, dbc[0] ? "dbc" : "map")->line);
+	char plant[256], pmap[256];
+	if ((st = strkey(x, S, "plant", "", plant, sizeof plant)) ||
+	    (st = strkey(x, S, "plant_map", "", pmap, sizeof pmap)))
+		return st;
+	if (plant[0] || pmap[0]) {
+		kv *pk = find(x, S, plant[0] ? "plant" : "plant_map");
+		s->plant_line = pk->line;
+		if (!plant[0] || !pmap[0])
+			return hs_fail(
+			    x->err, HS_ERR_PARSE,
+			    "%s:%d: [scenario] plant = FILE.fmu and plant_map = FILE.ini "
+			    "go together",
+			    x->path, pk->line);
+		if (find(x, S, "motor"))
+			return hs_fail(
+			    x->err, HS_ERR_PARSE,
+			    "%s:%d: [scenario] motor = %s: the plant is the FMU (plant = "
+			    "%s); its parameters go in the map's [parameters]",
+			    x->path, find(x, S, "motor")->line, find(x, S, "motor")->value, plant);
+		char with_dir[300];
+		snprintf(with_dir, sizeof with_dir, "%s%s", plant[0] == '/' ? "" : "./", plant);
+		resolve_motor(s, with_dir, s->plant, sizeof s->plant);
+		snprintf(with_dir, sizeof with_dir, "%s%s", pmap[0] == '/' ? "" : "./", pmap);
+		resolve_motor(s, with_dir, s->plant_map, sizeof s->plant_map);
+	}
 	if (can) {
 		char with_dir[300];
 		snprintf(with_dir, sizeof with_dir, "%s%s", dbc[0] == '/' ? "" : "./", dbc);
@@ -492,6 +517,14 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [%s] type = %s: needs link = can:IFACE in [scenario]",
 			       x->path, t->line, sec, t->value);
+	bool in_bank = f->kind == HS_F_LOCKED_ROTOR || f->kind == HS_F_R_SCALE ||
+		       f->kind == HS_F_FRICTION_SCALE || f->kind == HS_F_OPEN_CIRCUIT ||
+		       f->kind == HS_F_BATTERY_SAG;
+	if (in_bank && s->plant[0])
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] type = %s: acts inside the motor bank, and the plant "
+			       "is an FMU (plant = %s); drive the FMU's own fault inputs instead",
+			       x->path, t->line, sec, t->value, s->plant);
 	if ((st = num(x, sec, "at_s", NAN, 0, 1e9, &f->at_s)) ||
 	    (st = axis_key(x, sec, s, &f->axis)))
 		return st;
@@ -555,6 +588,11 @@ static hs_status parse_event(ctx *x, const char *sec, const char *name, hs_scena
 			       "%s:%d: [%s] type = '%s': unknown event (hilsim test --list)",
 			       x->path, t->line, sec, t->value);
 	e->kind = (hs_event_kind)k;
+	if (e->kind == HS_E_VBAT && s->plant[0])
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [%s] type = %s: sets the motor bank's supply, and the plant "
+			       "is an FMU (plant = %s)",
+			       x->path, t->line, sec, t->value, s->plant);
 	if ((st = num(x, sec, "at_s", events[k].needs_at ? NAN : 0.0, 0, 1e9, &e->at_s)) ||
 	    (st = axis_key(x, sec, s, &e->axis)))
 		return st;

@@ -19,6 +19,7 @@
 #include "../util/hs_csv.h"
 #include "hilsim/canlink.h"
 #include "hilsim/config.h"
+#include "hilsim/fmu_plant.h"
 #include "hilsim/pil.h"
 #include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
@@ -312,9 +313,11 @@ static hs_status pil_start(const hs_scenario *s, const hs_scenario_opts *o, cons
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 	}
 	snprintf(link, cap, "serial:%s:921600", hs_pil_pty(*pil));
-	snprintf(out->note, sizeof out->note,
-		 "kind = pil: free-run, time scale %u (each %.0f us period lasts %.0f us)%s",
-		 s->time_scale, s->period_s * 1e6, s->period_s * 1e6 * s->time_scale,
+	size_t nl = strlen(out->note); /* after the plant's, if there is one */
+	snprintf(out->note + nl, sizeof out->note - nl,
+		 "%skind = pil: free-run, time scale %u (each %.0f us period lasts %.0f us)%s",
+		 nl ? "; " : "", s->time_scale, s->period_s * 1e6,
+		 s->period_s * 1e6 * s->time_scale,
 		 s->realtime ? "" : "; mode = lockstep does not apply: the firmware paces itself");
 	return HS_OK;
 }
@@ -622,6 +625,53 @@ static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const h
 	return st;
 }
 
+/* plant = FMU: opened, timed (refused in real time over the map's share of
+ * the period unless forced), its INFO motor on every axis. */
+static hs_status fmu_plant_open(const hs_scenario *s, const hs_scenario_opts *opts,
+				hs_fmu_plant **fp, hs_motor_params *mp, hs_scenario_result *out,
+				hs_err *err)
+{
+	hs_err e;
+	hs_status st;
+	if (s->n_motor_sets)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s: motor.%s: the plant is an FMU (plant = %s); its parameters go "
+			       "in the map's [parameters]",
+			       s->path, s->motor_set[0][0], s->plant);
+	if ((st = hs_fmu_plant_new(s->plant, s->plant_map, NULL, 0, s->period_s, fp, &e)))
+		return hs_fail(err, st, "%s:%d: [scenario] plant = %s: %s", s->path, s->plant_line,
+			       s->plant, e.msg);
+	unsigned axes = hs_fmu_plant_axes(*fp);
+	hs_fmu_timing t;
+	if ((st = hs_fmu_plant_warmup(*fp, &t, &e)))
+		st = hs_fail(err, st, "%s: plant warm-up: %s", s->path, e.msg);
+	else if (s->axes != axes && s->axes != 1)
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "%s: [scenario] axes = %u, but the plant map %s binds %u axes",
+			     s->path, s->axes, s->plant_map, axes);
+	else if ((s->realtime || s->ecu == HS_ECU_PIL) &&
+		 t.p99_us > t.limit_fraction * s->period_s * 1e6 && !(opts && opts->force_timing))
+		st =
+		    hs_fail(err, HS_ERR_INVALID,
+			    "%s: the FMU's warm-up doStep p99 (%.2f us) is over %.0f%% of the "
+			    "period (%.0f us): it would miss deadlines (hilsim test --force-timing "
+			    "starts anyway)",
+			    s->path, t.p99_us, 100 * t.limit_fraction, s->period_s * 1e6);
+	if (st) {
+		hs_fmu_plant_free(*fp);
+		*fp = NULL;
+		return st;
+	}
+	for (unsigned k = 0; k < axes; k++)
+		hs_fmu_plant_info_motor(*fp, &mp[k]);
+	snprintf(out->note, sizeof out->note,
+		 "plant FMU %.120s: warm-up doStep p50 %.2f us, p99 %.2f us, max %.2f us; period "
+		 "%.0f us",
+		 hs_fmu_model_name(hs_fmu_plant_fmu(*fp)), t.p50_us, t.p99_us, t.max_us,
+		 s->period_s * 1e6);
+	return HS_OK;
+}
+
 hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			  hs_scenario_result *out, hs_err *err)
 {
@@ -630,7 +680,13 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	unsigned axes = s->axes ? s->axes : 1;
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
 	hs_status st = HS_OK;
-	for (unsigned k = 0; !st && k < axes; k++) {
+	hs_fmu_plant *fp = NULL;
+	if (s->plant[0]) {
+		if ((st = fmu_plant_open(s, opts, &fp, mp, out, err)))
+			return st;
+		axes = hs_fmu_plant_axes(fp);
+	}
+	for (unsigned k = 0; !fp && !st && k < axes; k++) {
 		const char *name = s->axis_motor[k][0] ? s->axis_motor[k] : s->motor;
 		if (!(st = hs_motor_load(name, &mp[k], err)))
 			for (int j = 0; !st && j < s->n_motor_sets; j++)
@@ -658,9 +714,11 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 		snprintf(ecu_log, sizeof ecu_log, "%s/ecu.csv", dir);
 		unlink(ecu_log);
 		tf = fopen(trace_path, "w");
-		if (!tf)
+		if (!tf) {
+			hs_fmu_plant_free(fp);
 			return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", trace_path,
 				       strerror(errno));
+		}
 		hs_trace_csv_init(&tr.csv, tf, HS_TRACE_COLS_HIL);
 		tr.to_file = true;
 	}
@@ -675,6 +733,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	cfg.watchdog_periods = s->watchdog;
 	cfg.max_steps = (uint64_t)llround(s->duration_s / s->period_s) + 1;
 	cfg.trace_sink = (hs_trace_sink){.fn = on_row, .ctx = &tr};
+	if (fp)
+		cfg.plant_model = hs_fmu_plant_model(fp);
 
 	hs_link_spec spec;
 	hs_link_cfg lcfg = {.n_axes = axes};
@@ -840,6 +900,9 @@ judge_it:
 		snprintf(out->error, sizeof out->error, "out of memory for the trace rows");
 	if (!out->error[0] && rows_lost)
 		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", rows_lost);
+	if (!out->error[0] && fp && hs_fmu_plant_error(fp))
+		snprintf(out->error, sizeof out->error, "the plant stopped: %.480s",
+			 hs_fmu_plant_error(fp));
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
 	if (!out->error[0] && (is_pil || (is_can(s) && s->realtime))) {
@@ -870,6 +933,7 @@ judge_it:
 	hs_engine_free(e);
 	hs_hil_free(h);
 	hs_faults_free(faults);
+	hs_fmu_plant_free(fp);
 	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
 	return HS_OK;
 
@@ -884,6 +948,7 @@ config_fail:
 	hs_engine_free(e);
 	hs_hil_free(h);
 	hs_faults_free(faults);
+	hs_fmu_plant_free(fp);
 	return st;
 }
 
