@@ -170,6 +170,12 @@ typedef struct hs_hil_cfg {
 	hs_plant_model plant_model; /* zeroed: the motor bank from motor/axis_motor; else this
 				     * plant (an FMU), owned by the session from hs_hil_new on */
 	FILE *record;               /* hilsim run --record: every valid command, as it arrives */
+	/* An FMU plant as the record names it, so a replay opens the same one
+	 * (borrowed, init time; NULL: the motor bank): the FMU's and the map's
+	 * absolute paths and the --set words. */
+	const char *plant_fmu, *plant_map;
+	const char *const *plant_sets;
+	size_t n_plant_sets;
 } hs_hil_cfg;
 
 /* Defaults: one re30-48v-default motor axis, zoh, 1 ms, telemetry on,

@@ -63,6 +63,10 @@ typedef struct hs_record {
 	uint64_t steps; /* from the end line */
 	uint64_t lost;
 	int version; /* 1 (no CRC) or 2 */
+	/* an FMU plant (#! plant, plant_map, plant_set): replayed through it */
+	char plant[4096], plant_map[4096];
+	char plant_set[64][256];
+	size_t n_plant_sets;
 } hs_record;
 
 /* Writes the "#! key=value" header of a session with cfg to f; *crc gets
@@ -88,6 +92,10 @@ HS_API hs_cmd_source hs_record_source_ops(hs_record_source *rs);
 /* Replays r through a new session (the record source and the offline
  * driver) into trace (CSV rows, header first; NULL: no trace). */
 HS_API hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err);
+/* As hs_record_replay, through the plant model pm (an FMU: NULL opens the
+ * record's own, #! plant). */
+HS_API hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
+				     hs_err *err);
 
 #ifdef __cplusplus
 }

@@ -2,7 +2,9 @@
 #include "cli_plant.h"
 
 #include <inttypes.h>
+#include <limits.h>
 #include <stdio.h>
+#include <stdlib.h>
 
 #include "cli.h"
 
@@ -84,6 +86,15 @@ int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realt
 		fprintf(stderr, "hilsim %s: warning: --force-timing: starting anyway\n", cmd);
 	}
 	cfg->plant_model = hs_fmu_plant_model(p->fp);
+	/* a record names the FMU wherever the replay runs from */
+	if (!realpath(p->fmu, p->fmu_abs))
+		snprintf(p->fmu_abs, sizeof p->fmu_abs, "%s", p->fmu);
+	if (!realpath(p->map, p->map_abs))
+		snprintf(p->map_abs, sizeof p->map_abs, "%s", p->map);
+	cfg->plant_fmu = p->fmu_abs;
+	cfg->plant_map = p->map_abs;
+	cfg->plant_sets = p->sets;
+	cfg->n_plant_sets = p->n_sets;
 	cfg->n_axes = hs_fmu_plant_axes(p->fp);
 	hs_fmu_plant_info_motor(p->fp, &cfg->motor);
 	cfg->axis_motor = NULL;

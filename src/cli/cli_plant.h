@@ -45,6 +45,7 @@ typedef struct hs_cli_plant {
 	bool force_timing;
 	const char *bank_opt; /* a motor-bank option given (--motor, --axes, --solver...) */
 	hs_fmu_plant *fp;
+	char fmu_abs[4096], map_abs[4096]; /* for the record */
 } hs_cli_plant;
 
 /* Takes one of the options above: 1 taken, 0 not one of them, -1 bad

@@ -17,6 +17,8 @@ static void usage(FILE *f)
 		   "test: replay it in CI and compare.\n\n"
 		   "options:\n"
 		   "  -o, --trace FILE   write the trace here ('-' = stdout, the default)\n"
+		   "      --plant FMU    a record of a session on an FMU plant names the FMU\n"
+		   "      --map FILE     and its map; these replace them (the FMU moved)\n"
 		   "  -q, --quiet        no summary\n"
 		   "      --help         this text\n\n"
 		   "trace columns: " HS_TRACE_HEADER "\n"
@@ -25,12 +27,12 @@ static void usage(FILE *f)
 
 int hs_cmd_replay(int argc, char **argv)
 {
-	enum { O_HELP = 300 };
-	static const struct option longs[] = {{"trace", required_argument, 0, 'o'},
-					      {"quiet", no_argument, 0, 'q'},
-					      {"help", no_argument, 0, O_HELP},
-					      {0, 0, 0, 0}};
-	const char *out = "-";
+	enum { O_HELP = 300, O_PLANT, O_MAP };
+	static const struct option longs[] = {
+	    {"trace", required_argument, 0, 'o'}, {"plant", required_argument, 0, O_PLANT},
+	    {"map", required_argument, 0, O_MAP}, {"quiet", no_argument, 0, 'q'},
+	    {"help", no_argument, 0, O_HELP},     {0, 0, 0, 0}};
+	const char *out = "-", *plant = NULL, *map = NULL;
 	bool quiet = false;
 	int c;
 	optind = 1;
@@ -38,9 +40,15 @@ int hs_cmd_replay(int argc, char **argv)
 		switch (c) {
 		case 'o': out = optarg; break;
 		case 'q': quiet = true; break;
+		case O_PLANT: plant = optarg; break;
+		case O_MAP: map = optarg; break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("replay");
 		}
+	}
+	if (!plant != !map) {
+		fprintf(stderr, "hilsim replay: --plant and --map go together\n");
+		return hs_usage_error("replay");
 	}
 	if (optind + 1 != argc) {
 		fprintf(stderr, "hilsim replay: give exactly one record file\n");
@@ -58,6 +66,21 @@ int hs_cmd_replay(int argc, char **argv)
 		hs_record_free(&r);
 		return HS_EXIT_USAGE;
 	}
+	if (plant && !r.plant[0]) {
+		fprintf(stderr,
+			"hilsim replay: %s: a session on the motor bank; --plant is for a "
+			"record of an FMU plant\n",
+			argv[optind]);
+		hs_record_free(&r);
+		return HS_EXIT_USAGE;
+	}
+	if (plant) {
+		snprintf(r.plant, sizeof r.plant, "%s", plant);
+		snprintf(r.plant_map, sizeof r.plant_map, "%s", map);
+	}
+	if (r.plant[0] && !quiet)
+		fprintf(stderr, "hilsim replay: through the FMU %s (map %s)\n", r.plant,
+			r.plant_map);
 	hs_status st = hs_record_replay(&r, f, &err);
 	int rc = st ? HS_EXIT_FAIL : HS_EXIT_OK;
 	if (st)

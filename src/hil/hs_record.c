@@ -9,6 +9,7 @@
 
 #include "../util/hs_parse.h"
 #include "hilsim/crc32.h"
+#include "hilsim/fmu_plant.h"
 #include "hilsim/record.h"
 
 /* one X per motor parameter, laid out by hand */
@@ -51,6 +52,12 @@ hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c, uint32_t *crc)
 	st |= put_line(f, crc, "#! cpr=%u\n", (unsigned)c->motor.cpr);
 	st |= put_line(f, crc, "#! counter_bits=%u\n", c->motor.counter_bits);
 	st |= put_line(f, crc, "#! duty_mode=%s\n", hs_duty_mode_name(c->motor.duty_mode));
+	if (c->plant_fmu) {
+		st |= put_line(f, crc, "#! plant=%s\n", c->plant_fmu);
+		st |= put_line(f, crc, "#! plant_map=%s\n", c->plant_map);
+		for (size_t k = 0; k < c->n_plant_sets; k++)
+			st |= put_line(f, crc, "#! plant_set=%s\n", c->plant_sets[k]);
+	}
 	return st || ferror(f) ? HS_ERR_IO : HS_OK;
 }
 
@@ -267,8 +274,26 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 			} else if (!eq) {
 				st = hs_fail(err, HS_ERR_PARSE, "%s:%d: expected '#! key=value'",
 					     path, ln);
+			} else if ((*eq = '\0', !strcmp(k, "plant") || !strcmp(k, "plant_map"))) {
+				/* the FMU plant the session ran on */
+				char *dst = k[5] ? r->plant_map : r->plant;
+				if (dst[0])
+					st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %s given twice",
+						     path, ln, k);
+				else if (strlen(eq + 1) >= sizeof r->plant || !eq[1])
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: %s: empty or too long", path, ln, k);
+				else
+					strcpy(dst, eq + 1);
+			} else if (!strcmp(k, "plant_set")) {
+				if (r->n_plant_sets == 64 || strlen(eq + 1) >= 256)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: plant_set: more than 64, or longer "
+						     "than 255",
+						     path, ln);
+				else
+					strcpy(r->plant_set[r->n_plant_sets++], eq + 1);
 			} else {
-				*eq = '\0';
 				if (header_key(r, k, eq + 1, &version, &key, &why))
 					st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %s = '%s': %s",
 						     path, ln, k, eq + 1, why);
@@ -480,9 +505,44 @@ hs_cmd_source hs_record_source_ops(hs_record_source *rs)
 	    .next = rec_next, .skipped = rec_skipped, .pub_flags = rec_pub_flags, .ctx = rs};
 }
 
+static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp, FILE *trace,
+			hs_err *err);
+
 hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
 {
+	return hs_record_replay_on(r, NULL, trace, err);
+}
+
+hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
+			      hs_err *err)
+{
+	hs_fmu_plant *fp = NULL;
+	if (!pm && r->plant[0]) {
+		const char *sets[64];
+		for (size_t k = 0; k < r->n_plant_sets; k++)
+			sets[k] = r->plant_set[k];
+		hs_err e;
+		hs_status fst = hs_fmu_plant_new(r->plant, r->plant_map, sets, r->n_plant_sets,
+						 r->cfg.dt_s, &fp, &e);
+		if (fst)
+			return hs_fail(err, fst, "the record's plant: %s", e.msg);
+	}
+	hs_status st = replay(r, pm, fp, trace, err);
+	if (!st && fp && hs_fmu_plant_error(fp))
+		st = hs_fail(err, HS_ERR_INVALID, "the plant stopped: %s", hs_fmu_plant_error(fp));
+	hs_fmu_plant_free(fp);
+	return st;
+}
+
+static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp, FILE *trace,
+			hs_err *err)
+{
 	hs_hil_cfg cfg = r->cfg;
+	if (pm)
+		cfg.plant_model = *pm;
+	else if (fp)
+		cfg.plant_model = hs_fmu_plant_model(fp);
+	cfg.plant_fmu = NULL;
 	hs_trace_csv w;
 	cfg.trace_every = trace ? 1 : 0;
 	cfg.trace_capacity = 1 << 12;
