@@ -93,6 +93,29 @@ target_compile_definitions(test_scenario PRIVATE
   HS_PLUGIN_P="$<TARGET_FILE:ecu_p>" HS_PLUGIN_BAD_ABI="$<TARGET_FILE:ecu_bad_abi>"
   HS_PLUGIN_NO_SYMBOL="$<TARGET_FILE:ecu_no_symbol>" HS_PLUGIN_NAN="$<TARGET_FILE:ecu_nan>")
 
+# FMI (tests/fmi): the foreign two-mass FMU, written against FMI 3 directly,
+# and two broken builds of it (no fmi3DoStep; a crash in instantiate),
+# each packed as an FMU the way the reference FMUs are (cmake -E tar, zip).
+set(HS_FMI_TEST ${CMAKE_BINARY_DIR}/fmi-test)
+foreach(v twomass twomass_nodostep twomass_crash)
+  add_library(${v} MODULE fmi/twomass/twomass.c)
+  set_target_properties(${v} PROPERTIES PREFIX "" OUTPUT_NAME twomass
+                        LIBRARY_OUTPUT_DIRECTORY ${HS_FMI_TEST}/${v}/binaries/x86_64-linux)
+  target_link_libraries(${v} PRIVATE m)
+  add_custom_command(TARGET ${v} POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/fmi/twomass/modelDescription.xml
+            ${HS_FMI_TEST}/${v}/modelDescription.xml
+    COMMAND ${CMAKE_COMMAND} -E chdir ${HS_FMI_TEST}/${v}
+            ${CMAKE_COMMAND} -E tar cf ${HS_FMI_TEST}/${v}.fmu --format=zip
+            modelDescription.xml binaries)
+endforeach()
+target_compile_definitions(twomass_nodostep PRIVATE TWOMASS_NO_DOSTEP)
+target_compile_definitions(twomass_crash PRIVATE TWOMASS_CRASH)
+add_test(NAME fmi COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/fmi/test_fmi.sh
+         $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${HS_FMI_TEST} ${CMAKE_SOURCE_DIR})
+set_tests_properties(fmi PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)
+add_custom_target(fmi_test_fmus ALL DEPENDS twomass twomass_nodostep twomass_crash)
+
 # PIL: the firmware in QEMU (tests/pil), one QEMU at a time, on the real-time CPU
 add_test(NAME pil COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/pil/test_pil.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_BINARY_DIR}/firmware ${CMAKE_SOURCE_DIR})

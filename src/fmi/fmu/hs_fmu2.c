@@ -21,9 +21,20 @@ typedef struct inst2 {
 static void log_fmi2(void *user, bool error, const char *msg)
 {
 	inst2 *x = user;
-	if (x->log && (error || x->logging))
-		x->log(x->env, x->name, error ? fmi2Error : fmi2OK,
-		       error ? "logStatusError" : "logEvents", "%s", msg);
+	if (!x->log || !(error || x->logging))
+		return;
+	/* the message is FMI 2's format string: '%' doubled, no arguments, so an
+	 * importer that prints it as it is shows the same text */
+	char fmt[1024];
+	size_t n = 0;
+	for (const char *p = msg; *p && n + 2 < sizeof fmt; p++) {
+		if (*p == '%')
+			fmt[n++] = '%';
+		fmt[n++] = *p;
+	}
+	fmt[n] = '\0';
+	x->log(x->env, x->name, error ? fmi2Error : fmi2OK, error ? "logStatusError" : "logEvents",
+	       fmt);
 }
 
 static fmi2Status st(int rc)

@@ -11,11 +11,14 @@
  * Build variants for the malformed-FMU tests:
  *   -DTWOMASS_NO_DOSTEP   the binary lacks fmi3DoStep
  *   -DTWOMASS_CRASH       fmi3InstantiateCoSimulation dereferences NULL
- * and the parameter fail_after_steps makes doStep return fmi3Error. */
+ * and the parameter fail_after_steps makes doStep return fmi3Error;
+ * spin_us makes each doStep busy-wait that long (at least), a model too
+ * slow for its period, for the warm-up refusal. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "../../../src/fmi/api/fmi3.h"
 
@@ -42,6 +45,8 @@ enum {
 	VR_W2,
 	VR_I,
 	VR_TAU_S,
+	VR_SPIN_US, /* parameter: doStep busy-waits this long (a slow model, for the timing check)
+		     */
 	VR_COUNT
 };
 
@@ -85,7 +90,7 @@ static void deriv(const inst *x, const double *s, double *ds, double *tau_s)
 		*tau_s = ts;
 }
 
-static void rk4(inst *x)
+__attribute__((unused)) static void rk4(inst *x)
 {
 	double s[5] = {x->v[VR_I], x->v[VR_W1], x->v[VR_TH1], x->v[VR_W2], x->v[VR_TH2]};
 	double k1[5], k2[5], k3[5], k4[5], t[5];
@@ -220,7 +225,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
 		return fmi3Error;
 	for (size_t k = 0; k < n; k++) {
 		bool input = vr[k] == VR_DUTY || vr[k] == VR_LOAD;
-		bool param = vr[k] >= VR_VBAT && vr[k] <= VR_B2;
+		bool param = (vr[k] >= VR_VBAT && vr[k] <= VR_B2) || vr[k] == VR_SPIN_US;
 		if (!input && !(param && x->mode < 2)) {
 			say(x, fmi3Error, "set: not an input, or a parameter after initialization");
 			return fmi3Error;
@@ -300,6 +305,15 @@ fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
 			 x->comm_steps);
 		say(x, fmi3Error, msg);
 		return fmi3Error;
+	}
+	if (x->v[VR_SPIN_US] > 0) {
+		struct timespec a, b;
+		clock_gettime(CLOCK_MONOTONIC, &a);
+		do
+			clock_gettime(CLOCK_MONOTONIC, &b);
+		while ((double)(b.tv_sec - a.tv_sec) * 1e6 +
+			   (double)(b.tv_nsec - a.tv_nsec) * 1e-3 <
+		       x->v[VR_SPIN_US]);
 	}
 	for (long long k = 0; k < (long long)n; k++) {
 		rk4(x);
