@@ -223,6 +223,8 @@ add_executable(bench_inproc bench/bench_inproc.c)
 target_link_libraries(bench_inproc PRIVATE hilsim)
 add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE hilsim)
+add_executable(bench_fmu bench/bench_fmu.c)
+target_link_libraries(bench_fmu PRIVATE hilsim)
 
 # ---- the PIL firmware (firmware/, its own CMake project for the target) ----
 # Built with Debian's arm-none-eabi toolchain into build/firmware/hilsim-fw.elf,

@@ -80,6 +80,8 @@ HS_API void hs_fmu_close(hs_fmu *f);
 HS_API int hs_fmu_version(const hs_fmu *f); /* 2 or 3 */
 HS_API const char *hs_fmu_path(const hs_fmu *f);
 HS_API const char *hs_fmu_model_name(const hs_fmu *f);
+/* The folder the FMU was unzipped into (removed by hs_fmu_close). */
+HS_API const char *hs_fmu_dir(const hs_fmu *f);
 HS_API size_t hs_fmu_variable_count(const hs_fmu *f);
 HS_API const hs_fmu_variable *hs_fmu_variable_at(const hs_fmu *f, size_t i);
 HS_API const hs_fmu_variable *hs_fmu_find(const hs_fmu *f, const char *name);

@@ -129,6 +129,10 @@ HS_API double hs_plant_theta_rad(const hs_plant *p, size_t axis);
 
 HS_API void hs_plant_counters(const hs_plant *p, size_t axis, hs_axis_counters *out);
 
+/* One axis's HS_AXIS_FAULT_NONFINITE and HS_AXIS_ENC_SATURATED flags alone
+ * (hs_plant_sensor without the rest). RT-safe. */
+HS_API unsigned hs_plant_axis_flags(const hs_plant *p, size_t axis);
+
 /* The sample hs_plant_step would give for axis with duty applied now (the
  * state at the step's start, the duty clamped and its voltage, the current
  * as the step starts), without stepping: an FMU's outputs read between

@@ -184,6 +184,9 @@ class ScenarioStruct(ctypes.Structure):
         ("n_asserts", c_int),
         ("can_dbc", ctypes.c_char * 512),
         ("can_map", ctypes.c_char * 512),
+        ("plant", ctypes.c_char * 512),
+        ("plant_map", ctypes.c_char * 512),
+        ("plant_line", c_int),
     ]
 
 
@@ -197,6 +200,7 @@ class ScenarioOpts(ctypes.Structure):
         ("out_dir", c_char_p),
         ("progress", PROGRESS_FN),
         ("progress_ctx", c_void_p),
+        ("force_timing", c_bool),
     ]
 
 

@@ -534,6 +534,11 @@ const char *hs_fmu_path(const hs_fmu *f)
 	return f->path;
 }
 
+const char *hs_fmu_dir(const hs_fmu *f)
+{
+	return f->dir;
+}
+
 const char *hs_fmu_model_name(const hs_fmu *f)
 {
 	return f->model_name ? f->model_name : f->model_id;

@@ -46,6 +46,8 @@ static const axis_row axis_rows[HS_FV_PER_AXIS] = {
 
 #define FIRST_AXIS_VR (2u + (uint32_t)hs_motor_n_keys)
 
+static bool fill(unsigned n_axes, uint32_t vr, hs_fmu_var *v, bool named);
+
 size_t hs_fmu_var_count(unsigned n_axes)
 {
 	return FIRST_AXIS_VR + (size_t)n_axes * HS_FV_PER_AXIS;
@@ -58,26 +60,43 @@ uint32_t hs_fmu_var_vr(hs_fv_what what, unsigned axis)
 
 bool hs_fmu_var_at(unsigned n_axes, uint32_t vr, hs_fmu_var *v)
 {
+	return fill(n_axes, vr, v, true);
+}
+
+bool hs_fmu_var_info(unsigned n_axes, uint32_t vr, hs_fmu_var *v)
+{
+	return fill(n_axes, vr, v, false);
+}
+
+static bool fill(unsigned n_axes, uint32_t vr, hs_fmu_var *v, bool named)
+{
 	if (vr >= hs_fmu_var_count(n_axes))
 		return false;
-	memset(v, 0, sizeof *v);
+	v->name[0] = '\0';
+	v->axis = 0;
+	v->key = 0;
+	v->unit = v->description = NULL;
+	v->feedthrough = false;
 	v->vr = vr;
 	if (vr == 0) {
-		snprintf(v->name, sizeof v->name, "time");
+		if (named)
+			snprintf(v->name, sizeof v->name, "time");
 		v->type = HS_FV_FLOAT64;
 		v->causality = HS_FV_INDEPENDENT;
 		v->what = HS_FV_TIME;
 		v->unit = "s";
 		v->description = "simulation time";
 	} else if (vr == 1) {
-		snprintf(v->name, sizeof v->name, "solver");
+		if (named)
+			snprintf(v->name, sizeof v->name, "solver");
 		v->type = HS_FV_INT32;
 		v->causality = HS_FV_STRUCTURAL;
 		v->what = HS_FV_SOLVER;
 		v->description = "0 zoh (exact), 1 backward-euler, 2 euler";
 	} else if (vr < FIRST_AXIS_VR) {
 		const hs_motor_key *k = &hs_motor_keys[vr - 2];
-		snprintf(v->name, sizeof v->name, "%s", k->key);
+		if (named)
+			snprintf(v->name, sizeof v->name, "%s", k->key);
 		v->type = k->kind == HS_KEY_DOUBLE ? HS_FV_FLOAT64 : HS_FV_INT32;
 		v->causality = strcmp(k->key, "Vbat_V") == 0 ? HS_FV_INPUT : HS_FV_PARAMETER;
 		v->what = HS_FV_KEY;
@@ -89,7 +108,8 @@ bool hs_fmu_var_at(unsigned n_axes, uint32_t vr, hs_fmu_var *v)
 		const axis_row *a = &axis_rows[r % HS_FV_PER_AXIS];
 		v->axis = r / HS_FV_PER_AXIS;
 		v->what = (hs_fv_what)(HS_FV_DUTY + r % HS_FV_PER_AXIS);
-		snprintf(v->name, sizeof v->name, "axis%u.%s", v->axis + 1, a->name);
+		if (named)
+			snprintf(v->name, sizeof v->name, "axis%u.%s", v->axis + 1, a->name);
 		v->type = a->type;
 		v->causality = a->causality;
 		v->unit = a->unit;

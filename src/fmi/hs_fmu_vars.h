@@ -75,6 +75,9 @@ size_t hs_fmu_var_count(unsigned n_axes);
 
 /* Variable vr (its index) of an FMU with n_axes axes; false past the end. */
 bool hs_fmu_var_at(unsigned n_axes, uint32_t vr, hs_fmu_var *out);
+/* The same without the name (left empty): no formatting, for the FMU's
+ * get and set on the real-time path. */
+bool hs_fmu_var_info(unsigned n_axes, uint32_t vr, hs_fmu_var *out);
 
 /* The value reference of the per-axis variable `what` of axis a. */
 uint32_t hs_fmu_var_vr(hs_fv_what what, unsigned axis);

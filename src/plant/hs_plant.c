@@ -416,6 +416,14 @@ void hs_plant_sensor(const hs_plant *p, size_t k, hs_axis_sensor *out)
 		     (b->sat[l] != 0.0 ? HS_AXIS_ENC_SATURATED : 0u);
 }
 
+unsigned hs_plant_axis_flags(const hs_plant *p, size_t k)
+{
+	const block *b = &p->b[k / HS_LANES];
+	size_t l = k % HS_LANES;
+	return (b->bad[l] != 0.0 ? HS_AXIS_FAULT_NONFINITE : 0u) |
+	       (b->sat[l] != 0.0 ? HS_AXIS_ENC_SATURATED : 0u);
+}
+
 int64_t hs_plant_count_raw(const hs_plant *p, size_t axis)
 {
 	return lane_count(p, axis);

@@ -37,6 +37,7 @@ struct hs_fmu_model {
 	double dt_s;
 	values v, start;
 	hs_plant *plant;
+	double last_h, last_steps; /* the last accepted communication step */
 };
 
 static void logf_(const hs_fmu_model *m, bool error, const char *fmt, ...)
@@ -79,13 +80,14 @@ static const char *type_name(hs_fv_type t)
 static int lookup(const hs_fmu_model *m, uint32_t vr, hs_fv_type want, const char *op,
 		  hs_fmu_var *out)
 {
-	if (!hs_fmu_var_at(m->n_axes, vr, out)) {
+	if (!hs_fmu_var_info(m->n_axes, vr, out)) {
 		logf_(m, true, "%s: no variable has value reference %u", op, vr);
 		return -1;
 	}
 	bool is_int = out->type == HS_FV_INT32 || out->type == HS_FV_INT64;
 	bool ok = want == HS_FV_INT64 ? is_int : out->type == want;
 	if (!ok) {
+		hs_fmu_var_at(m->n_axes, vr, out); /* its name, for the message */
 		logf_(m, true, "%s: %s (vr %u) is %s", op, out->name, vr, type_name(out->type));
 		return -1;
 	}
@@ -150,6 +152,13 @@ static int configure(hs_fmu_model *m)
 	return apply(m);
 }
 
+/* The variable's name for a message (lookup leaves it empty). */
+static const char *name_of(const hs_fmu_model *m, const hs_fmu_var *var, hs_fmu_var *tmp)
+{
+	hs_fmu_var_at(m->n_axes, var->vr, tmp);
+	return tmp->name;
+}
+
 static int settable(const hs_fmu_model *m, const hs_fmu_var *var)
 {
 	hs_fmu_mode mode = m->v.mode;
@@ -172,7 +181,8 @@ static int settable(const hs_fmu_model *m, const hs_fmu_var *var)
 	}
 	if (!why)
 		return 0;
-	logf_(m, true, "set %s in %s: it is %s", var->name, mode_name(mode), why);
+	hs_fmu_var t;
+	logf_(m, true, "set %s in %s: it is %s", name_of(m, var, &t), mode_name(mode), why);
 	return -1;
 }
 
@@ -196,7 +206,7 @@ static int set_number(hs_fmu_model *m, const hs_fmu_var *var, double x)
 			logf_(m, true, "%s", e.msg);
 			return -1;
 		}
-		if (v->mode == HS_FMU_INIT && strcmp(var->name, "Vbat_V") != 0)
+		if (v->mode == HS_FMU_INIT && strcmp(hs_motor_keys[var->key].key, "Vbat_V") != 0)
 			return configure(m);
 		return v->mode >= HS_FMU_INIT ? apply(m) : 0;
 	case HS_FV_DUTY: v->duty[a] = x; return 0;
@@ -204,14 +214,17 @@ static int set_number(hs_fmu_model *m, const hs_fmu_var *var, double x)
 	case HS_FV_F_RSCALE:
 	case HS_FV_F_FSCALE:
 		if (!(isfinite(x) && x > 0.0)) {
-			logf_(m, true, "%s = %g: must be a finite number > 0", var->name, x);
+			hs_fmu_var t;
+			logf_(m, true, "%s = %g: must be a finite number > 0", name_of(m, var, &t),
+			      x);
 			return -1;
 		}
 		*(var->what == HS_FV_F_RSCALE ? &v->rscale[a] : &v->fscale[a]) = x;
 		return v->mode >= HS_FMU_INIT ? apply(m) : 0;
 	default: break;
 	}
-	logf_(m, true, "set %s: not a number variable", var->name);
+	hs_fmu_var t;
+	logf_(m, true, "set %s: not a number variable", name_of(m, var, &t));
 	return -1;
 }
 
@@ -228,7 +241,11 @@ static int set_flag(hs_fmu_model *m, const hs_fmu_var *var, bool x)
 			    v->mode >= HS_FMU_INIT ? hs_plant_count_raw(m->plant, a) : 0;
 		v->enc_stuck[a] = x;
 		return 0;
-	default: logf_(m, true, "set %s: not a Boolean input", var->name); return -1;
+	default: {
+		hs_fmu_var t;
+		logf_(m, true, "set %s: not a Boolean input", name_of(m, var, &t));
+		return -1;
+	}
 	}
 	return v->mode >= HS_FMU_INIT ? apply(m) : 0;
 }
@@ -270,7 +287,8 @@ static int need_plant(const hs_fmu_model *m, const hs_fmu_var *var)
 {
 	if (m->v.mode != HS_FMU_INSTANTIATED)
 		return 0;
-	logf_(m, true, "get %s: outputs exist from initialization mode on", var->name);
+	hs_fmu_var t;
+	logf_(m, true, "get %s: outputs exist from initialization mode on", name_of(m, var, &t));
 	return -1;
 }
 
@@ -394,7 +412,7 @@ int hs_fmu_model_do_step(hs_fmu_model *m, double t, double h)
 		logf_(m, true, "doStep: the instance is in %s", mode_name(m->v.mode));
 		return -1;
 	}
-	double steps = nearbyint(h / m->dt_s);
+	double steps = h == m->last_h ? m->last_steps : nearbyint(h / m->dt_s);
 	if (!(steps >= 1.0 && fabs(steps * m->dt_s - h) <= 1e-9 * h && steps < 1e15)) {
 		logf_(m, true,
 		      "doStep: the communication step %.17g s is not a whole multiple of the fixed "
@@ -402,17 +420,19 @@ int hs_fmu_model_do_step(hs_fmu_model *m, double t, double h)
 		      h, m->dt_s);
 		return -1;
 	}
+	/* the instance's own time is t0 + n*dt; an importer that sums its
+	 * steps drifts from it by rounding, so t only has to name the step */
 	double now = m->v.t0 + (double)hs_plant_steps(m->plant) * m->dt_s;
-	if (fabs(t - now) > 1e-6 * m->dt_s) {
+	if (!(fabs(t - now) < 0.5 * m->dt_s)) {
 		logf_(m, true, "doStep at t = %.17g s, but the instance is at t = %.17g s", t, now);
 		return -1;
 	}
+	m->last_h = h;
+	m->last_steps = steps;
 	for (double k = 0; k < steps; k++)
 		hs_plant_step(m->plant, m->v.duty, m->v.load, NULL);
 	for (unsigned a = 0; a < m->n_axes; a++) {
-		hs_axis_sensor s;
-		hs_plant_sensor(m->plant, a, &s);
-		if (s.flags & HS_AXIS_FAULT_NONFINITE) {
+		if (hs_plant_axis_flags(m->plant, a) & HS_AXIS_FAULT_NONFINITE) {
 			logf_(m, true,
 			      "doStep: axis%u's state went non-finite (forward Euler past its "
 			      "limit?)",

@@ -11,7 +11,9 @@
  * A fixed parameter set after initialization, a structural one set after
  * instantiation, an output set at all, are refused with a logged message.
  *
- * Time is t0 + steps*dt, never a running sum. A communication step h must
+ * Time is t0 + steps*dt, never a running sum; a doStep's communication
+ * point must name that instant to within half a step (an importer that
+ * sums its steps drifts by rounding). A communication step h must
  * be a whole multiple n of dt (to 1e-9 relative); the model then takes n
  * plant steps. Any other h is refused with a logged message.
  *
