@@ -111,6 +111,9 @@ foreach(v twomass twomass_nodostep twomass_crash)
 endforeach()
 target_compile_definitions(twomass_nodostep PRIVATE TWOMASS_NO_DOSTEP)
 target_compile_definitions(twomass_crash PRIVATE TWOMASS_CRASH)
+# a real SIGSEGV in the sanitizer build too (UBSan would report the NULL
+# store first and end the process itself)
+target_compile_options(twomass_crash PRIVATE -fno-sanitize=all)
 add_test(NAME fmi COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/fmi/test_fmi.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${HS_FMI_TEST} ${CMAKE_SOURCE_DIR})
 set_tests_properties(fmi PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)
