@@ -215,6 +215,7 @@ target_compile_definitions(hilsim_cli PRIVATE HS_SOURCE_EXAMPLES="${CMAKE_SOURCE
 target_compile_definitions(hilsim_cli PRIVATE HS_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
 add_dependencies(hilsim_cli hilsim_motor_fmu)
 install(FILES examples/can/motor.dbc examples/can/motor-map.ini DESTINATION share/hilsim/can)
+install(FILES examples/fmi/motor-map.ini DESTINATION share/hilsim/fmi)
 target_link_libraries(hilsim_cli PRIVATE hilsim)
 
 add_executable(bench_link bench/bench_link.c)

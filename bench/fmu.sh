@@ -8,18 +8,4 @@ build=$(cd "${1:-build}" && pwd)
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 "$build/hilsim" fmu --dt 1e-4 -o "$tmp/motor.fmu" 2>/dev/null
-cat >"$tmp/map.ini" <<EOT
-[fmu]
-vbat_V = 48
-[axis1]
-duty = axis1.duty
-load = axis1.load_torque
-counts = axis1.counts
-angle = axis1.angle
-cpr = 2000
-speed = axis1.speed
-current = axis1.current
-torque = axis1.torque
-voltage = axis1.voltage
-EOT
-"$build/bench_fmu" "$tmp/motor.fmu" "$tmp/map.ini"
+"$build/bench_fmu" "$tmp/motor.fmu" "$(dirname "$0")/../examples/fmi/motor-map.ini"

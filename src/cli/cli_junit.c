@@ -2,6 +2,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../util/hs_format.h"
 #include "cli.h"
 #include "cli_junit.h"
 
@@ -26,19 +27,6 @@ void hs_junit_add(hs_junit *rep, const char *scn, const char *name, const char *
 	r->pass = pass;
 	r->error = error;
 	r->seconds = secs;
-}
-
-void hs_xml_text(FILE *f, const char *s)
-{
-	for (; *s; s++) {
-		switch (*s) {
-		case '<': fputs("&lt;", f); break;
-		case '>': fputs("&gt;", f); break;
-		case '&': fputs("&amp;", f); break;
-		case '"': fputs("&quot;", f); break;
-		default: fputc(*s, f);
-		}
-	}
 }
 
 int hs_junit_write(const char *path, const hs_junit *rep)

@@ -21,8 +21,6 @@ typedef struct hs_junit {
 /* Appends a case (exits on out of memory). */
 void hs_junit_add(hs_junit *rep, const char *scn, const char *name, const char *kind, bool pass,
 		  bool error, const char *detail, double secs);
-/* Writes s with XML's five characters escaped. */
-void hs_xml_text(FILE *f, const char *s);
 /* The whole report into path; 0 on success. */
 int hs_junit_write(const char *path, const hs_junit *rep);
 

@@ -30,6 +30,8 @@ static void usage(FILE *f)
 		"      --fmi 3|2            FMI version (default 3)\n"
 		"  -o, --out FILE           the .fmu to write (required)\n"
 		"      --help               this text\n\n"
+		"Imported back (hilsim sim --plant motor.fmu --map examples/fmi/motor-map.ini)\n"
+		"it gives hilsim sim's trace byte for byte.\n"
 		"The binary comes from the build (build/fmu/hilsim_motor.so) or the install\n"
 		"(PREFIX/lib/hilsim/hilsim_motor.so); HILSIM_FMU_BINARY names another.\n"
 		"exit codes: 0 written, 1 write failure, 2 usage or configuration error\n");

@@ -9,6 +9,7 @@
 #include <zip.h>
 
 #include "../config/hs_motor_keys.h"
+#include "../util/hs_format.h"
 #include "fmu/hs_fmu_model.h"
 #include "hilsim/crc32.h"
 #include "hilsim/fmu.h"
@@ -24,19 +25,6 @@ static const struct unit_def {
     {"kg.m2", 1, 2, 0, 0, 0},   {"N.m.s/rad", 1, 2, -1, 0, -1}, {"N.m", 1, 2, -2, 0, 0},
     {"rad/s", 0, 0, -1, 0, 1},  {"rad", 0, 0, 0, 0, 1},         {"A", 0, 0, 0, 1, 0},
 };
-
-static void xml_text(FILE *f, const char *s)
-{
-	for (; *s; s++) {
-		switch (*s) {
-		case '<': fputs("&lt;", f); break;
-		case '>': fputs("&gt;", f); break;
-		case '&': fputs("&amp;", f); break;
-		case '"': fputs("&quot;", f); break;
-		default: fputc(*s, f);
-		}
-	}
-}
 
 static const char *type3(hs_fv_type t)
 {
@@ -148,7 +136,7 @@ hs_status hs_fmu_write_model_description(FILE *f, const hs_fmu_export_opts *o, c
 		ver == 3 ? "3.0" : "2.0");
 	fprintf(f, " %s=\"%s\"", ver == 3 ? "instantiationToken" : "guid", token);
 	fputs(" description=\"hilsim DC motor bank (", f);
-	xml_text(f, o->motor_name ? o->motor_name : "motor");
+	hs_xml_text(f, o->motor_name ? o->motor_name : "motor");
 	fprintf(f,
 		", %u axes, %s, dt %.17g s)\" generationTool=\"hilsim\""
 		" variableNamingConvention=\"structured\"%s>\n",
@@ -199,7 +187,7 @@ hs_status hs_fmu_write_model_description(FILE *f, const hs_fmu_export_opts *o, c
 		}
 		if (v.description) {
 			fputs(" description=\"", f);
-			xml_text(f, v.description);
+			hs_xml_text(f, v.description);
 			fputc('"', f);
 		}
 		if (ver == 3) {

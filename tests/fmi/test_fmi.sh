@@ -71,20 +71,7 @@ for f in m3 m2 m3x m2x; do
 done
 
 # ---- the round trip: the export, imported, is hilsim sim bit for bit ----
-cat >"$tmp/map.ini" <<EOT
-[fmu]
-vbat_V = 48
-[axis1]
-duty = axis1.duty
-load = axis1.load_torque
-counts = axis1.counts
-angle = axis1.angle
-cpr = 2000
-speed = axis1.speed
-current = axis1.current
-torque = axis1.torque
-voltage = axis1.voltage
-EOT
+cp "$src/examples/fmi/motor-map.ini" "$tmp/map.ini" # the shipped map for the export
 printf 't_s,duty\n0,0.3\n0.02,0.7\n0.035,0.05\n0.045,1.2\n' >"$tmp/d.csv"
 printf 't_s,load_Nm\n0,0\n0.01,0.02\n0.03,-0.01\n' >"$tmp/l.csv"
 for fmi in 3 2; do

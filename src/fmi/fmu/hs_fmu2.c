@@ -221,39 +221,27 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 	return n ? unsupported(c, "fmi2SetString (no String variables)") : fmi2OK;
 }
 
-typedef struct state2 {
-	size_t size;
-	unsigned char bytes[];
-} state2;
+/* ---- FMU state (hs_fmu_model's byte image) ---- */
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
 {
-	size_t n = hs_fmu_model_state_bytes(M(c));
-	state2 *x = *s;
-	if (!x || x->size != n) {
-		free(x);
-		if (!(x = malloc(sizeof *x + n)))
-			return fmi2Error;
-		x->size = n;
-	}
-	hs_fmu_model_save(M(c), x->bytes);
+	hs_fmu_state *x = hs_fmu_state_get(M(c), *s);
+	if (!x)
+		return fmi2Error;
 	*s = x;
 	return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
 {
-	const state2 *x = s;
-	if (!x)
-		return unsupported(c, "fmi2SetFMUstate of a NULL state");
-	return st(hs_fmu_model_restore(M(c), x->bytes, x->size));
+	return st(hs_fmu_state_set(M(c), s));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
 {
 	(void)c;
 	if (s) {
-		free(*s);
+		hs_fmu_state_free(*s);
 		*s = NULL;
 	}
 	return fmi2OK;
@@ -262,29 +250,21 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
 {
 	(void)c;
-	*size = ((const state2 *)s)->size;
+	*size = hs_fmu_state_size(s);
 	return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte out[], size_t size)
 {
-	const state2 *x = s;
-	if (size < x->size)
-		return unsupported(c, "fmi2SerializeFMUstate into a buffer that is too small");
-	memcpy(out, x->bytes, x->size);
-	return fmi2OK;
+	return st(hs_fmu_state_serialize(M(c), s, out, size));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size,
 				   fmi2FMUstate *s)
 {
-	if (size != hs_fmu_model_state_bytes(M(c)))
-		return unsupported(c, "fmi2DeSerializeFMUstate of a state of another size");
-	state2 *x = malloc(sizeof *x + size);
+	hs_fmu_state *x = hs_fmu_state_deserialize(M(c), in, size);
 	if (!x)
 		return fmi2Error;
-	x->size = size;
-	memcpy(x->bytes, in, size);
 	*s = x;
 	return fmi2OK;
 }

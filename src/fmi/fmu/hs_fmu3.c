@@ -272,43 +272,27 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance i, fmi3ValueReference dep, s
 	return unsupported(i, "fmi3GetVariableDependencies (see the ModelStructure)");
 }
 
-/* ---- FMU state: a byte image, so get, set and serialize are copies ---- */
-
-typedef struct state3 {
-	size_t size;
-	unsigned char bytes[];
-} state3;
+/* ---- FMU state (hs_fmu_model's byte image) ---- */
 
 fmi3Status fmi3GetFMUState(fmi3Instance i, fmi3FMUState *s)
 {
-	size_t n = hs_fmu_model_state_bytes(M(i));
-	state3 *x = *s ? *s : NULL;
-	if (!x || x->size != n) {
-		free(x);
-		if (!(x = malloc(sizeof *x + n))) {
-			log_fmi3(i, true, "fmi3GetFMUState: out of memory");
-			return fmi3Error;
-		}
-		x->size = n;
-	}
-	hs_fmu_model_save(M(i), x->bytes);
+	hs_fmu_state *x = hs_fmu_state_get(M(i), *s);
+	if (!x)
+		return fmi3Error;
 	*s = x;
 	return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance i, fmi3FMUState s)
 {
-	const state3 *x = s;
-	if (!x)
-		return unsupported(i, "fmi3SetFMUState of a NULL state");
-	return st(hs_fmu_model_restore(M(i), x->bytes, x->size));
+	return st(hs_fmu_state_set(M(i), s));
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance i, fmi3FMUState *s)
 {
 	(void)i;
 	if (s) {
-		free(*s);
+		hs_fmu_state_free(*s);
 		*s = NULL;
 	}
 	return fmi3OK;
@@ -317,29 +301,21 @@ fmi3Status fmi3FreeFMUState(fmi3Instance i, fmi3FMUState *s)
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance i, fmi3FMUState s, size_t *size)
 {
 	(void)i;
-	*size = ((const state3 *)s)->size;
+	*size = hs_fmu_state_size(s);
 	return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance i, fmi3FMUState s, fmi3Byte out[], size_t size)
 {
-	const state3 *x = s;
-	if (size < x->size)
-		return unsupported(i, "fmi3SerializeFMUState into a buffer that is too small");
-	memcpy(out, x->bytes, x->size);
-	return fmi3OK;
+	return st(hs_fmu_state_serialize(M(i), s, out, size));
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance i, const fmi3Byte in[], size_t size,
 				   fmi3FMUState *s)
 {
-	if (size != hs_fmu_model_state_bytes(M(i)))
-		return unsupported(i, "fmi3DeserializeFMUState of a state of another size");
-	state3 *x = malloc(sizeof *x + size);
+	hs_fmu_state *x = hs_fmu_state_deserialize(M(i), in, size);
 	if (!x)
 		return fmi3Error;
-	x->size = size;
-	memcpy(x->bytes, in, size);
 	*s = x;
 	return fmi3OK;
 }

@@ -463,37 +463,101 @@ void hs_fmu_model_reset(hs_fmu_model *m)
 
 #define STATE_MAGIC 0x484d4631u /* "HMF1" */
 
-size_t hs_fmu_model_state_bytes(const hs_fmu_model *m)
+struct hs_fmu_state {
+	size_t size;
+	unsigned char bytes[]; /* magic, axes, the values, the plant bank */
+};
+
+static size_t image_bytes(const hs_fmu_model *m)
 {
 	return 2 * sizeof(uint32_t) + sizeof m->v + hs_plant_state_bytes(m->plant);
 }
 
-void hs_fmu_model_save(const hs_fmu_model *m, void *buf)
-{
-	uint32_t head[2] = {STATE_MAGIC, m->n_axes};
-	char *p = buf;
-	memcpy(p, head, sizeof head);
-	memcpy(p + sizeof head, &m->v, sizeof m->v);
-	hs_plant_save(m->plant, p + sizeof head + sizeof m->v);
-}
-
-int hs_fmu_model_restore(hs_fmu_model *m, const void *buf, size_t size)
+/* The image's head: a model of this kind and axis count. */
+static int image_check(const hs_fmu_model *m, const void *img, size_t size, const char *op)
 {
 	uint32_t head[2];
-	if (size != hs_fmu_model_state_bytes(m)) {
-		logf_(m, true, "FMU state of %zu bytes: this instance's is %zu", size,
-		      hs_fmu_model_state_bytes(m));
+	if (size != image_bytes(m)) {
+		logf_(m, true, "%s: an FMU state of %zu bytes; this instance's has %zu", op, size,
+		      image_bytes(m));
 		return -1;
 	}
-	memcpy(head, buf, sizeof head);
+	memcpy(head, img, sizeof head);
 	if (head[0] != STATE_MAGIC || head[1] != m->n_axes) {
-		logf_(m, true, "FMU state: not one of this model with %u axes", m->n_axes);
+		logf_(m, true, "%s: not a state of this model with %u axes", op, m->n_axes);
 		return -1;
 	}
-	const char *p = buf;
-	memcpy(&m->v, p + sizeof head, sizeof m->v);
-	hs_plant_restore(m->plant, p + sizeof head + sizeof m->v);
 	return 0;
+}
+
+static hs_fmu_state *state_new(const hs_fmu_model *m, size_t n)
+{
+	hs_fmu_state *x = malloc(sizeof *x + n);
+	if (!x)
+		logf_(m, true, "FMU state: out of memory");
+	else
+		x->size = n;
+	return x;
+}
+
+hs_fmu_state *hs_fmu_state_get(hs_fmu_model *m, hs_fmu_state *reuse)
+{
+	size_t n = image_bytes(m);
+	hs_fmu_state *x = reuse;
+	if (!x || x->size != n) {
+		free(x);
+		if (!(x = state_new(m, n)))
+			return NULL;
+	}
+	uint32_t head[2] = {STATE_MAGIC, m->n_axes};
+	memcpy(x->bytes, head, sizeof head);
+	memcpy(x->bytes + sizeof head, &m->v, sizeof m->v);
+	hs_plant_save(m->plant, x->bytes + sizeof head + sizeof m->v);
+	return x;
+}
+
+int hs_fmu_state_set(hs_fmu_model *m, const hs_fmu_state *s)
+{
+	if (!s) {
+		logf_(m, true, "set FMU state: NULL");
+		return -1;
+	}
+	if (image_check(m, s->bytes, s->size, "set FMU state"))
+		return -1;
+	const unsigned char *p = s->bytes + 2 * sizeof(uint32_t);
+	memcpy(&m->v, p, sizeof m->v);
+	hs_plant_restore(m->plant, p + sizeof m->v);
+	return 0;
+}
+
+void hs_fmu_state_free(hs_fmu_state *s)
+{
+	free(s);
+}
+
+size_t hs_fmu_state_size(const hs_fmu_state *s)
+{
+	return s ? s->size : 0;
+}
+
+int hs_fmu_state_serialize(hs_fmu_model *m, const hs_fmu_state *s, void *out, size_t cap)
+{
+	if (!s || cap < s->size) {
+		logf_(m, true, "serialize FMU state: %s", s ? "the buffer is too small" : "NULL");
+		return -1;
+	}
+	memcpy(out, s->bytes, s->size);
+	return 0;
+}
+
+hs_fmu_state *hs_fmu_state_deserialize(hs_fmu_model *m, const void *in, size_t size)
+{
+	if (image_check(m, in, size, "deserialize FMU state"))
+		return NULL;
+	hs_fmu_state *x = state_new(m, size);
+	if (x)
+		memcpy(x->bytes, in, size);
+	return x;
 }
 
 /* ---- instantiation ---- */

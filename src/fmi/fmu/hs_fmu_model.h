@@ -65,9 +65,16 @@ int hs_fmu_model_exit_init(hs_fmu_model *m);
 int hs_fmu_model_do_step(hs_fmu_model *m, double t, double h);
 int hs_fmu_model_terminate(hs_fmu_model *m);
 
-/* The FMU state: a flat byte image (what it serializes to). */
-size_t hs_fmu_model_state_bytes(const hs_fmu_model *m);
-void hs_fmu_model_save(const hs_fmu_model *m, void *buf);
-int hs_fmu_model_restore(hs_fmu_model *m, const void *buf, size_t size);
+/* An FMU state: a flat byte image of the model, so get, set and serialize
+ * are copies. get fills reuse when it fits (else a new one); NULL on no
+ * memory (logged). set, serialize and deserialize refuse (logged) a state
+ * of another model's size or kind. */
+typedef struct hs_fmu_state hs_fmu_state;
+hs_fmu_state *hs_fmu_state_get(hs_fmu_model *m, hs_fmu_state *reuse);
+int hs_fmu_state_set(hs_fmu_model *m, const hs_fmu_state *s);
+void hs_fmu_state_free(hs_fmu_state *s);
+size_t hs_fmu_state_size(const hs_fmu_state *s);
+int hs_fmu_state_serialize(hs_fmu_model *m, const hs_fmu_state *s, void *out, size_t cap);
+hs_fmu_state *hs_fmu_state_deserialize(hs_fmu_model *m, const void *in, size_t size);
 
 #endif
