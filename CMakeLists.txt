@@ -165,11 +165,12 @@ target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH Pkg
 # The motor FMU's binary (hilsim fmu packs it): the plant and the FMI 3 and
 # 2 entry points, nothing else. No LAPACK (so no backward Euler), no INI
 # parser; only the FMI symbols are exported.
-add_library(hilsim_motor_fmu SHARED
+set(HS_FMU_SOURCES
   src/fmi/fmu/hs_fmu_model.c src/fmi/fmu/hs_fmu3.c src/fmi/fmu/hs_fmu2.c
   src/fmi/hs_fmu_vars.c src/config/hs_motor_keys.c
   src/plant/hs_motor.c src/plant/hs_expm.c src/plant/hs_solver.c src/plant/hs_encoder.c
   src/plant/hs_plant.c src/util/hs_status.c)
+add_library(hilsim_motor_fmu SHARED ${HS_FMU_SOURCES})
 target_include_directories(hilsim_motor_fmu PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src/util)
 target_compile_definitions(hilsim_motor_fmu PRIVATE HS_SOLVER_NO_LAPACK)
 set_target_properties(hilsim_motor_fmu PROPERTIES OUTPUT_NAME hilsim_motor PREFIX ""
@@ -180,6 +181,26 @@ if(NOT HS_SANITIZE AND NOT HS_FUZZ)
   target_link_options(hilsim_motor_fmu PRIVATE -Wl,--no-undefined)
 endif()
 target_link_libraries(hilsim_motor_fmu PRIVATE m)
+# The same binary for aarch64-linux, packed beside it (FMI 3), when Debian's
+# cross compiler and C library (gcc-aarch64-linux-gnu, libc6-dev-arm64-cross)
+# are installed; without them the FMU
+# holds x86_64-linux alone.
+find_program(HS_AARCH64_CC aarch64-linux-gnu-gcc)
+find_file(HS_AARCH64_LIBC stdio.h PATHS /usr/aarch64-linux-gnu/include NO_DEFAULT_PATH)
+if(HS_AARCH64_CC AND HS_AARCH64_LIBC AND NOT HS_SANITIZE AND NOT HS_FUZZ)
+  set(HS_FMU_ARM64 ${CMAKE_BINARY_DIR}/fmu/aarch64-linux/hilsim_motor.so)
+  list(TRANSFORM HS_FMU_SOURCES PREPEND ${CMAKE_SOURCE_DIR}/ OUTPUT_VARIABLE HS_FMU_SOURCES_ABS)
+  add_custom_command(OUTPUT ${HS_FMU_ARM64}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/fmu/aarch64-linux
+    COMMAND ${HS_AARCH64_CC} -std=c11 -O2 -fPIC -shared -ffp-contract=off -D_GNU_SOURCE
+            -DHS_SOLVER_NO_LAPACK -I${CMAKE_SOURCE_DIR}/include -I${CMAKE_SOURCE_DIR}/src/util
+            ${HS_FMU_SOURCES_ABS}
+            -Wl,--version-script=${CMAKE_SOURCE_DIR}/src/fmi/fmu/exports.map -Wl,--no-undefined
+            -lm -o ${HS_FMU_ARM64}
+    DEPENDS ${HS_FMU_SOURCES_ABS} COMMENT "The motor FMU's binary for aarch64-linux")
+  add_custom_target(hilsim_motor_fmu_aarch64 ALL DEPENDS ${HS_FMU_ARM64})
+  install(FILES ${HS_FMU_ARM64} DESTINATION ${CMAKE_INSTALL_LIBDIR}/hilsim/aarch64-linux)
+endif()
 install(TARGETS hilsim_motor_fmu LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hilsim)
 # The tree's own programs and tests link the static libraries, which also
 # give them the internal (hidden) symbols the white-box tests call.

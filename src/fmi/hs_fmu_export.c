@@ -337,6 +337,21 @@ hs_status hs_fmu_export(const hs_fmu_export_opts *o, const char *out_path, hs_er
 			st = hs_fail(err, HS_ERR_IO, "%s: %s", o->so_path, zip_strerror(z));
 		}
 	}
+	/* an aarch64-linux build beside it (FMI 3 names that platform; FMI 2
+	 * has no name for it) */
+	char arm[4200];
+	const char *slash = strrchr(o->so_path, '/');
+	snprintf(arm, sizeof arm, "%.*saarch64-linux/" HS_FMU_MODEL_ID ".so",
+		 slash ? (int)(slash - o->so_path + 1) : 0, o->so_path);
+	if (!st && o->fmi_version == 3 && access(arm, R_OK) == 0) {
+		zip_source_t *s = zip_source_file(z, arm, 0, -1);
+		if (!s || zip_file_add(z, "binaries/aarch64-linux/" HS_FMU_MODEL_ID ".so", s,
+				       ZIP_FL_OVERWRITE) < 0) {
+			if (s)
+				zip_source_free(s);
+			st = hs_fail(err, HS_ERR_IO, "%s: %s", arm, zip_strerror(z));
+		}
+	}
 	if (st) {
 		zip_discard(z);
 		return st;

@@ -44,6 +44,20 @@ nm -D --defined-only "$bin" | grep -c ' fmi3' >"$tmp/n3"
 # Exchange, 3 of Co-Simulation, 1 of Scheduled Execution: all must be there
 check "... every FMI 3 function (75)" test "$(cat "$tmp/n3")" = 75
 check "the FMU binary needs no LAPACK" sh -c "! ldd '$bin' | grep -qi lapack"
+# the aarch64-linux build, made when the cross compiler is installed (the
+# sanitizer build makes none): an aarch64 ELF with the same 75 FMI 3 symbols
+arm=$(dirname "$bin")/aarch64-linux/hilsim_motor.so
+if ! ldd "$bin" | grep -q libasan; then
+	check "an aarch64-linux binary was built" test -f "$arm"
+	check "... it is an aarch64 shared object" sh -c "file '$arm' | grep -q 'ARM aarch64'"
+	n=$(aarch64-linux-gnu-nm -D --defined-only "$arm" | awk '{print $3}' | grep -c '^fmi3')
+	check "... exporting the 75 FMI 3 functions" test "$n" = 75
+	check "... and nothing else" sh -c "! aarch64-linux-gnu-nm -D --defined-only '$arm' | awk '{print \$3}' | grep -qv '^fmi[23]'"
+	"$hs" fmu -o "$tmp/arm.fmu" 2>/dev/null
+	check "... packed as binaries/aarch64-linux in an FMI 3 FMU" sh -c "unzip -Z1 '$tmp/arm.fmu' | grep -qx binaries/aarch64-linux/hilsim_motor.so"
+	"$hs" fmu --fmi 2 -o "$tmp/arm2.fmu" 2>/dev/null
+	check "... and not in an FMI 2 one (FMI 2 names no aarch64 platform)" sh -c "! unzip -Z1 '$tmp/arm2.fmu' | grep -q aarch64"
+fi
 "$hs" fmu --solver backward-euler -o "$tmp/x.fmu" 2>"$tmp/err"
 check "backward-euler refused (exit 2)" test $? = 2
 check "... saying why" grep -q "no LAPACK" "$tmp/err"
