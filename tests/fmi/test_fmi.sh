@@ -31,7 +31,7 @@ check "fmu exports FMI 3 (exit 0)" test $? = 0
 check "fmu exports FMI 2 (exit 0)" test $? = 0
 "$hs" fmu --axes 3 --dt 1e-3 -o "$tmp/m3x.fmu" 2>/dev/null
 "$hs" fmu --axes 2 --fmi 2 -o "$tmp/m2x.fmu" 2>/dev/null
-unzip -Z1 "$tmp/m3.fmu" | sort >"$tmp/l3"
+unzip -Z1 "$tmp/m3.fmu" | grep -v aarch64 | sort >"$tmp/l3" # aarch64: checked below
 check "FMI 3 files: modelDescription, binaries/x86_64-linux, resources" test "$(tr '\n' ' ' <"$tmp/l3")" = "binaries/x86_64-linux/hilsim_motor.so modelDescription.xml resources/hilsim-motor.txt "
 unzip -Z1 "$tmp/m2.fmu" | sort >"$tmp/l2"
 check "FMI 2 files: binaries/linux64" grep -qx "binaries/linux64/hilsim_motor.so" "$tmp/l2"
