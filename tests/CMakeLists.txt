@@ -27,6 +27,10 @@ hs_test(test_campaign)
 hs_test(test_session)
 hs_test(test_dbc)
 
+# Friction events against SciPy's event-located reference (tests/plant)
+add_test(NAME friction_events COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/plant/test_friction_events.sh
+         $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
+
 # Command-line behaviour, run against the built binary.
 add_test(NAME cli_sim COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_sim.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})

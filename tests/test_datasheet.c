@@ -84,17 +84,22 @@ static void test_with_inductance_response_is_the_two_pole_closed_form(void **sta
 	assert_close(p1, -369.0, 0.01 * 369.0);
 	assert_close(p2, -4407.0, 0.01 * 4407.0);
 
-	/* LJ w'' + RJ w' + Kt Ke w = Kt V - R tc, from w(0) = 0 and
-	 * w'(0) = (Kt i(0) - tc)/J = -tc/J: w = w_ss + c1 e^{p1 t} + c2 e^{p2 t}. */
+	/* The rotor is held by its friction until the current, rising as
+	 * i = (V/R)(1 - e^{-Rt/L}), gives Kt i = tc: at t_b. From there it
+	 * slips: LJ w'' + RJ w' + Kt Ke w = Kt V - R tc with w(t_b) = 0 and
+	 * w'(t_b) = (Kt i(t_b) - tc)/J = 0, so w = w_ss + c1 e^{p1 (t - t_b)} +
+	 * c2 e^{p2 (t - t_b)}. */
 	double V = p.Vbat_V, tc = p.tau_coulomb_Nm;
+	double t_b = -p.L_H / p.R_ohm * log1p(-p.R_ohm * tc / (p.Kt_Nm_per_A * V));
 	double w_ss = (V - p.R_ohm * tc / p.Kt_Nm_per_A) / p.Ke_V_s_per_rad;
-	double c1 = (-tc / p.J_kg_m2 + p2 * w_ss) / (p1 - p2), c2 = -w_ss - c1;
+	double c1 = p2 * w_ss / (p1 - p2), c2 = -w_ss - c1;
 	const double dt = 1e-5;
+	assert_true(t_b > 0 && t_b < dt); /* the breakaway falls inside the first step */
 	hs_plant *pl = test_plant(&p, HS_SOLVER_ZOH, dt, false);
 	double duty = 1.0;
 	for (long n = 1; n <= 3000; n++) {
 		hs_plant_step(pl, &duty, NULL, NULL);
-		double t = n * dt, w = w_ss + c1 * exp(p1 * t) + c2 * exp(p2 * t);
+		double t = n * dt - t_b, w = w_ss + c1 * exp(p1 * t) + c2 * exp(p2 * t);
 		hs_axis_sensor s;
 		hs_plant_sensor(pl, 0, &s);
 		assert_close(s.omega_rad_s, w, 1e-9 * w_ss);

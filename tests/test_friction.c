@@ -83,12 +83,77 @@ static void test_braking_current_is_negative_when_back_emf_exceeds_voltage(void 
 	hs_plant_free(pl);
 }
 
+/* Friction events (zero crossings, breakaways, reversals) split the step
+ * on the scalar path; the SIMD loop leaves such lanes for it. A bank and a
+ * lone axis must still agree bit for bit, with events in SIMD lanes every
+ * few steps: 19 axes (two blocks of 8 and 3 single lanes), bipolar duties
+ * that reverse at staggered times, L and L = 0, every solver. */
+static void test_friction_events_same_bits_in_a_bank_and_alone(void **state)
+{
+	(void)state;
+	enum { N = 19 };
+	hs_plant *bank;
+	hs_err e;
+	assert_int_equal(hs_plant_new(N, &bank, &e), HS_OK);
+	hs_plant *solo[N];
+	for (int k = 0; k < N; k++) {
+		hs_motor_params p = motor(k % 2 ? 0.0 : 0.513e-3);
+		p.J_kg_m2 *= 1.0 + 0.3 * k;
+		p.tau_coulomb_Nm *= 1.0 + k; /* up to 19x: stops and sticks often */
+		hs_solver s = k % 5 == 4 ? HS_SOLVER_BACKWARD_EULER : HS_SOLVER_ZOH;
+		assert_int_equal(hs_plant_configure(bank, (size_t)k, &p, s, 1e-4, false, &e),
+				 HS_OK);
+		solo[k] = test_plant(&p, s, 1e-4, false);
+	}
+	long crossings = 0;
+	double last_w[N] = {0};
+	for (int n = 0; n < 3000; n++) {
+		double duty[N], load[N];
+		for (int k = 0; k < N; k++) {
+			int phase = (n + 37 * k) / (60 + 7 * k);
+			duty[k] = (phase % 3 == 0   ? 0.4
+				   : phase % 3 == 1 ? -0.3
+						    : 0.0) *
+				  (k % 4 ? 1 : 0.05);
+			load[k] = k % 3 == 1 ? 2e-3 : 0.0;
+		}
+		hs_plant_step(bank, duty, load, NULL);
+		for (int k = 0; k < N; k++) {
+			hs_plant_step(solo[k], &duty[k], &load[k], NULL);
+			hs_axis_sensor a, b;
+			hs_plant_sensor(bank, (size_t)k, &a);
+			hs_plant_sensor(solo[k], 0, &b);
+			if (a.omega_rad_s != b.omega_rad_s || a.current_A != b.current_A)
+				print_error(
+				    "step %d axis %d: omega %.17g / %.17g, i %.17g / %.17g\n", n, k,
+				    a.omega_rad_s, b.omega_rad_s, a.current_A, b.current_A);
+			assert_true(a.omega_rad_s == b.omega_rad_s);
+			assert_true(a.current_A == b.current_A);
+			assert_int_equal(a.count, b.count);
+			assert_int_equal(a.flags, b.flags);
+			crossings += (last_w[k] != 0.0) && (a.omega_rad_s * last_w[k] <= 0.0);
+			last_w[k] = a.omega_rad_s;
+		}
+	}
+	for (int k = 0; k < N; k++) {
+		hs_axis_counters ca, cb;
+		hs_plant_counters(bank, (size_t)k, &ca);
+		hs_plant_counters(solo[k], 0, &cb);
+		assert_int_equal(ca.duty_clamped, cb.duty_clamped);
+		assert_int_equal(ca.enc_saturated, cb.enc_saturated);
+		hs_plant_free(solo[k]);
+	}
+	assert_true(crossings > 100); /* the events did happen, many times */
+	hs_plant_free(bank);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_rotor_stays_still_under_a_load_below_friction),
 	    cmocka_unit_test(test_coasting_rotor_stops_and_never_changes_sign),
 	    cmocka_unit_test(test_braking_current_is_negative_when_back_emf_exceeds_voltage),
+	    cmocka_unit_test(test_friction_events_same_bits_in_a_bank_and_alone),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

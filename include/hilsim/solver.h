@@ -44,6 +44,7 @@ typedef struct hs_discrete {
 	double i_state; /* current output: i = i_state*i + i_V*V + i_omega*omega */
 	double i_V;
 	double i_omega;
+	hs_solver solver; /* what made it: zoh steps split exactly at friction events */
 } hs_discrete;
 
 HS_API const char *hs_solver_name(hs_solver s);

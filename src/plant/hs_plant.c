@@ -13,6 +13,7 @@
 #include "hilsim/encoder.h"
 #include "hilsim/plant.h"
 #include "hilsim/units.h"
+#include "hs_segment.h"
 
 #define HS_LANES 8
 
@@ -40,6 +41,18 @@ typedef struct block {
 	double locked[HS_LANES]; /* 1: rotor held (fault injection) */
 } __attribute__((aligned(64))) block;
 
+/* The per-axis data only the friction-event cold path reads, kept out of
+ * the blocks so the hot loop streams no more bytes: the continuous model,
+ * the step, and whether this axis's steps are split exactly (zoh). */
+typedef struct seg_axis {
+	hs_seg_model m;
+	double dt_s;
+	bool exact;
+} seg_axis;
+
+/* sat = SAT_REDO marks a lane the SIMD loop left for the scalar path */
+#define SAT_REDO 2.0
+
 struct hs_plant {
 	size_t n, n_blocks;
 	uint64_t steps;
@@ -49,6 +62,7 @@ struct hs_plant {
 	unsigned *bits; /* per axis counter width */
 	double *zero;   /* n zeros: the load when the caller passes none */
 	double *vbat0;  /* per axis, the configured supply (hs_plant_reset) */
+	seg_axis *seg;  /* per axis, for friction events */
 };
 
 hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
@@ -66,7 +80,8 @@ hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
 	p->bits = calloc(n_axes, sizeof *p->bits);
 	p->zero = calloc(n_axes, sizeof *p->zero);
 	p->vbat0 = calloc(n_axes, sizeof *p->vbat0);
-	if (!p->b || !p->cpr || !p->bits || !p->zero || !p->vbat0)
+	p->seg = calloc(n_axes, sizeof *p->seg);
+	if (!p->b || !p->cpr || !p->bits || !p->zero || !p->vbat0 || !p->seg)
 		goto nomem;
 	/* all-zero coefficients: an unconfigured lane stays at rest */
 	memset(p->b, 0, p->n_blocks * sizeof *p->b);
@@ -86,6 +101,7 @@ void hs_plant_free(hs_plant *p)
 	free(p->bits);
 	free(p->zero);
 	free(p->vbat0);
+	free(p->seg);
 	free(p);
 }
 
@@ -149,6 +165,14 @@ void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const 
 	b->cis[l] = d.i_state, b->civ[l] = d.i_V, b->ciw[l] = d.i_omega;
 	b->kt[l] = mp->Kt_Nm_per_A;
 	b->tc[l] = mp->tau_coulomb_Nm;
+	p->seg[axis] = (seg_axis){.m = {.R = mp->R_ohm,
+					.L = mp->L_H,
+					.Ke = mp->Ke_V_s_per_rad,
+					.Kt = mp->Kt_Nm_per_A,
+					.J = mp->J_kg_m2,
+					.b = mp->b_Nm_s_per_rad},
+				  .dt_s = d.dt_s,
+				  .exact = d.solver == HS_SOLVER_ZOH};
 	b->stick_Nm[l] = b->locked[l] != 0.0        ? INFINITY
 			 : mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm
 						    : -1.0;
@@ -204,6 +228,16 @@ static inline __attribute__((always_inline)) void at_rest(const block *restrict 
 	*sgn = breakaway > 0.0 ? 1.0 : (breakaway < 0.0 ? -1.0 : 0.0);
 }
 
+/* A step with a friction event inside (the speed crossing zero, a rotor
+ * at rest breaking away): the cold path, split at the events on the exact
+ * trajectory (hs_segment.c). */
+static __attribute__((noinline, cold)) void event_step(const block *b, size_t l, const seg_axis *sa,
+						       double i0, double w0, double V, double tl,
+						       double *i1, double *w1, double *dth)
+{
+	hs_seg_step(&sa->m, b->tc[l], b->stick_Nm[l], i0, w0, V, tl, sa->dt_s, i1, w1, dth);
+}
+
 /* One step of lane l of block b: the whole lap of the physics.
  *
  * scalar is a compile-time constant at each call. For a block's SIMD loop
@@ -211,15 +245,25 @@ static inline __attribute__((always_inline)) void at_rest(const block *restrict 
  * vectorises. For one lane alone (true) the rare cases (a rotor at rest,
  * a zero crossing, a runaway state, the angle's fraction wrapping) are
  * predicted branches instead, which keeps them off the loop-carried chain
- * from one step's speed to the next: a lone axis is bound by that latency. */
-static inline __attribute__((always_inline)) void lane_step(block *restrict b, size_t l, double d,
-							    double load, const bool scalar)
+ * from one step's speed to the next: a lone axis is bound by that latency.
+ *
+ * A step with a friction event inside (a rotor at rest that does not stay
+ * held, a speed that would cross zero, with Coulomb friction) goes to the
+ * scalar path's cold branch: event_step for zoh (sa->exact), today's rule
+ * (stop at zero) for the other solvers. The SIMD loop leaves such a lane
+ * untouched, marks it (sat = SAT_REDO) and step_blocks steps it again on
+ * the scalar path: both paths give the same bits. sa is the lane's
+ * seg_axis (scalar path only). */
+static inline __attribute__((always_inline)) double lane_step(block *restrict b, size_t l,
+							      const seg_axis *sa, double d,
+							      double load, const bool scalar,
+							      const bool redo)
 {
 	const double finite_d = fabs(d) <= 1e300 ? d : 0.0; /* NaN, inf -> 0 */
-	b->n_nan[l] += finite_d == d ? 0.0 : 1.0;
+	const double add_nan = finite_d == d ? 0.0 : 1.0;
 	const double lo = b->dmin[l];
 	const double dc = finite_d < lo ? lo : (finite_d > 1.0 ? 1.0 : finite_d);
-	b->n_clamp[l] += dc == finite_d ? 0.0 : 1.0;
+	const double add_clamp = dc == finite_d ? 0.0 : 1.0;
 
 	const double V = dc * b->vbat[l];
 	const double tl = load * b->inv_gear[l];
@@ -227,6 +271,8 @@ static inline __attribute__((always_inline)) void lane_step(block *restrict b, s
 
 	double stuck = 0.0, sgn, is1 = 0.0;
 	if (scalar) {
+		b->n_nan[l] += redo ? 0.0 : add_nan;
+		b->n_clamp[l] += redo ? 0.0 : add_clamp;
 		if (RARE(w0 < 0.0)) /* a branch: predicted while the motion lasts */
 			sgn = -1.0;
 		else
@@ -244,18 +290,27 @@ static inline __attribute__((always_inline)) void lane_step(block *restrict b, s
 	double i1 = b->a00[l] * i0 + b->a01[l] * w0 + b->b00[l] * V + b->b01[l] * te;
 	double w1 = b->a10[l] * i0 + b->a11[l] * w0 + b->b10[l] * V + b->b11[l] * te;
 	double dth = b->a20[l] * i0 + b->a21[l] * w0 + b->b20[l] * V + b->b21[l] * te;
-	double bad = 0.0, f = b->frac[l] + dth, turns = 0.0;
+	/* A friction event inside the step: a rotor at rest that does not stay
+	 * held the whole step, or a speed (or angle) that would cross zero
+	 * (fr = 0 makes the crossing products 0). */
+	double bad = 0.0, f = b->frac[l] + dth, turns = 0.0, ev = 0.0;
 	if (scalar) {
-		if (RARE(stuck != 0.0)) {
+		/* at rest the slip step's numbers describe a breakaway, not a
+		 * crossing: there the event is the breakaway itself */
+		const bool event = w0 != 0.0 ? w1 * sgn * fr < 0.0 || dth * sgn * fr < 0.0
+					     : stuck == 0.0 && fr > 0.0;
+		if (RARE(event)) {
+			if (sa->exact) {
+				event_step(b, l, sa, i0, w0, V, tl, &i1, &w1, &dth);
+			} else { /* friction cannot reverse the motion (see below) */
+				w1 = w1 * sgn * fr < 0.0 ? 0.0 : w1;
+				dth = dth * sgn * fr < 0.0 ? 0.0 : dth;
+			}
+		} else if (RARE(stuck != 0.0)) {
 			i1 = is1;
 			w1 = 0.0;
 			dth = 0.0;
 		}
-		/* friction cannot reverse the motion (see below) */
-		if (RARE(w1 * sgn * fr < 0.0))
-			w1 = 0.0;
-		if (RARE(dth * sgn * fr < 0.0))
-			dth = 0.0;
 		if (RARE(!(fabs(i1) + fabs(w1) + fabs(dth) < 1e9))) {
 			bad = 1.0;
 			i1 = i0;
@@ -272,15 +327,16 @@ static inline __attribute__((always_inline)) void lane_step(block *restrict b, s
 			}
 		}
 	} else {
+		/* the event test as selects of doubles, the SIMD loop's shape */
+		const double cross =
+		    (w1 * sgn * fr < 0.0 ? 1.0 : 0.0) + (dth * sgn * fr < 0.0 ? 1.0 : 0.0);
+		const double rest = w0 == 0.0 ? 1.0 : 0.0, has_fr = fr > 0.0 ? 1.0 : 0.0;
+		ev = rest * has_fr * (1.0 - stuck) + (1.0 - rest) * cross != 0.0 ? 1.0 : 0.0;
 		i1 = stuck != 0.0 ? is1 : i1;
 		w1 = stuck != 0.0 ? 0.0 : w1;
 		dth = stuck != 0.0 ? 0.0 : dth;
-		/* Friction cannot reverse the motion: a speed that would cross
-		 * zero within the step stops at zero (and sticks next step), and
-		 * the angle does not step backwards either. fr = 0 makes both
-		 * products 0. */
-		w1 = w1 * sgn * fr < 0.0 ? 0.0 : w1;
-		dth = dth * sgn * fr < 0.0 ? 0.0 : dth;
+		/* (A crossing lane is an event lane, kept for the redo: friction
+		 * never reverses the motion here.) */
 		/* Beyond 1e9 (A, rad/s, turns per step) the numbers mean nothing,
 		 * and a step past 2^63 counts could not be held. NaN fails the
 		 * compare. */
@@ -294,27 +350,52 @@ static inline __attribute__((always_inline)) void lane_step(block *restrict b, s
 		const double fl = floor(f), fr1 = f - fl;
 		f = fr1 >= 1.0 ? fr1 - 1.0 : fr1;
 		turns = fr1 >= 1.0 ? fl + 1.0 : fl;
+		/* an event lane keeps its state and counts: step_blocks steps it
+		 * again on the scalar path */
+		const double keep = ev;
+		b->n_nan[l] += add_nan; /* counted here; the redo does not count them */
+		b->n_clamp[l] += add_clamp;
+		bad = keep != 0.0 ? 0.0 : bad;
+		i1 = keep != 0.0 ? i0 : i1;
+		w1 = keep != 0.0 ? w0 : w1;
+		f = keep != 0.0 ? b->frac[l] : f;
+		turns = keep != 0.0 ? 0.0 : turns;
+		dth = keep != 0.0 ? 0.0 : dth;
 	}
 	b->n_bad[l] += bad;
 	b->bad[l] = bad != 0.0 ? 1.0 : b->bad[l];
 	b->frac[l] = f;
 	b->rev[l] += turns;
 	const double sat = fabs(dth) > b->max_dth_rev[l] ? 1.0 : 0.0;
-	b->n_sat[l] += sat;
-	b->sat[l] = sat;
-
+	b->n_sat[l] += sat; /* dth = 0 for a lane left for the redo */
+	b->sat[l] = scalar ? sat : (ev == 0.0 ? sat : SAT_REDO);
 	b->i[l] = i1;
 	b->w[l] = w1;
 	b->last_v[l] = V;
+	return ev;
 }
 
-/* Full blocks only, no samples: the SIMD path. */
-HS_SIMD_CLONES static void step_blocks(block *restrict b, size_t n_blocks,
+/* Full blocks only, no samples: the SIMD path, then the lanes with a
+ * friction event on the scalar one. */
+HS_SIMD_CLONES static void step_blocks(block *restrict b, const seg_axis *seg, size_t n_blocks,
 				       const double *restrict duty, const double *restrict load)
 {
-	for (size_t q = 0; q < n_blocks; q++, duty += HS_LANES, load += HS_LANES)
+	for (size_t q = 0; q < n_blocks; q++, duty += HS_LANES, load += HS_LANES) {
 		for (size_t l = 0; l < HS_LANES; l++)
-			lane_step(&b[q], l, duty[l], load[l], false);
+			lane_step(&b[q], l, NULL, duty[l], load[l], false, false);
+		/* any lane marked? SAT_REDO (2.0) alone of 0, 1 and 2 has bit 62 */
+		uint64_t marks = 0;
+		for (size_t l = 0; l < HS_LANES; l++) {
+			uint64_t bits;
+			memcpy(&bits, &b[q].sat[l], sizeof bits);
+			marks |= bits;
+		}
+		if (RARE(marks & (1ull << 62)))
+			for (size_t l = 0; l < HS_LANES; l++)
+				if (b[q].sat[l] == SAT_REDO)
+					lane_step(&b[q], l, &seg[q * HS_LANES + l], duty[l],
+						  load[l], true, true);
+	}
 }
 
 static void sample(const hs_plant *p, size_t k, hs_axis_sample *s)
@@ -336,7 +417,7 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 	while (k < end) {
 		if (!pre && k % HS_LANES == 0 && end - k >= HS_LANES) {
 			size_t nb = (end - k) / HS_LANES;
-			step_blocks(&p->b[k / HS_LANES], nb, duty + (k - first),
+			step_blocks(&p->b[k / HS_LANES], &p->seg[k], nb, duty + (k - first),
 				    load + (k - first));
 			k += nb * HS_LANES;
 			continue;
@@ -348,13 +429,13 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 			/* the state at t[n], before the step */
 			sample(p, k, s);
 			const double i0 = b->i[l], w0 = b->w[l];
-			lane_step(b, l, duty[k - first], load[k - first], true);
+			lane_step(b, l, &p->seg[k], duty[k - first], load[k - first], true, false);
 			s->voltage_V = b->last_v[l];
 			s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
 			s->current_A = b->cis[l] * i0 + b->civ[l] * s->voltage_V + b->ciw[l] * w0;
 			s->torque_Nm = b->kt[l] * s->current_A;
 		} else {
-			lane_step(b, l, duty[k - first], load[k - first], true);
+			lane_step(b, l, &p->seg[k], duty[k - first], load[k - first], true, false);
 		}
 		k++;
 	}
@@ -363,7 +444,7 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_axis_sample *pre)
 {
 	if (p->n == 1 && !pre) /* a lone axis: straight to its lane */
-		lane_step(p->b, 0, duty[0], load_Nm ? load_Nm[0] : 0.0, true);
+		lane_step(p->b, 0, p->seg, duty[0], load_Nm ? load_Nm[0] : 0.0, true, false);
 	else
 		hs_plant_step_range(p, 0, p->n, duty, load_Nm, pre);
 	p->steps++;

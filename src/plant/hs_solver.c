@@ -164,6 +164,7 @@ hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool
 	continuous_model(p, A, B);
 	memset(d, 0, sizeof *d);
 	d->dt_s = dt_s;
+	d->solver = s;
 
 	double R = p->R_ohm, L = p->L_H;
 	switch (s) {
