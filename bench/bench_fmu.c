@@ -24,6 +24,7 @@
 #include <time.h>
 
 #include "../src/fmi/api/fmi3.h"
+#include "../src/fmi/hs_fmu_vars.h"
 #include "hilsim/config.h"
 #include "hilsim/fmu.h"
 #include "hilsim/fmu_plant.h"
@@ -126,7 +127,7 @@ int main(int argc, char **argv)
 				  quiet_log, NULL);
 	if (!in || enter(in, false, 0, 0, false, 0) || leave(in))
 		die("FMU", "instantiate/initialize failed");
-	const fmi3ValueReference vr_duty = 14; /* axis1.duty (hs_fmu_vars.h) */
+	const fmi3ValueReference vr_duty = hs_fmu_var_vr(HS_FV_DUTY, 0); /* axis1.duty */
 
 	fmi3GetFloat64TYPE get = (fmi3GetFloat64TYPE)(void (*)(void))dlsym(dl, "fmi3GetFloat64");
 	const fmi3ValueReference vr_time = 0;

@@ -9,6 +9,7 @@
  *   J_kg_m2 = 3.47e-6
  *   b_Nm_s_per_rad = 0            ; optional, default 0
  *   tau_coulomb_Nm = 4.23e-3      ; optional, default 0
+ *   tau_static_Nm = 5e-3          ; optional: breakaway friction (0: tau_coulomb)
  *   gear_ratio = 1                ; optional, default 1
  *   duty_mode = unipolar          ; optional: unipolar | bipolar
  *

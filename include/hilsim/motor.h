@@ -36,6 +36,9 @@ typedef struct hs_motor_params {
 	uint32_t cpr;          /* encoder counts per motor rev after x4, multiple of 4 */
 	unsigned counter_bits; /* encoder counter width: 16, 32 or 64 */
 	hs_duty_mode duty_mode;
+	double tau_static_Nm; /* static (breakaway) friction: a rotor at rest stays held
+			       * while its drive is within it; 0 = tau_coulomb_Nm (one
+			       * friction), else >= tau_coulomb_Nm > 0 */
 } hs_motor_params;
 
 /* Defaults for the optional keys (b = 0, tau_coulomb = 0, gear 1, 32-bit

@@ -70,6 +70,7 @@ class MotorParams(ctypes.Structure):
         ("cpr", c_u32),
         ("counter_bits", c_uint),
         ("duty_mode", c_int),
+        ("tau_static_Nm", c_double),
     ]
 
 

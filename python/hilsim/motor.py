@@ -24,6 +24,7 @@ KEYS = (
     "cpr",
     "counter_bits",
     "duty_mode",
+    "tau_static_Nm",
 )
 
 

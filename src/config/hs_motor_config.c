@@ -222,12 +222,14 @@ hs_status hs_motor_write(FILE *f, const hs_motor_params *p, const char *comment)
 			s += len + (nl ? 1 : 0);
 		}
 	}
-	fprintf(
-	    f,
-	    "[motor]\nR_ohm = %s\nL_H = %s\nKt_Nm_per_A = %s\nKe_V_s_per_rad = %s\nVbat_V = %s\n"
-	    "J_kg_m2 = %s\nb_Nm_s_per_rad = %s\ntau_coulomb_Nm = %s\ngear_ratio = %s\n"
-	    "duty_mode = %s\n\n[encoder]\ncpr = %u\ncounter_bits = %u\n",
-	    b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], hs_duty_mode_name(p->duty_mode),
-	    (unsigned)p->cpr, p->counter_bits);
+	fprintf(f,
+		"[motor]\nR_ohm = %s\nL_H = %s\nKt_Nm_per_A = %s\nKe_V_s_per_rad = %s\nVbat_V = "
+		"%s\nJ_kg_m2 = %s\nb_Nm_s_per_rad = %s\ntau_coulomb_Nm = %s\n",
+		b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]);
+	if (p->tau_static_Nm > 0.0) /* optional: written only when set */
+		fprintf(f, "tau_static_Nm = %s\n",
+			hs_format_double(b[9], sizeof b[9], p->tau_static_Nm));
+	fprintf(f, "gear_ratio = %s\nduty_mode = %s\n\n[encoder]\ncpr = %u\ncounter_bits = %u\n",
+		b[8], hs_duty_mode_name(p->duty_mode), (unsigned)p->cpr, p->counter_bits);
 	return ferror(f) ? HS_ERR_IO : HS_OK;
 }

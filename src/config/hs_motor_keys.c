@@ -20,6 +20,8 @@ const hs_motor_key hs_motor_keys[] = {
      "viscous friction"},
     {"motor", "tau_coulomb_Nm", HS_KEY_DOUBLE, OFF(tau_coulomb_Nm), false, ">= 0", "N.m",
      "Coulomb friction"},
+    {"motor", "tau_static_Nm", HS_KEY_DOUBLE, OFF(tau_static_Nm), false, ">= 0", "N.m",
+     "static (breakaway) friction, >= tau_coulomb_Nm; 0: tau_coulomb_Nm"},
     {"motor", "gear_ratio", HS_KEY_DOUBLE, OFF(gear_ratio), false, "> 0", NULL,
      "motor turns per output turn"},
     {"motor", "duty_mode", HS_KEY_MODE, OFF(duty_mode), false, "unipolar or bipolar", NULL,

@@ -5,7 +5,7 @@
  *
  *   vr 0             time (independent)
  *   vr 1             solver (structural parameter: 0 zoh, 1 backward-euler, 2 euler)
- *   vr 2..13         the motor config keys, in hs_motor_keys order; Vbat_V is
+ *   vr 2..14         the motor config keys, in hs_motor_keys order; Vbat_V is
  *                    an input (the supply), the others fixed parameters
  *   then per axis k  axisK.duty, axisK.load_torque (inputs),
  *                    axisK.fault.{locked_rotor, resistance_scale,

@@ -52,6 +52,8 @@ hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c, uint32_t *crc)
 	st |= put_line(f, crc, "#! cpr=%u\n", (unsigned)c->motor.cpr);
 	st |= put_line(f, crc, "#! counter_bits=%u\n", c->motor.counter_bits);
 	st |= put_line(f, crc, "#! duty_mode=%s\n", hs_duty_mode_name(c->motor.duty_mode));
+	if (c->motor.tau_static_Nm > 0.0) /* optional: older records have none */
+		st |= put_line(f, crc, "#! tau_static_Nm=%a\n", c->motor.tau_static_Nm);
 	if (c->plant_fmu) {
 		st |= put_line(f, crc, "#! plant=%s\n", c->plant_fmu);
 		st |= put_line(f, crc, "#! plant_map=%s\n", c->plant_map);
@@ -285,6 +287,16 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 						     "%s:%d: %s: empty or too long", path, ln, k);
 				else
 					strcpy(dst, eq + 1);
+			} else if (!strcmp(k, "tau_static_Nm")) {
+				const char *q = eq + 1;
+				double d;
+				if (!field_double(&q, &d) || *q || !(d >= 0.0))
+					st = hs_fail(
+					    err, HS_ERR_PARSE,
+					    "%s:%d: tau_static_Nm = '%s': not a number >= 0", path,
+					    ln, eq + 1);
+				else
+					r->cfg.motor.tau_static_Nm = d;
 			} else if (!strcmp(k, "plant_set")) {
 				if (r->n_plant_sets == 64 || strlen(eq + 1) >= 256)
 					st = hs_fail(err, HS_ERR_PARSE,

@@ -18,6 +18,7 @@ void hs_motor_params_defaults(hs_motor_params *p)
 	p->J_kg_m2 = NAN;
 	p->b_Nm_s_per_rad = 0.0;
 	p->tau_coulomb_Nm = 0.0;
+	p->tau_static_Nm = 0.0;
 	p->gear_ratio = 1.0;
 	p->cpr = 0;
 	p->counter_bits = 32;
@@ -38,7 +39,7 @@ static const param_range ranges[] = {
     {"Kt_Nm_per_A", 1e-5, 100.0, false}, {"Ke_V_s_per_rad", 1e-5, 100.0, false},
     {"Vbat_V", 0.1, 1000.0, false},      {"J_kg_m2", 1e-10, 1e3, false},
     {"b_Nm_s_per_rad", 0.0, 1e3, false}, {"tau_coulomb_Nm", 0.0, 1e4, false},
-    {"gear_ratio", 1e-3, 1e5, false},
+    {"gear_ratio", 1e-3, 1e5, false},    {"tau_static_Nm", 0.0, 1e4, false},
 };
 
 hs_status hs_motor_param_check(const char *key, double v, hs_err *err)
@@ -83,7 +84,8 @@ hs_status hs_motor_params_check_ranges(const hs_motor_params *p, hs_err *err)
 	    (st = hs_motor_param_check("J_kg_m2", p->J_kg_m2, err)) ||
 	    (st = hs_motor_param_check("b_Nm_s_per_rad", p->b_Nm_s_per_rad, err)) ||
 	    (st = hs_motor_param_check("tau_coulomb_Nm", p->tau_coulomb_Nm, err)) ||
-	    (st = hs_motor_param_check("gear_ratio", p->gear_ratio, err)))
+	    (st = hs_motor_param_check("gear_ratio", p->gear_ratio, err)) ||
+	    (st = hs_motor_param_check("tau_static_Nm", p->tau_static_Nm, err)))
 		return st;
 	return hs_motor_params_validate(p, err);
 }
@@ -99,8 +101,16 @@ hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err)
 	    (st = need_positive("J_kg_m2", p->J_kg_m2, err)) ||
 	    (st = need_nonnegative("b_Nm_s_per_rad", p->b_Nm_s_per_rad, err)) ||
 	    (st = need_nonnegative("tau_coulomb_Nm", p->tau_coulomb_Nm, err)) ||
-	    (st = need_positive("gear_ratio", p->gear_ratio, err)))
+	    (st = need_positive("gear_ratio", p->gear_ratio, err)) ||
+	    (st = need_nonnegative("tau_static_Nm", p->tau_static_Nm, err)))
 		return st;
+	if (p->tau_static_Nm > 0.0 &&
+	    !(p->tau_coulomb_Nm > 0.0 && p->tau_static_Nm >= p->tau_coulomb_Nm))
+		return hs_fail(
+		    err, HS_ERR_INVALID,
+		    "tau_static_Nm = %g: the breakaway friction must be at least the "
+		    "kinetic tau_coulomb_Nm = %g, which must be > 0 (or 0: one friction)",
+		    p->tau_static_Nm, p->tau_coulomb_Nm);
 	if (p->cpr == 0 || p->cpr % 4 != 0)
 		return hs_fail(
 		    err, HS_ERR_INVALID,

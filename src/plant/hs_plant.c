@@ -48,6 +48,7 @@ typedef struct seg_axis {
 	hs_seg_model m;
 	double dt_s;
 	bool exact;
+	double hold_Nm; /* the friction that holds a rotor at rest (static), or -1: none */
 } seg_axis;
 
 /* sat = SAT_REDO marks a lane the SIMD loop left for the scalar path */
@@ -145,6 +146,7 @@ void hs_plant_reset(hs_plant *p)
 		size_t l = axis % HS_LANES;
 		b->vbat[l] = p->vbat0[axis];
 		b->locked[l] = 0.0;
+		b->stick_Nm[l] = p->seg[axis].hold_Nm; /* released, if it was held */
 		b->i[l] = b->w[l] = b->rev[l] = b->frac[l] = b->last_v[l] = 0.0;
 		b->n_nan[l] = b->n_clamp[l] = b->n_sat[l] = b->n_bad[l] = b->bad[l] = b->sat[l] =
 		    0.0;
@@ -172,10 +174,12 @@ void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const 
 					.J = mp->J_kg_m2,
 					.b = mp->b_Nm_s_per_rad},
 				  .dt_s = d.dt_s,
-				  .exact = d.solver == HS_SOLVER_ZOH};
-	b->stick_Nm[l] = b->locked[l] != 0.0        ? INFINITY
-			 : mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm
-						    : -1.0;
+				  .exact = d.solver == HS_SOLVER_ZOH,
+				  .hold_Nm = mp->tau_static_Nm > 0.0    ? mp->tau_static_Nm
+					     : mp->tau_coulomb_Nm > 0.0 ? mp->tau_coulomb_Nm
+									: -1.0};
+	/* at rest the static friction holds; moving, the kinetic one acts */
+	b->stick_Nm[l] = b->locked[l] != 0.0 ? INFINITY : p->seg[axis].hold_Nm;
 	b->inv_gear[l] = 1.0 / mp->gear_ratio;
 	b->dmin[l] = mp->duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
 	b->max_dth_rev[l] = (double)hs_encoder_max_delta(mp->counter_bits) / (double)mp->cpr;
@@ -187,7 +191,7 @@ void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked)
 	size_t l = axis % HS_LANES;
 	b->locked[l] = locked ? 1.0 : 0.0;
 	/* a held rotor is one that never breaks away; it stops at once */
-	b->stick_Nm[l] = locked ? INFINITY : b->tc[l] > 0.0 ? b->tc[l] : -1.0;
+	b->stick_Nm[l] = locked ? INFINITY : p->seg[axis].hold_Nm;
 	if (locked)
 		b->w[l] = 0.0;
 }
@@ -467,19 +471,23 @@ void hs_plant_preview(const hs_plant *p, size_t k, double d, hs_axis_sample *s)
 
 size_t hs_plant_state_bytes(const hs_plant *p)
 {
-	return sizeof p->steps + p->n_blocks * sizeof *p->b;
+	return sizeof p->steps + p->n_blocks * sizeof *p->b + p->n * sizeof *p->seg;
 }
 
 void hs_plant_save(const hs_plant *p, void *buf)
 {
 	memcpy(buf, &p->steps, sizeof p->steps);
 	memcpy((char *)buf + sizeof p->steps, p->b, p->n_blocks * sizeof *p->b);
+	memcpy((char *)buf + sizeof p->steps + p->n_blocks * sizeof *p->b, p->seg,
+	       p->n * sizeof *p->seg);
 }
 
 void hs_plant_restore(hs_plant *p, const void *buf)
 {
 	memcpy(&p->steps, buf, sizeof p->steps);
 	memcpy(p->b, (const char *)buf + sizeof p->steps, p->n_blocks * sizeof *p->b);
+	memcpy(p->seg, (const char *)buf + sizeof p->steps + p->n_blocks * sizeof *p->b,
+	       p->n * sizeof *p->seg);
 }
 
 void hs_plant_sensor(const hs_plant *p, size_t k, hs_axis_sensor *out)

@@ -102,6 +102,7 @@ static bool fault_motor(const hs_fault *f, hs_motor_params *m)
 	case HS_F_R_SCALE: m->R_ohm *= f->value; return true;
 	case HS_F_FRICTION_SCALE:
 		m->tau_coulomb_Nm *= f->value;
+		m->tau_static_Nm *= f->value;
 		m->b_Nm_s_per_rad *= f->value;
 		return true;
 	default: return false;

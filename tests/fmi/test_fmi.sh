@@ -71,7 +71,7 @@ cp "$here/twomass/modelDescription.xml" "$tmp/twomass.xml"
 check "ModelStructure consistent (exports and twomass)" \
 	"$py" "$here/check_model_structure.py" "$tmp/m3.xml" "$tmp/m2.xml" "$tmp/m3x.xml" "$tmp/m2x.xml" "$tmp/twomass.xml"
 # the checker itself rejects an output missing from ModelStructure
-sed '0,/<Output valueReference="21"/{/<Output valueReference="21"/d}' "$tmp/m3.xml" >"$tmp/broken.xml"
+sed '0,/<Output valueReference=/{/<Output valueReference=/d}' "$tmp/m3.xml" >"$tmp/broken.xml"
 "$py" "$here/check_model_structure.py" "$tmp/broken.xml" >/dev/null
 check "... and the checker rejects an output left out" test $? = 1
 grep -q 'fixedInternalStepSize="0.0001"' "$tmp/m3.xml"

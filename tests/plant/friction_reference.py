@@ -5,9 +5,10 @@ with the speed's zero crossings and the breakaway instants located as
 events, against `hilsim sim`'s trace.
 
 Modes: slipping (friction tau_c against the motion), or stuck (omega = 0,
-the current first order) while |Kt i - tau_load| <= tau_c. At a zero
-crossing the rotor sticks if the drive is within the friction, otherwise it
-slips the other way; a stuck rotor breaks away when the drive reaches it.
+the current first order) while |Kt i - tau_load| <= tau_s (the static
+friction, tau_static_Nm, or tau_c without it). At a zero crossing the rotor
+sticks if the drive is within tau_s, otherwise it slips the other way; a
+stuck rotor breaks away when the drive reaches tau_s.
 
 usage: friction_reference.py MOTOR.ini TRACE.csv DUTY.csv   (exit 1 when a
 row's count is more than 1 off or its speed more than REL off, default 1e-9
@@ -28,11 +29,12 @@ def load_motor(path):
     g = lambda k, d=None: float(m.get(k, d))
     return dict(R=g("R_ohm"), L=g("L_H"), Kt=g("Kt_Nm_per_A"), Ke=g("Ke_V_s_per_rad"),
                 Vbat=g("Vbat_V"), J=g("J_kg_m2"), b=g("b_Nm_s_per_rad", 0),
-                tc=g("tau_coulomb_Nm", 0), cpr=int(c["encoder"]["cpr"]))
+                tc=g("tau_coulomb_Nm", 0), ts=g("tau_static_Nm", 0), cpr=int(c["encoder"]["cpr"]))
 
 
 def simulate(p, duty_rows, t_out):
     R, L, Kt, Ke, J, b, tc = p["R"], p["L"], p["Kt"], p["Ke"], p["J"], p["b"], p["tc"]
+    hold = p["ts"] if p["ts"] > 0 else tc  # static friction holds, kinetic acts
     tl = 0.0
     changes = [t for t, _ in duty_rows if t > 0] + [t_out[-1] + 1]
 
@@ -53,13 +55,13 @@ def simulate(p, duty_rows, t_out):
         V = duty_at(t) * p["Vbat"]
         if mode == 0:
             drive = Kt * x[0] - tl
-            if abs(drive) > tc:
+            if abs(drive) > hold:
                 mode = 1 if drive > 0 else -1
         if mode == 0:
             def f(tt, y):
                 return [(V - R * y[0]) / L, 0.0, 0.0]
-            ev = lambda tt, y: abs(Kt * y[0] - tl) - tc
-            ev.direction = 1  # the drive rising past the friction
+            ev = lambda tt, y: abs(Kt * y[0] - tl) - hold
+            ev.direction = 1  # the drive rising past the static friction
         else:
             s = mode
             def f(tt, y, s=s):
@@ -79,14 +81,12 @@ def simulate(p, duty_rows, t_out):
             if mode != 0:
                 x[1] = 0.0
                 drive = Kt * x[0] - tl
-                mode = 0 if abs(drive) <= tc else (1 if drive > 0 else -1)
+                mode = 0 if abs(drive) <= hold else (1 if drive > 0 else -1)
             else:
                 drive = Kt * x[0] - tl
                 mode = 1 if drive > 0 else -1
             # step past the event instant
             t = t_stop
-            if mode == 0 and abs(Kt * x[0] - tl) - tc == 0:
-                pass
             k_out = sum(1 for to in t_out if to <= t)
             continue
         t = t_end

@@ -118,6 +118,7 @@ static int apply(hs_fmu_model *m)
 		if (v->open[a])
 			mp.R_ohm *= 1e6;
 		mp.tau_coulomb_Nm *= v->fscale[a];
+		mp.tau_static_Nm *= v->fscale[a];
 		mp.b_Nm_s_per_rad *= v->fscale[a];
 		hs_discrete d;
 		hs_err e;
