@@ -80,9 +80,20 @@ wait $srv
 check "hilsim run --link can:vcan0 (free-run) exits 0 $(tail -3 "$tmp/fr.err")" test $? = 0
 m=$($metrics "$tmp/fr.csv" 0.2 0.75 3000)
 echo "can free-run step 0 -> 3000 rpm: $m"
-# loose: UML stalls reach the plant in free-run (docs/can.md)
-check "free-run: reaches 3000 rpm (final error $(field "$m" final_err_pct) % <= 5)" \
-	$py -c "import sys; sys.exit(not $(field "$m" final_err_pct) <= 5)"
+# loose: UML stalls reach the plant in free-run (docs/can.md), and the ECU
+# (its own clock) starts some time after hilsim, so the step's window in
+# plant time is not known: the check is that the loop gets there and holds,
+# some 100 ms within 5 % of 3000 rpm (the figures above are printed only)
+hold=$($py -c '
+import csv, math, sys
+rows = [(float(r["t_s"]), float(r["omega_rad_s"]) * 60 / (2 * math.pi))
+        for r in csv.DictReader(open(sys.argv[1])) if r.get("axis", "0") == "0"]
+best = run = 0.0
+for (t0, w0), (t1, w1) in zip(rows, rows[1:]):
+    run = run + (t1 - t0) if abs(w1 - 3000) <= 150 else 0.0
+    best = max(best, run)
+print("%.0f" % (best * 1e3))' "$tmp/fr.csv")
+check "free-run: holds 3000 rpm +- 5 % for at least 100 ms (longest: $hold ms)" test "$hold" -ge 100
 timing=$($py -c '
 import statistics, sys
 t = [float(l.split()[0].strip("()")) for l in open(sys.argv[1]) if l.strip()]
