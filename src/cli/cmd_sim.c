@@ -395,7 +395,8 @@ int hs_cmd_sim(int argc, char **argv)
 		exit_code = HS_EXIT_FAIL;
 	}
 	uint64_t done_steps = hs_hil_steps(h);
-	if (done_steps < n_steps + 1 && exit_code == HS_EXIT_OK)
+	bool plant_failed = o.plant.fp && hs_fmu_plant_error(o.plant.fp); /* said below */
+	if (done_steps < n_steps + 1 && exit_code == HS_EXIT_OK && !plant_failed)
 		fprintf(
 		    stderr,
 		    "hilsim sim: interrupted at t = %g s of %g s; the trace holds the steps made\n",
@@ -429,12 +430,16 @@ int hs_cmd_sim(int argc, char **argv)
 		    "\n"
 		    "sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64
 		    ", encoder saturated %" PRIu64 ", non-finite steps %" PRIu64 "\n",
-		    n_steps, o.dt_s, hs_solver_name(o.solver), mp.L_H > 0 ? ", with L" : ", L = 0",
+		    n_steps, o.dt_s, o.plant.fmu ? "FMU " : hs_solver_name(o.solver),
+		    o.plant.fmu  ? o.plant.fmu
+		    : mp.L_H > 0 ? ", with L"
+				 : ", L = 0",
 		    wall, wall > 0 ? o.duration_s / wall : 0.0, tr.last.t_s, s->omega_rad_s,
 		    s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
 		    ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
 	}
-	if (sen.flags & HS_AXIS_FAULT_NONFINITE) {
+	/* (an FMU plant's failure is said below, with its call) */
+	if ((sen.flags & HS_AXIS_FAULT_NONFINITE) && !o.plant.fmu) {
 		fprintf(stderr,
 			"hilsim sim: the state went non-finite in %" PRIu64
 			" steps (solver %s at dt = %g s); results are not valid\n",
