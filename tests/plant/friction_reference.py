@@ -10,6 +10,9 @@ friction, tau_static_Nm, or tau_c without it). At a zero crossing the rotor
 sticks if the drive is within tau_s, otherwise it slips the other way; a
 stuck rotor breaks away when the drive reaches tau_s.
 
+With L = 0 the current is algebraic, (V - Ke omega)/R, as in hilsim's
+quasi-static model.
+
 usage: friction_reference.py MOTOR.ini TRACE.csv DUTY.csv   (exit 1 when a
 row's count is more than 1 off or its speed more than REL off, default 1e-9
 of the run's peak speed)
@@ -53,15 +56,30 @@ def simulate(p, duty_rows, t_out):
     while t < t_out[-1]:
         t_end = min(changes[ci], t_out[-1])
         V = duty_at(t) * p["Vbat"]
+        if L == 0:  # the quasi-static model: the current follows the voltage at once
+            x[0] = (V - Ke * x[1]) / R
         if mode == 0:
             drive = Kt * x[0] - tl
             if abs(drive) > hold:
                 mode = 1 if drive > 0 else -1
-        if mode == 0:
+        if mode == 0 and L == 0:
+            # held: the drive Kt V/R - tl is constant until the duty changes
+            def f(tt, y):
+                return [0.0, 0.0, 0.0]
+            ev = lambda tt, y: -1.0
+            ev.direction = 1
+        elif mode == 0:
             def f(tt, y):
                 return [(V - R * y[0]) / L, 0.0, 0.0]
             ev = lambda tt, y: abs(Kt * y[0] - tl) - hold
             ev.direction = 1  # the drive rising past the static friction
+        elif L == 0:
+            s = mode
+            def f(tt, y, s=s):  # i = (V - Ke w)/R, algebraic: y[0] is not integrated
+                i = (V - Ke * y[1]) / R
+                return [0.0, (Kt * i - b * y[1] - tl - tc * s) / J, y[1]]
+            ev = lambda tt, y: y[1]
+            ev.direction = -s
         else:
             s = mode
             def f(tt, y, s=s):
@@ -80,6 +98,8 @@ def simulate(p, duty_rows, t_out):
         if sol.status == 1:  # an event
             if mode != 0:
                 x[1] = 0.0
+                if L == 0:
+                    x[0] = V / R  # the current at rest, at once
                 drive = Kt * x[0] - tl
                 mode = 0 if abs(drive) <= hold else (1 if drive > 0 else -1)
             else:

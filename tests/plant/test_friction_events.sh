@@ -33,6 +33,13 @@ done
 "$hs" sim -q --motor "$tmp/small.ini" --dt 1e-3 -T 0.5 --duty-file "$tmp/low.csv" -o "$tmp/low.out"
 /usr/bin/python3 "$src/tests/plant/friction_reference.py" "$tmp/small.ini" "$tmp/low.out" "$tmp/low.csv" >"$tmp/r.txt"
 check "breakaways, stops and reversals at 1 kHz: within 1 count and 1e-9 ($(cat "$tmp/r.txt"))" test $? = 0
+# the quasi-static model (L = 0): the other closed form of the event path
+sed 's/^L_H = 0.6e-3$/L_H = 0/' "$tmp/small.ini" >"$tmp/small0.ini"
+for p in rev low; do
+	"$hs" sim -q --motor "$tmp/small0.ini" --dt 1e-3 -T 0.5 --duty-file "$tmp/$p.csv" -o "$tmp/l0.out"
+	/usr/bin/python3 "$src/tests/plant/friction_reference.py" "$tmp/small0.ini" "$tmp/l0.out" "$tmp/$p.csv" >"$tmp/r.txt"
+	check "L = 0, $p, 1 kHz: within 1 count and 1e-9 ($(cat "$tmp/r.txt"))" test $? = 0
+done
 # static friction above the kinetic one: held until 3e-4 N m, then 2e-4
 sed 's/^tau_coulomb_Nm = 2e-4$/tau_coulomb_Nm = 2e-4\ntau_static_Nm = 3e-4/' "$tmp/small.ini" >"$tmp/static.ini"
 "$hs" sim -q --motor "$tmp/static.ini" --dt 1e-3 -T 0.5 --duty-file "$tmp/low.csv" -o "$tmp/st.out"
