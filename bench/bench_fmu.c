@@ -25,6 +25,7 @@
 
 #include "../src/fmi/api/fmi3.h"
 #include "../src/fmi/hs_fmu_vars.h"
+#include "bench_util.h"
 #include "hilsim/config.h"
 #include "hilsim/fmu.h"
 #include "hilsim/fmu_plant.h"
@@ -33,25 +34,6 @@
 
 #define RUNS  9
 #define STEPS 200000
-
-static double now_ns(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return 1e9 * (double)ts.tv_sec + (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-	return (x > y) - (x < y);
-}
-
-static double median(double *v)
-{
-	qsort(v, RUNS, sizeof *v, cmp_double);
-	return v[RUNS / 2];
-}
 
 static void die(const char *what, const char *msg)
 {
@@ -183,8 +165,9 @@ int main(int argc, char **argv)
 		if (hs_fmu_plant_error(fp))
 			die("FMU model", hs_fmu_plant_error(fp));
 	}
-	double n = median(nat), f = median(fmu), bmm = median(bmod), fmm = median(fmod);
-	double ds = median(dos), co = median(call);
+	double n = median(nat, RUNS), f = median(fmu, RUNS), bmm = median(bmod, RUNS),
+	       fmm = median(fmod, RUNS);
+	double ds = median(dos, RUNS), co = median(call, RUNS);
 	printf("one axis, zoh, dt 1e-4 s; median of %d runs of %d steps, interleaved\n", RUNS,
 	       STEPS);
 	printf("  native hs_plant_step            %8.1f ns\n", n);

@@ -17,30 +17,12 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_util.h"
 #include "hilsim/config.h"
 #include "hilsim/plant.h"
 #include "hilsim/solver.h"
 
 #define RUNS 9
-
-static double now_ns(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return 1e9 * (double)ts.tv_sec + (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-	return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-	qsort(v, (size_t)n, sizeof *v, cmp_double);
-	return v[n / 2];
-}
 
 static hs_plant *make_bank(size_t n, hs_solver s, const hs_motor_params *p)
 {

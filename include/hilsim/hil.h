@@ -168,7 +168,8 @@ typedef struct hs_hil_cfg {
 	hs_trace_sink trace_sink;   /* where drained rows go (fn NULL: dropped after counting) */
 	hs_hil_hooks hooks;         /* fault injection; zeroed = none */
 	hs_plant_model plant_model; /* zeroed: the motor bank from motor/axis_motor; else this
-				     * plant (an FMU), owned by the session from hs_hil_new on */
+				     * plant (an FMU); the session calls its free op (if it
+				     * has one) in hs_hil_free, or when hs_hil_new fails */
 	FILE *record;               /* hilsim run --record: every valid command, as it arrives */
 	/* An FMU plant as the record names it, so a replay opens the same one
 	 * (borrowed, init time; NULL: the motor bank): the FMU's and the map's

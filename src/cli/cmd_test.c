@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_junit.h"
 #include "hilsim/config.h"
@@ -254,25 +255,6 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 	return true;
 }
 
-/* mkdir -p: every missing folder on the way. */
-static bool mkdir_p(const char *path)
-{
-	char p[PATH_MAX];
-	if (snprintf(p, sizeof p, "%s", path) >= (int)sizeof p) {
-		errno = ENAMETOOLONG;
-		return false;
-	}
-	for (char *c = p + 1; *c; c++) {
-		if (*c != '/')
-			continue;
-		*c = '\0';
-		if (mkdir(p, 0755) != 0 && errno != EEXIST)
-			return false;
-		*c = '/';
-	}
-	return mkdir(p, 0755) == 0 || errno == EEXIST;
-}
-
 int hs_cmd_test(int argc, char **argv)
 {
 	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP, O_SET, O_SEED, O_PLANT, O_MAP, O_FT };
@@ -350,7 +332,7 @@ int hs_cmd_test(int argc, char **argv)
 			return HS_EXIT_FAIL;
 		}
 		out = tmp_out;
-	} else if (!mkdir_p(out)) {
+	} else if (!hs_mkdir_p(out, 0755)) {
 		fprintf(stderr, "hilsim test: --out %s: %s\n", out, strerror(errno));
 		return HS_EXIT_USAGE;
 	}

@@ -18,6 +18,7 @@
 #include <libxml/tree.h>
 #include <zip.h>
 
+#include "../util/hs_parse.h"
 #include "api/fmi2.h"
 #include "api/fmi3.h"
 #include "hilsim/fmu.h"
@@ -154,21 +155,6 @@ static int rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *
 	return remove(p);
 }
 
-static hs_status mkdirs(const char *path, hs_err *err)
-{
-	char tmp[PATH_MAX];
-	snprintf(tmp, sizeof tmp, "%s", path);
-	for (char *p = tmp + 1; *p; p++) {
-		if (*p != '/')
-			continue;
-		*p = '\0';
-		if (mkdir(tmp, 0700) && errno != EEXIST)
-			return hs_fail(err, HS_ERR_IO, "%s: %s", tmp, strerror(errno));
-		*p = '/';
-	}
-	return HS_OK;
-}
-
 static hs_status unzip(hs_fmu *f, hs_err *err)
 {
 	int zerr;
@@ -198,8 +184,14 @@ static hs_status unzip(hs_fmu *f, hs_err *err)
 			st = hs_fail(err, HS_ERR_INVALID, "FMU %s: entry name too long", f->path);
 			break;
 		}
-		if ((st = mkdirs(out, err)))
+		char parent[PATH_MAX];
+		snprintf(parent, sizeof parent, "%s", out);
+		*strrchr(parent, '/') = '\0'; /* out is f->dir/name: there is a '/' */
+		if (!hs_mkdir_p(parent, 0700)) {
+			st = hs_fail(err, HS_ERR_IO, "FMU %s: %s: %s", f->path, parent,
+				     strerror(errno));
 			break;
+		}
 		size_t len = strlen(name);
 		if (len && name[len - 1] == '/')
 			continue;

@@ -247,10 +247,8 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 			hs_ring_deinit(&h->trace);
 		if (cfg->record && h->rec_ring.buf)
 			hs_ring_deinit(&h->rec_ring);
-		if (h->pm.free)
+		if (h->pm.free) /* the bank's frees it, even half configured */
 			h->pm.free(h->pm.ctx);
-		else if (!cfg->plant_model.step)
-			hs_plant_free(h->plant);
 		free(h);
 		return st;
 	}

@@ -232,6 +232,16 @@ static inline __attribute__((always_inline)) void at_rest(const block *restrict 
 	*sgn = breakaway > 0.0 ? 1.0 : (breakaway < 0.0 ? -1.0 : 0.0);
 }
 
+/* The duty as lane l applies it: NaN and inf taken as 0, then clamped to
+ * the mode's range [dmin, 1]. */
+static inline __attribute__((always_inline)) double applied_duty(const block *b, size_t l, double d,
+								 double *finite)
+{
+	*finite = fabs(d) <= 1e300 ? d : 0.0;
+	const double lo = b->dmin[l];
+	return *finite < lo ? lo : (*finite > 1.0 ? 1.0 : *finite);
+}
+
 /* A step with a friction event inside (the speed crossing zero, a rotor
  * at rest breaking away): the cold path, split at the events on the exact
  * trajectory (hs_segment.c). */
@@ -263,10 +273,9 @@ static inline __attribute__((always_inline)) double lane_step(block *restrict b,
 							      double load, const bool scalar,
 							      const bool redo)
 {
-	const double finite_d = fabs(d) <= 1e300 ? d : 0.0; /* NaN, inf -> 0 */
+	double finite_d;
+	const double dc = applied_duty(b, l, d, &finite_d);
 	const double add_nan = finite_d == d ? 0.0 : 1.0;
-	const double lo = b->dmin[l];
-	const double dc = finite_d < lo ? lo : (finite_d > 1.0 ? 1.0 : finite_d);
 	const double add_clamp = dc == finite_d ? 0.0 : 1.0;
 
 	const double V = dc * b->vbat[l];
@@ -459,11 +468,9 @@ void hs_plant_preview(const hs_plant *p, size_t k, double d, hs_axis_sample *s)
 	const block *b = &p->b[k / HS_LANES];
 	size_t l = k % HS_LANES;
 	sample(p, k, s);
-	/* lane_step's clamp and voltage, and the sample's current, as there */
-	const double finite_d = fabs(d) <= 1e300 ? d : 0.0;
-	const double lo = b->dmin[l];
-	const double dc = finite_d < lo ? lo : (finite_d > 1.0 ? 1.0 : finite_d);
-	s->voltage_V = dc * b->vbat[l];
+	/* lane_step's duty and voltage, and the sample's current, as there */
+	double finite_d;
+	s->voltage_V = applied_duty(b, l, d, &finite_d) * b->vbat[l];
 	s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
 	s->current_A = b->cis[l] * b->i[l] + b->civ[l] * s->voltage_V + b->ciw[l] * b->w[l];
 	s->torque_Nm = b->kt[l] * s->current_A;

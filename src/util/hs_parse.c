@@ -1,5 +1,6 @@
-/* Strict number parsing and whole-file reads, for every file format. */
+/* Strict number parsing, whole-file reads and mkdir -p, for every reader and writer. */
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -77,4 +78,22 @@ hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out)
 		return HS_ERR_PARSE;
 	*out = v;
 	return HS_OK;
+}
+
+bool hs_mkdir_p(const char *path, unsigned mode)
+{
+	char p[PATH_MAX];
+	if (snprintf(p, sizeof p, "%s", path) >= (int)sizeof p) {
+		errno = ENAMETOOLONG;
+		return false;
+	}
+	for (char *c = p + 1; *c; c++) {
+		if (*c != '/')
+			continue;
+		*c = '\0';
+		if (mkdir(p, (mode_t)mode) != 0 && errno != EEXIST)
+			return false;
+		*c = '/';
+	}
+	return mkdir(p, (mode_t)mode) == 0 || errno == EEXIST;
 }

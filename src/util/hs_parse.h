@@ -4,6 +4,7 @@
 #define HS_PARSE_H
 
 #include "hilsim/status.h"
+#include <stdbool.h>
 
 /* Strict number parsing for values: the whole string must be a finite
  * number. */
@@ -14,5 +15,9 @@ hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out);
  * A directory ("is a directory") and a file with a NUL byte (naming its
  * line) are refused. */
 hs_status hs_read_file(const char *path, char **out, hs_err *err);
+
+/* mkdir -p: path and every missing folder on the way, with mode. false
+ * with errno set (ENAMETOOLONG past PATH_MAX). */
+bool hs_mkdir_p(const char *path, unsigned mode);
 
 #endif
