@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.16)
-project(hilsim VERSION 0.1.0 LANGUAGES C)
+project(hilsim VERSION 0.1.0 LANGUAGES C ASM)
 include(GNUInstallDirs)
 
 option(HS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
@@ -35,6 +35,15 @@ pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
 find_library(CSV_LIB csv REQUIRED)
+# The web view: civetweb (libcivetweb-dev) serves it; Chart.js (Debian's
+# libjs-chart.js) draws it, embedded into the library with the page.
+find_library(CIVETWEB_LIB civetweb REQUIRED)
+find_path(CIVETWEB_INCLUDE civetweb.h REQUIRED)
+find_file(HS_CHARTJS chart.min.js PATHS /usr/share/javascript/chart.js NO_DEFAULT_PATH REQUIRED)
+set(HS_WEB_PAGE_DIR ${CMAKE_SOURCE_DIR}/src/web/page)
+configure_file(src/web/hs_web_assets.S.in ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S @ONLY)
+set_property(SOURCE ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S APPEND PROPERTY
+             OBJECT_DEPENDS ${HS_WEB_PAGE_DIR}/index.html ${HS_WEB_PAGE_DIR}/app.js ${HS_CHARTJS})
 find_library(M_LIB m REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -91,6 +100,7 @@ set(HS_LIB_SOURCES
   src/scenario/hs_metrics.c
   src/scenario/hs_scenario.c
   src/scenario/hs_faults.c
+  src/scenario/hs_live.c
   src/scenario/hs_assert.c
   src/scenario/hs_scenario_run.c
   src/campaign/hs_campaign.c
@@ -109,6 +119,9 @@ set(HS_LIB_SOURCES
   src/fmi/hs_fmu_export.c
   src/fmi/hs_fmu_import.c
   src/fmi/hs_fmu_plant.c
+  src/web/hs_web_feed.c
+  src/web/hs_web.c
+  ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S
   ${HS_PRESETS_C})
 
 find_package(ZLIB REQUIRED)
@@ -159,9 +172,10 @@ target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB m)
 target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB m)
 target_link_libraries(hilsim_shared PUBLIC hilsim_ecu_shared
                       PRIVATE PkgConfig::INIH PkgConfig::LAPACKE PkgConfig::LIBZIP PkgConfig::LIBXML2
-                      csv m Threads::Threads ${CMAKE_DL_LIBS})
+                      csv ${CIVETWEB_LIB} m Threads::Threads ${CMAKE_DL_LIBS})
 target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE
-                      PkgConfig::LIBZIP PkgConfig::LIBXML2 csv m Threads::Threads ${CMAKE_DL_LIBS})
+                      PkgConfig::LIBZIP PkgConfig::LIBXML2 csv ${CIVETWEB_LIB} m Threads::Threads
+                      ${CMAKE_DL_LIBS})
 
 # The motor FMU's binary (hilsim fmu packs it): the plant and the FMI 3 and
 # 2 entry points, nothing else. No LAPACK (so no backward Euler), no INI
@@ -230,7 +244,8 @@ add_executable(hilsim_cli
   src/cli/cmd_identify.c
   src/cli/cmd_excite.c
   src/cli/cmd_fmu.c
-  src/cli/cli_plant.c)
+  src/cli/cli_plant.c
+  src/cli/cli_web.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 # hilsim demo --link can: finds the example matrix in the source tree, or installed
 target_compile_definitions(hilsim_cli PRIVATE HS_SOURCE_EXAMPLES="${CMAKE_SOURCE_DIR}/examples")

@@ -177,6 +177,11 @@ typedef struct hs_hil_cfg {
 	const char *plant_fmu, *plant_map;
 	const char *const *plant_sets;
 	size_t n_plant_sets;
+	/* Live controls (hilsim/live.h) drive this session: the record says
+	 * so with their faults' seed (version 3), and carries each control as
+	 * the cycle applied it (hs_hil_record_ctl), so a replay redoes it. */
+	bool live;
+	uint64_t live_seed;
 } hs_hil_cfg;
 
 /* Defaults: one re30-48v-default motor axis, zoh, 1 ms, telemetry on,
@@ -242,6 +247,14 @@ HS_API size_t hs_hil_trace_drain(hs_hil *h);
 /* --record: writes waiting command records to cfg.record (the drainer's
  * thread), and at the end the closing line "end,STEPS,LOST". */
 HS_API size_t hs_hil_record_drain(hs_hil *h);
+/* A live control the cycle applied before plant step `step`, as text
+ * (printable, at most HS_HIL_CTL_TEXT - 1 bytes: longer is refused):
+ * recorded as "ctl,STEP,TEXT" with --record. On the cycle's thread only
+ * (the record ring's one producer); RT-safe: a copy. False when nothing
+ * is recorded (no --record), the text does not fit, or the ring is full
+ * (counted in record_dropped). */
+#define HS_HIL_CTL_TEXT 128
+HS_API bool hs_hil_record_ctl(hs_hil *h, uint64_t step, const char *text);
 HS_API void hs_hil_record_finish(hs_hil *h);
 
 /* Any thread. */

@@ -11,6 +11,9 @@
  *   flags,CYCLE,PUB         the engine's outcome for that cycle (HS_PUB_*:
  *                           1 overrun, 2 stale, 4 safe state), so the replayed
  *                           trace shows the same status bits (version 2)
+ *   ctl,STEP,TEXT           a live control (hilsim/live.h) the cycle applied
+ *                           before plant step STEP (version 3: the header
+ *                           then has live_seed, the faults' seed)
  *   end,STEPS,LOST,CRC      the session's plant steps; records lost (must be
  *                           0); the CRC-32 (8 hex digits, hilsim/crc32.h) of
  *                           every byte before this line
@@ -34,7 +37,8 @@
 extern "C" {
 #endif
 
-#define HS_RECORD_VERSION 2
+#define HS_RECORD_VERSION      2 /* a record without live controls */
+#define HS_RECORD_VERSION_LIVE 3 /* with them: live_seed and ctl lines */
 /* More steps than this (115 days at 1 kHz) are refused, not replayed. */
 #define HS_RECORD_MAX_STEPS 10000000000ull
 
@@ -52,6 +56,12 @@ typedef struct hs_record_flags {
 	unsigned flags; /* HS_PUB_*: the cycle overran, was published stale, or stopped */
 } hs_record_flags;
 
+typedef struct hs_record_ctl {
+	uint64_t step; /* applied before this plant step */
+	int line;      /* in the file, for errors */
+	char text[HS_HIL_CTL_TEXT];
+} hs_record_ctl;
+
 typedef struct hs_record {
 	hs_hil_cfg cfg;
 	hs_record_cmd *cmds;
@@ -60,9 +70,12 @@ typedef struct hs_record {
 	size_t n_skips;
 	hs_record_flags *flags;
 	size_t n_flags;
+	hs_record_ctl *ctls; /* live controls, in step order (cfg.live) */
+	size_t n_ctls;
 	uint64_t steps; /* from the end line */
 	uint64_t lost;
-	int version; /* 1 (no CRC) or 2 */
+	int version;    /* 1 (no CRC), 2, or 3 (live controls) */
+	char path[512]; /* the file read, for errors */
 	/* an FMU plant (#! plant, plant_map, plant_set): replayed through it */
 	char plant[4096], plant_map[4096];
 	char plant_set[64][256];
@@ -90,12 +103,17 @@ HS_API void hs_record_source_init(hs_record_source *rs, const hs_record *r);
 HS_API hs_cmd_source hs_record_source_ops(hs_record_source *rs);
 
 /* Replays r through a new session (the record source and the offline
- * driver) into trace (CSV rows, header first; NULL: no trace). */
+ * driver) into trace (CSV rows, header first; NULL: no trace). A record
+ * with live controls (version 3) needs their hooks: hs_live_replay()
+ * (hilsim/live.h) gives them; these refuse it. */
 HS_API hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err);
 /* As hs_record_replay, through the plant model pm (an FMU: NULL opens the
  * record's own, #! plant). */
 HS_API hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
 				     hs_err *err);
+/* As hs_record_replay_on, with the session's hooks (copied; NULL: none). */
+HS_API hs_status hs_record_replay_hooks(const hs_record *r, const hs_plant_model *pm,
+					const hs_hil_hooks *hooks, FILE *trace, hs_err *err);
 
 #ifdef __cplusplus
 }

@@ -225,6 +225,17 @@ HS_API hs_status hs_fault_parse(const char *name, const char *type, const char *
 				unsigned axes, hs_fault *out, hs_err *err);
 HS_API hs_status hs_faults_inject(hs_faults *f, const hs_fault *spec, hs_err *err);
 HS_API hs_status hs_faults_clear(hs_faults *f, const char *name, hs_err *err);
+/* Told, on the cycle's thread, of each live switch as it takes effect
+ * before plant step `step`, as a record's ctl text (below): so a session
+ * records it (hs_hil_record_ctl). RT-safe callers only. */
+typedef void (*hs_faults_applied_fn)(void *ctx, uint64_t step, const char *text);
+HS_API void hs_faults_set_applied(hs_faults *f, hs_faults_applied_fn fn, void *ctx);
+/* A live switch as text: "fault_on,NAME,KIND,AXIS,P,VALUE" (P and VALUE in
+ * C99 hex) or "fault_off,NAME"; snprintf's return. And back (a session
+ * of `axes` axes), errors naming the text. */
+HS_API int hs_fault_ctl_text(const hs_fault *f, bool on, char *buf, size_t n);
+HS_API hs_status hs_fault_ctl_parse(const char *text, unsigned axes, hs_fault *out, bool *on,
+				    hs_err *err);
 /* The fault slots the cycle knows, and slot k (window in plant time).
  * Read them from the cycle's thread, or while it is stopped. */
 HS_API int hs_faults_count(const hs_faults *f);

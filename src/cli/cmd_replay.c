@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "hilsim/live.h"
 #include "hilsim/record.h"
 
 static void usage(FILE *f)
@@ -81,7 +82,7 @@ int hs_cmd_replay(int argc, char **argv)
 	if (r.plant[0] && !quiet)
 		fprintf(stderr, "hilsim replay: through the FMU %s (map %s)\n", r.plant,
 			r.plant_map);
-	hs_status st = hs_record_replay(&r, f, &err);
+	hs_status st = hs_live_replay(&r, NULL, f, &err); /* with its live controls, if any */
 	int rc = st ? HS_EXIT_FAIL : HS_EXIT_OK;
 	if (st)
 		fprintf(stderr, "hilsim replay: %s\n", err.msg);

@@ -86,7 +86,7 @@ static void usage(FILE *f)
 	    "      --record FILE        record every valid command, timestamped, for\n"
 	    "                           'hilsim replay FILE' (bit-exact, offline)\n"
 	    "  -q, --quiet              no status line or summary\n"
-	    "      --help               this text\n\n" HS_RT_HELP
+	    "      --help               this text\n\n" HS_WEB_HELP "\n" HS_RT_HELP
 	    "\nexit codes: 0 ok (also on SIGINT/SIGTERM), 1 runtime failure or --overrun\n"
 	    "stop fired, 2 usage or configuration error\n");
 }
@@ -150,6 +150,7 @@ static int parse(int argc, char **argv, run_opts *o)
 					      {"help", no_argument, 0, O_HELP},
 					      HS_RT_LONG_OPTIONS,
 					      HS_PLANT_LONG_OPTIONS,
+					      HS_WEB_LONG_OPTIONS,
 					      {0, 0, 0, 0}};
 	memset(o, 0, sizeof *o);
 	o->motor = "re30-48v";
@@ -160,6 +161,7 @@ static int parse(int argc, char **argv, run_opts *o)
 	o->time_scale = 1;
 	o->start_phase = -1.0;
 	hs_engine_cfg_defaults(&o->rt);
+	hs_cli_web_opts_defaults(&o->web);
 	uint64_t u;
 	int c;
 	optind = 1;
@@ -276,6 +278,8 @@ static int parse(int argc, char **argv, run_opts *o)
 		case O_HELP: usage(stdout); return 1;
 		default: {
 			int p = hs_cli_plant_option("run", c, optarg, &o->plant);
+			if (!p)
+				p = hs_cli_web_option("run", c, optarg, &o->web);
 			if (p < 0)
 				return -1;
 			if (!p && hs_cli_rt_option("run", c, optarg, &o->rt) != 1)
@@ -320,9 +324,12 @@ typedef struct run_ctx {
 	double last_cmd_s;
 	double status_shown;
 	atomic_bool lockstep_done;
+	hs_cli_web web;
 } run_ctx;
 
 static int write_json(const char *path, bool replace, const run_opts *o, hs_engine *e, hs_hil *h);
+static void counts_json(FILE *f, bool final, bool stats, const run_opts *o, hs_engine *e,
+			hs_hil *h);
 
 /* --status-json: once a second, from whichever thread is not the RT one. */
 static void status_tick(run_ctx *r)
@@ -474,6 +481,23 @@ static int write_json(const char *path, bool replace, const run_opts *o, hs_engi
 		fprintf(stderr, "hilsim run: %s: cannot open for writing\n", replace ? tmp : path);
 		return HS_EXIT_FAIL;
 	}
+	counts_json(f, !replace, true, o, e, h);
+	fprintf(f, "\n");
+	if (fclose(f) != 0)
+		return HS_EXIT_FAIL;
+	if (replace && rename(tmp, path) != 0) {
+		fprintf(stderr, "hilsim run: --status-json %s: rename: %s\n", path,
+			strerror(errno));
+		return HS_EXIT_FAIL;
+	}
+	return HS_EXIT_OK;
+}
+
+/* The counts as one JSON object (no newline). final: the cycle has
+ * stopped (the arrivals then too); stats: on the thread that drains the
+ * engine (its latency quantiles). */
+static void counts_json(FILE *f, bool final, bool stats, const run_opts *o, hs_engine *e, hs_hil *h)
+{
 	hs_link_counts lc;
 	hs_hil_counts hc;
 	hs_link_counts_get(hs_hil_link(h), &lc);
@@ -499,27 +523,39 @@ static int write_json(const char *path, bool replace, const run_opts *o, hs_engi
 		"},\n  \"infos_sent\": %" PRIu64 ",\n  \"ecu_overruns\": %" PRIu64
 		",\n  \"time_scale\": %llu",
 		lc.infos_sent, lc.ecu_overruns, (unsigned long long)o->time_scale);
-	if (!replace) /* the final summary: the cycle has stopped */
+	if (final)
 		arrivals_json(f, hs_link_arrivals_get(hs_hil_link(h)), o);
 	if (e) {
 		hs_engine_counts c;
 		hs_engine_counts_get(e, &c);
-		const hs_stats *w = &hs_engine_stats_get(e)->wake_latency;
 		fprintf(f,
 			",\n  \"cycles\": %" PRIu64 ",\n  \"overruns\": %" PRIu64
-			",\n  \"missed\": %" PRIu64 ",\n  \"p99_us\": %.0f,\n  \"max_us\": %.1f",
-			c.cycles, c.overruns, c.missed, (double)hs_stats_quantile_ns(w, 0.99) / 1e3,
-			w->n ? (double)w->max_ns / 1e3 : 0.0);
+			",\n  \"missed\": %" PRIu64,
+			c.cycles, c.overruns, c.missed);
+		if (stats) {
+			const hs_stats *w = &hs_engine_stats_get(e)->wake_latency;
+			fprintf(f, ",\n  \"p99_us\": %.0f,\n  \"max_us\": %.1f",
+				(double)hs_stats_quantile_ns(w, 0.99) / 1e3,
+				w->n ? (double)w->max_ns / 1e3 : 0.0);
+		} else {
+			fprintf(f, ",\n  \"max_us\": %.1f", (double)c.max_wake_latency_ns / 1e3);
+		}
 	}
-	fprintf(f, "\n}\n");
-	if (fclose(f) != 0)
-		return HS_EXIT_FAIL;
-	if (replace && rename(tmp, path) != 0) {
-		fprintf(stderr, "hilsim run: --status-json %s: rename: %s\n", path,
-			strerror(errno));
-		return HS_EXIT_FAIL;
-	}
-	return HS_EXIT_OK;
+	fprintf(f, "\n}");
+}
+
+/* The engine's timing of each cycle, to the web view (the monitor's thread). */
+static void run_cycle(void *ctx, const hs_cycle_record *rec)
+{
+	run_ctx *r = ctx;
+	hs_cli_web_cycle(&r->web, rec);
+}
+
+/* The web view's counters: from the web thread, atomics only. */
+static void web_counts(void *ctx, FILE *f)
+{
+	run_ctx *r = ctx;
+	counts_json(f, false, false, r->o, r->engine, r->hil);
 }
 
 /* Lockstep runs on the main thread; --status-json comes from this one
@@ -636,13 +672,27 @@ static int run_wire(run_opts o)
 	}
 	if (o.lockstep && o.duration_s > 0)
 		o.hil.max_steps = (uint64_t)llround(o.duration_s / o.hil.dt_s);
-	if (hs_hil_new(&o.hil, link, &ctx.hil, &err)) {
-		fprintf(stderr, "hilsim run: %s\n", err.msg);
+	bool web_ok = hs_cli_web_prepare("run", &o.web, &o.hil, !o.plant.fmu, &ctx.web);
+	if (!web_ok || hs_hil_new(&o.hil, link, &ctx.hil, &err)) {
+		if (web_ok)
+			fprintf(stderr, "hilsim run: %s\n", err.msg);
+		hs_cli_web_free(&ctx.web);
 		hs_link_free(link);
 		if (ctx.trace)
 			fclose(ctx.trace);
+		if (rec)
+			fclose(rec);
 		return HS_EXIT_USAGE;
 	}
+	char info[1024];
+	snprintf(info, sizeof info,
+		 "{\"motor\": \"%s\", \"link\": \"%s\", \"mode\": \"%s\", \"period_us\": %.0f, "
+		 "\"axes\": %u, \"solver\": \"%s\", \"watchdog_periods\": %u, \"time_scale\": "
+		 "%llu, \"record\": \"%s\", \"trace\": \"%s\"}",
+		 o.plant.fmu ? o.plant.fmu : o.motor, o.link, o.lockstep ? "lockstep" : "free-run",
+		 o.hil.dt_s * 1e6, o.hil.n_axes, hs_solver_name(o.hil.solver),
+		 o.hil.watchdog_periods, (unsigned long long)o.time_scale, o.record ? o.record : "",
+		 o.trace ? o.trace : "");
 	char scale_note[64] = "";
 	if (o.time_scale > 1)
 		snprintf(scale_note, sizeof scale_note, " (time scale %llu: each lasts %.0f us)",
@@ -658,6 +708,11 @@ static int run_wire(run_opts o)
 	int exit_code = HS_EXIT_OK;
 	hs_engine *e = NULL;
 	if (o.lockstep) {
+		if (!hs_cli_web_start("run", &o.web, &ctx.web, ctx.hil, &o.hil, info, web_counts,
+				      &ctx, o.quiet)) {
+			exit_code = HS_EXIT_USAGE;
+			goto done;
+		}
 		pthread_t st_th;
 		bool st_started =
 		    o.status_json && pthread_create(&st_th, NULL, lockstep_status, &ctx) == 0;
@@ -684,6 +739,11 @@ static int run_wire(run_opts o)
 			goto done;
 		}
 		ctx.engine = e;
+		if (!hs_cli_web_start("run", &o.web, &ctx.web, ctx.hil, &o.hil, info, web_counts,
+				      &ctx, o.quiet)) {
+			exit_code = HS_EXIT_USAGE;
+			goto done;
+		}
 		/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
 		 * affinity) is known only once it has run */
 		hs_status start_st = hs_engine_start(e, &err);
@@ -695,11 +755,15 @@ static int run_wire(run_opts o)
 			goto done;
 		}
 		hs_monitor m = {.cmd = "run", .quiet = o.quiet, .on_drain = on_drain, .ctx = &ctx};
+		if (ctx.web.web) {
+			m.on_record = run_cycle;
+		}
 		hs_cli_monitor(e, &m);
 		if (hs_engine_join(e) != HS_OK)
 			exit_code = HS_EXIT_FAIL;
 		on_drain(&ctx);
 	}
+	hs_cli_web_finish(&ctx.web); /* the browsers get the final counters */
 	if (rec) {
 		hs_hil_record_finish(ctx.hil);
 		if (ferror(rec)) {
@@ -751,10 +815,12 @@ static int run_wire(run_opts o)
 		exit_code = HS_EXIT_FAIL;
 
 done:
+	hs_cli_web_finish(&ctx.web);
 	hs_engine_free(e);
 	if (ctx.trace)
 		fclose(ctx.trace);
 	hs_hil_free(ctx.hil);
+	hs_cli_web_free(&ctx.web);
 	if (rec)
 		fclose(rec);
 	return exit_code;

@@ -7,6 +7,7 @@
 #include <stdint.h>
 
 #include "cli_plant.h"
+#include "cli_web.h"
 #include "hilsim/engine.h"
 #include "hilsim/hil.h"
 
@@ -22,6 +23,7 @@ typedef struct run_opts {
 	uint64_t time_scale; /* wall period = plant step * time_scale */
 	double start_phase;  /* >= 0: start at the ECU's first command, this far after it */
 	hs_cli_plant plant;  /* --plant: an FMU instead of the motor bank */
+	hs_cli_web_opts web; /* --web, --stream */
 } run_opts;
 
 /* hilsim run --link can:IFACE: the session on CAN through --dbc and --map. */

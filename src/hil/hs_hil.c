@@ -15,14 +15,18 @@
 #include "hilsim/profile.h"
 #include "hilsim/record.h"
 
-enum { REC_CMD, REC_SKIP, REC_FLAGS };
+enum { REC_CMD, REC_SKIP, REC_FLAGS, REC_CTL };
 
 typedef struct hs_record_entry {
 	uint8_t kind;     /* REC_* */
-	uint64_t cycle;   /* the cycle that received it; for a skip, the first skipped */
+	uint64_t cycle;   /* the cycle that received it; for a skip, the first skipped;
+			     for a control, the plant step it came before */
 	uint64_t skip_to; /* REC_SKIP: cycles cycle..skip_to were skipped */
 	unsigned flags;   /* REC_FLAGS: the engine's HS_PUB_* for that cycle */
-	hs_hil_cmd cmd;
+	union {
+		hs_hil_cmd cmd;             /* REC_CMD */
+		char text[HS_HIL_CTL_TEXT]; /* REC_CTL */
+	} u;
 } hs_record_entry;
 
 /* A cycle's trace rows wait here until the cycle's outcome (overrun, stale,
@@ -517,7 +521,7 @@ static void record(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 {
 	if (!h->cfg.record)
 		return;
-	hs_record_entry e = {.kind = REC_CMD, .cycle = cycle, .cmd = *c};
+	hs_record_entry e = {.kind = REC_CMD, .cycle = cycle, .u.cmd = *c};
 	hs_ring_push(&h->rec_ring, &e);
 }
 
@@ -826,15 +830,35 @@ size_t hs_hil_record_drain(hs_hil *h)
 			rec_put(h, line, (size_t)l);
 			continue;
 		}
+		if (e.kind == REC_CTL) {
+			l = snprintf(line, sizeof line, "ctl,%" PRIu64 ",%s\n", e.cycle, e.u.text);
+			rec_put(h, line, (size_t)l);
+			continue;
+		}
 		l = snprintf(line, sizeof line, "%" PRIu64 ",%lld,%" PRIu32, e.cycle,
-			     (long long)e.cmd.t_ns, e.cmd.seq);
-		for (unsigned k = 0; k < e.cmd.n_axes; k++)
-			l += snprintf(line + l, sizeof line - (size_t)l, ",%a", e.cmd.duty[k]);
+			     (long long)e.u.cmd.t_ns, e.u.cmd.seq);
+		for (unsigned k = 0; k < e.u.cmd.n_axes; k++)
+			l += snprintf(line + l, sizeof line - (size_t)l, ",%a", e.u.cmd.duty[k]);
 		l += snprintf(line + l, sizeof line - (size_t)l, "\n");
 		rec_put(h, line, (size_t)l);
 		n++;
 	}
 	return n;
+}
+
+bool hs_hil_record_ctl(hs_hil *h, uint64_t step, const char *text)
+{
+	if (!h->cfg.record)
+		return false;
+	hs_record_entry e = {.kind = REC_CTL, .cycle = step};
+	size_t n = 0;
+	for (; text[n]; n++) {
+		if (n == HS_HIL_CTL_TEXT - 1 || text[n] < ' ' || text[n] > '~')
+			return false;
+		e.u.text[n] = text[n];
+	}
+	e.u.text[n] = '\0';
+	return hs_ring_push(&h->rec_ring, &e);
 }
 
 void hs_hil_record_finish(hs_hil *h)

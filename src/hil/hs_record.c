@@ -39,7 +39,10 @@ hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c, uint32_t *crc)
 {
 	hs_status st = HS_OK;
 	*crc = 0;
-	st |= put_line(f, crc, "#! version=%d\n", HS_RECORD_VERSION);
+	st |= put_line(f, crc, "#! version=%d\n",
+		       c->live ? HS_RECORD_VERSION_LIVE : HS_RECORD_VERSION);
+	if (c->live)
+		st |= put_line(f, crc, "#! live_seed=%" PRIu64 "\n", c->live_seed);
 	st |= put_line(f, crc, "#! axes=%u\n", c->n_axes);
 	st |= put_line(f, crc, "#! solver=%s\n", hs_solver_name(c->solver));
 	st |= put_line(f, crc, "#! dt_s=%a\n", c->dt_s);
@@ -156,8 +159,8 @@ static hs_status header_key(hs_record *r, const char *k, const char *v, int *ver
 	*why = "not a whole number in range";
 	switch (idx) {
 	case K_VERSION:
-		if (!field_u64(&p, 99, &u) || *p || (u != 1 && u != HS_RECORD_VERSION))
-			return *why = "must be 1 or 2", HS_ERR_PARSE;
+		if (!field_u64(&p, 99, &u) || *p || u < 1 || u > HS_RECORD_VERSION_LIVE)
+			return *why = "must be 1, 2 or 3", HS_ERR_PARSE;
 		*version = (int)u;
 		return HS_OK;
 	case K_AXES:
@@ -238,7 +241,8 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 	hs_status st = hs_read_file(path, &text, err);
 	if (st)
 		return st;
-	size_t len = strlen(text), cap_c = 0, cap_s = 0, cap_f = 0;
+	size_t len = strlen(text), cap_c = 0, cap_s = 0, cap_f = 0, cap_k = 0;
+	snprintf(r->path, sizeof r->path, "%s", path);
 	int version = 0, ln = 0;
 	bool seen[K_COUNT] = {false}, ended = false;
 	uint64_t last_cycle = 0;
@@ -297,6 +301,15 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 					    ln, eq + 1);
 				else
 					r->cfg.motor.tau_static_Nm = d;
+			} else if (!strcmp(k, "live_seed")) {
+				const char *q = eq + 1;
+				if (r->cfg.live || !field_u64(&q, UINT64_MAX, &r->cfg.live_seed) ||
+				    *q)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: live_seed = '%s': given twice, or not "
+						     "a whole number",
+						     path, ln, eq + 1);
+				r->cfg.live = true;
 			} else if (!strcmp(k, "plant_set")) {
 				if (r->n_plant_sets == 64 || strlen(eq + 1) >= 256)
 					st = hs_fail(err, HS_ERR_PARSE,
@@ -354,6 +367,37 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 					st = hs_fail(err, HS_ERR_PARSE,
 						     "%s:%d: 0 steps, but commands", path, ln);
 				ended = true;
+			} else if (strncmp(p, "ctl,", 4) == 0) {
+				p += 4;
+				hs_record_ctl c = {.line = ln};
+				size_t n = 0;
+				bool ok = field_u64(&p, HS_RECORD_MAX_STEPS, &c.step) && comma(&p);
+				for (; ok && p[n]; n++)
+					ok = n < sizeof c.text - 1 && p[n] >= ' ' && p[n] <= '~';
+				if (!ok || n == 0)
+					st = hs_fail(
+					    err, HS_ERR_PARSE,
+					    "%s:%d: expected ctl,STEP,TEXT (TEXT printable, "
+					    "1..%d bytes)",
+					    path, ln, HS_HIL_CTL_TEXT - 1);
+				else if (version < HS_RECORD_VERSION_LIVE || !r->cfg.live)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: a live control in a record of version "
+						     "%d without live_seed",
+						     path, ln, version);
+				else if (r->n_ctls && c.step < r->ctls[r->n_ctls - 1].step)
+					st = hs_fail(err, HS_ERR_PARSE,
+						     "%s:%d: control for step %" PRIu64
+						     " after step %" PRIu64 ": out of order",
+						     path, ln, c.step, r->ctls[r->n_ctls - 1].step);
+				else if (!grow((void **)&r->ctls, &cap_k, r->n_ctls,
+					       sizeof *r->ctls))
+					st = hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+				else {
+					memcpy(c.text, p, n);
+					c.text[n] = '\0';
+					r->ctls[r->n_ctls++] = c;
+				}
 			} else if (strncmp(p, "flags,", 6) == 0) {
 				p += 6;
 				hs_record_flags fl;
@@ -471,6 +515,8 @@ void hs_record_free(hs_record *r)
 	free(r->cmds);
 	free(r->skips);
 	free(r->flags);
+	free(r->ctls);
+	r->ctls = NULL;
 	r->cmds = NULL;
 	r->skips = NULL;
 	r->flags = NULL;
@@ -517,8 +563,8 @@ hs_cmd_source hs_record_source_ops(hs_record_source *rs)
 	    .next = rec_next, .skipped = rec_skipped, .pub_flags = rec_pub_flags, .ctx = rs};
 }
 
-static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp, FILE *trace,
-			hs_err *err);
+static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp,
+			const hs_hil_hooks *hooks, FILE *trace, hs_err *err);
 
 hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
 {
@@ -527,6 +573,17 @@ hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
 
 hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
 			      hs_err *err)
+{
+	if (r->cfg.live)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s: the session had live controls: replay it with its hooks "
+			       "(hs_live_replay)",
+			       r->path);
+	return hs_record_replay_hooks(r, pm, NULL, trace, err);
+}
+
+hs_status hs_record_replay_hooks(const hs_record *r, const hs_plant_model *pm,
+				 const hs_hil_hooks *hooks, FILE *trace, hs_err *err)
 {
 	hs_fmu_plant *fp = NULL;
 	if (!pm && r->plant[0]) {
@@ -539,15 +596,15 @@ hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE
 		if (fst)
 			return hs_fail(err, fst, "the record's plant: %s", e.msg);
 	}
-	hs_status st = replay(r, pm, fp, trace, err);
+	hs_status st = replay(r, pm, fp, hooks, trace, err);
 	if (!st && fp && hs_fmu_plant_error(fp))
 		st = hs_fail(err, HS_ERR_INVALID, "the plant stopped: %s", hs_fmu_plant_error(fp));
 	hs_fmu_plant_free(fp);
 	return st;
 }
 
-static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp, FILE *trace,
-			hs_err *err)
+static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp,
+			const hs_hil_hooks *hooks, FILE *trace, hs_err *err)
 {
 	hs_hil_cfg cfg = r->cfg;
 	if (pm)
@@ -559,7 +616,8 @@ static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_pla
 	cfg.trace_every = trace ? 1 : 0;
 	cfg.trace_capacity = 1 << 12;
 	cfg.record = NULL;
-	cfg.hooks = (hs_hil_hooks){0};
+	cfg.hooks = hooks ? *hooks : (hs_hil_hooks){0};
+	cfg.live = false;
 	cfg.max_steps = r->steps;
 	if (trace) {
 		hs_trace_csv_init(&w, trace, HS_TRACE_COLS_HIL);

@@ -23,6 +23,7 @@ typedef struct live_msg {
 	hs_fault f;
 	hs_discrete set;
 	hs_motor_params mset;
+	char text[HS_HIL_CTL_TEXT]; /* the switch as a record's ctl text (hs_fault_ctl_text) */
 } live_msg;
 
 /* The controlling thread's side of live faults, outside struct hs_faults
@@ -66,7 +67,9 @@ struct hs_faults {
 	size_t held_len;
 
 	hs_fault_stats st;
-	live_ctl *live;             /* shared with the controlling thread; RESET keeps it */
+	live_ctl *live;               /* shared with the controlling thread; RESET keeps it */
+	hs_faults_applied_fn applied; /* told of each live switch as it takes effect */
+	void *applied_ctx;
 	struct hs_faults *pristine; /* the state right after init, for RESET */
 };
 
@@ -158,6 +161,74 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	return HS_OK;
 }
 
+void hs_faults_set_applied(hs_faults *f, hs_faults_applied_fn fn, void *ctx)
+{
+	f->applied = fn;
+	f->applied_ctx = ctx;
+	f->pristine->applied = fn; /* RESET keeps it */
+	f->pristine->applied_ctx = ctx;
+}
+
+/* Fault names in a ctl text: letters, digits, '_', '-' and '.'. */
+static bool ctl_name_ok(const char *name)
+{
+	if (!name[0])
+		return false;
+	for (const char *c = name; *c; c++)
+		if (!((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') ||
+		      (*c >= '0' && *c <= '9') || *c == '_' || *c == '-' || *c == '.'))
+			return false;
+	return true;
+}
+
+int hs_fault_ctl_text(const hs_fault *f, bool on, char *buf, size_t n)
+{
+	if (!on)
+		return snprintf(buf, n, "fault_off,%s", f->name);
+	return snprintf(buf, n, "fault_on,%s,%s,%u,%a,%a", f->name, hs_fault_kind_name(f->kind),
+			f->axis, f->p, f->value);
+}
+
+hs_status hs_fault_ctl_parse(const char *text, unsigned axes, hs_fault *out, bool *on, hs_err *err)
+{
+	char buf[HS_HIL_CTL_TEXT], *save = NULL;
+	snprintf(buf, sizeof buf, "%s", text);
+	memset(out, 0, sizeof *out);
+	char *verb = strtok_r(buf, ",", &save), *name = strtok_r(NULL, ",", &save);
+	*on = verb && !strcmp(verb, "fault_on");
+	if (!verb || (!*on && strcmp(verb, "fault_off")) || !name || !ctl_name_ok(name) ||
+	    strlen(name) >= sizeof out->name)
+		return hs_fail(err, HS_ERR_PARSE,
+			       "'%s': expected fault_on,NAME,... or fault_off,NAME", text);
+	snprintf(out->name, sizeof out->name, "%s", name);
+	out->duration_s = INFINITY;
+	if (!*on)
+		return strtok_r(NULL, ",", &save)
+			   ? hs_fail(err, HS_ERR_PARSE, "'%s': fault_off takes a name only", text)
+			   : HS_OK;
+	char *type = strtok_r(NULL, ",", &save), *ax = strtok_r(NULL, ",", &save),
+	     *p = strtok_r(NULL, ",", &save), *v = strtok_r(NULL, ",", &save), *end;
+	int k = 0;
+	while (type && k < HS_F_COUNT && strcmp(type, hs_fault_kind_name((hs_fault_kind)k)))
+		k++;
+	if (!type || k == HS_F_COUNT || !ax || !p || !v || strtok_r(NULL, ",", &save))
+		return hs_fail(err, HS_ERR_PARSE,
+			       "'%s': expected fault_on,NAME,KIND,AXIS,P,VALUE with a known KIND",
+			       text);
+	out->kind = (hs_fault_kind)k;
+	unsigned long a = strtoul(ax, &end, 10);
+	if (*end || end == ax || a >= axes)
+		return hs_fail(err, HS_ERR_PARSE, "'%s': axis %s: the session has %u", text, ax,
+			       axes);
+	out->axis = (unsigned)a;
+	out->p = strtod(p, &end);
+	bool ok = !*end && out->p >= 0.0 && out->p <= 1.0;
+	out->value = strtod(v, &end);
+	if (!ok || *end || !isfinite(out->value))
+		return hs_fail(err, HS_ERR_PARSE, "'%s': P must be 0..1 and VALUE finite", text);
+	return HS_OK;
+}
+
 void hs_faults_set_time_scale(hs_faults *f, double scale)
 {
 	f->time_scale = scale;
@@ -199,7 +270,13 @@ hs_status hs_faults_inject(hs_faults *x, const hs_fault *spec, hs_err *err)
 			       "inject %s: all %d fault slots are taken (a cleared name can be "
 			       "injected again)",
 			       spec->name, HS_SCN_MAX);
+	if (!ctl_name_ok(spec->name))
+		return hs_fail(err, HS_ERR_INVALID,
+			       "inject %s: a live fault's name is letters, digits, '_', '-' and "
+			       "'.' only",
+			       spec->name);
 	live_msg m = {.slot = slot >= 0 ? slot : l->n_slots, .on = true, .f = *spec};
+	hs_fault_ctl_text(spec, true, m.text, sizeof m.text);
 	hs_motor_params mp = x->mp[spec->axis];
 	if (fault_motor(spec, &mp)) { /* the coefficient set, here, off the cycle's thread */
 		hs_status st = hs_discretize(&mp, x->solver, x->dt, false, &m.set, err);
@@ -228,6 +305,8 @@ hs_status hs_faults_clear(hs_faults *x, const char *name, hs_err *err)
 			       "clear %s: no live fault of that name (injected: %d)", name,
 			       l->n_slots - l->first_live);
 	live_msg m = {.slot = slot, .on = false};
+	snprintf(m.f.name, sizeof m.f.name, "%s", name);
+	hs_fault_ctl_text(&m.f, false, m.text, sizeof m.text);
 	if (!hs_ring_push(&l->q, &m))
 		return hs_fail(err, HS_ERR_INVALID,
 			       "clear %s: %d switches already wait for the cycle", name,
@@ -261,10 +340,12 @@ const hs_fault *hs_faults_get(const hs_faults *x, int k)
 /* The cycle's side: switches that wait are applied at the step's start
  * time t, so a window is [t_on, t_off) in plant time like a scenario's.
  * RT-safe: copies. */
-static void live_apply(hs_faults *x, double t)
+static void live_apply(hs_faults *x, uint64_t step, double t)
 {
 	live_msg m;
 	while (hs_ring_pop(&x->live->q, &m)) {
+		if (x->applied)
+			x->applied(x->applied_ctx, step, m.text);
 		hs_fault *f = &x->f[m.slot];
 		if (m.on) {
 			*f = m.f;
@@ -316,7 +397,7 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 {
 	hs_faults *x = user;
 	x->step = step;
-	live_apply(x, t);
+	live_apply(x, step, t);
 	/* plant is NULL for a plant that is not the motor bank (an FMU): the
 	 * faults that act on the bank are refused for it before the run */
 	for (unsigned a = 0; plant && a < x->axes; a++) {

@@ -1,0 +1,166 @@
+/* --web, --stream and the live controls (see cli_web.h). */
+#include <inttypes.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "cli_web.h"
+
+void hs_cli_web_opts_defaults(hs_cli_web_opts *o)
+{
+	*o = (hs_cli_web_opts){.stream_hz = 50.0, .keep_rows = 1u << 20, .seed = 1};
+}
+
+int hs_cli_web_option(const char *cmd, int c, const char *arg, hs_cli_web_opts *o)
+{
+	switch (c) {
+	case HS_OPT_WEB: o->listen = arg; return 1;
+	case HS_OPT_STREAM: o->stream = arg; return 1;
+	case HS_OPT_WEB_SETPOINT: o->setpoint = arg; return 1;
+	case HS_OPT_STREAM_RATE:
+		return hs_opt_double(cmd, "--stream-rate", arg, 0.1, 10000, &o->stream_hz) ? 1 : -1;
+	case HS_OPT_WEB_KEEP:
+		return hs_opt_u64(cmd, "--web-keep", arg, 1024, 1u << 26, &o->keep_rows) ? 1 : -1;
+	case HS_OPT_SEED: return hs_opt_u64(cmd, "--seed", arg, 0, UINT64_MAX, &o->seed) ? 1 : -1;
+	default: return 0;
+	}
+}
+
+bool hs_cli_web_wanted(const hs_cli_web_opts *o)
+{
+	return o->listen || o->stream;
+}
+
+void hs_cli_web_argv(const hs_cli_web_opts *o, const char **argv, int *n, char *seed_buf,
+		     size_t seed_len)
+{
+	static char rate[32], keep[32];
+	if (o->listen) {
+		argv[(*n)++] = "--web";
+		argv[(*n)++] = o->listen;
+	}
+	if (o->stream) {
+		argv[(*n)++] = "--stream";
+		argv[(*n)++] = o->stream;
+		snprintf(rate, sizeof rate, "%.17g", o->stream_hz);
+		argv[(*n)++] = "--stream-rate";
+		argv[(*n)++] = rate;
+	}
+	if (o->setpoint) {
+		argv[(*n)++] = "--web-setpoint";
+		argv[(*n)++] = o->setpoint;
+	}
+	if (hs_cli_web_wanted(o)) {
+		snprintf(keep, sizeof keep, "%" PRIu64, o->keep_rows);
+		argv[(*n)++] = "--web-keep";
+		argv[(*n)++] = keep;
+		snprintf(seed_buf, seed_len, "%" PRIu64, o->seed);
+		argv[(*n)++] = "--seed";
+		argv[(*n)++] = seed_buf;
+	}
+}
+
+/* Every traced row to the session's own sink (while recording) and to the
+ * web: the drainer's thread. */
+static void both(void *ctx, const hs_trace_row *row)
+{
+	hs_cli_web *w = ctx;
+	if (w->inner.fn && atomic_load_explicit(&w->recording, memory_order_relaxed))
+		w->inner.fn(w->inner.ctx, row);
+	if (w->web)
+		hs_web_row(w->web, row);
+}
+
+static void set_recording(void *ctx, bool on)
+{
+	hs_cli_web *w = ctx;
+	atomic_store(&w->recording, on);
+}
+
+bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_hil_cfg *cfg, bool bank,
+			hs_cli_web *w)
+{
+	memset(w, 0, sizeof *w);
+	atomic_init(&w->recording, true);
+	if (!hs_cli_web_wanted(o))
+		return true;
+	hs_motor_params mp[HS_PROTO_MAX_AXES];
+	for (unsigned a = 0; a < cfg->n_axes; a++)
+		mp[a] = cfg->axis_motor ? cfg->axis_motor[a] : cfg->motor;
+	hs_live_cfg lc = {.motors = mp,
+			  .n_axes = cfg->n_axes,
+			  .solver = cfg->solver,
+			  .dt_s = cfg->dt_s,
+			  .seed = o->seed,
+			  .bank = bank};
+	hs_err err;
+	if (hs_live_new(&lc, &w->live, &err)) {
+		fprintf(stderr, "hilsim %s: %s\n", cmd, err.msg);
+		return false;
+	}
+	cfg->hooks = hs_live_hooks(w->live);
+	cfg->live = true;
+	cfg->live_seed = o->seed;
+	w->has_file = cfg->trace_sink.fn != NULL;
+	w->inner = cfg->trace_sink;
+	cfg->trace_sink = (hs_trace_sink){.fn = both, .ctx = w};
+	cfg->trace_every = cfg->trace_every ? cfg->trace_every : 1;
+	return true;
+}
+
+bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, hs_hil *h,
+		      const hs_hil_cfg *cfg, const char *info_json,
+		      void (*counters_json)(void *ctx, FILE *f), void *ctx, bool quiet)
+{
+	if (!w->live)
+		return true;
+	hs_live_bind(w->live, h);
+	hs_web_cfg wc;
+	hs_web_cfg_defaults(&wc);
+	wc.listen = o->listen;
+	wc.stream = o->stream;
+	wc.stream_hz = o->stream_hz;
+	wc.keep_rows = (size_t)o->keep_rows;
+	wc.n_axes = cfg->n_axes;
+	wc.dt_s = cfg->dt_s;
+	wc.info_json = info_json;
+	wc.setpoint = o->setpoint;
+	wc.live = w->live;
+	wc.counters_json = counters_json;
+	wc.set_recording = w->has_file ? set_recording : NULL;
+	wc.ctx = ctx;
+	hs_err err;
+	if (hs_web_start(&wc, &w->web, &err)) {
+		fprintf(stderr, "hilsim %s: %s\n", cmd, err.msg);
+		return false;
+	}
+	/* the address (with the token, when one is needed) even with --quiet:
+	 * without it nobody can open the page */
+	if (o->listen)
+		fprintf(stderr, "hilsim %s: live view on %s\n", cmd, hs_web_url(w->web));
+	if (o->stream && !quiet)
+		fprintf(stderr, "hilsim %s: streaming %.17g samples a second to %s\n", cmd,
+			o->stream_hz, o->stream);
+	return true;
+}
+
+void hs_cli_web_cycle(void *ctx, const hs_cycle_record *r)
+{
+	hs_cli_web *w = ctx;
+	if (w->web)
+		hs_web_cycle(w->web, r);
+}
+
+void hs_cli_web_finish(hs_cli_web *w)
+{
+	hs_web_stop(w->web);
+	w->web = NULL;
+}
+
+void hs_cli_web_free(hs_cli_web *w)
+{
+	hs_web_stop(w->web);
+	w->web = NULL;
+	hs_live_free(w->live);
+	w->live = NULL;
+}

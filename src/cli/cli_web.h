@@ -1,0 +1,92 @@
+/* --web, --stream and the live controls behind them, for the commands that
+ * run a session (run; demo, pil and test hand them on). */
+#ifndef HS_CLI_WEB_H
+#define HS_CLI_WEB_H
+
+#include <getopt.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "hilsim/hil.h"
+#include "hilsim/live.h"
+#include "hilsim/web.h"
+
+enum {
+	HS_OPT_WEB = 1100,
+	HS_OPT_STREAM,
+	HS_OPT_STREAM_RATE,
+	HS_OPT_WEB_KEEP,
+	HS_OPT_WEB_SETPOINT,
+	HS_OPT_SEED,
+};
+
+#define HS_WEB_LONG_OPTIONS                                                                        \
+	{"web", required_argument, 0, HS_OPT_WEB},                                                 \
+	    {"stream", required_argument, 0, HS_OPT_STREAM},                                       \
+	    {"stream-rate", required_argument, 0, HS_OPT_STREAM_RATE},                             \
+	    {"web-keep", required_argument, 0, HS_OPT_WEB_KEEP},                                   \
+	    {"web-setpoint", required_argument, 0, HS_OPT_WEB_SETPOINT},                           \
+	{                                                                                          \
+		"seed", required_argument, 0, HS_OPT_SEED                                          \
+	}
+
+#define HS_WEB_HELP                                                                                \
+	"live view (docs/web.md):\n"                                                               \
+	"      --web [ADDR:]PORT    serve the live view: charts, counters, controls (fault\n"      \
+	"                           models, load, supply, recording), the trace as CSV.\n"         \
+	"                           ADDR defaults to 127.0.0.1; another address prints a\n"        \
+	"                           token every request must carry. PORT 0: any free one\n"        \
+	"      --stream udp:ADDR:PORT  the same samples as JSON datagrams (PlotJuggler's\n"        \
+	"                           UDP server), one per sample\n"                                 \
+	"      --stream-rate HZ     samples a second in plant time (default 50)\n"                 \
+	"      --web-keep ROWS      trace rows kept for the page and its CSV (default\n"           \
+	"                           1048576)\n"                                                    \
+	"      --web-setpoint SPEC  the setpoint to draw beside the speed, T=RPM,... as a\n"       \
+	"                           scenario's (display only)\n"                                   \
+	"      --seed N             the random fault models' seed (default 1)\n"
+
+typedef struct hs_cli_web_opts {
+	const char *listen, *stream, *setpoint;
+	double stream_hz;
+	uint64_t keep_rows, seed;
+} hs_cli_web_opts;
+
+void hs_cli_web_opts_defaults(hs_cli_web_opts *o);
+/* 1 taken, 0 not one of these, -1 bad value (printed). */
+int hs_cli_web_option(const char *cmd, int c, const char *arg, hs_cli_web_opts *o);
+/* The words again, for a command that hands them to hilsim run: appends
+ * to argv at *n (at most 12 entries). */
+void hs_cli_web_argv(const hs_cli_web_opts *o, const char **argv, int *n, char *seed_buf,
+		     size_t seed_len);
+bool hs_cli_web_wanted(const hs_cli_web_opts *o);
+
+/* The live controls and the server around one session. */
+typedef struct hs_cli_web {
+	hs_live *live;
+	hs_web *web;
+	hs_trace_sink inner; /* the session's own trace sink (the CSV writer) */
+	atomic_bool recording;
+	bool has_file; /* a --trace file the page may switch */
+} hs_cli_web;
+
+/* Before hs_hil_new: the live controls as the session's hooks (cfg->hooks
+ * must be unset), traced every step, rows to the web as well as to the
+ * session's own sink. False (printed) on error. */
+bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_hil_cfg *cfg, bool bank,
+			hs_cli_web *w);
+/* After hs_hil_new: binds the controls to h, starts the server and the
+ * stream, prints where. False (printed) on error. */
+bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, hs_hil *h,
+		      const hs_hil_cfg *cfg, const char *info_json,
+		      void (*counters_json)(void *ctx, FILE *f), void *ctx, bool quiet);
+/* The engine's per-cycle timing, for hs_monitor.on_record (ctx: hs_cli_web). */
+void hs_cli_web_cycle(void *ctx, const hs_cycle_record *r);
+/* The last batch and counters out, the server down; the controls freed
+ * (after the session: call it once the cycle has stopped). */
+void hs_cli_web_finish(hs_cli_web *w);
+/* Once the session is freed. */
+void hs_cli_web_free(hs_cli_web *w);
+
+#endif

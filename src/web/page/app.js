@@ -1,0 +1,314 @@
+// hilsim live view: the feed over a WebSocket, charts drawn with Chart.js
+// from a min/max-per-pixel-column decimation of the rows kept here.
+'use strict';
+
+const token = new URLSearchParams(location.search).get('token') || '';
+const q = (s) => document.getElementById(s);
+const RPM = 60 / (2 * Math.PI);
+const KEEP_S = 30; // history kept in the page, at the full rate
+const COLORS = ['#1565c0', '#c62828', '#2e7d32', '#6a1b9a', '#ef6c00', '#00838f', '#5d4037', '#455a64'];
+
+// the trace's columns, in the feed's row arrays
+const C = { t: 0, axis: 1, duty: 2, volt: 3, cur: 4, torque: 5, omega: 6, theta: 7, counts: 8,
+  seq: 9, status: 10, faults: 11 };
+
+const hs = window.hs = { rows: 0, nextRow: 0, batches: 0, draws: 0, fps: 0, cycles: 0,
+  counters: null, live: null, closed: false, lastT: 0, frameMs: [] };
+
+let info = null, axes = [], cyc = null, paused = false, dirty = true, charts = {};
+let histBins = new Float64Array(1001);
+
+function ring(n) {
+  return { n, len: 0, head: 0, t: new Float64Array(n), cols: {} };
+}
+function addCol(r, name) { r.cols[name] = new Float64Array(r.n); }
+function push(r, t, vals) {
+  const k = r.head;
+  r.t[k] = t;
+  for (const name in vals) r.cols[name][k] = vals[name];
+  r.head = (k + 1) % r.n;
+  if (r.len < r.n) r.len++;
+}
+// index of the oldest sample
+function first(r) { return (r.head - r.len + r.n) % r.n; }
+
+function withToken(url) {
+  return token ? url + (url.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(token) : url;
+}
+
+async function post(what, fields) {
+  const body = new URLSearchParams(fields);
+  const r = await fetch(withToken('api/' + what), { method: 'POST', body,
+    headers: token ? { 'X-Hilsim-Token': token } : {} });
+  const j = await r.json().catch(() => ({ ok: false, error: 'HTTP ' + r.status }));
+  q('ctlmsg').textContent = j.ok ? '' : j.error;
+  return j.ok;
+}
+
+// ---- the setpoint: "T=V,T~V" (= a step at T, ~ a ramp reaching V at T) ----
+function parseSetpoint(spec) {
+  if (!spec) return null;
+  const pts = [];
+  for (const part of spec.split(',')) {
+    const m = part.match(/^\s*([-+0-9.eE]+)\s*([=~])\s*([-+0-9.eE]+)\s*$/);
+    if (!m) return null;
+    pts.push({ t: +m[1], ramp: m[2] === '~', v: +m[3] });
+  }
+  return pts;
+}
+function setpointPoints(pts, t0, t1) {
+  if (!pts) return [];
+  const out = [];
+  let v = 0, tPrev = t0;
+  out.push({ x: t0, y: valueAt(pts, t0) });
+  for (const p of pts) {
+    if (p.t <= t0 || p.t >= t1) continue;
+    if (!p.ramp) out.push({ x: p.t, y: valueAt(pts, p.t - 1e-12) });
+    out.push({ x: p.t, y: p.v });
+  }
+  out.push({ x: t1, y: valueAt(pts, t1) });
+  return out;
+}
+function valueAt(pts, t) {
+  let v = 0, tv = 0;
+  for (const p of pts) {
+    if (t < p.t) {
+      if (p.ramp) return v + (p.v - v) * (t - tv) / (p.t - tv);
+      return v;
+    }
+    v = p.v; tv = p.t;
+  }
+  return v;
+}
+
+// ---- decimation: min and max of each pixel column over [t0, t1] ----
+function decimate(r, name, t0, t1, cols, scale) {
+  const out = [];
+  if (!r.len) return out;
+  const y = r.cols[name], f = first(r), w = (t1 - t0) / cols;
+  let col = -1, mn = 0, mx = 0, tmn = 0, tmx = 0;
+  const flush = () => {
+    if (col < 0) return;
+    if (tmn <= tmx) { out.push({ x: tmn, y: mn * scale }); if (tmx !== tmn) out.push({ x: tmx, y: mx * scale }); }
+    else { out.push({ x: tmx, y: mx * scale }); out.push({ x: tmn, y: mn * scale }); }
+  };
+  for (let i = 0; i < r.len; i++) {
+    const k = (f + i) % r.n, t = r.t[k];
+    if (t < t0 || t > t1) continue;
+    const v = y[k], c = Math.floor((t - t0) / w);
+    if (c !== col) { flush(); col = c; mn = mx = v; tmn = tmx = t; continue; }
+    if (v < mn) { mn = v; tmn = t; }
+    if (v > mx) { mx = v; tmx = t; }
+  }
+  flush();
+  return out;
+}
+
+// fault windows (any axis, any fault bit) within [t0, t1]
+function faultSpans(t0, t1) {
+  const spans = [];
+  for (const r of axes) {
+    const f = first(r);
+    let on = null;
+    for (let i = 0; i < r.len; i++) {
+      const k = (f + i) % r.n, t = r.t[k];
+      if (t < t0 || t > t1) continue;
+      const bits = r.cols.faults[k];
+      if (bits && on === null) on = t;
+      if (!bits && on !== null) { spans.push([on, t]); on = null; }
+    }
+    if (on !== null) spans.push([on, t1]);
+  }
+  return spans;
+}
+
+const shade = {
+  id: 'hsFaults',
+  beforeDatasetsDraw(chart) {
+    const spans = chart.$hsSpans;
+    if (!spans || !spans.length) return;
+    const { ctx, chartArea: a, scales: { x } } = chart;
+    ctx.save();
+    ctx.fillStyle = 'rgba(229, 57, 53, 0.16)';
+    for (const [s, e] of spans) {
+      const x0 = Math.max(a.left, x.getPixelForValue(s)), x1 = Math.min(a.right, x.getPixelForValue(e));
+      if (x1 > x0) ctx.fillRect(x0, a.top, Math.max(1, x1 - x0), a.bottom - a.top);
+    }
+    ctx.restore();
+  },
+};
+
+function lineChart(id, labels) {
+  const datasets = labels.map((l, k) => ({ label: l, data: [], borderColor: COLORS[k % COLORS.length],
+    borderWidth: 1, pointRadius: 0, parsing: false, normalized: true, spanGaps: false, stepped: false }));
+  return new Chart(q(id), {
+    type: 'line',
+    data: { datasets },
+    options: { animation: false, responsive: true, maintainAspectRatio: false, events: [],
+      scales: { x: { type: 'linear', ticks: { maxTicksLimit: 6 } }, y: { ticks: { maxTicksLimit: 5 } } },
+      plugins: { legend: { display: labels.length > 1, labels: { boxWidth: 10 } }, tooltip: { enabled: false } } },
+    plugins: [shade],
+  });
+}
+
+function setup(i) {
+  info = i;
+  const n = Math.min(Math.ceil(KEEP_S / i.dt_s) + 1, Math.floor((1 << 21) / i.axes));
+  axes = [];
+  for (let a = 0; a < i.axes; a++) {
+    const r = ring(n);
+    for (const c of ['duty', 'cur', 'rpm', 'counts', 'faults']) addCol(r, c);
+    axes.push(r);
+  }
+  cyc = ring(n);
+  addCol(cyc, 'lat'); addCol(cyc, 'slack');
+  const names = axes.map((_, a) => 'axis ' + a);
+  hs.setpoint = parseSetpoint(i.setpoint);
+  charts.speed = lineChart('c_speed', hs.setpoint ? names.concat(['setpoint']) : names);
+  if (hs.setpoint) {
+    const d = charts.speed.data.datasets[names.length];
+    d.borderDash = [4, 3]; d.borderColor = '#000';
+  }
+  charts.duty = lineChart('c_duty', names);
+  charts.current = lineChart('c_current', names);
+  charts.counts = lineChart('c_counts', names);
+  charts.timing = lineChart('c_timing', ['wake latency', 'slack']);
+  charts.hist = new Chart(q('c_hist'), {
+    type: 'bar',
+    data: { labels: [], datasets: [{ label: 'cycles', data: [], backgroundColor: '#1565c0' }] },
+    options: { animation: false, responsive: true, maintainAspectRatio: false, events: [],
+      scales: { y: { type: 'logarithmic' }, x: { title: { display: true, text: 'us' } } },
+      plugins: { legend: { display: false } } },
+  });
+  const rows = [];
+  const flat = (o, p) => { for (const k in o) { const v = o[k]; if (v && typeof v === 'object') flat(v, p + k + '.'); else rows.push([p + k, v]); } };
+  flat(i.info, '');
+  rows.push(['kept for the CSV (rows)', i.keep_rows]);
+  q('info').innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td class="n">${v}</td></tr>`).join('');
+  q('title').textContent = `${i.axes} axis${i.axes > 1 ? 'es' : ''}, dt ${i.dt_s * 1e3} ms`;
+  if (i.controls) {
+    q('controls').hidden = false;
+    q('f_type').innerHTML = i.fault_kinds.map((k) => `<option>${k}</option>`).join('');
+    q('recbox').hidden = !i.recording_control;
+  }
+  q('csv').href = withToken('trace.csv');
+}
+
+function take(m) {
+  let r0 = m.r0;
+  for (const row of m.rows) {
+    if (r0++ < hs.nextRow) continue; // had it already (history and live overlap)
+    const a = axes[row[C.axis]];
+    if (!a) continue;
+    push(a, row[C.t], { duty: row[C.duty], cur: row[C.cur], rpm: row[C.omega] * RPM,
+      counts: row[C.counts], faults: row[C.faults] });
+    hs.rows++;
+    hs.lastT = Math.max(hs.lastT, row[C.t]);
+  }
+  hs.nextRow = Math.max(hs.nextRow, r0);
+  for (const c of m.cycles) {
+    if (hs.lastCycle !== undefined && c[0] <= hs.lastCycle) continue;
+    hs.lastCycle = c[0];
+    push(cyc, c[0] * info.dt_s, { lat: c[1], slack: c[3] });
+    histBins[Math.min(1000, Math.max(0, Math.floor(c[1])))]++;
+    hs.cycles++;
+  }
+  if (m.counters) showCounters(m.counters);
+  if (m.live) showLive(m.live);
+  dirty = true;
+}
+
+function showCounters(c) {
+  hs.counters = c;
+  const rows = [];
+  const flat = (o, p) => { for (const k in o) { const v = o[k]; if (v && typeof v === 'object') flat(v, p + k + '.'); else rows.push([p + k, v]); } };
+  flat(c, '');
+  const alarm = /overruns|missed|timeouts|rejected|drops|dropped|lost|refused|bad_requests|failed|slipped/;
+  q('counters').innerHTML = rows.map(([k, v]) =>
+    `<tr><td>${k}</td><td class="n${alarm.test(k) && v ? ' bad' : ''}" data-key="${k}">${v}</td></tr>`).join('');
+}
+
+function showLive(l) {
+  hs.live = l;
+  q('faults').innerHTML = l.faults.map((f) =>
+    `<tr><td class="${f.on ? 'fault-on' : ''}">${f.name}</td><td>${f.kind} axis ${f.axis}</td>` +
+    `<td>${f.on ? `<button data-off="${f.name}">Off</button>` : 'off'}</td></tr>`).join('');
+  q('rec').textContent = l.recording ? 'Stop recording' : 'Start recording';
+}
+
+function draw() {
+  if (!info || !dirty || paused && !hs.panMoved) return;
+  dirty = false; hs.panMoved = false;
+  const t0f = performance.now();
+  const win = +q('window').value;
+  let t1 = hs.lastT;
+  if (paused) {
+    const oldest = axes[0] && axes[0].len ? axes[0].t[first(axes[0])] : 0;
+    t1 = oldest + win + (hs.lastT - oldest - win) * (+q('pan').value / 1000);
+  }
+  const t0 = Math.max(0, t1 - win);
+  const spans = faultSpans(t0, t1);
+  const cols = Math.max(100, Math.floor(q('c_speed').width || 600));
+  const sets = [['speed', 'rpm', 1], ['duty', 'duty', 1], ['current', 'cur', 1], ['counts', 'counts', 1]];
+  for (const [chart, col, scale] of sets) {
+    const ch = charts[chart];
+    axes.forEach((r, a) => { ch.data.datasets[a].data = decimate(r, col, t0, t1, cols, scale); });
+    ch.options.scales.x.min = t0; ch.options.scales.x.max = t1;
+    ch.$hsSpans = spans;
+  }
+  if (hs.setpoint) charts.speed.data.datasets[axes.length].data = setpointPoints(hs.setpoint, t0, t1);
+  charts.timing.data.datasets[0].data = decimate(cyc, 'lat', t0, t1, cols, 1);
+  charts.timing.data.datasets[1].data = decimate(cyc, 'slack', t0, t1, cols, 1);
+  charts.timing.options.scales.x.min = t0; charts.timing.options.scales.x.max = t1;
+  charts.timing.$hsSpans = spans;
+  let top = 0;
+  for (let k = 0; k <= 1000; k++) if (histBins[k]) top = k;
+  const labels = [], data = [];
+  for (let k = 0; k <= top; k++) { labels.push(k === 1000 ? '1000+' : k); data.push(histBins[k] || null); }
+  charts.hist.data.labels = labels; charts.hist.data.datasets[0].data = data;
+  for (const k in charts) charts[k].update('none');
+  hs.draws++;
+  hs.frameMs.push(performance.now() - t0f);
+  if (hs.frameMs.length > 200) hs.frameMs.shift();
+}
+
+function loop() {
+  draw();
+  requestAnimationFrame(loop);
+}
+
+let drawsAt = 0, lastSecond = performance.now();
+setInterval(() => {
+  const now = performance.now();
+  hs.fps = (hs.draws - drawsAt) * 1000 / (now - lastSecond);
+  drawsAt = hs.draws; lastSecond = now;
+  const lost = hs.counters && hs.counters.web ? hs.counters.web.display_dropped + hs.counters.web.rows_dropped : 0;
+  q('stats').textContent = `${hs.rows} rows, ${hs.cycles} cycles, ${hs.fps.toFixed(0)} frames/s, display samples lost ${lost}`;
+}, 1000);
+
+function connect() {
+  const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
+  const ws = new WebSocket(withToken(`${proto}//${location.host}${location.pathname.replace(/[^/]*$/, '')}ws`));
+  ws.onopen = () => { q('state').textContent = 'live'; };
+  ws.onmessage = (ev) => { const m = JSON.parse(ev.data); hs.batches++; take(m); };
+  ws.onclose = () => { hs.closed = true; q('state').textContent = 'session ended'; dirty = true; };
+}
+
+q('pause').onclick = () => {
+  paused = !paused;
+  q('pause').textContent = paused ? 'Resume' : 'Pause';
+  q('panlabel').hidden = !paused;
+  q('pan').value = 1000;
+  dirty = true;
+};
+q('window').onchange = () => { dirty = true; hs.panMoved = true; };
+q('pan').oninput = () => { dirty = true; hs.panMoved = true; };
+q('f_on').onclick = () => post('fault_on', { name: q('f_name').value, type: q('f_type').value,
+  axis: q('f_axis').value, params: q('f_params').value });
+q('faults').onclick = (ev) => { const n = ev.target.dataset.off; if (n) post('fault_off', { name: n }); };
+q('l_set').onclick = () => post('load', { axis: q('l_axis').value, value: q('l_value').value });
+q('v_set').onclick = () => post('vbat', { value: q('v_value').value });
+q('rec').onclick = () => post('recording', { value: hs.live && hs.live.recording ? '0' : '1' });
+
+fetch(withToken('api/info')).then((r) => r.json()).then((i) => { setup(i); connect(); loop(); })
+  .catch((e) => { q('state').textContent = 'cannot read the session: ' + e; });
