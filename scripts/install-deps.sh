@@ -16,13 +16,18 @@ set -eu
 # libxml2-utils: xmllint, the tests' well-formedness check of the export;
 # gcc-aarch64-linux-gnu, libc6-dev-arm64-cross: the FMU's aarch64-linux binary;
 # python3-scipy: the event-located friction reference (tests/plant).
+# libcivetweb-dev: the web view's HTTP and WebSocket server; libjs-chart.js: its charts
+# (embedded in the library); python3-websockets: the tests' independent feed client;
+# chromium: the tests' real browser, driven by playwright-core with the machine's Node.js
+# (scripts/install-web-test.sh installs it from npm's registry).
 pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev
 zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils qemu-system-arm
 parallel slurm-wlm munge python3-junitparser
 python3-numpy python3-pytest python3-pytest-xdist python3-pip python3-setuptools python3-wheel
 python3-venv python3-matplotlib
 user-mode-linux kmod iproute2 can-utils python3-canmatrix
-libzip-dev libxml2-dev libxml2-utils gcc-aarch64-linux-gnu libc6-dev-arm64-cross python3-scipy"
+libzip-dev libxml2-dev libxml2-utils gcc-aarch64-linux-gnu libc6-dev-arm64-cross python3-scipy
+libcivetweb-dev libjs-chart.js python3-websockets chromium"
 if [ "${1:-}" = "--bench" ]; then
 	pkgs="$pkgs rt-tests stress-ng"
 fi

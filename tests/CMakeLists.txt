@@ -156,3 +156,10 @@ if(NOT HS_SANITIZE)
            sh ${CMAKE_CURRENT_SOURCE_DIR}/can/test_can.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(can_uml PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 endif()
+
+# The web view (tests/web): python3-websockets reads the feed, raw sockets
+# send bad input, Debian's chromium (through playwright-core, installed by
+# scripts/install-web-test.sh) draws the page and presses its buttons.
+add_test(NAME web COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/web/test_web.py
+         $<TARGET_FILE_DIR:hilsim_cli> ${CMAKE_SOURCE_DIR})
+set_tests_properties(web PROPERTIES RESOURCE_LOCK realtime_cpu TIMEOUT 300)

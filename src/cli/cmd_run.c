@@ -555,7 +555,9 @@ static void run_cycle(void *ctx, const hs_cycle_record *rec)
 static void web_counts(void *ctx, FILE *f)
 {
 	run_ctx *r = ctx;
-	counts_json(f, false, false, r->o, r->engine, r->hil);
+	/* the engine is made while the page may already be open */
+	hs_engine *e = __atomic_load_n(&r->engine, __ATOMIC_ACQUIRE);
+	counts_json(f, false, false, r->o, e, r->hil);
 }
 
 /* Lockstep runs on the main thread; --status-json comes from this one
@@ -721,6 +723,12 @@ static int run_wire(run_opts o)
 		if (st_started)
 			pthread_join(st_th, NULL);
 	} else {
+		/* the page first: it shows the wait for the ECU too */
+		if (!hs_cli_web_start("run", &o.web, &ctx.web, ctx.hil, &o.hil, info, web_counts,
+				      &ctx, o.quiet)) {
+			exit_code = HS_EXIT_USAGE;
+			goto done;
+		}
 		/* locking memory can take seconds (a large or sanitized process):
 		 * done before the ECU's loop starts, not between its first command
 		 * and the first cycle (the engine's own mlockall is then quick) */
@@ -738,12 +746,7 @@ static int run_wire(run_opts o)
 			exit_code = HS_EXIT_USAGE;
 			goto done;
 		}
-		ctx.engine = e;
-		if (!hs_cli_web_start("run", &o.web, &ctx.web, ctx.hil, &o.hil, info, web_counts,
-				      &ctx, o.quiet)) {
-			exit_code = HS_EXIT_USAGE;
-			goto done;
-		}
+		__atomic_store_n(&ctx.engine, e, __ATOMIC_RELEASE);
 		/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
 		 * affinity) is known only once it has run */
 		hs_status start_st = hs_engine_start(e, &err);

@@ -275,21 +275,21 @@ static bool host_ok(hs_web *w, const char *host)
 	return false;
 }
 
+/* One whole response through civetweb's header API, so that it keeps or
+ * closes the connection as HTTP/1.1 says. extra: header lines or NULL. */
 static void reply(struct mg_connection *c, int code, const char *type, const char *body, size_t len,
 		  const char *extra)
 {
-	const char *why = code == 200   ? "OK"
-			  : code == 400 ? "Bad Request"
-			  : code == 401 ? "Unauthorized"
-			  : code == 403 ? "Forbidden"
-			  : code == 404 ? "Not Found"
-			  : code == 405 ? "Method Not Allowed"
-			  : code == 413 ? "Payload Too Large"
-					: "Error";
-	mg_printf(c,
-		  "HTTP/1.1 %d %s\r\nContent-Type: %s\r\nContent-Length: %zu\r\n"
-		  "Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n%s\r\n",
-		  code, why, type, len, extra ? extra : "");
+	char n[24];
+	snprintf(n, sizeof n, "%zu", len);
+	mg_response_header_start(c, code);
+	mg_response_header_add(c, "Content-Type", type, -1);
+	mg_response_header_add(c, "Content-Length", n, -1);
+	mg_response_header_add(c, "Cache-Control", "no-store", -1);
+	mg_response_header_add(c, "X-Content-Type-Options", "nosniff", -1);
+	if (extra)
+		mg_response_header_add_lines(c, extra);
+	mg_response_header_send(c);
 	mg_write(c, body, len);
 }
 
@@ -652,19 +652,13 @@ hs_status hs_web_start(const hs_web_cfg *cfg, hs_web **out, hs_err *err)
 	if (!st && cfg->listen) {
 		char ports[96];
 		snprintf(ports, sizeof ports, "%s:%u", addr, port);
-		const char *opts[] = {"listening_ports",
-				      ports,
-				      "num_threads",
-				      "24",
-				      "request_timeout_ms",
-				      "3000",
-				      "websocket_timeout_ms",
-				      "3600000",
-				      "max_request_size",
-				      "16384",
-				      "enable_keep_alive",
-				      "yes",
-				      NULL};
+		const char *opts[] = {"listening_ports", ports, "num_threads", "24",
+				      "request_timeout_ms", "3000", "websocket_timeout_ms",
+				      "3600000", "max_request_size", "16384",
+				      /* every answer closes its connection: a browser
+				       * never sends a control on one the server has
+				       * just timed out (a POST is not retried) */
+				      "enable_keep_alive", "no", NULL};
 		struct mg_callbacks cb = {.http_error = http_error, .log_message = quiet_log};
 		mg_init_library(0);
 		w->mg = mg_start(&cb, w, opts);

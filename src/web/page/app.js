@@ -224,12 +224,24 @@ function showCounters(c) {
   const flat = (o, p) => { for (const k in o) { const v = o[k]; if (v && typeof v === 'object') flat(v, p + k + '.'); else rows.push([p + k, v]); } };
   flat(c, '');
   const alarm = /overruns|missed|timeouts|rejected|drops|dropped|lost|refused|bad_requests|failed|slipped/;
-  q('counters').innerHTML = rows.map(([k, v]) =>
-    `<tr><td>${k}</td><td class="n${alarm.test(k) && v ? ' bad' : ''}" data-key="${k}">${v}</td></tr>`).join('');
+  const keys = rows.map(([k]) => k).join(' ');
+  if (keys !== hs.counterKeys) { // the table once; then its cells change in place
+    hs.counterKeys = keys;
+    q('counters').innerHTML = rows.map(([k]) => `<tr><td>${k}</td><td class="n" data-key="${k}"></td></tr>`).join('');
+    hs.counterCells = Array.from(q('counters').querySelectorAll('td[data-key]'));
+  }
+  rows.forEach(([k, v], i) => {
+    const td = hs.counterCells[i], text = String(v);
+    if (td.textContent !== text) td.textContent = text;
+    td.classList.toggle('bad', alarm.test(k) && !!v && v !== 'false');
+  });
 }
 
 function showLive(l) {
   hs.live = l;
+  const key = JSON.stringify(l.faults) + l.recording;
+  if (key === hs.liveKey) return; // unchanged: the buttons stay where they are
+  hs.liveKey = key;
   q('faults').innerHTML = l.faults.map((f) =>
     `<tr><td class="${f.on ? 'fault-on' : ''}">${f.name}</td><td>${f.kind} axis ${f.axis}</td>` +
     `<td>${f.on ? `<button data-off="${f.name}">Off</button>` : 'off'}</td></tr>`).join('');

@@ -1,0 +1,438 @@
+#!/usr/bin/python3
+"""The web view and the stream against independent clients.
+
+- The WebSocket feed, read by python3-websockets: its rows are the trace
+  CSV's rows at the same timestamps, every one of them.
+- Controls through the HTTP endpoints (a fault on and off, a load): the
+  fault shows in the trace's fault column from the step the record says the
+  cycle applied it, never before the request; the record replays bit for bit.
+- The UDP stream: every datagram parses as JSON, is at most 2048 bytes, and
+  they come at the configured rate in plant time.
+- Bad input: no or a wrong token where one is required, a foreign Host or
+  Origin, a huge request, a huge body, malformed WebSocket frames, a client
+  that connects and never reads. None disturbs the session; all are counted.
+- A real browser (Debian's chromium through playwright-core, browser.mjs) on
+  a lockstep and a free-run session: the charts drew the samples, the page's
+  counters are the session's final summary.
+
+usage: test_web.py BUILD_DIR SOURCE_DIR
+"""
+import asyncio
+import base64
+import csv
+import json
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+
+import websockets
+
+build, src = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+hs = os.path.join(build, "hilsim")
+ecu = os.path.join(build, "hilsim-ecu")
+here = os.path.join(src, "tests", "web")
+tmp = tempfile.mkdtemp(prefix="hs-web-")
+passed = failed = 0
+
+
+def check(name, ok, detail=""):
+    global passed, failed
+    if ok:
+        passed += 1
+    else:
+        failed += 1
+        print(f"FAIL: {name} {detail}", flush=True)
+
+
+def start_run(log, *args):
+    """hilsim run on an ephemeral UDP port; waits for its port and page."""
+    f = open(log, "w")
+    p = subprocess.Popen([hs, "run", "--link", "udp:127.0.0.1:0", *args], stderr=f,
+                         stdout=subprocess.DEVNULL)
+    port = url = None
+    for _ in range(400):
+        text = open(log).read()
+        m = re.search(r"\(port (\d+)\)", text)
+        u = re.search(r"live view on (\S+)", text)
+        port = port or (m and int(m.group(1)))
+        url = url or (u and u.group(1))
+        if port and (url or "--web" not in args):
+            break
+        if p.poll() is not None:
+            break
+        time.sleep(0.025)
+    return p, port, url
+
+
+def run_ecu(port, seconds, *extra):
+    return subprocess.Popen([ecu, "--link", f"udp:127.0.0.1:{port}", "-T", str(seconds), *extra],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def http(url, data=None, headers=None, method=None):
+    """(status, body) of a request; errors are answers too."""
+    req = urllib.request.Request(url, data=data, headers=headers or {}, method=method)
+    try:
+        with urllib.request.urlopen(req, timeout=10) as r:
+            return r.status, r.read()
+    except urllib.error.HTTPError as e:
+        return e.code, e.read()
+
+
+def post(base, what, **fields):
+    body = urllib.parse.urlencode(fields).encode()
+    return http(base + "api/" + what, data=body)
+
+
+class Feed:
+    """A WebSocket client on its own thread: every message, parsed."""
+
+    def __init__(self, url):
+        self.msgs, self.rows, self.err = [], {}, None
+        self.next_row = 0
+        self.opened = threading.Event()
+        self.t = threading.Thread(target=lambda: asyncio.run(self.main(url)), daemon=True)
+        self.t.start()
+
+    async def main(self, url):
+        try:
+            async with websockets.connect(url, max_size=None, open_timeout=10) as ws:
+                self.opened.set()
+                async for m in ws:
+                    j = json.loads(m)
+                    self.msgs.append(j)
+                    r0 = j["r0"]
+                    for k, row in enumerate(j["rows"]):
+                        if r0 + k >= self.next_row:  # history and live batches overlap
+                            self.rows[(row[0], row[1])] = row
+                    self.next_row = max(self.next_row, r0 + len(j["rows"]))
+        except Exception as e:  # the session's end closes it; anything else is kept
+            if not isinstance(e, websockets.ConnectionClosed):
+                self.err = e
+        self.opened.set()
+
+    def last_t(self):
+        return max((k[0] for k in list(self.rows)), default=-1.0)
+
+
+def trace_rows(path):
+    with open(path) as f:
+        r = csv.reader(f)
+        head = next(r)
+        return head, [[float(x) for x in row] for row in r]
+
+
+def ws_url(page_url):
+    return page_url.replace("http://", "ws://").replace("/?", "/ws?") if "?" in page_url \
+        else page_url.replace("http://", "ws://") + "ws"
+
+
+# ---------------------------------------------------------------------------
+# A: lockstep, the feed against the trace, controls, the stream, the replay
+udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+udp.bind(("127.0.0.1", 0))
+udp.settimeout(0.2)
+sport = udp.getsockname()[1]
+dgrams = []
+stop_udp = threading.Event()
+
+
+def recv_udp():
+    while not stop_udp.is_set():
+        try:
+            dgrams.append(udp.recv(65536))
+        except socket.timeout:
+            pass
+
+
+threading.Thread(target=recv_udp, daemon=True).start()
+trace, rec, summ = (os.path.join(tmp, n) for n in ("a.csv", "a.rec", "a.json"))
+run, port, url = start_run(os.path.join(tmp, "a.log"), "--mode", "lockstep", "--web",
+                           "127.0.0.1:0", "--stream", f"udp:127.0.0.1:{sport}",
+                           "--stream-rate", "100", "--trace", trace, "--record", rec,
+                           "--summary-json", summ, "--exit-after-idle", "1.5")
+check("A: hilsim run --web prints its page", bool(url and port), open(os.path.join(tmp, "a.log")).read())
+base = url
+feed = Feed(ws_url(url))
+check("A: the feed opens", feed.opened.wait(10) and feed.err is None, repr(feed.err))
+s, body = http(base + "api/info")
+info = json.loads(body) if s == 200 else {}
+check("A: /api/info answers with the session", s == 200 and info.get("axes") == 1
+      and info.get("controls") is True and "encoder_stuck" in info.get("fault_kinds", []), body[:200])
+s, _ = http(base + "api/info", headers={"Host": "attacker.example:80"})
+check("A: a foreign Host is refused (403)", s == 403, s)
+s, _ = http(base + "api/load", data=b"axis=0&value=0.01", headers={"Origin": "http://attacker.example"})
+check("A: a control from a foreign origin is refused (403)", s == 403, s)
+s, body = post(base, "fault_on", name="bad", type="no_such_fault")
+check("A: an unknown fault kind is refused with its name", s == 400 and b"no_such_fault" in body, body)
+s, body = post(base, "load", axis="7", value="0.01")
+check("A: a load on a missing axis is refused", s == 400 and b"axis" in body, body)
+ecu_p = run_ecu(port, 1.0)
+marks = {}
+
+
+def wait_t(t, limit=20.0):
+    until = time.time() + limit
+    while feed.last_t() < t and time.time() < until and run.poll() is None:
+        time.sleep(0.002)
+    return feed.last_t()
+
+
+marks["on_after"] = wait_t(0.3)
+s1, b1 = post(base, "fault_on", name="stuck1", type="encoder_stuck", axis="0")
+marks["load_after"] = wait_t(0.45)
+s2, b2 = post(base, "load", axis="0", value="0.02")
+marks["off_after"] = wait_t(0.6)
+s3, b3 = post(base, "fault_off", name="stuck1")
+check("A: the three controls are accepted", (s1, s2, s3) == (200, 200, 200), (b1, b2, b3))
+ecu_p.wait(30)
+run.wait(30)
+check("A: hilsim run exits 0", run.returncode == 0, open(os.path.join(tmp, "a.log")).read())
+feed.t.join(10)
+stop_udp.set()
+
+head, rows = trace_rows(trace)
+check("A: the trace has the HIL columns", head[:3] == ["t_s", "axis", "duty"], head)
+ctls = [l.strip() for l in open(rec) if l.startswith("ctl,")]
+check("A: the record has the three controls", len(ctls) == 3, ctls)
+steps = {}
+for c in ctls:
+    f = c.split(",")
+    steps[f[2]] = int(f[1])
+dt = 1e-3
+on, off, load_at = steps.get("fault_on", -1), steps.get("fault_off", -1), steps.get("load", -1)
+check("A: each control applied after its request was sent",
+      on * dt > marks["on_after"] - 1e-9 and load_at * dt > marks["load_after"] - 1e-9
+      and off * dt > marks["off_after"] - 1e-9, (steps, marks))
+fcol = head.index("faults")
+bits = {round(r[0] / dt): int(r[fcol]) for r in rows}
+inside = all(bits[k] & 1 for k in range(on, off))
+outside = not any(bits[k] & 1 for k in bits if k < on or k >= off)
+check("A: the fault column shows the fault in exactly steps [on, off)", inside and outside
+      and on < off, (on, off))
+rt = os.path.join(tmp, "a-replay.csv")
+rp = subprocess.run([hs, "replay", rec, "--trace", rt], capture_output=True, text=True)
+check("A: the record replays (exit 0)", rp.returncode == 0, rp.stderr)
+check("A: the replay is the session's trace byte for byte",
+      os.path.exists(rt) and open(rt, "rb").read() == open(trace, "rb").read())
+# the feed's rows against the trace's, at the same (t, axis)
+missing = mismatch = 0
+for r in rows:
+    w = feed.rows.get((r[0], int(r[1])))
+    if w is None:
+        missing += 1
+    elif [float(x) if x is not None else float("nan") for x in w] != r:
+        mismatch += 1
+check("A: the feed carried every trace row", missing == 0 and len(feed.rows) == len(rows),
+      (missing, len(feed.rows), len(rows)))
+check("A: the feed's rows equal the trace's, column for column", mismatch == 0, mismatch)
+last = feed.msgs[-1] if feed.msgs else {}
+sess = last.get("counters", {}).get("session", {})
+summary = json.load(open(summ))
+keys = ("steps", "commands", "replies", "rejected", "timeouts", "frames", "trace_rows_lost")
+check("A: the feed's last counters are the final summary's",
+      all(sess.get(k) == summary[k] for k in keys), {k: (sess.get(k), summary[k]) for k in keys})
+web = last.get("counters", {}).get("web", {})
+check("A: the web counted the 3 accepted controls and the refusals",
+      web.get("controls") == 3 and web.get("refused_host") == 2 and web.get("bad_requests") >= 2,
+      web)
+check("A: no row was lost to the web", web.get("rows_dropped") == 0
+      and web.get("display_dropped") == 0, web)
+# the stream
+parsed, big = [], 0
+for d in dgrams:
+    big += len(d) > 2048
+    try:
+        parsed.append(json.loads(d))
+    except ValueError:
+        parsed.append(None)
+check("A: every datagram parses as JSON", parsed and None not in parsed, len(dgrams))
+check("A: every datagram is at most 2048 bytes", big == 0, big)
+ts = [p["timestamp"] for p in parsed if p]
+n_steps = summary["steps"]
+want = (n_steps - 1) // 10 + 1  # t = 0, 0.01, ... over the traced steps
+check("A: the stream comes at 100 samples a second of plant time",
+      len(ts) == want and all(abs(b - a - 0.01) < 1e-9 for a, b in zip(ts, ts[1:])),
+      (len(ts), want, ts[:3]))
+ccol = head.index("counts")
+by_t = {round(r[0] / dt): r for r in rows}
+ok = all(p["axis0"]["counts"] == by_t[round(p["timestamp"] / dt)][ccol] for p in parsed if p)
+check("A: the stream's counts are the trace's at its timestamps", ok)
+
+# ---------------------------------------------------------------------------
+# B: free-run on a non-loopback address: the token, and bad input
+summ_b = os.path.join(tmp, "b.json")
+run, port, url = start_run(os.path.join(tmp, "b.log"), "--web", "0.0.0.0:0", "-T", "3",
+                           "--summary-json", summ_b)
+m = re.search(r"\?token=([0-9a-f]+)", url or "")
+check("B: a non-loopback --web prints a token", m is not None, url)
+token = m.group(1) if m else ""
+wport = int(re.search(r":(\d+)/", url).group(1)) if url else 0
+base = f"http://127.0.0.1:{wport}/"
+s, _ = http(base + "api/info")
+check("B: no token: refused (401)", s == 401, s)
+s, _ = http(base + "api/info?token=" + "0" * 32)
+check("B: a wrong token: refused (401)", s == 401, s)
+s, _ = http(base + "api/info?token=" + token)
+check("B: the token: served", s == 200, s)
+s, _ = http(base + "api/info", headers={"X-Hilsim-Token": token})
+check("B: the token in X-Hilsim-Token: served", s == 200, s)
+feed = Feed(f"ws://127.0.0.1:{wport}/ws?token={token}")
+check("B: the feed opens with the token", feed.opened.wait(10) and feed.err is None, repr(feed.err))
+
+
+def raw(data, read=True):
+    c = socket.create_connection(("127.0.0.1", wport), timeout=10)
+    try:
+        c.sendall(data)
+        return c.recv(4096) if read else c
+    except OSError:
+        return b""
+    finally:
+        if read:
+            c.close()
+
+
+ans = raw(b"GET /api/info?token=" + token.encode() + b" HTTP/1.1\r\nHost: x\r\nX-Big: "
+          + b"a" * 1_000_000 + b"\r\n\r\n")
+check("B: a 1 MB request header is refused", ans == b"" or re.match(rb"HTTP/1.[01] 4\d\d", ans), ans[:60])
+ans = raw(b"POST /api/load?token=" + token.encode() + b" HTTP/1.1\r\nHost: x\r\n"
+          b"Content-Length: 10000000\r\nContent-Type: application/x-www-form-urlencoded\r\n\r\n"
+          + b"a" * 5000)
+check("B: a 10 MB control body is refused (413)", ans.startswith(b"HTTP/1.1 413"), ans[:60])
+key = base64.b64encode(os.urandom(16))
+upgrade = (b"GET /ws?token=" + token.encode() + b" HTTP/1.1\r\nHost: 127.0.0.1:" + str(wport).encode()
+           + b"\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: " + key
+           + b"\r\nSec-WebSocket-Version: 13\r\n\r\n")
+bad = socket.create_connection(("127.0.0.1", wport), timeout=10)
+bad.sendall(upgrade)
+hello = bad.recv(4096)
+check("B: the raw WebSocket handshake is accepted", hello.startswith(b"HTTP/1.1 101"), hello[:40])
+# an unmasked frame with a reserved opcode and a 2^63 length, then noise
+bad.sendall(b"\x8f\x7f\x7f\xff\xff\xff\xff\xff\xff\xff" + os.urandom(64))
+bad.settimeout(5)
+closed = False
+try:
+    while bad.recv(65536):
+        pass
+    closed = True
+except OSError:
+    closed = True
+bad.close()
+check("B: malformed WebSocket frames end that connection", closed)
+stall = socket.socket()
+stall.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+stall.connect(("127.0.0.1", wport))
+stall.sendall(upgrade)  # and never read
+ecu_p = run_ecu(port, 2.8)
+ecu_p.wait(30)
+run.wait(30)
+stall.close()
+feed.t.join(10)
+check("B: hilsim run exits 0 with all of that going on", run.returncode == 0,
+      open(os.path.join(tmp, "b.log")).read())
+summary = json.load(open(summ_b))
+check("B: the session ran its 3000 cycles", summary.get("cycles") == 3000 and summary["steps"] >= 3000,
+      summary)
+last = feed.msgs[-1] if feed.msgs else {}
+web = last.get("counters", {}).get("web", {})
+check("B: the refusals are counted", web.get("refused_token", 0) >= 2
+      and web.get("bad_requests", 0) >= 2, web)
+check("B: the malformed and the stalled connections are counted", web.get("clients", 0) >= 3
+      and web.get("ws_closed", 0) >= 1, web)
+check("B: the reading client got every row (the stalled one costs only itself)",
+      len(feed.rows) == summary["steps"] and web.get("rows_dropped") == 0,
+      (len(feed.rows), summary["steps"], web))
+sess = last.get("counters", {}).get("session", {})
+check("B: the feed's last counters are the final summary's", all(
+    sess.get(k) == summary[k] for k in ("steps", "commands", "cycles", "overruns", "missed",
+                                        "timeouts", "rejected")),
+      {k: (sess.get(k), summary.get(k)) for k in ("steps", "cycles", "overruns", "missed")})
+
+# ---------------------------------------------------------------------------
+# C, D: a real browser on a lockstep and on a free-run session
+node = shutil.which("node")
+pw = os.path.join(here, "node_modules", "playwright-core", "package.json")
+check("C: node, playwright-core (scripts/install-web-test.sh) and /usr/bin/chromium are here",
+      node and os.path.exists(pw) and os.path.exists("/usr/bin/chromium"), (node, pw))
+
+
+def browser_session(name, run_args, ecu_s):
+    log = os.path.join(tmp, name + ".log")
+    summ_p = os.path.join(tmp, name + ".json")
+    tr, rc = os.path.join(tmp, name + ".csv"), os.path.join(tmp, name + ".rec")
+    run_p, port_p, url_p = start_run(log, *run_args, "--web", "127.0.0.1:0", "--summary-json",
+                                     summ_p, "--trace", tr, "--record", rc)
+    if not url_p:
+        return None, None, open(log).read()
+    shot = os.path.join(tmp, name + ".png")
+    b = subprocess.Popen([node, os.path.join(here, "browser.mjs"), url_p, shot, "--timeout", "60",
+                          "--toggle", "0.5", "1.0"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=here)
+    ready = b.stdout.readline().strip()
+    if ready != "ready":
+        run_p.kill()
+        return None, None, "browser: " + ready + b.stderr.read()
+    e = run_ecu(port_p, ecu_s)
+    e.wait(60)
+    run_p.wait(60)
+    out, err = b.communicate(timeout=90)
+    if b.returncode != 0:
+        return None, None, err
+    res = json.loads(out.strip().splitlines()[-1])
+    res["shot"], res["trace"], res["record"] = shot, tr, rc
+    return res, json.load(open(summ_p)), err
+
+
+for name, args, ecu_s in (("C", ["--mode", "lockstep", "--exit-after-idle", "1.5"], 3.0),
+                          ("D", ["-T", "3", "--start-on-command", "0.1"], 3.2)):
+    res, summary, err = browser_session(name, args, ecu_s)
+    check(f"{name}: the browser ran the page", res is not None, err)
+    if res is None:
+        continue
+    check(f"{name}: no errors on the page", res["errors"] == [], res["errors"])
+    check(f"{name}: the page got every row", res["rows"] == summary["steps"], (res["rows"], summary["steps"]))
+    for c in ("speed", "duty", "current", "counts"):
+        ch = res["charts"][c]
+        check(f"{name}: the {c} chart drew the samples", ch["points"] > 100 and ch["lit"] > 100, ch)
+    if name == "D":
+        ch = res["charts"]["timing"]
+        check("D: the latency chart drew the cycles", res["cycles"] > 0 and ch["points"] > 10, ch)
+    check(f"{name}: the fault window is shaded on the page", res["fault_spans"] >= 1
+          and res["ctl_message"] == "", res)
+    ctls = [l.split(",") for l in open(res["record"]) if l.startswith("ctl,")]
+    check(f"{name}: the page's On and Off are in the record", [c[2] for c in ctls]
+          == ["fault_on", "fault_off"], ctls)
+    if len(ctls) == 2:
+        head, rows = trace_rows(res["trace"])
+        fc, on, off = head.index("faults"), int(ctls[0][1]), int(ctls[1][1])
+        step0 = round(rows[0][0] / 1e-3)
+        got = [int(r[fc]) & 1 for r in rows if r[1] == 0]
+        want = [int(on <= step0 + k < off) for k in range(len(got))]
+        check(f"{name}: the trace's fault column has it in steps [on, off)", got == want, (on, off))
+    rt = os.path.join(tmp, name + "-replay.csv")
+    rp = subprocess.run([hs, "replay", res["record"], "--trace", rt], capture_output=True, text=True)
+    check(f"{name}: the record of a browser-driven session replays bit for bit",
+          rp.returncode == 0 and open(rt, "rb").read() == open(res["trace"], "rb").read(),
+          rp.stderr)
+    ctr = res["counters"]
+    keys = ["steps", "commands", "replies", "rejected", "timeouts"] + \
+        (["cycles", "overruns", "missed"] if name == "D" else [])
+    check(f"{name}: the page's counters are the final summary's",
+          all(ctr.get("session." + k) == str(summary[k]) for k in keys),
+          {k: (ctr.get("session." + k), summary[k]) for k in keys})
+    if os.environ.get("HS_WEB_SCREENSHOT") and name == os.environ.get("HS_WEB_SCREENSHOT_OF", "D"):
+        shutil.copy(res["shot"], os.environ["HS_WEB_SCREENSHOT"])
+
+shutil.rmtree(tmp, ignore_errors=True)
+print(f"{passed} passed, {failed} failed")
+sys.exit(1 if failed else 0)
