@@ -290,6 +290,16 @@ typedef struct hs_scenario_opts {
 	/* plant = FMU in real time: start even when the warm-up doStep p99 is
 	 * over the map's share of the period */
 	bool force_timing;
+	/* Beside the run (a live view, hilsim/web.h), all from the thread that
+	 * drains the run, never the cycle's; each NULL: none. started: the
+	 * session exists, before its first cycle; row: each traced row; cycle:
+	 * each engine cycle's timing (real time); stopped: the cycle has
+	 * stopped, h is still valid (freed right after). */
+	void (*tap_started)(void *ctx, hs_hil *h);
+	void (*tap_row)(void *ctx, const hs_trace_row *row);
+	void (*tap_cycle)(void *ctx, const hs_cycle_record *r);
+	void (*tap_stopped)(void *ctx, hs_hil *h);
+	void *tap_ctx;
 } hs_scenario_opts;
 
 /* What a run gave. The rows are owned: free with hs_scenario_result_free(). */

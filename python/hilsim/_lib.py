@@ -202,6 +202,11 @@ class ScenarioOpts(ctypes.Structure):
         ("progress", PROGRESS_FN),
         ("progress_ctx", c_void_p),
         ("force_timing", c_bool),
+        ("tap_started", c_void_p),
+        ("tap_row", c_void_p),
+        ("tap_cycle", c_void_p),
+        ("tap_stopped", c_void_p),
+        ("tap_ctx", c_void_p),
     ]
 
 

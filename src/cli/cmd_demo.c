@@ -22,6 +22,7 @@
 #include "../util/hs_csv.h"
 #include "cli.h"
 #include "cli_loop.h"
+#include "cli_web.h"
 #include "hilsim/metrics.h"
 #include "hilsim/profile.h"
 #include "hilsim/socketcan.h"
@@ -31,29 +32,30 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: hilsim demo [OPTIONS]\n\n"
-		"The closed-loop HIL demo: `hilsim run` plays the motor, `hilsim-ecu` (a PID\n"
-		"speed controller) drives it over UDP loopback, both in real time as separate\n"
-		"processes. Writes the trace, the ECU's log, a PNG plot, and prints the step\n"
-		"response, deadline misses, latency, command timeouts and rejected packets.\n\n"
-		"options:\n"
-		"  -o, --out DIR          output folder (default demo-out)\n"
-		"  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
-		"  -i, --period US        control period (default 1000)\n"
-		"  -s, --setpoint LIST    setpoint profile in rpm (default \"" DEFAULT_SETPOINT
-		"\")\n"
-		"      --ecu host|pil     host: hilsim-ecu (default); pil: the reference ECU as\n"
-		"                         STM32F405 firmware in QEMU (hilsim pil)\n"
-		"      --link can:IFACE   the same loop over SocketCAN (an interface that is up,\n"
-		"                         as vcan0; docs/can.md), through --dbc and --map\n"
-		"      --dbc F, --map F   can: the matrix and its map (default: the shipped\n"
-		"                         examples/can/motor.dbc and motor-map.ini)\n"
-		"      --no-plot          skip the gnuplot PNG\n"
-		"      --help             this text\n\n"
-		"Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
-		"the motor's encoder and axes from hilsim's INFO. Exit 0 when every setpoint\n"
-		"step meets the bounds the table prints, 1 when one does not.\n");
+	fprintf(
+	    f,
+	    "usage: hilsim demo [OPTIONS]\n\n"
+	    "The closed-loop HIL demo: `hilsim run` plays the motor, `hilsim-ecu` (a PID\n"
+	    "speed controller) drives it over UDP loopback, both in real time as separate\n"
+	    "processes. Writes the trace, the ECU's log, a PNG plot, and prints the step\n"
+	    "response, deadline misses, latency, command timeouts and rejected packets.\n\n"
+	    "options:\n"
+	    "  -o, --out DIR          output folder (default demo-out)\n"
+	    "  -m, --motor FILE|PRESET  motor (default re30-48v)\n"
+	    "  -i, --period US        control period (default 1000)\n"
+	    "  -s, --setpoint LIST    setpoint profile in rpm (default \"" DEFAULT_SETPOINT "\")\n"
+	    "      --ecu host|pil     host: hilsim-ecu (default); pil: the reference ECU as\n"
+	    "                         STM32F405 firmware in QEMU (hilsim pil)\n"
+	    "      --link can:IFACE   the same loop over SocketCAN (an interface that is up,\n"
+	    "                         as vcan0; docs/can.md), through --dbc and --map\n"
+	    "      --dbc F, --map F   can: the matrix and its map (default: the shipped\n"
+	    "                         examples/can/motor.dbc and motor-map.ini)\n"
+	    "      --no-plot          skip the gnuplot PNG\n"
+	    "      --help             this text\n\n" HS_WEB_HELP
+	    "  (the live view is hilsim run's; the demo's setpoint is drawn beside the speed)\n\n"
+	    "Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
+	    "the motor's encoder and axes from hilsim's INFO. Exit 0 when every setpoint\n"
+	    "step meets the bounds the table prints, 1 when one does not.\n");
 }
 
 /* True once something holds 127.0.0.1:port (our server has bound). */
@@ -172,8 +174,11 @@ int hs_cmd_demo(int argc, char **argv)
 					      {"dbc", required_argument, 0, O_DBC},
 					      {"map", required_argument, 0, O_MAP},
 					      {"help", no_argument, 0, O_HELP},
+					      HS_WEB_LONG_OPTIONS,
 					      {0, 0, 0, 0}};
 	const char *out = "demo-out", *motor = "re30-48v", *setpoint = DEFAULT_SETPOINT;
+	hs_cli_web_opts web;
+	hs_cli_web_opts_defaults(&web);
 	const char *can_link = NULL, *dbc = NULL, *map = NULL;
 	uint64_t period_us = 1000;
 	bool no_plot = false, pil = false;
@@ -211,9 +216,14 @@ int hs_cmd_demo(int argc, char **argv)
 			pil = strcmp(optarg, "pil") == 0;
 			break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
-		default: return hs_usage_error("demo");
+		default:
+			if (hs_cli_web_option("demo", c, optarg, &web) != 1)
+				return hs_usage_error("demo");
 		}
 	}
+	if (hs_cli_web_wanted(&web) && !web.setpoint)
+		web.setpoint = setpoint; /* drawn beside the speed */
+	char seed_buf[32];
 	if ((dbc || map) && !can_link) {
 		fprintf(stderr, "hilsim demo: --dbc and --map are for --link can:IFACE\n");
 		return HS_EXIT_USAGE;
@@ -228,11 +238,14 @@ int hs_cmd_demo(int argc, char **argv)
 				"hilsim demo: --ecu pil: the firmware's period is 1000 us\n");
 			return HS_EXIT_USAGE;
 		}
-		char *pil_argv[] = {
-		    "pil",         "-o", (char *)out,      "-m",
-		    (char *)motor, "-s", (char *)setpoint, no_plot ? "--no-plot" : NULL,
-		    NULL};
-		return hs_cmd_pil(no_plot ? 8 : 7, pil_argv);
+		char *pil_argv[24] = {"pil",         "-o", (char *)out,     "-m",
+				      (char *)motor, "-s", (char *)setpoint};
+		int np = 7;
+		if (no_plot)
+			pil_argv[np++] = "--no-plot";
+		hs_cli_web_argv(&web, (const char **)pil_argv, &np, seed_buf, sizeof seed_buf);
+		pil_argv[np] = NULL;
+		return hs_cmd_pil(np, pil_argv);
 	}
 	hs_profile sp;
 	hs_err err;
@@ -281,7 +294,7 @@ int hs_cmd_demo(int argc, char **argv)
 	printf("hilsim demo: %s at %s us over %s, setpoint %s rpm%s\n", motor, per, link, setpoint,
 	       root ? ", SCHED_FIFO" : " (not root: SCHED_OTHER, expect jitter)");
 	fflush(stdout);
-	char *run_argv[32];
+	char *run_argv[48];
 	int na = 0;
 	char *run_base[] = {self,         "run", "--motor",           (char *)motor,
 			    "--link",     link,  "--period",          per,
@@ -302,6 +315,7 @@ int hs_cmd_demo(int argc, char **argv)
 		run_argv[na++] = "--priority";
 		run_argv[na++] = "80";
 	}
+	hs_cli_web_argv(&web, (const char **)run_argv, &na, seed_buf, sizeof seed_buf);
 	run_argv[na] = NULL;
 	hs_can_bus *probe = NULL; /* opened first: a missing interface is said once, here */
 	if (can_link && hs_can_bus_open(can_link + 4, false, &probe, &err)) {

@@ -18,6 +18,7 @@
 
 #include "cli.h"
 #include "cli_loop.h"
+#include "cli_web.h"
 #include "hilsim/pil.h"
 #include "hilsim/profile.h"
 #include "hilsim/proto.h"
@@ -59,7 +60,8 @@ static void usage(FILE *f)
 	    "                         its console (default 10)\n"
 	    "      --no-compare       skip the host runs in float and double\n"
 	    "      --no-plot          skip the gnuplot PNG\n"
-	    "      --help             this text\n\n"
+	    "      --help             this text\n\n" HS_WEB_HELP
+	    "  (the live view is the firmware's session's: hilsim run's, time-scaled)\n\n"
 	    "Writes trace.csv, run.json, arrivals.csv, console.log (the firmware's UART2), "
 	    "qemu.log,\n"
 	    "params.bin, host-float/ and host-double/, and pil.png. Exit 0 when every\n"
@@ -75,6 +77,7 @@ typedef struct pil_opts {
 	uint64_t time_scale;
 	double hello_timeout_s, duration_s;
 	bool icount, compare, plot, lockstep;
+	hs_cli_web_opts web; /* --web, --stream: hilsim run's live view */
 } pil_opts;
 
 static int parse(int argc, char **argv, pil_opts *o)
@@ -107,6 +110,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 					      {"map", required_argument, 0, O_MAP},
 					      {"force-timing", no_argument, 0, O_FT},
 					      {"help", no_argument, 0, O_HELP},
+					      HS_WEB_LONG_OPTIONS,
 					      {0, 0, 0, 0}};
 	*o = (pil_opts){.out = "pil-out",
 			.motor = "re30-48v",
@@ -117,6 +121,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 			.duration_s = -1.0,
 			.compare = true,
 			.plot = true};
+	hs_cli_web_opts_defaults(&o->web);
 	int c;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:m:s:T:", longs, NULL)) != -1) {
@@ -147,9 +152,13 @@ static int parse(int argc, char **argv, pil_opts *o)
 		case O_NOCMP: o->compare = false; break;
 		case O_NOPLOT: o->plot = false; break;
 		case O_HELP: usage(stdout); return 1;
-		default: return -1;
+		default:
+			if (hs_cli_web_option("pil", c, optarg, &o->web) != 1)
+				return -1;
 		}
 	}
+	if (hs_cli_web_wanted(&o->web) && !o->web.setpoint)
+		o->web.setpoint = o->setpoint; /* in the firmware's time: offset by its start */
 	if (optind + 1 < argc) {
 		fprintf(stderr, "hilsim pil: one firmware, not '%s' too\n", argv[optind + 1]);
 		return -1;
@@ -311,8 +320,10 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	snprintf(idle, sizeof idle, "%.3f", 0.1 * (double)o->time_scale);
 	unlink(status);
 	bool root = geteuid() == 0;
-	char *run_argv[48] = {(char *)self, "run"};
+	char *run_argv[64] = {(char *)self, "run"};
 	int rn = 2 + plant_argv(o, run_argv + 2);
+	char seed_buf[32];
+	hs_cli_web_argv(&o->web, (const char **)run_argv, &rn, seed_buf, sizeof seed_buf);
 	char *run_tail[] = {
 	    "--link", link, "--period", "1000", o->lockstep ? "--mode" : "--time-scale",
 	    o->lockstep ? "lockstep" : scale, "--trace", trace, "--summary-json", json,

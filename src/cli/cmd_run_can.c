@@ -24,7 +24,47 @@ typedef struct can_ctx {
 	hs_trace_csv csv;
 	uint64_t last_commands;
 	double last_cmd_s;
+	hs_cli_web web;
 } can_ctx;
+
+/* The web view's counters (the web thread: atomics only). */
+static void web_counts(void *ctx, FILE *f)
+{
+	can_ctx *c = ctx;
+	hs_can_link_counts lc;
+	hs_hil_counts hc;
+	hs_can_link_counts_get(c->link, &lc);
+	hs_hil_counts_get(c->hil, &hc);
+	fprintf(f,
+		"{\"mode\": \"%s\", \"steps\": %" PRIu64 ", \"commands\": %" PRIu64
+		", \"frames_sent\": %" PRIu64 ", \"tx_dropped\": %" PRIu64
+		", \"tx_failed\": %" PRIu64 ", \"rejected_by_reason\": {\"unknown_id\": %" PRIu64
+		", \"bad_dlc\": %" PRIu64 ", \"rtr\": %" PRIu64 ", \"fd_mismatch\": %" PRIu64
+		", \"e2e_crc\": %" PRIu64 ", \"e2e_repeated\": %" PRIu64 ", \"e2e_lost\": %" PRIu64
+		"}, \"error_frames\": %" PRIu64 ", \"bus_off\": %" PRIu64
+		", \"kernel_drops\": %" PRIu64 ", \"timeouts\": %" PRIu64
+		", \"trace_rows_lost\": %" PRIu64,
+		c->o->lockstep ? "lockstep" : "free-run", hc.steps, lc.commands, lc.frames_sent,
+		lc.bus.tx_dropped, lc.bus.tx_failed, lc.unknown_id, lc.bad_dlc, lc.rtr,
+		lc.fd_mismatch, lc.e2e_crc, lc.e2e_repeated, lc.e2e_lost, lc.bus.error_frames,
+		lc.bus.bus_off, lc.bus.rx_overflow, hc.timeouts, hc.trace_dropped);
+	hs_engine *e = __atomic_load_n(&c->engine, __ATOMIC_ACQUIRE);
+	if (e) {
+		hs_engine_counts ec;
+		hs_engine_counts_get(e, &ec);
+		fprintf(f,
+			", \"cycles\": %" PRIu64 ", \"overruns\": %" PRIu64 ", \"missed\": %" PRIu64
+			", \"max_us\": %.1f",
+			ec.cycles, ec.overruns, ec.missed, (double)ec.max_wake_latency_ns / 1e3);
+	}
+	fputs("}", f);
+}
+
+static void can_cycle(void *ctx, const hs_cycle_record *r)
+{
+	can_ctx *c = ctx;
+	hs_cli_web_cycle(&c->web, r);
+}
 
 static void on_drain(void *ctx)
 {
@@ -149,8 +189,19 @@ int hs_run_can(run_opts *o)
 		o->hil.max_steps = (uint64_t)llround(o->duration_s / o->hil.dt_s);
 	hs_cmd_source src = hs_can_link_source(c.link);
 	hs_reply_sink sink = hs_can_link_sink(c.link);
-	if (hs_hil_new_io(&o->hil, &src, &sink, &c.hil, &err)) {
+	char info[512];
+	snprintf(info, sizeof info,
+		 "{\"motor\": \"%s\", \"link\": \"%s\", \"dbc\": \"%s\", \"mode\": \"%s\", "
+		 "\"period_us\": %.0f, \"axes\": %u}",
+		 o->plant.fmu ? o->plant.fmu : o->motor, o->link, o->dbc,
+		 o->lockstep ? "lockstep" : "free-run", o->hil.dt_s * 1e6, o->hil.n_axes);
+	if (!hs_cli_web_prepare("run", &o->web, &o->hil, !o->plant.fmu, &c.web)) {
+		/* printed */
+	} else if (hs_hil_new_io(&o->hil, &src, &sink, &c.hil, &err)) {
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
+	} else if (!hs_cli_web_start("run", &o->web, &c.web, c.hil, &o->hil, info, web_counts, &c,
+				     o->quiet)) {
+		hs_hil_free(c.hil);
 	} else {
 		if (!o->quiet)
 			fprintf(stderr, "hilsim run: %s on %s, %s, period %.0f us, %u axis%s\n",
@@ -166,12 +217,13 @@ int hs_run_can(run_opts *o)
 				fprintf(stderr, "hilsim run: %s\n", err.msg);
 				exit_code = HS_EXIT_USAGE;
 			} else {
-				c.engine = e;
+				__atomic_store_n(&c.engine, e, __ATOMIC_RELEASE);
 				if (!o->quiet)
 					hs_cli_rt_report("run", e, &o->rt);
 				hs_monitor m = {.cmd = "run",
 						.quiet = o->quiet,
 						.on_drain = on_drain,
+						.on_record = c.web.web ? can_cycle : NULL,
 						.ctx = &c};
 				hs_cli_monitor(e, &m);
 				if (hs_engine_join(e) != HS_OK)
@@ -179,6 +231,7 @@ int hs_run_can(run_opts *o)
 			}
 		}
 		on_drain(&c);
+		hs_cli_web_finish(&c.web); /* the browsers get the final counters */
 		if (rec)
 			hs_hil_record_finish(c.hil);
 		hs_can_link_counts lc;
@@ -204,6 +257,7 @@ int hs_run_can(run_opts *o)
 		hs_engine_free(e);
 		hs_hil_free(c.hil);
 	}
+	hs_cli_web_free(&c.web);
 	if (c.trace)
 		fclose(c.trace);
 	if (rec)

@@ -16,9 +16,11 @@
 #include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_junit.h"
+#include "cli_web.h"
 #include "hilsim/config.h"
 #include "hilsim/engine.h"
 #include "hilsim/scenario.h"
+#include "hilsim/web.h"
 
 static void usage(FILE *f)
 {
@@ -44,6 +46,11 @@ static void usage(FILE *f)
 	       "      --force-timing with an FMU plant in real time: start even when its\n"
 	       "                     warm-up doStep p99 is over the map's share of the period\n"
 	       "  -q, --quiet        only the verdicts\n"
+	       "      --web [ADDR:]PORT  the live view of each scenario's run while it runs\n"
+	       "                     (charts, the scenario's setpoint and fault windows,\n"
+	       "                     counters, trace.csv; no controls: the run is scripted;\n"
+	       "                     docs/web.md); --stream udp:ADDR:PORT, --stream-rate HZ\n"
+	       "                     and --web-keep ROWS as hilsim run has them\n"
 	       "      --help         this text\n\n"
 	       "exit codes: 0 every assertion passed, 1 an assertion failed or a run broke,\n"
 	       "2 usage or a malformed scenario (the message names file, line and key)\n");
@@ -202,10 +209,102 @@ static void write_summary(const char *path, const hs_scenario *s, const hs_scena
 	fclose(sum);
 }
 
+/* --web: the live view of one scenario's run, from its start to its end
+ * (the run's drainer calls these; see hs_scenario_opts). */
+typedef struct test_web {
+	const hs_cli_web_opts *o;
+	const hs_scenario *s;
+	hs_web *web;
+	hs_hil *h;
+} test_web;
+
+static void tw_counts(void *ctx, FILE *f)
+{
+	test_web *t = ctx;
+	hs_hil_counts hc;
+	hs_hil_counts_get(t->h, &hc);
+	fprintf(f,
+		"{\"scenario\": \"%s\", \"steps\": %" PRIu64 ", \"timeouts\": %" PRIu64
+		", \"overruns\": %" PRIu64 ", \"deferred\": %" PRIu64
+		", \"slipped_steps\": %" PRIu64 ", \"trace_rows_lost\": %" PRIu64,
+		t->s->name, hc.steps, hc.timeouts, hc.overruns, hc.deferred, hc.slipped_steps,
+		hc.trace_dropped);
+	hs_link *l = hs_hil_link(t->h);
+	if (l) {
+		hs_link_counts lc;
+		hs_link_counts_get(l, &lc);
+		fprintf(f,
+			", \"commands\": %" PRIu64 ", \"replies\": %" PRIu64
+			", \"rejected\": %" PRIu64 ", \"kernel_drops\": %" PRIu64
+			", \"rejected_by_reason\": {",
+			lc.commands, lc.replies, lc.rejected_total, lc.kernel_drops);
+		for (int k = 1; k < HS_REJ_COUNT; k++)
+			fprintf(f, "%s\"%s\": %" PRIu64, k > 1 ? ", " : "",
+				hs_reject_name((hs_reject)k), lc.rejected[k]);
+		fputs("}", f);
+	}
+	fputs("}", f);
+}
+
+static void tw_started(void *ctx, hs_hil *h)
+{
+	test_web *t = ctx;
+	const hs_scenario *s = t->s;
+	char info[2048];
+	snprintf(info, sizeof info,
+		 "{\"scenario\": \"%s\", \"file\": \"%.500s\", \"motor\": \"%s\", \"mode\": "
+		 "\"%s\", \"period_us\": %.0f, \"duration_s\": %g, \"seed\": %" PRIu64
+		 ", \"faults\": %d, \"assertions\": %d}",
+		 s->name, s->path, s->plant[0] ? s->plant : s->motor,
+		 s->realtime ? "real time" : "lockstep", s->period_s * 1e6, s->duration_s, s->seed,
+		 s->n_faults, s->n_asserts);
+	hs_web_cfg wc;
+	hs_web_cfg_defaults(&wc);
+	wc.listen = t->o->listen;
+	wc.stream = t->o->stream;
+	wc.stream_hz = t->o->stream_hz;
+	wc.keep_rows = (size_t)t->o->keep_rows;
+	wc.n_axes = s->axes ? s->axes : 1;
+	wc.dt_s = s->period_s;
+	wc.info_json = info;
+	wc.setpoint = s->setpoint[0] ? s->setpoint : NULL;
+	wc.counters_json = tw_counts;
+	wc.ctx = t;
+	t->h = h;
+	hs_err err;
+	if (hs_web_start(&wc, &t->web, &err))
+		fprintf(stderr, "hilsim test: %s: %s (the run goes on without it)\n", s->name,
+			err.msg);
+	else if (t->o->listen)
+		fprintf(stderr, "hilsim test: %s: live view on %s\n", s->name, hs_web_url(t->web));
+}
+
+static void tw_row(void *ctx, const hs_trace_row *row)
+{
+	test_web *t = ctx;
+	if (t->web)
+		hs_web_row(t->web, row);
+}
+
+static void tw_cycle(void *ctx, const hs_cycle_record *r)
+{
+	test_web *t = ctx;
+	if (t->web)
+		hs_web_cycle(t->web, r);
+}
+
+static void tw_stopped(void *ctx, hs_hil *h)
+{
+	(void)h;
+	test_web *t = ctx;
+	hs_web_stop(t->web); /* the last batch and the final counters */
+	t->web = NULL;
+}
+
 /* Runs scenario s; appends its results. Returns false on a configuration
  * error (exit 2). */
 static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool no_plot,
-		    bool force_timing, hs_junit *rep)
+		    bool force_timing, const hs_cli_web_opts *web, hs_junit *rep)
 {
 	char name[64], dir[PATH_MAX], sum_path[PATH_MAX + 16];
 	safe_name(s->name, name, sizeof name);
@@ -218,6 +317,14 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 				 .progress = show_progress,
 				 .progress_ctx = &quiet,
 				 .force_timing = force_timing};
+	test_web tw = {.o = web, .s = s};
+	if (hs_cli_web_wanted(web)) {
+		opts.tap_started = tw_started;
+		opts.tap_row = tw_row;
+		opts.tap_cycle = tw_cycle;
+		opts.tap_stopped = tw_stopped;
+		opts.tap_ctx = &tw;
+	}
 	hs_scenario_result r;
 	hs_err err;
 	if (hs_scenario_run(s, &opts, &r, &err)) {
@@ -259,12 +366,24 @@ int hs_cmd_test(int argc, char **argv)
 {
 	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP, O_SET, O_SEED, O_PLANT, O_MAP, O_FT };
 	static const struct option longs[] = {
-	    {"out", required_argument, 0, 'o'},       {"junit", required_argument, 0, O_JUNIT},
-	    {"list", no_argument, 0, O_LIST},         {"no-plot", no_argument, 0, O_NOPLOT},
-	    {"quiet", no_argument, 0, 'q'},           {"help", no_argument, 0, O_HELP},
-	    {"set", required_argument, 0, O_SET},     {"seed", required_argument, 0, O_SEED},
-	    {"plant", required_argument, 0, O_PLANT}, {"map", required_argument, 0, O_MAP},
-	    {"force-timing", no_argument, 0, O_FT},   {0, 0, 0, 0}};
+	    {"out", required_argument, 0, 'o'},
+	    {"junit", required_argument, 0, O_JUNIT},
+	    {"list", no_argument, 0, O_LIST},
+	    {"no-plot", no_argument, 0, O_NOPLOT},
+	    {"quiet", no_argument, 0, 'q'},
+	    {"help", no_argument, 0, O_HELP},
+	    {"set", required_argument, 0, O_SET},
+	    {"seed", required_argument, 0, O_SEED},
+	    {"plant", required_argument, 0, O_PLANT},
+	    {"map", required_argument, 0, O_MAP},
+	    {"force-timing", no_argument, 0, O_FT},
+	    {"web", required_argument, 0, HS_OPT_WEB},
+	    {"stream", required_argument, 0, HS_OPT_STREAM},
+	    {"stream-rate", required_argument, 0, HS_OPT_STREAM_RATE},
+	    {"web-keep", required_argument, 0, HS_OPT_WEB_KEEP},
+	    {0, 0, 0, 0}};
+	hs_cli_web_opts web;
+	hs_cli_web_opts_defaults(&web);
 	const char *out = NULL, *junit = NULL;
 	const char *sets[32];
 	char seed_set[64], plant_set[2][PATH_MAX + 32];
@@ -310,7 +429,9 @@ int hs_cmd_test(int argc, char **argv)
 			break;
 		case 'q': quiet = true; break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
-		default: return hs_usage_error("test");
+		default:
+			if (hs_cli_web_option("test", c, optarg, &web) != 1)
+				return hs_usage_error("test");
 		}
 	}
 	if (plant_given != map_given) {
@@ -349,7 +470,7 @@ int hs_cmd_test(int argc, char **argv)
 			config_error = true;
 			continue;
 		}
-		if (!run_one(&s, out, quiet, no_plot, force_timing, &rep))
+		if (!run_one(&s, out, quiet, no_plot, force_timing, &web, &rep))
 			config_error = true;
 		hs_scenario_free(&s);
 	}

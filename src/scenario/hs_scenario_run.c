@@ -33,6 +33,7 @@
 typedef struct run_trace {
 	hs_trace_csv csv;
 	bool to_file;
+	const hs_scenario_opts *opts; /* its tap_row, or NULL */
 	hs_trace_row *rows;
 	size_t n, cap;
 	bool oom;
@@ -43,6 +44,8 @@ static void on_row(void *ctx, const hs_trace_row *r)
 	run_trace *t = ctx;
 	if (t->to_file)
 		hs_trace_csv_row(&t->csv, r);
+	if (t->opts && t->opts->tap_row)
+		t->opts->tap_row(t->opts->tap_ctx, r);
 	if (t->n == t->cap && !t->oom) {
 		size_t cap = t->cap ? 2 * t->cap : 4096;
 		hs_trace_row *p = realloc(t->rows, cap * sizeof *p);
@@ -55,6 +58,18 @@ static void on_row(void *ctx, const hs_trace_row *r)
 	}
 	if (!t->oom)
 		t->rows[t->n++] = *r;
+}
+
+static void tap_started(const hs_scenario_opts *o, hs_hil *h)
+{
+	if (o && o->tap_started)
+		o->tap_started(o->tap_ctx, h);
+}
+
+static void tap_stopped(const hs_scenario_opts *o, hs_hil *h)
+{
+	if (o && o->tap_stopped)
+		o->tap_stopped(o->tap_ctx, h);
 }
 
 /* ---- the ECU ---- */
@@ -540,7 +555,8 @@ static uint64_t collect(hs_hil *h, const hs_faults *faults, hs_scenario_result *
 /* An in-process ECU (loaded, or the built-in one) and the plant in one
  * loop: the offline driver, the ECU as command source and reply sink. */
 static hs_status run_in_process(hs_plugin_ecu *p, const hs_hil_cfg *cfg, const hs_faults *faults,
-				hs_scenario_result *out, uint64_t *rows_lost, hs_err *err)
+				const hs_scenario_opts *opts, hs_scenario_result *out,
+				uint64_t *rows_lost, hs_err *err)
 {
 	hs_cmd_source src = hs_plugin_ecu_source(p);
 	hs_reply_sink sink = hs_plugin_ecu_sink(p);
@@ -554,9 +570,11 @@ static hs_status run_in_process(hs_plugin_ecu *p, const hs_hil_cfg *cfg, const h
 		c.trace_capacity <<= 1;
 	hs_status st = hs_hil_new_io(&c, &src, &sink, &h, err);
 	if (!st) {
+		tap_started(opts, h);
 		while (!hs_hil_offline(h, 1u << 10))
 			if (hs_plugin_ecu_error(p))
 				hs_hil_stop(h);
+		tap_stopped(opts, h);
 		*rows_lost = collect(h, faults, out);
 	}
 	out->ecu_bad_duties = hs_plugin_ecu_bad_duties(p);
@@ -571,8 +589,8 @@ static hs_status run_in_process(hs_plugin_ecu *p, const hs_hil_cfg *cfg, const h
 /* [ecu] kind = builtin: the reference ECU and the plant in one loop, no
  * sockets (the offline driver), the same bytes as over lockstep UDP. */
 static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const hs_faults *faults,
-			     const char *ecu_log, hs_scenario_result *out, uint64_t *rows_lost,
-			     hs_err *err)
+			     const hs_scenario_opts *opts, const char *ecu_log,
+			     hs_scenario_result *out, uint64_t *rows_lost, hs_err *err)
 {
 	hs_refecu_cfg rc = {.duration_s = s->duration_s};
 	hs_ctl_cfg_defaults(&rc.ctl);
@@ -596,7 +614,7 @@ static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const 
 	if (!(st = hs_refecu_new(&rc, &ecu, err)) &&
 	    !(st = hs_plugin_ecu_from(hs_refecu_plugin(), ecu, cfg->n_axes, s->period_s,
 				      cfg->max_steps, &p, err)))
-		st = run_in_process(p, cfg, faults, out, rows_lost, err);
+		st = run_in_process(p, cfg, faults, opts, out, rows_lost, err);
 	hs_plugin_ecu_close(p);
 	hs_refecu_free(ecu);
 	if (rc.log)
@@ -608,7 +626,8 @@ static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const 
 /* [ecu] kind = plugin: your ECU, dlopen-ed, stepped with the plant in
  * one loop. */
 static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const hs_faults *faults,
-			    hs_scenario_result *out, uint64_t *rows_lost, hs_err *err)
+			    const hs_scenario_opts *opts, hs_scenario_result *out,
+			    uint64_t *rows_lost, hs_err *err)
 {
 	hs_info info;
 	hs_hil_cfg_info(cfg, &info);
@@ -620,7 +639,7 @@ static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const h
 		hs_err e2 = *err; /* the message is rewritten from a copy */
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 	}
-	st = run_in_process(p, cfg, faults, out, rows_lost, err);
+	st = run_in_process(p, cfg, faults, opts, out, rows_lost, err);
 	hs_plugin_ecu_close(p);
 	return st;
 }
@@ -707,7 +726,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 
 	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
 	const char *dir = opts ? opts->out_dir : NULL;
-	run_trace tr = {0};
+	run_trace tr = {.opts = opts};
 	FILE *tf = NULL;
 	if (dir) {
 		snprintf(trace_path, sizeof trace_path, "%s/trace.csv", dir);
@@ -753,6 +772,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	char pil_link[128], pil_tmp[] = "/tmp/hilsim-pil-XXXXXX";
 	bool pil_tmp_made = false;
 	uint64_t rows_lost = 0;
+	bool tap_on = false; /* tap_started said, tap_stopped not yet */
 	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err))) {
 		hs_err e2 = *err;
 		hs_fail(err, st, "%s: %s", s->path, e2.msg);
@@ -779,8 +799,9 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	}
 	if (s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN) {
 		st = s->ecu == HS_ECU_BUILTIN
-			 ? run_builtin(s, &cfg, faults, dir ? ecu_log : NULL, out, &rows_lost, err)
-			 : run_plugin(s, &cfg, faults, out, &rows_lost, err);
+			 ? run_builtin(s, &cfg, faults, opts, dir ? ecu_log : NULL, out, &rows_lost,
+				       err)
+			 : run_plugin(s, &cfg, faults, opts, out, &rows_lost, err);
 		if (st)
 			goto config_fail;
 		goto judge_it;
@@ -809,6 +830,8 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 linked:;
 	unsigned port = link ? hs_transport_local_port(hs_link_transport(link)) : 0;
 	uint64_t steps = cfg.max_steps;
+	tap_started(opts, h);
+	tap_on = true;
 
 	if (s->realtime || is_pil) {
 		hs_engine_cfg ec;
@@ -838,7 +861,8 @@ linked:;
 		double shown = hs_mono_s(), pil_t0 = shown, last_cmd_s = shown;
 		uint64_t last_cmds = 0;
 		while (hs_engine_running(e)) {
-			hs_engine_drain(e, NULL, NULL);
+			hs_engine_drain(e, opts ? opts->tap_cycle : NULL,
+					opts ? opts->tap_ctx : NULL);
 			hs_hil_trace_drain(h);
 			watch(h, s, opts, steps, &ecu, out, &shown);
 			if (is_pil) {
@@ -856,6 +880,7 @@ linked:;
 			}
 		}
 		hs_engine_join(e);
+		hs_engine_drain(e, opts ? opts->tap_cycle : NULL, opts ? opts->tap_ctx : NULL);
 		hs_hil_trace_drain(h);
 		hs_engine_counts c;
 		hs_engine_counts_get(e, &c);
@@ -881,6 +906,8 @@ linked:;
 	}
 	if (ecu > 0)
 		out->ecu_exit = wait_child(ecu, 10.0);
+	tap_stopped(opts, h);
+	tap_on = false;
 	rows_lost = collect(h, faults, out);
 	hs_engine_free(e);
 	e = NULL;
@@ -888,6 +915,9 @@ linked:;
 	h = NULL;
 	can_close(&cmap, &clink);
 judge_it:
+	if (tap_on) /* a PIL run that never started */
+		tap_stopped(opts, h);
+	tap_on = false;
 	if (tf) {
 		if (fclose(tf) != 0 && !out->error[0])
 			snprintf(out->error, sizeof out->error, "%.400s: write failed", trace_path);
@@ -938,6 +968,8 @@ judge_it:
 	return HS_OK;
 
 config_fail:
+	if (tap_on)
+		tap_stopped(opts, h);
 	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
 	hs_hil_free(h);
 	h = NULL;

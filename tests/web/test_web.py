@@ -359,6 +359,36 @@ check("B: the feed's last counters are the final summary's", all(
       {k: (sess.get(k), summary.get(k)) for k in ("steps", "cycles", "overruns", "missed")})
 
 # ---------------------------------------------------------------------------
+# E: hilsim test --web: a scenario's run in the feed, its fault window in
+# the rows' fault column
+scen = os.path.join(src, "examples", "scenarios", "encoder-stuck.ini")
+log = open(os.path.join(tmp, "e.log"), "w")
+tp = subprocess.Popen([hs, "test", scen, "--web", "127.0.0.1:0", "--no-plot", "-o",
+                       os.path.join(tmp, "e")], stdout=subprocess.DEVNULL, stderr=log)
+url = None
+for _ in range(400):
+    m = re.search(r"live view on (\S+)", open(os.path.join(tmp, "e.log")).read())
+    if m or tp.poll() is not None:
+        url = m and m.group(1)
+        break
+    time.sleep(0.01)
+check("E: hilsim test --web prints its page", url is not None, open(os.path.join(tmp, "e.log")).read())
+if url:
+    feed = Feed(ws_url(url))
+    tp.wait(60)
+    feed.t.join(10)
+    check("E: the scenario passes with the view on", tp.returncode == 0, tp.returncode)
+    head, rows = trace_rows(os.path.join(tmp, "e", "encoder-stuck", "trace.csv"))
+    check("E: the feed carried the scenario's every row", len(feed.rows) == len(rows),
+          (len(feed.rows), len(rows)))
+    fr = [feed.rows[k] for k in sorted(feed.rows)]
+    first = min((r[0] for r in fr if r[11] & 1), default=None)
+    check("E: its fault window starts at the scenario's 0.5 s", first is not None
+          and abs(first - 0.5) < 1e-9, first)
+    sess = feed.msgs[-1]["counters"]["session"] if feed.msgs else {}
+    check("E: the last counters have the run's steps", sess.get("steps") == len(rows), sess)
+
+# ---------------------------------------------------------------------------
 # C, D: a real browser on a lockstep and on a free-run session
 node = shutil.which("node")
 pw = os.path.join(here, "node_modules", "playwright-core", "package.json")
