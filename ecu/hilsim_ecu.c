@@ -296,9 +296,9 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 	if (hs_ecu_hello(ecu, &info, 1000, &err) != HS_OK) {
 		fprintf(stderr,
 			"hilsim-ecu: warning: %s; going on with --cpr %u, --counter-bits %u, %u "
-			"axis%s\n",
+			"%s\n",
 			err.msg, o->ctl.cpr, o->ctl.counter_bits, o->ctl.axes,
-			o->ctl.axes > 1 ? "es" : "");
+			o->ctl.axes > 1 ? "axes" : "axis");
 		return;
 	}
 	const hs_info_axis *a = &info.axis[0];
@@ -326,9 +326,9 @@ static void take_info(ecu_opts *o, hs_ecu *ecu)
 				k, info.axis[k].cpr, a->cpr, o->ctl.cpr);
 	if (!o->quiet)
 		fprintf(stderr,
-			"hilsim-ecu: session %08x: %u axis%s, dt %.0f us, %u counts, %u-bit "
+			"hilsim-ecu: session %08x: %u %s, dt %.0f us, %u counts, %u-bit "
 			"counter, %s\n",
-			info.session_id, o->ctl.axes, o->ctl.axes > 1 ? "es" : "",
+			info.session_id, o->ctl.axes, o->ctl.axes > 1 ? "axes" : "axis",
 			(double)info.dt_ns / 1e3, o->ctl.cpr, o->ctl.counter_bits,
 			o->ctl.bipolar ? "bipolar" : "unipolar");
 }

@@ -701,11 +701,11 @@ static int run_wire(run_opts o)
 			 (unsigned long long)o.time_scale, o.hil.dt_s * 1e6 * (double)o.time_scale);
 	if (!o.quiet)
 		fprintf(stderr,
-			"hilsim run: %s on %s (port %u), %s, period %.0f us%s, %u axis%s, watchdog "
+			"hilsim run: %s on %s (port %u), %s, period %.0f us%s, %u %s, watchdog "
 			"%u\n",
 			o.motor, o.link, hs_transport_local_port(hs_link_transport(link)),
 			o.lockstep ? "lockstep" : "free-run", o.hil.dt_s * 1e6, scale_note,
-			o.hil.n_axes, o.hil.n_axes > 1 ? "es" : "", o.hil.watchdog_periods);
+			o.hil.n_axes, o.hil.n_axes > 1 ? "axes" : "axis", o.hil.watchdog_periods);
 
 	int exit_code = HS_EXIT_OK;
 	hs_engine *e = NULL;

@@ -74,6 +74,7 @@ static void *sender(void *arg)
 {
 	client *c = arg;
 	hs_web *w = c->w;
+	pthread_setname_np(pthread_self(), "hs-web-tx"); /* for top and bench/web.sh */
 	/* the history first, in parts; the live batches queue meanwhile (the
 	 * page drops rows it has by their running number r0) */
 	double newest = 0.0;
@@ -206,6 +207,7 @@ static void tick(hs_web *w)
 static void *web_thread(void *arg)
 {
 	hs_web *w = arg;
+	pthread_setname_np(pthread_self(), "hs-web");
 	double period = 1.0 / w->cfg.push_hz;
 	struct timespec nap = {(time_t)period, (long)(fmod(period, 1.0) * 1e9)};
 	while (!atomic_load(&w->stop)) {
