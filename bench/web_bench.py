@@ -1,12 +1,16 @@
 #!/usr/bin/python3
 """What the live view costs the real-time loop (bench/web.sh runs this).
 
-A 1 kHz, 4-axis free-run session (hilsim run -p 80 --mlockall, hilsim-ecu
-at the same priority) of S seconds, in three variants alternated round by
-round in a rotating order, so that the VM's drift hits each alike:
+A 1 kHz, 4-axis free-run session (hilsim run -p 80 --mlockall, its
+real-time thread on CPU 1, hilsim-ecu at the same priority on CPU 1) of S
+seconds, in four variants alternated round by round in a rotating order, so
+that the VM's drift hits each alike:
   plain    no --web, no --stream
-  browser  --web with Debian's chromium attached (tests/web/browser.mjs)
-  stream   the same, and --stream udp (100 samples/s) read by this script
+  feed     --web with a WebSocket client (python3-websockets) reading the
+           feed: hilsim's whole side of the view, without a renderer
+  browser  --web with Debian's chromium attached (tests/web/browser.mjs),
+           kept on CPU 0 (taskset), as a bench keeps its GUI off the RT core
+  stream   the browser, and --stream udp (100 samples/s) read by this script
 For each run: wake latency p50/p99/p99.9 and overruns from hilsim run's
 summary table; the CPU of hilsim's web threads (hs-web, hs-web-tx and
 civetweb's) and of chromium's processes over the run, from /proc; the
@@ -68,7 +72,7 @@ def cpu_of_chromium():
 
 def one(variant):
     args = [hs, "run", "--link", "udp:127.0.0.1:0", "--axes", "4", "-T", str(secs),
-            "--priority", "80", "--mlockall", "--start-on-command", "0.1"]
+            "--priority", "80", "--affinity", "1", "--mlockall", "--start-on-command", "0.1"]
     udp = None
     if variant != "plain":
         args += ["--web", "127.0.0.1:0"]
@@ -90,8 +94,26 @@ def one(variant):
             break
         time.sleep(0.01)
     b = None
+    if url and variant == "feed":
+        got_ws = [0]
+
+        def ws_reader():
+            import asyncio
+            import websockets
+
+            async def main():
+                async with websockets.connect(url.replace("http://", "ws://") + "ws",
+                                              max_size=None) as ws:
+                    async for _ in ws:
+                        got_ws[0] += 1
+            try:
+                asyncio.run(main())
+            except Exception:
+                pass
+        threading.Thread(target=ws_reader, daemon=True).start()
+        url = None  # no browser
     if url:
-        b = subprocess.Popen(["node", browser, url, "/tmp/hs-web-bench.png", "--seconds",
+        b = subprocess.Popen(["taskset", "-c", "0", "node", browser, url, "/tmp/hs-web-bench.png", "--seconds",
                               str(secs - 1.0), "--timeout", str(secs + 30)],
                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                              cwd=os.path.dirname(browser))
@@ -109,7 +131,7 @@ def one(variant):
                     pass
         threading.Thread(target=rx, daemon=True).start()
     c0 = cpu_of_chromium()
-    e = subprocess.Popen(["chrt", "-f", "80", ecu, "--link", f"udp:127.0.0.1:{port}",
+    e = subprocess.Popen(["taskset", "-c", "1", "chrt", "-f", "80", ecu, "--link", f"udp:127.0.0.1:{port}",
                           "-T", str(secs + 0.5)], stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL)
     t0 = time.time()
@@ -140,10 +162,10 @@ def one(variant):
             "datagrams_per_s": got[0] / secs if udp else None}
 
 
-variants = ["plain", "browser", "stream"]
+variants = ["plain", "feed", "browser", "stream"]
 res = {v: [] for v in variants}
 for r in range(rounds):
-    order = variants[r % 3:] + variants[:r % 3]
+    order = variants[r % 4:] + variants[:r % 4]
     for v in order:
         res[v].append(one(v))
         print(f"round {r + 1} {v}: {res[v][-1]}", file=sys.stderr, flush=True)
@@ -154,7 +176,8 @@ def med(v, k):
     return st.median(xs) if xs else None
 
 
-print(f"{rounds} rounds of {secs:g} s, 1 kHz, 4 axes, SCHED_FIFO 80, variants alternated")
+print(f"{rounds} rounds of {secs:g} s, 1 kHz, 4 axes, SCHED_FIFO 80 on CPU 1, variants "
+      "alternated (the browser on CPU 0)")
 print("| variant | wake p50 us | p99 us | p99.9 us | overruns | web threads CPU % "
       "| chromium CPU % | page frames/s |")
 print("|---|---:|---:|---:|---:|---:|---:|---:|")
@@ -163,7 +186,7 @@ for v in variants:
     print(f"| {v} | {f('p50', '%.0f')} | {f('p99', '%.0f')} | {f('p999', '%.0f')} "
           f"| {f('overruns', '%.0f')} | {f('web_cpu_pct', '%.2f')} "
           f"| {f('chromium_cpu_pct', '%.0f')} | {f('fps', '%.1f')} |")
-for v in ("browser", "stream"):
+for v in ("feed", "browser", "stream"):
     ratios = [w["p99"] / p["p99"] for p, w in zip(res["plain"], res[v]) if p["p99"] > 0]
     added = [w["overruns"] - p["overruns"] for p, w in zip(res["plain"], res[v])]
     print(f"{v} / plain, paired per round: p99 ratio median {st.median(ratios):.2f} "

@@ -31,6 +31,16 @@ function push(r, t, vals) {
 }
 // index of the oldest sample
 function first(r) { return (r.head - r.len + r.n) % r.n; }
+// the first sample (counted from the oldest) at or after t: times only grow
+function lowerBound(r, t) {
+  const f = first(r);
+  let lo = 0, hi = r.len;
+  while (lo < hi) {
+    const mid = (lo + hi) >> 1;
+    if (r.t[(f + mid) % r.n] < t) lo = mid + 1; else hi = mid;
+  }
+  return lo;
+}
 
 function withToken(url) {
   return token ? url + (url.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(token) : url;
@@ -92,9 +102,9 @@ function decimate(r, name, t0, t1, cols, scale) {
     if (tmn <= tmx) { out.push({ x: tmn, y: mn * scale }); if (tmx !== tmn) out.push({ x: tmx, y: mx * scale }); }
     else { out.push({ x: tmx, y: mx * scale }); out.push({ x: tmn, y: mn * scale }); }
   };
-  for (let i = 0; i < r.len; i++) {
+  for (let i = lowerBound(r, t0); i < r.len; i++) { // the visible window only
     const k = (f + i) % r.n, t = r.t[k];
-    if (t < t0 || t > t1) continue;
+    if (t > t1) break;
     const v = y[k], c = Math.floor((t - t0) / w);
     if (c !== col) { flush(); col = c; mn = mx = v; tmn = tmx = t; continue; }
     if (v < mn) { mn = v; tmn = t; }
@@ -110,9 +120,9 @@ function faultSpans(t0, t1) {
   for (const r of axes) {
     const f = first(r);
     let on = null;
-    for (let i = 0; i < r.len; i++) {
+    for (let i = lowerBound(r, t0); i < r.len; i++) {
       const k = (f + i) % r.n, t = r.t[k];
-      if (t < t0 || t > t1) continue;
+      if (t > t1) break;
       const bits = r.cols.faults[k];
       if (bits && on === null) on = t;
       if (!bits && on !== null) { spans.push([on, t]); on = null; }
