@@ -18,6 +18,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../util/hs_format.h"
 #include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_junit.h"
@@ -132,21 +133,6 @@ static const hs_run_line *manifest_find(const manifest *m, uint64_t id)
 
 /* ---- one run: the child ---- */
 
-static void json_str(FILE *f, const char *s)
-{
-	fputc('"', f);
-	for (; *s; s++) {
-		unsigned char c = (unsigned char)*s;
-		if (c == '"' || c == '\\')
-			fprintf(f, "\\%c", c);
-		else if (c < 0x20)
-			fprintf(f, "\\u%04x", c);
-		else
-			fputc(c, f);
-	}
-	fputc('"', f);
-}
-
 /* The shell command that re-runs r (every argument single-quoted). */
 static void rerun_command(const hs_run_line *r, char *buf, size_t cap)
 {
@@ -176,29 +162,29 @@ static void write_result(const char *dir, const hs_run_line *r, const char *name
 		return;
 	rerun_command(r, cmd, sizeof cmd);
 	fprintf(f, "{\n  \"id\": %" PRIu64 ",\n  \"scenario\": ", r->id);
-	json_str(f, r->scenario);
+	hs_json_str(f, r->scenario);
 	fprintf(f, ",\n  \"name\": ");
-	json_str(f, name);
+	hs_json_str(f, name);
 	fprintf(f, ",\n  \"seed\": %" PRIu64 ",\n  \"sets\": [", r->seed);
 	for (int k = 0; k < r->n_sets; k++) {
 		fprintf(f, k ? ", " : "");
-		json_str(f, r->set[k]);
+		hs_json_str(f, r->set[k]);
 	}
 	fprintf(f, "],\n  \"status\": \"%s\",\n  \"seconds\": %.3f,\n  \"error\": ", status,
 		seconds);
-	json_str(f, error);
+	hs_json_str(f, error);
 	fprintf(f, ",\n  \"faults\": ");
-	json_str(f, faults);
+	hs_json_str(f, faults);
 	fprintf(f, ",\n  \"command\": ");
-	json_str(f, cmd);
+	hs_json_str(f, cmd);
 	fprintf(f, ",\n  \"assertions\": [");
 	for (int k = 0; s && res && res->ran && k < s->n_asserts; k++) {
 		fprintf(f, "%s\n    {\"name\": ", k ? "," : "");
-		json_str(f, s->assertion[k].name);
+		hs_json_str(f, s->assertion[k].name);
 		fprintf(f, ", \"pass\": %s, \"measured\": %.9g, \"detail\": ",
 			res->assertion[k].pass ? "true" : "false",
 			isfinite(res->assertion[k].measured) ? res->assertion[k].measured : 0.0);
-		json_str(f, res->assertion[k].detail);
+		hs_json_str(f, res->assertion[k].detail);
 		fprintf(f, "}");
 	}
 	fprintf(f, "]\n}\n");

@@ -206,7 +206,8 @@ int hs_run_can(run_opts *o)
 		if (!o->quiet)
 			fprintf(stderr, "hilsim run: %s on %s, %s, period %.0f us, %u %s\n",
 				o->motor, o->link, o->lockstep ? "lockstep" : "free-run",
-				o->hil.dt_s * 1e6, o->hil.n_axes, o->hil.n_axes > 1 ? "axes" : "axis");
+				o->hil.dt_s * 1e6, o->hil.n_axes,
+				o->hil.n_axes > 1 ? "axes" : "axis");
 		exit_code = HS_EXIT_OK;
 		hs_engine *e = NULL;
 		if (o->lockstep) {

@@ -14,4 +14,8 @@ char *hs_format_double(char *buf, size_t len, double v);
  * and attribute values (JUnit reports, an FMU's modelDescription). */
 void hs_xml_text(FILE *f, const char *s);
 
+/* Writes s as a JSON string, quotes included, with '"', '\\' and control
+ * characters escaped (campaign results, the web view). */
+void hs_json_str(FILE *f, const char *s);
+
 #endif

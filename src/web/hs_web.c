@@ -9,6 +9,7 @@
 #include <sys/random.h>
 #include <time.h>
 
+#include "../util/hs_format.h"
 #include "../util/hs_parse.h"
 #include "hilsim/web.h"
 #include "hs_web_assets.h"

@@ -25,21 +25,6 @@ void hs_json_num(FILE *j, double v)
 		fputs("null", j);
 }
 
-void hs_json_str(FILE *j, const char *s)
-{
-	fputc('"', j);
-	for (; *s; s++) {
-		unsigned char c = (unsigned char)*s;
-		if (c == '"' || c == '\\')
-			fprintf(j, "\\%c", c);
-		else if (c < 0x20)
-			fprintf(j, "\\u%04x", c);
-		else
-			fputc(c, j);
-	}
-	fputc('"', j);
-}
-
 /* "udp:ADDR:PORT" into a sockaddr; false if it is not one. */
 static bool parse_udp(const char *spec, struct sockaddr_in *out)
 {

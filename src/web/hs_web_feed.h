@@ -62,7 +62,5 @@ uint64_t hs_feed_csv(hs_feed *f, FILE *out);
 
 /* One JSON number: shortest exact decimal, null if not finite. */
 void hs_json_num(FILE *j, double v);
-/* A JSON string with its quotes, escaped. */
-void hs_json_str(FILE *j, const char *s);
 
 #endif
