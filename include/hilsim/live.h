@@ -80,6 +80,9 @@ HS_API void hs_live_get_view(const hs_live *l, hs_live_view *out);
 
 /* Counters of what the fault models did. Any thread once stopped. */
 HS_API void hs_live_fault_stats(const hs_live *l, hs_fault_stats *out);
+/* The fault models themselves (slots and windows: hs_faults_count/get),
+ * borrowed; read them while the cycle is stopped. */
+HS_API const hs_faults *hs_live_faults(const hs_live *l);
 
 /* Replays a record with live controls (version 3) through its plant (pm:
  * NULL opens the record's own), into trace as hs_record_replay does. */

@@ -68,11 +68,13 @@ HS_API size_t hs_session_poll(hs_session *s);
 /* Live controls, from one controlling thread; the cycle takes them at its
  * next step. Setpoint in rpm (reference ECU); duty per axis (manual ECU);
  * load torque at the output shaft per axis, in Nm; the supply, in V, on
- * every axis. */
+ * every axis. The load, the supply and the faults below are hilsim/live.h's
+ * controls: recorded as applied (cfg.record), so `hilsim replay` redoes
+ * them; they queue (64 at most between two steps: more is refused). */
 HS_API void hs_session_set_setpoint(hs_session *s, double rpm);
 HS_API void hs_session_set_duty(hs_session *s, unsigned axis, double duty);
-HS_API void hs_session_set_load(hs_session *s, unsigned axis, double load_Nm);
-HS_API void hs_session_set_vbat(hs_session *s, double vbat_V);
+HS_API hs_status hs_session_set_load(hs_session *s, unsigned axis, double load_Nm, hs_err *err);
+HS_API hs_status hs_session_set_vbat(hs_session *s, double vbat_V, hs_err *err);
 /* A fault on, by kind name and "KEY=VALUE" pairs (hs_fault_parse), named
  * name; and off by name. Errors name the key and value. */
 HS_API hs_status hs_session_inject(hs_session *s, const char *name, const char *type,

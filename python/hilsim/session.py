@@ -228,12 +228,14 @@ class Session:
         check(lib.hs_session_clear(self._h, name.encode(), ctypes.byref(e)), e)
 
     def set_load(self, load_Nm: float, axis: int = 0) -> None:
-        """A load torque at the output shaft, from the next step."""
-        lib.hs_session_set_load(self._h, axis, float(load_Nm))
+        """The load torque at the output shaft, from the next step (recorded)."""
+        e = Err()
+        check(lib.hs_session_set_load(self._h, axis, float(load_Nm), ctypes.byref(e)), e)
 
     def set_vbat(self, vbat_V: float) -> None:
-        """The supply voltage on every axis, from the next step."""
-        lib.hs_session_set_vbat(self._h, float(vbat_V))
+        """The supply voltage on every axis, from the next step (recorded)."""
+        e = Err()
+        check(lib.hs_session_set_vbat(self._h, float(vbat_V), ctypes.byref(e)), e)
 
     # ---- reading ----
 

@@ -75,15 +75,13 @@ def test_record_keeps_failing_sessions_for_replay(pytester, hilsim_exe, tmp_path
     kept = sorted(rec.iterdir())
     assert [p.name for p in kept] == ["test_record_keeps_failing_sessions_for_replay.py_test_fails.rec"]
     r.stdout.fnmatch_lines([f"*replay with: hilsim replay {kept[0]}*"])
-    # the recorded commands replay to the session's trace, byte for byte but
-    # the last column: a record (version 2) carries commands, not faults
+    # the record (version 3) carries the commands and the live fault as the
+    # cycle applied it: the replay is the session's trace byte for byte,
+    # the fault column included
+    assert "ctl,50,fault_on," in kept[0].read_text()
     out = tmp_path / "replay.csv"
     subprocess.run([hilsim_exe, "replay", str(kept[0]), "-o", str(out)], check=True, capture_output=True)
-
-    def cut(path):
-        return [line.rsplit(",", 1)[0] for line in path.read_text().splitlines()]
-
-    assert cut(out) == cut(tmp_path / "session.csv")
+    assert out.read_text() == (tmp_path / "session.csv").read_text()
 
 
 def test_options_reach_the_session(pytester):

@@ -214,6 +214,11 @@ void hs_live_fault_stats(const hs_live *l, hs_fault_stats *out)
 	hs_faults_stats(l->faults, out);
 }
 
+const hs_faults *hs_live_faults(const hs_live *l)
+{
+	return l->faults;
+}
+
 /* ---- the cycle ---- */
 
 /* A recorded control's text, checked before the replay starts (check) or

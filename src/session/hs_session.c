@@ -1,12 +1,14 @@
 /* A bench in one process (see hilsim/session.h): the HIL session on an
- * in-process ECU (the reference law or the caller's duties), the faults'
- * hooks with live switching, and the trace kept in memory. */
+ * in-process ECU (the reference law or the caller's duties), the live
+ * controls (hilsim/live.h: faults, load and supply, recorded as applied),
+ * and the trace kept in memory. */
 #include <errno.h>
 #include <math.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "hilsim/live.h"
 #include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
 #include "hilsim/session.h"
@@ -14,16 +16,15 @@
 struct hs_session {
 	hs_session_cfg cfg;
 	char ecu_args[512];
-	hs_scenario *scn; /* empty: the live faults' table */
-	hs_faults *faults;
-	hs_hil_hooks fh; /* the faults' hooks, wrapped by ours */
-	hs_refecu *ref;  /* reference ECU, or NULL */
+	hs_live *live;  /* faults, load and supply, switched while it runs */
+	hs_refecu *ref; /* reference ECU, or NULL */
 	hs_plugin_ecu *ecu;
 	hs_hil *hil;
 	hs_engine *engine;
 	FILE *record;
-	/* live controls: double bits, written by the controller, read by the cycle */
-	_Atomic uint64_t duty[HS_PROTO_MAX_AXES], load[HS_PROTO_MAX_AXES], vbat;
+	/* the manual ECU's duties: double bits, written by the controller, read by
+	 * the cycle */
+	_Atomic uint64_t duty[HS_PROTO_MAX_AXES];
 	hs_trace_row *rows; /* the drainer's */
 	size_t n_rows, cap_rows;
 	bool rows_failed;
@@ -55,39 +56,6 @@ void hs_session_cfg_defaults(hs_session_cfg *c)
 	c->solver = HS_SOLVER_ZOH;
 	c->seed = 1;
 	c->ecu = HS_SESSION_ECU_REFERENCE;
-}
-
-/* ---- the cycle's side ---- */
-
-static uint32_t before_step(void *user, uint64_t step, double t_s, double *duty, double *load_Nm,
-			    hs_plant *plant)
-{
-	hs_session *s = user;
-	for (unsigned a = 0; a < s->cfg.n_axes; a++)
-		load_Nm[a] += num(&s->load[a]);
-	double v = num(&s->vbat);
-	if (!isnan(v))
-		for (unsigned a = 0; a < s->cfg.n_axes; a++)
-			hs_plant_set_vbat(plant, a, v);
-	return s->fh.before_step(s->fh.user, step, t_s, duty, load_Nm, plant);
-}
-
-static void sensor(void *user, uint64_t step, hs_reply *r)
-{
-	hs_session *s = user;
-	s->fh.sensor(s->fh.user, step, r);
-}
-
-static bool send_hook(void *user, const hs_reply_sink *sink, const uint8_t *frame, size_t len)
-{
-	hs_session *s = user;
-	return s->fh.send(s->fh.user, sink, frame, len);
-}
-
-static void reset(void *user, hs_plant *plant)
-{
-	hs_session *s = user;
-	s->fh.reset(s->fh.user, plant);
 }
 
 /* The manual ECU: the plugin ABI's step, giving the caller's duties. */
@@ -170,24 +138,19 @@ hs_status hs_session_new(const hs_session_cfg *cfg, hs_session **out, hs_err *er
 	}
 	snprintf(s->ecu_args, sizeof s->ecu_args, "%s", cfg->ecu_args ? cfg->ecu_args : "");
 	s->cfg.ecu_args = s->ecu_args;
-	for (unsigned a = 0; a < HS_PROTO_MAX_AXES; a++) {
+	for (unsigned a = 0; a < HS_PROTO_MAX_AXES; a++)
 		atomic_init(&s->duty[a], bits(0.0));
-		atomic_init(&s->load[a], bits(0.0));
-	}
-	atomic_init(&s->vbat, bits(NAN));
 
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
 	for (unsigned a = 0; a < cfg->n_axes; a++)
 		mp[a] = cfg->motor;
-	if (!(s->scn = calloc(1, sizeof *s->scn)))
-		st = hs_fail(err, HS_ERR_NOMEM, "session: out of memory");
-	if (!st) {
-		s->scn->axes = cfg->n_axes;
-		s->scn->seed = cfg->seed;
-		s->scn->period_s = cfg->period_s;
-		s->scn->duration_s = INFINITY;
-		st = hs_faults_new(s->scn, mp, cfg->solver, cfg->period_s, &s->faults, err);
-	}
+	hs_live_cfg lc = {.motors = mp,
+			  .n_axes = cfg->n_axes,
+			  .solver = cfg->solver,
+			  .dt_s = cfg->period_s,
+			  .seed = cfg->seed,
+			  .bank = true};
+	st = hs_live_new(&lc, &s->live, err);
 	if (!st)
 		st = make_ecu(s, err);
 	if (!st && cfg->record && !(s->record = fopen(cfg->record, "w")))
@@ -195,7 +158,6 @@ hs_status hs_session_new(const hs_session_cfg *cfg, hs_session **out, hs_err *er
 			     strerror(errno));
 	s->cfg.record = NULL;
 	if (!st) {
-		s->fh = hs_faults_hooks(s->faults);
 		hs_hil_cfg hc;
 		hs_hil_cfg_defaults(&hc);
 		hc.motor = cfg->motor;
@@ -209,12 +171,16 @@ hs_status hs_session_new(const hs_session_cfg *cfg, hs_session **out, hs_err *er
 		while (hc.trace_capacity < 512u * cfg->n_axes)
 			hc.trace_capacity <<= 1;
 		hc.trace_sink = (hs_trace_sink){on_row, s};
-		hc.hooks = (hs_hil_hooks){before_step, sensor, send_hook, reset, s};
+		hc.hooks = hs_live_hooks(s->live);
+		hc.live = true; /* the record carries the controls: replayed with them */
+		hc.live_seed = cfg->seed;
 		hc.record = s->record;
 		hs_cmd_source src = hs_plugin_ecu_source(s->ecu);
 		hs_reply_sink sink = hs_plugin_ecu_sink(s->ecu);
 		st = hs_hil_new_io(&hc, &src, &sink, &s->hil, err);
 	}
+	if (!st)
+		hs_live_bind(s->live, s->hil);
 	if (st) {
 		hs_session_free(s);
 		return st;
@@ -237,8 +203,7 @@ void hs_session_free(hs_session *s)
 		fclose(s->record);
 	hs_plugin_ecu_close(s->ecu);
 	hs_refecu_free(s->ref);
-	hs_faults_free(s->faults);
-	free(s->scn);
+	hs_live_free(s->live);
 	free(s->rows);
 	free(s);
 }
@@ -316,28 +281,25 @@ void hs_session_set_duty(hs_session *s, unsigned axis, double duty)
 		atomic_store_explicit(&s->duty[axis], bits(duty), memory_order_relaxed);
 }
 
-void hs_session_set_load(hs_session *s, unsigned axis, double load_Nm)
+hs_status hs_session_set_load(hs_session *s, unsigned axis, double load_Nm, hs_err *err)
 {
-	if (axis < s->cfg.n_axes)
-		atomic_store_explicit(&s->load[axis], bits(load_Nm), memory_order_relaxed);
+	return hs_live_set_load(s->live, axis, load_Nm, err);
 }
 
-void hs_session_set_vbat(hs_session *s, double vbat_V)
+hs_status hs_session_set_vbat(hs_session *s, double vbat_V, hs_err *err)
 {
-	atomic_store_explicit(&s->vbat, bits(vbat_V), memory_order_relaxed);
+	return hs_live_set_vbat(s->live, vbat_V, err);
 }
 
 hs_status hs_session_inject(hs_session *s, const char *name, const char *type,
 			    const char *const *pairs, int n, hs_err *err)
 {
-	hs_fault f;
-	hs_status st = hs_fault_parse(name, type, pairs, n, s->cfg.n_axes, &f, err);
-	return st ? st : hs_faults_inject(s->faults, &f, err);
+	return hs_live_fault_on(s->live, name, type, pairs, n, err);
 }
 
 hs_status hs_session_clear(hs_session *s, const char *name, hs_err *err)
 {
-	return hs_faults_clear(s->faults, name, err);
+	return hs_live_fault_off(s->live, name, err);
 }
 
 /* ---- reading ---- */
@@ -365,15 +327,15 @@ void hs_session_counts(const hs_session *s, hs_hil_counts *out)
 
 void hs_session_fault_stats(const hs_session *s, hs_fault_stats *out)
 {
-	hs_faults_stats(s->faults, out);
+	hs_live_fault_stats(s->live, out);
 }
 
 int hs_session_fault_count(const hs_session *s)
 {
-	return hs_faults_count(s->faults);
+	return hs_faults_count(hs_live_faults(s->live));
 }
 
 const hs_fault *hs_session_fault(const hs_session *s, int k)
 {
-	return hs_faults_get(s->faults, k);
+	return hs_faults_get(hs_live_faults(s->live), k);
 }
