@@ -35,15 +35,22 @@ pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
 find_library(CSV_LIB csv REQUIRED)
-# The web view: civetweb (libcivetweb-dev) serves it; Chart.js (Debian's
-# libjs-chart.js) draws it, embedded into the library with the page.
+# The web view: civetweb (libcivetweb-dev) serves it; uPlot (npm, pinned in
+# src/web/page/package-lock.json; scripts/install-npm.sh, which make runs)
+# draws it, embedded into the library with the page: chosen over Chart.js
+# by bench/web_charts.sh (docs/web.md).
 find_library(CIVETWEB_LIB civetweb REQUIRED)
 find_path(CIVETWEB_INCLUDE civetweb.h REQUIRED)
-find_file(HS_CHARTJS chart.min.js PATHS /usr/share/javascript/chart.js NO_DEFAULT_PATH REQUIRED)
 set(HS_WEB_PAGE_DIR ${CMAKE_SOURCE_DIR}/src/web/page)
+set(HS_UPLOT_DIR ${HS_WEB_PAGE_DIR}/node_modules/uplot/dist)
+if(NOT EXISTS ${HS_UPLOT_DIR}/uPlot.iife.min.js)
+  message(FATAL_ERROR "uPlot is missing from ${HS_UPLOT_DIR}: run 'sh scripts/install-npm.sh' "
+                      "(make does), which installs it with npm")
+endif()
 configure_file(src/web/hs_web_assets.S.in ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S @ONLY)
 set_property(SOURCE ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S APPEND PROPERTY
-             OBJECT_DEPENDS ${HS_WEB_PAGE_DIR}/index.html ${HS_WEB_PAGE_DIR}/app.js ${HS_CHARTJS})
+             OBJECT_DEPENDS ${HS_WEB_PAGE_DIR}/index.html ${HS_WEB_PAGE_DIR}/app.js
+             ${HS_UPLOT_DIR}/uPlot.iife.min.js ${HS_UPLOT_DIR}/uPlot.min.css)
 find_library(M_LIB m REQUIRED)
 find_package(Threads REQUIRED)
 

@@ -20,7 +20,7 @@ all: build
 # The installer checks first, in one dpkg-query, and does nothing when all is there.
 deps:
 	@sh scripts/install-deps.sh
-	@sh scripts/install-web-test.sh
+	@sh scripts/install-npm.sh
 
 build: deps
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null

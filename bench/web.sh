@@ -6,5 +6,5 @@
 set -eu
 build=${1:-build}
 here=$(dirname "$0")
-sh "$here/../scripts/install-web-test.sh"
+sh "$here/../scripts/install-npm.sh"
 exec /usr/bin/python3 "$here/web_bench.py" "$build" "$here/.." "${2:-5}" "${3:-10}"

@@ -1,5 +1,5 @@
-// Chart.js (Debian's libjs-chart.js, what the page ships) against uPlot
-// (npm) on the same live feed: one harness, the same six charts of the same
+// Chart.js (Debian's libjs-chart.js) against uPlot (npm, what the page
+// ships) on the same live feed: one harness, the same six charts of the same
 // size, the same data (the last 10 s of every axis, min/max per pixel
 // column), drawn once per batch, in Debian's chromium (headless, on CPU 0
 // when the caller pins it). Prints one JSON line: frames drawn, frames/s,
@@ -12,6 +12,7 @@ import { fileURLToPath } from 'node:url';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const mods = join(here, '..', 'tests', 'web', 'node_modules');
+const uplot = join(here, '..', 'src', 'web', 'page', 'node_modules', 'uplot', 'dist');
 const require = createRequire(join(mods, 'x.js'));
 const { chromium } = require('playwright-core');
 const [url, lib, secs] = process.argv.slice(2);
@@ -38,8 +39,8 @@ const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
 await page.goto(url + 'api/info'); // the server's origin, without the page's own script
 await page.setContent('<div id="g"></div>');
 if (lib === 'uplot') {
-  await page.addStyleTag({ path: join(mods, 'uplot', 'dist', 'uPlot.min.css') });
-  await page.addScriptTag({ path: join(mods, 'uplot', 'dist', 'uPlot.iife.min.js') });
+  await page.addStyleTag({ path: join(uplot, 'uPlot.min.css') });
+  await page.addScriptTag({ path: join(uplot, 'uPlot.iife.min.js') });
 } else {
   await page.addScriptTag({ path: '/usr/share/javascript/chart.js/chart.min.js' });
 }

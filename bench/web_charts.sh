@@ -1,5 +1,5 @@
 #!/bin/sh
-# Chart.js (what the page ships) against uPlot on the same live feed: one
+# Chart.js against uPlot (what the page ships) on the same live feed: one
 # 1 kHz, 4-axis free-run session, headless chromium on CPU 0, the two
 # libraries alternated ROUNDS times for SECONDS each (bench/web_charts.mjs).
 #   usage: bench/web_charts.sh [BUILD] [ROUNDS] [SECONDS]   (default build 5 8)
@@ -8,7 +8,8 @@ build=${1:-build}
 rounds=${2:-5}
 secs=${3:-8}
 here=$(dirname "$0")
-sh "$here/../scripts/install-web-test.sh"
+sh "$here/../scripts/install-deps.sh" --bench # Debian's libjs-chart.js
+sh "$here/../scripts/install-npm.sh"
 log=$(mktemp)
 out=$(mktemp)
 total=$((rounds * 2 * (secs + 4) + 10))

@@ -1,7 +1,7 @@
 #!/bin/sh
 # Installs the Debian packages hilsim needs to build, test and run its demo.
 # Only packages that are missing are installed; nothing is done when all are there.
-# Usage: scripts/install-deps.sh [--bench]   (--bench adds rt-tests and stress-ng)
+# Usage: scripts/install-deps.sh [--bench]   (--bench adds rt-tests, stress-ng, libjs-chart.js)
 set -eu
 
 # gcc-arm-none-eabi + libnewlib-arm-none-eabi: the PIL firmware and the wire core's
@@ -16,10 +16,10 @@ set -eu
 # libxml2-utils: xmllint, the tests' well-formedness check of the export;
 # gcc-aarch64-linux-gnu, libc6-dev-arm64-cross: the FMU's aarch64-linux binary;
 # python3-scipy: the event-located friction reference (tests/plant).
-# libcivetweb-dev: the web view's HTTP and WebSocket server; libjs-chart.js: its charts
-# (embedded in the library); python3-websockets: the tests' independent feed client;
+# libcivetweb-dev: the web view's HTTP and WebSocket server (its charts are uPlot, from
+# npm: scripts/install-npm.sh); python3-websockets: the tests' independent feed client;
 # chromium: the tests' real browser, driven by playwright-core with the machine's Node.js
-# (scripts/install-web-test.sh installs it from npm's registry).
+# (scripts/install-npm.sh installs it from npm's registry).
 pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev
 zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils qemu-system-arm
 parallel slurm-wlm munge python3-junitparser
@@ -27,9 +27,9 @@ python3-numpy python3-pytest python3-pytest-xdist python3-pip python3-setuptools
 python3-venv python3-matplotlib
 user-mode-linux kmod iproute2 can-utils python3-canmatrix
 libzip-dev libxml2-dev libxml2-utils gcc-aarch64-linux-gnu libc6-dev-arm64-cross python3-scipy
-libcivetweb-dev libjs-chart.js python3-websockets chromium"
+libcivetweb-dev python3-websockets chromium"
 if [ "${1:-}" = "--bench" ]; then
-	pkgs="$pkgs rt-tests stress-ng"
+	pkgs="$pkgs rt-tests stress-ng libjs-chart.js" # Chart.js: bench/web_charts.sh's other library
 fi
 
 # The cheap check first: one dpkg-query for every package.

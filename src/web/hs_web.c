@@ -486,8 +486,11 @@ static int handler(struct mg_connection *c, void *cbdata)
 		      hs_web_asset_index_len(), cookie);
 	} else if (!strcmp(uri, "/app.js")) {
 		reply(c, 200, "text/javascript", hs_web_asset_app, hs_web_asset_app_len(), NULL);
-	} else if (!strcmp(uri, "/chart.js")) {
-		reply(c, 200, "text/javascript", hs_web_asset_chart, hs_web_asset_chart_len(),
+	} else if (!strcmp(uri, "/uplot.js")) {
+		reply(c, 200, "text/javascript", hs_web_asset_uplot, hs_web_asset_uplot_len(),
+		      NULL);
+	} else if (!strcmp(uri, "/uplot.css")) {
+		reply(c, 200, "text/css", hs_web_asset_uplot_css, hs_web_asset_uplot_css_len(),
 		      NULL);
 	} else if (!strcmp(uri, "/api/info")) {
 		return send_json(c, w, info_json);

@@ -6,7 +6,8 @@
 
 extern const char hs_web_asset_index[], hs_web_asset_index_end[];
 extern const char hs_web_asset_app[], hs_web_asset_app_end[];
-extern const char hs_web_asset_chart[], hs_web_asset_chart_end[];
+extern const char hs_web_asset_uplot[], hs_web_asset_uplot_end[];
+extern const char hs_web_asset_uplot_css[], hs_web_asset_uplot_css_end[];
 
 static inline size_t hs_web_asset_index_len(void)
 {
@@ -16,9 +17,13 @@ static inline size_t hs_web_asset_app_len(void)
 {
 	return (size_t)(hs_web_asset_app_end - hs_web_asset_app);
 }
-static inline size_t hs_web_asset_chart_len(void)
+static inline size_t hs_web_asset_uplot_len(void)
 {
-	return (size_t)(hs_web_asset_chart_end - hs_web_asset_chart);
+	return (size_t)(hs_web_asset_uplot_end - hs_web_asset_uplot);
+}
+static inline size_t hs_web_asset_uplot_css_len(void)
+{
+	return (size_t)(hs_web_asset_uplot_css_end - hs_web_asset_uplot_css);
 }
 
 #endif

@@ -3,7 +3,8 @@
 // on stdout once its feed is open, waits for samples, checks that the
 // charts drew them (the chart's data and the canvas's own pixels), waits
 // for the session's end (or --seconds), then prints what the page shows as
-// one JSON line and takes a screenshot.
+// one JSON line and takes a screenshot. The charts are uPlot's; the page
+// keeps them in window.hs.plots.
 // With --toggle T_ON T_OFF it presses the page's own fault "On" button (the
 // first kind, encoder_stuck, named f1) once plant time passes T_ON, and its
 // "Off" button after T_OFF.
@@ -47,13 +48,13 @@ try {
   else await page.waitForFunction(() => window.hs.closed, null, { timeout: timeoutS * 1000 });
   await page.waitForTimeout(300); // the last frame
   const out = await page.evaluate(() => {
-    const drawn = (id) => {
-      const ch = Chart.getChart(id);
-      const points = ch.data.datasets.reduce((n, d) => n + d.data.length, 0);
-      // pixels of the first line's colour on the canvas itself
-      const c = document.getElementById(id), g = c.getContext('2d');
+    const drawn = (name) => {
+      const u = window.hs.plots[name];
+      const points = u.data.slice(1).reduce((n, d) => n + d.filter((v) => v != null).length, 0);
+      // pixels of the first line's colour on the chart's canvas itself
+      const c = u.ctx.canvas, g = u.ctx;
       const px = g.getImageData(0, 0, c.width, c.height).data;
-      const col = ch.data.datasets[0].borderColor;
+      const col = window.hs.colors[0];
       const want = [1, 3, 5].map((k) => parseInt(col.substr(k, 2), 16));
       let lit = 0;
       for (let k = 0; k < px.length; k += 4)
@@ -70,10 +71,10 @@ try {
       rows: window.hs.rows, cycles: window.hs.cycles, batches: window.hs.batches,
       draws: window.hs.draws, fps: window.hs.fps,
       frame_ms_p50: ms.length ? ms[Math.floor(ms.length / 2)] : null,
-      charts: { speed: drawn('c_speed'), duty: drawn('c_duty'), current: drawn('c_current'),
-        counts: drawn('c_counts'), timing: drawn('c_timing') },
+      charts: { speed: drawn('speed'), duty: drawn('duty'), current: drawn('current'),
+        counts: drawn('counts'), timing: drawn('timing') },
       counters, state: document.getElementById('state').textContent,
-      fault_spans: (Chart.getChart('c_speed').$hsSpans || []).length,
+      fault_spans: (window.hs.plots.speed.$hsSpans || []).length,
       ctl_message: document.getElementById('ctlmsg').textContent,
       live: window.hs.live,
     };

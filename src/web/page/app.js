@@ -1,5 +1,5 @@
-// hilsim live view: the feed over a WebSocket, charts drawn with Chart.js
-// from a min/max-per-pixel-column decimation of the rows kept here.
+// hilsim live view: the feed over a WebSocket, charts drawn with uPlot from
+// a min/max-per-pixel-column decimation of the rows kept here.
 'use strict';
 
 const token = new URLSearchParams(location.search).get('token') || '';
@@ -13,9 +13,9 @@ const C = { t: 0, axis: 1, duty: 2, volt: 3, cur: 4, torque: 5, omega: 6, theta:
   seq: 9, status: 10, faults: 11 };
 
 const hs = window.hs = { rows: 0, nextRow: 0, batches: 0, draws: 0, fps: 0, cycles: 0,
-  counters: null, live: null, closed: false, lastT: 0, frameMs: [] };
+  counters: null, live: null, closed: false, lastT: 0, frameMs: [], colors: COLORS, plots: {} };
 
-let info = null, axes = [], cyc = null, paused = false, dirty = true, charts = {};
+let info = null, axes = [], cyc = null, paused = false, dirty = true, charts = hs.plots;
 let histBins = new Float64Array(1001);
 
 function ring(n) {
@@ -66,19 +66,6 @@ function parseSetpoint(spec) {
   }
   return pts;
 }
-function setpointPoints(pts, t0, t1) {
-  if (!pts) return [];
-  const out = [];
-  let v = 0, tPrev = t0;
-  out.push({ x: t0, y: valueAt(pts, t0) });
-  for (const p of pts) {
-    if (p.t <= t0 || p.t >= t1) continue;
-    if (!p.ramp) out.push({ x: p.t, y: valueAt(pts, p.t - 1e-12) });
-    out.push({ x: p.t, y: p.v });
-  }
-  out.push({ x: t1, y: valueAt(pts, t1) });
-  return out;
-}
 function valueAt(pts, t) {
   let v = 0, tv = 0;
   for (const p of pts) {
@@ -92,26 +79,25 @@ function valueAt(pts, t) {
 }
 
 // ---- decimation: min and max of each pixel column over [t0, t1] ----
-function decimate(r, name, t0, t1, cols, scale) {
-  const out = [];
-  if (!r.len) return out;
+// Every chart's x: two points a column (its min, then its max), so all the
+// axes of a chart share one x array, as uPlot wants.
+function columnsX(t0, t1, cols) {
+  const xs = new Float64Array(2 * cols), w = (t1 - t0) / cols;
+  for (let c = 0; c < cols; c++) { xs[2 * c] = t0 + c * w; xs[2 * c + 1] = t0 + (c + 0.5) * w; }
+  return xs;
+}
+function decimate(r, name, t0, t1, cols) {
+  const ys = new Array(2 * cols).fill(null);
+  if (!r.len) return ys;
   const y = r.cols[name], f = first(r), w = (t1 - t0) / cols;
-  let col = -1, mn = 0, mx = 0, tmn = 0, tmx = 0;
-  const flush = () => {
-    if (col < 0) return;
-    if (tmn <= tmx) { out.push({ x: tmn, y: mn * scale }); if (tmx !== tmn) out.push({ x: tmx, y: mx * scale }); }
-    else { out.push({ x: tmx, y: mx * scale }); out.push({ x: tmn, y: mn * scale }); }
-  };
   for (let i = lowerBound(r, t0); i < r.len; i++) { // the visible window only
     const k = (f + i) % r.n, t = r.t[k];
     if (t > t1) break;
-    const v = y[k], c = Math.floor((t - t0) / w);
-    if (c !== col) { flush(); col = c; mn = mx = v; tmn = tmx = t; continue; }
-    if (v < mn) { mn = v; tmn = t; }
-    if (v > mx) { mx = v; tmx = t; }
+    const v = y[k], c = Math.min(cols - 1, Math.floor((t - t0) / w));
+    if (ys[2 * c] === null || v < ys[2 * c]) ys[2 * c] = v;
+    if (ys[2 * c + 1] === null || v > ys[2 * c + 1]) ys[2 * c + 1] = v;
   }
-  flush();
-  return out;
+  return ys;
 }
 
 // fault windows (any axis, any fault bit) within [t0, t1]
@@ -132,33 +118,34 @@ function faultSpans(t0, t1) {
   return spans;
 }
 
-const shade = {
-  id: 'hsFaults',
-  beforeDatasetsDraw(chart) {
-    const spans = chart.$hsSpans;
-    if (!spans || !spans.length) return;
-    const { ctx, chartArea: a, scales: { x } } = chart;
-    ctx.save();
-    ctx.fillStyle = 'rgba(229, 57, 53, 0.16)';
-    for (const [s, e] of spans) {
-      const x0 = Math.max(a.left, x.getPixelForValue(s)), x1 = Math.min(a.right, x.getPixelForValue(e));
-      if (x1 > x0) ctx.fillRect(x0, a.top, Math.max(1, x1 - x0), a.bottom - a.top);
-    }
-    ctx.restore();
-  },
-};
+// the fault windows, under the lines
+function shade(u) {
+  const spans = u.$hsSpans;
+  if (!spans || !spans.length) return;
+  const { ctx, bbox } = u;
+  ctx.save();
+  ctx.fillStyle = 'rgba(229, 57, 53, 0.16)';
+  for (const [s0, e0] of spans) {
+    const x0 = Math.max(bbox.left, u.valToPos(s0, 'x', true));
+    const x1 = Math.min(bbox.left + bbox.width, u.valToPos(e0, 'x', true));
+    if (x1 > x0) ctx.fillRect(x0, bbox.top, Math.max(1, x1 - x0), bbox.height);
+  }
+  ctx.restore();
+}
 
-function lineChart(id, labels) {
-  const datasets = labels.map((l, k) => ({ label: l, data: [], borderColor: COLORS[k % COLORS.length],
-    borderWidth: 1, pointRadius: 0, parsing: false, normalized: true, spanGaps: false, stepped: false }));
-  return new Chart(q(id), {
-    type: 'line',
-    data: { datasets },
-    options: { animation: false, responsive: true, maintainAspectRatio: false, events: [],
-      scales: { x: { type: 'linear', ticks: { maxTicksLimit: 6 } }, y: { ticks: { maxTicksLimit: 5 } } },
-      plugins: { legend: { display: labels.length > 1, labels: { boxWidth: 10 } }, tooltip: { enabled: false } } },
-    plugins: [shade],
-  });
+function width(el) { return Math.max(200, el.clientWidth || 500); }
+
+function lineChart(id, labels, styles = {}) {
+  const el = q(id);
+  const series = [{}].concat(labels.map((l, k) => Object.assign({ label: l,
+    stroke: COLORS[k % COLORS.length], width: 1, points: { show: false } }, styles[l] || {})));
+  const u = new uPlot({ width: width(el), height: labels.length > 1 ? 170 : 190, series,
+    scales: { x: { time: false } }, legend: { show: labels.length > 1, live: false },
+    axes: [{}, { size: 64 }], // room for "-12,500" and counts in the millions
+    cursor: { show: false }, hooks: { drawClear: [shade] } },
+  [[], ...labels.map(() => [])], el);
+  u.$hsSpans = [];
+  return u;
 }
 
 function setup(i) {
@@ -174,21 +161,21 @@ function setup(i) {
   addCol(cyc, 'lat'); addCol(cyc, 'slack');
   const names = axes.map((_, a) => 'axis ' + a);
   hs.setpoint = parseSetpoint(i.setpoint);
-  charts.speed = lineChart('c_speed', hs.setpoint ? names.concat(['setpoint']) : names);
-  if (hs.setpoint) {
-    const d = charts.speed.data.datasets[names.length];
-    d.borderDash = [4, 3]; d.borderColor = '#000';
-  }
+  charts.speed = lineChart('c_speed', hs.setpoint ? names.concat(['setpoint']) : names,
+    { setpoint: { stroke: '#000', dash: [4, 3] } });
   charts.duty = lineChart('c_duty', names);
   charts.current = lineChart('c_current', names);
   charts.counts = lineChart('c_counts', names);
   charts.timing = lineChart('c_timing', ['wake latency', 'slack']);
-  charts.hist = new Chart(q('c_hist'), {
-    type: 'bar',
-    data: { labels: [], datasets: [{ label: 'cycles', data: [], backgroundColor: '#1565c0' }] },
-    options: { animation: false, responsive: true, maintainAspectRatio: false, events: [],
-      scales: { y: { type: 'logarithmic' }, x: { title: { display: true, text: 'us' } } },
-      plugins: { legend: { display: false } } },
+  charts.hist = new uPlot({ width: width(q('c_hist')), height: 190,
+    series: [{ label: 'us' }, { label: 'cycles', stroke: COLORS[0], fill: 'rgba(21, 101, 192, 0.5)',
+      paths: uPlot.paths.bars({ size: [1, Infinity] }), points: { show: false } }],
+    scales: { x: { time: false }, y: { distr: 3 } }, legend: { show: false },
+    cursor: { show: false } }, [[], []], q('c_hist'));
+  window.addEventListener('resize', () => {
+    for (const [k, u] of Object.entries(charts))
+      u.setSize({ width: width(q('c_' + k)), height: u.height });
+    dirty = true;
   });
   const rows = [];
   const flat = (o, p) => { for (const k in o) { const v = o[k]; if (v && typeof v === 'object') flat(v, p + k + '.'); else rows.push([p + k, v]); } };
@@ -270,25 +257,22 @@ function draw() {
   }
   const t0 = Math.max(0, t1 - win);
   const spans = faultSpans(t0, t1);
-  const cols = Math.max(100, Math.floor(q('c_speed').width || 600));
-  const sets = [['speed', 'rpm', 1], ['duty', 'duty', 1], ['current', 'cur', 1], ['counts', 'counts', 1]];
-  for (const [chart, col, scale] of sets) {
-    const ch = charts[chart];
-    axes.forEach((r, a) => { ch.data.datasets[a].data = decimate(r, col, t0, t1, cols, scale); });
-    ch.options.scales.x.min = t0; ch.options.scales.x.max = t1;
-    ch.$hsSpans = spans;
+  const cols = Math.max(100, Math.floor(charts.speed.bbox.width / devicePixelRatio) || 500);
+  const xs = columnsX(t0, t1, cols);
+  const sets = [['speed', 'rpm'], ['duty', 'duty'], ['current', 'cur'], ['counts', 'counts']];
+  for (const [chart, col] of sets) {
+    const data = [xs].concat(axes.map((r) => decimate(r, col, t0, t1, cols)));
+    if (chart === 'speed' && hs.setpoint) data.push(Array.from(xs, (x) => valueAt(hs.setpoint, x)));
+    charts[chart].$hsSpans = spans;
+    charts[chart].setData(data);
   }
-  if (hs.setpoint) charts.speed.data.datasets[axes.length].data = setpointPoints(hs.setpoint, t0, t1);
-  charts.timing.data.datasets[0].data = decimate(cyc, 'lat', t0, t1, cols, 1);
-  charts.timing.data.datasets[1].data = decimate(cyc, 'slack', t0, t1, cols, 1);
-  charts.timing.options.scales.x.min = t0; charts.timing.options.scales.x.max = t1;
   charts.timing.$hsSpans = spans;
+  charts.timing.setData([xs, decimate(cyc, 'lat', t0, t1, cols), decimate(cyc, 'slack', t0, t1, cols)]);
   let top = 0;
   for (let k = 0; k <= 1000; k++) if (histBins[k]) top = k;
-  const labels = [], data = [];
-  for (let k = 0; k <= top; k++) { labels.push(k === 1000 ? '1000+' : k); data.push(histBins[k] || null); }
-  charts.hist.data.labels = labels; charts.hist.data.datasets[0].data = data;
-  for (const k in charts) charts[k].update('none');
+  const bx = [], by = [];
+  for (let k = 0; k <= top; k++) { bx.push(k); by.push(histBins[k] || null); }
+  charts.hist.setData([bx, by]);
   hs.draws++;
   hs.frameMs.push(performance.now() - t0f);
   if (hs.frameMs.length > 200) hs.frameMs.shift();
