@@ -414,6 +414,8 @@ static void test_parameter_and_load_faults_match_closed_forms(void **state)
 			double i = s.current_A;
 			assert_close(s.voltage_V, 48.0 - 2.0 * i, 0.01);
 		}
+		if (k == 700 || k == 750) /* the sag's window is over: the battery again */
+			assert_close(s.voltage_V, 48.0, 0.0);
 	}
 	hs_faults_free(f);
 	hs_plant_free(pl);

@@ -201,6 +201,10 @@ HS_API hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, 
 /* A time-scaled run (kind = pil): a compute delay, given in plant time,
  * busy-waits scale times as long. Init time. */
 HS_API void hs_faults_set_time_scale(hs_faults *f, double scale);
+/* The supply each step starts from, on every axis (a live control: NAN
+ * the motor's own), before a sag or a vbat event acts on it; written to
+ * the plant at the next step. On the cycle's thread (RT-safe). */
+HS_API void hs_faults_set_supply(hs_faults *f, double vbat_V);
 HS_API void hs_faults_free(hs_faults *f);
 HS_API hs_hil_hooks hs_faults_hooks(hs_faults *f);
 

@@ -67,7 +67,10 @@ struct hs_faults {
 	size_t held_len;
 
 	hs_fault_stats st;
-	live_ctl *live;               /* shared with the controlling thread; RESET keeps it */
+	live_ctl *live;    /* shared with the controlling thread; RESET keeps it */
+	double supply;     /* the supply a step starts from: NAN, the motor's; else a live one */
+	bool supply_new;   /* set since the last step: written once */
+	bool vbat_written; /* the faults wrote the supply last step: restore it after */
 	hs_faults_applied_fn applied; /* told of each live switch as it takes effect */
 	void *applied_ctx;
 	struct hs_faults *pristine; /* the state right after init, for RESET */
@@ -156,6 +159,7 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	for (int k = 0; k < x->n; k++)
 		snprintf(x->live->name[k], sizeof x->live->name[k], "%s", x->f[k].name);
 	x->live->n_slots = x->live->first_live = x->n;
+	x->supply = NAN;
 	*x->pristine = *x;
 	*out = x;
 	return HS_OK;
@@ -227,6 +231,12 @@ hs_status hs_fault_ctl_parse(const char *text, unsigned axes, hs_fault *out, boo
 	if (!ok || *end || !isfinite(out->value))
 		return hs_fail(err, HS_ERR_PARSE, "'%s': P must be 0..1 and VALUE finite", text);
 	return HS_OK;
+}
+
+void hs_faults_set_supply(hs_faults *f, double vbat_V)
+{
+	f->supply = vbat_V;
+	f->supply_new = true;
 }
 
 void hs_faults_set_time_scale(hs_faults *f, double scale)
@@ -410,11 +420,12 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 	 * sets the step load (the latest one in force wins), the rest add */
 	double vbat[HS_PROTO_MAX_AXES], step_load[HS_PROTO_MAX_AXES] = {0};
 	double step_at[HS_PROTO_MAX_AXES];
-	bool vbat_touched = false;
+	bool vbat_touched = x->supply_new;
+	x->supply_new = false;
 	for (unsigned a = 0; a < x->axes; a++)
 		step_at[a] = -1.0;
 	for (unsigned a = 0; a < x->axes; a++)
-		vbat[a] = x->mp[a].Vbat_V;
+		vbat[a] = isnan(x->supply) ? x->mp[a].Vbat_V : x->supply;
 	for (int k = 0; k < x->ne; k++) {
 		hs_event *e = &x->e[k];
 		if (t < e->at_s - 1e-9)
@@ -490,8 +501,12 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 		default: break;
 		}
 	}
+	/* the step after a sag or an event window the supply goes back to its
+	 * base (the motor's, or the live one) */
+	bool write_vbat = vbat_touched || x->vbat_written;
+	x->vbat_written = vbat_touched;
 	for (unsigned a = 0; plant && a < x->axes; a++) {
-		if (vbat_touched)
+		if (write_vbat)
 			hs_plant_set_vbat(plant, a, vbat[a] > 0 ? vbat[a] : 0);
 		if (param_fault[a] >= 0)
 			hs_plant_set_coeffs(plant, a, &x->set[param_fault[a]],

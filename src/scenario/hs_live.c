@@ -32,6 +32,7 @@ struct hs_live {
 	/* the cycle's side */
 	double load[HS_PROTO_MAX_AXES]; /* NAN: the session's own */
 	double vbat;                    /* NAN: the motor's */
+	bool vbat_new;                  /* to the faults at this step */
 
 	/* a replay: the record's controls, applied before their steps */
 	const hs_record *rec;
@@ -239,8 +240,10 @@ static hs_status apply_text(hs_live *l, const char *text, bool check, hs_err *er
 		double v = strtod(text + 5, &end);
 		if (*end || !isfinite(v) || v < 0.0)
 			return hs_fail(err, HS_ERR_PARSE, "'%s': expected vbat,V", text);
-		if (!check)
+		if (!check) {
 			l->vbat = v;
+			l->vbat_new = true;
+		}
 		return HS_OK;
 	}
 	hs_fault f;
@@ -263,18 +266,21 @@ static uint32_t before_step(void *user, uint64_t step, double t_s, double *duty,
 	} else {
 		msg m;
 		while (hs_ring_pop(&l->q, &m)) {
-			if (m.kind == C_LOAD)
+			if (m.kind == C_LOAD) {
 				l->load[m.axis] = m.value;
-			else
+			} else {
 				l->vbat = m.value;
+				l->vbat_new = true;
+			}
 			record(l, step, m.text);
 		}
 	}
-	for (unsigned a = 0; a < l->cfg.n_axes; a++) {
+	for (unsigned a = 0; a < l->cfg.n_axes; a++)
 		if (!isnan(l->load[a]))
 			load_Nm[a] = l->load[a];
-		if (!isnan(l->vbat) && plant)
-			hs_plant_set_vbat(plant, a, l->vbat);
+	if (l->vbat_new) { /* the faults' base: a sag then acts on this supply */
+		hs_faults_set_supply(l->faults, l->vbat);
+		l->vbat_new = false;
 	}
 	return l->fh.before_step(l->fh.user, step, t_s, duty, load_Nm, plant);
 }
