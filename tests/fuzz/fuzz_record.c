@@ -1,13 +1,15 @@
 /* libFuzzer target: the record reader on arbitrary files, and the replay
  * of what it accepts (short ones: a record may rightly ask for 1e10
- * steps). An accepted record must be self-consistent: its commands carry
- * the session's axes, in cycle order.
+ * steps), live controls included (version 3: hs_live_replay). An accepted
+ * record must be self-consistent: its commands carry the session's axes,
+ * in cycle order; its controls come in step order.
  *   run: fuzz_record tests/fuzz/corpus-record */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 
 #include "fuzz_file.h"
+#include "hilsim/live.h"
 #include "hilsim/record.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -29,8 +31,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			if (k > 0 && r.cmds[k].cycle < r.cmds[k - 1].cycle)
 				abort();
 		}
+		for (size_t k = 1; k < r.n_ctls; k++)
+			if (r.ctls[k].step < r.ctls[k - 1].step)
+				abort();
+		if (r.n_ctls && !r.cfg.live)
+			abort();
 		if (r.steps <= 20000)
-			hs_record_replay(&r, NULL, &err);
+			hs_live_replay(&r, NULL, NULL, &err);
 		hs_record_free(&r);
 	}
 	close(fd);
