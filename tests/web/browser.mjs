@@ -47,6 +47,17 @@ try {
   if (seconds > 0) await page.waitForTimeout(seconds * 1000);
   else await page.waitForFunction(() => window.hs.closed, null, { timeout: timeoutS * 1000 });
   await page.waitForTimeout(300); // the last frame
+  await page.screenshot({ path: shot }); // the whole session, before the zoom below
+  // zoom: drag across the middle of the speed chart; every chart follows
+  const box = await page.locator('#c_speed .u-over').boundingBox();
+  await page.mouse.move(box.x + box.width * 0.3, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width * 0.6, box.y + box.height / 2, { steps: 5 });
+  await page.mouse.up();
+  await page.waitForTimeout(300);
+  const zoom = await page.evaluate(() => ({ span: window.hs.zoom,
+    duty_x: [window.hs.plots.duty.scales.x.min, window.hs.plots.duty.scales.x.max],
+    paused: document.getElementById('pause').textContent === 'Resume' }));
   const out = await page.evaluate(() => {
     const drawn = (name) => {
       const u = window.hs.plots[name];
@@ -80,7 +91,7 @@ try {
     };
   });
   out.errors = errors;
-  await page.screenshot({ path: shot });
+  out.zoom = zoom;
   console.log(JSON.stringify(out));
 } finally {
   await browser.close();

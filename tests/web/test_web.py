@@ -437,6 +437,12 @@ for name, args, ecu_s in (("C", ["--mode", "lockstep", "--exit-after-idle", "1.5
     if name == "D":
         ch = res["charts"]["timing"]
         check("D: the latency chart drew the cycles", res["cycles"] > 0 and ch["points"] > 10, ch)
+    z = res.get("zoom", {})
+    span = z.get("span") or [0, 0]
+    check(f"{name}: a drag on a chart zooms every chart to its span, paused",
+          z.get("paused") and span[1] > span[0]
+          and abs(z["duty_x"][0] - span[0]) < 0.02 * (span[1] - span[0])
+          and abs(z["duty_x"][1] - span[1]) < 0.02 * (span[1] - span[0]), z)
     check(f"{name}: the fault window is shaded on the page", res["fault_spans"] >= 1
           and res["ctl_message"] == "", res)
     ctls = [l.split(",") for l in open(res["record"]) if l.startswith("ctl,")]

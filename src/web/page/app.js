@@ -133,6 +133,16 @@ function shade(u) {
   ctx.restore();
 }
 
+function zoomTo(u) {
+  const { left, width: w } = u.select;
+  if (w < 3) return;
+  hs.zoom = [u.posToVal(left, 'x'), u.posToVal(left + w, 'x')];
+  u.setSelect({ left: 0, width: 0, top: 0, height: 0 }, false);
+  setPaused(true);
+  hs.panMoved = true;
+  dirty = true;
+}
+
 function width(el) { return Math.max(200, el.clientWidth || 500); }
 
 function lineChart(id, labels, styles = {}) {
@@ -142,7 +152,9 @@ function lineChart(id, labels, styles = {}) {
   const u = new uPlot({ width: width(el), height: labels.length > 1 ? 170 : 190, series,
     scales: { x: { time: false } }, legend: { show: labels.length > 1, live: false },
     axes: [{}, { size: 64 }], // room for "-12,500" and counts in the millions
-    cursor: { show: false }, hooks: { drawClear: [shade] } },
+    // a drag across a chart zooms every chart to that span (and pauses)
+    cursor: { drag: { x: true, y: false, setScale: false }, points: { show: false } },
+    hooks: { drawClear: [shade], setSelect: [zoomTo] } },
   [[], ...labels.map(() => [])], el);
   u.$hsSpans = [];
   return u;
@@ -255,7 +267,8 @@ function draw() {
     const oldest = axes[0] && axes[0].len ? axes[0].t[first(axes[0])] : 0;
     t1 = oldest + win + (hs.lastT - oldest - win) * (+q('pan').value / 1000);
   }
-  const t0 = Math.max(0, t1 - win);
+  let t0 = Math.max(0, t1 - win);
+  if (hs.zoom) [t0, t1] = hs.zoom; // a span dragged on a chart
   const spans = faultSpans(t0, t1);
   const cols = Math.max(100, Math.floor(charts.speed.bbox.width / devicePixelRatio) || 500);
   const xs = columnsX(t0, t1, cols);
@@ -300,15 +313,17 @@ function connect() {
   ws.onclose = () => { hs.closed = true; q('state').textContent = 'session ended'; dirty = true; };
 }
 
-q('pause').onclick = () => {
-  paused = !paused;
+function setPaused(on) {
+  paused = on;
   q('pause').textContent = paused ? 'Resume' : 'Pause';
-  q('panlabel').hidden = !paused;
+  q('panlabel').hidden = !paused || !!hs.zoom;
   q('pan').value = 1000;
+  if (!paused) hs.zoom = null; // Resume: live again, the chosen window
   dirty = true;
-};
-q('window').onchange = () => { dirty = true; hs.panMoved = true; };
-q('pan').oninput = () => { dirty = true; hs.panMoved = true; };
+}
+q('pause').onclick = () => setPaused(!paused);
+q('window').onchange = () => { hs.zoom = null; dirty = true; hs.panMoved = true; };
+q('pan').oninput = () => { hs.zoom = null; dirty = true; hs.panMoved = true; };
 q('f_on').onclick = () => post('fault_on', { name: q('f_name').value, type: q('f_type').value,
   axis: q('f_axis').value, params: q('f_params').value });
 q('faults').onclick = (ev) => { const n = ev.target.dataset.off; if (n) post('fault_off', { name: n }); };
