@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/random.h>
@@ -30,7 +31,8 @@ typedef struct msg {
 typedef struct client {
 	struct hs_web *w;
 	struct mg_connection *conn;
-	bool used, ready, closing, dead;
+	bool used, ready, closing;
+	atomic_bool dead; /* a write failed, or the connection goes: drop what waits */
 	pthread_t th;
 	bool th_started;
 	pthread_mutex_t m;
@@ -97,7 +99,7 @@ static void *sender(void *arg)
 		int ok = mg_websocket_write(c->conn, MG_WEBSOCKET_OPCODE_TEXT, buf, len);
 		free(buf);
 		if (ok <= 0) {
-			c->dead = true;
+			atomic_store(&c->dead, true);
 			break;
 		}
 		if (n < 4096)
@@ -113,10 +115,10 @@ static void *sender(void *arg)
 		c->head = (c->head + 1) % CLIENT_QUEUE;
 		c->n--;
 		pthread_mutex_unlock(&c->m);
-		if (!c->dead &&
+		if (!atomic_load(&c->dead) &&
 		    mg_websocket_write(c->conn, MG_WEBSOCKET_OPCODE_TEXT, m.buf, m.len) <= 0)
-			c->dead = true; /* the rest is dropped: counted below */
-		if (c->dead)
+			atomic_store(&c->dead, true); /* the rest is dropped: counted below */
+		if (atomic_load(&c->dead))
 			atomic_fetch_add(&w->display_dropped, m.rows);
 		free(m.buf);
 		pthread_mutex_lock(&c->m);
@@ -136,7 +138,7 @@ static void broadcast(hs_web *w, const char *buf, size_t len, uint64_t rows)
 		if (!c->used || !c->ready)
 			continue;
 		pthread_mutex_lock(&c->m);
-		char *copy = c->n < CLIENT_QUEUE && !c->dead ? malloc(len) : NULL;
+		char *copy = c->n < CLIENT_QUEUE && !atomic_load(&c->dead) ? malloc(len) : NULL;
 		if (copy) {
 			memcpy(copy, buf, len);
 			c->q[(c->head + c->n) % CLIENT_QUEUE] = (msg){copy, len, rows};
@@ -523,7 +525,8 @@ static int ws_connect(const struct mg_connection *cc, void *cbdata)
 	if (free_slot) {
 		client *cl = free_slot;
 		cl->used = true;
-		cl->ready = cl->closing = cl->dead = false;
+		cl->ready = cl->closing = false;
+		atomic_store(&cl->dead, false);
 		cl->conn = c;
 		cl->head = cl->n = 0;
 		cl->w = w;
@@ -571,7 +574,7 @@ static void ws_close(const struct mg_connection *cc, void *cbdata)
 		return;
 	pthread_mutex_lock(&cl->m);
 	cl->closing = true;
-	cl->dead = true; /* the connection goes: what waits is dropped */
+	atomic_store(&cl->dead, true); /* the connection goes: what waits is dropped */
 	pthread_cond_broadcast(&cl->cv);
 	pthread_mutex_unlock(&cl->m);
 	if (cl->th_started)
@@ -710,7 +713,7 @@ void hs_web_stop(hs_web *w)
 	for (int k = 0; k < MAX_CLIENTS; k++) {
 		client *c = &w->cl[k];
 		pthread_mutex_lock(&c->m);
-		while (c->used && c->n && !c->dead &&
+		while (c->used && c->n && !atomic_load(&c->dead) &&
 		       pthread_cond_timedwait(&c->cv, &c->m, &until) == 0)
 			;
 		pthread_mutex_unlock(&c->m);
@@ -747,8 +750,11 @@ unsigned hs_web_port(const hs_web *w)
 void hs_web_get_counts(const hs_web *w, hs_web_counts *o)
 {
 	hs_web *m = (hs_web *)w;
+	pthread_mutex_lock(&m->feed.lock);
+	uint64_t rows = m->feed.n_hist;
+	pthread_mutex_unlock(&m->feed.lock);
 	*o = (hs_web_counts){
-	    .rows = m->feed.n_hist,
+	    .rows = rows,
 	    .rows_dropped = hs_ring_dropped(&m->feed.rows),
 	    .display_dropped = atomic_load(&m->display_dropped),
 	    .batches = atomic_load(&m->batches),
