@@ -3,9 +3,11 @@
 
 A 1 kHz, 4-axis free-run session (hilsim run -p 80 --mlockall, its
 real-time thread on CPU 1, hilsim-ecu at the same priority on CPU 1) of S
-seconds, in four variants alternated round by round in a rotating order, so
+seconds, in five variants alternated round by round in a rotating order, so
 that the VM's drift hits each alike:
   plain    no --web, no --stream
+  trace    no view, --trace /dev/null: the rows the view needs, pushed by
+           the real-time thread, drained and written nowhere
   feed     --web with a WebSocket client (python3-websockets) reading the
            feed: hilsim's whole side of the view, without a renderer
   browser  --web with Debian's chromium attached (tests/web/browser.mjs),
@@ -74,7 +76,9 @@ def one(variant):
     args = [hs, "run", "--link", "udp:127.0.0.1:0", "--axes", "4", "-T", str(secs),
             "--priority", "80", "--affinity", "1", "--mlockall", "--start-on-command", "0.1"]
     udp = None
-    if variant != "plain":
+    if variant == "trace":
+        args += ["--trace", "/dev/null"]
+    elif variant != "plain":
         args += ["--web", "127.0.0.1:0"]
     if variant == "stream":
         udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -89,7 +93,7 @@ def one(variant):
         text = log.read()
         m = re.search(r"live view on (\S+)", text)
         p = re.search(r"\(port (\d+)\)", text)
-        if p and (m or variant == "plain"):
+        if p and (m or variant in ("plain", "trace")):
             url, port = m and m.group(1), int(p.group(1))
             break
         time.sleep(0.01)
@@ -162,10 +166,10 @@ def one(variant):
             "datagrams_per_s": got[0] / secs if udp else None}
 
 
-variants = ["plain", "feed", "browser", "stream"]
+variants = ["plain", "trace", "feed", "browser", "stream"]
 res = {v: [] for v in variants}
 for r in range(rounds):
-    order = variants[r % 4:] + variants[:r % 4]
+    order = variants[r % 5:] + variants[:r % 5]
     for v in order:
         res[v].append(one(v))
         print(f"round {r + 1} {v}: {res[v][-1]}", file=sys.stderr, flush=True)
@@ -186,7 +190,7 @@ for v in variants:
     print(f"| {v} | {f('p50', '%.0f')} | {f('p99', '%.0f')} | {f('p999', '%.0f')} "
           f"| {f('overruns', '%.0f')} | {f('web_cpu_pct', '%.2f')} "
           f"| {f('chromium_cpu_pct', '%.0f')} | {f('fps', '%.1f')} |")
-for v in ("feed", "browser", "stream"):
+for v in ("trace", "feed", "browser", "stream"):
     ratios = [w["p99"] / p["p99"] for p, w in zip(res["plain"], res[v]) if p["p99"] > 0]
     added = [w["overruns"] - p["overruns"] for p, w in zip(res["plain"], res[v])]
     print(f"{v} / plain, paired per round: p99 ratio median {st.median(ratios):.2f} "
