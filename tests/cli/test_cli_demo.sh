@@ -2,7 +2,8 @@
 # hilsim demo judges itself: the closed loop on a 512-count encoder (the
 # ECU learns it from hilsim's INFO; nobody passes --cpr) meets the same
 # step bounds as the preset, and a setpoint the motor cannot reach (20000
-# rpm, above its 8490 rpm no-load speed) makes it exit 1 with a message.
+# rpm, above its 8490 rpm no-load speed) makes it exit 1 with a message
+# (that run with --web: the view reaches the hilsim run demo starts).
 # The closed loop runs in real time on a VM whose stalls reach tens of ms,
 # so it gets a second try; each try is printed.
 # usage: test_cli_demo.sh HILSIM SOURCE_DIR
@@ -34,8 +35,10 @@ wait $srv 2>/dev/null
 srv=
 check "the ECU takes cpr 512 from hilsim's INFO" grep -q "512 counts" "$tmp/ecu.err"
 
-"$hs" demo --no-plot --setpoint "0=0,0.1=20000" --out "$tmp/far" >"$tmp/far.out" 2>&1
+# (with the live view on: demo hands --web to the hilsim run it starts)
+"$hs" demo --no-plot --setpoint "0=0,0.1=20000" --out "$tmp/far" --web 127.0.0.1:0 >"$tmp/far.out" 2>&1
 check "an unreachable setpoint makes demo exit 1" test $? = 1
+check "demo's hilsim run serves the live view" grep -q "live view on http://127.0.0.1:[0-9]*/" "$tmp/far.out"
 check "saying which steps missed" grep -q "FAILED: 1 step missed the bounds above" "$tmp/far.out"
 check "and marking it in the table" grep -q "MISSED" "$tmp/far.out"
 
