@@ -188,6 +188,9 @@ HS_API void hs_scenario_free(hs_scenario *s);
 HS_API void hs_scenario_list(FILE *f);
 
 HS_API const char *hs_fault_kind_name(hs_fault_kind k);
+/* True for the kinds that act inside the motor bank (a locked rotor, a
+ * parameter set, the battery): refused for a plant that is an FMU. */
+HS_API bool hs_fault_kind_in_bank(hs_fault_kind k);
 
 /* ---- at run time ---- */
 

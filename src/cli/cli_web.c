@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../util/hs_format.h"
 #include "cli.h"
 #include "cli_web.h"
 
@@ -58,6 +59,25 @@ void hs_cli_web_argv(const hs_cli_web_opts *o, const char **argv, int *n, char *
 		argv[(*n)++] = "--seed";
 		argv[(*n)++] = seed_buf;
 	}
+}
+
+char *hs_cli_info_json(const char *const *kv, int n, const char *numbers)
+{
+	char *buf = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&buf, &len);
+	if (!f)
+		return NULL;
+	fputc('{', f);
+	for (int k = 0; k < n; k++) {
+		fputs(k ? ", " : "", f);
+		hs_json_str(f, kv[2 * k]);
+		fputs(": ", f);
+		hs_json_str(f, kv[2 * k + 1] ? kv[2 * k + 1] : "");
+	}
+	fprintf(f, "%s%s}", n && numbers[0] ? ", " : "", numbers);
+	fclose(f);
+	return buf;
 }
 
 /* Every traced row to the session's own sink (while recording) and to the

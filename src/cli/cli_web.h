@@ -62,6 +62,11 @@ void hs_cli_web_argv(const hs_cli_web_opts *o, const char **argv, int *n, char *
 		     size_t seed_len);
 bool hs_cli_web_wanted(const hs_cli_web_opts *o);
 
+/* A session's INFO for the page: a JSON object of n string fields (kv:
+ * key, value, ...; a NULL value is "") escaped, then `numbers` (already
+ * JSON: "\"axes\": 2, ...") as they are. malloc'd (NULL: out of memory). */
+char *hs_cli_info_json(const char *const *kv, int n, const char *numbers);
+
 /* The live controls and the server around one session. */
 typedef struct hs_cli_web {
 	hs_live *live;

@@ -686,15 +686,19 @@ static int run_wire(run_opts o)
 			fclose(rec);
 		return HS_EXIT_USAGE;
 	}
-	char info[1024];
-	snprintf(info, sizeof info,
-		 "{\"motor\": \"%s\", \"link\": \"%s\", \"mode\": \"%s\", \"period_us\": %.0f, "
-		 "\"axes\": %u, \"solver\": \"%s\", \"watchdog_periods\": %u, \"time_scale\": "
-		 "%llu, \"record\": \"%s\", \"trace\": \"%s\"}",
-		 o.plant.fmu ? o.plant.fmu : o.motor, o.link, o.lockstep ? "lockstep" : "free-run",
-		 o.hil.dt_s * 1e6, o.hil.n_axes, hs_solver_name(o.hil.solver),
-		 o.hil.watchdog_periods, (unsigned long long)o.time_scale, o.record ? o.record : "",
-		 o.trace ? o.trace : "");
+	const char *info_kv[] = {"motor",  o.plant.fmu ? o.plant.fmu : o.motor,
+				 "link",   o.link,
+				 "mode",   o.lockstep ? "lockstep" : "free-run",
+				 "solver", hs_solver_name(o.hil.solver),
+				 "record", o.record,
+				 "trace",  o.trace};
+	char info_num[160];
+	snprintf(
+	    info_num, sizeof info_num,
+	    "\"period_us\": %.0f, \"axes\": %u, \"watchdog_periods\": %u, \"time_scale\": %llu",
+	    o.hil.dt_s * 1e6, o.hil.n_axes, o.hil.watchdog_periods,
+	    (unsigned long long)o.time_scale);
+	char *info = hs_cli_info_json(info_kv, 6, info_num);
 	char scale_note[64] = "";
 	if (o.time_scale > 1)
 		snprintf(scale_note, sizeof scale_note, " (time scale %llu: each lasts %.0f us)",
@@ -818,6 +822,7 @@ static int run_wire(run_opts o)
 		exit_code = HS_EXIT_FAIL;
 
 done:
+	free(info);
 	hs_cli_web_finish(&ctx.web);
 	hs_engine_free(e);
 	if (ctx.trace)

@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
@@ -189,12 +190,13 @@ int hs_run_can(run_opts *o)
 		o->hil.max_steps = (uint64_t)llround(o->duration_s / o->hil.dt_s);
 	hs_cmd_source src = hs_can_link_source(c.link);
 	hs_reply_sink sink = hs_can_link_sink(c.link);
-	char info[512];
-	snprintf(info, sizeof info,
-		 "{\"motor\": \"%s\", \"link\": \"%s\", \"dbc\": \"%s\", \"mode\": \"%s\", "
-		 "\"period_us\": %.0f, \"axes\": %u}",
-		 o->plant.fmu ? o->plant.fmu : o->motor, o->link, o->dbc,
-		 o->lockstep ? "lockstep" : "free-run", o->hil.dt_s * 1e6, o->hil.n_axes);
+	const char *info_kv[] = {
+	    "motor", o->plant.fmu ? o->plant.fmu : o->motor, "link", o->link, "dbc", o->dbc,
+	    "mode",  o->lockstep ? "lockstep" : "free-run"};
+	char info_num[96];
+	snprintf(info_num, sizeof info_num, "\"period_us\": %.0f, \"axes\": %u", o->hil.dt_s * 1e6,
+		 o->hil.n_axes);
+	char *info = hs_cli_info_json(info_kv, 4, info_num);
 	if (!hs_cli_web_prepare("run", &o->web, &o->hil, !o->plant.fmu, &c.web)) {
 		/* printed */
 	} else if (hs_hil_new_io(&o->hil, &src, &sink, &c.hil, &err)) {
@@ -259,6 +261,7 @@ int hs_run_can(run_opts *o)
 		hs_hil_free(c.hil);
 	}
 	hs_cli_web_free(&c.web);
+	free(info);
 	if (c.trace)
 		fclose(c.trace);
 	if (rec)

@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "../util/hs_format.h"
 #include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_junit.h"
@@ -223,11 +224,13 @@ static void tw_counts(void *ctx, FILE *f)
 	test_web *t = ctx;
 	hs_hil_counts hc;
 	hs_hil_counts_get(t->h, &hc);
+	fputs("{\"scenario\": ", f);
+	hs_json_str(f, t->s->name);
 	fprintf(f,
-		"{\"scenario\": \"%s\", \"steps\": %" PRIu64 ", \"timeouts\": %" PRIu64
-		", \"overruns\": %" PRIu64 ", \"deferred\": %" PRIu64
-		", \"slipped_steps\": %" PRIu64 ", \"trace_rows_lost\": %" PRIu64,
-		t->s->name, hc.steps, hc.timeouts, hc.overruns, hc.deferred, hc.slipped_steps,
+		", \"steps\": %" PRIu64 ", \"timeouts\": %" PRIu64 ", \"overruns\": %" PRIu64
+		", \"deferred\": %" PRIu64 ", \"slipped_steps\": %" PRIu64
+		", \"trace_rows_lost\": %" PRIu64,
+		hc.steps, hc.timeouts, hc.overruns, hc.deferred, hc.slipped_steps,
 		hc.trace_dropped);
 	hs_link *l = hs_hil_link(t->h);
 	if (l) {
@@ -250,14 +253,16 @@ static void tw_started(void *ctx, hs_hil *h)
 {
 	test_web *t = ctx;
 	const hs_scenario *s = t->s;
-	char info[2048];
-	snprintf(info, sizeof info,
-		 "{\"scenario\": \"%s\", \"file\": \"%.500s\", \"motor\": \"%s\", \"mode\": "
-		 "\"%s\", \"period_us\": %.0f, \"duration_s\": %g, \"seed\": %" PRIu64
-		 ", \"faults\": %d, \"assertions\": %d}",
-		 s->name, s->path, s->plant[0] ? s->plant : s->motor,
-		 s->realtime ? "real time" : "lockstep", s->period_s * 1e6, s->duration_s, s->seed,
-		 s->n_faults, s->n_asserts);
+	const char *info_kv[] = {"scenario", s->name,
+				 "file",     s->path,
+				 "motor",    s->plant[0] ? s->plant : s->motor,
+				 "mode",     s->realtime ? "real time" : "lockstep"};
+	char info_num[160];
+	snprintf(info_num, sizeof info_num,
+		 "\"period_us\": %.0f, \"duration_s\": %g, \"seed\": %" PRIu64
+		 ", \"faults\": %d, \"assertions\": %d",
+		 s->period_s * 1e6, s->duration_s, s->seed, s->n_faults, s->n_asserts);
+	char *info = hs_cli_info_json(info_kv, 4, info_num);
 	hs_web_cfg wc;
 	hs_web_cfg_defaults(&wc);
 	wc.listen = t->o->listen;
@@ -272,7 +277,9 @@ static void tw_started(void *ctx, hs_hil *h)
 	wc.ctx = t;
 	t->h = h;
 	hs_err err;
-	if (hs_web_start(&wc, &t->web, &err))
+	hs_status st = hs_web_start(&wc, &t->web, &err); /* it copies the INFO */
+	free(info);
+	if (st)
 		fprintf(stderr, "hilsim test: %s: %s (the run goes on without it)\n", s->name,
 			err.msg);
 	else if (t->o->listen)

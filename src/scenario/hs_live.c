@@ -148,12 +148,6 @@ hs_status hs_live_set_vbat(hs_live *l, double vbat_V, hs_err *err)
 	return st;
 }
 
-static bool in_bank(hs_fault_kind k)
-{
-	return k == HS_F_LOCKED_ROTOR || k == HS_F_R_SCALE || k == HS_F_FRICTION_SCALE ||
-	       k == HS_F_OPEN_CIRCUIT || k == HS_F_BATTERY_SAG;
-}
-
 static int view_slot(hs_live_view *v, const char *name)
 {
 	for (int k = 0; k < v->n_faults; k++)
@@ -164,7 +158,7 @@ static int view_slot(hs_live_view *v, const char *name)
 
 static hs_status fault_on(hs_live *l, const hs_fault *f, hs_err *err)
 {
-	if (!l->cfg.bank && in_bank(f->kind))
+	if (!l->cfg.bank && hs_fault_kind_in_bank(f->kind))
 		return hs_fail(err, HS_ERR_INVALID,
 			       "inject %s: type = %s acts inside the motor bank, and the plant is "
 			       "an FMU",

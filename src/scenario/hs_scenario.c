@@ -118,6 +118,12 @@ static const struct {
     [HS_A_TIMEOUTS] = {"timeouts", "max", "command timeouts (watchdog) at most max"},
 };
 
+bool hs_fault_kind_in_bank(hs_fault_kind k)
+{
+	return k == HS_F_LOCKED_ROTOR || k == HS_F_R_SCALE || k == HS_F_FRICTION_SCALE ||
+	       k == HS_F_OPEN_CIRCUIT || k == HS_F_BATTERY_SAG;
+}
+
 const char *hs_fault_kind_name(hs_fault_kind k)
 {
 	return k < HS_F_COUNT ? faults[k].name : "?";
@@ -517,10 +523,7 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [%s] type = %s: needs link = can:IFACE in [scenario]",
 			       x->path, t->line, sec, t->value);
-	bool in_bank = f->kind == HS_F_LOCKED_ROTOR || f->kind == HS_F_R_SCALE ||
-		       f->kind == HS_F_FRICTION_SCALE || f->kind == HS_F_OPEN_CIRCUIT ||
-		       f->kind == HS_F_BATTERY_SAG;
-	if (in_bank && s->plant[0])
+	if (hs_fault_kind_in_bank(f->kind) && s->plant[0])
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [%s] type = %s: acts inside the motor bank, and the plant "
 			       "is an FMU (plant = %s); drive the FMU's own fault inputs instead",
