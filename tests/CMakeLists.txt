@@ -129,6 +129,9 @@ add_test(NAME pil COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/pil/test_pil.sh
 # alone: QEMU's emulated UART slows down when other tests take the CPU
 set_tests_properties(pil PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 file(GLOB HS_EXAMPLE_SCENARIOS ${CMAKE_SOURCE_DIR}/examples/scenarios/*.ini)
+# locked-rotor's current bound is one period of reply delay (lockstep):
+# against the firmware it runs with a bound for PIL's timing (its script)
+list(FILTER HS_EXAMPLE_SCENARIOS EXCLUDE REGEX "/locked-rotor\\.ini$")
 # Every shipped scenario against the firmware (about 70 s: time-scaled). In
 # the normal build only: the ASan build runs tests/pil/test_pil.sh, the same
 # code path, and the suite has to stay within its time.
@@ -137,6 +140,10 @@ if(NOT HS_SANITIZE)
            COMMAND $<TARGET_FILE:hilsim_cli> test -q --no-plot -o ${CMAKE_BINARY_DIR}/pil-scenarios
                    --set ecu.kind=pil ${HS_EXAMPLE_SCENARIOS})
   set_tests_properties(pil_scenarios PROPERTIES RUN_SERIAL TRUE TIMEOUT 400)
+  add_test(NAME pil_locked_rotor
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/pil/test_pil_locked_rotor.sh
+                   $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/pil-locked-rotor)
+  set_tests_properties(pil_locked_rotor PROPERTIES RUN_SERIAL TRUE TIMEOUT 120)
 endif()
 
 # Campaigns through all three engines (GNU parallel, a one-node Slurm)
