@@ -58,10 +58,13 @@ find_package(Threads REQUIRED)
 # finds them without an install step.
 file(GLOB HS_PRESET_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/presets/*.ini)
 set(HS_PRESETS_C ${CMAKE_BINARY_DIR}/generated/hs_presets.c)
+# the file list as one word, '|' between the files (a ';' would split the command)
+string(REPLACE ";" "|" HS_PRESET_LIST "${HS_PRESET_FILES}")
 add_custom_command(
   OUTPUT ${HS_PRESETS_C}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${HS_PRESETS_C} -DIN="${HS_PRESET_FILES}"
+  COMMAND ${CMAKE_COMMAND} -DOUT=${HS_PRESETS_C} -DIN=${HS_PRESET_LIST}
           -P ${CMAKE_SOURCE_DIR}/cmake/embed_presets.cmake
+  VERBATIM
   DEPENDS ${HS_PRESET_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_presets.cmake
   COMMENT "Embedding motor presets")
 
@@ -93,6 +96,7 @@ set(HS_LIB_SOURCES
   src/plant/hs_encoder.c
   src/plant/hs_plant.c
   src/plant/hs_segment.c
+  src/plant/hs_thermal.c
   src/rt/hs_ring.c
   src/rt/hs_stats.c
   src/rt/hs_rt_setup.c
@@ -191,7 +195,7 @@ set(HS_FMU_SOURCES
   src/fmi/fmu/hs_fmu_model.c src/fmi/fmu/hs_fmu3.c src/fmi/fmu/hs_fmu2.c
   src/fmi/hs_fmu_vars.c src/config/hs_motor_keys.c
   src/plant/hs_motor.c src/plant/hs_expm.c src/plant/hs_solver.c src/plant/hs_encoder.c
-  src/plant/hs_plant.c src/plant/hs_segment.c src/util/hs_status.c)
+  src/plant/hs_plant.c src/plant/hs_segment.c src/plant/hs_thermal.c src/util/hs_status.c)
 add_library(hilsim_motor_fmu SHARED ${HS_FMU_SOURCES})
 target_include_directories(hilsim_motor_fmu PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src/util)
 target_compile_definitions(hilsim_motor_fmu PRIVATE HS_SOLVER_NO_LAPACK)

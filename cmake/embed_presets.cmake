@@ -1,5 +1,6 @@
 # Writes OUT, a C file holding each preset .ini of IN as a string:
 #   hs_preset_names[] = {"re30-48v", ...}, hs_preset_texts[] = {"...", ...}
+string(REPLACE "|" ";" IN "${IN}") # CMakeLists.txt joins the files with '|'
 set(names "")
 set(texts "")
 set(n 0)

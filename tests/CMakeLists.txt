@@ -12,6 +12,7 @@ hs_test(test_solver)
 hs_test(test_datasheet)
 hs_test(test_encoder)
 hs_test(test_friction)
+hs_test(test_thermal)
 hs_test(test_duty)
 hs_test(test_config)
 hs_test(test_engine)
@@ -28,6 +29,8 @@ hs_test(test_session)
 hs_test(test_dbc)
 
 # Friction events against SciPy's event-located reference (tests/plant)
+add_test(NAME thermal_reference COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/plant/test_thermal_reference.sh
+         $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
 add_test(NAME friction_events COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/plant/test_friction_events.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
 

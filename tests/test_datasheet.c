@@ -122,6 +122,32 @@ static void test_kt_equals_ke_or_a_warning(void **state)
 	assert_non_null(strstr(note, "differ by +0.284 %"));
 }
 
+/* re30-48v-thermal is re30-48v plus the sheet's thermal data: the same
+ * motor in every other key, and a held rotor's winding settles at
+ * (Rth1 + Rth2) = 1.7 + 6 = 7.7 K per watt of losses (the copper
+ * coefficient set to 0 here, so the losses are V^2/R throughout). */
+static void test_thermal_preset_is_the_motor_plus_its_thermal_data(void **state)
+{
+	(void)state;
+	hs_motor_params p = test_preset("re30-48v"), q = test_preset("re30-48v-thermal");
+	assert_true(q.R_ohm == p.R_ohm && q.L_H == p.L_H && q.Kt_Nm_per_A == p.Kt_Nm_per_A &&
+		    q.Ke_V_s_per_rad == p.Ke_V_s_per_rad && q.J_kg_m2 == p.J_kg_m2 &&
+		    q.tau_coulomb_Nm == p.tau_coulomb_Nm && q.Vbat_V == p.Vbat_V && q.cpr == p.cpr);
+	assert_false(hs_motor_has_thermal(&p));
+	assert_true(hs_motor_has_thermal(&q));
+	q.R_tempco_per_K = 0.0;
+	q.L_H = 0.0;
+	hs_plant *pl = test_plant(&q, HS_SOLVER_ZOH, 1e-2, false);
+	hs_plant_set_locked(pl, 0, true);
+	double duty = 0.1, V = duty * q.Vbat_V, P = V * V / q.R_ohm;
+	for (int n = 0; n < 2000000; n++) /* 20000 s: 28 of the motor's 714 s */
+		hs_plant_step(pl, &duty, NULL, NULL);
+	hs_axis_sensor s;
+	hs_plant_sensor(pl, 0, &s);
+	assert_close((s.winding_C - 25.0) / P, 7.7, 1e-6);
+	hs_plant_free(pl);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -130,6 +156,7 @@ int main(void)
 	    cmocka_unit_test(test_locked_rotor_current_within_one_percent_of_19_6_A),
 	    cmocka_unit_test(test_rise_time_63_percent_within_3_percent_of_2_94_ms),
 	    cmocka_unit_test(test_with_inductance_response_is_the_two_pole_closed_form),
+	    cmocka_unit_test(test_thermal_preset_is_the_motor_plus_its_thermal_data),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

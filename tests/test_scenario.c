@@ -97,7 +97,7 @@ static hs_assert_result eval(const char *assert_ini, const double *t, const doub
 	assert_int_equal(hs_profile_parse(s.setpoint, &sp, &e), HS_OK);
 	hs_assert_result r;
 	hs_run_counts zero = {0};
-	hs_assert_eval(&s, &s.assertion[0], t, y, y, y, n, &sp, 0.0, c ? c : &zero, &r);
+	hs_assert_eval(&s, &s.assertion[0], t, y, y, y, y, n, &sp, 0.0, c ? c : &zero, &r);
 	hs_profile_free(&sp);
 	hs_scenario_free(&s);
 	return r;

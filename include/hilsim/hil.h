@@ -188,6 +188,10 @@ typedef struct hs_hil_cfg {
  * watchdog off, trace every step into a 128 Ki-row ring. Any thread. */
 HS_API void hs_hil_cfg_defaults(hs_hil_cfg *c);
 
+/* cols, with the winding_C column when any axis's motor has a thermal
+ * model (hs_trace_cols_for over motor or axis_motor). Any thread. */
+HS_API hs_trace_cols hs_hil_trace_cols(const hs_hil_cfg *cfg, hs_trace_cols cols);
+
 /* The INFO a session with cfg gives (the policy every-cycle or
  * on-command; the session id 0). Any thread. */
 HS_API void hs_hil_cfg_info(const hs_hil_cfg *cfg, hs_info *out);

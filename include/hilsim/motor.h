@@ -39,7 +39,24 @@ typedef struct hs_motor_params {
 	double tau_static_Nm; /* static (breakaway) friction: a rotor at rest stays held
 			       * while its drive is within it; 0 = tau_coulomb_Nm (one
 			       * friction), else >= tau_coulomb_Nm > 0 */
+	/* Heat (optional, [thermal]; off while Rth_winding_housing_K_per_W = 0):
+	 * two nodes, the winding and the housing, from the datasheet's thermal
+	 * resistances and time constants (C = tau / Rth). The Joule losses
+	 * i^2 R heat the winding; R follows the winding's temperature, Kt and
+	 * Ke the housing's (the magnets sit in the stator of a brushed motor).
+	 * R_ohm and Kt are the values at T_ref_C. */
+	double Rth_winding_housing_K_per_W; /* > 0: the model is on */
+	double Rth_housing_ambient_K_per_W;
+	double tau_winding_s;   /* thermal time constant of the winding */
+	double tau_motor_s;     /* thermal time constant of the motor (housing) */
+	double T_ambient_C;     /* ambient, and both nodes at the start (default 25) */
+	double T_ref_C;         /* temperature of R_ohm and Kt (default 25, datasheets') */
+	double R_tempco_per_K;  /* R = R_ohm (1 + a (Tw - T_ref)) (default copper 0.0039) */
+	double Kt_tempco_per_K; /* Kt = Ke = Kt_Nm_per_A (1 + a (Th - T_ref)) (default 0) */
 } hs_motor_params;
+
+/* True when p carries a thermal model (Rth_winding_housing_K_per_W > 0). */
+HS_API bool hs_motor_has_thermal(const hs_motor_params *p);
 
 /* Defaults for the optional keys (b = 0, tau_coulomb = 0, gear 1, 32-bit
  * counter, unipolar). Required fields are set to NaN/0 so that validation

@@ -51,6 +51,7 @@ typedef struct hs_axis_sample {
 	double omega_rad_s; /* shaft speed at t[n] */
 	double theta_rad;   /* shaft angle at t[n] */
 	int64_t count;      /* encoder count at t[n], wrapped to counter_bits */
+	double winding_C;   /* winding temperature at t[n]; NaN without a thermal model */
 } hs_axis_sample;
 
 /* The sensor view of one axis now (after the latest step). */
@@ -61,6 +62,7 @@ typedef struct hs_axis_sensor {
 	double omega_rad_s; /* telemetry: speed */
 	double current_A;   /* telemetry: current at the end of the step */
 	double voltage_V;   /* telemetry: voltage applied over the last step */
+	double winding_C;   /* winding temperature; NaN without a thermal model */
 	unsigned flags;     /* HS_AXIS_* */
 } hs_axis_sensor;
 

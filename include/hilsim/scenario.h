@@ -88,6 +88,7 @@ typedef enum hs_assert_kind {
 	HS_A_OVERRUNS,
 	HS_A_SAFE_STATE,
 	HS_A_TIMEOUTS,
+	HS_A_MAX_WINDING, /* the winding's temperature (a motor with a thermal model) */
 	HS_A_COUNT
 } hs_assert_kind;
 
@@ -272,13 +273,14 @@ typedef struct hs_run_counts {
 	uint64_t overruns, missed, timeouts;
 } hs_run_counts;
 
-/* Evaluates assertion a on a trace (plant time t, axis 0). The setpoint
+/* Evaluates assertion a on a trace (plant time t, axis 0; winding_C may
+ * be NULL when the motor has no thermal model). The setpoint
  * profile is in the ECU's time, which is plant time - offset_s (0 in
  * lockstep). Fault windows are in plant time. */
 HS_API void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t,
 			   const double *speed_rpm, const double *duty, const double *current_A,
-			   size_t n, const hs_profile *setpoint, double offset_s,
-			   const hs_run_counts *c, hs_assert_result *out);
+			   const double *winding_C, size_t n, const hs_profile *setpoint,
+			   double offset_s, const hs_run_counts *c, hs_assert_result *out);
 
 /* ---- running a scenario ---- */
 

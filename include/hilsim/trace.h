@@ -10,6 +10,10 @@
  *   HS_TRACE_COLS_SIM  t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,
  *                      theta_rad,counts                  (hilsim sim)
  *
+ * and either with HS_TRACE_COL_THERMAL or-ed in: a last column winding_C
+ * (a motor with a thermal model; traces of motors without one keep their
+ * columns).
+ *
  * Numbers are written in their shortest exact decimal form, so a trace
  * reads back to the same doubles. Not RT (stdio): the drainer's thread.
  */
@@ -47,6 +51,7 @@ typedef struct hs_trace_sink {
 typedef enum hs_trace_cols {
 	HS_TRACE_COLS_HIL = 0,
 	HS_TRACE_COLS_SIM = 1,
+	HS_TRACE_COL_THERMAL = 0x100, /* flag: the winding_C column last */
 } hs_trace_cols;
 
 #define HS_TRACE_HEADER                                                                            \
@@ -56,6 +61,10 @@ typedef enum hs_trace_cols {
 
 /* The header line (without newline) of a column set. Static storage. */
 HS_API const char *hs_trace_header(hs_trace_cols cols);
+
+/* cols with HS_TRACE_COL_THERMAL when any of the n motors has a thermal
+ * model. */
+HS_API hs_trace_cols hs_trace_cols_for(hs_trace_cols cols, const hs_motor_params *motors, size_t n);
 
 /* A CSV trace writer on f (borrowed; the caller opens and closes it). */
 typedef struct hs_trace_csv {

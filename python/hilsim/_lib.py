@@ -71,6 +71,14 @@ class MotorParams(ctypes.Structure):
         ("counter_bits", c_uint),
         ("duty_mode", c_int),
         ("tau_static_Nm", c_double),
+        ("Rth_winding_housing_K_per_W", c_double),
+        ("Rth_housing_ambient_K_per_W", c_double),
+        ("tau_winding_s", c_double),
+        ("tau_motor_s", c_double),
+        ("T_ambient_C", c_double),
+        ("T_ref_C", c_double),
+        ("R_tempco_per_K", c_double),
+        ("Kt_tempco_per_K", c_double),
     ]
 
 
@@ -83,6 +91,7 @@ class AxisSample(ctypes.Structure):
         ("omega_rad_s", c_double),
         ("theta_rad", c_double),
         ("count", c_i64),
+        ("winding_C", c_double),
     ]
 
 

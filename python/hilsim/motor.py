@@ -25,6 +25,14 @@ KEYS = (
     "counter_bits",
     "duty_mode",
     "tau_static_Nm",
+    "Rth_winding_housing_K_per_W",
+    "Rth_housing_ambient_K_per_W",
+    "tau_winding_s",
+    "tau_motor_s",
+    "T_ambient_C",
+    "T_ref_C",
+    "R_tempco_per_K",
+    "Kt_tempco_per_K",
 )
 
 

@@ -669,7 +669,8 @@ static int run_wire(run_opts o)
 			hs_link_free(link);
 			return HS_EXIT_USAGE;
 		}
-		hs_trace_csv_init(&ctx.csv, ctx.trace, HS_TRACE_COLS_HIL);
+		hs_trace_csv_init(&ctx.csv, ctx.trace,
+				  hs_hil_trace_cols(&o.hil, HS_TRACE_COLS_HIL));
 		o.hil.trace_sink = hs_trace_csv_sink(&ctx.csv);
 	}
 	if (o.lockstep && o.duration_s > 0)

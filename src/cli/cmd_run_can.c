@@ -183,7 +183,7 @@ int hs_run_can(run_opts *o)
 				fclose(rec);
 			goto out;
 		}
-		hs_trace_csv_init(&c.csv, c.trace, HS_TRACE_COLS_HIL);
+		hs_trace_csv_init(&c.csv, c.trace, hs_hil_trace_cols(&o->hil, HS_TRACE_COLS_HIL));
 		o->hil.trace_sink = hs_trace_csv_sink(&c.csv);
 	}
 	if (o->lockstep && o->duration_s > 0)

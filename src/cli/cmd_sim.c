@@ -340,7 +340,7 @@ int hs_cmd_sim(int argc, char **argv)
 	 * with no link. Rows for t = 0 .. duration inclusive: n_steps + 1. */
 	uint64_t n_steps = (uint64_t)llround(o.duration_s / o.dt_s);
 	sim_trace tr = {0};
-	hs_trace_csv_init(&tr.csv, out, HS_TRACE_COLS_SIM);
+	hs_trace_csv_init(&tr.csv, out, hs_trace_cols_for(HS_TRACE_COLS_SIM, &mp, 1));
 	cfg.motor = mp;
 	cfg.solver = o.solver;
 	cfg.dt_s = o.dt_s;

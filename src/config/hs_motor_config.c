@@ -14,18 +14,16 @@
 
 typedef struct load_ctx {
 	hs_motor_params *p;
-	int seen_line[16];  /* >= hs_motor_n_keys */
-	int header_line[2]; /* per section: motor, encoder; 0 = not seen */
+	int seen_line[32];  /* >= hs_motor_n_keys */
+	int header_line[3]; /* per section: motor, encoder, thermal; 0 = not seen */
 } load_ctx;
 
 static int section_index(const char *s)
 {
-	return strcmp(s, "motor") == 0 ? 0 : strcmp(s, "encoder") == 0 ? 1 : -1;
-}
-
-static bool in_range(const hs_motor_key *k, double v)
-{
-	return strcmp(k->rule, "> 0") == 0 ? v > 0.0 : v >= 0.0;
+	return strcmp(s, "motor") == 0     ? 0
+	       : strcmp(s, "encoder") == 0 ? 1
+	       : strcmp(s, "thermal") == 0 ? 2
+					   : -1;
 }
 
 static hs_status on_key(void *user, const char *section, const char *key, const char *value,
@@ -36,7 +34,8 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 	if (si < 0) {
 		*line = section_line ? section_line : *line;
 		return hs_fail(err, HS_ERR_PARSE,
-			       "[%s]: unknown section (expected [motor] or [encoder])", section);
+			       "[%s]: unknown section (expected [motor], [encoder] or [thermal])",
+			       section);
 	}
 	c->header_line[si] = section_line ? section_line : *line;
 	if (!key) /* the header itself */
@@ -63,7 +62,7 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 		if (hs_parse_double(value, &v))
 			return hs_fail(err, HS_ERR_PARSE, "%s = '%s': not a finite number", key,
 				       value);
-		if (!in_range(k, v))
+		if (!hs_motor_key_sign_ok(k, v))
 			return hs_fail(err, HS_ERR_INVALID, "%s = %s: must be %s", key, value,
 				       k->rule);
 		if (hs_motor_param_check(key, v, &e2))
@@ -231,5 +230,13 @@ hs_status hs_motor_write(FILE *f, const hs_motor_params *p, const char *comment)
 			hs_format_double(b[9], sizeof b[9], p->tau_static_Nm));
 	fprintf(f, "gear_ratio = %s\nduty_mode = %s\n\n[encoder]\ncpr = %u\ncounter_bits = %u\n",
 		b[8], hs_duty_mode_name(p->duty_mode), (unsigned)p->cpr, p->counter_bits);
+	if (hs_motor_has_thermal(p)) { /* optional: written only when on */
+		fprintf(f, "\n[thermal]\n");
+		for (size_t k = 0; k < hs_motor_n_keys; k++)
+			if (strcmp(hs_motor_keys[k].section, "thermal") == 0)
+				fprintf(
+				    f, "%s = %s\n", hs_motor_keys[k].key,
+				    hs_format_double(b[10], sizeof b[10], hs_motor_key_get(p, k)));
+	}
 	return ferror(f) ? HS_ERR_IO : HS_OK;
 }

@@ -30,8 +30,33 @@ const hs_motor_key hs_motor_keys[] = {
      "encoder counts per motor turn after x4"},
     {"encoder", "counter_bits", HS_KEY_BITS, OFF(counter_bits), false, "16, 32 or 64", NULL,
      "encoder counter width"},
+    /* the thermal model: appended, so the keys above keep their indices
+     * (an FMU's value references follow this table) */
+    {"thermal", "Rth_winding_housing_K_per_W", HS_KEY_DOUBLE, OFF(Rth_winding_housing_K_per_W),
+     false, ">= 0", "K/W", "thermal resistance winding-housing (0: no thermal model)"},
+    {"thermal", "Rth_housing_ambient_K_per_W", HS_KEY_DOUBLE, OFF(Rth_housing_ambient_K_per_W),
+     false, ">= 0", "K/W", "thermal resistance housing-ambient"},
+    {"thermal", "tau_winding_s", HS_KEY_DOUBLE, OFF(tau_winding_s), false, ">= 0", "s",
+     "thermal time constant of the winding"},
+    {"thermal", "tau_motor_s", HS_KEY_DOUBLE, OFF(tau_motor_s), false, ">= 0", "s",
+     "thermal time constant of the motor"},
+    {"thermal", "T_ambient_C", HS_KEY_DOUBLE, OFF(T_ambient_C), false, "any", "degC",
+     "ambient temperature, and both nodes at the start"},
+    {"thermal", "T_ref_C", HS_KEY_DOUBLE, OFF(T_ref_C), false, "any", "degC",
+     "temperature at which R_ohm and Kt_Nm_per_A hold"},
+    {"thermal", "R_tempco_per_K", HS_KEY_DOUBLE, OFF(R_tempco_per_K), false, ">= 0", "1/K",
+     "temperature coefficient of R (copper 0.0039), on the winding's temperature"},
+    {"thermal", "Kt_tempco_per_K", HS_KEY_DOUBLE, OFF(Kt_tempco_per_K), false, "any", "1/K",
+     "temperature coefficient of Kt = Ke (magnets), on the housing's temperature"},
 };
 const size_t hs_motor_n_keys = sizeof hs_motor_keys / sizeof hs_motor_keys[0];
+
+bool hs_motor_key_sign_ok(const hs_motor_key *k, double v)
+{
+	if (strcmp(k->rule, "> 0") == 0)
+		return v > 0.0;
+	return strcmp(k->rule, ">= 0") == 0 ? v >= 0.0 : true;
+}
 
 size_t hs_motor_key_find(const char *key)
 {
@@ -60,7 +85,7 @@ hs_status hs_motor_key_set(hs_motor_params *p, size_t k, double v, hs_err *err)
 	bool whole = isfinite(v) && v == floor(v);
 	switch (d->kind) {
 	case HS_KEY_DOUBLE: {
-		bool ok = isfinite(v) && (strcmp(d->rule, "> 0") == 0 ? v > 0.0 : v >= 0.0);
+		bool ok = isfinite(v) && hs_motor_key_sign_ok(d, v);
 		if (!ok)
 			return hs_fail(err, HS_ERR_INVALID, "%s = %.17g: must be %s", d->key, v,
 				       d->rule);

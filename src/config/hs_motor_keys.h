@@ -26,6 +26,9 @@ typedef struct hs_motor_key {
 extern const hs_motor_key hs_motor_keys[];
 extern const size_t hs_motor_n_keys;
 
+/* Whether v has the sign the key's rule asks ("> 0", ">= 0" or "any"). */
+bool hs_motor_key_sign_ok(const hs_motor_key *k, double v);
+
 /* Index of a key by name; hs_motor_n_keys when it is none. */
 size_t hs_motor_key_find(const char *key);
 

@@ -18,12 +18,17 @@
 /* Each unit the variables use, in SI base units (FMI's <BaseUnit>). */
 static const struct unit_def {
 	const char *name;
-	int kg, m, s, A, rad;
+	int kg, m, s, A, K, rad;
+	double offset; /* degC = K - 273.15 */
 } units[] = {
-    {"s", 0, 0, 1, 0, 0},       {"Ohm", 1, 2, -3, -2, 0},       {"H", 1, 2, -2, -2, 0},
-    {"N.m/A", 1, 2, -2, -1, 0}, {"V.s/rad", 1, 2, -2, -1, -1},  {"V", 1, 2, -3, -1, 0},
-    {"kg.m2", 1, 2, 0, 0, 0},   {"N.m.s/rad", 1, 2, -1, 0, -1}, {"N.m", 1, 2, -2, 0, 0},
-    {"rad/s", 0, 0, -1, 0, 1},  {"rad", 0, 0, 0, 0, 1},         {"A", 0, 0, 0, 1, 0},
+    {"s", 0, 0, 1, 0, 0, 0, 0},          {"Ohm", 1, 2, -3, -2, 0, 0, 0},
+    {"H", 1, 2, -2, -2, 0, 0, 0},        {"N.m/A", 1, 2, -2, -1, 0, 0, 0},
+    {"V.s/rad", 1, 2, -2, -1, 0, -1, 0}, {"V", 1, 2, -3, -1, 0, 0, 0},
+    {"kg.m2", 1, 2, 0, 0, 0, 0, 0},      {"N.m.s/rad", 1, 2, -1, 0, 0, -1, 0},
+    {"N.m", 1, 2, -2, 0, 0, 0, 0},       {"rad/s", 0, 0, -1, 0, 0, 1, 0},
+    {"rad", 0, 0, 0, 0, 0, 1, 0},        {"A", 0, 0, 0, 1, 0, 0, 0},
+    {"K/W", -1, -2, 3, 0, 1, 0, 0},      {"degC", 0, 0, 0, 0, 1, 0, 273.15},
+    {"1/K", 0, 0, 0, 0, -1, 0, 0},
 };
 
 static const char *type3(hs_fv_type t)
@@ -113,11 +118,13 @@ static void write_units(FILE *f)
 	for (size_t k = 0; k < sizeof units / sizeof units[0]; k++) {
 		const struct unit_def *u = &units[k];
 		fprintf(f, "    <Unit name=\"%s\"><BaseUnit", u->name);
-		const char *names[] = {"kg", "m", "s", "A", "rad"};
-		int e[] = {u->kg, u->m, u->s, u->A, u->rad};
-		for (int i = 0; i < 5; i++)
+		const char *names[] = {"kg", "m", "s", "A", "K", "rad"};
+		int e[] = {u->kg, u->m, u->s, u->A, u->K, u->rad};
+		for (int i = 0; i < 6; i++)
 			if (e[i])
 				fprintf(f, " %s=\"%d\"", names[i], e[i]);
+		if (u->offset != 0.0)
+			fprintf(f, " offset=\"%.17g\"", u->offset);
 		fputs("/></Unit>\n", f);
 	}
 	fputs("  </UnitDefinitions>\n", f);

@@ -191,6 +191,12 @@ static void pm_counters(const hs_hil *h, size_t axis, hs_axis_counters *out)
 
 /* ---- life cycle ---- */
 
+hs_trace_cols hs_hil_trace_cols(const hs_hil_cfg *cfg, hs_trace_cols cols)
+{
+	return cfg->axis_motor ? hs_trace_cols_for(cols, cfg->axis_motor, cfg->n_axes)
+			       : hs_trace_cols_for(cols, &cfg->motor, 1);
+}
+
 void hs_hil_cfg_defaults(hs_hil_cfg *c)
 {
 	memset(c, 0, sizeof *c);

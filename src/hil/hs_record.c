@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../config/hs_motor_keys.h"
 #include "../util/hs_parse.h"
 #include "hilsim/crc32.h"
 #include "hilsim/fmu_plant.h"
@@ -57,6 +58,11 @@ hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c, uint32_t *crc)
 	st |= put_line(f, crc, "#! duty_mode=%s\n", hs_duty_mode_name(c->motor.duty_mode));
 	if (c->motor.tau_static_Nm > 0.0) /* optional: older records have none */
 		st |= put_line(f, crc, "#! tau_static_Nm=%a\n", c->motor.tau_static_Nm);
+	if (hs_motor_has_thermal(&c->motor)) /* optional too: the [thermal] keys */
+		for (size_t k = 0; k < hs_motor_n_keys; k++)
+			if (!strcmp(hs_motor_keys[k].section, "thermal"))
+				st |= put_line(f, crc, "#! %s=%a\n", hs_motor_keys[k].key,
+					       hs_motor_key_get(&c->motor, k));
 	if (c->plant_fmu) {
 		st |= put_line(f, crc, "#! plant=%s\n", c->plant_fmu);
 		st |= put_line(f, crc, "#! plant_map=%s\n", c->plant_map);
@@ -301,6 +307,16 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 					    ln, eq + 1);
 				else
 					r->cfg.motor.tau_static_Nm = d;
+			} else if (hs_motor_key_find(k) < hs_motor_n_keys &&
+				   !strcmp(hs_motor_keys[hs_motor_key_find(k)].section,
+					   "thermal")) {
+				const char *q = eq + 1;
+				double d;
+				hs_err e2 = {"not a number"};
+				if (!field_double(&q, &d) || *q ||
+				    hs_motor_key_set(&r->cfg.motor, hs_motor_key_find(k), d, &e2))
+					st = hs_fail(err, HS_ERR_PARSE, "%s:%d: %s = '%s': %s",
+						     path, ln, k, eq + 1, e2.msg);
 			} else if (!strcmp(k, "live_seed")) {
 				const char *q = eq + 1;
 				if (r->cfg.live || !field_u64(&q, UINT64_MAX, &r->cfg.live_seed) ||
@@ -620,7 +636,7 @@ static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_pla
 	cfg.live = false;
 	cfg.max_steps = r->steps;
 	if (trace) {
-		hs_trace_csv_init(&w, trace, HS_TRACE_COLS_HIL);
+		hs_trace_csv_init(&w, trace, hs_hil_trace_cols(&cfg, HS_TRACE_COLS_HIL));
 		cfg.trace_sink = hs_trace_csv_sink(&w);
 	}
 	hs_record_source rs;

@@ -23,6 +23,14 @@ void hs_motor_params_defaults(hs_motor_params *p)
 	p->cpr = 0;
 	p->counter_bits = 32;
 	p->duty_mode = HS_DUTY_UNIPOLAR;
+	p->T_ambient_C = 25.0;
+	p->T_ref_C = 25.0;
+	p->R_tempco_per_K = 0.0039; /* copper */
+}
+
+bool hs_motor_has_thermal(const hs_motor_params *p)
+{
+	return p->Rth_winding_housing_K_per_W > 0.0;
 }
 
 /* The range every physical key must lie in: wide enough for any real
@@ -35,11 +43,24 @@ typedef struct param_range {
 } param_range;
 
 static const param_range ranges[] = {
-    {"R_ohm", 1e-4, 1e4, false},         {"L_H", 1e-9, 10.0, true},
-    {"Kt_Nm_per_A", 1e-5, 100.0, false}, {"Ke_V_s_per_rad", 1e-5, 100.0, false},
-    {"Vbat_V", 0.1, 1000.0, false},      {"J_kg_m2", 1e-10, 1e3, false},
-    {"b_Nm_s_per_rad", 0.0, 1e3, false}, {"tau_coulomb_Nm", 0.0, 1e4, false},
-    {"gear_ratio", 1e-3, 1e5, false},    {"tau_static_Nm", 0.0, 1e4, false},
+    {"R_ohm", 1e-4, 1e4, false},
+    {"L_H", 1e-9, 10.0, true},
+    {"Kt_Nm_per_A", 1e-5, 100.0, false},
+    {"Ke_V_s_per_rad", 1e-5, 100.0, false},
+    {"Vbat_V", 0.1, 1000.0, false},
+    {"J_kg_m2", 1e-10, 1e3, false},
+    {"b_Nm_s_per_rad", 0.0, 1e3, false},
+    {"tau_coulomb_Nm", 0.0, 1e4, false},
+    {"gear_ratio", 1e-3, 1e5, false},
+    {"tau_static_Nm", 0.0, 1e4, false},
+    {"Rth_winding_housing_K_per_W", 1e-3, 1e3, true},
+    {"Rth_housing_ambient_K_per_W", 1e-3, 1e3, true},
+    {"tau_winding_s", 1e-3, 1e6, true},
+    {"tau_motor_s", 1e-3, 1e6, true},
+    {"T_ambient_C", -100.0, 300.0, false},
+    {"T_ref_C", -100.0, 300.0, false},
+    {"R_tempco_per_K", 0.0, 0.01, false},
+    {"Kt_tempco_per_K", -0.01, 0.01, false},
 };
 
 hs_status hs_motor_param_check(const char *key, double v, hs_err *err)
@@ -85,7 +106,17 @@ hs_status hs_motor_params_check_ranges(const hs_motor_params *p, hs_err *err)
 	    (st = hs_motor_param_check("b_Nm_s_per_rad", p->b_Nm_s_per_rad, err)) ||
 	    (st = hs_motor_param_check("tau_coulomb_Nm", p->tau_coulomb_Nm, err)) ||
 	    (st = hs_motor_param_check("gear_ratio", p->gear_ratio, err)) ||
-	    (st = hs_motor_param_check("tau_static_Nm", p->tau_static_Nm, err)))
+	    (st = hs_motor_param_check("tau_static_Nm", p->tau_static_Nm, err)) ||
+	    (st = hs_motor_param_check("Rth_winding_housing_K_per_W",
+				       p->Rth_winding_housing_K_per_W, err)) ||
+	    (st = hs_motor_param_check("Rth_housing_ambient_K_per_W",
+				       p->Rth_housing_ambient_K_per_W, err)) ||
+	    (st = hs_motor_param_check("tau_winding_s", p->tau_winding_s, err)) ||
+	    (st = hs_motor_param_check("tau_motor_s", p->tau_motor_s, err)) ||
+	    (st = hs_motor_param_check("T_ambient_C", p->T_ambient_C, err)) ||
+	    (st = hs_motor_param_check("T_ref_C", p->T_ref_C, err)) ||
+	    (st = hs_motor_param_check("R_tempco_per_K", p->R_tempco_per_K, err)) ||
+	    (st = hs_motor_param_check("Kt_tempco_per_K", p->Kt_tempco_per_K, err)))
 		return st;
 	return hs_motor_params_validate(p, err);
 }
@@ -111,6 +142,33 @@ hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err)
 		    "tau_static_Nm = %g: the breakaway friction must be at least the "
 		    "kinetic tau_coulomb_Nm = %g, which must be > 0 (or 0: one friction)",
 		    p->tau_static_Nm, p->tau_coulomb_Nm);
+	if ((st = need_nonnegative("Rth_winding_housing_K_per_W", p->Rth_winding_housing_K_per_W,
+				   err)))
+		return st;
+	if (hs_motor_has_thermal(p)) {
+		hs_err e;
+		if ((st = need_positive("Rth_housing_ambient_K_per_W",
+					p->Rth_housing_ambient_K_per_W, &e)) ||
+		    (st = need_positive("tau_winding_s", p->tau_winding_s, &e)) ||
+		    (st = need_positive("tau_motor_s", p->tau_motor_s, &e)))
+			return hs_fail(
+			    err, st,
+			    "%s (the thermal model, on with Rth_winding_housing_K_per_W "
+			    "> 0, needs both thermal resistances and both time constants)",
+			    e.msg);
+		/* R and Kt must stay positive down to absolute zero's side of the range */
+		if (!isfinite(p->T_ambient_C) || !isfinite(p->T_ref_C) ||
+		    !isfinite(p->R_tempco_per_K) || !isfinite(p->Kt_tempco_per_K) ||
+		    p->R_tempco_per_K < 0.0 ||
+		    1.0 + p->R_tempco_per_K * (p->T_ambient_C - p->T_ref_C) <= 0.1 ||
+		    1.0 + p->Kt_tempco_per_K * (p->T_ambient_C - p->T_ref_C) <= 0.1)
+			return hs_fail(err, HS_ERR_INVALID,
+				       "T_ambient_C = %g, T_ref_C = %g, R_tempco_per_K = %g, "
+				       "Kt_tempco_per_K = %g: R and Kt at the ambient temperature "
+				       "must stay above a tenth of their values at T_ref_C",
+				       p->T_ambient_C, p->T_ref_C, p->R_tempco_per_K,
+				       p->Kt_tempco_per_K);
+	}
 	if (p->cpr == 0 || p->cpr % 4 != 0)
 		return hs_fail(
 		    err, HS_ERR_INVALID,

@@ -14,6 +14,7 @@
 #include "hilsim/plant.h"
 #include "hilsim/units.h"
 #include "hs_segment.h"
+#include "hs_thermal.h"
 
 #define HS_LANES 8
 
@@ -59,12 +60,20 @@ struct hs_plant {
 	uint64_t steps;
 	double dt_s; /* shared by all axes; 0 until the first configure */
 	block *b;
-	uint32_t *cpr;  /* per axis, for reading counts */
-	unsigned *bits; /* per axis counter width */
-	double *zero;   /* n zeros: the load when the caller passes none */
-	double *vbat0;  /* per axis, the configured supply (hs_plant_reset) */
-	seg_axis *seg;  /* per axis, for friction events */
+	uint32_t *cpr;    /* per axis, for reading counts */
+	unsigned *bits;   /* per axis counter width */
+	double *zero;     /* n zeros: the load when the caller passes none */
+	double *vbat0;    /* per axis, the configured supply (hs_plant_reset) */
+	seg_axis *seg;    /* per axis, for friction events */
+	hs_thermal *th;   /* per axis, the thermal model (off unless configured) */
+	size_t n_thermal; /* axes with it on: 0 keeps the steps free of it */
 };
+
+/* A thermal axis's coefficients are redone when R or the Kt factor has
+ * moved this far (relative) from the values they hold: 1e-5 of R is
+ * 0.0026 K of copper. (At 1e-4 the lag, one-sided while a motor warms,
+ * left a winding 2.6e-4 of its rise cold against SciPy's reference.) */
+#define HS_THERMAL_REDO_REL 1e-5
 
 hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
 {
@@ -82,7 +91,8 @@ hs_status hs_plant_new(size_t n_axes, hs_plant **out, hs_err *err)
 	p->zero = calloc(n_axes, sizeof *p->zero);
 	p->vbat0 = calloc(n_axes, sizeof *p->vbat0);
 	p->seg = calloc(n_axes, sizeof *p->seg);
-	if (!p->b || !p->cpr || !p->bits || !p->zero || !p->vbat0 || !p->seg)
+	p->th = calloc(n_axes, sizeof *p->th);
+	if (!p->b || !p->cpr || !p->bits || !p->zero || !p->vbat0 || !p->seg || !p->th)
 		goto nomem;
 	/* all-zero coefficients: an unconfigured lane stays at rest */
 	memset(p->b, 0, p->n_blocks * sizeof *p->b);
@@ -103,6 +113,7 @@ void hs_plant_free(hs_plant *p)
 	free(p->zero);
 	free(p->vbat0);
 	free(p->seg);
+	free(p->th);
 	free(p);
 }
 
@@ -124,8 +135,18 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	hs_status st = hs_discretize(mp, s, dt_s, force, &d, err);
 	if (st)
 		return st;
+	if (hs_motor_has_thermal(mp) && s != HS_SOLVER_ZOH)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "axis %zu: the thermal model ([thermal]) needs the zoh solver, not "
+			       "%s: its coefficients are redone as R warms, exactly",
+			       axis, hs_solver_name(s));
+	hs_thermal th;
+	if ((st = hs_thermal_init(&th, mp, dt_s, err)))
+		return st;
 	p->dt_s = dt_s;
-	hs_plant_set_coeffs(p, axis, &d, mp);
+	p->n_thermal -= p->th[axis].on ? 1 : 0;
+	p->th[axis] = th;
+	p->n_thermal += th.on ? 1 : 0;
 	block *b = &p->b[axis / HS_LANES];
 	size_t l = axis % HS_LANES;
 	b->vbat[l] = mp->Vbat_V;
@@ -136,8 +157,11 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	p->cpr[axis] = mp->cpr;
 	p->bits[axis] = mp->counter_bits;
 	p->steps = 0;
+	hs_plant_set_coeffs(p, axis, &d, mp); /* with the lock released: R at the ambient */
 	return HS_OK;
 }
+
+static void thermal_refresh(hs_plant *p, size_t k, bool force);
 
 void hs_plant_reset(hs_plant *p)
 {
@@ -150,11 +174,16 @@ void hs_plant_reset(hs_plant *p)
 		b->i[l] = b->w[l] = b->rev[l] = b->frac[l] = b->last_v[l] = 0.0;
 		b->n_nan[l] = b->n_clamp[l] = b->n_sat[l] = b->n_bad[l] = b->bad[l] = b->sat[l] =
 		    0.0;
+		if (p->th[axis].on) {
+			hs_thermal_reset(&p->th[axis]);
+			thermal_refresh(p, axis, true);
+		}
 	}
 	p->steps = 0;
 }
 
-void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const hs_motor_params *mp)
+/* Writes coefficients and parameters into the axis's lane. */
+static void install(hs_plant *p, size_t axis, const hs_discrete *dp, const hs_motor_params *mp)
 {
 	const hs_discrete d = *dp;
 	block *b = &p->b[axis / HS_LANES];
@@ -183,6 +212,42 @@ void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const 
 	b->inv_gear[l] = 1.0 / mp->gear_ratio;
 	b->dmin[l] = mp->duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
 	b->max_dth_rev[l] = (double)hs_encoder_max_delta(mp->counter_bits) / (double)mp->cpr;
+}
+
+/* A thermal axis: its coefficients for R and Kt at the present
+ * temperatures, when they have moved (or always, with force). The zoh
+ * discretisation is a fixed amount of arithmetic (hs_expm), no allocation
+ * or system call: RT-safe, a few microseconds, and rare while the
+ * temperatures creep. */
+static void thermal_refresh(hs_plant *p, size_t k, bool force)
+{
+	hs_thermal *th = &p->th[k];
+	const double R = hs_thermal_R_ohm(th), f = hs_thermal_K_factor(th);
+	if (!force && fabs(R - th->R_used) <= HS_THERMAL_REDO_REL * th->R_used &&
+	    fabs(f - th->K_used) <= HS_THERMAL_REDO_REL * th->K_used)
+		return;
+	hs_motor_params mp = th->base;
+	mp.R_ohm = R;
+	mp.Kt_Nm_per_A *= f;
+	mp.Ke_V_s_per_rad *= f;
+	hs_discrete d;
+	hs_err e;
+	/* within the validated ranges this cannot fail; if it did, the last
+	 * set stays */
+	if (hs_discretize(&mp, HS_SOLVER_ZOH, p->dt_s, false, &d, &e) != HS_OK)
+		return;
+	install(p, k, &d, &mp);
+	th->R_used = R;
+	th->K_used = f;
+}
+
+void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const hs_motor_params *mp)
+{
+	install(p, axis, dp, mp);
+	if (p->th[axis].on) { /* a fault's set is at T_ref: redo it at the temperatures */
+		p->th[axis].base = *mp;
+		thermal_refresh(p, axis, true);
+	}
 }
 
 void hs_plant_set_locked(hs_plant *p, size_t axis, bool locked)
@@ -411,6 +476,49 @@ HS_SIMD_CLONES static void step_blocks(block *restrict b, const seg_axis *seg, s
 	}
 }
 
+/* Lane l's current output with voltage V over the step (the state's
+ * current with L, the algebraic one without). */
+static inline double lane_current(const block *b, size_t l, double V)
+{
+	return b->cis[l] * b->i[l] + b->civ[l] * V + b->ciw[l] * b->w[l];
+}
+
+/* The thermal axes of [first, end) before their step: the current as the
+ * step begins, with this step's voltage (with L = 0 it jumps with it). */
+static __attribute__((noinline, cold)) void thermal_begin(hs_plant *p, size_t first, size_t end,
+							  const double *duty)
+{
+	for (size_t k = first; k < end; k++) {
+		hs_thermal *th = &p->th[k];
+		if (!th->on)
+			continue;
+		const block *b = &p->b[k / HS_LANES];
+		size_t l = k % HS_LANES;
+		double finite_d;
+		const double V = applied_duty(b, l, duty[k - first], &finite_d) * b->vbat[l];
+		th->i_start_A = lane_current(b, l, V);
+	}
+}
+
+/* And after it: the losses over the step heat the nodes, and the
+ * coefficients follow R and Kt when they have moved. */
+static __attribute__((noinline, cold)) void thermal_end(hs_plant *p, size_t first, size_t end)
+{
+	for (size_t k = first; k < end; k++) {
+		hs_thermal *th = &p->th[k];
+		if (!th->on)
+			continue;
+		const block *b = &p->b[k / HS_LANES];
+		size_t l = k % HS_LANES;
+		const double ia = th->i_start_A;
+		const double ib = lane_current(b, l, b->last_v[l]);
+		/* the mean of i^2 over the step, exact for a current linear in it */
+		const double msq = (ia * ia + ia * ib + ib * ib) / 3.0;
+		hs_thermal_step(th, th->R_used * msq);
+		thermal_refresh(p, k, false);
+	}
+}
+
 static void sample(const hs_plant *p, size_t k, hs_axis_sample *s)
 {
 	const block *b = &p->b[k / HS_LANES];
@@ -420,6 +528,7 @@ static void sample(const hs_plant *p, size_t k, hs_axis_sample *s)
 	s->omega_rad_s = b->w[l];
 	s->theta_rad = (b->rev[l] + b->frac[l]) * HS_TWO_PI;
 	s->count = hs_encoder_wrap(lane_count(p, k), p->bits[k]);
+	s->winding_C = p->th[k].on ? p->th[k].Tw_C : NAN;
 }
 
 void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *duty,
@@ -427,6 +536,8 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 {
 	const double *load = load_Nm ? load_Nm : p->zero + first;
 	size_t k = first, end = first + count;
+	if (RARE(p->n_thermal))
+		thermal_begin(p, first, end, duty);
 	while (k < end) {
 		if (!pre && k % HS_LANES == 0 && end - k >= HS_LANES) {
 			size_t nb = (end - k) / HS_LANES;
@@ -452,11 +563,13 @@ void hs_plant_step_range(hs_plant *p, size_t first, size_t count, const double *
 		}
 		k++;
 	}
+	if (RARE(p->n_thermal))
+		thermal_end(p, first, end);
 }
 
 void hs_plant_step(hs_plant *p, const double *duty, const double *load_Nm, hs_axis_sample *pre)
 {
-	if (p->n == 1 && !pre) /* a lone axis: straight to its lane */
+	if (p->n == 1 && !pre && !p->n_thermal) /* a lone axis: straight to its lane */
 		lane_step(p->b, 0, p->seg, duty[0], load_Nm ? load_Nm[0] : 0.0, true, false);
 	else
 		hs_plant_step_range(p, 0, p->n, duty, load_Nm, pre);
@@ -472,29 +585,41 @@ void hs_plant_preview(const hs_plant *p, size_t k, double d, hs_axis_sample *s)
 	double finite_d;
 	s->voltage_V = applied_duty(b, l, d, &finite_d) * b->vbat[l];
 	s->duty = b->vbat[l] > 0.0 ? s->voltage_V / b->vbat[l] : 0.0;
-	s->current_A = b->cis[l] * b->i[l] + b->civ[l] * s->voltage_V + b->ciw[l] * b->w[l];
+	s->current_A = lane_current(b, l, s->voltage_V);
 	s->torque_Nm = b->kt[l] * s->current_A;
 }
 
 size_t hs_plant_state_bytes(const hs_plant *p)
 {
-	return sizeof p->steps + p->n_blocks * sizeof *p->b + p->n * sizeof *p->seg;
+	return sizeof p->steps + p->n_blocks * sizeof *p->b + p->n * sizeof *p->seg +
+	       p->n * sizeof *p->th;
 }
 
 void hs_plant_save(const hs_plant *p, void *buf)
 {
-	memcpy(buf, &p->steps, sizeof p->steps);
-	memcpy((char *)buf + sizeof p->steps, p->b, p->n_blocks * sizeof *p->b);
-	memcpy((char *)buf + sizeof p->steps + p->n_blocks * sizeof *p->b, p->seg,
-	       p->n * sizeof *p->seg);
+	char *o = buf;
+	memcpy(o, &p->steps, sizeof p->steps);
+	o += sizeof p->steps;
+	memcpy(o, p->b, p->n_blocks * sizeof *p->b);
+	o += p->n_blocks * sizeof *p->b;
+	memcpy(o, p->seg, p->n * sizeof *p->seg);
+	o += p->n * sizeof *p->seg;
+	memcpy(o, p->th, p->n * sizeof *p->th);
 }
 
 void hs_plant_restore(hs_plant *p, const void *buf)
 {
-	memcpy(&p->steps, buf, sizeof p->steps);
-	memcpy(p->b, (const char *)buf + sizeof p->steps, p->n_blocks * sizeof *p->b);
-	memcpy(p->seg, (const char *)buf + sizeof p->steps + p->n_blocks * sizeof *p->b,
-	       p->n * sizeof *p->seg);
+	const char *o = buf;
+	memcpy(&p->steps, o, sizeof p->steps);
+	o += sizeof p->steps;
+	memcpy(p->b, o, p->n_blocks * sizeof *p->b);
+	o += p->n_blocks * sizeof *p->b;
+	memcpy(p->seg, o, p->n * sizeof *p->seg);
+	o += p->n * sizeof *p->seg;
+	memcpy(p->th, o, p->n * sizeof *p->th);
+	p->n_thermal = 0;
+	for (size_t k = 0; k < p->n; k++)
+		p->n_thermal += p->th[k].on ? 1 : 0;
 }
 
 void hs_plant_sensor(const hs_plant *p, size_t k, hs_axis_sensor *out)
@@ -507,7 +632,8 @@ void hs_plant_sensor(const hs_plant *p, size_t k, hs_axis_sensor *out)
 	out->index = hs_encoder_index(c, p->cpr[k]);
 	out->omega_rad_s = b->w[l];
 	out->voltage_V = b->last_v[l];
-	out->current_A = b->cis[l] * b->i[l] + b->civ[l] * b->last_v[l] + b->ciw[l] * b->w[l];
+	out->current_A = lane_current(b, l, b->last_v[l]);
+	out->winding_C = p->th[k].on ? p->th[k].Tw_C : NAN;
 	out->flags = (b->bad[l] != 0.0 ? HS_AXIS_FAULT_NONFINITE : 0u) |
 		     (b->sat[l] != 0.0 ? HS_AXIS_ENC_SATURATED : 0u);
 }

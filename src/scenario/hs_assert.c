@@ -84,9 +84,9 @@ static double signal_at(const char *sig, size_t i, const double *speed, const do
 }
 
 void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t,
-		    const double *speed, const double *duty, const double *cur, size_t n,
-		    const hs_profile *sp, double offset_s, const hs_run_counts *c,
-		    hs_assert_result *r)
+		    const double *speed, const double *duty, const double *cur,
+		    const double *winding_C, size_t n, const hs_profile *sp, double offset_s,
+		    const hs_run_counts *c, hs_assert_result *r)
 {
 	memset(r, 0, sizeof *r);
 	r->measured = NAN;
@@ -95,9 +95,19 @@ void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t
 	case HS_A_SETTLING:
 	case HS_A_OVERSHOOT:
 	case HS_A_SSE: step_metric(s, a, t, speed, n, sp, offset_s, r); return;
+	case HS_A_MAX_WINDING:
+		if (!winding_C) {
+			r->pass = false;
+			snprintf(r->detail, sizeof r->detail,
+				 "the motor has no thermal model: no winding temperature to judge");
+			return;
+		}
+		/* fall through */
 	case HS_A_MAX_SPEED:
 	case HS_A_MAX_CURRENT: {
-		const double *y = a->kind == HS_A_MAX_SPEED ? speed : cur;
+		const double *y = a->kind == HS_A_MAX_SPEED     ? speed
+				  : a->kind == HS_A_MAX_CURRENT ? cur
+								: winding_C;
 		double peak = -INFINITY, t_peak = 0;
 		for (size_t i = 0; i < n; i++) {
 			if (t[i] < a->from_s || t[i] > a->to_s)
@@ -111,8 +121,14 @@ void hs_assert_eval(const hs_scenario *s, const hs_assertion *a, const double *t
 		r->measured = peak;
 		r->pass = peak <= a->max;
 		snprintf(r->detail, sizeof r->detail, "peak %s %.4g %s at t = %.4g s (limit %g)",
-			 a->kind == HS_A_MAX_SPEED ? "speed" : "|current|", peak,
-			 a->kind == HS_A_MAX_SPEED ? "rpm" : "A", t_peak, a->max);
+			 a->kind == HS_A_MAX_SPEED     ? "speed"
+			 : a->kind == HS_A_MAX_CURRENT ? "|current|"
+						       : "winding temperature",
+			 peak,
+			 a->kind == HS_A_MAX_SPEED     ? "rpm"
+			 : a->kind == HS_A_MAX_CURRENT ? "A"
+						       : "C",
+			 t_peak, a->max);
 		return;
 	}
 	case HS_A_OVERRUNS:

@@ -116,6 +116,9 @@ static const struct {
 			 "after the fault starts, the signal gets below (above) the value within "
 			 "within_ms and stays there while the fault lasts"},
     [HS_A_TIMEOUTS] = {"timeouts", "max", "command timeouts (watchdog) at most max"},
+    [HS_A_MAX_WINDING] = {"max_winding_temp", "max_C, from_s, to_s",
+			  "the winding's temperature never exceeds max_C (a motor with a "
+			  "[thermal] model)"},
 };
 
 bool hs_fault_kind_in_bank(hs_fault_kind k)
@@ -669,8 +672,12 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 		break;
 	case HS_A_MAX_SPEED:
 	case HS_A_MAX_CURRENT:
-		if ((st = num(x, sec, a->kind == HS_A_MAX_SPEED ? "max_rpm" : "max_A", NAN, -1e9,
-			      1e9, &a->max)) ||
+	case HS_A_MAX_WINDING:
+		if ((st = num(x, sec,
+			      a->kind == HS_A_MAX_SPEED     ? "max_rpm"
+			      : a->kind == HS_A_MAX_CURRENT ? "max_A"
+							    : "max_C",
+			      NAN, -1e9, 1e9, &a->max)) ||
 		    (st = num(x, sec, "from_s", 0, 0, 1e9, &a->from_s)) ||
 		    (st = num(x, sec, "to_s", INFINITY, 0, INFINITY, &a->to_s)))
 			return st;
@@ -727,7 +734,8 @@ static hs_status parse_assert(ctx *x, const char *sec, const char *name, hs_scen
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [%s] to_s = %g: not after step_at_s = %g: an empty window",
 			       x->path, a->line, sec, a->to_s, a->step_at_s);
-	if ((a->kind == HS_A_MAX_SPEED || a->kind == HS_A_MAX_CURRENT) &&
+	if ((a->kind == HS_A_MAX_SPEED || a->kind == HS_A_MAX_CURRENT ||
+	     a->kind == HS_A_MAX_WINDING) &&
 	    (a->to_s <= a->from_s || a->from_s >= s->duration_s))
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [%s] from_s = %g, to_s = %g: an empty window (the scenario "

@@ -459,7 +459,7 @@ hs_status hs_ecu_log_offset(const char *path, double *offset_s, double *end_s, h
 static void judge(const hs_scenario *s, hs_scenario_result *out)
 {
 	size_t n = out->n_rows;
-	double *buf = malloc(4 * (n + 1) * sizeof *buf);
+	double *buf = malloc(5 * (n + 1) * sizeof *buf);
 	hs_profile sp;
 	hs_err perr;
 	bool have_sp = hs_profile_parse(s->setpoint, &sp, &perr) == HS_OK;
@@ -472,6 +472,8 @@ static void judge(const hs_scenario *s, hs_scenario_result *out)
 				 buf ? perr.msg : "out of memory");
 		} else {
 			double *t = buf, *rpm = buf + n, *du = buf + 2 * n, *cur = buf + 3 * n;
+			double *wc = buf + 4 * n;
+			bool thermal = false;
 			size_t m = 0;
 			for (size_t r = 0; r < n; r++) {
 				const hs_trace_row *row = &out->rows[r];
@@ -481,10 +483,12 @@ static void judge(const hs_scenario *s, hs_scenario_result *out)
 				rpm[m] = row->s.omega_rad_s * HS_RPM_PER_RAD_S;
 				du[m] = row->s.duty;
 				cur[m] = row->s.current_A;
+				wc[m] = row->s.winding_C;
+				thermal |= !isnan(wc[m]);
 				m++;
 			}
-			hs_assert_eval(s, a, t, rpm, du, cur, m, &sp, out->offset_s, &out->counts,
-				       ar);
+			hs_assert_eval(s, a, t, rpm, du, cur, thermal ? wc : NULL, m, &sp,
+				       out->offset_s, &out->counts, ar);
 		}
 		out->n_failed += !ar->pass;
 	}
@@ -723,6 +727,20 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 				       s->motor_line, name, e2.msg);
 		}
 	}
+	/* a winding temperature needs a motor that has one */
+	for (int k = 0; k < s->n_asserts; k++) {
+		const hs_assertion *a = &s->assertion[k];
+		if (a->kind == HS_A_MAX_WINDING &&
+		    (fp || (a->axis < axes && !hs_motor_has_thermal(&mp[a->axis])))) {
+			hs_fmu_plant_free(fp);
+			return hs_fail(
+			    err, HS_ERR_INVALID,
+			    "%s:%d: [assert %s] type = max_winding_temp: axis %u's %s "
+			    "has no [thermal] model (Rth_winding_housing_K_per_W and the "
+			    "rest: docs/plant.md)",
+			    s->path, a->line, a->name, a->axis, fp ? "FMU plant" : "motor");
+		}
+	}
 
 	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
 	const char *dir = opts ? opts->out_dir : NULL;
@@ -738,7 +756,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", trace_path,
 				       strerror(errno));
 		}
-		hs_trace_csv_init(&tr.csv, tf, HS_TRACE_COLS_HIL);
+		hs_trace_csv_init(&tr.csv, tf, hs_trace_cols_for(HS_TRACE_COLS_HIL, mp, axes));
 		tr.to_file = true;
 	}
 
