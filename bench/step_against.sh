@@ -11,6 +11,10 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 wt=$(mktemp -d)
 trap 'git -C "$root" worktree remove --force "$wt/src" >/dev/null 2>&1; rm -rf "$wt"' EXIT
 git -C "$root" worktree add -q --detach "$wt/src" "$rev"
+# the web page's npm packages are not in git: the revision's build needs them
+if [ -d "$root/src/web/page/node_modules" ]; then
+	ln -s "$root/src/web/page/node_modules" "$wt/src/src/web/page/node_modules"
+fi
 cmake -S "$wt/src" -B "$wt/b" -DHS_BUILD_TESTS=OFF >/dev/null
 cmake --build "$wt/b" --target bench_step -j 2 >/dev/null
 for k in $(seq 1 "$n"); do
