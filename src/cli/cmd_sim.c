@@ -26,8 +26,9 @@ static void sim_usage(FILE *f)
 	    "Simulates one motor axis offline, as fast as the machine goes, and writes a\n"
 	    "CSV trace with the header\n"
 	    "  t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,theta_rad,counts\n"
-	    "one row per (decimated) step from t = 0 to t = duration inclusive. Each row is\n"
-	    "the state at t with that row's duty applied from t to t + dt.\n\n"
+	    "one row per (decimated) step from t = 0 to t = duration inclusive, and a last\n"
+	    "column winding_C for a motor with a [thermal] model. Each row is the state at\n"
+	    "t with that row's duty applied from t to t + dt.\n\n"
 	    "options:\n"
 	    "  -m, --motor FILE|PRESET  motor config file or preset (default re30-48v)\n"
 	    "      --dt SECONDS         fixed step (default 1e-4)\n"
@@ -36,6 +37,9 @@ static void sim_usage(FILE *f)
 	    "      --duty-file CSV      duty profile with columns t_s,duty, held piecewise\n"
 	    "                           constant (duty 0 before its first row)\n"
 	    "      --load-torque NM     constant load torque at the output shaft (default 0)\n"
+	    "      --load-file CSV      load torque over time, columns t_s,load_Nm (and an\n"
+	    "                           optional ramp column, 1 = ramp to that row), added\n"
+	    "                           to --load-torque; 0 before its first row\n"
 	    "      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
 	    "      --ignore-inductance  quasi-static model: take L_H as 0\n"
 	    "      --force              run forward Euler past its stability limit\n" HS_PLANT_HELP
@@ -51,7 +55,8 @@ static void sim_usage(FILE *f)
 	    "      --priority N, --affinity CPU, --mlockall, --require-rt, --wake MODE,\n"
 	    "      --margin US, --overrun count|hold|stop, --catch-up, --grace N,\n"
 	    "      --histogram US       as for 'hilsim latency' (see its --help)\n\n"
-	    "presets: re30-48v (48 V graphite-brush motor; see docs/plant.md)\n"
+	    "presets: re30-48v (48 V graphite-brush motor), re30-48v-thermal (the same with\n"
+	    "its datasheet's thermal model); see docs/plant.md\n"
 	    "exit codes: 0 ok, 1 runtime failure (non-finite state, write error), 2 usage\n");
 }
 
