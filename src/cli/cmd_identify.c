@@ -226,15 +226,31 @@ int hs_cmd_identify(int argc, char **argv)
 	row("J_kg_m2", "kg m^2", &r.J);
 	row("b_Nm_s_per_rad", "N m s/rad", &r.b);
 	row("tau_coulomb_Nm", "N m", &r.tau_c);
-	if (r.notes[0])
-		printf("\nnotes:\n  %s\n", r.notes);
-	for (char *p = r.notes; (p = strchr(p, '\n'));)
-		*p++ = ' ';
+	if (r.notes[0]) { /* one note a line */
+		printf("\nnotes:\n");
+		for (const char *s = r.notes; *s;) {
+			size_t len = strcspn(s, "\n");
+			printf("  %.*s\n", (int)len, s);
+			s += len + (s[len] == '\n');
+		}
+	}
 	printf("\nfit: one-step speed prediction NRMSE %.3g %% of the speed range\n",
 	       100 * r.fit_nrmse);
 	if (r.individual) {
 		hs_motor_params mp;
-		if (hs_ident_params(&r, &io, &mp, &err)) {
+		/* without --out no config is written: the re-simulation only needs
+		 * the voltage it is given (duty = V / Vbat) and the angle, so a
+		 * log without Vbat or cpr still validates (--out refused them above) */
+		hs_ident_opts vo = io;
+		if (!out && !(vo.vbat_V > 0)) {
+			for (size_t k = 0; k < log.n; k++)
+				vo.vbat_V = fmax(vo.vbat_V, fabs(log.voltage_V[k]));
+			for (size_t k = 0; val && k < vlog.n; k++)
+				vo.vbat_V = fmax(vo.vbat_V, fabs(vlog.voltage_V[k]));
+		}
+		if (!out && vo.cpr == 0)
+			vo.cpr = 4;
+		if (hs_ident_params(&r, &vo, &mp, &err)) {
 			fprintf(stderr, "hilsim identify: %s\n", err.msg);
 			rc = HS_EXIT_FAIL;
 			goto done;

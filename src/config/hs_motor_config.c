@@ -213,12 +213,20 @@ hs_status hs_motor_write(FILE *f, const hs_motor_params *p, const char *comment)
 			    p->gear_ratio};
 	for (size_t k = 0; k < sizeof v / sizeof v[0]; k++)
 		hs_format_double(b[k], sizeof b[k], v[k]);
-	if (comment) {
+	if (comment) { /* "; " lines, wrapped at a space within 96 characters (the
+			* loader takes lines of at most 199) */
 		for (const char *s = comment; *s;) {
-			const char *nl = strchr(s, '\n');
-			int len = nl ? (int)(nl - s) : (int)strlen(s);
-			fprintf(f, "; %.*s\n", len, s);
-			s += len + (nl ? 1 : 0);
+			int len = (int)strcspn(s, "\n");
+			int cut = len;
+			while (cut > 96) {
+				int sp = cut;
+				while (sp > 0 && (sp > 96 || s[sp] != ' '))
+					sp--;
+				cut = sp > 0 ? sp : 96; /* no space: cut the word */
+			}
+			fprintf(f, "; %.*s\n", cut, s);
+			s += cut;
+			s += *s == ' ' || *s == '\n';
 		}
 	}
 	fprintf(f,

@@ -95,6 +95,20 @@ out:
 	return st;
 }
 
+/* The 1-norm (largest column sum) of an m x m row-major matrix, for
+ * LAPACK's condition estimates. */
+static double norm1(const double *a, int m)
+{
+	double norm = 0;
+	for (int j = 0; j < m; j++) {
+		double s = 0;
+		for (int i = 0; i < m; i++)
+			s += fabs(a[i * m + j]);
+		norm = fmax(norm, s);
+	}
+	return norm;
+}
+
 /* Least squares y ~ X beta (n rows, m <= 6 columns, row-major). Fills beta,
  * the covariance sigma^2 (X'X)^-1 and the residual RMS. HS_ERR_INVALID if
  * the columns are (nearly) collinear: the input does not excite them. */
@@ -125,13 +139,7 @@ static hs_status lsq(const double *X, const double *y, size_t n, int m, double *
 			for (size_t r = 0; r < n; r++)
 				xtx[i * m + j] +=
 				    A[r * (size_t)m + (size_t)i] * A[r * (size_t)m + (size_t)j];
-	double anorm = 0;
-	for (int j = 0; j < m; j++) {
-		double s = 0;
-		for (int i = 0; i < m; i++)
-			s += fabs(xtx[i * m + j]);
-		anorm = fmax(anorm, s);
-	}
+	const double anorm = norm1(xtx, m);
 	hs_status st = HS_OK;
 	double rcond = 0;
 	if (LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'U', m, xtx, m) != 0 ||
@@ -160,6 +168,76 @@ done:
 	free(A);
 	free(b);
 	return st;
+}
+
+/* Instrumental variables: y ~ X beta with instruments Z (the same shape),
+ * beta = (Z'X)^-1 Z'y, covariance s^2 (Z'X)^-1 Z'Z (X'Z)^-1. A regressor
+ * whose noise is correlated with the equation's noise (a speed differenced
+ * from quantised counts: w[k] and w[k+1] share the angle error of sample
+ * k+1) biases least squares; a regressor from further back, whose noise
+ * shares no sample with either, is an instrument that removes the bias. */
+static hs_status ivq(const double *X, const double *Z, const double *y, size_t n, int m,
+		     double *beta, double cov[6][6], double *rms)
+{
+	double sx[6], sz[6];
+	for (int c = 0; c < m; c++) {
+		double a = 0, b = 0;
+		for (size_t r = 0; r < n; r++) {
+			a += X[r * (size_t)m + (size_t)c] * X[r * (size_t)m + (size_t)c];
+			b += Z[r * (size_t)m + (size_t)c] * Z[r * (size_t)m + (size_t)c];
+		}
+		sx[c] = a > 0 ? 1.0 / sqrt(a) : 1.0;
+		sz[c] = b > 0 ? 1.0 / sqrt(b) : 1.0;
+	}
+	double zx[36] = {0}, zz[36] = {0}, zy[6] = {0};
+	for (size_t r = 0; r < n; r++) {
+		const double *x = X + r * (size_t)m, *z = Z + r * (size_t)m;
+		for (int i = 0; i < m; i++) {
+			zy[i] += z[i] * sz[i] * y[r];
+			for (int j = 0; j < m; j++) {
+				zx[i * m + j] += z[i] * sz[i] * x[j] * sx[j];
+				zz[i * m + j] += z[i] * sz[i] * z[j] * sz[j];
+			}
+		}
+	}
+	const double anorm = norm1(zx, m);
+	lapack_int ipiv[6];
+	double rcond = 0;
+	if (LAPACKE_dgetrf(LAPACK_ROW_MAJOR, m, m, zx, m, ipiv) != 0 ||
+	    LAPACKE_dgecon(LAPACK_ROW_MAJOR, '1', m, zx, m, anorm, &rcond) != 0 || rcond < 1e-13 ||
+	    LAPACKE_dgetri(LAPACK_ROW_MAJOR, m, zx, m, ipiv) != 0)
+		return HS_ERR_INVALID;
+	/* zx now holds (Z'X)^-1 of the scaled columns */
+	double b[6];
+	for (int i = 0; i < m; i++) {
+		b[i] = 0;
+		for (int j = 0; j < m; j++)
+			b[i] += zx[i * m + j] * zy[j];
+	}
+	double rss = 0;
+	for (size_t r = 0; r < n; r++) {
+		double e = y[r];
+		for (int j = 0; j < m; j++)
+			e -= X[r * (size_t)m + (size_t)j] * sx[j] * b[j];
+		rss += e * e;
+	}
+	double s2 = n > (size_t)m ? rss / (double)(n - (size_t)m) : 0.0;
+	double t[36] = {0}; /* (Z'X)^-1 Z'Z */
+	for (int i = 0; i < m; i++)
+		for (int j = 0; j < m; j++)
+			for (int k = 0; k < m; k++)
+				t[i * m + j] += zx[i * m + k] * zz[k * m + j];
+	for (int i = 0; i < m; i++) {
+		beta[i] = b[i] * sx[i];
+		for (int j = 0; j < m; j++) {
+			double v = 0;
+			for (int k = 0; k < m; k++)
+				v += t[i * m + k] * zx[j * m + k];
+			cov[i][j] = s2 * v * sx[i] * sx[j];
+		}
+	}
+	*rms = sqrt(rss / (double)n);
+	return HS_OK;
 }
 
 static void note(hs_ident_result *r, const char *s)
@@ -233,6 +311,22 @@ static double f_kt(const double *x, const void *c)
 	return kt_of(x);
 }
 
+/* A friction term whose 95 % interval holds 0 is said to be barely
+ * determined. The config still gets the estimate (0 where it is negative):
+ * writing 0 for an insignificant tau_c made the re-simulation worse (a
+ * 512-count log: validation NRMSE 0.9 % with the estimate, 2.4 % with 0). */
+static void note_if_barely_determined(hs_ident_result *r, hs_estimate *e, const char *name)
+{
+	if (!e->determined || fabs(e->value) > 2.0 * e->se)
+		return;
+	char msg[256];
+	snprintf(msg, sizeof msg,
+		 "%s: barely determined by this log (%.3g +- %.3g: its 95 %% interval holds "
+		 "0); excite nearer standstill and reversals to pin it down",
+		 name, e->value, e->se);
+	note(r, msg);
+}
+
 static hs_estimate est(double v, double se, const char *how)
 {
 	return (hs_estimate){.value = v, .se = se, .determined = true, .how = how};
@@ -275,21 +369,37 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 	 * the linear model does not apply */
 	double w_min = fmax(0.02 * wmax, log->from_counts ? 3.0 * HS_TWO_PI / 1024.0 / dt : 0.0);
 
-	/* ARX on step averages: w[k+1] = a w[k] + bV1 V[k+1] + bV0 V[k] + bs s */
+	/* ARX on step averages: w[k+1] = a w[k] + bV1 V[k+1] + bV0 V[k] + bs s.
+	 * From counts, w[k] and w[k+1] share sample k+1's quantisation error
+	 * with opposite signs, which least squares turns into a bias (the pole
+	 * came out 19 % fast at 512 cpr, the friction negative): the speed two
+	 * steps back, w[k-2], instruments w[k] (instrumental variables, ivq) */
+	const bool iv = log->from_counts;
 	double *X = malloc(4 * n * sizeof *X), *y = malloc(n * sizeof *y);
+	double *Z = iv ? malloc(4 * n * sizeof *Z) : NULL;
 	size_t m = 0;
-	for (size_t k = 0; k + 2 < n; k++) {
+	for (size_t k = iv ? 2 : 0; k + 2 < n; k++) {
 		if (fabs(w[k]) < w_min || fabs(w[k + 1]) < w_min || (w[k] > 0) != (w[k + 1] > 0))
+			continue;
+		if (iv && (fabs(w[k - 2]) < w_min || (w[k - 2] > 0) != (w[k] > 0)))
 			continue;
 		X[4 * m + 0] = w[k];
 		X[4 * m + 1] = V[k + 1];
 		X[4 * m + 2] = V[k];
 		X[4 * m + 3] = w[k] > 0 ? 1.0 : -1.0;
+		if (iv) {
+			memcpy(&Z[4 * m], &X[4 * m], 4 * sizeof *Z);
+			Z[4 * m + 0] = w[k - 2];
+		}
 		y[m++] = w[k + 1];
 	}
 	double beta[6], cov[6][6], rms;
 	hs_status st = HS_OK;
-	if (m < 30 || lsq(X, y, m, 4, beta, cov, &rms) != HS_OK || !(beta[0] > 0 && beta[0] < 1)) {
+	hs_status fit = m < 30 ? HS_ERR_INVALID
+			: iv   ? ivq(X, Z, y, m, 4, beta, cov, &rms)
+			       : lsq(X, y, m, 4, beta, cov, &rms);
+	free(Z);
+	if (fit != HS_OK || !(beta[0] > 0 && beta[0] < 1)) {
 		st = hs_fail(
 		    err, HS_ERR_INVALID,
 		    "cannot identify the mechanical pole: %zu usable rows (the rotor must turn, "
@@ -392,17 +502,35 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		 * L = 0 current jumps with the voltage). */
 		const double *cur = log->current_A + first;
 		size_t e = 0;
-		for (size_t k = 0; k + 3 < n; k++) {
-			if (V[k + 1] != V[k] || V[k + 2] != V[k] || fabs(w[k]) < w_min ||
-			    fabs(w[k + 1]) < w_min || (w[k] > 0) != (w[k + 1] > 0))
+		/* from counts, wt and the speed change share the quantisation
+		 * errors of samples k and k+2: w[k-2] instruments wt, as above */
+		double *Zm = iv ? malloc(3 * n * sizeof *Zm) : NULL;
+		for (size_t k = iv ? 2 : 1; k + 3 < n; k++) {
+			/* the voltage held from a step before the window on: with L,
+			 * a switch at t[k] leaves a current transient in the window
+			 * that the quadratic weighting misreads (b came out +79 %,
+			 * tau_c -14 % at 1 kHz with L/R = 75 us) */
+			if (V[k - 1] != V[k] || V[k + 1] != V[k] || V[k + 2] != V[k] ||
+			    fabs(w[k]) < w_min || fabs(w[k + 1]) < w_min ||
+			    (w[k] > 0) != (w[k + 1] > 0))
+				continue;
+			if (iv && (fabs(w[k - 2]) < w_min || (w[k - 2] > 0) != (w[k] > 0)))
 				continue;
 			X[3 * e + 0] = (cur[k] + 10 * cur[k + 1] + cur[k + 2]) / 12;
 			X[3 * e + 1] = 0.5 * (w[k] + w[k + 1]);
 			X[3 * e + 2] = w[k] > 0 ? 1.0 : -1.0;
+			if (iv) {
+				memcpy(&Zm[3 * e], &X[3 * e], 3 * sizeof *Zm);
+				Zm[3 * e + 1] = w[k - 2];
+			}
 			y[e++] = (w[k + 1] - w[k]) / dt;
 		}
 		double bm[6], cm[6][6], rmsm;
-		if (e < 30 || lsq(X, y, e, 3, bm, cm, &rmsm) != HS_OK || !(bm[0] > 0)) {
+		hs_status fm = e < 30 ? HS_ERR_INVALID
+			       : iv   ? ivq(X, Zm, y, e, 3, bm, cm, &rmsm)
+				      : lsq(X, y, e, 3, bm, cm, &rmsm);
+		free(Zm);
+		if (fm != HS_OK || !(bm[0] > 0)) {
 			st = hs_fail(err, HS_ERR_INVALID,
 				     "cannot identify the mechanics from the current: %zu usable "
 				     "rows (the speed "
@@ -420,6 +548,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		r->tau_c = est(-bm[2] * J, fabs(J) * sqrt(cm[2][2] + pow(bm[2] * se_J / J, 2)),
 			       "from the current");
 		r->individual = J > 0 && kt > 0 && R > 0;
+		note_if_barely_determined(r, &r->b, "b");
+		note_if_barely_determined(r, &r->tau_c, "tau_c");
 		if (r->L.determined)
 			note(r, "L > 0: g, p and f above come from a first-order fit and are "
 				"approximate; the "
@@ -454,6 +584,9 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 			    est(f_b(x, NULL), delta_se(f_b, x, 5, cx, NULL), "from p, J, Kt and R");
 		r->tau_c = est(f_tc(x, NULL), delta_se(f_tc, x, 5, cx, NULL), "from f and J");
 		r->individual = r->J.value > 0 && r->Kt.value > 0 && R > 0;
+		if (!isnan(Ke))
+			note_if_barely_determined(r, &r->b, "b");
+		note_if_barely_determined(r, &r->tau_c, "tau_c");
 		if (r->b.value < 0) {
 			char msg[160];
 			snprintf(msg, sizeof msg,

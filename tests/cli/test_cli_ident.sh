@@ -56,8 +56,10 @@ check "and written: Vbat_V = 12, cpr = 512" sh -c "grep -qx 'Vbat_V = 12' '$tmp/
 "$hs" excite --type prbs -T 6 --amplitude 0.0005 --out "$tmp/weak.csv"
 "$hs" sim -q --motor "$tmp/small.ini" --dt 1e-3 --duration 6 --duty-file "$tmp/weak.csv" --out "$tmp/w.csv"
 "$hs" identify --cpr 512 --out "$tmp/wid.ini" "$tmp/w.csv" >/dev/null 2>"$tmp/w.err"
-check "a barely excited log is refused (exit 1)" test $? = 1
-check "with the reason" grep -q "REFUSED: the validation NRMSE .* is over the 5 % limit" "$tmp/w.err"
+# (its speed change is noise: the mechanics' fit finds no positive Kt/J;
+# before the counts were instrumented it got that far and failed validation)
+check "a barely excited log is refused (exit 2)" test $? = 2
+check "with the reason" grep -q "cannot identify the mechanics from the current" "$tmp/w.err"
 check "and no config" test ! -e "$tmp/wid.ini"
 
 # bad input

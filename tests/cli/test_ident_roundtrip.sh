@@ -1,0 +1,72 @@
+#!/bin/sh
+# The held-out round trip of issue 18 (excite, sim a motor that is not the
+# preset, identify), judged against the motor the log was made with: the
+# oracle is that config, not anything identify computes. A 12 V, 512-count
+# motor with inductance (L/R = 75 us) and both frictions:
+#  - clean angle and current at 1 kHz and 10 kHz: every parameter within 5 %
+#    (L only where identify says it is resolved: at 10 kHz);
+#  - counts only with 1 % Gaussian noise on the current, 1 kHz: R, Kt, J
+#    within 10 %, and b, tau_c said to be barely determined (the log cannot
+#    pin them: their intervals hold 0), never claimed without that note.
+# usage: test_ident_roundtrip.sh HILSIM SOURCE_DIR
+set -u
+hs=$1
+. "$2/tests/cli/lib.sh"
+cat >"$tmp/m.ini" <<EOT
+[motor]
+R_ohm = 8
+L_H = 0.6e-3
+Kt_Nm_per_A = 0.0125
+Ke_V_s_per_rad = 0.0125
+Vbat_V = 12
+J_kg_m2 = 1.2e-6
+b_Nm_s_per_rad = 1e-7
+tau_coulomb_Nm = 2e-4
+[encoder]
+cpr = 512
+EOT
+# within NAME WANT TOL FILE: identify's estimate of NAME (the first number
+# on its line) is within TOL (relative) of WANT; prints what it found
+within() {
+	awk -v k="$1" -v want="$2" -v tol="$3" '$1 == k && !found {
+			for (i = 2; i <= NF; i++) if ($i ~ /^-?[0-9.]+(e[-+]?[0-9]+)?$/) { v = $i; found = 1; break } }
+		END { if (!found) { print k, "not reported"; exit 1 }
+		      d = (v - want) / want; print k, v, "(" d * 100 " %)"; exit !(d <= tol && d >= -tol) }' "$4"
+}
+# judge NAME WANT TOL FILE WHAT: one check of it
+judge() {
+	r=$(within "$1" "$2" "$3" "$4")
+	check "$5: $r, within $3" test $? = 0
+}
+for dt in 1e-3 1e-4; do
+	"$hs" excite --type prbs -T 6 --dt $dt -o "$tmp/x.csv"
+	"$hs" sim -q --motor "$tmp/m.ini" --dt $dt --duration 6 --duty-file "$tmp/x.csv" -o "$tmp/o.csv"
+	cut -d, -f1-7 "$tmp/o.csv" >"$tmp/th.csv" # t_s .. theta_rad: the angle, no counts
+	"$hs" identify "$tmp/th.csv" >"$tmp/id.txt" 2>&1
+	check "clean log at dt $dt: identify exits 0" test $? = 0
+	for kv in R_ohm=8 Kt_Nm_per_A=0.0125 J_kg_m2=1.2e-6 b_Nm_s_per_rad=1e-7 tau_coulomb_Nm=2e-4; do
+		judge "${kv%%=*}" "${kv#*=}" 0.05 "$tmp/id.txt" "dt $dt"
+	done
+done
+judge L_H 0.6e-3 0.05 "$tmp/id.txt" "at 10 kHz L is resolved"
+
+# counts only, the current with 1 % Gaussian noise (awk's seeded generator, Box-Muller)
+"$hs" excite --type prbs -T 6 --dt 1e-3 -o "$tmp/x.csv"
+"$hs" sim -q --motor "$tmp/m.ini" --dt 1e-3 --duration 6 --duty-file "$tmp/x.csv" -o "$tmp/o.csv"
+awk -F, -v OFS=, 'BEGIN { srand(7) } NR == 1 { print "t_s,duty,voltage_V,current_A,counts"; next }
+	{ u1 = rand(); u2 = rand(); if (u1 < 1e-12) u1 = 1e-12
+	  z = sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2); print $1, $2, $3, $4 * (1 + 0.01 * z), $8 }' \
+	"$tmp/o.csv" >"$tmp/cn.csv"
+"$hs" identify --cpr 512 "$tmp/cn.csv" >"$tmp/cn.txt" 2>&1
+check "counts with noisy current: identify exits 0" test $? = 0
+for kv in R_ohm=8 Kt_Nm_per_A=0.0125 J_kg_m2=1.2e-6; do
+	judge "${kv%%=*}" "${kv#*=}" 0.10 "$tmp/cn.txt" counts
+done
+for k in b tau_c; do
+	check "counts: $k is said to be barely determined" grep -q "^  $k: barely determined by this log" "$tmp/cn.txt"
+done
+# the first-order combinations from counts, no longer biased by differencing
+# (they were: the pole +19 %, f negative): g = Kt/(R J), p = (Kt Ke/R + b)/J
+judge g 1302.083 0.05 "$tmp/cn.txt" counts
+judge p 16.359375 0.05 "$tmp/cn.txt" counts
+finish
