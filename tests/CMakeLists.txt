@@ -68,7 +68,7 @@ add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${CMAKE_SOURCE_DIR})
 add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_ident.sh
          $<TARGET_FILE:hilsim_cli>)
-add_test(NAME ident_roundtrip COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_ident_roundtrip.sh
+add_test(NAME ident_roundtrip COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ident/test_ident_roundtrip.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
 
 # Every public header alone, as C11 and as C++17.

@@ -89,8 +89,15 @@ static void refusal(const hs_ident_result *r, double nrmse, double max_pct, char
 		const char *name;
 		const hs_estimate *e;
 	} p[] = {{"b_Nm_s_per_rad", &r->b}, {"tau_coulomb_Nm", &r->tau_c}, {"L_H", &r->L}};
+	/* a b below zero by less than 0.1 % of the motor's own electrical
+	 * damping Kt Ke / R is no sign of a wrong model: on the preset (b = 0)
+	 * the estimate came out -1.4e-7 +- 5.6e-8 against 1.2e-3 (the config
+	 * gets 0, as for any negative b) */
+	const double b_floor =
+	    r->R.determined && r->R.value > 0 ? 1e-3 * r->Kt.value * r->Ke.value / r->R.value : 0.0;
 	for (size_t k = 0; k < sizeof p / sizeof p[0] && n < cap; k++)
-		if (p[k].e->determined && p[k].e->value < -2.0 * p[k].e->se)
+		if (p[k].e->determined && p[k].e->value < -2.0 * p[k].e->se &&
+		    !(p[k].e == &r->b && -r->b.value < b_floor))
 			n += (size_t)snprintf(why + n, cap - n,
 					      "%s%s came out %.3g +- %.3g: significantly negative, "
 					      "not physical",

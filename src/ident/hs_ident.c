@@ -109,10 +109,87 @@ static double norm1(const double *a, int m)
 	return norm;
 }
 
+/* Intervals for residuals correlated over a few steps: a speed
+ * differenced from counts is a moving average of the angle's errors, which
+ * the residual-only covariance s^2 (X'X)^-1 misjudges (on 512-count logs
+ * its standard errors were 3-6 times the spread of the estimates over 40
+ * logs). A moving block bootstrap keeps that correlation inside its
+ * blocks: BOOT_REPS refits on rows resampled as blocks of BOOT_BLOCK
+ * consecutive rows, their covariance the estimate's. Blocks of 25 rows
+ * were 1.4-2.2 times too wide (a differenced error cancels across a block
+ * edge, which resampling cuts), 100 rows 1.2-1.5 times, with 90-100 %
+ * coverage of the truth (bench/ident_coverage.sh). The generator is seeded
+ * from the row count, so a log gives the same intervals every time. */
+#define BOOT_REPS  200
+#define BOOT_BLOCK 100
+
+static uint64_t splitmix64(uint64_t *s)
+{
+	uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
+	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+	z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+	return z ^ (z >> 31);
+}
+
+static hs_status lsq(const double *X, const double *y, bool boot, size_t n, int m, double *beta,
+		     double cov[6][6], double *rms);
+static hs_status ivq(const double *X, const double *Z, const double *y, bool boot, size_t n, int m,
+		     double *beta, double cov[6][6], double *rms);
+
+/* cov from the bootstrap of the fit lsq (Z NULL) or ivq; unchanged when
+ * too few rows or memory. */
+static void boot_cov(const double *X, const double *Z, const double *y, size_t n, int m,
+		     double cov[6][6])
+{
+	if (n < 4 * BOOT_BLOCK)
+		return;
+	size_t nb = n / BOOT_BLOCK, rows = nb * BOOT_BLOCK;
+	double *Xb = malloc(rows * (size_t)m * sizeof *Xb), *yb = malloc(rows * sizeof *yb);
+	double *Zb = Z ? malloc(rows * (size_t)m * sizeof *Zb) : NULL;
+	double(*bs)[6] = malloc(BOOT_REPS * sizeof *bs);
+	if (!Xb || !yb || (Z && !Zb) || !bs)
+		goto done;
+	uint64_t seed = n;
+	int ok = 0;
+	for (int rep = 0; rep < BOOT_REPS; rep++) {
+		for (size_t q = 0; q < nb; q++) {
+			size_t start = (size_t)(splitmix64(&seed) % (n - BOOT_BLOCK + 1));
+			memcpy(&Xb[q * BOOT_BLOCK * (size_t)m], &X[start * (size_t)m],
+			       BOOT_BLOCK * (size_t)m * sizeof *Xb);
+			if (Z)
+				memcpy(&Zb[q * BOOT_BLOCK * (size_t)m], &Z[start * (size_t)m],
+				       BOOT_BLOCK * (size_t)m * sizeof *Zb);
+			memcpy(&yb[q * BOOT_BLOCK], &y[start], BOOT_BLOCK * sizeof *yb);
+		}
+		double c[6][6], r;
+		if ((Z ? ivq(Xb, Zb, yb, false, rows, m, bs[ok], c, &r)
+		       : lsq(Xb, yb, false, rows, m, bs[ok], c, &r)) == HS_OK)
+			ok++;
+	}
+	if (ok < BOOT_REPS / 2)
+		goto done; /* mostly singular resamples: keep the residual-only one */
+	double mean[6] = {0};
+	for (int k = 0; k < ok; k++)
+		for (int i = 0; i < m; i++)
+			mean[i] += bs[k][i] / ok;
+	for (int i = 0; i < m; i++)
+		for (int j = 0; j < m; j++) {
+			double s = 0;
+			for (int k = 0; k < ok; k++)
+				s += (bs[k][i] - mean[i]) * (bs[k][j] - mean[j]);
+			cov[i][j] = s / (ok - 1);
+		}
+done:
+	free(Xb);
+	free(yb);
+	free(Zb);
+	free(bs);
+}
+
 /* Least squares y ~ X beta (n rows, m <= 6 columns, row-major). Fills beta,
  * the covariance sigma^2 (X'X)^-1 and the residual RMS. HS_ERR_INVALID if
  * the columns are (nearly) collinear: the input does not excite them. */
-static hs_status lsq(const double *X, const double *y, size_t n, int m, double *beta,
+static hs_status lsq(const double *X, const double *y, bool boot, size_t n, int m, double *beta,
 		     double cov[6][6], double *rms)
 {
 	double *A = malloc(n * (size_t)m * sizeof *A), *b = malloc(n * sizeof *b);
@@ -163,6 +240,8 @@ static hs_status lsq(const double *X, const double *y, size_t n, int m, double *
 			cov[i][j] = s2 * v * scale[i] * scale[j];
 		}
 	}
+	if (boot)
+		boot_cov(X, NULL, y, n, m, cov);
 	*rms = sqrt(rss / (double)n);
 done:
 	free(A);
@@ -176,7 +255,7 @@ done:
  * from quantised counts: w[k] and w[k+1] share the angle error of sample
  * k+1) biases least squares; a regressor from further back, whose noise
  * shares no sample with either, is an instrument that removes the bias. */
-static hs_status ivq(const double *X, const double *Z, const double *y, size_t n, int m,
+static hs_status ivq(const double *X, const double *Z, const double *y, bool boot, size_t n, int m,
 		     double *beta, double cov[6][6], double *rms)
 {
 	double sx[6], sz[6];
@@ -222,20 +301,22 @@ static hs_status ivq(const double *X, const double *Z, const double *y, size_t n
 		rss += e * e;
 	}
 	double s2 = n > (size_t)m ? rss / (double)(n - (size_t)m) : 0.0;
-	double t[36] = {0}; /* (Z'X)^-1 Z'Z */
+	double tz[36] = {0}; /* (Z'X)^-1 Z'Z */
 	for (int i = 0; i < m; i++)
 		for (int j = 0; j < m; j++)
 			for (int k = 0; k < m; k++)
-				t[i * m + j] += zx[i * m + k] * zz[k * m + j];
+				tz[i * m + j] += zx[i * m + k] * zz[k * m + j];
 	for (int i = 0; i < m; i++) {
 		beta[i] = b[i] * sx[i];
 		for (int j = 0; j < m; j++) {
 			double v = 0;
 			for (int k = 0; k < m; k++)
-				v += t[i * m + k] * zx[j * m + k];
+				v += tz[i * m + k] * zx[j * m + k];
 			cov[i][j] = s2 * v * sx[i] * sx[j];
 		}
 	}
+	if (boot)
+		boot_cov(X, Z, y, n, m, cov);
 	*rms = sqrt(rss / (double)n);
 	return HS_OK;
 }
@@ -311,18 +392,19 @@ static double f_kt(const double *x, const void *c)
 	return kt_of(x);
 }
 
-/* A friction term whose 95 % interval holds 0 is said to be barely
- * determined. The config still gets the estimate (0 where it is negative):
- * writing 0 for an insignificant tau_c made the re-simulation worse (a
- * 512-count log: validation NRMSE 0.9 % with the estimate, 2.4 % with 0). */
+/* A friction term whose 95 % interval is wider than +-20 % of its value
+ * (or holds 0) is said to be barely determined. The config still gets the
+ * estimate (0 where it is negative): writing 0 for an insignificant tau_c
+ * made the re-simulation worse (a 512-count log: validation NRMSE 0.9 %
+ * with the estimate, 2.4 % with 0). */
 static void note_if_barely_determined(hs_ident_result *r, hs_estimate *e, const char *name)
 {
-	if (!e->determined || fabs(e->value) > 2.0 * e->se)
+	if (!e->determined || 2.0 * e->se <= 0.2 * fabs(e->value))
 		return;
 	char msg[256];
 	snprintf(msg, sizeof msg,
-		 "%s: barely determined by this log (%.3g +- %.3g: its 95 %% interval holds "
-		 "0); excite nearer standstill and reversals to pin it down",
+		 "%s: barely determined by this log (%.3g +- %.3g: its 95 %% interval is "
+		 "wider than +-20 %%); excite nearer standstill and reversals to pin it down",
 		 name, e->value, e->se);
 	note(r, msg);
 }
@@ -396,8 +478,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 	double beta[6], cov[6][6], rms;
 	hs_status st = HS_OK;
 	hs_status fit = m < 30 ? HS_ERR_INVALID
-			: iv   ? ivq(X, Z, y, m, 4, beta, cov, &rms)
-			       : lsq(X, y, m, 4, beta, cov, &rms);
+			: iv   ? ivq(X, Z, y, true, m, 4, beta, cov, &rms)
+			       : lsq(X, y, true, m, 4, beta, cov, &rms);
 	free(Z);
 	if (fit != HS_OK || !(beta[0] > 0 && beta[0] < 1)) {
 		st = hs_fail(
@@ -427,9 +509,11 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		 * The angle difference is exact, int(i) is Simpson's rule, so no
 		 * derivative is estimated. Divided by 2 dt:
 		 *   V = R (i[k-1] + 4 i[k] + i[k+1])/6 + Ke w2 + L (i[k+1] - i[k-1])/(2 dt) */
-		for (size_t k = 1; k + 2 < n; k++) {
-			if (V[k] != V[k - 1] || V[k + 1] != V[k] || fabs(w[k]) < w_min ||
-			    fabs(w[k - 1]) < w_min)
+		for (size_t k = 2; k + 2 < n; k++) {
+			/* the voltage held from a step before the window too: a switch
+			 * at t[k-1] leaves a current transient (L > 0) inside it */
+			if (V[k - 2] != V[k] || V[k] != V[k - 1] || V[k + 1] != V[k] ||
+			    fabs(w[k]) < w_min || fabs(w[k - 1]) < w_min)
 				continue;
 			Xe[3 * e + 0] = (cur[k - 1] + 4 * cur[k] + cur[k + 1]) / 6;
 			Xe[3 * e + 1] = (th[k + 1] - th[k - 1]) / (2 * dt);
@@ -437,7 +521,7 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 			ye[e++] = V[k];
 		}
 		double be[6], ce[6][6], rmse;
-		bool with_L = e > 30 && lsq(Xe, ye, e, 3, be, ce, &rmse) == HS_OK;
+		bool with_L = e > 30 && lsq(Xe, ye, true, e, 3, be, ce, &rmse) == HS_OK;
 		/* resolved: significant, and an electrical time constant L/R of
 		 * at least half a sample (noise-free data makes any misfit
 		 * "significant", so significance alone is not enough) */
@@ -453,12 +537,17 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 				 "gets L_H = 0",
 				 with_L ? be[2] : NAN, with_L ? sqrt(ce[2][2]) : NAN, dt);
 			note(r, msg);
-			/* refit without the L column */
+		}
+		/* an unresolved L stays in the fit as a nuisance term: dropping it
+		 * let its share of the voltage bias R (-0.12 % on a 512-count log
+		 * with L/R = 75 us at 1 kHz, 0/40 intervals covering the truth);
+		 * refit without it only when the three columns cannot be fitted */
+		if (!with_L && !r->L.determined) {
 			for (size_t k = 0; k < e; k++) {
 				Xe[2 * k + 0] = Xe[3 * k + 0];
 				Xe[2 * k + 1] = Xe[3 * k + 1];
 			}
-			with_L = e > 30 && lsq(Xe, ye, e, 2, be, ce, &rmse) == HS_OK;
+			with_L = e > 30 && lsq(Xe, ye, true, e, 2, be, ce, &rmse) == HS_OK;
 			if (!with_L) {
 				note(r, "R, Ke: the current does not determine them (too few "
 					"steady rows)");
@@ -527,8 +616,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 		}
 		double bm[6], cm[6][6], rmsm;
 		hs_status fm = e < 30 ? HS_ERR_INVALID
-			       : iv   ? ivq(X, Zm, y, e, 3, bm, cm, &rmsm)
-				      : lsq(X, y, e, 3, bm, cm, &rmsm);
+			       : iv   ? ivq(X, Zm, y, true, e, 3, bm, cm, &rmsm)
+				      : lsq(X, y, true, e, 3, bm, cm, &rmsm);
 		free(Zm);
 		if (fm != HS_OK || !(bm[0] > 0)) {
 			st = hs_fail(err, HS_ERR_INVALID,

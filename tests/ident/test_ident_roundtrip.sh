@@ -11,20 +11,9 @@
 # usage: test_ident_roundtrip.sh HILSIM SOURCE_DIR
 set -u
 hs=$1
-. "$2/tests/cli/lib.sh"
-cat >"$tmp/m.ini" <<EOT
-[motor]
-R_ohm = 8
-L_H = 0.6e-3
-Kt_Nm_per_A = 0.0125
-Ke_V_s_per_rad = 0.0125
-Vbat_V = 12
-J_kg_m2 = 1.2e-6
-b_Nm_s_per_rad = 1e-7
-tau_coulomb_Nm = 2e-4
-[encoder]
-cpr = 512
-EOT
+src=$2
+. "$src/tests/cli/lib.sh"
+cp "$src/tests/ident/small-12v.ini" "$tmp/m.ini"
 # within NAME WANT TOL FILE: identify's estimate of NAME (the first number
 # on its line) is within TOL (relative) of WANT; prints what it found
 within() {
@@ -37,6 +26,7 @@ within() {
 judge() {
 	r=$(within "$1" "$2" "$3" "$4")
 	check "$5: $r, within $3" test $? = 0
+	[ -z "${VERBOSE:-}" ] || echo "$5: $r"
 }
 for dt in 1e-3 1e-4; do
 	"$hs" excite --type prbs -T 6 --dt $dt -o "$tmp/x.csv"
@@ -53,10 +43,7 @@ judge L_H 0.6e-3 0.05 "$tmp/id.txt" "at 10 kHz L is resolved"
 # counts only, the current with 1 % Gaussian noise (awk's seeded generator, Box-Muller)
 "$hs" excite --type prbs -T 6 --dt 1e-3 -o "$tmp/x.csv"
 "$hs" sim -q --motor "$tmp/m.ini" --dt 1e-3 --duration 6 --duty-file "$tmp/x.csv" -o "$tmp/o.csv"
-awk -F, -v OFS=, 'BEGIN { srand(7) } NR == 1 { print "t_s,duty,voltage_V,current_A,counts"; next }
-	{ u1 = rand(); u2 = rand(); if (u1 < 1e-12) u1 = 1e-12
-	  z = sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2); print $1, $2, $3, $4 * (1 + 0.01 * z), $8 }' \
-	"$tmp/o.csv" >"$tmp/cn.csv"
+awk -F, -v OFS=, -v seed=7 -v rel=0.01 -f "$src/tests/ident/noisy_counts_log.awk" "$tmp/o.csv" >"$tmp/cn.csv"
 "$hs" identify --cpr 512 "$tmp/cn.csv" >"$tmp/cn.txt" 2>&1
 check "counts with noisy current: identify exits 0" test $? = 0
 for kv in R_ohm=8 Kt_Nm_per_A=0.0125 J_kg_m2=1.2e-6; do
