@@ -96,3 +96,15 @@ def test_plot_draws_the_trace(tmp_path):
     assert np.array_equal(speed.get_ydata(), tr.speed_rpm)
     assert np.array_equal(duty.get_ydata(), tr.duty)
     assert np.array_equal(current.get_xdata(), tr.t_s)
+
+
+def test_thermal_motor_to_csv_is_hilsim_sim_byte_for_byte(hilsim_exe, tmp_path):
+    """The thermal preset: the winding_C column, as hilsim sim writes it."""
+    out = tmp_path / "sim.csv"
+    subprocess.run([hilsim_exe, "sim", "--motor", "re30-48v-thermal", "--dt", "1e-3", "-T", "2",
+                    "--duty", "0.6", "--load-torque", "0.1", "-o", str(out), "-q"],
+                   check=True)  # fmt: skip
+    tr = simulate("re30-48v-thermal", 0.6, 1e-3, 2.0, load_Nm=0.1)
+    assert out.read_text().splitlines()[0].endswith(",counts,winding_C")
+    assert tr.winding_C[-1] > tr.winding_C[0] + 1.0  # it warms
+    assert tr.to_csv() == out.read_text()

@@ -142,6 +142,7 @@ bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, 
 	wc.stream_hz = o->stream_hz;
 	wc.keep_rows = (size_t)o->keep_rows;
 	wc.n_axes = cfg->n_axes;
+	wc.thermal = hs_hil_trace_cols(cfg, HS_TRACE_COLS_HIL) & HS_TRACE_COL_THERMAL;
 	wc.dt_s = cfg->dt_s;
 	wc.info_json = info_json;
 	wc.setpoint = o->setpoint;

@@ -270,6 +270,11 @@ static void tw_started(void *ctx, hs_hil *h)
 	wc.stream_hz = t->o->stream_hz;
 	wc.keep_rows = (size_t)t->o->keep_rows;
 	wc.n_axes = s->axes ? s->axes : 1;
+	for (unsigned a = 0; a < wc.n_axes; a++) { /* a thermal motor's trace has winding_C */
+		hs_axis_sensor sen;
+		hs_hil_sensor(h, a, &sen);
+		wc.thermal |= !isnan(sen.winding_C);
+	}
 	wc.dt_s = s->period_s;
 	wc.info_json = info;
 	wc.setpoint = s->setpoint[0] ? s->setpoint : NULL;

@@ -40,12 +40,13 @@ static bool parse_udp(const char *spec, struct sockaddr_in *out)
 	return inet_pton(AF_INET, host, &out->sin_addr) == 1;
 }
 
-hs_status hs_feed_init(hs_feed *f, unsigned n_axes, size_t keep_rows, const char *stream,
-		       double stream_hz, hs_err *err)
+hs_status hs_feed_init(hs_feed *f, unsigned n_axes, bool thermal, size_t keep_rows,
+		       const char *stream, double stream_hz, hs_err *err)
 {
 	memset(f, 0, sizeof *f);
 	f->udp_fd = -1;
 	f->n_axes = n_axes;
+	f->thermal = thermal;
 	f->keep = keep_rows;
 	f->keep_cyc = keep_rows / n_axes + 1;
 	pthread_mutex_init(&f->lock, NULL);
@@ -88,7 +89,7 @@ void hs_feed_deinit(hs_feed *f)
 }
 
 /* One row as the trace's columns, in the trace's order. */
-static void row_json(FILE *j, const hs_trace_row *r)
+static void row_json(FILE *j, const hs_trace_row *r, bool thermal)
 {
 	fprintf(j, "[%.15g,%u,", r->t_s, r->axis);
 	hs_json_num(j, r->s.duty);
@@ -102,8 +103,13 @@ static void row_json(FILE *j, const hs_trace_row *r)
 	hs_json_num(j, r->s.omega_rad_s);
 	fputc(',', j);
 	hs_json_num(j, r->s.theta_rad);
-	fprintf(j, ",%" PRId64 ",%" PRIu32 ",%u,%" PRIu32 "]", r->s.count, r->cmd_seq, r->status,
+	fprintf(j, ",%" PRId64 ",%" PRIu32 ",%u,%" PRIu32, r->s.count, r->cmd_seq, r->status,
 		r->faults);
+	if (thermal) {
+		fputc(',', j);
+		hs_json_num(j, r->s.winding_C);
+	}
+	fputc(']', j);
 }
 
 static void cycle_json(FILE *j, const hs_cycle_record *c)
@@ -117,7 +123,7 @@ static void cycle_json(FILE *j, const hs_cycle_record *c)
  * fields, as few datagrams as fit (each with the timestamp). */
 static void stream_send(hs_feed *f)
 {
-	char dg[HS_FEED_DGRAM_MAX + 1], part[512], b[8][32];
+	char dg[HS_FEED_DGRAM_MAX + 1], part[512], b[8][32], wc[48] = "";
 	double t = f->last[0].t_s;
 	int head = snprintf(dg, sizeof dg, "{\"timestamp\":%.15g", t), n = head;
 	for (unsigned a = 0; a <= f->n_axes; a++) {
@@ -136,12 +142,15 @@ static void stream_send(hs_feed *f)
 					hs_format_double(b[k], sizeof b[k], v[k]);
 				else
 					snprintf(b[k], sizeof b[k], "null");
+			if (f->thermal && isfinite(s->winding_C))
+				snprintf(wc, sizeof wc, ",\"winding_C\":%s",
+					 hs_format_double(b[7], sizeof b[7], s->winding_C));
 			p = snprintf(part, sizeof part,
 				     ",\"axis%u\":{\"duty\":%s,\"voltage_V\":%s,\"current_A\":%s,"
 				     "\"torque_Nm\":%s,\"speed_rpm\":%s,\"angle_rad\":%s,"
-				     "\"counts\":%s,\"faults\":%" PRIu32 ",\"status\":%u}",
+				     "\"counts\":%s,\"faults\":%" PRIu32 ",\"status\":%u%s}",
 				     a, b[0], b[1], b[2], b[3], b[4], b[5], b[6], f->last[a].faults,
-				     f->last[a].status);
+				     f->last[a].status, wc);
 		} else if (f->have_cycle) {
 			p = snprintf(part, sizeof part,
 				     ",\"timing\":{\"cycle\":%" PRIu64
@@ -182,7 +191,7 @@ size_t hs_feed_take(hs_feed *f, FILE *j, size_t max)
 		pthread_mutex_unlock(&f->lock);
 		if (n++)
 			fputc(',', j);
-		row_json(j, &r);
+		row_json(j, &r, f->thermal);
 		if (f->udp_fd >= 0 && r.axis < f->n_axes) {
 			f->last[r.axis] = r;
 			if (r.axis == f->n_axes - 1 &&
@@ -220,7 +229,7 @@ size_t hs_feed_history(hs_feed *f, double since_s, uint64_t *cursor, size_t max,
 	for (; k < f->n_hist && n < max; k++, n++) {
 		if (n)
 			fputc(',', j);
-		row_json(j, &f->hist[k % f->keep]);
+		row_json(j, &f->hist[k % f->keep], f->thermal);
 	}
 	fputs("],\"cycles\":[", j);
 	if (*cursor == 0) { /* the first part: the kept cycles too */
@@ -242,7 +251,8 @@ uint64_t hs_feed_csv(hs_feed *f, FILE *out)
 	enum { CHUNK = 4096 };
 	hs_trace_row *buf = malloc(CHUNK * sizeof *buf);
 	hs_trace_csv w;
-	hs_trace_csv_init(&w, out, HS_TRACE_COLS_HIL);
+	hs_trace_csv_init(
+	    &w, out, f->thermal ? HS_TRACE_COLS_HIL | HS_TRACE_COL_THERMAL : HS_TRACE_COLS_HIL);
 	pthread_mutex_lock(&f->lock);
 	uint64_t first = f->n_hist > f->keep ? f->n_hist - f->keep : 0, k = first;
 	uint64_t end = f->n_hist; /* the rows so far: not those that come while it is sent */

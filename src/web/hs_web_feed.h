@@ -19,6 +19,7 @@
 typedef struct hs_feed {
 	hs_ring rows, cycles; /* drainer -> web thread */
 	unsigned n_axes;
+	bool thermal; /* rows end with winding_C, as the trace then does */
 
 	pthread_mutex_t lock; /* the history, for the handlers' threads */
 	hs_trace_row *hist;   /* ring of the last `keep` rows */
@@ -39,8 +40,8 @@ typedef struct hs_feed {
 } hs_feed;
 
 /* stream: "udp:ADDR:PORT" or NULL. Errors name it. */
-hs_status hs_feed_init(hs_feed *f, unsigned n_axes, size_t keep_rows, const char *stream,
-		       double stream_hz, hs_err *err);
+hs_status hs_feed_init(hs_feed *f, unsigned n_axes, bool thermal, size_t keep_rows,
+		       const char *stream, double stream_hz, hs_err *err);
 void hs_feed_deinit(hs_feed *f);
 
 /* The web thread: takes what waits (at most max rows), keeps it, writes
