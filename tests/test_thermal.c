@@ -93,6 +93,38 @@ static void test_copper_warms_to_the_quadratics_steady_state(void **state)
 	hs_plant_free(pl);
 }
 
+/* A fault on the network (cooling_loss: Rth2 times 3) mid-run: the new
+ * steady rise is (Rth1 + 3 Rth2) P, from the temperatures it had. */
+static void test_a_cooling_loss_settles_at_its_closed_form(void **state)
+{
+	(void)state;
+	hs_motor_params p = thermal_motor(0.0, 0.0);
+	const double dt = 1e-2, duty = 0.1, V = duty * p.Vbat_V, P = V * V / p.R_ohm;
+	hs_plant *pl = test_plant(&p, HS_SOLVER_ZOH, dt, false);
+	hs_plant_set_locked(pl, 0, true);
+	for (int n = 0; n < 100000; n++) /* 1000 s: part way up */
+		hs_plant_step(pl, &duty, NULL, NULL);
+	hs_axis_sensor s;
+	hs_plant_sensor(pl, 0, &s);
+	const double before = s.winding_C;
+	hs_motor_params hot = p; /* as the fault makes it: the capacity tau/Rth2 kept */
+	hot.Rth_housing_ambient_K_per_W *= 3.0;
+	hot.tau_motor_s *= 3.0;
+	hs_discrete d;
+	hs_err e;
+	assert_int_equal(hs_discretize(&hot, HS_SOLVER_ZOH, dt, false, &d, &e), HS_OK);
+	hs_plant_set_coeffs(pl, 0, &d, &hot);
+	hs_plant_sensor(pl, 0, &s);
+	assert_true(s.winding_C == before); /* the temperatures carry over */
+	for (int n = 0; n < 6000000; n++)   /* 60000 s: over 20 of the slower time constant */
+		hs_plant_step(pl, &duty, NULL, NULL);
+	hs_plant_sensor(pl, 0, &s);
+	const double want =
+	    (p.Rth_winding_housing_K_per_W + 3.0 * p.Rth_housing_ambient_K_per_W) * P;
+	assert_close(s.winding_C - p.T_ambient_C, want, 1e-6 * want);
+	hs_plant_free(pl);
+}
+
 static void test_reset_cools_and_a_saved_state_restores(void **state)
 {
 	(void)state;
@@ -179,6 +211,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_constant_losses_follow_the_closed_form),
 	    cmocka_unit_test(test_copper_warms_to_the_quadratics_steady_state),
+	    cmocka_unit_test(test_a_cooling_loss_settles_at_its_closed_form),
 	    cmocka_unit_test(test_reset_cools_and_a_saved_state_restores),
 	    cmocka_unit_test(test_without_thermal_data_no_temperature),
 	    cmocka_unit_test(test_config_and_refusals),

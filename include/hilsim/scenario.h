@@ -65,6 +65,7 @@ typedef enum hs_fault_kind {
 	HS_F_E2E_COUNTER_STUCK, /* ... its alive counter stops */
 	HS_F_E2E_CRC_CORRUPT,   /* ... its CRC is wrong, with p */
 	HS_F_CAN_BUS_OFF,       /* hilsim sends nothing: its controller is bus-off */
+	HS_F_COOLING_LOSS,      /* Rth housing-ambient times factor (a thermal model's motor) */
 	HS_F_COUNT
 } hs_fault_kind;
 

@@ -244,8 +244,22 @@ static void thermal_refresh(hs_plant *p, size_t k, bool force)
 void hs_plant_set_coeffs(hs_plant *p, size_t axis, const hs_discrete *dp, const hs_motor_params *mp)
 {
 	install(p, axis, dp, mp);
-	if (p->th[axis].on) { /* a fault's set is at T_ref: redo it at the temperatures */
-		p->th[axis].base = *mp;
+	hs_thermal *th = &p->th[axis];
+	if (th->on) { /* a fault's set is at T_ref: redo it at the temperatures */
+		/* a fault on the thermal network itself (cooling_loss): its new
+		 * coefficients, the temperatures as they are */
+		const size_t first = offsetof(hs_motor_params, Rth_winding_housing_K_per_W);
+		const size_t last = offsetof(hs_motor_params, Kt_tempco_per_K) + sizeof(double);
+		hs_thermal t2;
+		if (memcmp((const char *)&th->base + first, (const char *)mp + first,
+			   last - first) &&
+		    hs_thermal_init(&t2, mp, p->dt_s, NULL) == HS_OK && t2.on) {
+			t2.Tw_C = th->Tw_C;
+			t2.Th_C = th->Th_C;
+			t2.i_start_A = th->i_start_A;
+			*th = t2;
+		}
+		th->base = *mp;
 		thermal_refresh(p, axis, true);
 	}
 }

@@ -29,7 +29,9 @@ typedef struct hs_thermal {
 } hs_thermal;
 
 /* From mp's thermal keys for step dt_s: th->on = false when mp has none.
- * Both nodes at the ambient. Init time. */
+ * Both nodes at the ambient. A fixed amount of arithmetic (hs_expm), no
+ * allocation: the plant also calls it when a fault changes the network
+ * (cooling_loss), keeping the temperatures. */
 hs_status hs_thermal_init(hs_thermal *th, const hs_motor_params *mp, double dt_s, hs_err *err);
 
 /* Both nodes back to the ambient. RT-safe. */

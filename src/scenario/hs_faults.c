@@ -106,6 +106,11 @@ static bool fault_motor(const hs_fault *f, hs_motor_params *m)
 	switch (f->kind) {
 	case HS_F_OPEN_CIRCUIT: m->R_ohm *= 1e6; return true; /* a megohm: no current */
 	case HS_F_R_SCALE: m->R_ohm *= f->value; return true;
+	case HS_F_COOLING_LOSS: /* the resistance to the ambient, the housing's capacity
+				 * (tau_motor / Rth2) as it was */
+		m->Rth_housing_ambient_K_per_W *= f->value;
+		m->tau_motor_s *= f->value;
+		return true;
 	case HS_F_FRICTION_SCALE:
 		m->tau_coulomb_Nm *= f->value;
 		m->tau_static_Nm *= f->value;
@@ -137,6 +142,14 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	}
 	for (int k = 0; !st && k < x->n; k++) {
 		hs_motor_params m = mp[x->f[k].axis];
+		if (x->f[k].kind == HS_F_COOLING_LOSS && !hs_motor_has_thermal(&m)) {
+			st =
+			    hs_fail(err, HS_ERR_INVALID,
+				    "%s:%d: [fault %s] type = cooling_loss: axis %u's motor has no "
+				    "[thermal] model (docs/plant.md)",
+				    s->path, x->f[k].line, x->f[k].name, x->f[k].axis);
+			break;
+		}
 		if (!fault_motor(&x->f[k], &m))
 			continue;
 		x->mset[k] = m;
@@ -495,6 +508,7 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 			break;
 		case HS_F_OPEN_CIRCUIT:
 		case HS_F_R_SCALE:
+		case HS_F_COOLING_LOSS:
 		case HS_F_FRICTION_SCALE: param_fault[a] = k; break;
 		case HS_F_LOCKED_ROTOR: lock[a] = true; break;
 		case HS_F_COMPUTE_DELAY: busy_wait_us(f->value * x->time_scale); break;

@@ -42,7 +42,12 @@ static const fault_def faults[HS_F_COUNT] = {
     [HS_F_OPEN_CIRCUIT] = {"open_circuit", P_NONE, 0, 0, 0, 3,
 			   "the winding is open: no current, no torque"},
     [HS_F_R_SCALE] = {"resistance_scale", P_VALUE, "factor", 1e-3, 1e3, 3,
-		      "winding resistance times `factor` (overheating)"},
+		      "winding resistance times `factor` (overheating as a knob; cooling_loss "
+		      "makes it physics)"},
+    [HS_F_COOLING_LOSS] = {"cooling_loss", P_VALUE, "factor", 1, 1e3, 3,
+			   "housing-ambient thermal resistance times `factor` (a blocked vent, "
+			   "a failed fan): the winding warms and R with it (a motor with a "
+			   "[thermal] model)"},
     [HS_F_BATTERY_SAG] = {"battery_sag", P_VALUE, "r_int_ohm", 0, 1e3, 0,
 			  "the supply sags: Vbat - r_int_ohm * battery current"},
     [HS_F_FRICTION_SCALE] = {"friction_scale", P_VALUE, "factor", 0, 1e3, 3,
@@ -124,7 +129,7 @@ static const struct {
 bool hs_fault_kind_in_bank(hs_fault_kind k)
 {
 	return k == HS_F_LOCKED_ROTOR || k == HS_F_R_SCALE || k == HS_F_FRICTION_SCALE ||
-	       k == HS_F_OPEN_CIRCUIT || k == HS_F_BATTERY_SAG;
+	       k == HS_F_COOLING_LOSS || k == HS_F_OPEN_CIRCUIT || k == HS_F_BATTERY_SAG;
 }
 
 const char *hs_fault_kind_name(hs_fault_kind k)

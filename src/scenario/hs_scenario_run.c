@@ -792,8 +792,9 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	uint64_t rows_lost = 0;
 	bool tap_on = false; /* tap_started said, tap_stopped not yet */
 	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err))) {
-		hs_err e2 = *err;
-		hs_fail(err, st, "%s: %s", s->path, e2.msg);
+		hs_err e2 = *err; /* its messages that name a line name the file */
+		if (strncmp(e2.msg, s->path, strlen(s->path)) != 0)
+			hs_fail(err, st, "%s: %s", s->path, e2.msg);
 		goto config_fail;
 	}
 	cfg.hooks = hs_faults_hooks(faults);

@@ -81,6 +81,19 @@ check "max_winding_temp on a motor without [thermal] exits 2" test $? = 2
 check "naming the file, line and what is missing ($(cat "$tmp/cold.err"))" \
 	grep -q "cold-scn.ini:[0-9]*: \[assert cool-enough\] type = max_winding_temp: axis 0's motor has no \[thermal\] model" "$tmp/cold.err"
 
+# cooling_loss: the same scenario with the housing's cooling cut to a
+# third from 2 s on runs hotter, and the fault needs a thermal model
+sed 's/^\[assert too-strict\]/[fault vent]\ntype = cooling_loss\nat_s = 2\nfactor = 3\n\n&/' \
+	"$tmp/warm-scn.ini" >"$tmp/vent-scn.ini"
+"$hs" test --no-plot -o "$tmp/vent" "$tmp/vent-scn.ini" >/dev/null 2>&1
+end_T() { awk -F, 'END { print $13 }' "$1"; }
+check "with cooling_loss the winding ends hotter ($(end_T "$tmp/vent/warm/trace.csv") C against $(end_T "$tmp/scn/warm/trace.csv") C)" \
+	awk -v a="$(end_T "$tmp/vent/warm/trace.csv")" -v b="$(end_T "$tmp/scn/warm/trace.csv")" 'BEGIN { exit !(a > b + 0.5) }'
+printf '[scenario]\nname = vent-cold\nmotor = re30-48v\nduration_s = 1\n[ecu]\nkind = builtin\nsetpoint = 0=1000\n[fault vent]\ntype = cooling_loss\nat_s = 0.5\nfactor = 3\n' >"$tmp/vent-cold.ini"
+"$hs" test --no-plot -o "$tmp/vc" "$tmp/vent-cold.ini" >/dev/null 2>"$tmp/vc.err"
+check "cooling_loss on a motor without [thermal] exits 2" test $? = 2
+check "naming the fault ($(cat "$tmp/vc.err"))" grep -q "vent-cold.ini:[0-9]*: \[fault vent\] type = cooling_loss: axis 0's motor has no \[thermal\] model" "$tmp/vc.err"
+
 ecu=$(dirname "$hs")/hilsim-ecu
 start_server "$tmp/run.log" --motor "$tmp/warm.ini" --trace "$tmp/live.csv" --record "$tmp/rec.txt" --exit-after-idle 0.05
 timeout 30 "$ecu" -q --link "udp:127.0.0.1:$port" --setpoint "0=0,0.05=2000,0.3~5000" --duration 1
