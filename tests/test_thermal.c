@@ -193,6 +193,12 @@ static void test_config_and_refusals(void **state)
 			   "[encoder]\ncpr = 2000\n[thermal]\nRth_winding = 2\n";
 	assert_int_equal(hs_motor_load_string(typo, "typo.ini", &q, &e), HS_ERR_PARSE);
 	assert_non_null(strstr(e.msg, "[thermal] Rth_winding = 2: unknown key"));
+	/* a thermal key while the model is off would be ignored: refused, with its line */
+	const char *off = "[motor]\nR_ohm = 2\nL_H = 0\nKt_Nm_per_A = 0.05\n"
+			  "Ke_V_s_per_rad = 0.05\nVbat_V = 24\nJ_kg_m2 = 1e-5\n"
+			  "[encoder]\ncpr = 2000\n[thermal]\nT_ambient_C = 40\n";
+	assert_int_equal(hs_motor_load_string(off, "off.ini", &q, &e), HS_ERR_INVALID);
+	assert_non_null(strstr(e.msg, "off.ini:11: T_ambient_C = 40: the thermal model is off"));
 	/* written and read back: the same numbers */
 	char *buf = NULL;
 	size_t len = 0;

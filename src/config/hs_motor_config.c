@@ -143,8 +143,16 @@ hs_status hs_motor_load_string(const char *text, const char *name, hs_motor_para
 			       hs_motor_keys[n].rule);
 	}
 	hs_err e;
-	if ((st = hs_motor_params_validate(&p, &e)))
+	if ((st = hs_motor_params_validate(&p, &e))) {
+		/* a message about one key ("KEY = V: ...") names its line */
+		for (size_t n = 0; n < hs_motor_n_keys; n++) {
+			size_t kl = strlen(hs_motor_keys[n].key);
+			if (c.seen_line[n] && !strncmp(e.msg, hs_motor_keys[n].key, kl) &&
+			    !strncmp(e.msg + kl, " = ", 3))
+				return hs_fail(err, st, "%s:%d: %s", name, c.seen_line[n], e.msg);
+		}
 		return hs_fail(err, st, "%s: %s", name, e.msg);
+	}
 	*out = p;
 	return HS_OK;
 }

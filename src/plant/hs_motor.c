@@ -145,7 +145,30 @@ hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err)
 	if ((st = need_nonnegative("Rth_winding_housing_K_per_W", p->Rth_winding_housing_K_per_W,
 				   err)))
 		return st;
-	if (hs_motor_has_thermal(p)) {
+	if (!hs_motor_has_thermal(p)) {
+		/* a thermal key given while the model is off would be ignored */
+		hs_motor_params d;
+		hs_motor_params_defaults(&d);
+		const struct {
+			const char *key;
+			double v, dflt;
+		} k[] = {{"Rth_housing_ambient_K_per_W", p->Rth_housing_ambient_K_per_W, 0.0},
+			 {"tau_winding_s", p->tau_winding_s, 0.0},
+			 {"tau_motor_s", p->tau_motor_s, 0.0},
+			 {"T_ambient_C", p->T_ambient_C, d.T_ambient_C},
+			 {"T_ref_C", p->T_ref_C, d.T_ref_C},
+			 {"R_tempco_per_K", p->R_tempco_per_K, d.R_tempco_per_K},
+			 {"Kt_tempco_per_K", p->Kt_tempco_per_K, d.Kt_tempco_per_K}};
+		for (size_t i = 0; i < sizeof k / sizeof k[0]; i++)
+			if (k[i].v != k[i].dflt)
+				return hs_fail(
+				    err, HS_ERR_INVALID,
+				    "%s = %g: the thermal model is off "
+				    "(Rth_winding_housing_K_per_W = 0), so it would be "
+				    "ignored; give Rth_winding_housing_K_per_W > 0 (and the "
+				    "rest of [thermal]) or leave it out",
+				    k[i].key, k[i].v);
+	} else {
 		hs_err e;
 		if ((st = need_positive("Rth_housing_ambient_K_per_W",
 					p->Rth_housing_ambient_K_per_W, &e)) ||
