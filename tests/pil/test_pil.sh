@@ -24,7 +24,11 @@ check "the board build compiles ($(grep -m1 -i error "$tmp/board.log"))" test -r
 
 # --- a 1.5 s closed loop: 0.7 s of steps, then the firmware's 0.8 s tail ---
 out=$tmp/loop
-"$hs" pil -o "$out" -s "0=0,0.1=3000,0.7=6000" --no-plot >"$tmp/loop.out" 2>"$tmp/loop.err"
+# at time scale 16, not the default 8: at 8 a reply round trip of p99
+# 9.4 ms (the default's own margin is 8 ms; CI's ASan run, session 7) left
+# the firmware a period stale and the first step overshot 10.7 %; the
+# bounds judge the control law on the target, not the VM's scheduler
+"$hs" pil --time-scale 16 -o "$out" -s "0=0,0.1=3000,0.7=6000" --no-plot >"$tmp/loop.out" 2>"$tmp/loop.err"
 rc=$?
 check "pil exits 0 when every step meets the demo's bounds (got $rc: $(tail -3 "$tmp/loop.err"))" test $rc = 0
 [ $rc = 0 ] || sed -n '/step response/,$p' "$tmp/loop.out" # which step, and the timing
