@@ -69,19 +69,20 @@ int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realt
 	double period_us = dt_s * 1e6;
 	if (!t.steps)
 		fprintf(stderr,
-			"hilsim %s: plant: FMU %s (%s, FMI %d), %u axes; no warm-up timing "
+			"hilsim %s: plant: FMU %s (%s, FMI %d), %u %s; no warm-up timing "
 			"([fmu] warmup_steps = 0)\n",
 			cmd, hs_fmu_path(f), hs_fmu_model_name(f), hs_fmu_version(f),
-			hs_fmu_plant_axes(p->fp));
+			hs_fmu_plant_axes(p->fp), hs_fmu_plant_axes(p->fp) == 1 ? "axis" : "axes");
 	else
 		fprintf(
 		    stderr,
-		    "hilsim %s: plant: FMU %s (%s, FMI %d), %u axes; doStep over %" PRIu64
+		    "hilsim %s: plant: FMU %s (%s, FMI %d), %u %s; doStep over %" PRIu64
 		    " warm-up steps: p50 %.2f us, p99 %.2f us, max %.2f us; period %.2f us (p99 is "
 		    "%.1f%%, limit %.0f%%)\n",
 		    cmd, hs_fmu_path(f), hs_fmu_model_name(f), hs_fmu_version(f),
-		    hs_fmu_plant_axes(p->fp), t.steps, t.p50_us, t.p99_us, t.max_us, period_us,
-		    100.0 * t.p99_us / period_us, 100.0 * t.limit_fraction);
+		    hs_fmu_plant_axes(p->fp), hs_fmu_plant_axes(p->fp) == 1 ? "axis" : "axes",
+		    t.steps, t.p50_us, t.p99_us, t.max_us, period_us, 100.0 * t.p99_us / period_us,
+		    100.0 * t.limit_fraction);
 	if (realtime && t.steps && t.p99_us > t.limit_fraction * period_us) {
 		if (!p->force_timing) {
 			fprintf(stderr,

@@ -141,7 +141,8 @@ int hs_cmd_fmu(int argc, char **argv)
 		fprintf(stderr, "hilsim fmu: %s\n", e.msg);
 		return st == HS_ERR_IO ? HS_EXIT_FAIL : HS_EXIT_USAGE;
 	}
-	fprintf(stderr, "hilsim fmu: wrote %s (FMI %d.0 Co-Simulation, %u axes, %s, dt %g s)\n",
-		out, o.fmi_version, o.n_axes, hs_solver_name(o.solver), o.dt_s);
+	fprintf(stderr, "hilsim fmu: wrote %s (FMI %d.0 Co-Simulation, %u %s, %s, dt %g s)\n", out,
+		o.fmi_version, o.n_axes, o.n_axes == 1 ? "axis" : "axes", hs_solver_name(o.solver),
+		o.dt_s);
 	return HS_EXIT_OK;
 }

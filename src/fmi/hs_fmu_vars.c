@@ -42,6 +42,10 @@ static const axis_row axis_rows[HS_FV_PER_AXIS] = {
      true},
     {"torque", HS_FV_FLOAT64, HS_FV_OUTPUT, "N.m", "motor torque Kt*current", true},
     {"voltage", HS_FV_FLOAT64, HS_FV_OUTPUT, "V", "applied average voltage, duty*Vbat_V", true},
+    {"winding_temperature", HS_FV_FLOAT64, HS_FV_OUTPUT, "degC",
+     "winding temperature (the thermal model, Rth_winding_housing_K_per_W > 0; without it "
+     "the constant T_ambient_C)",
+     false},
 };
 
 #define FIRST_AXIS_VR (2u + (uint32_t)hs_motor_n_keys)

@@ -52,10 +52,11 @@ typedef enum {
 	HS_FV_CURRENT,
 	HS_FV_TORQUE,
 	HS_FV_VOLTAGE,
+	HS_FV_WINDING, /* the winding's temperature ([thermal] keys; else the ambient) */
 } hs_fv_what;
 
 #define HS_FV_FIRST_AXIS_WHAT HS_FV_DUTY
-#define HS_FV_PER_AXIS        (HS_FV_VOLTAGE - HS_FV_DUTY + 1)
+#define HS_FV_PER_AXIS        (HS_FV_WINDING - HS_FV_DUTY + 1)
 
 typedef struct hs_fmu_var {
 	char name[64];

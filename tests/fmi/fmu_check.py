@@ -295,6 +295,23 @@ def main(fmu):
     check("doStep of 1.5 x the internal step refused", s >= 3, "status %d" % s)
     check("... with a logged message", any("multiple" in m for m in messages), str(messages))
     check("doStep of 3 x the internal step accepted", f.do_step(t1, 3 * step) == 0)
+    # the winding's temperature: with the thermal keys it rises under a held
+    # rotor's current; without them it is the constant ambient
+    wt = by.get("axis1.winding_temperature")
+    check("an axis1.winding_temperature output", wt is not None and wt.causality == "output")
+    if wt is not None:
+        t = t1 + 3 * step
+        w0 = f.get(wt)[1]
+        f.set(by["axis1.fault.locked_rotor"], True)
+        f.set(duty, 0.5)
+        _, t = run(t, 200, h)
+        w1 = f.get(wt)[1]
+        amb = start_of(by["T_ambient_C"])
+        if start_of(by["Rth_winding_housing_K_per_W"]) > 0:
+            check("thermal: the held rotor's winding warms (%r -> %r C)" % (w0, w1), w1 > w0 + 0.1)
+        else:
+            check("no thermal model: the winding reads the ambient (%r, %r C)" % (w0, w1),
+                  w0 == amb and w1 == amb)
     f.free()
     print("%d failed" % len(failures))
     return 1 if failures else 0

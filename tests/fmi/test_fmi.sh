@@ -78,7 +78,9 @@ grep -q 'fixedInternalStepSize="0.0001"' "$tmp/m3.xml"
 check "fixedInternalStepSize is dt" test $? = 0
 grep -q 'name="R_ohm" valueReference="2" causality="parameter" variability="fixed" start="2.4500000000000002" unit="Ohm"' "$tmp/m3.xml"
 check "parameters carry the config's values and units" test $? = 0
-for f in m3 m2 m3x m2x; do
+"$hs" fmu --motor re30-48v-thermal -o "$tmp/m3t.fmu" 2>/dev/null
+check "fmu exports the thermal preset (exit 0)" test $? = 0
+for f in m3 m2 m3x m2x m3t; do
 	pyrun "$here/fmu_check.py" "$tmp/$f.fmu" >"$tmp/check.$f" 2>&1
 	check "$f: the tests' own importer passes (causality, state, step size)" test $? = 0
 	grep FAIL "$tmp/check.$f"

@@ -326,7 +326,9 @@ int hs_fmu_model_get_f64(hs_fmu_model *m, const uint32_t *vr, size_t n, double *
 			       : var.what == HS_FV_ANGLE   ? s.theta_rad
 			       : var.what == HS_FV_CURRENT ? s.current_A
 			       : var.what == HS_FV_TORQUE  ? s.torque_Nm
-							   : s.voltage_V;
+			       : var.what == HS_FV_WINDING
+				   ? (isnan(s.winding_C) ? m->v.motor.T_ambient_C : s.winding_C)
+				   : s.voltage_V;
 		}
 	}
 	return 0;
