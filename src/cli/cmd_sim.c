@@ -442,6 +442,9 @@ int hs_cmd_sim(int argc, char **argv)
 		    wall, wall > 0 ? o.duration_s / wall : 0.0, tr.last.t_s, s->omega_rad_s,
 		    s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
 		    ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
+		if (!isnan(s->winding_C)) /* a motor with a thermal model */
+			fprintf(stderr, "sim: at t = %g s: winding %.4g C (from %.4g C ambient)\n",
+				tr.last.t_s, s->winding_C, mp.T_ambient_C);
 	}
 	/* (an FMU plant's failure is said below, with its call) */
 	if ((sen.flags & HS_AXIS_FAULT_NONFINITE) && !o.plant.fmu) {

@@ -41,6 +41,9 @@ check "10 kHz with L: $(cat "$tmp/r.txt")" test $? = 0
 check "the sim trace ends with the winding_C column" \
 	sh -c "head -1 '$tmp/w3.csv' | grep -q ',counts,winding_C$'"
 check "and warms by over 100 K" awk -F, 'END { exit !($9 > 125) }' "$tmp/w3.csv"
+"$hs" sim --motor "$tmp/warm.ini" --dt 1e-3 -T 1 --duty 0.5 --load-torque 0.12 -o /dev/null 2>"$tmp/sum.txt"
+check "sim's summary gives the winding's end temperature ($(tail -1 "$tmp/sum.txt"))" \
+	grep -q "^sim: at t = 1 s: winding [0-9.]* C (from 25 C ambient)$" "$tmp/sum.txt"
 # the quasi-static model (L = 0): its current jumps with the voltage
 sed 's/^L_H = .*/L_H = 0/' "$tmp/warm.ini" >"$tmp/warm0.ini"
 "$hs" sim -q --motor "$tmp/warm0.ini" --dt 1e-3 -T 60 --duty 0.5 --load-torque 0.12 --every 100 -o "$tmp/w0.csv"
