@@ -109,6 +109,9 @@ def test_inject_errors_name_the_key_and_value():
     with Session() as hil:
         with pytest.raises(HilsimError, match=r"factor = 0: must be within"):
             hil.inject("resistance_scale", factor=0)
+        # a thermal fault on a motor without a thermal model would do nothing
+        with pytest.raises(HilsimError, match=r"cooling_loss: axis 0's motor has no \[thermal\] model"):
+            hil.inject("cooling_loss", factor=3)
         with pytest.raises(HilsimError, match="unknown fault"):
             hil.inject("gremlins")
         with pytest.raises(HilsimError, match="not a key"):

@@ -117,7 +117,7 @@ static double norm1(const double *a, int m)
  * blocks: BOOT_REPS refits on rows resampled as blocks of BOOT_BLOCK
  * consecutive rows, their covariance the estimate's. Blocks of 25 rows
  * were 1.4-2.2 times too wide (a differenced error cancels across a block
- * edge, which resampling cuts), 100 rows 1.2-1.5 times, with 90-100 %
+ * edge, which resampling cuts), 100 rows 0.96-1.4 times, with 90-100 %
  * coverage of the truth (bench/ident_coverage.sh). The generator is seeded
  * from the row count, so a log gives the same intervals every time. */
 #define BOOT_REPS  200

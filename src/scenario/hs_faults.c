@@ -120,6 +120,13 @@ static bool fault_motor(const hs_fault *f, hs_motor_params *m)
 	}
 }
 
+/* A fault that needs a thermal model on a motor without one (it would do
+ * nothing): the scenario's and the live faults' check. */
+static bool needs_thermal(const hs_fault *f, const hs_motor_params *m)
+{
+	return f->kind == HS_F_COOLING_LOSS && !hs_motor_has_thermal(m);
+}
+
 hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solver solver,
 			double dt_s, hs_faults **out, hs_err *err)
 {
@@ -142,7 +149,7 @@ hs_status hs_faults_new(const hs_scenario *s, const hs_motor_params *mp, hs_solv
 	}
 	for (int k = 0; !st && k < x->n; k++) {
 		hs_motor_params m = mp[x->f[k].axis];
-		if (x->f[k].kind == HS_F_COOLING_LOSS && !hs_motor_has_thermal(&m)) {
+		if (needs_thermal(&x->f[k], &m)) {
 			st =
 			    hs_fail(err, HS_ERR_INVALID,
 				    "%s:%d: [fault %s] type = cooling_loss: axis %u's motor has no "
@@ -301,6 +308,11 @@ hs_status hs_faults_inject(hs_faults *x, const hs_fault *spec, hs_err *err)
 	live_msg m = {.slot = slot >= 0 ? slot : l->n_slots, .on = true, .f = *spec};
 	hs_fault_ctl_text(spec, true, m.text, sizeof m.text);
 	hs_motor_params mp = x->mp[spec->axis];
+	if (needs_thermal(spec, &mp))
+		return hs_fail(err, HS_ERR_INVALID,
+			       "inject %s: type = cooling_loss: axis %u's motor has no [thermal] "
+			       "model (docs/plant.md)",
+			       spec->name, spec->axis);
 	if (fault_motor(spec, &mp)) { /* the coefficient set, here, off the cycle's thread */
 		hs_status st = hs_discretize(&mp, x->solver, x->dt, false, &m.set, err);
 		if (st)
