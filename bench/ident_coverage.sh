@@ -3,7 +3,9 @@
 # trips (excite with seed s, sim a 12 V, 512-count motor with L and both
 # frictions at 1 kHz, its counts and its current with 1 % Gaussian noise of
 # seed s, identify), each parameter's coverage and the spread of its
-# relative error over the N logs beside its median standard error.
+# relative error over the N logs beside its median standard error. Each log
+# is identified twice: as it is, and with the motor's L given (--fix-L, as
+# from a datasheet), which L/R = 75 us at 1 kHz cannot show.
 # usage: sh bench/ident_coverage.sh [BUILD] [N]   (default build, 40)
 set -eu
 hs=$(cd "${1:-build}" && pwd)/hilsim
@@ -18,6 +20,7 @@ for s in $(seq 1 "$n"); do
 	awk -F, -v OFS=, -v seed="$s" -v rel=0.01 -f "$root/tests/ident/noisy_counts_log.awk" \
 		"$tmp/o.csv" >"$tmp/c.csv"
 	"$hs" identify --cpr 512 "$tmp/c.csv" >"$tmp/id$s.txt" 2>&1 || true
+	"$hs" identify --cpr 512 --fix-L 0.6e-3 "$tmp/c.csv" >"$tmp/idL$s.txt" 2>&1 || true
 	printf '.' >&2
 done
 echo >&2
@@ -27,12 +30,13 @@ d, n = sys.argv[1], int(sys.argv[2])
 truth = {"g": 0.0125 / (8 * 1.2e-6), "p": (0.0125**2 / 8 + 1e-7) / 1.2e-6, "R_ohm": 8,
          "Kt_Nm_per_A": 0.0125, "J_kg_m2": 1.2e-6, "b_Nm_s_per_rad": 1e-7, "tau_coulomb_Nm": 2e-4}
 num = r"(-?[0-9.]+(?:e[-+]?\d+)?)"
-print("| parameter | intervals holding the truth | mean error | spread (sd) of the error | median standard error |")
-print("|---|---:|---:|---:|---:|")
-for k, v in truth.items():
+def table(pre):
+  print("| parameter | intervals holding the truth | mean error | spread (sd) of the error | median standard error |")
+  print("|---|---:|---:|---:|---:|")
+  for k, v in truth.items():
     hit, err, se = 0, [], []
     for s in range(1, n + 1):
-        t = open(f"{d}/id{s}.txt").read()
+        t = open(f"{d}/{pre}{s}.txt").read()
         m = re.search(r"^\s+" + re.escape(k) + r"\b.*?" + num + r" \+- " + num + r"\s+\[" + num + ", " + num + r"\]", t, re.M)
         if not m:
             continue
@@ -40,5 +44,10 @@ for k, v in truth.items():
         hit += lo <= v <= hi
         err.append((val - v) / v)
         se.append(e / v)
-    print(f"| {k} | {hit}/{len(err)} | {100 * st.mean(err):+.3g} % | {100 * st.pstdev(err):.3g} % | {100 * st.median(se):.3g} % |")
+    if err:
+        print(f"| {k} | {hit}/{len(err)} | {100 * st.mean(err):+.3g} % | {100 * st.pstdev(err):.3g} % | {100 * st.median(se):.3g} % |")
+print("as logged:")
+table("id")
+print("\nwith the motor's L given (--fix-L 0.6e-3):")
+table("idL")
 EOT

@@ -56,6 +56,8 @@ typedef struct hs_ident_opts {
 	double vbat_V;       /* for the config written */
 	unsigned cpr;        /* for the config written */
 	size_t first, count; /* the rows to fit (count 0: all) */
+	bool fix_L;          /* L known (datasheet, LCR meter): fix_L_H is used */
+	double fix_L_H;      /* the electrical fit takes its share off the voltage */
 } hs_ident_opts;
 
 typedef struct hs_ident_result {

@@ -332,6 +332,8 @@ class IdentOpts(ctypes.Structure):
         ("cpr", c_uint),
         ("first", c_size),
         ("count", c_size),
+        ("fix_L", c_bool),
+        ("fix_L_H", c_double),
     ]
 
 

@@ -61,6 +61,7 @@ def identify(
     vbat: Optional[float] = None,
     cpr: Optional[int] = None,
     fix_R_ohm: Optional[float] = None,
+    fix_L_H: Optional[float] = None,
     assume_b: float = 0.0,
     ignore_current: bool = False,
 ) -> Identification:
@@ -69,7 +70,9 @@ def identify(
     The voltage is ``duty * vbat`` when ``vbat`` is given, else the trace's
     ``voltage_V``. The angle is ``counts * 2 pi / cpr`` when ``cpr`` is given
     (what a bench logs), else ``theta_rad``. The current is used when the
-    trace has it, unless ``ignore_current``. Raises HilsimError when the
+    trace has it, unless ``ignore_current``. ``fix_L_H`` gives L (a
+    datasheet's, an LCR meter's): the fit takes its share off the voltage,
+    which a log whose L/R is far below the sample time cannot tell from R. Raises HilsimError when the
     data cannot identify anything (no excitation, too short)."""
     t = np.ascontiguousarray(trace.t_s, dtype=np.float64)
     n = len(t)
@@ -101,6 +104,8 @@ def identify(
         cpr=cpr or 0,
         first=0,
         count=0,
+        fix_L=fix_L_H is not None,
+        fix_L_H=fix_L_H or 0.0,
     )
     r, e = IdentResult(), Err()
     check(lib.hs_identify(ctypes.byref(log), ctypes.byref(o), ctypes.byref(r), ctypes.byref(e)), e)

@@ -33,6 +33,10 @@ static void usage(FILE *f)
 	    "      --fix-R OHM       R as measured (ohmmeter): lets voltage and speed alone\n"
 	    "                        give Kt, J and tau_c (b is then assumed, see --assume-b)\n"
 	    "      --assume-b B      viscous friction to assume with --fix-R (default 0)\n"
+	    "      --fix-L H         L as the datasheet or an LCR meter gives it: the fit takes\n"
+	    "                        its share off the voltage, and the config gets it (where\n"
+	    "                        L/R is far below the sample time, the log cannot tell L\n"
+	    "                        from R, which then comes out low: see the notes)\n"
 	    "      --split F         fit the first fraction F of the log, validate on the rest\n"
 	    "                        (default 0.7)\n"
 	    "      --validate LOG2   fit all of LOG, validate on LOG2 instead\n"
@@ -119,11 +123,12 @@ static void row(const char *name, const char *unit, const hs_estimate *e)
 
 int hs_cmd_identify(int argc, char **argv)
 {
-	enum { O_VBAT = 300, O_CPR, O_NOI, O_FIXR, O_B, O_SPLIT, O_VAL, O_MAXN, O_HELP };
+	enum { O_VBAT = 300, O_CPR, O_NOI, O_FIXR, O_FIXL, O_B, O_SPLIT, O_VAL, O_MAXN, O_HELP };
 	static const struct option longs[] = {{"vbat", required_argument, 0, O_VBAT},
 					      {"cpr", required_argument, 0, O_CPR},
 					      {"ignore-current", no_argument, 0, O_NOI},
 					      {"fix-R", required_argument, 0, O_FIXR},
+					      {"fix-L", required_argument, 0, O_FIXL},
 					      {"assume-b", required_argument, 0, O_B},
 					      {"split", required_argument, 0, O_SPLIT},
 					      {"validate", required_argument, 0, O_VAL},
@@ -154,6 +159,11 @@ int hs_cmd_identify(int argc, char **argv)
 		case O_FIXR:
 			if (!hs_opt_double("identify", "--fix-R", optarg, 1e-6, 1e6, &io.fix_R_ohm))
 				return hs_usage_error("identify");
+			break;
+		case O_FIXL:
+			if (!hs_opt_double("identify", "--fix-L", optarg, 0, 10, &io.fix_L_H))
+				return hs_usage_error("identify");
+			io.fix_L = true;
 			break;
 		case O_B:
 			if (!hs_opt_double("identify", "--assume-b", optarg, 0, 1e3, &io.assume_b))

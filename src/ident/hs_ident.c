@@ -389,6 +389,14 @@ static hs_status ivq(const double *X, const double *Z, const double *y, bool boo
 	return HS_OK;
 }
 
+/* Instrumental variables where Z is given (a log read from counts), least
+ * squares where not; both with the bootstrap covariance. */
+static hs_status fit_rows(const double *X, const double *Z, const double *y, size_t n, int m,
+			  double *beta, double cov[6][6], double *rms)
+{
+	return Z ? ivq(X, Z, y, true, n, m, beta, cov, rms) : lsq(X, y, true, n, m, beta, cov, rms);
+}
+
 static void note(hs_ident_result *r, const char *s)
 {
 	size_t l = strlen(r->notes);
@@ -546,9 +554,7 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 	}
 	double beta[6], cov[6][6], rms;
 	hs_status st = HS_OK;
-	hs_status fit = m < 30 ? HS_ERR_INVALID
-			: iv   ? ivq(X, Z, y, true, m, 4, beta, cov, &rms)
-			       : lsq(X, y, true, m, 4, beta, cov, &rms);
+	hs_status fit = m < 30 ? HS_ERR_INVALID : fit_rows(X, Z, y, m, 4, beta, cov, &rms);
 	free(Z);
 	if (fit != HS_OK || !(beta[0] > 0 && beta[0] < 1)) {
 		st = hs_fail(
@@ -569,33 +575,59 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 	/* electrical: V = R i + Ke w + L di/dt, at the sample instants, on
 	 * rows away from voltage switches (where w's curvature and di/dt jump) */
 	double R = NAN, Ke = NAN, se_R = 0, se_Ke = 0;
+	bool unresolved_L = false;
+	if (o->fix_L)
+		r->L = est(o->fix_L_H, 0, "fixed (datasheet or measured)");
 	if (log->current_A) {
 		const double *cur = log->current_A + first;
 		size_t e = 0;
+		const bool fixL = o->fix_L;
+		const int me = fixL ? 2 : 3;
 		double *Xe = malloc(3 * n * sizeof *Xe), *ye = malloc(n * sizeof *ye);
+		/* from counts, the angle difference carries the quantisation
+		 * errors of samples k+1 and k-1, and the noise-free current's
+		 * difference, nearly a combination of the other two columns
+		 * where L/R is much shorter than a step, stood in for the
+		 * speed without them: an L = 0 log with a clean current gave
+		 * L = 7.9 mH "determined" and R +1.6 %. The speed three steps
+		 * back, w[k-3], shares no sample with it and instruments it. */
+		double *Ze = iv ? malloc(3 * n * sizeof *Ze) : NULL;
 		/* Integrated over the two steps around t_k, with the voltage held:
 		 *   L (i[k+1] - i[k-1]) = 2 dt V - R int(i) - Ke (theta[k+1] - theta[k-1])
 		 * The angle difference is exact, int(i) is Simpson's rule, so no
 		 * derivative is estimated. Divided by 2 dt:
-		 *   V = R (i[k-1] + 4 i[k] + i[k+1])/6 + Ke w2 + L (i[k+1] - i[k-1])/(2 dt) */
-		for (size_t k = 2; k + 2 < n; k++) {
+		 *   V = R (i[k-1] + 4 i[k] + i[k+1])/6 + Ke w2 + L (i[k+1] - i[k-1])/(2 dt)
+		 * With L given (--fix-L), its term moves to the left-hand side,
+		 * where the current's noise is the dependent variable's. */
+		for (size_t k = iv ? 4 : 2; k + 2 < n; k++) {
 			/* the voltage held from a step before the window too: a switch
 			 * at t[k-1] leaves a current transient (L > 0) inside it */
 			if (V[k - 2] != V[k] || V[k] != V[k - 1] || V[k + 1] != V[k] ||
 			    fabs(w[k]) < w_min || fabs(w[k - 1]) < w_min)
 				continue;
-			Xe[3 * e + 0] = (cur[k - 1] + 4 * cur[k] + cur[k + 1]) / 6;
-			Xe[3 * e + 1] = (th[k + 1] - th[k - 1]) / (2 * dt);
-			Xe[3 * e + 2] = (cur[k + 1] - cur[k - 1]) / (2 * dt);
-			ye[e++] = V[k];
+			if (iv && (fabs(w[k - 3]) < w_min || (w[k - 3] > 0) != (w[k] > 0)))
+				continue;
+			const double di = (cur[k + 1] - cur[k - 1]) / (2 * dt);
+			double *x = &Xe[(size_t)me * e];
+			x[0] = (cur[k - 1] + 4 * cur[k] + cur[k + 1]) / 6;
+			x[1] = (th[k + 1] - th[k - 1]) / (2 * dt);
+			if (!fixL)
+				x[2] = di;
+			if (iv) {
+				memcpy(&Ze[(size_t)me * e], x, (size_t)me * sizeof *Ze);
+				Ze[(size_t)me * e + 1] = w[k - 3];
+			}
+			ye[e++] = V[k] - (fixL ? o->fix_L_H * di : 0.0);
 		}
 		double be[6], ce[6][6], rmse;
-		bool with_L = e > 30 && lsq(Xe, ye, true, e, 3, be, ce, &rmse) == HS_OK;
-		/* resolved: significant, and an electrical time constant L/R of
-		 * at least half a sample (noise-free data makes any misfit
-		 * "significant", so significance alone is not enough) */
-		if (with_L && be[2] > 0 && be[2] > 3 * sqrt(ce[2][2]) &&
-		    be[2] / be[0] >= 0.5 * dt) {
+		bool with_L = e > 30 && fit_rows(Xe, Ze, ye, e, me, be, ce, &rmse) == HS_OK;
+		if (fixL) {
+			/* r->L is set above */
+		} else if (with_L && be[2] > 0 && be[2] > 3 * sqrt(ce[2][2]) &&
+			   be[2] / be[0] >= 0.5 * dt) {
+			/* resolved: significant, and an electrical time constant L/R
+			 * of at least half a sample (noise-free data makes any misfit
+			 * "significant", so significance alone is not enough) */
 			r->L = est(be[2], sqrt(ce[2][2]), "estimated");
 		} else {
 			char msg[256];
@@ -606,25 +638,29 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 				 "gets L_H = 0",
 				 with_L ? be[2] : NAN, with_L ? sqrt(ce[2][2]) : NAN, dt);
 			note(r, msg);
+			unresolved_L = true;
 		}
-		/* an unresolved L stays in the fit as a nuisance term: dropping it
-		 * let its share of the voltage bias R (-0.12 % on a 512-count log
-		 * with L/R = 75 us at 1 kHz, 0/40 intervals covering the truth);
-		 * refit without it only when the three columns cannot be fitted */
-		if (!with_L && !r->L.determined) {
+		/* an unresolved L stays in the fit as a nuisance term; refit
+		 * without it only when the three columns cannot be fitted */
+		if (!with_L && !fixL) {
 			for (size_t k = 0; k < e; k++) {
 				Xe[2 * k + 0] = Xe[3 * k + 0];
 				Xe[2 * k + 1] = Xe[3 * k + 1];
+				if (iv) {
+					Ze[2 * k + 0] = Ze[3 * k + 0];
+					Ze[2 * k + 1] = Ze[3 * k + 1];
+				}
 			}
-			with_L = e > 30 && lsq(Xe, ye, true, e, 2, be, ce, &rmse) == HS_OK;
+			with_L = e > 30 && fit_rows(Xe, Ze, ye, e, 2, be, ce, &rmse) == HS_OK;
 			if (!with_L) {
 				note(r, "R, Ke: the current does not determine them (too few "
 					"steady rows)");
 			}
 		}
+		free(Ze);
 		free(Xe);
 		free(ye);
-		if (with_L || r->L.determined) {
+		if (with_L) {
 			R = be[0];
 			Ke = be[1];
 			se_R = sqrt(ce[0][0]);
@@ -684,9 +720,7 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 			y[e++] = (w[k + 1] - w[k]) / dt;
 		}
 		double bm[6], cm[6][6], rmsm;
-		hs_status fm = e < 30 ? HS_ERR_INVALID
-			       : iv   ? ivq(X, Zm, y, true, e, 3, bm, cm, &rmsm)
-				      : lsq(X, y, true, e, 3, bm, cm, &rmsm);
+		hs_status fm = e < 30 ? HS_ERR_INVALID : fit_rows(X, Zm, y, e, 3, bm, cm, &rmsm);
 		free(Zm);
 		if (fm != HS_OK || !(bm[0] > 0)) {
 			st = hs_fail(err, HS_ERR_INVALID,
@@ -706,6 +740,20 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 		r->tau_c = est(-bm[2] * J, fabs(J) * sqrt(cm[2][2] + pow(bm[2] * se_J / J, 2)),
 			       "from the current");
 		r->individual = J > 0 && kt > 0 && R > 0;
+		if (unresolved_L && J > 0) {
+			/* the two steps' rows see the current after its transient:
+			 * there, L's share of the voltage, L di/dt with di/dt from
+			 * the rotor's acceleration, is a combination of the other
+			 * columns, and R comes out as R - L Kt Ke / (R J) */
+			char msg[320];
+			snprintf(msg, sizeof msg,
+				 "R: the resistance this sample rate sees; an L/R too short to "
+				 "resolve lowers it by L/R * Kt Ke/(R J) (%.2g %% for every 100 us "
+				 "of L/R with this motor): give the motor's L (datasheet, LCR "
+				 "meter) with --fix-L to take its share out",
+				 100 * 1e-4 * kt * Ke / (R * J));
+			note(r, msg);
+		}
 		note_if_barely_determined(r, &r->b, "b");
 		note_if_barely_determined(r, &r->tau_c, "tau_c");
 		if (r->L.determined)

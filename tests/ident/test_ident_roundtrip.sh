@@ -53,6 +53,26 @@ done
 for k in b tau_c; do
 	check "counts: $k is said to be barely determined" grep -q "^  $k: barely determined by this log" "$tmp/cn.txt"
 done
+# L/R = 75 us at 1 kHz: the rows see the current after its transient, where
+# L's share of the voltage is a combination of R's and Ke's, so R comes out
+# low by L/R Kt Ke/(R J) = 0.12 %; identify says so, and with the motor's L
+# given (a datasheet's) R comes out unbiased (bench/ident_coverage.sh: the
+# mean error over 40 logs -0.001 %, spread 0.021 %) and the config gets it
+check "counts: R said to be low for an unresolved L" grep -q "^  R: the resistance this sample rate sees" "$tmp/cn.txt"
+"$hs" identify --cpr 512 --fix-L 0.6e-3 -o "$tmp/cnL.ini" "$tmp/cn.csv" >"$tmp/cnL.txt" 2>&1
+check "counts with --fix-L: identify exits 0" test $? = 0
+judge R_ohm 8 0.0005 "$tmp/cnL.txt" "counts with --fix-L 0.6e-3"
+check "... the config gets that L" grep -Eq "^L_H = 0.0006\b" "$tmp/cnL.ini"
+# an L = 0 motor, counts and a clean current: the current's difference,
+# nearly a combination of the other columns, once stood in for the speed
+# without the counts' quantisation, and L came out 7.9 mH "determined"
+sed 's/^L_H = .*/L_H = 0/' "$tmp/m.ini" >"$tmp/m0.ini"
+"$hs" sim -q --motor "$tmp/m0.ini" --dt 1e-3 --duration 6 --duty-file "$tmp/x.csv" -o "$tmp/o0.csv"
+awk -F, -v OFS=, -v seed=7 -v rel=0 -f "$src/tests/ident/noisy_counts_log.awk" "$tmp/o0.csv" >"$tmp/c0.csv"
+"$hs" identify --cpr 512 "$tmp/c0.csv" >"$tmp/c0.txt" 2>&1
+check "L = 0, counts, clean current: identify exits 0" test $? = 0
+check "... and says L is not resolvable" grep -q "^  L: not resolvable" "$tmp/c0.txt"
+judge R_ohm 8 0.001 "$tmp/c0.txt" "L = 0, counts, clean current"
 # the same at 10 kHz, where the counts change by a few a step: identify folds
 # the log (one row in N, the mean voltage of each N) and says so
 "$hs" excite --type prbs -T 6 --dt 1e-4 -o "$tmp/x4.csv"
