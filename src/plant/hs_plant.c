@@ -439,14 +439,57 @@ static inline __attribute__((always_inline)) double applied_duty(const block *b,
 	return *finite < lo ? lo : (*finite > 1.0 ? 1.0 : *finite);
 }
 
+/* A step's end: current, speed and the angle's advance (turns). */
+typedef struct seg_end {
+	double i, w, dth;
+} seg_end;
+
 /* A step with a friction event inside (the speed crossing zero, a rotor
  * at rest breaking away): the cold path, split at the events on the exact
- * trajectory (hs_segment.c). */
-static __attribute__((noinline, cold)) void event_step(const block *b, size_t l, const seg_axis *sa,
-						       double i0, double w0, double V, double tl,
-						       double *i1, double *w1, double *dth)
+ * trajectory (hs_segment.c). Its results come back by value: a step's i1,
+ * w1 and dth, whose addresses were taken for it, lived on the stack on the
+ * hot path too. */
+static __attribute__((noinline, cold)) seg_end
+event_step(const block *b, size_t l, const seg_axis *sa, double i0, double w0, double V, double tl)
 {
-	hs_seg_step(&sa->m, b->tc[l], b->stick_Nm[l], i0, w0, V, tl, sa->dt_s, i1, w1, dth);
+	seg_end e;
+	hs_seg_step(&sa->m, b->tc[l], b->stick_Nm[l], i0, w0, V, tl, sa->dt_s, &e.i, &e.w, &e.dth);
+	return e;
+}
+
+/* The zoh update's three terms: the same expressions, so the same bits,
+ * on every path. */
+static inline __attribute__((always_inline)) seg_end zoh_terms(const block *restrict b, size_t l,
+							       const shared_coef *sh,
+							       const bool uni, double i0, double w0,
+							       double V, double te)
+{
+	return (seg_end){.i = CO(a00) * i0 + CO(a01) * w0 + CO(b00) * V + CO(b01) * te,
+			 .w = CO(a10) * i0 + CO(a11) * w0 + CO(b10) * V + CO(b11) * te,
+			 .dth = CO(a20) * i0 + CO(a21) * w0 + CO(b20) * V + CO(b21) * te};
+}
+
+/* The scalar path's step from rest (w0 = 0), off the hot path: stuck the
+ * whole step, breaking away (an event: split at it for zoh), or, without
+ * friction, the plain step. */
+static __attribute__((noinline, cold)) seg_end
+rest_step(const block *b, size_t l, const seg_axis *sa, double i0, double V, double tl)
+{
+	const shared_coef *sh = NULL;
+	const bool uni = false;
+	double stuck, sgn, is1;
+	at_rest(b, l, sh, uni, i0, V, tl, &stuck, &sgn, &is1);
+	const double fr = CO(tc), sf = sgn * fr;
+	seg_end e = zoh_terms(b, l, sh, uni, i0, 0.0, V, tl + fr * sgn);
+	if (stuck == 0.0 && fr > 0.0) { /* at rest the event is the breakaway */
+		if (sa->exact)
+			return event_step(b, l, sa, i0, 0.0, V, tl);
+		e.w = e.w * sf < 0.0 ? 0.0 : e.w; /* as in lane_step */
+		e.dth = e.dth * sf < 0.0 ? 0.0 : e.dth;
+	} else if (stuck != 0.0) {
+		e = (seg_end){.i = is1, .w = 0.0, .dth = 0.0};
+	}
+	return e;
 }
 
 /* One step of lane l of block b: the whole lap of the physics.
@@ -455,8 +498,10 @@ static __attribute__((noinline, cold)) void event_step(const block *b, size_t l,
  * (false) every decision is a double-valued select, so the loop
  * vectorises. For one lane alone (true) the rare cases (a rotor at rest,
  * a zero crossing, a runaway state, the angle's fraction wrapping) are
- * predicted branches instead, which keeps them off the loop-carried chain
- * from one step's speed to the next: a lone axis is bound by that latency.
+ * predicted branches instead, and its bookkeeping (the counters) is rare
+ * branches too, not a read-modify-write each step: a lone axis is bound
+ * by its instructions (on a core whose sibling is busy it runs 1.5 times
+ * slower, the bare loop's latency-bound chain not).
  *
  * A step with a friction event inside (a rotor at rest that does not stay
  * held, a speed that would cross zero, with Coulomb friction) goes to the
@@ -471,64 +516,69 @@ lane_step(block *restrict b, size_t l, const seg_axis *sa, const shared_coef *sh
 {
 	double finite_d;
 	const double dc = applied_duty(b, l, sh, uni, d, &finite_d);
-	const double add_nan = finite_d == d ? 0.0 : 1.0;
-	const double add_clamp = dc == finite_d ? 0.0 : 1.0;
-
 	const double V = dc * b->vbat[l];
 	const double tl = load * CO(inv_gear);
 	const double i0 = b->i[l], w0 = b->w[l], fr = CO(tc);
 
-	double stuck = 0.0, sgn, is1 = 0.0;
+	double i1, w1, dth, f, turns, sat, ev = 0.0;
 	if (scalar) {
-		b->n_nan[l] += redo ? 0.0 : add_nan;
-		b->n_clamp[l] += redo ? 0.0 : add_clamp;
-		if (RARE(w0 < 0.0)) /* a branch: predicted while the motion lasts */
-			sgn = -1.0;
-		else
-			sgn = 1.0;
-		if (RARE(w0 == 0.0))
-			at_rest(b, l, sh, uni, i0, V, tl, &stuck, &sgn, &is1);
-	} else {
-		double rs, rsgn;
-		at_rest(b, l, sh, uni, i0, V, tl, &rs, &rsgn, &is1);
-		stuck = w0 == 0.0 ? rs : 0.0;
-		sgn = w0 > 0.0 ? 1.0 : (w0 < 0.0 ? -1.0 : rsgn);
-	}
-	const double te = tl + fr * sgn;
-
-	double i1 = CO(a00) * i0 + CO(a01) * w0 + CO(b00) * V + CO(b01) * te;
-	double w1 = CO(a10) * i0 + CO(a11) * w0 + CO(b10) * V + CO(b11) * te;
-	double dth = CO(a20) * i0 + CO(a21) * w0 + CO(b20) * V + CO(b21) * te;
-	/* A friction event inside the step: a rotor at rest that does not stay
-	 * held the whole step, or a speed (or angle) that would cross zero
-	 * (fr = 0 makes the crossing products 0). */
-	double bad = 0.0, f = b->frac[l] + dth, turns = 0.0, ev = 0.0;
-	if (scalar) {
-		/* at rest the slip step's numbers describe a breakaway, not a
-		 * crossing: there the event is the breakaway itself */
-		const bool event = w0 != 0.0 ? w1 * sgn * fr < 0.0 || dth * sgn * fr < 0.0
-					     : stuck == 0.0 && fr > 0.0;
-		if (RARE(event)) {
-			if (sa->exact) {
-				event_step(b, l, sa, i0, w0, V, tl, &i1, &w1, &dth);
-			} else { /* friction cannot reverse the motion (see below) */
-				w1 = w1 * sgn * fr < 0.0 ? 0.0 : w1;
-				dth = dth * sgn * fr < 0.0 ? 0.0 : dth;
+		if (RARE(finite_d != d) && !redo)
+			b->n_nan[l] += 1.0;
+		if (RARE(dc != finite_d) && !redo)
+			b->n_clamp[l] += 1.0;
+		seg_end e;
+		if (RARE(w0 == 0.0)) {
+			e = rest_step(b, l, sa, i0, V, tl);
+		} else {
+			double sgn;
+			if (RARE(w0 < 0.0)) /* a branch: predicted while the motion lasts */
+				sgn = -1.0;
+			else
+				sgn = 1.0;
+			e = zoh_terms(b, l, sh, uni, i0, w0, V, tl + fr * sgn);
+			/* a speed (or angle) that would cross zero: an event (fr = 0
+			 * makes the products 0; sgn is +-1, so e.w * sf has e.w *
+			 * sgn * fr's value) */
+			const double sf = sgn * fr;
+			if (RARE(e.w * sf < 0.0 || e.dth * sf < 0.0)) {
+				if (sa->exact) {
+					e = event_step(b, l, sa, i0, w0, V, tl);
+				} else { /* friction cannot reverse the motion (see below) */
+					e.w = e.w * sf < 0.0 ? 0.0 : e.w;
+					e.dth = e.dth * sf < 0.0 ? 0.0 : e.dth;
+				}
 			}
-		} else if (RARE(stuck != 0.0)) {
-			i1 = is1;
-			w1 = 0.0;
-			dth = 0.0;
 		}
+		i1 = e.i;
+		w1 = e.w;
+		dth = e.dth;
+		/* Beyond 1e9 (A, rad/s, turns per step) the numbers mean nothing,
+		 * and a step past 2^63 counts could not be held. NaN fails the
+		 * compare. */
 		if (RARE(!(fabs(i1) + fabs(w1) + fabs(dth) < 1e9))) {
-			bad = 1.0;
 			i1 = i0;
 			w1 = w0;
 			dth = 0.0;
+			b->n_bad[l] += 1.0;
+			b->bad[l] = 1.0;
 		}
 		f = b->frac[l] + dth;
 		turns = turns_rare(&f);
+		sat = fabs(dth) > CO(max_dth_rev) ? 1.0 : 0.0;
+		if (RARE(sat != 0.0))
+			b->n_sat[l] += 1.0;
+		b->sat[l] = sat;
 	} else {
+		const double add_nan = finite_d == d ? 0.0 : 1.0;
+		const double add_clamp = dc == finite_d ? 0.0 : 1.0;
+		double rs, rsgn, is1;
+		at_rest(b, l, sh, uni, i0, V, tl, &rs, &rsgn, &is1);
+		const double stuck = w0 == 0.0 ? rs : 0.0;
+		const double sgn = w0 > 0.0 ? 1.0 : (w0 < 0.0 ? -1.0 : rsgn);
+		const seg_end e = zoh_terms(b, l, sh, uni, i0, w0, V, tl + fr * sgn);
+		i1 = e.i;
+		w1 = e.w;
+		dth = e.dth;
 		/* the event test as selects of doubles, the SIMD loop's shape */
 		const double cross =
 		    (w1 * sgn * fr < 0.0 ? 1.0 : 0.0) + (dth * sgn * fr < 0.0 ? 1.0 : 0.0);
@@ -538,11 +588,8 @@ lane_step(block *restrict b, size_t l, const seg_axis *sa, const shared_coef *sh
 		w1 = stuck != 0.0 ? 0.0 : w1;
 		dth = stuck != 0.0 ? 0.0 : dth;
 		/* (A crossing lane is an event lane, kept for the redo: friction
-		 * never reverses the motion here.) */
-		/* Beyond 1e9 (A, rad/s, turns per step) the numbers mean nothing,
-		 * and a step past 2^63 counts could not be held. NaN fails the
-		 * compare. */
-		bad = fabs(i1) + fabs(w1) + fabs(dth) < 1e9 ? 0.0 : 1.0;
+		 * never reverses the motion here.) The runaway test as above. */
+		double bad = fabs(i1) + fabs(w1) + fabs(dth) < 1e9 ? 0.0 : 1.0;
 		i1 = bad == 0.0 ? i1 : i0;
 		w1 = bad == 0.0 ? w1 : w0;
 		dth = bad == 0.0 ? dth : 0.0;
@@ -561,14 +608,14 @@ lane_step(block *restrict b, size_t l, const seg_axis *sa, const shared_coef *sh
 		f = keep != 0.0 ? b->frac[l] : f;
 		turns = keep != 0.0 ? 0.0 : turns;
 		dth = keep != 0.0 ? 0.0 : dth;
+		b->n_bad[l] += bad;
+		b->bad[l] = bad != 0.0 ? 1.0 : b->bad[l];
+		sat = fabs(dth) > CO(max_dth_rev) ? 1.0 : 0.0;
+		b->n_sat[l] += sat; /* dth = 0 for a lane left for the redo */
+		b->sat[l] = ev == 0.0 ? sat : SAT_REDO;
 	}
-	b->n_bad[l] += bad;
-	b->bad[l] = bad != 0.0 ? 1.0 : b->bad[l];
 	b->frac[l] = f;
 	b->rev[l] += turns;
-	const double sat = fabs(dth) > CO(max_dth_rev) ? 1.0 : 0.0;
-	b->n_sat[l] += sat; /* dth = 0 for a lane left for the redo */
-	b->sat[l] = scalar ? sat : (ev == 0.0 ? sat : SAT_REDO);
 	b->i[l] = i1;
 	b->w[l] = w1;
 	b->last_v[l] = V;
