@@ -11,8 +11,9 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 wt=$(mktemp -d)
 trap 'git -C "$root" worktree remove --force "$wt/src" >/dev/null 2>&1; rm -rf "$wt"' EXIT
 git -C "$root" worktree add -q --detach "$wt/src" "$rev"
-# the web page's npm packages are not in git: the revision's build needs them
-if [ -d "$root/src/web/page/node_modules" ]; then
+# the web page's npm packages are not in git: the revision's build needs
+# them (a revision from before the web page has no folder for them)
+if [ -d "$root/src/web/page/node_modules" ] && [ -d "$wt/src/src/web/page" ]; then
 	ln -s "$root/src/web/page/node_modules" "$wt/src/src/web/page/node_modules"
 fi
 cmake -S "$wt/src" -B "$wt/b" -DHS_BUILD_TESTS=OFF >/dev/null
