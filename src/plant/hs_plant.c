@@ -492,6 +492,48 @@ rest_step(const block *b, size_t l, const seg_axis *sa, double i0, double V, dou
 	return e;
 }
 
+/* The scalar paths' duty counters (lane_step's, driver_axis's): rare
+ * branches, not a read-modify-write each step. */
+static inline __attribute__((always_inline)) void
+count_duty_rare(block *restrict b, size_t l, double d, double finite_d, double dc)
+{
+	if (RARE(finite_d != d))
+		b->n_nan[l] += 1.0;
+	if (RARE(dc != finite_d))
+		b->n_clamp[l] += 1.0;
+}
+
+/* The scalar paths' end of a step: beyond 1e9 (A, rad/s, turns per step)
+ * the numbers mean nothing, and a step past 2^63 counts could not be held
+ * (NaN fails the compare): the state is kept and the step counted as
+ * non-finite (returns true). Then the angle's whole turns, the encoder's
+ * saturation and the state. */
+static inline __attribute__((always_inline)) bool commit_rare(block *restrict b, size_t l,
+							      double i0, double w0, double i1,
+							      double w1, double dth, double v)
+{
+	bool bad = false;
+	if (RARE(!(fabs(i1) + fabs(w1) + fabs(dth) < 1e9))) {
+		i1 = i0;
+		w1 = w0;
+		dth = 0.0;
+		b->n_bad[l] += 1.0;
+		b->bad[l] = 1.0;
+		bad = true;
+	}
+	double f = b->frac[l] + dth;
+	b->rev[l] += turns_rare(&f);
+	b->frac[l] = f;
+	const double sat = fabs(dth) > b->max_dth_rev[l] ? 1.0 : 0.0;
+	if (RARE(sat != 0.0))
+		b->n_sat[l] += 1.0;
+	b->sat[l] = sat;
+	b->i[l] = i1;
+	b->w[l] = w1;
+	b->last_v[l] = v;
+	return bad;
+}
+
 /* One step of lane l of block b: the whole lap of the physics.
  *
  * scalar is a compile-time constant at each call. For a block's SIMD loop
@@ -520,12 +562,9 @@ lane_step(block *restrict b, size_t l, const seg_axis *sa, const shared_coef *sh
 	const double tl = load * CO(inv_gear);
 	const double i0 = b->i[l], w0 = b->w[l], fr = CO(tc);
 
-	double i1, w1, dth, f, turns, sat, ev = 0.0;
 	if (scalar) {
-		if (RARE(finite_d != d) && !redo)
-			b->n_nan[l] += 1.0;
-		if (RARE(dc != finite_d) && !redo)
-			b->n_clamp[l] += 1.0;
+		if (!redo)
+			count_duty_rare(b, l, d, finite_d, dc);
 		seg_end e;
 		if (RARE(w0 == 0.0)) {
 			e = rest_step(b, l, sa, i0, V, tl);
@@ -549,26 +588,11 @@ lane_step(block *restrict b, size_t l, const seg_axis *sa, const shared_coef *sh
 				}
 			}
 		}
-		i1 = e.i;
-		w1 = e.w;
-		dth = e.dth;
-		/* Beyond 1e9 (A, rad/s, turns per step) the numbers mean nothing,
-		 * and a step past 2^63 counts could not be held. NaN fails the
-		 * compare. */
-		if (RARE(!(fabs(i1) + fabs(w1) + fabs(dth) < 1e9))) {
-			i1 = i0;
-			w1 = w0;
-			dth = 0.0;
-			b->n_bad[l] += 1.0;
-			b->bad[l] = 1.0;
-		}
-		f = b->frac[l] + dth;
-		turns = turns_rare(&f);
-		sat = fabs(dth) > CO(max_dth_rev) ? 1.0 : 0.0;
-		if (RARE(sat != 0.0))
-			b->n_sat[l] += 1.0;
-		b->sat[l] = sat;
-	} else {
+		commit_rare(b, l, i0, w0, e.i, e.w, e.dth, V);
+		return 0.0;
+	}
+	double i1, w1, dth, f, turns, sat, ev;
+	{ /* the SIMD loop's lane */
 		const double add_nan = finite_d == d ? 0.0 : 1.0;
 		const double add_clamp = dc == finite_d ? 0.0 : 1.0;
 		double rs, rsgn, is1;
@@ -837,32 +861,15 @@ static __attribute__((noinline)) void driver_axis(hs_plant *p, size_t k, double 
 		sample(p, k, s);
 	double finite_d;
 	const double dc = applied_duty(b, l, NULL, false, d, &finite_d);
-	b->n_nan[l] += finite_d == d ? 0.0 : 1.0;
-	b->n_clamp[l] += dc == finite_d ? 0.0 : 1.0;
+	count_duty_rare(b, l, d, finite_d, dc);
 	const double i0 = b->i[l], w0 = b->w[l], vbat = b->vbat[l];
 	const hs_drv_mech mc = {
 	    .tc_Nm = b->tc[l], .stick_Nm = b->stick_Nm[l], .tl_Nm = load * b->inv_gear[l]};
 	const double i_start = s ? hs_drv_start_current(dv, &sa->m, dc, vbat, i0, w0) : 0.0;
 	double i1, w1, dth;
 	hs_drv_step(dv, &sa->m, &mc, dc, vbat, sa->dt_s, i0, w0, &i1, &w1, &dth);
-	double bad = 0.0;
-	if (!(fabs(i1) + fabs(w1) + fabs(dth) < 1e9)) {
-		bad = 1.0;
-		i1 = i0, w1 = w0, dth = 0.0;
-		dv->i_A = dv->i_sample_A = i0;
-	}
-	double f = b->frac[l] + dth;
-	const double turns = turns_rare(&f);
-	b->n_bad[l] += bad;
-	b->bad[l] = bad != 0.0 ? 1.0 : b->bad[l];
-	b->frac[l] = f;
-	b->rev[l] += turns;
-	const double sat = fabs(dth) > b->max_dth_rev[l] ? 1.0 : 0.0;
-	b->n_sat[l] += sat;
-	b->sat[l] = sat;
-	b->i[l] = i1;
-	b->w[l] = w1;
-	b->last_v[l] = dv->v_mean_V;
+	if (commit_rare(b, l, i0, w0, i1, w1, dth, dv->v_mean_V))
+		dv->i_A = dv->i_sample_A = i0; /* the stage's current kept with the state */
 	dv->n_limited += dv->limited ? 1.0 : 0.0;
 	if (s) {
 		s->duty = dc;
