@@ -157,6 +157,28 @@ hs_status hs_motor_params_check_ranges(const hs_motor_params *p, hs_err *err)
 	return hs_motor_params_validate(p, err);
 }
 
+/* A key of an optional model, its value and the value that means "not
+ * given". */
+typedef struct opt_key {
+	const char *key;
+	double v, dflt;
+} opt_key;
+
+/* Refuses the first of n keys given (not at its default) while its model
+ * is off (as off says), where it would be ignored; how says how to turn
+ * the model on. */
+static hs_status refuse_while_off(const opt_key *k, size_t n, const char *model, const char *off,
+				  const char *how, hs_err *err)
+{
+	for (size_t i = 0; i < n; i++)
+		if (k[i].v != k[i].dflt)
+			return hs_fail(err, HS_ERR_INVALID,
+				       "%s = %g: %s is off (%s), so it would be ignored; %s, or "
+				       "leave it out",
+				       k[i].key, k[i].v, model, off, how);
+	return HS_OK;
+}
+
 /* The [driver] keys: consistent among themselves, and none given while the
  * power stage is off (it would be ignored). The step-dependent rule (a
  * whole number of PWM periods a step, for switching) is the plant's. */
@@ -168,31 +190,21 @@ static hs_status validate_driver(const hs_motor_params *p, hs_err *err)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "drive = %d, zero_duty = %d, resolve = %d: not a known mode",
 			       (int)p->drive, (int)p->zero_duty, (int)p->resolve);
-	const struct {
-		const char *key;
-		double v;
-	} k[] = {{"pwm_hz", p->pwm_hz},
-		 {"dead_time_s", p->dead_time_s},
-		 {"V_diode_V", p->V_diode_V},
-		 {"current_limit_A", p->current_limit_A},
-		 {"sample_point", p->sample_point},
-		 {"zero_duty", (double)p->zero_duty},
-		 {"resolve", (double)p->resolve}};
+	const opt_key k[] = {{"pwm_hz", p->pwm_hz, 0.0},
+			     {"dead_time_s", p->dead_time_s, 0.0},
+			     {"V_diode_V", p->V_diode_V, 0.0},
+			     {"current_limit_A", p->current_limit_A, 0.0},
+			     {"sample_point", p->sample_point, 0.0},
+			     {"zero_duty", (double)p->zero_duty, 0.0},
+			     {"resolve", (double)p->resolve, 0.0}};
 	hs_status st;
 	for (size_t n = 0; n < sizeof k / sizeof k[0]; n++)
 		if ((st = need_nonnegative(k[n].key, k[n].v, err)))
 			return st;
-	if (!hs_motor_has_driver(p)) {
-		for (size_t n = 0; n < sizeof k / sizeof k[0]; n++)
-			if (k[n].v != 0.0)
-				return hs_fail(
-				    err, HS_ERR_INVALID,
-				    "%s = %g: the power stage is off (drive = ideal), "
-				    "so it would be ignored; give drive = "
-				    "sign-magnitude or locked-antiphase, or leave it out",
-				    k[n].key, k[n].v);
-		return HS_OK;
-	}
+	if (!hs_motor_has_driver(p))
+		return refuse_while_off(k, sizeof k / sizeof k[0], "the power stage",
+					"drive = ideal",
+					"give drive = sign-magnitude or locked-antiphase", err);
 	if (p->drive == HS_DRIVE_LOCKED_ANTIPHASE && p->duty_mode == HS_DUTY_BIPOLAR)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "drive = locked-antiphase: its duty is 0..1 (0.5 is 0 V), so "
@@ -253,25 +265,19 @@ hs_status hs_motor_params_validate(const hs_motor_params *p, hs_err *err)
 		/* a thermal key given while the model is off would be ignored */
 		hs_motor_params d;
 		hs_motor_params_defaults(&d);
-		const struct {
-			const char *key;
-			double v, dflt;
-		} k[] = {{"Rth_housing_ambient_K_per_W", p->Rth_housing_ambient_K_per_W, 0.0},
-			 {"tau_winding_s", p->tau_winding_s, 0.0},
-			 {"tau_motor_s", p->tau_motor_s, 0.0},
-			 {"T_ambient_C", p->T_ambient_C, d.T_ambient_C},
-			 {"T_ref_C", p->T_ref_C, d.T_ref_C},
-			 {"R_tempco_per_K", p->R_tempco_per_K, d.R_tempco_per_K},
-			 {"Kt_tempco_per_K", p->Kt_tempco_per_K, d.Kt_tempco_per_K}};
-		for (size_t i = 0; i < sizeof k / sizeof k[0]; i++)
-			if (k[i].v != k[i].dflt)
-				return hs_fail(
-				    err, HS_ERR_INVALID,
-				    "%s = %g: the thermal model is off "
-				    "(Rth_winding_housing_K_per_W = 0), so it would be "
-				    "ignored; give Rth_winding_housing_K_per_W > 0 (and the "
-				    "rest of [thermal]) or leave it out",
-				    k[i].key, k[i].v);
+		const opt_key k[] = {
+		    {"Rth_housing_ambient_K_per_W", p->Rth_housing_ambient_K_per_W, 0.0},
+		    {"tau_winding_s", p->tau_winding_s, 0.0},
+		    {"tau_motor_s", p->tau_motor_s, 0.0},
+		    {"T_ambient_C", p->T_ambient_C, d.T_ambient_C},
+		    {"T_ref_C", p->T_ref_C, d.T_ref_C},
+		    {"R_tempco_per_K", p->R_tempco_per_K, d.R_tempco_per_K},
+		    {"Kt_tempco_per_K", p->Kt_tempco_per_K, d.Kt_tempco_per_K}};
+		if ((st = refuse_while_off(
+			 k, sizeof k / sizeof k[0], "the thermal model",
+			 "Rth_winding_housing_K_per_W = 0",
+			 "give Rth_winding_housing_K_per_W > 0 (and the rest of [thermal])", err)))
+			return st;
 	} else {
 		hs_err e;
 		if ((st = need_positive("Rth_housing_ambient_K_per_W",
