@@ -87,6 +87,58 @@ static void test_held_rotor_ripple_is_the_rl_circuits(void **state)
 	}
 }
 
+/* The integral of (A + B exp(-t/tau))^2 over [0, t]. */
+static double sq_exp_integral(double A, double B, double tau, double t)
+{
+	return A * A * t + 2 * A * B * tau * (1 - exp(-t / tau)) +
+	       B * B * tau / 2 * (1 - exp(-2 * t / tau));
+}
+
+/* With a thermal model, the held rotor's PWM current heats the winding by
+ * its mean square over the period, ripple and all: the steady rise is
+ * (Rwh + Rha) R <i^2>, <i^2> integrated here in closed form over the RL
+ * circuit's periodic current. (From the step's ends alone, as without a
+ * power stage, the rise came out 5.0 % low here; from the segments, as
+ * for a current linear in each, 0.16 % high; their Hermite cubic gives
+ * 2.6e-6 low.) */
+static void test_ripple_losses_heat_the_winding(void **state)
+{
+	(void)state;
+	const double dt = 1e-3, f = 20e3, T = 1.0 / f, d = 0.3;
+	hs_motor_params p = small_motor(HS_DRIVE_SIGN_MAGNITUDE);
+	p.pwm_hz = f;
+	p.resolve = HS_RESOLVE_SWITCHING;
+	p.Rth_winding_housing_K_per_W = 1.7;
+	p.Rth_housing_ambient_K_per_W = 6.0;
+	p.tau_winding_s = 0.005; /* fast, so that 2 s reach the steady state */
+	p.tau_motor_s = 0.05;
+	p.T_ambient_C = 25.0;
+	p.T_ref_C = 25.0;
+	p.R_tempco_per_K = 0.0; /* R stays R: the losses are constant */
+	p.Kt_tempco_per_K = 0.0;
+	hs_plant *pl = plant_or_fail(&p, dt);
+	hs_plant_set_locked(pl, 0, true);
+	for (int n = 0; n < 2000; n++)
+		hs_plant_step(pl, &d, NULL, NULL);
+	const double len[] = {(1 - d) * T / 2, d * T, (1 - d) * T / 2};
+	const double V[] = {0.0, p.Vbat_V, 0.0};
+	const double tau = p.L_H / p.R_ohm;
+	double i = periodic_start(len, V, 3, p.R_ohm, p.L_H), sq = 0.0;
+	for (int k = 0; k < 3; k++) {
+		const double A = V[k] / p.R_ohm;
+		sq += sq_exp_integral(A, i - A, tau, len[k]);
+		i = rl(i, V[k], len[k], p.R_ohm, p.L_H);
+	}
+	const double rise =
+	    (p.Rth_winding_housing_K_per_W + p.Rth_housing_ambient_K_per_W) * p.R_ohm * sq / T;
+	hs_axis_sensor s;
+	hs_plant_sensor(pl, 0, &s);
+	print_message("winding rise %.9g K, closed form %.9g K (%.3g)\n", s.winding_C - 25.0, rise,
+		      (s.winding_C - 25.0) / rise - 1);
+	assert_close(s.winding_C - 25.0, rise, 2e-5 * rise);
+	hs_plant_free(pl);
+}
+
 static void test_dead_time_and_diodes(void **state)
 {
 	(void)state;
@@ -414,6 +466,7 @@ int main(void)
 {
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_held_rotor_ripple_is_the_rl_circuits),
+	    cmocka_unit_test(test_ripple_losses_heat_the_winding),
 	    cmocka_unit_test(test_dead_time_and_diodes),
 	    cmocka_unit_test(test_locked_antiphase_steady_speed),
 	    cmocka_unit_test(test_coast_freewheels_then_spins_down_on_friction),

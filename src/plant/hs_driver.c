@@ -111,10 +111,11 @@ typedef struct ivctx {
 	const hs_seg_model *m;
 	const hs_drv_mech *mc;
 	hs_drv_src src;
-	double ilim;  /* INFINITY: none */
-	int limdir;   /* bit 0: limit i > 0, bit 1: limit i < 0 */
-	bool chop;    /* the limit ends the interval (switching) instead of holding */
-	double v_int; /* integral of the terminal voltage, V s */
+	double ilim;   /* INFINITY: none */
+	int limdir;    /* bit 0: limit i > 0, bit 1: limit i < 0 */
+	bool chop;     /* the limit ends the interval (switching) instead of holding */
+	double v_int;  /* integral of the terminal voltage, V s */
+	double i2_int; /* integral of the current's square, A^2 s */
 } ivctx;
 
 enum {
@@ -295,18 +296,45 @@ static double v_integral(const ivctx *c, const ivx *x, const ivx *o, double t)
 	return c->m->R * held_current(c, x->c) * t + c->m->Ke * (o->th - x->th);
 }
 
+/* dw/dt and di/dt at o in its modes. */
+static void rates(const ivctx *c, const ivx *o, double *dw, double *di)
+{
+	const hs_seg_model *m = c->m;
+	*dw = 0.0, *di = 0.0;
+	if (o->s != 0)
+		*dw = (m->Kt * o->i - m->b * o->w - c->mc->tl_Nm - c->mc->tc_Nm * o->s) / m->J;
+	if (o->c == 1 || o->c == -1) {
+		const double V = o->c > 0 ? c->src.Vp : c->src.Vn;
+		*di = m->L > 0.0 ? (V - m->R * o->i - m->Ke * o->w) / m->L : -m->Ke / m->R * *dw;
+	}
+}
+
+/* The current's square integrated over a segment of t seconds from x to o
+ * (x's modes throughout), for the losses with the PWM ripple in them: the
+ * cubic through the ends' values and slopes, integrated exactly (the
+ * Hermite mass matrix, over 420). A segment is a fraction of the
+ * electrical time constant, and the error goes as its fourth power
+ * (2.6e-6 of the losses at 20 kHz with L/R = 75 us, test_driver; 0.16 %
+ * as for a current linear in each segment). */
+static double i2_integral(const ivctx *c, const ivx *x, const ivx *o, double t)
+{
+	double dw, sa, sb;
+	rates(c, x, &dw, &sa);
+	rates(c, o, &dw, &sb);
+	const double a = x->i, b = o->i, ma = sa * t, mb = sb * t;
+	return t *
+	       (156.0 * (a * a + b * b) + 108.0 * a * b + 4.0 * (ma * ma + mb * mb) -
+		6.0 * ma * mb + 44.0 * (a * ma - b * mb) + 26.0 * (b * ma - a * mb)) /
+	       420.0;
+}
+
 /* The rate of change of guard kind at o (its modes x's): from di/dt and
  * dw/dt of the modes, for the Newton steps of locate. */
 static double guard_slope(const ivctx *c, const ivx *o, int kind)
 {
 	const hs_seg_model *m = c->m;
-	double dw = 0.0, di = 0.0;
-	if (o->s != 0)
-		dw = (m->Kt * o->i - m->b * o->w - c->mc->tl_Nm - c->mc->tc_Nm * o->s) / m->J;
-	if (o->c == 1 || o->c == -1) {
-		const double V = o->c > 0 ? c->src.Vp : c->src.Vn;
-		di = m->L > 0.0 ? (V - m->R * o->i - m->Ke * o->w) / m->L : -m->Ke / m->R * dw;
-	}
+	double dw, di;
+	rates(c, o, &dw, &di);
 	switch (kind) {
 	case EV_I_ZERO: return o->c * di;
 	case EV_I_LIM: return -(o->c > 0 ? 1.0 : -1.0) * di;
@@ -425,11 +453,13 @@ static double interval(ivctx *c, ivx *x, double h, bool *limited)
 				}
 		if (k_ev < 0) { /* no event: the rest of the interval in these modes */
 			c->v_int += v_integral(c, x, &e, rem);
+			c->i2_int += c->d->losses ? i2_integral(c, x, &e, rem) : 0.0;
 			*x = e;
 			return h;
 		}
 		traj(c, x, t_ev, &e, false);
 		c->v_int += v_integral(c, x, &e, t_ev);
+		c->i2_int += c->d->losses ? i2_integral(c, x, &e, t_ev) : 0.0;
 		rem -= t_ev;
 		if (!transition(c, k_ev, &e, limited)) {
 			*x = e;
@@ -554,6 +584,7 @@ void hs_drv_step(hs_drv *d, const hs_seg_model *m, const hs_drv_mech *mc, double
 	}
 	d->i_A = x.i;
 	d->v_mean_V = c.v_int / h;
+	d->i2_mean_A2 = c.i2_int / h;
 	d->limited = limited;
 	*i1 = x.i;
 	*w1 = x.w;

@@ -48,6 +48,8 @@ typedef struct hs_drv {
 	double i_A;        /* the current at the end of the step */
 	double i_sample_A; /* the current at the sample point of the step's last period */
 	double v_mean_V;   /* the terminal voltage's mean over the step */
+	bool losses;       /* integrate the current's square (a thermal model is on) */
+	double i2_mean_A2; /* then its mean over the step, ripple and all */
 	bool limited;      /* the current limit acted in the step */
 	double n_limited;  /* steps in which it acted */
 	/* the slip matrices of the few interval lengths a step repeats (its

@@ -180,6 +180,7 @@ hs_status hs_plant_configure(hs_plant *p, size_t axis, const hs_motor_params *mp
 	hs_err e;
 	if ((st = hs_drv_init(&drv, mp, dt_s, &e)))
 		return hs_fail(err, st, "axis %zu: %s", axis, e.msg);
+	drv.losses = th.on; /* the winding's heat needs the mean square */
 	p->n_driver -= p->drv[axis].on ? 1 : 0;
 	p->drv[axis] = drv;
 	p->n_driver += drv.on ? 1 : 0;
@@ -779,21 +780,20 @@ static __attribute__((noinline, cold)) void stribeck_begin(hs_plant *p, size_t f
 }
 
 /* The thermal axes of [first, end) before their step: the current as the
- * step begins, with this step's voltage (with L = 0 it jumps with it). */
+ * step begins, with this step's voltage (with L = 0 it jumps with it). A
+ * power stage integrates its own mean square (thermal_end). */
 static __attribute__((noinline, cold)) void thermal_begin(hs_plant *p, size_t first, size_t end,
 							  const double *duty)
 {
 	for (size_t k = first; k < end; k++) {
 		hs_thermal *th = &p->th[k];
-		if (!th->on)
+		if (!th->on || p->drv[k].on)
 			continue;
 		const block *b = &p->b[k / HS_LANES];
 		size_t l = k % HS_LANES;
 		double finite_d;
 		const double dc = applied_duty(b, l, NULL, false, duty[k - first], &finite_d);
-		th->i_start_A = p->drv[k].on ? hs_drv_start_current(&p->drv[k], &p->seg[k].m, dc,
-								    b->vbat[l], b->i[l], b->w[l])
-					     : lane_current(b, l, dc * b->vbat[l]);
+		th->i_start_A = lane_current(b, l, dc * b->vbat[l]);
 	}
 }
 
@@ -807,10 +807,12 @@ static __attribute__((noinline, cold)) void thermal_end(hs_plant *p, size_t firs
 			continue;
 		const block *b = &p->b[k / HS_LANES];
 		size_t l = k % HS_LANES;
-		const double ia = th->i_start_A;
-		const double ib = p->drv[k].on ? p->drv[k].i_A : lane_current(b, l, b->last_v[l]);
-		/* the mean of i^2 over the step, exact for a current linear in it */
-		const double msq = (ia * ia + ia * ib + ib * ib) / 3.0;
+		const double ia = th->i_start_A, ib = lane_current(b, l, b->last_v[l]);
+		/* the mean of i^2 over the step: a power stage's from its
+		 * segments (the PWM ripple's losses with it), else exact for a
+		 * current linear in the step */
+		const double msq =
+		    p->drv[k].on ? p->drv[k].i2_mean_A2 : (ia * ia + ia * ib + ib * ib) / 3.0;
 		hs_thermal_step(th, th->R_used * msq);
 		thermal_refresh(p, k, false);
 	}
