@@ -47,6 +47,24 @@ static double periodic_start(const double *len, const double *V, int n, double R
 	return c / (1.0 - g);
 }
 
+/* A sign-magnitude period's intervals, centre-aligned: off (1-d)T/2, on
+ * dT, off (1-d)T/2, and their voltages. */
+static void sm_period(double d, double T, double vbat, double len[3], double V[3])
+{
+	len[0] = len[2] = (1 - d) * T / 2, len[1] = d * T;
+	V[0] = V[2] = 0.0, V[1] = vbat;
+}
+
+/* The plant of p switching at f, its rotor held. */
+static hs_plant *held_switching(hs_motor_params *p, double f, double dt)
+{
+	p->pwm_hz = f;
+	p->resolve = HS_RESOLVE_SWITCHING;
+	hs_plant *pl = plant_or_fail(p, dt);
+	hs_plant_set_locked(pl, 0, true);
+	return pl;
+}
+
 static void test_held_rotor_ripple_is_the_rl_circuits(void **state)
 {
 	(void)state;
@@ -54,16 +72,12 @@ static void test_held_rotor_ripple_is_the_rl_circuits(void **state)
 	const double points[] = {0.0, 0.5, 0.25};
 	for (size_t q = 0; q < 3; q++) {
 		hs_motor_params p = small_motor(HS_DRIVE_SIGN_MAGNITUDE);
-		p.pwm_hz = f;
-		p.resolve = HS_RESOLVE_SWITCHING;
 		p.sample_point = points[q];
-		hs_plant *pl = plant_or_fail(&p, dt);
-		hs_plant_set_locked(pl, 0, true);
+		hs_plant *pl = held_switching(&p, f, dt);
 		for (int n = 0; n < 20; n++)
 			hs_plant_step(pl, &d, NULL, NULL);
-		/* centre-aligned: off (1-d)T/2, on dT, off (1-d)T/2 */
-		const double len[] = {(1 - d) * T / 2, d * T, (1 - d) * T / 2};
-		const double V[] = {0.0, p.Vbat_V, 0.0};
+		double len[3], V[3];
+		sm_period(d, T, p.Vbat_V, len, V);
 		const double i0 = periodic_start(len, V, 3, p.R_ohm, p.L_H);
 		/* the sample: the RL circuit from the period's start to the point */
 		double i = i0, t = points[q] * T;
@@ -106,8 +120,6 @@ static void test_ripple_losses_heat_the_winding(void **state)
 	(void)state;
 	const double dt = 1e-3, f = 20e3, T = 1.0 / f, d = 0.3;
 	hs_motor_params p = small_motor(HS_DRIVE_SIGN_MAGNITUDE);
-	p.pwm_hz = f;
-	p.resolve = HS_RESOLVE_SWITCHING;
 	p.Rth_winding_housing_K_per_W = 1.7;
 	p.Rth_housing_ambient_K_per_W = 6.0;
 	p.tau_winding_s = 0.005; /* fast, so that 2 s reach the steady state */
@@ -116,12 +128,11 @@ static void test_ripple_losses_heat_the_winding(void **state)
 	p.T_ref_C = 25.0;
 	p.R_tempco_per_K = 0.0; /* R stays R: the losses are constant */
 	p.Kt_tempco_per_K = 0.0;
-	hs_plant *pl = plant_or_fail(&p, dt);
-	hs_plant_set_locked(pl, 0, true);
+	hs_plant *pl = held_switching(&p, f, dt);
 	for (int n = 0; n < 2000; n++)
 		hs_plant_step(pl, &d, NULL, NULL);
-	const double len[] = {(1 - d) * T / 2, d * T, (1 - d) * T / 2};
-	const double V[] = {0.0, p.Vbat_V, 0.0};
+	double len[3], V[3];
+	sm_period(d, T, p.Vbat_V, len, V);
 	const double tau = p.L_H / p.R_ohm;
 	double i = periodic_start(len, V, 3, p.R_ohm, p.L_H), sq = 0.0;
 	for (int k = 0; k < 3; k++) {
