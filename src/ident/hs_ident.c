@@ -744,14 +744,16 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 			/* the two steps' rows see the current after its transient:
 			 * there, L's share of the voltage, L di/dt with di/dt from
 			 * the rotor's acceleration, is a combination of the other
-			 * columns, and R comes out as R - L Kt Ke / (R J) */
+			 * columns; the log fixes R - L Kt Ke / (R J), and the
+			 * nuisance L moves R along it by its own estimate */
 			char msg[320];
-			snprintf(msg, sizeof msg,
-				 "R: the resistance this sample rate sees; an L/R too short to "
-				 "resolve lowers it by L/R * Kt Ke/(R J) (%.2g %% for every 100 us "
-				 "of L/R with this motor): give the motor's L (datasheet, LCR "
-				 "meter) with --fix-L to take its share out",
-				 100 * 1e-4 * kt * Ke / (R * J));
+			snprintf(
+			    msg, sizeof msg,
+			    "R: at this sample rate R cannot be told from L: the log fixes R - "
+			    "L Kt Ke/(R J), and each 100 us of L/R moves R by %.2g %% with "
+			    "this motor; give the motor's L (datasheet, LCR meter) with "
+			    "--fix-L to take its share out",
+			    100 * 1e-4 * kt * Ke / (R * J));
 			note(r, msg);
 		}
 		note_if_barely_determined(r, &r->b, "b");

@@ -54,11 +54,11 @@ for k in b tau_c; do
 	check "counts: $k is said to be barely determined" grep -q "^  $k: barely determined by this log" "$tmp/cn.txt"
 done
 # L/R = 75 us at 1 kHz: the rows see the current after its transient, where
-# L's share of the voltage is a combination of R's and Ke's, so R comes out
-# low by L/R Kt Ke/(R J) = 0.12 %; identify says so, and with the motor's L
+# L's share of the voltage is a combination of R's and Ke's: the log fixes
+# R - L Kt Ke/(R J) (0.12 % of R here); identify says so, and with the motor's L
 # given (a datasheet's) R comes out unbiased (bench/ident_coverage.sh: the
 # mean error over 40 logs -0.001 %, spread 0.021 %) and the config gets it
-check "counts: R said to be low for an unresolved L" grep -q "^  R: the resistance this sample rate sees" "$tmp/cn.txt"
+check "counts: R said to be confounded with an unresolved L" grep -q "^  R: at this sample rate R cannot be told from L" "$tmp/cn.txt"
 "$hs" identify --cpr 512 --fix-L 0.6e-3 -o "$tmp/cnL.ini" "$tmp/cn.csv" >"$tmp/cnL.txt" 2>&1
 check "counts with --fix-L: identify exits 0" test $? = 0
 judge R_ohm 8 0.0005 "$tmp/cnL.txt" "counts with --fix-L 0.6e-3"
