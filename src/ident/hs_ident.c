@@ -620,10 +620,10 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 			ye[e++] = V[k] - (fixL ? o->fix_L_H * di : 0.0);
 		}
 		double be[6], ce[6][6], rmse;
-		bool with_L = e > 30 && fit_rows(Xe, Ze, ye, e, me, be, ce, &rmse) == HS_OK;
+		bool fitted = e > 30 && fit_rows(Xe, Ze, ye, e, me, be, ce, &rmse) == HS_OK;
 		if (fixL) {
 			/* r->L is set above */
-		} else if (with_L && be[2] > 0 && be[2] > 3 * sqrt(ce[2][2]) &&
+		} else if (fitted && be[2] > 0 && be[2] > 3 * sqrt(ce[2][2]) &&
 			   be[2] / be[0] >= 0.5 * dt) {
 			/* resolved: significant, and an electrical time constant L/R
 			 * of at least half a sample (noise-free data makes any misfit
@@ -636,13 +636,13 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 				 "electrical "
 				 "time constant is too short for a %.3g s sample time; the config "
 				 "gets L_H = 0",
-				 with_L ? be[2] : NAN, with_L ? sqrt(ce[2][2]) : NAN, dt);
+				 fitted ? be[2] : NAN, fitted ? sqrt(ce[2][2]) : NAN, dt);
 			note(r, msg);
 			unresolved_L = true;
 		}
 		/* an unresolved L stays in the fit as a nuisance term; refit
 		 * without it only when the three columns cannot be fitted */
-		if (!with_L && !fixL) {
+		if (!fitted && !fixL) {
 			for (size_t k = 0; k < e; k++) {
 				Xe[2 * k + 0] = Xe[3 * k + 0];
 				Xe[2 * k + 1] = Xe[3 * k + 1];
@@ -651,8 +651,8 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 					Ze[2 * k + 1] = Ze[3 * k + 1];
 				}
 			}
-			with_L = e > 30 && fit_rows(Xe, Ze, ye, e, 2, be, ce, &rmse) == HS_OK;
-			if (!with_L) {
+			fitted = e > 30 && fit_rows(Xe, Ze, ye, e, 2, be, ce, &rmse) == HS_OK;
+			if (!fitted) {
 				note(r, "R, Ke: the current does not determine them (too few "
 					"steady rows)");
 			}
@@ -660,7 +660,7 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 		free(Ze);
 		free(Xe);
 		free(ye);
-		if (with_L) {
+		if (fitted) {
 			R = be[0];
 			Ke = be[1];
 			se_R = sqrt(ce[0][0]);

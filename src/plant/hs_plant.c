@@ -592,53 +592,48 @@ lane_step(block *restrict b, size_t l, const seg_axis *sa, const shared_coef *sh
 		commit_rare(b, l, i0, w0, e.i, e.w, e.dth, V);
 		return 0.0;
 	}
-	double i1, w1, dth, f, turns, sat, ev;
-	{ /* the SIMD loop's lane */
-		const double add_nan = finite_d == d ? 0.0 : 1.0;
-		const double add_clamp = dc == finite_d ? 0.0 : 1.0;
-		double rs, rsgn, is1;
-		at_rest(b, l, sh, uni, i0, V, tl, &rs, &rsgn, &is1);
-		const double stuck = w0 == 0.0 ? rs : 0.0;
-		const double sgn = w0 > 0.0 ? 1.0 : (w0 < 0.0 ? -1.0 : rsgn);
-		const seg_end e = zoh_terms(b, l, sh, uni, i0, w0, V, tl + fr * sgn);
-		i1 = e.i;
-		w1 = e.w;
-		dth = e.dth;
-		/* the event test as selects of doubles, the SIMD loop's shape */
-		const double cross =
-		    (w1 * sgn * fr < 0.0 ? 1.0 : 0.0) + (dth * sgn * fr < 0.0 ? 1.0 : 0.0);
-		const double rest = w0 == 0.0 ? 1.0 : 0.0, has_fr = fr > 0.0 ? 1.0 : 0.0;
-		ev = rest * has_fr * (1.0 - stuck) + (1.0 - rest) * cross != 0.0 ? 1.0 : 0.0;
-		i1 = stuck != 0.0 ? is1 : i1;
-		w1 = stuck != 0.0 ? 0.0 : w1;
-		dth = stuck != 0.0 ? 0.0 : dth;
-		/* (A crossing lane is an event lane, kept for the redo: friction
-		 * never reverses the motion here.) The runaway test as above. */
-		double bad = fabs(i1) + fabs(w1) + fabs(dth) < 1e9 ? 0.0 : 1.0;
-		i1 = bad == 0.0 ? i1 : i0;
-		w1 = bad == 0.0 ? w1 : w0;
-		dth = bad == 0.0 ? dth : 0.0;
-		/* Whole turns apart from the fraction: full resolution at any
-		 * angle. f = -tiny can round to exactly 1.0 after the subtraction. */
-		f = b->frac[l] + dth;
-		turns = turns_sel(&f);
-		/* an event lane keeps its state and counts: step_blocks steps it
-		 * again on the scalar path */
-		const double keep = ev;
-		b->n_nan[l] += add_nan; /* counted here; the redo does not count them */
-		b->n_clamp[l] += add_clamp;
-		bad = keep != 0.0 ? 0.0 : bad;
-		i1 = keep != 0.0 ? i0 : i1;
-		w1 = keep != 0.0 ? w0 : w1;
-		f = keep != 0.0 ? b->frac[l] : f;
-		turns = keep != 0.0 ? 0.0 : turns;
-		dth = keep != 0.0 ? 0.0 : dth;
-		b->n_bad[l] += bad;
-		b->bad[l] = bad != 0.0 ? 1.0 : b->bad[l];
-		sat = fabs(dth) > CO(max_dth_rev) ? 1.0 : 0.0;
-		b->n_sat[l] += sat; /* dth = 0 for a lane left for the redo */
-		b->sat[l] = ev == 0.0 ? sat : SAT_REDO;
-	}
+	/* the SIMD loop's lane */
+	const double add_nan = finite_d == d ? 0.0 : 1.0;
+	const double add_clamp = dc == finite_d ? 0.0 : 1.0;
+	double rs, rsgn, is1;
+	at_rest(b, l, sh, uni, i0, V, tl, &rs, &rsgn, &is1);
+	const double stuck = w0 == 0.0 ? rs : 0.0;
+	const double sgn = w0 > 0.0 ? 1.0 : (w0 < 0.0 ? -1.0 : rsgn);
+	const seg_end e = zoh_terms(b, l, sh, uni, i0, w0, V, tl + fr * sgn);
+	double i1 = e.i, w1 = e.w, dth = e.dth;
+	/* the event test as selects of doubles, the SIMD loop's shape */
+	const double cross = (w1 * sgn * fr < 0.0 ? 1.0 : 0.0) + (dth * sgn * fr < 0.0 ? 1.0 : 0.0);
+	const double rest = w0 == 0.0 ? 1.0 : 0.0, has_fr = fr > 0.0 ? 1.0 : 0.0;
+	const double ev = rest * has_fr * (1.0 - stuck) + (1.0 - rest) * cross != 0.0 ? 1.0 : 0.0;
+	i1 = stuck != 0.0 ? is1 : i1;
+	w1 = stuck != 0.0 ? 0.0 : w1;
+	dth = stuck != 0.0 ? 0.0 : dth;
+	/* (A crossing lane is an event lane, kept for the redo: friction
+	 * never reverses the motion here.) The runaway test as commit_rare's. */
+	double bad = fabs(i1) + fabs(w1) + fabs(dth) < 1e9 ? 0.0 : 1.0;
+	i1 = bad == 0.0 ? i1 : i0;
+	w1 = bad == 0.0 ? w1 : w0;
+	dth = bad == 0.0 ? dth : 0.0;
+	/* Whole turns apart from the fraction: full resolution at any
+	 * angle. f = -tiny can round to exactly 1.0 after the subtraction. */
+	double f = b->frac[l] + dth;
+	double turns = turns_sel(&f);
+	/* an event lane keeps its state and counts: step_blocks steps it
+	 * again on the scalar path */
+	const double keep = ev;
+	b->n_nan[l] += add_nan; /* counted here; the redo does not count them */
+	b->n_clamp[l] += add_clamp;
+	bad = keep != 0.0 ? 0.0 : bad;
+	i1 = keep != 0.0 ? i0 : i1;
+	w1 = keep != 0.0 ? w0 : w1;
+	f = keep != 0.0 ? b->frac[l] : f;
+	turns = keep != 0.0 ? 0.0 : turns;
+	dth = keep != 0.0 ? 0.0 : dth;
+	b->n_bad[l] += bad;
+	b->bad[l] = bad != 0.0 ? 1.0 : b->bad[l];
+	const double sat = fabs(dth) > CO(max_dth_rev) ? 1.0 : 0.0;
+	b->n_sat[l] += sat; /* dth = 0 for a lane left for the redo */
+	b->sat[l] = ev == 0.0 ? sat : SAT_REDO;
 	b->frac[l] = f;
 	b->rev[l] += turns;
 	b->i[l] = i1;
