@@ -93,10 +93,23 @@ static void test_held_rotor_ripple_is_the_rl_circuits(void **state)
 		const double peak =
 		    rl(rl(i0, 0.0, len[0], p.R_ohm, p.L_H), p.Vbat_V, len[1], p.R_ohm, p.L_H);
 		assert_true(peak > d * p.Vbat_V / p.R_ohm);
-		/* the state at the step's end is the period's start */
+		/* the state at the step's end is the period's start; the
+		 * trace's row carries what the ECU read as well */
 		hs_axis_sample pre;
 		hs_plant_step(pl, &d, NULL, &pre);
 		assert_close(pre.current_A, i0, 1e-12);
+		assert_close(pre.current_sampled_A, i, 1e-12);
+		hs_plant_free(pl);
+	}
+	/* averaged, or without a stage, there is no ripple: no such column */
+	for (int k = 0; k < 2; k++) {
+		hs_motor_params p = small_motor(k ? HS_DRIVE_SIGN_MAGNITUDE : HS_DRIVE_IDEAL);
+		p.pwm_hz = k ? f : 0.0;
+		hs_plant *pl = plant_or_fail(&p, dt);
+		hs_axis_sample pre;
+		hs_plant_step(pl, &d, NULL, &pre);
+		hs_plant_step(pl, &d, NULL, &pre);
+		assert_true(isnan(pre.current_sampled_A) && pre.current_A > 0.0);
 		hs_plant_free(pl);
 	}
 }

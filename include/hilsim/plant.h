@@ -46,14 +46,18 @@ enum {
 /* What one axis did over one step, sampled at the step's start t[n] with
  * the input of that step applied. This is one row of the offline trace. */
 typedef struct hs_axis_sample {
-	double duty;        /* duty after clamping, dimensionless */
-	double voltage_V;   /* applied average voltage d*Vbat */
-	double current_A;   /* winding current at t[n] */
-	double torque_Nm;   /* motor torque Kt*i at t[n] */
-	double omega_rad_s; /* shaft speed at t[n] */
-	double theta_rad;   /* shaft angle at t[n] */
-	int64_t count;      /* encoder count at t[n], wrapped to counter_bits */
-	double winding_C;   /* winding temperature at t[n]; NaN without a thermal model */
+	double duty;              /* duty after clamping, dimensionless */
+	double voltage_V;         /* applied average voltage d*Vbat */
+	double current_A;         /* winding current at t[n] */
+	double torque_Nm;         /* motor torque Kt*i at t[n] */
+	double omega_rad_s;       /* shaft speed at t[n] */
+	double theta_rad;         /* shaft angle at t[n] */
+	int64_t count;            /* encoder count at t[n], wrapped to counter_bits */
+	double winding_C;         /* winding temperature at t[n]; NaN without a thermal model */
+	double current_sampled_A; /* a power stage resolving the PWM (resolve = switching):
+				   * the current the ECU read as of t[n], the sensor's (at
+				   * sample_point of the last PWM period before t[n]); NaN
+				   * otherwise, where it is current_A */
 } hs_axis_sample;
 
 /* The sensor view of one axis now (after the latest step). */

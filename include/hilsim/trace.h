@@ -10,9 +10,11 @@
  *   HS_TRACE_COLS_SIM  t_s,duty,voltage_V,current_A,torque_Nm,omega_rad_s,
  *                      theta_rad,counts                  (hilsim sim)
  *
- * and either with HS_TRACE_COL_THERMAL or-ed in: a last column winding_C
- * (a motor with a thermal model; traces of motors without one keep their
- * columns).
+ * and either with HS_TRACE_COL_THERMAL or-ed in: a column winding_C (a
+ * motor with a thermal model), and HS_TRACE_COL_SAMPLED: a last column
+ * current_sampled_A (a power stage resolving the PWM: the current the ECU
+ * read, hs_axis_sample's). Traces of motors without them keep their
+ * columns.
  *
  * Numbers are written in their shortest exact decimal form, so a trace
  * reads back to the same doubles. Not RT (stdio): the drainer's thread.
@@ -51,7 +53,8 @@ typedef struct hs_trace_sink {
 typedef enum hs_trace_cols {
 	HS_TRACE_COLS_HIL = 0,
 	HS_TRACE_COLS_SIM = 1,
-	HS_TRACE_COL_THERMAL = 0x100, /* flag: the winding_C column last */
+	HS_TRACE_COL_THERMAL = 0x100, /* flag: the winding_C column */
+	HS_TRACE_COL_SAMPLED = 0x200, /* flag: the current_sampled_A column, last */
 } hs_trace_cols;
 
 #define HS_TRACE_HEADER                                                                            \
@@ -63,7 +66,8 @@ typedef enum hs_trace_cols {
 HS_API const char *hs_trace_header(hs_trace_cols cols);
 
 /* cols with HS_TRACE_COL_THERMAL when any of the n motors has a thermal
- * model. */
+ * model, and HS_TRACE_COL_SAMPLED when any has a power stage resolving the
+ * PWM. */
 HS_API hs_trace_cols hs_trace_cols_for(hs_trace_cols cols, const hs_motor_params *motors, size_t n);
 
 /* A CSV trace writer on f (borrowed; the caller opens and closes it). */

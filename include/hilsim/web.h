@@ -42,7 +42,9 @@ typedef struct hs_web_cfg {
 	double push_hz;        /* batches a second to each browser (default 25) */
 	size_t keep_rows;      /* trace rows kept for the page and trace.csv (default 1 Mi) */
 	unsigned n_axes;       /* 1..16 */
-	bool thermal;          /* rows carry winding_C, the trace's last column then */
+	bool thermal;          /* rows carry winding_C, as the trace then does */
+	bool sampled;          /* rows carry current_sampled_A (after winding_C), as the
+				  trace then does */
 	double dt_s;           /* the plant step */
 	const char *info_json; /* the session's INFO, a JSON object (copied) */
 	const char *setpoint;  /* the speed setpoint to draw, "T=RPM,..." as [ecu] setpoint

@@ -101,6 +101,7 @@ class AxisSample(ctypes.Structure):
         ("theta_rad", c_double),
         ("count", c_i64),
         ("winding_C", c_double),
+        ("current_sampled_A", c_double),
     ]
 
 

@@ -187,7 +187,9 @@ class Plant:
 class Trace:
     """Columns of a run as NumPy arrays: ``t_s``, ``duty``, ``voltage_V``,
     ``current_A``, ``torque_Nm``, ``omega_rad_s``, ``theta_rad``, ``counts``,
-    ``winding_C`` (NaN without a thermal model) and ``speed_rpm``; a
+    ``winding_C`` (NaN without a thermal model), ``current_sampled_A``
+    (the current the ECU read, with a power stage resolving the PWM; NaN
+    otherwise) and ``speed_rpm``; a
     session's trace also has ``cmd_seq``, ``status`` and
     ``faults`` (bit k: fault slot k active). A multi-axis trace shows axis 0;
     ``trace.axis(k)`` gives another."""
@@ -221,8 +223,9 @@ class Trace:
         hil = "axis" in self._all.dtype.names  # a session's: every axis, as hilsim run writes it
         cols = HIL_COLUMNS if hil else SIM_COLUMNS
         rows = self._all if hil else self.rows
-        if "winding_C" in rows.dtype.names and np.isfinite(rows["winding_C"]).any():
-            cols = cols + ("winding_C",)  # a motor with a thermal model, as hilsim writes it
+        for extra in ("winding_C", "current_sampled_A"):  # a thermal model, a PWM-resolving stage
+            if extra in rows.dtype.names and np.isfinite(rows[extra]).any():
+                cols = cols + (extra,)  # as hilsim writes it
         buf = io.StringIO()
         buf.write(",".join(cols) + "\n")
         data = [rows["count" if c == "counts" else c] for c in cols]

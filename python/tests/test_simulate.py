@@ -9,6 +9,8 @@ import pytest
 import hilsim
 from hilsim import Motor, Plant, simulate
 
+from conftest import ROOT
+
 
 def first_order_motor(b=0.0) -> Motor:
     # no inductance, no dry friction: a first-order speed response
@@ -108,3 +110,24 @@ def test_thermal_motor_to_csv_is_hilsim_sim_byte_for_byte(hilsim_exe, tmp_path):
     assert out.read_text().splitlines()[0].endswith(",counts,winding_C")
     assert tr.winding_C[-1] > tr.winding_C[0] + 1.0  # it warms
     assert tr.to_csv() == out.read_text()
+
+
+# the identification round trip's small 12 V motor (L/R = 75 us) with a
+# power stage resolving the PWM
+SWITCHING_DRIVER = "\n[driver]\ndrive = sign-magnitude\npwm_hz = 20000\nresolve = switching\nsample_point = 0.5\n"
+
+
+def test_switching_stage_to_csv_is_hilsim_sim_byte_for_byte(hilsim_exe, tmp_path):
+    """A power stage resolving the PWM: the current_sampled_A column (what
+    the ECU read, at the period's centre), as hilsim sim writes it."""
+    ini, out = tmp_path / "sw.ini", tmp_path / "sim.csv"
+    ini.write_text((ROOT / "tests" / "ident" / "small-12v.ini").read_text() + SWITCHING_DRIVER)
+    subprocess.run([hilsim_exe, "sim", "--motor", str(ini), "--dt", "1e-3", "-T", "0.2",
+                    "--duty", "0.4", "-o", str(out), "-q"], check=True)  # fmt: skip
+    tr = simulate(Motor.load(str(ini)), 0.4, 1e-3, 0.2)
+    assert out.read_text().splitlines()[0].endswith(",counts,current_sampled_A")
+    assert tr.to_csv() == out.read_text()
+    # the centre of an off-on-off period is its on interval's middle: the
+    # sample sits between the period's start and its peak, above the start
+    assert np.isnan(tr.current_sampled_A[0]) or tr.current_sampled_A[0] == 0.0
+    assert (tr.current_sampled_A[1:] > tr.current_A[1:]).all()

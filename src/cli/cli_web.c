@@ -142,7 +142,9 @@ bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, 
 	wc.stream_hz = o->stream_hz;
 	wc.keep_rows = (size_t)o->keep_rows;
 	wc.n_axes = cfg->n_axes;
-	wc.thermal = hs_hil_trace_cols(cfg, HS_TRACE_COLS_HIL) & HS_TRACE_COL_THERMAL;
+	const hs_trace_cols cols = hs_hil_trace_cols(cfg, HS_TRACE_COLS_HIL);
+	wc.thermal = cols & HS_TRACE_COL_THERMAL;
+	wc.sampled = cols & HS_TRACE_COL_SAMPLED;
 	wc.dt_s = cfg->dt_s;
 	wc.info_json = info_json;
 	wc.setpoint = o->setpoint;

@@ -270,10 +270,16 @@ static void tw_started(void *ctx, hs_hil *h)
 	wc.stream_hz = t->o->stream_hz;
 	wc.keep_rows = (size_t)t->o->keep_rows;
 	wc.n_axes = s->axes ? s->axes : 1;
-	for (unsigned a = 0; a < wc.n_axes; a++) { /* a thermal motor's trace has winding_C */
+	const hs_plant *pl = hs_hil_plant(h);
+	for (unsigned a = 0; a < wc.n_axes; a++) { /* as the trace's columns */
 		hs_axis_sensor sen;
 		hs_hil_sensor(h, a, &sen);
 		wc.thermal |= !isnan(sen.winding_C);
+		hs_axis_sample smp;
+		if (pl) { /* a power stage resolving the PWM: its sampled current */
+			hs_plant_preview(pl, a, 0.0, &smp);
+			wc.sampled |= !isnan(smp.current_sampled_A);
+		}
 	}
 	wc.dt_s = s->period_s;
 	wc.info_json = info;

@@ -314,7 +314,8 @@ static void fp_step(void *ctx, const double *duty, const double *load, hs_axis_s
 					      .omega_rad_s = o.omega,
 					      .theta_rad = o.theta,
 					      .count = hs_encoder_wrap(o.raw, p->ax[a].bits),
-					      .winding_C = NAN};
+					      .winding_C = NAN,
+					      .current_sampled_A = NAN};
 		}
 	}
 	double t = (double)p->steps * p->dt_s; /* n*dt, never summed */

@@ -823,6 +823,8 @@ static void sample(const hs_plant *p, size_t k, hs_axis_sample *s)
 	s->theta_rad = (b->rev[l] + b->frac[l]) * HS_TWO_PI;
 	s->count = hs_encoder_wrap(lane_count(p, k), p->bits[k]);
 	s->winding_C = p->th[k].on ? p->th[k].Tw_C : NAN;
+	s->current_sampled_A =
+	    p->drv[k].on && p->drv[k].resolve == HS_RESOLVE_SWITCHING ? p->drv[k].i_sample_A : NAN;
 }
 
 /* One axis on the scalar path, with its sample at the step's start when

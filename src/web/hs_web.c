@@ -641,8 +641,10 @@ hs_status hs_web_start(const hs_web_cfg *cfg, hs_web **out, hs_err *err)
 		pthread_mutex_init(&w->cl[k].m, NULL);
 		pthread_cond_init(&w->cl[k].cv, NULL);
 	}
-	hs_status st = hs_feed_init(&w->feed, cfg->n_axes, cfg->thermal, cfg->keep_rows,
-				    cfg->stream, cfg->stream_hz, err);
+	hs_status st = hs_feed_init(&w->feed, cfg->n_axes,
+				    (cfg->thermal ? HS_TRACE_COL_THERMAL : 0u) |
+					(cfg->sampled ? HS_TRACE_COL_SAMPLED : 0u),
+				    cfg->keep_rows, cfg->stream, cfg->stream_hz, err);
 	char addr[64] = "";
 	unsigned port = 0;
 	if (!st && cfg->listen)

@@ -40,13 +40,13 @@ static bool parse_udp(const char *spec, struct sockaddr_in *out)
 	return inet_pton(AF_INET, host, &out->sin_addr) == 1;
 }
 
-hs_status hs_feed_init(hs_feed *f, unsigned n_axes, bool thermal, size_t keep_rows,
+hs_status hs_feed_init(hs_feed *f, unsigned n_axes, unsigned cols, size_t keep_rows,
 		       const char *stream, double stream_hz, hs_err *err)
 {
 	memset(f, 0, sizeof *f);
 	f->udp_fd = -1;
 	f->n_axes = n_axes;
-	f->thermal = thermal;
+	f->cols = cols & (HS_TRACE_COL_THERMAL | HS_TRACE_COL_SAMPLED);
 	f->keep = keep_rows;
 	f->keep_cyc = keep_rows / n_axes + 1;
 	pthread_mutex_init(&f->lock, NULL);
@@ -89,7 +89,7 @@ void hs_feed_deinit(hs_feed *f)
 }
 
 /* One row as the trace's columns, in the trace's order. */
-static void row_json(FILE *j, const hs_trace_row *r, bool thermal)
+static void row_json(FILE *j, const hs_trace_row *r, unsigned cols)
 {
 	fprintf(j, "[%.15g,%u,", r->t_s, r->axis);
 	hs_json_num(j, r->s.duty);
@@ -105,9 +105,13 @@ static void row_json(FILE *j, const hs_trace_row *r, bool thermal)
 	hs_json_num(j, r->s.theta_rad);
 	fprintf(j, ",%" PRId64 ",%" PRIu32 ",%u,%" PRIu32, r->s.count, r->cmd_seq, r->status,
 		r->faults);
-	if (thermal) {
+	if (cols & HS_TRACE_COL_THERMAL) {
 		fputc(',', j);
 		hs_json_num(j, r->s.winding_C);
+	}
+	if (cols & HS_TRACE_COL_SAMPLED) {
+		fputc(',', j);
+		hs_json_num(j, r->s.current_sampled_A);
 	}
 	fputc(']', j);
 }
@@ -123,7 +127,7 @@ static void cycle_json(FILE *j, const hs_cycle_record *c)
  * fields, as few datagrams as fit (each with the timestamp). */
 static void stream_send(hs_feed *f)
 {
-	char dg[HS_FEED_DGRAM_MAX + 1], part[512], b[8][32], wc[48] = "";
+	char dg[HS_FEED_DGRAM_MAX + 1], part[512], b[9][32], wc[48] = "", sc[56] = "";
 	double t = f->last[0].t_s;
 	int head = snprintf(dg, sizeof dg, "{\"timestamp\":%.15g", t), n = head;
 	for (unsigned a = 0; a <= f->n_axes; a++) {
@@ -142,15 +146,18 @@ static void stream_send(hs_feed *f)
 					hs_format_double(b[k], sizeof b[k], v[k]);
 				else
 					snprintf(b[k], sizeof b[k], "null");
-			if (f->thermal && isfinite(s->winding_C))
+			if ((f->cols & HS_TRACE_COL_THERMAL) && isfinite(s->winding_C))
 				snprintf(wc, sizeof wc, ",\"winding_C\":%s",
 					 hs_format_double(b[7], sizeof b[7], s->winding_C));
+			if ((f->cols & HS_TRACE_COL_SAMPLED) && isfinite(s->current_sampled_A))
+				snprintf(sc, sizeof sc, ",\"current_sampled_A\":%s",
+					 hs_format_double(b[8], sizeof b[8], s->current_sampled_A));
 			p = snprintf(part, sizeof part,
 				     ",\"axis%u\":{\"duty\":%s,\"voltage_V\":%s,\"current_A\":%s,"
 				     "\"torque_Nm\":%s,\"speed_rpm\":%s,\"angle_rad\":%s,"
-				     "\"counts\":%s,\"faults\":%" PRIu32 ",\"status\":%u%s}",
+				     "\"counts\":%s,\"faults\":%" PRIu32 ",\"status\":%u%s%s}",
 				     a, b[0], b[1], b[2], b[3], b[4], b[5], b[6], f->last[a].faults,
-				     f->last[a].status, wc);
+				     f->last[a].status, wc, sc);
 		} else if (f->have_cycle) {
 			p = snprintf(part, sizeof part,
 				     ",\"timing\":{\"cycle\":%" PRIu64
@@ -191,7 +198,7 @@ size_t hs_feed_take(hs_feed *f, FILE *j, size_t max)
 		pthread_mutex_unlock(&f->lock);
 		if (n++)
 			fputc(',', j);
-		row_json(j, &r, f->thermal);
+		row_json(j, &r, f->cols);
 		if (f->udp_fd >= 0 && r.axis < f->n_axes) {
 			f->last[r.axis] = r;
 			if (r.axis == f->n_axes - 1 &&
@@ -229,7 +236,7 @@ size_t hs_feed_history(hs_feed *f, double since_s, uint64_t *cursor, size_t max,
 	for (; k < f->n_hist && n < max; k++, n++) {
 		if (n)
 			fputc(',', j);
-		row_json(j, &f->hist[k % f->keep], f->thermal);
+		row_json(j, &f->hist[k % f->keep], f->cols);
 	}
 	fputs("],\"cycles\":[", j);
 	if (*cursor == 0) { /* the first part: the kept cycles too */
@@ -251,8 +258,7 @@ uint64_t hs_feed_csv(hs_feed *f, FILE *out)
 	enum { CHUNK = 4096 };
 	hs_trace_row *buf = malloc(CHUNK * sizeof *buf);
 	hs_trace_csv w;
-	hs_trace_csv_init(
-	    &w, out, f->thermal ? HS_TRACE_COLS_HIL | HS_TRACE_COL_THERMAL : HS_TRACE_COLS_HIL);
+	hs_trace_csv_init(&w, out, (hs_trace_cols)(HS_TRACE_COLS_HIL | f->cols));
 	pthread_mutex_lock(&f->lock);
 	uint64_t first = f->n_hist > f->keep ? f->n_hist - f->keep : 0, k = first;
 	uint64_t end = f->n_hist; /* the rows so far: not those that come while it is sent */

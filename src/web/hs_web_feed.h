@@ -19,7 +19,8 @@
 typedef struct hs_feed {
 	hs_ring rows, cycles; /* drainer -> web thread */
 	unsigned n_axes;
-	bool thermal; /* rows end with winding_C, as the trace then does */
+	unsigned cols; /* HS_TRACE_COL_THERMAL, HS_TRACE_COL_SAMPLED: the rows' optional
+			* columns, as the trace's */
 
 	pthread_mutex_t lock; /* the history, for the handlers' threads */
 	hs_trace_row *hist;   /* ring of the last `keep` rows */
@@ -40,7 +41,7 @@ typedef struct hs_feed {
 } hs_feed;
 
 /* stream: "udp:ADDR:PORT" or NULL. Errors name it. */
-hs_status hs_feed_init(hs_feed *f, unsigned n_axes, bool thermal, size_t keep_rows,
+hs_status hs_feed_init(hs_feed *f, unsigned n_axes, unsigned cols, size_t keep_rows,
 		       const char *stream, double stream_hz, hs_err *err);
 void hs_feed_deinit(hs_feed *f);
 

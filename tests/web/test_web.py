@@ -270,43 +270,54 @@ check("A: the stream's counts are the trace's at its timestamps", ok)
 
 # ---------------------------------------------------------------------------
 # T: a motor with a thermal model: the trace ends with winding_C, and the
-# feed's rows, the page's trace.csv and the stream carry it as well
-trace_t = os.path.join(tmp, "t.csv")
-run_t, port_t, url_t = start_run(os.path.join(tmp, "t.log"), "--motor", "re30-48v-thermal",
-                                 "--mode", "lockstep", "--web", "127.0.0.1:0", "--stream",
-                                 f"udp:127.0.0.1:{sport}", "--trace", trace_t,
-                                 "--exit-after-idle", "1.5")
-check("T: hilsim run --web on the thermal preset prints its page", bool(url_t and port_t),
-      open(os.path.join(tmp, "t.log")).read())
-feed_t = Feed(ws_url(url_t))
-feed_t.opened.wait(10)
-n_dgrams = len(dgrams)
-stop_udp.clear()
-threading.Thread(target=recv_udp, daemon=True).start()
-run_ecu(port_t, 0.5).wait(30)
-time.sleep(0.3)  # the session idles 1.5 s before it ends: its page still answers
-s, body_t = http(url_t + "trace.csv")
-run_t.wait(30)
-feed_t.t.join(10)
-stop_udp.set()
-head_t, rows_t = trace_rows(trace_t)
-check("T: the trace ends with winding_C", head_t[-1] == "winding_C", head_t)
-web_lines = body_t.decode().splitlines() if s == 200 else []
-check("T: the page's trace.csv has the trace's header", web_lines[:1] == [",".join(head_t)],
-      web_lines[:1])
-file_lines = open(trace_t).read().splitlines()
-check("T: and its rows, line for line", len(web_lines) > 100
-      and web_lines == file_lines[:len(web_lines)], (len(web_lines), len(file_lines)))
-wcol = head_t.index("winding_C")
-bad = [r for r in rows_t if (r[0], int(r[1])) in feed_t.rows
-       and feed_t.rows[(r[0], int(r[1]))][wcol] != r[wcol]]
-check("T: the feed's rows carry the trace's winding_C", len(feed_t.rows) > 100 and not bad,
-      (len(feed_t.rows), bad[:2]))
-warm = [json.loads(d) for d in dgrams[n_dgrams:]]
-check("T: the stream's datagrams carry winding_C",
-      bool(warm) and all("winding_C" in d.get("axis0", {"winding_C": 0}) for d in warm)
-      and any("axis0" in d for d in warm), warm[:1])
+# feed's rows, the page's trace.csv and the stream carry it as well; S: the
+# same with a power stage resolving the PWM too, whose trace then ends with
+# winding_C,current_sampled_A (the current the ECU read)
+def optional_columns(tag, motor, cols):
+    trace_t = os.path.join(tmp, f"{tag}.csv")
+    run_t, port_t, url_t = start_run(os.path.join(tmp, f"{tag}.log"), "--motor", motor,
+                                     "--mode", "lockstep", "--web", "127.0.0.1:0", "--stream",
+                                     f"udp:127.0.0.1:{sport}", "--trace", trace_t,
+                                     "--exit-after-idle", "1.5")
+    check(f"{tag}: hilsim run --web on {motor} prints its page", bool(url_t and port_t),
+          open(os.path.join(tmp, f"{tag}.log")).read())
+    feed_t = Feed(ws_url(url_t))
+    feed_t.opened.wait(10)
+    n_dgrams = len(dgrams)
+    stop_udp.clear()
+    threading.Thread(target=recv_udp, daemon=True).start()
+    run_ecu(port_t, 0.5).wait(30)
+    time.sleep(0.3)  # the session idles 1.5 s before it ends: its page still answers
+    s, body_t = http(url_t + "trace.csv")
+    run_t.wait(30)
+    feed_t.t.join(10)
+    stop_udp.set()
+    head_t, rows_t = trace_rows(trace_t)
+    check(f"{tag}: the trace ends with {','.join(cols)}", head_t[-len(cols):] == cols, head_t)
+    web_lines = body_t.decode().splitlines() if s == 200 else []
+    check(f"{tag}: the page's trace.csv has the trace's header",
+          web_lines[:1] == [",".join(head_t)], web_lines[:1])
+    file_lines = open(trace_t).read().splitlines()
+    check(f"{tag}: and its rows, line for line", len(web_lines) > 100
+          and web_lines == file_lines[:len(web_lines)], (len(web_lines), len(file_lines)))
+    warm = [json.loads(d) for d in dgrams[n_dgrams:]]
+    for col in cols:
+        wcol = head_t.index(col)
+        bad = [r for r in rows_t if (r[0], int(r[1])) in feed_t.rows
+               and feed_t.rows[(r[0], int(r[1]))][wcol] != r[wcol]]
+        check(f"{tag}: the feed's rows carry the trace's {col}", len(feed_t.rows) > 100 and not bad,
+              (len(feed_t.rows), bad[:2]))
+        check(f"{tag}: the stream's datagrams carry {col}",
+              bool(warm) and all(col in d.get("axis0", {col: 0}) for d in warm)
+              and any("axis0" in d for d in warm), warm[:1])
 
+
+optional_columns("T", "re30-48v-thermal", ["winding_C"])
+switching = os.path.join(tmp, "switching.ini")
+with open(os.path.join(src, "presets", "re30-48v-thermal.ini")) as f, open(switching, "w") as g:
+    g.write(f.read() + "\n[driver]\ndrive = sign-magnitude\npwm_hz = 20000\n"
+            "resolve = switching\nsample_point = 0.5\n")
+optional_columns("S", switching, ["winding_C", "current_sampled_A"])
 
 # ---------------------------------------------------------------------------
 # B: free-run on a non-loopback address: the token, and bad input
