@@ -296,9 +296,14 @@ int hs_cmd_demo(int argc, char **argv)
 	fflush(stdout);
 	char *run_argv[48];
 	int na = 0;
+	/* the session ends once the ECU has stopped sending; over CAN (User-Mode
+	 * Linux in the tests, whose whole kernel can stall for a few hundred ms)
+	 * a stall is not the end (a fresh clone's demo over CAN once judged one
+	 * step of three: its session, by all signs, had taken a stall for the
+	 * end, 30 ms being its idle limit then) */
 	char *run_base[] = {self,         "run", "--motor",           (char *)motor,
 			    "--link",     link,  "--period",          per,
-			    "--trace",    trace, "--exit-after-idle", "0.03",
+			    "--trace",    trace, "--exit-after-idle", can_link ? "1" : "0.03",
 			    "--watchdog", "50",  "--mlockall"};
 	for (size_t k = 0; k < sizeof run_base / sizeof run_base[0]; k++)
 		run_argv[na++] = run_base[k];
