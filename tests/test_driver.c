@@ -228,20 +228,28 @@ static void test_locked_antiphase_steady_speed(void **state)
 	}
 }
 
+/* p's plant at full duty for 0.5 s, then one step at duty 0; s its sensor. */
+static hs_plant *full_then_zero(const hs_motor_params *p, double dt, hs_axis_sensor *s)
+{
+	const double one = 1.0, zero = 0.0;
+	hs_plant *pl = plant_or_fail(p, dt);
+	for (int n = 0; n < 500; n++)
+		hs_plant_step(pl, &one, NULL, NULL);
+	hs_plant_step(pl, &zero, NULL, NULL);
+	hs_plant_sensor(pl, 0, s);
+	return pl;
+}
+
 static void test_coast_freewheels_then_spins_down_on_friction(void **state)
 {
 	(void)state;
-	const double dt = 1e-3, one = 1.0, zero = 0.0;
+	const double dt = 1e-3, zero = 0.0;
 	hs_motor_params p = small_motor(HS_DRIVE_SIGN_MAGNITUDE);
 	p.zero_duty = HS_ZERO_DUTY_COAST;
 	p.V_diode_V = 0.7;
-	hs_plant *pl = plant_or_fail(&p, dt);
-	for (int n = 0; n < 500; n++)
-		hs_plant_step(pl, &one, NULL, NULL);
-	hs_plant_step(pl, &zero, NULL, NULL); /* the current dies within the step */
 	hs_axis_sensor s;
-	hs_plant_sensor(pl, 0, &s);
-	assert_true(s.current_A == 0.0);
+	hs_plant *pl = full_then_zero(&p, dt, &s);
+	assert_true(s.current_A == 0.0); /* the current dies within the step */
 	/* no current, no Coulomb friction: J dw/dt = -b w, w falls by exp(-b dt/J) */
 	double w0 = s.omega_rad_s;
 	for (int n = 1; n <= 100; n++) {
@@ -257,11 +265,7 @@ static void test_coast_freewheels_then_spins_down_on_friction(void **state)
 	hs_plant_free(pl);
 	/* brake instead: the back-EMF drives a braking current */
 	p.zero_duty = HS_ZERO_DUTY_BRAKE;
-	pl = plant_or_fail(&p, dt);
-	for (int n = 0; n < 500; n++)
-		hs_plant_step(pl, &one, NULL, NULL);
-	hs_plant_step(pl, &zero, NULL, NULL);
-	hs_plant_sensor(pl, 0, &s);
+	pl = full_then_zero(&p, dt, &s);
 	assert_true(s.current_A < -0.5);
 	hs_plant_free(pl);
 }

@@ -88,6 +88,27 @@ static void test_braking_current_is_negative_when_back_emf_exceeds_voltage(void 
  * lone axis must still agree bit for bit, with events in SIMD lanes every
  * few steps: 19 axes (two blocks of 8 and 3 single lanes), bipolar duties
  * that reverse at staggered times, L and L = 0, every solver. */
+/* One step of a bank and of each lane's lone plant, with the same input:
+ * their sensors must agree bit for bit (speed, current, counts, flags).
+ * The bank's sensors in out. */
+static void step_both(hs_plant *bank, hs_plant **solo, int n_axes, const double *duty,
+		      const double *load, int step, hs_axis_sensor *out)
+{
+	hs_plant_step(bank, duty, load, NULL);
+	for (int k = 0; k < n_axes; k++) {
+		hs_plant_step(solo[k], &duty[k], &load[k], NULL);
+		hs_axis_sensor *a = &out[k], b;
+		hs_plant_sensor(bank, (size_t)k, a);
+		hs_plant_sensor(solo[k], 0, &b);
+		if (a->omega_rad_s != b.omega_rad_s || a->current_A != b.current_A ||
+		    a->count != b.count || a->flags != b.flags)
+			fail_msg("step %d axis %d: omega %.17g / %.17g, i %.17g / %.17g, count "
+				 "%lld / %lld, flags %u / %u",
+				 step, k, a->omega_rad_s, b.omega_rad_s, a->current_A, b.current_A,
+				 (long long)a->count, (long long)b.count, a->flags, b.flags);
+	}
+}
+
 static void test_friction_events_same_bits_in_a_bank_and_alone(void **state)
 {
 	(void)state;
@@ -117,22 +138,11 @@ static void test_friction_events_same_bits_in_a_bank_and_alone(void **state)
 				  (k % 4 ? 1 : 0.05);
 			load[k] = k % 3 == 1 ? 2e-3 : 0.0;
 		}
-		hs_plant_step(bank, duty, load, NULL);
+		hs_axis_sensor a[N];
+		step_both(bank, solo, N, duty, load, n, a);
 		for (int k = 0; k < N; k++) {
-			hs_plant_step(solo[k], &duty[k], &load[k], NULL);
-			hs_axis_sensor a, b;
-			hs_plant_sensor(bank, (size_t)k, &a);
-			hs_plant_sensor(solo[k], 0, &b);
-			if (a.omega_rad_s != b.omega_rad_s || a.current_A != b.current_A)
-				print_error(
-				    "step %d axis %d: omega %.17g / %.17g, i %.17g / %.17g\n", n, k,
-				    a.omega_rad_s, b.omega_rad_s, a.current_A, b.current_A);
-			assert_true(a.omega_rad_s == b.omega_rad_s);
-			assert_true(a.current_A == b.current_A);
-			assert_int_equal(a.count, b.count);
-			assert_int_equal(a.flags, b.flags);
-			crossings += (last_w[k] != 0.0) && (a.omega_rad_s * last_w[k] <= 0.0);
-			last_w[k] = a.omega_rad_s;
+			crossings += (last_w[k] != 0.0) && (a[k].omega_rad_s * last_w[k] <= 0.0);
+			last_w[k] = a[k].omega_rad_s;
 		}
 	}
 	for (int k = 0; k < N; k++) {
@@ -186,17 +196,8 @@ static void test_one_motor_type_bank_same_bits_as_alone(void **state)
 			hs_plant_set_vbat(bank, 20, n == 2500 ? 36.0 : 48.0);
 			hs_plant_set_vbat(solo[20], 0, n == 2500 ? 36.0 : 48.0);
 		}
-		hs_plant_step(bank, duty, load, NULL);
-		for (int k = 0; k < N; k++) {
-			hs_plant_step(solo[k], &duty[k], &load[k], NULL);
-			hs_axis_sensor a, b;
-			hs_plant_sensor(bank, (size_t)k, &a);
-			hs_plant_sensor(solo[k], 0, &b);
-			if (a.omega_rad_s != b.omega_rad_s || a.current_A != b.current_A ||
-			    a.count != b.count || a.flags != b.flags)
-				fail_msg("step %d axis %d: omega %.17g / %.17g, i %.17g / %.17g", n,
-					 k, a.omega_rad_s, b.omega_rad_s, a.current_A, b.current_A);
-		}
+		hs_axis_sensor a[N];
+		step_both(bank, solo, N, duty, load, n, a);
 	}
 	for (int k = 0; k < N; k++) {
 		hs_axis_counters ca, cb;

@@ -662,10 +662,8 @@ static inline __attribute__((always_inline)) bool fast_block(block *restrict b,
 		const double tl = load[l] * CO(inv_gear);
 		const double i0 = b->i[l], w0 = b->w[l], fr = CO(tc);
 		const double sgn = w0 > 0.0 ? 1.0 : -1.0;
-		const double te = tl + fr * sgn;
-		const double i = CO(a00) * i0 + CO(a01) * w0 + CO(b00) * V + CO(b01) * te;
-		const double w = CO(a10) * i0 + CO(a11) * w0 + CO(b10) * V + CO(b11) * te;
-		const double dth = CO(a20) * i0 + CO(a21) * w0 + CO(b20) * V + CO(b21) * te;
+		const seg_end e = zoh_terms(b, l, sh, uni, i0, w0, V, tl + fr * sgn);
+		const double i = e.i, w = e.w, dth = e.dth;
 		f1[l] = b->frac[l] + dth;
 		t1[l] = turns_sel(&f1[l]);
 		i1[l] = i, w1[l] = w, v1[l] = V;

@@ -30,3 +30,23 @@ start_server() {
 		sleep 0.02
 	done
 }
+
+# record_session TAG WHAT SECONDS RUN_ARGS...: `$hs run --record` driven by
+# hilsim-ecu for SECONDS, then the record replayed; checks both exit 0, the
+# record ends with its end line, and the replayed trace is the session's
+# byte for byte ($tmp/liveTAG.csv, $tmp/recTAG.txt, $tmp/replayedTAG.csv).
+record_session() {
+	tag=$1 what=$2 secs=$3
+	shift 3
+	start_server "$tmp/run$tag.log" --trace "$tmp/live$tag.csv" --record "$tmp/rec$tag.txt" \
+		--exit-after-idle 0.05 "$@"
+	timeout 30 "${ecu:-$(dirname "$hs")/hilsim-ecu}" -q --link "udp:127.0.0.1:$port" \
+		--setpoint "0=0,0.05=2000,0.3~5000" --duration "$secs"
+	wait $srv
+	check "run --record$what exits 0" test $? = 0
+	srv=
+	check "the record$what ends with its end line" grep -q "^end," "$tmp/rec$tag.txt"
+	"$hs" replay -q --trace "$tmp/replayed$tag.csv" "$tmp/rec$tag.txt"
+	check "replay$what exits 0" test $? = 0
+	check "replayed trace$what = recorded session's trace" cmp -s "$tmp/live$tag.csv" "$tmp/replayed$tag.csv"
+}

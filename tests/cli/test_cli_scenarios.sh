@@ -110,23 +110,7 @@ if cmp -s "$tmp/s1/packet-loss/trace.csv" "$tmp/s3/packet-loss-99/trace.csv"; th
 check "another seed, another trace" test $same = 0
 
 # record in real time, replay offline: the same plant trace, byte for byte
-# record_session TAG WHAT RUN_ARGS...: `run --record` with the ECU, then the
-# record replayed; checks both exit 0 and the traces are equal
-record_session() {
-	tag=$1 what=$2
-	shift 2
-	start_server "$tmp/run$tag.log" --trace "$tmp/live$tag.csv" --record "$tmp/rec$tag.txt" \
-		--exit-after-idle 0.05 "$@"
-	timeout 30 "$ecu" -q --link "udp:127.0.0.1:$port" --setpoint "0=0,0.05=2000,0.3~5000" --duration 0.5
-	wait $srv
-	check "run --record$what exits 0" test $? = 0
-	srv=
-	check "the record$what ends with its end line" grep -q "^end," "$tmp/rec$tag.txt"
-	"$hs" replay -q --trace "$tmp/replayed$tag.csv" "$tmp/rec$tag.txt"
-	check "replay$what exits 0" test $? = 0
-	check "replayed trace$what = recorded session's trace" cmp -s "$tmp/live$tag.csv" "$tmp/replayed$tag.csv"
-}
-record_session "" ""
+record_session "" "" 0.5
 # ... and with a power stage ([driver]: its keys ride in the record)
 {
 	printf '[motor]\nR_ohm = 8\nL_H = 0.6e-3\nKt_Nm_per_A = 0.0125\nKe_V_s_per_rad = 0.0125\n'
@@ -135,7 +119,7 @@ record_session "" ""
 	printf 'dead_time_s = 1e-6\nV_diode_V = 0.7\ncurrent_limit_A = 0.5\nresolve = switching\n'
 	printf 'sample_point = 0.5\n'
 } >"$tmp/drv.ini"
-record_session 2 " with a power stage" --motor "$tmp/drv.ini"
+record_session 2 " with a power stage" 0.5 --motor "$tmp/drv.ini"
 check "the record carries the [driver] keys" grep -q "^#! resolve=0x1p+0$" "$tmp/rec2.txt"
 sed 's/^#! R_ohm=.*/#! R_ohm=banana/' "$tmp/rec.txt" >"$tmp/bad.txt"
 "$hs" replay "$tmp/bad.txt" 2>"$tmp/bad.err" >/dev/null

@@ -97,14 +97,8 @@ printf '[scenario]\nname = vent-cold\nmotor = re30-48v\nduration_s = 1\n[ecu]\nk
 check "cooling_loss on a motor without [thermal] exits 2" test $? = 2
 check "naming the fault ($(cat "$tmp/vc.err"))" grep -q "vent-cold.ini:[0-9]*: \[fault vent\] type = cooling_loss: axis 0's motor has no \[thermal\] model" "$tmp/vc.err"
 
-ecu=$(dirname "$hs")/hilsim-ecu
-start_server "$tmp/run.log" --motor "$tmp/warm.ini" --trace "$tmp/live.csv" --record "$tmp/rec.txt" --exit-after-idle 0.05
-timeout 30 "$ecu" -q --link "udp:127.0.0.1:$port" --setpoint "0=0,0.05=2000,0.3~5000" --duration 1
-wait $srv
-check "run --record with a thermal motor exits 0" test $? = 0
-srv=
+record_session "" " with a thermal motor" 1 --motor "$tmp/warm.ini"
 check "the record carries the thermal keys" grep -q "^#! tau_winding_s=" "$tmp/rec.txt"
-"$hs" replay -q --trace "$tmp/replayed.csv" "$tmp/rec.txt"
-check "its replay gives the session's trace byte for byte, winding_C included" cmp -s "$tmp/live.csv" "$tmp/replayed.csv"
+check "... and the trace winding_C" grep -q ",winding_C$" "$tmp/live.csv"
 check "which is warmer at its end than at its start" awk -F, 'NR == 2 { a = $13 } END { exit !($13 > a) }' "$tmp/live.csv"
 finish
