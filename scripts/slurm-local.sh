@@ -80,8 +80,17 @@ CONF
 	;;
 stop)
 	if [ -e "$dir/started-slurm" ]; then
+		pids=
 		for d in slurmd slurmctld; do
-			[ -s "$dir/$d.pid" ] && kill "$(cat "$dir/$d.pid")" 2>/dev/null || true
+			[ -s "$dir/$d.pid" ] && pids="$pids $(cat "$dir/$d.pid")"
+		done
+		[ -n "$pids" ] && kill $pids 2>/dev/null || true
+		# they save their state as they stop: wait (5 s at most), then remove it
+		for _ in $(seq 1 50); do
+			alive=
+			for p in $pids; do kill -0 "$p" 2>/dev/null && alive=1; done
+			[ -n "$alive" ] || break
+			sleep 0.1
 		done
 		rm -f "$dir/started-slurm"
 	fi

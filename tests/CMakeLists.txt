@@ -154,6 +154,11 @@ if(NOT HS_SANITIZE)
   set_tests_properties(pil_locked_rotor PROPERTIES RUN_SERIAL TRUE TIMEOUT 120)
 endif()
 
+# Hostile folder names through test, demo and PIL (QEMU, gnuplot)
+add_test(NAME cli_names COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_names.sh
+         $<TARGET_FILE:hilsim_cli> ${CMAKE_BINARY_DIR}/firmware ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli_names PROPERTIES RUN_SERIAL TRUE TIMEOUT 120)
+
 # Campaigns through all three engines (GNU parallel, a one-node Slurm)
 add_test(NAME campaign COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/campaign/test_campaign.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:ecu_misbehave> ${CMAKE_SOURCE_DIR})

@@ -46,10 +46,15 @@ bool hs_cli_exe_dir(char *dir, size_t len);
 /* Runs gnuplot on a script with an argument vector (no shell ever sees a
  * path or a name); its stderr goes to /dev/null. True if it exited 0. */
 bool hs_cli_gnuplot(const char *script);
-/* Writes s for a gnuplot single-quoted string: a ' is doubled, so text
- * cannot end the string and add commands. */
-void hs_cli_gp_text(FILE *f, const char *s);
-/* Writes 'DIR/FILE' as a gnuplot single-quoted string. */
+/* The one way a string reaches a gnuplot script: s as a gnuplot string
+ * expression, quotes and all. Single-quoted, where gnuplot substitutes no
+ * backquote and reads a backslash as itself; a ' is doubled, and a control
+ * character (a newline would end the command) is spliced in as a
+ * double-quoted octal escape, 'a'."\012".'b'. So any name (a folder, a
+ * scenario, an assertion) is text in the plot and never a command. */
+void hs_cli_gp_str(FILE *f, const char *s);
+/* Writes DIR/FILE as a gnuplot string expression: DIR through
+ * hs_cli_gp_str, FILE a fixed name of the caller's (no quote in it). */
 void hs_cli_gp_path(FILE *f, const char *dir, const char *file);
 
 /* Seconds on CLOCK_MONOTONIC, for progress displays. */

@@ -159,11 +159,11 @@ static FILE *gp_begin(const char *dat, const char *size, const char *xlabel, cha
 	FILE *g = fopen(gp, "w");
 	if (!g)
 		return NULL;
-	fprintf(g, "set terminal pngcairo size %s font ',10'\nset output '", size);
-	hs_cli_gp_text(g, dat);
-	fprintf(g, ".png'\nset xlabel '");
-	hs_cli_gp_text(g, xlabel);
-	fprintf(g, "'\n");
+	fprintf(g, "set terminal pngcairo size %s font ',10'\nset output ", size);
+	hs_cli_gp_str(g, dat);
+	fprintf(g, ".'.png'\nset xlabel ");
+	hs_cli_gp_str(g, xlabel);
+	fprintf(g, "\n");
 	return g;
 }
 
@@ -217,9 +217,9 @@ static void by_parameter(FILE *md, const char *out, const row *rows, size_t n, c
 	FILE *g = gp_begin(dat, "800,500", key, gp, sizeof gp);
 	if (!g)
 		return;
-	fprintf(g, "set ylabel 'pass rate (%%)'\nset yrange [0:105]\nset grid\nplot '");
-	hs_cli_gp_text(g, dat);
-	fprintf(g, "' using 1:2:3:4 with yerrorlines title 'pass rate, Wilson 95 %% interval'\n");
+	fprintf(g, "set ylabel 'pass rate (%%)'\nset yrange [0:105]\nset grid\nplot ");
+	hs_cli_gp_str(g, dat);
+	fprintf(g, " using 1:2:3:4 with yerrorlines title 'pass rate, Wilson 95 %% interval'\n");
 	fclose(g);
 	if (hs_cli_gnuplot(gp))
 		fprintf(md, "\n![pass rate against %s](pass-%s.dat.png)\n", key, safe);
@@ -255,12 +255,12 @@ static void heat_map(FILE *md, const char *out, const row *rows, size_t n, const
 	FILE *g = gp_begin(dat, "800,600", kx, gp, sizeof gp);
 	if (!g)
 		return;
-	fprintf(g, "set ylabel '");
-	hs_cli_gp_text(g, ky);
-	fprintf(g, "'\nset cblabel 'pass rate (%%)'\nset cbrange [0:100]\nset view map\n"
-		   "set palette defined (0 'red', 50 'yellow', 100 'green')\nsplot '");
-	hs_cli_gp_text(g, dat);
-	fprintf(g, "' using 1:2:3 with points pt 5 ps 5 palette notitle\n");
+	fprintf(g, "set ylabel ");
+	hs_cli_gp_str(g, ky);
+	fprintf(g, "\nset cblabel 'pass rate (%%)'\nset cbrange [0:100]\nset view map\n"
+		   "set palette defined (0 'red', 50 'yellow', 100 'green')\nsplot ");
+	hs_cli_gp_str(g, dat);
+	fprintf(g, " using 1:2:3 with points pt 5 ps 5 palette notitle\n");
 	fclose(g);
 	if (hs_cli_gnuplot(gp))
 		fprintf(md, "\n![pass rate on the %s x %s grid](heat.dat.png)\n", kx, ky);

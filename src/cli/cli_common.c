@@ -104,18 +104,23 @@ bool hs_cli_gnuplot(const char *script)
 	return WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
-void hs_cli_gp_text(FILE *f, const char *s)
+void hs_cli_gp_str(FILE *f, const char *s)
 {
+	fputc('\'', f);
 	for (; *s; s++) {
-		if (*s == '\'')
-			fputc('\'', f);
-		fputc(*s, f);
+		unsigned char c = (unsigned char)*s;
+		if (c < 0x20 || c == 0x7f)
+			fprintf(f, "'.\"\\%03o\".'", c);
+		else if (c == '\'')
+			fputs("''", f);
+		else
+			fputc(c, f);
 	}
+	fputc('\'', f);
 }
 
 void hs_cli_gp_path(FILE *f, const char *dir, const char *file)
 {
-	fputc('\'', f);
-	hs_cli_gp_text(f, dir);
-	fprintf(f, "/%s'", file);
+	hs_cli_gp_str(f, dir);
+	fprintf(f, ".'/%s'", file); /* file: a name of ours, no quote in it */
 }

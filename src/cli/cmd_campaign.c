@@ -472,11 +472,18 @@ static bool supervise(const char *out, const hs_run_line *const *todo, size_t n,
 
 /* ---- engines ---- */
 
-static int spawn_wait(char *const argv[])
+/* Runs argv (no shell) in folder cwd (NULL: ours) and waits for it. */
+static int spawn_wait(char *const argv[], const char *cwd)
 {
 	pid_t pid;
-	if (posix_spawnp(&pid, argv[0], NULL, NULL, argv, environ) != 0) {
-		fprintf(stderr, "hilsim campaign: cannot run %s: %s\n", argv[0], strerror(errno));
+	posix_spawn_file_actions_t fa;
+	posix_spawn_file_actions_init(&fa);
+	if (cwd)
+		posix_spawn_file_actions_addchdir_np(&fa, cwd);
+	int rc = posix_spawnp(&pid, argv[0], &fa, NULL, argv, environ);
+	posix_spawn_file_actions_destroy(&fa);
+	if (rc != 0) {
+		fprintf(stderr, "hilsim campaign: cannot run %s: %s\n", argv[0], strerror(rc));
 		return -1;
 	}
 	int status;
@@ -523,8 +530,11 @@ static int engine_parallel(const char *self, const char *out, const char *runs, 
 	snprintf(j, sizeof j, "%u", jobs);
 	snprintf(t, sizeof t, "%.3f", timeout_s);
 	snprintf(joblog, sizeof joblog, "%s/parallel.joblog", out);
+	/* -q: parallel quotes the command's words, so no folder or file name is
+	 * read by its shell (without it, `-o 'a$(cmd)'` ran cmd) */
 	char *argv[] = {"parallel",
 			"--will-cite",
+			"-q",
 			"-j",
 			j,
 			"--joblog",
@@ -544,7 +554,7 @@ static int engine_parallel(const char *self, const char *out, const char *runs, 
 			"::::",
 			(char *)pending,
 			NULL};
-	return spawn_wait(argv);
+	return spawn_wait(argv, NULL);
 }
 
 /* Writes a single-quoted shell word. */
@@ -565,17 +575,18 @@ static int engine_slurm(const char *self, const char *out, const char *runs, con
 			"slurm-wlm; scripts/slurm-local.sh start runs a one-node cluster)\n");
 		return -1;
 	}
-	char dir[PATH_MAX + 16], script[PATH_MAX + 32], array[64], log[PATH_MAX + 48];
+	char dir[PATH_MAX + 16], script[PATH_MAX + 32], array[64];
 	snprintf(dir, sizeof dir, "%s/slurm", out);
 	mkdir(dir, 0755);
 	snprintf(script, sizeof script, "%s/array.sh", dir);
-	snprintf(log, sizeof log, "%s/%%a.out", dir);
 	FILE *f = fopen(script, "w");
 	if (!f)
 		return -1;
 	/* each array task takes `chunk` lines of the pending list: Slurm does
 	 * not want thousands of tiny jobs */
-	fprintf(f, "#!/bin/sh\n# written by hilsim campaign run --engine slurm\nset -eu\n");
+	fprintf(f, "#!/bin/sh\n# written by hilsim campaign run --engine slurm\nset -eu\nexec >>");
+	sh_word(f, dir);
+	fprintf(f, "/\"$SLURM_ARRAY_TASK_ID.out\" 2>&1\n");
 	fprintf(f, "first=$(( (SLURM_ARRAY_TASK_ID - 1) * %u + 1 ))\n", chunk);
 	fprintf(f, "ids=$(sed -n \"${first},$((first + %u - 1))p\" ", chunk);
 	sh_word(f, pending);
@@ -590,10 +601,26 @@ static int engine_slurm(const char *self, const char *out, const char *runs, con
 		return -1;
 	size_t tasks = (n + chunk - 1) / chunk;
 	snprintf(array, sizeof array, "--array=1-%zu%%%u", tasks, jobs);
-	char *argv[] = {"sbatch", "--wait",   "--quiet", "--job-name=hilsim-campaign",
-			array,    "--output", log,       script,
+	/* sbatch is given no name of the user's: its --output and --chdir are
+	 * patterns (%a, %j, and a backslash that turns them all off) that a
+	 * folder's name must never be read as, so each task's log is the
+	 * script's own redirection above, and the script is read from OUT/slurm */
+	char *argv[] = {"sbatch",
+			"--wait",
+			"--quiet",
+			"--job-name=hilsim-campaign",
+			array,
+			"--chdir=/",
+			"--output=/dev/null",
+			"array.sh",
 			NULL};
-	return spawn_wait(argv);
+	int rc = spawn_wait(argv, dir);
+	if (rc > 0)
+		fprintf(stderr,
+			"hilsim campaign: sbatch exited %d: a task failed or was not run; each "
+			"task's output is in %s/TASK.out\n",
+			rc, dir);
+	return rc;
 }
 
 /* ---- report ---- */

@@ -109,10 +109,10 @@ static int plot(const char *dir, double offset_s)
 	if (!f)
 		return -1;
 	/* the folder once, quoted for gnuplot; gnuplot itself runs without a shell */
-	fprintf(f, "dir = '");
-	hs_cli_gp_text(f, dir);
+	fprintf(f, "dir = ");
+	hs_cli_gp_str(f, dir);
 	fprintf(f,
-		"'\n"
+		"\n"
 		"set terminal pngcairo size 1100,900 font ',10'\n"
 		"set output dir.'/demo.png'\n"
 		"set datafile separator ','\n"

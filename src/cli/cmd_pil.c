@@ -253,10 +253,10 @@ static int plot(const pil_opts *o, double offset_s, bool compare)
 	FILE *f = fopen(script, "w");
 	if (!f)
 		return -1;
-	fprintf(f, "dir = '");
-	hs_cli_gp_text(f, o->out);
+	fprintf(f, "dir = ");
+	hs_cli_gp_str(f, o->out);
 	fprintf(f,
-		"'\n"
+		"\n"
 		"set terminal pngcairo size 1100,900 font ',10'\n"
 		"set output dir.'/pil.png'\n"
 		"set datafile separator ','\n"

@@ -96,13 +96,13 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 			"solid 0.18 noborder behind\n",
 			k + 1, fl->at_s, t1,
 			(unsigned)(0xd04040 + 0x102030 * (unsigned)k) & 0xffffff);
-		fprintf(f, "set label %d '", k + 1);
-		hs_cli_gp_text(f, fl->name);
-		fprintf(f, "' at %g, graph 0.95 left font ',8'\n", fl->at_s);
+		fprintf(f, "set label %d ", k + 1);
+		hs_cli_gp_str(f, fl->name);
+		fprintf(f, " at %g, graph 0.95 left font ',8'\n", fl->at_s);
 	}
-	fprintf(f, "set multiplot layout 3,1 title '");
-	hs_cli_gp_text(f, s->name);
-	fprintf(f, ": speed, duty, current (faults shaded)'\nset ylabel 'speed (rpm)'\n");
+	fprintf(f, "set multiplot layout 3,1 title ");
+	hs_cli_gp_str(f, s->name);
+	fprintf(f, ".': speed, duty, current (faults shaded)'\nset ylabel 'speed (rpm)'\n");
 	hs_profile sp;
 	hs_err perr;
 	bool have_sp = hs_profile_parse(s->setpoint, &sp, &perr) == HS_OK;
@@ -139,10 +139,9 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	/* limits as constant lines, so that the autoscaled range shows them */
 	for (int k = 0; k < s->n_asserts; k++)
 		if (s->assertion[k].kind == HS_A_MAX_SPEED) {
-			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ",
+			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit '.",
 				s->assertion[k].max);
-			hs_cli_gp_text(f, s->assertion[k].name);
-			fputc('\'', f);
+			hs_cli_gp_str(f, s->assertion[k].name);
 		}
 	fprintf(f, "\nunset arrow\nunset label\nset ylabel 'duty'\nplot ");
 	hs_cli_gp_path(f, dir, "trace.csv");
@@ -152,10 +151,9 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	fprintf(f, " every ::1 using 1:5 with lines title 'current'");
 	for (int k = 0; k < s->n_asserts; k++)
 		if (s->assertion[k].kind == HS_A_MAX_CURRENT) {
-			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit ",
+			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit '.",
 				s->assertion[k].max);
-			hs_cli_gp_text(f, s->assertion[k].name);
-			fputc('\'', f);
+			hs_cli_gp_str(f, s->assertion[k].name);
 		}
 	fprintf(f, "\nunset multiplot\n");
 	fclose(f);

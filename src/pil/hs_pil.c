@@ -132,6 +132,22 @@ static void file_tail(const char *path, int lines, char *buf, size_t cap)
 	snprintf(buf, cap, "%s", start);
 }
 
+/* s as the value of a QEMU -device option: a comma doubled, so that a
+ * folder name cannot end the value and add properties. */
+static bool qemu_opt_value(const char *s, char *buf, size_t cap)
+{
+	size_t n = 0;
+	for (; *s; s++) {
+		if (n + 3 > cap)
+			return false;
+		if (*s == ',')
+			buf[n++] = ',';
+		buf[n++] = *s;
+	}
+	buf[n] = '\0';
+	return true;
+}
+
 hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err)
 {
 	*out = NULL;
@@ -141,12 +157,18 @@ hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err)
 	hs_pil *p = calloc(1, sizeof *p);
 	if (!p)
 		return hs_fail(err, HS_ERR_NOMEM, "PIL: out of memory");
-	char params[PATH_MAX + 32], serial2[PATH_MAX + 32], loader[PATH_MAX + 64];
+	char params[PATH_MAX + 32], serial2[PATH_MAX + 32], qparams[2 * PATH_MAX + 64],
+	    loader[2 * PATH_MAX + 96];
 	snprintf(p->console, sizeof p->console, "%s/console.log", cfg->dir);
 	snprintf(p->log, sizeof p->log, "%s/qemu.log", cfg->dir);
 	snprintf(params, sizeof params, "%s/params.bin", cfg->dir);
 	snprintf(serial2, sizeof serial2, "file:%s", p->console);
-	snprintf(loader, sizeof loader, "loader,file=%s,addr=0x%08x", params, HS_ECU_PARAMS_ADDR);
+	if (!qemu_opt_value(params, qparams, sizeof qparams)) {
+		free(p);
+		return hs_fail(err, HS_ERR_INVALID, "PIL: the folder name %s is too long",
+			       cfg->dir);
+	}
+	snprintf(loader, sizeof loader, "loader,file=%s,addr=0x%08x", qparams, HS_ECU_PARAMS_ADDR);
 	uint8_t block[HS_ECU_PARAMS_SIZE];
 	if (hs_ecu_params_encode(&cfg->params, block, sizeof block) == 0 ||
 	    !write_all(params, block, sizeof block)) {

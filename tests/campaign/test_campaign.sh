@@ -102,6 +102,25 @@ SLURM_CONF=$(sh "$src/scripts/slurm-local.sh" conf)
 [ -e "$SLURM_CONF" ] && export SLURM_CONF
 "$hs" campaign run -q -j 2 --engine slurm --slurm-chunk 8 -o "$tmp/e-slurm" "$grid40" >/dev/null
 check "Slurm ran them: 5 array tasks of 8" test "$(ls "$tmp"/e-slurm/slurm/*.out | wc -l)" = 5
+
+# --- hostile folder names through the three engines (no shell, no sbatch
+# pattern, no gnuplot command reads them) ---
+. "$src/tests/cli/names.sh"
+sed -n '1p;5p' "$tmp/a.tsv" >"$tmp/two.tsv" # faults at 0.2 and 0.3 s: the report plots them
+for e in local parallel slurm; do
+	mkdir -p "$tmp/names-$e"
+	k=0
+	for dir in "$hostile1" "$hostile2" "$hostile3"; do
+		k=$((k + 1))
+		(cd "$tmp" && "$hs" campaign run -q -j 2 --engine $e --slurm-chunk 1 \
+			-o "$tmp/names-$e/$dir" "$tmp/two.tsv") >"$tmp/names.out" 2>&1
+		check "$e, hostile name $k: exit 0, both runs done ($(tail -1 "$tmp/names.out"))" \
+			test $? = 0 -a -s "$tmp/names-$e/$dir/1/result.json" -a -s "$tmp/names-$e/$dir/5/result.json"
+		check "$e, hostile name $k: the report's plot" \
+			test -s "$tmp/names-$e/$dir/report/pass-fault.stuck.at_s.dat.png"
+	done
+done
+check "no command in a name ran" sh -c "! find '$tmp' -name 'pwned*' | grep -q ."
 sh "$src/scripts/slurm-local.sh" stop
 for e in parallel slurm; do
 	diff=0
