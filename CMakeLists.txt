@@ -34,6 +34,8 @@ pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
+# campaign results (the command line's campaign part only)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 find_library(CSV_LIB csv REQUIRED)
 # The web view: civetweb (libcivetweb-dev) serves it; uPlot (npm, pinned in
 # src/web/page/package-lock.json; scripts/install-npm.sh, which make runs)
@@ -246,6 +248,7 @@ add_executable(hilsim_cli
   src/cli/cli_junit.c
   src/cli/cmd_campaign.c
   src/cli/cli_campaign_report.c
+  src/cli/cli_result.c
   src/cli/cmd_pil.c
   src/cli/cmd_sim.c
   src/cli/cmd_latency.c
@@ -266,7 +269,7 @@ target_compile_definitions(hilsim_cli PRIVATE HS_INSTALL_LIBDIR="${CMAKE_INSTALL
 add_dependencies(hilsim_cli hilsim_motor_fmu)
 install(FILES examples/can/motor.dbc examples/can/motor-map.ini DESTINATION share/hilsim/can)
 install(FILES examples/fmi/motor-map.ini DESTINATION share/hilsim/fmi)
-target_link_libraries(hilsim_cli PRIVATE hilsim)
+target_link_libraries(hilsim_cli PRIVATE hilsim PkgConfig::JANSSON)
 
 add_executable(bench_link bench/bench_link.c)
 target_link_libraries(bench_link PRIVATE hilsim)

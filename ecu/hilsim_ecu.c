@@ -536,6 +536,8 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 	int64_t last_rx_ns = 0;
 	struct timespec next;
 	clock_gettime(CLOCK_MONOTONIC, &next);
+	uint64_t counts_every =
+	    (uint64_t)fmax(1.0, (double)llround(map.tx[counts_frame].period_s / o->period_s));
 	if (o->lockstep) { /* the first command goes out before any counts frame */
 		hs_can_frame cmd;
 		hs_can_ecu_command(&map, duty, &tx, &cmd);
@@ -551,8 +553,14 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 		bool fresh = false;
 		struct pollfd pfd = {.fd = hs_can_bus_fd(bus), .events = POLLIN};
 		int64_t deadline = (int64_t)next.tv_sec * 1000000000 + next.tv_nsec, left;
-		if (o->lockstep) /* no clock of its own: until the counts frame, or the timeout */
-			deadline = mono_ns() + (int64_t)o->timeout_ms * 1000000;
+		/* lockstep: no clock of its own. hilsim steps once per command and
+		 * sends the counts frame after step j when (j + 1) is a multiple of
+		 * its period in steps (and after the first): then wait for it, up
+		 * to the timeout; after the others take only what has come */
+		if (o->lockstep)
+			deadline = mono_ns() + (k == 0 || (k + 1) % counts_every == 0
+						    ? (int64_t)o->timeout_ms * 1000000
+						    : 0);
 		/* read what waits even when the deadline has passed (a late cycle
 		 * still takes the newest frames), then wait for more until it */
 		for (bool first = true; !stop && !(o->lockstep && fresh); first = false) {

@@ -20,7 +20,7 @@ set -eu
 # npm: scripts/install-npm.sh); python3-websockets: the tests' independent feed client;
 # chromium: the tests' real browser, driven by playwright-core with the machine's Node.js
 # (scripts/install-npm.sh installs it from npm's registry).
-pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev liblapacke-dev
+pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev libjansson-dev liblapacke-dev
 zlib1g-dev gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi binutils qemu-system-arm
 parallel slurm-wlm munge python3-junitparser
 python3-numpy python3-pytest python3-pytest-xdist python3-pip python3-setuptools python3-wheel

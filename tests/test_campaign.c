@@ -126,6 +126,57 @@ static void test_plan_errors_name_line_key_value(void **state)
 	assert_int_not_equal(hs_run_line_parse("1\ta.ini\t3\tnoequals", &r, &err), HS_OK);
 }
 
+/* Counts that would wrap, seeds that would clamp, values that would split
+ * a run line: each refused, naming the key and value. */
+static void test_plan_counts_seeds_and_tabs_refused(void **state)
+{
+	(void)state;
+	/* 8 keys x 64 values x 65536 draws = 2^64 runs: wrapped to 0 before */
+	char plan[8192] = "[campaign]\nscenarios = a.ini\ndraws = 65536\n[grid]\n";
+	for (int k = 0; k < 8; k++)
+		snprintf(plan + strlen(plan), sizeof plan - strlen(plan), "k%d = 1:1:64\n", k);
+	expect_error(plan, "1.845e+19 runs, more than a campaign's 100000");
+	expect_error("[campaign]\nscenarios = a.ini\ndraws = 100001\n", ":3: draws = 100001");
+	expect_error("[campaign]\nscenarios = a.ini\nseed = 99999999999999999999999\n",
+		     ":3: seed = 99999999999999999999999");
+	expect_error("[campaign]\nscenarios = a.ini\nseed = +3\n", ":3: seed = +3");
+	expect_error("[campaign]\nscenarios = a.ini\nseed = -1\n", ":3: seed = -1");
+	expect_error("[campaign]\nscenarios = a.ini\n[grid]\nk = 1, a\tb\n",
+		     "k = 1, a\tb: a value holds a tab");
+	/* 100000 runs exactly are a campaign */
+	const char *p = write_plan("[campaign]\nscenarios = a.ini\ndraws = 2000\n[grid]\nk = "
+				   "1:1:50\n");
+	hs_plan pl;
+	hs_err err;
+	assert_int_equal(hs_plan_load(p, &pl, &err), HS_OK);
+	assert_int_equal(hs_plan_count(&pl), 100000);
+	unlink(p);
+}
+
+/* A run line is read strictly: digits alone for id and seed, no empty
+ * field (two tabs), no control character, no overflow. */
+static void test_run_line_parsed_strictly(void **state)
+{
+	(void)state;
+	hs_run_line r;
+	hs_err err;
+	assert_int_equal(hs_run_line_parse("3\ta.ini\t7\tk=v\r\n", &r, &err), HS_OK);
+	assert_true(r.id == 3 && r.seed == 7 && r.n_sets == 1 && !strcmp(r.set[0], "k=v"));
+	static const char *const bad[] = {
+	    "+3\ta.ini\t7",        " 4\ta.ini\t7",
+	    "4 \ta.ini\t7",        "0\ta.ini\t7",
+	    "-1\ta.ini\t7",        "99999999999999999999999\ta.ini\t7",
+	    "0x10\ta.ini\t7",      "3\ta.ini\t1000000000000000001",
+	    "3\ta.ini\t7\t\tk=v",  "3\t\ta.ini\t7",
+	    "3\ta.ini\t7\tk=a\rb", "3\ta.ini\t7\tk=v\n\n"};
+	for (size_t k = 0; k < sizeof bad / sizeof *bad; k++)
+		if (hs_run_line_parse(bad[k], &r, &err) == HS_OK)
+			fail_msg("run line '%s' was taken (id %llu)", bad[k],
+				 (unsigned long long)r.id);
+	assert_int_equal(
+	    hs_run_line_parse("18446744073709551615\ta.ini\t1000000000000000000", &r, &err), HS_OK);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -133,6 +184,8 @@ int main(void)
 	    cmocka_unit_test(test_plan_grid_draws_and_numbering),
 	    cmocka_unit_test(test_seeds_distinct_and_bounded),
 	    cmocka_unit_test(test_plan_errors_name_line_key_value),
+	    cmocka_unit_test(test_plan_counts_seeds_and_tabs_refused),
+	    cmocka_unit_test(test_run_line_parsed_strictly),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,5 +1,6 @@
 /* Motor config files: every error names the file, the line, the key and
  * the value; a written config reads back exactly. */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -198,6 +199,45 @@ static void test_written_config_reads_back_exactly(void **state)
 	assert_int_equal(p.duty_mode, q.duty_mode);
 }
 
+/* Numbers only in decimal, and -0 is 0: a hex float, white space or a
+ * sign of zero would pass the range checks and not write back as given. */
+static void test_hex_and_negative_zero_and_repeated_sections(void **state)
+{
+	(void)state;
+	expect_error(2, "R_ohm = 0x1.4p+1",
+		     (const char *[]){"R_ohm", "0x1.4p+1", "not a finite number", NULL});
+	expect_error(6, "Vbat_V = 0x30", (const char *[]){"Vbat_V", "0x30", NULL});
+	/* a repeated empty section, after the last key */
+	char text[1024], msg[512], path[64];
+	snprintf(text, sizeof text, "%s[driver]\n[driver]\n", good);
+	assert_int_not_equal(load_text(text, msg, path), HS_OK);
+	assert_non_null(strstr(msg, ":11: [driver]: section given twice (first on line 10)"));
+	/* -0 loads as +0 (the quasi-static L), and writes back as 0 */
+	hs_motor_params p;
+	hs_err e;
+	char file[] = "/tmp/hs_test_cfg_XXXXXX";
+	int fd = mkstemp(file);
+	const char *t = replace_line(good, 3, "L_H = -0");
+	assert_int_equal(write(fd, t, strlen(t)), (ssize_t)strlen(t));
+	close(fd);
+	assert_int_equal(hs_motor_load_file(file, &p, &e), HS_OK);
+	assert_false(signbit(p.L_H));
+	FILE *f = fopen(file, "w");
+	assert_int_equal(hs_motor_write(f, &p, NULL), HS_OK);
+	fclose(f);
+	char *back = NULL;
+	f = fopen(file, "r");
+	char line[256];
+	while (fgets(line, sizeof line, f))
+		if (!strncmp(line, "L_H", 3))
+			back = strdup(line);
+	fclose(f);
+	unlink(file);
+	assert_non_null(back);
+	assert_null(strstr(back, "-0"));
+	free(back);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -209,6 +249,7 @@ int main(void)
 	    cmocka_unit_test(test_nul_bytes_and_folders_are_refused_by_name),
 	    cmocka_unit_test(test_unknown_preset_lists_the_presets),
 	    cmocka_unit_test(test_written_config_reads_back_exactly),
+	    cmocka_unit_test(test_hex_and_negative_zero_and_repeated_sections),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

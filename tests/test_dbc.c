@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hilsim/canlink.h"
 #include "hilsim/canmap.h"
 #include "hilsim/dbc.h"
 #include "hs_test.h"
@@ -109,6 +110,52 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 	refused("CM_ \"never ends;\n", "bad.dbc:11: a string that never ends");
 	refused(" SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:11: SG_ outside a BO_");
 	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0 [0|0] \"\" H\n", "bad.dbc:12: SG_ offset");
+	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0) [5|-5] \"\" H\n",
+		"bad.dbc:12: SG_ S: range [5|-5]: min > max");
+}
+
+/* Saturation past 53 bits, where 2^n - 1 is no double: a value out of a
+ * signal's raw range gives its largest or smallest raw value, exactly
+ * (integers by hand), and says it saturated. */
+static void test_wide_signals_saturate_to_their_integer_bounds(void **state)
+{
+	(void)state;
+	const char *text = HEAD "BO_ 1 W: 8 E\n"
+				" SG_ U60 : 0|60@1+ (1,0) [0|0] \"\" H\n"
+				"BO_ 2 S: 8 E\n"
+				" SG_ S56 : 0|56@1- (1,0) [0|0] \"\" H\n"
+				"BO_ 3 T: 8 E\n"
+				" SG_ S64 : 0|64@1- (1,0) [0|0] \"\" H\n"
+				"BO_ 4 V: 8 E\n"
+				" SG_ U64 : 0|64@1+ (1,0) [0|0] \"\" H\n";
+	hs_dbc d;
+	hs_err e;
+	if (hs_dbc_load_string(text, "w.dbc", &d, &e))
+		fail_msg("%s", e.msg);
+	const hs_dbc_signal *u60 = &hs_dbc_message_by_name(&d, "W")->signal[0],
+			    *s56 = &hs_dbc_message_by_name(&d, "S")->signal[0],
+			    *s64 = &hs_dbc_message_by_name(&d, "T")->signal[0],
+			    *u64 = &hs_dbc_message_by_name(&d, "V")->signal[0];
+	uint8_t f[8] = {0};
+	assert_false(hs_dbc_encode(f, u60, 1e30));
+	assert_true(hs_dbc_get_raw(f, u60) == 0x0fffffffffffffffull); /* 2^60 - 1 */
+	assert_false(hs_dbc_encode(f, u60, -1.0));
+	assert_true(hs_dbc_get_raw(f, u60) == 0);
+	assert_false(hs_dbc_encode(f, s56, 1e30));
+	assert_true(hs_dbc_raw_to_int(s56, hs_dbc_get_raw(f, s56)) == (1ll << 55) - 1);
+	assert_false(hs_dbc_encode(f, s56, -1e30));
+	assert_true(hs_dbc_raw_to_int(s56, hs_dbc_get_raw(f, s56)) == -(1ll << 55));
+	assert_true(hs_dbc_encode(f, s56, -36028797018963968.0)); /* -2^55: in range */
+	assert_true(hs_dbc_raw_to_int(s56, hs_dbc_get_raw(f, s56)) == -(1ll << 55));
+	assert_false(hs_dbc_encode(f, s64, 9223372036854775808.0)); /* 2^63 */
+	assert_true(hs_dbc_raw_to_int(s64, hs_dbc_get_raw(f, s64)) == INT64_MAX);
+	assert_true(hs_dbc_encode(f, s64, -9223372036854775808.0)); /* -2^63: in range */
+	assert_true(hs_dbc_raw_to_int(s64, hs_dbc_get_raw(f, s64)) == INT64_MIN);
+	assert_false(hs_dbc_encode(f, u64, 1.8446744073709552e19)); /* 2^64 */
+	assert_true(hs_dbc_get_raw(f, u64) == UINT64_MAX);
+	assert_true(hs_dbc_encode(f, u64, 1.8446744073709550e19)); /* the largest double below */
+	assert_true(hs_dbc_get_raw(f, u64) == 18446744073709549568ull);
+	hs_dbc_free(&d);
 }
 
 static void test_crc8_check_value_and_e2e(void **state)
@@ -231,6 +278,40 @@ static void test_map_refusals(void **state)
 		    "Status = zero\n",
 		    ":4: [command] foo = 1: unknown key");
 	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\n", "no [frame NAME]");
+	map_refused("[command]\nframe = MotorCmd\nduty_0 = Duty0\n[bus]\nbrs = yes\n"
+		    "[frame MotorTelemetry]\nSpeed0 = zero\nCurrent0 = zero\nVoltage0 = zero\n"
+		    "Status = zero\n",
+		    ":5: [bus] brs = yes: must be on or off");
+}
+
+/* CAN FD's bit-rate switch: on unless the map says off, and on every FD
+ * frame hilsim and hilsim-ecu send (on the bus: tests/can/test_can.sh). */
+static void test_map_bit_rate_switch(void **state)
+{
+	(void)state;
+	const char *body = "[command]\nframe = MotorCmd\nduty_0 = Duty0\n%s"
+			   "[frame MotorTelemetry]\nSpeed0 = zero\nCurrent0 = zero\n"
+			   "Voltage0 = zero\nStatus = zero\n";
+	for (int off = 0; off <= 1; off++) {
+		char path[] = "/tmp/hs-map-XXXXXX";
+		FILE *f = fdopen(mkstemp(path), "w");
+		fprintf(f, body, off ? "[bus]\nbrs = off\n" : "");
+		fclose(f);
+		hs_can_map m;
+		hs_err e;
+		hs_status st =
+		    hs_can_map_load(path, HS_SOURCE_DIR "/examples/can/motor.dbc", &m, &e);
+		remove(path);
+		if (st)
+			fail_msg("%s", e.msg);
+		assert_true(m.brs == !off);
+		hs_can_frame fr;
+		hs_can_tx_state tx = {0};
+		double duty = 0.5;
+		hs_can_ecu_command(&m, &duty, &tx, &fr);
+		assert_true(fr.brs == !off);
+		hs_can_map_free(&m);
+	}
 }
 
 int main(void)
@@ -238,9 +319,11 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_every_construct_of_the_subset),
 	    cmocka_unit_test(test_every_refusal_names_file_line_and_construct),
+	    cmocka_unit_test(test_wide_signals_saturate_to_their_integer_bounds),
 	    cmocka_unit_test(test_crc8_check_value_and_e2e),
 	    cmocka_unit_test(test_map_and_bus_load),
 	    cmocka_unit_test(test_map_refusals),
+	    cmocka_unit_test(test_map_bit_rate_switch),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

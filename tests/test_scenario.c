@@ -42,6 +42,27 @@ static void expect(const char *body, int line, const char *part)
 		fail_msg("'%s' should name %s and say '%s'", msg, where, part);
 }
 
+/* As expect, for a whole file (no head). */
+static void expect_file(const char *text, int line, const char *part)
+{
+	char path[] = "/tmp/hs_scn_XXXXXX", where[96];
+	int fd = mkstemp(path);
+	FILE *f = fdopen(fd, "w");
+	fputs(text, f);
+	fclose(f);
+	hs_scenario s;
+	hs_err e = {{0}};
+	hs_status st = hs_scenario_load(path, &s, &e);
+	unlink(path);
+	if (st == HS_OK) {
+		hs_scenario_free(&s);
+		fail_msg("accepted: %s", text);
+	}
+	snprintf(where, sizeof where, "%s:%d:", path, line);
+	if (!strstr(e.msg, where) || !strstr(e.msg, part))
+		fail_msg("'%s' should name %s and say '%s'", e.msg, where, part);
+}
+
 static void test_malformed_scenarios_name_the_line(void **state)
 {
 	(void)state;
@@ -72,6 +93,12 @@ static void test_malformed_scenarios_name_the_line(void **state)
 	expect("[event e]\ntype = load_step\nat_s = 3\nvalue_Nm = 1\n", 5,
 	       "past the scenario's end");
 	expect("[fault x]\ntype = encoder_stuck\naxis = 1\nat_s = 0.2\n", 7, "axis = 1");
+	/* a fractional period would run the plant at 1000.5 us against an ECU
+	 * started with --period 1000; hex and sign tricks are not numbers */
+	expect_file("[scenario]\nduration_s = 1\nperiod_us = 1000.5\n[ecu]\nsetpoint = 0=0\n", 3,
+		    "period_us = 1000.5: must be a whole number");
+	expect_file("[scenario]\nduration_s = 0x1p0\n[ecu]\nsetpoint = 0=0\n", 2,
+		    "not a finite number");
 	/* disjoint windows of one group are fine */
 	hs_scenario s;
 	char msg[512], path[64];

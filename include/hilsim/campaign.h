@@ -31,6 +31,8 @@ extern "C" {
 #define HS_PLAN_MAX_KEYS      8  /* grid keys, and draw keys */
 #define HS_PLAN_MAX_VALUES    64 /* per grid key */
 #define HS_RUN_MAX_SETS       (2 * HS_PLAN_MAX_KEYS)
+#define HS_PLAN_MAX_RUNS      100000                 /* runs a campaign expands to */
+#define HS_RUN_MAX_SEED       1000000000000000000ULL /* a scenario's seed: 1e18 */
 
 typedef struct hs_plan_grid {
 	char key[96];
@@ -67,6 +69,7 @@ typedef struct hs_run_line {
 	uint64_t seed;
 	int n_sets;
 	char set[HS_RUN_MAX_SETS][256]; /* NAME=VALUE, as hilsim test --set */
+	int line;                       /* its line in a runs.tsv read back; 0: made */
 } hs_run_line;
 
 /* Reads a plan; errors name the file, line, key and value. */

@@ -91,7 +91,8 @@ typedef struct hs_can_map {
 	hs_can_e2e cmd_e2e;
 	hs_can_tx tx[HS_CAN_MAX_TX];
 	int n_tx;
-	bool fd; /* a mapped frame is longer than 8 bytes: the bus must be CAN FD */
+	bool fd;  /* a mapped frame is longer than 8 bytes: the bus must be CAN FD */
+	bool brs; /* FD frames switch to the data bit rate ([bus] brs, default on) */
 } hs_can_map;
 
 /* Loads the DBC and the map; checks every name against the DBC. */

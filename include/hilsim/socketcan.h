@@ -25,6 +25,7 @@ typedef struct hs_can_frame {
 	uint32_t id;   /* 11 or 29 bits */
 	bool extended; /* 29-bit id */
 	bool fd;       /* a CAN FD frame */
+	bool brs;      /* CAN FD: the data phase at the data bit rate (CANFD_BRS) */
 	bool rtr;      /* a remote request (classic only) */
 	uint8_t len;   /* data bytes: 0..8, FD 0..64 */
 	uint8_t data[HS_CAN_MAX_DATA];

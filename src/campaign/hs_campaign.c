@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "../config/hs_ini.h"
+#include "../util/hs_parse.h"
 #include "../util/hs_rng.h"
 #include "hilsim/campaign.h"
 #include "hilsim/units.h"
@@ -27,6 +28,14 @@ static char *trim(char *s)
 	while (n && (s[n - 1] == ' ' || s[n - 1] == '\t'))
 		s[--n] = '\0';
 	return s;
+}
+
+static bool has_control(const char *s)
+{
+	for (; *s; s++)
+		if ((unsigned char)*s < 0x20 || *s == 0x7f)
+			return true;
+	return false;
 }
 
 /* "LO:STEP:HI", inclusive (within a millionth of a step), or "A, B, C". */
@@ -56,6 +65,11 @@ static hs_status grid_values(hs_plan_grid *g, const char *value, hs_err *err)
 	}
 	for (char *save, *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
 		tok = trim(tok);
+		if (has_control(tok))
+			return hs_fail(err, HS_ERR_INVALID,
+				       "%s = %s: a value holds a tab or another control character "
+				       "(a run line's fields are tab-separated)",
+				       g->key, value);
 		if (!*tok || strlen(tok) >= sizeof g->value[0] || g->n == HS_PLAN_MAX_VALUES)
 			return hs_fail(
 			    err, HS_ERR_INVALID,
@@ -147,17 +161,15 @@ static hs_status on_plan_key(void *user, const char *section, const char *key, c
 	if (strcmp(section, "campaign"))
 		return hs_fail(err, HS_ERR_PARSE, "%s = %s: outside [campaign], [grid] or [draw]",
 			       key, value);
-	char *end;
+	uint64_t v;
 	if (!strcmp(key, "seed")) {
-		p->seed = strtoull(value, &end, 10);
-		if (end == value || *end || value[0] == '-')
-			return hs_fail(err, HS_ERR_INVALID, "seed = %s: a whole number >= 0",
-				       value);
+		if (hs_parse_u64(value, UINT64_MAX, &p->seed))
+			return hs_fail(err, HS_ERR_INVALID,
+				       "seed = %s: a whole number 0..18446744073709551615", value);
 	} else if (!strcmp(key, "draws")) {
-		unsigned long v = strtoul(value, &end, 10);
-		if (end == value || *end || v < 1 || v > 1000000)
-			return hs_fail(err, HS_ERR_INVALID, "draws = %s: a whole number 1..1e6",
-				       value);
+		if (hs_parse_u64(value, HS_PLAN_MAX_RUNS, &v) || v < 1)
+			return hs_fail(err, HS_ERR_INVALID, "draws = %s: a whole number 1..%d",
+				       value, HS_PLAN_MAX_RUNS);
 		p->draws = (unsigned)v;
 	} else if (!strcmp(key, "run_timeout_s")) {
 		if (hs_parse_double(value, &p->run_timeout_s) || !(p->run_timeout_s > 0) ||
@@ -170,6 +182,12 @@ static hs_status on_plan_key(void *user, const char *section, const char *key, c
 		for (char *save, *tok = strtok_r(buf, ",", &save); tok;
 		     tok = strtok_r(NULL, ",", &save)) {
 			tok = trim(tok);
+			if (has_control(tok))
+				return hs_fail(
+				    err, HS_ERR_INVALID,
+				    "scenarios = %s: a name holds a tab or another control "
+				    "character",
+				    value);
 			if (p->n_scenarios == HS_PLAN_MAX_SCENARIOS)
 				return hs_fail(err, HS_ERR_INVALID, "scenarios: at most %d",
 					       HS_PLAN_MAX_SCENARIOS);
@@ -203,6 +221,16 @@ hs_status hs_plan_load(const char *path, hs_plan *out, hs_err *err)
 	if (out->n_scenarios == 0)
 		return hs_fail(err, HS_ERR_PARSE, "%s: [campaign] scenarios = ...: none given",
 			       path);
+	/* the product in a double: 8 keys of 64 values and 65536 draws is
+	 * 2^64, which wraps a uint64_t to 0 runs */
+	double runs = (double)out->n_scenarios * out->draws;
+	for (int k = 0; k < out->n_grid; k++)
+		runs *= out->grid[k].n;
+	if (runs > HS_PLAN_MAX_RUNS)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s: %d scenarios x %u draws x the grid's points is %.4g runs, more "
+			       "than a campaign's %d: split it into several plans",
+			       path, out->n_scenarios, out->draws, runs, HS_PLAN_MAX_RUNS);
 	return HS_OK;
 }
 
@@ -263,18 +291,34 @@ hs_status hs_run_line_parse(const char *line, hs_run_line *out, hs_err *err)
 	if (strlen(line) >= sizeof buf)
 		return hs_fail(err, HS_ERR_PARSE, "run line: longer than %zu", sizeof buf - 1);
 	snprintf(buf, sizeof buf, "%s", line);
-	buf[strcspn(buf, "\r\n")] = '\0';
+	size_t len = strlen(buf); /* the line's end; any other control character is refused */
+	if (len && buf[len - 1] == '\n')
+		buf[--len] = '\0';
+	if (len && buf[len - 1] == '\r')
+		buf[--len] = '\0';
 	int field = 0;
-	for (char *save, *tok = strtok_r(buf, "\t", &save); tok;
-	     tok = strtok_r(NULL, "\t", &save), field++) {
-		char *end;
+	/* strsep, not strtok: two tabs are an empty field, refused, not one tab */
+	for (char *rest = buf, *tok; (tok = strsep(&rest, "\t")) != NULL; field++) {
+		if (!*tok || has_control(tok))
+			return hs_fail(err, HS_ERR_PARSE,
+				       "run line '%.60s': field %d is empty or holds a control "
+				       "character",
+				       line, field + 1);
 		if (field == 0 || field == 2) {
-			uint64_t v = strtoull(tok, &end, 10);
-			if (end == tok || *end || tok[0] == '-' || (field == 0 && v == 0))
-				return hs_fail(err, HS_ERR_PARSE, "run line '%.60s': %s '%s'", line,
-					       field ? "seed" : "id", tok);
+			uint64_t v;
+			if (hs_parse_u64(tok, field ? HS_RUN_MAX_SEED : UINT64_MAX, &v) ||
+			    (field == 0 && v == 0))
+				return hs_fail(err, HS_ERR_PARSE, "run line '%.60s': %s '%s' (%s)",
+					       line, field ? "seed" : "id", tok,
+					       field ? "digits alone, at most 1e18"
+						     : "digits alone, 1 to 2^64 - 1");
 			*(field ? &out->seed : &out->id) = v;
 		} else if (field == 1) {
+			if (strlen(tok) >= sizeof out->scenario)
+				return hs_fail(err, HS_ERR_PARSE,
+					       "run line '%.60s': the scenario's name is longer "
+					       "than %zu",
+					       line, sizeof out->scenario - 1);
 			snprintf(out->scenario, sizeof out->scenario, "%s", tok);
 		} else {
 			if (out->n_sets == HS_RUN_MAX_SETS || !strchr(tok, '=') ||

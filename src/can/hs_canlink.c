@@ -226,6 +226,7 @@ static bool can_send(void *ctx, const hs_reply *r)
 		hs_can_frame f = {.id = m->tx[k].msg->id,
 				  .extended = m->tx[k].msg->extended,
 				  .fd = m->tx[k].msg->dlc > 8,
+				  .brs = m->brs,
 				  .len = (uint8_t)m->tx[k].msg->dlc};
 		uint64_t alive_before = l->tx[k].alive;
 		hs_can_tx_fill(m, k, r, &l->tx[k], f.data);
@@ -284,6 +285,7 @@ void hs_can_ecu_command(const hs_can_map *m, const double *duty, hs_can_tx_state
 	out->id = m->cmd->id;
 	out->extended = m->cmd->extended;
 	out->fd = m->cmd->dlc > 8;
+	out->brs = m->brs;
 	out->len = (uint8_t)m->cmd->dlc;
 	for (unsigned a = 0; a < m->n_axes; a++)
 		if (!hs_dbc_encode(out->data, m->duty[a], duty[a]))

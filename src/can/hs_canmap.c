@@ -208,6 +208,21 @@ static hs_status parse_command(hs_can_map *m, keys *c, hs_err *err)
 	return parse_data_id(m, c, "command", m->cmd, &m->cmd_e2e, err);
 }
 
+/* [bus] brs = on | off: CAN FD's bit-rate switch (on: the data phase at
+ * the interface's dbitrate, as FD buses run; off: all at the nominal rate). */
+static hs_status parse_bus(hs_can_map *m, keys *c, hs_err *err)
+{
+	m->brs = true;
+	kv *e = find(c, "bus", "brs");
+	if (!e)
+		return HS_OK;
+	if (strcmp(e->value, "on") && strcmp(e->value, "off"))
+		return hs_fail(err, HS_ERR_INVALID, "%s:%d: [bus] brs = %s: must be on or off",
+			       m->path, e->line, e->value);
+	m->brs = !strcmp(e->value, "on");
+	return HS_OK;
+}
+
 static hs_status parse_tx(hs_can_map *m, keys *c, const char *sec, int sec_line, hs_err *err)
 {
 	if (m->n_tx == HS_CAN_MAX_TX)
@@ -310,16 +325,18 @@ hs_status hs_can_map_load(const char *map_path, const char *dbc_path, hs_can_map
 	st = hs_ini_parse_file(map_path, hs_ini_table_add, &c, err);
 	if (!st)
 		st = parse_command(out, &c, err);
+	if (!st)
+		st = parse_bus(out, &c, err);
 	for (int k = 0; !st && k < c.n; k++) {
 		const char *sec = c.kv[k].section;
 		if (c.kv[k].key[0])
 			continue; /* section headers only */
 		if (!strncmp(sec, "frame ", 6))
 			st = parse_tx(out, &c, sec, c.kv[k].line, err);
-		else if (strcmp(sec, "command"))
+		else if (strcmp(sec, "command") && strcmp(sec, "bus"))
 			st = hs_fail(err, HS_ERR_PARSE,
-				     "%s:%d: [%s]: unknown section (expected [command] or [frame "
-				     "NAME])",
+				     "%s:%d: [%s]: unknown section (expected [command], [frame "
+				     "NAME] or [bus])",
 				     map_path, c.kv[k].line, sec);
 	}
 	if (!st && !out->n_tx)

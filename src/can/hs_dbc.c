@@ -279,6 +279,11 @@ static bool parse_signal(lexer *x, hs_dbc_message *m)
 			s.length == 0 ? "length 0" : "factor 0");
 		return false;
 	}
+	if (s.min > s.max) { /* [0|0] is the usual "no range"; a reversed one is a mistake */
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ %s: range [%.17g|%.17g]: min > max",
+			x->name, line, s.name, s.min, s.max);
+		return false;
+	}
 	unsigned pos[64];
 	if (!signal_bits(&s, m->dlc, pos)) {
 		hs_fail(x->err, HS_ERR_PARSE,
@@ -709,17 +714,6 @@ double hs_dbc_decode(const uint8_t *data, const hs_dbc_signal *s)
 	return r * s->factor + s->offset;
 }
 
-static void raw_range(const hs_dbc_signal *s, double *lo, double *hi)
-{
-	if (s->is_signed) {
-		*lo = -ldexp(1.0, (int)s->length - 1);
-		*hi = ldexp(1.0, (int)s->length - 1) - 1;
-	} else {
-		*lo = 0;
-		*hi = ldexp(1.0, (int)s->length) - 1;
-	}
-}
-
 bool hs_dbc_encode(uint8_t *data, const hs_dbc_signal *s, double v)
 {
 	bool ok = !isnan(v);
@@ -730,18 +724,22 @@ bool hs_dbc_encode(uint8_t *data, const hs_dbc_signal *s, double v)
 			ok = false;
 		v = v < s->min ? s->min : v > s->max ? s->max : v;
 	}
-	double r = nearbyint((v - s->offset) / s->factor), lo, hi;
-	raw_range(s, &lo, &hi);
-	if (r < lo || r > hi) {
-		ok = false;
-		r = r < lo ? lo : hi;
-	}
+	double r = nearbyint((v - s->offset) / s->factor);
+	/* the bounds in integers, compared against 2^n (exact in a double):
+	 * 2^n - 1 is not a double past 53 bits, and rounded up it wrapped
+	 * under the mask (1e30 into 60 bits gave raw 0) */
+	double top = ldexp(1.0, (int)s->length - (s->is_signed ? 1 : 0));
 	uint64_t raw;
 	if (s->is_signed) {
-		int64_t i = r >= 9.2233720368547758e18 ? INT64_MAX : (int64_t)r;
+		int64_t max =
+		    s->length == 64 ? INT64_MAX : (int64_t)((1ull << (s->length - 1)) - 1);
+		int64_t i = r >= top ? max : r < -top ? -max - 1 : (int64_t)r;
+		ok &= r < top && r >= -top;
 		raw = (uint64_t)i;
 	} else {
-		raw = r >= 1.8446744073709552e19 ? UINT64_MAX : (uint64_t)r;
+		uint64_t max = s->length == 64 ? UINT64_MAX : (1ull << s->length) - 1;
+		raw = r >= top ? max : r < 0 ? 0 : (uint64_t)r;
+		ok &= r < top && r >= 0;
 	}
 	if (s->length < 64)
 		raw &= (1ull << s->length) - 1;

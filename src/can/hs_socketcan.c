@@ -148,6 +148,7 @@ int hs_can_bus_recv(hs_can_bus *b, hs_can_frame *out)
 		out->rtr = (f.can_id & CAN_RTR_FLAG) != 0;
 		out->id = f.can_id & (out->extended ? CAN_EFF_MASK : CAN_SFF_MASK);
 		out->fd = n == CANFD_MTU;
+		out->brs = out->fd && (f.flags & CANFD_BRS);
 		out->len = f.len > HS_CAN_MAX_DATA ? HS_CAN_MAX_DATA : f.len;
 		if (!out->fd && out->len > 8)
 			out->len = 8;
@@ -163,6 +164,7 @@ bool hs_can_bus_send(hs_can_bus *b, const hs_can_frame *in)
 	memset(&f, 0, sizeof f);
 	f.can_id = in->id | (in->extended ? CAN_EFF_FLAG : 0) | (in->rtr ? CAN_RTR_FLAG : 0);
 	f.len = in->len;
+	f.flags = in->fd && in->brs ? CANFD_BRS : 0;
 	memcpy(f.data, in->data, in->len);
 	size_t size = in->fd ? CANFD_MTU : CAN_MTU;
 	ssize_t n = write(b->fd, &f, size);

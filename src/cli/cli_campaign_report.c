@@ -15,72 +15,29 @@
 
 #include "cli.h"
 #include "cli_junit.h"
+#include "cli_result.h"
 #include "hilsim/campaign.h"
 
 #define Z95 1.959963984540054 /* the normal 97.5 % quantile */
 
 typedef struct row {
 	hs_run_line line;
-	bool found;
-	char name[64], status[16], faults[256], error[512], command[2048], why[512];
-	double seconds;
+	bool found; /* a whole result of the run's own (a damaged one is none) */
+	cli_result res;
 } row;
-
-/* A JSON string value of ours, unescaped, from `"key": "..."` on one line. */
-static bool json_value(const char *line, const char *key, char *out, size_t cap)
-{
-	char pat[64];
-	snprintf(pat, sizeof pat, "\"%s\": \"", key);
-	const char *p = strstr(line, pat);
-	if (!p)
-		return false;
-	p += strlen(pat);
-	size_t n = 0;
-	for (; *p && *p != '"' && n + 1 < cap; p++) {
-		if (*p == '\\' && p[1]) {
-			p++;
-			if (*p == 'u' && p[1] && p[2] && p[3] && p[4]) {
-				out[n++] =
-				    (char)strtol((char[]){p[1], p[2], p[3], p[4], 0}, NULL, 16);
-				p += 4;
-				continue;
-			}
-		}
-		out[n++] = *p;
-	}
-	out[n] = '\0';
-	return true;
-}
 
 static void read_result(const char *out, row *r)
 {
-	char path[PATH_MAX], line[8192];
-	snprintf(path, sizeof path, "%s/%" PRIu64 "/result.json", out, r->line.id);
-	FILE *f = fopen(path, "r");
-	if (!f)
-		return;
-	r->found = true;
-	while (fgets(line, sizeof line, f)) {
-		if (strncmp(line, "    ", 4)) /* the run's own keys; assertions are indented */
-			json_value(line, "name", r->name, sizeof r->name);
-		json_value(line, "status", r->status, sizeof r->status);
-		json_value(line, "faults", r->faults, sizeof r->faults);
-		json_value(line, "error", r->error, sizeof r->error);
-		json_value(line, "command", r->command, sizeof r->command);
-		const char *s = strstr(line, "\"seconds\": ");
-		if (s)
-			r->seconds = strtod(s + 11, NULL);
-		if (strstr(line, "\"pass\": false") && !r->why[0]) /* the first failed assertion */
-			json_value(line, "detail", r->why, sizeof r->why);
-	}
-	fclose(f);
-	if (!r->why[0])
-		snprintf(r->why, sizeof r->why, "%s", r->error);
+	char why[256];
+	cli_result_state st = cli_result_read(out, &r->line, &r->res, why, sizeof why);
+	r->found = st == CLI_RESULT_OK;
+	if (st == CLI_RESULT_DAMAGED)
+		snprintf(r->res.why, sizeof r->res.why, "result.json damaged: %s", why);
 }
 
 static bool passed(const row *r)
 {
-	return r->found && !strcmp(r->status, "pass");
+	return r->found && !strcmp(r->res.status, "pass");
 }
 
 /* One table line: label, passed/n, rate, interval. */
@@ -311,11 +268,14 @@ int campaign_report(const char *out)
 		int w = snprintf(name, sizeof name, "%" PRIu64, r->line.id);
 		for (int s = 0; s < r->line.n_sets && w > 0 && (size_t)w < sizeof name; s++)
 			w += snprintf(name + w, sizeof name - (size_t)w, " %s", r->line.set[s]);
-		bool err = !r->found || (strcmp(r->status, "pass") && strcmp(r->status, "fail"));
-		hs_junit_add(&j, r->found ? r->name : "?", name, r->found ? r->status : "missing",
-			     passed(r), err && !passed(r),
-			     r->found ? (passed(r) ? r->command : r->why) : "no result.json",
-			     r->seconds);
+		bool err =
+		    !r->found || (strcmp(r->res.status, "pass") && strcmp(r->res.status, "fail"));
+		hs_junit_add(&j, r->found ? r->res.name : "?", name,
+			     r->found ? r->res.status : "missing", passed(r), err && !passed(r),
+			     r->found        ? (passed(r) ? r->res.command : r->res.why)
+			     : r->res.why[0] ? r->res.why
+					     : "no result.json",
+			     r->res.seconds);
 		pass += passed(r);
 		missing += !r->found;
 		broke += r->found && err;
@@ -341,31 +301,31 @@ int campaign_report(const char *out)
 	for (size_t k = 0; k < n; k++) {
 		bool seen = false;
 		for (size_t i = 0; i < k && !seen; i++)
-			seen = !strcmp(rows[i].name, rows[k].name);
+			seen = !strcmp(rows[i].res.name, rows[k].res.name);
 		if (seen)
 			continue;
 		uint64_t p = 0, c = 0;
 		for (size_t i = 0; i < n; i++)
-			if (!strcmp(rows[i].name, rows[k].name)) {
+			if (!strcmp(rows[i].res.name, rows[k].res.name)) {
 				c++;
 				p += passed(&rows[i]);
 			}
-		rate_line(md, rows[k].name[0] ? rows[k].name : "?", p, c);
+		rate_line(md, rows[k].res.name[0] ? rows[k].res.name : "?", p, c);
 	}
 	table_head(md, "fault kind");
 	for (size_t k = 0; k < n; k++) {
 		char kinds[256];
-		snprintf(kinds, sizeof kinds, "%s", rows[k].faults);
+		snprintf(kinds, sizeof kinds, "%s", rows[k].res.faults);
 		for (char *save, *kind = strtok_r(kinds, ",", &save); kind;
 		     kind = strtok_r(NULL, ",", &save)) {
 			bool seen = false;
 			for (size_t i = 0; i < k && !seen; i++)
-				seen = strstr(rows[i].faults, kind) != NULL;
+				seen = strstr(rows[i].res.faults, kind) != NULL;
 			if (seen)
 				continue;
 			uint64_t p = 0, c = 0;
 			for (size_t i = 0; i < n; i++)
-				if (strstr(rows[i].faults, kind)) {
+				if (strstr(rows[i].res.faults, kind)) {
 					c++;
 					p += passed(&rows[i]);
 				}
@@ -402,10 +362,10 @@ int campaign_report(const char *out)
 			continue;
 		shown++;
 		fprintf(md, "- run %" PRIu64 " (%s, %s): %s\n  `%s`\n", rows[k].line.id,
-			rows[k].name[0] ? rows[k].name : "?",
-			rows[k].found ? rows[k].status : "missing",
-			rows[k].why[0] ? rows[k].why : "-",
-			rows[k].command[0] ? rows[k].command : "(no result.json)");
+			rows[k].res.name[0] ? rows[k].res.name : "?",
+			rows[k].found ? rows[k].res.status : "missing",
+			rows[k].res.why[0] ? rows[k].res.why : "-",
+			rows[k].res.command[0] ? rows[k].res.command : "(no result.json)");
 	}
 	if (!shown)
 		fprintf(md, "none\n");

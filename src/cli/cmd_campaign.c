@@ -22,6 +22,7 @@
 #include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_junit.h"
+#include "cli_result.h"
 #include "hilsim/campaign.h"
 #include "hilsim/scenario.h"
 
@@ -71,6 +72,36 @@ static bool ends_with(const char *s, const char *suffix)
 	return n >= m && !strcmp(s + n - m, suffix);
 }
 
+static int cmp_id(const void *a, const void *b)
+{
+	const hs_run_line *x = *(const hs_run_line *const *)a, *y = *(const hs_run_line *const *)b;
+	return (x->id > y->id) - (x->id < y->id);
+}
+
+/* Two runs with one id would share a folder, and one result be lost. */
+static bool unique_ids(const char *path, const manifest *m, hs_err *err)
+{
+	const hs_run_line **by_id = malloc((m->n + 1) * sizeof *by_id);
+	if (!by_id) {
+		hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
+		return false;
+	}
+	for (size_t k = 0; k < m->n; k++)
+		by_id[k] = &m->run[k];
+	qsort(by_id, m->n, sizeof *by_id, cmp_id);
+	bool ok = true;
+	for (size_t k = 1; k < m->n && ok; k++)
+		if (by_id[k]->id == by_id[k - 1]->id) {
+			int a = by_id[k - 1]->line, b = by_id[k]->line;
+			hs_fail(err, HS_ERR_PARSE,
+				"%s:%d: run id %" PRIu64 " again (line %d has it)", path,
+				a > b ? a : b, by_id[k]->id, a < b ? a : b);
+			ok = false;
+		}
+	free(by_id);
+	return ok;
+}
+
 static bool manifest_load(const char *path, manifest *m, hs_err *err)
 {
 	memset(m, 0, sizeof *m);
@@ -117,10 +148,16 @@ static bool manifest_load(const char *path, manifest *m, hs_err *err)
 			hs_fail(err, HS_ERR_PARSE, "%s:%d: %s", path, lineno, e.msg);
 			return false;
 		}
-		m->n++;
+		m->run[m->n++].line = lineno;
+		if (m->n > HS_PLAN_MAX_RUNS) {
+			fclose(f);
+			hs_fail(err, HS_ERR_INVALID, "%s:%d: more than a campaign's %d runs", path,
+				lineno, HS_PLAN_MAX_RUNS);
+			return false;
+		}
 	}
 	fclose(f);
-	return true;
+	return unique_ids(path, m, err);
 }
 
 static const hs_run_line *manifest_find(const manifest *m, uint64_t id)
@@ -147,49 +184,17 @@ static void rerun_command(const hs_run_line *r, char *buf, size_t cap)
 	}
 }
 
-/* result.json: one key a line (hilsim campaign report reads it back),
- * written beside and renamed, so a resumed campaign never sees half of
- * one. status: pass, fail, error, timeout or crash. */
+/* DIR/result.json (cli_result_write), with the command that re-runs r; a
+ * result that cannot be written is said, and the run stays not done. */
 static void write_result(const char *dir, const hs_run_line *r, const char *name,
 			 const char *status, double seconds, const char *error, const char *faults,
 			 const hs_scenario *s, const hs_scenario_result *res)
 {
-	char path[PATH_MAX], tmp[PATH_MAX + 8], cmd[4096];
-	snprintf(path, sizeof path, "%s/result.json", dir);
-	snprintf(tmp, sizeof tmp, "%s.tmp", path);
-	FILE *f = fopen(tmp, "w");
-	if (!f)
-		return;
+	char cmd[4096];
 	rerun_command(r, cmd, sizeof cmd);
-	fprintf(f, "{\n  \"id\": %" PRIu64 ",\n  \"scenario\": ", r->id);
-	hs_json_str(f, r->scenario);
-	fprintf(f, ",\n  \"name\": ");
-	hs_json_str(f, name);
-	fprintf(f, ",\n  \"seed\": %" PRIu64 ",\n  \"sets\": [", r->seed);
-	for (int k = 0; k < r->n_sets; k++) {
-		fprintf(f, k ? ", " : "");
-		hs_json_str(f, r->set[k]);
-	}
-	fprintf(f, "],\n  \"status\": \"%s\",\n  \"seconds\": %.3f,\n  \"error\": ", status,
-		seconds);
-	hs_json_str(f, error);
-	fprintf(f, ",\n  \"faults\": ");
-	hs_json_str(f, faults);
-	fprintf(f, ",\n  \"command\": ");
-	hs_json_str(f, cmd);
-	fprintf(f, ",\n  \"assertions\": [");
-	for (int k = 0; s && res && res->ran && k < s->n_asserts; k++) {
-		fprintf(f, "%s\n    {\"name\": ", k ? "," : "");
-		hs_json_str(f, s->assertion[k].name);
-		fprintf(f, ", \"pass\": %s, \"measured\": %.9g, \"detail\": ",
-			res->assertion[k].pass ? "true" : "false",
-			isfinite(res->assertion[k].measured) ? res->assertion[k].measured : 0.0);
-		hs_json_str(f, res->assertion[k].detail);
-		fprintf(f, "}");
-	}
-	fprintf(f, "]\n}\n");
-	if (fclose(f) == 0)
-		rename(tmp, path);
+	if (!cli_result_write(dir, r, name, status, seconds, error, faults, cmd, s, res))
+		fprintf(stderr, "hilsim campaign: %s/result.json: cannot write it: %s\n", dir,
+			strerror(errno));
 }
 
 static void write_run_junit(const char *dir, const hs_run_line *r, const char *name,
@@ -275,11 +280,11 @@ static void run_dir(const char *out, uint64_t id, char *dir, size_t cap)
 	snprintf(dir, cap, "%s/%" PRIu64, out, id);
 }
 
-static bool run_done(const char *out, uint64_t id)
+/* r has its own, whole result (cli_result_read). */
+static bool run_done(const char *out, const hs_run_line *r)
 {
-	char path[PATH_MAX];
-	snprintf(path, sizeof path, "%s/%" PRIu64 "/result.json", out, id);
-	return access(path, R_OK) == 0;
+	char why[256];
+	return cli_result_read(out, r, NULL, why, sizeof why) == CLI_RESULT_OK;
 }
 
 /* A run that ended without its own result: say how. */
@@ -294,7 +299,7 @@ static void finish_slot(const char *out, const slot *s, int status, bool timed_o
 		write_result(dir, s->run, "?", "timeout", hs_now_s() - s->started, why, "", NULL,
 			     NULL);
 		write_run_junit(dir, s->run, "?", "timeout", why, NULL, NULL);
-	} else if (!run_done(out, s->run->id)) {
+	} else if (!run_done(out, s->run)) {
 		if (WIFSIGNALED(status))
 			snprintf(why, sizeof why, "crashed: signal %d (%s)", WTERMSIG(status),
 				 strsignal(WTERMSIG(status)));
@@ -321,18 +326,12 @@ static void progress(size_t done, size_t failed, size_t total, double t0, bool q
 		tty ? "\r\033[K" : "", done, total, failed, rate, eta, tty && !end ? "" : "\n");
 }
 
-static bool run_failed(const char *out, uint64_t id)
+static bool run_failed(const char *out, const hs_run_line *r)
 {
-	char path[PATH_MAX], line[256];
-	snprintf(path, sizeof path, "%s/%" PRIu64 "/result.json", out, id);
-	FILE *f = fopen(path, "r");
-	bool failed = true;
-	while (f && fgets(line, sizeof line, f))
-		if (strstr(line, "\"status\": \"pass\""))
-			failed = false;
-	if (f)
-		fclose(f);
-	return failed;
+	cli_result res;
+	char why[256];
+	return cli_result_read(out, r, &res, why, sizeof why) != CLI_RESULT_OK ||
+	       strcmp(res.status, "pass");
 }
 
 /* A worker: runs what the supervisor names (an index into todo) and says
@@ -452,9 +451,9 @@ static bool supervise(const char *out, const hs_run_line *const *todo, size_t n,
 				if (!stopping || over)
 					finish_slot(out, &sl[k], status, over, timeout_s);
 			}
-			if (run_done(out, sl[k].run->id)) {
+			if (run_done(out, sl[k].run)) {
 				done++;
-				failed += run_failed(out, sl[k].run->id);
+				failed += run_failed(out, sl[k].run);
 			}
 			sl[k].run = NULL;
 			active--;
@@ -746,6 +745,23 @@ static bool keep_manifest(const char *out, const manifest *m, char *path, size_t
 	return rename(tmp, path) == 0;
 }
 
+/* On resume: r is done when its result is whole and its own. A damaged
+ * one (truncated, empty, another run's) is set aside as result.json.damaged,
+ * said, and the run is done again. */
+static bool resume_check(const char *out, const hs_run_line *r)
+{
+	char why[256], path[PATH_MAX], aside[PATH_MAX + 16];
+	cli_result_state st = cli_result_read(out, r, NULL, why, sizeof why);
+	if (st != CLI_RESULT_DAMAGED)
+		return st == CLI_RESULT_OK;
+	snprintf(path, sizeof path, "%s/%" PRIu64 "/result.json", out, r->id);
+	snprintf(aside, sizeof aside, "%s.damaged", path);
+	rename(path, aside);
+	fprintf(stderr, "hilsim campaign: run %" PRIu64 ": %s is damaged (%s): running it again\n",
+		r->id, path, why);
+	return false;
+}
+
 /* run and run1: the options, then the manifest named first, with
  * min_args..max_args words after the options. Returns -1 (go on), or the
  * exit code (help, usage). The timeout: --timeout, the plan's, 120 s. */
@@ -786,7 +802,7 @@ static int cmd_run(int argc, char **argv)
 	const hs_run_line **todo = calloc(m.n + 1, sizeof *todo);
 	size_t n = 0;
 	for (size_t k = 0; todo && k < m.n; k++)
-		if (!run_done(o.out, m.run[k].id))
+		if (!resume_check(o.out, &m.run[k]))
 			todo[n++] = &m.run[k];
 	fprintf(stderr,
 		"hilsim campaign: %zu runs, %zu done before, %zu to run, engine %s, "
@@ -823,7 +839,7 @@ static int cmd_run(int argc, char **argv)
 	}
 	size_t missing = 0;
 	for (size_t k = 0; k < m.n; k++)
-		missing += !run_done(o.out, m.run[k].id);
+		missing += !run_done(o.out, &m.run[k]);
 	free(todo);
 	free(m.run);
 	if (!complete || missing) {
@@ -847,9 +863,9 @@ static int cmd_run1(int argc, char **argv)
 	const hs_run_line **todo = calloc((size_t)argc, sizeof *todo);
 	size_t n = 0;
 	for (int k = optind + 1; todo && k < argc; k++) {
-		char *end;
-		uint64_t id = strtoull(argv[k], &end, 10);
-		const hs_run_line *r = *end ? NULL : manifest_find(&m, id);
+		uint64_t id;
+		const hs_run_line *r =
+		    hs_parse_u64(argv[k], UINT64_MAX, &id) ? NULL : manifest_find(&m, id);
 		if (!r) {
 			fprintf(stderr, "hilsim campaign run1: no run '%s' in %s\n", argv[k],
 				argv[optind]);
@@ -857,7 +873,7 @@ static int cmd_run1(int argc, char **argv)
 			free(m.run);
 			return HS_EXIT_USAGE;
 		}
-		if (!run_done(o.out, id))
+		if (!resume_check(o.out, r))
 			todo[n++] = r;
 	}
 	bool ok = supervise(o.out, todo, n, 1, o.timeout_s, o.trace, true);

@@ -39,9 +39,16 @@ static hs_status on_key(void *user, const char *section, const char *key, const 
 			       "[driver])",
 			       section);
 	}
-	c->header_line[si] = section_line ? section_line : *line;
-	if (!key) /* the header itself */
+	if (!key) { /* the header itself: once a section, as every key is once */
+		if (c->header_line[si])
+			return hs_fail(err, HS_ERR_PARSE,
+				       "[%s]: section given twice (first on line %d)", section,
+				       c->header_line[si]);
+		c->header_line[si] = *line;
 		return HS_OK;
+	}
+	if (!c->header_line[si])
+		c->header_line[si] = section_line ? section_line : *line;
 
 	size_t n = 0;
 	while (n < hs_motor_n_keys && !(strcmp(hs_motor_keys[n].section, section) == 0 &&

@@ -305,7 +305,7 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		resolve_motor(s, motor, s->axis_motor[k], sizeof s->axis_motor[k]);
 		s->axis_motor_line[k] = mk->line;
 	}
-	if ((st = num(x, S, "period_us", 1000, 20, 1e6, &v)))
+	if ((st = intkey(x, S, "period_us", 1000, 20, 1e6, &v)))
 		return st;
 	s->period_s = v * 1e-6;
 	if ((st = num(x, S, "duration_s", NAN, 1e-3, 1e6, &s->duration_s)))

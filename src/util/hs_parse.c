@@ -1,4 +1,5 @@
 /* Strict number parsing, whole-file reads and mkdir -p, for every reader and writer. */
+#include <ctype.h>
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
@@ -57,26 +58,43 @@ hs_status hs_read_file(const char *path, char **out, hs_err *err)
 
 hs_status hs_parse_double(const char *s, double *out)
 {
+	/* decimal only: strtod would also take leading white space and hex
+	 * floats ("0x10", "0x1p-3"), which no config or control means */
+	if (!(isdigit((unsigned char)*s) || *s == '-' || *s == '+' || *s == '.') ||
+	    strpbrk(s, "xX"))
+		return HS_ERR_PARSE;
 	char *end;
 	errno = 0;
 	double v = strtod(s, &end);
 	/* ERANGE with a tiny result is underflow to a subnormal: a fine value */
 	if (end == s || *end != '\0' || !isfinite(v) || (errno == ERANGE && fabs(v) > 1.0))
 		return HS_ERR_PARSE;
-	*out = v;
+	/* -0 is 0: it passes every range check as 0 and writes back as "0" */
+	*out = v == 0.0 ? 0.0 : v;
+	return HS_OK;
+}
+
+hs_status hs_parse_u64(const char *s, uint64_t max, uint64_t *out)
+{
+	/* digits only: strtoull would take white space and a sign ("+3", " 4",
+	 * "-1" as 2^64 - 1), and clamps an overflow to 2^64 - 1 */
+	if (!isdigit((unsigned char)*s))
+		return HS_ERR_PARSE;
+	char *end;
+	errno = 0;
+	unsigned long long v = strtoull(s, &end, 10);
+	if (*end != '\0' || errno == ERANGE || v > max)
+		return HS_ERR_PARSE;
+	*out = (uint64_t)v;
 	return HS_OK;
 }
 
 hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out)
 {
-	char *end;
-	errno = 0;
-	if (*s == '-' || *s == '+' || *s == '\0')
+	uint64_t v;
+	if (hs_parse_u64(s, max, &v))
 		return HS_ERR_PARSE;
-	unsigned long v = strtoul(s, &end, 10);
-	if (*end != '\0' || errno == ERANGE || v > max)
-		return HS_ERR_PARSE;
-	*out = v;
+	*out = (unsigned long)v;
 	return HS_OK;
 }
 

@@ -5,11 +5,15 @@
 
 #include "hilsim/status.h"
 #include <stdbool.h>
+#include <stdint.h>
 
 /* Strict number parsing for values: the whole string must be a finite
  * number. */
 hs_status hs_parse_double(const char *s, double *out);
 hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out);
+/* A whole number 0..max in decimal digits alone: no sign, no white space,
+ * no overflow (each is refused, not clamped). */
+hs_status hs_parse_u64(const char *s, uint64_t max, uint64_t *out);
 
 /* Reads a whole text file into a new NUL-terminated buffer (caller frees).
  * A directory ("is a directory") and a file with a NUL byte (naming its

@@ -44,6 +44,34 @@ cases = [c for s in x for c in s]
 sys.exit(not (len(cases) == 28 and all(c.is_passed for c in cases)))"
 check "the report has Wilson intervals per fault time" grep -q "| 0.5 | 4 / 4 | 100.0 % | 51.0 to 100.0 % |" "$tmp/local/report/summary.md"
 
+# --- resume re-runs a damaged result, and says so ---
+cp -r "$tmp/local" "$tmp/dmg"
+head -c 40 "$tmp/local/3/result.json" >"$tmp/dmg/3/result.json" # truncated
+: >"$tmp/dmg/4/result.json"                                     # empty
+head -c 300 /dev/urandom >"$tmp/dmg/5/result.json"              # random
+cp "$tmp/local/1/result.json" "$tmp/dmg/6/result.json"          # another run's
+sed 's/"status": "pass"/"status": "maybe"/' "$tmp/local/7/result.json" >"$tmp/dmg/7/result.json"
+"$hs" campaign run -q -j 2 -o "$tmp/dmg" "$plan" >/dev/null 2>"$tmp/dmg.err"
+check "damaged results: the campaign completes (exit 0)" test $? = 0
+check "each of the 5 is said damaged ($(grep -c 'is damaged' "$tmp/dmg.err"))" test "$(grep -c 'is damaged' "$tmp/dmg.err")" = 5
+check "and run again: 23 done before, 5 to run" grep -q "23 done before, 5 to run" "$tmp/dmg.err"
+same=0
+for id in 3 4 5 6 7; do strip "$tmp/local/$id/result.json" >"$tmp/x"; strip "$tmp/dmg/$id/result.json" >"$tmp/y"; cmp -s "$tmp/x" "$tmp/y" && same=$((same + 1)); done
+check "the 5 new results are the runs' own ($same of 5 as the first campaign's)" test $same = 5
+check "a damaged one is kept aside" test -s "$tmp/dmg/5/result.json.damaged"
+
+# --- run ids: a duplicate, an overflow, a sign are refused, naming the line ---
+printf '1\t%s\t5\n2\t%s\t6\n1\t%s\t7\n' "$scn/step-load.ini" "$scn/step-load.ini" "$scn/step-load.ini" >"$tmp/dup.tsv"
+"$hs" campaign run -q -o "$tmp/dup" "$tmp/dup.tsv" >/dev/null 2>"$tmp/dup.err"
+check "a duplicate run id: exit 2" test $? = 2
+check "naming both lines ($(cat "$tmp/dup.err"))" grep -q "dup.tsv:3: run id 1 again (line 1 has it)" "$tmp/dup.err"
+for id in 99999999999999999999999 +3 " 4"; do
+	printf '%s\t%s\t5\n' "$id" "$scn/step-load.ini" >"$tmp/id.tsv"
+	"$hs" campaign run -q -o "$tmp/id" "$tmp/id.tsv" >/dev/null 2>"$tmp/id.err"
+	check "run id '$id' refused: exit 2 ($(cat "$tmp/id.err"))" test $? = 2
+	check "run id '$id': no folder made for it" test ! -e "$tmp/id/18446744073709551615" -a ! -e "$tmp/id/3" -a ! -e "$tmp/id/4"
+done
+
 # --- resume after SIGTERM: none done twice, none lost ---
 slow=$tmp/slow.ini
 sed 's/^ecu.kind = builtin$/ecu.kind = reference/' "$plan" >"$slow"

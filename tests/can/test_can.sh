@@ -53,6 +53,8 @@ check "lockstep: final error $(field "$m" final_err_pct) % <= 1" $py -c "import 
 
 # 1b. the same over CAN FD: 29-bit ids, 64-byte frames, a 64-bit Motorola counter
 F="--dbc $src/tests/can/fd.dbc --map $src/tests/can/fd-map.ini"
+candump -L vcan0 >"$tmp/fd-dump.log" 2>/dev/null &
+dump=$!
 $hs run --mode lockstep -q --link can:vcan0 $F --exit-after-idle 0.5 --trace "$tmp/fd.csv" \
 	2>"$tmp/fd.err" &
 srv=$!
@@ -62,10 +64,30 @@ $ecu -q --link can:vcan0 $F --lockstep --setpoint 0=0,0.1=3000 --duration 0.4 \
 check "hilsim-ecu over CAN FD exits 0 $(cat "$tmp/fd-ecu.err")" test $? = 0
 wait $srv
 check "hilsim run over CAN FD exits 0 $(tail -3 "$tmp/fd.err")" test $? = 0
+kill $dump 2>/dev/null
+# candump -L writes an FD frame as ID##F DATA, F its flags in hex: bit 0 is
+# CANFD_BRS (bit 2, CANFD_FDF, is the kernel's own mark of an FD frame)
+check "CAN FD: every frame switches bit rate (BRS), hilsim's and the ECU's ($(grep -c '##' "$tmp/fd-dump.log") FD frames, $(grep -c '##[02468ACE]' "$tmp/fd-dump.log") without)" \
+	sh -c "grep -q ' 00000200##[13579BDF]' '$tmp/fd-dump.log' && grep -q ' 00000210##[13579BDF]' '$tmp/fd-dump.log' && ! grep -q '##[02468ACE]' '$tmp/fd-dump.log'"
 m=$($metrics "$tmp/fd.csv" 0.1 0.38 3000)
 echo "can FD lockstep step 0 -> 3000 rpm: $m"
 check "CAN FD: settling $(field "$m" settle_ms) ms <= 50, final error $(field "$m" final_err_pct) % <= 1" \
 	$py -c "import sys; sys.exit(not ($(field "$m" settle_ms) <= 50 and $(field "$m" final_err_pct) <= 1))"
+
+# 1c. lockstep with the counts frame slower than the command (5 ms against
+# 1 ms): the ECU waits only for the steps that bring one (it waited its
+# whole timeout on each of the others)
+sed 's/^; period_ms from.*/period_ms = 5/' "$src/examples/can/motor-map.ini" >"$tmp/slow-map.ini"
+S="--dbc $src/examples/can/motor.dbc --map $tmp/slow-map.ini"
+$hs run --mode lockstep -q --link can:vcan0 $S --exit-after-idle 0.5 2>"$tmp/slow.err" &
+srv=$!
+sleep 1
+timeout 60 $ecu --link can:vcan0 $S --lockstep --setpoint 0=0,0.1=1000 --duration 0.3 \
+	2>"$tmp/slow-ecu.err"
+check "lockstep, counts every 5 commands: hilsim-ecu ends, exit 0 ($(tail -1 "$tmp/slow-ecu.err"))" test $? = 0
+check "and took 61 counts frames: after the first command, then every fifth" \
+	grep -q " 61 counts frames" "$tmp/slow-ecu.err"
+wait $srv
 
 # 2. free-run: hilsim paces; candump timestamps its frames
 $hs run -q --link can:vcan0 $D -T 1.6 --watchdog 0 --trace "$tmp/fr.csv" 2>"$tmp/fr.err" &
