@@ -67,6 +67,8 @@ hs_fuzz(fuzz_scenario corpus-scenario)
 hs_fuzz(fuzz_dbc corpus-dbc)
 hs_fuzz(fuzz_record corpus-record)
 hs_fuzz(fuzz_link corpus-link)
+hs_fuzz(fuzz_plan corpus-plan)
+hs_fuzz(fuzz_canmap corpus-canmap)
 add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_scenarios.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${CMAKE_SOURCE_DIR})
 add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_ident.sh

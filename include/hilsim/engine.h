@@ -80,7 +80,8 @@ typedef struct hs_engine_cfg {
 	int64_t period_ns; /* 20 us .. 1 s */
 	hs_wake_mode wake;
 	int64_t hybrid_margin_ns; /* hybrid: wake this early and spin (default 100 us) */
-	uint64_t cycles;          /* stop after this many cycles; 0 = until hs_engine_stop */
+	uint64_t cycles;          /* stop after this many periods (deadlines, each run or skipped:
+				     a bound on the wall time); 0 = until hs_engine_stop */
 	hs_overrun_policy policy;
 	bool catch_up;         /* count: run missed cycles late (true) or skip them (false) */
 	uint64_t grace_cycles; /* first cycles whose overruns are counted apart, not acted on */

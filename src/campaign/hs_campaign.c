@@ -135,6 +135,10 @@ static hs_status on_plan_key(void *user, const char *section, const char *key, c
 	(void)section_line;
 	if (!strcmp(section, "grid") || !strcmp(section, "draw")) {
 		bool grid = !strcmp(section, "grid");
+		if (has_control(key))
+			return hs_fail(err, HS_ERR_INVALID,
+				       "[%s] %s: a key holds a tab or another control character",
+				       section, key);
 		if ((grid ? p->n_grid : p->n_draw) == HS_PLAN_MAX_KEYS ||
 		    strlen(key) >= sizeof p->grid[0].key)
 			return hs_fail(err, HS_ERR_INVALID,

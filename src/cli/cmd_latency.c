@@ -190,6 +190,9 @@ int hs_cmd_latency(int argc, char **argv)
 			cfg.cycles = by_time ? by_time : 1;
 	}
 
+	/* as cyclictest: a late wake-up is measured, never skipped, so -l N
+	 * loops are N cycles measured (the engine's cycles count deadlines) */
+	cfg.catch_up = true;
 	hs_engine_ops ops = {.step = empty_step};
 	hs_engine *e;
 	hs_err err;

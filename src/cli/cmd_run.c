@@ -60,7 +60,10 @@ static void usage(FILE *f)
 	    "      --load-torque NM     constant load at the output shaft (default 0)\n"
 	    "      --trace FILE         CSV trace: " HS_TRACE_HEADER "\n"
 	    "      --trace-every N      trace every N-th step (default 1)\n"
-	    "  -T, --duration S         stop after S seconds (default: until SIGINT/SIGTERM)\n"
+	    "  -T, --duration S         stop after S seconds of plant time, and at most S\n"
+	    "                           seconds of wall time from the first cycle (a run\n"
+	    "                           that fell behind ends short, its missed cycles\n"
+	    "                           counted) (default: until SIGINT/SIGTERM)\n"
 	    "      --exit-after-idle S  stop S seconds after the last command, once one came\n"
 	    "      --summary-json FILE  the final counts as JSON\n"
 	    "      --status-json FILE   every second, the live counters as JSON (written\n"
@@ -673,7 +676,7 @@ static int run_wire(run_opts o)
 				  hs_hil_trace_cols(&o.hil, HS_TRACE_COLS_HIL));
 		o.hil.trace_sink = hs_trace_csv_sink(&ctx.csv);
 	}
-	if (o.lockstep && o.duration_s > 0)
+	if (o.duration_s > 0) /* -T: plant time (the engine's cycles bound the wall time) */
 		o.hil.max_steps = (uint64_t)llround(o.duration_s / o.hil.dt_s);
 	bool web_ok = hs_cli_web_prepare("run", &o.web, &o.hil, !o.plant.fmu, &ctx.web);
 	if (!web_ok || hs_hil_new(&o.hil, link, &ctx.hil, &err)) {

@@ -186,7 +186,7 @@ int hs_run_can(run_opts *o)
 		hs_trace_csv_init(&c.csv, c.trace, hs_hil_trace_cols(&o->hil, HS_TRACE_COLS_HIL));
 		o->hil.trace_sink = hs_trace_csv_sink(&c.csv);
 	}
-	if (o->lockstep && o->duration_s > 0)
+	if (o->duration_s > 0) /* -T: plant time (the engine's cycles bound the wall time) */
 		o->hil.max_steps = (uint64_t)llround(o->duration_s / o->hil.dt_s);
 	hs_cmd_source src = hs_can_link_source(c.link);
 	hs_reply_sink sink = hs_can_link_sink(c.link);

@@ -223,7 +223,7 @@ static void run_loop(hs_engine *e)
 		start = e->cfg.align_ns;
 	else if (e->cfg.align_ns)
 		start = e->cfg.align_ns + (start - e->cfg.align_ns + P - 1) / P * P;
-	uint64_t n = 0, run = 0;
+	uint64_t n = 0;
 
 	while (!atomic_load_explicit(&e->stop, memory_order_relaxed)) {
 		const int64_t deadline = start + (int64_t)n * P;
@@ -270,17 +270,21 @@ static void run_loop(hs_engine *e)
 			atomic_store_explicit(&e->max_lat_ns, rec.wake_latency_ns,
 					      memory_order_relaxed);
 		atomic_fetch_add_explicit(&e->cycles, 1, memory_order_relaxed);
-		run++;
 		n++;
-		if (!go_on || (pf & HS_PUB_SAFE) || (e->cfg.cycles && run >= e->cfg.cycles))
+		if (!go_on || (pf & HS_PUB_SAFE))
 			break;
 		/* Deadlines already past: skip them (default) or run them late. */
 		const int64_t now = t_pub;
 		if (!e->cfg.catch_up && now > start + (int64_t)n * P) {
 			uint64_t next_n = (uint64_t)((now - start) / P) + 1;
+			if (e->cfg.cycles && next_n > e->cfg.cycles)
+				next_n = e->cfg.cycles; /* the skipped ones up to the end only */
 			atomic_fetch_add_explicit(&e->missed, next_n - n, memory_order_relaxed);
 			n = next_n;
 		}
+		/* cycles counts deadlines, run or skipped: it bounds the wall time */
+		if (e->cfg.cycles && n >= e->cfg.cycles)
+			break;
 	}
 }
 

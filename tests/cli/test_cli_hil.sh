@@ -25,7 +25,9 @@ check "and warns of the exposure" grep -q "reachable from other machines; --allo
 check "trace on a full disk exits 1" test $? = 1
 check "the failure is said once, as it happens" test "$(grep -c 'writing the trace failed at row' "$tmp/full.err")" = 1
 check "the summary says the trace is incomplete" grep -q "the trace /dev/full is incomplete" "$tmp/full.err"
-check "the real-time loop ran all its cycles" grep -q '"cycles": 300,' "$tmp/full.json"
+json_n() { sed -n "s/.*\"$2\": \([0-9]*\).*/\1/p" "$1" | head -1; }
+check "the real-time loop went through its 300 periods, each run or skipped ($(json_n "$tmp/full.json" cycles) + $(json_n "$tmp/full.json" missed))" \
+	test $(($(json_n "$tmp/full.json" cycles) + $(json_n "$tmp/full.json" missed))) = 300
 
 # hilsim-ecu's error exits are clean (the sanitizer build checks for leaks)
 "$ecu" --link udp:127.0.0.1:9 --log /nonexistent/dir/x.csv 2>/dev/null
@@ -58,7 +60,8 @@ c2=$(sed -n 's/.*"cycles": \([0-9]*\).*/\1/p' "$tmp/status.json")
 check "and rewritten each second (cycles $c1 -> $c2)" test "${c2:-0}" -gt "${c1:-0}"
 wait $srv
 srv=
-check "with the final counts at the end" grep -q '"cycles": 2500,' "$tmp/status.json"
+check "with the final counts at the end: 2500 periods, run or skipped ($(json_n "$tmp/status.json" cycles) + $(json_n "$tmp/status.json" missed))" \
+	test $(($(json_n "$tmp/status.json" cycles) + $(json_n "$tmp/status.json" missed))) = 2500
 check "and no temporary file left" test ! -e "$tmp/status.json.tmp"
 
 # Closed loop in real time: the reference ECU brings re30-48v to 3000 rpm.

@@ -70,6 +70,17 @@ check "and says where it stopped" grep -q "interrupted at t = " "$tmp/int.err"
 check "and prints the summary" grep -q "^sim: .* steps of 1e-06 s" "$tmp/int.err"
 check "the trace ends on a whole row" test "$(tail -c 1 "$tmp/int.csv" | od -An -c | tr -d ' ')" = '\n'
 
+# run -T S is S seconds of plant time, and the wall time is bounded by it
+# too: at a 50 us period this VM skips cycles, and the run went on (1.4 s
+# of wall time, a trace to 1.06 s) until as many cycles had run as S holds.
+timeout 20 "$hs" run -q -i 50 -T 0.5 --trace "$tmp/t50.csv" 2>"$tmp/t50.err"
+check "run -i 50 -T 0.5 ends, exit 0 ($(tail -1 "$tmp/t50.err"))" test $? = 0
+last=$(tail -1 "$tmp/t50.csv" | cut -d, -f1)
+check "and its trace ends within 0.5 s of plant time (at $last s)" awk -v t="$last" 'BEGIN { exit !(t > 0 && t < 0.5) }'
+"$hs" run -q -T 0.2 --summary-json "$tmp/t02.json" 2>/dev/null
+check "run -T 0.2 at 1 ms: 200 cycles and 200 steps, run or skipped ($(grep -E '"(cycles|missed|steps)"' "$tmp/t02.json" | tr -d '\n '))" \
+	sh -c "c=\$(sed -n 's/.*\"cycles\": \([0-9]*\).*/\1/p' '$tmp/t02.json' | head -1); m=\$(sed -n 's/.*\"missed\": \([0-9]*\).*/\1/p' '$tmp/t02.json' | head -1); test \$((c + m)) = 200"
+
 # Real-time pacing changes when rows are computed, never what they are.
 "$hs" sim -q --dt 1e-3 --duration 0.3 --duty 0.7 --out "$tmp/off.csv"
 "$hs" sim -q --realtime --dt 1e-3 --duration 0.3 --duty 0.7 --out "$tmp/rt.csv"
