@@ -157,7 +157,9 @@ static void test_delay_of_3_periods_is_an_overrun_on_that_cycle(void **state)
 	assert_int_equal(c.missed, 3);
 	assert_int_equal(a.n_of_run[10], 10);
 	assert_int_equal(a.n_of_run[11], 14);
-	assert_int_equal(c.cycles, 30);
+	/* cycles = 30 is 30 periods of wall time: 27 run, 3 skipped */
+	assert_int_equal(c.cycles, 27);
+	assert_int_equal(c.cycles + c.missed, 30);
 }
 
 static void test_catch_up_runs_missed_cycles_late(void **state)
@@ -219,7 +221,8 @@ static void test_grace_period_counts_overruns_apart_and_does_not_act(void **stat
 	assert_int_equal(c.overruns, 0);
 	assert_int_equal(a.safe_calls, 0);
 	assert_int_equal(a.flags[2], 0);
-	assert_int_equal(c.cycles, 20);
+	assert_int_equal(c.cycles + c.missed, 20); /* periods, run or skipped */
+	assert_int_equal(c.missed, 3);
 	hs_engine_free(e);
 
 	/* the same delay just after the grace period does stop */
