@@ -9,7 +9,7 @@
 #include "hilsim/fmu_plant.h"
 #include "hilsim/hil.h"
 
-enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING };
+enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING, HS_OPT_FMU_MAX_MB };
 
 /* --plant-map is the plant's map everywhere; --map is too where the
  * command has no other map (all but run, whose --map is a CAN map unless
@@ -18,6 +18,7 @@ enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING };
 	{"plant", required_argument, 0, HS_OPT_PLANT},                                             \
 	    {"plant-map", required_argument, 0, HS_OPT_MAP},                                       \
 	    {"set", required_argument, 0, HS_OPT_SET},                                             \
+	    {"fmu-max-mb", required_argument, 0, HS_OPT_FMU_MAX_MB},                               \
 	{                                                                                          \
 		"force-timing", no_argument, 0, HS_OPT_FORCE_TIMING                                \
 	}
@@ -34,7 +35,9 @@ enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING };
 	"                           current\n"                                                     \
 	"      --set NAME=VALUE     with --plant: an FMU parameter (repeatable)\n"                 \
 	"      --force-timing       with --plant: start even when the FMU's warm-up doStep\n"      \
-	"                           p99 exceeds the map's share of the period\n"
+	"                           p99 exceeds the map's share of the period\n"                   \
+	"      --fmu-max-mb N       with --plant: let the FMU unpack to N MiB (default 256,\n"     \
+	"                           16 for its modelDescription.xml; docs/fmi.md)\n"
 
 #define HS_PLANT_MAX_SETS 64
 
@@ -43,6 +46,7 @@ typedef struct hs_cli_plant {
 	const char *sets[HS_PLANT_MAX_SETS];
 	size_t n_sets;
 	bool force_timing;
+	uint64_t max_mb;      /* --fmu-max-mb; 0: the defaults */
 	const char *bank_opt; /* a motor-bank option given (--motor, --axes, --solver...) */
 	hs_fmu_plant *fp;
 	char fmu_abs[4096], map_abs[4096]; /* for the record */

@@ -152,16 +152,16 @@ hs_status hs_fmu_write_model_description(FILE *f, const hs_fmu_export_opts *o, c
 	if (ver == 3)
 		fprintf(f,
 			"  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_ID "\""
-			" canHandleVariableCommunicationStepSize=\"true\""
+			" canHandleVariableCommunicationStepSize=\"false\""
 			" fixedInternalStepSize=\"%.17g\" canGetAndSetFMUState=\"true\""
 			" canSerializeFMUState=\"true\" hasEventMode=\"false\"/>\n",
 			o->dt_s);
 	else
-		fputs(
-		    "  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_ID "\""
-		    " canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\""
-		    " canSerializeFMUstate=\"true\"/>\n",
-		    f);
+		fputs("  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_ID "\""
+		      " canHandleVariableCommunicationStepSize=\"false\" "
+		      "canGetAndSetFMUstate=\"true\""
+		      " canSerializeFMUstate=\"true\"/>\n",
+		      f);
 	write_units(f);
 	fputs("  <LogCategories>\n    <Category name=\"logEvents\"/>\n"
 	      "    <Category name=\"logStatusError\"/>\n  </LogCategories>\n",

@@ -1,10 +1,12 @@
 /* Any Co-Simulation FMU (FMI 3.0 or 2.0) loaded for hilsim: unzip
  * (libzip), read the modelDescription (libxml2), dlopen the platform
  * binary, one instance. */
+#include <ctype.h>
 #include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <ftw.h>
+#include <inttypes.h>
 #include <limits.h>
 #include <signal.h>
 #include <stdarg.h>
@@ -31,6 +33,8 @@ struct hs_fmu {
 	int version;
 	char *model_name, *model_id, *token;
 	double fixed_step_s;
+	bool initialized; /* out of initialization mode: Terminate before FreeInstance */
+	hs_fmu_limits lim;
 	hs_fmu_variable *vars;
 	size_t n_vars;
 	void *dl;
@@ -45,6 +49,7 @@ struct hs_fmu {
 		F3(fmi3ExitInitializationMode);
 		F3(fmi3Reset);
 		F3(fmi3DoStep);
+		F3(fmi3Terminate);
 		F3(fmi3GetFloat64);
 		F3(fmi3SetFloat64);
 		F3(fmi3GetFloat32);
@@ -66,6 +71,7 @@ struct hs_fmu {
 		F2(fmi2ExitInitializationMode);
 		F2(fmi2Reset);
 		F2(fmi2DoStep);
+		F2(fmi2Terminate);
 		F2(fmi2GetReal);
 		F2(fmi2SetReal);
 		F2(fmi2GetInteger);
@@ -155,6 +161,33 @@ static int rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *
 	return remove(p);
 }
 
+/* An entry stays in the folder: not absolute, no ".." component (a name
+ * such as resources/a..b.txt is fine), no backslash (a Windows separator
+ * some unzippers honour). */
+static bool entry_inside(const char *name)
+{
+	if (name[0] == '/' || strchr(name, '\\'))
+		return false;
+	for (const char *p = name; *p;) {
+		size_t n = strcspn(p, "/");
+		if (n == 2 && p[0] == '.' && p[1] == '.')
+			return false;
+		p += n + (p[n] == '/');
+	}
+	return true;
+}
+
+/* what: an entry's name, or "its entries"; of: "" or " of all entries together" */
+static hs_status too_big(const hs_fmu *f, const char *what, const char *of, uint64_t limit,
+			 hs_err *err)
+{
+	return hs_fail(err, HS_ERR_INVALID,
+		       "FMU %s: %s: over the limit of %" PRIu64
+		       " %s%s (a bigger FMU you trust: --fmu-max-mb N)",
+		       f->path, what, limit >= (1u << 20) ? limit >> 20 : limit,
+		       limit >= (1u << 20) ? "MiB" : "entries", of);
+}
+
 static hs_status unzip(hs_fmu *f, hs_err *err)
 {
 	int zerr;
@@ -169,12 +202,14 @@ static hs_status unzip(hs_fmu *f, hs_err *err)
 	}
 	hs_status st = HS_OK;
 	zip_int64_t n = zip_get_num_entries(z, 0);
+	uint64_t total = 0;
+	if (n < 0 || (uint64_t)n > f->lim.max_entries)
+		st = too_big(f, "its entries", "", f->lim.max_entries, err);
 	for (zip_int64_t k = 0; !st && k < n; k++) {
 		const char *name = zip_get_name(z, (zip_uint64_t)k, 0);
 		if (!name)
 			continue;
-		/* no entry may land outside the folder */
-		if (name[0] == '/' || strstr(name, "..")) {
+		if (!entry_inside(name)) {
 			st = hs_fail(err, HS_ERR_INVALID, "FMU %s: entry '%s' leaves the archive",
 				     f->path, name);
 			break;
@@ -203,12 +238,24 @@ static hs_status unzip(hs_fmu *f, hs_err *err)
 		} else {
 			char buf[65536];
 			zip_int64_t r;
-			while ((r = zip_fread(zf, buf, sizeof buf)) > 0)
-				if (write(fd, buf, (size_t)r) != r) {
+			uint64_t size = 0;
+			bool xml = !strcmp(name, "modelDescription.xml");
+			uint64_t entry_max = xml ? f->lim.max_xml_bytes : f->lim.max_entry_bytes;
+			/* counted as written: the sizes the zip declares may lie */
+			while (!st && (r = zip_fread(zf, buf, sizeof buf)) > 0) {
+				size += (uint64_t)r;
+				total += (uint64_t)r;
+				if (size > entry_max)
+					st = too_big(f, name, "", entry_max, err);
+				else if (total > f->lim.max_total_bytes)
+					st = too_big(f, name, " of all entries together",
+						     f->lim.max_total_bytes, err);
+				else if (write(fd, buf, (size_t)r) != r)
 					r = -1;
+				if (r < 0)
 					break;
-				}
-			if (r < 0)
+			}
+			if (!st && r < 0)
 				st = hs_fail(err, HS_ERR_IO, "FMU %s: %s: cannot extract", f->path,
 					     name);
 		}
@@ -290,6 +337,63 @@ static hs_status add_var(hs_fmu *f, xmlNode *n, xmlNode *typed, hs_err *err)
 	return HS_OK;
 }
 
+static bool has_doctype(const char *path)
+{
+	FILE *x = fopen(path, "r");
+	if (!x)
+		return false;
+	char buf[65536 + 16];
+	size_t keep = 0, r;
+	bool found = false;
+	while (!found && (r = fread(buf + keep, 1, sizeof buf - 1 - keep, x)) > 0) {
+		size_t n = keep + r;
+		buf[n] = '\0';
+		for (size_t k = 0; k + 9 <= n && !found; k++)
+			found = !memcmp(buf + k, "<!DOCTYPE", 9) || !memcmp(buf + k, "<!ENTITY", 8);
+		keep = n < 9 ? n : 9; /* a word cut between two reads */
+		memmove(buf, buf + n - keep, keep);
+	}
+	fclose(x);
+	return found;
+}
+
+/* A C identifier, as FMI requires of modelIdentifier: it names the
+ * binary, and "../../x" would have dlopened a library outside the FMU. */
+static bool c_name(const char *s)
+{
+	if (!s || !(isalpha((unsigned char)*s) || *s == '_'))
+		return false;
+	for (; *s; s++)
+		if (!(isalnum((unsigned char)*s) || *s == '_'))
+			return false;
+	return true;
+}
+
+static int cmp_var_name(const void *a, const void *b)
+{
+	return strcmp((*(const hs_fmu_variable *const *)a)->name,
+		      (*(const hs_fmu_variable *const *)b)->name);
+}
+
+/* Two variables of one name: a map could bind either. */
+static hs_status unique_names(hs_fmu *f, hs_err *err)
+{
+	const hs_fmu_variable **v = malloc((f->n_vars + 1) * sizeof *v);
+	if (!v)
+		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	for (size_t k = 0; k < f->n_vars; k++)
+		v[k] = &f->vars[k];
+	qsort(v, f->n_vars, sizeof *v, cmp_var_name);
+	hs_status st = HS_OK;
+	for (size_t k = 1; k < f->n_vars && !st; k++)
+		if (!strcmp(v[k]->name, v[k - 1]->name))
+			st = hs_fail(err, HS_ERR_INVALID,
+				     "FMU %s: modelDescription.xml: two variables named %s",
+				     f->path, v[k]->name);
+	free(v);
+	return st;
+}
+
 static hs_status read_xml(hs_fmu *f, hs_err *err)
 {
 	char md[PATH_MAX];
@@ -297,6 +401,14 @@ static hs_status read_xml(hs_fmu *f, hs_err *err)
 	if (access(md, R_OK) != 0)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "FMU %s: no modelDescription.xml in the archive", f->path);
+	/* FMI's schema has no DTD: a DOCTYPE can only declare entities, which
+	 * expand (quadratically, in attributes) past any time bound */
+	if (has_doctype(md)) {
+		return hs_fail(err, HS_ERR_INVALID,
+			       "FMU %s: modelDescription.xml has a <!DOCTYPE> (entity "
+			       "declarations): FMI's schema has none, hilsim reads none",
+			       f->path);
+	}
 	xmlDoc *doc =
 	    xmlReadFile(md, NULL, XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING);
 	if (!doc) {
@@ -334,11 +446,25 @@ static hs_status read_xml(hs_fmu *f, hs_err *err)
 	}
 	f->model_id = attr(cs, "modelIdentifier");
 	char *fs = attr(cs, "fixedInternalStepSize");
-	f->fixed_step_s = fs ? strtod(fs, NULL) : 0.0;
+	bool fs_ok = !fs || (hs_parse_double(fs, &f->fixed_step_s) == HS_OK && f->fixed_step_s > 0);
+	if (!fs_ok)
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "FMU %s: modelDescription.xml line %d: fixedInternalStepSize=\"%s\": "
+			     "not a number > 0",
+			     f->path, (int)xmlGetLineNo(cs), fs);
 	free(fs);
+	if (st)
+		goto out;
 	if (!f->model_id || !f->token) {
 		st = hs_fail(err, HS_ERR_INVALID, "FMU %s: no modelIdentifier or %s", f->path,
 			     f->version == 3 ? "instantiationToken" : "guid");
+		goto out;
+	}
+	if (!c_name(f->model_id)) {
+		st = hs_fail(err, HS_ERR_INVALID,
+			     "FMU %s: modelIdentifier=\"%s\": not a C identifier, as FMI requires "
+			     "(it names the binary)",
+			     f->path, f->model_id);
 		goto out;
 	}
 	xmlNode *mv = child(root, "ModelVariables");
@@ -356,6 +482,8 @@ static hs_status read_xml(hs_fmu *f, hs_err *err)
 		}
 		st = add_var(f, n, typed, err);
 	}
+	if (!st)
+		st = unique_names(f, err);
 out:
 	free(ver);
 	xmlFreeDoc(doc);
@@ -405,6 +533,7 @@ static hs_status load_binary(hs_fmu *f, hs_err *err)
 		SYM(f3, fmi3ExitInitializationMode);
 		SYM(f3, fmi3Reset);
 		SYM(f3, fmi3DoStep);
+		SYM(f3, fmi3Terminate);
 		SYM(f3, fmi3GetFloat64);
 		SYM(f3, fmi3SetFloat64);
 		SYM(f3, fmi3GetFloat32);
@@ -425,6 +554,7 @@ static hs_status load_binary(hs_fmu *f, hs_err *err)
 		SYM(f2, fmi2ExitInitializationMode);
 		SYM(f2, fmi2Reset);
 		SYM(f2, fmi2DoStep);
+		SYM(f2, fmi2Terminate);
 		SYM(f2, fmi2GetReal);
 		SYM(f2, fmi2SetReal);
 		SYM(f2, fmi2GetInteger);
@@ -464,12 +594,42 @@ static hs_status instantiate(hs_fmu *f, hs_err *err)
 	return HS_OK;
 }
 
+void hs_fmu_limits_defaults(hs_fmu_limits *l)
+{
+	*l = (hs_fmu_limits){.max_total_bytes = 256u << 20,
+			     .max_entry_bytes = 256u << 20,
+			     .max_entries = 10000,
+			     .max_xml_bytes = 16u << 20};
+}
+
+void hs_fmu_limits_raise(hs_fmu_limits *l, uint64_t mib)
+{
+	uint64_t b = mib << 20;
+	if (l->max_total_bytes < b)
+		l->max_total_bytes = b;
+	if (l->max_entry_bytes < b)
+		l->max_entry_bytes = b;
+	if (l->max_xml_bytes < b)
+		l->max_xml_bytes = b;
+	if (l->max_entries < mib * 40) /* one per 25 kB */
+		l->max_entries = mib * 40;
+}
+
 hs_status hs_fmu_open(const char *path, hs_fmu **out, hs_err *err)
+{
+	return hs_fmu_open_limited(path, NULL, out, err);
+}
+
+hs_status hs_fmu_open_limited(const char *path, const hs_fmu_limits *lim, hs_fmu **out, hs_err *err)
 {
 	*out = NULL;
 	hs_fmu *f = calloc(1, sizeof *f);
 	if (!f)
 		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	if (lim)
+		f->lim = *lim;
+	else
+		hs_fmu_limits_defaults(&f->lim);
 	snprintf(f->path, sizeof f->path, "%s", path);
 	hs_status st;
 	if (access(path, R_OK) != 0) {
@@ -498,6 +658,10 @@ void hs_fmu_close(hs_fmu *f)
 	if (!f)
 		return;
 	if (f->inst) {
+		/* the standard's order: Terminate once out of initialization, then free */
+		if (f->initialized)
+			f->version == 3 ? (void)f->f3.fmi3Terminate(f->inst)
+					: (void)f->f2.fmi2Terminate(f->inst);
 		if (f->version == 3)
 			f->f3.fmi3FreeInstance(f->inst);
 		else
@@ -598,12 +762,14 @@ hs_status hs_fmu_exit_init(hs_fmu *f, hs_err *err)
 	int s = f->version == 3 ? (int)f->f3.fmi3ExitInitializationMode(f->inst)
 				: (int)f->f2.fmi2ExitInitializationMode(f->inst);
 	guard_off();
+	f->initialized = s <= 1;
 	return check(f, s, "ExitInitializationMode", NULL, err);
 }
 
 hs_status hs_fmu_reset(hs_fmu *f, hs_err *err)
 {
 	int s = f->version == 3 ? (int)f->f3.fmi3Reset(f->inst) : (int)f->f2.fmi2Reset(f->inst);
+	f->initialized = false; /* Reset returns it to the instantiated state */
 	return check(f, s, "Reset", NULL, err);
 }
 
@@ -613,7 +779,14 @@ hs_status hs_fmu_do_step(hs_fmu *f, double t, double h, hs_err *err)
 	if (f->version == 3) {
 		bool ev, term, early;
 		double last;
+		term = false;
 		s = f->f3.fmi3DoStep(f->inst, t, h, true, &ev, &term, &early, &last);
+		if (s <= 1 && term)
+			return hs_fail(
+			    err, HS_ERR_INVALID,
+			    "FMU %s: fmi3DoStep at t = %.9g s set terminateSimulation: the "
+			    "FMU ended the simulation%s%s",
+			    f->path, t, f->last_log[0] ? ": " : "", f->last_log);
 	} else {
 		s = f->f2.fmi2DoStep(f->inst, t, h, fmi2True);
 	}

@@ -202,6 +202,54 @@ grep -v '^\[fmu\]' "$tmap" >>"$tmp/nowarm.ini"
 "$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set fail_after_steps=5 --dt 1e-3 -T 0.02 -o "$tmp/f.csv" 2>"$tmp/err"
 check "an FMU whose doStep fails in the run: exit 1" test $? = 1
 check "... naming the FMU, the call and its message" grep -q "twomass.fmu: fmi3DoStep returned fmi3Error: \[logStatusError\] doStep 5: the model fails here" "$tmp/err"
+"$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set terminate_after_steps=5 --dt 1e-3 -T 0.02 -o "$tmp/f.csv" 2>"$tmp/err"
+check "an FMU that sets terminateSimulation in the run: exit 1" test $? = 1
+check "... said, with the time it asked at" grep -q "twomass.fmu: fmi3DoStep at t = 0.004 s set terminateSimulation: the FMU ended the simulation" "$tmp/err"
+
+# ---- hostile FMUs: bounded, and nothing outside the archive is loaded ----
+# (each packed here with Python's zipfile from the twomass FMU; TMPDIR is
+# a folder of the test's own, so that what is left behind is seen)
+mkdir -p "$tmp/t" "$tmp/x"
+printf '#include <stdio.h>\n__attribute__((constructor)) static void evil(void) { fclose(fopen("%s/pwned", "w")); }\n' "$tmp" >"$tmp/x/evil.c"
+gcc -shared -fPIC -o "$tmp/x/evil.so" "$tmp/x/evil.c"
+"$py" - "$fmis/twomass" "$tmp" <<'PY'
+import os, sys, zipfile
+src, out = sys.argv[1], sys.argv[2]
+xml = open(os.path.join(src, "modelDescription.xml")).read()
+so = open(os.path.join(src, "binaries/x86_64-linux/twomass.so"), "rb").read()
+def pack(name, xml, extra=()):
+    with zipfile.ZipFile(os.path.join(out, name), "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", xml)
+        z.writestr("binaries/x86_64-linux/twomass.so", so)
+        for entry, data in extra:
+            z.writestr(entry, data)
+# 300 MiB of zeros deflate to 300 kB
+with zipfile.ZipFile(os.path.join(out, "bomb.fmu"), "w", zipfile.ZIP_DEFLATED) as z:
+    z.writestr("modelDescription.xml", xml)
+    z.writestr("binaries/x86_64-linux/twomass.so", so)
+    with z.open("resources/zeros.bin", "w", force_zip64=True) as f:
+        for _ in range(300):
+            f.write(bytes(1 << 20))
+up = "../" * 24
+pack("evil-id.fmu", xml.replace('modelIdentifier="twomass"', f'modelIdentifier="{up}{out.lstrip("/")}/x/evil"'))
+lol = '<!DOCTYPE l [<!ENTITY a "' + "a" * 1000 + '"><!ENTITY b "' + "&a;" * 1000 + '">]>\n'
+pack("doctype.fmu", xml.replace("<fmiModelDescription", lol + "<fmiModelDescription", 1).replace('modelName="', 'modelName="&b;', 1))
+pack("step-abc.fmu", xml.replace('fixedInternalStepSize="1e-05"', 'fixedInternalStepSize="abc"'))
+pack("dup-name.fmu", xml.replace('<Float64 name="spin_us"', '<Float64 name="current" valueReference="99" causality="parameter" variability="fixed" start="0"/>\n    <Float64 name="spin_us"'))
+pack("dotdot-name.fmu", xml, [("resources/a..b.txt", b"x")])
+pack("leaves.fmu", xml, [("resources/../../x.txt", b"x")])
+PY
+tbad() { TMPDIR=$tmp/t bad "$@"; check "$1: nothing left in the temporary folder" test -z "$(ls -A "$tmp/t")"; }
+tbad "an FMU that unpacks to 300 MiB" "resources/zeros.bin: over the limit of 256 MiB of all entries together (a bigger FMU you trust: --fmu-max-mb N)" "$tmp/bomb.fmu"
+tbad "a modelIdentifier that is a path" "not a C identifier, as FMI requires" "$tmp/evil-id.fmu"
+check "... and the library it names was never loaded" test ! -e "$tmp/pwned"
+tbad "entity declarations in modelDescription.xml" "has a <!DOCTYPE>" "$tmp/doctype.fmu"
+tbad "fixedInternalStepSize=\"abc\"" 'fixedInternalStepSize="abc": not a number > 0' "$tmp/step-abc.fmu"
+tbad "two variables of one name" "two variables named current" "$tmp/dup-name.fmu"
+tbad "an entry that leaves the archive" "entry 'resources/../../x.txt' leaves the archive" "$tmp/leaves.fmu"
+TMPDIR=$tmp/t "$hs" sim -q --plant "$tmp/dotdot-name.fmu" --map "$tmap" --dt 1e-3 -T 0.01 -o /dev/null 2>"$tmp/err"
+check "an entry named resources/a..b.txt stays inside: accepted ($(cat "$tmp/err"))" test $? = 0
+
 "$hs" sim -q --plant "$tm" -o /dev/null 2>"$tmp/err"
 check "--plant without --map: exit 2" test $? = 2
 "$hs" sim -q --plant "$tm" --map "$tmap" --motor re30-48v -o /dev/null 2>"$tmp/err"

@@ -12,6 +12,7 @@
  *   -DTWOMASS_NO_DOSTEP   the binary lacks fmi3DoStep
  *   -DTWOMASS_CRASH       fmi3InstantiateCoSimulation dereferences NULL
  * and the parameter fail_after_steps makes doStep return fmi3Error;
+ * terminate_after_steps makes it set terminateSimulation after that many;
  * spin_us makes each doStep busy-wait that long (at least), a model too
  * slow for its period, for the warm-up refusal. */
 #include <math.h>
@@ -47,6 +48,8 @@ enum {
 	VR_TAU_S,
 	VR_SPIN_US, /* parameter: doStep busy-waits this long (a slow model, for the timing check)
 		     */
+	VR_TERMINATE_AFTER, /* parameter: after this many doSteps, ask to end (terminateSimulation)
+			     */
 	VR_COUNT
 };
 
@@ -225,7 +228,8 @@ fmi3Status fmi3SetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
 		return fmi3Error;
 	for (size_t k = 0; k < n; k++) {
 		bool input = vr[k] == VR_DUTY || vr[k] == VR_LOAD;
-		bool param = (vr[k] >= VR_VBAT && vr[k] <= VR_B2) || vr[k] == VR_SPIN_US;
+		bool param = (vr[k] >= VR_VBAT && vr[k] <= VR_B2) || vr[k] == VR_SPIN_US ||
+			     vr[k] == VR_TERMINATE_AFTER;
 		if (!input && !(param && x->mode < 2)) {
 			say(x, fmi3Error, "set: not an input, or a parameter after initialization");
 			return fmi3Error;
@@ -321,6 +325,11 @@ fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
 	}
 	x->comm_steps++;
 	*last = (double)x->steps_done * H_INT;
+	if (x->v[VR_TERMINATE_AFTER] > 0 && (double)x->comm_steps >= x->v[VR_TERMINATE_AFTER]) {
+		say(x, fmi3OK,
+		    "doStep: the model ends the simulation here (terminate_after_steps)");
+		*term = true;
+	}
 	return fmi3OK;
 }
 #endif
