@@ -419,12 +419,24 @@ static int control(hs_web *w, struct mg_connection *c, const char *what)
 	while (n < MAX_BODY && (got = mg_read(c, body + n, (size_t)(MAX_BODY - n))) > 0)
 		n += got;
 	body[n] = '\0';
-	const char *keys[4] = {"name", "type", "axis", "value"};
-	for (int k = 0; k < 4; k++)
-		if (mg_get_var(body, (size_t)n, keys[k], v[k], sizeof v[k]) < 0)
-			v[k][0] = '\0';
+	/* a body cut short (the client stopped, the read timed out) is not
+	 * half a control: refused, never applied */
+	if (ri->content_length >= 0 && n != ri->content_length)
+		return control_error(w, c, "the body ended short of its Content-Length");
+	const char *keys[5] = {"name", "type", "axis", "value", "params"};
 	char params[1024] = "";
-	mg_get_var(body, (size_t)n, "params", params, sizeof params);
+	for (int k = 0; k < 5; k++) {
+		char *dst = k < 4 ? v[k] : params;
+		size_t cap = k < 4 ? sizeof v[k] : sizeof params;
+		int len = mg_get_var(body, (size_t)n, keys[k], dst, cap);
+		if (len < 0) {
+			dst[0] = '\0';
+		} else if ((size_t)len != strlen(dst)) { /* a %00 inside: "48%00junk" */
+			char why[64];
+			snprintf(why, sizeof why, "%s: holds a NUL byte (%%00)", keys[k]);
+			return control_error(w, c, why);
+		}
+	}
 	if (!w->cfg.live && strcmp(what, "recording"))
 		return control_error(w, c, "this session has no live controls");
 	hs_err err = {0};
@@ -478,6 +490,9 @@ static int handler(struct mg_connection *c, void *cbdata)
 	int rc = admit(w, c, is_api && strcmp(ri->request_method, "GET"));
 	if (rc)
 		return rc;
+	/* no cross-origin use: a preflight gets no Access-Control-Allow-Origin */
+	if (!strcmp(ri->request_method, "OPTIONS"))
+		return refuse(w, c, 405, "hilsim: no cross-origin requests\n");
 	if (!strcmp(uri, "/") || !strcmp(uri, "/index.html")) {
 		char cookie[128] = "";
 		if (w->token[0])
@@ -666,6 +681,9 @@ hs_status hs_web_start(const hs_web_cfg *cfg, hs_web **out, hs_err *err)
 		const char *opts[] = {"listening_ports", ports, "num_threads", "24",
 				      "request_timeout_ms", "3000", "websocket_timeout_ms",
 				      "3600000", "max_request_size", "16384",
+				      /* civetweb answers CORS preflights itself with
+				       * "Access-Control-Allow-Origin: *" unless this is empty */
+				      "access_control_allow_origin", "",
 				      /* every answer closes its connection: a browser
 				       * never sends a control on one the server has
 				       * just timed out (a POST is not retried) */

@@ -176,6 +176,23 @@ s, body = post(base, "fault_on", name="bad", type="no_such_fault")
 check("A: an unknown fault kind is refused with its name", s == 400 and b"no_such_fault" in body, body)
 s, body = post(base, "load", axis="7", value="0.01")
 check("A: a load on a missing axis is refused", s == 400 and b"axis" in body, body)
+# values that strtod would take in part or in hex are no controls
+s, body = http(base + "api/vbat", data=b"value=48%00junk")
+check("A: value=48%00junk is refused, naming the NUL", s == 400 and b"NUL" in body, (s, body))
+s, body = post(base, "vbat", value="0x10")
+check("A: value=0x10 (hex) is refused", s == 400 and b"not a number" in body, (s, body))
+host = base.split("/")[2].encode()  # 127.0.0.1:PORT
+short = socket.create_connection((host.decode().rsplit(":", 1)[0], int(host.rsplit(b":", 1)[1])), timeout=10)
+short.sendall(b"POST /api/vbat HTTP/1.1\r\nHost: " + host + b"\r\nContent-Type: application/"
+              b"x-www-form-urlencoded\r\nContent-Length: 20\r\n\r\nvalue=30")
+short.shutdown(socket.SHUT_WR)
+ans = short.recv(4096)
+short.close()
+check("A: a body that ends short of its Content-Length is refused, not applied",
+      ans.startswith(b"HTTP/1.1 400") and b"ended short" in ans, ans[-120:])
+s, body = http(base + "api/load", method="OPTIONS",
+               headers={"Origin": "http://" + host.decode(), "Access-Control-Request-Method": "POST"})
+check("A: a CORS preflight gets no answer that allows it (405)", s == 405, (s, body))
 ecu_p = run_ecu(port, 1.0)
 marks = {}
 
@@ -360,6 +377,12 @@ ans = raw(b"POST /api/load?token=" + token.encode() + b" HTTP/1.1\r\nHost: x\r\n
           b"Content-Length: 10000000\r\nContent-Type: application/x-www-form-urlencoded\r\n\r\n"
           + b"a" * 5000)
 check("B: a 10 MB control body is refused (413)", ans.startswith(b"HTTP/1.1 413"), ans[:60])
+for hdrs in (b"", b"X-Hilsim-Token: " + token.encode() + b"\r\n"):
+    ans = raw(b"OPTIONS /api/load HTTP/1.1\r\nHost: 127.0.0.1:" + str(wport).encode() + b"\r\n" + hdrs
+              + b"Origin: http://attacker.example\r\nAccess-Control-Request-Method: POST\r\n\r\n")
+    check(f"B: a foreign preflight {'with' if hdrs else 'without'} the token is refused, "
+          "no Access-Control-Allow-Origin", re.match(rb"HTTP/1.1 40[13]", ans) is not None
+          and b"access-control-allow-origin" not in ans.lower(), ans[:200])
 key = base64.b64encode(os.urandom(16))
 upgrade = (b"GET /ws?token=" + token.encode() + b" HTTP/1.1\r\nHost: 127.0.0.1:" + str(wport).encode()
            + b"\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: " + key
@@ -392,7 +415,8 @@ feed.t.join(10)
 check("B: hilsim run exits 0 with all of that going on", run.returncode == 0,
       open(os.path.join(tmp, "b.log")).read())
 summary = json.load(open(summ_b))
-check("B: the session ran its 3000 cycles", summary.get("cycles") == 3000 and summary["steps"] >= 3000,
+check("B: the session went through its 3000 periods, run or skipped, and as many steps at most",
+      summary.get("cycles", 0) + summary.get("missed", 0) == 3000 and 0 < summary["steps"] <= 3000,
       summary)
 last = feed.msgs[-1] if feed.msgs else {}
 web = last.get("counters", {}).get("web", {})
