@@ -19,6 +19,7 @@
 #define MAX_CLIENTS  16
 #define CLIENT_QUEUE 32         /* batches waiting for one browser, at most */
 #define MAX_BODY     4096       /* a control's body, at most */
+#define MAX_WS_IN    4096       /* a message from a browser, at most (the feed needs none) */
 #define HISTORY_S    60.0       /* a new browser gets this much of the kept rows */
 #define BATCH_ROWS   (1u << 15) /* rows in one batch, at most */
 
@@ -566,19 +567,32 @@ static void ws_ready(struct mg_connection *c, void *cbdata)
 	pthread_mutex_unlock(&w->clients_lock);
 }
 
+/* Ends the connection with a close frame of RFC 6455 code (1002: a
+ * protocol error, 1009: too big) and returns 0 for civetweb to close it. */
+static int ws_refuse(hs_web *w, struct mg_connection *c, unsigned code)
+{
+	char body[2] = {(char)(code >> 8), (char)(code & 0xff)};
+	mg_websocket_write(c, MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE, body, sizeof body);
+	bump(&w->bad_requests);
+	return 0;
+}
+
 static int ws_data(struct mg_connection *c, int bits, char *data, size_t len, void *cbdata)
 {
-	(void)c;
-	(void)data;
-	(void)len;
 	hs_web *w = cbdata;
 	int op = bits & 0xf;
+	/* RFC 6455 5.2: no extension is agreed, so the RSV bits must be 0;
+	 * opcodes 3-7 and 11-15 are reserved */
+	if ((bits & 0x70) || (op >= 3 && op <= 7) || op >= 11)
+		return ws_refuse(w, c, 1002);
 	if (op == MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE)
 		return 0;
-	if (op == MG_WEBSOCKET_OPCODE_TEXT || op == MG_WEBSOCKET_OPCODE_BINARY ||
-	    op == MG_WEBSOCKET_OPCODE_CONTINUATION)
-		bump(&w->ws_in); /* the feed takes nothing from the browser */
-	return 1;
+	if (op == MG_WEBSOCKET_OPCODE_PING) /* 5.5.3: a PONG with the PING's data (<= 125 B) */
+		return mg_websocket_write(c, MG_WEBSOCKET_OPCODE_PONG, data, len) >= 0;
+	if (op == MG_WEBSOCKET_OPCODE_PONG)
+		return 1;
+	bump(&w->ws_in); /* the feed takes nothing from the browser */
+	return len > MAX_WS_IN ? ws_refuse(w, c, 1009) : 1;
 }
 
 static void ws_close(const struct mg_connection *cc, void *cbdata)
@@ -679,7 +693,7 @@ hs_status hs_web_start(const hs_web_cfg *cfg, hs_web **out, hs_err *err)
 		char ports[96];
 		snprintf(ports, sizeof ports, "%s:%u", addr, port);
 		const char *opts[] = {"listening_ports", ports, "num_threads", "24",
-				      "request_timeout_ms", "3000", "websocket_timeout_ms",
+				      "request_timeout_ms", "2000", "websocket_timeout_ms",
 				      "3600000", "max_request_size", "16384",
 				      /* civetweb answers CORS preflights itself with
 				       * "Access-Control-Allow-Origin: *" unless this is empty */

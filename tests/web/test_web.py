@@ -96,8 +96,9 @@ def post(base, what, **fields):
 class Feed:
     """A WebSocket client on its own thread: every message, parsed."""
 
-    def __init__(self, url):
+    def __init__(self, url, ping_interval=20):
         self.msgs, self.rows, self.err = [], {}, None
+        self.ping_interval, self.latency = ping_interval, 0.0
         self.next_row = 0
         self.opened = threading.Event()
         self.t = threading.Thread(target=lambda: asyncio.run(self.main(url)), daemon=True)
@@ -105,9 +106,13 @@ class Feed:
 
     async def main(self, url):
         try:
-            async with websockets.connect(url, max_size=None, open_timeout=10) as ws:
+            async with websockets.connect(url, max_size=None, open_timeout=10,
+                                          ping_interval=self.ping_interval,
+                                          ping_timeout=2) as ws:
                 self.opened.set()
+                self.ws = ws
                 async for m in ws:
+                    self.latency = ws.latency  # set by each PONG answered
                     j = json.loads(m)
                     self.msgs.append(j)
                     r0 = j["r0"]
@@ -162,8 +167,29 @@ run, port, url = start_run(os.path.join(tmp, "a.log"), "--mode", "lockstep", "--
                            "--summary-json", summ, "--exit-after-idle", "1.5")
 check("A: hilsim run --web prints its page", bool(url and port), open(os.path.join(tmp, "a.log")).read())
 base = url
-feed = Feed(ws_url(url))
+# keepalive pings every 0.5 s (python3-websockets' default is 20 s): an
+# unanswered one closes the feed with 1011, and its rows would be missing
+feed = Feed(ws_url(url), ping_interval=0.5)
 check("A: the feed opens", feed.opened.wait(10) and feed.err is None, repr(feed.err))
+
+
+async def too_big(u):
+    """The close code the server gives a 10 kB message (the feed takes none)."""
+    async with websockets.connect(u, open_timeout=10, ping_interval=None) as ws:
+        await ws.send("x" * 10000)
+        until = time.monotonic() + 5
+        try:
+            while time.monotonic() < until:  # the feed's batches come meanwhile
+                await asyncio.wait_for(ws.recv(), 5)
+            return "still open after 5 s"
+        except websockets.ConnectionClosed as e:
+            return e.rcvd.code if e.rcvd else None
+        except asyncio.TimeoutError:
+            return "still open after 5 s"
+
+
+code = asyncio.run(too_big(ws_url(url)))
+check("A: a 10 kB message from a browser closes its connection with 1009", code == 1009, code)
 s, body = http(base + "api/info")
 info = json.loads(body) if s == 200 else {}
 check("A: /api/info answers with the session", s == 200 and info.get("axes") == 1
@@ -186,7 +212,12 @@ short = socket.create_connection((host.decode().rsplit(":", 1)[0], int(host.rspl
 short.sendall(b"POST /api/vbat HTTP/1.1\r\nHost: " + host + b"\r\nContent-Type: application/"
               b"x-www-form-urlencoded\r\nContent-Length: 20\r\n\r\nvalue=30")
 short.shutdown(socket.SHUT_WR)
-ans = short.recv(4096)
+ans = b""
+while True:  # the answer, to the server's close
+    got = short.recv(4096)
+    if not got:
+        break
+    ans += got
 short.close()
 check("A: a body that ends short of its Content-Length is refused, not applied",
       ans.startswith(b"HTTP/1.1 400") and b"ended short" in ans, ans[-120:])
@@ -249,6 +280,8 @@ for r in rows:
         missing += 1
     elif [float(x) if x is not None else float("nan") for x in w] != r:
         mismatch += 1
+check("A: the feed's keepalive pings were answered (PONG latency measured)", feed.latency > 0,
+      feed.latency)
 check("A: the feed carried every trace row", missing == 0 and len(feed.rows) == len(rows),
       (missing, len(feed.rows), len(rows)))
 check("A: the feed's rows equal the trace's, column for column", mismatch == 0, mismatch)
@@ -403,6 +436,23 @@ except OSError:
     closed = True
 bad.close()
 check("B: malformed WebSocket frames end that connection", closed)
+rsv = socket.create_connection(("127.0.0.1", wport), timeout=10)
+rsv.sendall(upgrade)
+hello = rsv.recv(4096)
+mask = os.urandom(4)
+rsv.sendall(bytes([0xC1, 0x80 | 2]) + mask + bytes(b ^ mask[k % 4] for k, b in enumerate(b"hi")))
+ans = b""
+try:
+    while len(ans) < 4:
+        got = rsv.recv(64)
+        if not got:
+            break
+        ans += got
+except OSError:
+    pass
+rsv.close()
+check("B: a frame with RSV1 set (no extension agreed) is closed with 1002",
+      hello.startswith(b"HTTP/1.1 101") and b"\x88\x02\x03\xea" in ans, (hello[:20], ans[:16]))
 stall = socket.socket()
 stall.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
 stall.connect(("127.0.0.1", wport))
