@@ -132,6 +132,7 @@ set(HS_LIB_SOURCES
   src/fmi/hs_fmu_vars.c
   src/fmi/hs_fmu_export.c
   src/fmi/hs_fmu_import.c
+  src/fmi/hs_fmu_host.c
   src/fmi/hs_fmu_plant.c
   src/web/hs_web_feed.c
   src/web/hs_web.c
@@ -235,6 +236,13 @@ install(TARGETS hilsim_motor_fmu LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hil
 # The tree's own programs and tests link the static libraries, which also
 # give them the internal (hidden) symbols the white-box tests call.
 add_library(hilsim ALIAS hilsim_static)
+
+# An imported FMU's binary runs in this helper (src/fmi/hs_fmu_host.h),
+# found beside the library or in libexec/hilsim when installed.
+add_executable(hilsim_fmu_host src/fmi/hilsim_fmu_host.c)
+set_target_properties(hilsim_fmu_host PROPERTIES OUTPUT_NAME hilsim-fmu-host)
+target_link_libraries(hilsim_fmu_host PRIVATE hilsim)
+install(TARGETS hilsim_fmu_host DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/hilsim)
 
 add_executable(hilsim_ecu ecu/hilsim_ecu.c)
 set_target_properties(hilsim_ecu PROPERTIES OUTPUT_NAME hilsim-ecu)

@@ -9,3 +9,19 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 "$build/hilsim" fmu --dt 1e-4 -o "$tmp/motor.fmu" 2>/dev/null
 "$build/bench_fmu" "$tmp/motor.fmu" "$(dirname "$0")/../examples/fmi/motor-map.ini"
+
+# The import's two modes, one step (sets, reads before and after, doStep)
+# as hilsim sim's warm-up times it: in hilsim's process, and in its helper
+# process (--fmu-helper: two futex round trips a step). Five runs each,
+# alternated; the p50 and p99 of each run's 200 warm-up steps.
+echo
+echo "FMU plant step, in process against --fmu-helper (hilsim sim's warm-up, 200 steps a run):"
+for run in 1 2 3 4 5; do
+	for mode in in-process helper; do
+		flag=
+		[ $mode = helper ] && flag=--fmu-helper
+		"$build/hilsim" sim -q --plant "$tmp/motor.fmu" --map "$(dirname "$0")/../examples/fmi/motor-map.ini" \
+			$flag --dt 1e-4 -T 0.001 -o /dev/null 2>&1 |
+			sed -n "s/.*warm-up steps: p50 \([0-9.]*\) us, p99 \([0-9.]*\) us.*/  run $run $mode: p50 \1 us, p99 \2 us/p"
+	done
+done

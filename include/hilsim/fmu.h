@@ -70,17 +70,24 @@ typedef struct hs_fmu hs_fmu; /* opaque: a loaded FMU and one instance of it */
 
 /* What an FMU may unpack to, checked while it unpacks (a zip's declared
  * sizes are not trusted): a 1.3 MB archive can hold gigabytes. */
-typedef struct hs_fmu_limits {
+typedef struct hs_fmu_opts {
 	uint64_t max_total_bytes; /* all entries together (default 256 MiB) */
 	uint64_t max_entry_bytes; /* one entry (default 256 MiB) */
 	uint64_t max_entries;     /* entries in the archive (default 10000) */
 	uint64_t max_xml_bytes;   /* modelDescription.xml (default 16 MiB) */
-} hs_fmu_limits;
+	/* false: the FMU's binary runs in a helper process, hilsim-fmu-host,
+	 * so that a crash or a hang in it ends the call, not the caller (each
+	 * call a round trip: docs/fmi.md has its cost); true (default): in the
+	 * caller's process, a crash in set-up named by signal handlers held
+	 * around it, a crash in a step the end of the process */
+	bool in_process;
+	double call_timeout_s; /* a call to the helper over this: it is stopped (default 10) */
+} hs_fmu_opts;
 
 /* The defaults above. */
-HS_API void hs_fmu_limits_defaults(hs_fmu_limits *l);
+HS_API void hs_fmu_opts_defaults(hs_fmu_opts *l);
 /* Every limit at least mib MiB (the command line's --fmu-max-mb). */
-HS_API void hs_fmu_limits_raise(hs_fmu_limits *l, uint64_t mib);
+HS_API void hs_fmu_opts_raise(hs_fmu_opts *l, uint64_t mib);
 
 /* Unzips path, reads its modelDescription.xml and dlopens the binary for
  * this platform; instantiates it (Co-Simulation). Every failure names the
@@ -91,8 +98,8 @@ HS_API void hs_fmu_limits_raise(hs_fmu_limits *l, uint64_t mib);
 HS_API hs_status hs_fmu_open(const char *path, hs_fmu **out, hs_err *err);
 /* As hs_fmu_open, within lim (NULL: the defaults); a limit passed is
  * refused naming it, its value and --fmu-max-mb. */
-HS_API hs_status hs_fmu_open_limited(const char *path, const hs_fmu_limits *lim, hs_fmu **out,
-				     hs_err *err);
+HS_API hs_status hs_fmu_open_opts(const char *path, const hs_fmu_opts *lim, hs_fmu **out,
+				  hs_err *err);
 HS_API void hs_fmu_close(hs_fmu *f);
 
 HS_API int hs_fmu_version(const hs_fmu *f); /* 2 or 3 */

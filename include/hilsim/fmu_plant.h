@@ -52,10 +52,9 @@ HS_API hs_status hs_fmu_plant_new(const char *fmu_path, const char *map_path,
 				  const char *const *sets, size_t n_sets, double dt_s,
 				  hs_fmu_plant **out, hs_err *err);
 /* As hs_fmu_plant_new, the FMU unpacked within lim (NULL: the defaults). */
-HS_API hs_status hs_fmu_plant_new_limited(const char *fmu_path, const char *map_path,
-					  const char *const *sets, size_t n_sets, double dt_s,
-					  const hs_fmu_limits *lim, hs_fmu_plant **out,
-					  hs_err *err);
+HS_API hs_status hs_fmu_plant_new_opts(const char *fmu_path, const char *map_path,
+				       const char *const *sets, size_t n_sets, double dt_s,
+				       const hs_fmu_opts *lim, hs_fmu_plant **out, hs_err *err);
 HS_API void hs_fmu_plant_free(hs_fmu_plant *p);
 HS_API unsigned hs_fmu_plant_axes(const hs_fmu_plant *p);
 /* A motor whose encoder and duty mode are the map's (cpr, counter_bits,

@@ -16,6 +16,9 @@ int hs_cli_plant_option(const char *cmd, int c, const char *arg, hs_cli_plant *p
 	case HS_OPT_FORCE_TIMING: p->force_timing = true; return 1;
 	case HS_OPT_FMU_MAX_MB:
 		return hs_opt_u64(cmd, "--fmu-max-mb", arg, 1, 1u << 20, &p->max_mb) ? 1 : -1;
+	case HS_OPT_FMU_TIMEOUT:
+		return hs_opt_double(cmd, "--fmu-timeout", arg, 0.01, 1e6, &p->timeout_s) ? 1 : -1;
+	case HS_OPT_FMU_HELPER: p->helper = true; return 1;
 	case HS_OPT_SET:
 		if (p->n_sets == HS_PLANT_MAX_SETS) {
 			fprintf(stderr, "hilsim %s: --set: at most %d\n", cmd, HS_PLANT_MAX_SETS);
@@ -44,11 +47,12 @@ bool hs_cli_plant_check(const char *cmd, const hs_cli_plant *p)
 		    cmd, p->bank_opt);
 		return false;
 	}
-	if (!p->fmu && (p->map || p->n_sets || p->force_timing || p->max_mb)) {
-		fprintf(
-		    stderr,
-		    "hilsim %s: --map, --set, --force-timing and --fmu-max-mb go with --plant\n",
-		    cmd);
+	if (!p->fmu &&
+	    (p->map || p->n_sets || p->force_timing || p->max_mb || p->timeout_s || p->helper)) {
+		fprintf(stderr,
+			"hilsim %s: --map, --set, --force-timing and the --fmu-* options go with "
+			"--plant\n",
+			cmd);
 		return false;
 	}
 	return true;
@@ -60,10 +64,13 @@ int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realt
 	if (!p->fmu)
 		return HS_EXIT_OK;
 	hs_err e;
-	hs_fmu_limits lim;
-	hs_fmu_limits_defaults(&lim);
-	hs_fmu_limits_raise(&lim, p->max_mb);
-	if (hs_fmu_plant_new_limited(p->fmu, p->map, p->sets, p->n_sets, dt_s, &lim, &p->fp, &e)) {
+	hs_fmu_opts lim;
+	hs_fmu_opts_defaults(&lim);
+	hs_fmu_opts_raise(&lim, p->max_mb);
+	lim.in_process = !p->helper;
+	if (p->timeout_s > 0)
+		lim.call_timeout_s = p->timeout_s;
+	if (hs_fmu_plant_new_opts(p->fmu, p->map, p->sets, p->n_sets, dt_s, &lim, &p->fp, &e)) {
 		fprintf(stderr, "hilsim %s: %s\n", cmd, e.msg);
 		return HS_EXIT_USAGE;
 	}

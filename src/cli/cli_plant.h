@@ -9,7 +9,15 @@
 #include "hilsim/fmu_plant.h"
 #include "hilsim/hil.h"
 
-enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING, HS_OPT_FMU_MAX_MB };
+enum {
+	HS_OPT_PLANT = 900,
+	HS_OPT_MAP,
+	HS_OPT_SET,
+	HS_OPT_FORCE_TIMING,
+	HS_OPT_FMU_MAX_MB,
+	HS_OPT_FMU_TIMEOUT,
+	HS_OPT_FMU_HELPER
+};
 
 /* --plant-map is the plant's map everywhere; --map is too where the
  * command has no other map (all but run, whose --map is a CAN map unless
@@ -19,6 +27,8 @@ enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING, HS_OPT_F
 	    {"plant-map", required_argument, 0, HS_OPT_MAP},                                       \
 	    {"set", required_argument, 0, HS_OPT_SET},                                             \
 	    {"fmu-max-mb", required_argument, 0, HS_OPT_FMU_MAX_MB},                               \
+	    {"fmu-timeout", required_argument, 0, HS_OPT_FMU_TIMEOUT},                             \
+	    {"fmu-helper", no_argument, 0, HS_OPT_FMU_HELPER},                                     \
 	{                                                                                          \
 		"force-timing", no_argument, 0, HS_OPT_FORCE_TIMING                                \
 	}
@@ -37,7 +47,12 @@ enum { HS_OPT_PLANT = 900, HS_OPT_MAP, HS_OPT_SET, HS_OPT_FORCE_TIMING, HS_OPT_F
 	"      --force-timing       with --plant: start even when the FMU's warm-up doStep\n"      \
 	"                           p99 exceeds the map's share of the period\n"                   \
 	"      --fmu-max-mb N       with --plant: let the FMU unpack to N MiB (default 256,\n"     \
-	"                           16 for its modelDescription.xml; docs/fmi.md)\n"
+	"                           16 for its modelDescription.xml; docs/fmi.md)\n"               \
+	"      --fmu-helper         with --plant: run the FMU's code in a helper process,\n"       \
+	"                           hilsim-fmu-host: a crash or a hang in it ends the run\n"       \
+	"                           with its reason, not hilsim (each call a round trip)\n"        \
+	"      --fmu-timeout S      with --fmu-helper: a call into the FMU over S seconds\n"       \
+	"                           ends the run (default 10)\n"
 
 #define HS_PLANT_MAX_SETS 64
 
@@ -47,6 +62,8 @@ typedef struct hs_cli_plant {
 	size_t n_sets;
 	bool force_timing;
 	uint64_t max_mb;      /* --fmu-max-mb; 0: the defaults */
+	double timeout_s;     /* --fmu-timeout; 0: the default */
+	bool helper;          /* --fmu-helper */
 	const char *bank_opt; /* a motor-bank option given (--motor, --axes, --solver...) */
 	hs_fmu_plant *fp;
 	char fmu_abs[4096], map_abs[4096]; /* for the record */

@@ -24,6 +24,7 @@
 #include "api/fmi2.h"
 #include "api/fmi3.h"
 #include "hilsim/fmu.h"
+#include "hs_fmu_host.h"
 
 #define F3(name) name##TYPE name
 #define F2(name) name##TYPE name
@@ -33,8 +34,10 @@ struct hs_fmu {
 	int version;
 	char *model_name, *model_id, *token;
 	double fixed_step_s;
-	bool initialized; /* out of initialization mode: Terminate before FreeInstance */
-	hs_fmu_limits lim;
+	bool initialized;  /* out of initialization mode: Terminate before FreeInstance */
+	bool owns_dir;     /* unpacked it: removes it at close (the helper does not) */
+	hs_fmu_host *host; /* the binary in a helper process; NULL: in this one */
+	hs_fmu_opts lim;
 	hs_fmu_variable *vars;
 	size_t n_vars;
 	void *dl;
@@ -82,7 +85,9 @@ struct hs_fmu {
 	fmi2CallbackFunctions cb2;
 };
 
-/* ---- a crash inside the FMU during set-up: named, never a hang ---- */
+/* ---- in process: a crash inside the FMU during set-up, named ----
+ * (process-wide handlers, around instantiation and initialisation only; the
+ * helper process, hs_fmu_opts.in_process = false, needs none) */
 
 static char crash_msg[PATH_MAX + 160];
 static size_t crash_len;
@@ -99,6 +104,8 @@ static void on_crash(int sig)
 
 static void guard_on(const hs_fmu *f, const char *call)
 {
+	if (!f->lim.in_process)
+		return;
 	crash_len = (size_t)snprintf(crash_msg, sizeof crash_msg,
 				     "hilsim: FMU %s: crashed in %s (a signal inside the FMU's "
 				     "code); exit 2\n",
@@ -111,8 +118,10 @@ static void guard_on(const hs_fmu *f, const char *call)
 		sigaction(crash_sigs[k], &sa, &crash_old[k]);
 }
 
-static void guard_off(void)
+static void guard_off(const hs_fmu *f)
 {
+	if (!f->lim.in_process)
+		return;
 	for (int k = 0; k < 5; k++)
 		sigaction(crash_sigs[k], &crash_old[k], NULL);
 }
@@ -586,7 +595,7 @@ static hs_status instantiate(hs_fmu *f, hs_err *err)
 		f->inst = f->f2.fmi2Instantiate("hilsim", fmi2CoSimulation, f->token, res, &f->cb2,
 						fmi2False, fmi2False);
 	}
-	guard_off();
+	guard_off(f);
 	if (!f->inst)
 		return hs_fail(err, HS_ERR_INVALID, "FMU %s: %s returned NULL%s%s", f->path,
 			       f->version == 3 ? "fmi3InstantiateCoSimulation" : "fmi2Instantiate",
@@ -594,15 +603,17 @@ static hs_status instantiate(hs_fmu *f, hs_err *err)
 	return HS_OK;
 }
 
-void hs_fmu_limits_defaults(hs_fmu_limits *l)
+void hs_fmu_opts_defaults(hs_fmu_opts *l)
 {
-	*l = (hs_fmu_limits){.max_total_bytes = 256u << 20,
-			     .max_entry_bytes = 256u << 20,
-			     .max_entries = 10000,
-			     .max_xml_bytes = 16u << 20};
+	*l = (hs_fmu_opts){.in_process = true,
+			   .call_timeout_s = 10.0,
+			   .max_total_bytes = 256u << 20,
+			   .max_entry_bytes = 256u << 20,
+			   .max_entries = 10000,
+			   .max_xml_bytes = 16u << 20};
 }
 
-void hs_fmu_limits_raise(hs_fmu_limits *l, uint64_t mib)
+void hs_fmu_opts_raise(hs_fmu_opts *l, uint64_t mib)
 {
 	uint64_t b = mib << 20;
 	if (l->max_total_bytes < b)
@@ -617,10 +628,10 @@ void hs_fmu_limits_raise(hs_fmu_limits *l, uint64_t mib)
 
 hs_status hs_fmu_open(const char *path, hs_fmu **out, hs_err *err)
 {
-	return hs_fmu_open_limited(path, NULL, out, err);
+	return hs_fmu_open_opts(path, NULL, out, err);
 }
 
-hs_status hs_fmu_open_limited(const char *path, const hs_fmu_limits *lim, hs_fmu **out, hs_err *err)
+hs_status hs_fmu_open_opts(const char *path, const hs_fmu_opts *lim, hs_fmu **out, hs_err *err)
 {
 	*out = NULL;
 	hs_fmu *f = calloc(1, sizeof *f);
@@ -629,7 +640,7 @@ hs_status hs_fmu_open_limited(const char *path, const hs_fmu_limits *lim, hs_fmu
 	if (lim)
 		f->lim = *lim;
 	else
-		hs_fmu_limits_defaults(&f->lim);
+		hs_fmu_opts_defaults(&f->lim);
 	snprintf(f->path, sizeof f->path, "%s", path);
 	hs_status st;
 	if (access(path, R_OK) != 0) {
@@ -643,8 +654,17 @@ hs_status hs_fmu_open_limited(const char *path, const hs_fmu_limits *lim, hs_fmu
 		f->dir[0] = '\0';
 		goto fail;
 	}
-	if ((st = unzip(f, err)) || (st = read_xml(f, err)) || (st = load_binary(f, err)) ||
-	    (st = instantiate(f, err)))
+	f->owns_dir = true;
+	if ((st = unzip(f, err)) || (st = read_xml(f, err)))
+		goto fail;
+	if (f->lim.in_process)
+		st = (st = load_binary(f, err)) ? st : instantiate(f, err);
+	else
+		st = hs_fmu_host_start(f->path, f->dir,
+				       f->version == 3 ? "fmi3InstantiateCoSimulation"
+						       : "fmi2Instantiate",
+				       f->lim.call_timeout_s, &f->host, err);
+	if (st)
 		goto fail;
 	*out = f;
 	return HS_OK;
@@ -653,10 +673,40 @@ fail:
 	return st;
 }
 
+hs_status hs_fmu_open_unpacked(const char *path, const char *dir, hs_fmu **out, hs_err *err)
+{
+	*out = NULL;
+	hs_fmu *f = calloc(1, sizeof *f);
+	if (!f)
+		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	hs_fmu_opts_defaults(&f->lim);
+	f->lim.in_process = false; /* the helper itself: no signal handlers of ours */
+	snprintf(f->path, sizeof f->path, "%s", path);
+	snprintf(f->dir, sizeof f->dir, "%s", dir);
+	hs_status st;
+	if ((st = read_xml(f, err)) || (st = load_binary(f, err)) || (st = instantiate(f, err))) {
+		hs_fmu_close(f);
+		return st;
+	}
+	*out = f;
+	return HS_OK;
+}
+
+/* One call to the helper, its log taken back. */
+static hs_status host_call(hs_fmu *f, hs_host_call *c, const char *what, hs_err *err)
+{
+	hs_status st = hs_fmu_host_call(f->host, c, what, err);
+	f->n_log = c->n_log;
+	memcpy(f->last_log, c->last_log, sizeof f->last_log);
+	f->last_log[sizeof f->last_log - 1] = '\0';
+	return st;
+}
+
 void hs_fmu_close(hs_fmu *f)
 {
 	if (!f)
 		return;
+	hs_fmu_host_stop(f->host); /* the helper terminates and frees its instance */
 	if (f->inst) {
 		/* the standard's order: Terminate once out of initialization, then free */
 		if (f->initialized)
@@ -669,7 +719,7 @@ void hs_fmu_close(hs_fmu *f)
 	}
 	if (f->dl)
 		dlclose(f->dl);
-	if (f->dir[0])
+	if (f->dir[0] && f->owns_dir)
 		nftw(f->dir, rm_entry, 16, FTW_DEPTH | FTW_PHYS);
 	for (size_t k = 0; k < f->n_vars; k++)
 		free(f->vars[k].name);
@@ -743,6 +793,9 @@ static hs_status check(hs_fmu *f, int s, const char *call, const char *what, hs_
 
 hs_status hs_fmu_enter_init(hs_fmu *f, double t0, hs_err *err)
 {
+	if (f->host)
+		return host_call(f, &(hs_host_call){.op = HS_HOST_ENTER_INIT, .t = t0},
+				 "EnterInitializationMode", err);
 	int s;
 	guard_on(f, "EnterInitializationMode");
 	if (f->version == 3) {
@@ -752,22 +805,27 @@ hs_status hs_fmu_enter_init(hs_fmu *f, double t0, hs_err *err)
 		if (s <= 1)
 			s = f->f2.fmi2EnterInitializationMode(f->inst);
 	}
-	guard_off();
+	guard_off(f);
 	return check(f, s, "EnterInitializationMode", NULL, err);
 }
 
 hs_status hs_fmu_exit_init(hs_fmu *f, hs_err *err)
 {
+	if (f->host)
+		return host_call(f, &(hs_host_call){.op = HS_HOST_EXIT_INIT},
+				 "ExitInitializationMode", err);
 	guard_on(f, "ExitInitializationMode");
 	int s = f->version == 3 ? (int)f->f3.fmi3ExitInitializationMode(f->inst)
 				: (int)f->f2.fmi2ExitInitializationMode(f->inst);
-	guard_off();
+	guard_off(f);
 	f->initialized = s <= 1;
 	return check(f, s, "ExitInitializationMode", NULL, err);
 }
 
 hs_status hs_fmu_reset(hs_fmu *f, hs_err *err)
 {
+	if (f->host)
+		return host_call(f, &(hs_host_call){.op = HS_HOST_RESET}, "Reset", err);
 	int s = f->version == 3 ? (int)f->f3.fmi3Reset(f->inst) : (int)f->f2.fmi2Reset(f->inst);
 	f->initialized = false; /* Reset returns it to the instantiated state */
 	return check(f, s, "Reset", NULL, err);
@@ -775,6 +833,9 @@ hs_status hs_fmu_reset(hs_fmu *f, hs_err *err)
 
 hs_status hs_fmu_do_step(hs_fmu *f, double t, double h, hs_err *err)
 {
+	if (f->host)
+		return host_call(f, &(hs_host_call){.op = HS_HOST_DO_STEP, .t = t, .h = h},
+				 f->version == 3 ? "fmi3DoStep" : "fmi2DoStep", err);
 	int s;
 	if (f->version == 3) {
 		bool ev, term, early;
@@ -795,6 +856,8 @@ hs_status hs_fmu_do_step(hs_fmu *f, double t, double h, hs_err *err)
 
 hs_status hs_fmu_set(hs_fmu *f, const hs_fmu_variable *v, double x, hs_err *err)
 {
+	if (f->host)
+		return hs_fmu_host_set(f->host, v->vr, (int)v->type, x, err);
 	const fmi3ValueReference vr = v->vr;
 	int s = 3;
 	if (f->version == 2) {
@@ -841,6 +904,10 @@ hs_status hs_fmu_set(hs_fmu *f, const hs_fmu_variable *v, double x, hs_err *err)
 
 hs_status hs_fmu_get_i64(hs_fmu *f, const hs_fmu_variable *v, int64_t *x, hs_err *err)
 {
+	if (f->host) {
+		double unused;
+		return hs_fmu_host_get(f->host, v->vr, (int)v->type, true, &unused, x, err);
+	}
 	const fmi3ValueReference vr = v->vr;
 	int s = 3;
 	if (f->version == 2) {
@@ -871,6 +938,10 @@ hs_status hs_fmu_get_i64(hs_fmu *f, const hs_fmu_variable *v, int64_t *x, hs_err
 
 hs_status hs_fmu_get(hs_fmu *f, const hs_fmu_variable *v, double *x, hs_err *err)
 {
+	if (f->host) {
+		int64_t unused;
+		return hs_fmu_host_get(f->host, v->vr, (int)v->type, false, x, &unused, err);
+	}
 	const fmi3ValueReference vr = v->vr;
 	if (v->type == HS_FMU_FLOAT64) {
 		int s;

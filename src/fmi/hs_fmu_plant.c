@@ -389,12 +389,12 @@ const char *hs_fmu_plant_error(const hs_fmu_plant *p)
 hs_status hs_fmu_plant_new(const char *fmu_path, const char *map_path, const char *const *sets,
 			   size_t n_sets, double dt_s, hs_fmu_plant **out, hs_err *err)
 {
-	return hs_fmu_plant_new_limited(fmu_path, map_path, sets, n_sets, dt_s, NULL, out, err);
+	return hs_fmu_plant_new_opts(fmu_path, map_path, sets, n_sets, dt_s, NULL, out, err);
 }
 
-hs_status hs_fmu_plant_new_limited(const char *fmu_path, const char *map_path,
-				   const char *const *sets, size_t n_sets, double dt_s,
-				   const hs_fmu_limits *lim, hs_fmu_plant **out, hs_err *err)
+hs_status hs_fmu_plant_new_opts(const char *fmu_path, const char *map_path, const char *const *sets,
+				size_t n_sets, double dt_s, const hs_fmu_opts *lim,
+				hs_fmu_plant **out, hs_err *err)
 {
 	*out = NULL;
 	if (!(dt_s > 0.0))
@@ -406,7 +406,7 @@ hs_status hs_fmu_plant_new_limited(const char *fmu_path, const char *map_path,
 	p->max_fraction = 0.5;
 	p->warmup_steps = 200;
 	p->vbat_V = NAN;
-	hs_status st = hs_fmu_open_limited(fmu_path, lim, &p->fmu, err);
+	hs_status st = hs_fmu_open_opts(fmu_path, lim, &p->fmu, err);
 	if (!st)
 		st = read_map(p, map_path, err);
 	for (size_t k = 0; !st && k < n_sets; k++) {

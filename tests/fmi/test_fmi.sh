@@ -194,6 +194,10 @@ sed 's/CoSimulation modelIdentifier/ModelExchange modelIdentifier/' "$here/twoma
 (cd "$tmp/me" && cmake -E tar cf "$tmp/me.fmu" --format=zip modelDescription.xml)
 bad "a Model Exchange FMU" "no CoSimulation interface (it is Model Exchange)" "$tmp/me.fmu"
 bad "a crash in instantiate" "crashed in fmi3InstantiateCoSimulation" "$fmis/twomass_crash.fmu"
+"$hs" sim -q --plant "$fmis/twomass_crash.fmu" --map "$tmap" --fmu-helper --dt 1e-3 -T 0.01 -o /dev/null 2>"$tmp/err"
+rc=$?
+check "... with --fmu-helper: exit 2 ($rc), the helper's end named ($(cat "$tmp/err"))" \
+	sh -c "test $rc = 2 && grep -q \"the FMU's process ended in fmi3InstantiateCoSimulation (\" '$tmp/err'"
 "$hs" sim -q --plant "$tm" --map "$tmap" --set fail_after_steps=5 --dt 1e-3 -T 0.02 -o "$tmp/f.csv" 2>"$tmp/err"
 check "an FMU whose doStep fails in the warm-up: exit 2" test $? = 2
 check "... naming the call" grep -q "warm-up: FMU .*twomass.fmu: fmi3DoStep returned fmi3Error" "$tmp/err"
@@ -205,6 +209,21 @@ check "... naming the FMU, the call and its message" grep -q "twomass.fmu: fmi3D
 "$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set terminate_after_steps=5 --dt 1e-3 -T 0.02 -o "$tmp/f.csv" 2>"$tmp/err"
 check "an FMU that sets terminateSimulation in the run: exit 1" test $? = 1
 check "... said, with the time it asked at" grep -q "twomass.fmu: fmi3DoStep at t = 0.004 s set terminateSimulation: the FMU ended the simulation" "$tmp/err"
+
+# ---- --fmu-helper: a crash or a hang in doStep ends the helper, not hilsim ----
+mkdir -p "$tmp/t2"
+TMPDIR=$tmp/t2 "$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set crash_at_step=6 --fmu-helper --dt 1e-3 -T 0.02 -o "$tmp/crash.csv" 2>"$tmp/err"
+check "a SIGSEGV in doStep: exit 1 ($(cat "$tmp/err"))" test $? = 1
+check "... said, naming the call and the signal" grep -q "twomass.fmu: the FMU's process ended in fmi3DoStep (signal [0-9]*, " "$tmp/err"
+check "... the trace holds the 5 steps taken before it ($(($(wc -l <"$tmp/crash.csv") - 1)) rows)" test "$(($(wc -l <"$tmp/crash.csv") - 1))" -ge 5
+check "... and the FMU's temporary folder is gone" test -z "$(ls -A "$tmp/t2")"
+TMPDIR=$tmp/t2 timeout 30 "$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set hang_at_step=6 --fmu-helper --fmu-timeout 0.5 --dt 1e-3 -T 0.02 -o "$tmp/hang.csv" 2>"$tmp/err"
+check "a doStep that never returns: exit 1 within its --fmu-timeout ($(cat "$tmp/err"))" test $? = 1
+check "... said, with the timeout" grep -q "fmi3DoStep did not return within 0.5 s: the FMU's process was stopped" "$tmp/err"
+check "... its folder gone and its helper with it" sh -c "test -z \"\$(ls -A '$tmp/t2')\" && ! pgrep -f 'hilsim-fmu-hos[t] .*twomass' >/dev/null"
+"$hs" sim -q --plant "$tm" --map "$tmap" --dt 1e-3 -T 0.01 -o "$tmp/inproc.csv" 2>/dev/null
+"$hs" sim -q --plant "$tm" --map "$tmap" --fmu-helper --dt 1e-3 -T 0.01 -o "$tmp/helper.csv" 2>/dev/null
+check "--fmu-helper gives the in-process trace byte for byte" cmp -s "$tmp/inproc.csv" "$tmp/helper.csv"
 
 # ---- hostile FMUs: bounded, and nothing outside the archive is loaded ----
 # (each packed here with Python's zipfile from the twomass FMU; TMPDIR is

@@ -39,6 +39,8 @@
     <Float64 name="shaft_torque" valueReference="21" causality="output" variability="continuous" unit="N.m"/>
     <Float64 name="spin_us" valueReference="22" causality="parameter" variability="fixed" start="0"/>
     <Float64 name="terminate_after_steps" valueReference="23" causality="parameter" variability="fixed" start="0"/>
+    <Float64 name="crash_at_step" valueReference="24" causality="parameter" variability="fixed" start="0"/>
+    <Float64 name="hang_at_step" valueReference="25" causality="parameter" variability="fixed" start="0"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="16" dependencies=""/>

@@ -13,13 +13,17 @@
  *   -DTWOMASS_CRASH       fmi3InstantiateCoSimulation dereferences NULL
  * and the parameter fail_after_steps makes doStep return fmi3Error;
  * terminate_after_steps makes it set terminateSimulation after that many;
+ * crash_at_step and hang_at_step make that doStep raise SIGSEGV or never
+ * return (for the supervised import);
  * spin_us makes each doStep busy-wait that long (at least), a model too
  * slow for its period, for the warm-up refusal. */
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "../../../src/fmi/api/fmi3.h"
 
@@ -50,6 +54,8 @@ enum {
 		     */
 	VR_TERMINATE_AFTER, /* parameter: after this many doSteps, ask to end (terminateSimulation)
 			     */
+	VR_CRASH_AT,        /* parameter: doStep number N raises SIGSEGV */
+	VR_HANG_AT,         /* parameter: doStep number N never returns */
 	VR_COUNT
 };
 
@@ -228,8 +234,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
 		return fmi3Error;
 	for (size_t k = 0; k < n; k++) {
 		bool input = vr[k] == VR_DUTY || vr[k] == VR_LOAD;
-		bool param = (vr[k] >= VR_VBAT && vr[k] <= VR_B2) || vr[k] == VR_SPIN_US ||
-			     vr[k] == VR_TERMINATE_AFTER;
+		bool param = (vr[k] >= VR_VBAT && vr[k] <= VR_B2) || vr[k] >= VR_SPIN_US;
 		if (!input && !(param && x->mode < 2)) {
 			say(x, fmi3Error, "set: not an input, or a parameter after initialization");
 			return fmi3Error;
@@ -310,6 +315,10 @@ fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
 		say(x, fmi3Error, msg);
 		return fmi3Error;
 	}
+	if (x->v[VR_CRASH_AT] > 0 && (double)x->comm_steps + 1 >= x->v[VR_CRASH_AT])
+		raise(SIGSEGV);
+	while (x->v[VR_HANG_AT] > 0 && (double)x->comm_steps + 1 >= x->v[VR_HANG_AT])
+		sleep(1);
 	if (x->v[VR_SPIN_US] > 0) {
 		struct timespec a, b;
 		clock_gettime(CLOCK_MONOTONIC, &a);
