@@ -436,23 +436,27 @@ except OSError:
     closed = True
 bad.close()
 check("B: malformed WebSocket frames end that connection", closed)
-rsv = socket.create_connection(("127.0.0.1", wport), timeout=10)
+rsv = socket.create_connection(("127.0.0.1", wport), timeout=5)
 rsv.sendall(upgrade)
-hello = rsv.recv(4096)
+got = b""
+while b"\r\n\r\n" not in got:  # the 101, however the segments fall
+    part = rsv.recv(4096)
+    if not part:
+        break
+    got += part
 mask = os.urandom(4)
 rsv.sendall(bytes([0xC1, 0x80 | 2]) + mask + bytes(b ^ mask[k % 4] for k, b in enumerate(b"hi")))
-ans = b""
-try:
-    while len(ans) < 4:
-        got = rsv.recv(64)
-        if not got:
+try:  # what follows, to the server's close (the feed's batches may come first)
+    while b"\x88\x02\x03\xea" not in got:
+        part = rsv.recv(65536)
+        if not part:
             break
-        ans += got
+        got += part
 except OSError:
     pass
 rsv.close()
 check("B: a frame with RSV1 set (no extension agreed) is closed with 1002",
-      hello.startswith(b"HTTP/1.1 101") and b"\x88\x02\x03\xea" in ans, (hello[:20], ans[:16]))
+      got.startswith(b"HTTP/1.1 101") and b"\x88\x02\x03\xea" in got, (got[:20], got[-16:]))
 stall = socket.socket()
 stall.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
 stall.connect(("127.0.0.1", wport))
