@@ -300,44 +300,45 @@ hs_status hs_run_line_parse(const char *line, hs_run_line *out, hs_err *err)
 		buf[--len] = '\0';
 	if (len && buf[len - 1] == '\r')
 		buf[--len] = '\0';
+	char shown[64]; /* the line in messages, without its end */
+	snprintf(shown, sizeof shown, "%.60s", buf);
 	int field = 0;
 	/* strsep, not strtok: two tabs are an empty field, refused, not one tab */
 	for (char *rest = buf, *tok; (tok = strsep(&rest, "\t")) != NULL; field++) {
 		if (!*tok || has_control(tok))
 			return hs_fail(err, HS_ERR_PARSE,
-				       "run line '%.60s': field %d is empty or holds a control "
+				       "run line '%s': field %d is empty or holds a control "
 				       "character",
-				       line, field + 1);
+				       shown, field + 1);
 		if (field == 0 || field == 2) {
 			uint64_t v;
 			if (hs_parse_u64(tok, field ? HS_RUN_MAX_SEED : UINT64_MAX, &v) ||
 			    (field == 0 && v == 0))
-				return hs_fail(err, HS_ERR_PARSE, "run line '%.60s': %s '%s' (%s)",
-					       line, field ? "seed" : "id", tok,
+				return hs_fail(err, HS_ERR_PARSE, "run line '%s': %s '%s' (%s)",
+					       shown, field ? "seed" : "id", tok,
 					       field ? "digits alone, at most 1e18"
 						     : "digits alone, 1 to 2^64 - 1");
 			*(field ? &out->seed : &out->id) = v;
 		} else if (field == 1) {
 			if (strlen(tok) >= sizeof out->scenario)
 				return hs_fail(err, HS_ERR_PARSE,
-					       "run line '%.60s': the scenario's name is longer "
+					       "run line '%s': the scenario's name is longer "
 					       "than %zu",
-					       line, sizeof out->scenario - 1);
+					       shown, sizeof out->scenario - 1);
 			snprintf(out->scenario, sizeof out->scenario, "%s", tok);
 		} else {
 			if (out->n_sets == HS_RUN_MAX_SETS || !strchr(tok, '=') ||
 			    strlen(tok) >= sizeof out->set[0])
-				return hs_fail(
-				    err, HS_ERR_PARSE,
-				    "run line '%.60s': override '%s' (NAME=VALUE, at most "
-				    "%d)",
-				    line, tok, HS_RUN_MAX_SETS);
+				return hs_fail(err, HS_ERR_PARSE,
+					       "run line '%s': override '%s' (NAME=VALUE, at most "
+					       "%d)",
+					       shown, tok, HS_RUN_MAX_SETS);
 			snprintf(out->set[out->n_sets++], sizeof out->set[0], "%s", tok);
 		}
 	}
 	if (field < 3)
-		return hs_fail(err, HS_ERR_PARSE, "run line '%.60s': needs ID, SCENARIO and SEED",
-			       line);
+		return hs_fail(err, HS_ERR_PARSE, "run line '%s': needs ID, SCENARIO and SEED",
+			       shown);
 	return HS_OK;
 }
 

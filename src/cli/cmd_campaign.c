@@ -102,7 +102,20 @@ static bool unique_ids(const char *path, const manifest *m, hs_err *err)
 	return ok;
 }
 
+static bool manifest_read(const char *path, manifest *m, hs_err *err);
+
+/* The manifest from a plan or a runs.tsv; on false nothing is held. */
 static bool manifest_load(const char *path, manifest *m, hs_err *err)
+{
+	if (manifest_read(path, m, err))
+		return true;
+	free(m->run);
+	m->run = NULL;
+	m->n = 0;
+	return false;
+}
+
+static bool manifest_read(const char *path, manifest *m, hs_err *err)
 {
 	memset(m, 0, sizeof *m);
 	if (ends_with(path, ".ini")) {
