@@ -70,7 +70,7 @@ static void usage(FILE *f)
 	    "                           beside, then renamed: never half a file)\n"
 	    "      --allow-reset        free-run: accept RESET from the ECU (lockstep always "
 	    "does)\n"
-	    "      --owner-holdoff N    a silent owner loses the session N periods after its\n"
+	    "      --owner-holdoff N    a silent owner loses ownership N periods after its\n"
 	    "                           watchdog timeout (default 500)\n"
 	    "      --force              run a serial link whose baud is too low for the replies\n"
 	    "      --start-on-command F free-run: hold the plant until the ECU's first command\n"

@@ -25,7 +25,7 @@ check "the board build compiles ($(grep -m1 -i error "$tmp/board.log"))" test -r
 # --- a 1.5 s closed loop: 0.7 s of steps, then the firmware's 0.8 s tail ---
 out=$tmp/loop
 # at time scale 16, not the default 8: at 8 a reply round trip of p99
-# 9.4 ms (the default's own margin is 8 ms; CI's ASan run, session 7) left
+# 9.4 ms (the default's own margin is 8 ms; CI's ASan run before 5ca5c6c) left
 # the firmware a period stale and the first step overshot 10.7 %; the
 # bounds judge the control law on the target, not the VM's scheduler
 "$hs" pil --time-scale 16 -o "$out" -s "0=0,0.1=3000,0.7=6000" --no-plot >"$tmp/loop.out" 2>"$tmp/loop.err"
