@@ -173,6 +173,13 @@ hs_status hs_fmu_host_call(hs_fmu_host *h, hs_host_call *c, const char *what, hs
 	return HS_OK;
 }
 
+uint64_t hs_fmu_host_log(const hs_fmu_host *h, const char **text)
+{
+	if (text)
+		*text = h->pg->call.last_log;
+	return h->pg->call.n_log;
+}
+
 hs_status hs_fmu_host_set(hs_fmu_host *h, uint32_t vr, int vtype, double x, hs_err *err)
 {
 	page *pg = h->pg;

@@ -49,6 +49,11 @@ hs_status hs_fmu_host_set(hs_fmu_host *h, uint32_t vr, int vtype, double x, hs_e
 hs_status hs_fmu_host_get(hs_fmu_host *h, uint32_t vr, int vtype, bool as_i64, double *x,
 			  int64_t *i, hs_err *err);
 
+/* The FMU's log as of the last call answered (every call carries it):
+ * its count, and the last message into *text (may be NULL). Borrowed:
+ * valid until the next call. */
+uint64_t hs_fmu_host_log(const hs_fmu_host *h, const char **text);
+
 /* Spawns the helper for the FMU unpacked in dir (path names it in
  * messages), which loads and instantiates it within timeout_s. */
 hs_status hs_fmu_host_start(const char *path, const char *dir, const char *first_call,

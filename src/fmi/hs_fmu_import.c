@@ -154,11 +154,16 @@ static void log_fmi2(fmi2ComponentEnvironment env, fmi2String name, fmi2Status s
 
 uint64_t hs_fmu_log_count(const hs_fmu *f)
 {
-	return f->n_log;
+	return f->host ? hs_fmu_host_log(f->host, NULL) : f->n_log;
 }
 
 const char *hs_fmu_last_log(const hs_fmu *f)
 {
+	const char *text;
+	if (f->host) {
+		hs_fmu_host_log(f->host, &text);
+		return text;
+	}
 	return f->last_log;
 }
 
@@ -692,16 +697,6 @@ hs_status hs_fmu_open_unpacked(const char *path, const char *dir, hs_fmu **out, 
 	return HS_OK;
 }
 
-/* One call to the helper, its log taken back. */
-static hs_status host_call(hs_fmu *f, hs_host_call *c, const char *what, hs_err *err)
-{
-	hs_status st = hs_fmu_host_call(f->host, c, what, err);
-	f->n_log = c->n_log;
-	memcpy(f->last_log, c->last_log, sizeof f->last_log);
-	f->last_log[sizeof f->last_log - 1] = '\0';
-	return st;
-}
-
 void hs_fmu_close(hs_fmu *f)
 {
 	if (!f)
@@ -794,8 +789,8 @@ static hs_status check(hs_fmu *f, int s, const char *call, const char *what, hs_
 hs_status hs_fmu_enter_init(hs_fmu *f, double t0, hs_err *err)
 {
 	if (f->host)
-		return host_call(f, &(hs_host_call){.op = HS_HOST_ENTER_INIT, .t = t0},
-				 "EnterInitializationMode", err);
+		return hs_fmu_host_call(f->host, &(hs_host_call){.op = HS_HOST_ENTER_INIT, .t = t0},
+					"EnterInitializationMode", err);
 	int s;
 	guard_on(f, "EnterInitializationMode");
 	if (f->version == 3) {
@@ -812,8 +807,8 @@ hs_status hs_fmu_enter_init(hs_fmu *f, double t0, hs_err *err)
 hs_status hs_fmu_exit_init(hs_fmu *f, hs_err *err)
 {
 	if (f->host)
-		return host_call(f, &(hs_host_call){.op = HS_HOST_EXIT_INIT},
-				 "ExitInitializationMode", err);
+		return hs_fmu_host_call(f->host, &(hs_host_call){.op = HS_HOST_EXIT_INIT},
+					"ExitInitializationMode", err);
 	guard_on(f, "ExitInitializationMode");
 	int s = f->version == 3 ? (int)f->f3.fmi3ExitInitializationMode(f->inst)
 				: (int)f->f2.fmi2ExitInitializationMode(f->inst);
@@ -825,7 +820,8 @@ hs_status hs_fmu_exit_init(hs_fmu *f, hs_err *err)
 hs_status hs_fmu_reset(hs_fmu *f, hs_err *err)
 {
 	if (f->host)
-		return host_call(f, &(hs_host_call){.op = HS_HOST_RESET}, "Reset", err);
+		return hs_fmu_host_call(f->host, &(hs_host_call){.op = HS_HOST_RESET}, "Reset",
+					err);
 	int s = f->version == 3 ? (int)f->f3.fmi3Reset(f->inst) : (int)f->f2.fmi2Reset(f->inst);
 	f->initialized = false; /* Reset returns it to the instantiated state */
 	return check(f, s, "Reset", NULL, err);
@@ -834,8 +830,9 @@ hs_status hs_fmu_reset(hs_fmu *f, hs_err *err)
 hs_status hs_fmu_do_step(hs_fmu *f, double t, double h, hs_err *err)
 {
 	if (f->host)
-		return host_call(f, &(hs_host_call){.op = HS_HOST_DO_STEP, .t = t, .h = h},
-				 f->version == 3 ? "fmi3DoStep" : "fmi2DoStep", err);
+		return hs_fmu_host_call(f->host,
+					&(hs_host_call){.op = HS_HOST_DO_STEP, .t = t, .h = h},
+					f->version == 3 ? "fmi3DoStep" : "fmi2DoStep", err);
 	int s;
 	if (f->version == 3) {
 		bool ev, term, early;

@@ -224,6 +224,9 @@ check "... its folder gone and its helper with it" sh -c "test -z \"\$(ls -A '$t
 "$hs" sim -q --plant "$tm" --map "$tmap" --dt 1e-3 -T 0.01 -o "$tmp/inproc.csv" 2>/dev/null
 "$hs" sim -q --plant "$tm" --map "$tmap" --fmu-helper --dt 1e-3 -T 0.01 -o "$tmp/helper.csv" 2>/dev/null
 check "--fmu-helper gives the in-process trace byte for byte" cmp -s "$tmp/inproc.csv" "$tmp/helper.csv"
+"$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set fail_after_steps=5 --fmu-helper --dt 1e-3 -T 0.02 -o /dev/null 2>"$tmp/err"
+check "--fmu-helper: a doStep that fails is named with the FMU's own log message, as in process" \
+	grep -q "twomass.fmu: fmi3DoStep returned fmi3Error: \[logStatusError\] doStep 5: the model fails here" "$tmp/err"
 
 # ---- hostile FMUs: bounded, and nothing outside the archive is loaded ----
 # (each packed here with Python's zipfile from the twomass FMU; TMPDIR is
