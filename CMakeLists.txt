@@ -37,12 +37,14 @@ pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
 # campaign results (the command line's campaign part only)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 find_library(CSV_LIB csv REQUIRED)
-# The web view: civetweb (libcivetweb-dev) serves it; uPlot (npm, pinned in
+# The web view: libmicrohttpd (libmicrohttpd-dev) serves it, its feed's
+# WebSocket framed by hilsim (src/web/hs_ws.c, SHA-1 and base64 from nettle:
+# docs/web.md says why); uPlot (npm, pinned in
 # src/web/page/package-lock.json; scripts/install-npm.sh, which make runs)
 # draws it, embedded into the library with the page: chosen over Chart.js
 # by bench/web_charts.sh (docs/web.md).
-find_library(CIVETWEB_LIB civetweb REQUIRED)
-find_path(CIVETWEB_INCLUDE civetweb.h REQUIRED)
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
 set(HS_WEB_PAGE_DIR ${CMAKE_SOURCE_DIR}/src/web/page)
 set(HS_UPLOT_DIR ${HS_WEB_PAGE_DIR}/node_modules/uplot/dist)
 if(NOT EXISTS ${HS_UPLOT_DIR}/uPlot.iife.min.js)
@@ -136,6 +138,7 @@ set(HS_LIB_SOURCES
   src/fmi/hs_fmu_plant.c
   src/web/hs_web_feed.c
   src/web/hs_web.c
+  src/web/hs_ws.c
   ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S
   ${HS_PRESETS_C})
 
@@ -187,9 +190,9 @@ target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB m)
 target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB m)
 target_link_libraries(hilsim_shared PUBLIC hilsim_ecu_shared
                       PRIVATE PkgConfig::INIH PkgConfig::LAPACKE PkgConfig::LIBZIP PkgConfig::LIBXML2
-                      csv ${CIVETWEB_LIB} m Threads::Threads ${CMAKE_DL_LIBS})
+                      csv PkgConfig::MHD PkgConfig::NETTLE m Threads::Threads ${CMAKE_DL_LIBS})
 target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE
-                      PkgConfig::LIBZIP PkgConfig::LIBXML2 csv ${CIVETWEB_LIB} m Threads::Threads
+                      PkgConfig::LIBZIP PkgConfig::LIBXML2 csv PkgConfig::MHD PkgConfig::NETTLE m Threads::Threads
                       ${CMAKE_DL_LIBS})
 
 # The motor FMU's binary (hilsim fmu packs it): the plant and the FMI 3 and

@@ -14,8 +14,8 @@ that the VM's drift hits each alike:
            kept on CPU 0 (taskset), as a bench keeps its GUI off the RT core
   stream   the browser, and --stream udp (100 samples/s) read by this script
 For each run: wake latency p50/p99/p99.9 and overruns from hilsim run's
-summary table; the CPU of hilsim's web threads (hs-web, hs-web-tx and
-civetweb's) and of chromium's processes over the run, from /proc; the
+summary table; the CPU of hilsim's web threads (hs-web, hs-web-tx,
+hs-web-rx and libmicrohttpd's connection threads, hs-web-http) and of chromium's processes over the run, from /proc; the
 page's frames per second (draws over the seconds it watched).
 Then the medians per variant and the median of the per-round p99 ratios.
 
@@ -142,7 +142,7 @@ def one(variant):
     web_cpu = 0.0
     c1 = dict(c0)
     while run.poll() is None:  # the last reading before the threads (and tabs) go
-        web_cpu = max(web_cpu, cpu_of_threads(run.pid, r"hs-web|civetweb"))
+        web_cpu = max(web_cpu, cpu_of_threads(run.pid, r"hs-web"))
         c1.update(cpu_of_chromium())
         time.sleep(0.1)
     wall = time.time() - t0

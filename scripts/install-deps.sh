@@ -16,8 +16,8 @@ set -eu
 # libxml2-utils: xmllint, the tests' well-formedness check of the export;
 # gcc-aarch64-linux-gnu, libc6-dev-arm64-cross: the FMU's aarch64-linux binary;
 # python3-scipy: the event-located friction reference (tests/plant).
-# libcivetweb-dev: the web view's HTTP and WebSocket server (its charts are uPlot, from
-# npm: scripts/install-npm.sh); python3-websockets: the tests' independent feed client;
+# libmicrohttpd-dev: the web view's HTTP server; nettle-dev: SHA-1 and base64 for the
+# feed's WebSocket handshake (its charts are uPlot, from npm: scripts/install-npm.sh); python3-websockets: the tests' independent feed client;
 # chromium: the tests' real browser, driven by playwright-core with the machine's Node.js
 # (scripts/install-npm.sh installs it from npm's registry).
 pkgs="cmake make gcc g++ clang clang-format pkg-config libinih-dev libcmocka-dev libcsv-dev libjansson-dev liblapacke-dev
@@ -27,7 +27,7 @@ python3-numpy python3-pytest python3-pytest-xdist python3-pip python3-setuptools
 python3-venv python3-matplotlib
 user-mode-linux kmod iproute2 can-utils python3-canmatrix
 libzip-dev libxml2-dev libxml2-utils gcc-aarch64-linux-gnu libc6-dev-arm64-cross python3-scipy
-libcivetweb-dev python3-websockets chromium"
+libmicrohttpd-dev nettle-dev python3-websockets chromium"
 if [ "${1:-}" = "--bench" ]; then
 	pkgs="$pkgs rt-tests stress-ng libjs-chart.js" # Chart.js: bench/web_charts.sh's other library
 fi

@@ -28,6 +28,7 @@ hs_test(test_ctl)
 hs_test(test_campaign)
 hs_test(test_session)
 hs_test(test_dbc)
+hs_test(test_ws)
 
 # Friction events against SciPy's event-located reference (tests/plant)
 add_test(NAME thermal_reference COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/plant/test_thermal_reference.sh
@@ -69,6 +70,7 @@ hs_fuzz(fuzz_record corpus-record)
 hs_fuzz(fuzz_link corpus-link)
 hs_fuzz(fuzz_plan corpus-plan)
 hs_fuzz(fuzz_canmap corpus-canmap)
+hs_fuzz(fuzz_ws corpus-ws)
 add_test(NAME cli_scenarios COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_scenarios.sh
          $<TARGET_FILE:hilsim_cli> $<TARGET_FILE:hilsim_ecu> ${CMAKE_SOURCE_DIR})
 add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_ident.sh

@@ -7,12 +7,15 @@
  *                                │                    ├──▶ each browser's queue ──▶ its sender
  *                                │                    └──▶ UDP datagrams (--stream)
  *                                └── history: the last keep_rows rows, for the page and CSV
- *   browser ──HTTP──▶ civetweb's workers: the page, INFO, counters, trace.csv, controls
- *                                         (hilsim/live.h, under one lock)
+ *   browser ──HTTP──▶ libmicrohttpd, a thread per connection: the page, INFO,
+ *                     counters, trace.csv, controls (hilsim/live.h, under one lock)
+ *           ──/ws───▶ the feed's own reader (RFC 6455 framed by hilsim)
  *
  * Nothing here runs on the real-time thread, and nothing it does can block
  * the drainer: a slow or stalled browser loses display samples (counted,
- * shown on the page), never the session's. The HTTP server is civetweb.
+ * shown on the page), never the session's. The HTTP server is libmicrohttpd;
+ * a connection silent for 2 s ends, one address holds per_addr connections
+ * at most, a feed silent for feed_idle_s ends (it is PINGed first).
  * On a loopback address every request must name the host it was sent to
  * (127.0.0.1, localhost or [::1]: no DNS rebinding) and controls must come
  * from the page's own origin; on any other address a random token, printed
@@ -57,13 +60,24 @@ typedef struct hs_web_cfg {
 	 * page offers no such control. Called under the control lock. */
 	void (*set_recording)(void *ctx, bool on);
 	void *ctx;
+	unsigned max_feeds; /* browsers on the feed at once (--web-feeds, default 16) */
+	unsigned per_addr;  /* connections from one address at once, feeds included
+			       (--web-per-addr, default 8) */
+	double feed_idle_s; /* a feed whose client sends nothing, not even the PONG to
+			       the PING sent after a third of it, ends (--web-idle,
+			       default 30 s) */
 } hs_web_cfg;
+
+#define HS_WEB_FEEDS_DEFAULT    16u
+#define HS_WEB_FEEDS_MAX        64u
+#define HS_WEB_PER_ADDR_DEFAULT 8u
+#define HS_WEB_IDLE_S_DEFAULT   30.0
 
 HS_API void hs_web_cfg_defaults(hs_web_cfg *c);
 
 typedef struct hs_web hs_web; /* opaque */
 
-/* Binds, starts civetweb and the web thread. Errors name the option and
+/* Binds, starts the HTTP server and the web thread. Errors name the option and
  * value ("--web 0.0.0.0:80: cannot listen: ..."). Init time. */
 HS_API hs_status hs_web_start(const hs_web_cfg *cfg, hs_web **out, hs_err *err);
 /* Serves what is left (one last batch), then stops and frees. */
@@ -92,6 +106,8 @@ typedef struct hs_web_counts {
 	uint64_t bad_requests;    /* malformed controls, unknown paths, oversized requests */
 	uint64_t ws_messages_in;  /* WebSocket data frames from clients (the feed takes none) */
 	uint64_t ws_closed;       /* WebSocket connections closed */
+	uint64_t ws_refused;      /* feeds refused: every slot taken (503) */
+	uint64_t ws_idle;         /* feeds ended for silence (--web-idle) */
 	uint64_t controls;        /* controls accepted */
 	uint64_t stream_sent;     /* UDP datagrams sent */
 	uint64_t stream_failed;   /* ... that could not be sent */

@@ -9,7 +9,12 @@
 
 void hs_cli_web_opts_defaults(hs_cli_web_opts *o)
 {
-	*o = (hs_cli_web_opts){.stream_hz = 50.0, .keep_rows = 1u << 20, .seed = 1};
+	*o = (hs_cli_web_opts){.stream_hz = 50.0,
+			       .keep_rows = 1u << 20,
+			       .seed = 1,
+			       .feeds = HS_WEB_FEEDS_DEFAULT,
+			       .per_addr = HS_WEB_PER_ADDR_DEFAULT,
+			       .idle_s = HS_WEB_IDLE_S_DEFAULT};
 }
 
 int hs_cli_web_option(const char *cmd, int c, const char *arg, hs_cli_web_opts *o)
@@ -23,8 +28,21 @@ int hs_cli_web_option(const char *cmd, int c, const char *arg, hs_cli_web_opts *
 	case HS_OPT_WEB_KEEP:
 		return hs_opt_u64(cmd, "--web-keep", arg, 1024, 1u << 26, &o->keep_rows) ? 1 : -1;
 	case HS_OPT_SEED: return hs_opt_u64(cmd, "--seed", arg, 0, UINT64_MAX, &o->seed) ? 1 : -1;
+	case HS_OPT_WEB_FEEDS:
+		return hs_opt_u64(cmd, "--web-feeds", arg, 1, HS_WEB_FEEDS_MAX, &o->feeds) ? 1 : -1;
+	case HS_OPT_WEB_PER_ADDR:
+		return hs_opt_u64(cmd, "--web-per-addr", arg, 1, 256, &o->per_addr) ? 1 : -1;
+	case HS_OPT_WEB_IDLE:
+		return hs_opt_double(cmd, "--web-idle", arg, 0.5, 86400, &o->idle_s) ? 1 : -1;
 	default: return 0;
 	}
+}
+
+void hs_cli_web_limits(const hs_cli_web_opts *o, hs_web_cfg *wc)
+{
+	wc->max_feeds = (unsigned)o->feeds;
+	wc->per_addr = (unsigned)o->per_addr;
+	wc->feed_idle_s = o->idle_s;
 }
 
 bool hs_cli_web_wanted(const hs_cli_web_opts *o)
@@ -35,7 +53,7 @@ bool hs_cli_web_wanted(const hs_cli_web_opts *o)
 void hs_cli_web_argv(const hs_cli_web_opts *o, const char **argv, int *n, char *seed_buf,
 		     size_t seed_len)
 {
-	static char rate[32], keep[32];
+	static char rate[32], keep[32], feeds[24], per_addr[24], idle[32];
 	if (o->listen) {
 		argv[(*n)++] = "--web";
 		argv[(*n)++] = o->listen;
@@ -58,6 +76,23 @@ void hs_cli_web_argv(const hs_cli_web_opts *o, const char **argv, int *n, char *
 		snprintf(seed_buf, seed_len, "%" PRIu64, o->seed);
 		argv[(*n)++] = "--seed";
 		argv[(*n)++] = seed_buf;
+	}
+	if (!o->listen) /* the server's limits, when they are not the defaults */
+		return;
+	if (o->feeds != HS_WEB_FEEDS_DEFAULT) {
+		snprintf(feeds, sizeof feeds, "%" PRIu64, o->feeds);
+		argv[(*n)++] = "--web-feeds";
+		argv[(*n)++] = feeds;
+	}
+	if (o->per_addr != HS_WEB_PER_ADDR_DEFAULT) {
+		snprintf(per_addr, sizeof per_addr, "%" PRIu64, o->per_addr);
+		argv[(*n)++] = "--web-per-addr";
+		argv[(*n)++] = per_addr;
+	}
+	if (o->idle_s != HS_WEB_IDLE_S_DEFAULT) {
+		snprintf(idle, sizeof idle, "%.17g", o->idle_s);
+		argv[(*n)++] = "--web-idle";
+		argv[(*n)++] = idle;
 	}
 }
 
@@ -141,6 +176,7 @@ bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, 
 	wc.stream = o->stream;
 	wc.stream_hz = o->stream_hz;
 	wc.keep_rows = (size_t)o->keep_rows;
+	hs_cli_web_limits(o, &wc);
 	wc.n_axes = cfg->n_axes;
 	const hs_trace_cols cols = hs_hil_trace_cols(cfg, HS_TRACE_COLS_HIL);
 	wc.thermal = cols & HS_TRACE_COL_THERMAL;

@@ -20,6 +20,9 @@ enum {
 	HS_OPT_WEB_KEEP,
 	HS_OPT_WEB_SETPOINT,
 	HS_OPT_SEED,
+	HS_OPT_WEB_FEEDS,
+	HS_OPT_WEB_PER_ADDR,
+	HS_OPT_WEB_IDLE,
 };
 
 #define HS_WEB_LONG_OPTIONS                                                                        \
@@ -28,6 +31,9 @@ enum {
 	    {"stream-rate", required_argument, 0, HS_OPT_STREAM_RATE},                             \
 	    {"web-keep", required_argument, 0, HS_OPT_WEB_KEEP},                                   \
 	    {"web-setpoint", required_argument, 0, HS_OPT_WEB_SETPOINT},                           \
+	    {"web-feeds", required_argument, 0, HS_OPT_WEB_FEEDS},                                 \
+	    {"web-per-addr", required_argument, 0, HS_OPT_WEB_PER_ADDR},                           \
+	    {"web-idle", required_argument, 0, HS_OPT_WEB_IDLE},                                   \
 	{                                                                                          \
 		"seed", required_argument, 0, HS_OPT_SEED                                          \
 	}
@@ -45,22 +51,31 @@ enum {
 	"                           1048576)\n"                                                    \
 	"      --web-setpoint SPEC  the setpoint to draw beside the speed, T=RPM,... as a\n"       \
 	"                           scenario's (display only)\n"                                   \
+	"      --web-feeds N        browsers on the live feed at once (default 16, at most\n"      \
+	"                           64); one more is refused with 503\n"                           \
+	"      --web-per-addr N     connections from one address at once, feeds included\n"        \
+	"                           (default 8); more are closed unanswered\n"                     \
+	"      --web-idle S         a feed client that sends nothing for S seconds, not\n"         \
+	"                           even the PONG to the PING sent after S/3, is closed\n"         \
+	"                           (default 30)\n"                                                \
 	"      --seed N             the random fault models' seed (default 1)\n"
 
 typedef struct hs_cli_web_opts {
 	const char *listen, *stream, *setpoint;
-	double stream_hz;
-	uint64_t keep_rows, seed;
+	double stream_hz, idle_s;
+	uint64_t keep_rows, seed, feeds, per_addr;
 } hs_cli_web_opts;
 
 void hs_cli_web_opts_defaults(hs_cli_web_opts *o);
 /* 1 taken, 0 not one of these, -1 bad value (printed). */
 int hs_cli_web_option(const char *cmd, int c, const char *arg, hs_cli_web_opts *o);
 /* The words again, for a command that hands them to hilsim run: appends
- * to argv at *n (at most 12 entries). */
+ * to argv at *n (at most 18 entries). */
 void hs_cli_web_argv(const hs_cli_web_opts *o, const char **argv, int *n, char *seed_buf,
 		     size_t seed_len);
 bool hs_cli_web_wanted(const hs_cli_web_opts *o);
+/* The server's limits (--web-feeds, --web-per-addr, --web-idle) into wc. */
+void hs_cli_web_limits(const hs_cli_web_opts *o, hs_web_cfg *wc);
 
 /* A session's INFO for the page: a JSON object of n string fields (kv:
  * key, value, ...; a NULL value is "") escaped, then `numbers` (already

@@ -238,7 +238,7 @@ int hs_cmd_demo(int argc, char **argv)
 				"hilsim demo: --ecu pil: the firmware's period is 1000 us\n");
 			return HS_EXIT_USAGE;
 		}
-		char *pil_argv[24] = {"pil",         "-o", (char *)out,     "-m",
+		char *pil_argv[32] = {"pil",         "-o", (char *)out,     "-m",
 				      (char *)motor, "-s", (char *)setpoint};
 		int np = 7;
 		if (no_plot)

@@ -50,8 +50,9 @@ static void usage(FILE *f)
 	       "      --web [ADDR:]PORT  the live view of each scenario's run while it runs\n"
 	       "                     (charts, the scenario's setpoint and fault windows,\n"
 	       "                     counters, trace.csv; no controls: the run is scripted;\n"
-	       "                     docs/web.md); --stream udp:ADDR:PORT, --stream-rate HZ\n"
-	       "                     and --web-keep ROWS as hilsim run has them\n"
+	       "                     docs/web.md); --stream udp:ADDR:PORT, --stream-rate HZ,\n"
+	       "                     --web-keep ROWS, --web-feeds N, --web-per-addr N and\n"
+	       "                     --web-idle S as hilsim run has them\n"
 	       "      --help         this text\n\n"
 	       "exit codes: 0 every assertion passed, 1 an assertion failed or a run broke,\n"
 	       "2 usage or a malformed scenario (the message names file, line and key)\n");
@@ -267,6 +268,7 @@ static void tw_started(void *ctx, hs_hil *h)
 	wc.stream = t->o->stream;
 	wc.stream_hz = t->o->stream_hz;
 	wc.keep_rows = (size_t)t->o->keep_rows;
+	hs_cli_web_limits(t->o, &wc);
 	wc.n_axes = s->axes ? s->axes : 1;
 	const hs_plant *pl = hs_hil_plant(h);
 	for (unsigned a = 0; a < wc.n_axes; a++) { /* as the trace's columns */
@@ -397,6 +399,9 @@ int hs_cmd_test(int argc, char **argv)
 	    {"stream", required_argument, 0, HS_OPT_STREAM},
 	    {"stream-rate", required_argument, 0, HS_OPT_STREAM_RATE},
 	    {"web-keep", required_argument, 0, HS_OPT_WEB_KEEP},
+	    {"web-feeds", required_argument, 0, HS_OPT_WEB_FEEDS},
+	    {"web-per-addr", required_argument, 0, HS_OPT_WEB_PER_ADDR},
+	    {"web-idle", required_argument, 0, HS_OPT_WEB_IDLE},
 	    {0, 0, 0, 0}};
 	hs_cli_web_opts web;
 	hs_cli_web_opts_defaults(&web);

@@ -248,7 +248,7 @@ static void resolve_motor(const hs_scenario *s, const char *motor, char *dst, si
 /* The axis key of a fault, event or assertion: 0 .. axes-1, default 0. */
 static hs_status axis_key(ctx *x, const char *sec, const hs_scenario *s, unsigned *axis)
 {
-	double v;
+	double v = 0.0; /* num() sets it on success; -O3 cannot see that */
 	hs_status st = num(x, sec, "axis", 0, 0, HS_PROTO_MAX_AXES - 1, &v);
 	if (st)
 		return st;

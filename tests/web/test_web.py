@@ -219,8 +219,11 @@ while True:  # the answer, to the server's close
         break
     ans += got
 short.close()
-check("A: a body that ends short of its Content-Length is refused, not applied",
-      ans.startswith(b"HTTP/1.1 400") and b"ended short" in ans, ans[-120:])
+s, body = http(base + "api/counters")
+vbat_now = json.loads(body)["live"]["vbat_V"] if s == 200 else "no counters"
+check("A: a body that ends short of its Content-Length is not applied, and gets no 200",
+      not ans.startswith(b"HTTP/1.1 200") and vbat_now != "no counters" and vbat_now != 30,
+      (ans[-120:], vbat_now))
 s, body = http(base + "api/load", method="OPTIONS",
                headers={"Origin": "http://" + host.decode(), "Access-Control-Request-Method": "POST"})
 check("A: a CORS preflight gets no answer that allows it (405)", s == 405, (s, body))
@@ -391,6 +394,38 @@ feed = Feed(f"ws://127.0.0.1:{wport}/ws?token={token}")
 check("B: the feed opens with the token", feed.opened.wait(10) and feed.err is None, repr(feed.err))
 
 
+def ws_close_code(sock, got=b"", limit=5.0):
+    """The close code of the server's close frame on a raw feed socket
+    (after the 101 and any batches), or what happened instead."""
+    sock.settimeout(0.5)
+    until = time.time() + limit
+    body = got.split(b"\r\n\r\n", 1)[1] if b"\r\n\r\n" in got else got
+    while True:  # walk the server's frames: unmasked, FIN, 7/16/64-bit lengths
+        k = 0
+        while k + 2 <= len(body):
+            op, n, h = body[k] & 0x0F, body[k + 1] & 0x7F, 2
+            if n == 126:
+                n, h = (int.from_bytes(body[k + 2:k + 4], "big"), 4) if k + 4 <= len(body) else (None, 4)
+            elif n == 127:
+                n, h = (int.from_bytes(body[k + 2:k + 10], "big"), 10) if k + 10 <= len(body) else (None, 10)
+            if n is None or k + h + n > len(body):
+                break
+            if op == 8:
+                return int.from_bytes(body[k + h:k + h + 2], "big") if n >= 2 else 1005
+            k += h + n
+        if time.time() > until:
+            return "no close frame in time"
+        try:
+            part = sock.recv(65536)
+        except socket.timeout:
+            continue
+        except OSError as e:
+            return f"no close frame ({e.__class__.__name__})"
+        if not part:
+            return "closed without a close frame"
+        body += part
+
+
 def raw(data, read=True):
     c = socket.create_connection(("127.0.0.1", wport), timeout=10)
     try:
@@ -446,17 +481,8 @@ while b"\r\n\r\n" not in got:  # the 101, however the segments fall
     got += part
 mask = os.urandom(4)
 rsv.sendall(bytes([0xC1, 0x80 | 2]) + mask + bytes(b ^ mask[k % 4] for k, b in enumerate(b"hi")))
-try:  # what follows, to the server's close (the feed's batches may come first)
-    while b"\x88\x02\x03\xea" not in got:
-        part = rsv.recv(65536)
-        if not part:
-            break
-        got += part
-except OSError:
-    pass
-rsv.close()
-check("B: a frame with RSV1 set (no extension agreed) is closed with 1002",
-      got.startswith(b"HTTP/1.1 101") and b"\x88\x02\x03\xea" in got, (got[:20], got[-16:]))
+got = ws_close_code(rsv, got)
+check("B: a frame with RSV1 set (no extension agreed) is closed with 1002", got == 1002, got)
 stall = socket.socket()
 stall.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
 stall.connect(("127.0.0.1", wport))
@@ -486,6 +512,176 @@ check("B: the feed's last counters are the final summary's", all(
     sess.get(k) == summary[k] for k in ("steps", "commands", "cycles", "overruns", "missed",
                                         "timeouts", "rejected")),
       {k: (sess.get(k), summary.get(k)) for k in ("steps", "cycles", "overruns", "missed")})
+
+# ---------------------------------------------------------------------------
+# L: the server's limits (--web-idle 1, --web-feeds 10, --web-per-addr 8):
+# what a client sends is bounded from the frame's header, a silent feed
+# ends, one address cannot hold every connection or every feed slot
+bad_flag = subprocess.run([hs, "run", "--link", "udp:127.0.0.1:0", "--web", "0", "--web-idle", "0"],
+                          capture_output=True, text=True, timeout=30)
+check("L: --web-idle 0 is refused, naming the flag", bad_flag.returncode == 2
+      and "--web-idle" in bad_flag.stderr, (bad_flag.returncode, bad_flag.stderr))
+run_l, _, url_l = start_run(os.path.join(tmp, "l.log"), "--web", "127.0.0.1:0", "--web-idle", "1",
+                            "--web-feeds", "10", "--web-per-addr", "8", "-T", "120")
+lport = int(re.search(r":(\d+)/", url_l).group(1)) if url_l else 0
+check("L: the session with limits starts", lport > 0, open(os.path.join(tmp, "l.log")).read())
+
+
+def feed_raw(src_addr="127.0.0.1"):
+    """A raw feed socket after its 101, and what came with the 101."""
+    c = socket.socket()
+    c.bind((src_addr, 0))
+    c.settimeout(5)
+    c.connect(("127.0.0.1", lport))
+    c.sendall(b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1:" + str(lport).encode()
+              + b"\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: "
+              + base64.b64encode(os.urandom(16)) + b"\r\nSec-WebSocket-Version: 13\r\n\r\n")
+    got = b""
+    while b"\r\n\r\n" not in got:
+        part = c.recv(4096)
+        if not part:
+            break
+        got += part
+    return c, got
+
+
+def masked(op, payload, length=None):
+    m = os.urandom(4)
+    n = len(payload) if length is None else length
+    hdr = bytes([0x80 | op]) + (bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + n.to_bytes(2, "big")
+                                if n < 65536 else bytes([0x80 | 127]) + n.to_bytes(8, "big"))
+    return hdr + m + bytes(b ^ m[k % 4] for k, b in enumerate(payload))
+
+
+c, got = feed_raw()
+c.sendall(masked(0x2, bytes(8192), length=200 << 20))  # 8 KiB of a frame said to be 200 MiB
+check("L: a frame declared 200 MiB is closed with 1009 from its header", ws_close_code(c, got) == 1009)
+c.close()
+c, got = feed_raw()
+c.sendall(b"\x81\x02hi")
+check("L: an unmasked text frame is closed with 1002", ws_close_code(c, got) == 1002)
+c.close()
+c, got = feed_raw()
+c.sendall(b"\x89\x03abc")
+check("L: an unmasked PING is closed with 1002, not answered", ws_close_code(c, got) == 1002)
+c.close()
+c, got = feed_raw()
+c.sendall(masked(0x9, b"abc"))
+pong = b""
+c.settimeout(0.5)
+until = time.time() + 5
+while b"\x8a\x03abc" not in pong and time.time() < until:
+    try:
+        pong += c.recv(65536)
+    except socket.timeout:
+        pass
+check("L: a masked PING gets its PONG with the PING's data", b"\x8a\x03abc" in pong)
+c.close()
+c, got = feed_raw()  # says nothing at all: PINGed, then closed for silence
+seen = got
+c.settimeout(0.5)
+until = time.time() + 8
+while time.time() < until and b"\x89\x06hilsim" not in seen:
+    try:
+        seen += c.recv(65536)
+    except socket.timeout:
+        pass
+check("L: a silent feed is PINGed", b"\x89\x06hilsim" in seen)
+check("L: and closed with 1008 when it stays silent (--web-idle 1)", ws_close_code(c, seen) == 1008)
+c.close()
+
+
+async def answering(seconds):
+    """python3-websockets with no pings of its own: it answers the server's."""
+    n = 0
+    async with websockets.connect(f"ws://127.0.0.1:{lport}/ws", ping_interval=None,
+                                  max_size=None, open_timeout=5) as ws:
+        until = time.time() + seconds
+        while time.time() < until:
+            try:
+                await asyncio.wait_for(ws.recv(), 0.5)
+                n += 1
+            except asyncio.TimeoutError:
+                pass
+        return n, ws.open
+
+
+try:
+    n_msgs, still = asyncio.run(answering(3.0))
+except Exception as e:  # noqa: BLE001 -- the reason is the detail
+    n_msgs, still = repr(e), False
+check("L: a client that answers the server's PINGs stays 3 s past --web-idle 1", still is True
+      and isinstance(n_msgs, int) and n_msgs > 10, n_msgs)
+
+
+def state(sock):
+    try:
+        sock.setblocking(False)
+        return "closed" if sock.recv(16) == b"" else "data"
+    except BlockingIOError:
+        return "open"
+    except OSError as e:
+        return e.__class__.__name__
+
+
+idle = []
+for k in range(12):  # from 127.0.0.2, silent: 8 are held, the rest closed unanswered
+    s_ = socket.socket()
+    s_.bind(("127.0.0.2", 0))
+    s_.connect(("127.0.0.1", lport))
+    idle.append(s_)
+time.sleep(0.3)
+states = [state(s_) for s_ in idle]
+check("L: one address gets 8 connections (--web-per-addr 8); the 9th to 12th are closed",
+      states == ["open"] * 8 + ["closed"] * 4, states)
+s, _ = http(f"http://127.0.0.1:{lport}/api/info")
+held = [state(s_) for s_ in idle[:8]]
+check("L: another address is served while they are held", s == 200 and held == ["open"] * 8, (s, held))
+until = time.time() + 10
+while time.time() < until and any(state(s_) == "open" for s_ in idle[:8]):
+    time.sleep(0.2)
+check("L: silent HTTP connections are closed by the server", all(state(s_) == "closed" for s_ in idle[:8]),
+      [state(s_) for s_ in idle[:8]])
+for s_ in idle:
+    s_.close()
+
+
+async def feeds(addr, n):
+    out = []
+    for _ in range(n):
+        try:
+            out.append(await websockets.connect(f"ws://127.0.0.1:{lport}/ws", local_addr=(addr, 0),
+                                                ping_interval=None, open_timeout=5))
+        except Exception as e:  # noqa: BLE001 -- kept as the outcome
+            out.append(e)
+    return out
+
+
+async def slots():
+    a = await feeds("127.0.0.3", 9)
+    b = await feeds("127.0.0.4", 2)
+    c, got = feed_raw("127.0.0.5")
+    opened = [not isinstance(x, Exception) for x in a + b]
+    for x in a + b:
+        if not isinstance(x, Exception):
+            await x.close()
+    c.close()
+    return opened, got
+
+
+opened, refused = asyncio.run(slots())
+check("L: one address holds 8 feeds at most; the 9th is refused", opened[:9] == [True] * 8 + [False],
+      opened)
+check("L: 2 more from another address fill the 10 slots (--web-feeds 10)", opened[9:] == [True, True],
+      opened)
+check("L: the 11th feed is refused with 503, naming --web-feeds",
+      refused.startswith(b"HTTP/1.1 503") and b"--web-feeds" in refused, refused[:200])
+s, body = http(f"http://127.0.0.1:{lport}/api/counters")
+web_l = json.loads(body).get("web", {}) if s == 200 else {}
+check("L: the silent feed and the refused one are counted", web_l.get("ws_idle", 0) >= 1
+      and web_l.get("ws_refused", 0) >= 1, web_l)
+run_l.terminate()
+run_l.wait(30)
 
 # ---------------------------------------------------------------------------
 # E: hilsim test --web: a scenario's run in the feed, its fault window in
