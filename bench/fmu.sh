@@ -12,14 +12,15 @@ trap 'rm -rf "$tmp"' EXIT
 
 # The import's two modes, one step (sets, reads before and after, doStep)
 # as hilsim sim's warm-up times it: in hilsim's process, and in its helper
-# process (--fmu-helper: two futex round trips a step). Five runs each,
+# process (the default, --fmu-helper: two futex round trips a step)
+# against --fmu-in-process. Five runs each,
 # alternated; the p50 and p99 of each run's 200 warm-up steps.
 echo
-echo "FMU plant step, in process against --fmu-helper (hilsim sim's warm-up, 200 steps a run):"
+echo "FMU plant step, --fmu-in-process against the helper (hilsim sim's warm-up, 200 steps a run):"
 for run in 1 2 3 4 5; do
 	for mode in in-process helper; do
-		flag=
-		[ $mode = helper ] && flag=--fmu-helper
+		flag=--fmu-helper
+		[ $mode = in-process ] && flag=--fmu-in-process
 		"$build/hilsim" sim -q --plant "$tmp/motor.fmu" --map "$(dirname "$0")/../examples/fmi/motor-map.ini" \
 			$flag --dt 1e-4 -T 0.001 -o /dev/null 2>&1 |
 			sed -n "s/.*warm-up steps: p50 \([0-9.]*\) us, p99 \([0-9.]*\) us.*/  run $run $mode: p50 \1 us, p99 \2 us/p"

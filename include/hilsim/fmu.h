@@ -75,11 +75,11 @@ typedef struct hs_fmu_opts {
 	uint64_t max_entry_bytes; /* one entry (default 256 MiB) */
 	uint64_t max_entries;     /* entries in the archive (default 10000) */
 	uint64_t max_xml_bytes;   /* modelDescription.xml (default 16 MiB) */
-	/* false: the FMU's binary runs in a helper process, hilsim-fmu-host,
-	 * so that a crash or a hang in it ends the call, not the caller (each
-	 * call a round trip: docs/fmi.md has its cost); true (default): in the
-	 * caller's process, a crash in set-up named by signal handlers held
-	 * around it, a crash in a step the end of the process */
+	/* false (default): the FMU's binary runs in a helper process,
+	 * hilsim-fmu-host, so that a crash or a hang in it ends the call, not
+	 * the caller (each call a round trip: docs/fmi.md has its cost); true:
+	 * in the caller's process, for an FMU the caller trusts: a crash in it
+	 * is the caller's (the library installs no signal handlers) */
 	bool in_process;
 	double call_timeout_s; /* a call to the helper over this: it is stopped (default 10) */
 } hs_fmu_opts;
@@ -94,7 +94,7 @@ HS_API void hs_fmu_opts_raise(hs_fmu_opts *l, uint64_t mib);
  * FMU and what failed (a bad zip, a missing XML, no binary for this
  * platform, a missing symbol, the instantiate call): HS_ERR_INVALID /
  * HS_ERR_IO. A crash inside the FMU's instantiate is reported the same
- * way (the process exits 2 with the message). */
+ * way (its helper process ended, with the signal). */
 HS_API hs_status hs_fmu_open(const char *path, hs_fmu **out, hs_err *err);
 /* As hs_fmu_open, within lim (NULL: the defaults); a limit passed is
  * refused naming it, its value and --fmu-max-mb. */

@@ -19,6 +19,7 @@ int hs_cli_plant_option(const char *cmd, int c, const char *arg, hs_cli_plant *p
 	case HS_OPT_FMU_TIMEOUT:
 		return hs_opt_double(cmd, "--fmu-timeout", arg, 0.01, 1e6, &p->timeout_s) ? 1 : -1;
 	case HS_OPT_FMU_HELPER: p->helper = true; return 1;
+	case HS_OPT_FMU_IN_PROCESS: p->in_process = true; return 1;
 	case HS_OPT_SET:
 		if (p->n_sets == HS_PLANT_MAX_SETS) {
 			fprintf(stderr, "hilsim %s: --set: at most %d\n", cmd, HS_PLANT_MAX_SETS);
@@ -47,12 +48,19 @@ bool hs_cli_plant_check(const char *cmd, const hs_cli_plant *p)
 		    cmd, p->bank_opt);
 		return false;
 	}
-	if (!p->fmu &&
-	    (p->map || p->n_sets || p->force_timing || p->max_mb || p->timeout_s || p->helper)) {
+	if (!p->fmu && (p->map || p->n_sets || p->force_timing || p->max_mb || p->timeout_s ||
+			p->helper || p->in_process)) {
 		fprintf(stderr,
 			"hilsim %s: --map, --set, --force-timing and the --fmu-* options go with "
 			"--plant\n",
 			cmd);
+		return false;
+	}
+	if (p->in_process && (p->helper || p->timeout_s)) {
+		fprintf(stderr,
+			"hilsim %s: --fmu-in-process runs the FMU in hilsim itself: %s is the "
+			"helper's\n",
+			cmd, p->helper ? "--fmu-helper" : "--fmu-timeout");
 		return false;
 	}
 	return true;
@@ -67,7 +75,7 @@ int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realt
 	hs_fmu_opts lim;
 	hs_fmu_opts_defaults(&lim);
 	hs_fmu_opts_raise(&lim, p->max_mb);
-	lim.in_process = !p->helper;
+	lim.in_process = p->in_process;
 	if (p->timeout_s > 0)
 		lim.call_timeout_s = p->timeout_s;
 	if (hs_fmu_plant_new_opts(p->fmu, p->map, p->sets, p->n_sets, dt_s, &lim, &p->fp, &e)) {
@@ -108,6 +116,13 @@ int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realt
 		}
 		fprintf(stderr, "hilsim %s: warning: --force-timing: starting anyway\n", cmd);
 	}
+	if (realtime && !p->in_process)
+		fprintf(stderr,
+			"hilsim %s: the FMU runs in its helper process (hilsim-fmu-host): each "
+			"step waits for the helper's wake-up, tens of us and more on a busy "
+			"machine (docs/fmi.md); --fmu-in-process runs an FMU you trust in "
+			"hilsim itself\n",
+			cmd);
 	cfg->plant_model = hs_fmu_plant_model(p->fp);
 	/* a record names the FMU wherever the replay runs from */
 	if (!realpath(p->fmu, p->fmu_abs))

@@ -16,7 +16,8 @@ enum {
 	HS_OPT_FORCE_TIMING,
 	HS_OPT_FMU_MAX_MB,
 	HS_OPT_FMU_TIMEOUT,
-	HS_OPT_FMU_HELPER
+	HS_OPT_FMU_HELPER,
+	HS_OPT_FMU_IN_PROCESS
 };
 
 /* --plant-map is the plant's map everywhere; --map is too where the
@@ -29,6 +30,7 @@ enum {
 	    {"fmu-max-mb", required_argument, 0, HS_OPT_FMU_MAX_MB},                               \
 	    {"fmu-timeout", required_argument, 0, HS_OPT_FMU_TIMEOUT},                             \
 	    {"fmu-helper", no_argument, 0, HS_OPT_FMU_HELPER},                                     \
+	    {"fmu-in-process", no_argument, 0, HS_OPT_FMU_IN_PROCESS},                             \
 	{                                                                                          \
 		"force-timing", no_argument, 0, HS_OPT_FORCE_TIMING                                \
 	}
@@ -48,10 +50,12 @@ enum {
 	"                           p99 exceeds the map's share of the period\n"                   \
 	"      --fmu-max-mb N       with --plant: let the FMU unpack to N MiB (default 256,\n"     \
 	"                           16 for its modelDescription.xml; docs/fmi.md)\n"               \
-	"      --fmu-helper         with --plant: run the FMU's code in a helper process,\n"       \
-	"                           hilsim-fmu-host: a crash or a hang in it ends the run\n"       \
-	"                           with its reason, not hilsim (each call a round trip)\n"        \
-	"      --fmu-timeout S      with --fmu-helper: a call into the FMU over S seconds\n"       \
+	"      --fmu-in-process     with --plant: run the FMU's code in hilsim's own process\n"    \
+	"                           (for an FMU you trust: a crash in it ends hilsim).\n"          \
+	"                           Without it (--fmu-helper) the code runs in a helper,\n"        \
+	"                           hilsim-fmu-host: a crash or a hang ends the run with\n"        \
+	"                           its reason, not hilsim (each call a round trip)\n"             \
+	"      --fmu-timeout S      with the helper: a call into the FMU over S seconds\n"         \
 	"                           ends the run (default 10)\n"
 
 #define HS_PLANT_MAX_SETS 64
@@ -63,7 +67,8 @@ typedef struct hs_cli_plant {
 	bool force_timing;
 	uint64_t max_mb;      /* --fmu-max-mb; 0: the defaults */
 	double timeout_s;     /* --fmu-timeout; 0: the default */
-	bool helper;          /* --fmu-helper */
+	bool helper;          /* --fmu-helper (the default, said) */
+	bool in_process;      /* --fmu-in-process */
 	const char *bank_opt; /* a motor-bank option given (--motor, --axes, --solver...) */
 	hs_fmu_plant *fp;
 	char fmu_abs[4096], map_abs[4096]; /* for the record */

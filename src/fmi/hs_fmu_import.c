@@ -8,7 +8,6 @@
 #include <ftw.h>
 #include <inttypes.h>
 #include <limits.h>
-#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -84,47 +83,6 @@ struct hs_fmu {
 	} f2;
 	fmi2CallbackFunctions cb2;
 };
-
-/* ---- in process: a crash inside the FMU during set-up, named ----
- * (process-wide handlers, around instantiation and initialisation only; the
- * helper process, hs_fmu_opts.in_process = false, needs none) */
-
-static char crash_msg[PATH_MAX + 160];
-static size_t crash_len;
-static const int crash_sigs[] = {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT};
-static struct sigaction crash_old[5];
-
-static void on_crash(int sig)
-{
-	(void)sig;
-	ssize_t w = write(STDERR_FILENO, crash_msg, crash_len);
-	(void)w;
-	_exit(2);
-}
-
-static void guard_on(const hs_fmu *f, const char *call)
-{
-	if (!f->lim.in_process)
-		return;
-	crash_len = (size_t)snprintf(crash_msg, sizeof crash_msg,
-				     "hilsim: FMU %s: crashed in %s (a signal inside the FMU's "
-				     "code); exit 2\n",
-				     f->path, call);
-	if (crash_len >= sizeof crash_msg)
-		crash_len = sizeof crash_msg - 1;
-	struct sigaction sa = {.sa_handler = on_crash};
-	sigemptyset(&sa.sa_mask);
-	for (int k = 0; k < 5; k++)
-		sigaction(crash_sigs[k], &sa, &crash_old[k]);
-}
-
-static void guard_off(const hs_fmu *f)
-{
-	if (!f->lim.in_process)
-		return;
-	for (int k = 0; k < 5; k++)
-		sigaction(crash_sigs[k], &crash_old[k], NULL);
-}
 
 /* ---- the log callbacks ---- */
 
@@ -585,7 +543,6 @@ static hs_status instantiate(hs_fmu *f, hs_err *err)
 	char res[PATH_MAX + 16];
 	if (f->version == 3) {
 		snprintf(res, sizeof res, "%s/resources/", f->dir);
-		guard_on(f, "fmi3InstantiateCoSimulation");
 		f->inst =
 		    f->f3.fmi3InstantiateCoSimulation("hilsim", f->token, res, false, false, false,
 						      false, NULL, 0, f, log_fmi3, NULL);
@@ -596,11 +553,9 @@ static hs_status instantiate(hs_fmu *f, hs_err *err)
 					    .freeMemory = free,
 					    .componentEnvironment = f};
 		memcpy(&f->cb2, &cb, sizeof cb);
-		guard_on(f, "fmi2Instantiate");
 		f->inst = f->f2.fmi2Instantiate("hilsim", fmi2CoSimulation, f->token, res, &f->cb2,
 						fmi2False, fmi2False);
 	}
-	guard_off(f);
 	if (!f->inst)
 		return hs_fail(err, HS_ERR_INVALID, "FMU %s: %s returned NULL%s%s", f->path,
 			       f->version == 3 ? "fmi3InstantiateCoSimulation" : "fmi2Instantiate",
@@ -610,7 +565,7 @@ static hs_status instantiate(hs_fmu *f, hs_err *err)
 
 void hs_fmu_opts_defaults(hs_fmu_opts *l)
 {
-	*l = (hs_fmu_opts){.in_process = true,
+	*l = (hs_fmu_opts){.in_process = false,
 			   .call_timeout_s = 10.0,
 			   .max_total_bytes = 256u << 20,
 			   .max_entry_bytes = 256u << 20,
@@ -685,7 +640,6 @@ hs_status hs_fmu_open_unpacked(const char *path, const char *dir, hs_fmu **out, 
 	if (!f)
 		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
 	hs_fmu_opts_defaults(&f->lim);
-	f->lim.in_process = false; /* the helper itself: no signal handlers of ours */
 	snprintf(f->path, sizeof f->path, "%s", path);
 	snprintf(f->dir, sizeof f->dir, "%s", dir);
 	hs_status st;
@@ -792,7 +746,6 @@ hs_status hs_fmu_enter_init(hs_fmu *f, double t0, hs_err *err)
 		return hs_fmu_host_call(f->host, &(hs_host_call){.op = HS_HOST_ENTER_INIT, .t = t0},
 					"EnterInitializationMode", err);
 	int s;
-	guard_on(f, "EnterInitializationMode");
 	if (f->version == 3) {
 		s = f->f3.fmi3EnterInitializationMode(f->inst, false, 0.0, t0, false, 0.0);
 	} else {
@@ -800,7 +753,6 @@ hs_status hs_fmu_enter_init(hs_fmu *f, double t0, hs_err *err)
 		if (s <= 1)
 			s = f->f2.fmi2EnterInitializationMode(f->inst);
 	}
-	guard_off(f);
 	return check(f, s, "EnterInitializationMode", NULL, err);
 }
 
@@ -809,10 +761,8 @@ hs_status hs_fmu_exit_init(hs_fmu *f, hs_err *err)
 	if (f->host)
 		return hs_fmu_host_call(f->host, &(hs_host_call){.op = HS_HOST_EXIT_INIT},
 					"ExitInitializationMode", err);
-	guard_on(f, "ExitInitializationMode");
 	int s = f->version == 3 ? (int)f->f3.fmi3ExitInitializationMode(f->inst)
 				: (int)f->f2.fmi2ExitInitializationMode(f->inst);
-	guard_off(f);
 	f->initialized = s <= 1;
 	return check(f, s, "ExitInitializationMode", NULL, err);
 }

@@ -131,8 +131,10 @@ wait $srv
 check "... and run exits 0" test $? = 0
 srv=
 check "... 600 steps traced" test "$(($(wc -l <"$tmp/tm.csv") - 1))" -ge 600
-# free-run: real time, the ECU on its own clock
-start_server "$tmp/tmf.log" --plant "$tm" --map "$tmap" --trace "$tmp/tmf.csv" --exit-after-idle 0.3 --record "$tmp/tmf.rec"
+# free-run: real time, the ECU on its own clock; the FMU in process, as for
+# one the user trusts when the deadline matters (the helper's wake-ups are
+# for bench/fmu.sh to measure, not a test to assert)
+start_server "$tmp/tmf.log" --plant "$tm" --map "$tmap" --fmu-in-process --trace "$tmp/tmf.csv" --exit-after-idle 0.3 --record "$tmp/tmf.rec"
 "$ecu" -q --link "udp:127.0.0.1:$port" -T 0.6 -s "0=0,0.05=2000" >/dev/null 2>&1
 check "twomass under run --plant, free-run: the ECU exits 0" test $? = 0
 wait $srv
@@ -193,11 +195,18 @@ mkdir -p "$tmp/me"
 sed 's/CoSimulation modelIdentifier/ModelExchange modelIdentifier/' "$here/twomass/modelDescription.xml" >"$tmp/me/modelDescription.xml"
 (cd "$tmp/me" && cmake -E tar cf "$tmp/me.fmu" --format=zip modelDescription.xml)
 bad "a Model Exchange FMU" "no CoSimulation interface (it is Model Exchange)" "$tmp/me.fmu"
-bad "a crash in instantiate" "crashed in fmi3InstantiateCoSimulation" "$fmis/twomass_crash.fmu"
+bad "a crash in instantiate (in the helper, by default)" "the FMU's process ended in fmi3InstantiateCoSimulation (" "$fmis/twomass_crash.fmu"
 "$hs" sim -q --plant "$fmis/twomass_crash.fmu" --map "$tmap" --fmu-helper --dt 1e-3 -T 0.01 -o /dev/null 2>"$tmp/err"
 rc=$?
-check "... with --fmu-helper: exit 2 ($rc), the helper's end named ($(cat "$tmp/err"))" \
+check "... with --fmu-helper said: exit 2 ($rc), the helper's end named ($(cat "$tmp/err"))" \
 	sh -c "test $rc = 2 && grep -q \"the FMU's process ended in fmi3InstantiateCoSimulation (\" '$tmp/err'"
+# in process, the user's choice: no signal handler of the library's is in the way
+(exec "$hs" sim -q --plant "$fmis/twomass_crash.fmu" --map "$tmap" --fmu-in-process --dt 1e-3 -T 0.01 -o /dev/null) 2>"$tmp/err"
+rc=$?
+check "... with --fmu-in-process: hilsim dies by the FMU's signal (exit $rc: SIGSEGV, or SIGABRT from ASan), no handler of the library's" \
+	sh -c "test $rc -gt 128 && ! grep -q 'crashed in' '$tmp/err'"
+"$hs" sim -q --plant "$tm" --map "$tmap" --fmu-in-process --fmu-timeout 1 --dt 1e-3 -T 0.01 -o /dev/null 2>"$tmp/err"
+check "--fmu-in-process with --fmu-timeout: exit 2, naming both" sh -c "test $? = 2 && grep -q 'fmu-in-process.*fmu-timeout' '$tmp/err'"
 "$hs" sim -q --plant "$tm" --map "$tmap" --set fail_after_steps=5 --dt 1e-3 -T 0.02 -o "$tmp/f.csv" 2>"$tmp/err"
 check "an FMU whose doStep fails in the warm-up: exit 2" test $? = 2
 check "... naming the call" grep -q "warm-up: FMU .*twomass.fmu: fmi3DoStep returned fmi3Error" "$tmp/err"
@@ -210,7 +219,7 @@ check "... naming the FMU, the call and its message" grep -q "twomass.fmu: fmi3D
 check "an FMU that sets terminateSimulation in the run: exit 1" test $? = 1
 check "... said, with the time it asked at" grep -q "twomass.fmu: fmi3DoStep at t = 0.004 s set terminateSimulation: the FMU ended the simulation" "$tmp/err"
 
-# ---- --fmu-helper: a crash or a hang in doStep ends the helper, not hilsim ----
+# ---- the helper (the default): a crash or a hang in doStep ends the helper, not hilsim ----
 mkdir -p "$tmp/t2"
 TMPDIR=$tmp/t2 "$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set crash_at_step=6 --fmu-helper --dt 1e-3 -T 0.02 -o "$tmp/crash.csv" 2>"$tmp/err"
 check "a SIGSEGV in doStep: exit 1 ($(cat "$tmp/err"))" test $? = 1
@@ -221,9 +230,9 @@ TMPDIR=$tmp/t2 timeout 30 "$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --s
 check "a doStep that never returns: exit 1 within its --fmu-timeout ($(cat "$tmp/err"))" test $? = 1
 check "... said, with the timeout" grep -q "fmi3DoStep did not return within 0.5 s: the FMU's process was stopped" "$tmp/err"
 check "... its folder gone and its helper with it" sh -c "test -z \"\$(ls -A '$tmp/t2')\" && ! pgrep -f 'hilsim-fmu-hos[t] .*twomass' >/dev/null"
-"$hs" sim -q --plant "$tm" --map "$tmap" --dt 1e-3 -T 0.01 -o "$tmp/inproc.csv" 2>/dev/null
-"$hs" sim -q --plant "$tm" --map "$tmap" --fmu-helper --dt 1e-3 -T 0.01 -o "$tmp/helper.csv" 2>/dev/null
-check "--fmu-helper gives the in-process trace byte for byte" cmp -s "$tmp/inproc.csv" "$tmp/helper.csv"
+"$hs" sim -q --plant "$tm" --map "$tmap" --fmu-in-process --dt 1e-3 -T 0.01 -o "$tmp/inproc.csv" 2>/dev/null
+"$hs" sim -q --plant "$tm" --map "$tmap" --dt 1e-3 -T 0.01 -o "$tmp/helper.csv" 2>/dev/null
+check "the helper (the default) gives the --fmu-in-process trace byte for byte" cmp -s "$tmp/inproc.csv" "$tmp/helper.csv"
 "$hs" sim -q --plant "$tm" --map "$tmp/nowarm.ini" --set fail_after_steps=5 --fmu-helper --dt 1e-3 -T 0.02 -o /dev/null 2>"$tmp/err"
 check "--fmu-helper: a doStep that fails is named with the FMU's own log message, as in process" \
 	grep -q "twomass.fmu: fmi3DoStep returned fmi3Error: \[logStatusError\] doStep 5: the model fails here" "$tmp/err"
