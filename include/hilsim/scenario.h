@@ -300,6 +300,9 @@ typedef struct hs_scenario_opts {
 	/* plant = FMU in real time: start even when the warm-up doStep p99 is
 	 * over the map's share of the period */
 	bool force_timing;
+	/* plant = FMU: its code in the caller's process (hs_fmu_opts.in_process),
+	 * for an FMU the caller trusts; false: in its helper process */
+	bool fmu_in_process;
 	/* Beside the run (a live view, hilsim/web.h), all from the thread that
 	 * drains the run, never the cycle's; each NULL: none. started: the
 	 * session exists, before its first cycle; row: each traced row; cycle:

@@ -224,6 +224,7 @@ class ScenarioOpts(ctypes.Structure):
         ("progress", PROGRESS_FN),
         ("progress_ctx", c_void_p),
         ("force_timing", c_bool),
+        ("fmu_in_process", c_bool),
         ("tap_started", c_void_p),
         ("tap_row", c_void_p),
         ("tap_cycle", c_void_p),

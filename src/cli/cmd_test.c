@@ -46,6 +46,9 @@ static void usage(FILE *f)
 	       "      --map FILE     with --plant: its map (--set scenario.plant_map=FILE)\n"
 	       "      --force-timing with an FMU plant in real time: start even when its\n"
 	       "                     warm-up doStep p99 is over the map's share of the period\n"
+	       "      --fmu-in-process  an FMU plant's code in hilsim's own process, for an\n"
+	       "                     FMU you trust (default: its helper, hilsim-fmu-host, so a\n"
+	       "                     crash or hang in it fails that run, not hilsim)\n"
 	       "  -q, --quiet        only the verdicts\n"
 	       "      --web [ADDR:]PORT  the live view of each scenario's run while it runs\n"
 	       "                     (charts, the scenario's setpoint and fault windows,\n"
@@ -322,7 +325,8 @@ static void tw_stopped(void *ctx, hs_hil *h)
 /* Runs scenario s; appends its results. Returns false on a configuration
  * error (exit 2). */
 static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool no_plot,
-		    bool force_timing, const hs_cli_web_opts *web, hs_junit *rep)
+		    bool force_timing, bool fmu_in_process, const hs_cli_web_opts *web,
+		    hs_junit *rep)
 {
 	char name[64], dir[PATH_MAX], sum_path[PATH_MAX + 16];
 	safe_name(s->name, name, sizeof name);
@@ -334,7 +338,8 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 	hs_scenario_opts opts = {.out_dir = dir,
 				 .progress = show_progress,
 				 .progress_ctx = &quiet,
-				 .force_timing = force_timing};
+				 .force_timing = force_timing,
+				 .fmu_in_process = fmu_in_process};
 	test_web tw = {.o = web, .s = s};
 	if (hs_cli_web_wanted(web)) {
 		opts.tap_started = tw_started;
@@ -382,7 +387,18 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 
 int hs_cmd_test(int argc, char **argv)
 {
-	enum { O_JUNIT = 300, O_LIST, O_NOPLOT, O_HELP, O_SET, O_SEED, O_PLANT, O_MAP, O_FT };
+	enum {
+		O_JUNIT = 300,
+		O_LIST,
+		O_NOPLOT,
+		O_HELP,
+		O_SET,
+		O_SEED,
+		O_PLANT,
+		O_MAP,
+		O_FT,
+		O_FMU_IN_PROCESS
+	};
 	static const struct option longs[] = {
 	    {"out", required_argument, 0, 'o'},
 	    {"junit", required_argument, 0, O_JUNIT},
@@ -395,6 +411,7 @@ int hs_cmd_test(int argc, char **argv)
 	    {"plant", required_argument, 0, O_PLANT},
 	    {"map", required_argument, 0, O_MAP},
 	    {"force-timing", no_argument, 0, O_FT},
+	    {"fmu-in-process", no_argument, 0, O_FMU_IN_PROCESS},
 	    {"web", required_argument, 0, HS_OPT_WEB},
 	    {"stream", required_argument, 0, HS_OPT_STREAM},
 	    {"stream-rate", required_argument, 0, HS_OPT_STREAM_RATE},
@@ -411,7 +428,7 @@ int hs_cmd_test(int argc, char **argv)
 	int n_sets = 0;
 	uint64_t u;
 	bool quiet = false, no_plot = false, force_timing = false, plant_given = false,
-	     map_given = false;
+	     map_given = false, fmu_in_process = false;
 	int c;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:q", longs, NULL)) != -1) {
@@ -421,6 +438,7 @@ int hs_cmd_test(int argc, char **argv)
 		case O_LIST: hs_scenario_list(stdout); return HS_EXIT_OK;
 		case O_NOPLOT: no_plot = true; break;
 		case O_FT: force_timing = true; break;
+		case O_FMU_IN_PROCESS: fmu_in_process = true; break;
 		case O_PLANT:
 		case O_MAP:
 		case O_SET:
@@ -491,7 +509,7 @@ int hs_cmd_test(int argc, char **argv)
 			config_error = true;
 			continue;
 		}
-		if (!run_one(&s, out, quiet, no_plot, force_timing, &web, &rep))
+		if (!run_one(&s, out, quiet, no_plot, force_timing, fmu_in_process, &web, &rep))
 			config_error = true;
 		hs_scenario_free(&s);
 	}

@@ -661,7 +661,11 @@ static hs_status fmu_plant_open(const hs_scenario *s, const hs_scenario_opts *op
 			       "%s: motor.%s: the plant is an FMU (plant = %s); its parameters go "
 			       "in the map's [parameters]",
 			       s->path, s->motor_set[0][0], s->plant);
-	if ((st = hs_fmu_plant_new(s->plant, s->plant_map, NULL, 0, s->period_s, fp, &e)))
+	hs_fmu_opts lim;
+	hs_fmu_opts_defaults(&lim);
+	lim.in_process = opts->fmu_in_process;
+	if ((st =
+		 hs_fmu_plant_new_opts(s->plant, s->plant_map, NULL, 0, s->period_s, &lim, fp, &e)))
 		return hs_fail(err, st, "%s:%d: [scenario] plant = %s: %s", s->path, s->plant_line,
 			       s->plant, e.msg);
 	unsigned axes = hs_fmu_plant_axes(*fp);

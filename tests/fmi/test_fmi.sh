@@ -148,10 +148,15 @@ check "... bit for bit" cmp -s "$tmp/tmf.csv" "$tmp/tmf_replay.csv"
 grep -q "^#! plant=" "$tmp/tmf.rec"
 check "the record names the FMU" test $? = 0
 
+# lockstep through the helper (the default); real time in process, as a
+# trusted FMU on a real-time bench would run (the helper's wake-ups would
+# make this a test of the machine's load)
 for mode in lockstep realtime; do
-	"$hs" test -q --no-plot --plant "$tm" --map "$tmap" --set scenario.mode=$mode -o "$tmp/scn_$mode" \
+	inproc=
+	[ $mode = realtime ] && inproc=--fmu-in-process
+	"$hs" test -q --no-plot --plant "$tm" --map "$tmap" --set scenario.mode=$mode $inproc -o "$tmp/scn_$mode" \
 		"$here/twomass-encoder-stuck.ini" >"$tmp/scn_$mode.out" 2>&1
-	check "twomass, encoder stuck, reference ECU, $mode: passes" test $? = 0
+	check "twomass, encoder stuck, reference ECU, $mode${inproc:+ $inproc}: passes" test $? = 0
 done
 grep -v '^motor' "$src/examples/scenarios/locked-rotor.ini" >"$tmp/locked.ini"
 "$hs" test -q --no-plot --plant "$tm" --map "$tmap" -o "$tmp/scn_bad" "$tmp/locked.ini" >"$tmp/scn_bad.out" 2>&1
