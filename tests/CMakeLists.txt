@@ -78,6 +78,12 @@ add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_iden
 add_test(NAME ident_roundtrip COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ident/test_ident_roundtrip.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
 
+# The deterministic paths' outputs, byte for byte, against the baseline in
+# tests/golden (lockstep examples, sim, a lockstep session and its replay,
+# the FMU plant; the CAN session inside can_uml's User-Mode Linux).
+add_test(NAME behaviour_golden COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/golden/check.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+
 # Every public header alone, as C11 and as C++17.
 add_test(NAME headers_compile_alone COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/headers/test_headers.sh
          ${CMAKE_SOURCE_DIR})

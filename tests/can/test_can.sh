@@ -161,4 +161,8 @@ check "hilsim demo --link can:vcan0 ran the loop (exit $rc: 0 within bounds, 1 a
 	test $rc -le 1
 check "and printed its step table" grep -q "3000 -> 6000" "$tmp/demo.out"
 grep -A5 "step (rpm)" "$tmp/demo.out"
+
+# 6. the lockstep session over CAN, byte for byte as tests/golden/baseline-can.txt
+check "the CAN lockstep session's outputs are the baseline's (tests/golden)" \
+	sh "$src/tests/golden/check.sh" "$build" "$src" can
 finish
