@@ -34,6 +34,7 @@
 #include "hilsim/ctl.h"
 #include "hilsim/ecu.h"
 #include "hilsim/profile.h"
+#include "hilsim/socketcan.h"
 #include "hilsim/stats.h"
 #include "hilsim/units.h"
 
@@ -281,7 +282,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		fprintf(stderr, "hilsim-ecu: unexpected argument '%s'\n", argv[optind]);
 		return -1;
 	}
-	bool can = strncmp(o->link, "can:", 4) == 0;
+	bool can = hs_can_link_iface(o->link) != NULL;
 	if (can && (!o->dbc || !o->map)) {
 		fprintf(stderr, "hilsim-ecu: --link %s needs --dbc FILE and --map FILE\n", o->link);
 		return -1;
@@ -509,7 +510,7 @@ static int run_can(const ecu_opts *o, law *ctl, const hs_profile *sp, FILE *log)
 		return 2;
 	}
 	hs_can_bus *bus;
-	if (hs_can_bus_open(o->link + 4, map.fd, &bus, &err)) {
+	if (hs_can_bus_open(hs_can_link_iface(o->link), map.fd, &bus, &err)) {
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
 		hs_can_map_free(&map);
 		return 2;
@@ -684,7 +685,7 @@ int main(int argc, char **argv)
 	if (o.duration_s < 0)
 		o.duration_s = hs_profile_end_s(&sp) + 0.8;
 
-	if (!strncmp(o.link, "can:", 4)) {
+	if (hs_can_link_iface(o.link)) {
 		law cl;
 		o.ctl.period_s = o.period_s;
 		FILE *clog = o.log ? fopen(o.log, "w") : NULL;

@@ -46,6 +46,10 @@ typedef struct hs_can_bus_counts {
 
 typedef struct hs_can_bus hs_can_bus; /* opaque */
 
+/* A link spec's CAN interface: "can:vcan0" gives "vcan0" (a pointer into
+ * link), any other spec NULL. The one place a "can:" spec is read. */
+HS_API const char *hs_can_link_iface(const char *link);
+
 /* Opens IFACE (fd: accept and send CAN FD frames). Errors name the
  * interface and what to run ("ip link set up vcan0"); a kernel without
  * SocketCAN is named as such. Init time. */

@@ -50,7 +50,7 @@ hs_status hs_can_link_new(hs_can_bus *bus, const hs_can_map *map, double dt_s, h
 	*out = NULL;
 	hs_can_link *l = calloc(1, sizeof *l);
 	if (!l)
-		return hs_fail(err, HS_ERR_NOMEM, "can: out of memory");
+		return hs_fail(err, HS_ERR_NOMEM, "CAN link: out of memory");
 	l->bus = bus;
 	l->map = map;
 	l->dt_s = dt_s;

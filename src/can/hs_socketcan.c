@@ -26,6 +26,11 @@ struct hs_can_bus {
 	_Atomic uint32_t rx_overflow;
 };
 
+const char *hs_can_link_iface(const char *link)
+{
+	return link && !strncmp(link, "can:", 4) ? link + 4 : NULL;
+}
+
 hs_status hs_can_bus_open(const char *iface, bool fd, hs_can_bus **out, hs_err *err)
 {
 	*out = NULL;

@@ -195,7 +195,7 @@ int hs_cmd_demo(int argc, char **argv)
 		case 's': setpoint = optarg; break;
 		case O_NOPLOT: no_plot = true; break;
 		case O_LINK:
-			if (strncmp(optarg, "can:", 4)) {
+			if (!hs_can_link_iface(optarg)) {
 				fprintf(
 				    stderr,
 				    "hilsim demo: --link '%s': can:IFACE (the demo's own link is "

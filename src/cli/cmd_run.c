@@ -19,6 +19,7 @@
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
 #include "hilsim/record.h"
+#include "hilsim/socketcan.h"
 
 static void usage(FILE *f)
 {
@@ -291,7 +292,7 @@ static int parse(int argc, char **argv, run_opts *o)
 		}
 	}
 	/* on a wire link, --map is the plant's */
-	if (o->plant.fmu && strncmp(o->link, "can:", 4) != 0 && o->map && !o->plant.map) {
+	if (o->plant.fmu && !hs_can_link_iface(o->link) && o->map && !o->plant.map) {
 		o->plant.map = o->map;
 		o->map = NULL;
 	}
@@ -598,7 +599,7 @@ int hs_cmd_run(int argc, char **argv)
 		if (hs_motor_energy_note(&o.hil.motor, note, sizeof note))
 			fprintf(stderr, "hilsim run: warning: %s\n", note);
 	}
-	rc = strncmp(o.link, "can:", 4) ? run_wire(o) : hs_run_can(&o);
+	rc = hs_can_link_iface(o.link) ? hs_run_can(&o) : run_wire(o);
 	if (hs_cli_plant_failed("run", &o.plant) && rc == HS_EXIT_OK)
 		rc = HS_EXIT_FAIL;
 	hs_cli_plant_free(&o.plant);

@@ -14,6 +14,7 @@
 #include "cli_rt.h"
 #include "cmd_run.h"
 #include "hilsim/canlink.h"
+#include "hilsim/socketcan.h"
 #include "hilsim/trace.h"
 
 typedef struct can_ctx {
@@ -148,7 +149,7 @@ int hs_run_can(run_opts *o)
 			o->map, map.n_axes, o->hil.n_axes);
 		goto out;
 	}
-	if (hs_can_bus_open(o->link + 4, map.fd, &bus, &err) ||
+	if (hs_can_bus_open(hs_can_link_iface(o->link), map.fd, &bus, &err) ||
 	    hs_can_link_new(bus, &map, o->hil.dt_s, &c.link, &err)) {
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		hs_can_bus_close(bus);
@@ -161,7 +162,8 @@ int hs_run_can(run_opts *o)
 		fprintf(stderr,
 			"hilsim run: can: %s on %s, %s frames; bus load %.0f frames/s: %.1f %% at "
 			"500 kbit/s, %.1f %% at 1 Mbit/s (worst-case bits with stuffing%s)\n",
-			map.dbc.path, o->link + 4, map.fd ? "CAN FD" : "classic", fps, p500, p1m,
+			map.dbc.path, hs_can_link_iface(o->link), map.fd ? "CAN FD" : "classic",
+			fps, p500, p1m,
 			map.fd ? "; FD frames counted at the arbitration rate: an upper bound"
 			       : "");
 		if (p500 > 80)

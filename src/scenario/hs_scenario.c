@@ -9,6 +9,7 @@
 #include "../config/hs_ini.h"
 #include "hilsim/pil.h"
 #include "hilsim/scenario.h"
+#include "hilsim/socketcan.h"
 
 typedef enum { P_NONE, P_PROB, P_VALUE } param;
 
@@ -355,7 +356,7 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	if ((st = strkey(x, S, "dbc", "", dbc, sizeof dbc)) ||
 	    (st = strkey(x, S, "map", "", map, sizeof map)))
 		return st;
-	bool can = !strncmp(s->link, "can:", 4);
+	bool can = hs_can_link_iface(s->link) != NULL;
 	if (can && (!dbc[0] || !map[0]))
 		return hs_fail(x->err, HS_ERR_PARSE,
 			       "%s:%d: [scenario] link = %s needs dbc = FILE and map = FILE",
@@ -460,7 +461,7 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [ecu] %s: only for kind = pil",
 			       x->path, ts ? ts->line : section_line(x, E),
 			       firmware[0] ? "firmware" : "time_scale");
-	if (!strncmp(s->link, "can:", 4) &&
+	if (hs_can_link_iface(s->link) &&
 	    (s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN || s->ecu == HS_ECU_PIL))
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [ecu] kind = %s with link = %s: the ECU must be on the bus "
@@ -527,7 +528,7 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 			       "shows the kinds)",
 			       x->path, t->line, sec, t->value);
 	f->kind = (hs_fault_kind)k;
-	if (k >= HS_F_CAN_FRAME_DROP && k <= HS_F_CAN_BUS_OFF && strncmp(s->link, "can:", 4))
+	if (k >= HS_F_CAN_FRAME_DROP && k <= HS_F_CAN_BUS_OFF && !hs_can_link_iface(s->link))
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [%s] type = %s: needs link = can:IFACE in [scenario]",
 			       x->path, t->line, sec, t->value);

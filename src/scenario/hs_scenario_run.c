@@ -24,6 +24,7 @@
 #include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
+#include "hilsim/socketcan.h"
 #include "hilsim/units.h"
 
 #define START_TIMEOUT_MS 10000 /* no first command in this time: the ECU is not there */
@@ -121,7 +122,7 @@ static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *li
 /* link = can:IFACE (the loader allows it with ECUs on the bus only) */
 static bool is_can(const hs_scenario *s)
 {
-	return !strncmp(s->link, "can:", 4);
+	return hs_can_link_iface(s->link) != NULL;
 }
 
 static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned port,
@@ -229,7 +230,7 @@ static hs_status can_open(const hs_scenario *s, const hs_hil_cfg *cfg, hs_faults
 	if (!(*map = calloc(1, sizeof **map)))
 		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", s->path);
 	if ((st = hs_can_map_load(s->can_map, s->can_dbc, *map, &e2)) ||
-	    (st = hs_can_bus_open(s->link + 4, (*map)->fd, &bus, &e2)) ||
+	    (st = hs_can_bus_open(hs_can_link_iface(s->link), (*map)->fd, &bus, &e2)) ||
 	    (st = hs_can_link_new(bus, *map, s->period_s, link, &e2))) {
 		hs_can_bus_close(bus);
 		return hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line,

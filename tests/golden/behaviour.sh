@@ -91,7 +91,9 @@ for ini in "$src"/examples/scenarios/*.ini; do
 	grep -q '^mode = lockstep' "$ini" || continue
 	n=$(basename "$ini" .ini)
 	run "test $n" "$hs" test -q --no-plot -o "$tmp/ex" "$ini"
-	sums "examples/$n" "$tmp/ex/$n" trace.csv ecu.csv summary.txt
+	# the summary names the scenario's file: the source tree's place is not behaviour
+	sed "s|$src/|SRC/|g" "$tmp/ex/$n/summary.txt" >"$tmp/ex/$n/summary.src.txt"
+	sums "examples/$n" "$tmp/ex/$n" trace.csv ecu.csv summary.src.txt
 done
 
 # ---- hilsim sim ----
