@@ -758,9 +758,12 @@ static void on_upgraded(void *cls, struct MHD_Connection *conn, void *req_cls, c
 			double until = now_s() + WS_CLOSE_WAIT_MS / 1e3;
 			char sink[4096];
 			struct pollfd pf = {.fd = sock, .events = POLLIN};
-			while (now_s() < until && poll(&pf, 1, WS_POLL_MS) >= 0)
+			while (now_s() < until && poll(&pf, 1, WS_POLL_MS) >= 0) {
+				if (pf.revents & (POLLERR | POLLHUP | POLLNVAL))
+					break; /* reset or gone: nothing to wait for */
 				if ((pf.revents & POLLIN) && recv(sock, sink, sizeof sink, 0) <= 0)
 					break;
+			}
 		}
 	}
 	shutdown(sock, SHUT_RDWR); /* a sender blocked in a write returns */
