@@ -107,6 +107,11 @@ set(HS_LIB_SOURCES
   src/rt/hs_rt_setup.c
   src/rt/hs_engine.c
   src/link/hs_link.c
+  src/endpoint/hs_endpoint.c
+  src/endpoint/hs_ep_wire.c
+  src/endpoint/hs_ep_can.c
+  src/endpoint/hs_ep_loopback.c
+  src/endpoint/hs_ep_null.c
   src/hil/hs_hil.c
   src/hil/hs_trace.c
   src/hil/hs_record.c
@@ -264,7 +269,6 @@ add_executable(hilsim_cli
   src/cli/cmd_sim.c
   src/cli/cmd_latency.c
   src/cli/cmd_run.c
-  src/cli/cmd_run_can.c
   src/cli/cmd_demo.c
   src/cli/cmd_replay.c
   src/cli/cmd_test.c

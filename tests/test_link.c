@@ -14,6 +14,7 @@
 #include "hilsim/cobs.h"
 #include "hilsim/ecu.h"
 #include "hilsim/hil.h"
+#include "hilsim/link.h"
 #include "hilsim/record.h"
 #include "hs_test.h"
 
@@ -32,7 +33,8 @@ static hs_hil *server_with(const char *spec, const char *allow, const hs_hil_cfg
 	if (port)
 		*port = hs_transport_local_port(t);
 	hs_hil *h;
-	if (hs_hil_new(c, l, &h, &e))
+	hs_endpoint *ep;
+	if (hs_endpoint_wire(l, &ep, &e) || hs_hil_new(c, ep, &h, &e))
 		fail_msg("%s", e.msg);
 	return h;
 }
@@ -148,7 +150,7 @@ static void test_malformed_input_is_counted_by_reason_and_service_goes_on(void *
 	hs_hil_counts_get(h, &hc);
 	assert_int_equal(hc.deferred, 1);
 	hs_link_counts lc0;
-	hs_link_counts_get(hs_hil_link(h), &lc0);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc0);
 	assert_int_equal(lc0.frames, HS_HIL_MAX_FRAMES);
 	assert_int_equal(lc0.commands, 0);
 	cycle(h, 1);
@@ -156,7 +158,7 @@ static void test_malformed_input_is_counted_by_reason_and_service_goes_on(void *
 	assert_int_equal(hc.deferred, 1);
 
 	hs_link_counts lc;
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	const hs_reject each[] = {HS_REJ_SHORT,   HS_REJ_LONG, HS_REJ_MAGIC, HS_REJ_CRC,
 				  HS_REJ_VERSION, HS_REJ_TYPE, HS_REJ_AXES,  HS_REJ_DUTY};
 	for (size_t k = 0; k < sizeof each / sizeof each[0]; k++)
@@ -204,14 +206,14 @@ static void test_allow_list_drops_other_peers(void **state)
 	usleep(5000);
 	cycle(h, 0);
 	hs_link_counts lc;
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	assert_int_equal(lc.rejected[HS_REJ_PEER], 1);
 	assert_int_equal(lc.commands, 0);
 	assert_true(recv(other, r, sizeof r, 0) < 0); /* no reply to it */
 	send_to(good, port, b, n);
 	usleep(5000);
 	cycle(h, 1);
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	assert_int_equal(lc.commands, 1);
 	assert_true(recv(good, r, sizeof r, 0) > 0);
 	close(other);
@@ -344,7 +346,7 @@ static void test_serial_over_a_pty_pair_end_to_end(void **state)
 	hs_plant_sensor(hs_hil_plant(a.h), 0, &s);
 	assert_true(s.omega_rad_s > 100.0); /* it really turned */
 	hs_link_counts lc;
-	hs_link_counts_get(hs_hil_link(a.h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(a.h)), &lc);
 	assert_int_equal(lc.commands, 200);
 	assert_int_equal(lc.rejected_total, 0);
 	hs_ecu_close(ecu);
@@ -590,7 +592,9 @@ static void test_trace_rows_carry_the_overrun_bits_and_replay_keeps_them(void **
 	hs_trace_csv_init(&w, live, HS_TRACE_COLS_HIL);
 	c.trace_sink = hs_trace_csv_sink(&w);
 	hs_hil *h;
-	assert_int_equal(hs_hil_new(&c, l, &h, &e), HS_OK);
+	hs_endpoint *ep;
+	assert_int_equal(hs_endpoint_wire(l, &ep, &e), HS_OK);
+	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
 	int fd = udp_client("127.0.0.1");
 	uint8_t b[128];
 	send_to(fd, port, b, command(b, 1, 1, 0.6f));
@@ -720,7 +724,7 @@ static void test_a_second_peer_cannot_take_over_until_bye(void **state)
 	usleep(5000);
 	cycle(h, 1);
 	hs_link_counts lc;
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	assert_int_equal(lc.commands, 1);
 	assert_int_equal(lc.rejected[HS_REJ_OWNER], 1);
 	ssize_t n = recv_type(bsock, HS_MSG_ERROR, r, sizeof r);
@@ -737,7 +741,7 @@ static void test_a_second_peer_cannot_take_over_until_bye(void **state)
 	send_to(bsock, port, b, command(b, 2, 1, 0.9f));
 	usleep(5000);
 	cycle(h, 3);
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	assert_int_equal(lc.commands, 2);
 	assert_true(recv_type(bsock, HS_MSG_REPLY, r, sizeof r) > 0);
 	close(a);
@@ -761,7 +765,7 @@ static void test_allow_with_a_port_admits_that_port_only(void **state)
 	usleep(5000);
 	cycle(h, 0);
 	hs_link_counts lc;
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	assert_int_equal(lc.rejected[HS_REJ_PEER], 1);
 	assert_int_equal(lc.commands, 1);
 	hs_link_cfg cfg;
@@ -791,7 +795,7 @@ static void test_stale_and_wrapped_sequence_numbers(void **state)
 		send_to(fd, port, b, command(b, seqs[k], 1, 0.1f * (float)k));
 		usleep(3000);
 		cycle(h, k);
-		hs_link_counts_get(hs_hil_link(h), &lc);
+		hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 		if (lc.commands - before != (uint64_t)applied[k])
 			fail_msg("seq %u: applied %d, expected %d", seqs[k],
 				 (int)(lc.commands - before), applied[k]);
@@ -807,7 +811,7 @@ static void test_stale_and_wrapped_sequence_numbers(void **state)
 		usleep(3000);
 		cycle(h, k);
 	}
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	assert_int_equal(lc.commands, 4);
 	assert_int_equal(lc.rejected[HS_REJ_STALE], 0);
 	close(fd);
@@ -967,11 +971,11 @@ static hs_reject counted_as(hs_hil *h, int fd, unsigned port, const uint8_t *b, 
 			    uint64_t cycle)
 {
 	hs_link_counts before, after;
-	hs_link_counts_get(hs_hil_link(h), &before);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &before);
 	send_to(fd, port, b, n);
 	usleep(3000);
 	cycle_flags(h, cycle, 0);
-	hs_link_counts_get(hs_hil_link(h), &after);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &after);
 	for (int k = 1; k < HS_REJ_COUNT; k++)
 		if (after.rejected[k] != before.rejected[k])
 			return (hs_reject)k;
@@ -1052,10 +1056,10 @@ static void test_kernel_socket_drops_are_counted(void **state)
 	hs_link_counts lc;
 	uint64_t n = 0;
 	do {
-		hs_link_counts_get(hs_hil_link(h), &lc);
+		hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 		uint64_t before = lc.frames;
 		cycle_flags(h, n++, 0);
-		hs_link_counts_get(hs_hil_link(h), &lc);
+		hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 		if (lc.frames == before)
 			break;
 	} while (n < SENT);
@@ -1064,7 +1068,7 @@ static void test_kernel_socket_drops_are_counted(void **state)
 	send_to(fd, port, b, command(b, SENT + 1, 1, 0.5f));
 	usleep(3000);
 	cycle_flags(h, n, 0);
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	if (lc.kernel_drops == 0)
 		fail_msg("frames %llu, kernel drops %llu", (unsigned long long)lc.frames,
 			 (unsigned long long)lc.kernel_drops);
@@ -1093,7 +1097,7 @@ static void test_empty_serial_frames_are_counted(void **state)
 	usleep(5000);
 	cycle(h, 0);
 	hs_link_counts lc;
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_link_counts_get(hs_endpoint_link(hs_hil_endpoint(h)), &lc);
 	assert_int_equal(lc.commands, 1);
 	assert_int_equal(lc.rejected[HS_REJ_SHORT], 2);
 	assert_int_equal(lc.frames, 3);
@@ -1111,7 +1115,7 @@ static void test_a_silent_owner_is_released_after_watchdog_and_holdoff(void **st
 	hs_hil_cfg c = test_cfg(3, 0);
 	c.owner_holdoff_periods = 2;
 	hs_hil *h = server_with("udp:127.0.0.1:0", NULL, &c, &port);
-	hs_link *l = hs_hil_link(h);
+	hs_link *l = hs_endpoint_link(hs_hil_endpoint(h));
 	int a = udp_client("127.0.0.1"), bsock = udp_client("127.0.0.1");
 	uint8_t b[128];
 	send_to(a, port, b, command(b, 1, 1, 0.5f));

@@ -8,6 +8,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "hilsim/link.h"
 #include "hilsim/scenario.h"
 #include "hilsim/units.h"
 #include "hs_test.h"

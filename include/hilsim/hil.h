@@ -3,9 +3,9 @@
  *   command source ──▶ watchdog ──▶ faults ──▶ plant step(s) ──▶ sensors ──▶ reply sink
  *                                                         └──▶ trace ring ──▶ one drainer
  *
- * A command source yields the duty in force: the ECU link (frames), a duty
+ * A command source yields the duty in force: the ECU's endpoint, a duty
  * profile (offline sim), a recording (replay). A reply sink takes the
- * sensor view: the link, or nothing (offline). Both are small ops tables
+ * sensor view: the endpoint, or nothing (offline). Both are small ops tables
  * (hs_cmd_source, hs_reply_sink), so a new transport or ECU kind plugs in
  * without copying the cycle.
  *
@@ -36,10 +36,10 @@
  * --reply on-command learns of it); each gap counts one timeout. In
  * lockstep the watchdog is off: time moves only with commands.
  *
- * Session (on a link): INFO says the session's set-up; RESET puts the
- * plant, the faults and the counters back to their start (lockstep
- * always; free-run only with allow_reset); a silent owner loses the
- * session owner_holdoff_periods after its watchdog timeout.
+ * Session (on an endpoint that has one, hilsim/endpoint.h): INFO says the session's set-up; RESET
+ * puts the plant, the faults and the counters back to their start (lockstep always; free-run only
+ * with allow_reset); a silent owner loses the session owner_holdoff_periods after its watchdog
+ * timeout.
  *
  * Trace rows (one per axis per traced step) go through an SPSC ring to the
  * one drainer (hs_hil_trace_drain()), which hands them to cfg.trace_sink;
@@ -53,8 +53,8 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "hilsim/endpoint.h"
 #include "hilsim/engine.h"
-#include "hilsim/link.h"
 #include "hilsim/motor.h"
 #include "hilsim/plant.h"
 #include "hilsim/plant_model.h"
@@ -68,49 +68,6 @@ extern "C" {
 
 #define HS_HIL_MAX_FRAMES  8  /* frames read per cycle, at most */
 #define HS_HIL_MAX_CATCHUP 16 /* late steps made in one cycle, at most */
-
-/* One command as the cycle takes it: the ECU's duties, widened to double. */
-typedef struct hs_hil_cmd {
-	uint32_t seq;                   /* the sender's sequence number */
-	unsigned n_axes;                /* duties given */
-	int64_t t_ns;                   /* CLOCK_MONOTONIC arrival time (0 if none) */
-	double duty[HS_PROTO_MAX_AXES]; /* duty per axis, -1..1 */
-} hs_hil_cmd;
-
-/* A command source. Give either next (a message source: the link, a
- * recording) or duty_at (a time source: a profile). Called on the cycle's
- * thread (the RT thread in free-run): every op must be RT-safe. */
-typedef struct hs_cmd_source {
-	/* The next command that arrived for `cycle`, reading at most
-	 * *frames_left frames (decrement it for each frame read, valid or
-	 * not). Returns false when none is waiting or the budget is spent. */
-	bool (*next)(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out);
-	/* The duty per axis for plant step `step` at t_s = step*dt. */
-	void (*duty_at)(void *ctx, uint64_t step, double t_s, double *duty);
-	/* Optional (offline driver): true for a cycle the recorded session's
-	 * engine skipped, so the cycle is not run. */
-	bool (*skipped)(void *ctx, uint64_t cycle);
-	/* Optional (offline driver): the engine's HS_PUB_* outcome the recorded
-	 * session had in `cycle` (overrun, stale, safe), applied as then. */
-	unsigned (*pub_flags)(void *ctx, uint64_t cycle);
-	/* Optional (lockstep driver): waits up to timeout_ms for input. Not
-	 * RT-safe; only the lockstep driver calls it. */
-	bool (*wait)(void *ctx, int timeout_ms);
-	void *ctx;
-} hs_cmd_source;
-
-/* A reply sink. send is required; send_frame (an already encoded v1
- * reply, for the send fault hook) is optional. RT-safe. */
-typedef struct hs_reply_sink {
-	bool (*send)(void *ctx, const hs_reply *r);
-	bool (*send_frame)(void *ctx, const uint8_t *frame, size_t len);
-	void *ctx;
-} hs_reply_sink;
-
-/* The link as a command source and as a reply sink. Borrowed: l must
- * outlive the session that uses them. */
-HS_API hs_cmd_source hs_link_source(hs_link *l);
-HS_API hs_reply_sink hs_link_sink(hs_link *l);
 
 /* A duty profile as a command source: every axis gets the profile's duty
  * at t = step*dt (or `constant` when prof is NULL). Caller-allocated;
@@ -211,10 +168,12 @@ typedef struct hs_hil_counts {
 
 typedef struct hs_hil hs_hil; /* opaque */
 
-/* A session on the ECU link. On HS_OK the session owns link and frees it
- * in hs_hil_free(); on error the caller still owns it. link may be NULL
- * for a session with no commands at all. Init time. */
-HS_API hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err *err);
+/* A session on the ECU's endpoint (hilsim/endpoint.h). On HS_OK the
+ * session owns ep and closes it in hs_hil_free(); on error the caller
+ * still owns it. ep may be NULL for a session with no commands at all.
+ * The session ops the endpoint offers are used (INFO, RESET, release);
+ * those it leaves NULL are done without. Init time. */
+HS_API hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_endpoint *ep, hs_hil **out, hs_err *err);
 
 /* A session on any source and sink (sink NULL: no replies). Both tables
  * are copied; their ctx stays the caller's and must outlive the session.
@@ -263,14 +222,14 @@ HS_API void hs_hil_record_finish(hs_hil *h);
 
 /* Any thread. */
 HS_API void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out);
-/* Borrowed: valid until hs_hil_free(); NULL for a session without a link. */
-HS_API hs_link *hs_hil_link(hs_hil *h);
+/* Borrowed: valid until hs_hil_free(); NULL for a session without one. */
+HS_API hs_endpoint *hs_hil_endpoint(hs_hil *h);
 
 /* Before a free-run start, for an ECU with a clock of its own: answers the
- * link's session frames on the caller's thread (a HELLO gets its INFO)
+ * endpoint's session frames on the caller's thread (a HELLO gets its INFO)
  * until, after an INFO, the ECU's first command is waiting (it is left
  * for the cycle). Returns 1 then, with *arrived_ns when it was seen
- * (CLOCK_MONOTONIC), 0 after timeout_ms, -1 for a session without a link.
+ * (CLOCK_MONOTONIC), 0 after timeout_ms, -1 for an endpoint that cannot (no session).
  * With the engine's align_ns = *arrived_ns + phase x period, every cycle
  * falls that far after the ECU's commands arrive. Not RT. */
 HS_API int hs_hil_await_command(hs_hil *h, int timeout_ms, int64_t *arrived_ns);

@@ -47,7 +47,8 @@ typedef struct hs_can_bus_counts {
 typedef struct hs_can_bus hs_can_bus; /* opaque */
 
 /* A link spec's CAN interface: "can:vcan0" gives "vcan0" (a pointer into
- * link), any other spec NULL. The one place a "can:" spec is read. */
+ * link), any other spec NULL. The one place a "can:" spec is read (the
+ * CAN endpoint, src/endpoint/hs_ep_can.c). */
 HS_API const char *hs_can_link_iface(const char *link);
 
 /* Opens IFACE (fd: accept and send CAN FD frames). Errors name the

@@ -26,21 +26,17 @@ struct hs_can_bus {
 	_Atomic uint32_t rx_overflow;
 };
 
-const char *hs_can_link_iface(const char *link)
-{
-	return link && !strncmp(link, "can:", 4) ? link + 4 : NULL;
-}
-
 hs_status hs_can_bus_open(const char *iface, bool fd, hs_can_bus **out, hs_err *err)
 {
 	*out = NULL;
 	if (!iface[0] || strlen(iface) >= IFNAMSIZ)
-		return hs_fail(err, HS_ERR_INVALID, "can:%s: an interface name of 1..%d characters",
-			       iface, IFNAMSIZ - 1);
+		return hs_fail(err, HS_ERR_INVALID,
+			       "CAN interface %s: an interface name of 1..%d characters", iface,
+			       IFNAMSIZ - 1);
 	int s = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
 	if (s < 0)
 		return hs_fail(
-		    err, HS_ERR_IO, "can:%s: %s%s", iface, strerror(errno),
+		    err, HS_ERR_IO, "CAN interface %s: %s%s", iface, strerror(errno),
 		    errno == EAFNOSUPPORT
 			? ": this kernel has no SocketCAN (AF_CAN); load can and can-raw "
 			  "(modprobe can-raw), or run inside a kernel that has them "
@@ -51,18 +47,20 @@ hs_status hs_can_bus_open(const char *iface, bool fd, hs_can_bus **out, hs_err *
 	memcpy(ifr.ifr_name, iface, strlen(iface));
 	if (ioctl(s, SIOCGIFINDEX, &ifr) < 0) {
 		close(s);
-		return hs_fail(err, HS_ERR_IO,
-			       "can:%s: no such interface (a virtual one: ip link add dev %s type "
-			       "vcan && ip link set up %s)",
-			       iface, iface, iface);
+		return hs_fail(
+		    err, HS_ERR_IO,
+		    "CAN interface %s: no such interface (a virtual one: ip link add dev %s type "
+		    "vcan && ip link set up %s)",
+		    iface, iface, iface);
 	}
 	int index = ifr.ifr_ifindex;
 	if (ioctl(s, SIOCGIFFLAGS, &ifr) < 0 || !(ifr.ifr_flags & IFF_UP)) {
 		close(s);
-		return hs_fail(err, HS_ERR_IO,
-			       "can:%s: the interface is down: ip link set %s up (type can: set "
-			       "its bitrate first, ip link set %s type can bitrate 500000)",
-			       iface, iface, iface);
+		return hs_fail(
+		    err, HS_ERR_IO,
+		    "CAN interface %s: the interface is down: ip link set %s up (type can: set "
+		    "its bitrate first, ip link set %s type can bitrate 500000)",
+		    iface, iface, iface);
 	}
 	int on = 1;
 	can_err_mask_t mask = CAN_ERR_MASK;
@@ -72,19 +70,20 @@ hs_status hs_can_bus_open(const char *iface, bool fd, hs_can_bus **out, hs_err *
 	    setsockopt(s, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on) < 0) {
 		int e = errno;
 		close(s);
-		return hs_fail(err, HS_ERR_IO, "can:%s: socket options: %s%s", iface, strerror(e),
+		return hs_fail(err, HS_ERR_IO, "CAN interface %s: socket options: %s%s", iface,
+			       strerror(e),
 			       fd ? " (is the interface CAN FD? ip link set IFACE mtu 72)" : "");
 	}
 	struct sockaddr_can addr = {.can_family = AF_CAN, .can_ifindex = index};
 	if (bind(s, (struct sockaddr *)&addr, sizeof addr) < 0) {
 		int e = errno;
 		close(s);
-		return hs_fail(err, HS_ERR_IO, "can:%s: bind: %s", iface, strerror(e));
+		return hs_fail(err, HS_ERR_IO, "CAN interface %s: bind: %s", iface, strerror(e));
 	}
 	hs_can_bus *b = calloc(1, sizeof *b);
 	if (!b) {
 		close(s);
-		return hs_fail(err, HS_ERR_NOMEM, "can: out of memory");
+		return hs_fail(err, HS_ERR_NOMEM, "CAN: out of memory");
 	}
 	b->fd = s;
 	b->fd_frames = fd;

@@ -14,12 +14,30 @@
 #include "../rt/hs_rt_setup.h"
 #include "cli.h"
 #include "cli_loop.h"
+#include "cli_plant.h"
 #include "cli_rt.h"
-#include "cmd_run.h"
+#include "cli_web.h"
 #include "hilsim/config.h"
+#include "hilsim/endpoint.h"
 #include "hilsim/hil.h"
+#include "hilsim/link.h"
 #include "hilsim/record.h"
 #include "hilsim/socketcan.h"
+
+typedef struct run_opts {
+	const char *motor, *link, *allow, *trace, *summary_json, *record, *status_json, *arrivals;
+	const char *dbc, *map; /* --link can: */
+	bool force;
+	hs_hil_cfg hil;
+	hs_engine_cfg rt;
+	bool lockstep, quiet;
+	double duration_s, idle_s;
+	uint64_t trace_every;
+	uint64_t time_scale; /* wall period = plant step * time_scale */
+	double start_phase;  /* >= 0: start at the ECU's first command, this far after it */
+	hs_cli_plant plant;  /* --plant: an FMU instead of the motor bank */
+	hs_cli_web_opts web; /* --web, --stream */
+} run_opts;
 
 static void usage(FILE *f)
 {
@@ -33,8 +51,9 @@ static void usage(FILE *f)
 	    "      --axes N             axes, each this motor (default 1, up to 16)\n"
 	    "      --solver NAME        zoh | backward-euler | euler (default zoh)\n"
 	    "  -i, --period US          control period = plant step, in us (default 1000)\n"
-	    "  -l, --link SPEC          udp:PORT, udp:ADDR:PORT, serial:/dev/TTY[:BAUD] or\n"
-	    "                           can:IFACE (SocketCAN, with --dbc and --map)\n"
+	    "  -l, --link SPEC          udp:PORT, udp:ADDR:PORT, serial:/dev/TTY[:BAUD],\n"
+	    "                           can:IFACE (SocketCAN, with --dbc and --map) or\n"
+	    "                           null (no ECU: every reply counted and dropped)\n"
 	    "                           (default udp:127.0.0.1:47800; udp:PORT binds\n"
 	    "                           127.0.0.1 only: another address must be explicit)\n"
 	    "      --dbc FILE           can: the CAN matrix (DBC: docs/can.md)\n"
@@ -318,10 +337,11 @@ static int parse(int argc, char **argv, run_opts *o)
 }
 
 typedef struct run_ctx {
-	const run_opts *o;
+	run_opts *o;
 	hs_hil *hil;
-	hs_engine *engine;
-	FILE *trace;
+	hs_endpoint *ep;           /* the session's (it owns it) */
+	hs_engine *_Atomic engine; /* made while the web page may be open */
+	FILE *trace, *rec;
 	hs_trace_csv csv;
 	bool trace_error_shown;
 	uint64_t last_commands;
@@ -331,9 +351,8 @@ typedef struct run_ctx {
 	hs_cli_web web;
 } run_ctx;
 
-static int write_json(const char *path, bool replace, const run_opts *o, hs_engine *e, hs_hil *h);
-static void counts_json(FILE *f, bool final, bool stats, const run_opts *o, hs_engine *e,
-			hs_hil *h);
+static int write_json(const char *path, bool replace, const run_ctx *r, hs_engine *e);
+static void counts_json(FILE *f, bool final, bool stats, const run_ctx *r, hs_engine *e);
 
 /* --status-json: once a second, from whichever thread is not the RT one. */
 static void status_tick(run_ctx *r)
@@ -342,7 +361,7 @@ static void status_tick(run_ctx *r)
 	if (!r->o->status_json || now - r->status_shown < 1.0)
 		return;
 	r->status_shown = now;
-	write_json(r->o->status_json, true, r->o, r->engine, r->hil);
+	write_json(r->o->status_json, true, r, atomic_load(&r->engine));
 }
 
 static void on_drain(void *ctx)
@@ -359,37 +378,18 @@ static void on_drain(void *ctx)
 	}
 	hs_hil_record_drain(r->hil);
 	status_tick(r);
-	if (r->o->idle_s > 0 && r->engine) {
-		hs_link_counts lc;
-		hs_link_counts_get(hs_hil_link(r->hil), &lc);
+	hs_engine *e = atomic_load(&r->engine);
+	if (r->o->idle_s > 0 && e) {
+		hs_endpoint_counts ec;
+		hs_endpoint_counts_get(r->ep, &ec);
 		double now = hs_now_s();
-		if (lc.commands != r->last_commands) {
-			r->last_commands = lc.commands;
+		if (ec.commands != r->last_commands) {
+			r->last_commands = ec.commands;
 			r->last_cmd_s = now;
-		} else if (lc.commands > 0 && now - r->last_cmd_s > r->o->idle_s) {
-			hs_engine_stop(r->engine);
+		} else if (ec.commands > 0 && now - r->last_cmd_s > r->o->idle_s) {
+			hs_engine_stop(e);
 		}
 	}
-}
-
-static void print_link(FILE *f, const hs_link_counts *lc, const hs_hil_counts *hc)
-{
-	fprintf(f,
-		"  link: %" PRIu64 " frames, %" PRIu64 " valid commands, %" PRIu64
-		" replies (%" PRIu64 " could not be sent), %" PRIu64 " rejected",
-		lc->frames, lc->commands, lc->replies, lc->replies_dropped, lc->rejected_total);
-	for (int k = 1; k < HS_REJ_COUNT; k++)
-		if (lc->rejected[k])
-			fprintf(f, " %s:%" PRIu64, hs_reject_name((hs_reject)k), lc->rejected[k]);
-	fprintf(f,
-		"\n  kernel socket drops %" PRIu64 ", cycles that deferred frames %" PRIu64
-		", sessions claimed %" PRIu64 ", resets %" PRIu64 "\n",
-		lc->kernel_drops, hc->deferred, lc->owner_changes, hc->resets);
-	fprintf(f,
-		"  watchdog: %" PRIu64 " command timeouts%s; plant: %" PRIu64 " steps, %" PRIu64
-		" late steps given up%s\n",
-		hc->timeouts, hc->timeout_active ? " (one still active)" : "", hc->steps,
-		hc->slipped_steps, hc->trace_dropped ? ", TRACE ROWS LOST" : "");
 }
 
 static volatile sig_atomic_t awaiting_stop;
@@ -475,7 +475,7 @@ static int write_arrivals(const char *path, const hs_link_arrivals *a)
 /* The counts as JSON into path; with replace, through path.tmp and a
  * rename, so a reader never sees half a file (--status-json). Any thread
  * but the real-time one: every count is an atomic. */
-static int write_json(const char *path, bool replace, const run_opts *o, hs_engine *e, hs_hil *h)
+static int write_json(const char *path, bool replace, const run_ctx *r, hs_engine *e)
 {
 	char tmp[4096];
 	if (replace && (size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp)
@@ -485,7 +485,7 @@ static int write_json(const char *path, bool replace, const run_opts *o, hs_engi
 		fprintf(stderr, "hilsim run: %s: cannot open for writing\n", replace ? tmp : path);
 		return HS_EXIT_FAIL;
 	}
-	counts_json(f, !replace, true, o, e, h);
+	counts_json(f, !replace, true, r, e);
 	fprintf(f, "\n");
 	if (fclose(f) != 0)
 		return HS_EXIT_FAIL;
@@ -500,35 +500,23 @@ static int write_json(const char *path, bool replace, const run_opts *o, hs_engi
 /* The counts as one JSON object (no newline). final: the cycle has
  * stopped (the arrivals then too); stats: on the thread that drains the
  * engine (its latency quantiles). */
-static void counts_json(FILE *f, bool final, bool stats, const run_opts *o, hs_engine *e, hs_hil *h)
+static void counts_json(FILE *f, bool final, bool stats, const run_ctx *r, hs_engine *e)
 {
-	hs_link_counts lc;
+	const run_opts *o = r->o;
+	const hs_endpoint_ops *eo = hs_endpoint_ops_get(r->ep);
 	hs_hil_counts hc;
-	hs_link_counts_get(hs_hil_link(h), &lc);
-	hs_hil_counts_get(h, &hc);
+	hs_hil_counts_get(r->hil, &hc);
 	fprintf(f,
-		"{\n  \"mode\": \"%s\",\n  \"steps\": %" PRIu64 ",\n  \"commands\": %" PRIu64
-		",\n  \"replies\": %" PRIu64 ",\n  \"rejected\": %" PRIu64
-		",\n  \"timeouts\": %" PRIu64 ",\n  \"trace_rows_lost\": %" PRIu64 ",\n",
-		o->lockstep ? "lockstep" : "free-run", hc.steps, lc.commands, lc.replies,
-		lc.rejected_total, hc.timeouts, hc.trace_dropped);
-	fprintf(f,
-		"  \"deferred\": %" PRIu64 ",\n  \"slipped_steps\": %" PRIu64
-		",\n  \"kernel_drops\": %" PRIu64
-		",\n  \"owned\": %s,\n  \"owner_changes\": %" PRIu64 ",\n  \"resets\": %" PRIu64
-		",\n  \"frames\": %" PRIu64 ",\n",
-		hc.deferred, hc.slipped_steps, lc.kernel_drops, lc.owned ? "true" : "false",
-		lc.owner_changes, hc.resets, lc.frames);
-	fprintf(f, "  \"rejected_by_reason\": {");
-	for (int k = 1; k < HS_REJ_COUNT; k++)
-		fprintf(f, "%s\"%s\": %" PRIu64, k > 1 ? ", " : "", hs_reject_name((hs_reject)k),
-			lc.rejected[k]);
-	fprintf(f,
-		"},\n  \"infos_sent\": %" PRIu64 ",\n  \"ecu_overruns\": %" PRIu64
+		"{\n  \"mode\": \"%s\",\n  \"steps\": %" PRIu64 ",\n  \"timeouts\": %" PRIu64
+		",\n  \"trace_rows_lost\": %" PRIu64 ",\n  \"deferred\": %" PRIu64
+		",\n  \"slipped_steps\": %" PRIu64 ",\n  \"resets\": %" PRIu64
 		",\n  \"time_scale\": %llu",
-		lc.infos_sent, lc.ecu_overruns, (unsigned long long)o->time_scale);
-	if (final)
-		arrivals_json(f, hs_link_arrivals_get(hs_hil_link(h)), o);
+		o->lockstep ? "lockstep" : "free-run", hc.steps, hc.timeouts, hc.trace_dropped,
+		hc.deferred, hc.slipped_steps, hc.resets, (unsigned long long)o->time_scale);
+	if (eo->counters_json)
+		eo->counters_json(hs_endpoint_ctx(r->ep), f, final);
+	if (final && eo->arrivals)
+		arrivals_json(f, eo->arrivals(hs_endpoint_ctx(r->ep)), o);
 	if (e) {
 		hs_engine_counts c;
 		hs_engine_counts_get(e, &c);
@@ -559,9 +547,7 @@ static void run_cycle(void *ctx, const hs_cycle_record *rec)
 static void web_counts(void *ctx, FILE *f)
 {
 	run_ctx *r = ctx;
-	/* the engine is made while the page may already be open */
-	hs_engine *e = __atomic_load_n(&r->engine, __ATOMIC_ACQUIRE);
-	counts_json(f, false, false, r->o, e, r->hil);
+	counts_json(f, false, false, r, atomic_load(&r->engine));
 }
 
 /* Lockstep runs on the main thread; --status-json comes from this one
@@ -577,7 +563,274 @@ static void *lockstep_status(void *arg)
 	return NULL;
 }
 
-static int run_wire(run_opts o);
+/* Notes and warnings from the endpoint as it opens (an exposed bind, a
+ * slow serial line with --force, a CAN bus's load). */
+static void ep_note(void *ctx, bool warning, const char *msg)
+{
+	const run_opts *o = ctx;
+	if (warning)
+		fprintf(stderr, "hilsim run: warning: %s\n", msg);
+	else if (!o->quiet)
+		fprintf(stderr, "hilsim run: %s\n", msg);
+}
+
+/* The endpoint --link names, set up as the options say; the options its
+ * kind cannot honour are refused by name. */
+static int open_endpoint(run_opts *o, hs_endpoint **ep)
+{
+	hs_endpoint_opts eo;
+	hs_endpoint_opts_defaults(&eo, o->hil.n_axes, o->hil.dt_s);
+	eo.wall_s = o->lockstep ? 0 : o->hil.dt_s * (double)o->time_scale;
+	eo.telemetry = o->hil.telemetry;
+	eo.force = o->force;
+	eo.session_reset = o->hil.allow_reset;
+	eo.reply_on_command = o->hil.reply_on_command;
+	eo.lockstep = o->lockstep;
+	eo.allow = o->allow;
+	eo.dbc = o->dbc;
+	eo.map = o->map;
+	eo.note = ep_note;
+	eo.note_ctx = o;
+	hs_err err;
+	if (hs_endpoint_open(o->link, &eo, ep, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
+	const hs_endpoint_ops *ops = hs_endpoint_ops_get(*ep);
+	const char *bad = o->arrivals && !ops->arrivals                ? "--arrivals"
+			  : o->start_phase >= 0 && !ops->await_command ? "--start-on-command"
+			  : o->hil.allow_reset && !ops->take_reset     ? "--allow-reset"
+								       : NULL;
+	if (!bad)
+		return HS_EXIT_OK;
+	fprintf(stderr, "hilsim run: %s: not on --link %s (a %s endpoint does not offer it)\n", bad,
+		o->link, ops->kind);
+	hs_endpoint_close(*ep);
+	*ep = NULL;
+	return HS_EXIT_USAGE;
+}
+
+/* --record and --trace opened, -T set: before the session. */
+static int open_outputs(run_ctx *c)
+{
+	run_opts *o = c->o;
+	if (o->record && !(c->rec = fopen(o->record, "w"))) {
+		fprintf(stderr, "hilsim run: --record %s: cannot write: %s\n", o->record,
+			strerror(errno));
+		return HS_EXIT_USAGE;
+	}
+	o->hil.record = c->rec;
+	if (o->trace) {
+		if (!(c->trace = fopen(o->trace, "w"))) {
+			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n",
+				o->trace);
+			return HS_EXIT_USAGE;
+		}
+		hs_trace_csv_init(&c->csv, c->trace, hs_hil_trace_cols(&o->hil, HS_TRACE_COLS_HIL));
+		o->hil.trace_sink = hs_trace_csv_sink(&c->csv);
+	}
+	if (o->duration_s > 0) /* -T: plant time (the engine's cycles bound the wall time) */
+		o->hil.max_steps = (uint64_t)llround(o->duration_s / o->hil.dt_s);
+	return HS_EXIT_OK;
+}
+
+/* What the web page shows of the session's set-up. */
+static char *info_json(const run_opts *o)
+{
+	const char *kv[] = {"motor",  o->plant.fmu ? o->plant.fmu : o->motor,
+			    "link",   o->link,
+			    "dbc",    o->dbc,
+			    "mode",   o->lockstep ? "lockstep" : "free-run",
+			    "solver", hs_solver_name(o->hil.solver),
+			    "record", o->record,
+			    "trace",  o->trace};
+	char num[160];
+	snprintf(
+	    num, sizeof num,
+	    "\"period_us\": %.0f, \"axes\": %u, \"watchdog_periods\": %u, \"time_scale\": %llu",
+	    o->hil.dt_s * 1e6, o->hil.n_axes, o->hil.watchdog_periods,
+	    (unsigned long long)o->time_scale);
+	return hs_cli_info_json(kv, 7, num);
+}
+
+static void print_start(const run_ctx *c)
+{
+	const run_opts *o = c->o;
+	const hs_endpoint_ops *eo = hs_endpoint_ops_get(c->ep);
+	char where[128] = "", scale[64] = "";
+	if (eo->describe)
+		eo->describe(hs_endpoint_ctx(c->ep), where, sizeof where);
+	if (o->time_scale > 1)
+		snprintf(scale, sizeof scale, " (time scale %llu: each lasts %.0f us)",
+			 (unsigned long long)o->time_scale,
+			 o->hil.dt_s * 1e6 * (double)o->time_scale);
+	fprintf(stderr, "hilsim run: %s on %s%s%s%s, %s, period %.0f us%s, %u %s, watchdog %u\n",
+		o->motor, o->link, where[0] ? " (" : "", where, where[0] ? ")" : "",
+		o->lockstep ? "lockstep" : "free-run", o->hil.dt_s * 1e6, scale, o->hil.n_axes,
+		o->hil.n_axes > 1 ? "axes" : "axis", o->hil.watchdog_periods);
+}
+
+/* Lockstep on this thread, --status-json from another. */
+static int run_lockstep(run_ctx *c)
+{
+	pthread_t st_th;
+	bool st_started =
+	    c->o->status_json && pthread_create(&st_th, NULL, lockstep_status, c) == 0;
+	hs_cli_lockstep(c->hil, (int)(c->o->idle_s * 1000));
+	atomic_store(&c->lockstep_done, true);
+	if (st_started)
+		pthread_join(st_th, NULL);
+	on_drain(c);
+	return HS_EXIT_OK;
+}
+
+/* Free-run: the engine paces the cycle, this thread drains. False when it
+ * could not start (*rc says why). */
+static bool run_free(run_ctx *c, int *rc)
+{
+	run_opts *o = c->o;
+	hs_err err;
+	/* locking memory can take seconds (a large or sanitized process):
+	 * done before the ECU's loop starts, not between its first command
+	 * and the first cycle (the engine's own mlockall is then quick) */
+	char rt_line[128];
+	if (o->start_phase >= 0 && o->rt.lock_memory)
+		(void)hs_rt_lock_memory(rt_line, sizeof rt_line); /* the engine reports it */
+	if (o->start_phase >= 0 && !await_first_command(o, c->hil)) {
+		*rc = HS_EXIT_FAIL;
+		return false;
+	}
+	hs_engine_ops ops = hs_hil_engine_ops(c->hil);
+	hs_engine *e = NULL;
+	if (hs_engine_new(&o->rt, &ops, &e, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		*rc = HS_EXIT_USAGE;
+		return false;
+	}
+	atomic_store(&c->engine, e);
+	/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
+	 * affinity) is known only once it has run */
+	hs_status start_st = hs_engine_start(e, &err);
+	if (!o->quiet)
+		hs_cli_rt_report("run", e, &o->rt);
+	if (start_st) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		*rc = HS_EXIT_USAGE;
+		return false;
+	}
+	hs_monitor m = {.cmd = "run",
+			.quiet = o->quiet,
+			.on_drain = on_drain,
+			.on_record = c->web.web ? run_cycle : NULL,
+			.ctx = c};
+	hs_cli_monitor(e, &m);
+	*rc = hs_engine_join(e) != HS_OK ? HS_EXIT_FAIL : HS_EXIT_OK;
+	on_drain(c);
+	return true;
+}
+
+/* After the cycle stopped: the record closed, the trace checked, the
+ * summary printed and the JSON written. */
+static int finish(run_ctx *c, int exit_code)
+{
+	const run_opts *o = c->o;
+	hs_cli_web_finish(&c->web); /* the browsers get the final counters */
+	if (c->rec) {
+		hs_hil_record_finish(c->hil);
+		if (ferror(c->rec)) {
+			fprintf(stderr, "hilsim run: writing the record failed\n");
+			exit_code = HS_EXIT_FAIL;
+		}
+	}
+	if (c->trace && (fflush(c->trace) != 0 || ferror(c->trace))) {
+		int werr = c->csv.failed ? c->csv.error : errno;
+		fprintf(stderr,
+			"hilsim run: the trace %s is incomplete: %" PRIu64
+			" rows made, writing failed %s%" PRIu64 " (%s); its last row may be cut\n",
+			o->trace, c->csv.rows, c->csv.failed ? "at row " : "at the end, after row ",
+			c->csv.failed ? c->csv.failed_at : c->csv.rows, strerror(werr));
+		exit_code = HS_EXIT_FAIL;
+	}
+	hs_hil_counts hc;
+	hs_hil_counts_get(c->hil, &hc);
+	hs_engine *e = atomic_load(&c->engine);
+	const hs_endpoint_ops *eo = hs_endpoint_ops_get(c->ep);
+	if (!o->quiet) {
+		if (e)
+			hs_cli_summary(stderr, "hilsim run", e, &o->rt);
+		else
+			fprintf(stderr, "hilsim run: lockstep, %" PRIu64 " steps\n", hc.steps);
+		if (eo->report)
+			eo->report(hs_endpoint_ctx(c->ep), stderr, "hilsim run", &hc);
+	}
+	if (hc.record_dropped) {
+		fprintf(stderr,
+			"hilsim run: %" PRIu64
+			" recorded commands lost: the record is incomplete\n",
+			hc.record_dropped);
+		exit_code = HS_EXIT_FAIL;
+	}
+	if (hc.trace_dropped) {
+		fprintf(stderr,
+			"hilsim run: %" PRIu64
+			" trace rows lost (writer too slow; use --trace-every)\n",
+			hc.trace_dropped);
+		exit_code = HS_EXIT_FAIL;
+	}
+	if (o->status_json)
+		write_json(o->status_json, true, c, e); /* the final state */
+	if (o->summary_json && write_json(o->summary_json, false, c, e) != HS_EXIT_OK)
+		exit_code = HS_EXIT_FAIL;
+	if (o->arrivals &&
+	    write_arrivals(o->arrivals, eo->arrivals(hs_endpoint_ctx(c->ep))) != HS_EXIT_OK)
+		exit_code = HS_EXIT_FAIL;
+	return exit_code;
+}
+
+/* The session on the endpoint --link names: every kind the same way. */
+static int run(run_opts o)
+{
+	run_ctx c = {.o = &o};
+	hs_endpoint *ep = NULL;
+	hs_err err;
+	int rc = open_endpoint(&o, &ep);
+	if (rc)
+		return rc;
+	if ((rc = open_outputs(&c)) == HS_EXIT_OK &&
+	    !hs_cli_web_prepare("run", &o.web, &o.hil, !o.plant.fmu, &c.web))
+		rc = HS_EXIT_USAGE;
+	if (rc == HS_EXIT_OK && hs_hil_new(&o.hil, ep, &c.hil, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
+		rc = HS_EXIT_USAGE;
+	}
+	char *info = NULL;
+	if (rc) {
+		hs_endpoint_close(ep);
+	} else {
+		c.ep = ep;
+		info = info_json(&o);
+		if (!o.quiet)
+			print_start(&c);
+		/* the page first: it shows the wait for the ECU too */
+		if (!hs_cli_web_start("run", &o.web, &c.web, c.hil, &o.hil, info, web_counts, &c,
+				      o.quiet))
+			rc = HS_EXIT_USAGE;
+		else if (o.lockstep)
+			rc = finish(&c, run_lockstep(&c));
+		else if (run_free(&c, &rc))
+			rc = finish(&c, rc);
+	}
+	free(info);
+	hs_cli_web_finish(&c.web);
+	hs_engine_free(atomic_load(&c.engine));
+	if (c.trace)
+		fclose(c.trace);
+	hs_hil_free(c.hil);
+	hs_cli_web_free(&c.web);
+	if (c.rec)
+		fclose(c.rec);
+	return rc;
+}
 
 int hs_cmd_run(int argc, char **argv)
 {
@@ -599,242 +852,9 @@ int hs_cmd_run(int argc, char **argv)
 		if (hs_motor_energy_note(&o.hil.motor, note, sizeof note))
 			fprintf(stderr, "hilsim run: warning: %s\n", note);
 	}
-	rc = hs_can_link_iface(o.link) ? hs_run_can(&o) : run_wire(o);
+	rc = run(o);
 	if (hs_cli_plant_failed("run", &o.plant) && rc == HS_EXIT_OK)
 		rc = HS_EXIT_FAIL;
 	hs_cli_plant_free(&o.plant);
 	return rc;
-}
-
-/* The session on a wire link (UDP, serial). */
-static int run_wire(run_opts o)
-{
-	hs_err err;
-	if (o.dbc || o.map) {
-		fprintf(stderr, "hilsim run: --dbc and --map are for --link can:IFACE\n");
-		return HS_EXIT_USAGE;
-	}
-	hs_link_spec spec;
-	hs_link_cfg lcfg = {.n_axes = o.hil.n_axes};
-	hs_transport *t = NULL;
-	hs_link *link = NULL;
-	bool exposed = false;
-	if (hs_link_spec_parse(o.link, true, &spec, &err) ||
-	    (o.allow && hs_link_parse_allow(o.allow, &lcfg, &err)) ||
-	    hs_link_check_exposure(&spec, &lcfg, &exposed, &err) ||
-	    hs_transport_open_server(&spec, &t, &err) || hs_link_new(t, &lcfg, &link, &err)) {
-		fprintf(stderr, "hilsim run: %s\n", err.msg);
-		if (!link)
-			hs_transport_close(t);
-		return HS_EXIT_USAGE;
-	}
-	if (spec.kind == HS_TRANSPORT_SERIAL && !o.lockstep) {
-		size_t frame = hs_proto_reply_size(o.hil.n_axes, o.hil.telemetry);
-		double wall_s = o.hil.dt_s * (double)o.time_scale;
-		double need = hs_link_min_baud(o.hil.n_axes, o.hil.telemetry, wall_s);
-		if ((double)spec.baud < need) {
-			fprintf(stderr,
-				"hilsim %s: --link %s: %u baud is too slow: a %zu-byte reply every "
-				"%.0f "
-				"us needs at least %.0f baud (8N1, COBS)%s\n",
-				o.force ? "run: warning" : "run", o.link, spec.baud, frame,
-				wall_s * 1e6, ceil(need),
-				o.force
-				    ? "; --force: running anyway, replies will queue and drop"
-				    : "; use a faster baud, a longer --period, --no-telemetry, or "
-				      "--force");
-			if (!o.force) {
-				hs_link_free(link);
-				return HS_EXIT_USAGE;
-			}
-		}
-	}
-	if (exposed)
-		fprintf(stderr, "hilsim run: warning: %s is reachable from other machines; %s\n",
-			o.link,
-			lcfg.allow_any ? "--allow any: every sender may command the motor"
-				       : "only --allow addresses may command the motor");
-	run_ctx ctx = {.o = &o};
-	FILE *rec = NULL;
-	if (o.record) {
-		rec = fopen(o.record, "w");
-		if (!rec) {
-			fprintf(stderr, "hilsim run: --record %s: cannot write\n", o.record);
-			hs_link_free(link);
-			return HS_EXIT_USAGE;
-		}
-		o.hil.record = rec;
-	}
-	if (o.trace) {
-		ctx.trace = fopen(o.trace, "w");
-		if (!ctx.trace) {
-			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n",
-				o.trace);
-			hs_link_free(link);
-			return HS_EXIT_USAGE;
-		}
-		hs_trace_csv_init(&ctx.csv, ctx.trace,
-				  hs_hil_trace_cols(&o.hil, HS_TRACE_COLS_HIL));
-		o.hil.trace_sink = hs_trace_csv_sink(&ctx.csv);
-	}
-	if (o.duration_s > 0) /* -T: plant time (the engine's cycles bound the wall time) */
-		o.hil.max_steps = (uint64_t)llround(o.duration_s / o.hil.dt_s);
-	bool web_ok = hs_cli_web_prepare("run", &o.web, &o.hil, !o.plant.fmu, &ctx.web);
-	if (!web_ok || hs_hil_new(&o.hil, link, &ctx.hil, &err)) {
-		if (web_ok)
-			fprintf(stderr, "hilsim run: %s\n", err.msg);
-		hs_cli_web_free(&ctx.web);
-		hs_link_free(link);
-		if (ctx.trace)
-			fclose(ctx.trace);
-		if (rec)
-			fclose(rec);
-		return HS_EXIT_USAGE;
-	}
-	const char *info_kv[] = {"motor",  o.plant.fmu ? o.plant.fmu : o.motor,
-				 "link",   o.link,
-				 "mode",   o.lockstep ? "lockstep" : "free-run",
-				 "solver", hs_solver_name(o.hil.solver),
-				 "record", o.record,
-				 "trace",  o.trace};
-	char info_num[160];
-	snprintf(
-	    info_num, sizeof info_num,
-	    "\"period_us\": %.0f, \"axes\": %u, \"watchdog_periods\": %u, \"time_scale\": %llu",
-	    o.hil.dt_s * 1e6, o.hil.n_axes, o.hil.watchdog_periods,
-	    (unsigned long long)o.time_scale);
-	char *info = hs_cli_info_json(info_kv, 6, info_num);
-	char scale_note[64] = "";
-	if (o.time_scale > 1)
-		snprintf(scale_note, sizeof scale_note, " (time scale %llu: each lasts %.0f us)",
-			 (unsigned long long)o.time_scale, o.hil.dt_s * 1e6 * (double)o.time_scale);
-	if (!o.quiet)
-		fprintf(stderr,
-			"hilsim run: %s on %s (port %u), %s, period %.0f us%s, %u %s, watchdog "
-			"%u\n",
-			o.motor, o.link, hs_transport_local_port(hs_link_transport(link)),
-			o.lockstep ? "lockstep" : "free-run", o.hil.dt_s * 1e6, scale_note,
-			o.hil.n_axes, o.hil.n_axes > 1 ? "axes" : "axis", o.hil.watchdog_periods);
-
-	int exit_code = HS_EXIT_OK;
-	hs_engine *e = NULL;
-	if (o.lockstep) {
-		if (!hs_cli_web_start("run", &o.web, &ctx.web, ctx.hil, &o.hil, info, web_counts,
-				      &ctx, o.quiet)) {
-			exit_code = HS_EXIT_USAGE;
-			goto done;
-		}
-		pthread_t st_th;
-		bool st_started =
-		    o.status_json && pthread_create(&st_th, NULL, lockstep_status, &ctx) == 0;
-		hs_cli_lockstep(ctx.hil, (int)(o.idle_s * 1000));
-		atomic_store(&ctx.lockstep_done, true);
-		if (st_started)
-			pthread_join(st_th, NULL);
-	} else {
-		/* the page first: it shows the wait for the ECU too */
-		if (!hs_cli_web_start("run", &o.web, &ctx.web, ctx.hil, &o.hil, info, web_counts,
-				      &ctx, o.quiet)) {
-			exit_code = HS_EXIT_USAGE;
-			goto done;
-		}
-		/* locking memory can take seconds (a large or sanitized process):
-		 * done before the ECU's loop starts, not between its first command
-		 * and the first cycle (the engine's own mlockall is then quick) */
-		char rt_line[128];
-		if (o.start_phase >= 0 && o.rt.lock_memory)
-			(void)hs_rt_lock_memory(rt_line,
-						sizeof rt_line); /* the engine reports it */
-		if (o.start_phase >= 0 && !await_first_command(&o, ctx.hil)) {
-			exit_code = HS_EXIT_FAIL;
-			goto done;
-		}
-		hs_engine_ops ops = hs_hil_engine_ops(ctx.hil);
-		if (hs_engine_new(&o.rt, &ops, &e, &err)) {
-			fprintf(stderr, "hilsim run: %s\n", err.msg);
-			exit_code = HS_EXIT_USAGE;
-			goto done;
-		}
-		__atomic_store_n(&ctx.engine, e, __ATOMIC_RELEASE);
-		/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
-		 * affinity) is known only once it has run */
-		hs_status start_st = hs_engine_start(e, &err);
-		if (!o.quiet)
-			hs_cli_rt_report("run", e, &o.rt);
-		if (start_st) {
-			fprintf(stderr, "hilsim run: %s\n", err.msg);
-			exit_code = HS_EXIT_USAGE;
-			goto done;
-		}
-		hs_monitor m = {.cmd = "run", .quiet = o.quiet, .on_drain = on_drain, .ctx = &ctx};
-		if (ctx.web.web) {
-			m.on_record = run_cycle;
-		}
-		hs_cli_monitor(e, &m);
-		if (hs_engine_join(e) != HS_OK)
-			exit_code = HS_EXIT_FAIL;
-		on_drain(&ctx);
-	}
-	hs_cli_web_finish(&ctx.web); /* the browsers get the final counters */
-	if (rec) {
-		hs_hil_record_finish(ctx.hil);
-		if (ferror(rec)) {
-			fprintf(stderr, "hilsim run: writing the record failed\n");
-			exit_code = HS_EXIT_FAIL;
-		}
-	}
-	if (ctx.trace && (fflush(ctx.trace) != 0 || ferror(ctx.trace))) {
-		int werr = ctx.csv.failed ? ctx.csv.error : errno;
-		fprintf(
-		    stderr,
-		    "hilsim run: the trace %s is incomplete: %" PRIu64 " rows made, writing failed "
-		    "%s%" PRIu64 " (%s); its last row may be cut\n",
-		    o.trace, ctx.csv.rows, ctx.csv.failed ? "at row " : "at the end, after row ",
-		    ctx.csv.failed ? ctx.csv.failed_at : ctx.csv.rows, strerror(werr));
-		exit_code = HS_EXIT_FAIL;
-	}
-	hs_link_counts lc;
-	hs_hil_counts hc;
-	hs_link_counts_get(link, &lc);
-	hs_hil_counts_get(ctx.hil, &hc);
-	if (!o.quiet) {
-		if (e)
-			hs_cli_summary(stderr, "hilsim run", e, &o.rt);
-		else
-			fprintf(stderr, "hilsim run: lockstep, %" PRIu64 " steps\n", hc.steps);
-		print_link(stderr, &lc, &hc);
-	}
-	if (hc.record_dropped) {
-		fprintf(stderr,
-			"hilsim run: %" PRIu64
-			" recorded commands lost: the record is incomplete\n",
-			hc.record_dropped);
-		exit_code = HS_EXIT_FAIL;
-	}
-	if (hc.trace_dropped) {
-		fprintf(stderr,
-			"hilsim run: %" PRIu64
-			" trace rows lost (writer too slow; use --trace-every)\n",
-			hc.trace_dropped);
-		exit_code = HS_EXIT_FAIL;
-	}
-	if (o.status_json)
-		write_json(o.status_json, true, &o, e, ctx.hil); /* the final state */
-	if (o.summary_json && write_json(o.summary_json, false, &o, e, ctx.hil) != HS_EXIT_OK)
-		exit_code = HS_EXIT_FAIL;
-	if (o.arrivals &&
-	    write_arrivals(o.arrivals, hs_link_arrivals_get(hs_hil_link(ctx.hil))) != HS_EXIT_OK)
-		exit_code = HS_EXIT_FAIL;
-
-done:
-	free(info);
-	hs_cli_web_finish(&ctx.web);
-	hs_engine_free(e);
-	if (ctx.trace)
-		fclose(ctx.trace);
-	hs_hil_free(ctx.hil);
-	hs_cli_web_free(&ctx.web);
-	if (rec)
-		fclose(rec);
-	return exit_code;
 }

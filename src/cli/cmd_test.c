@@ -234,20 +234,9 @@ static void tw_counts(void *ctx, FILE *f)
 		", \"trace_rows_lost\": %" PRIu64,
 		hc.steps, hc.timeouts, hc.overruns, hc.deferred, hc.slipped_steps,
 		hc.trace_dropped);
-	hs_link *l = hs_hil_link(t->h);
-	if (l) {
-		hs_link_counts lc;
-		hs_link_counts_get(l, &lc);
-		fprintf(f,
-			", \"commands\": %" PRIu64 ", \"replies\": %" PRIu64
-			", \"rejected\": %" PRIu64 ", \"kernel_drops\": %" PRIu64
-			", \"rejected_by_reason\": {",
-			lc.commands, lc.replies, lc.rejected_total, lc.kernel_drops);
-		for (int k = 1; k < HS_REJ_COUNT; k++)
-			fprintf(f, "%s\"%s\": %" PRIu64, k > 1 ? ", " : "",
-				hs_reject_name((hs_reject)k), lc.rejected[k]);
-		fputs("}", f);
-	}
+	hs_endpoint *ep = hs_hil_endpoint(t->h); /* NULL: an in-process ECU */
+	if (ep && hs_endpoint_ops_get(ep)->counters_json)
+		hs_endpoint_ops_get(ep)->counters_json(hs_endpoint_ctx(ep), f, false);
 	fputs("}", f);
 }
 

@@ -35,7 +35,9 @@ typedef struct hs_record_entry {
 
 struct hs_hil {
 	hs_hil_cfg cfg;
-	hs_link *link; /* owned, or NULL */
+	hs_endpoint *ep;            /* owned, or NULL */
+	const hs_endpoint_ops *epo; /* its ops (NULL without one) */
+	void *epc;                  /* its ctx */
 	hs_cmd_source src;
 	hs_reply_sink sink;
 	bool has_sink;
@@ -78,45 +80,6 @@ struct hs_hil {
 };
 
 /* ---- sources and sinks ---- */
-
-static bool link_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
-{
-	(void)cycle;
-	hs_command c;
-	if (!hs_link_recv(ctx, &c, frames_left))
-		return false;
-	out->seq = c.h.seq;
-	out->n_axes = c.n_axes;
-	out->t_ns = hs_mono_ns();
-	for (unsigned k = 0; k < c.n_axes; k++)
-		out->duty[k] = c.duty[k];
-	return true;
-}
-
-static bool link_wait(void *ctx, int timeout_ms)
-{
-	return hs_link_wait(ctx, timeout_ms);
-}
-
-hs_cmd_source hs_link_source(hs_link *l)
-{
-	return (hs_cmd_source){.next = link_next, .wait = link_wait, .ctx = l};
-}
-
-static bool link_send(void *ctx, const hs_reply *r)
-{
-	return hs_link_send_reply(ctx, r);
-}
-
-static bool link_send_frame(void *ctx, const uint8_t *frame, size_t len)
-{
-	return hs_link_send_frame(ctx, frame, len);
-}
-
-hs_reply_sink hs_link_sink(hs_link *l)
-{
-	return (hs_reply_sink){.send = link_send, .send_frame = link_send_frame, .ctx = l};
-}
 
 void hs_profile_source_init(hs_profile_source *ps, const hs_profile *prof, double constant,
 			    unsigned n_axes)
@@ -326,25 +289,28 @@ static void fill_stats(void *ctx, uint64_t v[HS_STAT_COUNT])
 	v[HS_STAT_STEPS] = atomic_load_explicit(&h->steps, memory_order_relaxed);
 }
 
-hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_link *link, hs_hil **out, hs_err *err)
+hs_status hs_hil_new(const hs_hil_cfg *cfg, hs_endpoint *ep, hs_hil **out, hs_err *err)
 {
 	hs_cmd_source src = {0};
 	hs_reply_sink sink = {0};
-	if (link) {
-		src = hs_link_source(link);
-		sink = hs_link_sink(link);
+	if (ep) {
+		src = hs_endpoint_source(ep);
+		sink = hs_endpoint_sink(ep);
 	}
 	hs_status st = hs_hil_new_io(cfg, &src, &sink, out, err);
 	if (st)
 		return st;
 	hs_hil *h = *out;
-	h->link = link;
-	if (link) {
-		hs_info info;
-		hs_hil_cfg_info(cfg, &info);
-		info.session_id = new_session_id();
-		hs_link_set_info(link, &info);
-		hs_link_set_stats(link, fill_stats, h);
+	h->ep = ep;
+	if (ep) {
+		h->epo = hs_endpoint_ops_get(ep);
+		h->epc = hs_endpoint_ctx(ep);
+		if (h->epo->bind) {
+			hs_info info;
+			hs_hil_cfg_info(cfg, &info);
+			info.session_id = new_session_id();
+			h->epo->bind(h->epc, &info, fill_stats, h);
+		}
 	}
 	return HS_OK;
 }
@@ -353,8 +319,7 @@ void hs_hil_free(hs_hil *h)
 {
 	if (!h)
 		return;
-	if (h->link)
-		hs_link_free(h->link);
+	hs_endpoint_close(h->ep);
 	if (h->pm.free)
 		h->pm.free(h->pm.ctx);
 	if (h->cfg.trace_every)
@@ -391,10 +356,10 @@ static void apply_policy(hs_hil *h, uint64_t cycle)
 			h->timeout_unseen = true;
 		}
 		/* a silent owner gives the session up after the hold-off */
-		if (h->link && !h->released &&
+		if (h->epo && h->epo->release && !h->released &&
 		    cycle - h->last_cmd_cycle >=
 			(uint64_t)h->cfg.watchdog_periods + h->cfg.owner_holdoff_periods) {
-			hs_link_release(h->link); /* once per gap, even if cycles were skipped */
+			h->epo->release(h->epc); /* once per gap, even if cycles were skipped */
 			h->released = true;
 		}
 	}
@@ -560,20 +525,32 @@ static void session_reset(hs_hil *h, uint64_t n)
 	atomic_store(&h->overruns, 0);
 	atomic_store(&h->timeout_active, false);
 	atomic_fetch_add(&h->resets, 1);
-	hs_link_counts_reset(h->link);
-	hs_link_set_session_id(h->link, new_session_id());
 }
 
-/* A RESET the link took: done (lockstep, or allowed) and answered with
+/* The endpoint asked for a RESET: was one? */
+static bool reset_asked(hs_hil *h)
+{
+	return h->epo && h->epo->take_reset && h->epo->take_reset(h->epc);
+}
+
+/* Answers it: accepted, the endpoint's counters restart under a new
+ * session id; else it refuses. */
+static void answer_reset(hs_hil *h, bool accepted)
+{
+	if (h->epo->answer_reset)
+		h->epo->answer_reset(h->epc, accepted, accepted ? new_session_id() : 0);
+}
+
+/* A RESET the endpoint took: done (lockstep, or allowed) and answered with
  * INFO, or refused with an error frame. */
 static void handle_reset(hs_hil *h, uint64_t n)
 {
-	if (!h->link || !hs_link_take_reset(h->link))
+	if (!reset_asked(h))
 		return;
 	bool ok = h->lockstep || h->cfg.allow_reset;
 	if (ok)
 		session_reset(h, n);
-	hs_link_answer_reset(h->link, ok);
+	answer_reset(h, ok);
 }
 
 static bool take_frames(hs_hil *h, uint64_t n, hs_hil_cmd *newest)
@@ -708,8 +685,8 @@ hs_engine_ops hs_hil_engine_ops(hs_hil *h)
 hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 {
 	h->lockstep = true;
-	if (h->link)
-		hs_link_set_policy(h->link, HS_POLICY_LOCKSTEP);
+	if (h->epo && h->epo->set_lockstep)
+		h->epo->set_lockstep(h->epc);
 	const int64_t t0 = hs_mono_ns();
 	int64_t last_ns = t0;
 	hs_status st = HS_OK;
@@ -718,11 +695,11 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 		unsigned left = HS_HIL_MAX_FRAMES;
 		bool got =
 		    h->src.next && h->src.next(h->src.ctx, h->pm.steps(h->pm.ctx), &left, &cmd);
-		if (h->link && hs_link_take_reset(h->link)) {
+		if (reset_asked(h)) {
 			/* lockstep: the plant back at t = 0, as a fresh process; a
 			 * command read with the RESET is for the new session */
 			session_reset(h, 0);
-			hs_link_answer_reset(h->link, true);
+			answer_reset(h, true);
 			last_ns = hs_mono_ns();
 		}
 		if (!got) {
@@ -894,9 +871,9 @@ void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 	out->safe_state = atomic_load(&m->safe_flag);
 }
 
-hs_link *hs_hil_link(hs_hil *h)
+hs_endpoint *hs_hil_endpoint(hs_hil *h)
 {
-	return h->link;
+	return h->ep;
 }
 
 uint64_t hs_hil_steps(const hs_hil *h)
@@ -921,27 +898,7 @@ const hs_plant *hs_hil_plant(const hs_hil *h)
 
 int hs_hil_await_command(hs_hil *h, int timeout_ms, int64_t *arrived_ns)
 {
-	hs_link *l = hs_hil_link(h);
-	if (!l)
+	if (!h->epo || !h->epo->await_command)
 		return -1;
-	int64_t until = hs_mono_ns() + (int64_t)timeout_ms * 1000000;
-	hs_link_counts lc;
-	hs_link_counts_get(l, &lc);
-	while (lc.infos_sent == 0) {
-		int64_t left_ms = (until - hs_mono_ns()) / 1000000;
-		if (left_ms <= 0)
-			return 0;
-		hs_command cmd;
-		unsigned budget = HS_HIL_MAX_FRAMES;
-		if (hs_link_wait(l, left_ms > 20 ? 20 : (int)left_ms))
-			hs_link_recv(l, &cmd, &budget);
-		hs_link_counts_get(l, &lc);
-	}
-	/* the ECU reads its INFO, possibly late (an emulated UART), then
-	 * commands: the first one waiting says its loop has begun */
-	int64_t left_ms = (until - hs_mono_ns()) / 1000000;
-	if (left_ms <= 0 || !hs_link_wait(l, (int)left_ms))
-		return 0;
-	*arrived_ns = hs_mono_ns();
-	return 1;
+	return h->epo->await_command(h->epc, timeout_ms, arrived_ns);
 }

@@ -219,41 +219,32 @@ static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned
 	_exit(127);
 }
 
-/* link = can:IFACE: the map, the bus, CAN as the session's source and
- * sink, its faults wired in. */
-static hs_status can_open(const hs_scenario *s, const hs_hil_cfg *cfg, hs_faults *faults,
-			  hs_can_map **map, hs_can_link **link, hs_hil **h, hs_err *err)
+/* The session on the endpoint the scenario's link names (a PIL run's:
+ * the serial line on QEMU's pty), its CAN faults wired in. */
+static hs_status open_session(const hs_scenario *s, const char *spec, const hs_hil_cfg *cfg,
+			      hs_faults *faults, bool timed, hs_hil **h, hs_err *err)
 {
-	hs_can_bus *bus = NULL;
-	hs_err e2;
-	hs_status st = HS_OK;
-	if (!(*map = calloc(1, sizeof **map)))
-		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", s->path);
-	if ((st = hs_can_map_load(s->can_map, s->can_dbc, *map, &e2)) ||
-	    (st = hs_can_bus_open(hs_can_link_iface(s->link), (*map)->fd, &bus, &e2)) ||
-	    (st = hs_can_link_new(bus, *map, s->period_s, link, &e2))) {
-		hs_can_bus_close(bus);
+	hs_endpoint_opts eo;
+	hs_endpoint_opts_defaults(&eo, cfg->n_axes, cfg->dt_s);
+	eo.wall_s = timed ? cfg->dt_s * (s->ecu == HS_ECU_PIL ? (double)s->time_scale : 1.0) : 0;
+	eo.telemetry = cfg->telemetry;
+	eo.session_reset = cfg->allow_reset;
+	eo.reply_on_command = cfg->reply_on_command;
+	eo.lockstep = !timed;
+	eo.dbc = hs_can_link_iface(spec) ? s->can_dbc : NULL;
+	eo.map = hs_can_link_iface(spec) ? s->can_map : NULL;
+	eo.faults = faults;
+	eo.option_prefix = "";
+	hs_endpoint *ep = NULL;
+	hs_status st = hs_endpoint_open(spec, &eo, &ep, err);
+	if (st) {
+		hs_err e2 = *err;
 		return hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line,
 			       s->link, e2.msg);
 	}
-	if ((*map)->n_axes != cfg->n_axes)
-		return hs_fail(err, HS_ERR_INVALID,
-			       "%s: %s: duties for %u axes, the scenario has %u", s->path,
-			       s->can_map, (*map)->n_axes, cfg->n_axes);
-	hs_can_link_set_faults(*link, faults);
-	hs_cmd_source src = hs_can_link_source(*link);
-	hs_reply_sink sink = hs_can_link_sink(*link);
-	return hs_hil_new_io(cfg, &src, &sink, h, err);
-}
-
-static void can_close(hs_can_map **map, hs_can_link **link)
-{
-	hs_can_link_free(*link);
-	*link = NULL;
-	if (*map)
-		hs_can_map_free(*map);
-	free(*map);
-	*map = NULL;
+	if ((st = hs_hil_new(cfg, ep, h, err)))
+		hs_endpoint_close(ep);
+	return st;
 }
 
 static int wait_child(pid_t pid, double timeout_s)
@@ -358,8 +349,8 @@ static void pil_cleanup(hs_pil *pil, const char *tmp)
 static bool pil_watch(hs_pil *pil, hs_hil *h, double t_start, hs_scenario_result *out)
 {
 	int status;
-	hs_link_counts lc;
-	hs_link_counts_get(hs_hil_link(h), &lc);
+	hs_endpoint_counts lc;
+	hs_endpoint_counts_get(hs_hil_endpoint(h), &lc);
 	const char *why = !hs_pil_alive(pil, &status) ? "QEMU exited"
 			  : lc.infos_sent == 0 && hs_mono_s() - t_start > 10.0
 			      ? "no HELLO within 10 s"
@@ -512,17 +503,9 @@ static void watch(hs_hil *h, const hs_scenario *s, const hs_scenario_opts *opts,
 	if (*ecu > 0 && waitpid(*ecu, &status, WNOHANG) == *ecu) {
 		out->ecu_exit = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 		*ecu = -2; /* reaped */
-		uint64_t commands = 0;
-		if (hs_hil_link(h)) {
-			hs_link_counts lc;
-			hs_link_counts_get(hs_hil_link(h), &lc);
-			commands = lc.commands;
-		} else { /* CAN: a step is a command taken */
-			hs_hil_counts hc;
-			hs_hil_counts_get(h, &hc);
-			commands = hc.steps;
-		}
-		if (commands == 0) {
+		hs_endpoint_counts ec;
+		hs_endpoint_counts_get(hs_hil_endpoint(h), &ec);
+		if (ec.commands == 0) {
 			snprintf(out->error, sizeof out->error,
 				 "the ECU exited with %d before sending a command", out->ecu_exit);
 			hs_hil_stop(h);
@@ -778,18 +761,11 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	if (fp)
 		cfg.plant_model = hs_fmu_plant_model(fp);
 
-	hs_link_spec spec;
-	hs_link_cfg lcfg = {.n_axes = axes};
-	bool exposed;
-	hs_transport *t = NULL;
-	hs_link *link = NULL;
 	hs_faults *faults = NULL;
 	hs_hil *h = NULL;
 	hs_engine *e = NULL;
 	pid_t ecu = -1;
 	hs_pil *pil = NULL;
-	hs_can_map *cmap = NULL;
-	hs_can_link *clink = NULL;
 	const bool is_pil = s->ecu == HS_ECU_PIL;
 	const char *link_spec = s->link;
 	char pil_link[128], pil_tmp[] = "/tmp/hilsim-pil-XXXXXX";
@@ -830,29 +806,9 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			goto config_fail;
 		goto judge_it;
 	}
-	if (is_can(s)) {
-		if ((st = can_open(s, &cfg, faults, &cmap, &clink, &h, err)))
-			goto config_fail;
-		goto linked;
-	}
-	if ((st = hs_link_spec_parse(link_spec, true, &spec, err)) ||
-	    (st = hs_link_check_exposure(&spec, &lcfg, &exposed, err)) ||
-	    (st = hs_transport_open_server(&spec, &t, err)) ||
-	    (st = hs_link_new(t, &lcfg, &link, err))) {
-		hs_err e2 = *err;
-		hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line, s->link,
-			e2.msg);
-		if (!link)
-			hs_transport_close(t);
+	if ((st = open_session(s, link_spec, &cfg, faults, s->realtime || is_pil, &h, err)))
 		goto config_fail;
-	}
-	cfg.hooks = hs_faults_hooks(faults);
-	if ((st = hs_hil_new(&cfg, link, &h, err))) {
-		hs_link_free(link);
-		goto config_fail;
-	}
-linked:;
-	unsigned port = link ? hs_transport_local_port(hs_link_transport(link)) : 0;
+	unsigned port = hs_endpoint_local_port(hs_hil_endpoint(h));
 	uint64_t steps = cfg.max_steps;
 	tap_started(opts, h);
 	tap_on = true;
@@ -890,8 +846,8 @@ linked:;
 			hs_hil_trace_drain(h);
 			watch(h, s, opts, steps, &ecu, out, &shown);
 			if (is_pil) {
-				hs_link_counts lc;
-				hs_link_counts_get(link, &lc);
+				hs_endpoint_counts lc;
+				hs_endpoint_counts_get(hs_hil_endpoint(h), &lc);
 				if (lc.commands != last_cmds) {
 					last_cmds = lc.commands;
 					last_cmd_s = hs_mono_s();
@@ -937,7 +893,6 @@ linked:;
 	e = NULL;
 	hs_hil_free(h);
 	h = NULL;
-	can_close(&cmap, &clink);
 judge_it:
 	if (tap_on) /* a PIL run that never started */
 		tap_stopped(opts, h);
@@ -997,7 +952,6 @@ config_fail:
 	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
 	hs_hil_free(h);
 	h = NULL;
-	can_close(&cmap, &clink);
 	if (tf)
 		fclose(tf);
 	free(tr.rows);

@@ -1,0 +1,207 @@
+/* An endpoint: the ECU's side of a bench, whatever carries it.
+ *
+ *   endpoint ──▶ command source ──▶ HIL cycle (hilsim/hil.h) ──▶ reply sink ──▶ endpoint
+ *       └── session (optional): INFO, RESET, release, the first command
+ *
+ * The cycle sees every ECU the same way: commands come from a source,
+ * replies go to a sink. An endpoint is those two plus what a session on
+ * it may offer (INFO at the start, RESET asked and answered, the session
+ * given up by a silent owner, the first command awaited before a
+ * free-run start), its counters and its peer. A kind that has no session
+ * (CAN, an in-process ECU) leaves those ops NULL and the cycle does
+ * without them.
+ *
+ * The kinds are files in src/endpoint/, one each, listed in one table
+ * (src/endpoint/hs_endpoint.c) by the prefix of their spec:
+ *   udp:HOST:PORT, serial:DEV[:BAUD]  the wire protocol (hs_ep_wire.c)
+ *   can:IFACE                         SocketCAN through a DBC map (hs_ep_can.c)
+ *   loopback                          commands pushed and replies taken by
+ *                                     the caller, in memory (hs_ep_loopback.c)
+ *   null                              no commands; replies counted (hs_ep_null.c)
+ * A new kind is a new file and one line in that table. A caller with an
+ * ECU of its own (an in-process law, a test's fake) makes an endpoint
+ * from its ops with hs_endpoint_new.
+ *
+ * Threads: the source and sink ops run on the cycle's thread (the
+ * real-time thread in free-run) and must be RT-safe; counts, counters_json
+ * and peer_gone on any thread; the rest at init time or on the thread that
+ * drives a lockstep or a free-run start.
+ */
+#ifndef HILSIM_ENDPOINT_H
+#define HILSIM_ENDPOINT_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "hilsim/proto.h"
+#include "hilsim/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* One command as the cycle takes it: the ECU's duties, widened to double. */
+typedef struct hs_hil_cmd {
+	uint32_t seq;                   /* the sender's sequence number */
+	unsigned n_axes;                /* duties given */
+	int64_t t_ns;                   /* CLOCK_MONOTONIC arrival time (0 if none) */
+	double duty[HS_PROTO_MAX_AXES]; /* duty per axis, -1..1 */
+} hs_hil_cmd;
+
+/* A command source. Give either next (a message source: the link, a
+ * recording) or duty_at (a time source: a profile). Called on the cycle's
+ * thread (the RT thread in free-run): every op must be RT-safe. */
+typedef struct hs_cmd_source {
+	/* The next command that arrived for `cycle`, reading at most
+	 * *frames_left frames (decrement it for each frame read, valid or
+	 * not). Returns false when none is waiting or the budget is spent. */
+	bool (*next)(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out);
+	/* The duty per axis for plant step `step` at t_s = step*dt. */
+	void (*duty_at)(void *ctx, uint64_t step, double t_s, double *duty);
+	/* Optional (offline driver): true for a cycle the recorded session's
+	 * engine skipped, so the cycle is not run. */
+	bool (*skipped)(void *ctx, uint64_t cycle);
+	/* Optional (offline driver): the engine's HS_PUB_* outcome the recorded
+	 * session had in `cycle` (overrun, stale, safe), applied as then. */
+	unsigned (*pub_flags)(void *ctx, uint64_t cycle);
+	/* Optional (lockstep driver): waits up to timeout_ms for input. Not
+	 * RT-safe; only the lockstep driver calls it. */
+	bool (*wait)(void *ctx, int timeout_ms);
+	void *ctx;
+} hs_cmd_source;
+
+/* A reply sink. send is required; send_frame (an already encoded v1
+ * reply, for the send fault hook) is optional. RT-safe. */
+typedef struct hs_reply_sink {
+	bool (*send)(void *ctx, const hs_reply *r);
+	bool (*send_frame)(void *ctx, const uint8_t *frame, size_t len);
+	void *ctx;
+} hs_reply_sink;
+
+/* The counters the session keeps for a STATS answer: values[HS_STAT_*].
+ * Called on the cycle's thread (atomic loads). */
+typedef void (*hs_ep_stats_fn)(void *ctx, uint64_t values[HS_STAT_COUNT]);
+
+/* What every endpoint counts. Any thread. */
+typedef struct hs_endpoint_counts {
+	uint64_t commands;   /* valid commands taken */
+	uint64_t replies;    /* replies sent */
+	uint64_t rejected;   /* frames refused (any reason) */
+	uint64_t infos_sent; /* session starts answered (HELLO/RESET -> INFO) */
+} hs_endpoint_counts;
+
+struct hs_hil_counts;
+struct hs_link_arrivals;
+
+typedef struct hs_endpoint_ops {
+	const char *kind; /* "udp", "serial", "can", "loopback", "null", or the caller's */
+	/* ---- the command source and the reply sink (the cycle's thread, RT) ---- */
+	bool (*next)(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out);
+	bool (*wait)(void *ctx, int timeout_ms); /* not RT: the lockstep driver */
+	bool (*send)(void *ctx, const hs_reply *r);
+	bool (*send_frame)(void *ctx, const uint8_t *frame, size_t len); /* optional */
+	/* ---- the session, each optional ---- */
+	/* Init time: the INFO this session gives, and its STATS counters. */
+	void (*bind)(void *ctx, const hs_info *info, hs_ep_stats_fn stats, void *stats_ctx);
+	/* Before a lockstep driver starts: INFO then says lockstep. */
+	void (*set_lockstep)(void *ctx);
+	/* True once per RESET asked; answer_reset then says whether it was done
+	 * (accepted: the counters restart and the session is session_id). */
+	bool (*take_reset)(void *ctx);
+	void (*answer_reset)(void *ctx, bool accepted, uint32_t session_id);
+	/* The silent owner loses the session; the next valid peer claims it. */
+	void (*release)(void *ctx);
+	/* Before a free-run start: answers session frames until, after a
+	 * session start, the first command waits (left for the cycle). 1 with
+	 * *arrived_ns (CLOCK_MONOTONIC), 0 after timeout_ms. */
+	int (*await_command)(void *ctx, int timeout_ms, int64_t *arrived_ns);
+	/* ---- what it saw (any thread) ---- */
+	void (*counts)(const void *ctx, hs_endpoint_counts *out); /* required */
+	/* Its counters as JSON members (`"key": value` pairs, each after ",\n  "):
+	 * final once the cycle has stopped. Optional. */
+	void (*counters_json)(const void *ctx, FILE *f, bool final);
+	/* Its counters as summary lines (the end of a run). Optional. */
+	void (*report)(const void *ctx, FILE *f, const char *prog, const struct hs_hil_counts *hc);
+	/* Where it listens, for the start line ("port 40000"); optional. */
+	void (*describe)(const void *ctx, char *buf, size_t cap);
+	/* The UDP port it listens on, for an ECU told where to send; optional. */
+	unsigned (*local_port)(const void *ctx);
+	/* Command arrival times (the wire links); read once the cycle stopped. */
+	const struct hs_link_arrivals *(*arrivals)(const void *ctx);
+	/* NULL while the peer can still command, else why not ("QEMU exited").
+	 * Optional (an endpoint without one never says its peer is gone). */
+	const char *(*peer_gone)(void *ctx);
+	void (*close)(void *ctx); /* frees ctx; optional */
+} hs_endpoint_ops;
+
+typedef struct hs_endpoint hs_endpoint; /* opaque */
+typedef struct hs_faults hs_faults;     /* hilsim/scenario.h */
+
+/* How hs_endpoint_open sets up a kind. Fields a kind does not use are
+ * ignored; options it cannot honour are refused by name. */
+typedef struct hs_endpoint_opts {
+	unsigned n_axes;    /* duties per command (1..16) */
+	double dt_s;        /* the plant's step */
+	double wall_s;      /* free-run: the wall-clock period (dt_s x time scale); 0: lockstep */
+	bool telemetry;     /* replies carry omega, current, voltage */
+	bool force;         /* serial: run on a baud that cannot carry a reply every period */
+	bool session_reset; /* the caller's session accepts RESET in free-run */
+	bool reply_on_command;
+	bool lockstep;
+	const char *allow;         /* udp: the --allow list, or NULL */
+	const char *dbc, *map;     /* can: the matrix and its map */
+	hs_faults *faults;         /* can: the scenario's frame faults (borrowed), or NULL */
+	const char *option_prefix; /* how the caller names its options ("--", "[scenario] ") */
+	/* Notes and warnings at open (a bus's load, an exposed bind), or NULL. */
+	void (*note)(void *ctx, bool warning, const char *msg);
+	void *note_ctx;
+} hs_endpoint_opts;
+
+/* opts for n axes at dt, lockstep, telemetry on. */
+HS_API void hs_endpoint_opts_defaults(hs_endpoint_opts *o, unsigned n_axes, double dt_s);
+
+/* The endpoint spec names (its kind by prefix: udp:, serial:, can:,
+ * loopback, null). Errors name the spec and what is wrong. Init time. */
+HS_API hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_endpoint **out,
+				  hs_err *err);
+/* An endpoint on the caller's ops and ctx (ops borrowed for its life;
+ * ctx freed by ops->close, if given). Init time. */
+HS_API hs_status hs_endpoint_new(const hs_endpoint_ops *ops, void *ctx, hs_endpoint **out,
+				 hs_err *err);
+HS_API void hs_endpoint_close(hs_endpoint *ep);
+
+/* Its ops and ctx (for the cycle and for callers that test an op). */
+HS_API const hs_endpoint_ops *hs_endpoint_ops_get(const hs_endpoint *ep);
+HS_API void *hs_endpoint_ctx(const hs_endpoint *ep);
+HS_API const char *hs_endpoint_kind(const hs_endpoint *ep);
+HS_API hs_cmd_source hs_endpoint_source(hs_endpoint *ep);
+HS_API hs_reply_sink hs_endpoint_sink(hs_endpoint *ep);
+HS_API void hs_endpoint_counts_get(const hs_endpoint *ep, hs_endpoint_counts *out);
+/* The port it listens on (0: none, or a kind without ports). */
+HS_API unsigned hs_endpoint_local_port(const hs_endpoint *ep);
+/* NULL while alive (or for a kind that cannot tell), else why not. */
+HS_API const char *hs_endpoint_peer_gone(hs_endpoint *ep);
+
+/* ---- kinds a caller builds from parts ---- */
+
+typedef struct hs_link hs_link; /* hilsim/link.h */
+/* The wire protocol on a link made by the caller (owned on HS_OK). */
+HS_API hs_status hs_endpoint_wire(hs_link *link, hs_endpoint **out, hs_err *err);
+/* The wire link under a udp: or serial: endpoint; NULL for other kinds. */
+HS_API hs_link *hs_endpoint_link(const hs_endpoint *ep);
+/* The link as a bare command source and reply sink (borrowed). */
+HS_API hs_cmd_source hs_link_source(hs_link *l);
+HS_API hs_reply_sink hs_link_sink(hs_link *l);
+
+/* loopback: the caller is the ECU. push queues a command (false: the
+ * queue of 64 is full); take pops the oldest reply (false: none). The
+ * caller's thread and the cycle's may differ (one each: SPSC queues). */
+HS_API bool hs_endpoint_loopback_push(hs_endpoint *ep, const hs_hil_cmd *cmd);
+HS_API bool hs_endpoint_loopback_take(hs_endpoint *ep, hs_reply *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,120 @@
+/* Endpoints: the table of kinds, and what every endpoint has. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "hs_endpoint_kinds.h"
+
+struct hs_endpoint {
+	const hs_endpoint_ops *ops;
+	void *ctx;
+};
+
+/* Every kind hs_endpoint_open knows. A new kind is one file in this
+ * folder and one line here. */
+static const hs_ep_kind *const kinds[] = {
+    &hs_ep_udp_kind, &hs_ep_serial_kind, &hs_ep_can_kind, &hs_ep_loopback_kind, &hs_ep_null_kind,
+};
+
+void hs_endpoint_opts_defaults(hs_endpoint_opts *o, unsigned n_axes, double dt_s)
+{
+	*o = (hs_endpoint_opts){.n_axes = n_axes,
+				.dt_s = dt_s,
+				.telemetry = true,
+				.lockstep = true,
+				.option_prefix = "--"};
+}
+
+hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_endpoint **out,
+			   hs_err *err)
+{
+	*out = NULL;
+	size_t n = sizeof kinds / sizeof kinds[0];
+	for (size_t k = 0; spec && k < n; k++) {
+		const hs_ep_kind *kd = kinds[k];
+		size_t l = strlen(kd->prefix);
+		bool exact = kd->prefix[l - 1] != ':';
+		if (exact ? strcmp(spec, kd->prefix) == 0 : strncmp(spec, kd->prefix, l) == 0)
+			return kd->open(spec, opts, out, err);
+	}
+	char known[256] = "";
+	size_t used = 0;
+	for (size_t k = 0; k < n && used < sizeof known; k++)
+		used += (size_t)snprintf(known + used, sizeof known - used, "%s%s",
+					 k == 0      ? ""
+					 : k + 1 < n ? ", "
+						     : " or ",
+					 kinds[k]->usage);
+	return hs_fail(err, HS_ERR_INVALID, "link '%s': expected %s", spec ? spec : "", known);
+}
+
+hs_status hs_endpoint_new(const hs_endpoint_ops *ops, void *ctx, hs_endpoint **out, hs_err *err)
+{
+	*out = NULL;
+	if (!ops || !ops->counts || (!ops->next && ops->send == NULL))
+		return hs_fail(err, HS_ERR_INVALID,
+			       "an endpoint needs counts and a command source or a reply sink");
+	hs_endpoint *ep = calloc(1, sizeof *ep);
+	if (!ep)
+		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	ep->ops = ops;
+	ep->ctx = ctx;
+	*out = ep;
+	return HS_OK;
+}
+
+void hs_endpoint_close(hs_endpoint *ep)
+{
+	if (!ep)
+		return;
+	if (ep->ops->close)
+		ep->ops->close(ep->ctx);
+	free(ep);
+}
+
+const hs_endpoint_ops *hs_endpoint_ops_get(const hs_endpoint *ep)
+{
+	return ep->ops;
+}
+
+void *hs_endpoint_ctx(const hs_endpoint *ep)
+{
+	return ep->ctx;
+}
+
+const char *hs_endpoint_kind(const hs_endpoint *ep)
+{
+	return ep->ops->kind;
+}
+
+hs_cmd_source hs_endpoint_source(hs_endpoint *ep)
+{
+	return (hs_cmd_source){.next = ep->ops->next, .wait = ep->ops->wait, .ctx = ep->ctx};
+}
+
+hs_reply_sink hs_endpoint_sink(hs_endpoint *ep)
+{
+	return (hs_reply_sink){
+	    .send = ep->ops->send, .send_frame = ep->ops->send_frame, .ctx = ep->ctx};
+}
+
+void hs_endpoint_counts_get(const hs_endpoint *ep, hs_endpoint_counts *out)
+{
+	memset(out, 0, sizeof *out);
+	ep->ops->counts(ep->ctx, out);
+}
+
+unsigned hs_endpoint_local_port(const hs_endpoint *ep)
+{
+	return ep && ep->ops->local_port ? ep->ops->local_port(ep->ctx) : 0;
+}
+
+const char *hs_endpoint_peer_gone(hs_endpoint *ep)
+{
+	return ep->ops->peer_gone ? ep->ops->peer_gone(ep->ctx) : NULL;
+}
+
+void hs_ep_note(const hs_endpoint_opts *o, bool warning, const char *msg)
+{
+	if (o && o->note)
+		o->note(o->note_ctx, warning, msg);
+}

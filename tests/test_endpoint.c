@@ -1,0 +1,305 @@
+/* Endpoints: the table of kinds, the loopback and null kinds, and a fake
+ * endpoint of the test's own with a session (RESET asked and answered), all
+ * driving the one HIL cycle without a socket. The plant's answers are
+ * checked against the first-order closed form (L = 0), as in test_solver.c. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "hilsim/endpoint.h"
+#include "hilsim/hil.h"
+#include "hs_test.h"
+
+#define DT_S 1e-4
+#define DUTY 0.75
+
+/* L = 0, b > 0, no dry friction: w(t) = w_ss (1 - exp(-t/tau)),
+ * theta(t) = w_ss (t - tau (1 - exp(-t/tau))). */
+static hs_motor_params first_order_motor(void)
+{
+	hs_motor_params p = test_preset("re30-48v");
+	p.L_H = 0.0;
+	p.b_Nm_s_per_rad = 2e-6;
+	p.tau_coulomb_Nm = 0.0;
+	p.tau_static_Nm = 0.0;
+	return p;
+}
+
+static void closed_form(const hs_motor_params *p, double V, double t, double *w, double *th)
+{
+	double den = p->Kt_Nm_per_A * p->Ke_V_s_per_rad / p->R_ohm + p->b_Nm_s_per_rad;
+	double tau = p->J_kg_m2 / den;
+	double w_ss = p->Kt_Nm_per_A * V / p->R_ohm / den;
+	*w = w_ss * -expm1(-t / tau);
+	*th = w_ss * (t + tau * expm1(-t / tau));
+}
+
+static hs_hil_cfg lockstep_cfg(uint64_t max_steps)
+{
+	hs_hil_cfg c;
+	hs_hil_cfg_defaults(&c);
+	c.motor = first_order_motor();
+	c.dt_s = DT_S;
+	c.max_steps = max_steps;
+	c.trace_every = 0;
+	return c;
+}
+
+/* The reply after k steps from rest at DUTY: counts within one of the
+ * closed form's angle, speed to float precision, stamped k steps. */
+static void check_reply(const hs_motor_params *p, const hs_reply *r, unsigned k)
+{
+	double w, th;
+	closed_form(p, DUTY * p->Vbat_V, k * DT_S, &w, &th);
+	double counts = th * p->cpr / (2 * M_PI);
+	assert_true(r->axis[0].count >= (int64_t)floor(counts) - 1 &&
+		    r->axis[0].count <= (int64_t)floor(counts) + 1);
+	assert_close(r->axis[0].omega_rad_s, w, 1e-5 * fabs(w) + 1e-6);
+	assert_int_equal(r->sim_time_ns, (uint64_t)llround(k * DT_S * 1e9));
+}
+
+static void test_an_unknown_spec_names_itself_and_every_kind(void **state)
+{
+	(void)state;
+	hs_endpoint_opts o;
+	hs_endpoint_opts_defaults(&o, 1, DT_S);
+	const char *bad[] = {"tcp:1", "loopbacks", "nul", "", "can"};
+	for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+		hs_endpoint *ep = (hs_endpoint *)1;
+		hs_err e;
+		assert_int_equal(hs_endpoint_open(bad[k], &o, &ep, &e), HS_ERR_INVALID);
+		assert_null(ep);
+		char quoted[64];
+		snprintf(quoted, sizeof quoted, "'%s'", bad[k]);
+		assert_non_null(strstr(e.msg, quoted));
+		const char *kinds[] = {"udp:PORT", "serial:", "can:IFACE", "loopback", "null"};
+		for (size_t j = 0; j < sizeof kinds / sizeof kinds[0]; j++)
+			if (!strstr(e.msg, kinds[j]))
+				fail_msg("'%s' does not name %s: %s", bad[k], kinds[j], e.msg);
+	}
+}
+
+static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void **state)
+{
+	(void)state;
+	enum { N = 40 }; /* within the queues' 64 */
+	hs_hil_cfg c = lockstep_cfg(N);
+	hs_endpoint_opts o;
+	hs_endpoint_opts_defaults(&o, 1, DT_S);
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_open("loopback", &o, &ep, &e), HS_OK);
+	assert_string_equal(hs_endpoint_kind(ep), "loopback");
+	for (unsigned k = 1; k <= N; k++) {
+		hs_hil_cmd cmd = {.seq = k, .n_axes = 1, .duty = {DUTY}};
+		assert_true(hs_endpoint_loopback_push(ep, &cmd));
+	}
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
+	assert_ptr_equal(hs_hil_endpoint(h), ep);
+	/* no session on a loopback: nothing to await */
+	int64_t at;
+	assert_int_equal(hs_hil_await_command(h, 10, &at), -1);
+	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
+	for (unsigned k = 1; k <= N; k++) {
+		hs_reply r;
+		assert_true(hs_endpoint_loopback_take(ep, &r));
+		assert_int_equal(r.echo_seq, k);
+		check_reply(&c.motor, &r, k);
+	}
+	hs_reply none;
+	assert_false(hs_endpoint_loopback_take(ep, &none));
+	hs_endpoint_counts ec;
+	hs_endpoint_counts_get(ep, &ec);
+	assert_int_equal(ec.commands, N);
+	assert_int_equal(ec.replies, N);
+	assert_int_equal(hs_hil_steps(h), N);
+	hs_hil_free(h); /* closes ep */
+}
+
+static void test_loopback_queue_refuses_the_65th_command(void **state)
+{
+	(void)state;
+	hs_endpoint_opts o;
+	hs_endpoint_opts_defaults(&o, 1, DT_S);
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_open("loopback", &o, &ep, &e), HS_OK);
+	hs_hil_cmd cmd = {.n_axes = 1};
+	for (int k = 0; k < 64; k++)
+		assert_true(hs_endpoint_loopback_push(ep, &cmd));
+	assert_false(hs_endpoint_loopback_push(ep, &cmd));
+	hs_endpoint_close(ep);
+}
+
+/* null: no command ever, so the watchdog never arms; every cycle replies
+ * (the every-cycle policy) into the void, and the plant stays at rest. */
+static void test_null_endpoint_counts_one_reply_per_cycle(void **state)
+{
+	(void)state;
+	enum { N = 250 };
+	hs_hil_cfg c = lockstep_cfg(N);
+	c.watchdog_periods = 5;
+	hs_endpoint_opts o;
+	hs_endpoint_opts_defaults(&o, 1, DT_S);
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_open("null", &o, &ep, &e), HS_OK);
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
+	while (!hs_hil_offline(h, 1000))
+		;
+	hs_endpoint_counts ec;
+	hs_endpoint_counts_get(ep, &ec);
+	assert_int_equal(ec.commands, 0);
+	assert_int_equal(ec.replies, N);
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.steps, N);
+	assert_int_equal(hc.timeouts, 0);
+	hs_axis_sensor s;
+	hs_hil_sensor(h, 0, &s);
+	assert_true(s.omega_rad_s == 0.0);
+	hs_hil_free(h);
+}
+
+/* ---- a fake endpoint with a session: commands from an array, a RESET
+ * asked with command RESET_AT, its answer kept ---- */
+
+enum { FAKE_N = 30, RESET_AT = 11 };
+
+typedef struct fake_ep {
+	unsigned delivered, replies;
+	bool reset_asked, answered, accepted, bound, lockstep;
+	uint32_t session_id, info_session_id;
+	hs_reply last;
+} fake_ep;
+
+static bool fake_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
+{
+	(void)cycle;
+	fake_ep *f = ctx;
+	if (f->delivered == FAKE_N || *frames_left == 0)
+		return false;
+	(*frames_left)--;
+	f->delivered++;
+	*out = (hs_hil_cmd){.seq = f->delivered, .n_axes = 1, .duty = {DUTY}};
+	return true;
+}
+
+static bool fake_wait(void *ctx, int timeout_ms)
+{
+	(void)timeout_ms;
+	return ((fake_ep *)ctx)->delivered < FAKE_N;
+}
+
+static bool fake_send(void *ctx, const hs_reply *r)
+{
+	fake_ep *f = ctx;
+	f->replies++;
+	f->last = *r;
+	return true;
+}
+
+static void fake_bind(void *ctx, const hs_info *info, hs_ep_stats_fn stats, void *stats_ctx)
+{
+	fake_ep *f = ctx;
+	f->bound = stats != NULL && stats_ctx != NULL;
+	f->info_session_id = info->session_id;
+}
+
+static void fake_set_lockstep(void *ctx)
+{
+	((fake_ep *)ctx)->lockstep = true;
+}
+
+static bool fake_take_reset(void *ctx)
+{
+	fake_ep *f = ctx;
+	if (f->reset_asked || f->delivered != RESET_AT)
+		return false;
+	f->reset_asked = true;
+	return true;
+}
+
+static void fake_answer_reset(void *ctx, bool accepted, uint32_t session_id)
+{
+	fake_ep *f = ctx;
+	f->answered = true;
+	f->accepted = accepted;
+	f->session_id = session_id;
+}
+
+static void fake_counts(const void *ctx, hs_endpoint_counts *out)
+{
+	const fake_ep *f = ctx;
+	out->commands = f->delivered;
+	out->replies = f->replies;
+}
+
+static const hs_endpoint_ops fake_ops = {
+    .kind = "fake",
+    .next = fake_next,
+    .wait = fake_wait,
+    .send = fake_send,
+    .bind = fake_bind,
+    .set_lockstep = fake_set_lockstep,
+    .take_reset = fake_take_reset,
+    .answer_reset = fake_answer_reset,
+    .counts = fake_counts,
+};
+
+static void test_a_fake_endpoints_reset_restarts_the_plant_at_t0(void **state)
+{
+	(void)state;
+	hs_hil_cfg c = lockstep_cfg(0);
+	fake_ep f = {0};
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_new(&fake_ops, &f, &ep, &e), HS_OK);
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
+	assert_true(f.bound);
+	assert_true(f.info_session_id != 0);
+	assert_int_equal(hs_hil_lockstep(h, 50, 1000), HS_OK);
+	assert_true(f.lockstep);
+	/* lockstep always takes a RESET, under a new session id */
+	assert_true(f.answered && f.accepted);
+	assert_true(f.session_id != 0 && f.session_id != f.info_session_id);
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.resets, 1);
+	/* the command read with the RESET is the new session's first: the
+	 * plant made FAKE_N - RESET_AT + 1 steps from rest since */
+	unsigned since = FAKE_N - RESET_AT + 1;
+	assert_int_equal(hs_hil_steps(h), since);
+	assert_int_equal(f.replies, FAKE_N);
+	assert_int_equal(f.last.echo_seq, FAKE_N);
+	check_reply(&c.motor, &f.last, since);
+	hs_hil_free(h); /* no close op: f is the test's */
+}
+
+/* An endpoint needs counts and a source or a sink. */
+static void test_an_endpoint_without_counts_is_refused(void **state)
+{
+	(void)state;
+	hs_endpoint_ops ops = fake_ops;
+	ops.counts = NULL;
+	hs_endpoint *ep = (hs_endpoint *)1;
+	hs_err e;
+	assert_int_equal(hs_endpoint_new(&ops, NULL, &ep, &e), HS_ERR_INVALID);
+	assert_null(ep);
+	assert_non_null(strstr(e.msg, "counts"));
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+	    cmocka_unit_test(test_an_unknown_spec_names_itself_and_every_kind),
+	    cmocka_unit_test(test_loopback_lockstep_gives_one_closed_form_reply_per_command),
+	    cmocka_unit_test(test_loopback_queue_refuses_the_65th_command),
+	    cmocka_unit_test(test_null_endpoint_counts_one_reply_per_cycle),
+	    cmocka_unit_test(test_a_fake_endpoints_reset_restarts_the_plant_at_t0),
+	    cmocka_unit_test(test_an_endpoint_without_counts_is_refused),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
