@@ -112,11 +112,11 @@ set(HS_LIB_SOURCES
   src/endpoint/hs_ep_can.c
   src/endpoint/hs_ep_loopback.c
   src/endpoint/hs_ep_null.c
+  src/endpoint/hs_ep_inproc.c
+  src/endpoint/hs_refecu.c
   src/hil/hs_hil.c
   src/hil/hs_trace.c
   src/hil/hs_record.c
-  src/hil/hs_refecu.c
-  src/hil/hs_plugin_ecu.c
   src/pil/hs_pil.c
   src/scenario/hs_metrics.c
   src/scenario/hs_scenario.c

@@ -10,7 +10,7 @@
 
 #include "hilsim/config.h"
 #include "hilsim/hil.h"
-#include "hilsim/plugin_ecu.h"
+#include "hilsim/inproc_ecu.h"
 #include "hilsim/profile.h"
 #include "hilsim/refecu.h"
 
@@ -42,14 +42,13 @@ static double one_run(uint64_t steps)
 	hs_refecu_cfg rc = {.setpoint = &sp, .duration_s = (double)steps * cfg.dt_s};
 	hs_ctl_cfg_defaults(&rc.ctl);
 	hs_refecu *ecu;
-	hs_plugin_ecu *p;
+	hs_inproc_ecu *p;
 	hs_hil *h;
 	if (hs_refecu_new(&rc, &ecu, &err) ||
-	    hs_plugin_ecu_from(hs_refecu_plugin(), ecu, 1, cfg.dt_s, steps, &p, &err))
+	    hs_inproc_ecu_from(hs_refecu_plugin(), ecu, 1, cfg.dt_s, steps, &p, &err))
 		exit(fprintf(stderr, "bench_inproc: %s\n", err.msg) > 0);
-	hs_cmd_source src = hs_plugin_ecu_source(p);
-	hs_reply_sink sink = hs_plugin_ecu_sink(p);
-	if (hs_hil_new_io(&cfg, &src, &sink, &h, &err))
+	hs_endpoint *ep;
+	if (hs_inproc_ecu_endpoint(p, &ep, &err) || hs_hil_new(&cfg, ep, &h, &err))
 		exit(fprintf(stderr, "bench_inproc: %s\n", err.msg) > 0);
 	double t0 = now_s();
 	while (!hs_hil_offline(h, 1u << 14))
@@ -61,7 +60,7 @@ static double one_run(uint64_t steps)
 		exit(fprintf(stderr, "bench_inproc: %llu steps, not %llu\n",
 			     (unsigned long long)c.steps, (unsigned long long)steps) > 0);
 	hs_hil_free(h);
-	hs_plugin_ecu_close(p);
+	hs_inproc_ecu_close(p);
 	hs_refecu_free(ecu);
 	hs_profile_free(&sp);
 	return (double)steps / t;

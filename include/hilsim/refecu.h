@@ -1,6 +1,6 @@
 /* The reference ECU in process: the control law of hilsim/ctl.h, the
  * setpoint profile and hilsim-ecu's lockstep sequence, as an ECU of the
- * plugin ABI (hilsim/ecu_plugin.h) that runs through hs_plugin_ecu_from(),
+ * plugin ABI (hilsim/ecu_plugin.h) that runs through hs_inproc_ecu_from(),
  * the same mechanism as a loaded plugin. A scenario with [ecu] kind =
  * builtin runs plant and ECU in one loop, no sockets, and gives the same
  * bytes as hilsim-ecu over lockstep UDP: command 0 is duty 0, command
@@ -32,7 +32,7 @@ typedef struct hs_refecu_cfg {
 typedef struct hs_refecu hs_refecu; /* opaque */
 
 /* Init time. e is the state of hs_refecu_plugin(): hand both to
- * hs_plugin_ecu_from(), which borrows e (it must outlive that). */
+ * hs_inproc_ecu_from(), which borrows e (it must outlive that). */
 HS_API hs_status hs_refecu_new(const hs_refecu_cfg *cfg, hs_refecu **out, hs_err *err);
 HS_API void hs_refecu_free(hs_refecu *e);
 /* The setpoint from now on, in rpm, in place of the profile (NaN: the

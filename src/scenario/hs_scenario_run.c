@@ -20,8 +20,8 @@
 #include "hilsim/canlink.h"
 #include "hilsim/config.h"
 #include "hilsim/fmu_plant.h"
+#include "hilsim/inproc_ecu.h"
 #include "hilsim/pil.h"
-#include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
 #include "hilsim/socketcan.h"
@@ -542,12 +542,11 @@ static uint64_t collect(hs_hil *h, const hs_faults *faults, hs_scenario_result *
 
 /* An in-process ECU (loaded, or the built-in one) and the plant in one
  * loop: the offline driver, the ECU as command source and reply sink. */
-static hs_status run_in_process(hs_plugin_ecu *p, const hs_hil_cfg *cfg, const hs_faults *faults,
+static hs_status run_in_process(hs_inproc_ecu *p, const hs_hil_cfg *cfg, const hs_faults *faults,
 				const hs_scenario_opts *opts, hs_scenario_result *out,
 				uint64_t *rows_lost, hs_err *err)
 {
-	hs_cmd_source src = hs_plugin_ecu_source(p);
-	hs_reply_sink sink = hs_plugin_ecu_sink(p);
+	hs_endpoint *ep = NULL;
 	hs_hil *h = NULL;
 	/* the offline driver drains the trace every 256 cycles, on this
 	 * thread: a ring of 512 cycles of rows will do, and a campaign of
@@ -556,19 +555,21 @@ static hs_status run_in_process(hs_plugin_ecu *p, const hs_hil_cfg *cfg, const h
 	c.trace_capacity = (size_t)1 << 13;
 	while (c.trace_capacity < 512u * c.n_axes)
 		c.trace_capacity <<= 1;
-	hs_status st = hs_hil_new_io(&c, &src, &sink, &h, err);
+	hs_status st = hs_inproc_ecu_endpoint(p, &ep, err);
+	if (!st && (st = hs_hil_new(&c, ep, &h, err)))
+		hs_endpoint_close(ep);
 	if (!st) {
 		tap_started(opts, h);
 		while (!hs_hil_offline(h, 1u << 10))
-			if (hs_plugin_ecu_error(p))
+			if (hs_endpoint_peer_gone(ep))
 				hs_hil_stop(h);
 		tap_stopped(opts, h);
 		*rows_lost = collect(h, faults, out);
 	}
-	out->ecu_bad_duties = hs_plugin_ecu_bad_duties(p);
-	if (hs_plugin_ecu_error(p))
+	out->ecu_bad_duties = hs_inproc_ecu_bad_duties(p);
+	if (hs_inproc_ecu_error(p))
 		snprintf(out->error, sizeof out->error,
-			 "the ECU's step returned %d at step %" PRIu64, hs_plugin_ecu_error(p),
+			 "the ECU's step returned %d at step %" PRIu64, hs_inproc_ecu_error(p),
 			 out->steps);
 	hs_hil_free(h);
 	return st;
@@ -598,12 +599,12 @@ static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const 
 	rc.setpoint = &sp;
 	rc.log = ecu_log ? fopen(ecu_log, "w") : NULL;
 	hs_refecu *ecu = NULL;
-	hs_plugin_ecu *p = NULL;
+	hs_inproc_ecu *p = NULL;
 	if (!(st = hs_refecu_new(&rc, &ecu, err)) &&
-	    !(st = hs_plugin_ecu_from(hs_refecu_plugin(), ecu, cfg->n_axes, s->period_s,
+	    !(st = hs_inproc_ecu_from(hs_refecu_plugin(), ecu, cfg->n_axes, s->period_s,
 				      cfg->max_steps, &p, err)))
 		st = run_in_process(p, cfg, faults, opts, out, rows_lost, err);
-	hs_plugin_ecu_close(p);
+	hs_inproc_ecu_close(p);
 	hs_refecu_free(ecu);
 	if (rc.log)
 		fclose(rc.log);
@@ -620,15 +621,15 @@ static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const h
 	hs_info info;
 	hs_hil_cfg_info(cfg, &info);
 	info.policy = HS_POLICY_LOCKSTEP;
-	hs_plugin_ecu *p;
-	hs_status st = hs_plugin_ecu_open(s->ecu_plugin, &info, s->ecu_args, s->period_s,
+	hs_inproc_ecu *p;
+	hs_status st = hs_inproc_ecu_open(s->ecu_plugin, &info, s->ecu_args, s->period_s,
 					  cfg->max_steps, &p, err);
 	if (st) {
 		hs_err e2 = *err; /* the message is rewritten from a copy */
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 	}
 	st = run_in_process(p, cfg, faults, opts, out, rows_lost, err);
-	hs_plugin_ecu_close(p);
+	hs_inproc_ecu_close(p);
 	return st;
 }
 

@@ -8,8 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hilsim/inproc_ecu.h"
 #include "hilsim/live.h"
-#include "hilsim/plugin_ecu.h"
 #include "hilsim/refecu.h"
 #include "hilsim/session.h"
 
@@ -18,7 +18,7 @@ struct hs_session {
 	char ecu_args[512];
 	hs_live *live;  /* faults, load and supply, switched while it runs */
 	hs_refecu *ref; /* reference ECU, or NULL */
-	hs_plugin_ecu *ecu;
+	hs_inproc_ecu *ecu;
 	hs_hil *hil;
 	hs_engine *engine;
 	FILE *record;
@@ -97,7 +97,7 @@ static hs_status make_ecu(hs_session *s, hs_err *err)
 	double forever_s = 1e9;
 	uint64_t n_steps = (uint64_t)llround(forever_s / s->cfg.period_s);
 	if (s->cfg.ecu == HS_SESSION_ECU_MANUAL)
-		return hs_plugin_ecu_from(&manual_api, s, s->cfg.n_axes, s->cfg.period_s, n_steps,
+		return hs_inproc_ecu_from(&manual_api, s, s->cfg.n_axes, s->cfg.period_s, n_steps,
 					  &s->ecu, err);
 	hs_refecu_cfg rc = {.duration_s = forever_s};
 	hs_ctl_cfg_defaults(&rc.ctl);
@@ -110,7 +110,7 @@ static hs_status make_ecu(hs_session *s, hs_err *err)
 	if (!st)
 		st = hs_refecu_new(&rc, &s->ref, err);
 	if (!st)
-		st = hs_plugin_ecu_from(hs_refecu_plugin(), s->ref, s->cfg.n_axes, s->cfg.period_s,
+		st = hs_inproc_ecu_from(hs_refecu_plugin(), s->ref, s->cfg.n_axes, s->cfg.period_s,
 					n_steps, &s->ecu, err);
 	return st;
 }
@@ -175,9 +175,10 @@ hs_status hs_session_new(const hs_session_cfg *cfg, hs_session **out, hs_err *er
 		hc.live = true; /* the record carries the controls: replayed with them */
 		hc.live_seed = cfg->seed;
 		hc.record = s->record;
-		hs_cmd_source src = hs_plugin_ecu_source(s->ecu);
-		hs_reply_sink sink = hs_plugin_ecu_sink(s->ecu);
-		st = hs_hil_new_io(&hc, &src, &sink, &s->hil, err);
+		hs_endpoint *ep = NULL;
+		if (!(st = hs_inproc_ecu_endpoint(s->ecu, &ep, err)) &&
+		    (st = hs_hil_new(&hc, ep, &s->hil, err)))
+			hs_endpoint_close(ep);
 	}
 	if (!st)
 		hs_live_bind(s->live, s->hil);
@@ -201,7 +202,7 @@ void hs_session_free(hs_session *s)
 	hs_hil_free(s->hil);
 	if (s->record)
 		fclose(s->record);
-	hs_plugin_ecu_close(s->ecu);
+	hs_inproc_ecu_close(s->ecu);
 	hs_refecu_free(s->ref);
 	hs_live_free(s->live);
 	free(s->rows);
@@ -226,7 +227,7 @@ hs_status hs_session_run(hs_session *s, uint64_t n, hs_err *err)
 	hs_hil_offline(s->hil, n);
 	if (s->record)
 		hs_hil_record_drain(s->hil);
-	int rc = hs_plugin_ecu_error(s->ecu);
+	int rc = hs_inproc_ecu_error(s->ecu);
 	if (rc)
 		return hs_fail(err, HS_ERR_INVALID, "session: the ECU's step returned %d", rc);
 	return rows_ok(s, err);

@@ -1,12 +1,15 @@
-/* A plugin ECU, loaded with dlopen (see hilsim/plugin_ecu.h). */
+/* Endpoint kind: an in-process ECU with the plugin ABI, loaded with dlopen
+ * or given by the caller (hilsim/inproc_ecu.h). Made by the caller, not
+ * by a spec: it is not in the table of kinds. */
 #include <dlfcn.h>
+#include <inttypes.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "hilsim/plugin_ecu.h"
+#include "hilsim/inproc_ecu.h"
 
-struct hs_plugin_ecu {
+struct hs_inproc_ecu {
 	void *dl;
 	const hs_ecu_plugin *api;
 	void *state;
@@ -16,12 +19,13 @@ struct hs_plugin_ecu {
 	bool served_any;
 	hs_reply reply;
 	bool have_reply;
-	uint64_t bad_duties;
+	uint64_t bad_duties, replies;
 	int error;
+	char gone[64]; /* why the peer is gone, once it is */
 };
 
-hs_status hs_plugin_ecu_open(const char *path, const hs_info *info, const char *args,
-			     double period_s, uint64_t n_steps, hs_plugin_ecu **out, hs_err *err)
+hs_status hs_inproc_ecu_open(const char *path, const hs_info *info, const char *args,
+			     double period_s, uint64_t n_steps, hs_inproc_ecu **out, hs_err *err)
 {
 	*out = NULL;
 	void *dl = dlopen(path, RTLD_NOW | RTLD_LOCAL);
@@ -49,7 +53,7 @@ hs_status hs_plugin_ecu_open(const char *path, const hs_info *info, const char *
 				     path, api->name ? api->name : "?", rc);
 	}
 	if (!st &&
-	    (st = hs_plugin_ecu_from(api, state, info->n_axes, period_s, n_steps, out, err)) &&
+	    (st = hs_inproc_ecu_from(api, state, info->n_axes, period_s, n_steps, out, err)) &&
 	    api->fini)
 		api->fini(state);
 	if (st) {
@@ -60,14 +64,14 @@ hs_status hs_plugin_ecu_open(const char *path, const hs_info *info, const char *
 	return HS_OK;
 }
 
-hs_status hs_plugin_ecu_from(const hs_ecu_plugin *api, void *state, unsigned n_axes,
-			     double period_s, uint64_t n_steps, hs_plugin_ecu **out, hs_err *err)
+hs_status hs_inproc_ecu_from(const hs_ecu_plugin *api, void *state, unsigned n_axes,
+			     double period_s, uint64_t n_steps, hs_inproc_ecu **out, hs_err *err)
 {
 	*out = NULL;
 	if (!api->step || n_axes < 1 || n_axes > HS_PROTO_MAX_AXES)
 		return hs_fail(err, HS_ERR_INVALID, "ECU %s: needs a step and 1..%u axes",
 			       api->name ? api->name : "?", HS_PROTO_MAX_AXES);
-	hs_plugin_ecu *p = calloc(1, sizeof *p);
+	hs_inproc_ecu *p = calloc(1, sizeof *p);
 	if (!p)
 		return hs_fail(err, HS_ERR_NOMEM, "plugin: out of memory");
 	p->api = api;
@@ -79,7 +83,7 @@ hs_status hs_plugin_ecu_from(const hs_ecu_plugin *api, void *state, unsigned n_a
 	return HS_OK;
 }
 
-void hs_plugin_ecu_close(hs_plugin_ecu *p)
+void hs_inproc_ecu_close(hs_inproc_ecu *p)
 {
 	if (!p)
 		return;
@@ -93,7 +97,7 @@ void hs_plugin_ecu_close(hs_plugin_ecu *p)
 static bool plugin_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
 {
 	(void)frames_left;
-	hs_plugin_ecu *p = ctx;
+	hs_inproc_ecu *p = ctx;
 	if ((p->served_any && cycle == p->served_cycle) || p->next_cmd >= p->n_steps || p->error)
 		return false;
 	p->served_any = true;
@@ -123,39 +127,74 @@ static bool plugin_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil
 
 static bool plugin_send(void *ctx, const hs_reply *r)
 {
-	hs_plugin_ecu *p = ctx;
+	hs_inproc_ecu *p = ctx;
 	p->reply = *r;
 	p->have_reply = true;
+	p->replies++;
 	return true;
 }
 
 static bool plugin_send_frame(void *ctx, const uint8_t *frame, size_t len)
 {
-	hs_plugin_ecu *p = ctx;
+	hs_inproc_ecu *p = ctx;
 	hs_reply r;
 	if (hs_proto_decode_reply(frame, len, &r) == HS_REJ_NONE) {
 		p->reply = r;
 		p->have_reply = true;
+		p->replies++;
 	}
 	return true;
 }
 
-hs_cmd_source hs_plugin_ecu_source(hs_plugin_ecu *p)
+static void inproc_counts(const void *ctx, hs_endpoint_counts *out)
 {
-	return (hs_cmd_source){.next = plugin_next, .ctx = p};
+	const hs_inproc_ecu *p = ctx;
+	out->commands = p->next_cmd;
+	out->replies = p->replies;
 }
 
-hs_reply_sink hs_plugin_ecu_sink(hs_plugin_ecu *p)
+static void inproc_json(const void *ctx, FILE *f, bool final)
 {
-	return (hs_reply_sink){.send = plugin_send, .send_frame = plugin_send_frame, .ctx = p};
+	(void) final;
+	const hs_inproc_ecu *p = ctx;
+	fprintf(f,
+		",\n  \"commands\": %" PRIu64 ",\n  \"replies\": %" PRIu64
+		",\n  \"bad_duties\": %" PRIu64 ",\n  \"ecu_error\": %d",
+		p->next_cmd, p->replies, p->bad_duties, p->error);
 }
 
-uint64_t hs_plugin_ecu_bad_duties(const hs_plugin_ecu *p)
+/* The driving thread's: once a step failed, the ECU commands no more. */
+static const char *inproc_gone(void *ctx)
+{
+	hs_inproc_ecu *p = ctx;
+	if (!p->error)
+		return NULL;
+	if (!p->gone[0])
+		snprintf(p->gone, sizeof p->gone, "the ECU's step returned %d", p->error);
+	return p->gone;
+}
+
+static const hs_endpoint_ops inproc_ops = {
+    .kind = "in-process",
+    .next = plugin_next,
+    .send = plugin_send,
+    .send_frame = plugin_send_frame,
+    .counts = inproc_counts,
+    .counters_json = inproc_json,
+    .peer_gone = inproc_gone,
+};
+
+hs_status hs_inproc_ecu_endpoint(hs_inproc_ecu *p, hs_endpoint **out, hs_err *err)
+{
+	return hs_endpoint_new(&inproc_ops, p, out, err);
+}
+
+uint64_t hs_inproc_ecu_bad_duties(const hs_inproc_ecu *p)
 {
 	return p->bad_duties;
 }
 
-int hs_plugin_ecu_error(const hs_plugin_ecu *p)
+int hs_inproc_ecu_error(const hs_inproc_ecu *p)
 {
 	return p->error;
 }
