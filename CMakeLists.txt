@@ -113,6 +113,8 @@ set(HS_LIB_SOURCES
   src/endpoint/hs_ep_loopback.c
   src/endpoint/hs_ep_null.c
   src/endpoint/hs_ep_inproc.c
+  src/endpoint/hs_ep_spawn.c
+  src/endpoint/hs_ep_pil.c
   src/endpoint/hs_refecu.c
   src/hil/hs_hil.c
   src/hil/hs_trace.c

@@ -184,6 +184,19 @@ HS_API unsigned hs_endpoint_local_port(const hs_endpoint *ep);
 /* NULL while alive (or for a kind that cannot tell), else why not. */
 HS_API const char *hs_endpoint_peer_gone(hs_endpoint *ep);
 
+/* ---- the peer: what runs at the far end ---- */
+
+/* A process or an emulator at the far end of an endpoint (a spawned ECU,
+ * QEMU with the firmware). Attached, the endpoint's peer is gone when it
+ * is (hs_endpoint_peer_gone asks the kind first, then the peer), and
+ * hs_endpoint_close closes it after the kind's own ctx. */
+typedef struct hs_peer_ops {
+	const char *(*gone)(void *ctx); /* NULL while it can command, else why not */
+	void (*close)(void *ctx);       /* stops and frees it; optional */
+} hs_peer_ops;
+/* One peer per endpoint; ops borrowed for its life. Init time. */
+HS_API void hs_endpoint_attach_peer(hs_endpoint *ep, const hs_peer_ops *ops, void *ctx);
+
 /* ---- kinds a caller builds from parts ---- */
 
 typedef struct hs_link hs_link; /* hilsim/link.h */

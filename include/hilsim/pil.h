@@ -13,6 +13,7 @@
 #include <stddef.h>
 
 #include "hilsim/ecu_params.h"
+#include "hilsim/endpoint.h"
 #include "hilsim/status.h"
 
 #ifdef __cplusplus
@@ -38,6 +39,15 @@ typedef struct hs_pil hs_pil; /* opaque */
 /* Writes the parameter block, starts QEMU and waits for its pty. Errors
  * name the firmware, and QEMU's own words when it would not start. */
 HS_API hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err);
+/* QEMU started with cfg, and the wire endpoint on its link UART's pty
+ * (serial at HS_PIL_BAUD, set up by opts): the firmware is the
+ * endpoint's peer, gone once QEMU exited or when no HELLO came within
+ * 10 s of the first look (the message has the console's last lines).
+ * Closing the endpoint stops QEMU; *pil (borrowed, for its console)
+ * lives until then. Init time. */
+#define HS_PIL_BAUD 921600u
+HS_API hs_status hs_pil_endpoint_open(const hs_pil_cfg *cfg, const hs_endpoint_opts *opts,
+				      hs_endpoint **out, hs_pil **pil, hs_err *err);
 /* The host side of the firmware's link UART ("/dev/pts/N"). */
 HS_API const char *hs_pil_pty(const hs_pil *p);
 /* The firmware's console file. */

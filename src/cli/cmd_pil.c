@@ -311,7 +311,7 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 {
 	char link[128], trace[PATH_MAX + 16], json[PATH_MAX + 16], status[PATH_MAX + 16],
 	    arrivals[PATH_MAX + 16], scale[16], idle[32];
-	snprintf(link, sizeof link, "serial:%s:921600", hs_pil_pty(pil));
+	snprintf(link, sizeof link, "serial:%s:%u", hs_pil_pty(pil), HS_PIL_BAUD);
 	snprintf(trace, sizeof trace, "%s/trace.csv", o->out);
 	snprintf(json, sizeof json, "%s/run.json", o->out);
 	snprintf(status, sizeof status, "%s/status.json", o->out);

@@ -7,6 +7,8 @@
 struct hs_endpoint {
 	const hs_endpoint_ops *ops;
 	void *ctx;
+	const hs_peer_ops *peer; /* NULL: none attached */
+	void *peer_ctx;
 };
 
 /* Every kind hs_endpoint_open knows. A new kind is one file in this
@@ -68,6 +70,8 @@ void hs_endpoint_close(hs_endpoint *ep)
 		return;
 	if (ep->ops->close)
 		ep->ops->close(ep->ctx);
+	if (ep->peer && ep->peer->close)
+		ep->peer->close(ep->peer_ctx);
 	free(ep);
 }
 
@@ -110,7 +114,16 @@ unsigned hs_endpoint_local_port(const hs_endpoint *ep)
 
 const char *hs_endpoint_peer_gone(hs_endpoint *ep)
 {
-	return ep->ops->peer_gone ? ep->ops->peer_gone(ep->ctx) : NULL;
+	const char *why = ep->ops->peer_gone ? ep->ops->peer_gone(ep->ctx) : NULL;
+	if (!why && ep->peer && ep->peer->gone)
+		why = ep->peer->gone(ep->peer_ctx);
+	return why;
+}
+
+void hs_endpoint_attach_peer(hs_endpoint *ep, const hs_peer_ops *ops, void *ctx)
+{
+	ep->peer = ops;
+	ep->peer_ctx = ctx;
 }
 
 void hs_ep_note(const hs_endpoint_opts *o, bool warning, const char *msg)

@@ -19,6 +19,7 @@
 #include "../util/hs_csv.h"
 #include "hilsim/canlink.h"
 #include "hilsim/config.h"
+#include "hilsim/ecu_process.h"
 #include "hilsim/fmu_plant.h"
 #include "hilsim/inproc_ecu.h"
 #include "hilsim/pil.h"
@@ -118,151 +119,142 @@ static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *li
 	}
 }
 
-/* Starts the ECU; 0 for an external one, -1 if it cannot start. */
 /* link = can:IFACE (the loader allows it with ECUs on the bus only) */
 static bool is_can(const hs_scenario *s)
 {
 	return hs_can_link_iface(s->link) != NULL;
 }
 
-static pid_t spawn_ecu(const hs_scenario *s, const hs_scenario_opts *o, unsigned port,
-		       const hs_motor_params *mp, const char *ecu_log, char *why, size_t why_len)
-{
-	const bool can = is_can(s);
-	char cpr[16], bits[16];
-	snprintf(cpr, sizeof cpr, "%u", mp->cpr);
-	snprintf(bits, sizeof bits, "%u", mp->counter_bits);
-	if (s->ecu == HS_ECU_EXTERNAL || s->ecu == HS_ECU_PIL)
-		return 0;
-	char link[160], per[32], dur[32], axes[16], exe[PATH_MAX + 16];
-	snprintf(axes, sizeof axes, "%u", s->axes ? s->axes : 1);
-	snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
-	if (can)
-		snprintf(link, sizeof link, "%s", s->link);
-	snprintf(per, sizeof per, "%.0f", s->period_s * 1e6);
-	snprintf(dur, sizeof dur, "%.9g", s->duration_s);
-	char cmd[2048];
-	if (s->ecu == HS_ECU_COMMAND) {
-		fill_command(s->ecu_command, cmd, sizeof cmd, link, port, per, dur);
-	} else if (o && o->ecu_exe) {
-		snprintf(exe, sizeof exe, "%s", o->ecu_exe);
-	} else {
-		char dir[PATH_MAX];
-		if (!exe_dir(dir, sizeof dir)) {
-			snprintf(why, why_len, "cannot find the folder of the running program");
-			return -1;
-		}
-		snprintf(exe, sizeof exe, "%s/hilsim-ecu", dir);
-	}
+/* The words hilsim-ecu gets for this scenario; their strings live in a. */
+typedef struct ecu_words {
+	char exe[PATH_MAX + 16], link[160], per[32], dur[32], axes[16], cpr[16], bits[16];
 	char args[512];
 	char *argv[64];
+} ecu_words;
+
+static void reference_argv(const hs_scenario *s, const hs_motor_params *mp, const char *ecu_log,
+			   ecu_words *a)
+{
 	int n = 0;
-	if (s->ecu == HS_ECU_REFERENCE) {
-		if (access(exe, X_OK) != 0) {
-			snprintf(why, why_len, "the reference ECU %.300s: %s", exe,
-				 strerror(errno));
-			return -1;
-		}
-		argv[n++] = exe;
-		argv[n++] = "-q";
-		argv[n++] = "--link";
-		argv[n++] = link;
-		argv[n++] = "--period";
-		argv[n++] = per;
-		argv[n++] = "--setpoint";
-		argv[n++] = (char *)s->setpoint;
-		argv[n++] = "--duration";
-		argv[n++] = dur;
-		argv[n++] = "--axes";
-		argv[n++] = axes;
-		if (ecu_log) {
-			argv[n++] = "--log";
-			argv[n++] = (char *)ecu_log;
-		}
-		if (can) { /* no INFO on CAN: the encoder from the motor, the rest from the map */
-			argv[n++] = "--dbc";
-			argv[n++] = (char *)s->can_dbc;
-			argv[n++] = "--map";
-			argv[n++] = (char *)s->can_map;
-			argv[n++] = "--cpr";
-			argv[n++] = cpr;
-			argv[n++] = "--counter-bits";
-			argv[n++] = bits;
-			if (mp->duty_mode == HS_DUTY_BIPOLAR)
-				argv[n++] = "--bipolar";
-		}
-		if (!s->realtime) {
-			argv[n++] = "--lockstep";
-			argv[n++] = "--timeout-ms";
-			argv[n++] = "20";
-		}
-		snprintf(args, sizeof args, "%s", s->ecu_args);
-		for (char *save, *tok = strtok_r(args, " ", &save); tok && n < 62;
-		     tok = strtok_r(NULL, " ", &save))
-			argv[n++] = tok;
-		argv[n] = NULL;
+	char **v = a->argv;
+	v[n++] = a->exe;
+	v[n++] = "-q";
+	v[n++] = "--link";
+	v[n++] = a->link;
+	v[n++] = "--period";
+	v[n++] = a->per;
+	v[n++] = "--setpoint";
+	v[n++] = (char *)s->setpoint;
+	v[n++] = "--duration";
+	v[n++] = a->dur;
+	v[n++] = "--axes";
+	v[n++] = a->axes;
+	if (ecu_log) {
+		v[n++] = "--log";
+		v[n++] = (char *)ecu_log;
 	}
-	pid_t pid = fork();
-	if (pid < 0) {
-		snprintf(why, why_len, "fork: %s", strerror(errno));
-		return -1;
+	if (is_can(s)) { /* no INFO on CAN: the encoder from the motor, the rest from the map */
+		v[n++] = "--dbc";
+		v[n++] = (char *)s->can_dbc;
+		v[n++] = "--map";
+		v[n++] = (char *)s->can_map;
+		v[n++] = "--cpr";
+		v[n++] = a->cpr;
+		v[n++] = "--counter-bits";
+		v[n++] = a->bits;
+		if (mp->duty_mode == HS_DUTY_BIPOLAR)
+			v[n++] = "--bipolar";
 	}
-	if (pid > 0)
-		return pid;
-	if (s->ecu == HS_ECU_COMMAND) {
-		if (chdir(s->dir) != 0)
-			_exit(127);
-		execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
-		_exit(127);
+	if (!s->realtime) {
+		v[n++] = "--lockstep";
+		v[n++] = "--timeout-ms";
+		v[n++] = "20";
 	}
-	execv(exe, argv);
-	_exit(127);
+	snprintf(a->args, sizeof a->args, "%s", s->ecu_args);
+	for (char *save, *tok = strtok_r(a->args, " ", &save); tok && n < 62;
+	     tok = strtok_r(NULL, " ", &save))
+		v[n++] = tok;
+	v[n] = NULL;
 }
 
-/* The session on the endpoint the scenario's link names (a PIL run's:
- * the serial line on QEMU's pty), its CAN faults wired in. */
-static hs_status open_session(const hs_scenario *s, const char *spec, const hs_hil_cfg *cfg,
-			      hs_faults *faults, bool timed, hs_hil **h, hs_err *err)
+/* Starts the scenario's ECU process (the reference ECU, or [ecu] command)
+ * as ep's peer; an external or PIL ECU is none. False (why says) if it
+ * cannot start. */
+static bool start_ecu(const hs_scenario *s, const hs_scenario_opts *o, hs_endpoint *ep,
+		      const hs_motor_params *mp, const char *ecu_log, hs_ecu_process **ecu,
+		      char *why, size_t why_len)
+{
+	*ecu = NULL;
+	if (s->ecu == HS_ECU_EXTERNAL || s->ecu == HS_ECU_PIL)
+		return true;
+	unsigned port = hs_endpoint_local_port(ep);
+	ecu_words a;
+	snprintf(a.axes, sizeof a.axes, "%u", s->axes ? s->axes : 1);
+	snprintf(a.link, sizeof a.link, "udp:127.0.0.1:%u", port);
+	if (is_can(s))
+		snprintf(a.link, sizeof a.link, "%s", s->link);
+	snprintf(a.per, sizeof a.per, "%.0f", s->period_s * 1e6);
+	snprintf(a.dur, sizeof a.dur, "%.9g", s->duration_s);
+	snprintf(a.cpr, sizeof a.cpr, "%u", mp->cpr);
+	snprintf(a.bits, sizeof a.bits, "%u", mp->counter_bits);
+	char cmd[2048];
+	if (s->ecu == HS_ECU_COMMAND) {
+		fill_command(s->ecu_command, cmd, sizeof cmd, a.link, port, a.per, a.dur);
+	} else {
+		char dir[PATH_MAX];
+		if (o && o->ecu_exe) {
+			snprintf(a.exe, sizeof a.exe, "%s", o->ecu_exe);
+		} else if (exe_dir(dir, sizeof dir)) {
+			snprintf(a.exe, sizeof a.exe, "%s/hilsim-ecu", dir);
+		} else {
+			snprintf(why, why_len, "cannot find the folder of the running program");
+			return false;
+		}
+		if (access(a.exe, X_OK) != 0) {
+			snprintf(why, why_len, "the reference ECU %.300s: %s", a.exe,
+				 strerror(errno));
+			return false;
+		}
+		reference_argv(s, mp, ecu_log, &a);
+	}
+	hs_err e;
+	if (hs_ecu_process_start(s->ecu == HS_ECU_COMMAND ? NULL : a.argv, cmd, s->dir, ecu, &e)) {
+		snprintf(why, why_len, "%s", e.msg);
+		return false;
+	}
+	hs_ecu_process_attach(*ecu, ep);
+	return true;
+}
+
+/* The session on the endpoint the scenario's link names, its CAN faults
+ * wired in; for kind = pil, the firmware in QEMU on its pty. */
+static hs_status open_session(const hs_scenario *s, const hs_pil_cfg *pc, const hs_hil_cfg *cfg,
+			      hs_faults *faults, bool timed, hs_hil **h, hs_pil **pil, hs_err *err)
 {
 	hs_endpoint_opts eo;
 	hs_endpoint_opts_defaults(&eo, cfg->n_axes, cfg->dt_s);
-	eo.wall_s = timed ? cfg->dt_s * (s->ecu == HS_ECU_PIL ? (double)s->time_scale : 1.0) : 0;
+	eo.wall_s = timed ? cfg->dt_s * (pc ? (double)s->time_scale : 1.0) : 0;
 	eo.telemetry = cfg->telemetry;
 	eo.session_reset = cfg->allow_reset;
 	eo.reply_on_command = cfg->reply_on_command;
 	eo.lockstep = !timed;
-	eo.dbc = hs_can_link_iface(spec) ? s->can_dbc : NULL;
-	eo.map = hs_can_link_iface(spec) ? s->can_map : NULL;
+	eo.dbc = is_can(s) ? s->can_dbc : NULL;
+	eo.map = is_can(s) ? s->can_map : NULL;
 	eo.faults = faults;
 	eo.option_prefix = "";
 	hs_endpoint *ep = NULL;
-	hs_status st = hs_endpoint_open(spec, &eo, &ep, err);
+	hs_status st = pc ? hs_pil_endpoint_open(pc, &eo, &ep, pil, err)
+			  : hs_endpoint_open(s->link, &eo, &ep, err);
 	if (st) {
 		hs_err e2 = *err;
+		if (pc)
+			return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 		return hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line,
 			       s->link, e2.msg);
 	}
 	if ((st = hs_hil_new(cfg, ep, h, err)))
 		hs_endpoint_close(ep);
 	return st;
-}
-
-static int wait_child(pid_t pid, double timeout_s)
-{
-	if (pid <= 0)
-		return 0;
-	double until = hs_mono_s() + timeout_s;
-	int status;
-	struct timespec nap = {0, 10 * 1000 * 1000};
-	while (waitpid(pid, &status, WNOHANG) == 0) {
-		if (hs_mono_s() > until) {
-			kill(pid, SIGKILL);
-			waitpid(pid, &status, 0);
-			return -1;
-		}
-		nanosleep(&nap, NULL);
-	}
-	return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 /* ---- lockstep in a thread, so the caller's thread can watch the ECU ---- */
@@ -298,28 +290,23 @@ static bool pil_firmware(const hs_scenario *s, const hs_scenario_opts *o, char *
 	return exe_dir(dir, sizeof dir) && hs_pil_default_firmware(dir, fw, cap);
 }
 
-/* Starts QEMU with the scenario's setpoint, gains and duration; *link gets
- * the serial link on its pty. */
-static hs_status pil_start(const hs_scenario *s, const hs_scenario_opts *o, const char *dir,
-			   hs_pil **pil, char *link, size_t cap, hs_scenario_result *out,
-			   hs_err *err)
+/* What QEMU runs: the scenario's setpoint, gains and duration, the
+ * firmware into fw. */
+static hs_status pil_cfg(const hs_scenario *s, const hs_scenario_opts *o, const char *dir, char *fw,
+			 size_t cap, hs_pil_cfg *pc, hs_scenario_result *out, hs_err *err)
 {
-	char fw[PATH_MAX + 64];
-	if (!pil_firmware(s, o, fw, sizeof fw))
+	if (!pil_firmware(s, o, fw, cap))
 		return hs_fail(err, HS_ERR_IO,
 			       "%s: [ecu] kind = pil: no firmware = given and none built beside "
 			       "the running program (firmware/hilsim-fw.elf)",
 			       s->path);
-	hs_pil_cfg pc = {.firmware = fw, .dir = dir};
+	*pc = (hs_pil_cfg){.firmware = fw, .dir = dir};
 	hs_status st =
-	    hs_pil_params(s->setpoint, s->ecu_args, s->duration_s, s->time_scale, &pc.params, err);
-	if (!st)
-		st = hs_pil_start(&pc, pil, err);
+	    hs_pil_params(s->setpoint, s->ecu_args, s->duration_s, s->time_scale, &pc->params, err);
 	if (st) {
 		hs_err e2 = *err;
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 	}
-	snprintf(link, cap, "serial:%s:921600", hs_pil_pty(*pil));
 	size_t nl = strlen(out->note); /* after the plant's, if there is one */
 	snprintf(out->note + nl, sizeof out->note - nl,
 		 "%skind = pil: free-run, time scale %u (each %.0f us period lasts %.0f us)%s",
@@ -329,10 +316,9 @@ static hs_status pil_start(const hs_scenario *s, const hs_scenario_opts *o, cons
 	return HS_OK;
 }
 
-/* QEMU down; its files gone if they were in a folder of our own. */
-static void pil_cleanup(hs_pil *pil, const char *tmp)
+/* QEMU's files gone, if they were in a folder of our own. */
+static void pil_cleanup(const char *tmp)
 {
-	hs_pil_stop(pil);
 	if (!tmp)
 		return;
 	static const char *const files[] = {"console.log", "qemu.log", "params.bin"};
@@ -344,40 +330,19 @@ static void pil_cleanup(hs_pil *pil, const char *tmp)
 	rmdir(tmp);
 }
 
-/* One look at the firmware: QEMU gone, or no HELLO in time, ends the run
- * with the console's last lines. */
-static bool pil_watch(hs_pil *pil, hs_hil *h, double t_start, hs_scenario_result *out)
-{
-	int status;
-	hs_endpoint_counts lc;
-	hs_endpoint_counts_get(hs_hil_endpoint(h), &lc);
-	const char *why = !hs_pil_alive(pil, &status) ? "QEMU exited"
-			  : lc.infos_sent == 0 && hs_mono_s() - t_start > 10.0
-			      ? "no HELLO within 10 s"
-			      : NULL;
-	if (!why || out->error[0])
-		return !why;
-	char tail[384];
-	hs_pil_console_tail(pil, 3, tail, sizeof tail);
-	for (char *c = tail; *c; c++)
-		if (*c == '\n')
-			*c = '|';
-	snprintf(out->error, sizeof out->error, "the firmware: %s (status %d); its console: %s",
-		 why, status, tail[0] ? tail : "(nothing)");
-	return false;
-}
-
 /* The firmware boots and says HELLO; the link answers with INFO here, on
  * this thread, before the engine starts: so the plant starts with the
  * firmware's loop, and the scenario's times (plant) and the assertions'
  * (firmware) agree to a period. False: it never did (out->error says). */
-static bool pil_await_hello(hs_pil *pil, hs_hil *h, hs_engine_cfg *ec, hs_scenario_result *out)
+static bool pil_await_hello(hs_hil *h, hs_engine_cfg *ec, hs_scenario_result *out)
 {
-	double t0 = hs_mono_s();
 	int got = 0;
 	int64_t at = 0;
-	while (got == 0 && pil_watch(pil, h, t0, out))
+	const char *gone = NULL;
+	while (got == 0 && !(gone = hs_endpoint_peer_gone(hs_hil_endpoint(h))))
 		got = hs_hil_await_command(h, 100, &at);
+	if (gone)
+		snprintf(out->error, sizeof out->error, "%s", gone);
 	if (got != 1 || out->error[0])
 		return false;
 	/* cycles a tenth of a period after the commands arrive: late enough
@@ -491,40 +456,65 @@ static void judge(const hs_scenario *s, hs_scenario_result *out)
 
 /* ---- the run ---- */
 
-static void progress(const hs_scenario_opts *o, const hs_scenario *s, double f);
-
-/* One look at a running session from the caller's thread: reap an ECU
- * that ended (one that ended before its first command ends the run with
- * an error), show progress, nap 5 ms. */
-static void watch(hs_hil *h, const hs_scenario *s, const hs_scenario_opts *opts, uint64_t steps,
-		  pid_t *ecu, hs_scenario_result *out, double *shown)
-{
-	int status;
-	if (*ecu > 0 && waitpid(*ecu, &status, WNOHANG) == *ecu) {
-		out->ecu_exit = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-		*ecu = -2; /* reaped */
-		hs_endpoint_counts ec;
-		hs_endpoint_counts_get(hs_hil_endpoint(h), &ec);
-		if (ec.commands == 0) {
-			snprintf(out->error, sizeof out->error,
-				 "the ECU exited with %d before sending a command", out->ecu_exit);
-			hs_hil_stop(h);
-		}
-	}
-	if (hs_mono_s() - *shown > 0.25) {
-		*shown = hs_mono_s();
-		hs_hil_counts hc;
-		hs_hil_counts_get(h, &hc);
-		progress(opts, s, (double)hc.steps / (double)steps);
-	}
-	struct timespec nap = {0, 5 * 1000 * 1000};
-	nanosleep(&nap, NULL);
-}
+/* One run's state across its phases. */
+typedef struct run_state {
+	const hs_scenario *s;
+	const hs_scenario_opts *opts;
+	hs_scenario_result *out;
+	double t_start;
+	hs_motor_params mp[HS_PROTO_MAX_AXES];
+	unsigned axes;
+	hs_fmu_plant *fp;
+	const char *dir; /* opts->out_dir, or NULL */
+	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
+	run_trace tr;
+	FILE *tf;
+	hs_hil_cfg cfg;
+	hs_faults *faults;
+	hs_hil *h;
+	hs_engine *e;
+	hs_ecu_process *ecu; /* the endpoint's peer: h frees it */
+	bool ecu_exit_seen;
+	bool is_pil, timed;
+	hs_pil_cfg pc;
+	char fw[PATH_MAX + 64];
+	char pil_tmp[32];
+	bool pil_tmp_made;
+	uint64_t rows_lost;
+	bool tap_on; /* tap_started said, tap_stopped not yet */
+} run_state;
 
 static void progress(const hs_scenario_opts *o, const hs_scenario *s, double f)
 {
 	if (o && o->progress)
 		o->progress(o->progress_ctx, s, f > 1.0 ? 1.0 : f);
+}
+
+/* One look at a running session from the caller's thread: an ECU that
+ * ended before its first command ends the run with an error; progress
+ * shown; a nap of 5 ms. */
+static void watch(run_state *r, double *shown)
+{
+	int code;
+	if (r->ecu && !r->ecu_exit_seen && hs_ecu_process_exited(r->ecu, &code)) {
+		r->ecu_exit_seen = true;
+		r->out->ecu_exit = code;
+		hs_endpoint_counts ec;
+		hs_endpoint_counts_get(hs_hil_endpoint(r->h), &ec);
+		if (ec.commands == 0) {
+			snprintf(r->out->error, sizeof r->out->error,
+				 "the ECU exited with %d before sending a command", code);
+			hs_hil_stop(r->h);
+		}
+	}
+	if (hs_mono_s() - *shown > 0.25) {
+		*shown = hs_mono_s();
+		hs_hil_counts hc;
+		hs_hil_counts_get(r->h, &hc);
+		progress(r->opts, r->s, (double)hc.steps / (double)r->cfg.max_steps);
+	}
+	struct timespec nap = {0, 5 * 1000 * 1000};
+	nanosleep(&nap, NULL);
 }
 
 /* The counts of a finished session into out; returns the trace rows lost. */
@@ -684,30 +674,21 @@ static hs_status fmu_plant_open(const hs_scenario *s, const hs_scenario_opts *op
 	return HS_OK;
 }
 
-hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
-			  hs_scenario_result *out, hs_err *err)
+/* The plant: the FMU, or each axis's motor with the file's motor.KEY
+ * settings; a winding temperature asserted needs a motor that has one. */
+static hs_status load_plant(run_state *r, hs_err *err)
 {
-	memset(out, 0, sizeof *out);
-	double t_start = hs_mono_s();
-	unsigned axes = s->axes ? s->axes : 1;
-	hs_motor_params mp[HS_PROTO_MAX_AXES];
+	const hs_scenario *s = r->s;
 	hs_status st = HS_OK;
-	hs_fmu_plant *fp = NULL;
+	r->axes = s->axes ? s->axes : 1;
 	if (s->plant[0]) {
-		if ((st = fmu_plant_open(s, opts, &fp, mp, out, err)))
+		if ((st = fmu_plant_open(s, r->opts, &r->fp, r->mp, r->out, err)))
 			return st;
-		axes = hs_fmu_plant_axes(fp);
+		r->axes = hs_fmu_plant_axes(r->fp);
 	}
-	for (unsigned k = 0; !fp && !st && k < axes; k++) {
+	for (unsigned k = 0; !r->fp && k < r->axes; k++) {
 		const char *name = s->axis_motor[k][0] ? s->axis_motor[k] : s->motor;
-		if (!(st = hs_motor_load(name, &mp[k], err)))
-			for (int j = 0; !st && j < s->n_motor_sets; j++)
-				if ((st = hs_motor_set_key(&mp[k], s->motor_set[j][0],
-							   s->motor_set[j][1], err))) {
-					hs_err e2 = *err;
-					return hs_fail(err, st, "%s: --set %s", s->path, e2.msg);
-				}
-		if (st) {
+		if ((st = hs_motor_load(name, &r->mp[k], err))) {
 			hs_err e2 = *err;
 			if (s->axis_motor[k][0])
 				return hs_fail(err, st, "%s:%d: [scenario] motor_%u = %s: %s",
@@ -715,251 +696,297 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			return hs_fail(err, st, "%s:%d: [scenario] motor = %s: %s", s->path,
 				       s->motor_line, name, e2.msg);
 		}
+		for (int j = 0; j < s->n_motor_sets; j++)
+			if ((st = hs_motor_set_key(&r->mp[k], s->motor_set[j][0],
+						   s->motor_set[j][1], err))) {
+				hs_err e2 = *err;
+				return hs_fail(err, st, "%s: --set %s", s->path, e2.msg);
+			}
 	}
-	/* a winding temperature needs a motor that has one */
 	for (int k = 0; k < s->n_asserts; k++) {
 		const hs_assertion *a = &s->assertion[k];
 		if (a->kind == HS_A_MAX_WINDING &&
-		    (fp || (a->axis < axes && !hs_motor_has_thermal(&mp[a->axis])))) {
-			hs_fmu_plant_free(fp);
+		    (r->fp || (a->axis < r->axes && !hs_motor_has_thermal(&r->mp[a->axis]))))
 			return hs_fail(
 			    err, HS_ERR_INVALID,
 			    "%s:%d: [assert %s] type = max_winding_temp: axis %u's %s "
 			    "has no [thermal] model (Rth_winding_housing_K_per_W and the "
 			    "rest: docs/plant.md)",
-			    s->path, a->line, a->name, a->axis, fp ? "FMU plant" : "motor");
-		}
+			    s->path, a->line, a->name, a->axis, r->fp ? "FMU plant" : "motor");
 	}
+	return HS_OK;
+}
 
-	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
-	const char *dir = opts ? opts->out_dir : NULL;
-	run_trace tr = {.opts = opts};
-	FILE *tf = NULL;
-	if (dir) {
-		snprintf(trace_path, sizeof trace_path, "%s/trace.csv", dir);
-		snprintf(ecu_log, sizeof ecu_log, "%s/ecu.csv", dir);
-		unlink(ecu_log);
-		tf = fopen(trace_path, "w");
-		if (!tf) {
-			hs_fmu_plant_free(fp);
-			return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", trace_path,
-				       strerror(errno));
-		}
-		hs_trace_csv_init(&tr.csv, tf, hs_trace_cols_for(HS_TRACE_COLS_HIL, mp, axes));
-		tr.to_file = true;
-	}
+/* trace.csv and ecu.csv in the output folder, if there is one. */
+static hs_status open_files(run_state *r, hs_err *err)
+{
+	r->tr.opts = r->opts;
+	r->dir = r->opts ? r->opts->out_dir : NULL;
+	if (!r->dir)
+		return HS_OK;
+	snprintf(r->trace_path, sizeof r->trace_path, "%s/trace.csv", r->dir);
+	snprintf(r->ecu_log, sizeof r->ecu_log, "%s/ecu.csv", r->dir);
+	unlink(r->ecu_log);
+	if (!(r->tf = fopen(r->trace_path, "w")))
+		return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", r->trace_path,
+			       strerror(errno));
+	hs_trace_csv_init(&r->tr.csv, r->tf, hs_trace_cols_for(HS_TRACE_COLS_HIL, r->mp, r->axes));
+	r->tr.to_file = true;
+	return HS_OK;
+}
 
-	hs_hil_cfg cfg;
-	hs_hil_cfg_defaults(&cfg);
-	cfg.motor = mp[0];
-	cfg.axis_motor = mp;
-	cfg.n_axes = axes;
-	cfg.solver = s->solver;
-	cfg.dt_s = s->period_s;
-	cfg.watchdog_periods = s->watchdog;
-	cfg.max_steps = (uint64_t)llround(s->duration_s / s->period_s) + 1;
-	cfg.trace_sink = (hs_trace_sink){.fn = on_row, .ctx = &tr};
-	if (fp)
-		cfg.plant_model = hs_fmu_plant_model(fp);
-
-	hs_faults *faults = NULL;
-	hs_hil *h = NULL;
-	hs_engine *e = NULL;
-	pid_t ecu = -1;
-	hs_pil *pil = NULL;
-	const bool is_pil = s->ecu == HS_ECU_PIL;
-	const char *link_spec = s->link;
-	char pil_link[128], pil_tmp[] = "/tmp/hilsim-pil-XXXXXX";
-	bool pil_tmp_made = false;
-	uint64_t rows_lost = 0;
-	bool tap_on = false; /* tap_started said, tap_stopped not yet */
-	if ((st = hs_faults_new(s, mp, s->solver, s->period_s, &faults, err))) {
+/* The cycle's settings, its fault hooks, and for kind = pil what QEMU runs. */
+static hs_status configure(run_state *r, hs_err *err)
+{
+	const hs_scenario *s = r->s;
+	hs_hil_cfg *c = &r->cfg;
+	hs_hil_cfg_defaults(c);
+	c->motor = r->mp[0];
+	c->axis_motor = r->mp;
+	c->n_axes = r->axes;
+	c->solver = s->solver;
+	c->dt_s = s->period_s;
+	c->watchdog_periods = s->watchdog;
+	c->max_steps = (uint64_t)llround(s->duration_s / s->period_s) + 1;
+	c->trace_sink = (hs_trace_sink){.fn = on_row, .ctx = &r->tr};
+	if (r->fp)
+		c->plant_model = hs_fmu_plant_model(r->fp);
+	hs_status st = hs_faults_new(s, r->mp, s->solver, s->period_s, &r->faults, err);
+	if (st) {
 		hs_err e2 = *err; /* its messages that name a line name the file */
 		if (strncmp(e2.msg, s->path, strlen(s->path)) != 0)
 			hs_fail(err, st, "%s: %s", s->path, e2.msg);
-		goto config_fail;
+		return st;
 	}
-	cfg.hooks = hs_faults_hooks(faults);
-	if (is_pil) {
-		hs_faults_set_time_scale(faults, s->time_scale);
-		/* the emulated UART is the bottleneck: replies without telemetry
-		 * (12 bytes an axis less) unless the law's current limit reads it */
-		cfg.telemetry = hs_pil_needs_telemetry(s->ecu_args);
-		/* room for QEMU's boot and the HELLO (5 s of wall time); the run
-		 * ends once the firmware has stopped commanding */
-		cfg.max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
-		if (!dir && !(pil_tmp_made = mkdtemp(pil_tmp) != NULL)) {
-			st = hs_fail(err, HS_ERR_IO, "%s: a folder for QEMU: %s", s->path,
-				     strerror(errno));
-			goto config_fail;
-		}
-		if ((st = pil_start(s, opts, dir ? dir : pil_tmp, &pil, pil_link, sizeof pil_link,
-				    out, err)))
-			goto config_fail;
-		link_spec = pil_link;
-	}
-	if (s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN) {
-		st = s->ecu == HS_ECU_BUILTIN
-			 ? run_builtin(s, &cfg, faults, opts, dir ? ecu_log : NULL, out, &rows_lost,
-				       err)
-			 : run_plugin(s, &cfg, faults, opts, out, &rows_lost, err);
-		if (st)
-			goto config_fail;
-		goto judge_it;
-	}
-	if ((st = open_session(s, link_spec, &cfg, faults, s->realtime || is_pil, &h, err)))
-		goto config_fail;
-	unsigned port = hs_endpoint_local_port(hs_hil_endpoint(h));
-	uint64_t steps = cfg.max_steps;
-	tap_started(opts, h);
-	tap_on = true;
+	c->hooks = hs_faults_hooks(r->faults);
+	r->is_pil = s->ecu == HS_ECU_PIL;
+	r->timed = s->realtime || r->is_pil;
+	if (!r->is_pil)
+		return HS_OK;
+	hs_faults_set_time_scale(r->faults, s->time_scale);
+	/* the emulated UART is the bottleneck: replies without telemetry
+	 * (12 bytes an axis less) unless the law's current limit reads it */
+	c->telemetry = hs_pil_needs_telemetry(s->ecu_args);
+	/* room for QEMU's boot and the HELLO (5 s of wall time); the run
+	 * ends once the firmware has stopped commanding */
+	c->max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
+	snprintf(r->pil_tmp, sizeof r->pil_tmp, "/tmp/hilsim-pil-XXXXXX");
+	if (!r->dir && !(r->pil_tmp_made = mkdtemp(r->pil_tmp) != NULL))
+		return hs_fail(err, HS_ERR_IO, "%s: a folder for QEMU: %s", s->path,
+			       strerror(errno));
+	return pil_cfg(s, r->opts, r->dir ? r->dir : r->pil_tmp, r->fw, sizeof r->fw, &r->pc,
+		       r->out, err);
+}
 
-	if (s->realtime || is_pil) {
-		hs_engine_cfg ec;
-		hs_engine_cfg_defaults(&ec);
-		ec.period_ns = llround(s->period_s * 1e9) * (is_pil ? (int64_t)s->time_scale : 1);
-		ec.policy = (hs_overrun_policy)s->overrun;
-		if (geteuid() == 0) {
-			ec.priority = 80;
-			ec.lock_memory = true;
+/* Free-run (realtime = true, and every PIL run): the engine paces the
+ * cycle, this thread drains it and watches the ECU. */
+static hs_status run_timed(run_state *r, hs_err *err)
+{
+	const hs_scenario *s = r->s;
+	const hs_scenario_opts *o = r->opts;
+	hs_engine_cfg ec;
+	hs_engine_cfg_defaults(&ec);
+	ec.period_ns = llround(s->period_s * 1e9) * (r->is_pil ? (int64_t)s->time_scale : 1);
+	ec.policy = (hs_overrun_policy)s->overrun;
+	if (geteuid() == 0) {
+		ec.priority = 80;
+		ec.lock_memory = true;
+	}
+	hs_engine_ops ops = hs_hil_engine_ops(r->h);
+	/* locking memory can take seconds: before the firmware's loop
+	 * starts, not between its first command and the first cycle */
+	char rt_line[128];
+	if (r->is_pil && ec.lock_memory)
+		(void)hs_rt_lock_memory(rt_line, sizeof rt_line); /* the engine reports it */
+	if (r->is_pil && !pil_await_hello(r->h, &ec, r->out))
+		return HS_OK; /* a run that did not start: out->error says why */
+	hs_status st;
+	if ((st = hs_engine_new(&ec, &ops, &r->e, err)) || (st = hs_engine_start(r->e, err)))
+		return st;
+	hs_endpoint *ep = hs_hil_endpoint(r->h);
+	if (!start_ecu(s, o, ep, &r->mp[0], r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error,
+		       sizeof r->out->error))
+		hs_engine_stop(r->e);
+	double shown = hs_mono_s(), last_cmd_s = shown;
+	uint64_t last_cmds = 0;
+	while (hs_engine_running(r->e)) {
+		hs_engine_drain(r->e, o ? o->tap_cycle : NULL, o ? o->tap_ctx : NULL);
+		hs_hil_trace_drain(r->h);
+		watch(r, &shown);
+		if (!r->is_pil)
+			continue;
+		hs_endpoint_counts c;
+		hs_endpoint_counts_get(ep, &c);
+		if (c.commands != last_cmds) {
+			last_cmds = c.commands;
+			last_cmd_s = hs_mono_s();
 		}
-		hs_engine_ops ops = hs_hil_engine_ops(h);
-		/* locking memory can take seconds: before the firmware's loop
-		 * starts, not between its first command and the first cycle */
-		char rt_line[128];
-		if (is_pil && ec.lock_memory)
-			(void)hs_rt_lock_memory(rt_line,
-						sizeof rt_line); /* the engine reports it */
-		if (is_pil && !pil_await_hello(pil, h, &ec, out))
-			goto judge_it;
-		if ((st = hs_engine_new(&ec, &ops, &e, err)) || (st = hs_engine_start(e, err)))
-			goto config_fail;
-		ecu = spawn_ecu(s, opts, port, &mp[0], dir ? ecu_log : NULL, out->error,
-				sizeof out->error);
-		if (ecu < 0) {
-			hs_engine_stop(e);
-		}
-		double shown = hs_mono_s(), pil_t0 = shown, last_cmd_s = shown;
-		uint64_t last_cmds = 0;
-		while (hs_engine_running(e)) {
-			hs_engine_drain(e, opts ? opts->tap_cycle : NULL,
-					opts ? opts->tap_ctx : NULL);
-			hs_hil_trace_drain(h);
-			watch(h, s, opts, steps, &ecu, out, &shown);
-			if (is_pil) {
-				hs_endpoint_counts lc;
-				hs_endpoint_counts_get(hs_hil_endpoint(h), &lc);
-				if (lc.commands != last_cmds) {
-					last_cmds = lc.commands;
-					last_cmd_s = hs_mono_s();
-				}
-				/* the firmware has finished (or gone): 100 periods of quiet */
-				bool quiet =
-				    last_cmds > 0 && hs_mono_s() - last_cmd_s > 0.1 * s->time_scale;
-				if (!pil_watch(pil, h, pil_t0, out) || quiet)
-					hs_engine_stop(e);
-			}
-		}
-		hs_engine_join(e);
-		hs_engine_drain(e, opts ? opts->tap_cycle : NULL, opts ? opts->tap_ctx : NULL);
-		hs_hil_trace_drain(h);
-		hs_engine_counts c;
-		hs_engine_counts_get(e, &c);
-		out->counts.overruns = c.overruns;
-		out->counts.missed = c.missed;
+		/* the firmware has finished (or gone): 100 periods of quiet */
+		const char *gone = hs_endpoint_peer_gone(ep);
+		if (gone && !r->out->error[0])
+			snprintf(r->out->error, sizeof r->out->error, "%s", gone);
+		if (gone || (last_cmds > 0 && hs_mono_s() - last_cmd_s > 0.1 * s->time_scale))
+			hs_engine_stop(r->e);
+	}
+	hs_engine_join(r->e);
+	hs_engine_drain(r->e, o ? o->tap_cycle : NULL, o ? o->tap_ctx : NULL);
+	hs_hil_trace_drain(r->h);
+	hs_engine_counts c;
+	hs_engine_counts_get(r->e, &c);
+	r->out->counts.overruns = c.overruns;
+	r->out->counts.missed = c.missed;
+	return HS_OK;
+}
+
+/* Lockstep in a thread of its own; this one watches the ECU. */
+static void run_lockstep(run_state *r)
+{
+	bool ok =
+	    start_ecu(r->s, r->opts, hs_hil_endpoint(r->h), &r->mp[0], r->dir ? r->ecu_log : NULL,
+		      &r->ecu, r->out->error, sizeof r->out->error);
+	lockstep_job job = {.h = r->h};
+	pthread_t th;
+	bool started = ok && pthread_create(&th, NULL, lockstep_main, &job) == 0;
+	double shown = hs_mono_s();
+	while (started && !atomic_load(&job.done))
+		watch(r, &shown);
+	if (!started)
+		return;
+	pthread_join(th, NULL);
+	if (job.st == HS_ERR_TIMEOUT && !r->out->error[0])
+		snprintf(r->out->error, sizeof r->out->error, "no command from the ECU within %d s",
+			 START_TIMEOUT_MS / 1000);
+}
+
+/* The ECU on its endpoint: the session opened, run by the engine or in
+ * lockstep, the ECU's exit awaited, the counts collected. */
+static hs_status run_on_endpoint(run_state *r, hs_err *err)
+{
+	hs_pil *pil = NULL;
+	hs_status st = open_session(r->s, r->is_pil ? &r->pc : NULL, &r->cfg, r->faults, r->timed,
+				    &r->h, &pil, err);
+	if (st)
+		return st;
+	tap_started(r->opts, r->h);
+	r->tap_on = true;
+	if (r->timed) {
+		if ((st = run_timed(r, err)))
+			return st;
+		if (!r->e)
+			return HS_OK; /* PIL that never started: judged as it is */
 	} else {
-		ecu = spawn_ecu(s, opts, port, &mp[0], dir ? ecu_log : NULL, out->error,
-				sizeof out->error);
-		lockstep_job job = {.h = h};
-		pthread_t th;
-		bool started = ecu >= 0 && pthread_create(&th, NULL, lockstep_main, &job) == 0;
-		double shown = hs_mono_s();
-		while (started && !atomic_load(&job.done)) {
-			watch(h, s, opts, steps, &ecu, out, &shown);
-		}
-		if (started) {
-			pthread_join(th, NULL);
-			if (job.st == HS_ERR_TIMEOUT && !out->error[0])
-				snprintf(out->error, sizeof out->error,
-					 "no command from the ECU within %d s",
-					 START_TIMEOUT_MS / 1000);
-		}
+		run_lockstep(r);
 	}
-	if (ecu > 0)
-		out->ecu_exit = wait_child(ecu, 10.0);
-	tap_stopped(opts, h);
-	tap_on = false;
-	rows_lost = collect(h, faults, out);
-	hs_engine_free(e);
-	e = NULL;
-	hs_hil_free(h);
-	h = NULL;
-judge_it:
-	if (tap_on) /* a PIL run that never started */
-		tap_stopped(opts, h);
-	tap_on = false;
-	if (tf) {
-		if (fclose(tf) != 0 && !out->error[0])
-			snprintf(out->error, sizeof out->error, "%.400s: write failed", trace_path);
-		tf = NULL;
+	if (r->ecu)
+		r->out->ecu_exit = hs_ecu_process_wait(r->ecu, 10.0);
+	tap_stopped(r->opts, r->h);
+	r->tap_on = false;
+	r->rows_lost = collect(r->h, r->faults, r->out);
+	hs_engine_free(r->e);
+	r->e = NULL;
+	hs_hil_free(r->h); /* the endpoint with it: QEMU stopped, the ECU reaped */
+	r->h = NULL;
+	return HS_OK;
+}
+
+/* The firmware's commands' numbers against plant time: the offset that
+ * puts the assertions' times on the firmware's clock. */
+static void seq_clock(run_state *r)
+{
+	hs_scenario_result *out = r->out;
+	size_t n = r->tr.n;
+	double *ts = malloc((n + 1) * sizeof *ts), *seq = malloc((n + 1) * sizeof *seq), end;
+	size_t m = 0;
+	for (size_t k = 0; ts && seq && k < n; k++)
+		if (out->rows[k].axis == 0) {
+			ts[m] = out->rows[k].t_s;
+			seq[m++] = out->rows[k].cmd_seq;
+		}
+	if (!ts || !seq || !hs_seq_offset(ts, seq, m, r->s->period_s, &out->offset_s, &end))
+		snprintf(out->error, sizeof out->error, "the firmware sent no command");
+	free(ts);
+	free(seq);
+}
+
+/* After the run: the trace closed and handed over, what went wrong said,
+ * the ECU's clock found, the assertions judged. */
+static void conclude(run_state *r)
+{
+	const hs_scenario *s = r->s;
+	hs_scenario_result *out = r->out;
+	if (r->tap_on) /* a PIL run that never started */
+		tap_stopped(r->opts, r->h);
+	r->tap_on = false;
+	if (r->tf) {
+		if (fclose(r->tf) != 0 && !out->error[0])
+			snprintf(out->error, sizeof out->error, "%.400s: write failed",
+				 r->trace_path);
+		r->tf = NULL;
 	}
-	out->rows = tr.rows;
-	out->n_rows = tr.n;
-	tr.rows = NULL;
-	if (!out->error[0] && tr.oom)
+	out->rows = r->tr.rows;
+	out->n_rows = r->tr.n;
+	r->tr.rows = NULL;
+	if (!out->error[0] && r->tr.oom)
 		snprintf(out->error, sizeof out->error, "out of memory for the trace rows");
-	if (!out->error[0] && rows_lost)
-		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost", rows_lost);
-	if (!out->error[0] && fp && hs_fmu_plant_error(fp))
+	if (!out->error[0] && r->rows_lost)
+		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost",
+			 r->rows_lost);
+	if (!out->error[0] && r->fp && hs_fmu_plant_error(r->fp))
 		snprintf(out->error, sizeof out->error, "the plant stopped: %.480s",
-			 hs_fmu_plant_error(fp));
+			 hs_fmu_plant_error(r->fp));
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
-	if (!out->error[0] && (is_pil || (is_can(s) && s->realtime))) {
-		double *ts = malloc((tr.n + 1) * sizeof *ts),
-		       *seq = malloc((tr.n + 1) * sizeof *seq), end;
-		size_t m = 0;
-		for (size_t r = 0; ts && seq && r < tr.n; r++)
-			if (out->rows[r].axis == 0) {
-				ts[m] = out->rows[r].t_s;
-				seq[m++] = out->rows[r].cmd_seq;
-			}
-		if (!ts || !seq || !hs_seq_offset(ts, seq, m, s->period_s, &out->offset_s, &end))
-			snprintf(out->error, sizeof out->error, "the firmware sent no command");
-		free(ts);
-		free(seq);
-	}
-	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && dir && !is_can(s)) {
+	if (!out->error[0] && (r->is_pil || (is_can(s) && s->realtime)))
+		seq_clock(r);
+	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && r->dir && !is_can(s)) {
 		double end;
 		hs_err oe;
-		if (hs_ecu_log_offset(ecu_log, &out->offset_s, &end, &oe))
+		if (hs_ecu_log_offset(r->ecu_log, &out->offset_s, &end, &oe))
 			snprintf(out->error, sizeof out->error, "%s", oe.msg);
 	}
 	out->ran = !out->error[0];
 	if (out->ran)
 		judge(s, out);
-	out->seconds = hs_mono_s() - t_start;
-	progress(opts, s, 1.0);
-	hs_engine_free(e);
-	hs_hil_free(h);
-	hs_faults_free(faults);
-	hs_fmu_plant_free(fp);
-	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
-	return HS_OK;
+	out->seconds = hs_mono_s() - r->t_start;
+	progress(r->opts, s, 1.0);
+}
 
-config_fail:
-	if (tap_on)
-		tap_stopped(opts, h);
-	pil_cleanup(pil, pil_tmp_made ? pil_tmp : NULL);
-	hs_hil_free(h);
-	h = NULL;
-	if (tf)
-		fclose(tf);
-	free(tr.rows);
-	hs_engine_free(e);
-	hs_hil_free(h);
-	hs_faults_free(faults);
-	hs_fmu_plant_free(fp);
+static void release(run_state *r)
+{
+	if (r->tap_on)
+		tap_stopped(r->opts, r->h);
+	hs_engine_free(r->e);
+	hs_hil_free(r->h);
+	if (r->tf)
+		fclose(r->tf);
+	free(r->tr.rows);
+	hs_faults_free(r->faults);
+	hs_fmu_plant_free(r->fp);
+	pil_cleanup(r->pil_tmp_made ? r->pil_tmp : NULL);
+}
+
+hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
+			  hs_scenario_result *out, hs_err *err)
+{
+	memset(out, 0, sizeof *out);
+	run_state *r = calloc(1, sizeof *r);
+	if (!r)
+		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", s->path);
+	*r = (run_state){.s = s, .opts = opts, .out = out, .t_start = hs_mono_s()};
+	hs_status st;
+	if (!(st = load_plant(r, err)) && !(st = open_files(r, err)) && !(st = configure(r, err))) {
+		const char *log = r->dir ? r->ecu_log : NULL;
+		if (s->ecu == HS_ECU_BUILTIN)
+			st = run_builtin(s, &r->cfg, r->faults, opts, log, out, &r->rows_lost, err);
+		else if (s->ecu == HS_ECU_PLUGIN)
+			st = run_plugin(s, &r->cfg, r->faults, opts, out, &r->rows_lost, err);
+		else
+			st = run_on_endpoint(r, err);
+	}
+	if (!st)
+		conclude(r);
+	release(r);
+	free(r);
 	return st;
 }
 
