@@ -30,6 +30,9 @@ bool hs_opt_double(const char *cmd, const char *flag, const char *s, double lo, 
 		   double *out);
 bool hs_opt_u64(const char *cmd, const char *flag, const char *s, uint64_t lo, uint64_t hi,
 		uint64_t *out);
+/* One of two words: *second says which (left alone on an error). */
+bool hs_opt_pick(const char *cmd, const char *flag, const char *s, const char *first,
+		 const char *second, bool *is_second);
 
 /* Prints "hilsim CMD: try 'hilsim CMD --help'" and returns HS_EXIT_USAGE. */
 int hs_usage_error(const char *cmd);

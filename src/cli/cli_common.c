@@ -5,6 +5,7 @@
 #include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <sys/wait.h>
 #include <time.h>
 
@@ -51,6 +52,18 @@ bool hs_opt_u64(const char *cmd, const char *flag, const char *s, uint64_t lo, u
 		return false;
 	}
 	*out = v;
+	return true;
+}
+
+bool hs_opt_pick(const char *cmd, const char *flag, const char *s, const char *first,
+		 const char *second, bool *is_second)
+{
+	if (strcmp(s, first) != 0 && strcmp(s, second) != 0) {
+		fprintf(stderr, "hilsim %s: %s '%s': must be %s or %s\n", cmd, flag, s, first,
+			second);
+		return false;
+	}
+	*is_second = strcmp(s, second) == 0;
 	return true;
 }
 

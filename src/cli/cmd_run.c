@@ -114,34 +114,143 @@ static void usage(FILE *f)
 	    "stop fired, 2 usage or configuration error\n");
 }
 
+enum run_option {
+	O_AXES = 300,
+	O_SOLVER,
+	O_ALLOW,
+	O_MODE,
+	O_REPLY,
+	O_WD,
+	O_WDP,
+	O_NOTEL,
+	O_LOAD,
+	O_TRACE,
+	O_TRACE_EVERY,
+	O_IDLE,
+	O_SUMMARY,
+	O_RECORD,
+	O_STATUS,
+	O_ALLOW_RESET,
+	O_HOLDOFF,
+	O_FORCE,
+	O_SCALE,
+	O_START,
+	O_ARRIVALS,
+	O_DBC,
+	O_MAP,
+	O_HELP
+};
+
+/* One option (c from getopt_long, its value in optarg): 0, 1 for --help,
+ * -1 on a bad value (printed). */
+static int parse_option(int c, run_opts *o)
+{
+	uint64_t u;
+	switch (c) {
+	case 'm':
+		o->motor = optarg;
+		o->plant.bank_opt = "--motor";
+		break;
+	case O_AXES:
+		o->plant.bank_opt = "--axes";
+		if (!hs_opt_u64("run", "--axes", optarg, 1, HS_PROTO_MAX_AXES, &u))
+			return -1;
+		o->hil.n_axes = (unsigned)u;
+		break;
+	case O_SOLVER:
+		if (hs_solver_from_name(optarg, &o->hil.solver)) {
+			fprintf(stderr,
+				"hilsim run: --solver '%s': must be zoh, backward-euler or "
+				"euler\n",
+				optarg);
+			return -1;
+		}
+		o->plant.bank_opt = "--solver";
+		break;
+	case 'i':
+		if (!hs_opt_u64("run", "--period", optarg, 20, 1000000, &u))
+			return -1;
+		o->rt.period_ns = (int64_t)u * 1000;
+		break;
+	case 'l': o->link = optarg; break;
+	case O_ALLOW: o->allow = optarg; break;
+	case O_MODE:
+		if (!hs_opt_pick("run", "--mode", optarg, "free-run", "lockstep", &o->lockstep))
+			return -1;
+		break;
+	case O_REPLY:
+		if (!hs_opt_pick("run", "--reply", optarg, "every-cycle", "on-command",
+				 &o->hil.reply_on_command))
+			return -1;
+		break;
+	case O_WD:
+		if (!hs_opt_u64("run", "--watchdog", optarg, 0, UINT32_MAX, &u))
+			return -1;
+		o->hil.watchdog_periods = (uint32_t)u;
+		break;
+	case O_WDP: {
+		bool hold;
+		if (!hs_opt_pick("run", "--watchdog-policy", optarg, "zero", "hold", &hold))
+			return -1;
+		o->hil.watchdog_zero = !hold;
+		break;
+	}
+	case O_NOTEL: o->hil.telemetry = false; break;
+	case O_LOAD:
+		if (!hs_opt_double("run", "--load-torque", optarg, -1e6, 1e6, &o->hil.load_Nm))
+			return -1;
+		break;
+	case O_TRACE: o->trace = optarg; break;
+	case O_TRACE_EVERY:
+		if (!hs_opt_u64("run", "--trace-every", optarg, 1, UINT32_MAX, &o->trace_every))
+			return -1;
+		break;
+	case 'T':
+		if (!hs_opt_double("run", "--duration", optarg, 0, 1e9, &o->duration_s))
+			return -1;
+		break;
+	case O_IDLE:
+		if (!hs_opt_double("run", "--exit-after-idle", optarg, 0, 1e6, &o->idle_s))
+			return -1;
+		break;
+	case O_SUMMARY: o->summary_json = optarg; break;
+	case O_RECORD: o->record = optarg; break;
+	case O_STATUS: o->status_json = optarg; break;
+	case O_ALLOW_RESET: o->hil.allow_reset = true; break;
+	case O_HOLDOFF:
+		if (!hs_opt_u64("run", "--owner-holdoff", optarg, 0, UINT32_MAX, &u))
+			return -1;
+		o->hil.owner_holdoff_periods = (uint32_t)u;
+		break;
+	case O_FORCE: o->force = true; break;
+	case O_ARRIVALS: o->arrivals = optarg; break;
+	case O_DBC: o->dbc = optarg; break;
+	case O_MAP: o->map = optarg; break;
+	case O_START:
+		if (!hs_opt_double("run", "--start-on-command", optarg, 0, 0.95, &o->start_phase))
+			return -1;
+		break;
+	case O_SCALE:
+		if (!hs_opt_u64("run", "--time-scale", optarg, 1, 64, &o->time_scale))
+			return -1;
+		break;
+	case 'q': o->quiet = true; break;
+	case O_HELP: usage(stdout); return 1;
+	default: {
+		int p = hs_cli_plant_option("run", c, optarg, &o->plant);
+		if (!p)
+			p = hs_cli_web_option("run", c, optarg, &o->web);
+		if (p < 0)
+			return -1;
+		if (!p && hs_cli_rt_option("run", c, optarg, &o->rt) != 1)
+			return -1;
+	}
+	}
+	return 0;
+}
+
 static int parse(int argc, char **argv, run_opts *o)
 {
-	enum {
-		O_AXES = 300,
-		O_SOLVER,
-		O_ALLOW,
-		O_MODE,
-		O_REPLY,
-		O_WD,
-		O_WDP,
-		O_NOTEL,
-		O_LOAD,
-		O_TRACE,
-		O_TRACE_EVERY,
-		O_IDLE,
-		O_SUMMARY,
-		O_RECORD,
-		O_STATUS,
-		O_ALLOW_RESET,
-		O_HOLDOFF,
-		O_FORCE,
-		O_SCALE,
-		O_START,
-		O_ARRIVALS,
-		O_DBC,
-		O_MAP,
-		O_HELP
-	};
 	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
 					      {"axes", required_argument, 0, O_AXES},
 					      {"solver", required_argument, 0, O_SOLVER},
@@ -185,130 +294,13 @@ static int parse(int argc, char **argv, run_opts *o)
 	o->start_phase = -1.0;
 	hs_engine_cfg_defaults(&o->rt);
 	hs_cli_web_opts_defaults(&o->web);
-	uint64_t u;
 	int c;
 	optind = 1;
 	/* -m is the motor here, as in sim; mlockall is --mlockall */
 	while ((c = getopt_long(argc, argv, "m:i:l:T:qp:a:h:", longs, NULL)) != -1) {
-		switch (c) {
-		case 'm':
-			o->motor = optarg;
-			o->plant.bank_opt = "--motor";
-			break;
-		case O_AXES:
-			o->plant.bank_opt = "--axes";
-			if (!hs_opt_u64("run", "--axes", optarg, 1, HS_PROTO_MAX_AXES, &u))
-				return -1;
-			o->hil.n_axes = (unsigned)u;
-			break;
-		case O_SOLVER:
-			if (hs_solver_from_name(optarg, &o->hil.solver)) {
-				fprintf(stderr,
-					"hilsim run: --solver '%s': must be zoh, backward-euler or "
-					"euler\n",
-					optarg);
-				return -1;
-			}
-			o->plant.bank_opt = "--solver";
-			break;
-		case 'i':
-			if (!hs_opt_u64("run", "--period", optarg, 20, 1000000, &u))
-				return -1;
-			o->rt.period_ns = (int64_t)u * 1000;
-			break;
-		case 'l': o->link = optarg; break;
-		case O_ALLOW: o->allow = optarg; break;
-		case O_MODE:
-			if (strcmp(optarg, "lockstep") == 0)
-				o->lockstep = true;
-			else if (strcmp(optarg, "free-run") != 0) {
-				fprintf(stderr,
-					"hilsim run: --mode '%s': must be free-run or lockstep\n",
-					optarg);
-				return -1;
-			}
-			break;
-		case O_REPLY:
-			if (strcmp(optarg, "on-command") == 0)
-				o->hil.reply_on_command = true;
-			else if (strcmp(optarg, "every-cycle") != 0) {
-				fprintf(
-				    stderr,
-				    "hilsim run: --reply '%s': must be every-cycle or on-command\n",
-				    optarg);
-				return -1;
-			}
-			break;
-		case O_WD:
-			if (!hs_opt_u64("run", "--watchdog", optarg, 0, UINT32_MAX, &u))
-				return -1;
-			o->hil.watchdog_periods = (uint32_t)u;
-			break;
-		case O_WDP:
-			if (strcmp(optarg, "hold") == 0)
-				o->hil.watchdog_zero = false;
-			else if (strcmp(optarg, "zero") != 0) {
-				fprintf(
-				    stderr,
-				    "hilsim run: --watchdog-policy '%s': must be zero or hold\n",
-				    optarg);
-				return -1;
-			}
-			break;
-		case O_NOTEL: o->hil.telemetry = false; break;
-		case O_LOAD:
-			if (!hs_opt_double("run", "--load-torque", optarg, -1e6, 1e6,
-					   &o->hil.load_Nm))
-				return -1;
-			break;
-		case O_TRACE: o->trace = optarg; break;
-		case O_TRACE_EVERY:
-			if (!hs_opt_u64("run", "--trace-every", optarg, 1, UINT32_MAX,
-					&o->trace_every))
-				return -1;
-			break;
-		case 'T':
-			if (!hs_opt_double("run", "--duration", optarg, 0, 1e9, &o->duration_s))
-				return -1;
-			break;
-		case O_IDLE:
-			if (!hs_opt_double("run", "--exit-after-idle", optarg, 0, 1e6, &o->idle_s))
-				return -1;
-			break;
-		case O_SUMMARY: o->summary_json = optarg; break;
-		case O_RECORD: o->record = optarg; break;
-		case O_STATUS: o->status_json = optarg; break;
-		case O_ALLOW_RESET: o->hil.allow_reset = true; break;
-		case O_HOLDOFF:
-			if (!hs_opt_u64("run", "--owner-holdoff", optarg, 0, UINT32_MAX, &u))
-				return -1;
-			o->hil.owner_holdoff_periods = (uint32_t)u;
-			break;
-		case O_FORCE: o->force = true; break;
-		case O_ARRIVALS: o->arrivals = optarg; break;
-		case O_DBC: o->dbc = optarg; break;
-		case O_MAP: o->map = optarg; break;
-		case O_START:
-			if (!hs_opt_double("run", "--start-on-command", optarg, 0, 0.95,
-					   &o->start_phase))
-				return -1;
-			break;
-		case O_SCALE:
-			if (!hs_opt_u64("run", "--time-scale", optarg, 1, 64, &o->time_scale))
-				return -1;
-			break;
-		case 'q': o->quiet = true; break;
-		case O_HELP: usage(stdout); return 1;
-		default: {
-			int p = hs_cli_plant_option("run", c, optarg, &o->plant);
-			if (!p)
-				p = hs_cli_web_option("run", c, optarg, &o->web);
-			if (p < 0)
-				return -1;
-			if (!p && hs_cli_rt_option("run", c, optarg, &o->rt) != 1)
-				return -1;
-		}
-		}
+		int rc = parse_option(c, o);
+		if (rc)
+			return rc;
 	}
 	/* on a wire link, --map is the plant's */
 	if (o->plant.fmu && !hs_can_link_iface(o->link) && o->map && !o->plant.map) {

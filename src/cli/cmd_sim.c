@@ -72,21 +72,91 @@ typedef struct sim_opts {
 	hs_cli_plant plant;
 } sim_opts;
 
+enum {
+	O_DT = 256,
+	O_DUTY,
+	O_DUTY_FILE,
+	O_LOAD_FILE,
+	O_LOAD,
+	O_SOLVER,
+	O_NO_L,
+	O_FORCE,
+	O_EVERY,
+	O_RT,
+	O_HELP
+};
+
+/* One option (c from getopt_long, its value in optarg): 0, 1 for --help,
+ * -1 on a bad value (printed). */
+static int parse_option(int c, sim_opts *o, bool *duty_given)
+{
+	switch (c) {
+	case 'm':
+		o->motor = optarg;
+		o->plant.bank_opt = "--motor";
+		break;
+	case O_DT:
+		if (!hs_opt_double("sim", "--dt", optarg, 1e-9, 10.0, &o->dt_s))
+			return -1;
+		break;
+	case 'T':
+		if (!hs_opt_double("sim", "--duration", optarg, 0.0, 1e7, &o->duration_s))
+			return -1;
+		break;
+	case O_DUTY:
+		if (!hs_opt_double("sim", "--duty", optarg, -1.0, 1.0, &o->duty))
+			return -1;
+		*duty_given = true;
+		break;
+	case O_DUTY_FILE: o->duty_file = optarg; break;
+	case O_LOAD_FILE: o->load_file = optarg; break;
+	case O_LOAD:
+		if (!hs_opt_double("sim", "--load-torque", optarg, -1e6, 1e6, &o->load_Nm))
+			return -1;
+		break;
+	case O_SOLVER:
+		if (hs_solver_from_name(optarg, &o->solver)) {
+			fprintf(stderr,
+				"hilsim sim: --solver '%s': must be zoh, backward-euler or "
+				"euler\n",
+				optarg);
+			return -1;
+		}
+		o->plant.bank_opt = "--solver";
+		break;
+	case O_NO_L:
+		o->ignore_L = true;
+		o->plant.bank_opt = "--ignore-inductance";
+		break;
+	case O_FORCE:
+		o->force = true;
+		o->plant.bank_opt = "--force";
+		break;
+	case 'o': o->out = optarg; break;
+	case O_EVERY:
+		if (!hs_opt_u64("sim", "--every", optarg, 1, UINT32_MAX, &o->every))
+			return -1;
+		break;
+	case 'q': o->quiet = true; break;
+	case O_HELP: sim_usage(stdout); return 1;
+	case O_RT: o->realtime = true; break;
+	default: {
+		int p = hs_cli_plant_option("sim", c, optarg, &o->plant);
+		if (p < 0)
+			return -1;
+		if (p)
+			break;
+		int r = hs_cli_rt_option("sim", c, optarg, &o->rt);
+		if (r != 1)
+			return -1;
+		o->rt_given = true;
+	}
+	}
+	return 0;
+}
+
 static int parse(int argc, char **argv, sim_opts *o)
 {
-	enum {
-		O_DT = 256,
-		O_DUTY,
-		O_DUTY_FILE,
-		O_LOAD_FILE,
-		O_LOAD,
-		O_SOLVER,
-		O_NO_L,
-		O_FORCE,
-		O_EVERY,
-		O_RT,
-		O_HELP
-	};
 	static const struct option longs[] = {{"motor", required_argument, 0, 'm'},
 					      {"dt", required_argument, 0, O_DT},
 					      {"duration", required_argument, 0, 'T'},
@@ -118,68 +188,9 @@ static int parse(int argc, char **argv, sim_opts *o)
 	int c;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "m:T:o:q", longs, NULL)) != -1) {
-		switch (c) {
-		case 'm':
-			o->motor = optarg;
-			o->plant.bank_opt = "--motor";
-			break;
-		case O_DT:
-			if (!hs_opt_double("sim", "--dt", optarg, 1e-9, 10.0, &o->dt_s))
-				return -1;
-			break;
-		case 'T':
-			if (!hs_opt_double("sim", "--duration", optarg, 0.0, 1e7, &o->duration_s))
-				return -1;
-			break;
-		case O_DUTY:
-			if (!hs_opt_double("sim", "--duty", optarg, -1.0, 1.0, &o->duty))
-				return -1;
-			duty_given = true;
-			break;
-		case O_DUTY_FILE: o->duty_file = optarg; break;
-		case O_LOAD_FILE: o->load_file = optarg; break;
-		case O_LOAD:
-			if (!hs_opt_double("sim", "--load-torque", optarg, -1e6, 1e6, &o->load_Nm))
-				return -1;
-			break;
-		case O_SOLVER:
-			if (hs_solver_from_name(optarg, &o->solver)) {
-				fprintf(stderr,
-					"hilsim sim: --solver '%s': must be zoh, backward-euler or "
-					"euler\n",
-					optarg);
-				return -1;
-			}
-			o->plant.bank_opt = "--solver";
-			break;
-		case O_NO_L:
-			o->ignore_L = true;
-			o->plant.bank_opt = "--ignore-inductance";
-			break;
-		case O_FORCE:
-			o->force = true;
-			o->plant.bank_opt = "--force";
-			break;
-		case 'o': o->out = optarg; break;
-		case O_EVERY:
-			if (!hs_opt_u64("sim", "--every", optarg, 1, UINT32_MAX, &o->every))
-				return -1;
-			break;
-		case 'q': o->quiet = true; break;
-		case O_HELP: sim_usage(stdout); return 1;
-		case O_RT: o->realtime = true; break;
-		default: {
-			int p = hs_cli_plant_option("sim", c, optarg, &o->plant);
-			if (p < 0)
-				return -1;
-			if (p)
-				break;
-			int r = hs_cli_rt_option("sim", c, optarg, &o->rt);
-			if (r != 1)
-				return -1;
-			o->rt_given = true;
-		}
-		}
+		int rc = parse_option(c, o, &duty_given);
+		if (rc)
+			return rc;
 	}
 	if (optind < argc) {
 		fprintf(stderr, "hilsim sim: unexpected argument '%s'\n", argv[optind]);
@@ -273,6 +284,128 @@ static int run_realtime(const sim_opts *o, hs_hil *h)
 	return rc;
 }
 
+/* The plant (the motor, or an FMU into cfg) and the duty and load
+ * profiles. 0, or the exit code (printed; nothing left to free). */
+static int load_inputs(sim_opts *o, hs_hil_cfg *cfg, hs_motor_params *mp, hs_profile *prof,
+		       hs_profile *load_prof)
+{
+	hs_err err;
+	int rc;
+	hs_hil_cfg_defaults(cfg);
+	if (o->plant.fmu) { /* an FMU: the map gives the duty range and the encoder */
+		if ((rc = hs_cli_plant_setup("sim", &o->plant, o->dt_s, o->realtime, cfg))) {
+			hs_cli_plant_free(&o->plant);
+			return rc;
+		}
+		*mp = cfg->motor;
+	} else if (hs_motor_load(o->motor, mp, &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
+	char note[256];
+	if (!o->plant.fmu && hs_motor_energy_note(mp, note, sizeof note))
+		fprintf(stderr, "hilsim sim: warning: %s\n", note);
+	if (o->ignore_L)
+		mp->L_H = 0.0;
+	double dmin = mp->duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
+	if (!o->duty_file && o->duty < dmin) {
+		fprintf(stderr,
+			"hilsim sim: --duty %g: this motor is unipolar, duty must be 0..1\n",
+			o->duty);
+		hs_cli_plant_free(&o->plant);
+		return HS_EXIT_USAGE;
+	}
+	if (o->load_file && hs_profile_load_csv(o->load_file, "t_s", "load_Nm", load_prof, &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		hs_cli_plant_free(&o->plant);
+		return HS_EXIT_USAGE;
+	}
+	if (!o->duty_file)
+		return 0;
+	if (hs_profile_load_csv(o->duty_file, "t_s", "duty", prof, &err)) {
+		fprintf(stderr, "hilsim sim: %s\n", err.msg);
+		hs_profile_free(load_prof);
+		hs_cli_plant_free(&o->plant);
+		return HS_EXIT_USAGE;
+	}
+	size_t out_of_range = 0;
+	for (size_t k = 0; k < prof->n; k++)
+		out_of_range += prof->value[k] < dmin || prof->value[k] > 1.0;
+	if (out_of_range && !o->quiet)
+		fprintf(
+		    stderr,
+		    "hilsim sim: warning: %s: %zu duty values outside [%g, 1] will be clamped\n",
+		    o->duty_file, out_of_range, dmin);
+	return 0;
+}
+
+/* The offline driver, with progress on long runs: a line every 0.5 s on
+ * a terminal, 5 s otherwise. */
+static void run_offline(const sim_opts *o, hs_hil *h, uint64_t n_steps)
+{
+	bool tty = isatty(STDERR_FILENO);
+	double t_start = hs_now_s(), t_shown = t_start;
+	while (!hs_hil_offline(h, 1u << 16)) {
+		double now = hs_now_s();
+		if (!o->quiet && now - t_shown > (tty ? 0.5 : 5.0)) {
+			t_shown = now;
+			uint64_t n = hs_hil_steps(h);
+			fprintf(stderr, "%ssim: %5.1f%%  t = %.3f s%s", tty ? "\r" : "",
+				100.0 * (double)n / (double)(n_steps + 1), (double)n * o->dt_s,
+				tty ? "" : "\n");
+		}
+	}
+	if (!o->quiet && tty && t_shown > t_start)
+		fprintf(stderr, "\r\033[K");
+}
+
+/* The summary of the end state and its counters; the exit code, made a
+ * failure if the state went non-finite. */
+static int report(const sim_opts *o, hs_hil *h, const hs_trace_row *last, const hs_motor_params *mp,
+		  uint64_t n_steps, double wall, int exit_code)
+{
+	const hs_axis_sample *s = &last->s;
+	hs_axis_counters ctr;
+	hs_axis_sensor sen;
+	hs_hil_plant_counters(h, 0, &ctr);
+	hs_hil_sensor(h, 0, &sen);
+	if (!o->quiet) {
+		fprintf(
+		    stderr,
+		    "sim: %" PRIu64 " steps of %g s (%s%s) in %.3f s wall, %.0fx real time\n"
+		    "sim: at t = %g s: omega %.6g rad/s (%.6g rpm), current %.6g A, counts %" PRId64
+		    "\n"
+		    "sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64
+		    ", encoder saturated %" PRIu64 ", non-finite steps %" PRIu64 "\n",
+		    n_steps, o->dt_s, o->plant.fmu ? "FMU " : hs_solver_name(o->solver),
+		    o->plant.fmu  ? o->plant.fmu
+		    : mp->L_H > 0 ? ", with L"
+				  : ", L = 0",
+		    wall, wall > 0 ? o->duration_s / wall : 0.0, last->t_s, s->omega_rad_s,
+		    s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
+		    ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
+		if (!isnan(s->winding_C)) /* a motor with a thermal model */
+			fprintf(stderr, "sim: at t = %g s: winding %.4g C (from %.4g C ambient)\n",
+				last->t_s, s->winding_C, mp->T_ambient_C);
+		if (hs_motor_has_driver(mp) && !o->plant.fmu) /* the power stage */
+			fprintf(stderr,
+				"sim: power stage %s (%s%s), current limit acted in %" PRIu64
+				" steps\n",
+				hs_drive_mode_name(mp->drive), hs_pwm_resolve_name(mp->resolve),
+				mp->resolve == HS_RESOLVE_SWITCHING ? " PWM" : "",
+				ctr.current_limited);
+	}
+	/* (an FMU plant's failure is said below, with its call) */
+	if ((sen.flags & HS_AXIS_FAULT_NONFINITE) && !o->plant.fmu) {
+		fprintf(stderr,
+			"hilsim sim: the state went non-finite in %" PRIu64
+			" steps (solver %s at dt = %g s); results are not valid\n",
+			ctr.nonfinite_steps, hs_solver_name(o->solver), o->dt_s);
+		exit_code = HS_EXIT_FAIL;
+	}
+	return exit_code;
+}
+
 int hs_cmd_sim(int argc, char **argv)
 {
 	sim_opts o;
@@ -283,53 +416,9 @@ int hs_cmd_sim(int argc, char **argv)
 	hs_err err;
 	hs_motor_params mp;
 	hs_hil_cfg cfg;
-	hs_hil_cfg_defaults(&cfg);
-	if (o.plant.fmu) { /* an FMU: the map gives the duty range and the encoder */
-		if ((rc = hs_cli_plant_setup("sim", &o.plant, o.dt_s, o.realtime, &cfg))) {
-			hs_cli_plant_free(&o.plant);
-			return rc;
-		}
-		mp = cfg.motor;
-	} else if (hs_motor_load(o.motor, &mp, &err)) {
-		fprintf(stderr, "hilsim sim: %s\n", err.msg);
-		return HS_EXIT_USAGE;
-	}
-	char note[256];
-	if (!o.plant.fmu && hs_motor_energy_note(&mp, note, sizeof note))
-		fprintf(stderr, "hilsim sim: warning: %s\n", note);
-	if (o.ignore_L)
-		mp.L_H = 0.0;
-	double dmin = mp.duty_mode == HS_DUTY_BIPOLAR ? -1.0 : 0.0;
-	if (!o.duty_file && o.duty < dmin) {
-		fprintf(stderr,
-			"hilsim sim: --duty %g: this motor is unipolar, duty must be 0..1\n",
-			o.duty);
-		hs_cli_plant_free(&o.plant);
-		return HS_EXIT_USAGE;
-	}
-
 	hs_profile prof = {0}, load_prof = {0};
-	if (o.load_file && hs_profile_load_csv(o.load_file, "t_s", "load_Nm", &load_prof, &err)) {
-		fprintf(stderr, "hilsim sim: %s\n", err.msg);
-		hs_cli_plant_free(&o.plant);
-		return HS_EXIT_USAGE;
-	}
-	if (o.duty_file) {
-		if (hs_profile_load_csv(o.duty_file, "t_s", "duty", &prof, &err)) {
-			fprintf(stderr, "hilsim sim: %s\n", err.msg);
-			hs_profile_free(&load_prof);
-			hs_cli_plant_free(&o.plant);
-			return HS_EXIT_USAGE;
-		}
-		size_t out_of_range = 0;
-		for (size_t k = 0; k < prof.n; k++)
-			out_of_range += prof.value[k] < dmin || prof.value[k] > 1.0;
-		if (out_of_range && !o.quiet)
-			fprintf(stderr,
-				"hilsim sim: warning: %s: %zu duty values outside [%g, 1] will be "
-				"clamped\n",
-				o.duty_file, out_of_range, dmin);
-	}
+	if ((rc = load_inputs(&o, &cfg, &mp, &prof, &load_prof)))
+		return rc;
 
 	FILE *out = strcmp(o.out, "-") == 0 ? stdout : fopen(o.out, "w");
 	if (!out) {
@@ -373,27 +462,14 @@ int hs_cmd_sim(int argc, char **argv)
 		sigaction(SIGTERM, &sa, NULL);
 	}
 
-	bool tty = isatty(STDERR_FILENO);
-	double t_start = hs_now_s(), t_shown = t_start;
+	double t_start = hs_now_s();
 	if (o.realtime) {
 		exit_code = run_realtime(&o, h);
 		if (exit_code == HS_EXIT_USAGE)
 			goto done;
 	} else {
 		exit_code = HS_EXIT_OK;
-		/* progress on long runs: a line every 0.5 s on a terminal, 5 s otherwise */
-		while (!hs_hil_offline(h, 1u << 16)) {
-			double now = hs_now_s();
-			if (!o.quiet && now - t_shown > (tty ? 0.5 : 5.0)) {
-				t_shown = now;
-				uint64_t n = hs_hil_steps(h);
-				fprintf(stderr, "%ssim: %5.1f%%  t = %.3f s%s", tty ? "\r" : "",
-					100.0 * (double)n / (double)(n_steps + 1),
-					(double)n * o.dt_s, tty ? "" : "\n");
-			}
-		}
-		if (!o.quiet && tty && t_shown > t_start)
-			fprintf(stderr, "\r\033[K");
+		run_offline(&o, h, n_steps);
 	}
 	atomic_store(&g_sim, NULL);
 	if (fflush(out) != 0 || ferror(out)) {
@@ -422,46 +498,7 @@ int hs_cmd_sim(int argc, char **argv)
 			"(stalls over %d periods)\n",
 			hc.slipped_steps, HS_HIL_MAX_CATCHUP);
 
-	const hs_axis_sample *s = &tr.last.s;
-	hs_axis_counters ctr;
-	hs_axis_sensor sen;
-	hs_hil_plant_counters(h, 0, &ctr);
-	hs_hil_sensor(h, 0, &sen);
-	if (!o.quiet) {
-		double wall = hs_now_s() - t_start;
-		fprintf(
-		    stderr,
-		    "sim: %" PRIu64 " steps of %g s (%s%s) in %.3f s wall, %.0fx real time\n"
-		    "sim: at t = %g s: omega %.6g rad/s (%.6g rpm), current %.6g A, counts %" PRId64
-		    "\n"
-		    "sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64
-		    ", encoder saturated %" PRIu64 ", non-finite steps %" PRIu64 "\n",
-		    n_steps, o.dt_s, o.plant.fmu ? "FMU " : hs_solver_name(o.solver),
-		    o.plant.fmu  ? o.plant.fmu
-		    : mp.L_H > 0 ? ", with L"
-				 : ", L = 0",
-		    wall, wall > 0 ? o.duration_s / wall : 0.0, tr.last.t_s, s->omega_rad_s,
-		    s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
-		    ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
-		if (!isnan(s->winding_C)) /* a motor with a thermal model */
-			fprintf(stderr, "sim: at t = %g s: winding %.4g C (from %.4g C ambient)\n",
-				tr.last.t_s, s->winding_C, mp.T_ambient_C);
-		if (hs_motor_has_driver(&mp) && !o.plant.fmu) /* the power stage */
-			fprintf(stderr,
-				"sim: power stage %s (%s%s), current limit acted in %" PRIu64
-				" steps\n",
-				hs_drive_mode_name(mp.drive), hs_pwm_resolve_name(mp.resolve),
-				mp.resolve == HS_RESOLVE_SWITCHING ? " PWM" : "",
-				ctr.current_limited);
-	}
-	/* (an FMU plant's failure is said below, with its call) */
-	if ((sen.flags & HS_AXIS_FAULT_NONFINITE) && !o.plant.fmu) {
-		fprintf(stderr,
-			"hilsim sim: the state went non-finite in %" PRIu64
-			" steps (solver %s at dt = %g s); results are not valid\n",
-			ctr.nonfinite_steps, hs_solver_name(o.solver), o.dt_s);
-		exit_code = HS_EXIT_FAIL;
-	}
+	exit_code = report(&o, h, &tr.last, &mp, n_steps, hs_now_s() - t_start, exit_code);
 done:
 	if (out != stdout)
 		fclose(out);
