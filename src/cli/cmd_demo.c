@@ -161,7 +161,16 @@ static int step_table(const char *dir, const char *setpoint, double offset_s, do
 	return n > 0 ? missed : -1;
 }
 
-int hs_cmd_demo(int argc, char **argv)
+typedef struct demo_opts {
+	const char *out, *motor, *setpoint;
+	const char *can_link, *dbc, *map; /* --link can:IFACE and its matrix */
+	uint64_t period_us;
+	bool no_plot, pil;
+	hs_cli_web_opts web;
+} demo_opts;
+
+/* 0, 1 for --help, -1 for a usage error (hinted), -2 for one said in full. */
+static int parse(int argc, char **argv, demo_opts *o)
 {
 	enum { O_NOPLOT = 300, O_ECU, O_LINK, O_DBC, O_MAP, O_HELP };
 	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
@@ -176,24 +185,23 @@ int hs_cmd_demo(int argc, char **argv)
 					      {"help", no_argument, 0, O_HELP},
 					      HS_WEB_LONG_OPTIONS,
 					      {0, 0, 0, 0}};
-	const char *out = "demo-out", *motor = "re30-48v", *setpoint = DEFAULT_SETPOINT;
-	hs_cli_web_opts web;
-	hs_cli_web_opts_defaults(&web);
-	const char *can_link = NULL, *dbc = NULL, *map = NULL;
-	uint64_t period_us = 1000;
-	bool no_plot = false, pil = false;
+	*o = (demo_opts){.out = "demo-out",
+			 .motor = "re30-48v",
+			 .setpoint = DEFAULT_SETPOINT,
+			 .period_us = 1000};
+	hs_cli_web_opts_defaults(&o->web);
 	int c;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:m:i:s:", longs, NULL)) != -1) {
 		switch (c) {
-		case 'o': out = optarg; break;
-		case 'm': motor = optarg; break;
+		case 'o': o->out = optarg; break;
+		case 'm': o->motor = optarg; break;
 		case 'i':
-			if (!hs_opt_u64("demo", "--period", optarg, 100, 100000, &period_us))
-				return hs_usage_error("demo");
+			if (!hs_opt_u64("demo", "--period", optarg, 100, 100000, &o->period_us))
+				return -1;
 			break;
-		case 's': setpoint = optarg; break;
-		case O_NOPLOT: no_plot = true; break;
+		case 's': o->setpoint = optarg; break;
+		case O_NOPLOT: o->no_plot = true; break;
 		case O_LINK:
 			if (!hs_can_link_iface(optarg)) {
 				fprintf(
@@ -201,172 +209,49 @@ int hs_cmd_demo(int argc, char **argv)
 				    "hilsim demo: --link '%s': can:IFACE (the demo's own link is "
 				    "UDP)\n",
 				    optarg);
-				return HS_EXIT_USAGE;
+				return -2;
 			}
-			can_link = optarg;
+			o->can_link = optarg;
 			break;
-		case O_DBC: dbc = optarg; break;
-		case O_MAP: map = optarg; break;
+		case O_DBC: o->dbc = optarg; break;
+		case O_MAP: o->map = optarg; break;
 		case O_ECU:
-			if (strcmp(optarg, "host") && strcmp(optarg, "pil")) {
-				fprintf(stderr, "hilsim demo: --ecu '%s': must be host or pil\n",
-					optarg);
-				return HS_EXIT_USAGE;
-			}
-			pil = strcmp(optarg, "pil") == 0;
+			if (!hs_opt_pick("demo", "--ecu", optarg, "host", "pil", &o->pil))
+				return -2;
 			break;
-		case O_HELP: usage(stdout); return HS_EXIT_OK;
+		case O_HELP: usage(stdout); return 1;
 		default:
-			if (hs_cli_web_option("demo", c, optarg, &web) != 1)
-				return hs_usage_error("demo");
+			if (hs_cli_web_option("demo", c, optarg, &o->web) != 1)
+				return -1;
 		}
 	}
-	if (hs_cli_web_wanted(&web) && !web.setpoint)
-		web.setpoint = setpoint; /* drawn beside the speed */
+	return 0;
+}
+
+/* --ecu pil: hilsim pil with the demo's options. */
+static int demo_pil(const demo_opts *o)
+{
+	if (o->period_us != 1000) {
+		fprintf(stderr, "hilsim demo: --ecu pil: the firmware's period is 1000 us\n");
+		return HS_EXIT_USAGE;
+	}
 	char seed_buf[32];
-	if ((dbc || map) && !can_link) {
-		fprintf(stderr, "hilsim demo: --dbc and --map are for --link can:IFACE\n");
-		return HS_EXIT_USAGE;
-	}
-	if (pil && can_link) {
-		fprintf(stderr, "hilsim demo: --ecu pil runs on the firmware's UART, not CAN\n");
-		return HS_EXIT_USAGE;
-	}
-	if (pil) { /* the same demo with the firmware in QEMU as the ECU */
-		if (period_us != 1000) {
-			fprintf(stderr,
-				"hilsim demo: --ecu pil: the firmware's period is 1000 us\n");
-			return HS_EXIT_USAGE;
-		}
-		char *pil_argv[32] = {"pil",         "-o", (char *)out,     "-m",
-				      (char *)motor, "-s", (char *)setpoint};
-		int np = 7;
-		if (no_plot)
-			pil_argv[np++] = "--no-plot";
-		hs_cli_web_argv(&web, (const char **)pil_argv, &np, seed_buf, sizeof seed_buf);
-		pil_argv[np] = NULL;
-		return hs_cmd_pil(np, pil_argv);
-	}
-	hs_profile sp;
-	hs_err err;
-	if (hs_profile_parse(setpoint, &sp, &err)) {
-		fprintf(stderr, "hilsim demo: --setpoint: %s\n", err.msg);
-		return HS_EXIT_USAGE;
-	}
-	hs_profile_free(&sp);
-	char dir[PATH_MAX], self[PATH_MAX + 16], ecu[PATH_MAX + 16];
-	if (!hs_cli_exe_dir(dir, sizeof dir)) {
-		fprintf(stderr, "hilsim demo: cannot find my own executable\n");
-		return HS_EXIT_FAIL;
-	}
-	snprintf(self, sizeof self, "%s/hilsim", dir);
-	snprintf(ecu, sizeof ecu, "%s/hilsim-ecu", dir);
-	if (access(ecu, X_OK) != 0) {
-		fprintf(stderr, "hilsim demo: %s not found: build it (make) next to hilsim\n", ecu);
-		return HS_EXIT_FAIL;
-	}
-	if (mkdir(out, 0755) != 0 && errno != EEXIST) {
-		fprintf(stderr, "hilsim demo: --out %s: %s\n", out, strerror(errno));
-		return HS_EXIT_FAIL;
-	}
-	char dbc_def[PATH_MAX + 64], map_def[PATH_MAX + 64];
-	if (can_link && !(dbc && map) && !can_examples(dir, dbc_def, map_def, sizeof dbc_def)) {
-		fprintf(stderr, "hilsim demo: the example CAN matrix (can/motor.dbc) is not "
-				"installed: give --dbc and --map\n");
-		return HS_EXIT_USAGE;
-	}
-	if (can_link) {
-		dbc = dbc ? dbc : dbc_def;
-		map = map ? map : map_def;
-	}
-	unsigned port = hs_cli_free_udp_port();
-	char link[128], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
-	if (can_link)
-		snprintf(link, sizeof link, "%s", can_link);
-	else
-		snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
-	snprintf(per, sizeof per, "%llu", (unsigned long long)period_us);
-	snprintf(trace, sizeof trace, "%s/trace.csv", out);
-	snprintf(json, sizeof json, "%s/run.json", out);
-	snprintf(elog, sizeof elog, "%s/ecu.csv", out);
-	bool root = geteuid() == 0;
+	char *pil_argv[32] = {
+	    "pil", "-o", (char *)o->out, "-m", (char *)o->motor, "-s", (char *)o->setpoint};
+	int np = 7;
+	if (o->no_plot)
+		pil_argv[np++] = "--no-plot";
+	hs_cli_web_argv(&o->web, (const char **)pil_argv, &np, seed_buf, sizeof seed_buf);
+	pil_argv[np] = NULL;
+	return hs_cmd_pil(np, pil_argv);
+}
 
-	printf("hilsim demo: %s at %s us over %s, setpoint %s rpm%s\n", motor, per, link, setpoint,
-	       root ? ", SCHED_FIFO" : " (not root: SCHED_OTHER, expect jitter)");
-	fflush(stdout);
-	char *run_argv[48];
-	int na = 0;
-	/* the session ends once the ECU has stopped sending; over CAN (User-Mode
-	 * Linux in the tests, whose whole kernel can stall for a few hundred ms)
-	 * a stall is not the end (a fresh clone's demo over CAN once judged one
-	 * step of three: its session, by all signs, had taken a stall for the
-	 * end, 30 ms being its idle limit then) */
-	char *run_base[] = {self,         "run", "--motor",           (char *)motor,
-			    "--link",     link,  "--period",          per,
-			    "--trace",    trace, "--exit-after-idle", can_link ? "1" : "0.03",
-			    "--watchdog", "50",  "--mlockall"};
-	for (size_t k = 0; k < sizeof run_base / sizeof run_base[0]; k++)
-		run_argv[na++] = run_base[k];
-	if (can_link) {
-		run_argv[na++] = "--dbc";
-		run_argv[na++] = (char *)dbc;
-		run_argv[na++] = "--map";
-		run_argv[na++] = (char *)map;
-	} else {
-		run_argv[na++] = "--summary-json";
-		run_argv[na++] = json;
-	}
-	if (root) {
-		run_argv[na++] = "--priority";
-		run_argv[na++] = "80";
-	}
-	hs_cli_web_argv(&web, (const char **)run_argv, &na, seed_buf, sizeof seed_buf);
-	run_argv[na] = NULL;
-	hs_can_bus *probe = NULL; /* opened first: a missing interface is said once, here */
-	if (can_link && hs_can_bus_open(can_link + 4, false, &probe, &err)) {
-		fprintf(stderr, "hilsim demo: %s\n", err.msg);
-		return HS_EXIT_USAGE;
-	}
-	pid_t run_pid = hs_cli_spawn(run_argv);
-	if (can_link) {
-		/* up once its first frame is on the bus (it sends every cycle) */
-		if (!can_wait_frame(probe, 5000)) {
-			fprintf(stderr, "hilsim demo: no frame from hilsim run on %s within 5 s\n",
-				can_link);
-			hs_cli_wait(run_pid, 10);
-			return HS_EXIT_FAIL;
-		}
-	}
-	for (int k = 0; !can_link && k < 250 && !port_taken(port); k++) {
-		struct timespec nap = {0, 10 * 1000 * 1000};
-		nanosleep(&nap, NULL);
-	}
-	char *ecu_argv[24];
-	int ne = 0;
-	char *ecu_base[] = {ecu,          "--link",         link,    "--period", per,
-			    "--setpoint", (char *)setpoint, "--log", elog};
-	for (size_t k = 0; k < sizeof ecu_base / sizeof ecu_base[0]; k++)
-		ecu_argv[ne++] = ecu_base[k];
-	if (can_link) {
-		ecu_argv[ne++] = "--dbc";
-		ecu_argv[ne++] = (char *)dbc;
-		ecu_argv[ne++] = "--map";
-		ecu_argv[ne++] = (char *)map;
-	}
-	if (root) {
-		ecu_argv[ne++] = "--priority";
-		ecu_argv[ne++] = "70";
-	}
-	ecu_argv[ne] = NULL;
-	pid_t ecu_pid = hs_cli_spawn(ecu_argv);
-	int ecu_rc = hs_cli_wait(ecu_pid, 120);
-	int run_rc = hs_cli_wait(run_pid, 10);
-	if (ecu_rc != 0 || run_rc != 0) {
-		fprintf(stderr, "hilsim demo: hilsim-ecu exited %d, hilsim run exited %d\n", ecu_rc,
-			run_rc);
-		return HS_EXIT_FAIL;
-	}
-
+/* After the run: the step table, the timing, the plot, the verdict. */
+static int report(const demo_opts *o, const char *trace, const char *elog, const char *json)
+{
+	const char *out = o->out, *setpoint = o->setpoint, *can_link = o->can_link;
+	uint64_t period_us = o->period_us;
+	bool no_plot = o->no_plot;
 	char ecu_csv[PATH_MAX + 16];
 	snprintf(ecu_csv, sizeof ecu_csv, "%s/ecu.csv", out);
 	double ecu_end = 0.0, offset = hs_cli_ecu_offset(ecu_csv, &ecu_end);
@@ -407,4 +292,166 @@ int hs_cmd_demo(int argc, char **argv)
 	}
 	printf("hilsim demo: every step within its bounds\n");
 	return HS_EXIT_OK;
+}
+
+/* hilsim run's words for the demo's session. */
+static void run_words(const demo_opts *o, char *self, char *link, char *per, char *trace,
+		      char *json, bool root, char **run_argv, char *seed_buf, size_t seed_cap)
+{
+	int na = 0;
+	/* the session ends once the ECU has stopped sending; over CAN (User-Mode
+	 * Linux in the tests, whose whole kernel can stall for a few hundred ms)
+	 * a stall is not the end (a fresh clone's demo over CAN once judged one
+	 * step of three: its session, by all signs, had taken a stall for the
+	 * end, 30 ms being its idle limit then) */
+	char *run_base[] = {self,         "run", "--motor",           (char *)o->motor,
+			    "--link",     link,  "--period",          per,
+			    "--trace",    trace, "--exit-after-idle", o->can_link ? "1" : "0.03",
+			    "--watchdog", "50",  "--mlockall"};
+	for (size_t k = 0; k < sizeof run_base / sizeof run_base[0]; k++)
+		run_argv[na++] = run_base[k];
+	if (o->can_link) {
+		run_argv[na++] = "--dbc";
+		run_argv[na++] = (char *)o->dbc;
+		run_argv[na++] = "--map";
+		run_argv[na++] = (char *)o->map;
+	} else {
+		run_argv[na++] = "--summary-json";
+		run_argv[na++] = json;
+	}
+	if (root) {
+		run_argv[na++] = "--priority";
+		run_argv[na++] = "80";
+	}
+	hs_cli_web_argv(&o->web, (const char **)run_argv, &na, seed_buf, seed_cap);
+	run_argv[na] = NULL;
+}
+
+/* hilsim-ecu's words for the demo's ECU. */
+static void ecu_words(const demo_opts *o, char *ecu, char *link, char *per, char *elog, bool root,
+		      char **ecu_argv)
+{
+	int ne = 0;
+	char *ecu_base[] = {
+	    ecu, "--link", link, "--period", per, "--setpoint", (char *)o->setpoint, "--log", elog};
+	for (size_t k = 0; k < sizeof ecu_base / sizeof ecu_base[0]; k++)
+		ecu_argv[ne++] = ecu_base[k];
+	if (o->can_link) {
+		ecu_argv[ne++] = "--dbc";
+		ecu_argv[ne++] = (char *)o->dbc;
+		ecu_argv[ne++] = "--map";
+		ecu_argv[ne++] = (char *)o->map;
+	}
+	if (root) {
+		ecu_argv[ne++] = "--priority";
+		ecu_argv[ne++] = "70";
+	}
+	ecu_argv[ne] = NULL;
+}
+
+int hs_cmd_demo(int argc, char **argv)
+{
+	demo_opts o;
+	int rc = parse(argc, argv, &o);
+	if (rc)
+		return rc == 1 ? HS_EXIT_OK : rc == -1 ? hs_usage_error("demo") : HS_EXIT_USAGE;
+	const char *out = o.out, *motor = o.motor, *setpoint = o.setpoint;
+	const char *can_link = o.can_link, *dbc = o.dbc, *map = o.map;
+	uint64_t period_us = o.period_us;
+	bool pil = o.pil;
+	if (hs_cli_web_wanted(&o.web) && !o.web.setpoint)
+		o.web.setpoint = setpoint; /* drawn beside the speed */
+	char seed_buf[32];
+	if ((dbc || map) && !can_link) {
+		fprintf(stderr, "hilsim demo: --dbc and --map are for --link can:IFACE\n");
+		return HS_EXIT_USAGE;
+	}
+	if (pil && can_link) {
+		fprintf(stderr, "hilsim demo: --ecu pil runs on the firmware's UART, not CAN\n");
+		return HS_EXIT_USAGE;
+	}
+	if (pil) /* the same demo with the firmware in QEMU as the ECU */
+		return demo_pil(&o);
+	hs_profile sp;
+	hs_err err;
+	if (hs_profile_parse(setpoint, &sp, &err)) {
+		fprintf(stderr, "hilsim demo: --setpoint: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
+	hs_profile_free(&sp);
+	char dir[PATH_MAX], self[PATH_MAX + 16], ecu[PATH_MAX + 16];
+	if (!hs_cli_exe_dir(dir, sizeof dir)) {
+		fprintf(stderr, "hilsim demo: cannot find my own executable\n");
+		return HS_EXIT_FAIL;
+	}
+	snprintf(self, sizeof self, "%s/hilsim", dir);
+	snprintf(ecu, sizeof ecu, "%s/hilsim-ecu", dir);
+	if (access(ecu, X_OK) != 0) {
+		fprintf(stderr, "hilsim demo: %s not found: build it (make) next to hilsim\n", ecu);
+		return HS_EXIT_FAIL;
+	}
+	if (mkdir(out, 0755) != 0 && errno != EEXIST) {
+		fprintf(stderr, "hilsim demo: --out %s: %s\n", out, strerror(errno));
+		return HS_EXIT_FAIL;
+	}
+	char dbc_def[PATH_MAX + 64], map_def[PATH_MAX + 64];
+	if (can_link && !(dbc && map) && !can_examples(dir, dbc_def, map_def, sizeof dbc_def)) {
+		fprintf(stderr, "hilsim demo: the example CAN matrix (can/motor.dbc) is not "
+				"installed: give --dbc and --map\n");
+		return HS_EXIT_USAGE;
+	}
+	if (can_link) {
+		o.dbc = dbc = dbc ? dbc : dbc_def;
+		o.map = map = map ? map : map_def;
+	}
+	unsigned port = hs_cli_free_udp_port();
+	char link[128], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
+	if (can_link)
+		snprintf(link, sizeof link, "%s", can_link);
+	else
+		snprintf(link, sizeof link, "udp:127.0.0.1:%u", port);
+	snprintf(per, sizeof per, "%llu", (unsigned long long)period_us);
+	snprintf(trace, sizeof trace, "%s/trace.csv", out);
+	snprintf(json, sizeof json, "%s/run.json", out);
+	snprintf(elog, sizeof elog, "%s/ecu.csv", out);
+	bool root = geteuid() == 0;
+
+	printf("hilsim demo: %s at %s us over %s, setpoint %s rpm%s\n", motor, per, link, setpoint,
+	       root ? ", SCHED_FIFO" : " (not root: SCHED_OTHER, expect jitter)");
+	fflush(stdout);
+	char *run_argv[48];
+	run_words(&o, self, link, per, trace, json, root, run_argv, seed_buf, sizeof seed_buf);
+	/* opened first: a missing interface is said once, here; can_wait_frame
+	 * closes it */
+	hs_can_bus *probe = NULL;
+	if (can_link && hs_can_bus_open(hs_can_link_iface(can_link), false, &probe, &err)) {
+		fprintf(stderr, "hilsim demo: %s\n", err.msg);
+		return HS_EXIT_USAGE;
+	}
+	pid_t run_pid = hs_cli_spawn(run_argv);
+	if (can_link) {
+		/* up once its first frame is on the bus (it sends every cycle) */
+		if (!can_wait_frame(probe, 5000)) {
+			fprintf(stderr, "hilsim demo: no frame from hilsim run on %s within 5 s\n",
+				can_link);
+			hs_cli_wait(run_pid, 10);
+			return HS_EXIT_FAIL;
+		}
+	}
+	for (int k = 0; !can_link && k < 250 && !port_taken(port); k++) {
+		struct timespec nap = {0, 10 * 1000 * 1000};
+		nanosleep(&nap, NULL);
+	}
+	char *ecu_argv[24];
+	ecu_words(&o, ecu, link, per, elog, root, ecu_argv);
+	pid_t ecu_pid = hs_cli_spawn(ecu_argv);
+	int ecu_rc = hs_cli_wait(ecu_pid, 120);
+	int run_rc = hs_cli_wait(run_pid, 10);
+	if (ecu_rc != 0 || run_rc != 0) {
+		fprintf(stderr, "hilsim demo: hilsim-ecu exited %d, hilsim run exited %d\n", ecu_rc,
+			run_rc);
+		return HS_EXIT_FAIL;
+	}
+
+	return report(&o, trace, elog, json);
 }
