@@ -262,92 +262,12 @@ static hs_status axis_key(ctx *x, const char *sec, const hs_scenario *s, unsigne
 	return HS_OK;
 }
 
-static hs_status parse_main(ctx *x, hs_scenario *s)
+/* [scenario] link, dbc, map, plant, plant_map: where the ECU is, and
+ * the plant when it is an FMU (files next to the scenario's). */
+static hs_status parse_link(ctx *x, hs_scenario *s)
 {
 	const char *S = "scenario";
-	double v;
 	hs_status st;
-	if ((st = strkey(x, S, "name", "", s->name, sizeof s->name)))
-		return st;
-	if (!s->name[0]) { /* default: the file's name without .ini */
-		char tmp[512];
-		snprintf(tmp, sizeof tmp, "%s", s->path);
-		char *b = basename(tmp), *dot = strrchr(b, '.');
-		if (dot)
-			*dot = '\0';
-		snprintf(s->name, sizeof s->name, "%s", b);
-	}
-	char motor[256];
-	if ((st = strkey(x, S, "motor", "re30-48v", motor, sizeof motor)))
-		return st;
-	resolve_motor(s, motor, s->motor, sizeof s->motor);
-	kv *mk0 = find(x, S, "motor");
-	s->motor_line = mk0 ? mk0->line : section_line(x, S);
-	if ((st = num(x, S, "axes", 1, 1, HS_PROTO_MAX_AXES, &v)))
-		return st;
-	if (v != floor(v))
-		return hs_fail(x->err, HS_ERR_INVALID,
-			       "%s:%d: [scenario] axes = %g: a whole number, 1..%u", x->path,
-			       find(x, S, "axes")->line, v, HS_PROTO_MAX_AXES);
-	s->axes = (unsigned)v;
-	/* motor_K = FILE|PRESET: axis K runs another motor */
-	for (unsigned k = 0; k < HS_PROTO_MAX_AXES; k++) {
-		char key[16];
-		snprintf(key, sizeof key, "motor_%u", k);
-		kv *mk = find(x, S, key);
-		if (!mk)
-			continue;
-		if (k >= s->axes)
-			return hs_fail(x->err, HS_ERR_INVALID,
-				       "%s:%d: [scenario] %s: axis %u, but axes = %u", x->path,
-				       mk->line, key, k, s->axes);
-		if ((st = strkey(x, S, key, "", motor, sizeof motor)))
-			return st;
-		resolve_motor(s, motor, s->axis_motor[k], sizeof s->axis_motor[k]);
-		s->axis_motor_line[k] = mk->line;
-	}
-	if ((st = intkey(x, S, "period_us", 1000, 20, 1e6, &v)))
-		return st;
-	s->period_s = v * 1e-6;
-	if ((st = num(x, S, "duration_s", NAN, 1e-3, 1e6, &s->duration_s)))
-		return st;
-	if ((st = intkey(x, S, "seed", 1, 0, 1e18, &v)))
-		return st;
-	s->seed = (uint64_t)v;
-	if ((st = intkey(x, S, "watchdog", 50, 0, 1e9, &v)))
-		return st;
-	s->watchdog = (uint32_t)v;
-	kv *e = find(x, S, "solver");
-	s->solver = HS_SOLVER_ZOH;
-	if (e && hs_solver_from_name(e->value, &s->solver))
-		return hs_fail(x->err, HS_ERR_INVALID,
-			       "%s:%d: [scenario] solver = '%s': must be zoh, "
-			       "backward-euler or euler",
-			       x->path, e->line, e->value);
-	e = find(x, S, "mode");
-	if (e && strcmp(e->value, "lockstep") && strcmp(e->value, "realtime"))
-		return hs_fail(x->err, HS_ERR_INVALID,
-			       "%s:%d: [scenario] mode = '%s': must be lockstep or "
-			       "realtime",
-			       x->path, e->line, e->value);
-	s->realtime = e && !strcmp(e->value, "realtime");
-	e = find(x, S, "overrun");
-	s->overrun = 0;
-	if (e) {
-		hs_overrun_policy pol;
-		if (!strcmp(e->value, "count"))
-			pol = HS_OVERRUN_COUNT;
-		else if (!strcmp(e->value, "hold"))
-			pol = HS_OVERRUN_HOLD;
-		else if (!strcmp(e->value, "stop"))
-			pol = HS_OVERRUN_STOP;
-		else
-			return hs_fail(x->err, HS_ERR_INVALID,
-				       "%s:%d: [scenario] overrun = '%s': must be count, "
-				       "hold or stop",
-				       x->path, e->line, e->value);
-		s->overrun = (int)pol;
-	}
 	if ((st = strkey(x, S, "link", "udp:127.0.0.1:0", s->link, sizeof s->link)))
 		return st;
 	kv *lk = find(x, S, "link");
@@ -397,7 +317,14 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 		snprintf(with_dir, sizeof with_dir, "%s%s", map[0] == '/' ? "" : "./", map);
 		resolve_motor(s, with_dir, s->can_map, sizeof s->can_map);
 	}
+	return HS_OK;
+}
 
+/* [ecu]: which ECU, and what it is given. */
+static hs_status parse_ecu(ctx *x, hs_scenario *s)
+{
+	hs_status st;
+	kv *e;
 	const char *E = "ecu";
 	e = find(x, E, "kind");
 	const char *kind = e ? e->value : "reference";
@@ -489,6 +416,96 @@ static hs_status parse_main(ctx *x, hs_scenario *s)
 	}
 	hs_profile_free(&p);
 	return HS_OK;
+}
+static hs_status parse_main(ctx *x, hs_scenario *s)
+{
+	const char *S = "scenario";
+	double v;
+	hs_status st;
+	if ((st = strkey(x, S, "name", "", s->name, sizeof s->name)))
+		return st;
+	if (!s->name[0]) { /* default: the file's name without .ini */
+		char tmp[512];
+		snprintf(tmp, sizeof tmp, "%s", s->path);
+		char *b = basename(tmp), *dot = strrchr(b, '.');
+		if (dot)
+			*dot = '\0';
+		snprintf(s->name, sizeof s->name, "%s", b);
+	}
+	char motor[256];
+	if ((st = strkey(x, S, "motor", "re30-48v", motor, sizeof motor)))
+		return st;
+	resolve_motor(s, motor, s->motor, sizeof s->motor);
+	kv *mk0 = find(x, S, "motor");
+	s->motor_line = mk0 ? mk0->line : section_line(x, S);
+	if ((st = num(x, S, "axes", 1, 1, HS_PROTO_MAX_AXES, &v)))
+		return st;
+	if (v != floor(v))
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [scenario] axes = %g: a whole number, 1..%u", x->path,
+			       find(x, S, "axes")->line, v, HS_PROTO_MAX_AXES);
+	s->axes = (unsigned)v;
+	/* motor_K = FILE|PRESET: axis K runs another motor */
+	for (unsigned k = 0; k < HS_PROTO_MAX_AXES; k++) {
+		char key[16];
+		snprintf(key, sizeof key, "motor_%u", k);
+		kv *mk = find(x, S, key);
+		if (!mk)
+			continue;
+		if (k >= s->axes)
+			return hs_fail(x->err, HS_ERR_INVALID,
+				       "%s:%d: [scenario] %s: axis %u, but axes = %u", x->path,
+				       mk->line, key, k, s->axes);
+		if ((st = strkey(x, S, key, "", motor, sizeof motor)))
+			return st;
+		resolve_motor(s, motor, s->axis_motor[k], sizeof s->axis_motor[k]);
+		s->axis_motor_line[k] = mk->line;
+	}
+	if ((st = intkey(x, S, "period_us", 1000, 20, 1e6, &v)))
+		return st;
+	s->period_s = v * 1e-6;
+	if ((st = num(x, S, "duration_s", NAN, 1e-3, 1e6, &s->duration_s)))
+		return st;
+	if ((st = intkey(x, S, "seed", 1, 0, 1e18, &v)))
+		return st;
+	s->seed = (uint64_t)v;
+	if ((st = intkey(x, S, "watchdog", 50, 0, 1e9, &v)))
+		return st;
+	s->watchdog = (uint32_t)v;
+	kv *e = find(x, S, "solver");
+	s->solver = HS_SOLVER_ZOH;
+	if (e && hs_solver_from_name(e->value, &s->solver))
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [scenario] solver = '%s': must be zoh, "
+			       "backward-euler or euler",
+			       x->path, e->line, e->value);
+	e = find(x, S, "mode");
+	if (e && strcmp(e->value, "lockstep") && strcmp(e->value, "realtime"))
+		return hs_fail(x->err, HS_ERR_INVALID,
+			       "%s:%d: [scenario] mode = '%s': must be lockstep or "
+			       "realtime",
+			       x->path, e->line, e->value);
+	s->realtime = e && !strcmp(e->value, "realtime");
+	e = find(x, S, "overrun");
+	s->overrun = 0;
+	if (e) {
+		hs_overrun_policy pol;
+		if (!strcmp(e->value, "count"))
+			pol = HS_OVERRUN_COUNT;
+		else if (!strcmp(e->value, "hold"))
+			pol = HS_OVERRUN_HOLD;
+		else if (!strcmp(e->value, "stop"))
+			pol = HS_OVERRUN_STOP;
+		else
+			return hs_fail(x->err, HS_ERR_INVALID,
+				       "%s:%d: [scenario] overrun = '%s': must be count, "
+				       "hold or stop",
+				       x->path, e->line, e->value);
+		s->overrun = (int)pol;
+	}
+	if ((st = parse_link(x, s)))
+		return st;
+	return parse_ecu(x, s);
 }
 
 /* The common start of a [fault|event|assert NAME] section: room for one
