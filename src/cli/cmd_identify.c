@@ -121,6 +121,89 @@ static void row(const char *name, const char *unit, const hs_estimate *e)
 		printf("  %-16s %14.6g %s  (%s)\n", name, e->value, unit, e->how);
 }
 
+/* What the fit found, for the terminal. */
+static void print_fit(const char *path, const hs_log *log, const hs_ident_result *r, bool val)
+{
+	printf("hilsim identify: %s, %zu rows at dt = %g s, %zu fitted (%s), speed from %s%s\n",
+	       path, log->n, log->dt_s, r->rows, val ? "all" : "the first part",
+	       log->from_counts ? "counts" : "theta_rad", r->used_current ? ", current used" : "");
+	printf("\nidentifiable from voltage and speed:\n");
+	row("g = Kt/(R J)", "1/(V s^2)", &r->g);
+	row("p = (KtKe/R+b)/J", "1/s", &r->p);
+	row("f = tau_c/J", "rad/s^2", &r->f);
+	printf("  (mechanical time constant 1/p = %.4g ms; speed gain g/p = %.4g rad/s per V)\n",
+	       1e3 / r->p.value, r->g.value / r->p.value);
+	printf("\nmotor parameters:\n");
+	row("R_ohm", "ohm", &r->R);
+	row("L_H", "H", &r->L);
+	row("Kt_Nm_per_A", "N m/A", &r->Kt);
+	row("Ke_V_s_per_rad", "V s/rad", &r->Ke);
+	row("J_kg_m2", "kg m^2", &r->J);
+	row("b_Nm_s_per_rad", "N m s/rad", &r->b);
+	row("tau_coulomb_Nm", "N m", &r->tau_c);
+	if (r->notes[0]) { /* one note a line */
+		printf("\nnotes:\n");
+		for (const char *s = r->notes; *s;) {
+			size_t len = strcspn(s, "\n");
+			printf("  %.*s\n", (int)len, s);
+			s += len + (s[len] == '\n');
+		}
+	}
+	printf("\nfit: one-step speed prediction NRMSE %.3g %% of the speed range\n",
+	       100 * r->fit_nrmse);
+}
+
+/* The identified model re-simulated on the rows it did not fit (or on
+ * the validation log), refused over max_nrmse_pct, written to out. */
+static int validate_and_write(const char *path, const hs_log *log, const hs_log *vlog,
+			      const char *val, const hs_ident_result *r, const hs_ident_opts *io,
+			      const char *out, double max_nrmse_pct)
+{
+	hs_err err;
+	hs_motor_params mp;
+	/* without --out no config is written: the re-simulation only needs
+	 * the voltage it is given (duty = V / Vbat) and the angle, so a
+	 * log without Vbat or cpr still validates (--out refused them above) */
+	hs_ident_opts vo = *io;
+	if (!out && !(vo.vbat_V > 0)) {
+		for (size_t k = 0; k < log->n; k++)
+			vo.vbat_V = fmax(vo.vbat_V, fabs(log->voltage_V[k]));
+		for (size_t k = 0; val && k < vlog->n; k++)
+			vo.vbat_V = fmax(vo.vbat_V, fabs(vlog->voltage_V[k]));
+	}
+	if (!out && vo.cpr == 0)
+		vo.cpr = 4;
+	if (hs_ident_params(r, &vo, &mp, &err)) {
+		fprintf(stderr, "hilsim identify: %s\n", err.msg);
+		return HS_EXIT_FAIL;
+	}
+	double nrmse = val ? hs_ident_validate(vlog, &mp, 0, vlog->n)
+			   : hs_ident_validate(log, &mp, io->count, log->n - io->count);
+	printf("validation: the identified model re-simulated from rest on %s: speed NRMSE "
+	       "%.3g %%\n",
+	       val ? val : "the rows it did not fit", 100 * nrmse);
+	char why[512] = "";
+	refusal(r, nrmse, max_nrmse_pct, why, sizeof why);
+	if (why[0]) {
+		fprintf(stderr, "hilsim identify: REFUSED: %s%s\n", why,
+			out ? "; no config written" : "");
+		return HS_EXIT_FAIL;
+	}
+	if (out) {
+		FILE *f = fopen(out, "w");
+		char comment[1400];
+		snprintf(comment, sizeof comment,
+			 "identified by hilsim identify from %s\nvalidation NRMSE %.3g %%\n%s",
+			 path, 100 * nrmse, r->notes);
+		if (!f || hs_motor_write(f, &mp, comment) || fclose(f)) {
+			fprintf(stderr, "hilsim identify: --out %s: cannot write\n", out);
+			return HS_EXIT_FAIL;
+		}
+		printf("wrote %s\n", out);
+	}
+	return HS_EXIT_OK;
+}
+
 int hs_cmd_identify(int argc, char **argv)
 {
 	enum { O_VBAT = 300, O_CPR, O_NOI, O_FIXR, O_FIXL, O_B, O_SPLIT, O_VAL, O_MAXN, O_HELP };
@@ -226,79 +309,10 @@ int hs_cmd_identify(int argc, char **argv)
 		rc = HS_EXIT_USAGE;
 		goto done;
 	}
-	printf("hilsim identify: %s, %zu rows at dt = %g s, %zu fitted (%s), speed from %s%s\n",
-	       argv[optind], log.n, log.dt_s, r.rows, val ? "all" : "the first part",
-	       log.from_counts ? "counts" : "theta_rad", r.used_current ? ", current used" : "");
-	printf("\nidentifiable from voltage and speed:\n");
-	row("g = Kt/(R J)", "1/(V s^2)", &r.g);
-	row("p = (KtKe/R+b)/J", "1/s", &r.p);
-	row("f = tau_c/J", "rad/s^2", &r.f);
-	printf("  (mechanical time constant 1/p = %.4g ms; speed gain g/p = %.4g rad/s per V)\n",
-	       1e3 / r.p.value, r.g.value / r.p.value);
-	printf("\nmotor parameters:\n");
-	row("R_ohm", "ohm", &r.R);
-	row("L_H", "H", &r.L);
-	row("Kt_Nm_per_A", "N m/A", &r.Kt);
-	row("Ke_V_s_per_rad", "V s/rad", &r.Ke);
-	row("J_kg_m2", "kg m^2", &r.J);
-	row("b_Nm_s_per_rad", "N m s/rad", &r.b);
-	row("tau_coulomb_Nm", "N m", &r.tau_c);
-	if (r.notes[0]) { /* one note a line */
-		printf("\nnotes:\n");
-		for (const char *s = r.notes; *s;) {
-			size_t len = strcspn(s, "\n");
-			printf("  %.*s\n", (int)len, s);
-			s += len + (s[len] == '\n');
-		}
-	}
-	printf("\nfit: one-step speed prediction NRMSE %.3g %% of the speed range\n",
-	       100 * r.fit_nrmse);
+	print_fit(argv[optind], &log, &r, val != NULL);
 	if (r.individual) {
-		hs_motor_params mp;
-		/* without --out no config is written: the re-simulation only needs
-		 * the voltage it is given (duty = V / Vbat) and the angle, so a
-		 * log without Vbat or cpr still validates (--out refused them above) */
-		hs_ident_opts vo = io;
-		if (!out && !(vo.vbat_V > 0)) {
-			for (size_t k = 0; k < log.n; k++)
-				vo.vbat_V = fmax(vo.vbat_V, fabs(log.voltage_V[k]));
-			for (size_t k = 0; val && k < vlog.n; k++)
-				vo.vbat_V = fmax(vo.vbat_V, fabs(vlog.voltage_V[k]));
-		}
-		if (!out && vo.cpr == 0)
-			vo.cpr = 4;
-		if (hs_ident_params(&r, &vo, &mp, &err)) {
-			fprintf(stderr, "hilsim identify: %s\n", err.msg);
-			rc = HS_EXIT_FAIL;
-			goto done;
-		}
-		double nrmse = val ? hs_ident_validate(&vlog, &mp, 0, vlog.n)
-				   : hs_ident_validate(&log, &mp, io.count, log.n - io.count);
-		printf("validation: the identified model re-simulated from rest on %s: speed NRMSE "
-		       "%.3g %%\n",
-		       val ? val : "the rows it did not fit", 100 * nrmse);
-		char why[512] = "";
-		refusal(&r, nrmse, max_nrmse_pct, why, sizeof why);
-		if (why[0]) {
-			fprintf(stderr, "hilsim identify: REFUSED: %s%s\n", why,
-				out ? "; no config written" : "");
-			rc = HS_EXIT_FAIL;
-			goto done;
-		}
-		if (out) {
-			FILE *f = fopen(out, "w");
-			char comment[1400];
-			snprintf(
-			    comment, sizeof comment,
-			    "identified by hilsim identify from %s\nvalidation NRMSE %.3g %%\n%s",
-			    argv[optind], 100 * nrmse, r.notes);
-			if (!f || hs_motor_write(f, &mp, comment) || fclose(f)) {
-				fprintf(stderr, "hilsim identify: --out %s: cannot write\n", out);
-				rc = HS_EXIT_FAIL;
-				goto done;
-			}
-			printf("wrote %s\n", out);
-		}
+		rc = validate_and_write(argv[optind], &log, val ? &vlog : NULL, val, &r, &io, out,
+					max_nrmse_pct);
 	} else if (out) {
 		fprintf(stderr,
 			"hilsim identify: --out %s: not written: the individual parameters are not "
