@@ -223,15 +223,10 @@ static void heat_map(FILE *md, const char *out, const row *rows, size_t n, const
 		fprintf(md, "\n![pass rate on the %s x %s grid](heat.dat.png)\n", kx, ky);
 }
 
-int campaign_report(const char *out)
+/* runs.tsv's lines, each with its result.json (if any). */
+static int read_rows(const char *out, const char *path, FILE *f, row **rows_out, size_t *n_out)
 {
-	char path[PATH_MAX + 32], line[4096];
-	snprintf(path, sizeof path, "%s/runs.tsv", out);
-	FILE *f = fopen(path, "r");
-	if (!f) {
-		fprintf(stderr, "hilsim campaign report: %s: %s\n", path, strerror(errno));
-		return HS_EXIT_USAGE;
-	}
+	char line[4096];
 	row *rows = NULL;
 	size_t n = 0, cap = 0;
 	int lineno = 0;
@@ -240,30 +235,38 @@ int campaign_report(const char *out)
 		if (n == cap) {
 			cap = cap ? 2 * cap : 256;
 			row *p = realloc(rows, cap * sizeof *p);
-			if (!p)
-				break;
+			if (!p) {
+				fprintf(stderr, "hilsim campaign report: %s:%d: out of memory\n",
+					path, lineno);
+				free(rows);
+				return HS_EXIT_FAIL;
+			}
 			rows = p;
 		}
 		memset(&rows[n], 0, sizeof rows[n]);
 		hs_err e;
 		if (hs_run_line_parse(line, &rows[n].line, &e)) {
 			fprintf(stderr, "hilsim campaign report: %s:%d: %s\n", path, lineno, e.msg);
-			fclose(f);
 			free(rows);
 			return HS_EXIT_USAGE;
 		}
 		read_result(out, &rows[n]);
 		n++;
 	}
-	fclose(f);
-	snprintf(path, sizeof path, "%s/report", out);
-	mkdir(path, 0755);
+	*rows_out = rows;
+	*n_out = n;
+	return HS_EXIT_OK;
+}
 
-	/* the merged JUnit: each run a case */
+/* The merged JUnit (each run a case) into path; the counts of runs
+ * that passed, had no result and broke. */
+static int write_junit(const char *path, const row *rows, size_t n, uint64_t *pass_out,
+		       uint64_t *missing_out, uint64_t *broke_out)
+{
 	hs_junit j = {0};
 	uint64_t pass = 0, missing = 0, broke = 0;
 	for (size_t k = 0; k < n; k++) {
-		row *r = &rows[k];
+		const row *r = &rows[k];
 		char name[256];
 		int w = snprintf(name, sizeof name, "%" PRIu64, r->line.id);
 		for (int s = 0; s < r->line.n_sets && w > 0 && (size_t)w < sizeof name; s++)
@@ -280,23 +283,17 @@ int campaign_report(const char *out)
 		missing += !r->found;
 		broke += r->found && err;
 	}
-	snprintf(path, sizeof path, "%s/report/junit.xml", out);
 	int rc = hs_junit_write(path, &j) == 0 ? HS_EXIT_OK : HS_EXIT_FAIL;
 	free(j.r);
+	*pass_out = pass;
+	*missing_out = missing;
+	*broke_out = broke;
+	return rc;
+}
 
-	snprintf(path, sizeof path, "%s/report/summary.md", out);
-	FILE *md = fopen(path, "w");
-	if (!md) {
-		free(rows);
-		return HS_EXIT_FAIL;
-	}
-	fprintf(md,
-		"# Campaign %s\n\n%zu runs: %" PRIu64 " passed, %" PRIu64 " failed, %" PRIu64
-		" broke (error, timeout or crash), %" PRIu64 " without a result.\n",
-		out, n, pass, (uint64_t)n - pass - broke - missing, broke, missing);
-	table_head(md, "all runs");
-	rate_line(md, "all", pass, n);
-	/* per scenario, per fault kind */
+/* The pass rates per scenario and per fault kind. */
+static void by_scenario_and_fault(FILE *md, const row *rows, size_t n)
+{
 	table_head(md, "scenario");
 	for (size_t k = 0; k < n; k++) {
 		bool seen = false;
@@ -332,6 +329,64 @@ int campaign_report(const char *out)
 			rate_line(md, kind, p, c);
 		}
 	}
+}
+
+/* Each run that did not pass, with why and the command that reruns it. */
+static void failing_runs(FILE *md, const row *rows, size_t n)
+{
+	fprintf(md, "\n## Failing runs\n\n");
+	uint64_t shown = 0;
+	for (size_t k = 0; k < n; k++) {
+		if (passed(&rows[k]))
+			continue;
+		shown++;
+		fprintf(md, "- run %" PRIu64 " (%s, %s): %s\n  `%s`\n", rows[k].line.id,
+			rows[k].res.name[0] ? rows[k].res.name : "?",
+			rows[k].found ? rows[k].res.status : "missing",
+			rows[k].res.why[0] ? rows[k].res.why : "-",
+			rows[k].res.command[0] ? rows[k].res.command : "(no result.json)");
+	}
+	if (!shown)
+		fprintf(md, "none\n");
+}
+
+int campaign_report(const char *out)
+{
+	char path[PATH_MAX + 32];
+	snprintf(path, sizeof path, "%s/runs.tsv", out);
+	FILE *f = fopen(path, "r");
+	if (!f) {
+		fprintf(stderr, "hilsim campaign report: %s: %s\n", path, strerror(errno));
+		return HS_EXIT_USAGE;
+	}
+	row *rows = NULL;
+	size_t n = 0;
+	int read_rc = read_rows(out, path, f, &rows, &n);
+	fclose(f);
+	if (read_rc)
+		return read_rc;
+	snprintf(path, sizeof path, "%s/report", out);
+	mkdir(path, 0755);
+
+	/* the merged JUnit: each run a case */
+	uint64_t pass, missing, broke;
+	snprintf(path, sizeof path, "%s/report/junit.xml", out);
+	int rc = write_junit(path, rows, n, &pass, &missing, &broke);
+
+	snprintf(path, sizeof path, "%s/report/summary.md", out);
+	FILE *md = fopen(path, "w");
+	if (!md) {
+		fprintf(stderr, "hilsim campaign report: %s: %s\n", path, strerror(errno));
+		free(rows);
+		return HS_EXIT_FAIL;
+	}
+	fprintf(md,
+		"# Campaign %s\n\n%zu runs: %" PRIu64 " passed, %" PRIu64 " failed, %" PRIu64
+		" broke (error, timeout or crash), %" PRIu64 " without a result.\n",
+		out, n, pass, (uint64_t)n - pass - broke - missing, broke, missing);
+	table_head(md, "all runs");
+	rate_line(md, "all", pass, n);
+	by_scenario_and_fault(md, rows, n);
 	/* per parameter: the override keys of the first run */
 	if (n) {
 		const hs_run_line *l0 = &rows[0].line;
@@ -355,20 +410,7 @@ int campaign_report(const char *out)
 		if (nk == 2)
 			heat_map(md, out, rows, n, keys[0], keys[1]);
 	}
-	fprintf(md, "\n## Failing runs\n\n");
-	uint64_t shown = 0;
-	for (size_t k = 0; k < n; k++) {
-		if (passed(&rows[k]))
-			continue;
-		shown++;
-		fprintf(md, "- run %" PRIu64 " (%s, %s): %s\n  `%s`\n", rows[k].line.id,
-			rows[k].res.name[0] ? rows[k].res.name : "?",
-			rows[k].found ? rows[k].res.status : "missing",
-			rows[k].res.why[0] ? rows[k].res.why : "-",
-			rows[k].res.command[0] ? rows[k].res.command : "(no result.json)");
-	}
-	if (!shown)
-		fprintf(md, "none\n");
+	failing_runs(md, rows, n);
 	fclose(md);
 	printf("hilsim campaign: %zu runs: %" PRIu64 " passed, %" PRIu64 " failed, %" PRIu64
 	       " broke, %" PRIu64 " without a result; %s/report/summary.md, junit.xml\n",
