@@ -374,41 +374,62 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 	return true;
 }
 
+enum test_option {
+	O_JUNIT = 300,
+	O_LIST,
+	O_NOPLOT,
+	O_HELP,
+	O_SET,
+	O_SEED,
+	O_PLANT,
+	O_MAP,
+	O_FT,
+	O_FMU_IN_PROCESS
+};
+static const struct option test_longs[] = {
+    {"out", required_argument, 0, 'o'},
+    {"junit", required_argument, 0, O_JUNIT},
+    {"list", no_argument, 0, O_LIST},
+    {"no-plot", no_argument, 0, O_NOPLOT},
+    {"quiet", no_argument, 0, 'q'},
+    {"help", no_argument, 0, O_HELP},
+    {"set", required_argument, 0, O_SET},
+    {"seed", required_argument, 0, O_SEED},
+    {"plant", required_argument, 0, O_PLANT},
+    {"map", required_argument, 0, O_MAP},
+    {"force-timing", no_argument, 0, O_FT},
+    {"fmu-in-process", no_argument, 0, O_FMU_IN_PROCESS},
+    {"web", required_argument, 0, HS_OPT_WEB},
+    {"stream", required_argument, 0, HS_OPT_STREAM},
+    {"stream-rate", required_argument, 0, HS_OPT_STREAM_RATE},
+    {"web-keep", required_argument, 0, HS_OPT_WEB_KEEP},
+    {"web-feeds", required_argument, 0, HS_OPT_WEB_FEEDS},
+    {"web-per-addr", required_argument, 0, HS_OPT_WEB_PER_ADDR},
+    {"web-idle", required_argument, 0, HS_OPT_WEB_IDLE},
+    {0, 0, 0, 0}};
+
+/* --out, made if need be; without it a fresh folder in $TMPDIR (tmp):
+ * the working directory is never littered. 0, or the exit code. */
+static int out_folder(const char **out, char *tmp, size_t cap)
+{
+	if (!*out) { /* never litter the working directory */
+		const char *td = getenv("TMPDIR");
+		snprintf(tmp, cap, "%s/hilsim-test-XXXXXX", td && *td ? td : "/tmp");
+		if (!mkdtemp(tmp)) {
+			fprintf(stderr, "hilsim test: cannot make a folder in %s: %s\n",
+				td && *td ? td : "/tmp", strerror(errno));
+			return HS_EXIT_FAIL;
+		}
+		*out = tmp;
+	} else if (!hs_mkdir_p(*out, 0755)) {
+		fprintf(stderr, "hilsim test: --out %s: %s\n", *out, strerror(errno));
+		return HS_EXIT_USAGE;
+	}
+	return 0;
+}
+
 int hs_cmd_test(int argc, char **argv)
 {
-	enum {
-		O_JUNIT = 300,
-		O_LIST,
-		O_NOPLOT,
-		O_HELP,
-		O_SET,
-		O_SEED,
-		O_PLANT,
-		O_MAP,
-		O_FT,
-		O_FMU_IN_PROCESS
-	};
-	static const struct option longs[] = {
-	    {"out", required_argument, 0, 'o'},
-	    {"junit", required_argument, 0, O_JUNIT},
-	    {"list", no_argument, 0, O_LIST},
-	    {"no-plot", no_argument, 0, O_NOPLOT},
-	    {"quiet", no_argument, 0, 'q'},
-	    {"help", no_argument, 0, O_HELP},
-	    {"set", required_argument, 0, O_SET},
-	    {"seed", required_argument, 0, O_SEED},
-	    {"plant", required_argument, 0, O_PLANT},
-	    {"map", required_argument, 0, O_MAP},
-	    {"force-timing", no_argument, 0, O_FT},
-	    {"fmu-in-process", no_argument, 0, O_FMU_IN_PROCESS},
-	    {"web", required_argument, 0, HS_OPT_WEB},
-	    {"stream", required_argument, 0, HS_OPT_STREAM},
-	    {"stream-rate", required_argument, 0, HS_OPT_STREAM_RATE},
-	    {"web-keep", required_argument, 0, HS_OPT_WEB_KEEP},
-	    {"web-feeds", required_argument, 0, HS_OPT_WEB_FEEDS},
-	    {"web-per-addr", required_argument, 0, HS_OPT_WEB_PER_ADDR},
-	    {"web-idle", required_argument, 0, HS_OPT_WEB_IDLE},
-	    {0, 0, 0, 0}};
 	hs_cli_web_opts web;
 	hs_cli_web_opts_defaults(&web);
 	const char *out = NULL, *junit = NULL;
@@ -418,9 +439,9 @@ int hs_cmd_test(int argc, char **argv)
 	uint64_t u;
 	bool quiet = false, no_plot = false, force_timing = false, plant_given = false,
 	     map_given = false, fmu_in_process = false;
-	int c;
+	int c, rc;
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "o:q", longs, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "o:q", test_longs, NULL)) != -1) {
 		switch (c) {
 		case 'o': out = optarg; break;
 		case O_JUNIT: junit = optarg; break;
@@ -472,19 +493,8 @@ int hs_cmd_test(int argc, char **argv)
 	}
 	signal(SIGPIPE, SIG_IGN);
 	char tmp_out[PATH_MAX];
-	if (!out) { /* never litter the working directory */
-		const char *td = getenv("TMPDIR");
-		snprintf(tmp_out, sizeof tmp_out, "%s/hilsim-test-XXXXXX", td && *td ? td : "/tmp");
-		if (!mkdtemp(tmp_out)) {
-			fprintf(stderr, "hilsim test: cannot make a folder in %s: %s\n",
-				td && *td ? td : "/tmp", strerror(errno));
-			return HS_EXIT_FAIL;
-		}
-		out = tmp_out;
-	} else if (!hs_mkdir_p(out, 0755)) {
-		fprintf(stderr, "hilsim test: --out %s: %s\n", out, strerror(errno));
-		return HS_EXIT_USAGE;
-	}
+	if ((rc = out_folder(&out, tmp_out, sizeof tmp_out)))
+		return rc;
 	if (!quiet)
 		fprintf(stderr, "hilsim test: writing to %s/\n", out);
 	hs_junit rep = {0};
