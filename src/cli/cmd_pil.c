@@ -389,6 +389,69 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	return status_code;
 }
 
+/* After the run: the firmware's step table against the host's, the
+ * timing on both sides, the plot, the verdict. */
+static int report(const pil_opts *o, const char *self, const char *ecu, double duration,
+		  const char *trace, const char *json, const char *console, const char *done,
+		  const char *rtt)
+{
+	double offset = 0.0, end = 0.0;
+	if (!hs_cli_seq_offset(trace, 1e-3, &offset, &end))
+		return HS_EXIT_FAIL;
+	hs_cli_step pil_st[32], fl[32], db[32];
+	int n_pil = hs_cli_steps(trace, o->setpoint, offset, end, pil_st, 32);
+	int n_fl = o->compare ? host_run(o, self, ecu, true, duration, fl, 32) : -1;
+	int n_db = o->compare ? host_run(o, self, ecu, false, duration, db, 32) : -1;
+	printf("\nhilsim pil: step response (plant time = firmware time %+.3f s, from the\n"
+	       "  command numbers in the trace; host runs: lockstep over UDP)\n",
+	       offset);
+	printf("  %-14s %-14s %8s %9s %10s %8s %9s\n", "step (rpm)", "ECU", "rise ms", "settle ms",
+	       "overshoot", "sse rpm", "sse %");
+	printf("  %-14s %-14s %8.0f %9.0f %9.0f%% %8s %8.0f%%\n", "bounds (<=)", "",
+	       HS_BOUND_RISE_MS, HS_BOUND_SETTLE_MS, HS_BOUND_OVERSHOOT_PCT, "", HS_BOUND_SSE_PCT);
+	int missed = n_pil > 0 ? 0 : -1;
+	for (int k = 0; k < n_pil; k++) {
+		printf("  %.0f -> %.0f\n", pil_st[k].from_rpm, pil_st[k].to_rpm);
+		step_rows("PIL (float32)", pil_st, n_pil, k);
+		if (o->compare) {
+			step_rows("host float", fl, n_fl, k);
+			step_rows("host double", db, n_db, k);
+		}
+		missed += !pil_st[k].ok;
+	}
+	double framing = hs_cli_json_file_num(json, "rejected");
+	/* the firmware's clock against hilsim's: its command numbers count its
+	 * periods of 1 ms times the time scale */
+	double span_s = hs_cli_json_file_num(json, "arrival_span_s"),
+	       periods = hs_cli_json_file_num(json, "arrival_periods"),
+	       drift_ppm = (span_s / (periods * 1e-3 * (double)o->time_scale) - 1.0) * 1e6;
+	printf("\nhilsim pil: timing and link (hilsim's side)\n"
+	       "  %.0f steps, %.0f commands, %.0f replies; %.0f rejected frames; %.0f command "
+	       "timeouts\n"
+	       "  the firmware flagged %.0f overruns; its clock against hilsim's: %+.0f ppm over "
+	       "%.1f s\n"
+	       "the firmware's side (its console, %s):\n  %s\n  %s\n",
+	       hs_cli_json_file_num(json, "steps"), hs_cli_json_file_num(json, "commands"),
+	       hs_cli_json_file_num(json, "replies"), framing,
+	       hs_cli_json_file_num(json, "timeouts"), hs_cli_json_file_num(json, "ecu_overruns"),
+	       drift_ppm, hs_cli_json_file_num(json, "arrival_span_s"), console, done, rtt);
+	if (o->plot) {
+		if (plot(o, offset, o->compare && n_fl > 0 && n_db > 0) == 0)
+			printf("\nhilsim pil: plot %s/pil.png\n", o->out);
+		else
+			fprintf(stderr, "hilsim pil: gnuplot failed; the trace is in %s\n", trace);
+	}
+	if (missed != 0 || framing != 0) {
+		fprintf(stderr, "hilsim pil: FAILED: %s\n",
+			framing != 0 ? "hilsim rejected frames from the firmware"
+			: missed < 0 ? "no setpoint step could be judged"
+				     : "a step of the firmware's loop missed the bounds above");
+		return HS_EXIT_FAIL;
+	}
+	printf("hilsim pil: every step of the firmware's loop within its bounds\n");
+	return HS_EXIT_OK;
+}
+
 int hs_cmd_pil(int argc, char **argv)
 {
 	pil_opts o;
@@ -469,59 +532,5 @@ int hs_cmd_pil(int argc, char **argv)
 	}
 	(void)qemu_rc;
 
-	double offset = 0.0, end = 0.0;
-	if (!hs_cli_seq_offset(trace, 1e-3, &offset, &end))
-		return HS_EXIT_FAIL;
-	hs_cli_step pil_st[32], fl[32], db[32];
-	int n_pil = hs_cli_steps(trace, o.setpoint, offset, end, pil_st, 32);
-	int n_fl = o.compare ? host_run(&o, self, ecu, true, duration, fl, 32) : -1;
-	int n_db = o.compare ? host_run(&o, self, ecu, false, duration, db, 32) : -1;
-	printf("\nhilsim pil: step response (plant time = firmware time %+.3f s, from the\n"
-	       "  command numbers in the trace; host runs: lockstep over UDP)\n",
-	       offset);
-	printf("  %-14s %-14s %8s %9s %10s %8s %9s\n", "step (rpm)", "ECU", "rise ms", "settle ms",
-	       "overshoot", "sse rpm", "sse %");
-	printf("  %-14s %-14s %8.0f %9.0f %9.0f%% %8s %8.0f%%\n", "bounds (<=)", "",
-	       HS_BOUND_RISE_MS, HS_BOUND_SETTLE_MS, HS_BOUND_OVERSHOOT_PCT, "", HS_BOUND_SSE_PCT);
-	int missed = n_pil > 0 ? 0 : -1;
-	for (int k = 0; k < n_pil; k++) {
-		printf("  %.0f -> %.0f\n", pil_st[k].from_rpm, pil_st[k].to_rpm);
-		step_rows("PIL (float32)", pil_st, n_pil, k);
-		if (o.compare) {
-			step_rows("host float", fl, n_fl, k);
-			step_rows("host double", db, n_db, k);
-		}
-		missed += !pil_st[k].ok;
-	}
-	double framing = hs_cli_json_file_num(json, "rejected");
-	/* the firmware's clock against hilsim's: its command numbers count its
-	 * periods of 1 ms times the time scale */
-	double span_s = hs_cli_json_file_num(json, "arrival_span_s"),
-	       periods = hs_cli_json_file_num(json, "arrival_periods"),
-	       drift_ppm = (span_s / (periods * 1e-3 * (double)o.time_scale) - 1.0) * 1e6;
-	printf("\nhilsim pil: timing and link (hilsim's side)\n"
-	       "  %.0f steps, %.0f commands, %.0f replies; %.0f rejected frames; %.0f command "
-	       "timeouts\n"
-	       "  the firmware flagged %.0f overruns; its clock against hilsim's: %+.0f ppm over "
-	       "%.1f s\n"
-	       "the firmware's side (its console, %s):\n  %s\n  %s\n",
-	       hs_cli_json_file_num(json, "steps"), hs_cli_json_file_num(json, "commands"),
-	       hs_cli_json_file_num(json, "replies"), framing,
-	       hs_cli_json_file_num(json, "timeouts"), hs_cli_json_file_num(json, "ecu_overruns"),
-	       drift_ppm, hs_cli_json_file_num(json, "arrival_span_s"), console, done, rtt);
-	if (o.plot) {
-		if (plot(&o, offset, o.compare && n_fl > 0 && n_db > 0) == 0)
-			printf("\nhilsim pil: plot %s/pil.png\n", o.out);
-		else
-			fprintf(stderr, "hilsim pil: gnuplot failed; the trace is in %s\n", trace);
-	}
-	if (missed != 0 || framing != 0) {
-		fprintf(stderr, "hilsim pil: FAILED: %s\n",
-			framing != 0 ? "hilsim rejected frames from the firmware"
-			: missed < 0 ? "no setpoint step could be judged"
-				     : "a step of the firmware's loop missed the bounds above");
-		return HS_EXIT_FAIL;
-	}
-	printf("hilsim pil: every step of the firmware's loop within its bounds\n");
-	return HS_EXIT_OK;
+	return report(&o, self, ecu, duration, trace, json, console, done, rtt);
 }
