@@ -1,4 +1,5 @@
 /* hilsim excite: duty profiles designed for identification. */
+#include <errno.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
@@ -32,6 +33,43 @@ static void usage(FILE *f)
 		"motor: docs/identification.md says how to run an experiment safely.\n");
 }
 
+/* --type NAME. False (printed) for another word. */
+static bool excite_kind(const char *name, hs_excite_kind *kind)
+{
+	static const struct {
+		const char *name;
+		hs_excite_kind kind;
+	} kinds[] = {{"prbs", HS_EXC_PRBS},
+		     {"chirp", HS_EXC_CHIRP},
+		     {"multisine", HS_EXC_MULTISINE},
+		     {"steps", HS_EXC_STEPS}};
+	for (size_t k = 0; k < sizeof kinds / sizeof kinds[0]; k++)
+		if (!strcmp(name, kinds[k].name)) {
+			*kind = kinds[k].kind;
+			return true;
+		}
+	fprintf(stderr, "hilsim excite: --type '%s': prbs, chirp, multisine or steps\n", name);
+	return false;
+}
+
+/* The profile as t_s,duty CSV to out ("-": stdout). */
+static int write_profile(const char *out, const hs_excite_opts *o, const double *d, size_t n)
+{
+	FILE *f = strcmp(out, "-") == 0 ? stdout : fopen(out, "w");
+	if (!f) {
+		fprintf(stderr, "hilsim excite: --out %s: cannot open: %s\n", out, strerror(errno));
+		return HS_EXIT_USAGE;
+	}
+	fprintf(f, "t_s,duty\n");
+	for (size_t k = 0; k < n; k++)
+		fprintf(f, "%.9g,%.9g\n", (double)k * o->dt_s, d[k]);
+	if ((f != stdout && fclose(f) != 0) || (f == stdout && fflush(f) != 0)) {
+		fprintf(stderr, "hilsim excite: writing %s failed\n", out);
+		return HS_EXIT_FAIL;
+	}
+	return HS_EXIT_OK;
+}
+
 int hs_cmd_excite(int argc, char **argv)
 {
 	enum { O_TYPE = 300, O_DT, O_OFF, O_AMP, O_HOLD, O_F0, O_F1, O_SEED, O_HELP };
@@ -58,21 +96,8 @@ int hs_cmd_excite(int argc, char **argv)
 	while ((c = getopt_long(argc, argv, "T:o:", longs, NULL)) != -1) {
 		switch (c) {
 		case O_TYPE:
-			if (!strcmp(optarg, "prbs"))
-				o.kind = HS_EXC_PRBS;
-			else if (!strcmp(optarg, "chirp"))
-				o.kind = HS_EXC_CHIRP;
-			else if (!strcmp(optarg, "multisine"))
-				o.kind = HS_EXC_MULTISINE;
-			else if (!strcmp(optarg, "steps"))
-				o.kind = HS_EXC_STEPS;
-			else {
-				fprintf(
-				    stderr,
-				    "hilsim excite: --type '%s': prbs, chirp, multisine or steps\n",
-				    optarg);
+			if (!excite_kind(optarg, &o.kind))
 				return hs_usage_error("excite");
-			}
 			break;
 		case 'T':
 			if (!hs_opt_double("excite", "--duration", optarg, 1e-3, 1e6,
@@ -141,19 +166,7 @@ int hs_cmd_excite(int argc, char **argv)
 		free(d);
 		return HS_EXIT_USAGE;
 	}
-	FILE *f = strcmp(out, "-") == 0 ? stdout : fopen(out, "w");
-	if (!f) {
-		fprintf(stderr, "hilsim excite: --out %s: cannot open\n", out);
-		free(d);
-		return HS_EXIT_USAGE;
-	}
-	fprintf(f, "t_s,duty\n");
-	for (size_t k = 0; k < n; k++)
-		fprintf(f, "%.9g,%.9g\n", (double)k * o.dt_s, d[k]);
+	int rc = write_profile(out, &o, d, n);
 	free(d);
-	if ((f != stdout && fclose(f) != 0) || (f == stdout && fflush(f) != 0)) {
-		fprintf(stderr, "hilsim excite: write failed\n");
-		return HS_EXIT_FAIL;
-	}
-	return HS_EXIT_OK;
+	return rc;
 }

@@ -26,9 +26,10 @@ static const char *pil_gone(void *ctx)
 	int status;
 	hs_endpoint_counts c;
 	hs_endpoint_counts_get(p->ep, &c);
-	const char *why = !hs_pil_alive(p->pil, &status)			  ? "QEMU exited"
-			  : c.infos_sent == 0 && now - p->t0 > HELLO_TIMEOUT_S ? "no HELLO within 10 s"
-									       : NULL;
+	const char *why = !hs_pil_alive(p->pil, &status) ? "QEMU exited"
+			  : c.infos_sent == 0 && now - p->t0 > HELLO_TIMEOUT_S
+			      ? "no HELLO within 10 s"
+			      : NULL;
 	if (!why)
 		return NULL;
 	char tail[384];
