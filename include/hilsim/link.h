@@ -10,7 +10,6 @@
 #ifndef HILSIM_LINK_H
 #define HILSIM_LINK_H
 
-#include <netinet/in.h>
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -26,9 +25,10 @@ extern "C" {
 #define HS_LINK_MAX_ALLOW 16
 
 typedef struct hs_link_cfg {
-	unsigned n_axes;                         /* commands must carry exactly this many */
-	struct in_addr allow[HS_LINK_MAX_ALLOW]; /* udp peers accepted; none = any */
-	uint16_t allow_port[HS_LINK_MAX_ALLOW];  /* and their port (host order); 0 = any */
+	unsigned n_axes; /* commands must carry exactly this many */
+	uint32_t
+	    allow_ipv4_be[HS_LINK_MAX_ALLOW];   /* udp peers accepted (network order); none = any */
+	uint16_t allow_port[HS_LINK_MAX_ALLOW]; /* and their port (host order); 0 = any */
 	unsigned n_allow;
 	bool allow_any; /* --allow any: said on purpose */
 } hs_link_cfg;

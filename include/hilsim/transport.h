@@ -19,10 +19,10 @@
 #ifndef HILSIM_TRANSPORT_H
 #define HILSIM_TRANSPORT_H
 
-#include <netinet/in.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <sys/types.h> /* ssize_t */
 
 #include "hilsim/status.h"
 
@@ -32,9 +32,16 @@ extern "C" {
 
 typedef enum hs_transport_kind { HS_TRANSPORT_UDP = 1, HS_TRANSPORT_SERIAL = 2 } hs_transport_kind;
 
+/* An IPv4 address and port, both in network byte order: a sockaddr_in's
+ * two fields, without <netinet/in.h> in the API. */
+typedef struct hs_ipv4 {
+	uint32_t addr_be;
+	uint16_t port_be;
+} hs_ipv4;
+
 /* A peer address (UDP); unused for serial. */
 typedef struct hs_peer {
-	struct sockaddr_in addr;
+	hs_ipv4 addr;
 	bool valid;
 } hs_peer;
 
@@ -42,9 +49,9 @@ typedef struct hs_transport hs_transport; /* opaque */
 
 typedef struct hs_link_spec {
 	hs_transport_kind kind;
-	struct sockaddr_in addr; /* udp */
-	char path[256];          /* serial */
-	unsigned baud;           /* serial */
+	hs_ipv4 addr;   /* udp */
+	char path[256]; /* serial */
+	unsigned baud;  /* serial */
 } hs_link_spec;
 
 /* Parses a link spec (see above). "udp:PORT" means 127.0.0.1:PORT on

@@ -62,7 +62,7 @@ hs_status hs_link_parse_allow(const char *list, hs_link_cfg *cfg, hs_err *err)
 			cfg->allow_port[cfg->n_allow] = (uint16_t)port;
 			*colon = '\0';
 		}
-		if (inet_pton(AF_INET, tok, &cfg->allow[cfg->n_allow]) != 1)
+		if (inet_pton(AF_INET, tok, &cfg->allow_ipv4_be[cfg->n_allow]) != 1)
 			return hs_fail(err, HS_ERR_INVALID,
 				       "--allow '%s': not an IPv4 address (IP or IP:PORT)", tok);
 		cfg->n_allow++;
@@ -84,17 +84,17 @@ hs_status hs_link_check_exposure(const hs_link_spec *spec, const hs_link_cfg *cf
 	*exposed = false;
 	if (spec->kind != HS_TRANSPORT_UDP)
 		return HS_OK;
-	uint32_t a = ntohl(spec->addr.sin_addr.s_addr);
+	uint32_t a = ntohl(spec->addr.addr_be);
 	if ((a >> 24) == 127) /* 127.0.0.0/8: this machine only */
 		return HS_OK;
 	*exposed = true;
 	if (cfg->n_allow == 0 && !cfg->allow_any) {
 		char ip[INET_ADDRSTRLEN];
-		inet_ntop(AF_INET, &spec->addr.sin_addr, ip, sizeof ip);
+		inet_ntop(AF_INET, &spec->addr.addr_be, ip, sizeof ip);
 		return hs_fail(err, HS_ERR_INVALID,
 			       "link udp:%s:%u can be reached from other machines%s; say who may "
 			       "command the motor: --allow ADDR[,ADDR...], or --allow any",
-			       ip, ntohs(spec->addr.sin_port),
+			       ip, ntohs(spec->addr.port_be),
 			       a == 0 ? " (0.0.0.0: every interface)" : "");
 	}
 	return HS_OK;
@@ -150,8 +150,8 @@ static bool allowed(const hs_link *l, const hs_peer *from)
 	if (l->cfg.n_allow == 0 || hs_transport_kind_of(l->t) != HS_TRANSPORT_UDP)
 		return true;
 	for (unsigned k = 0; k < l->cfg.n_allow; k++)
-		if (l->cfg.allow[k].s_addr == from->addr.sin_addr.s_addr &&
-		    (!l->cfg.allow_port[k] || l->cfg.allow_port[k] == ntohs(from->addr.sin_port)))
+		if (l->cfg.allow_ipv4_be[k] == from->addr.addr_be &&
+		    (!l->cfg.allow_port[k] || l->cfg.allow_port[k] == ntohs(from->addr.port_be)))
 			return true;
 	return false;
 }
@@ -160,8 +160,7 @@ static bool same_peer(const hs_peer *a, const hs_peer *b)
 {
 	if (!a->valid || !b->valid) /* serial: one line, one peer */
 		return true;
-	return a->addr.sin_addr.s_addr == b->addr.sin_addr.s_addr &&
-	       a->addr.sin_port == b->addr.sin_port;
+	return a->addr.addr_be == b->addr.addr_be && a->addr.port_be == b->addr.port_be;
 }
 
 /* Sends the len bytes in l->tx to a peer (a session frame's answer); true

@@ -23,7 +23,6 @@ hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, h
 	memset(out, 0, sizeof *out);
 	if (strncmp(spec, "udp:", 4) == 0) {
 		out->kind = HS_TRANSPORT_UDP;
-		out->addr.sin_family = AF_INET;
 		char host[64] = "127.0.0.1";
 		const char *rest = spec + 4, *colon = strrchr(rest, ':');
 		unsigned port;
@@ -38,10 +37,10 @@ hs_status hs_link_spec_parse(const char *spec, bool server, hs_link_spec *out, h
 		if (!parse_port(rest, &port))
 			return hs_fail(err, HS_ERR_INVALID, "link '%s': port '%s' is not 0..65535",
 				       spec, rest);
-		if (inet_pton(AF_INET, host, &out->addr.sin_addr) != 1)
+		if (inet_pton(AF_INET, host, &out->addr.addr_be) != 1)
 			return hs_fail(err, HS_ERR_INVALID,
 				       "link '%s': '%s' is not an IPv4 address", spec, host);
-		out->addr.sin_port = htons((uint16_t)port);
+		out->addr.port_be = htons((uint16_t)port);
 		return HS_OK;
 	}
 	if (strncmp(spec, "serial:", 7) == 0) {

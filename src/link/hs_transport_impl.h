@@ -2,6 +2,8 @@
 #ifndef HS_TRANSPORT_IMPL_H
 #define HS_TRANSPORT_IMPL_H
 
+#include <netinet/in.h>
+
 #include "hilsim/cobs.h"
 #include "hilsim/proto.h"
 #include "hilsim/transport.h"
@@ -27,6 +29,18 @@ struct hs_transport {
 	size_t tx_len, tx_off;
 	uint32_t kernel_drops; /* udp: SO_RXQ_OVFL, cumulative */
 };
+
+/* hs_ipv4 to and from the socket API's form. */
+static inline struct sockaddr_in hs_sockaddr_of(hs_ipv4 a)
+{
+	return (struct sockaddr_in){
+	    .sin_family = AF_INET, .sin_port = a.port_be, .sin_addr.s_addr = a.addr_be};
+}
+
+static inline hs_ipv4 hs_ipv4_of(const struct sockaddr_in *a)
+{
+	return (hs_ipv4){.addr_be = a->sin_addr.s_addr, .port_be = a->sin_port};
+}
 
 hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs_err *err);
 hs_status hs_serial_open(const hs_link_spec *s, hs_transport **out, hs_err *err);

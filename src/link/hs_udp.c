@@ -34,7 +34,7 @@ static ssize_t udp_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from
 			t->kernel_drops = drops;
 		}
 	if (from) {
-		from->addr = a;
+		from->addr = hs_ipv4_of(&a);
 		from->valid = true;
 	}
 	if ((size_t)n > cap) {
@@ -46,7 +46,12 @@ static ssize_t udp_recv(hs_transport *t, uint8_t *buf, size_t cap, hs_peer *from
 
 static bool udp_send(hs_transport *t, const uint8_t *buf, size_t len, const hs_peer *to)
 {
-	const struct sockaddr_in *a = to ? &to->addr : &t->server;
+	struct sockaddr_in peer;
+	const struct sockaddr_in *a = &t->server;
+	if (to) {
+		peer = hs_sockaddr_of(to->addr);
+		a = &peer;
+	}
 	ssize_t n = sendto(t->fd, buf, len, MSG_DONTWAIT, (const struct sockaddr *)a, sizeof *a);
 	return n == (ssize_t)len;
 }
@@ -68,10 +73,11 @@ hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs
 	int one = 1;
 	if (server) /* best effort: older kernels lack it, then drops read 0 */
 		setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
-	if (server && bind(fd, (const struct sockaddr *)&s->addr, sizeof s->addr) != 0) {
+	struct sockaddr_in sa = hs_sockaddr_of(s->addr);
+	if (server && bind(fd, (const struct sockaddr *)&sa, sizeof sa) != 0) {
 		int e = errno;
 		close(fd);
-		return hs_fail(err, HS_ERR_IO, "udp: bind to port %u: %s", ntohs(s->addr.sin_port),
+		return hs_fail(err, HS_ERR_IO, "udp: bind to port %u: %s", ntohs(s->addr.port_be),
 			       strerror(e));
 	}
 	hs_transport *t = calloc(1, sizeof *t);
@@ -83,7 +89,7 @@ hs_status hs_udp_open(const hs_link_spec *s, bool server, hs_transport **out, hs
 	t->kind = HS_TRANSPORT_UDP;
 	t->fd = fd;
 	if (!server)
-		t->server = s->addr;
+		t->server = sa;
 	*out = t;
 	return HS_OK;
 }

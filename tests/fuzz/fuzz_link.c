@@ -52,7 +52,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	hs_link_cfg cfg = {.n_axes = 1 + (mode >> 7)};
 	if (mode & 2) { /* an allow-list that admits no one, or only us */
 		cfg.n_allow = 1;
-		inet_pton(AF_INET, (mode & 4) ? "127.0.0.1" : "127.0.0.2", &cfg.allow[0]);
+		inet_pton(AF_INET, (mode & 4) ? "127.0.0.1" : "127.0.0.2", &cfg.allow_ipv4_be[0]);
 	}
 	hs_transport *t = NULL;
 	hs_link *l = NULL;
