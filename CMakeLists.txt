@@ -72,6 +72,20 @@ add_custom_command(
   DEPENDS ${HS_PRESET_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_presets.cmake
   COMMENT "Embedding motor presets")
 
+# The field table behind hs_struct_field(): every field the Python package
+# mirrors (python/hilsim/_mirrors.py), laid out by this compiler.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(HS_ABI_FIELDS_C ${CMAKE_BINARY_DIR}/generated/hs_abi_fields.c)
+add_custom_command(
+  OUTPUT ${HS_ABI_FIELDS_C}
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/abi_fields.py
+          ${CMAKE_SOURCE_DIR}/python/hilsim/_mirrors.py ${HS_ABI_FIELDS_C}
+  VERBATIM
+  DEPENDS ${CMAKE_SOURCE_DIR}/python/hilsim/_mirrors.py ${CMAKE_SOURCE_DIR}/scripts/abi_fields.py
+  COMMENT "Generating the ABI field table from the Python mirrors")
+set_property(SOURCE ${HS_ABI_FIELDS_C} APPEND PROPERTY INCLUDE_DIRECTORIES
+  ${CMAKE_SOURCE_DIR}/src/session)
+
 # ---- the libraries ----
 # libhilsim-ecu: what an ECU links (the wire core, transports, the client);
 # no LAPACK, no INI parser, no CSV. libhilsim: everything else. Each is
@@ -147,7 +161,8 @@ set(HS_LIB_SOURCES
   src/web/hs_web.c
   src/web/hs_ws.c
   ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S
-  ${HS_PRESETS_C})
+  ${HS_PRESETS_C}
+  ${HS_ABI_FIELDS_C})
 
 find_package(ZLIB REQUIRED)
 

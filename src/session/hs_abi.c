@@ -6,6 +6,7 @@
 #include "hilsim/dbc.h"
 #include "hilsim/ident.h"
 #include "hilsim/session.h"
+#include "hs_abi_fields.h"
 
 size_t hs_struct_size(const char *name)
 {
@@ -35,4 +36,18 @@ size_t hs_struct_size(const char *name)
 	HS_SIZE(hs_dbc);
 #undef HS_SIZE
 	return 0;
+}
+
+size_t hs_struct_field(const char *strct, const char *field, size_t *size)
+{
+	for (size_t k = 0; k < hs_abi_n_fields; k++)
+		if (!strcmp(hs_abi_fields[k].strct, strct) &&
+		    !strcmp(hs_abi_fields[k].field, field)) {
+			if (size)
+				*size = hs_abi_fields[k].size;
+			return hs_abi_fields[k].offset;
+		}
+	if (size)
+		*size = 0;
+	return (size_t)-1;
 }
