@@ -587,7 +587,9 @@ static void test_trace_rows_carry_the_overrun_bits_and_replay_keeps_them(void **
 	hs_hil_cfg c;
 	hs_hil_cfg_defaults(&c);
 	c.motor = test_preset("re30-48v");
-	c.record = rec;
+	hs_recorder *recorder;
+	assert_int_equal(hs_recorder_new(rec, &c, NULL, &recorder, &e), HS_OK);
+	c.record = hs_recorder_sink(recorder);
 	hs_trace_csv w;
 	hs_trace_csv_init(&w, live, HS_TRACE_COLS_HIL);
 	c.trace_sink = hs_trace_csv_sink(&w);
@@ -603,8 +605,9 @@ static void test_trace_rows_carry_the_overrun_bits_and_replay_keeps_them(void **
 	for (uint64_t n = 0; n < 6; n++)
 		cycle_flags(h, n, pf[n]);
 	hs_hil_trace_drain(h);
-	hs_hil_record_finish(h);
+	hs_recorder_finish(recorder, hs_hil_steps(h));
 	hs_hil_free(h);
+	hs_recorder_free(recorder);
 	fclose(rec);
 	fflush(live);
 	/* the live trace: rows 1 and 3 flagged */

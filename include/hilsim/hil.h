@@ -101,6 +101,22 @@ typedef struct hs_hil_hooks {
 	void *user;
 } hs_hil_hooks;
 
+/* Where the cycle's record entries go: every valid command as it
+ * arrives, the cycles the engine skipped, the engine's outcome of a cycle,
+ * the live controls as applied. hs_recorder (hilsim/record.h) is one; the
+ * cycle knows no file. Every op on the cycle's thread, RT-safe (no I/O). */
+typedef struct hs_hil_record_sink {
+	void (*cmd)(void *ctx, uint64_t cycle, const hs_hil_cmd *c);
+	void (*skip)(void *ctx, uint64_t first, uint64_t last);
+	void (*flags)(void *ctx, uint64_t cycle, unsigned pub_flags);
+	bool (*ctl)(void *ctx, uint64_t step, const char *text); /* false: not recorded */
+	uint64_t (*dropped)(const void *ctx);                    /* entries lost; any thread */
+	/* Writes what waits: the lockstep driver, its own drainer, calls it
+	 * every 256 steps and at its end. Not RT. */
+	void (*drain)(void *ctx);
+	void *ctx;
+} hs_hil_record_sink;
+
 typedef struct hs_hil_cfg {
 	hs_motor_params motor; /* every axis runs this motor, unless axis_motor says otherwise */
 	const hs_motor_params *axis_motor; /* NULL, or n_axes motors (borrowed; init time only) */
@@ -127,18 +143,7 @@ typedef struct hs_hil_cfg {
 	hs_plant_model plant_model; /* zeroed: the motor bank from motor/axis_motor; else this
 				     * plant (an FMU); the session calls its free op (if it
 				     * has one) in hs_hil_free, or when hs_hil_new fails */
-	FILE *record;               /* hilsim run --record: every valid command, as it arrives */
-	/* An FMU plant as the record names it, so a replay opens the same one
-	 * (borrowed, init time; NULL: the motor bank): the FMU's and the map's
-	 * absolute paths and the --set words. */
-	const char *plant_fmu, *plant_map;
-	const char *const *plant_sets;
-	size_t n_plant_sets;
-	/* Live controls (hilsim/live.h) drive this session: the record says
-	 * so with their faults' seed (version 3), and carries each control as
-	 * the cycle applied it (hs_hil_record_ctl), so a replay redoes it. */
-	bool live;
-	uint64_t live_seed;
+	hs_hil_record_sink record;  /* --record (cmd NULL: none); its ctx outlives the session */
 } hs_hil_cfg;
 
 /* Defaults: one re30-48v-default motor axis, zoh, 1 ms, telemetry on,
@@ -207,18 +212,12 @@ HS_API void hs_hil_stop(hs_hil *h);
  * drainer: call it from one thread (the monitor, in free-run). */
 HS_API size_t hs_hil_trace_drain(hs_hil *h);
 
-/* --record: writes waiting command records to cfg.record (the drainer's
- * thread), and at the end the closing line "end,STEPS,LOST". */
-HS_API size_t hs_hil_record_drain(hs_hil *h);
 /* A live control the cycle applied before plant step `step`, as text
- * (printable, at most HS_HIL_CTL_TEXT - 1 bytes: longer is refused):
- * recorded as "ctl,STEP,TEXT" with --record. On the cycle's thread only
- * (the record ring's one producer); RT-safe: a copy. False when nothing
- * is recorded (no --record), the text does not fit, or the ring is full
- * (counted in record_dropped). */
+ * (printable, at most HS_HIL_CTL_TEXT - 1 bytes: longer is refused), to
+ * cfg.record's ctl. On the cycle's thread only; RT-safe. False when
+ * nothing is recorded, or the sink refused it. */
 #define HS_HIL_CTL_TEXT 128
 HS_API bool hs_hil_record_ctl(hs_hil *h, uint64_t step, const char *text);
-HS_API void hs_hil_record_finish(hs_hil *h);
 
 /* Any thread. */
 HS_API void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out);

@@ -64,13 +64,15 @@ typedef struct hs_record_ctl {
 
 typedef struct hs_record {
 	hs_hil_cfg cfg;
+	bool live;          /* live controls drove the session (version 3) */
+	uint64_t live_seed; /* their faults' seed */
 	hs_record_cmd *cmds;
 	size_t n_cmds;
 	hs_record_skip *skips;
 	size_t n_skips;
 	hs_record_flags *flags;
 	size_t n_flags;
-	hs_record_ctl *ctls; /* live controls, in step order (cfg.live) */
+	hs_record_ctl *ctls; /* live controls, in step order (live) */
 	size_t n_ctls;
 	uint64_t steps; /* from the end line */
 	uint64_t lost;
@@ -82,10 +84,42 @@ typedef struct hs_record {
 	size_t n_plant_sets;
 } hs_record;
 
-/* Writes the "#! key=value" header of a session with cfg to f; *crc gets
- * the CRC-32 of what it wrote. hs_hil_new() calls it when cfg->record is
- * set, and the session carries the CRC on to the end line. */
-HS_API hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *cfg, uint32_t *crc);
+/* What a record's header says beyond the cycle's settings (all borrowed,
+ * init time). */
+typedef struct hs_record_meta {
+	/* An FMU plant as the record names it, so a replay can open the same
+	 * one (NULL: the motor bank): the FMU's and the map's absolute paths
+	 * and the --set words. */
+	const char *plant_fmu, *plant_map;
+	const char *const *plant_sets;
+	size_t n_plant_sets;
+	/* Live controls (hilsim/live.h) drive the session: the record says so
+	 * with their faults' seed (version 3), and carries each control as the
+	 * cycle applied it, so a replay redoes it. */
+	bool live;
+	uint64_t live_seed;
+} hs_record_meta;
+
+/* The writer of a record: it takes the cycle's entries through a ring
+ * (hs_recorder_sink: the cycle's thread, RT-safe) and writes them, with
+ * the running CRC, on the thread that drains it. */
+typedef struct hs_recorder hs_recorder; /* opaque */
+
+/* Writes the header of a session with cfg and meta (meta may be NULL) to
+ * f (borrowed; the caller closes it after hs_recorder_free). Init time. */
+HS_API hs_status hs_recorder_new(FILE *f, const hs_hil_cfg *cfg, const hs_record_meta *meta,
+				 hs_recorder **out, hs_err *err);
+HS_API void hs_recorder_free(hs_recorder *r);
+/* For hs_hil_cfg.record (r borrowed: it outlives the session). */
+HS_API hs_hil_record_sink hs_recorder_sink(hs_recorder *r);
+/* Writes the entries waiting; returns the commands written. The one
+ * drainer's thread. */
+HS_API size_t hs_recorder_drain(hs_recorder *r);
+/* The rest drained and the end line written: the session's plant steps,
+ * the entries lost, the CRC. Once, after the cycle has stopped. */
+HS_API void hs_recorder_finish(hs_recorder *r, uint64_t steps);
+/* Entries lost to a full ring. Any thread. */
+HS_API uint64_t hs_recorder_dropped(const hs_recorder *r);
 /* Reads a whole record into out (which then owns its arrays: free with
  * hs_record_free()). Errors name the file and line. */
 HS_API hs_status hs_record_read(const char *path, hs_record *out, hs_err *err);
@@ -107,8 +141,9 @@ HS_API hs_cmd_source hs_record_source_ops(hs_record_source *rs);
  * with live controls (version 3) needs their hooks: hs_live_replay()
  * (hilsim/live.h) gives them; these refuse it. */
 HS_API hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err);
-/* As hs_record_replay, through the plant model pm (an FMU: NULL opens the
- * record's own, #! plant). */
+/* As hs_record_replay, through the plant model pm (NULL: the motor bank
+ * the record describes). A record of an FMU plant (#! plant) needs its
+ * model from the caller, who opens the FMU it names. */
 HS_API hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
 				     hs_err *err);
 /* As hs_record_replay_on, with the session's hooks (copied; NULL: none). */

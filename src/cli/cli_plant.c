@@ -129,10 +129,6 @@ int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realt
 		snprintf(p->fmu_abs, sizeof p->fmu_abs, "%s", p->fmu);
 	if (!realpath(p->map, p->map_abs))
 		snprintf(p->map_abs, sizeof p->map_abs, "%s", p->map);
-	cfg->plant_fmu = p->fmu_abs;
-	cfg->plant_map = p->map_abs;
-	cfg->plant_sets = p->sets;
-	cfg->n_plant_sets = p->n_sets;
 	cfg->n_axes = hs_fmu_plant_axes(p->fp);
 	hs_fmu_plant_info_motor(p->fp, &cfg->motor);
 	cfg->axis_motor = NULL;
@@ -151,4 +147,14 @@ void hs_cli_plant_free(hs_cli_plant *p)
 {
 	hs_fmu_plant_free(p->fp);
 	p->fp = NULL;
+}
+
+void hs_cli_plant_record_meta(const hs_cli_plant *p, hs_record_meta *meta)
+{
+	if (!p->fp)
+		return;
+	meta->plant_fmu = p->fmu_abs;
+	meta->plant_map = p->map_abs;
+	meta->plant_sets = p->sets;
+	meta->n_plant_sets = p->n_sets;
 }

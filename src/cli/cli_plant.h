@@ -8,6 +8,7 @@
 
 #include "hilsim/fmu_plant.h"
 #include "hilsim/hil.h"
+#include "hilsim/record.h"
 
 enum {
 	HS_OPT_PLANT = 900,
@@ -73,6 +74,10 @@ typedef struct hs_cli_plant {
 	hs_fmu_plant *fp;
 	char fmu_abs[4096], map_abs[4096]; /* for the record */
 } hs_cli_plant;
+
+/* What a record says of the plant (meta's plant fields; none for the
+ * motor bank). After hs_cli_plant_setup. */
+void hs_cli_plant_record_meta(const hs_cli_plant *p, hs_record_meta *meta);
 
 /* Takes one of the options above: 1 taken, 0 not one of them, -1 bad
  * (printed). */

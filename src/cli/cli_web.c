@@ -154,8 +154,7 @@ bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_hil_cfg *c
 		return false;
 	}
 	cfg->hooks = hs_live_hooks(w->live);
-	cfg->live = true;
-	cfg->live_seed = o->seed;
+	w->live_seed = o->seed;
 	w->has_file = cfg->trace_sink.fn != NULL;
 	w->inner = cfg->trace_sink;
 	cfg->trace_sink = (hs_trace_sink){.fn = both, .ctx = w};

@@ -84,7 +84,8 @@ char *hs_cli_info_json(const char *const *kv, int n, const char *numbers);
 
 /* The live controls and the server around one session. */
 typedef struct hs_cli_web {
-	hs_live *live;
+	hs_live *live;      /* the live controls, when the view is on (a record says so) */
+	uint64_t live_seed; /* their faults' seed, for the record */
 	hs_web *web;
 	hs_trace_sink inner; /* the session's own trace sink (the CSV writer) */
 	atomic_bool recording;

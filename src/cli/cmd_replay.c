@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "hilsim/fmu_plant.h"
 #include "hilsim/live.h"
 #include "hilsim/record.h"
 
@@ -24,6 +25,29 @@ static void usage(FILE *f)
 		   "      --help         this text\n\n"
 		   "trace columns: " HS_TRACE_HEADER "\n"
 		   "exit codes: 0 ok, 1 replay failed, 2 usage or a bad record\n");
+}
+
+/* The record through its plant (the FMU it names, opened here; or the
+ * motor bank it describes), with its live controls, if any. */
+static hs_status replay_record(const hs_record *r, FILE *f, hs_err *err)
+{
+	if (!r->plant[0])
+		return hs_live_replay(r, NULL, f, err);
+	const char *sets[64];
+	for (size_t k = 0; k < r->n_plant_sets; k++)
+		sets[k] = r->plant_set[k];
+	hs_fmu_plant *fp;
+	hs_err e;
+	hs_status st =
+	    hs_fmu_plant_new(r->plant, r->plant_map, sets, r->n_plant_sets, r->cfg.dt_s, &fp, &e);
+	if (st)
+		return hs_fail(err, st, "the record's plant: %s", e.msg);
+	hs_plant_model pm = hs_fmu_plant_model(fp);
+	st = hs_live_replay(r, &pm, f, err);
+	if (!st && hs_fmu_plant_error(fp))
+		st = hs_fail(err, HS_ERR_INVALID, "the plant stopped: %s", hs_fmu_plant_error(fp));
+	hs_fmu_plant_free(fp);
+	return st;
 }
 
 int hs_cmd_replay(int argc, char **argv)
@@ -82,7 +106,7 @@ int hs_cmd_replay(int argc, char **argv)
 	if (r.plant[0] && !quiet)
 		fprintf(stderr, "hilsim replay: through the FMU %s (map %s)\n", r.plant,
 			r.plant_map);
-	hs_status st = hs_live_replay(&r, NULL, f, &err); /* with its live controls, if any */
+	hs_status st = replay_record(&r, f, &err);
 	int rc = st ? HS_EXIT_FAIL : HS_EXIT_OK;
 	if (st)
 		fprintf(stderr, "hilsim replay: %s\n", err.msg);

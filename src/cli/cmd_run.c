@@ -334,6 +334,7 @@ typedef struct run_ctx {
 	hs_endpoint *ep;           /* the session's (it owns it) */
 	hs_engine *_Atomic engine; /* made while the web page may be open */
 	FILE *trace, *rec;
+	hs_recorder *recorder; /* --record's writer, on rec */
 	hs_trace_csv csv;
 	bool trace_error_shown;
 	uint64_t last_commands;
@@ -368,7 +369,8 @@ static void on_drain(void *ctx)
 			" (%s): the rest of the trace is lost; the session goes on\n",
 			r->csv.failed_at, strerror(r->csv.error));
 	}
-	hs_hil_record_drain(r->hil);
+	if (r->recorder)
+		hs_recorder_drain(r->recorder);
 	status_tick(r);
 	hs_engine *e = atomic_load(&r->engine);
 	if (r->o->idle_s > 0 && e) {
@@ -611,7 +613,6 @@ static int open_outputs(run_ctx *c)
 			strerror(errno));
 		return HS_EXIT_USAGE;
 	}
-	o->hil.record = c->rec;
 	if (o->trace) {
 		if (!(c->trace = fopen(o->trace, "w"))) {
 			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n",
@@ -623,6 +624,20 @@ static int open_outputs(run_ctx *c)
 	}
 	if (o->duration_s > 0) /* -T: plant time (the engine's cycles bound the wall time) */
 		o->hil.max_steps = (uint64_t)llround(o->duration_s / o->hil.dt_s);
+	return HS_EXIT_OK;
+}
+
+/* --record's writer: the header says the plant (an FMU's paths) and the
+ * live controls (the web view's), once both are set up. */
+static int open_recorder(run_ctx *c)
+{
+	hs_record_meta meta = {.live = c->web.live != NULL, .live_seed = c->web.live_seed};
+	hs_cli_plant_record_meta(&c->o->plant, &meta);
+	hs_err err;
+	if (hs_recorder_new(c->rec, &c->o->hil, &meta, &c->recorder, &err)) {
+		fprintf(stderr, "hilsim run: --record %s: %s\n", c->o->record, err.msg);
+		return HS_EXIT_USAGE;
+	}
 	return HS_EXIT_OK;
 }
 
@@ -728,7 +743,7 @@ static int finish(run_ctx *c, int exit_code)
 	const run_opts *o = c->o;
 	hs_cli_web_finish(&c->web); /* the browsers get the final counters */
 	if (c->rec) {
-		hs_hil_record_finish(c->hil);
+		hs_recorder_finish(c->recorder, hs_hil_steps(c->hil));
 		if (ferror(c->rec)) {
 			fprintf(stderr, "hilsim run: writing the record failed\n");
 			exit_code = HS_EXIT_FAIL;
@@ -791,6 +806,8 @@ static int run(run_opts o)
 	if ((rc = open_outputs(&c)) == HS_EXIT_OK &&
 	    !hs_cli_web_prepare("run", &o.web, &o.hil, !o.plant.fmu, &c.web))
 		rc = HS_EXIT_USAGE;
+	if (rc == HS_EXIT_OK && c.rec && (rc = open_recorder(&c)) == HS_EXIT_OK)
+		o.hil.record = hs_recorder_sink(c.recorder);
 	if (rc == HS_EXIT_OK && hs_hil_new(&o.hil, ep, &c.hil, &err)) {
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		rc = HS_EXIT_USAGE;
@@ -819,6 +836,7 @@ static int run(run_opts o)
 		fclose(c.trace);
 	hs_hil_free(c.hil);
 	hs_cli_web_free(&c.web);
+	hs_recorder_free(c.recorder);
 	if (c.rec)
 		fclose(c.rec);
 	return rc;

@@ -10,24 +10,8 @@
 
 #include "../rt/hs_ring.h"
 #include "../util/hs_clock.h"
-#include "hilsim/crc32.h"
 #include "hilsim/hil.h"
 #include "hilsim/profile.h"
-#include "hilsim/record.h"
-
-enum { REC_CMD, REC_SKIP, REC_FLAGS, REC_CTL };
-
-typedef struct hs_record_entry {
-	uint8_t kind;     /* REC_* */
-	uint64_t cycle;   /* the cycle that received it; for a skip, the first skipped;
-			     for a control, the plant step it came before */
-	uint64_t skip_to; /* REC_SKIP: cycles cycle..skip_to were skipped */
-	unsigned flags;   /* REC_FLAGS: the engine's HS_PUB_* for that cycle */
-	union {
-		hs_hil_cmd cmd;             /* REC_CMD */
-		char text[HS_HIL_CTL_TEXT]; /* REC_CTL */
-	} u;
-} hs_record_entry;
 
 /* A cycle's trace rows wait here until the cycle's outcome (overrun, stale,
  * safe) is known, then go into the ring with the status the reply had. */
@@ -44,7 +28,6 @@ struct hs_hil {
 	hs_plant *plant;   /* the motor bank, or NULL (an FMU) */
 	hs_plant_model pm; /* the plant the cycle steps */
 	hs_ring trace;
-	hs_ring rec_ring;
 
 	/* cycle-thread state */
 	double duty[HS_PROTO_MAX_AXES]; /* applied: the command in force, after the watchdog */
@@ -63,7 +46,6 @@ struct hs_hil {
 	uint64_t next_cycle;   /* the cycle expected next; a larger one means skipped cycles */
 	uint64_t slip;         /* steps given up to bounded catch-up, so far */
 	uint64_t offline_next; /* the offline driver's next cycle */
-	uint32_t rec_crc;      /* CRC-32 of the record so far (drainer's thread) */
 	size_t load_cursor;    /* in cfg.load_profile */
 	hs_trace_row stage[STAGE_ROWS];
 	size_t n_stage;
@@ -211,15 +193,9 @@ hs_status hs_hil_new_io(const hs_hil_cfg *cfg, const hs_cmd_source *src, const h
 	}
 	if (!st && cfg->trace_every)
 		st = hs_ring_init(&h->trace, cfg->trace_capacity, sizeof(hs_trace_row), err);
-	if (!st && cfg->record)
-		st = hs_ring_init(&h->rec_ring, 1 << 15, sizeof(hs_record_entry), err);
-	if (!st && cfg->record && hs_record_write_header(cfg->record, cfg, &h->rec_crc))
-		st = hs_fail(err, HS_ERR_IO, "--record: cannot write the header");
 	if (st) {
 		if (cfg->trace_every && h->trace.buf)
 			hs_ring_deinit(&h->trace);
-		if (cfg->record && h->rec_ring.buf)
-			hs_ring_deinit(&h->rec_ring);
 		if (h->pm.free) /* the bank's frees it, even half configured */
 			h->pm.free(h->pm.ctx);
 		free(h);
@@ -324,8 +300,6 @@ void hs_hil_free(hs_hil *h)
 		h->pm.free(h->pm.ctx);
 	if (h->cfg.trace_every)
 		hs_ring_deinit(&h->trace);
-	if (h->cfg.record)
-		hs_ring_deinit(&h->rec_ring);
 	free(h);
 }
 
@@ -488,14 +462,12 @@ static void send_reply(hs_hil *h, const hs_reply *r)
 		h->cfg.hooks.send(h->cfg.hooks.user, &h->sink, frame, len);
 }
 
-/* --record: every valid command, in arrival order, through a ring to the
- * draining thread (the cycle never writes files). */
+/* --record: every valid command, in arrival order, to the record sink
+ * (the cycle never writes files). */
 static void record(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 {
-	if (!h->cfg.record)
-		return;
-	hs_record_entry e = {.kind = REC_CMD, .cycle = cycle, .u.cmd = *c};
-	hs_ring_push(&h->rec_ring, &e);
+	if (h->cfg.record.cmd)
+		h->cfg.record.cmd(h->cfg.record.ctx, cycle, c);
 }
 
 /* Takes up to HS_HIL_MAX_FRAMES frames for cycle n; each valid command is
@@ -618,10 +590,8 @@ static uint8_t pub_status(unsigned pf)
 static bool hil_step(void *user, const hs_cycle *c)
 {
 	hs_hil *h = user;
-	if (h->cfg.record && c->n > h->next_cycle) {
-		hs_record_entry e = {.kind = REC_SKIP, .cycle = h->next_cycle, .skip_to = c->n - 1};
-		hs_ring_push(&h->rec_ring, &e);
-	}
+	if (h->cfg.record.skip && c->n > h->next_cycle)
+		h->cfg.record.skip(h->cfg.record.ctx, h->next_cycle, c->n - 1);
 	hs_hil_cmd cmd;
 	bool got = take_frames(h, c->n, &cmd);
 	cycle_core(h, c->n, got ? &cmd : NULL);
@@ -635,10 +605,8 @@ static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
 	hs_hil *h = user;
 	if (pf & HS_PUB_OVERRUN)
 		atomic_fetch_add_explicit(&h->overruns, 1, memory_order_relaxed);
-	if (pf && h->cfg.record) { /* so that a replay shows the same status bits */
-		hs_record_entry e = {.kind = REC_FLAGS, .cycle = c->n, .flags = pf};
-		hs_ring_push(&h->rec_ring, &e);
-	}
+	if (pf && h->cfg.record.flags) /* so that a replay shows the same status bits */
+		h->cfg.record.flags(h->cfg.record.ctx, c->n, pf);
 	if (!h->has_sink || (h->cfg.reply_on_command && !h->fresh && !(pf & HS_PUB_SAFE))) {
 		flush_rows(h, pub_status(pf));
 		return;
@@ -678,6 +646,14 @@ hs_engine_ops hs_hil_engine_ops(hs_hil *h)
 {
 	return (hs_engine_ops){
 	    .step = hil_step, .publish = hil_publish, .safe_state = hil_safe, .user = h};
+}
+
+/* The lockstep driver is its own drainer: the trace and the record. */
+static void drain_all(hs_hil *h)
+{
+	hs_hil_trace_drain(h);
+	if (h->cfg.record.drain)
+		h->cfg.record.drain(h->cfg.record.ctx);
 }
 
 /* ---- driver: lockstep ---- */
@@ -727,13 +703,10 @@ hs_status hs_hil_lockstep(hs_hil *h, int idle_exit_ms, int start_timeout_ms)
 			send_reply(h, &h->pending);
 		}
 		flush_rows(h, 0);
-		if ((n & 255) == 255) {
-			hs_hil_trace_drain(h);
-			hs_hil_record_drain(h);
-		}
+		if ((n & 255) == 255)
+			drain_all(h);
 	}
-	hs_hil_trace_drain(h);
-	hs_hil_record_drain(h);
+	drain_all(h);
 	return st;
 }
 
@@ -789,71 +762,9 @@ size_t hs_hil_trace_drain(hs_hil *h)
 	return n;
 }
 
-/* One record line into the file and the running CRC (the drainer's
- * thread). A line is at most 20 + 20 + 10 + 16 duties of 26 bytes. */
-static void rec_put(hs_hil *h, const char *line, size_t n)
-{
-	h->rec_crc = hs_crc32_sw(h->rec_crc, (const uint8_t *)line, n);
-	fwrite(line, 1, n, h->cfg.record);
-}
-
-size_t hs_hil_record_drain(hs_hil *h)
-{
-	if (!h->cfg.record)
-		return 0;
-	hs_record_entry e;
-	size_t n = 0;
-	char line[640];
-	while (hs_ring_pop(&h->rec_ring, &e)) {
-		int l;
-		if (e.kind == REC_SKIP || e.kind == REC_FLAGS) {
-			l = e.kind == REC_SKIP
-				? snprintf(line, sizeof line, "skip,%" PRIu64 ",%" PRIu64 "\n",
-					   e.cycle, e.skip_to)
-				: snprintf(line, sizeof line, "flags,%" PRIu64 ",%u\n", e.cycle,
-					   e.flags);
-			rec_put(h, line, (size_t)l);
-			continue;
-		}
-		if (e.kind == REC_CTL) {
-			l = snprintf(line, sizeof line, "ctl,%" PRIu64 ",%s\n", e.cycle, e.u.text);
-			rec_put(h, line, (size_t)l);
-			continue;
-		}
-		l = snprintf(line, sizeof line, "%" PRIu64 ",%lld,%" PRIu32, e.cycle,
-			     (long long)e.u.cmd.t_ns, e.u.cmd.seq);
-		for (unsigned k = 0; k < e.u.cmd.n_axes; k++)
-			l += snprintf(line + l, sizeof line - (size_t)l, ",%a", e.u.cmd.duty[k]);
-		l += snprintf(line + l, sizeof line - (size_t)l, "\n");
-		rec_put(h, line, (size_t)l);
-		n++;
-	}
-	return n;
-}
-
 bool hs_hil_record_ctl(hs_hil *h, uint64_t step, const char *text)
 {
-	if (!h->cfg.record)
-		return false;
-	hs_record_entry e = {.kind = REC_CTL, .cycle = step};
-	size_t n = 0;
-	for (; text[n]; n++) {
-		if (n == HS_HIL_CTL_TEXT - 1 || text[n] < ' ' || text[n] > '~')
-			return false;
-		e.u.text[n] = text[n];
-	}
-	e.u.text[n] = '\0';
-	return hs_ring_push(&h->rec_ring, &e);
-}
-
-void hs_hil_record_finish(hs_hil *h)
-{
-	if (!h->cfg.record)
-		return;
-	hs_hil_record_drain(h);
-	fprintf(h->cfg.record, "end,%" PRIu64 ",%" PRIu64 ",%08" PRIx32 "\n",
-		h->pm.steps(h->pm.ctx), hs_ring_dropped(&h->rec_ring), h->rec_crc);
-	fflush(h->cfg.record);
+	return h->cfg.record.ctl && h->cfg.record.ctl(h->cfg.record.ctx, step, text);
 }
 
 void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
@@ -867,7 +778,7 @@ void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 	out->overruns = atomic_load_explicit(&m->overruns, memory_order_relaxed);
 	out->resets = atomic_load_explicit(&m->resets, memory_order_relaxed);
 	out->trace_dropped = h->cfg.trace_every ? hs_ring_dropped(&m->trace) : 0;
-	out->record_dropped = h->cfg.record ? hs_ring_dropped(&m->rec_ring) : 0;
+	out->record_dropped = h->cfg.record.dropped ? h->cfg.record.dropped(h->cfg.record.ctx) : 0;
 	out->safe_state = atomic_load(&m->safe_flag);
 }
 

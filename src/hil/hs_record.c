@@ -1,4 +1,5 @@
-/* Session records: the header, the reader and the replay. */
+/* Session records: the writer (the header, the entries, the CRC), the
+ * reader and the replay. */
 #include <ctype.h>
 #include <errno.h>
 #include <inttypes.h>
@@ -8,9 +9,9 @@
 #include <string.h>
 
 #include "../config/hs_motor_keys.h"
+#include "../rt/hs_ring.h"
 #include "../util/hs_parse.h"
 #include "hilsim/crc32.h"
-#include "hilsim/fmu_plant.h"
 #include "hilsim/record.h"
 
 /* one X per motor parameter, laid out by hand */
@@ -56,14 +57,14 @@ static bool optional_key_used(const hs_motor_params *m, size_t k)
 	return hs_motor_key_get(m, k) != 0.0;
 }
 
-hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c, uint32_t *crc)
+static hs_status write_header(FILE *f, const hs_hil_cfg *c, const hs_record_meta *m, uint32_t *crc)
 {
 	hs_status st = HS_OK;
 	*crc = 0;
 	st |= put_line(f, crc, "#! version=%d\n",
-		       c->live ? HS_RECORD_VERSION_LIVE : HS_RECORD_VERSION);
-	if (c->live)
-		st |= put_line(f, crc, "#! live_seed=%" PRIu64 "\n", c->live_seed);
+		       m->live ? HS_RECORD_VERSION_LIVE : HS_RECORD_VERSION);
+	if (m->live)
+		st |= put_line(f, crc, "#! live_seed=%" PRIu64 "\n", m->live_seed);
 	st |= put_line(f, crc, "#! axes=%u\n", c->n_axes);
 	st |= put_line(f, crc, "#! solver=%s\n", hs_solver_name(c->solver));
 	st |= put_line(f, crc, "#! dt_s=%a\n", c->dt_s);
@@ -82,13 +83,176 @@ hs_status hs_record_write_header(FILE *f, const hs_hil_cfg *c, uint32_t *crc)
 		if (optional_key(k) && optional_key_used(&c->motor, k))
 			st |= put_line(f, crc, "#! %s=%a\n", hs_motor_keys[k].key,
 				       hs_motor_key_get(&c->motor, k));
-	if (c->plant_fmu) {
-		st |= put_line(f, crc, "#! plant=%s\n", c->plant_fmu);
-		st |= put_line(f, crc, "#! plant_map=%s\n", c->plant_map);
-		for (size_t k = 0; k < c->n_plant_sets; k++)
-			st |= put_line(f, crc, "#! plant_set=%s\n", c->plant_sets[k]);
+	if (m->plant_fmu) {
+		st |= put_line(f, crc, "#! plant=%s\n", m->plant_fmu);
+		st |= put_line(f, crc, "#! plant_map=%s\n", m->plant_map);
+		for (size_t k = 0; k < m->n_plant_sets; k++)
+			st |= put_line(f, crc, "#! plant_set=%s\n", m->plant_sets[k]);
 	}
 	return st || ferror(f) ? HS_ERR_IO : HS_OK;
+}
+
+/* ---- the writer ---- */
+
+enum { REC_CMD, REC_SKIP, REC_FLAGS, REC_CTL };
+
+typedef struct rec_entry {
+	uint8_t kind;     /* REC_* */
+	uint64_t cycle;   /* the cycle that received it; for a skip, the first skipped;
+			     for a control, the plant step it came before */
+	uint64_t skip_to; /* REC_SKIP: cycles cycle..skip_to were skipped */
+	unsigned flags;   /* REC_FLAGS: the engine's HS_PUB_* for that cycle */
+	union {
+		hs_hil_cmd cmd;             /* REC_CMD */
+		char text[HS_HIL_CTL_TEXT]; /* REC_CTL */
+	} u;
+} rec_entry;
+
+struct hs_recorder {
+	FILE *f;
+	hs_ring ring; /* the cycle's thread to the drainer's */
+	uint32_t crc; /* of the record so far (the drainer's thread) */
+};
+
+hs_status hs_recorder_new(FILE *f, const hs_hil_cfg *cfg, const hs_record_meta *meta,
+			  hs_recorder **out, hs_err *err)
+{
+	*out = NULL;
+	hs_record_meta none = {0};
+	hs_recorder *r = calloc(1, sizeof *r);
+	if (!r)
+		return hs_fail(err, HS_ERR_NOMEM, "--record: out of memory");
+	r->f = f;
+	hs_status st = hs_ring_init(&r->ring, 1 << 15, sizeof(rec_entry), err);
+	if (st) {
+		free(r);
+		return st;
+	}
+	if (write_header(f, cfg, meta ? meta : &none, &r->crc)) {
+		hs_recorder_free(r);
+		return hs_fail(err, HS_ERR_IO, "--record: cannot write the header: %s",
+			       strerror(errno));
+	}
+	*out = r;
+	return HS_OK;
+}
+
+void hs_recorder_free(hs_recorder *r)
+{
+	if (!r)
+		return;
+	hs_ring_deinit(&r->ring);
+	free(r);
+}
+
+static void rec_cmd(void *ctx, uint64_t cycle, const hs_hil_cmd *c)
+{
+	hs_recorder *r = ctx;
+	rec_entry e = {.kind = REC_CMD, .cycle = cycle, .u.cmd = *c};
+	hs_ring_push(&r->ring, &e);
+}
+
+static void rec_skip(void *ctx, uint64_t first, uint64_t last)
+{
+	hs_recorder *r = ctx;
+	rec_entry e = {.kind = REC_SKIP, .cycle = first, .skip_to = last};
+	hs_ring_push(&r->ring, &e);
+}
+
+static void rec_flags(void *ctx, uint64_t cycle, unsigned pub_flags)
+{
+	hs_recorder *r = ctx;
+	rec_entry e = {.kind = REC_FLAGS, .cycle = cycle, .flags = pub_flags};
+	hs_ring_push(&r->ring, &e);
+}
+
+/* Printable and short enough, or not recorded. */
+static bool rec_ctl(void *ctx, uint64_t step, const char *text)
+{
+	hs_recorder *r = ctx;
+	rec_entry e = {.kind = REC_CTL, .cycle = step};
+	size_t n = 0;
+	for (; text[n]; n++) {
+		if (n == HS_HIL_CTL_TEXT - 1 || text[n] < ' ' || text[n] > '~')
+			return false;
+		e.u.text[n] = text[n];
+	}
+	e.u.text[n] = '\0';
+	return hs_ring_push(&r->ring, &e);
+}
+
+static uint64_t rec_dropped(const void *ctx)
+{
+	return hs_recorder_dropped(ctx);
+}
+
+static void rec_drain(void *ctx)
+{
+	hs_recorder_drain(ctx);
+}
+
+hs_hil_record_sink hs_recorder_sink(hs_recorder *r)
+{
+	return (hs_hil_record_sink){.cmd = rec_cmd,
+				    .skip = rec_skip,
+				    .flags = rec_flags,
+				    .ctl = rec_ctl,
+				    .dropped = rec_dropped,
+				    .drain = rec_drain,
+				    .ctx = r};
+}
+
+uint64_t hs_recorder_dropped(const hs_recorder *r)
+{
+	return hs_ring_dropped(&r->ring);
+}
+
+/* One record line into the file and the running CRC. A line is at most
+ * 20 + 20 + 10 + 16 duties of 26 bytes. */
+static void rec_put(hs_recorder *r, const char *line, int n)
+{
+	r->crc = hs_crc32_sw(r->crc, (const uint8_t *)line, (size_t)n);
+	fwrite(line, 1, (size_t)n, r->f);
+}
+
+size_t hs_recorder_drain(hs_recorder *r)
+{
+	rec_entry e;
+	size_t n = 0;
+	char line[640];
+	while (hs_ring_pop(&r->ring, &e)) {
+		int l;
+		switch (e.kind) {
+		case REC_SKIP:
+			l = snprintf(line, sizeof line, "skip,%" PRIu64 ",%" PRIu64 "\n", e.cycle,
+				     e.skip_to);
+			break;
+		case REC_FLAGS:
+			l = snprintf(line, sizeof line, "flags,%" PRIu64 ",%u\n", e.cycle, e.flags);
+			break;
+		case REC_CTL:
+			l = snprintf(line, sizeof line, "ctl,%" PRIu64 ",%s\n", e.cycle, e.u.text);
+			break;
+		default:
+			l = snprintf(line, sizeof line, "%" PRIu64 ",%lld,%" PRIu32, e.cycle,
+				     (long long)e.u.cmd.t_ns, e.u.cmd.seq);
+			for (unsigned k = 0; k < e.u.cmd.n_axes; k++)
+				l += snprintf(line + l, sizeof line - (size_t)l, ",%a",
+					      e.u.cmd.duty[k]);
+			l += snprintf(line + l, sizeof line - (size_t)l, "\n");
+			n++;
+		}
+		rec_put(r, line, l);
+	}
+	return n;
+}
+
+void hs_recorder_finish(hs_recorder *r, uint64_t steps)
+{
+	hs_recorder_drain(r);
+	fprintf(r->f, "end,%" PRIu64 ",%" PRIu64 ",%08" PRIx32 "\n", steps,
+		hs_ring_dropped(&r->ring), r->crc);
+	fflush(r->f);
 }
 
 /* ---- the reader: every field parsed to its end and range-checked ---- */
@@ -338,13 +502,12 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 						     path, ln, k, eq + 1, e2.msg);
 			} else if (!strcmp(k, "live_seed")) {
 				const char *q = eq + 1;
-				if (r->cfg.live || !field_u64(&q, UINT64_MAX, &r->cfg.live_seed) ||
-				    *q)
+				if (r->live || !field_u64(&q, UINT64_MAX, &r->live_seed) || *q)
 					st = hs_fail(err, HS_ERR_PARSE,
 						     "%s:%d: live_seed = '%s': given twice, or not "
 						     "a whole number",
 						     path, ln, eq + 1);
-				r->cfg.live = true;
+				r->live = true;
 			} else if (!strcmp(k, "plant_set")) {
 				if (r->n_plant_sets == 64 || strlen(eq + 1) >= 256)
 					st = hs_fail(err, HS_ERR_PARSE,
@@ -415,7 +578,7 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 					    "%s:%d: expected ctl,STEP,TEXT (TEXT printable, "
 					    "1..%d bytes)",
 					    path, ln, HS_HIL_CTL_TEXT - 1);
-				else if (version < HS_RECORD_VERSION_LIVE || !r->cfg.live)
+				else if (version < HS_RECORD_VERSION_LIVE || !r->live)
 					st = hs_fail(err, HS_ERR_PARSE,
 						     "%s:%d: a live control in a record of version "
 						     "%d without live_seed",
@@ -598,8 +761,8 @@ hs_cmd_source hs_record_source_ops(hs_record_source *rs)
 	    .next = rec_next, .skipped = rec_skipped, .pub_flags = rec_pub_flags, .ctx = rs};
 }
 
-static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp,
-			const hs_hil_hooks *hooks, FILE *trace, hs_err *err);
+static hs_status replay(const hs_record *r, const hs_plant_model *pm, const hs_hil_hooks *hooks,
+			FILE *trace, hs_err *err);
 
 hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
 {
@@ -609,7 +772,7 @@ hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
 hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
 			      hs_err *err)
 {
-	if (r->cfg.live)
+	if (r->live)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "%s: the session had live controls: replay it with its hooks "
 			       "(hs_live_replay)",
@@ -620,39 +783,25 @@ hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE
 hs_status hs_record_replay_hooks(const hs_record *r, const hs_plant_model *pm,
 				 const hs_hil_hooks *hooks, FILE *trace, hs_err *err)
 {
-	hs_fmu_plant *fp = NULL;
-	if (!pm && r->plant[0]) {
-		const char *sets[64];
-		for (size_t k = 0; k < r->n_plant_sets; k++)
-			sets[k] = r->plant_set[k];
-		hs_err e;
-		hs_status fst = hs_fmu_plant_new(r->plant, r->plant_map, sets, r->n_plant_sets,
-						 r->cfg.dt_s, &fp, &e);
-		if (fst)
-			return hs_fail(err, fst, "the record's plant: %s", e.msg);
-	}
-	hs_status st = replay(r, pm, fp, hooks, trace, err);
-	if (!st && fp && hs_fmu_plant_error(fp))
-		st = hs_fail(err, HS_ERR_INVALID, "the plant stopped: %s", hs_fmu_plant_error(fp));
-	hs_fmu_plant_free(fp);
-	return st;
+	if (!pm && r->plant[0])
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s: the session's plant was the FMU %s: open it and replay "
+			       "through its model",
+			       r->path, r->plant);
+	return replay(r, pm, hooks, trace, err);
 }
 
-static hs_status replay(const hs_record *r, const hs_plant_model *pm, hs_fmu_plant *fp,
-			const hs_hil_hooks *hooks, FILE *trace, hs_err *err)
+static hs_status replay(const hs_record *r, const hs_plant_model *pm, const hs_hil_hooks *hooks,
+			FILE *trace, hs_err *err)
 {
 	hs_hil_cfg cfg = r->cfg;
 	if (pm)
 		cfg.plant_model = *pm;
-	else if (fp)
-		cfg.plant_model = hs_fmu_plant_model(fp);
-	cfg.plant_fmu = NULL;
 	hs_trace_csv w;
 	cfg.trace_every = trace ? 1 : 0;
 	cfg.trace_capacity = 1 << 12;
-	cfg.record = NULL;
+	cfg.record = (hs_hil_record_sink){0};
 	cfg.hooks = hooks ? *hooks : (hs_hil_hooks){0};
-	cfg.live = false;
 	cfg.max_steps = r->steps;
 	if (trace) {
 		hs_trace_csv_init(&w, trace, hs_hil_trace_cols(&cfg, HS_TRACE_COLS_HIL));

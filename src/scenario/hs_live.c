@@ -311,7 +311,7 @@ hs_hil_hooks hs_live_hooks(hs_live *l)
 
 hs_status hs_live_replay(const hs_record *r, const hs_plant_model *pm, FILE *trace, hs_err *err)
 {
-	if (!r->cfg.live)
+	if (!r->live)
 		return hs_record_replay_on(r, pm, trace, err);
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
 	for (unsigned a = 0; a < r->cfg.n_axes; a++)
@@ -320,7 +320,7 @@ hs_status hs_live_replay(const hs_record *r, const hs_plant_model *pm, FILE *tra
 			  .n_axes = r->cfg.n_axes,
 			  .solver = r->cfg.solver,
 			  .dt_s = r->cfg.dt_s,
-			  .seed = r->cfg.live_seed,
+			  .seed = r->live_seed,
 			  .bank = !r->plant[0] && !pm};
 	hs_live *l;
 	hs_status st = hs_live_new(&lc, &l, err);

@@ -10,6 +10,7 @@
 
 #include "hilsim/inproc_ecu.h"
 #include "hilsim/live.h"
+#include "hilsim/record.h"
 #include "hilsim/refecu.h"
 #include "hilsim/session.h"
 
@@ -22,6 +23,7 @@ struct hs_session {
 	hs_hil *hil;
 	hs_engine *engine;
 	FILE *record;
+	hs_recorder *recorder; /* its writer */
 	/* the manual ECU's duties: double bits, written by the controller, read by
 	 * the cycle */
 	_Atomic uint64_t duty[HS_PROTO_MAX_AXES];
@@ -172,11 +174,12 @@ hs_status hs_session_new(const hs_session_cfg *cfg, hs_session **out, hs_err *er
 			hc.trace_capacity <<= 1;
 		hc.trace_sink = (hs_trace_sink){on_row, s};
 		hc.hooks = hs_live_hooks(s->live);
-		hc.live = true; /* the record carries the controls: replayed with them */
-		hc.live_seed = cfg->seed;
-		hc.record = s->record;
+		/* the record carries the controls: replayed with them */
+		hs_record_meta meta = {.live = true, .live_seed = cfg->seed};
+		if (s->record && !(st = hs_recorder_new(s->record, &hc, &meta, &s->recorder, err)))
+			hc.record = hs_recorder_sink(s->recorder);
 		hs_endpoint *ep = NULL;
-		if (!(st = hs_inproc_ecu_endpoint(s->ecu, &ep, err)) &&
+		if (!st && !(st = hs_inproc_ecu_endpoint(s->ecu, &ep, err)) &&
 		    (st = hs_hil_new(&hc, ep, &s->hil, err)))
 			hs_endpoint_close(ep);
 	}
@@ -195,11 +198,10 @@ void hs_session_free(hs_session *s)
 	if (!s)
 		return;
 	hs_session_stop(s);
-	if (s->record && s->hil) {
-		hs_hil_record_drain(s->hil);
-		hs_hil_record_finish(s->hil);
-	}
+	if (s->recorder && s->hil)
+		hs_recorder_finish(s->recorder, hs_hil_steps(s->hil));
 	hs_hil_free(s->hil);
+	hs_recorder_free(s->recorder);
 	if (s->record)
 		fclose(s->record);
 	hs_inproc_ecu_close(s->ecu);
@@ -225,8 +227,8 @@ hs_status hs_session_run(hs_session *s, uint64_t n, hs_err *err)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "session: free-run: start it, it runs on the wall clock");
 	hs_hil_offline(s->hil, n);
-	if (s->record)
-		hs_hil_record_drain(s->hil);
+	if (s->recorder)
+		hs_recorder_drain(s->recorder);
 	int rc = hs_inproc_ecu_error(s->ecu);
 	if (rc)
 		return hs_fail(err, HS_ERR_INVALID, "session: the ECU's step returned %d", rc);
@@ -265,8 +267,8 @@ void hs_session_stop(hs_session *s)
 
 size_t hs_session_poll(hs_session *s)
 {
-	if (s->record)
-		hs_hil_record_drain(s->hil);
+	if (s->recorder)
+		hs_recorder_drain(s->recorder);
 	return hs_hil_trace_drain(s->hil);
 }
 

@@ -34,7 +34,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		for (size_t k = 1; k < r.n_ctls; k++)
 			if (r.ctls[k].step < r.ctls[k - 1].step)
 				abort();
-		if (r.n_ctls && !r.cfg.live)
+		if (r.n_ctls && !r.live)
 			abort();
 		if (r.steps <= 20000)
 			hs_live_replay(&r, NULL, NULL, &err);
