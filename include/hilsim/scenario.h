@@ -313,6 +313,12 @@ typedef struct hs_scenario_opts {
 	void (*tap_cycle)(void *ctx, const hs_cycle_record *r);
 	void (*tap_stopped)(void *ctx, hs_hil *h);
 	void *tap_ctx;
+	/* Real time (mode = realtime, kind = pil): the cycle thread's
+	 * SCHED_FIFO priority (0: SCHED_OTHER), and whether to lock the
+	 * process's memory. The caller's choice: the library picks none
+	 * (hilsim test and campaign give 80 and true when run as root). */
+	int rt_priority;
+	bool lock_memory;
 } hs_scenario_opts;
 
 /* What a run gave. The rows are owned: free with hs_scenario_result_free(). */

@@ -207,6 +207,8 @@ class ScenarioOpts(ctypes.Structure):
         ("tap_cycle", c_void_p),
         ("tap_stopped", c_void_p),
         ("tap_ctx", c_void_p),
+        ("rt_priority", c_int),
+        ("lock_memory", c_bool),
     ]
 
 

@@ -125,6 +125,8 @@ class Scenario:
             opts.out_dir = str(out_dir).encode()
         if progress is not None:
             opts.progress = _lib.PROGRESS_FN(lambda ctx, s, f: progress(f))
+        if os.geteuid() == 0:  # as hilsim test: SCHED_FIFO and locked memory when it can
+            opts.rt_priority, opts.lock_memory = 80, True
         r, e = ScenarioResult(), Err()
         check(lib.hs_scenario_run(ctypes.byref(scn._s), ctypes.byref(opts), ctypes.byref(r), ctypes.byref(e)), e)
         try:

@@ -258,7 +258,9 @@ static void run_child(const hs_run_line *r, const char *dir, bool trace)
 	}
 	char faults[512];
 	fault_kinds(&s, faults, sizeof faults);
-	hs_scenario_opts o = {.out_dir = trace ? dir : NULL};
+	bool root = geteuid() == 0; /* SCHED_FIFO and locked memory when it can */
+	hs_scenario_opts o = {
+	    .out_dir = trace ? dir : NULL, .rt_priority = root ? 80 : 0, .lock_memory = root};
 	hs_scenario_result res;
 	if (hs_scenario_run(&s, &o, &res, &err)) {
 		write_result(dir, r, s.name, "error", hs_now_s() - t0, err.msg, faults, &s, NULL);

@@ -328,7 +328,10 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 				 .progress = show_progress,
 				 .progress_ctx = &quiet,
 				 .force_timing = force_timing,
-				 .fmu_in_process = fmu_in_process};
+				 .fmu_in_process = fmu_in_process,
+				 /* SCHED_FIFO and locked memory when it can */
+				 .rt_priority = geteuid() == 0 ? 80 : 0,
+				 .lock_memory = geteuid() == 0};
 	test_web tw = {.o = web, .s = s};
 	if (hs_cli_web_wanted(web)) {
 		opts.tap_started = tw_started;

@@ -788,9 +788,9 @@ static hs_status run_timed(run_state *r, hs_err *err)
 	hs_engine_cfg_defaults(&ec);
 	ec.period_ns = llround(s->period_s * 1e9) * (r->is_pil ? (int64_t)s->time_scale : 1);
 	ec.policy = (hs_overrun_policy)s->overrun;
-	if (geteuid() == 0) {
-		ec.priority = 80;
-		ec.lock_memory = true;
+	if (o) {
+		ec.priority = o->rt_priority;
+		ec.lock_memory = o->lock_memory;
 	}
 	hs_engine_ops ops = hs_hil_engine_ops(r->h);
 	/* locking memory can take seconds: before the firmware's loop
