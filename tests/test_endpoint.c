@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hilsim/ecu_process.h"
 #include "hilsim/endpoint.h"
 #include "hilsim/hil.h"
 #include "hs_test.h"
@@ -291,6 +292,43 @@ static void test_an_endpoint_without_counts_is_refused(void **state)
 	assert_non_null(strstr(e.msg, "counts"));
 }
 
+/* ---- the peer: a spawned process at the far end ---- */
+
+static void test_a_spawned_ecus_exit_makes_its_peer_gone(void **state)
+{
+	(void)state;
+	hs_endpoint_opts o;
+	hs_endpoint_opts_defaults(&o, 1, DT_S);
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_open("null", &o, &ep, &e), HS_OK);
+	assert_null(hs_endpoint_peer_gone(ep)); /* no peer: never gone */
+	hs_ecu_process *p;
+	assert_int_equal(hs_ecu_process_start(NULL, "exit 3", "/", &p, &e), HS_OK);
+	hs_ecu_process_attach(p, ep);
+	int code = -2;
+	assert_int_equal(hs_ecu_process_wait(p, 10.0), 3);
+	assert_true(hs_ecu_process_exited(p, &code));
+	assert_int_equal(code, 3);
+	assert_string_equal(hs_endpoint_peer_gone(ep), "the ECU exited with 3");
+	hs_endpoint_close(ep); /* frees p */
+}
+
+static void test_a_peer_that_outlives_the_wait_is_killed(void **state)
+{
+	(void)state;
+	char *argv[] = {"/bin/sleep", "30", NULL};
+	hs_ecu_process *p;
+	hs_err e;
+	assert_int_equal(hs_ecu_process_start(argv, NULL, NULL, &p, &e), HS_OK);
+	int code;
+	assert_false(hs_ecu_process_exited(p, &code));
+	assert_int_equal(hs_ecu_process_wait(p, 0.05), -1); /* SIGKILL: no exit status */
+	assert_true(hs_ecu_process_exited(p, &code));
+	assert_int_equal(code, -1);
+	hs_ecu_process_free(p);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -300,6 +338,8 @@ int main(void)
 	    cmocka_unit_test(test_null_endpoint_counts_one_reply_per_cycle),
 	    cmocka_unit_test(test_a_fake_endpoints_reset_restarts_the_plant_at_t0),
 	    cmocka_unit_test(test_an_endpoint_without_counts_is_refused),
+	    cmocka_unit_test(test_a_spawned_ecus_exit_makes_its_peer_gone),
+	    cmocka_unit_test(test_a_peer_that_outlives_the_wait_is_killed),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
