@@ -144,6 +144,11 @@ static void test_null_endpoint_counts_one_reply_per_cycle(void **state)
 	hs_endpoint_opts_defaults(&o, 1, DT_S);
 	hs_endpoint *ep;
 	hs_err e;
+	/* lockstep steps on commands, and null has none: refused */
+	assert_int_equal(hs_endpoint_open("null", &o, &ep, &e), HS_ERR_INVALID);
+	assert_non_null(strstr(e.msg, "never make a step"));
+	o.lockstep = false;
+	o.wall_s = DT_S;
 	assert_int_equal(hs_endpoint_open("null", &o, &ep, &e), HS_OK);
 	hs_hil *h;
 	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
@@ -299,6 +304,7 @@ static void test_a_spawned_ecus_exit_makes_its_peer_gone(void **state)
 	(void)state;
 	hs_endpoint_opts o;
 	hs_endpoint_opts_defaults(&o, 1, DT_S);
+	o.lockstep = false;
 	hs_endpoint *ep;
 	hs_err e;
 	assert_int_equal(hs_endpoint_open("null", &o, &ep, &e), HS_OK);

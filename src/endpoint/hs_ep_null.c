@@ -65,8 +65,11 @@ static const hs_endpoint_ops null_ops = {
 static hs_status null_open(const char *spec, const hs_endpoint_opts *o, hs_endpoint **out,
 			   hs_err *err)
 {
-	(void)spec;
-	(void)o;
+	if (o->lockstep)
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s: no ECU, so no command: a lockstep session would never make a "
+			       "step (run it free-run)",
+			       spec);
 	null_ep *n = calloc(1, sizeof *n);
 	if (!n)
 		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
