@@ -263,20 +263,17 @@ static int report(const demo_opts *o, const char *trace, const char *elog, const
 	       "  plant time = ECU time %+.3f s)\n",
 	       trace, elog, offset);
 	int missed = step_table(out, setpoint, offset, ecu_end);
-	if (can_link)
-		printf("\nhilsim demo: timing and the CAN counters: hilsim run's summary above\n");
-	else
-		printf("\nhilsim demo: timing and link\n"
-		       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
-		       "  wake latency: p99 %.0f us, max %.1f us\n"
-		       "  command timeouts: %.0f; rejected packets: %.0f; commands %.0f, replies "
-		       "%.0f\n",
-		       hs_cli_json_file_num(json, "overruns"), hs_cli_json_file_num(json, "missed"),
-		       hs_cli_json_file_num(json, "cycles"), hs_cli_json_file_num(json, "p99_us"),
-		       hs_cli_json_file_num(json, "max_us"), hs_cli_json_file_num(json, "timeouts"),
-		       hs_cli_json_file_num(json, "rejected"),
-		       hs_cli_json_file_num(json, "commands"),
-		       hs_cli_json_file_num(json, "replies"));
+	printf("\nhilsim demo: timing and link%s\n"
+	       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
+	       "  wake latency: p99 %.0f us, max %.1f us\n"
+	       "  command timeouts: %.0f; rejected %s: %.0f; commands %.0f, %s %.0f\n",
+	       can_link ? " (the CAN counters in full: hilsim run's summary above)" : "",
+	       hs_cli_json_file_num(json, "overruns"), hs_cli_json_file_num(json, "missed"),
+	       hs_cli_json_file_num(json, "cycles"), hs_cli_json_file_num(json, "p99_us"),
+	       hs_cli_json_file_num(json, "max_us"), hs_cli_json_file_num(json, "timeouts"),
+	       can_link ? "frames" : "packets", hs_cli_json_file_num(json, "rejected"),
+	       hs_cli_json_file_num(json, "commands"), can_link ? "frames sent" : "replies",
+	       hs_cli_json_file_num(json, can_link ? "frames_sent" : "replies"));
 	if (!no_plot) {
 		if (plot(out, offset) == 0)
 			printf("\nhilsim demo: plot %s/demo.png\n", out);
@@ -310,14 +307,13 @@ static void run_words(const demo_opts *o, char *self, char *link, char *per, cha
 			    "--watchdog", "50",  "--mlockall"};
 	for (size_t k = 0; k < sizeof run_base / sizeof run_base[0]; k++)
 		run_argv[na++] = run_base[k];
+	run_argv[na++] = "--summary-json";
+	run_argv[na++] = json;
 	if (o->can_link) {
 		run_argv[na++] = "--dbc";
 		run_argv[na++] = (char *)o->dbc;
 		run_argv[na++] = "--map";
 		run_argv[na++] = (char *)o->map;
-	} else {
-		run_argv[na++] = "--summary-json";
-		run_argv[na++] = json;
 	}
 	if (root) {
 		run_argv[na++] = "--priority";

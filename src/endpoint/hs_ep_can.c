@@ -62,6 +62,9 @@ static void can_json(const void *ctx, FILE *f, bool final)
 	const can_ep *c = ctx;
 	hs_can_link_counts lc;
 	hs_can_link_counts_get(c->link, &lc);
+	hs_endpoint_counts ec;
+	can_counts(ctx, &ec);
+	fprintf(f, ",\n  \"rejected\": %" PRIu64, ec.rejected);
 	fprintf(f,
 		",\n  \"commands\": %" PRIu64 ",\n  \"frames_sent\": %" PRIu64
 		",\n  \"tx_dropped\": %" PRIu64 ",\n  \"tx_failed\": %" PRIu64
