@@ -1,4 +1,5 @@
 /* hilsim identify: a logged run in, motor parameters and a config out. */
+#include <errno.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
@@ -195,8 +196,12 @@ static int validate_and_write(const char *path, const hs_log *log, const hs_log 
 		snprintf(comment, sizeof comment,
 			 "identified by hilsim identify from %s\nvalidation NRMSE %.3g %%\n%s",
 			 path, 100 * nrmse, r->notes);
-		if (!f || hs_motor_write(f, &mp, comment) || fclose(f)) {
-			fprintf(stderr, "hilsim identify: --out %s: cannot write\n", out);
+		bool wrote = f && !hs_motor_write(f, &mp, comment);
+		if (f && fclose(f) != 0)
+			wrote = false;
+		if (!wrote) {
+			fprintf(stderr, "hilsim identify: --out %s: cannot write: %s\n", out,
+				strerror(errno));
 			return HS_EXIT_FAIL;
 		}
 		printf("wrote %s\n", out);
