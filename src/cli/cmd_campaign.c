@@ -661,14 +661,14 @@ static int cmd_expand(int argc, char **argv)
 	return HS_EXIT_OK;
 }
 
-typedef struct run_opts {
+typedef struct campaign_opts {
 	const char *out, *engine;
 	unsigned jobs, chunk;
 	double timeout_s;
 	bool trace, quiet;
-} run_opts;
+} campaign_opts;
 
-static int parse_run(int argc, char **argv, run_opts *o, const char *cmd)
+static int parse_run(int argc, char **argv, campaign_opts *o, const char *cmd)
 {
 	enum { O_ENGINE = 300, O_TIMEOUT, O_CHUNK, O_TRACE, O_HELP };
 	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
@@ -681,7 +681,7 @@ static int parse_run(int argc, char **argv, run_opts *o, const char *cmd)
 					      {"help", no_argument, 0, O_HELP},
 					      {0, 0, 0, 0}};
 	long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-	*o = (run_opts){.engine = "local", .jobs = cpus > 0 ? (unsigned)cpus : 1, .chunk = 25};
+	*o = (campaign_opts){.engine = "local", .jobs = cpus > 0 ? (unsigned)cpus : 1, .chunk = 25};
 	uint64_t u;
 	int c;
 	optind = 1;
@@ -781,7 +781,7 @@ static bool resume_check(const char *out, const hs_run_line *r)
  * min_args..max_args words after the options. Returns -1 (go on), or the
  * exit code (help, usage). The timeout: --timeout, the plan's, 120 s. */
 static int run_setup(int argc, char **argv, const char *cmd, int min_args, int max_args,
-		     const char *what, run_opts *o, manifest *m)
+		     const char *what, campaign_opts *o, manifest *m)
 {
 	int rc = parse_run(argc, argv, o, cmd);
 	if (rc)
@@ -802,7 +802,7 @@ static int run_setup(int argc, char **argv, const char *cmd, int min_args, int m
 
 static int cmd_run(int argc, char **argv)
 {
-	run_opts o;
+	campaign_opts o;
 	manifest m;
 	int rc = run_setup(argc, argv, "campaign run", 1, 1, "one PLAN.ini or RUNS.tsv", &o, &m);
 	if (rc >= 0)
@@ -869,7 +869,7 @@ static int cmd_run(int argc, char **argv)
 
 static int cmd_run1(int argc, char **argv)
 {
-	run_opts o;
+	campaign_opts o;
 	manifest m;
 	int rc =
 	    run_setup(argc, argv, "campaign run1", 2, argc, "RUNS.tsv and at least one ID", &o, &m);
