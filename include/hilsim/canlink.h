@@ -58,6 +58,14 @@ HS_API void hs_can_link_counts_get(const hs_can_link *l, hs_can_link_counts *out
  * time. */
 HS_API void hs_can_link_set_faults(hs_can_link *l, hs_faults *f);
 
+/* The CAN endpoint (hilsim/endpoint.h) on a bus the caller opened (a
+ * wrapped socket, hs_can_bus_wrap_fd), as hs_endpoint_open("can:IFACE")
+ * makes it on SocketCAN; name stands for the interface in notes and
+ * errors. bus is consumed: the endpoint's on HS_OK, closed on an error.
+ * Init time. */
+HS_API hs_status hs_can_endpoint_on(hs_can_bus *bus, const char *name, const hs_endpoint_opts *opts,
+				    hs_endpoint **out, hs_err *err);
+
 /* ---- the ECU's side of the same map ---- */
 
 /* The command frame for duties duty[0 .. m->n_axes), E2E sealed. RT-safe. */

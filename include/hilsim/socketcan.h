@@ -55,6 +55,11 @@ HS_API const char *hs_can_link_iface(const char *link);
  * interface and what to run ("ip link set up vcan0"); a kernel without
  * SocketCAN is named as such. Init time. */
 HS_API hs_status hs_can_bus_open(const char *iface, bool fd, hs_can_bus **out, hs_err *err);
+/* A bus on a socket of the caller's that carries one struct can_frame or
+ * canfd_frame per packet, as a raw CAN socket does (a SOCK_SEQPACKET
+ * socketpair in the tests, with the test as the rest of the bus). The
+ * bus owns fd; it should be non-blocking. Init time. */
+HS_API hs_status hs_can_bus_wrap_fd(int fd, bool fd_frames, hs_can_bus **out, hs_err *err);
 HS_API void hs_can_bus_close(hs_can_bus *b);
 /* 1: a data or remote frame in *f; 0: nothing waiting (error frames are
  * counted and skipped); -1: the socket failed. */

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <net/if.h>
 #include <stdatomic.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ioctl.h>
@@ -88,6 +89,19 @@ hs_status hs_can_bus_open(const char *iface, bool fd, hs_can_bus **out, hs_err *
 	b->fd = s;
 	b->fd_frames = fd;
 	memcpy(b->iface, iface, strlen(iface) + 1);
+	*out = b;
+	return HS_OK;
+}
+
+hs_status hs_can_bus_wrap_fd(int fd, bool fd_frames, hs_can_bus **out, hs_err *err)
+{
+	*out = NULL;
+	hs_can_bus *b = calloc(1, sizeof *b);
+	if (!b)
+		return hs_fail(err, HS_ERR_NOMEM, "CAN: out of memory");
+	b->fd = fd;
+	b->fd_frames = fd_frames;
+	snprintf(b->iface, sizeof b->iface, "fd%d", fd);
 	*out = b;
 	return HS_OK;
 }

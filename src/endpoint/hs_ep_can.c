@@ -161,46 +161,66 @@ static void note_load(const can_ep *c, const hs_endpoint_opts *o)
 		hs_ep_note(o, true, "can: over 80 % of a 500 kbit/s bus");
 }
 
-static hs_status can_open(const char *spec, const hs_endpoint_opts *o, hs_endpoint **out,
-			  hs_err *err)
+/* The endpoint on bus, or with bus NULL on the interface iface (opened
+ * for the map's frames, classic or FD); name is what errors call it. bus
+ * is consumed: the endpoint's on HS_OK, closed on an error. */
+static hs_status can_on(hs_can_bus *bus, const char *iface, const char *name,
+			const hs_endpoint_opts *o, hs_endpoint **out, hs_err *err)
 {
 	*out = NULL;
 	const char *pre = o->option_prefix ? o->option_prefix : "";
+	hs_status st = HS_OK;
+	can_ep *c = NULL;
 	if (!o->dbc || !o->map)
-		return hs_fail(err, HS_ERR_INVALID, "%s needs %sdbc FILE and %smap FILE", spec, pre,
-			       pre);
-	hs_status st = refuse_wire_only(spec, o, err);
-	if (st)
+		st = hs_fail(err, HS_ERR_INVALID, "%s needs %sdbc FILE and %smap FILE", name, pre,
+			     pre);
+	else if (!(st = refuse_wire_only(name, o, err)) && !(c = calloc(1, sizeof *c)))
+		st = hs_fail(err, HS_ERR_NOMEM, "out of memory");
+	if (st) {
+		hs_can_bus_close(bus);
 		return st;
-	can_ep *c = calloc(1, sizeof *c);
-	if (!c)
-		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
-	snprintf(c->iface, sizeof c->iface, "%s", hs_can_link_iface(spec));
+	}
+	snprintf(c->iface, sizeof c->iface, "%s", iface);
 	if ((st = hs_can_map_load(o->map, o->dbc, &c->map, err))) {
+		hs_can_bus_close(bus);
 		free(c);
 		return st;
 	}
-	hs_can_bus *bus = NULL;
 	if (c->map.n_axes != o->n_axes)
 		st = hs_fail(err, HS_ERR_INVALID, "%s: duties for %u axes, the session has %u",
 			     o->map, c->map.n_axes, o->n_axes);
-	else if (!(st = hs_can_bus_open(c->iface, c->map.fd, &bus, err)) &&
-		 (st = hs_can_link_new(bus, &c->map, o->dt_s, &c->link, err)))
+	else if (!bus)
+		st = hs_can_bus_open(iface, c->map.fd, &bus, err);
+	if (!st && (st = hs_can_link_new(bus, &c->map, o->dt_s, &c->link, err)))
 		hs_can_bus_close(bus);
-	if (!st) {
+	else if (st)
+		hs_can_bus_close(bus);
+	if (!st) { /* the link has the bus now */
 		if (o->faults)
 			hs_can_link_set_faults(c->link, o->faults);
 		c->src = hs_can_link_source(c->link);
 		c->sink = hs_can_link_sink(c->link);
 		note_load(c, o);
-		st = hs_endpoint_new(&can_ops, c, out, err);
+		if ((st = hs_endpoint_new(&can_ops, c, out, err)))
+			hs_can_link_free(c->link);
 	}
 	if (st) {
-		hs_can_link_free(c->link);
 		hs_can_map_free(&c->map);
 		free(c);
 	}
 	return st;
+}
+
+hs_status hs_can_endpoint_on(hs_can_bus *bus, const char *name, const hs_endpoint_opts *o,
+			     hs_endpoint **out, hs_err *err)
+{
+	return can_on(bus, name, name, o, out, err);
+}
+
+static hs_status can_open(const char *spec, const hs_endpoint_opts *o, hs_endpoint **out,
+			  hs_err *err)
+{
+	return can_on(NULL, hs_can_link_iface(spec), spec, o, out, err);
 }
 
 const hs_ep_kind hs_ep_can_kind = {CAN_PREFIX, can_open, "can:IFACE"};
