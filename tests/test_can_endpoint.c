@@ -23,22 +23,21 @@
 #define DUTY 0.75
 #define N    40
 
-static const char dbc_text[] =
-    "VERSION \"\"\n"
-    "NS_ :\n"
-    "BS_:\n"
-    "BU_: ECU HIL\n"
-    "BO_ 256 Cmd: 8 ECU\n"
-    " SG_ Duty0 : 0|16@1- (0.0001,0) [-1|1] \"\" HIL\n"
-    "BO_ 272 Counts: 8 HIL\n"
-    " SG_ Counts0 : 0|32@1- (1,0) [0|0] \"counts\" ECU\n"
-    "BO_ 288 Telem: 8 HIL\n"
-    " SG_ Speed0 : 7|16@0- (0.25,0) [-8192|8191.75] \"rpm\" ECU\n"
-    "BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 10000;\n"
-    "BA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n"
-    "BA_ \"GenMsgCycleTime\" BO_ 256 1;\n"
-    "BA_ \"GenMsgCycleTime\" BO_ 272 1;\n"
-    "BA_ \"GenMsgCycleTime\" BO_ 288 10;\n";
+static const char dbc_text[] = "VERSION \"\"\n"
+			       "NS_ :\n"
+			       "BS_:\n"
+			       "BU_: ECU HIL\n"
+			       "BO_ 256 Cmd: 8 ECU\n"
+			       " SG_ Duty0 : 0|16@1- (0.0001,0) [-1|1] \"\" HIL\n"
+			       "BO_ 272 Counts: 8 HIL\n"
+			       " SG_ Counts0 : 0|32@1- (1,0) [0|0] \"counts\" ECU\n"
+			       "BO_ 288 Telem: 8 HIL\n"
+			       " SG_ Speed0 : 7|16@0- (0.25,0) [-8192|8191.75] \"rpm\" ECU\n"
+			       "BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 10000;\n"
+			       "BA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n"
+			       "BA_ \"GenMsgCycleTime\" BO_ 256 1;\n"
+			       "BA_ \"GenMsgCycleTime\" BO_ 272 1;\n"
+			       "BA_ \"GenMsgCycleTime\" BO_ 288 10;\n";
 
 static const char map_text[] = "[command]\n"
 			       "frame = Cmd\n"
@@ -119,11 +118,13 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 			counts++;
 			double w, th;
 			closed_form(&c.motor, counts * DT_S, &w, &th);
-			int32_t raw = (int32_t)((uint32_t)f.data[0] | (uint32_t)f.data[1] << 8 |
-						(uint32_t)f.data[2] << 16 | (uint32_t)f.data[3] << 24);
+			int32_t raw =
+			    (int32_t)((uint32_t)f.data[0] | (uint32_t)f.data[1] << 8 |
+				      (uint32_t)f.data[2] << 16 | (uint32_t)f.data[3] << 24);
 			double want = floor(th * c.motor.cpr / (2 * M_PI));
 			if (fabs(raw - want) > 1)
-				fail_msg("counts frame %d: %d, the closed form %.0f", counts, raw, want);
+				fail_msg("counts frame %d: %d, the closed form %.0f", counts, raw,
+					 want);
 		} else if (f.can_id == 288) {
 			telem++;
 			int step = telem == 1 ? 1 : (telem - 1) * 10;
@@ -132,8 +133,9 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 			int16_t raw = (int16_t)((uint16_t)f.data[0] << 8 | f.data[1]);
 			double rpm = raw * 0.25, want = w * 60 / (2 * M_PI);
 			if (fabs(rpm - want) > 0.25 + 1e-4 * want)
-				fail_msg("telemetry frame %d (step %d): %.2f rpm, the closed form %.2f",
-					 telem, step, rpm, want);
+				fail_msg(
+				    "telemetry frame %d (step %d): %.2f rpm, the closed form %.2f",
+				    telem, step, rpm, want);
 		} else {
 			fail_msg("a frame of id %u from hilsim", f.can_id);
 		}

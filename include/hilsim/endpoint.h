@@ -11,21 +11,27 @@
  * (CAN, an in-process ECU) leaves those ops NULL and the cycle does
  * without them.
  *
- * The kinds are files in src/endpoint/, one each, listed in one table
- * (src/endpoint/hs_endpoint.c) by the prefix of their spec:
- *   udp:HOST:PORT, serial:DEV[:BAUD]  the wire protocol (hs_ep_wire.c)
- *   can:IFACE                         SocketCAN through a DBC map (hs_ep_can.c)
+ * The kinds are files in src/endpoint/, one each; those a spec names are
+ * listed in one table (src/endpoint/hs_endpoint.c) by their prefix:
+ *   udp:[ADDR:]PORT, serial:DEV[:BAUD]  the wire protocol (hs_ep_wire.c)
+ *   can:IFACE                         SocketCAN through a DBC map (hs_ep_can.c;
+ *                                     on a bus of the caller's: hs_can_endpoint_on)
  *   loopback                          commands pushed and replies taken by
  *                                     the caller, in memory (hs_ep_loopback.c)
  *   null                              no commands; replies counted (hs_ep_null.c)
- * A new kind is a new file and one line in that table. A caller with an
- * ECU of its own (an in-process law, a test's fake) makes an endpoint
- * from its ops with hs_endpoint_new.
+ * and those a caller makes from parts: an in-process ECU
+ * (hs_inproc_ecu_endpoint, hilsim/inproc_ecu.h), PIL (hs_pil_endpoint_open,
+ * hilsim/pil.h), the wire protocol on a link of the caller's
+ * (hs_endpoint_wire). A new kind is a new file and one line in that table.
+ * A caller with an ECU of its own (a test's fake) makes an endpoint from
+ * its ops with hs_endpoint_new. What runs at the far end (a spawned ECU
+ * process, QEMU) can be attached as the endpoint's peer.
  *
  * Threads: the source and sink ops run on the cycle's thread (the
- * real-time thread in free-run) and must be RT-safe; counts, counters_json
- * and peer_gone on any thread; the rest at init time or on the thread that
- * drives a lockstep or a free-run start.
+ * real-time thread in free-run) and must be RT-safe; counts and
+ * counters_json on any thread; peer_gone on the one thread that watches
+ * the session (it may format its answer); the rest at init time or on the
+ * thread that drives a lockstep or a free-run start.
  */
 #ifndef HILSIM_ENDPOINT_H
 #define HILSIM_ENDPOINT_H
@@ -131,7 +137,8 @@ typedef struct hs_endpoint_ops {
 	/* Command arrival times (the wire links); read once the cycle stopped. */
 	const struct hs_link_arrivals *(*arrivals)(const void *ctx);
 	/* NULL while the peer can still command, else why not ("QEMU exited").
-	 * Optional (an endpoint without one never says its peer is gone). */
+	 * Optional (an endpoint without one never says its peer is gone). The
+	 * watching thread only. */
 	const char *(*peer_gone)(void *ctx);
 	void (*close)(void *ctx); /* frees ctx; optional */
 } hs_endpoint_ops;
@@ -148,8 +155,8 @@ typedef struct hs_endpoint_opts {
 	bool telemetry;     /* replies carry omega, current, voltage */
 	bool force;         /* serial: run on a baud that cannot carry a reply every period */
 	bool session_reset; /* the caller's session accepts RESET in free-run */
-	bool reply_on_command;
-	bool lockstep;
+	bool reply_on_command;     /* free-run: reply to new commands only (the wire's policy) */
+	bool lockstep;             /* a lockstep session (null refuses it: it would never step) */
 	const char *allow;         /* udp: the --allow list, or NULL */
 	const char *dbc, *map;     /* can: the matrix and its map */
 	hs_faults *faults;         /* can: the scenario's frame faults (borrowed), or NULL */
@@ -181,7 +188,8 @@ HS_API hs_reply_sink hs_endpoint_sink(hs_endpoint *ep);
 HS_API void hs_endpoint_counts_get(const hs_endpoint *ep, hs_endpoint_counts *out);
 /* The port it listens on (0: none, or a kind without ports). */
 HS_API unsigned hs_endpoint_local_port(const hs_endpoint *ep);
-/* NULL while alive (or for a kind that cannot tell), else why not. */
+/* NULL while alive (or for a kind that cannot tell), else why not. The
+ * one thread that watches the session. */
 HS_API const char *hs_endpoint_peer_gone(hs_endpoint *ep);
 
 /* ---- the peer: what runs at the far end ---- */
