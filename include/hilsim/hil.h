@@ -107,7 +107,7 @@ typedef struct hs_hil_hooks {
  * cycle knows no file. Every op on the cycle's thread, RT-safe (no I/O). */
 typedef struct hs_hil_record_sink {
 	void (*cmd)(void *ctx, uint64_t cycle, const hs_hil_cmd *c);
-	void (*skip)(void *ctx, uint64_t first, uint64_t last);
+	void (*skipped)(void *ctx, uint64_t first, uint64_t last);
 	void (*flags)(void *ctx, uint64_t cycle, unsigned pub_flags);
 	bool (*ctl)(void *ctx, uint64_t step, const char *text); /* false: not recorded */
 	uint64_t (*dropped)(const void *ctx);                    /* entries lost; any thread */

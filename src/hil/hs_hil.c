@@ -590,8 +590,8 @@ static uint8_t pub_status(unsigned pf)
 static bool hil_step(void *user, const hs_cycle *c)
 {
 	hs_hil *h = user;
-	if (h->cfg.record.skip && c->n > h->next_cycle)
-		h->cfg.record.skip(h->cfg.record.ctx, h->next_cycle, c->n - 1);
+	if (h->cfg.record.skipped && c->n > h->next_cycle)
+		h->cfg.record.skipped(h->cfg.record.ctx, h->next_cycle, c->n - 1);
 	hs_hil_cmd cmd;
 	bool got = take_frames(h, c->n, &cmd);
 	cycle_core(h, c->n, got ? &cmd : NULL);

@@ -194,7 +194,7 @@ static void rec_drain(void *ctx)
 hs_hil_record_sink hs_recorder_sink(hs_recorder *r)
 {
 	return (hs_hil_record_sink){.cmd = rec_cmd,
-				    .skip = rec_skip,
+				    .skipped = rec_skip,
 				    .flags = rec_flags,
 				    .ctl = rec_ctl,
 				    .dropped = rec_dropped,
