@@ -1,4 +1,4 @@
-/* Endpoints: the table of kinds, the loopback and null kinds, and a fake
+/* Endpoints: the table of kinds, the null kind, a loopback, and a fake
  * endpoint of the test's own with a session (RESET asked and answered), all
  * driving the one HIL cycle without a socket. The plant's answers are
  * checked against the first-order closed form (L = 0), as in test_solver.c. */
@@ -63,7 +63,7 @@ static void test_an_unknown_spec_names_itself_and_every_kind(void **state)
 	(void)state;
 	hs_endpoint_opts o;
 	hs_endpoint_opts_defaults(&o, 1, DT_S);
-	const char *bad[] = {"tcp:1", "loopbacks", "nul", "", "can"};
+	const char *bad[] = {"tcp:1", "loopback", "nul", "", "can", "nulls"};
 	for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
 		hs_endpoint *ep = (hs_endpoint *)1;
 		hs_err e;
@@ -72,7 +72,7 @@ static void test_an_unknown_spec_names_itself_and_every_kind(void **state)
 		char quoted[64];
 		snprintf(quoted, sizeof quoted, "'%s'", bad[k]);
 		assert_non_null(strstr(e.msg, quoted));
-		const char *kinds[] = {"udp:PORT", "serial:", "can:IFACE", "loopback", "null"};
+		const char *kinds[] = {"udp:PORT", "serial:", "can:IFACE", "null"};
 		for (size_t j = 0; j < sizeof kinds / sizeof kinds[0]; j++)
 			if (!strstr(e.msg, kinds[j]))
 				fail_msg("'%s' does not name %s: %s", bad[k], kinds[j], e.msg);
@@ -84,11 +84,9 @@ static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void 
 	(void)state;
 	enum { N = 40 }; /* within the queues' 64 */
 	hs_hil_cfg c = lockstep_cfg(N);
-	hs_endpoint_opts o;
-	hs_endpoint_opts_defaults(&o, 1, DT_S);
 	hs_endpoint *ep;
 	hs_err e;
-	assert_int_equal(hs_endpoint_open("loopback", &o, &ep, &e), HS_OK);
+	assert_int_equal(hs_endpoint_loopback(&ep, &e), HS_OK);
 	assert_string_equal(hs_endpoint_kind(ep), "loopback");
 	for (unsigned k = 1; k <= N; k++) {
 		hs_hil_cmd cmd = {.seq = k, .n_axes = 1, .duty = {DUTY}};
@@ -120,11 +118,9 @@ static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void 
 static void test_loopback_queue_refuses_the_65th_command(void **state)
 {
 	(void)state;
-	hs_endpoint_opts o;
-	hs_endpoint_opts_defaults(&o, 1, DT_S);
 	hs_endpoint *ep;
 	hs_err e;
-	assert_int_equal(hs_endpoint_open("loopback", &o, &ep, &e), HS_OK);
+	assert_int_equal(hs_endpoint_loopback(&ep, &e), HS_OK);
 	hs_hil_cmd cmd = {.n_axes = 1};
 	for (int k = 0; k < 64; k++)
 		assert_true(hs_endpoint_loopback_push(ep, &cmd));

@@ -62,7 +62,8 @@ static void test_entries_are_written_in_order_with_a_crc_zlib_agrees_with(void *
 	char *text = slurp(f, &len);
 	assert_non_null(strstr(text, "#! version=3\n#! live_seed=42\n"));
 	/* the entries in the order pushed, in record.h's formats (duty in C99 hex) */
-	const char *body = strstr(text, "\n2,123,7,0x1p-1\nskip,3,5\nflags,6,1\nctl,7,load 0 0.01\nend,");
+	const char *body =
+	    strstr(text, "\n2,123,7,0x1p-1\nskip,3,5\nflags,6,1\nctl,7,load 0 0.01\nend,");
 	assert_non_null(body);
 	const char *end = strstr(text, "end,");
 	unsigned long want = crc32(0L, (const Bytef *)text, (uInt)(end - text));

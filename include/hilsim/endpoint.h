@@ -16,10 +16,11 @@
  *   udp:[ADDR:]PORT, serial:DEV[:BAUD]  the wire protocol (hs_ep_wire.c)
  *   can:IFACE                         SocketCAN through a DBC map (hs_ep_can.c;
  *                                     on a bus of the caller's: hs_can_endpoint_on)
- *   loopback                          commands pushed and replies taken by
- *                                     the caller, in memory (hs_ep_loopback.c)
  *   null                              no commands; replies counted (hs_ep_null.c)
- * and those a caller makes from parts: an in-process ECU
+ * and those a caller makes: a loopback, commands pushed and replies taken
+ * by the caller in memory (hs_endpoint_loopback, hs_ep_loopback.c: no
+ * spec names it, since a command line or a scenario file could not push
+ * to it), an in-process ECU
  * (hs_inproc_ecu_endpoint, hilsim/inproc_ecu.h), PIL (hs_pil_endpoint_open,
  * hilsim/pil.h), the wire protocol on a link of the caller's
  * (hs_endpoint_wire). A new kind is a new file and one line in that table.
@@ -170,7 +171,7 @@ typedef struct hs_endpoint_opts {
 HS_API void hs_endpoint_opts_defaults(hs_endpoint_opts *o, unsigned n_axes, double dt_s);
 
 /* The endpoint spec names (its kind by prefix: udp:, serial:, can:,
- * loopback, null). Errors name the spec and what is wrong. Init time. */
+ * null). Errors name the spec and what is wrong. Init time. */
 HS_API hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_endpoint **out,
 				  hs_err *err);
 /* An endpoint on the caller's ops and ctx (ops borrowed for its life;
@@ -216,7 +217,9 @@ HS_API hs_link *hs_endpoint_link(const hs_endpoint *ep);
 HS_API hs_cmd_source hs_link_source(hs_link *l);
 HS_API hs_reply_sink hs_link_sink(hs_link *l);
 
-/* loopback: the caller is the ECU. push queues a command (false: the
+/* A loopback: the caller is the ECU. Init time. */
+HS_API hs_status hs_endpoint_loopback(hs_endpoint **out, hs_err *err);
+/* push queues a command (false: the
  * queue of 64 is full); take pops the oldest reply (false: none). The
  * caller's thread and the cycle's may differ (one each: SPSC queues). */
 HS_API bool hs_endpoint_loopback_push(hs_endpoint *ep, const hs_hil_cmd *cmd);

@@ -14,7 +14,10 @@ struct hs_endpoint {
 /* Every kind hs_endpoint_open knows. A new kind is one file in this
  * folder and one line here. */
 static const hs_ep_kind *const kinds[] = {
-    &hs_ep_udp_kind, &hs_ep_serial_kind, &hs_ep_can_kind, &hs_ep_loopback_kind, &hs_ep_null_kind,
+    &hs_ep_udp_kind,
+    &hs_ep_serial_kind,
+    &hs_ep_can_kind,
+    &hs_ep_null_kind,
 };
 
 void hs_endpoint_opts_defaults(hs_endpoint_opts *o, unsigned n_axes, double dt_s)

@@ -15,11 +15,10 @@ typedef struct hs_ep_kind {
 	const char *usage; /* its spec's form, for the error that lists the kinds */
 } hs_ep_kind;
 
-extern const hs_ep_kind hs_ep_udp_kind;      /* hs_ep_wire.c */
-extern const hs_ep_kind hs_ep_serial_kind;   /* hs_ep_wire.c */
-extern const hs_ep_kind hs_ep_can_kind;      /* hs_ep_can.c */
-extern const hs_ep_kind hs_ep_loopback_kind; /* hs_ep_loopback.c */
-extern const hs_ep_kind hs_ep_null_kind;     /* hs_ep_null.c */
+extern const hs_ep_kind hs_ep_udp_kind;    /* hs_ep_wire.c */
+extern const hs_ep_kind hs_ep_serial_kind; /* hs_ep_wire.c */
+extern const hs_ep_kind hs_ep_can_kind;    /* hs_ep_can.c */
+extern const hs_ep_kind hs_ep_null_kind;   /* hs_ep_null.c */
 
 /* A note or warning to the opener, if it asked for them. */
 void hs_ep_note(const hs_endpoint_opts *o, bool warning, const char *msg);

@@ -1,4 +1,5 @@
-/* Endpoint kind "loopback": the caller is the ECU, in memory. It pushes
+/* Endpoint kind "loopback", made by the caller (no spec names it): the
+ * caller is the ECU, in memory. It pushes
  * commands (hs_endpoint_loopback_push) and takes the replies
  * (hs_endpoint_loopback_take); two single-producer single-consumer
  * queues of LOOP_SLOTS each, so the caller's thread and the cycle's may
@@ -122,11 +123,9 @@ bool hs_endpoint_loopback_take(hs_endpoint *ep, hs_reply *out)
 	return true;
 }
 
-static hs_status loop_open(const char *spec, const hs_endpoint_opts *o, hs_endpoint **out,
-			   hs_err *err)
+hs_status hs_endpoint_loopback(hs_endpoint **out, hs_err *err)
 {
-	(void)spec;
-	(void)o;
+	*out = NULL;
 	loop_ep *l = calloc(1, sizeof *l);
 	if (!l)
 		return hs_fail(err, HS_ERR_NOMEM, "out of memory");
@@ -135,5 +134,3 @@ static hs_status loop_open(const char *spec, const hs_endpoint_opts *o, hs_endpo
 		free(l);
 	return st;
 }
-
-const hs_ep_kind hs_ep_loopback_kind = {"loopback", loop_open, "loopback"};
