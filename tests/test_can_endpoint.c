@@ -13,6 +13,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "first_order.h"
 #include "hilsim/canlink.h"
 #include "hilsim/endpoint.h"
 #include "hilsim/hil.h"
@@ -54,33 +55,20 @@ static void write_file(char *path, const char *text)
 		fail_msg("cannot write %s", path);
 }
 
-static hs_motor_params first_order_motor(void)
-{
-	hs_motor_params p = test_preset("re30-48v");
-	p.L_H = 0.0;
-	p.b_Nm_s_per_rad = 2e-6;
-	p.tau_coulomb_Nm = 0.0;
-	p.tau_static_Nm = 0.0;
-	return p;
-}
+/* A CAN endpoint on one end of a socketpair (*peer: the other end, the
+ * test's), the matrix above in two files (removed by close_test). */
+typedef struct can_test {
+	char dbc[32], map[32];
+	int peer;
+	hs_endpoint *ep;
+} can_test;
 
-/* w(t) = w_ss (1 - exp(-t/tau)), theta(t) = w_ss (t - tau (1 - exp(-t/tau))) */
-static void closed_form(const hs_motor_params *p, double t, double *w, double *th)
+static void open_test(can_test *t)
 {
-	double V = DUTY * p->Vbat_V;
-	double den = p->Kt_Nm_per_A * p->Ke_V_s_per_rad / p->R_ohm + p->b_Nm_s_per_rad;
-	double tau = p->J_kg_m2 / den;
-	double w_ss = p->Kt_Nm_per_A * V / p->R_ohm / den;
-	*w = w_ss * -expm1(-t / tau);
-	*th = w_ss * (t + tau * expm1(-t / tau));
-}
-
-static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void **state)
-{
-	(void)state;
-	char dbc[] = "/tmp/hs_can_dbc_XXXXXX", map[] = "/tmp/hs_can_map_XXXXXX";
-	write_file(dbc, dbc_text);
-	write_file(map, map_text);
+	snprintf(t->dbc, sizeof t->dbc, "/tmp/hs_can_dbc_XXXXXX");
+	snprintf(t->map, sizeof t->map, "/tmp/hs_can_map_XXXXXX");
+	write_file(t->dbc, dbc_text);
+	write_file(t->map, map_text);
 	int sv[2];
 	assert_int_equal(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, sv), 0);
 	hs_can_bus *bus;
@@ -88,23 +76,45 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 	assert_int_equal(hs_can_bus_wrap_fd(sv[0], false, &bus, &e), HS_OK);
 	hs_endpoint_opts o;
 	hs_endpoint_opts_defaults(&o, 1, DT_S);
-	o.dbc = dbc;
-	o.map = map;
-	hs_endpoint *ep;
-	if (hs_can_endpoint_on(bus, "test-bus", &o, &ep, &e))
+	o.dbc = t->dbc;
+	o.map = t->map;
+	if (hs_can_endpoint_on(bus, "test-bus", &o, &t->ep, &e))
 		fail_msg("%s", e.msg);
-	assert_string_equal(hs_endpoint_kind(ep), "can");
-	/* the ECU's commands, all queued first: duty 0.75 = raw 7500 = 0x1d4c */
-	for (int k = 0; k < N; k++) {
-		struct can_frame f = {.can_id = 256, .len = 8, .data = {0x4c, 0x1d}};
-		assert_int_equal(write(sv[1], &f, sizeof f), (ssize_t)sizeof f);
-	}
+	t->peer = sv[1];
+}
+
+static void close_test(can_test *t)
+{
+	close(t->peer);
+	unlink(t->dbc);
+	unlink(t->map);
+}
+
+static hs_hil_cfg test_cfg(uint64_t max_steps)
+{
 	hs_hil_cfg c;
 	hs_hil_cfg_defaults(&c);
 	c.motor = first_order_motor();
 	c.dt_s = DT_S;
-	c.max_steps = N;
+	c.max_steps = max_steps;
 	c.trace_every = 0;
+	return c;
+}
+
+static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void **state)
+{
+	(void)state;
+	can_test t;
+	open_test(&t);
+	hs_endpoint *ep = t.ep;
+	hs_err e;
+	assert_string_equal(hs_endpoint_kind(ep), "can");
+	/* the ECU's commands, all queued first: duty 0.75 = raw 7500 = 0x1d4c */
+	for (int k = 0; k < N; k++) {
+		struct can_frame f = {.can_id = 256, .len = 8, .data = {0x4c, 0x1d}};
+		assert_int_equal(write(t.peer, &f, sizeof f), (ssize_t)sizeof f);
+	}
+	hs_hil_cfg c = test_cfg(N);
 	hs_hil *h;
 	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
 	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
@@ -113,11 +123,11 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 	 * after the first and every 10th */
 	int counts = 0, telem = 0;
 	struct can_frame f;
-	while (read(sv[1], &f, sizeof f) == (ssize_t)sizeof f) {
+	while (read(t.peer, &f, sizeof f) == (ssize_t)sizeof f) {
 		if (f.can_id == 272) {
 			counts++;
 			double w, th;
-			closed_form(&c.motor, counts * DT_S, &w, &th);
+			first_order(&c.motor, DUTY * c.motor.Vbat_V, counts * DT_S, &w, &th);
 			int32_t raw =
 			    (int32_t)((uint32_t)f.data[0] | (uint32_t)f.data[1] << 8 |
 				      (uint32_t)f.data[2] << 16 | (uint32_t)f.data[3] << 24);
@@ -129,7 +139,7 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 			telem++;
 			int step = telem == 1 ? 1 : (telem - 1) * 10;
 			double w, th;
-			closed_form(&c.motor, step * DT_S, &w, &th);
+			first_order(&c.motor, DUTY * c.motor.Vbat_V, step * DT_S, &w, &th);
 			int16_t raw = (int16_t)((uint16_t)f.data[0] << 8 | f.data[1]);
 			double rpm = raw * 0.25, want = w * 60 / (2 * M_PI);
 			if (fabs(rpm - want) > 0.25 + 1e-4 * want)
@@ -148,9 +158,7 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 	assert_int_equal(ec.replies, counts + telem);
 	assert_int_equal(ec.rejected, 0);
 	hs_hil_free(h);
-	close(sv[1]);
-	unlink(dbc);
-	unlink(map);
+	close_test(&t);
 }
 
 /* Frames that are not the command, or not its length, are counted as
@@ -158,29 +166,15 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 static void test_frames_that_are_not_the_command_are_rejected(void **state)
 {
 	(void)state;
-	char dbc[] = "/tmp/hs_can_dbc_XXXXXX", map[] = "/tmp/hs_can_map_XXXXXX";
-	write_file(dbc, dbc_text);
-	write_file(map, map_text);
-	int sv[2];
-	assert_int_equal(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, sv), 0);
-	hs_can_bus *bus;
+	can_test t;
+	open_test(&t);
+	hs_endpoint *ep = t.ep;
 	hs_err e;
-	assert_int_equal(hs_can_bus_wrap_fd(sv[0], false, &bus, &e), HS_OK);
-	hs_endpoint_opts o;
-	hs_endpoint_opts_defaults(&o, 1, DT_S);
-	o.dbc = dbc;
-	o.map = map;
-	hs_endpoint *ep;
-	assert_int_equal(hs_can_endpoint_on(bus, "test-bus", &o, &ep, &e), HS_OK);
 	struct can_frame other = {.can_id = 300, .len = 8, .data = {0x4c, 0x1d}};
 	struct can_frame shorter = {.can_id = 256, .len = 2, .data = {0x4c, 0x1d}};
-	assert_int_equal(write(sv[1], &other, sizeof other), (ssize_t)sizeof other);
-	assert_int_equal(write(sv[1], &shorter, sizeof shorter), (ssize_t)sizeof shorter);
-	hs_hil_cfg c;
-	hs_hil_cfg_defaults(&c);
-	c.motor = first_order_motor();
-	c.dt_s = DT_S;
-	c.trace_every = 0;
+	assert_int_equal(write(t.peer, &other, sizeof other), (ssize_t)sizeof other);
+	assert_int_equal(write(t.peer, &shorter, sizeof shorter), (ssize_t)sizeof shorter);
+	hs_hil_cfg c = test_cfg(0);
 	hs_hil *h;
 	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
 	/* no valid command within the start timeout */
@@ -191,9 +185,7 @@ static void test_frames_that_are_not_the_command_are_rejected(void **state)
 	assert_int_equal(ec.rejected, 2);
 	assert_int_equal(hs_hil_steps(h), 0);
 	hs_hil_free(h);
-	close(sv[1]);
-	unlink(dbc);
-	unlink(map);
+	close_test(&t);
 }
 
 int main(void)

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "first_order.h"
 #include "hilsim/ecu_process.h"
 #include "hilsim/endpoint.h"
 #include "hilsim/hil.h"
@@ -12,27 +13,6 @@
 
 #define DT_S 1e-4
 #define DUTY 0.75
-
-/* L = 0, b > 0, no dry friction: w(t) = w_ss (1 - exp(-t/tau)),
- * theta(t) = w_ss (t - tau (1 - exp(-t/tau))). */
-static hs_motor_params first_order_motor(void)
-{
-	hs_motor_params p = test_preset("re30-48v");
-	p.L_H = 0.0;
-	p.b_Nm_s_per_rad = 2e-6;
-	p.tau_coulomb_Nm = 0.0;
-	p.tau_static_Nm = 0.0;
-	return p;
-}
-
-static void closed_form(const hs_motor_params *p, double V, double t, double *w, double *th)
-{
-	double den = p->Kt_Nm_per_A * p->Ke_V_s_per_rad / p->R_ohm + p->b_Nm_s_per_rad;
-	double tau = p->J_kg_m2 / den;
-	double w_ss = p->Kt_Nm_per_A * V / p->R_ohm / den;
-	*w = w_ss * -expm1(-t / tau);
-	*th = w_ss * (t + tau * expm1(-t / tau));
-}
 
 static hs_hil_cfg lockstep_cfg(uint64_t max_steps)
 {
@@ -50,7 +30,7 @@ static hs_hil_cfg lockstep_cfg(uint64_t max_steps)
 static void check_reply(const hs_motor_params *p, const hs_reply *r, unsigned k)
 {
 	double w, th;
-	closed_form(p, DUTY * p->Vbat_V, k * DT_S, &w, &th);
+	first_order(p, DUTY * p->Vbat_V, k * DT_S, &w, &th);
 	double counts = th * p->cpr / (2 * M_PI);
 	assert_true(r->axis[0].count >= (int64_t)floor(counts) - 1 &&
 		    r->axis[0].count <= (int64_t)floor(counts) + 1);
