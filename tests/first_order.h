@@ -8,6 +8,7 @@
 #ifndef HS_TEST_FIRST_ORDER_H
 #define HS_TEST_FIRST_ORDER_H
 
+#include "hilsim/hil.h"
 #include "hs_test.h"
 
 /* re30-48v with L = 0, b > 0 and no dry friction. */
@@ -21,8 +22,19 @@ static inline hs_motor_params first_order_motor(void)
 	return p;
 }
 
-static inline void first_order(const hs_motor_params *p, double V, double t, double *w,
-			       double *th)
+/* A session's settings on that motor at step dt_s, for max_steps, no trace. */
+static inline hs_hil_cfg first_order_cfg(double dt_s, uint64_t max_steps)
+{
+	hs_hil_cfg c;
+	hs_hil_cfg_defaults(&c);
+	c.motor = first_order_motor();
+	c.dt_s = dt_s;
+	c.max_steps = max_steps;
+	c.trace_every = 0;
+	return c;
+}
+
+static inline void first_order(const hs_motor_params *p, double V, double t, double *w, double *th)
 {
 	double den = p->Kt_Nm_per_A * p->Ke_V_s_per_rad / p->R_ohm + p->b_Nm_s_per_rad;
 	double tau = p->J_kg_m2 / den;

@@ -90,17 +90,6 @@ static void close_test(can_test *t)
 	unlink(t->map);
 }
 
-static hs_hil_cfg test_cfg(uint64_t max_steps)
-{
-	hs_hil_cfg c;
-	hs_hil_cfg_defaults(&c);
-	c.motor = first_order_motor();
-	c.dt_s = DT_S;
-	c.max_steps = max_steps;
-	c.trace_every = 0;
-	return c;
-}
-
 static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void **state)
 {
 	(void)state;
@@ -114,7 +103,7 @@ static void test_the_can_endpoint_answers_each_command_with_the_frames_due(void 
 		struct can_frame f = {.can_id = 256, .len = 8, .data = {0x4c, 0x1d}};
 		assert_int_equal(write(t.peer, &f, sizeof f), (ssize_t)sizeof f);
 	}
-	hs_hil_cfg c = test_cfg(N);
+	hs_hil_cfg c = first_order_cfg(DT_S, N);
 	hs_hil *h;
 	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
 	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
@@ -174,7 +163,7 @@ static void test_frames_that_are_not_the_command_are_rejected(void **state)
 	struct can_frame shorter = {.can_id = 256, .len = 2, .data = {0x4c, 0x1d}};
 	assert_int_equal(write(t.peer, &other, sizeof other), (ssize_t)sizeof other);
 	assert_int_equal(write(t.peer, &shorter, sizeof shorter), (ssize_t)sizeof shorter);
-	hs_hil_cfg c = test_cfg(0);
+	hs_hil_cfg c = first_order_cfg(DT_S, 0);
 	hs_hil *h;
 	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
 	/* no valid command within the start timeout */

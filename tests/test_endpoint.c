@@ -14,17 +14,6 @@
 #define DT_S 1e-4
 #define DUTY 0.75
 
-static hs_hil_cfg lockstep_cfg(uint64_t max_steps)
-{
-	hs_hil_cfg c;
-	hs_hil_cfg_defaults(&c);
-	c.motor = first_order_motor();
-	c.dt_s = DT_S;
-	c.max_steps = max_steps;
-	c.trace_every = 0;
-	return c;
-}
-
 /* The reply after k steps from rest at DUTY: counts within one of the
  * closed form's angle, speed to float precision, stamped k steps. */
 static void check_reply(const hs_motor_params *p, const hs_reply *r, unsigned k)
@@ -63,7 +52,7 @@ static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void 
 {
 	(void)state;
 	enum { N = 40 }; /* within the queues' 64 */
-	hs_hil_cfg c = lockstep_cfg(N);
+	hs_hil_cfg c = first_order_cfg(DT_S, N);
 	hs_endpoint *ep;
 	hs_err e;
 	assert_int_equal(hs_endpoint_loopback(&ep, &e), HS_OK);
@@ -114,7 +103,7 @@ static void test_null_endpoint_counts_one_reply_per_cycle(void **state)
 {
 	(void)state;
 	enum { N = 250 };
-	hs_hil_cfg c = lockstep_cfg(N);
+	hs_hil_cfg c = first_order_cfg(DT_S, N);
 	c.watchdog_periods = 5;
 	hs_endpoint_opts o;
 	hs_endpoint_opts_defaults(&o, 1, DT_S);
@@ -233,7 +222,7 @@ static const hs_endpoint_ops fake_ops = {
 static void test_a_fake_endpoints_reset_restarts_the_plant_at_t0(void **state)
 {
 	(void)state;
-	hs_hil_cfg c = lockstep_cfg(0);
+	hs_hil_cfg c = first_order_cfg(DT_S, 0);
 	fake_ep f = {0};
 	hs_endpoint *ep;
 	hs_err e;
