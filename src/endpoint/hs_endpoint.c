@@ -55,7 +55,7 @@ hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_en
 hs_status hs_endpoint_new(const hs_endpoint_ops *ops, void *ctx, hs_endpoint **out, hs_err *err)
 {
 	*out = NULL;
-	if (!ops || !ops->counts || (!ops->next && ops->send == NULL))
+	if (!ops || !ops->counts || (!ops->next && !ops->send))
 		return hs_fail(err, HS_ERR_INVALID,
 			       "an endpoint needs counts and a command source or a reply sink");
 	hs_endpoint *ep = calloc(1, sizeof *ep);

@@ -191,20 +191,22 @@ static hs_status can_on(hs_can_bus *bus, const char *iface, const char *name,
 			     o->map, c->map.n_axes, o->n_axes);
 	else if (!bus)
 		st = hs_can_bus_open(iface, c->map.fd, &bus, err);
-	if (!st && (st = hs_can_link_new(bus, &c->map, o->dt_s, &c->link, err)))
-		hs_can_bus_close(bus);
-	else if (st)
-		hs_can_bus_close(bus);
-	if (!st) { /* the link has the bus now */
-		if (o->faults)
-			hs_can_link_set_faults(c->link, o->faults);
-		c->src = hs_can_link_source(c->link);
-		c->sink = hs_can_link_sink(c->link);
-		note_load(c, o);
-		if ((st = hs_endpoint_new(&can_ops, c, out, err)))
-			hs_can_link_free(c->link);
-	}
+	if (!st)
+		st = hs_can_link_new(bus, &c->map, o->dt_s, &c->link, err);
 	if (st) {
+		hs_can_bus_close(bus);
+		hs_can_map_free(&c->map);
+		free(c);
+		return st;
+	}
+	/* the link has the bus now */
+	if (o->faults)
+		hs_can_link_set_faults(c->link, o->faults);
+	c->src = hs_can_link_source(c->link);
+	c->sink = hs_can_link_sink(c->link);
+	note_load(c, o);
+	if ((st = hs_endpoint_new(&can_ops, c, out, err))) {
+		hs_can_link_free(c->link);
 		hs_can_map_free(&c->map);
 		free(c);
 	}
