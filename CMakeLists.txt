@@ -218,7 +218,7 @@ target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH Pkg
                       ${CMAKE_DL_LIBS})
 
 # The motor FMU's binary (hilsim fmu packs it): the plant and the FMI 3 and
-# 2 entry points, nothing else. No LAPACK (so no backward Euler), no INI
+# 2 entry points, nothing else (zoh and euler; backward Euler is not offered). No INI
 # parser; only the FMI symbols are exported.
 set(HS_FMU_SOURCES
   src/fmi/fmu/hs_fmu_model.c src/fmi/fmu/hs_fmu3.c src/fmi/fmu/hs_fmu2.c
@@ -228,7 +228,7 @@ set(HS_FMU_SOURCES
   src/util/hs_status.c)
 add_library(hilsim_motor_fmu SHARED ${HS_FMU_SOURCES})
 target_include_directories(hilsim_motor_fmu PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src/util)
-target_compile_definitions(hilsim_motor_fmu PRIVATE HS_SOLVER_NO_LAPACK)
+
 set_target_properties(hilsim_motor_fmu PROPERTIES OUTPUT_NAME hilsim_motor PREFIX ""
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fmu)
 target_link_options(hilsim_motor_fmu PRIVATE
@@ -249,7 +249,7 @@ if(HS_AARCH64_CC AND HS_AARCH64_LIBC AND NOT HS_SANITIZE AND NOT HS_FUZZ)
   add_custom_command(OUTPUT ${HS_FMU_ARM64}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/fmu/aarch64-linux
     COMMAND ${HS_AARCH64_CC} -std=c11 -O2 -fPIC -shared -ffp-contract=off -D_GNU_SOURCE
-            -DHS_SOLVER_NO_LAPACK -I${CMAKE_SOURCE_DIR}/include -I${CMAKE_SOURCE_DIR}/src/util
+            -I${CMAKE_SOURCE_DIR}/include -I${CMAKE_SOURCE_DIR}/src/util
             ${HS_FMU_SOURCES_ABS}
             -Wl,--version-script=${CMAKE_SOURCE_DIR}/src/fmi/fmu/exports.map -Wl,--no-undefined
             -lm -o ${HS_FMU_ARM64}

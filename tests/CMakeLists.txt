@@ -9,6 +9,8 @@ function(hs_test name)
 endfunction()
 
 hs_test(test_solver)
+# the oracle for backward Euler's 3 x 3 solve
+target_link_libraries(test_solver PRIVATE PkgConfig::LAPACKE)
 hs_test(test_datasheet)
 hs_test(test_encoder)
 hs_test(test_friction)

@@ -1,7 +1,9 @@
 /* Solvers against closed forms: the first-order (L = 0) step response, the
  * second-order (L > 0) response by Sylvester's formula for exp(At), forward
  * Euler's first-order convergence and its stability limit, and backward
- * Euler's stability at large dt. */
+ * Euler's stability at large dt and its matrices against LAPACK's dgesv. */
+#include <lapacke.h>
+#undef I /* complex.h's, which lapacke.h includes */
 #include <stdlib.h>
 #include <string.h>
 
@@ -154,6 +156,59 @@ static void test_backward_euler_stays_stable_at_large_dt(void **state)
 	hs_plant_free(pl);
 }
 
+/* Backward Euler's [Ad | Bd] = (I - A dt)^-1 [I | B dt], solved by LAPACK
+ * (the reference implementation) on the model of docs/plant.md written out
+ * here: it must be what the plant's own 3 x 3 solve gives, bit for bit,
+ * over motors from the presets' range and dt from 1 us to 1 s. */
+static void test_backward_euler_is_lapack_dgesv_bit_for_bit(void **state)
+{
+	(void)state;
+	srand(7);
+	for (int n = 0; n < 2000; n++) {
+		hs_motor_params p = motor(0.0, 0.0);
+		double u[6];
+		for (int k = 0; k < 6; k++)
+			u[k] = (double)rand() / RAND_MAX;
+		p.R_ohm = 0.05 + 20 * u[0];
+		p.L_H = n % 4 ? 1e-5 + 5e-3 * u[1] : 0.0;
+		p.Kt_Nm_per_A = p.Ke_V_s_per_rad = 0.002 + 0.5 * u[2];
+		p.J_kg_m2 = 1e-7 * pow(1e4, u[3]);
+		p.b_Nm_s_per_rad = 1e-6 * u[4];
+		double dt = 1e-6 * pow(1e6, u[5]);
+		double A[3][3] = {{0}}, B[3][2] = {{0}}, J = p.J_kg_m2;
+		if (p.L_H > 0.0) {
+			A[0][0] = -p.R_ohm / p.L_H, A[0][1] = -p.Ke_V_s_per_rad / p.L_H;
+			A[1][0] = p.Kt_Nm_per_A / J, A[1][1] = -p.b_Nm_s_per_rad / J;
+			B[0][0] = 1.0 / p.L_H;
+		} else {
+			A[1][1] =
+			    -(p.Kt_Nm_per_A * p.Ke_V_s_per_rad / p.R_ohm + p.b_Nm_s_per_rad) / J;
+			B[1][0] = p.Kt_Nm_per_A / (p.R_ohm * J);
+		}
+		B[1][1] = -1.0 / J;
+		A[2][1] = 1.0 / (2.0 * M_PI);
+		double m[9], rhs[15] = {0};
+		lapack_int ipiv[3];
+		for (int r = 0; r < 3; r++) {
+			for (int c = 0; c < 3; c++)
+				m[r * 3 + c] = (r == c) - A[r][c] * dt;
+			rhs[r * 5 + r] = 1.0;
+			rhs[r * 5 + 3] = B[r][0] * dt, rhs[r * 5 + 4] = B[r][1] * dt;
+		}
+		assert_int_equal(LAPACKE_dgesv(LAPACK_ROW_MAJOR, 3, 5, m, 3, ipiv, rhs, 5), 0);
+		hs_discrete d;
+		hs_err e;
+		assert_int_equal(hs_discretize(&p, HS_SOLVER_BACKWARD_EULER, dt, false, &d, &e),
+				 HS_OK);
+		for (int r = p.L_H > 0.0 ? 0 : 1; r < 3; r++)
+			for (int c = 0; c < 2; c++) {
+				assert_memory_equal(&d.a[r][c], &rhs[r * 5 + c], sizeof(double));
+				assert_memory_equal(&d.b[r][c], &rhs[r * 5 + 3 + c],
+						    sizeof(double));
+			}
+	}
+}
+
 static void test_unstable_euler_is_refused_with_the_limit_in_seconds(void **state)
 {
 	(void)state;
@@ -207,6 +262,7 @@ int main(void)
 	    cmocka_unit_test(test_zoh_second_order_matches_matrix_exponential),
 	    cmocka_unit_test(test_forward_euler_error_shrinks_linearly_with_dt),
 	    cmocka_unit_test(test_backward_euler_stays_stable_at_large_dt),
+	    cmocka_unit_test(test_backward_euler_is_lapack_dgesv_bit_for_bit),
 	    cmocka_unit_test(test_unstable_euler_is_refused_with_the_limit_in_seconds),
 	    cmocka_unit_test(test_zoh_and_backward_euler_accept_any_dt_but_not_bad_dt),
 	};

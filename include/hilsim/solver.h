@@ -59,7 +59,7 @@ HS_API double hs_euler_dt_limit_s(const hs_motor_params *p);
 /* Fills d for parameters p, solver s and step dt_s. Refuses forward Euler
  * at dt >= hs_euler_dt_limit_s() with HS_ERR_UNSTABLE and a message giving
  * the limit in seconds, unless force is true. Init time only (not RT-safe:
- * it may call LAPACK). */
+ * it computes a matrix exponential or solves a 3 x 3 system). */
 HS_API hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool force,
 			       hs_discrete *d, hs_err *err);
 

@@ -293,8 +293,8 @@ hs_status hs_fmu_export(const hs_fmu_export_opts *o, const char *out_path, hs_er
 	if (o->solver == HS_SOLVER_BACKWARD_EULER)
 		return hs_fail(
 		    err, HS_ERR_INVALID,
-		    "--solver backward-euler: the FMU carries no LAPACK; use zoh (exact) "
-		    "or euler");
+		    "--solver backward-euler: the FMU offers zoh (exact) and euler; use one "
+		    "of them");
 	if (!(o->dt_s > 0.0) || !isfinite(o->dt_s))
 		return hs_fail(err, HS_ERR_INVALID, "--dt %g: must be > 0", o->dt_s);
 	hs_discrete d;

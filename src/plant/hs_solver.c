@@ -1,8 +1,5 @@
 /* Discretisation of the DC motor model: every solver becomes the same
  * precomputed linear update (see solver.h). */
-#ifndef HS_SOLVER_NO_LAPACK
-#include <lapacke.h>
-#endif
 #include <math.h>
 #include <string.h>
 
@@ -105,19 +102,60 @@ static hs_status zoh(const double A[3][3], const double B[3][2], double dt, doub
 	return HS_OK;
 }
 
+/* Solves m x = rhs in place for a 3 x 3 m and 5 right-hand sides, both
+ * row-major: Gaussian elimination with partial pivoting, in the order of
+ * operations of LAPACK's dgesv (reference dgetrf2, then dgetrs's two
+ * column-oriented triangular solves), so the result is the one the library
+ * gives, bit for bit (tests/test_solver.c checks it against LAPACKE_dgesv).
+ * Returns the 1-based column of a zero pivot, 0 when m is regular. */
+static int solve3(double m[9], double rhs[15])
+{
+	for (int k = 0; k < 3; k++) {
+		int p = k;
+		for (int r = k + 1; r < 3; r++)
+			if (fabs(m[r * 3 + k]) > fabs(m[p * 3 + k]))
+				p = r;
+		if (m[p * 3 + k] == 0.0)
+			return k + 1;
+		if (p != k) {
+			for (int c = 0; c < 3; c++) {
+				double t = m[k * 3 + c];
+				m[k * 3 + c] = m[p * 3 + c], m[p * 3 + c] = t;
+			}
+			for (int c = 0; c < 5; c++) {
+				double t = rhs[k * 5 + c];
+				rhs[k * 5 + c] = rhs[p * 5 + c], rhs[p * 5 + c] = t;
+			}
+		}
+		double inv = 1.0 / m[k * 3 + k];
+		for (int r = k + 1; r < 3; r++)
+			m[r * 3 + k] *= inv;
+		for (int c = k + 1; c < 3; c++)
+			for (int r = k + 1; r < 3; r++)
+				m[r * 3 + c] -= m[k * 3 + c] * m[r * 3 + k];
+	}
+	for (int c = 0; c < 5; c++) {
+		/* dtrsm skips a zero entry, which keeps the signs of zeros */
+		for (int k = 0; k < 3; k++)
+			if (rhs[k * 5 + c] != 0.0)
+				for (int r = k + 1; r < 3; r++)
+					rhs[r * 5 + c] -= rhs[k * 5 + c] * m[r * 3 + k];
+		for (int k = 2; k >= 0; k--) {
+			if (rhs[k * 5 + c] == 0.0)
+				continue;
+			rhs[k * 5 + c] /= m[k * 3 + k];
+			for (int r = 0; r < k; r++)
+				rhs[r * 5 + c] -= rhs[k * 5 + c] * m[r * 3 + k];
+		}
+	}
+	return 0;
+}
+
 static hs_status backward_euler(const double A[3][3], const double B[3][2], double dt,
 				double Ad[3][3], double Bd[3][2], hs_err *err)
 {
-#ifdef HS_SOLVER_NO_LAPACK
-	/* a build without LAPACK (the motor FMU): no backward Euler there */
-	(void)A, (void)B, (void)dt, (void)Ad, (void)Bd;
-	return hs_fail(err, HS_ERR_INVALID,
-		       "backward-euler needs LAPACK, which this build does not carry; use zoh "
-		       "(exact) or euler");
-#else
 	/* (I - A dt) x[n+1] = x[n] + B dt u  =>  solve for [Ad | Bd] at once. */
 	double m[9], rhs[15] = {0};
-	lapack_int ipiv[3];
 	for (int r = 0; r < 3; r++) {
 		for (int c = 0; c < 3; c++)
 			m[r * 3 + c] = (r == c ? 1.0 : 0.0) - A[r][c] * dt;
@@ -125,10 +163,10 @@ static hs_status backward_euler(const double A[3][3], const double B[3][2], doub
 		for (int c = 0; c < 2; c++)
 			rhs[r * 5 + 3 + c] = B[r][c] * dt;
 	}
-	lapack_int info = LAPACKE_dgesv(LAPACK_ROW_MAJOR, 3, 5, m, 3, ipiv, rhs, 5);
-	if (info != 0)
+	int zero = solve3(m, rhs);
+	if (zero)
 		return hs_fail(err, HS_ERR_INVALID,
-			       "backward Euler: I - A*dt is singular (LAPACK info %d)", (int)info);
+			       "backward Euler: I - A*dt is singular (pivot %d is zero)", zero);
 	for (int r = 0; r < 3; r++) {
 		for (int c = 0; c < 3; c++)
 			Ad[r][c] = rhs[r * 5 + c];
@@ -136,7 +174,6 @@ static hs_status backward_euler(const double A[3][3], const double B[3][2], doub
 			Bd[r][c] = rhs[r * 5 + 3 + c];
 	}
 	return HS_OK;
-#endif
 }
 
 hs_status hs_discretize(const hs_motor_params *p, hs_solver s, double dt_s, bool force,
