@@ -37,24 +37,37 @@ pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
 # campaign results (the command line's campaign part only)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 find_library(CSV_LIB csv REQUIRED)
-# The web view: libmicrohttpd (libmicrohttpd-dev) serves it, its feed's
-# WebSocket framed by hilsim (src/web/hs_ws.c, SHA-1 and base64 from nettle:
-# docs/web.md says why); uPlot (npm, pinned in
+# The web view, an optional part: libmicrohttpd (libmicrohttpd-dev) serves
+# it, its feed's WebSocket framed by hilsim (src/web/hs_ws.c, SHA-1 and
+# base64 from nettle: docs/web.md says why); uPlot (npm, pinned in
 # src/web/page/package-lock.json; scripts/install-npm.sh, which make runs)
-# draws it, embedded into the library with the page: chosen over Chart.js
-# by bench/web_charts.sh (docs/web.md).
-pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
-pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
+# draws it, embedded into the part with the page: chosen over Chart.js by
+# bench/web_charts.sh (docs/web.md). It is on when uPlot is there; the
+# command line serves the live view, so it is built with the part only.
 set(HS_WEB_PAGE_DIR ${CMAKE_SOURCE_DIR}/src/web/page)
 set(HS_UPLOT_DIR ${HS_WEB_PAGE_DIR}/node_modules/uplot/dist)
-if(NOT EXISTS ${HS_UPLOT_DIR}/uPlot.iife.min.js)
-  message(FATAL_ERROR "uPlot is missing from ${HS_UPLOT_DIR}: run 'sh scripts/install-npm.sh' "
-                      "(make does), which installs it with npm")
+set(HS_WEB_HOW "run 'sh scripts/install-npm.sh' (make does), which installs uPlot with npm, then configure with -DHS_WEB=ON")
+if(EXISTS ${HS_UPLOT_DIR}/uPlot.iife.min.js)
+  option(HS_WEB "Build the web view (libhilsim-web) and the command line" ON)
+else()
+  option(HS_WEB "Build the web view (libhilsim-web) and the command line" OFF)
 endif()
-configure_file(src/web/hs_web_assets.S.in ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S @ONLY)
-set_property(SOURCE ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S APPEND PROPERTY
-             OBJECT_DEPENDS ${HS_WEB_PAGE_DIR}/index.html ${HS_WEB_PAGE_DIR}/app.js
-             ${HS_UPLOT_DIR}/uPlot.iife.min.js ${HS_UPLOT_DIR}/uPlot.min.css)
+if(HS_WEB)
+  if(NOT EXISTS ${HS_UPLOT_DIR}/uPlot.iife.min.js)
+    message(FATAL_ERROR "HS_WEB is on but uPlot is missing from ${HS_UPLOT_DIR}: ${HS_WEB_HOW}, "
+                        "or configure with -DHS_WEB=OFF (the libraries alone)")
+  endif()
+  pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+  pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
+  configure_file(src/web/hs_web_assets.S.in ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S @ONLY)
+  set_property(SOURCE ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S APPEND PROPERTY
+               OBJECT_DEPENDS ${HS_WEB_PAGE_DIR}/index.html ${HS_WEB_PAGE_DIR}/app.js
+               ${HS_UPLOT_DIR}/uPlot.iife.min.js ${HS_UPLOT_DIR}/uPlot.min.css)
+else()
+  message(STATUS "hilsim: the web view is off, so are the command line and the tests; "
+                 "the libraries are built. To turn it on: ${HS_WEB_HOW}")
+  set(HS_BUILD_TESTS OFF)
+endif()
 find_library(M_LIB m REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -104,9 +117,6 @@ set(HS_ECU_SOURCES
   src/ctl/hs_ctl_law.c
   src/ctl/hs_ctl_law_f.c)
 set(HS_LIB_SOURCES
-  src/util/hs_format.c
-  src/util/hs_parse.c
-  src/util/hs_csv.c
   src/util/hs_profile.c
   src/plant/hs_motor.c
   src/plant/hs_expm.c
@@ -116,7 +126,7 @@ set(HS_LIB_SOURCES
   src/plant/hs_segment.c
   src/plant/hs_thermal.c
   src/plant/hs_driver.c
-  src/rt/hs_ring.c
+  src/plant/hs_plant_file.c
   src/rt/hs_stats.c
   src/rt/hs_rt_setup.c
   src/rt/hs_engine.c
@@ -147,75 +157,101 @@ set(HS_LIB_SOURCES
   src/can/hs_canmap.c
   src/can/hs_socketcan.c
   src/can/hs_canlink.c
-  src/ident/hs_ident.c
-  src/ident/hs_excite.c
-  src/config/hs_ini.c
   src/config/hs_motor_config.c
-  src/config/hs_motor_keys.c
-  src/fmi/hs_fmu_vars.c
-  src/fmi/hs_fmu_export.c
-  src/fmi/hs_fmu_import.c
-  src/fmi/hs_fmu_host.c
-  src/fmi/hs_fmu_plant.c
-  src/web/hs_web_feed.c
-  src/web/hs_web.c
-  src/web/hs_ws.c
-  ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S
   ${HS_PRESETS_C}
   ${HS_ABI_FIELDS_C})
 
+# Small internal helpers the parts use too: in the core, and a hidden copy
+# in each shared part that names them. util: number formatting and parsing,
+# CSV reading, the SPSC ring; conf: INI tables and the motor's keys.
+set(HS_UTIL_SOURCES src/util/hs_format.c src/util/hs_parse.c src/util/hs_csv.c src/rt/hs_ring.c)
+set(HS_CONF_SOURCES src/config/hs_ini.c src/config/hs_motor_keys.c)
+set(HS_IDENT_SOURCES src/ident/hs_ident.c src/ident/hs_excite.c)
+set(HS_FMI_SOURCES src/fmi/hs_fmu_vars.c src/fmi/hs_fmu_export.c src/fmi/hs_fmu_import.c
+  src/fmi/hs_fmu_host.c src/fmi/hs_fmu_plant.c src/fmi/hs_fmi_part.c)
+set(HS_WEB_SOURCES src/web/hs_web_feed.c src/web/hs_web.c src/web/hs_ws.c
+  ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S)
+
 find_package(ZLIB REQUIRED)
 
-add_library(hilsim_ecu_obj OBJECT ${HS_ECU_SOURCES})
-target_include_directories(hilsim_ecu_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>)
-target_compile_definitions(hilsim_ecu_obj PRIVATE HS_WIRE_ZLIB)
-target_link_libraries(hilsim_ecu_obj PRIVATE ZLIB::ZLIB)
-
-add_library(hilsim_obj OBJECT ${HS_LIB_SOURCES})
-target_include_directories(hilsim_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
-                                      PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
-target_link_libraries(hilsim_obj PRIVATE PkgConfig::INIH PkgConfig::LAPACKE PkgConfig::LIBZIP
-                      PkgConfig::LIBXML2)
-# INFO's build id: the version as major << 16 | minor << 8 | patch
-math(EXPR HS_BUILD_ID "(${PROJECT_VERSION_MAJOR} << 16) | (${PROJECT_VERSION_MINOR} << 8) | ${PROJECT_VERSION_PATCH}")
-target_compile_definitions(hilsim_obj PRIVATE HS_BUILD_ID=${HS_BUILD_ID}u)
-set_target_properties(hilsim_ecu_obj hilsim_obj PROPERTIES POSITION_INDEPENDENT_CODE ON
-                      C_VISIBILITY_PRESET hidden)
+# hs_library(ID SOURCES ... [USES hilsim libraries below it] [DEPS outside
+# libraries] [HELPERS util conf]): the sources built once as
+# position-independent objects with hidden symbols (HS_API exports), packed
+# as ID_shared and ID_static. The shared one links DEPS privately and must
+# resolve every symbol; the static one passes them on. HELPERS: the shared
+# one carries its own hidden copy of those helpers (the static one finds
+# them in the core's archive).
+foreach(h util conf)
+  string(TOUPPER ${h} H)
+  add_library(hilsim_${h}_obj OBJECT ${HS_${H}_SOURCES})
+  target_include_directories(hilsim_${h}_obj PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src/util)
+  set_target_properties(hilsim_${h}_obj PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
+endforeach()
+target_link_libraries(hilsim_conf_obj PRIVATE PkgConfig::INIH)
+set(HS_HELPER_LIBS_util csv)
+set(HS_HELPER_LIBS_conf PkgConfig::INIH)
+function(hs_library id)
+  cmake_parse_arguments(A "" "" "SOURCES;USES;DEPS;HELPERS" ${ARGN})
+  add_library(${id}_obj OBJECT ${A_SOURCES})
+  target_include_directories(${id}_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                       PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
+  target_link_libraries(${id}_obj PRIVATE ${A_DEPS})
+  set_target_properties(${id}_obj PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
+  foreach(kind shared static)
+    string(TOUPPER ${kind} KIND)
+    add_library(${id}_${kind} ${KIND} $<TARGET_OBJECTS:${id}_obj>)
+    target_include_directories(${id}_${kind} PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                                    $<INSTALL_INTERFACE:include>)
+    foreach(u ${A_USES})
+      target_link_libraries(${id}_${kind} PUBLIC ${u}_${kind})
+    endforeach()
+  endforeach()
+  target_link_libraries(${id}_shared PRIVATE ${A_DEPS})
+  target_link_libraries(${id}_static PUBLIC ${A_DEPS})
+  foreach(h ${A_HELPERS})
+    target_sources(${id}_shared PRIVATE $<TARGET_OBJECTS:hilsim_${h}_obj>)
+    target_link_libraries(${id}_shared PRIVATE ${HS_HELPER_LIBS_${h}})
+  endforeach()
+  set_target_properties(${id}_shared PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${HS_SOVERSION}
+                        INSTALL_RPATH "$ORIGIN")
+  if(NOT HS_SANITIZE AND NOT HS_FUZZ) # the sanitizer runtimes resolve at load time
+    target_link_options(${id}_shared PRIVATE -Wl,--no-undefined)
+  endif()
+endfunction()
 
 # ABI version: SOVERSION 0 while the ABI is unstable (see README).
 set(HS_SOVERSION 0)
+# libhilsim-ecu: what an ECU links (the wire core, transports, the client).
+hs_library(hilsim_ecu SOURCES ${HS_ECU_SOURCES} DEPS ZLIB::ZLIB m)
+target_compile_definitions(hilsim_ecu_obj PRIVATE HS_WIRE_ZLIB)
+# libhilsim, the core: plant, engine, links, cycle, scenarios, sessions;
+# the helpers in both its packs.
+hs_library(hilsim SOURCES ${HS_LIB_SOURCES} USES hilsim_ecu
+           DEPS PkgConfig::INIH csv m Threads::Threads)
+# INFO's build id: the version as major << 16 | minor << 8 | patch
+math(EXPR HS_BUILD_ID "(${PROJECT_VERSION_MAJOR} << 16) | (${PROJECT_VERSION_MINOR} << 8) | ${PROJECT_VERSION_PATCH}")
+target_compile_definitions(hilsim_obj PRIVATE HS_BUILD_ID=${HS_BUILD_ID}u)
 foreach(kind shared static)
-  string(TOUPPER ${kind} KIND)
-  add_library(hilsim_ecu_${kind} ${KIND} $<TARGET_OBJECTS:hilsim_ecu_obj>)
-  add_library(hilsim_${kind} ${KIND} $<TARGET_OBJECTS:hilsim_obj>)
-  set_target_properties(hilsim_ecu_${kind} PROPERTIES OUTPUT_NAME hilsim-ecu
-                        EXPORT_NAME ecu$<$<STREQUAL:${kind},static>:_static>)
-  set_target_properties(hilsim_${kind} PROPERTIES OUTPUT_NAME hilsim)
-  foreach(t hilsim_ecu_${kind} hilsim_${kind})
-    target_include_directories(${t} PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
-                                           $<INSTALL_INTERFACE:include>)
-  endforeach()
+  target_sources(hilsim_${kind} PRIVATE $<TARGET_OBJECTS:hilsim_util_obj> $<TARGET_OBJECTS:hilsim_conf_obj>)
 endforeach()
-set_target_properties(hilsim_ecu_static PROPERTIES EXPORT_NAME ecu_static)
-set_target_properties(hilsim_ecu_shared PROPERTIES EXPORT_NAME ecu)
-set_target_properties(hilsim_static PROPERTIES EXPORT_NAME hilsim_static)
-set_target_properties(hilsim_shared PROPERTIES EXPORT_NAME hilsim)
-set_target_properties(hilsim_ecu_shared hilsim_shared PROPERTIES VERSION ${PROJECT_VERSION}
-                      SOVERSION ${HS_SOVERSION})
-# libhilsim.so finds libhilsim-ecu.so beside itself, wherever it is installed.
-set_target_properties(hilsim_shared PROPERTIES INSTALL_RPATH "$ORIGIN")
-if(NOT HS_SANITIZE AND NOT HS_FUZZ) # the sanitizer runtimes resolve at load time
-  target_link_options(hilsim_ecu_shared PRIVATE -Wl,--no-undefined)
-  target_link_options(hilsim_shared PRIVATE -Wl,--no-undefined)
+# The optional parts, each over the core: identification (LAPACKE), FMI
+# (libzip, libxml2: FMUs imported, run as plants, exported) and the web view (libmicrohttpd, nettle, the page and uPlot embedded).
+hs_library(hilsim_ident HELPERS util SOURCES ${HS_IDENT_SOURCES} USES hilsim DEPS PkgConfig::LAPACKE m)
+hs_library(hilsim_fmi HELPERS util conf SOURCES ${HS_FMI_SOURCES} USES hilsim
+           DEPS PkgConfig::LIBZIP PkgConfig::LIBXML2 m Threads::Threads ${CMAKE_DL_LIBS})
+set(HS_LIBRARIES hilsim_ecu hilsim hilsim_ident hilsim_fmi)
+if(HS_WEB)
+  hs_library(hilsim_web HELPERS util SOURCES ${HS_WEB_SOURCES} USES hilsim
+             DEPS PkgConfig::MHD PkgConfig::NETTLE Threads::Threads m)
+  list(APPEND HS_LIBRARIES hilsim_web)
 endif()
-target_link_libraries(hilsim_ecu_shared PRIVATE ZLIB::ZLIB m)
-target_link_libraries(hilsim_ecu_static PUBLIC ZLIB::ZLIB m)
-target_link_libraries(hilsim_shared PUBLIC hilsim_ecu_shared
-                      PRIVATE PkgConfig::INIH PkgConfig::LAPACKE PkgConfig::LIBZIP PkgConfig::LIBXML2
-                      csv PkgConfig::MHD PkgConfig::NETTLE m Threads::Threads ${CMAKE_DL_LIBS})
-target_link_libraries(hilsim_static PUBLIC hilsim_ecu_static PkgConfig::INIH PkgConfig::LAPACKE
-                      PkgConfig::LIBZIP PkgConfig::LIBXML2 csv PkgConfig::MHD PkgConfig::NETTLE m Threads::Threads
-                      ${CMAKE_DL_LIBS})
+foreach(id ${HS_LIBRARIES})
+  string(REPLACE "_" "-" out ${id})
+  set_target_properties(${id}_shared ${id}_static PROPERTIES OUTPUT_NAME ${out})
+  string(REGEX REPLACE "^hilsim_" "" short ${id})
+  set_target_properties(${id}_shared PROPERTIES EXPORT_NAME ${short})
+  set_target_properties(${id}_static PROPERTIES EXPORT_NAME ${short}_static)
+endforeach()
 
 # The motor FMU's binary (hilsim fmu packs it): the plant and the FMI 3 and
 # 2 entry points, nothing else (zoh and euler; backward Euler is not offered). No INI
@@ -266,13 +302,18 @@ add_library(hilsim ALIAS hilsim_static)
 # found beside the library or in libexec/hilsim when installed.
 add_executable(hilsim_fmu_host src/fmi/hilsim_fmu_host.c)
 set_target_properties(hilsim_fmu_host PROPERTIES OUTPUT_NAME hilsim-fmu-host)
-target_link_libraries(hilsim_fmu_host PRIVATE hilsim)
+target_link_libraries(hilsim_fmu_host PRIVATE hilsim_fmi_static)
 install(TARGETS hilsim_fmu_host DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/hilsim)
 
 add_executable(hilsim_ecu ecu/hilsim_ecu.c)
 set_target_properties(hilsim_ecu PROPERTIES OUTPUT_NAME hilsim-ecu)
 target_link_libraries(hilsim_ecu PRIVATE hilsim)
 
+if(HS_WEB)
+# ... and the core with every part, for the command line and the tests
+add_library(hilsim_all INTERFACE)
+target_link_libraries(hilsim_all INTERFACE hilsim_ident_static hilsim_fmi_static hilsim_web_static
+                      hilsim_static)
 add_executable(hilsim_cli
   src/cli/main.c
   src/cli/cli_common.c
@@ -301,7 +342,9 @@ target_compile_definitions(hilsim_cli PRIVATE HS_INSTALL_LIBDIR="${CMAKE_INSTALL
 add_dependencies(hilsim_cli hilsim_motor_fmu)
 install(FILES examples/can/motor.dbc examples/can/motor-map.ini DESTINATION share/hilsim/can)
 install(FILES examples/fmi/motor-map.ini DESTINATION share/hilsim/fmi)
-target_link_libraries(hilsim_cli PRIVATE hilsim PkgConfig::JANSSON)
+target_link_libraries(hilsim_cli PRIVATE hilsim_all PkgConfig::JANSSON)
+install(TARGETS hilsim_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 
 add_executable(bench_link bench/bench_link.c)
 target_link_libraries(bench_link PRIVATE hilsim)
@@ -314,7 +357,7 @@ add_executable(bench_float32 bench/bench_float32.c)
 target_link_libraries(bench_float32 PRIVATE hilsim m)
 set_source_files_properties(bench/bench_float32.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 add_executable(bench_fmu bench/bench_fmu.c)
-target_link_libraries(bench_fmu PRIVATE hilsim)
+target_link_libraries(bench_fmu PRIVATE hilsim_fmi_static)
 
 # ---- the PIL firmware (firmware/, its own CMake project for the target) ----
 # Built with Debian's arm-none-eabi toolchain into build/firmware/hilsim-fw.elf,
@@ -332,18 +375,22 @@ if(HS_FIRMWARE)
     INSTALL_COMMAND ""
     BUILD_ALWAYS ON
     USES_TERMINAL_BUILD ON)
-  add_dependencies(hilsim_cli firmware)
+  if(TARGET hilsim_cli)
+    add_dependencies(hilsim_cli firmware)
+  endif()
   install(FILES ${CMAKE_BINARY_DIR}/firmware/hilsim-fw.elf DESTINATION ${CMAKE_INSTALL_DATADIR}/hilsim)
 endif()
 
 # ---- install: libraries, headers, pkg-config, a CMake package ----
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS hilsim_ecu_shared hilsim_ecu_static hilsim_shared hilsim_static EXPORT hilsim-targets
+list(TRANSFORM HS_LIBRARIES APPEND _shared OUTPUT_VARIABLE HS_SHARED)
+list(TRANSFORM HS_LIBRARIES APPEND _static OUTPUT_VARIABLE HS_STATIC)
+install(TARGETS ${HS_SHARED} ${HS_STATIC} EXPORT hilsim-targets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS hilsim_cli hilsim_ecu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hilsim_ecu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/hilsim DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT hilsim-targets NAMESPACE hilsim:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hilsim)
 configure_package_config_file(cmake/hilsim-config.cmake.in
@@ -354,7 +401,8 @@ install(FILES ${CMAKE_BINARY_DIR}/hilsim-config.cmake ${CMAKE_BINARY_DIR}/hilsim
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hilsim)
 file(RELATIVE_PATH HS_PC_UP "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
 string(REGEX REPLACE "/$" "" HS_PC_UP "${HS_PC_UP}")
-foreach(pc hilsim hilsim-ecu)
+list(TRANSFORM HS_LIBRARIES REPLACE "_" "-" OUTPUT_VARIABLE HS_PCS)
+foreach(pc ${HS_PCS})
   configure_file(cmake/${pc}.pc.in ${CMAKE_BINARY_DIR}/${pc}.pc @ONLY)
   install(FILES ${CMAKE_BINARY_DIR}/${pc}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 endforeach()

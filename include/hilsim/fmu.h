@@ -28,7 +28,7 @@ extern "C" {
 typedef struct hs_fmu_export_opts {
 	const hs_motor_params *motor; /* every axis runs this motor */
 	unsigned n_axes;              /* 1..16 */
-	hs_solver solver;             /* zoh or euler (the FMU carries no LAPACK) */
+	hs_solver solver;             /* zoh, backward Euler or euler */
 	double dt_s;                  /* fixedInternalStepSize */
 	int fmi_version;              /* 3 or 2 */
 	const char *so_path;          /* the built hilsim_motor.so */

@@ -79,6 +79,10 @@ HS_API hs_status hs_fmu_plant_warmup(hs_fmu_plant *p, hs_fmu_timing *out, hs_err
 HS_API hs_plant_model hs_fmu_plant_model(hs_fmu_plant *p);
 HS_API const char *hs_fmu_plant_error(const hs_fmu_plant *p); /* NULL: none */
 
+/* Adds FMUs to the core's plant-file kinds (hilsim/plant_file.h), so a
+ * scenario's plant = FILE.fmu runs. Once, before the first run. */
+HS_API hs_status hs_fmi_register(void);
+
 #ifdef __cplusplus
 }
 #endif

@@ -129,10 +129,31 @@ for _name, _struct in MIRRORS.items():
     _check_layout(_name, _struct)
 
 
-def _proto(name: str, restype, *argtypes) -> None:
-    f = getattr(lib, name)
+def _proto(name: str, restype, *argtypes, on: Optional[ctypes.CDLL] = None) -> None:
+    f = getattr(on or lib, name)
     f.restype = restype
     f.argtypes = list(argtypes)
+
+
+_parts: dict = {}
+
+
+def part(name: str) -> ctypes.CDLL:
+    """An optional part's library, libhilsim-NAME, loaded from beside the
+    core the first time it is asked for (so a core-only installation
+    imports; only the calls into a missing part fail, naming the file)."""
+    if name not in _parts:
+        tried = [LIB_PATH.parent / f"libhilsim-{name}.so.0", LIB_PATH.parent / f"libhilsim-{name}.so"]
+        found = [p for p in tried if p.exists()]
+        if not found:
+            raise ImportError(
+                f"hilsim: the {name} part is not installed beside {LIB_PATH} (looked for "
+                + ", ".join(str(p) for p in tried) + ")"
+            )
+        _parts[name] = ctypes.CDLL(str(found[0]))
+        for args in _PART_PROTOS.get(name, []):
+            _proto(*args, on=_parts[name])
+    return _parts[name]
 
 
 P = ctypes.POINTER
@@ -165,8 +186,17 @@ _proto("hs_scenario_free", None, P(ScenarioStruct))
 _proto("hs_scenario_run", c_int, P(ScenarioStruct), P(ScenarioOpts), P(ScenarioResult), P(Err))
 _proto("hs_scenario_result_free", None, P(ScenarioResult))
 _proto("hs_fault_kind_name", c_char_p, c_int)
-_proto("hs_identify", c_int, P(Log), P(IdentOpts), P(IdentResult), P(Err))
-_proto("hs_ident_params", c_int, P(IdentResult), P(IdentOpts), P(MotorParams), P(Err))
+_PART_PROTOS = {
+    "fmi": [("hs_fmi_register", c_int)],
+    "ident": [
+        ("hs_identify", c_int, P(Log), P(IdentOpts), P(IdentResult), P(Err)),
+        ("hs_ident_params", c_int, P(IdentResult), P(IdentOpts), P(MotorParams), P(Err)),
+    ],
+}
+# A part that adds kinds to the core's tables (FMUs as plant files) is
+# registered at import when it is installed beside the core.
+if (LIB_PATH.parent / "libhilsim-fmi.so.0").exists():
+    part("fmi").hs_fmi_register()
 _proto("hs_session_cfg_defaults", None, P(SessionCfg))
 _proto("hs_session_new", c_int, P(SessionCfg), P(c_void_p), P(Err))
 _proto("hs_session_free", None, c_void_p)

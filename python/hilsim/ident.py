@@ -10,7 +10,7 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from ._lib import IDENT_NAMES, Err, HilsimError, IdentOpts, IdentResult, Log, MotorParams, check, lib
+from ._lib import IDENT_NAMES, Err, HilsimError, IdentOpts, IdentResult, Log, MotorParams, check, part
 from .motor import Motor
 from .plant import Trace
 
@@ -52,7 +52,7 @@ class Identification:
         """The motor config the estimates stand for (needs every individual
         parameter determined, and vbat and cpr given)."""
         p, e = MotorParams(), Err()
-        check(lib.hs_ident_params(ctypes.byref(self._r), ctypes.byref(self._o), ctypes.byref(p), ctypes.byref(e)), e)
+        check(part("ident").hs_ident_params(ctypes.byref(self._r), ctypes.byref(self._o), ctypes.byref(p), ctypes.byref(e)), e)
         return Motor(p, "identified")
 
 
@@ -108,7 +108,7 @@ def identify(
         fix_L_H=fix_L_H or 0.0,
     )
     r, e = IdentResult(), Err()
-    check(lib.hs_identify(ctypes.byref(log), ctypes.byref(o), ctypes.byref(r), ctypes.byref(e)), e)
+    check(part("ident").hs_identify(ctypes.byref(log), ctypes.byref(o), ctypes.byref(r), ctypes.byref(e)), e)
     est = {}
     for name in IDENT_NAMES:
         x = getattr(r, name)

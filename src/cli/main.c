@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "hilsim/fmu_plant.h"
 
 typedef struct command {
 	const char *name;
@@ -47,6 +48,8 @@ int main(int argc, char **argv)
 		usage(stdout);
 		return HS_EXIT_OK;
 	}
+	/* the parts this program links, into the core's tables */
+	hs_fmi_register();
 	for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
 		if (strcmp(argv[1], commands[k].name) == 0)
 			return commands[k].run(argc - 1, argv + 1);

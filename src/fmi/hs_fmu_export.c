@@ -290,11 +290,6 @@ hs_status hs_fmu_export(const hs_fmu_export_opts *o, const char *out_path, hs_er
 		return hs_fail(err, HS_ERR_INVALID, "--axes %u: must be 1..16", o->n_axes);
 	if (o->fmi_version != 2 && o->fmi_version != 3)
 		return hs_fail(err, HS_ERR_INVALID, "--fmi %d: must be 2 or 3", o->fmi_version);
-	if (o->solver == HS_SOLVER_BACKWARD_EULER)
-		return hs_fail(
-		    err, HS_ERR_INVALID,
-		    "--solver backward-euler: the FMU offers zoh (exact) and euler; use one "
-		    "of them");
 	if (!(o->dt_s > 0.0) || !isfinite(o->dt_s))
 		return hs_fail(err, HS_ERR_INVALID, "--dt %g: must be > 0", o->dt_s);
 	hs_discrete d;

@@ -20,9 +20,9 @@
 #include "hilsim/canlink.h"
 #include "hilsim/config.h"
 #include "hilsim/ecu_process.h"
-#include "hilsim/fmu_plant.h"
 #include "hilsim/inproc_ecu.h"
 #include "hilsim/pil.h"
+#include "hilsim/plant_file.h"
 #include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
 #include "hilsim/socketcan.h"
@@ -464,7 +464,8 @@ typedef struct run_state {
 	double t_start;
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
 	unsigned axes;
-	hs_fmu_plant *fp;
+	const hs_plant_file_kind *pk; /* plant = FILE: its kind, and it open in fp */
+	void *fp;
 	const char *dir; /* opts->out_dir, or NULL */
 	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
 	run_trace tr;
@@ -623,29 +624,32 @@ static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const h
 	return st;
 }
 
-/* plant = FMU: opened, timed (refused in real time over the map's share of
- * the period unless forced), its INFO motor on every axis. */
-static hs_status fmu_plant_open(const hs_scenario *s, const hs_scenario_opts *opts,
-				hs_fmu_plant **fp, hs_motor_params *mp, hs_scenario_result *out,
-				hs_err *err)
+/* plant = FILE (an FMU): opened through its kind, timed (refused in real
+ * time over the map's share of the period unless forced), its INFO motor on
+ * every axis. */
+static hs_status plant_file_open(const hs_scenario *s, const hs_scenario_opts *opts,
+				 const hs_plant_file_kind **kind, void **fp, hs_motor_params *mp,
+				 hs_scenario_result *out, hs_err *err)
 {
 	hs_err e;
 	hs_status st;
+	const hs_plant_file_kind *pk = hs_plant_file_find(s->plant, &e);
+	if (!pk)
+		return hs_fail(err, HS_ERR_INVALID, "%s:%d: [scenario] plant = %s: %s", s->path,
+			       s->plant_line, s->plant, e.msg);
 	if (s->n_motor_sets)
 		return hs_fail(err, HS_ERR_INVALID,
-			       "%s: motor.%s: the plant is an FMU (plant = %s); its parameters go "
+			       "%s: motor.%s: the plant is an %s (plant = %s); its parameters go "
 			       "in the map's [parameters]",
-			       s->path, s->motor_set[0][0], s->plant);
-	hs_fmu_opts lim;
-	hs_fmu_opts_defaults(&lim);
-	lim.in_process = opts->fmu_in_process;
-	if ((st =
-		 hs_fmu_plant_new_opts(s->plant, s->plant_map, NULL, 0, s->period_s, &lim, fp, &e)))
+			       s->path, s->motor_set[0][0], pk->what, s->plant);
+	if ((st = pk->open(s->plant, s->plant_map, s->period_s, opts && opts->fmu_in_process, fp,
+			   &e)))
 		return hs_fail(err, st, "%s:%d: [scenario] plant = %s: %s", s->path, s->plant_line,
 			       s->plant, e.msg);
-	unsigned axes = hs_fmu_plant_axes(*fp);
-	hs_fmu_timing t;
-	if ((st = hs_fmu_plant_warmup(*fp, &t, &e)))
+	*kind = pk;
+	unsigned axes = pk->axes(*fp);
+	hs_plant_file_timing t;
+	if ((st = pk->warmup(*fp, &t, &e)))
 		st = hs_fail(err, st, "%s: plant warm-up: %s", s->path, e.msg);
 	else if (s->axes != axes && s->axes != 1)
 		st = hs_fail(err, HS_ERR_INVALID,
@@ -655,21 +659,22 @@ static hs_status fmu_plant_open(const hs_scenario *s, const hs_scenario_opts *op
 		 t.p99_us > t.limit_fraction * s->period_s * 1e6 && !(opts && opts->force_timing))
 		st =
 		    hs_fail(err, HS_ERR_INVALID,
-			    "%s: the FMU's warm-up doStep p99 (%.2f us) is over %.0f%% of the "
+			    "%s: the %s's warm-up %s p99 (%.2f us) is over %.0f%% of the "
 			    "period (%.0f us): it would miss deadlines (hilsim test --force-timing "
 			    "starts anyway)",
-			    s->path, t.p99_us, 100 * t.limit_fraction, s->period_s * 1e6);
+			    s->path, pk->what, pk->step, t.p99_us, 100 * t.limit_fraction,
+			    s->period_s * 1e6);
 	if (st) {
-		hs_fmu_plant_free(*fp);
+		pk->close(*fp);
 		*fp = NULL;
 		return st;
 	}
 	for (unsigned k = 0; k < axes; k++)
-		hs_fmu_plant_info_motor(*fp, &mp[k]);
+		pk->info_motor(*fp, &mp[k]);
 	snprintf(out->note, sizeof out->note,
-		 "plant FMU %.120s: warm-up doStep p50 %.2f us, p99 %.2f us, max %.2f us; period "
+		 "plant %s %.120s: warm-up %s p50 %.2f us, p99 %.2f us, max %.2f us; period "
 		 "%.0f us",
-		 hs_fmu_model_name(hs_fmu_plant_fmu(*fp)), t.p50_us, t.p99_us, t.max_us,
+		 pk->what, pk->model_name(*fp), pk->step, t.p50_us, t.p99_us, t.max_us,
 		 s->period_s * 1e6);
 	return HS_OK;
 }
@@ -682,9 +687,9 @@ static hs_status load_plant(run_state *r, hs_err *err)
 	hs_status st = HS_OK;
 	r->axes = s->axes ? s->axes : 1;
 	if (s->plant[0]) {
-		if ((st = fmu_plant_open(s, r->opts, &r->fp, r->mp, r->out, err)))
+		if ((st = plant_file_open(s, r->opts, &r->pk, &r->fp, r->mp, r->out, err)))
 			return st;
-		r->axes = hs_fmu_plant_axes(r->fp);
+		r->axes = r->pk->axes(r->fp);
 	}
 	for (unsigned k = 0; !r->fp && k < r->axes; k++) {
 		const char *name = s->axis_motor[k][0] ? s->axis_motor[k] : s->motor;
@@ -750,7 +755,7 @@ static hs_status configure(run_state *r, hs_err *err)
 	c->max_steps = (uint64_t)llround(s->duration_s / s->period_s) + 1;
 	c->trace_sink = (hs_trace_sink){.fn = on_row, .ctx = &r->tr};
 	if (r->fp)
-		c->plant_model = hs_fmu_plant_model(r->fp);
+		c->plant_model = r->pk->model(r->fp);
 	hs_status st = hs_faults_new(s, r->mp, s->solver, s->period_s, &r->faults, err);
 	if (st) {
 		hs_err e2 = *err; /* its messages that name a line name the file */
@@ -931,9 +936,9 @@ static void conclude(run_state *r)
 	if (!out->error[0] && r->rows_lost)
 		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost",
 			 r->rows_lost);
-	if (!out->error[0] && r->fp && hs_fmu_plant_error(r->fp))
+	if (!out->error[0] && r->fp && r->pk->error(r->fp))
 		snprintf(out->error, sizeof out->error, "the plant stopped: %.480s",
-			 hs_fmu_plant_error(r->fp));
+			 r->pk->error(r->fp));
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
 	if (!out->error[0] && (r->is_pil || (is_can(s) && s->realtime)))
@@ -961,7 +966,8 @@ static void release(run_state *r)
 		fclose(r->tf);
 	free(r->tr.rows);
 	hs_faults_free(r->faults);
-	hs_fmu_plant_free(r->fp);
+	if (r->fp)
+		r->pk->close(r->fp);
 	pil_cleanup(r->pil_tmp_made ? r->pil_tmp : NULL);
 }
 

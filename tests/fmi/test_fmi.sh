@@ -58,9 +58,6 @@ if ! ldd "$bin" | grep -q libasan; then
 	"$hs" fmu --fmi 2 -o "$tmp/arm2.fmu" 2>/dev/null
 	check "... and not in an FMI 2 one (FMI 2 names no aarch64 platform)" sh -c "! unzip -Z1 '$tmp/arm2.fmu' | grep -q aarch64"
 fi
-"$hs" fmu --solver backward-euler -o "$tmp/x.fmu" 2>"$tmp/err"
-check "backward-euler refused (exit 2)" test $? = 2
-check "... saying why" grep -q "no LAPACK" "$tmp/err"
 "$hs" fmu 2>"$tmp/err"
 check "fmu without --out: exit 2" test $? = 2
 for f in m3 m2 m3x m2x; do
@@ -91,7 +88,7 @@ cp "$src/examples/fmi/motor-map.ini" "$tmp/map.ini" # the shipped map for the ex
 printf 't_s,duty\n0,0.3\n0.02,0.7\n0.035,0.05\n0.045,1.2\n' >"$tmp/d.csv"
 printf 't_s,load_Nm\n0,0\n0.01,0.02\n0.03,-0.01\n' >"$tmp/l.csv"
 for fmi in 3 2; do
-	for solver in zoh euler; do
+	for solver in zoh backward-euler euler; do
 		for l in "" --ignore-inductance; do
 			"$hs" fmu --fmi $fmi --solver $solver $l -o "$tmp/rt.fmu" 2>/dev/null
 			"$hs" sim -q -T 0.06 --duty-file "$tmp/d.csv" --load-file "$tmp/l.csv" \

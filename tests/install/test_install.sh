@@ -19,11 +19,17 @@ for f in libhilsim.so.0 libhilsim.a libhilsim-ecu.so.0 libhilsim-ecu.a pkgconfig
 	pkgconfig/hilsim-ecu.pc cmake/hilsim/hilsim-config.cmake; do
 	check "installed $f" test -e "$libdir/$f"
 done
+for part in ident fmi web; do
+	f=libhilsim-$part
+	for f in $f.so.0 $f.a pkgconfig/hilsim-$part.pc; do
+		check "installed $f" test -e "$libdir/$f"
+	done
+done
 check "installed headers" test -f "$prefix/include/hilsim/hil.h" -a -f "$prefix/include/hilsim/ecu.h"
 check "the ring (with _Atomic) is not installed" test ! -e "$prefix/include/hilsim/ring.h"
 check "no installed header uses _Atomic" test -z "$(grep -l _Atomic "$prefix"/include/hilsim/*.h)"
 
-for lib in libhilsim.so libhilsim-ecu.so; do
+for lib in libhilsim.so libhilsim-ecu.so libhilsim-ident.so libhilsim-fmi.so libhilsim-web.so; do
 	nm -D --defined-only "$libdir/$lib" | awk '{print $3}' >"$tmp/syms"
 	check "$lib exports symbols" test -s "$tmp/syms"
 	check "$lib exports hs_ symbols only ($(grep -v '^hs_' "$tmp/syms" | head -3 | tr '\n' ' '))" \
@@ -32,7 +38,39 @@ done
 check "libhilsim-ecu needs no LAPACK, inih or libcsv" \
 	test -z "$(readelf -d "$libdir/libhilsim-ecu.so" | grep -E 'lapack|inih|csv|blas')"
 
+# The core is lean: none of the parts' libraries (libmicrohttpd, nettle,
+# LAPACK(E), libzip, libxml2, nor civetweb's mg_) is defined, needed or named
+# in it, shared or static; it needs only libc, libm, inih, libcsv and the
+# ECU layer.
+parts_syms='(MHD_|nettle_|LAPACKE_|[sdcz]ge[a-z]+_|zip_|xml[A-Z]|mg_)'
+nm -D "$libdir/libhilsim.so" >"$tmp/core.nm"
+nm "$libdir/libhilsim.a" 2>/dev/null >>"$tmp/core.nm"
+check "nm of the core names no symbol of the parts' libraries ($(grep -E " $parts_syms" "$tmp/core.nm" | head -3 | tr '\n' ' '))" \
+	test -z "$(grep -E " $parts_syms" "$tmp/core.nm")"
+check "nm does see the core's own symbols (the check above has something to look at)" \
+	grep -q ' T hs_scenario_run$' "$tmp/core.nm"
+needed=$(readelf -d "$libdir/libhilsim.so" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p' | tr '\n' ' ')
+for n in $needed; do
+	case $n in
+	libhilsim-ecu.so.0 | libinih.so.* | libcsv.so.* | libm.so.* | libc.so.*) ;;
+	*) check "libhilsim.so needs $n: only libhilsim-ecu, inih, libcsv, libm and libc" false ;;
+	esac
+done
+check "libhilsim.so needs inih and libcsv ($needed)" sh -c "echo '$needed' | grep -q inih && echo '$needed' | grep -q csv"
+
 export PKG_CONFIG_PATH="$libdir/pkgconfig"
+# pkg-config --static for the core: libm, pthreads, inih, libcsv, and the
+# ECU layer below it (libhilsim-ecu and the zlib its CRC-32 comes from)
+static=$(pkg-config --static --libs hilsim)
+for w in $static; do
+	case $w in
+	-L* | -lhilsim | -lhilsim-ecu | -lm | -lpthread | -linih | -lcsv | -lz) ;;
+	*) check "pkg-config --static --libs hilsim names $w ($static)" false ;;
+	esac
+done
+for l in -lm -lpthread -linih -lcsv; do
+	check "pkg-config --static --libs hilsim names $l ($static)" sh -c "echo ' $static ' | grep -q -- ' $l '"
+done
 cc=${CC:-cc}
 # C, pkg-config hilsim-ecu, shared
 $cc -std=c11 -Wall -Wextra -Werror -o "$tmp/ecu_shared" "$src/tests/install/consumer_ecu.c" \
