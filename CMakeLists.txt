@@ -99,6 +99,21 @@ add_custom_command(
 set_property(SOURCE ${HS_ABI_FIELDS_C} APPEND PROPERTY INCLUDE_DIRECTORIES
   ${CMAKE_SOURCE_DIR}/src/session)
 
+# The layers (docs/architecture.md): an include that goes the wrong way,
+# or a file no layer claims, fails the build before the libraries compile.
+file(GLOB_RECURSE HS_LAYERED_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.[ch]
+     ${CMAKE_SOURCE_DIR}/include/hilsim/*.h ${CMAKE_SOURCE_DIR}/ecu/*.[ch])
+list(FILTER HS_LAYERED_FILES EXCLUDE REGEX "/node_modules/")
+add_custom_command(
+  OUTPUT ${CMAKE_BINARY_DIR}/layers.ok
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_SOURCE_DIR}
+          --stamp ${CMAKE_BINARY_DIR}/layers.ok
+  DEPENDS ${CMAKE_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_SOURCE_DIR}/docs/architecture.md
+          ${HS_LAYERED_FILES}
+  COMMENT "Checking the layers' includes (scripts/check_layers.py)"
+  VERBATIM)
+add_custom_target(layers ALL DEPENDS ${CMAKE_BINARY_DIR}/layers.ok)
+
 # ---- the libraries ----
 # libhilsim-ecu: what an ECU links (the wire core, transports, the client);
 # no LAPACK, no INI parser, no CSV. libhilsim: everything else. Each is
@@ -193,6 +208,7 @@ set(HS_HELPER_LIBS_conf PkgConfig::INIH)
 function(hs_library id)
   cmake_parse_arguments(A "" "" "SOURCES;USES;DEPS;HELPERS" ${ARGN})
   add_library(${id}_obj OBJECT ${A_SOURCES})
+  add_dependencies(${id}_obj layers)
   target_include_directories(${id}_obj PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
                                        PRIVATE ${CMAKE_SOURCE_DIR}/src/util)
   target_link_libraries(${id}_obj PRIVATE ${A_DEPS})

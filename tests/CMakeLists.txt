@@ -97,6 +97,8 @@ add_test(NAME headers_compile_alone COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/heade
 # The wire core, freestanding, for a Cortex-M4.
 add_test(NAME wire_core_cortex_m4 COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/wire/test_wire_freestanding.sh
          ${CMAKE_SOURCE_DIR})
+# The layer check every build runs, made to fail on a copy of the tree.
+add_test(NAME layers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/layers/test_layers.sh ${CMAKE_SOURCE_DIR})
 # The installed libraries, as a consumer builds against them. Not in the
 # sanitizer build: its libraries need the sanitizer runtimes in every consumer.
 if(NOT HS_SANITIZE)

@@ -63,7 +63,7 @@ typedef struct can_test {
 	hs_endpoint *ep;
 } can_test;
 
-static void open_test(can_test *t)
+static void open_faulted(can_test *t, const hs_frame_faults *ff)
 {
 	snprintf(t->dbc, sizeof t->dbc, "/tmp/hs_can_dbc_XXXXXX");
 	snprintf(t->map, sizeof t->map, "/tmp/hs_can_map_XXXXXX");
@@ -78,9 +78,15 @@ static void open_test(can_test *t)
 	hs_endpoint_opts_defaults(&o, 1, DT_S);
 	o.dbc = t->dbc;
 	o.map = t->map;
+	o.frame_faults = ff;
 	if (hs_can_endpoint_on(bus, "test-bus", &o, &t->ep, &e))
 		fail_msg("%s", e.msg);
 	t->peer = sv[1];
+}
+
+static void open_test(can_test *t)
+{
+	open_faulted(t, NULL);
 }
 
 static void close_test(can_test *t)
@@ -177,11 +183,111 @@ static void test_frames_that_are_not_the_command_are_rejected(void **state)
 	close_test(&t);
 }
 
+/* A scripted fault: one kind on for the whole run, with its p and value;
+ * every draw 0.5. */
+typedef struct fake_fault {
+	hs_frame_fault kind;
+	double p, value;
+	int draws;
+} fake_fault;
+
+static bool fake_active(void *ctx, hs_frame_fault kind, double *p, double *value)
+{
+	fake_fault *f = ctx;
+	*p = f->p;
+	*value = f->value;
+	return kind == f->kind;
+}
+
+static double fake_draw(void *ctx)
+{
+	((fake_fault *)ctx)->draws++;
+	return 0.5;
+}
+
+/* N steps under one frame fault; the frames the bus saw, by id. */
+static void run_faulted(fake_fault *ff, int *counts, int *telem, int *first_counts_step)
+{
+	hs_frame_faults faults = {.active = fake_active, .draw = fake_draw, .ctx = ff};
+	can_test t;
+	open_faulted(&t, &faults);
+	hs_err e;
+	for (int k = 0; k < N; k++) {
+		struct can_frame f = {.can_id = 256, .len = 8, .data = {0x4c, 0x1d}};
+		assert_int_equal(write(t.peer, &f, sizeof f), (ssize_t)sizeof f);
+	}
+	hs_hil_cfg c = first_order_cfg(DT_S, N);
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, t.ep, &h, &e), HS_OK);
+	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
+	*counts = *telem = 0;
+	*first_counts_step = -1;
+	struct can_frame f;
+	while (read(t.peer, &f, sizeof f) == (ssize_t)sizeof f) {
+		if (f.can_id == 288) {
+			(*telem)++;
+			continue;
+		}
+		assert_int_equal(f.can_id, 272);
+		if ((*counts)++ == 0) { /* which step's counts it carries: the closed form's */
+			int32_t raw =
+			    (int32_t)((uint32_t)f.data[0] | (uint32_t)f.data[1] << 8 |
+				      (uint32_t)f.data[2] << 16 | (uint32_t)f.data[3] << 24);
+			for (int step = 1; step <= N && *first_counts_step < 0; step++) {
+				double w, th;
+				first_order(&c.motor, DUTY * c.motor.Vbat_V, step * DT_S, &w, &th);
+				if (fabs(raw - floor(th * c.motor.cpr / (2 * M_PI))) <= 1)
+					*first_counts_step = step;
+			}
+		}
+	}
+	hs_hil_free(h);
+	close_test(&t);
+}
+
+/* The frame faults a scenario gives (hs_frame_faults), on the frames the
+ * bus sees: a drop whose draw is under p loses every frame, one over p
+ * none; bus-off sends nothing and draws nothing; a delay of 3 steps holds
+ * each frame until the send 3 steps on, so the last 3 steps' frames never
+ * leave; a counter stuck on a matrix without E2E changes nothing. */
+static void test_frame_faults_act_on_the_frames_sent(void **state)
+{
+	(void)state;
+	int counts, telem, first;
+	fake_fault drop = {.kind = HS_FRAME_DROP, .p = 1.0};
+	run_faulted(&drop, &counts, &telem, &first);
+	assert_int_equal(counts + telem, 0);
+	assert_int_equal(drop.draws, N + 1 + N / 10);
+
+	fake_fault keep = {.kind = HS_FRAME_DROP, .p = 0.25};
+	run_faulted(&keep, &counts, &telem, &first);
+	assert_int_equal(counts, N);
+	assert_int_equal(telem, 1 + N / 10);
+	assert_int_equal(first, 1);
+
+	fake_fault off = {.kind = HS_FRAME_BUS_OFF, .p = 1.0};
+	run_faulted(&off, &counts, &telem, &first);
+	assert_int_equal(counts + telem, 0);
+	assert_int_equal(off.draws, 0);
+
+	fake_fault delay = {.kind = HS_FRAME_DELAY, .value = 3};
+	run_faulted(&delay, &counts, &telem, &first);
+	assert_int_equal(counts, N - 3); /* steps 1..37 */
+	assert_int_equal(telem, N / 10); /* steps 1, 10, 20 and 30; 40's is held */
+	assert_int_equal(first, 1);      /* late, but step 1's */
+
+	fake_fault stuck = {.kind = HS_FRAME_COUNTER_STUCK, .p = 1.0};
+	run_faulted(&stuck, &counts, &telem, &first);
+	assert_int_equal(counts, N);
+	assert_int_equal(telem, 1 + N / 10);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_the_can_endpoint_answers_each_command_with_the_frames_due),
 	    cmocka_unit_test(test_frames_that_are_not_the_command_are_rejected),
+	    cmocka_unit_test(test_frame_faults_act_on_the_frames_sent),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

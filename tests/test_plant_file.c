@@ -15,7 +15,8 @@ static void test_no_kind_names_the_part_to_register(void **state)
 	(void)state;
 	hs_err e;
 	assert_null(hs_plant_file_find("motor.fmu", &e));
-	assert_non_null(strstr(e.msg, "motor.fmu: no plant kind reads this file; known here: none"));
+	assert_non_null(
+	    strstr(e.msg, "motor.fmu: no plant kind reads this file; known here: none"));
 	assert_non_null(strstr(e.msg, "hs_fmi_register()"));
 }
 
@@ -31,9 +32,8 @@ static void test_the_fmi_part_registers_fmus(void **state)
 	assert_non_null(k->model);
 	/* what it opens is the FMI part's: a missing file is named */
 	void *obj = NULL;
-	assert_int_not_equal(k->open("/nonexistent/motor.fmu", "/nonexistent/map.ini", 1e-3, true,
-				     &obj, &e),
-			     HS_OK);
+	assert_int_not_equal(
+	    k->open("/nonexistent/motor.fmu", "/nonexistent/map.ini", 1e-3, true, &obj, &e), HS_OK);
 	assert_null(obj);
 	assert_non_null(strstr(e.msg, "/nonexistent/"));
 }

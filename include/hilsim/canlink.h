@@ -21,8 +21,8 @@
 #define HILSIM_CANLINK_H
 
 #include "hilsim/canmap.h"
+#include "hilsim/endpoint.h"
 #include "hilsim/hil.h"
-#include "hilsim/scenario.h"
 #include "hilsim/socketcan.h"
 
 #ifdef __cplusplus
@@ -52,11 +52,11 @@ HS_API hs_cmd_source hs_can_link_source(hs_can_link *l);
 HS_API hs_reply_sink hs_can_link_sink(hs_can_link *l);
 /* Any thread. */
 HS_API void hs_can_link_counts_get(const hs_can_link *l, hs_can_link_counts *out);
-/* The scenario's CAN faults act on the frames hilsim sends: can_frame_drop,
+/* Faults act on the frames hilsim sends: a scenario's can_frame_drop,
  * can_frame_delay, e2e_counter_stuck, e2e_crc_corrupt, can_bus_off (see
- * hilsim test --list). f is borrowed (the session's hooks own it). Init
- * time. */
-HS_API void hs_can_link_set_faults(hs_can_link *l, hs_faults *f);
+ * hilsim test --list). f is copied; its ctx must outlive the session.
+ * Init time. */
+HS_API void hs_can_link_set_faults(hs_can_link *l, const hs_frame_faults *f);
 
 /* The CAN endpoint (hilsim/endpoint.h) on a bus the caller opened (a
  * wrapped socket, hs_can_bus_wrap_fd), as hs_endpoint_open("can:IFACE")

@@ -145,7 +145,27 @@ typedef struct hs_endpoint_ops {
 } hs_endpoint_ops;
 
 typedef struct hs_endpoint hs_endpoint; /* opaque */
-typedef struct hs_faults hs_faults;     /* hilsim/scenario.h */
+
+/* Faults on the frames a link sends: a scenario's can_frame_drop,
+ * can_frame_delay, can_bus_off, e2e_counter_stuck and e2e_crc_corrupt
+ * (hs_faults_frames() in hilsim/scenario.h gives them over its faults).
+ * Called on the cycle's thread, as RT-safe as the cycle. */
+typedef enum hs_frame_fault {
+	HS_FRAME_DROP,
+	HS_FRAME_DELAY,
+	HS_FRAME_BUS_OFF,
+	HS_FRAME_COUNTER_STUCK,
+	HS_FRAME_CRC_CORRUPT,
+} hs_frame_fault;
+
+typedef struct hs_frame_faults {
+	/* Whether kind is active now; then *p is its probability and *value
+	 * its value (the delay's steps). */
+	bool (*active)(void *ctx, hs_frame_fault kind, double *p, double *value);
+	/* A uniform draw in [0, 1) from the faults' own stream. */
+	double (*draw)(void *ctx);
+	void *ctx;
+} hs_frame_faults;
 
 /* How hs_endpoint_open sets up a kind. Fields a kind does not use are
  * ignored; options it cannot honour are refused by name. */
@@ -156,11 +176,11 @@ typedef struct hs_endpoint_opts {
 	bool telemetry;     /* replies carry omega, current, voltage */
 	bool force;         /* serial: run on a baud that cannot carry a reply every period */
 	bool session_reset; /* the caller's session accepts RESET in free-run */
-	bool reply_on_command;     /* free-run: reply to new commands only (the wire's policy) */
-	bool lockstep;             /* a lockstep session (null refuses it: it would never step) */
-	const char *allow;         /* udp: the --allow list, or NULL */
-	const char *dbc, *map;     /* can: the matrix and its map */
-	hs_faults *faults;         /* can: the scenario's frame faults (borrowed), or NULL */
+	bool reply_on_command; /* free-run: reply to new commands only (the wire's policy) */
+	bool lockstep;         /* a lockstep session (null refuses it: it would never step) */
+	const char *allow;     /* udp: the --allow list, or NULL */
+	const char *dbc, *map; /* can: the matrix and its map */
+	const hs_frame_faults *frame_faults; /* can: faults on its frames (copied), or NULL */
 	const char *option_prefix; /* how the caller names its options ("--", "[scenario] ") */
 	/* Notes and warnings at open (a bus's load, an exposed bind), or NULL. */
 	void (*note)(void *ctx, bool warning, const char *msg);

@@ -254,6 +254,9 @@ HS_API const hs_fault *hs_faults_get(const hs_faults *f, int k);
  * faults' seeded generator, 0..1. On the cycle's thread (RT-safe). */
 HS_API const hs_fault *hs_faults_active(const hs_faults *f, hs_fault_kind kind);
 HS_API double hs_faults_draw(hs_faults *f);
+/* The frame faults among them, for a link that sends frames
+ * (hs_endpoint_opts.frame_faults); f must outlive the session. */
+HS_API hs_frame_faults hs_faults_frames(hs_faults *f);
 /* Counters of what the faults did (for the summary and the tests). */
 typedef struct hs_fault_stats {
 	uint64_t active_steps[HS_SCN_MAX];

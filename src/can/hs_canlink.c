@@ -20,7 +20,7 @@ struct hs_can_link {
 	hs_can_rx_state rx; /* the command's E2E */
 	uint64_t last_step; /* of the previous send */
 	bool sent_any;
-	hs_faults *faults; /* NULL: none */
+	hs_frame_faults faults; /* .active NULL: none */
 	/* can_frame_delay: frames held until their step */
 	struct {
 		hs_can_frame f;
@@ -146,9 +146,20 @@ hs_cmd_source hs_can_link_source(hs_can_link *l)
 	return (hs_cmd_source){.next = can_next, .wait = can_wait, .ctx = l};
 }
 
-void hs_can_link_set_faults(hs_can_link *l, hs_faults *f)
+void hs_can_link_set_faults(hs_can_link *l, const hs_frame_faults *f)
 {
-	l->faults = f;
+	l->faults = *f;
+}
+
+static bool fault_on(hs_can_link *l, hs_frame_fault kind, double *p, double *value)
+{
+	double p_, v_;
+	return l->faults.active(l->faults.ctx, kind, p ? p : &p_, value ? value : &v_);
+}
+
+static double draw(hs_can_link *l)
+{
+	return l->faults.draw(l->faults.ctx);
 }
 
 /* Sends frames the delay fault held whose step has come. */
@@ -166,10 +177,9 @@ static void release_delayed(hs_can_link *l, uint64_t step)
 static bool fault_frame(hs_can_link *l, int k, hs_can_frame *f, uint64_t alive_before,
 			uint64_t step)
 {
-	hs_faults *x = l->faults;
 	const hs_can_tx *t = &l->map->tx[k];
-	const hs_fault *ft;
-	if (t->e2e.alive && hs_faults_active(x, HS_F_E2E_COUNTER_STUCK)) {
+	double p, steps;
+	if (t->e2e.alive && fault_on(l, HS_FRAME_COUNTER_STUCK, NULL, NULL)) {
 		/* the counter stays: the frame carries the value before, and so
 		 * does the next one; the CRC is computed again for it */
 		hs_dbc_set_raw(f->data, t->e2e.alive, alive_before);
@@ -177,23 +187,22 @@ static bool fault_frame(hs_can_link *l, int k, hs_can_frame *f, uint64_t alive_b
 		l->tx[k].alive = alive_before;
 		inc(&l->fault_stuck);
 	}
-	if (t->e2e.crc && (ft = hs_faults_active(x, HS_F_E2E_CRC_CORRUPT)) &&
-	    hs_faults_draw(x) < ft->p) {
+	if (t->e2e.crc && fault_on(l, HS_FRAME_CRC_CORRUPT, &p, NULL) && draw(l) < p) {
 		hs_dbc_set_raw(f->data, t->e2e.crc, hs_dbc_get_raw(f->data, t->e2e.crc) ^ 0x5Au);
 		inc(&l->fault_corrupted);
 	}
-	if ((ft = hs_faults_active(x, HS_F_CAN_FRAME_DROP)) && hs_faults_draw(x) < ft->p) {
+	if (fault_on(l, HS_FRAME_DROP, &p, NULL) && draw(l) < p) {
 		inc(&l->fault_dropped);
 		return false;
 	}
-	if ((ft = hs_faults_active(x, HS_F_CAN_FRAME_DELAY))) {
+	if (fault_on(l, HS_FRAME_DELAY, NULL, &steps)) {
 		if (l->d_n == DELAY_MAX) {
 			inc(&l->fault_dropped);
 			return false;
 		}
 		size_t at = (l->d_head + l->d_n) % DELAY_MAX;
 		l->delay[at].f = *f;
-		l->delay[at].at_step = step + (uint64_t)ft->value;
+		l->delay[at].at_step = step + (uint64_t)steps;
 		l->d_n++;
 		inc(&l->fault_delayed);
 		return false;
@@ -209,7 +218,7 @@ static bool can_send(void *ctx, const hs_reply *r)
 	const hs_can_map *m = l->map;
 	uint64_t step = (uint64_t)llround((double)r->sim_time_ns * 1e-9 / l->dt_s);
 	bool all = true;
-	bool bus_off = l->faults && hs_faults_active(l->faults, HS_F_CAN_BUS_OFF);
+	bool bus_off = l->faults.active && fault_on(l, HS_FRAME_BUS_OFF, NULL, NULL);
 	if (!bus_off)
 		release_delayed(l, step);
 	for (int k = 0; k < m->n_tx; k++) {
@@ -234,7 +243,7 @@ static bool can_send(void *ctx, const hs_reply *r)
 			inc(&l->bus_off_suppressed);
 			continue;
 		}
-		if (l->faults && !fault_frame(l, k, &f, alive_before, step))
+		if (l->faults.active && !fault_frame(l, k, &f, alive_before, step))
 			continue;
 		if (hs_can_bus_send(l->bus, &f))
 			inc(&l->frames_sent);

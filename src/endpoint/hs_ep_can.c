@@ -200,8 +200,8 @@ static hs_status can_on(hs_can_bus *bus, const char *iface, const char *name,
 		return st;
 	}
 	/* the link has the bus now */
-	if (o->faults)
-		hs_can_link_set_faults(c->link, o->faults);
+	if (o->frame_faults)
+		hs_can_link_set_faults(c->link, o->frame_faults);
 	c->src = hs_can_link_source(c->link);
 	c->sink = hs_can_link_sink(c->link);
 	note_load(c, o);

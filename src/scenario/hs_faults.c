@@ -362,6 +362,33 @@ double hs_faults_draw(hs_faults *x)
 	return uniform(x);
 }
 
+static bool frame_active(void *ctx, hs_frame_fault kind, double *p, double *value)
+{
+	static const hs_fault_kind as[] = {
+	    [HS_FRAME_DROP] = HS_F_CAN_FRAME_DROP,
+	    [HS_FRAME_DELAY] = HS_F_CAN_FRAME_DELAY,
+	    [HS_FRAME_BUS_OFF] = HS_F_CAN_BUS_OFF,
+	    [HS_FRAME_COUNTER_STUCK] = HS_F_E2E_COUNTER_STUCK,
+	    [HS_FRAME_CRC_CORRUPT] = HS_F_E2E_CRC_CORRUPT,
+	};
+	const hs_fault *f = hs_faults_active(ctx, as[kind]);
+	if (f) {
+		*p = f->p;
+		*value = f->value;
+	}
+	return f != NULL;
+}
+
+static double frame_draw(void *ctx)
+{
+	return uniform(ctx);
+}
+
+hs_frame_faults hs_faults_frames(hs_faults *x)
+{
+	return (hs_frame_faults){.active = frame_active, .draw = frame_draw, .ctx = x};
+}
+
 int hs_faults_count(const hs_faults *x)
 {
 	return x->n;

@@ -240,7 +240,8 @@ static hs_status open_session(const hs_scenario *s, const hs_pil_cfg *pc, const 
 	eo.lockstep = !timed;
 	eo.dbc = is_can(s) ? s->can_dbc : NULL;
 	eo.map = is_can(s) ? s->can_map : NULL;
-	eo.faults = faults;
+	hs_frame_faults ff = hs_faults_frames(faults);
+	eo.frame_faults = faults ? &ff : NULL;
 	eo.option_prefix = "";
 	hs_endpoint *ep = NULL;
 	hs_status st = pc ? hs_pil_endpoint_open(pc, &eo, &ep, pil, err)
