@@ -34,7 +34,7 @@ pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
-# campaign results (the command line's campaign part only)
+# campaign results (libhilsim-campaign)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 find_library(CSV_LIB csv REQUIRED)
 # The web view, an optional part: libmicrohttpd (libmicrohttpd-dev) serves
@@ -184,6 +184,8 @@ set(HS_CONF_SOURCES src/config/hs_ini.c src/config/hs_motor_keys.c)
 set(HS_IDENT_SOURCES src/ident/hs_ident.c src/ident/hs_excite.c)
 set(HS_FMI_SOURCES src/fmi/hs_fmu_vars.c src/fmi/hs_fmu_export.c src/fmi/hs_fmu_import.c
   src/fmi/hs_fmu_host.c src/fmi/hs_fmu_plant.c src/fmi/hs_fmi_part.c)
+set(HS_CAMPAIGN_SOURCES src/campaign/hs_campaign_run.c src/campaign/hs_run_result.c
+  src/campaign/hs_junit.c)
 set(HS_WEB_SOURCES src/web/hs_web_feed.c src/web/hs_web.c src/web/hs_ws.c
   ${CMAKE_BINARY_DIR}/generated/hs_web_assets.S)
 
@@ -251,11 +253,14 @@ foreach(kind shared static)
   target_sources(hilsim_${kind} PRIVATE $<TARGET_OBJECTS:hilsim_util_obj> $<TARGET_OBJECTS:hilsim_conf_obj>)
 endforeach()
 # The optional parts, each over the core: identification (LAPACKE), FMI
-# (libzip, libxml2: FMUs imported, run as plants, exported) and the web view (libmicrohttpd, nettle, the page and uPlot embedded).
+# (libzip, libxml2: FMUs imported, run as plants, exported), campaigns run
+# (libjansson: the supervisor, its engines, results and JUnit) and the web view (libmicrohttpd, nettle, the page and uPlot embedded).
 hs_library(hilsim_ident HELPERS util SOURCES ${HS_IDENT_SOURCES} USES hilsim DEPS PkgConfig::LAPACKE m)
 hs_library(hilsim_fmi HELPERS util conf SOURCES ${HS_FMI_SOURCES} USES hilsim
            DEPS PkgConfig::LIBZIP PkgConfig::LIBXML2 m Threads::Threads ${CMAKE_DL_LIBS})
-set(HS_LIBRARIES hilsim_ecu hilsim hilsim_ident hilsim_fmi)
+hs_library(hilsim_campaign HELPERS util conf SOURCES ${HS_CAMPAIGN_SOURCES} USES hilsim
+           DEPS PkgConfig::JANSSON m)
+set(HS_LIBRARIES hilsim_ecu hilsim hilsim_ident hilsim_fmi hilsim_campaign)
 if(HS_WEB)
   hs_library(hilsim_web HELPERS util SOURCES ${HS_WEB_SOURCES} USES hilsim
              DEPS PkgConfig::MHD PkgConfig::NETTLE Threads::Threads m)
@@ -328,17 +333,15 @@ target_link_libraries(hilsim_ecu PRIVATE hilsim)
 if(HS_WEB)
 # ... and the core with every part, for the command line and the tests
 add_library(hilsim_all INTERFACE)
-target_link_libraries(hilsim_all INTERFACE hilsim_ident_static hilsim_fmi_static hilsim_web_static
-                      hilsim_static)
+target_link_libraries(hilsim_all INTERFACE hilsim_ident_static hilsim_fmi_static
+                      hilsim_campaign_static hilsim_web_static hilsim_static)
 add_executable(hilsim_cli
   src/cli/main.c
   src/cli/cli_common.c
   src/cli/cli_rt.c
   src/cli/cli_loop.c
-  src/cli/cli_junit.c
   src/cli/cmd_campaign.c
   src/cli/cli_campaign_report.c
-  src/cli/cli_result.c
   src/cli/cmd_pil.c
   src/cli/cmd_sim.c
   src/cli/cmd_latency.c
@@ -358,7 +361,7 @@ target_compile_definitions(hilsim_cli PRIVATE HS_INSTALL_LIBDIR="${CMAKE_INSTALL
 add_dependencies(hilsim_cli hilsim_motor_fmu)
 install(FILES examples/can/motor.dbc examples/can/motor-map.ini DESTINATION share/hilsim/can)
 install(FILES examples/fmi/motor-map.ini DESTINATION share/hilsim/fmi)
-target_link_libraries(hilsim_cli PRIVATE hilsim_all PkgConfig::JANSSON)
+target_link_libraries(hilsim_cli PRIVATE hilsim_all)
 install(TARGETS hilsim_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 

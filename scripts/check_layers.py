@@ -59,7 +59,13 @@ LAYERS = [
     ("scenario", ["ecus", "can", "pil"], ["include/hilsim/scenario.h", "include/hilsim/metrics.h",
                                           "include/hilsim/live.h", "src/scenario/*"]),
     ("session", ["scenario"], ["include/hilsim/session.h", "src/session/hs_session.c"]),
-    ("campaign", ["config"], ["include/hilsim/campaign.h", "src/campaign/*"]),
+    ("campaign", ["config"], ["include/hilsim/campaign.h", "src/campaign/hs_campaign.c"]),
+    ("campaign-run", ["scenario", "campaign"], ["include/hilsim/campaign_run.h",
+                                                "include/hilsim/run_result.h",
+                                                "include/hilsim/junit.h",
+                                                "src/campaign/hs_campaign_run.c",
+                                                "src/campaign/hs_run_result.c",
+                                                "src/campaign/hs_junit.c"]),
     ("ident", ["plant"], ["include/hilsim/ident.h", "src/ident/*"]),
     ("fmi", ["hil"], ["include/hilsim/fmu.h", "include/hilsim/fmu_plant.h", "src/fmi/*",
                       "src/fmi/*/*"]),
@@ -69,7 +75,7 @@ LAYERS = [
     ("abi", ["session", "campaign", "ident", "fmi", "web"], ["include/hilsim/abi.h",
                                                             "src/session/hs_abi.c",
                                                             "src/session/hs_abi_fields.h"]),
-    ("programs", ["abi", "ecu-client"], ["src/cli/*", "ecu/*"]),
+    ("programs", ["abi", "ecu-client", "campaign-run"], ["src/cli/*", "ecu/*"]),
 ]
 
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"')

@@ -14,24 +14,24 @@
 #include <sys/stat.h>
 
 #include "cli.h"
-#include "cli_junit.h"
-#include "cli_result.h"
 #include "hilsim/campaign.h"
+#include "hilsim/junit.h"
+#include "hilsim/run_result.h"
 
 #define Z95 1.959963984540054 /* the normal 97.5 % quantile */
 
 typedef struct row {
 	hs_run_line line;
 	bool found; /* a whole result of the run's own (a damaged one is none) */
-	cli_result res;
+	hs_run_result res;
 } row;
 
 static void read_result(const char *out, row *r)
 {
 	char why[256];
-	cli_result_state st = cli_result_read(out, &r->line, &r->res, why, sizeof why);
-	r->found = st == CLI_RESULT_OK;
-	if (st == CLI_RESULT_DAMAGED)
+	hs_run_result_state st = hs_run_result_read(out, &r->line, &r->res, why, sizeof why);
+	r->found = st == HS_RUN_RESULT_OK;
+	if (st == HS_RUN_RESULT_DAMAGED)
 		snprintf(r->res.why, sizeof r->res.why, "result.json damaged: %s", why);
 }
 
@@ -283,7 +283,12 @@ static int write_junit(const char *path, const row *rows, size_t n, uint64_t *pa
 		missing += !r->found;
 		broke += r->found && err;
 	}
-	int rc = hs_junit_write(path, &j) == 0 ? HS_EXIT_OK : HS_EXIT_FAIL;
+	hs_err jerr;
+	int rc = HS_EXIT_OK;
+	if (hs_junit_write(path, &j, &jerr)) {
+		fprintf(stderr, "hilsim: %s\n", jerr.msg);
+		rc = HS_EXIT_FAIL;
+	}
 	free(j.r);
 	*pass_out = pass;
 	*missing_out = missing;

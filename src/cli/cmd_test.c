@@ -16,10 +16,10 @@
 #include "../util/hs_format.h"
 #include "../util/hs_parse.h"
 #include "cli.h"
-#include "cli_junit.h"
 #include "cli_web.h"
 #include "hilsim/config.h"
 #include "hilsim/engine.h"
+#include "hilsim/junit.h"
 #include "hilsim/scenario.h"
 #include "hilsim/web.h"
 
@@ -520,8 +520,11 @@ int hs_cmd_test(int argc, char **argv)
 		failed += !rep.r[k].pass;
 	printf("hilsim test: %zu passed, %zu failed (results in %s/)\n", rep.n - failed, failed,
 	       out);
-	if (junit && hs_junit_write(junit, &rep) != 0)
+	hs_err jerr;
+	if (junit && hs_junit_write(junit, &rep, &jerr)) {
+		fprintf(stderr, "hilsim: %s\n", jerr.msg);
 		failed++;
+	}
 	free(rep.r);
 	return config_error ? HS_EXIT_USAGE : failed ? HS_EXIT_FAIL : HS_EXIT_OK;
 }

@@ -1,20 +1,21 @@
-/* JUnit XML (see cli_junit.h). */
+/* JUnit XML (see hilsim/junit.h). */
+#include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "../util/hs_format.h"
-#include "cli.h"
-#include "cli_junit.h"
+#include "hilsim/junit.h"
+#include "hs_format.h"
 
-void hs_junit_add(hs_junit *rep, const char *scn, const char *name, const char *kind, bool pass,
+bool hs_junit_add(hs_junit *rep, const char *scn, const char *name, const char *kind, bool pass,
 		  bool error, const char *detail, double secs)
 {
 	if (rep->n == rep->cap) {
 		size_t cap = rep->cap ? 2 * rep->cap : 32;
 		hs_junit_case *p = realloc(rep->r, cap * sizeof *p);
 		if (!p) {
-			fprintf(stderr, "hilsim: out of memory for the report\n");
-			exit(HS_EXIT_FAIL);
+			rep->oom = true;
+			return false;
 		}
 		rep->r = p;
 		rep->cap = cap;
@@ -27,15 +28,16 @@ void hs_junit_add(hs_junit *rep, const char *scn, const char *name, const char *
 	r->pass = pass;
 	r->error = error;
 	r->seconds = secs;
+	return true;
 }
 
-int hs_junit_write(const char *path, const hs_junit *rep)
+hs_status hs_junit_write(const char *path, const hs_junit *rep, hs_err *err)
 {
+	if (rep->oom)
+		return hs_fail(err, HS_ERR_NOMEM, "JUnit %s: out of memory for the report", path);
 	FILE *f = fopen(path, "w");
-	if (!f) {
-		fprintf(stderr, "hilsim: JUnit %s: cannot open\n", path);
-		return -1;
-	}
+	if (!f)
+		return hs_fail(err, HS_ERR_IO, "JUnit %s: cannot open: %s", path, strerror(errno));
 	size_t fails = 0, errors = 0;
 	for (size_t k = 0; k < rep->n; k++) {
 		fails += !rep->r[k].pass && !rep->r[k].error;
@@ -81,5 +83,7 @@ int hs_junit_write(const char *path, const hs_junit *rep)
 		k = j;
 	}
 	fprintf(f, "</testsuites>\n");
-	return fclose(f);
+	if (ferror(f) | fclose(f))
+		return hs_fail(err, HS_ERR_IO, "JUnit %s: cannot write: %s", path, strerror(errno));
+	return HS_OK;
 }

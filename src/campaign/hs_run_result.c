@@ -1,4 +1,4 @@
-/* OUT/ID/result.json through libjansson (see cli_result.h). */
+/* OUT/ID/result.json through libjansson (see hilsim/run_result.h). */
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
@@ -9,7 +9,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "cli_result.h"
+#include "hilsim/run_result.h"
 
 static const char *const statuses[] = {"pass", "fail", "error", "timeout", "crash"};
 
@@ -41,9 +41,9 @@ static json_t *assertions(const hs_scenario *s, const hs_scenario_result *res)
 	return a;
 }
 
-bool cli_result_write(const char *dir, const hs_run_line *r, const char *name, const char *status,
-		      double seconds, const char *error, const char *faults, const char *command,
-		      const hs_scenario *s, const hs_scenario_result *res)
+bool hs_run_result_write(const char *dir, const hs_run_line *r, const char *name,
+			 const char *status, double seconds, const char *error, const char *faults,
+			 const char *command, const hs_scenario *s, const hs_scenario_result *res)
 {
 	json_t *sets = json_array();
 	for (int k = 0; sets && k < r->n_sets; k++)
@@ -143,18 +143,18 @@ static void copy(char *dst, size_t cap, json_t *j, const char *key)
 	snprintf(dst, cap, "%s", json_string_value(json_object_get(j, key)));
 }
 
-cli_result_state cli_result_read(const char *out_dir, const hs_run_line *r, cli_result *out,
-				 char *why, size_t why_cap)
+hs_run_result_state hs_run_result_read(const char *out_dir, const hs_run_line *r,
+				       hs_run_result *out, char *why, size_t why_cap)
 {
 	char path[PATH_MAX];
 	snprintf(path, sizeof path, "%s/%" PRIu64 "/result.json", out_dir, r->id);
 	if (access(path, F_OK) != 0)
-		return CLI_RESULT_MISSING;
+		return HS_RUN_RESULT_MISSING;
 	json_error_t e;
 	json_t *j = json_load_file(path, JSON_REJECT_DUPLICATES, &e);
 	if (!j) {
 		snprintf(why, why_cap, "line %d: %s", e.line, e.text);
-		return CLI_RESULT_DAMAGED;
+		return HS_RUN_RESULT_DAMAGED;
 	}
 	bool ok = json_is_object(j) ? check(j, r, why, why_cap)
 				    : damaged(why, why_cap, "%s", "not a JSON object");
@@ -177,5 +177,5 @@ cli_result_state cli_result_read(const char *out_dir, const hs_run_line *r, cli_
 			snprintf(out->why, sizeof out->why, "%s", out->error);
 	}
 	json_decref(j);
-	return ok ? CLI_RESULT_OK : CLI_RESULT_DAMAGED;
+	return ok ? HS_RUN_RESULT_OK : HS_RUN_RESULT_DAMAGED;
 }
