@@ -22,6 +22,7 @@ def main() -> int:
         "#include <stddef.h>",
         "",
         '#include "hilsim/abi.h"',
+        '#include "hilsim/campaign_run.h"',
         '#include "hilsim/dbc.h"',
         '#include "hilsim/ident.h"',
         '#include "hilsim/session.h"',

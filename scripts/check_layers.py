@@ -72,7 +72,7 @@ LAYERS = [
     ("web", ["scenario"], ["include/hilsim/web.h", "src/web/*.[ch]"]),
     # the ABI table lays out every mirrored struct: it sees the headers of
     # all the libraries (their layout only; it calls nothing in them)
-    ("abi", ["session", "campaign", "ident", "fmi", "web"], ["include/hilsim/abi.h",
+    ("abi", ["session", "campaign-run", "ident", "fmi", "web"], ["include/hilsim/abi.h",
                                                             "src/session/hs_abi.c",
                                                             "src/session/hs_abi_fields.h"]),
     ("programs", ["abi", "ecu-client", "campaign-run"], ["src/cli/*", "ecu/*"]),

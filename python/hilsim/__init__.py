@@ -1,6 +1,6 @@
-"""hilsim from Python: the motor plant, scenarios, identification, a
-pure-Python wire client, an in-process HIL session for tests, and a pytest
-plugin (docs/python.md).
+"""hilsim from Python: the motor plant, scenarios, campaigns,
+identification, a pure-Python wire client, an in-process HIL session for
+tests, and a pytest plugin (docs/python.md).
 
 >>> import hilsim
 >>> tr = hilsim.simulate("re30-48v", duty_profile=1.0, dt_s=1e-4, duration_s=0.1)
@@ -15,6 +15,7 @@ system).
 """
 
 try:
+    from . import campaign
     from ._lib import LIB_PATH, HilsimError
     from .ident import Estimate, Identification, identify
     from .motor import KEYS as MOTOR_KEYS
@@ -37,6 +38,7 @@ __version__ = "0.1.0"
 __all__ = [
     "HilsimError",
     "LIB_PATH",
+    "campaign",
     "Motor",
     "MOTOR_KEYS",
     "presets",

@@ -188,6 +188,14 @@ _proto("hs_scenario_result_free", None, P(ScenarioResult))
 _proto("hs_fault_kind_name", c_char_p, c_int)
 _PART_PROTOS = {
     "fmi": [("hs_fmi_register", c_int)],
+    "campaign": [
+        ("hs_manifest_load", c_int, c_char_p, P(Manifest), P(Err)),
+        ("hs_manifest_free", None, P(Manifest)),
+        ("hs_campaign_opts_defaults", None, P(CampaignOpts)),
+        ("hs_campaign_engine_from_name", c_int, c_char_p, P(c_int)),
+        ("hs_campaign_run", c_int, P(Manifest), P(CampaignOpts), P(CampaignOutcome), P(Err)),
+        ("hs_campaign_stop", None),
+    ],
     "ident": [
         ("hs_identify", c_int, P(Log), P(IdentOpts), P(IdentResult), P(Err)),
         ("hs_ident_params", c_int, P(IdentResult), P(IdentOpts), P(MotorParams), P(Err)),

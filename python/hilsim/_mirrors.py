@@ -332,6 +332,39 @@ class IdentResult(ctypes.Structure):
 
 
 # The mirrors, by the C name hs_struct_size() knows them under.
+class Manifest(ctypes.Structure):
+    _fields_ = [("run", c_void_p), ("n", c_size), ("timeout_s", c_double)]
+
+
+class CampaignProgress(ctypes.Structure):
+    _fields_ = [("done", c_size), ("failed", c_size), ("total", c_size), ("elapsed_s", c_double), ("end", c_bool)]
+
+
+PROGRESS_FN = ctypes.CFUNCTYPE(None, c_void_p, ctypes.POINTER(CampaignProgress))
+NOTE_FN = ctypes.CFUNCTYPE(None, c_void_p, c_char_p)
+
+
+class CampaignOpts(ctypes.Structure):
+    _fields_ = [
+        ("out", c_char_p),
+        ("engine", c_int),
+        ("jobs", c_uint),
+        ("chunk", c_uint),
+        ("timeout_s", c_double),
+        ("trace", c_bool),
+        ("rt_priority", c_int),
+        ("lock_memory", c_bool),
+        ("runner", c_char_p),
+        ("progress", PROGRESS_FN),
+        ("note", NOTE_FN),
+        ("ctx", c_void_p),
+    ]
+
+
+class CampaignOutcome(ctypes.Structure):
+    _fields_ = [("runs", c_size), ("done_before", c_size), ("missing", c_size), ("stopped", c_bool)]
+
+
 MIRRORS = {
     "hs_motor_params": MotorParams,
     "hs_axis_sample": AxisSample,
@@ -352,4 +385,8 @@ MIRRORS = {
     "hs_estimate": EstimateStruct,
     "hs_ident_opts": IdentOpts,
     "hs_ident_result": IdentResult,
+    "hs_manifest": Manifest,
+    "hs_campaign_progress": CampaignProgress,
+    "hs_campaign_opts": CampaignOpts,
+    "hs_campaign_outcome": CampaignOutcome,
 }

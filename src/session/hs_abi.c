@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "hilsim/abi.h"
+#include "hilsim/campaign_run.h"
 #include "hilsim/dbc.h"
 #include "hilsim/ident.h"
 #include "hilsim/session.h"
@@ -34,6 +35,10 @@ size_t hs_struct_size(const char *name)
 	HS_SIZE(hs_ident_opts);
 	HS_SIZE(hs_ident_result);
 	HS_SIZE(hs_dbc);
+	HS_SIZE(hs_manifest);
+	HS_SIZE(hs_campaign_progress);
+	HS_SIZE(hs_campaign_opts);
+	HS_SIZE(hs_campaign_outcome);
 #undef HS_SIZE
 	return 0;
 }
