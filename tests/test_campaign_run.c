@@ -64,19 +64,35 @@ static const char *direct_verdict(const hs_run_line *r)
 	return v;
 }
 
+/* A fresh folder (out: its name), the plan's runs and default options. */
+static void set_up(char *out, hs_manifest *m, hs_campaign_opts *o)
+{
+	strcpy(out, "/tmp/hs-campaign-XXXXXX");
+	assert_non_null(mkdtemp(out));
+	hs_err e;
+	assert_int_equal(hs_manifest_load(PLAN, m, &e), HS_OK);
+	assert_int_equal(m->n, 28);
+	hs_campaign_opts_defaults(o);
+	o->out = out;
+}
+
+static void tear_down(const char *out, hs_manifest *m)
+{
+	hs_manifest_free(m);
+	char cmd[128];
+	snprintf(cmd, sizeof cmd, "rm -rf '%s'", out);
+	assert_int_equal(system(cmd), 0);
+}
+
 static void test_a_campaign_runs_resumes_and_refuses_another_in_its_folder(void **state)
 {
 	(void)state;
-	char out[] = "/tmp/hs-campaign-XXXXXX";
-	assert_non_null(mkdtemp(out));
+	char out[32];
 	hs_manifest m;
-	hs_err e;
-	assert_int_equal(hs_manifest_load(PLAN, &m, &e), HS_OK);
-	assert_int_equal(m.n, 28);
 	hs_campaign_opts o;
-	hs_campaign_opts_defaults(&o);
+	hs_err e;
+	set_up(out, &m, &o);
 	seen s = {0};
-	o.out = out;
 	o.jobs = 2;
 	o.progress = on_progress;
 	o.note = on_note;
@@ -114,23 +130,17 @@ static void test_a_campaign_runs_resumes_and_refuses_another_in_its_folder(void 
 	m.run[0].seed++;
 	assert_int_equal(hs_campaign_run(&m, &o, &oc, &e), HS_ERR_INVALID);
 	assert_non_null(strstr(e.msg, "holds another campaign's runs.tsv"));
-	hs_manifest_free(&m);
-	char cmd[128];
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", out);
-	assert_int_equal(system(cmd), 0);
+	tear_down(out, &m);
 }
 
 static void test_an_engine_without_its_program_is_refused(void **state)
 {
 	(void)state;
-	char out[] = "/tmp/hs-campaign-XXXXXX";
-	assert_non_null(mkdtemp(out));
+	char out[32];
 	hs_manifest m;
-	hs_err e;
-	assert_int_equal(hs_manifest_load(PLAN, &m, &e), HS_OK);
 	hs_campaign_opts o;
-	hs_campaign_opts_defaults(&o);
-	o.out = out;
+	hs_err e;
+	set_up(out, &m, &o);
 	o.engine = HS_ENGINE_PARALLEL; /* and no runner */
 	hs_campaign_outcome oc;
 	assert_int_equal(hs_campaign_run(&m, &o, &oc, &e), HS_ERR_INVALID);
@@ -140,10 +150,7 @@ static void test_an_engine_without_its_program_is_refused(void **state)
 	assert_int_equal(hs_campaign_engine_from_name("slurm", &x), HS_OK);
 	assert_int_equal(x, HS_ENGINE_SLURM);
 	assert_int_equal(hs_campaign_engine_from_name("make", &x), HS_ERR_INVALID);
-	hs_manifest_free(&m);
-	char cmd[128];
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", out);
-	assert_int_equal(system(cmd), 0);
+	tear_down(out, &m);
 }
 
 int main(void)

@@ -275,7 +275,8 @@ static void run_child(const hs_campaign_opts *o, const hs_run_line *r, const cha
 			       .lock_memory = o->lock_memory};
 	hs_scenario_result res;
 	if (hs_scenario_run(&s, &so, &res, &err)) {
-		write_result(o, dir, r, s.name, "error", hs_mono_s() - t0, err.msg, faults, &s, NULL);
+		write_result(o, dir, r, s.name, "error", hs_mono_s() - t0, err.msg, faults, &s,
+			     NULL);
 		write_run_junit(o, dir, r, s.name, "error", err.msg, &s, NULL);
 	} else {
 		const char *status = !res.ran ? "error" : res.n_failed ? "fail" : "pass";
@@ -317,8 +318,8 @@ static void finish_slot(const hs_campaign_opts *o, const slot *s, int status, bo
 	if (timed_out) {
 		snprintf(why, sizeof why, "timed out after %.0f s of wall time (killed)",
 			 timeout_s);
-		write_result(o, dir, s->run, "?", "timeout", hs_mono_s() - s->started, why, "", NULL,
-			     NULL);
+		write_result(o, dir, s->run, "?", "timeout", hs_mono_s() - s->started, why, "",
+			     NULL, NULL);
 		write_run_junit(o, dir, s->run, "?", "timeout", why, NULL, NULL);
 	} else if (!run_done(out, s->run)) {
 		if (WIFSIGNALED(status))
@@ -333,8 +334,8 @@ static void finish_slot(const hs_campaign_opts *o, const slot *s, int status, bo
 	}
 }
 
-static void progress(const hs_campaign_opts *o, size_t done, size_t failed, size_t total,
-		     double t0, bool end)
+static void progress(const hs_campaign_opts *o, size_t done, size_t failed, size_t total, double t0,
+		     bool end)
 {
 	if (o->progress)
 		o->progress(o->ctx, &(hs_campaign_progress){.done = done,
@@ -672,7 +673,8 @@ static hs_status keep_manifest(const char *out, const hs_manifest *m, char *path
 	if (access(path, R_OK) == 0) {
 		char *a = NULL, *b = NULL;
 		hs_err e;
-		bool same = !hs_read_file(tmp, &a, &e) && !hs_read_file(path, &b, &e) && !strcmp(a, b);
+		bool same =
+		    !hs_read_file(tmp, &a, &e) && !hs_read_file(path, &b, &e) && !strcmp(a, b);
 		free(a);
 		free(b);
 		unlink(tmp);
@@ -728,8 +730,8 @@ static hs_status run_elsewhere(const hs_campaign_opts *o, const char *runs,
 	return o->engine == HS_ENGINE_PARALLEL ? engine_parallel(&e, err) : engine_slurm(&e, err);
 }
 
-hs_status hs_campaign_run(const hs_manifest *m, const hs_campaign_opts *o,
-			  hs_campaign_outcome *out, hs_err *err)
+hs_status hs_campaign_run(const hs_manifest *m, const hs_campaign_opts *o, hs_campaign_outcome *out,
+			  hs_err *err)
 {
 	*out = (hs_campaign_outcome){.runs = m->n};
 	char runs[PATH_MAX + 16];
