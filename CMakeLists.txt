@@ -326,7 +326,7 @@ set_target_properties(hilsim_fmu_host PROPERTIES OUTPUT_NAME hilsim-fmu-host)
 target_link_libraries(hilsim_fmu_host PRIVATE hilsim_fmi_static)
 install(TARGETS hilsim_fmu_host DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/hilsim)
 
-add_executable(hilsim_ecu ecu/hilsim_ecu.c)
+add_executable(hilsim_ecu ecu/hilsim_ecu.c ecu/ecu_port_wire.c ecu/ecu_port_can.c)
 set_target_properties(hilsim_ecu PROPERTIES OUTPUT_NAME hilsim-ecu)
 target_link_libraries(hilsim_ecu PRIVATE hilsim)
 
