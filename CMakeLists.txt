@@ -148,7 +148,6 @@ set(HS_LIB_SOURCES
   src/link/hs_link.c
   src/endpoint/hs_endpoint.c
   src/endpoint/hs_ep_wire.c
-  src/endpoint/hs_ep_can.c
   src/endpoint/hs_ep_loopback.c
   src/endpoint/hs_ep_null.c
   src/endpoint/hs_ep_inproc.c
@@ -168,10 +167,6 @@ set(HS_LIB_SOURCES
   src/campaign/hs_campaign.c
   src/session/hs_session.c
   src/session/hs_abi.c
-  src/can/hs_dbc.c
-  src/can/hs_canmap.c
-  src/can/hs_socketcan.c
-  src/can/hs_canlink.c
   src/config/hs_motor_config.c
   ${HS_PRESETS_C}
   ${HS_ABI_FIELDS_C})
@@ -184,6 +179,8 @@ set(HS_CONF_SOURCES src/config/hs_ini.c src/config/hs_motor_keys.c)
 set(HS_IDENT_SOURCES src/ident/hs_ident.c src/ident/hs_excite.c)
 set(HS_FMI_SOURCES src/fmi/hs_fmu_vars.c src/fmi/hs_fmu_export.c src/fmi/hs_fmu_import.c
   src/fmi/hs_fmu_host.c src/fmi/hs_fmu_plant.c src/fmi/hs_fmi_part.c)
+set(HS_CAN_SOURCES src/can/hs_dbc.c src/can/hs_canmap.c src/can/hs_socketcan.c
+  src/can/hs_canlink.c src/endpoint/hs_ep_can.c)
 set(HS_CAMPAIGN_SOURCES src/campaign/hs_campaign_run.c src/campaign/hs_run_result.c
   src/campaign/hs_junit.c)
 set(HS_WEB_SOURCES src/web/hs_web_feed.c src/web/hs_web.c src/web/hs_ws.c
@@ -252,15 +249,17 @@ target_compile_definitions(hilsim_obj PRIVATE HS_BUILD_ID=${HS_BUILD_ID}u)
 foreach(kind shared static)
   target_sources(hilsim_${kind} PRIVATE $<TARGET_OBJECTS:hilsim_util_obj> $<TARGET_OBJECTS:hilsim_conf_obj>)
 endforeach()
-# The optional parts, each over the core: identification (LAPACKE), FMI
+# The optional parts, each over the core: CAN (SocketCAN, DBC matrices,
+# their maps and E2E: libc only), identification (LAPACKE), FMI
 # (libzip, libxml2: FMUs imported, run as plants, exported), campaigns run
 # (libjansson: the supervisor, its engines, results and JUnit) and the web view (libmicrohttpd, nettle, the page and uPlot embedded).
 hs_library(hilsim_ident HELPERS util SOURCES ${HS_IDENT_SOURCES} USES hilsim DEPS PkgConfig::LAPACKE m)
 hs_library(hilsim_fmi HELPERS util conf SOURCES ${HS_FMI_SOURCES} USES hilsim
            DEPS PkgConfig::LIBZIP PkgConfig::LIBXML2 m Threads::Threads ${CMAKE_DL_LIBS})
+hs_library(hilsim_can HELPERS util conf SOURCES ${HS_CAN_SOURCES} USES hilsim DEPS m)
 hs_library(hilsim_campaign HELPERS util conf SOURCES ${HS_CAMPAIGN_SOURCES} USES hilsim
            DEPS PkgConfig::JANSSON m)
-set(HS_LIBRARIES hilsim_ecu hilsim hilsim_ident hilsim_fmi hilsim_campaign)
+set(HS_LIBRARIES hilsim_ecu hilsim hilsim_can hilsim_ident hilsim_fmi hilsim_campaign)
 if(HS_WEB)
   hs_library(hilsim_web HELPERS util SOURCES ${HS_WEB_SOURCES} USES hilsim
              DEPS PkgConfig::MHD PkgConfig::NETTLE Threads::Threads m)
@@ -328,13 +327,13 @@ install(TARGETS hilsim_fmu_host DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/hilsim)
 
 add_executable(hilsim_ecu ecu/hilsim_ecu.c ecu/ecu_port_wire.c ecu/ecu_port_can.c)
 set_target_properties(hilsim_ecu PROPERTIES OUTPUT_NAME hilsim-ecu)
-target_link_libraries(hilsim_ecu PRIVATE hilsim)
+target_link_libraries(hilsim_ecu PRIVATE hilsim_can_static)
 
 if(HS_WEB)
 # ... and the core with every part, for the command line and the tests
 add_library(hilsim_all INTERFACE)
-target_link_libraries(hilsim_all INTERFACE hilsim_ident_static hilsim_fmi_static
-                      hilsim_campaign_static hilsim_web_static hilsim_static)
+target_link_libraries(hilsim_all INTERFACE hilsim_can_static hilsim_ident_static
+                      hilsim_fmi_static hilsim_campaign_static hilsim_web_static hilsim_static)
 add_executable(hilsim_cli
   src/cli/main.c
   src/cli/cli_common.c

@@ -56,7 +56,7 @@ LAYERS = [
                       "include/hilsim/socketcan.h", "include/hilsim/canlink.h", "src/can/*",
                       "src/endpoint/hs_ep_can.c"]),
     ("pil", ["ecus"], ["include/hilsim/pil.h", "src/pil/*", "src/endpoint/hs_ep_pil.c"]),
-    ("scenario", ["ecus", "can", "pil"], ["include/hilsim/scenario.h", "include/hilsim/metrics.h",
+    ("scenario", ["ecus", "pil"], ["include/hilsim/scenario.h", "include/hilsim/metrics.h",
                                           "include/hilsim/live.h", "src/scenario/*"]),
     ("session", ["scenario"], ["include/hilsim/session.h", "src/session/hs_session.c"]),
     ("campaign", ["config"], ["include/hilsim/campaign.h", "src/campaign/hs_campaign.c"]),
@@ -72,7 +72,7 @@ LAYERS = [
     ("web", ["scenario"], ["include/hilsim/web.h", "src/web/*.[ch]"]),
     # the ABI table lays out every mirrored struct: it sees the headers of
     # all the libraries (their layout only; it calls nothing in them)
-    ("abi", ["session", "campaign-run", "ident", "fmi", "web"], ["include/hilsim/abi.h",
+    ("abi", ["session", "campaign-run", "can", "ident", "fmi", "web"], ["include/hilsim/abi.h",
                                                             "src/session/hs_abi.c",
                                                             "src/session/hs_abi_fields.h"]),
     ("programs", ["abi", "ecu-client", "campaign-run"], ["src/cli/*", "ecu/*"]),

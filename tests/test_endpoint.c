@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "first_order.h"
+#include "hilsim/canlink.h"
 #include "hilsim/ecu_process.h"
 #include "hilsim/endpoint.h"
 #include "hilsim/hil.h"
@@ -27,13 +28,13 @@ static void check_reply(const hs_motor_params *p, const hs_reply *r, unsigned k)
 	assert_int_equal(r->sim_time_ns, (uint64_t)llround(k * DT_S * 1e9));
 }
 
-static void test_an_unknown_spec_names_itself_and_every_kind(void **state)
+/* Each spec in bad is refused, naming itself and each of kinds. */
+static void refused_naming(const char *const *bad, size_t n_bad, const char *const *kinds,
+			   size_t n_kinds)
 {
-	(void)state;
 	hs_endpoint_opts o;
 	hs_endpoint_opts_defaults(&o, 1, DT_S);
-	const char *bad[] = {"tcp:1", "loopback", "nul", "", "can", "nulls"};
-	for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+	for (size_t k = 0; k < n_bad; k++) {
 		hs_endpoint *ep = (hs_endpoint *)1;
 		hs_err e;
 		assert_int_equal(hs_endpoint_open(bad[k], &o, &ep, &e), HS_ERR_INVALID);
@@ -41,11 +42,40 @@ static void test_an_unknown_spec_names_itself_and_every_kind(void **state)
 		char quoted[64];
 		snprintf(quoted, sizeof quoted, "'%s'", bad[k]);
 		assert_non_null(strstr(e.msg, quoted));
-		const char *kinds[] = {"udp:PORT", "serial:", "can:IFACE", "null"};
-		for (size_t j = 0; j < sizeof kinds / sizeof kinds[0]; j++)
+		for (size_t j = 0; j < n_kinds; j++)
 			if (!strstr(e.msg, kinds[j]))
 				fail_msg("'%s' does not name %s: %s", bad[k], kinds[j], e.msg);
 	}
+}
+
+/* The core's kinds; then the CAN part's, once it registers (twice is
+ * once), and it alone carries a matrix. */
+static void test_an_unknown_spec_names_itself_and_every_kind(void **state)
+{
+	(void)state;
+	const char *bad[] = {"tcp:1", "loopback", "nul", "", "can", "nulls", "can:vcan0"};
+	const char *core[] = {"udp:PORT", "serial:", "null"};
+	refused_naming(bad, 7, core, 3);
+	assert_false(hs_endpoint_spec_matrix("can:vcan0"));
+	assert_int_equal(hs_can_register(), HS_OK);
+	assert_int_equal(hs_can_register(), HS_OK);
+	const char *all[] = {"udp:PORT", "serial:", "null", "can:IFACE"};
+	refused_naming(bad, 6, all, 4);
+	assert_true(hs_endpoint_spec_matrix("can:vcan0"));
+	assert_false(hs_endpoint_spec_matrix("udp:1"));
+	assert_false(hs_endpoint_spec_matrix("tcp:1"));
+	const hs_endpoint_spec_kind *k = hs_endpoint_kind_of("can:vcan0");
+	assert_non_null(k);
+	assert_string_equal(k->usage, "can:IFACE");
+	/* the message lists "can:IFACE" once, not twice */
+	hs_endpoint_opts o;
+	hs_endpoint_opts_defaults(&o, 1, DT_S);
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_open("tcp:1", &o, &ep, &e), HS_ERR_INVALID);
+	const char *first = strstr(e.msg, "can:IFACE");
+	assert_non_null(first);
+	assert_null(strstr(first + 1, "can:IFACE"));
 }
 
 static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void **state)

@@ -58,6 +58,10 @@ HS_API void hs_can_link_counts_get(const hs_can_link *l, hs_can_link_counts *out
  * Init time. */
 HS_API void hs_can_link_set_faults(hs_can_link *l, const hs_frame_faults *f);
 
+/* Adds can:IFACE to the core's endpoint kinds (hilsim/endpoint.h), so
+ * hs_endpoint_open and scenarios open it. Once, before the first open. */
+HS_API hs_status hs_can_register(void);
+
 /* The CAN endpoint (hilsim/endpoint.h) on a bus the caller opened (a
  * wrapped socket, hs_can_bus_wrap_fd), as hs_endpoint_open("can:IFACE")
  * makes it on SocketCAN; name stands for the interface in notes and

@@ -190,8 +190,33 @@ typedef struct hs_endpoint_opts {
 /* opts for n axes at dt, lockstep, telemetry on. */
 HS_API void hs_endpoint_opts_defaults(hs_endpoint_opts *o, unsigned n_axes, double dt_s);
 
-/* The endpoint spec names (its kind by prefix: udp:, serial:, can:,
- * null). Errors name the spec and what is wrong. Init time. */
+/* A kind of endpoint that a spec names by its prefix, in the table
+ * hs_endpoint_open reads: the core's own (udp:, serial:, null) and those a
+ * part registers (libhilsim-can's hs_can_register()). */
+typedef struct hs_endpoint_spec_kind {
+	const char *prefix; /* "udp:" (ends in ':': a prefix) or "null" (the whole spec) */
+	hs_status (*open)(const char *spec, const hs_endpoint_opts *opts, hs_endpoint **out,
+			  hs_err *err);
+	const char *usage; /* its spec's form, for the error that lists the kinds */
+	/* It carries the ECU's own frames through a matrix (opts.dbc, .map):
+	 * no INFO, so the ECU takes the encoder from the motor; frame faults. */
+	bool matrix;
+} hs_endpoint_spec_kind;
+
+/* Adds a kind (borrowed; one already there, by prefix, is kept). Init
+ * time, before the first open; HS_ERR_INVALID when the table of 8 is full. */
+HS_API hs_status hs_endpoint_kind_register(const hs_endpoint_spec_kind *kind);
+/* The kind spec names, or NULL (not one here). */
+HS_API const hs_endpoint_spec_kind *hs_endpoint_kind_of(const char *spec);
+/* Whether spec names a kind that carries a matrix (false: none, or unknown). */
+HS_API bool hs_endpoint_spec_matrix(const char *spec);
+
+/* For a kind's open: a note or warning to the opener, if it asked for
+ * them (opts.note). */
+HS_API void hs_endpoint_note(const hs_endpoint_opts *o, bool warning, const char *msg);
+
+/* The endpoint spec names (its kind by prefix: udp:, serial:, null, and
+ * the parts' kinds). Errors name the spec and what is wrong. Init time. */
 HS_API hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_endpoint **out,
 				  hs_err *err);
 /* An endpoint on the caller's ops and ctx (ops borrowed for its life;

@@ -10,9 +10,11 @@ import pytest
 
 from conftest import ROOT
 from hilsim import _lib
-from hilsim._lib import Err, lib
+from hilsim._lib import Err, lib, part
 
 import canmatrix.formats  # noqa: E402  (python3-canmatrix, from install-deps: never skipped)
+
+can = part("can")  # the DBC reader is the CAN part's
 
 for name, res, args in [
     ("hs_dbc_load_file", ctypes.c_int, [ctypes.c_char_p, ctypes.c_void_p, ctypes.POINTER(Err)]),
@@ -23,8 +25,8 @@ for name, res, args in [
     ("hs_dbc_set_raw", None, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint64]),
     ("hs_dbc_raw_to_int", ctypes.c_int64, [ctypes.c_void_p, ctypes.c_uint64]),
 ]:  # fmt: skip
-    getattr(lib, name).restype = res
-    getattr(lib, name).argtypes = args
+    getattr(can, name).restype = res
+    getattr(can, name).argtypes = args
 
 FILES = [ROOT / "tests" / "can" / n for n in ("packing.dbc", "fd.dbc")] + [ROOT / "examples" / "can" / "motor.dbc"]
 
@@ -33,17 +35,17 @@ class HsDbc:
     def __init__(self, path):
         self.buf = ctypes.create_string_buffer(lib.hs_struct_size(b"hs_dbc"))
         e = Err()
-        _lib.check(lib.hs_dbc_load_file(str(path).encode(), self.buf, ctypes.byref(e)), e)
+        _lib.check(can.hs_dbc_load_file(str(path).encode(), self.buf, ctypes.byref(e)), e)
 
     def signal(self, frame, sig):
-        m = lib.hs_dbc_message_by_name(self.buf, frame.encode())
+        m = can.hs_dbc_message_by_name(self.buf, frame.encode())
         assert m, frame
-        s = lib.hs_dbc_signal_by_name(m, sig.encode())
+        s = can.hs_dbc_signal_by_name(m, sig.encode())
         assert s, sig
         return s
 
     def __del__(self):
-        lib.hs_dbc_free(self.buf)
+        can.hs_dbc_free(self.buf)
 
 
 def raw_range(sig):
@@ -69,13 +71,13 @@ def test_packing_matches_canmatrix(path):
             assert len(data) == frame.size
             # hilsim reads what canmatrix packed ...
             for s in frame.signals:
-                sp, raw = sigs[s.name], lib.hs_dbc_get_raw(data, sigs[s.name])
-                got = lib.hs_dbc_raw_to_int(sp, raw) if s.is_signed else raw
+                sp, raw = sigs[s.name], can.hs_dbc_get_raw(data, sigs[s.name])
+                got = can.hs_dbc_raw_to_int(sp, raw) if s.is_signed else raw
                 assert got == raws[s.name], s.name
             # ... and packs the same bytes
             buf = ctypes.create_string_buffer(frame.size)
             for name, sp in sigs.items():
-                lib.hs_dbc_set_raw(buf, sp, raws[name] & ((1 << 64) - 1))
+                can.hs_dbc_set_raw(buf, sp, raws[name] & ((1 << 64) - 1))
             assert buf.raw == data, frame.name
             checked += 1
     assert checked == 300 * len(db.frames)

@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "hilsim/canlink.h"
 #include "hilsim/fmu_plant.h"
 
 typedef struct command {
@@ -50,6 +51,7 @@ int main(int argc, char **argv)
 	}
 	/* the parts this program links, into the core's tables */
 	hs_fmi_register();
+	hs_can_register();
 	for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
 		if (strcmp(argv[1], commands[k].name) == 0)
 			return commands[k].run(argc - 1, argv + 1);

@@ -11,14 +11,45 @@ struct hs_endpoint {
 	void *peer_ctx;
 };
 
-/* Every kind hs_endpoint_open knows. A new kind is one file in this
- * folder and one line here. */
-static const hs_ep_kind *const kinds[] = {
+/* The kinds hs_endpoint_open knows: the core's, then those registered. A
+ * new kind is one file and one line here, or one file in a part that
+ * registers it. */
+#define MAX_KINDS 11
+static const hs_ep_kind *kinds[MAX_KINDS] = {
     &hs_ep_udp_kind,
     &hs_ep_serial_kind,
-    &hs_ep_can_kind,
     &hs_ep_null_kind,
 };
+static size_t n_kinds = 3; /* the core's, above */
+
+hs_status hs_endpoint_kind_register(const hs_endpoint_spec_kind *kind)
+{
+	for (size_t k = 0; k < n_kinds; k++)
+		if (!strcmp(kinds[k]->prefix, kind->prefix))
+			return HS_OK;
+	if (n_kinds == MAX_KINDS)
+		return HS_ERR_INVALID;
+	kinds[n_kinds++] = kind;
+	return HS_OK;
+}
+
+const hs_endpoint_spec_kind *hs_endpoint_kind_of(const char *spec)
+{
+	for (size_t k = 0; spec && k < n_kinds; k++) {
+		const hs_ep_kind *kd = kinds[k];
+		size_t l = strlen(kd->prefix);
+		bool exact = kd->prefix[l - 1] != ':';
+		if (exact ? strcmp(spec, kd->prefix) == 0 : strncmp(spec, kd->prefix, l) == 0)
+			return kd;
+	}
+	return NULL;
+}
+
+bool hs_endpoint_spec_matrix(const char *spec)
+{
+	const hs_endpoint_spec_kind *k = hs_endpoint_kind_of(spec);
+	return k && k->matrix;
+}
 
 void hs_endpoint_opts_defaults(hs_endpoint_opts *o, unsigned n_axes, double dt_s)
 {
@@ -33,14 +64,10 @@ hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_en
 			   hs_err *err)
 {
 	*out = NULL;
-	size_t n = sizeof kinds / sizeof kinds[0];
-	for (size_t k = 0; spec && k < n; k++) {
-		const hs_ep_kind *kd = kinds[k];
-		size_t l = strlen(kd->prefix);
-		bool exact = kd->prefix[l - 1] != ':';
-		if (exact ? strcmp(spec, kd->prefix) == 0 : strncmp(spec, kd->prefix, l) == 0)
-			return kd->open(spec, opts, out, err);
-	}
+	const hs_ep_kind *kd = hs_endpoint_kind_of(spec);
+	if (kd)
+		return kd->open(spec, opts, out, err);
+	size_t n = n_kinds;
 	char known[256] = "";
 	size_t used = 0;
 	for (size_t k = 0; k < n && used < sizeof known; k++)
@@ -129,7 +156,7 @@ void hs_endpoint_attach_peer(hs_endpoint *ep, const hs_peer_ops *ops, void *ctx)
 	ep->peer_ctx = ctx;
 }
 
-void hs_ep_note(const hs_endpoint_opts *o, bool warning, const char *msg)
+void hs_endpoint_note(const hs_endpoint_opts *o, bool warning, const char *msg)
 {
 	if (o && o->note)
 		o->note(o->note_ctx, warning, msg);

@@ -156,9 +156,9 @@ static void note_load(const can_ep *c, const hs_endpoint_opts *o)
 		 "%.1f %% at 1 Mbit/s (worst-case bits with stuffing%s)",
 		 c->map.dbc.path, c->iface, c->map.fd ? "CAN FD" : "classic", fps, p500, p1m,
 		 c->map.fd ? "; FD frames counted at the arbitration rate: an upper bound" : "");
-	hs_ep_note(o, false, msg);
+	hs_endpoint_note(o, false, msg);
 	if (p500 > 80)
-		hs_ep_note(o, true, "can: over 80 % of a 500 kbit/s bus");
+		hs_endpoint_note(o, true, "can: over 80 % of a 500 kbit/s bus");
 }
 
 /* The endpoint on bus, or with bus NULL on the interface iface (opened
@@ -225,4 +225,10 @@ static hs_status can_open(const char *spec, const hs_endpoint_opts *o, hs_endpoi
 	return can_on(NULL, hs_can_link_iface(spec), spec, o, out, err);
 }
 
-const hs_ep_kind hs_ep_can_kind = {CAN_PREFIX, can_open, "can:IFACE"};
+static const hs_endpoint_spec_kind can_kind = {
+    .prefix = CAN_PREFIX, .open = can_open, .usage = "can:IFACE", .matrix = true};
+
+hs_status hs_can_register(void)
+{
+	return hs_endpoint_kind_register(&can_kind);
+}

@@ -79,4 +79,4 @@ static hs_status null_open(const char *spec, const hs_endpoint_opts *o, hs_endpo
 	return st;
 }
 
-const hs_ep_kind hs_ep_null_kind = {"null", null_open, "null"};
+const hs_ep_kind hs_ep_null_kind = {.prefix = "null", .open = null_open, .usage = "null"};

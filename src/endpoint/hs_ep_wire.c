@@ -228,7 +228,7 @@ static hs_status check_baud(const char *spec, const hs_link_spec *ls, const hs_e
 			  : "; use a faster baud, a longer --period, --no-telemetry, or --force");
 	if (!o->force)
 		return hs_fail(err, HS_ERR_INVALID, "%s", msg);
-	hs_ep_note(o, true, msg);
+	hs_endpoint_note(o, true, msg);
 	return HS_OK;
 }
 
@@ -265,10 +265,12 @@ static hs_status wire_open(const char *spec, const hs_endpoint_opts *o, hs_endpo
 		snprintf(msg, sizeof msg, "%s is reachable from other machines; %s", spec,
 			 lcfg.allow_any ? "--allow any: every sender may command the motor"
 					: "only --allow addresses may command the motor");
-		hs_ep_note(o, true, msg);
+		hs_endpoint_note(o, true, msg);
 	}
 	return HS_OK;
 }
 
-const hs_ep_kind hs_ep_udp_kind = {"udp:", wire_open, "udp:PORT, udp:ADDR:PORT"};
-const hs_ep_kind hs_ep_serial_kind = {"serial:", wire_open, "serial:/dev/TTY[:BAUD]"};
+const hs_ep_kind hs_ep_udp_kind = {
+    .prefix = "udp:", .open = wire_open, .usage = "udp:PORT, udp:ADDR:PORT"};
+const hs_ep_kind hs_ep_serial_kind = {
+    .prefix = "serial:", .open = wire_open, .usage = "serial:/dev/TTY[:BAUD]"};

@@ -9,7 +9,6 @@
 #include "../config/hs_ini.h"
 #include "hilsim/pil.h"
 #include "hilsim/scenario.h"
-#include "hilsim/socketcan.h"
 
 typedef enum { P_NONE, P_PROB, P_VALUE } param;
 
@@ -276,7 +275,7 @@ static hs_status parse_link(ctx *x, hs_scenario *s)
 	if ((st = strkey(x, S, "dbc", "", dbc, sizeof dbc)) ||
 	    (st = strkey(x, S, "map", "", map, sizeof map)))
 		return st;
-	bool can = hs_can_link_iface(s->link) != NULL;
+	bool can = hs_endpoint_spec_matrix(s->link);
 	if (can && (!dbc[0] || !map[0]))
 		return hs_fail(x->err, HS_ERR_PARSE,
 			       "%s:%d: [scenario] link = %s needs dbc = FILE and map = FILE",
@@ -388,7 +387,7 @@ static hs_status parse_ecu(ctx *x, hs_scenario *s)
 		return hs_fail(x->err, HS_ERR_INVALID, "%s:%d: [ecu] %s: only for kind = pil",
 			       x->path, ts ? ts->line : section_line(x, E),
 			       firmware[0] ? "firmware" : "time_scale");
-	if (hs_can_link_iface(s->link) &&
+	if (hs_endpoint_spec_matrix(s->link) &&
 	    (s->ecu == HS_ECU_BUILTIN || s->ecu == HS_ECU_PLUGIN || s->ecu == HS_ECU_PIL))
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [ecu] kind = %s with link = %s: the ECU must be on the bus "
@@ -545,7 +544,7 @@ static hs_status parse_fault(ctx *x, const char *sec, const char *name, hs_scena
 			       "shows the kinds)",
 			       x->path, t->line, sec, t->value);
 	f->kind = (hs_fault_kind)k;
-	if (k >= HS_F_CAN_FRAME_DROP && k <= HS_F_CAN_BUS_OFF && !hs_can_link_iface(s->link))
+	if (k >= HS_F_CAN_FRAME_DROP && k <= HS_F_CAN_BUS_OFF && !hs_endpoint_spec_matrix(s->link))
 		return hs_fail(x->err, HS_ERR_INVALID,
 			       "%s:%d: [%s] type = %s: needs link = can:IFACE in [scenario]",
 			       x->path, t->line, sec, t->value);

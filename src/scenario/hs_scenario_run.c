@@ -17,15 +17,14 @@
 #include "../rt/hs_rt_setup.h"
 #include "../util/hs_clock.h"
 #include "../util/hs_csv.h"
-#include "hilsim/canlink.h"
 #include "hilsim/config.h"
 #include "hilsim/ecu_process.h"
+#include "hilsim/endpoint.h"
 #include "hilsim/inproc_ecu.h"
 #include "hilsim/pil.h"
 #include "hilsim/plant_file.h"
 #include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
-#include "hilsim/socketcan.h"
 #include "hilsim/units.h"
 
 #define START_TIMEOUT_MS 10000 /* no first command in this time: the ECU is not there */
@@ -119,10 +118,11 @@ static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *li
 	}
 }
 
-/* link = can:IFACE (the loader allows it with ECUs on the bus only) */
-static bool is_can(const hs_scenario *s)
+/* A link that carries the ECU's own frames through a matrix (can:IFACE;
+ * the loader allows it with ECUs on the bus only) */
+static bool matrix_link(const hs_scenario *s)
 {
-	return hs_can_link_iface(s->link) != NULL;
+	return hs_endpoint_spec_matrix(s->link);
 }
 
 /* The words hilsim-ecu gets for this scenario; their strings live in a. */
@@ -153,7 +153,8 @@ static void reference_argv(const hs_scenario *s, const hs_motor_params *mp, cons
 		v[n++] = "--log";
 		v[n++] = (char *)ecu_log;
 	}
-	if (is_can(s)) { /* no INFO on CAN: the encoder from the motor, the rest from the map */
+	if (matrix_link(
+		s)) { /* no INFO on CAN: the encoder from the motor, the rest from the map */
 		v[n++] = "--dbc";
 		v[n++] = (char *)s->can_dbc;
 		v[n++] = "--map";
@@ -191,7 +192,7 @@ static bool start_ecu(const hs_scenario *s, const hs_scenario_opts *o, hs_endpoi
 	ecu_words a;
 	snprintf(a.axes, sizeof a.axes, "%u", s->axes ? s->axes : 1);
 	snprintf(a.link, sizeof a.link, "udp:127.0.0.1:%u", port);
-	if (is_can(s))
+	if (matrix_link(s))
 		snprintf(a.link, sizeof a.link, "%s", s->link);
 	snprintf(a.per, sizeof a.per, "%.0f", s->period_s * 1e6);
 	snprintf(a.dur, sizeof a.dur, "%.9g", s->duration_s);
@@ -238,8 +239,8 @@ static hs_status open_session(const hs_scenario *s, const hs_pil_cfg *pc, const 
 	eo.session_reset = cfg->allow_reset;
 	eo.reply_on_command = cfg->reply_on_command;
 	eo.lockstep = !timed;
-	eo.dbc = is_can(s) ? s->can_dbc : NULL;
-	eo.map = is_can(s) ? s->can_map : NULL;
+	eo.dbc = matrix_link(s) ? s->can_dbc : NULL;
+	eo.map = matrix_link(s) ? s->can_map : NULL;
 	hs_frame_faults ff = hs_faults_frames(faults);
 	eo.frame_faults = faults ? &ff : NULL;
 	eo.option_prefix = "";
@@ -942,9 +943,10 @@ static void conclude(run_state *r)
 			 r->pk->error(r->fp));
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
-	if (!out->error[0] && (r->is_pil || (is_can(s) && s->realtime)))
+	if (!out->error[0] && (r->is_pil || (matrix_link(s) && s->realtime)))
 		seq_clock(r);
-	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && r->dir && !is_can(s)) {
+	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && r->dir &&
+	    !matrix_link(s)) {
 		double end;
 		hs_err oe;
 		if (hs_ecu_log_offset(r->ecu_log, &out->offset_s, &end, &oe))
