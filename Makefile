@@ -3,6 +3,8 @@
 #   make test     install missing Debian packages, build, run the whole suite
 #                 (format check, then the normal and an ASan+UBSan build, then
 #                 the Python package's tests against each)
+#   make test-loaded  the same suite beside `stress-ng --cpu 2` (installs it;
+#                 not part of CI)
 #   make pil      build, then PIL: the firmware in QEMU against `hilsim run`
 #   make install  PREFIX=DIR (default /usr/local): libraries, headers,
 #                 pkg-config files, the CMake package, the programs, the
@@ -13,7 +15,7 @@ JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 
 .PHONY: all deps build build-asan demo pil test test-format test-normal test-asan test-python \
-	test-python-asan bench clean format install
+	test-python-asan test-loaded bench clean format install
 
 all: build
 
@@ -58,6 +60,10 @@ test-python-asan: build-asan
 	@sh scripts/test-python.sh $(ASAN_BUILD) asan
 
 test: test-format test-normal test-asan test-python test-python-asan
+
+test-loaded: deps
+	@sh scripts/install-deps.sh --bench
+	@sh scripts/test-loaded.sh $(MAKE)
 
 bench: build
 	@sh scripts/install-deps.sh --bench
