@@ -120,157 +120,148 @@ static bool num(const char *flag, const char *s, double lo, double hi, double *o
 	return true;
 }
 
-static int parse(int argc, char **argv, ecu_opts *o)
+enum {
+	O_SPF = 300,
+	O_KP,
+	O_KI,
+	O_KD,
+	O_LPF,
+	O_CPR,
+	O_BITS,
+	O_BIP,
+	O_LOCK,
+	O_TMO,
+	O_LOG,
+	O_RLOG,
+	O_STALL,
+	O_AXES,
+	O_NOHELLO,
+	O_ILIM,
+	O_FLOAT,
+	O_DBC,
+	O_MAP,
+	O_E2E,
+	O_RXTMO,
+	O_NOALIGN,
+	O_HELP
+};
+static const struct option longs[] = {{"link", required_argument, 0, 'l'},
+				      {"period", required_argument, 0, 'i'},
+				      {"setpoint", required_argument, 0, 's'},
+				      {"setpoint-file", required_argument, 0, O_SPF},
+				      {"duration", required_argument, 0, 'T'},
+				      {"kp", required_argument, 0, O_KP},
+				      {"ki", required_argument, 0, O_KI},
+				      {"kd", required_argument, 0, O_KD},
+				      {"lpf-hz", required_argument, 0, O_LPF},
+				      {"cpr", required_argument, 0, O_CPR},
+				      {"counter-bits", required_argument, 0, O_BITS},
+				      {"bipolar", no_argument, 0, O_BIP},
+				      {"lockstep", no_argument, 0, O_LOCK},
+				      {"float", no_argument, 0, O_FLOAT},
+				      {"timeout-ms", required_argument, 0, O_TMO},
+				      {"log", required_argument, 0, O_LOG},
+				      {"reply-log", required_argument, 0, O_RLOG},
+				      {"stall-ms", required_argument, 0, O_STALL},
+				      {"axes", required_argument, 0, O_AXES},
+				      {"no-hello", no_argument, 0, O_NOHELLO},
+				      {"no-phase-align", no_argument, 0, O_NOALIGN},
+				      {"current-limit", required_argument, 0, O_ILIM},
+				      {"dbc", required_argument, 0, O_DBC},
+				      {"map", required_argument, 0, O_MAP},
+				      {"e2e-limit", required_argument, 0, O_E2E},
+				      {"rx-timeout-ms", required_argument, 0, O_RXTMO},
+				      {"priority", required_argument, 0, 'p'},
+				      {"quiet", no_argument, 0, 'q'},
+				      {"help", no_argument, 0, O_HELP},
+				      {0, 0, 0, 0}};
+
+/* One option c (longs[li] when long) into o: 0 taken, -1 bad (said), 1
+ * --help (printed). */
+static int parse_option(int c, int li, ecu_opts *o)
 {
-	enum {
-		O_SPF = 300,
-		O_KP,
-		O_KI,
-		O_KD,
-		O_LPF,
-		O_CPR,
-		O_BITS,
-		O_BIP,
-		O_LOCK,
-		O_TMO,
-		O_LOG,
-		O_RLOG,
-		O_STALL,
-		O_AXES,
-		O_NOHELLO,
-		O_ILIM,
-		O_FLOAT,
-		O_DBC,
-		O_MAP,
-		O_E2E,
-		O_RXTMO,
-		O_NOALIGN,
-		O_HELP
-	};
-	static const struct option longs[] = {{"link", required_argument, 0, 'l'},
-					      {"period", required_argument, 0, 'i'},
-					      {"setpoint", required_argument, 0, 's'},
-					      {"setpoint-file", required_argument, 0, O_SPF},
-					      {"duration", required_argument, 0, 'T'},
-					      {"kp", required_argument, 0, O_KP},
-					      {"ki", required_argument, 0, O_KI},
-					      {"kd", required_argument, 0, O_KD},
-					      {"lpf-hz", required_argument, 0, O_LPF},
-					      {"cpr", required_argument, 0, O_CPR},
-					      {"counter-bits", required_argument, 0, O_BITS},
-					      {"bipolar", no_argument, 0, O_BIP},
-					      {"lockstep", no_argument, 0, O_LOCK},
-					      {"float", no_argument, 0, O_FLOAT},
-					      {"timeout-ms", required_argument, 0, O_TMO},
-					      {"log", required_argument, 0, O_LOG},
-					      {"reply-log", required_argument, 0, O_RLOG},
-					      {"stall-ms", required_argument, 0, O_STALL},
-					      {"axes", required_argument, 0, O_AXES},
-					      {"no-hello", no_argument, 0, O_NOHELLO},
-					      {"no-phase-align", no_argument, 0, O_NOALIGN},
-					      {"current-limit", required_argument, 0, O_ILIM},
-					      {"dbc", required_argument, 0, O_DBC},
-					      {"map", required_argument, 0, O_MAP},
-					      {"e2e-limit", required_argument, 0, O_E2E},
-					      {"rx-timeout-ms", required_argument, 0, O_RXTMO},
-					      {"priority", required_argument, 0, 'p'},
-					      {"quiet", no_argument, 0, 'q'},
-					      {"help", no_argument, 0, O_HELP},
-					      {0, 0, 0, 0}};
-	hs_ctl_cfg d; /* the law's own defaults: one set for every ECU that runs it */
-	hs_ctl_cfg_defaults(&d);
-	*o = (ecu_opts){.link = "udp:127.0.0.1:47800",
-			.setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
-			.period_s = d.period_s,
-			.duration_s = -1,
-			.ctl = d,
-			.e2e_limit = 10,
-			.rx_timeout_ms = 50,
-			.timeout_ms = 1000};
 	hs_err err;
 	double v;
-	int c;
-	int li = -1;
-	while ((c = getopt_long(argc, argv, "l:i:s:T:p:q", longs, &li)) != -1) {
-		switch (c) {
-		case 'l': o->link = optarg; break;
-		case 'i':
-			if (!num("--period", optarg, 20, 1e6, &v))
-				return -1;
-			o->period_s = v * 1e-6;
-			break;
-		case 's': o->setpoint = optarg; break;
-		case O_SPF: o->setpoint_file = optarg; break;
-		case 'T':
-			if (!num("--duration", optarg, 0, 1e7, &o->duration_s))
-				return -1;
-			break;
-		case O_AXES:
-			if (!num("--axes", optarg, 1, HS_PROTO_MAX_AXES, &v) || v != floor(v)) {
-				fprintf(stderr, "hilsim-ecu: --axes '%s': a whole number 1..%u\n",
-					optarg, HS_PROTO_MAX_AXES);
-				return -1;
-			}
-			o->ctl.axes = (unsigned)v;
-			o->axes_given = true;
-			break;
-		case O_KP:
-		case O_KI:
-		case O_KD:
-		case O_LPF:
-		case O_STALL:
-		case O_ILIM:
-		case O_CPR:
-		case O_BITS:
-		case O_BIP: {
-			char flag[32];
-			snprintf(flag, sizeof flag, "--%s", longs[li].name);
-			if (hs_ctl_set_flag(&o->ctl, flag, c == O_BIP ? NULL : optarg, &err)) {
-				fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
-				return -1;
-			}
-			o->cpr_given |= c == O_CPR;
-			o->bits_given |= c == O_BITS;
-			o->bipolar_given |= c == O_BIP;
-			break;
+	switch (c) {
+	case 'l': o->link = optarg; break;
+	case 'i':
+		if (!num("--period", optarg, 20, 1e6, &v))
+			return -1;
+		o->period_s = v * 1e-6;
+		break;
+	case 's': o->setpoint = optarg; break;
+	case O_SPF: o->setpoint_file = optarg; break;
+	case 'T':
+		if (!num("--duration", optarg, 0, 1e7, &o->duration_s))
+			return -1;
+		break;
+	case O_AXES:
+		if (!num("--axes", optarg, 1, HS_PROTO_MAX_AXES, &v) || v != floor(v)) {
+			fprintf(stderr, "hilsim-ecu: --axes '%s': a whole number 1..%u\n", optarg,
+				HS_PROTO_MAX_AXES);
+			return -1;
 		}
-		case O_NOHELLO: o->no_hello = true; break;
-		case O_NOALIGN: o->no_phase_align = true; break;
-		case O_LOCK: o->lockstep = true; break;
-		case O_FLOAT: o->single = true; break;
-		case O_TMO:
-			if (!num("--timeout-ms", optarg, 1, 1e7, &v))
-				return -1;
-			o->timeout_ms = (int)v;
-			break;
-		case O_LOG: o->log = optarg; break;
-		case O_DBC: o->dbc = optarg; break;
-		case O_MAP: o->map = optarg; break;
-		case O_E2E:
-			if (!num("--e2e-limit", optarg, 1, 1e9, &v) || v != floor(v))
-				return -1;
-			o->e2e_limit = (unsigned)v;
-			break;
-		case O_RXTMO:
-			if (!num("--rx-timeout-ms", optarg, 1, 1e7, &v) || v != floor(v))
-				return -1;
-			o->rx_timeout_ms = (unsigned)v;
-			break;
-		case O_RLOG: o->reply_log = optarg; break;
-		case 'p':
-			if (!num("--priority", optarg, 1, 99, &v))
-				return -1;
-			o->priority = (int)v;
-			break;
-		case 'q': o->quiet = true; break;
-		case O_HELP: usage(stdout); return 1;
-		default: return -1;
+		o->ctl.axes = (unsigned)v;
+		o->axes_given = true;
+		break;
+	case O_KP:
+	case O_KI:
+	case O_KD:
+	case O_LPF:
+	case O_STALL:
+	case O_ILIM:
+	case O_CPR:
+	case O_BITS:
+	case O_BIP: {
+		char flag[32];
+		snprintf(flag, sizeof flag, "--%s", longs[li].name);
+		if (hs_ctl_set_flag(&o->ctl, flag, c == O_BIP ? NULL : optarg, &err)) {
+			fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
+			return -1;
 		}
+		o->cpr_given |= c == O_CPR;
+		o->bits_given |= c == O_BITS;
+		o->bipolar_given |= c == O_BIP;
+		break;
 	}
-	if (optind < argc) {
-		fprintf(stderr, "hilsim-ecu: unexpected argument '%s'\n", argv[optind]);
-		return -1;
+	case O_NOHELLO: o->no_hello = true; break;
+	case O_NOALIGN: o->no_phase_align = true; break;
+	case O_LOCK: o->lockstep = true; break;
+	case O_FLOAT: o->single = true; break;
+	case O_TMO:
+		if (!num("--timeout-ms", optarg, 1, 1e7, &v))
+			return -1;
+		o->timeout_ms = (int)v;
+		break;
+	case O_LOG: o->log = optarg; break;
+	case O_DBC: o->dbc = optarg; break;
+	case O_MAP: o->map = optarg; break;
+	case O_E2E:
+		if (!num("--e2e-limit", optarg, 1, 1e9, &v) || v != floor(v))
+			return -1;
+		o->e2e_limit = (unsigned)v;
+		break;
+	case O_RXTMO:
+		if (!num("--rx-timeout-ms", optarg, 1, 1e7, &v) || v != floor(v))
+			return -1;
+		o->rx_timeout_ms = (unsigned)v;
+		break;
+	case O_RLOG: o->reply_log = optarg; break;
+	case 'p':
+		if (!num("--priority", optarg, 1, 99, &v))
+			return -1;
+		o->priority = (int)v;
+		break;
+	case 'q': o->quiet = true; break;
+	case O_HELP: usage(stdout); return 1;
+	default: return -1;
 	}
+	return 0;
+}
+
+/* The link's own needs: a matrix and its map for can:, neither for the wire. */
+static int check_link(const ecu_opts *o)
+{
 	bool can = hs_can_link_iface(o->link) != NULL;
 	if (can && (!o->dbc || !o->map)) {
 		fprintf(stderr, "hilsim-ecu: --link %s needs --dbc FILE and --map FILE\n", o->link);
@@ -281,6 +272,32 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		return -1;
 	}
 	return 0;
+}
+
+static int parse(int argc, char **argv, ecu_opts *o)
+{
+	hs_ctl_cfg d; /* the law's own defaults: one set for every ECU that runs it */
+	hs_ctl_cfg_defaults(&d);
+	*o = (ecu_opts){.link = "udp:127.0.0.1:47800",
+			.setpoint = "0=0,0.1=3000,0.9=6000,1.7=1500",
+			.period_s = d.period_s,
+			.duration_s = -1,
+			.ctl = d,
+			.e2e_limit = 10,
+			.rx_timeout_ms = 50,
+			.timeout_ms = 1000};
+	int c;
+	int li = -1;
+	while ((c = getopt_long(argc, argv, "l:i:s:T:p:q", longs, &li)) != -1) {
+		int rc = parse_option(c, li, o);
+		if (rc)
+			return rc;
+	}
+	if (optind < argc) {
+		fprintf(stderr, "hilsim-ecu: unexpected argument '%s'\n", argv[optind]);
+		return -1;
+	}
+	return check_link(o);
 }
 
 /* The law in the arithmetic asked for: double, or float as on the target. */
