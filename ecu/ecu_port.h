@@ -10,6 +10,7 @@
 #include <stdint.h>
 #include <time.h>
 
+#include "../src/util/hs_clock.h"
 #include "hilsim/ctl.h"
 #include "hilsim/proto.h"
 
@@ -45,16 +46,16 @@ typedef struct ecu_port {
 	void *ctx;
 } ecu_port;
 
-/* Each opens its kind for o (taking what hilsim's INFO says into o->ctl
- * where the kind has one); false: said, and nothing is held. */
-bool ecu_port_wire_open(ecu_opts *o, ecu_port *p);
-bool ecu_port_can_open(ecu_opts *o, ecu_port *p);
+/* A kind: the links it takes, and its open, which checks the options the
+ * kind needs or refuses (by name), then opens it for o (taking what
+ * hilsim's INFO says into o->ctl where the kind has one); false: said, and
+ * nothing is held. */
+typedef struct ecu_port_kind {
+	bool (*takes)(const char *link);
+	bool (*open)(ecu_opts *o, ecu_port *p);
+} ecu_port_kind;
 
-static inline int64_t ecu_mono_ns(void)
-{
-	struct timespec ts;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
+extern const ecu_port_kind ecu_port_can;  /* can:IFACE */
+extern const ecu_port_kind ecu_port_wire; /* the rest: udp:, serial: (its own errors) */
 
 #endif

@@ -79,13 +79,13 @@ static int can_wait(void *ctx, uint64_t k, struct timespec *next, hs_reply *r)
 	 * period in steps (and after the first): then wait for it, up to the
 	 * timeout; after the others take only what has come */
 	if (o->lockstep)
-		deadline = ecu_mono_ns() + (k == 0 || (k + 1) % c->counts_every == 0
-						? (int64_t)o->timeout_ms * 1000000
-						: 0);
+		deadline = hs_mono_ns() + (k == 0 || (k + 1) % c->counts_every == 0
+					       ? (int64_t)o->timeout_ms * 1000000
+					       : 0);
 	/* read what waits even when the deadline has passed (a late cycle
 	 * still takes the newest frames), then wait for more until it */
 	for (bool first = true; !ecu_stop && !(o->lockstep && fresh); first = false) {
-		left = deadline - ecu_mono_ns();
+		left = deadline - hs_mono_ns();
 		if (!first && left <= 0)
 			break;
 		if (left > 0) {
@@ -99,7 +99,7 @@ static int can_wait(void *ctx, uint64_t k, struct timespec *next, hs_reply *r)
 			if (hs_can_ecu_take(&c->map, &f, c->rx, r) != c->counts_frame)
 				continue;
 			fresh = true;
-			sample_time(c, &was, f.t_ns ? f.t_ns : ecu_mono_ns());
+			sample_time(c, &was, f.t_ns ? f.t_ns : hs_mono_ns());
 			r->sim_time_ns = c->sample_ns;
 		}
 	}
@@ -206,8 +206,17 @@ static bool can_setup(can_port *c, const ecu_opts *o)
 	return true;
 }
 
-bool ecu_port_can_open(ecu_opts *o, ecu_port *p)
+static bool can_takes(const char *link)
 {
+	return hs_can_link_iface(link) != NULL;
+}
+
+static bool can_open(ecu_opts *o, ecu_port *p)
+{
+	if (!o->dbc || !o->map) {
+		fprintf(stderr, "hilsim-ecu: --link %s needs --dbc FILE and --map FILE\n", o->link);
+		return false;
+	}
 	if (o->reply_log) {
 		fprintf(stderr, "hilsim-ecu: --reply-log is for wire links; on CAN, candump "
 				"shows the frames\n");
@@ -232,3 +241,5 @@ bool ecu_port_can_open(ecu_opts *o, ecu_port *p)
 			.ctx = c};
 	return true;
 }
+
+const ecu_port_kind ecu_port_can = {.takes = can_takes, .open = can_open};

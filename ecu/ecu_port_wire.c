@@ -33,7 +33,7 @@ static int64_t rtt_take(rtt_log *l, uint32_t echo)
 	if (l->seq[k] != echo || echo == 0)
 		return -1;
 	l->seq[k] = 0;
-	const int64_t rtt = ecu_mono_ns() - l->sent_ns[k];
+	const int64_t rtt = hs_mono_ns() - l->sent_ns[k];
 	hs_stats_add(&l->s, rtt);
 	return rtt;
 }
@@ -182,7 +182,7 @@ static int wait_paced(wire *w, uint64_t k, struct timespec *next, hs_reply *r)
 	bool fresh = false;
 	struct pollfd pfd = {.fd = hs_ecu_fd(w->ecu), .events = POLLIN};
 	int64_t deadline = (int64_t)next->tv_sec * 1000000000 + next->tv_nsec, left;
-	while ((left = deadline - ecu_mono_ns()) > 0 && !ecu_stop) {
+	while ((left = deadline - hs_mono_ns()) > 0 && !ecu_stop) {
 		struct timespec t = {left / 1000000000, left % 1000000000};
 		if (ppoll(&pfd, 1, &t, NULL) <= 0)
 			continue;
@@ -233,7 +233,7 @@ static void wire_send(void *ctx, const double *duty, uint64_t k)
 	uint32_t seq;
 	if (hs_ecu_send(w->ecu, duty, w->o->ctl.axes, w->o->lockstep ? k + 1 : 0, &seq) == HS_OK) {
 		w->rtt.seq[seq % RTT_SLOTS] = seq;
-		w->rtt.sent_ns[seq % RTT_SLOTS] = ecu_mono_ns();
+		w->rtt.sent_ns[seq % RTT_SLOTS] = hs_mono_ns();
 	}
 }
 
@@ -276,8 +276,18 @@ static void wire_close(void *ctx)
 	free(w);
 }
 
-bool ecu_port_wire_open(ecu_opts *o, ecu_port *p)
+static bool wire_takes(const char *link)
 {
+	(void)link;
+	return true;
+}
+
+static bool wire_open(ecu_opts *o, ecu_port *p)
+{
+	if (o->dbc || o->map) {
+		fprintf(stderr, "hilsim-ecu: --dbc and --map are for --link can:IFACE\n");
+		return false;
+	}
 	wire *w = calloc(1, sizeof *w);
 	hs_err err;
 	if (!w) {
@@ -310,3 +320,5 @@ bool ecu_port_wire_open(ecu_opts *o, ecu_port *p)
 			.ctx = w};
 	return true;
 }
+
+const ecu_port_kind ecu_port_wire = {.takes = wire_takes, .open = wire_open};

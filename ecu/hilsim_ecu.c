@@ -31,7 +31,6 @@
 #include <time.h>
 
 #include "ecu_port.h"
-#include "hilsim/canlink.h"
 #include "hilsim/ctl.h"
 #include "hilsim/profile.h"
 #include "hilsim/units.h"
@@ -259,21 +258,6 @@ static int parse_option(int c, int li, ecu_opts *o)
 	return 0;
 }
 
-/* The link's own needs: a matrix and its map for can:, neither for the wire. */
-static int check_link(const ecu_opts *o)
-{
-	bool can = hs_can_link_iface(o->link) != NULL;
-	if (can && (!o->dbc || !o->map)) {
-		fprintf(stderr, "hilsim-ecu: --link %s needs --dbc FILE and --map FILE\n", o->link);
-		return -1;
-	}
-	if (!can && (o->dbc || o->map)) {
-		fprintf(stderr, "hilsim-ecu: --dbc and --map are for --link can:IFACE\n");
-		return -1;
-	}
-	return 0;
-}
-
 static int parse(int argc, char **argv, ecu_opts *o)
 {
 	hs_ctl_cfg d; /* the law's own defaults: one set for every ECU that runs it */
@@ -297,7 +281,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 		fprintf(stderr, "hilsim-ecu: unexpected argument '%s'\n", argv[optind]);
 		return -1;
 	}
-	return check_link(o);
+	return 0;
 }
 
 /* The law in the arithmetic asked for: double, or float as on the target. */
@@ -454,9 +438,13 @@ int main(int argc, char **argv)
 	if (o.duration_s < 0)
 		o.duration_s = hs_profile_end_s(&sp) + 0.8;
 	/* the port first: the wire's INFO may set the encoder and the axes */
+	/* the first kind that takes the link; the wire takes the rest */
+	static const ecu_port_kind *const kinds[] = {&ecu_port_can, &ecu_port_wire};
+	size_t kind = 0;
+	while (!kinds[kind]->takes(o.link))
+		kind++;
 	ecu_port port;
-	bool can = hs_can_link_iface(o.link) != NULL;
-	if (!(can ? ecu_port_can_open(&o, &port) : ecu_port_wire_open(&o, &port))) {
+	if (!kinds[kind]->open(&o, &port)) {
 		hs_profile_free(&sp);
 		return 2;
 	}

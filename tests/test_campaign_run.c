@@ -5,6 +5,7 @@
  * the run's own overrides and seed; its verdict must be the result's. Then
  * a second call resumes (all done before), and another plan into the same
  * folder is refused. */
+#include <ftw.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -76,12 +77,17 @@ static void set_up(char *out, hs_manifest *m, hs_campaign_opts *o)
 	o->out = out;
 }
 
+static int remove_one(const char *path, const struct stat *st, int flag, struct FTW *ftw)
+{
+	(void)st, (void)flag, (void)ftw;
+	return remove(path);
+}
+
+/* The folder and all in it removed (depth first, no shell). */
 static void tear_down(const char *out, hs_manifest *m)
 {
 	hs_manifest_free(m);
-	char cmd[128];
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", out);
-	assert_int_equal(system(cmd), 0);
+	assert_int_equal(nftw(out, remove_one, 16, FTW_DEPTH | FTW_PHYS), 0);
 }
 
 static void test_a_campaign_runs_resumes_and_refuses_another_in_its_folder(void **state)

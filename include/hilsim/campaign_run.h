@@ -92,7 +92,7 @@ HS_API hs_status hs_campaign_run(const hs_manifest *m, const hs_campaign_opts *o
 /* Runs these runs of m here, one at a time, each under the limit (the
  * unit parallel and Slurm tasks run: `hilsim campaign run1`); those done
  * already are skipped. False when stopped. */
-HS_API bool hs_campaign_run_these(const hs_run_line *const *runs, size_t n,
+HS_API bool hs_campaign_run_these(const hs_manifest *m, const hs_run_line *const *runs, size_t n,
 				  const hs_campaign_opts *o);
 /* Asks the running campaign to stop: the runs under way are killed (not
  * counted), what is done stays done. Async-signal-safe. */

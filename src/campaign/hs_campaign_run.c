@@ -73,12 +73,6 @@ const char *hs_campaign_engine_name(hs_campaign_engine e)
 
 /* ---- the manifest ---- */
 
-static bool ends_with(const char *s, const char *suffix)
-{
-	size_t n = strlen(s), m = strlen(suffix);
-	return n >= m && !strcmp(s + n - m, suffix);
-}
-
 static int cmp_id(const void *a, const void *b)
 {
 	const hs_run_line *x = *(const hs_run_line *const *)a, *y = *(const hs_run_line *const *)b;
@@ -129,7 +123,7 @@ void hs_manifest_free(hs_manifest *m)
 static bool manifest_read(const char *path, hs_manifest *m, hs_err *err)
 {
 	memset(m, 0, sizeof *m);
-	if (ends_with(path, ".ini")) {
+	if (hs_ends_with(path, ".ini")) {
 		hs_plan p;
 		if (hs_plan_load(path, &p, err))
 			return false;
@@ -763,7 +757,8 @@ hs_status hs_campaign_run(const hs_manifest *m, const hs_campaign_opts *o, hs_ca
 	return st;
 }
 
-bool hs_campaign_run_these(const hs_run_line *const *runs, size_t n, const hs_campaign_opts *o)
+bool hs_campaign_run_these(const hs_manifest *m, const hs_run_line *const *runs, size_t n,
+			   const hs_campaign_opts *o)
 {
 	const hs_run_line **todo = calloc(n + 1, sizeof *todo);
 	if (!todo)
@@ -773,7 +768,7 @@ bool hs_campaign_run_these(const hs_run_line *const *runs, size_t n, const hs_ca
 		if (!resume_check(o, runs[j]))
 			todo[k++] = runs[j];
 	stopping = 0;
-	bool ok = supervise(o, todo, k, 1, o->timeout_s > 0 ? o->timeout_s : 120.0);
+	bool ok = supervise(o, todo, k, 1, timeout_of(o, m));
 	free(todo);
 	return ok;
 }

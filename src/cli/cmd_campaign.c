@@ -47,12 +47,6 @@ static void usage(FILE *f)
 	    "exit codes: 0 every run passed, 1 a run failed or broke, 2 usage or a bad plan\n");
 }
 
-static bool ends_with(const char *s, const char *suffix)
-{
-	size_t n = strlen(s), m = strlen(suffix);
-	return n >= m && !strcmp(s + n - m, suffix);
-}
-
 /* ---- what the library says ---- */
 
 static void on_note(void *ctx, const char *msg)
@@ -88,7 +82,7 @@ static void on_stop(int sig)
 
 static int cmd_expand(int argc, char **argv)
 {
-	if (argc != 2 || !ends_with(argv[1], ".ini")) {
+	if (argc != 2 || !hs_ends_with(argv[1], ".ini")) {
 		fprintf(stderr, "hilsim campaign expand: one PLAN.ini\n");
 		return HS_EXIT_USAGE;
 	}
@@ -181,7 +175,7 @@ static int parse_run(int argc, char **argv, campaign_opts *o, const char *cmd)
 
 /* run and run1: the options, then the manifest named first, with
  * min_args..max_args words after the options. Returns -1 (go on), or the
- * exit code (help, usage). The timeout: --timeout, the plan's, 120 s. */
+ * exit code (help, usage). */
 static int run_setup(int argc, char **argv, const char *cmd, int min_args, int max_args,
 		     const char *what, campaign_opts *o, hs_manifest *m)
 {
@@ -197,8 +191,6 @@ static int run_setup(int argc, char **argv, const char *cmd, int min_args, int m
 		fprintf(stderr, "hilsim campaign: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
-	if (o->lib.timeout_s <= 0)
-		o->lib.timeout_s = m->timeout_s > 0 ? m->timeout_s : 120.0;
 	struct sigaction sa = {.sa_handler = on_stop};
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, NULL);
@@ -255,7 +247,7 @@ static int cmd_run1(int argc, char **argv)
 		}
 		these[n++] = r;
 	}
-	bool ok = these && hs_campaign_run_these(these, n, &o.lib);
+	bool ok = these && hs_campaign_run_these(&m, these, n, &o.lib);
 	free(these);
 	hs_manifest_free(&m);
 	return ok ? HS_EXIT_OK : HS_EXIT_FAIL;

@@ -3,17 +3,12 @@
 #include <string.h>
 
 #include "hilsim/plant_file.h"
+#include "hs_parse.h"
 
 #define HS_PLANT_FILE_KINDS 8
 
 static const hs_plant_file_kind *kinds[HS_PLANT_FILE_KINDS];
 static unsigned n_kinds;
-
-static bool ends_with(const char *s, const char *suffix)
-{
-	size_t n = strlen(s), k = strlen(suffix);
-	return n >= k && strcmp(s + n - k, suffix) == 0;
-}
 
 hs_status hs_plant_file_register(const hs_plant_file_kind *kind)
 {
@@ -29,7 +24,7 @@ hs_status hs_plant_file_register(const hs_plant_file_kind *kind)
 const hs_plant_file_kind *hs_plant_file_find(const char *path, hs_err *err)
 {
 	for (unsigned k = 0; k < n_kinds; k++)
-		if (ends_with(path, kinds[k]->suffix))
+		if (hs_ends_with(path, kinds[k]->suffix))
 			return kinds[k];
 	char known[128] = "none";
 	size_t used = 0;

@@ -115,3 +115,9 @@ bool hs_mkdir_p(const char *path, unsigned mode)
 	}
 	return mkdir(p, (mode_t)mode) == 0 || errno == EEXIST;
 }
+
+bool hs_ends_with(const char *s, const char *suffix)
+{
+	size_t n = strlen(s), k = strlen(suffix);
+	return n >= k && strcmp(s + n - k, suffix) == 0;
+}
