@@ -152,12 +152,13 @@ set(HS_LIB_SOURCES
   src/endpoint/hs_ep_null.c
   src/endpoint/hs_ep_inproc.c
   src/endpoint/hs_ep_spawn.c
-  src/endpoint/hs_ep_pil.c
+  src/endpoint/hs_target.c
   src/endpoint/hs_refecu.c
   src/hil/hs_hil.c
   src/hil/hs_trace.c
   src/hil/hs_record.c
-  src/pil/hs_pil.c
+  src/bench/hs_bench.c
+  src/bench/hs_replay.c
   src/scenario/hs_metrics.c
   src/scenario/hs_scenario.c
   src/scenario/hs_faults.c
@@ -174,11 +175,13 @@ set(HS_LIB_SOURCES
 # Small internal helpers the parts use too: in the core, and a hidden copy
 # in each shared part that names them. util: number formatting and parsing,
 # CSV reading, the SPSC ring; conf: INI tables and the motor's keys.
-set(HS_UTIL_SOURCES src/util/hs_format.c src/util/hs_parse.c src/util/hs_csv.c src/rt/hs_ring.c)
+set(HS_UTIL_SOURCES src/util/hs_format.c src/util/hs_parse.c src/util/hs_csv.c src/util/hs_registry.c
+  src/rt/hs_ring.c)
 set(HS_CONF_SOURCES src/config/hs_ini.c src/config/hs_motor_keys.c)
 set(HS_IDENT_SOURCES src/ident/hs_ident.c src/ident/hs_excite.c)
 set(HS_FMI_SOURCES src/fmi/hs_fmu_vars.c src/fmi/hs_fmu_export.c src/fmi/hs_fmu_import.c
   src/fmi/hs_fmu_host.c src/fmi/hs_fmu_plant.c src/fmi/hs_fmi_part.c)
+set(HS_PIL_SOURCES src/pil/hs_pil.c src/pil/hs_ep_pil.c src/pil/hs_pil_target.c)
 set(HS_CAN_SOURCES src/can/hs_dbc.c src/can/hs_canmap.c src/can/hs_socketcan.c
   src/can/hs_canlink.c src/endpoint/hs_ep_can.c)
 set(HS_CAMPAIGN_SOURCES src/campaign/hs_campaign_run.c src/campaign/hs_run_result.c
@@ -257,9 +260,10 @@ hs_library(hilsim_ident HELPERS util SOURCES ${HS_IDENT_SOURCES} USES hilsim DEP
 hs_library(hilsim_fmi HELPERS util conf SOURCES ${HS_FMI_SOURCES} USES hilsim
            DEPS PkgConfig::LIBZIP PkgConfig::LIBXML2 m Threads::Threads ${CMAKE_DL_LIBS})
 hs_library(hilsim_can HELPERS util conf SOURCES ${HS_CAN_SOURCES} USES hilsim DEPS m)
+hs_library(hilsim_pil HELPERS util SOURCES ${HS_PIL_SOURCES} USES hilsim)
 hs_library(hilsim_campaign HELPERS util conf SOURCES ${HS_CAMPAIGN_SOURCES} USES hilsim
            DEPS PkgConfig::JANSSON m)
-set(HS_LIBRARIES hilsim_ecu hilsim hilsim_can hilsim_ident hilsim_fmi hilsim_campaign)
+set(HS_LIBRARIES hilsim_ecu hilsim hilsim_can hilsim_pil hilsim_ident hilsim_fmi hilsim_campaign)
 if(HS_WEB)
   hs_library(hilsim_web HELPERS util SOURCES ${HS_WEB_SOURCES} USES hilsim
              DEPS PkgConfig::MHD PkgConfig::NETTLE Threads::Threads m)
@@ -332,7 +336,7 @@ target_link_libraries(hilsim_ecu PRIVATE hilsim_can_static)
 if(HS_WEB)
 # ... and the core with every part, for the command line and the tests
 add_library(hilsim_all INTERFACE)
-target_link_libraries(hilsim_all INTERFACE hilsim_can_static hilsim_ident_static
+target_link_libraries(hilsim_all INTERFACE hilsim_can_static hilsim_pil_static hilsim_ident_static
                       hilsim_fmi_static hilsim_campaign_static hilsim_web_static hilsim_static)
 add_executable(hilsim_cli
   src/cli/main.c

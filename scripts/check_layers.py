@@ -26,6 +26,7 @@ from pathlib import Path
 LAYERS = [
     ("base", [], ["include/hilsim/status.h", "include/hilsim/units.h", "src/util/hs_status.c",
                   "src/util/hs_format.[ch]", "src/util/hs_parse.[ch]", "src/util/hs_csv.[ch]",
+                  "src/util/hs_registry.[ch]",
                   "src/util/hs_clock.h", "src/util/hs_rng.h"]),
     ("wire", ["base"], ["include/hilsim/proto.h", "include/hilsim/cobs.h", "include/hilsim/crc32.h",
                         "include/hilsim/ecu_params.h", "src/wire/*"]),
@@ -48,15 +49,16 @@ LAYERS = [
     ("hil", ["endpoint", "rt", "config", "profile"], ["include/hilsim/hil.h",
                                                       "include/hilsim/record.h",
                                                       "include/hilsim/trace.h", "src/hil/*"]),
+    ("bench", ["hil"], ["include/hilsim/bench.h", "src/bench/*"]),
     ("ecus", ["hil", "link", "ctl"], ["include/hilsim/ecu_process.h", "include/hilsim/inproc_ecu.h",
                                       "include/hilsim/ecu_plugin.h", "include/hilsim/refecu.h",
+                                      "include/hilsim/target.h", "src/endpoint/hs_target.c",
                                       "src/endpoint/hs_ep_wire.c", "src/endpoint/hs_ep_spawn.c",
                                       "src/endpoint/hs_ep_inproc.c", "src/endpoint/hs_refecu.c"]),
     ("can", ["hil"], ["include/hilsim/dbc.h", "include/hilsim/canmap.h",
                       "include/hilsim/socketcan.h", "include/hilsim/canlink.h", "src/can/*",
                       "src/endpoint/hs_ep_can.c"]),
-    ("pil", ["ecus"], ["include/hilsim/pil.h", "src/pil/*", "src/endpoint/hs_ep_pil.c"]),
-    ("scenario", ["ecus", "pil"], ["include/hilsim/scenario.h", "include/hilsim/metrics.h",
+    ("scenario", ["ecus", "bench"], ["include/hilsim/scenario.h", "include/hilsim/metrics.h",
                                           "include/hilsim/live.h", "src/scenario/*"]),
     ("session", ["scenario"], ["include/hilsim/session.h", "src/session/hs_session.c"]),
     ("campaign", ["config"], ["include/hilsim/campaign.h", "src/campaign/hs_campaign.c"]),
@@ -70,12 +72,13 @@ LAYERS = [
     ("fmi", ["hil"], ["include/hilsim/fmu.h", "include/hilsim/fmu_plant.h", "src/fmi/*",
                       "src/fmi/*/*"]),
     ("web", ["scenario"], ["include/hilsim/web.h", "src/web/*.[ch]"]),
+    ("pil", ["ecus"], ["include/hilsim/pil.h", "src/pil/*"]),
     # the ABI table lays out every mirrored struct: it sees the headers of
     # all the libraries (their layout only; it calls nothing in them)
     ("abi", ["session", "campaign-run", "can", "ident", "fmi", "web"], ["include/hilsim/abi.h",
                                                             "src/session/hs_abi.c",
                                                             "src/session/hs_abi_fields.h"]),
-    ("programs", ["abi", "ecu-client", "campaign-run"], ["src/cli/*", "ecu/*"]),
+    ("programs", ["abi", "ecu-client", "campaign-run", "pil"], ["src/cli/*", "ecu/*"]),
 ]
 
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"')

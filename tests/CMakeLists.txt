@@ -35,6 +35,7 @@ hs_test(test_ctl)
 hs_test(test_campaign)
 hs_test(test_campaign_run)
 hs_test(test_session)
+hs_test(test_bench)
 hs_test(test_dbc)
 hs_test(test_ws)
 

@@ -11,6 +11,14 @@
 #include "hilsim/hil.h"
 #include "hs_test.h"
 
+/* A command of one channel: axis 0's duty. */
+static inline hs_hil_cmd one_duty(uint32_t seq, double duty)
+{
+	hs_hil_cmd c = {.seq = seq};
+	hs_hil_cmd_add(&c, HS_ROLE_DUTY, 0, duty);
+	return c;
+}
+
 /* re30-48v with L = 0, b > 0 and no dry friction. */
 static inline hs_motor_params first_order_motor(void)
 {

@@ -10,6 +10,8 @@
 #include "hilsim/ecu_process.h"
 #include "hilsim/endpoint.h"
 #include "hilsim/hil.h"
+#include "hilsim/pil.h"
+#include "hilsim/target.h"
 #include "hs_test.h"
 
 #define DT_S 1e-4
@@ -88,7 +90,7 @@ static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void 
 	assert_int_equal(hs_endpoint_loopback(&ep, &e), HS_OK);
 	assert_string_equal(hs_endpoint_kind(ep), "loopback");
 	for (unsigned k = 1; k <= N; k++) {
-		hs_hil_cmd cmd = {.seq = k, .n_axes = 1, .duty = {DUTY}};
+		hs_hil_cmd cmd = one_duty(k, DUTY);
 		assert_true(hs_endpoint_loopback_push(ep, &cmd));
 	}
 	hs_hil *h;
@@ -114,13 +116,88 @@ static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void 
 	hs_hil_free(h); /* closes ep */
 }
 
+/* Commands are channel vectors: the duty channel drives its axis whatever
+ * its place in the vector; a role the cycle does not know and an axis the
+ * session does not have are counted, and change nothing. */
+static void test_channels_the_cycle_cannot_apply_are_counted(void **state)
+{
+	(void)state;
+	enum { N = 20 };
+	hs_hil_cfg c = first_order_cfg(DT_S, N);
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_loopback(&ep, &e), HS_OK);
+	for (unsigned k = 1; k <= N; k++) {
+		hs_hil_cmd cmd = {.seq = k};
+		assert_true(hs_hil_cmd_add(&cmd, HS_ROLE_COUNT, 0, 123.0)); /* no such role */
+		assert_true(hs_hil_cmd_add(&cmd, HS_ROLE_DUTY, 5, 1.0));    /* no axis 5 */
+		assert_true(hs_hil_cmd_add(&cmd, HS_ROLE_DUTY, 0, DUTY));
+		assert_true(hs_endpoint_loopback_push(ep, &cmd));
+	}
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
+	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
+	for (unsigned k = 1; k <= N; k++) {
+		hs_reply r;
+		assert_true(hs_endpoint_loopback_take(ep, &r));
+		check_reply(&c.motor, &r, k);
+	}
+	hs_hil_counts hc;
+	hs_hil_counts_get(h, &hc);
+	assert_int_equal(hc.channels_unused, 2 * N);
+	hs_hil_free(h);
+
+	hs_hil_cmd full = {0};
+	for (unsigned k = 0; k < HS_HIL_MAX_CHANNELS; k++)
+		assert_true(hs_hil_cmd_add(&full, HS_ROLE_DUTY, k % 4, 0.1 * k));
+	assert_false(hs_hil_cmd_add(&full, HS_ROLE_DUTY, 0, 0.0));
+	double duty[HS_PROTO_MAX_AXES] = {0};
+	assert_int_equal(hs_hil_cmd_duties(&full, duty), 4);
+	assert_true(duty[3] == 0.1 * (HS_HIL_MAX_CHANNELS - 1)); /* the last one given wins */
+}
+
+/* The emulated targets: none in the core until the PIL part registers
+ * "pil"; the refusal names the part. */
+static void test_pil_is_a_target_its_part_registers(void **state)
+{
+	(void)state;
+	hs_err e;
+	assert_null(hs_target_find("pil", &e));
+	assert_non_null(strstr(e.msg, "libhilsim-pil"));
+	assert_non_null(strstr(e.msg, "known: none"));
+	assert_int_equal(hs_pil_register(), HS_OK);
+	assert_int_equal(hs_pil_register(), HS_OK);
+	const hs_target_kind *k = hs_target_find("pil", &e);
+	assert_non_null(k);
+	assert_string_equal(k->name, "pil");
+	assert_null(hs_target_find("qemu", &e));
+	assert_non_null(strstr(e.msg, "known: pil"));
+	/* its check names what is wrong before QEMU starts */
+	hs_target_run run = {.firmware = "/nonexistent.elf",
+			     .dir = "/tmp",
+			     .setpoint = "0=1000",
+			     .args = "--no-such-flag",
+			     .duration_s = 1.0,
+			     .time_scale = HS_TARGET_DEFAULT_TIME_SCALE};
+	assert_int_not_equal(k->check(&run, &e), HS_OK);
+	assert_non_null(strstr(e.msg, "--no-such-flag"));
+	run.args = "";
+	assert_int_equal(k->check(&run, &e), HS_OK);
+	hs_endpoint_opts eo;
+	hs_endpoint_opts_defaults(&eo, 1, 1e-3);
+	hs_endpoint *ep = NULL;
+	assert_int_not_equal(k->open(&run, &eo, &ep, &e), HS_OK);
+	assert_null(ep);
+	assert_non_null(strstr(e.msg, "/nonexistent.elf"));
+}
+
 static void test_loopback_queue_refuses_the_65th_command(void **state)
 {
 	(void)state;
 	hs_endpoint *ep;
 	hs_err e;
 	assert_int_equal(hs_endpoint_loopback(&ep, &e), HS_OK);
-	hs_hil_cmd cmd = {.n_axes = 1};
+	hs_hil_cmd cmd = one_duty(0, 0.0);
 	for (int k = 0; k < 64; k++)
 		assert_true(hs_endpoint_loopback_push(ep, &cmd));
 	assert_false(hs_endpoint_loopback_push(ep, &cmd));
@@ -183,7 +260,7 @@ static bool fake_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_c
 		return false;
 	(*frames_left)--;
 	f->delivered++;
-	*out = (hs_hil_cmd){.seq = f->delivered, .n_axes = 1, .duty = {DUTY}};
+	*out = one_duty(f->delivered, DUTY);
 	return true;
 }
 
@@ -335,6 +412,8 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_an_unknown_spec_names_itself_and_every_kind),
 	    cmocka_unit_test(test_loopback_lockstep_gives_one_closed_form_reply_per_command),
+	    cmocka_unit_test(test_channels_the_cycle_cannot_apply_are_counted),
+	    cmocka_unit_test(test_pil_is_a_target_its_part_registers),
 	    cmocka_unit_test(test_loopback_queue_refuses_the_65th_command),
 	    cmocka_unit_test(test_null_endpoint_counts_one_reply_per_cycle),
 	    cmocka_unit_test(test_a_fake_endpoints_reset_restarts_the_plant_at_t0),

@@ -11,6 +11,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include "hilsim/bench.h"
 #include "hilsim/cobs.h"
 #include "hilsim/ecu.h"
 #include "hilsim/hil.h"

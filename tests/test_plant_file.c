@@ -47,16 +47,17 @@ static void test_a_kind_is_found_by_suffix_and_registered_once(void **state)
 	assert_ptr_equal(hs_plant_file_find("dir/x.fake", &e), &fake);
 	assert_null(hs_plant_file_find("x.fake.txt", &e));
 	assert_non_null(strstr(e.msg, "known here: .fmu (FMU), .fake (fake)"));
-	/* with .fmu and .fake, 6 more fill the table of 8; the next is refused */
-	static hs_plant_file_kind more[7];
-	static char suffix[7][8];
-	for (int k = 0; k < 7; k++) {
+	/* with .fmu and .fake, 10 more fill the table of 12 (src/util/hs_registry.h);
+	 * the next is refused */
+	static hs_plant_file_kind more[11];
+	static char suffix[11][8];
+	for (int k = 0; k < 11; k++) {
 		snprintf(suffix[k], sizeof suffix[k], ".k%d", k);
 		more[k] = (hs_plant_file_kind){.suffix = suffix[k], .what = "k"};
-		assert_int_equal(hs_plant_file_register(&more[k]), k < 6 ? HS_OK : HS_ERR_INVALID);
+		assert_int_equal(hs_plant_file_register(&more[k]), k < 10 ? HS_OK : HS_ERR_INVALID);
 	}
-	assert_ptr_equal(hs_plant_file_find("a.k5", &e), &more[5]);
-	assert_null(hs_plant_file_find("a.k6", &e));
+	assert_ptr_equal(hs_plant_file_find("a.k9", &e), &more[9]);
+	assert_null(hs_plant_file_find("a.k10", &e));
 }
 
 int main(void)

@@ -7,6 +7,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include "first_order.h"
 #include "hilsim/record.h"
 #include "hs_test.h"
 
@@ -43,7 +44,8 @@ static void test_entries_are_written_in_order_with_a_crc_zlib_agrees_with(void *
 	hs_err e;
 	assert_int_equal(hs_recorder_new(f, &c, &meta, &rec, &e), HS_OK);
 	hs_hil_record_sink sink = hs_recorder_sink(rec);
-	hs_hil_cmd cmd = {.seq = 7, .n_axes = 1, .t_ns = 123, .duty = {0.5}};
+	hs_hil_cmd cmd = one_duty(7, 0.5);
+	cmd.t_ns = 123;
 	sink.cmd(sink.ctx, 2, &cmd);
 	sink.skipped(sink.ctx, 3, 5);
 	sink.flags(sink.ctx, 6, 1);
@@ -78,7 +80,10 @@ static void test_entries_are_written_in_order_with_a_crc_zlib_agrees_with(void *
 	assert_int_equal(r.n_cmds, 1);
 	assert_int_equal(r.cmds[0].cycle, 2);
 	assert_int_equal(r.cmds[0].cmd.seq, 7);
-	assert_true(r.cmds[0].cmd.duty[0] == 0.5);
+	assert_int_equal(r.cmds[0].cmd.n, 1);
+	assert_int_equal(r.cmds[0].cmd.ch[0].role, HS_ROLE_DUTY);
+	assert_int_equal(r.cmds[0].cmd.ch[0].index, 0);
+	assert_true(r.cmds[0].cmd.ch[0].value == 0.5);
 	assert_int_equal(r.n_skips, 1);
 	assert_int_equal(r.skips[0].from, 3);
 	assert_int_equal(r.skips[0].to, 5);
@@ -106,7 +111,7 @@ static void test_a_record_that_lost_entries_is_refused(void **state)
 	hs_err e;
 	assert_int_equal(hs_recorder_new(f, &c, NULL, &rec, &e), HS_OK);
 	hs_hil_record_sink sink = hs_recorder_sink(rec);
-	hs_hil_cmd cmd = {.seq = 1, .n_axes = 1, .duty = {0.25}};
+	hs_hil_cmd cmd = one_duty(1, 0.25);
 	for (uint64_t k = 0; k < 40000; k++)
 		sink.cmd(sink.ctx, k, &cmd);
 	uint64_t lost = hs_recorder_dropped(rec);

@@ -49,13 +49,39 @@
 extern "C" {
 #endif
 
-/* One command as the cycle takes it: the ECU's duties, widened to double. */
+/* What a command's channel carries. Duty is one role among others: an
+ * endpoint kind fills the roles its ECU sends, and the cycle applies the
+ * roles it knows to the channel's index; a channel it cannot apply (a role
+ * it does not know, an axis the session does not have) is counted
+ * (hs_hil_counts.channels_unused), never applied silently elsewhere. */
+typedef enum hs_role {
+	HS_ROLE_DUTY = 0, /* PWM duty, -1..1; index: the axis */
+	HS_ROLE_COUNT
+} hs_role;
+
+typedef struct hs_chan {
+	uint16_t role;  /* hs_role */
+	uint16_t index; /* the axis the value is for */
+	double value;   /* in the role's unit */
+} hs_chan;
+
+#define HS_HIL_MAX_CHANNELS 32
+
+/* One command as the cycle takes it: a vector of channels. */
 typedef struct hs_hil_cmd {
-	uint32_t seq;                   /* the sender's sequence number */
-	unsigned n_axes;                /* duties given */
-	int64_t t_ns;                   /* CLOCK_MONOTONIC arrival time (0 if none) */
-	double duty[HS_PROTO_MAX_AXES]; /* duty per axis, -1..1 */
+	uint32_t seq;                    /* the sender's sequence number */
+	int64_t t_ns;                    /* CLOCK_MONOTONIC arrival time (0 if none) */
+	unsigned n;                      /* channels given */
+	hs_chan ch[HS_HIL_MAX_CHANNELS]; /* in the order the sender gave them */
 } hs_hil_cmd;
+
+/* c's channels made the duties of axes 0..n_axes-1 (seq and t_ns kept). */
+HS_API void hs_hil_cmd_set_duties(hs_hil_cmd *c, const double *duty, unsigned n_axes);
+/* One more channel; false when c is full (HS_HIL_MAX_CHANNELS). */
+HS_API bool hs_hil_cmd_add(hs_hil_cmd *c, hs_role role, unsigned index, double value);
+/* The duties c gives into duty[0..HS_PROTO_MAX_AXES-1] (the axes it gives
+ * none for untouched); returns the highest duty axis given + 1. */
+HS_API unsigned hs_hil_cmd_duties(const hs_hil_cmd *c, double *duty);
 
 /* A command source. Give either next (a message source: the link, a
  * recording) or duty_at (a time source: a profile). Called on the cycle's

@@ -162,12 +162,14 @@ typedef struct hs_hil_counts {
 	uint64_t steps;
 	uint64_t timeouts; /* watchdog gaps */
 	bool timeout_active;
-	uint64_t deferred;       /* cycles that read HS_HIL_MAX_FRAMES frames and left the rest */
-	uint64_t slipped_steps;  /* late steps not made (over HS_HIL_MAX_CATCHUP in one cycle) */
-	uint64_t overruns;       /* cycles published late (the engine's overruns) */
-	uint64_t resets;         /* RESETs done */
-	uint64_t trace_dropped;  /* rows lost to a full trace ring */
-	uint64_t record_dropped; /* recorded commands lost to a full ring */
+	uint64_t deferred;        /* cycles that read HS_HIL_MAX_FRAMES frames and left the rest */
+	uint64_t slipped_steps;   /* late steps not made (over HS_HIL_MAX_CATCHUP in one cycle) */
+	uint64_t overruns;        /* cycles published late (the engine's overruns) */
+	uint64_t resets;          /* RESETs done */
+	uint64_t trace_dropped;   /* rows lost to a full trace ring */
+	uint64_t record_dropped;  /* recorded commands lost to a full ring */
+	uint64_t channels_unused; /* command channels not applied: a role the cycle does not
+				     know, an axis the session does not have */
 	bool safe_state;
 } hs_hil_counts;
 

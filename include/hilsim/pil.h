@@ -4,6 +4,9 @@
  * run's parameters (hilsim/ecu_params.h) loaded into its RAM before it
  * boots. docs/pil.md says why these options.
  *
+ * The PIL part, libhilsim-pil: hs_pil_register() makes it the emulated
+ * target "pil" (hilsim/target.h) that scenarios name as [ecu] kind = pil.
+ *
  * Init and tear-down only (fork, files, waiting): not for the RT path.
  */
 #ifndef HILSIM_PIL_H
@@ -15,6 +18,7 @@
 #include "hilsim/ecu_params.h"
 #include "hilsim/endpoint.h"
 #include "hilsim/status.h"
+#include "hilsim/target.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -24,7 +28,11 @@ extern "C" {
  * about 12 kB/s measured here (docs/pil.md), a quarter of what a reply
  * every 1 ms needs. PIL therefore runs time-scaled by default: every 1 ms
  * period lasts this many ms of wall time, on both sides. */
-#define HS_PIL_DEFAULT_TIME_SCALE 8u
+#define HS_PIL_DEFAULT_TIME_SCALE HS_TARGET_DEFAULT_TIME_SCALE
+
+/* The emulated target "pil" into the core's table (hilsim/target.h). Again
+ * is a no-op. */
+HS_API hs_status hs_pil_register(void);
 
 typedef struct hs_pil_cfg {
 	const char *firmware;   /* the ELF */

@@ -135,20 +135,7 @@ typedef struct hs_record_source {
 } hs_record_source;
 HS_API void hs_record_source_init(hs_record_source *rs, const hs_record *r);
 HS_API hs_cmd_source hs_record_source_ops(hs_record_source *rs);
-
-/* Replays r through a new session (the record source and the offline
- * driver) into trace (CSV rows, header first; NULL: no trace). A record
- * with live controls (version 3) needs their hooks: hs_live_replay()
- * (hilsim/live.h) gives them; these refuse it. */
-HS_API hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err);
-/* As hs_record_replay, through the plant model pm (NULL: the motor bank
- * the record describes). A record of an FMU plant (#! plant) needs its
- * model from the caller, who opens the FMU it names. */
-HS_API hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
-				     hs_err *err);
-/* As hs_record_replay_on, with the session's hooks (copied; NULL: none). */
-HS_API hs_status hs_record_replay_hooks(const hs_record *r, const hs_plant_model *pm,
-					const hs_hil_hooks *hooks, FILE *trace, hs_err *err);
+/* Replaying a record: hilsim/bench.h. */
 
 #ifdef __cplusplus
 }

@@ -129,7 +129,8 @@ typedef enum hs_ecu_kind {
 	HS_ECU_EXTERNAL,  /* an ECU already on the wire */
 	HS_ECU_BUILTIN,   /* the reference control law in process: no sockets (lockstep only) */
 	HS_ECU_PLUGIN,    /* your ECU as a shared object (hilsim/ecu_plugin.h), in process */
-	HS_ECU_PIL, /* the firmware in QEMU on its UART (hilsim/pil.h), time-scaled free-run */
+	HS_ECU_PIL, /* an emulated target (hilsim/target.h): the PIL part's firmware in QEMU on its
+		       UART (hilsim/pil.h), time-scaled free-run */
 } hs_ecu_kind;
 
 typedef struct hs_scenario {

@@ -189,6 +189,7 @@ _proto("hs_fault_kind_name", c_char_p, c_int)
 _PART_PROTOS = {
     "fmi": [("hs_fmi_register", c_int)],
     "can": [("hs_can_register", c_int)],
+    "pil": [("hs_pil_register", c_int)],
     "campaign": [
         ("hs_manifest_load", c_int, c_char_p, P(Manifest), P(Err)),
         ("hs_manifest_free", None, P(Manifest)),
@@ -203,11 +204,14 @@ _PART_PROTOS = {
     ],
 }
 # A part that adds kinds to the core's tables (FMUs as plant files, can:
-# links) is registered at import when it is installed beside the core.
+# links, the emulated target pil) is registered at import when it is
+# installed beside the core.
 if (LIB_PATH.parent / "libhilsim-fmi.so.0").exists():
     part("fmi").hs_fmi_register()
 if (LIB_PATH.parent / "libhilsim-can.so.0").exists():
     part("can").hs_can_register()
+if (LIB_PATH.parent / "libhilsim-pil.so.0").exists():
+    part("pil").hs_pil_register()
 _proto("hs_session_cfg_defaults", None, P(SessionCfg))
 _proto("hs_session_new", c_int, P(SessionCfg), P(c_void_p), P(Err))
 _proto("hs_session_free", None, c_void_p)

@@ -266,6 +266,7 @@ class HilCounts(ctypes.Structure):
         ("resets", c_u64),
         ("trace_dropped", c_u64),
         ("record_dropped", c_u64),
+        ("channels_unused", c_u64),
         ("safe_state", c_bool),
     ]
 

@@ -116,7 +116,6 @@ static bool can_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cm
 			continue;
 		inc(&l->commands);
 		out->seq = ++l->seq;
-		out->n_axes = m->n_axes;
 		/* the kernel's receive stamp (CLOCK_REALTIME) on the session's
 		 * clock (CLOCK_MONOTONIC): now, less the time since the stamp */
 		struct timespec mono, real;
@@ -126,8 +125,9 @@ static bool can_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cm
 		int64_t real_ns = (int64_t)real.tv_sec * 1000000000 + real.tv_nsec;
 		int64_t age = f.t_ns ? real_ns - f.t_ns : 0;
 		out->t_ns = mono_ns - (age > 0 ? age : 0);
+		out->n = 0;
 		for (unsigned a = 0; a < m->n_axes; a++)
-			out->duty[a] = hs_dbc_decode(f.data, m->duty[a]);
+			hs_hil_cmd_add(out, HS_ROLE_DUTY, a, hs_dbc_decode(f.data, m->duty[a]));
 		got = true;
 		break; /* one command per call: the cycle asks again for the newest */
 	}

@@ -157,24 +157,3 @@ bool hs_cli_seq_offset(const char *trace, double dt_s, double *offset_s, double 
 	hs_csv_free(&t);
 	return ok;
 }
-
-static _Atomic(hs_hil *) g_lockstep;
-static void on_lockstep_signal(int s)
-{
-	(void)s;
-	hs_hil *h = atomic_load(&g_lockstep);
-	if (h)
-		hs_hil_stop(h);
-}
-
-int hs_cli_lockstep(hs_hil *h, int idle_ms)
-{
-	struct sigaction sa = {.sa_handler = on_lockstep_signal};
-	sigemptyset(&sa.sa_mask);
-	atomic_store(&g_lockstep, h);
-	sigaction(SIGINT, &sa, NULL);
-	sigaction(SIGTERM, &sa, NULL);
-	hs_status st = hs_hil_lockstep(h, idle_ms, 0);
-	atomic_store(&g_lockstep, NULL);
-	return st;
-}

@@ -18,11 +18,6 @@
 #define HS_BOUND_OVERSHOOT_PCT 5.0
 #define HS_BOUND_SSE_PCT       1.0
 
-/* hs_hil_lockstep(h, idle_ms, 0) with SIGINT and SIGTERM stopping the
- * session cleanly (the handlers stay installed after). */
-typedef struct hs_hil hs_hil;
-int hs_cli_lockstep(hs_hil *h, int idle_ms);
-
 /* A UDP port free on 127.0.0.1 just now (0 if none). */
 unsigned hs_cli_free_udp_port(void);
 /* Starts argv[0] (a path) with argv; -1 if fork fails. */

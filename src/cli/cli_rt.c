@@ -160,6 +160,71 @@ void hs_cli_monitor(hs_engine *e, const hs_monitor *m)
 	atomic_store(&g_engine, NULL);
 }
 
+static _Atomic(hs_bench *) g_bench;
+
+static void on_bench_signal(int sig)
+{
+	(void)sig;
+	hs_bench *b = atomic_load(&g_bench);
+	if (b)
+		hs_bench_stop(b);
+}
+
+static void bench_tick(void *ctx, hs_bench *b)
+{
+	hs_cli_bench *w = ctx;
+	hs_engine *e = hs_bench_engine(b);
+	if (e && !w->quiet && hs_now_s() - w->shown >= (w->tty ? 0.25 : 2.0)) {
+		w->shown = hs_now_s();
+		hs_monitor m = {.cmd = w->cmd};
+		status_line(&m, e, w->tty);
+	}
+	if (w->tick)
+		w->tick(w->ctx, b);
+}
+
+void hs_cli_bench_watch(hs_cli_bench *w, const char *cmd, bool quiet, hs_bench_cfg *bc)
+{
+	*w = (hs_cli_bench){.cmd = cmd,
+			    .quiet = quiet,
+			    .tty = isatty(STDERR_FILENO),
+			    .shown = hs_now_s(),
+			    .tick = bc->tick,
+			    .ctx = bc->ctx};
+	bc->tick = bench_tick;
+	bc->ctx = w;
+}
+
+bool hs_cli_bench_start(hs_cli_bench *w, hs_bench *b)
+{
+	hs_err err;
+	hs_status st = hs_bench_start(b, &err);
+	hs_engine *e = hs_bench_engine(b);
+	/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
+	 * affinity) is known only once it has run */
+	if (e && !w->quiet)
+		hs_cli_rt_report(w->cmd, e, &hs_bench_cfg_get(b)->engine);
+	if (st)
+		fprintf(stderr, "hilsim %s: %s\n", w->cmd, err.msg);
+	return st == HS_OK;
+}
+
+hs_status hs_cli_bench_run(hs_cli_bench *w, hs_bench *b, uint64_t cycles, hs_err *err)
+{
+	atomic_store(&g_bench, b);
+	struct sigaction sa = {.sa_handler = on_bench_signal}, old_int, old_term;
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGINT, &sa, &old_int);
+	sigaction(SIGTERM, &sa, &old_term);
+	hs_status st = hs_bench_run(b, cycles, err);
+	sigaction(SIGINT, &old_int, NULL);
+	sigaction(SIGTERM, &old_term, NULL);
+	atomic_store(&g_bench, NULL);
+	if (hs_bench_engine(b) && !w->quiet && w->tty)
+		fprintf(stderr, "\r\033[K");
+	return st;
+}
+
 static void row(FILE *f, const char *name, const hs_stats *s)
 {
 	if (s->n == 0) {

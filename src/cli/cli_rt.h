@@ -7,6 +7,7 @@
 #include <stdbool.h>
 #include <stdio.h>
 
+#include "hilsim/bench.h"
 #include "hilsim/engine.h"
 
 /* getopt_long codes of the shared options (long names only, except where
@@ -76,6 +77,23 @@ typedef struct hs_monitor {
 /* Installs SIGINT/SIGTERM handlers that stop e, then drains until the loop
  * ends, with a status line on stderr a few times a second. */
 void hs_cli_monitor(hs_engine *e, const hs_monitor *m);
+
+/* A bench run from the command line: SIGINT and SIGTERM stop it, and in
+ * real time a status line goes to stderr a few times a second.
+ * hs_cli_bench_watch puts its tick before the command's own (bc->tick and
+ * bc->ctx, set first) ahead of hs_bench_new; hs_cli_bench_start starts a
+ * real-time bench and reports its set-up (false: not started, printed);
+ * hs_cli_bench_run runs it to its end. */
+typedef struct hs_cli_bench {
+	const char *cmd;
+	bool quiet, tty;
+	double shown;
+	void (*tick)(void *ctx, hs_bench *b);
+	void *ctx;
+} hs_cli_bench;
+void hs_cli_bench_watch(hs_cli_bench *w, const char *cmd, bool quiet, hs_bench_cfg *bc);
+bool hs_cli_bench_start(hs_cli_bench *w, hs_bench *b);
+hs_status hs_cli_bench_run(hs_cli_bench *w, hs_bench *b, uint64_t cycles, hs_err *err);
 
 /* The final timing table, to f. */
 void hs_cli_summary(FILE *f, const char *cmd, hs_engine *e, const hs_engine_cfg *cfg);

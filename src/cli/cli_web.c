@@ -115,28 +115,26 @@ char *hs_cli_info_json(const char *const *kv, int n, const char *numbers)
 	return buf;
 }
 
-/* Every traced row to the session's own sink (while recording) and to the
- * web: the drainer's thread. */
-static void both(void *ctx, const hs_trace_row *row)
+/* Every traced row to the web: the bench's tap, on the drainer's thread. */
+static void to_web(void *ctx, const hs_trace_row *row)
 {
 	hs_cli_web *w = ctx;
-	if (w->inner.fn && atomic_load_explicit(&w->recording, memory_order_relaxed))
-		w->inner.fn(w->inner.ctx, row);
 	if (w->web)
 		hs_web_row(w->web, row);
 }
 
+/* The page's record switch: the --trace file paused or resumed. */
 static void set_recording(void *ctx, bool on)
 {
 	hs_cli_web *w = ctx;
-	atomic_store(&w->recording, on);
+	hs_bench_pause_csv(w->bench, !on);
 }
 
-bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_hil_cfg *cfg, bool bank,
+bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_bench_cfg *bc, bool bank,
 			hs_cli_web *w)
 {
 	memset(w, 0, sizeof *w);
-	atomic_init(&w->recording, true);
+	hs_hil_cfg *cfg = &bc->hil;
 	if (!hs_cli_web_wanted(o))
 		return true;
 	hs_motor_params mp[HS_PROTO_MAX_AXES];
@@ -155,20 +153,30 @@ bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_hil_cfg *c
 	}
 	cfg->hooks = hs_live_hooks(w->live);
 	w->live_seed = o->seed;
-	w->has_file = cfg->trace_sink.fn != NULL;
-	w->inner = cfg->trace_sink;
-	cfg->trace_sink = (hs_trace_sink){.fn = both, .ctx = w};
+	w->has_file = bc->trace_csv != NULL;
+	bc->tap = (hs_trace_sink){.fn = to_web, .ctx = w};
 	cfg->trace_every = cfg->trace_every ? cfg->trace_every : 1;
 	return true;
 }
 
-bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, hs_hil *h,
-		      const hs_hil_cfg *cfg, const char *info_json,
-		      void (*counters_json)(void *ctx, FILE *f), void *ctx, bool quiet)
+/* The caller's counters, from the web thread. */
+static void counters(void *ctx, FILE *f)
+{
+	hs_cli_web *w = ctx;
+	w->counters_json(w->ctx, f);
+}
+
+bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, hs_bench *b,
+		      const char *info_json, void (*counters_json)(void *ctx, FILE *f), void *ctx,
+		      bool quiet)
 {
 	if (!w->live)
 		return true;
-	hs_live_bind(w->live, h);
+	const hs_hil_cfg *cfg = &hs_bench_cfg_get(b)->hil;
+	w->bench = b;
+	w->counters_json = counters_json;
+	w->ctx = ctx;
+	hs_live_bind(w->live, hs_bench_hil(b));
 	hs_web_cfg wc;
 	hs_web_cfg_defaults(&wc);
 	wc.listen = o->listen;
@@ -184,9 +192,9 @@ bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, 
 	wc.info_json = info_json;
 	wc.setpoint = o->setpoint;
 	wc.live = w->live;
-	wc.counters_json = counters_json;
+	wc.counters_json = counters;
 	wc.set_recording = w->has_file ? set_recording : NULL;
-	wc.ctx = ctx;
+	wc.ctx = w;
 	hs_err err;
 	if (hs_web_start(&wc, &w->web, &err)) {
 		fprintf(stderr, "hilsim %s: %s\n", cmd, err.msg);

@@ -9,6 +9,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "hilsim/bench.h"
 #include "hilsim/hil.h"
 #include "hilsim/live.h"
 #include "hilsim/web.h"
@@ -87,21 +88,22 @@ typedef struct hs_cli_web {
 	hs_live *live;      /* the live controls, when the view is on (a record says so) */
 	uint64_t live_seed; /* their faults' seed, for the record */
 	hs_web *web;
-	hs_trace_sink inner; /* the session's own trace sink (the CSV writer) */
-	atomic_bool recording;
-	bool has_file; /* a --trace file the page may switch */
+	hs_bench *bench; /* its CSV trace is what the page's record switch pauses */
+	bool has_file;   /* a --trace file the page may switch */
+	void (*counters_json)(void *ctx, FILE *f); /* the caller's, and its ctx */
+	void *ctx;
 } hs_cli_web;
 
-/* Before hs_hil_new: the live controls as the session's hooks (cfg->hooks
- * must be unset), traced every step, rows to the web as well as to the
- * session's own sink. False (printed) on error. */
-bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_hil_cfg *cfg, bool bank,
+/* Before hs_bench_new: the live controls as the cycle's hooks
+ * (bc->hil.hooks must be unset), traced every step, rows to the web as the
+ * bench's tap. False (printed) on error. */
+bool hs_cli_web_prepare(const char *cmd, const hs_cli_web_opts *o, hs_bench_cfg *bc, bool bank,
 			hs_cli_web *w);
-/* After hs_hil_new: binds the controls to h, starts the server and the
- * stream, prints where. False (printed) on error. */
-bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, hs_hil *h,
-		      const hs_hil_cfg *cfg, const char *info_json,
-		      void (*counters_json)(void *ctx, FILE *f), void *ctx, bool quiet);
+/* After hs_bench_new: binds the controls to its cycle, starts the server
+ * and the stream, prints where. False (printed) on error. */
+bool hs_cli_web_start(const char *cmd, const hs_cli_web_opts *o, hs_cli_web *w, hs_bench *b,
+		      const char *info_json, void (*counters_json)(void *ctx, FILE *f), void *ctx,
+		      bool quiet);
 /* The engine's per-cycle timing, for hs_monitor.on_record (ctx: hs_cli_web). */
 void hs_cli_web_cycle(void *ctx, const hs_cycle_record *r);
 /* The last batch and counters out, the server down; the controls freed

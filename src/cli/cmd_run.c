@@ -2,7 +2,6 @@
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
-#include <pthread.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -11,9 +10,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "../rt/hs_rt_setup.h"
 #include "cli.h"
-#include "cli_loop.h"
 #include "cli_plant.h"
 #include "cli_rt.h"
 #include "cli_web.h"
@@ -330,18 +327,16 @@ static int parse(int argc, char **argv, run_opts *o)
 
 typedef struct run_ctx {
 	run_opts *o;
-	hs_hil *hil;
-	hs_endpoint *ep;           /* the session's (it owns it) */
-	hs_engine *_Atomic engine; /* made while the web page may be open */
+	hs_bench *bench; /* the cycle, its clock, the trace and the record */
+	hs_hil *hil;     /* the bench's */
+	hs_endpoint *ep; /* the bench's */
 	FILE *trace, *rec;
-	hs_recorder *recorder; /* --record's writer, on rec */
-	hs_trace_csv csv;
 	bool trace_error_shown;
 	uint64_t last_commands;
 	double last_cmd_s;
 	double status_shown;
-	atomic_bool lockstep_done;
 	hs_cli_web web;
+	hs_cli_bench watch; /* signals and the status line */
 } run_ctx;
 
 static int write_json(const char *path, bool replace, const run_ctx *r, hs_engine *e);
@@ -354,26 +349,34 @@ static void status_tick(run_ctx *r)
 	if (!r->o->status_json || now - r->status_shown < 1.0)
 		return;
 	r->status_shown = now;
-	write_json(r->o->status_json, true, r, atomic_load(&r->engine));
+	write_json(r->o->status_json, true, r, hs_bench_engine(r->bench));
 }
 
-static void on_drain(void *ctx)
+/* A failed trace write, said once, when it is seen: the loop goes on, the
+ * rows after it are lost. The drainer's thread. */
+static void trace_health(run_ctx *r)
+{
+	const hs_trace_csv *csv = hs_bench_csv(r->bench);
+	if (!r->trace || !csv->failed || r->trace_error_shown)
+		return;
+	r->trace_error_shown = true;
+	fprintf(stderr,
+		"\nhilsim run: writing the trace failed at row %" PRIu64
+		" (%s): the rest of the trace is lost; the session goes on\n",
+		csv->failed_at, strerror(csv->error));
+}
+
+/* Between the bench's drains: the trace's health, --status-json, --idle.
+ * Lockstep calls it beside the cycle's thread, which drains the trace
+ * there: atomics only (lockstep ends on its own idle timer). */
+static void on_tick(void *ctx, hs_bench *b)
 {
 	run_ctx *r = ctx;
-	hs_hil_trace_drain(r->hil);
-	if (r->trace && r->csv.failed && !r->trace_error_shown) {
-		/* once, when it happens; the loop goes on, its rows are lost */
-		r->trace_error_shown = true;
-		fprintf(stderr,
-			"\nhilsim run: writing the trace failed at row %" PRIu64
-			" (%s): the rest of the trace is lost; the session goes on\n",
-			r->csv.failed_at, strerror(r->csv.error));
-	}
-	if (r->recorder)
-		hs_recorder_drain(r->recorder);
+	bool lockstep = r->o->lockstep;
+	if (!lockstep)
+		trace_health(r);
 	status_tick(r);
-	hs_engine *e = atomic_load(&r->engine);
-	if (r->o->idle_s > 0 && e) {
+	if (r->o->idle_s > 0 && !lockstep) {
 		hs_endpoint_counts ec;
 		hs_endpoint_counts_get(r->ep, &ec);
 		double now = hs_now_s();
@@ -381,7 +384,7 @@ static void on_drain(void *ctx)
 			r->last_commands = ec.commands;
 			r->last_cmd_s = now;
 		} else if (ec.commands > 0 && now - r->last_cmd_s > r->o->idle_s) {
-			hs_engine_stop(e);
+			hs_bench_stop(b);
 		}
 	}
 }
@@ -397,7 +400,7 @@ static void on_await_signal(int s)
  * first command waits; the engine's cycles then keep that phase, a
  * fraction of a period after the commands arrive. False on SIGINT/SIGTERM
  * before it came. */
-static bool await_first_command(run_opts *o, hs_hil *h)
+static bool await_first_command(const run_opts *o, hs_bench *b)
 {
 	struct sigaction sa = {.sa_handler = on_await_signal}, old_int, old_term;
 	sigemptyset(&sa.sa_mask);
@@ -407,15 +410,11 @@ static bool await_first_command(run_opts *o, hs_hil *h)
 		fprintf(stderr,
 			"hilsim run: waiting for the ECU's first command (--start-on-command)\n");
 	int got = 0;
-	int64_t at = 0;
 	while (got == 0 && !awaiting_stop)
-		got = hs_hil_await_command(h, 200, &at);
+		got = hs_bench_await_command(b, 200, o->start_phase);
 	sigaction(SIGINT, &old_int, NULL);
 	sigaction(SIGTERM, &old_term, NULL);
-	if (got != 1)
-		return false;
-	o->rt.align_ns = at + (int64_t)(o->start_phase * (double)o->rt.period_ns);
-	return true;
+	return got == 1;
 }
 
 /* The ECU's clock against hilsim's, from the first and the last command's
@@ -507,6 +506,8 @@ static void counts_json(FILE *f, bool final, bool stats, const run_ctx *r, hs_en
 		",\n  \"time_scale\": %llu",
 		o->lockstep ? "lockstep" : "free-run", hc.steps, hc.timeouts, hc.trace_dropped,
 		hc.deferred, hc.slipped_steps, hc.resets, (unsigned long long)o->time_scale);
+	if (hc.channels_unused) /* only then: the usual summary stays as it was */
+		fprintf(f, ",\n  \"channels_unused\": %" PRIu64, hc.channels_unused);
 	if (eo->counters_json)
 		eo->counters_json(hs_endpoint_ctx(r->ep), f, final);
 	if (final && eo->arrivals)
@@ -541,20 +542,7 @@ static void run_cycle(void *ctx, const hs_cycle_record *rec)
 static void web_counts(void *ctx, FILE *f)
 {
 	run_ctx *r = ctx;
-	counts_json(f, false, false, r, atomic_load(&r->engine));
-}
-
-/* Lockstep runs on the main thread; --status-json comes from this one
- * (it reads atomics only; the trace stays with the lockstep loop). */
-static void *lockstep_status(void *arg)
-{
-	run_ctx *r = arg;
-	while (!atomic_load(&r->lockstep_done)) {
-		struct timespec nap = {0, 50 * 1000 * 1000};
-		nanosleep(&nap, NULL);
-		status_tick(r);
-	}
-	return NULL;
+	counts_json(f, false, false, r, hs_bench_engine(r->bench));
 }
 
 /* Notes and warnings from the endpoint as it opens (an exposed bind, a
@@ -619,25 +607,43 @@ static int open_outputs(run_ctx *c)
 				o->trace);
 			return HS_EXIT_USAGE;
 		}
-		hs_trace_csv_init(&c->csv, c->trace, hs_hil_trace_cols(&o->hil, HS_TRACE_COLS_HIL));
-		o->hil.trace_sink = hs_trace_csv_sink(&c->csv);
 	}
 	if (o->duration_s > 0) /* -T: plant time (the engine's cycles bound the wall time) */
 		o->hil.max_steps = (uint64_t)llround(o->duration_s / o->hil.dt_s);
 	return HS_EXIT_OK;
 }
 
-/* --record's writer: the header says the plant (an FMU's paths) and the
- * live controls (the web view's), once both are set up. */
-static int open_recorder(run_ctx *c)
+/* The bench: the cycle on --link's endpoint, on the clock the options
+ * say, its trace and its record (the header says the plant, an FMU's
+ * paths, and the live controls, the web view's). */
+static int open_bench(run_ctx *c, hs_endpoint *ep)
 {
-	hs_record_meta meta = {.live = c->web.live != NULL, .live_seed = c->web.live_seed};
-	hs_cli_plant_record_meta(&c->o->plant, &meta);
+	run_opts *o = c->o;
+	hs_bench_cfg bc;
+	hs_bench_cfg_defaults(&bc);
+	bc.hil = o->hil;
+	bc.clock = o->lockstep ? HS_BENCH_LOCKSTEP : HS_BENCH_REALTIME;
+	bc.engine = o->rt;
+	bc.idle_exit_ms = (int)(o->idle_s * 1000);
+	bc.trace_csv = c->trace;
+	bc.cols = hs_hil_trace_cols(&o->hil, HS_TRACE_COLS_HIL);
+	bc.record = c->rec;
+	if (!hs_cli_web_prepare("run", &o->web, &bc, !o->plant.fmu, &c->web))
+		return HS_EXIT_USAGE;
+	bc.meta = (hs_record_meta){.live = c->web.live != NULL, .live_seed = c->web.live_seed};
+	hs_cli_plant_record_meta(&o->plant, &bc.meta);
+	bc.tick = on_tick;
+	bc.ctx = c;
+	bc.cycle = c->web.live ? run_cycle : NULL; /* the page is started later */
+	bc.cycle_ctx = c;
+	hs_cli_bench_watch(&c->watch, "run", o->quiet, &bc);
 	hs_err err;
-	if (hs_recorder_new(c->rec, &c->o->hil, &meta, &c->recorder, &err)) {
-		fprintf(stderr, "hilsim run: --record %s: %s\n", c->o->record, err.msg);
+	if (hs_bench_new(&bc, ep, &c->bench, &err)) {
+		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
+	c->hil = hs_bench_hil(c->bench);
+	c->ep = ep;
 	return HS_EXIT_OK;
 }
 
@@ -677,62 +683,32 @@ static void print_start(const run_ctx *c)
 		o->hil.n_axes > 1 ? "axes" : "axis", o->hil.watchdog_periods);
 }
 
-/* Lockstep on this thread, --status-json from another. */
-static int run_lockstep(run_ctx *c)
+/* Lockstep: the cycle on the bench's thread, --status-json from this one. */
+static int run_lockstep(run_ctx *c, hs_cli_bench *w)
 {
-	pthread_t st_th;
-	bool st_started =
-	    c->o->status_json && pthread_create(&st_th, NULL, lockstep_status, c) == 0;
-	hs_cli_lockstep(c->hil, (int)(c->o->idle_s * 1000));
-	atomic_store(&c->lockstep_done, true);
-	if (st_started)
-		pthread_join(st_th, NULL);
-	on_drain(c);
+	hs_err err;
+	hs_cli_bench_run(w, c->bench, 0, &err);
+	trace_health(c);
+	status_tick(c);
 	return HS_EXIT_OK;
 }
 
 /* Free-run: the engine paces the cycle, this thread drains. False when it
  * could not start (*rc says why). */
-static bool run_free(run_ctx *c, int *rc)
+static bool run_free(run_ctx *c, hs_cli_bench *w, int *rc)
 {
 	run_opts *o = c->o;
-	hs_err err;
-	/* locking memory can take seconds (a large or sanitized process):
-	 * done before the ECU's loop starts, not between its first command
-	 * and the first cycle (the engine's own mlockall is then quick) */
-	char rt_line[128];
-	if (o->start_phase >= 0 && o->rt.lock_memory)
-		(void)hs_rt_lock_memory(rt_line, sizeof rt_line); /* the engine reports it */
-	if (o->start_phase >= 0 && !await_first_command(o, c->hil)) {
+	if (o->start_phase >= 0 && !await_first_command(o, c->bench)) {
 		*rc = HS_EXIT_FAIL;
 		return false;
 	}
-	hs_engine_ops ops = hs_hil_engine_ops(c->hil);
-	hs_engine *e = NULL;
-	if (hs_engine_new(&o->rt, &ops, &e, &err)) {
-		fprintf(stderr, "hilsim run: %s\n", err.msg);
+	if (!hs_cli_bench_start(w, c->bench)) {
 		*rc = HS_EXIT_USAGE;
 		return false;
 	}
-	atomic_store(&c->engine, e);
-	/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
-	 * affinity) is known only once it has run */
-	hs_status start_st = hs_engine_start(e, &err);
-	if (!o->quiet)
-		hs_cli_rt_report("run", e, &o->rt);
-	if (start_st) {
-		fprintf(stderr, "hilsim run: %s\n", err.msg);
-		*rc = HS_EXIT_USAGE;
-		return false;
-	}
-	hs_monitor m = {.cmd = "run",
-			.quiet = o->quiet,
-			.on_drain = on_drain,
-			.on_record = c->web.web ? run_cycle : NULL,
-			.ctx = c};
-	hs_cli_monitor(e, &m);
-	*rc = hs_engine_join(e) != HS_OK ? HS_EXIT_FAIL : HS_EXIT_OK;
-	on_drain(c);
+	hs_err err;
+	*rc = hs_cli_bench_run(w, c->bench, 0, &err) != HS_OK ? HS_EXIT_FAIL : HS_EXIT_OK;
+	on_tick(c, c->bench);
 	return true;
 }
 
@@ -743,24 +719,25 @@ static int finish(run_ctx *c, int exit_code)
 	const run_opts *o = c->o;
 	hs_cli_web_finish(&c->web); /* the browsers get the final counters */
 	if (c->rec) {
-		hs_recorder_finish(c->recorder, hs_hil_steps(c->hil));
+		hs_bench_finish(c->bench);
 		if (ferror(c->rec)) {
 			fprintf(stderr, "hilsim run: writing the record failed\n");
 			exit_code = HS_EXIT_FAIL;
 		}
 	}
+	const hs_trace_csv *csv = hs_bench_csv(c->bench);
 	if (c->trace && (fflush(c->trace) != 0 || ferror(c->trace))) {
-		int werr = c->csv.failed ? c->csv.error : errno;
+		int werr = csv->failed ? csv->error : errno;
 		fprintf(stderr,
 			"hilsim run: the trace %s is incomplete: %" PRIu64
 			" rows made, writing failed %s%" PRIu64 " (%s); its last row may be cut\n",
-			o->trace, c->csv.rows, c->csv.failed ? "at row " : "at the end, after row ",
-			c->csv.failed ? c->csv.failed_at : c->csv.rows, strerror(werr));
+			o->trace, csv->rows, csv->failed ? "at row " : "at the end, after row ",
+			csv->failed ? csv->failed_at : csv->rows, strerror(werr));
 		exit_code = HS_EXIT_FAIL;
 	}
 	hs_hil_counts hc;
 	hs_hil_counts_get(c->hil, &hc);
-	hs_engine *e = atomic_load(&c->engine);
+	hs_engine *e = hs_bench_engine(c->bench);
 	const hs_endpoint_ops *eo = hs_endpoint_ops_get(c->ep);
 	if (!o->quiet) {
 		if (e)
@@ -784,6 +761,12 @@ static int finish(run_ctx *c, int exit_code)
 			hc.trace_dropped);
 		exit_code = HS_EXIT_FAIL;
 	}
+	if (hc.channels_unused)
+		fprintf(stderr,
+			"hilsim run: warning: %" PRIu64
+			" command channels were not applied (a role or an axis this session "
+			"does not have)\n",
+			hc.channels_unused);
 	if (o->status_json)
 		write_json(o->status_json, true, c, e); /* the final state */
 	if (o->summary_json && write_json(o->summary_json, false, c, e) != HS_EXIT_OK)
@@ -799,44 +782,33 @@ static int run(run_opts o)
 {
 	run_ctx c = {.o = &o};
 	hs_endpoint *ep = NULL;
-	hs_err err;
 	int rc = open_endpoint(&o, &ep);
 	if (rc)
 		return rc;
-	if ((rc = open_outputs(&c)) == HS_EXIT_OK &&
-	    !hs_cli_web_prepare("run", &o.web, &o.hil, !o.plant.fmu, &c.web))
-		rc = HS_EXIT_USAGE;
-	if (rc == HS_EXIT_OK && c.rec && (rc = open_recorder(&c)) == HS_EXIT_OK)
-		o.hil.record = hs_recorder_sink(c.recorder);
-	if (rc == HS_EXIT_OK && hs_hil_new(&o.hil, ep, &c.hil, &err)) {
-		fprintf(stderr, "hilsim run: %s\n", err.msg);
-		rc = HS_EXIT_USAGE;
-	}
+	if ((rc = open_outputs(&c)) == HS_EXIT_OK)
+		rc = open_bench(&c, ep);
 	char *info = NULL;
 	if (rc) {
 		hs_endpoint_close(ep);
 	} else {
-		c.ep = ep;
 		info = info_json(&o);
 		if (!o.quiet)
 			print_start(&c);
 		/* the page first: it shows the wait for the ECU too */
-		if (!hs_cli_web_start("run", &o.web, &c.web, c.hil, &o.hil, info, web_counts, &c,
+		if (!hs_cli_web_start("run", &o.web, &c.web, c.bench, info, web_counts, &c,
 				      o.quiet))
 			rc = HS_EXIT_USAGE;
 		else if (o.lockstep)
-			rc = finish(&c, run_lockstep(&c));
-		else if (run_free(&c, &rc))
+			rc = finish(&c, run_lockstep(&c, &c.watch));
+		else if (run_free(&c, &c.watch, &rc))
 			rc = finish(&c, rc);
 	}
 	free(info);
 	hs_cli_web_finish(&c.web);
-	hs_engine_free(atomic_load(&c.engine));
+	hs_bench_free(c.bench);
 	if (c.trace)
 		fclose(c.trace);
-	hs_hil_free(c.hil);
 	hs_cli_web_free(&c.web);
-	hs_recorder_free(c.recorder);
 	if (c.rec)
 		fclose(c.rec);
 	return rc;

@@ -2,8 +2,6 @@
 #include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
-#include <signal.h>
-#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -222,66 +220,20 @@ static int parse(int argc, char **argv, sim_opts *o)
 }
 
 /* The trace writer, keeping the last row for the summary. */
-typedef struct sim_trace {
-	hs_trace_csv csv;
-	hs_trace_row last;
-} sim_trace;
-
-static void sim_row(void *ctx, const hs_trace_row *r)
+/* --realtime: the engine drives the cycle; rows are written on this
+ * thread, never on the RT one. The exit code. */
+static int run_realtime(const sim_opts *o, hs_cli_bench *w, hs_bench *b)
 {
-	sim_trace *t = ctx;
-	hs_trace_csv_row(&t->csv, r);
-	t->last = *r;
-}
-
-static void drain(void *ctx)
-{
-	hs_hil_trace_drain(ctx);
-}
-
-static _Atomic(hs_hil *) g_sim;
-
-static void on_signal(int sig)
-{
-	(void)sig;
-	hs_hil *h = atomic_load(&g_sim);
-	if (h)
-		hs_hil_stop(h);
-}
-
-/* --realtime: the engine drives the session's cycle; rows are written by
- * the monitor thread, never on the RT thread. */
-static int run_realtime(const sim_opts *o, hs_hil *h)
-{
+	if (!hs_cli_bench_start(w, b))
+		return HS_EXIT_USAGE;
 	hs_err err;
-	hs_engine_ops ops = hs_hil_engine_ops(h);
-	hs_engine *e;
-	if (hs_engine_new(&o->rt, &ops, &e, &err)) {
-		fprintf(stderr, "hilsim sim: %s\n", err.msg);
-		return HS_EXIT_USAGE;
-	}
-	/* the report after the start: the RT thread's own set-up (SCHED_FIFO,
-	 * affinity) is known only once it has run */
-	hs_status start_st = hs_engine_start(e, &err);
+	hs_status st = hs_cli_bench_run(w, b, 0, &err);
 	if (!o->quiet)
-		hs_cli_rt_report("sim", e, &o->rt);
-	if (start_st) {
-		fprintf(stderr, "hilsim sim: %s\n", err.msg);
-		hs_engine_free(e);
-		return HS_EXIT_USAGE;
-	}
-	hs_monitor m = {.cmd = "sim", .quiet = o->quiet, .on_drain = drain, .ctx = h};
-	hs_cli_monitor(e, &m);
-	hs_status st = hs_engine_join(e);
-	hs_hil_trace_drain(h);
-	if (!o->quiet)
-		hs_cli_summary(stderr, "hilsim sim --realtime", e, &o->rt);
-	int rc = st == HS_OK ? HS_EXIT_OK : HS_EXIT_FAIL;
+		hs_cli_summary(stderr, "hilsim sim --realtime", hs_bench_engine(b), &o->rt);
 	if (st != HS_OK)
 		fprintf(stderr,
 			"hilsim sim: stopped on an overrun (--overrun stop): safe state, duty 0\n");
-	hs_engine_free(e);
-	return rc;
+	return st == HS_OK ? HS_EXIT_OK : HS_EXIT_FAIL;
 }
 
 /* The plant (the motor, or an FMU into cfg) and the duty and load
@@ -339,24 +291,26 @@ static int load_inputs(sim_opts *o, hs_hil_cfg *cfg, hs_motor_params *mp, hs_pro
 	return 0;
 }
 
-/* The offline driver, with progress on long runs: a line every 0.5 s on
- * a terminal, 5 s otherwise. */
-static void run_offline(const sim_opts *o, hs_hil *h, uint64_t n_steps)
+/* Offline, progress on long runs: a line every 0.5 s on a terminal, 5 s
+ * otherwise (the bench's tick, between chunks of cycles). */
+typedef struct sim_progress {
+	const sim_opts *o;
+	uint64_t n_steps;
+	bool tty;
+	double t_start, t_shown;
+} sim_progress;
+
+static void progress(void *ctx, hs_bench *b)
 {
-	bool tty = isatty(STDERR_FILENO);
-	double t_start = hs_now_s(), t_shown = t_start;
-	while (!hs_hil_offline(h, 1u << 16)) {
-		double now = hs_now_s();
-		if (!o->quiet && now - t_shown > (tty ? 0.5 : 5.0)) {
-			t_shown = now;
-			uint64_t n = hs_hil_steps(h);
-			fprintf(stderr, "%ssim: %5.1f%%  t = %.3f s%s", tty ? "\r" : "",
-				100.0 * (double)n / (double)(n_steps + 1), (double)n * o->dt_s,
-				tty ? "" : "\n");
-		}
-	}
-	if (!o->quiet && tty && t_shown > t_start)
-		fprintf(stderr, "\r\033[K");
+	sim_progress *p = ctx;
+	double now = hs_now_s();
+	if (p->o->quiet || now - p->t_shown <= (p->tty ? 0.5 : 5.0))
+		return;
+	p->t_shown = now;
+	uint64_t n = hs_hil_steps(hs_bench_hil(b));
+	fprintf(stderr, "%ssim: %5.1f%%  t = %.3f s%s", p->tty ? "\r" : "",
+		100.0 * (double)n / (double)(p->n_steps + 1), (double)n * p->o->dt_s,
+		p->tty ? "" : "\n");
 }
 
 /* The summary of the end state and its counters; the exit code, made a
@@ -364,7 +318,10 @@ static void run_offline(const sim_opts *o, hs_hil *h, uint64_t n_steps)
 static int report(const sim_opts *o, hs_hil *h, const hs_trace_row *last, const hs_motor_params *mp,
 		  uint64_t n_steps, double wall, int exit_code)
 {
-	const hs_axis_sample *s = &last->s;
+	static const hs_trace_row none;
+	const hs_axis_sample *s = last ? &last->s : &none.s;
+	if (!last)
+		last = &none;
 	hs_axis_counters ctr;
 	hs_axis_sensor sen;
 	hs_hil_plant_counters(h, 0, &ctr);
@@ -434,8 +391,8 @@ int hs_cmd_sim(int argc, char **argv)
 	/* One axis of the motor, fed by the profile: the HIL session's cycle,
 	 * with no link. Rows for t = 0 .. duration inclusive: n_steps + 1. */
 	uint64_t n_steps = (uint64_t)llround(o.duration_s / o.dt_s);
-	sim_trace tr = {0};
-	hs_trace_csv_init(&tr.csv, out, hs_trace_cols_for(HS_TRACE_COLS_SIM, &mp, 1));
+	hs_bench_cfg bc;
+	hs_bench_cfg_defaults(&bc);
 	cfg.motor = mp;
 	cfg.solver = o.solver;
 	cfg.dt_s = o.dt_s;
@@ -444,34 +401,41 @@ int hs_cmd_sim(int argc, char **argv)
 	cfg.load_profile = o.load_file ? &load_prof : NULL;
 	cfg.max_steps = n_steps + 1;
 	cfg.trace_every = o.every;
-	cfg.trace_sink = (hs_trace_sink){.fn = sim_row, .ctx = &tr};
+	bc.hil = cfg;
+	bc.clock = o.realtime ? HS_BENCH_REALTIME : HS_BENCH_OFFLINE;
+	bc.engine = o.rt;
+	bc.offline_chunk = 1u << 16;
+	bc.trace_csv = out;
+	bc.cols = hs_trace_cols_for(HS_TRACE_COLS_SIM, &mp, 1);
+	sim_progress pr = {.o = &o, .n_steps = n_steps, .tty = isatty(STDERR_FILENO)};
+	if (!o.realtime) {
+		bc.tick = progress;
+		bc.ctx = &pr;
+	}
+	hs_cli_bench w;
+	hs_cli_bench_watch(&w, "sim", o.quiet, &bc);
 	hs_profile_source ps;
 	hs_profile_source_init(&ps, o.duty_file ? &prof : NULL, o.duty, 1);
 	hs_cmd_source src = hs_profile_source_ops(&ps);
+	hs_bench *b = NULL;
 	hs_hil *h = NULL;
 	int exit_code = HS_EXIT_USAGE;
-	if (hs_hil_new_io(&cfg, &src, NULL, &h, &err)) {
+	if (hs_bench_new_io(&bc, &src, NULL, &b, &err)) {
 		fprintf(stderr, "hilsim sim: %s\n", err.msg);
 		goto done;
 	}
-	atomic_store(&g_sim, h);
-	struct sigaction sa = {.sa_handler = on_signal};
-	sigemptyset(&sa.sa_mask);
-	if (!o.realtime) { /* the engine's monitor has its own handlers */
-		sigaction(SIGINT, &sa, NULL);
-		sigaction(SIGTERM, &sa, NULL);
-	}
-
-	double t_start = hs_now_s();
+	h = hs_bench_hil(b);
+	pr.t_start = pr.t_shown = hs_now_s();
 	if (o.realtime) {
-		exit_code = run_realtime(&o, h);
+		exit_code = run_realtime(&o, &w, b);
 		if (exit_code == HS_EXIT_USAGE)
 			goto done;
 	} else {
 		exit_code = HS_EXIT_OK;
-		run_offline(&o, h, n_steps);
+		hs_cli_bench_run(&w, b, 0, &err);
+		if (!o.quiet && pr.tty && pr.t_shown > pr.t_start)
+			fprintf(stderr, "\r\033[K");
 	}
-	atomic_store(&g_sim, NULL);
 	if (fflush(out) != 0 || ferror(out)) {
 		fprintf(stderr, "hilsim sim: writing %s failed\n", o.out);
 		exit_code = HS_EXIT_FAIL;
@@ -498,11 +462,12 @@ int hs_cmd_sim(int argc, char **argv)
 			"(stalls over %d periods)\n",
 			hc.slipped_steps, HS_HIL_MAX_CATCHUP);
 
-	exit_code = report(&o, h, &tr.last, &mp, n_steps, hs_now_s() - t_start, exit_code);
+	exit_code =
+	    report(&o, h, hs_bench_last_row(b), &mp, n_steps, hs_now_s() - pr.t_start, exit_code);
 done:
 	if (out != stdout)
 		fclose(out);
-	hs_hil_free(h);
+	hs_bench_free(b);
 	if (hs_cli_plant_failed("sim", &o.plant))
 		exit_code = HS_EXIT_FAIL;
 	hs_cli_plant_free(&o.plant);

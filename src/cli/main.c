@@ -5,6 +5,7 @@
 #include "cli.h"
 #include "hilsim/canlink.h"
 #include "hilsim/fmu_plant.h"
+#include "hilsim/pil.h"
 
 typedef struct command {
 	const char *name;
@@ -52,6 +53,7 @@ int main(int argc, char **argv)
 	/* the parts this program links, into the core's tables */
 	hs_fmi_register();
 	hs_can_register();
+	hs_pil_register();
 	for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
 		if (strcmp(argv[1], commands[k].name) == 0)
 			return commands[k].run(argc - 1, argv + 1);

@@ -2,6 +2,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../util/hs_registry.h"
 #include "hs_endpoint_kinds.h"
 
 struct hs_endpoint {
@@ -14,29 +15,23 @@ struct hs_endpoint {
 /* The kinds hs_endpoint_open knows: the core's, then those registered. A
  * new kind is one file and one line here, or one file in a part that
  * registers it. */
-#define MAX_KINDS 11
-static const hs_ep_kind *kinds[MAX_KINDS] = {
-    &hs_ep_udp_kind,
-    &hs_ep_serial_kind,
-    &hs_ep_null_kind,
-};
-static size_t n_kinds = 3; /* the core's, above */
+static const char *prefix(const void *kind)
+{
+	return ((const hs_ep_kind *)kind)->prefix;
+}
+
+static hs_registry kinds = {
+    .item = {&hs_ep_udp_kind, &hs_ep_serial_kind, &hs_ep_null_kind}, .n = 3, .key = prefix};
 
 hs_status hs_endpoint_kind_register(const hs_endpoint_spec_kind *kind)
 {
-	for (size_t k = 0; k < n_kinds; k++)
-		if (!strcmp(kinds[k]->prefix, kind->prefix))
-			return HS_OK;
-	if (n_kinds == MAX_KINDS)
-		return HS_ERR_INVALID;
-	kinds[n_kinds++] = kind;
-	return HS_OK;
+	return hs_registry_add(&kinds, kind) ? HS_OK : HS_ERR_INVALID;
 }
 
 const hs_endpoint_spec_kind *hs_endpoint_kind_of(const char *spec)
 {
-	for (size_t k = 0; spec && k < n_kinds; k++) {
-		const hs_ep_kind *kd = kinds[k];
+	for (size_t k = 0; spec && k < kinds.n; k++) {
+		const hs_ep_kind *kd = kinds.item[k];
 		size_t l = strlen(kd->prefix);
 		bool exact = kd->prefix[l - 1] != ':';
 		if (exact ? strcmp(spec, kd->prefix) == 0 : strncmp(spec, kd->prefix, l) == 0)
@@ -67,7 +62,7 @@ hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_en
 	const hs_ep_kind *kd = hs_endpoint_kind_of(spec);
 	if (kd)
 		return kd->open(spec, opts, out, err);
-	size_t n = n_kinds;
+	size_t n = kinds.n;
 	char known[256] = "";
 	size_t used = 0;
 	for (size_t k = 0; k < n && used < sizeof known; k++)
@@ -75,7 +70,7 @@ hs_status hs_endpoint_open(const char *spec, const hs_endpoint_opts *opts, hs_en
 					 k == 0      ? ""
 					 : k + 1 < n ? ", "
 						     : " or ",
-					 kinds[k]->usage);
+					 ((const hs_ep_kind *)kinds.item[k])->usage);
 	return hs_fail(err, HS_ERR_INVALID, "link '%s': expected %s", spec ? spec : "", known);
 }
 
@@ -160,4 +155,36 @@ void hs_endpoint_note(const hs_endpoint_opts *o, bool warning, const char *msg)
 {
 	if (o && o->note)
 		o->note(o->note_ctx, warning, msg);
+}
+
+/* ---- commands as channel vectors ---- */
+
+void hs_hil_cmd_set_duties(hs_hil_cmd *c, const double *duty, unsigned n_axes)
+{
+	c->n = 0;
+	for (unsigned a = 0; a < n_axes && a < HS_HIL_MAX_CHANNELS; a++)
+		c->ch[c->n++] =
+		    (hs_chan){.role = HS_ROLE_DUTY, .index = (uint16_t)a, .value = duty[a]};
+}
+
+bool hs_hil_cmd_add(hs_hil_cmd *c, hs_role role, unsigned index, double value)
+{
+	if (c->n >= HS_HIL_MAX_CHANNELS || index > UINT16_MAX)
+		return false;
+	c->ch[c->n++] = (hs_chan){.role = (uint16_t)role, .index = (uint16_t)index, .value = value};
+	return true;
+}
+
+unsigned hs_hil_cmd_duties(const hs_hil_cmd *c, double *duty)
+{
+	unsigned n = 0;
+	for (unsigned k = 0; k < c->n && k < HS_HIL_MAX_CHANNELS; k++) {
+		const hs_chan *ch = &c->ch[k];
+		if (ch->role != HS_ROLE_DUTY || ch->index >= HS_PROTO_MAX_AXES)
+			continue;
+		duty[ch->index] = ch->value;
+		if (ch->index + 1u > n)
+			n = ch->index + 1u;
+	}
+	return n;
 }

@@ -111,15 +111,15 @@ static bool plugin_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil
 		return false;
 	}
 	out->seq = (uint32_t)(p->next_cmd + 1);
-	out->n_axes = p->n_axes;
 	out->t_ns = 0;
+	out->n = 0;
 	for (unsigned a = 0; a < p->n_axes; a++) {
 		float f = (float)duty[a]; /* the wire carries f32 */
 		if (!isfinite(f)) {
 			p->bad_duties++;
 			f = 0.0f;
 		}
-		out->duty[a] = f;
+		hs_hil_cmd_add(out, HS_ROLE_DUTY, a, f);
 	}
 	p->next_cmd++;
 	return true;

@@ -22,10 +22,10 @@ static bool link_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_c
 	if (!hs_link_recv(ctx, &c, frames_left))
 		return false;
 	out->seq = c.h.seq;
-	out->n_axes = c.n_axes;
 	out->t_ns = hs_mono_ns();
+	out->n = 0;
 	for (unsigned k = 0; k < c.n_axes; k++)
-		out->duty[k] = c.duty[k];
+		hs_hil_cmd_add(out, HS_ROLE_DUTY, k, c.duty[k]);
 	return true;
 }
 

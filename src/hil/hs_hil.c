@@ -58,6 +58,7 @@ struct hs_hil {
 
 	_Atomic bool stop;
 	_Atomic uint64_t steps, timeouts, deferred, slipped, overruns, resets;
+	_Atomic uint64_t channels_unused; /* command channels the cycle could not apply */
 	_Atomic bool timeout_active, safe_flag;
 };
 
@@ -307,8 +308,18 @@ void hs_hil_free(hs_hil *h)
 
 static void take_command(hs_hil *h, const hs_hil_cmd *c, uint64_t cycle)
 {
-	for (unsigned k = 0; k < h->cfg.n_axes; k++)
-		h->cmd_duty[k] = c->duty[k];
+	/* the axes a command gives no duty for get 0 */
+	memset(h->cmd_duty, 0, sizeof h->cmd_duty);
+	uint64_t unused = 0;
+	for (unsigned k = 0; k < c->n && k < HS_HIL_MAX_CHANNELS; k++) {
+		const hs_chan *ch = &c->ch[k];
+		if (ch->role == HS_ROLE_DUTY && ch->index < h->cfg.n_axes)
+			h->cmd_duty[ch->index] = ch->value;
+		else
+			unused++;
+	}
+	if (unused)
+		atomic_fetch_add_explicit(&h->channels_unused, unused, memory_order_relaxed);
 	h->cmd_seq = c->seq;
 	h->armed = true;
 	h->last_cmd_cycle = cycle;
@@ -777,6 +788,7 @@ void hs_hil_counts_get(const hs_hil *h, hs_hil_counts *out)
 	out->slipped_steps = atomic_load_explicit(&m->slipped, memory_order_relaxed);
 	out->overruns = atomic_load_explicit(&m->overruns, memory_order_relaxed);
 	out->resets = atomic_load_explicit(&m->resets, memory_order_relaxed);
+	out->channels_unused = atomic_load_explicit(&m->channels_unused, memory_order_relaxed);
 	out->trace_dropped = h->cfg.trace_every ? hs_ring_dropped(&m->trace) : 0;
 	out->record_dropped = h->cfg.record.dropped ? h->cfg.record.dropped(h->cfg.record.ctx) : 0;
 	out->safe_state = atomic_load(&m->safe_flag);

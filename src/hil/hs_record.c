@@ -103,7 +103,12 @@ typedef struct rec_entry {
 	uint64_t skip_to; /* REC_SKIP: cycles cycle..skip_to were skipped */
 	unsigned flags;   /* REC_FLAGS: the engine's HS_PUB_* for that cycle */
 	union {
-		hs_hil_cmd cmd;             /* REC_CMD */
+		struct { /* REC_CMD: what the record keeps of the command, its duty role */
+			uint32_t seq;
+			int64_t t_ns;
+			unsigned n_axes;
+			double duty[HS_PROTO_MAX_AXES];
+		} cmd;
 		char text[HS_HIL_CTL_TEXT]; /* REC_CTL */
 	} u;
 } rec_entry;
@@ -148,7 +153,10 @@ void hs_recorder_free(hs_recorder *r)
 static void rec_cmd(void *ctx, uint64_t cycle, const hs_hil_cmd *c)
 {
 	hs_recorder *r = ctx;
-	rec_entry e = {.kind = REC_CMD, .cycle = cycle, .u.cmd = *c};
+	rec_entry e = {.kind = REC_CMD, .cycle = cycle};
+	e.u.cmd.seq = c->seq;
+	e.u.cmd.t_ns = c->t_ns;
+	e.u.cmd.n_axes = hs_hil_cmd_duties(c, e.u.cmd.duty);
 	hs_ring_push(&r->ring, &e);
 }
 
@@ -233,7 +241,9 @@ size_t hs_recorder_drain(hs_recorder *r)
 		case REC_CTL:
 			l = snprintf(line, sizeof line, "ctl,%" PRIu64 ",%s\n", e.cycle, e.u.text);
 			break;
-		default:
+		default: {
+			/* the duty role, one per axis (the only role the cycle
+			 * applies; a new one extends this line) */
 			l = snprintf(line, sizeof line, "%" PRIu64 ",%lld,%" PRIu32, e.cycle,
 				     (long long)e.u.cmd.t_ns, e.u.cmd.seq);
 			for (unsigned k = 0; k < e.u.cmd.n_axes; k++)
@@ -241,6 +251,7 @@ size_t hs_recorder_drain(hs_recorder *r)
 					      e.u.cmd.duty[k]);
 			l += snprintf(line + l, sizeof line - (size_t)l, "\n");
 			n++;
+		}
 		}
 		rec_put(r, line, l);
 	}
@@ -653,10 +664,13 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 				bool ok = field_u64(&p, HS_RECORD_MAX_STEPS, &c.cycle) &&
 					  comma(&p) && field_u64(&p, INT64_MAX, &t) && comma(&p) &&
 					  field_u64(&p, UINT32_MAX, &seq);
-				while (ok && *p == ',' && c.cmd.n_axes < HS_PROTO_MAX_AXES) {
+				double duty[HS_PROTO_MAX_AXES];
+				unsigned na = 0;
+				while (ok && *p == ',' && na < HS_PROTO_MAX_AXES) {
 					p++;
-					ok = field_double(&p, &c.cmd.duty[c.cmd.n_axes++]);
+					ok = field_double(&p, &duty[na++]);
 				}
+				hs_hil_cmd_set_duties(&c.cmd, duty, na);
 				c.cmd.t_ns = (int64_t)t;
 				c.cmd.seq = (uint32_t)seq;
 				if (!ok || *p)
@@ -665,10 +679,10 @@ hs_status hs_record_read(const char *path, hs_record *r, hs_err *err)
 						     "(whole numbers, "
 						     "finite duties)",
 						     path, ln);
-				else if (c.cmd.n_axes != r->cfg.n_axes)
+				else if (na != r->cfg.n_axes)
 					st = hs_fail(err, HS_ERR_PARSE,
 						     "%s:%d: %u duties, the session has %u axes",
-						     path, ln, c.cmd.n_axes, r->cfg.n_axes);
+						     path, ln, na, r->cfg.n_axes);
 				else if (any_cycle && c.cycle < last_cycle)
 					st = hs_fail(err, HS_ERR_PARSE,
 						     "%s:%d: cycle %" PRIu64
@@ -759,69 +773,4 @@ hs_cmd_source hs_record_source_ops(hs_record_source *rs)
 {
 	return (hs_cmd_source){
 	    .next = rec_next, .skipped = rec_skipped, .pub_flags = rec_pub_flags, .ctx = rs};
-}
-
-static hs_status replay(const hs_record *r, const hs_plant_model *pm, const hs_hil_hooks *hooks,
-			FILE *trace, hs_err *err);
-
-hs_status hs_record_replay(const hs_record *r, FILE *trace, hs_err *err)
-{
-	return hs_record_replay_on(r, NULL, trace, err);
-}
-
-hs_status hs_record_replay_on(const hs_record *r, const hs_plant_model *pm, FILE *trace,
-			      hs_err *err)
-{
-	if (r->live)
-		return hs_fail(err, HS_ERR_INVALID,
-			       "%s: the session had live controls: replay it with its hooks "
-			       "(hs_live_replay)",
-			       r->path);
-	return hs_record_replay_hooks(r, pm, NULL, trace, err);
-}
-
-hs_status hs_record_replay_hooks(const hs_record *r, const hs_plant_model *pm,
-				 const hs_hil_hooks *hooks, FILE *trace, hs_err *err)
-{
-	if (!pm && r->plant[0])
-		return hs_fail(err, HS_ERR_INVALID,
-			       "%s: the session's plant was the FMU %s: open it and replay "
-			       "through its model",
-			       r->path, r->plant);
-	return replay(r, pm, hooks, trace, err);
-}
-
-static hs_status replay(const hs_record *r, const hs_plant_model *pm, const hs_hil_hooks *hooks,
-			FILE *trace, hs_err *err)
-{
-	hs_hil_cfg cfg = r->cfg;
-	if (pm)
-		cfg.plant_model = *pm;
-	hs_trace_csv w;
-	cfg.trace_every = trace ? 1 : 0;
-	cfg.trace_capacity = 1 << 12;
-	cfg.record = (hs_hil_record_sink){0};
-	cfg.hooks = hooks ? *hooks : (hs_hil_hooks){0};
-	cfg.max_steps = r->steps;
-	if (trace) {
-		hs_trace_csv_init(&w, trace, hs_hil_trace_cols(&cfg, HS_TRACE_COLS_HIL));
-		cfg.trace_sink = hs_trace_csv_sink(&w);
-	}
-	hs_record_source rs;
-	hs_record_source_init(&rs, r);
-	hs_cmd_source src = hs_record_source_ops(&rs);
-	hs_hil *h;
-	hs_status st = hs_hil_new_io(&cfg, &src, NULL, &h, err);
-	if (st)
-		return st;
-	while (r->steps && !hs_hil_offline(h, 1u << 16))
-		;
-	hs_hil_counts c;
-	hs_hil_counts_get(h, &c);
-	hs_hil_free(h);
-	if (c.steps != r->steps)
-		return hs_fail(err, HS_ERR_PARSE,
-			       "replay made %" PRIu64 " steps, the record says %" PRIu64, c.steps,
-			       r->steps);
-	return HS_OK;
 }

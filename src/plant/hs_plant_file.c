@@ -4,33 +4,34 @@
 
 #include "hilsim/plant_file.h"
 #include "hs_parse.h"
+#include "hs_registry.h"
 
-#define HS_PLANT_FILE_KINDS 8
+static const char *suffix(const void *kind)
+{
+	return ((const hs_plant_file_kind *)kind)->suffix;
+}
 
-static const hs_plant_file_kind *kinds[HS_PLANT_FILE_KINDS];
-static unsigned n_kinds;
+static hs_registry kinds = {.key = suffix};
 
 hs_status hs_plant_file_register(const hs_plant_file_kind *kind)
 {
-	for (unsigned k = 0; k < n_kinds; k++)
-		if (strcmp(kinds[k]->suffix, kind->suffix) == 0)
-			return HS_OK;
-	if (n_kinds == HS_PLANT_FILE_KINDS)
-		return HS_ERR_INVALID;
-	kinds[n_kinds++] = kind;
-	return HS_OK;
+	return hs_registry_add(&kinds, kind) ? HS_OK : HS_ERR_INVALID;
 }
 
 const hs_plant_file_kind *hs_plant_file_find(const char *path, hs_err *err)
 {
-	for (unsigned k = 0; k < n_kinds; k++)
-		if (hs_ends_with(path, kinds[k]->suffix))
-			return kinds[k];
+	for (size_t k = 0; k < kinds.n; k++) {
+		const hs_plant_file_kind *pk = kinds.item[k];
+		if (hs_ends_with(path, pk->suffix))
+			return pk;
+	}
 	char known[128] = "none";
 	size_t used = 0;
-	for (unsigned k = 0; k < n_kinds && used < sizeof known; k++)
+	for (size_t k = 0; k < kinds.n && used < sizeof known; k++) {
+		const hs_plant_file_kind *pk = kinds.item[k];
 		used += (size_t)snprintf(known + used, sizeof known - used, "%s%s (%s)",
-					 k ? ", " : "", kinds[k]->suffix, kinds[k]->what);
+					 k ? ", " : "", pk->suffix, pk->what);
+	}
 	hs_fail(err, HS_ERR_INVALID,
 		"%s: no plant kind reads this file; known here: %s. An FMU needs the FMI part "
 		"(libhilsim-fmi, registered by hs_fmi_register())",

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "../rt/hs_ring.h"
+#include "hilsim/bench.h"
 #include "hilsim/live.h"
 
 #define QUEUE 64 /* controls waiting for the cycle, at most */

@@ -7,8 +7,9 @@
 #include <string.h>
 
 #include "../config/hs_ini.h"
-#include "hilsim/pil.h"
+#include "hilsim/ecu_params.h"
 #include "hilsim/scenario.h"
+#include "hilsim/target.h"
 
 typedef enum { P_NONE, P_PROB, P_VALUE } param;
 
@@ -370,8 +371,8 @@ static hs_status parse_ecu(ctx *x, hs_scenario *s)
 	kv *ts = find(x, E, "time_scale");
 	/* 8 per axis: the reply grows 12 bytes an axis, QEMU's UART does not */
 	unsigned axes = s->axes ? s->axes : 1;
-	s->time_scale = HS_PIL_DEFAULT_TIME_SCALE * axes < HS_ECU_PARAMS_MAX_SCALE
-			    ? HS_PIL_DEFAULT_TIME_SCALE * axes
+	s->time_scale = HS_TARGET_DEFAULT_TIME_SCALE * axes < HS_ECU_PARAMS_MAX_SCALE
+			    ? HS_TARGET_DEFAULT_TIME_SCALE * axes
 			    : HS_ECU_PARAMS_MAX_SCALE;
 	if (ts) {
 		char *end;

@@ -4,62 +4,28 @@
 #include <inttypes.h>
 #include <limits.h>
 #include <math.h>
-#include <pthread.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
-#include "../rt/hs_rt_setup.h"
 #include "../util/hs_clock.h"
 #include "../util/hs_csv.h"
+#include "hilsim/bench.h"
 #include "hilsim/config.h"
 #include "hilsim/ecu_process.h"
 #include "hilsim/endpoint.h"
 #include "hilsim/inproc_ecu.h"
-#include "hilsim/pil.h"
 #include "hilsim/plant_file.h"
 #include "hilsim/refecu.h"
 #include "hilsim/scenario.h"
+#include "hilsim/target.h"
 #include "hilsim/units.h"
 
 #define START_TIMEOUT_MS 10000 /* no first command in this time: the ECU is not there */
-
-/* ---- the trace: to trace.csv and to memory, on the one drainer's thread ---- */
-
-typedef struct run_trace {
-	hs_trace_csv csv;
-	bool to_file;
-	const hs_scenario_opts *opts; /* its tap_row, or NULL */
-	hs_trace_row *rows;
-	size_t n, cap;
-	bool oom;
-} run_trace;
-
-static void on_row(void *ctx, const hs_trace_row *r)
-{
-	run_trace *t = ctx;
-	if (t->to_file)
-		hs_trace_csv_row(&t->csv, r);
-	if (t->opts && t->opts->tap_row)
-		t->opts->tap_row(t->opts->tap_ctx, r);
-	if (t->n == t->cap && !t->oom) {
-		size_t cap = t->cap ? 2 * t->cap : 4096;
-		hs_trace_row *p = realloc(t->rows, cap * sizeof *p);
-		if (!p) {
-			t->oom = true;
-			return;
-		}
-		t->rows = p;
-		t->cap = cap;
-	}
-	if (!t->oom)
-		t->rows[t->n++] = *r;
-}
 
 static void tap_started(const hs_scenario_opts *o, hs_hil *h)
 {
@@ -227,14 +193,15 @@ static bool start_ecu(const hs_scenario *s, const hs_scenario_opts *o, hs_endpoi
 	return true;
 }
 
-/* The session on the endpoint the scenario's link names, its CAN faults
- * wired in; for kind = pil, the firmware in QEMU on its pty. */
-static hs_status open_session(const hs_scenario *s, const hs_pil_cfg *pc, const hs_hil_cfg *cfg,
-			      hs_faults *faults, bool timed, hs_hil **h, hs_pil **pil, hs_err *err)
+/* The endpoint the scenario's link names, its CAN faults wired in; for an
+ * emulated target (kind = pil), the firmware in its emulator. */
+static hs_status open_endpoint(const hs_scenario *s, const hs_target_kind *tk,
+			       const hs_target_run *run, const hs_hil_cfg *cfg, hs_faults *faults,
+			       bool timed, hs_endpoint **ep, hs_err *err)
 {
 	hs_endpoint_opts eo;
 	hs_endpoint_opts_defaults(&eo, cfg->n_axes, cfg->dt_s);
-	eo.wall_s = timed ? cfg->dt_s * (pc ? (double)s->time_scale : 1.0) : 0;
+	eo.wall_s = timed ? cfg->dt_s * (tk ? (double)s->time_scale : 1.0) : 0;
 	eo.telemetry = cfg->telemetry;
 	eo.session_reset = cfg->allow_reset;
 	eo.reply_on_command = cfg->reply_on_command;
@@ -244,41 +211,21 @@ static hs_status open_session(const hs_scenario *s, const hs_pil_cfg *pc, const 
 	hs_frame_faults ff = hs_faults_frames(faults);
 	eo.frame_faults = faults ? &ff : NULL;
 	eo.option_prefix = "";
-	hs_endpoint *ep = NULL;
-	hs_status st = pc ? hs_pil_endpoint_open(pc, &eo, &ep, pil, err)
-			  : hs_endpoint_open(s->link, &eo, &ep, err);
-	if (st) {
-		hs_err e2 = *err;
-		if (pc)
-			return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
-		return hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line,
-			       s->link, e2.msg);
-	}
-	if ((st = hs_hil_new(cfg, ep, h, err)))
-		hs_endpoint_close(ep);
-	return st;
+	hs_status st = tk ? tk->open(run, &eo, ep, err) : hs_endpoint_open(s->link, &eo, ep, err);
+	if (!st)
+		return HS_OK;
+	hs_err e2 = *err;
+	if (tk)
+		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
+	return hs_fail(err, st, "%s:%d: [scenario] link = %s: %s", s->path, s->link_line, s->link,
+		       e2.msg);
 }
 
-/* ---- lockstep in a thread, so the caller's thread can watch the ECU ---- */
-
-typedef struct lockstep_job {
-	hs_hil *h;
-	hs_status st;
-	atomic_bool done;
-} lockstep_job;
-
-static void *lockstep_main(void *arg)
-{
-	lockstep_job *j = arg;
-	j->st = hs_hil_lockstep(j->h, 3000, START_TIMEOUT_MS);
-	atomic_store(&j->done, true);
-	return NULL;
-}
-
-/* ---- kind = pil: the firmware in QEMU ---- */
+/* ---- an emulated target (kind = pil): the firmware in its emulator ---- */
 
 /* The firmware the file names, the caller's, or the one the build made. */
-static bool pil_firmware(const hs_scenario *s, const hs_scenario_opts *o, char *fw, size_t cap)
+static bool target_firmware(const hs_scenario *s, const hs_scenario_opts *o,
+			    const hs_target_kind *tk, char *fw, size_t cap)
 {
 	if (s->ecu_firmware[0]) {
 		snprintf(fw, cap, "%s", s->ecu_firmware);
@@ -289,22 +236,27 @@ static bool pil_firmware(const hs_scenario *s, const hs_scenario_opts *o, char *
 		return true;
 	}
 	char dir[PATH_MAX];
-	return exe_dir(dir, sizeof dir) && hs_pil_default_firmware(dir, fw, cap);
+	return exe_dir(dir, sizeof dir) && tk->default_firmware(dir, fw, cap);
 }
 
-/* What QEMU runs: the scenario's setpoint, gains and duration, the
- * firmware into fw. */
-static hs_status pil_cfg(const hs_scenario *s, const hs_scenario_opts *o, const char *dir, char *fw,
-			 size_t cap, hs_pil_cfg *pc, hs_scenario_result *out, hs_err *err)
+/* What the target runs: the scenario's setpoint, gains and duration, the
+ * firmware into fw; checked before anything starts. */
+static hs_status target_cfg(const hs_scenario *s, const hs_scenario_opts *o,
+			    const hs_target_kind *tk, const char *dir, char *fw, size_t cap,
+			    hs_target_run *run, hs_scenario_result *out, hs_err *err)
 {
-	if (!pil_firmware(s, o, fw, cap))
+	if (!target_firmware(s, o, tk, fw, cap))
 		return hs_fail(err, HS_ERR_IO,
-			       "%s: [ecu] kind = pil: no firmware = given and none built beside "
+			       "%s: [ecu] kind = %s: no firmware = given and none built beside "
 			       "the running program (firmware/hilsim-fw.elf)",
-			       s->path);
-	*pc = (hs_pil_cfg){.firmware = fw, .dir = dir};
-	hs_status st =
-	    hs_pil_params(s->setpoint, s->ecu_args, s->duration_s, s->time_scale, &pc->params, err);
+			       s->path, tk->name);
+	*run = (hs_target_run){.firmware = fw,
+			       .dir = dir,
+			       .setpoint = s->setpoint,
+			       .args = s->ecu_args,
+			       .duration_s = s->duration_s,
+			       .time_scale = s->time_scale};
+	hs_status st = tk->check(run, err);
 	if (st) {
 		hs_err e2 = *err;
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
@@ -335,24 +287,20 @@ static void pil_cleanup(const char *tmp)
 /* The firmware boots and says HELLO; the link answers with INFO here, on
  * this thread, before the engine starts: so the plant starts with the
  * firmware's loop, and the scenario's times (plant) and the assertions'
- * (firmware) agree to a period. False: it never did (out->error says). */
-static bool pil_await_hello(hs_hil *h, hs_engine_cfg *ec, hs_scenario_result *out)
+ * (firmware) agree to a period. False: it never did (out->error says).
+ * The cycles fall a tenth of a period after the commands arrive: late
+ * enough that their jitter does not push one into the next cycle, early
+ * enough that the reply (0.6 of a period on QEMU's UART at x8) reaches
+ * the firmware before its next tick. */
+static bool pil_await_hello(hs_bench *b, hs_scenario_result *out)
 {
 	int got = 0;
-	int64_t at = 0;
 	const char *gone = NULL;
-	while (got == 0 && !(gone = hs_endpoint_peer_gone(hs_hil_endpoint(h))))
-		got = hs_hil_await_command(h, 100, &at);
+	while (got == 0 && !(gone = hs_endpoint_peer_gone(hs_bench_endpoint(b))))
+		got = hs_bench_await_command(b, 100, 0.1);
 	if (gone)
 		snprintf(out->error, sizeof out->error, "%s", gone);
-	if (got != 1 || out->error[0])
-		return false;
-	/* cycles a tenth of a period after the commands arrive: late enough
-	 * that their jitter does not push one into the next cycle, early
-	 * enough that the reply (0.6 of a period on QEMU's UART at x8) reaches
-	 * the firmware before its next tick */
-	ec->align_ns = at + ec->period_ns / 10;
-	return true;
+	return got == 1 && !out->error[0];
 }
 
 /* ---- the ECU's clock ---- */
@@ -470,20 +418,25 @@ typedef struct run_state {
 	void *fp;
 	const char *dir; /* opts->out_dir, or NULL */
 	char trace_path[PATH_MAX], ecu_log[PATH_MAX];
-	run_trace tr;
 	FILE *tf;
 	hs_hil_cfg cfg;
 	hs_faults *faults;
-	hs_hil *h;
-	hs_engine *e;
-	hs_ecu_process *ecu; /* the endpoint's peer: h frees it */
+	hs_bench_clock clock;
+	hs_bench *b;
+	hs_ecu_process *ecu; /* the endpoint's peer: the bench frees it */
 	bool ecu_exit_seen;
-	bool is_pil, timed;
-	hs_pil_cfg pc;
+	bool emulated, timed; /* kind = pil: an emulated target; free-run */
+	uint64_t last_cmds;   /* PIL: the firmware's commands, and when they last moved */
+	double last_cmd_s, shown_s;
+	const hs_target_kind *target; /* kind = pil: the emulated target, and its run */
+	hs_target_run run;
 	char fw[PATH_MAX + 64];
 	char pil_tmp[32];
 	bool pil_tmp_made;
 	uint64_t rows_lost;
+	hs_trace_row *rows; /* the bench's, taken at its end */
+	size_t n_rows;
+	bool rows_oom;
 	bool tap_on; /* tap_started said, tap_stopped not yet */
 } run_state;
 
@@ -493,87 +446,161 @@ static void progress(const hs_scenario_opts *o, const hs_scenario *s, double f)
 		o->progress(o->progress_ctx, s, f > 1.0 ? 1.0 : f);
 }
 
-/* One look at a running session from the caller's thread: an ECU that
- * ended before its first command ends the run with an error; progress
- * shown; a nap of 5 ms. */
-static void watch(run_state *r, double *shown)
+/* An ECU that ended before its first command ends the run with an error. */
+static void watch_ecu(run_state *r, hs_bench *b)
 {
 	int code;
-	if (r->ecu && !r->ecu_exit_seen && hs_ecu_process_exited(r->ecu, &code)) {
-		r->ecu_exit_seen = true;
-		r->out->ecu_exit = code;
-		hs_endpoint_counts ec;
-		hs_endpoint_counts_get(hs_hil_endpoint(r->h), &ec);
-		if (ec.commands == 0) {
-			snprintf(r->out->error, sizeof r->out->error,
-				 "the ECU exited with %d before sending a command", code);
-			hs_hil_stop(r->h);
-		}
+	if (!r->ecu || r->ecu_exit_seen || !hs_ecu_process_exited(r->ecu, &code))
+		return;
+	r->ecu_exit_seen = true;
+	r->out->ecu_exit = code;
+	hs_endpoint_counts ec;
+	hs_endpoint_counts_get(hs_bench_endpoint(b), &ec);
+	if (ec.commands == 0) {
+		snprintf(r->out->error, sizeof r->out->error,
+			 "the ECU exited with %d before sending a command", code);
+		hs_bench_stop(b);
 	}
-	if (hs_mono_s() - *shown > 0.25) {
-		*shown = hs_mono_s();
-		hs_hil_counts hc;
-		hs_hil_counts_get(r->h, &hc);
-		progress(r->opts, r->s, (double)hc.steps / (double)r->cfg.max_steps);
-	}
-	struct timespec nap = {0, 5 * 1000 * 1000};
-	nanosleep(&nap, NULL);
 }
 
-/* The counts of a finished session into out; returns the trace rows lost. */
-static uint64_t collect(hs_hil *h, const hs_faults *faults, hs_scenario_result *out)
+/* PIL: the firmware has finished (or gone): 100 periods of quiet. */
+static void watch_firmware(run_state *r, hs_bench *b)
 {
+	hs_endpoint *ep = hs_bench_endpoint(b);
+	hs_endpoint_counts c;
+	hs_endpoint_counts_get(ep, &c);
+	if (c.commands != r->last_cmds) {
+		r->last_cmds = c.commands;
+		r->last_cmd_s = hs_mono_s();
+	}
+	const char *gone = hs_endpoint_peer_gone(ep);
+	if (gone && !r->out->error[0])
+		snprintf(r->out->error, sizeof r->out->error, "%s", gone);
+	if (gone || (r->last_cmds > 0 && hs_mono_s() - r->last_cmd_s > 0.1 * r->s->time_scale))
+		hs_bench_stop(b);
+}
+
+/* Between the bench's drains, on this thread: an in-process ECU that has
+ * gone ends the run; a process ECU is watched; progress is shown. In
+ * lockstep the cycle runs beside this: atomics only. */
+static void on_tick(void *ctx, hs_bench *b)
+{
+	run_state *r = ctx;
+	if (r->clock == HS_BENCH_OFFLINE) {
+		if (hs_endpoint_peer_gone(hs_bench_endpoint(b)))
+			hs_bench_stop(b);
+		return;
+	}
+	watch_ecu(r, b);
+	if (r->emulated)
+		watch_firmware(r, b);
+	if (hs_mono_s() - r->shown_s > 0.25) {
+		r->shown_s = hs_mono_s();
+		hs_hil_counts hc;
+		hs_hil_counts_get(hs_bench_hil(b), &hc);
+		progress(r->opts, r->s, (double)hc.steps / (double)r->cfg.max_steps);
+	}
+}
+
+/* The bench on ep, on the scenario's clock: its trace to trace.csv, to
+ * memory and to the caller's tap. On error the caller still owns ep. */
+static hs_status open_bench(run_state *r, hs_endpoint *ep, hs_err *err)
+{
+	const hs_scenario *s = r->s;
+	const hs_scenario_opts *o = r->opts;
+	hs_bench_cfg bc;
+	hs_bench_cfg_defaults(&bc);
+	bc.hil = r->cfg;
+	bc.clock = r->clock;
+	if (r->clock == HS_BENCH_OFFLINE) {
+		/* drained every 256 cycles, on this thread: a ring of 512 cycles
+		 * of rows will do, and a campaign of short runs does not prefault
+		 * 13 MB for each */
+		bc.hil.trace_capacity = (size_t)1 << 13;
+		while (bc.hil.trace_capacity < 512u * bc.hil.n_axes)
+			bc.hil.trace_capacity <<= 1;
+	}
+	bc.engine.period_ns =
+	    llround(s->period_s * 1e9) * (r->emulated ? (int64_t)s->time_scale : 1);
+	bc.engine.policy = (hs_overrun_policy)s->overrun;
+	if (o) {
+		bc.engine.priority = o->rt_priority;
+		bc.engine.lock_memory = o->lock_memory;
+	}
+	bc.idle_exit_ms = 3000;
+	bc.start_timeout_ms = START_TIMEOUT_MS;
+	bc.trace_csv = r->tf;
+	bc.cols = hs_trace_cols_for(HS_TRACE_COLS_HIL, r->mp, r->axes);
+	bc.keep_rows = true;
+	if (o && o->tap_row)
+		bc.tap = (hs_trace_sink){.fn = o->tap_row, .ctx = o->tap_ctx};
+	if (o && o->tap_cycle) {
+		bc.cycle = o->tap_cycle;
+		bc.cycle_ctx = o->tap_ctx;
+	}
+	bc.tick = on_tick;
+	bc.ctx = r;
+	return hs_bench_new(&bc, ep, &r->b, err);
+}
+
+/* After the cycle: the counts, the host's timing and the rows taken from
+ * the bench, which then goes (the endpoint with it: QEMU stopped, the ECU
+ * reaped). */
+static void close_bench(run_state *r)
+{
+	hs_scenario_result *out = r->out;
+	hs_hil *h = hs_bench_hil(r->b);
+	if (r->tap_on)
+		tap_stopped(r->opts, h);
+	r->tap_on = false;
 	hs_hil_counts hc;
 	hs_hil_counts_get(h, &hc);
 	out->steps = hc.steps;
 	out->slipped_steps = hc.slipped_steps;
 	out->deferred = hc.deferred;
 	out->counts.timeouts = hc.timeouts;
-	hs_faults_stats(faults, &out->faults);
-	return hc.trace_dropped;
+	r->rows_lost = hc.trace_dropped;
+	hs_host_timing ht;
+	hs_bench_host_timing(r->b, &ht);
+	out->counts.overruns = ht.overruns;
+	out->counts.missed = ht.missed;
+	hs_faults_stats(r->faults, &out->faults);
+	r->rows_oom = !hs_bench_rows_ok(r->b);
+	r->rows = hs_bench_take_rows(r->b, &r->n_rows);
+	hs_bench_free(r->b);
+	r->b = NULL;
 }
 
 /* An in-process ECU (loaded, or the built-in one) and the plant in one
- * loop: the offline driver, the ECU as command source and reply sink. */
-static hs_status run_in_process(hs_inproc_ecu *p, const hs_hil_cfg *cfg, const hs_faults *faults,
-				const hs_scenario_opts *opts, hs_scenario_result *out,
-				uint64_t *rows_lost, hs_err *err)
+ * loop: the offline clock, the ECU as command source and reply sink. */
+static hs_status run_in_process(run_state *r, hs_inproc_ecu *p, hs_err *err)
 {
 	hs_endpoint *ep = NULL;
-	hs_hil *h = NULL;
-	/* the offline driver drains the trace every 256 cycles, on this
-	 * thread: a ring of 512 cycles of rows will do, and a campaign of
-	 * short runs does not prefault 13 MB for each */
-	hs_hil_cfg c = *cfg;
-	c.trace_capacity = (size_t)1 << 13;
-	while (c.trace_capacity < 512u * c.n_axes)
-		c.trace_capacity <<= 1;
+	r->clock = HS_BENCH_OFFLINE;
 	hs_status st = hs_inproc_ecu_endpoint(p, &ep, err);
-	if (!st && (st = hs_hil_new(&c, ep, &h, err)))
+	if (!st && (st = open_bench(r, ep, err)))
 		hs_endpoint_close(ep);
 	if (!st) {
-		tap_started(opts, h);
-		while (!hs_hil_offline(h, 1u << 10))
-			if (hs_endpoint_peer_gone(ep))
-				hs_hil_stop(h);
-		tap_stopped(opts, h);
-		*rows_lost = collect(h, faults, out);
+		tap_started(r->opts, hs_bench_hil(r->b));
+		r->tap_on = true;
+		st = hs_bench_run(r->b, 0, err);
+		close_bench(r);
 	}
+	hs_scenario_result *out = r->out;
 	out->ecu_bad_duties = hs_inproc_ecu_bad_duties(p);
 	if (hs_inproc_ecu_error(p))
 		snprintf(out->error, sizeof out->error,
 			 "the ECU's step returned %d at step %" PRIu64, hs_inproc_ecu_error(p),
 			 out->steps);
-	hs_hil_free(h);
 	return st;
 }
 
 /* [ecu] kind = builtin: the reference ECU and the plant in one loop, no
- * sockets (the offline driver), the same bytes as over lockstep UDP. */
-static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const hs_faults *faults,
-			     const hs_scenario_opts *opts, const char *ecu_log,
-			     hs_scenario_result *out, uint64_t *rows_lost, hs_err *err)
+ * sockets (the offline clock), the same bytes as over lockstep UDP. */
+static hs_status run_builtin(run_state *r, hs_err *err)
 {
+	const hs_scenario *s = r->s;
+	const hs_hil_cfg *cfg = &r->cfg;
 	hs_refecu_cfg rc = {.duration_s = s->duration_s};
 	hs_ctl_cfg_defaults(&rc.ctl);
 	rc.ctl.period_s = s->period_s;
@@ -590,13 +617,13 @@ static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const 
 	if ((st = hs_profile_parse(s->setpoint, &sp, err)))
 		return st;
 	rc.setpoint = &sp;
-	rc.log = ecu_log ? fopen(ecu_log, "w") : NULL;
+	rc.log = r->dir ? fopen(r->ecu_log, "w") : NULL;
 	hs_refecu *ecu = NULL;
 	hs_inproc_ecu *p = NULL;
 	if (!(st = hs_refecu_new(&rc, &ecu, err)) &&
 	    !(st = hs_inproc_ecu_from(hs_refecu_plugin(), ecu, cfg->n_axes, s->period_s,
 				      cfg->max_steps, &p, err)))
-		st = run_in_process(p, cfg, faults, opts, out, rows_lost, err);
+		st = run_in_process(r, p, err);
 	hs_inproc_ecu_close(p);
 	hs_refecu_free(ecu);
 	if (rc.log)
@@ -607,21 +634,20 @@ static hs_status run_builtin(const hs_scenario *s, const hs_hil_cfg *cfg, const 
 
 /* [ecu] kind = plugin: your ECU, dlopen-ed, stepped with the plant in
  * one loop. */
-static hs_status run_plugin(const hs_scenario *s, const hs_hil_cfg *cfg, const hs_faults *faults,
-			    const hs_scenario_opts *opts, hs_scenario_result *out,
-			    uint64_t *rows_lost, hs_err *err)
+static hs_status run_plugin(run_state *r, hs_err *err)
 {
+	const hs_scenario *s = r->s;
 	hs_info info;
-	hs_hil_cfg_info(cfg, &info);
+	hs_hil_cfg_info(&r->cfg, &info);
 	info.policy = HS_POLICY_LOCKSTEP;
 	hs_inproc_ecu *p;
 	hs_status st = hs_inproc_ecu_open(s->ecu_plugin, &info, s->ecu_args, s->period_s,
-					  cfg->max_steps, &p, err);
+					  r->cfg.max_steps, &p, err);
 	if (st) {
 		hs_err e2 = *err; /* the message is rewritten from a copy */
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 	}
-	st = run_in_process(p, cfg, faults, opts, out, rows_lost, err);
+	st = run_in_process(r, p, err);
 	hs_inproc_ecu_close(p);
 	return st;
 }
@@ -727,7 +753,6 @@ static hs_status load_plant(run_state *r, hs_err *err)
 /* trace.csv and ecu.csv in the output folder, if there is one. */
 static hs_status open_files(run_state *r, hs_err *err)
 {
-	r->tr.opts = r->opts;
 	r->dir = r->opts ? r->opts->out_dir : NULL;
 	if (!r->dir)
 		return HS_OK;
@@ -737,8 +762,6 @@ static hs_status open_files(run_state *r, hs_err *err)
 	if (!(r->tf = fopen(r->trace_path, "w")))
 		return hs_fail(err, HS_ERR_IO, "%s: cannot write: %s", r->trace_path,
 			       strerror(errno));
-	hs_trace_csv_init(&r->tr.csv, r->tf, hs_trace_cols_for(HS_TRACE_COLS_HIL, r->mp, r->axes));
-	r->tr.to_file = true;
 	return HS_OK;
 }
 
@@ -755,7 +778,6 @@ static hs_status configure(run_state *r, hs_err *err)
 	c->dt_s = s->period_s;
 	c->watchdog_periods = s->watchdog;
 	c->max_steps = (uint64_t)llround(s->duration_s / s->period_s) + 1;
-	c->trace_sink = (hs_trace_sink){.fn = on_row, .ctx = &r->tr};
 	if (r->fp)
 		c->plant_model = r->pk->model(r->fp);
 	hs_status st = hs_faults_new(s, r->mp, s->solver, s->period_s, &r->faults, err);
@@ -766,14 +788,17 @@ static hs_status configure(run_state *r, hs_err *err)
 		return st;
 	}
 	c->hooks = hs_faults_hooks(r->faults);
-	r->is_pil = s->ecu == HS_ECU_PIL;
-	r->timed = s->realtime || r->is_pil;
-	if (!r->is_pil)
+	r->emulated = s->ecu == HS_ECU_PIL;
+	r->timed = s->realtime || r->emulated;
+	if (!r->emulated)
 		return HS_OK;
+	hs_err e;
+	if (!(r->target = hs_target_find("pil", &e)))
+		return hs_fail(err, HS_ERR_INVALID, "%s: [ecu] kind = pil: %s", s->path, e.msg);
 	hs_faults_set_time_scale(r->faults, s->time_scale);
 	/* the emulated UART is the bottleneck: replies without telemetry
 	 * (12 bytes an axis less) unless the law's current limit reads it */
-	c->telemetry = hs_pil_needs_telemetry(s->ecu_args);
+	c->telemetry = r->target->needs_telemetry(s->ecu_args);
 	/* room for QEMU's boot and the HELLO (5 s of wall time); the run
 	 * ends once the firmware has stopped commanding */
 	c->max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
@@ -781,119 +806,71 @@ static hs_status configure(run_state *r, hs_err *err)
 	if (!r->dir && !(r->pil_tmp_made = mkdtemp(r->pil_tmp) != NULL))
 		return hs_fail(err, HS_ERR_IO, "%s: a folder for QEMU: %s", s->path,
 			       strerror(errno));
-	return pil_cfg(s, r->opts, r->dir ? r->dir : r->pil_tmp, r->fw, sizeof r->fw, &r->pc,
-		       r->out, err);
+	return target_cfg(s, r->opts, r->target, r->dir ? r->dir : r->pil_tmp, r->fw, sizeof r->fw,
+			  &r->run, r->out, err);
 }
 
 /* Free-run (realtime = true, and every PIL run): the engine paces the
- * cycle, this thread drains it and watches the ECU. */
-static hs_status run_timed(run_state *r, hs_err *err)
+ * cycle, this thread drains it and watches the ECU. False: it never
+ * started (a PIL firmware that did not say HELLO; out->error says). */
+static hs_status run_timed(run_state *r, bool *started, hs_err *err)
 {
-	const hs_scenario *s = r->s;
-	const hs_scenario_opts *o = r->opts;
-	hs_engine_cfg ec;
-	hs_engine_cfg_defaults(&ec);
-	ec.period_ns = llround(s->period_s * 1e9) * (r->is_pil ? (int64_t)s->time_scale : 1);
-	ec.policy = (hs_overrun_policy)s->overrun;
-	if (o) {
-		ec.priority = o->rt_priority;
-		ec.lock_memory = o->lock_memory;
-	}
-	hs_engine_ops ops = hs_hil_engine_ops(r->h);
-	/* locking memory can take seconds: before the firmware's loop
-	 * starts, not between its first command and the first cycle */
-	char rt_line[128];
-	if (r->is_pil && ec.lock_memory)
-		(void)hs_rt_lock_memory(rt_line, sizeof rt_line); /* the engine reports it */
-	if (r->is_pil && !pil_await_hello(r->h, &ec, r->out))
+	*started = false;
+	if (r->emulated && !pil_await_hello(r->b, r->out))
 		return HS_OK; /* a run that did not start: out->error says why */
-	hs_status st;
-	if ((st = hs_engine_new(&ec, &ops, &r->e, err)) || (st = hs_engine_start(r->e, err)))
+	hs_status st = hs_bench_start(r->b, err);
+	if (st)
 		return st;
-	hs_endpoint *ep = hs_hil_endpoint(r->h);
-	if (!start_ecu(s, o, ep, &r->mp[0], r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error,
-		       sizeof r->out->error))
-		hs_engine_stop(r->e);
-	double shown = hs_mono_s(), last_cmd_s = shown;
-	uint64_t last_cmds = 0;
-	while (hs_engine_running(r->e)) {
-		hs_engine_drain(r->e, o ? o->tap_cycle : NULL, o ? o->tap_ctx : NULL);
-		hs_hil_trace_drain(r->h);
-		watch(r, &shown);
-		if (!r->is_pil)
-			continue;
-		hs_endpoint_counts c;
-		hs_endpoint_counts_get(ep, &c);
-		if (c.commands != last_cmds) {
-			last_cmds = c.commands;
-			last_cmd_s = hs_mono_s();
-		}
-		/* the firmware has finished (or gone): 100 periods of quiet */
-		const char *gone = hs_endpoint_peer_gone(ep);
-		if (gone && !r->out->error[0])
-			snprintf(r->out->error, sizeof r->out->error, "%s", gone);
-		if (gone || (last_cmds > 0 && hs_mono_s() - last_cmd_s > 0.1 * s->time_scale))
-			hs_engine_stop(r->e);
-	}
-	hs_engine_join(r->e);
-	hs_engine_drain(r->e, o ? o->tap_cycle : NULL, o ? o->tap_ctx : NULL);
-	hs_hil_trace_drain(r->h);
-	hs_engine_counts c;
-	hs_engine_counts_get(r->e, &c);
-	r->out->counts.overruns = c.overruns;
-	r->out->counts.missed = c.missed;
+	*started = true;
+	if (!start_ecu(r->s, r->opts, hs_bench_endpoint(r->b), &r->mp[0],
+		       r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error, sizeof r->out->error))
+		hs_bench_stop(r->b);
+	hs_err e2;
+	(void)hs_bench_run(r->b, 0, &e2); /* an overrun's stop is judged from the counts */
 	return HS_OK;
 }
 
-/* Lockstep in a thread of its own; this one watches the ECU. */
-static void run_lockstep(run_state *r)
+/* Lockstep on the bench's thread; this one watches the ECU. */
+static hs_status run_lockstep(run_state *r, hs_err *err)
 {
-	bool ok =
-	    start_ecu(r->s, r->opts, hs_hil_endpoint(r->h), &r->mp[0], r->dir ? r->ecu_log : NULL,
-		      &r->ecu, r->out->error, sizeof r->out->error);
-	lockstep_job job = {.h = r->h};
-	pthread_t th;
-	bool started = ok && pthread_create(&th, NULL, lockstep_main, &job) == 0;
-	double shown = hs_mono_s();
-	while (started && !atomic_load(&job.done))
-		watch(r, &shown);
-	if (!started)
-		return;
-	pthread_join(th, NULL);
-	if (job.st == HS_ERR_TIMEOUT && !r->out->error[0])
-		snprintf(r->out->error, sizeof r->out->error, "no command from the ECU within %d s",
-			 START_TIMEOUT_MS / 1000);
+	if (!start_ecu(r->s, r->opts, hs_bench_endpoint(r->b), &r->mp[0],
+		       r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error, sizeof r->out->error))
+		return HS_OK;
+	hs_err e2;
+	hs_status st = hs_bench_run(r->b, 0, &e2);
+	if (st == HS_ERR_TIMEOUT) {
+		if (!r->out->error[0])
+			snprintf(r->out->error, sizeof r->out->error, "%s", e2.msg);
+		return HS_OK;
+	}
+	if (st)
+		return hs_fail(err, st, "%s: %s", r->s->path, e2.msg);
+	return HS_OK;
 }
 
-/* The ECU on its endpoint: the session opened, run by the engine or in
+/* The ECU on its endpoint: the bench opened, run in real time or in
  * lockstep, the ECU's exit awaited, the counts collected. */
 static hs_status run_on_endpoint(run_state *r, hs_err *err)
 {
-	hs_pil *pil = NULL;
-	hs_status st = open_session(r->s, r->is_pil ? &r->pc : NULL, &r->cfg, r->faults, r->timed,
-				    &r->h, &pil, err);
+	hs_endpoint *ep = NULL;
+	r->clock = r->timed ? HS_BENCH_REALTIME : HS_BENCH_LOCKSTEP;
+	hs_status st =
+	    open_endpoint(r->s, r->target, &r->run, &r->cfg, r->faults, r->timed, &ep, err);
 	if (st)
 		return st;
-	tap_started(r->opts, r->h);
-	r->tap_on = true;
-	if (r->timed) {
-		if ((st = run_timed(r, err)))
-			return st;
-		if (!r->e)
-			return HS_OK; /* PIL that never started: judged as it is */
-	} else {
-		run_lockstep(r);
+	if ((st = open_bench(r, ep, err))) {
+		hs_endpoint_close(ep);
+		return st;
 	}
-	if (r->ecu)
+	tap_started(r->opts, hs_bench_hil(r->b));
+	r->tap_on = true;
+	r->shown_s = hs_mono_s();
+	bool started = true;
+	st = r->timed ? run_timed(r, &started, err) : run_lockstep(r, err);
+	if (!st && started && r->ecu)
 		r->out->ecu_exit = hs_ecu_process_wait(r->ecu, 10.0);
-	tap_stopped(r->opts, r->h);
-	r->tap_on = false;
-	r->rows_lost = collect(r->h, r->faults, r->out);
-	hs_engine_free(r->e);
-	r->e = NULL;
-	hs_hil_free(r->h); /* the endpoint with it: QEMU stopped, the ECU reaped */
-	r->h = NULL;
-	return HS_OK;
+	close_bench(r);
+	return st;
 }
 
 /* The firmware's commands' numbers against plant time: the offset that
@@ -901,7 +878,7 @@ static hs_status run_on_endpoint(run_state *r, hs_err *err)
 static void seq_clock(run_state *r)
 {
 	hs_scenario_result *out = r->out;
-	size_t n = r->tr.n;
+	size_t n = r->n_rows;
 	double *ts = malloc((n + 1) * sizeof *ts), *seq = malloc((n + 1) * sizeof *seq), end;
 	size_t m = 0;
 	for (size_t k = 0; ts && seq && k < n; k++)
@@ -921,19 +898,16 @@ static void conclude(run_state *r)
 {
 	const hs_scenario *s = r->s;
 	hs_scenario_result *out = r->out;
-	if (r->tap_on) /* a PIL run that never started */
-		tap_stopped(r->opts, r->h);
-	r->tap_on = false;
 	if (r->tf) {
 		if (fclose(r->tf) != 0 && !out->error[0])
 			snprintf(out->error, sizeof out->error, "%.400s: write failed",
 				 r->trace_path);
 		r->tf = NULL;
 	}
-	out->rows = r->tr.rows;
-	out->n_rows = r->tr.n;
-	r->tr.rows = NULL;
-	if (!out->error[0] && r->tr.oom)
+	out->rows = r->rows;
+	out->n_rows = r->n_rows;
+	r->rows = NULL;
+	if (!out->error[0] && r->rows_oom)
 		snprintf(out->error, sizeof out->error, "out of memory for the trace rows");
 	if (!out->error[0] && r->rows_lost)
 		snprintf(out->error, sizeof out->error, "%" PRIu64 " trace rows lost",
@@ -943,7 +917,7 @@ static void conclude(run_state *r)
 			 r->pk->error(r->fp));
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
-	if (!out->error[0] && (r->is_pil || (matrix_link(s) && s->realtime)))
+	if (!out->error[0] && (r->emulated || (matrix_link(s) && s->realtime)))
 		seq_clock(r);
 	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && r->dir &&
 	    !matrix_link(s)) {
@@ -961,13 +935,11 @@ static void conclude(run_state *r)
 
 static void release(run_state *r)
 {
-	if (r->tap_on)
-		tap_stopped(r->opts, r->h);
-	hs_engine_free(r->e);
-	hs_hil_free(r->h);
+	if (r->b)
+		close_bench(r);
 	if (r->tf)
 		fclose(r->tf);
-	free(r->tr.rows);
+	free(r->rows);
 	hs_faults_free(r->faults);
 	if (r->fp)
 		r->pk->close(r->fp);
@@ -984,11 +956,10 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 	*r = (run_state){.s = s, .opts = opts, .out = out, .t_start = hs_mono_s()};
 	hs_status st;
 	if (!(st = load_plant(r, err)) && !(st = open_files(r, err)) && !(st = configure(r, err))) {
-		const char *log = r->dir ? r->ecu_log : NULL;
 		if (s->ecu == HS_ECU_BUILTIN)
-			st = run_builtin(s, &r->cfg, r->faults, opts, log, out, &r->rows_lost, err);
+			st = run_builtin(r, err);
 		else if (s->ecu == HS_ECU_PLUGIN)
-			st = run_plugin(s, &r->cfg, r->faults, opts, out, &r->rows_lost, err);
+			st = run_plugin(r, err);
 		else
 			st = run_on_endpoint(r, err);
 	}

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hilsim/bench.h"
 #include "hilsim/inproc_ecu.h"
 #include "hilsim/live.h"
 #include "hilsim/record.h"
@@ -20,16 +21,11 @@ struct hs_session {
 	hs_live *live;  /* faults, load and supply, switched while it runs */
 	hs_refecu *ref; /* reference ECU, or NULL */
 	hs_inproc_ecu *ecu;
-	hs_hil *hil;
-	hs_engine *engine;
+	hs_bench *bench; /* the cycle, its clock, the rows and the recorder */
 	FILE *record;
-	hs_recorder *recorder; /* its writer */
 	/* the manual ECU's duties: double bits, written by the controller, read by
 	 * the cycle */
 	_Atomic uint64_t duty[HS_PROTO_MAX_AXES];
-	hs_trace_row *rows; /* the drainer's */
-	size_t n_rows, cap_rows;
-	bool rows_failed;
 };
 
 static uint64_t bits(double v)
@@ -73,24 +69,6 @@ static int manual_step(void *state, const hs_reply *r, double t_s, double *duty)
 
 static const hs_ecu_plugin manual_api = {HS_ECU_PLUGIN_ABI, "caller's duties", NULL, manual_step,
 					 NULL};
-
-/* ---- the drainer's side ---- */
-
-static void on_row(void *ctx, const hs_trace_row *r)
-{
-	hs_session *s = ctx;
-	if (s->n_rows == s->cap_rows) {
-		size_t cap = s->cap_rows ? 2 * s->cap_rows : 4096;
-		hs_trace_row *p = realloc(s->rows, cap * sizeof *p);
-		if (!p) {
-			s->rows_failed = true;
-			return;
-		}
-		s->rows = p;
-		s->cap_rows = cap;
-	}
-	s->rows[s->n_rows++] = *r;
-}
 
 /* ---- set-up ---- */
 
@@ -160,31 +138,34 @@ hs_status hs_session_new(const hs_session_cfg *cfg, hs_session **out, hs_err *er
 			     strerror(errno));
 	s->cfg.record = NULL;
 	if (!st) {
-		hs_hil_cfg hc;
-		hs_hil_cfg_defaults(&hc);
-		hc.motor = cfg->motor;
-		hc.n_axes = cfg->n_axes;
-		hc.solver = cfg->solver;
-		hc.dt_s = cfg->period_s;
-		hc.telemetry = true;
-		hc.trace_every = 1;
-		/* lockstep drains every 256 cycles; free-run at each poll */
-		hc.trace_capacity = cfg->realtime ? (size_t)1 << 17 : (size_t)1 << 13;
-		while (hc.trace_capacity < 512u * cfg->n_axes)
-			hc.trace_capacity <<= 1;
-		hc.trace_sink = (hs_trace_sink){on_row, s};
-		hc.hooks = hs_live_hooks(s->live);
+		hs_bench_cfg bc;
+		hs_bench_cfg_defaults(&bc);
+		hs_hil_cfg *hc = &bc.hil;
+		hc->motor = cfg->motor;
+		hc->n_axes = cfg->n_axes;
+		hc->solver = cfg->solver;
+		hc->dt_s = cfg->period_s;
+		hc->telemetry = true;
+		hc->trace_every = 1;
+		/* offline drains every 256 cycles; free-run at each poll */
+		hc->trace_capacity = cfg->realtime ? (size_t)1 << 17 : (size_t)1 << 13;
+		while (hc->trace_capacity < 512u * cfg->n_axes)
+			hc->trace_capacity <<= 1;
+		hc->hooks = hs_live_hooks(s->live);
+		bc.clock = cfg->realtime ? HS_BENCH_REALTIME : HS_BENCH_OFFLINE;
+		bc.engine.period_ns = (int64_t)llround(cfg->period_s * 1e9);
+		bc.engine.priority = cfg->priority;
+		bc.keep_rows = true;
 		/* the record carries the controls: replayed with them */
-		hs_record_meta meta = {.live = true, .live_seed = cfg->seed};
-		if (s->record && !(st = hs_recorder_new(s->record, &hc, &meta, &s->recorder, err)))
-			hc.record = hs_recorder_sink(s->recorder);
+		bc.record = s->record;
+		bc.meta = (hs_record_meta){.live = true, .live_seed = cfg->seed};
 		hs_endpoint *ep = NULL;
-		if (!st && !(st = hs_inproc_ecu_endpoint(s->ecu, &ep, err)) &&
-		    (st = hs_hil_new(&hc, ep, &s->hil, err)))
+		if (!(st = hs_inproc_ecu_endpoint(s->ecu, &ep, err)) &&
+		    (st = hs_bench_new(&bc, ep, &s->bench, err)))
 			hs_endpoint_close(ep);
 	}
 	if (!st)
-		hs_live_bind(s->live, s->hil);
+		hs_live_bind(s->live, hs_bench_hil(s->bench));
 	if (st) {
 		hs_session_free(s);
 		return st;
@@ -197,17 +178,16 @@ void hs_session_free(hs_session *s)
 {
 	if (!s)
 		return;
-	hs_session_stop(s);
-	if (s->recorder && s->hil)
-		hs_recorder_finish(s->recorder, hs_hil_steps(s->hil));
-	hs_hil_free(s->hil);
-	hs_recorder_free(s->recorder);
+	if (s->bench) {
+		hs_bench_halt(s->bench);
+		hs_bench_finish(s->bench);
+	}
+	hs_bench_free(s->bench);
 	if (s->record)
 		fclose(s->record);
 	hs_inproc_ecu_close(s->ecu);
 	hs_refecu_free(s->ref);
 	hs_live_free(s->live);
-	free(s->rows);
 	free(s);
 }
 
@@ -215,9 +195,11 @@ void hs_session_free(hs_session *s)
 
 static hs_status rows_ok(const hs_session *s, hs_err *err)
 {
-	if (s->rows_failed)
+	size_t n;
+	hs_bench_rows(s->bench, &n);
+	if (!hs_bench_rows_ok(s->bench))
 		return hs_fail(err, HS_ERR_NOMEM, "session: out of memory for the trace (%zu rows)",
-			       s->n_rows);
+			       n);
 	return HS_OK;
 }
 
@@ -226,9 +208,9 @@ hs_status hs_session_run(hs_session *s, uint64_t n, hs_err *err)
 	if (s->cfg.realtime)
 		return hs_fail(err, HS_ERR_INVALID,
 			       "session: free-run: start it, it runs on the wall clock");
-	hs_hil_offline(s->hil, n);
-	if (s->recorder)
-		hs_recorder_drain(s->recorder);
+	hs_status st = n ? hs_bench_run(s->bench, n, err) : HS_OK;
+	if (st)
+		return st;
 	int rc = hs_inproc_ecu_error(s->ecu);
 	if (rc)
 		return hs_fail(err, HS_ERR_INVALID, "session: the ECU's step returned %d", rc);
@@ -239,37 +221,19 @@ hs_status hs_session_start(hs_session *s, hs_err *err)
 {
 	if (!s->cfg.realtime)
 		return hs_fail(err, HS_ERR_INVALID, "session: lockstep: run it step by step");
-	if (s->engine)
+	if (hs_bench_running(s->bench))
 		return hs_fail(err, HS_ERR_INVALID, "session: already running");
-	hs_engine_cfg ec;
-	hs_engine_cfg_defaults(&ec);
-	ec.period_ns = (int64_t)llround(s->cfg.period_s * 1e9);
-	ec.priority = s->cfg.priority;
-	hs_engine_ops ops = hs_hil_engine_ops(s->hil);
-	hs_status st = hs_engine_new(&ec, &ops, &s->engine, err);
-	if (!st && (st = hs_engine_start(s->engine, err))) {
-		hs_engine_free(s->engine);
-		s->engine = NULL;
-	}
-	return st;
+	return hs_bench_start(s->bench, err);
 }
 
 void hs_session_stop(hs_session *s)
 {
-	if (!s->engine)
-		return;
-	hs_engine_stop(s->engine);
-	hs_engine_join(s->engine);
-	hs_engine_free(s->engine);
-	s->engine = NULL;
-	hs_session_poll(s);
+	hs_bench_halt(s->bench);
 }
 
 size_t hs_session_poll(hs_session *s)
 {
-	if (s->recorder)
-		hs_recorder_drain(s->recorder);
-	return hs_hil_trace_drain(s->hil);
+	return hs_bench_poll(s->bench);
 }
 
 void hs_session_set_setpoint(hs_session *s, double rpm)
@@ -309,13 +273,12 @@ hs_status hs_session_clear(hs_session *s, const char *name, hs_err *err)
 
 const hs_trace_row *hs_session_rows(const hs_session *s, size_t *n)
 {
-	*n = s->n_rows;
-	return s->rows;
+	return hs_bench_rows(s->bench, n);
 }
 
 double hs_session_time_s(const hs_session *s)
 {
-	return (double)hs_hil_steps(s->hil) * s->cfg.period_s;
+	return (double)hs_hil_steps(hs_bench_hil(s->bench)) * s->cfg.period_s;
 }
 
 double hs_session_setpoint(const hs_session *s)
@@ -325,7 +288,7 @@ double hs_session_setpoint(const hs_session *s)
 
 void hs_session_counts(const hs_session *s, hs_hil_counts *out)
 {
-	hs_hil_counts_get(s->hil, out);
+	hs_hil_counts_get(hs_bench_hil(s->bench), out);
 }
 
 void hs_session_fault_stats(const hs_session *s, hs_fault_stats *out)

@@ -26,7 +26,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	hs_err err;
 	if (hs_record_read(path, &r, &err) == HS_OK) {
 		for (size_t k = 0; k < r.n_cmds; k++) {
-			if (r.cmds[k].cmd.n_axes != r.cfg.n_axes)
+			double duty[HS_PROTO_MAX_AXES];
+			if (hs_hil_cmd_duties(&r.cmds[k].cmd, duty) != r.cfg.n_axes ||
+			    r.cmds[k].cmd.n != r.cfg.n_axes)
 				abort();
 			if (k > 0 && r.cmds[k].cycle < r.cmds[k - 1].cycle)
 				abort();

@@ -19,7 +19,7 @@ for f in libhilsim.so.0 libhilsim.a libhilsim-ecu.so.0 libhilsim-ecu.a pkgconfig
 	pkgconfig/hilsim-ecu.pc cmake/hilsim/hilsim-config.cmake; do
 	check "installed $f" test -e "$libdir/$f"
 done
-for part in can ident fmi campaign web; do
+for part in can pil ident fmi campaign web; do
 	f=libhilsim-$part
 	for f in $f.so.0 $f.a pkgconfig/hilsim-$part.pc; do
 		check "installed $f" test -e "$libdir/$f"
@@ -29,7 +29,8 @@ check "installed headers" test -f "$prefix/include/hilsim/hil.h" -a -f "$prefix/
 check "the ring (with _Atomic) is not installed" test ! -e "$prefix/include/hilsim/ring.h"
 check "no installed header uses _Atomic" test -z "$(grep -l _Atomic "$prefix"/include/hilsim/*.h)"
 
-for lib in libhilsim.so libhilsim-ecu.so libhilsim-can.so libhilsim-ident.so libhilsim-fmi.so \
+for lib in libhilsim.so libhilsim-ecu.so libhilsim-can.so libhilsim-pil.so libhilsim-ident.so \
+	libhilsim-fmi.so \
 	libhilsim-campaign.so \
 	libhilsim-web.so; do
 	nm -D --defined-only "$libdir/$lib" | awk '{print $3}' >"$tmp/syms"
@@ -49,6 +50,8 @@ nm -D "$libdir/libhilsim.so" >"$tmp/core.nm"
 nm "$libdir/libhilsim.a" 2>/dev/null >>"$tmp/core.nm"
 check "nm of the core names no symbol of the parts' libraries ($(grep -E " $parts_syms" "$tmp/core.nm" | head -3 | tr '\n' ' '))" \
 	test -z "$(grep -E " $parts_syms" "$tmp/core.nm")"
+check "nm of the core names no PIL symbol: PIL is a part ($(grep -E ' T hs_pil_' "$tmp/core.nm" | head -3 | tr '\n' ' '))" \
+	test -z "$(grep -E ' T hs_pil_' "$tmp/core.nm")"
 check "nm does see the core's own symbols (the check above has something to look at)" \
 	grep -q ' T hs_scenario_run$' "$tmp/core.nm"
 needed=$(readelf -d "$libdir/libhilsim.so" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p' | tr '\n' ' ')

@@ -322,6 +322,41 @@ ok = all(p["axis0"]["counts"] == by_t[round(p["timestamp"] / dt)][ccol] for p in
 check("A: the stream's counts are the trace's at its timestamps", ok)
 
 # ---------------------------------------------------------------------------
+# R: the page's record switch pauses the --trace file and resumes it; the
+# feed keeps every row meanwhile
+trace_r = os.path.join(tmp, "r.csv")
+run_r, port_r, url_r = start_run(os.path.join(tmp, "r.log"), "--mode", "lockstep", "--web",
+                                 "127.0.0.1:0", "--trace", trace_r, "--exit-after-idle", "1.0")
+feed_r = Feed(ws_url(url_r), ping_interval=0.5)
+check("R: the feed opens", feed_r.opened.wait(10) and feed_r.err is None, repr(feed_r.err))
+ecu_r = run_ecu(port_r, 0.8)
+
+
+def wait_r(t, limit=20.0):
+    until = time.time() + limit
+    while feed_r.last_t() < t and time.time() < until and run_r.poll() is None:
+        time.sleep(0.002)
+    return feed_r.last_t()
+
+
+paused_after = wait_r(0.2)
+s_off, b_off = post(url_r, "recording", value="0")
+resumed_after = wait_r(0.5)
+s_on, b_on = post(url_r, "recording", value="1")
+ecu_r.wait(30)
+run_r.wait(30)
+check("R: the switch is accepted both ways", (s_off, s_on) == (200, 200), (b_off, b_on))
+check("R: hilsim run exits 0", run_r.returncode == 0, open(os.path.join(tmp, "r.log")).read())
+feed_r.t.join(10)
+_, rows_r = trace_rows(trace_r)
+ts = [r[0] for r in rows_r]
+gap = [b - a for a, b in zip(ts, ts[1:])]
+check("R: the trace holds the start and the end, and a pause between the switches",
+      ts and ts[0] == 0.0 and ts[-1] > 0.79 and max(gap) > 0.2
+      and ts[gap.index(max(gap))] >= paused_after - 0.05, (len(ts), max(gap) if gap else None))
+check("R: the feed carried every step, paused or not", len(feed_r.rows) >= 801, len(feed_r.rows))
+
+# ---------------------------------------------------------------------------
 # T: a motor with a thermal model: the trace ends with winding_C, and the
 # feed's rows, the page's trace.csv and the stream carry it as well; S: the
 # same with a power stage resolving the PWM too, whose trace then ends with
