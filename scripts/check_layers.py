@@ -49,7 +49,7 @@ LAYERS = [
     ("hil", ["endpoint", "rt", "config", "profile"], ["include/hilsim/hil.h",
                                                       "include/hilsim/record.h",
                                                       "include/hilsim/trace.h", "src/hil/*"]),
-    ("bench", ["hil"], ["include/hilsim/bench.h", "src/bench/*"]),
+    ("bench", ["hil", "link"], ["include/hilsim/bench.h", "src/bench/*"]),
     ("ecus", ["hil", "link", "ctl"], ["include/hilsim/ecu_process.h", "include/hilsim/inproc_ecu.h",
                                       "include/hilsim/ecu_plugin.h", "include/hilsim/refecu.h",
                                       "include/hilsim/target.h", "src/endpoint/hs_target.c",

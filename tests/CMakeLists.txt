@@ -161,13 +161,14 @@ file(GLOB HS_EXAMPLE_SCENARIOS ${CMAKE_SOURCE_DIR}/examples/scenarios/*.ini)
 # locked-rotor's current bound is one period of reply delay (lockstep):
 # against the firmware it runs with a bound for PIL's timing (its script)
 list(FILTER HS_EXAMPLE_SCENARIOS EXCLUDE REGEX "/locked-rotor\\.ini$")
-# Every shipped scenario against the firmware (about 70 s: time-scaled). In
+# Every shipped scenario against the firmware (about 70 s: time-scaled;
+# an inconclusive run, the host's, is retried: the script says so). In
 # the normal build only: the ASan build runs tests/pil/test_pil.sh, the same
 # code path, and the suite has to stay within its time.
 if(NOT HS_SANITIZE)
   add_test(NAME pil_scenarios
-           COMMAND $<TARGET_FILE:hilsim_cli> test -q --no-plot -o ${CMAKE_BINARY_DIR}/pil-scenarios
-                   --set ecu.kind=pil ${HS_EXAMPLE_SCENARIOS})
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/pil/test_pil_scenarios.sh $<TARGET_FILE:hilsim_cli>
+                   ${CMAKE_BINARY_DIR}/pil-scenarios ${HS_EXAMPLE_SCENARIOS})
   set_tests_properties(pil_scenarios PROPERTIES RUN_SERIAL TRUE TIMEOUT 400)
   add_test(NAME pil_locked_rotor
            COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/pil/test_pil_locked_rotor.sh

@@ -11,6 +11,7 @@
 
 #include "first_order.h"
 #include "hilsim/bench.h"
+#include "hilsim/ecu.h"
 #include "hilsim/endpoint.h"
 #include "hs_test.h"
 
@@ -308,6 +309,56 @@ static void test_host_that_lost_time_is_judged(void **state)
 	hs_plant_free(bank);
 }
 
+/* An ECU emulated on this host (PIL's QEMU) sends a command every period;
+ * a 300 ms gap between two is the emulator's slip, the host's: judged so,
+ * with the gap, over a real UDP link from the ECU client. */
+static void test_an_emulated_peers_gap_is_the_hosts(void **state)
+{
+	(void)state;
+	hs_endpoint_opts eo;
+	hs_endpoint_opts_defaults(&eo, 1, 2e-3);
+	eo.wall_s = 2e-3;
+	eo.lockstep = false;
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_open("udp:127.0.0.1:0", &eo, &ep, &e), HS_OK);
+	char link[64];
+	snprintf(link, sizeof link, "udp:127.0.0.1:%u", hs_endpoint_local_port(ep));
+	hs_bench_cfg bc;
+	hs_bench_cfg_defaults(&bc);
+	bc.hil = first_order_cfg(2e-3, 0);
+	bc.clock = HS_BENCH_REALTIME;
+	bc.engine.period_ns = 2000000;
+	bc.peer_slip_s = 0.05;
+	hs_bench *b;
+	assert_int_equal(hs_bench_new(&bc, ep, &b, &e), HS_OK);
+	assert_int_equal(hs_bench_start(b, &e), HS_OK);
+	hs_ecu *ecu;
+	assert_int_equal(hs_ecu_open(link, &ecu, &e), HS_OK);
+	double duty = DUTY;
+	for (int k = 0; k < 40; k++) {
+		if (k == 20) {
+			struct timespec gap = {0, 300 * 1000 * 1000};
+			nanosleep(&gap, NULL);
+		}
+		assert_int_equal(hs_ecu_send(ecu, &duty, 1, 0, NULL), HS_OK);
+		struct timespec nap = {0, 2 * 1000 * 1000};
+		nanosleep(&nap, NULL);
+		hs_bench_poll(b);
+	}
+	hs_bench_halt(b);
+	hs_ecu_close(ecu);
+	hs_endpoint_counts c;
+	hs_endpoint_counts_get(ep, &c);
+	assert_true(c.commands >= 2);
+	hs_host_timing ht;
+	hs_bench_host_timing(b, &ht);
+	assert_false(ht.kept);
+	assert_true(ht.peer_gap_max_ms >= 290.0);
+	assert_non_null(strstr(ht.why, "the emulated ECU slipped"));
+	hs_bench_free(b);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -317,6 +368,7 @@ int main(void)
 	    cmocka_unit_test(test_lockstep_loopback_record_and_replay),
 	    cmocka_unit_test(test_lockstep_no_command_times_out),
 	    cmocka_unit_test(test_host_that_lost_time_is_judged),
+	    cmocka_unit_test(test_an_emulated_peers_gap_is_the_hosts),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -725,6 +725,58 @@ static void test_two_load_steps_in_a_row_leave_the_second(void **state)
 	hs_plant_free(pl);
 }
 
+/* Whose fault: the verdict table of hs_verdict, case by case. */
+static void test_verdict_says_whose_fault_it_is(void **state)
+{
+	(void)state;
+	hs_scenario s;
+	char msg[512], path[64];
+	assert_int_equal(
+	    load("[assert rise]\ntype = rise_time\nstep_at_s = 0\nmax_ms = 20\n", &s, msg, path),
+	    HS_OK);
+	const hs_host_timing kept = {.kept = true, .cycles = 100};
+	const hs_host_timing lost = {
+	    .kept = false, .cycles = 100, .overruns = 3, .why = "3 overruns"};
+	const hs_host_timing virt = {.virtual_time = true, .kept = true};
+	struct {
+		bool ran;
+		int n_failed;
+		const hs_host_timing *host;
+		hs_verdict want;
+		bool degraded;
+	} cases[] = {
+	    {true, 0, &virt, HS_VERDICT_PASS, false},
+	    {true, 1, &virt, HS_VERDICT_FAIL, false},
+	    {true, 0, &kept, HS_VERDICT_PASS, false},
+	    {true, 1, &kept, HS_VERDICT_FAIL, false},
+	    {true, 0, &lost, HS_VERDICT_PASS, true},          /* a pass stays a pass, flagged */
+	    {true, 1, &lost, HS_VERDICT_INCONCLUSIVE, false}, /* the host's fault */
+	    {false, 0, &lost, HS_VERDICT_ERROR, false},
+	    {false, 0, &kept, HS_VERDICT_ERROR, false},
+	};
+	for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+		hs_scenario_result r = {.ran = cases[k].ran, .n_failed = cases[k].n_failed};
+		r.host = *cases[k].host;
+		hs_scenario_verdict(&s, &r);
+		if (r.verdict != cases[k].want || r.host_degraded != cases[k].degraded)
+			fail_msg("case %zu: verdict %s (degraded %d), want %s (degraded %d)", k,
+				 hs_verdict_name(r.verdict), r.host_degraded,
+				 hs_verdict_name(cases[k].want), cases[k].degraded);
+		assert_false(r.timing_judged);
+	}
+	hs_scenario_free(&s);
+
+	/* a scenario that judges timing itself is judged as written */
+	assert_int_equal(load("[assert overruns]\ntype = overruns\nmax = 0\n", &s, msg, path),
+			 HS_OK);
+	hs_scenario_result r = {.ran = true, .n_failed = 1, .host = lost};
+	hs_scenario_verdict(&s, &r);
+	assert_true(r.timing_judged);
+	assert_int_equal(r.verdict, HS_VERDICT_FAIL);
+	hs_scenario_free(&s);
+	assert_string_equal(hs_verdict_name(HS_VERDICT_INCONCLUSIVE), "inconclusive");
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -745,6 +797,7 @@ int main(void)
 	    cmocka_unit_test(test_a_plugin_ecu_runs_in_process),
 	    cmocka_unit_test(test_plugins_of_another_abi_or_without_the_symbol_are_refused),
 	    cmocka_unit_test(test_a_plugins_nan_duties_are_counted_and_zeroed),
+	    cmocka_unit_test(test_verdict_says_whose_fault_it_is),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

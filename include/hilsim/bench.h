@@ -55,6 +55,8 @@ typedef struct hs_bench_cfg {
 	hs_trace_cols cols;  /* its columns */
 	bool keep_rows;      /* every row in memory too (hs_bench_rows) */
 	hs_trace_sink tap;   /* fn NULL, or every row to this as well (a live view) */
+	double peer_slip_s;  /* an ECU emulated on this host (PIL): a gap between its
+				commands longer than this is the host's slip (0: not judged) */
 	FILE *record;        /* NULL, or the command record (borrowed) */
 	hs_record_meta meta; /* the record's header */
 	/* between drains, on the caller's thread; may call hs_bench_stop */
@@ -133,8 +135,9 @@ HS_API hs_trace_row *hs_bench_take_rows(hs_bench *b, size_t *n);
 
 /* Whether the host kept time, the one place that judges it. A run in
  * virtual time (offline, lockstep) always kept it; a real-time run did
- * when no cycle overran its deadline, none was missed and no late step
- * was dropped. `why` says what was lost when it did not. */
+ * when no cycle overran its deadline, none was missed, no late step was
+ * dropped and, for an ECU emulated on this host (peer_slip_s), no gap
+ * between its commands outlasted peer_slip_s. `why` says what was lost. */
 typedef struct hs_host_timing {
 	bool virtual_time;      /* offline or lockstep: the wall clock played no part */
 	bool kept;              /* the host kept every deadline */
@@ -143,6 +146,7 @@ typedef struct hs_host_timing {
 	uint64_t missed;        /* deadlines passed with no cycle */
 	uint64_t slipped_steps; /* late plant steps dropped (over HS_HIL_MAX_CATCHUP) */
 	double wake_max_us;     /* the worst wake-up latency */
+	double peer_gap_max_ms; /* an emulated ECU: the longest gap between its commands */
 	char why[160];          /* "" when kept; else "3 overruns, 1 missed cycle" */
 } hs_host_timing;
 

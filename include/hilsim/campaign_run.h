@@ -70,6 +70,9 @@ typedef struct hs_campaign_opts {
 	 * run again, a result that could not be written); NULL: none. */
 	void (*note)(void *ctx, const char *msg);
 	void *ctx;
+	/* Runs whose verdict was inconclusive (host) count as not done: their
+	 * result is kept aside (result.json.inconclusive) and they run again. */
+	bool rerun_inconclusive;
 } hs_campaign_opts;
 
 HS_API void hs_campaign_opts_defaults(hs_campaign_opts *o);

@@ -27,6 +27,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "hilsim/bench.h"
 #include "hilsim/hil.h"
 #include "hilsim/profile.h"
 #include "hilsim/status.h"
@@ -326,6 +327,22 @@ typedef struct hs_scenario_opts {
 } hs_scenario_opts;
 
 /* What a run gave. The rows are owned: free with hs_scenario_result_free(). */
+/* Whose fault it is. A run in real time whose host did not keep time (the
+ * bench's judge: overruns, missed cycles, late steps given up) and whose
+ * assertions failed is inconclusive: the host lost the time, not the ECU.
+ * A scenario that judges timing itself (an overruns assertion, a
+ * compute_delay fault) is judged as written; a pass on a host that lost
+ * time stays a pass, flagged (host_degraded). */
+typedef enum hs_verdict {
+	HS_VERDICT_PASS = 0,
+	HS_VERDICT_FAIL = 1,         /* an assertion failed: the ECU's or the scenario's */
+	HS_VERDICT_ERROR = 2,        /* the run broke before judging (error says why) */
+	HS_VERDICT_INCONCLUSIVE = 3, /* assertions failed while the host lost time */
+} hs_verdict;
+
+/* "pass", "fail", "error", "inconclusive". */
+HS_API const char *hs_verdict_name(hs_verdict v);
+
 typedef struct hs_scenario_result {
 	bool ran; /* false: the run broke before judging (error says why) */
 	char error[512];
@@ -343,6 +360,10 @@ typedef struct hs_scenario_result {
 	char note[256];          /* how the run differed from the file's words, or "" */
 	hs_trace_row *rows;      /* every traced row, all axes, in step order */
 	size_t n_rows;
+	hs_host_timing host; /* whether the host kept time (the bench's judge) */
+	hs_verdict verdict;  /* whose fault, from ran, n_failed and host */
+	bool host_degraded;  /* passed, though the host did not keep time */
+	bool timing_judged;  /* the scenario judges timing itself: judged as written */
 } hs_scenario_result;
 
 /* Runs scenario s: loads its motors, wires its faults and events into a
@@ -357,6 +378,10 @@ typedef struct hs_scenario_result {
 HS_API hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 				 hs_scenario_result *out, hs_err *err);
 HS_API void hs_scenario_result_free(hs_scenario_result *r);
+/* out's verdict, host_degraded and timing_judged from its ran, n_failed
+ * and host, and s's assertions and faults (see hs_verdict); hs_scenario_run
+ * calls it. */
+HS_API void hs_scenario_verdict(const hs_scenario *s, hs_scenario_result *out);
 
 /* The ECU's clock against the plant's, from a hilsim-ecu --log (columns
  * t_s, sim_t_s): the median of sim_t_s - t_s. *end_s gets the log's last

@@ -234,6 +234,20 @@ class FaultStats(ctypes.Structure):
     ]
 
 
+class HostTiming(ctypes.Structure):
+    _fields_ = [
+        ("virtual_time", c_bool),
+        ("kept", c_bool),
+        ("cycles", c_u64),
+        ("overruns", c_u64),
+        ("missed", c_u64),
+        ("slipped_steps", c_u64),
+        ("wake_max_us", c_double),
+        ("peer_gap_max_ms", c_double),
+        ("why", ctypes.c_char * 160),
+    ]
+
+
 class ScenarioResult(ctypes.Structure):
     _fields_ = [
         ("ran", c_bool),
@@ -252,6 +266,10 @@ class ScenarioResult(ctypes.Structure):
         ("note", ctypes.c_char * 256),
         ("rows", ctypes.POINTER(TraceRow)),
         ("n_rows", c_size),
+        ("host", HostTiming),
+        ("verdict", c_int),
+        ("host_degraded", c_bool),
+        ("timing_judged", c_bool),
     ]
 
 
@@ -359,6 +377,7 @@ class CampaignOpts(ctypes.Structure):
         ("progress", PROGRESS_FN),
         ("note", NOTE_FN),
         ("ctx", c_void_p),
+        ("rerun_inconclusive", c_bool),
     ]
 
 
@@ -380,6 +399,7 @@ MIRRORS = {
     "hs_scenario": ScenarioStruct,
     "hs_scenario_opts": ScenarioOpts,
     "hs_scenario_result": ScenarioResult,
+    "hs_host_timing": HostTiming,
     "hs_session_cfg": SessionCfg,
     "hs_log": Log,
     "hs_log_opts": LogOpts,

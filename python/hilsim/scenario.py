@@ -30,7 +30,11 @@ class AssertionResult:
 @dataclass
 class Result:
     """What a scenario run gave. ``passed`` is True when it ran and every
-    assertion passed; ``failures()`` lists the failing ones with figures."""
+    assertion passed; ``failures()`` lists the failing ones with figures.
+    ``verdict`` says whose fault a failure is: "pass", "fail", "error", or
+    "inconclusive" when assertions failed in a real-time run whose host did
+    not keep time (``host`` has the counters that decided it; see
+    ``hilsim test --help``)."""
 
     scenario: str
     path: str
@@ -43,6 +47,13 @@ class Result:
     seconds: float
     note: str
     trace: Trace = field(repr=False)
+    verdict: str = "pass"
+    host: dict = field(default_factory=dict)
+    host_degraded: bool = False
+
+    @property
+    def inconclusive(self) -> bool:
+        return self.verdict == "inconclusive"
 
     @property
     def passed(self) -> bool:
@@ -55,8 +66,11 @@ class Result:
         """One line per assertion, as ``hilsim test`` reports them."""
         if not self.ran:
             return f"{self.scenario}: did not run: {self.error}"
-        head = f"{self.scenario}: {'PASS' if self.passed else 'FAIL'} ({self.steps} steps, {self.seconds:.2f} s)"
+        word = "INCONCLUSIVE (host)" if self.inconclusive else "PASS" if self.passed else "FAIL"
+        head = f"{self.scenario}: {word} ({self.steps} steps, {self.seconds:.2f} s)"
         lines = [head] + [f"  {a}" for a in self.assertions]
+        if self.inconclusive or self.host_degraded:
+            lines.append(f"  host timing not kept: {self.host.get('why', '')}")
         if self.note:
             lines.append(f"  note: {self.note}")
         return "\n".join(lines)
@@ -159,6 +173,19 @@ class Scenario:
                 seconds=r.seconds,
                 note=r.note.decode(errors="replace"),
                 trace=Trace(rows, HIL_COLUMNS),
+                verdict=lib.hs_verdict_name(r.verdict).decode(),
+                host={
+                    "virtual_time": bool(r.host.virtual_time),
+                    "kept": bool(r.host.kept),
+                    "cycles": r.host.cycles,
+                    "overruns": r.host.overruns,
+                    "missed": r.host.missed,
+                    "slipped_steps": r.host.slipped_steps,
+                    "wake_max_us": r.host.wake_max_us,
+                    "peer_gap_max_ms": r.host.peer_gap_max_ms,
+                    "why": r.host.why.decode(errors="replace"),
+                },
+                host_degraded=bool(r.host_degraded),
             )
         finally:
             lib.hs_scenario_result_free(ctypes.byref(r))

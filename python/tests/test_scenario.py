@@ -55,6 +55,9 @@ def test_failing_assertion_carries_its_figure(tmp_path):
     (f,) = r.failures()
     assert f.name == "overshoot" and "overshoot" in f.detail and "%" in f.detail
     assert "FAIL" in r.summary()
+    # in process the clock is virtual: the host cannot be blamed
+    assert r.verdict == "fail" and not r.inconclusive
+    assert r.host["virtual_time"] and r.host["kept"] and r.host["why"] == ""
 
 
 def test_errors_name_file_line_key_value(tmp_path):

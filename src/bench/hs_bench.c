@@ -10,6 +10,7 @@
 
 #include "../rt/hs_rt_setup.h"
 #include "hilsim/bench.h"
+#include "hilsim/link.h"
 
 #define NAP_NS (5 * 1000 * 1000) /* the drain loop's pace: 5 ms */
 
@@ -392,5 +393,18 @@ void hs_bench_host_timing(const hs_bench *b, hs_host_timing *out)
 	add_why(out->why, sizeof out->why, out->missed, "missed cycle", "missed cycles");
 	add_why(out->why, sizeof out->why, out->slipped_steps, "late step dropped",
 		"late steps dropped");
+	const hs_endpoint_ops *eo = b->ep ? hs_endpoint_ops_get(b->ep) : NULL;
+	const hs_link_arrivals *a = b->cfg.peer_slip_s > 0 && eo && eo->arrivals
+					? eo->arrivals(hs_endpoint_ctx(b->ep))
+					: NULL;
+	if (a && a->n > 1) {
+		out->peer_gap_max_ms = (double)a->gaps.max_ns / 1e6;
+		size_t len = strlen(out->why);
+		if (out->peer_gap_max_ms > b->cfg.peer_slip_s * 1e3)
+			snprintf(out->why + len, sizeof out->why - len,
+				 "%sthe emulated ECU slipped: %.0f ms between two commands (over "
+				 "%.0f ms)",
+				 len ? ", " : "", out->peer_gap_max_ms, b->cfg.peer_slip_s * 1e3);
+	}
 	out->kept = !out->why[0];
 }

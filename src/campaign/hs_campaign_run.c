@@ -222,11 +222,19 @@ static void write_run_junit(const hs_campaign_opts *o, const char *dir, const hs
 	snprintf(path, sizeof path, "%s/junit.xml", dir);
 	snprintf(scn, sizeof scn, "%" PRIu64 " %s", r->id, name);
 	hs_junit j = {0};
+	bool host = res && res->verdict == HS_VERDICT_INCONCLUSIVE;
 	if (!res || !res->ran)
 		hs_junit_add(&j, scn, "run", status, false, true, error, 0.0);
+	/* inconclusive: the failed assertions are not the ECU's; one error
+	 * of the host's says why */
 	for (int k = 0; res && res->ran && k < s->n_asserts; k++)
-		hs_junit_add(&j, scn, s->assertion[k].name, "assertion", res->assertion[k].pass,
-			     false, res->assertion[k].detail, res->seconds / s->n_asserts);
+		if (res->assertion[k].pass || !host)
+			hs_junit_add(&j, scn, s->assertion[k].name, "assertion",
+				     res->assertion[k].pass, false, res->assertion[k].detail,
+				     res->seconds / s->n_asserts);
+	if (host)
+		hs_junit_add(&j, scn, "host-timing", "host-timing", false, true, error,
+			     res->seconds);
 	hs_err err;
 	if (hs_junit_write(path, &j, &err))
 		note(o, "%s", err.msg);
@@ -273,9 +281,17 @@ static void run_child(const hs_campaign_opts *o, const hs_run_line *r, const cha
 			     NULL);
 		write_run_junit(o, dir, r, s.name, "error", err.msg, &s, NULL);
 	} else {
-		const char *status = !res.ran ? "error" : res.n_failed ? "fail" : "pass";
-		write_result(o, dir, r, s.name, status, res.seconds, res.error, faults, &s, &res);
-		write_run_junit(o, dir, r, s.name, status, res.error, &s, &res);
+		const char *status = hs_verdict_name(res.verdict);
+		char why[sizeof res.error];
+		if (res.verdict == HS_VERDICT_INCONCLUSIVE)
+			snprintf(why, sizeof why,
+				 "inconclusive (host): the host did not keep time (%.200s; worst "
+				 "wake-up %.0f us); %d assertions failed on it",
+				 res.host.why, res.host.wake_max_us, res.n_failed);
+		else
+			snprintf(why, sizeof why, "%s", res.error);
+		write_result(o, dir, r, s.name, status, res.seconds, why, faults, &s, &res);
+		write_run_junit(o, dir, r, s.name, status, why, &s, &res);
 		hs_scenario_result_free(&res);
 	}
 	hs_scenario_free(&s);
@@ -690,13 +706,20 @@ static hs_status keep_manifest(const char *out, const hs_manifest *m, char *path
 static bool resume_check(const hs_campaign_opts *o, const hs_run_line *r)
 {
 	char why[256], path[PATH_MAX], aside[PATH_MAX + 16];
-	hs_run_result_state st = hs_run_result_read(o->out, r, NULL, why, sizeof why);
-	if (st != HS_RUN_RESULT_DAMAGED)
+	hs_run_result res;
+	hs_run_result_state st = hs_run_result_read(o->out, r, &res, why, sizeof why);
+	bool again =
+	    st == HS_RUN_RESULT_OK && o->rerun_inconclusive && !strcmp(res.status, "inconclusive");
+	if (st != HS_RUN_RESULT_DAMAGED && !again)
 		return st == HS_RUN_RESULT_OK;
 	snprintf(path, sizeof path, "%s/%" PRIu64 "/result.json", o->out, r->id);
-	snprintf(aside, sizeof aside, "%s.damaged", path);
+	snprintf(aside, sizeof aside, "%s.%s", path, again ? "inconclusive" : "damaged");
 	rename(path, aside);
-	note(o, "run %" PRIu64 ": %s is damaged (%s): running it again", r->id, path, why);
+	if (again)
+		note(o, "run %" PRIu64 ": inconclusive (host: %s): running it again", r->id,
+		     res.error);
+	else
+		note(o, "run %" PRIu64 ": %s is damaged (%s): running it again", r->id, path, why);
 	return false;
 }
 

@@ -11,7 +11,7 @@
 
 #include "hilsim/run_result.h"
 
-static const char *const statuses[] = {"pass", "fail", "error", "timeout", "crash"};
+static const char *const statuses[] = {"pass", "fail", "error", "timeout", "crash", "inconclusive"};
 
 /* s as a JSON string; a message may carry bytes from a file that are not
  * UTF-8, which JSON cannot hold: those become '?' */
@@ -118,7 +118,7 @@ static bool check(json_t *j, const hs_run_line *r, char *why, size_t cap)
 	if (!known)
 		return damaged(why, cap, "%s",
 			       "its \"status\" is none of pass, fail, error, "
-			       "timeout, crash");
+			       "timeout, crash, inconclusive");
 	if (!json_is_number(json_object_get(j, "seconds")))
 		return damaged(why, cap, "\"%s\" is missing or not a number", "seconds");
 	json_t *a = json_object_get(j, "assertions"), *e;

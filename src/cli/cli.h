@@ -7,7 +7,9 @@
 #include <stdio.h>
 
 /* Exit codes of every hilsim command. */
-enum { HS_EXIT_OK = 0, HS_EXIT_FAIL = 1, HS_EXIT_USAGE = 2 };
+/* 3: inconclusive (host): the host lost the time a run needed, and no run
+ * failed for a reason of the ECU's (hilsim test, hilsim campaign). */
+enum { HS_EXIT_OK = 0, HS_EXIT_FAIL = 1, HS_EXIT_USAGE = 2, HS_EXIT_INCONCLUSIVE = 3 };
 
 /* Each sub-command: argv[0] is the command's name. Returns an exit code. */
 int hs_cmd_sim(int argc, char **argv);

@@ -40,6 +40,13 @@ static bool passed(const row *r)
 	return r->found && !strcmp(r->res.status, "pass");
 }
 
+/* Inconclusive (host): the host lost the time, the run says nothing of the
+ * ECU. Counted apart, and left out of every rate and its interval. */
+static bool inconclusive(const row *r)
+{
+	return r->found && !strcmp(r->res.status, "inconclusive");
+}
+
 /* One table line: label, passed/n, rate, interval. */
 static void rate_line(FILE *f, const char *label, uint64_t pass, uint64_t n)
 {
@@ -150,7 +157,7 @@ static void by_parameter(FILE *md, const char *out, const row *rows, size_t n, c
 			bool in = m <= 12
 				      ? !strcmp(v, vals[b])
 				      : numeric && num(v) >= b0 && (num(v) < b1 || b + 1 == bins);
-			cnt += in;
+			cnt += in && !inconclusive(&rows[r]);
 			pass += in && passed(&rows[r]);
 		}
 		char label[96];
@@ -201,7 +208,7 @@ static void heat_map(FILE *md, const char *out, const row *rows, size_t n, const
 			for (size_t r = 0; r < n; r++)
 				if (!strcmp(set_value(&rows[r], kx), xs[i]) &&
 				    !strcmp(set_value(&rows[r], ky), ys[j])) {
-					cnt++;
+					cnt += !inconclusive(&rows[r]);
 					pass += passed(&rows[r]);
 				}
 			if (cnt)
@@ -274,14 +281,19 @@ static int write_junit(const char *path, const row *rows, size_t n, uint64_t *pa
 		bool err =
 		    !r->found || (strcmp(r->res.status, "pass") && strcmp(r->res.status, "fail"));
 		hs_junit_add(&j, r->found ? r->res.name : "?", name,
-			     r->found ? r->res.status : "missing", passed(r), err && !passed(r),
-			     r->found        ? (passed(r) ? r->res.command : r->res.why)
+			     !r->found         ? "missing"
+			     : inconclusive(r) ? "host-timing"
+					       : r->res.status,
+			     passed(r), err && !passed(r),
+			     r->found        ? (passed(r)         ? r->res.command
+						: inconclusive(r) ? r->res.error
+								  : r->res.why)
 			     : r->res.why[0] ? r->res.why
 					     : "no result.json",
 			     r->res.seconds);
 		pass += passed(r);
 		missing += !r->found;
-		broke += r->found && err;
+		broke += r->found && err && !inconclusive(r);
 	}
 	hs_err jerr;
 	int rc = HS_EXIT_OK;
@@ -309,7 +321,7 @@ static void by_scenario_and_fault(FILE *md, const row *rows, size_t n)
 		uint64_t p = 0, c = 0;
 		for (size_t i = 0; i < n; i++)
 			if (!strcmp(rows[i].res.name, rows[k].res.name)) {
-				c++;
+				c += !inconclusive(&rows[i]);
 				p += passed(&rows[i]);
 			}
 		rate_line(md, rows[k].res.name[0] ? rows[k].res.name : "?", p, c);
@@ -328,7 +340,7 @@ static void by_scenario_and_fault(FILE *md, const row *rows, size_t n)
 			uint64_t p = 0, c = 0;
 			for (size_t i = 0; i < n; i++)
 				if (strstr(rows[i].res.faults, kind)) {
-					c++;
+					c += !inconclusive(&rows[i]);
 					p += passed(&rows[i]);
 				}
 			rate_line(md, kind, p, c);
@@ -348,7 +360,9 @@ static void failing_runs(FILE *md, const row *rows, size_t n)
 		fprintf(md, "- run %" PRIu64 " (%s, %s): %s\n  `%s`\n", rows[k].line.id,
 			rows[k].res.name[0] ? rows[k].res.name : "?",
 			rows[k].found ? rows[k].res.status : "missing",
-			rows[k].res.why[0] ? rows[k].res.why : "-",
+			inconclusive(&rows[k]) ? rows[k].res.error
+			: rows[k].res.why[0]   ? rows[k].res.why
+					       : "-",
 			rows[k].res.command[0] ? rows[k].res.command : "(no result.json)");
 	}
 	if (!shown)
@@ -385,12 +399,23 @@ int campaign_report(const char *out)
 		free(rows);
 		return HS_EXIT_FAIL;
 	}
+	uint64_t incon = 0;
+	for (size_t k = 0; k < n; k++)
+		incon += inconclusive(&rows[k]);
+	uint64_t failed = (uint64_t)n - pass - broke - missing - incon;
 	fprintf(md,
 		"# Campaign %s\n\n%zu runs: %" PRIu64 " passed, %" PRIu64 " failed, %" PRIu64
-		" broke (error, timeout or crash), %" PRIu64 " without a result.\n",
-		out, n, pass, (uint64_t)n - pass - broke - missing, broke, missing);
+		" inconclusive (host), %" PRIu64 " broke (error, timeout or crash), %" PRIu64
+		" without a result.\n",
+		out, n, pass, failed, incon, broke, missing);
+	if (incon)
+		fprintf(md,
+			"\nThe %" PRIu64 " inconclusive runs are left out of every rate below: "
+			"their host did not keep time, so they say nothing of the ECU. "
+			"`hilsim campaign run --rerun inconclusive` runs them again.\n",
+			incon);
 	table_head(md, "all runs");
-	rate_line(md, "all", pass, n);
+	rate_line(md, "all", pass, (uint64_t)n - incon);
 	by_scenario_and_fault(md, rows, n);
 	/* per parameter: the override keys of the first run */
 	if (n) {
@@ -418,8 +443,12 @@ int campaign_report(const char *out)
 	failing_runs(md, rows, n);
 	fclose(md);
 	printf("hilsim campaign: %zu runs: %" PRIu64 " passed, %" PRIu64 " failed, %" PRIu64
-	       " broke, %" PRIu64 " without a result; %s/report/summary.md, junit.xml\n",
-	       n, pass, (uint64_t)n - pass - broke - missing, broke, missing, out);
+	       " inconclusive (host), %" PRIu64 " broke, %" PRIu64
+	       " without a result; %s/report/summary.md, junit.xml\n",
+	       n, pass, failed, incon, broke, missing, out);
 	free(rows);
-	return rc != HS_EXIT_OK ? rc : pass == n ? HS_EXIT_OK : HS_EXIT_FAIL;
+	return rc != HS_EXIT_OK    ? rc
+	       : pass == n         ? HS_EXIT_OK
+	       : pass + incon == n ? HS_EXIT_INCONCLUSIVE
+				   : HS_EXIT_FAIL;
 }

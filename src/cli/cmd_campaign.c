@@ -42,9 +42,15 @@ static void usage(FILE *f)
 	    "                       else 120)\n"
 	    "      --slurm-chunk N  runs per Slurm array task (default 25)\n"
 	    "      --trace          keep each run's trace.csv (default: results only)\n"
+	    "      --rerun inconclusive\n"
+	    "                       run again the runs whose verdict was inconclusive (host):\n"
+	    "                       their host did not keep time (the old result is kept as\n"
+	    "                       result.json.inconclusive)\n"
 	    "  -q, --quiet          no progress line (the opening line stays)\n"
 	    "      --help           this text\n\n"
-	    "exit codes: 0 every run passed, 1 a run failed or broke, 2 usage or a bad plan\n");
+	    "Inconclusive runs are counted apart and left out of the rates and intervals.\n"
+	    "exit codes: 0 every run passed, 1 a run failed or broke, 2 usage or a bad plan,\n"
+	    "3 no run failed, but some were inconclusive (host)\n");
 }
 
 /* ---- what the library says ---- */
@@ -108,13 +114,14 @@ typedef struct campaign_opts {
 
 static int parse_run(int argc, char **argv, campaign_opts *o, const char *cmd)
 {
-	enum { O_ENGINE = 300, O_TIMEOUT, O_CHUNK, O_TRACE, O_HELP };
+	enum { O_ENGINE = 300, O_TIMEOUT, O_CHUNK, O_TRACE, O_RERUN, O_HELP };
 	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
 					      {"jobs", required_argument, 0, 'j'},
 					      {"engine", required_argument, 0, O_ENGINE},
 					      {"timeout", required_argument, 0, O_TIMEOUT},
 					      {"slurm-chunk", required_argument, 0, O_CHUNK},
 					      {"trace", no_argument, 0, O_TRACE},
+					      {"rerun", required_argument, 0, O_RERUN},
 					      {"quiet", no_argument, 0, 'q'},
 					      {"help", no_argument, 0, O_HELP},
 					      {0, 0, 0, 0}};
@@ -151,6 +158,16 @@ static int parse_run(int argc, char **argv, campaign_opts *o, const char *cmd)
 			l->chunk = (unsigned)u;
 			break;
 		case O_TRACE: l->trace = true; break;
+		case O_RERUN:
+			if (strcmp(optarg, "inconclusive") != 0) {
+				fprintf(stderr,
+					"hilsim %s: --rerun '%s': the one kind of run to run again "
+					"is 'inconclusive'\n",
+					cmd, optarg);
+				return -1;
+			}
+			l->rerun_inconclusive = true;
+			break;
 		case 'q': o->quiet = true; break;
 		case O_HELP: usage(stdout); return 1;
 		default: return -1;

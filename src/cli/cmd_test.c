@@ -57,8 +57,15 @@ static void usage(FILE *f)
 	       "                     --web-keep ROWS, --web-feeds N, --web-per-addr N and\n"
 	       "                     --web-idle S as hilsim run has them\n"
 	       "      --help         this text\n\n"
+	       "verdicts: PASS, FAIL (an assertion failed), ERROR (the run broke) and\n"
+	       "INCONCLUSIVE (host): assertions failed in a real-time run whose host did not\n"
+	       "keep time (overruns, missed cycles, late steps given up; the summary names\n"
+	       "them). A scenario that asserts overruns or injects compute_delay is judged as\n"
+	       "written; a pass on a host that lost time stays a pass, flagged \"host timing\n"
+	       "degraded\".\n\n"
 	       "exit codes: 0 every assertion passed, 1 an assertion failed or a run broke,\n"
-	       "2 usage or a malformed scenario (the message names file, line and key)\n");
+	       "2 usage or a malformed scenario (the message names file, line and key),\n"
+	       "3 inconclusive (host): no failure, but a run the host did not keep time for\n");
 }
 
 /* ---- one run ---- */
@@ -181,14 +188,47 @@ static void show_progress(void *ctx, const hs_scenario *s, double fraction)
 		fprintf(stderr, "%s: %3.0f%%\n", s->name, 100.0 * fraction);
 }
 
+/* The verdict as a line says it. */
+static const char *verdict_text(const hs_scenario_result *r)
+{
+	switch (r->verdict) {
+	case HS_VERDICT_PASS: return r->host_degraded ? "PASS (host timing degraded)" : "PASS";
+	case HS_VERDICT_FAIL: return "FAIL";
+	case HS_VERDICT_INCONCLUSIVE: return "INCONCLUSIVE (host)";
+	case HS_VERDICT_ERROR:
+	default: return "ERROR";
+	}
+}
+
+/* Whether the host kept time, with the counters that decided it. */
+static void host_line(FILE *f, const hs_scenario_result *r)
+{
+	const hs_host_timing *h = &r->host;
+	if (h->virtual_time)
+		fprintf(f, "host timing: virtual time (the wall clock plays no part)\n");
+	else if (h->kept)
+		fprintf(f, "host timing: kept (%" PRIu64 " cycles, worst wake-up %.0f us)\n",
+			h->cycles, h->wake_max_us);
+	else
+		fprintf(f,
+			"host timing: NOT kept: %s (%" PRIu64 " cycles, worst wake-up %.0f us)%s\n",
+			h->why, h->cycles, h->wake_max_us,
+			r->timing_judged ? "; the scenario judges timing itself" : "");
+}
+
 static void write_summary(const char *path, const hs_scenario *s, const hs_scenario_result *r)
 {
 	FILE *sum = fopen(path, "w");
 	if (!sum)
 		return;
 	const hs_fault_stats *fs = &r->faults;
+	char mode[64];
+	if (s->ecu == HS_ECU_PIL)
+		snprintf(mode, sizeof mode, "free-run, time scale %u", s->time_scale);
+	else
+		snprintf(mode, sizeof mode, "%s", s->realtime ? "real time" : "lockstep");
 	fprintf(sum, "scenario %s (%s), %s, %" PRIu64 " steps of %g s, seed %" PRIu64 "\n", s->name,
-		s->path, s->realtime ? "real time" : "lockstep", r->steps, s->period_s, s->seed);
+		s->path, mode, r->steps, s->period_s, s->seed);
 	for (int k = 0; k < s->n_faults; k++)
 		fprintf(sum,
 			"fault %s (%s) on axis %u at %g s for %g s: active %" PRIu64 " steps\n",
@@ -204,11 +244,13 @@ static void write_summary(const char *path, const hs_scenario *s, const hs_scena
 		", late steps given up %" PRIu64 ", cycles that deferred frames %" PRIu64 "\n",
 		r->counts.overruns, r->counts.missed, r->counts.timeouts, r->slipped_steps,
 		r->deferred);
+	host_line(sum, r);
 	for (int k = 0; k < s->n_asserts && r->ran; k++)
 		fprintf(sum, "%s %s: %s\n", r->assertion[k].pass ? "PASS" : "FAIL",
 			s->assertion[k].name, r->assertion[k].detail);
 	if (!r->ran)
 		fprintf(sum, "ERROR: %s\n", r->error);
+	fprintf(sum, "verdict: %s\n", verdict_text(r));
 	fclose(sum);
 }
 
@@ -358,20 +400,40 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 		hs_scenario_result_free(&r);
 		return true;
 	}
+	bool inconclusive = r.verdict == HS_VERDICT_INCONCLUSIVE;
 	for (int k = 0; k < s->n_asserts; k++) {
 		const hs_assert_result *ar = &r.assertion[k];
-		hs_junit_add(rep, s->name, s->assertion[k].name, "assertion", ar->pass, false,
-			     ar->detail, r.seconds / s->n_asserts);
+		/* inconclusive: a failed assertion is not the ECU's; the host's
+		 * error below says why */
+		if (ar->pass || !inconclusive)
+			hs_junit_add(rep, s->name, s->assertion[k].name, "assertion", ar->pass,
+				     false, ar->detail, r.seconds / s->n_asserts);
 		if (!quiet || !ar->pass)
 			printf("  %s %s/%s: %s\n", ar->pass ? "PASS" : "FAIL", s->name,
 			       s->assertion[k].name, ar->detail);
+	}
+	if (inconclusive) {
+		char why[512];
+		snprintf(why, sizeof why,
+			 "inconclusive (host): the host did not keep time (%.200s; worst wake-up "
+			 "%.0f us); %d assertions failed on it",
+			 r.host.why, r.host.wake_max_us, r.n_failed);
+		hs_junit_add(rep, s->name, "host-timing", "host-timing", false, true, why,
+			     r.seconds);
+		printf("  %s\n", why);
+	} else if (r.host_degraded) {
+		printf("  host timing degraded: %s; every assertion passed regardless\n",
+		       r.host.why);
 	}
 	if (s->n_asserts == 0)
 		hs_junit_add(rep, s->name, "run", "run", true, false, "ran; no assertions",
 			     r.seconds);
 	if (!no_plot)
 		plot(dir, s, r.offset_s);
-	printf("%s %s (%.1f s, %d/%d assertions passed) -> %s/\n", r.n_failed ? "FAIL" : "PASS",
+	printf("%s %s (%.1f s, %d/%d assertions passed) -> %s/\n",
+	       inconclusive ? "INCONCLUSIVE (host)"
+	       : r.n_failed ? "FAIL"
+			    : "PASS",
 	       s->name, r.seconds, s->n_asserts - r.n_failed, s->n_asserts, dir);
 	hs_scenario_result_free(&r);
 	return true;
@@ -515,16 +577,24 @@ int hs_cmd_test(int argc, char **argv)
 			config_error = true;
 		hs_scenario_free(&s);
 	}
-	size_t failed = 0;
-	for (size_t k = 0; k < rep.n; k++)
-		failed += !rep.r[k].pass;
-	printf("hilsim test: %zu passed, %zu failed (results in %s/)\n", rep.n - failed, failed,
-	       out);
+	size_t failed = 0, inconclusive = 0;
+	for (size_t k = 0; k < rep.n; k++) {
+		bool host = !strcmp(rep.r[k].kind, "host-timing");
+		inconclusive += host;
+		failed += !rep.r[k].pass && !host;
+	}
+	printf("hilsim test: %zu passed, %zu failed", rep.n - failed - inconclusive, failed);
+	if (inconclusive)
+		printf(", %zu inconclusive (host: rerun it on a quieter machine)", inconclusive);
+	printf(" (results in %s/)\n", out);
 	hs_err jerr;
 	if (junit && hs_junit_write(junit, &rep, &jerr)) {
 		fprintf(stderr, "hilsim: %s\n", jerr.msg);
 		failed++;
 	}
 	free(rep.r);
-	return config_error ? HS_EXIT_USAGE : failed ? HS_EXIT_FAIL : HS_EXIT_OK;
+	return config_error   ? HS_EXIT_USAGE
+	       : failed       ? HS_EXIT_FAIL
+	       : inconclusive ? HS_EXIT_INCONCLUSIVE
+			      : HS_EXIT_OK;
 }

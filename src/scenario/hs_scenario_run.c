@@ -404,6 +404,31 @@ static void judge(const hs_scenario *s, hs_scenario_result *out)
 	free(buf);
 }
 
+/* ---- whose fault ---- */
+
+const char *hs_verdict_name(hs_verdict v)
+{
+	static const char *const names[] = {"pass", "fail", "error", "inconclusive"};
+	return (unsigned)v < sizeof names / sizeof names[0] ? names[v] : "?";
+}
+
+void hs_scenario_verdict(const hs_scenario *s, hs_scenario_result *out)
+{
+	out->timing_judged = false;
+	for (int k = 0; k < s->n_asserts; k++)
+		out->timing_judged |= s->assertion[k].kind == HS_A_OVERRUNS;
+	for (int k = 0; k < s->n_faults; k++)
+		out->timing_judged |= s->fault[k].kind == HS_F_COMPUTE_DELAY;
+	bool host_lost = !out->host.kept && !out->timing_judged;
+	if (!out->ran)
+		out->verdict = HS_VERDICT_ERROR;
+	else if (out->n_failed == 0)
+		out->verdict = HS_VERDICT_PASS;
+	else
+		out->verdict = host_lost ? HS_VERDICT_INCONCLUSIVE : HS_VERDICT_FAIL;
+	out->host_degraded = out->verdict == HS_VERDICT_PASS && !out->host.kept;
+}
+
 /* ---- the run ---- */
 
 /* One run's state across its phases. */
@@ -527,6 +552,10 @@ static hs_status open_bench(run_state *r, hs_endpoint *ep, hs_err *err)
 		bc.engine.priority = o->rt_priority;
 		bc.engine.lock_memory = o->lock_memory;
 	}
+	/* an emulated target's commands come a period of wall time apart:
+	 * a gap of 10 is its emulator's slip, the host's, not the firmware's */
+	if (r->emulated)
+		bc.peer_slip_s = 10.0 * s->period_s * s->time_scale;
 	bc.idle_exit_ms = 3000;
 	bc.start_timeout_ms = START_TIMEOUT_MS;
 	bc.trace_csv = r->tf;
@@ -560,10 +589,9 @@ static void close_bench(run_state *r)
 	out->deferred = hc.deferred;
 	out->counts.timeouts = hc.timeouts;
 	r->rows_lost = hc.trace_dropped;
-	hs_host_timing ht;
-	hs_bench_host_timing(r->b, &ht);
-	out->counts.overruns = ht.overruns;
-	out->counts.missed = ht.missed;
+	hs_bench_host_timing(r->b, &out->host);
+	out->counts.overruns = out->host.overruns;
+	out->counts.missed = out->host.missed;
 	hs_faults_stats(r->faults, &out->faults);
 	r->rows_oom = !hs_bench_rows_ok(r->b);
 	r->rows = hs_bench_take_rows(r->b, &r->n_rows);
@@ -929,6 +957,7 @@ static void conclude(run_state *r)
 	out->ran = !out->error[0];
 	if (out->ran)
 		judge(s, out);
+	hs_scenario_verdict(s, out);
 	out->seconds = hs_mono_s() - r->t_start;
 	progress(r->opts, s, 1.0);
 }
@@ -950,6 +979,7 @@ hs_status hs_scenario_run(const hs_scenario *s, const hs_scenario_opts *opts,
 			  hs_scenario_result *out, hs_err *err)
 {
 	memset(out, 0, sizeof *out);
+	out->host = (hs_host_timing){.virtual_time = true, .kept = true}; /* until a bench says */
 	run_state *r = calloc(1, sizeof *r);
 	if (!r)
 		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", s->path);

@@ -28,6 +28,7 @@ size_t hs_struct_size(const char *name)
 	HS_SIZE(hs_scenario);
 	HS_SIZE(hs_scenario_opts);
 	HS_SIZE(hs_scenario_result);
+	HS_SIZE(hs_host_timing);
 	HS_SIZE(hs_session_cfg);
 	HS_SIZE(hs_log);
 	HS_SIZE(hs_log_opts);

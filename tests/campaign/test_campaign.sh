@@ -60,6 +60,36 @@ for id in 3 4 5 6 7; do strip "$tmp/local/$id/result.json" >"$tmp/x"; strip "$tm
 check "the 5 new results are the runs' own ($same of 5 as the first campaign's)" test $same = 5
 check "a damaged one is kept aside" test -s "$tmp/dmg/5/result.json.damaged"
 
+# --- inconclusive (host): counted apart, out of the rates, run again on asking ---
+cp -r "$tmp/local" "$tmp/inc"
+for id in 3 11; do
+	$py -c "
+import json, sys
+p = sys.argv[1]
+r = json.load(open(p))
+r['status'] = 'inconclusive'
+r['error'] = 'inconclusive (host): the host did not keep time (5 overruns); 1 assertions failed on it'
+json.dump(r, open(p, 'w'))" "$tmp/inc/$id/result.json"
+done
+"$hs" campaign report "$tmp/inc" >"$tmp/inc.out"
+check "a report with inconclusive runs and no failure exits 3" test $? = 3
+check "it counts them apart" grep -q "26 passed, 0 failed, 2 inconclusive (host)" "$tmp/inc.out"
+check "the rate leaves them out: 26 / 26" grep -q "| all | 26 / 26 | 100.0 % |" "$tmp/inc/report/summary.md"
+check "the summary says why they are left out" grep -q "left out of every rate" "$tmp/inc/report/summary.md"
+check "the merged JUnit has them as errors of type host-timing, naming the counters" $py -c "
+import xml.etree.ElementTree as ET, sys
+errs = [e for e in ET.parse('$tmp/inc/report/junit.xml').iter('error')]
+sys.exit(not (len(errs) == 2 and all(e.get('type') == 'host-timing' and '5 overruns' in e.get('message') for e in errs)))"
+"$hs" campaign run -q -o "$tmp/inc" "$plan" >/dev/null 2>"$tmp/inc.err"
+check "without --rerun they stay as they are (exit 3)" test $? = 3
+"$hs" campaign run -q -o "$tmp/inc" --rerun inconclusive "$plan" >/dev/null 2>"$tmp/inc2.err"
+check "--rerun inconclusive runs the 2 again and they pass (exit 0)" test $? = 0
+check "and says so, naming the host's counters" test "$(grep -c 'inconclusive (host: inconclusive (host): the host did not keep time (5 overruns)' "$tmp/inc2.err")" = 2
+check "the new results are the runs' own" sh -c "strip() { grep -v '\"seconds\"' \"\$1\"; }; strip '$tmp/local/3/result.json' >'$tmp/x3'; strip '$tmp/inc/3/result.json' >'$tmp/y3'; cmp -s '$tmp/x3' '$tmp/y3'"
+check "the old one is kept aside" test -s "$tmp/inc/11/result.json.inconclusive"
+"$hs" campaign run -q -o "$tmp/inc" --rerun failed "$plan" >/dev/null 2>"$tmp/inc3.err"
+check "--rerun of another kind is a usage error naming it" sh -c "test $? = 2 && grep -q \"'failed'\" '$tmp/inc3.err'"
+
 # --- run ids: a duplicate, an overflow, a sign are refused, naming the line ---
 printf '1\t%s\t5\n2\t%s\t6\n1\t%s\t7\n' "$scn/step-load.ini" "$scn/step-load.ini" "$scn/step-load.ini" >"$tmp/dup.tsv"
 "$hs" campaign run -q -o "$tmp/dup" "$tmp/dup.tsv" >/dev/null 2>"$tmp/dup.err"

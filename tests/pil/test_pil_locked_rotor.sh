@@ -9,6 +9,7 @@
 # a limiter). So the PIL bound is not a constant written here: it is the
 # peak the same control law reaches in lockstep with its replies
 # LATE_CYCLES cycles late (a reply_delay fault from 0.3 s), measured first.
+# A PIL run the host did not keep time for is inconclusive, and retried.
 # usage: test_pil_locked_rotor.sh HILSIM SOURCE_DIR OUT_DIR
 set -u
 hs=$1
@@ -35,6 +36,14 @@ echo "PIL bound: lockstep with replies $late_cycles cycles late peaks at $peak A
 check "that peak is over lockstep's 10 A and under the 19.6 A stall current ($peak)" \
 	awk -v p="$peak" 'BEGIN { exit !(p > 10 && p < 19) }'
 
-"$hs" test -q --no-plot -o "$out" --set ecu.kind=pil --set "assert.current-limit.max_A=$peak" "$scn"
-check "locked-rotor on the firmware in QEMU, within $peak A" test $? = 0
+# inconclusive (exit 3: the host did not keep time) is run again, twice
+# at most; still inconclusive, it fails naming the host's counters
+for try in 1 2 3; do
+	"$hs" test -q --no-plot -o "$out/try$try" --set ecu.kind=pil \
+		--set "assert.current-limit.max_A=$peak" "$scn"
+	rc=$?
+	[ $rc = 3 ] || break
+	echo "inconclusive on try $try: $(sed -n 's/^host timing: //p' "$out/try$try"/*/summary.txt)"
+done
+check "locked-rotor on the firmware in QEMU, within $peak A (try $try, exit $rc)" test $rc = 0
 finish
