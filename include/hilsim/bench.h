@@ -147,7 +147,7 @@ typedef struct hs_host_timing {
 	uint64_t slipped_steps; /* late plant steps dropped (over HS_HIL_MAX_CATCHUP) */
 	double wake_max_us;     /* the worst wake-up latency */
 	double peer_gap_max_ms; /* an emulated ECU: the longest gap between its commands */
-	char why[160];          /* "" when kept; else "3 overruns, 1 missed cycle" */
+	char why[256];          /* "" when kept; else "3 overruns, 1 missed cycle" */
 } hs_host_timing;
 
 /* Any thread once the run has ended; while it runs, a snapshot. */

@@ -263,6 +263,10 @@ HS_API unsigned hs_endpoint_local_port(const hs_endpoint *ep);
 /* NULL while alive (or for a kind that cannot tell), else why not. The
  * one thread that watches the session. */
 HS_API const char *hs_endpoint_peer_gone(hs_endpoint *ep);
+/* An emulated peer's own account of its timing (hs_peer_ops.slipped):
+ * true when it lost time. "" in why and false for a peer that cannot tell.
+ * After the run, on the thread that watched it. */
+HS_API bool hs_endpoint_peer_slipped(hs_endpoint *ep, char *why, size_t cap);
 
 /* ---- the peer: what runs at the far end ---- */
 
@@ -273,6 +277,10 @@ HS_API const char *hs_endpoint_peer_gone(hs_endpoint *ep);
 typedef struct hs_peer_ops {
 	const char *(*gone)(void *ctx); /* NULL while it can command, else why not */
 	void (*close)(void *ctx);       /* stops and frees it; optional */
+	/* Optional, for a peer emulated on this host: after the run, true when
+	 * its own counters say it lost time (an emulated firmware's overruns,
+	 * ticks missed), with why; what it counted, into why either way. */
+	bool (*slipped)(void *ctx, char *why, size_t cap);
 } hs_peer_ops;
 /* One peer per endpoint; ops borrowed for its life. Init time. */
 HS_API void hs_endpoint_attach_peer(hs_endpoint *ep, const hs_peer_ops *ops, void *ctx);

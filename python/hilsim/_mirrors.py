@@ -244,7 +244,7 @@ class HostTiming(ctypes.Structure):
         ("slipped_steps", c_u64),
         ("wake_max_us", c_double),
         ("peer_gap_max_ms", c_double),
-        ("why", ctypes.c_char * 160),
+        ("why", ctypes.c_char * 256),
     ]
 
 

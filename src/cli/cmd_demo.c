@@ -101,7 +101,8 @@ static bool port_taken(unsigned port)
 	return taken;
 }
 
-static int plot(const char *dir, double offset_s)
+/* The plot, its title naming the link the demo ran over. */
+static int plot(const char *dir, const char *link, double offset_s)
 {
 	char script[PATH_MAX];
 	snprintf(script, sizeof script, "%s/plot.gp", dir);
@@ -111,6 +112,8 @@ static int plot(const char *dir, double offset_s)
 	/* the folder once, quoted for gnuplot; gnuplot itself runs without a shell */
 	fprintf(f, "dir = ");
 	hs_cli_gp_str(f, dir);
+	fprintf(f, "\nlink = ");
+	hs_cli_gp_str(f, link);
 	fprintf(f,
 		"\n"
 		"set terminal pngcairo size 1100,900 font ',10'\n"
@@ -118,7 +121,7 @@ static int plot(const char *dir, double offset_s)
 		"set datafile separator ','\n"
 		"set key top right\n"
 		"set grid\n"
-		"set multiplot layout 3,1 title 'hilsim demo: re30-48v closed loop over UDP "
+		"set multiplot layout 3,1 title 'hilsim demo: re30-48v closed loop over '.link.' "
 		"(hilsim run + hilsim-ecu)'\n"
 		"set ylabel 'speed (rpm)'\n"
 		"plot dir.'/trace.csv' every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title "
@@ -275,7 +278,7 @@ static int report(const demo_opts *o, const char *trace, const char *elog, const
 	       hs_cli_json_file_num(json, "commands"), can_link ? "frames sent" : "replies",
 	       hs_cli_json_file_num(json, can_link ? "frames_sent" : "replies"));
 	if (!no_plot) {
-		if (plot(out, offset) == 0)
+		if (plot(out, can_link ? can_link : "UDP", offset) == 0)
 			printf("\nhilsim demo: plot %s/demo.png\n", out);
 		else
 			fprintf(stderr, "hilsim demo: gnuplot failed; the trace is in %s\n", trace);

@@ -1,5 +1,6 @@
 /* hilsim latency: the machine's real-time floor, measured by the engine
  * with an empty step. Flags follow cyclictest so the two can be swapped. */
+#include <errno.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -76,7 +77,8 @@ static int write_json(const char *path, hs_engine *e, const hs_engine_cfg *cfg)
 {
 	FILE *f = strcmp(path, "-") == 0 ? stdout : fopen(path, "w");
 	if (!f) {
-		fprintf(stderr, "hilsim latency: --json %s: cannot open for writing\n", path);
+		fprintf(stderr, "hilsim latency: --json %s: cannot open for writing: %s\n", path,
+			strerror(errno));
 		return HS_EXIT_FAIL;
 	}
 	hs_engine_counts c;

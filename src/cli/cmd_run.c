@@ -453,7 +453,8 @@ static int write_arrivals(const char *path, const hs_link_arrivals *a)
 {
 	FILE *f = fopen(path, "w");
 	if (!f) {
-		fprintf(stderr, "hilsim run: --arrivals %s: cannot open for writing\n", path);
+		fprintf(stderr, "hilsim run: --arrivals %s: cannot open for writing: %s\n", path,
+			strerror(errno));
 		return HS_EXIT_FAIL;
 	}
 	fprintf(f, "gap_us,count\n");
@@ -475,7 +476,8 @@ static int write_json(const char *path, bool replace, const run_ctx *r, hs_engin
 		return HS_EXIT_FAIL;
 	FILE *f = fopen(replace ? tmp : path, "w");
 	if (!f) {
-		fprintf(stderr, "hilsim run: %s: cannot open for writing\n", replace ? tmp : path);
+		fprintf(stderr, "hilsim run: %s: cannot open for writing: %s\n",
+			replace ? tmp : path, strerror(errno));
 		return HS_EXIT_FAIL;
 	}
 	counts_json(f, !replace, true, r, e);
@@ -603,8 +605,8 @@ static int open_outputs(run_ctx *c)
 	}
 	if (o->trace) {
 		if (!(c->trace = fopen(o->trace, "w"))) {
-			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing\n",
-				o->trace);
+			fprintf(stderr, "hilsim run: --trace %s: cannot open for writing: %s\n",
+				o->trace, strerror(errno));
 			return HS_EXIT_USAGE;
 		}
 	}

@@ -1,4 +1,5 @@
 /* hilsim sim: the offline (MIL) simulation to a CSV trace. */
+#include <errno.h>
 #include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
@@ -379,7 +380,8 @@ int hs_cmd_sim(int argc, char **argv)
 
 	FILE *out = strcmp(o.out, "-") == 0 ? stdout : fopen(o.out, "w");
 	if (!out) {
-		fprintf(stderr, "hilsim sim: --out %s: cannot open for writing\n", o.out);
+		fprintf(stderr, "hilsim sim: --out %s: cannot open for writing: %s\n", o.out,
+			strerror(errno));
 		hs_profile_free(&prof);
 		hs_profile_free(&load_prof);
 		hs_cli_plant_free(&o.plant);

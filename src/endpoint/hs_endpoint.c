@@ -145,6 +145,13 @@ const char *hs_endpoint_peer_gone(hs_endpoint *ep)
 	return why;
 }
 
+bool hs_endpoint_peer_slipped(hs_endpoint *ep, char *why, size_t cap)
+{
+	if (cap)
+		why[0] = '\0';
+	return ep->peer && ep->peer->slipped && ep->peer->slipped(ep->peer_ctx, why, cap);
+}
+
 void hs_endpoint_attach_peer(hs_endpoint *ep, const hs_peer_ops *ops, void *ctx)
 {
 	ep->peer = ops;

@@ -2,6 +2,7 @@
  * endpoint of its link UART's pty, with QEMU as the endpoint's peer. */
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "../util/hs_clock.h"
 #include "hilsim/pil.h"
@@ -42,6 +43,40 @@ static const char *pil_gone(void *ctx)
 	return p->gone;
 }
 
+/* The firmware's own account, from its console's summary line ("hilsim-fw:
+ * done: P periods, O overruns, T ticks missed, R replies, B bad frames, L
+ * bytes lost, S stale replies; ..."). In QEMU the firmware's clock is the
+ * host's: an overrun or a missed tick of its microseconds-long step is the
+ * emulator running late, the host's time, not the firmware's; so are stale
+ * replies beyond 1 % of its periods (QEMU's UART, a host thread, late:
+ * quiet runs here have none or one). */
+static bool pil_slipped(void *ctx, char *why, size_t cap)
+{
+	pil_peer *p = ctx;
+	FILE *f = fopen(hs_pil_console(p->pil), "r");
+	if (!f)
+		return false;
+	char line[512];
+	unsigned long per = 0, over = 0, missed = 0, stale = 0;
+	bool found = false;
+	while (fgets(line, sizeof line, f)) {
+		const char *d = strstr(line, "hilsim-fw: done: ");
+		found |=
+		    d && sscanf(d,
+				"hilsim-fw: done: %lu periods, %lu overruns, %lu ticks missed, "
+				"%*u replies, %*u bad frames, %*u bytes lost, %lu stale replies",
+				&per, &over, &missed, &stale) == 4;
+	}
+	fclose(f);
+	if (!found)
+		return false;
+	snprintf(why, cap,
+		 "the firmware counted %lu overruns and %lu ticks missed in %lu periods (%lu "
+		 "stale replies)",
+		 over, missed, per, stale);
+	return over > 0 || missed > 0 || stale * 100 > per;
+}
+
 static void pil_close(void *ctx)
 {
 	pil_peer *p = ctx;
@@ -49,7 +84,8 @@ static void pil_close(void *ctx)
 	free(p);
 }
 
-static const hs_peer_ops pil_peer_ops = {.gone = pil_gone, .close = pil_close};
+static const hs_peer_ops pil_peer_ops = {
+    .gone = pil_gone, .close = pil_close, .slipped = pil_slipped};
 
 hs_status hs_pil_endpoint_open(const hs_pil_cfg *cfg, const hs_endpoint_opts *opts,
 			       hs_endpoint **out, hs_pil **pil, hs_err *err)

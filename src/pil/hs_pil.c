@@ -173,7 +173,8 @@ hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err)
 	if (hs_ecu_params_encode(&cfg->params, block, sizeof block) == 0 ||
 	    !write_all(params, block, sizeof block)) {
 		free(p);
-		return hs_fail(err, HS_ERR_IO, "PIL: cannot write the parameter block %s", params);
+		return hs_fail(err, HS_ERR_IO, "PIL: cannot write the parameter block %s: %s",
+			       params, strerror(errno));
 	}
 	unlink(p->console);
 	/* -display none -monitor none: nothing but the two UARTs on the host;
