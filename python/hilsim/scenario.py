@@ -184,6 +184,7 @@ class Scenario:
                     "wake_max_us": r.host.wake_max_us,
                     "peer_gap_max_ms": r.host.peer_gap_max_ms,
                     "why": r.host.why.decode(errors="replace"),
+                    "peer": r.host.peer.decode(errors="replace"),
                 },
                 host_degraded=bool(r.host_degraded),
             )

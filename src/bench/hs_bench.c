@@ -406,10 +406,9 @@ void hs_bench_host_timing(const hs_bench *b, hs_host_timing *out)
 				 "%.0f ms)",
 				 len ? ", " : "", out->peer_gap_max_ms, b->cfg.peer_slip_s * 1e3);
 	}
-	char peer[160];
-	if (b->ep && hs_endpoint_peer_slipped(b->ep, peer, sizeof peer)) {
+	if (b->ep && hs_endpoint_peer_slipped(b->ep, out->peer, sizeof out->peer)) {
 		size_t len = strlen(out->why);
-		snprintf(out->why + len, sizeof out->why - len, "%s%s", len ? "; " : "", peer);
+		snprintf(out->why + len, sizeof out->why - len, "%s%s", len ? "; " : "", out->peer);
 	}
 	out->kept = !out->why[0];
 }

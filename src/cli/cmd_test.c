@@ -214,6 +214,8 @@ static void host_line(FILE *f, const hs_scenario_result *r)
 			"host timing: NOT kept: %s (%" PRIu64 " cycles, worst wake-up %.0f us)%s\n",
 			h->why, h->cycles, h->wake_max_us,
 			r->timing_judged ? "; the scenario judges timing itself" : "");
+	if (h->peer[0]) /* the emulated ECU's own account, from its console */
+		fprintf(f, "emulated ECU: %s\n", h->peer);
 }
 
 static void write_summary(const char *path, const hs_scenario *s, const hs_scenario_result *r)

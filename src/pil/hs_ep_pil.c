@@ -57,23 +57,31 @@ static bool pil_slipped(void *ctx, char *why, size_t cap)
 	if (!f)
 		return false;
 	char line[512];
-	unsigned long per = 0, over = 0, missed = 0, stale = 0;
-	bool found = false;
+	unsigned long per = 0, over = 0, missed = 0, stale = 0, p50 = 0, p99 = 0, max = 0;
+	bool found = false, rtt = false;
 	while (fgets(line, sizeof line, f)) {
 		const char *d = strstr(line, "hilsim-fw: done: ");
+		const char *t = strstr(line, "hilsim-fw: reply round trip");
 		found |=
 		    d && sscanf(d,
 				"hilsim-fw: done: %lu periods, %lu overruns, %lu ticks missed, "
 				"%*u replies, %*u bad frames, %*u bytes lost, %lu stale replies",
 				&per, &over, &missed, &stale) == 4;
+		t = t ? strstr(t, " p50 ") : NULL;
+		rtt |= t && sscanf(t, " p50 %lu p99 %lu max %lu", &p50, &p99, &max) == 3;
 	}
 	fclose(f);
 	if (!found)
 		return false;
-	snprintf(why, cap,
-		 "the firmware counted %lu overruns and %lu ticks missed in %lu periods (%lu "
-		 "stale replies)",
-		 over, missed, per, stale);
+	int n =
+	    snprintf(why, cap,
+		     "the firmware counted %lu overruns and %lu ticks missed in %lu periods (%lu "
+		     "stale replies)",
+		     over, missed, per, stale);
+	if (rtt && n > 0 && (size_t)n < cap)
+		snprintf(why + n, cap - (size_t)n,
+			 "; its reply round trip p50 %lu us, p99 %lu us, max %lu us", p50, p99,
+			 max);
 	return over > 0 || missed > 0 || stale * 100 > per;
 }
 
