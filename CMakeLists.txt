@@ -165,6 +165,8 @@ set(HS_LIB_SOURCES
   src/scenario/hs_live.c
   src/scenario/hs_assert.c
   src/scenario/hs_scenario_run.c
+  src/scenario/hs_scenario_ecu.c
+  src/scenario/hs_ecu_clock.c
   src/campaign/hs_campaign.c
   src/session/hs_session.c
   src/session/hs_abi.c

@@ -4,16 +4,12 @@
 #include <inttypes.h>
 #include <limits.h>
 #include <math.h>
-#include <signal.h>
-#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "../util/hs_clock.h"
-#include "../util/hs_csv.h"
 #include "hilsim/bench.h"
 #include "hilsim/config.h"
 #include "hilsim/ecu_process.h"
@@ -24,6 +20,7 @@
 #include "hilsim/scenario.h"
 #include "hilsim/target.h"
 #include "hilsim/units.h"
+#include "hs_scenario_ecu.h"
 
 #define START_TIMEOUT_MS 10000 /* no first command in this time: the ECU is not there */
 
@@ -39,160 +36,6 @@ static void tap_stopped(const hs_scenario_opts *o, hs_hil *h)
 		o->tap_stopped(o->tap_ctx, h);
 }
 
-/* ---- the ECU ---- */
-
-static bool exe_dir(char *dir, size_t len)
-{
-	char path[PATH_MAX];
-	ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
-	if (n <= 0)
-		return false;
-	path[n] = '\0';
-	char *slash = strrchr(path, '/');
-	if (!slash)
-		return false;
-	*slash = '\0';
-	snprintf(dir, len, "%s", path);
-	return true;
-}
-
-/* [ecu] command = ...: {link}, {port}, {period_us}, {duration_s} filled in.
- * The command is the scenario author's own, run by /bin/sh like a make
- * recipe; only hilsim's own values are substituted into it. */
-static void fill_command(const char *tmpl, char *cmd, size_t cap, const char *link, unsigned port,
-			 const char *per, const char *dur)
-{
-	char portb[16];
-	snprintf(portb, sizeof portb, "%u", port);
-	static const char *const keys[] = {"{link}", "{port}", "{period_us}", "{duration_s}"};
-	const char *vals[] = {link, portb, per, dur};
-	size_t l = 0;
-	cmd[0] = '\0';
-	for (const char *p = tmpl; *p && l + 1 < cap;) {
-		int k = 0;
-		while (k < 4 && strncmp(p, keys[k], strlen(keys[k])))
-			k++;
-		if (k < 4) {
-			l += (size_t)snprintf(cmd + l, cap - l, "%s", vals[k]);
-			if (l >= cap)
-				l = cap - 1;
-			p += strlen(keys[k]);
-		} else {
-			cmd[l++] = *p++;
-			cmd[l] = '\0';
-		}
-	}
-}
-
-/* A link that carries the ECU's own frames through a matrix (can:IFACE;
- * the loader allows it with ECUs on the bus only) */
-static bool matrix_link(const hs_scenario *s)
-{
-	return hs_endpoint_spec_matrix(s->link);
-}
-
-/* The words hilsim-ecu gets for this scenario; their strings live in a. */
-typedef struct ecu_words {
-	char exe[PATH_MAX + 16], link[160], per[32], dur[32], axes[16], cpr[16], bits[16];
-	char args[512];
-	char *argv[64];
-} ecu_words;
-
-static void reference_argv(const hs_scenario *s, const hs_motor_params *mp, const char *ecu_log,
-			   ecu_words *a)
-{
-	int n = 0;
-	char **v = a->argv;
-	v[n++] = a->exe;
-	v[n++] = "-q";
-	v[n++] = "--link";
-	v[n++] = a->link;
-	v[n++] = "--period";
-	v[n++] = a->per;
-	v[n++] = "--setpoint";
-	v[n++] = (char *)s->setpoint;
-	v[n++] = "--duration";
-	v[n++] = a->dur;
-	v[n++] = "--axes";
-	v[n++] = a->axes;
-	if (ecu_log) {
-		v[n++] = "--log";
-		v[n++] = (char *)ecu_log;
-	}
-	if (matrix_link(
-		s)) { /* no INFO on CAN: the encoder from the motor, the rest from the map */
-		v[n++] = "--dbc";
-		v[n++] = (char *)s->can_dbc;
-		v[n++] = "--map";
-		v[n++] = (char *)s->can_map;
-		v[n++] = "--cpr";
-		v[n++] = a->cpr;
-		v[n++] = "--counter-bits";
-		v[n++] = a->bits;
-		if (mp->duty_mode == HS_DUTY_BIPOLAR)
-			v[n++] = "--bipolar";
-	}
-	if (!s->realtime) {
-		v[n++] = "--lockstep";
-		v[n++] = "--timeout-ms";
-		v[n++] = "20";
-	}
-	snprintf(a->args, sizeof a->args, "%s", s->ecu_args);
-	for (char *save, *tok = strtok_r(a->args, " ", &save); tok && n < 62;
-	     tok = strtok_r(NULL, " ", &save))
-		v[n++] = tok;
-	v[n] = NULL;
-}
-
-/* Starts the scenario's ECU process (the reference ECU, or [ecu] command)
- * as ep's peer; an external or PIL ECU is none. False (why says) if it
- * cannot start. */
-static bool start_ecu(const hs_scenario *s, const hs_scenario_opts *o, hs_endpoint *ep,
-		      const hs_motor_params *mp, const char *ecu_log, hs_ecu_process **ecu,
-		      char *why, size_t why_len)
-{
-	*ecu = NULL;
-	if (s->ecu == HS_ECU_EXTERNAL || s->ecu == HS_ECU_PIL)
-		return true;
-	unsigned port = hs_endpoint_local_port(ep);
-	ecu_words a;
-	snprintf(a.axes, sizeof a.axes, "%u", s->axes ? s->axes : 1);
-	snprintf(a.link, sizeof a.link, "udp:127.0.0.1:%u", port);
-	if (matrix_link(s))
-		snprintf(a.link, sizeof a.link, "%s", s->link);
-	snprintf(a.per, sizeof a.per, "%.0f", s->period_s * 1e6);
-	snprintf(a.dur, sizeof a.dur, "%.9g", s->duration_s);
-	snprintf(a.cpr, sizeof a.cpr, "%u", mp->cpr);
-	snprintf(a.bits, sizeof a.bits, "%u", mp->counter_bits);
-	char cmd[2048];
-	if (s->ecu == HS_ECU_COMMAND) {
-		fill_command(s->ecu_command, cmd, sizeof cmd, a.link, port, a.per, a.dur);
-	} else {
-		char dir[PATH_MAX];
-		if (o && o->ecu_exe) {
-			snprintf(a.exe, sizeof a.exe, "%s", o->ecu_exe);
-		} else if (exe_dir(dir, sizeof dir)) {
-			snprintf(a.exe, sizeof a.exe, "%s/hilsim-ecu", dir);
-		} else {
-			snprintf(why, why_len, "cannot find the folder of the running program");
-			return false;
-		}
-		if (access(a.exe, X_OK) != 0) {
-			snprintf(why, why_len, "the reference ECU %.300s: %s", a.exe,
-				 strerror(errno));
-			return false;
-		}
-		reference_argv(s, mp, ecu_log, &a);
-	}
-	hs_err e;
-	if (hs_ecu_process_start(s->ecu == HS_ECU_COMMAND ? NULL : a.argv, cmd, s->dir, ecu, &e)) {
-		snprintf(why, why_len, "%s", e.msg);
-		return false;
-	}
-	hs_ecu_process_attach(*ecu, ep);
-	return true;
-}
-
 /* The endpoint the scenario's link names, its CAN faults wired in; for an
  * emulated target (kind = pil), the firmware in its emulator. */
 static hs_status open_endpoint(const hs_scenario *s, const hs_target_kind *tk,
@@ -206,8 +49,8 @@ static hs_status open_endpoint(const hs_scenario *s, const hs_target_kind *tk,
 	eo.session_reset = cfg->allow_reset;
 	eo.reply_on_command = cfg->reply_on_command;
 	eo.lockstep = !timed;
-	eo.dbc = matrix_link(s) ? s->can_dbc : NULL;
-	eo.map = matrix_link(s) ? s->can_map : NULL;
+	eo.dbc = hs_scn_matrix_link(s) ? s->can_dbc : NULL;
+	eo.map = hs_scn_matrix_link(s) ? s->can_map : NULL;
 	hs_frame_faults ff = hs_faults_frames(faults);
 	eo.frame_faults = faults ? &ff : NULL;
 	eo.option_prefix = "";
@@ -236,7 +79,7 @@ static bool target_firmware(const hs_scenario *s, const hs_scenario_opts *o,
 		return true;
 	}
 	char dir[PATH_MAX];
-	return exe_dir(dir, sizeof dir) && tk->default_firmware(dir, fw, cap);
+	return hs_scn_exe_dir(dir, sizeof dir) && tk->default_firmware(dir, fw, cap);
 }
 
 /* What the target runs: the scenario's setpoint, gains and duration, the
@@ -301,64 +144,6 @@ static bool pil_await_hello(hs_bench *b, hs_scenario_result *out)
 	if (gone)
 		snprintf(out->error, sizeof out->error, "%s", gone);
 	return got == 1 && !out->error[0];
-}
-
-/* ---- the ECU's clock ---- */
-
-static int cmp_d(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-	return (x > y) - (x < y);
-}
-
-bool hs_seq_offset(const double *t_s, const double *seq, size_t n, double dt_s, double *offset_s,
-		   double *end_s)
-{
-	*offset_s = *end_s = 0.0;
-	double *d = malloc((n + 1) * sizeof *d), last = 0.0;
-	size_t m = 0;
-	for (size_t r = 0; d && r < n; r++)
-		if (seq[r] > 0) {
-			d[m++] = t_s[r] - (seq[r] - 1.0) * dt_s;
-			last = fmax(last, seq[r]);
-		}
-	if (m) {
-		qsort(d, m, sizeof *d, cmp_d);
-		*offset_s = d[m / 2];
-		*end_s = (last - 1.0) * dt_s;
-	}
-	free(d);
-	return m > 0;
-}
-
-hs_status hs_ecu_log_offset(const char *path, double *offset_s, double *end_s, hs_err *err)
-{
-	hs_csv t;
-	*offset_s = 0.0;
-	*end_s = 0.0;
-	hs_status st = hs_csv_read(path, &t, err);
-	if (st)
-		return st;
-	int ct = hs_csv_col(&t, "t_s"), cs = hs_csv_col(&t, "sim_t_s");
-	if (ct < 0 || cs < 0) {
-		hs_csv_free(&t);
-		return hs_fail(err, HS_ERR_PARSE, "%s: needs columns t_s and sim_t_s", path);
-	}
-	double *d = malloc((t.nrows + 1) * sizeof *d);
-	if (!d) {
-		hs_csv_free(&t);
-		return hs_fail(err, HS_ERR_NOMEM, "%s: out of memory", path);
-	}
-	size_t n = 0;
-	for (size_t r = 0; r < t.nrows; r++)
-		if (hs_csv_at(&t, r, (size_t)cs) >= 0.0)
-			d[n++] = hs_csv_at(&t, r, (size_t)cs) - hs_csv_at(&t, r, (size_t)ct);
-	*end_s = t.nrows ? hs_csv_at(&t, t.nrows - 1, (size_t)ct) : 0.0;
-	qsort(d, n, sizeof *d, cmp_d);
-	*offset_s = n ? d[n / 2] : 0.0;
-	free(d);
-	hs_csv_free(&t);
-	return HS_OK;
 }
 
 /* ---- judging ---- */
@@ -850,8 +635,9 @@ static hs_status run_timed(run_state *r, bool *started, hs_err *err)
 	if (st)
 		return st;
 	*started = true;
-	if (!start_ecu(r->s, r->opts, hs_bench_endpoint(r->b), &r->mp[0],
-		       r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error, sizeof r->out->error))
+	if (!hs_scn_start_ecu(r->s, r->opts, hs_bench_endpoint(r->b), &r->mp[0],
+			      r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error,
+			      sizeof r->out->error))
 		hs_bench_stop(r->b);
 	hs_err e2;
 	(void)hs_bench_run(r->b, 0, &e2); /* an overrun's stop is judged from the counts */
@@ -861,8 +647,9 @@ static hs_status run_timed(run_state *r, bool *started, hs_err *err)
 /* Lockstep on the bench's thread; this one watches the ECU. */
 static hs_status run_lockstep(run_state *r, hs_err *err)
 {
-	if (!start_ecu(r->s, r->opts, hs_bench_endpoint(r->b), &r->mp[0],
-		       r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error, sizeof r->out->error))
+	if (!hs_scn_start_ecu(r->s, r->opts, hs_bench_endpoint(r->b), &r->mp[0],
+			      r->dir ? r->ecu_log : NULL, &r->ecu, r->out->error,
+			      sizeof r->out->error))
 		return HS_OK;
 	hs_err e2;
 	hs_status st = hs_bench_run(r->b, 0, &e2);
@@ -945,10 +732,10 @@ static void conclude(run_state *r)
 			 r->pk->error(r->fp));
 	if (!out->error[0] && s->ecu != HS_ECU_EXTERNAL && out->ecu_exit != 0)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
-	if (!out->error[0] && (r->emulated || (matrix_link(s) && s->realtime)))
+	if (!out->error[0] && (r->emulated || (hs_scn_matrix_link(s) && s->realtime)))
 		seq_clock(r);
 	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && r->dir &&
-	    !matrix_link(s)) {
+	    !hs_scn_matrix_link(s)) {
 		double end;
 		hs_err oe;
 		if (hs_ecu_log_offset(r->ecu_log, &out->offset_s, &end, &oe))
