@@ -725,6 +725,27 @@ static void test_two_load_steps_in_a_row_leave_the_second(void **state)
 	hs_plant_free(pl);
 }
 
+/* The ECU's clock from its command numbers: a command held over the rows
+ * after it (a stall, or the ECU stopped for the session's idle tail) says
+ * when the cycle ran, not when it was sent, and does not pull the offset. */
+static void test_seq_offset_ignores_held_commands(void **state)
+{
+	(void)state;
+	enum { SENT = 100, HELD = 300 };
+	const double dt = 1e-3, offset = 0.0125;
+	double ts[SENT + HELD], seq[SENT + HELD];
+	for (int k = 0; k < SENT + HELD; k++) {
+		ts[k] = offset + k * dt; /* command k + 1 taken at t */
+		seq[k] = k < SENT ? k + 1 : SENT;
+	}
+	double got, end;
+	assert_true(hs_seq_offset(ts, seq, SENT + HELD, dt, &got, &end));
+	assert_close(got, offset, 1e-12);
+	assert_close(end, (SENT - 1) * dt, 1e-12);
+	double none[3] = {0, 0, 0};
+	assert_false(hs_seq_offset(ts, none, 3, dt, &got, &end));
+}
+
 /* Whose fault: the verdict table of hs_verdict, case by case. */
 static void test_verdict_says_whose_fault_it_is(void **state)
 {
@@ -798,6 +819,7 @@ int main(void)
 	    cmocka_unit_test(test_plugins_of_another_abi_or_without_the_symbol_are_refused),
 	    cmocka_unit_test(test_a_plugins_nan_duties_are_counted_and_zeroed),
 	    cmocka_unit_test(test_verdict_says_whose_fault_it_is),
+	    cmocka_unit_test(test_seq_offset_ignores_held_commands),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

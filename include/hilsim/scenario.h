@@ -388,7 +388,8 @@ HS_API void hs_scenario_verdict(const hs_scenario *s, hs_scenario_result *out);
  * ECU time. HS_OK, or an error naming the file. */
 /* For an ECU that numbers command k as k + 1 by its own period dt (the PIL
  * firmware): the median over n trace rows of t_s[r] - (seq[r] - 1) dt,
- * rows with seq 0 (no command yet) left out, maps ECU time onto plant
+ * rows with seq 0 (no command yet) and rows that repeat the row before's
+ * seq (a command held: a stall, or an ECU that has stopped) left out, maps ECU time onto plant
  * time; *end_s gets the last command's ECU time. False if no row has a
  * command. */
 HS_API bool hs_seq_offset(const double *t_s, const double *seq, size_t n, double dt_s,

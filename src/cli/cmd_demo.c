@@ -300,13 +300,13 @@ static void run_words(const demo_opts *o, char *self, char *link, char *per, cha
 {
 	int na = 0;
 	/* the session ends once the ECU has stopped sending; over CAN (User-Mode
-	 * Linux in the tests, whose whole kernel can stall for a few hundred ms)
-	 * a stall is not the end (a fresh clone's demo over CAN once judged one
-	 * step of three: its session, by all signs, had taken a stall for the
-	 * end, 30 ms being its idle limit then) */
+	 * Linux in the tests, whose whole kernel stalls for hundreds of ms and,
+	 * loaded, for more than a second) a stall is not the end: 5 s of
+	 * silence is (a 1.6 s stall once ended a session under a 1 s limit, and
+	 * a 30 ms one judged one step of three) */
 	char *run_base[] = {self,         "run", "--motor",           (char *)o->motor,
 			    "--link",     link,  "--period",          per,
-			    "--trace",    trace, "--exit-after-idle", o->can_link ? "1" : "0.03",
+			    "--trace",    trace, "--exit-after-idle", o->can_link ? "5" : "0.03",
 			    "--watchdog", "50",  "--mlockall"};
 	for (size_t k = 0; k < sizeof run_base / sizeof run_base[0]; k++)
 		run_argv[na++] = run_base[k];
@@ -340,6 +340,11 @@ static void ecu_words(const demo_opts *o, char *ecu, char *link, char *per, char
 		ecu_argv[ne++] = (char *)o->dbc;
 		ecu_argv[ne++] = "--map";
 		ecu_argv[ne++] = (char *)o->map;
+		/* the receive timeout sized for the link: a CAN bus in User-Mode
+		 * Linux stalls for hundreds of ms, which the default 50 ms would
+		 * latch as a lost bus (the safe state) */
+		ecu_argv[ne++] = "--rx-timeout-ms";
+		ecu_argv[ne++] = "1000";
 	}
 	if (root) {
 		ecu_argv[ne++] = "--priority";

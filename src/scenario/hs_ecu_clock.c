@@ -19,8 +19,10 @@ bool hs_seq_offset(const double *t_s, const double *seq, size_t n, double dt_s, 
 	*offset_s = *end_s = 0.0;
 	double *d = malloc((n + 1) * sizeof *d), last = 0.0;
 	size_t m = 0;
+	/* a row whose command is the one before it (held over a stall, or after
+	 * the ECU stopped) says when the cycle ran, not when the ECU sent it */
 	for (size_t r = 0; d && r < n; r++)
-		if (seq[r] > 0) {
+		if (seq[r] > 0 && (r == 0 || seq[r] != seq[r - 1])) {
 			d[m++] = t_s[r] - (seq[r] - 1.0) * dt_s;
 			last = fmax(last, seq[r]);
 		}
