@@ -707,6 +707,35 @@ static void seq_clock(run_state *r)
 	free(seq);
 }
 
+/* An emulated ECU writes no log of its own: ecu.csv from the trace, one
+ * line per new command of axis 0, on the firmware's clock (its command
+ * number times the period), with the setpoint it was given. Its speed
+ * estimate is not on the wire, so the columns stop at the setpoint; the
+ * plot needs no more. */
+static void target_log(run_state *r)
+{
+	hs_profile sp;
+	hs_err e;
+	if (!r->dir || hs_profile_parse(r->s->setpoint, &sp, &e))
+		return;
+	FILE *f = fopen(r->ecu_log, "w");
+	if (f) {
+		fprintf(f, "t_s,sim_t_s,setpoint_rpm\n");
+		size_t cursor = 0;
+		uint32_t last = 0;
+		for (size_t k = 0; k < r->out->n_rows; k++) {
+			const hs_trace_row *row = &r->out->rows[k];
+			if (row->axis != 0 || row->cmd_seq == 0 || row->cmd_seq == last)
+				continue;
+			last = row->cmd_seq;
+			double t = (row->cmd_seq - 1.0) * r->s->period_s;
+			fprintf(f, "%.6f,%.6f,%.6g\n", t, row->t_s, hs_profile_at(&sp, &cursor, t));
+		}
+		fclose(f);
+	}
+	hs_profile_free(&sp);
+}
+
 /* After the run: the trace closed and handed over, what went wrong said,
  * the ECU's clock found, the assertions judged. */
 static void conclude(run_state *r)
@@ -734,6 +763,8 @@ static void conclude(run_state *r)
 		snprintf(out->error, sizeof out->error, "the ECU exited with %d", out->ecu_exit);
 	if (!out->error[0] && (r->emulated || (hs_scn_matrix_link(s) && s->realtime)))
 		seq_clock(r);
+	if (r->emulated)
+		target_log(r);
 	if (!out->error[0] && s->realtime && s->ecu == HS_ECU_REFERENCE && r->dir &&
 	    !hs_scn_matrix_link(s)) {
 		double end;
