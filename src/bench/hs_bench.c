@@ -17,7 +17,6 @@
 struct hs_bench {
 	hs_bench_cfg cfg;
 	hs_hil *hil;
-	hs_endpoint *ep;
 	_Atomic(hs_engine *) engine;
 	bool locked;         /* hs_bench_await_command has locked memory */
 	bool joined;         /* the engine's run over: joined and drained */
@@ -111,7 +110,6 @@ static hs_status bench_new(const hs_bench_cfg *cfg, bool on_ep, hs_endpoint *ep,
 		hs_bench_free(b);
 		return st;
 	}
-	b->ep = ep;
 	*out = b;
 	return HS_OK;
 }
@@ -178,8 +176,8 @@ int hs_bench_await_command(hs_bench *b, int timeout_ms, double phase)
 	if (!b->locked && b->cfg.engine.lock_memory) {
 		char line[128];
 		(void)hs_rt_lock_memory(line, sizeof line); /* the engine reports it */
+		b->locked = true;
 	}
-	b->locked = true;
 	int64_t at = 0;
 	int got = hs_hil_await_command(b->hil, timeout_ms, &at);
 	if (got == 1)
@@ -264,9 +262,7 @@ static hs_status run_realtime(hs_bench *b, hs_err *err)
 		tick(b);
 		nap();
 	}
-	b->engine_st = hs_engine_join(e);
-	b->joined = true;
-	hs_bench_poll(b);
+	hs_bench_halt(b); /* stopped already: joined and drained */
 	if (b->engine_st)
 		return hs_fail(err, b->engine_st, "the engine stopped on an overrun (safe state)");
 	return HS_OK;
@@ -311,7 +307,7 @@ hs_hil *hs_bench_hil(hs_bench *b)
 
 hs_endpoint *hs_bench_endpoint(hs_bench *b)
 {
-	return b->ep;
+	return hs_hil_endpoint(b->hil);
 }
 
 hs_engine *hs_bench_engine(hs_bench *b)
@@ -393,10 +389,10 @@ void hs_bench_host_timing(const hs_bench *b, hs_host_timing *out)
 	add_why(out->why, sizeof out->why, out->missed, "missed cycle", "missed cycles");
 	add_why(out->why, sizeof out->why, out->slipped_steps, "late step dropped",
 		"late steps dropped");
-	const hs_endpoint_ops *eo = b->ep ? hs_endpoint_ops_get(b->ep) : NULL;
-	const hs_link_arrivals *a = b->cfg.peer_slip_s > 0 && eo && eo->arrivals
-					? eo->arrivals(hs_endpoint_ctx(b->ep))
-					: NULL;
+	hs_endpoint *ep = hs_hil_endpoint(b->hil);
+	const hs_endpoint_ops *eo = ep ? hs_endpoint_ops_get(ep) : NULL;
+	const hs_link_arrivals *a =
+	    b->cfg.peer_slip_s > 0 && eo && eo->arrivals ? eo->arrivals(hs_endpoint_ctx(ep)) : NULL;
 	if (a && a->n > 1) {
 		out->peer_gap_max_ms = (double)a->gaps.max_ns / 1e6;
 		size_t len = strlen(out->why);
@@ -406,7 +402,7 @@ void hs_bench_host_timing(const hs_bench *b, hs_host_timing *out)
 				 "%.0f ms)",
 				 len ? ", " : "", out->peer_gap_max_ms, b->cfg.peer_slip_s * 1e3);
 	}
-	if (b->ep && hs_endpoint_peer_slipped(b->ep, out->peer, sizeof out->peer)) {
+	if (ep && hs_endpoint_peer_slipped(ep, out->peer, sizeof out->peer)) {
 		size_t len = strlen(out->why);
 		snprintf(out->why + len, sizeof out->why - len, "%s%s", len ? "; " : "", out->peer);
 	}

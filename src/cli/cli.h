@@ -45,9 +45,6 @@ int hs_usage_error(const char *cmd);
  * ECU's last time. 0 if the log cannot be read (message printed). */
 double hs_cli_ecu_offset(const char *ecu_csv, double *end_s);
 
-/* The folder of the running executable (to find hilsim-ecu beside it). */
-bool hs_cli_exe_dir(char *dir, size_t len);
-
 /* Runs gnuplot on a script with an argument vector (no shell ever sees a
  * path or a name); its stderr goes to /dev/null. True if it exited 0. */
 bool hs_cli_gnuplot(const char *script);

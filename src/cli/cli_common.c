@@ -9,7 +9,6 @@
 #include <sys/wait.h>
 #include <time.h>
 
-#include <libgen.h>
 #include <limits.h>
 #include <unistd.h>
 
@@ -87,17 +86,6 @@ double hs_cli_ecu_offset(const char *path, double *end_s)
 		return 0.0;
 	}
 	return off;
-}
-
-bool hs_cli_exe_dir(char *dir, size_t len)
-{
-	char path[PATH_MAX];
-	ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
-	if (n <= 0)
-		return false;
-	path[n] = '\0';
-	snprintf(dir, len, "%s", dirname(path));
-	return true;
 }
 
 bool hs_cli_gnuplot(const char *script)

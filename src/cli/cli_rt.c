@@ -116,7 +116,7 @@ static void on_signal(int sig)
 		hs_engine_stop(e);
 }
 
-static void status_line(const hs_monitor *m, hs_engine *e, bool tty)
+static void status_line(const char *cmd, hs_engine *e, bool tty)
 {
 	hs_engine_counts c;
 	hs_engine_counts_get(e, &c);
@@ -125,7 +125,7 @@ static void status_line(const hs_monitor *m, hs_engine *e, bool tty)
 	fprintf(stderr,
 		"%s%s: cycles %" PRIu64 "  overruns %" PRIu64 "  missed %" PRIu64
 		"  wake p99 %.0f us  max %.1f us%s",
-		tty ? "\r" : "", m->cmd, c.cycles, c.overruns, c.missed, p99,
+		tty ? "\r" : "", cmd, c.cycles, c.overruns, c.missed, p99,
 		(double)c.max_wake_latency_ns / 1000.0, tty ? "\033[K" : "\n");
 	fflush(stderr);
 }
@@ -148,7 +148,7 @@ void hs_cli_monitor(hs_engine *e, const hs_monitor *m)
 			m->on_drain(m->ctx);
 		if (!m->quiet && hs_now_s() - shown >= every) {
 			shown = hs_now_s();
-			status_line(m, e, tty);
+			status_line(m->cmd, e, tty);
 		}
 		nanosleep(&nap, NULL);
 	}
@@ -176,8 +176,7 @@ static void bench_tick(void *ctx, hs_bench *b)
 	hs_engine *e = hs_bench_engine(b);
 	if (e && !w->quiet && hs_now_s() - w->shown >= (w->tty ? 0.25 : 2.0)) {
 		w->shown = hs_now_s();
-		hs_monitor m = {.cmd = w->cmd};
-		status_line(&m, e, w->tty);
+		status_line(w->cmd, e, w->tty);
 	}
 	if (w->tick)
 		w->tick(w->ctx, b);

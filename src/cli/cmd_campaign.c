@@ -181,7 +181,7 @@ static int parse_run(int argc, char **argv, campaign_opts *o, const char *cmd)
 	l->rt_priority = root ? 80 : 0;
 	l->lock_memory = root;
 	char dir[PATH_MAX];
-	if (hs_cli_exe_dir(dir, sizeof dir))
+	if (hs_exe_dir(dir, sizeof dir))
 		snprintf(o->runner, sizeof o->runner, "%s/hilsim", dir);
 	l->runner = o->runner;
 	l->note = on_note;

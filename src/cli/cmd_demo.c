@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "../util/hs_csv.h"
+#include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_loop.h"
 #include "cli_web.h"
@@ -384,7 +385,7 @@ int hs_cmd_demo(int argc, char **argv)
 	}
 	hs_profile_free(&sp);
 	char dir[PATH_MAX], self[PATH_MAX + 16], ecu[PATH_MAX + 16];
-	if (!hs_cli_exe_dir(dir, sizeof dir)) {
+	if (!hs_exe_dir(dir, sizeof dir)) {
 		fprintf(stderr, "hilsim demo: cannot find my own executable\n");
 		return HS_EXIT_FAIL;
 	}

@@ -6,6 +6,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "../util/hs_parse.h"
 #include "cli.h"
 #include "hilsim/config.h"
 #include "hilsim/fmu.h"
@@ -46,7 +47,7 @@ static bool find_binary(char *out, size_t cap)
 		return true;
 	}
 	char dir[PATH_MAX - 64];
-	if (!hs_cli_exe_dir(dir, sizeof dir))
+	if (!hs_exe_dir(dir, sizeof dir))
 		return false;
 	const char *cands[] = {"%s/fmu/hilsim_motor.so",
 			       "%s/../" HS_INSTALL_LIBDIR "/hilsim/hilsim_motor.so"};

@@ -16,6 +16,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../util/hs_parse.h"
 #include "cli.h"
 #include "cli_loop.h"
 #include "cli_web.h"
@@ -459,7 +460,7 @@ int hs_cmd_pil(int argc, char **argv)
 	if (rc)
 		return rc > 0 ? HS_EXIT_OK : hs_usage_error("pil");
 	char dir[PATH_MAX], self[PATH_MAX + 16], ecu[PATH_MAX + 16], fw[PATH_MAX + 64];
-	if (!hs_cli_exe_dir(dir, sizeof dir)) {
+	if (!hs_exe_dir(dir, sizeof dir)) {
 		fprintf(stderr, "hilsim pil: cannot find my own executable\n");
 		return HS_EXIT_FAIL;
 	}

@@ -328,8 +328,6 @@ static int parse(int argc, char **argv, run_opts *o)
 typedef struct run_ctx {
 	run_opts *o;
 	hs_bench *bench; /* the cycle, its clock, the trace and the record */
-	hs_hil *hil;     /* the bench's */
-	hs_endpoint *ep; /* the bench's */
 	FILE *trace, *rec;
 	bool trace_error_shown;
 	uint64_t last_commands;
@@ -378,7 +376,7 @@ static void on_tick(void *ctx, hs_bench *b)
 	status_tick(r);
 	if (r->o->idle_s > 0 && !lockstep) {
 		hs_endpoint_counts ec;
-		hs_endpoint_counts_get(r->ep, &ec);
+		hs_endpoint_counts_get(hs_bench_endpoint(r->bench), &ec);
 		double now = hs_now_s();
 		if (ec.commands != r->last_commands) {
 			r->last_commands = ec.commands;
@@ -498,9 +496,9 @@ static int write_json(const char *path, bool replace, const run_ctx *r, hs_engin
 static void counts_json(FILE *f, bool final, bool stats, const run_ctx *r, hs_engine *e)
 {
 	const run_opts *o = r->o;
-	const hs_endpoint_ops *eo = hs_endpoint_ops_get(r->ep);
+	const hs_endpoint_ops *eo = hs_endpoint_ops_get(hs_bench_endpoint(r->bench));
 	hs_hil_counts hc;
-	hs_hil_counts_get(r->hil, &hc);
+	hs_hil_counts_get(hs_bench_hil(r->bench), &hc);
 	fprintf(f,
 		"{\n  \"mode\": \"%s\",\n  \"steps\": %" PRIu64 ",\n  \"timeouts\": %" PRIu64
 		",\n  \"trace_rows_lost\": %" PRIu64 ",\n  \"deferred\": %" PRIu64
@@ -511,9 +509,9 @@ static void counts_json(FILE *f, bool final, bool stats, const run_ctx *r, hs_en
 	if (hc.channels_unused) /* only then: the usual summary stays as it was */
 		fprintf(f, ",\n  \"channels_unused\": %" PRIu64, hc.channels_unused);
 	if (eo->counters_json)
-		eo->counters_json(hs_endpoint_ctx(r->ep), f, final);
+		eo->counters_json(hs_endpoint_ctx(hs_bench_endpoint(r->bench)), f, final);
 	if (final && eo->arrivals)
-		arrivals_json(f, eo->arrivals(hs_endpoint_ctx(r->ep)), o);
+		arrivals_json(f, eo->arrivals(hs_endpoint_ctx(hs_bench_endpoint(r->bench))), o);
 	if (e) {
 		hs_engine_counts c;
 		hs_engine_counts_get(e, &c);
@@ -644,8 +642,6 @@ static int open_bench(run_ctx *c, hs_endpoint *ep)
 		fprintf(stderr, "hilsim run: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
-	c->hil = hs_bench_hil(c->bench);
-	c->ep = ep;
 	return HS_EXIT_OK;
 }
 
@@ -671,10 +667,10 @@ static char *info_json(const run_opts *o)
 static void print_start(const run_ctx *c)
 {
 	const run_opts *o = c->o;
-	const hs_endpoint_ops *eo = hs_endpoint_ops_get(c->ep);
+	const hs_endpoint_ops *eo = hs_endpoint_ops_get(hs_bench_endpoint(c->bench));
 	char where[128] = "", scale[64] = "";
 	if (eo->describe)
-		eo->describe(hs_endpoint_ctx(c->ep), where, sizeof where);
+		eo->describe(hs_endpoint_ctx(hs_bench_endpoint(c->bench)), where, sizeof where);
 	if (o->time_scale > 1)
 		snprintf(scale, sizeof scale, " (time scale %llu: each lasts %.0f us)",
 			 (unsigned long long)o->time_scale,
@@ -738,16 +734,17 @@ static int finish(run_ctx *c, int exit_code)
 		exit_code = HS_EXIT_FAIL;
 	}
 	hs_hil_counts hc;
-	hs_hil_counts_get(c->hil, &hc);
+	hs_hil_counts_get(hs_bench_hil(c->bench), &hc);
 	hs_engine *e = hs_bench_engine(c->bench);
-	const hs_endpoint_ops *eo = hs_endpoint_ops_get(c->ep);
+	const hs_endpoint_ops *eo = hs_endpoint_ops_get(hs_bench_endpoint(c->bench));
 	if (!o->quiet) {
 		if (e)
 			hs_cli_summary(stderr, "hilsim run", e, &o->rt);
 		else
 			fprintf(stderr, "hilsim run: lockstep, %" PRIu64 " steps\n", hc.steps);
 		if (eo->report)
-			eo->report(hs_endpoint_ctx(c->ep), stderr, "hilsim run", &hc);
+			eo->report(hs_endpoint_ctx(hs_bench_endpoint(c->bench)), stderr,
+				   "hilsim run", &hc);
 	}
 	if (hc.record_dropped) {
 		fprintf(stderr,
@@ -774,7 +771,8 @@ static int finish(run_ctx *c, int exit_code)
 	if (o->summary_json && write_json(o->summary_json, false, c, e) != HS_EXIT_OK)
 		exit_code = HS_EXIT_FAIL;
 	if (o->arrivals &&
-	    write_arrivals(o->arrivals, eo->arrivals(hs_endpoint_ctx(c->ep))) != HS_EXIT_OK)
+	    write_arrivals(o->arrivals, eo->arrivals(hs_endpoint_ctx(
+					    hs_bench_endpoint(c->bench)))) != HS_EXIT_OK)
 		exit_code = HS_EXIT_FAIL;
 	return exit_code;
 }

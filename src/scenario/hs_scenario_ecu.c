@@ -7,23 +7,9 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "../util/hs_parse.h"
 #include "hilsim/config.h"
 #include "hs_scenario_ecu.h"
-
-bool hs_scn_exe_dir(char *dir, size_t len)
-{
-	char path[PATH_MAX];
-	ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
-	if (n <= 0)
-		return false;
-	path[n] = '\0';
-	char *slash = strrchr(path, '/');
-	if (!slash)
-		return false;
-	*slash = '\0';
-	snprintf(dir, len, "%s", path);
-	return true;
-}
 
 /* [ecu] command = ...: {link}, {port}, {period_us}, {duration_s} filled in.
  * The command is the scenario author's own, run by /bin/sh like a make
@@ -140,7 +126,7 @@ bool hs_scn_start_ecu(const hs_scenario *s, const hs_scenario_opts *o, hs_endpoi
 		char dir[PATH_MAX];
 		if (o && o->ecu_exe) {
 			snprintf(a.exe, sizeof a.exe, "%s", o->ecu_exe);
-		} else if (hs_scn_exe_dir(dir, sizeof dir)) {
+		} else if (hs_exe_dir(dir, sizeof dir)) {
 			snprintf(a.exe, sizeof a.exe, "%s/hilsim-ecu", dir);
 		} else {
 			snprintf(why, why_len, "cannot find the folder of the running program");

@@ -11,8 +11,6 @@
 #include "hilsim/endpoint.h"
 #include "hilsim/scenario.h"
 
-/* The folder of the running program; false if /proc cannot say. */
-bool hs_scn_exe_dir(char *dir, size_t len);
 /* A link that carries the ECU's own frames through a matrix (can:IFACE). */
 bool hs_scn_matrix_link(const hs_scenario *s);
 /* Starts the scenario's ECU process (the reference ECU, or [ecu] command)

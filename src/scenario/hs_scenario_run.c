@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "../util/hs_clock.h"
+#include "../util/hs_parse.h"
 #include "hilsim/bench.h"
 #include "hilsim/config.h"
 #include "hilsim/ecu_process.h"
@@ -79,7 +80,7 @@ static bool target_firmware(const hs_scenario *s, const hs_scenario_opts *o,
 		return true;
 	}
 	char dir[PATH_MAX];
-	return hs_scn_exe_dir(dir, sizeof dir) && tk->default_firmware(dir, fw, cap);
+	return hs_exe_dir(dir, sizeof dir) && tk->default_firmware(dir, fw, cap);
 }
 
 /* What the target runs: the scenario's setpoint, gains and duration, the

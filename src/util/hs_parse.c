@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "hs_parse.h"
 
@@ -96,6 +97,21 @@ hs_status hs_parse_uint(const char *s, unsigned long max, unsigned long *out)
 		return HS_ERR_PARSE;
 	*out = (unsigned long)v;
 	return HS_OK;
+}
+
+bool hs_exe_dir(char *dir, size_t len)
+{
+	char path[PATH_MAX];
+	ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
+	if (n <= 0)
+		return false;
+	path[n] = '\0';
+	char *slash = strrchr(path, '/');
+	if (!slash)
+		return false;
+	*slash = '\0';
+	snprintf(dir, len, "%s", path);
+	return true;
 }
 
 bool hs_mkdir_p(const char *path, unsigned mode)

@@ -23,6 +23,9 @@ hs_status hs_read_file(const char *path, char **out, hs_err *err);
 /* mkdir -p: path and every missing folder on the way, with mode. false
  * with errno set (ENAMETOOLONG past PATH_MAX). */
 bool hs_mkdir_p(const char *path, unsigned mode);
+/* The folder of the running program (to find hilsim-ecu, the firmware,
+ * the motor FMU beside it); false if /proc cannot say. */
+bool hs_exe_dir(char *dir, size_t len);
 /* Whether s ends in suffix (a file's extension, say). */
 bool hs_ends_with(const char *s, const char *suffix);
 
