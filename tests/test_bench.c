@@ -181,12 +181,13 @@ static void test_lockstep_loopback_record_and_replay(void **state)
 	assert_int_equal(hs_bench_run(b, 0, &e), HS_OK);
 	assert_int_equal(hs_hil_steps(hs_bench_hil(b)), N);
 	for (unsigned k = 1; k <= N; k++) {
-		hs_reply r;
+		hs_hil_reply r;
 		assert_true(hs_endpoint_loopback_take(ep, &r));
 		assert_int_equal(r.echo_seq, k);
 		double w, th;
 		first_order(&bc.hil.motor, DUTY * bc.hil.motor.Vbat_V, k * DT_S, &w, &th);
-		assert_close(r.axis[0].omega_rad_s, w, 1e-5 * fabs(w) + 1e-6);
+		assert_close(hs_hil_reply_get(&r, HS_ROLE_SPEED_RAD_S, 0, NAN), w,
+			     1e-5 * fabs(w) + 1e-6);
 	}
 	hs_host_timing ht;
 	hs_bench_host_timing(b, &ht);

@@ -216,9 +216,12 @@ static void test_map_and_bus_load(void **state)
 	assert_close(pct, 100.0 * (135.0 * 2100) / 500e3, 1e-9);
 
 	/* a reply into the counts frame: the count wraps, E2E sealed */
-	hs_reply r = {.n_axes = 1, .status = 0x10};
-	r.axis[0].count = -5;
-	r.axis[0].omega_rad_s = 100.0f;
+	hs_hil_reply r = {.status = 0x10};
+	hs_hil_reply_add(&r, HS_ROLE_COUNTS, 0, -5);
+	hs_chan *speed = hs_hil_reply_find(&r, HS_ROLE_SPEED_RAD_S, 0);
+	assert_null(speed);
+	hs_hil_reply_add(&r, HS_ROLE_SPEED_RAD_S, 0, 100.0);
+	speed = hs_hil_reply_find(&r, HS_ROLE_SPEED_RAD_S, 0);
 	hs_can_tx_state tx = {0};
 	uint8_t f[8];
 	hs_can_tx_fill(&m, 0, &r, &tx, f);
@@ -232,7 +235,7 @@ static void test_map_and_bus_load(void **state)
 		     1e-9); /* 100 rad/s = 954.93 rpm: 955 in steps of 0.25 */
 	assert_int_equal(tx.saturated, 0);
 	/* 2000 rad/s is 19099 rpm: over Speed0's 8191.75, so it saturates and counts */
-	r.axis[0].omega_rad_s = 2000.0f;
+	speed->value = 2000.0;
 	hs_can_tx_fill(&m, 1, &r, &tx, f);
 	assert_close(hs_dbc_decode(f, sp), 8191.75, 1e-9);
 	assert_int_equal(tx.saturated, 1);

@@ -19,14 +19,14 @@
 
 /* The reply after k steps from rest at DUTY: counts within one of the
  * closed form's angle, speed to float precision, stamped k steps. */
-static void check_reply(const hs_motor_params *p, const hs_reply *r, unsigned k)
+static void check_reply(const hs_motor_params *p, const hs_hil_reply *r, unsigned k)
 {
 	double w, th;
 	first_order(p, DUTY * p->Vbat_V, k * DT_S, &w, &th);
 	double counts = th * p->cpr / (2 * M_PI);
-	assert_true(r->axis[0].count >= (int64_t)floor(counts) - 1 &&
-		    r->axis[0].count <= (int64_t)floor(counts) + 1);
-	assert_close(r->axis[0].omega_rad_s, w, 1e-5 * fabs(w) + 1e-6);
+	double shown = hs_hil_reply_get(r, HS_ROLE_COUNTS, 0, NAN);
+	assert_true(shown >= floor(counts) - 1 && shown <= floor(counts) + 1);
+	assert_close(hs_hil_reply_get(r, HS_ROLE_SPEED_RAD_S, 0, NAN), w, 1e-5 * fabs(w) + 1e-6);
 	assert_int_equal(r->sim_time_ns, (uint64_t)llround(k * DT_S * 1e9));
 }
 
@@ -101,12 +101,12 @@ static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void 
 	assert_int_equal(hs_hil_await_command(h, 10, &at), -1);
 	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
 	for (unsigned k = 1; k <= N; k++) {
-		hs_reply r;
+		hs_hil_reply r;
 		assert_true(hs_endpoint_loopback_take(ep, &r));
 		assert_int_equal(r.echo_seq, k);
 		check_reply(&c.motor, &r, k);
 	}
-	hs_reply none;
+	hs_hil_reply none;
 	assert_false(hs_endpoint_loopback_take(ep, &none));
 	hs_endpoint_counts ec;
 	hs_endpoint_counts_get(ep, &ec);
@@ -114,6 +114,67 @@ static void test_loopback_lockstep_gives_one_closed_form_reply_per_command(void 
 	assert_int_equal(ec.replies, N);
 	assert_int_equal(hs_hil_steps(h), N);
 	hs_hil_free(h); /* closes ep */
+}
+
+/* Replies are channel vectors: every axis gives its six roles, each axis
+ * its own closed form, and the wire's message made of a reply carries
+ * the same values (the analogue ones as floats) through encode and decode. */
+static void test_a_reply_gives_each_axis_its_roles_and_the_wire_the_same(void **state)
+{
+	(void)state;
+	enum { N = 30 };
+	const double duty[2] = {0.4, 0.15};
+	hs_hil_cfg c = first_order_cfg(DT_S, N);
+	c.n_axes = 2;
+	c.telemetry = true;
+	hs_endpoint *ep;
+	hs_err e;
+	assert_int_equal(hs_endpoint_loopback(&ep, &e), HS_OK);
+	for (unsigned k = 1; k <= N; k++) {
+		hs_hil_cmd cmd = {.seq = k};
+		hs_hil_cmd_set_duties(&cmd, duty, 2);
+		assert_true(hs_endpoint_loopback_push(ep, &cmd));
+	}
+	hs_hil *h;
+	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
+	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
+	for (unsigned k = 1; k <= N; k++) {
+		hs_hil_reply r;
+		assert_true(hs_endpoint_loopback_take(ep, &r));
+		assert_int_equal(r.n, 2 * HS_HIL_REPLY_ROLES);
+		assert_int_equal(hs_hil_reply_axes(&r), 2);
+		hs_reply w, back;
+		hs_hil_reply_to_wire(&r, &w);
+		uint8_t frame[HS_PROTO_MAX_FRAME];
+		size_t len = hs_proto_encode_reply(&w, frame, sizeof frame);
+		assert_true(len > 0);
+		assert_int_equal(hs_proto_decode_reply(frame, len, &back), HS_REJ_NONE);
+		assert_int_equal(back.n_axes, 2);
+		assert_int_equal(back.echo_seq, k);
+		assert_int_equal(back.sim_time_ns, (uint64_t)llround(k * DT_S * 1e9));
+		for (unsigned a = 0; a < 2; a++) {
+			double wa, th;
+			first_order(&c.motor, duty[a] * c.motor.Vbat_V, k * DT_S, &wa, &th);
+			double speed = hs_hil_reply_get(&r, HS_ROLE_SPEED_RAD_S, a, NAN);
+			assert_close(speed, wa, 1e-5 * fabs(wa) + 1e-6);
+			assert_true(back.axis[a].omega_rad_s == (float)speed);
+			double i = hs_hil_reply_get(&r, HS_ROLE_CURRENT_A, a, NAN);
+			assert_close(i,
+				     (duty[a] * c.motor.Vbat_V - c.motor.Ke_V_s_per_rad * wa) /
+					 c.motor.R_ohm,
+				     1e-4 * fabs(i) + 1e-6);
+			assert_true(back.axis[a].current_A == (float)i);
+			assert_true(back.axis[a].voltage_V ==
+				    (float)hs_hil_reply_get(&r, HS_ROLE_VOLTAGE_V, a, NAN));
+			double counts = floor(th * c.motor.cpr / (2 * M_PI));
+			assert_true(fabs(hs_hil_reply_get(&r, HS_ROLE_COUNTS, a, NAN) - counts) <=
+				    1);
+			assert_int_equal(back.axis[a].count,
+					 (int64_t)hs_hil_reply_get(&r, HS_ROLE_COUNTS, a, NAN));
+			assert_int_equal(back.axis[a].io, hs_hil_reply_get(&r, HS_ROLE_IO, a, NAN));
+		}
+	}
+	hs_hil_free(h);
 }
 
 /* Commands are channel vectors: the duty channel drives its axis whatever
@@ -138,7 +199,7 @@ static void test_channels_the_cycle_cannot_apply_are_counted(void **state)
 	assert_int_equal(hs_hil_new(&c, ep, &h, &e), HS_OK);
 	assert_int_equal(hs_hil_lockstep(h, 100, 1000), HS_OK);
 	for (unsigned k = 1; k <= N; k++) {
-		hs_reply r;
+		hs_hil_reply r;
 		assert_true(hs_endpoint_loopback_take(ep, &r));
 		check_reply(&c.motor, &r, k);
 	}
@@ -249,7 +310,7 @@ typedef struct fake_ep {
 	unsigned delivered, replies;
 	bool reset_asked, answered, accepted, bound, lockstep;
 	uint32_t session_id, info_session_id;
-	hs_reply last;
+	hs_hil_reply last;
 } fake_ep;
 
 static bool fake_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out)
@@ -270,7 +331,7 @@ static bool fake_wait(void *ctx, int timeout_ms)
 	return ((fake_ep *)ctx)->delivered < FAKE_N;
 }
 
-static bool fake_send(void *ctx, const hs_reply *r)
+static bool fake_send(void *ctx, const hs_hil_reply *r)
 {
 	fake_ep *f = ctx;
 	f->replies++;
@@ -413,6 +474,7 @@ int main(void)
 	    cmocka_unit_test(test_an_unknown_spec_names_itself_and_every_kind),
 	    cmocka_unit_test(test_loopback_lockstep_gives_one_closed_form_reply_per_command),
 	    cmocka_unit_test(test_channels_the_cycle_cannot_apply_are_counted),
+	    cmocka_unit_test(test_a_reply_gives_each_axis_its_roles_and_the_wire_the_same),
 	    cmocka_unit_test(test_pil_is_a_target_its_part_registers),
 	    cmocka_unit_test(test_loopback_queue_refuses_the_65th_command),
 	    cmocka_unit_test(test_null_endpoint_counts_one_reply_per_cycle),

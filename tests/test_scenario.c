@@ -252,6 +252,15 @@ static hs_faults *faults_of(const char *body, uint64_t seed, hs_plant **pl)
 	return f;
 }
 
+/* A reply of one axis: its counts and A/B/index bits. */
+static inline hs_hil_reply one_axis_reply(int64_t count, unsigned io)
+{
+	hs_hil_reply r = {0};
+	hs_hil_reply_add(&r, HS_ROLE_COUNTS, 0, (double)count);
+	hs_hil_reply_add(&r, HS_ROLE_IO, 0, io);
+	return r;
+}
+
 static void test_encoder_drop_fraction_is_within_statistical_bounds(void **state)
 {
 	(void)state;
@@ -264,11 +273,11 @@ static void test_encoder_drop_fraction_is_within_statistical_bounds(void **state
 	for (int k = 0; k < n; k++) {
 		double duty = 0.5, load = 0;
 		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
-		hs_reply r = {.n_axes = 1};
-		r.axis[0].count = k; /* the true count moves every step */
+		hs_hil_reply r = one_axis_reply(k, 0); /* the true count moves every step */
 		h.sensor(h.user, (uint64_t)k, &r);
-		dropped += r.axis[0].count == shown_prev;
-		shown_prev = r.axis[0].count;
+		int64_t shown = (int64_t)hs_hil_reply_get(&r, HS_ROLE_COUNTS, 0, NAN);
+		dropped += shown == shown_prev;
+		shown_prev = shown;
 	}
 	/* binomial(1e5, 0.1): sd = sqrt(n p (1-p)) = 94.9; allow 5 sd */
 	assert_true(abs(dropped - 10000) < 475);
@@ -288,9 +297,9 @@ static void noise_run(uint64_t seed, int64_t *out, int n)
 	for (int k = 0; k < n; k++) {
 		double duty = 0, load = 0;
 		h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
-		hs_reply r = {.n_axes = 1};
+		hs_hil_reply r = one_axis_reply(0, 0);
 		h.sensor(h.user, (uint64_t)k, &r);
-		out[k] = r.axis[0].count;
+		out[k] = (int64_t)hs_hil_reply_get(&r, HS_ROLE_COUNTS, 0, NAN);
 	}
 	hs_faults_free(f);
 	hs_plant_free(pl);
@@ -369,9 +378,8 @@ static void test_encoder_faults_change_the_reported_count_as_specified(void **st
 	for (int k = 0; k < 50; k++) {
 		double duty = 0, load = 0;
 		uint32_t mask = h.before_step(h.user, (uint64_t)k, k * 1e-3, &duty, &load, pl);
-		hs_reply r = {.n_axes = 1};
-		r.axis[0].count = 7 * k;
-		r.axis[0].io = HS_IO_A | HS_IO_INDEX; /* A high, B low, index high */
+		/* A high, B low, index high */
+		hs_hil_reply r = one_axis_reply(7 * k, HS_IO_A | HS_IO_INDEX);
 		h.sensor(h.user, (uint64_t)k, &r);
 		int64_t want = 7 * k;
 		uint8_t io = HS_IO_A | HS_IO_INDEX;
@@ -385,8 +393,8 @@ static void test_encoder_faults_change_the_reported_count_as_specified(void **st
 		}
 		if (k >= 40 && k < 45)
 			io = HS_IO_A;
-		assert_int_equal(r.axis[0].count, want);
-		assert_int_equal(r.axis[0].io, io);
+		assert_int_equal((int64_t)hs_hil_reply_get(&r, HS_ROLE_COUNTS, 0, NAN), want);
+		assert_int_equal((unsigned)hs_hil_reply_get(&r, HS_ROLE_IO, 0, NAN), io);
 		assert_int_equal(mask != 0, (k >= 10 && k < 15) || (k >= 20 && k < 25) ||
 						(k >= 30 && k < 35) || (k >= 40 && k < 45));
 	}

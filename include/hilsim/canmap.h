@@ -39,6 +39,7 @@
 #include <stdint.h>
 
 #include "hilsim/dbc.h"
+#include "hilsim/endpoint.h"
 #include "hilsim/proto.h"
 #include "hilsim/status.h"
 
@@ -114,9 +115,10 @@ typedef struct hs_can_tx_state {
 	uint64_t saturated; /* values that did not fit their signal */
 } hs_can_tx_state;
 
-/* Fills frame k from reply r: every mapped signal, then the alive counter
- * and the CRC. RT-safe. */
-HS_API void hs_can_tx_fill(const hs_can_map *m, int k, const hs_reply *r, hs_can_tx_state *st,
+/* Fills frame k from reply r: every mapped signal (speed, current and
+ * voltage at float precision, as the wire protocol carries them), then the
+ * alive counter and the CRC. A signal whose channel r lacks is 0. RT-safe. */
+HS_API void hs_can_tx_fill(const hs_can_map *m, int k, const hs_hil_reply *r, hs_can_tx_state *st,
 			   uint8_t *data);
 
 /* E2E on receipt (the command, or a frame the ECU reads). */

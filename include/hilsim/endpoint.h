@@ -55,7 +55,14 @@ extern "C" {
  * it does not know, an axis the session does not have) is counted
  * (hs_hil_counts.channels_unused), never applied silently elsewhere. */
 typedef enum hs_role {
-	HS_ROLE_DUTY = 0, /* PWM duty, -1..1; index: the axis */
+	HS_ROLE_DUTY = 0, /* command: PWM duty (0..1, -1..1 bipolar); index: the axis */
+	/* reply: what the plant shows the ECU; index: the axis */
+	HS_ROLE_COUNTS = 16, /* encoder counts (whole, exact below 2^53) */
+	HS_ROLE_IO,          /* HS_IO_* bits: A, B, index */
+	HS_ROLE_AXIS_FLAGS,  /* HS_AXIS_* bits (plant.h) */
+	HS_ROLE_SPEED_RAD_S, /* shaft speed */
+	HS_ROLE_CURRENT_A,   /* winding current */
+	HS_ROLE_VOLTAGE_V,   /* terminal voltage */
 	HS_ROLE_COUNT
 } hs_role;
 
@@ -83,6 +90,37 @@ HS_API bool hs_hil_cmd_add(hs_hil_cmd *c, hs_role role, unsigned index, double v
  * none for untouched); returns the highest duty axis given + 1. */
 HS_API unsigned hs_hil_cmd_duties(const hs_hil_cmd *c, double *duty);
 
+/* The channels a reply gives per axis at most, and in all. */
+#define HS_HIL_REPLY_ROLES        6u
+#define HS_HIL_MAX_REPLY_CHANNELS (HS_HIL_REPLY_ROLES * HS_PROTO_MAX_AXES)
+
+/* One reply as the cycle gives it: the session's state and a vector of
+ * channels, in full precision. A kind that speaks the wire protocol makes
+ * the wire's message of it (hs_hil_reply_to_wire: speed, current and
+ * voltage as floats, the per-axis fields by role); a CAN map reads the
+ * roles its signals carry. */
+typedef struct hs_hil_reply {
+	uint32_t seq;         /* the reply's own sequence number */
+	uint64_t time_ns;     /* CLOCK_MONOTONIC when it was made */
+	uint32_t echo_seq;    /* the last command's seq */
+	uint64_t sim_time_ns; /* plant time */
+	uint8_t status;       /* HS_ST_* */
+	uint8_t flags;        /* HS_REPLY_* (telemetry asked) */
+	unsigned n;           /* channels given */
+	hs_chan ch[HS_HIL_MAX_REPLY_CHANNELS];
+} hs_hil_reply;
+
+/* One more channel; false when r is full. */
+HS_API bool hs_hil_reply_add(hs_hil_reply *r, hs_role role, unsigned index, double value);
+/* The channel of role for axis index, or NULL. */
+HS_API hs_chan *hs_hil_reply_find(hs_hil_reply *r, hs_role role, unsigned index);
+/* Its value, or dflt when r has none. */
+HS_API double hs_hil_reply_get(const hs_hil_reply *r, hs_role role, unsigned index, double dflt);
+/* The axes r gives channels for: the highest index + 1. */
+HS_API unsigned hs_hil_reply_axes(const hs_hil_reply *r);
+/* The wire protocol's reply (hilsim/proto.h) that r is. */
+HS_API void hs_hil_reply_to_wire(const hs_hil_reply *r, hs_reply *out);
+
 /* A command source. Give either next (a message source: the link, a
  * recording) or duty_at (a time source: a profile). Called on the cycle's
  * thread (the RT thread in free-run): every op must be RT-safe. */
@@ -108,7 +146,7 @@ typedef struct hs_cmd_source {
 /* A reply sink. send is required; send_frame (an already encoded v1
  * reply, for the send fault hook) is optional. RT-safe. */
 typedef struct hs_reply_sink {
-	bool (*send)(void *ctx, const hs_reply *r);
+	bool (*send)(void *ctx, const hs_hil_reply *r);
 	bool (*send_frame)(void *ctx, const uint8_t *frame, size_t len);
 	void *ctx;
 } hs_reply_sink;
@@ -133,7 +171,7 @@ typedef struct hs_endpoint_ops {
 	/* ---- the command source and the reply sink (the cycle's thread, RT) ---- */
 	bool (*next)(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil_cmd *out);
 	bool (*wait)(void *ctx, int timeout_ms); /* not RT: the lockstep driver */
-	bool (*send)(void *ctx, const hs_reply *r);
+	bool (*send)(void *ctx, const hs_hil_reply *r);
 	bool (*send_frame)(void *ctx, const uint8_t *frame, size_t len); /* optional */
 	/* ---- the session, each optional ---- */
 	/* Init time: the INFO this session gives, and its STATS counters. */
@@ -302,7 +340,7 @@ HS_API hs_status hs_endpoint_loopback(hs_endpoint **out, hs_err *err);
  * queue of 64 is full); take pops the oldest reply (false: none). The
  * caller's thread and the cycle's may differ (one each: SPSC queues). */
 HS_API bool hs_endpoint_loopback_push(hs_endpoint *ep, const hs_hil_cmd *cmd);
-HS_API bool hs_endpoint_loopback_take(hs_endpoint *ep, hs_reply *out);
+HS_API bool hs_endpoint_loopback_take(hs_endpoint *ep, hs_hil_reply *out);
 
 #ifdef __cplusplus
 }

@@ -91,7 +91,7 @@ typedef struct hs_hil_hooks {
 	uint32_t (*before_step)(void *user, uint64_t step, double t_s, double *duty,
 				double *load_Nm, hs_plant *plant);
 	/* On the reply about to go out: may change what the sensors show. */
-	void (*sensor)(void *user, uint64_t step, hs_reply *r);
+	void (*sensor)(void *user, uint64_t step, hs_hil_reply *r);
 	/* Sends (or drops, delays, repeats, corrupts) an encoded reply frame
 	 * through sink->send_frame; returns false if nothing was sent now. */
 	bool (*send)(void *user, const hs_reply_sink *sink, const uint8_t *frame, size_t len);

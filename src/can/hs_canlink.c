@@ -212,7 +212,7 @@ static bool fault_frame(hs_can_link *l, int k, hs_can_frame *f, uint64_t alive_b
 
 /* ---- the reply sink: the frames due at this step ---- */
 
-static bool can_send(void *ctx, const hs_reply *r)
+static bool can_send(void *ctx, const hs_hil_reply *r)
 {
 	hs_can_link *l = ctx;
 	const hs_can_map *m = l->map;

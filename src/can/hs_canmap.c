@@ -84,21 +84,34 @@ bool hs_can_e2e_check(const hs_can_e2e *e, const uint8_t *data, unsigned dlc, hs
 
 /* ---- frames ---- */
 
-void hs_can_tx_fill(const hs_can_map *m, int k, const hs_reply *r, hs_can_tx_state *st,
+/* A reply's channel as the wire carries it: floats for the analogue ones. */
+static double wire_value(const hs_hil_reply *r, hs_role role, unsigned axis)
+{
+	double v = hs_hil_reply_get(r, role, axis, 0.0);
+	return role == HS_ROLE_COUNTS ? v : (double)(float)v;
+}
+
+void hs_can_tx_fill(const hs_can_map *m, int k, const hs_hil_reply *r, hs_can_tx_state *st,
 		    uint8_t *data)
 {
 	const hs_can_tx *t = &m->tx[k];
+	unsigned axes = hs_hil_reply_axes(r);
 	memset(data, 0, t->msg->dlc);
 	for (int f = 0; f < t->n_fields; f++) {
 		const hs_can_field *fd = &t->field[f];
-		const hs_reply_axis *ax = &r->axis[fd->axis < r->n_axes ? fd->axis : 0];
+		unsigned a = fd->axis < axes ? (unsigned)fd->axis : 0u;
 		double v = 0.0;
 		switch (fd->q) {
-		case HS_CQ_COUNTS: hs_dbc_encode_wrapped(data, fd->sig, ax->count); continue;
-		case HS_CQ_SPEED_RAD_S: v = ax->omega_rad_s; break;
-		case HS_CQ_SPEED_RPM: v = ax->omega_rad_s * 60.0 / HS_TWO_PI; break;
-		case HS_CQ_CURRENT_A: v = ax->current_A; break;
-		case HS_CQ_VOLTAGE_V: v = ax->voltage_V; break;
+		case HS_CQ_COUNTS:
+			hs_dbc_encode_wrapped(data, fd->sig,
+					      (int64_t)wire_value(r, HS_ROLE_COUNTS, a));
+			continue;
+		case HS_CQ_SPEED_RAD_S: v = wire_value(r, HS_ROLE_SPEED_RAD_S, a); break;
+		case HS_CQ_SPEED_RPM:
+			v = wire_value(r, HS_ROLE_SPEED_RAD_S, a) * 60.0 / HS_TWO_PI;
+			break;
+		case HS_CQ_CURRENT_A: v = wire_value(r, HS_ROLE_CURRENT_A, a); break;
+		case HS_CQ_VOLTAGE_V: v = wire_value(r, HS_ROLE_VOLTAGE_V, a); break;
 		case HS_CQ_STATUS: v = r->status; break;
 		case HS_CQ_ALIVE:
 		case HS_CQ_CRC8:

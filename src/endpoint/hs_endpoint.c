@@ -195,3 +195,64 @@ unsigned hs_hil_cmd_duties(const hs_hil_cmd *c, double *duty)
 	}
 	return n;
 }
+
+/* ---- replies as channel vectors ---- */
+
+bool hs_hil_reply_add(hs_hil_reply *r, hs_role role, unsigned index, double value)
+{
+	if (r->n >= HS_HIL_MAX_REPLY_CHANNELS || index > UINT16_MAX)
+		return false;
+	r->ch[r->n++] = (hs_chan){.role = (uint16_t)role, .index = (uint16_t)index, .value = value};
+	return true;
+}
+
+hs_chan *hs_hil_reply_find(hs_hil_reply *r, hs_role role, unsigned index)
+{
+	for (unsigned k = 0; k < r->n && k < HS_HIL_MAX_REPLY_CHANNELS; k++)
+		if (r->ch[k].role == role && r->ch[k].index == index)
+			return &r->ch[k];
+	return NULL;
+}
+
+double hs_hil_reply_get(const hs_hil_reply *r, hs_role role, unsigned index, double dflt)
+{
+	const hs_chan *c = hs_hil_reply_find((hs_hil_reply *)r, role, index);
+	return c ? c->value : dflt;
+}
+
+unsigned hs_hil_reply_axes(const hs_hil_reply *r)
+{
+	unsigned n = 0;
+	for (unsigned k = 0; k < r->n && k < HS_HIL_MAX_REPLY_CHANNELS; k++)
+		if (r->ch[k].role >= HS_ROLE_COUNTS && r->ch[k].role < HS_ROLE_COUNT &&
+		    r->ch[k].index + 1u > n)
+			n = r->ch[k].index + 1u;
+	return n < HS_PROTO_MAX_AXES ? n : HS_PROTO_MAX_AXES;
+}
+
+void hs_hil_reply_to_wire(const hs_hil_reply *r, hs_reply *out)
+{
+	memset(out, 0, sizeof *out);
+	out->h.seq = r->seq;
+	out->h.time_ns = r->time_ns;
+	out->echo_seq = r->echo_seq;
+	out->sim_time_ns = r->sim_time_ns;
+	out->status = r->status;
+	out->reply_flags = r->flags;
+	out->n_axes = (uint8_t)hs_hil_reply_axes(r);
+	for (unsigned k = 0; k < r->n && k < HS_HIL_MAX_REPLY_CHANNELS; k++) {
+		const hs_chan *c = &r->ch[k];
+		if (c->index >= out->n_axes)
+			continue;
+		hs_reply_axis *ax = &out->axis[c->index];
+		switch (c->role) {
+		case HS_ROLE_COUNTS: ax->count = (int64_t)c->value; break;
+		case HS_ROLE_IO: ax->io = (uint8_t)c->value; break;
+		case HS_ROLE_AXIS_FLAGS: ax->flags = (uint8_t)c->value; break;
+		case HS_ROLE_SPEED_RAD_S: ax->omega_rad_s = (float)c->value; break;
+		case HS_ROLE_CURRENT_A: ax->current_A = (float)c->value; break;
+		case HS_ROLE_VOLTAGE_V: ax->voltage_V = (float)c->value; break;
+		default: break;
+		}
+	}
+}

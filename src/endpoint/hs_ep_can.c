@@ -38,7 +38,7 @@ static bool can_wait(void *ctx, int timeout_ms)
 	return c->src.wait(c->src.ctx, timeout_ms);
 }
 
-static bool can_send(void *ctx, const hs_reply *r)
+static bool can_send(void *ctx, const hs_hil_reply *r)
 {
 	can_ep *c = ctx;
 	return c->sink.send(c->sink.ctx, r);

@@ -125,10 +125,10 @@ static bool plugin_next(void *ctx, uint64_t cycle, unsigned *frames_left, hs_hil
 	return true;
 }
 
-static bool plugin_send(void *ctx, const hs_reply *r)
+static bool plugin_send(void *ctx, const hs_hil_reply *r)
 {
 	hs_inproc_ecu *p = ctx;
-	p->reply = *r;
+	hs_hil_reply_to_wire(r, &p->reply); /* a plugin reads the wire's reply */
 	p->have_reply = true;
 	p->replies++;
 	return true;

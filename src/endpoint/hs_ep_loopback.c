@@ -15,7 +15,7 @@
 
 typedef struct loop_ep {
 	hs_hil_cmd cmd[LOOP_SLOTS];
-	hs_reply reply[LOOP_SLOTS];
+	hs_hil_reply reply[LOOP_SLOTS];
 	_Atomic uint64_t cmd_head, cmd_tail; /* head: the caller's; tail: the cycle's */
 	_Atomic uint64_t rep_head, rep_tail; /* head: the cycle's; tail: the caller's */
 	_Atomic uint64_t commands, replies, replies_dropped;
@@ -50,7 +50,7 @@ static bool loop_wait(void *ctx, int timeout_ms)
 	}
 }
 
-static bool loop_send(void *ctx, const hs_reply *r)
+static bool loop_send(void *ctx, const hs_hil_reply *r)
 {
 	loop_ep *l = ctx;
 	uint64_t h = atomic_load_explicit(&l->rep_head, memory_order_relaxed);
@@ -110,7 +110,7 @@ bool hs_endpoint_loopback_push(hs_endpoint *ep, const hs_hil_cmd *cmd)
 	return true;
 }
 
-bool hs_endpoint_loopback_take(hs_endpoint *ep, hs_reply *out)
+bool hs_endpoint_loopback_take(hs_endpoint *ep, hs_hil_reply *out)
 {
 	if (hs_endpoint_ops_get(ep) != &loop_ops)
 		return false;

@@ -27,7 +27,7 @@ static bool null_wait(void *ctx, int timeout_ms)
 	return false;
 }
 
-static bool null_send(void *ctx, const hs_reply *r)
+static bool null_send(void *ctx, const hs_hil_reply *r)
 {
 	(void)r;
 	null_ep *n = ctx;

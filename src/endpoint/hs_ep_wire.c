@@ -39,9 +39,11 @@ hs_cmd_source hs_link_source(hs_link *l)
 	return (hs_cmd_source){.next = link_next, .wait = link_wait, .ctx = l};
 }
 
-static bool link_send(void *ctx, const hs_reply *r)
+static bool link_send(void *ctx, const hs_hil_reply *r)
 {
-	return hs_link_send_reply(ctx, r);
+	hs_reply w;
+	hs_hil_reply_to_wire(r, &w);
+	return hs_link_send_reply(ctx, &w);
 }
 
 static bool link_send_frame(void *ctx, const uint8_t *frame, size_t len)

@@ -39,7 +39,7 @@ struct hs_hil {
 	bool fresh; /* a new command this cycle */
 	bool safe;
 	bool timed_out;
-	hs_reply pending, last_good;
+	hs_hil_reply pending, last_good;
 	bool have_good;
 	uint32_t reply_seq;
 	uint32_t faults_now;
@@ -423,43 +423,41 @@ static bool session_over(const hs_hil *h)
 	       (h->cfg.max_steps && h->pm.steps(h->pm.ctx) >= h->cfg.max_steps);
 }
 
-static void build_reply(hs_hil *h, hs_reply *r, uint64_t time_ns)
+static void build_reply(hs_hil *h, hs_hil_reply *r, uint64_t time_ns)
 {
-	memset(r, 0, sizeof *r);
-	r->h.seq = h->reply_seq++;
-	r->h.time_ns = time_ns;
+	r->seq = h->reply_seq++;
+	r->time_ns = time_ns;
 	r->echo_seq = h->cmd_seq;
-	r->n_axes = (uint8_t)h->cfg.n_axes;
-	r->reply_flags = h->cfg.telemetry ? HS_REPLY_TELEMETRY : 0;
+	r->flags = h->cfg.telemetry ? HS_REPLY_TELEMETRY : 0;
 	r->sim_time_ns = (uint64_t)llround((double)h->pm.steps(h->pm.ctx) * h->cfg.dt_s * 1e9);
 	r->status = status_bits(h);
+	r->n = 0;
 	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
 		hs_axis_sensor s;
 		h->pm.sensor(h->pm.ctx, k, &s);
-		r->axis[k].count = s.count;
-		r->axis[k].io = (uint8_t)((s.ab & 3u) | (s.index ? HS_IO_INDEX : 0u));
-		r->axis[k].flags = (uint8_t)s.flags;
-		r->axis[k].omega_rad_s = (float)s.omega_rad_s;
-		r->axis[k].current_A = (float)s.current_A;
-		r->axis[k].voltage_V = (float)s.voltage_V;
+		hs_axis_counters c;
+		pm_counters(h, k, &c);
+		unsigned flags = s.flags;
+		if (c.duty_clamped != h->clamps_seen[k]) {
+			flags |= HS_AXIS_DUTY_CLAMPED;
+			h->clamps_seen[k] = c.duty_clamped;
+		}
+		hs_hil_reply_add(r, HS_ROLE_COUNTS, k, (double)s.count);
+		hs_hil_reply_add(r, HS_ROLE_IO, k, (s.ab & 3u) | (s.index ? HS_IO_INDEX : 0u));
+		hs_hil_reply_add(r, HS_ROLE_AXIS_FLAGS, k, (uint8_t)flags);
+		hs_hil_reply_add(r, HS_ROLE_SPEED_RAD_S, k, s.omega_rad_s);
+		hs_hil_reply_add(r, HS_ROLE_CURRENT_A, k, s.current_A);
+		hs_hil_reply_add(r, HS_ROLE_VOLTAGE_V, k, s.voltage_V);
 	}
 	if (h->faults_now)
 		r->status |= HS_ST_FAULT;
 	if (h->timeout_unseen) /* shown once at least, even after commands resumed */
 		r->status |= HS_ST_TIMEOUT;
-	for (unsigned k = 0; k < h->cfg.n_axes; k++) {
-		hs_axis_counters c;
-		pm_counters(h, k, &c);
-		if (c.duty_clamped != h->clamps_seen[k]) {
-			r->axis[k].flags |= HS_AXIS_DUTY_CLAMPED;
-			h->clamps_seen[k] = c.duty_clamped;
-		}
-	}
 	if (h->cfg.hooks.sensor)
 		h->cfg.hooks.sensor(h->cfg.hooks.user, h->pm.steps(h->pm.ctx), r);
 }
 
-static void send_reply(hs_hil *h, const hs_reply *r)
+static void send_reply(hs_hil *h, const hs_hil_reply *r)
 {
 	if (r->status & HS_ST_TIMEOUT)
 		h->timeout_unseen = false; /* the ECU has seen it now */
@@ -467,8 +465,10 @@ static void send_reply(hs_hil *h, const hs_reply *r)
 		h->sink.send(h->sink.ctx, r);
 		return;
 	}
+	hs_reply w;
+	hs_hil_reply_to_wire(r, &w);
 	uint8_t frame[HS_PROTO_MAX_FRAME];
-	size_t len = hs_proto_encode_reply(r, frame, sizeof frame);
+	size_t len = hs_proto_encode_reply(&w, frame, sizeof frame);
 	if (len)
 		h->cfg.hooks.send(h->cfg.hooks.user, &h->sink, frame, len);
 }
@@ -622,12 +622,12 @@ static void hil_publish(void *user, const hs_cycle *c, unsigned pf)
 		flush_rows(h, pub_status(pf));
 		return;
 	}
-	hs_reply *r = &h->pending;
+	hs_hil_reply *r = &h->pending;
 	if ((pf & HS_PUB_STALE) && h->have_good) {
 		/* the late result is not trusted: repeat the last good one */
-		uint32_t seq = h->pending.h.seq;
+		uint32_t seq = h->pending.seq;
 		h->pending = h->last_good;
-		h->pending.h.seq = seq;
+		h->pending.seq = seq;
 		r = &h->pending;
 		r->status |= HS_ST_STALE;
 	}

@@ -574,12 +574,17 @@ static uint32_t before_step(void *user, uint64_t step, double t, double *duty, d
 	return mask;
 }
 
-static void sensor(void *user, uint64_t step, hs_reply *r)
+static void sensor(void *user, uint64_t step, hs_hil_reply *r)
 {
 	hs_faults *x = user;
 	(void)step;
-	for (unsigned a = 0; a < r->n_axes && a < x->axes; a++) {
-		int64_t c = r->axis[a].count;
+	unsigned axes = hs_hil_reply_axes(r);
+	for (unsigned a = 0; a < axes && a < x->axes; a++) {
+		hs_chan *count = hs_hil_reply_find(r, HS_ROLE_COUNTS, a);
+		hs_chan *io = hs_hil_reply_find(r, HS_ROLE_IO, a);
+		if (!count)
+			continue;
+		int64_t c = (int64_t)count->value;
 		for (int k = 0; k < x->n; k++) {
 			if (!x->active[k] || x->f[k].axis != a)
 				continue;
@@ -597,18 +602,21 @@ static void sensor(void *user, uint64_t step, hs_reply *r)
 				if (x->step == x->glitch_step[k])
 					c += (int64_t)f->value;
 				break;
-			case HS_F_ENC_INVERT: {
+			case HS_F_ENC_INVERT:
 				c = -c;
-				uint8_t io = r->axis[a].io; /* reversed direction: A and B swap */
-				r->axis[a].io =
-				    (uint8_t)((io & ~3u) | ((io & 1u) << 1) | ((io >> 1) & 1u));
+				if (io) { /* reversed direction: A and B swap */
+					unsigned b = (unsigned)io->value;
+					io->value = (b & ~3u) | ((b & 1u) << 1) | ((b >> 1) & 1u);
+				}
 				break;
-			}
-			case HS_F_INDEX_MISSING: r->axis[a].io &= (uint8_t)~HS_IO_INDEX; break;
+			case HS_F_INDEX_MISSING:
+				if (io)
+					io->value = (unsigned)io->value & ~(unsigned)HS_IO_INDEX;
+				break;
 			default: break;
 			}
 		}
-		r->axis[a].count = c;
+		count->value = (double)c;
 		x->shown_count[a] = c;
 	}
 	x->shown_valid = true;

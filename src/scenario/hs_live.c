@@ -280,7 +280,7 @@ static uint32_t before_step(void *user, uint64_t step, double t_s, double *duty,
 	return l->fh.before_step(l->fh.user, step, t_s, duty, load_Nm, plant);
 }
 
-static void sensor(void *user, uint64_t step, hs_reply *r)
+static void sensor(void *user, uint64_t step, hs_hil_reply *r)
 {
 	hs_live *l = user;
 	l->fh.sensor(l->fh.user, step, r);

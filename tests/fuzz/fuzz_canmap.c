@@ -30,11 +30,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	static hs_can_map m;
 	hs_err err;
 	if (dfd >= 0 && mfd >= 0 && hs_can_map_load(map_path, dbc_path, &m, &err) == HS_OK) {
-		hs_reply r = {.n_axes = (uint8_t)m.n_axes, .status = 0x5A};
+		static hs_hil_reply r;
+		r = (hs_hil_reply){.status = 0x5A};
 		for (unsigned a = 0; a < m.n_axes; a++) {
-			r.axis[a].count = -123456789 + (int64_t)a;
-			r.axis[a].omega_rad_s = 1e4f;
-			r.axis[a].current_A = -3.5f;
+			hs_hil_reply_add(&r, HS_ROLE_COUNTS, a, -123456789.0 + a);
+			hs_hil_reply_add(&r, HS_ROLE_SPEED_RAD_S, a, 1e4);
+			hs_hil_reply_add(&r, HS_ROLE_CURRENT_A, a, -3.5);
 		}
 		for (int k = 0; k < m.n_tx; k++) {
 			unsigned dlc = m.tx[k].msg->dlc;
