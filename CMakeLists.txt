@@ -183,7 +183,8 @@ set(HS_CONF_SOURCES src/config/hs_ini.c src/config/hs_motor_keys.c)
 set(HS_IDENT_SOURCES src/ident/hs_ident.c src/ident/hs_excite.c)
 set(HS_FMI_SOURCES src/fmi/hs_fmu_vars.c src/fmi/hs_fmu_export.c src/fmi/hs_fmu_import.c
   src/fmi/hs_fmu_host.c src/fmi/hs_fmu_plant.c src/fmi/hs_fmi_part.c)
-set(HS_PIL_SOURCES src/pil/hs_pil.c src/pil/hs_ep_pil.c src/pil/hs_pil_target.c)
+set(HS_PIL_SOURCES src/pil/hs_pil.c src/pil/hs_pil_lockstep.c src/pil/hs_ep_pil.c
+  src/pil/hs_pil_target.c)
 set(HS_CAN_SOURCES src/can/hs_dbc.c src/can/hs_canmap.c src/can/hs_socketcan.c
   src/can/hs_canlink.c src/endpoint/hs_ep_can.c)
 set(HS_CAMPAIGN_SOURCES src/campaign/hs_campaign_run.c src/campaign/hs_run_result.c

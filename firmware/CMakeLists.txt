@@ -18,6 +18,7 @@ set(HS_FW_SOURCES
   src/uart.c
   src/console.c
   src/tick.c
+  src/profile.c
   src/main.c
   # the host's own sources, unchanged: the wire core and the float law
   ${HS_ROOT}/src/wire/hs_proto.c

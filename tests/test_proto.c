@@ -386,6 +386,21 @@ static void test_ecu_params_round_trip_and_layout(void **state)
 	}
 	memset(c, 0, sizeof c);
 	assert_string_equal(hs_ecu_params_decode(c, sizeof c, &q), "no block");
+	/* pace at byte 41: 0 free (the default above), 1 lockstep, 2 refused */
+	assert_int_equal(b[41], HS_ECU_PACE_FREE);
+	assert_int_equal(q.pace, HS_ECU_PACE_FREE);
+	p.pace = HS_ECU_PACE_LOCKSTEP;
+	assert_int_equal(hs_ecu_params_encode(&p, b, sizeof b), HS_ECU_PARAMS_SIZE);
+	assert_int_equal(b[41], 1);
+	assert_null(hs_ecu_params_decode(b, sizeof b, &q));
+	assert_int_equal(q.pace, HS_ECU_PACE_LOCKSTEP);
+	b[41] = 2;
+	uint32_t crc = (uint32_t)crc32(0, b, 508);
+	memcpy(b + 508, &crc, 4); /* a valid block, with a pace there is not */
+	assert_non_null(strstr(hs_ecu_params_decode(b, sizeof b, &q), "pace"));
+	p.pace = 2;
+	assert_int_equal(hs_ecu_params_encode(&p, b, sizeof b), 0);
+	p.pace = HS_ECU_PACE_FREE;
 	p.t_s[2] = 0.05f; /* not increasing */
 	hs_ecu_params_encode(&p, b, sizeof b);
 	assert_non_null(strstr(hs_ecu_params_decode(b, sizeof b, &q), "increasing"));

@@ -11,6 +11,12 @@
  *   overrun a step still running when the next tick comes is an overrun:
  *           counted, and flagged in the next command (HS_CMD_ECU_OVERRUN)
  *           so hilsim counts it too; the ticks it swallowed are skipped
+ *   lockstep (the parameter block's pace, docs/pil.md): no tick. HELLO
+ *           once hilsim's first byte shows the link is there; then each
+ *           step waits for the reply to the previous command, its time is
+ *           the step count, and SysTick counts only the step's cost
+ *           (profile.h), so under QEMU -icount the run is the same
+ *           instructions every time, on a quiet or a loaded host
  *   end     after the duration: duty 0, BYE, a summary on the console
  *           (periods, overruns, stale replies, reply round trip p50/p99/max as this
  *           CPU's own clock measured it), then idle
@@ -25,6 +31,7 @@
 #include "hilsim/ctl.h"
 #include "hilsim/ecu_params.h"
 #include "hilsim/proto.h"
+#include "profile.h"
 #include "stm32f4.h"
 #include "tick.h"
 #include "uart.h"
@@ -52,6 +59,7 @@ static struct {
 	uint32_t rtt_bin_us;
 	uint32_t rtt_n, rtt_max_us;
 	uint32_t replies, bad_frames, refused, overruns, ticks_missed, step_max_us;
+	uint32_t rx_bytes; /* every byte the link brought */
 	/* staleness: the reply's plant time against this loop's own period */
 	bool running, have_lag;
 	uint32_t k_now;
@@ -85,7 +93,10 @@ static void send_frame(const uint8_t *frame, size_t len)
 static void send_control(uint8_t type)
 {
 	uint8_t f[HS_PROTO_HEADER_SIZE + HS_PROTO_CRC_SIZE];
-	hs_msg_header h = {.seq = 0, .time_ns = (uint64_t)tick_us() * 1000u};
+	/* lockstep: no clock but the step count */
+	uint64_t t_ns = fw.prm.pace == HS_ECU_PACE_LOCKSTEP ? (uint64_t)fw.k_now * 1000000u
+							    : (uint64_t)tick_us() * 1000u;
+	hs_msg_header h = {.seq = 0, .time_ns = t_ns};
 	send_frame(f, hs_proto_encode_control(&h, type, f, sizeof f));
 }
 
@@ -118,7 +129,8 @@ static void take_frame(const uint8_t *enc, size_t n)
 			fw.bad_frames++;
 			return;
 		}
-		rtt_take(r.echo_seq, tick_us());
+		if (fw.prm.pace != HS_ECU_PACE_LOCKSTEP) /* no clock in lockstep */
+			rtt_take(r.echo_seq, tick_us());
 		if (fw.running) { /* a backlog on the line shows as a growing lag */
 			int32_t lag = (int32_t)(fw.k_now - (uint32_t)(r.sim_time_ns / 1000000u));
 			if (!fw.have_lag || lag < fw.lag_min)
@@ -148,6 +160,7 @@ static void poll_link(void)
 	size_t n;
 	while ((n = uart_link_read(b, sizeof b)) > 0)
 		for (size_t k = 0; k < n; k++) {
+			fw.rx_bytes++;
 			if (b[k] == 0x00) {
 				if (fw.acc_n && !fw.acc_overflow)
 					take_frame(fw.acc, fw.acc_n);
@@ -178,6 +191,26 @@ static void hello(void)
 			con_str(" periods); HELLO again every 100 periods\n");
 		}
 	}
+}
+
+/* Lockstep: no clock to retry by (an emulator that counts instructions
+ * jumps over idle time), so HELLO goes out once per burst of bytes from
+ * hilsim: it pokes the link until the session starts. */
+static void hello_lockstep(void)
+{
+	uint32_t seen = fw.rx_bytes;
+	while (!fw.have_info) {
+		uart_link_wait();
+		poll_link();
+		if (fw.rx_bytes != seen && !fw.have_info) {
+			seen = fw.rx_bytes;
+			send_control(HS_MSG_HELLO);
+		}
+	}
+}
+
+static void session_line(void)
+{
 	const hs_info *i = &fw.info;
 	con_str("hilsim-fw: session ");
 	con_hex(i->session_id);
@@ -218,6 +251,23 @@ static bool control_init(void)
 	return !why;
 }
 
+/* One control step at period k: the newest reply in, the command out. */
+static void step(uint32_t k, bool overran, size_t *cursor, uint8_t *f, size_t *len)
+{
+	if (fw.have_reply) {
+		hs_ctlf_take_reply(&fw.ctl, &fw.reply);
+		fw.have_reply = false;
+	}
+	float now_s = (float)k * 1e-3f;
+	float sp_rpm = hs_ctlf_setpoint_at(fw.prm.t_s, fw.prm.rpm, fw.prm.ramp, fw.prm.n_points,
+					   0.0f, cursor, now_s);
+	hs_command cmd = {.h = {.seq = k + 1u, .time_ns = (uint64_t)k * 1000000u},
+			  .n_axes = (uint8_t)fw.ctl.cfg.axes,
+			  .flags = overran ? HS_CMD_ECU_OVERRUN : 0};
+	hs_ctlf_compute(&fw.ctl, sp_rpm * (6.28318531f / 60.0f), k == fw.prm.duration_ms, cmd.duty);
+	*len = hs_proto_encode_command(&cmd, f, HS_PROTO_MAX_FRAME);
+}
+
 /* The control loop: returns the periods run. */
 static uint32_t run(void)
 {
@@ -238,21 +288,11 @@ static uint32_t run(void)
 		last = t;
 		uint32_t start_us = tick_us();
 		poll_link();
-		if (fw.have_reply) {
-			hs_ctlf_take_reply(&fw.ctl, &fw.reply);
-			fw.have_reply = false;
-		}
-		float now_s = (float)k * 1e-3f;
-		float sp_rpm = hs_ctlf_setpoint_at(fw.prm.t_s, fw.prm.rpm, fw.prm.ramp,
-						   fw.prm.n_points, 0.0f, &cursor, now_s);
-		hs_command cmd = {.h = {.seq = k + 1u, .time_ns = (uint64_t)k * 1000000u},
-				  .n_axes = (uint8_t)fw.ctl.cfg.axes,
-				  .flags = overran ? HS_CMD_ECU_OVERRUN : 0};
-		hs_ctlf_compute(&fw.ctl, sp_rpm * (6.28318531f / 60.0f), k == n_cycles, cmd.duty);
 		uint8_t f[HS_PROTO_MAX_FRAME];
-		size_t len = hs_proto_encode_command(&cmd, f, sizeof f);
-		uint32_t slot = cmd.h.seq % SENT_SLOTS;
-		fw.sent_seq[slot] = cmd.h.seq;
+		size_t len;
+		step(k, overran, &cursor, f, &len);
+		uint32_t slot = (k + 1u) % SENT_SLOTS;
+		fw.sent_seq[slot] = k + 1u;
 		fw.sent_us[slot] = tick_us();
 		send_frame(f, len);
 		uint32_t step_us = tick_us() - start_us;
@@ -263,6 +303,27 @@ static uint32_t run(void)
 		k++;
 	}
 	return last - t0;
+}
+
+/* Lockstep: step k runs once the reply to command k (step k - 1's) is in. */
+static uint32_t run_lockstep(void)
+{
+	size_t cursor = 0;
+	fw.running = true;
+	for (uint32_t k = 0; k <= fw.prm.duration_ms; k++) {
+		fw.k_now = k;
+		while (k > 0 && !(fw.have_reply && fw.reply.echo_seq == k)) {
+			uart_link_wait();
+			poll_link();
+		}
+		uint8_t f[HS_PROTO_MAX_FRAME];
+		size_t len;
+		prof_step_begin();
+		step(k, false, &cursor, f, &len);
+		prof_step_end();
+		send_frame(f, len);
+	}
+	return fw.prm.duration_ms + 1u;
 }
 
 static uint32_t rtt_quantile_us(uint32_t permille)
@@ -292,7 +353,10 @@ static void summary(uint32_t periods)
 	con_u32(fw.stale);
 	con_str(" stale replies; step max ");
 	con_u32(fw.step_max_us);
-	con_str(" us\nhilsim-fw: reply round trip (this CPU's clock, ");
+	con_str(" us\n");
+	if (fw.prm.pace == HS_ECU_PACE_LOCKSTEP)
+		return; /* no clock: the step profile instead */
+	con_str("hilsim-fw: reply round trip (this CPU's clock, ");
 	con_u32(fw.rtt_bin_us);
 	con_str(" us bins): n ");
 	con_u32(fw.rtt_n);
@@ -336,18 +400,31 @@ int main(void)
 		con_u32(fw.prm.n_points);
 		con_str(" setpoints, ");
 		con_u32(fw.prm.duration_ms);
-		con_str(" ms, time scale ");
-		con_u32(fw.prm.time_scale);
-		con_str("\n");
+		if (fw.prm.pace == HS_ECU_PACE_LOCKSTEP) {
+			con_str(" ms, lockstep\n");
+		} else {
+			con_str(" ms, time scale ");
+			con_u32(fw.prm.time_scale);
+			con_str("\n");
+		}
 	}
+	bool lockstep = fw.prm.pace == HS_ECU_PACE_LOCKSTEP;
 	uart_init(USART1_BASE, HS_FW_APB2_HZ, LINK_BAUD, (int)IRQ_USART1);
-	tick_init(fw.prm.time_scale);
+	if (!lockstep)
+		tick_init(fw.prm.time_scale);
 	fw.rtt_bin_us = 10u * fw.prm.time_scale;
-	hello();
+	if (lockstep)
+		hello_lockstep();
+	else
+		hello();
+	session_line();
 	if (!control_init())
 		return 1;
-	uint32_t periods = run();
+	uint32_t periods = lockstep ? run_lockstep() : run();
 	send_control(HS_MSG_BYE);
 	summary(periods);
+	if (lockstep)
+		prof_report();
+	con_str("hilsim-fw: end\n"); /* the last line: hilsim waits for it */
 	return 0;
 }

@@ -5,6 +5,7 @@
 
 #include "board.h"
 #include "console.h"
+#include "profile.h"
 #include "stm32f4.h"
 
 extern uint32_t _estack, _sidata, _sdata, _edata, _sbss, _ebss;
@@ -39,6 +40,7 @@ void hs_reset_handler(void)
 		*dst++ = *src++;
 	for (uint32_t *dst = &_sbss; dst < &_ebss;)
 		*dst++ = 0;
+	prof_paint_stack();
 	SCB_VTOR = (uint32_t)(uintptr_t)vectors;
 	SCB_CPACR |= 0xFu << 20; /* CP10, CP11: full access to the FPU */
 	__asm__ volatile("dsb\n\tisb");

@@ -59,6 +59,17 @@ size_t uart_link_read(uint8_t *out, size_t cap)
 	return n;
 }
 
+void uart_link_wait(void)
+{
+	/* interrupts masked from the test to the WFI, so a byte arriving in
+	 * between pends its interrupt and the WFI returns at once, rather
+	 * than sleeping past it (a lockstep loop has no tick to wake it) */
+	__asm__ volatile("cpsid i" ::: "memory");
+	if (rx_tail == rx_head)
+		__asm__ volatile("wfi");
+	__asm__ volatile("cpsie i" ::: "memory");
+}
+
 uint32_t uart_link_lost(void)
 {
 	return rx_lost;

@@ -16,6 +16,9 @@ void uart_init(uint32_t base, uint32_t pclk_hz, uint32_t baud, int rx_irq);
 void uart_write(uint32_t base, const uint8_t *p, size_t n);
 /* The link's received bytes, oldest first; returns how many were copied. */
 size_t uart_link_read(uint8_t *out, size_t cap);
+/* Sleeps until the link has a byte that uart_link_read has not taken
+ * (or any interrupt); at once if it has one already. */
+void uart_link_wait(void);
 /* Bytes lost: the ring was full, or the USART overran (ORE). */
 uint32_t uart_link_lost(void);
 

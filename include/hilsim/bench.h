@@ -148,7 +148,7 @@ typedef struct hs_host_timing {
 	double wake_max_us;     /* the worst wake-up latency */
 	double peer_gap_max_ms; /* an emulated ECU: the longest gap between its commands */
 	char why[256];          /* "" when kept; else "3 overruns, 1 missed cycle" */
-	char peer[256];         /* an emulated peer's own account (its overruns, stale
+	char peer[512];         /* an emulated peer's own account (its overruns, stale
 				   replies, round trip), whether it slipped or not; "" if none */
 } hs_host_timing;
 

@@ -34,11 +34,22 @@ extern "C" {
  * is a no-op. */
 HS_API hs_status hs_pil_register(void);
 
+/* Lockstep (params.pace = HS_ECU_PACE_LOCKSTEP, the default of hilsim pil
+ * and of scenarios in mode = lockstep): QEMU counts instructions, each
+ * 2^HS_PIL_ICOUNT_SHIFT ns of virtual time, and jumps over idle time
+ * (-icount shift=N,sleep=off); the firmware steps once per reply and its
+ * time is the step count, so the same run gives the same trace on a quiet
+ * and on a loaded host, and its SysTick counts of each step are
+ * deterministic: its execution-time profile. */
+#define HS_PIL_ICOUNT_SHIFT   3
+#define HS_PIL_ICOUNT_SHIFT_S "3"
+#define HS_PIL_CLOCK_HZ       168e6 /* the STM32F405's core clock */
+
 typedef struct hs_pil_cfg {
 	const char *firmware;   /* the ELF */
 	const char *dir;        /* folder for console.log, qemu.log, params.bin */
-	hs_ecu_params params;   /* what the firmware runs (time_scale included) */
-	bool icount;            /* QEMU -icount shift=auto,sleep=on */
+	hs_ecu_params params;   /* what the firmware runs (time_scale, pace included) */
+	bool icount;            /* free pace: QEMU -icount shift=auto,sleep=on */
 	double start_timeout_s; /* for QEMU to say where its pty is (default 5) */
 } hs_pil_cfg;
 
@@ -67,6 +78,10 @@ HS_API bool hs_pil_alive(hs_pil *p, int *status);
  * Returns QEMU's exit status as hs_pil_alive gives it, -1 if it had to
  * be killed. NULL is a no-op. */
 HS_API int hs_pil_stop(hs_pil *p);
+/* Waits up to timeout_s for the firmware's last console line ("hilsim-fw:
+ * end", after its summary and profile), or for QEMU to exit. True when
+ * the line is there. */
+HS_API bool hs_pil_wait_end(hs_pil *p, double timeout_s);
 /* The console's (QEMU's own output's) last `lines` lines into buf ("" if
  * none). */
 HS_API void hs_pil_console_tail(const hs_pil *p, int lines, char *buf, size_t cap);
@@ -75,6 +90,22 @@ HS_API void hs_pil_log_tail(const hs_pil *p, int lines, char *buf, size_t cap);
  * (build/firmware/hilsim-fw.elf) or installed (../share/hilsim/). False if
  * neither is there. */
 HS_API bool hs_pil_default_firmware(const char *exe_dir, char *path, size_t cap);
+
+/* A lockstep firmware's own account of its control step, from its
+ * console: SysTick cycles of virtual time (n steps; mean, p99 to 16
+ * cycles, max) and the painted stack's high-water mark. */
+typedef struct hs_pil_profile {
+	unsigned long n, mean, p99, max;
+	unsigned long stack_used, stack_size; /* bytes */
+} hs_pil_profile;
+
+/* False until the firmware has printed it (at its end, lockstep only). */
+HS_API bool hs_pil_profile_read(const char *console, hs_pil_profile *out);
+/* SysTick cycles of virtual time as instructions (HS_PIL_ICOUNT_SHIFT). */
+HS_API double hs_pil_cycles_to_insns(double cycles);
+/* One line: the step's instructions, its time at the board's clock at one
+ * instruction a cycle, its share of the period, the stack. */
+HS_API void hs_pil_profile_text(const hs_pil_profile *p, char *buf, size_t cap);
 
 /* Whether the firmware's replies need telemetry: only its current limit
  * reads the current, and on QEMU's slow UART every byte counts. args: the

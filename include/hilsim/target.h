@@ -31,7 +31,8 @@ typedef struct hs_target_run {
 	const char *setpoint; /* the speed profile, as [ecu] setpoint */
 	const char *args;     /* the control law's flags (hs_ctl_parse_args) */
 	double duration_s;    /* plant time */
-	unsigned time_scale;  /* wall periods per plant period */
+	unsigned time_scale;  /* free-run: wall periods per plant period */
+	bool lockstep;        /* each step waits for its reply, in virtual time */
 } hs_target_run;
 
 typedef struct hs_target_kind {

@@ -245,7 +245,7 @@ class HostTiming(ctypes.Structure):
         ("wake_max_us", c_double),
         ("peer_gap_max_ms", c_double),
         ("why", ctypes.c_char * 256),
-        ("peer", ctypes.c_char * 256),
+        ("peer", ctypes.c_char * 512),
     ]
 
 

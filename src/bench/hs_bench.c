@@ -382,6 +382,11 @@ void hs_bench_host_timing(const hs_bench *b, hs_host_timing *out)
 		out->wake_max_us = (double)c.max_wake_latency_ns / 1e3;
 	}
 	if (out->virtual_time) {
+		/* an emulated peer's account (its step profile) is shown, not
+		 * judged: in virtual time the host cannot have lost any */
+		hs_endpoint *vep = hs_hil_endpoint(b->hil);
+		if (vep)
+			(void)hs_endpoint_peer_slipped(vep, out->peer, sizeof out->peer);
 		out->kept = true;
 		return;
 	}

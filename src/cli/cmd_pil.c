@@ -48,15 +48,20 @@ static void usage(FILE *f)
 	    "                         (default \"" DEFAULT_SETPOINT "\")\n"
 	    "      --args FLAGS       the controller's flags, as hilsim-ecu takes them\n"
 	    "                         (--kp, --ki, --kd, --lpf-hz, --stall-ms, --current-limit)\n"
-	    "      --time-scale K     each 1 ms period lasts K ms of wall time, on both sides\n"
-	    "                         (default %u: QEMU's UART model cannot carry a reply\n"
-	    "                         every 1 ms; 1 shows what that does)\n"
+	    "      --pace P           lockstep (default): each firmware step waits for the\n"
+	    "                         reply to its last command, its time is the step count,\n"
+	    "                         QEMU counts instructions (-icount shift=%d,sleep=off):\n"
+	    "                         the same trace on a quiet or a busy host, and the\n"
+	    "                         control step's execution-time profile and stack use;\n"
+	    "                         free: the firmware's own 1 ms tick, time-scaled, as a\n"
+	    "                         board on a real UART runs (timing behaviour)\n"
+	    "      --lockstep         the same as --pace lockstep\n"
+	    "      --time-scale K     --pace free: each 1 ms period lasts K ms of wall time,\n"
+	    "                         on both sides (default %u: QEMU's UART model cannot\n"
+	    "                         carry a reply every 1 ms; 1 shows what that does)\n"
 	    "  -T, --duration S       the firmware's run, in its time (default: the last\n"
 	    "                         setpoint + 0.8 s)\n"
-	    "      --icount           QEMU with -icount shift=auto,sleep=on\n"
-	    "      --lockstep         hilsim steps the plant once per firmware command and\n"
-	    "                         replies at once (hilsim run --mode lockstep): the\n"
-	    "                         link's own timing, no cycle phase (bench/pil.sh)\n"
+	    "      --icount           --pace free: QEMU with -icount shift=auto,sleep=on\n"
 	    "      --hello-timeout S  no HELLO from the firmware within S s: exit 1 and show\n"
 	    "                         its console (default 10)\n"
 	    "      --no-compare       skip the host runs in float and double\n"
@@ -68,7 +73,7 @@ static void usage(FILE *f)
 	    "params.bin, host-float/ and host-double/, and pil.png. Exit 0 when every\n"
 	    "setpoint step of the firmware's loop meets the demo's bounds, hilsim saw no\n"
 	    "framing or CRC error, and the firmware finished; 1 otherwise.\n",
-	    HS_PIL_DEFAULT_TIME_SCALE);
+	    HS_PIL_ICOUNT_SHIFT, HS_PIL_DEFAULT_TIME_SCALE);
 }
 
 typedef struct pil_opts {
@@ -77,7 +82,7 @@ typedef struct pil_opts {
 	bool force_timing;
 	uint64_t time_scale;
 	double hello_timeout_s, duration_s;
-	bool icount, compare, plot, lockstep;
+	bool icount, compare, plot, lockstep, scale_given;
 	hs_cli_web_opts web; /* --web, --stream: hilsim run's live view */
 } pil_opts;
 
@@ -91,6 +96,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 		O_NOCMP,
 		O_NOPLOT,
 		O_LOCK,
+		O_PACE,
 		O_PLANT,
 		O_MAP,
 		O_FT,
@@ -103,6 +109,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 					      {"time-scale", required_argument, 0, O_SCALE},
 					      {"icount", no_argument, 0, O_ICOUNT},
 					      {"lockstep", no_argument, 0, O_LOCK},
+					      {"pace", required_argument, 0, O_PACE},
 					      {"duration", required_argument, 0, 'T'},
 					      {"hello-timeout", required_argument, 0, O_HELLO},
 					      {"no-compare", no_argument, 0, O_NOCMP},
@@ -121,7 +128,9 @@ static int parse(int argc, char **argv, pil_opts *o)
 			.hello_timeout_s = 10.0,
 			.duration_s = -1.0,
 			.compare = true,
-			.plot = true};
+			.plot = true,
+			.lockstep = true};
+	bool pace_given = false;
 	hs_cli_web_opts_defaults(&o->web);
 	int c;
 	optind = 1;
@@ -138,9 +147,20 @@ static int parse(int argc, char **argv, pil_opts *o)
 			if (!hs_opt_u64("pil", "--time-scale", optarg, 1, HS_ECU_PARAMS_MAX_SCALE,
 					&o->time_scale))
 				return -1;
+			o->scale_given = true;
 			break;
 		case O_ICOUNT: o->icount = true; break;
-		case O_LOCK: o->lockstep = true; break;
+		case O_LOCK: o->lockstep = pace_given = true; break;
+		case O_PACE:
+			if (strcmp(optarg, "lockstep") != 0 && strcmp(optarg, "free") != 0) {
+				fprintf(stderr,
+					"hilsim pil: --pace %s: lockstep (the default) or free\n",
+					optarg);
+				return -1;
+			}
+			o->lockstep = strcmp(optarg, "lockstep") == 0;
+			pace_given = true;
+			break;
 		case 'T':
 			if (!hs_opt_double("pil", "--duration", optarg, 0.01, 3600, &o->duration_s))
 				return -1;
@@ -158,6 +178,14 @@ static int parse(int argc, char **argv, pil_opts *o)
 				return -1;
 		}
 	}
+	if (o->lockstep && (o->scale_given || o->icount)) {
+		fprintf(stderr, "hilsim pil: %s paces the free run: add --pace free%s\n",
+			o->icount ? "--icount" : "--time-scale",
+			pace_given ? "" : " (lockstep is the default)");
+		return -1;
+	}
+	if (o->lockstep) /* no wall-clock pacing: the live view runs as the plant does */
+		o->time_scale = 1;
 	if (hs_cli_web_wanted(&o->web) && !o->web.setpoint)
 		o->web.setpoint = o->setpoint; /* in the firmware's time: offset by its start */
 	if (optind + 1 < argc) {
@@ -318,7 +346,12 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	snprintf(status, sizeof status, "%s/status.json", o->out);
 	snprintf(arrivals, sizeof arrivals, "%s/arrivals.csv", o->out);
 	snprintf(scale, sizeof scale, "%llu", (unsigned long long)o->time_scale);
-	snprintf(idle, sizeof idle, "%.3f", 0.1 * (double)o->time_scale);
+	/* lockstep: the session ends on the firmware's last command (its
+	 * duration's periods and one, the duty-0 one); an emulator's stall is
+	 * waited out, up to 30 s */
+	snprintf(idle, sizeof idle, "%.3f", o->lockstep ? 30.0 : 0.1 * (double)o->time_scale);
+	char steps_s[32];
+	snprintf(steps_s, sizeof steps_s, "%.3f", duration_s + 1e-3);
 	unlink(status);
 	bool root = geteuid() == 0;
 	char *run_argv[64] = {(char *)self, "run"};
@@ -329,7 +362,8 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	    "--link", link, "--period", "1000", o->lockstep ? "--mode" : "--time-scale",
 	    o->lockstep ? "lockstep" : scale, "--trace", trace, "--summary-json", json,
 	    "--arrivals", arrivals, "--status-json", status, "--exit-after-idle", idle,
-	    "--watchdog", "50",
+	    "--watchdog", "50", o->lockstep ? "--duration" : "--watchdog",
+	    o->lockstep ? steps_s : "50",
 	    /* free-run: the plant starts with the firmware's loop, its
 	     * cycles a tenth of a period after the commands arrive, so
 	     * a reply (0.6 of a period on the UART at x8) reaches the
@@ -342,7 +376,9 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	    root ? "--priority" : NULL, "80", "--mlockall", NULL};
 	memcpy(run_argv + rn, run_tail, sizeof run_tail);
 	pid_t run = hs_cli_spawn(run_argv);
-	double t0 = hs_now_s(), limit = duration_s * (double)o->time_scale + 30.0;
+	/* lockstep runs as fast as QEMU's UART: about 4 ms a step here */
+	double t0 = hs_now_s(),
+	       limit = duration_s * (o->lockstep ? 100.0 : (double)o->time_scale) + 30.0;
 	struct timespec nap = {0, 50 * 1000 * 1000};
 	int status_code;
 	*qemu_died = false;
@@ -356,10 +392,13 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 		if (!*qemu_died && !hs_pil_alive(pil, &st)) {
 			*qemu_died = true;
 			fprintf(stderr, "hilsim pil: QEMU exited (status %d) %s\n", st,
-				hello
-				    ? "while hilsim ran; hilsim's watchdog takes the motor to its "
-				      "timeout policy"
-				    : "before the firmware said HELLO");
+				!hello        ? "before the firmware said HELLO"
+				: o->lockstep ? "while hilsim ran; in lockstep the plant waits "
+						"for commands: the run stops"
+					      : "while hilsim ran; hilsim's watchdog takes the "
+						"motor to its timeout policy");
+			if (hello && o->lockstep)
+				kill(run, SIGTERM);
 		}
 		double age = hs_now_s() - t0;
 		if (!hello && (*qemu_died || age > o->hello_timeout_s)) {
@@ -426,16 +465,23 @@ static int report(const pil_opts *o, const char *self, const char *ecu, double d
 	double span_s = hs_cli_json_file_num(json, "arrival_span_s"),
 	       periods = hs_cli_json_file_num(json, "arrival_periods"),
 	       drift_ppm = (span_s / (periods * 1e-3 * (double)o->time_scale) - 1.0) * 1e6;
+	char clock[160];
+	if (o->lockstep)
+		snprintf(clock, sizeof clock,
+			 "lockstep: its time is its step count (%.1f s of wall time)",
+			 hs_cli_json_file_num(json, "arrival_span_s"));
+	else
+		snprintf(clock, sizeof clock, "its clock against hilsim's: %+.0f ppm over %.1f s",
+			 drift_ppm, hs_cli_json_file_num(json, "arrival_span_s"));
 	printf("\nhilsim pil: timing and link (hilsim's side)\n"
 	       "  %.0f steps, %.0f commands, %.0f replies; %.0f rejected frames; %.0f command "
 	       "timeouts\n"
-	       "  the firmware flagged %.0f overruns; its clock against hilsim's: %+.0f ppm over "
-	       "%.1f s\n"
+	       "  the firmware flagged %.0f overruns; %s\n"
 	       "the firmware's side (its console, %s):\n  %s\n  %s\n",
 	       hs_cli_json_file_num(json, "steps"), hs_cli_json_file_num(json, "commands"),
 	       hs_cli_json_file_num(json, "replies"), framing,
 	       hs_cli_json_file_num(json, "timeouts"), hs_cli_json_file_num(json, "ecu_overruns"),
-	       drift_ppm, hs_cli_json_file_num(json, "arrival_span_s"), console, done, rtt);
+	       clock, console, done, rtt);
 	if (o->plot) {
 		if (plot(o, offset, o->compare && n_fl > 0 && n_db > 0) == 0)
 			printf("\nhilsim pil: plot %s/pil.png\n", o->out);
@@ -489,6 +535,7 @@ int hs_cmd_pil(int argc, char **argv)
 		fprintf(stderr, "hilsim pil: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
+	pc.params.pace = o.lockstep ? HS_ECU_PACE_LOCKSTEP : HS_ECU_PACE_FREE;
 	if (mkdir(o.out, 0755) != 0 && errno != EEXIST) {
 		fprintf(stderr, "hilsim pil: --out %s: %s\n", o.out, strerror(errno));
 		return HS_EXIT_FAIL;
@@ -498,14 +545,26 @@ int hs_cmd_pil(int argc, char **argv)
 		fprintf(stderr, "hilsim pil: %s\n", err.msg);
 		return HS_EXIT_FAIL;
 	}
-	printf("hilsim pil: %s in QEMU netduinoplus2%s, its UART on %s; %s, setpoint %s rpm,\n"
-	       "  %.1f s of plant time at time scale %llu (%.0f s of wall time)\n",
-	       fw, o.icount ? " (-icount shift=auto,sleep=on)" : "", hs_pil_pty(pil),
-	       o.plant ? o.plant : o.motor, o.setpoint, duration, (unsigned long long)o.time_scale,
-	       duration * (double)o.time_scale);
+	char qopt[48] = "";
+	if (o.lockstep || o.icount)
+		snprintf(qopt, sizeof qopt, " (-icount %s)",
+			 o.lockstep ? "shift=" HS_PIL_ICOUNT_SHIFT_S ",sleep=off"
+				    : "shift=auto,sleep=on");
+	printf("hilsim pil: %s in QEMU netduinoplus2%s, its UART on %s; %s, setpoint %s rpm,\n", fw,
+	       qopt, hs_pil_pty(pil), o.plant ? o.plant : o.motor, o.setpoint);
+	if (o.lockstep)
+		printf(
+		    "  %.1f s of plant time in lockstep: each firmware step waits for its reply\n",
+		    duration);
+	else
+		printf(
+		    "  %.1f s of plant time, free-run at time scale %llu (%.0f s of wall time)\n",
+		    duration, (unsigned long long)o.time_scale, duration * (double)o.time_scale);
 	fflush(stdout);
 	bool qemu_died;
 	int run_rc = pil_run(&o, self, pil, duration, &qemu_died);
+	if (run_rc == 0 && !qemu_died) /* its summary comes after its last command */
+		hs_pil_wait_end(pil, 5.0);
 	int qemu_rc = hs_pil_stop(pil);
 	char console[PATH_MAX + 16], json[PATH_MAX + 16], trace[PATH_MAX + 16], done[512] = "",
 										rtt[512] = "";
@@ -532,6 +591,12 @@ int hs_cmd_pil(int argc, char **argv)
 		return HS_EXIT_FAIL;
 	}
 	(void)qemu_rc;
+	hs_pil_profile prof;
+	if (o.lockstep && hs_pil_profile_read(console, &prof)) {
+		char line[512];
+		hs_pil_profile_text(&prof, line, sizeof line);
+		snprintf(rtt, sizeof rtt, "%s", line);
+	}
 
 	return report(&o, self, ecu, duration, trace, json, console, done, rtt);
 }

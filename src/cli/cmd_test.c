@@ -225,8 +225,10 @@ static void write_summary(const char *path, const hs_scenario *s, const hs_scena
 		return;
 	const hs_fault_stats *fs = &r->faults;
 	char mode[64];
-	if (s->ecu == HS_ECU_PIL)
+	if (s->ecu == HS_ECU_PIL && !r->host.virtual_time)
 		snprintf(mode, sizeof mode, "free-run, time scale %u", s->time_scale);
+	else if (s->ecu == HS_ECU_PIL)
+		snprintf(mode, sizeof mode, "lockstep, virtual time");
 	else
 		snprintf(mode, sizeof mode, "%s", s->realtime ? "real time" : "lockstep");
 	fprintf(sum, "scenario %s (%s), %s, %" PRIu64 " steps of %g s, seed %" PRIu64 "\n", s->name,

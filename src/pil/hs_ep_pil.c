@@ -53,6 +53,7 @@ static const char *pil_gone(void *ctx)
 static bool pil_slipped(void *ctx, char *why, size_t cap)
 {
 	pil_peer *p = ctx;
+	hs_pil_wait_end(p->pil, 5.0); /* its summary comes after its last command */
 	FILE *f = fopen(hs_pil_console(p->pil), "r");
 	if (!f)
 		return false;
@@ -79,9 +80,15 @@ static bool pil_slipped(void *ctx, char *why, size_t cap)
 		     "stale replies)",
 		     over, missed, per, stale);
 	if (rtt && n > 0 && (size_t)n < cap)
-		snprintf(why + n, cap - (size_t)n,
-			 "; its reply round trip p50 %lu us, p99 %lu us, max %lu us", p50, p99,
-			 max);
+		n += snprintf(why + n, cap - (size_t)n,
+			      "; its reply round trip p50 %lu us, p99 %lu us, max %lu us", p50, p99,
+			      max);
+	hs_pil_profile prof;
+	if (n > 0 && (size_t)n < cap && hs_pil_profile_read(hs_pil_console(p->pil), &prof)) {
+		char text[512];
+		hs_pil_profile_text(&prof, text, sizeof text);
+		snprintf(why + n, cap - (size_t)n, "; its %s", text);
+	}
 	return over > 0 || missed > 0 || stale * 100 > per;
 }
 

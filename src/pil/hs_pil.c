@@ -16,6 +16,7 @@
 #include "hilsim/ctl.h"
 #include "hilsim/pil.h"
 #include "hilsim/profile.h"
+#include "hs_pil_lockstep.h"
 
 extern char **environ;
 
@@ -25,6 +26,7 @@ struct hs_pil {
 	int status;
 	char pty[64];
 	char console[PATH_MAX], log[PATH_MAX];
+	hs_pil_poker *poker; /* lockstep: until the session starts */
 };
 
 hs_status hs_pil_params(const char *setpoint, const char *ecu_args, double duration_s,
@@ -179,6 +181,9 @@ hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err)
 	unlink(p->console);
 	/* -display none -monitor none: nothing but the two UARTs on the host;
 	 * -serial pty: USART1, the link; -serial file: USART2, the console */
+	/* lockstep: instructions counted, idle time jumped over (hilsim/pil.h) */
+	bool lockstep = cfg->params.pace == HS_ECU_PACE_LOCKSTEP;
+	char icount[] = "shift=" HS_PIL_ICOUNT_SHIFT_S ",sleep=off";
 	char *argv[] = {"qemu-system-arm",
 			"-M",
 			"netduinoplus2",
@@ -194,8 +199,8 @@ hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err)
 			serial2,
 			"-device",
 			loader,
-			cfg->icount ? "-icount" : NULL,
-			"shift=auto,sleep=on",
+			lockstep || cfg->icount ? "-icount" : NULL,
+			lockstep ? icount : "shift=auto,sleep=on",
 			NULL};
 	posix_spawn_file_actions_t fa;
 	posix_spawn_file_actions_init(&fa);
@@ -226,6 +231,10 @@ hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err)
 				       cfg->firmware, tail[0] ? tail : "(it said nothing)");
 		}
 		nanosleep(&nap, NULL);
+	}
+	if (lockstep && !(p->poker = hs_pil_poker_start(p->pty, p->console))) {
+		hs_pil_stop(p);
+		return hs_fail(err, HS_ERR_NOMEM, "PIL: no thread to start the lockstep session");
 	}
 	*out = p;
 	return HS_OK;
@@ -270,6 +279,7 @@ int hs_pil_stop(hs_pil *p)
 			status = -1;
 		}
 	}
+	hs_pil_poker_stop(p->poker);
 	free(p);
 	return status;
 }

@@ -18,6 +18,7 @@ static hs_status pil_open(const hs_target_run *run, const hs_endpoint_opts *eo, 
 {
 	hs_pil_cfg pc = {.firmware = run->firmware, .dir = run->dir};
 	hs_status st = params(run, &pc.params, err);
+	pc.params.pace = run->lockstep ? HS_ECU_PACE_LOCKSTEP : HS_ECU_PACE_FREE;
 	hs_pil *pil;
 	return st ? st : hs_pil_endpoint_open(&pc, eo, out, &pil, err);
 }

@@ -67,6 +67,22 @@ static hs_status open_endpoint(const hs_scenario *s, const hs_target_kind *tk,
 
 /* ---- an emulated target (kind = pil): the firmware in its emulator ---- */
 
+/* A fault that keeps a reply from its command's step: a lockstep firmware
+ * would wait for it for ever (it has no clock to time out by), so such a
+ * scenario runs the firmware free, on its own tick. NULL if none. */
+static const char *loses_replies(const hs_scenario *s)
+{
+	for (int k = 0; k < s->n_faults; k++)
+		switch (s->fault[k].kind) {
+		case HS_F_REPLY_DROP:
+		case HS_F_REPLY_DELAY:
+		case HS_F_REPLY_CORRUPT:
+		case HS_F_REPLY_REORDER: return s->fault[k].name;
+		default: break;
+		}
+	return NULL;
+}
+
 /* The firmware the file names, the caller's, or the one the build made. */
 static bool target_firmware(const hs_scenario *s, const hs_scenario_opts *o,
 			    const hs_target_kind *tk, char *fw, size_t cap)
@@ -99,18 +115,29 @@ static hs_status target_cfg(const hs_scenario *s, const hs_scenario_opts *o,
 			       .setpoint = s->setpoint,
 			       .args = s->ecu_args,
 			       .duration_s = s->duration_s,
-			       .time_scale = s->time_scale};
+			       .time_scale = s->time_scale,
+			       .lockstep = !s->realtime && !loses_replies(s)};
 	hs_status st = tk->check(run, err);
 	if (st) {
 		hs_err e2 = *err;
 		return hs_fail(err, st, "%s: [ecu] %s", s->path, e2.msg);
 	}
 	size_t nl = strlen(out->note); /* after the plant's, if there is one */
-	snprintf(out->note + nl, sizeof out->note - nl,
-		 "%skind = pil: free-run, time scale %u (each %.0f us period lasts %.0f us)%s",
-		 nl ? "; " : "", s->time_scale, s->period_s * 1e6,
-		 s->period_s * 1e6 * s->time_scale,
-		 s->realtime ? "" : "; mode = lockstep does not apply: the firmware paces itself");
+	if (run->lockstep)
+		snprintf(out->note + nl, sizeof out->note - nl,
+			 "%skind = %s: lockstep in virtual time (each firmware step waits for "
+			 "its reply; its time is the step count)",
+			 nl ? "; " : "", tk->name);
+	else
+		snprintf(out->note + nl, sizeof out->note - nl,
+			 "%skind = pil: free-run, time scale %u (each %.0f us period lasts %.0f "
+			 "us)%s%s%s",
+			 nl ? "; " : "", s->time_scale, s->period_s * 1e6,
+			 s->period_s * 1e6 * s->time_scale, s->realtime ? "" : ": fault ",
+			 s->realtime ? "" : loses_replies(s),
+			 s->realtime ? ""
+				     : " keeps replies from their steps, and a lockstep firmware "
+				       "has no clock to stop waiting by");
 	return HS_OK;
 }
 
@@ -287,7 +314,10 @@ static void watch_firmware(run_state *r, hs_bench *b)
 	const char *gone = hs_endpoint_peer_gone(ep);
 	if (gone && !r->out->error[0])
 		snprintf(r->out->error, sizeof r->out->error, "%s", gone);
-	if (gone || (r->last_cmds > 0 && hs_mono_s() - r->last_cmd_s > 0.1 * r->s->time_scale))
+	/* free-run: 100 periods of wall time; lockstep waits out an
+	 * emulator's stall, up to 30 s */
+	double quiet_s = r->timed ? 0.1 * r->s->time_scale : 30.0;
+	if (gone || (r->last_cmds > 0 && hs_mono_s() - r->last_cmd_s > quiet_s))
 		hs_bench_stop(b);
 }
 
@@ -332,7 +362,7 @@ static hs_status open_bench(run_state *r, hs_endpoint *ep, hs_err *err)
 			bc.hil.trace_capacity <<= 1;
 	}
 	bc.engine.period_ns =
-	    llround(s->period_s * 1e9) * (r->emulated ? (int64_t)s->time_scale : 1);
+	    llround(s->period_s * 1e9) * (r->emulated && r->timed ? (int64_t)s->time_scale : 1);
 	bc.engine.policy = (hs_overrun_policy)s->overrun;
 	if (o) {
 		bc.engine.priority = o->rt_priority;
@@ -340,9 +370,9 @@ static hs_status open_bench(run_state *r, hs_endpoint *ep, hs_err *err)
 	}
 	/* an emulated target's commands come a period of wall time apart:
 	 * a gap of 10 is its emulator's slip, the host's, not the firmware's */
-	if (r->emulated)
+	if (r->emulated && r->timed)
 		bc.peer_slip_s = 10.0 * s->period_s * s->time_scale;
-	bc.idle_exit_ms = 3000;
+	bc.idle_exit_ms = r->emulated && !r->timed ? 30000 : 3000;
 	bc.start_timeout_ms = START_TIMEOUT_MS;
 	bc.trace_csv = r->tf;
 	bc.cols = hs_trace_cols_for(HS_TRACE_COLS_HIL, r->mp, r->axes);
@@ -603,19 +633,21 @@ static hs_status configure(run_state *r, hs_err *err)
 	}
 	c->hooks = hs_faults_hooks(r->faults);
 	r->emulated = s->ecu == HS_ECU_PIL;
-	r->timed = s->realtime || r->emulated;
+	r->timed = s->realtime || (r->emulated && loses_replies(s));
 	if (!r->emulated)
 		return HS_OK;
 	hs_err e;
 	if (!(r->target = hs_target_find("pil", &e)))
 		return hs_fail(err, HS_ERR_INVALID, "%s: [ecu] kind = pil: %s", s->path, e.msg);
-	hs_faults_set_time_scale(r->faults, s->time_scale);
+	if (r->timed)
+		hs_faults_set_time_scale(r->faults, s->time_scale);
 	/* the emulated UART is the bottleneck: replies without telemetry
 	 * (12 bytes an axis less) unless the law's current limit reads it */
 	c->telemetry = r->target->needs_telemetry(s->ecu_args);
-	/* room for QEMU's boot and the HELLO (5 s of wall time); the run
-	 * ends once the firmware has stopped commanding */
-	c->max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
+	/* free-run: room for QEMU's boot and the HELLO (5 s of wall time);
+	 * the run ends once the firmware has stopped commanding */
+	if (r->timed)
+		c->max_steps += (uint64_t)llround(5.0 / (s->period_s * s->time_scale));
 	snprintf(r->pil_tmp, sizeof r->pil_tmp, "/tmp/hilsim-pil-XXXXXX");
 	if (!r->dir && !(r->pil_tmp_made = mkdtemp(r->pil_tmp) != NULL))
 		return hs_fail(err, HS_ERR_IO, "%s: a folder for QEMU: %s", s->path,
@@ -624,7 +656,7 @@ static hs_status configure(run_state *r, hs_err *err)
 			  &r->run, r->out, err);
 }
 
-/* Free-run (realtime = true, and every PIL run): the engine paces the
+/* Free-run (realtime = true): the engine paces the
  * cycle, this thread drains it and watches the ECU. False: it never
  * started (a PIL firmware that did not say HELLO; out->error says). */
 static hs_status run_timed(run_state *r, bool *started, hs_err *err)

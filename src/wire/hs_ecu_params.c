@@ -5,7 +5,7 @@
 #include "hilsim/proto.h"
 #include "hs_bytes.h"
 
-enum { OFF_GAINS = 8, OFF_DUR = 32, OFF_SCALE = 36, OFF_N = 40, OFF_T = 44 };
+enum { OFF_GAINS = 8, OFF_DUR = 32, OFF_SCALE = 36, OFF_N = 40, OFF_PACE = 41, OFF_T = 44 };
 #define OFF_RPM  (OFF_T + 4 * HS_ECU_PARAMS_MAX_POINTS)
 #define OFF_RAMP (OFF_RPM + 4 * HS_ECU_PARAMS_MAX_POINTS)
 #define OFF_CRC  (HS_ECU_PARAMS_SIZE - 4)
@@ -13,7 +13,8 @@ enum { OFF_GAINS = 8, OFF_DUR = 32, OFF_SCALE = 36, OFF_N = 40, OFF_T = 44 };
 size_t hs_ecu_params_encode(const hs_ecu_params *p, uint8_t *buf, size_t cap)
 {
 	if (cap < HS_ECU_PARAMS_SIZE || p->n_points > HS_ECU_PARAMS_MAX_POINTS ||
-	    p->time_scale < 1 || p->time_scale > HS_ECU_PARAMS_MAX_SCALE)
+	    p->time_scale < 1 || p->time_scale > HS_ECU_PARAMS_MAX_SCALE ||
+	    p->pace > HS_ECU_PACE_LOCKSTEP)
 		return 0;
 	memset(buf, 0, HS_ECU_PARAMS_SIZE);
 	put32(buf, HS_ECU_PARAMS_MAGIC);
@@ -25,6 +26,7 @@ size_t hs_ecu_params_encode(const hs_ecu_params *p, uint8_t *buf, size_t cap)
 	put32(buf + OFF_DUR, p->duration_ms);
 	put32(buf + OFF_SCALE, p->time_scale);
 	buf[OFF_N] = p->n_points;
+	buf[OFF_PACE] = p->pace;
 	for (unsigned k = 0; k < p->n_points; k++) {
 		putf32(buf + OFF_T + 4 * k, p->t_s[k]);
 		putf32(buf + OFF_RPM + 4 * k, p->rpm[k]);
@@ -55,6 +57,9 @@ const char *hs_ecu_params_decode(const uint8_t *buf, size_t len, hs_ecu_params *
 	p.time_scale = get32(buf + OFF_SCALE);
 	if (p.time_scale < 1 || p.time_scale > HS_ECU_PARAMS_MAX_SCALE)
 		return "time_scale must be 1..64";
+	p.pace = buf[OFF_PACE];
+	if (p.pace > HS_ECU_PACE_LOCKSTEP)
+		return "pace must be 0 (free) or 1 (lockstep)";
 	p.n_points = buf[OFF_N];
 	if (p.n_points > HS_ECU_PARAMS_MAX_POINTS)
 		return "more than 32 setpoint points";

@@ -1,6 +1,8 @@
 #!/bin/sh
 # Every shipped scenario (but locked-rotor: test_pil_locked_rotor.sh)
-# against the firmware in QEMU, time-scaled free run. A run the host did not
+# against the firmware in QEMU: in lockstep (virtual time), or free-run and
+# time-scaled for a scenario in real time or with faults that keep replies
+# from their steps (packet-loss). A free run the host did not
 # keep time for is inconclusive (hilsim test exits 3): it is run again, up
 # to twice; still inconclusive, the test fails naming the host's counters
 # (summary.txt's "host timing" line). A failure is a failure at once.
