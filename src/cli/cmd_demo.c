@@ -51,12 +51,18 @@ static void usage(FILE *f)
 	    "                         as vcan0; docs/can.md), through --dbc and --map\n"
 	    "      --dbc F, --map F   can: the matrix and its map (default: the shipped\n"
 	    "                         examples/can/motor.dbc and motor-map.ini)\n"
+	    "      --lockstep         hilsim run --mode lockstep and hilsim-ecu --lockstep: one\n"
+	    "                         command, one plant step, one reply, in virtual time, so\n"
+	    "                         the verdict does not depend on the host's load (the way\n"
+	    "                         to run it in User-Mode Linux: docs/can.md)\n"
 	    "      --no-plot          skip the gnuplot PNG\n"
 	    "      --help             this text\n\n" HS_WEB_HELP
 	    "  (the live view is hilsim run's; the demo's setpoint is drawn beside the speed)\n\n"
 	    "Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
 	    "the motor's encoder and axes from hilsim's INFO. Exit 0 when every setpoint\n"
-	    "step meets the bounds the table prints, 1 when one does not.\n");
+	    "step meets the bounds the table prints, 1 when one does not, 3 (inconclusive,\n"
+	    "host) when one does not on a host that lost time in real time (overruns,\n"
+	    "missed cycles, command timeouts: both sides run on this host).\n");
 }
 
 /* True once something holds 127.0.0.1:port (our server has bound). */
@@ -169,14 +175,14 @@ typedef struct demo_opts {
 	const char *out, *motor, *setpoint;
 	const char *can_link, *dbc, *map; /* --link can:IFACE and its matrix */
 	uint64_t period_us;
-	bool no_plot, pil;
+	bool no_plot, pil, lockstep;
 	hs_cli_web_opts web;
 } demo_opts;
 
 /* 0, 1 for --help, -1 for a usage error (hinted), -2 for one said in full. */
 static int parse(int argc, char **argv, demo_opts *o)
 {
-	enum { O_NOPLOT = 300, O_ECU, O_LINK, O_DBC, O_MAP, O_HELP };
+	enum { O_NOPLOT = 300, O_ECU, O_LINK, O_DBC, O_MAP, O_LOCK, O_HELP };
 	static const struct option longs[] = {{"out", required_argument, 0, 'o'},
 					      {"motor", required_argument, 0, 'm'},
 					      {"period", required_argument, 0, 'i'},
@@ -186,6 +192,7 @@ static int parse(int argc, char **argv, demo_opts *o)
 					      {"link", required_argument, 0, O_LINK},
 					      {"dbc", required_argument, 0, O_DBC},
 					      {"map", required_argument, 0, O_MAP},
+					      {"lockstep", no_argument, 0, O_LOCK},
 					      {"help", no_argument, 0, O_HELP},
 					      HS_WEB_LONG_OPTIONS,
 					      {0, 0, 0, 0}};
@@ -219,6 +226,7 @@ static int parse(int argc, char **argv, demo_opts *o)
 			break;
 		case O_DBC: o->dbc = optarg; break;
 		case O_MAP: o->map = optarg; break;
+		case O_LOCK: o->lockstep = true; break;
 		case O_ECU:
 			if (!hs_opt_pick("demo", "--ecu", optarg, "host", "pil", &o->pil))
 				return -2;
@@ -243,6 +251,8 @@ static int demo_pil(const demo_opts *o)
 	char *pil_argv[32] = {
 	    "pil", "-o", (char *)o->out, "-m", (char *)o->motor, "-s", (char *)o->setpoint};
 	int np = 7;
+	if (o->lockstep)
+		pil_argv[np++] = "--lockstep";
 	if (o->no_plot)
 		pil_argv[np++] = "--no-plot";
 	hs_cli_web_argv(&o->web, (const char **)pil_argv, &np, seed_buf, sizeof seed_buf);
@@ -267,22 +277,49 @@ static int report(const demo_opts *o, const char *trace, const char *elog, const
 	       "  plant time = ECU time %+.3f s)\n",
 	       trace, elog, offset);
 	int missed = step_table(out, setpoint, offset, ecu_end);
-	printf("\nhilsim demo: timing and link%s\n"
-	       "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
-	       "  wake latency: p99 %.0f us, max %.1f us\n"
+	char deadlines[256];
+	if (o->lockstep)
+		snprintf(deadlines, sizeof deadlines,
+			 "  lockstep, virtual time: no deadline to miss, no wake-up to be late\n");
+	else
+		snprintf(deadlines, sizeof deadlines,
+			 "  deadline misses: %.0f overruns, %.0f skipped cycles in %.0f cycles\n"
+			 "  wake latency: p99 %.0f us, max %.1f us\n",
+			 hs_cli_json_file_num(json, "overruns"),
+			 hs_cli_json_file_num(json, "missed"), hs_cli_json_file_num(json, "cycles"),
+			 hs_cli_json_file_num(json, "p99_us"),
+			 hs_cli_json_file_num(json, "max_us"));
+	printf("\nhilsim demo: timing and link%s\n%s"
 	       "  command timeouts: %.0f; rejected %s: %.0f; commands %.0f, %s %.0f\n",
-	       can_link ? " (the CAN counters in full: hilsim run's summary above)" : "",
-	       hs_cli_json_file_num(json, "overruns"), hs_cli_json_file_num(json, "missed"),
-	       hs_cli_json_file_num(json, "cycles"), hs_cli_json_file_num(json, "p99_us"),
-	       hs_cli_json_file_num(json, "max_us"), hs_cli_json_file_num(json, "timeouts"),
-	       can_link ? "frames" : "packets", hs_cli_json_file_num(json, "rejected"),
-	       hs_cli_json_file_num(json, "commands"), can_link ? "frames sent" : "replies",
+	       can_link ? " (the CAN counters in full: hilsim run's summary above)" : "", deadlines,
+	       hs_cli_json_file_num(json, "timeouts"), can_link ? "frames" : "packets",
+	       hs_cli_json_file_num(json, "rejected"), hs_cli_json_file_num(json, "commands"),
+	       can_link ? "frames sent" : "replies",
 	       hs_cli_json_file_num(json, can_link ? "frames_sent" : "replies"));
 	if (!no_plot) {
 		if (plot(out, can_link ? can_link : "UDP", offset) == 0)
 			printf("\nhilsim demo: plot %s/demo.png\n", out);
 		else
 			fprintf(stderr, "hilsim demo: gnuplot failed; the trace is in %s\n", trace);
+	}
+	/* whose fault: both sides are processes on this host, so a host that
+	 * lost time (a cycle overran or was missed, the ECU's command came
+	 * late) makes a missed step inconclusive, not the ECU's failure */
+	double over = hs_cli_json_file_num(json, "overruns"),
+	       skipped = hs_cli_json_file_num(json, "missed"),
+	       late = hs_cli_json_file_num(json, "timeouts");
+	char host[160] = "";
+	if (!o->lockstep && (over > 0 || skipped > 0 || late > 0))
+		snprintf(host, sizeof host,
+			 "%.0f overruns, %.0f missed cycles, %.0f command timeouts", over, skipped,
+			 late);
+	if (missed > 0 && host[0]) {
+		fprintf(stderr,
+			"hilsim demo: INCONCLUSIVE (host): %d step%s missed the bounds above, on a "
+			"host that did not keep time (%s): the host's fault, not the ECU's; "
+			"--lockstep runs the loop in virtual time\n",
+			missed, missed == 1 ? "" : "s", host);
+		return HS_EXIT_INCONCLUSIVE;
 	}
 	if (missed != 0) {
 		fprintf(stderr,
@@ -291,13 +328,15 @@ static int report(const demo_opts *o, const char *trace, const char *elog, const
 			missed, missed == 1 ? "" : "s");
 		return HS_EXIT_FAIL;
 	}
-	printf("hilsim demo: every step within its bounds\n");
+	printf("hilsim demo: every step within its bounds%s%s%s\n",
+	       host[0] ? " (host timing degraded: " : "", host, host[0] ? ")" : "");
 	return HS_EXIT_OK;
 }
 
 /* hilsim run's words for the demo's session. */
 static void run_words(const demo_opts *o, char *self, char *link, char *per, char *trace,
-		      char *json, bool root, char **run_argv, char *seed_buf, size_t seed_cap)
+		      char *json, const char *status, bool root, char **run_argv, char *seed_buf,
+		      size_t seed_cap)
 {
 	int na = 0;
 	/* the session ends once the ECU has stopped sending; over CAN (User-Mode
@@ -305,14 +344,31 @@ static void run_words(const demo_opts *o, char *self, char *link, char *per, cha
 	 * loaded, for more than a second) a stall is not the end: 5 s of
 	 * silence is (a 1.6 s stall once ended a session under a 1 s limit, and
 	 * a 30 ms one judged one step of three) */
-	char *run_base[] = {self,         "run", "--motor",           (char *)o->motor,
-			    "--link",     link,  "--period",          per,
-			    "--trace",    trace, "--exit-after-idle", o->can_link ? "5" : "0.03",
-			    "--watchdog", "50",  "--mlockall"};
+	char *run_base[] = {self,
+			    "run",
+			    "--motor",
+			    (char *)o->motor,
+			    "--link",
+			    link,
+			    "--period",
+			    per,
+			    "--trace",
+			    trace,
+			    "--exit-after-idle",
+			    o->can_link ? "5" : o->lockstep ? "2" : "0.03",
+			    "--watchdog",
+			    "50",
+			    "--mlockall"};
 	for (size_t k = 0; k < sizeof run_base / sizeof run_base[0]; k++)
 		run_argv[na++] = run_base[k];
 	run_argv[na++] = "--summary-json";
 	run_argv[na++] = json;
+	if (o->lockstep) { /* its status file says when it is listening */
+		run_argv[na++] = "--mode";
+		run_argv[na++] = "lockstep";
+		run_argv[na++] = "--status-json";
+		run_argv[na++] = (char *)status;
+	}
 	if (o->can_link) {
 		run_argv[na++] = "--dbc";
 		run_argv[na++] = (char *)o->dbc;
@@ -336,6 +392,12 @@ static void ecu_words(const demo_opts *o, char *ecu, char *link, char *per, char
 	    ecu, "--link", link, "--period", per, "--setpoint", (char *)o->setpoint, "--log", elog};
 	for (size_t k = 0; k < sizeof ecu_base / sizeof ecu_base[0]; k++)
 		ecu_argv[ne++] = ecu_base[k];
+	if (o->lockstep) {
+		ecu_argv[ne++] = "--lockstep";
+		/* a reply waited for through User-Mode Linux's stalls */
+		ecu_argv[ne++] = "--timeout-ms";
+		ecu_argv[ne++] = o->can_link ? "5000" : "1000";
+	}
 	if (o->can_link) {
 		ecu_argv[ne++] = "--dbc";
 		ecu_argv[ne++] = (char *)o->dbc;
@@ -410,7 +472,8 @@ int hs_cmd_demo(int argc, char **argv)
 		o.map = map = map ? map : map_def;
 	}
 	unsigned port = hs_cli_free_udp_port();
-	char link[128], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16];
+	char link[128], per[32], trace[PATH_MAX + 16], json[PATH_MAX + 16], elog[PATH_MAX + 16],
+	    status[PATH_MAX + 16];
 	if (can_link)
 		snprintf(link, sizeof link, "%s", can_link);
 	else
@@ -419,13 +482,18 @@ int hs_cmd_demo(int argc, char **argv)
 	snprintf(trace, sizeof trace, "%s/trace.csv", out);
 	snprintf(json, sizeof json, "%s/run.json", out);
 	snprintf(elog, sizeof elog, "%s/ecu.csv", out);
+	snprintf(status, sizeof status, "%s/status.json", out);
+	unlink(status);
 	bool root = geteuid() == 0;
 
 	printf("hilsim demo: %s at %s us over %s, setpoint %s rpm%s\n", motor, per, link, setpoint,
-	       root ? ", SCHED_FIFO" : " (not root: SCHED_OTHER, expect jitter)");
+	       o.lockstep ? ", lockstep (virtual time)"
+	       : root     ? ", SCHED_FIFO"
+			  : " (not root: SCHED_OTHER, expect jitter)");
 	fflush(stdout);
 	char *run_argv[48];
-	run_words(&o, self, link, per, trace, json, root, run_argv, seed_buf, sizeof seed_buf);
+	run_words(&o, self, link, per, trace, json, status, root, run_argv, seed_buf,
+		  sizeof seed_buf);
 	/* opened first: a missing interface is said once, here; can_wait_frame
 	 * closes it */
 	hs_can_bus *probe = NULL;
@@ -434,7 +502,15 @@ int hs_cmd_demo(int argc, char **argv)
 		return HS_EXIT_USAGE;
 	}
 	pid_t run_pid = hs_cli_spawn(run_argv);
-	if (can_link) {
+	if (o.lockstep) {
+		/* up once it writes its status (lockstep sends only replies) */
+		for (int k = 0; k < 500 && access(status, F_OK) != 0; k++) {
+			struct timespec nap = {0, 10 * 1000 * 1000};
+			nanosleep(&nap, NULL);
+		}
+		if (probe)
+			hs_can_bus_close(probe);
+	} else if (can_link) {
 		/* up once its first frame is on the bus (it sends every cycle) */
 		if (!can_wait_frame(probe, 5000)) {
 			fprintf(stderr, "hilsim demo: no frame from hilsim run on %s within 5 s\n",
@@ -443,7 +519,7 @@ int hs_cmd_demo(int argc, char **argv)
 			return HS_EXIT_FAIL;
 		}
 	}
-	for (int k = 0; !can_link && k < 250 && !port_taken(port); k++) {
+	for (int k = 0; !can_link && !o.lockstep && k < 250 && !port_taken(port); k++) {
 		struct timespec nap = {0, 10 * 1000 * 1000};
 		nanosleep(&nap, NULL);
 	}

@@ -153,12 +153,21 @@ check "hilsim test examples/can/scenarios/*.ini: all pass $(grep -E 'FAIL|ERROR'
 	test $? = 0
 grep -E "^(PASS|FAIL|ERROR)" "$tmp/scn.out"
 
-# 5. the demo over CAN: runs the closed loop and judges it (the verdict is
-# reported; UML's stalls may push a step out of the bounds now and then)
+# 5. the demo over CAN. In lockstep (virtual time) UML's stalls cannot
+# touch it: every step within the bounds. In real time a step pushed out by
+# a stall is the host's fault: inconclusive (exit 3) with the counters that
+# show it, never a failure of the ECU (exit 1)
+$hs demo --lockstep --link can:vcan0 --no-plot -o "$tmp/demo-ls" >"$tmp/demo-ls.out" 2>"$tmp/demo-ls.err"
+rc=$?
+check "hilsim demo --lockstep --link can:vcan0: every step within its bounds (exit $rc) $(tail -3 "$tmp/demo-ls.err")" \
+	test $rc = 0
+check "and it says lockstep" grep -q "lockstep, virtual time: no deadline to miss" "$tmp/demo-ls.out"
+grep -A5 "step (rpm)" "$tmp/demo-ls.out"
 $hs demo --link can:vcan0 --no-plot -o "$tmp/demo" >"$tmp/demo.out" 2>"$tmp/demo.err"
 rc=$?
-check "hilsim demo --link can:vcan0 ran the loop (exit $rc: 0 within bounds, 1 a step out) $(tail -3 "$tmp/demo.err")" \
-	test $rc -le 1
+check "hilsim demo --link can:vcan0 in real time: pass, or inconclusive with the host's counters (exit $rc) $(tail -2 "$tmp/demo.err")" \
+	test $rc = 0 -o $rc = 3
+[ $rc = 3 ] && check "inconclusive names the counters" grep -q "INCONCLUSIVE (host): .* overruns, .* missed cycles" "$tmp/demo.err"
 check "and printed its step table" grep -q "3000 -> 6000" "$tmp/demo.out"
 grep -A5 "step (rpm)" "$tmp/demo.out"
 
