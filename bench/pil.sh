@@ -7,7 +7,8 @@
 #     (hilsim-ecu: CLOCK_MONOTONIC; the firmware: its SysTick).
 # Runs: hilsim-ecu at 1 kHz over UDP for 10 s; the firmware in QEMU at full
 # speed (time scale 1) for 10 s, without and with -icount shift=auto,sleep=on;
-# the firmware time-scaled x8 (as hilsim pil runs it) for 2.5 s of its time.
+# the firmware time-scaled x8 (as hilsim pil --pace free runs it) for 2.5 s
+# of its time; then the firmware in lockstep (the default): its step profile.
 # Writes the histograms (gap_us,count) beside. Report only; no goal yet.
 #   usage: bench/pil.sh [BUILD] [OUT]
 set -eu
@@ -28,11 +29,12 @@ sleep 0.3
 wait $srv
 udp_rtt=$(sed -n 's/.*p50 \([0-9.]*\) p99 \([0-9.]*\) max \([0-9.]*\) us/\1 \2 \3/p' "$out/udp-ecu.err")
 
-# the firmware: hilsim pil --lockstep (hilsim run --mode lockstep on its pty)
+# the firmware paced by its own tick: hilsim pil --pace free --measure-link
+# (hilsim run --mode lockstep on its pty, taking each command as it comes)
 pil() { # NAME ARGS...
 	name=$1
 	shift
-	"$hs" pil --lockstep --no-compare --no-plot -s "0=0,0.1=3000" -o "$out/$name" "$@" \
+	"$hs" pil --pace free --measure-link --no-compare --no-plot -s "0=0,0.1=3000" -o "$out/$name" "$@" \
 		>"$out/$name.out" 2>"$out/$name.err" || true
 }
 pil fw-x1 --time-scale 1 -T 10
@@ -70,5 +72,12 @@ for r in fw-x1 fw-x1-icount fw-x8; do
 	[ "$r" = fw-x8 ] && k=8
 	row "$label" "$out/$r/run.json" $k "$(fw_rtt $r)" "$(fw_over $r)"
 done
+echo
+# lockstep (hilsim pil's default): no clock to measure, but the control
+# step's execution-time profile, in instructions under QEMU -icount
+"$hs" pil --no-compare --no-plot -s "0=0,0.1=3000" -T 2.5 -o "$out/fw-lockstep" \
+	>"$out/fw-lockstep.out" 2>&1 || true
+echo "lockstep, 2.5 s: $(sed -n 's/^ *\(control step over .*\)/\1/p' "$out/fw-lockstep.out")"
+echo "  ($(sed -n 's/.*lockstep: its time is its step count (\(.*\) of wall time).*/\1/p' "$out/fw-lockstep.out") of wall time)"
 echo
 echo "histograms: $out/*/run.json and hilsim run --arrivals CSVs; firmware consoles: $out/fw-*/console.log"

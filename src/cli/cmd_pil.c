@@ -62,6 +62,9 @@ static void usage(FILE *f)
 	    "  -T, --duration S       the firmware's run, in its time (default: the last\n"
 	    "                         setpoint + 0.8 s)\n"
 	    "      --icount           --pace free: QEMU with -icount shift=auto,sleep=on\n"
+	    "      --measure-link     --pace free, with hilsim taking each command as it comes\n"
+	    "                         (hilsim run --mode lockstep): the link's own timing, no\n"
+	    "                         cycle phase (bench/pil.sh)\n"
 	    "      --hello-timeout S  no HELLO from the firmware within S s: exit 1 and show\n"
 	    "                         its console (default 10)\n"
 	    "      --no-compare       skip the host runs in float and double\n"
@@ -83,6 +86,7 @@ typedef struct pil_opts {
 	uint64_t time_scale;
 	double hello_timeout_s, duration_s;
 	bool icount, compare, plot, lockstep, scale_given;
+	bool measure_link; /* free firmware, lockstep hilsim */
 	hs_cli_web_opts web; /* --web, --stream: hilsim run's live view */
 } pil_opts;
 
@@ -97,6 +101,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 		O_NOPLOT,
 		O_LOCK,
 		O_PACE,
+		O_MEASURE,
 		O_PLANT,
 		O_MAP,
 		O_FT,
@@ -110,6 +115,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 					      {"icount", no_argument, 0, O_ICOUNT},
 					      {"lockstep", no_argument, 0, O_LOCK},
 					      {"pace", required_argument, 0, O_PACE},
+					      {"measure-link", no_argument, 0, O_MEASURE},
 					      {"duration", required_argument, 0, 'T'},
 					      {"hello-timeout", required_argument, 0, O_HELLO},
 					      {"no-compare", no_argument, 0, O_NOCMP},
@@ -150,6 +156,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 			o->scale_given = true;
 			break;
 		case O_ICOUNT: o->icount = true; break;
+		case O_MEASURE: o->measure_link = true; break;
 		case O_LOCK: o->lockstep = pace_given = true; break;
 		case O_PACE:
 			if (strcmp(optarg, "lockstep") != 0 && strcmp(optarg, "free") != 0) {
@@ -178,9 +185,11 @@ static int parse(int argc, char **argv, pil_opts *o)
 				return -1;
 		}
 	}
-	if (o->lockstep && (o->scale_given || o->icount)) {
+	if (o->lockstep && (o->scale_given || o->icount || o->measure_link)) {
 		fprintf(stderr, "hilsim pil: %s paces the free run: add --pace free%s\n",
-			o->icount ? "--icount" : "--time-scale",
+			o->icount	   ? "--icount"
+			: o->measure_link ? "--measure-link"
+					  : "--time-scale",
 			pace_given ? "" : " (lockstep is the default)");
 		return -1;
 	}
@@ -350,6 +359,7 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	 * duration's periods and one, the duty-0 one); an emulator's stall is
 	 * waited out, up to 30 s */
 	snprintf(idle, sizeof idle, "%.3f", o->lockstep ? 30.0 : 0.1 * (double)o->time_scale);
+	bool server_ls = o->lockstep || o->measure_link; /* hilsim run --mode lockstep */
 	char steps_s[32];
 	snprintf(steps_s, sizeof steps_s, "%.3f", duration_s + 1e-3);
 	unlink(status);
@@ -359,8 +369,8 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	char seed_buf[32];
 	hs_cli_web_argv(&o->web, (const char **)run_argv, &rn, seed_buf, sizeof seed_buf);
 	char *run_tail[] = {
-	    "--link", link, "--period", "1000", o->lockstep ? "--mode" : "--time-scale",
-	    o->lockstep ? "lockstep" : scale, "--trace", trace, "--summary-json", json,
+	    "--link", link, "--period", "1000", server_ls ? "--mode" : "--time-scale",
+	    server_ls ? "lockstep" : scale, "--trace", trace, "--summary-json", json,
 	    "--arrivals", arrivals, "--status-json", status, "--exit-after-idle", idle,
 	    "--watchdog", "50", o->lockstep ? "--duration" : "--watchdog",
 	    o->lockstep ? steps_s : "50",
@@ -369,7 +379,7 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	     * a reply (0.6 of a period on the UART at x8) reaches the
 	     * firmware before its next tick (lockstep: the watchdog
 	     * again, a no-op there) */
-	    o->lockstep ? "--watchdog" : "--start-on-command", o->lockstep ? "50" : "0.1",
+	    server_ls ? "--watchdog" : "--start-on-command", server_ls ? "50" : "0.1",
 	    /* the emulated UART is the bottleneck: replies without
 	     * telemetry (12 bytes less) unless the current limit reads it */
 	    hs_pil_needs_telemetry(o->args) ? "--mlockall" : "--no-telemetry",
