@@ -304,6 +304,7 @@ static void test_host_that_lost_time_is_judged(void **state)
 	hs_bench_host_timing(b, &ht);
 	assert_false(ht.virtual_time);
 	assert_false(ht.kept);
+	assert_false(ht.peer_late); /* the plant was slow, no peer */
 	assert_true(ht.overruns > 0);
 	assert_non_null(strstr(ht.why, "overrun"));
 	hs_bench_free(b);
@@ -357,6 +358,7 @@ static void test_an_emulated_peers_gap_is_the_hosts(void **state)
 	assert_false(ht.kept);
 	assert_true(ht.peer_gap_max_ms >= 290.0);
 	assert_non_null(strstr(ht.why, "the emulated ECU slipped"));
+	assert_true(ht.peer_late);
 	hs_bench_free(b);
 }
 

@@ -802,6 +802,11 @@ static void test_verdict_says_whose_fault_it_is(void **state)
 	hs_scenario_verdict(&s, &r);
 	assert_true(r.timing_judged);
 	assert_int_equal(r.verdict, HS_VERDICT_FAIL);
+	/* unless an emulated ECU slipped too: the scenario injects no such thing */
+	r = (hs_scenario_result){.ran = true, .n_failed = 1, .host = lost};
+	r.host.peer_late = true;
+	hs_scenario_verdict(&s, &r);
+	assert_int_equal(r.verdict, HS_VERDICT_INCONCLUSIVE);
 	hs_scenario_free(&s);
 	assert_string_equal(hs_verdict_name(HS_VERDICT_INCONCLUSIVE), "inconclusive");
 }

@@ -238,6 +238,7 @@ class HostTiming(ctypes.Structure):
     _fields_ = [
         ("virtual_time", c_bool),
         ("kept", c_bool),
+        ("peer_late", c_bool),
         ("cycles", c_u64),
         ("overruns", c_u64),
         ("missed", c_u64),

@@ -401,13 +401,15 @@ void hs_bench_host_timing(const hs_bench *b, hs_host_timing *out)
 	if (a && a->n > 1) {
 		out->peer_gap_max_ms = (double)a->gaps.max_ns / 1e6;
 		size_t len = strlen(out->why);
-		if (out->peer_gap_max_ms > b->cfg.peer_slip_s * 1e3)
+		out->peer_late = out->peer_gap_max_ms > b->cfg.peer_slip_s * 1e3;
+		if (out->peer_late)
 			snprintf(out->why + len, sizeof out->why - len,
 				 "%sthe emulated ECU slipped: %.0f ms between two commands (over "
 				 "%.0f ms)",
 				 len ? ", " : "", out->peer_gap_max_ms, b->cfg.peer_slip_s * 1e3);
 	}
 	if (ep && hs_endpoint_peer_slipped(ep, out->peer, sizeof out->peer)) {
+		out->peer_late = true;
 		size_t len = strlen(out->why);
 		snprintf(out->why + len, sizeof out->why - len, "%s%s", len ? "; " : "", out->peer);
 	}

@@ -86,7 +86,7 @@ typedef struct pil_opts {
 	uint64_t time_scale;
 	double hello_timeout_s, duration_s;
 	bool icount, compare, plot, lockstep, scale_given;
-	bool measure_link; /* free firmware, lockstep hilsim */
+	bool measure_link;   /* free firmware, lockstep hilsim */
 	hs_cli_web_opts web; /* --web, --stream: hilsim run's live view */
 } pil_opts;
 
@@ -187,7 +187,7 @@ static int parse(int argc, char **argv, pil_opts *o)
 	}
 	if (o->lockstep && (o->scale_given || o->icount || o->measure_link)) {
 		fprintf(stderr, "hilsim pil: %s paces the free run: add --pace free%s\n",
-			o->icount	   ? "--icount"
+			o->icount         ? "--icount"
 			: o->measure_link ? "--measure-link"
 					  : "--time-scale",
 			pace_given ? "" : " (lockstep is the default)");
@@ -370,10 +370,9 @@ static int pil_run(const pil_opts *o, const char *self, hs_pil *pil, double dura
 	hs_cli_web_argv(&o->web, (const char **)run_argv, &rn, seed_buf, sizeof seed_buf);
 	char *run_tail[] = {
 	    "--link", link, "--period", "1000", server_ls ? "--mode" : "--time-scale",
-	    server_ls ? "lockstep" : scale, "--trace", trace, "--summary-json", json,
-	    "--arrivals", arrivals, "--status-json", status, "--exit-after-idle", idle,
-	    "--watchdog", "50", o->lockstep ? "--duration" : "--watchdog",
-	    o->lockstep ? steps_s : "50",
+	    server_ls ? "lockstep" : scale, "--trace", trace, "--summary-json", json, "--arrivals",
+	    arrivals, "--status-json", status, "--exit-after-idle", idle, "--watchdog", "50",
+	    o->lockstep ? "--duration" : "--watchdog", o->lockstep ? steps_s : "50",
 	    /* free-run: the plant starts with the firmware's loop, its
 	     * cycles a tenth of a period after the commands arrive, so
 	     * a reply (0.6 of a period on the UART at x8) reaches the

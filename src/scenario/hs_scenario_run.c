@@ -232,7 +232,9 @@ void hs_scenario_verdict(const hs_scenario *s, hs_scenario_result *out)
 		out->timing_judged |= s->assertion[k].kind == HS_A_OVERRUNS;
 	for (int k = 0; k < s->n_faults; k++)
 		out->timing_judged |= s->fault[k].kind == HS_F_COMPUTE_DELAY;
-	bool host_lost = !out->host.kept && !out->timing_judged;
+	/* a scenario that judges timing makes its own overruns, but not an
+	 * emulated peer's slip: that one is still the host's */
+	bool host_lost = !out->host.kept && (!out->timing_judged || out->host.peer_late);
 	if (!out->ran)
 		out->verdict = HS_VERDICT_ERROR;
 	else if (out->n_failed == 0)

@@ -89,24 +89,30 @@ check "and took 61 counts frames: after the first command, then every fifth" \
 	grep -q " 61 counts frames" "$tmp/slow-ecu.err"
 wait $srv
 
-# 2. free-run: hilsim paces; candump timestamps its frames
-$hs run -q --link can:vcan0 $D -T 1.6 --watchdog 0 --trace "$tmp/fr.csv" 2>"$tmp/fr.err" &
-srv=$!
-timeout 10 candump -n 1 vcan0 >/dev/null # hilsim is up once its first frame is on the bus
-candump -L vcan0,110:7FF >"$tmp/candump.log" 2>/dev/null &
-dump=$!
-$ecu -q --link can:vcan0 $D --setpoint 0=0,0.2=3000 --duration 0.8 2>"$tmp/fr-ecu.err"
-check "hilsim-ecu over CAN (free-run) exits 0 $(cat "$tmp/fr-ecu.err")" test $? = 0
-kill $dump 2>/dev/null
-wait $srv
-check "hilsim run --link can:vcan0 (free-run) exits 0 $(tail -3 "$tmp/fr.err")" test $? = 0
-m=$($metrics "$tmp/fr.csv" 0.2 0.75 3000)
-echo "can free-run step 0 -> 3000 rpm: $m"
-# loose: UML stalls reach the plant in free-run (docs/can.md), and the ECU
-# (its own clock) starts some time after hilsim, so the step's window in
-# plant time is not known: the check is that the loop gets there and holds,
-# some 100 ms within 5 % of 3000 rpm (the figures above are printed only)
-hold=$($py -c '
+# 2. free-run: hilsim paces; candump timestamps its frames. In real time
+# UML's stalls reach the loop; a run that does not hold on a host that
+# lost time (overruns, missed cycles, command timeouts in hilsim run's
+# summary) is inconclusive: run again, twice at most, then failed naming
+# those counters
+json_num() { sed -n "s/.*\"$2\": \([-0-9.e+]*\).*/\1/p" "$1" | head -1; }
+for try in 1 2 3; do
+	$hs run -q --link can:vcan0 $D -T 1.6 --watchdog 0 --trace "$tmp/fr.csv" \
+		--summary-json "$tmp/fr.json" 2>"$tmp/fr.err" &
+	srv=$!
+	timeout 10 candump -n 1 vcan0 >/dev/null # hilsim is up once its first frame is on the bus
+	candump -L vcan0,110:7FF >"$tmp/candump.log" 2>/dev/null &
+	dump=$!
+	$ecu -q --link can:vcan0 $D --setpoint 0=0,0.2=3000 --duration 0.8 2>"$tmp/fr-ecu.err"
+	ecu_rc=$?
+	kill $dump 2>/dev/null
+	wait $srv
+	srv_rc=$?
+	m=$($metrics "$tmp/fr.csv" 0.2 0.75 3000)
+	echo "can free-run step 0 -> 3000 rpm (try $try): $m"
+	# loose: the ECU (its own clock) starts some time after hilsim, so the
+	# step's window in plant time is not known: the check is that the loop
+	# gets there and holds, some 100 ms within 5 % of 3000 rpm
+	hold=$($py -c '
 import csv, math, sys
 rows = [(float(r["t_s"]), float(r["omega_rad_s"]) * 60 / (2 * math.pi))
         for r in csv.DictReader(open(sys.argv[1])) if r.get("axis", "0") == "0"]
@@ -115,7 +121,15 @@ for (t0, w0), (t1, w1) in zip(rows, rows[1:]):
     run = run + (t1 - t0) if abs(w1 - 3000) <= 150 else 0.0
     best = max(best, run)
 print("%.0f" % (best * 1e3))' "$tmp/fr.csv")
-check "free-run: holds 3000 rpm +- 5 % for at least 100 ms (longest: $hold ms)" test "$hold" -ge 100
+	host="$(json_num "$tmp/fr.json" overruns) overruns, $(json_num "$tmp/fr.json" missed) missed cycles, $(json_num "$tmp/fr.json" timeouts) command timeouts"
+	[ "$hold" -ge 100 ] && break
+	case $host in "0 overruns, 0 missed cycles, 0 command timeouts") break ;; esac
+	echo "free-run try $try inconclusive (host): held $hold ms; the host lost time: $host"
+done
+check "hilsim-ecu over CAN (free-run) exits 0 $(cat "$tmp/fr-ecu.err")" test $ecu_rc = 0
+check "hilsim run --link can:vcan0 (free-run) exits 0 $(tail -3 "$tmp/fr.err")" test $srv_rc = 0
+check "free-run: holds 3000 rpm +- 5 % for at least 100 ms (longest: $hold ms, try $try; host: $host)" \
+	test "$hold" -ge 100
 timing=$($py -c '
 import statistics, sys
 t = [float(l.split()[0].strip("()")) for l in open(sys.argv[1]) if l.strip()]

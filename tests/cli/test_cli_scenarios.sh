@@ -158,4 +158,35 @@ check "a command after the end line is refused" grep -q "after the end line" "$t
 "$hs" replay -q --trace /dev/null "$tmp" 2>"$tmp/dir.err"
 check "a folder as the record says so" grep -q "is a directory" "$tmp/dir.err"
 
+# --- a failing scenario in real time on a host that lost time: inconclusive ---
+# (the file's hot gains overshoot, so it fails in lockstep; in real time,
+# with both CPUs taken for 0.5 s by SCHED_FIFO 99 spinners that stop
+# themselves, the engine misses hundreds of cycles: the host's fault)
+sed 's/^mode = lockstep/mode = realtime/; s/^duration_s = .*/duration_s = 1.5/' \
+	"$src/tests/scenarios/fails-on-purpose.ini" >"$tmp/rt-fail.ini"
+spin='import time
+t = time.monotonic() + 0.5
+while time.monotonic() < t:
+    pass'
+(
+	sleep 0.4
+	for c in 0 1; do taskset -c $c chrt -f 99 /usr/bin/python3 -c "$spin" & done
+	wait
+) &
+hog=$!
+"$hs" test -q --no-plot --junit "$tmp/inc.xml" -o "$tmp/inc" "$tmp/rt-fail.ini" >"$tmp/inc.out" 2>&1
+rc=$?
+wait $hog
+sum=$tmp/inc/fails-on-purpose/summary.txt
+check "hilsim test exits 3 (inconclusive) when a run fails on a host that lost time (got $rc)" test $rc = 3
+check "summary.txt: verdict INCONCLUSIVE (host)" grep -q "^verdict: INCONCLUSIVE" "$sum"
+check "and a host timing line naming the missed cycles ($(grep '^host timing' "$sum"))" \
+	grep -q "^host timing: NOT kept.*missed cycle" "$sum"
+check "the console line says inconclusive, not FAIL" grep -q "^INCONCLUSIVE (host) fails-on-purpose" "$tmp/inc.out"
+check "JUnit: an error of type host-timing with the counters, no failure" /usr/bin/python3 -c "
+import sys, xml.etree.ElementTree as E
+r = E.parse('$tmp/inc.xml').getroot()
+errs = r.findall('.//error'); fails = r.findall('.//failure')
+sys.exit(not (errs and not fails and all(e.get('type') == 'host-timing' and 'missed' in e.get('message', '') for e in errs)))"
+
 finish
