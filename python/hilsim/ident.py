@@ -74,6 +74,12 @@ def identify(
     datasheet's, an LCR meter's): the fit takes its share off the voltage,
     which a log whose L/R is far below the sample time cannot tell from R. Raises HilsimError when the
     data cannot identify anything (no excitation, too short)."""
+    made = getattr(trace, "cpr", None)
+    if cpr and made and cpr != made:
+        raise HilsimError(
+            f"identify: cpr = {cpr}, but the trace's encoder has {made} counts a turn: "
+            f"its angle would come out {made / cpr:g} times off (give cpr={made}, or none)"
+        )
     t = np.ascontiguousarray(trace.t_s, dtype=np.float64)
     n = len(t)
     if n < 3:

@@ -68,6 +68,15 @@ class Motor:
     __slots__ = ("_p", "name")
 
     def __init__(self, params: MotorParams, name: str = "motor"):
+        if not isinstance(params, MotorParams):
+            hint = (
+                f"; for a preset or a config file, Motor.load({params!r})"
+                if isinstance(params, (str, os.PathLike))
+                else ""
+            )
+            raise TypeError(
+                f"Motor() takes the library's MotorParams, not {type(params).__name__}{hint}"
+            )
         object.__setattr__(self, "_p", params)
         object.__setattr__(self, "name", name)
 

@@ -192,16 +192,20 @@ class Trace:
     otherwise) and ``speed_rpm``; a
     session's trace also has ``cmd_seq``, ``status`` and
     ``faults`` (bit k: fault slot k active). A multi-axis trace shows axis 0;
-    ``trace.axis(k)`` gives another."""
+    ``trace.axis(k)`` gives another. ``cpr`` is the encoder's counts a turn
+    when the trace knows them (a ``simulate`` trace does), else None."""
 
-    def __init__(self, rows: np.ndarray, columns: Tuple[str, ...] = SIM_COLUMNS, axis: int = 0):
+    def __init__(
+        self, rows: np.ndarray, columns: Tuple[str, ...] = SIM_COLUMNS, axis: int = 0, cpr: Optional[int] = None
+    ):
         self._all = rows
         self.columns = columns
         self._axis = axis
+        self.cpr = cpr
         self.rows = rows if "axis" not in rows.dtype.names else rows[rows["axis"] == axis]
 
     def axis(self, k: int) -> "Trace":
-        return Trace(self._all, self.columns, k)
+        return Trace(self._all, self.columns, k, self.cpr)
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -329,7 +333,7 @@ def simulate(
     out["t_s"] = t
     for nm in SAMPLE_DTYPE.names:
         out[nm] = rows[nm]
-    return Trace(out, SIM_COLUMNS)
+    return Trace(out, SIM_COLUMNS, cpr=m.cpr)
 
 
 def rows_to_array(ptr, n: int) -> np.ndarray:

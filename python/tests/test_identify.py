@@ -59,3 +59,17 @@ def test_no_excitation_is_refused():
     tr = simulate("re30-48v", 0.5, 1e-4, 0.1)
     with pytest.raises(HilsimError, match="too short"):
         identify(hilsim.Trace(tr.rows[:2]))
+
+
+def test_a_cpr_that_contradicts_the_traces_own_is_refused():
+    # docs/python.md's tour: a 1024-count motor simulated, identified from its counts
+    m = hilsim.Motor.load("re30-48v")
+    m.R_ohm = 3.0
+    m.set(J_kg_m2=4e-6, cpr=1024)
+    tr = hilsim.simulate(m, "0=1,0.05=0.5", dt_s=1e-4, duration_s=0.1)
+    assert tr.cpr == 1024 and tr.axis(0).cpr == 1024
+    with pytest.raises(hilsim.HilsimError, match=r"cpr = 2000, but the trace's encoder has 1024"):
+        hilsim.identify(tr, vbat=48, cpr=2000)
+    est = hilsim.identify(tr, vbat=48, cpr=1024)
+    assert abs(est["Kt"].value / m.Kt_Nm_per_A - 1) < 0.01  # the truth the motor was made with
+    assert abs(est["R"].value / m.R_ohm - 1) < 0.01

@@ -62,3 +62,10 @@ def test_power_stage_keys_by_name_and_in_a_plant():
         s = p.step(1.0)
     assert s["current_A"][0] == 2.0  # the state as the 5th step began: at the limit
     assert p.counters()["current_limited"] == 5
+
+
+def test_a_path_given_to_the_constructor_fails_at_once_naming_load():
+    with pytest.raises(TypeError, match=r"Motor\.load\('re30-48v'\)"):
+        Motor("re30-48v")
+    with pytest.raises(TypeError, match="not int"):
+        Motor(3)
