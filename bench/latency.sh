@@ -43,7 +43,7 @@ run_cyclictest() {
 }
 
 run_hilsim() {
-	cpu=$(timed /dev/null "$hs" latency -q -m -p "$prio" -i "$interval" -l "$loops" -h 2000 \
+	cpu=$(timed /dev/null "$hs" latency -q -m -p "$prio" -i "$interval" -l "$loops" --histogram 2000 \
 		--wake "$1" --json "$tmp/hs.json")
 	j() { sed -n "s/^  \"$1\": \([0-9.]*\),*/\1/p" "$tmp/hs.json"; }
 	echo "$(j p50_us) $(j p99_us) $(j p999_us) $(j max_us) $cpu"

@@ -93,7 +93,7 @@ static void usage(FILE *f)
 	    "                         and serial: on CAN, candump shows the frames)\n"
 	    "  -p, --priority N       run the control loop at SCHED_FIFO N\n"
 	    "  -q, --quiet            no summary\n"
-	    "      --help             this text\n\n"
+	    "  -h, --help             this text\n\n"
 	    "The defaults are tuned for the re30-48v preset: a PI loop with its zero on\n"
 	    "the mechanical pole (Ki/Kp = 1/tau_m) and a 150 rad/s crossover.\n"
 	    "exit codes: 0 ok, 1 link failure (no replies), 2 usage\n");
@@ -252,6 +252,7 @@ static int parse_option(int c, int li, ecu_opts *o)
 		o->priority = (int)v;
 		break;
 	case 'q': o->quiet = true; break;
+	case 'h':
 	case O_HELP: usage(stdout); return 1;
 	default: return -1;
 	}
@@ -272,7 +273,7 @@ static int parse(int argc, char **argv, ecu_opts *o)
 			.timeout_ms = 1000};
 	int c;
 	int li = -1;
-	while ((c = getopt_long(argc, argv, "l:i:s:T:p:q", longs, &li)) != -1) {
+	while ((c = getopt_long(argc, argv, "l:i:s:T:p:qh", longs, &li)) != -1) {
 		int rc = parse_option(c, li, o);
 		if (rc)
 			return rc;

@@ -55,7 +55,6 @@ int hs_cli_rt_option(const char *cmd, int code, const char *arg, hs_engine_cfg *
 			return -1;
 		cfg->grace_cycles = u;
 		return 1;
-	case 'h':
 	case HS_OPT_HIST:
 		if (!hs_opt_u64(cmd, "--histogram", arg, 1, 10000000, &u))
 			return -1;

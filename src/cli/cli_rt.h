@@ -52,7 +52,7 @@ enum {
 	"      --overrun POLICY count | hold | stop (default count)\n"                             \
 	"      --catch-up       count: run missed cycles late instead of skipping them\n"          \
 	"      --grace N        first N cycles: overruns counted apart, not acted on\n"            \
-	"  -h, --histogram US   histogram range in 1 us bins (default 1000)\n"
+	"      --histogram US   histogram range in 1 us bins (default 1000)\n"
 
 /* Handles one shared option; returns 1 if handled, 0 if not ours, -1 on a
  * bad value (message printed). */

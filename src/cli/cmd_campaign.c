@@ -47,7 +47,7 @@ static void usage(FILE *f)
 	    "                       their host did not keep time (the old result is kept as\n"
 	    "                       result.json.inconclusive)\n"
 	    "  -q, --quiet          no progress line (the opening line stays)\n"
-	    "      --help           this text\n\n"
+	    "  -h, --help           this text\n\n"
 	    "Inconclusive runs are counted apart and left out of the rates and intervals.\n"
 	    "exit codes: 0 every run passed, 1 a run failed or broke, 2 usage or a bad plan,\n"
 	    "3 no run failed, but some were inconclusive (host)\n");

@@ -56,7 +56,7 @@ static void usage(FILE *f)
 	    "                         the verdict does not depend on the host's load (the way\n"
 	    "                         to run it in User-Mode Linux: docs/can.md)\n"
 	    "      --no-plot          skip the gnuplot PNG\n"
-	    "      --help             this text\n\n" HS_WEB_HELP
+	    "  -h, --help             this text\n\n" HS_WEB_HELP
 	    "  (the live view is hilsim run's; the demo's setpoint is drawn beside the speed)\n\n"
 	    "Run as root, both processes get SCHED_FIFO and locked memory. The ECU learns\n"
 	    "the motor's encoder and axes from hilsim's INFO. Exit 0 when every setpoint\n"

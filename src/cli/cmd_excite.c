@@ -28,7 +28,7 @@ static void usage(FILE *f)
 		"      --f1 HZ         highest frequency (default 50)\n"
 		"      --seed N        prbs and steps (default 1)\n"
 		"  -o, --out FILE      output, '-' for stdout (default -)\n"
-		"      --help          this text\n\n"
+		"  -h, --help          this text\n\n"
 		"Keep offset +- amplitude within 0..1 (unipolar) and ramp into it on a real\n"
 		"motor: docs/identification.md says how to run an experiment safely.\n");
 }

@@ -29,7 +29,7 @@ static void usage(FILE *f)
 		"      --ignore-inductance  quasi-static model: take L_H as 0\n"
 		"      --fmi 3|2            FMI version (default 3)\n"
 		"  -o, --out FILE           the .fmu to write (required)\n"
-		"      --help               this text\n\n"
+		"  -h, --help               this text\n\n"
 		"Imported back (hilsim sim --plant motor.fmu --map examples/fmi/motor-map.ini)\n"
 		"it gives hilsim sim's trace byte for byte.\n"
 		"The binary comes from the build (build/fmu/hilsim_motor.so) or the install\n"

@@ -42,7 +42,7 @@ static void usage(FILE *f)
 	    "                        (default 0.7)\n"
 	    "      --validate LOG2   fit all of LOG, validate on LOG2 instead\n"
 	    "  -o, --out FILE        write a motor config (sim, run and test read it)\n"
-	    "      --help            this text\n\n"
+	    "  -h, --help            this text\n\n"
 	    "exit codes: 0 ok, 1 the fit failed or the result is refused (validation NRMSE\n"
 	    "over --max-nrmse, a parameter significantly negative), 2 usage or a log that\n"
 	    "cannot identify (too short, no excitation, missing columns, NaN, time not\n"

@@ -12,20 +12,21 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f, "usage: hilsim latency [OPTIONS]\n\n"
-		   "Runs the real-time engine with an empty step and reports wake latency\n"
-		   "(actual wake - deadline), compute time and slack: the floor any plant run\n"
-		   "on this machine stands on. Flags follow cyclictest's.\n\n"
-		   "options:\n"
-		   "  -i, --interval US    period in us, 20 .. 1000000 (default 1000)\n"
-		   "  -l, --loops N        stop after N cycles (default: run until -D or Ctrl-C)\n"
-		   "  -D, --duration T     stop after T: seconds, or with suffix s, m, h, d\n"
-		   "  -q, --quiet          no status line; only the summary at the end\n"
-		   "      --json FILE      write the results as JSON ('-' for stdout)\n"
-		   "      --help           this text\n\n" HS_RT_HELP
-		   "\nWith -h the histogram's non-empty bins are printed after the summary.\n"
-		   "exit codes: 0 ok, 1 runtime failure (or --overrun stop fired), 2 usage or\n"
-		   "real-time set-up refused (--require-rt)\n");
+	fprintf(f,
+		"usage: hilsim latency [OPTIONS]\n\n"
+		"Runs the real-time engine with an empty step and reports wake latency\n"
+		"(actual wake - deadline), compute time and slack: the floor any plant run\n"
+		"on this machine stands on. Flags follow cyclictest's.\n\n"
+		"options:\n"
+		"  -i, --interval US    period in us, 20 .. 1000000 (default 1000)\n"
+		"  -l, --loops N        stop after N cycles (default: run until -D or Ctrl-C)\n"
+		"  -D, --duration T     stop after T: seconds, or with suffix s, m, h, d\n"
+		"  -q, --quiet          no status line; only the summary at the end\n"
+		"      --json FILE      write the results as JSON ('-' for stdout)\n"
+		"  -h, --help           this text\n\n" HS_RT_HELP
+		"\nWith --histogram the histogram's non-empty bins are printed after the summary.\n"
+		"exit codes: 0 ok, 1 runtime failure (or --overrun stop fired), 2 usage or\n"
+		"real-time set-up refused (--require-rt)\n");
 }
 
 static bool parse_duration(const char *s, double *out_s)
@@ -146,7 +147,7 @@ int hs_cmd_latency(int argc, char **argv)
 	uint64_t u;
 	int c;
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "i:l:D:qp:a:mh:", longs, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "i:l:D:qp:a:m", longs, NULL)) != -1) {
 		switch (c) {
 		case 'i':
 			if (!hs_opt_u64("latency", "--interval", optarg, 20, 1000000, &u))
@@ -173,7 +174,7 @@ int hs_cmd_latency(int argc, char **argv)
 		default: {
 			int r = hs_cli_rt_option("latency", c, optarg, &cfg);
 			if (r == 1) {
-				histogram |= c == 'h' || c == HS_OPT_HIST;
+				histogram |= c == HS_OPT_HIST;
 				break;
 			}
 			return hs_usage_error("latency");

@@ -69,7 +69,7 @@ static void usage(FILE *f)
 	    "                         its console (default 10)\n"
 	    "      --no-compare       skip the host runs in float and double\n"
 	    "      --no-plot          skip the gnuplot PNG\n"
-	    "      --help             this text\n\n" HS_WEB_HELP
+	    "  -h, --help             this text\n\n" HS_WEB_HELP
 	    "  (the live view is the firmware's session's: hilsim run's, time-scaled)\n\n"
 	    "Writes trace.csv, run.json, arrivals.csv, console.log (the firmware's UART2), "
 	    "qemu.log,\n"

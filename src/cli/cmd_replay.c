@@ -22,7 +22,7 @@ static void usage(FILE *f)
 		   "      --plant FMU    a record of a session on an FMU plant names the FMU\n"
 		   "      --map FILE     and its map; these replace them (the FMU moved)\n"
 		   "  -q, --quiet        no summary\n"
-		   "      --help         this text\n\n"
+		   "  -h, --help         this text\n\n"
 		   "trace columns: " HS_TRACE_HEADER "\n"
 		   "exit codes: 0 ok, 1 replay failed, 2 usage or a bad record\n");
 }

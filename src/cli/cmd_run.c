@@ -106,7 +106,7 @@ static void usage(FILE *f)
 	    "      --record FILE        record every valid command, timestamped, for\n"
 	    "                           'hilsim replay FILE' (bit-exact, offline)\n"
 	    "  -q, --quiet              no status line or summary\n"
-	    "      --help               this text\n\n" HS_WEB_HELP "\n" HS_RT_HELP
+	    "  -h, --help               this text\n\n" HS_WEB_HELP "\n" HS_RT_HELP
 	    "\nexit codes: 0 ok (also on SIGINT/SIGTERM), 1 runtime failure or --overrun\n"
 	    "stop fired, 2 usage or configuration error\n");
 }
@@ -294,7 +294,7 @@ static int parse(int argc, char **argv, run_opts *o)
 	int c;
 	optind = 1;
 	/* -m is the motor here, as in sim; mlockall is --mlockall */
-	while ((c = getopt_long(argc, argv, "m:i:l:T:qp:a:h:", longs, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "m:i:l:T:qp:a:", longs, NULL)) != -1) {
 		int rc = parse_option(c, o);
 		if (rc)
 			return rc;

@@ -50,7 +50,7 @@ static void sim_usage(FILE *f)
 	    "                           step per period, period = dt (>= 20 us); cycles\n"
 	    "                           the engine skips are stepped late, so simulated\n"
 	    "                           time stays locked to wall time\n"
-	    "      --help               this text\n\n"
+	    "  -h, --help               this text\n\n"
 	    "with --realtime, also:\n"
 	    "      --priority N, --affinity CPU, --mlockall, --require-rt, --wake MODE,\n"
 	    "      --margin US, --overrun count|hold|stop, --catch-up, --grace N,\n"

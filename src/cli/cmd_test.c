@@ -56,7 +56,7 @@ static void usage(FILE *f)
 	       "                     docs/web.md); --stream udp:ADDR:PORT, --stream-rate HZ,\n"
 	       "                     --web-keep ROWS, --web-feeds N, --web-per-addr N and\n"
 	       "                     --web-idle S as hilsim run has them\n"
-	       "      --help         this text\n\n"
+	       "  -h, --help         this text\n\n"
 	       "verdicts: PASS, FAIL (an assertion failed), ERROR (the run broke) and\n"
 	       "INCONCLUSIVE (host): assertions failed in a real-time run whose host did not\n"
 	       "keep time (overruns, missed cycles, late steps given up; the summary names\n"

@@ -50,6 +50,10 @@ int main(int argc, char **argv)
 		usage(stdout);
 		return HS_EXIT_OK;
 	}
+	/* -h is help for every command (and --histogram the histogram) */
+	for (int k = 2; k < argc && strcmp(argv[k], "--") != 0; k++)
+		if (strcmp(argv[k], "-h") == 0)
+			argv[k] = "--help";
 	/* the parts this program links, into the core's tables */
 	hs_fmi_register();
 	hs_can_register();

@@ -22,7 +22,7 @@ total=$(tr -d '\n' <"$tmp/l.json" | sed 's/.*"overflow": \([0-9]*\), "counts": \
 check "histogram + overflow = 300 (got $total)" test "$total" = 300
 check "summary shows overruns" grep -q "overruns" "$tmp/l.txt"
 
-"$hs" latency -q -l 100 -i 1000 --wake hybrid --margin 200 -h 50 >"$tmp/h.txt"
+"$hs" latency -q -l 100 -i 1000 --wake hybrid --margin 200 --histogram 50 >"$tmp/h.txt"
 check "hybrid with -h prints the histogram" grep -q "# histogram of wake latency" "$tmp/h.txt"
 
 for d in 1e30 inf nan -1; do

@@ -11,6 +11,13 @@ check "hilsim --help exits 0" "$hs" --help >/dev/null
 check "hilsim sim --help exits 0" "$hs" sim --help >/dev/null
 "$hs" sim --help | grep -q -- "--duty-file"
 check "sim --help lists --duty-file" test $? = 0
+# -h is help for every command, as --help is (the histogram is --histogram)
+for c in $("$hs" --help | awk '/^  [a-z]/ { print $1 }'); do
+	"$hs" $c -h >"$tmp/h-$c.txt" 2>&1
+	rc=$?
+	check "hilsim $c -h exits 0 ($rc)" test $rc = 0
+	check "hilsim $c -h prints its usage" grep -q "^usage: hilsim $c" "$tmp/h-$c.txt"
+done
 
 "$hs" sim -q --dt 1e-3 --duration 0.01 --out "$tmp/a.csv"
 check "sim exits 0" test $? = 0
