@@ -13,7 +13,14 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g")
 
-add_compile_options(-Wall -Wextra -Werror -Wshadow -Wstrict-prototypes)
+add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes)
+# Warnings are errors in the project's own builds (make, CI: -DHS_WERROR=ON);
+# a plain cmake, as a packager runs it with its own compiler and flags,
+# warns without failing.
+option(HS_WERROR "Treat compiler warnings as errors" OFF)
+if(HS_WERROR)
+  add_compile_options(-Werror)
+endif()
 # Bit-exactness (replay against the record, SIMD lanes against the scalar
 # path, sim --realtime against sim) needs a*b+c rounded twice, as written:
 # never fused into an FMA behind our back.
