@@ -15,7 +15,7 @@ JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 
 .PHONY: all deps build build-asan demo pil test test-format test-normal test-asan test-python \
-	test-python-asan test-loaded bench clean format install
+	test-python-asan test-loaded test-deps bench clean format install
 
 all: build
 
@@ -45,10 +45,14 @@ install: build
 test-format: deps
 	@clang-format --dry-run -Werror $$(git ls-files '*.c' '*.h' '*.cpp') && echo "clang-format: clean"
 
-test-normal: build
+# what only the tests and benchmarks need (the browser test's driver)
+test-deps: deps
+	@sh scripts/install-npm.sh --tests
+
+test-normal: build test-deps
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
-test-asan: build-asan
+test-asan: build-asan test-deps
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 		ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS)
 
@@ -65,7 +69,7 @@ test-loaded: deps
 	@sh scripts/install-deps.sh --bench
 	@sh scripts/test-loaded.sh $(MAKE)
 
-bench: build
+bench: build test-deps
 	@sh scripts/install-deps.sh --bench
 	@sh bench/run.sh $(BUILD)
 

@@ -5,10 +5,14 @@
 #   src/web/page: uPlot, the live view's charts, embedded into libhilsim at
 #                 build time (the build needs it)
 #   tests/web:    playwright-core, which drives Debian's chromium in the
-#                 browser test and the web benchmarks
+#                 browser test and the web benchmarks (only with --tests:
+#                 make test and make bench ask for it, make demo does not)
+# Usage: scripts/install-npm.sh [--tests]
 set -eu
 root="$(dirname "$0")/.."
-for dir in src/web/page:uplot tests/web:playwright-core; do
+dirs=src/web/page:uplot
+[ "${1:-}" = "--tests" ] && dirs="$dirs tests/web:playwright-core"
+for dir in $dirs; do
 	folder=${dir%%:*}
 	pkg=${dir#*:}
 	if [ -f "$root/$folder/node_modules/$pkg/package.json" ]; then

@@ -752,7 +752,7 @@ if url:
 # C, D: a real browser on a lockstep and on a free-run session
 node = shutil.which("node")
 pw = os.path.join(here, "node_modules", "playwright-core", "package.json")
-check("C: node, playwright-core (scripts/install-npm.sh) and /usr/bin/chromium are here",
+check("C: node, playwright-core (scripts/install-npm.sh --tests) and /usr/bin/chromium are here",
       node and os.path.exists(pw) and os.path.exists("/usr/bin/chromium"), (node, pw))
 
 
