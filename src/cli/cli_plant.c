@@ -89,7 +89,9 @@ int hs_cli_plant_setup(const char *cmd, hs_cli_plant *p, double dt_s, bool realt
 	}
 	hs_fmu *f = hs_fmu_plant_fmu(p->fp);
 	double period_us = dt_s * 1e6;
-	if (!t.steps)
+	if (p->quiet)
+		; /* -q: the figures are not asked for; a refusal below still is said */
+	else if (!t.steps)
 		fprintf(stderr,
 			"hilsim %s: plant: FMU %s (%s, FMI %d), %u %s; no warm-up timing "
 			"([fmu] warmup_steps = 0)\n",

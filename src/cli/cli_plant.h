@@ -70,6 +70,7 @@ typedef struct hs_cli_plant {
 	double timeout_s;     /* --fmu-timeout; 0: the default */
 	bool helper;          /* --fmu-helper (the default, said) */
 	bool in_process;      /* --fmu-in-process */
+	bool quiet;           /* -q: no warm-up line (errors and refusals still said) */
 	const char *bank_opt; /* a motor-bank option given (--motor, --axes, --solver...) */
 	hs_fmu_plant *fp;
 	char fmu_abs[4096], map_abs[4096]; /* for the record */

@@ -676,9 +676,9 @@ static void print_start(const run_ctx *c)
 			 (unsigned long long)o->time_scale,
 			 o->hil.dt_s * 1e6 * (double)o->time_scale);
 	fprintf(stderr, "hilsim run: %s on %s%s%s%s, %s, period %.0f us%s, %u %s, watchdog %u\n",
-		o->motor, o->link, where[0] ? " (" : "", where, where[0] ? ")" : "",
-		o->lockstep ? "lockstep" : "free-run", o->hil.dt_s * 1e6, scale, o->hil.n_axes,
-		o->hil.n_axes > 1 ? "axes" : "axis", o->hil.watchdog_periods);
+		o->plant.fmu ? o->plant.fmu : o->motor, o->link, where[0] ? " (" : "", where,
+		where[0] ? ")" : "", o->lockstep ? "lockstep" : "free-run", o->hil.dt_s * 1e6,
+		scale, o->hil.n_axes, o->hil.n_axes > 1 ? "axes" : "axis", o->hil.watchdog_periods);
 }
 
 /* Lockstep: the cycle on the bench's thread, --status-json from this one. */
@@ -822,6 +822,7 @@ int hs_cmd_run(int argc, char **argv)
 		return rc > 0 ? HS_EXIT_OK : hs_usage_error("run");
 	hs_err err;
 	if (o.plant.fmu) {
+		o.plant.quiet = o.quiet;
 		if ((rc = hs_cli_plant_setup("run", &o.plant, o.hil.dt_s, !o.lockstep, &o.hil))) {
 			hs_cli_plant_free(&o.plant);
 			return rc;

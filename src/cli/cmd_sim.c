@@ -246,6 +246,7 @@ static int load_inputs(sim_opts *o, hs_hil_cfg *cfg, hs_motor_params *mp, hs_pro
 	int rc;
 	hs_hil_cfg_defaults(cfg);
 	if (o->plant.fmu) { /* an FMU: the map gives the duty range and the encoder */
+		o->plant.quiet = o->quiet;
 		if ((rc = hs_cli_plant_setup("sim", &o->plant, o->dt_s, o->realtime, cfg))) {
 			hs_cli_plant_free(&o->plant);
 			return rc;
@@ -328,9 +329,12 @@ static int report(const sim_opts *o, hs_hil *h, const hs_trace_row *last, const 
 	hs_hil_plant_counters(h, 0, &ctr);
 	hs_hil_sensor(h, 0, &sen);
 	if (!o->quiet) {
+		double speed = wall > 0 ? o->duration_s / wall : 0.0;
+		char xrt[32]; /* 0.48x, 3.2x, 1250x */
+		snprintf(xrt, sizeof xrt, speed >= 10 ? "%.0f" : "%.2g", speed);
 		fprintf(
 		    stderr,
-		    "sim: %" PRIu64 " steps of %g s (%s%s) in %.3f s wall, %.0fx real time\n"
+		    "sim: %" PRIu64 " steps of %g s (%s%s) in %.3f s wall, %sx real time\n"
 		    "sim: at t = %g s: omega %.6g rad/s (%.6g rpm), current %.6g A, counts %" PRId64
 		    "\n"
 		    "sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64
@@ -339,9 +343,9 @@ static int report(const sim_opts *o, hs_hil *h, const hs_trace_row *last, const 
 		    o->plant.fmu  ? o->plant.fmu
 		    : mp->L_H > 0 ? ", with L"
 				  : ", L = 0",
-		    wall, wall > 0 ? o->duration_s / wall : 0.0, last->t_s, s->omega_rad_s,
-		    s->omega_rad_s * HS_RPM_PER_RAD_S, s->current_A, s->count, ctr.duty_clamped,
-		    ctr.duty_nan, ctr.enc_saturated, ctr.nonfinite_steps);
+		    wall, xrt, last->t_s, s->omega_rad_s, s->omega_rad_s * HS_RPM_PER_RAD_S,
+		    s->current_A, s->count, ctr.duty_clamped, ctr.duty_nan, ctr.enc_saturated,
+		    ctr.nonfinite_steps);
 		if (!isnan(s->winding_C)) /* a motor with a thermal model */
 			fprintf(stderr, "sim: at t = %g s: winding %.4g C (from %.4g C ambient)\n",
 				last->t_s, s->winding_C, mp->T_ambient_C);
