@@ -341,6 +341,7 @@ install(TARGETS hilsim_fmu_host DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/hilsim)
 
 add_executable(hilsim_ecu ecu/hilsim_ecu.c ecu/ecu_port_wire.c ecu/ecu_port_can.c)
 set_target_properties(hilsim_ecu PROPERTIES OUTPUT_NAME hilsim-ecu)
+target_compile_definitions(hilsim_ecu PRIVATE HS_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(hilsim_ecu PRIVATE hilsim_can_static)
 
 if(HS_WEB)
@@ -369,7 +370,8 @@ add_executable(hilsim_cli
   src/cli/cli_web.c)
 set_target_properties(hilsim_cli PROPERTIES OUTPUT_NAME hilsim)
 # hilsim demo --link can: finds the example matrix in the source tree, or installed
-target_compile_definitions(hilsim_cli PRIVATE HS_SOURCE_EXAMPLES="${CMAKE_SOURCE_DIR}/examples")
+target_compile_definitions(hilsim_cli PRIVATE HS_SOURCE_EXAMPLES="${CMAKE_SOURCE_DIR}/examples"
+                           HS_VERSION_STRING="${PROJECT_VERSION}")
 target_compile_definitions(hilsim_cli PRIVATE HS_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
 add_dependencies(hilsim_cli hilsim_motor_fmu)
 install(FILES examples/can/motor.dbc examples/can/motor-map.ini DESTINATION share/hilsim/can)

@@ -93,6 +93,7 @@ static void usage(FILE *f)
 	    "                         and serial: on CAN, candump shows the frames)\n"
 	    "  -p, --priority N       run the control loop at SCHED_FIFO N\n"
 	    "  -q, --quiet            no summary\n"
+	    "      --version          the version and the wire protocol's\n"
 	    "  -h, --help             this text\n\n"
 	    "The defaults are tuned for the re30-48v preset: a PI loop with its zero on\n"
 	    "the mechanical pole (Ki/Kp = 1/tau_m) and a 150 rad/s crossover.\n"
@@ -142,7 +143,8 @@ enum {
 	O_E2E,
 	O_RXTMO,
 	O_NOALIGN,
-	O_HELP
+	O_HELP,
+	O_VERSION
 };
 static const struct option longs[] = {{"link", required_argument, 0, 'l'},
 				      {"period", required_argument, 0, 'i'},
@@ -173,6 +175,7 @@ static const struct option longs[] = {{"link", required_argument, 0, 'l'},
 				      {"priority", required_argument, 0, 'p'},
 				      {"quiet", no_argument, 0, 'q'},
 				      {"help", no_argument, 0, O_HELP},
+				      {"version", no_argument, 0, O_VERSION},
 				      {0, 0, 0, 0}};
 
 /* One option c (longs[li] when long) into o: 0 taken, -1 bad (said), 1
@@ -254,6 +257,9 @@ static int parse_option(int c, int li, ecu_opts *o)
 	case 'q': o->quiet = true; break;
 	case 'h':
 	case O_HELP: usage(stdout); return 1;
+	case O_VERSION:
+		printf("hilsim-ecu " HS_VERSION_STRING " (wire protocol %u)\n", HS_PROTO_VERSION);
+		return 1;
 	default: return -1;
 	}
 	return 0;

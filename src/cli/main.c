@@ -6,6 +6,7 @@
 #include "hilsim/canlink.h"
 #include "hilsim/fmu_plant.h"
 #include "hilsim/pil.h"
+#include "hilsim/proto.h"
 
 typedef struct command {
 	const char *name;
@@ -16,8 +17,9 @@ typedef struct command {
 static const command commands[] = {
     {"sim", hs_cmd_sim, "simulate the motor offline (MIL) or paced in real time, to a CSV trace"},
     {"latency", hs_cmd_latency, "measure this machine's real-time floor (cyclictest-style flags)"},
-    {"run", hs_cmd_run, "the HIL server: play the motor for an ECU over UDP or serial"},
-    {"demo", hs_cmd_demo, "closed-loop demo: hilsim run + hilsim-ecu over UDP, trace and plot"},
+    {"run", hs_cmd_run, "the HIL server: play the motor for an ECU over UDP, serial or CAN"},
+    {"demo", hs_cmd_demo,
+     "closed-loop demo: hilsim run + hilsim-ecu over UDP or CAN (or the PIL firmware)"},
     {"campaign", hs_cmd_campaign,
      "campaigns: scenarios x grids x seeded draws, on a pool, GNU parallel or Slurm"},
     {"pil", hs_cmd_pil, "processor-in-the-loop: the reference ECU as STM32F405 firmware in QEMU"},
@@ -35,8 +37,11 @@ static void usage(FILE *f)
 		   "hilsim is a hardware-in-the-loop DC motor plant simulator.\n\ncommands:\n");
 	for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
 		fprintf(f, "  %-10s %s\n", commands[k].name, commands[k].summary);
-	fprintf(f, "\n'hilsim COMMAND --help' describes each command.\n"
-		   "Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error.\n");
+	fprintf(f, "\n'hilsim COMMAND --help' (or -h) describes each command; 'hilsim --version'\n"
+		   "says which this is.\n"
+		   "Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error, 3\n"
+		   "inconclusive (a real-time run whose host did not keep time: test, demo,\n"
+		   "campaign run).\n");
 }
 
 int main(int argc, char **argv)
@@ -48,6 +53,10 @@ int main(int argc, char **argv)
 	if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0 ||
 	    strcmp(argv[1], "help") == 0) {
 		usage(stdout);
+		return HS_EXIT_OK;
+	}
+	if (strcmp(argv[1], "--version") == 0 || strcmp(argv[1], "version") == 0) {
+		printf("hilsim " HS_VERSION_STRING " (wire protocol %u)\n", HS_PROTO_VERSION);
 		return HS_EXIT_OK;
 	}
 	/* -h is help for every command (and --histogram the histogram) */

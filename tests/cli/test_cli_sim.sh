@@ -11,6 +11,10 @@ check "hilsim --help exits 0" "$hs" --help >/dev/null
 check "hilsim sim --help exits 0" "$hs" sim --help >/dev/null
 "$hs" sim --help | grep -q -- "--duty-file"
 check "sim --help lists --duty-file" test $? = 0
+# --version says the project's version, as CMakeLists.txt declares it
+want=$(sed -n 's/^project(hilsim VERSION \([0-9.]*\).*/\1/p' "$src/CMakeLists.txt")
+check "hilsim --version: hilsim $want ($("$hs" --version))" sh -c "'$hs' --version | grep -q '^hilsim $want (wire protocol [0-9]*)$'"
+check "hilsim-ecu --version: hilsim-ecu $want" sh -c "'$(dirname "$hs")/hilsim-ecu' --version | grep -q '^hilsim-ecu $want '"
 # -h is help for every command, as --help is (the histogram is --histogram)
 for c in $("$hs" --help | awk '/^  [a-z]/ { print $1 }'); do
 	"$hs" $c -h >"$tmp/h-$c.txt" 2>&1
