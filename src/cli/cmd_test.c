@@ -357,16 +357,23 @@ static void tw_stopped(void *ctx, hs_hil *h)
 	t->web = NULL;
 }
 
-/* Runs scenario s; appends its results. Returns false on a configuration
- * error (exit 2). */
+/* The scenarios' verdicts, counted (the JUnit cases count assertions). */
+typedef struct tally {
+	unsigned pass, fail, inconclusive, error; /* scenarios that ran */
+	unsigned config;                          /* files that did not load or start */
+} tally;
+
+/* Runs scenario s; appends its results and counts its verdict. Returns
+ * false on a configuration error (exit 2). */
 static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool no_plot,
 		    bool force_timing, bool fmu_in_process, const hs_cli_web_opts *web,
-		    hs_junit *rep)
+		    hs_junit *rep, tally *t)
 {
 	char name[64], dir[PATH_MAX], sum_path[PATH_MAX + 16];
 	safe_name(s->name, name, sizeof name);
 	if ((size_t)snprintf(dir, sizeof dir - 1, "%.3900s/%s", out_root, name) >= sizeof dir - 1) {
 		fprintf(stderr, "hilsim test: --out %s: path too long\n", out_root);
+		t->config++;
 		return false;
 	}
 	mkdir(dir, 0755);
@@ -392,6 +399,7 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 		fprintf(stderr, "hilsim test: %s\n", err.msg);
 		hs_junit_add(rep, s->name, "run", "run", false, true, err.msg, 0.0);
 		printf("ERROR %s: %s\n", s->name, err.msg);
+		t->config++;
 		return false;
 	}
 	if (r.note[0])
@@ -402,9 +410,16 @@ static bool run_one(const hs_scenario *s, const char *out_root, bool quiet, bool
 		hs_junit_add(rep, s->name, "run", "run", false, true, r.error, r.seconds);
 		printf("ERROR %s: %s\n", s->name, r.error);
 		hs_scenario_result_free(&r);
+		t->error++;
 		return true;
 	}
 	bool inconclusive = r.verdict == HS_VERDICT_INCONCLUSIVE;
+	if (inconclusive)
+		t->inconclusive++;
+	else if (r.n_failed)
+		t->fail++;
+	else
+		t->pass++;
 	for (int k = 0; k < s->n_asserts; k++) {
 		const hs_assert_result *ar = &r.assertion[k];
 		/* inconclusive: a failed assertion is not the ECU's; the host's
@@ -567,38 +582,47 @@ int hs_cmd_test(int argc, char **argv)
 	if (!quiet)
 		fprintf(stderr, "hilsim test: writing to %s/\n", out);
 	hs_junit rep = {0};
-	bool config_error = false;
+	tally t = {0};
 	for (int k = optind; k < argc; k++) {
 		hs_scenario s;
 		hs_err err;
 		if (hs_scenario_load_set(argv[k], sets, n_sets, &s, &err)) {
 			fprintf(stderr, "hilsim test: %s\n", err.msg);
 			hs_junit_add(&rep, argv[k], "load", "scenario", false, true, err.msg, 0.0);
-			config_error = true;
+			t.config++;
 			continue;
 		}
-		if (!run_one(&s, out, quiet, no_plot, force_timing, fmu_in_process, &web, &rep))
-			config_error = true;
+		run_one(&s, out, quiet, no_plot, force_timing, fmu_in_process, &web, &rep, &t);
 		hs_scenario_free(&s);
 	}
-	size_t failed = 0, inconclusive = 0;
+	/* the assertions, from the JUnit cases (a run's own error is none) */
+	size_t a_pass = 0, a_fail = 0;
 	for (size_t k = 0; k < rep.n; k++) {
-		bool host = !strcmp(rep.r[k].kind, "host-timing");
-		inconclusive += host;
-		failed += !rep.r[k].pass && !host;
+		if (!strcmp(rep.r[k].kind, "host-timing") || !strcmp(rep.r[k].kind, "run") ||
+		    !strcmp(rep.r[k].kind, "scenario"))
+			continue;
+		a_pass += rep.r[k].pass;
+		a_fail += !rep.r[k].pass;
 	}
-	printf("hilsim test: %zu passed, %zu failed", rep.n - failed - inconclusive, failed);
-	if (inconclusive)
-		printf(", %zu inconclusive (host: rerun it on a quieter machine)", inconclusive);
+	unsigned ran = t.pass + t.fail + t.inconclusive + t.error;
+	printf("hilsim test: %u scenario%s: %u passed, %u failed", ran, ran == 1 ? "" : "s", t.pass,
+	       t.fail);
+	if (t.inconclusive)
+		printf(", %u inconclusive (host: rerun on a quieter machine)", t.inconclusive);
+	if (t.error)
+		printf(", %u broke before they were judged", t.error);
+	printf("; assertions: %zu passed, %zu failed", a_pass, a_fail);
+	if (t.config)
+		printf("; %u not run: configuration error%s above", t.config,
+		       t.config == 1 ? "" : "s");
 	printf(" (results in %s/)\n", out);
 	hs_err jerr;
-	if (junit && hs_junit_write(junit, &rep, &jerr)) {
+	bool junit_failed = junit && hs_junit_write(junit, &rep, &jerr);
+	if (junit_failed)
 		fprintf(stderr, "hilsim: %s\n", jerr.msg);
-		failed++;
-	}
 	free(rep.r);
-	return config_error   ? HS_EXIT_USAGE
-	       : failed       ? HS_EXIT_FAIL
-	       : inconclusive ? HS_EXIT_INCONCLUSIVE
-			      : HS_EXIT_OK;
+	return t.config                            ? HS_EXIT_USAGE
+	       : t.fail || t.error || junit_failed ? HS_EXIT_FAIL
+	       : t.inconclusive                    ? HS_EXIT_INCONCLUSIVE
+						   : HS_EXIT_OK;
 }

@@ -158,6 +158,16 @@ check "a command after the end line is refused" grep -q "after the end line" "$t
 "$hs" replay -q --trace /dev/null "$tmp" 2>"$tmp/dir.err"
 check "a folder as the record says so" grep -q "is a directory" "$tmp/dir.err"
 
+# --- the totals count scenarios and assertions apart, configuration errors as such ---
+printf '[scenario]\nname = bad\nduration_s = -1\n' >"$tmp/bad.ini"
+"$hs" test -q --no-plot -o "$tmp/tot" "$src/examples/scenarios/step-load.ini" \
+	"$src/tests/scenarios/fails-on-purpose.ini" "$tmp/bad.ini" >"$tmp/tot.out" 2>&1
+rc=$?
+check "a file that does not load makes the exit 2 (got $rc)" test $rc = 2
+# step-load has 6 assertions and passes; fails-on-purpose passes 1 of its 2
+check "the totals: 2 scenarios, 1 passed, 1 failed; 7 and 1 assertions; 1 not run ($(tail -1 "$tmp/tot.out"))" \
+	grep -q "^hilsim test: 2 scenarios: 1 passed, 1 failed; assertions: 7 passed, 1 failed; 1 not run: configuration error above" "$tmp/tot.out"
+
 # --- a failing scenario in real time on a host that lost time: inconclusive ---
 # (the file's hot gains overshoot, so it fails in lockstep; in real time,
 # with both CPUs taken for 0.5 s by SCHED_FIFO 99 spinners that stop
