@@ -49,7 +49,15 @@ halt -f
 INIT
 chmod +x "$tmp/init"
 out="$tmp/out"
-"$uml" mem="${UML_MEM:-512M}" rootfstype=hostfs rootflags=/ ro init="$tmp/init" quiet loglevel=0 \
+# as root, UML (the kernel and the processes in it) at SCHED_FIFO, below
+# hilsim's own real-time threads, so that a busy host's other work does not
+# starve the kernel the bus runs in (UML_PRIORITY=0: SCHED_OTHER)
+rt=
+prio=${UML_PRIORITY:-60}
+if [ "$prio" -gt 0 ] && [ "$(id -u)" = 0 ] && chrt -f "$prio" true 2>/dev/null; then
+	rt="chrt -f $prio"
+fi
+$rt "$uml" mem="${UML_MEM:-512M}" rootfstype=hostfs rootflags=/ ro init="$tmp/init" quiet loglevel=0 \
 	con=null con0=fd:0,fd:1 </dev/null >"$out" 2>&1 || true
 tr -d '\r' <"$out" >"$out.txt"
 if grep -q UML-CAN-SETUP-FAILED "$out.txt" || ! grep -q UML-CAN-START "$out.txt"; then

@@ -358,7 +358,7 @@ static void test_an_emulated_peers_gap_is_the_hosts(void **state)
 	assert_false(ht.kept);
 	assert_true(ht.peer_gap_max_ms >= 290.0);
 	assert_non_null(strstr(ht.why, "the emulated ECU slipped"));
-	assert_true(ht.peer_late);
+	assert_false(ht.peer_late); /* its gaps, not its own account: a slow cycle reads late too */
 	hs_bench_free(b);
 }
 

@@ -17,6 +17,10 @@ static struct {
 
 void prof_step_begin(void)
 {
+	/* interrupts held over the step, so the count is the step's own
+	 * instructions: a byte arriving meanwhile (hilsim's last HELLO poke)
+	 * pends and is taken right after */
+	__asm__ volatile("cpsid i" ::: "memory");
 	SYST_CSR = 0;
 	SYST_RVR = SYST_TOP;
 	SYST_CVR = 0; /* any write: the count restarts from the reload */
@@ -27,6 +31,7 @@ uint32_t prof_step_end(void)
 {
 	uint32_t c = SYST_TOP - (SYST_CVR & SYST_TOP);
 	SYST_CSR = 0; /* off between steps: no timer deadline while waiting */
+	__asm__ volatile("cpsie i" ::: "memory");
 	uint32_t bin = c / PROF_BIN_CYCLES;
 	prof.hist[bin < PROF_BINS ? bin : PROF_BINS]++;
 	prof.n++;

@@ -5,7 +5,8 @@
  * processor clock only between prof_step_begin and prof_step_end, its
  * interrupt off, so an emulator that counts instructions (QEMU -icount
  * shift=N) gives the same count for the same instructions on every run.
- * It is instruction-counted, not cycle-accurate: no pipeline, wait states
+ * Interrupts are held over the step: the count is the step's own
+ * instructions. It is instruction-counted, not cycle-accurate: no pipeline, wait states
  * or bus contention (docs/pil.md).
  *
  * The stack is painted at reset (prof_paint_stack, below the caller's

@@ -141,7 +141,8 @@ HS_API hs_trace_row *hs_bench_take_rows(hs_bench *b, size_t *n);
 typedef struct hs_host_timing {
 	bool virtual_time;      /* offline or lockstep: the wall clock played no part */
 	bool kept;              /* the host kept every deadline */
-	bool peer_late;         /* an emulated peer slipped: its gaps or its own counters */
+	bool peer_late;         /* an emulated peer's own counters say it slipped (not the
+				   gaps between its commands: a slow cycle reads them late) */
 	uint64_t cycles;        /* cycles the engine ran (real time) */
 	uint64_t overruns;      /* cycles finished after their deadline (after grace) */
 	uint64_t missed;        /* deadlines passed with no cycle */

@@ -50,6 +50,9 @@ typedef struct hs_pil_cfg {
 	const char *dir;        /* folder for console.log, qemu.log, params.bin */
 	hs_ecu_params params;   /* what the firmware runs (time_scale, pace included) */
 	bool icount;            /* free pace: QEMU -icount shift=auto,sleep=on */
+	int rt_priority;        /* > 0: QEMU at SCHED_FIFO this priority (below hilsim's
+				   engine), so a busy host's other work cannot starve the
+				   emulated UART; 0: SCHED_OTHER */
 	double start_timeout_s; /* for QEMU to say where its pty is (default 5) */
 } hs_pil_cfg;
 
@@ -90,6 +93,13 @@ HS_API void hs_pil_log_tail(const hs_pil *p, int lines, char *buf, size_t cap);
  * (build/firmware/hilsim-fw.elf) or installed (../share/hilsim/). False if
  * neither is there. */
 HS_API bool hs_pil_default_firmware(const char *exe_dir, char *path, size_t cap);
+
+/* The firmware's own account, from its console's summary: into why (its
+ * overruns, missed ticks, stale replies, round trip, step profile); true
+ * when it slipped, which in QEMU is the host's lost time (overruns, missed
+ * ticks, or stale replies over 1 % of its periods). False and "" until the
+ * summary is there. */
+HS_API bool hs_pil_console_slipped(const char *console, char *why, size_t cap);
 
 /* A lockstep firmware's own account of its control step, from its
  * console: SysTick cycles of virtual time (n steps; mean, p99 to 16

@@ -33,6 +33,7 @@ typedef struct hs_target_run {
 	double duration_s;    /* plant time */
 	unsigned time_scale;  /* free-run: wall periods per plant period */
 	bool lockstep;        /* each step waits for its reply, in virtual time */
+	int rt_priority;      /* > 0: the emulator at SCHED_FIFO this priority */
 } hs_target_run;
 
 typedef struct hs_target_kind {

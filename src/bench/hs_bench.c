@@ -401,8 +401,7 @@ void hs_bench_host_timing(const hs_bench *b, hs_host_timing *out)
 	if (a && a->n > 1) {
 		out->peer_gap_max_ms = (double)a->gaps.max_ns / 1e6;
 		size_t len = strlen(out->why);
-		out->peer_late = out->peer_gap_max_ms > b->cfg.peer_slip_s * 1e3;
-		if (out->peer_late)
+		if (out->peer_gap_max_ms > b->cfg.peer_slip_s * 1e3)
 			snprintf(out->why + len, sizeof out->why - len,
 				 "%sthe emulated ECU slipped: %.0f ms between two commands (over "
 				 "%.0f ms)",

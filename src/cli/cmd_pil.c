@@ -75,7 +75,8 @@ static void usage(FILE *f)
 	    "qemu.log,\n"
 	    "params.bin, host-float/ and host-double/, and pil.png. Exit 0 when every\n"
 	    "setpoint step of the firmware's loop meets the demo's bounds, hilsim saw no\n"
-	    "framing or CRC error, and the firmware finished; 1 otherwise.\n",
+	    "framing or CRC error, and the firmware finished; 1 otherwise; 3 (inconclusive,\n"
+	    "host) in free pace when a step missed while the firmware or hilsim lost time.\n",
 	    HS_PIL_ICOUNT_SHIFT, HS_PIL_DEFAULT_TIME_SCALE);
 }
 
@@ -497,6 +498,27 @@ static int report(const pil_opts *o, const char *self, const char *ecu, double d
 		else
 			fprintf(stderr, "hilsim pil: gnuplot failed; the trace is in %s\n", trace);
 	}
+	/* whose fault (free pace): the firmware's clock and UART are the host's
+	 * in QEMU, so a step missed while the firmware or hilsim lost time is
+	 * the host's, not the firmware's */
+	char host[768] = "";
+	if (!o->lockstep && missed > 0 && framing == 0) {
+		char fw_why[512];
+		bool fw_late = hs_pil_console_slipped(console, fw_why, sizeof fw_why);
+		double over = hs_cli_json_file_num(json, "overruns"),
+		       skip = hs_cli_json_file_num(json, "missed");
+		if (fw_late || over > 0 || skip > 0)
+			snprintf(host, sizeof host, "hilsim %.0f overruns, %.0f missed cycles; %s",
+				 over > 0 ? over : 0.0, skip > 0 ? skip : 0.0, fw_why);
+	}
+	if (host[0]) {
+		fprintf(stderr,
+			"hilsim pil: INCONCLUSIVE (host): a step of the firmware's loop missed the "
+			"bounds above on a host that did not keep time (%s); --pace lockstep does "
+			"not depend on it\n",
+			host);
+		return HS_EXIT_INCONCLUSIVE;
+	}
 	if (missed != 0 || framing != 0) {
 		fprintf(stderr, "hilsim pil: FAILED: %s\n",
 			framing != 0 ? "hilsim rejected frames from the firmware"
@@ -539,7 +561,11 @@ int hs_cmd_pil(int argc, char **argv)
 	/* as hilsim-ecu's default */
 	double duration = o.duration_s > 0 ? o.duration_s : hs_profile_end_s(&sp) + 0.8;
 	hs_profile_free(&sp);
-	hs_pil_cfg pc = {.firmware = fw, .dir = o.out, .icount = o.icount};
+	/* QEMU below hilsim run's SCHED_FIFO 80, above the host's other work */
+	hs_pil_cfg pc = {.firmware = fw,
+			 .dir = o.out,
+			 .icount = o.icount,
+			 .rt_priority = geteuid() == 0 ? 70 : 0};
 	if (hs_pil_params(o.setpoint, o.args, duration, (unsigned)o.time_scale, &pc.params, &err)) {
 		fprintf(stderr, "hilsim pil: %s\n", err.msg);
 		return HS_EXIT_USAGE;

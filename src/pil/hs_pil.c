@@ -2,6 +2,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <stdio.h>
@@ -207,7 +208,20 @@ hs_status hs_pil_start(const hs_pil_cfg *cfg, hs_pil **out, hs_err *err)
 	posix_spawn_file_actions_addopen(&fa, 1, p->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
 	posix_spawn_file_actions_adddup2(&fa, 1, 2);
 	posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-	int rc = posix_spawnp(&p->pid, argv[0], &fa, NULL, argv, environ);
+	posix_spawnattr_t at;
+	posix_spawnattr_init(&at);
+	if (cfg->rt_priority > 0) {
+		struct sched_param sp = {.sched_priority = cfg->rt_priority};
+		posix_spawnattr_setschedpolicy(&at, SCHED_FIFO);
+		posix_spawnattr_setschedparam(&at, &sp);
+		posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSCHEDULER);
+	}
+	int rc = posix_spawnp(&p->pid, argv[0], &fa, &at, argv, environ);
+	if (rc == EPERM && cfg->rt_priority > 0) { /* not allowed here: SCHED_OTHER */
+		posix_spawnattr_setflags(&at, 0);
+		rc = posix_spawnp(&p->pid, argv[0], &fa, &at, argv, environ);
+	}
+	posix_spawnattr_destroy(&at);
 	posix_spawn_file_actions_destroy(&fa);
 	if (rc != 0) {
 		free(p);

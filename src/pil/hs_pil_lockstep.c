@@ -1,5 +1,6 @@
-/* Lockstep PIL: the HELLO poke (hs_pil_lockstep.h) and the firmware's step
- * profile from its console (hilsim/pil.h). */
+/* Lockstep PIL's HELLO poke (hs_pil_lockstep.h), and what hilsim reads of
+ * the firmware's console (hilsim/pil.h): its end, its own account, its step
+ * profile. */
 #include "hs_pil_lockstep.h"
 
 #include <fcntl.h>
@@ -140,4 +141,55 @@ void hs_pil_profile_text(const hs_pil_profile *p, char *buf, size_t cap)
 		 "%.2f us, max %.2f %% of the 1 ms period; stack %lu of %lu bytes used",
 		 p->n, mean, p99, max, HS_PIL_CLOCK_HZ / 1e6, mean * us, p99 * us, max * us,
 		 max * us / 1e3 * 100.0, p->stack_used, p->stack_size);
+}
+
+/* ---- the firmware's own account ---- */
+
+/* From its console's summary line ("hilsim-fw: done: P periods, O overruns,
+ * T ticks missed, R replies, B bad frames, L bytes lost, S stale replies;
+ * ..."). In QEMU the firmware's clock is the host's: an overrun or a missed
+ * tick of its microseconds-long step is the emulator running late, the
+ * host's time, not the firmware's; so are stale replies beyond 1 % of its
+ * periods (QEMU's UART, a host thread, late: quiet runs here have none or
+ * one). */
+bool hs_pil_console_slipped(const char *console, char *why, size_t cap)
+{
+	if (cap)
+		why[0] = '\0';
+	FILE *f = fopen(console, "r");
+	if (!f)
+		return false;
+	char line[512];
+	unsigned long per = 0, over = 0, missed = 0, stale = 0, p50 = 0, p99 = 0, max = 0;
+	bool found = false, rtt = false;
+	while (fgets(line, sizeof line, f)) {
+		const char *d = strstr(line, "hilsim-fw: done: ");
+		const char *t = strstr(line, "hilsim-fw: reply round trip");
+		found |=
+		    d && sscanf(d,
+				"hilsim-fw: done: %lu periods, %lu overruns, %lu ticks missed, "
+				"%*u replies, %*u bad frames, %*u bytes lost, %lu stale replies",
+				&per, &over, &missed, &stale) == 4;
+		t = t ? strstr(t, " p50 ") : NULL;
+		rtt |= t && sscanf(t, " p50 %lu p99 %lu max %lu", &p50, &p99, &max) == 3;
+	}
+	fclose(f);
+	if (!found)
+		return false;
+	int n =
+	    snprintf(why, cap,
+		     "the firmware counted %lu overruns and %lu ticks missed in %lu periods (%lu "
+		     "stale replies)",
+		     over, missed, per, stale);
+	if (rtt && n > 0 && (size_t)n < cap)
+		n += snprintf(why + n, cap - (size_t)n,
+			      "; its reply round trip p50 %lu us, p99 %lu us, max %lu us", p50, p99,
+			      max);
+	hs_pil_profile prof;
+	if (n > 0 && (size_t)n < cap && hs_pil_profile_read(console, &prof)) {
+		char text[512];
+		hs_pil_profile_text(&prof, text, sizeof text);
+		snprintf(why + n, cap - (size_t)n, "; its %s", text);
+	}
+	return over > 0 || missed > 0 || stale * 100 > per;
 }

@@ -16,7 +16,8 @@ static hs_status pil_check(const hs_target_run *run, hs_err *err)
 static hs_status pil_open(const hs_target_run *run, const hs_endpoint_opts *eo, hs_endpoint **out,
 			  hs_err *err)
 {
-	hs_pil_cfg pc = {.firmware = run->firmware, .dir = run->dir};
+	hs_pil_cfg pc = {
+	    .firmware = run->firmware, .dir = run->dir, .rt_priority = run->rt_priority};
 	hs_status st = params(run, &pc.params, err);
 	pc.params.pace = run->lockstep ? HS_ECU_PACE_LOCKSTEP : HS_ECU_PACE_FREE;
 	hs_pil *pil;

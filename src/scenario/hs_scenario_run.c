@@ -116,7 +116,9 @@ static hs_status target_cfg(const hs_scenario *s, const hs_scenario_opts *o,
 			       .args = s->ecu_args,
 			       .duration_s = s->duration_s,
 			       .time_scale = s->time_scale,
-			       .lockstep = !s->realtime && !loses_replies(s)};
+			       .lockstep = !s->realtime && !loses_replies(s),
+			       /* below the engine's, above the host's other work */
+			       .rt_priority = o && o->rt_priority > 10 ? o->rt_priority - 10 : 0};
 	hs_status st = tk->check(run, err);
 	if (st) {
 		hs_err e2 = *err;

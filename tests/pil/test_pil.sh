@@ -80,10 +80,16 @@ out=$tmp/free
 # 9.4 ms (the default's own margin is 8 ms; CI's ASan run before 5ca5c6c) left
 # the firmware a period stale and the first step overshot 10.7 %; the
 # bounds judge the control law on the target, not the VM's scheduler
-"$hs" pil --pace free --time-scale 16 -o "$out" -s "0=0,0.1=3000,0.7=6000" --no-plot --no-compare \
-	>"$tmp/free.out" 2>"$tmp/free.err"
-rc=$?
-check "free pace: exit 0 (got $rc: $(tail -3 "$tmp/free.err"))" test $rc = 0
+# (free pace is the host's: a step missed on a host that lost time is
+# inconclusive, exit 3, and run again, twice at most)
+for try in 1 2 3; do
+	"$hs" pil --pace free --time-scale 16 -o "$out" -s "0=0,0.1=3000,0.7=6000" --no-plot \
+		--no-compare >"$tmp/free.out" 2>"$tmp/free.err"
+	rc=$?
+	[ $rc = 3 ] || break
+	echo "free pace, try $try: $(grep INCONCLUSIVE "$tmp/free.err")"
+done
+check "free pace: exit 0 (got $rc on try $try: $(tail -3 "$tmp/free.err"))" test $rc = 0
 [ $rc = 0 ] || sed -n '/step response/,$p' "$tmp/free.out"
 check "free pace: its console reports its reply round trip" grep -q "^hilsim-fw: reply round trip" "$out/console.log"
 link_clean "$out"
