@@ -58,6 +58,11 @@ void hs_cli_gp_str(FILE *f, const char *s);
 /* Writes DIR/FILE as a gnuplot string expression: DIR through
  * hs_cli_gp_str, FILE a fixed name of the caller's (no quote in it). */
 void hs_cli_gp_path(FILE *f, const char *dir, const char *file);
+/* One plot element per axis of DIR/FILE, a trace whose rows are n_axes to a
+ * step (axis 0, 1, ...): "PATH every N::1+a using USING with lines title
+ * 'TITLE[, axis a]'", joined by ", " (one axis: no axis in the title). */
+void hs_cli_gp_axes(FILE *f, const char *dir, const char *file, unsigned n_axes, const char *using,
+		    const char *title);
 
 /* Seconds on CLOCK_MONOTONIC, for progress displays. */
 double hs_now_s(void);

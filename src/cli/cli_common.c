@@ -125,3 +125,19 @@ void hs_cli_gp_path(FILE *f, const char *dir, const char *file)
 	hs_cli_gp_str(f, dir);
 	fprintf(f, ".'/%s'", file); /* file: a name of ours, no quote in it */
 }
+
+void hs_cli_gp_axes(FILE *f, const char *dir, const char *file, unsigned n_axes, const char *using,
+		    const char *title)
+{
+	unsigned n = n_axes ? n_axes : 1;
+	for (unsigned a = 0; a < n; a++) {
+		if (a)
+			fprintf(f, ", ");
+		hs_cli_gp_path(f, dir, file);
+		fprintf(f, " every %u::%u using %s with lines lw 1.5 title '%s", n, 1 + a, using,
+			title);
+		if (n > 1)
+			fprintf(f, ", axis %u", a);
+		fprintf(f, "'");
+	}
+}

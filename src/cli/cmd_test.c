@@ -142,9 +142,10 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 	}
 	if (have_sp)
 		hs_profile_free(&sp);
+	unsigned axes = s->axes ? s->axes : 1;
 	fprintf(f, "plot ");
-	hs_cli_gp_path(f, dir, "trace.csv");
-	fprintf(f, " every ::1 using 1:($7*60/(2*pi)) with lines lw 1.5 title 'speed', ");
+	hs_cli_gp_axes(f, dir, "trace.csv", axes, "1:($7*60/(2*pi))", "speed");
+	fprintf(f, ", ");
 	hs_cli_gp_path(f, dir, "ecu.csv");
 	fprintf(f, " every ::1 using ($1+%.6f):3 with lines dt 2 title 'setpoint'", offset);
 	/* limits as constant lines, so that the autoscaled range shows them */
@@ -155,11 +156,9 @@ static void plot(const char *dir, const hs_scenario *s, double offset)
 			hs_cli_gp_str(f, s->assertion[k].name);
 		}
 	fprintf(f, "\nunset arrow\nunset label\nset ylabel 'duty'\nplot ");
-	hs_cli_gp_path(f, dir, "trace.csv");
-	fprintf(f, " every ::1 using 1:3 with lines title 'duty applied'\n");
-	fprintf(f, "set ylabel 'current (A)'\nset xlabel 'time (s)'\nplot ");
-	hs_cli_gp_path(f, dir, "trace.csv");
-	fprintf(f, " every ::1 using 1:5 with lines title 'current'");
+	hs_cli_gp_axes(f, dir, "trace.csv", axes, "1:3", "duty applied");
+	fprintf(f, "\nset ylabel 'current (A)'\nset xlabel 'time (s)'\nplot ");
+	hs_cli_gp_axes(f, dir, "trace.csv", axes, "1:5", "current");
 	for (int k = 0; k < s->n_asserts; k++)
 		if (s->assertion[k].kind == HS_A_MAX_CURRENT) {
 			fprintf(f, ", %g with lines dt 3 lc rgb 'red' title 'limit '.",
