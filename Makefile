@@ -15,7 +15,7 @@ JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 
 .PHONY: all deps build build-asan demo pil test test-format test-normal test-asan test-python \
-	test-python-asan test-loaded test-deps bench clean format install
+	test-python-asan test-loaded test-deps python bench clean format install
 
 all: build
 
@@ -34,6 +34,10 @@ build-asan: deps
 
 demo: build
 	@sh scripts/demo.sh $(BUILD)
+
+# the Python package in build/pyenv, bound to this build's library
+python: build
+	@sh scripts/python-env.sh $(BUILD)
 
 pil: build
 	@$(BUILD)/hilsim pil -o pil-out

@@ -13,6 +13,8 @@ The library is looked for, in order:
 
 1. beside this package (a wheel that bundles it);
 2. ``HILSIM_LIB``: the file, or the folder that holds it;
+   then, imported from the source tree (``python/hilsim``), that tree's
+   ``build/`` (what ``make build`` made);
 3. the installation prefix this package was installed into
    (``PREFIX/lib``, ``PREFIX/lib/<multiarch>``);
 4. the system's search path (``ctypes.util.find_library``).
@@ -70,6 +72,8 @@ def _candidates() -> list:
     if env:
         p = Path(env)
         out += [p / "libhilsim.so.0", p / "libhilsim.so"] if p.is_dir() else [p]
+    if (here.parent / "pyproject.toml").exists():  # python/hilsim in the source tree
+        out.append(here.parent.parent / "build" / "libhilsim.so.0")
     # installed: PREFIX/lib/python3/dist-packages/hilsim -> PREFIX/lib[/<multiarch>]
     for up in here.parents:
         if up.name == "lib":
