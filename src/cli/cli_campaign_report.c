@@ -114,19 +114,32 @@ static double num(const char *v)
 	return strtod(v + (*v == '*'), NULL);
 }
 
+/* A key's axis label: the key, and "(factor of nominal)" when its values
+ * are factors (*0.8, *1.2: a plan's scaled parameters). */
+static void gp_key_label(FILE *g, const char *key, const char *first_value)
+{
+	char label[192];
+	snprintf(label, sizeof label, "%s%s", key,
+		 first_value && *first_value == '*' ? " (factor of nominal)" : "");
+	hs_cli_gp_str(g, label);
+}
+
 /* The gnuplot script DAT.gp (name into gp) that draws DAT.png at size:
- * opened, the terminal and output written, x label xlabel; NULL if it
- * cannot be written. */
-static FILE *gp_begin(const char *dat, const char *size, const char *xlabel, char *gp, size_t cap)
+ * opened, the terminal and output written (plain text: a key such as
+ * motor.R_ohm is no subscript), a margin around the points so that those
+ * at the ends keep their bars, x label the key's; NULL if it cannot be
+ * written. */
+static FILE *gp_begin(const char *dat, const char *size, const char *xkey, const char *xfirst,
+		      char *gp, size_t cap)
 {
 	snprintf(gp, cap, "%s.gp", dat);
 	FILE *g = fopen(gp, "w");
 	if (!g)
 		return NULL;
-	fprintf(g, "set terminal pngcairo size %s font ',10'\nset output ", size);
+	fprintf(g, "set terminal pngcairo noenhanced size %s font ',10'\nset output ", size);
 	hs_cli_gp_str(g, dat);
-	fprintf(g, ".'.png'\nset xlabel ");
-	hs_cli_gp_str(g, xlabel);
+	fprintf(g, ".'.png'\nset offsets graph 0.05, graph 0.05, 0, 0\nset xlabel ");
+	gp_key_label(g, xkey, xfirst);
 	fprintf(g, "\n");
 	return g;
 }
@@ -178,7 +191,7 @@ static void by_parameter(FILE *md, const char *out, const row *rows, size_t n, c
 		fclose(d);
 	if (!numeric || m < 2)
 		return;
-	FILE *g = gp_begin(dat, "800,500", key, gp, sizeof gp);
+	FILE *g = gp_begin(dat, "800,500", key, m ? vals[0] : NULL, gp, sizeof gp);
 	if (!g)
 		return;
 	fprintf(g, "set ylabel 'pass rate (%%)'\nset yrange [0:105]\nset grid\nplot ");
@@ -216,11 +229,11 @@ static void heat_map(FILE *md, const char *out, const row *rows, size_t n, const
 					100.0 * (double)pass / (double)cnt);
 		}
 	fclose(d);
-	FILE *g = gp_begin(dat, "800,600", kx, gp, sizeof gp);
+	FILE *g = gp_begin(dat, "800,600", kx, xs[0], gp, sizeof gp);
 	if (!g)
 		return;
-	fprintf(g, "set ylabel ");
-	hs_cli_gp_str(g, ky);
+	fprintf(g, "set offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\nset ylabel ");
+	gp_key_label(g, ky, ys[0]);
 	fprintf(g, "\nset cblabel 'pass rate (%%)'\nset cbrange [0:100]\nset view map\n"
 		   "set palette defined (0 'red', 50 'yellow', 100 'green')\nsplot ");
 	hs_cli_gp_str(g, dat);
