@@ -502,9 +502,11 @@ static bool supervise(const hs_campaign_opts *o, const hs_run_line *const *todo,
 
 /* ---- engines ---- */
 
-/* Runs argv (no shell) in folder cwd (NULL: ours) and waits for it: its
- * exit code, or -1 (err says why) when it could not be started. */
-static int spawn_wait(char *const argv[], const char *cwd, hs_err *err)
+/* Runs argv (no shell) in folder cwd (NULL: ours) and waits for it,
+ * calling tick(ctx) twice a second meanwhile (when given): its exit code,
+ * or -1 (err says why) when it could not be started. */
+static int spawn_wait(char *const argv[], const char *cwd, void (*tick)(void *), void *ctx,
+		      hs_err *err)
 {
 	pid_t pid;
 	posix_spawn_file_actions_t fa;
@@ -518,8 +520,18 @@ static int spawn_wait(char *const argv[], const char *cwd, hs_err *err)
 		return -1;
 	}
 	int status;
-	while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
-		;
+	for (;;) {
+		pid_t w = waitpid(pid, &status, tick ? WNOHANG : 0);
+		if (w == pid)
+			break;
+		if (w < 0 && errno != EINTR)
+			return -1;
+		if (w == 0) {
+			tick(ctx);
+			struct timespec nap = {0, 500 * 1000 * 1000};
+			nanosleep(&nap, NULL);
+		}
+	}
 	return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
@@ -558,6 +570,42 @@ typedef struct engine_job {
 	double timeout_s;
 } engine_job;
 
+/* GNU parallel's progress, from its job log: a line per finished run
+ * (after the header), its 7th field the exit code. */
+typedef struct parallel_watch {
+	const engine_job *e;
+	char joblog[PATH_MAX + 32];
+	double t0;
+	size_t done0, failed0; /* a resumed campaign's log holds the runs before */
+} parallel_watch;
+
+static void joblog_count(const char *joblog, size_t *done, size_t *failed)
+{
+	FILE *f = fopen(joblog, "r");
+	char line[1024];
+	*done = *failed = 0;
+	for (bool head = true; f && fgets(line, sizeof line, f); head = false) {
+		if (head)
+			continue;
+		int exitval = 0;
+		(*done)++;
+		if (sscanf(line, "%*s %*s %*s %*s %*s %*s %d", &exitval) == 1 && exitval != 0)
+			(*failed)++;
+	}
+	if (f)
+		fclose(f);
+}
+
+static void parallel_tick(void *ctx)
+{
+	parallel_watch *w = ctx;
+	size_t done, failed;
+	joblog_count(w->joblog, &done, &failed);
+	done = done > w->done0 ? done - w->done0 : 0;
+	failed = failed > w->failed0 ? failed - w->failed0 : 0;
+	progress(w->e->o, done < w->e->n ? done : w->e->n, failed, w->e->n, w->t0, false);
+}
+
 static hs_status engine_parallel(const engine_job *e, hs_err *err)
 {
 	if (!on_path("parallel"))
@@ -593,7 +641,10 @@ static hs_status engine_parallel(const engine_job *e, hs_err *err)
 			(char *)e->pending,
 			NULL};
 	/* its exit code counts the runs that failed: the results say which */
-	return spawn_wait(argv, NULL, err) < 0 ? HS_ERR_IO : HS_OK;
+	parallel_watch w = {.e = e, .t0 = hs_mono_s()};
+	snprintf(w.joblog, sizeof w.joblog, "%s", joblog);
+	joblog_count(joblog, &w.done0, &w.failed0);
+	return spawn_wait(argv, NULL, parallel_tick, &w, err) < 0 ? HS_ERR_IO : HS_OK;
 }
 
 /* Writes a single-quoted shell word. */
@@ -651,7 +702,7 @@ static hs_status engine_slurm(const engine_job *e, hs_err *err)
 			"--output=/dev/null",
 			"array.sh",
 			NULL};
-	int rc = spawn_wait(argv, dir, err);
+	int rc = spawn_wait(argv, dir, NULL, NULL, err);
 	if (rc < 0)
 		return HS_ERR_IO;
 	if (rc > 0)

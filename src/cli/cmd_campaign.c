@@ -72,8 +72,12 @@ static void on_progress(void *ctx, const hs_campaign_progress *p)
 		return;
 	shown = now;
 	double rate = p->done / fmax(p->elapsed_s, 1e-9);
-	double eta = rate > 0 ? (double)(p->total - p->done) / rate : 0.0;
-	fprintf(stderr, "%scampaign: %zu/%zu done, %zu failed, %.1f runs/s, ETA %.0f s%s",
+	char eta[48] = ", ETA: after the first run"; /* no rate to go by yet */
+	if (p->end)
+		snprintf(eta, sizeof eta, " in %.0f s", p->elapsed_s);
+	else if (p->done > 0)
+		snprintf(eta, sizeof eta, ", ETA %.0f s", (double)(p->total - p->done) / rate);
+	fprintf(stderr, "%scampaign: %zu/%zu done, %zu failed, %.1f runs/s%s%s",
 		tty ? "\r\033[K" : "", p->done, p->total, p->failed, rate, eta,
 		tty && !p->end ? "" : "\n");
 }
