@@ -179,7 +179,11 @@ t = time.monotonic() + 0.5
 while time.monotonic() < t:
     pass'
 (
-	sleep 0.4
+	# once the run is under way (its trace has rows), whatever the start-up took
+	for _ in $(seq 1 200); do
+		[ "$(wc -l <"$tmp/inc/fails-on-purpose/trace.csv" 2>/dev/null || echo 0)" -gt 50 ] && break
+		sleep 0.05
+	done
 	for c in 0 1; do taskset -c $c chrt -f 99 /usr/bin/python3 -c "$spin" & done
 	wait
 ) &
