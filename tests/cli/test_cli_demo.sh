@@ -3,9 +3,10 @@
 # ECU learns it from hilsim's INFO; nobody passes --cpr) meets the same
 # step bounds as the preset, and a setpoint the motor cannot reach (20000
 # rpm, above its 8490 rpm no-load speed) makes it exit 1 with a message
-# (that run with --web: the view reaches the hilsim run demo starts).
-# The closed loop runs in real time on a VM whose stalls reach tens of ms,
-# so it gets a second try; each try is printed.
+# (that run with --web, in lockstep: the view reaches the hilsim run demo
+# starts). The closed loop runs in real time on a VM whose stalls reach tens
+# of ms, so a try that is not a pass (inconclusive, exit 3, on a host that
+# lost time) is tried again, three tries at most; each try is printed.
 # usage: test_cli_demo.sh HILSIM SOURCE_DIR
 set -u
 hs=$1
@@ -14,7 +15,7 @@ src=$2
 
 sed 's/^cpr = .*/cpr = 512/' "$src/presets/re30-48v.ini" >"$tmp/m512.ini"
 ok=1
-for try in 1 2; do
+for try in 1 2 3; do
 	"$hs" demo --no-plot --motor "$tmp/m512.ini" --out "$tmp/d" >"$tmp/demo.out" 2>&1
 	ok=$?
 	grep -E "^  [0-9]+ -> |MISSED|misses" "$tmp/demo.out" | sed "s/^/try $try: /"
@@ -35,8 +36,10 @@ wait $srv 2>/dev/null
 srv=
 check "the ECU takes cpr 512 from hilsim's INFO" grep -q "512 counts" "$tmp/ecu.err"
 
-# (with the live view on: demo hands --web to the hilsim run it starts)
-"$hs" demo --no-plot --setpoint "0=0,0.1=20000" --out "$tmp/far" --web 127.0.0.1:0 >"$tmp/far.out" 2>&1
+# (with the live view on: demo hands --web to the hilsim run it starts; in
+# lockstep, since in real time a missed step on a host that lost time, as
+# this VM now and then does, is inconclusive, exit 3, not the ECU's failure)
+"$hs" demo --lockstep --no-plot --setpoint "0=0,0.1=20000" --out "$tmp/far" --web 127.0.0.1:0 >"$tmp/far.out" 2>&1
 check "an unreachable setpoint makes demo exit 1" test $? = 1
 check "demo's hilsim run serves the live view" grep -q "live view on http://127.0.0.1:[0-9]*/" "$tmp/far.out"
 check "saying which steps missed" grep -q "FAILED: 1 step missed the bounds above" "$tmp/far.out"
