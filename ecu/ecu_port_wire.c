@@ -153,7 +153,10 @@ static int wait_lockstep(wire *w, hs_reply *r)
 {
 	hs_err err;
 	hs_reply tmp;
-	hs_status rs = hs_ecu_recv(w->ecu, &tmp, w->o->timeout_ms, &err);
+	/* the first reply waits for the session to start as well (a loaded
+	 * host, a sanitizer build): at least 2 s, whatever --timeout-ms says */
+	int tmo = w->replies == 0 && w->o->timeout_ms < 2000 ? 2000 : w->o->timeout_ms;
+	hs_status rs = hs_ecu_recv(w->ecu, &tmp, tmo, &err);
 	if (rs == HS_ERR_PROTO) {
 		fprintf(stderr, "hilsim-ecu: %s\n", err.msg);
 		return -1;
@@ -162,7 +165,7 @@ static int wait_lockstep(wire *w, hs_reply *r)
 		w->missed++;
 		if (w->replies == 0) {
 			fprintf(stderr, "hilsim-ecu: no reply from %s within %d ms\n", w->o->link,
-				w->o->timeout_ms);
+				tmo);
 			return -1;
 		}
 		return 0;
