@@ -187,7 +187,7 @@ set(HS_LIB_SOURCES
 set(HS_UTIL_SOURCES src/util/hs_format.c src/util/hs_parse.c src/util/hs_csv.c src/util/hs_registry.c
   src/rt/hs_ring.c)
 set(HS_CONF_SOURCES src/config/hs_ini.c src/config/hs_motor_keys.c)
-set(HS_IDENT_SOURCES src/ident/hs_ident.c src/ident/hs_excite.c)
+set(HS_IDENT_SOURCES src/ident/hs_ident.c src/ident/hs_ident_oe.c src/ident/hs_excite.c)
 set(HS_FMI_SOURCES src/fmi/hs_fmu_vars.c src/fmi/hs_fmu_export.c src/fmi/hs_fmu_import.c
   src/fmi/hs_fmu_host.c src/fmi/hs_fmu_plant.c src/fmi/hs_fmi_part.c)
 set(HS_PIL_SOURCES src/pil/hs_pil.c src/pil/hs_pil_lockstep.c src/pil/hs_ep_pil.c

@@ -86,6 +86,8 @@ add_test(NAME cli_ident COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli_iden
          $<TARGET_FILE:hilsim_cli>)
 add_test(NAME ident_roundtrip COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ident/test_ident_roundtrip.sh
          $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
+add_test(NAME ident_reference COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ident/test_ident_reference.sh
+         $<TARGET_FILE:hilsim_cli> ${CMAKE_SOURCE_DIR})
 
 # The deterministic paths' outputs, byte for byte, against the baseline in
 # tests/golden (lockstep examples, sim, a lockstep session and its replay,

@@ -142,13 +142,16 @@ static void test_inductance_at_10_kHz_is_resolved(void **state)
 	within(r.tau_c, p.tau_coulomb_Nm, 0.01);
 	unlink(path);
 
-	/* the same motor logged at 1 kHz: L/R = 0.2 ms is below half a sample */
+	/* the same motor logged at 1 kHz: L/R = 0.2 ms is a fifth of a sample,
+	 * but the output-error refinement sees L in the current's response to
+	 * the rotor's acceleration and to each switch */
 	char p2[] = "/tmp/hs_id_XXXXXX";
 	close(mkstemp(p2));
 	make_log(p2, &p, 1e-3, 4.0, 2000, 0.0, 1);
 	r = identify(p2, 0, false, 0);
-	assert_false(r.L.determined);
-	assert_non_null(strstr(r.notes, "L: not resolvable"));
+	assert_true(r.L.determined);
+	within(r.L, 0.513e-3, 0.01);
+	within(r.R, p.R_ohm, 0.001);
 	unlink(p2);
 }
 

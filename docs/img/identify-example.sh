@@ -32,7 +32,7 @@ t = o["t_s"][keep]
 rng = np.ptp(o["omega_rad_s"][keep])
 fig, ax = plt.subplots(2, 1, figsize=(8, 5), sharex=True, height_ratios=[3, 1])
 ax[0].plot(t, o["omega_rad_s"][keep], lw=1.2, color="C0", label="log (re30-48v, L = 0.513 mH)")
-for d, name, c in ((a, "identified, L not resolvable", "C1"), (b, "identified with --fix-L 0.513e-3", "C2")):
+for d, name, c in ((a, "identified (L from the log)", "C1"), (b, "identified with --fix-L 0.513e-3", "C2")):
     e = d["omega_rad_s"][keep] - o["omega_rad_s"][keep]
     nrmse = 100 * np.sqrt(np.mean(e * e)) / rng
     ax[0].plot(t, d["omega_rad_s"][keep], lw=0.8, ls="--", color=c,

@@ -30,15 +30,17 @@ def test_recovers_the_motor_from_counts_and_current():
     assert (fitted.cpr, fitted.Vbat_V) == (2000, 48.0)
 
 
-def test_an_unresolved_L_given_from_the_datasheet():
-    # at 1 kHz the preset's L/R (209 us) is gone from the samples: L's share
-    # of the voltage looks like R's, which comes out high or low; given L,
-    # the fit takes its share off and R is the motor's
+def test_L_at_a_fifth_of_a_sample_and_from_the_datasheet():
+    # at 1 kHz the preset's L/R (209 us) is a fifth of a sample: the
+    # equation-error fit alone called it not resolvable and put R 1.2 %
+    # high; the output-error refinement sees L in the current's response to
+    # the rotor's acceleration. Given L, the fit holds it
     m = Motor.load("re30-48v")
     tr = prbs_trace(m, dt=1e-3, seconds=6.0)
     r = identify(tr, vbat=48, cpr=2000)
-    assert not r["L"].determined and "--fix-L" in r.notes
-    assert abs(r["R"].value / m.R_ohm - 1) > 5e-3
+    assert r["L"].determined and r["L"].value == pytest.approx(m.L_H, rel=1e-3)
+    assert r["R"].value == pytest.approx(m.R_ohm, rel=1e-4)
+    assert "refined by output error" in r.notes
     r = identify(tr, vbat=48, cpr=2000, fix_L_H=m.L_H)
     assert r["R"].value == pytest.approx(m.R_ohm, rel=2e-3)
     assert r["L"].determined and r["L"].value == m.L_H and r.motor().L_H == m.L_H

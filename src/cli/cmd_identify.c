@@ -28,8 +28,13 @@ static void usage(FILE *f)
 	    "      --vbat V          supply voltage: turns a duty column into volts, and goes\n"
 	    "                        into the config written (default: voltage_V / duty when\n"
 	    "                        the log has both; else required for duty or --out)\n"
-	    "      --cpr N           use the counts column at N counts per revolution (required\n"
-	    "                        for --out: the config's encoder)\n"
+	    "      --cpr N           the encoder's counts per revolution (after x4): the\n"
+	    "                        config's encoder (required for --out), and the fit reads\n"
+	    "                        the counts column, as an ECU logs it\n"
+	    "      --angle COLUMN    counts or theta_rad: the column the fit reads the angle\n"
+	    "                        from (default counts with --cpr, else theta_rad); a\n"
+	    "                        config from a sim log's exact angle: --cpr N --angle\n"
+	    "                        theta_rad --out FILE\n"
 	    "      --max-nrmse PCT   refuse the result (exit 1, no config) when the validation\n"
 	    "                        NRMSE is over PCT %% (default 5)\n"
 	    "      --ignore-current  identify from voltage and speed only\n"
@@ -120,9 +125,18 @@ static void row(const char *name, const char *unit, const hs_estimate *e)
 		printf("  %-16s %14s   not determined\n", name, "-");
 		return;
 	}
+	/* digits enough to show the interval's width: 6, or more where the
+	 * standard error is below the sixth (R = 2 +- 6.4e-07 printed as
+	 * "2 [2, 2]" said nothing) */
+	int digits = 6;
+	if (e->se > 0 && e->value != 0) {
+		double d = ceil(log10(fabs(e->value) / e->se)) + 2;
+		digits = d > 15 ? 15 : d > 6 ? (int)d : 6;
+	}
 	if (e->se > 0)
-		printf("  %-16s %14.6g +- %-10.3g [%.6g, %.6g] %s  (%s)\n", name, e->value, e->se,
-		       e->value - 1.96 * e->se, e->value + 1.96 * e->se, unit, e->how);
+		printf("  %-16s %14.*g +- %-10.3g [%.*g, %.*g] %s  (%s)\n", name, digits, e->value,
+		       e->se, digits, e->value - 1.96 * e->se, digits, e->value + 1.96 * e->se,
+		       unit, e->how);
 	else
 		printf("  %-16s %14.6g %s  (%s)\n", name, e->value, unit, e->how);
 }
@@ -308,6 +322,7 @@ int hs_cmd_identify(int argc, char **argv)
 		O_VAL,
 		O_MAXN,
 		O_PLOT,
+		O_ANGLE,
 		O_HELP
 	};
 	static const struct option longs[] = {{"vbat", required_argument, 0, O_VBAT},
@@ -321,12 +336,13 @@ int hs_cmd_identify(int argc, char **argv)
 					      {"max-nrmse", required_argument, 0, O_MAXN},
 					      {"out", required_argument, 0, 'o'},
 					      {"plot", required_argument, 0, O_PLOT},
+					      {"angle", required_argument, 0, O_ANGLE},
 					      {"help", no_argument, 0, O_HELP},
 					      {0, 0, 0, 0}};
 	hs_log_opts lo = {0};
 	hs_ident_opts io = {0};
 	double split = 0.7, max_nrmse_pct = 5.0;
-	const char *out = NULL, *val = NULL, *plot = NULL;
+	const char *out = NULL, *val = NULL, *plot = NULL, *angle = NULL;
 	uint64_t u;
 	int c;
 	optind = 1;
@@ -368,6 +384,16 @@ int hs_cmd_identify(int argc, char **argv)
 			break;
 		case 'o': out = optarg; break;
 		case O_PLOT: plot = optarg; break;
+		case O_ANGLE:
+			if (strcmp(optarg, "counts") != 0 && strcmp(optarg, "theta_rad") != 0) {
+				fprintf(
+				    stderr,
+				    "hilsim identify: --angle %s: must be counts or theta_rad\n",
+				    optarg);
+				return hs_usage_error("identify");
+			}
+			angle = optarg;
+			break;
 		case O_HELP: usage(stdout); return HS_EXIT_OK;
 		default: return hs_usage_error("identify");
 		}
@@ -376,13 +402,24 @@ int hs_cmd_identify(int argc, char **argv)
 		fprintf(stderr, "hilsim identify: give exactly one log\n");
 		return hs_usage_error("identify");
 	}
+	/* the angle the fit reads: the counts where --cpr is given (as an
+	 * ECU logs it), unless --angle theta_rad; --cpr still sets the
+	 * config's encoder */
+	if (angle && strcmp(angle, "counts") == 0 && io.cpr == 0) {
+		fprintf(stderr, "hilsim identify: --angle counts needs --cpr N (the counts per "
+				"revolution after x4)\n");
+		return hs_usage_error("identify");
+	}
+	if (angle && strcmp(angle, "theta_rad") == 0)
+		lo.cpr = 0;
 	hs_log log, vlog = {0};
 	hs_err err;
 	/* Vbat from the log itself when it has voltage_V beside duty */
 	double vlog_V = log_vbat(argv[optind]);
+	bool vbat_from_log = false;
 	if (!(lo.vbat_V > 0) && vlog_V > 0) {
 		lo.vbat_V = io.vbat_V = vlog_V;
-		printf("hilsim identify: Vbat %.6g V, from the log's voltage_V / duty\n", vlog_V);
+		vbat_from_log = true;
 	} else if (lo.vbat_V > 0 && vlog_V > 0 && fabs(vlog_V / lo.vbat_V - 1.0) > 0.01) {
 		fprintf(stderr,
 			"hilsim identify: warning: --vbat %g, but the log's voltage_V / duty says "
@@ -400,6 +437,16 @@ int hs_cmd_identify(int argc, char **argv)
 		fprintf(stderr, "hilsim identify: %s\n", err.msg);
 		return HS_EXIT_USAGE;
 	}
+	if (log.from_counts)
+		printf("hilsim identify: %s: the angle from its counts column at %u counts a turn "
+		       "(--cpr; --angle theta_rad fits its theta_rad column)\n",
+		       argv[optind], lo.cpr);
+	else
+		printf("hilsim identify: %s: the angle from its theta_rad column%s\n", argv[optind],
+		       io.cpr ? " (--angle theta_rad; the config's encoder from --cpr)"
+			      : " (--cpr N fits its counts column instead)");
+	if (vbat_from_log)
+		printf("hilsim identify: Vbat %.6g V, from the log's voltage_V / duty\n", vlog_V);
 	if (val && hs_log_read(val, &lo, &vlog, &err)) {
 		fprintf(stderr, "hilsim identify: %s\n", err.msg);
 		hs_log_free(&log);

@@ -318,7 +318,7 @@ static void progress(void *ctx, hs_bench *b)
 /* The summary of the end state and its counters; the exit code, made a
  * failure if the state went non-finite. */
 static int report(const sim_opts *o, hs_hil *h, const hs_trace_row *last, const hs_motor_params *mp,
-		  uint64_t n_steps, double wall, int exit_code)
+		  uint64_t n_steps /* made, one per row */, double wall, int exit_code)
 {
 	static const hs_trace_row none;
 	const hs_axis_sample *s = last ? &last->s : &none.s;
@@ -332,30 +332,35 @@ static int report(const sim_opts *o, hs_hil *h, const hs_trace_row *last, const 
 		double speed = wall > 0 ? o->duration_s / wall : 0.0;
 		char xrt[32]; /* 0.48x, 3.2x, 1250x */
 		snprintf(xrt, sizeof xrt, speed >= 10 ? "%.0f" : "%.2g", speed);
+		/* a step starts at each t = 0, dt, .. duration (each row's t,
+		 * the row at t = duration's included): the counters below count
+		 * those same steps */
 		fprintf(
 		    stderr,
-		    "sim: %" PRIu64 " steps of %g s (%s%s) in %.3f s wall, %sx real time\n"
+		    "sim: %" PRIu64 " steps of %g s, one from each t = 0 .. %g s (%s%s) in %.3f s "
+		    "wall, %sx real time\n"
 		    "sim: at t = %g s: omega %.6g rad/s (%.6g rpm), current %.6g A, counts %" PRId64
 		    "\n"
-		    "sim: duty clamped %" PRIu64 ", duty NaN/inf %" PRIu64
-		    ", encoder saturated %" PRIu64 ", non-finite steps %" PRIu64 "\n",
-		    n_steps, o->dt_s, o->plant.fmu ? "FMU " : hs_solver_name(o->solver),
+		    "sim: of those %" PRIu64 " steps: duty clamped %" PRIu64
+		    ", duty NaN/inf %" PRIu64 ", encoder saturated %" PRIu64 ", non-finite %" PRIu64
+		    "\n",
+		    n_steps, o->dt_s, last->t_s, o->plant.fmu ? "FMU " : hs_solver_name(o->solver),
 		    o->plant.fmu  ? o->plant.fmu
 		    : mp->L_H > 0 ? ", with L"
 				  : ", L = 0",
 		    wall, xrt, last->t_s, s->omega_rad_s, s->omega_rad_s * HS_RPM_PER_RAD_S,
-		    s->current_A, s->count, ctr.duty_clamped, ctr.duty_nan, ctr.enc_saturated,
-		    ctr.nonfinite_steps);
+		    s->current_A, s->count, n_steps, ctr.duty_clamped, ctr.duty_nan,
+		    ctr.enc_saturated, ctr.nonfinite_steps);
 		if (!isnan(s->winding_C)) /* a motor with a thermal model */
 			fprintf(stderr, "sim: at t = %g s: winding %.4g C (from %.4g C ambient)\n",
 				last->t_s, s->winding_C, mp->T_ambient_C);
 		if (hs_motor_has_driver(mp) && !o->plant.fmu) /* the power stage */
 			fprintf(stderr,
 				"sim: power stage %s (%s%s), current limit acted in %" PRIu64
-				" steps\n",
+				" of the %" PRIu64 " steps\n",
 				hs_drive_mode_name(mp->drive), hs_pwm_resolve_name(mp->resolve),
 				mp->resolve == HS_RESOLVE_SWITCHING ? " PWM" : "",
-				ctr.current_limited);
+				ctr.current_limited, n_steps);
 	}
 	/* (an FMU plant's failure is said below, with its call) */
 	if ((sen.flags & HS_AXIS_FAULT_NONFINITE) && !o->plant.fmu) {
@@ -468,8 +473,8 @@ int hs_cmd_sim(int argc, char **argv)
 			"(stalls over %d periods)\n",
 			hc.slipped_steps, HS_HIL_MAX_CATCHUP);
 
-	exit_code =
-	    report(&o, h, hs_bench_last_row(b), &mp, n_steps, hs_now_s() - pr.t_start, exit_code);
+	exit_code = report(&o, h, hs_bench_last_row(b), &mp, done_steps, hs_now_s() - pr.t_start,
+			   exit_code);
 done:
 	if (out != stdout)
 		fclose(out);

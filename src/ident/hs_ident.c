@@ -10,6 +10,7 @@
 #include "hilsim/ident.h"
 #include "hilsim/plant.h"
 #include "hilsim/units.h"
+#include "hs_ident_oe.h"
 
 void hs_log_free(hs_log *l)
 {
@@ -639,6 +640,8 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 				 fitted ? be[2] : NAN, fitted ? sqrt(ce[2][2]) : NAN, dt);
 			note(r, msg);
 			unresolved_L = true;
+			if (fitted && be[2] > 0)
+				r->L.value = be[2]; /* not determined: the refinement's start */
 		}
 		/* an unresolved L stays in the fit as a nuisance term; refit
 		 * without it only when the three columns cannot be fitted */
@@ -812,11 +815,224 @@ out:
 	return st;
 }
 
+/* An L the log does not determine, held where the fit held it (the
+ * config gets it: not a silent 0). */
+static const char L_held[] = "held: not determined";
+
+/* Drops every note line that starts with prefix. */
+static void drop_note(hs_ident_result *r, const char *prefix)
+{
+	char out[sizeof r->notes] = "";
+	size_t n = 0;
+	for (const char *s = r->notes; *s;) {
+		size_t len = strcspn(s, "\n");
+		if (strncmp(s, prefix, strlen(prefix)) != 0)
+			n += (size_t)snprintf(out + n, sizeof out - n, "%s%.*s", n ? "\n" : "",
+					      (int)len, s);
+		s += len + (s[len] == '\n');
+	}
+	memcpy(r->notes, out, sizeof out);
+}
+
+/* g, p and f of an output-error vector (R, L, K, J, b, tau_c) */
+static double oe_g(const double *x, const void *c)
+{
+	(void)c;
+	return x[HS_OE_K] / (x[HS_OE_R] * x[HS_OE_J]);
+}
+static double oe_p(const double *x, const void *c)
+{
+	(void)c;
+	return (x[HS_OE_K] * x[HS_OE_K] / x[HS_OE_R] + x[HS_OE_B]) / x[HS_OE_J];
+}
+static double oe_f(const double *x, const void *c)
+{
+	(void)c;
+	return x[HS_OE_TC] / x[HS_OE_J];
+}
+
+/* The rows' speed floor for the refinement, as identify_rows sets it. */
+static double oe_w_min(const hs_log *log, unsigned fold)
+{
+	const double span = fold * log->dt_s;
+	double wmax = 0;
+	for (size_t k = 0; k + fold < log->n; k += fold)
+		wmax = fmax(wmax, fabs(log->theta_rad[k + fold] - log->theta_rad[k]) / span);
+	return fmax(0.02 * wmax, log->from_counts ? 3.0 * HS_TWO_PI / 1024.0 / span : 0.0);
+}
+
+/* The refinement from start with L at L_H (held there if fix_L); kept in
+ * *best if it is the first to succeed (*st) or fits better: by the
+ * likelihood of both channels, the least rms_i rms_w. */
+static bool oe_try(const hs_log *log, const hs_oe_opts *oo, const double start[HS_OE_N], double L_H,
+		   bool fix_L, hs_oe_result *best, hs_status *st)
+{
+	double s1[HS_OE_N];
+	memcpy(s1, start, sizeof s1);
+	s1[HS_OE_L] = L_H;
+	hs_oe_opts o1 = *oo;
+	o1.fix_L = fix_L;
+	hs_oe_result q1;
+	hs_err e1;
+	if (hs_ident_oe(log, &o1, s1, &q1, &e1) != HS_OK ||
+	    (*st == HS_OK && !(q1.rms_current_A * q1.rms_speed_rad_s <
+			       best->rms_current_A * best->rms_speed_rad_s)))
+		return false;
+	*best = q1;
+	*st = HS_OK;
+	return true;
+}
+
+/* The equation-error result r refined by output error on the log's own
+ * rows (hs_ident_oe.h); r unchanged, with a note, if that fails. */
+static void refine(const hs_log *log, const hs_ident_opts *o, unsigned fold, hs_ident_result *r)
+{
+	const double L0 = o->fix_L ? o->fix_L_H : r->L.value > 0 ? r->L.value : 0.0;
+	const double start[HS_OE_N] = {r->R.value,
+				       L0,
+				       r->Kt.value,
+				       r->J.value,
+				       fmax(r->b.value, 0.0),
+				       fmax(r->tau_c.value, 0.0)};
+	hs_oe_opts oo = {.fold = fold,
+			 .first = o->first,
+			 .count = o->count ? o->count : log->n - o->first,
+			 .w_min_rad_s = oe_w_min(log, fold),
+			 .fix_L = o->fix_L,
+			 /* five mechanical time constants */
+			 .burn_in = (size_t)ceil(5.0 / (r->p.value * log->dt_s))};
+	hs_oe_result q;
+	hs_err e;
+	hs_status st = hs_ident_oe(log, &oo, start, &q, &e);
+	/* L from more than one start: where L/R is near or below the sample
+	 * time the cost is flat in L along R - L Kt Ke/(R J) and the descent
+	 * can stop at L = 0 (a 12 V, L/R = 75 us motor at 1 kHz from counts:
+	 * current residual 3.6e-4 A there, 7.5e-6 A at L/R = 0.1 ms). */
+	const double L_starts[] = {0.1 * r->R.value * log->dt_s, 0.5 * r->R.value * log->dt_s};
+	for (size_t k = 0; !o->fix_L && k < sizeof L_starts / sizeof L_starts[0]; k++)
+		oe_try(log, &oo, start, L_starts[k], false, &q, &st);
+	/* and the quasi-static model, L = 0 exactly: its current follows the
+	 * row's own voltage at once, which no L > 0 does (a log made with
+	 * L = 0: the refit at L/R = dt/10 missed every switch's row) */
+	const bool quasi_static =
+	    !o->fix_L && oe_try(log, &oo, st == HS_OK ? q.p : start, 0.0, true, &q, &st);
+	if (st) {
+		char msg[sizeof e.msg + 160];
+		snprintf(msg, sizeof msg,
+			 "the output-error refinement failed (%s): the parameters above are the "
+			 "equation-error fit's, whose intervals do not cover its bias",
+			 e.msg);
+		note(r, msg);
+		return;
+	}
+	const double se_L = sqrt(fmax(q.cov[HS_OE_L][HS_OE_L], 0));
+	const bool L_known =
+	    o->fix_L || (!quasi_static && q.p[HS_OE_L] > 0 && 1.96 * se_L <= 0.2 * q.p[HS_OE_L]);
+	char lmsg[sizeof e.msg + 400] = "";
+	if (quasi_static) {
+		snprintf(lmsg, sizeof lmsg,
+			 "L: not determined by this log: the quasi-static model (L = 0, the "
+			 "current following each row's voltage at once) fits it better than any "
+			 "L > 0, so the fit and the config take L_H = 0; give the motor's L with "
+			 "--fix-L where the datasheet has it");
+	} else if (!L_known) {
+		/* The log cannot pin L: hold it at its estimate, or where that is
+		 * shorter at L/R = dt/10, whose transient (e^-10 of a step) no
+		 * sample sees. Not 0: the quasi-static model's current jumps
+		 * with the voltage at the row's own instant, where any L > 0
+		 * leaves the sample on the old voltage's side (a 12 V, L/R =
+		 * 75 us motor at 1 kHz: R +7 % and J -7 % refitted at L = 0). */
+		const double L_hold = fmax(q.p[HS_OE_L], 0.1 * q.p[HS_OE_R] * log->dt_s);
+		snprintf(
+		    lmsg, sizeof lmsg,
+		    "L: not determined by this log (%.3g +- %.3g H: its 95 %% interval is "
+		    "wider than +-20 %%); the fit and the config hold it at %.3g H, L/R = "
+		    "%.3g s, which a %.3g s sample time cannot tell from any shorter one; give "
+		    "the motor's L with --fix-L where the datasheet has it",
+		    q.p[HS_OE_L], se_L, L_hold, L_hold / q.p[HS_OE_R], log->dt_s);
+		double s0[HS_OE_N];
+		memcpy(s0, q.p, sizeof s0);
+		s0[HS_OE_L] = L_hold;
+		oo.fix_L = true;
+		hs_oe_result q0;
+		if (hs_ident_oe(log, &oo, s0, &q0, &e) == HS_OK)
+			q = q0;
+		else
+			snprintf(
+			    lmsg, sizeof lmsg,
+			    "L: not determined by this log (%.3g +- %.3g H), and the refit "
+			    "with L held at %.3g H failed (%s): the config gets the fit's value",
+			    q.p[HS_OE_L], se_L, L_hold, e.msg);
+	}
+	static const char *const superseded[] = {"L: not resolvable", "R: at this sample rate",
+						 "L > 0: g, p and f", "b: barely",
+						 "tau_c: barely",     "b came out"};
+	for (size_t k = 0; k < sizeof superseded / sizeof superseded[0]; k++)
+		drop_note(r, superseded[k]);
+	const char *how = "output error: the log re-simulated";
+	double se[HS_OE_N];
+	for (int j = 0; j < HS_OE_N; j++)
+		se[j] = sqrt(fmax(q.cov[j][j], 0));
+	r->R = est(q.p[HS_OE_R], se[HS_OE_R], how);
+	r->Kt = est(q.p[HS_OE_K], se[HS_OE_K], "= Ke (in SI units the two constants are one)");
+	r->Ke = est(q.p[HS_OE_K], se[HS_OE_K], how);
+	r->J = est(q.p[HS_OE_J], se[HS_OE_J], how);
+	r->b = est(q.p[HS_OE_B], se[HS_OE_B], how);
+	r->tau_c = est(q.p[HS_OE_TC], se[HS_OE_TC], how);
+	if (o->fix_L)
+		r->L = est(o->fix_L_H, 0, "fixed (datasheet or measured)");
+	else if (L_known)
+		r->L = est(q.p[HS_OE_L], se[HS_OE_L], how);
+	else /* not determined: held (the note says at what) */
+		r->L = (hs_estimate){.value = q.p[HS_OE_L], .how = L_held};
+	const char *from = "from R, Kt, J, b and tau_c";
+	r->g = est(oe_g(q.p, NULL), delta_se(oe_g, q.p, HS_OE_N, q.cov, NULL), from);
+	r->p = est(oe_p(q.p, NULL), delta_se(oe_p, q.p, HS_OE_N, q.cov, NULL), from);
+	r->f = est(oe_f(q.p, NULL), delta_se(oe_f, q.p, HS_OE_N, q.cov, NULL), from);
+	if (lmsg[0])
+		note(r, lmsg);
+	note_if_barely_determined(r, &r->b, "b");
+	note_if_barely_determined(r, &r->tau_c, "tau_c");
+	char msg[400];
+	/* the compared rows' span in mechanical time constants: the intervals
+	 * come from the residuals' correlation over about two of them, which
+	 * a short log estimates poorly (bench/ident_coverage.sh, docs/
+	 * identification.md: 27-36 of 40 intervals held the truth at 18) */
+	const double spans = (double)q.rows * fold * log->dt_s * oe_p(q.p, NULL);
+	if (spans < 30) {
+		snprintf(msg, sizeof msg,
+			 "the compared rows span %.0f mechanical time constants (1/p = %.3g s): "
+			 "intervals from fewer than 30 are optimistic; log longer (about %.2g s "
+			 "with the default --split 0.7)",
+			 spans, 1 / oe_p(q.p, NULL),
+			 30.0 / oe_p(q.p, NULL) / 0.7 + 5.0 / oe_p(q.p, NULL));
+		note(r, msg);
+	}
+	if (q.p[HS_OE_B] == 0 || q.p[HS_OE_TC] == 0) {
+		snprintf(msg, sizeof msg,
+			 "%s at its bound 0: the fit keeps friction non-negative, so its interval "
+			 "is the curvature's there, not a coverage",
+			 q.p[HS_OE_B] == 0 ? "b" : "tau_c");
+		note(r, msg);
+	}
+	snprintf(msg, sizeof msg,
+		 "refined by output error: the plant re-simulated from rest, %zu of the fitted "
+		 "rows compared (from %.3g s on, five mechanical time constants), residual RMS "
+		 "%.3g A and %.3g rad/s; intervals from a Newey-West sandwich over their "
+		 "correlation (docs/identification.md)",
+		 q.rows, (double)oo.burn_in * log->dt_s, q.rms_current_A, q.rms_speed_rad_s);
+	note(r, msg);
+}
+
 hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result *r, hs_err *err)
 {
 	const unsigned fold = counts_fold(log, o->cpr);
-	if (fold == 1)
-		return identify_rows(log, o, r, err);
+	if (fold == 1) {
+		hs_status st = identify_rows(log, o, r, err);
+		if (st == HS_OK && r->used_current && r->individual)
+			refine(log, o, 1, r);
+		return st;
+	}
 	hs_log f;
 	hs_status st = log_fold(log, fold, &f, err);
 	if (st) {
@@ -827,6 +1043,8 @@ hs_status hs_identify(const hs_log *log, const hs_ident_opts *o, hs_ident_result
 	of.first = o->first / fold;
 	of.count = o->count / fold;
 	st = identify_rows(&f, &of, r, err);
+	if (st == HS_OK && r->used_current && r->individual)
+		refine(log, o, fold, r);
 	if (st == HS_OK) {
 		char msg[200];
 		snprintf(msg, sizeof msg,
@@ -855,7 +1073,7 @@ hs_status hs_ident_params(const hs_ident_result *r, const hs_ident_opts *o, hs_m
 		    r->used_current ? "the fit failed" : "log current_A, or give --fix-R OHM");
 	hs_motor_params_defaults(mp);
 	mp->R_ohm = r->R.value;
-	mp->L_H = r->L.determined ? r->L.value : 0.0;
+	mp->L_H = r->L.determined || r->L.how == L_held ? r->L.value : 0.0;
 	mp->Kt_Nm_per_A = r->Kt.value;
 	mp->Ke_V_s_per_rad = r->Ke.value;
 	mp->Vbat_V = o->vbat_V;

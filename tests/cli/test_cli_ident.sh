@@ -69,6 +69,21 @@ check "a barely excited log is refused (exit 2)" test $? = 2
 check "with the reason" grep -q "cannot identify the mechanics from the current" "$tmp/w.err"
 check "and no config" test ! -e "$tmp/wid.ini"
 
+# a config from the exact angle: --cpr gives the config's encoder,
+# --angle theta_rad keeps the fit on the logged angle, and the first line
+# says which column the fit read
+"$hs" identify --cpr 512 --angle theta_rad --out "$tmp/th.ini" "$tmp/s.csv" >"$tmp/th.txt" 2>&1
+check "--cpr 512 --angle theta_rad: the first line names the theta_rad column" \
+	sh -c "head -1 '$tmp/th.txt' | grep -q 'the angle from its theta_rad column'"
+check "... the fit reads the angle" grep -q "speed from theta_rad" "$tmp/th.txt"
+check "... and the config gets the encoder" grep -q "^cpr = 512$" "$tmp/th.ini"
+"$hs" identify --cpr 512 "$tmp/s.csv" 2>&1 | head -1 >"$tmp/c1.txt"
+check "--cpr alone: the first line names the counts column" grep -q "the angle from its counts column at 512" "$tmp/c1.txt"
+"$hs" identify --angle counts "$tmp/w.csv" >/dev/null 2>"$tmp/e"
+check "--angle counts without --cpr exits 2" test $? = 2
+"$hs" identify --angle degrees "$tmp/w.csv" >/dev/null 2>"$tmp/e"
+check "--angle degrees exits 2, naming the value" grep -q "angle degrees: must be counts or theta_rad" "$tmp/e"
+
 # bad input
 printf 't_s,duty\n0,1\n' >"$tmp/bad.csv"
 "$hs" identify "$tmp/bad.csv" 2>"$tmp/e"

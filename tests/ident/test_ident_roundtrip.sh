@@ -50,15 +50,18 @@ check "counts with noisy current: identify exits 0" test $? = 0
 for kv in R_ohm=8 Kt_Nm_per_A=0.0125 J_kg_m2=1.2e-6; do
 	judge "${kv%%=*}" "${kv#*=}" 0.10 "$tmp/cn.txt" counts
 done
-for k in b tau_c; do
-	check "counts: $k is said to be barely determined" grep -q "^  $k: barely determined by this log" "$tmp/cn.txt"
+# the output-error refinement pins the frictions and L from this log too:
+# within 10 %, or else said to be barely determined (never claimed without
+# that note); L/R = 75 us at 1 kHz is seen in the current's response to the
+# rotor's acceleration
+for kv in b:b_Nm_s_per_rad=1e-7 tau_c:tau_coulomb_Nm=2e-4 L:L_H=0.6e-3; do
+	k=${kv%%:*} kv=${kv#*:}
+	grep -q "^  $k: \(barely \|not \)determined by this log" "$tmp/cn.txt" ||
+		judge "${kv%%=*}" "${kv#*=}" 0.10 "$tmp/cn.txt" counts
 done
-# L/R = 75 us at 1 kHz: the rows see the current after its transient, where
-# L's share of the voltage is a combination of R's and Ke's: the log fixes
-# R - L Kt Ke/(R J) (0.12 % of R here); identify says so, and with the motor's L
-# given (a datasheet's) R comes out unbiased (bench/ident_coverage.sh: the
-# mean error over 40 logs -0.001 %, spread 0.021 %) and the config gets it
-check "counts: R said to be confounded with an unresolved L" grep -q "^  R: at this sample rate R cannot be told from L" "$tmp/cn.txt"
+check "counts: refined by output error, and saying so" grep -q "^  refined by output error" "$tmp/cn.txt"
+# with the motor's L given (a datasheet's) R comes out as well, and the
+# config gets that L
 "$hs" identify --cpr 512 --fix-L 0.6e-3 -o "$tmp/cnL.ini" "$tmp/cn.csv" >"$tmp/cnL.txt" 2>&1
 check "counts with --fix-L: identify exits 0" test $? = 0
 judge R_ohm 8 0.0005 "$tmp/cnL.txt" "counts with --fix-L 0.6e-3"
@@ -71,7 +74,9 @@ sed 's/^L_H = .*/L_H = 0/' "$tmp/m.ini" >"$tmp/m0.ini"
 awk -F, -v OFS=, -v seed=7 -v rel=0 -f "$src/tests/ident/noisy_counts_log.awk" "$tmp/o0.csv" >"$tmp/c0.csv"
 "$hs" identify --cpr 512 "$tmp/c0.csv" >"$tmp/c0.txt" 2>&1
 check "L = 0, counts, clean current: identify exits 0" test $? = 0
-check "... and says L is not resolvable" grep -q "^  L: not resolvable" "$tmp/c0.txt"
+check "... and says L is not determined, and what the config takes" grep -q "^  L: not determined by this log.*the config take" "$tmp/c0.txt"
+"$hs" identify --cpr 512 -o "$tmp/c0.ini" "$tmp/c0.csv" >/dev/null 2>&1
+check "... and its config says so beside L_H" grep -q "^; L: not determined by this log" "$tmp/c0.ini"
 judge R_ohm 8 0.001 "$tmp/c0.txt" "L = 0, counts, clean current"
 # the same at 10 kHz, where the counts change by a few a step: identify folds
 # the log (one row in N, the mean voltage of each N) and says so

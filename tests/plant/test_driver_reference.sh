@@ -60,7 +60,7 @@ printf 't_s,duty\n0,0.9\n0.02,0.3\n0.035,0.52\n' >"$tmp/lapsw.csv"
 case_ lapsw 0.05 "locked anti-phase switching at 10 kHz, dead time, the limit chopping"
 # the modes act: the limit is counted, the coasting current is exactly 0
 "$hs" sim --motor "$tmp/chop.ini" --dt 1e-3 -T 0.05 --duty-file "$tmp/chop.csv" -o /dev/null 2>"$tmp/err"
-grep -q "current limit acted in [1-9][0-9]* steps" "$tmp/err"
+grep -q "current limit acted in [1-9][0-9]* of the [0-9]* steps" "$tmp/err"
 check "the chopping limit is counted in sim's summary" test $? = 0
 test "$(awk -F, 'NR > 1 && $4 == 0' "$tmp/coast.out" | wc -l)" -gt 300
 check "a coasting motor's current is exactly 0 once it died" test $? = 0
