@@ -64,12 +64,15 @@ def identify(
     fix_L_H: Optional[float] = None,
     assume_b: float = 0.0,
     ignore_current: bool = False,
+    angle: Optional[str] = None,
 ) -> Identification:
     """Fits R, L, Kt, Ke, J, b and tau_c to a trace.
 
     The voltage is ``duty * vbat`` when ``vbat`` is given, else the trace's
     ``voltage_V``. The angle is ``counts * 2 pi / cpr`` when ``cpr`` is given
-    (what a bench logs), else ``theta_rad``. The current is used when the
+    (what a bench logs), else ``theta_rad``; ``angle="theta_rad"`` fits the
+    exact angle while ``cpr`` still sets the config's encoder
+    (``motor()``), ``angle="counts"`` requires ``cpr``. The current is used when the
     trace has it, unless ``ignore_current``. ``fix_L_H`` gives L (a
     datasheet's, an LCR meter's): the fit takes its share off the voltage,
     which a log whose L/R is far below the sample time cannot tell from R. Raises HilsimError when the
@@ -80,6 +83,11 @@ def identify(
             f"identify: cpr = {cpr}, but the trace's encoder has {made} counts a turn: "
             f"its angle would come out {made / cpr:g} times off (give cpr={made}, or none)"
         )
+    if angle not in (None, "counts", "theta_rad"):
+        raise HilsimError(f"identify: angle = {angle!r}: must be 'counts' or 'theta_rad'")
+    if angle == "counts" and not cpr:
+        raise HilsimError("identify: angle = 'counts' needs cpr (the counts per revolution after x4)")
+    from_counts = bool(cpr) and angle != "theta_rad"
     t = np.ascontiguousarray(trace.t_s, dtype=np.float64)
     n = len(t)
     if n < 3:
@@ -90,7 +98,8 @@ def identify(
         raise HilsimError(f"identify: t_s = {t[bad[0] + 1]:g}: the sample time must be uniform ({dt:g} s)")
     v = np.ascontiguousarray(trace.duty * vbat if vbat is not None else trace.voltage_V, dtype=np.float64)
     th = np.ascontiguousarray(
-        trace.counts.astype(np.float64) * (2 * math.pi / cpr) if cpr else trace.theta_rad, dtype=np.float64
+        trace.counts.astype(np.float64) * (2 * math.pi / cpr) if from_counts else trace.theta_rad,
+        dtype=np.float64,
     )
     cur = None if ignore_current else np.ascontiguousarray(trace.current_A, dtype=np.float64)
     P = ctypes.POINTER(ctypes.c_double)
@@ -101,7 +110,7 @@ def identify(
         theta_rad=th.ctypes.data_as(P),
         current_A=cur.ctypes.data_as(P) if cur is not None else None,
         dt_s=dt,
-        from_counts=bool(cpr),
+        from_counts=from_counts,
     )
     o = IdentOpts(
         fix_R_ohm=fix_R_ohm or 0.0,

@@ -75,3 +75,17 @@ def test_a_cpr_that_contradicts_the_traces_own_is_refused():
     est = hilsim.identify(tr, vbat=48, cpr=1024)
     assert abs(est["Kt"].value / m.Kt_Nm_per_A - 1) < 0.01  # the truth the motor was made with
     assert abs(est["R"].value / m.R_ohm - 1) < 0.01
+
+
+def test_a_config_from_the_exact_angle():
+    # cpr for the config, the fit on theta_rad: no fold, no quantisation
+    m = Motor.load("re30-48v")
+    tr = prbs_trace(m, dt=1e-3, seconds=6.0)
+    r = identify(tr, vbat=48, cpr=2000, angle="theta_rad")
+    assert "folded" not in r.notes
+    assert r["R"].value == pytest.approx(m.R_ohm, rel=1e-6)
+    assert r.motor().cpr == 2000
+    with pytest.raises(HilsimError, match="needs cpr"):
+        identify(tr, vbat=48, angle="counts")
+    with pytest.raises(HilsimError, match="must be 'counts' or 'theta_rad'"):
+        identify(tr, vbat=48, cpr=2000, angle="degrees")
