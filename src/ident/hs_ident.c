@@ -997,8 +997,8 @@ static void refine(const hs_log *log, const hs_ident_opts *o, unsigned fold, hs_
 	/* the compared rows' span in mechanical time constants: the intervals
 	 * come from the residuals' correlation over about two of them, which
 	 * a short log estimates poorly (bench/ident_coverage.sh, docs/
-	 * identification.md: 27-36 of 40 intervals held the truth at 18) */
-	const double spans = (double)q.rows * fold * log->dt_s * oe_p(q.p, NULL);
+	 * identification.md: 33-39 of 40 intervals held the truth at 18) */
+	const double spans = (double)q.rows * log->dt_s * oe_p(q.p, NULL);
 	if (spans < 30) {
 		snprintf(msg, sizeof msg,
 			 "the compared rows span %.0f mechanical time constants (1/p = %.3g s): "

@@ -15,8 +15,9 @@ typedef struct oe {
 	hs_plant *pl;
 	double vbat_V; /* the duty's scale for the plant: the log's largest |V| */
 	size_t end;    /* rows simulated: 0 .. end-1 */
-	size_t *rows;  /* the residual rows */
+	size_t *rows;  /* the residual rows: every row's current, */
 	size_t nrows;
+	size_t k0, nspeed;               /* and the speed of every fold-th row from k0 */
 	double *i_sim, *th_sim;          /* per simulated row; th_sim has end + 1 */
 	double scale[HS_OE_N];           /* x = p / scale */
 	int free_idx[HS_OE_N];           /* the parameters fitted */
@@ -76,10 +77,13 @@ static bool residuals(oe *s, const double *x, double *e)
 	const double span = s->o->fold * l->dt_s;
 	for (size_t r = 0; r < s->nrows; r++) {
 		const size_t k = s->rows[r];
-		const double wm = (l->theta_rad[k + s->o->fold] - l->theta_rad[k]) / span;
-		const double ws = (s->th_sim[k + s->o->fold] - s->th_sim[k]) / span;
 		e[2 * r] = (l->current_A[k] - s->i_sim[k]) / s->sig_i;
-		e[2 * r + 1] = (wm - ws) / s->sig_w;
+		e[2 * r + 1] = 0;
+		if ((k - s->k0) % s->o->fold == 0) {
+			const double wm = (l->theta_rad[k + s->o->fold] - l->theta_rad[k]) / span;
+			const double ws = (s->th_sim[k + s->o->fold] - s->th_sim[k]) / span;
+			e[2 * r + 1] = (wm - ws) / s->sig_w;
+		}
 	}
 	return true;
 }
@@ -101,7 +105,7 @@ static void channel_rms(const oe *s, const double *e, double *ri, double *rw)
 		b += e[2 * r + 1] * e[2 * r + 1];
 	}
 	*ri = s->sig_i * sqrt(a / (double)s->nrows);
-	*rw = s->sig_w * sqrt(b / (double)s->nrows);
+	*rw = s->sig_w * sqrt(b / (double)s->nspeed);
 }
 
 /* The Jacobian (m x q, row-major) of the residuals at x by central
@@ -300,14 +304,18 @@ hs_status hs_ident_oe(const hs_log *log, const hs_oe_opts *o, const double start
 		goto done;
 	}
 	const double span = o->fold * log->dt_s;
-	for (size_t k = o->first > o->burn_in ? o->first : o->burn_in; k + o->fold <= s.end;
-	     k += o->fold) {
+	/* every row's current (a folded 10 kHz log has nine a speed sample),
+	 * the speed over the fold rows from each fold-th one */
+	s.k0 = o->first > o->burn_in ? o->first : o->burn_in;
+	for (size_t k = s.k0; k + o->fold <= s.end; k++) {
 		const double wm = (log->theta_rad[k + o->fold] - log->theta_rad[k]) / span;
-		if (fabs(wm) >= o->w_min_rad_s)
+		if (fabs(wm) >= o->w_min_rad_s) {
 			s.rows[s.nrows++] = k;
+			s.nspeed += (k - s.k0) % o->fold == 0;
+		}
 	}
-	if (s.nrows < 50) {
-		st = hs_fail(err, HS_ERR_INVALID, "output error: %zu rows turn", s.nrows);
+	if (s.nspeed < 50) {
+		st = hs_fail(err, HS_ERR_INVALID, "output error: %zu rows turn", s.nspeed);
 		goto done;
 	}
 	/* each simulated row's speed window ends within the simulation */
@@ -388,7 +396,7 @@ hs_status hs_ident_oe(const hs_log *log, const hs_oe_opts *o, const double start
 		p_all[s.free_idx[j]] = x[j] * s.scale[s.free_idx[j]];
 	const double pole =
 	    (p_all[HS_OE_K] * p_all[HS_OE_K] / p_all[HS_OE_R] + p_all[HS_OE_B]) / p_all[HS_OE_J];
-	size_t lag = (size_t)ceil(2.0 / (pole * span));
+	size_t lag = (size_t)ceil(2.0 / (pole * log->dt_s)); /* the rows are dt apart */
 	lag = lag < 5 ? 5 : lag > s.nrows / 10 ? s.nrows / 10 : lag;
 	double cx[HS_OE_N][HS_OE_N];
 	if (!sandwich(&s, Jm, e, lag, cx)) {
