@@ -677,6 +677,11 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 		note(r, "no current_A column: R, Kt, J and b cannot be told apart from voltage and "
 			"speed; "
 			"only g = Kt/(R J), p = (Kt Ke/R + b)/J and f = tau_c/J are determined");
+		/* the refinement needs the current: what is left is first order */
+		note(r, "g, p and f come from a first-order model, which takes L/R as far below "
+			"the sample time; where it is not they are biased beyond their intervals "
+			"(f +74 % on a 24 V motor with L/R = 0.4 ms at 1 kHz, docs/"
+			"identification.md): log the current to have L in the fit");
 	}
 	if (!r->used_current && o->fix_R_ohm > 0) {
 		R = o->fix_R_ohm;
