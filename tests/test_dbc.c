@@ -90,7 +90,6 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 	refused("BO_ 1 A: 8 E\nBA_ \"GenMsgSendType\" BO_ 1 0;\n",
 		"bad.dbc:12: BA_ \"GenMsgSendType\": not supported");
 	refused("SIG_VALTYPE_ 1 S : 1;\n", "bad.dbc:11: SIG_VALTYPE_: not supported");
-	refused("VAL_TABLE_ T 0 \"a\" ;\n", "bad.dbc:11: VAL_TABLE_: not supported");
 	refused("BO_ 1 A: 8 E\n SG_ S : 60|8@1+ (1,0) [0|0] \"\" H\n",
 		"bad.dbc:12: SG_ S: 60|8@1 does not fit the 8-byte frame A");
 	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n SG_ T : 4|8@1+ (1,0) "
@@ -99,19 +98,61 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 	refused("BO_ 1 A: 8 E\nBO_ 1 B: 8 E\n",
 		"bad.dbc:12: BO_ B: id or name already used on line 11");
 	refused("BO_ 4096 A: 8 E\n", "id 0x1000 does not fit 11 bits");
-	refused("BO_ 3221225472 VECTOR__INDEPENDENT_SIG_MSG: 0 V\n",
-		"VECTOR__INDEPENDENT_SIG_MSG is not supported");
 	refused("BO_ 1 A: 9 E\n", "bad.dbc:11: BO_ A: 9 bytes");
 	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@2+ (1,0) [0|0] \"\" H\n",
 		"byte order must be @0 or @1");
-	refused("CM_ SG_ 1 S \"x\";\n", "bad.dbc:11: CM_ SG_: no BO_ 1 above");
-	refused("BO_ 1 A: 8 E\nVAL_ 1 Nope 0 \"a\" ;\n",
-		"bad.dbc:12: VAL_: no signal Nope in BO_ A");
 	refused("CM_ \"never ends;\n", "bad.dbc:11: a string that never ends");
 	refused(" SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:11: SG_ outside a BO_");
 	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0 [0|0] \"\" H\n", "bad.dbc:12: SG_ offset");
 	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0) [5|-5] \"\" H\n",
 		"bad.dbc:12: SG_ S: range [5|-5]: min > max");
+}
+
+/* What production files hold and Vector's tools read: names that start
+ * with a digit, a BU_ over several lines, an escaped quote in a comment,
+ * VAL_TABLE_ and BO_TX_BU_, VECTOR__INDEPENDENT_SIG_MSG; comments and
+ * value descriptions on frames or signals the file does not have, and a
+ * broken one, are warnings with their line, not refusals. */
+static void test_real_world_constructs_load_and_warn(void **state)
+{
+	(void)state;
+	const char *text = "VERSION \"\"\nNS_ :\n\tCM_\nBS_:\nBU_: ECU\n  HIL 2ND_NODE\n\n"
+			   "VAL_TABLE_ Gears 0 \"P\" 1 \"R\" ;\n"
+			   "BO_ 100 4WD_Status: 8 ECU\n"
+			   " SG_ 2WD_Active : 0|1@1+ (1,0) [0|1] \"\" HIL\n"
+			   " SG_ Gear : 8|4@1+ (1,0) [0|15] \"\" HIL 2ND_NODE\n"
+			   "BO_TX_BU_ 100 : ECU,HIL;\n"
+			   "BO_ 3221225472 VECTOR__INDEPENDENT_SIG_MSG: 0 Vector__XXX\n"
+			   " SG_ Orphan : 0|8@1+ (1,0) [0|0] \"\" Vector__XXX\n"
+			   "CM_ SG_ 100 Gear \"the \\\"selected\\\" gear\";\n"
+			   "CM_ SG_ 3221225472 Orphan \"on no frame\";\n"
+			   "CM_ BO_ 200 \"a frame deleted long ago\";\n"
+			   "VAL_ 100 Nope 0 \"a\" ;\n"
+			   "VAL_ 100 Gear 0 \"P\" 1 ;\n"
+			   "CM_ SG_ 100 Gear 42;\n";
+	hs_dbc d;
+	hs_err e;
+	if (hs_dbc_load_string(text, "real.dbc", &d, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	assert_int_equal(d.n_msgs, 1); /* the independent signals are on no frame */
+	const hs_dbc_message *m = hs_dbc_message_by_name(&d, "4WD_Status");
+	assert_non_null(m);
+	assert_int_equal(m->n_signals, 2);
+	const hs_dbc_signal *g = hs_dbc_signal_by_name(m, "Gear");
+	assert_non_null(hs_dbc_signal_by_name(m, "2WD_Active"));
+	assert_non_null(g);
+	assert_string_equal(g->comment, "the \\\"selected\\\" gear"); /* kept as written */
+	assert_int_equal(d.n_warnings, 5);
+	const char *want[] = {"real.dbc:16: CM_ SG_: no BO_ 3221225472 above (VECTOR__INDEPENDENT",
+			      "real.dbc:17: CM_ BO_: no BO_ 200 above",
+			      "real.dbc:18: VAL_: no signal Nope in BO_ 4WD_Status",
+			      "real.dbc:19: VAL_ Gear: expected a description",
+			      "real.dbc:20: CM_: expected the text"};
+	for (size_t k = 0; k < sizeof want / sizeof want[0]; k++)
+		if (!strstr(d.warnings, want[k]))
+			fail_msg("warnings lack %s: [%s]", want[k], d.warnings);
+	hs_dbc_free(&d);
+	assert_null(d.warnings);
 }
 
 /* Saturation past 53 bits, where 2^n - 1 is no double: a value out of a
@@ -322,6 +363,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 	    cmocka_unit_test(test_every_construct_of_the_subset),
 	    cmocka_unit_test(test_every_refusal_names_file_line_and_construct),
+	    cmocka_unit_test(test_real_world_constructs_load_and_warn),
 	    cmocka_unit_test(test_wide_signals_saturate_to_their_integer_bounds),
 	    cmocka_unit_test(test_crc8_check_value_and_e2e),
 	    cmocka_unit_test(test_map_and_bus_load),

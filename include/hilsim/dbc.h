@@ -72,12 +72,20 @@ typedef struct hs_dbc {
 	char path[256];
 	hs_dbc_message *msg;
 	size_t n_msgs;
+	char *warnings;    /* "file:line: text" lines: statements read and skipped (a
+			    * comment or value description on a frame or signal the
+			    * file does not have, a broken one); NULL when none */
+	size_t n_warnings; /* how many lines warnings holds */
 } hs_dbc;
 
 /* Parses a DBC file (text: a string, name used in messages). Errors read
  * "motor.dbc:12: SG_ Speed M : multiplexed signals are not supported".
  * Also refused: a signal that does not fit its frame, overlapping signals,
- * two frames with one id or name. */
+ * two frames with one id or name. Names may start with a digit, BU_ may
+ * span lines, strings may hold \" ; VAL_TABLE_ and BO_TX_BU_ are read and
+ * change nothing, VECTOR__INDEPENDENT_SIG_MSG's signals are dropped (on
+ * no frame). A CM_, VAL_ or BA_ that names a missing frame or signal, or
+ * whose text is broken, is skipped with a line in out->warnings. */
 HS_API hs_status hs_dbc_load_file(const char *path, hs_dbc *out, hs_err *err);
 HS_API hs_status hs_dbc_load_string(const char *text, const char *name, hs_dbc *out, hs_err *err);
 HS_API void hs_dbc_free(hs_dbc *d);

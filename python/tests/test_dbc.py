@@ -1,7 +1,10 @@
 """hilsim's DBC bit packing against an independent implementation,
 python3-canmatrix, on hundreds of random values per frame: Intel and
 Motorola, signed, odd lengths up to 64 bits, a 29-bit id, a 64-byte CAN FD
-frame, and the example matrix."""
+frame, the example matrix, and a matrix with the constructs production
+files hold (names starting with a digit, a multi-line BU_, VAL_TABLE_,
+BO_TX_BU_, VECTOR__INDEPENDENT_SIG_MSG, escaped quotes, comments on
+missing frames)."""
 
 import ctypes
 import random
@@ -28,7 +31,12 @@ for name, res, args in [
     getattr(can, name).restype = res
     getattr(can, name).argtypes = args
 
-FILES = [ROOT / "tests" / "can" / n for n in ("packing.dbc", "fd.dbc")] + [ROOT / "examples" / "can" / "motor.dbc"]
+FILES = [ROOT / "tests" / "can" / n for n in ("packing.dbc", "fd.dbc", "real-world.dbc")] + [
+    ROOT / "examples" / "can" / "motor.dbc"
+]
+# Vector's store for signals on no frame: canmatrix lists it as a frame,
+# hilsim drops it (nothing sends it)
+PSEUDO = "VECTOR__INDEPENDENT_SIG_MSG"
 
 
 class HsDbc:
@@ -59,7 +67,8 @@ def test_packing_matches_canmatrix(path):
     hs = HsDbc(path)
     rng = random.Random(20261213)
     checked = 0
-    for frame in db.frames:
+    frames = [f for f in db.frames if f.name != PSEUDO]
+    for frame in frames:
         sigs = {s.name: hs.signal(frame.name, s.name) for s in frame.signals}
         for _ in range(300):
             raws = {}
@@ -80,4 +89,4 @@ def test_packing_matches_canmatrix(path):
                 can.hs_dbc_set_raw(buf, sp, raws[name] & ((1 << 64) - 1))
             assert buf.raw == data, frame.name
             checked += 1
-    assert checked == 300 * len(db.frames)
+    assert checked == 300 * len(frames)

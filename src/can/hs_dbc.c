@@ -65,6 +65,8 @@ static bool advance(lexer *x)
 	} else if (*s == '"') {
 		const char *e = s + 1;
 		while (*e && *e != '"') {
+			if (*e == '\\' && e[1] && e[1] != '\n')
+				e++; /* an escaped character (\" inside a comment) */
 			if (*e == '\n')
 				x->line++;
 			e++;
@@ -90,6 +92,13 @@ static bool advance(lexer *x)
 		}
 		t->kind = T_NUM;
 		t->len = (size_t)(end - s);
+		if (is_ident(*end)) { /* a name that starts with a digit: 2WD_Speed */
+			while (is_ident(*end))
+				end++;
+			t->kind = T_IDENT;
+			t->num = 0;
+			t->len = (size_t)(end - s);
+		}
 		s = end;
 	} else if (is_ident(*s)) {
 		const char *e = s;
@@ -177,6 +186,45 @@ static char *dup_tok(const tok *t)
 		s[t->len] = '\0';
 	}
 	return s;
+}
+
+/* The statement keywords of the DBC format: a name list (BU_'s) ends at
+ * the first. */
+static bool is_keyword(const tok *t)
+{
+	static const char *const kw[] = {"VERSION",      "NS_",
+					 "BS_",          "BU_",
+					 "BO_",          "SG_",
+					 "CM_",          "VAL_",
+					 "VAL_TABLE_",   "BA_DEF_",
+					 "BA_DEF_DEF_",  "BA_",
+					 "BO_TX_BU_",    "EV_",
+					 "ENVVAR_DATA_", "SGTYPE_",
+					 "SIG_GROUP_",   "SIG_VALTYPE_",
+					 "SG_MUL_VAL_",  "BA_DEF_REL_",
+					 "BA_REL_",      "BA_DEF_DEF_REL_",
+					 "BU_SG_REL_",   "BU_EV_REL_",
+					 "BU_BO_REL_",   "CAT_DEF_",
+					 "CAT_",         "FILTER",
+					 "EV_DATA_",     "SIG_TYPE_REF_"};
+	for (size_t k = 0; k < sizeof kw / sizeof kw[0]; k++)
+		if (tok_is(t, kw[k]))
+			return true;
+	return false;
+}
+
+/* Keeps a warning, "file:line: text", for the caller to show. */
+static void warn(hs_dbc *d, const char *text)
+{
+	size_t have = d->warnings ? strlen(d->warnings) : 0, add = strlen(text);
+	char *w = realloc(d->warnings, have + add + 2);
+	if (!w)
+		return; /* out of memory: the warning is lost, the file still loads */
+	memcpy(w + have, text, add);
+	w[have + add] = '\n';
+	w[have + add + 1] = '\0';
+	d->warnings = w;
+	d->n_warnings++;
 }
 
 /* ---- the database ---- */
@@ -329,6 +377,15 @@ static bool parse_message(lexer *x, hs_dbc *d)
 	    !expect_uint(x, "BO_ DLC", 64, &dlc) ||
 	    !expect_ident(x, "BO_ sender", m.sender, sizeof m.sender))
 		return false;
+	if (id == 0xC0000000u) {
+		/* VECTOR__INDEPENDENT_SIG_MSG: Vector's store for signals on no
+		 * frame (none is sent or received as such): its SG_ lines are
+		 * read and dropped */
+		while (x->cur.kind != T_END && !(is_keyword(&x->cur) && !tok_is(&x->cur, "SG_")))
+			if (!advance(x))
+				return false;
+		return true;
+	}
 	m.extended = (id & 0x80000000u) != 0;
 	m.id = (uint32_t)(id & 0x1FFFFFFFu);
 	m.dlc = (unsigned)dlc;
@@ -339,10 +396,9 @@ static bool parse_message(lexer *x, hs_dbc *d)
 		return false;
 	}
 	if ((id & 0x60000000u) && m.extended) {
-		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BO_ %s: id %llu: not a CAN id (%s)", x->name,
-			line, m.name, (unsigned long long)id,
-			id == 0xC0000000u ? "VECTOR__INDEPENDENT_SIG_MSG is not supported"
-					  : "bits 29-30 set");
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: BO_ %s: id %llu: not a CAN id (bits 29-30 set)", x->name, line,
+			m.name, (unsigned long long)id);
 		return false;
 	}
 	static const unsigned fd_sizes[] = {12, 16, 20, 24, 32, 48, 64};
@@ -379,32 +435,52 @@ static bool parse_message(lexer *x, hs_dbc *d)
 	return true;
 }
 
-/* The frame and signal a CM_/VAL_/BA_ names: BO_ ID [SIG]. */
-static bool find_target(lexer *x, hs_dbc *d, const char *what, bool want_signal, hs_dbc_message **m,
-			hs_dbc_signal **s)
+/* The frame and signal a CM_/VAL_/BA_ names: BO_ ID [SIG]. FOUND, BAD
+ * (a syntax error, err set) or MISSING (no such frame or signal: err says
+ * which, and the caller warns and skips the statement, as Vector's tools
+ * and cantools do: real files comment on frames they deleted). */
+typedef enum { FOUND, BAD, MISSING } target;
+
+static target find_target(lexer *x, hs_dbc *d, const char *what, bool want_signal,
+			  hs_dbc_message **m, hs_dbc_signal **s)
 {
 	int line = x->cur.line;
 	uint64_t id;
 	if (!expect_uint(x, what, 4294967295.0, &id))
-		return false;
+		return BAD;
 	*m = msg_by_id(d, id);
+	char name[64] = "";
+	if (want_signal && !expect_ident(x, what, name, sizeof name))
+		return BAD;
 	if (!*m) {
-		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: no BO_ %llu above", x->name, line, what,
-			(unsigned long long)id);
-		return false;
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: no BO_ %llu above%s", x->name, line, what,
+			(unsigned long long)id,
+			id == 0xC0000000u
+			    ? " (VECTOR__INDEPENDENT_SIG_MSG's signals are on no frame)"
+			    : "");
+		return MISSING;
 	}
 	if (!want_signal)
-		return true;
-	char name[64];
-	if (!expect_ident(x, what, name, sizeof name))
-		return false;
+		return FOUND;
 	*s = sig_by_name(*m, name);
 	if (!*s) {
 		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: %s: no signal %s in BO_ %s", x->name, line,
 			what, name, (*m)->name);
-		return false;
+		return MISSING;
 	}
-	return true;
+	return FOUND;
+}
+
+static bool skip_statement(lexer *x, const char *what);
+
+/* A statement that names no frame or signal, or whose text is broken: a
+ * warning, and the statement read to its ';'. */
+static bool warn_and_skip(lexer *x, hs_dbc *d, const char *what)
+{
+	char msg[sizeof x->err->msg + 40];
+	snprintf(msg, sizeof msg, "%s; the statement is skipped", x->err->msg);
+	warn(d, msg);
+	return skip_statement(x, what);
 }
 
 static bool parse_comment(lexer *x, hs_dbc *d)
@@ -414,14 +490,17 @@ static bool parse_comment(lexer *x, hs_dbc *d)
 	char **dst = NULL, *scratch = NULL;
 	hs_dbc_message *m;
 	hs_dbc_signal *s;
-	if (tok_is(&x->cur, "BO_")) {
-		if (!advance(x) || !find_target(x, d, "CM_ BO_", false, &m, &s))
+	if (tok_is(&x->cur, "BO_") || tok_is(&x->cur, "SG_")) {
+		const bool sig = tok_is(&x->cur, "SG_");
+		const char *what = sig ? "CM_ SG_" : "CM_ BO_";
+		if (!advance(x))
 			return false;
-		dst = &m->comment;
-	} else if (tok_is(&x->cur, "SG_")) {
-		if (!advance(x) || !find_target(x, d, "CM_ SG_", true, &m, &s))
-			return false;
-		dst = &s->comment;
+		switch (find_target(x, d, what, sig, &m, &s)) {
+		case BAD: return false;
+		case MISSING: return warn_and_skip(x, d, what);
+		case FOUND: break;
+		}
+		dst = sig ? &s->comment : &m->comment;
 	} else if (tok_is(&x->cur, "BU_") || tok_is(&x->cur, "EV_")) {
 		if (!advance(x) || !advance(x)) /* the node's or variable's name */
 			return false;
@@ -432,7 +511,8 @@ static bool parse_comment(lexer *x, hs_dbc *d)
 	if (x->cur.kind != T_STR) {
 		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: CM_: expected the text as \"...\"", x->name,
 			x->cur.line);
-		return false;
+		free(scratch);
+		return warn_and_skip(x, d, "CM_");
 	}
 	free(*dst);
 	*dst = dup_tok(&x->cur);
@@ -445,8 +525,13 @@ static bool parse_values(lexer *x, hs_dbc *d)
 	int line = x->cur.line;
 	hs_dbc_message *m;
 	hs_dbc_signal *s;
-	if (!advance(x) || !find_target(x, d, "VAL_", true, &m, &s))
+	if (!advance(x))
 		return false;
+	switch (find_target(x, d, "VAL_", true, &m, &s)) {
+	case BAD: return false;
+	case MISSING: return warn_and_skip(x, d, "VAL_");
+	case FOUND: break;
+	}
 	while (x->cur.kind == T_NUM) {
 		double v = x->cur.num;
 		if (!advance(x))
@@ -454,7 +539,7 @@ static bool parse_values(lexer *x, hs_dbc *d)
 		if (x->cur.kind != T_STR) {
 			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: VAL_ %s: expected a description",
 				x->name, x->cur.line, s->name);
-			return false;
+			return warn_and_skip(x, d, "VAL_");
 		}
 		hs_dbc_value *nv = realloc(s->values, (s->n_values + 1) * sizeof *nv);
 		if (!nv) {
@@ -515,8 +600,14 @@ static bool parse_attribute(lexer *x, hs_dbc *d)
 	hs_dbc_message *m;
 	hs_dbc_signal *s;
 	double v;
-	if (!advance(x) || !find_target(x, d, "BA_ \"GenMsgCycleTime\"", false, &m, &s) ||
-	    !expect_num(x, "GenMsgCycleTime", &v))
+	if (!advance(x))
+		return false;
+	switch (find_target(x, d, "BA_ \"GenMsgCycleTime\"", false, &m, &s)) {
+	case BAD: return false;
+	case MISSING: return warn_and_skip(x, d, "BA_");
+	case FOUND: break;
+	}
+	if (!expect_num(x, "GenMsgCycleTime", &v))
 		return false;
 	if (v < 0 || v > 1e6) {
 		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: GenMsgCycleTime %g ms: out of range", x->name,
@@ -544,13 +635,24 @@ static bool parse_all(lexer *x, hs_dbc *d)
 			while (x->cur.kind == T_IDENT && !tok_is(&x->cur, "BS_"))
 				if (!advance(x))
 					return false;
-		} else if (tok_is(t, "BS_") || tok_is(t, "BU_")) { /* to the end of its line */
+		} else if (tok_is(t, "BS_")) { /* to the end of its line */
 			int line = t->line;
 			if (!advance(x))
 				return false;
 			while (x->cur.kind != T_END && x->cur.line == line)
 				if (!advance(x))
 					return false;
+		} else if (tok_is(t, "BU_")) { /* the node names, over lines, to a keyword */
+			if (!advance(x) || !expect_punct(x, ':', "BU_"))
+				return false;
+			while (x->cur.kind == T_IDENT && !is_keyword(&x->cur))
+				if (!advance(x))
+					return false;
+		} else if (tok_is(t, "VAL_TABLE_") || tok_is(t, "BO_TX_BU_")) {
+			/* named value tables and a frame's other senders: they change
+			 * no frame's layout; read to their ';' */
+			if (!skip_statement(x, tok_is(t, "BO_TX_BU_") ? "BO_TX_BU_" : "VAL_TABLE_"))
+				return false;
 		} else if (tok_is(t, "BO_")) {
 			if (!parse_message(x, d))
 				return false;
@@ -572,8 +674,8 @@ static bool parse_all(lexer *x, hs_dbc *d)
 		} else {
 			hs_fail(x->err, HS_ERR_PARSE,
 				"%s:%d: %.*s: not supported (hilsim reads VERSION, NS_, BS_, BU_, "
-				"BO_, SG_, CM_, VAL_, BA_DEF_, BA_DEF_DEF_ and BA_ "
-				"\"GenMsgCycleTime\")",
+				"BO_, SG_, CM_, VAL_, VAL_TABLE_, BO_TX_BU_, BA_DEF_, BA_DEF_DEF_ "
+				"and BA_ \"GenMsgCycleTime\")",
 				x->name, t->line, (int)(t->len < 40 ? t->len : 40), t->p);
 			return false;
 		}
@@ -643,8 +745,11 @@ void hs_dbc_free(hs_dbc *d)
 		free(m->comment);
 	}
 	free(d->msg);
+	free(d->warnings);
 	d->msg = NULL;
 	d->n_msgs = 0;
+	d->warnings = NULL;
+	d->n_warnings = 0;
 }
 
 const hs_dbc_message *hs_dbc_message_by_name(const hs_dbc *d, const char *name)

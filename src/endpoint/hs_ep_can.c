@@ -4,6 +4,7 @@
  * The frames hilsim sends go out at the map's periods in plant time. */
 #include <inttypes.h>
 #include <limits.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -185,6 +186,12 @@ static hs_status can_on(hs_can_bus *bus, const char *iface, const char *name,
 		hs_can_bus_close(bus);
 		free(c);
 		return st;
+	}
+	/* what the DBC reader skipped, said before the loop starts */
+	for (const char *w = c->map.dbc.warnings; w && *w;) {
+		size_t len = strcspn(w, "\n");
+		fprintf(stderr, "hilsim: warning: %.*s\n", (int)len, w);
+		w += len + (w[len] == '\n');
 	}
 	if (c->map.n_axes != o->n_axes)
 		st = hs_fail(err, HS_ERR_INVALID, "%s: duties for %u axes, the session has %u",
