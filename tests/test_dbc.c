@@ -92,9 +92,6 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 	refused("SIG_VALTYPE_ 1 S : 1;\n", "bad.dbc:11: SIG_VALTYPE_: not supported");
 	refused("BO_ 1 A: 8 E\n SG_ S : 60|8@1+ (1,0) [0|0] \"\" H\n",
 		"bad.dbc:12: SG_ S: 60|8@1 does not fit the 8-byte frame A");
-	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n SG_ T : 4|8@1+ (1,0) "
-		"[0|0] \"\" H\n",
-		"bad.dbc:13: SG_ T overlaps SG_ S (line 12) at bit 4");
 	refused("BO_ 1 A: 8 E\nBO_ 1 B: 8 E\n",
 		"bad.dbc:12: BO_ B: id or name already used on line 11");
 	refused("BO_ 4096 A: 8 E\n", "id 0x1000 does not fit 11 bits");
@@ -300,6 +297,53 @@ static void map_refused(const char *text, const char *want)
 		fail_msg("message '%s' lacks '%s'", e.msg, want);
 }
 
+static void write_file(char *path, const char *text)
+{
+	int fd = mkstemp(path);
+	FILE *f = fdopen(fd, "w");
+	fputs(text, f);
+	fclose(f);
+}
+
+/* Overlapping signals: the file loads with a warning naming both; a map
+ * may read them (the command frame) but not send a frame that holds them. */
+static void test_overlapping_signals_read_not_sent(void **state)
+{
+	(void)state;
+	char dbc[] = "/tmp/hs-dbc-XXXXXX", ok[] = "/tmp/hs-map-XXXXXX",
+	     bad[] = "/tmp/hs-map-XXXXXX";
+	write_file(dbc, HEAD "BO_ 16 Cmd: 8 ECU\n"
+			     " SG_ Duty : 0|16@1- (0.0001,0) [-1|1] \"\" HIL\n"
+			     " SG_ DutyLow : 0|8@1+ (1,0) [0|0] \"\" HIL\n"
+			     "BO_ 17 Telem: 8 HIL\n"
+			     " SG_ A : 0|8@1+ (1,0) [0|0] \"\" ECU\n"
+			     " SG_ B : 4|8@1+ (1,0) [0|0] \"\" ECU\n"
+			     "BO_ 18 Counts: 8 HIL\n"
+			     " SG_ C : 0|32@1- (1,0) [0|0] \"\" ECU\n");
+	write_file(ok, "[command]\nframe = Cmd\nduty_0 = Duty\n"
+		       "[frame Counts]\nperiod_ms = 1\nC = counts\n");
+	write_file(bad, "[command]\nframe = Cmd\nduty_0 = Duty\n"
+			"[frame Telem]\nperiod_ms = 10\nA = zero\nB = zero\n");
+	hs_dbc d;
+	hs_err e;
+	assert_int_equal(hs_dbc_load_file(dbc, &d, &e), HS_OK);
+	assert_int_equal(d.n_warnings, 2);
+	assert_non_null(
+	    strstr(d.warnings, ":13: SG_ DutyLow overlaps SG_ Duty (line 12) at bit 0"));
+	assert_non_null(strstr(d.warnings, ":16: SG_ B overlaps SG_ A (line 15) at bit 4"));
+	hs_dbc_free(&d);
+	hs_can_map m;
+	if (hs_can_map_load(ok, dbc, &m, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	hs_can_map_free(&m);
+	assert_int_not_equal(hs_can_map_load(bad, dbc, &m, &e), HS_OK);
+	if (!strstr(e.msg, ":4: [frame Telem]: Telem's signals A and B overlap at bit 4"))
+		fail_msg("message '%s'", e.msg);
+	remove(dbc);
+	remove(ok);
+	remove(bad);
+}
+
 static void test_map_refusals(void **state)
 {
 	(void)state;
@@ -368,6 +412,7 @@ int main(void)
 	    cmocka_unit_test(test_crc8_check_value_and_e2e),
 	    cmocka_unit_test(test_map_and_bus_load),
 	    cmocka_unit_test(test_map_refusals),
+	    cmocka_unit_test(test_overlapping_signals_read_not_sent),
 	    cmocka_unit_test(test_map_bit_rate_switch),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);

@@ -80,8 +80,8 @@ typedef struct hs_dbc {
 
 /* Parses a DBC file (text: a string, name used in messages). Errors read
  * "motor.dbc:12: SG_ Speed M : multiplexed signals are not supported".
- * Also refused: a signal that does not fit its frame, overlapping signals,
- * two frames with one id or name. Names may start with a digit, BU_ may
+ * Also refused: a signal that does not fit its frame, two frames with one
+ * id or name. Overlapping signals are read, with a warning. Names may start with a digit, BU_ may
  * span lines, strings may hold \" ; VAL_TABLE_ and BO_TX_BU_ are read and
  * change nothing, VECTOR__INDEPENDENT_SIG_MSG's signals are dropped (on
  * no frame). A CM_, VAL_ or BA_ that names a missing frame or signal, or
@@ -89,6 +89,12 @@ typedef struct hs_dbc {
 HS_API hs_status hs_dbc_load_file(const char *path, hs_dbc *out, hs_err *err);
 HS_API hs_status hs_dbc_load_string(const char *text, const char *name, hs_dbc *out, hs_err *err);
 HS_API void hs_dbc_free(hs_dbc *d);
+
+/* Whether two signals of m share a bit: the first such pair (a before b
+ * in the file) and their lowest shared bit. A file may hold them (read
+ * with a warning); a frame hilsim sends may not (hs_can_map_load). */
+HS_API bool hs_dbc_first_overlap(const hs_dbc_message *m, const hs_dbc_signal **a,
+				 const hs_dbc_signal **b, unsigned *bit);
 
 /* By name; NULL if none. */
 HS_API const hs_dbc_message *hs_dbc_message_by_name(const hs_dbc *d, const char *name);

@@ -266,6 +266,14 @@ static hs_status parse_tx(hs_can_map *m, keys *c, const char *sec, int sec_line,
 			       m->path, sec_line, sec, name, m->dbc.path);
 	}
 	t->period_s = ms * 1e-3;
+	const hs_dbc_signal *oa, *ob;
+	unsigned bit;
+	if (hs_dbc_first_overlap(t->msg, &oa, &ob, &bit))
+		return hs_fail(err, HS_ERR_INVALID,
+			       "%s:%d: [%s]: %s's signals %s and %s overlap at bit %u (%s lines %d "
+			       "and %d): hilsim writes every signal of a frame it sends",
+			       m->path, sec_line, sec, name, oa->name, ob->name, bit, m->dbc.path,
+			       oa->line, ob->line);
 	if (parse_data_id(m, c, sec, t->msg, &t->e2e, err))
 		return HS_ERR_INVALID;
 	for (size_t s = 0; s < t->msg->n_signals; s++) {

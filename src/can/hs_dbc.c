@@ -267,7 +267,36 @@ static bool signal_bits(const hs_dbc_signal *s, unsigned dlc, unsigned *pos)
 	return true;
 }
 
-static bool parse_signal(lexer *x, hs_dbc_message *m)
+/* Whether two signals of a frame share a bit; the lowest in *bit. */
+static bool overlap_bit(const hs_dbc_signal *a, const hs_dbc_signal *b, unsigned dlc, unsigned *bit)
+{
+	unsigned pa[64], pb[64];
+	signal_bits(a, dlc, pa);
+	signal_bits(b, dlc, pb);
+	bool any = false;
+	for (unsigned i = 0; i < a->length; i++)
+		for (unsigned j = 0; j < b->length; j++)
+			if (pa[i] == pb[j] && (!any || pa[i] < *bit)) {
+				*bit = pa[i];
+				any = true;
+			}
+	return any;
+}
+
+bool hs_dbc_first_overlap(const hs_dbc_message *m, const hs_dbc_signal **a, const hs_dbc_signal **b,
+			  unsigned *bit)
+{
+	for (size_t i = 0; i < m->n_signals; i++)
+		for (size_t j = 0; j < i; j++)
+			if (overlap_bit(&m->signal[i], &m->signal[j], m->dlc, bit)) {
+				*a = &m->signal[j];
+				*b = &m->signal[i];
+				return true;
+			}
+	return false;
+}
+
+static bool parse_signal(lexer *x, hs_dbc *d, hs_dbc_message *m)
 {
 	int line = x->cur.line;
 	hs_dbc_signal s = {.line = line};
@@ -345,17 +374,20 @@ static bool parse_signal(lexer *x, hs_dbc_message *m)
 				x->name, line, s.name, m->name, m->signal[k].line);
 			return false;
 		}
-		unsigned op[64];
-		signal_bits(&m->signal[k], m->dlc, op);
-		for (unsigned i = 0; i < s.length; i++)
-			for (unsigned j = 0; j < m->signal[k].length; j++)
-				if (pos[i] == op[j]) {
-					hs_fail(x->err, HS_ERR_PARSE,
-						"%s:%d: SG_ %s overlaps SG_ %s (line %d) at bit %u",
-						x->name, line, s.name, m->signal[k].name,
-						m->signal[k].line, pos[i]);
-					return false;
-				}
+	}
+	/* overlapping signals are in real files (two views of one field):
+	 * read, with a warning; a map refuses to send such a frame */
+	for (size_t k = 0; k < m->n_signals; k++) {
+		unsigned bit;
+		if (overlap_bit(&s, &m->signal[k], m->dlc, &bit)) {
+			char msg[400];
+			snprintf(msg, sizeof msg,
+				 "%s:%d: SG_ %s overlaps SG_ %s (line %d) at bit %u: either may be "
+				 "read; a frame hilsim sends cannot hold both",
+				 x->name, line, s.name, m->signal[k].name, m->signal[k].line, bit);
+			warn(d, msg);
+			break;
+		}
 	}
 	hs_dbc_signal *ns = realloc(m->signal, (m->n_signals + 1) * sizeof *ns);
 	if (!ns) {
@@ -420,7 +452,7 @@ static bool parse_message(lexer *x, hs_dbc *d)
 			return false;
 		}
 	while (tok_is(&x->cur, "SG_"))
-		if (!parse_signal(x, &m)) {
+		if (!parse_signal(x, d, &m)) {
 			free(m.signal);
 			return false;
 		}
