@@ -87,8 +87,6 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 	refused("BO_ 1 A: 8 E\n SG_ Mux M : 0|8@1+ (1,0) [0|0] \"\" H\n",
 		"bad.dbc:12: SG_ Mux M: multiplexed signals are not supported");
 	refused("BO_ 1 A: 8 E\n SG_ S m3 : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:12: SG_ S m3");
-	refused("BO_ 1 A: 8 E\nBA_ \"GenMsgSendType\" BO_ 1 0;\n",
-		"bad.dbc:12: BA_ \"GenMsgSendType\": not supported");
 	refused("SIG_VALTYPE_ 1 S : 1;\n", "bad.dbc:11: SIG_VALTYPE_: not supported");
 	refused("BO_ 1 A: 8 E\n SG_ S : 60|8@1+ (1,0) [0|0] \"\" H\n",
 		"bad.dbc:12: SG_ S: 60|8@1 does not fit the 8-byte frame A");
@@ -126,7 +124,16 @@ static void test_real_world_constructs_load_and_warn(void **state)
 			   "CM_ BO_ 200 \"a frame deleted long ago\";\n"
 			   "VAL_ 100 Nope 0 \"a\" ;\n"
 			   "VAL_ 100 Gear 0 \"P\" 1 ;\n"
-			   "CM_ SG_ 100 Gear 42;\n";
+			   "CM_ SG_ 100 Gear 42;\n"
+			   "BA_DEF_ BO_ \"GenMsgSendType\" ENUM \"Cyclic\",\"OnEvent\";\n"
+			   "BA_DEF_DEF_ \"GenMsgSendType\" \"Cyclic\";\n"
+			   "BA_DEF_DEF_ \"GenSigStartValue\" 0;\n"
+			   "BA_ \"BusType\" \"CAN FD\";\n"
+			   "BA_ \"NodeLayerModules\" BU_ ECU \"CANoeILNVector.dll\";\n"
+			   "BA_ \"GenMsgSendType\" BO_ 100 1;\n"
+			   "BA_ \"GenMsgCycleTime\" BO_ 100 20;\n"
+			   "BA_ \"GenSigStartValue\" SG_ 100 Gear 3;\n"
+			   "BA_ \"GenMsgSendType\" BO_ 300 1;\n";
 	hs_dbc d;
 	hs_err e;
 	if (hs_dbc_load_string(text, "real.dbc", &d, &e) != HS_OK)
@@ -139,7 +146,22 @@ static void test_real_world_constructs_load_and_warn(void **state)
 	assert_non_null(hs_dbc_signal_by_name(m, "2WD_Active"));
 	assert_non_null(g);
 	assert_string_equal(g->comment, "the \\\"selected\\\" gear"); /* kept as written */
-	assert_int_equal(d.n_warnings, 5);
+	assert_int_equal(d.n_warnings, 6);
+	assert_non_null(
+	    strstr(d.warnings, "real.dbc:29: BA_ \"GenMsgSendType\": no BO_ 300 above"));
+	/* every BA_ kept, and queryable with its default */
+	assert_int_equal(d.n_attrs, 7); /* the one on BO_ 300 skipped */
+	const hs_dbc_attr *a = hs_dbc_attribute(&d, "GenMsgSendType", m, NULL);
+	assert_true(a && !a->is_string && a->number == 1 && a->line == 26);
+	assert_true(m->cycle_ms == 20);
+	a = hs_dbc_attribute(&d, "GenSigStartValue", m, g);
+	assert_true(a && a->number == 3);
+	a = hs_dbc_attribute(&d, "GenSigStartValue", m, hs_dbc_signal_by_name(m, "2WD_Active"));
+	assert_true(a && a->on == HS_DBC_DEFAULT && a->number == 0); /* the default */
+	a = hs_dbc_attribute(&d, "BusType", NULL, NULL);
+	assert_true(a && a->is_string);
+	assert_string_equal(a->text, "CAN FD");
+	assert_null(hs_dbc_attribute(&d, "NoSuchAttribute", m, NULL));
 	const char *want[] = {"real.dbc:16: CM_ SG_: no BO_ 3221225472 above (VECTOR__INDEPENDENT",
 			      "real.dbc:17: CM_ BO_: no BO_ 200 above",
 			      "real.dbc:18: VAL_: no signal Nope in BO_ 4WD_Status",

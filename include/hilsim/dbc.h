@@ -68,6 +68,29 @@ typedef struct hs_dbc_message {
 	int line;
 } hs_dbc_message;
 
+/* What a BA_ value is set on; HS_DBC_DEFAULT is a BA_DEF_DEF_. */
+typedef enum hs_dbc_attr_on {
+	HS_DBC_ON_NETWORK,
+	HS_DBC_ON_NODE,
+	HS_DBC_ON_FRAME,
+	HS_DBC_ON_SIGNAL,
+	HS_DBC_ON_ENVVAR,
+	HS_DBC_DEFAULT,
+} hs_dbc_attr_on;
+
+/* One BA_ (or BA_DEF_DEF_) as the file gives it. */
+typedef struct hs_dbc_attr {
+	char name[64];
+	hs_dbc_attr_on on;
+	uint32_t id; /* the frame's (ON_FRAME, ON_SIGNAL), without the flag */
+	bool extended;
+	char object[64]; /* the signal, node or variable name */
+	bool is_string;
+	double number; /* the value when a number */
+	char *text;    /* the value as written (a string without its quotes) */
+	int line;
+} hs_dbc_attr;
+
 typedef struct hs_dbc {
 	char path[256];
 	hs_dbc_message *msg;
@@ -76,6 +99,8 @@ typedef struct hs_dbc {
 			    * comment or value description on a frame or signal the
 			    * file does not have, a broken one); NULL when none */
 	size_t n_warnings; /* how many lines warnings holds */
+	hs_dbc_attr *attr; /* every BA_ and BA_DEF_DEF_, in file order */
+	size_t n_attrs;
 } hs_dbc;
 
 /* Parses a DBC file (text: a string, name used in messages). Errors read
@@ -89,6 +114,11 @@ typedef struct hs_dbc {
 HS_API hs_status hs_dbc_load_file(const char *path, hs_dbc *out, hs_err *err);
 HS_API hs_status hs_dbc_load_string(const char *text, const char *name, hs_dbc *out, hs_err *err);
 HS_API void hs_dbc_free(hs_dbc *d);
+
+/* The attribute `name` set on signal s of frame m (s NULL: on frame m; m
+ * NULL too: on the network), else its BA_DEF_DEF_ default, else NULL. */
+HS_API const hs_dbc_attr *hs_dbc_attribute(const hs_dbc *d, const char *name,
+					   const hs_dbc_message *m, const hs_dbc_signal *s);
 
 /* Whether two signals of m share a bit: the first such pair (a before b
  * in the file) and their lowest shared bit. A file may hold them (read

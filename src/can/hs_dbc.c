@@ -604,6 +604,37 @@ static bool skip_statement(lexer *x, const char *what)
 	return advance(x);
 }
 
+/* Appends an attribute's value (BA_ or BA_DEF_DEF_) to d. */
+static bool keep_attr(lexer *x, hs_dbc *d, const tok *name, hs_dbc_attr_on on, uint32_t id,
+		      bool extended, const char *object, const tok *value, int line)
+{
+	hs_dbc_attr *na = realloc(d->attr, (d->n_attrs + 1) * sizeof *na);
+	if (!na) {
+		hs_fail(x->err, HS_ERR_NOMEM, "out of memory");
+		return false;
+	}
+	d->attr = na;
+	hs_dbc_attr *t = &na[d->n_attrs];
+	memset(t, 0, sizeof *t);
+	snprintf(t->name, sizeof t->name, "%.*s", (int)name->len, name->p);
+	t->on = on;
+	t->id = id;
+	t->extended = extended;
+	snprintf(t->object, sizeof t->object, "%s", object);
+	t->is_string = value->kind == T_STR;
+	t->number = value->kind == T_NUM ? value->num : 0.0;
+	if (!(t->text = dup_tok(value))) {
+		hs_fail(x->err, HS_ERR_NOMEM, "out of memory");
+		return false;
+	}
+	t->line = line;
+	d->n_attrs++;
+	return true;
+}
+
+/* BA_ "Name" [BU_ node | BO_ id | SG_ id signal | EV_ var] value ; every
+ * one kept (hs_dbc_attribute); GenMsgCycleTime also gives the frame's
+ * period. */
 static bool parse_attribute(lexer *x, hs_dbc *d)
 {
 	int line = x->cur.line;
@@ -615,39 +646,76 @@ static bool parse_attribute(lexer *x, hs_dbc *d)
 		return false;
 	}
 	tok name = x->cur;
-	if (name.len != 15 || memcmp(name.p, "GenMsgCycleTime", 15)) {
-		hs_fail(x->err, HS_ERR_PARSE,
-			"%s:%d: BA_ \"%.*s\": not supported (hilsim reads BA_ \"GenMsgCycleTime\" "
-			"only; remove the others from the copy you give it)",
-			x->name, line, (int)name.len, name.p);
-		return false;
-	}
+	char what[96];
+	snprintf(what, sizeof what, "BA_ \"%.*s\"", (int)(name.len < 64 ? name.len : 64), name.p);
 	if (!advance(x))
 		return false;
-	if (!tok_is(&x->cur, "BO_")) {
-		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BA_ \"GenMsgCycleTime\": expected BO_ ID",
+	hs_dbc_attr_on on = HS_DBC_ON_NETWORK;
+	hs_dbc_message *m = NULL;
+	hs_dbc_signal *s = NULL;
+	char object[64] = "";
+	if (tok_is(&x->cur, "BO_") || tok_is(&x->cur, "SG_")) {
+		const bool sig = tok_is(&x->cur, "SG_");
+		on = sig ? HS_DBC_ON_SIGNAL : HS_DBC_ON_FRAME;
+		if (!advance(x))
+			return false;
+		switch (find_target(x, d, what, sig, &m, &s)) {
+		case BAD: return false;
+		case MISSING: return warn_and_skip(x, d, what);
+		case FOUND: break;
+		}
+		if (sig)
+			snprintf(object, sizeof object, "%s", s->name);
+	} else if (tok_is(&x->cur, "BU_") || tok_is(&x->cur, "EV_")) {
+		on = tok_is(&x->cur, "BU_") ? HS_DBC_ON_NODE : HS_DBC_ON_ENVVAR;
+		if (!advance(x) || !expect_ident(x, what, object, sizeof object))
+			return false;
+	}
+	if (x->cur.kind != T_NUM && x->cur.kind != T_STR) {
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: %s: expected a number or a string as the value", x->name,
+			x->cur.line, what);
+		return warn_and_skip(x, d, what);
+	}
+	tok value = x->cur;
+	if (name.len == 15 && !memcmp(name.p, "GenMsgCycleTime", 15)) {
+		if (on != HS_DBC_ON_FRAME || value.kind != T_NUM || value.num < 0 ||
+		    value.num > 1e6) {
+			hs_fail(x->err, HS_ERR_PARSE,
+				"%s:%d: %s: needs BO_ ID and a period of 0..1e6 ms", x->name, line,
+				what);
+			return false;
+		}
+		m->cycle_ms = value.num;
+	}
+	if (!keep_attr(x, d, &name, on, m ? m->id : 0, m && m->extended, object, &value, line))
+		return false;
+	return advance(x) && expect_punct(x, ';', "BA_");
+}
+
+/* BA_DEF_DEF_ "Name" value ; the default, kept beside the values. */
+static bool parse_attribute_default(lexer *x, hs_dbc *d)
+{
+	int line = x->cur.line;
+	if (!advance(x))
+		return false;
+	if (x->cur.kind != T_STR) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BA_DEF_DEF_: expected the attribute's name",
 			x->name, line);
 		return false;
 	}
-	hs_dbc_message *m;
-	hs_dbc_signal *s;
-	double v;
+	tok name = x->cur;
 	if (!advance(x))
 		return false;
-	switch (find_target(x, d, "BA_ \"GenMsgCycleTime\"", false, &m, &s)) {
-	case BAD: return false;
-	case MISSING: return warn_and_skip(x, d, "BA_");
-	case FOUND: break;
+	if (x->cur.kind != T_NUM && x->cur.kind != T_STR) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BA_DEF_DEF_: expected a number or a string",
+			x->name, line);
+		return warn_and_skip(x, d, "BA_DEF_DEF_");
 	}
-	if (!expect_num(x, "GenMsgCycleTime", &v))
+	tok value = x->cur;
+	if (!keep_attr(x, d, &name, HS_DBC_DEFAULT, 0, false, "", &value, line))
 		return false;
-	if (v < 0 || v > 1e6) {
-		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: GenMsgCycleTime %g ms: out of range", x->name,
-			line, v);
-		return false;
-	}
-	m->cycle_ms = v;
-	return expect_punct(x, ';', "BA_");
+	return advance(x) && expect_punct(x, ';', "BA_DEF_DEF_");
 }
 
 static bool parse_all(lexer *x, hs_dbc *d)
@@ -694,8 +762,11 @@ static bool parse_all(lexer *x, hs_dbc *d)
 		} else if (tok_is(t, "VAL_")) {
 			if (!parse_values(x, d))
 				return false;
-		} else if (tok_is(t, "BA_DEF_") || tok_is(t, "BA_DEF_DEF_")) {
-			if (!skip_statement(x, tok_is(t, "BA_DEF_") ? "BA_DEF_" : "BA_DEF_DEF_"))
+		} else if (tok_is(t, "BA_DEF_")) { /* a type: read to its ';' */
+			if (!skip_statement(x, "BA_DEF_"))
+				return false;
+		} else if (tok_is(t, "BA_DEF_DEF_")) {
+			if (!parse_attribute_default(x, d))
 				return false;
 		} else if (tok_is(t, "BA_")) {
 			if (!parse_attribute(x, d))
@@ -707,7 +778,7 @@ static bool parse_all(lexer *x, hs_dbc *d)
 			hs_fail(x->err, HS_ERR_PARSE,
 				"%s:%d: %.*s: not supported (hilsim reads VERSION, NS_, BS_, BU_, "
 				"BO_, SG_, CM_, VAL_, VAL_TABLE_, BO_TX_BU_, BA_DEF_, BA_DEF_DEF_ "
-				"and BA_ \"GenMsgCycleTime\")",
+				"and BA_)",
 				x->name, t->line, (int)(t->len < 40 ? t->len : 40), t->p);
 			return false;
 		}
@@ -776,6 +847,11 @@ void hs_dbc_free(hs_dbc *d)
 		free(m->signal);
 		free(m->comment);
 	}
+	for (size_t k = 0; k < d->n_attrs; k++)
+		free(d->attr[k].text);
+	free(d->attr);
+	d->attr = NULL;
+	d->n_attrs = 0;
 	free(d->msg);
 	free(d->warnings);
 	d->msg = NULL;
@@ -798,6 +874,26 @@ const hs_dbc_message *hs_dbc_message_by_id(const hs_dbc *d, uint32_t id, bool ex
 		if (d->msg[k].id == id && d->msg[k].extended == extended)
 			return &d->msg[k];
 	return NULL;
+}
+
+const hs_dbc_attr *hs_dbc_attribute(const hs_dbc *d, const char *name, const hs_dbc_message *m,
+				    const hs_dbc_signal *s)
+{
+	const hs_dbc_attr *def = NULL;
+	for (size_t k = 0; k < d->n_attrs; k++) {
+		const hs_dbc_attr *a = &d->attr[k];
+		if (strcmp(a->name, name))
+			continue;
+		if (a->on == HS_DBC_DEFAULT)
+			def = a;
+		else if (s ? a->on == HS_DBC_ON_SIGNAL && m && a->id == m->id &&
+				 a->extended == m->extended && !strcmp(a->object, s->name)
+			 : m ? a->on == HS_DBC_ON_FRAME && a->id == m->id &&
+				   a->extended == m->extended
+			     : a->on == HS_DBC_ON_NETWORK)
+			return a;
+	}
+	return def;
 }
 
 const hs_dbc_signal *hs_dbc_signal_by_name(const hs_dbc_message *m, const char *name)
