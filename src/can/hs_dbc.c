@@ -515,6 +515,23 @@ static bool warn_and_skip(lexer *x, hs_dbc *d, const char *what)
 	return skip_statement(x, what);
 }
 
+/* After a BO_ / SG_ / VAL_ keyword: the target read, GO; a missing one
+ * warned about and its statement skipped, DONE; a syntax error, FAIL. */
+typedef enum { GO, DONE, FAIL } step;
+
+static step target_step(lexer *x, hs_dbc *d, const char *what, bool sig, hs_dbc_message **m,
+			hs_dbc_signal **s)
+{
+	if (!advance(x))
+		return FAIL;
+	switch (find_target(x, d, what, sig, m, s)) {
+	case BAD: return FAIL;
+	case MISSING: return warn_and_skip(x, d, what) ? DONE : FAIL;
+	case FOUND: break;
+	}
+	return GO;
+}
+
 static bool parse_comment(lexer *x, hs_dbc *d)
 {
 	if (!advance(x))
@@ -524,14 +541,9 @@ static bool parse_comment(lexer *x, hs_dbc *d)
 	hs_dbc_signal *s;
 	if (tok_is(&x->cur, "BO_") || tok_is(&x->cur, "SG_")) {
 		const bool sig = tok_is(&x->cur, "SG_");
-		const char *what = sig ? "CM_ SG_" : "CM_ BO_";
-		if (!advance(x))
-			return false;
-		switch (find_target(x, d, what, sig, &m, &s)) {
-		case BAD: return false;
-		case MISSING: return warn_and_skip(x, d, what);
-		case FOUND: break;
-		}
+		const step st = target_step(x, d, sig ? "CM_ SG_" : "CM_ BO_", sig, &m, &s);
+		if (st != GO)
+			return st == DONE;
 		dst = sig ? &s->comment : &m->comment;
 	} else if (tok_is(&x->cur, "BU_") || tok_is(&x->cur, "EV_")) {
 		if (!advance(x) || !advance(x)) /* the node's or variable's name */
@@ -557,13 +569,9 @@ static bool parse_values(lexer *x, hs_dbc *d)
 	int line = x->cur.line;
 	hs_dbc_message *m;
 	hs_dbc_signal *s;
-	if (!advance(x))
-		return false;
-	switch (find_target(x, d, "VAL_", true, &m, &s)) {
-	case BAD: return false;
-	case MISSING: return warn_and_skip(x, d, "VAL_");
-	case FOUND: break;
-	}
+	const step st = target_step(x, d, "VAL_", true, &m, &s);
+	if (st != GO)
+		return st == DONE;
 	while (x->cur.kind == T_NUM) {
 		double v = x->cur.num;
 		if (!advance(x))
@@ -657,13 +665,9 @@ static bool parse_attribute(lexer *x, hs_dbc *d)
 	if (tok_is(&x->cur, "BO_") || tok_is(&x->cur, "SG_")) {
 		const bool sig = tok_is(&x->cur, "SG_");
 		on = sig ? HS_DBC_ON_SIGNAL : HS_DBC_ON_FRAME;
-		if (!advance(x))
-			return false;
-		switch (find_target(x, d, what, sig, &m, &s)) {
-		case BAD: return false;
-		case MISSING: return warn_and_skip(x, d, what);
-		case FOUND: break;
-		}
+		const step st = target_step(x, d, what, sig, &m, &s);
+		if (st != GO)
+			return st == DONE;
 		if (sig)
 			snprintf(object, sizeof object, "%s", s->name);
 	} else if (tok_is(&x->cur, "BU_") || tok_is(&x->cur, "EV_")) {
