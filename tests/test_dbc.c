@@ -88,8 +88,6 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 		"bad.dbc:12: SG_ Mux M: multiplexed signals are not supported");
 	refused("BO_ 1 A: 8 E\n SG_ S m3 : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:12: SG_ S m3");
 	refused("SIG_VALTYPE_ 1 S : 1;\n", "bad.dbc:11: SIG_VALTYPE_: not supported");
-	refused("BO_ 1 A: 8 E\n SG_ S : 60|8@1+ (1,0) [0|0] \"\" H\n",
-		"bad.dbc:12: SG_ S: 60|8@1 does not fit the 8-byte frame A");
 	refused("BO_ 1 A: 8 E\nBO_ 1 B: 8 E\n",
 		"bad.dbc:12: BO_ B: id or name already used on line 11");
 	refused("BO_ 4096 A: 8 E\n", "id 0x1000 does not fit 11 bits");
@@ -322,7 +320,9 @@ static void map_refused(const char *text, const char *want)
 static void write_file(char *path, const char *text)
 {
 	int fd = mkstemp(path);
-	FILE *f = fdopen(fd, "w");
+	FILE *f = fd >= 0 ? fdopen(fd, "w") : NULL;
+	if (!f)
+		fail_msg("cannot write %s", path);
 	fputs(text, f);
 	fclose(f);
 }
@@ -341,7 +341,9 @@ static void test_overlapping_signals_read_not_sent(void **state)
 			     " SG_ A : 0|8@1+ (1,0) [0|0] \"\" ECU\n"
 			     " SG_ B : 4|8@1+ (1,0) [0|0] \"\" ECU\n"
 			     "BO_ 18 Counts: 8 HIL\n"
-			     " SG_ C : 0|32@1- (1,0) [0|0] \"\" ECU\n");
+			     " SG_ C : 0|32@1- (1,0) [0|0] \"\" ECU\n"
+			     "BO_ 19 Short: 2 HIL\n"
+			     " SG_ Lost : 60|8@1+ (1,0) [0|0] \"\" ECU\n");
 	write_file(ok, "[command]\nframe = Cmd\nduty_0 = Duty\n"
 		       "[frame Counts]\nperiod_ms = 1\nC = counts\n");
 	write_file(bad, "[command]\nframe = Cmd\nduty_0 = Duty\n"
@@ -349,7 +351,10 @@ static void test_overlapping_signals_read_not_sent(void **state)
 	hs_dbc d;
 	hs_err e;
 	assert_int_equal(hs_dbc_load_file(dbc, &d, &e), HS_OK);
-	assert_int_equal(d.n_warnings, 2);
+	assert_int_equal(d.n_warnings, 3);
+	assert_non_null(
+	    strstr(d.warnings, ":20: SG_ Lost: 60|8@1 does not fit the 2-byte frame Short"));
+	assert_false(hs_dbc_signal_by_name(hs_dbc_message_by_name(&d, "Short"), "Lost")->fits);
 	assert_non_null(
 	    strstr(d.warnings, ":13: SG_ DutyLow overlaps SG_ Duty (line 12) at bit 0"));
 	assert_non_null(strstr(d.warnings, ":16: SG_ B overlaps SG_ A (line 15) at bit 4"));
@@ -360,6 +365,14 @@ static void test_overlapping_signals_read_not_sent(void **state)
 	hs_can_map_free(&m);
 	assert_int_not_equal(hs_can_map_load(bad, dbc, &m, &e), HS_OK);
 	if (!strstr(e.msg, ":4: [frame Telem]: Telem's signals A and B overlap at bit 4"))
+		fail_msg("message '%s'", e.msg);
+	/* and a signal that does not fit its frame, where the map uses it */
+	char unfit[] = "/tmp/hs-map-XXXXXX";
+	write_file(unfit, "[command]\nframe = Cmd\nduty_0 = Duty\n"
+			  "[frame Short]\nperiod_ms = 10\nLost = zero\n");
+	assert_int_not_equal(hs_can_map_load(unfit, dbc, &m, &e), HS_OK);
+	remove(unfit);
+	if (!strstr(e.msg, ":4: Short's signal Lost") || !strstr(e.msg, "does not fit the 2-byte"))
 		fail_msg("message '%s'", e.msg);
 	remove(dbc);
 	remove(ok);

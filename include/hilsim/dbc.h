@@ -53,6 +53,9 @@ typedef struct hs_dbc_signal {
 	hs_dbc_value *values; /* VAL_ */
 	size_t n_values;
 	int line;
+	bool fits; /* within its frame's bytes; one that is not is read with a warning,
+		    * and a map may not use it (hs_dbc_get_raw and _set_raw touch only
+		    * its bits within HS_CAN_MAX_DATA bytes) */
 } hs_dbc_signal;
 
 typedef struct hs_dbc_message {
@@ -105,8 +108,9 @@ typedef struct hs_dbc {
 
 /* Parses a DBC file (text: a string, name used in messages). Errors read
  * "motor.dbc:12: SG_ Speed M : multiplexed signals are not supported".
- * Also refused: a signal that does not fit its frame, two frames with one
- * id or name. Overlapping signals are read, with a warning. Names may start with a digit, BU_ may
+ * Also refused: two frames with one id or name. Overlapping signals, and
+ * a signal that does not fit its frame (fits false), are read with a
+ * warning. Names may start with a digit, BU_ may
  * span lines, strings may hold \" ; VAL_TABLE_ and BO_TX_BU_ are read and
  * change nothing, VECTOR__INDEPENDENT_SIG_MSG's signals are dropped (on
  * no frame). A CM_, VAL_ or BA_ that names a missing frame or signal, or

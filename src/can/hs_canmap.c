@@ -157,6 +157,16 @@ static kv *find(keys *c, const char *sec, const char *key)
 	return hs_ini_table_find(c, sec, key);
 }
 
+/* A signal that does not fit its frame, where a map uses it: refused. */
+static const hs_dbc_signal *unfit(const hs_can_map *m, const hs_dbc_message *msg,
+				  const hs_dbc_signal *s, int line, hs_err *err)
+{
+	hs_fail(err, HS_ERR_INVALID,
+		"%s:%d: %s's signal %s (%s line %d): %u|%u does not fit the %u-byte frame", m->path,
+		line, msg->name, s->name, m->dbc.path, s->line, s->start_bit, s->length, msg->dlc);
+	return NULL;
+}
+
 static const hs_dbc_signal *signal_of(const hs_can_map *m, const hs_dbc_message *msg, const kv *e,
 				      hs_err *err)
 {
@@ -165,6 +175,8 @@ static const hs_dbc_signal *signal_of(const hs_can_map *m, const hs_dbc_message 
 		hs_fail(err, HS_ERR_INVALID, "%s:%d: [%s] %s = %s: no signal %s in %s's frame %s",
 			m->path, e->line, e->section, e->key, e->value, e->value, m->dbc.path,
 			msg->name);
+	else if (!s->fits)
+		return unfit(m, msg, s, e->line, err);
 	return s;
 }
 
@@ -266,6 +278,11 @@ static hs_status parse_tx(hs_can_map *m, keys *c, const char *sec, int sec_line,
 			       m->path, sec_line, sec, name, m->dbc.path);
 	}
 	t->period_s = ms * 1e-3;
+	for (size_t k = 0; k < t->msg->n_signals; k++)
+		if (!t->msg->signal[k].fits) {
+			unfit(m, t->msg, &t->msg->signal[k], sec_line, err);
+			return HS_ERR_INVALID;
+		}
 	const hs_dbc_signal *oa, *ob;
 	unsigned bit;
 	if (hs_dbc_first_overlap(t->msg, &oa, &ob, &bit))

@@ -288,7 +288,8 @@ bool hs_dbc_first_overlap(const hs_dbc_message *m, const hs_dbc_signal **a, cons
 {
 	for (size_t i = 0; i < m->n_signals; i++)
 		for (size_t j = 0; j < i; j++)
-			if (overlap_bit(&m->signal[i], &m->signal[j], m->dlc, bit)) {
+			if (m->signal[i].fits && m->signal[j].fits &&
+			    overlap_bit(&m->signal[i], &m->signal[j], m->dlc, bit)) {
 				*a = &m->signal[j];
 				*b = &m->signal[i];
 				return true;
@@ -362,11 +363,17 @@ static bool parse_signal(lexer *x, hs_dbc *d, hs_dbc_message *m)
 		return false;
 	}
 	unsigned pos[64];
-	if (!signal_bits(&s, m->dlc, pos)) {
-		hs_fail(x->err, HS_ERR_PARSE,
-			"%s:%d: SG_ %s: %u|%u@%u does not fit the %u-byte frame %s", x->name, line,
-			s.name, s.start_bit, s.length, (unsigned)order, m->dlc, m->name);
-		return false;
+	s.fits = signal_bits(&s, m->dlc, pos);
+	if (!s.fits) {
+		/* in real files too (a frame shortened, its signal not): read,
+		 * and refused where a map uses it */
+		char msg[400];
+		snprintf(msg, sizeof msg,
+			 "%s:%d: SG_ %s: %u|%u@%u does not fit the %u-byte frame %s: a map may not "
+			 "use it",
+			 x->name, line, s.name, s.start_bit, s.length, (unsigned)order, m->dlc,
+			 m->name);
+		warn(d, msg);
 	}
 	for (size_t k = 0; k < m->n_signals; k++) {
 		if (!strcmp(m->signal[k].name, s.name)) {
@@ -377,9 +384,9 @@ static bool parse_signal(lexer *x, hs_dbc *d, hs_dbc_message *m)
 	}
 	/* overlapping signals are in real files (two views of one field):
 	 * read, with a warning; a map refuses to send such a frame */
-	for (size_t k = 0; k < m->n_signals; k++) {
+	for (size_t k = 0; s.fits && k < m->n_signals; k++) {
 		unsigned bit;
-		if (overlap_bit(&s, &m->signal[k], m->dlc, &bit)) {
+		if (m->signal[k].fits && overlap_bit(&s, &m->signal[k], m->dlc, &bit)) {
 			char msg[400];
 			snprintf(msg, sizeof msg,
 				 "%s:%d: SG_ %s overlaps SG_ %s (line %d) at bit %u: either may be "
@@ -919,7 +926,9 @@ uint64_t hs_dbc_get_raw(const uint8_t *data, const hs_dbc_signal *s)
 	signal_bits(s, HS_CAN_MAX_DATA, pos);
 	uint64_t v = 0;
 	for (unsigned i = 0; i < s->length; i++)
-		v |= (uint64_t)((data[pos[i] / 8] >> (pos[i] % 8)) & 1u) << i;
+		if (pos[i] <
+		    8 * HS_CAN_MAX_DATA) /* a signal that does not fit: its bits in range */
+			v |= (uint64_t)((data[pos[i] / 8] >> (pos[i] % 8)) & 1u) << i;
 	return v;
 }
 
@@ -928,6 +937,8 @@ void hs_dbc_set_raw(uint8_t *data, const hs_dbc_signal *s, uint64_t raw)
 	unsigned pos[64];
 	signal_bits(s, HS_CAN_MAX_DATA, pos);
 	for (unsigned i = 0; i < s->length; i++) {
+		if (pos[i] >= 8 * HS_CAN_MAX_DATA)
+			continue; /* a signal that does not fit: its bits in range */
 		uint8_t bit = (uint8_t)(1u << (pos[i] % 8));
 		if ((raw >> i) & 1u)
 			data[pos[i] / 8] |= bit;

@@ -1,5 +1,5 @@
 /* libFuzzer target: the DBC reader on arbitrary text. An accepted file's
- * signals must lie within their frames (packing every signal of every
+ * signals that it says fit must lie within their frames (packing every signal of every
  * frame into a buffer of the frame's length must stay inside it, which
  * ASan checks) and decode back what was packed.
  *   build: cmake -DHS_FUZZ=ON -DCMAKE_C_COMPILER=clang; run: fuzz_dbc tests/fuzz/corpus-dbc
@@ -29,6 +29,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			uint8_t *buf = calloc(1, msg->dlc ? msg->dlc : 1); /* exactly its length */
 			for (size_t s = 0; buf && s < msg->n_signals; s++) {
 				const hs_dbc_signal *sg = &msg->signal[s];
+				if (!sg->fits)
+					continue; /* read with a warning; no map may use it */
 				uint64_t v = 0x5A5A5A5A5A5A5A5Aull;
 				if (sg->length < 64)
 					v &= (1ull << sg->length) - 1;
