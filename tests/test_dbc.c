@@ -97,8 +97,6 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 	refused("CM_ \"never ends;\n", "bad.dbc:11: a string that never ends");
 	refused(" SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:11: SG_ outside a BO_");
 	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0 [0|0] \"\" H\n", "bad.dbc:12: SG_ offset");
-	refused("BO_ 1 A: 8 E\n SG_ S : 0|8@1+ (1,0) [5|-5] \"\" H\n",
-		"bad.dbc:12: SG_ S: range [5|-5]: min > max");
 }
 
 /* What production files hold and Vector's tools read: names that start
@@ -131,12 +129,17 @@ static void test_real_world_constructs_load_and_warn(void **state)
 			   "BA_ \"GenMsgSendType\" BO_ 100 1;\n"
 			   "BA_ \"GenMsgCycleTime\" BO_ 100 20;\n"
 			   "BA_ \"GenSigStartValue\" SG_ 100 Gear 3;\n"
-			   "BA_ \"GenMsgSendType\" BO_ 300 1;\n";
+			   "BA_ \"GenMsgSendType\" BO_ 300 1;\n"
+			   "BO_ 101 Ranges: 8 ECU\n"
+			   " SG_ Angle : 0|16@1- (0.1,0) [500|-500] \"deg\" HIL\n"
+			   "CM_ SG_ 101 Angle \"no semicolon\"\n"
+			   "VAL_ 101 Angle 0 \"zero\"\n"
+			   "CM_ SG_ 101 \"a comment that lost its signal's name\";\n";
 	hs_dbc d;
 	hs_err e;
 	if (hs_dbc_load_string(text, "real.dbc", &d, &e) != HS_OK)
 		fail_msg("%s", e.msg);
-	assert_int_equal(d.n_msgs, 1); /* the independent signals are on no frame */
+	assert_int_equal(d.n_msgs, 2); /* the independent signals are on no frame */
 	const hs_dbc_message *m = hs_dbc_message_by_name(&d, "4WD_Status");
 	assert_non_null(m);
 	assert_int_equal(m->n_signals, 2);
@@ -144,7 +147,12 @@ static void test_real_world_constructs_load_and_warn(void **state)
 	assert_non_null(hs_dbc_signal_by_name(m, "2WD_Active"));
 	assert_non_null(g);
 	assert_string_equal(g->comment, "the \\\"selected\\\" gear"); /* kept as written */
-	assert_int_equal(d.n_warnings, 6);
+	assert_int_equal(d.n_warnings, 10);
+	assert_non_null(strstr(d.warnings, "real.dbc:31: SG_ Angle: range [500|-500]: min > max; "
+					   "taken as no range"));
+	assert_non_null(strstr(d.warnings, "real.dbc:32: CM_: no ';' before VAL_ (line 33)"));
+	assert_non_null(strstr(d.warnings, "real.dbc:33: VAL_: no ';' before CM_ (line 34)"));
+	assert_non_null(strstr(d.warnings, "real.dbc:34: CM_ SG_: expected a name"));
 	assert_non_null(
 	    strstr(d.warnings, "real.dbc:29: BA_ \"GenMsgSendType\": no BO_ 300 above"));
 	/* every BA_ kept, and queryable with its default */

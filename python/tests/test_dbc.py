@@ -27,6 +27,8 @@ for name, res, args in [
     ("hs_dbc_get_raw", ctypes.c_uint64, [ctypes.c_char_p, ctypes.c_void_p]),
     ("hs_dbc_set_raw", None, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint64]),
     ("hs_dbc_raw_to_int", ctypes.c_int64, [ctypes.c_void_p, ctypes.c_uint64]),
+    ("hs_dbc_first_overlap", ctypes.c_bool, [ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p),
+                                              ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_uint)]),
 ]:  # fmt: skip
     getattr(can, name).restype = res
     getattr(can, name).argtypes = args
@@ -45,6 +47,12 @@ class HsDbc:
         e = Err()
         _lib.check(can.hs_dbc_load_file(str(path).encode(), self.buf, ctypes.byref(e)), e)
 
+    def overlaps(self, frame):
+        m = can.hs_dbc_message_by_name(self.buf, frame.encode())
+        assert m, frame
+        a, b, bit = ctypes.c_void_p(), ctypes.c_void_p(), ctypes.c_uint()
+        return can.hs_dbc_first_overlap(m, ctypes.byref(a), ctypes.byref(b), ctypes.byref(bit))
+
     def signal(self, frame, sig):
         m = can.hs_dbc_message_by_name(self.buf, frame.encode())
         assert m, frame
@@ -61,32 +69,81 @@ def raw_range(sig):
     return (-(1 << (n - 1)), (1 << (n - 1)) - 1) if sig.is_signed else (0, (1 << n) - 1)
 
 
+def check_packing(frame, hs, rng, times):
+    """canmatrix packs random raw values (edges as often as the middle),
+    hilsim reads each back and packs the same bytes."""
+    sigs = {s.name: hs.signal(frame.name, s.name) for s in frame.signals}
+    for _ in range(times):
+        raws = {}
+        for s in frame.signals:
+            lo, hi = raw_range(s)
+            raws[s.name] = rng.choice([lo, hi, 0, rng.randint(lo, hi), rng.randint(lo, hi)])
+        data = bytes(frame.encode(raws))
+        assert len(data) == frame.size
+        # hilsim reads what canmatrix packed ...
+        for s in frame.signals:
+            sp, raw = sigs[s.name], can.hs_dbc_get_raw(data, sigs[s.name])
+            got = can.hs_dbc_raw_to_int(sp, raw) if s.is_signed else raw
+            assert got == raws[s.name], (frame.name, s.name)
+        # ... and packs the same bytes
+        buf = ctypes.create_string_buffer(frame.size)
+        for name, sp in sigs.items():
+            can.hs_dbc_set_raw(buf, sp, raws[name] & ((1 << 64) - 1))
+        assert buf.raw == data, frame.name
+
+
 @pytest.mark.parametrize("path", FILES, ids=[f.name for f in FILES])
 def test_packing_matches_canmatrix(path):
     db = canmatrix.formats.loadp_flat(str(path))
     hs = HsDbc(path)
     rng = random.Random(20261213)
-    checked = 0
     frames = [f for f in db.frames if f.name != PSEUDO]
     for frame in frames:
-        sigs = {s.name: hs.signal(frame.name, s.name) for s in frame.signals}
-        for _ in range(300):
-            raws = {}
-            for s in frame.signals:
-                lo, hi = raw_range(s)
-                # the edges as often as the middle
-                raws[s.name] = rng.choice([lo, hi, 0, rng.randint(lo, hi), rng.randint(lo, hi)])
-            data = bytes(frame.encode(raws))
-            assert len(data) == frame.size
-            # hilsim reads what canmatrix packed ...
-            for s in frame.signals:
-                sp, raw = sigs[s.name], can.hs_dbc_get_raw(data, sigs[s.name])
-                got = can.hs_dbc_raw_to_int(sp, raw) if s.is_signed else raw
-                assert got == raws[s.name], s.name
-            # ... and packs the same bytes
-            buf = ctypes.create_string_buffer(frame.size)
-            for name, sp in sigs.items():
-                can.hs_dbc_set_raw(buf, sp, raws[name] & ((1 << 64) - 1))
-            assert buf.raw == data, frame.name
-            checked += 1
-    assert checked == 300 * len(frames)
+        check_packing(frame, hs, rng, 300)
+    assert frames
+
+
+def fits(frame):
+    """Every signal within the frame's bytes, by the DBC's bit walk (a
+    Motorola signal runs down from its MSB, byte by byte); a file may hold
+    one that does not (hilsim reads it with a warning, no map may use it)."""
+    for s in frame.signals:
+        p = s.start_bit if s.is_little_endian else s.get_startbit(bit_numbering=1)
+        if s.is_little_endian:
+            last = p + int(s.size) - 1
+        else:
+            for _ in range(int(s.size) - 1):
+                p = p + 15 if p % 8 == 0 else p - 1
+            last = p
+        if last >= 8 * frame.size:
+            return False
+    return True
+
+
+OPENDBC = sorted((ROOT / "tests" / "can" / "opendbc").glob("*.dbc"))
+REFUSED = {"gm_global_a_high_voltage_management.dbc": "multiplexed signals are not supported"}
+
+
+@pytest.mark.parametrize("path", OPENDBC, ids=[f.name for f in OPENDBC])
+def test_production_files_against_canmatrix(path):
+    # tests/can/opendbc: eight files of commaai/opendbc, each read by both;
+    # the frames hilsim keeps are canmatrix's, packed alike (frames with
+    # overlapping signals or a signal that does not fit, which hilsim reads
+    # but would not send, are compared by name only)
+    if path.name in REFUSED:
+        with pytest.raises(_lib.HilsimError, match=REFUSED[path.name]):
+            HsDbc(path)
+        return
+    db = canmatrix.formats.loadp_flat(str(path))
+    hs = HsDbc(path)
+    rng = random.Random(20261225)
+    frames = [f for f in db.frames if f.name != PSEUDO]
+    packed = 0
+    for frame in frames:
+        for sig in frame.signals:
+            hs.signal(frame.name, sig.name)  # every frame and signal canmatrix has
+        if hs.overlaps(frame.name) or not fits(frame):
+            continue
+        check_packing(frame, hs, rng, 20)
+        packed += 1
+    assert frames and packed

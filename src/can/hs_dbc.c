@@ -357,10 +357,14 @@ static bool parse_signal(lexer *x, hs_dbc *d, hs_dbc_message *m)
 			s.length == 0 ? "length 0" : "factor 0");
 		return false;
 	}
-	if (s.min > s.max) { /* [0|0] is the usual "no range"; a reversed one is a mistake */
-		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ %s: range [%.17g|%.17g]: min > max",
-			x->name, line, s.name, s.min, s.max);
-		return false;
+	if (s.min > s.max) { /* [0|0] is the usual "no range"; a reversed one a mistake */
+		char msg[300];
+		snprintf(msg, sizeof msg,
+			 "%s:%d: SG_ %s: range [%.17g|%.17g]: min > max; taken as no range (the "
+			 "raw range bounds it)",
+			 x->name, line, s.name, s.min, s.max);
+		warn(d, msg);
+		s.min = s.max = 0;
 	}
 	unsigned pos[64];
 	s.fits = signal_bits(&s, m->dlc, pos);
@@ -510,16 +514,35 @@ static target find_target(lexer *x, hs_dbc *d, const char *what, bool want_signa
 	return FOUND;
 }
 
-static bool skip_statement(lexer *x, const char *what);
-
 /* A statement that names no frame or signal, or whose text is broken: a
  * warning, and the statement read to its ';'. */
-static bool warn_and_skip(lexer *x, hs_dbc *d, const char *what)
+static bool warn_and_skip(lexer *x, hs_dbc *d)
 {
 	char msg[sizeof x->err->msg + 40];
 	snprintf(msg, sizeof msg, "%s; the statement is skipped", x->err->msg);
 	warn(d, msg);
-	return skip_statement(x, what);
+	/* to its ';', or to the next statement's keyword where the ';' is
+	 * missing (what is left of a broken CM_, VAL_ or BA_ holds none) */
+	while (x->cur.kind != T_END && !(x->cur.kind == T_PUNCT && x->cur.punct == ';') &&
+	       !is_keyword(&x->cur))
+		if (!advance(x))
+			return false;
+	return x->cur.kind == T_PUNCT ? advance(x) : true;
+}
+
+/* The ';' that ends a CM_ or VAL_; where a file left it out (the next
+ * statement's keyword, or the end, follows), a warning. */
+static bool end_or_warn(lexer *x, hs_dbc *d, const char *what, int line)
+{
+	if (x->cur.kind == T_END || is_keyword(&x->cur)) {
+		char msg[200];
+		snprintf(msg, sizeof msg, "%s:%d: %s: no ';' before %.*s (line %d)", x->name, line,
+			 what, x->cur.kind == T_END ? 7 : (int)x->cur.len,
+			 x->cur.kind == T_END ? "the end" : x->cur.p, x->cur.line);
+		warn(d, msg);
+		return true;
+	}
+	return expect_punct(x, ';', what);
 }
 
 /* After a BO_ / SG_ / VAL_ keyword: the target read, GO; a missing one
@@ -532,8 +555,8 @@ static step target_step(lexer *x, hs_dbc *d, const char *what, bool sig, hs_dbc_
 	if (!advance(x))
 		return FAIL;
 	switch (find_target(x, d, what, sig, m, s)) {
-	case BAD: return FAIL;
-	case MISSING: return warn_and_skip(x, d, what) ? DONE : FAIL;
+	case BAD: /* a broken target (CM_ SG_ 123 "text"): a warning too */
+	case MISSING: return warn_and_skip(x, d) ? DONE : FAIL;
 	case FOUND: break;
 	}
 	return GO;
@@ -541,6 +564,7 @@ static step target_step(lexer *x, hs_dbc *d, const char *what, bool sig, hs_dbc_
 
 static bool parse_comment(lexer *x, hs_dbc *d)
 {
+	const int line = x->cur.line;
 	if (!advance(x))
 		return false;
 	char **dst = NULL, *scratch = NULL;
@@ -563,12 +587,12 @@ static bool parse_comment(lexer *x, hs_dbc *d)
 		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: CM_: expected the text as \"...\"", x->name,
 			x->cur.line);
 		free(scratch);
-		return warn_and_skip(x, d, "CM_");
+		return warn_and_skip(x, d);
 	}
 	free(*dst);
 	*dst = dup_tok(&x->cur);
 	free(scratch);
-	return advance(x) && expect_punct(x, ';', "CM_");
+	return advance(x) && end_or_warn(x, d, "CM_", line);
 }
 
 static bool parse_values(lexer *x, hs_dbc *d)
@@ -586,7 +610,7 @@ static bool parse_values(lexer *x, hs_dbc *d)
 		if (x->cur.kind != T_STR) {
 			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: VAL_ %s: expected a description",
 				x->name, x->cur.line, s->name);
-			return warn_and_skip(x, d, "VAL_");
+			return warn_and_skip(x, d);
 		}
 		hs_dbc_value *nv = realloc(s->values, (s->n_values + 1) * sizeof *nv);
 		if (!nv) {
@@ -600,8 +624,7 @@ static bool parse_values(lexer *x, hs_dbc *d)
 		if (!advance(x))
 			return false;
 	}
-	(void)line;
-	return expect_punct(x, ';', "VAL_");
+	return end_or_warn(x, d, "VAL_", line);
 }
 
 /* BA_DEF_, BA_DEF_DEF_: definitions, read to their ';'. */
@@ -686,7 +709,7 @@ static bool parse_attribute(lexer *x, hs_dbc *d)
 		hs_fail(x->err, HS_ERR_PARSE,
 			"%s:%d: %s: expected a number or a string as the value", x->name,
 			x->cur.line, what);
-		return warn_and_skip(x, d, what);
+		return warn_and_skip(x, d);
 	}
 	tok value = x->cur;
 	if (name.len == 15 && !memcmp(name.p, "GenMsgCycleTime", 15)) {
@@ -721,7 +744,7 @@ static bool parse_attribute_default(lexer *x, hs_dbc *d)
 	if (x->cur.kind != T_NUM && x->cur.kind != T_STR) {
 		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: BA_DEF_DEF_: expected a number or a string",
 			x->name, line);
-		return warn_and_skip(x, d, "BA_DEF_DEF_");
+		return warn_and_skip(x, d);
 	}
 	tok value = x->cur;
 	if (!keep_attr(x, d, &name, HS_DBC_DEFAULT, 0, false, "", &value, line))
