@@ -84,9 +84,8 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 {
 	(void)state;
 	/* HEAD is 10 lines: the body starts on line 11 */
-	refused("BO_ 1 A: 8 E\n SG_ Mux M : 0|8@1+ (1,0) [0|0] \"\" H\n",
-		"bad.dbc:12: SG_ Mux M: multiplexed signals are not supported");
-	refused("BO_ 1 A: 8 E\n SG_ S m3 : 0|8@1+ (1,0) [0|0] \"\" H\n", "bad.dbc:12: SG_ S m3");
+	refused("BO_ 1 A: 8 E\n SG_ S m3x : 0|8@1+ (1,0) [0|0] \"\" H\n",
+		"bad.dbc:12: SG_ S m3x: expected M, mN or mNM");
 	refused("SIG_VALTYPE_ 1 S : 1;\n", "bad.dbc:11: SIG_VALTYPE_: not supported");
 	refused("BO_ 1 A: 8 E\nBO_ 1 B: 8 E\n",
 		"bad.dbc:12: BO_ B: id or name already used on line 11");
@@ -134,12 +133,28 @@ static void test_real_world_constructs_load_and_warn(void **state)
 			   " SG_ Angle : 0|16@1- (0.1,0) [500|-500] \"deg\" HIL\n"
 			   "CM_ SG_ 101 Angle \"no semicolon\"\n"
 			   "VAL_ 101 Angle 0 \"zero\"\n"
-			   "CM_ SG_ 101 \"a comment that lost its signal's name\";\n";
+			   "CM_ SG_ 101 \"a comment that lost its signal's name\";\n"
+			   "BO_ 102 Muxed: 8 ECU\n"
+			   " SG_ Page M : 0|8@1+ (1,0) [0|0] \"\" HIL\n"
+			   " SG_ Temp m0 : 8|16@1+ (1,0) [0|0] \"\" HIL\n"
+			   " SG_ Volt m1 : 8|16@1+ (1,0) [0|0] \"\" HIL\n"
+			   " SG_ Sub m2M : 8|8@1+ (1,0) [0|0] \"\" HIL\n"
+			   "SG_MUL_VAL_ 102 Sub Page 2-2;\n";
 	hs_dbc d;
 	hs_err e;
 	if (hs_dbc_load_string(text, "real.dbc", &d, &e) != HS_OK)
 		fail_msg("%s", e.msg);
-	assert_int_equal(d.n_msgs, 2); /* the independent signals are on no frame */
+	assert_int_equal(d.n_msgs, 3); /* the independent signals are on no frame */
+	/* multiplexing: the multiplexor, two pages over one field (no overlap
+	 * warning: never in one frame together), and an extended one */
+	const hs_dbc_message *mx = hs_dbc_message_by_name(&d, "Muxed");
+	assert_non_null(mx);
+	const hs_dbc_signal *pg = hs_dbc_signal_by_name(mx, "Page"),
+			    *vo = hs_dbc_signal_by_name(mx, "Volt"),
+			    *sub = hs_dbc_signal_by_name(mx, "Sub");
+	assert_true(pg->multiplexor && !pg->multiplexed);
+	assert_true(vo->multiplexed && vo->mux_value == 1 && !vo->multiplexor);
+	assert_true(sub->multiplexed && sub->mux_value == 2 && sub->multiplexor);
 	const hs_dbc_message *m = hs_dbc_message_by_name(&d, "4WD_Status");
 	assert_non_null(m);
 	assert_int_equal(m->n_signals, 2);
@@ -335,13 +350,30 @@ static void write_file(char *path, const char *text)
 	fclose(f);
 }
 
+/* A map of [command] Cmd's Duty and `frames` refused against dbc, the
+ * message holding want and also (may be ""). */
+static void map_with_dbc_refused(const char *dbc, const char *frames, const char *want,
+				 const char *also)
+{
+	char path[] = "/tmp/hs-map-XXXXXX", text[512];
+	snprintf(text, sizeof text, "[command]\nframe = Cmd\nduty_0 = Duty\n%s", frames);
+	write_file(path, text);
+	hs_can_map m;
+	hs_err e;
+	hs_status st = hs_can_map_load(path, dbc, &m, &e);
+	remove(path);
+	if (st == HS_OK)
+		fail_msg("accepted: %s", frames);
+	if (!strstr(e.msg, want) || !strstr(e.msg, also))
+		fail_msg("message '%s' lacks '%s' or '%s'", e.msg, want, also);
+}
+
 /* Overlapping signals: the file loads with a warning naming both; a map
  * may read them (the command frame) but not send a frame that holds them. */
 static void test_overlapping_signals_read_not_sent(void **state)
 {
 	(void)state;
-	char dbc[] = "/tmp/hs-dbc-XXXXXX", ok[] = "/tmp/hs-map-XXXXXX",
-	     bad[] = "/tmp/hs-map-XXXXXX";
+	char dbc[] = "/tmp/hs-dbc-XXXXXX", ok[] = "/tmp/hs-map-XXXXXX";
 	write_file(dbc, HEAD "BO_ 16 Cmd: 8 ECU\n"
 			     " SG_ Duty : 0|16@1- (0.0001,0) [-1|1] \"\" HIL\n"
 			     " SG_ DutyLow : 0|8@1+ (1,0) [0|0] \"\" HIL\n"
@@ -351,11 +383,12 @@ static void test_overlapping_signals_read_not_sent(void **state)
 			     "BO_ 18 Counts: 8 HIL\n"
 			     " SG_ C : 0|32@1- (1,0) [0|0] \"\" ECU\n"
 			     "BO_ 19 Short: 2 HIL\n"
-			     " SG_ Lost : 60|8@1+ (1,0) [0|0] \"\" ECU\n");
+			     " SG_ Lost : 60|8@1+ (1,0) [0|0] \"\" ECU\n"
+			     "BO_ 20 Paged: 8 HIL\n"
+			     " SG_ Page M : 0|8@1+ (1,0) [0|0] \"\" ECU\n"
+			     " SG_ P0 m0 : 8|8@1+ (1,0) [0|0] \"\" ECU\n");
 	write_file(ok, "[command]\nframe = Cmd\nduty_0 = Duty\n"
 		       "[frame Counts]\nperiod_ms = 1\nC = counts\n");
-	write_file(bad, "[command]\nframe = Cmd\nduty_0 = Duty\n"
-			"[frame Telem]\nperiod_ms = 10\nA = zero\nB = zero\n");
 	hs_dbc d;
 	hs_err e;
 	assert_int_equal(hs_dbc_load_file(dbc, &d, &e), HS_OK);
@@ -371,20 +404,16 @@ static void test_overlapping_signals_read_not_sent(void **state)
 	if (hs_can_map_load(ok, dbc, &m, &e) != HS_OK)
 		fail_msg("%s", e.msg);
 	hs_can_map_free(&m);
-	assert_int_not_equal(hs_can_map_load(bad, dbc, &m, &e), HS_OK);
-	if (!strstr(e.msg, ":4: [frame Telem]: Telem's signals A and B overlap at bit 4"))
-		fail_msg("message '%s'", e.msg);
-	/* and a signal that does not fit its frame, where the map uses it */
-	char unfit[] = "/tmp/hs-map-XXXXXX";
-	write_file(unfit, "[command]\nframe = Cmd\nduty_0 = Duty\n"
-			  "[frame Short]\nperiod_ms = 10\nLost = zero\n");
-	assert_int_not_equal(hs_can_map_load(unfit, dbc, &m, &e), HS_OK);
-	remove(unfit);
-	if (!strstr(e.msg, ":4: Short's signal Lost") || !strstr(e.msg, "does not fit the 2-byte"))
-		fail_msg("message '%s'", e.msg);
+	map_with_dbc_refused(dbc, "[frame Telem]\nperiod_ms = 10\nA = zero\nB = zero\n",
+			     ":4: [frame Telem]: Telem's signals A and B overlap at bit 4", "");
+	/* a signal that does not fit its frame, and a multiplexed one, where
+	 * the map uses them */
+	map_with_dbc_refused(dbc, "[frame Short]\nperiod_ms = 10\nLost = zero\n",
+			     ":4: Short's signal Lost", "does not fit the 2-byte");
+	map_with_dbc_refused(dbc, "[frame Paged]\nperiod_ms = 10\nPage = zero\nP0 = zero\n",
+			     ":4: Paged's signal P0", "is multiplexed (m0)");
 	remove(dbc);
 	remove(ok);
-	remove(bad);
 }
 
 static void test_map_refusals(void **state)

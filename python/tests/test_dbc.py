@@ -121,15 +121,15 @@ def fits(frame):
 
 
 OPENDBC = sorted((ROOT / "tests" / "can" / "opendbc").glob("*.dbc"))
-REFUSED = {"gm_global_a_high_voltage_management.dbc": "multiplexed signals are not supported"}
+REFUSED = {}  # name: the refusal's text, for a file hilsim must refuse
 
 
 @pytest.mark.parametrize("path", OPENDBC, ids=[f.name for f in OPENDBC])
 def test_production_files_against_canmatrix(path):
     # tests/can/opendbc: eight files of commaai/opendbc, each read by both;
     # the frames hilsim keeps are canmatrix's, packed alike (frames with
-    # overlapping signals or a signal that does not fit, which hilsim reads
-    # but would not send, are compared by name only)
+    # overlapping signals, a signal that does not fit or multiplexing, which
+    # hilsim reads but would not send, are compared by name only)
     if path.name in REFUSED:
         with pytest.raises(_lib.HilsimError, match=REFUSED[path.name]):
             HsDbc(path)
@@ -142,7 +142,7 @@ def test_production_files_against_canmatrix(path):
     for frame in frames:
         for sig in frame.signals:
             hs.signal(frame.name, sig.name)  # every frame and signal canmatrix has
-        if hs.overlaps(frame.name) or not fits(frame):
+        if hs.overlaps(frame.name) or not fits(frame) or frame.is_multiplexed:
             continue
         check_packing(frame, hs, rng, 20)
         packed += 1

@@ -167,6 +167,18 @@ static const hs_dbc_signal *unfit(const hs_can_map *m, const hs_dbc_message *msg
 	return NULL;
 }
 
+/* A multiplexed signal, where a map uses it: refused (hilsim reads and
+ * writes every mapped signal in every frame). */
+static const hs_dbc_signal *multiplexed(const hs_can_map *m, const hs_dbc_message *msg,
+					const hs_dbc_signal *s, int line, hs_err *err)
+{
+	hs_fail(err, HS_ERR_INVALID,
+		"%s:%d: %s's signal %s (%s line %d) is multiplexed (m%u): a map cannot use "
+		"multiplexed signals",
+		m->path, line, msg->name, s->name, m->dbc.path, s->line, s->mux_value);
+	return NULL;
+}
+
 static const hs_dbc_signal *signal_of(const hs_can_map *m, const hs_dbc_message *msg, const kv *e,
 				      hs_err *err)
 {
@@ -177,6 +189,8 @@ static const hs_dbc_signal *signal_of(const hs_can_map *m, const hs_dbc_message 
 			msg->name);
 	else if (!s->fits)
 		return unfit(m, msg, s, e->line, err);
+	else if (s->multiplexed)
+		return multiplexed(m, msg, s, e->line, err);
 	return s;
 }
 
@@ -278,11 +292,13 @@ static hs_status parse_tx(hs_can_map *m, keys *c, const char *sec, int sec_line,
 			       m->path, sec_line, sec, name, m->dbc.path);
 	}
 	t->period_s = ms * 1e-3;
-	for (size_t k = 0; k < t->msg->n_signals; k++)
-		if (!t->msg->signal[k].fits) {
-			unfit(m, t->msg, &t->msg->signal[k], sec_line, err);
+	for (size_t k = 0; k < t->msg->n_signals; k++) {
+		const hs_dbc_signal *sg = &t->msg->signal[k];
+		if (!sg->fits || sg->multiplexed) {
+			(sg->fits ? multiplexed : unfit)(m, t->msg, sg, sec_line, err);
 			return HS_ERR_INVALID;
 		}
+	}
 	const hs_dbc_signal *oa, *ob;
 	unsigned bit;
 	if (hs_dbc_first_overlap(t->msg, &oa, &ob, &bit))

@@ -267,9 +267,13 @@ static bool signal_bits(const hs_dbc_signal *s, unsigned dlc, unsigned *pos)
 	return true;
 }
 
-/* Whether two signals of a frame share a bit; the lowest in *bit. */
+/* Whether two signals of a frame share a bit; the lowest in *bit. Two
+ * multiplexed signals of different values never do: they are never in
+ * one frame together. */
 static bool overlap_bit(const hs_dbc_signal *a, const hs_dbc_signal *b, unsigned dlc, unsigned *bit)
 {
+	if (a->multiplexed && b->multiplexed && a->mux_value != b->mux_value)
+		return false;
 	unsigned pa[64], pb[64];
 	signal_bits(a, dlc, pa);
 	signal_bits(b, dlc, pb);
@@ -303,11 +307,32 @@ static bool parse_signal(lexer *x, hs_dbc *d, hs_dbc_message *m)
 	hs_dbc_signal s = {.line = line};
 	if (!advance(x) || !expect_ident(x, "SG_", s.name, sizeof s.name))
 		return false;
-	if (x->cur.kind == T_IDENT) { /* M or mN: a multiplexor or multiplexed signal */
-		hs_fail(x->err, HS_ERR_PARSE,
-			"%s:%d: SG_ %s %.*s: multiplexed signals are not supported", x->name, line,
-			s.name, (int)x->cur.len, x->cur.p);
-		return false;
+	if (x->cur.kind == T_IDENT) {
+		/* M: the multiplexor; mN: present when it reads N; mNM: both
+		 * (extended multiplexing, its ranges in SG_MUL_VAL_) */
+		const char *p = x->cur.p, *e = p + x->cur.len;
+		bool ok = true;
+		if (*p == 'm' && p + 1 < e && is_digit(p[1])) {
+			unsigned long v = 0;
+			for (p++; p < e && is_digit(*p) && v <= 0xFFFFFFFFul; p++)
+				v = v * 10 + (unsigned long)(*p - '0');
+			s.multiplexed = true;
+			s.mux_value = (unsigned)v;
+			ok = v <= 0xFFFFFFFFul;
+		}
+		if (p < e && *p == 'M') {
+			s.multiplexor = true;
+			p++;
+		}
+		if (!ok || p != e) {
+			hs_fail(x->err, HS_ERR_PARSE,
+				"%s:%d: SG_ %s %.*s: expected M, mN or mNM (the multiplexor, a "
+				"multiplexed signal, or both)",
+				x->name, line, s.name, (int)x->cur.len, x->cur.p);
+			return false;
+		}
+		if (!advance(x))
+			return false;
 	}
 	uint64_t start, len, order;
 	if (!expect_punct(x, ':', "SG_") || !expect_uint(x, "start bit", 511, &start) ||
@@ -782,10 +807,14 @@ static bool parse_all(lexer *x, hs_dbc *d)
 			while (x->cur.kind == T_IDENT && !is_keyword(&x->cur))
 				if (!advance(x))
 					return false;
-		} else if (tok_is(t, "VAL_TABLE_") || tok_is(t, "BO_TX_BU_")) {
-			/* named value tables and a frame's other senders: they change
-			 * no frame's layout; read to their ';' */
-			if (!skip_statement(x, tok_is(t, "BO_TX_BU_") ? "BO_TX_BU_" : "VAL_TABLE_"))
+		} else if (tok_is(t, "VAL_TABLE_") || tok_is(t, "BO_TX_BU_") ||
+			   tok_is(t, "SG_MUL_VAL_")) {
+			/* named value tables, a frame's other senders and extended
+			 * multiplexing's value ranges: they change no signal's
+			 * layout; read to their ';' */
+			if (!skip_statement(x, tok_is(t, "BO_TX_BU_")     ? "BO_TX_BU_"
+					       : tok_is(t, "SG_MUL_VAL_") ? "SG_MUL_VAL_"
+									  : "VAL_TABLE_"))
 				return false;
 		} else if (tok_is(t, "BO_")) {
 			if (!parse_message(x, d))
@@ -811,8 +840,8 @@ static bool parse_all(lexer *x, hs_dbc *d)
 		} else {
 			hs_fail(x->err, HS_ERR_PARSE,
 				"%s:%d: %.*s: not supported (hilsim reads VERSION, NS_, BS_, BU_, "
-				"BO_, SG_, CM_, VAL_, VAL_TABLE_, BO_TX_BU_, BA_DEF_, BA_DEF_DEF_ "
-				"and BA_)",
+				"BO_, SG_, SG_MUL_VAL_, CM_, VAL_, VAL_TABLE_, BO_TX_BU_, BA_DEF_, "
+				"BA_DEF_DEF_ and BA_)",
 				x->name, t->line, (int)(t->len < 40 ? t->len : 40), t->p);
 			return false;
 		}
