@@ -83,6 +83,16 @@ static void refused(const char *body, const char *want)
 static void test_every_refusal_names_file_line_and_construct(void **state)
 {
 	(void)state;
+	/* all of a file's errors, not the first: the reader goes on at the
+	 * next statement */
+	refused("FOO_ 1 2;\nBO_ 1 A: 9 E\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n"
+		"BO_ 2 B: 8 E\n SG_ T : 0|8@2+ (1,0) [0|0] \"\" H\nSIG_VALTYPE_ 2 T : 1;\n",
+		"bad.dbc:11: FOO_: not supported (hilsim reads");
+	refused("FOO_ 1 2;\nBO_ 1 A: 9 E\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n"
+		"BO_ 2 B: 8 E\n SG_ T : 0|8@2+ (1,0) [0|0] \"\" H\nSIG_VALTYPE_ 2 T : 1;\n",
+		"; and 3 more: bad.dbc:12: BO_ A: 9 bytes");
+	refused("BO_ 1 A: 9 E\nBO_ 2 B: 8 E\n SG_ T : 0|8@2+ (1,0) [0|0] \"\" H\n",
+		"; and 1 more: bad.dbc:13: SG_ T: byte order must be @0 or @1");
 	/* HEAD is 10 lines: the body starts on line 11 */
 	refused("BO_ 1 A: 8 E\n SG_ S m3x : 0|8@1+ (1,0) [0|0] \"\" H\n",
 		"bad.dbc:12: SG_ S m3x: expected M, mN or mNM");

@@ -117,7 +117,9 @@ typedef struct hs_dbc {
  * span lines, strings may hold \" ; VAL_TABLE_ and BO_TX_BU_ are read and
  * change nothing, VECTOR__INDEPENDENT_SIG_MSG's signals are dropped (on
  * no frame). A CM_, VAL_ or BA_ that names a missing frame or signal, or
- * whose text is broken, is skipped with a line in out->warnings. */
+ * whose text is broken, is skipped with a line in out->warnings. A
+ * refusal lists every error of the file: the first, then "; and N more:"
+ * with the others while the message has room. */
 HS_API hs_status hs_dbc_load_file(const char *path, hs_dbc *out, hs_err *err);
 HS_API hs_status hs_dbc_load_string(const char *text, const char *name, hs_dbc *out, hs_err *err);
 HS_API void hs_dbc_free(hs_dbc *d);

@@ -777,76 +777,107 @@ static bool parse_attribute_default(lexer *x, hs_dbc *d)
 	return advance(x) && expect_punct(x, ';', "BA_DEF_DEF_");
 }
 
+/* One statement from the keyword at x->cur; false with err set. */
+static bool statement(lexer *x, hs_dbc *d)
+{
+	tok *t = &x->cur;
+	if (tok_is(t, "VERSION")) {
+		if (!advance(x))
+			return false;
+		if (x->cur.kind == T_STR && !advance(x))
+			return false;
+	} else if (tok_is(t, "NS_")) { /* the keyword list, up to BS_ */
+		if (!advance(x) || !expect_punct(x, ':', "NS_"))
+			return false;
+		while (x->cur.kind == T_IDENT && !tok_is(&x->cur, "BS_"))
+			if (!advance(x))
+				return false;
+	} else if (tok_is(t, "BS_")) { /* to the end of its line */
+		int line = t->line;
+		if (!advance(x))
+			return false;
+		while (x->cur.kind != T_END && x->cur.line == line)
+			if (!advance(x))
+				return false;
+	} else if (tok_is(t, "BU_")) { /* the node names, over lines, to a keyword */
+		if (!advance(x) || !expect_punct(x, ':', "BU_"))
+			return false;
+		/* (a name ending in '_' is taken for a statement's keyword that
+		 * hilsim does not know, and refused as such) */
+		while (x->cur.kind == T_IDENT && !is_keyword(&x->cur) &&
+		       x->cur.p[x->cur.len - 1] != '_')
+			if (!advance(x))
+				return false;
+	} else if (tok_is(t, "VAL_TABLE_") || tok_is(t, "BO_TX_BU_") || tok_is(t, "SG_MUL_VAL_")) {
+		/* named value tables, a frame's other senders and extended
+		 * multiplexing's value ranges: they change no signal's
+		 * layout; read to their ';' */
+		return skip_statement(x, tok_is(t, "BO_TX_BU_")     ? "BO_TX_BU_"
+					 : tok_is(t, "SG_MUL_VAL_") ? "SG_MUL_VAL_"
+								    : "VAL_TABLE_");
+	} else if (tok_is(t, "BO_")) {
+		return parse_message(x, d);
+	} else if (tok_is(t, "CM_")) {
+		return parse_comment(x, d);
+	} else if (tok_is(t, "VAL_")) {
+		return parse_values(x, d);
+	} else if (tok_is(t, "BA_DEF_")) { /* a type: read to its ';' */
+		return skip_statement(x, "BA_DEF_");
+	} else if (tok_is(t, "BA_DEF_DEF_")) {
+		return parse_attribute_default(x, d);
+	} else if (tok_is(t, "BA_")) {
+		return parse_attribute(x, d);
+	} else if (tok_is(t, "SG_")) {
+		hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ outside a BO_", x->name, t->line);
+		return false;
+	} else {
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: %.*s: not supported (hilsim reads VERSION, NS_, BS_, BU_, "
+			"BO_, SG_, SG_MUL_VAL_, CM_, VAL_, VAL_TABLE_, BO_TX_BU_, BA_DEF_, "
+			"BA_DEF_DEF_ and BA_)",
+			x->name, t->line, (int)(t->len < 40 ? t->len : 40), t->p);
+		return false;
+	}
+	return true;
+}
+
+/* Every statement of the file. A statement in error is recorded and the
+ * reader goes on at the next statement's keyword, so that all of a file's
+ * errors are reported (in err: the first, then "and N more:" with each
+ * one's line and text while room lasts); a token the lexer cannot read (a
+ * string that never ends, a number out of range) ends the file there. */
 static bool parse_all(lexer *x, hs_dbc *d)
 {
 	if (!advance(x))
 		return false;
-	while (x->cur.kind != T_END) {
-		tok *t = &x->cur;
-		if (tok_is(t, "VERSION")) {
-			if (!advance(x))
-				return false;
-			if (x->cur.kind == T_STR && !advance(x))
-				return false;
-		} else if (tok_is(t, "NS_")) { /* the keyword list, up to BS_ */
-			if (!advance(x) || !expect_punct(x, ':', "NS_"))
-				return false;
-			while (x->cur.kind == T_IDENT && !tok_is(&x->cur, "BS_"))
-				if (!advance(x))
-					return false;
-		} else if (tok_is(t, "BS_")) { /* to the end of its line */
-			int line = t->line;
-			if (!advance(x))
-				return false;
-			while (x->cur.kind != T_END && x->cur.line == line)
-				if (!advance(x))
-					return false;
-		} else if (tok_is(t, "BU_")) { /* the node names, over lines, to a keyword */
-			if (!advance(x) || !expect_punct(x, ':', "BU_"))
-				return false;
-			while (x->cur.kind == T_IDENT && !is_keyword(&x->cur))
-				if (!advance(x))
-					return false;
-		} else if (tok_is(t, "VAL_TABLE_") || tok_is(t, "BO_TX_BU_") ||
-			   tok_is(t, "SG_MUL_VAL_")) {
-			/* named value tables, a frame's other senders and extended
-			 * multiplexing's value ranges: they change no signal's
-			 * layout; read to their ';' */
-			if (!skip_statement(x, tok_is(t, "BO_TX_BU_")     ? "BO_TX_BU_"
-					       : tok_is(t, "SG_MUL_VAL_") ? "SG_MUL_VAL_"
-									  : "VAL_TABLE_"))
-				return false;
-		} else if (tok_is(t, "BO_")) {
-			if (!parse_message(x, d))
-				return false;
-		} else if (tok_is(t, "CM_")) {
-			if (!parse_comment(x, d))
-				return false;
-		} else if (tok_is(t, "VAL_")) {
-			if (!parse_values(x, d))
-				return false;
-		} else if (tok_is(t, "BA_DEF_")) { /* a type: read to its ';' */
-			if (!skip_statement(x, "BA_DEF_"))
-				return false;
-		} else if (tok_is(t, "BA_DEF_DEF_")) {
-			if (!parse_attribute_default(x, d))
-				return false;
-		} else if (tok_is(t, "BA_")) {
-			if (!parse_attribute(x, d))
-				return false;
-		} else if (tok_is(t, "SG_")) {
-			hs_fail(x->err, HS_ERR_PARSE, "%s:%d: SG_ outside a BO_", x->name, t->line);
-			return false;
-		} else {
-			hs_fail(x->err, HS_ERR_PARSE,
-				"%s:%d: %.*s: not supported (hilsim reads VERSION, NS_, BS_, BU_, "
-				"BO_, SG_, SG_MUL_VAL_, CM_, VAL_, VAL_TABLE_, BO_TX_BU_, BA_DEF_, "
-				"BA_DEF_DEF_ and BA_)",
-				x->name, t->line, (int)(t->len < 40 ? t->len : 40), t->p);
-			return false;
-		}
+	char first[sizeof x->err->msg] = "", more[sizeof x->err->msg] = "";
+	size_t n_err = 0, more_len = 0;
+	bool lexer_ok = true;
+	while (lexer_ok && x->cur.kind != T_END) {
+		const char *start = x->cur.p;
+		if (statement(x, d))
+			continue;
+		if (n_err++ == 0)
+			snprintf(first, sizeof first, "%s", x->err->msg);
+		else if (more_len < sizeof more - 1)
+			more_len += (size_t)snprintf(more + more_len, sizeof more - more_len,
+						     "%s%s", more_len ? "; " : "", x->err->msg);
+		/* on to the next statement's keyword (past this one's, where
+		 * it failed there; SG_ belongs to its BO_); a token the lexer
+		 * cannot read (its error already recorded) ends the file */
+		if (x->cur.p == start)
+			lexer_ok = advance(x);
+		while (lexer_ok && x->cur.kind != T_END &&
+		       !(is_keyword(&x->cur) && !tok_is(&x->cur, "SG_")))
+			lexer_ok = advance(x);
 	}
-	return true;
+	if (n_err == 0)
+		return true;
+	if (n_err == 1)
+		hs_fail(x->err, HS_ERR_PARSE, "%s", first);
+	else
+		hs_fail(x->err, HS_ERR_PARSE, "%s; and %zu more: %s", first, n_err - 1, more);
+	return false;
 }
 
 hs_status hs_dbc_load_string(const char *text, const char *name, hs_dbc *out, hs_err *err)
