@@ -69,19 +69,29 @@ def raw_range(sig):
     return (-(1 << (n - 1)), (1 << (n - 1)) - 1) if sig.is_signed else (0, (1 << n) - 1)
 
 
-def check_packing(frame, hs, rng, times):
+def check_packing(frame, hs, rng, times, mux=None):
     """canmatrix packs random raw values (edges as often as the middle),
-    hilsim reads each back and packs the same bytes."""
-    sigs = {s.name: hs.signal(frame.name, s.name) for s in frame.signals}
+    hilsim reads each back and packs the same bytes. mux: a multiplexed
+    frame's multiplexor value; its signals are then the multiplexor, the
+    signals of that value and those not multiplexed."""
+    present = [
+        s
+        for s in frame.signals
+        if mux is None or s.is_multiplexer or s.mux_val is None or s.mux_val == mux
+    ]
+    sigs = {s.name: hs.signal(frame.name, s.name) for s in present}
     for _ in range(times):
         raws = {}
-        for s in frame.signals:
+        for s in present:
+            if mux is not None and s.is_multiplexer:
+                raws[s.name] = mux
+                continue
             lo, hi = raw_range(s)
             raws[s.name] = rng.choice([lo, hi, 0, rng.randint(lo, hi), rng.randint(lo, hi)])
         data = bytes(frame.encode(raws))
         assert len(data) == frame.size
         # hilsim reads what canmatrix packed ...
-        for s in frame.signals:
+        for s in present:
             sp, raw = sigs[s.name], can.hs_dbc_get_raw(data, sigs[s.name])
             got = can.hs_dbc_raw_to_int(sp, raw) if s.is_signed else raw
             assert got == raws[s.name], (frame.name, s.name)
@@ -92,6 +102,15 @@ def check_packing(frame, hs, rng, times):
         assert buf.raw == data, frame.name
 
 
+def check_frame(frame, hs, rng, times):
+    """check_packing, a multiplexed frame for each multiplexor value."""
+    if not frame.is_multiplexed:
+        check_packing(frame, hs, rng, times)
+        return
+    for v in sorted({s.mux_val for s in frame.signals if s.mux_val is not None}):
+        check_packing(frame, hs, rng, max(1, times // 4), mux=v)
+
+
 @pytest.mark.parametrize("path", FILES, ids=[f.name for f in FILES])
 def test_packing_matches_canmatrix(path):
     db = canmatrix.formats.loadp_flat(str(path))
@@ -99,7 +118,7 @@ def test_packing_matches_canmatrix(path):
     rng = random.Random(20261213)
     frames = [f for f in db.frames if f.name != PSEUDO]
     for frame in frames:
-        check_packing(frame, hs, rng, 300)
+        check_frame(frame, hs, rng, 300)
     assert frames
 
 
@@ -127,9 +146,10 @@ REFUSED = {}  # name: the refusal's text, for a file hilsim must refuse
 @pytest.mark.parametrize("path", OPENDBC, ids=[f.name for f in OPENDBC])
 def test_production_files_against_canmatrix(path):
     # tests/can/opendbc: eight files of commaai/opendbc, each read by both;
-    # the frames hilsim keeps are canmatrix's, packed alike (frames with
-    # overlapping signals, a signal that does not fit or multiplexing, which
-    # hilsim reads but would not send, are compared by name only)
+    # the frames hilsim keeps are canmatrix's, packed alike (multiplexed
+    # ones per multiplexor value; frames with overlapping signals or a
+    # signal that does not fit, which hilsim reads but would not send, by
+    # name only)
     if path.name in REFUSED:
         with pytest.raises(_lib.HilsimError, match=REFUSED[path.name]):
             HsDbc(path)
@@ -142,8 +162,8 @@ def test_production_files_against_canmatrix(path):
     for frame in frames:
         for sig in frame.signals:
             hs.signal(frame.name, sig.name)  # every frame and signal canmatrix has
-        if hs.overlaps(frame.name) or not fits(frame) or frame.is_multiplexed:
+        if hs.overlaps(frame.name) or not fits(frame):
             continue
-        check_packing(frame, hs, rng, 20)
+        check_frame(frame, hs, rng, 20)
         packed += 1
     assert frames and packed
