@@ -3,6 +3,7 @@
  * value, bus-load arithmetic against the frame-length formula by hand.
  * (The bit packing is checked against python3-canmatrix in
  * python/tests/test_dbc.py.) */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -90,13 +91,14 @@ static void test_every_refusal_names_file_line_and_construct(void **state)
 		"bad.dbc:11: FOO_: not supported (hilsim reads");
 	refused("FOO_ 1 2;\nBO_ 1 A: 9 E\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" H\n"
 		"BO_ 2 B: 8 E\n SG_ T : 0|8@2+ (1,0) [0|0] \"\" H\nSIG_VALTYPE_ 2 T : 1;\n",
-		"; and 3 more: bad.dbc:12: BO_ A: 9 bytes");
+		"; and 2 more: bad.dbc:12: BO_ A: 9 bytes");
 	refused("BO_ 1 A: 9 E\nBO_ 2 B: 8 E\n SG_ T : 0|8@2+ (1,0) [0|0] \"\" H\n",
 		"; and 1 more: bad.dbc:13: SG_ T: byte order must be @0 or @1");
 	/* HEAD is 10 lines: the body starts on line 11 */
 	refused("BO_ 1 A: 8 E\n SG_ S m3x : 0|8@1+ (1,0) [0|0] \"\" H\n",
 		"bad.dbc:12: SG_ S m3x: expected M, mN or mNM");
-	refused("SIG_VALTYPE_ 1 S : 1;\n", "bad.dbc:11: SIG_VALTYPE_: not supported");
+	refused("BO_ 1 A: 8 E\n SG_ S : 0|16@1+ (1,0) [0|0] \"\" H\nSIG_VALTYPE_ 1 S : 1;\n",
+		"bad.dbc:13: SIG_VALTYPE_ S: float32 (1) needs 32 bits, the signal has 16");
 	refused("BO_ 1 A: 8 E\nBO_ 1 B: 8 E\n",
 		"bad.dbc:12: BO_ B: id or name already used on line 11");
 	refused("BO_ 4096 A: 8 E\n", "id 0x1000 does not fit 11 bits");
@@ -203,6 +205,46 @@ static void test_real_world_constructs_load_and_warn(void **state)
 			fail_msg("warnings lack %s: [%s]", want[k], d.warnings);
 	hs_dbc_free(&d);
 	assert_null(d.warnings);
+}
+
+/* Float signals (SIG_VALTYPE_ 1 and 2): IEEE 754 bits, checked against
+ * the standard's encodings by hand (1.5f = 0x3FC00000, -2.0 =
+ * 0xC000000000000000), Intel and Motorola. */
+static void test_float_signals(void **state)
+{
+	(void)state;
+	const char *text = HEAD "BO_ 1 F: 16 E\n"
+				" SG_ F32 : 0|32@1- (1,0) [0|0] \"\" H\n"
+				" SG_ F64 : 64|64@1- (1,0) [0|0] \"\" H\n"
+				"BO_ 2 M: 8 E\n"
+				" SG_ G32 : 7|32@0- (2,1) [0|0] \"\" H\n"
+				"SIG_VALTYPE_ 1 F32 : 1;\nSIG_VALTYPE_ 1 F64 : 2;\n"
+				"SIG_VALTYPE_ 2 G32 : 1;\n";
+	hs_dbc d;
+	hs_err e;
+	if (hs_dbc_load_string(text, "f.dbc", &d, &e) != HS_OK)
+		fail_msg("%s", e.msg);
+	const hs_dbc_message *f = hs_dbc_message_by_name(&d, "F"),
+			     *m = hs_dbc_message_by_name(&d, "M");
+	const hs_dbc_signal *f32 = hs_dbc_signal_by_name(f, "F32"),
+			    *f64 = hs_dbc_signal_by_name(f, "F64"),
+			    *g32 = hs_dbc_signal_by_name(m, "G32");
+	assert_int_equal(f32->float_bits, 32);
+	assert_int_equal(f64->float_bits, 64);
+	uint8_t buf[16] = {0};
+	assert_true(hs_dbc_encode(buf, f32, 1.5));
+	assert_true(hs_dbc_encode(buf, f64, -2.0));
+	const uint8_t want[16] = {0x00, 0x00, 0xC0, 0x3F, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00, 0xC0};
+	assert_memory_equal(buf, want, 16);
+	assert_true(hs_dbc_decode(buf, f32) == 1.5 && hs_dbc_decode(buf, f64) == -2.0);
+	/* Motorola, factor 2, offset 1: 4.0 is raw 1.5f, its MSB first */
+	uint8_t mb[8] = {0};
+	assert_true(hs_dbc_encode(mb, g32, 4.0));
+	const uint8_t mwant[8] = {0x3F, 0xC0, 0x00, 0x00, 0, 0, 0, 0};
+	assert_memory_equal(mb, mwant, 8);
+	assert_true(hs_dbc_decode(mb, g32) == 4.0);
+	assert_false(hs_dbc_encode(mb, g32, NAN)); /* NaN: 0 sent, and said */
+	hs_dbc_free(&d);
 }
 
 /* Saturation past 53 bits, where 2^n - 1 is no double: a value out of a
@@ -490,6 +532,7 @@ int main(void)
 	    cmocka_unit_test(test_every_construct_of_the_subset),
 	    cmocka_unit_test(test_every_refusal_names_file_line_and_construct),
 	    cmocka_unit_test(test_real_world_constructs_load_and_warn),
+	    cmocka_unit_test(test_float_signals),
 	    cmocka_unit_test(test_wide_signals_saturate_to_their_integer_bounds),
 	    cmocka_unit_test(test_crc8_check_value_and_e2e),
 	    cmocka_unit_test(test_map_and_bus_load),

@@ -53,8 +53,9 @@ typedef struct hs_dbc_signal {
 	hs_dbc_value *values; /* VAL_ */
 	size_t n_values;
 	int line;
-	bool multiplexor; /* M (or mNM): its value says which multiplexed signals are there */
-	bool multiplexed; /* mN: there only while the multiplexor reads mux_value */
+	unsigned float_bits; /* SIG_VALTYPE_: 32 (float32) or 64 (float64) IEEE 754; 0: integer */
+	bool multiplexor;    /* M (or mNM): its value says which multiplexed signals are there */
+	bool multiplexed;    /* mN: there only while the multiplexor reads mux_value */
 	unsigned mux_value;
 	bool fits; /* within its frame's bytes; one that is not is read with a warning,
 		    * and a map may not use it (hs_dbc_get_raw and _set_raw touch only
@@ -110,7 +111,7 @@ typedef struct hs_dbc {
 } hs_dbc;
 
 /* Parses a DBC file (text: a string, name used in messages). Errors read
- * "motor.dbc:31: SIG_VALTYPE_: not supported (...)".
+ * "motor.dbc:31: EV_: not supported (...)".
  * Also refused: two frames with one id or name. Overlapping signals, and
  * a signal that does not fit its frame (fits false), are read with a
  * warning. Names may start with a digit, BU_ may

@@ -8,6 +8,7 @@ missing frames)."""
 
 import ctypes
 import random
+import struct
 
 import pytest
 
@@ -81,10 +82,16 @@ def check_packing(frame, hs, rng, times, mux=None):
     ]
     sigs = {s.name: hs.signal(frame.name, s.name) for s in present}
     for _ in range(times):
-        raws = {}
+        raws, bits = {}, {}  # bits: a float signal's IEEE 754 raw, by struct
         for s in present:
             if mux is not None and s.is_multiplexer:
                 raws[s.name] = mux
+                continue
+            if s.is_float:  # canmatrix takes the value; struct gives its bits
+                code = "<f" if int(s.size) == 32 else "<d"
+                v = struct.unpack(code, struct.pack(code, rng.uniform(-1e6, 1e6)))[0]
+                raws[s.name] = v
+                bits[s.name] = int.from_bytes(struct.pack(code, v), "little")
                 continue
             lo, hi = raw_range(s)
             raws[s.name] = rng.choice([lo, hi, 0, rng.randint(lo, hi), rng.randint(lo, hi)])
@@ -93,12 +100,15 @@ def check_packing(frame, hs, rng, times, mux=None):
         # hilsim reads what canmatrix packed ...
         for s in present:
             sp, raw = sigs[s.name], can.hs_dbc_get_raw(data, sigs[s.name])
+            if s.name in bits:
+                assert raw == bits[s.name], (frame.name, s.name)
+                continue
             got = can.hs_dbc_raw_to_int(sp, raw) if s.is_signed else raw
             assert got == raws[s.name], (frame.name, s.name)
         # ... and packs the same bytes
         buf = ctypes.create_string_buffer(frame.size)
         for name, sp in sigs.items():
-            can.hs_dbc_set_raw(buf, sp, raws[name] & ((1 << 64) - 1))
+            can.hs_dbc_set_raw(buf, sp, bits[name] if name in bits else raws[name] & ((1 << 64) - 1))
         assert buf.raw == data, frame.name
 
 

@@ -620,12 +620,20 @@ static bool parse_comment(lexer *x, hs_dbc *d)
 	return advance(x) && end_or_warn(x, d, "CM_", line);
 }
 
+/* target_step for a statement on a signal (VAL_, SIG_VALTYPE_), with the
+ * statement's line. */
+static step signal_step(lexer *x, hs_dbc *d, const char *what, int *line, hs_dbc_signal **s)
+{
+	hs_dbc_message *m;
+	*line = x->cur.line;
+	return target_step(x, d, what, true, &m, s);
+}
+
 static bool parse_values(lexer *x, hs_dbc *d)
 {
-	int line = x->cur.line;
-	hs_dbc_message *m;
+	int line;
 	hs_dbc_signal *s;
-	const step st = target_step(x, d, "VAL_", true, &m, &s);
+	const step st = signal_step(x, d, "VAL_", &line, &s);
 	if (st != GO)
 		return st == DONE;
 	while (x->cur.kind == T_NUM) {
@@ -752,6 +760,33 @@ static bool parse_attribute(lexer *x, hs_dbc *d)
 	return advance(x) && expect_punct(x, ';', "BA_");
 }
 
+/* SIG_VALTYPE_ ID SIG : 1|2 ; the signal holds an IEEE 754 float32 (1)
+ * or float64 (2), whose length must be 32 or 64. */
+static bool parse_valtype(lexer *x, hs_dbc *d)
+{
+	int line;
+	hs_dbc_signal *s;
+	const step st = signal_step(x, d, "SIG_VALTYPE_", &line, &s);
+	if (st != GO)
+		return st == DONE;
+	uint64_t kind;
+	if (!expect_punct(x, ':', "SIG_VALTYPE_") || !expect_uint(x, "SIG_VALTYPE_", 3, &kind))
+		return false;
+	const unsigned bits = kind == 1 ? 32 : kind == 2 ? 64 : 0;
+	if (kind != 0 && s->length != bits) {
+		hs_fail(x->err, HS_ERR_PARSE,
+			"%s:%d: SIG_VALTYPE_ %s: %s needs %u bits, the signal has %u", x->name,
+			line, s->name,
+			bits == 32   ? "float32 (1)"
+			: bits == 64 ? "float64 (2)"
+				     : "type 3",
+			bits ? bits : 0, s->length);
+		return false;
+	}
+	s->float_bits = bits;
+	return expect_punct(x, ';', "SIG_VALTYPE_");
+}
+
 /* BA_DEF_DEF_ "Name" value ; the default, kept beside the values. */
 static bool parse_attribute_default(lexer *x, hs_dbc *d)
 {
@@ -815,6 +850,8 @@ static bool statement(lexer *x, hs_dbc *d)
 		return skip_statement(x, tok_is(t, "BO_TX_BU_")     ? "BO_TX_BU_"
 					 : tok_is(t, "SG_MUL_VAL_") ? "SG_MUL_VAL_"
 								    : "VAL_TABLE_");
+	} else if (tok_is(t, "SIG_VALTYPE_")) {
+		return parse_valtype(x, d);
 	} else if (tok_is(t, "BO_")) {
 		return parse_message(x, d);
 	} else if (tok_is(t, "CM_")) {
@@ -833,8 +870,8 @@ static bool statement(lexer *x, hs_dbc *d)
 	} else {
 		hs_fail(x->err, HS_ERR_PARSE,
 			"%s:%d: %.*s: not supported (hilsim reads VERSION, NS_, BS_, BU_, "
-			"BO_, SG_, SG_MUL_VAL_, CM_, VAL_, VAL_TABLE_, BO_TX_BU_, BA_DEF_, "
-			"BA_DEF_DEF_ and BA_)",
+			"BO_, SG_, SG_MUL_VAL_, SIG_VALTYPE_, CM_, VAL_, VAL_TABLE_, "
+			"BO_TX_BU_, BA_DEF_, BA_DEF_DEF_ and BA_)",
 			x->name, t->line, (int)(t->len < 40 ? t->len : 40), t->p);
 		return false;
 	}
@@ -1038,15 +1075,59 @@ int64_t hs_dbc_raw_to_int(const hs_dbc_signal *s, uint64_t raw)
 	return (int64_t)((raw ^ sign) - sign);
 }
 
+/* A float signal's raw bits as the IEEE 754 value they hold. */
+static double float_of_raw(const hs_dbc_signal *s, uint64_t raw)
+{
+	if (s->float_bits == 32) {
+		uint32_t b = (uint32_t)raw;
+		float f;
+		memcpy(&f, &b, sizeof f);
+		return f;
+	}
+	double d;
+	memcpy(&d, &raw, sizeof d);
+	return d;
+}
+
 double hs_dbc_decode(const uint8_t *data, const hs_dbc_signal *s)
 {
 	uint64_t raw = hs_dbc_get_raw(data, s);
-	double r = s->is_signed ? (double)hs_dbc_raw_to_int(s, raw) : (double)raw;
+	double r = s->float_bits  ? float_of_raw(s, raw)
+		   : s->is_signed ? (double)hs_dbc_raw_to_int(s, raw)
+				  : (double)raw;
 	return r * s->factor + s->offset;
+}
+
+/* A float signal: the value (v - offset) / factor as IEEE 754 bits, within
+ * the range where one is given; false where clamped or NaN. */
+static bool encode_float(uint8_t *data, const hs_dbc_signal *s, double v)
+{
+	bool ok = !isnan(v);
+	if (!ok)
+		v = 0.0;
+	if (s->min < s->max) {
+		if (v < s->min || v > s->max)
+			ok = false;
+		v = v < s->min ? s->min : v > s->max ? s->max : v;
+	}
+	const double r = (v - s->offset) / s->factor;
+	uint64_t raw;
+	if (s->float_bits == 32) {
+		float f = (float)r;
+		uint32_t b;
+		memcpy(&b, &f, sizeof b);
+		raw = b;
+	} else {
+		memcpy(&raw, &r, sizeof raw);
+	}
+	hs_dbc_set_raw(data, s, raw);
+	return ok;
 }
 
 bool hs_dbc_encode(uint8_t *data, const hs_dbc_signal *s, double v)
 {
+	if (s->float_bits)
+		return encode_float(data, s, v);
 	bool ok = !isnan(v);
 	if (!ok)
 		v = 0.0;
