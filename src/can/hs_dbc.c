@@ -1100,16 +1100,24 @@ double hs_dbc_decode(const uint8_t *data, const hs_dbc_signal *s)
 
 /* A float signal: the value (v - offset) / factor as IEEE 754 bits, within
  * the range where one is given; false where clamped or NaN. */
+/* v within the signal's physical range where it has one, NaN as 0; false
+ * where either was needed. */
+static bool clamp_physical(const hs_dbc_signal *s, double *v)
+{
+	bool ok = !isnan(*v);
+	if (!ok)
+		*v = 0.0;
+	if (s->min < s->max) {
+		if (*v < s->min || *v > s->max)
+			ok = false;
+		*v = *v < s->min ? s->min : *v > s->max ? s->max : *v;
+	}
+	return ok;
+}
+
 static bool encode_float(uint8_t *data, const hs_dbc_signal *s, double v)
 {
-	bool ok = !isnan(v);
-	if (!ok)
-		v = 0.0;
-	if (s->min < s->max) {
-		if (v < s->min || v > s->max)
-			ok = false;
-		v = v < s->min ? s->min : v > s->max ? s->max : v;
-	}
+	const bool ok = clamp_physical(s, &v);
 	const double r = (v - s->offset) / s->factor;
 	uint64_t raw;
 	if (s->float_bits == 32) {
@@ -1128,14 +1136,7 @@ bool hs_dbc_encode(uint8_t *data, const hs_dbc_signal *s, double v)
 {
 	if (s->float_bits)
 		return encode_float(data, s, v);
-	bool ok = !isnan(v);
-	if (!ok)
-		v = 0.0;
-	if (s->min < s->max) {
-		if (v < s->min || v > s->max)
-			ok = false;
-		v = v < s->min ? s->min : v > s->max ? s->max : v;
-	}
+	bool ok = clamp_physical(s, &v);
 	double r = nearbyint((v - s->offset) / s->factor);
 	/* the bounds in integers, compared against 2^n (exact in a double):
 	 * 2^n - 1 is not a double past 53 bits, and rounded up it wrapped

@@ -491,6 +491,14 @@ static hs_estimate est(double v, double se, const char *how)
 	return (hs_estimate){.value = v, .se = se, .determined = true, .how = how};
 }
 
+/* The speed below which a row is left out: dry friction holds the rotor
+ * there and the linear model does not apply (2 % of the peak, or three
+ * counts of a 1024-count encoder a step from counts). */
+static double speed_floor(double wmax, bool from_counts, double dt_s)
+{
+	return fmax(0.02 * wmax, from_counts ? 3.0 * HS_TWO_PI / 1024.0 / dt_s : 0.0);
+}
+
 static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ident_result *r,
 			       hs_err *err)
 {
@@ -527,7 +535,7 @@ static hs_status identify_rows(const hs_log *log, const hs_ident_opts *o, hs_ide
 	}
 	/* rows where the rotor turns: below this, dry friction holds it and
 	 * the linear model does not apply */
-	double w_min = fmax(0.02 * wmax, log->from_counts ? 3.0 * HS_TWO_PI / 1024.0 / dt : 0.0);
+	double w_min = speed_floor(wmax, log->from_counts, dt);
 
 	/* ARX on step averages: w[k+1] = a w[k] + bV1 V[k+1] + bV0 V[k] + bs s.
 	 * From counts, w[k] and w[k+1] share sample k+1's quantisation error
@@ -856,14 +864,15 @@ static double oe_f(const double *x, const void *c)
 	return x[HS_OE_TC] / x[HS_OE_J];
 }
 
-/* The rows' speed floor for the refinement, as identify_rows sets it. */
+/* The rows' speed floor for the refinement, as identify_rows sets it on
+ * the (folded) log's step speeds. */
 static double oe_w_min(const hs_log *log, unsigned fold)
 {
 	const double span = fold * log->dt_s;
 	double wmax = 0;
 	for (size_t k = 0; k + fold < log->n; k += fold)
 		wmax = fmax(wmax, fabs(log->theta_rad[k + fold] - log->theta_rad[k]) / span);
-	return fmax(0.02 * wmax, log->from_counts ? 3.0 * HS_TWO_PI / 1024.0 / span : 0.0);
+	return speed_floor(wmax, log->from_counts, span);
 }
 
 /* The refinement from start with L at L_H (held there if fix_L); kept in
@@ -1003,14 +1012,13 @@ static void refine(const hs_log *log, const hs_ident_opts *o, unsigned fold, hs_
 	 * come from the residuals' correlation over about two of them, which
 	 * a short log estimates poorly (bench/ident_coverage.sh, docs/
 	 * identification.md: 33-39 of 40 intervals held the truth at 18) */
-	const double spans = (double)q.rows * log->dt_s * oe_p(q.p, NULL);
+	const double tau_m_s = 1.0 / r->p.value, spans = (double)q.rows * log->dt_s / tau_m_s;
 	if (spans < 30) {
 		snprintf(msg, sizeof msg,
 			 "the compared rows span %.0f mechanical time constants (1/p = %.3g s): "
 			 "intervals from fewer than 30 are optimistic; log longer (about %.2g s "
 			 "with the default --split 0.7)",
-			 spans, 1 / oe_p(q.p, NULL),
-			 30.0 / oe_p(q.p, NULL) / 0.7 + 5.0 / oe_p(q.p, NULL));
+			 spans, tau_m_s, 30.0 * tau_m_s / 0.7 + 5.0 * tau_m_s);
 		note(r, msg);
 	}
 	if (q.p[HS_OE_B] == 0 || q.p[HS_OE_TC] == 0) {
