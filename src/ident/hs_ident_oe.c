@@ -44,11 +44,13 @@ static bool simulate(oe *s, const double p[HS_OE_N])
 	mp.Vbat_V = s->vbat_V;
 	mp.duty_mode = HS_DUTY_BIPOLAR;
 	mp.cpr = 4; /* the angle is read, not the counts */
-	hs_err e;
 	if (!(p[HS_OE_R] > 0 && p[HS_OE_K] > 0 && p[HS_OE_J] > 0 && p[HS_OE_L] >= 0 &&
-	      p[HS_OE_B] >= 0 && p[HS_OE_TC] >= 0) ||
-	    hs_motor_params_validate(&mp, &e) ||
-	    hs_plant_configure(s->pl, 0, &mp, HS_SOLVER_ZOH, s->log->dt_s, false, &e)) {
+	      p[HS_OE_B] >= 0 && p[HS_OE_TC] >= 0)) {
+		snprintf(s->why, sizeof s->why, "R, K and J must be > 0, L, b and tau_c >= 0");
+		return false;
+	}
+	hs_err e; /* hs_plant_configure validates the rest */
+	if (hs_plant_configure(s->pl, 0, &mp, HS_SOLVER_ZOH, s->log->dt_s, false, &e)) {
 		snprintf(s->why, sizeof s->why, "%s", e.msg);
 		return false;
 	}
@@ -149,9 +151,8 @@ static void normal(const oe *s, const double *Jm, const double *e, double *A, do
 	}
 }
 
-/* Levenberg-Marquardt from x; the cost at the end in *cost. */
-static bool minimise(oe *s, double *x, double *e, double *Jm, double *e1, double *e2, double *cost,
-		     int *iters)
+/* Levenberg-Marquardt from x, to its minimum or 60 iterations. */
+static bool minimise(oe *s, double *x, double *e, double *Jm, double *e1, double *e2)
 {
 	const size_t m = 2 * s->nrows;
 	const int q = s->q;
@@ -159,7 +160,6 @@ static bool minimise(oe *s, double *x, double *e, double *Jm, double *e1, double
 		return false;
 	double c = sumsq(e, m), lambda = 1e-3;
 	for (int it = 0; it < 60; it++) {
-		*iters = it + 1;
 		if (!jacobian(s, x, e, Jm, e1, e2))
 			return false;
 		double A[HS_OE_N * HS_OE_N], g[HS_OE_N];
@@ -193,10 +193,8 @@ static bool minimise(oe *s, double *x, double *e, double *Jm, double *e1, double
 				double dmax = 0;
 				for (int a = 0; a < q; a++)
 					dmax = fmax(dmax, fabs(d[a]) / fmax(fabs(x[a]), 1e-3));
-				if (drop < 1e-12 || dmax < 1e-10) {
-					*cost = c;
+				if (drop < 1e-12 || dmax < 1e-10)
 					return true;
-				}
 			} else {
 				lambda *= 8;
 			}
@@ -204,7 +202,6 @@ static bool minimise(oe *s, double *x, double *e, double *Jm, double *e1, double
 		if (!better)
 			break; /* no step lowers the cost: at the minimum to rounding */
 	}
-	*cost = c;
 	return residuals(s, x, e);
 }
 
@@ -365,7 +362,6 @@ hs_status hs_ident_oe(const hs_log *log, const hs_oe_opts *o, const double start
 	/* weights: first from the start's residuals, then from the fit's */
 	s.sig_i = fmax(1e-3 * irms, 1e-12);
 	s.sig_w = fmax(1e-3 * wrms, 1e-12);
-	double cost = 0;
 	for (int round = 0; round < 3; round++) {
 		if (!residuals(&s, x, e)) {
 			st = hs_fail(err, HS_ERR_INVALID,
@@ -377,13 +373,11 @@ hs_status hs_ident_oe(const hs_log *log, const hs_oe_opts *o, const double start
 		channel_rms(&s, e, &ri, &rw);
 		s.sig_i = fmax(ri, 1e-9 * fmax(irms, 1e-9));
 		s.sig_w = fmax(rw, 1e-9 * fmax(wrms, 1e-9));
-		int it = 0;
-		if (!minimise(&s, x, e, Jm, e1, e2, &cost, &it)) {
+		if (!minimise(&s, x, e, Jm, e1, e2)) {
 			st = hs_fail(err, HS_ERR_INVALID,
 				     "output error: the plant refused a parameter set");
 			goto done;
 		}
-		out->iterations += it;
 	}
 	if (!jacobian(&s, x, e, Jm, e1, e2)) {
 		st = hs_fail(err, HS_ERR_INVALID, "output error: no Jacobian at the optimum");

@@ -36,7 +36,6 @@ typedef struct hs_oe_result {
 	double cov[HS_OE_N][HS_OE_N];          /* their covariance (0 rows/columns for a fixed L) */
 	double rms_current_A, rms_speed_rad_s; /* the residuals' RMS at the optimum */
 	size_t rows;                           /* residual rows used */
-	int iterations;
 } hs_oe_result;
 
 /* Refines start (R, L, K, J, b, tau_c, all >= 0, R, K, J > 0) on log,
